@@ -1,0 +1,1 @@
+"""ccm_opt: the collision cone method of reactive obstacle avoidance."""

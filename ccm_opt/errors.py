@@ -1,0 +1,43 @@
+"""Exception types of ccm_opt.
+
+Every error raised for bad input is an :class:`InvalidParameterError`, a subclass of
+:class:`ValueError`, whose message names the parameter and the offending value. Physically
+infeasible cases are not errors: they are results with ``feasible=False`` and a ``status``.
+"""
+
+from __future__ import annotations
+
+__all__ = ["CCMError", "InvalidParameterError"]
+
+
+class CCMError(Exception):
+    """Base class of every exception raised by ccm_opt."""
+
+
+class InvalidParameterError(CCMError, ValueError):
+    """An argument is invalid: wrong value, shape, type or an unknown option.
+
+    Parameters
+    ----------
+    parameter : str
+        Name of the offending parameter, as the user wrote it.
+    value : object
+        The offending value (shown with ``repr``, shortened when long).
+    reason : str
+        What is wrong with it.
+
+    Examples
+    --------
+    >>> err = InvalidParameterError("speed", -3.0, "must be positive")
+    >>> str(err)
+    'speed=-3.0: must be positive'
+    """
+
+    def __init__(self, parameter: str, value: object, reason: str) -> None:
+        self.parameter = parameter
+        self.value = value
+        self.reason = reason
+        shown = repr(value)
+        if len(shown) > 80:
+            shown = shown[:77] + "..."
+        super().__init__(f"{parameter}={shown}: {reason}")

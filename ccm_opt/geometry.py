@@ -1,0 +1,386 @@
+"""The three-arc avoidance geometry of the collision cone method (thesis Ch. 4 and 6).
+
+The maneuver starts at the detection point, at distance ``detection_distance`` (dd) from the
+obstacle centre, and is made of three circular arcs in the plane of motion:
+
+* region 1: radius ``r2`` (Eq. 4.8), turning away from the obstacle through ``chi1``
+  (Eqs. 4.17-4.18), up to the tangent point with the avoidance circle;
+* region 2: radius ``r_sphere`` around the obstacle centre, turning the other way through
+  ``2 chi1``, until the distance to the commanded path falls below ``ell`` (Eq. 4.19);
+* region 3: the mirror of region 1, back onto the commanded path with the commanded heading.
+
+``offset`` is the obstacle's lateral distance from the commanded path at detection, on the
+side opposite to the turn (``0 <= offset < r_sphere``; the thesis has ``offset = 0``). With
+the along-path distance ``d`` and ``d**2 + offset**2 = dd**2``, tangency of the region-1
+circle with the avoidance circle gives the off-path form of Eq. 4.8.
+
+Every function is a :class:`~ccm_opt._symbolic.SymbolicFunction`: call it with floats or
+arrays (broadcasting), or use its ``.casadi`` function inside CasADi expressions. SI units
+throughout (m, s, rad, m/s^2); :data:`G0` converts accelerations to g at the edges.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ._symbolic import doctests, symbolic
+
+__all__ = [
+    "G0",
+    "energy_integral",
+    "intersection_distance",
+    "lateral_acceleration",
+    "maneuver",
+    "pointwise_cost",
+    "r2",
+    "radius_bounds",
+    "sharp_turn_angle",
+    "tangent_angles",
+    "turn_rate",
+]
+
+G0 = 9.80665
+"""Standard gravity [m/s^2], used only to express accelerations in g."""
+
+_OFFSET = {"offset": 0.0}
+
+
+@symbolic(["detection_distance", "r_sphere", "offset"], ["r2"], defaults=_OFFSET)
+def r2(dd, rs, h):
+    """Radius of the auxiliary arcs of regions 1 and 3 (Eq. 4.8 and its off-path form).
+
+    Parameters
+    ----------
+    detection_distance : float or array_like
+        Distance dd from the vehicle to the obstacle centre at detection [m].
+    r_sphere : float or array_like
+        Avoidance-zone radius R_sphere [m].
+    offset : float or array_like, default 0
+        Lateral offset h of the obstacle from the commanded path, on the side away from the
+        turn [m].
+
+    Returns
+    -------
+    float or ndarray
+        ``R2 = (dd**2 - R_sphere**2) / (2 (R_sphere - h))`` [m]. With ``h = 0`` this solves
+        Eq. 4.8, ``dd**2 + R2**2 = (R_sphere + R2)**2``.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import r2
+    >>> r2(75.0, 50.0)
+    31.25
+    """
+    return (dd**2 - rs**2) / (2 * (rs - h))
+
+
+@symbolic(["r2", "r_sphere", "offset"], ["chi1", "delta"], defaults=_OFFSET)
+def tangent_angles(r2_, rs, h):
+    """Turn angle of region 1 and its complement (Eqs. 4.17-4.18).
+
+    Parameters
+    ----------
+    r2 : float or array_like
+        Auxiliary-arc radius R2 [m].
+    r_sphere : float or array_like
+        Avoidance-zone radius [m].
+    offset : float or array_like, default 0
+        Lateral offset of the obstacle from the path [m].
+
+    Returns
+    -------
+    chi1 : float or ndarray
+        Heading change of region 1, ``acos((R2 + h) / (R2 + R_sphere))`` [rad].
+    delta : float or ndarray
+        ``asin((R2 + h) / (R2 + R_sphere)) = 90 deg - chi1`` [rad] (Eqs. 4.17-4.18).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.geometry import tangent_angles
+    >>> chi1, delta = tangent_angles(31.25, 50.0)
+    >>> round(float(np.degrees(chi1 + delta)), 9)
+    90.0
+    """
+    ratio = (r2_ + h) / (r2_ + rs)
+    return ca.acos(ratio), ca.asin(ratio)
+
+
+@symbolic(["r_sphere", "delta", "offset"], ["ell"], defaults=_OFFSET)
+def intersection_distance(rs, delta, h):
+    """Distance ``ell`` of the region-1/region-2 tangent point from the path (Eq. 4.19).
+
+    Parameters
+    ----------
+    r_sphere : float or array_like
+        Avoidance-zone radius [m].
+    delta : float or array_like
+        Angle delta of Eq. 4.18 [rad].
+    offset : float or array_like, default 0
+        Lateral offset of the obstacle from the path [m].
+
+    Returns
+    -------
+    float or ndarray
+        ``ell = R_sphere sin(delta) - h`` [m]; region 2 ends when the distance to the commanded
+        path falls below it again.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import intersection_distance
+    >>> round(intersection_distance(50.0, 0.5), 6)
+    23.971277
+    """
+    return rs * ca.sin(delta) - h
+
+
+@symbolic(["r_sphere", "detection_distance"], ["alpha"])
+def sharp_turn_angle(rs, dd):
+    """Heading change of the sharp-turn variant onto the collision-cone tangent (Eq. 4.1).
+
+    Parameters
+    ----------
+    r_sphere : float or array_like
+        Avoidance-zone radius [m].
+    detection_distance : float or array_like
+        Distance to the obstacle centre when the turn is made [m].
+
+    Returns
+    -------
+    float or ndarray
+        ``alpha = asin(R_sphere / dd)`` [rad].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.geometry import sharp_turn_angle
+    >>> round(float(np.degrees(sharp_turn_angle(50.0, 100.0))), 9)
+    30.0
+    """
+    return ca.asin(rs / dd)
+
+
+@symbolic(["speed", "radius"], ["a_lat"])
+def lateral_acceleration(v, rho):
+    """Lateral acceleration on an arc of radius ``radius`` at constant speed (Eq. 3.6).
+
+    Parameters
+    ----------
+    speed : float or array_like
+        Speed V [m/s].
+    radius : float or array_like
+        Radius of curvature [m].
+
+    Returns
+    -------
+    float or ndarray
+        ``a_lat = V**2 / radius`` [m/s^2].
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import lateral_acceleration
+    >>> lateral_acceleration(30.0, 50.0)
+    18.0
+    """
+    return v**2 / rho
+
+
+@symbolic(["speed", "radius"], ["turn_rate"])
+def turn_rate(v, rho):
+    """Rate of change of the flight direction on an arc (Eq. 4.7, ``rho = V / theta_dot``).
+
+    Parameters
+    ----------
+    speed : float or array_like
+        Speed V [m/s].
+    radius : float or array_like
+        Radius of curvature rho [m].
+
+    Returns
+    -------
+    float or ndarray
+        ``theta_dot = V / rho`` [rad/s].
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import turn_rate
+    >>> turn_rate(30.0, 50.0)
+    0.6
+    """
+    return v / rho
+
+
+_MANEUVER_OUT = [
+    ("radius", (3, 1)),
+    ("angle", (3, 1)),
+    ("length", (3, 1)),
+    ("duration", (3, 1)),
+    ("a_lat", (3, 1)),
+    "r2",
+    "chi1",
+    "delta",
+    "ell",
+    "total_length",
+    "total_duration",
+]
+
+
+@symbolic(["speed", "detection_distance", "r_sphere", "offset"], _MANEUVER_OUT, defaults=_OFFSET)
+def maneuver(v, dd, rs, h):
+    """Radius, turn angle, arc length, duration and acceleration of each region (Ch. 4).
+
+    Parameters
+    ----------
+    speed : float or array_like
+        Speed V [m/s].
+    detection_distance : float or array_like
+        Distance to the obstacle centre at detection [m].
+    r_sphere : float or array_like
+        Avoidance-zone radius [m].
+    offset : float or array_like, default 0
+        Lateral offset of the obstacle from the path [m].
+
+    Returns
+    -------
+    radius : ndarray (..., 3)
+        ``[R2, R_sphere, R2]`` for regions 1, 2, 3 [m] (Eq. 4.8).
+    angle : ndarray (..., 3)
+        Turn angles ``[chi1, 2 chi1, chi1]`` [rad] (Eqs. 4.17-4.18).
+    length : ndarray (..., 3)
+        Arc lengths ``radius * angle`` [m].
+    duration : ndarray (..., 3)
+        Times in each region ``length / V`` [s].
+    a_lat : ndarray (..., 3)
+        Lateral accelerations ``V**2 / radius`` [m/s^2] (Eq. 3.6).
+    r2, chi1, delta, ell : float or ndarray
+        As in :data:`r2`, :data:`tangent_angles` and :data:`intersection_distance`.
+    total_length, total_duration : float or ndarray
+        Path length [m] and duration [s] of the whole maneuver.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import maneuver
+    >>> m = maneuver(30.0, 75.0, 50.0)
+    >>> [round(float(a), 6) for a in m[4]]
+    [28.8, 18.0, 28.8]
+    """
+    rr = r2.casadi(dd, rs, h)
+    chi1, delta = tangent_angles.casadi(rr, rs, h)
+    radius = ca.vertcat(rr, rs, rr)
+    angle = ca.vertcat(chi1, 2 * chi1, chi1)
+    length = radius * angle
+    duration = length / v
+    a_lat = lateral_acceleration.casadi(v, radius)
+    ell = intersection_distance.casadi(rs, delta, h)
+    return (
+        radius,
+        angle,
+        length,
+        duration,
+        a_lat,
+        rr,
+        chi1,
+        delta,
+        ell,
+        ca.sum1(length),
+        ca.sum1(duration),
+    )
+
+
+@symbolic(["speed", "detection_distance", "r_sphere", "offset"], ["cost"], defaults=_OFFSET)
+def pointwise_cost(v, dd, rs, h):
+    """Pointwise cost the thesis's tables minimise (the objective part of Eq. 6.14).
+
+    Parameters
+    ----------
+    speed, detection_distance, r_sphere, offset
+        As in :data:`maneuver`.
+
+    Returns
+    -------
+    float or ndarray
+        ``L = (V**2 / R_sphere)**2 + (V**2 / R2)**2`` [m^2/s^4]; divide by ``G0**2`` for the
+        g^2 of Tables 5 and 7.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import G0, pointwise_cost
+    >>> round(pointwise_cost(75.0, 300.0, 157.0) / G0**2, 2)
+    20.94
+    """
+    rr = r2.casadi(dd, rs, h)
+    return lateral_acceleration.casadi(v, rs) ** 2 + lateral_acceleration.casadi(v, rr) ** 2
+
+
+@symbolic(["speed", "detection_distance", "r_sphere", "offset"], ["energy"], defaults=_OFFSET)
+def energy_integral(v, dd, rs, h):
+    """Energy integral of the lateral acceleration over the maneuver (Eq. 6.8).
+
+    Parameters
+    ----------
+    speed, detection_distance, r_sphere, offset
+        As in :data:`maneuver`.
+
+    Returns
+    -------
+    float or ndarray
+        ``J = integral of a_lat**2 dt`` over the three regions [m^2/s^3]. On the path
+        (``offset = 0``) it equals ``2 V**3 chi1 (1/R2 + 1/R_sphere)``.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import energy_integral
+    >>> round(energy_integral(30.0, 75.0, 50.0), 3)
+    3302.223
+    """
+    m = maneuver.casadi(v, dd, rs, h)
+    a_lat, duration = m[4], m[3]
+    return ca.dot(a_lat**2, duration)
+
+
+_BOUNDS_OUT = ["r_min", "r_max", "r_min_region2", "r_max_region13"]
+
+
+@symbolic(["speed", "detection_distance", "obstacle_radius", "a_max"], _BOUNDS_OUT)
+def radius_bounds(v, dd, ro, amax):
+    """Admissible avoidance radii for a given speed and limits (Eqs. 6.9-6.13).
+
+    Parameters
+    ----------
+    speed : float or array_like
+        Speed V [m/s].
+    detection_distance : float or array_like
+        Detection distance dd [m].
+    obstacle_radius : float or array_like
+        Physical obstacle radius r_obstacle [m].
+    a_max : float or array_like
+        Lateral-acceleration limit [m/s^2].
+
+    Returns
+    -------
+    r_min : float or ndarray
+        ``max(r_obstacle, V**2 / a_max)`` [m] (Eqs. 6.9, 6.11).
+    r_max : float or ndarray
+        ``min(dd, -V**2/a_max + sqrt((V**2/a_max)**2 + dd**2))`` [m] (Eqs. 6.10-6.11):
+        ``V**2 / R2 <= a_max`` rewritten with Eq. 4.8.
+    r_min_region2 : float or ndarray
+        Smallest radius the region-2 limit (6.9) allows, ``V**2 / a_max`` [m].
+    r_max_region13 : float or ndarray
+        Largest radius the region-1/3 limit (6.10) allows [m].
+
+    Notes
+    -----
+    There is no admissible radius when ``r_min > r_max``.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import G0, radius_bounds
+    >>> [round(r, 2) for r in radius_bounds(75.0, 300.0, 50.0, 5 * G0)]
+    [114.72, 206.47, 114.72, 206.47]
+    """
+    k = v**2 / amax
+    r_max13 = -k + ca.sqrt(k**2 + dd**2)
+    return ca.fmax(ro, k), ca.fmin(dd, r_max13), k, r_max13
+
+
+__test__ = doctests(globals())
