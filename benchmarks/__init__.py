@@ -1,0 +1,7 @@
+"""Speed benchmarks of ccm_opt against the baselines a user would otherwise write.
+
+Each ``bench_*.py`` module defines ``run(quick=False) -> list[dict]``; every dict is one row
+with the keys ``benchmark``, ``method``, ``cases``, ``seconds`` (median wall time of the whole
+batch), ``rate`` (cases per second), ``ratio`` (rate over the baseline's, measured in the same
+run) and ``note``. ``python -m benchmarks`` runs them all and prints one table.
+"""
