@@ -1,0 +1,217 @@
+"""The thesis's tables as data, and their reproduction side by side with ccm_opt's numbers.
+
+Tables 4 and 6 give the parameters of the avoidance-zone optimisation (Sec. 6.4.3.1); Tables 5
+and 7 its results. :func:`reproduce_table` solves every row again with the chosen method and
+returns the thesis's value, ours and the difference for each column, with a note wherever the
+two disagree beyond the thesis's printed digits.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from . import geometry
+from ._validation import check_choice
+from .errors import InvalidParameterError
+from .optimize import METHODS, optimize_radius_batch
+
+__all__ = ["QUANTITIES", "TABLE4", "TABLE5", "TABLE6", "TABLE7", "TOLERANCES", "reproduce_table"]
+
+TABLE4 = {"obstacle_radius": 50.0, "a_max_g": 5.0, "speed": 75.0,
+          "detection_distance": tuple(range(100, 1001, 100))}  # fmt: skip
+"""Table 4: parameters of the detection-distance study (Table 5)."""
+
+TABLE6 = {"obstacle_radius": 50.0, "a_max_g": 5.0, "detection_distance": 200.0,
+          "speed": tuple(range(20, 101, 10))}  # fmt: skip
+"""Table 6: parameters of the speed study (Table 7)."""
+
+_COLS = ["r_min", "r_max", "r_sphere", "a_region2_g", "a_region13_g", "cost_g2"]
+QUANTITIES = tuple(_COLS)
+"""Columns of Tables 5 and 7: bounds and radius [m], accelerations [g], L [g^2]."""
+
+# Table 5: detection distance [m] -> (min radius, max radius, radius, a2 [g], a13 [g], L [g^2]);
+# None is the thesis's "No Solution".
+TABLE5 = {
+    100: None,
+    200: (115, 115, 115, 4.98, 4.92, 49),
+    300: (115, 206, 157, 3.65, 2.75, 21),
+    400: (115, 301, 210, 2.73, 2.07, 11.8),
+    500: (115, 398, 262, 2.19, 1.65, 7.5),
+    600: (115, 496, 314, 1.83, 1.38, 5.23),
+    700: (115, 594, 366, 1.57, 1.18, 3.85),
+    800: (115, 693, 419, 1.37, 1.04, 2.94),
+    900: (115, 792, 471, 1.22, 0.92, 2.32),
+    1000: (115, 891, 523, 1.1, 0.83, 1.88),
+}
+"""Table 5 of the thesis, as printed."""
+
+# Table 7: speed [m/s] -> the same columns.
+TABLE7 = {
+    20: (50, 192, 104.7, 0.39, 0.3, 0.24),
+    30: (50, 182, 104.7, 0.88, 0.67, 1.2),
+    40: (50, 170, 104.7, 1.56, 1.18, 3.81),
+    50: (51, 155, 104.7, 2.43, 1.83, 9.3),
+    60: (74, 139, 104.7, 3.5, 2.65, 19.3),
+    70: (100, 123, 104.7, 4.77, 3.6, 35.8),
+    80: None,
+    90: None,
+    100: None,
+}
+"""Table 7 of the thesis, as printed."""
+
+TOLERANCES = {
+    "r_min": 0.0,
+    "r_max": 0.0,
+    "r_sphere": 1.0,
+    "a_region2_g": 0.015,
+    "a_region13_g": 0.015,
+    "cost_g2": 0.025,
+}
+"""Agreement within the thesis's printed digits: the bounds exactly (as whole metres), the
+radius within 1 m (0.1 m where the thesis prints a decimal, 104.7), the accelerations within
+0.015 g, and L within 2.5 % (relative)."""
+
+
+def _tables(number: int):
+    if number == 5:
+        p, data, key = TABLE4, TABLE5, "detection_distance"
+        v, dd = np.full(len(data), p["speed"]), np.array(list(data), dtype=float)
+    elif number == 7:
+        p, data, key = TABLE6, TABLE7, "speed"
+        v, dd = np.array(list(data), dtype=float), np.full(len(data), p["detection_distance"])
+    else:
+        raise InvalidParameterError(
+            "table", number, "the thesis's result tables are 5 and 7 (Tables 4 and 6 are their "
+            "parameters: ccm_opt.thesis.TABLE4 and TABLE6)"
+        )  # fmt: skip
+    return p, data, key, v, dd
+
+
+def _resolution(value: float) -> float:
+    """Printed resolution of a radius: 1 m for whole numbers, 0.1 m for one decimal."""
+    return 1.0 if float(value).is_integer() else 0.1
+
+
+def _grid_step(data: dict) -> float:
+    """The finest radius resolution a table prints (Table 7's 104.7 m needs 0.1 m)."""
+    radii = [row[2] for row in data.values() if row is not None]
+    return min(_resolution(r) for r in radii)
+
+
+def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
+    """Tables 5 and 7 of the thesis next to ccm_opt's solution, column by column.
+
+    Parameters
+    ----------
+    table : {5, 7}
+        Table 5 (detection distances 100-1000 m at 75 m/s) or Table 7 (speeds 20-100 m/s at
+        dd = 200 m); obstacle radius 50 m and a_max = 5 g in both (Tables 4 and 6).
+    method : {"kkt", "closed_form", "grid"}, default "kkt"
+        How to solve each row (see :func:`ccm_opt.optimize_radius`). ``"grid"`` scans radii
+        at the resolution the table prints: 1 m for Table 5, 0.1 m for Table 7.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by the table's varying parameter. Columns are a two-level index:
+        ``(quantity, "thesis" | "ours" | "delta")`` for each of :data:`QUANTITIES`, then
+        ``("solution", "thesis" | "ours")`` (False for "No Solution"), ``("agrees", "")``
+        (every quantity within :data:`TOLERANCES`) and ``("note", "")`` explaining each
+        disagreement. The bounds are shown as the thesis tabulates them: ``ceil(R_min)``
+        and ``floor(R_max)``, the whole metres inside the admissible range.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a table other than 5 or 7, or an unknown method.
+
+    Notes
+    -----
+    Table 5's dd = 200 m row: the thesis's radius is its 1 m grid's 115 m, while the
+    continuous optimum sits on the lower bound ``R_min = 114.72 m`` (Eq. 6.19, lambda_1 > 0)
+    where ``a_region2 = a_max`` = 5.00 g; the thesis prints 4.98 g, its value at 115 m. The
+    note on that row gives the accelerations the equations give at the thesis's radius.
+
+    Examples
+    --------
+    >>> import ccm_opt
+    >>> t7 = ccm_opt.reproduce_table(7)
+    >>> bool(t7.loc[70, ("agrees", "")])
+    True
+    """
+    check_choice("method", method, METHODS)
+    params, data, key, v, dd = _tables(table)
+    step = _grid_step(data)
+    a_max = params["a_max_g"] * geometry.G0
+    sol = optimize_radius_batch(v, dd, params["obstacle_radius"], a_max, method=method,
+                                **({"grid_step": step} if method == "grid" else {}))  # fmt: skip
+    ours = pd.DataFrame(
+        {
+            "r_min": np.ceil(sol["r_min"]),
+            "r_max": np.floor(sol["r_max"]),
+            "r_sphere": sol["r_sphere"],
+            "a_region2_g": sol["a_region2"] / geometry.G0,
+            "a_region13_g": sol["a_region13"] / geometry.G0,
+            "cost_g2": sol["cost"] / geometry.G0**2,
+        }
+    )
+    ours[~sol["feasible"].to_numpy()] = np.nan
+    rows = []
+    for i, printed in enumerate(data.values()):
+        row = {}
+        th = (
+            dict.fromkeys(_COLS, math.nan)
+            if printed is None
+            else dict(zip(_COLS, printed, strict=True))
+        )
+        ok_all = (printed is not None) == bool(sol["feasible"].iloc[i])
+        bad = []
+        for q in _COLS:
+            t, o = th[q], float(ours[q].iloc[i])
+            delta = o - t
+            row[(q, "thesis")], row[(q, "ours")], row[(q, "delta")] = t, o, delta
+            if printed is None or not sol["feasible"].iloc[i]:
+                continue
+            tol = TOLERANCES[q]
+            if q == "r_sphere":
+                tol = min(tol, _resolution(t))
+            err = abs(delta) / abs(t) if q == "cost_g2" else abs(delta)
+            if not err <= tol + 1e-12:
+                bad.append(q)
+        ok_all = ok_all and not bad
+        row[("solution", "thesis")] = printed is not None
+        row[("solution", "ours")] = bool(sol["feasible"].iloc[i])
+        row[("agrees", "")] = ok_all
+        row[("note", "")] = _note(bad, th, sol.iloc[i], printed, params) if not ok_all else ""
+        rows.append(row)
+    out = pd.DataFrame(rows, index=pd.Index(list(data), name=key))
+    out.columns = pd.MultiIndex.from_tuples(out.columns)
+    return out
+
+
+def _note(bad, th, sol_row, printed, params) -> str:
+    """Explain a disagreement: what the equations give at the thesis's own radius."""
+    if (printed is None) != (not sol_row["feasible"]):
+        said = "no solution" if printed is None else "a solution"
+        return f"the thesis reports {said}; ours: {sol_row['status']}"
+    v, dd, rs = sol_row["speed"], sol_row["detection_distance"], th["r_sphere"]
+    m = geometry.maneuver(v, dd, rs)
+    a_lat = m[4]
+    cost = geometry.pointwise_cost(v, dd, rs) / geometry.G0**2
+    text = (
+        f"{', '.join(bad)} outside the printed digits. Ours is the {sol_row['active']} optimum "
+        f"r_sphere = {sol_row['r_sphere']:.2f} m; at the thesis's r_sphere = {rs:g} m the "
+        f"equations give a_region2 = {a_lat[1] / geometry.G0:.3f} g, a_region13 = "
+        f"{a_lat[0] / geometry.G0:.3f} g, L = {cost:.3f} g^2"
+    )
+    at_thesis = {"a_region2_g": a_lat[1] / geometry.G0, "a_region13_g": a_lat[0] / geometry.G0}
+    fits = all(abs(at_thesis[q] - th[q]) <= TOLERANCES[q] for q in bad if q in at_thesis) and not {
+        "r_min",
+        "r_max",
+    } & set(bad)
+    if fits:
+        text += ": the thesis's digits follow from its own radius"
+    return text
