@@ -2,6 +2,7 @@
 
 Each ``bench_*.py`` module defines ``run(quick=False) -> list[dict]``; every dict is one row
 with the keys ``benchmark``, ``method``, ``cases``, ``seconds`` (median wall time of the whole
-batch), ``rate`` (cases per second), ``ratio`` (rate over the baseline's, measured in the same
-run) and ``note``. ``python -m benchmarks`` runs them all and prints one table.
+batch), ``rate`` (cases per second), ``ratio`` (how many times faster ccm_opt is than this row,
+measured in the same run: 1 on ccm_opt's own rows) and ``note``. ``python -m benchmarks``
+runs them all and prints one table.
 """

@@ -29,11 +29,13 @@ def positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
         raise InvalidParameterError(name, value, "must not be empty")
     bad = ~np.isfinite(arr)
     if bad.any():
-        raise InvalidParameterError(name, arr[bad].flat[0], "must be finite (not NaN or inf)")
+        raise InvalidParameterError(
+            name, arr[bad].flat[0].item(), "must be finite (not NaN or inf)"
+        )
     bad = arr < 0 if allow_zero else arr <= 0
     if bad.any():
         what = "non-negative" if allow_zero else "positive"
-        raise InvalidParameterError(name, arr[bad].flat[0], f"must be {what}")
+        raise InvalidParameterError(name, arr[bad].flat[0].item(), f"must be {what}")
     return arr
 
 
