@@ -17,9 +17,10 @@ Quick start::
     (157.0, 3.65)
 """
 
-from . import geometry, kinematics, thesis
+from . import geometry, kinematics, objectives, thesis
 from .errors import CCMError, InvalidParameterError
 from .geometry import G0
+from .objectives import OBJECTIVES
 from .optimize import (
     KKTCertificate,
     Multipliers,
@@ -31,6 +32,7 @@ from .thesis import reproduce_table
 
 __all__ = [
     "G0",
+    "OBJECTIVES",
     "CCMError",
     "InvalidParameterError",
     "KKTCertificate",
@@ -38,6 +40,7 @@ __all__ = [
     "RadiusSolution",
     "geometry",
     "kinematics",
+    "objectives",
     "optimize_radius",
     "optimize_radius_batch",
     "reproduce_table",

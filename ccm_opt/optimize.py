@@ -20,11 +20,9 @@ solves them all at once (in chunks of ``chunk_size`` cases).
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import os
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -34,6 +32,8 @@ from . import geometry
 from ._symbolic import SymbolicFunction
 from ._validation import broadcast_named, check_choice, positive_array
 from .errors import InvalidParameterError
+from .objectives import CLOSED_FORM_RATIO, OBJECTIVES
+from .results import _CONSTRAINTS, _SUCCESS, KKTCertificate, Multipliers, RadiusSolution
 
 __all__ = [
     "METHODS",
@@ -44,12 +44,6 @@ __all__ = [
     "optimize_radius",
     "optimize_radius_batch",
 ]
-
-OBJECTIVES: dict[str, SymbolicFunction] = {
-    "thesis": geometry.pointwise_cost,
-    "energy": geometry.energy_integral,
-}
-"""Objective name -> cost function ``(speed, detection_distance, r_sphere, offset)``."""
 
 METHODS = ("kkt", "closed_form", "grid")
 """``kkt``: Ipopt; ``closed_form``: stationary point clipped to the bounds; ``grid``: 1 m grid."""
@@ -66,187 +60,7 @@ _IPOPT_DEFAULTS = {
     # Keep the iterates inside the true bounds, so an active bound is met to ~1e-10 relative.
     "bound_relax_factor": 0.0,
 }
-_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 _MAX_CHUNK = 4096
-_CONSTRAINTS = ("a_region2", "a_region13", "obstacle", "detection")
-
-
-@dataclass(frozen=True)
-class Multipliers:
-    """Lagrange multipliers of the radius problem at the solution (all non-negative).
-
-    Attributes
-    ----------
-    a_region2 : float
-        Of ``V**2 / R_sphere - a_max <= 0`` (Eq. 6.9) [cost per m/s^2].
-    a_region13 : float
-        Of ``V**2 / R2 - a_max <= 0`` (Eq. 6.10) [cost per m/s^2].
-    obstacle : float
-        Of ``r_obstacle - R_sphere <= 0`` (Eq. 6.11) [cost per m].
-    detection : float
-        Of ``R_sphere - dd <= 0`` (Eq. 6.11) [cost per m]; never active for ``V > 0``, since
-        the region-1/3 limit is always the tighter upper bound.
-    lower, upper : float
-        The thesis's lambda_1 and lambda_2 of Eq. 6.14, for ``R_min - R_sphere <= 0`` and
-        ``R_sphere - R_max <= 0`` [cost per m]: Ipopt's bound multipliers.
-    """
-
-    a_region2: float
-    a_region13: float
-    obstacle: float
-    detection: float
-    lower: float
-    upper: float
-
-
-@dataclass(frozen=True)
-class KKTCertificate:
-    """KKT residuals at a returned point and multipliers (Eqs. 6.15-6.21), dimensionless.
-
-    Evaluated with CasADi's derivatives of the original problem (four constraints, unscaled
-    cost) at the returned ``r_sphere`` and :class:`Multipliers`.
-
-    Attributes
-    ----------
-    stationarity : float
-        ``|dcost/dR + sum_i mu_i dc_i/dR| * R_sphere / cost`` (Eq. 6.15).
-    primal_feasibility : float
-        Largest constraint violation, each relative to its own scale (a_max or a radius).
-    complementarity : float
-        ``max_i |mu_i c_i| / cost`` (Eqs. 6.19-6.20).
-    dual_feasibility : float
-        Largest negative multiplier, in the same relative units (Eq. 6.21).
-    """
-
-    stationarity: float
-    primal_feasibility: float
-    complementarity: float
-    dual_feasibility: float
-
-    @property
-    def max_residual(self) -> float:
-        """The largest of the four residuals."""
-        return max(dataclasses.astuple(self))
-
-    def satisfied(self, tol: float = 1e-6) -> bool:
-        """True when every residual is at most ``tol`` (NaN residuals never satisfy)."""
-        return bool(self.max_residual <= tol)
-
-
-@dataclass(frozen=True)
-class RadiusSolution:
-    """Solution of the avoidance-radius problem for one case (Sec. 6.4.1).
-
-    Attributes
-    ----------
-    speed, detection_distance, obstacle_radius, a_max : float
-        The case [m/s, m, m, m/s^2].
-    objective : str
-        ``"thesis"`` (Eq. 6.14) or ``"energy"`` (Eq. 6.8).
-    method : str
-        ``"kkt"`` (Ipopt), ``"closed_form"`` or ``"grid"``.
-    feasible : bool
-        False when the limits leave no admissible radius.
-    status : str
-        Ipopt's return status for ``kkt``; ``Solved_Closed_Form`` or ``Solved_Grid``;
-        ``Infeasible_Limits: ...`` naming the limits that collide.
-    active : str
-        ``"interior"``, ``"lower"`` (R_min), ``"upper"`` (R_max) or ``"infeasible"``.
-    r_sphere, r2 : float
-        Optimal avoidance radius and the auxiliary radius of Eq. 4.8 [m] (NaN if infeasible).
-    r_min, r_max : float
-        Admissible range of Eq. 6.13 [m] (the thesis tabulates ``ceil(r_min)`` and
-        ``floor(r_max)``).
-    a_region2, a_region13 : float
-        Lateral accelerations in region 2 and in regions 1 and 3 [m/s^2] (Eq. 3.6).
-    cost : float
-        Objective value (m^2/s^4 for ``thesis``, m^2/s^3 for ``energy``).
-    multipliers : Multipliers
-        Multipliers of every constraint (NaN for ``grid`` and infeasible cases).
-    kkt : KKTCertificate
-        Residuals at the solution (NaN for ``grid`` and infeasible cases).
-    iterations : int
-        Ipopt iterations of the NLP that solved this case (0 for other methods).
-    """
-
-    speed: float
-    detection_distance: float
-    obstacle_radius: float
-    a_max: float
-    objective: str
-    method: str
-    feasible: bool
-    status: str
-    active: str
-    r_sphere: float
-    r2: float
-    r_min: float
-    r_max: float
-    a_region2: float
-    a_region13: float
-    cost: float
-    multipliers: Multipliers
-    kkt: KKTCertificate
-    iterations: int
-
-    @property
-    def success(self) -> bool:
-        """True for a feasible case whose solve succeeded."""
-        return self.feasible and (self.status in _SUCCESS or self.status.startswith("Solved_"))
-
-    @property
-    def a_region2_g(self) -> float:
-        """Region-2 lateral acceleration in g."""
-        return self.a_region2 / geometry.G0
-
-    @property
-    def a_region13_g(self) -> float:
-        """Region-1/3 lateral acceleration in g."""
-        return self.a_region13 / geometry.G0
-
-    @property
-    def cost_g2(self) -> float:
-        """The thesis's pointwise cost L in g^2 (Tables 5 and 7); NaN for other objectives."""
-        return self.cost / geometry.G0**2 if self.objective == "thesis" else float("nan")
-
-    def to_dict(self) -> dict:
-        """Flat dictionary: the fields, with multipliers as ``mu_*``/``lambda_*`` and the
-        certificate as ``kkt_*`` (the columns of :func:`optimize_radius_batch`)."""
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        mult, kkt = d.pop("multipliers"), d.pop("kkt")
-        for name in _CONSTRAINTS:
-            d[f"mu_{name}"] = getattr(mult, name)
-        d["lambda_lower"], d["lambda_upper"] = mult.lower, mult.upper
-        for f in dataclasses.fields(KKTCertificate):
-            d[f"kkt_{f.name}"] = getattr(kkt, f.name)
-        return d
-
-    def to_dataframe(self) -> pd.DataFrame:
-        """One-row DataFrame with the columns of :func:`optimize_radius_batch`."""
-        return pd.DataFrame([self.to_dict()])
-
-    def _repr_html_(self) -> str:
-        return self.to_dataframe().T.rename(columns={0: "value"}).to_html()
-
-    @classmethod
-    def _from_row(cls, row: dict) -> RadiusSolution:
-        row = dict(row)
-        mult = Multipliers(
-            **{n: float(row.pop(f"mu_{n}")) for n in _CONSTRAINTS},
-            lower=float(row.pop("lambda_lower")),
-            upper=float(row.pop("lambda_upper")),
-        )
-        kkt = KKTCertificate(
-            **{f.name: float(row.pop(f"kkt_{f.name}")) for f in dataclasses.fields(KKTCertificate)}
-        )
-        typed = {}
-        for f in dataclasses.fields(cls):
-            if f.name in row:
-                v = row[f.name]
-                typed[f.name] = (
-                    v if isinstance(v, str) else (v.item() if hasattr(v, "item") else v)
-                )
-        return cls(multipliers=mult, kkt=kkt, **typed)
 
 
 # --------------------------------------------------------------------------------------------
@@ -258,14 +72,15 @@ def _kkt_parts(objective: str) -> SymbolicFunction:
     """Cost, its derivative, the four constraints of Sec. 6.4.1 and their derivatives."""
     cost_fn = OBJECTIVES[objective].casadi
 
-    def build(v, dd, ro, amax, rs):
-        f = cost_fn(v, dd, rs, 0)
+    def build(v, dd, ro, amax, rs, w):
+        f = cost_fn(v, dd, rs, w)
         rr = geometry.r2.casadi(dd, rs, 0)
         lat = geometry.lateral_acceleration.casadi
         c = ca.vertcat(lat(v, rs) - amax, lat(v, rr) - amax, ro - rs, rs - dd)
         return [f, ca.gradient(f, rs), c, ca.jacobian(c, rs)]
 
-    ins = [(n, 1) for n in ("speed", "detection_distance", "obstacle_radius", "a_max", "r")]
+    names = ("speed", "detection_distance", "obstacle_radius", "a_max", "r", "time_weight")
+    ins = [(n, 1) for n in names]
     outs = [("f", (1, 1)), ("df", (1, 1)), ("c", (4, 1)), ("dc", (4, 1))]
     return SymbolicFunction(f"kkt_{objective}", ins, outs, build)
 
@@ -275,11 +90,11 @@ def _derivatives(objective: str) -> SymbolicFunction:
     """First and second derivative of the cost with respect to R_sphere."""
     cost_fn = OBJECTIVES[objective].casadi
 
-    def build(v, dd, rs):
-        df = ca.gradient(cost_fn(v, dd, rs, 0), rs)
+    def build(v, dd, rs, w):
+        df = ca.gradient(cost_fn(v, dd, rs, w), rs)
         return [df, ca.gradient(df, rs)]
 
-    ins = [("speed", 1), ("detection_distance", 1), ("r", 1)]
+    ins = [("speed", 1), ("detection_distance", 1), ("r", 1), ("time_weight", 1)]
     return SymbolicFunction(f"d_{objective}", ins, [("df", (1, 1)), ("d2f", (1, 1))], build)
 
 
@@ -291,7 +106,7 @@ def _bound_multipliers(rs, lo, hi, df):
     return lam_lo, lam_hi
 
 
-def _polish(v, dd, lo, hi, rs, objective, steps=2):
+def _polish(v, dd, w, lo, hi, rs, objective, steps=2):
     """Active-set polish of an interior-point answer: projected Newton steps on the cost.
 
     An interior-point solution sits ``O(mu / lambda)`` inside an active bound, which for a
@@ -304,12 +119,12 @@ def _polish(v, dd, lo, hi, rs, objective, steps=2):
     def residual(r, df):
         return np.abs(r - np.clip(r - df * (hi - lo), lo, hi))
 
-    df0, d2f = (np.atleast_1d(a) for a in deriv(v, dd, rs))
+    df0, d2f = (np.atleast_1d(a) for a in deriv(v, dd, rs, w))
     new, df, res0 = rs, df0, residual(rs, df0)
     for _ in range(steps):
         step = np.where(d2f > 0, -df / np.where(d2f > 0, d2f, 1.0), 0.0)
         new = np.clip(new + step, lo, hi)
-        df, d2f = (np.atleast_1d(a) for a in deriv(v, dd, new))
+        df, d2f = (np.atleast_1d(a) for a in deriv(v, dd, new, w))
     better = residual(new, df) <= res0
     rs, df = np.where(better, new, rs), np.where(better, df, df0)
     return rs, *_bound_multipliers(rs, lo, hi, df)
@@ -325,9 +140,9 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0) -> ca.Functio
     """
     cost_fn = OBJECTIVES[objective].casadi.map(n)
     x = ca.SX.sym("x", n)
-    p = ca.SX.sym("p", 3, n)  # rows: speed, detection distance, cost at R_sphere = dd / 2
-    v, dd, ref = p[0, :], p[1, :], p[2, :]
-    nlp = {"x": x, "p": ca.vec(p), "f": ca.sum2(cost_fn(v, dd, x.T * dd, 0) / ref)}
+    p = ca.SX.sym("p", 4, n)  # rows: speed, detection distance, time weight, cost at dd / 2
+    v, dd, w, ref = p[0, :], p[1, :], p[2, :], p[3, :]
+    nlp = {"x": x, "p": ca.vec(p), "f": ca.sum2(cost_fn(v, dd, x.T * dd, w) / ref)}
     opts = {"print_time": False, "ipopt": dict(options)}
     return ca.nlpsol(f"radius_{objective}_{n}", "ipopt", nlp, opts)
 
@@ -345,31 +160,34 @@ def _check_ipopt_options(options: tuple) -> None:
         raise InvalidParameterError("ipopt_options", shown, reason) from None
 
 
-def _thesis_stationary_ratio() -> float:
-    """``R_sphere* / dd`` of the unconstrained thesis cost: ``sqrt(u)`` with
-    ``5 u**3 + u**2 + 3 u - 1 = 0`` (set d/dR of Eq. 6.14's cost to zero with Eq. 4.8)."""
-    roots = np.roots([5.0, 1.0, 3.0, -1.0])
-    u = roots[(np.abs(roots.imag) < 1e-12) & (roots.real > 0)].real
-    return float(np.sqrt(u[0]))
-
-
-_CLOSED_FORM_RATIO = {"thesis": _thesis_stationary_ratio(), "energy": 0.0}
-"""Unconstrained minimiser of each objective as ``R_sphere / dd``; the energy integral grows
-with R_sphere (NOTES: towards ``4 V**3 / dd`` as R_sphere -> 0), so its minimiser is 0."""
-
-
 # --------------------------------------------------------------------------------------------
 # solving
 
 
-def _validate(speed, detection_distance, obstacle_radius, a_max, objective, method, options):
+def _validate(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
+              time_weight):  # fmt: skip
+    check_choice("objective", objective, OBJECTIVES)
+    check_choice("method", method, METHODS)
+    if objective == "energy_time":
+        if time_weight is None:
+            raise InvalidParameterError(
+                "time_weight", None, "objective='energy_time' needs a price on time [m^2/s^4]"
+            )
+        weight = positive_array("time_weight", time_weight, allow_zero=True)
+    elif time_weight is not None:
+        raise InvalidParameterError(
+            "time_weight", time_weight, "applies to objective='energy_time' only"
+        )
+    else:
+        weight = np.zeros(())
     arrays = {
         "speed": positive_array("speed", speed),
         "detection_distance": positive_array("detection_distance", detection_distance),
         "obstacle_radius": positive_array("obstacle_radius", obstacle_radius),
         "a_max": positive_array("a_max", a_max),
+        "time_weight": weight,
     }
-    v, dd, ro, am = broadcast_named(**arrays)
+    v, dd, ro, am, w = broadcast_named(**arrays)
     bad = dd <= ro
     if bad.any():
         i = np.flatnonzero(bad.ravel())[0]
@@ -378,8 +196,6 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
             float(dd.ravel()[i]),
             f"must exceed obstacle_radius={float(ro.ravel()[i])}",
         )
-    check_choice("objective", objective, OBJECTIVES)
-    check_choice("method", method, METHODS)
     merged = {**_IPOPT_DEFAULTS, **options}
     key = tuple(sorted(merged.items()))
     if method == "kkt":
@@ -388,7 +204,7 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
         raise InvalidParameterError(
             "ipopt_options", options, f"Ipopt options apply to method='kkt', not {method!r}"
         )
-    return v, dd, ro, am, key
+    return v, dd, ro, am, w, key
 
 
 def _infeasible_status(r_min, r_max, r2_low, r13_high, ro, dd) -> str:
@@ -406,11 +222,11 @@ def _padded_size(m: int) -> int:
     return 1 << (m - 1).bit_length() if m <= 256 else -(-m // 256) * 256
 
 
-def _ipopt_chunk(v, dd, lo, hi, ref, objective, options, slot):
+def _ipopt_chunk(v, dd, w, lo, hi, ref, objective, options, slot):
     """One Ipopt run over a chunk of cases; returns x [m], status and iteration count."""
     m = v.size
     pad = _padded_size(m) - m
-    par = np.pad(np.vstack([v, dd, ref]), ((0, 0), (0, pad)), mode="edge")
+    par = np.pad(np.vstack([v, dd, w, ref]), ((0, 0), (0, pad)), mode="edge")
     lbx = np.pad(lo / dd, (0, pad), mode="edge")
     ubx = np.pad(hi / dd, (0, pad), mode="edge")
     solver = _solver(objective, m + pad, options, slot)
@@ -424,19 +240,19 @@ def _ipopt_chunk(v, dd, lo, hi, ref, objective, options, slot):
         for i in range(m):
             one = slice(i, i + 1)
             x[one], status[one], iters[one] = _ipopt_chunk(
-                v[one], dd[one], lo[one], hi[one], ref[one], objective, options, slot
+                v[one], dd[one], w[one], lo[one], hi[one], ref[one], objective, options, slot
             )
     return x, status, iters
 
 
-def _solve_kkt(v, dd, lo, hi, objective, options, threads):
+def _solve_kkt(v, dd, w, lo, hi, objective, options, threads):
     """Ipopt on feasible cases, polished; returns r_sphere, lambda_1, lambda_2, status, iters.
 
     Chunks run on ``threads`` threads (CasADi releases the GIL inside Ipopt), each thread with
     solvers of its own.
     """
     n = v.size
-    ref = np.atleast_1d(OBJECTIVES[objective](v, dd, 0.5 * dd))
+    ref = np.atleast_1d(OBJECTIVES[objective](v, dd, 0.5 * dd, w))
     n_chunks = -(-n // _MAX_CHUNK)
     threads = max(1, min(threads, n // 256, n_chunks * threads))
     n_chunks = -(-n_chunks // threads) * threads
@@ -446,7 +262,7 @@ def _solve_kkt(v, dd, lo, hi, objective, options, threads):
     def work(slot: int) -> None:
         for k in range(slot, n_chunks, threads):
             sl = slice(edges[k], edges[k + 1])
-            args = (v[sl], dd[sl], lo[sl], hi[sl], ref[sl])
+            args = (v[sl], dd[sl], w[sl], lo[sl], hi[sl], ref[sl])
             x[sl], status[sl], iters[sl] = _ipopt_chunk(*args, objective, options, slot)
 
     if threads == 1:
@@ -454,17 +270,17 @@ def _solve_kkt(v, dd, lo, hi, objective, options, threads):
     else:
         with ThreadPoolExecutor(threads) as pool:
             list(pool.map(work, range(threads)))
-    rs, lam_lo, lam_hi = _polish(v, dd, lo, hi, x, objective)
+    rs, lam_lo, lam_hi = _polish(v, dd, w, lo, hi, x, objective)
     return rs, lam_lo, lam_hi, status, iters
 
 
-def _solve_closed_form(v, dd, lo, hi, objective):
-    rs = np.clip(_CLOSED_FORM_RATIO[objective] * dd, lo, hi)
-    df = np.atleast_1d(_derivatives(objective)(v, dd, rs)[0])
+def _solve_closed_form(v, dd, w, lo, hi, objective):
+    rs = np.clip(CLOSED_FORM_RATIO[objective] * dd, lo, hi)
+    df = np.atleast_1d(_derivatives(objective)(v, dd, rs, w)[0])
     return rs, *_bound_multipliers(rs, lo, hi, df)
 
 
-def _solve_grid(v, dd, lo, hi, objective, step):
+def _solve_grid(v, dd, w, lo, hi, objective, step):
     """The thesis's direct experimentation: every multiple of ``step`` in [R_min, R_max]."""
     first, last = np.ceil(lo / step), np.floor(hi / step)
     counts = np.maximum(last - first + 1, 0).astype(int)
@@ -475,7 +291,7 @@ def _solve_grid(v, dd, lo, hi, objective, step):
         starts = np.cumsum(counts[has]) - counts[has]
         k = first[idx] + np.arange(idx.size) - np.repeat(starts, counts[has])
         radii = k * step
-        cost = np.asarray(OBJECTIVES[objective](v[idx], dd[idx], radii))
+        cost = np.asarray(OBJECTIVES[objective](v[idx], dd[idx], radii, w[idx]))
         best = np.minimum.reduceat(cost, starts)
         pick = cost == np.repeat(best, counts[has])
         # the smallest radius among equal costs, as a scan from R_min would keep
@@ -485,22 +301,29 @@ def _solve_grid(v, dd, lo, hi, objective, step):
 
 
 def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
-           threads=1, grid_step=None):  # fmt: skip
-    v, dd, ro, am, key = _validate(
-        speed, detection_distance, obstacle_radius, a_max, objective, method, options
+           threads=1, grid_step=None, time_weight=None):  # fmt: skip
+    v, dd, ro, am, w, key = _validate(
+        speed,
+        detection_distance,
+        obstacle_radius,
+        a_max,
+        objective,
+        method,
+        options,
+        time_weight,
     )
     if grid_step is not None and method != "grid":
         raise InvalidParameterError("grid_step", grid_step, "applies to method='grid' only")
     grid_step = 1.0 if grid_step is None else float(positive_array("grid_step", grid_step))
     shape = v.shape
-    v, dd, ro, am = (a.ravel().astype(float) for a in (v, dd, ro, am))
+    v, dd, ro, am, w = (a.ravel().astype(float) for a in (v, dd, ro, am, w))
     n = v.size
     r_min, r_max, r2_low, r13_high = (np.atleast_1d(a) for a in
                                       geometry.radius_bounds(v, dd, ro, am))  # fmt: skip
     feasible = r_min <= r_max
     cols = {
         "speed": v, "detection_distance": dd, "obstacle_radius": ro, "a_max": am,
-        "objective": np.full(n, objective, dtype=object),
+        "time_weight": w, "objective": np.full(n, objective, dtype=object),
         "method": np.full(n, method, dtype=object),
         "feasible": feasible.copy(), "status": np.empty(n, dtype=object),
         "active": np.full(n, "infeasible", dtype=object),
@@ -510,7 +333,7 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     lam_lo, lam_hi = np.full(n, np.nan), np.full(n, np.nan)
     f = np.flatnonzero(feasible)
     if f.size:
-        args = (v[f], dd[f], r_min[f], r_max[f])
+        args = (v[f], dd[f], w[f], r_min[f], r_max[f])
         if method == "kkt":
             rs, llo, lhi, st, it = _solve_kkt(*args, objective, key, threads)
             cols["iterations"][f] = it
@@ -527,16 +350,16 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     for i in np.flatnonzero(~feasible):
         cols["status"][i] = _infeasible_status(r_min[i], r_max[i], r2_low[i], r13_high[i],
                                                ro[i], dd[i])  # fmt: skip
-    _finish(cols, lam_lo, lam_hi, ro, am, r2_low >= ro, r13_high <= dd, objective)
+    _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro, r13_high <= dd, objective)
     return cols, shape
 
 
-def _finish(cols, lam_lo, lam_hi, ro, am, lower_is_accel, upper_is_accel, objective):
+def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective):
     """Accelerations, cost, active set, per-constraint multipliers and the KKT certificate."""
     v, dd, rs = cols["speed"], cols["detection_distance"], cols["r_sphere"]
     ok = cols["feasible"]
     rs_safe = np.where(ok, rs, 0.5 * dd)
-    f, df, c, dc = _kkt_parts(objective)(v, dd, ro, am, rs_safe)
+    f, df, c, dc = _kkt_parts(objective)(v, dd, ro, am, rs_safe, w)
     f, df, c, dc = np.atleast_1d(f), np.atleast_1d(df), np.atleast_2d(c), np.atleast_2d(dc)
     acc = c[:, :2] + am[:, None]
     cols["r2"] = np.asarray(geometry.r2(dd, rs_safe)).ravel()
@@ -570,8 +393,8 @@ def _finish(cols, lam_lo, lam_hi, ro, am, lower_is_accel, upper_is_accel, object
 
 
 _COLUMNS = [
-    "speed", "detection_distance", "obstacle_radius", "a_max", "objective", "method",
-    "feasible", "status", "active", "r_sphere", "r2", "r_min", "r_max", "a_region2",
+    "speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "objective",
+    "method", "feasible", "status", "active", "r_sphere", "r2", "r_min", "r_max", "a_region2",
     "a_region13", "cost", "mu_a_region2", "mu_a_region13", "mu_obstacle", "mu_detection",
     "lambda_lower", "lambda_upper", "kkt_stationarity", "kkt_primal_feasibility",
     "kkt_complementarity", "kkt_dual_feasibility", "iterations",
@@ -586,6 +409,7 @@ def optimize_radius(
     objective: str = "thesis",
     method: str = "kkt",
     grid_step: float | None = None,
+    time_weight: float | None = None,
     **ipopt_options,
 ) -> RadiusSolution:
     """Optimal avoidance-zone radius for one case (Sec. 6.4.1, Eqs. 6.9-6.21).
@@ -600,15 +424,19 @@ def optimize_radius(
         Physical obstacle radius [m].
     a_max : float
         Lateral-acceleration limit [m/s^2] (``5 * ccm_opt.G0`` for the thesis's 5 g).
-    objective : {"thesis", "energy"}, default "thesis"
+    objective : {"thesis", "energy", "energy_time"}, default "thesis"
         ``"thesis"``: the pointwise cost of Eq. 6.14, which reproduces Tables 5 and 7;
-        ``"energy"``: the energy integral of Eq. 6.8.
+        ``"energy"``: the energy integral of Eq. 6.8; ``"energy_time"``: the energy integral
+        plus ``time_weight`` times the maneuver duration (see :mod:`ccm_opt.objectives`).
     method : {"kkt", "closed_form", "grid"}, default "kkt"
         ``"kkt"`` solves the NLP with Ipopt; ``"closed_form"`` clips the objective's stationary
         point to ``[R_min, R_max]``; ``"grid"`` scans whole metres as the thesis's direct
         experimentation did.
     grid_step : float, optional
         Spacing of the ``"grid"`` method's radii [m]; default 1 m. Only with ``method="grid"``.
+    time_weight : float, optional
+        Price of one second of maneuver [m^2/s^4]; required by, and only by,
+        ``objective="energy_time"``.
     **ipopt_options
         Passed to Ipopt (e.g. ``tol=1e-12``, ``max_iter=50``); only with ``method="kkt"``.
 
@@ -639,11 +467,11 @@ def optimize_radius(
     (157.04, 'interior', True)
     """
     arrays = (speed, detection_distance, obstacle_radius, a_max)
-    for name, value in zip(("speed", "detection_distance", "obstacle_radius", "a_max"), arrays,
-                           strict=True):  # fmt: skip
+    names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight")
+    for name, value in zip(names, (*arrays, time_weight), strict=True):
         if np.ndim(value) != 0:
             raise InvalidParameterError(name, value, "must be a scalar; use optimize_radius_batch")
-    cols, _ = _solve(*arrays, objective, method, ipopt_options, 1, grid_step)
+    cols, _ = _solve(*arrays, objective, method, ipopt_options, 1, grid_step, time_weight)
     return RadiusSolution._from_row({k: cols[k][0] for k in _COLUMNS})
 
 
@@ -656,6 +484,7 @@ def optimize_radius_batch(
     method: str = "kkt",
     threads: int | None = None,
     grid_step: float | None = None,
+    time_weight=None,
     **ipopt_options,
 ) -> pd.DataFrame:
     """Optimal avoidance radius for many cases at once (Sec. 6.4.1), one row per case.
@@ -671,8 +500,8 @@ def optimize_radius_batch(
         As in :func:`optimize_radius`, broadcast together.
     objective, method, **ipopt_options
         As in :func:`optimize_radius`.
-    grid_step : float, optional
-        As in :func:`optimize_radius`.
+    grid_step, time_weight : float or array_like, optional
+        As in :func:`optimize_radius`; ``time_weight`` broadcasts with the other inputs.
     threads : int, optional
         Threads solving chunks side by side (each with its own Ipopt instance; CasADi
         releases the GIL inside Ipopt). Default: the number of cores, at most 4. Results do
@@ -682,7 +511,8 @@ def optimize_radius_batch(
     -------
     pandas.DataFrame
         One row per case in C order of the broadcast shape, with the columns
-        ``speed, detection_distance, obstacle_radius, a_max, objective, method, feasible,
+        ``speed, detection_distance, obstacle_radius, a_max, time_weight, objective, method,
+        feasible,
         status, active, r_sphere, r2, r_min, r_max, a_region2, a_region13, cost``, the
         multipliers ``mu_a_region2, mu_a_region13, mu_obstacle, mu_detection, lambda_lower,
         lambda_upper``, the certificate ``kkt_stationarity, kkt_primal_feasibility,
@@ -705,5 +535,5 @@ def optimize_radius_batch(
     if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
         raise InvalidParameterError("threads", threads, "must be a positive integer or None")
     cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
-                     ipopt_options, int(threads), grid_step)  # fmt: skip
+                     ipopt_options, int(threads), grid_step, time_weight)  # fmt: skip
     return pd.DataFrame({k: cols[k] for k in _COLUMNS})
