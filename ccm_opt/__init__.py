@@ -20,6 +20,12 @@ Quick start::
 from . import geometry, kinematics, objectives, thesis
 from .errors import CCMError, InvalidParameterError
 from .geometry import G0
+from .joint import (
+    JointMultipliers,
+    SpeedRadiusSolution,
+    optimize_speed_and_radius,
+    pareto_front,
+)
 from .objectives import OBJECTIVES
 from .optimize import (
     KKTCertificate,
@@ -35,14 +41,18 @@ __all__ = [
     "OBJECTIVES",
     "CCMError",
     "InvalidParameterError",
+    "JointMultipliers",
     "KKTCertificate",
     "Multipliers",
     "RadiusSolution",
+    "SpeedRadiusSolution",
     "geometry",
     "kinematics",
     "objectives",
     "optimize_radius",
     "optimize_radius_batch",
+    "optimize_speed_and_radius",
+    "pareto_front",
     "reproduce_table",
     "thesis",
 ]
