@@ -18,7 +18,16 @@ from ._validation import check_choice
 from .errors import InvalidParameterError
 from .optimize import METHODS, optimize_radius_batch
 
-__all__ = ["QUANTITIES", "TABLE4", "TABLE5", "TABLE6", "TABLE7", "TOLERANCES", "reproduce_table"]
+__all__ = [
+    "QUANTITIES",
+    "TABLE4",
+    "TABLE5",
+    "TABLE6",
+    "TABLE7",
+    "TOLERANCES",
+    "compare_objectives",
+    "reproduce_table",
+]
 
 TABLE4 = {"obstacle_radius": 50.0, "a_max_g": 5.0, "speed": 75.0,
           "detection_distance": tuple(range(100, 1001, 100))}  # fmt: skip
@@ -215,3 +224,62 @@ def _note(bad, th, sol_row, printed, params) -> str:
     if fits:
         text += ": the thesis's digits follow from its own radius"
     return text
+
+
+def compare_objectives(table: int, time_weight: float | None = None) -> pd.DataFrame:
+    """The radius each objective picks on a thesis grid, and the energy and time it costs.
+
+    Parameters
+    ----------
+    table : {5, 7}
+        The grid of Table 5 (detection distance) or Table 7 (speed), with Tables 4 and 6's
+        obstacle radius and a_max.
+    time_weight : float, optional
+        If given, ``"energy_time"`` with this price on time [m^2/s^4] joins the comparison.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by the grid's parameter; a two-level column index
+        ``(quantity, objective)`` for ``r_sphere`` [m], ``energy`` (Eq. 6.8) [m^2/s^3],
+        ``duration`` [s], ``cost_g2`` (Eq. 6.14's L) [g^2] and ``a_peak_g`` [g], plus
+        ``("energy_saving", "")``: the fraction of the thesis radius's energy the energy
+        objective saves. Infeasible rows are NaN.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a table other than 5 or 7.
+
+    Notes
+    -----
+    The energy integral grows with R_sphere, so the energy objective always takes the lower
+    bound R_min, while the thesis cost balances both accelerations at 0.523464 dd.
+
+    Examples
+    --------
+    >>> from ccm_opt.thesis import compare_objectives
+    >>> study = compare_objectives(5)
+    >>> bool((study[("energy_saving", "")].dropna() >= 0).all())
+    True
+    """
+    params, data, key, v, dd = _tables(table)
+    a_max = params["a_max_g"] * geometry.G0
+    choices = {"thesis": None, "energy": None}
+    if time_weight is not None:
+        choices["energy_time"] = time_weight
+    out = {}
+    for objective, weight in choices.items():
+        sol = optimize_radius_batch(v, dd, params["obstacle_radius"], a_max, objective=objective,
+                                    time_weight=weight)  # fmt: skip
+        rs = sol["r_sphere"].to_numpy()
+        m = geometry.maneuver(v, dd, rs)
+        out[("r_sphere", objective)] = rs
+        out[("energy", objective)] = geometry.energy_integral(v, dd, rs)
+        out[("duration", objective)] = m[-1]
+        out[("cost_g2", objective)] = geometry.pointwise_cost(v, dd, rs) / geometry.G0**2
+        out[("a_peak_g", objective)] = np.max(m[4], axis=-1) / geometry.G0
+    frame = pd.DataFrame(out, index=pd.Index(list(data), name=key))
+    frame[("energy_saving", "")] = 1 - frame[("energy", "energy")] / frame[("energy", "thesis")]
+    frame.columns = pd.MultiIndex.from_tuples(frame.columns)
+    return frame
