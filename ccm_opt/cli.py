@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Sequence
 
@@ -116,9 +117,15 @@ def _markdown(df: pd.DataFrame) -> str:
     return "\n".join([head, rule, *rows])
 
 
+def _trim(x: float) -> str:
+    """Three decimals at most, trailing zeros dropped: 115, 104.7, -0.007."""
+    text = f"{x:.3f}".rstrip("0").rstrip(".")
+    return "0" if text in ("-0", "") else text
+
+
 def _text(number: int, table: pd.DataFrame, method: str) -> str:
     shown = table.drop(columns=["note"], level=0)
-    body = shown.to_string(float_format=lambda x: f"{x:.4g}", na_rep="-")
+    body = shown.to_string(float_format=_trim, na_rep="-")
     agree = int(table[("agrees", "")].sum())
     lines = [f"{_TITLES[number]} - method {method}", body, f"{agree}/{len(table)} rows agree "
              "within the printed digits"]  # fmt: skip
@@ -177,6 +184,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CCMError as err:
         print(f"ccm-opt: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into a pager or `head` that closed early
+        sys.stdout = open(os.devnull, "w")  # the interpreter flushes stdout at exit
+        return 0
 
 
 if __name__ == "__main__":
