@@ -102,8 +102,11 @@ def tangent_angles(r2_, rs, h):
     >>> round(float(np.degrees(chi1 + delta)), 9)
     90.0
     """
-    ratio = (r2_ + h) / (r2_ + rs)
-    return ca.acos(ratio), ca.asin(ratio)
+    # cos(chi1) = (R2 + h) / (R2 + R_sphere); the atan2 form keeps full precision when chi1 is
+    # small, where acos loses digits: sin(chi1) * (R2 + R_sphere) = sqrt((Rs - h)(2 R2 + Rs + h))
+    adjacent = r2_ + h
+    opposite = ca.sqrt((rs - h) * (2 * r2_ + rs + h))
+    return ca.atan2(opposite, adjacent), ca.atan2(adjacent, opposite)
 
 
 @symbolic(["r_sphere", "delta", "offset"], ["ell"], defaults=_OFFSET)

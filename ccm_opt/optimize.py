@@ -253,9 +253,12 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads):
     """
     n = v.size
     ref = np.atleast_1d(OBJECTIVES[objective](v, dd, 0.5 * dd, w))
+    # The chunking depends on n alone, so the answer does not depend on `threads`; an even
+    # number of chunks (from 512 cases on) keeps two cores busy.
     n_chunks = -(-n // _MAX_CHUNK)
-    threads = max(1, min(threads, n // 256, n_chunks * threads))
-    n_chunks = -(-n_chunks // threads) * threads
+    if n >= 512:
+        n_chunks += n_chunks % 2
+    threads = max(1, min(threads, n_chunks))
     edges = np.linspace(0, n, n_chunks + 1).astype(int)
     x, status, iters = np.empty(n), np.empty(n, dtype=object), np.empty(n, dtype=int)
 
@@ -350,11 +353,13 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     for i in np.flatnonzero(~feasible):
         cols["status"][i] = _infeasible_status(r_min[i], r_max[i], r2_low[i], r13_high[i],
                                                ro[i], dd[i])  # fmt: skip
-    _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro, r13_high <= dd, objective)
+    step = grid_step if method == "grid" else None
+    _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro, r13_high <= dd, objective, step)
     return cols, shape
 
 
-def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective):
+def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective,
+            grid_step=None):  # fmt: skip
     """Accelerations, cost, active set, per-constraint multipliers and the KKT certificate."""
     v, dd, rs = cols["speed"], cols["detection_distance"], cols["r_sphere"]
     ok = cols["feasible"]
@@ -379,9 +384,13 @@ def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, obj
     for j, name in enumerate(_CONSTRAINTS):
         cols[f"mu_{name}"] = mu[:, j]
     cols["lambda_lower"], cols["lambda_upper"] = lam_lo, lam_hi
-    tol = 1e-7 * dd
-    at_lo = np.abs(rs - cols["r_min"]) <= tol
-    at_hi = np.abs(rs - cols["r_max"]) <= tol
+    if grid_step is None:
+        tol = 1e-7 * dd
+        at_lo = np.abs(rs - cols["r_min"]) <= tol
+        at_hi = np.abs(rs - cols["r_max"]) <= tol
+    else:  # on a grid a bound is active when its nearest grid radius is picked, cost rising
+        at_lo = (rs - cols["r_min"] < grid_step) & (df > 0)
+        at_hi = (cols["r_max"] - rs < grid_step) & (df < 0)
     both = at_lo & at_hi  # R_min == R_max: the multiplier tells which bound holds it
     at_lo = np.where(both, ~(np.nan_to_num(lam_hi) > np.nan_to_num(lam_lo)), at_lo)
     cols["active"] = np.where(at_lo, "lower", np.where(at_hi, "upper", "interior")).astype(object)
@@ -487,7 +496,7 @@ def optimize_radius_batch(
     time_weight=None,
     **ipopt_options,
 ) -> pd.DataFrame:
-    """Optimal avoidance radius for many cases at once (Sec. 6.4.1), one row per case.
+    """Optimal avoidance radius for many cases, one row per case (Sec. 6.4.1, Eqs. 6.9-6.21).
 
     The inputs broadcast against each other like numpy arrays. With ``method="kkt"`` all
     feasible cases form one separable NLP (chunks of up to 4096 cases), solved by one Ipopt

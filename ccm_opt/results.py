@@ -166,6 +166,7 @@ class RadiusSolution:
         d["lambda_lower"], d["lambda_upper"] = mult.lower, mult.upper
         for f in dataclasses.fields(KKTCertificate):
             d[f"kkt_{f.name}"] = getattr(kkt, f.name)
+        d["iterations"] = d.pop("iterations")  # last, as in optimize_radius_batch
         return d
 
     def to_dataframe(self) -> pd.DataFrame:
