@@ -17,9 +17,10 @@ Quick start::
     (157.0, 3.65)
 """
 
-from . import geometry, kinematics, objectives, thesis
+from . import geometry, guidance, kinematics, objectives, scenario, thesis
 from .errors import CCMError, InvalidParameterError
 from .geometry import G0
+from .guidance import Event, ManeuverPlan, ReactiveGuidance
 from .joint import (
     JointMultipliers,
     SpeedRadiusSolution,
@@ -34,26 +35,41 @@ from .optimize import (
     optimize_radius,
     optimize_radius_batch,
 )
+from .scenario import Obstacle, Scenario, Vehicle, load_scenario, save_scenario
+from .simulate import Trajectory, TrajectoryMetrics, simulate
 from .thesis import reproduce_table
 
 __all__ = [
     "G0",
     "OBJECTIVES",
     "CCMError",
+    "Event",
     "InvalidParameterError",
     "JointMultipliers",
     "KKTCertificate",
+    "ManeuverPlan",
     "Multipliers",
+    "Obstacle",
     "RadiusSolution",
+    "ReactiveGuidance",
+    "Scenario",
     "SpeedRadiusSolution",
+    "Trajectory",
+    "TrajectoryMetrics",
+    "Vehicle",
     "geometry",
+    "guidance",
     "kinematics",
+    "load_scenario",
     "objectives",
     "optimize_radius",
     "optimize_radius_batch",
     "optimize_speed_and_radius",
     "pareto_front",
     "reproduce_table",
+    "save_scenario",
+    "scenario",
+    "simulate",
     "thesis",
 ]
 

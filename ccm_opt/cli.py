@@ -6,6 +6,8 @@ Subcommands::
                      [--a-max-g 5] [--objective thesis|energy] [--method kkt] [--json]
     ccm-opt reproduce [--table 5|7|all] [--method kkt|closed_form|grid]
                       [--format text|csv|json|markdown]
+    ccm-opt simulate --scenario thesis-1|thesis-2|FILE.toml [--maneuver curvature|sharp]
+                     [--plot out.png] [--csv out.csv]
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ _TITLES = {
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ccm-opt",
-        description="Collision cone method: optimal avoidance radius, thesis tables.",
+        description="Collision cone method: optimal avoidance radius, thesis tables, replays.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
@@ -55,6 +57,10 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument("--method", choices=list(optimize.METHODS), default="kkt")
     rep.add_argument("--format", choices=["text", "csv", "json", "markdown"], default="text")
     rep.set_defaults(run=_run_reproduce)
+
+    from .simulate import add_simulate_command
+
+    add_simulate_command(sub)
     return parser
 
 

@@ -27,6 +27,8 @@ from ._symbolic import doctests, symbolic
 
 __all__ = [
     "G0",
+    "arc_centers",
+    "collision_cone",
     "energy_integral",
     "intersection_distance",
     "lateral_acceleration",
@@ -34,8 +36,11 @@ __all__ = [
     "pointwise_cost",
     "r2",
     "radius_bounds",
+    "sharp_maneuver",
     "sharp_turn_angle",
+    "sharp_turn_point",
     "tangent_angles",
+    "three_arc_point",
     "turn_rate",
 ]
 
@@ -384,6 +389,286 @@ def radius_bounds(v, dd, ro, amax):
     k = v**2 / amax
     r_max13 = -k + ca.sqrt(k**2 + dd**2)
     return ca.fmax(ro, k), ca.fmin(dd, r_max13), k, r_max13
+
+
+@symbolic(
+    [("position", 3), ("velocity", 3), ("obstacle_center", 3), "r_sphere"],
+    ["half_angle", "bearing", "miss_distance", "time_to_closest"],
+)
+def collision_cone(pos, vel, obstacle, rs):
+    """The collision-cone test: does the straight path enter the avoidance zone? (Fig. 7).
+
+    Parameters
+    ----------
+    position, velocity : array_like, shape (..., 3)
+        Vehicle NED position [m] and velocity [m/s].
+    obstacle_center : array_like, shape (..., 3)
+        Obstacle centre [m].
+    r_sphere : float or array_like
+        Avoidance-zone radius R_sphere [m].
+
+    Returns
+    -------
+    half_angle : float or ndarray
+        Half-angle of the cone of directions that touch the avoidance sphere,
+        ``asin(R_sphere / D)`` with ``D`` the distance to the centre [rad] (the angle of Eq. 4.1
+        at the current distance).
+    bearing : float or ndarray
+        Angle between the velocity and the line of sight to the centre [rad].
+    miss_distance : float or ndarray
+        Distance from the centre to the straight line of flight [m].
+    time_to_closest : float or ndarray
+        Time to the closest point of approach on that line [s]; negative when the obstacle is
+        behind.
+
+    Notes
+    -----
+    The path is on a collision course when ``bearing < half_angle``, equivalently when the
+    vehicle closes on the obstacle (``time_to_closest > 0``) and ``miss_distance < R_sphere``.
+    The thesis puts the obstacle on the path (``miss_distance = 0``); this test is what decides,
+    for an obstacle off the path, whether a maneuver is flown at all.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import collision_cone
+    >>> cone = collision_cone([0, 0, 0], [30, 0, 0], [100, 40, 0], 50.0)
+    >>> [round(float(c), 4) for c in cone]
+    [0.4828, 0.3805, 40.0, 3.3333]
+    """
+    rel = obstacle - pos
+    dist = ca.norm_2(rel)
+    speed = ca.norm_2(vel)
+    along = ca.dot(rel, vel) / speed
+    bearing = ca.acos(ca.fmin(1, ca.fmax(-1, along / dist)))
+    miss = ca.norm_2(ca.cross(rel, vel)) / speed
+    return ca.asin(ca.fmin(1, rs / dist)), bearing, miss, along / speed
+
+
+def _along(dd, h):
+    return ca.sqrt(dd**2 - h**2)
+
+
+@symbolic(
+    ["detection_distance", "r_sphere", "offset"],
+    [("center1", (2, 1)), ("center2", (2, 1)), ("center3", (2, 1))],
+    defaults=_OFFSET,
+)
+def arc_centers(dd, rs, h):
+    """Centres of the three arcs in the maneuver frame (Fig. 10, Eq. 4.8).
+
+    The maneuver frame has its origin at the detection point, its first axis along the
+    commanded path and its second axis towards the side of the turn; the obstacle centre is at
+    ``(d, -offset)`` with ``d = sqrt(dd**2 - offset**2)``.
+
+    Parameters
+    ----------
+    detection_distance, r_sphere, offset
+        As in :data:`maneuver`.
+
+    Returns
+    -------
+    center1 : ndarray (..., 2)
+        Centre of the region-1 arc, ``(0, R2)``.
+    center2 : ndarray (..., 2)
+        Centre of the region-2 arc (the avoidance circle), the obstacle ``(d, -offset)``.
+    center3 : ndarray (..., 2)
+        Centre of the region-3 arc, the mirror of region 1, ``(2 d, R2)``.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import arc_centers
+    >>> c1, c2, c3 = arc_centers(75.0, 50.0)
+    >>> c1.tolist(), c2.tolist(), c3.tolist()
+    ([0.0, 31.25], [75.0, 0.0], [150.0, 31.25])
+    """
+    rr = r2.casadi(dd, rs, h)
+    d = _along(dd, h)
+    return ca.vertcat(0, rr), ca.vertcat(d, -h), ca.vertcat(2 * d, rr)
+
+
+def _left(theta):
+    """Unit normal to the left of the direction ``theta`` in the maneuver frame."""
+    return ca.vertcat(-ca.sin(theta), ca.cos(theta))
+
+
+@symbolic(
+    ["arc_length", "detection_distance", "r_sphere", "offset"],
+    [("position", (2, 1)), "turn_angle", "region"],
+    defaults=_OFFSET,
+)
+def three_arc_point(s, dd, rs, h):
+    """Exact point of the curvature maneuver at a given arc length (Ch. 4, Figs. 8 and 10).
+
+    Parameters
+    ----------
+    arc_length : float or array_like
+        Distance flown since the detection point [m]; negative values lie on the commanded
+        path before it, values past the maneuver on the commanded path after the rejoin.
+    detection_distance, r_sphere, offset
+        As in :data:`maneuver`.
+
+    Returns
+    -------
+    position : ndarray (..., 2)
+        Point in the maneuver frame of :data:`arc_centers` [m].
+    turn_angle : float or ndarray
+        Flight direction relative to the commanded path, positive towards the turn [rad]:
+        ``0 -> chi1`` on region 1, ``chi1 -> -chi1`` on region 2, ``-chi1 -> 0`` on region 3.
+    region : float or ndarray
+        0 before the detection point, 1, 2, 3 on the arcs, 4 after the rejoin.
+
+    Notes
+    -----
+    Region 1 is the circle of radius R2 (Eq. 4.8) tangent to the path at the detection point,
+    region 2 the avoidance circle around the obstacle, region 3 the mirror of region 1; the
+    arcs meet at the tangent points, where the flight direction is ``+-chi1`` (Eq. 4.17).
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import maneuver, three_arc_point
+    >>> total = maneuver(30.0, 75.0, 50.0)[9]
+    >>> pos, angle, region = three_arc_point(total + 1.0, 75.0, 50.0)
+    >>> [round(float(p), 9) for p in pos], round(angle, 9) + 0.0, region
+    ([151.0, 0.0], 0.0, 4.0)
+    """
+    rr = r2.casadi(dd, rs, h)
+    chi1, _ = tangent_angles.casadi(rr, rs, h)
+    d = _along(dd, h)
+    l1, l2 = rr * chi1, 2 * rs * chi1
+    c1, c2, c3 = ca.vertcat(0, rr), ca.vertcat(d, -h), ca.vertcat(2 * d, rr)
+    th1 = s / rr
+    th2 = chi1 - (s - l1) / rs
+    th3 = -chi1 + (s - l1 - l2) / rr
+    end = 2 * l1 + l2
+    p0 = ca.vertcat(s, 0)
+    p1 = c1 - rr * _left(th1)
+    p2 = c2 + rs * _left(th2)
+    p3 = c3 - rr * _left(th3)
+    p4 = ca.vertcat(2 * d + s - end, 0)
+    cases = [(s < 0, p0, 0, 0), (s < l1, p1, th1, 1), (s < l1 + l2, p2, th2, 2)]
+    cases.append((s < end, p3, th3, 3))
+    pos, angle, region = p4, ca.SX(0), ca.SX(4)
+    for cond, p, th, k in reversed(cases):
+        pos = ca.if_else(cond, p, pos)
+        angle = ca.if_else(cond, th, angle)
+        region = ca.if_else(cond, k, region)
+    return pos, angle, region
+
+
+_SHARP_OUT = [
+    "alpha",
+    "tangent_length",
+    "ell",
+    ("length", (3, 1)),
+    ("duration", (3, 1)),
+    "total_length",
+    "total_duration",
+]
+
+
+@symbolic(["speed", "detection_distance", "r_sphere", "offset"], _SHARP_OUT, defaults=_OFFSET)
+def sharp_maneuver(v, dd, rs, h):
+    """Geometry of the sharp-turn variant: tangent, avoidance circle, mirrored tangent (Eq. 4.1).
+
+    Parameters
+    ----------
+    speed, detection_distance, r_sphere, offset
+        As in :data:`maneuver`.
+
+    Returns
+    -------
+    alpha : float or ndarray
+        Instantaneous heading change at detection onto the tangent of the avoidance circle,
+        ``asin(R_sphere / dd) - atan2(offset, d)`` [rad]; Eq. 4.1 for ``offset = 0``.
+    tangent_length : float or ndarray
+        Length of the tangent from the detection point, ``sqrt(dd**2 - R_sphere**2)`` [m].
+    ell : float or ndarray
+        Distance of the tangent points from the commanded path, ``tangent_length sin(alpha)``
+        [m]; the avoidance circle is left when the distance falls below it again.
+    length : ndarray (..., 3)
+        Lengths of the tangent, of the arc (``2 alpha R_sphere``) and of the mirrored tangent [m].
+    duration : ndarray (..., 3)
+        Times on each part, ``length / V`` [s].
+    total_length, total_duration : float or ndarray
+        Path length [m] and duration [s] of the whole maneuver.
+
+    Notes
+    -----
+    The heading jumps by ``+alpha`` at detection and by ``-alpha`` back on the commanded path:
+    the lateral acceleration is impulsive there, which is why the thesis replaces this turn by
+    the curvature maneuver.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.geometry import sharp_maneuver
+    >>> m = sharp_maneuver(30.0, 100.0, 50.0)
+    >>> round(float(np.degrees(m[0])), 6), round(m[2], 6)
+    (30.0, 43.30127)
+    """
+    d = _along(dd, h)
+    alpha = sharp_turn_angle.casadi(rs, dd) - ca.atan2(h, d)
+    lt = ca.sqrt(dd**2 - rs**2)
+    length = ca.vertcat(lt, 2 * alpha * rs, lt)
+    duration = length / v
+    return alpha, lt, lt * ca.sin(alpha), length, duration, ca.sum1(length), ca.sum1(duration)
+
+
+@symbolic(
+    ["arc_length", "detection_distance", "r_sphere", "offset"],
+    [("position", (2, 1)), "turn_angle", "region"],
+    defaults=_OFFSET,
+)
+def sharp_turn_point(s, dd, rs, h):
+    """Exact point of the sharp-turn variant at a given arc length (Eq. 4.1, Fig. 7).
+
+    Parameters
+    ----------
+    arc_length : float or array_like
+        Distance flown since the detection point [m] (negative: before it).
+    detection_distance, r_sphere, offset
+        As in :data:`maneuver`.
+
+    Returns
+    -------
+    position : ndarray (..., 2)
+        Point in the maneuver frame of :data:`arc_centers` [m].
+    turn_angle : float or ndarray
+        Flight direction relative to the commanded path [rad]: ``alpha`` on the tangent,
+        ``alpha -> -alpha`` on the avoidance circle, ``-alpha`` on the mirrored tangent, 0 after.
+    region : float or ndarray
+        0 before detection, 1 tangent, 2 avoidance circle, 3 mirrored tangent, 4 rejoined.
+
+    Examples
+    --------
+    >>> from ccm_opt.geometry import sharp_maneuver, sharp_turn_point
+    >>> total = sharp_maneuver(30.0, 100.0, 50.0)[5]
+    >>> pos, angle, region = sharp_turn_point(total + 1.0, 100.0, 50.0)
+    >>> [round(float(p), 9) + 0.0 for p in pos], region
+    ([201.0, 0.0], 4.0)
+    """
+    d = _along(dd, h)
+    alpha = sharp_turn_angle.casadi(rs, dd) - ca.atan2(h, d)
+    lt = ca.sqrt(dd**2 - rs**2)
+    l2 = 2 * alpha * rs
+    c2 = ca.vertcat(d, -h)
+    out1 = ca.vertcat(ca.cos(alpha), ca.sin(alpha))
+    back = ca.vertcat(ca.cos(alpha), -ca.sin(alpha))
+    th2 = alpha - (s - lt) / rs
+    end = 2 * lt + l2
+    p0 = ca.vertcat(s, 0)
+    p1 = s * out1
+    p2 = c2 + rs * _left(th2)
+    p3 = c2 + rs * _left(-alpha) + (s - lt - l2) * back
+    p4 = ca.vertcat(2 * d + s - end, 0)
+    cases = [(s < 0, p0, 0, 0), (s < lt, p1, alpha, 1), (s < lt + l2, p2, th2, 2)]
+    cases.append((s < end, p3, -alpha, 3))
+    pos, angle, region = p4, ca.SX(0), ca.SX(4)
+    for cond, p, th, k in reversed(cases):
+        pos = ca.if_else(cond, p, pos)
+        angle = ca.if_else(cond, th, angle)
+        region = ca.if_else(cond, k, region)
+    return pos, angle, region
 
 
 __test__ = doctests(globals())

@@ -27,6 +27,7 @@ __all__ = [
     "TOLERANCES",
     "compare_objectives",
     "reproduce_table",
+    "scenario",
 ]
 
 TABLE4 = {"obstacle_radius": 50.0, "a_max_g": 5.0, "speed": 75.0,
@@ -283,3 +284,35 @@ def compare_objectives(table: int, time_weight: float | None = None) -> pd.DataF
     frame[("energy_saving", "")] = 1 - frame[("energy", "energy")] / frame[("energy", "thesis")]
     frame.columns = pd.MultiIndex.from_tuples(frame.columns)
     return frame
+
+
+def scenario(number: int, **changes):
+    """The simulation scenarios of Tables 1 (horizontal plane) and 2 (vertical plane).
+
+    Parameters
+    ----------
+    number : {1, 2}
+        The table.
+    **changes
+        Fields of :class:`ccm_opt.Scenario` to change (e.g. ``r_sphere=60.0``).
+
+    Returns
+    -------
+    Scenario
+        Table 1: start [0 0 10] m, obstacle [150 150 10] m, V = [30 30 0] m/s, R_sphere 50 m,
+        dd 75 m; Table 2: start [0 0 0], obstacle [150 0 150], V = [30 0 30], 50 m, 75 m.
+
+    Raises
+    ------
+    InvalidParameterError
+        For another table number or an invalid change.
+
+    Examples
+    --------
+    >>> from ccm_opt import thesis
+    >>> thesis.scenario(1).plane, thesis.scenario(2).plane
+    ('horizontal', 'vertical')
+    """
+    from .scenario import thesis_scenario
+
+    return thesis_scenario(number, **changes)

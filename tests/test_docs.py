@@ -127,9 +127,13 @@ def test_every_output_is_documented(name, obj):
 
 @pytest.mark.parametrize(("name", "obj"), DATACLASSES, ids=ids(DATACLASSES))
 def test_every_field_is_documented(name, obj):
-    documented = documented_names(section(doc_of(obj), "Attributes") or "")
+    # numpydoc: fields as Attributes, or as Parameters for a class built by its constructor
+    doc = doc_of(obj)
+    documented = documented_names(
+        (section(doc, "Attributes") or "") + "\n" + (section(doc, "Parameters") or "")
+    )
     missing = [f.name for f in dataclasses.fields(obj) if f.name not in documented]
-    assert not missing, f"{name}: fields {missing} are not in its Attributes section"
+    assert not missing, f"{name}: fields {missing} are in neither Attributes nor Parameters"
 
 
 @pytest.mark.parametrize(("name", "obj"), FORMULAS, ids=ids(FORMULAS))

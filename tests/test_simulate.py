@@ -1,0 +1,248 @@
+"""The integrator replay against the closed-form three-arc geometry (circles and lines)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ccm_opt.errors import InvalidParameterError
+from ccm_opt.geometry import G0, energy_integral, maneuver, sharp_maneuver
+from ccm_opt.guidance import plane_frame
+from ccm_opt.kinematics import velocity_ned
+from ccm_opt.scenario import Obstacle, Scenario, Vehicle, thesis_scenario
+from ccm_opt.simulate import add_simulate_command, simulate
+
+V = 30 * math.sqrt(2)
+T_DET = (150 * math.sqrt(2) - 75.0) / V  # Tables 1-2: obstacle on the path, dd = 75 m
+CURVATURE_EVENTS = ["detection", "tangent point", "leave avoidance circle"]
+
+
+@pytest.fixture(scope="module", params=[1, 2])
+def thesis(request):
+    return thesis_scenario(request.param)
+
+
+def test_thesis_replay_is_the_three_arc_geometry(thesis):
+    traj = simulate(thesis)
+    assert traj.status == "ok"
+    assert [e.name for e in traj.events] == [*CURVATURE_EVENTS, "commanded heading regained"]
+    assert traj.geometry_error() < 1e-4
+    m = traj.metrics()
+    assert m.min_distance == pytest.approx(50.0, abs=1e-6)
+    assert m.rejoin_offset < 1e-6 and m.rejoin_heading_error < 1e-6
+    # switch times: detection, then the closed-form durations of the arcs
+    durations = maneuver(V, 75.0, 50.0)[3]
+    expected = T_DET + np.concatenate([[0.0], np.cumsum(durations)])
+    np.testing.assert_allclose([e.time for e in traj.events], expected, atol=1e-7)
+    # metrics against the closed forms of geometry.py
+    assert m.energy == pytest.approx(energy_integral(V, 75.0, 50.0), rel=1e-6)
+    assert m.maneuver_duration == pytest.approx(durations.sum(), abs=1e-7)
+    assert m.path_length == pytest.approx(V * durations.sum(), rel=1e-7)
+    assert m.time_lost == pytest.approx(durations.sum() - 150.0 / V, abs=1e-6)
+    a = maneuver(V, 75.0, 50.0)[4]
+    np.testing.assert_allclose(m.peak_a_lat[1:4], a, rtol=1e-6)
+    assert m.peak_a_lat[0] == 0.0 and m.peak_a_lat[4] == 0.0
+
+
+def test_thesis_sharp_turn_jumps_by_alpha(thesis):
+    traj = simulate(thesis, "sharp")
+    assert traj.status == "ok" and traj.geometry_error() < 1e-4
+    alpha = math.asin(50.0 / 75.0)  # Eq. 4.1
+    jumps = [e.heading_jump for e in traj.events]
+    np.testing.assert_allclose([jumps[0], jumps[-1]], [alpha, alpha], atol=1e-7)
+    m = traj.metrics()
+    assert m.min_distance == pytest.approx(50.0, abs=1e-6)
+    assert m.maneuver_duration == pytest.approx(sharp_maneuver(V, 75.0, 50.0)[6], abs=1e-7)
+    np.testing.assert_allclose(m.peak_a_lat[1:4], [0.0, V**2 / 50.0, 0.0], atol=1e-6)
+
+
+def test_heading_and_elevation_follow_the_plane():
+    h = simulate(thesis_scenario(1))
+    v = simulate(thesis_scenario(2))
+    assert np.ptp(h.elevation) < 1e-9 and np.ptp(h.heading) > 1.0
+    # the vertical plane keeps the heading (flipping by 180 deg past the vertical)
+    folded = np.minimum(np.abs(v.heading), np.abs(np.abs(v.heading) - math.pi))
+    np.testing.assert_allclose(folded, 0.0, atol=1e-9)
+    assert np.ptp(v.elevation) > 1.0
+    # the in-plane angle is continuous and turns by chi1, -2 chi1, chi1 (Eq. 4.17)
+    chi1 = maneuver(V, 75.0, 50.0)[6]
+    for traj, start in [(h, math.pi / 4), (v, -math.pi / 4)]:
+        ends = [traj.plane_angle[np.flatnonzero(traj.region == r)[-1]] for r in (1, 2, 3)]
+        np.testing.assert_allclose(ends, start + np.array([chi1, -chi1, 0.0]), atol=1e-7)
+    assert h.a_lat[h.region == 1].min() > 0 and h.a_lat[h.region == 2].max() < 0
+    np.testing.assert_allclose(np.linalg.norm(h.velocity, axis=1), V, rtol=1e-8)
+
+
+def test_tighter_tolerance_tightens_the_geometry_error():
+    s = thesis_scenario(1)
+    errors = [simulate(s, abstol=tol, reltol=tol).geometry_error() for tol in (1e-7, 1e-9, 1e-12)]
+    assert errors[0] > 10 * errors[1] > 100 * errors[2]
+
+
+def test_switches_do_not_depend_on_the_output_grid():
+    s = thesis_scenario(1)
+    fine = [e.time for e in simulate(s, dt=0.01).events]
+    coarse = [e.time for e in simulate(s, dt=0.37).events]
+    np.testing.assert_allclose(coarse, fine, atol=1e-7)
+
+
+def _random_scenario(plane, heading, elevation, speed, r_sphere, ratio, gap, h, p, start):
+    """An encounter built in the plane's own frame: obstacle ahead, offset h and p."""
+    gamma = 0.0 if plane == "horizontal" else elevation
+    velocity = velocity_ned(speed, heading, gamma)
+    probe = Scenario(start, velocity, Obstacle(np.add(start, 1e4)), 1.0, 2.0, plane=plane)
+    tangent, side = plane_frame(probe)
+    normal = np.cross(tangent, side)
+    dd = ratio * r_sphere
+    center = np.add(start, (dd + gap) * tangent + h * r_sphere * side + p * r_sphere * normal)
+    return Scenario(start, velocity, Obstacle(center), r_sphere, dd, plane=plane)
+
+
+scenarios = st.builds(
+    _random_scenario,
+    plane=st.sampled_from(["horizontal", "vertical"]),
+    heading=st.floats(-math.pi, math.pi),
+    elevation=st.floats(-1.2, 1.2),
+    speed=st.floats(5.0, 250.0),
+    r_sphere=st.floats(5.0, 400.0),
+    ratio=st.floats(1.15, 5.0),
+    gap=st.floats(0.0, 300.0),
+    h=st.floats(-0.8, 0.8),
+    p=st.floats(-0.5, 0.5),
+    start=st.tuples(*[st.floats(-5e3, 5e3)] * 3),
+)
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenario=scenarios, sharp=st.booleans())
+def test_random_scenarios_follow_the_closed_form(scenario, sharp):
+    traj = simulate(scenario, "sharp" if sharp else "curvature")
+    assert traj.status == "ok", traj.status
+    assert traj.geometry_error() < 1e-4
+    m = traj.metrics()
+    assert m.min_distance == pytest.approx(scenario.r_sphere, abs=1e-5)
+    assert m.rejoin_offset < 1e-5 and m.rejoin_heading_error < 1e-6
+    assert traj.plan.needed and traj.events[-1].region_to == 4
+
+
+@settings(max_examples=15, deadline=None)
+@given(scenario=scenarios, u=st.floats(0.02, 0.98))
+def test_path_clear_flies_straight(scenario, u):
+    """Detected (miss < dd) but the collision-cone test finds the path clear (miss > R)."""
+    rs, dd = scenario.r_sphere, scenario.detection_distance
+    tangent, side = plane_frame(scenario)
+    center = np.asarray(scenario.start) + (2 * dd) * tangent + (rs + u * (dd - rs)) * side
+    s = scenario.replace(obstacle=Obstacle(center))
+    traj = simulate(s, dt=max(0.01, dd / s.speed / 50))
+    assert np.all(traj.region == 0)
+    assert [e.name for e in traj.events] == ["detection (path clear)"]
+    assert traj.status.startswith("no maneuver")
+    assert traj.geometry_error() < 1e-6
+
+
+def test_a_max_violation_is_flagged_not_clipped():
+    s = thesis_scenario(1, vehicle=Vehicle(a_max=3 * G0))
+    traj = simulate(s)
+    r2 = (75.0**2 - 50.0**2) / 100.0
+    assert traj.exceeds_a_max and traj.a_lat_peak == pytest.approx(V**2 / r2, rel=1e-12)
+    assert "a_max exceeded" in traj.status
+    assert traj.geometry_error() < 1e-4
+    assert not simulate(thesis_scenario(1, vehicle=Vehicle(a_max=6 * G0))).exceeds_a_max
+
+
+def test_discrete_guidance_switches_on_its_samples():
+    s = thesis_scenario(1)
+    rate = 20.0
+    traj = simulate(s, guidance_rate=rate)
+    times = np.array([e.time for e in traj.events])
+    np.testing.assert_allclose(times * rate, np.round(times * rate), atol=1e-6)
+    exact = [e.time for e in simulate(s).events]
+    assert np.all(times >= np.array(exact) - 1e-9) and np.all(times < np.array(exact) + 0.3)
+    assert traj.status == "ok" and traj.metrics().min_distance < 50.0 + 1.0
+
+
+def test_start_inside_detection_distance():
+    s = thesis_scenario(1)
+    start = (150 - 60 / math.sqrt(2), 150 - 60 / math.sqrt(2), 10.0)
+    traj = simulate(s.replace(start=start))
+    assert traj.events[0].time == 0.0 and traj.plan.detection_distance == pytest.approx(60.0)
+    assert traj.geometry_error() < 1e-4
+    assert traj.metrics().min_distance == pytest.approx(50.0, abs=1e-6)
+
+
+def test_short_t_final_is_incomplete():
+    traj = simulate(thesis_scenario(1), t_final=5.0)
+    assert traj.status.startswith("incomplete") and traj.t[-1] == 5.0
+    assert math.isnan(traj.metrics().maneuver_duration)
+    assert simulate(thesis_scenario(1), t_final=1.0).status.startswith("no detection")
+
+
+def test_samples_and_dataframes():
+    traj = simulate(thesis_scenario(1), dt=0.05)
+    df = traj.to_dataframe()
+    assert list(df.columns[:4]) == ["t", "north", "east", "down"]
+    assert len(df) == len(traj.t) and np.all(np.diff(traj.t) >= 0)
+    assert set(np.unique(traj.region)) == {0, 1, 2, 3, 4}
+    assert len(traj.events_dataframe()) == 4
+    assert traj.metrics().to_series()["peak_a_lat_region2"] == pytest.approx(36.0, rel=1e-6)
+    assert traj.r_sphere == 50.0 and traj.radius_source == "given"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        (dict(maneuver="loop"), "maneuver"),
+        (dict(dt=0.0), "dt"),
+        (dict(dt=math.nan), "dt"),
+        (dict(t_final=-1.0), "t_final"),
+        (dict(guidance_rate=0.0), "guidance_rate"),
+        (dict(method="euler"), "method"),
+        (dict(abstol_typo=1e-8), "abstol_typo"),
+        (dict(event_tol=0.0), "event_tol"),
+    ],
+)
+def test_bad_options_raise_before_work(kwargs, field):
+    with pytest.raises(InvalidParameterError) as err:
+        simulate(thesis_scenario(1), **kwargs)
+    assert err.value.parameter == field
+    with pytest.raises(InvalidParameterError):
+        simulate("thesis-1")
+
+
+@pytest.mark.parametrize("method", ["rk", "collocation"])
+def test_other_casadi_integrators(method):
+    traj = simulate(thesis_scenario(1), method=method, dt=0.005)
+    assert traj.status == "ok" and traj.geometry_error() < 1e-3
+
+
+def test_flies_the_chosen_radius():
+    optimize = pytest.importorskip("ccm_opt.optimize")
+    vehicle = Vehicle(a_max=10 * G0)
+    s = thesis_scenario(1, r_sphere="optimal", vehicle=vehicle,
+                        obstacle=Obstacle((150, 150, 10), 10.0))  # fmt: skip
+    traj = simulate(s)
+    sol = optimize.optimize_radius(V, 75.0, 10.0, vehicle.a_max)
+    assert traj.r_sphere == pytest.approx(sol.r_sphere, rel=1e-9)
+    assert traj.radius_source.startswith("optimize_radius(")
+    assert traj.metrics().min_distance == pytest.approx(sol.r_sphere, abs=1e-6)
+    assert not traj.exceeds_a_max
+
+
+def test_cli_prints_metrics_and_writes_files(tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    add_simulate_command(parser.add_subparsers())
+    path = thesis_scenario(2).to_toml(tmp_path / "t2.toml")
+    png, csv = tmp_path / "out.png", tmp_path / "out.csv"
+    argv = ["simulate", "--scenario", str(path), "--maneuver", "sharp", "--plot", str(png)]
+    args = parser.parse_args([*argv, "--csv", str(csv)])
+    assert args.run(args) == 0
+    out = capsys.readouterr().out
+    assert "min_distance" in out and "commanded path reached" in out
+    assert png.stat().st_size > 0 and csv.read_text().startswith("t,north")
+    args = parser.parse_args(["simulate", "--scenario", "thesis-1"])
+    assert args.run(args) == 0
