@@ -7,7 +7,7 @@ infeasible cases are not errors: they are results with ``feasible=False`` and a 
 
 from __future__ import annotations
 
-__all__ = ["CCMError", "InvalidParameterError"]
+__all__ = ["CCMError", "InvalidParameterError", "SweepIncompleteError"]
 
 
 class CCMError(Exception):
@@ -41,3 +41,11 @@ class InvalidParameterError(CCMError, ValueError):
         if len(shown) > 80:
             shown = shown[:77] + "..."
         super().__init__(f"{parameter}={shown}: {reason}")
+
+
+class SweepIncompleteError(CCMError, RuntimeError):
+    """Some chunks of a sweep failed as a whole, e.g. with a lost process or worker.
+
+    The finished chunks are in the sweep's store, and ``resume=True`` computes only the
+    missing ones.
+    """

@@ -1,0 +1,382 @@
+"""Sweeps: grids, modes, executor equivalence, the checkpoint store, resume and refusals."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import ccm_opt
+import ccm_opt._sweep_engine as engine
+from ccm_opt.errors import InvalidParameterError
+from ccm_opt.sweep import (
+    SweepIncompleteError,
+    add_sweep_command,
+    load_sweep,
+    run_sweep_command,
+    sweep,
+)
+
+G0 = ccm_opt.G0
+ROOT = Path(__file__).resolve().parents[1]
+
+# a KKT grid of several chunks, and a small simulated one
+KKT = dict(
+    speed=np.linspace(20.0, 100.0, 9),
+    detection_distance=np.linspace(150.0, 1000.0, 18),
+    obstacle_radius=[10.0, 50.0],
+    a_max=np.array([3.0, 5.0]) * G0,
+)
+EXP = dict(
+    speed=[40.0, 75.0],
+    detection_distance=300.0,
+    obstacle_radius=50.0,
+    a_max=5 * G0,
+    r_sphere=np.arange(100.0, 221.0, 15.0),
+)
+
+
+def _same(a, b):
+    pd.testing.assert_frame_equal(a.data, b.data, check_exact=True)
+
+
+# ------------------------------------------------------------------------------ modes
+def test_kkt_sweep_is_the_batch_solve_in_grid_order():
+    res = sweep(**KKT, chunk_size=10_000)
+    grids = np.meshgrid(*KKT.values(), indexing="ij")
+    ref = ccm_opt.optimize_radius_batch(*(g.ravel() for g in grids), threads=1)
+    assert res.data["case"].tolist() == list(range(len(ref)))
+    pd.testing.assert_frame_equal(res.data.drop(columns="case"), engine._normalise(ref))
+    assert res.dims == ("speed", "detection_distance", "obstacle_radius", "a_max")
+    assert res.grid("r_sphere").shape == (9, 18, 2, 2)
+    assert res.grid("r_sphere")[2, 3, 1, 1] == ref["r_sphere"][(2 * 18 + 3) * 4 + 3]
+
+
+def test_chunking_does_not_change_feasibility_or_radii_beyond_solver_tolerance():
+    one = sweep(**KKT, chunk_size=10_000).data
+    many = sweep(**KKT, chunk_size=37).data
+    assert (one["feasible"] == many["feasible"]).all()
+    np.testing.assert_allclose(many["r_sphere"], one["r_sphere"], rtol=1e-7)
+
+
+def test_grid_views():
+    res = sweep([50.0, 75.0], [300.0, 400.0, 500.0], 50.0, 5 * G0)
+    assert res.dims == ("speed", "detection_distance")
+    table = res.unstack("r_sphere")
+    assert table.shape == (2, 3) and list(table.columns) == [300.0, 400.0, 500.0]
+    assert table.loc[75.0, 300.0] == res.grid("r_sphere")[1, 0]
+    assert res.grid("status", squeeze=False).shape == (2, 3, 1, 1)
+    try:
+        import xarray  # noqa: F401
+    except ImportError:
+        with pytest.raises(ImportError, match="grid"):
+            res.to_xarray()
+    else:
+        assert res.to_xarray()["r_sphere"].shape == (2, 3)
+
+
+def test_kkt_with_a_radius_axis_evaluates_the_given_radii_beside_the_optimum():
+    radii = np.arange(100.0, 231.0, 1.0)
+    res = sweep([50.0, 75.0], 300.0, 50.0, 5 * G0, r_sphere=radii)
+    data = res.data
+    for speed, group in data.groupby("speed"):
+        sol = ccm_opt.optimize_radius(speed, 300.0, 50.0, 5 * G0)
+        assert (group["feasible"] == ((radii >= sol.r_min) & (radii <= sol.r_max))).all()
+        assert np.allclose(group["r_sphere_opt"], sol.r_sphere)
+        best = group[group["best"]]
+        assert len(best) == 1 and abs(best["r_sphere"].iloc[0] - sol.r_sphere) <= 1.0
+        exact = ccm_opt.geometry.pointwise_cost(speed, 300.0, group["r_sphere"].to_numpy())
+        np.testing.assert_allclose(group["cost"], exact, rtol=1e-14)
+    fast = data[data["speed"] == 75.0]
+    assert set(fast.loc[fast["r_sphere"] < 114.7, "limit"]) == {"a_region2"}
+    assert set(fast.loc[fast["r_sphere"] > 206.5, "limit"]) == {"a_region13"}
+
+
+def test_experiment_sweep_agrees_with_the_closed_form_evaluation():
+    sim = sweep(**EXP, mode="experiment").data
+    closed = sweep(**EXP).data
+    assert (sim["feasible"] == closed["feasible"]).all()
+    assert (sim["best"] == closed["best"]).all()
+    np.testing.assert_allclose(sim["cost"], closed["cost"], rtol=1e-7)
+
+
+def test_a_failing_case_is_recorded_and_the_sweep_goes_on(monkeypatch):
+    sim = importlib.import_module("ccm_opt.simulate")  # the module, not the function
+
+    real = sim.simulate
+
+    def flaky(scenario, *args, **kwargs):
+        if scenario.r_sphere == 145.0 and scenario.speed == 75.0:
+            raise RuntimeError("lost")
+        return real(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(sim, "simulate", flaky)
+    data = sweep(**EXP, mode="experiment").data
+    failed = data[data["status"].str.startswith("Failed")]
+    assert failed[["speed", "r_sphere"]].values.tolist() == [[75.0, 145.0]]
+    assert (data["status"] == "Simulated").sum() >= 10
+
+
+# ------------------------------------------------------------------------------ executors
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as lc:
+        yield lc
+
+
+@pytest.mark.slow
+def test_every_executor_gives_identical_results(cluster, tmp_path):
+    import distributed
+
+    kkt = sweep(**KKT, chunk_size=64)
+    exp = sweep(**EXP, mode="experiment", chunk_size=4)
+    _same(kkt, sweep(**KKT, chunk_size=64, workers=2))
+    _same(exp, sweep(**EXP, mode="experiment", chunk_size=4, workers=2))
+    _same(kkt, sweep(**KKT, chunk_size=64, scheduler=cluster.scheduler_address))
+    with distributed.Client(cluster) as client:
+        _same(exp, sweep(**EXP, mode="experiment", chunk_size=4, scheduler=client))
+        assert client.status == "running"  # a client we were given stays open
+    _same(kkt, sweep(**KKT, chunk_size=64, workers=2, store=tmp_path / "s"))
+
+
+# ------------------------------------------------------------------------------ store
+def test_store_records_the_grid_and_options_and_reads_back(tmp_path):
+    res = sweep(**EXP, store=tmp_path / "s", chunk_size=7)
+    manifest = json.loads((tmp_path / "s" / "manifest.json").read_text())
+    assert manifest["mode"] == "kkt" and manifest["chunk_size"] == 7
+    assert manifest["axes"]["r_sphere"] == EXP["r_sphere"].tolist()
+    assert manifest["options"]["objective"] == "thesis"
+    assert manifest["n_chunks"] == len(list((tmp_path / "s").glob("chunk-*.parquet"))) == 3
+    _same(res, load_sweep(tmp_path / "s"))
+    _same(res, sweep(**EXP, chunk_size=7))  # a store changes nothing in the answers
+
+
+def test_interrupted_sweep_resumes_without_recomputing(tmp_path, monkeypatch):
+    full = sweep(**EXP, mode="experiment", chunk_size=3)
+    real, calls = engine._run_chunk, []
+
+    def interrupt(spec, k):
+        if k == 3:
+            raise KeyboardInterrupt
+        calls.append(k)
+        return real(spec, k)
+
+    monkeypatch.setattr(engine, "_run_chunk", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        sweep(**EXP, mode="experiment", chunk_size=3, store=tmp_path / "s")
+    partial = load_sweep(tmp_path / "s")
+    assert not partial.complete and len(partial) == 9
+    monkeypatch.setattr(engine, "_run_chunk", real)
+    res = sweep(**EXP, mode="experiment", chunk_size=3, store=tmp_path / "s", resume=True)
+    assert (res.chunks_reused, res.chunks_computed) == (3, 3)
+    _same(full, res)
+
+
+@pytest.mark.slow
+def test_sweep_killed_by_sigkill_resumes_row_for_row(tmp_path):
+    store = tmp_path / "killed"
+    grid = dict(
+        speed=[30.0, 45.0, 60.0, 75.0],
+        detection_distance=[300.0, 400.0],
+        obstacle_radius=50.0,
+        a_max=5 * G0,
+        r_sphere=np.arange(100.0, 250.0, 2.0),
+    )
+    opts = dict(mode="experiment", chunk_size=8)
+    script = textwrap.dedent(f"""
+        import numpy as np
+        from ccm_opt.sweep import sweep
+        sweep({grid["speed"]}, {grid["detection_distance"]}, 50.0, {5 * G0!r},
+              np.arange(100.0, 250.0, 2.0), mode="experiment", chunk_size=8,
+              store={str(store)!r}, progress=False)
+    """)
+    n_chunks = -(-4 * 2 * 75 // 8)
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=ROOT)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list(store.glob("chunk-*.parquet"))) >= 5:
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done = len(list(store.glob("chunk-*.parquet")))
+    assert proc.returncode == -signal.SIGKILL and 5 <= done < n_chunks
+    res = sweep(**grid, **opts, store=store, resume=True)
+    assert res.chunks_reused == done and res.chunks_computed == n_chunks - done
+    assert res.data["case"].tolist() == list(range(600))  # no duplicate, no missing row
+    assert not list(store.glob(".*.tmp"))
+    _same(sweep(**grid, **opts), res)
+
+
+def test_a_truncated_chunk_file_is_recomputed(tmp_path):
+    full = sweep(**EXP, store=tmp_path / "s", chunk_size=7)
+    victim = tmp_path / "s" / "chunk-000001.parquet"
+    victim.write_bytes(victim.read_bytes()[:100])
+    (tmp_path / "s" / ".chunk-000002.parquet.abc.tmp").write_bytes(b"half")
+    res = sweep(**EXP, store=tmp_path / "s", chunk_size=7, resume=True)
+    assert (res.chunks_reused, res.chunks_computed) == (2, 1)
+    _same(full, res)
+    assert not list((tmp_path / "s").glob(".*.tmp"))
+
+
+@pytest.mark.parametrize(
+    ("change", "differs"),
+    [
+        ({"speed": [40.0, 80.0]}, "axes.speed"),
+        ({"objective": "energy"}, "options.objective"),
+        ({"chunk_size": 5}, "chunk_size"),
+        ({"mode": "experiment"}, "mode"),
+    ],
+)
+def test_a_store_of_another_sweep_is_refused(tmp_path, change, differs):
+    sweep(**EXP, store=tmp_path / "s", chunk_size=7)
+    before = sorted(p.name for p in (tmp_path / "s").iterdir())
+    args = {**EXP, "chunk_size": 7, **change}
+    with pytest.raises(InvalidParameterError, match=differs.replace(".", r"\.")) as err:
+        sweep(**args, store=tmp_path / "s", resume=True)
+    assert err.value.parameter == "store" and "different sweep" in str(err.value)
+    assert sorted(p.name for p in (tmp_path / "s").iterdir()) == before  # never mixed
+
+
+def test_a_finished_store_is_not_overwritten_without_resume(tmp_path):
+    sweep(**EXP, store=tmp_path / "s")
+    with pytest.raises(InvalidParameterError, match="resume=True"):
+        sweep(**EXP, store=tmp_path / "s")
+
+
+def test_resume_on_an_empty_store_starts_it(tmp_path):
+    res = sweep(**EXP, store=tmp_path / "new", resume=True)
+    assert res.chunks_computed == 1 and res.chunks_reused == 0
+
+
+def test_a_foreign_directory_is_not_taken_as_a_store(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(InvalidParameterError, match="not a sweep store"):
+        sweep(**EXP, store=tmp_path)
+
+
+# ------------------------------------------------------------------------------ bad input
+@pytest.mark.parametrize(
+    ("change", "parameter"),
+    [
+        ({"speed": []}, "speed"),
+        ({"speed": [50.0, math.nan]}, "speed"),
+        ({"detection_distance": [300.0, math.inf]}, "detection_distance"),
+        ({"a_max": -1.0}, "a_max"),
+        ({"r_sphere": [100.0, 100.0]}, "r_sphere"),
+        ({"speed": [[50.0]]}, "speed"),
+        ({"obstacle_radius": [50.0, 400.0]}, "detection_distance"),
+        ({"mode": "guess"}, "mode"),
+        ({"mode": "experiment", "r_sphere": None}, "r_sphere"),
+        ({"objective": "energy_time"}, "time_weight"),
+        ({"rtol": 1e-3}, "rtol"),
+        ({"integrator_options": {"reltol": 1e-8}}, "integrator_options"),
+        ({"mode": "experiment", "ipopt_options": {"tol": 1e-9}}, "ipopt_options"),
+        ({"ipopt_options": {"no_such_option": 1}}, "ipopt_options"),
+        ({"mode": "experiment", "integrator_options": {"no_such_option": 1}}, "no_such_option"),
+        ({"chunk_size": 0}, "chunk_size"),
+        ({"workers": 0}, "workers"),
+        ({"workers": 2, "scheduler": "tcp://127.0.0.1:8786"}, "workers"),
+        ({"resume": True}, "resume"),
+        ({"scheduler": 8786}, "scheduler"),
+    ],
+)
+def test_bad_input_is_refused_before_any_work(change, parameter, monkeypatch):
+    monkeypatch.setattr(engine, "_run_chunk", lambda *a: pytest.fail("work started"))
+    with pytest.raises(InvalidParameterError) as err:
+        sweep(**{**EXP, **change})
+    assert err.value.parameter == parameter
+
+
+def test_an_unwritable_store_is_refused_before_any_work(tmp_path, monkeypatch):
+    monkeypatch.setattr(engine, "_run_chunk", lambda *a: pytest.fail("work started"))
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(InvalidParameterError, match="cannot be written") as err:
+        sweep(**EXP, store=blocker / "store")
+    assert err.value.parameter == "store"
+
+
+def test_an_unreachable_scheduler_is_refused_quickly_naming_it(monkeypatch):
+    pytest.importorskip("distributed")
+    monkeypatch.setattr(engine, "_run_chunk", lambda *a: pytest.fail("work started"))
+    start = time.monotonic()
+    with pytest.raises(InvalidParameterError, match="cannot reach") as err:
+        sweep(**EXP, scheduler="tcp://127.0.0.1:9")
+    assert err.value.parameter == "scheduler" and "127.0.0.1:9" in str(err.value)
+    assert time.monotonic() - start < 10
+
+
+def test_a_lost_chunk_is_reported_after_the_others_are_stored(tmp_path, monkeypatch):
+    real = engine._run_chunk
+
+    def crash(spec, k):
+        if k == 1:
+            raise MemoryError("worker lost")
+        return real(spec, k)
+
+    monkeypatch.setattr(engine, "_run_chunk", crash)
+    with pytest.raises(SweepIncompleteError, match="resume=True"):
+        sweep(**EXP, store=tmp_path / "s", chunk_size=7)
+    assert len(list((tmp_path / "s").glob("chunk-*.parquet"))) == 2
+
+
+# ------------------------------------------------------------------------------ progress, CLI
+def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
+    sweep(**EXP, progress=True)
+    assert "case" in capsys.readouterr().err
+    sweep(**EXP)  # standard error is not a terminal under pytest
+    assert capsys.readouterr().err == ""
+
+
+def _cli(argv):
+    parser = argparse.ArgumentParser(prog="ccm-opt")
+    add_sweep_command(parser.add_subparsers(dest="command"))
+    return run_sweep_command(parser.parse_args(["sweep", *argv]))
+
+
+def test_cli_sweep_writes_a_table_and_resumes(tmp_path, capsys):
+    argv = [
+        "--speed",
+        "40:75:35",
+        "--detection-distance",
+        "300",
+        "--r-sphere",
+        "100:220:15",
+        "--store",
+        str(tmp_path / "s"),
+        "--output",
+        str(tmp_path / "out.csv"),
+    ]
+    assert _cli(argv) == 0
+    table = pd.read_csv(tmp_path / "out.csv")
+    assert len(table) == 18 and table["best"].sum() == 2
+    assert _cli([*argv, "--resume"]) == 0
+    assert "0 chunks computed, 1 reused" in capsys.readouterr().out
+    with pytest.raises(InvalidParameterError, match="different sweep"):
+        _cli([*argv, "--resume", "--objective", "energy"])
+
+
+def test_cli_grid_syntax():
+    from ccm_opt.sweep import _grid_values
+
+    assert _grid_values("20:100:20") == [20.0, 40.0, 60.0, 80.0, 100.0]
+    assert _grid_values("0.1:0.3:0.1") == pytest.approx([0.1, 0.2, 0.3])
+    assert _grid_values("5,7.5") == [5.0, 7.5]
+    with pytest.raises(argparse.ArgumentTypeError):
+        _grid_values("10:1:1")
