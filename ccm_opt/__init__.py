@@ -17,8 +17,9 @@ Quick start::
     (157.0, 3.65)
 """
 
-from . import geometry, guidance, kinematics, objectives, scenario, thesis
+from . import experiment, geometry, guidance, kinematics, objectives, scenario, thesis
 from .errors import CCMError, InvalidParameterError
+from .experiment import ExperimentResult, direct_experimentation
 from .geometry import G0
 from .guidance import Event, ManeuverPlan, ReactiveGuidance
 from .joint import (
@@ -28,6 +29,7 @@ from .joint import (
     pareto_front,
 )
 from .objectives import OBJECTIVES
+from .optimal import OptimalAvoidance, compare_with_optimal, optimal_avoidance
 from .optimize import (
     KKTCertificate,
     Multipliers,
@@ -37,6 +39,7 @@ from .optimize import (
 )
 from .scenario import Obstacle, Scenario, Vehicle, load_scenario, save_scenario
 from .simulate import Trajectory, TrajectoryMetrics, simulate
+from .sweep import SweepIncompleteError, SweepResult, load_sweep, sweep
 from .thesis import reproduce_table
 
 __all__ = [
@@ -44,24 +47,33 @@ __all__ = [
     "OBJECTIVES",
     "CCMError",
     "Event",
+    "ExperimentResult",
     "InvalidParameterError",
     "JointMultipliers",
     "KKTCertificate",
     "ManeuverPlan",
     "Multipliers",
     "Obstacle",
+    "OptimalAvoidance",
     "RadiusSolution",
     "ReactiveGuidance",
     "Scenario",
     "SpeedRadiusSolution",
+    "SweepIncompleteError",
+    "SweepResult",
     "Trajectory",
     "TrajectoryMetrics",
     "Vehicle",
+    "compare_with_optimal",
+    "direct_experimentation",
+    "experiment",
     "geometry",
     "guidance",
     "kinematics",
     "load_scenario",
+    "load_sweep",
     "objectives",
+    "optimal_avoidance",
     "optimize_radius",
     "optimize_radius_batch",
     "optimize_speed_and_radius",
@@ -70,6 +82,7 @@ __all__ = [
     "save_scenario",
     "scenario",
     "simulate",
+    "sweep",
     "thesis",
 ]
 

@@ -8,6 +8,12 @@ Subcommands::
                       [--format text|csv|json|markdown]
     ccm-opt simulate --scenario thesis-1|thesis-2|FILE.toml [--maneuver curvature|sharp]
                      [--plot out.png] [--csv out.csv]
+    ccm-opt sweep --speed 20:100:10 --detection-distance 100:1000:100 [--r-sphere 50:500:1]
+                  [--mode kkt|experiment] [--obstacle-radius 50] [--a-max-g 5] [--objective ...]
+                  [--store DIR [--resume]] [--workers N | --scheduler tcp://host:8786]
+                  [--chunk-size N] [--output table.csv|.parquet|.json] [--no-progress]
+    ccm-opt compare (--scenario NAME|FILE.toml | --table 5|7) [--obstacle-radius R]
+                    [--a-max-g G] [--space plane|3d] [--format text|csv|json]
 """
 
 from __future__ import annotations
@@ -61,6 +67,23 @@ def _parser() -> argparse.ArgumentParser:
     from .simulate import add_simulate_command
 
     add_simulate_command(sub)
+
+    from .sweep import add_sweep_command
+
+    add_sweep_command(sub)
+
+    cmp_ = sub.add_parser(
+        "compare",
+        help="CCM (thesis and energy radii) against the optimal avoidance trajectory",
+    )
+    which = cmp_.add_mutually_exclusive_group(required=True)
+    which.add_argument("--scenario", help="thesis-1, thesis-2 or a TOML file")
+    which.add_argument("--table", type=int, choices=[5, 7], help="the energy ratios on a grid")
+    cmp_.add_argument("--obstacle-radius", type=float, help="override the obstacle radius [m]")
+    cmp_.add_argument("--a-max-g", type=float, help="override the vehicle's a_max [g]")
+    cmp_.add_argument("--space", choices=["plane", "3d"], default="plane")
+    cmp_.add_argument("--format", choices=["text", "csv", "json"], default="text")
+    cmp_.set_defaults(run=_run_compare)
     return parser
 
 
@@ -160,6 +183,34 @@ def _run_reproduce(args: argparse.Namespace) -> int:
         else:
             parts.append(_text(n, t, args.method))
     print("\n\n".join(parts))
+    return 0
+
+
+def _run_compare(args: argparse.Namespace) -> int:
+    from .optimal import compare_with_optimal
+    from .scenario import Obstacle, Vehicle
+    from .simulate import scenario_from_name
+
+    if args.table is not None:
+        table = thesis.optimality_gap(args.table, space=args.space)
+    else:
+        scenario = scenario_from_name(args.scenario)
+        if args.obstacle_radius is not None:
+            obstacle = Obstacle(scenario.obstacle.center, args.obstacle_radius)
+            scenario = scenario.replace(obstacle=obstacle)
+        if args.a_max_g is not None:
+            vehicle = Vehicle(args.a_max_g * geometry.G0, scenario.vehicle.speed_min,
+                              scenario.vehicle.speed_max)  # fmt: skip
+            scenario = scenario.replace(vehicle=vehicle)
+        table = compare_with_optimal(scenario, space=args.space)
+    if args.format == "csv":
+        print(table.to_csv().rstrip("\n"))
+    elif args.format == "json":
+        rows = table.reset_index().to_dict(orient="records")
+        print(json.dumps([_jsonable(r) for r in rows], indent=2))
+    else:
+        with pd.option_context("display.width", 200, "display.max_colwidth", 70):
+            print(table.to_string(float_format=_trim))
     return 0
 
 

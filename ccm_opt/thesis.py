@@ -26,6 +26,7 @@ __all__ = [
     "TABLE7",
     "TOLERANCES",
     "compare_objectives",
+    "optimality_gap",
     "reproduce_table",
     "scenario",
 ]
@@ -316,3 +317,58 @@ def scenario(number: int, **changes):
     from .scenario import thesis_scenario
 
     return thesis_scenario(number, **changes)
+
+
+def optimality_gap(table: int = 5, **options) -> pd.DataFrame:
+    """How many times the optimal avoidance energy each CCM variant spends, on a thesis grid.
+
+    Every row of the table is flown as the thesis flew it (start at the origin, obstacle at
+    [1100 0 0] m, Sec. 6.4.3.1) with CCM at the thesis's radius, CCM at the energy-optimal
+    radius, and the optimal avoidance trajectory (:func:`ccm_opt.optimal_avoidance`).
+
+    Parameters
+    ----------
+    table : {5, 7}, default 5
+        The grid: Table 5 (detection distance) or Table 7 (speed).
+    **options
+        Passed to :func:`ccm_opt.optimal_avoidance`.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by the grid's parameter, with the energies [m^2/s^3] ``energy_ccm_thesis``,
+        ``energy_ccm_energy``, ``energy_optimal`` and the ratios ``ratio_ccm_thesis`` and
+        ``ratio_ccm_energy`` (CCM energy over the optimum's). Rows the thesis reports as
+        "No Solution" are NaN.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a table other than 5 or 7.
+
+    Examples
+    --------
+    >>> from ccm_opt.thesis import optimality_gap
+    >>> gap = optimality_gap(5)
+    >>> bool((gap["ratio_ccm_thesis"].dropna() > 1).all())
+    True
+    """
+    from .optimal import compare_with_optimal
+    from .scenario import Obstacle, Scenario, Vehicle
+
+    params, data, key, v, dd = _tables(table)
+    vehicle = Vehicle(a_max=params["a_max_g"] * geometry.G0)
+    rows = []
+    for speed, distance, printed in zip(v, dd, data.values(), strict=True):
+        row = dict.fromkeys(["energy_ccm_thesis", "energy_ccm_energy", "energy_optimal"], np.nan)
+        if printed is not None:
+            scenario = Scenario([0, 0, 0], [speed, 0, 0], Obstacle([1100, 0, 0],
+                                params["obstacle_radius"]), "optimal", distance,
+                                vehicle=vehicle)  # fmt: skip
+            energy = compare_with_optimal(scenario, **options)["energy"]
+            row = {f"energy_{k}": energy[k] for k in ("ccm_thesis", "ccm_energy", "optimal")}
+        rows.append(row)
+    out = pd.DataFrame(rows, index=pd.Index(list(data), name=key))
+    for k in ("ccm_thesis", "ccm_energy"):
+        out[f"ratio_{k}"] = out[f"energy_{k}"] / out["energy_optimal"]
+    return out

@@ -1,0 +1,216 @@
+"""The optimal avoidance trajectory: never above CCM, clear of the obstacle, back on the line."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import ccm_opt
+from ccm_opt import InvalidParameterError
+from ccm_opt._ocp import build_ocp
+from ccm_opt.optimal import compare_with_optimal, optimal_avoidance
+from ccm_opt.scenario import Obstacle, Scenario, Vehicle
+
+G0 = ccm_opt.G0
+
+
+def encounter(dd=300.0, speed=75.0, r_obs=50.0, a_max_g=5.0, offset=0.0, heading=0.0,
+              plane="horizontal", r_sphere="optimal", objective="thesis"):  # fmt: skip
+    """An encounter ahead of the start, the obstacle ``offset`` to the right of the path."""
+    direction = np.array([math.cos(heading), math.sin(heading), 0.0])
+    right = np.array([-math.sin(heading), math.cos(heading), 0.0])
+    center = (dd + 400.0) * direction + offset * right
+    if plane == "vertical":
+        direction, center = np.array([1.0, 0.0, 0.0]), np.array([dd + 400.0, 0.0, -offset])
+    return Scenario([0, 0, 0], speed * direction, Obstacle(center, r_obs), r_sphere, dd,
+                    plane=plane, vehicle=Vehicle(a_max=a_max_g * G0),
+                    objective=objective)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def table5_300():
+    scenario = encounter()
+    return scenario, optimal_avoidance(scenario)
+
+
+def ccm_energies(scenario):
+    out = {}
+    for objective in ("thesis", "energy"):
+        flown = ccm_opt.simulate(scenario.replace(r_sphere="optimal", objective=objective))
+        out[objective] = flown.metrics().energy
+    return out
+
+
+def check_invariants(scenario, best):
+    """The issue's required behaviour, on one solution."""
+    assert best.feasible, best.status
+    energies = ccm_energies(scenario)
+    # (a CCM variant that needs no maneuver flies straight: 0, and so may the optimum)
+    assert best.energy <= min(energies.values()) + 1e-9 * max(energies.values())
+    r_obs = scenario.obstacle.radius
+    # clearance at every collocation point (the nodes of the maneuver's samples)
+    traj = best.trajectory
+    inside = (traj.region >= 1) & (traj.region <= 3)
+    dist = np.linalg.norm(traj.position[inside] - np.asarray(scenario.obstacle.center), axis=1)
+    assert dist.min() >= r_obs
+    # and between them, re-flown by an integrator (to 1e-3 m)
+    assert best.resimulated_clearance >= r_obs - 1e-3
+    # end state: on the commanded line with the commanded direction (to 1e-6)
+    m = traj.metrics()
+    assert m.rejoin_offset <= 1e-6 and m.rejoin_heading_error <= 1e-6
+    # the integrator re-flight ends there too (to its tolerance, far below a metre)
+    assert best.rejoin_error <= 1e-4 and best.rejoin_heading_error <= 1e-6
+    assert best.peak_a_lat <= scenario.vehicle.a_max * (1 + 1e-6)
+
+
+def test_table5_encounter(table5_300):
+    scenario, best = table5_300
+    check_invariants(scenario, best)
+    # the CCM spends several times the optimum's energy (about 10x at the thesis radius)
+    assert ccm_energies(scenario)["thesis"] > 5 * best.energy
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    dd=st.floats(200.0, 800.0),
+    speed=st.floats(30.0, 80.0),
+    r_obs=st.floats(10.0, 80.0),
+    offset_frac=st.floats(0.0, 0.6),
+    heading=st.floats(-math.pi, math.pi),
+)
+def test_random_planar_encounters(dd, speed, r_obs, offset_frac, heading):
+    sized = [ccm_opt.optimize_radius(speed, dd, r_obs, 8.0 * G0, objective=objective)
+             for objective in ("thesis", "energy")]  # fmt: skip
+    # a radius on the obstacle bound is the obstacle's surface, which no scenario can fly
+    assume(all(s.feasible and s.multipliers.obstacle == 0.0 for s in sized))
+    rs = sized[0].r_sphere
+    scenario = encounter(dd=dd, speed=speed, r_obs=r_obs, heading=heading, a_max_g=8.0,
+                         offset=offset_frac * rs)  # fmt: skip
+    check_invariants(scenario, optimal_avoidance(scenario))
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(dd=st.floats(250.0, 600.0), offset_frac=st.floats(0.0, 0.5))
+def test_random_3d_encounters(dd, offset_frac):
+    scenario = encounter(dd=dd, plane="vertical")
+    scenario = encounter(dd=dd, plane="vertical", offset=offset_frac * scenario.r_sphere)
+    best = optimal_avoidance(scenario, space="3d")
+    check_invariants(scenario, best)
+    plane = optimal_avoidance(scenario, space="plane")
+    assert best.energy <= plane.energy * (1 + 1e-6)  # 3D can only do better
+
+
+def test_mesh_refinement_changes_energy_by_less_than_half_a_percent(table5_300):
+    scenario, best = table5_300
+    fine = optimal_avoidance(scenario, n_intervals=2 * best.n_intervals)
+    assert abs(fine.energy - best.energy) / best.energy < 0.005
+
+
+def test_cold_and_warm_starts_find_the_same_path(table5_300):
+    scenario, warm = table5_300
+    cold = optimal_avoidance(scenario, warm_start="cold")
+    assert cold.feasible and warm.warm_start == "ccm" and cold.warm_start == "cold"
+    assert abs(cold.energy - warm.energy) / warm.energy < 1e-3
+
+
+def test_energy_integral_matches_a_quadrature_of_the_trajectory(table5_300):
+    _, best = table5_300
+    traj = best.trajectory
+    inside = (traj.region >= 1) & (traj.region <= 3)
+    quad = np.trapezoid(traj.a_lat[inside] ** 2, traj.t[inside])
+    assert quad == pytest.approx(best.energy, rel=1e-3)
+
+
+def test_symmetric_on_path_solution_has_three_regions(table5_300):
+    _, best = table5_300
+    names = [e.name for e in best.trajectory.events]
+    assert names == ["detection", "inflection", "inflection", "commanded line regained"]
+    # an obstacle on the path: the optimum is symmetric about the closest approach
+    traj = best.trajectory
+    t1, t4 = traj.event_time(1), traj.event_time(4)
+    assert traj.metrics().min_distance_time == pytest.approx(0.5 * (t1 + t4), abs=0.05)
+
+
+def test_duration_bound_is_respected_or_reported(table5_300):
+    scenario, best = table5_300
+    bounded = optimal_avoidance(scenario, max_duration=best.duration * 0.999)
+    # the fastest path is the straight line, which hits the obstacle: a tighter time costs
+    # energy, or is infeasible
+    if bounded.feasible:
+        assert bounded.duration <= best.duration * 0.999 * (1 + 1e-6)
+        assert bounded.energy >= best.energy
+    else:
+        assert bounded.trajectory is None and "Succeeded" not in bounded.status
+
+
+def test_infeasible_setup_is_reported_not_returned():
+    # a_max far too small to swing 50 m aside within the detection distance
+    scenario = encounter(dd=300.0, r_sphere=60.0, a_max_g=0.05)
+    best = optimal_avoidance(scenario)
+    assert not best.feasible
+    assert best.trajectory is None and math.isnan(best.energy)
+    assert best.status in ("Infeasible_Problem_Detected", "Restoration_Failed",
+                           "Local_Infeasibility", "Maximum_Iterations_Exceeded")  # fmt: skip
+
+
+def test_multipliers_and_stats(table5_300):
+    _, best = table5_300
+    assert set(best.multipliers) == {"dynamics", "a_lat", "clearance", "duration"}
+    assert np.all(best.multipliers["clearance"] >= -1e-9)
+    assert best.multipliers["clearance"].max() > 0  # the obstacle is touched
+    assert best.stats["return_status"] == best.status and best.iterations > 0
+
+
+def test_trajectory_samples_are_consistent(table5_300):
+    _, best = table5_300
+    traj = best.trajectory
+    inside = np.flatnonzero((traj.region >= 1) & (traj.region <= 3))
+    t, pos, vel = traj.t[inside], traj.position[inside], traj.velocity[inside]
+    keep = np.concatenate([[True], np.diff(t) > 0])  # a switch repeats its sample
+    t, pos, vel = t[keep], pos[keep], vel[keep]
+    # positions and velocities come from the same cubic: dR/dt = V (Eq. 3.2), |V| constant
+    assert np.allclose(np.gradient(pos, t, axis=0)[1:-1], vel[1:-1], atol=0.05)
+    assert np.allclose(np.linalg.norm(vel, axis=1), best.ccm.scenario.speed, rtol=1e-9)
+    assert layout_is_consistent(best.n_intervals)
+
+
+def layout_is_consistent(n):
+    options = tuple(sorted({"print_level": 0, "sb": "yes", "tol": 1e-8}.items()))
+    solver, layout = build_ocp(n, 1, 8, options)
+    groups = ("dynamics", "a_lat", "clearance", "duration")
+    sizes = [layout[g].stop - layout[g].start for g in groups]
+    return sum(sizes) == layout["n_g"] == solver.size_out("g")[0] and sizes[0] == 2 * n
+
+
+def test_compare_with_optimal_table():
+    scenario = encounter(dd=400.0)
+    table = compare_with_optimal(scenario)
+    assert list(table.index) == ["ccm_thesis", "ccm_energy", "optimal"]
+    assert table.loc["optimal", "energy_ratio"] == pytest.approx(1.0)
+    assert (table["energy_ratio"] >= 1.0).all()
+    assert table.loc["ccm_thesis", "r_sphere"] > table.loc["ccm_energy", "r_sphere"]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"n_intervals": 2}, "n_intervals"),
+        ({"n_intervals": 10.5}, "n_intervals"),
+        ({"warm_start": "lukewarm"}, "warm_start"),
+        ({"space": "4d"}, "space"),
+        ({"max_duration": -1.0}, "max_duration"),
+        ({"clearance_samples": 0}, "clearance_samples"),
+    ],
+)
+def test_bad_input(table5_300, kwargs, name):
+    scenario, _ = table5_300
+    with pytest.raises(InvalidParameterError, match=name):
+        optimal_avoidance(scenario, **kwargs)
+
+
+def test_nothing_to_avoid_is_an_error():
+    clear = encounter(offset=400.0, r_sphere=60.0)
+    with pytest.raises(InvalidParameterError, match="scenario"):
+        optimal_avoidance(clear)
