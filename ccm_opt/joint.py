@@ -302,11 +302,9 @@ def optimize_speed_and_radius(
         max(-lam_x[0], 0.0) * ref / vm, max(lam_x[0], 0.0) * ref / vm,
     ])  # fmt: skip
     scale = np.array([am, am, ro, dd, vs, vm])
-    c = _parts(objective)(v, rs, dd, ro, am, vs, vm, w, mu)[2]
-    active_mask = np.abs(c) <= 1e-6 * scale
-    # an interior point leaves O(mu / slack) on inactive constraints; they are exactly zero
-    mu = np.where(active_mask, mu, 0.0)
-    f, df, c, dc, hess, rr, energy, duration = _parts(objective)(v, rs, dd, ro, am, vs, vm, w, mu)
+    args = (dd, ro, am, vs, vm, w)
+    v, rs, mu, active_mask = _polish(objective, v, rs, mu, args, scale)
+    f, df, c, dc, hess, rr, energy, duration = _parts(objective)(v, rs, *args, mu)
     z = np.array([v, rs])
     kkt = KKTCertificate(
         stationarity=float(np.max(np.abs(df + dc.T @ mu) * z) / f),
@@ -314,7 +312,9 @@ def optimize_speed_and_radius(
         complementarity=float(np.max(np.abs(mu * c)) / f),
         dual_feasibility=float(np.max(np.maximum(-mu, 0.0) * scale) / f),
     )
-    active = tuple(n for n, a in zip(_NAMES, active_mask, strict=True) if a)
+    active = tuple(
+        n for n, a in zip(_NAMES, active_mask, strict=True) if a and mu[_NAMES.index(n)] > 0
+    )
     unique, eig = _strict_minimum(dc[active_mask], mu[active_mask], hess, f / np.outer(z, z))
     note = _note(objective, v, vs, mu, df)
     return SpeedRadiusSolution(
@@ -323,6 +323,48 @@ def optimize_speed_and_radius(
         active=active, multipliers=JointMultipliers(*map(float, mu)), kkt=kkt, unique=unique,
         reduced_hessian_eig=eig, note=note, iterations=stats["iter_count"],
     )  # fmt: skip
+
+
+def _polish(objective, v, rs, mu, args, scale, slack=1e-4):
+    """Active-set polish of Ipopt's answer: Newton on the KKT equations of the constraints
+    that are (nearly) active, so an active bound is met exactly rather than O(mu) inside.
+
+    An interior point stops ``O(mu / lambda)`` short of an active constraint, which for a
+    small multiplier can be 1e-4 m. The constraints within ``slack`` (relative) of their limit
+    are taken as active; Newton's method on ``grad f + J_A' mu_A = 0, c_A = 0`` from Ipopt's
+    point and multipliers lands on them to rounding. The polished point is kept only if its
+    multipliers are non-negative, the other constraints hold and the residual is smaller;
+    otherwise Ipopt's point stays, with the multipliers of inactive constraints set to zero.
+    """
+    parts = _parts(objective)
+
+    def residual(z, m, act):
+        _, df, c, dc, _, _, _, _ = parts(*z, *args, m)
+        return np.concatenate([df + dc[act].T @ m[act], c[act]]), df, c, dc
+
+    z0 = np.array([v, rs])
+    c0 = parts(*z0, *args, mu)[2]
+    act = np.abs(c0) <= slack * scale
+    base_mu = np.where(act, mu, 0.0)
+    if not act.any():
+        return v, rs, base_mu, act
+    z, m = z0.copy(), base_mu.copy()
+    for _ in range(30):
+        res, _, _, dc = residual(z, m, act)
+        if np.max(np.abs(res[:2]) * z) <= 1e-13 * max(1.0, abs(float(parts(*z, *args, m)[0]))):
+            if np.max(np.abs(res[2:]) / scale[act], initial=0.0) <= 1e-14:
+                break
+        hess = parts(*z, *args, m)[4]
+        jac = dc[act]
+        k = np.block([[hess, jac.T], [jac, np.zeros((jac.shape[0], jac.shape[0]))]])
+        step = np.linalg.lstsq(k, -res, rcond=None)[0]
+        z, m[act] = z + step[:2], m[act] + step[2:]
+    _, _, c, _ = residual(z, m, act)
+    ok = np.all(m[act] >= 0) and np.all(c[~act] <= 0) and np.all(np.isfinite(z))
+    ok = ok and np.all(np.abs(c[act]) <= 1e-9 * scale[act])
+    if not ok:
+        return v, rs, base_mu, act
+    return float(z[0]), float(z[1]), m, act
 
 
 def _strict_minimum(jac_active, mu_active, hess, hess_scale) -> tuple[bool, float]:

@@ -17,11 +17,6 @@ A_MAX = 5 * G0
 TOL = 1e-6  # the certificate's residuals, relative; Ipopt runs at tol 1e-10
 
 
-# At dd = 1000 m the energy optimum's radius bound has a tiny multiplier and Ipopt stops
-# 9e-5 m inside it: the bound is not recognised as active and stationarity fails (8e-3).
-_INSIDE_BOUND = pytest.mark.xfail(strict=True, reason="joint solve not polished onto the bound")
-
-
 @pytest.mark.parametrize(
     ("objective", "dd"),
     [
@@ -30,7 +25,8 @@ _INSIDE_BOUND = pytest.mark.xfail(strict=True, reason="joint solve not polished 
         ("thesis", 1000.0),
         ("energy", 200.0),
         ("energy", 400.0),
-        pytest.param("energy", 1000.0, marks=_INSIDE_BOUND),
+        # a bound with a tiny multiplier (Ipopt alone stops 9e-5 m inside it; polished)
+        ("energy", 1000.0),
     ],
 )
 def test_thesis_costs_sit_on_the_stall_speed_with_a_positive_multiplier(objective, dd):
