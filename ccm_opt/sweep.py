@@ -70,8 +70,6 @@ MODES = ("kkt", "experiment")
 _DEFAULT_CHUNK = {"kkt": 4096, "experiment": 250}
 
 
-
-
 # ------------------------------------------------------------------------------ results
 @dataclass(frozen=True)
 class SweepResult:
