@@ -17,11 +17,25 @@ Quick start::
     (157.0, 3.65)
 """
 
-from . import experiment, geometry, guidance, kinematics, objectives, scenario, thesis
+from . import (
+    avoidance,
+    compare3d,
+    experiment,
+    geometry,
+    guidance,
+    guidance3d,
+    kinematics,
+    objectives,
+    scenario,
+    thesis,
+    trajectory,
+)
+from .compare3d import compare_directions, compare_forms, direction_scenario
 from .errors import CCMError, InvalidParameterError
 from .experiment import ExperimentResult, direct_experimentation
 from .geometry import G0
 from .guidance import Event, ManeuverPlan, ReactiveGuidance
+from .guidance3d import ThesisGuidance
 from .joint import (
     JointMultipliers,
     SpeedRadiusSolution,
@@ -61,14 +75,21 @@ __all__ = [
     "SpeedRadiusSolution",
     "SweepIncompleteError",
     "SweepResult",
+    "ThesisGuidance",
     "Trajectory",
     "TrajectoryMetrics",
     "Vehicle",
+    "avoidance",
+    "compare3d",
+    "compare_directions",
+    "compare_forms",
     "compare_with_optimal",
     "direct_experimentation",
+    "direction_scenario",
     "experiment",
     "geometry",
     "guidance",
+    "guidance3d",
     "kinematics",
     "load_scenario",
     "load_sweep",
@@ -84,6 +105,7 @@ __all__ = [
     "simulate",
     "sweep",
     "thesis",
+    "trajectory",
 ]
 
 __version__ = "0.1.0"

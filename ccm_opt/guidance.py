@@ -26,7 +26,11 @@ The maneuver is planar. The plane is spanned by the commanded direction ``t`` an
 the velocity turns about the plane normal ``b = t x n`` at the rate V / radius (Eq. 4.7), so
 the commanded acceleration is ``omega x v`` with a turn-rate vector ``omega = +-(V/rho) b``.
 The horizontal plane (heading changes, Table 1) and the vertical plane (elevation changes,
-Table 2) differ only in ``n``; a general avoidance plane is the same code with another ``n``.
+Table 2) differ only in ``n``; a general avoidance plane is the same code with another ``n``:
+the geometric 3D form of a ``plane="3d"`` scenario, whose ``n`` comes from its ``avoidance``
+(:func:`ccm_opt.avoidance.avoidance_direction`). Because the velocity turns about a fixed
+axis, no direction of flight is singular. The thesis's own 3D form (Eqs. 5.1-5.5, coupled
+heading and elevation rates) is :class:`ccm_opt.guidance3d.ThesisGuidance`.
 
 An obstacle off the plane is met where the plane cuts its avoidance sphere: a circle of radius
 ``sqrt(r_sphere**2 - p**2)`` (``p`` the out-of-plane offset) around the obstacle's projection,
@@ -39,13 +43,13 @@ from __future__ import annotations
 import enum
 import functools
 import math
-import threading
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
-from ._symbolic import doctests, symbolic
+from . import signals
+from ._symbolic import doctests
+from .avoidance import avoidance_direction
 from .errors import InvalidParameterError
 from .geometry import (
     arc_centers,
@@ -57,7 +61,15 @@ from .geometry import (
     turn_rate,
 )
 from .geometry import maneuver as three_arc_maneuver
-from .kinematics import heading_elevation, point_mass_rhs, range_rate, velocity_ned
+from .kinematics import heading_elevation, range_rate, velocity_ned
+from .signals import (
+    SIGNALS,
+    _scalar_call,
+    guidance_signals,
+    planar_rhs,
+    rotate_about_axis,
+    turn_acceleration,
+)
 
 __all__ = [
     "MANEUVERS",
@@ -80,41 +92,8 @@ __all__ = [
 MANEUVERS = ("curvature", "sharp")
 """Maneuver variants: the three arcs of Ch. 4, or the sharp turn of Eq. 4.1."""
 
-SIGNALS = ("detection", "range_rate", "path_offset", "heading_offset")
-"""Names of the outputs of :data:`guidance_signals`, in order."""
 
 _ON_PATH_TOL = 1e-9  # relative lateral offset below which the obstacle counts as on the path
-_LOCAL = threading.local()  # per-thread CasADi buffers: a buffer is not re-entrant
-
-
-def _scalar_call(fn, *args) -> list:
-    """Evaluate a symbolic function at one point straight through its CasADi function.
-
-    The broadcasting call of :class:`~ccm_opt._symbolic.SymbolicFunction` is built for arrays;
-    the guidance law evaluates single points, once per switch, where converting arguments to
-    CasADi matrices would dominate. This evaluates the same CasADi function through a
-    preallocated buffer: same function, same formula. Vector outputs come back as arrays,
-    scalars as floats.
-    """
-    cache = getattr(_LOCAL, "buffers", None)
-    if cache is None:
-        cache = _LOCAL.buffers = {}
-    entry = cache.get(fn.name)
-    if entry is None:
-        f = fn.casadi
-        ins = [np.zeros(f.nnz_in(i)) for i in range(f.n_in())]
-        outs = [np.zeros(f.nnz_out(i)) for i in range(f.n_out())]
-        buf, run = f.buffer()
-        for i, arr in enumerate(ins):
-            buf.set_arg(i, memoryview(arr))
-        for i, arr in enumerate(outs):
-            buf.set_res(i, memoryview(arr))
-        entry = cache[fn.name] = (f, buf, run, ins, outs)
-    _, _, run, ins, outs = entry
-    for arr, value in zip(ins, args, strict=True):
-        arr[:] = value
-    run()
-    return [o.copy() if o.size > 1 else float(o[0]) for o in outs]
 
 
 class Region(enum.IntEnum):
@@ -125,152 +104,6 @@ class Region(enum.IntEnum):
     REGION2 = 2
     REGION3 = 3
     REJOINED = 4
-
-
-@symbolic([("velocity", 3), ("turn_rate", 3)], [("acceleration", (3, 1))])
-def turn_acceleration(vel, omega):
-    """Acceleration that turns the velocity at the turn-rate vector ``omega`` (Eqs. 3.6, 4.7).
-
-    Parameters
-    ----------
-    velocity : array_like, shape (..., 3)
-        NED velocity [m/s].
-    turn_rate : array_like, shape (..., 3)
-        Turn-rate vector [rad/s]: the velocity rotates about ``omega`` at ``|omega|``.
-
-    Returns
-    -------
-    ndarray, shape (..., 3)
-        ``omega x v`` [m/s^2]; for ``omega`` normal to ``v`` its norm is
-        ``|omega| V = V**2 / rho``, the lateral acceleration of Eq. 3.6 with
-        ``rho = V / |omega|`` (Eq. 4.7). It keeps the speed constant.
-
-    Examples
-    --------
-    >>> from ccm_opt.guidance import turn_acceleration
-    >>> turn_acceleration([30.0, 0.0, 0.0], [0.0, 0.0, 0.6])
-    array([ 0., 18.,  0.])
-    """
-    return ca.cross(omega, vel)
-
-
-@symbolic([("state", 6), ("turn_rate", 3)], [("rate", (6, 1))])
-def planar_rhs(x, omega):
-    """Right-hand side of the kinematics under the guidance law's turn (Eqs. 3.1-3.3, 4.7).
-
-    Parameters
-    ----------
-    state : array_like, shape (..., 6)
-        ``[position, velocity]`` in NED [m, m/s].
-    turn_rate : array_like, shape (..., 3)
-        Turn-rate vector of the current region (zero in cruise) [rad/s].
-
-    Returns
-    -------
-    ndarray, shape (..., 6)
-        ``[v, omega x v]``: :data:`~ccm_opt.kinematics.point_mass_rhs` with the acceleration of
-        :data:`turn_acceleration`.
-
-    Examples
-    --------
-    >>> from ccm_opt.guidance import planar_rhs
-    >>> planar_rhs([0, 0, 0, 30, 0, 0], [0, 0, 0.6])
-    array([30.,  0.,  0.,  0., 18.,  0.])
-    """
-    vel = x[3:6]
-    return point_mass_rhs.casadi(x[0:3], vel, turn_acceleration.casadi(vel, omega))
-
-
-_SIGNAL_IN = [
-    ("position", 3),
-    ("velocity", 3),
-    ("obstacle_center", 3),
-    "detection_distance",
-    ("path_origin", 3),
-    ("avoid_direction", 3),
-    "ell",
-]
-
-
-@symbolic(_SIGNAL_IN, list(SIGNALS))
-def guidance_signals(pos, vel, obstacle, dd, origin, n, ell):
-    """The state functions whose zero crossings switch the guidance regions (Sec. 4.2).
-
-    Parameters
-    ----------
-    position, velocity : array_like, shape (..., 3)
-        Vehicle NED position [m] and velocity [m/s].
-    obstacle_center : array_like, shape (..., 3)
-        Obstacle centre [m].
-    detection_distance : float or array_like
-        Detection distance dd [m].
-    path_origin : array_like, shape (..., 3)
-        A point of the commanded trajectory (the start) [m].
-    avoid_direction : array_like, shape (..., 3)
-        Unit avoidance direction ``n``, perpendicular to the commanded path in the plane of
-        the maneuver.
-    ell : float or array_like
-        Threshold distance from the path (Eq. 4.19) [m].
-
-    Returns
-    -------
-    detection : float or ndarray
-        ``|R - R_obstacle| - dd`` [m]: falls through 0 at detection (Sec. 3.2).
-    range_rate : float or ndarray
-        Rate of the distance to the centre [m/s] (Eq. 4.16): rises through 0 at the tangent
-        point of region 1 (the closest point of an arc tangent to the avoidance circle).
-    path_offset : float or ndarray
-        Distance from the commanded path towards ``n`` minus ``ell`` [m]: falls through 0 when
-        region 2 ends (Eq. 4.19).
-    heading_offset : float or ndarray
-        Sine of the angle between the velocity and the commanded direction, positive towards
-        ``n``: rises through 0 when region 3 regains the commanded heading (or elevation).
-
-    Examples
-    --------
-    >>> from ccm_opt.guidance import guidance_signals
-    >>> origin, n = [0, 0, 0], [0, 1, 0]
-    >>> sig = guidance_signals([0, 10, 0], [30, 0, 0], [100, 0, 0], 75.0, origin, n, 4.0)
-    >>> [round(float(s), 4) for s in sig]
-    [25.4988, -29.8511, 6.0, 0.0]
-    """
-    rel = pos - obstacle
-    return (
-        ca.norm_2(rel) - dd,
-        range_rate.casadi(pos, vel, obstacle),
-        ca.dot(pos - origin, n) - ell,
-        ca.dot(vel, n) / ca.norm_2(vel),
-    )
-
-
-@symbolic([("vector", 3), ("axis", 3), "angle"], [("rotated", (3, 1))])
-def rotate_about_axis(vec, axis, angle):
-    """Rotate a vector about a unit axis by an angle (Rodrigues' formula).
-
-    Parameters
-    ----------
-    vector : array_like, shape (..., 3)
-        Vector to rotate.
-    axis : array_like, shape (..., 3)
-        Unit rotation axis (the plane normal ``b``).
-    angle : float or array_like
-        Angle [rad], right-handed about ``axis``.
-
-    Returns
-    -------
-    ndarray, shape (..., 3)
-        ``v cos a + (k x v) sin a + k (k . v)(1 - cos a)``. About the down axis this is
-        ``C(3, angle) @ v`` of Eq. 4.9; it is how the sharp turn jumps the heading by alpha.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from ccm_opt.guidance import rotate_about_axis
-    >>> np.round(rotate_about_axis([30.0, 0.0, 0.0], [0.0, 0.0, 1.0], np.pi / 2), 12) + 0.0
-    array([ 0., 30.,  0.])
-    """
-    c, s = ca.cos(angle), ca.sin(angle)
-    return vec * c + ca.cross(axis, vec) * s + axis * ca.dot(axis, vec) * (1 - c)
 
 
 @dataclass(frozen=True)
@@ -409,7 +242,9 @@ def plane_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
     side : ndarray (3,)
         Unit vector perpendicular to it in the plane of the maneuver: the right of the
         heading (horizontal plane) or the up side of the elevation (vertical plane), as
-        :data:`~ccm_opt.kinematics.velocity_ned` of heading + 90 deg or elevation + 90 deg.
+        :data:`~ccm_opt.kinematics.velocity_ned` of heading + 90 deg or elevation + 90 deg;
+        for ``plane="3d"`` the avoidance direction of the scenario's ``avoidance``
+        (:func:`~ccm_opt.avoidance.avoidance_direction` from the start).
 
     Examples
     --------
@@ -419,8 +254,18 @@ def plane_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
     >>> [round(float(x), 6) + 0.0 for x in side]
     [0.707107, 0.0, -0.707107]
     """
-    tangent, side = _plane_frame(tuple(scenario.velocity), scenario.plane)
+    if scenario.plane == "3d":
+        key = (scenario.velocity, scenario.avoidance, scenario.start, scenario.obstacle.center)
+        tangent, side = _avoidance_frame(*key)
+    else:
+        tangent, side = _plane_frame(tuple(scenario.velocity), scenario.plane)
     return tangent.copy(), side.copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _avoidance_frame(velocity, avoidance, start, center) -> tuple[np.ndarray, np.ndarray]:
+    vel = np.asarray(velocity, dtype=float)
+    return vel / np.linalg.norm(vel), avoidance_direction(vel, avoidance, start, center)
 
 
 @functools.lru_cache(maxsize=256)
@@ -490,7 +335,7 @@ def plan_maneuver(scenario, position, velocity, maneuver: str = "curvature", tim
     if abs(lateral) > _ON_PATH_TOL * dist:
         n = -math.copysign(1.0, lateral) * side
     else:
-        n = side if scenario.turn in ("right", "up") else -side
+        n = -side if scenario.turn in ("left", "down") else side
     b = np.cross(tangent, n)
     along, h, p = float(rel @ tangent), -float(rel @ n), float(rel @ b)
     needed = bool(t_close > 0 and miss < rs)
@@ -591,6 +436,9 @@ class ReactiveGuidance:
     ('detection', 0)
     """
 
+    dynamics = "planar"
+    signals = SIGNALS
+
     def __init__(self, scenario, maneuver: str = "curvature") -> None:
         if maneuver not in MANEUVERS:
             raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
@@ -601,6 +449,14 @@ class ReactiveGuidance:
         self.origin = np.asarray(scenario.start, dtype=float)
         self.tangent = plane_frame(scenario)[0]
         self._cruise_guess = _detection_time(scenario)
+
+    def initial_state(self) -> np.ndarray:
+        """``[start, velocity]`` of the commanded flight."""
+        return np.concatenate([self.scenario.start, self.scenario.velocity])
+
+    def rhs_parameters(self) -> np.ndarray:
+        """Turn-rate vector of the current region, the parameter of :data:`planar_rhs`."""
+        return np.asarray(self.law().turn_rate, dtype=float)
 
     def law(self) -> RegionLaw:
         """The law of the current region."""
@@ -682,7 +538,23 @@ def _detection_time(scenario) -> float:
 def closest_approach_time(scenario) -> float:
     """Time to the closest point of approach of the commanded straight flight [s].
 
-    Negative when the obstacle is already behind (:data:`~ccm_opt.geometry.collision_cone`).
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter.
+
+    Returns
+    -------
+    float
+        Time from the start [s]; negative when the obstacle is already behind
+        (:data:`~ccm_opt.geometry.collision_cone`).
+
+    Examples
+    --------
+    >>> from ccm_opt.guidance import closest_approach_time
+    >>> from ccm_opt.scenario import thesis_scenario
+    >>> round(closest_approach_time(thesis_scenario(3)), 6)  # 200 m at 30 m/s
+    6.666667
     """
     key = (scenario.start, scenario.velocity, scenario.obstacle.center, scenario.r_sphere)
     return _encounter(*key, scenario.detection_distance)[1]
@@ -758,4 +630,5 @@ def reference_path(scenario, t, maneuver: str = "curvature"):
     return pos, np.asarray(region, dtype=int).reshape(-1), plan
 
 
-__test__ = doctests(globals())
+# the symbolic functions re-exported from .signals run their examples there
+__test__ = {k: v for k, v in doctests(globals()).items() if k not in signals.__all__}

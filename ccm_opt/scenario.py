@@ -1,10 +1,12 @@
-"""Scenario objects of the reactive avoidance simulation: vehicle, obstacle, encounter (Ch. 4).
+"""Scenario objects of the reactive avoidance simulation: vehicle, obstacle, encounter (Chs. 4-5).
 
 A :class:`Scenario` is everything a replay needs: where the vehicle starts, its commanded
 velocity (the commanded trajectory is the straight line through the start along it), the
 obstacle, the avoidance-zone radius ``r_sphere``, the detection distance and the plane of the
-maneuver. Scenarios are frozen, validated on construction (every check before any work, each
-error naming its field), and load from and save to TOML files so that a study can be kept::
+maneuver: ``"horizontal"`` or ``"vertical"`` (Ch. 4, Tables 1-2), or ``"3d"`` (Ch. 5,
+Table 3: any direction of flight, the avoidance plane chosen by ``avoidance``). Scenarios
+are frozen, validated on construction (every check before any work, each error naming its
+field), and load from and save to TOML files so that a study can be kept::
 
     name = "thesis-1"
     plane = "horizontal"
@@ -20,7 +22,12 @@ error naming its field), and load from and save to TOML files so that a study ca
     [vehicle]                  # optional; limits default to none
     a_max = 49.03325
 
-:func:`thesis_scenario` builds the scenarios of Tables 1 and 2.
+A 3D scenario adds ``plane = "3d"`` and, optionally, ``avoidance = "away"`` (the default),
+``"horizontal"``, ``"vertical"``, an angle about the velocity [rad] or a NED vector
+``[n, e, d]`` (see :mod:`ccm_opt.avoidance`). Planar files need no ``avoidance`` key and are
+written without one.
+
+:func:`thesis_scenario` builds the scenarios of Tables 1, 2 and 3.
 """
 
 from __future__ import annotations
@@ -35,8 +42,10 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from .avoidance import avoidance_direction, parse_avoidance
 from .errors import InvalidParameterError
 from .geometry import G0
+from .kinematics import velocity_ned
 
 __all__ = [
     "PLANES",
@@ -48,8 +57,9 @@ __all__ = [
     "thesis_scenario",
 ]
 
-PLANES = ("horizontal", "vertical")
-"""Planes of the planar maneuver: heading changes (Table 1) or elevation changes (Table 2)."""
+PLANES = ("horizontal", "vertical", "3d")
+"""Planes of the maneuver: heading changes (Table 1), elevation changes (Table 2), or any
+direction of flight with the avoidance plane of the scenario's ``avoidance`` (Table 3)."""
 
 _TURNS = {"horizontal": ("right", "left"), "vertical": ("up", "down")}
 _LEVEL_TOL = 1e-9  # relative vertical speed below which flight counts as level
@@ -171,15 +181,18 @@ class Scenario:
         kept in ``radius_solution`` and described by :attr:`radius_source`.
     detection_distance : float
         Detection distance dd [m] (Sec. 3.2).
-    plane : {"horizontal", "vertical"}, default "horizontal"
-        Plane of the maneuver: heading changes in level flight (Table 1) or elevation changes
-        in the vertical plane of the velocity (Table 2).
+    plane : {"horizontal", "vertical", "3d"}, default "horizontal"
+        Plane of the maneuver: heading changes in level flight (Table 1), elevation changes
+        in the vertical plane of the velocity (Table 2), or ``"3d"``: any direction of flight
+        (Table 3, Ch. 5), in the plane of the velocity and the ``avoidance`` direction.
     vehicle : Vehicle, optional
         Flight-envelope limits (default: none).
     turn : str, optional
         Side to turn to when the obstacle lies on the commanded path, as in the thesis:
-        ``"right"``/``"left"`` (horizontal, default right) or ``"up"``/``"down"`` (vertical,
-        default up). An obstacle off the path is always avoided on the far side.
+        ``"right"``/``"left"`` (horizontal plane or avoidance, default right) or
+        ``"up"``/``"down"`` (vertical, default up); None for the other 3D avoidance
+        directions, which name the side themselves. An obstacle off the path is always avoided
+        on the far side.
     objective : str, default "thesis"
         Objective passed to :func:`ccm_opt.optimize_radius` when ``r_sphere="optimal"``.
     name : str, default ""
@@ -187,6 +200,13 @@ class Scenario:
     radius_solution : RadiusSolution, optional
         The sizing result behind ``r_sphere`` (set from ``r_sphere`` when that is a solution
         or ``"optimal"``).
+    avoidance : str, float or array_like (3,), optional
+        Only with ``plane="3d"`` (default there ``"away"``): the avoidance direction that,
+        with the velocity, spans the plane of the maneuver: ``"horizontal"``,
+        ``"vertical"``, an angle about the velocity vector [rad] (0 up, pi/2 right), a NED
+        vector (its part perpendicular to the velocity), or ``"away"`` (away from the
+        obstacle's offset; for an obstacle on the path, the thesis's own turn). See
+        :mod:`ccm_opt.avoidance`. None for the planar planes.
 
     Raises
     ------
@@ -195,7 +215,8 @@ class Scenario:
         ``detection_distance <= r_sphere``, zero velocity or a speed outside the vehicle's
         limits, a start inside the avoidance zone, NaN anywhere, a velocity that does not fit
         the plane (climbing flight in the horizontal plane, vertical flight in the vertical
-        plane), or an infeasible radius solution.
+        plane), an infeasible radius solution, an unknown or zero-length ``avoidance``
+        (or one parallel to the velocity), or ``avoidance`` with a planar plane.
 
     Examples
     --------
@@ -216,6 +237,7 @@ class Scenario:
     objective: str = "thesis"
     name: str = ""
     radius_solution: Any = field(default=None, repr=False)
+    avoidance: Any = None
 
     def __post_init__(self) -> None:
         start = _vector3("start", self.start)
@@ -230,10 +252,14 @@ class Scenario:
             raise InvalidParameterError("name", self.name, "must be a string")
         if not isinstance(self.objective, str):
             raise InvalidParameterError("objective", self.objective, "must be a string")
-        turns = _TURNS[self.plane]
+        avoidance = self._resolve_avoidance()
+        turns = _TURNS.get(self.plane if avoidance is None else avoidance, (None,))
         turn = turns[0] if self.turn is None else self.turn
         if turn not in turns:
-            raise InvalidParameterError("turn", self.turn, f"must be one of {list(turns)}")
+            raise InvalidParameterError(
+                "turn", self.turn, f"must be one of {list(turns)}" if turns[0] else
+                f"must be None with avoidance={avoidance!r} (it names its own side)"
+            )  # fmt: skip
         dd = _finite("detection_distance", self.detection_distance, positive=True)
         speed = float(np.linalg.norm(velocity))
         if speed == 0.0:
@@ -268,11 +294,23 @@ class Scenario:
             raise InvalidParameterError(
                 "start", self.start, f"lies inside the avoidance zone (distance {gap:g} m)"
             )
-        for key, value in [("start", start), ("velocity", velocity), ("turn", turn)]:
+        if avoidance is not None:  # a vector parallel to the velocity names no plane
+            avoidance_direction(velocity, avoidance, start, self.obstacle.center)
+        pairs = [("start", start), ("velocity", velocity), ("turn", turn)]
+        for key, value in [*pairs, ("avoidance", avoidance)]:
             object.__setattr__(self, key, value)
         object.__setattr__(self, "detection_distance", dd)
         object.__setattr__(self, "r_sphere", r_sphere)
         object.__setattr__(self, "radius_solution", solution)
+
+    def _resolve_avoidance(self):
+        if self.plane != "3d":
+            if self.avoidance not in (None, self.plane):
+                raise InvalidParameterError(
+                    "avoidance", self.avoidance, f'needs plane="3d" (plane is {self.plane!r})'
+                )
+            return None
+        return parse_avoidance("away" if self.avoidance is None else self.avoidance)
 
     def _resolve_radius(self, speed: float, dd: float) -> tuple[float, Any]:
         spec, solution = self.r_sphere, self.radius_solution
@@ -349,7 +387,11 @@ class Scenario:
         out["velocity"] = list(self.velocity)
         out["r_sphere"] = self.r_sphere
         out["detection_distance"] = self.detection_distance
-        out["turn"] = self.turn
+        if self.turn is not None:
+            out["turn"] = self.turn
+        if self.avoidance is not None:
+            spec = self.avoidance
+            out["avoidance"] = list(spec) if isinstance(spec, tuple) else spec
         if self.objective != "thesis":
             out["objective"] = self.objective
         if self.radius_solution is not None:
@@ -496,15 +538,24 @@ _THESIS = {
         r_sphere=50.0,
         detection_distance=75.0,
     ),
+    3: dict(
+        name="thesis-3",
+        plane="3d",
+        start=(0.0, 0.0, 0.0),
+        velocity=tuple(velocity_ned(30.0, math.radians(60.0), math.radians(30.0))),
+        obstacle=tuple(velocity_ned(200.0, math.radians(60.0), math.radians(30.0))),
+        r_sphere=50.0,
+        detection_distance=100.0,
+    ),
 }
 
 
 def thesis_scenario(number: int, **changes) -> Scenario:
-    """The simulation scenarios of the thesis: Table 1 (horizontal) and Table 2 (vertical).
+    """The simulation scenarios of the thesis: Tables 1 (horizontal), 2 (vertical) and 3 (3D).
 
     Parameters
     ----------
-    number : {1, 2}
+    number : {1, 2, 3}
         Table number.
     **changes
         Fields to override (e.g. ``r_sphere="optimal", vehicle=Vehicle(a_max=...)``).
@@ -514,13 +565,24 @@ def thesis_scenario(number: int, **changes) -> Scenario:
     Scenario
         Table 1: start ``[0 0 10]`` m, obstacle ``[150 150 10]`` m, V ``[30 30 0]`` m/s,
         R_sphere 50 m, dd 75 m. Table 2: start ``[0 0 0]``, obstacle ``[150 0 150]``,
-        V ``[30 0 30]``, R_sphere 50, dd 75. The tables give no obstacle radius; it is 0.
+        V ``[30 0 30]``, R_sphere 50, dd 75. Table 3 (``plane="3d"``, avoidance ``"away"``):
+        start ``[0 0 0]``, heading 60 deg, elevation 30 deg, V 30 m/s (velocity by Eq. 3.8),
+        obstacle 200 m ahead on the direction of flight, R_sphere 50, dd 100. The tables give
+        no obstacle radius; it is 0.
+
+    Raises
+    ------
+    InvalidParameterError
+        For another table number, or changes that make the scenario invalid.
 
     Examples
     --------
     >>> from ccm_opt.scenario import thesis_scenario
     >>> thesis_scenario(2).plane
     'vertical'
+    >>> s = thesis_scenario(3)
+    >>> [round(v, 6) for v in s.velocity], s.avoidance
+    ([12.990381, 22.5, -15.0], 'away')
     """
     if number not in _THESIS:
         raise InvalidParameterError("number", number, f"must be one of {sorted(_THESIS)}")

@@ -1,22 +1,26 @@
-"""Integrator-based replay of the reactive avoidance maneuver (thesis Sec. 4.3, Figs. 11-20).
+"""Integrator-based replay of the reactive avoidance maneuver (Secs. 4.3 and 5.2, Figs. 11-27).
 
-:func:`simulate` flies a :class:`~ccm_opt.scenario.Scenario` under the
-:class:`~ccm_opt.guidance.ReactiveGuidance` state machine. A ``casadi.integrator`` (CVODES by
-default) propagates the kinematics of :data:`~ccm_opt.guidance.planar_rhs` with the region's
-turn-rate vector; each call returns a whole output grid, on which the signal that ends the
-region (:data:`~ccm_opt.guidance.guidance_signals`) and its time derivative are evaluated
-inside the same CasADi function. A sign change brackets the switch; a cubic Hermite root of
-the signal, then Newton steps on fresh integrator calls, place it to the integrator's
-tolerance, not to the output grid. The closed-form geometry only sizes the integration
-horizon (how many output points to ask for); it never decides a switch.
+:func:`simulate` flies a :class:`~ccm_opt.scenario.Scenario` under a guidance state machine:
+:class:`~ccm_opt.guidance.ReactiveGuidance` for the planar and geometric 3D forms, or
+:class:`~ccm_opt.guidance3d.ThesisGuidance` for the thesis's 3D equations (``form="thesis"``).
+A ``casadi.integrator`` (CVODES by default) propagates the kinematics of
+:data:`~ccm_opt.guidance.planar_rhs` with the region's turn-rate vector (or the angle state of
+:data:`~ccm_opt.avoidance.thesis_rhs`); each call returns a whole output grid, on which the
+signal that ends the region (:data:`~ccm_opt.guidance.guidance_signals`) and its time
+derivative are evaluated inside the same CasADi function. A sign change brackets the switch;
+a cubic Hermite root of the signal, then Newton steps on fresh integrator calls, place it to
+the integrator's tolerance, not to the output grid. The closed-form geometry only sizes the
+integration horizon (how many output points to ask for); it never decides a switch.
 
-The integrators are built once per (method, options, grid size, signal) and cached. Positions
-are integrated relative to the region's start point, which keeps the relative tolerance
-meaningful far from the origin.
+The integrators are built once per (method, options, grid size, signal, dynamics) and cached.
+Positions are integrated relative to the region's start point, which keeps the relative
+tolerance meaningful far from the origin. The result, :class:`~ccm_opt.trajectory.Trajectory`,
+lives in :mod:`ccm_opt.trajectory` and is re-exported here.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import threading
@@ -24,26 +28,32 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-import pandas as pd
 
+from .avoidance import thesis_rhs
 from .errors import InvalidParameterError
 from .guidance import (
     MANEUVERS,
     SIGNALS,
     Event,
-    ManeuverPlan,
     ReactiveGuidance,
     closest_approach_time,
     guidance_signals,
     planar_rhs,
-    reference_path,
-    turn_acceleration,
 )
-from .kinematics import heading_elevation
+from .guidance3d import THESIS_SIGNALS, ThesisGuidance, thesis_acceleration, thesis_signals
+from .kinematics import velocity_ned
 from .scenario import Scenario
+from .simulate_cli import (  # noqa: F401 - the simulate sub-command, re-exported
+    add_simulate_command,
+    comparison_text,
+    run_simulate,
+    scenario_from_name,
+)
+from .trajectory import FORMS, Trajectory, TrajectoryMetrics
 
 __all__ = [
     "DEFAULT_INTEGRATOR_OPTIONS",
+    "FORMS",
     "Trajectory",
     "TrajectoryMetrics",
     "default_t_final",
@@ -73,26 +83,41 @@ _MIN_STEPS = 16  # output steps at least in a region whose end is located as an 
 
 # --------------------------------------------------------------------------- integrators
 class _Segment:
-    """One cached CasADi function: integrate an output grid and evaluate one signal on it."""
+    """One cached CasADi function: integrate an output grid and evaluate one signal on it.
 
-    def __init__(self, method: str, options: tuple, n: int, signal: str | None) -> None:
+    ``dynamics`` is ``"planar"`` (state ``[R, V]``, parameters the turn-rate vector, signals of
+    :data:`~ccm_opt.guidance.guidance_signals`) or ``"thesis"`` (state ``[R, phi, mu, V]``,
+    parameters of :data:`~ccm_opt.avoidance.thesis_rhs`, signals of
+    :data:`~ccm_opt.guidance3d.thesis_signals`).
+    """
+
+    def __init__(
+        self, method: str, options: tuple, n: int, signal: str | None, dynamics: str = "planar"
+    ) -> None:
+        nq = 11 if dynamics == "planar" else 14
         x = ca.SX.sym("x", 6)
         omega = ca.SX.sym("omega", 3)
         h = ca.SX.sym("h")
-        q = ca.SX.sym("q", 11)
-        rhs = planar_rhs.casadi(x, omega)
+        q = ca.SX.sym("q", nq)
+        rhs = planar_rhs.casadi(x, omega) if dynamics == "planar" else thesis_rhs.casadi(x, omega)
         dae = {"x": x, "p": ca.vertcat(omega, h), "ode": h * rhs}
         grid = [float(k) for k in range(n + 1)]
         integ = ca.integrator(f"replay_{n}", method, dae, 0.0, grid, dict(options))
         x0, om, hh, qq = (
-            ca.MX.sym(nm, k) for nm, k in [("x0", 6), ("om", 3), ("h", 1), ("q", 11)]
+            ca.MX.sym(nm, k) for nm, k in [("x0", 6), ("om", 3), ("h", 1), ("q", nq)]
         )
         xs = integ(x0=x0, p=ca.vertcat(om, hh))["xf"]
         rows = [xs]
         if signal is not None:
-            sig = guidance_signals.casadi(x[0:3], x[3:6], q[0:3], q[3], q[4:7], q[7:10], q[10])[
-                SIGNALS.index(signal)
-            ]
+            if dynamics == "planar":
+                sig = guidance_signals.casadi(
+                    x[0:3], x[3:6], q[0:3], q[3], q[4:7], q[7:10], q[10]
+                )[SIGNALS.index(signal)]
+            else:
+                vel = velocity_ned.casadi(x[5], x[4], x[3])
+                sig = thesis_signals.casadi(
+                    x[0:3], vel, q[0:3], q[3], q[4:7], q[7:10], q[10:13], q[13]
+                )[THESIS_SIGNALS.index(signal)]
             gdot = ca.jtimes(sig, x, rhs)
             fsig = ca.Function("signal", [x, omega, q], [ca.vertcat(sig, gdot)])
             mapped = fsig.map(f"signal_{n}", "serial", n + 1, [1, 2], [])
@@ -102,7 +127,7 @@ class _Segment:
         fn = ca.Function(f"segment_{n}", [x0, om, hh, qq], [ca.vertcat(*rows)])
         self._fn = fn  # keep alive: the buffer refers to it
         self._buf, self._eval = fn.buffer()
-        self._x0, self._om, self._h, self._q = np.zeros(6), np.zeros(3), np.zeros(1), np.zeros(11)
+        self._x0, self._om, self._h, self._q = np.zeros(6), np.zeros(3), np.zeros(1), np.zeros(nq)
         self._out = np.zeros(self.rows * (n + 1))
         for k, arr in enumerate((self._x0, self._om, self._h, self._q)):
             self._buf.set_arg(k, memoryview(arr))
@@ -118,14 +143,16 @@ class _Segment:
         return self._out.reshape(self.n + 1, self.rows).T.copy()
 
 
-def _segment(method: str, options: tuple, n: int, signal: str | None) -> _Segment:
+def _segment(
+    method: str, options: tuple, n: int, signal: str | None, dynamics: str = "planar"
+) -> _Segment:
     cache = getattr(_LOCAL, "segments", None)
     if cache is None:
         cache = _LOCAL.segments = {}
-    key = (method, options, n, signal)
+    key = (method, options, n, signal, dynamics)
     seg = cache.get(key)
     if seg is None:
-        seg = cache[key] = _Segment(method, options, n, signal)
+        seg = cache[key] = _Segment(method, options, n, signal, dynamics)
     return seg
 
 
@@ -201,6 +228,7 @@ class _Context:
     dt: float  # output step
     every: int  # 0: continuous guidance; k: the law is sampled every k output steps
     event_tol: float
+    dynamics: str = "planar"
 
 
 def _shift(x, base):
@@ -209,14 +237,14 @@ def _shift(x, base):
     return x
 
 
-def _fly_region(run, law, q, t0, x0, t_end, ctx: _Context, include_start=True):
+def _fly_region(run, law, params, q, t0, x0, t_end, ctx: _Context, include_start=True):
     """Integrate one region from ``(t0, x0)``; return ``(t, x)`` of its end event, or None."""
     base = np.array(x0[0:3], dtype=float)
     qs = np.array(q, dtype=float)
     qs[0:3] -= base  # integrate positions relative to the region's start point
     qs[4:7] -= base
     state = np.concatenate([np.zeros(3), x0[3:6]])
-    omega = np.asarray(law.turn_rate, dtype=float)
+    omega = np.asarray(params, dtype=float)
     h, eps = ctx.dt, 1e-12 * max(1.0, abs(t_end))
     pred = law.predicted_duration
     if not ctx.every and 0.0 < pred < _MIN_STEPS * h:
@@ -236,7 +264,7 @@ def _fly_region(run, law, q, t0, x0, t_end, ctx: _Context, include_start=True):
             horizon = min(remaining, max(ahead, 2 * h))
         need = max(1, math.ceil(horizon / h - 1e-9))
         n = next((k for k in _LADDER if k >= need), _LADDER[-1])
-        out = _segment(ctx.method, ctx.options, n, law.signal)(state, omega, h, qs)
+        out = _segment(ctx.method, ctx.options, n, law.signal, ctx.dynamics)(state, omega, h, qs)
         times = t0 + h * np.arange(n + 1)
         last = int(np.searchsorted(times, t_end - eps, side="right")) - 1
         hit = None
@@ -261,7 +289,7 @@ def _fly_region(run, law, q, t0, x0, t_end, ctx: _Context, include_start=True):
         run.add(times[lo : last + 1], _shift(out[:6, lo : last + 1], base), law.region)
         if last < n or times[n] >= t_end - eps:
             if times[last] < t_end - eps:
-                tail = _segment(ctx.method, ctx.options, 1, None)
+                tail = _segment(ctx.method, ctx.options, 1, None, ctx.dynamics)
                 end = tail(out[:6, last], omega, t_end - times[last], qs)
                 run.add(t_end, _shift(end[:6, 1], base), law.region)
             return None
@@ -275,7 +303,7 @@ def _refine(out, k, times, omega, qs, signal, ctx: _Context):
     span = times[k] - times[k - 1]
     g0, g1, d0, d1 = out[6, k - 1], out[6, k], out[7, k - 1], out[7, k]
     tau = _hermite_root(g0, g1, d0, d1, span) * span
-    one = _segment(ctx.method, ctx.options, 1, signal)
+    one = _segment(ctx.method, ctx.options, 1, signal, ctx.dynamics)
     res = one(out[:6, k - 1], omega, tau, qs)
     for _ in range(8):
         g, gd = res[6, 1], res[7, 1]
@@ -285,248 +313,6 @@ def _refine(out, k, times, omega, qs, signal, ctx: _Context):
         tau -= step
         res = one(out[:6, k - 1], omega, tau, qs)
     return times[k - 1] + tau, res[:6, 1]
-
-
-# --------------------------------------------------------------------------- results
-@dataclass(frozen=True)
-class TrajectoryMetrics:
-    """Figures of merit of a replayed maneuver.
-
-    Attributes
-    ----------
-    min_distance : float
-        Minimum distance to the obstacle centre over the samples [m] (``r_sphere`` for a
-        maneuver flown exactly).
-    min_distance_time : float
-        When it occurs [s].
-    peak_a_lat : tuple of 5 float
-        Peak ``|a_lat|`` in regions 0 (cruise), 1, 2, 3 and 4 (rejoined) [m/s^2]; NaN for a
-        region not flown. Eq. 3.6: ``V**2 / radius`` on each arc.
-    peak_a_lat_max : float
-        Largest of them [m/s^2].
-    energy : float
-        ``integral of a_lat**2 dt`` over the flight [m^2/s^3] (Eq. 6.8); the sharp turn's heading
-        jumps are impulses and are not in it (see ``Trajectory.events``).
-    maneuver_duration : float
-        Time from detection to the rejoin [s] (NaN without a complete maneuver).
-    path_length : float
-        Distance flown during the maneuver [m].
-    time_lost : float
-        Maneuver duration minus the time the straight flight needs between the same two
-        points of the commanded trajectory [s].
-    rejoin_offset : float
-        Distance from the commanded trajectory at the rejoin [m].
-    rejoin_heading_error : float
-        Angle between the velocity after the rejoin and the commanded direction [rad].
-    """
-
-    min_distance: float
-    min_distance_time: float
-    peak_a_lat: tuple[float, float, float, float, float]
-    peak_a_lat_max: float
-    energy: float
-    maneuver_duration: float
-    path_length: float
-    time_lost: float
-    rejoin_offset: float
-    rejoin_heading_error: float
-
-    def to_series(self) -> pd.Series:
-        """The metrics as a labelled pandas Series (one entry per region for the peaks)."""
-        data = {k: v for k, v in self.__dict__.items() if k != "peak_a_lat"}
-        for region, value in enumerate(self.peak_a_lat):
-            data[f"peak_a_lat_region{region}"] = value
-        return pd.Series(data, name="metrics")
-
-
-@dataclass(frozen=True, eq=False)
-class Trajectory:
-    """A replayed flight: samples, region switches, the plan flown and its metrics.
-
-    Attributes
-    ----------
-    scenario : Scenario
-        The scenario flown.
-    maneuver : str
-        ``"curvature"`` or ``"sharp"``.
-    t : ndarray (N,)
-        Sample times [s], non-decreasing: a region switch appears twice, as the last sample of
-        the region ending and the first of the region starting.
-    position, velocity : ndarray (N, 3)
-        NED position [m] and velocity [m/s].
-    region : ndarray (N,) of int
-        0 cruise, 1, 2, 3 the maneuver regions, 4 rejoined.
-    turn_rate : ndarray (N, 3)
-        Turn-rate vector commanded at each sample [rad/s].
-    events : tuple of Event
-        Time, name and regions of each switch (with the sharp turn's heading jumps).
-    plan : ManeuverPlan or None
-        The maneuver decided at detection (None without detection).
-    r_sphere : float
-        The avoidance radius flown [m].
-    radius_source : str
-        Why that radius: ``"given"`` or the ``optimize_radius`` call that chose it.
-    a_lat_peak : float
-        Largest commanded lateral acceleration [m/s^2].
-    exceeds_a_max : bool
-        Whether it exceeds the vehicle's ``a_max`` (the maneuver is flown anyway, not clipped).
-    status : str
-        ``"ok"``, or what went wrong or was not flown, joined by ``"; "``.
-    method : str
-        The ``casadi.integrator`` plugin.
-    integrator_options : dict
-        The options it ran with.
-    guidance_rate : float or None
-        Rate of the discrete guidance loop [Hz], None for continuous guidance.
-    """
-
-    scenario: Scenario
-    maneuver: str
-    t: np.ndarray
-    position: np.ndarray
-    velocity: np.ndarray
-    region: np.ndarray
-    turn_rate: np.ndarray
-    events: tuple[Event, ...]
-    plan: ManeuverPlan | None
-    r_sphere: float
-    radius_source: str
-    a_lat_peak: float
-    exceeds_a_max: bool
-    status: str
-    method: str
-    integrator_options: dict
-    guidance_rate: float | None
-
-    @functools.cached_property
-    def _angles(self) -> tuple[np.ndarray, np.ndarray]:
-        chi, gamma = heading_elevation(self.velocity)
-        return np.atleast_1d(chi), np.atleast_1d(gamma)
-
-    @property
-    def heading(self) -> np.ndarray:
-        """Heading chi of the velocity at each sample [rad] (Eq. 3.5)."""
-        return self._angles[0]
-
-    @property
-    def elevation(self) -> np.ndarray:
-        """Elevation gamma at each sample, positive nose-up [rad] (Eq. 3.4, NED sign)."""
-        return self._angles[1]
-
-    @functools.cached_property
-    def plane_angle(self) -> np.ndarray:
-        """Flight direction within the plane of the maneuver, continuous [rad].
-
-        The heading, unwrapped, in the horizontal plane; in the vertical plane the elevation
-        measured from the commanded horizontal direction, ``atan2(-w, v_h)``, which keeps
-        counting past +-90 deg where :attr:`elevation` (``asin``, Eq. 3.4) folds back and the
-        heading flips by 180 deg.
-        """
-        if self.scenario.plane == "horizontal":
-            return np.unwrap(self.heading)
-        horizontal = np.asarray(self.scenario.velocity[:2], dtype=float)
-        horizontal /= np.linalg.norm(horizontal)
-        return np.unwrap(np.arctan2(-self.velocity[:, 2], self.velocity[:, :2] @ horizontal))
-
-    @functools.cached_property
-    def a_lat(self) -> np.ndarray:
-        """Signed lateral acceleration at each sample [m/s^2] (Eq. 3.6).
-
-        Its norm is ``|omega x v|``; it is positive towards the right of the heading
-        (horizontal plane) or the up side (vertical plane) of the scenario's plane.
-        """
-        acc = np.reshape(turn_acceleration(self.velocity, self.turn_rate), (-1, 3))
-        tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
-        from .guidance import plane_frame
-
-        side = plane_frame(self.scenario)[1]
-        normal = np.cross(tangent, side)
-        toward = np.cross(normal, self.velocity)
-        sign = np.where(np.einsum("ij,ij->i", acc, toward) < 0, -1.0, 1.0)
-        return sign * np.linalg.norm(acc, axis=1)
-
-    def to_dataframe(self) -> pd.DataFrame:
-        """The samples as a DataFrame: t, position, velocity, angles [deg], a_lat, region."""
-        return pd.DataFrame(
-            {
-                "t": self.t,
-                "north": self.position[:, 0],
-                "east": self.position[:, 1],
-                "down": self.position[:, 2],
-                "v_north": self.velocity[:, 0],
-                "v_east": self.velocity[:, 1],
-                "v_down": self.velocity[:, 2],
-                "heading_deg": np.degrees(self.heading),
-                "elevation_deg": np.degrees(self.elevation),
-                "a_lat": self.a_lat,
-                "region": self.region,
-            }
-        )
-
-    def events_dataframe(self) -> pd.DataFrame:
-        """The region switches as a DataFrame."""
-        rows = [e.__dict__ for e in self.events]
-        cols = ["time", "name", "region_from", "region_to", "heading_jump"]
-        return pd.DataFrame(rows, columns=cols)
-
-    def event_time(self, region_to: int) -> float:
-        """Time of the switch into ``region_to`` (NaN when it did not happen)."""
-        return next(
-            (e.time for e in self.events if e.region_to == region_to != e.region_from), math.nan
-        )
-
-    @functools.cached_property
-    def _metrics(self) -> TrajectoryMetrics:
-        center = np.asarray(self.scenario.obstacle.center)
-        dist = np.linalg.norm(self.position - center, axis=1)
-        k = int(np.argmin(dist))
-        a = np.abs(self.a_lat)
-        peaks = tuple(
-            float(a[self.region == r].max()) if np.any(self.region == r) else math.nan
-            for r in range(5)
-        )
-        energy = float(np.trapezoid(a**2, self.t)) if len(self.t) > 1 else 0.0
-        t_det, t_rej = self.event_time(1), self.event_time(4)
-        nan = math.nan
-        duration = length = lost = offset = heading_error = nan
-        if math.isfinite(t_det) and math.isfinite(t_rej):
-            inside = (self.region >= 1) & (self.region <= 3)
-            speed = np.linalg.norm(self.velocity[inside], axis=1)
-            length = float(np.trapezoid(speed, self.t[inside]))
-            duration = t_rej - t_det
-            tangent = self.plan.tangent
-            first, last = np.flatnonzero(inside)[[0, -1]]
-            gained = float((self.position[last] - self.position[first]) @ tangent)
-            lost = duration - gained / self.scenario.speed
-            rel = self.position[last] - np.asarray(self.scenario.start)
-            offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
-            after = np.flatnonzero(self.region == 4)[0]
-            v = self.velocity[after]
-            heading_error = float(np.arccos(np.clip(v @ tangent / np.linalg.norm(v), -1, 1)))
-        return TrajectoryMetrics(
-            min_distance=float(dist[k]),
-            min_distance_time=float(self.t[k]),
-            peak_a_lat=peaks,
-            peak_a_lat_max=float(np.nanmax(peaks)) if np.any(np.isfinite(peaks)) else nan,
-            energy=energy,
-            maneuver_duration=duration,
-            path_length=length,
-            time_lost=lost,
-            rejoin_offset=offset,
-            rejoin_heading_error=heading_error,
-        )
-
-    def metrics(self) -> TrajectoryMetrics:
-        """Minimum distance, peak accelerations, energy, duration, time lost, rejoin errors."""
-        return self._metrics
-
-    def reference_position(self) -> np.ndarray:
-        """Closed-form position at the sample times (:func:`~ccm_opt.guidance.reference_path`)."""
-        return reference_path(self.scenario, self.t, self.maneuver)[0]
-
-    def geometry_error(self) -> float:
-        """Largest distance between the replayed and the closed-form positions [m]."""
-        return float(np.max(np.linalg.norm(self.position - self.reference_position(), axis=1)))
 
 
 # --------------------------------------------------------------------------- driver
@@ -547,9 +333,24 @@ def _positive(name, value, allow_none=False):
 def default_t_final(scenario: Scenario) -> float:
     """Default end time of a replay: ``2 t_cpa + 2 dd / V`` [s].
 
-    ``t_cpa`` is the time to the closest point of approach on the commanded path (0 if it is
-    behind); the rejoin lies ``d <= dd`` beyond it, so the default covers the maneuver and
-    some cruise after it.
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter.
+
+    Returns
+    -------
+    float
+        ``2 t_cpa + 2 dd / V`` [s]: ``t_cpa`` is the time to the closest point of approach on
+        the commanded path (0 if it is behind); the rejoin lies ``d <= dd`` beyond it, so the
+        default covers the maneuver and some cruise after it.
+
+    Examples
+    --------
+    >>> from ccm_opt.scenario import thesis_scenario
+    >>> from ccm_opt.simulate import default_t_final
+    >>> round(default_t_final(thesis_scenario(3)), 6)
+    20.0
     """
     t_close = closest_approach_time(scenario)
     return 2 * max(t_close, 0.0) + 2 * scenario.detection_distance / scenario.speed
@@ -561,24 +362,33 @@ def simulate(
     t_final: float | None = None,
     dt: float = 0.01,
     *,
+    form: str = "geometric",
     guidance_rate: float | None = None,
     method: str = "cvodes",
     event_tol: float = 1e-10,
+    elevation_band: float = math.radians(1.0),
+    settle_tol: float = 1e-6,
     **integrator_options,
 ) -> Trajectory:
-    """Replay the reactive avoidance maneuver with a ``casadi.integrator`` (Sec. 4.3).
+    """Replay the reactive avoidance maneuver with a ``casadi.integrator`` (Secs. 4.3, 5.2).
 
     Parameters
     ----------
     scenario : Scenario
         The encounter.
     maneuver : {"curvature", "sharp"}, default "curvature"
-        The three-arc maneuver of Ch. 4, or the sharp turn of Eq. 4.1.
+        The three-arc maneuver of Ch. 4, or the sharp turn of Eq. 4.1 (geometric form only).
     t_final : float, optional
         End time [s]. Default: twice the time to the closest point of approach on the
         commanded path plus ``2 dd / V``, which covers the maneuver and some cruise after it.
     dt : float, default 0.01
         Output step [s]. Switches are located independently of it.
+    form : {"geometric", "thesis"}, default "geometric"
+        ``"geometric"``: the velocity turns about the normal of the avoidance plane (the
+        scenario's plane, or for ``plane="3d"`` the plane of its ``avoidance``) at V / radius;
+        no direction of flight is singular. ``"thesis"``: the coupled heading and elevation
+        rates of Eqs. 5.1-5.5 (:class:`~ccm_opt.guidance3d.ThesisGuidance`), faithfully,
+        including where they misbehave; its trouble is in ``status`` and the metrics.
     guidance_rate : float, optional
         Rate of a discrete guidance loop [Hz]: the switching conditions are tested only every
         ``1 / guidance_rate`` seconds and the commanded turn is held in between (the output
@@ -588,6 +398,10 @@ def simulate(
         The ``casadi.integrator`` plugin.
     event_tol : float, default 1e-10
         Tolerance on the time of each switch [s].
+    elevation_band : float, default radians(1)
+        Thesis form: half-width of its error band around +-90 deg elevation [rad].
+    settle_tol : float, default 1e-6
+        Thesis form: tolerance on heading and elevation for "settled" [rad].
     **integrator_options
         Options of the plugin (e.g. ``abstol``, ``reltol``), merged over
         :data:`DEFAULT_INTEGRATOR_OPTIONS`. Unknown options raise.
@@ -600,7 +414,8 @@ def simulate(
     Raises
     ------
     InvalidParameterError
-        For a bad scenario, maneuver, time, rate, method or integrator option (before any work).
+        For a bad scenario, maneuver, form, time, rate, method or integrator option (before
+        any work).
 
     Examples
     --------
@@ -611,11 +426,20 @@ def simulate(
     ['detection', 'tangent point', 'leave avoidance circle', 'commanded heading regained']
     >>> round(traj.metrics().min_distance, 6), traj.geometry_error() < 1e-4
     (50.0, True)
+    >>> thesis = simulate(thesis_scenario(3), form="thesis")
+    >>> thesis.metrics().settled, round(thesis.metrics().clearance, 2)
+    (True, -6.1)
     """
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
     if maneuver not in MANEUVERS:
         raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
+    if form not in FORMS:
+        raise InvalidParameterError("form", form, f"must be one of {list(FORMS)}")
+    if form == "thesis" and maneuver != "curvature":
+        raise InvalidParameterError(
+            "maneuver", maneuver, 'the thesis form (Ch. 5) flies the "curvature" maneuver only'
+        )
     dt = _positive("dt", dt)
     t_final = _positive("t_final", t_final, allow_none=True)
     rate = _positive("guidance_rate", guidance_rate, allow_none=True)
@@ -631,19 +455,24 @@ def simulate(
             "integrator_options", integrator_options, "values must be numbers or strings"
         ) from None
     _check_integrator(method, options_key)
+    if form == "thesis":
+        guidance = ThesisGuidance(scenario, elevation_band, settle_tol)
+        x = guidance.initial_state()
+    else:
+        guidance = ReactiveGuidance(scenario, maneuver)
+        x = np.concatenate([scenario.start, scenario.velocity])
     if t_final is None:
         t_final = default_t_final(scenario)
     every = 0
     if rate is not None:
         every = max(1, round(1.0 / (rate * dt)))
         dt = 1.0 / (rate * every)
-    ctx = _Context(method, options_key, dt, every, event_tol)
+    ctx = _Context(method, options_key, dt, every, event_tol, guidance.dynamics)
 
-    guidance = ReactiveGuidance(scenario, maneuver)
     run = _Run()
     events: list[Event] = []
     status: list[str] = []
-    t, x = 0.0, np.concatenate([scenario.start, scenario.velocity])
+    t = 0.0
     include = True
     if guidance.detects(x):  # the start is already within dd, closing
         run.add(t, x, 0)
@@ -652,7 +481,8 @@ def simulate(
     try:
         while True:
             law = guidance.law()
-            end = _fly_region(run, law, guidance.signal_parameters(), t, x, t_final, ctx, include)
+            par, q = guidance.rhs_parameters(), guidance.signal_parameters()
+            end = _fly_region(run, law, par, q, t, x, t_final, ctx, include)
             if end is None:
                 break
             t, x_end = end
@@ -665,28 +495,40 @@ def simulate(
     xx = np.concatenate(run.x, axis=1).T
     region = np.concatenate(run.region)
     plan = guidance.plan
-    table = np.zeros((5, 3))
-    if plan is not None and plan.needed:
-        for law in plan.laws:
-            table[law.region] = law.turn_rate
-    turn = table[region]
-    peak = float(np.max(np.linalg.norm(turn, axis=1)) * scenario.speed)
+    if form == "thesis":
+        velocity = guidance.velocity(xx.T).T
+        acc = thesis_acceleration(
+            xx, guidance.curvatures()[region], guidance.elevation_band, guidance.unit_tan
+        )
+        speed2 = np.sum(velocity**2, axis=1)
+        turn = np.cross(velocity, acc) / speed2[:, None]
+        peak = float(np.max(np.linalg.norm(acc, axis=1)))
+    else:
+        velocity = xx[:, 3:6]
+        table = np.zeros((5, 3))
+        if plan is not None and plan.needed:
+            for law in plan.laws:
+                table[law.region] = law.turn_rate
+        turn = table[region]
+        peak = float(np.max(np.linalg.norm(turn, axis=1)) * scenario.speed)
     a_max = scenario.vehicle.a_max
     exceeds = bool(peak > a_max * (1 + 1e-9))
     if plan is None:
         status.append("no detection before t_final")
     elif not plan.needed:
         status.append("no maneuver: the commanded path clears the avoidance zone")
+    elif form == "thesis":
+        status.extend(_thesis_status(guidance, t_final))
     elif guidance.region != 4 and not status:
         status.append(f"incomplete: t_final={t_final:g} s came before the rejoin")
     if exceeds:
         status.append(f"a_max exceeded: peak a_lat {peak:.6g} m/s^2 > a_max {a_max:.6g} m/s^2")
-    return Trajectory(
+    traj = Trajectory(
         scenario=scenario,
         maneuver=maneuver,
         t=tt,
         position=np.ascontiguousarray(xx[:, 0:3]),
-        velocity=np.ascontiguousarray(xx[:, 3:6]),
+        velocity=np.ascontiguousarray(velocity),
         region=region,
         turn_rate=turn,
         events=tuple(events),
@@ -699,62 +541,46 @@ def simulate(
         method=method,
         integrator_options=dict(options),
         guidance_rate=rate,
+        form=form,
     )
+    if form == "thesis" and plan is not None and plan.needed:
+        flags = _thesis_flags(traj)
+        if flags:
+            kept = [] if traj.status == "ok" else [traj.status]
+            traj = dataclasses.replace(traj, status="; ".join([*kept, *flags]))
+    return traj
 
 
-# --------------------------------------------------------------------------- command line
-def add_simulate_command(subparsers) -> None:
-    """Register ``ccm-opt simulate`` on an ``argparse`` sub-parser collection.
-
-    ``ccm-opt simulate --scenario thesis-1|thesis-2|FILE.toml [--maneuver curvature|sharp]
-    [--plot out.png] [--csv out.csv] [--dt DT] [--t-final T] [--guidance-rate HZ]``
-    """
-    p = subparsers.add_parser(
-        "simulate",
-        help="replay the avoidance maneuver of a scenario and print its metrics",
-        description="Replay the CCM avoidance maneuver with a casadi.integrator.",
-    )
-    p.add_argument("--scenario", required=True, help="thesis-1, thesis-2 or a TOML file")
-    p.add_argument("--maneuver", choices=MANEUVERS, default="curvature")
-    p.add_argument("--dt", type=float, default=0.01, help="output step [s]")
-    p.add_argument("--t-final", type=float, default=None, help="end time [s]")
-    p.add_argument("--guidance-rate", type=float, default=None, help="discrete loop [Hz]")
-    p.add_argument("--plot", help="save the trajectory and time histories to this image")
-    p.add_argument("--csv", help="save the samples to this CSV file")
-    p.set_defaults(run=run_simulate, func=run_simulate)
+def _thesis_status(guidance: ThesisGuidance, t_final: float) -> list[str]:
+    """What kept the thesis form from completing its maneuver (Sec. 5.1)."""
+    if guidance.no_turn:
+        chi, gamma = np.degrees([guidance.heading0, guidance.elevation0]) + 0.0
+        return [
+            f"thesis form cannot avoid: Eqs. 5.2-5.3 give no turn at heading {chi:.6g} deg, "
+            f"elevation {gamma:.6g} deg"
+        ]
+    if guidance.settled is False:
+        errors = ", ".join(f"{e:.3g}" for e in guidance.settle_error)
+        return [
+            f"did not settle: heading and elevation errors ({errors}) rad exceed "
+            f"settle_tol={guidance.settle_tol:g} where region 3 came back"
+        ]
+    if guidance.region != 4:
+        return [f"did not settle before t_final={t_final:g} s (still in region {guidance.region})"]
+    return []
 
 
-def scenario_from_name(name: str) -> Scenario:
-    """``thesis-1`` / ``thesis-2`` (Tables 1-2) or a TOML file path."""
-    from .scenario import load_scenario, thesis_scenario
-
-    if name in ("thesis-1", "thesis-2"):
-        return thesis_scenario(int(name[-1]))
-    return load_scenario(name)
-
-
-def run_simulate(args) -> int:
-    """Run ``ccm-opt simulate`` for parsed ``args``; print the metrics; return the exit code."""
-    scenario = scenario_from_name(args.scenario)
-    traj = simulate(
-        scenario,
-        args.maneuver,
-        t_final=args.t_final,
-        dt=args.dt,
-        guidance_rate=args.guidance_rate,
-    )
-    print(f"scenario   {scenario.name or args.scenario} ({scenario.plane} plane)")
-    print(f"maneuver   {traj.maneuver}, r_sphere {traj.r_sphere:g} m ({traj.radius_source})")
-    print(f"status     {traj.status}")
-    print(traj.events_dataframe().to_string(index=False))
-    print(traj.metrics().to_series().to_string())
-    if args.csv:
-        traj.to_dataframe().to_csv(args.csv, index=False)
-    if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from .plotting import plot_replay
-
-        plot_replay(traj, args.plot)
-    return 0
+def _thesis_flags(traj: Trajectory) -> list[str]:
+    """Where the thesis form's path departs from the maneuver it means to fly."""
+    m = traj.metrics()
+    flags = []
+    if m.sphere_crossed:
+        flags.append(
+            f"avoidance sphere crossed: min distance {m.min_distance:.6g} m < "
+            f"r_sphere {traj.r_sphere:g} m"
+        )
+    if m.plane_deviation > 1e-6:
+        flags.append(f"path leaves the plane by {m.plane_deviation:.3g} m")
+    if m.settled and m.rejoin_offset > 1e-6:
+        flags.append(f"settles {m.rejoin_offset:.3g} m off the commanded line")
+    return flags

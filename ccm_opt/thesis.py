@@ -288,11 +288,11 @@ def compare_objectives(table: int, time_weight: float | None = None) -> pd.DataF
 
 
 def scenario(number: int, **changes):
-    """The simulation scenarios of Tables 1 (horizontal plane) and 2 (vertical plane).
+    """The simulation scenarios of Tables 1 (horizontal), 2 (vertical) and 3 (3D, Ch. 5).
 
     Parameters
     ----------
-    number : {1, 2}
+    number : {1, 2, 3}
         The table.
     **changes
         Fields of :class:`ccm_opt.Scenario` to change (e.g. ``r_sphere=60.0``).
@@ -301,7 +301,9 @@ def scenario(number: int, **changes):
     -------
     Scenario
         Table 1: start [0 0 10] m, obstacle [150 150 10] m, V = [30 30 0] m/s, R_sphere 50 m,
-        dd 75 m; Table 2: start [0 0 0], obstacle [150 0 150], V = [30 0 30], 50 m, 75 m.
+        dd 75 m; Table 2: start [0 0 0], obstacle [150 0 150], V = [30 0 30], 50 m, 75 m;
+        Table 3: start [0 0 0], heading 60 deg, elevation 30 deg, V 30 m/s, the obstacle 200 m
+        ahead, 50 m, 100 m.
 
     Raises
     ------

@@ -8,10 +8,23 @@ import re
 import pytest
 
 import ccm_opt
-from ccm_opt import geometry, kinematics, objectives, optimize, thesis
+from ccm_opt import (
+    avoidance,
+    compare3d,
+    geometry,
+    guidance3d,
+    kinematics,
+    objectives,
+    optimize,
+    thesis,
+    trajectory,
+)
 from ccm_opt._symbolic import SymbolicFunction
 
-MODULES = [ccm_opt, kinematics, geometry, objectives, optimize, thesis]
+MODULES = [
+    ccm_opt, kinematics, geometry, objectives, optimize, thesis, avoidance, guidance3d,
+    compare3d, trajectory,
+]  # fmt: skip
 
 
 def public_objects():

@@ -52,3 +52,44 @@ def test_replay_figure_saves(traj, tmp_path):
     fig = plot_replay(traj, path)
     assert path.stat().st_size > 10_000 and len(fig.axes) == 5
     plt.close("all")
+
+
+@pytest.fixture(scope="module", params=["geometric", "thesis"])
+def traj3d(request):
+    return simulate(thesis_scenario(3), dt=0.05, form=request.param)
+
+
+def test_3d_trajectory_draws_path_sphere_and_line(traj3d):
+    from ccm_opt.plotting import plot_trajectory_3d
+
+    ax = plot_trajectory_3d(traj3d)
+    assert ax.name == "3d" and ax.get_zlabel() == "altitude [m]"
+    assert len(ax.collections) == 1  # the avoidance sphere (wireframe)
+    drawn = np.concatenate([np.asarray(line.get_data_3d()[2]) for line in ax.lines[:5]])
+    assert drawn.max() > 100.0  # altitude is -down: the path climbs
+    both = plot_trajectory_3d([traj3d, simulate(thesis_scenario(3), dt=0.05)], labels=["a", "b"])
+    assert [t.get_text() for t in both.get_legend().get_texts()] == ["a", "b"]
+    plt.close("all")
+
+
+def test_3d_time_histories_are_figs_23_to_27(traj3d):
+    from ccm_opt.plotting import plot_time_histories_3d
+
+    axes = plot_time_histories_3d(traj3d)
+    assert len(axes) == 6 and all(len(ax.patches) == 3 for ax in axes)
+    heading = axes[1].lines[0].get_ydata()
+    elevation = axes[2].lines[0].get_ydata()
+    assert heading[0] == pytest.approx(60.0) and elevation[0] == pytest.approx(30.0)
+    vertical = axes[5].lines[0].get_ydata()
+    assert vertical[0] == pytest.approx(15.0)  # 30 sin(30 deg), up
+    plt.close("all")
+
+
+def test_3d_replay_figure_and_plane_view(traj3d, tmp_path):
+    fig = plot_replay(traj3d, tmp_path / "r.png")
+    assert len(fig.axes) == 7 and (tmp_path / "r.png").stat().st_size > 10_000
+    x, y, _ = plane_coordinates(traj3d.scenario, traj3d.plan.detection_point)
+    assert x[0] == pytest.approx(100.0) and y[0] == pytest.approx(0.0, abs=1e-9)
+    ax = plot_trajectory(traj3d)  # the avoidance plane seen face-on
+    assert ax.get_xlabel().startswith("along commanded")
+    plt.close("all")

@@ -191,3 +191,11 @@ def test_radius_optimal_from_toml(tmp_path):
     path.write_text(text)
     s = load_scenario(path)
     assert s.radius_solution is not None and np.isfinite(s.r_sphere)
+
+
+def test_thesis_table_3_and_unknown_tables():
+    s = thesis_scenario(3)
+    assert s.plane == "3d" and s.avoidance == "away" and s.detection_distance == 100.0
+    with pytest.raises(InvalidParameterError) as err:
+        thesis_scenario(4)
+    assert err.value.parameter == "number"
