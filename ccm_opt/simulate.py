@@ -289,8 +289,17 @@ def _fly_region(run, law, params, q, t0, x0, t_end, ctx: _Context, include_start
         run.add(times[lo : last + 1], _shift(out[:6, lo : last + 1], base), law.region)
         if last < n or times[n] >= t_end - eps:
             if times[last] < t_end - eps:
-                tail = _segment(ctx.method, ctx.options, 1, None, ctx.dynamics)
+                # the partial step up to t_end is tested for the switch too
+                tail = _segment(ctx.method, ctx.options, 1, law.signal, ctx.dynamics)
                 end = tail(out[:6, last], omega, t_end - times[last], qs)
+                pair = np.column_stack([out[: end.shape[0], last], end[:, 1]])
+                pair_t = np.array([times[last], t_end])
+                g = law.direction * pair[6] if law.signal is not None else None
+                if g is not None and not ctx.every and g[0] < 0 <= g[1]:
+                    t_hit, x_hit = _refine(pair, 1, pair_t, omega, qs, law.signal, ctx)
+                    x_hit = _shift(x_hit, base)
+                    run.add(t_hit, x_hit, law.region)
+                    return t_hit, x_hit
                 run.add(t_end, _shift(end[:6, 1], base), law.region)
             return None
         state, t0, flown, first = out[:6, n].copy(), times[n], flown + n, False

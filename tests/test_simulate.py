@@ -246,3 +246,13 @@ def test_cli_prints_metrics_and_writes_files(tmp_path, capsys):
     assert png.stat().st_size > 0 and csv.read_text().startswith("t,north")
     args = parser.parse_args(["simulate", "--scenario", "thesis-1"])
     assert args.run(args) == 0
+
+
+@pytest.mark.parametrize("dt", [0.1, 0.5, 2.0])
+def test_switch_in_the_last_partial_step_is_found(dt):
+    # the rejoin (9.3888 s) falls between the last output point and t_final
+    s = Scenario([800, 0, 0], [75, 0, 0], Obstacle([1100, 0, 0], 50.0), 157.0, 300.0)
+    reference = simulate(s).event_time(4)
+    short = simulate(s, t_final=9.398, dt=dt)
+    assert short.status == "ok"
+    assert short.event_time(4) == pytest.approx(reference, abs=1e-8)
