@@ -51,9 +51,10 @@ METHODS = ("kkt", "closed_form", "grid")
 _IPOPT_DEFAULTS = {
     "print_level": 0,
     "sb": "yes",
-    # Ipopt's own default tolerance: the active-set polish after it (see _polish) takes the
-    # answer the last way to rounding, so a tighter tol would only add iterations.
-    "tol": 1e-8,
+    # Ipopt finds the active set and a point within ~1e-6; the active-set polish after it
+    # (two projected Newton steps, see _polish) takes the answer the last way to rounding,
+    # so a tighter tol would only add iterations.
+    "tol": 1e-6,
     # The Hessian of a batch is diagonal, so its factorisation is exact and the iterative
     # refinement Ipopt does by default only costs time (about a third of a solve).
     "min_refinement_steps": 0,
