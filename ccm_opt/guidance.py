@@ -409,6 +409,21 @@ def _maneuver_values(speed, dd, rs, h):
     return tuple(_scalar_call(three_arc_maneuver, speed, dd, rs, h))
 
 
+def _straight_law(region, plan, cruise_guess) -> RegionLaw:
+    """The law of straight flight: cruise waiting for detection, or flying on after it."""
+    waiting = region == Region.CRUISE and plan is None
+    return RegionLaw(
+        region=int(region),
+        turn_rate=(0.0, 0.0, 0.0),
+        radius=math.inf,
+        signal="detection" if waiting else None,
+        direction=-1,
+        ell=0.0,
+        predicted_duration=cruise_guess if waiting else math.inf,
+        end_event="detection" if waiting else "",
+    )
+
+
 class ReactiveGuidance:
     """The CCM guidance law as a state machine driven by the vehicle's state (Sec. 4.2).
 
@@ -462,17 +477,7 @@ class ReactiveGuidance:
         """The law of the current region."""
         if self.region in (Region.REGION1, Region.REGION2, Region.REGION3):
             return self.plan.laws[self.region - 1]
-        waiting = self.region == Region.CRUISE and self.plan is None
-        return RegionLaw(
-            region=int(self.region),
-            turn_rate=(0.0, 0.0, 0.0),
-            radius=math.inf,
-            signal="detection" if waiting else None,
-            direction=-1,
-            ell=0.0,
-            predicted_duration=self._cruise_guess if waiting else math.inf,
-            end_event="detection" if waiting else "",
-        )
+        return _straight_law(self.region, self.plan, self._cruise_guess)
 
     def signal_parameters(self) -> np.ndarray:
         """Inputs of :data:`guidance_signals` after the state: centre, dd, origin, n, ell."""

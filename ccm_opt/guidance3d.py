@@ -63,6 +63,7 @@ from .guidance import (
     _detection_time,
     _maneuver_values,
     _scalar_call,
+    _straight_law,
     guidance_signals,
 )
 from .kinematics import range_rate
@@ -216,17 +217,7 @@ class ThesisGuidance:
             if self._gave_up:
                 law = RegionLaw(**{**law.__dict__, "signal": None})
             return law
-        waiting = self.region == Region.CRUISE and self.plan is None
-        return RegionLaw(
-            region=int(self.region),
-            turn_rate=(0.0, 0.0, 0.0),
-            radius=math.inf,
-            signal="detection" if waiting else None,
-            direction=-1,
-            ell=0.0,
-            predicted_duration=self._cruise_guess if waiting else math.inf,
-            end_event="detection" if waiting else "",
-        )
+        return _straight_law(self.region, self.plan, self._cruise_guess)
 
     def rhs_parameters(self) -> np.ndarray:
         """``[curvature, elevation_band, unit_tan]`` of :data:`~ccm_opt.avoidance.thesis_rhs`."""
