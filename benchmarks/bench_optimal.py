@@ -8,7 +8,9 @@ the same problem is solved
   kinematics (position, heading), RK4 multiple shooting on 200 intervals, free final time,
   the lateral acceleration piecewise constant, warm-started from the same CCM path.
 
-Times are medians of repeated solves after the first (which builds the solvers); the energies
+Times are medians of repeated solves after the first (which builds the solvers): the Ipopt
+solve of ``optimal_avoidance`` (its ``solve_time``; the whole call, with the CCM warm start, the
+integrator re-flight and the Trajectory, is in the note) against ``Opti.solve()``. The energies
 are compared, and the ratio is the baseline's median time over ccm_opt's warm one.
 """
 
@@ -99,16 +101,17 @@ def run(quick: bool = False) -> list[dict]:
     """Median solve times over the Table 5 scenarios (dd = 200-1000 m; 3 of them if quick)."""
     distances = (300.0, 600.0, 1000.0) if quick else tuple(np.arange(200.0, 1001.0, 100.0))
     repeats = 3 if quick else 5
-    warm, cold, plain, gaps = [], [], [], []
+    warm, cold, plain, gaps, calls = [], [], [], [], []
     for dd in distances:
         scenario = table5_scenario(dd)
         ccm = simulate(scenario)
         optimal_avoidance(scenario, ccm=ccm)  # build once
-        best = optimal_avoidance(scenario, ccm=ccm)
-        warm.append(_median(lambda s=scenario, c=ccm: optimal_avoidance(s, ccm=c), repeats))
-        cold.append(_median(lambda s=scenario, c=ccm: optimal_avoidance(s, ccm=c,
-                                                                        warm_start="cold"),
-                            repeats))  # fmt: skip
+        runs = [optimal_avoidance(scenario, ccm=ccm) for _ in range(repeats)]
+        best = runs[0]
+        warm.append(statistics.median(r.solve_time for r in runs))
+        calls.append(_median(lambda s=scenario, c=ccm: optimal_avoidance(s, ccm=c), repeats))
+        colds = [optimal_avoidance(scenario, ccm=ccm, warm_start="cold") for _ in range(repeats)]
+        cold.append(statistics.median(r.solve_time for r in colds))
         plan = ccm.plan
         obstacle = (np.asarray(scenario.obstacle.center) - plan.detection_point) @ np.vstack(
             [plan.tangent, plan.avoid_direction]).T  # fmt: skip
@@ -119,12 +122,12 @@ def run(quick: bool = False) -> list[dict]:
         energy, _ = base.solve(gx, ga, gt)  # build once
         plain.append(_median(lambda b=base, g=(gx, ga, gt): b.solve(*g), repeats))
         gaps.append(abs(energy - best.energy) / best.energy)
-    t_warm, t_cold, t_plain = (statistics.median(x) for x in (warm, cold, plain))
+    t_warm, t_cold, t_plain, t_call = (statistics.median(x) for x in (warm, cold, plain, calls))
     n = len(distances)
     return [
         {"benchmark": "optimal", "method": "optimal_avoidance, warm (CCM)", "cases": n,
          "seconds": t_warm, "rate": 1 / t_warm, "ratio": 1.0,
-         "note": "median solve per scenario"},
+         "note": f"Ipopt solve; the whole call with checks and replay: {1e3 * t_call:.0f} ms"},
         {"benchmark": "optimal", "method": "optimal_avoidance, cold", "cases": n,
          "seconds": t_cold, "rate": 1 / t_cold, "ratio": t_cold / t_warm,
          "note": "smooth bump guess, no CCM"},

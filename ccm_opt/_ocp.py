@@ -30,7 +30,8 @@ import numpy as np
 
 __all__ = ["MAX_SLOPE", "LocalSolution", "build_ocp", "path_samples", "solve_local"]
 
-_IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-8}
+# the adaptive barrier update takes about two thirds of the monotone one's iterations here
+_IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-8, "mu_strategy": "adaptive"}
 MAX_SLOPE = float(np.tan(np.radians(70.0)))
 """Default bound on the path's slope: headings within 70 deg of the commanded direction."""
 

@@ -233,7 +233,7 @@ def _trajectory(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max)
 
 def optimal_avoidance(
     scenario: Scenario,
-    n_intervals: int = 60,
+    n_intervals: int = 40,
     warm_start: str = "ccm",
     space: str = "plane",
     max_duration: float | None = None,
@@ -248,7 +248,7 @@ def optimal_avoidance(
     scenario : Scenario
         The encounter; its vehicle's ``a_max`` bounds the lateral acceleration (an unlimited
         vehicle leaves it unbounded).
-    n_intervals : int, default 60
+    n_intervals : int, default 40
         Mesh intervals along the track. Doubling it changes the energy by far less than 0.5 %.
     warm_start : {"ccm", "cold"}, default "ccm"
         Initial guess: the CCM replay's path, or a smooth bump that knows only the obstacle.

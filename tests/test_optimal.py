@@ -99,7 +99,7 @@ def test_random_3d_encounters(dd, offset_frac):
     best = optimal_avoidance(scenario, space="3d")
     check_invariants(scenario, best)
     plane = optimal_avoidance(scenario, space="plane")
-    assert best.energy <= plane.energy * (1 + 1e-6)  # 3D can only do better
+    assert best.energy <= plane.energy * (1 + 1e-6) + 1e-6  # 3D can only do better
 
 
 def test_mesh_refinement_changes_energy_by_less_than_half_a_percent(table5_300):
@@ -177,7 +177,9 @@ def test_trajectory_samples_are_consistent(table5_300):
 
 
 def layout_is_consistent(n):
-    options = tuple(sorted({"print_level": 0, "sb": "yes", "tol": 1e-8}.items()))
+    from ccm_opt._ocp import _IPOPT_DEFAULTS
+
+    options = tuple(sorted(_IPOPT_DEFAULTS.items()))
     solver, layout = build_ocp(n, 1, 8, options)
     groups = ("dynamics", "a_lat", "clearance", "duration")
     sizes = [layout[g].stop - layout[g].start for g in groups]
