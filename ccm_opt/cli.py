@@ -15,6 +15,7 @@ Subcommands::
                   [--chunk-size N] [--output table.csv|.parquet|.json] [--no-progress]
     ccm-opt compare (--scenario NAME|FILE.toml | --table 5|7) [--obstacle-radius R]
                     [--a-max-g G] [--space plane|3d] [--format text|csv|json]
+    ccm-opt figures --out DIR [--pdf] [--only NAME ...] [--dpi 100] | --list
 """
 
 from __future__ import annotations
@@ -72,6 +73,10 @@ def _parser() -> argparse.ArgumentParser:
     from .sweep import add_sweep_command
 
     add_sweep_command(sub)
+
+    from .figures import add_figures_command
+
+    add_figures_command(sub)
 
     cmp_ = sub.add_parser(
         "compare",

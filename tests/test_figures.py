@@ -1,0 +1,140 @@
+"""The study figures and ``ccm-opt figures``: every figure draws headless, titled and labelled
+with units, and the command writes the files it names (PNG, and PDF when asked)."""
+
+from __future__ import annotations
+
+import argparse
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+import ccm_opt
+from ccm_opt import G0, figures
+from ccm_opt.errors import InvalidParameterError
+from ccm_opt.plotting import REGION_COLORS
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _cli(argv):
+    parser = argparse.ArgumentParser(prog="ccm-opt")
+    figures.add_figures_command(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["figures", *argv])
+    return args.run(args)
+
+
+def _plot_axes(fig):
+    return [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+
+
+@pytest.fixture
+def close_all():
+    yield
+    plt.close("all")
+
+
+@pytest.mark.parametrize("name", list(figures.FIGURES))
+def test_every_figure_is_titled_and_labelled_with_units(name, close_all):
+    fig = figures.FIGURES[name][0]()
+    axes = _plot_axes(fig)
+    assert axes
+    titles = [fig.get_suptitle()] + [ax.get_title() for ax in axes]
+    assert any(t.strip() for t in titles), f"{name} has no title"
+    for ax in axes:
+        assert "[" in ax.get_ylabel(), f"{name}: y label {ax.get_ylabel()!r} without a unit"
+    xlabels = [ax.get_xlabel() for ax in axes]
+    assert any("[" in x for x in xlabels), f"{name}: no x label with a unit"
+    for ax in axes:  # an axes without an x label shares it with the one below
+        assert not ax.get_xlabel() or "[" in ax.get_xlabel()
+
+
+def test_the_command_writes_every_png_and_nothing_else(tmp_path, capsys):
+    out = tmp_path / "figs"
+    assert _cli(["--out", str(out)]) == 0
+    expected = {f"{name}.png" for name in figures.FIGURES}
+    assert {p.name for p in out.iterdir()} == expected
+    for path in out.iterdir():
+        assert path.read_bytes()[:8] == PNG and path.stat().st_size > 10_000
+    printed = capsys.readouterr().out.split()
+    assert sorted(printed) == sorted(str(out / name) for name in expected)
+
+
+def test_pdf_on_request(tmp_path):
+    assert _cli(["--out", str(tmp_path), "--pdf", "--only", "radius_table7", "cost_curves"]) == 0
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["cost_curves.pdf", "cost_curves.png", "radius_table7.pdf",
+                     "radius_table7.png"]  # fmt: skip
+    for pdf in tmp_path.glob("*.pdf"):
+        assert pdf.read_bytes()[:5] == b"%PDF-"
+
+
+def test_write_figures_returns_the_paths_in_order_and_sets_the_resolution(tmp_path):
+    paths = figures.write_figures(tmp_path, formats=("png",), names=["cost_curves"], dpi=50)
+    small = paths[0].stat().st_size
+    big = figures.write_figures(tmp_path / "big", names=["cost_curves"], dpi=150)[0]
+    assert [p.name for p in paths] == ["cost_curves.png"] and big.stat().st_size > small
+    assert plt.get_fignums() == []  # every figure written is closed
+
+
+def test_the_list_and_bad_requests(tmp_path, capsys):
+    assert _cli(["--list"]) == 0
+    listed = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert listed == list(figures.FIGURES)
+    with pytest.raises(InvalidParameterError, match="--out"):
+        _cli([])
+    with pytest.raises(SystemExit):
+        _cli(["--out", str(tmp_path), "--only", "no_such_figure"])
+    for kwargs, parameter in [
+        ({"formats": ("png", "gif")}, "formats"),
+        ({"formats": ()}, "formats"),
+        ({"names": ["no_such_figure"]}, "names"),
+        ({"dpi": 0}, "dpi"),
+    ]:
+        with pytest.raises(InvalidParameterError) as err:
+            figures.write_figures(tmp_path / "bad", **kwargs)
+        assert err.value.parameter == parameter
+    assert not (tmp_path / "bad").exists()  # refused before any work
+
+
+def test_regions_keep_their_colours(close_all):
+    fig = figures.plot_radius_optimisation(5, n_points=31)
+    colors = {line.get_label(): matplotlib.colors.to_hex(line.get_color())
+              for line in fig.axes[1].get_lines()}  # fmt: skip
+    assert colors["region 2"] == REGION_COLORS[2] and colors["regions 1 & 3"] == REGION_COLORS[1]
+    fig = figures.plot_avoidance_zone_limits()
+    lines = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("enters")]
+    markers = {ln.get_label(): matplotlib.colors.to_hex(ln.get_color()) for ln in lines}
+    assert markers == {"enters region 1": REGION_COLORS[1], "enters region 2": REGION_COLORS[2],
+                       "enters region 3": REGION_COLORS[3],
+                       "enters rejoined": REGION_COLORS[4]}  # fmt: skip
+
+
+def test_radius_figure_draws_the_solution_it_reports(close_all):
+    fig = figures.plot_radius_optimisation(7, n_points=9)
+    line = next(ln for ln in fig.axes[0].get_lines() if ln.get_label() == "r_sphere (Ipopt)")
+    x, y = line.get_data()
+    sol = ccm_opt.optimize_radius_batch(np.asarray(x), 200.0, 50.0, 5 * G0)
+    ok = sol["feasible"].to_numpy()
+    np.testing.assert_allclose(np.asarray(y)[ok], sol["r_sphere"][ok])
+    assert np.isnan(np.asarray(y)[~ok]).all()
+
+
+def test_heatmap_needs_a_value_for_every_other_axis(close_all):
+    res = ccm_opt.sweep([40.0, 60.0], [200.0, 300.0], 50.0, np.array([3.0, 5.0]) * G0)
+    with pytest.raises(InvalidParameterError, match="a_max"):
+        figures.plot_sweep_heatmap(res)
+    fig = figures.plot_sweep_heatmap(res, select={"a_max": 5 * G0})
+    mesh = fig.axes[0].collections[0]
+    table = res.data[np.isclose(res.data["a_max"], 5 * G0)]
+    expected = table.pivot(index="detection_distance", columns="speed", values="r_sphere")
+    np.testing.assert_allclose(np.ma.filled(mesh.get_array(), np.nan).reshape(2, 2),
+                               expected.where(table.pivot(index="detection_distance",
+                                              columns="speed", values="feasible")).to_numpy(),
+                               equal_nan=True)  # fmt: skip
+    with pytest.raises(InvalidParameterError, match="value"):
+        figures.plot_sweep_heatmap(res, "no_such_column", select={"a_max": 5 * G0})
