@@ -28,6 +28,8 @@ import functools
 import casadi as ca
 import numpy as np
 
+from .errors import interruptible
+
 __all__ = ["MAX_SLOPE", "LocalSolution", "build_ocp", "path_samples", "solve_local"]
 
 # the adaptive barrier update takes about two thirds of the monotone one's iterations here
@@ -187,7 +189,8 @@ def solve_local(
     lbg = np.full(lay["n_g"], -np.inf)
     lbg[lay["dynamics"]] = 0.0
     ubg = np.zeros(lay["n_g"])
-    res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    with interruptible():
+        res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     stats = solver.stats()
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()

@@ -7,7 +7,11 @@ infeasible cases are not errors: they are results with ``feasible=False`` and a 
 
 from __future__ import annotations
 
-__all__ = ["CCMError", "InvalidParameterError", "SweepIncompleteError"]
+import contextlib
+import signal
+import threading
+
+__all__ = ["CCMError", "InvalidParameterError", "SweepIncompleteError", "interruptible"]
 
 
 class CCMError(Exception):
@@ -49,3 +53,45 @@ class SweepIncompleteError(CCMError, RuntimeError):
     The finished chunks are in the sweep's store, and ``resume=True`` computes only the
     missing ones.
     """
+
+
+@contextlib.contextmanager
+def interruptible():
+    """Let Ctrl-C stop a CasADi solver call made in this block.
+
+    CasADi catches a SIGINT that arrives inside Ipopt, stops the solve and returns normally
+    (status ``NonIpopt_Exception_Thrown`` or ``User_Requested_Stop``), so the interrupt would
+    be lost and a long batch or sweep would go on. Inside this block a SIGINT is recorded,
+    and :class:`KeyboardInterrupt` is raised when the block ends. Outside the main thread,
+    where Python delivers no signals, the block does nothing.
+
+    Yields
+    ------
+    None
+
+    Raises
+    ------
+    KeyboardInterrupt
+        After the block, if Ctrl-C was pressed during it.
+
+    Examples
+    --------
+    >>> with interruptible():
+    ...     pass
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pressed = []
+
+    def handler(signum, frame):
+        pressed.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if pressed:
+        raise KeyboardInterrupt("interrupted during a solver call")

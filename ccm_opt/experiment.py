@@ -418,7 +418,7 @@ def direct_experimentation(
     vv, rr = (a.ravel() for a in np.meshgrid(v, rs, indexing="ij"))
     n = vv.size
     show = sys.stderr.isatty() if progress is None else bool(progress)
-    from tqdm.auto import tqdm
+    from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
     with tqdm(total=n, unit="case", disable=not show, desc="direct experimentation") as bar:
         cases = _simulate_arrays(

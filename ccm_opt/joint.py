@@ -28,7 +28,7 @@ import pandas as pd
 from . import geometry
 from ._symbolic import SymbolicFunction
 from ._validation import check_choice, positive_array
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, interruptible
 from .objectives import OBJECTIVES
 from .optimize import _check_ipopt_options
 from .results import _SUCCESS, KKTCertificate
@@ -290,8 +290,9 @@ def optimize_speed_and_radius(
         )  # fmt: skip
     ref = float(OBJECTIVES[objective](vm, dd, 0.5 * dd, w))
     solver = _solver(objective, key)
-    res = solver(x0=[vs / vm, 0.5 * (lo + hi) / dd], p=[vm, dd, am, w, ref],
-                 lbx=[vs / vm, ro / dd], ubx=[1.0, 1.0], lbg=-np.inf, ubg=0.0)  # fmt: skip
+    with interruptible():
+        res = solver(x0=[vs / vm, 0.5 * (lo + hi) / dd], p=[vm, dd, am, w, ref],
+                     lbx=[vs / vm, ro / dd], ubx=[1.0, 1.0], lbg=-np.inf, ubg=0.0)  # fmt: skip
     stats = solver.stats()
     y, x = np.asarray(res["x"]).ravel()
     lam_x, lam_g = np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel()

@@ -31,7 +31,7 @@ import pandas as pd
 from . import geometry
 from ._symbolic import SymbolicFunction
 from ._validation import broadcast_named, check_choice, positive_array
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, interruptible
 from .objectives import CLOSED_FORM_RATIO, OBJECTIVES
 from .results import _CONSTRAINTS, _SUCCESS, KKTCertificate, Multipliers, RadiusSolution
 
@@ -269,11 +269,12 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads):
             args = (v[sl], dd[sl], w[sl], lo[sl], hi[sl], ref[sl])
             x[sl], status[sl], iters[sl] = _ipopt_chunk(*args, objective, options, slot)
 
-    if threads == 1:
-        work(0)
-    else:
-        with ThreadPoolExecutor(threads) as pool:
-            list(pool.map(work, range(threads)))
+    with interruptible():  # Ctrl-C stops the batch, even inside Ipopt
+        if threads == 1:
+            work(0)
+        else:
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(work, range(threads)))
     rs, lam_lo, lam_hi = _polish(v, dd, w, lo, hi, x, objective)
     return rs, lam_lo, lam_hi, status, iters
 

@@ -390,7 +390,7 @@ def sweep(
         todo = [k for k in range(spec.n_chunks) if k not in done]
         frames: dict[int, pd.DataFrame] = {}
         show = sys.stderr.isatty() if progress is None else bool(progress)
-        from tqdm.auto import tqdm
+        from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
         reused_rows = sum(_chunk_rows(spec, k) for k in done)
         with tqdm(

@@ -380,3 +380,35 @@ def test_cli_grid_syntax():
     assert _grid_values("5,7.5") == [5.0, 7.5]
     with pytest.raises(argparse.ArgumentTypeError):
         _grid_values("10:1:1")
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_kkt_sweep_and_it_resumes(tmp_path):
+    # CasADi swallows a SIGINT that lands inside Ipopt; the sweep must stop all the same
+    store = tmp_path / "interrupted"
+    args = ["--speed", "20:200:0.5", "--detection-distance", "100:1000:4", "--store",
+            str(store), "--chunk-size", "1024", "--no-progress"]  # fmt: skip
+    cmd = [sys.executable, "-m", "ccm_opt.cli", "sweep", *args]
+    # a shell without job control starts background children with SIGINT ignored; give the
+    # child Python's usual Ctrl-C whatever this test runs under
+    def usual_ctrl_c():
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=usual_ctrl_c)  # fmt: skip
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list(store.glob("chunk-*.parquet"))) >= 3:
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    done = len(list(store.glob("chunk-*.parquet")))
+    n_chunks = -(-361 * 226 // 1024)
+    assert proc.returncode == 130, err
+    assert 3 <= done < n_chunks and "--resume" in err
+    grid = dict(speed=np.arange(20.0, 200.25, 0.5), detection_distance=np.arange(100.0, 1000.5, 4),
+                obstacle_radius=50.0, a_max=5 * G0)  # fmt: skip
+    res = sweep(**grid, chunk_size=1024, store=store, resume=True)
+    assert res.chunks_reused == done and res.chunks_computed == n_chunks - done
+    _same(sweep(**grid, chunk_size=1024), res)
