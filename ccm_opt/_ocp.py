@@ -189,8 +189,9 @@ def solve_local(
     lbg = np.full(lay["n_g"], -np.inf)
     lbg[lay["dynamics"]] = 0.0
     ubg = np.zeros(lay["n_g"])
-    with interruptible():
+    with interruptible() as stop:
         res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        stop.check(solver.stats())
     stats = solver.stats()
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()

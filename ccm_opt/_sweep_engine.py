@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from . import geometry
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, interruptible
 from .experiment import _limit_status, _simulate_arrays
 from .objectives import OBJECTIVES
 from .optimize import optimize_radius_batch
@@ -348,12 +348,13 @@ def _execute(spec: _Spec, todo: list[int], workers: int, client, on_done) -> lis
     failures = []
     if client is None and workers <= 1:
         for k in todo:
-            try:
-                frame = _run_chunk(spec, k)
-            except Exception as err:
-                failures.append((k, err))
-                continue
-            on_done(k, frame)
+            with interruptible():  # a Ctrl-C that a library swallowed still stops the sweep
+                try:
+                    frame = _run_chunk(spec, k)
+                except Exception as err:
+                    failures.append((k, err))
+                    continue
+                on_done(k, frame)
         return failures
     if client is None:
         from concurrent.futures import ProcessPoolExecutor, as_completed

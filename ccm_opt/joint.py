@@ -290,9 +290,10 @@ def optimize_speed_and_radius(
         )  # fmt: skip
     ref = float(OBJECTIVES[objective](vm, dd, 0.5 * dd, w))
     solver = _solver(objective, key)
-    with interruptible():
+    with interruptible() as stop:
         res = solver(x0=[vs / vm, 0.5 * (lo + hi) / dd], p=[vm, dd, am, w, ref],
                      lbx=[vs / vm, ro / dd], ubx=[1.0, 1.0], lbg=-np.inf, ubg=0.0)  # fmt: skip
+        stop.check(solver.stats())
     stats = solver.stats()
     y, x = np.asarray(res["x"]).ravel()
     lam_x, lam_g = np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel()

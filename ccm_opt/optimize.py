@@ -51,6 +51,8 @@ METHODS = ("kkt", "closed_form", "grid")
 _IPOPT_DEFAULTS = {
     "print_level": 0,
     "sb": "yes",
+    # Ipopt starts near the answer (the best of nine probe radii), hence a small barrier
+    "mu_init": 1e-3,
     # Ipopt finds the active set and a point within ~1e-6; the active-set polish after it
     # (two projected Newton steps, see _polish) takes the answer the last way to rounding,
     # so a tighter tol would only add iterations.
@@ -223,16 +225,28 @@ def _padded_size(m: int) -> int:
     return 1 << (m - 1).bit_length() if m <= 256 else -(-m // 256) * 256
 
 
-def _ipopt_chunk(v, dd, w, lo, hi, ref, objective, options, slot):
+def _start(v, dd, w, lo, hi, objective, probes=9):
+    """Ipopt's starting radius: the best of a few probes spread over [R_min, R_max]."""
+    frac = np.linspace(0.02, 0.98, probes)
+    radii = lo[:, None] + (hi - lo)[:, None] * frac
+    rep = (np.repeat(a, probes) for a in (v, dd))
+    cost = np.asarray(OBJECTIVES[objective](*rep, radii.ravel(), np.repeat(w, probes)))
+    return radii[np.arange(v.size), np.argmin(cost.reshape(v.size, probes), axis=1)]
+
+
+def _ipopt_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot):
     """One Ipopt run over a chunk of cases; returns x [m], status and iteration count."""
     m = v.size
     pad = _padded_size(m) - m
     par = np.pad(np.vstack([v, dd, w, ref]), ((0, 0), (0, pad)), mode="edge")
     lbx = np.pad(lo / dd, (0, pad), mode="edge")
     ubx = np.pad(hi / dd, (0, pad), mode="edge")
+    start = np.pad(x0 / dd, (0, pad), mode="edge")
     solver = _solver(objective, m + pad, options, slot)
-    res = solver(x0=0.5 * (lbx + ubx), p=par.T.ravel(), lbx=lbx, ubx=ubx)
-    stats = solver.stats()
+    with interruptible() as stop:
+        res = solver(x0=start, p=par.T.ravel(), lbx=lbx, ubx=ubx)
+        stats = solver.stats()
+        stop.check(stats)
     x = np.asarray(res["x"]).ravel()[:m] * dd
     status = np.full(m, stats["return_status"], dtype=object)
     iters = np.full(m, stats["iter_count"])
@@ -240,9 +254,8 @@ def _ipopt_chunk(v, dd, w, lo, hi, ref, objective, options, slot):
         # one hard case must not spoil its neighbours: solve each case on its own
         for i in range(m):
             one = slice(i, i + 1)
-            x[one], status[one], iters[one] = _ipopt_chunk(
-                v[one], dd[one], w[one], lo[one], hi[one], ref[one], objective, options, slot
-            )
+            args = (v[one], dd[one], w[one], lo[one], hi[one], ref[one], x0[one])
+            x[one], status[one], iters[one] = _ipopt_chunk(*args, objective, options, slot)
     return x, status, iters
 
 
@@ -254,6 +267,7 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads):
     """
     n = v.size
     ref = np.atleast_1d(OBJECTIVES[objective](v, dd, 0.5 * dd, w))
+    x0 = _start(v, dd, w, lo, hi, objective)
     # The chunking depends on n alone, so the answer does not depend on `threads`; an even
     # number of chunks (from 512 cases on) keeps two cores busy.
     n_chunks = -(-n // _MAX_CHUNK)
@@ -266,7 +280,7 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads):
     def work(slot: int) -> None:
         for k in range(slot, n_chunks, threads):
             sl = slice(edges[k], edges[k + 1])
-            args = (v[sl], dd[sl], w[sl], lo[sl], hi[sl], ref[sl])
+            args = (v[sl], dd[sl], w[sl], lo[sl], hi[sl], ref[sl], x0[sl])
             x[sl], status[sl], iters[sl] = _ipopt_chunk(*args, objective, options, slot)
 
     with interruptible():  # Ctrl-C stops the batch, even inside Ipopt
@@ -545,6 +559,7 @@ def optimize_radius_batch(
         threads = min(os.cpu_count() or 1, 4)
     if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
         raise InvalidParameterError("threads", threads, "must be a positive integer or None")
-    cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
-                     ipopt_options, int(threads), grid_step, time_weight)  # fmt: skip
+    with interruptible():  # Ctrl-C stops the batch, whichever library swallowed it
+        cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
+                         ipopt_options, int(threads), grid_step, time_weight)  # fmt: skip
     return pd.DataFrame({k: cols[k] for k in _COLUMNS})

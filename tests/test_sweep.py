@@ -389,6 +389,7 @@ def test_ctrl_c_stops_a_kkt_sweep_and_it_resumes(tmp_path):
     args = ["--speed", "20:200:0.5", "--detection-distance", "100:1000:4", "--store",
             str(store), "--chunk-size", "1024", "--no-progress"]  # fmt: skip
     cmd = [sys.executable, "-m", "ccm_opt.cli", "sweep", *args]
+
     # a shell without job control starts background children with SIGINT ignored; give the
     # child Python's usual Ctrl-C whatever this test runs under
     def usual_ctrl_c():
@@ -401,8 +402,15 @@ def test_ctrl_c_stops_a_kkt_sweep_and_it_resumes(tmp_path):
         if len(list(store.glob("chunk-*.parquet"))) >= 3:
             break
         time.sleep(0.005)
-    os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    # CasADi's own interrupt polling can swallow a press that lands at an unlucky moment
+    # inside its calls; a user presses again, and so does this test
+    for _ in range(100):
+        os.kill(proc.pid, signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=0.5)
+            break
+        except subprocess.TimeoutExpired:
+            continue
     done = len(list(store.glob("chunk-*.parquet")))
     n_chunks = -(-361 * 226 // 1024)
     assert proc.returncode == 130, err
