@@ -220,9 +220,9 @@ def _infeasible_status(r_min, r_max, r2_low, r13_high, ro, dd) -> str:
 
 
 def _padded_size(m: int) -> int:
-    """Solver size for a chunk of ``m`` cases: powers of two up to 256, then multiples of 256,
-    so a handful of cached solvers serve every batch."""
-    return 1 << (m - 1).bit_length() if m <= 256 else -(-m // 256) * 256
+    """Solver size for a chunk of ``m`` cases: powers of two up to 64, then multiples of 64,
+    so a bounded set of cached solvers serves every batch with little padding."""
+    return 1 << (m - 1).bit_length() if m <= 64 else -(-m // 64) * 64
 
 
 def _start(v, dd, w, lo, hi, objective, probes=9):
