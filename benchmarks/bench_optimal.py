@@ -22,18 +22,16 @@ import time
 import casadi as ca
 import numpy as np
 
-import ccm_opt
 from ccm_opt.optimal import optimal_avoidance
-from ccm_opt.scenario import Obstacle, Scenario, Vehicle
 from ccm_opt.simulate import simulate
+from ccm_opt.thesis import study_scenario
 
 SHOOTING_INTERVALS = 200
 
 
-def table5_scenario(dd: float) -> Scenario:
+def table5_scenario(dd: float):
     """Table 5's encounter at detection distance ``dd``, with the thesis's optimal radius."""
-    return Scenario([0, 0, 0], [75, 0, 0], Obstacle([1100, 0, 0], 50.0), "optimal", dd,
-                    vehicle=Vehicle(a_max=5 * ccm_opt.G0))  # fmt: skip
+    return study_scenario(75.0, dd)
 
 
 class OptiBaseline:

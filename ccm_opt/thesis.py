@@ -29,6 +29,7 @@ __all__ = [
     "optimality_gap",
     "reproduce_table",
     "scenario",
+    "study_scenario",
 ]
 
 TABLE4 = {"obstacle_radius": 50.0, "a_max_g": 5.0, "speed": 75.0,
@@ -356,17 +357,14 @@ def optimality_gap(table: int = 5, **options) -> pd.DataFrame:
     True
     """
     from .optimal import compare_with_optimal
-    from .scenario import Obstacle, Scenario, Vehicle
 
     params, data, key, v, dd = _tables(table)
-    vehicle = Vehicle(a_max=params["a_max_g"] * geometry.G0)
     rows = []
     for speed, distance, printed in zip(v, dd, data.values(), strict=True):
         row = dict.fromkeys(["energy_ccm_thesis", "energy_ccm_energy", "energy_optimal"], np.nan)
         if printed is not None:
-            scenario = Scenario([0, 0, 0], [speed, 0, 0], Obstacle([1100, 0, 0],
-                                params["obstacle_radius"]), "optimal", distance,
-                                vehicle=vehicle)  # fmt: skip
+            scenario = study_scenario(speed, distance, params["obstacle_radius"],
+                                      params["a_max_g"])  # fmt: skip
             energy = compare_with_optimal(scenario, **options)["energy"]
             row = {f"energy_{k}": energy[k] for k in ("ccm_thesis", "ccm_energy", "optimal")}
         rows.append(row)
@@ -374,3 +372,50 @@ def optimality_gap(table: int = 5, **options) -> pd.DataFrame:
     for k in ("ccm_thesis", "ccm_energy"):
         out[f"ratio_{k}"] = out[f"energy_{k}"] / out["energy_optimal"]
     return out
+
+
+def study_scenario(speed: float, detection_distance: float, obstacle_radius: float = 50.0,
+                   a_max_g: float = 5.0, r_sphere="optimal"):  # fmt: skip
+    """An encounter of the avoidance-zone study (Sec. 6.4.3.1, Tables 4-7, Figs. 29-34).
+
+    Parameters
+    ----------
+    speed : float
+        V [m/s], flying north from the origin.
+    detection_distance : float
+        dd [m].
+    obstacle_radius : float, default 50
+        Physical obstacle radius [m] (Tables 4 and 6).
+    a_max_g : float, default 5
+        The vehicle's lateral-acceleration limit [g] (Tables 4 and 6).
+    r_sphere : float, ``"optimal"`` or RadiusSolution, default ``"optimal"``
+        As in :class:`ccm_opt.Scenario`: by default the thesis's optimal radius.
+
+    Returns
+    -------
+    Scenario
+        Start at the origin, velocity [V 0 0], the obstacle at [1100 0 0] m ("In the
+        simulations, the obstacle is on [1100- 0- 0] m").
+
+    Raises
+    ------
+    InvalidParameterError
+        When the scenario cannot be flown (e.g. no admissible radius).
+
+    Examples
+    --------
+    >>> from ccm_opt.thesis import study_scenario
+    >>> round(study_scenario(75.0, 300.0).r_sphere, 2)
+    157.04
+    """
+    from .scenario import Obstacle, Scenario, Vehicle
+
+    return Scenario(
+        (0.0, 0.0, 0.0),
+        (float(speed), 0.0, 0.0),
+        Obstacle((1100.0, 0.0, 0.0), float(obstacle_radius)),
+        r_sphere,
+        float(detection_distance),
+        vehicle=Vehicle(a_max=a_max_g * geometry.G0),
+        name=f"V {speed:g} m/s, dd {detection_distance:g} m",
+    )

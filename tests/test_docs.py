@@ -11,11 +11,14 @@ import ccm_opt
 from ccm_opt import (
     avoidance,
     compare3d,
+    figures,
     geometry,
     guidance3d,
     kinematics,
     objectives,
+    optimisation_plots,
     optimize,
+    study_plots,
     thesis,
     trajectory,
 )
@@ -23,7 +26,7 @@ from ccm_opt._symbolic import SymbolicFunction
 
 MODULES = [
     ccm_opt, kinematics, geometry, objectives, optimize, thesis, avoidance, guidance3d,
-    compare3d, trajectory,
+    compare3d, trajectory, study_plots, optimisation_plots, figures,
 ]  # fmt: skip
 
 
