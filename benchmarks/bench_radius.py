@@ -86,7 +86,7 @@ def run(quick: bool = False) -> list[dict]:
         for i in range(n):
             scipy_r[i] = scipy_radius(v[i], dd[i], ro[i], am[i])
 
-    t_scipy = _median_time(loop_scipy, 3 if quick else 1)
+    t_scipy = _median_time(loop_scipy, 3)
 
     ref = batch["r_sphere"].to_numpy()
     d_single = float(np.nanmax(np.abs(singles - ref)))
