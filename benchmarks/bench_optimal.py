@@ -22,9 +22,9 @@ import time
 import casadi as ca
 import numpy as np
 
-from ccm_opt.optimal import optimal_avoidance
-from ccm_opt.simulate import simulate
-from ccm_opt.thesis import study_scenario
+from ccm_opt.ocp.driver import optimal_avoidance
+from ccm_opt.sim.replay import simulate
+from ccm_opt.studies.thesis import study_scenario
 
 SHOOTING_INTERVALS = 200
 

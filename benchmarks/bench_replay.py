@@ -1,6 +1,6 @@
-"""Replay benchmark: ``ccm_opt.simulate`` against a ``scipy.integrate.solve_ivp`` replay.
+"""Replay benchmark: ``ccm_opt.sim.replay`` against a ``scipy.integrate.solve_ivp`` replay.
 
-The Table 1 scenario is replayed many times by :func:`ccm_opt.simulate` (CVODES through
+The Table 1 scenario is replayed many times by :func:`ccm_opt.sim.replay` (CVODES through
 ``casadi.integrator``, switches located as events) and by the replay a user would otherwise
 write: the same guidance state machine, each region integrated by ``solve_ivp`` (DOP853) with
 its terminal event detection, at the same tolerances and the same output grid. Both replays
@@ -15,9 +15,9 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ccm_opt.guidance import ReactiveGuidance, reference_path
-from ccm_opt.scenario import thesis_scenario
-from ccm_opt.simulate import DEFAULT_INTEGRATOR_OPTIONS, default_t_final, simulate
+from ccm_opt.sim.guidance import ReactiveGuidance, reference_path
+from ccm_opt.sim.replay import DEFAULT_INTEGRATOR_OPTIONS, default_t_final, simulate
+from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 TOL = DEFAULT_INTEGRATOR_OPTIONS["cvodes"]["reltol"]
 

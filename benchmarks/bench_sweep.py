@@ -19,9 +19,9 @@ import time
 import numpy as np
 
 import ccm_opt
-from ccm_opt.experiment import _scenario
-from ccm_opt.simulate import simulate
-from ccm_opt.sweep import sweep
+from ccm_opt.sim.replay import simulate
+from ccm_opt.studies.experiment import case_scenario
+from ccm_opt.studies.sweeps import sweep
 
 G0 = ccm_opt.G0
 
@@ -58,7 +58,7 @@ def _loop_of_simulate(grid: dict) -> int:
     for v in grid["speed"]:
         for dd in grid["detection_distance"]:
             for rs in grid["r_sphere"]:
-                traj = simulate(_scenario(float(v), float(dd), float(rs)), dt=0.01)
+                traj = simulate(case_scenario(float(v), float(dd), float(rs)), dt=0.01)
                 traj.metrics()
                 count += 1
     return count

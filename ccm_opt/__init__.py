@@ -1,13 +1,25 @@
 """ccm_opt: the collision cone method (CCM) of reactive obstacle avoidance.
 
-Every formula of the thesis exists once, as a CasADi expression; the optimiser, the tables
-and the plots evaluate or differentiate that one expression::
+Every formula of the thesis exists once, as a CasADi expression; the optimizer, the
+simulator, the tables and the plots evaluate or differentiate that one expression. The
+subpackages are layers, and data moves one way, downwards::
 
-    thesis.py (reference tables)
+    errors, _validation, _casadi     our exceptions, every input check, SymbolicFunction,
+         |                           solvers and their options, Ctrl-C in solver calls
+    models/      kinematics, geometry, objectives, frames     (CasADi SX functions)
          |
-    kinematics.py, geometry.py  --->  optimize.py  --->  RadiusSolution / DataFrame
-    (CasADi SX functions)             (NLPs on Ipopt,    (value, multipliers,
-                                       single and batch)  KKT certificate)
+    optimize/    radius, joint       ---> RadiusSolution, SpeedRadiusSolution
+         |                                (value, multipliers, KKT certificate)
+    sim/         vehicles, obstacles, scenario, guidance/ (Guidance protocol and laws),
+         |       replay (simulate)   ---> Trajectory, TrajectoryMetrics
+    ocp/         transcription, driver (optimal_avoidance)  ---> OptimalAvoidance
+         |
+    studies/     thesis (tables, presets), experiment, comparisons, sweeps/
+         |                           ---> DataFrames, ExperimentResult, SweepResult
+    plots/       every figure        cli/   ccm-opt, one module per sub-command
+
+A layer imports only from the layers above it (an import contract in ``pyproject.toml``,
+checked by the tests); the names below are the public API.
 
 Quick start::
 
@@ -17,68 +29,69 @@ Quick start::
     (157.0, 3.65)
 """
 
-from . import (
-    avoidance,
-    compare3d,
-    experiment,
-    geometry,
-    guidance,
-    guidance3d,
-    kinematics,
-    objectives,
-    scenario,
-    thesis,
-    trajectory,
-)
-from .compare3d import compare_directions, compare_forms, direction_scenario
-from .errors import CCMError, InvalidParameterError
-from .experiment import ExperimentResult, direct_experimentation
-from .geometry import G0
-from .guidance import Event, ManeuverPlan, ReactiveGuidance
-from .guidance3d import ThesisGuidance
-from .joint import (
+from ._casadi import SymbolicFunction
+from ._version import __version__
+from .errors import CCMError, InvalidParameterError, SweepIncompleteError
+from .models import frames, geometry, kinematics, objectives
+from .models.geometry import G0
+from .models.objectives import OBJECTIVES
+from .ocp.driver import OptimalAvoidance, compare_with_optimal, optimal_avoidance
+from .optimize.joint import (
     JointMultipliers,
     SpeedRadiusSolution,
     optimize_speed_and_radius,
     pareto_front,
 )
-from .objectives import OBJECTIVES
-from .optimal import OptimalAvoidance, compare_with_optimal, optimal_avoidance
-from .optimize import (
-    KKTCertificate,
-    Multipliers,
-    RadiusSolution,
-    optimize_radius,
-    optimize_radius_batch,
-)
-from .scenario import Obstacle, Scenario, Vehicle, load_scenario, save_scenario
-from .simulate import Trajectory, TrajectoryMetrics, simulate
-from .sweep import SweepIncompleteError, SweepResult, load_sweep, sweep
-from .thesis import reproduce_table
+from .optimize.radius import optimize_radius, optimize_radius_batch
+from .optimize.results import KKTCertificate, Multipliers, RadiusSolution
+from .sim import guidance, scenario, trajectory
+from .sim.guidance import Event, Guidance, ManeuverPlan, ReactiveGuidance, ThesisGuidance
+from .sim.guidance import thesis_form as guidance3d
+from .sim.obstacles import Obstacle, ObstacleMotion, Static
+from .sim.replay import simulate
+from .sim.scenario import Scenario, load_scenario, resolve_radius, save_scenario
+from .sim.trajectory import Trajectory, TrajectoryMetrics
+from .sim.vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
+from .studies import comparisons as compare3d
+from .studies import experiment, thesis
+from .studies.comparisons import compare_directions, compare_forms, direction_scenario
+from .studies.experiment import ExperimentResult, direct_experimentation
+from .studies.sweeps import SweepResult, load_sweep, sweep
+from .studies.thesis import reproduce_table
+
+avoidance = frames  # the module of flight and avoidance frames, by its earlier name
 
 __all__ = [
     "G0",
     "OBJECTIVES",
+    "AnglePointMass",
     "CCMError",
     "Event",
     "ExperimentResult",
+    "Guidance",
     "InvalidParameterError",
     "JointMultipliers",
     "KKTCertificate",
     "ManeuverPlan",
     "Multipliers",
     "Obstacle",
+    "ObstacleMotion",
     "OptimalAvoidance",
+    "PointMass",
     "RadiusSolution",
     "ReactiveGuidance",
     "Scenario",
     "SpeedRadiusSolution",
+    "Static",
     "SweepIncompleteError",
     "SweepResult",
+    "SymbolicFunction",
     "ThesisGuidance",
     "Trajectory",
     "TrajectoryMetrics",
     "Vehicle",
+    "VehicleDynamics",
+    "__version__",
     "avoidance",
     "compare3d",
     "compare_directions",
@@ -87,6 +100,7 @@ __all__ = [
     "direct_experimentation",
     "direction_scenario",
     "experiment",
+    "frames",
     "geometry",
     "guidance",
     "guidance3d",
@@ -100,6 +114,7 @@ __all__ = [
     "optimize_speed_and_radius",
     "pareto_front",
     "reproduce_table",
+    "resolve_radius",
     "save_scenario",
     "scenario",
     "simulate",
@@ -107,5 +122,3 @@ __all__ = [
     "thesis",
     "trajectory",
 ]
-
-__version__ = "0.1.0"

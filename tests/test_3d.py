@@ -13,23 +13,25 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from ccm_opt.avoidance import (
+from ccm_opt import Obstacle, Scenario, load_scenario
+from ccm_opt.cli.simulate import add_simulate_command
+from ccm_opt.errors import InvalidParameterError
+from ccm_opt.models.frames import (
     avoidance_direction,
     flight_frame,
     thesis_rates,
     thesis_turn_direction,
 )
-from ccm_opt.compare3d import (
+from ccm_opt.models.kinematics import velocity_ned
+from ccm_opt.sim.guidance import plane_frame
+from ccm_opt.sim.replay import simulate
+from ccm_opt.studies.comparisons import (
     COMPARISON_COLUMNS,
     compare_directions,
     compare_forms,
     direction_scenario,
 )
-from ccm_opt.errors import InvalidParameterError
-from ccm_opt.guidance import plane_frame
-from ccm_opt.kinematics import velocity_ned
-from ccm_opt.scenario import Obstacle, Scenario, load_scenario, thesis_scenario
-from ccm_opt.simulate import add_simulate_command, simulate
+from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 DEG = math.pi / 180
 SINGULAR = {  # (heading, elevation) [deg] named in the issue

@@ -2,32 +2,29 @@
 thesis equations cited, runnable examples (run by ``pytest --doctest-modules ccm_opt``)."""
 
 import dataclasses
+import importlib
 import inspect
+import pkgutil
 import re
 
 import pytest
 
 import ccm_opt
-from ccm_opt import (
-    avoidance,
-    compare3d,
-    figures,
-    geometry,
-    guidance3d,
-    kinematics,
-    objectives,
-    optimisation_plots,
-    optimize,
-    study_plots,
-    thesis,
-    trajectory,
-)
-from ccm_opt._symbolic import SymbolicFunction
+from ccm_opt._casadi import SymbolicFunction
+from ccm_opt.models import geometry, kinematics, objectives
+from ccm_opt.optimize import radius as optimize
 
-MODULES = [
-    ccm_opt, kinematics, geometry, objectives, optimize, thesis, avoidance, guidance3d,
-    compare3d, trajectory, study_plots, optimisation_plots, figures,
-]  # fmt: skip
+
+def public_modules():
+    """The package and every module or subpackage of it whose name has no private part."""
+    found = [ccm_opt]
+    for info in pkgutil.walk_packages(ccm_opt.__path__, "ccm_opt."):
+        if not any(part.startswith("_") for part in info.name.split(".")):
+            found.append(importlib.import_module(info.name))
+    return found
+
+
+MODULES = public_modules()
 
 
 def public_objects():
@@ -55,7 +52,8 @@ DATACLASSES = [(n, o) for n, o in CLASSES if dataclasses.is_dataclass(o)]
 FORMULAS = [
     (n, o)
     for n, o in FUNCTIONS
-    if isinstance(o, SymbolicFunction) and n.startswith(("ccm_opt.kinematics", "ccm_opt.geometry"))
+    if isinstance(o, SymbolicFunction)
+    and n.startswith(("ccm_opt.models.kinematics", "ccm_opt.models.geometry"))
 ] + [
     ("optimize_radius", optimize.optimize_radius),
     ("optimize_radius_batch", optimize.optimize_radius_batch),
@@ -163,6 +161,12 @@ def test_symbolic_functions_carry_their_doctests():
     for module in (kinematics, geometry, objectives):
         symbolic = {n for n in module.__all__ if isinstance(getattr(module, n), SymbolicFunction)}
         assert symbolic <= set(module.__test__), module.__name__
+
+
+def test_every_module_is_checked():
+    names = {m.__name__ for m in MODULES}
+    assert {"ccm_opt.sim.replay", "ccm_opt.studies.sweeps.run", "ccm_opt.cli.main"} <= names
+    assert len(names) > 40
 
 
 def test_package_exports_the_foundation():

@@ -1,5 +1,5 @@
 """Direct experimentation: simulated cases measured on the trajectory, against the closed form
-and against the optimiser (to the grid's resolution)."""
+and against the optimizer (to the grid's resolution)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import pytest
 import ccm_opt
 from ccm_opt import geometry
 from ccm_opt.errors import InvalidParameterError
-from ccm_opt.experiment import COLUMNS, LIMITS, direct_experimentation, simulate_cases
+from ccm_opt.studies.experiment import COLUMNS, LIMITS, direct_experimentation, simulate_cases
 
 G0 = ccm_opt.G0
 A_MAX = 5 * G0
@@ -81,7 +81,7 @@ def table7_like():
     return direct_experimentation(speeds, np.arange(50.0, 201.0), 200.0, 50.0, A_MAX)
 
 
-def test_best_radius_agrees_with_the_optimiser_to_the_grid_resolution(table7_like):
+def test_best_radius_agrees_with_the_optimizer_to_the_grid_resolution(table7_like):
     best = table7_like.best_per_speed
     for speed, row in best.iterrows():
         kkt = ccm_opt.optimize_radius(speed, 200.0, 50.0, A_MAX)
@@ -122,7 +122,7 @@ def test_energy_objective_picks_the_smallest_admissible_radius():
 
 
 def test_a_failing_simulation_is_recorded_and_the_others_go_on(monkeypatch):
-    sim = importlib.import_module("ccm_opt.simulate")  # the module, not the function
+    sim = importlib.import_module("ccm_opt.studies.experiment")  # where the cases are flown
 
     real = sim.simulate
 
@@ -152,7 +152,7 @@ def test_a_failing_simulation_is_recorded_and_the_others_go_on(monkeypatch):
         ({"objective": "fuel"}, "objective"),
         ({"objective": "energy_time"}, "time_weight"),
         ({"time_weight": 3.0}, "time_weight"),
-        ({"rtol": -1.0}, "rtol"),
+        ({"limit_tol": -1.0}, "limit_tol"),
     ],
 )
 def test_bad_input_is_refused_before_any_simulation(kwargs, parameter):
@@ -170,5 +170,5 @@ def test_bad_input_is_refused_before_any_simulation(kwargs, parameter):
 
 
 def test_unknown_integrator_option_is_refused():
-    with pytest.raises(InvalidParameterError, match="no_such_option"):
+    with pytest.raises(TypeError, match="no_such_option"):
         simulate_cases(75.0, 300.0, 150.0, 50.0, A_MAX, no_such_option=1)

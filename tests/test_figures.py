@@ -1,4 +1,4 @@
-"""The study figures and ``ccm-opt figures``: every figure draws headless, titled and labelled
+"""The study figures and ``ccm-opt figures``: every figure draws headless, titled and labeled
 with units, and the command writes the files it names (PNG, and PDF when asked)."""
 
 from __future__ import annotations
@@ -14,16 +14,18 @@ import numpy as np
 import pytest
 
 import ccm_opt
-from ccm_opt import G0, figures
+from ccm_opt import G0
+from ccm_opt import plots as figures
+from ccm_opt.cli.figures import add_figures_command
 from ccm_opt.errors import InvalidParameterError
-from ccm_opt.plotting import REGION_COLORS
+from ccm_opt.plots.style import REGION_COLORS
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
 def _cli(argv):
     parser = argparse.ArgumentParser(prog="ccm-opt")
-    figures.add_figures_command(parser.add_subparsers(dest="command"))
+    add_figures_command(parser.add_subparsers(dest="command"))
     args = parser.parse_args(["figures", *argv])
     return args.run(args)
 
@@ -39,7 +41,7 @@ def close_all():
 
 
 @pytest.mark.parametrize("name", list(figures.FIGURES))
-def test_every_figure_is_titled_and_labelled_with_units(name, close_all):
+def test_every_figure_is_titled_and_labeled_with_units(name, close_all):
     fig = figures.FIGURES[name][0]()
     axes = _plot_axes(fig)
     assert axes
@@ -101,8 +103,8 @@ def test_the_list_and_bad_requests(tmp_path, capsys):
     assert not (tmp_path / "bad").exists()  # refused before any work
 
 
-def test_regions_keep_their_colours(close_all):
-    fig = figures.plot_radius_optimisation(5, n_points=31)
+def test_regions_keep_their_colors(close_all):
+    fig = figures.plot_radius_optimization(5, n_points=31)
     colors = {line.get_label(): matplotlib.colors.to_hex(line.get_color())
               for line in fig.axes[1].get_lines()}  # fmt: skip
     assert colors["region 2"] == REGION_COLORS[2] and colors["regions 1 & 3"] == REGION_COLORS[1]
@@ -115,7 +117,7 @@ def test_regions_keep_their_colours(close_all):
 
 
 def test_radius_figure_draws_the_solution_it_reports(close_all):
-    fig = figures.plot_radius_optimisation(7, n_points=9)
+    fig = figures.plot_radius_optimization(7, n_points=9)
     line = next(ln for ln in fig.axes[0].get_lines() if ln.get_label() == "r_sphere (Ipopt)")
     x, y = line.get_data()
     sol = ccm_opt.optimize_radius_batch(np.asarray(x), 200.0, 50.0, 5 * G0)

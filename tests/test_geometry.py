@@ -2,8 +2,8 @@
 
 Every expected value is computed here from circle geometry with numpy/math: the maneuver frame
 has its origin at the detection point, its x axis along the commanded path and its y axis
-towards the turn; the obstacle centre is at ``(d, -h)`` (along-path distance ``d``, offset
-``h`` on the far side of the turn, ``dd**2 = d**2 + h**2``), the region-1 circle is centred at
+towards the turn; the obstacle center is at ``(d, -h)`` (along-path distance ``d``, offset
+``h`` on the far side of the turn, ``dd**2 = d**2 + h**2``), the region-1 circle is centered at
 ``(0, R2)`` so that it touches the path at the detection point.
 """
 
@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from ccm_opt import G0
-from ccm_opt.geometry import (
+from ccm_opt.models.geometry import (
     energy_integral,
     intersection_distance,
     lateral_acceleration,
@@ -60,22 +60,22 @@ speeds = st.floats(10.0, 150.0)
 
 
 def region1_radius(d, h, rs):
-    """Tangency of the region-1 circle, centre (0, R2), with the avoidance circle around
+    """Tangency of the region-1 circle, center (0, R2), with the avoidance circle around
     (d, -h): d**2 + (R2 + h)**2 = (R2 + Rs)**2, solved for R2 (linear in R2)."""
     return (d**2 + h**2 - rs**2) / (2 * (rs - h))
 
 
 def tangent_point(d, h, rs):
-    """Where the region-1 circle touches the avoidance circle: on the line of centres, R2 from
-    the region-1 centre."""
+    """Where the region-1 circle touches the avoidance circle: on the line of centers, R2 from
+    the region-1 center."""
     rr = region1_radius(d, h, rs)
     c1, c2 = np.array([0.0, rr]), np.array([d, -h])
     return c1 + rr * (c2 - c1) / np.linalg.norm(c2 - c1)
 
 
 def region1_angle(d, h, rs):
-    """Turn of region 1: the angle at the region-1 centre from the detection point (straight
-    below it) to the tangent point (towards the obstacle centre)."""
+    """Turn of region 1: the angle at the region-1 center from the detection point (straight
+    below it) to the tangent point (towards the obstacle center)."""
     rr = region1_radius(d, h, rs)
     return math.atan2(d, rr + h)
 
@@ -108,10 +108,10 @@ def test_off_path_region1_circle_is_tangent_to_the_avoidance_circle(case):
     d, h, rs = case
     dd = math.hypot(d, h)
     rr = r2(dd, rs, h)
-    # centre of region 1 at distance R2 from the detection point, perpendicular to the path
-    # on the turn side; external tangency: the centres are R2 + Rs apart
-    centre_distance = math.hypot(d - 0.0, -h - rr)
-    assert centre_distance == pytest.approx(rr + rs, rel=RTOL)
+    # center of region 1 at distance R2 from the detection point, perpendicular to the path
+    # on the turn side; external tangency: the centers are R2 + Rs apart
+    center_distance = math.hypot(d - 0.0, -h - rr)
+    assert center_distance == pytest.approx(rr + rs, rel=RTOL)
     assert rr == pytest.approx(region1_radius(d, h, rs), rel=RTOL)
 
 
@@ -162,8 +162,8 @@ def test_ell_is_the_tangent_points_distance_from_the_path(case):
 def test_sharp_turn_heading_is_tangent_to_the_avoidance_circle(case):
     dd, rs = case
     alpha = sharp_turn_angle(rs, dd)
-    # distance from the obstacle centre (dd, 0) to the line through the origin along alpha
-    # (2D cross product of the unit direction with the centre)
+    # distance from the obstacle center (dd, 0) to the line through the origin along alpha
+    # (2D cross product of the unit direction with the center)
     assert abs(dd * math.sin(alpha)) == pytest.approx(rs, rel=RTOL)
     # the tangent point lies ahead, at the tangent length sqrt(dd^2 - Rs^2)
     assert dd * math.cos(alpha) == pytest.approx(math.sqrt(dd**2 - rs**2), rel=RTOL)

@@ -4,23 +4,19 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 
+from ccm_opt import Obstacle
 from ccm_opt.errors import InvalidParameterError
-from ccm_opt.geometry import arc_centers, sharp_maneuver, sharp_turn_point, three_arc_point
-from ccm_opt.guidance import (
-    ReactiveGuidance,
-    guidance_signals,
-    plan_maneuver,
-    planar_rhs,
-    plane_frame,
-    reference_path,
-    rotate_about_axis,
-    turn_acceleration,
-)
-from ccm_opt.kinematics import rotation_heading
-from ccm_opt.scenario import Obstacle, thesis_scenario
+from ccm_opt.models.geometry import arc_centers, sharp_maneuver, sharp_turn_point, three_arc_point
+from ccm_opt.models.kinematics import rotate_about_axis, rotation_heading, turn_acceleration
+from ccm_opt.sim.guidance import ReactiveGuidance, plan_maneuver, plane_frame, reference_path
+from ccm_opt.sim.guidance.planar import turn_command
+from ccm_opt.sim.guidance.signals import guidance_signals
+from ccm_opt.sim.vehicles import PointMass
+from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 V = 30 * math.sqrt(2)
 
@@ -119,7 +115,9 @@ def test_rhs_and_rotation_are_the_kinematics():
     assert a @ v == pytest.approx(0.0) and np.linalg.norm(a) == pytest.approx(
         0.5 * np.linalg.norm(v)
     )
-    rhs = planar_rhs(np.r_[1.0, 2.0, 3.0, v], [0.0, 0.0, 0.5])
+    x, omega = ca.SX.sym("x", 6), ca.SX.sym("omega", 3)  # the point mass under the turn
+    planar = ca.Function("planar", [x, omega], [PointMass().rhs(x, turn_command.casadi(x, omega))])
+    rhs = np.ravel(planar(np.r_[1.0, 2.0, 3.0, v], [0.0, 0.0, 0.5]))
     np.testing.assert_allclose(rhs, np.r_[v, a])
     np.testing.assert_allclose(
         rotate_about_axis(v, [0, 0, 1.0], 0.3), rotation_heading(0.3) @ v, atol=1e-12

@@ -121,13 +121,18 @@ def test_infeasible_problem_is_a_result_not_an_error():
         ((300.0, 50.0, A_MAX, 20.0, 200.0), {"objective": "speed"}, "objective"),
         ((300.0, 50.0, A_MAX, 20.0, 200.0), {"objective": "energy_time"}, "time_weight"),
         ((300.0, 50.0, A_MAX, 20.0, 200.0), {"time_weight": 5.0}, "time_weight"),
-        ((300.0, 50.0, A_MAX, 20.0, 200.0), {"no_such_option": 3}, "ipopt_options"),
+        ((300.0, 50.0, A_MAX, 20.0, 200.0), {"max_iter": -3}, "ipopt_options"),
     ],
 )
 def test_bad_input_is_refused(args, kwargs, parameter):
     with pytest.raises(InvalidParameterError) as err:
         ccm_opt.optimize_speed_and_radius(*args, **kwargs)
     assert err.value.parameter == parameter
+
+
+def test_an_option_ipopt_does_not_have_is_a_type_error():
+    with pytest.raises(TypeError, match="no_such_option"):
+        ccm_opt.optimize_speed_and_radius(300.0, 50.0, A_MAX, 20.0, 200.0, no_such_option=3)
 
 
 @pytest.mark.parametrize("n_points", [1, 2.5, True])

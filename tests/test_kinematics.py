@@ -7,7 +7,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from ccm_opt.kinematics import (
+from ccm_opt.models.kinematics import (
     body_to_ned,
     heading_elevation,
     point_mass_rhs,
@@ -154,7 +154,7 @@ def distance(pos, vel, obstacle, t):
 def test_range_rate_is_the_derivative_of_the_distance(pos, vel, obstacle):
     sep = float(np.linalg.norm(pos - obstacle))
     speed = float(np.linalg.norm(vel))
-    assume(sep > 1.0 and speed > 1e-3)  # the distance is not differentiable at the centre
+    assume(sep > 1.0 and speed > 1e-3)  # the distance is not differentiable at the center
     h = 1e-3 * sep / speed  # moves the vehicle by 0.1 % of its distance
     numeric = (distance(pos, vel, obstacle, h) - distance(pos, vel, obstacle, -h)) / (2 * h)
     # central difference: truncation ~ (speed h)^2 / sep^2 * speed ~ 1e-6 speed; rounding

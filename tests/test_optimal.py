@@ -8,10 +8,9 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import ccm_opt
-from ccm_opt import InvalidParameterError
-from ccm_opt._ocp import build_ocp
-from ccm_opt.optimal import compare_with_optimal, optimal_avoidance
-from ccm_opt.scenario import Obstacle, Scenario, Vehicle
+from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle
+from ccm_opt.ocp.driver import compare_with_optimal, optimal_avoidance
+from ccm_opt.ocp.transcription import build_ocp
 
 G0 = ccm_opt.G0
 
@@ -44,7 +43,7 @@ def ccm_energies(scenario):
 
 
 def check_invariants(scenario, best):
-    """The issue's required behaviour, on one solution."""
+    """The issue's required behavior, on one solution."""
     assert best.feasible, best.status
     energies = ccm_energies(scenario)
     # (a CCM variant that needs no maneuver flies straight: 0, and so may the optimum)
@@ -94,8 +93,8 @@ def test_random_planar_encounters(dd, speed, r_obs, offset_frac, heading):
 @settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(dd=st.floats(250.0, 600.0), offset_frac=st.floats(0.0, 0.5))
 def test_random_3d_encounters(dd, offset_frac):
-    scenario = encounter(dd=dd, plane="vertical")
-    scenario = encounter(dd=dd, plane="vertical", offset=offset_frac * scenario.r_sphere)
+    rs = ccm_opt.resolve_radius(encounter(dd=dd, plane="vertical")).r_sphere
+    scenario = encounter(dd=dd, plane="vertical", offset=offset_frac * rs)
     best = optimal_avoidance(scenario, space="3d")
     check_invariants(scenario, best)
     plane = optimal_avoidance(scenario, space="plane")
@@ -177,9 +176,9 @@ def test_trajectory_samples_are_consistent(table5_300):
 
 
 def layout_is_consistent(n):
-    from ccm_opt._ocp import _IPOPT_DEFAULTS
+    from ccm_opt.ocp.transcription import IPOPT_DEFAULTS
 
-    options = tuple(sorted(_IPOPT_DEFAULTS.items()))
+    options = tuple(sorted(IPOPT_DEFAULTS.items()))
     solver, layout = build_ocp(n, 1, 8, options)
     groups = ("dynamics", "a_lat", "clearance", "duration")
     sizes = [layout[g].stop - layout[g].start for g in groups]

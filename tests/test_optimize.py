@@ -2,7 +2,7 @@
 
 Expected values come from closed forms written here (bounds of Eq. 6.13, the costs of
 Eqs. 6.8 and 6.14 in terms of Eq. 4.8, the stationary point of the thesis cost found with a
-root finder on a derivative taken by hand) and from scipy's bounded scalar minimiser.
+root finder on a derivative taken by hand) and from scipy's bounded scalar minimizer.
 """
 
 import dataclasses
@@ -17,8 +17,8 @@ from scipy.optimize import brentq, minimize_scalar
 
 import ccm_opt
 from ccm_opt import G0, InvalidParameterError, optimize_radius, optimize_radius_batch
-from ccm_opt import optimize as opt
-from ccm_opt.geometry import energy_integral, pointwise_cost
+from ccm_opt.models.geometry import energy_integral, pointwise_cost
+from ccm_opt.optimize import radius as opt
 
 SETTINGS = settings(max_examples=60, deadline=None)
 
@@ -369,7 +369,7 @@ def test_upper_branch_of_the_solvers(solver):
     lo, hi = 0.2 * dd, 0.45 * dd
     w = np.zeros(2)  # no price on time
     if solver == "kkt":
-        key = tuple(sorted(opt._IPOPT_DEFAULTS.items()))
+        key = tuple(sorted(opt.IPOPT_DEFAULTS.items()))
         rs, lam_lo, lam_hi, status, _ = opt._solve_kkt(v, dd, w, lo, hi, "thesis", key, 1)
         assert list(status) == ["Solve_Succeeded"] * 2
     else:
@@ -547,7 +547,6 @@ BAD = {
     "dd below obstacle": (single(detection_distance=40.0), "detection_distance"),
     "unknown objective": (single(objective="time"), "objective"),
     "unknown method": (single(method="newton"), "method"),
-    "unknown Ipopt option": (single(foo=1), "ipopt_options"),
     "bad Ipopt value": (single(max_iter=-3), "ipopt_options"),
     "Ipopt option, closed form": (single(method="closed_form", tol=1e-10), "ipopt_options"),
     "Ipopt option, grid": (single(method="grid", max_iter=5), "ipopt_options"),
@@ -566,7 +565,6 @@ BAD = {
     "threads=-1": (batch(threads=-1), "threads"),
     "threads=1.5": (batch(threads=1.5), "threads"),
     "threads=True": (batch(threads=True), "threads"),
-    "batch unknown Ipopt option": (batch(foo=1), "ipopt_options"),
     "time_weight without energy_time": (single(time_weight=1.0), "time_weight"),
     "energy_time without time_weight": (single(objective="energy_time"), "time_weight"),
     "negative time_weight": (single(objective="energy_time", time_weight=-1.0), "time_weight"),
@@ -585,8 +583,11 @@ def test_bad_input_raises(name):
 
 
 def test_bad_ipopt_option_message_names_the_option():
-    with pytest.raises(InvalidParameterError, match="foo"):
+    # an option Ipopt does not have is an unknown keyword: TypeError, as Python has it
+    with pytest.raises(TypeError, match="foo"):
         optimize_radius(75.0, 300.0, 50.0, A5, foo=1)
+    with pytest.raises(TypeError, match="foo"):
+        optimize_radius_batch(75.0, 300.0, 50.0, A5, foo=1)
     with pytest.raises(InvalidParameterError, match="max_iter"):
         optimize_radius(75.0, 300.0, 50.0, A5, max_iter=-3)
 

@@ -10,14 +10,14 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from ccm_opt.plotting import (
+from ccm_opt.plots.replay import (
     plane_coordinates,
     plot_replay,
     plot_time_histories,
     plot_trajectory,
 )
-from ccm_opt.scenario import thesis_scenario
-from ccm_opt.simulate import simulate
+from ccm_opt.sim.replay import simulate
+from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 
 @pytest.fixture(scope="module", params=[(1, "curvature"), (2, "sharp")])
@@ -60,7 +60,7 @@ def traj3d(request):
 
 
 def test_3d_trajectory_draws_path_sphere_and_line(traj3d):
-    from ccm_opt.plotting import plot_trajectory_3d
+    from ccm_opt.plots.replay import plot_trajectory_3d
 
     ax = plot_trajectory_3d(traj3d)
     assert ax.name == "3d" and ax.get_zlabel() == "altitude [m]"
@@ -73,7 +73,7 @@ def test_3d_trajectory_draws_path_sphere_and_line(traj3d):
 
 
 def test_3d_time_histories_are_figs_23_to_27(traj3d):
-    from ccm_opt.plotting import plot_time_histories_3d
+    from ccm_opt.plots.replay import plot_time_histories_3d
 
     axes = plot_time_histories_3d(traj3d)
     assert len(axes) == 6 and all(len(ax.patches) == 3 for ax in axes)

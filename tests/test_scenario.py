@@ -9,9 +9,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ccm_opt import Obstacle, Scenario, Vehicle, load_scenario, resolve_radius
 from ccm_opt.errors import InvalidParameterError
-from ccm_opt.geometry import G0
-from ccm_opt.scenario import Obstacle, Scenario, Vehicle, load_scenario, thesis_scenario
+from ccm_opt.models.geometry import G0
+from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 
 def base(**changes):
@@ -170,15 +171,16 @@ def test_radius_from_solution():
 
 def test_radius_optimal_uses_vehicle_limits():
     vehicle = Vehicle(a_max=10 * G0)
-    s = thesis_scenario(1, r_sphere="optimal", vehicle=vehicle, obstacle=ROCK)
+    s = resolve_radius(thesis_scenario(1, r_sphere="optimal", vehicle=vehicle, obstacle=ROCK))
     sol = optimize.optimize_radius(s.speed, 75.0, 10.0, vehicle.a_max)
     assert s.r_sphere == pytest.approx(sol.r_sphere, rel=1e-9)
     assert s.radius_solution.feasible
 
 
 def test_radius_optimal_infeasible_raises():
+    s = thesis_scenario(1, r_sphere="optimal", vehicle=Vehicle(a_max=1.0), obstacle=ROCK)
     with pytest.raises(InvalidParameterError) as err:
-        thesis_scenario(1, r_sphere="optimal", vehicle=Vehicle(a_max=1.0), obstacle=ROCK)
+        resolve_radius(s)
     assert err.value.parameter == "r_sphere"
 
 
@@ -189,7 +191,7 @@ def test_radius_optimal_from_toml(tmp_path):
     text = text.replace("a_max = inf", f"a_max = {10 * G0!r}")
     text = text.replace("radius = 0.0", "radius = 10.0")
     path.write_text(text)
-    s = load_scenario(path)
+    s = resolve_radius(load_scenario(path))
     assert s.radius_solution is not None and np.isfinite(s.r_sphere)
 
 
@@ -199,3 +201,39 @@ def test_thesis_table_3_and_unknown_tables():
     with pytest.raises(InvalidParameterError) as err:
         thesis_scenario(4)
     assert err.value.parameter == "number"
+
+
+def test_scenario_runs_no_solver(monkeypatch):
+    import ccm_opt.sim.scenario as module
+
+    monkeypatch.setattr(module, "optimize_radius", lambda *a, **k: pytest.fail("solver ran"))
+    s = thesis_scenario(1, r_sphere="optimal", vehicle=Vehicle(a_max=10 * G0), obstacle=ROCK)
+    assert s.r_sphere == "optimal" and s.radius_solution is None
+    assert s.radius_source == "optimize_radius(objective='thesis') when flown"
+
+
+def test_optimal_radius_follows_a_replace():
+    # the energy radius is R_min = V**2 / a_max: it moves with the speed
+    s = thesis_scenario(1, r_sphere="optimal", vehicle=Vehicle(a_max=10 * G0), obstacle=ROCK,
+                        objective="energy")  # fmt: skip
+    faster = s.replace(velocity=(40.0, 40.0, 0.0))
+    sol = optimize.optimize_radius(40.0 * math.sqrt(2), 75.0, 10.0, 10 * G0, objective="energy")
+    assert faster.r_sphere == "optimal"
+    assert resolve_radius(faster).r_sphere == pytest.approx(sol.r_sphere, rel=1e-12)
+    assert resolve_radius(faster).r_sphere != pytest.approx(resolve_radius(s).r_sphere)
+
+
+def test_a_solution_sized_for_another_case_is_refused():
+    sized = resolve_radius(
+        thesis_scenario(1, r_sphere="optimal", vehicle=Vehicle(a_max=10 * G0), obstacle=ROCK)
+    )
+    with pytest.raises(InvalidParameterError) as err:
+        sized.replace(velocity=(40.0, 40.0, 0.0))
+    assert err.value.parameter == "radius_solution" and "speed" in str(err.value)
+    again = sized.replace(velocity=(40.0, 40.0, 0.0), r_sphere="optimal", radius_solution=None)
+    assert resolve_radius(again).radius_solution.speed == pytest.approx(40.0 * math.sqrt(2))
+
+
+def test_optimal_radius_round_trips_through_toml(tmp_path):
+    s = thesis_scenario(1, r_sphere="optimal", vehicle=Vehicle(a_max=10 * G0), obstacle=ROCK)
+    assert load_scenario(s.to_toml(tmp_path / "s.toml")) == s

@@ -10,12 +10,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from ccm_opt import Obstacle, Scenario, Vehicle
+from ccm_opt.cli.simulate import add_simulate_command
 from ccm_opt.errors import InvalidParameterError
-from ccm_opt.geometry import G0, energy_integral, maneuver, sharp_maneuver
-from ccm_opt.guidance import plane_frame
-from ccm_opt.kinematics import velocity_ned
-from ccm_opt.scenario import Obstacle, Scenario, Vehicle, thesis_scenario
-from ccm_opt.simulate import add_simulate_command, simulate
+from ccm_opt.models.geometry import G0, energy_integral, maneuver, sharp_maneuver
+from ccm_opt.models.kinematics import velocity_ned
+from ccm_opt.sim.guidance import plane_frame
+from ccm_opt.sim.replay import simulate
+from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 V = 30 * math.sqrt(2)
 T_DET = (150 * math.sqrt(2) - 75.0) / V  # Tables 1-2: obstacle on the path, dd = 75 m
@@ -202,7 +204,6 @@ def test_samples_and_dataframes():
         (dict(t_final=-1.0), "t_final"),
         (dict(guidance_rate=0.0), "guidance_rate"),
         (dict(method="euler"), "method"),
-        (dict(abstol_typo=1e-8), "abstol_typo"),
         (dict(event_tol=0.0), "event_tol"),
     ],
 )
@@ -212,6 +213,11 @@ def test_bad_options_raise_before_work(kwargs, field):
     assert err.value.parameter == field
     with pytest.raises(InvalidParameterError):
         simulate("thesis-1")
+
+
+def test_unknown_integrator_option_is_a_type_error():
+    with pytest.raises(TypeError, match=r"abstol_typo.*did you mean abstol"):
+        simulate(thesis_scenario(1), abstol_typo=1e-8)
 
 
 @pytest.mark.parametrize("method", ["rk", "collocation"])

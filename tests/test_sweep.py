@@ -19,15 +19,10 @@ import pandas as pd
 import pytest
 
 import ccm_opt
-import ccm_opt._sweep_engine as engine
+import ccm_opt.studies.sweeps.engine as engine
+from ccm_opt.cli.sweep import add_sweep_command, run_sweep_command
 from ccm_opt.errors import InvalidParameterError
-from ccm_opt.sweep import (
-    SweepIncompleteError,
-    add_sweep_command,
-    load_sweep,
-    run_sweep_command,
-    sweep,
-)
+from ccm_opt.studies.sweeps import SweepIncompleteError, load_sweep, sweep
 
 G0 = ccm_opt.G0
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +53,7 @@ def test_kkt_sweep_is_the_batch_solve_in_grid_order():
     grids = np.meshgrid(*KKT.values(), indexing="ij")
     ref = ccm_opt.optimize_radius_batch(*(g.ravel() for g in grids), threads=1)
     assert res.data["case"].tolist() == list(range(len(ref)))
-    pd.testing.assert_frame_equal(res.data.drop(columns="case"), engine._normalise(ref))
+    pd.testing.assert_frame_equal(res.data.drop(columns="case"), engine._normalize(ref))
     assert res.dims == ("speed", "detection_distance", "obstacle_radius", "a_max")
     assert res.grid("r_sphere").shape == (9, 18, 2, 2)
     assert res.grid("r_sphere")[2, 3, 1, 1] == ref["r_sphere"][(2 * 18 + 3) * 4 + 3]
@@ -97,7 +92,7 @@ def test_kkt_with_a_radius_axis_evaluates_the_given_radii_beside_the_optimum():
         assert np.allclose(group["r_sphere_opt"], sol.r_sphere)
         best = group[group["best"]]
         assert len(best) == 1 and abs(best["r_sphere"].iloc[0] - sol.r_sphere) <= 1.0
-        exact = ccm_opt.geometry.pointwise_cost(speed, 300.0, group["r_sphere"].to_numpy())
+        exact = ccm_opt.models.geometry.pointwise_cost(speed, 300.0, group["r_sphere"].to_numpy())
         np.testing.assert_allclose(group["cost"], exact, rtol=1e-14)
     fast = data[data["speed"] == 75.0]
     assert set(fast.loc[fast["r_sphere"] < 114.7, "limit"]) == {"a_region2"}
@@ -113,7 +108,7 @@ def test_experiment_sweep_agrees_with_the_closed_form_evaluation():
 
 
 def test_a_failing_case_is_recorded_and_the_sweep_goes_on(monkeypatch):
-    sim = importlib.import_module("ccm_opt.simulate")  # the module, not the function
+    sim = importlib.import_module("ccm_opt.studies.experiment")  # where the cases are flown
 
     real = sim.simulate
 
@@ -200,7 +195,7 @@ def test_sweep_killed_by_sigkill_resumes_row_for_row(tmp_path):
     opts = dict(mode="experiment", chunk_size=8)
     script = textwrap.dedent(f"""
         import numpy as np
-        from ccm_opt.sweep import sweep
+        from ccm_opt.studies.sweeps import sweep
         sweep({grid["speed"]}, {grid["detection_distance"]}, 50.0, {5 * G0!r},
               np.arange(100.0, 250.0, 2.0), mode="experiment", chunk_size=8,
               store={str(store)!r}, progress=False)
@@ -272,6 +267,19 @@ def test_a_foreign_directory_is_not_taken_as_a_store(tmp_path):
 
 # ------------------------------------------------------------------------------ bad input
 @pytest.mark.parametrize(
+    "change",
+    [
+        {"ipopt_options": {"no_such_option": 1}},
+        {"mode": "experiment", "integrator_options": {"no_such_option": 1}},
+    ],
+)
+def test_unknown_solver_options_are_type_errors_before_any_work(change, monkeypatch):
+    monkeypatch.setattr(engine, "_run_chunk", lambda *a: pytest.fail("work started"))
+    with pytest.raises(TypeError, match="no_such_option"):
+        sweep(**{**EXP, **change})
+
+
+@pytest.mark.parametrize(
     ("change", "parameter"),
     [
         ({"speed": []}, "speed"),
@@ -284,11 +292,9 @@ def test_a_foreign_directory_is_not_taken_as_a_store(tmp_path):
         ({"mode": "guess"}, "mode"),
         ({"mode": "experiment", "r_sphere": None}, "r_sphere"),
         ({"objective": "energy_time"}, "time_weight"),
-        ({"rtol": 1e-3}, "rtol"),
+        ({"limit_tol": 1e-3}, "limit_tol"),
         ({"integrator_options": {"reltol": 1e-8}}, "integrator_options"),
         ({"mode": "experiment", "ipopt_options": {"tol": 1e-9}}, "ipopt_options"),
-        ({"ipopt_options": {"no_such_option": 1}}, "ipopt_options"),
-        ({"mode": "experiment", "integrator_options": {"no_such_option": 1}}, "no_such_option"),
         ({"chunk_size": 0}, "chunk_size"),
         ({"workers": 0}, "workers"),
         ({"workers": 2, "scheduler": "tcp://127.0.0.1:8786"}, "workers"),
@@ -373,7 +379,7 @@ def test_cli_sweep_writes_a_table_and_resumes(tmp_path, capsys):
 
 
 def test_cli_grid_syntax():
-    from ccm_opt.sweep import _grid_values
+    from ccm_opt.cli.sweep import _grid_values
 
     assert _grid_values("20:100:20") == [20.0, 40.0, 60.0, 80.0, 100.0]
     assert _grid_values("0.1:0.3:0.1") == pytest.approx([0.1, 0.2, 0.3])

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from ccm_opt import InvalidParameterError
-from ccm_opt._symbolic import SymbolicFunction, symbolic
-from ccm_opt.geometry import r2
-from ccm_opt.kinematics import heading_elevation, range_rate, rotation_heading, velocity_ned
+from ccm_opt._casadi import SymbolicFunction, symbolic
+from ccm_opt.models.geometry import r2
+from ccm_opt.models.kinematics import heading_elevation, range_rate, rotation_heading, velocity_ned
 
 # One CasADi evaluation against another of the same expression: only the order of the
 # floating-point operations may differ (map vs. a single call), so a few ulps.
@@ -153,7 +153,7 @@ def test_default_offset_equals_explicit_zero():
 def test_scalar_results_are_python_floats_and_not_negative_zero():
     out = rotation_heading(0.0)
     assert out.shape == (3, 3)
-    # -sin(0) would print as -0.0; the wrapper normalises it
+    # -sin(0) would print as -0.0; the wrapper normalizes it
     assert not np.signbit(out).any()
     assert type(r2(75.0, 50.0)) is float
 
@@ -192,13 +192,24 @@ def test_direct_construction():
 
 
 @pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda: r2(300.0, 157.0, bogus=1.0), "unexpected keyword argument 'bogus'"),
+        (lambda: r2(300.0), "missing required argument 'r_sphere'"),
+        (lambda: r2(r_sphere=157.0), "missing required argument 'detection_distance'"),
+        (lambda: r2(300.0, 157.0, 0.0, 1.0), "takes at most 3 arguments"),
+        (lambda: r2(300.0, 157.0, detection_distance=300.0), "multiple values"),
+    ],
+)
+def test_bad_signatures_raise_type_error(call, message):
+    # Python's convention for a call that does not fit the signature
+    with pytest.raises(TypeError, match=message):
+        call()
+
+
+@pytest.mark.parametrize(
     ("call", "parameter"),
     [
-        (lambda: r2(300.0, 157.0, bogus=1.0), "bogus"),
-        (lambda: r2(300.0), "r_sphere"),
-        (lambda: r2(r_sphere=157.0), "detection_distance"),
-        (lambda: r2(300.0, 157.0, 0.0, 1.0), "args"),
-        (lambda: r2(300.0, 157.0, detection_distance=300.0), "detection_distance"),
         (lambda: range_rate([0.0, 0.0], [1.0, 0.0, 0.0], [5.0, 0.0, 0.0]), "position"),
         (lambda: range_rate(np.zeros((4, 2)), np.zeros(3), np.ones(3)), "position"),
         (lambda: heading_elevation(30.0), "velocity"),
@@ -207,7 +218,7 @@ def test_direct_construction():
         (lambda: velocity_ned(np.ones((2, 3)), np.ones(2), 0.0), "shapes"),
     ],
 )
-def test_bad_calls_raise_invalid_parameter(call, parameter):
+def test_bad_values_raise_invalid_parameter(call, parameter):
     with pytest.raises(InvalidParameterError) as info:
         call()
     assert isinstance(info.value, ValueError)

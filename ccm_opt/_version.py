@@ -1,0 +1,3 @@
+"""The version of ccm_opt, in one place (the package and the sweep manifests read it)."""
+
+__version__ = "0.1.0"

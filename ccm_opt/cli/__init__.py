@@ -1,0 +1,9 @@
+"""``ccm-opt``, the command line: one module per sub-command, a thin layer over the API.
+
+``optimize`` (:mod:`~ccm_opt.cli.optimize`), ``reproduce``, ``simulate``, ``sweep``,
+``compare`` and ``figures``; :func:`main` is the entry point.
+"""
+
+from .main import main
+
+__all__ = ["main"]

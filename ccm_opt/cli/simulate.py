@@ -1,0 +1,206 @@
+"""``ccm-opt simulate``: replay a scenario, print its metrics and the comparison of the forms.
+
+The sub-command for :func:`ccm_opt.sim.replay`: a preset of Tables 1-3 or a TOML scenario, a
+maneuver and a form; the events, the metrics, optional CSV and figure, and for 3D scenarios
+the table of :func:`~ccm_opt.studies.comparisons.compare_forms` (with ``--directions``, of
+:func:`~ccm_opt.studies.comparisons.compare_directions`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..sim.guidance.planar import MANEUVERS
+from ..sim.replay import simulate
+from ..sim.scenario import Scenario, load_scenario
+from ..sim.trajectory import FORMS
+from ..studies.comparisons import compare_directions, compare_forms
+from ..studies.thesis import scenario as thesis_scenario
+
+__all__ = ["add_simulate_command", "comparison_text", "run_simulate", "scenario_from_name"]
+
+
+def add_simulate_command(subparsers) -> None:
+    """Register ``ccm-opt simulate`` on an ``argparse`` sub-parser collection.
+
+    ``ccm-opt simulate --scenario thesis-1|thesis-2|thesis-3|FILE.toml
+    [--maneuver curvature|sharp] [--form geometric|thesis] [--compare] [--directions]
+    [--plot out.png] [--csv out.csv] [--dt DT] [--t-final T] [--guidance-rate HZ]``
+
+    For a 3D scenario (and with ``--compare`` for any), the output ends with the comparison
+    of both forms (:func:`~ccm_opt.compare_forms`); ``--directions`` adds it over a
+    spread of directions of flight (:func:`~ccm_opt.studies.comparisons.compare_directions`).
+
+    Parameters
+    ----------
+    subparsers : argparse sub-parser collection
+        From ``ArgumentParser.add_subparsers()``.
+
+    Returns
+    -------
+    None
+
+    Examples
+    --------
+    >>> import argparse
+    >>> from ccm_opt.cli.simulate import add_simulate_command
+    >>> parser = argparse.ArgumentParser()
+    >>> add_simulate_command(parser.add_subparsers())
+    >>> parser.parse_args(["simulate", "--scenario", "thesis-3", "--form", "thesis"]).form
+    'thesis'
+    """
+    p = subparsers.add_parser(
+        "simulate",
+        help="replay the avoidance maneuver of a scenario and print its metrics",
+        description="Replay the CCM avoidance maneuver with a casadi.integrator.",
+    )
+    p.add_argument("--scenario", required=True, help="thesis-1, thesis-2, thesis-3 or a TOML file")
+    p.add_argument("--maneuver", choices=MANEUVERS, default="curvature")
+    p.add_argument(
+        "--form",
+        choices=FORMS,
+        default="geometric",
+        help="geometric avoidance-plane turn, or the thesis's Eqs. 5.1-5.5",
+    )
+    p.add_argument(
+        "--compare",
+        action="store_true",
+        help="print the comparison of both forms (always for a 3D scenario)",
+    )
+    p.add_argument(
+        "--directions",
+        action="store_true",
+        help="also compare both forms over a spread of directions of flight",
+    )
+    p.add_argument("--dt", type=float, default=0.01, help="output step [s]")
+    p.add_argument("--t-final", type=float, default=None, help="end time [s]")
+    p.add_argument("--guidance-rate", type=float, default=None, help="discrete loop [Hz]")
+    p.add_argument("--plot", help="save the trajectory and time histories to this image")
+    p.add_argument("--csv", help="save the samples to this CSV file")
+    p.set_defaults(run=run_simulate, func=run_simulate)
+
+
+_THESIS_NAMES = ("thesis-1", "thesis-2", "thesis-3")
+
+
+def scenario_from_name(name: str) -> Scenario:
+    """``thesis-1`` / ``thesis-2`` / ``thesis-3`` (Tables 1-3) or a TOML file path.
+
+    Parameters
+    ----------
+    name : str
+        A preset name or the path of a scenario file.
+
+    Returns
+    -------
+    Scenario
+        The scenario.
+
+    Examples
+    --------
+    >>> from ccm_opt.cli.simulate import scenario_from_name
+    >>> scenario_from_name("thesis-3").plane
+    '3d'
+    """
+    if name in _THESIS_NAMES:
+        return thesis_scenario(int(name[-1]))
+    return load_scenario(name)
+
+
+def _format(x) -> str:
+    if isinstance(x, bool | np.bool_):
+        return "yes" if x else "no"
+    if isinstance(x, float) and math.isnan(x):
+        return "-"
+    return f"{x:.4g}"
+
+
+def comparison_text(table) -> str:
+    """A comparison table of the form comparisons as aligned text, statuses listed below.
+
+    Parameters
+    ----------
+    table : DataFrame
+        From :func:`~ccm_opt.studies.comparisons.compare_forms` or
+        :func:`~ccm_opt.studies.comparisons.compare_directions`.
+
+    Returns
+    -------
+    str
+        The numeric columns (``-`` for NaN) and, below them, each row's status.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.comparisons import compare_forms
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> from ccm_opt.cli.simulate import comparison_text
+    >>> print(comparison_text(compare_forms(thesis_scenario(3))).splitlines()[0])
+    ... # doctest: +NORMALIZE_WHITESPACE
+    settled clearance min_distance peak_a_lat_g energy settle_time plane_deviation
+    rejoin_offset rejoin_heading_error_deg
+    """
+    body = table.drop(columns=["status"]).to_string(formatters={
+        c: _format for c in table.columns if c != "status"})  # fmt: skip
+    notes = [f"  {' / '.join(str(k) for k in np.atleast_1d(key))}: {status}"
+             for key, status in table["status"].items()]  # fmt: skip
+    return "\n".join([body, "status:", *notes])
+
+
+def run_simulate(args) -> int:
+    """Run ``ccm-opt simulate`` for parsed ``args``; print the metrics; return the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        As parsed by the parser of :func:`add_simulate_command`.
+
+    Returns
+    -------
+    int
+        0 (errors are raised as :class:`~ccm_opt.errors.InvalidParameterError`).
+
+    Examples
+    --------
+    >>> import argparse, contextlib, io
+    >>> from ccm_opt.cli.simulate import add_simulate_command
+    >>> parser = argparse.ArgumentParser()
+    >>> add_simulate_command(parser.add_subparsers())
+    >>> args = parser.parse_args(["simulate", "--scenario", "thesis-1"])
+    >>> with contextlib.redirect_stdout(io.StringIO()):
+    ...     code = args.run(args)
+    >>> code
+    0
+    """
+    scenario = scenario_from_name(args.scenario)
+    form = getattr(args, "form", "geometric")
+    options = dict(t_final=args.t_final, dt=args.dt, guidance_rate=args.guidance_rate)
+    traj = simulate(scenario, args.maneuver, form=form, **options)
+    plane = f"{scenario.plane} plane"
+    if scenario.plane == "3d":
+        plane += f", avoidance {scenario.avoidance!r}"
+    print(f"scenario   {scenario.name or args.scenario} ({plane})")
+    print(f"maneuver   {traj.maneuver}, {form} form, r_sphere {traj.r_sphere:g} m")
+    print(f"radius     {traj.radius_source}")
+    print(f"status     {traj.status}")
+    print(traj.events_dataframe().to_string(index=False))
+    print(traj.metrics().to_series().to_string())
+    if args.csv:
+        traj.to_dataframe().to_csv(args.csv, index=False)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from ..plots.replay import plot_replay
+
+        plot_replay(traj, args.plot)
+    if scenario.plane == "3d" or getattr(args, "compare", False):
+        print("\nform comparison (clearance = min distance - r_sphere [m], energy [m^2/s^3], "
+              "times [s], distances [m])")  # fmt: skip
+        print(comparison_text(compare_forms(scenario, **options)))
+    if getattr(args, "directions", False):
+        base = scenario if scenario.plane == "3d" else None
+        print("\nforms over directions of flight (Table 3's encounter, obstacle ahead)")
+        print(comparison_text(compare_directions(base=base, dt=args.dt)))
+    return 0

@@ -1,0 +1,282 @@
+"""Kinematics of the 3-DOF point mass in the NED frame (thesis Ch. 3 and Sec. 4.2).
+
+Frame and sign convention
+-------------------------
+Positions and velocities are in North-East-Down (NED). The heading ``chi`` is measured from
+North towards East; the elevation ``gamma`` is positive nose-up. The body-to-NED matrix of
+Eq. 3.7 maps the body velocity ``[V, 0, 0]`` to ``w = -V sin(gamma)``, so climbing flight has
+a negative down-velocity. Eq. 3.4 as printed (``gamma = asin(w / |V|)``) has the opposite sign;
+ccm_opt follows the matrix, and :data:`heading_elevation` inverts it exactly.
+
+Each function is a :class:`~ccm_opt._casadi.SymbolicFunction`: call it with floats or numpy
+arrays (they broadcast), or use ``.casadi`` inside CasADi expressions.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from .._casadi import doctests, symbolic
+
+__all__ = [
+    "body_to_ned",
+    "heading_elevation",
+    "point_mass_rhs",
+    "range_rate",
+    "rotate_about_axis",
+    "rotation_elevation",
+    "rotation_heading",
+    "turn_acceleration",
+    "velocity_ned",
+]
+
+
+@symbolic(["heading"], [("matrix", (3, 3))])
+def rotation_heading(chi):
+    """Rotation about the down axis by the heading, ``C(3, chi)`` (Eq. 4.9).
+
+    Parameters
+    ----------
+    heading : float or array_like
+        Heading angle chi [rad].
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        The rotation matrix; ``C @ v`` turns a horizontal vector by ``chi`` towards East.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.models.kinematics import rotation_heading
+    >>> np.round(rotation_heading(np.pi / 2) @ [1.0, 0.0, 0.0], 12)
+    array([0., 1., 0.])
+    """
+    c, s = ca.cos(chi), ca.sin(chi)
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+@symbolic(["elevation"], [("matrix", (3, 3))])
+def rotation_elevation(gamma):
+    """Rotation about the body's lateral axis by the elevation, ``C(2, gamma)`` (Eq. 4.11).
+
+    Parameters
+    ----------
+    elevation : float or array_like
+        Elevation angle gamma [rad], positive nose-up.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        The rotation matrix; it maps North ``[1, 0, 0]`` to ``[cos g, 0, -sin g]`` (up is -z).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.models.kinematics import rotation_elevation
+    >>> np.round(rotation_elevation(np.pi / 2) @ [1.0, 0.0, 0.0], 12) + 0.0
+    array([ 0.,  0., -1.])
+    """
+    c, s = ca.cos(gamma), ca.sin(gamma)
+    return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+
+
+@symbolic(["heading", "elevation"], [("matrix", (3, 3))])
+def body_to_ned(chi, gamma):
+    """Body-to-NED direction cosine matrix ``C(B, NED)`` (Eqs. 3.7 and 4.14).
+
+    Parameters
+    ----------
+    heading : float or array_like
+        Heading chi [rad].
+    elevation : float or array_like
+        Elevation gamma [rad], positive nose-up.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        ``C(3, chi) @ C(2, gamma)``, the matrix printed in Eqs. 3.7 and 4.14.
+
+    Notes
+    -----
+    Eq. 4.13 writes the product as ``C(2, gamma) * C(3, chi)``, but the matrix the thesis
+    prints (3.7, 4.14) is ``C(3, chi) @ C(2, gamma)``; ccm_opt uses the printed matrix.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.models.kinematics import body_to_ned
+    >>> body_to_ned(0.3, 0.2).shape
+    (3, 3)
+    """
+    return rotation_heading.casadi(chi) @ rotation_elevation.casadi(gamma)
+
+
+@symbolic(["speed", "heading", "elevation"], [("velocity", (3, 1))])
+def velocity_ned(speed, chi, gamma):
+    """NED velocity of a vehicle flying at ``speed`` along ``(heading, elevation)`` (Eq. 3.8).
+
+    Parameters
+    ----------
+    speed : float or array_like
+        Speed V [m/s].
+    heading, elevation : float or array_like
+        Heading chi and elevation gamma [rad].
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``C(B, NED) @ [V, 0, 0]`` = ``V [cos g cos chi, cos g sin chi, -sin g]`` [m/s].
+
+    Examples
+    --------
+    >>> from ccm_opt.models.kinematics import velocity_ned
+    >>> velocity_ned(30.0, 0.0, 0.0)
+    array([30.,  0.,  0.])
+    """
+    return body_to_ned.casadi(chi, gamma) @ ca.vertcat(speed, 0, 0)
+
+
+@symbolic([("velocity", 3)], ["heading", "elevation"])
+def heading_elevation(vel):
+    """Heading and elevation of a NED velocity vector (Eqs. 3.4-3.5).
+
+    Parameters
+    ----------
+    velocity : array_like, shape (..., 3)
+        NED velocity ``[u, v, w]`` [m/s].
+
+    Returns
+    -------
+    heading : float or ndarray
+        ``chi = atan2(v, u)`` [rad] (Eq. 3.5 with the quadrant resolved).
+    elevation : float or ndarray
+        ``gamma = asin(-w / |V|)`` [rad], positive nose-up: the inverse of Eq. 3.8. Eq. 3.4
+        prints ``asin(w / |V|)``; see the module notes for the sign.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.models.kinematics import heading_elevation
+    >>> chi, gamma = heading_elevation([30.0, 30.0, 0.0])
+    >>> round(float(np.degrees(chi)), 9), round(float(np.degrees(gamma)), 9)
+    (45.0, 0.0)
+    """
+    u, v, w = vel[0], vel[1], vel[2]
+    return ca.atan2(v, u), ca.asin(-w / ca.norm_2(vel))
+
+
+@symbolic([("position", 3), ("velocity", 3), ("acceleration", 3)], [("rate", (6, 1))])
+def point_mass_rhs(pos, vel, acc):
+    """Right-hand side of the 3-DOF point-mass kinematics (Eqs. 3.1-3.3).
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3)
+        NED position R [m] (Eq. 3.1); it does not enter the rates but is part of the state.
+    velocity : array_like, shape (..., 3)
+        NED velocity V [m/s].
+    acceleration : array_like, shape (..., 3)
+        Commanded NED acceleration a [m/s^2].
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        ``[dR/dt, dV/dt] = [V, a]`` (Eqs. 3.2-3.3).
+
+    Examples
+    --------
+    >>> from ccm_opt.models.kinematics import point_mass_rhs
+    >>> point_mass_rhs([0, 0, 0], [1, 2, 3], [0, 0, 9.8])
+    array([1. , 2. , 3. , 0. , 0. , 9.8])
+    """
+    del pos  # part of the state, absent from the rates
+    return ca.vertcat(vel, acc)
+
+
+@symbolic([("position", 3), ("velocity", 3), ("obstacle_center", 3)], ["range_rate"])
+def range_rate(pos, vel, obstacle):
+    """Rate of change of the distance to the obstacle center: the closing test of Eq. 4.16.
+
+    Parameters
+    ----------
+    position, velocity : array_like, shape (..., 3)
+        Vehicle NED position [m] and velocity [m/s].
+    obstacle_center : array_like, shape (..., 3)
+        Obstacle center [m].
+
+    Returns
+    -------
+    float or ndarray
+        ``(R - R_obstacle) . V / |R - R_obstacle|`` [m/s]. The vehicle is closing on the
+        obstacle when it is negative: Eq. 4.16's condition that the relative position and the
+        velocity point against each other.
+
+    Examples
+    --------
+    >>> from ccm_opt.models.kinematics import range_rate
+    >>> range_rate([0, 0, 0], [30, 0, 0], [100, 0, 0])
+    -30.0
+    """
+    rel = pos - obstacle
+    return ca.dot(rel, vel) / ca.norm_2(rel)
+
+
+@symbolic([("velocity", 3), ("turn_rate", 3)], [("acceleration", (3, 1))])
+def turn_acceleration(vel, omega):
+    """Acceleration that turns the velocity at the turn-rate vector ``omega`` (Eqs. 3.6, 4.7).
+
+    Parameters
+    ----------
+    velocity : array_like, shape (..., 3)
+        NED velocity [m/s].
+    turn_rate : array_like, shape (..., 3)
+        Turn-rate vector [rad/s]: the velocity rotates about ``omega`` at ``|omega|``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``omega x v`` [m/s^2]; for ``omega`` normal to ``v`` its norm is
+        ``|omega| V = V**2 / rho``, the lateral acceleration of Eq. 3.6 with
+        ``rho = V / |omega|`` (Eq. 4.7). It keeps the speed constant.
+
+    Examples
+    --------
+    >>> from ccm_opt.models.kinematics import turn_acceleration
+    >>> turn_acceleration([30.0, 0.0, 0.0], [0.0, 0.0, 0.6])
+    array([ 0., 18.,  0.])
+    """
+    return ca.cross(omega, vel)
+
+
+@symbolic([("vector", 3), ("axis", 3), "angle"], [("rotated", (3, 1))])
+def rotate_about_axis(vec, axis, angle):
+    """Rotate a vector about a unit axis by an angle (Rodrigues' formula).
+
+    Parameters
+    ----------
+    vector : array_like, shape (..., 3)
+        Vector to rotate.
+    axis : array_like, shape (..., 3)
+        Unit rotation axis (the plane normal ``b``).
+    angle : float or array_like
+        Angle [rad], right-handed about ``axis``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``v cos a + (k x v) sin a + k (k . v)(1 - cos a)``. About the down axis this is
+        ``C(3, angle) @ v`` of Eq. 4.9; it is how the sharp turn jumps the heading by alpha.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.models.kinematics import rotate_about_axis
+    >>> np.round(rotate_about_axis([30.0, 0.0, 0.0], [0.0, 0.0, 1.0], np.pi / 2), 12) + 0.0
+    array([ 0., 30.,  0.])
+    """
+    c, s = ca.cos(angle), ca.sin(angle)
+    return vec * c + ca.cross(axis, vec) * s + axis * ca.dot(axis, vec) * (1 - c)
+
+
+__test__ = doctests(globals())

@@ -1,0 +1,10 @@
+"""The optimal avoidance trajectory: the yardstick for the CCM maneuver.
+
+- :mod:`~ccm_opt.ocp.transcription`: the along-track direct transcription on Ipopt.
+- :mod:`~ccm_opt.ocp.driver`: :func:`optimal_avoidance`, from a scenario to an
+  :class:`OptimalAvoidance`, re-flown by an integrator.
+"""
+
+from .driver import OptimalAvoidance, optimal_avoidance
+
+__all__ = ["OptimalAvoidance", "optimal_avoidance"]

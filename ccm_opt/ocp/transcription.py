@@ -1,0 +1,267 @@
+"""Direct transcription of the optimal avoidance problem in the along-track coordinate.
+
+The vehicle flies at constant speed V from the detection point to the rejoin point, both on
+the commanded line. With the along-track distance ``x`` as the independent variable (the
+avoidance never turns the velocity back, |heading change| < 90 deg), the path is
+``r(x) = (x, y(x))`` with the cross-track offset ``y`` of 1 (planar) or 2 (3D) components, and
+the problem reads::
+
+    minimize   J = integral a_lat**2 dt = V**3 integral kappa**2 |r'| dx        (Eq. 6.8)
+    subject to y'' = u                        (exact for u piecewise linear in x)
+               V**2 kappa <= a_max            (Eq. 6.9: the lateral-acceleration limit)
+               |r - r_obstacle| >= r_obstacle (the physical obstacle)
+               y = y' = 0 at x = 0 and x = L  (on the commanded line, commanded direction)
+               T = integral |r'| / V dx <= T_max  (free time, bounded)
+               |y'| <= tan(70 deg)            (the along-track coordinate stays a good parameter)
+
+with ``kappa**2 = (|r'|**2 |r''|**2 - (r'.r'')**2) / |r'|**6``. Since ``u`` is piecewise linear,
+``y`` is a cubic on each interval and the dynamics are met exactly by linear equalities; the
+integrals use Simpson's rule with the exact midpoint values, and the clearance is imposed at
+``n_sub`` points of every interval, evaluated on the cubic. Everything here is in the local
+frame: origin at the detection point, first axis along the commanded direction.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import casadi as ca
+import numpy as np
+
+from .._casadi import interruptible, nlp_options
+
+__all__ = ["MAX_SLOPE", "LocalSolution", "build_ocp", "path_samples", "solve_local"]
+
+# the adaptive barrier update takes about two thirds of the monotone one's iterations here
+IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-8, "mu_strategy": "adaptive"}
+"""Ipopt options of the transcription unless overridden."""
+MAX_SLOPE = float(np.tan(np.radians(70.0)))
+"""Default bound on the path's slope: headings within 70 deg of the commanded direction."""
+
+
+def _integrands(p, u):
+    """``kappa**2 |r'|``, ``kappa**2`` and ``|r'|`` of the path with slope p and y'' = u."""
+    s = 1 + ca.sumsqr(p)
+    num = s * ca.sumsqr(u) - ca.dot(p, u) ** 2
+    return num / s**2.5, num / s**3, ca.sqrt(s)
+
+
+def _cubic(y0, p0, u0, u1, h, s):
+    """Offset at distance ``s`` into an interval of length ``h`` (y'' linear from u0 to u1)."""
+    return y0 + s * p0 + s**2 * u0 / 2 + s**3 * (u1 - u0) / (6 * h)
+
+
+@functools.cache
+def build_ocp(n: int, dims: int, n_sub: int, options: tuple) -> tuple[ca.Function, dict]:
+    """Ipopt solver of the transcription with ``n`` intervals; cached.
+
+    The transcription is dimensionless: lengths are divided by the track length L, so the
+    along-track coordinate runs over [0, 1], the slopes are unchanged and ``u`` is ``L y''``;
+    this keeps the NLP equally well scaled for every encounter. Returns the solver and the
+    layout: index ranges of the variables and constraint groups. Parameters ``p``: interval
+    length h = 1 / n, ``c = V**2 / (a_max L)`` (0 without a limit), obstacle radius / L,
+    obstacle center / L (local, 3), ``T_max V / L``.
+    """
+    p = ca.SX.sym("p", 8)
+    h, c_acc, ro, obs, t_max = p[0], p[1], p[3], p[4:7], p[7]
+    y = ca.SX.sym("y", dims, n + 1)
+    q = ca.SX.sym("q", dims, n + 1)  # slope y'
+    u = ca.SX.sym("u", dims, n + 1)  # y''
+    dyn, acc, clear = [], [], []
+    energy, duration = 0, 0
+    for k in range(n):
+        du = u[:, k + 1] - u[:, k]
+        dyn.append(q[:, k + 1] - q[:, k] - h * (u[:, k] + u[:, k + 1]) / 2)
+        dyn.append(y[:, k + 1] - _cubic(y[:, k], q[:, k], u[:, k], u[:, k + 1], h, h))
+        qm = q[:, k] + h * u[:, k] / 2 + h * du / 8
+        um = (u[:, k] + u[:, k + 1]) / 2
+        (f0, k0, s0), (fm, km, sm), (f1, _, s1) = (
+            _integrands(q[:, k], u[:, k]),
+            _integrands(qm, um),
+            _integrands(q[:, k + 1], u[:, k + 1]),
+        )
+        energy += h / 6 * (f0 + 4 * fm + f1)
+        duration += h / 6 * (s0 + 4 * sm + s1)
+        acc += [k0, km]
+        for j in range(n_sub):
+            s = h * j / n_sub
+            off = _cubic(y[:, k], q[:, k], u[:, k], u[:, k + 1], h, s)
+            if j:  # the a_lat limit between nodes too: u is linear and q quadratic in s
+                slope = q[:, k] + s * u[:, k] + s**2 * du / (2 * h)
+                acc.append(_integrands(slope, u[:, k] + s * du / h)[1])
+            rel = ca.vertcat(k * h + s - obs[0], off - obs[1 : 1 + dims])
+            if dims == 1:
+                rel = ca.vertcat(rel, obs[2])  # the out-of-plane offset is fixed
+            clear.append(ro**2 - ca.sumsqr(rel))
+    acc.append(_integrands(q[:, n], u[:, n])[1])
+    n_acc = len(acc)
+    g = ca.vertcat(
+        *dyn,
+        ca.vertcat(*acc) * c_acc**2 - 1,  # (V**2 kappa / a_max)**2 <= 1
+        ca.vertcat(*clear),
+        duration / t_max - 1,
+    )
+    w = ca.vertcat(ca.vec(y), ca.vec(q), ca.vec(u))
+    # the energy is V**3 / L times this integral
+    nlp = {"x": w, "p": p, "f": energy, "g": g}
+    opts = {"print_time": False, "calc_lam_p": False, "ipopt": dict(options)}
+    solver = ca.nlpsol(f"ocp_{n}_{dims}", "ipopt", nlp, opts)
+    m = dims * (n + 1)
+    layout = {
+        "y": slice(0, m),
+        "q": slice(m, 2 * m),
+        "u": slice(2 * m, 3 * m),
+        "dynamics": slice(0, 2 * dims * n),
+        "a_lat": slice(2 * dims * n, 2 * dims * n + n_acc),
+        "clearance": slice(2 * dims * n + n_acc, 2 * dims * n + n_acc + n * n_sub),
+        "duration": slice(g.numel() - 1, g.numel()),
+        "n_g": g.numel(),
+        "aux": ca.Function("aux", [w, p], [energy, duration]),
+    }
+    return solver, layout
+
+
+class LocalSolution(dict):
+    """Raw solution in the local frame: node arrays and Ipopt's output (a plain mapping)."""
+
+
+def solve_local(
+    speed: float,
+    a_max: float,
+    obstacle: np.ndarray,
+    obstacle_radius: float,
+    length: float,
+    dims: int,
+    guess: tuple[np.ndarray, np.ndarray, np.ndarray],
+    n: int,
+    n_sub: int = 4,
+    t_max: float = np.inf,
+    options: dict | None = None,
+    max_slope: float = MAX_SLOPE,
+) -> LocalSolution:
+    """Solve the transcription once.
+
+    Parameters
+    ----------
+    speed, a_max, obstacle_radius : float
+        V [m/s], the acceleration limit [m/s^2], the physical obstacle radius [m].
+    obstacle : ndarray (3,)
+        Obstacle center in the local frame [m].
+    length : float
+        Along-track distance from detection to rejoin, L [m].
+    dims : {1, 2}
+        Cross-track components: 1 in the plane of the first two local axes, 2 in 3D.
+    guess : (y, q, u)
+        Initial guess at the n + 1 nodes, each (dims, n + 1).
+    n, n_sub : int
+        Intervals and clearance samples per interval.
+    t_max : float
+        Upper bound on the maneuver duration [s].
+    options : dict
+        Ipopt options.
+    max_slope : float
+        Bound on ``|y'|`` at the nodes: the heading relative to the commanded line stays
+        within ``atan(max_slope)`` (70 deg by default), where the along-track coordinate is a
+        good parameter of the path.
+
+    Returns
+    -------
+    LocalSolution
+        Keys ``x`` (nodes), ``y``, ``q``, ``u`` (dims, n + 1), ``energy`` [m^2/s^3],
+        ``duration`` [s], ``status``, ``success``, ``iterations``, ``stats`` and the
+        multipliers ``lam_dynamics``, ``lam_a_lat``, ``lam_clearance``, ``lam_duration``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.ocp.transcription import solve_local
+    >>> n = 40  # a bump around an obstacle 20 m right of a 600 m track
+    >>> x = np.linspace(0.0, 600.0, n + 1)
+    >>> bump = 80.0 * np.sin(np.pi * x / 600.0) ** 2
+    >>> slope = np.gradient(bump, x)
+    >>> guess = (bump[None], slope[None], np.gradient(slope, x)[None])
+    >>> sol = solve_local(75.0, 49.0, np.array([300.0, 20.0, 0.0]), 50.0, 600.0, 1, guess, n)
+    >>> sol["success"], bool(sol["energy"] > 0)
+    (True, True)
+    """
+    key = nlp_options("ipopt", IPOPT_DEFAULTS, options or {})
+    solver, lay = build_ocp(n, dims, n_sub, key)
+    c_acc = speed**2 / (a_max * length) if np.isfinite(a_max) else 0.0
+    t_cap = t_max * speed / length if np.isfinite(t_max) else 1e3
+    par = np.concatenate([[1.0 / n, c_acc, 0.0, obstacle_radius / length],
+                          np.asarray(obstacle) / length, [t_cap]])  # fmt: skip
+    y0, q0, u0 = (np.asarray(a, dtype=float) for a in guess)
+    w0 = np.concatenate([(y0 / length).ravel(order="F"), q0.ravel(order="F"),
+                         (u0 * length).ravel(order="F")])  # fmt: skip
+    lbx, ubx = np.full(w0.size, -np.inf), np.full(w0.size, np.inf)
+    lbx[lay["q"]], ubx[lay["q"]] = -max_slope, max_slope
+    for name in ("y", "q"):
+        base = lay[name].start
+        for node in (0, n):
+            idx = base + node * dims + np.arange(dims)
+            lbx[idx] = ubx[idx] = 0.0
+    lbg = np.full(lay["n_g"], -np.inf)
+    lbg[lay["dynamics"]] = 0.0
+    ubg = np.zeros(lay["n_g"])
+    with interruptible() as stop:
+        res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+        stop.check(solver.stats())
+    stats = solver.stats()
+    w = np.asarray(res["x"]).ravel()
+    lam = np.asarray(res["lam_g"]).ravel()
+    e, t = (float(a) for a in lay["aux"](w, par))
+    out = LocalSolution(
+        x=np.linspace(0.0, length, n + 1),
+        energy=speed**3 / length * e,
+        duration=t * length / speed,
+        status=stats["return_status"],
+        success=bool(stats["success"]),
+        iterations=int(stats["iter_count"]),
+        stats={k: v for k, v in stats.items() if isinstance(v, int | float | str | bool)},
+    )
+    for name, scale in (("y", length), ("q", 1.0), ("u", 1.0 / length)):
+        out[name] = scale * w[lay[name]].reshape((dims, n + 1), order="F")
+    for name in ("dynamics", "a_lat", "clearance", "duration"):
+        out[f"lam_{name}"] = lam[lay[name]]
+    return out
+
+
+def path_samples(sol: LocalSolution, per_interval: int = 20) -> tuple[np.ndarray, ...]:
+    """Dense samples of the transcribed path: x, offsets y (dims, m), slopes, y''.
+
+    Parameters
+    ----------
+    sol : LocalSolution
+        From :func:`solve_local`.
+    per_interval : int, default 20
+        Samples in each interval, on the exact cubic of the transcription.
+
+    Returns
+    -------
+    x : ndarray (M,)
+        Along-track coordinate [m].
+    y, slope, curvature : ndarray (dims, M)
+        Offsets ``y`` [m], slopes ``y'`` and second derivatives ``y''`` [1/m].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.ocp.transcription import LocalSolution, path_samples
+    >>> x = np.linspace(0.0, 2.0, 3)  # y = x**2 / 2 on two intervals
+    >>> sol = LocalSolution(x=x, y=(x**2 / 2)[None], q=x[None], u=np.ones((1, 3)))
+    >>> xs, ys, qs, us = path_samples(sol, per_interval=2)
+    >>> xs.tolist(), ys.round(6).tolist()
+    ([0.0, 0.5, 1.0, 1.5, 2.0], [[0.0, 0.125, 0.5, 1.125, 2.0]])
+    """
+    x, y, q, u = sol["x"], sol["y"], sol["q"], sol["u"]
+    h = x[1] - x[0]
+    s = np.linspace(0.0, h, per_interval, endpoint=False)
+    k = np.repeat(np.arange(x.size - 1), per_interval)
+    ss = np.tile(s, x.size - 1)
+    u0, u1 = u[:, k], u[:, k + 1]
+    ys = y[:, k] + ss * q[:, k] + ss**2 * u0 / 2 + ss**3 * (u1 - u0) / (6 * h)
+    qs = q[:, k] + ss * u0 + ss**2 * (u1 - u0) / (2 * h)
+    us = u0 + ss * (u1 - u0) / h
+    xs = np.append(x[k] + ss, x[-1])
+    return (xs, np.column_stack([ys, y[:, -1:]]), np.column_stack([qs, q[:, -1:]]),
+            np.column_stack([us, u[:, -1:]]))  # fmt: skip

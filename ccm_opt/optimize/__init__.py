@@ -1,0 +1,26 @@
+"""NLPs on top of the models: the avoidance radius and the joint speed-radius problem.
+
+- :mod:`~ccm_opt.optimize.radius`: :func:`optimize_radius` and :func:`optimize_radius_batch`
+  (Ipopt, closed form or grid; Eqs. 6.9-6.21).
+- :mod:`~ccm_opt.optimize.joint`: :func:`optimize_speed_and_radius` and
+  :func:`pareto_front` (Sec. 6.4.2).
+- :mod:`~ccm_opt.optimize.results`: :class:`RadiusSolution`, :class:`Multipliers` and
+  :class:`KKTCertificate`.
+"""
+
+from .joint import JointMultipliers, SpeedRadiusSolution, optimize_speed_and_radius, pareto_front
+from .radius import METHODS, optimize_radius, optimize_radius_batch
+from .results import KKTCertificate, Multipliers, RadiusSolution
+
+__all__ = [
+    "METHODS",
+    "JointMultipliers",
+    "KKTCertificate",
+    "Multipliers",
+    "RadiusSolution",
+    "SpeedRadiusSolution",
+    "optimize_radius",
+    "optimize_radius_batch",
+    "optimize_speed_and_radius",
+    "pareto_front",
+]

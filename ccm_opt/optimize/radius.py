@@ -1,0 +1,552 @@
+"""Optimal avoidance radius (thesis Sec. 6.4.1) on Ipopt, one case or a batch.
+
+The problem, for a speed V, detection distance dd, obstacle radius r_obstacle and limit a_max:
+
+    minimize    cost(R_sphere)                       ("thesis": Eq. 6.14, "energy": Eq. 6.8)
+    subject to  V**2 / R_sphere <= a_max             (6.9,  region 2)
+                V**2 / R2       <= a_max             (6.10, regions 1 and 3; R2 from Eq. 4.8)
+                r_obstacle <= R_sphere <= dd         (6.11)
+
+Both acceleration limits are monotone in R_sphere, so, as the thesis does in Eq. 6.13, they
+combine with 6.11 into the bounds ``R_min <= R_sphere <= R_max``; Ipopt solves the problem in
+that form (bounds on the one decision variable, scaled to ``R_sphere / dd``), which keeps the
+KKT system of a batch diagonal. The multipliers of the four original constraints follow from
+Ipopt's bound multipliers, and the KKT certificate checks them against CasADi's derivatives of
+the original, unscaled problem, so it certifies the problem as stated above.
+
+A batch is one NLP: its cases are separable, so one Ipopt run with one variable per case
+solves them all at once (in chunks of ``chunk_size`` cases).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import casadi as ca
+import numpy as np
+import pandas as pd
+
+from .._casadi import SymbolicFunction, interruptible, nlp_options
+from .._validation import broadcast_named, check_choice, positive_array
+from ..errors import InvalidParameterError
+from ..models import geometry
+from ..models.objectives import CLOSED_FORM_RATIO, OBJECTIVES
+from .results import _CONSTRAINTS, _SUCCESS, KKTCertificate, Multipliers, RadiusSolution
+
+__all__ = [
+    "METHODS",
+    "OBJECTIVES",
+    "KKTCertificate",
+    "Multipliers",
+    "RadiusSolution",
+    "optimize_radius",
+    "optimize_radius_batch",
+]
+
+METHODS = ("kkt", "closed_form", "grid")
+"""``kkt``: Ipopt; ``closed_form``: stationary point clipped to the bounds; ``grid``: 1 m grid."""
+
+IPOPT_DEFAULTS = {
+    "print_level": 0,
+    "sb": "yes",
+    # Ipopt starts near the answer (the best of nine probe radii), hence a small barrier
+    "mu_init": 1e-3,
+    # Ipopt finds the active set and a point within ~1e-6; the active-set polish after it
+    # (two projected Newton steps, see _polish) takes the answer the last way to rounding,
+    # so a tighter tol would only add iterations.
+    "tol": 1e-6,
+    # The Hessian of a batch is diagonal, so its factorisation is exact and the iterative
+    # refinement Ipopt does by default only costs time (about a third of a solve).
+    "min_refinement_steps": 0,
+    # Keep the iterates inside the true bounds, so an active bound is met to ~1e-10 relative.
+    "bound_relax_factor": 0.0,
+}
+"""Ipopt options of the radius NLP unless overridden (keyword arguments of the solvers)."""
+_MAX_CHUNK = 4096
+
+
+# --------------------------------------------------------------------------------------------
+# symbolic pieces, built once per objective
+
+
+@functools.cache
+def _kkt_parts(objective: str) -> SymbolicFunction:
+    """Cost, its derivative, the four constraints of Sec. 6.4.1 and their derivatives."""
+    cost_fn = OBJECTIVES[objective].casadi
+
+    def build(v, dd, ro, amax, rs, w):
+        f = cost_fn(v, dd, rs, w)
+        rr = geometry.r2.casadi(dd, rs, 0)
+        lat = geometry.lateral_acceleration.casadi
+        c = ca.vertcat(lat(v, rs) - amax, lat(v, rr) - amax, ro - rs, rs - dd)
+        return [f, ca.gradient(f, rs), c, ca.jacobian(c, rs)]
+
+    names = ("speed", "detection_distance", "obstacle_radius", "a_max", "r", "time_weight")
+    ins = [(n, 1) for n in names]
+    outs = [("f", (1, 1)), ("df", (1, 1)), ("c", (4, 1)), ("dc", (4, 1))]
+    return SymbolicFunction(f"kkt_{objective}", ins, outs, build)
+
+
+@functools.cache
+def _derivatives(objective: str) -> SymbolicFunction:
+    """First and second derivative of the cost with respect to R_sphere."""
+    cost_fn = OBJECTIVES[objective].casadi
+
+    def build(v, dd, rs, w):
+        df = ca.gradient(cost_fn(v, dd, rs, w), rs)
+        return [df, ca.gradient(df, rs)]
+
+    ins = [("speed", 1), ("detection_distance", 1), ("r", 1), ("time_weight", 1)]
+    return SymbolicFunction(f"d_{objective}", ins, [("df", (1, 1)), ("d2f", (1, 1))], build)
+
+
+def _bound_multipliers(rs, lo, hi, df):
+    """lambda_1, lambda_2 of Eq. 6.14 from stationarity at a point on or inside the bounds."""
+    at_lo, at_hi = rs <= lo, rs >= hi
+    lam_lo = np.where(at_lo, np.maximum(df, 0.0), 0.0)
+    lam_hi = np.where(at_hi & ~at_lo, np.maximum(-df, 0.0), 0.0)
+    return lam_lo, lam_hi
+
+
+def _polish(v, dd, w, lo, hi, rs, objective, steps=2):
+    """Active-set polish of an interior-point answer: projected Newton steps on the cost.
+
+    An interior-point solution sits ``O(mu / lambda)`` inside an active bound, which for a
+    bound with a tiny multiplier can be 1e-5 m; a few projected Newton steps from Ipopt's
+    point put it on the bound (or on the stationary point) to rounding. The step is kept only
+    where it reduces the projected-gradient residual, so it can never worsen an answer.
+    """
+    deriv = _derivatives(objective)
+
+    def residual(r, df):
+        return np.abs(r - np.clip(r - df * (hi - lo), lo, hi))
+
+    df0, d2f = (np.atleast_1d(a) for a in deriv(v, dd, rs, w))
+    new, df, res0 = rs, df0, residual(rs, df0)
+    for _ in range(steps):
+        step = np.where(d2f > 0, -df / np.where(d2f > 0, d2f, 1.0), 0.0)
+        new = np.clip(new + step, lo, hi)
+        df, d2f = (np.atleast_1d(a) for a in deriv(v, dd, new, w))
+    better = residual(new, df) <= res0
+    rs, df = np.where(better, new, rs), np.where(better, df, df0)
+    return rs, *_bound_multipliers(rs, lo, hi, df)
+
+
+@functools.cache
+def _solver(objective: str, n: int, options: tuple, slot: int = 0) -> ca.Function:
+    """Ipopt solver for ``n`` separable cases: decision ``x = R_sphere / dd``, one per case.
+
+    Each case's cost is divided by its value at ``R_sphere = dd / 2`` so that every case is
+    equally well scaled, whatever its speed and distance. ``slot`` gives each thread its own
+    solver instance.
+    """
+    cost_fn = OBJECTIVES[objective].casadi.map(n)
+    x = ca.SX.sym("x", n)
+    p = ca.SX.sym("p", 4, n)  # rows: speed, detection distance, time weight, cost at dd / 2
+    v, dd, w, ref = p[0, :], p[1, :], p[2, :], p[3, :]
+    nlp = {"x": x, "p": ca.vec(p), "f": ca.sum2(cost_fn(v, dd, x.T * dd, w) / ref)}
+    opts = {"print_time": False, "ipopt": dict(options)}
+    return ca.nlpsol(f"radius_{objective}_{n}", "ipopt", nlp, opts)
+
+
+# --------------------------------------------------------------------------------------------
+# solving
+
+
+def _validate(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
+              time_weight):  # fmt: skip
+    check_choice("objective", objective, OBJECTIVES)
+    check_choice("method", method, METHODS)
+    if objective == "energy_time":
+        if time_weight is None:
+            raise InvalidParameterError(
+                "time_weight", None, "objective='energy_time' needs a price on time [m^2/s^4]"
+            )
+        weight = positive_array("time_weight", time_weight, allow_zero=True)
+    elif time_weight is not None:
+        raise InvalidParameterError(
+            "time_weight", time_weight, "applies to objective='energy_time' only"
+        )
+    else:
+        weight = np.zeros(())
+    arrays = {
+        "speed": positive_array("speed", speed),
+        "detection_distance": positive_array("detection_distance", detection_distance),
+        "obstacle_radius": positive_array("obstacle_radius", obstacle_radius),
+        "a_max": positive_array("a_max", a_max),
+        "time_weight": weight,
+    }
+    v, dd, ro, am, w = broadcast_named(**arrays)
+    bad = dd <= ro
+    if bad.any():
+        i = np.flatnonzero(bad.ravel())[0]
+        raise InvalidParameterError(
+            "detection_distance",
+            float(dd.ravel()[i]),
+            f"must exceed obstacle_radius={float(ro.ravel()[i])}",
+        )
+    key = None  # the Ipopt options, for method="kkt" only
+    if method == "kkt":
+        key = nlp_options("ipopt", IPOPT_DEFAULTS, options)
+    elif options:
+        raise InvalidParameterError(
+            "ipopt_options", options, f"Ipopt options apply to method='kkt', not {method!r}"
+        )
+    return v, dd, ro, am, w, key
+
+
+def _infeasible_status(r_min, r_max, r2_low, r13_high, ro, dd) -> str:
+    low = "region-2 acceleration limit (6.9)" if r2_low >= ro else "obstacle radius (6.11)"
+    high = "region-1/3 acceleration limit (6.10)" if r13_high <= dd else "detection distance"
+    return (
+        f"Infeasible_Limits: the {low} needs r_sphere >= {r_min:.6g} m but the {high} "
+        f"needs r_sphere <= {r_max:.6g} m"
+    )
+
+
+def _padded_size(m: int) -> int:
+    """Solver size for a chunk of ``m`` cases: powers of two up to 64, then multiples of 64,
+    so a bounded set of cached solvers serves every batch with little padding."""
+    return 1 << (m - 1).bit_length() if m <= 64 else -(-m // 64) * 64
+
+
+def _start(v, dd, w, lo, hi, objective, probes=9):
+    """Ipopt's starting radius: the best of a few probes spread over [R_min, R_max]."""
+    frac = np.linspace(0.02, 0.98, probes)
+    radii = lo[:, None] + (hi - lo)[:, None] * frac
+    rep = (np.repeat(a, probes) for a in (v, dd))
+    cost = np.asarray(OBJECTIVES[objective](*rep, radii.ravel(), np.repeat(w, probes)))
+    return radii[np.arange(v.size), np.argmin(cost.reshape(v.size, probes), axis=1)]
+
+
+def _ipopt_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot):
+    """One Ipopt run over a chunk of cases; returns x [m], status and iteration count."""
+    m = v.size
+    pad = _padded_size(m) - m
+    par = np.pad(np.vstack([v, dd, w, ref]), ((0, 0), (0, pad)), mode="edge")
+    lbx = np.pad(lo / dd, (0, pad), mode="edge")
+    ubx = np.pad(hi / dd, (0, pad), mode="edge")
+    start = np.pad(x0 / dd, (0, pad), mode="edge")
+    solver = _solver(objective, m + pad, options, slot)
+    with interruptible() as stop:
+        res = solver(x0=start, p=par.T.ravel(), lbx=lbx, ubx=ubx)
+        stats = solver.stats()
+        stop.check(stats)
+    x = np.asarray(res["x"]).ravel()[:m] * dd
+    status = np.full(m, stats["return_status"], dtype=object)
+    iters = np.full(m, stats["iter_count"])
+    if stats["return_status"] not in _SUCCESS and m > 1:
+        # one hard case must not spoil its neighbors: solve each case on its own
+        for i in range(m):
+            one = slice(i, i + 1)
+            args = (v[one], dd[one], w[one], lo[one], hi[one], ref[one], x0[one])
+            x[one], status[one], iters[one] = _ipopt_chunk(*args, objective, options, slot)
+    return x, status, iters
+
+
+def _solve_kkt(v, dd, w, lo, hi, objective, options, threads):
+    """Ipopt on feasible cases, polished; returns r_sphere, lambda_1, lambda_2, status, iters.
+
+    Chunks run on ``threads`` threads (CasADi releases the GIL inside Ipopt), each thread with
+    solvers of its own.
+    """
+    n = v.size
+    ref = np.atleast_1d(OBJECTIVES[objective](v, dd, 0.5 * dd, w))
+    x0 = _start(v, dd, w, lo, hi, objective)
+    # The chunking depends on n alone, so the answer does not depend on `threads`; an even
+    # number of chunks (from 512 cases on) keeps two cores busy.
+    n_chunks = -(-n // _MAX_CHUNK)
+    if n >= 512:
+        n_chunks += n_chunks % 2
+    threads = max(1, min(threads, n_chunks))
+    edges = np.linspace(0, n, n_chunks + 1).astype(int)
+    x, status, iters = np.empty(n), np.empty(n, dtype=object), np.empty(n, dtype=int)
+
+    def work(slot: int) -> None:
+        for k in range(slot, n_chunks, threads):
+            sl = slice(edges[k], edges[k + 1])
+            args = (v[sl], dd[sl], w[sl], lo[sl], hi[sl], ref[sl], x0[sl])
+            x[sl], status[sl], iters[sl] = _ipopt_chunk(*args, objective, options, slot)
+
+    with interruptible():  # Ctrl-C stops the batch, even inside Ipopt
+        if threads == 1:
+            work(0)
+        else:
+            with ThreadPoolExecutor(threads) as pool:
+                list(pool.map(work, range(threads)))
+    rs, lam_lo, lam_hi = _polish(v, dd, w, lo, hi, x, objective)
+    return rs, lam_lo, lam_hi, status, iters
+
+
+def _solve_closed_form(v, dd, w, lo, hi, objective):
+    rs = np.clip(CLOSED_FORM_RATIO[objective] * dd, lo, hi)
+    df = np.atleast_1d(_derivatives(objective)(v, dd, rs, w)[0])
+    return rs, *_bound_multipliers(rs, lo, hi, df)
+
+
+def _solve_grid(v, dd, w, lo, hi, objective, step):
+    """The thesis's direct experimentation: every multiple of ``step`` in [R_min, R_max]."""
+    first, last = np.ceil(lo / step), np.floor(hi / step)
+    counts = np.maximum(last - first + 1, 0).astype(int)
+    rs = np.full(v.size, np.nan)
+    has = counts > 0
+    if has.any():
+        idx = np.repeat(np.flatnonzero(has), counts[has])
+        starts = np.cumsum(counts[has]) - counts[has]
+        k = first[idx] + np.arange(idx.size) - np.repeat(starts, counts[has])
+        radii = k * step
+        cost = np.asarray(OBJECTIVES[objective](v[idx], dd[idx], radii, w[idx]))
+        best = np.minimum.reduceat(cost, starts)
+        pick = cost == np.repeat(best, counts[has])
+        # the smallest radius among equal costs, as a scan from R_min would keep
+        first_pick = np.minimum.reduceat(np.where(pick, radii, np.inf), starts)
+        rs[has] = first_pick
+    return rs, has
+
+
+def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
+           threads=1, grid_step=None, time_weight=None):  # fmt: skip
+    v, dd, ro, am, w, key = _validate(
+        speed,
+        detection_distance,
+        obstacle_radius,
+        a_max,
+        objective,
+        method,
+        options,
+        time_weight,
+    )
+    if grid_step is not None and method != "grid":
+        raise InvalidParameterError("grid_step", grid_step, "applies to method='grid' only")
+    grid_step = 1.0 if grid_step is None else float(positive_array("grid_step", grid_step))
+    shape = v.shape
+    v, dd, ro, am, w = (a.ravel().astype(float) for a in (v, dd, ro, am, w))
+    n = v.size
+    r_min, r_max, r2_low, r13_high = (np.atleast_1d(a) for a in
+                                      geometry.radius_bounds(v, dd, ro, am))  # fmt: skip
+    feasible = r_min <= r_max
+    cols = {
+        "speed": v, "detection_distance": dd, "obstacle_radius": ro, "a_max": am,
+        "time_weight": w, "objective": np.full(n, objective, dtype=object),
+        "method": np.full(n, method, dtype=object),
+        "feasible": feasible.copy(), "status": np.empty(n, dtype=object),
+        "active": np.full(n, "infeasible", dtype=object),
+        "r_sphere": np.full(n, np.nan), "r_min": r_min, "r_max": r_max,
+        "iterations": np.zeros(n, dtype=int),
+    }  # fmt: skip
+    lam_lo, lam_hi = np.full(n, np.nan), np.full(n, np.nan)
+    f = np.flatnonzero(feasible)
+    if f.size:
+        args = (v[f], dd[f], w[f], r_min[f], r_max[f])
+        if method == "kkt":
+            rs, llo, lhi, st, it = _solve_kkt(*args, objective, key, threads)
+            cols["iterations"][f] = it
+        elif method == "closed_form":
+            rs, llo, lhi = _solve_closed_form(*args, objective)
+            st = "Solved_Closed_Form"
+        else:
+            rs, on_grid = _solve_grid(*args, objective, grid_step)
+            llo = lhi = np.nan
+            off = f"Infeasible_Grid: no multiple of {grid_step:g} m lies in [r_min, r_max]"
+            st = np.where(on_grid, "Solved_Grid", off)
+            cols["feasible"][f] = on_grid
+        cols["r_sphere"][f], lam_lo[f], lam_hi[f], cols["status"][f] = rs, llo, lhi, st
+    for i in np.flatnonzero(~feasible):
+        cols["status"][i] = _infeasible_status(r_min[i], r_max[i], r2_low[i], r13_high[i],
+                                               ro[i], dd[i])  # fmt: skip
+    step = grid_step if method == "grid" else None
+    _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro, r13_high <= dd, objective, step)
+    return cols, shape
+
+
+def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective,
+            grid_step=None):  # fmt: skip
+    """Accelerations, cost, active set, per-constraint multipliers and the KKT certificate."""
+    v, dd, rs = cols["speed"], cols["detection_distance"], cols["r_sphere"]
+    ok = cols["feasible"]
+    rs_safe = np.where(ok, rs, 0.5 * dd)
+    f, df, c, dc = _kkt_parts(objective)(v, dd, ro, am, rs_safe, w)
+    f, df, c, dc = np.atleast_1d(f), np.atleast_1d(df), np.atleast_2d(c), np.atleast_2d(dc)
+    acc = c[:, :2] + am[:, None]
+    cols["r2"] = np.asarray(geometry.r2(dd, rs_safe)).ravel()
+    cols["a_region2"], cols["a_region13"] = acc[:, 0], acc[:, 1]
+    cols["cost"] = f
+    # the thesis's bound multipliers belong to whichever original constraint sets that bound
+    mu = np.zeros((v.size, 4))
+    mu[:, 0] = np.where(lower_is_accel, lam_lo / -dc[:, 0], 0.0)
+    mu[:, 2] = np.where(lower_is_accel, 0.0, lam_lo / -dc[:, 2])
+    mu[:, 1] = np.where(upper_is_accel, lam_hi / dc[:, 1], 0.0)
+    mu[:, 3] = np.where(upper_is_accel, 0.0, lam_hi / dc[:, 3])
+    scale = np.column_stack([am, am, ro, dd])
+    cols["kkt_stationarity"] = np.abs(df + np.sum(mu * dc, axis=1)) * rs_safe / f
+    cols["kkt_primal_feasibility"] = np.max(np.maximum(c, 0.0) / scale, axis=1)
+    cols["kkt_complementarity"] = np.max(np.abs(mu * c), axis=1) / f
+    cols["kkt_dual_feasibility"] = np.max(np.maximum(-mu, 0.0) * scale, axis=1) / f
+    for j, name in enumerate(_CONSTRAINTS):
+        cols[f"mu_{name}"] = mu[:, j]
+    cols["lambda_lower"], cols["lambda_upper"] = lam_lo, lam_hi
+    if grid_step is None:
+        tol = 1e-7 * dd
+        at_lo = np.abs(rs - cols["r_min"]) <= tol
+        at_hi = np.abs(rs - cols["r_max"]) <= tol
+    else:  # on a grid a bound is active when its nearest grid radius is picked, cost rising
+        at_lo = (rs - cols["r_min"] < grid_step) & (df > 0)
+        at_hi = (cols["r_max"] - rs < grid_step) & (df < 0)
+    both = at_lo & at_hi  # R_min == R_max: the multiplier tells which bound holds it
+    at_lo = np.where(both, ~(np.nan_to_num(lam_hi) > np.nan_to_num(lam_lo)), at_lo)
+    cols["active"] = np.where(at_lo, "lower", np.where(at_hi, "upper", "interior")).astype(object)
+    for key in ("r2", "a_region2", "a_region13", "cost"):
+        cols[key] = np.where(ok, cols[key], np.nan)
+    for key in [k for k in cols if k.startswith(("kkt_", "mu_", "lambda_"))]:
+        cols[key] = np.where(ok & np.isfinite(lam_lo), cols[key], np.nan)
+    cols["active"][~ok] = "infeasible"
+
+
+_COLUMNS = [
+    "speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "objective",
+    "method", "feasible", "status", "active", "r_sphere", "r2", "r_min", "r_max", "a_region2",
+    "a_region13", "cost", "mu_a_region2", "mu_a_region13", "mu_obstacle", "mu_detection",
+    "lambda_lower", "lambda_upper", "kkt_stationarity", "kkt_primal_feasibility",
+    "kkt_complementarity", "kkt_dual_feasibility", "iterations",
+]  # fmt: skip
+
+
+def optimize_radius(
+    speed: float,
+    detection_distance: float,
+    obstacle_radius: float,
+    a_max: float,
+    objective: str = "thesis",
+    method: str = "kkt",
+    grid_step: float | None = None,
+    time_weight: float | None = None,
+    **ipopt_options,
+) -> RadiusSolution:
+    """Optimal avoidance-zone radius for one case (Sec. 6.4.1, Eqs. 6.9-6.21).
+
+    Parameters
+    ----------
+    speed : float
+        Speed V [m/s].
+    detection_distance : float
+        Detection distance dd [m]; must exceed ``obstacle_radius``.
+    obstacle_radius : float
+        Physical obstacle radius [m].
+    a_max : float
+        Lateral-acceleration limit [m/s^2] (``5 * ccm_opt.G0`` for the thesis's 5 g).
+    objective : {"thesis", "energy", "energy_time"}, default "thesis"
+        ``"thesis"``: the pointwise cost of Eq. 6.14, which reproduces Tables 5 and 7;
+        ``"energy"``: the energy integral of Eq. 6.8; ``"energy_time"``: the energy integral
+        plus ``time_weight`` times the maneuver duration (see :mod:`ccm_opt.models.objectives`).
+    method : {"kkt", "closed_form", "grid"}, default "kkt"
+        ``"kkt"`` solves the NLP with Ipopt; ``"closed_form"`` clips the objective's stationary
+        point to ``[R_min, R_max]``; ``"grid"`` scans whole metres as the thesis's direct
+        experimentation did.
+    grid_step : float, optional
+        Spacing of the ``"grid"`` method's radii [m]; default 1 m. Only with ``method="grid"``.
+    time_weight : float, optional
+        Price of one second of maneuver [m^2/s^4]; required by, and only by,
+        ``objective="energy_time"``.
+    **ipopt_options
+        Passed to Ipopt (e.g. ``tol=1e-12``, ``max_iter=50``); only with ``method="kkt"``.
+
+    Returns
+    -------
+    RadiusSolution
+        Radius, accelerations, cost, active bound, multipliers and KKT certificate.
+
+    Raises
+    ------
+    InvalidParameterError
+        For non-positive or non-finite inputs, ``detection_distance <= obstacle_radius``, an
+        unknown objective or method, or an option Ipopt does not accept. Infeasible limits
+        are not an error: they give ``feasible=False`` and ``active="infeasible"``.
+
+    Notes
+    -----
+    The bounds are ``R_min = max(r_obstacle, V**2/a_max)`` and ``R_max = -V**2/a_max +
+    sqrt((V**2/a_max)**2 + dd**2)`` (Eq. 6.13). The thesis cost's stationary point is
+    ``R_sphere = 0.523464 dd`` whatever the speed; the energy integral grows with
+    ``R_sphere``, so its optimum is always ``R_min``.
+
+    Examples
+    --------
+    >>> import ccm_opt
+    >>> sol = ccm_opt.optimize_radius(75.0, 300.0, 50.0, 5 * ccm_opt.G0)
+    >>> round(sol.r_sphere, 2), sol.active, sol.kkt.satisfied()
+    (157.04, 'interior', True)
+    """
+    arrays = (speed, detection_distance, obstacle_radius, a_max)
+    names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight")
+    for name, value in zip(names, (*arrays, time_weight), strict=True):
+        if np.ndim(value) != 0:
+            raise InvalidParameterError(name, value, "must be a scalar; use optimize_radius_batch")
+    cols, _ = _solve(*arrays, objective, method, ipopt_options, 1, grid_step, time_weight)
+    return RadiusSolution._from_row({k: cols[k][0] for k in _COLUMNS})
+
+
+def optimize_radius_batch(
+    speed,
+    detection_distance,
+    obstacle_radius,
+    a_max,
+    objective: str = "thesis",
+    method: str = "kkt",
+    threads: int | None = None,
+    grid_step: float | None = None,
+    time_weight=None,
+    **ipopt_options,
+) -> pd.DataFrame:
+    """Optimal avoidance radius for many cases, one row per case (Sec. 6.4.1, Eqs. 6.9-6.21).
+
+    The inputs broadcast against each other like numpy arrays. With ``method="kkt"`` all
+    feasible cases form one separable NLP (chunks of up to 4096 cases), solved by one Ipopt
+    run per chunk; if a chunk's run fails, its cases are solved one by one so a hard case
+    cannot spoil its neighbors.
+
+    Parameters
+    ----------
+    speed, detection_distance, obstacle_radius, a_max : float or array_like
+        As in :func:`optimize_radius`, broadcast together.
+    objective, method, **ipopt_options
+        As in :func:`optimize_radius`.
+    grid_step, time_weight : float or array_like, optional
+        As in :func:`optimize_radius`; ``time_weight`` broadcasts with the other inputs.
+    threads : int, optional
+        Threads solving chunks side by side (each with its own Ipopt instance; CasADi
+        releases the GIL inside Ipopt). Default: the number of cores, at most 4. Results do
+        not depend on it.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case in C order of the broadcast shape, with the columns
+        ``speed, detection_distance, obstacle_radius, a_max, time_weight, objective, method,
+        feasible,
+        status, active, r_sphere, r2, r_min, r_max, a_region2, a_region13, cost``, the
+        multipliers ``mu_a_region2, mu_a_region13, mu_obstacle, mu_detection, lambda_lower,
+        lambda_upper``, the certificate ``kkt_stationarity, kkt_primal_feasibility,
+        kkt_complementarity, kkt_dual_feasibility`` and ``iterations``.
+
+    Raises
+    ------
+    InvalidParameterError
+        As :func:`optimize_radius`, and for shapes that do not broadcast.
+
+    Examples
+    --------
+    >>> import numpy as np, ccm_opt
+    >>> df = ccm_opt.optimize_radius_batch(75.0, np.arange(100, 1001, 100), 50.0, 5 * ccm_opt.G0)
+    >>> df["active"].tolist()[:3]
+    ['infeasible', 'lower', 'interior']
+    """
+    if threads is None:
+        threads = min(os.cpu_count() or 1, 4)
+    if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
+        raise InvalidParameterError("threads", threads, "must be a positive integer or None")
+    with interruptible():  # Ctrl-C stops the batch, whichever library swallowed it
+        cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
+                         ipopt_options, int(threads), grid_step, time_weight)  # fmt: skip
+    return pd.DataFrame({k: cols[k] for k in _COLUMNS})

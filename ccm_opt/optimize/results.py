@@ -1,0 +1,197 @@
+"""Result types of the optimization problems: solutions, multipliers, KKT certificates."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import pandas as pd
+
+from ..models import geometry
+
+__all__ = ["KKTCertificate", "Multipliers", "RadiusSolution"]
+
+_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_CONSTRAINTS = ("a_region2", "a_region13", "obstacle", "detection")
+
+
+@dataclass(frozen=True)
+class Multipliers:
+    """Lagrange multipliers of the radius problem at the solution (all non-negative).
+
+    Attributes
+    ----------
+    a_region2 : float
+        Of ``V**2 / R_sphere - a_max <= 0`` (Eq. 6.9) [cost per m/s^2].
+    a_region13 : float
+        Of ``V**2 / R2 - a_max <= 0`` (Eq. 6.10) [cost per m/s^2].
+    obstacle : float
+        Of ``r_obstacle - R_sphere <= 0`` (Eq. 6.11) [cost per m].
+    detection : float
+        Of ``R_sphere - dd <= 0`` (Eq. 6.11) [cost per m]; never active for ``V > 0``, since
+        the region-1/3 limit is always the tighter upper bound.
+    lower, upper : float
+        The thesis's lambda_1 and lambda_2 of Eq. 6.14, for ``R_min - R_sphere <= 0`` and
+        ``R_sphere - R_max <= 0`` [cost per m]: Ipopt's bound multipliers.
+    """
+
+    a_region2: float
+    a_region13: float
+    obstacle: float
+    detection: float
+    lower: float
+    upper: float
+
+
+@dataclass(frozen=True)
+class KKTCertificate:
+    """KKT residuals at a returned point and multipliers (Eqs. 6.15-6.21), dimensionless.
+
+    Evaluated with CasADi's derivatives of the original problem (four constraints, unscaled
+    cost) at the returned ``r_sphere`` and :class:`Multipliers`.
+
+    Attributes
+    ----------
+    stationarity : float
+        ``|dcost/dR + sum_i mu_i dc_i/dR| * R_sphere / cost`` (Eq. 6.15).
+    primal_feasibility : float
+        Largest constraint violation, each relative to its own scale (a_max or a radius).
+    complementarity : float
+        ``max_i |mu_i c_i| / cost`` (Eqs. 6.19-6.20).
+    dual_feasibility : float
+        Largest negative multiplier, in the same relative units (Eq. 6.21).
+    """
+
+    stationarity: float
+    primal_feasibility: float
+    complementarity: float
+    dual_feasibility: float
+
+    @property
+    def max_residual(self) -> float:
+        """The largest of the four residuals."""
+        return max(dataclasses.astuple(self))
+
+    def satisfied(self, tol: float = 1e-6) -> bool:
+        """True when every residual is at most ``tol`` (NaN residuals never satisfy)."""
+        return bool(self.max_residual <= tol)
+
+
+@dataclass(frozen=True)
+class RadiusSolution:
+    """Solution of the avoidance-radius problem for one case (Sec. 6.4.1).
+
+    Attributes
+    ----------
+    speed, detection_distance, obstacle_radius, a_max : float
+        The case [m/s, m, m, m/s^2].
+    time_weight : float
+        Price on time of ``"energy_time"`` [m^2/s^4] (0 for the other objectives).
+    objective : str
+        ``"thesis"`` (Eq. 6.14), ``"energy"`` (Eq. 6.8) or ``"energy_time"``.
+    method : str
+        ``"kkt"`` (Ipopt), ``"closed_form"`` or ``"grid"``.
+    feasible : bool
+        False when the limits leave no admissible radius.
+    status : str
+        Ipopt's return status for ``kkt``; ``Solved_Closed_Form`` or ``Solved_Grid``;
+        ``Infeasible_Limits: ...`` naming the limits that collide.
+    active : str
+        ``"interior"``, ``"lower"`` (R_min), ``"upper"`` (R_max) or ``"infeasible"``.
+    r_sphere, r2 : float
+        Optimal avoidance radius and the auxiliary radius of Eq. 4.8 [m] (NaN if infeasible).
+    r_min, r_max : float
+        Admissible range of Eq. 6.13 [m] (the thesis tabulates ``ceil(r_min)`` and
+        ``floor(r_max)``).
+    a_region2, a_region13 : float
+        Lateral accelerations in region 2 and in regions 1 and 3 [m/s^2] (Eq. 3.6).
+    cost : float
+        Objective value (m^2/s^4 for ``thesis``, m^2/s^3 for ``energy``).
+    multipliers : Multipliers
+        Multipliers of every constraint (NaN for ``grid`` and infeasible cases).
+    kkt : KKTCertificate
+        Residuals at the solution (NaN for ``grid`` and infeasible cases).
+    iterations : int
+        Ipopt iterations of the NLP that solved this case (0 for other methods).
+    """
+
+    speed: float
+    detection_distance: float
+    obstacle_radius: float
+    a_max: float
+    time_weight: float
+    objective: str
+    method: str
+    feasible: bool
+    status: str
+    active: str
+    r_sphere: float
+    r2: float
+    r_min: float
+    r_max: float
+    a_region2: float
+    a_region13: float
+    cost: float
+    multipliers: Multipliers
+    kkt: KKTCertificate
+    iterations: int
+
+    @property
+    def success(self) -> bool:
+        """True for a feasible case whose solve succeeded."""
+        return self.feasible and (self.status in _SUCCESS or self.status.startswith("Solved_"))
+
+    @property
+    def a_region2_g(self) -> float:
+        """Region-2 lateral acceleration in g."""
+        return self.a_region2 / geometry.G0
+
+    @property
+    def a_region13_g(self) -> float:
+        """Region-1/3 lateral acceleration in g."""
+        return self.a_region13 / geometry.G0
+
+    @property
+    def cost_g2(self) -> float:
+        """The thesis's pointwise cost L in g^2 (Tables 5 and 7); NaN for other objectives."""
+        return self.cost / geometry.G0**2 if self.objective == "thesis" else float("nan")
+
+    def to_dict(self) -> dict:
+        """Flat dictionary: the fields, with multipliers as ``mu_*``/``lambda_*`` and the
+        certificate as ``kkt_*`` (the columns of :func:`optimize_radius_batch`)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        mult, kkt = d.pop("multipliers"), d.pop("kkt")
+        for name in _CONSTRAINTS:
+            d[f"mu_{name}"] = getattr(mult, name)
+        d["lambda_lower"], d["lambda_upper"] = mult.lower, mult.upper
+        for f in dataclasses.fields(KKTCertificate):
+            d[f"kkt_{f.name}"] = getattr(kkt, f.name)
+        d["iterations"] = d.pop("iterations")  # last, as in optimize_radius_batch
+        return d
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """One-row DataFrame with the columns of :func:`optimize_radius_batch`."""
+        return pd.DataFrame([self.to_dict()])
+
+    def _repr_html_(self) -> str:
+        return self.to_dataframe().T.rename(columns={0: "value"}).to_html()
+
+    @classmethod
+    def _from_row(cls, row: dict) -> RadiusSolution:
+        row = dict(row)
+        mult = Multipliers(
+            **{n: float(row.pop(f"mu_{n}")) for n in _CONSTRAINTS},
+            lower=float(row.pop("lambda_lower")),
+            upper=float(row.pop("lambda_upper")),
+        )
+        kkt = KKTCertificate(
+            **{f.name: float(row.pop(f"kkt_{f.name}")) for f in dataclasses.fields(KKTCertificate)}
+        )
+        typed = {}
+        for f in dataclasses.fields(cls):
+            if f.name in row:
+                v = row[f.name]
+                typed[f.name] = (
+                    v if isinstance(v, str) else (v.item() if hasattr(v, "item") else v)
+                )
+        return cls(multipliers=mult, kkt=kkt, **typed)

@@ -1,0 +1,67 @@
+"""Every matplotlib figure of ccm_opt, and the figure set of ``ccm-opt figures``.
+
+- :mod:`~ccm_opt.plots.replay`: a replayed flight (Figs. 11-27).
+- :mod:`~ccm_opt.plots.studies`: the maneuver studies of Sec. 6.4.3.1 (Figs. 29-34).
+- :mod:`~ccm_opt.plots.optimization`: radius, joint problem, Pareto front, CCM against the
+  optimum, sweeps.
+- :mod:`~ccm_opt.plots.figure_set`: :data:`FIGURES` and :func:`write_figures`.
+- :mod:`~ccm_opt.plots.style`: the colors and frames every figure shares.
+
+matplotlib is imported when a figure is drawn, not when this package is imported.
+"""
+
+from .figure_set import FIGURES, write_figures
+from .optimization import (
+    plot_ccm_vs_optimal,
+    plot_cost_curves,
+    plot_experiment_vs_ipopt,
+    plot_joint_landscape,
+    plot_optimality_gap,
+    plot_pareto_front,
+    plot_radius_optimization,
+    plot_sweep_heatmap,
+)
+from .replay import (
+    plane_coordinates,
+    plot_replay,
+    plot_time_histories,
+    plot_time_histories_3d,
+    plot_trajectory,
+    plot_trajectory_3d,
+)
+from .studies import (
+    plot_avoidance_zone_limits,
+    plot_detection_distance_accelerations,
+    plot_detection_distance_study,
+    plot_maneuver_variants,
+    plot_speed_study,
+)
+from .style import INFEASIBLE_COLOR, LIMIT_COLOR, REGION_COLORS, VARIANT_COLORS
+
+__all__ = [
+    "FIGURES",
+    "INFEASIBLE_COLOR",
+    "LIMIT_COLOR",
+    "REGION_COLORS",
+    "VARIANT_COLORS",
+    "plane_coordinates",
+    "plot_avoidance_zone_limits",
+    "plot_ccm_vs_optimal",
+    "plot_cost_curves",
+    "plot_detection_distance_accelerations",
+    "plot_detection_distance_study",
+    "plot_experiment_vs_ipopt",
+    "plot_joint_landscape",
+    "plot_maneuver_variants",
+    "plot_optimality_gap",
+    "plot_pareto_front",
+    "plot_radius_optimization",
+    "plot_replay",
+    "plot_speed_study",
+    "plot_sweep_heatmap",
+    "plot_time_histories",
+    "plot_time_histories_3d",
+    "plot_trajectory",
+    "plot_trajectory_3d",
+    "write_figures",
+]

@@ -1,0 +1,183 @@
+"""Study figures (matplotlib): the radius optimization, the joint problem, CCM against the
+optimal trajectory, sweeps; and the figure set written by ``ccm-opt figures``.
+
+The replay of one scenario (Figs. 11-20) is drawn by :mod:`ccm_opt.plots.replay`; this module
+draws the studies built on it, every figure computed from the public API when it is called:
+
+* the avoidance-zone optimization of Sec. 6.4.3.1: trajectories for several detection
+  distances in 2D and 3D (Figs. 29-30), the trajectory between the smallest and largest
+  admissible zones (Fig. 31), lateral accelerations (Fig. 32) and the speed study
+  (Figs. 33-34); Tables 5 and 7 with their bounds, active constraints and multipliers;
+* the joint speed-radius problem of Sec. 6.4.2: the cost over (V, R_sphere), direct
+  experimentation against Ipopt, the energy/time Pareto front;
+* the CCM maneuver against the optimal avoidance trajectory, and sweep heat maps.
+
+The conventions are those of :mod:`ccm_opt.plots.replay`: accelerations in g, angles in degrees,
+lengths in m; the regions keep :data:`~ccm_opt.plots.replay.REGION_COLORS` everywhere (a switch
+marker has the color of the region it enters, an acceleration of region 2 the color of
+region 2); the admissible range of radii is :data:`LIMIT_COLOR`, infeasible cases
+:data:`INFEASIBLE_COLOR`, and each avoidance variant keeps its :data:`VARIANT_COLORS`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InvalidParameterError
+from ..models.geometry import G0
+from ..optimize.joint import pareto_front
+from ..sim.replay import simulate
+from ..studies.experiment import direct_experimentation
+from ..studies.sweeps import sweep
+from ..studies.thesis import optimality_gap, scenario, study_scenario
+from .optimization import (
+    plot_ccm_vs_optimal,
+    plot_cost_curves,
+    plot_experiment_vs_ipopt,
+    plot_joint_landscape,
+    plot_optimality_gap,
+    plot_pareto_front,
+    plot_radius_optimization,
+    plot_sweep_heatmap,
+)
+from .replay import plot_replay
+from .studies import (
+    plot_avoidance_zone_limits,
+    plot_detection_distance_accelerations,
+    plot_detection_distance_study,
+    plot_maneuver_variants,
+    plot_speed_study,
+)
+
+__all__ = ["FIGURES", "write_figures"]
+
+
+def _replay(number: int):
+    return plot_replay(simulate(scenario(number)))
+
+
+def _ccm_vs_optimal_table5():
+    return plot_ccm_vs_optimal(study_scenario(75.0, 300.0).replace(name="Table 5, dd 300 m"))
+
+
+def _sharp_vs_curvature():
+    return plot_maneuver_variants(scenario(1))
+
+
+def _experiment_vs_ipopt():
+    res = direct_experimentation([30.0, 50.0, 70.0], np.arange(50.0, 200.0, 2.0), 200.0, 50.0,
+                                 5 * G0)  # fmt: skip
+    return plot_experiment_vs_ipopt(res)
+
+
+def _pareto():
+    return plot_pareto_front(pareto_front(200.0, 50.0, 5 * G0, 20.0, 200.0))
+
+
+def _gap():
+    return plot_optimality_gap(optimality_gap(5))
+
+
+def _heatmap():
+    res = sweep(np.arange(20.0, 201.0, 5.0), np.arange(100.0, 1001.0, 25.0), 50.0, 5 * G0)
+    fig = plot_sweep_heatmap(res, "r_sphere", label="optimal r_sphere [m]")
+    fig.axes[0].set_title("Optimal avoidance radius over speed and detection distance "
+                          "(r_obstacle 50 m, a_max 5 g); grey: no solution")  # fmt: skip
+    return fig
+
+
+FIGURES = {
+    "replay_table1": (lambda: _replay(1), "Table 1 replay, Figs. 11-15"),
+    "replay_table2": (lambda: _replay(2), "Table 2 replay, Figs. 16-20"),
+    "sharp_vs_curvature": (_sharp_vs_curvature, "sharp turn against curvature maneuver"),
+    "radius_table5": (lambda: plot_radius_optimization(5), "Tables 4-5 as curves"),
+    "radius_table7": (lambda: plot_radius_optimization(7), "Tables 6-7 as curves"),
+    "detection_distance_2d": (plot_detection_distance_study, "Fig. 29"),
+    "detection_distance_3d": (lambda: plot_detection_distance_study(view="3d"), "Fig. 30"),
+    "avoidance_zone_limits": (plot_avoidance_zone_limits, "Fig. 31"),
+    "detection_distance_accelerations": (plot_detection_distance_accelerations, "Fig. 32"),
+    "speed_study": (plot_speed_study, "Figs. 33-34"),
+    "cost_curves": (plot_cost_curves, "thesis cost and energy against the radius"),
+    "joint_landscape": (plot_joint_landscape, "joint speed-radius problem"),
+    "experiment_vs_ipopt": (_experiment_vs_ipopt, "direct experimentation against Ipopt"),
+    "pareto_front": (_pareto, "energy/time Pareto front"),
+    "ccm_vs_optimal": (_ccm_vs_optimal_table5, "CCM against the optimal trajectory"),
+    "optimality_gap": (_gap, "CCM energy over the optimum on Table 5's grid"),
+    "sweep_heatmap": (_heatmap, "optimal radius over a (V, dd) sweep"),
+}
+"""Name -> (builder returning a Figure, what it shows) of the figure set."""
+
+_FORMATS = ("png", "pdf", "svg")
+
+
+def _metadata(fmt: str) -> dict:
+    """Reproducible files: no creation date and no version stamp."""
+    if fmt == "pdf":
+        return {"CreationDate": None, "Producer": None, "Creator": "ccm_opt"}
+    if fmt == "svg":
+        return {"Date": None, "Creator": "ccm_opt"}
+    return {"Software": "ccm_opt"}
+
+
+def write_figures(out, formats=("png",), names=None, dpi: int = 100) -> list[Path]:
+    """Compute the figure set and write it to a directory (``ccm-opt figures``).
+
+    Parameters
+    ----------
+    out : str or path-like
+        Directory (created if needed).
+    formats : sequence of {"png", "pdf", "svg"}, default ("png",)
+        File formats; each figure is written once per format.
+    names : sequence of str, optional
+        Which figures of :data:`FIGURES` (default all).
+    dpi : int, default 100
+        Resolution of the raster formats.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written, ``<out>/<name>.<format>``, in the order of :data:`FIGURES`.
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown format or figure name, or a non-positive dpi (before any work).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from ccm_opt.plots.figure_set import write_figures
+    >>> paths = write_figures(tempfile.mkdtemp(), formats=("png", "pdf"),
+    ...                       names=["radius_table7"])
+    >>> [p.name for p in paths]
+    ['radius_table7.png', 'radius_table7.pdf']
+    """
+    import matplotlib.pyplot as plt
+
+    formats = [formats] if isinstance(formats, str) else list(formats)
+    if not formats:
+        raise InvalidParameterError("formats", formats, "needs at least one format")
+    for fmt in formats:
+        if fmt not in _FORMATS:
+            raise InvalidParameterError("formats", fmt, f"must be among {list(_FORMATS)}")
+    chosen = list(FIGURES) if names is None else list(names)
+    for name in chosen:
+        if name not in FIGURES:
+            raise InvalidParameterError("names", name, f"is not a figure; {list(FIGURES)}")
+    if isinstance(dpi, bool) or not isinstance(dpi, int | float) or not dpi > 0:
+        raise InvalidParameterError("dpi", dpi, "must be a positive number")
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name in [n for n in FIGURES if n in chosen]:
+        fig = FIGURES[name][0]()
+        try:
+            for fmt in formats:
+                path = folder / f"{name}.{fmt}"
+                fig.savefig(path, dpi=dpi, metadata=_metadata(fmt))
+                written.append(path)
+        finally:
+            plt.close(fig)
+    return written

@@ -1,0 +1,39 @@
+"""The world and its replay: vehicles, obstacles, scenarios, guidance laws, the simulator.
+
+- :mod:`~ccm_opt.sim.vehicles`: :class:`Vehicle` (limits) and the dynamics models
+  (:class:`VehicleDynamics`, :class:`PointMass`, :class:`AnglePointMass`).
+- :mod:`~ccm_opt.sim.obstacles`: :class:`Obstacle` and its motion models
+  (:class:`ObstacleMotion`, :class:`Static`).
+- :mod:`~ccm_opt.sim.scenario`: :class:`Scenario` (validated, TOML) and
+  :func:`resolve_radius`.
+- :mod:`~ccm_opt.sim.guidance`: the :class:`Guidance` protocol and its laws.
+- :mod:`~ccm_opt.sim.replay`: :func:`simulate`, the integrator-based replay.
+- :mod:`~ccm_opt.sim.trajectory`: :class:`Trajectory` and :class:`TrajectoryMetrics`.
+"""
+
+from .guidance import Guidance, ReactiveGuidance, ThesisGuidance
+from .obstacles import Obstacle, ObstacleMotion, Static
+from .replay import simulate
+from .scenario import Scenario, load_scenario, resolve_radius, save_scenario
+from .trajectory import Trajectory, TrajectoryMetrics
+from .vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
+
+__all__ = [
+    "AnglePointMass",
+    "Guidance",
+    "Obstacle",
+    "ObstacleMotion",
+    "PointMass",
+    "ReactiveGuidance",
+    "Scenario",
+    "Static",
+    "ThesisGuidance",
+    "Trajectory",
+    "TrajectoryMetrics",
+    "Vehicle",
+    "VehicleDynamics",
+    "load_scenario",
+    "resolve_radius",
+    "save_scenario",
+    "simulate",
+]

@@ -1,0 +1,329 @@
+"""The interface every guidance law implements, and what the laws share (Secs. 4.2, 5.1).
+
+A guidance law is a state machine over regions (:class:`Region`): in each region it commands
+the vehicle (a CasADi expression of the state and the region's parameters) and names the
+signal (a CasADi state function) whose zero crossing ends the region; at the crossing the
+simulator calls :meth:`Guidance.switch` with the time and the state there, and the law moves
+on. :func:`ccm_opt.sim.replay` drives any :class:`Guidance` this way, without knowing which law
+it has.
+
+Adding a law
+------------
+Implement the attributes and methods of :class:`Guidance`: ``dynamics`` (the
+:class:`~ccm_opt.sim.vehicles.VehicleDynamics` commanded), ``command`` and ``signals`` (two
+:class:`~ccm_opt.SymbolicFunction` of ``(state, parameters)``, the second with one named
+output per switching signal), ``region``, ``plan``, and ``initial_state``, ``law``,
+``command_parameters``, ``signal_parameters``, ``detects``, ``switch``, ``flown``, ``status``
+and ``review``. Pass the law to ``simulate(scenario, guidance=...)``. The tests fly a minimal
+law that never turns.
+"""
+
+from __future__ import annotations
+
+import enum
+import functools
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from ..._casadi import SymbolicFunction, scalar_call
+from ...models.geometry import collision_cone
+from ..vehicles import VehicleDynamics
+
+__all__ = [
+    "Event",
+    "Guidance",
+    "ManeuverPlan",
+    "Region",
+    "RegionLaw",
+    "closest_approach_time",
+    "detection_time",
+    "straight_law",
+]
+
+
+class Region(enum.IntEnum):
+    """Regions of the maneuver (Fig. 10): 0 cruise, 1-3 the three parts, 4 rejoined."""
+
+    CRUISE = 0
+    REGION1 = 1
+    REGION2 = 2
+    REGION3 = 3
+    REJOINED = 4
+
+
+@dataclass(frozen=True)
+class Event:
+    """A region switch of the guidance law.
+
+    Attributes
+    ----------
+    time : float
+        Time of the switch [s].
+    name : str
+        What happened (``"detection"``, ``"tangent point"``, ...).
+    region_from, region_to : int
+        Region before and after.
+    heading_jump : float
+        Instantaneous turn of the velocity at the switch, positive towards the avoidance
+        direction [rad] (only the sharp turn has jumps).
+    """
+
+    time: float
+    name: str
+    region_from: int
+    region_to: int
+    heading_jump: float = 0.0
+
+
+@dataclass(frozen=True)
+class RegionLaw:
+    """What the guidance law commands in one region, and what ends the region.
+
+    Attributes
+    ----------
+    region : int
+        The region (see :class:`Region`).
+    turn_rate : tuple of 3 float
+        Turn-rate vector ``omega`` [rad/s]; the commanded acceleration is ``omega x v``.
+    radius : float
+        Radius of the arc [m] (inf when straight).
+    signal : str or None
+        Name in :data:`SIGNALS` of the state function that ends the region, or None.
+    direction : int
+        +1 when the region ends as the signal rises through 0, -1 when it falls through 0.
+    ell : float
+        Threshold passed to the ``path_offset`` signal [m].
+    predicted_duration : float
+        Closed-form duration [s]; used only to size the integration horizon.
+    end_event : str
+        Name of the event that ends the region.
+    """
+
+    region: int
+    turn_rate: tuple[float, float, float]
+    radius: float
+    signal: str | None
+    direction: int
+    ell: float
+    predicted_duration: float
+    end_event: str
+
+
+@dataclass(frozen=True)
+class ManeuverPlan:
+    """The maneuver the law decides on at detection, from the vehicle's state (Sec. 4.2).
+
+    Attributes
+    ----------
+    maneuver : str
+        ``"curvature"`` or ``"sharp"``.
+    needed : bool
+        Result of the collision-cone test: does the commanded path enter the avoidance zone?
+    detection_time : float
+        Time of detection [s].
+    detection_point : ndarray (3,)
+        Position at detection [m].
+    detection_distance : float
+        Distance to the obstacle center at detection [m] (dd, or less when the start is
+        already inside it).
+    tangent, avoid_direction, normal : ndarray (3,)
+        Commanded direction ``t``, avoidance direction ``n`` and plane normal ``b = t x n``.
+    along, offset, out_of_plane : float
+        Obstacle position relative to the detection point: along ``t``, against ``n`` (the
+        off-path offset h of NOTES), along ``b`` [m].
+    miss_distance : float
+        Distance of the commanded path from the center [m].
+    r_effective, dd_effective : float
+        Avoidance-circle radius and detection distance in the plane of the maneuver [m].
+    r2, chi1, delta, ell, alpha : float
+        Geometry (Eqs. 4.8, 4.17-4.19; alpha of Eq. 4.1, NaN for the curvature maneuver, and
+        ``r2, chi1, delta`` NaN for the sharp turn). ``ell`` is the threshold of region 2.
+    radius, duration, a_lat : ndarray (3,)
+        Radius [m], closed-form duration [s] and lateral acceleration [m/s^2] of each region.
+    centers : ndarray (3, 3)
+        Centers of the three arcs (rows; the middle one is the obstacle's projection) [m].
+    laws : tuple of RegionLaw
+        Laws of regions 1, 2, 3 (empty when no maneuver is needed).
+    """
+
+    maneuver: str
+    needed: bool
+    detection_time: float
+    detection_point: np.ndarray
+    detection_distance: float
+    tangent: np.ndarray
+    avoid_direction: np.ndarray
+    normal: np.ndarray
+    along: float
+    offset: float
+    out_of_plane: float
+    miss_distance: float
+    r_effective: float
+    dd_effective: float
+    r2: float
+    chi1: float
+    delta: float
+    ell: float
+    alpha: float
+    radius: np.ndarray
+    duration: np.ndarray
+    a_lat: np.ndarray
+    centers: np.ndarray
+    laws: tuple[RegionLaw, ...]
+
+
+@runtime_checkable
+class Guidance(Protocol):
+    """A guidance law as the simulator drives it: commands, switching signals, switches.
+
+    Attributes
+    ----------
+    dynamics : VehicleDynamics
+        The vehicle model the law commands.
+    command : SymbolicFunction
+        ``(state, parameters) -> command``: the input of ``dynamics`` in the current region,
+        the parameters being :meth:`command_parameters`.
+    signals : SymbolicFunction
+        ``(state, parameters) -> one output per switching signal`` (read by name, as
+        :attr:`RegionLaw.signal` names them), the parameters being :meth:`signal_parameters`.
+    region : int
+        The current region.
+    plan : ManeuverPlan or None
+        The maneuver decided at detection (None before).
+    """
+
+    dynamics: VehicleDynamics
+    command: SymbolicFunction
+    signals: SymbolicFunction
+    region: int
+    plan: ManeuverPlan | None
+
+    def initial_state(self) -> np.ndarray:
+        """The vehicle's state at ``t = 0``."""
+
+    def law(self) -> RegionLaw:
+        """What the current region commands and which signal ends it."""
+
+    def command_parameters(self) -> np.ndarray:
+        """The parameters of :attr:`command` in the current region."""
+
+    def signal_parameters(self, origin=None) -> np.ndarray:
+        """The parameters of :attr:`signals`, positions taken relative to ``origin``."""
+
+    def detects(self, state) -> bool:
+        """Whether the obstacle is detected at ``state`` (before any switch)."""
+
+    def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
+        """End the current region at ``(time, state)``; the event and the state after it."""
+
+    def flown(self, states: np.ndarray, regions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """NED velocity and turn-rate vector ``omega`` (``a = omega x v``) of samples (N, 3)."""
+
+    def status(self, t_final: float, failed: bool) -> list[str]:
+        """What kept the maneuver from completing by ``t_final`` (empty when it did)."""
+
+    def review(self, trajectory) -> list[str]:
+        """What the flown trajectory shows that the law did not mean (empty when nothing)."""
+
+
+def straight_law(region, plan, cruise_guess) -> RegionLaw:
+    """The law of straight flight: cruise waiting for detection, or flying on after it.
+
+    Parameters
+    ----------
+    region : int
+        The region (cruise before detection, or rejoined).
+    plan : ManeuverPlan or None
+        The plan (None while waiting for detection).
+    cruise_guess : float
+        The predicted time to detection [s], which only sizes the integration horizon.
+
+    Returns
+    -------
+    RegionLaw
+        No turn; the ``detection`` signal while waiting, no signal after the rejoin.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.base import Region, straight_law
+    >>> law = straight_law(Region.CRUISE, None, 2.5)
+    >>> law.signal, law.turn_rate, law.predicted_duration
+    ('detection', (0.0, 0.0, 0.0), 2.5)
+    """
+    waiting = region == Region.CRUISE and plan is None
+    return RegionLaw(
+        region=int(region),
+        turn_rate=(0.0, 0.0, 0.0),
+        radius=math.inf,
+        signal="detection" if waiting else None,
+        direction=-1,
+        ell=0.0,
+        predicted_duration=cruise_guess if waiting else math.inf,
+        end_event="detection" if waiting else "",
+    )
+
+
+def detection_time(scenario) -> float:
+    """Closed-form time at which the commanded straight flight comes within dd [s].
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter.
+
+    Returns
+    -------
+    float
+        0 when the start is already within dd and closing; inf when it never comes within.
+
+    Examples
+    --------
+    >>> from ccm_opt import thesis
+    >>> from ccm_opt.sim.guidance.base import detection_time
+    >>> round(detection_time(thesis.scenario(3)), 6)  # 100 m before the obstacle, at 30 m/s
+    3.333333
+    """
+    center = tuple(scenario.obstacle.position(0.0))
+    key = (scenario.start, scenario.velocity, center, scenario.r_sphere)
+    return _encounter(*key, scenario.detection_distance)[0]
+
+
+def closest_approach_time(scenario) -> float:
+    """Time to the closest point of approach of the commanded straight flight [s].
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter.
+
+    Returns
+    -------
+    float
+        Time from the start [s]; negative when the obstacle is already behind
+        (:data:`~ccm_opt.models.geometry.collision_cone`).
+
+    Examples
+    --------
+    >>> from ccm_opt import thesis
+    >>> from ccm_opt.sim.guidance.base import closest_approach_time
+    >>> round(closest_approach_time(thesis.scenario(3)), 6)  # 200 m at 30 m/s
+    6.666667
+    """
+    center = tuple(scenario.obstacle.position(0.0))
+    key = (scenario.start, scenario.velocity, center, scenario.r_sphere)
+    return _encounter(*key, scenario.detection_distance)[1]
+
+
+@functools.lru_cache(maxsize=1024)
+def _encounter(start, velocity, center, r_sphere, dd) -> tuple[float, float]:
+    cone = scalar_call(collision_cone, start, velocity, center, r_sphere)
+    miss, t_close = cone["miss_distance"], cone["time_to_closest"]
+    speed = float(np.linalg.norm(velocity))
+    if np.linalg.norm(np.subtract(center, start)) <= dd and t_close > 0:
+        return 0.0, t_close
+    if t_close > 0 and miss < dd:
+        return t_close - math.sqrt(dd**2 - miss**2) / speed, t_close
+    return math.inf, t_close

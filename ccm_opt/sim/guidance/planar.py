@@ -1,0 +1,527 @@
+"""The reactive guidance law of the collision cone method, as a state machine (Ch. 4).
+
+The vehicle cruises on its commanded straight trajectory until it detects the obstacle
+(distance ``<= dd`` while closing, Eq. 4.16). At detection the collision-cone test decides
+whether the commanded path enters the avoidance zone; if it does, the law flies three regions
+and returns to cruise:
+
+======  =====================================  ==========================================
+region  turn                                   ends when (tested on the vehicle's state)
+======  =====================================  ==========================================
+0       none (cruise)                          distance to the obstacle falls to ``dd``
+1       radius R2, away from the obstacle      range rate rises through 0 (tangent point)
+2       radius r_sphere, the other way         distance to the path falls below ``ell``
+3       radius R2, away again                  commanded heading regained
+4       none (rejoined)                        --
+======  =====================================  ==========================================
+
+The ``"sharp"`` variant (Eq. 4.1) jumps the heading by ``alpha`` onto the tangent of the
+avoidance circle (region 1 straight), follows the circle (region 2) and comes back along the
+mirrored tangent (region 3 straight) with a jump back onto the commanded heading.
+
+Plane of motion
+---------------
+The maneuver is planar. The plane is spanned by the commanded direction ``t`` and a unit
+*avoidance direction* ``n`` perpendicular to it (towards the side away from the obstacle);
+the velocity turns about the plane normal ``b = t x n`` at the rate V / radius (Eq. 4.7), so
+the commanded acceleration is ``omega x v`` with a turn-rate vector ``omega = +-(V/rho) b``.
+The horizontal plane (heading changes, Table 1) and the vertical plane (elevation changes,
+Table 2) differ only in ``n``; a general avoidance plane is the same code with another ``n``:
+the geometric 3D form of a ``plane="3d"`` scenario, whose ``n`` comes from its ``avoidance``
+(:func:`ccm_opt.models.frames.avoidance_direction`). Because the velocity turns about a fixed
+axis, no direction of flight is singular. The thesis's own 3D form (Eqs. 5.1-5.5, coupled
+heading and elevation rates) is :class:`ccm_opt.sim.guidance.thesis_form.ThesisGuidance`.
+
+An obstacle off the plane is met where the plane cuts its avoidance sphere: a circle of radius
+``sqrt(r_sphere**2 - p**2)`` (``p`` the out-of-plane offset) around the obstacle's projection,
+so the three-arc geometry (with its off-path R2, NOTES) keeps the distance to the center equal
+to ``r_sphere`` at the closest point.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from ..._casadi import doctests, scalar_call, symbolic
+from ...errors import InvalidParameterError
+from ...models.frames import avoidance_direction
+from ...models.geometry import (
+    arc_centers,
+    collision_cone,
+    lateral_acceleration,
+    sharp_maneuver,
+    sharp_turn_point,
+    three_arc_point,
+    turn_rate,
+)
+from ...models.geometry import maneuver as three_arc_maneuver
+from ...models.kinematics import (
+    heading_elevation,
+    range_rate,
+    rotate_about_axis,
+    turn_acceleration,
+    velocity_ned,
+)
+from ..vehicles import VehicleDynamics
+from .base import Event, ManeuverPlan, Region, RegionLaw, detection_time, straight_law
+from .signals import SIGNALS, guidance_signals
+
+__all__ = [
+    "MANEUVERS",
+    "ReactiveGuidance",
+    "plan_maneuver",
+    "planar_signals",
+    "plane_frame",
+    "reference_path",
+    "turn_command",
+]
+
+MANEUVERS = ("curvature", "sharp")
+"""Maneuver variants: the three arcs of Ch. 4, or the sharp turn of Eq. 4.1."""
+
+_ON_PATH_TOL = 1e-9  # relative lateral offset below which the obstacle counts as on the path
+
+
+def plane_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Commanded direction and reference side of the scenario's plane of motion (Eq. 3.8).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    tangent : ndarray (3,)
+        Unit commanded direction.
+    side : ndarray (3,)
+        Unit vector perpendicular to it in the plane of the maneuver: the right of the
+        heading (horizontal plane) or the up side of the elevation (vertical plane), as
+        :data:`~ccm_opt.models.kinematics.velocity_ned` of heading + 90 deg or elevation + 90 deg;
+        for ``plane="3d"`` the avoidance direction of the scenario's ``avoidance``
+        (:func:`~ccm_opt.models.frames.avoidance_direction` from the start).
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance import plane_frame
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> t, side = plane_frame(thesis_scenario(2))
+    >>> [round(float(x), 6) + 0.0 for x in side]
+    [0.707107, 0.0, -0.707107]
+    """
+    if scenario.plane == "3d":
+        key = (scenario.velocity, scenario.avoidance, scenario.start, scenario.obstacle.center)
+        tangent, side = _avoidance_frame(*key)
+    else:
+        tangent, side = _plane_frame(tuple(scenario.velocity), scenario.plane)
+    return tangent.copy(), side.copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _avoidance_frame(velocity, avoidance, start, center) -> tuple[np.ndarray, np.ndarray]:
+    vel = np.asarray(velocity, dtype=float)
+    return vel / np.linalg.norm(vel), avoidance_direction(vel, avoidance, start, center)
+
+
+@functools.lru_cache(maxsize=256)
+def _plane_frame(velocity: tuple, plane: str) -> tuple[np.ndarray, np.ndarray]:
+    vel = np.asarray(velocity, dtype=float)
+    chi, gamma = heading_elevation(vel)
+    tangent = vel / np.linalg.norm(vel)
+    if plane == "horizontal":
+        side = velocity_ned(1.0, chi + math.pi / 2, 0.0)
+    else:
+        side = velocity_ned(1.0, chi, gamma + math.pi / 2)
+    return tangent, side
+
+
+def plan_maneuver(scenario, position, velocity, maneuver: str = "curvature", time: float = 0.0):
+    """Decide the maneuver at detection, from the vehicle's position and velocity.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (obstacle, r_sphere, plane, turn preference).
+    position, velocity : array_like (3,)
+        The vehicle's state at detection.
+    maneuver : {"curvature", "sharp"}
+        The variant.
+    time : float, default 0
+        Time of detection [s], recorded in the plan.
+
+    Returns
+    -------
+    ManeuverPlan
+        With ``needed=False`` when the collision-cone test finds the path clear.
+
+    Notes
+    -----
+    The obstacle seen in the plane of motion has along-path distance ``d``, offset ``h``
+    against the turn and out-of-plane offset ``p``; the plane cuts the avoidance sphere in a
+    circle of radius ``r = sqrt(R_sphere**2 - p**2)``, and the curvature maneuver is that of
+    :data:`~ccm_opt.models.geometry.maneuver` for ``(V, sqrt(d**2 + h**2), r, h)``: Eq. 4.8 and its
+    off-path form. The turn is away from the obstacle's side; an obstacle on the path is
+    avoided on the scenario's ``turn`` side.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance import plan_maneuver
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> s = thesis_scenario(1)
+    >>> plan = plan_maneuver(s, [150 - 75 / 2**0.5, 150 - 75 / 2**0.5, 10], s.velocity)
+    >>> round(plan.r2, 6), [round(float(a), 4) for a in plan.a_lat]
+    (31.25, [57.6, 36.0, 57.6])
+    """
+    if maneuver not in MANEUVERS:
+        raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
+    pos = np.asarray(position, dtype=float)
+    vel = np.asarray(velocity, dtype=float)
+    center = scenario.obstacle.position(time)
+    rs = scenario.r_sphere
+    speed = float(np.linalg.norm(vel))
+    tangent = vel / speed
+    _, side = plane_frame(scenario)
+    side = side - tangent * float(side @ tangent)  # the velocity at detection is commanded
+    side /= np.linalg.norm(side)
+    rel = center - pos
+    dist = float(np.linalg.norm(rel))
+    cone = scalar_call(collision_cone, pos, vel, center, rs)
+    miss, t_close = cone["miss_distance"], cone["time_to_closest"]
+    lateral = float(rel @ side)
+    if abs(lateral) > _ON_PATH_TOL * dist:
+        n = -math.copysign(1.0, lateral) * side
+    else:
+        n = -side if scenario.turn in ("left", "down") else side
+    b = np.cross(tangent, n)
+    along, h, p = float(rel @ tangent), -float(rel @ n), float(rel @ b)
+    needed = bool(t_close > 0 and miss < rs)
+    nan3 = np.full(3, np.nan)
+    common = dict(
+        maneuver=maneuver,
+        needed=needed,
+        detection_time=float(time),
+        detection_point=pos,
+        detection_distance=dist,
+        tangent=tangent,
+        avoid_direction=n,
+        normal=b,
+        along=along,
+        offset=h,
+        out_of_plane=p,
+        miss_distance=float(miss),
+    )
+    if not needed:
+        nan = math.nan
+        return ManeuverPlan(
+            **common, r_effective=nan, dd_effective=nan, r2=nan, chi1=nan, delta=nan,
+            ell=nan, alpha=nan, radius=nan3, duration=nan3, a_lat=nan3,
+            centers=np.full((3, 3), np.nan), laws=(),
+        )  # fmt: skip
+    r_eff = math.sqrt(rs**2 - p**2)
+    dd_eff = math.sqrt(max(dist**2 - p**2, 0.0))
+    arcs = scalar_call(arc_centers, dd_eff, r_eff, h)
+    w = np.stack([arcs["center1"], arcs["center2"], arcs["center3"]])  # maneuver frame
+    centers = pos + np.outer(w[:, 0], tangent) + np.outer(w[:, 1], n)
+    straight = math.inf
+    if maneuver == "curvature":
+        m = scalar_call(three_arc_maneuver, speed, dd_eff, r_eff, h)
+        duration, a_lat, r2_, chi1, delta, ell = (
+            m[k] for k in ("duration", "a_lat", "r2", "chi1", "delta", "ell")
+        )
+        radius = np.array([r2_, r_eff, r2_])
+        alpha = math.nan
+        signals = [("range_rate", +1, 0.0), ("path_offset", -1, ell), ("heading_offset", +1, 0.0)]
+        names = ["tangent point", "leave avoidance circle", "commanded heading regained"]
+        signs = [1.0, -1.0, 1.0]
+    else:
+        m = scalar_call(sharp_maneuver, speed, dd_eff, r_eff, h)
+        alpha, ell, duration = m["alpha"], m["ell"], m["duration"]
+        a_lat = np.array([0.0, scalar_call(lateral_acceleration, speed, r_eff)["a_lat"], 0.0])
+        r2_ = chi1 = delta = math.nan
+        radius = np.array([straight, r_eff, straight])
+        signals = [("range_rate", +1, 0.0), ("path_offset", -1, ell), ("path_offset", -1, 0.0)]
+        names = ["tangent point", "leave avoidance circle", "commanded path reached"]
+        signs = [0.0, -1.0, 0.0]
+    rates = [
+        0.0 if math.isinf(r) else scalar_call(turn_rate, speed, r)["turn_rate"] for r in radius
+    ]
+    laws = tuple(
+        RegionLaw(
+            region=k + 1,
+            turn_rate=tuple(float(x) + 0.0 for x in signs[k] * rates[k] * b),
+            radius=float(radius[k]),
+            signal=signals[k][0],
+            direction=signals[k][1],
+            ell=float(signals[k][2]),
+            predicted_duration=float(duration[k]),
+            end_event=names[k],
+        )
+        for k in range(3)
+    )
+    return ManeuverPlan(
+        **common, r_effective=r_eff, dd_effective=dd_eff, r2=float(r2_), chi1=float(chi1),
+        delta=float(delta), ell=float(ell), alpha=float(alpha), radius=radius,
+        duration=np.asarray(duration, dtype=float), a_lat=a_lat, centers=centers, laws=laws,
+    )  # fmt: skip
+
+
+_PLANAR_SIGNAL_IN = [("state", 6), ("parameters", 11)]
+
+
+@symbolic([("state", 6), ("parameters", 3)], [("acceleration", (3, 1))])
+def turn_command(x, omega):
+    """The planar law's command: the acceleration ``omega x v`` of its turn (Eqs. 3.6, 4.7).
+
+    Parameters
+    ----------
+    state : array_like, shape (..., 6)
+        ``[position, velocity]`` of the point mass [m, m/s].
+    parameters : array_like, shape (..., 3)
+        Turn-rate vector ``omega`` of the region [rad/s] (zero in straight flight).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        :data:`~ccm_opt.models.kinematics.turn_acceleration` of the velocity.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.planar import turn_command
+    >>> turn_command([0, 0, 0, 30, 0, 0], [0, 0, 0.6])
+    array([ 0., 18.,  0.])
+    """
+    return turn_acceleration.casadi(x[3:6], omega)
+
+
+@symbolic(_PLANAR_SIGNAL_IN, list(SIGNALS))
+def planar_signals(x, q):
+    """The planar law's switching signals of a state, with its parameter vector (Sec. 4.2).
+
+    Parameters
+    ----------
+    state : array_like, shape (..., 6)
+        ``[position, velocity]`` [m, m/s].
+    parameters : array_like, shape (..., 11)
+        ``[obstacle centre (3), dd, path origin (3), avoidance direction n (3), ell]``, the
+        vector :meth:`ReactiveGuidance.signal_parameters` lays out.
+
+    Returns
+    -------
+    detection, range_rate, path_offset, heading_offset : float or ndarray
+        As in :data:`~ccm_opt.sim.guidance.signals.guidance_signals`.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.planar import planar_signals
+    >>> q = [100, 0, 0, 75.0, 0, 0, 0, 0, 1, 0, 4.0]
+    >>> [round(float(s), 4) for s in planar_signals([0, 10, 0, 30, 0, 0], q)]
+    [25.4988, -29.8511, 6.0, 0.0]
+    """
+    return guidance_signals.casadi(x[0:3], x[3:6], q[0:3], q[3], q[4:7], q[7:10], q[10])
+
+
+class ReactiveGuidance:
+    """The CCM guidance law as a state machine driven by the vehicle's state (Sec. 4.2).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter, with a numeric ``r_sphere`` (:func:`~ccm_opt.sim.scenario.resolve_radius`).
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The variant.
+    dynamics : VehicleDynamics, optional
+        The vehicle model commanded; default the scenario's ``vehicle.dynamics``. The law
+        commands an acceleration (``command_size`` 3).
+
+    Notes
+    -----
+    The simulator asks :meth:`law` what to command and which signal ends the current region,
+    integrates until that signal crosses zero (or samples it, for a discrete guidance loop),
+    and calls :meth:`switch` with the time and the state there. Nothing in the law depends on
+    a precomputed schedule: the plan is computed from the state at detection, and every
+    switch is a condition on the state. It implements :class:`~ccm_opt.sim.guidance.base.
+    Guidance`.
+
+    Examples
+    --------
+    >>> from ccm_opt import thesis
+    >>> from ccm_opt.sim.guidance.planar import ReactiveGuidance
+    >>> g = ReactiveGuidance(thesis.scenario(1))
+    >>> g.law().signal, int(g.region)
+    ('detection', 0)
+    """
+
+    command = turn_command
+    signals = planar_signals
+
+    def __init__(self, scenario, maneuver: str = "curvature", dynamics=None) -> None:
+        if maneuver not in MANEUVERS:
+            raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
+        dynamics = scenario.vehicle.dynamics if dynamics is None else dynamics
+        if not isinstance(dynamics, VehicleDynamics) or dynamics.command_size != 3:
+            raise InvalidParameterError(
+                "dynamics", dynamics, "must be a VehicleDynamics taking an acceleration (3)"
+            )
+        self.dynamics = dynamics
+        self.scenario = scenario
+        self.maneuver = maneuver
+        self.region = Region.CRUISE
+        self.plan: ManeuverPlan | None = None
+        self.origin = np.asarray(scenario.start, dtype=float)
+        self.tangent = plane_frame(scenario)[0]
+        self._time = 0.0
+        self._cruise_guess = detection_time(scenario)
+
+    def initial_state(self) -> np.ndarray:
+        """The vehicle's state in the commanded flight at the start."""
+        return self.dynamics.initial_state(self.scenario.start, self.scenario.velocity)
+
+    def command_parameters(self) -> np.ndarray:
+        """Turn-rate vector of the current region, the parameter of :data:`turn_command`."""
+        return np.asarray(self.law().turn_rate, dtype=float)
+
+    def law(self) -> RegionLaw:
+        """The law of the current region."""
+        if self.region in (Region.REGION1, Region.REGION2, Region.REGION3):
+            return self.plan.laws[self.region - 1]
+        return straight_law(self.region, self.plan, self._cruise_guess)
+
+    def signal_parameters(self, origin=None) -> np.ndarray:
+        """The parameters of :data:`planar_signals`, positions relative to ``origin``.
+
+        ``[obstacle centre, dd, path origin, avoidance direction n, ell]``; the obstacle's
+        position is read through its motion model at the time of the last switch.
+        """
+        base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
+        n = np.zeros(3) if self.plan is None else self.plan.avoid_direction
+        center = self.scenario.obstacle.position(self._time)
+        dd = self.scenario.detection_distance
+        return np.concatenate([center - base, [dd], self.origin - base, n, [self.law().ell]])
+
+    def detects(self, state) -> bool:
+        """Detection test on a state: within dd and closing on the obstacle (Eq. 4.16)."""
+        pos, vel = np.asarray(state[:3]), self.dynamics.velocity(state)
+        center = self.scenario.obstacle.position(self._time)
+        near = np.linalg.norm(pos - center) <= self.scenario.detection_distance
+        return bool(near and range_rate(pos, vel, center) < 0)
+
+    def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
+        """Apply the end of the current region at ``(time, state)``.
+
+        Returns
+        -------
+        event : Event
+            The switch.
+        state : ndarray
+            The state after it (the velocity turned by the sharp turn's jumps).
+        """
+        state = np.array(state, dtype=float)
+        self._time = float(time)
+        old = self.region
+        if old == Region.CRUISE:
+            vel = self.dynamics.velocity(state)
+            self.plan = plan_maneuver(self.scenario, state[:3], vel, self.maneuver, time)
+            if not self.plan.needed:
+                return Event(float(time), "detection (path clear)", 0, 0), state
+            self.region = Region.REGION1
+            jump = self.plan.alpha if self.maneuver == "sharp" else 0.0
+            if jump:
+                state[3:6] = rotate_about_axis(state[3:6], self.plan.normal, jump)
+            return Event(float(time), "detection", 0, 1, float(jump)), state
+        if old in (Region.REGION1, Region.REGION2):
+            self.region = Region(old + 1)
+            return Event(float(time), self.plan.laws[old - 1].end_event, old, old + 1), state
+        if old == Region.REGION3:
+            self.region = Region.REJOINED
+            jump = 0.0
+            if self.maneuver == "sharp":
+                vel = state[3:6]
+                jump = -math.atan2(vel @ self.plan.avoid_direction, vel @ self.plan.tangent)
+                state[3:6] = rotate_about_axis(vel, self.plan.normal, jump)
+            return Event(float(time), self.plan.laws[2].end_event, 3, 4, float(jump)), state
+        raise InvalidParameterError("region", int(old), "has no end condition")
+
+    def flown(self, states, regions) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity and the commanded turn-rate vector of each region, at samples (N, 3)."""
+        table = np.zeros((5, 3))
+        if self.plan is not None and self.plan.needed:
+            for law in self.plan.laws:
+                table[law.region] = law.turn_rate
+        velocity = self.dynamics.velocity(np.asarray(states).T).T
+        return velocity, table[regions]
+
+    def status(self, t_final: float, failed: bool) -> list[str]:
+        """``incomplete`` when ``t_final`` came before the rejoin (and nothing else failed)."""
+        if self.region != Region.REJOINED and not failed:
+            return [f"incomplete: t_final={t_final:g} s came before the rejoin"]
+        return []
+
+    def review(self, trajectory) -> list[str]:
+        """Nothing: the planar law flies the plan it decides (checked by the tests)."""
+        return []
+
+
+def reference_path(scenario, t, maneuver: str = "curvature"):
+    """Closed-form position of the whole flight at the times ``t`` (circles and lines).
+
+    The vehicle flies its commanded line to the exact detection point, then the exact arcs of
+    :data:`~ccm_opt.models.geometry.three_arc_point` (or
+    :data:`~ccm_opt.models.geometry.sharp_turn_point`),
+    then the commanded line again. This is the reference the simulator is checked against;
+    the simulator itself never uses it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter.
+    t : array_like
+        Times [s].
+    maneuver : {"curvature", "sharp"}
+        The variant.
+
+    Returns
+    -------
+    position : ndarray (N, 3)
+        NED positions [m].
+    region : ndarray (N,) of int
+        Region at each time.
+    plan : ManeuverPlan or None
+        The plan at the exact detection, or None when the path never comes within dd.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.sim.guidance import reference_path
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> pos, region, plan = reference_path(thesis_scenario(1), [0.0, 20.0])
+    >>> np.round(pos[0], 9).tolist(), region.tolist()
+    ([0.0, 0.0, 10.0], [0, 4])
+    """
+    if maneuver not in MANEUVERS:
+        raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    start = np.asarray(scenario.start, dtype=float)
+    vel = np.asarray(scenario.velocity, dtype=float)
+    straight = start + np.outer(t, vel)
+    t_det = detection_time(scenario)
+    if not math.isfinite(t_det):
+        return straight, np.zeros(t.shape, dtype=int), None
+    plan = plan_maneuver(scenario, start + t_det * vel, vel, maneuver, t_det)
+    if not plan.needed:
+        return straight, np.zeros(t.shape, dtype=int), plan
+    point = three_arc_point if maneuver == "curvature" else sharp_turn_point
+    s = scenario.speed * (t - t_det)
+    xy, _, region = point(s, plan.dd_effective, plan.r_effective, plan.offset)
+    xy = np.reshape(xy, (-1, 2))
+    pos = (
+        plan.detection_point
+        + np.outer(xy[:, 0], plan.tangent)
+        + np.outer(xy[:, 1], plan.avoid_direction)
+    )
+    return pos, np.asarray(region, dtype=int).reshape(-1), plan
+
+
+__test__ = doctests(globals())

@@ -1,0 +1,488 @@
+"""Integrator-based replay of the reactive avoidance maneuver (Secs. 4.3 and 5.2, Figs. 11-27).
+
+:func:`simulate` flies a :class:`~ccm_opt.sim.scenario.Scenario` under a guidance state machine:
+:class:`~ccm_opt.sim.guidance.ReactiveGuidance` for the planar and geometric 3D forms, or
+:class:`~ccm_opt.ThesisGuidance` for the thesis's 3D equations (``form="thesis"``).
+A ``casadi.integrator`` (CVODES by default) propagates the kinematics of
+:data:`~ccm_opt.sim.guidance.planar_rhs` with the region's turn-rate vector (or the angle state of
+:data:`~ccm_opt.models.frames.thesis_rhs`); each call returns a whole output grid, on which the
+signal that ends the region (:data:`~ccm_opt.sim.guidance.guidance_signals`) and its time
+derivative are evaluated inside the same CasADi function. A sign change brackets the switch;
+a cubic Hermite root of the signal, then Newton steps on fresh integrator calls, place it to
+the integrator's tolerance, not to the output grid. The closed-form geometry only sizes the
+integration horizon (how many output points to ask for); it never decides a switch.
+
+The integrators are built once per (method, options, grid size, signal, dynamics) and cached.
+Positions are integrated relative to the region's start point, which keeps the relative
+tolerance meaningful far from the origin. The result, :class:`~ccm_opt.sim.trajectory.Trajectory`,
+lives in :mod:`ccm_opt.sim.trajectory` and is re-exported here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .._casadi import check_integrator
+from .._validation import check_choice, real_number
+from ..errors import InvalidParameterError
+from .guidance.base import Event, Guidance, closest_approach_time
+from .guidance.planar import MANEUVERS, ReactiveGuidance
+from .guidance.thesis_form import ThesisGuidance
+from .scenario import Scenario, resolve_radius
+from .trajectory import FORMS, Trajectory
+
+__all__ = ["DEFAULT_INTEGRATOR_OPTIONS", "default_t_final", "simulate"]
+
+DEFAULT_INTEGRATOR_OPTIONS = {
+    "cvodes": {
+        "abstol": 1e-10,
+        "reltol": 1e-10,
+        "linear_multistep_method": "adams",
+        "nonlinear_solver_iteration": "functional",
+    },
+    "idas": {"abstol": 1e-10, "reltol": 1e-10},
+    "rk": {"number_of_finite_elements": 4},
+    "collocation": {"number_of_finite_elements": 2, "interpolation_order": 4},
+}
+"""Options used for each integrator method unless overridden. The problem is not stiff, so
+CVODES runs its Adams method with functional iteration (no Jacobian)."""
+
+# Output-grid sizes of the cached integrators: steps of at most 25% keep the overshoot past a
+# predicted switch small; longer flights take several calls of the largest.
+_LADDER = tuple(sorted({k * 2**e for e in range(2, 9) for k in (4, 5, 6, 7)}))
+_LOCAL = threading.local()  # per-thread CasADi buffers: a buffer is not re-entrant
+_MIN_STEPS = 16  # output steps at least in a region whose end is located as an event
+
+
+class _Segment:
+    """One cached CasADi function: integrate an output grid and evaluate one signal on it.
+
+    The right-hand side is the guidance's vehicle model driven by its command,
+    ``dynamics.rhs(x, command(x, p))``; the signal is the guidance's ``signals`` output of
+    that name, with its time derivative along the flow (``jtimes``).
+    """
+
+    def __init__(self, guidance: Guidance, method: str, options: tuple, n: int, signal) -> None:
+        dyn, command, signals = guidance.dynamics, guidance.command, guidance.signals
+        nx, npar = dyn.state_size, command.input_sizes[1]
+        nq = signals.input_sizes[1]
+        x, omega, h = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("h")
+        q = ca.SX.sym("q", nq)
+        rhs = dyn.rhs(x, command.casadi(x, omega))
+        dae = {"x": x, "p": ca.vertcat(omega, h), "ode": h * rhs}
+        grid = [float(k) for k in range(n + 1)]
+        integ = ca.integrator(f"replay_{n}", method, dae, 0.0, grid, dict(options))
+        x0, om, hh, qq = (
+            ca.MX.sym(nm, k) for nm, k in [("x0", nx), ("om", npar), ("h", 1), ("q", nq)]
+        )
+        xs = integ(x0=x0, p=ca.vertcat(om, hh))["xf"]
+        rows = [xs]
+        if signal is not None:
+            sig = signals.named(x, q)[signal]
+            gdot = ca.jtimes(sig, x, rhs)
+            fsig = ca.Function("signal", [x, omega, q], [ca.vertcat(sig, gdot)])
+            mapped = fsig.map(f"signal_{n}", "serial", n + 1, [1, 2], [])
+            rows.append(mapped(xs, om, qq))
+        self.nx = nx
+        self.rows = nx + (2 if signal is not None else 0)
+        self.n = n
+        fn = ca.Function(f"segment_{n}", [x0, om, hh, qq], [ca.vertcat(*rows)])
+        self._fn = fn  # keep alive: the buffer refers to it
+        self._buf, self._eval = fn.buffer()
+        self._x0, self._om = np.zeros(nx), np.zeros(npar)
+        self._h, self._q = np.zeros(1), np.zeros(nq)
+        self._out = np.zeros(self.rows * (n + 1))
+        for k, arr in enumerate((self._x0, self._om, self._h, self._q)):
+            self._buf.set_arg(k, memoryview(arr))
+        self._buf.set_res(0, memoryview(self._out))
+
+    def __call__(self, x0, omega, h, q) -> np.ndarray:
+        """Output grid ``(rows, n + 1)``: state, then signal and its rate; column 0 is ``x0``."""
+        self._x0[:] = x0
+        self._om[:] = omega
+        self._h[0] = h
+        self._q[:] = q
+        self._eval()
+        return self._out.reshape(self.n + 1, self.rows).T.copy()
+
+
+def _segment(ctx: _Context, n: int, signal: str | None) -> _Segment:
+    cache = getattr(_LOCAL, "segments", None)
+    if cache is None:
+        cache = _LOCAL.segments = {}
+    g = ctx.guidance
+    key = (ctx.method, ctx.options, n, signal, g.dynamics, g.command, g.signals)
+    seg = cache.get(key)
+    if seg is None:
+        seg = cache[key] = _Segment(g, ctx.method, ctx.options, n, signal)
+    return seg
+
+
+@dataclass(frozen=True)
+class _Context:
+    guidance: Guidance
+    method: str
+    options: tuple
+    dt: float  # output step
+    every: int  # 0: continuous guidance; k: the law is sampled every k output steps
+    event_tol: float
+
+
+def _shift(x, base):
+    x = np.array(x, dtype=float)
+    x[0:3] += base if x.ndim == 1 else base[:, None]
+    return x
+
+
+# --------------------------------------------------------------------------- event location
+def _hermite_root(g0, g1, d0, d1, span) -> float:
+    """Root in [0, 1] of the cubic Hermite interpolant of a signal over one output step."""
+    a0, a1 = d0 * span, d1 * span
+    lo, hi = 0.0, 1.0
+    u = g0 / (g0 - g1)
+    for _ in range(30):
+        u2, u3 = u * u, u * u * u
+        f = (2 * u3 - 3 * u2 + 1) * g0 + (u3 - 2 * u2 + u) * a0 + (-2 * u3 + 3 * u2) * g1
+        f += (u3 - u2) * a1
+        if f == 0.0:
+            return u
+        if (f > 0) == (g0 > 0):
+            lo = u
+        else:
+            hi = u
+        df = (6 * u2 - 6 * u) * (g0 - g1) + (3 * u2 - 4 * u + 1) * a0 + (3 * u2 - 2 * u) * a1
+        step = u - f / df if df != 0.0 else 0.5 * (lo + hi)
+        u = step if lo < step < hi else 0.5 * (lo + hi)
+        if hi - lo < 1e-15:
+            break
+    return u
+
+
+class _Run:
+    """Samples collected during one replay, as lists of per-chunk arrays."""
+
+    def __init__(self, nx: int) -> None:
+        self.nx = nx
+        self.t: list[np.ndarray] = []
+        self.x: list[np.ndarray] = []
+        self.region: list[np.ndarray] = []
+
+    def add(self, t, x, region: int) -> None:
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if t.size:
+            self.t.append(t)
+            self.x.append(np.reshape(x, (self.nx, -1)))
+            self.region.append(np.full(t.shape, region, dtype=int))
+
+
+def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
+    """Integrate one region from ``(t0, x0)``; return ``(t, x)`` of its end event, or None."""
+    guidance, nx = ctx.guidance, len(x0)
+    base = np.array(x0[0:3], dtype=float)
+    # positions are integrated relative to the region's start point
+    qs = np.asarray(guidance.signal_parameters(base), dtype=float)
+    state = np.array(x0, dtype=float)
+    state[0:3] = 0.0
+    omega = np.asarray(guidance.command_parameters(), dtype=float)
+    h, eps = ctx.dt, 1e-12 * max(1.0, abs(t_end))
+    pred = law.predicted_duration
+    if not ctx.every and 0.0 < pred < _MIN_STEPS * h:
+        # A region shorter than a few output steps is sampled finer, so that a signal which
+        # leaves zero and comes back (region 2) is bracketed rather than stepped over.
+        h = pred / _MIN_STEPS
+    t_start, flown, first = t0, 0, include_start
+    while True:
+        remaining = t_end - t0
+        if remaining <= eps:
+            if first:
+                run.add(t0, _shift(state, base), law.region)
+            return None
+        horizon = remaining
+        if math.isfinite(law.predicted_duration):
+            ahead = 1.05 * law.predicted_duration + 2 * h - (t0 - t_start)
+            horizon = min(remaining, max(ahead, 2 * h))
+        need = max(1, math.ceil(horizon / h - 1e-9))
+        n = next((k for k in _LADDER if k >= need), _LADDER[-1])
+        out = _segment(ctx, n, law.signal)(state, omega, h, qs)
+        times = t0 + h * np.arange(n + 1)
+        last = int(np.searchsorted(times, t_end - eps, side="right")) - 1
+        hit = None
+        if law.signal is not None and last >= 1:
+            g = law.direction * out[nx, : last + 1]
+            if ctx.every:  # discrete guidance loop: test the condition on its samples only
+                k = np.arange(1, last + 1)
+                ks = k[((flown + k) % ctx.every == 0) & (g[1:] >= 0)]
+            else:
+                ks = np.flatnonzero((g[1:] >= 0) & (g[:-1] < 0)) + 1
+            hit = int(ks[0]) if len(ks) else None
+        lo = 0 if first else 1
+        if hit is not None:
+            run.add(times[lo:hit], _shift(out[:nx, lo:hit], base), law.region)
+            if ctx.every:
+                t_hit, x_hit = times[hit], out[:nx, hit]
+            else:
+                t_hit, x_hit = _refine(out, hit, times, omega, qs, law.signal, ctx)
+            x_hit = _shift(x_hit, base)
+            run.add(t_hit, x_hit, law.region)
+            return t_hit, x_hit
+        run.add(times[lo : last + 1], _shift(out[:nx, lo : last + 1], base), law.region)
+        if last < n or times[n] >= t_end - eps:
+            if times[last] < t_end - eps:
+                # the partial step up to t_end is tested for the switch too
+                tail = _segment(ctx, 1, law.signal)
+                end = tail(out[:nx, last], omega, t_end - times[last], qs)
+                pair = np.column_stack([out[: end.shape[0], last], end[:, 1]])
+                pair_t = np.array([times[last], t_end])
+                g = law.direction * pair[nx] if law.signal is not None else None
+                if g is not None and not ctx.every and g[0] < 0 <= g[1]:
+                    t_hit, x_hit = _refine(pair, 1, pair_t, omega, qs, law.signal, ctx)
+                    x_hit = _shift(x_hit, base)
+                    run.add(t_hit, x_hit, law.region)
+                    return t_hit, x_hit
+                run.add(t_end, _shift(end[:nx, 1], base), law.region)
+            return None
+        state, t0, flown, first = out[:nx, n].copy(), times[n], flown + n, False
+        if h < ctx.dt and t0 - t_start > 2 * pred:  # not where predicted: normal steps
+            h = ctx.dt
+
+
+def _refine(out, k, times, omega, qs, signal, ctx: _Context):
+    """Place the zero crossing between output columns k-1 and k to ``event_tol``."""
+    nx = ctx.guidance.dynamics.state_size
+    span = times[k] - times[k - 1]
+    g0, g1, d0, d1 = out[nx, k - 1], out[nx, k], out[nx + 1, k - 1], out[nx + 1, k]
+    tau = _hermite_root(g0, g1, d0, d1, span) * span
+    one = _segment(ctx, 1, signal)
+    res = one(out[:nx, k - 1], omega, tau, qs)
+    for _ in range(8):
+        g, gd = res[nx, 1], res[nx + 1, 1]
+        step = g / gd if gd != 0.0 else 0.0
+        if abs(step) <= ctx.event_tol or not 0.0 < tau - step <= 2 * span:
+            break
+        tau -= step
+        res = one(out[:nx, k - 1], omega, tau, qs)
+    return times[k - 1] + tau, res[:nx, 1]
+
+
+# --------------------------------------------------------------------------- driver
+_METHODS = tuple(DEFAULT_INTEGRATOR_OPTIONS)
+
+
+def default_t_final(scenario: Scenario) -> float:
+    """Default end time of a replay: ``2 t_cpa + 2 dd / V`` [s].
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter.
+
+    Returns
+    -------
+    float
+        ``2 t_cpa + 2 dd / V`` [s]: ``t_cpa`` is the time to the closest point of approach on
+        the commanded path (0 if it is behind); the rejoin lies ``d <= dd`` beyond it, so the
+        default covers the maneuver and some cruise after it.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> from ccm_opt.sim.replay import default_t_final
+    >>> round(default_t_final(thesis_scenario(3)), 6)
+    20.0
+    """
+    t_close = closest_approach_time(scenario)
+    return 2 * max(t_close, 0.0) + 2 * scenario.detection_distance / scenario.speed
+
+
+def simulate(
+    scenario: Scenario,
+    maneuver: str = "curvature",
+    t_final: float | None = None,
+    dt: float = 0.01,
+    *,
+    form: str = "geometric",
+    guidance_rate: float | None = None,
+    method: str = "cvodes",
+    event_tol: float = 1e-10,
+    elevation_band: float = math.radians(1.0),
+    settle_tol: float = 1e-6,
+    guidance: Guidance | None = None,
+    **integrator_options,
+) -> Trajectory:
+    """Replay the reactive avoidance maneuver with a ``casadi.integrator`` (Secs. 4.3, 5.2).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter.
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The three-arc maneuver of Ch. 4, or the sharp turn of Eq. 4.1 (geometric form only).
+    t_final : float, optional
+        End time [s]. Default: twice the time to the closest point of approach on the
+        commanded path plus ``2 dd / V``, which covers the maneuver and some cruise after it.
+    dt : float, default 0.01
+        Output step [s]. Switches are located independently of it.
+    form : {"geometric", "thesis"}, default "geometric"
+        ``"geometric"``: the velocity turns about the normal of the avoidance plane (the
+        scenario's plane, or for ``plane="3d"`` the plane of its ``avoidance``) at V / radius;
+        no direction of flight is singular. ``"thesis"``: the coupled heading and elevation
+        rates of Eqs. 5.1-5.5 (:class:`~ccm_opt.ThesisGuidance`), faithfully,
+        including where they misbehave; its trouble is in ``status`` and the metrics.
+    guidance_rate : float, optional
+        Rate of a discrete guidance loop [Hz]: the switching conditions are tested only every
+        ``1 / guidance_rate`` seconds and the commanded turn is held in between (the output
+        step then divides that period). Default: continuous guidance, switches located as
+        events.
+    method : {"cvodes", "idas", "rk", "collocation"}, default "cvodes"
+        The ``casadi.integrator`` plugin.
+    event_tol : float, default 1e-10
+        Tolerance on the time of each switch [s].
+    elevation_band : float, default radians(1)
+        Thesis form: half-width of its error band around +-90 deg elevation [rad].
+    settle_tol : float, default 1e-6
+        Thesis form: tolerance on heading and elevation for "settled" [rad].
+    guidance : Guidance, optional
+        A guidance law to fly instead of the one ``form`` and ``maneuver`` name (any
+        implementation of :class:`~ccm_opt.sim.guidance.base.Guidance`, built for this
+        scenario with its radius resolved); ``form`` then only labels the result.
+    **integrator_options
+        Options of the plugin (e.g. ``abstol``, ``reltol``), merged over
+        :data:`DEFAULT_INTEGRATOR_OPTIONS`. Unknown options raise.
+
+    Returns
+    -------
+    Trajectory
+        Samples, switches, the plan flown and, via ``metrics()``, its figures of merit.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a bad scenario, maneuver, form, time, rate, method or integrator option (before
+        any work).
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> from ccm_opt.sim.replay import simulate
+    >>> traj = simulate(thesis_scenario(1))
+    >>> [e.name for e in traj.events]
+    ['detection', 'tangent point', 'leave avoidance circle', 'commanded heading regained']
+    >>> round(traj.metrics().min_distance, 6), traj.geometry_error() < 1e-4
+    (50.0, True)
+    >>> thesis = simulate(thesis_scenario(3), form="thesis")
+    >>> thesis.metrics().settled, round(thesis.metrics().clearance, 2)
+    (True, -6.1)
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_choice("maneuver", maneuver, MANEUVERS)
+    check_choice("form", form, FORMS)
+    if form == "thesis" and maneuver != "curvature":
+        raise InvalidParameterError(
+            "maneuver", maneuver, 'the thesis form (Ch. 5) flies the "curvature" maneuver only'
+        )
+    dt = real_number("dt", dt, positive=True)
+    t_final = real_number("t_final", t_final, positive=True, allow_none=True)
+    rate = real_number("guidance_rate", guidance_rate, positive=True, allow_none=True)
+    event_tol = real_number("event_tol", event_tol, positive=True)
+    check_choice("method", method, _METHODS)
+    options = {**DEFAULT_INTEGRATOR_OPTIONS[method], **integrator_options}
+    options_key = tuple(sorted(options.items()))
+    try:
+        hash(options_key)
+    except TypeError:
+        raise InvalidParameterError(
+            "integrator_options", integrator_options, "values must be numbers or strings"
+        ) from None
+    check_integrator(method, options_key)
+    scenario = resolve_radius(scenario)
+    if guidance is None:
+        guidance = _guidance(scenario, maneuver, form, elevation_band, settle_tol)
+    elif not isinstance(guidance, Guidance):
+        raise InvalidParameterError("guidance", guidance, "must implement the Guidance protocol")
+    if t_final is None:
+        t_final = default_t_final(scenario)
+    every = 0
+    if rate is not None:
+        every = max(1, round(1.0 / (rate * dt)))
+        dt = 1.0 / (rate * every)
+    ctx = _Context(guidance, method, options_key, dt, every, event_tol)
+
+    x = guidance.initial_state()
+    run = _Run(len(x))
+    events: list[Event] = []
+    status: list[str] = []
+    t = 0.0
+    include = True
+    if guidance.detects(x):  # the start is already within dd, closing
+        run.add(t, x, 0)
+        event, x = guidance.switch(t, x)
+        events.append(event)
+    try:
+        while True:
+            law = guidance.law()
+            end = _fly_region(run, law, t, x, t_final, ctx, include)
+            if end is None:
+                break
+            t, x_end = end
+            event, x = guidance.switch(t, x_end)
+            events.append(event)
+            include = event.region_to != event.region_from or event.heading_jump != 0.0
+    except RuntimeError as err:
+        status.append(f"integrator failed at t={t:g}: {str(err).splitlines()[-1][:160]}")
+    tt = np.concatenate(run.t)
+    xx = np.concatenate(run.x, axis=1).T
+    region = np.concatenate(run.region)
+    plan = guidance.plan
+    velocity, turn = guidance.flown(xx, region)
+    # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
+    peak = float(np.max(np.linalg.norm(turn, axis=1)) * scenario.speed)
+    a_max = scenario.vehicle.a_max
+    exceeds = bool(peak > a_max * (1 + 1e-9))
+    if plan is None:
+        status.append("no detection before t_final")
+    elif not plan.needed:
+        status.append("no maneuver: the commanded path clears the avoidance zone")
+    else:
+        status.extend(guidance.status(t_final, bool(status)))
+    if exceeds:
+        status.append(f"a_max exceeded: peak a_lat {peak:.6g} m/s^2 > a_max {a_max:.6g} m/s^2")
+    traj = Trajectory(
+        scenario=scenario,
+        maneuver=maneuver,
+        t=tt,
+        position=np.ascontiguousarray(xx[:, 0:3]),
+        velocity=np.ascontiguousarray(velocity),
+        region=region,
+        turn_rate=turn,
+        events=tuple(events),
+        plan=plan,
+        r_sphere=scenario.r_sphere,
+        radius_source=scenario.radius_source,
+        a_lat_peak=peak,
+        exceeds_a_max=exceeds,
+        status="; ".join(status) or "ok",
+        method=method,
+        integrator_options=dict(options),
+        guidance_rate=rate,
+        form=form,
+    )
+    if plan is not None and plan.needed:
+        flags = guidance.review(traj)
+        if flags:
+            kept = [] if traj.status == "ok" else [traj.status]
+            traj = dataclasses.replace(traj, status="; ".join([*kept, *flags]))
+    return traj
+
+
+def _guidance(scenario, maneuver, form, elevation_band, settle_tol) -> Guidance:
+    """The law that ``form`` names: the thesis's 3D equations, or the geometric form."""
+    if form == "thesis":
+        return ThesisGuidance(scenario, elevation_band, settle_tol)
+    return ReactiveGuidance(scenario, maneuver)

@@ -1,0 +1,505 @@
+"""Scenario objects of the reactive avoidance simulation: vehicle, obstacle, encounter (Chs. 4-5).
+
+A :class:`Scenario` is everything a replay needs: where the vehicle starts, its commanded
+velocity (the commanded trajectory is the straight line through the start along it), the
+obstacle, the avoidance-zone radius ``r_sphere``, the detection distance and the plane of the
+maneuver: ``"horizontal"`` or ``"vertical"`` (Ch. 4, Tables 1-2), or ``"3d"`` (Ch. 5,
+Table 3: any direction of flight, the avoidance plane chosen by ``avoidance``). Scenarios
+are frozen, validated on construction (every check before any work, each error naming its
+field), and load from and save to TOML files so that a study can be kept::
+
+    name = "thesis-1"
+    plane = "horizontal"
+    start = [0.0, 0.0, 10.0]
+    velocity = [30.0, 30.0, 0.0]
+    r_sphere = 50.0            # or "optimal": sized by optimize_radius for the vehicle
+    detection_distance = 75.0
+
+    [obstacle]
+    center = [150.0, 150.0, 10.0]
+    radius = 0.0
+
+    [vehicle]                  # optional; limits default to none
+    a_max = 49.03325
+
+A 3D scenario adds ``plane = "3d"`` and, optionally, ``avoidance = "away"`` (the default),
+``"horizontal"``, ``"vertical"``, an angle about the velocity [rad] or a NED vector
+``[n, e, d]`` (see :mod:`ccm_opt.models.frames`). Planar files need no ``avoidance`` key and are
+written without one.
+
+:func:`ccm_opt.studies.thesis.scenario` builds the scenarios of Tables 1, 2 and 3.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomli_w
+
+from .._validation import real_number, vector3
+from ..errors import InvalidParameterError
+from ..models.frames import avoidance_direction, parse_avoidance
+from ..optimize.radius import optimize_radius
+from .obstacles import Obstacle, Static
+from .vehicles import PointMass, Vehicle
+
+__all__ = ["PLANES", "Scenario", "load_scenario", "resolve_radius", "save_scenario"]
+
+PLANES = ("horizontal", "vertical", "3d")
+"""Planes of the maneuver: heading changes (Table 1), elevation changes (Table 2), or any
+direction of flight with the avoidance plane of the scenario's ``avoidance`` (Table 3)."""
+
+_TURNS = {"horizontal": ("right", "left"), "vertical": ("up", "down")}
+_LEVEL_TOL = 1e-9  # relative vertical speed below which flight counts as level
+_VEHICLE_KEYS = ("a_max", "speed_min", "speed_max")  # the vehicle as a TOML table
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One encounter: commanded straight flight, an obstacle, the CCM parameters (Tables 1-2).
+
+    Parameters
+    ----------
+    start : array_like, shape (3,)
+        NED start position [m]; the commanded trajectory is the line through it along
+        ``velocity``.
+    velocity : array_like, shape (3,)
+        Commanded NED velocity [m/s]; its norm is the constant speed V.
+    obstacle : Obstacle
+        The obstacle.
+    r_sphere : float, ``"optimal"`` or RadiusSolution
+        Avoidance-zone radius R_sphere [m]. ``"optimal"`` asks for the radius that
+        :func:`ccm_opt.optimize_radius` gives for the vehicle's ``a_max`` and ``objective``:
+        the scenario keeps the request, and :func:`resolve_radius` (which
+        :func:`ccm_opt.sim.replay` and :func:`ccm_opt.optimal_avoidance` call) solves it for
+        the scenario as it is, so a copy with another speed is sized for that speed. A
+        ``RadiusSolution`` is flown as it is, if it was sized for this speed, detection
+        distance and obstacle radius. The solution is kept in ``radius_solution`` and
+        described by :attr:`radius_source`.
+    detection_distance : float
+        Detection distance dd [m] (Sec. 3.2).
+    plane : {"horizontal", "vertical", "3d"}, default "horizontal"
+        Plane of the maneuver: heading changes in level flight (Table 1), elevation changes
+        in the vertical plane of the velocity (Table 2), or ``"3d"``: any direction of flight
+        (Table 3, Ch. 5), in the plane of the velocity and the ``avoidance`` direction.
+    vehicle : Vehicle, optional
+        Flight-envelope limits (default: none).
+    turn : str, optional
+        Side to turn to when the obstacle lies on the commanded path, as in the thesis:
+        ``"right"``/``"left"`` (horizontal plane or avoidance, default right) or
+        ``"up"``/``"down"`` (vertical, default up); None for the other 3D avoidance
+        directions, which name the side themselves. An obstacle off the path is always avoided
+        on the far side.
+    objective : str, default "thesis"
+        Objective passed to :func:`ccm_opt.optimize_radius` when ``r_sphere="optimal"``.
+    name : str, default ""
+        Label used in tables, plots and files.
+    radius_solution : RadiusSolution, optional
+        The sizing result behind ``r_sphere`` (set from ``r_sphere`` when that is a solution
+        or ``"optimal"``).
+    avoidance : str, float or array_like (3,), optional
+        Only with ``plane="3d"`` (default there ``"away"``): the avoidance direction that,
+        with the velocity, spans the plane of the maneuver: ``"horizontal"``,
+        ``"vertical"``, an angle about the velocity vector [rad] (0 up, pi/2 right), a NED
+        vector (its part perpendicular to the velocity), or ``"away"`` (away from the
+        obstacle's offset; for an obstacle on the path, the thesis's own turn). See
+        :mod:`ccm_opt.models.frames`. None for the planar planes.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming the field, for a scenario that cannot be flown: ``r_sphere <= obstacle.radius``,
+        ``detection_distance <= r_sphere``, a radius solution sized for another case or
+        infeasible, ``"optimal"`` without a finite ``vehicle.a_max``, zero velocity or a
+        speed outside the vehicle's limits, a start inside the avoidance zone, NaN anywhere,
+        a velocity that does not fit the plane (climbing flight in the horizontal plane,
+        vertical flight in the vertical plane), an unknown or zero-length ``avoidance`` (or
+        one parallel to the velocity), or ``avoidance`` with a planar plane.
+
+    Examples
+    --------
+    >>> from ccm_opt import Obstacle, Scenario
+    >>> s = Scenario([0, 0, 10], [30, 30, 0], Obstacle([150, 150, 10]), 50.0, 75.0)
+    >>> round(s.speed, 4), s.turn, s.radius_source
+    (42.4264, 'right', 'given')
+    """
+
+    start: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+    obstacle: Obstacle
+    r_sphere: float | str
+    detection_distance: float
+    plane: str = "horizontal"
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    turn: str | None = None
+    objective: str = "thesis"
+    name: str = ""
+    radius_solution: Any = field(default=None, repr=False)
+    avoidance: Any = None
+
+    def __post_init__(self) -> None:
+        start = vector3("start", self.start)
+        velocity = vector3("velocity", self.velocity)
+        if not isinstance(self.obstacle, Obstacle):
+            raise InvalidParameterError("obstacle", self.obstacle, "must be an Obstacle")
+        if not isinstance(self.vehicle, Vehicle):
+            raise InvalidParameterError("vehicle", self.vehicle, "must be a Vehicle")
+        if self.plane not in PLANES:
+            raise InvalidParameterError("plane", self.plane, f"must be one of {list(PLANES)}")
+        if not isinstance(self.name, str):
+            raise InvalidParameterError("name", self.name, "must be a string")
+        if not isinstance(self.objective, str):
+            raise InvalidParameterError("objective", self.objective, "must be a string")
+        avoidance = self._resolve_avoidance()
+        turns = _TURNS.get(self.plane if avoidance is None else avoidance, (None,))
+        turn = turns[0] if self.turn is None else self.turn
+        if turn not in turns:
+            raise InvalidParameterError(
+                "turn", self.turn, f"must be one of {list(turns)}" if turns[0] else
+                f"must be None with avoidance={avoidance!r} (it names its own side)"
+            )  # fmt: skip
+        dd = real_number("detection_distance", self.detection_distance, positive=True)
+        speed = float(np.linalg.norm(velocity))
+        if speed == 0.0:
+            raise InvalidParameterError("velocity", self.velocity, "must not be zero")
+        lim = self.vehicle
+        if not lim.speed_min <= speed <= lim.speed_max:
+            raise InvalidParameterError(
+                "velocity",
+                self.velocity,
+                f"speed {speed:g} m/s is outside the vehicle's limits "
+                f"[{lim.speed_min:g}, {lim.speed_max:g}]",
+            )
+        if self.plane == "horizontal" and abs(velocity[2]) > _LEVEL_TOL * speed:
+            raise InvalidParameterError(
+                "velocity", self.velocity, 'must be level (down-velocity 0) for plane="horizontal"'
+            )
+        if self.plane == "vertical" and math.hypot(*velocity[:2]) <= _LEVEL_TOL * speed:
+            raise InvalidParameterError(
+                "velocity", self.velocity, 'must not be vertical for plane="vertical"'
+            )
+        r_sphere, solution = self._check_radius(speed, dd)
+        if r_sphere != "optimal":
+            _check_zone(r_sphere, dd, start, self.obstacle)
+        if avoidance is not None:  # a vector parallel to the velocity names no plane
+            avoidance_direction(velocity, avoidance, start, self.obstacle.center)
+        pairs = [("start", start), ("velocity", velocity), ("turn", turn)]
+        for key, value in [*pairs, ("avoidance", avoidance)]:
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "detection_distance", dd)
+        object.__setattr__(self, "r_sphere", r_sphere)
+        object.__setattr__(self, "radius_solution", solution)
+
+    def _resolve_avoidance(self):
+        if self.plane != "3d":
+            if self.avoidance not in (None, self.plane):
+                raise InvalidParameterError(
+                    "avoidance", self.avoidance, f'needs plane="3d" (plane is {self.plane!r})'
+                )
+            return None
+        return parse_avoidance("away" if self.avoidance is None else self.avoidance)
+
+    def _check_radius(self, speed: float, dd: float) -> tuple[float | str, Any]:
+        spec, solution = self.r_sphere, self.radius_solution
+        if isinstance(spec, str):
+            if spec != "optimal":
+                raise InvalidParameterError("r_sphere", spec, 'must be a number or "optimal"')
+            if not math.isfinite(self.vehicle.a_max):
+                raise InvalidParameterError(
+                    "r_sphere", spec, '"optimal" needs a finite vehicle.a_max'
+                )
+            if solution is not None:
+                raise InvalidParameterError(
+                    "radius_solution", solution, 'must be None with r_sphere="optimal"'
+                )
+            return spec, None
+        if hasattr(spec, "r_sphere") and hasattr(spec, "feasible"):
+            solution, spec = spec, spec.r_sphere
+        r_sphere = real_number("r_sphere", spec, positive=True)
+        if solution is not None:
+            _check_solution(solution, r_sphere, speed, dd, self.obstacle.radius)
+        return r_sphere, solution
+
+    @property
+    def speed(self) -> float:
+        """The constant speed V = |velocity| [m/s]."""
+        return float(np.linalg.norm(self.velocity))
+
+    @property
+    def radius_source(self) -> str:
+        """Why this ``r_sphere``: ``"given"`` or the sizing that chose it."""
+        sol = self.radius_solution
+        if self.r_sphere == "optimal":
+            return f"optimize_radius(objective={self.objective!r}) when flown"
+        if sol is None:
+            return "given"
+        parts = [f"objective={sol.objective!r}"]
+        for key in ("status", "active"):
+            if getattr(sol, key, None):
+                parts.append(f"{key}={getattr(sol, key)!r}")
+        return f"optimize_radius({', '.join(parts)})"
+
+    def replace(self, **changes) -> Scenario:
+        """A copy with some fields changed, validated again (``dataclasses.replace``).
+
+        Examples
+        --------
+        >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+        >>> thesis_scenario(1).replace(r_sphere=60.0).r_sphere
+        60.0
+        """
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Plain data for a TOML file (see the module notes for the layout).
+
+        A radius chosen by ``optimize_radius`` is written as its number, with the reason in the
+        informational key ``radius_source``.
+        """
+        out: dict[str, Any] = {}
+        if self.name:
+            out["name"] = self.name
+        out["plane"] = self.plane
+        out["start"] = list(self.start)
+        out["velocity"] = list(self.velocity)
+        out["r_sphere"] = self.r_sphere
+        out["detection_distance"] = self.detection_distance
+        if self.turn is not None:
+            out["turn"] = self.turn
+        if self.avoidance is not None:
+            spec = self.avoidance
+            out["avoidance"] = list(spec) if isinstance(spec, tuple) else spec
+        if self.objective != "thesis":
+            out["objective"] = self.objective
+        if self.radius_solution is not None:
+            out["radius_source"] = self.radius_source
+        if self.obstacle.motion != Static():
+            raise InvalidParameterError(
+                "obstacle.motion", self.obstacle.motion, "only a static obstacle has a TOML form"
+            )
+        if self.vehicle.dynamics != PointMass():
+            raise InvalidParameterError(
+                "vehicle.dynamics", self.vehicle.dynamics, "only the point mass has a TOML form"
+            )
+        out["obstacle"] = {"center": list(self.obstacle.center), "radius": self.obstacle.radius}
+        out["vehicle"] = {key: getattr(self.vehicle, key) for key in _VEHICLE_KEYS}
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict) -> Scenario:
+        """Build a scenario from the plain data of :meth:`to_dict` (unknown keys raise)."""
+        if not isinstance(data, dict):
+            raise InvalidParameterError("scenario", data, "must be a table of fields")
+        data = dict(data)
+        data.pop("radius_source", None)  # informational only
+        known = {f.name for f in dataclasses.fields(cls)} - {"radius_solution"}
+        for key in data:
+            if key not in known:
+                raise InvalidParameterError(
+                    key, data[key], f"unknown scenario field; {sorted(known)}"
+                )
+        for key in ("start", "velocity", "obstacle", "r_sphere", "detection_distance"):
+            if key not in data:
+                raise InvalidParameterError(key, None, "missing scenario field")
+        obstacle = data["obstacle"]
+        if isinstance(obstacle, dict):
+            unknown = set(obstacle) - {"center", "radius"}
+            if unknown:
+                key = sorted(unknown)[0]
+                raise InvalidParameterError(f"obstacle.{key}", obstacle[key], "unknown field")
+            if "center" not in obstacle:
+                raise InvalidParameterError("obstacle.center", None, "missing obstacle field")
+            data["obstacle"] = Obstacle(**obstacle)
+        vehicle = data.get("vehicle")
+        if isinstance(vehicle, dict):
+            unknown = set(vehicle) - set(_VEHICLE_KEYS)
+            if unknown:
+                key = sorted(unknown)[0]
+                raise InvalidParameterError(f"vehicle.{key}", vehicle[key], "unknown field")
+            data["vehicle"] = Vehicle(**vehicle)
+        return cls(**data)
+
+    def to_toml(self, path: str | Path) -> Path:
+        """Write the scenario to a TOML file; returns the path."""
+        return save_scenario(self, path)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> Scenario:
+        """Read a scenario from a TOML file."""
+        return load_scenario(path)
+
+
+def _check_solution(solution, r_sphere: float, speed: float, dd: float, ro: float) -> None:
+    """A radius solution flies only the case it was sized for, and only if it is feasible."""
+    if not getattr(solution, "feasible", False):
+        status = getattr(solution, "status", "?")
+        raise InvalidParameterError(
+            "r_sphere", solution.r_sphere, f"the radius solution is infeasible: {status}"
+        )
+    if not math.isclose(r_sphere, solution.r_sphere, rel_tol=1e-12):
+        raise InvalidParameterError(
+            "r_sphere",
+            r_sphere,
+            f"differs from radius_solution.r_sphere={solution.r_sphere!r}; "
+            "pass radius_solution=None to fly another radius",
+        )
+    case = {"speed": speed, "detection_distance": dd, "obstacle_radius": ro}
+    for key, value in case.items():
+        sized = getattr(solution, key, value)
+        if not math.isclose(sized, value, rel_tol=1e-12, abs_tol=1e-12):
+            raise InvalidParameterError(
+                "radius_solution",
+                f"{key}={sized!r}",
+                f"was sized for another case (this scenario has {key}={value!r}); pass "
+                'r_sphere="optimal" to size it again, or radius_solution=None',
+            )
+
+
+def _check_zone(r_sphere: float, dd: float, start, obstacle: Obstacle) -> None:
+    """The avoidance zone between the obstacle and the detection distance, the start outside."""
+    if r_sphere <= obstacle.radius:
+        raise InvalidParameterError(
+            "r_sphere", r_sphere, f"must exceed obstacle.radius={obstacle.radius:g}"
+        )
+    if dd <= r_sphere:
+        raise InvalidParameterError("detection_distance", dd, f"must exceed r_sphere={r_sphere:g}")
+    gap = float(np.linalg.norm(np.subtract(start, obstacle.position(0.0))))
+    if gap <= r_sphere:
+        raise InvalidParameterError(
+            "start", start, f"lies inside the avoidance zone (distance {gap:g} m)"
+        )
+
+
+def resolve_radius(scenario: Scenario) -> Scenario:
+    """The scenario with ``r_sphere="optimal"`` replaced by the radius Ipopt gives for it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Any scenario; one with a numeric radius comes back as it is.
+
+    Returns
+    -------
+    Scenario
+        With ``r_sphere`` the optimum of :func:`ccm_opt.optimize_radius` for the scenario's
+        speed, detection distance, obstacle radius, ``vehicle.a_max`` and ``objective``, and
+        the solution in ``radius_solution``. Solved once per distinct scenario (cached).
+
+    Raises
+    ------
+    InvalidParameterError
+        When no radius is admissible (naming ``r_sphere`` and the solution's status), or the
+        sized zone leaves the start inside it.
+
+    Examples
+    --------
+    >>> from ccm_opt import G0, Obstacle, Scenario, Vehicle, resolve_radius
+    >>> s = Scenario([0, 0, 0], [75, 0, 0], Obstacle([1100, 0, 0], 50.0), "optimal", 300.0,
+    ...              vehicle=Vehicle(a_max=5 * G0))
+    >>> s.r_sphere, round(resolve_radius(s).r_sphere, 2)
+    ('optimal', 157.04)
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    if scenario.r_sphere != "optimal":
+        return scenario
+    return _sized(scenario)
+
+
+@functools.lru_cache(maxsize=512)
+def _sized(scenario: Scenario) -> Scenario:
+    sol = optimize_radius(
+        scenario.speed,
+        scenario.detection_distance,
+        scenario.obstacle.radius,
+        scenario.vehicle.a_max,
+        objective=scenario.objective,
+    )
+    if not sol.feasible:
+        raise InvalidParameterError(
+            "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}"
+        )
+    return dataclasses.replace(scenario, r_sphere=sol.r_sphere, radius_solution=sol)
+
+
+def save_scenario(scenario: Scenario, path: str | Path) -> Path:
+    """Write ``scenario`` to the TOML file ``path`` and return the path.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to keep.
+    path : str or Path
+        File to write (overwritten if it exists).
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    InvalidParameterError
+        When ``scenario`` is not a :class:`Scenario`.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from ccm_opt import load_scenario, save_scenario
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "t1.toml"
+    >>> load_scenario(save_scenario(thesis_scenario(1), path)) == thesis_scenario(1)
+    True
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    path = Path(path)
+    path.write_text(tomli_w.dumps(scenario.to_dict()))
+    return path
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a :class:`Scenario` from the TOML file ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file written by :func:`save_scenario` (or by hand, with the same keys).
+
+    Returns
+    -------
+    Scenario
+        The scenario, validated as on construction.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a missing or unreadable file, TOML syntax errors, unknown or missing fields, and
+        every check of :class:`Scenario`.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from ccm_opt import load_scenario, save_scenario
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> path = save_scenario(thesis_scenario(2), pathlib.Path(tempfile.mkdtemp()) / "t2.toml")
+    >>> load_scenario(path).plane
+    'vertical'
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise InvalidParameterError("path", str(path), f"cannot be read: {err}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise InvalidParameterError("path", str(path), f"is not valid TOML: {err}") from None
+    return Scenario.from_dict(data)

@@ -1,0 +1,346 @@
+"""The result of a replay: :class:`Trajectory`, its samples, and :class:`TrajectoryMetrics`.
+
+A :class:`Trajectory` holds what :func:`ccm_opt.sim.replay.simulate` flew (planar, geometric 3D
+or the thesis's 3D form, Chs. 4-5): samples of position and velocity, the region and the
+commanded turn-rate vector of each sample, the region switches and the plan decided at
+detection. Heading, elevation, lateral acceleration and the figures of merit are derived from
+the samples, never from the plan, so that a form that does not fly its plan (the thesis form,
+Sec. 5.1) is measured as it flew: clearance from the avoidance sphere, peak acceleration,
+energy, time to settle, deviation from a plane, rejoin errors.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..models.kinematics import turn_acceleration
+from .guidance.base import Event, ManeuverPlan
+from .guidance.planar import plane_frame, reference_path
+from .scenario import Scenario
+
+__all__ = ["FORMS", "Trajectory", "TrajectoryMetrics", "plane_deviation"]
+
+FORMS = ("geometric", "thesis")
+"""Forms of the maneuver: the fixed-axis turn in the avoidance plane, or Eqs. 5.1-5.5."""
+
+
+def plane_deviation(position, origin, tangent) -> float:
+    """Largest distance of points from the plane through a line that fits them best [m].
+
+    Parameters
+    ----------
+    position : array_like (N, 3)
+        NED points [m].
+    origin, tangent : array_like (3,)
+        A point of the line (the start) and its unit direction (the commanded one).
+
+    Returns
+    -------
+    float
+        ``max |(p - o) . b|`` over the points, ``b`` the unit normal perpendicular to the line
+        that minimizes the sum of squares of these distances (the smaller principal axis of
+        the offsets from the line): 0 for a planar maneuver that starts on the line.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.trajectory import plane_deviation
+    >>> plane_deviation([[0, 0, 0], [1, 2, 0], [2, 3, 0], [3, 0, 0.5]], [0, 0, 0], [1, 0, 0])
+    0.5
+    """
+    p = np.atleast_2d(np.asarray(position, dtype=float)) - np.asarray(origin, dtype=float)
+    t = np.asarray(tangent, dtype=float)
+    t = t / np.linalg.norm(t)
+    e1 = np.cross(t, [1.0, 0.0, 0.0] if abs(t[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(t, e1)
+    q = np.stack([p @ e1, p @ e2], axis=1)
+    if not np.any(q):
+        return 0.0
+    _, vecs = np.linalg.eigh(q.T @ q)
+    return float(np.max(np.abs(q @ vecs[:, 0])))
+
+
+@dataclass(frozen=True)
+class TrajectoryMetrics:
+    """Figures of merit of a replayed maneuver.
+
+    Attributes
+    ----------
+    min_distance : float
+        Minimum distance to the obstacle center over the samples [m] (``r_sphere`` for a
+        maneuver flown exactly).
+    min_distance_time : float
+        When it occurs [s].
+    peak_a_lat : tuple of 5 float
+        Peak ``|a_lat|`` in regions 0 (cruise), 1, 2, 3 and 4 (rejoined) [m/s^2]; NaN for a
+        region not flown. Eq. 3.6: ``V**2 / radius`` on each arc.
+    peak_a_lat_max : float
+        Largest of them [m/s^2].
+    energy : float
+        ``integral of a_lat**2 dt`` over the flight [m^2/s^3] (Eq. 6.8); the sharp turn's heading
+        jumps are impulses and are not in it (see ``Trajectory.events``).
+    maneuver_duration : float
+        Time from detection to the rejoin [s] (NaN without a complete maneuver).
+    path_length : float
+        Distance flown during the maneuver [m].
+    time_lost : float
+        Maneuver duration minus the time the straight flight needs between the same two
+        points of the commanded trajectory [s].
+    rejoin_offset : float
+        Distance from the commanded trajectory at the rejoin [m].
+    rejoin_heading_error : float
+        Angle between the velocity after the rejoin and the commanded direction [rad].
+    clearance : float
+        ``min_distance - r_sphere`` [m]: negative when the path crosses the avoidance sphere.
+    sphere_crossed : bool
+        Whether it does, by more than 1e-6 of ``r_sphere`` (integrator tolerance is far
+        below that).
+    plane_deviation : float
+        Largest distance of the samples from the plane through the commanded line that fits
+        them best [m] (:func:`plane_deviation`): 0 for a planar maneuver.
+    settled : bool
+        Whether the maneuver ended (a switch into region 4): the commanded heading (and
+        elevation) regained.
+    """
+
+    min_distance: float
+    min_distance_time: float
+    peak_a_lat: tuple[float, float, float, float, float]
+    peak_a_lat_max: float
+    energy: float
+    maneuver_duration: float
+    path_length: float
+    time_lost: float
+    rejoin_offset: float
+    rejoin_heading_error: float
+    clearance: float = math.nan
+    sphere_crossed: bool = False
+    plane_deviation: float = math.nan
+    settled: bool = False
+
+    def to_series(self) -> pd.Series:
+        """The metrics as a labeled pandas Series (one entry per region for the peaks)."""
+        data = {k: v for k, v in self.__dict__.items() if k != "peak_a_lat"}
+        for region, value in enumerate(self.peak_a_lat):
+            data[f"peak_a_lat_region{region}"] = value
+        return pd.Series(data, name="metrics")
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """A replayed flight: samples, region switches, the plan flown and its metrics.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario flown.
+    maneuver : str
+        ``"curvature"`` or ``"sharp"``.
+    t : ndarray (N,)
+        Sample times [s], non-decreasing: a region switch appears twice, as the last sample of
+        the region ending and the first of the region starting.
+    position, velocity : ndarray (N, 3)
+        NED position [m] and velocity [m/s].
+    region : ndarray (N,) of int
+        0 cruise, 1, 2, 3 the maneuver regions, 4 rejoined.
+    turn_rate : ndarray (N, 3)
+        Turn-rate vector commanded at each sample [rad/s].
+    events : tuple of Event
+        Time, name and regions of each switch (with the sharp turn's heading jumps).
+    plan : ManeuverPlan or None
+        The maneuver decided at detection (None without detection).
+    r_sphere : float
+        The avoidance radius flown [m].
+    radius_source : str
+        Why that radius: ``"given"`` or the ``optimize_radius`` call that chose it.
+    a_lat_peak : float
+        Largest commanded lateral acceleration [m/s^2].
+    exceeds_a_max : bool
+        Whether it exceeds the vehicle's ``a_max`` (the maneuver is flown anyway, not clipped).
+    status : str
+        ``"ok"``, or what went wrong or was not flown, joined by ``"; "``.
+    method : str
+        The ``casadi.integrator`` plugin.
+    integrator_options : dict
+        The options it ran with.
+    guidance_rate : float or None
+        Rate of the discrete guidance loop [Hz], None for continuous guidance.
+    form : str, default "geometric"
+        ``"geometric"`` (the velocity turns about the normal of the avoidance plane) or
+        ``"thesis"`` (Eqs. 5.1-5.5, :class:`~ccm_opt.sim.guidance.thesis_form.ThesisGuidance`).
+    """
+
+    scenario: Scenario
+    maneuver: str
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    region: np.ndarray
+    turn_rate: np.ndarray
+    events: tuple[Event, ...]
+    plan: ManeuverPlan | None
+    r_sphere: float
+    radius_source: str
+    a_lat_peak: float
+    exceeds_a_max: bool
+    status: str
+    method: str
+    integrator_options: dict
+    guidance_rate: float | None
+    form: str = "geometric"
+
+    @functools.cached_property
+    def _angles(self) -> tuple[np.ndarray, np.ndarray]:
+        # Eqs. 3.4-3.5 as atan2, which stays finite at +-90 deg where asin(|w| / |V|) may see
+        # a ratio one ulp above 1
+        u, v, w = self.velocity.T
+        return np.arctan2(v, u), np.arctan2(-w, np.hypot(u, v))
+
+    @property
+    def heading(self) -> np.ndarray:
+        """Heading chi of the velocity at each sample [rad] (Eq. 3.5)."""
+        return self._angles[0]
+
+    @property
+    def elevation(self) -> np.ndarray:
+        """Elevation gamma at each sample, positive nose-up [rad] (Eq. 3.4, NED sign)."""
+        return self._angles[1]
+
+    @functools.cached_property
+    def plane_angle(self) -> np.ndarray:
+        """Flight direction within the plane of the maneuver, continuous [rad].
+
+        The heading, unwrapped, in the horizontal plane; in the vertical plane the elevation
+        measured from the commanded horizontal direction, ``atan2(-w, v_h)``, which keeps
+        counting past +-90 deg where :attr:`elevation` (Eq. 3.4) folds back and the heading
+        flips by 180 deg. In 3D, ``atan2(v . side, v . t)`` with ``t`` and ``side`` of
+        :func:`~ccm_opt.sim.guidance.plane_frame` (the turn angle in the avoidance plane; for the
+        thesis form, the part of its turn in that plane).
+        """
+        if self.scenario.plane == "3d":
+            tangent, side = plane_frame(self.scenario)
+            return np.unwrap(np.arctan2(self.velocity @ side, self.velocity @ tangent))
+        if self.scenario.plane == "horizontal":
+            return np.unwrap(self.heading)
+        horizontal = np.asarray(self.scenario.velocity[:2], dtype=float)
+        horizontal /= np.linalg.norm(horizontal)
+        return np.unwrap(np.arctan2(-self.velocity[:, 2], self.velocity[:, :2] @ horizontal))
+
+    @functools.cached_property
+    def a_lat(self) -> np.ndarray:
+        """Signed lateral acceleration at each sample [m/s^2] (Eq. 3.6).
+
+        Its norm is ``|omega x v|``; it is positive towards the right of the heading
+        (horizontal plane), the up side (vertical plane) or the ``side`` of
+        :func:`~ccm_opt.sim.guidance.plane_frame` (3D) of the scenario's plane.
+        """
+        acc = np.reshape(turn_acceleration(self.velocity, self.turn_rate), (-1, 3))
+        tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
+        side = plane_frame(self.scenario)[1]
+        normal = np.cross(tangent, side)
+        toward = np.cross(normal, self.velocity)
+        sign = np.where(np.einsum("ij,ij->i", acc, toward) < 0, -1.0, 1.0)
+        return sign * np.linalg.norm(acc, axis=1)
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """The samples as a DataFrame: t, position, velocity, angles [deg], a_lat, region.
+
+        Returns
+        -------
+        DataFrame
+            One row per sample: ``t, north, east, down, v_north, v_east, v_down,
+            heading_deg, elevation_deg, a_lat, region``.
+        """
+        return pd.DataFrame(
+            {
+                "t": self.t,
+                "north": self.position[:, 0],
+                "east": self.position[:, 1],
+                "down": self.position[:, 2],
+                "v_north": self.velocity[:, 0],
+                "v_east": self.velocity[:, 1],
+                "v_down": self.velocity[:, 2],
+                "heading_deg": np.degrees(self.heading),
+                "elevation_deg": np.degrees(self.elevation),
+                "a_lat": self.a_lat,
+                "region": self.region,
+            }
+        )
+
+    def events_dataframe(self) -> pd.DataFrame:
+        """The region switches as a DataFrame."""
+        rows = [e.__dict__ for e in self.events]
+        cols = ["time", "name", "region_from", "region_to", "heading_jump"]
+        return pd.DataFrame(rows, columns=cols)
+
+    def event_time(self, region_to: int) -> float:
+        """Time of the switch into ``region_to`` (NaN when it did not happen)."""
+        return next(
+            (e.time for e in self.events if e.region_to == region_to != e.region_from), math.nan
+        )
+
+    @functools.cached_property
+    def _metrics(self) -> TrajectoryMetrics:
+        center = self.scenario.obstacle.position(self.t)
+        dist = np.linalg.norm(self.position - center, axis=1)
+        k = int(np.argmin(dist))
+        a = np.abs(self.a_lat)
+        peaks = tuple(
+            float(a[self.region == r].max()) if np.any(self.region == r) else math.nan
+            for r in range(5)
+        )
+        energy = float(np.trapezoid(a**2, self.t)) if len(self.t) > 1 else 0.0
+        t_det, t_rej = self.event_time(1), self.event_time(4)
+        nan = math.nan
+        duration = length = lost = offset = heading_error = nan
+        if math.isfinite(t_det) and math.isfinite(t_rej):
+            inside = (self.region >= 1) & (self.region <= 3)
+            speed = np.linalg.norm(self.velocity[inside], axis=1)
+            length = float(np.trapezoid(speed, self.t[inside]))
+            duration = t_rej - t_det
+            tangent = self.plan.tangent
+            first, last = np.flatnonzero(inside)[[0, -1]]
+            gained = float((self.position[last] - self.position[first]) @ tangent)
+            lost = duration - gained / self.scenario.speed
+            rel = self.position[last] - np.asarray(self.scenario.start)
+            offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
+            after = np.flatnonzero(self.region == 4)[0]
+            v = self.velocity[after]
+            # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
+            heading_error = float(math.atan2(np.linalg.norm(np.cross(v, tangent)), v @ tangent))
+        clearance = float(dist[k]) - self.r_sphere
+        return TrajectoryMetrics(
+            clearance=clearance,
+            sphere_crossed=bool(clearance < -1e-6 * self.r_sphere),
+            plane_deviation=plane_deviation(
+                self.position, self.scenario.start, np.asarray(self.scenario.velocity)
+            ),
+            settled=bool(math.isfinite(t_rej)),
+            min_distance=float(dist[k]),
+            min_distance_time=float(self.t[k]),
+            peak_a_lat=peaks,
+            peak_a_lat_max=float(np.nanmax(peaks)) if np.any(np.isfinite(peaks)) else nan,
+            energy=energy,
+            maneuver_duration=duration,
+            path_length=length,
+            time_lost=lost,
+            rejoin_offset=offset,
+            rejoin_heading_error=heading_error,
+        )
+
+    def metrics(self) -> TrajectoryMetrics:
+        """Clearance, peaks, energy, time to settle, plane deviation, rejoin errors."""
+        return self._metrics
+
+    def reference_position(self) -> np.ndarray:
+        """Closed-form position at the sample times (:func:`~.guidance.planar.reference_path`)."""
+        return reference_path(self.scenario, self.t, self.maneuver)[0]
+
+    def geometry_error(self) -> float:
+        """Largest distance between the replayed and the closed-form positions [m]."""
+        return float(np.max(np.linalg.norm(self.position - self.reference_position(), axis=1)))

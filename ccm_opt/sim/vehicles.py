@@ -1,0 +1,213 @@
+"""The vehicle: its flight-envelope limits and its dynamics, the model guidance commands.
+
+Guidance commands, the vehicle responds. A dynamics model is the seam between the two: it has
+a state (position first, then whatever else it carries), takes a command of the size it
+declares, and gives a CasADi right-hand side ``x_dot = f(x, u)`` that the simulator integrates
+(``casadi.integrator``), with the guidance's command ``u`` written as an expression of the
+state and the region's parameters.
+
+Two models exist: :class:`PointMass`, the thesis's ideal 3-DOF point mass in NED (state
+``[R, V]``, command the acceleration, Eqs. 3.1-3.3), which flies every commanded maneuver
+exactly; and :class:`AnglePointMass`, the same point mass in the angle state of the thesis's
+3D form (``[R, phi, mu, V]``, command the elevation and heading rates, Eqs. 5.4-5.5).
+
+Adding a model
+--------------
+Write a frozen dataclass with the attributes and methods of :class:`VehicleDynamics`
+(``name``, ``state_size``, ``command_size``, ``rhs``, ``initial_state``, ``velocity``), keeping
+the position in the first three states, and pass it to a guidance law that commands its
+kind of input (``ReactiveGuidance(scenario, dynamics=...)`` commands an acceleration). The
+tests fly a minimal such model through :func:`ccm_opt.sim.replay`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import casadi as ca
+import numpy as np
+
+from .._validation import real_number
+from ..errors import InvalidParameterError
+from ..models.geometry import G0
+from ..models.kinematics import point_mass_rhs, velocity_ned
+
+__all__ = ["AnglePointMass", "PointMass", "Vehicle", "VehicleDynamics"]
+
+
+@runtime_checkable
+class VehicleDynamics(Protocol):
+    """How a vehicle responds to a command: a state and a CasADi right-hand side.
+
+    Attributes
+    ----------
+    name : str
+        Short name (used in cache keys and reports).
+    state_size : int
+        Length of the state; its first three entries are the NED position [m].
+    command_size : int
+        Length of the command ``u`` the guidance gives.
+    """
+
+    name: str
+    state_size: int
+    command_size: int
+
+    def rhs(self, state: ca.SX, command: ca.SX) -> ca.SX:
+        """``x_dot = f(x, u)`` as a CasADi expression of the state and the command."""
+
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """The state of steady flight at ``position`` with ``velocity`` (NED)."""
+
+    def velocity(self, states) -> np.ndarray:
+        """NED velocity of states given as columns, shape ``(3,)`` or ``(3, N)``."""
+
+
+@dataclass(frozen=True)
+class PointMass:
+    """The ideal 3-DOF point mass in NED (Eqs. 3.1-3.3): the acceleration is what is commanded.
+
+    State ``[north, east, down, v_north, v_east, v_down]``; command the NED acceleration
+    [m/s^2]. The right-hand side is :data:`~ccm_opt.models.kinematics.point_mass_rhs`.
+
+    Attributes
+    ----------
+    name : str
+        ``"point_mass"``.
+    state_size : int
+        6.
+    command_size : int
+        3 (the acceleration).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.sim.vehicles import PointMass
+    >>> x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 3)
+    >>> f = ca.Function("f", [x, u], [PointMass().rhs(x, u)])
+    >>> f([0, 0, 0, 30, 0, 0], [0, 18, 0]).full().ravel().tolist()
+    [30.0, 0.0, 0.0, 0.0, 18.0, 0.0]
+    """
+
+    name: str = "point_mass"
+    state_size: int = 6
+    command_size: int = 3
+
+    def rhs(self, state, command):
+        """``[V, a]``: :data:`~ccm_opt.models.kinematics.point_mass_rhs`."""
+        return point_mass_rhs.casadi(state[0:3], state[3:6], command)
+
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """``[position, velocity]``."""
+        return np.concatenate([np.asarray(position, float), np.asarray(velocity, float)])
+
+    def velocity(self, states) -> np.ndarray:
+        """The velocity states, ``states[3:6]``."""
+        return np.asarray(states, dtype=float)[3:6]
+
+
+@dataclass(frozen=True)
+class AnglePointMass:
+    """The point mass in the angle state of the thesis's 3D form (Eqs. 5.4-5.5).
+
+    State ``[north, east, down, phi, mu, V]`` (elevation and heading [rad], speed [m/s]);
+    command the rates ``[phi_dot, mu_dot]`` [rad/s]. The position moves with the velocity
+    ``C(B, NED) [V 0 0]`` of Eq. 5.5 (:data:`~ccm_opt.models.kinematics.velocity_ned`); the
+    speed is constant.
+
+    Attributes
+    ----------
+    name : str
+        ``"angle_point_mass"``.
+    state_size : int
+        6.
+    command_size : int
+        2 (the elevation and heading rates).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.sim.vehicles import AnglePointMass
+    >>> x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 2)
+    >>> f = ca.Function("f", [x, u], [AnglePointMass().rhs(x, u)])
+    >>> (f([0, 0, 0, 0, 0, 30], [0.4, 0]).full().ravel() + 0.0).tolist()
+    [30.0, 0.0, 0.0, 0.4, 0.0, 0.0]
+    """
+
+    name: str = "angle_point_mass"
+    state_size: int = 6
+    command_size: int = 2
+
+    def rhs(self, state, command):
+        """``[C(B, NED) [V 0 0], phi_dot, mu_dot, 0]`` (Eqs. 5.4-5.5)."""
+        phi, mu, v = state[3], state[4], state[5]
+        return ca.vertcat(velocity_ned.casadi(v, mu, phi), command[0], command[1], 0)
+
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """``[position, elevation, heading, speed]`` of the velocity (Eqs. 3.4-3.5)."""
+        u, v, w = (float(c) for c in velocity)
+        heading, elevation = math.atan2(v, u), math.atan2(-w, math.hypot(u, v))
+        return np.r_[np.asarray(position, float), elevation, heading, math.hypot(u, v, w)]
+
+    def velocity(self, states) -> np.ndarray:
+        """``C(B, NED) [V 0 0]`` of each state (Eq. 5.5)."""
+        x = np.asarray(states, dtype=float)
+        phi, mu, v = x[3], x[4], x[5]
+        return np.array(
+            [v * np.cos(phi) * np.cos(mu), v * np.cos(phi) * np.sin(mu), -v * np.sin(phi)]
+        )
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Flight-envelope limits of the vehicle (Sec. 6.4: Eqs. 6.9-6.13).
+
+    Parameters
+    ----------
+    a_max : float, default inf
+        Lateral-acceleration limit [m/s^2]. A maneuver that needs more still flies; the
+        :class:`~ccm_opt.sim.trajectory.Trajectory` flags it.
+    speed_min, speed_max : float, default 0 and inf
+        Speed limits [m/s] (stall and maximum speed; 20 and 200 m/s in the thesis's joint
+        study). A scenario whose speed is outside them cannot be flown.
+    dynamics : VehicleDynamics, default PointMass()
+        How the vehicle responds to the guidance's command (the module notes say how to add
+        a model). The thesis's 3D form flies its own :class:`AnglePointMass`.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a non-positive ``a_max``, negative or NaN limits, or ``speed_min > speed_max``.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.vehicles import Vehicle
+    >>> round(Vehicle(a_max=5 * 9.80665).a_max_g, 6)
+    5.0
+    """
+
+    a_max: float = math.inf
+    speed_min: float = 0.0
+    speed_max: float = math.inf
+    dynamics: VehicleDynamics = field(default_factory=PointMass)
+
+    def __post_init__(self) -> None:
+        a_max = real_number("a_max", self.a_max, positive=True, allow_inf=True)
+        lo = real_number("speed_min", self.speed_min, nonneg=True)
+        hi = real_number("speed_max", self.speed_max, positive=True, allow_inf=True)
+        if lo > hi:
+            raise InvalidParameterError("speed_min", lo, f"exceeds speed_max={hi}")
+        if not isinstance(self.dynamics, VehicleDynamics):
+            raise InvalidParameterError(
+                "dynamics", self.dynamics, "must be a vehicle dynamics model (VehicleDynamics)"
+            )
+        object.__setattr__(self, "a_max", a_max)
+        object.__setattr__(self, "speed_min", lo)
+        object.__setattr__(self, "speed_max", hi)
+
+    @property
+    def a_max_g(self) -> float:
+        """The acceleration limit in g."""
+        return self.a_max / G0

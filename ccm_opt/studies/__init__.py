@@ -1,0 +1,13 @@
+"""What researchers run: the thesis's tables, direct experimentation, comparisons, sweeps.
+
+- :mod:`~ccm_opt.studies.thesis`: Tables 1-7 as data and presets, :func:`reproduce_table`,
+  :func:`compare_objectives`, :func:`optimality_gap`.
+- :mod:`~ccm_opt.studies.experiment`: :func:`direct_experimentation`, every case simulated.
+- :mod:`~ccm_opt.studies.comparisons`: the thesis's 3D form against the geometric one, and
+  the CCM against the optimal trajectory.
+- :mod:`~ccm_opt.studies.sweeps`: :func:`sweep` over any grid, checkpointed, in parallel.
+"""
+
+from . import comparisons, experiment, sweeps, thesis
+
+__all__ = ["comparisons", "experiment", "sweeps", "thesis"]

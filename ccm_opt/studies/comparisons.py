@@ -1,0 +1,220 @@
+"""The two 3D forms side by side: the thesis's equations against the geometric turn (Ch. 5).
+
+:func:`compare_forms` replays one scenario in both forms of :func:`ccm_opt.sim.replay.simulate`
+and tabulates what a user asks of an avoidance maneuver: clearance from the avoidance sphere,
+peak lateral acceleration, energy (the integral of Eq. 6.8), time to settle, deviation from a
+plane and the rejoin errors. :func:`compare_directions` does it over a spread of directions
+of flight built like Table 3 (:func:`direction_scenario`), where the thesis form's
+singularities (level flight heading South, vertical flight) and its coupling show.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InvalidParameterError
+from ..models.geometry import G0
+from ..models.kinematics import velocity_ned
+from ..sim.obstacles import Obstacle
+from ..sim.replay import simulate
+from ..sim.scenario import Scenario
+from ..sim.trajectory import FORMS
+from .thesis import scenario as thesis_scenario
+
+__all__ = [
+    "COMPARISON_COLUMNS",
+    "DIRECTIONS",
+    "compare_directions",
+    "compare_forms",
+    "direction_scenario",
+]
+
+COMPARISON_COLUMNS = (
+    "settled",
+    "clearance",
+    "min_distance",
+    "peak_a_lat_g",
+    "energy",
+    "settle_time",
+    "plane_deviation",
+    "rejoin_offset",
+    "rejoin_heading_error_deg",
+    "status",
+)
+"""Columns of :func:`compare_forms` and :func:`compare_directions`, in order."""
+
+DIRECTIONS = tuple(
+    [(60.0, 30.0)]
+    + [(chi, gamma) for gamma in (0.0, 30.0, -45.0, 75.0) for chi in (0.0, 90.0, 180.0, 240.0)]
+    + [(0.0, 90.0), (0.0, -90.0), (45.0, 89.5), (1e-6, 0.0)]
+)
+"""Default (heading, elevation) spread [deg]: Table 3 first, then level, climbing, diving and
+steep flight in four headings, straight up and down, 0.5 deg from vertical, and a heading
+1e-6 deg off North (where the thesis's first fix no longer applies)."""
+
+
+def direction_scenario(heading_deg: float, elevation_deg: float, base=None) -> Scenario:
+    """Table 3's encounter flown in another direction: obstacle ahead on the path.
+
+    Parameters
+    ----------
+    heading_deg, elevation_deg : float
+        Direction of flight [deg] (Eq. 3.8).
+    base : Scenario, optional
+        Supplies the start, speed, obstacle distance, ``r_sphere``, ``detection_distance``,
+        vehicle and ``avoidance`` (default :func:`~ccm_opt.studies.thesis.scenario` (3)).
+
+    Returns
+    -------
+    Scenario
+        ``plane="3d"``, velocity ``velocity_ned(V, heading, elevation)`` and the obstacle at
+        the base's distance along it, named ``"heading H elevation E"``.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.comparisons import direction_scenario
+    >>> s = direction_scenario(0.0, 90.0)
+    >>> [round(v, 9) + 0.0 for v in s.velocity], s.obstacle.center[2]
+    ([0.0, 0.0, -30.0], -200.0)
+    """
+    base = thesis_scenario(3) if base is None else base
+    if not isinstance(base, Scenario):
+        raise InvalidParameterError("base", base, "must be a Scenario")
+    chi = math.radians(_angle("heading_deg", heading_deg))
+    gamma = math.radians(_angle("elevation_deg", elevation_deg))
+    distance = float(np.linalg.norm(np.subtract(base.obstacle.center, base.start)))
+    start = np.asarray(base.start, dtype=float)
+    velocity = tuple(velocity_ned(base.speed, chi, gamma))
+    center = tuple(start + velocity_ned(distance, chi, gamma))
+    avoidance = base.avoidance if base.plane == "3d" else None
+    turn = base.turn if avoidance in ("horizontal", "vertical") else None
+    return base.replace(
+        plane="3d",
+        velocity=velocity,
+        obstacle=Obstacle(center, base.obstacle.radius),
+        avoidance=avoidance,
+        turn=turn,
+        name=f"heading {heading_deg:g} elevation {elevation_deg:g}",
+    )
+
+
+def _angle(name, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InvalidParameterError(name, value, "must be a number of degrees")
+    if not math.isfinite(value):
+        raise InvalidParameterError(name, value, "must be finite")
+    return float(value)
+
+
+def _row(traj) -> dict:
+    m = traj.metrics()
+    return {
+        "settled": m.settled,
+        "clearance": m.clearance,
+        "min_distance": m.min_distance,
+        "peak_a_lat_g": m.peak_a_lat_max / G0,
+        "energy": m.energy,
+        "settle_time": m.maneuver_duration,
+        "plane_deviation": m.plane_deviation,
+        "rejoin_offset": m.rejoin_offset,
+        "rejoin_heading_error_deg": math.degrees(m.rejoin_heading_error),
+        "status": traj.status,
+    }
+
+
+def _forms(forms) -> tuple[str, ...]:
+    forms = (forms,) if isinstance(forms, str) else tuple(forms)
+    for form in forms:
+        if form not in FORMS:
+            raise InvalidParameterError("form", form, f"must be one of {list(FORMS)}")
+    return forms
+
+
+def compare_forms(scenario: Scenario, forms: Iterable[str] = FORMS, **options) -> pd.DataFrame:
+    """Replay one scenario in each form and tabulate the figures of merit (Ch. 5, Table 3).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter (any plane; Table 3 is ``thesis_scenario(3)``).
+    forms : iterable of str, default ("geometric", "thesis")
+        Forms of :func:`~ccm_opt.sim.replay.simulate`.
+    **options
+        Passed to :func:`~ccm_opt.sim.replay.simulate` (``dt``, ``t_final``, ``elevation_band``,
+        ``settle_tol``, integrator options, ...).
+
+    Returns
+    -------
+    DataFrame
+        Indexed by form, the columns of :data:`COMPARISON_COLUMNS`: ``settled`` (the maneuver
+        ended on the commanded direction), ``clearance`` (minimum distance to the center
+        minus ``r_sphere`` [m]; negative: the sphere is crossed), ``min_distance`` [m],
+        ``peak_a_lat_g`` [g], ``energy`` (integral of ``a_lat**2`` [m^2/s^3], Eq. 6.8),
+        ``settle_time`` (detection to settled [s]), ``plane_deviation`` (from the best plane
+        through the commanded line [m]), ``rejoin_offset`` (from the commanded line where
+        settled [m]), ``rejoin_heading_error_deg`` and ``status``.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.comparisons import compare_forms
+    >>> from ccm_opt import thesis
+    >>> table = compare_forms(thesis.scenario(3))
+    >>> table["clearance"].round(2).tolist(), table["settled"].tolist()
+    ([-0.0, -6.1], [True, True])
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    rows = {form: _row(simulate(scenario, form=form, **options)) for form in _forms(forms)}
+    table = pd.DataFrame.from_dict(rows, orient="index", columns=list(COMPARISON_COLUMNS))
+    table.index.name = "form"
+    return table
+
+
+def compare_directions(
+    directions: Iterable[tuple[float, float]] = DIRECTIONS,
+    base: Scenario | None = None,
+    forms: Iterable[str] = FORMS,
+    **options,
+) -> pd.DataFrame:
+    """:func:`compare_forms` over a spread of directions of flight (Table 3's encounter).
+
+    Parameters
+    ----------
+    directions : iterable of (float, float), default :data:`DIRECTIONS`
+        (heading, elevation) pairs [deg].
+    base : Scenario, optional
+        As in :func:`direction_scenario`.
+    forms : iterable of str, default ("geometric", "thesis")
+        Forms to fly.
+    **options
+        Passed to :func:`~ccm_opt.sim.replay.simulate`.
+
+    Returns
+    -------
+    DataFrame
+        Indexed by ``(heading_deg, elevation_deg, form)``, the columns of
+        :data:`COMPARISON_COLUMNS`.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.comparisons import compare_directions
+    >>> table = compare_directions([(180.0, 0.0)])
+    >>> table["settled"].tolist(), bool(table.loc[(180.0, 0.0, "thesis"), "clearance"] < 0)
+    ([True, False], True)
+    """
+    forms = _forms(forms)
+    frames = []
+    for chi, gamma in directions:
+        table = compare_forms(direction_scenario(chi, gamma, base), forms, **options)
+        table.index = pd.MultiIndex.from_tuples(
+            [(float(chi), float(gamma), f) for f in table.index],
+            names=["heading_deg", "elevation_deg", "form"],
+        )
+        frames.append(table)
+    if not frames:
+        raise InvalidParameterError("directions", directions, "must name at least one direction")
+    return pd.concat(frames)

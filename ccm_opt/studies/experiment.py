@@ -1,0 +1,508 @@
+"""Direct experimentation: the thesis's radius search, flown case by case in the simulator.
+
+The thesis chose its avoidance radii by direct experimentation (Tables 4-7): every radius of a
+grid was tried, the accelerations it needs were read off, the cases beyond the limits were
+discarded and the cheapest remaining radius kept. Here every ``(speed, r_sphere)`` case is
+flown by :func:`ccm_opt.sim.replay.simulate`, and everything is measured on the simulated
+trajectory, not taken from the closed-form geometry:
+
+* the peak lateral acceleration ``|omega x v|`` in region 2 and in regions 1 and 3 (Eq. 3.6),
+  against ``a_max`` (limits 6.9 and 6.10);
+* the closest approach to the obstacle center, against the physical obstacle radius (6.11);
+* the cost: the thesis's pointwise ``L = a_region2**2 + a_region13**2`` (Eq. 6.14), the
+  energy integral of ``a_lat**2`` over the flight (Eq. 6.8), or that plus a price on the
+  maneuver's duration.
+
+A radius at or beyond the detection distance cannot be flown (the vehicle would start inside
+the avoidance zone): it is recorded as infeasible for the detection limit (6.11). The closed
+simulator's output step is about 1/80 of ``2 dd / V``; switches are located by the simulator
+as events, independently of it.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .._validation import check_choice, positive_array, real_number, unique_grid
+from .._validation import time_weight as time_weight_of
+from ..errors import InvalidParameterError
+from ..models.objectives import OBJECTIVES, measured_cost
+from ..sim.obstacles import Obstacle
+from ..sim.replay import simulate
+from ..sim.scenario import Scenario
+
+__all__ = [
+    "COLUMNS",
+    "LIMITS",
+    "ExperimentResult",
+    "case_scenario",
+    "check_case_options",
+    "direct_experimentation",
+    "limit_status",
+    "mark_best",
+    "simulate_cases",
+]
+
+LIMITS = {
+    "a_region2": "region-2 acceleration limit (6.9)",
+    "a_region13": "region-1/3 acceleration limit (6.10)",
+    "obstacle": "obstacle radius (6.11)",
+    "detection": "detection distance (6.11)",
+}
+"""Name -> description of each limit a case can break, in the order they are reported."""
+
+COLUMNS = [
+    "speed",
+    "detection_distance",
+    "r_sphere",
+    "obstacle_radius",
+    "a_max",
+    "time_weight",
+    "objective",
+    "feasible",
+    "status",
+    "limit",
+    "a_region2",
+    "a_region13",
+    "min_distance",
+    "energy",
+    "duration",
+    "cost",
+]
+"""Columns of :func:`simulate_cases`, in order."""
+
+_SAMPLES = 80  # output points per 2 dd / V of flight; switches do not depend on them
+
+
+def check_case_options(objective, time_weight, limit_tol, integrator_options) -> float:
+    """Check the options shared by every simulated case, before any work.
+
+    Parameters
+    ----------
+    objective : str
+        One of :data:`~ccm_opt.models.objectives.OBJECTIVES`.
+    time_weight : float or None
+        Its price on time (``"energy_time"`` only).
+    limit_tol : float
+        Relative tolerance of the limit checks, in [0, 1).
+    integrator_options : dict
+        Options of :func:`ccm_opt.simulate`, vetted by one very short replay.
+
+    Returns
+    -------
+    float
+        The time weight (0 for the objectives without one).
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.experiment import check_case_options
+    >>> check_case_options("energy_time", 2.0, 1e-6, {})
+    2.0
+    """
+    check_choice("objective", objective, OBJECTIVES)
+    weight = float(time_weight_of(objective, time_weight))
+    real_number("limit_tol", limit_tol, nonneg=True, below=1.0)
+    simulate(case_scenario(30.0, 75.0, 50.0), t_final=1e-3, dt=1e-3, **integrator_options)
+    return weight
+
+
+def case_scenario(speed: float, dd: float, rs: float) -> Scenario:
+    """One case of the experiment as a scenario: straight flight north, detection at the start.
+
+    Parameters
+    ----------
+    speed, dd, rs : float
+        V [m/s], the detection distance [m] and R_sphere [m].
+
+    Returns
+    -------
+    Scenario
+        Start at the origin, velocity ``[V 0 0]``, the obstacle a point at ``[dd 0 0]``: its
+        physical radius is a limit checked on the flown trajectory, not a property the
+        guidance uses.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.experiment import case_scenario
+    >>> case_scenario(75.0, 300.0, 157.0).obstacle.center
+    (300.0, 0.0, 0.0)
+    """
+    return Scenario((0.0, 0.0, 0.0), (speed, 0.0, 0.0), Obstacle((dd, 0.0, 0.0)), rs, dd)
+
+
+def _fly(speed, dd, rs, ro, am, objective, weight, limit_tol, options) -> dict:
+    """Simulate one case and measure it; never raises."""
+    nan = math.nan
+    row = dict.fromkeys(("a_region2", "a_region13", "min_distance", "energy", "duration"), nan)
+    row.update(cost=nan, feasible=False, limit="")
+    if rs >= dd:
+        row["limit"] = "detection"
+        row["status"] = f"Not_Flown: r_sphere >= dd breaks the {LIMITS['detection']}"
+        return row
+    try:
+        # the output step only places samples (switches are events): about _SAMPLES per
+        # 2 dd / V, the length of the chord the maneuver spans
+        dt = 2.0 * dd / (speed * _SAMPLES)
+        traj = simulate(case_scenario(speed, dd, rs), "curvature", dt=dt, **options)
+    except Exception as err:  # a case that fails is recorded, the sweep goes on
+        row["status"] = f"Failed: {type(err).__name__}: {str(err).splitlines()[0][:160]}"
+        return row
+    region = traj.region
+    omega, vel = traj.turn_rate, traj.velocity
+    # |omega x v| (Eq. 3.6), written out: np.cross costs more than the replay's tail
+    cross = np.stack([omega[:, 1] * vel[:, 2] - omega[:, 2] * vel[:, 1],
+                      omega[:, 2] * vel[:, 0] - omega[:, 0] * vel[:, 2],
+                      omega[:, 0] * vel[:, 1] - omega[:, 1] * vel[:, 0]])  # fmt: skip
+    a_sq = np.einsum("ij,ij->j", cross, cross)
+    in2, in13 = region == 2, (region == 1) | (region == 3)
+    a2 = math.sqrt(a_sq[in2].max()) if in2.any() else nan
+    a13 = math.sqrt(a_sq[in13].max()) if in13.any() else nan
+    rel = traj.position - traj.scenario.obstacle.position(traj.t)
+    d_min = math.sqrt(np.einsum("ij,ij->i", rel, rel).min())
+    energy = float(np.trapezoid(a_sq, traj.t))
+    duration = traj.event_time(4) - traj.event_time(1)
+    cost = measured_cost(objective, a2, a13, energy, duration, weight)
+    row.update(
+        a_region2=a2,
+        a_region13=a13,
+        min_distance=d_min,
+        energy=energy,
+        duration=duration,
+        cost=cost,
+    )
+    if traj.status != "ok":
+        row["status"] = f"Simulation_Incomplete: {traj.status}"
+        return row
+    tests = (a2 > am * (1 + limit_tol), a13 > am * (1 + limit_tol), d_min < ro * (1 - limit_tol))
+    broken = [name for name, bad in zip(LIMITS, tests, strict=False) if bad]
+    row["limit"] = ",".join(broken)
+    row["feasible"] = not broken
+    row["status"] = limit_status(row["limit"], "Simulated")
+    return row
+
+
+def limit_status(limit: str, ok: str) -> str:
+    """Status of a case: ``ok``, or which limits of :data:`LIMITS` it breaks.
+
+    Parameters
+    ----------
+    limit : str
+        The broken limits, names of :data:`LIMITS` joined by commas ("" for none).
+    ok : str
+        The status of a case within every limit.
+
+    Returns
+    -------
+    str
+        ``ok``, or ``"Infeasible_Limits: breaks the ..."`` naming each limit.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.experiment import limit_status
+    >>> limit_status("", "Simulated"), limit_status("a_region2", "Simulated")
+    ('Simulated', 'Infeasible_Limits: breaks the region-2 acceleration limit (6.9)')
+    """
+    if not limit:
+        return ok
+    return "Infeasible_Limits: breaks the " + ", ".join(LIMITS[n] for n in limit.split(","))
+
+
+def simulate_cases(
+    speed,
+    detection_distance,
+    r_sphere,
+    obstacle_radius,
+    a_max,
+    objective: str = "thesis",
+    time_weight: float | None = None,
+    limit_tol: float = 1e-6,
+    progress=None,
+    **integrator_options,
+) -> pd.DataFrame:
+    """Fly and measure a list of cases, one simulation each; one row per case.
+
+    Parameters
+    ----------
+    speed, detection_distance, r_sphere, obstacle_radius, a_max : float or array_like
+        The cases, broadcast together to one dimension: V [m/s], dd [m], R_sphere [m],
+        physical obstacle radius [m] and the lateral-acceleration limit [m/s^2].
+    objective : {"thesis", "energy", "energy_time"}, default "thesis"
+        The cost measured: ``a_region2**2 + a_region13**2`` (Eq. 6.14), the energy integral
+        of ``a_lat**2`` (Eq. 6.8), or that plus ``time_weight`` times the duration.
+    time_weight : float, optional
+        Price of one second of maneuver [m^2/s^4]; required by, and only by,
+        ``"energy_time"``.
+    limit_tol : float, default 1e-6
+        Relative tolerance of the limit checks on the measured values (the integrator's
+        error, so a radius exactly on a bound counts as within it).
+    progress : callable, optional
+        Called with the number of cases done after each case (for progress bars).
+    **integrator_options
+        Passed to :func:`~ccm_opt.sim.replay.simulate` (e.g. ``reltol``, ``abstol``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Columns :data:`COLUMNS`: the case, ``feasible``, ``status`` (``Simulated``,
+        ``Infeasible_Limits: ...``, ``Not_Flown: ...``, ``Simulation_Incomplete: ...`` or
+        ``Failed: ...``), ``limit`` (the broken limits of :data:`LIMITS`, comma-separated),
+        the measured ``a_region2, a_region13`` [m/s^2], ``min_distance`` [m], ``energy``
+        [m^2/s^3], ``duration`` [s] and ``cost``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For non-positive or non-finite cases, an unknown objective, a missing or
+        misplaced ``time_weight``, or integrator options the simulator rejects. A case whose
+        simulation fails is not an error: its row says so.
+
+    Examples
+    --------
+    >>> from ccm_opt import G0
+    >>> from ccm_opt.studies.experiment import simulate_cases
+    >>> df = simulate_cases(75.0, 300.0, [157.0, 100.0], 50.0, 5 * G0)
+    >>> df["feasible"].tolist(), df["limit"].tolist()
+    ([True, False], ['', 'a_region2'])
+    >>> a2, cost = df["a_region2"].tolist()[0], df["cost"].tolist()[0]
+    >>> round(a2 / G0, 2), round(cost / G0**2, 2)
+    (3.65, 20.94)
+    """
+    weight = check_case_options(objective, time_weight, limit_tol, integrator_options)
+    names = ("speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max")
+    values = (speed, detection_distance, r_sphere, obstacle_radius, a_max)
+    arrays = [positive_array(n, v) for n, v in zip(names, values, strict=True)]
+    try:
+        arrays = [np.ravel(a) for a in np.broadcast_arrays(*arrays)]
+    except ValueError:
+        shapes = {n: np.shape(a) for n, a in zip(names, arrays, strict=True)}
+        raise InvalidParameterError("shapes", shapes, "do not broadcast together") from None
+    return _simulate_arrays(*arrays, objective, weight, limit_tol, integrator_options, progress)
+
+
+def _simulate_arrays(
+    v, dd, rs, ro, am, objective, weight, limit_tol, options, progress=None
+) -> pd.DataFrame:
+    """:func:`simulate_cases` on validated 1-D arrays."""
+    rows = []
+    for i in range(v.size):
+        rows.append(
+            _fly(
+                float(v[i]),
+                float(dd[i]),
+                float(rs[i]),
+                float(ro[i]),
+                float(am[i]),
+                objective,
+                weight,
+                limit_tol,
+                options,
+            )
+        )
+        if progress is not None:
+            progress(i + 1)
+    n = v.size
+    cols = {
+        "speed": v,
+        "detection_distance": dd,
+        "r_sphere": rs,
+        "obstacle_radius": ro,
+        "a_max": am,
+        "time_weight": np.full(n, weight),
+        "objective": [objective] * n,
+    }
+    for key in COLUMNS[7:]:
+        cols[key] = [r[key] for r in rows]
+    frame = pd.DataFrame(cols, columns=COLUMNS)
+    frame["feasible"] = frame["feasible"].astype(bool)
+    for key in ("objective", "status", "limit"):
+        frame[key] = frame[key].astype(str)
+    return frame
+
+
+def mark_best(frame: pd.DataFrame, by: list[str]) -> pd.Series:
+    """True on the cheapest feasible row of each group (the smallest radius among ties).
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        Cases with ``feasible``, ``cost`` and ``r_sphere`` columns.
+    by : list of str
+        The columns that define a group (empty: one group).
+
+    Returns
+    -------
+    pandas.Series of bool
+        Indexed like ``frame``.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> from ccm_opt.studies.experiment import mark_best
+    >>> df = pd.DataFrame({"feasible": [True, True, False], "cost": [2.0, 1.0, 0.5],
+    ...                    "r_sphere": [100.0, 110.0, 120.0]})
+    >>> mark_best(df, []).tolist()
+    [False, True, False]
+    """
+    best = pd.Series(False, index=frame.index)
+    ok = frame[frame["feasible"] & np.isfinite(frame["cost"])]
+    if len(ok):
+        ordered = ok.sort_values(["cost", "r_sphere"], kind="stable")
+        keys = ordered[by] if by else pd.Series(0, index=ordered.index)
+        first = ordered.index[~keys.duplicated(keep="first").to_numpy()]
+        best[first] = True
+    return best
+
+
+@dataclass(frozen=True)
+class ExperimentResult:
+    """Result of :func:`direct_experimentation`.
+
+    Attributes
+    ----------
+    cases : pandas.DataFrame
+        One row per ``(speed, r_sphere)`` case, speed-major: the columns of
+        :func:`simulate_cases` and ``best`` (True on the cheapest feasible radius of each
+        speed).
+    best_per_speed : pandas.DataFrame
+        Indexed by speed: the best row of each speed (NaN radius and ``feasible=False``
+        when no radius of the grid is feasible at that speed), with ``n_feasible``.
+    best : pandas.Series or None
+        The cheapest feasible case overall (None when no case is feasible).
+    detection_distance, obstacle_radius, a_max : float
+        The fixed parameters [m, m, m/s^2].
+    objective : str
+        The cost measured.
+    """
+
+    cases: pd.DataFrame
+    best_per_speed: pd.DataFrame
+    best: pd.Series | None
+    detection_distance: float
+    obstacle_radius: float
+    a_max: float
+    objective: str
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """The table of all cases (:attr:`cases`)."""
+        return self.cases
+
+
+def direct_experimentation(
+    speeds,
+    radii,
+    detection_distance: float,
+    obstacle_radius: float,
+    a_max: float,
+    objective: str = "thesis",
+    time_weight: float | None = None,
+    limit_tol: float = 1e-6,
+    progress: bool | None = None,
+    **integrator_options,
+) -> ExperimentResult:
+    """The thesis's direct experimentation: simulate every (speed, radius), keep the best.
+
+    Every case of the grid ``speeds x radii`` is flown by :func:`ccm_opt.sim.replay.simulate`;
+    its accelerations, closest approach and cost are measured on the trajectory, the cases
+    beyond a limit are marked infeasible with the limit they break, and the cheapest
+    feasible radius of each speed, and of the whole grid, is reported. On a 1 m grid of
+    radii this is how Tables 5 and 7 were made; the answers agree with
+    :func:`ccm_opt.optimize_radius` to the grid's resolution.
+
+    Parameters
+    ----------
+    speeds : float or 1-D array_like
+        Speeds V [m/s] (distinct).
+    radii : float or 1-D array_like
+        Avoidance-zone radii R_sphere to try [m] (distinct).
+    detection_distance, obstacle_radius, a_max : float
+        dd [m], the physical obstacle radius [m] and the lateral-acceleration limit [m/s^2].
+    objective, time_weight, limit_tol, **integrator_options
+        As in :func:`simulate_cases`.
+    progress : bool, optional
+        Show a progress bar (tqdm) on standard error; default: when it is a terminal.
+        For parallel runs and checkpoints use :func:`ccm_opt.studies.sweeps` with
+        ``mode="experiment"``.
+
+    Returns
+    -------
+    ExperimentResult
+        All cases, the best per speed and the best overall.
+
+    Raises
+    ------
+    InvalidParameterError
+        For empty, non-finite, non-positive or repeated grid values, non-scalar fixed
+        parameters, ``detection_distance <= obstacle_radius``, and everything
+        :func:`simulate_cases` rejects; all before any simulation.
+
+    Notes
+    -----
+    With ``objective="thesis"`` the measured cost is ``L = (V**2/R_sphere)**2 +
+    (V**2/R2)**2`` (Eq. 6.14) as flown; the best radius of a 1 m grid is the grid point
+    nearest the optimum 0.5235 dd when that is admissible, else ``ceil(R_min)`` or
+    ``floor(R_max)`` (Eq. 6.13).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt import G0
+    >>> from ccm_opt.studies.experiment import direct_experimentation
+    >>> res = direct_experimentation([75.0], np.arange(150.0, 166.0), 300.0, 50.0, 5 * G0)
+    >>> float(res.best["r_sphere"]), round(float(res.best["cost"]) / G0**2, 2)
+    (157.0, 20.94)
+    """
+    v = unique_grid("speeds", speeds)
+    rs = unique_grid("radii", radii)
+    fixed = {}
+    for name, value in (
+        ("detection_distance", detection_distance),
+        ("obstacle_radius", obstacle_radius),
+        ("a_max", a_max),
+    ):
+        if np.ndim(value) != 0:
+            raise InvalidParameterError(name, value, "must be a scalar")
+        fixed[name] = float(positive_array(name, value))
+    dd, ro, am = fixed["detection_distance"], fixed["obstacle_radius"], fixed["a_max"]
+    if dd <= ro:
+        raise InvalidParameterError("detection_distance", dd, f"must exceed obstacle_radius={ro}")
+    weight = check_case_options(objective, time_weight, limit_tol, integrator_options)
+    vv, rr = (a.ravel() for a in np.meshgrid(v, rs, indexing="ij"))
+    n = vv.size
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    from tqdm import tqdm  # the text bar: no widget library needed in notebooks
+
+    with tqdm(total=n, unit="case", disable=not show, desc="direct experimentation") as bar:
+        cases = _simulate_arrays(
+            vv,
+            np.full(n, dd),
+            rr,
+            np.full(n, ro),
+            np.full(n, am),
+            objective,
+            weight,
+            limit_tol,
+            integrator_options,
+            lambda k: bar.update(1),
+        )
+    cases["best"] = mark_best(cases, ["speed"])
+    per = []
+    for speed, group in cases.groupby("speed", sort=False):
+        pick = group[group["best"]]
+        row = pick.iloc[0].copy() if len(pick) else pd.Series({"speed": speed, "feasible": False})
+        row["n_feasible"] = int(group["feasible"].sum())
+        per.append(row)
+    best_per_speed = pd.DataFrame(per).set_index("speed")
+    best_per_speed = best_per_speed.reindex(
+        columns=[c for c in cases.columns if c != "speed"] + ["n_feasible"]
+    )
+    best_per_speed["feasible"] = best_per_speed["feasible"].astype(bool)
+    ok = cases[cases["best"]]
+    best = None
+    if len(ok):
+        best = ok.loc[mark_best(ok, [])].iloc[0]
+    return ExperimentResult(cases, best_per_speed, best, dd, ro, am, objective)

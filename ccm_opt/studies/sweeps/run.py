@@ -1,0 +1,477 @@
+"""Parameter sweeps at scale: grids, executors, a checkpointed store and resume.
+
+A sweep is the Cartesian product of grids over the five case parameters :data:`AXES`
+(speed, detection distance, avoidance radius, obstacle radius, a_max). Its cases are cut in
+fixed chunks (in C order of the grid); each chunk is one unit of work:
+
+* ``mode="kkt"``: the optimal radius of each case by the batched Ipopt solve
+  (:func:`ccm_opt.optimize_radius_batch`, one NLP per chunk). With an ``r_sphere`` axis the
+  radius is given, not optimized: each row evaluates that radius in closed form (its
+  feasibility, the limits it breaks, accelerations and cost, Eqs. 4.8, 6.9-6.14) beside the
+  KKT optimum of its case (``r_sphere_opt``, ``cost_opt``), and ``best`` marks the cheapest
+  feasible radius of each case;
+* ``mode="experiment"``: direct experimentation, every case flown by the simulator and
+  measured on its trajectory (:func:`ccm_opt.studies.experiment.simulate_cases`); it needs an
+  ``r_sphere`` axis, and ``best`` marks the cheapest feasible radius as above.
+
+Chunks run serially, on local processes (``workers=N``) or on a Dask cluster
+(``scheduler=``). A chunk's result depends only on its cases, so every executor gives the
+same table. With ``store=`` each chunk is written, as it finishes, to a Parquet file of a
+store directory (temporary name, then an atomic rename) beside a ``manifest.json`` recording
+the grid, the mode, the options and the chunking; ``resume=True`` carries on after an
+interruption without recomputing finished chunks, and a store of another sweep is refused.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..._casadi import nlp_options
+from ..._validation import check_choice, unique_grid
+from ..._validation import time_weight as time_weight_of
+from ...errors import InvalidParameterError, SweepIncompleteError
+from ...models.objectives import OBJECTIVES
+from ...optimize.radius import IPOPT_DEFAULTS
+from ..experiment import check_case_options, mark_best
+from .engine import (
+    _MANIFEST,
+    AXES,
+    _chunk_name,
+    _chunk_rows,
+    _connect,
+    _execute,
+    _prepare_store,
+    _read_chunks,
+    _Spec,
+    _valid_chunk,
+    _write_chunk,
+)
+
+__all__ = [
+    "AXES",
+    "MODES",
+    "SweepIncompleteError",
+    "SweepResult",
+    "load_sweep",
+    "sweep",
+]
+
+MODES = ("kkt", "experiment")
+"""``kkt``: batched Ipopt solve per chunk; ``experiment``: one simulation per case."""
+
+_DEFAULT_CHUNK = {"kkt": 4096, "experiment": 250}
+
+
+# ------------------------------------------------------------------------------ results
+@dataclass(frozen=True)
+class SweepResult:
+    """A sweep's table, its grid and how it was made.
+
+    Attributes
+    ----------
+    data : pandas.DataFrame
+        Tidy table, one row per case in grid order: ``case`` (the flat index in C order of
+        the grid), the five :data:`AXES` columns, then the mode's columns (those of
+        :func:`ccm_opt.optimize_radius_batch` for ``kkt`` without a radius axis, of
+        :func:`ccm_opt.studies.experiment.simulate_cases` for ``experiment``; see :func:`sweep`).
+    axes : dict of str to ndarray
+        The grid: the values of each of :data:`AXES`, in order.
+    mode : str
+        ``"kkt"`` or ``"experiment"``.
+    options : dict
+        The per-case options recorded in the store's manifest.
+    store : pathlib.Path or None
+        Where the chunks are kept.
+    complete : bool
+        False for a partial store read by :func:`load_sweep` (missing rows are absent).
+    chunks_computed, chunks_reused : int
+        Chunks computed by this call and chunks found finished in the store.
+    seconds : float
+        Wall time of the call [s].
+    """
+
+    data: pd.DataFrame
+    axes: dict
+    mode: str
+    options: dict
+    store: Path | None = None
+    complete: bool = True
+    chunks_computed: int = 0
+    chunks_reused: int = 0
+    seconds: float = float("nan")
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def __repr__(self) -> str:
+        grid = " x ".join(f"{k}[{len(v)}]" for k, v in self.axes.items())
+        state = "complete" if self.complete else "partial"
+        where = f", store={str(self.store)!r}" if self.store else ""
+        return f"<SweepResult mode={self.mode!r} {grid}: {len(self)} rows, {state}{where}>"
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """The tidy table (:attr:`data`)."""
+        return self.data
+
+    @property
+    def dims(self) -> tuple[str, ...]:
+        """The axes with more than one value: the dimensions of :meth:`grid`."""
+        return tuple(k for k, v in self.axes.items() if len(v) > 1)
+
+    def grid(self, value: str, squeeze: bool = True) -> np.ndarray:
+        """One column as an array over the grid.
+
+        Parameters
+        ----------
+        value : str
+            A column of :attr:`data`.
+        squeeze : bool, default True
+            Drop the axes with a single value (the array is then over :attr:`dims`);
+            False keeps every axis of :attr:`axes`.
+
+        Returns
+        -------
+        ndarray
+            ``out[i, j, ...]`` is the value at ``axes[dims[0]][i], axes[dims[1]][j], ...``;
+            NaN (or None) where a partial sweep has no row.
+
+        Examples
+        --------
+        >>> from ccm_opt import G0
+        >>> from ccm_opt.studies.sweeps import sweep
+        >>> res = sweep([50.0, 75.0], [300.0, 400.0, 500.0], 50.0, 5 * G0)
+        >>> res.dims, res.grid("r_sphere").shape
+        (('speed', 'detection_distance'), (2, 3))
+        """
+        if value not in self.data.columns:
+            raise InvalidParameterError("value", value, f"is not a column; {list(self.data)}")
+        col = self.data[value].to_numpy()
+        n = math.prod(len(v) for v in self.axes.values())
+        fill = np.nan if col.dtype.kind in "fiu" else None
+        dtype = float if col.dtype.kind in "fiu" else object
+        out = np.full(n, fill, dtype=dtype)
+        out[self.data["case"].to_numpy()] = col
+        out = out.reshape([len(v) for v in self.axes.values()])
+        if squeeze:
+            out = out.reshape([len(self.axes[d]) for d in self.dims])
+        return out
+
+    def unstack(self, value: str, columns: str | None = None) -> pd.DataFrame:
+        """One column as a wide DataFrame: ``columns`` (default: the last of :attr:`dims`)
+        across, the other dims down.
+
+        Examples
+        --------
+        >>> from ccm_opt import G0
+        >>> from ccm_opt.studies.sweeps import sweep
+        >>> res = sweep([50.0, 75.0], [300.0, 400.0], 50.0, 5 * G0)
+        >>> res.unstack("r_sphere").shape
+        (2, 2)
+        """
+        dims = list(self.dims) or ["speed"]
+        columns = dims[-1] if columns is None else columns
+        check_choice("columns", columns, dims)
+        return self.data.set_index(dims)[value].unstack(columns)
+
+    def to_xarray(self):
+        """The table as an ``xarray.Dataset`` over :attr:`dims` (needs xarray installed).
+
+        Without xarray, :meth:`grid` and :meth:`unstack` give the same views with numpy and
+        pandas.
+        """
+        try:
+            import xarray  # noqa: F401 - pandas needs it for to_xarray
+        except ImportError:
+            raise ImportError(
+                "to_xarray needs xarray (pip install xarray); grid() and unstack() give the "
+                "same views without it"
+            ) from None
+        dims = list(self.dims) or ["speed"]
+        return self.data.drop(columns=["case"]).set_index(dims).to_xarray()
+
+
+def _assemble(spec: _Spec, frames: list[pd.DataFrame]) -> pd.DataFrame:
+    data = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    if len(data):
+        data = data.sort_values("case", kind="stable").reset_index(drop=True)
+        if "r_sphere" in spec.axes:
+            by = [k for k in AXES if k != "r_sphere"]
+            data["best"] = mark_best(data, by).to_numpy()
+    return data
+
+
+def _result(spec, data, store, complete, computed, reused, seconds) -> SweepResult:
+    axes = {k: np.asarray(v, dtype=float) for k, v in spec.axes.items()}
+    return SweepResult(
+        data, axes, spec.mode, spec.options, store, complete, computed, reused, seconds
+    )
+
+
+# ------------------------------------------------------------------------------ driver
+def _options(mode, objective, time_weight, limit_tol, ipopt_options, integrator_options):
+    check_choice("mode", mode, MODES)
+    given = {"limit_tol": limit_tol, "integrator_options": integrator_options}
+    if mode == "kkt":
+        for name, value in given.items():
+            if value is not None:
+                raise InvalidParameterError(name, value, "applies to mode='experiment' only")
+        ipopt = dict(ipopt_options or {})
+        check_choice("objective", objective, OBJECTIVES)
+        weight = float(time_weight_of(objective, time_weight))
+        nlp_options("ipopt", IPOPT_DEFAULTS, ipopt)
+        options = {"objective": objective, "time_weight": weight, "ipopt_options": ipopt}
+    else:
+        if ipopt_options is not None:
+            raise InvalidParameterError("ipopt_options", ipopt_options, "applies to mode='kkt'")
+        limit_tol = 1e-6 if limit_tol is None else limit_tol
+        integ = dict(integrator_options or {})
+        weight = check_case_options(objective, time_weight, limit_tol, integ)
+        options = {
+            "objective": objective,
+            "time_weight": weight,
+            "limit_tol": float(limit_tol),
+            "integrator_options": integ,
+        }
+    try:
+        json.dumps(options, allow_nan=False)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            "options", options, "solver options must be plain numbers or strings"
+        ) from None
+    return options
+
+
+def _spec(mode, grids: dict, options, chunk_size) -> _Spec:
+    axes = {}
+    for name in AXES:
+        if grids[name] is not None:
+            axes[name] = tuple(float(x) for x in unique_grid(name, grids[name]))
+    if mode == "experiment" and "r_sphere" not in axes:
+        raise InvalidParameterError(
+            "r_sphere", None, "mode='experiment' flies given radii: pass an r_sphere grid"
+        )
+    dd_min, ro_max = min(axes["detection_distance"]), max(axes["obstacle_radius"])
+    if dd_min <= ro_max:
+        raise InvalidParameterError(
+            "detection_distance",
+            dd_min,
+            f"must exceed every obstacle_radius of the grid (the largest is {ro_max:g})",
+        )
+    if chunk_size is None:
+        chunk_size = _DEFAULT_CHUNK[mode]
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer):
+        raise InvalidParameterError("chunk_size", chunk_size, "must be a positive integer")
+    if chunk_size < 1:
+        raise InvalidParameterError("chunk_size", chunk_size, "must be a positive integer")
+    return _Spec(axes, mode, options, int(chunk_size))
+
+
+def sweep(
+    speed,
+    detection_distance,
+    obstacle_radius,
+    a_max,
+    r_sphere=None,
+    *,
+    mode: str = "kkt",
+    objective: str = "thesis",
+    time_weight: float | None = None,
+    store=None,
+    resume: bool = False,
+    workers: int | None = None,
+    scheduler=None,
+    chunk_size: int | None = None,
+    progress: bool | None = None,
+    limit_tol: float | None = None,
+    ipopt_options: dict | None = None,
+    integrator_options: dict | None = None,
+) -> SweepResult:
+    """Sweep a grid of cases with the KKT solve or direct experimentation; one row per case.
+
+    Parameters
+    ----------
+    speed, detection_distance, obstacle_radius, a_max : float or 1-D array_like
+        Grids of V [m/s], dd [m], the physical obstacle radius [m] and the acceleration
+        limit [m/s^2]; a number is a grid of one value. The sweep is their Cartesian product.
+    r_sphere : float or 1-D array_like, optional
+        A grid of avoidance radii [m]. Required by ``mode="experiment"``; with
+        ``mode="kkt"`` the given radii are evaluated in closed form beside the KKT optimum.
+    mode : {"kkt", "experiment"}, default "kkt"
+        ``"kkt"``: the optimal radius by Ipopt (:func:`ccm_opt.optimize_radius_batch`, one
+        batched NLP per chunk). ``"experiment"``: each case flown by the simulator and
+        measured on its trajectory (:func:`ccm_opt.studies.experiment.simulate_cases`).
+    objective : {"thesis", "energy", "energy_time"}, default "thesis"
+        The cost; ``time_weight`` prices maneuver time for ``"energy_time"`` (only).
+    time_weight : float, optional
+        Price of one second of maneuver [m^2/s^4].
+    store : str or path-like, optional
+        Directory for the checkpoint store: a ``manifest.json`` (grid, mode, options,
+        chunking and their hash) and one Parquet file per finished chunk, each written
+        under a temporary name and renamed atomically.
+    resume : bool, default False
+        Carry on the sweep in ``store``: finished chunks are read, not recomputed. A store
+        made by a different grid or options is refused; an empty or absent store starts.
+    workers : int, optional
+        Local worker processes (forked from a fresh forkserver, or spawned); default serial.
+        As with any such pool, a script must call :func:`sweep` under
+        ``if __name__ == "__main__":``.
+    scheduler : str or distributed.Client, optional
+        Run the chunks on a Dask cluster: its address (``"tcp://host:8786"``) or a client.
+    chunk_size : int, optional
+        Cases per chunk (default 4096 for ``kkt``, one NLP; 250 for ``experiment``). Part of
+        the sweep's identity: a chunk's KKT batch is one NLP, so it fixes the results.
+    progress : bool, optional
+        Progress bar (tqdm) on standard error: default when it is a terminal; True always,
+        False never.
+    limit_tol, integrator_options
+        ``mode="experiment"`` only: the relative tolerance of the limit checks on measured
+        values (default 1e-6) and options of the simulator's integrator.
+    ipopt_options : dict, optional
+        ``mode="kkt"`` only: options passed to Ipopt.
+
+    Returns
+    -------
+    SweepResult
+        ``data`` has one row per case: ``case`` and the grid values, then for ``kkt`` the
+        columns of :func:`ccm_opt.optimize_radius_batch`; for ``kkt`` with radii ``feasible,
+        status, limit, r2, r_min, r_max, a_region2, a_region13, cost`` of the given radius
+        and ``r_sphere_opt, cost_opt, active_opt, status_opt`` of the KKT optimum; for
+        ``experiment`` the measured columns of :func:`~ccm_opt.studies.experiment.simulate_cases`.
+        With radii, ``best`` marks the cheapest feasible radius of each case.
+
+    Raises
+    ------
+    InvalidParameterError
+        Before any work: empty, non-finite, non-positive or repeated grid values, a detection
+        distance not beyond every obstacle radius, unknown or misplaced options, a store
+        that cannot be written or holds another sweep, bad ``workers`` or ``chunk_size``,
+        an unreachable scheduler.
+    SweepIncompleteError
+        When whole chunks failed (a lost process); the others are in the store. A case
+        whose solve or simulation fails is not an error: its row has the status.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt import G0
+    >>> from ccm_opt.studies.sweeps import sweep
+    >>> res = sweep(75.0, np.arange(100.0, 1001.0, 100.0), 50.0, 5 * G0)
+    >>> res.data["active"].tolist()[:3], round(float(res.data["r_sphere"][2]), 2)
+    (['infeasible', 'lower', 'interior'], 157.04)
+    """
+    start = time.perf_counter()
+    options = _options(mode, objective, time_weight, limit_tol, ipopt_options, integrator_options)
+    grids = {
+        "speed": speed,
+        "detection_distance": detection_distance,
+        "r_sphere": r_sphere,
+        "obstacle_radius": obstacle_radius,
+        "a_max": a_max,
+    }
+    spec = _spec(mode, grids, options, chunk_size)
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
+    ):
+        raise InvalidParameterError("workers", workers, "must be a positive integer or None")
+    if scheduler is not None and workers is not None:
+        raise InvalidParameterError("workers", workers, "give workers or scheduler, not both")
+    if resume and store is None:
+        raise InvalidParameterError("resume", resume, "needs a store to resume from")
+    client, owned = _connect(scheduler) if scheduler is not None else (None, False)
+    try:
+        path, done = _prepare_store(store, spec, resume) if store is not None else (None, set())
+        todo = [k for k in range(spec.n_chunks) if k not in done]
+        frames: dict[int, pd.DataFrame] = {}
+        show = sys.stderr.isatty() if progress is None else bool(progress)
+        from tqdm import tqdm  # the text bar: no widget library needed in notebooks
+
+        reused_rows = sum(_chunk_rows(spec, k) for k in done)
+        with tqdm(
+            total=spec.n_cases,
+            initial=reused_rows,
+            unit="case",
+            disable=not show,
+            desc=f"sweep ({mode})",
+            smoothing=0.1,
+        ) as bar:
+
+            def on_done(k: int, frame: pd.DataFrame) -> None:
+                if path is not None:
+                    _write_chunk(path, spec, k, frame)
+                else:
+                    frames[k] = frame
+                bar.update(len(frame))
+
+            failures = _execute(spec, todo, workers or 1, client, on_done) if todo else []
+    finally:
+        if owned:
+            client.close()
+    if failures:
+        k, err = failures[0]
+        kept = f"the finished ones are in {str(path)!r}: run again with resume=True"
+        if path is None:
+            kept = "give a store to keep finished chunks across attempts"
+        raise SweepIncompleteError(
+            f"{len(failures)} of {spec.n_chunks} chunks failed (chunk {k}: "
+            f"{type(err).__name__}: {err}); {kept}"
+        )
+    chunks = range(spec.n_chunks)
+    parts = _read_chunks(path, chunks) if path is not None else [frames[k] for k in chunks]
+    data = _assemble(spec, parts)
+    return _result(spec, data, path, True, len(todo), len(done), time.perf_counter() - start)
+
+
+def load_sweep(store) -> SweepResult:
+    """Read a sweep store, finished or not, without computing anything.
+
+    Parameters
+    ----------
+    store : str or path-like
+        A directory written by :func:`sweep`.
+
+    Returns
+    -------
+    SweepResult
+        The rows of the finished chunks; ``complete`` says whether every chunk is there.
+
+    Raises
+    ------
+    InvalidParameterError
+        When ``store`` has no readable manifest.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from ccm_opt import G0
+    >>> from ccm_opt.studies.sweeps import load_sweep, sweep
+    >>> path = tempfile.mkdtemp() + "/store"
+    >>> _ = sweep([50.0, 75.0], 300.0, 50.0, 5 * G0, store=path)
+    >>> res = load_sweep(path)
+    >>> len(res), res.complete
+    (2, True)
+    """
+    path = Path(store)
+    try:
+        record = json.loads((path / _MANIFEST).read_text())
+        axes = {k: tuple(v) for k, v in record["axes"].items()}
+        spec = _Spec(axes, record["mode"], record["options"], int(record["chunk_size"]))
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise InvalidParameterError(
+            "store", str(store), f"is not a readable sweep store: {err}"
+        ) from None
+    chunks = [
+        k
+        for k in range(spec.n_chunks)
+        if (path / _chunk_name(k)).exists() and _valid_chunk(path / _chunk_name(k), spec, k)
+    ]
+    data = _assemble(spec, _read_chunks(path, chunks))
+    complete = len(chunks) == spec.n_chunks
+    return _result(spec, data, path, complete, 0, len(chunks), float("nan"))
