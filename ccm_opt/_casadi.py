@@ -90,18 +90,25 @@ class SymbolicFunction:
         outs = list(self._build(*syms))
         return ca.Function(self.name, syms, outs, self.input_names, self.output_names)
 
-    def named(self, *symbols) -> dict[str, ca.SX]:
-        """The outputs at CasADi symbols (or numbers), by output name.
+    def named(self, *args) -> dict:
+        """The outputs by name: symbolic at CasADi symbols, else numeric with broadcasting.
 
-        Builders read another formula's outputs this way, never by position.
+        Code that uses another formula's outputs reads them this way, never by position.
 
         Examples
         --------
+        >>> import casadi as ca
         >>> from ccm_opt.models.geometry import maneuver
-        >>> round(float(maneuver.named(75.0, 300.0, 157.0, 0.0)["r2"]), 4)
+        >>> round(maneuver.named(75.0, 300.0, 157.0, 0.0)["r2"], 4)
         208.1242
+        >>> type(maneuver.named(ca.SX.sym("v"), 300.0, 157.0, 0.0)["total_duration"])
+        <class 'casadi.casadi.SX'>
         """
-        out = self.casadi.call(list(symbols))
+        if any(isinstance(a, ca.SX | ca.MX) for a in args):
+            out = self.casadi.call(list(args))
+        else:
+            out = self(*args)
+            out = (out,) if len(self.output_names) == 1 else out
         return dict(zip(self.output_names, out, strict=True))
 
     @functools.lru_cache(maxsize=16)  # noqa: B019 - one cache per (function, size) is the point

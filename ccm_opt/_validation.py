@@ -20,6 +20,7 @@ __all__ = [
     "check_choice",
     "no_unknown_keywords",
     "positive_array",
+    "positive_scalar",
     "real_number",
     "time_weight",
     "unique_grid",
@@ -162,6 +163,23 @@ def positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
         what = "non-negative" if allow_zero else "positive"
         raise InvalidParameterError(name, arr[bad].flat[0].item(), f"must be {what}")
     return arr
+
+
+def positive_scalar(name: str, value) -> float:
+    """A single positive, finite number (a Python or numpy scalar, or a 0-d array).
+
+    Examples
+    --------
+    >>> positive_scalar("detection_distance", 300)
+    300.0
+    >>> positive_scalar("detection_distance", [300.0, 400.0])
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: detection_distance=[300.0, 400.0]: must be a scalar
+    """
+    if np.ndim(value) != 0:
+        raise InvalidParameterError(name, value, "must be a scalar")
+    return float(positive_array(name, value))
 
 
 def unique_grid(name: str, value) -> np.ndarray:

@@ -165,7 +165,7 @@ def test_symbolic_functions_carry_their_doctests():
 
 def test_every_module_is_checked():
     names = {m.__name__ for m in MODULES}
-    assert {"ccm_opt.sim.replay", "ccm_opt.studies.sweeps.run", "ccm_opt.cli.main"} <= names
+    assert {"ccm_opt.sim.replay", "ccm_opt.studies.sweeps.run", "ccm_opt.cli.command"} <= names
     assert len(names) > 40
 
 

@@ -93,3 +93,23 @@ def test_3d_replay_figure_and_plane_view(traj3d, tmp_path):
     ax = plot_trajectory(traj3d)  # the avoidance plane seen face-on
     assert ax.get_xlabel().startswith("along commanded")
     plt.close("all")
+
+
+def test_results_plot_themselves(tmp_path):
+    # .plot() on the results with a natural picture draws the same figure as the plots layer
+    import ccm_opt
+
+    s = thesis_scenario(1)
+    traj = simulate(s, dt=0.05)
+    fig = traj.plot(tmp_path / "replay.png")
+    assert (tmp_path / "replay.png").stat().st_size > 0
+    assert len(fig.axes) == len(plot_replay(traj).axes)
+    sized = s.replace(r_sphere="optimal", obstacle=ccm_opt.Obstacle(s.obstacle.center, 10.0),
+                      vehicle=ccm_opt.Vehicle(a_max=5 * ccm_opt.G0))  # fmt: skip
+    path = ccm_opt.optimal_avoidance(sized).trajectory  # a flight path with no CCM plan
+    assert "flight path" in path.plot().axes[0].get_title()
+    res = ccm_opt.sweep([60.0, 75.0], [200.0, 300.0], 50.0, 5 * ccm_opt.G0, progress=False)
+    assert res.plot("r_sphere").axes
+    exp = ccm_opt.direct_experimentation([75.0], [150.0, 160.0], 300.0, 50.0, 5 * ccm_opt.G0)
+    assert exp.plot().axes
+    plt.close("all")

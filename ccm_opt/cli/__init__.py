@@ -4,6 +4,6 @@
 ``compare`` and ``figures``; :func:`main` is the entry point.
 """
 
-from .main import main
+from .command import main
 
 __all__ = ["main"]

@@ -1,5 +1,5 @@
 """``python -m ccm_opt.cli``: the same as the ``ccm-opt`` command."""
 
-from .main import main
+from .command import main
 
 raise SystemExit(main())

@@ -30,9 +30,9 @@ import math
 import casadi as ca
 import numpy as np
 
-from .._casadi import doctests, symbolic
+from .._casadi import doctests, scalar_call, symbolic
 from ..errors import InvalidParameterError
-from .kinematics import velocity_ned
+from .kinematics import body_to_ned, heading_elevation, velocity_ned
 
 __all__ = [
     "AVOIDANCE",
@@ -121,12 +121,9 @@ def flight_angles(velocity) -> tuple[float, float]:
 
     Returns
     -------
-    heading : float
-        ``atan2(v_E, v_N)`` [rad]; 0 when the flight is exactly vertical.
-    elevation : float
-        ``atan2(-v_D, hypot(v_N, v_E))`` [rad], positive nose-up: the ``asin`` of Eq. 3.4
-        (with the NED sign of :mod:`ccm_opt.models.kinematics`) without its rounding trouble at
-        +-90 deg, where ``|v_D| / |V|`` may exceed 1 by an ulp.
+    heading, elevation : float
+        :data:`~ccm_opt.models.kinematics.heading_elevation` at one velocity, as floats
+        [rad]: the heading is 0 when the flight is exactly vertical.
 
     Examples
     --------
@@ -134,8 +131,8 @@ def flight_angles(velocity) -> tuple[float, float]:
     >>> [round(a, 12) for a in flight_angles([0.0, 0.0, -30.0])]
     [0.0, 1.570796326795]
     """
-    u, v, w = (float(c) for c in velocity)
-    return math.atan2(v, u), math.atan2(-w, math.hypot(u, v))
+    angles = scalar_call(heading_elevation, velocity)
+    return angles["heading"], angles["elevation"]
 
 
 def flight_frame(velocity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -165,12 +162,9 @@ def flight_frame(velocity) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ([0.0, 1.0, 0.0], [0.0, 0.0, -1.0])
     """
     vel = np.asarray(velocity, dtype=float)
-    chi, gamma = flight_angles(vel)
+    dcm = np.reshape(scalar_call(body_to_ned, *flight_angles(vel))["matrix"], (3, 3), "F")
     tangent = vel / np.linalg.norm(vel)
-    right = np.array([-math.sin(chi), math.cos(chi), 0.0])
-    up = np.array(
-        [-math.sin(gamma) * math.cos(chi), -math.sin(gamma) * math.sin(chi), -math.cos(gamma)]
-    )
+    right, up = dcm[:, 1], -dcm[:, 2]  # the body y axis, and minus the body z axis
     return tangent, right + 0.0, up + 0.0  # + 0.0 turns -0.0 into 0.0
 
 

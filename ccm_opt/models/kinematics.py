@@ -21,6 +21,7 @@ from .._casadi import doctests, symbolic
 __all__ = [
     "body_to_ned",
     "heading_elevation",
+    "path_curvature",
     "point_mass_rhs",
     "range_rate",
     "rotate_about_axis",
@@ -149,10 +150,13 @@ def heading_elevation(vel):
     Returns
     -------
     heading : float or ndarray
-        ``chi = atan2(v, u)`` [rad] (Eq. 3.5 with the quadrant resolved).
+        ``chi = atan2(v, u)`` [rad] (Eq. 3.5 with the quadrant resolved); 0 for vertical
+        flight, where the heading is undefined.
     elevation : float or ndarray
-        ``gamma = asin(-w / |V|)`` [rad], positive nose-up: the inverse of Eq. 3.8. Eq. 3.4
-        prints ``asin(w / |V|)``; see the module notes for the sign.
+        ``gamma = atan2(-w, hypot(u, v))`` [rad], positive nose-up: the ``asin(-w / |V|)``
+        that inverts Eq. 3.8, written so that it stays finite at +-90 deg, where
+        ``|w| / |V|`` may exceed 1 by an ulp. Eq. 3.4 prints ``asin(w / |V|)``; see the module
+        notes for the sign.
 
     Examples
     --------
@@ -163,7 +167,7 @@ def heading_elevation(vel):
     (45.0, 0.0)
     """
     u, v, w = vel[0], vel[1], vel[2]
-    return ca.atan2(v, u), ca.asin(-w / ca.norm_2(vel))
+    return ca.atan2(v, u), ca.atan2(-w, ca.sqrt(u**2 + v**2))
 
 
 @symbolic([("position", 3), ("velocity", 3), ("acceleration", 3)], [("rate", (6, 1))])
@@ -277,6 +281,53 @@ def rotate_about_axis(vec, axis, angle):
     """
     c, s = ca.cos(angle), ca.sin(angle)
     return vec * c + ca.cross(axis, vec) * s + axis * ca.dot(axis, vec) * (1 - c)
+
+
+@symbolic(
+    [("slope", 2), ("second_derivative", 2)],
+    [("curvature", (3, 1)), "curvature_squared", "arc_rate"],
+)
+def path_curvature(p, u):
+    """Curvature of a path written as cross-track offsets along a straight line.
+
+    Parameters
+    ----------
+    slope : array_like, shape (..., 2)
+        ``y'(x)``: the derivatives of the two cross-track offsets along the track.
+    second_derivative : array_like, shape (..., 2)
+        ``y''(x)``. A planar path has zeros in its second components.
+
+    Returns
+    -------
+    curvature : ndarray, shape (..., 3)
+        The curvature vector ``kappa n`` in the line's frame (along-track first) [1/m]; the
+        lateral acceleration at speed V is ``V**2`` times it (Eq. 3.6 with ``rho = 1/kappa``).
+    curvature_squared : float or ndarray
+        ``kappa**2`` [1/m^2].
+    arc_rate : float or ndarray
+        ``|r'| = ds/dx``, arc length per unit of track.
+
+    Notes
+    -----
+    With ``r(x) = (x, y(x))``, ``r' = (1, y')`` and ``r'' = (0, y'')``, the unit tangent is
+    ``t = r' / |r'|`` and the curvature vector is the part of ``r''`` normal to it, divided by
+    ``|r'|**2``: ``kappa n = (r'' - (r''.t) t) / |r'|**2``, whose square norm is
+    ``(|r'|**2 |r''|**2 - (r'.r'')**2) / |r'|**6``. The optimal avoidance trajectory
+    (:mod:`ccm_opt.ocp`) is transcribed in this form.
+
+    Examples
+    --------
+    >>> from ccm_opt.models.kinematics import path_curvature
+    >>> k, k2, rate = path_curvature([0.0, 0.0], [0.01, 0.0])  # at the top of y = x**2 / 200
+    >>> k.tolist(), round(k2, 8), rate
+    ([0.0, 0.01, 0.0], 0.0001, 1.0)
+    """
+    d1 = ca.vertcat(1, p)
+    d2 = ca.vertcat(0, u)
+    rate_sq = ca.sumsqr(d1)
+    kappa = (d2 - d1 * ca.dot(d2, d1) / rate_sq) / rate_sq
+    squared = (rate_sq * ca.sumsqr(u) - ca.dot(p, u) ** 2) / rate_sq**3
+    return kappa, squared, ca.sqrt(rate_sq)
 
 
 __test__ = doctests(globals())

@@ -6,7 +6,7 @@ line at the CCM's detection point and returns to it, with the commanded directio
 CCM maneuver rejoins it, keeping ``|a_lat| <= a_max`` and clear of the *physical* obstacle (not
 of the avoidance sphere). It is a direct transcription in the along-track coordinate
 (:mod:`~ccm_opt.ocp.transcription`), solved by Ipopt, warm-started from the CCM replay. The
-result holds a :class:`~ccm_opt.Trajectory`, so the simulator's metrics and plots apply; its
+result holds a :class:`~ccm_opt.FlightPath`, so the simulator's metrics and plots apply; its
 three regions are the three arcs of the CCM's analogue: the lateral acceleration's sign.
 
 :func:`compare_with_optimal` puts CCM with the thesis's radius, CCM with the energy-optimal
@@ -26,10 +26,11 @@ import pandas as pd
 from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
+from ..models.kinematics import path_curvature
 from ..sim.guidance.base import Event
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
-from ..sim.trajectory import Trajectory
+from ..sim.trajectory import FlightPath, Trajectory
 from .transcription import path_samples, solve_local
 
 __all__ = ["OptimalAvoidance", "compare_with_optimal", "optimal_avoidance"]
@@ -44,9 +45,10 @@ class OptimalAvoidance:
 
     Attributes
     ----------
-    trajectory : Trajectory or None
+    trajectory : FlightPath or None
         The flight (cruise, the optimal maneuver in regions 1-3 split where the lateral
-        acceleration changes sign, cruise after the rejoin); None when Ipopt found no path.
+        acceleration changes sign, cruise after the rejoin), its clearance measured against the
+        physical obstacle; None when Ipopt found no path.
     feasible : bool
         Whether Ipopt converged to a path meeting every constraint.
     status : str
@@ -84,7 +86,7 @@ class OptimalAvoidance:
         samples and the duration bound.
     """
 
-    trajectory: Trajectory | None
+    trajectory: FlightPath | None
     feasible: bool
     status: str
     energy: float
@@ -141,11 +143,16 @@ def _cold_guess(obstacle, r_obs, x_nodes, dims):
     return y, q, u
 
 
+def _planar_pad(a) -> np.ndarray:
+    """(dims, m) cross-track values as (m, 2): a planar path's second component is 0."""
+    a = np.atleast_2d(np.asarray(a, dtype=float))
+    return np.vstack([a, np.zeros((2 - a.shape[0], a.shape[1]))]).T
+
+
 def _max_curvature(q, u) -> float:
     """Largest curvature of a path with slopes ``q`` and ``y'' = u`` (both (dims, m)) [1/m]."""
-    s = 1 + np.sum(q**2, axis=0)
-    num = s * np.sum(u**2, axis=0) - np.sum(q * u, axis=0) ** 2
-    return float(np.sqrt(np.max(np.maximum(num, 0.0) / s**3)))
+    squared = path_curvature.named(_planar_pad(q), _planar_pad(u))["curvature_squared"]
+    return float(np.sqrt(np.max(np.maximum(squared, 0.0))))
 
 
 def _sag(spacing, q, kappa) -> float:
@@ -167,9 +174,8 @@ def _resimulate(sol, frame, origin, speed, center, t0):
     loc_v = f @ vel
     xl = ca.dot(f[0, :].T, pos - ca.DM(origin))
     ddy = ca.vertcat(0, u_of_x(ca.fmin(ca.fmax(xl, 0), x_nodes[-1])), *([0] * (2 - dims)))
-    d1 = loc_v / loc_v[0]  # r'(x) from the current velocity
-    t_hat = d1 / ca.norm_2(d1)
-    curv = (ddy - ca.dot(ddy, t_hat) * t_hat) / ca.sumsqr(d1)
+    slope = loc_v[1:3] / loc_v[0]  # y'(x) from the current velocity
+    curv = path_curvature.named(slope, ddy[1:3])["curvature"]
     acc = f.T @ (speed**2 * curv)
     grid = np.linspace(0.0, sol["duration"], 4001)  # dense: the clearance between samples
     ode = {"x": state, "ode": ca.vertcat(vel, acc)}
@@ -185,16 +191,14 @@ def _resimulate(sol, frame, origin, speed, center, t0):
     return clearance, float(np.linalg.norm(end - target)), float(np.arccos(cosang))
 
 
-def _trajectory(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max):
-    """A Trajectory: the CCM replay's cruise before and after, the optimal path between."""
+def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max):
+    """A FlightPath: the CCM replay's cruise before and after, the optimal path between."""
     xs, ys, qs, us = path_samples(sol, per_interval=20)
     dims = ys.shape[0]
     pad = np.zeros((2 - dims, xs.size))
-    d1 = np.vstack([np.ones_like(xs), qs, pad])  # r'(x), local
-    d2 = np.vstack([np.zeros_like(xs), us, pad])
-    norm = np.linalg.norm(d1, axis=0)
-    t_hat = d1 / norm
-    curv = (d2 - np.sum(d2 * t_hat, axis=0) * t_hat) / norm**2
+    c = path_curvature.named(_planar_pad(qs), _planar_pad(us))
+    curv, norm = c["curvature"].T, c["arc_rate"]  # local frame; |r'(x)|
+    t_hat = np.vstack([np.ones_like(xs), qs, pad]) / norm
     # time along the path; the trapezoid's small error is removed by scaling it to the
     # transcription's own (Simpson) duration
     ds = np.diff(xs) * 0.5 * (norm[1:] + norm[:-1])
@@ -224,12 +228,10 @@ def _trajectory(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max)
         events.append(Event(float(t[k + 1]), names.get(nxt, "region"), prev, nxt))
         prev = nxt
     peak = float(np.max(np.linalg.norm(acc, axis=1)))
-    return Trajectory(
-        scenario=ccm.scenario, maneuver="optimal", t=t, position=position, velocity=velocity,
-        region=regions, turn_rate=turn, events=tuple(events), plan=ccm.plan,
-        r_sphere=ccm.scenario.obstacle.radius, radius_source="optimal control (obstacle radius)",
+    return FlightPath(
+        scenario=ccm.scenario, t=t, position=position, velocity=velocity, region=regions,
+        turn_rate=turn, events=tuple(events), clearance_radius=ccm.scenario.obstacle.radius,
         a_lat_peak=peak, exceeds_a_max=bool(peak > a_max * (1 + 1e-6)), status="ok",
-        method="collocation", integrator_options={}, guidance_rate=None,
     )  # fmt: skip
 
 
@@ -349,7 +351,7 @@ def optimal_avoidance(
                                 path_length=nan, peak_a_lat=nan, min_clearance=nan,
                                 resimulated_clearance=nan, rejoin_error=nan,
                                 rejoin_heading_error=nan, **common)  # fmt: skip
-    traj = _trajectory(sol, ccm, frame, origin, speed, t_det, t_rej, a_max)
+    traj = _flight_path(sol, ccm, frame, origin, speed, t_det, t_rej, a_max)
     inside = (traj.region >= 1) & (traj.region <= 3)
     clearance = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
     resim = _resimulate(sol, frame, origin, speed, center, t_det)

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from .._casadi import interruptible, nlp_options
+from ..models.kinematics import path_curvature
 
 __all__ = ["MAX_SLOPE", "LocalSolution", "build_ocp", "path_samples", "solve_local"]
 
@@ -40,10 +41,11 @@ MAX_SLOPE = float(np.tan(np.radians(70.0)))
 
 
 def _integrands(p, u):
-    """``kappa**2 |r'|``, ``kappa**2`` and ``|r'|`` of the path with slope p and y'' = u."""
-    s = 1 + ca.sumsqr(p)
-    num = s * ca.sumsqr(u) - ca.dot(p, u) ** 2
-    return num / s**2.5, num / s**3, ca.sqrt(s)
+    """``kappa**2 |r'|``, ``kappa**2`` and ``|r'|`` of the path with slope p and y'' = u
+    (:data:`~ccm_opt.models.kinematics.path_curvature`)."""
+    pad = ca.DM.zeros(2 - p.shape[0])
+    c = path_curvature.named(ca.vertcat(p, pad), ca.vertcat(u, pad))
+    return c["curvature_squared"] * c["arc_rate"], c["curvature_squared"], c["arc_rate"]
 
 
 def _cubic(y0, p0, u0, u1, h, s):

@@ -26,7 +26,8 @@ import numpy as np
 import pandas as pd
 
 from .._casadi import SymbolicFunction, interruptible, nlp_options
-from .._validation import check_choice, positive_array
+from .._validation import check_choice, positive_scalar, whole_number
+from .._validation import time_weight as time_weight_of
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.objectives import OBJECTIVES
@@ -196,22 +197,13 @@ def _validate(dd, ro, am, vs, vm, objective, time_weight, options):
     vals = {}
     for name, value in (("detection_distance", dd), ("obstacle_radius", ro), ("a_max", am),
                         ("v_stall", vs), ("v_max", vm)):  # fmt: skip
-        if np.ndim(value) != 0:
-            raise InvalidParameterError(name, value, "must be a scalar")
-        vals[name] = float(positive_array(name, value))
+        vals[name] = positive_scalar(name, value)
     if vals["detection_distance"] <= vals["obstacle_radius"]:
         raise InvalidParameterError("detection_distance", dd, f"must exceed obstacle_radius={ro}")
     if vals["v_max"] < vals["v_stall"]:
         raise InvalidParameterError("v_max", vm, f"must be at least v_stall={vs}")
     check_choice("objective", objective, OBJECTIVES)
-    if objective == "energy_time":
-        if time_weight is None:
-            raise InvalidParameterError("time_weight", None, "objective='energy_time' needs it")
-        w = float(positive_array("time_weight", time_weight, allow_zero=True))
-    elif time_weight is not None:
-        raise InvalidParameterError("time_weight", time_weight, "only for 'energy_time'")
-    else:
-        w = 0.0
+    w = float(time_weight_of(objective, time_weight))
     key = nlp_options("ipopt", IPOPT_DEFAULTS, options)
     return vals, w, key
 
@@ -443,8 +435,7 @@ def pareto_front(
     """
     vals, _, _ = _validate(detection_distance, obstacle_radius, a_max, v_stall, v_max,
                            "energy", None, ipopt_options)  # fmt: skip
-    if isinstance(n_points, bool) or not isinstance(n_points, int) or n_points < 2:
-        raise InvalidParameterError("n_points", n_points, "must be an integer >= 2")
+    whole_number("n_points", n_points, minimum=2)
     dd, ro, am = vals["detection_distance"], vals["obstacle_radius"], vals["a_max"]
     vs, vm = vals["v_stall"], vals["v_max"]
     lo, hi, _, _ = geometry.radius_bounds(vs, dd, ro, am)

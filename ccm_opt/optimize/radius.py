@@ -29,7 +29,7 @@ import numpy as np
 import pandas as pd
 
 from .._casadi import SymbolicFunction, interruptible, nlp_options
-from .._validation import broadcast_named, check_choice, positive_array
+from .._validation import broadcast_named, check_choice, positive_array, whole_number
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.objectives import CLOSED_FORM_RATIO, OBJECTIVES
@@ -544,8 +544,7 @@ def optimize_radius_batch(
     """
     if threads is None:
         threads = min(os.cpu_count() or 1, 4)
-    if isinstance(threads, bool) or not isinstance(threads, int | np.integer) or threads < 1:
-        raise InvalidParameterError("threads", threads, "must be a positive integer or None")
+    whole_number("threads", threads)
     with interruptible():  # Ctrl-C stops the batch, whichever library swallowed it
         cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
                          ipopt_options, int(threads), grid_step, time_weight)  # fmt: skip

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._validation import real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..optimize.joint import pareto_front
@@ -166,8 +167,7 @@ def write_figures(out, formats=("png",), names=None, dpi: int = 100) -> list[Pat
     for name in chosen:
         if name not in FIGURES:
             raise InvalidParameterError("names", name, f"is not a figure; {list(FIGURES)}")
-    if isinstance(dpi, bool) or not isinstance(dpi, int | float) or not dpi > 0:
-        raise InvalidParameterError("dpi", dpi, "must be a positive number")
+    real_number("dpi", dpi, positive=True)
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     written = []

@@ -91,7 +91,7 @@ def plot_radius_optimization(table: int = 5, n_points: int = 181):
 
     Examples
     --------
-    >>> from ccm_opt.plots.figure_set import plot_radius_optimization
+    >>> from ccm_opt.plots import plot_radius_optimization
     >>> fig = plot_radius_optimization(7, n_points=41)
     >>> len(fig.axes)
     3
@@ -179,7 +179,7 @@ def plot_cost_curves(
 
     Examples
     --------
-    >>> from ccm_opt.plots.figure_set import plot_cost_curves
+    >>> from ccm_opt.plots import plot_cost_curves
     >>> fig = plot_cost_curves()
     >>> len(fig.axes)
     2
@@ -245,7 +245,7 @@ def plot_joint_landscape(
 
     Examples
     --------
-    >>> from ccm_opt.plots.figure_set import plot_joint_landscape
+    >>> from ccm_opt.plots import plot_joint_landscape
     >>> fig = plot_joint_landscape(n=41)
     >>> fig.axes[0].get_xlabel()
     'speed V [m/s]'
@@ -302,7 +302,7 @@ def plot_experiment_vs_ipopt(result):
     Examples
     --------
     >>> import numpy as np, ccm_opt
-    >>> from ccm_opt.plots.figure_set import plot_experiment_vs_ipopt
+    >>> from ccm_opt.plots import plot_experiment_vs_ipopt
     >>> res = ccm_opt.direct_experimentation([40.0, 60.0], np.arange(60.0, 181.0, 20.0),
     ...                                      200.0, 50.0, 5 * ccm_opt.G0)
     >>> fig = plot_experiment_vs_ipopt(res)
@@ -361,7 +361,7 @@ def plot_pareto_front(front):
     Examples
     --------
     >>> import ccm_opt
-    >>> from ccm_opt.plots.figure_set import plot_pareto_front
+    >>> from ccm_opt.plots import plot_pareto_front
     >>> front = ccm_opt.pareto_front(300.0, 50.0, 5 * ccm_opt.G0, 20.0, 100.0, n_points=5)
     >>> len(plot_pareto_front(front).axes)  # the front, its color bar, radius, price
     4
@@ -421,7 +421,7 @@ def plot_ccm_vs_optimal(scenario, **options):
     Examples
     --------
     >>> import ccm_opt
-    >>> from ccm_opt.plots.figure_set import plot_ccm_vs_optimal
+    >>> from ccm_opt.plots import plot_ccm_vs_optimal
     >>> s = ccm_opt.Scenario([0, 0, 0], [75, 0, 0], ccm_opt.Obstacle([1100, 0, 0], 50.0),
     ...                      "optimal", 300.0, vehicle=ccm_opt.Vehicle(a_max=5 * ccm_opt.G0))
     >>> len(plot_ccm_vs_optimal(s).axes)
@@ -451,9 +451,9 @@ def plot_ccm_vs_optimal(scenario, **options):
         ax_a.plot(x - s0, traj.a_lat / G0, color=color, ls=ls, lw=1.6)
         if label != "optimal":
             track_circle(ax_p, scenario, traj.plan.centers[1], traj.r_sphere, color=color, ls=":",
-                    lw=0.8)  # fmt: skip
+                         lw=0.8)  # fmt: skip
     track_circle(ax_p, scenario, scenario.obstacle.center, scenario.obstacle.radius, color="k",
-            lw=1.5)  # fmt: skip
+                 lw=1.5)  # fmt: skip
     ox, oy = track(scenario, scenario.obstacle.center)
     ax_p.plot(ox, oy, "kx", label=f"obstacle (radius {scenario.obstacle.radius:g} m)")
     labels = track_labels(scenario)
@@ -493,7 +493,7 @@ def plot_optimality_gap(gap):
     Examples
     --------
     >>> from ccm_opt import thesis
-    >>> from ccm_opt.plots.figure_set import plot_optimality_gap
+    >>> from ccm_opt.plots import plot_optimality_gap
     >>> fig = plot_optimality_gap(thesis.optimality_gap(7))
     >>> fig.axes[0].get_yscale()
     'log'
@@ -559,7 +559,7 @@ def plot_sweep_heatmap(result, value: str = "r_sphere", x=None, y=None, select=N
     Examples
     --------
     >>> import numpy as np, ccm_opt
-    >>> from ccm_opt.plots.figure_set import plot_sweep_heatmap
+    >>> from ccm_opt.plots import plot_sweep_heatmap
     >>> res = ccm_opt.sweep(np.arange(20.0, 101.0, 20.0), np.arange(100.0, 501.0, 100.0),
     ...                     50.0, 5 * ccm_opt.G0)
     >>> fig = plot_sweep_heatmap(res)

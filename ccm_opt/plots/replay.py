@@ -82,7 +82,18 @@ def plane_coordinates(scenario, points) -> tuple[np.ndarray, np.ndarray, tuple[s
     return along, -p[:, 2], ("Downrange [m]", "Altitude [m]")
 
 
-def track_circle(ax, scenario, center, radius, **style):
+def _label(traj) -> str:
+    """What a title says of the flight: a CCM replay's maneuver, or a flight path's radius."""
+    if hasattr(traj, "maneuver"):
+        return f"{traj.maneuver} maneuver, {traj.form} form, r_sphere {traj.r_sphere:g} m"
+    return f"flight path, clearance radius {traj.clearance_radius:g} m"
+
+
+def _form(traj) -> str:
+    return f"{traj.form} form" if hasattr(traj, "form") else "flight path"
+
+
+def _plane_circle(ax, scenario, center, radius, **style):
     theta = np.linspace(0.0, 2 * np.pi, 361)
     cx, cy, _ = plane_coordinates(scenario, center)
     ax.plot(cx[0] + radius * np.cos(theta), cy[0] + radius * np.sin(theta), **style)
@@ -125,25 +136,32 @@ def plot_trajectory(traj, ax=None):
     ax.plot(cx, cy, ":", color="k", lw=1, label="commanded trajectory")
     center = np.asarray(sc.obstacle.center)
     if sc.obstacle.radius > 0:
-        track_circle(ax, sc, center, sc.obstacle.radius, color="k", lw=1.5)
+        _plane_circle(ax, sc, center, sc.obstacle.radius, color="k", lw=1.5)
     ox, oy, _ = plane_coordinates(sc, center)
     ax.plot(ox, oy, "kx", label="obstacle")
-    plan = traj.plan
+    plan = getattr(traj, "plan", None)  # a CCM replay's; a flight path may have none
     if plan is not None and plan.needed:
-        track_circle(ax, sc, plan.centers[1], plan.r_effective, color=REGION_COLORS[2], ls="--",
-                lw=1, label="avoidance circle")  # fmt: skip
+        _plane_circle(
+            ax,
+            sc,
+            plan.centers[1],
+            plan.r_effective,
+            color=REGION_COLORS[2],
+            ls="--",
+            lw=1,
+            label="avoidance circle",
+        )
         if traj.maneuver == "curvature":
             for k in (0, 2):
-                track_circle(ax, sc, plan.centers[k], plan.r2, color=REGION_COLORS[k + 1], ls=":",
-                        lw=1)  # fmt: skip
+                _plane_circle(
+                    ax, sc, plan.centers[k], plan.r2, color=REGION_COLORS[k + 1], ls=":", lw=1
+                )
         dx, dy, _ = plane_coordinates(sc, plan.detection_point)
         ax.plot(dx, dy, "o", color=REGION_COLORS[1], label="detection")
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title(
-        f"{sc.name or 'scenario'}: {traj.maneuver} maneuver, r_sphere {traj.r_sphere:g} m"
-    )
+    ax.set_title(f"{sc.name or 'scenario'}: {_label(traj)}")
     ax.legend(fontsize="small")
     return ax
 
@@ -310,7 +328,7 @@ def plot_trajectory_3d(trajs, ax=None, labels: Sequence[str] | None = None):
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, traj in enumerate(trajs):
         if many:
-            name = labels[k] if labels else f"{traj.scenario.name or 'scenario'} ({traj.form})"
+            name = labels[k] if labels else f"{traj.scenario.name or 'scenario'} ({_form(traj)})"
             ax.plot(*_up(traj.position), color=colors[k % len(colors)], lw=2, label=name)
             continue
         for region in np.unique(traj.region):
@@ -335,7 +353,7 @@ def plot_trajectory_3d(trajs, ax=None, labels: Sequence[str] | None = None):
         start = np.asarray(sc.start)
         line = np.vstack([start, start + np.asarray(sc.velocity) * traj.t[-1]])
         ax.plot(*_up(line), ":", color="k", lw=1)
-        if traj.plan is not None:
+        if getattr(traj, "plan", None) is not None:
             ax.plot(*_up(traj.plan.detection_point), "o", color=REGION_COLORS[1])
     everything = np.vstack([t.position for t in trajs])
     north, east, alt = _up(everything)
@@ -345,8 +363,8 @@ def plot_trajectory_3d(trajs, ax=None, labels: Sequence[str] | None = None):
     ax.set_ylabel("East [m]")
     ax.set_zlabel("altitude [m]")
     first = trajs[0]
-    ax.set_title(f"{first.scenario.name or 'scenario'}: r_sphere {first.r_sphere:g} m"
-                 + ("" if many else f", {first.form} form"))  # fmt: skip
+    ax.set_title(f"{first.scenario.name or 'scenario'}: " + (f"r_sphere {first.r_sphere:g} m"
+                 if many else _label(first)))  # fmt: skip
     ax.legend(fontsize="small")
     return ax
 
@@ -413,5 +431,5 @@ def plot_time_histories_3d(traj, fig=None):
         ax.grid(alpha=0.3)
     for ax in axes[4:]:
         ax.set_xlabel("time [s]")
-    axes[0].set_title(f"{traj.form} form", fontsize="small")
+    axes[0].set_title(_form(traj), fontsize="small")
     return list(axes)

@@ -127,7 +127,7 @@ def plot_maneuver_variants(scenario, maneuvers=("curvature", "sharp"), dt: float
     Examples
     --------
     >>> from ccm_opt import thesis
-    >>> from ccm_opt.plots.figure_set import plot_maneuver_variants
+    >>> from ccm_opt.plots import plot_maneuver_variants
     >>> fig = plot_maneuver_variants(thesis.scenario(1))
     >>> len(fig.axes)
     3
@@ -217,7 +217,7 @@ def plot_detection_distance_study(
 
     Examples
     --------
-    >>> from ccm_opt.plots.figure_set import plot_detection_distance_study
+    >>> from ccm_opt.plots import plot_detection_distance_study
     >>> fig = plot_detection_distance_study((300.0, 500.0))
     >>> fig.axes[0].get_xlabel()
     'along-track [m]'
@@ -290,7 +290,7 @@ def plot_avoidance_zone_limits(
 
     Examples
     --------
-    >>> from ccm_opt.plots.figure_set import plot_avoidance_zone_limits
+    >>> from ccm_opt.plots import plot_avoidance_zone_limits
     >>> fig = plot_avoidance_zone_limits()
     >>> "R_min" in fig.axes[0].get_title()
     True
@@ -306,11 +306,12 @@ def plot_avoidance_zone_limits(
                          alpha=0.12, lw=0, label="admissible avoidance zones"))  # fmt: skip
     for r, ls, name in ((sol.r_min, "-.", "R_min"), (sol.r_max, "-", "R_max")):
         track_circle(ax, sc, sc.obstacle.center, r, color=LIMIT_COLOR, ls=ls, lw=1.5,
-                label=f"{name} = {r:.1f} m")  # fmt: skip
+                     label=f"{name} = {r:.1f} m")  # fmt: skip
     x, y = track(sc, traj.position)
     ax.plot(x, y, color="k", lw=1.8, label="trajectory")
-    track_circle(ax, sc, sc.obstacle.center, traj.r_sphere, color=REGION_COLORS[2], ls=":", lw=1.5,
-            label=f"avoidance zone r_sphere = {traj.r_sphere:.1f} m ({sol.active})")  # fmt: skip
+    zone = f"avoidance zone r_sphere = {traj.r_sphere:.1f} m ({sol.active})"
+    track_circle(ax, sc, sc.obstacle.center, traj.r_sphere, color=REGION_COLORS[2], ls=":",
+                 lw=1.5, label=zone)  # fmt: skip
     track_circle(ax, sc, sc.obstacle.center, sc.obstacle.radius, color="k", lw=1.5)
     _switch_markers(ax, traj, x, y)
     ax.plot(ox, oy, "kx", label=f"obstacle (radius {sc.obstacle.radius:g} m)")
@@ -352,7 +353,7 @@ def plot_detection_distance_accelerations(
 
     Examples
     --------
-    >>> from ccm_opt.plots.figure_set import plot_detection_distance_accelerations
+    >>> from ccm_opt.plots import plot_detection_distance_accelerations
     >>> fig = plot_detection_distance_accelerations((300.0, 1000.0))
     >>> fig.axes[0].get_ylabel()
     'lateral acceleration [g]'
@@ -398,7 +399,7 @@ def plot_speed_study(
 
     Examples
     --------
-    >>> from ccm_opt.plots.figure_set import plot_speed_study
+    >>> from ccm_opt.plots import plot_speed_study
     >>> fig = plot_speed_study((20.0, 70.0))
     >>> len(fig.axes)
     2

@@ -1,10 +1,13 @@
 """The obstacle: a sphere and the motion model of its centre.
 
-The guidance law and the metrics read the obstacle's position through
+The guidance laws and the metrics read the obstacle's position through
 :meth:`Obstacle.position` (and its velocity through :meth:`Obstacle.velocity`), never through
-``center`` directly, so that a moving obstacle is a new motion model, not a new code path.
-:class:`Static` (the thesis's obstacle, Sec. 3.1: position known a priori, at rest) is the
-only model so far.
+``center`` directly. :class:`Static` (the thesis's obstacle, Sec. 3.1: position known a priori,
+at rest) is the only model so far. The metrics (closest approach, clearance) follow any motion
+sample by sample; the CCM laws of Ch. 4-5 read the position where they decide (at detection
+and at each switch) and hold it over a region, which is exact for a static obstacle; a law
+that follows a moving obstacle within a region is a new :class:`~ccm_opt.sim.guidance.base.
+Guidance`.
 
 Adding a motion model
 ---------------------
@@ -91,6 +94,12 @@ class Obstacle:
             raise InvalidParameterError(
                 "obstacle.motion", self.motion, "must be an obstacle motion model (ObstacleMotion)"
             )
+        try:  # scenarios are hashable (their sized radii are cached)
+            hash(self.motion)
+        except TypeError:
+            raise InvalidParameterError(
+                "obstacle.motion", self.motion, "must be hashable (a frozen dataclass)"
+            ) from None
 
     def position(self, t) -> np.ndarray:
         """NED position of the centre at the times ``t`` [m], shape ``t.shape + (3,)``."""

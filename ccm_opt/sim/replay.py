@@ -463,7 +463,7 @@ def simulate(
         turn_rate=turn,
         events=tuple(events),
         plan=plan,
-        r_sphere=scenario.r_sphere,
+        clearance_radius=scenario.r_sphere,
         radius_source=scenario.radius_source,
         a_lat_peak=peak,
         exceeds_a_max=exceeds,

@@ -1,12 +1,14 @@
-"""The result of a replay: :class:`Trajectory`, its samples, and :class:`TrajectoryMetrics`.
+"""Flights as samples: :class:`FlightPath`, the CCM replay :class:`Trajectory`, the metrics.
 
-A :class:`Trajectory` holds what :func:`ccm_opt.sim.replay.simulate` flew (planar, geometric 3D
-or the thesis's 3D form, Chs. 4-5): samples of position and velocity, the region and the
-commanded turn-rate vector of each sample, the region switches and the plan decided at
-detection. Heading, elevation, lateral acceleration and the figures of merit are derived from
-the samples, never from the plan, so that a form that does not fly its plan (the thesis form,
-Sec. 5.1) is measured as it flew: clearance from the avoidance sphere, peak acceleration,
-energy, time to settle, deviation from a plane, rejoin errors.
+A :class:`FlightPath` is any flight as samples of position and velocity, with the region and
+the turn-rate vector of each sample and the switches between regions; the optimal avoidance
+trajectory (:mod:`ccm_opt.ocp`) is one. A :class:`Trajectory` is what
+:func:`ccm_opt.simulate` flew (planar, geometric 3D or the thesis's 3D form, Chs. 4-5): a
+flight path with the plan decided at detection, the integrator it ran with and its
+closed-form reference. Heading, elevation, lateral acceleration and the figures of merit
+(:class:`TrajectoryMetrics`) are derived from the samples, never from a plan, so that a form
+that does not fly its plan (the thesis form, Sec. 5.1) is measured as it flew: clearance,
+peak acceleration, energy, time to settle, deviation from a plane, rejoin errors.
 """
 
 from __future__ import annotations
@@ -18,12 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..models.kinematics import turn_acceleration
+from ..models.kinematics import heading_elevation, turn_acceleration
 from .guidance.base import Event, ManeuverPlan
 from .guidance.planar import plane_frame, reference_path
 from .scenario import Scenario
 
-__all__ = ["FORMS", "Trajectory", "TrajectoryMetrics", "plane_deviation"]
+__all__ = ["FORMS", "FlightPath", "Trajectory", "TrajectoryMetrics", "plane_deviation"]
 
 FORMS = ("geometric", "thesis")
 """Forms of the maneuver: the fixed-axis turn in the avoidance plane, or Eqs. 5.1-5.5."""
@@ -73,7 +75,7 @@ class TrajectoryMetrics:
     ----------
     min_distance : float
         Minimum distance to the obstacle center over the samples [m] (``r_sphere`` for a
-        maneuver flown exactly).
+        CCM maneuver flown exactly).
     min_distance_time : float
         When it occurs [s].
     peak_a_lat : tuple of 5 float
@@ -96,9 +98,10 @@ class TrajectoryMetrics:
     rejoin_heading_error : float
         Angle between the velocity after the rejoin and the commanded direction [rad].
     clearance : float
-        ``min_distance - r_sphere`` [m]: negative when the path crosses the avoidance sphere.
+        ``min_distance - clearance_radius`` [m] (the avoidance sphere's radius for CCM, the
+        obstacle's for the optimal path): negative when the path crosses that sphere.
     sphere_crossed : bool
-        Whether it does, by more than 1e-6 of ``r_sphere`` (integrator tolerance is far
+        Whether it does, by more than 1e-6 of ``clearance_radius`` (integrator tolerance is far
         below that).
     plane_deviation : float
         Largest distance of the samples from the plane through the commanded line that fits
@@ -132,74 +135,56 @@ class TrajectoryMetrics:
 
 
 @dataclass(frozen=True, eq=False)
-class Trajectory:
-    """A replayed flight: samples, region switches, the plan flown and its metrics.
+class FlightPath:
+    """A flight as samples, however it was flown, and the figures of merit measured on them.
+
+    The CCM replay (:class:`Trajectory`) and the optimal avoidance trajectory
+    (:class:`~ccm_opt.ocp.driver.OptimalAvoidance`) are both flight paths: every method here
+    works for both.
 
     Attributes
     ----------
     scenario : Scenario
-        The scenario flown.
-    maneuver : str
-        ``"curvature"`` or ``"sharp"``.
+        The encounter flown.
     t : ndarray (N,)
         Sample times [s], non-decreasing: a region switch appears twice, as the last sample of
         the region ending and the first of the region starting.
     position, velocity : ndarray (N, 3)
         NED position [m] and velocity [m/s].
     region : ndarray (N,) of int
-        0 cruise, 1, 2, 3 the maneuver regions, 4 rejoined.
+        0 before the maneuver, 1, 2, 3 its parts, 4 back on the commanded line.
     turn_rate : ndarray (N, 3)
-        Turn-rate vector commanded at each sample [rad/s].
+        Turn-rate vector at each sample [rad/s]: the lateral acceleration is ``omega x v``.
     events : tuple of Event
-        Time, name and regions of each switch (with the sharp turn's heading jumps).
-    plan : ManeuverPlan or None
-        The maneuver decided at detection (None without detection).
-    r_sphere : float
-        The avoidance radius flown [m].
-    radius_source : str
-        Why that radius: ``"given"`` or the ``optimize_radius`` call that chose it.
+        Time, name and regions of each switch.
+    clearance_radius : float
+        The radius the clearance is measured against [m]: the avoidance sphere for CCM, the
+        physical obstacle for the optimal path.
     a_lat_peak : float
         Largest commanded lateral acceleration [m/s^2].
     exceeds_a_max : bool
         Whether it exceeds the vehicle's ``a_max`` (the maneuver is flown anyway, not clipped).
     status : str
         ``"ok"``, or what went wrong or was not flown, joined by ``"; "``.
-    method : str
-        The ``casadi.integrator`` plugin.
-    integrator_options : dict
-        The options it ran with.
-    guidance_rate : float or None
-        Rate of the discrete guidance loop [Hz], None for continuous guidance.
-    form : str, default "geometric"
-        ``"geometric"`` (the velocity turns about the normal of the avoidance plane) or
-        ``"thesis"`` (Eqs. 5.1-5.5, :class:`~ccm_opt.sim.guidance.thesis_form.ThesisGuidance`).
     """
 
     scenario: Scenario
-    maneuver: str
     t: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
     region: np.ndarray
     turn_rate: np.ndarray
     events: tuple[Event, ...]
-    plan: ManeuverPlan | None
-    r_sphere: float
-    radius_source: str
+    clearance_radius: float
     a_lat_peak: float
     exceeds_a_max: bool
     status: str
-    method: str
-    integrator_options: dict
-    guidance_rate: float | None
-    form: str = "geometric"
 
     @functools.cached_property
     def _angles(self) -> tuple[np.ndarray, np.ndarray]:
-        # Eqs. 3.4-3.5 as atan2, which stays finite at +-90 deg where asin(|w| / |V|) may see
-        # a ratio one ulp above 1
-        u, v, w = self.velocity.T
-        return np.arctan2(v, u), np.arctan2(-w, np.hypot(u, v))
+        # Eqs. 3.4-3.5 (heading_elevation), finite at +-90 deg
+        heading, elevation = heading_elevation(self.velocity)
+        return np.atleast_1d(heading), np.atleast_1d(elevation)
 
     @property
     def heading(self) -> np.ndarray:
@@ -303,7 +288,7 @@ class Trajectory:
             speed = np.linalg.norm(self.velocity[inside], axis=1)
             length = float(np.trapezoid(speed, self.t[inside]))
             duration = t_rej - t_det
-            tangent = self.plan.tangent
+            tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
             first, last = np.flatnonzero(inside)[[0, -1]]
             gained = float((self.position[last] - self.position[first]) @ tangent)
             lost = duration - gained / self.scenario.speed
@@ -313,10 +298,10 @@ class Trajectory:
             v = self.velocity[after]
             # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
             heading_error = float(math.atan2(np.linalg.norm(np.cross(v, tangent)), v @ tangent))
-        clearance = float(dist[k]) - self.r_sphere
+        clearance = float(dist[k]) - self.clearance_radius
         return TrajectoryMetrics(
             clearance=clearance,
-            sphere_crossed=bool(clearance < -1e-6 * self.r_sphere),
+            sphere_crossed=bool(clearance < -1e-6 * self.clearance_radius),
             plane_deviation=plane_deviation(
                 self.position, self.scenario.start, np.asarray(self.scenario.velocity)
             ),
@@ -336,6 +321,70 @@ class Trajectory:
     def metrics(self) -> TrajectoryMetrics:
         """Clearance, peaks, energy, time to settle, plane deviation, rejoin errors."""
         return self._metrics
+
+    def plot(self, path=None):
+        """The flight and its time histories (:func:`~ccm_opt.plots.replay.plot_replay`).
+
+        Parameters
+        ----------
+        path : str or Path, optional
+            Also save the figure there.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from ..plots.replay import plot_replay  # the plots layer is drawn on request only
+
+        return plot_replay(self, path)
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory(FlightPath):
+    """A CCM replay: the flight's samples, the plan decided at detection and its switches.
+
+    Attributes
+    ----------
+    scenario, t, position, velocity, region, turn_rate, events, clearance_radius
+        As in :class:`FlightPath`; the clearance is measured against ``r_sphere``.
+    a_lat_peak, exceeds_a_max, status
+        As in :class:`FlightPath`.
+    maneuver : str
+        ``"curvature"`` or ``"sharp"``.
+    plan : ManeuverPlan or None
+        The maneuver decided at detection (None without detection).
+    radius_source : str
+        Why that radius: ``"given"`` or the ``optimize_radius`` call that chose it.
+    method : str
+        The ``casadi.integrator`` plugin.
+    integrator_options : dict
+        The options it ran with.
+    guidance_rate : float or None
+        Rate of the discrete guidance loop [Hz], None for continuous guidance.
+    form : str, default "geometric"
+        ``"geometric"`` (the velocity turns about the normal of the avoidance plane) or
+        ``"thesis"`` (Eqs. 5.1-5.5, :class:`~ccm_opt.sim.guidance.thesis_form.ThesisGuidance`).
+
+    Examples
+    --------
+    >>> import ccm_opt
+    >>> traj = ccm_opt.simulate(ccm_opt.thesis.scenario(1))
+    >>> traj.r_sphere, round(traj.metrics().clearance, 6) + 0.0
+    (50.0, 0.0)
+    """
+
+    maneuver: str
+    plan: ManeuverPlan | None
+    radius_source: str
+    method: str
+    integrator_options: dict
+    guidance_rate: float | None
+    form: str = "geometric"
+
+    @property
+    def r_sphere(self) -> float:
+        """The avoidance radius flown [m] (the :attr:`clearance_radius` of a CCM replay)."""
+        return self.clearance_radius
 
     def reference_position(self) -> np.ndarray:
         """Closed-form position at the sample times (:func:`~.guidance.planar.reference_path`)."""

@@ -31,6 +31,7 @@ import numpy as np
 
 from .._validation import real_number
 from ..errors import InvalidParameterError
+from ..models.frames import flight_angles
 from ..models.geometry import G0
 from ..models.kinematics import point_mass_rhs, velocity_ned
 
@@ -147,17 +148,14 @@ class AnglePointMass:
 
     def initial_state(self, position, velocity) -> np.ndarray:
         """``[position, elevation, heading, speed]`` of the velocity (Eqs. 3.4-3.5)."""
-        u, v, w = (float(c) for c in velocity)
-        heading, elevation = math.atan2(v, u), math.atan2(-w, math.hypot(u, v))
-        return np.r_[np.asarray(position, float), elevation, heading, math.hypot(u, v, w)]
+        heading, elevation = flight_angles(velocity)
+        speed = float(np.linalg.norm(velocity))
+        return np.r_[np.asarray(position, float), elevation, heading, speed]
 
     def velocity(self, states) -> np.ndarray:
         """``C(B, NED) [V 0 0]`` of each state (Eq. 5.5)."""
         x = np.asarray(states, dtype=float)
-        phi, mu, v = x[3], x[4], x[5]
-        return np.array(
-            [v * np.cos(phi) * np.cos(mu), v * np.cos(phi) * np.sin(mu), -v * np.sin(phi)]
-        )
+        return np.moveaxis(np.asarray(velocity_ned(x[5], x[4], x[3])), -1, 0)
 
 
 @dataclass(frozen=True)
@@ -203,6 +201,12 @@ class Vehicle:
             raise InvalidParameterError(
                 "dynamics", self.dynamics, "must be a vehicle dynamics model (VehicleDynamics)"
             )
+        try:  # the simulator caches its integrators by model
+            hash(self.dynamics)
+        except TypeError:
+            raise InvalidParameterError(
+                "dynamics", self.dynamics, "must be hashable (a frozen dataclass)"
+            ) from None
         object.__setattr__(self, "a_max", a_max)
         object.__setattr__(self, "speed_min", lo)
         object.__setattr__(self, "speed_max", hi)

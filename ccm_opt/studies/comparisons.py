@@ -16,6 +16,7 @@ from collections.abc import Iterable
 import numpy as np
 import pandas as pd
 
+from .._validation import real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..models.kinematics import velocity_ned
@@ -84,8 +85,8 @@ def direction_scenario(heading_deg: float, elevation_deg: float, base=None) -> S
     base = thesis_scenario(3) if base is None else base
     if not isinstance(base, Scenario):
         raise InvalidParameterError("base", base, "must be a Scenario")
-    chi = math.radians(_angle("heading_deg", heading_deg))
-    gamma = math.radians(_angle("elevation_deg", elevation_deg))
+    chi = math.radians(real_number("heading_deg", heading_deg))
+    gamma = math.radians(real_number("elevation_deg", elevation_deg))
     distance = float(np.linalg.norm(np.subtract(base.obstacle.center, base.start)))
     start = np.asarray(base.start, dtype=float)
     velocity = tuple(velocity_ned(base.speed, chi, gamma))
@@ -100,14 +101,6 @@ def direction_scenario(heading_deg: float, elevation_deg: float, base=None) -> S
         turn=turn,
         name=f"heading {heading_deg:g} elevation {elevation_deg:g}",
     )
-
-
-def _angle(name, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise InvalidParameterError(name, value, "must be a number of degrees")
-    if not math.isfinite(value):
-        raise InvalidParameterError(name, value, "must be finite")
-    return float(value)
 
 
 def _row(traj) -> dict:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .._validation import check_choice, positive_array, real_number, unique_grid
+from .._validation import check_choice, positive_array, positive_scalar, real_number, unique_grid
 from .._validation import time_weight as time_weight_of
 from ..errors import InvalidParameterError
 from ..models.objectives import OBJECTIVES, measured_cost
@@ -391,6 +391,18 @@ class ExperimentResult:
         """The table of all cases (:attr:`cases`)."""
         return self.cases
 
+    def plot(self):
+        """Every simulated case's cost against Ipopt's radius, speed by speed
+        (:func:`~ccm_opt.plots.optimization.plot_experiment_vs_ipopt`).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from ..plots.optimization import plot_experiment_vs_ipopt  # drawn on request only
+
+        return plot_experiment_vs_ipopt(self)
+
 
 def direct_experimentation(
     speeds,
@@ -464,9 +476,7 @@ def direct_experimentation(
         ("obstacle_radius", obstacle_radius),
         ("a_max", a_max),
     ):
-        if np.ndim(value) != 0:
-            raise InvalidParameterError(name, value, "must be a scalar")
-        fixed[name] = float(positive_array(name, value))
+        fixed[name] = positive_scalar(name, value)
     dd, ro, am = fixed["detection_distance"], fixed["obstacle_radius"], fixed["a_max"]
     if dd <= ro:
         raise InvalidParameterError("detection_distance", dd, f"must exceed obstacle_radius={ro}")

@@ -57,7 +57,7 @@ from ...models.frames import (
 )
 from ...models.geometry import arc_centers, collision_cone
 from ...models.geometry import maneuver as three_arc_maneuver
-from ...models.kinematics import range_rate, velocity_ned
+from ...models.kinematics import body_to_ned, range_rate, velocity_ned
 from ..vehicles import AnglePointMass
 from .base import Event, ManeuverPlan, Region, RegionLaw, detection_time, straight_law
 from .signals import guidance_signals
@@ -479,8 +479,8 @@ def thesis_acceleration(states, curvatures, elevation_band, unit_tan) -> np.ndar
     phi, mu, v = x[:, 3], x[:, 4], x[:, 5]
     phidot, mudot = thesis_rates(phi, mu, v, curvatures, elevation_band, float(unit_tan))
     phidot, mudot = np.reshape(phidot, -1), np.reshape(mudot, -1)
-    up = np.stack([-np.sin(phi) * np.cos(mu), -np.sin(phi) * np.sin(mu), -np.cos(phi)], 1)
-    right = np.stack([-np.sin(mu), np.cos(mu), np.zeros_like(mu)], 1)
+    dcm = np.reshape(body_to_ned(mu, phi), (-1, 3, 3))
+    right, up = dcm[:, :, 1], -dcm[:, :, 2]  # the flight frame's sides (flight_frame)
     return v[:, None] * (phidot[:, None] * up + (mudot * np.cos(phi))[:, None] * right)
 
 

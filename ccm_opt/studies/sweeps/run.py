@@ -35,7 +35,7 @@ import numpy as np
 import pandas as pd
 
 from ..._casadi import nlp_options
-from ..._validation import check_choice, unique_grid
+from ..._validation import check_choice, unique_grid, whole_number
 from ..._validation import time_weight as time_weight_of
 from ...errors import InvalidParameterError, SweepIncompleteError
 from ...models.objectives import OBJECTIVES
@@ -197,6 +197,25 @@ class SweepResult:
         dims = list(self.dims) or ["speed"]
         return self.data.drop(columns=["case"]).set_index(dims).to_xarray()
 
+    def plot(self, value: str = "r_sphere", **options):
+        """A column as a heat map over two swept axes
+        (:func:`~ccm_opt.plots.optimization.plot_sweep_heatmap`).
+
+        Parameters
+        ----------
+        value : str, default "r_sphere"
+            A numeric column.
+        **options
+            ``x``, ``y``, ``select``, ``scale``, ``label``, ``ax`` as there.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from ...plots.optimization import plot_sweep_heatmap  # drawn on request only
+
+        return plot_sweep_heatmap(self, value, **options)
+
 
 def _assemble(spec: _Spec, frames: list[pd.DataFrame]) -> pd.DataFrame:
     data = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
@@ -267,11 +286,7 @@ def _spec(mode, grids: dict, options, chunk_size) -> _Spec:
         )
     if chunk_size is None:
         chunk_size = _DEFAULT_CHUNK[mode]
-    if isinstance(chunk_size, bool) or not isinstance(chunk_size, int | np.integer):
-        raise InvalidParameterError("chunk_size", chunk_size, "must be a positive integer")
-    if chunk_size < 1:
-        raise InvalidParameterError("chunk_size", chunk_size, "must be a positive integer")
-    return _Spec(axes, mode, options, int(chunk_size))
+    return _Spec(axes, mode, options, whole_number("chunk_size", chunk_size))
 
 
 def sweep(
@@ -377,10 +392,7 @@ def sweep(
         "a_max": a_max,
     }
     spec = _spec(mode, grids, options, chunk_size)
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1
-    ):
-        raise InvalidParameterError("workers", workers, "must be a positive integer or None")
+    whole_number("workers", workers, allow_none=True)
     if scheduler is not None and workers is not None:
         raise InvalidParameterError("workers", workers, "give workers or scheduler, not both")
     if resume and store is None:
