@@ -19,7 +19,8 @@ import pandas as pd
 import pytest
 
 import ccm_opt
-import ccm_opt.studies.sweeps.engine as engine
+import ccm_opt.studies.sweeps.chunks as chunks
+import ccm_opt.studies.sweeps.executors as executors  # run_chunk is patched where execute finds it
 from ccm_opt.cli.sweep import add_sweep_command, run_sweep_command
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.studies.sweeps import SweepIncompleteError, load_sweep, sweep
@@ -53,7 +54,7 @@ def test_kkt_sweep_is_the_batch_solve_in_grid_order():
     grids = np.meshgrid(*KKT.values(), indexing="ij")
     ref = ccm_opt.optimize_radius_batch(*(g.ravel() for g in grids), threads=1)
     assert res.data["case"].tolist() == list(range(len(ref)))
-    pd.testing.assert_frame_equal(res.data.drop(columns="case"), engine._normalize(ref))
+    pd.testing.assert_frame_equal(res.data.drop(columns="case"), chunks.normalize(ref))
     assert res.dims == ("speed", "detection_distance", "obstacle_radius", "a_max")
     assert res.grid("r_sphere").shape == (9, 18, 2, 2)
     assert res.grid("r_sphere")[2, 3, 1, 1] == ref["r_sphere"][(2 * 18 + 3) * 4 + 3]
@@ -163,7 +164,7 @@ def test_store_records_the_grid_and_options_and_reads_back(tmp_path):
 
 def test_interrupted_sweep_resumes_without_recomputing(tmp_path, monkeypatch):
     full = sweep(**EXP, mode="experiment", chunk_size=3)
-    real, calls = engine._run_chunk, []
+    real, calls = executors.run_chunk, []
 
     def interrupt(spec, k):
         if k == 3:
@@ -171,12 +172,12 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path, monkeypatch):
         calls.append(k)
         return real(spec, k)
 
-    monkeypatch.setattr(engine, "_run_chunk", interrupt)
+    monkeypatch.setattr(executors, "run_chunk", interrupt)
     with pytest.raises(KeyboardInterrupt):
         sweep(**EXP, mode="experiment", chunk_size=3, store=tmp_path / "s")
     partial = load_sweep(tmp_path / "s")
     assert not partial.complete and len(partial) == 9
-    monkeypatch.setattr(engine, "_run_chunk", real)
+    monkeypatch.setattr(executors, "run_chunk", real)
     res = sweep(**EXP, mode="experiment", chunk_size=3, store=tmp_path / "s", resume=True)
     assert (res.chunks_reused, res.chunks_computed) == (3, 3)
     _same(full, res)
@@ -274,7 +275,7 @@ def test_a_foreign_directory_is_not_taken_as_a_store(tmp_path):
     ],
 )
 def test_unknown_solver_options_are_type_errors_before_any_work(change, monkeypatch):
-    monkeypatch.setattr(engine, "_run_chunk", lambda *a: pytest.fail("work started"))
+    monkeypatch.setattr(executors, "run_chunk", lambda *a: pytest.fail("work started"))
     with pytest.raises(TypeError, match="no_such_option"):
         sweep(**{**EXP, **change})
 
@@ -303,14 +304,14 @@ def test_unknown_solver_options_are_type_errors_before_any_work(change, monkeypa
     ],
 )
 def test_bad_input_is_refused_before_any_work(change, parameter, monkeypatch):
-    monkeypatch.setattr(engine, "_run_chunk", lambda *a: pytest.fail("work started"))
+    monkeypatch.setattr(executors, "run_chunk", lambda *a: pytest.fail("work started"))
     with pytest.raises(InvalidParameterError) as err:
         sweep(**{**EXP, **change})
     assert err.value.parameter == parameter
 
 
 def test_an_unwritable_store_is_refused_before_any_work(tmp_path, monkeypatch):
-    monkeypatch.setattr(engine, "_run_chunk", lambda *a: pytest.fail("work started"))
+    monkeypatch.setattr(executors, "run_chunk", lambda *a: pytest.fail("work started"))
     blocker = tmp_path / "file"
     blocker.write_text("")
     with pytest.raises(InvalidParameterError, match="cannot be written") as err:
@@ -320,7 +321,7 @@ def test_an_unwritable_store_is_refused_before_any_work(tmp_path, monkeypatch):
 
 def test_an_unreachable_scheduler_is_refused_quickly_naming_it(monkeypatch):
     pytest.importorskip("distributed")
-    monkeypatch.setattr(engine, "_run_chunk", lambda *a: pytest.fail("work started"))
+    monkeypatch.setattr(executors, "run_chunk", lambda *a: pytest.fail("work started"))
     start = time.monotonic()
     with pytest.raises(InvalidParameterError, match="cannot reach") as err:
         sweep(**EXP, scheduler="tcp://127.0.0.1:9")
@@ -329,14 +330,14 @@ def test_an_unreachable_scheduler_is_refused_quickly_naming_it(monkeypatch):
 
 
 def test_a_lost_chunk_is_reported_after_the_others_are_stored(tmp_path, monkeypatch):
-    real = engine._run_chunk
+    real = executors.run_chunk
 
     def crash(spec, k):
         if k == 1:
             raise MemoryError("worker lost")
         return real(spec, k)
 
-    monkeypatch.setattr(engine, "_run_chunk", crash)
+    monkeypatch.setattr(executors, "run_chunk", crash)
     with pytest.raises(SweepIncompleteError, match="resume=True"):
         sweep(**EXP, store=tmp_path / "s", chunk_size=7)
     assert len(list((tmp_path / "s").glob("chunk-*.parquet"))) == 2

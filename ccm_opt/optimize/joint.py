@@ -31,7 +31,7 @@ from .._validation import time_weight as time_weight_of
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.objectives import OBJECTIVES
-from .results import _SUCCESS, KKTCertificate
+from .results import SUCCESS, KKTCertificate
 
 __all__ = [
     "JointMultipliers",
@@ -135,7 +135,7 @@ class SpeedRadiusSolution:
     @property
     def success(self) -> bool:
         """True for a feasible problem whose solve succeeded."""
-        return self.feasible and self.status in _SUCCESS
+        return self.feasible and self.status in SUCCESS
 
     def to_dict(self) -> dict:
         """Flat dictionary: multipliers as ``mu_*`` and the certificate as ``kkt_*``."""

@@ -33,7 +33,7 @@ from .._validation import broadcast_named, check_choice, positive_array, whole_n
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.objectives import CLOSED_FORM_RATIO, OBJECTIVES
-from .results import _CONSTRAINTS, _SUCCESS, KKTCertificate, Multipliers, RadiusSolution
+from .results import CONSTRAINTS, SUCCESS, KKTCertificate, Multipliers, RadiusSolution
 
 __all__ = [
     "METHODS",
@@ -237,7 +237,7 @@ def _ipopt_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot):
     x = np.asarray(res["x"]).ravel()[:m] * dd
     status = np.full(m, stats["return_status"], dtype=object)
     iters = np.full(m, stats["iter_count"])
-    if stats["return_status"] not in _SUCCESS and m > 1:
+    if stats["return_status"] not in SUCCESS and m > 1:
         # one hard case must not spoil its neighbors: solve each case on its own
         for i in range(m):
             one = slice(i, i + 1)
@@ -384,7 +384,7 @@ def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, obj
     cols["kkt_primal_feasibility"] = np.max(np.maximum(c, 0.0) / scale, axis=1)
     cols["kkt_complementarity"] = np.max(np.abs(mu * c), axis=1) / f
     cols["kkt_dual_feasibility"] = np.max(np.maximum(-mu, 0.0) * scale, axis=1) / f
-    for j, name in enumerate(_CONSTRAINTS):
+    for j, name in enumerate(CONSTRAINTS):
         cols[f"mu_{name}"] = mu[:, j]
     cols["lambda_lower"], cols["lambda_upper"] = lam_lo, lam_hi
     if grid_step is None:

@@ -9,10 +9,13 @@ import pandas as pd
 
 from ..models import geometry
 
-__all__ = ["KKTCertificate", "Multipliers", "RadiusSolution"]
+__all__ = ["CONSTRAINTS", "SUCCESS", "KKTCertificate", "Multipliers", "RadiusSolution"]
 
-_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-_CONSTRAINTS = ("a_region2", "a_region13", "obstacle", "detection")
+SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+"""Ipopt's return statuses of a converged solve."""
+
+CONSTRAINTS = ("a_region2", "a_region13", "obstacle", "detection")
+"""The radius problem's constraints (Eqs. 6.9-6.11), in the order of its multipliers."""
 
 
 @dataclass(frozen=True)
@@ -139,7 +142,7 @@ class RadiusSolution:
     @property
     def success(self) -> bool:
         """True for a feasible case whose solve succeeded."""
-        return self.feasible and (self.status in _SUCCESS or self.status.startswith("Solved_"))
+        return self.feasible and (self.status in SUCCESS or self.status.startswith("Solved_"))
 
     @property
     def a_region2_g(self) -> float:
@@ -161,7 +164,7 @@ class RadiusSolution:
         certificate as ``kkt_*`` (the columns of :func:`optimize_radius_batch`)."""
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         mult, kkt = d.pop("multipliers"), d.pop("kkt")
-        for name in _CONSTRAINTS:
+        for name in CONSTRAINTS:
             d[f"mu_{name}"] = getattr(mult, name)
         d["lambda_lower"], d["lambda_upper"] = mult.lower, mult.upper
         for f in dataclasses.fields(KKTCertificate):
@@ -180,7 +183,7 @@ class RadiusSolution:
     def _from_row(cls, row: dict) -> RadiusSolution:
         row = dict(row)
         mult = Multipliers(
-            **{n: float(row.pop(f"mu_{n}")) for n in _CONSTRAINTS},
+            **{n: float(row.pop(f"mu_{n}")) for n in CONSTRAINTS},
             lower=float(row.pop("lambda_lower")),
             upper=float(row.pop("lambda_upper")),
         )

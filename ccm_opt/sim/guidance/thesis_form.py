@@ -214,10 +214,11 @@ class ThesisGuidance:
 
     Notes
     -----
-    The module notes list the reading choices. The interface is that of
-    :class:`~ccm_opt.sim.guidance.ReactiveGuidance` (``law``, ``switch``, ``detects``,
-    ``signal_parameters``) plus ``initial_state``, ``rhs_parameters`` and ``velocity``, which
-    the simulator uses for the angle state.
+    The module notes list the reading choices. It implements
+    :class:`~ccm_opt.sim.guidance.base.Guidance`: it commands the rates of Eqs. 5.2-5.3
+    (:data:`thesis_command`) to its own vehicle model, the point mass in the angle state
+    (:class:`~ccm_opt.sim.vehicles.AnglePointMass`), and its trouble (no turn, not settled,
+    the sphere crossed, the plane left) comes back from :meth:`status` and :meth:`review`.
 
     Examples
     --------

@@ -41,19 +41,9 @@ from ...errors import InvalidParameterError, SweepIncompleteError
 from ...models.objectives import OBJECTIVES
 from ...optimize.radius import IPOPT_DEFAULTS
 from ..experiment import check_case_options, mark_best
-from .engine import (
-    _MANIFEST,
-    AXES,
-    _chunk_name,
-    _chunk_rows,
-    _connect,
-    _execute,
-    _prepare_store,
-    _read_chunks,
-    _Spec,
-    _valid_chunk,
-    _write_chunk,
-)
+from .chunks import AXES, SweepSpec, chunk_rows
+from .executors import connect, execute
+from .store import MANIFEST, chunk_name, prepare_store, read_chunks, valid_chunk, write_chunk
 
 __all__ = [
     "AXES",
@@ -217,7 +207,7 @@ class SweepResult:
         return plot_sweep_heatmap(self, value, **options)
 
 
-def _assemble(spec: _Spec, frames: list[pd.DataFrame]) -> pd.DataFrame:
+def _assemble(spec: SweepSpec, frames: list[pd.DataFrame]) -> pd.DataFrame:
     data = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     if len(data):
         data = data.sort_values("case", kind="stable").reset_index(drop=True)
@@ -268,7 +258,7 @@ def _options(mode, objective, time_weight, limit_tol, ipopt_options, integrator_
     return options
 
 
-def _spec(mode, grids: dict, options, chunk_size) -> _Spec:
+def _spec(mode, grids: dict, options, chunk_size) -> SweepSpec:
     axes = {}
     for name in AXES:
         if grids[name] is not None:
@@ -286,7 +276,7 @@ def _spec(mode, grids: dict, options, chunk_size) -> _Spec:
         )
     if chunk_size is None:
         chunk_size = _DEFAULT_CHUNK[mode]
-    return _Spec(axes, mode, options, whole_number("chunk_size", chunk_size))
+    return SweepSpec(axes, mode, options, whole_number("chunk_size", chunk_size))
 
 
 def sweep(
@@ -397,15 +387,15 @@ def sweep(
         raise InvalidParameterError("workers", workers, "give workers or scheduler, not both")
     if resume and store is None:
         raise InvalidParameterError("resume", resume, "needs a store to resume from")
-    client, owned = _connect(scheduler) if scheduler is not None else (None, False)
+    client, owned = connect(scheduler) if scheduler is not None else (None, False)
     try:
-        path, done = _prepare_store(store, spec, resume) if store is not None else (None, set())
+        path, done = prepare_store(store, spec, resume) if store is not None else (None, set())
         todo = [k for k in range(spec.n_chunks) if k not in done]
         frames: dict[int, pd.DataFrame] = {}
         show = sys.stderr.isatty() if progress is None else bool(progress)
         from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
-        reused_rows = sum(_chunk_rows(spec, k) for k in done)
+        reused_rows = sum(chunk_rows(spec, k) for k in done)
         with tqdm(
             total=spec.n_cases,
             initial=reused_rows,
@@ -417,12 +407,12 @@ def sweep(
 
             def on_done(k: int, frame: pd.DataFrame) -> None:
                 if path is not None:
-                    _write_chunk(path, spec, k, frame)
+                    write_chunk(path, spec, k, frame)
                 else:
                     frames[k] = frame
                 bar.update(len(frame))
 
-            failures = _execute(spec, todo, workers or 1, client, on_done) if todo else []
+            failures = execute(spec, todo, workers or 1, client, on_done) if todo else []
     finally:
         if owned:
             client.close()
@@ -436,7 +426,7 @@ def sweep(
             f"{type(err).__name__}: {err}); {kept}"
         )
     chunks = range(spec.n_chunks)
-    parts = _read_chunks(path, chunks) if path is not None else [frames[k] for k in chunks]
+    parts = read_chunks(path, chunks) if path is not None else [frames[k] for k in chunks]
     data = _assemble(spec, parts)
     return _result(spec, data, path, True, len(todo), len(done), time.perf_counter() - start)
 
@@ -472,9 +462,9 @@ def load_sweep(store) -> SweepResult:
     """
     path = Path(store)
     try:
-        record = json.loads((path / _MANIFEST).read_text())
+        record = json.loads((path / MANIFEST).read_text())
         axes = {k: tuple(v) for k, v in record["axes"].items()}
-        spec = _Spec(axes, record["mode"], record["options"], int(record["chunk_size"]))
+        spec = SweepSpec(axes, record["mode"], record["options"], int(record["chunk_size"]))
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise InvalidParameterError(
             "store", str(store), f"is not a readable sweep store: {err}"
@@ -482,8 +472,8 @@ def load_sweep(store) -> SweepResult:
     chunks = [
         k
         for k in range(spec.n_chunks)
-        if (path / _chunk_name(k)).exists() and _valid_chunk(path / _chunk_name(k), spec, k)
+        if (path / chunk_name(k)).exists() and valid_chunk(path / chunk_name(k), spec, k)
     ]
-    data = _assemble(spec, _read_chunks(path, chunks))
+    data = _assemble(spec, read_chunks(path, chunks))
     complete = len(chunks) == spec.n_chunks
     return _result(spec, data, path, complete, 0, len(chunks), float("nan"))

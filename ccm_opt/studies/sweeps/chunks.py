@@ -1,0 +1,308 @@
+"""The chunks of a sweep: its spec, and the computation of one chunk from the spec alone.
+
+A :class:`SweepSpec` (grid, mode, options, chunk size) defines a sweep; its cases are cut in
+fixed chunks in C order of the grid, and :func:`run_chunk` computes one chunk from the spec
+alone, so any process can (the executors of :mod:`~ccm_opt.studies.sweeps.executors`); the
+store of :mod:`~ccm_opt.studies.sweeps.store` keeps the tables it gives. The public face is
+:mod:`ccm_opt.studies.sweeps`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..._version import __version__
+from ...models import geometry
+from ...models.objectives import OBJECTIVES
+from ...optimize.radius import optimize_radius_batch
+from ..experiment import limit_status, simulate_cases
+
+# the interface of the sweep's modules; the public face is ccm_opt.sweep
+__all__ = ["AXES", "FORMAT", "SweepSpec", "chunk_rows", "normalize", "run_chunk"]
+
+AXES = ("speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max")
+"""The sweep's dimensions, in the order of the grid (C order: the last varies fastest)."""
+
+FORMAT = "ccm_opt.sweep/1"
+"""The format of a sweep store, recorded in its manifest by :meth:`SweepSpec.identity`."""
+
+_RADIUS_COLUMNS = (
+    "speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max", "time_weight",
+    "objective", "feasible", "status", "limit", "r2", "r_min", "r_max", "a_region2",
+    "a_region13", "cost",
+)  # fmt: skip
+
+
+# ------------------------------------------------------------------------------ the spec
+@dataclass(frozen=True)
+class SweepSpec:
+    """Everything a chunk needs: picklable, small, identical on every executor.
+
+    Parameters
+    ----------
+    axes : dict of str to tuple of float
+        The grid: for each swept one of :data:`AXES`, in that order, its values.
+    mode : str
+        ``"kkt"`` or ``"experiment"`` (:data:`~ccm_opt.studies.sweeps.run.MODES`).
+    options : dict
+        The per-case options of the mode, plain numbers and strings (they are recorded in
+        the manifest): ``objective``, ``time_weight`` and ``ipopt_options`` for ``kkt``;
+        ``objective``, ``time_weight``, ``limit_tol`` and ``integrator_options`` for
+        ``experiment``.
+    chunk_size : int
+        Cases per chunk.
+
+    Examples
+    --------
+    >>> spec = SweepSpec(
+    ...     {"speed": (50.0, 75.0), "detection_distance": (300.0,), "obstacle_radius": (50.0,),
+    ...      "a_max": (49.03325,)},
+    ...     "kkt",
+    ...     {"objective": "thesis", "time_weight": 0.0, "ipopt_options": {}},
+    ...     4096,
+    ... )
+    >>> spec.shape, spec.n_cases, spec.n_chunks
+    ((2, 1, 1, 1), 2, 1)
+    >>> spec.cases(0)["speed"]
+    array([50., 75.])
+    """
+
+    axes: dict
+    mode: str
+    options: dict
+    chunk_size: int
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The number of values of each axis: the shape of the grid."""
+        return tuple(len(v) for v in self.axes.values())
+
+    @property
+    def n_cases(self) -> int:
+        """The number of cases: the size of the grid."""
+        return math.prod(self.shape)
+
+    @property
+    def n_chunks(self) -> int:
+        """The number of chunks (the last may be short)."""
+        return -(-self.n_cases // self.chunk_size)
+
+    def identity(self) -> dict:
+        """What makes the sweep: the record of its store's manifest.
+
+        Returns
+        -------
+        dict
+            ``format`` (:data:`FORMAT`), ``ccm_opt_version``, ``mode``, ``axes`` (lists of
+            floats), ``options`` and ``chunk_size``: plain JSON.
+        """
+        return {
+            "format": FORMAT,
+            "ccm_opt_version": __version__,
+            "mode": self.mode,
+            "axes": {k: [float(x) for x in v] for k, v in self.axes.items()},
+            "options": self.options,
+            "chunk_size": self.chunk_size,
+        }
+
+    @property
+    def digest(self) -> str:
+        """The SHA-256 of :meth:`identity` (as compact JSON with sorted keys), in hex."""
+        text = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def cases(self, k: int) -> dict[str, np.ndarray]:
+        """The cases of chunk ``k``.
+
+        Parameters
+        ----------
+        k : int
+            The chunk, from 0 to ``n_chunks - 1``.
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``case`` (the flat indices in C order of the grid, int64) and the values of each
+            axis at those cases.
+        """
+        start = k * self.chunk_size
+        index = np.arange(start, min(start + self.chunk_size, self.n_cases))
+        subs = np.unravel_index(index, self.shape)
+        out = {"case": index.astype(np.int64)}
+        for (name, values), sub in zip(self.axes.items(), subs, strict=True):
+            out[name] = np.asarray(values, dtype=float)[sub]
+        return out
+
+
+def chunk_rows(spec: SweepSpec, k: int) -> int:
+    """The number of cases, and so of rows, of chunk ``k``.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    k : int
+        The chunk.
+
+    Returns
+    -------
+    int
+        ``spec.chunk_size``, or fewer for the last chunk.
+
+    Examples
+    --------
+    >>> spec = SweepSpec(
+    ...     {"speed": (25.0, 50.0, 75.0), "detection_distance": (300.0,),
+    ...      "obstacle_radius": (50.0,), "a_max": (49.03325,)},
+    ...     "kkt",
+    ...     {"objective": "thesis", "time_weight": 0.0, "ipopt_options": {}},
+    ...     2,
+    ... )
+    >>> chunk_rows(spec, 0), chunk_rows(spec, 1)
+    (2, 1)
+    """
+    return min(spec.chunk_size, spec.n_cases - k * spec.chunk_size)
+
+
+# ------------------------------------------------------------------------------ computing
+def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
+    """Compute chunk ``k``; a case that fails is recorded with its status, never raised.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    k : int
+        The chunk, from 0 to ``spec.n_chunks - 1``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per case of the chunk: ``case`` then the mode's columns (see
+        :func:`~ccm_opt.studies.sweeps.run.sweep`), with the dtypes of :func:`normalize`.
+
+    Examples
+    --------
+    >>> spec = SweepSpec(
+    ...     {"speed": (50.0, 75.0), "detection_distance": (300.0,), "obstacle_radius": (50.0,),
+    ...      "a_max": (49.03325,)},
+    ...     "kkt",
+    ...     {"objective": "thesis", "time_weight": 0.0, "ipopt_options": {}},
+    ...     4096,
+    ... )
+    >>> frame = run_chunk(spec, 0)
+    >>> frame["case"].tolist(), frame["active"].tolist()
+    ([0, 1], ['interior', 'interior'])
+    >>> round(float(frame["r_sphere"][1]), 2)
+    157.04
+    """
+    c, o = spec.cases(k), spec.options
+    if spec.mode == "experiment":
+        weight = o["time_weight"] if o["objective"] == "energy_time" else None
+        cases = [c[n] for n in ("speed", "detection_distance", "r_sphere", "obstacle_radius")]
+        frame = simulate_cases(*cases, c["a_max"], objective=o["objective"], time_weight=weight,
+                               limit_tol=o["limit_tol"], **o["integrator_options"])  # fmt: skip
+    elif "r_sphere" in spec.axes:
+        frame = _evaluate_radii(c, o)
+    else:
+        frame = _solve_cases(c, o)
+    frame.insert(0, "case", c["case"])
+    return normalize(frame)
+
+
+def _batch(c: dict, opts: dict) -> pd.DataFrame:
+    w = opts["time_weight"] if opts["objective"] == "energy_time" else None
+    cases = [c[n] for n in ("speed", "detection_distance", "obstacle_radius", "a_max")]
+    return optimize_radius_batch(
+        *cases, objective=opts["objective"], threads=1, time_weight=w, **opts["ipopt_options"]
+    )
+
+
+def _solve_cases(c: dict, opts: dict) -> pd.DataFrame:
+    try:
+        return _batch(c, opts)
+    except Exception:  # not expected; keep the cases that do solve
+        rows = []
+        for i in range(c["case"].size):
+            one = {k: v[i : i + 1] for k, v in c.items()}
+            try:
+                rows.append(_batch(one, opts))
+            except Exception as err:
+                row = {k: float(one[k][0]) for k in AXES if k in one}
+                row.update(objective=opts["objective"], method="kkt", feasible=False)
+                row["status"] = f"Failed: {type(err).__name__}: {err}"
+                rows.append(pd.DataFrame([row]))
+        return pd.concat(rows, ignore_index=True)
+
+
+def _evaluate_radii(c: dict, opts: dict) -> pd.DataFrame:
+    """Given radii in closed form (Eqs. 4.8, 6.9-6.14), beside the KKT optimum of each case."""
+    v, dd, rs, ro, am = (c[k] for k in AXES)
+    objective, w = opts["objective"], opts["time_weight"]
+    r_min, r_max, k2, r13 = (np.atleast_1d(a) for a in geometry.radius_bounds(v, dd, ro, am))
+    flown = rs < dd
+    r2 = np.where(flown, np.atleast_1d(geometry.r2(dd, np.where(flown, rs, 0.5 * dd))), np.nan)
+    a2 = np.atleast_1d(geometry.lateral_acceleration(v, rs))
+    a13 = np.where(flown, v**2 / np.where(flown, r2, 1.0), np.inf)
+    cost = np.where(
+        flown,
+        np.atleast_1d(OBJECTIVES[objective](v, dd, np.where(flown, rs, 0.5 * dd), w)),
+        np.nan,
+    )
+    broken = {"a_region2": rs < k2, "a_region13": rs > r13}
+    broken.update(obstacle=rs < ro, detection=rs > dd)
+    limit = [",".join(n for n, b in broken.items() if b[i]) for i in range(v.size)]
+    status = [limit_status(lim, "Evaluated") for lim in limit]
+    # the KKT optimum of each distinct (speed, dd, obstacle radius, a_max) of the chunk
+    names = ("speed", "detection_distance", "obstacle_radius", "a_max")
+    uniq, inverse = np.unique(np.column_stack([c[n] for n in names]), axis=0, return_inverse=True)
+    sub = {"case": np.arange(len(uniq)), **{n: uniq[:, j] for j, n in enumerate(names)}}
+    opt = _solve_cases(sub, opts).iloc[inverse.ravel()]
+    feasible = (r_min <= rs) & (rs <= r_max)
+    values = [v, dd, rs, ro, am, np.full(v.size, w), [objective] * v.size, feasible, status,
+              limit, r2, r_min, r_max, a2, a13, cost]  # fmt: skip
+    frame = pd.DataFrame(dict(zip(_RADIUS_COLUMNS, values, strict=True)))
+    for key in ("r_sphere", "cost", "active", "status"):
+        frame[f"{key}_opt"] = opt[key].to_numpy()
+    return frame
+
+
+def normalize(frame: pd.DataFrame) -> pd.DataFrame:
+    """One dtype per kind of column, whether built in memory or read from Parquet.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A chunk's table, as computed or as read back from its Parquet file.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy with a fresh index: text columns as strings (a missing value as ``""``),
+        floats as float64, integers as int64; other columns (booleans) as they were.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pandas as pd
+    >>> frame = pd.DataFrame({"n": np.array([1, 2], dtype=np.int32), "s": ["a", None]})
+    >>> out = normalize(frame)
+    >>> str(out["n"].dtype), out["s"].tolist()
+    ('int64', ['a', ''])
+    """
+    frame = frame.reset_index(drop=True)
+    for col in frame.columns:
+        kind = frame[col].dtype.kind
+        if kind in "OSUT" or str(frame[col].dtype) in ("str", "string"):
+            frame[col] = frame[col].astype(object).where(frame[col].notna(), "").astype(str)
+        elif kind == "f":
+            frame[col] = frame[col].astype(np.float64)
+        elif kind in "iu":
+            frame[col] = frame[col].astype(np.int64)
+    return frame

@@ -1,0 +1,189 @@
+"""The executors of a sweep: its chunks run serially, on local processes or on a Dask cluster.
+
+:func:`execute` runs chunks (:func:`~ccm_opt.studies.sweeps.chunks.run_chunk`) serially, on
+local worker processes or on a Dask cluster reached by :func:`connect`; a chunk's result
+depends only on its cases, so every executor gives the same table. The public face is
+:mod:`ccm_opt.studies.sweeps`.
+"""
+
+from __future__ import annotations
+
+import uuid
+
+from ..._casadi import interruptible
+from ...errors import InvalidParameterError
+from .chunks import SweepSpec, run_chunk
+
+# the interface of the sweep's modules; the public face is ccm_opt.sweep
+__all__ = ["connect", "execute"]
+
+_CONNECT_TIMEOUT = 3.0
+
+
+def connect(scheduler):
+    """A running ``distributed.Client`` for ``scheduler``, and whether we own it.
+
+    Or raise naming the address: a short TCP probe first, then the client with a short
+    timeout.
+
+    Parameters
+    ----------
+    scheduler : str or distributed.Client
+        The address of a Dask scheduler (``"tcp://host:8786"``), or a running client.
+
+    Returns
+    -------
+    client : distributed.Client
+        A running client: ``scheduler`` itself, or a new one connected to it.
+    owned : bool
+        True for a new client, which the caller closes; False for the client given.
+
+    Raises
+    ------
+    InvalidParameterError
+        For ``scheduler``: dask and distributed are not installed, the client given is not
+        running, the address is not one, or the scheduler cannot be reached.
+
+    Examples
+    --------
+    >>> from ccm_opt.errors import InvalidParameterError
+    >>> try:
+    ...     connect(8786)
+    ... except InvalidParameterError as err:
+    ...     print(err.parameter)
+    scheduler
+    """
+    try:
+        import distributed
+    except ImportError:
+        raise InvalidParameterError(
+            "scheduler", scheduler, "needs dask and distributed: pip install 'ccm_opt[dask]'"
+        ) from None
+    if isinstance(scheduler, distributed.Client):
+        if scheduler.status != "running":
+            raise InvalidParameterError("scheduler", scheduler, "the client is not running")
+        return scheduler, False
+    if not isinstance(scheduler, str) or not scheduler.strip():
+        raise InvalidParameterError(
+            "scheduler", scheduler, "must be an address such as 'tcp://host:8786' or a Client"
+        )
+    proto, _, rest = scheduler.rpartition("://")
+    if proto in ("", "tcp"):
+        import socket
+
+        host, _, port = rest.rpartition(":")
+        try:
+            socket.create_connection((host or "127.0.0.1", int(port)), _CONNECT_TIMEOUT).close()
+        except (OSError, ValueError) as err:
+            raise InvalidParameterError(
+                "scheduler", scheduler, f"cannot reach the Dask scheduler: {err}"
+            ) from None
+    try:
+        client = distributed.Client(
+            scheduler, timeout=f"{_CONNECT_TIMEOUT}s", set_as_default=False
+        )
+    except (OSError, TimeoutError, ValueError) as err:
+        raise InvalidParameterError(
+            "scheduler", scheduler, f"cannot reach the Dask scheduler: {err}"
+        ) from None
+    return client, True
+
+
+def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> list:
+    """Run the chunks ``todo``; ``on_done(k, frame)`` in this process as each finishes.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    todo : list of int
+        The chunks to run.
+    workers : int
+        Local worker processes; 1 (or fewer) runs the chunks serially in this process.
+        Ignored with a ``client``.
+    client : distributed.Client or None
+        Run the chunks on its Dask cluster (:func:`connect`).
+    on_done : callable
+        ``on_done(k, frame)`` with the table of chunk ``k``
+        (:func:`~ccm_opt.studies.sweeps.chunks.run_chunk`), called in this process as each
+        chunk finishes, in the order they finish.
+
+    Returns
+    -------
+    list of (int, Exception)
+        The chunks that failed as a whole, with their errors.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.sweeps.chunks import SweepSpec
+    >>> spec = SweepSpec(
+    ...     {"speed": (50.0, 75.0), "detection_distance": (300.0,), "obstacle_radius": (50.0,),
+    ...      "a_max": (49.03325,)},
+    ...     "kkt",
+    ...     {"objective": "thesis", "time_weight": 0.0, "ipopt_options": {}},
+    ...     1,
+    ... )
+    >>> sizes = {}
+    >>> execute(spec, [0, 1], 1, None, lambda k, frame: sizes.update({k: len(frame)}))
+    []
+    >>> sizes
+    {0: 1, 1: 1}
+    """
+    failures = []
+    if client is None and workers <= 1:
+        for k in todo:
+            with interruptible():  # a Ctrl-C that a library swallowed still stops the sweep
+                try:
+                    frame = run_chunk(spec, k)
+                except Exception as err:
+                    failures.append((k, err))
+                    continue
+                on_done(k, frame)
+        return failures
+    if client is None:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(min(workers, len(todo)), _context()) as pool:
+            futures = {pool.submit(run_chunk, spec, k): k for k in todo}
+            try:
+                _collect(as_completed(futures), futures, on_done, failures)
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+        return failures
+    import distributed
+
+    tag = f"ccm_opt-sweep-{spec.digest[:12]}-{uuid.uuid4().hex[:8]}"
+    with client.as_current():
+        futures = {client.submit(run_chunk, spec, k, key=f"{tag}-{k}"): k for k in todo}
+        try:
+            _collect(distributed.as_completed(list(futures)), futures, on_done, failures)
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+    return failures
+
+
+def _context():
+    """Start method of the worker processes: never a plain fork of this process, whose CasADi
+    and Ipopt state (threads, solver memory) may be mid-flight. A forkserver that has only
+    imported ccm_opt forks workers in milliseconds and survives between pools; where there is
+    none (Windows), workers are spawned."""
+    import multiprocessing
+
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["ccm_opt.studies.sweeps.chunks"])
+        return context
+    return multiprocessing.get_context("spawn")
+
+
+def _collect(finished, futures: dict, on_done, failures: list) -> None:
+    for fut in finished:
+        k = futures[fut]
+        try:
+            frame = fut.result()
+        except Exception as err:  # a lost process or worker: the chunk is redone on resume
+            failures.append((k, err))
+            continue
+        on_done(k, frame)
