@@ -268,8 +268,8 @@ def maneuver(v, dd, rs, h):
     Examples
     --------
     >>> from ccm_opt.models.geometry import maneuver
-    >>> m = maneuver(30.0, 75.0, 50.0)
-    >>> [round(float(a), 6) for a in m[4]]
+    >>> m = maneuver.named(30.0, 75.0, 50.0)
+    >>> [round(float(a), 6) for a in m["a_lat"]]
     [28.8, 18.0, 28.8]
     """
     rr = r2.casadi(dd, rs, h)
@@ -341,9 +341,8 @@ def energy_integral(v, dd, rs, h):
     >>> round(energy_integral(30.0, 75.0, 50.0), 3)
     3302.223
     """
-    m = maneuver.casadi(v, dd, rs, h)
-    a_lat, duration = m[4], m[3]
-    return ca.dot(a_lat**2, duration)
+    m = maneuver.named(v, dd, rs, h)
+    return ca.dot(m["a_lat"] ** 2, m["duration"])
 
 
 _BOUNDS_OUT = ["r_min", "r_max", "r_min_region2", "r_max_region13"]
@@ -526,7 +525,7 @@ def three_arc_point(s, dd, rs, h):
     Examples
     --------
     >>> from ccm_opt.models.geometry import maneuver, three_arc_point
-    >>> total = maneuver(30.0, 75.0, 50.0)[9]
+    >>> total = maneuver.named(30.0, 75.0, 50.0)["total_length"]
     >>> pos, angle, region = three_arc_point(total + 1.0, 75.0, 50.0)
     >>> [round(float(p), 9) for p in pos], round(angle, 9) + 0.0, region
     ([151.0, 0.0], 0.0, 4.0)

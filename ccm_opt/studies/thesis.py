@@ -215,8 +215,7 @@ def _note(bad, th, sol_row, printed, params) -> str:
         said = "no solution" if printed is None else "a solution"
         return f"the thesis reports {said}; ours: {sol_row['status']}"
     v, dd, rs = sol_row["speed"], sol_row["detection_distance"], th["r_sphere"]
-    m = geometry.maneuver(v, dd, rs)
-    a_lat = m[4]
+    a_lat = geometry.maneuver.named(v, dd, rs)["a_lat"]
     cost = geometry.pointwise_cost(v, dd, rs) / geometry.G0**2
     text = (
         f"{', '.join(bad)} outside the printed digits. Ours is the {sol_row['active']} optimum "
@@ -281,12 +280,12 @@ def compare_objectives(table: int, time_weight: float | None = None) -> pd.DataF
         sol = optimize_radius_batch(v, dd, params["obstacle_radius"], a_max, objective=objective,
                                     time_weight=weight)  # fmt: skip
         rs = sol["r_sphere"].to_numpy()
-        m = geometry.maneuver(v, dd, rs)
+        m = geometry.maneuver.named(v, dd, rs)
         out[("r_sphere", objective)] = rs
         out[("energy", objective)] = geometry.energy_integral(v, dd, rs)
-        out[("duration", objective)] = m[-1]
+        out[("duration", objective)] = m["total_duration"]
         out[("cost_g2", objective)] = geometry.pointwise_cost(v, dd, rs) / geometry.G0**2
-        out[("a_peak_g", objective)] = np.max(m[4], axis=-1) / geometry.G0
+        out[("a_peak_g", objective)] = np.max(m["a_lat"], axis=-1) / geometry.G0
     frame = pd.DataFrame(out, index=pd.Index(list(data), name=key))
     frame[("energy_saving", "")] = 1 - frame[("energy", "energy")] / frame[("energy", "thesis")]
     frame.columns = pd.MultiIndex.from_tuples(frame.columns)

@@ -29,7 +29,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..._casadi import SymbolicFunction, scalar_call
-from ...models.geometry import collision_cone
+from ...models.geometry import arc_centers, collision_cone
 from ..vehicles import VehicleDynamics
 
 __all__ = [
@@ -38,8 +38,11 @@ __all__ = [
     "ManeuverPlan",
     "Region",
     "RegionLaw",
+    "arc_centers_ned",
     "closest_approach_time",
+    "collision_course",
     "detection_time",
+    "region_laws",
     "straight_law",
 ]
 
@@ -229,6 +232,109 @@ class Guidance(Protocol):
         """What the flown trajectory shows that the law did not mean (empty when nothing)."""
 
 
+def collision_course(position, velocity, center, r_sphere) -> tuple[bool, float, float]:
+    """The collision-cone test of the straight flight from a state (Sec. 4.2, Fig. 7).
+
+    Parameters
+    ----------
+    position, velocity : array_like (3,)
+        The vehicle's position [m] and velocity [m/s].
+    center : array_like (3,)
+        The obstacle's centre [m].
+    r_sphere : float
+        The avoidance-zone radius [m].
+
+    Returns
+    -------
+    needed : bool
+        Whether the straight flight enters the zone ahead: closing (``t > 0``) with a miss
+        distance below ``r_sphere``.
+    miss_distance, time_to_closest : float
+        Of :data:`~ccm_opt.models.geometry.collision_cone` [m, s].
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.base import collision_course
+    >>> collision_course([0, 0, 0], [30, 0, 0], [300, 40, 0], 50.0)
+    (True, 40.0, 10.0)
+    """
+    cone = scalar_call(collision_cone, position, velocity, center, r_sphere)
+    miss, t_close = cone["miss_distance"], cone["time_to_closest"]
+    return bool(t_close > 0 and miss < r_sphere), miss, t_close
+
+
+def arc_centers_ned(point, tangent, avoid_direction, dd, r_sphere, offset) -> np.ndarray:
+    """Centres of the three arcs in NED: :data:`~ccm_opt.models.geometry.arc_centers`, placed.
+
+    Parameters
+    ----------
+    point : array_like (3,)
+        The detection point [m], origin of the maneuver frame.
+    tangent, avoid_direction : array_like (3,)
+        The frame's axes: commanded direction ``t`` and avoidance direction ``n``.
+    dd, r_sphere, offset : float
+        Detection distance, avoidance radius and off-path offset in the plane [m].
+
+    Returns
+    -------
+    ndarray (3, 3)
+        One centre per row (the middle one is the obstacle's projection) [m].
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.base import arc_centers_ned
+    >>> arc_centers_ned([0, 0, 0], [1, 0, 0], [0, 1, 0], 75.0, 50.0, 0.0)[1].tolist()
+    [75.0, 0.0, 0.0]
+    """
+    arcs = scalar_call(arc_centers, dd, r_sphere, offset)
+    w = np.stack([arcs["center1"], arcs["center2"], arcs["center3"]])  # maneuver frame
+    return np.asarray(point) + np.outer(w[:, 0], tangent) + np.outer(w[:, 1], avoid_direction)
+
+
+def region_laws(normal, signed_rates, radii, durations, signals, names) -> tuple[RegionLaw, ...]:
+    """The laws of regions 1-3: a turn about the plane normal, ended by a named signal.
+
+    Parameters
+    ----------
+    normal : array_like (3,)
+        Unit normal ``b`` of the plane of the maneuver.
+    signed_rates : sequence of 3 float
+        Turn rate of each region about ``b`` [rad/s] (``V / radius``, signed; 0 straight).
+    radii, durations : sequence of 3 float
+        Radius [m] (inf straight) and predicted duration [s] of each region.
+    signals : sequence of 3 (str, int, float)
+        The signal that ends each region, its crossing direction and its threshold.
+    names : sequence of 3 str
+        The events that end the regions.
+
+    Returns
+    -------
+    tuple of 3 RegionLaw
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.base import region_laws
+    >>> laws = region_laws([0, 0, 1], [0.96, -0.6, 0.96], [31.25, 50.0, 31.25], [1, 2, 1],
+    ...                    [("range_rate", 1, 0.0)] * 3, ["a", "b", "c"])
+    >>> laws[1].turn_rate, laws[1].region
+    ((0.0, 0.0, -0.6), 2)
+    """
+    b = np.asarray(normal, dtype=float)
+    return tuple(
+        RegionLaw(
+            region=k + 1,
+            turn_rate=tuple(float(x) + 0.0 for x in signed_rates[k] * b),
+            radius=float(radii[k]),
+            signal=signals[k][0],
+            direction=signals[k][1],
+            ell=float(signals[k][2]),
+            predicted_duration=float(durations[k]),
+            end_event=names[k],
+        )
+        for k in range(3)
+    )
+
+
 def straight_law(region, plan, cruise_guess) -> RegionLaw:
     """The law of straight flight: cruise waiting for detection, or flying on after it.
 
@@ -319,8 +425,7 @@ def closest_approach_time(scenario) -> float:
 
 @functools.lru_cache(maxsize=1024)
 def _encounter(start, velocity, center, r_sphere, dd) -> tuple[float, float]:
-    cone = scalar_call(collision_cone, start, velocity, center, r_sphere)
-    miss, t_close = cone["miss_distance"], cone["time_to_closest"]
+    _, miss, t_close = collision_course(start, velocity, center, r_sphere)
     speed = float(np.linalg.norm(velocity))
     if np.linalg.norm(np.subtract(center, start)) <= dd and t_close > 0:
         return 0.0, t_close

@@ -49,8 +49,6 @@ from ..._casadi import doctests, scalar_call, symbolic
 from ...errors import InvalidParameterError
 from ...models.frames import avoidance_direction
 from ...models.geometry import (
-    arc_centers,
-    collision_cone,
     lateral_acceleration,
     sharp_maneuver,
     sharp_turn_point,
@@ -66,7 +64,17 @@ from ...models.kinematics import (
     velocity_ned,
 )
 from ..vehicles import VehicleDynamics
-from .base import Event, ManeuverPlan, Region, RegionLaw, detection_time, straight_law
+from .base import (
+    Event,
+    ManeuverPlan,
+    Region,
+    RegionLaw,
+    arc_centers_ned,
+    collision_course,
+    detection_time,
+    region_laws,
+    straight_law,
+)
 from .signals import SIGNALS, guidance_signals
 
 __all__ = [
@@ -188,8 +196,7 @@ def plan_maneuver(scenario, position, velocity, maneuver: str = "curvature", tim
     side /= np.linalg.norm(side)
     rel = center - pos
     dist = float(np.linalg.norm(rel))
-    cone = scalar_call(collision_cone, pos, vel, center, rs)
-    miss, t_close = cone["miss_distance"], cone["time_to_closest"]
+    needed, miss, _ = collision_course(pos, vel, center, rs)
     lateral = float(rel @ side)
     if abs(lateral) > _ON_PATH_TOL * dist:
         n = -math.copysign(1.0, lateral) * side
@@ -197,7 +204,6 @@ def plan_maneuver(scenario, position, velocity, maneuver: str = "curvature", tim
         n = -side if scenario.turn in ("left", "down") else side
     b = np.cross(tangent, n)
     along, h, p = float(rel @ tangent), -float(rel @ n), float(rel @ b)
-    needed = bool(t_close > 0 and miss < rs)
     nan3 = np.full(3, np.nan)
     common = dict(
         maneuver=maneuver,
@@ -222,9 +228,7 @@ def plan_maneuver(scenario, position, velocity, maneuver: str = "curvature", tim
         )  # fmt: skip
     r_eff = math.sqrt(rs**2 - p**2)
     dd_eff = math.sqrt(max(dist**2 - p**2, 0.0))
-    arcs = scalar_call(arc_centers, dd_eff, r_eff, h)
-    w = np.stack([arcs["center1"], arcs["center2"], arcs["center3"]])  # maneuver frame
-    centers = pos + np.outer(w[:, 0], tangent) + np.outer(w[:, 1], n)
+    centers = arc_centers_ned(pos, tangent, n, dd_eff, r_eff, h)
     straight = math.inf
     if maneuver == "curvature":
         m = scalar_call(three_arc_maneuver, speed, dd_eff, r_eff, h)
@@ -248,19 +252,8 @@ def plan_maneuver(scenario, position, velocity, maneuver: str = "curvature", tim
     rates = [
         0.0 if math.isinf(r) else scalar_call(turn_rate, speed, r)["turn_rate"] for r in radius
     ]
-    laws = tuple(
-        RegionLaw(
-            region=k + 1,
-            turn_rate=tuple(float(x) + 0.0 for x in signs[k] * rates[k] * b),
-            radius=float(radius[k]),
-            signal=signals[k][0],
-            direction=signals[k][1],
-            ell=float(signals[k][2]),
-            predicted_duration=float(duration[k]),
-            end_event=names[k],
-        )
-        for k in range(3)
-    )
+    signed = [s * r for s, r in zip(signs, rates, strict=True)]
+    laws = region_laws(b, signed, radius, duration, signals, names)
     return ManeuverPlan(
         **common, r_effective=r_eff, dd_effective=dd_eff, r2=float(r2_), chi1=float(chi1),
         delta=float(delta), ell=float(ell), alpha=float(alpha), radius=radius,

@@ -55,11 +55,20 @@ from ...models.frames import (
     thesis_turn_direction,
     zero_angles,
 )
-from ...models.geometry import arc_centers, collision_cone
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...models.kinematics import body_to_ned, range_rate, velocity_ned
 from ..vehicles import AnglePointMass
-from .base import Event, ManeuverPlan, Region, RegionLaw, detection_time, straight_law
+from .base import (
+    Event,
+    ManeuverPlan,
+    Region,
+    RegionLaw,
+    arc_centers_ned,
+    collision_course,
+    detection_time,
+    region_laws,
+    straight_law,
+)
 from .signals import guidance_signals
 
 __all__ = [
@@ -313,9 +322,7 @@ class ThesisGuidance:
         tangent = vel / speed
         rel = center - pos
         dist = float(np.linalg.norm(rel))
-        cone = scalar_call(collision_cone, pos, vel, center, rs)
-        miss, t_close = cone["miss_distance"], cone["time_to_closest"]
-        needed = bool(t_close > 0 and miss < rs)
+        needed, miss, _ = collision_course(pos, vel, center, rs)
         n0 = thesis_turn_direction(vel, self.elevation_band, self.unit_tan)
         self.no_turn = needed and not np.any(n0)
         if not np.any(n0):  # a frame for the record only: the up side of the elevation
@@ -325,9 +332,7 @@ class ThesisGuidance:
         radius, duration, a_lat, r2_, chi1, delta, ell = (
             m[k] for k in ("radius", "duration", "a_lat", "r2", "chi1", "delta", "ell")
         )
-        arcs = scalar_call(arc_centers, dist, rs, 0.0)
-        w = np.stack([arcs["center1"], arcs["center2"], arcs["center3"]])
-        centers = pos + np.outer(w[:, 0], tangent) + np.outer(w[:, 1], n0)
+        centers = arc_centers_ned(pos, tangent, n0, dist, rs, 0.0)
         # the equations turn slower than V / R away from special directions: size the
         # integration horizon (only that) by the rate at detection
         chi, gamma = flight_angles(vel)
@@ -338,19 +343,8 @@ class ThesisGuidance:
         factor = max(math.hypot(phidot, mudot * math.cos(gamma)), 0.05)
         signals = [("range_rate", +1, 0.0), ("line_offset", -1, ell), ("heading_offset", +1, 0.0)]
         names = ["tangent point", "leave avoidance circle", "commanded heading and elevation"]
-        laws = tuple(
-            RegionLaw(
-                region=k + 1,
-                turn_rate=tuple(float(x) + 0.0 for x in (1, -1, 1)[k] * speed / radius[k] * b),
-                radius=float(radius[k]),
-                signal=signals[k][0],
-                direction=signals[k][1],
-                ell=float(signals[k][2]),
-                predicted_duration=float(duration[k]) / factor,
-                end_event=names[k],
-            )
-            for k in range(3)
-        )
+        signed = [s * speed / r for s, r in zip((1, -1, 1), radius, strict=True)]
+        laws = region_laws(b, signed, radius, np.asarray(duration) / factor, signals, names)
         return ManeuverPlan(
             maneuver="curvature", needed=needed, detection_time=float(time),
             detection_point=pos, detection_distance=dist, tangent=tangent, avoid_direction=n0,
