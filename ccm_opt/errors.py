@@ -1,8 +1,10 @@
 """Exception types of ccm_opt.
 
-Every error raised for bad input is an :class:`InvalidParameterError`, a subclass of
-:class:`ValueError`, whose message names the parameter and the offending value. Physically
-infeasible cases are not errors: they are results with ``feasible=False`` and a ``status``.
+Every error raised for a bad value is an :class:`InvalidParameterError`, a subclass of
+:class:`ValueError`, whose message names the parameter and the offending value; a keyword a
+function does not take (a solver option that does not exist included) raises :class:`TypeError`,
+as Python does. Physically infeasible cases are not errors: they are results with
+``feasible=False`` and a ``status``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ class CCMError(Exception):
 
 
 class InvalidParameterError(CCMError, ValueError):
-    """An argument is invalid: wrong value, shape, type or an unknown option.
+    """An argument is invalid: wrong value, shape or type, or a value an option rejects.
 
     Parameters
     ----------

@@ -23,10 +23,10 @@ import ccm_opt
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "ccm_opt"
 
-# Imports a function may make: optional or heavy modules, imported only when they are used.
+# Imports a function may make: optional or heavy modules, imported only when they are used
+# (matplotlib and pyarrow take longer to import than the rest of ccm_opt's start).
 LAZY_MODULES = (
     "matplotlib",
-    "tqdm",
     "pyarrow",
     "distributed",
     "dask",

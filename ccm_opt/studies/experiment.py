@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
 from .._validation import check_choice, positive_array, positive_scalar, real_number, unique_grid
 from .._validation import time_weight as time_weight_of
@@ -484,8 +485,6 @@ def direct_experimentation(
     vv, rr = (a.ravel() for a in np.meshgrid(v, rs, indexing="ij"))
     n = vv.size
     show = sys.stderr.isatty() if progress is None else bool(progress)
-    from tqdm import tqdm  # the text bar: no widget library needed in notebooks
-
     with tqdm(total=n, unit="case", disable=not show, desc="direct experimentation") as bar:
         cases = _simulate_arrays(
             vv,

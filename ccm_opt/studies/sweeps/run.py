@@ -33,6 +33,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
 from ..._casadi import nlp_options
 from ..._validation import check_choice, unique_grid, whole_number
@@ -393,8 +394,6 @@ def sweep(
         todo = [k for k in range(spec.n_chunks) if k not in done]
         frames: dict[int, pd.DataFrame] = {}
         show = sys.stderr.isatty() if progress is None else bool(progress)
-        from tqdm import tqdm  # the text bar: no widget library needed in notebooks
-
         reused_rows = sum(chunk_rows(spec, k) for k in done)
         with tqdm(
             total=spec.n_cases,
