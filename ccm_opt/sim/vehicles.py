@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from typing import ClassVar, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
@@ -92,9 +92,9 @@ class PointMass:
     [30.0, 0.0, 0.0, 0.0, 18.0, 0.0]
     """
 
-    name: str = "point_mass"
-    state_size: int = 6
-    command_size: int = 3
+    name: ClassVar[str] = "point_mass"
+    state_size: ClassVar[int] = 6
+    command_size: ClassVar[int] = 3
 
     def rhs(self, state, command):
         """``[V, a]``: :data:`~ccm_opt.models.kinematics.point_mass_rhs`."""
@@ -137,9 +137,9 @@ class AnglePointMass:
     [30.0, 0.0, 0.0, 0.4, 0.0, 0.0]
     """
 
-    name: str = "angle_point_mass"
-    state_size: int = 6
-    command_size: int = 2
+    name: ClassVar[str] = "angle_point_mass"
+    state_size: ClassVar[int] = 6
+    command_size: ClassVar[int] = 2
 
     def rhs(self, state, command):
         """``[C(B, NED) [V 0 0], phi_dot, mu_dot, 0]`` (Eqs. 5.4-5.5)."""
