@@ -32,7 +32,7 @@ import numpy as np
 
 from .._casadi import doctests, scalar_call, symbolic
 from ..errors import InvalidParameterError
-from .kinematics import body_to_ned, heading_elevation, velocity_ned
+from .kinematics import angle_state_rhs, body_to_ned, heading_elevation
 
 __all__ = [
     "AVOIDANCE",
@@ -257,9 +257,8 @@ def thesis_rhs(x, par):
     >>> thesis_rhs([0, 0, 0, 0, 0, 30.0], [1 / 75, 0.0, 1.0]).round(6).tolist()
     [30.0, 0.0, 0.0, 0.4, 0.0, 0.0]
     """
-    phi, mu, v = x[3], x[4], x[5]
-    phidot, mudot = thesis_rates.casadi(phi, mu, v, par[0], par[1], par[2])
-    return ca.vertcat(velocity_ned.casadi(v, mu, phi), phidot, mudot, 0)
+    phidot, mudot = thesis_rates.casadi(x[3], x[4], x[5], par[0], par[1], par[2])
+    return angle_state_rhs.casadi(x, ca.vertcat(phidot, mudot))
 
 
 def thesis_turn_direction(velocity, elevation_band: float = 0.0, unit_tan=None) -> np.ndarray:

@@ -19,6 +19,7 @@ import casadi as ca
 from .._casadi import doctests, symbolic
 
 __all__ = [
+    "angle_state_rhs",
     "body_to_ned",
     "heading_elevation",
     "path_curvature",
@@ -328,6 +329,35 @@ def path_curvature(p, u):
     kappa = (d2 - d1 * ca.dot(d2, d1) / rate_sq) / rate_sq
     squared = (rate_sq * ca.sumsqr(u) - ca.dot(p, u) ** 2) / rate_sq**3
     return kappa, squared, ca.sqrt(rate_sq)
+
+
+@symbolic([("state", 6), ("angle_rates", 2)], [("rate", (6, 1))])
+def angle_state_rhs(x, rates):
+    """Right-hand side of the point mass in the angle state of the thesis's 3D form (Eqs. 5.4-5.5).
+
+    Parameters
+    ----------
+    state : array_like, shape (..., 6)
+        ``[north, east, down, phi, mu, V]``: position [m], elevation and heading [rad], speed
+        [m/s].
+    angle_rates : array_like, shape (..., 2)
+        ``[phi_dot, mu_dot]`` [rad/s].
+
+    Returns
+    -------
+    ndarray, shape (..., 6)
+        ``[C(B, NED) [V 0 0], phi_dot, mu_dot, 0]``: the position moves with the velocity of
+        Eq. 5.5 (:data:`velocity_ned`), the angles at the given rates (Eq. 5.4), the speed is
+        constant.
+
+    Examples
+    --------
+    >>> from ccm_opt.models.kinematics import angle_state_rhs
+    >>> (angle_state_rhs([0, 0, 0, 0, 0, 30.0], [0.4, 0.0]) + 0.0).tolist()
+    [30.0, 0.0, 0.0, 0.4, 0.0, 0.0]
+    """
+    phi, mu, v = x[3], x[4], x[5]
+    return ca.vertcat(velocity_ned.casadi(v, mu, phi), rates[0], rates[1], 0)
 
 
 __test__ = doctests(globals())

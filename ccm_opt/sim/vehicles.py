@@ -33,7 +33,7 @@ from .._validation import real_number
 from ..errors import InvalidParameterError
 from ..models.frames import flight_angles
 from ..models.geometry import G0
-from ..models.kinematics import point_mass_rhs, velocity_ned
+from ..models.kinematics import angle_state_rhs, point_mass_rhs, velocity_ned
 
 __all__ = ["AnglePointMass", "PointMass", "Vehicle", "VehicleDynamics"]
 
@@ -142,9 +142,8 @@ class AnglePointMass:
     command_size: ClassVar[int] = 2
 
     def rhs(self, state, command):
-        """``[C(B, NED) [V 0 0], phi_dot, mu_dot, 0]`` (Eqs. 5.4-5.5)."""
-        phi, mu, v = state[3], state[4], state[5]
-        return ca.vertcat(velocity_ned.casadi(v, mu, phi), command[0], command[1], 0)
+        """:data:`~ccm_opt.models.kinematics.angle_state_rhs` (Eqs. 5.4-5.5)."""
+        return angle_state_rhs.casadi(state, command)
 
     def initial_state(self, position, velocity) -> np.ndarray:
         """``[position, elevation, heading, speed]`` of the velocity (Eqs. 3.4-3.5)."""

@@ -21,6 +21,7 @@ as events, independently of it.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -108,8 +109,20 @@ def check_case_options(objective, time_weight, limit_tol, integrator_options) ->
     check_choice("objective", objective, OBJECTIVES)
     weight = float(time_weight_of(objective, time_weight))
     real_number("limit_tol", limit_tol, nonneg=True, below=1.0)
-    simulate(case_scenario(30.0, 75.0, 50.0), t_final=1e-3, dt=1e-3, **integrator_options)
+    key = tuple(sorted(integrator_options.items()))
+    try:
+        hash(key)
+    except TypeError:  # simulate names the option whose value is not a number or a string
+        _vet_integrator_options.__wrapped__(key)
+    _vet_integrator_options(key)
     return weight
+
+
+@functools.lru_cache(maxsize=64)
+def _vet_integrator_options(key: tuple) -> None:
+    """One very short replay vets the integrator options the simulator's way, once per set
+    (a sweep checks its options up front and again in every chunk)."""
+    simulate(case_scenario(30.0, 75.0, 50.0), t_final=1e-3, dt=1e-3, **dict(key))
 
 
 def case_scenario(speed: float, dd: float, rs: float) -> Scenario:
