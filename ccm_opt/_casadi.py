@@ -26,7 +26,7 @@ from collections.abc import Callable, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from ._validation import no_unknown_keywords
+from ._validation import no_unknown_keywords, real_array
 from .errors import InvalidParameterError
 
 __all__ = [
@@ -125,7 +125,7 @@ class SymbolicFunction:
         values = self._bind(args, kwargs)
         arrays = []
         for name, size, value in zip(self.input_names, self.input_sizes, values, strict=True):
-            arr = np.asarray(value, dtype=float)
+            arr = real_array(name, value)
             if size > 1:
                 if arr.ndim == 0 or arr.shape[-1] != size:
                     raise InvalidParameterError(
@@ -137,7 +137,7 @@ class SymbolicFunction:
         try:
             shape = np.broadcast_shapes(*lead)
         except ValueError:
-            shown = {n: tuple(s) for n, s in zip(self.input_names, lead, strict=True)}
+            shown = {n: tuple(s) for n, s in zip(self.input_names, lead, strict=True) if s}
             raise InvalidParameterError(
                 "shapes", shown, "these array shapes do not broadcast together"
             ) from None
@@ -259,7 +259,8 @@ def scalar_call(fn: SymbolicFunction, *args) -> dict:
 
 
 class _Interrupt:
-    """What :func:`interruptible` yields: ``check(stats)`` after each solver call."""
+    """What :func:`interruptible` yields: ``check(stats)`` after each solver call, ``check()``
+    where an integrator call raised."""
 
     def __init__(self) -> None:
         self.pressed: list[int] = []
@@ -275,29 +276,37 @@ class _Interrupt:
                 pass
         return signal.SIGINT in self.pressed
 
-    def check(self, stats: dict) -> None:
-        """Raise :class:`KeyboardInterrupt` if the solve stopped for a Ctrl-C."""
-        if stats.get("return_status") == "User_Requested_Stop" or self.seen():
-            raise KeyboardInterrupt("interrupted inside Ipopt")
+    def check(self, stats: dict | None = None) -> None:
+        """Raise :class:`KeyboardInterrupt` if the call stopped for a Ctrl-C.
+
+        ``stats`` is a solver's ``stats()``; without it (an integrator, which has no return
+        status, or a call that raised) only the signals delivered so far are read.
+        """
+        if (stats or {}).get("return_status") == "User_Requested_Stop" or self.seen():
+            raise KeyboardInterrupt("interrupted inside a CasADi solver or integrator call")
 
 
 @contextlib.contextmanager
 def interruptible():
-    """Let Ctrl-C stop the CasADi solver calls made in this block.
+    """Let Ctrl-C stop the CasADi solver and integrator calls made in this block.
 
     A SIGINT during a solve often does not reach Python as a :class:`KeyboardInterrupt`:
     CasADi polls for it and consumes it, in the solve (which then stops with the status
     ``NonIpopt_Exception_Thrown``) or after it (nothing happens at all), and Ipopt's own
-    handler, where active, gives ``User_Requested_Stop``. A long batch or sweep would go on.
-    Inside this block the interpreter's wakeup pipe records every signal as it is delivered;
-    the yielded object's ``check(stats)``, called after each solve, and the end of the block
-    raise :class:`KeyboardInterrupt` if a SIGINT came. Outside the main thread, where Python
-    delivers no signals, only the status is checked.
+    handler, where active, gives ``User_Requested_Stop``; inside an integrator the right-hand
+    side fails and CVODES raises a ``RuntimeError`` (``CV_RHSFUNC_FAIL``). A long batch or
+    sweep would go on, or record the interrupted case as a failure. Inside this block the
+    interpreter's wakeup pipe records every signal as it is delivered; the yielded object's
+    ``check(stats)``, called after each solve (``check()`` where an integrator call raised),
+    and the end of the block raise :class:`KeyboardInterrupt` if a SIGINT came; so does an
+    exception that leaves the block after a SIGINT came (CasADi's error for the call it
+    interrupted). Outside the main thread, where Python delivers no signals, only the status
+    is checked.
 
     Yields
     ------
     object
-        With a method ``check(stats)`` taking ``solver.stats()``.
+        With a method ``check(stats=None)`` taking ``solver.stats()``.
 
     Raises
     ------
@@ -319,6 +328,13 @@ def interruptible():
     previous = signal.set_wakeup_fd(state.pipe[1], warn_on_full_buffer=False)
     try:
         yield state
+    except Exception as err:
+        # CasADi turns an interrupt it caught into its own error (a RuntimeError from the
+        # integrator, a NotImplementedError from a call's argument check): that is the
+        # interrupt, not a result
+        if state.seen():
+            raise KeyboardInterrupt("interrupted during a CasADi call") from err
+        raise
     finally:
         signal.set_wakeup_fd(previous, warn_on_full_buffer=False)
         interrupted = state.seen()
@@ -334,34 +350,92 @@ Ipopt is the default of every problem of ccm_opt; its options are passed through
 (the keyword arguments of the solving function), merged over that problem's defaults."""
 
 
-def _option_error(err: RuntimeError, unknown_marks: tuple[str, ...]) -> tuple[bool, str]:
-    """(whether CasADi or the plugin says the option does not exist, the reason shown)."""
-    text = str(err)
-    lines = [ln for ln in text.splitlines() if ln.strip()]
+def _unknown_option(err: RuntimeError, unknown_marks: tuple[str, ...]) -> tuple[str, str] | None:
+    """(the option CasADi or the plugin says does not exist, "; did you mean ...?"), or None."""
+    lines = [ln for ln in str(err).splitlines() if ln.strip()]
     for ln in lines:
         for mark in unknown_marks:
             if mark in ln:
                 name = ln.split(mark, 1)[1].strip()
                 hints = [h.split('"')[1] for h in lines if h.startswith('> "')][:3]
-                near = f"; did you mean {', '.join(hints)}?" if hints else ""
-                return True, f"{name!r} is not an option{near}"
+                return name, (f"; did you mean {', '.join(hints)}?" if hints else "")
+    return None
+
+
+def _option_error(err: RuntimeError, unknown_marks: tuple[str, ...]) -> tuple[bool, str]:
+    """(whether CasADi or the plugin says the option does not exist, the reason shown)."""
+    unknown = _unknown_option(err, unknown_marks)
+    if unknown is not None:
+        return True, f"{unknown[0]!r} is not an option{unknown[1]}"
+    lines = [ln for ln in str(err).splitlines() if ln.strip()]
     reason = lines[-1].split(": ", 1)[-1] if lines else "rejected"
     return False, reason
 
 
+_NLP_UNKNOWN = ("No such IPOPT option:", "Unknown option:")
+
+
+class _UnknownNLPOption(TypeError):
+    """An option the NLP plugin does not have (``option``, ``hint``: "; did you mean ...")."""
+
+    def __init__(self, plugin: str, option: str, hint: str) -> None:
+        self.option, self.hint = option, hint
+        super().__init__(f"{plugin} options: {option!r} is not an option{hint}")
+
+
+def _build_nlp(plugin: str, options: tuple) -> None:
+    x = ca.SX.sym("x")
+    ca.nlpsol("check", plugin, {"x": x, "f": x**2}, {plugin: dict(options)})
+
+
 @functools.cache
 def _vet_nlp(plugin: str, options: tuple) -> None:
-    x = ca.SX.sym("x")
+    """Build a one-variable NLP with ``options`` (cached: each set of options is vetted once).
+
+    An option the plugin does not have raises :class:`_UnknownNLPOption` (a TypeError); a
+    value it rejects raises :class:`InvalidParameterError` naming that option when one option
+    alone is rejected, else the whole set.
+    """
     try:
-        ca.nlpsol("check", plugin, {"x": x, "f": x**2}, {plugin: dict(options)})
+        _build_nlp(plugin, options)
     except RuntimeError as err:
-        unknown, reason = _option_error(err, ("No such IPOPT option:", "Unknown option:"))
-        if unknown:
-            raise TypeError(f"{plugin} options: {reason}") from None
-        raise InvalidParameterError(f"{plugin}_options", dict(options), reason) from None
+        unknown = _unknown_option(err, _NLP_UNKNOWN)
+        if unknown is not None:
+            raise _UnknownNLPOption(plugin, *unknown) from None
+        shown, reason = dict(options), _option_error(err, _NLP_UNKNOWN)[1]
+        for key, value in options:  # which option is it? (only on failure, so cheap enough)
+            try:
+                _build_nlp(plugin, ((key, value),))
+            except RuntimeError as one:
+                shown, reason = {key: value}, f"{key}: {_option_error(one, _NLP_UNKNOWN)[1]}"
+                break
+        raise InvalidParameterError(f"{plugin}_options", shown, reason) from None
 
 
-def nlp_options(solver: str, defaults: Mapping, options: Mapping) -> tuple:
+def _hashable(value):
+    """A value in a canonical hashable form: sequences as tuples, mappings as sorted tuples
+    of pairs, numpy scalars as Python scalars (so equal options share one cache entry)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Mapping):
+        return tuple(sorted((str(k), _hashable(v)) for k, v in value.items()))
+    if isinstance(value, list | tuple | np.ndarray):
+        return tuple(_hashable(v) for v in value)
+    try:
+        hash(value)
+    except TypeError:
+        return repr(value)  # e.g. a set: the plugin rejects it, naming the option
+    return value
+
+
+def nlp_options(
+    solver: str,
+    defaults: Mapping,
+    options: Mapping,
+    *,
+    function: str | None = None,
+    keywords: Sequence[str] = (),
+) -> tuple:
     """The options of an NLP solver, merged over a problem's defaults and vetted once.
 
     Parameters
@@ -371,19 +445,28 @@ def nlp_options(solver: str, defaults: Mapping, options: Mapping) -> tuple:
     defaults : mapping
         The problem's own defaults (print level, tolerances).
     options : mapping
-        The user's options, passed through to the solver plugin.
+        The user's options, passed through to the solver plugin (the keyword arguments of
+        ``function`` that are not its own parameters).
+    function : str, optional
+        The public function that took ``options`` as keyword arguments: an option the solver
+        does not have is then reported as that function's unexpected keyword argument.
+    keywords : sequence of str, optional
+        ``function``'s own parameters, listed in that message.
 
     Returns
     -------
     tuple of (str, value)
-        The merged options, sorted, hashable: the key under which solvers are cached.
+        The merged options, sorted, in a canonical hashable form (lists and arrays as tuples,
+        mappings as sorted tuples of pairs, numpy scalars as Python scalars): the key under
+        which solvers are cached.
 
     Raises
     ------
     TypeError
-        For an option the solver does not have (Python's convention for an unknown keyword).
+        For an option the solver does not have (Python's convention for an unknown keyword),
+        naming it and, with ``function``, that function's own keywords.
     InvalidParameterError
-        For an unknown solver or an option value it rejects.
+        For an unknown solver or an option value it rejects (naming the option).
 
     Examples
     --------
@@ -393,23 +476,61 @@ def nlp_options(solver: str, defaults: Mapping, options: Mapping) -> tuple:
     Traceback (most recent call last):
     ...
     TypeError: ipopt options: 'tol2' is not an option
-    """
+    >>> nlp_options("ipopt", {}, {"n": 0}, function="pareto_front", keywords=["n_points"])
+    Traceback (most recent call last):
+    ...
+    TypeError: pareto_front() got an unexpected keyword argument 'n' (it takes n_points, or an ipopt option)
+    """  # noqa: E501
     if solver not in NLP_SOLVERS:
         raise InvalidParameterError("solver", solver, f"must be one of {list(NLP_SOLVERS)}")
-    key = tuple(sorted({**defaults, **options}.items()))
+    key = tuple(sorted((str(k), _hashable(v)) for k, v in {**defaults, **options}.items()))
     try:
-        hash(key)
-    except TypeError:
-        raise InvalidParameterError(
-            f"{solver}_options", dict(options), "values must be numbers or strings"
-        ) from None
-    _vet_nlp(NLP_SOLVERS[solver], key)
+        _vet_nlp(NLP_SOLVERS[solver], key)
+    except _UnknownNLPOption as err:
+        raise _unexpected(function, keywords, f"an {solver}", err.option, err.hint) from None
     return key
 
 
-@functools.lru_cache(maxsize=64)
-def check_integrator(method: str, options: tuple) -> None:
+def _unexpected(function, keywords, plugin: str, option: str, hint: str) -> TypeError:
+    """The TypeError for an option ``plugin`` does not have: with ``function``, worded as
+    Python words an unexpected keyword argument of that function, listing its own keywords."""
+    if function is None:
+        return TypeError(f"{plugin.split()[-1]} options: {option!r} is not an option{hint}")
+    takes = ", ".join([*keywords, f"or {plugin} option"])
+    return TypeError(
+        f"{function}() got an unexpected keyword argument {option!r} (it takes {takes}){hint}"
+    )
+
+
+_INTEGRATORS_VETTED: set = set()  # (plugin, canonical options) built once already
+
+
+def check_integrator(
+    method: str,
+    options: Mapping | Sequence,
+    *,
+    function: str | None = None,
+    keywords: Sequence[str] = (),
+) -> tuple:
     """Build tiny integrators to reject an unknown plugin or option before any work.
+
+    Parameters
+    ----------
+    method : str
+        The ``casadi.integrator`` plugin.
+    options : mapping or sequence of (str, value)
+        Its options; values may be lists or mappings.
+    function : str, optional
+        The public function that took ``options`` as keyword arguments: an option the plugin
+        does not have is then reported as that function's unexpected keyword argument.
+    keywords : sequence of str, optional
+        ``function``'s own parameters, listed in that message.
+
+    Returns
+    -------
+    tuple of (str, value)
+        The options, sorted, in a canonical hashable form (lists as tuples, mappings as sorted
+        tuples of pairs): the key under which integrators are cached. Each set is built once.
 
     Raises
     ------
@@ -420,32 +541,47 @@ def check_integrator(method: str, options: tuple) -> None:
 
     Examples
     --------
-    >>> check_integrator("cvodes", (("abstol", 1e-8),))
+    >>> check_integrator("cvodes", {"abstol": 1e-8})
+    (('abstol', 1e-08),)
     >>> check_integrator("cvodes", (("abstoll", 1e-8),))  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
     TypeError: cvodes options: 'abstoll' is not an option; did you mean abstol, ...?
+    >>> check_integrator("cvodes", {"t_finl": 1.0}, function="simulate", keywords=["t_final"])
+    ... # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    TypeError: simulate() got an unexpected keyword argument 't_finl' (it takes t_final, or ...
     """
+    items = options.items() if isinstance(options, Mapping) else options
+    plain = {str(k): v for k, v in items}
+    key = tuple(sorted((k, _hashable(v)) for k, v in plain.items()))
+    if (method, key) in _INTEGRATORS_VETTED:
+        return key
     x = ca.SX.sym("x")
 
-    def build(opts):
-        ca.integrator("check", method, {"x": x, "ode": -x}, 0.0, 1.0, dict(opts))
+    def build(opts: dict) -> None:
+        ca.integrator("check", method, {"x": x, "ode": -x}, 0.0, 1.0, opts)
 
     try:
-        build(())
+        build({})
     except RuntimeError as err:
         raise InvalidParameterError("method", method, str(err).splitlines()[-1][:200]) from None
-    for key, value in options:
+    for name, value in plain.items():
         try:
-            build(((key, value),))
+            build({name: value})
         except RuntimeError as err:
-            unknown, reason = _option_error(err, ("Unknown option:",))
-            if unknown:
-                raise TypeError(f"{method} options: {reason}") from None
-            raise InvalidParameterError(key, value, reason[:200]) from None
+            unknown = _unknown_option(err, ("Unknown option:",))
+            if unknown is not None:
+                raise _unexpected(function, keywords, f"a {method}", *unknown) from None
+            raise InvalidParameterError(name, value, _option_error(err, ())[1][:200]) from None
     try:
-        build(options)
+        build(plain)
     except RuntimeError as err:
         raise InvalidParameterError(
-            "integrator_options", dict(options), str(err).splitlines()[-1][:200]
+            "integrator_options", plain, str(err).splitlines()[-1][:200]
         ) from None
+    if len(_INTEGRATORS_VETTED) > 256:
+        _INTEGRATORS_VETTED.clear()
+    _INTEGRATORS_VETTED.add((method, key))
+    return key

@@ -9,7 +9,10 @@ convention for a keyword the function does not take is :class:`TypeError`
 
 from __future__ import annotations
 
+import os
+import tempfile
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 
 import numpy as np
 
@@ -18,17 +21,55 @@ from .errors import InvalidParameterError
 __all__ = [
     "broadcast_named",
     "check_choice",
+    "check_output_folder",
+    "check_output_path",
     "no_unknown_keywords",
+    "path_value",
     "positive_array",
     "positive_scalar",
+    "real_array",
     "real_number",
     "time_weight",
     "unique_grid",
     "vector3",
     "whole_number",
+    "writable_folder",
 ]
 
 _REAL = (int, float, np.integer, np.floating)
+
+
+def real_array(name: str, value, what: str = "a number or an array of numbers") -> np.ndarray:
+    """``value`` as a float array if it holds real numbers only: not strings, bools or None.
+
+    NumPy would turn ``"75"`` and ``True`` into floats; a research tool must not, so the
+    dtype NumPy infers *before* any conversion decides (integers and floats pass). Values are
+    not checked for finiteness here (see :func:`positive_array`).
+
+    Examples
+    --------
+    >>> real_array("speed", [20, 30.5]).tolist()
+    [20.0, 30.5]
+    >>> real_array("speed", "75")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: speed='75': must be a number or an array of numbers
+    """
+    if value is None:
+        raise InvalidParameterError(name, value, f"must be {what}, not None")
+    if isinstance(value, np.ndarray):
+        raw = value
+    else:  # a Python sequence may hide a bool (NumPy makes [True, 0] an int array): look
+        try:
+            raw = np.asarray(value, dtype=object)
+        except (TypeError, ValueError):  # ragged nesting
+            raise InvalidParameterError(name, value, f"must be {what}") from None
+    if raw.dtype.kind == "O":  # accept it only if every element is a real number
+        if not all(isinstance(x, _REAL) and not isinstance(x, bool | np.bool_) for x in raw.flat):
+            raise InvalidParameterError(name, value, f"must be {what}")
+    elif raw.dtype.kind not in "iuf":
+        raise InvalidParameterError(name, value, f"must be {what}")
+    return raw.astype(float)
 
 
 def real_number(
@@ -78,6 +119,8 @@ def real_number(
     """
     if value is None and allow_none:
         return None
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
     if isinstance(value, bool | np.bool_) or not isinstance(value, _REAL):
         raise InvalidParameterError(name, value, "must be a real number")
     x = float(value)
@@ -121,10 +164,7 @@ def vector3(name: str, value) -> tuple[float, float, float]:
     >>> vector3("start", [0, 0, 10])
     (0.0, 0.0, 10.0)
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(name, value, "must be three numbers") from None
+    arr = real_array(name, value, "three numbers [north, east, down]")
     if arr.shape != (3,):
         raise InvalidParameterError(name, value, "must be three numbers [north, east, down]")
     if not np.all(np.isfinite(arr)):
@@ -145,12 +185,7 @@ def positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
     >>> positive_array("speed", [20, 30]).tolist()
     [20.0, 30.0]
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidParameterError(
-            name, value, "must be a number or an array of numbers"
-        ) from None
+    arr = real_array(name, value, "a number or an array of numbers")
     if arr.size == 0:
         raise InvalidParameterError(name, value, "must not be empty")
     bad = ~np.isfinite(arr)
@@ -210,7 +245,8 @@ def broadcast_named(**arrays: np.ndarray) -> list[np.ndarray]:
     try:
         return list(np.broadcast_arrays(*arrays.values()))
     except ValueError:
-        shapes = {k: np.shape(v) for k, v in arrays.items()}
+        # scalars broadcast with anything: the conflict is among the arrays, named in full
+        shapes = {k: np.shape(v) for k, v in arrays.items() if np.ndim(v)}
         raise InvalidParameterError(
             "shapes", shapes, "these array shapes do not broadcast together"
         ) from None
@@ -281,3 +317,122 @@ def no_unknown_keywords(function: str, given: Mapping, known: Iterable[str]) -> 
                 f"{function}() got an unexpected keyword argument {key!r} "
                 f"(it takes {', '.join(known)})"
             )
+
+
+def path_value(name: str, value, what: str = "file") -> Path:
+    """``value`` as a :class:`~pathlib.Path`, if it is a non-empty str or os.PathLike.
+
+    Examples
+    --------
+    >>> path_value("store", 5, "folder")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: store=5: must be a folder path (str or os.PathLike)
+    """
+    if not isinstance(value, str | os.PathLike) or not str(value):
+        raise InvalidParameterError(name, value, f"must be a {what} path (str or os.PathLike)")
+    return Path(value)
+
+
+def writable_folder(name: str, value, folder: Path) -> None:
+    """Raise naming ``name`` and ``value`` unless a file can be made in ``folder``.
+
+    A real write, the only test that holds for every user (root included) and file system.
+    """
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as err:
+        raise InvalidParameterError(
+            name, str(value), f"cannot be written: {err.strerror} in {str(folder)!r}"
+        ) from None
+
+
+def check_output_path(name: str, path, suffixes: Iterable[str]) -> Path:
+    """An output file that can be written, with a suffix the writer knows: checked before work.
+
+    Parameters
+    ----------
+    name : str
+        The parameter (or command-line flag), as the user wrote it.
+    path : str or os.PathLike
+        The file to write.
+    suffixes : iterable of str
+        The suffixes the writer supports, with their dot (``".csv"``); compared ignoring case.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    InvalidParameterError
+        For a value that is not a path, an unsupported suffix (the message lists the supported
+        ones), a folder that does not exist or cannot be written, or a path that is a folder.
+
+    Examples
+    --------
+    >>> check_output_path("--csv", "out.csv", [".csv"]).name
+    'out.csv'
+    >>> check_output_path("--output", "out.xlsx", [".csv", ".parquet"])
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: --output='out.xlsx': must end in .csv or .parquet
+    """
+    path = path_value(name, path)
+    known = [s.lower() for s in suffixes]
+    if path.suffix.lower() not in known:
+        shown = ", ".join(known[:-1]) + f" or {known[-1]}" if len(known) > 1 else known[0]
+        raise InvalidParameterError(name, str(path), f"must end in {shown}")
+    if path.is_dir():
+        raise InvalidParameterError(name, str(path), "is a folder, not a file")
+    folder = path.parent
+    if not folder.is_dir():
+        raise InvalidParameterError(name, str(path), f"its folder {str(folder)!r} does not exist")
+    writable_folder(name, path, folder)
+    try:
+        if path.exists():
+            with open(path, "ab"):
+                pass
+    except OSError as err:
+        raise InvalidParameterError(
+            name, str(path), f"cannot be written: {err.strerror}"
+        ) from None
+    return path
+
+
+def check_output_folder(name: str, path) -> Path:
+    """An output folder, created if needed, that can be written: checked before work.
+
+    Parameters
+    ----------
+    name : str
+        The parameter (or command-line flag), as the user wrote it.
+    path : str or os.PathLike
+        The folder.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    InvalidParameterError
+        For a value that is not a path, a file in the way, or a folder that cannot be created
+        or written.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> check_output_folder("out", pathlib.Path(tempfile.mkdtemp()) / "figs").is_dir()
+    True
+    """
+    folder = path_value(name, path, "folder")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InvalidParameterError(
+            name, str(path), f"cannot be written: {err.strerror}"
+        ) from None
+    writable_folder(name, path, folder)
+    return folder
