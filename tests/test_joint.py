@@ -107,7 +107,8 @@ def test_pareto_front_trades_energy_for_time():
 def test_infeasible_problem_is_a_result_not_an_error():
     sol = ccm_opt.optimize_speed_and_radius(100.0, 50.0, 1 * G0, 60.0, 200.0)
     assert not sol.feasible and not sol.success
-    assert sol.status.startswith("Infeasible_Limits") and math.isnan(sol.speed)
+    assert sol.status == "Infeasible_Limits" and math.isnan(sol.speed)
+    assert "v_stall = 60 m/s" in sol.detail
 
 
 @pytest.mark.parametrize(

@@ -55,7 +55,7 @@ def check_invariants(scenario, best):
     dist = np.linalg.norm(traj.position[inside] - np.asarray(scenario.obstacle.center), axis=1)
     assert dist.min() >= r_obs
     # and between them, re-flown by an integrator (to 1e-3 m)
-    assert best.resimulated_clearance >= r_obs - 1e-3
+    assert best.resimulated_min_distance >= r_obs - 1e-3
     # end state: on the commanded line with the commanded direction (to 1e-6)
     m = traj.metrics()
     assert m.rejoin_offset <= 1e-6 and m.rejoin_heading_error <= 1e-6
@@ -192,6 +192,17 @@ def test_compare_with_optimal_table():
     assert table.loc["optimal", "energy_ratio"] == pytest.approx(1.0)
     assert (table["energy_ratio"] >= 1.0).all()
     assert table.loc["ccm_thesis", "r_sphere"] > table.loc["ccm_energy", "r_sphere"]
+    # the clearance means what metrics().clearance means: past the radius each row keeps out
+    # of (r_sphere for CCM, flown exactly on it; the obstacle for the optimum)
+    r_obs = scenario.obstacle.radius
+    for row in ("ccm_thesis", "ccm_energy"):
+        assert table.loc[row, "clearance"] == pytest.approx(0.0, abs=1e-6)
+        assert table.loc[row, "min_distance"] == pytest.approx(table.loc[row, "r_sphere"])
+    # clear of the obstacle by the margin for the dip between clearance samples (a few cm)
+    assert 0.0 <= table.loc["optimal", "clearance"] < 0.05
+    assert table.loc["optimal", "min_distance"] == pytest.approx(
+        r_obs + table.loc["optimal", "clearance"], abs=1e-9
+    )
 
 
 @pytest.mark.parametrize(

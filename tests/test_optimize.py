@@ -118,7 +118,7 @@ def test_methods_agree_on_random_cases(objective, case):
             assert not sol.feasible
             assert not sol.success
             assert sol.active == "infeasible"
-            assert sol.status.startswith("Infeasible_Limits")
+            assert sol.status == "Infeasible_Limits" and "needs r_sphere" in sol.detail
             assert math.isnan(sol.r_sphere)
         return
 
@@ -137,7 +137,7 @@ def test_methods_agree_on_random_cases(objective, case):
     first, last = math.ceil(r_min), math.floor(r_max)
     if first > last:
         assert not grid.feasible
-        assert grid.status.startswith("Infeasible_Grid")
+        assert grid.status == "Infeasible_Grid"
     else:
         assert grid.success
         assert grid.r_sphere.is_integer()
@@ -237,7 +237,7 @@ def test_batch_equals_per_case_solves(big_batch, big_batch_kkt):
         row = big_batch_kkt.iloc[i]
         assert one.feasible == row["feasible"]
         assert one.active == row["active"]
-        assert one.status == row["status"]
+        assert one.status == row["status"] and one.detail == row["detail"]
         if one.feasible:
             assert one.r_sphere == pytest.approx(row["r_sphere"], abs=ATOL_R)
             assert one.cost == pytest.approx(row["cost"], rel=1e-9)
@@ -399,9 +399,9 @@ def test_infeasible(method, case, low, high):
     assert not sol.feasible
     assert not sol.success
     assert sol.active == "infeasible"
-    assert sol.status.startswith("Infeasible_Limits")
-    assert low in sol.status
-    assert high in sol.status
+    assert sol.status == "Infeasible_Limits"
+    assert low in sol.detail
+    assert high in sol.detail
     for value in (sol.r_sphere, sol.r2, sol.cost, sol.a_region2, sol.a_region13):
         assert math.isnan(value)
     assert all(math.isnan(m) for m in multipliers(sol).values())
@@ -421,7 +421,7 @@ def test_grid_finer_step_and_no_grid_point():
     # a 10 m grid has no point in [114.72, 115.85]
     sol = optimize_radius(75.0, 200.0, 50.0, A5, method="grid", grid_step=10.0)
     assert not sol.feasible
-    assert sol.status.startswith("Infeasible_Grid")
+    assert sol.status == "Infeasible_Grid" and "10 m" in sol.detail
 
 
 # ---------------------------------------------------------------------------------------------
@@ -454,7 +454,7 @@ def test_to_dict_and_dataframe_have_the_batch_columns(solution):
             continue
         mine, theirs = frame[col].iloc[0], batch[col].iloc[0]
         if isinstance(theirs, str):
-            assert mine == theirs
+            assert mine == theirs, col
         else:
             assert mine == pytest.approx(theirs, rel=1e-12, abs=1e-12, nan_ok=True), col
 
@@ -490,7 +490,7 @@ STATUS = {"closed_form": "Solved_Closed_Form", "grid": "Solved_Grid"}
 @pytest.mark.parametrize(("method", "status"), list(STATUS.items()))
 def test_other_methods_status(method, status):
     sol = optimize_radius(75.0, 300.0, 50.0, A5, method=method)
-    assert sol.status == status
+    assert sol.status == status and sol.detail == ""
     assert sol.success
     assert sol.iterations == 0
 
@@ -535,7 +535,6 @@ BAD = {
     "negative dd": (single(detection_distance=-300.0), "detection_distance"),
     "NaN dd": (single(detection_distance=math.nan), "detection_distance"),
     "inf dd": (single(detection_distance=math.inf), "detection_distance"),
-    "zero obstacle": (single(obstacle_radius=0.0), "obstacle_radius"),
     "negative obstacle": (single(obstacle_radius=-50.0), "obstacle_radius"),
     "NaN obstacle": (single(obstacle_radius=math.nan), "obstacle_radius"),
     "inf obstacle": (single(obstacle_radius=math.inf), "obstacle_radius"),
@@ -611,5 +610,6 @@ def test_ipopt_failure_is_reported():
 
 def test_ipopt_failure_in_a_batch_is_reported_per_case():
     df = optimize_radius_batch(75.0, [100.0, 300.0, 600.0], 50.0, A5, max_iter=1, threads=1)
-    assert df["status"].iloc[0].startswith("Infeasible_Limits")
+    assert df["status"].iloc[0] == "Infeasible_Limits"
     assert df["status"].iloc[1:].tolist() == ["Maximum_Iterations_Exceeded"] * 2
+    assert df["detail"].tolist()[1:] == ["", ""]

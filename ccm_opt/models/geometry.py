@@ -369,7 +369,9 @@ def radius_bounds(v, dd, ro, amax):
         ``max(r_obstacle, V**2 / a_max)`` [m] (Eqs. 6.9, 6.11).
     r_max : float or ndarray
         ``min(dd, -V**2/a_max + sqrt((V**2/a_max)**2 + dd**2))`` [m] (Eqs. 6.10-6.11):
-        ``V**2 / R2 <= a_max`` rewritten with Eq. 4.8.
+        ``V**2 / R2 <= a_max`` rewritten with Eq. 4.8 (evaluated as
+        ``dd**2 / (V**2/a_max + sqrt((V**2/a_max)**2 + dd**2))``, which keeps its digits
+        when ``V**2/a_max >> dd``).
     r_min_region2 : float or ndarray
         Smallest radius the region-2 limit (6.9) allows, ``V**2 / a_max`` [m].
     r_max_region13 : float or ndarray
@@ -386,7 +388,9 @@ def radius_bounds(v, dd, ro, amax):
     [114.72, 206.47, 114.72, 206.47]
     """
     k = v**2 / amax
-    r_max13 = -k + ca.sqrt(k**2 + dd**2)
+    # -k + sqrt(k**2 + dd**2), written without its cancellation: for k >> dd (a tiny a_max)
+    # the difference of the two would lose every digit and give 0 instead of ~dd**2 / (2 k)
+    r_max13 = dd**2 / (k + ca.sqrt(k**2 + dd**2))
     return ca.fmax(ro, k), ca.fmin(dd, r_max13), k, r_max13
 
 

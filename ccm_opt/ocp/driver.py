@@ -11,35 +11,72 @@ three regions are the three arcs of the CCM's analogue: the lateral acceleration
 
 :func:`compare_with_optimal` puts CCM with the thesis's radius, CCM with the energy-optimal
 radius and the optimal trajectory side by side.
+
+Ipopt's word is not taken for the answer: a converged solve is checked on its own path (the
+clearance on dense samples and when re-flown, the acceleration limit, the rejoin, the time
+bound; :data:`VERIFY_RTOL`), and a path that fails a check is reported as
+``"Constraints_Violated"``, with the numbers in ``detail``.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 import pandas as pd
+from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
+from .._casadi import nlp_options
 from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..models.kinematics import path_curvature
+from ..optimize.results import IPOPT_STATUSES
 from ..sim.guidance.base import Event
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
 from ..sim.trajectory import FlightPath, Trajectory
-from .transcription import path_samples, solve_local
+from .transcription import IPOPT_DEFAULTS, path_samples, solve_local
 
-__all__ = ["OptimalAvoidance", "compare_with_optimal", "optimal_avoidance"]
+__all__ = [
+    "ENCOUNTER_RTOL",
+    "STATUSES",
+    "VERIFY_RTOL",
+    "OptimalAvoidance",
+    "compare_with_optimal",
+    "optimal_avoidance",
+]
 
 SPACES = ("plane", "3d")
 WARM_STARTS = ("ccm", "cold")
 
+STATUSES = (*IPOPT_STATUSES, "Constraints_Violated")
+"""Every ``status`` of :class:`OptimalAvoidance`: Ipopt's return status, or
+``"Constraints_Violated"`` when Ipopt converged to a path that fails a check of
+:data:`VERIFY_RTOL` (the failed checks and their numbers are in ``detail``)."""
 
-@dataclass(frozen=True, eq=False)
+VERIFY_RTOL = 1e-6
+"""Tolerance of the checks on a converged path, relative: lengths (the clearance of the
+obstacle on the dense samples and re-flown, the rejoin point) to the track length, the peak
+acceleration to ``a_max`` and the duration to ``max_duration``; the rejoin heading to 1e-6
+rad."""
+
+ENCOUNTER_RTOL = 1e-9
+"""How closely a given CCM replay's scenario must match the encounter (start, velocity,
+obstacle, detection distance, vehicle), relative to the detection distance for lengths and to
+the speed for velocities."""
+
+_KEYWORDS = ("scenario", "n_intervals", "warm_start", "space", "max_duration",
+             "clearance_samples", "ccm", "progress")  # fmt: skip
+_COMPARE_OPTIONS = ("n_intervals", "warm_start", "space", "max_duration", "clearance_samples",
+                    "progress")  # fmt: skip
+
+
+@dataclass(frozen=True, eq=False, repr=False)
 class OptimalAvoidance:
     """The optimal avoidance trajectory and how it was found.
 
@@ -50,19 +87,23 @@ class OptimalAvoidance:
         acceleration changes sign, cruise after the rejoin), its clearance measured against the
         physical obstacle; None when Ipopt found no path.
     feasible : bool
-        Whether Ipopt converged to a path meeting every constraint.
+        Whether Ipopt converged to a path and that path passes every check of
+        :data:`VERIFY_RTOL` (clearance, acceleration limit, rejoin, time bound).
     status : str
-        Ipopt's return status.
+        A short code of :data:`STATUSES`: Ipopt's return status, or
+        ``"Constraints_Violated"`` for a converged path that fails a check.
+    detail : str
+        The failed checks with their numbers; ``""`` when there is nothing to add.
     energy : float
         ``integral of a_lat**2 dt`` over the maneuver [m^2/s^3] (Eq. 6.8).
     duration, path_length : float
         Maneuver time [s] and length [m].
     peak_a_lat : float
         Largest lateral acceleration [m/s^2].
-    min_clearance : float
+    min_distance : float
         Smallest distance to the obstacle center along the transcribed path, sampled densely
-        between the collocation points [m].
-    resimulated_clearance : float
+        between the collocation points [m] (as ``TrajectoryMetrics.min_distance``).
+    resimulated_min_distance : float
         The same along the path re-flown by a ``casadi.integrator`` under the optimal control
         (the lateral acceleration as a function of the along-track position) [m].
     rejoin_error : float
@@ -84,33 +125,71 @@ class OptimalAvoidance:
     multipliers : dict of ndarray
         Multipliers of the dynamics, the a_lat limit (nodes and midpoints), the clearance
         samples and the duration bound.
+
+    Notes
+    -----
+    ``clearance`` (a property) is ``min_distance`` minus the physical obstacle radius, as
+    ``TrajectoryMetrics.clearance`` of the optimal path. The former names ``min_clearance``
+    and ``resimulated_clearance`` (distances to the center) remain as deprecated aliases of
+    ``min_distance`` and ``resimulated_min_distance``.
     """
 
     trajectory: FlightPath | None
     feasible: bool
     status: str
+    detail: str
     energy: float
     duration: float
     path_length: float
     peak_a_lat: float
-    min_clearance: float
-    resimulated_clearance: float
+    min_distance: float
+    resimulated_min_distance: float
     rejoin_error: float
     rejoin_heading_error: float
-    ccm: Trajectory = field(repr=False)
+    ccm: Trajectory
     n_intervals: int
     warm_start: str
     iterations: int
     solve_time: float
-    stats: dict = field(repr=False)
-    multipliers: dict = field(repr=False)
+    stats: dict
+    multipliers: dict
+
+    @property
+    def clearance(self) -> float:
+        """``min_distance`` minus the physical obstacle radius [m]: negative inside it."""
+        return self.min_distance - self.ccm.scenario.obstacle.radius
+
+    @property
+    def min_clearance(self) -> float:
+        """Deprecated alias of :attr:`min_distance` (a distance to the center, not a
+        clearance; see :attr:`clearance`)."""
+        warnings.warn("OptimalAvoidance.min_clearance is deprecated: it is min_distance "
+                      "(to the obstacle center); clearance is min_distance - obstacle radius",
+                      DeprecationWarning, stacklevel=2)  # fmt: skip
+        return self.min_distance
+
+    @property
+    def resimulated_clearance(self) -> float:
+        """Deprecated alias of :attr:`resimulated_min_distance`."""
+        warnings.warn("OptimalAvoidance.resimulated_clearance is deprecated: it is "
+                      "resimulated_min_distance (to the obstacle center)",
+                      DeprecationWarning, stacklevel=2)  # fmt: skip
+        return self.resimulated_min_distance
+
+    def __repr__(self) -> str:
+        mesh = f"n_intervals={self.n_intervals}"
+        return (
+            f"OptimalAvoidance(status={self.status!r}, feasible={self.feasible}, "
+            f"energy={self.energy:.6g} m^2/s^3, duration={self.duration:.6g} s, "
+            f"peak_a_lat={self.peak_a_lat:.6g} m/s^2, {mesh})"
+        )
 
     def to_series(self) -> pd.Series:
         """The scalar results as a labeled Series."""
-        keys = ["feasible", "status", "energy", "duration", "path_length", "peak_a_lat",
-                "min_clearance", "resimulated_clearance", "rejoin_error",
-                "rejoin_heading_error", "n_intervals", "warm_start", "iterations",
-                "solve_time"]  # fmt: skip
+        keys = ["feasible", "status", "detail", "energy", "duration", "path_length",
+                "peak_a_lat", "min_distance", "clearance", "resimulated_min_distance",
+                "rejoin_error", "rejoin_heading_error", "n_intervals", "warm_start",
+                "iterations", "solve_time"]  # fmt: skip
         return pd.Series({k: getattr(self, k) for k in keys}, name="optimal")
 
 
@@ -165,7 +244,9 @@ def _sag(spacing, q, kappa) -> float:
 
 def _resimulate(sol, frame, origin, speed, center, t0):
     """Re-fly the optimal control with CVODES: the point mass of Eqs. 3.2-3.3 under the
-    lateral acceleration that the transcribed path prescribes at each along-track position."""
+    lateral acceleration that the transcribed path prescribes at each along-track position.
+    Returns the smallest distance to the obstacle center [m], the distance of the end point
+    from the rejoin point [m] and the end heading's angle to the commanded direction [rad]."""
     x_nodes, dims = sol["x"], sol["u"].shape[0]
     u_of_x = ca.interpolant("u", "linear", [x_nodes], sol["u"].ravel(order="F").tolist())
     state = ca.MX.sym("s", 6)
@@ -184,11 +265,11 @@ def _resimulate(sol, frame, origin, speed, center, t0):
     v0 = speed * frame[0]
     out = np.asarray(integ(x0=np.concatenate([origin, v0]))["xf"]).T
     path = np.vstack([origin, out[:, :3]])
-    clearance = float(np.min(np.linalg.norm(path - center, axis=1)))
+    distance = float(np.min(np.linalg.norm(path - center, axis=1)))
     end, v_end = out[-1, :3], out[-1, 3:]
     target = origin + x_nodes[-1] * frame[0]
     cosang = np.clip(v_end @ frame[0] / np.linalg.norm(v_end), -1.0, 1.0)
-    return clearance, float(np.linalg.norm(end - target)), float(np.arccos(cosang))
+    return distance, float(np.linalg.norm(end - target)), float(np.arccos(cosang))
 
 
 def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max):
@@ -235,6 +316,100 @@ def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max
     )  # fmt: skip
 
 
+def _same_encounter(scenario: Scenario, other: Scenario) -> str | None:
+    """The first field of the encounter in which ``other`` differs from ``scenario`` (None
+    when they agree to :data:`ENCOUNTER_RTOL`): start, velocity, obstacle, detection
+    distance, vehicle. The radius, objective, plane and turn of a CCM replay may differ: they
+    choose the maneuver, not the encounter."""
+    length = ENCOUNTER_RTOL * scenario.detection_distance
+    speed = ENCOUNTER_RTOL * scenario.speed
+    a_max = scenario.vehicle.a_max
+
+    def close(a, b, tol) -> bool:
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        with np.errstate(invalid="ignore"):  # inf - inf: equal infinities pass by a == b
+            return bool(np.all((a == b) | (np.abs(a - b) <= tol)))
+
+    a, b = scenario, other
+    checks = {
+        "start": close(a.start, b.start, length),
+        "velocity": close(a.velocity, b.velocity, speed),
+        "obstacle.center": close(a.obstacle.center, b.obstacle.center, length),
+        "obstacle.radius": close(a.obstacle.radius, b.obstacle.radius, length),
+        "obstacle.motion": a.obstacle.motion == b.obstacle.motion,
+        "detection_distance": close(a.detection_distance, b.detection_distance, length),
+        "vehicle.a_max": close(a.vehicle.a_max, b.vehicle.a_max, ENCOUNTER_RTOL * a_max),
+        "vehicle.speed_min": close(a.vehicle.speed_min, b.vehicle.speed_min, speed),
+        "vehicle.speed_max": close(a.vehicle.speed_max, b.vehicle.speed_max, speed),
+        "vehicle.dynamics": a.vehicle.dynamics == b.vehicle.dynamics,
+    }
+    return next((name for name, ok in checks.items() if not ok), None)
+
+
+def _arguments(function, scenario, n_intervals, warm_start, space, max_duration,
+               clearance_samples, ccm, progress, ipopt_options) -> tuple:  # fmt: skip
+    """Every check of :func:`optimal_avoidance`'s arguments, before any work: the scenario
+    (radius resolved), ``max_duration`` as a float or inf, and the Ipopt options' key."""
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    whole_number("n_intervals", n_intervals, minimum=4)
+    whole_number("clearance_samples", clearance_samples, minimum=1)
+    check_choice("warm_start", warm_start, WARM_STARTS)
+    check_choice("space", space, SPACES)
+    t_max = real_number("max_duration", max_duration, positive=True, allow_none=True)
+    if not isinstance(progress, bool | np.bool_):
+        raise InvalidParameterError("progress", progress, "must be True or False")
+    key = nlp_options("ipopt", IPOPT_DEFAULTS, ipopt_options, function=function,
+                      keywords=_KEYWORDS)  # fmt: skip
+    scenario = resolve_radius(scenario)
+    if ccm is not None:
+        if not isinstance(ccm, Trajectory):
+            raise InvalidParameterError(
+                "ccm", ccm, "must be a CCM replay (a Trajectory from ccm_opt.simulate)"
+            )
+        differs = _same_encounter(scenario, ccm.scenario)
+        if differs is not None:
+            ours, theirs = (_field(x, differs) for x in (scenario, ccm.scenario))
+            raise InvalidParameterError(
+                "ccm", ccm.scenario.name or "Trajectory",
+                f"was flown in another encounter: its scenario's {differs} is {theirs!r}, "
+                f"this scenario's is {ours!r} (they must agree to {ENCOUNTER_RTOL:g})",
+            )  # fmt: skip
+    return scenario, math.inf if t_max is None else t_max, dict(key)
+
+
+def _field(scenario: Scenario, dotted: str):
+    value = scenario
+    for part in dotted.split("."):
+        value = getattr(value, part)
+    return value
+
+
+def _verify(sol, traj, resim, center, r_obs, a_max, t_max, length) -> str:
+    """The checks a converged path must pass (:data:`VERIFY_RTOL`); "" when it passes them,
+    else the failed checks with their numbers."""
+    tol = VERIFY_RTOL * length
+    inside = (traj.region >= 1) & (traj.region <= 3)
+    dist = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
+    resim_dist, rejoin, heading = resim
+    failed = []
+    if not dist >= r_obs - tol:
+        failed.append(f"passes {dist:.6g} m from the obstacle center, inside its radius "
+                      f"{r_obs:.6g} m")  # fmt: skip
+    if not resim_dist >= r_obs - tol:
+        failed.append(f"re-flown, passes {resim_dist:.6g} m from the obstacle center, inside "
+                      f"its radius {r_obs:.6g} m")  # fmt: skip
+    if not traj.a_lat_peak <= a_max * (1 + VERIFY_RTOL):
+        failed.append(f"peak a_lat {traj.a_lat_peak:.6g} m/s^2 > a_max {a_max:.6g} m/s^2")
+    if not rejoin <= tol:
+        failed.append(f"re-flown, ends {rejoin:.3g} m from the rejoin point")
+    if not heading <= 1e-6:
+        failed.append(f"re-flown, ends {heading:.3g} rad off the commanded direction")
+    if not sol["duration"] <= t_max * (1 + VERIFY_RTOL):
+        failed.append(f"duration {sol['duration']:.6g} s > max_duration {t_max:.6g} s")
+    return "; ".join(failed)
+
+
 def optimal_avoidance(
     scenario: Scenario,
     n_intervals: int = 40,
@@ -243,6 +418,7 @@ def optimal_avoidance(
     max_duration: float | None = None,
     clearance_samples: int = 8,
     ccm: Trajectory | None = None,
+    progress: bool = False,
     **ipopt_options,
 ) -> OptimalAvoidance:
     """Least-energy avoidance path for a scenario's vehicle and obstacle (beyond the thesis).
@@ -263,20 +439,31 @@ def optimal_avoidance(
     clearance_samples : int, default 8
         Points per interval where the clearance is imposed.
     ccm : Trajectory, optional
-        A CCM replay of ``scenario`` to start from (default: ``simulate(scenario)``).
+        A CCM replay of this encounter to start from (default: ``simulate(scenario)``). Its
+        scenario must have the same start, velocity, obstacle, detection distance and vehicle
+        (to :data:`ENCOUNTER_RTOL`); its radius, objective, plane and turn may differ, since
+        they choose the CCM maneuver, whose detection and rejoin points the optimum keeps.
+    progress : bool, default False
+        Show a tqdm bar on standard error counting Ipopt's iterations (over every solve of
+        the call: the clearance margin is checked on the solution and solved again if it was
+        too small).
     **ipopt_options
-        Passed to Ipopt.
+        Passed to Ipopt, vetted before any work.
 
     Returns
     -------
     OptimalAvoidance
-        The trajectory, energy, clearance checks, Ipopt's statistics and multipliers.
+        The trajectory, energy, clearance checks, Ipopt's statistics and multipliers; its
+        ``status`` is a code of :data:`STATUSES`.
 
     Raises
     ------
     InvalidParameterError
-        For a bad argument, or a scenario whose CCM replay has no complete maneuver (no
-        obstacle on the way: nothing to avoid).
+        For a bad argument, a ``ccm`` that is not a CCM replay of this encounter, an Ipopt
+        option value Ipopt rejects, or a scenario whose CCM replay has no complete maneuver
+        (no obstacle on the way: nothing to avoid).
+    TypeError
+        For a keyword that is neither a parameter nor an Ipopt option, before any work.
 
     Notes
     -----
@@ -287,6 +474,12 @@ def optimal_avoidance(
     checked on the solution and solved again if it was too small; typically under 1 mm), so
     the continuous path clears the obstacle too, which the re-simulation checks.
 
+    ``feasible`` is judged on the path, not on Ipopt's status alone: a converged path must
+    clear the obstacle on its dense samples and when re-flown, keep ``|a_lat| <= a_max``,
+    end on the rejoin point with the commanded direction and meet ``max_duration``, each to
+    :data:`VERIFY_RTOL`; otherwise ``status="Constraints_Violated"`` and ``detail`` says
+    which check failed, by how much (the path is kept, for inspection).
+
     Examples
     --------
     >>> from ccm_opt import thesis
@@ -295,14 +488,10 @@ def optimal_avoidance(
     >>> best.feasible, best.energy < best.ccm.metrics().energy
     (True, True)
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
-    whole_number("n_intervals", n_intervals, minimum=4)
-    whole_number("clearance_samples", clearance_samples, minimum=1)
-    check_choice("warm_start", warm_start, WARM_STARTS)
-    check_choice("space", space, SPACES)
-    real_number("max_duration", max_duration, positive=True, allow_none=True)
-    scenario = resolve_radius(scenario)
+    scenario, t_max, options = _arguments(
+        "optimal_avoidance", scenario, n_intervals, warm_start, space, max_duration,
+        clearance_samples, ccm, progress, ipopt_options,
+    )  # fmt: skip
     ccm = simulate(scenario) if ccm is None else ccm
     t_det, t_rej = ccm.event_time(1), ccm.event_time(4)
     if ccm.plan is None or not ccm.plan.needed or not math.isfinite(t_rej):
@@ -327,39 +516,44 @@ def optimal_avoidance(
     if math.isfinite(a_max):
         kappa = min(kappa, a_max / speed**2)
     margin, solve_time, iterations = _sag(spacing, guess[1], kappa), 0.0, 0
-    for _ in range(3):  # the margin is sized on the guess, then checked on the solution
-        t0 = time.perf_counter()
-        sol = solve_local(speed, a_max, obstacle, r_obs + margin, length, dims, guess,
-                          n_intervals, clearance_samples, max_duration or math.inf,
-                          ipopt_options)  # fmt: skip
-        solve_time += time.perf_counter() - t0
-        iterations += sol["iterations"]
-        if not sol["success"]:
-            break
-        _, _, qs, us = path_samples(sol, per_interval=8)
-        need = _sag(spacing, qs, _max_curvature(qs, us))
-        if need <= margin:
-            break
-        margin, guess = 1.25 * need, (sol["y"], sol["q"], sol["u"])
+    bar = tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)", disable=not progress)
+    with bar:
+        for _ in range(3):  # the margin is sized on the guess, then checked on the solution
+            t0 = time.perf_counter()
+            sol = solve_local(speed, a_max, obstacle, r_obs + margin, length, dims, guess,
+                              n_intervals, clearance_samples, t_max, options,
+                              progress=bar if progress else None)  # fmt: skip
+            solve_time += time.perf_counter() - t0
+            iterations += sol["iterations"]
+            if not sol["success"]:
+                break
+            _, _, qs, us = path_samples(sol, per_interval=8)
+            need = _sag(spacing, qs, _max_curvature(qs, us))
+            if need <= margin:
+                break
+            margin, guess = 1.25 * need, (sol["y"], sol["q"], sol["u"])
     multipliers = {k[4:]: v for k, v in sol.items() if k.startswith("lam_")}
     common = dict(ccm=ccm, n_intervals=n_intervals, warm_start=warm_start,
                   iterations=iterations, solve_time=solve_time, stats=sol["stats"],
-                  multipliers=multipliers, status=sol["status"])  # fmt: skip
+                  multipliers=multipliers)  # fmt: skip
     if not sol["success"]:
         nan = math.nan
-        return OptimalAvoidance(trajectory=None, feasible=False, energy=nan, duration=nan,
-                                path_length=nan, peak_a_lat=nan, min_clearance=nan,
-                                resimulated_clearance=nan, rejoin_error=nan,
+        return OptimalAvoidance(trajectory=None, feasible=False, status=sol["status"],
+                                detail="", energy=nan, duration=nan, path_length=nan,
+                                peak_a_lat=nan, min_distance=nan,
+                                resimulated_min_distance=nan, rejoin_error=nan,
                                 rejoin_heading_error=nan, **common)  # fmt: skip
     traj = _flight_path(sol, ccm, frame, origin, speed, t_det, t_rej, a_max)
     inside = (traj.region >= 1) & (traj.region <= 3)
-    clearance = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
+    distance = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
     resim = _resimulate(sol, frame, origin, speed, center, t_det)
+    failed = _verify(sol, traj, resim, center, r_obs, a_max, t_max, length)
     return OptimalAvoidance(
-        trajectory=traj, feasible=True, energy=sol["energy"], duration=sol["duration"],
-        path_length=speed * sol["duration"], peak_a_lat=traj.a_lat_peak,
-        min_clearance=clearance, resimulated_clearance=resim[0], rejoin_error=resim[1],
-        rejoin_heading_error=resim[2], **common,
+        trajectory=traj, feasible=not failed,
+        status="Constraints_Violated" if failed else sol["status"], detail=failed,
+        energy=sol["energy"], duration=sol["duration"], path_length=speed * sol["duration"],
+        peak_a_lat=traj.a_lat_peak, min_distance=distance, resimulated_min_distance=resim[0],
+        rejoin_error=resim[1], rejoin_heading_error=resim[2], **common,
     )  # fmt: skip
 
 
@@ -372,21 +566,30 @@ def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
         The encounter; its vehicle's limits size both CCM radii with
         :func:`ccm_opt.optimize_radius` (objectives ``"thesis"`` and ``"energy"``).
     **options
-        Passed to :func:`optimal_avoidance`.
+        Passed to :func:`optimal_avoidance` (``n_intervals``, ``warm_start``, ``space``,
+        ``max_duration``, ``clearance_samples``, ``progress`` and Ipopt options), all checked
+        before any flight.
 
     Returns
     -------
     pandas.DataFrame
         Rows ``ccm_thesis``, ``ccm_energy``, ``optimal``; columns ``r_sphere`` [m],
         ``energy`` [m^2/s^3], ``energy_ratio`` (energy over the optimum's), ``peak_a_lat_g``
-        [g], ``min_clearance`` [m], ``duration`` [s], ``path_length`` [m] and ``note`` (how
-        the radius was chosen, Ipopt's status, or why a variant could not be flown: an
-        energy-optimal radius on the obstacle bound is the obstacle's own surface).
+        [g], ``min_distance`` [m] (smallest distance to the obstacle center, as
+        ``metrics().min_distance``), ``clearance`` [m] (as ``metrics().clearance``: how far the
+        path stays outside the radius it must keep out of, ``r_sphere`` for the CCM rows and
+        the physical obstacle radius for the optimum, which has no avoidance sphere),
+        ``duration`` [s], ``path_length`` [m] and ``note`` (how the radius was chosen, the
+        optimum's status and detail, or why a variant could not be flown: an energy-optimal
+        radius on the obstacle bound is the obstacle's own surface).
 
     Raises
     ------
     InvalidParameterError
         As :func:`optimal_avoidance`, and when the vehicle's limits leave no CCM radius.
+    TypeError
+        For a keyword that :func:`optimal_avoidance` does not take and that is not an Ipopt
+        option, before any flight.
 
     Examples
     --------
@@ -398,9 +601,19 @@ def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
     >>> table = compare_with_optimal(s)
     >>> bool(table.loc["optimal", "energy"] <= table["energy"].min())
     True
+    >>> bool(0.0 <= table.loc["optimal", "clearance"] < 0.05)  # grazes the obstacle
+    True
     """
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    own = {k: options[k] for k in _COMPARE_OPTIONS if k in options}
+    ipopt = {k: v for k, v in options.items() if k not in own}
+    if "ccm" in ipopt:
+        raise TypeError("compare_with_optimal() flies its own CCM replays: it takes no 'ccm'")
+    defaults = {"n_intervals": 40, "warm_start": "ccm", "space": "plane", "max_duration": None,
+                "clearance_samples": 8, "progress": False}  # fmt: skip
+    _arguments("compare_with_optimal", scenario, **{**defaults, **own}, ccm=None,
+               ipopt_options=ipopt)  # fmt: skip
     if not math.isfinite(scenario.vehicle.a_max):
         raise InvalidParameterError("vehicle.a_max", scenario.vehicle.a_max,
                                     "sizing the CCM radii needs a finite limit")  # fmt: skip
@@ -420,13 +633,17 @@ def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
     for label, traj in flights.items():
         m = traj.metrics()
         rows[label] = {"r_sphere": traj.r_sphere, "energy": m.energy,
-                       "peak_a_lat_g": m.peak_a_lat_max / G0, "min_clearance": m.min_distance,
-                       "duration": m.maneuver_duration, "path_length": m.path_length,
-                       "note": traj.radius_source}  # fmt: skip
+                       "peak_a_lat_g": m.peak_a_lat_max / G0, "min_distance": m.min_distance,
+                       "clearance": m.clearance, "duration": m.maneuver_duration,
+                       "path_length": m.path_length, "note": traj.radius_source}  # fmt: skip
+    optimal = best.trajectory.metrics() if best.trajectory is not None else None
+    note = f"{best.status}: {best.detail}" if best.detail else best.status
     rows["optimal"] = {"r_sphere": math.nan, "energy": best.energy,
-                       "peak_a_lat_g": best.peak_a_lat / G0, "min_clearance": best.min_clearance,
+                       "peak_a_lat_g": best.peak_a_lat / G0,
+                       "min_distance": optimal.min_distance if optimal else math.nan,
+                       "clearance": optimal.clearance if optimal else math.nan,
                        "duration": best.duration, "path_length": best.path_length,
-                       "note": best.status}  # fmt: skip
+                       "note": note}  # fmt: skip
     order = ["ccm_thesis", "ccm_energy", "optimal"]
     table = pd.DataFrame([rows[k] for k in order], index=order)
     table.insert(2, "energy_ratio", table["energy"] / best.energy)

@@ -53,8 +53,39 @@ def _cubic(y0, p0, u0, u1, h, s):
     return y0 + s * p0 + s**2 * u0 / 2 + s**3 * (u1 - u0) / (6 * h)
 
 
+class _IterationCallback(ca.Callback):
+    """Ipopt's iteration callback: advances :attr:`bar` (a tqdm bar, or None) by one."""
+
+    def __init__(self, name: str, sizes: dict) -> None:
+        ca.Callback.__init__(self)
+        self.sizes, self.bar = sizes, None
+        self.construct(name, {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg) -> list:
+        if self.bar is not None:
+            self.bar.update(1)
+        return [0]
+
+
 @functools.cache
-def build_ocp(n: int, dims: int, n_sub: int, options: tuple) -> tuple[ca.Function, dict]:
+def build_ocp(
+    n: int, dims: int, n_sub: int, options: tuple, progress: bool = False
+) -> tuple[ca.Function, dict]:
     """Ipopt solver of the transcription with ``n`` intervals; cached.
 
     The transcription is dimensionless: lengths are divided by the track length L, so the
@@ -62,7 +93,9 @@ def build_ocp(n: int, dims: int, n_sub: int, options: tuple) -> tuple[ca.Functio
     this keeps the NLP equally well scaled for every encounter. Returns the solver and the
     layout: index ranges of the variables and constraint groups. Parameters ``p``: interval
     length h = 1 / n, ``c = V**2 / (a_max L)`` (0 without a limit), obstacle radius / L,
-    obstacle center / L (local, 3), ``T_max V / L``.
+    obstacle center / L (local, 3), ``T_max V / L``. With ``progress`` the solver calls an
+    iteration callback, ``layout["callback"]``, which advances the tqdm bar set as its
+    ``bar`` attribute.
     """
     p = ca.SX.sym("p", 8)
     h, c_acc, ro, obs, t_max = p[0], p[1], p[3], p[4:7], p[7]
@@ -107,6 +140,12 @@ def build_ocp(n: int, dims: int, n_sub: int, options: tuple) -> tuple[ca.Functio
     # the energy is V**3 / L times this integral
     nlp = {"x": w, "p": p, "f": energy, "g": g}
     opts = {"print_time": False, "calc_lam_p": False, "ipopt": dict(options)}
+    callback = None
+    if progress:
+        sizes = {"x": w.numel(), "f": 1, "g": g.numel(), "lam_x": w.numel(),
+                 "lam_g": g.numel(), "lam_p": p.numel()}  # fmt: skip
+        callback = _IterationCallback(f"ocp_{n}_{dims}_iterations", sizes)
+        opts["iteration_callback"] = callback
     solver = ca.nlpsol(f"ocp_{n}_{dims}", "ipopt", nlp, opts)
     m = dims * (n + 1)
     layout = {
@@ -119,6 +158,7 @@ def build_ocp(n: int, dims: int, n_sub: int, options: tuple) -> tuple[ca.Functio
         "duration": slice(g.numel() - 1, g.numel()),
         "n_g": g.numel(),
         "aux": ca.Function("aux", [w, p], [energy, duration]),
+        "callback": callback,  # kept alive with the solver that calls it
     }
     return solver, layout
 
@@ -140,6 +180,7 @@ def solve_local(
     t_max: float = np.inf,
     options: dict | None = None,
     max_slope: float = MAX_SLOPE,
+    progress=None,
 ) -> LocalSolution:
     """Solve the transcription once.
 
@@ -165,6 +206,8 @@ def solve_local(
         Bound on ``|y'|`` at the nodes: the heading relative to the commanded line stays
         within ``atan(max_slope)`` (70 deg by default), where the along-track coordinate is a
         good parameter of the path.
+    progress : tqdm bar, optional
+        Advanced by one at each Ipopt iteration.
 
     Returns
     -------
@@ -187,7 +230,7 @@ def solve_local(
     (True, True)
     """
     key = nlp_options("ipopt", IPOPT_DEFAULTS, options or {})
-    solver, lay = build_ocp(n, dims, n_sub, key)
+    solver, lay = build_ocp(n, dims, n_sub, key, progress is not None)
     c_acc = speed**2 / (a_max * length) if np.isfinite(a_max) else 0.0
     t_cap = t_max * speed / length if np.isfinite(t_max) else 1e3
     par = np.concatenate([[1.0 / n, c_acc, 0.0, obstacle_radius / length],
@@ -205,9 +248,15 @@ def solve_local(
     lbg = np.full(lay["n_g"], -np.inf)
     lbg[lay["dynamics"]] = 0.0
     ubg = np.zeros(lay["n_g"])
-    with interruptible() as stop:
-        res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        stop.check(solver.stats())
+    if lay["callback"] is not None:
+        lay["callback"].bar = progress
+    try:
+        with interruptible() as stop:
+            res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            stop.check(solver.stats())
+    finally:
+        if lay["callback"] is not None:
+            lay["callback"].bar = None
     stats = solver.stats()
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()

@@ -31,7 +31,8 @@ from .._validation import time_weight as time_weight_of
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.objectives import OBJECTIVES
-from .results import SUCCESS, KKTCertificate
+from .radius import _in_range
+from .results import SUCCESS, KKTCertificate, status_categorical
 
 __all__ = [
     "JointMultipliers",
@@ -82,7 +83,11 @@ class SpeedRadiusSolution:
     feasible : bool
         False when no speed in range admits a radius within the limits.
     status : str
-        Ipopt's return status, or ``Infeasible_Limits: ...``.
+        A short code of :data:`~ccm_opt.optimize.results.STATUSES`: Ipopt's return status,
+        or ``"Infeasible_Limits"`` when no speed in range admits a radius.
+    detail : str
+        The case's numbers behind the status (for ``"Infeasible_Limits"``: the radii the
+        limits demand at ``v_stall``); ``""`` when there is nothing to add.
     speed, r_sphere, r2 : float
         Optimal speed [m/s], avoidance radius and auxiliary radius [m].
     a_region2, a_region13 : float
@@ -116,6 +121,7 @@ class SpeedRadiusSolution:
     time_weight: float
     feasible: bool
     status: str
+    detail: str
     speed: float
     r_sphere: float
     r2: float
@@ -147,8 +153,10 @@ class SpeedRadiusSolution:
         return d
 
     def to_dataframe(self) -> pd.DataFrame:
-        """One-row DataFrame of :meth:`to_dict`."""
-        return pd.DataFrame([self.to_dict()])
+        """One-row DataFrame of :meth:`to_dict` (``status`` a Categorical)."""
+        frame = pd.DataFrame([self.to_dict()])
+        frame["status"] = status_categorical(frame["status"])
+        return frame
 
     def _repr_html_(self) -> str:
         return self.to_dataframe().T.rename(columns={0: "value"}).to_html()
@@ -193,18 +201,27 @@ def _solver(objective: str, options: tuple) -> ca.Function:
                                                           "ipopt": dict(options)})  # fmt: skip
 
 
-def _validate(dd, ro, am, vs, vm, objective, time_weight, options):
+_KEYWORDS = {
+    "optimize_speed_and_radius": ("detection_distance", "obstacle_radius", "a_max", "v_stall",
+                                  "v_max", "objective", "time_weight"),
+    "pareto_front": ("detection_distance", "obstacle_radius", "a_max", "v_stall", "v_max",
+                     "n_points"),
+}  # fmt: skip
+
+
+def _validate(dd, ro, am, vs, vm, objective, time_weight, options, function):
     vals = {}
     for name, value in (("detection_distance", dd), ("obstacle_radius", ro), ("a_max", am),
                         ("v_stall", vs), ("v_max", vm)):  # fmt: skip
-        vals[name] = positive_scalar(name, value)
+        vals[name] = float(_in_range(name, positive_scalar(name, value)))
     if vals["detection_distance"] <= vals["obstacle_radius"]:
         raise InvalidParameterError("detection_distance", dd, f"must exceed obstacle_radius={ro}")
     if vals["v_max"] < vals["v_stall"]:
         raise InvalidParameterError("v_max", vm, f"must be at least v_stall={vs}")
     check_choice("objective", objective, OBJECTIVES)
-    w = float(time_weight_of(objective, time_weight))
-    key = nlp_options("ipopt", IPOPT_DEFAULTS, options)
+    w = float(_in_range("time_weight", time_weight_of(objective, time_weight), allow_zero=True))
+    key = nlp_options("ipopt", IPOPT_DEFAULTS, options, function=function,
+                      keywords=_KEYWORDS[function])  # fmt: skip
     return vals, w, key
 
 
@@ -245,9 +262,12 @@ def optimize_speed_and_radius(
     Raises
     ------
     InvalidParameterError
-        For non-positive or non-finite inputs, ``dd <= obstacle_radius``, ``v_max <
+        For non-positive or non-finite inputs, inputs outside
+        :data:`~ccm_opt.optimize.radius.INPUT_RANGE`, ``dd <= obstacle_radius``, ``v_max <
         v_stall``, an unknown objective, a missing or misplaced ``time_weight``, or an
-        option Ipopt rejects.
+        option value Ipopt rejects.
+    TypeError
+        For a keyword that is neither a parameter nor an Ipopt option, before any solve.
 
     Notes
     -----
@@ -262,7 +282,8 @@ def optimize_speed_and_radius(
     (20.0, ('v_stall',), True)
     """
     vals, w, key = _validate(detection_distance, obstacle_radius, a_max, v_stall, v_max,
-                             objective, time_weight, ipopt_options)  # fmt: skip
+                             objective, time_weight, ipopt_options,
+                             "optimize_speed_and_radius")  # fmt: skip
     dd, ro, am = vals["detection_distance"], vals["obstacle_radius"], vals["a_max"]
     vs, vm = vals["v_stall"], vals["v_max"]
     base = dict(detection_distance=dd, obstacle_radius=ro, a_max=am, v_stall=vs, v_max=vm,
@@ -270,11 +291,12 @@ def optimize_speed_and_radius(
     lo, hi, _, _ = geometry.radius_bounds(vs, dd, ro, am)
     if lo > hi:
         nan = float("nan")
-        status = (f"Infeasible_Limits: even at v_stall = {vs:g} m/s the radius must be >= "
-                  f"{lo:.6g} m and <= {hi:.6g} m")  # fmt: skip
+        detail = (f"even at v_stall = {vs:.6g} m/s the radius must be >= {lo:.6g} m and "
+                  f"<= {hi:.6g} m")  # fmt: skip
         return SpeedRadiusSolution(
-            **base, feasible=False, status=status, speed=nan, r_sphere=nan, r2=nan,
-            a_region2=nan, a_region13=nan, cost=nan, energy=nan, duration=nan, active=(),
+            **base, feasible=False, status="Infeasible_Limits", detail=detail, speed=nan,
+            r_sphere=nan, r2=nan, a_region2=nan, a_region13=nan, cost=nan, energy=nan,
+            duration=nan, active=(),
             multipliers=JointMultipliers(*[nan] * 6),
             kkt=KKTCertificate(nan, nan, nan, nan), unique=False, reduced_hessian_eig=nan,
             note="no speed in range admits a radius within the limits", iterations=0,
@@ -311,8 +333,8 @@ def optimize_speed_and_radius(
     unique, eig = _strict_minimum(dc[active_mask], mu[active_mask], hess, f / np.outer(z, z))
     note = _note(objective, v, vs, mu, df)
     return SpeedRadiusSolution(
-        **base, feasible=True, status=stats["return_status"], speed=v, r_sphere=rs, r2=rr,
-        a_region2=v**2 / rs, a_region13=v**2 / rr, cost=f, energy=energy, duration=duration,
+        **base, feasible=True, status=stats["return_status"], detail="", speed=v, r_sphere=rs,
+        r2=rr, a_region2=v**2 / rs, a_region13=v**2 / rr, cost=f, energy=energy, duration=duration,
         active=active, multipliers=JointMultipliers(*map(float, mu)), kkt=kkt, unique=unique,
         reduced_hessian_eig=eig, note=note, iterations=stats["iter_count"],
     )  # fmt: skip
@@ -418,13 +440,16 @@ def pareto_front(
     -------
     pandas.DataFrame
         One row per point, the columns of :meth:`SpeedRadiusSolution.to_dict`, ordered by
-        speed: energy increases and duration decreases along it.
+        speed: energy increases and duration decreases along it (``status`` a Categorical).
 
     Raises
     ------
     InvalidParameterError
         As :func:`optimize_speed_and_radius`, for ``n_points < 2``, or when no speed in
         range is feasible.
+    TypeError
+        For a keyword that is neither a parameter nor an Ipopt option (``n=`` for
+        ``n_points=``), before any solve.
 
     Examples
     --------
@@ -434,7 +459,7 @@ def pareto_front(
     (True, True)
     """
     vals, _, _ = _validate(detection_distance, obstacle_radius, a_max, v_stall, v_max,
-                           "energy", None, ipopt_options)  # fmt: skip
+                           "energy", None, ipopt_options, "pareto_front")  # fmt: skip
     whole_number("n_points", n_points, minimum=2)
     dd, ro, am = vals["detection_distance"], vals["obstacle_radius"], vals["a_max"]
     vs, vm = vals["v_stall"], vals["v_max"]
@@ -454,7 +479,9 @@ def pareto_front(
         sol = optimize_speed_and_radius(dd, ro, am, vs, vm, "energy_time", float(w),
                                         **ipopt_options)  # fmt: skip
         rows.append(sol.to_dict())
-    return pd.DataFrame(rows)
+    frame = pd.DataFrame(rows)
+    frame["status"] = status_categorical(frame["status"])
+    return frame
 
 
 def _fastest_feasible(dd, ro, am, vs, vm) -> float:

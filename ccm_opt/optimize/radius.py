@@ -16,6 +16,10 @@ the original, unscaled problem, so it certifies the problem as stated above.
 
 A batch is one NLP: its cases are separable, so one Ipopt run with one variable per case
 solves them all at once (in chunks of ``chunk_size`` cases).
+
+Every input lies in :data:`INPUT_RANGE` (SI units): within it every quantity the problem
+evaluates (``V**2 / a_max``, the costs up to ``V**4 / R**2`` and their derivatives) is a finite
+float, so a case beyond the limits is an answer with its numbers, never an overflow.
 """
 
 from __future__ import annotations
@@ -27,15 +31,24 @@ from concurrent.futures import ThreadPoolExecutor
 import casadi as ca
 import numpy as np
 import pandas as pd
+from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
 from .._casadi import SymbolicFunction, interruptible, nlp_options
 from .._validation import broadcast_named, check_choice, positive_array, whole_number
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.objectives import CLOSED_FORM_RATIO, OBJECTIVES
-from .results import CONSTRAINTS, SUCCESS, KKTCertificate, Multipliers, RadiusSolution
+from .results import (
+    CONSTRAINTS,
+    SUCCESS,
+    KKTCertificate,
+    Multipliers,
+    RadiusSolution,
+    status_categorical,
+)
 
 __all__ = [
+    "INPUT_RANGE",
     "METHODS",
     "OBJECTIVES",
     "KKTCertificate",
@@ -65,6 +78,28 @@ IPOPT_DEFAULTS = {
 }
 """Ipopt options of the radius NLP unless overridden (keyword arguments of the solvers)."""
 _MAX_CHUNK = 4096
+_MAX_GRID = 10**7  # radii a grid may scan in one call (80 MB of costs)
+
+INPUT_RANGE = (1e-50, 1e50)
+"""Smallest and largest magnitude of every number given to the radius and joint problems
+(speeds [m/s], lengths [m], accelerations [m/s^2], the price on time [m^2/s^4]; the obstacle
+radius and the price on time may also be 0). Far beyond anything physical, and narrow enough
+that every quantity evaluated from them stays a finite float (the fourth power of a speed over
+the square of a radius included): a value outside raises
+:class:`~ccm_opt.errors.InvalidParameterError`."""
+
+
+def _in_range(name: str, arr, allow_zero: bool = False) -> np.ndarray:
+    """``arr`` (already finite and positive, or non-negative) within :data:`INPUT_RANGE`."""
+    arr = np.asarray(arr)
+    lo, hi = INPUT_RANGE
+    bad = (arr > hi) | ((arr < lo) & ~((arr == 0) & allow_zero))
+    if np.any(bad):
+        value = arr[bad].flat[0].item()
+        raise InvalidParameterError(
+            name, value, f"must lie between {lo:g} and {hi:g} (INPUT_RANGE, SI units)"
+        )
+    return arr
 
 
 # --------------------------------------------------------------------------------------------
@@ -156,7 +191,7 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0) -> ca.Functio
 
 
 def _validate(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
-              time_weight):  # fmt: skip
+              time_weight, function):  # fmt: skip
     check_choice("objective", objective, OBJECTIVES)
     check_choice("method", method, METHODS)
     if objective == "energy_time":
@@ -164,7 +199,9 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
             raise InvalidParameterError(
                 "time_weight", None, "objective='energy_time' needs a price on time [m^2/s^4]"
             )
-        weight = positive_array("time_weight", time_weight, allow_zero=True)
+        weight = _in_range(
+            "time_weight", positive_array("time_weight", time_weight, allow_zero=True), True
+        )
     elif time_weight is not None:
         raise InvalidParameterError(
             "time_weight", time_weight, "applies to objective='energy_time' only"
@@ -174,10 +211,13 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
     arrays = {
         "speed": positive_array("speed", speed),
         "detection_distance": positive_array("detection_distance", detection_distance),
-        "obstacle_radius": positive_array("obstacle_radius", obstacle_radius),
+        # a point obstacle (radius 0, as in the thesis's Tables 1-3) is a valid case
+        "obstacle_radius": positive_array("obstacle_radius", obstacle_radius, allow_zero=True),
         "a_max": positive_array("a_max", a_max),
-        "time_weight": weight,
     }
+    for name, arr in arrays.items():
+        _in_range(name, arr, allow_zero=name == "obstacle_radius")
+    arrays["time_weight"] = weight
     v, dd, ro, am, w = broadcast_named(**arrays)
     bad = dd <= ro
     if bad.any():
@@ -189,20 +229,24 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
         )
     key = None  # the Ipopt options, for method="kkt" only
     if method == "kkt":
-        key = nlp_options("ipopt", IPOPT_DEFAULTS, options)
+        key = nlp_options("ipopt", IPOPT_DEFAULTS, options, function=function,
+                          keywords=_KEYWORDS[function])  # fmt: skip
     elif options:
+        # a misspelled keyword is a TypeError whatever the method; a real option is misplaced
+        nlp_options("ipopt", IPOPT_DEFAULTS, options, function=function,
+                    keywords=_KEYWORDS[function])  # fmt: skip
         raise InvalidParameterError(
             "ipopt_options", options, f"Ipopt options apply to method='kkt', not {method!r}"
         )
     return v, dd, ro, am, w, key
 
 
-def _infeasible_status(r_min, r_max, r2_low, r13_high, ro, dd) -> str:
+def _infeasible_detail(r_min, r_max, r2_low, r13_high, ro, dd) -> str:
+    """The detail of ``Infeasible_Limits``: which limits collide, and the radii they demand."""
     low = "region-2 acceleration limit (6.9)" if r2_low >= ro else "obstacle radius (6.11)"
     high = "region-1/3 acceleration limit (6.10)" if r13_high <= dd else "detection distance"
     return (
-        f"Infeasible_Limits: the {low} needs r_sphere >= {r_min:.6g} m but the {high} "
-        f"needs r_sphere <= {r_max:.6g} m"
+        f"the {low} needs r_sphere >= {r_min:.6g} m but the {high} needs r_sphere <= {r_max:.6g} m"
     )
 
 
@@ -246,11 +290,12 @@ def _ipopt_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot):
     return x, status, iters
 
 
-def _solve_kkt(v, dd, w, lo, hi, objective, options, threads):
+def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False):
     """Ipopt on feasible cases, polished; returns r_sphere, lambda_1, lambda_2, status, iters.
 
     Chunks run on ``threads`` threads (CasADi releases the GIL inside Ipopt), each thread with
-    solvers of its own.
+    solvers of its own; with ``progress`` a tqdm bar on standard error counts the cases of the
+    chunks done.
     """
     n = v.size
     ref = np.atleast_1d(OBJECTIVES[objective](v, dd, 0.5 * dd, w))
@@ -264,13 +309,16 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads):
     edges = np.linspace(0, n, n_chunks + 1).astype(int)
     x, status, iters = np.empty(n), np.empty(n, dtype=object), np.empty(n, dtype=int)
 
+    bar = tqdm(total=n, unit="case", desc="optimize_radius_batch", disable=not progress)
+
     def work(slot: int) -> None:
         for k in range(slot, n_chunks, threads):
             sl = slice(edges[k], edges[k + 1])
             args = (v[sl], dd[sl], w[sl], lo[sl], hi[sl], ref[sl], x0[sl])
             x[sl], status[sl], iters[sl] = _ipopt_chunk(*args, objective, options, slot)
+            bar.update(int(edges[k + 1] - edges[k]))  # tqdm's update is thread-safe
 
-    with interruptible():  # Ctrl-C stops the batch, even inside Ipopt
+    with bar, interruptible():  # Ctrl-C stops the batch, even inside Ipopt
         if threads == 1:
             work(0)
         else:
@@ -289,7 +337,13 @@ def _solve_closed_form(v, dd, w, lo, hi, objective):
 def _solve_grid(v, dd, w, lo, hi, objective, step):
     """The thesis's direct experimentation: every multiple of ``step`` in [R_min, R_max]."""
     first, last = np.ceil(lo / step), np.floor(hi / step)
-    counts = np.maximum(last - first + 1, 0).astype(int)
+    counts = np.maximum(last - first + 1, 0)
+    if counts.sum() > _MAX_GRID:
+        raise InvalidParameterError(
+            "grid_step", step, f"gives {counts.sum():.3g} grid radii; at most {_MAX_GRID:g} "
+            "are scanned in one call (a coarser grid, or method='kkt')"
+        )  # fmt: skip
+    counts = counts.astype(int)
     rs = np.full(v.size, np.nan)
     has = counts > 0
     if has.any():
@@ -307,7 +361,8 @@ def _solve_grid(v, dd, w, lo, hi, objective, step):
 
 
 def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
-           threads=1, grid_step=None, time_weight=None):  # fmt: skip
+           threads=1, grid_step=None, time_weight=None, function="optimize_radius",
+           progress=False):  # fmt: skip
     v, dd, ro, am, w, key = _validate(
         speed,
         detection_distance,
@@ -317,10 +372,14 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
         method,
         options,
         time_weight,
+        function,
     )
     if grid_step is not None and method != "grid":
         raise InvalidParameterError("grid_step", grid_step, "applies to method='grid' only")
+    if grid_step is not None and np.ndim(grid_step) != 0:
+        raise InvalidParameterError("grid_step", grid_step, "must be a scalar")
     grid_step = 1.0 if grid_step is None else float(positive_array("grid_step", grid_step))
+    _in_range("grid_step", grid_step)
     shape = v.shape
     v, dd, ro, am, w = (a.ravel().astype(float) for a in (v, dd, ro, am, w))
     n = v.size
@@ -332,6 +391,7 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
         "time_weight": w, "objective": np.full(n, objective, dtype=object),
         "method": np.full(n, method, dtype=object),
         "feasible": feasible.copy(), "status": np.empty(n, dtype=object),
+        "detail": np.full(n, "", dtype=object),
         "active": np.full(n, "infeasible", dtype=object),
         "r_sphere": np.full(n, np.nan), "r_min": r_min, "r_max": r_max,
         "iterations": np.zeros(n, dtype=int),
@@ -341,7 +401,7 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     if f.size:
         args = (v[f], dd[f], w[f], r_min[f], r_max[f])
         if method == "kkt":
-            rs, llo, lhi, st, it = _solve_kkt(*args, objective, key, threads)
+            rs, llo, lhi, st, it = _solve_kkt(*args, objective, key, threads, progress)
             cols["iterations"][f] = it
         elif method == "closed_form":
             rs, llo, lhi = _solve_closed_form(*args, objective)
@@ -349,12 +409,15 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
         else:
             rs, on_grid = _solve_grid(*args, objective, grid_step)
             llo = lhi = np.nan
-            off = f"Infeasible_Grid: no multiple of {grid_step:g} m lies in [r_min, r_max]"
-            st = np.where(on_grid, "Solved_Grid", off)
+            st = np.where(on_grid, "Solved_Grid", "Infeasible_Grid").astype(object)
+            for i in f[~on_grid]:
+                cols["detail"][i] = (f"no multiple of {grid_step:g} m lies in [r_min, r_max] = "
+                                     f"[{r_min[i]:.6g}, {r_max[i]:.6g}] m")  # fmt: skip
             cols["feasible"][f] = on_grid
         cols["r_sphere"][f], lam_lo[f], lam_hi[f], cols["status"][f] = rs, llo, lhi, st
+    cols["status"][~feasible] = "Infeasible_Limits"
     for i in np.flatnonzero(~feasible):
-        cols["status"][i] = _infeasible_status(r_min[i], r_max[i], r2_low[i], r13_high[i],
+        cols["detail"][i] = _infeasible_detail(r_min[i], r_max[i], r2_low[i], r13_high[i],
                                                ro[i], dd[i])  # fmt: skip
     step = grid_step if method == "grid" else None
     _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro, r13_high <= dd, objective, step)
@@ -363,7 +426,19 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
 
 def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective,
             grid_step=None):  # fmt: skip
-    """Accelerations, cost, active set, per-constraint multipliers and the KKT certificate."""
+    """Accelerations, cost, active set, per-constraint multipliers and the KKT certificate.
+
+    Infeasible cases are evaluated at ``dd / 2`` and then masked with NaN: their overflows
+    (a cost of ``V**4 / R**2`` far beyond the limits) are meaningless, so numpy stays quiet
+    about them.
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        _finish_columns(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel,
+                        objective, grid_step)  # fmt: skip
+
+
+def _finish_columns(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel,
+                    objective, grid_step):  # fmt: skip
     v, dd, rs = cols["speed"], cols["detection_distance"], cols["r_sphere"]
     ok = cols["feasible"]
     rs_safe = np.where(ok, rs, 0.5 * dd)
@@ -379,7 +454,8 @@ def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, obj
     mu[:, 2] = np.where(lower_is_accel, 0.0, lam_lo / -dc[:, 2])
     mu[:, 1] = np.where(upper_is_accel, lam_hi / dc[:, 1], 0.0)
     mu[:, 3] = np.where(upper_is_accel, 0.0, lam_hi / dc[:, 3])
-    scale = np.column_stack([am, am, ro, dd])
+    # lengths are scaled by the obstacle radius, or by dd for a point obstacle
+    scale = np.column_stack([am, am, np.where(ro > 0, ro, dd), dd])
     cols["kkt_stationarity"] = np.abs(df + np.sum(mu * dc, axis=1)) * rs_safe / f
     cols["kkt_primal_feasibility"] = np.max(np.maximum(c, 0.0) / scale, axis=1)
     cols["kkt_complementarity"] = np.max(np.abs(mu * c), axis=1) / f
@@ -406,11 +482,21 @@ def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, obj
 
 _COLUMNS = [
     "speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "objective",
-    "method", "feasible", "status", "active", "r_sphere", "r2", "r_min", "r_max", "a_region2",
-    "a_region13", "cost", "mu_a_region2", "mu_a_region13", "mu_obstacle", "mu_detection",
-    "lambda_lower", "lambda_upper", "kkt_stationarity", "kkt_primal_feasibility",
-    "kkt_complementarity", "kkt_dual_feasibility", "iterations",
+    "method", "feasible", "status", "detail", "active", "r_sphere", "r2", "r_min", "r_max",
+    "a_region2", "a_region13", "cost", "mu_a_region2", "mu_a_region13", "mu_obstacle",
+    "mu_detection", "lambda_lower", "lambda_upper", "kkt_stationarity",
+    "kkt_primal_feasibility", "kkt_complementarity", "kkt_dual_feasibility", "iterations",
 ]  # fmt: skip
+
+_KEYWORDS = {
+    "optimize_radius": ("speed", "detection_distance", "obstacle_radius", "a_max", "objective",
+                        "method", "grid_step", "time_weight"),
+    "optimize_radius_batch": ("speed", "detection_distance", "obstacle_radius", "a_max",
+                              "objective", "method", "threads", "grid_step", "time_weight",
+                              "progress"),
+}  # fmt: skip
+"""The parameters of each public function, listed when a keyword is neither one of them nor
+an Ipopt option."""
 
 
 def optimize_radius(
@@ -433,7 +519,7 @@ def optimize_radius(
     detection_distance : float
         Detection distance dd [m]; must exceed ``obstacle_radius``.
     obstacle_radius : float
-        Physical obstacle radius [m].
+        Physical obstacle radius [m]; 0 for a point obstacle.
     a_max : float
         Lateral-acceleration limit [m/s^2] (``5 * ccm_opt.G0`` for the thesis's 5 g).
     objective : {"thesis", "energy", "energy_time"}, default "thesis"
@@ -455,14 +541,19 @@ def optimize_radius(
     Returns
     -------
     RadiusSolution
-        Radius, accelerations, cost, active bound, multipliers and KKT certificate.
+        Radius, accelerations, cost, active bound, multipliers and KKT certificate; its
+        ``status`` is a code of :data:`~ccm_opt.optimize.results.STATUSES` and its
+        ``detail`` the case's numbers (the limits that collide, for ``Infeasible_Limits``).
 
     Raises
     ------
     InvalidParameterError
-        For non-positive or non-finite inputs, ``detection_distance <= obstacle_radius``, an
-        unknown objective or method, or an option Ipopt does not accept. Infeasible limits
-        are not an error: they give ``feasible=False`` and ``active="infeasible"``.
+        For non-positive or non-finite inputs, inputs outside :data:`INPUT_RANGE`,
+        ``detection_distance <= obstacle_radius``, an unknown objective or method, or an
+        option value Ipopt does not accept. Infeasible limits are not an error: they give
+        ``feasible=False``, ``status="Infeasible_Limits"`` and ``active="infeasible"``.
+    TypeError
+        For a keyword that is neither a parameter nor an Ipopt option, before any solve.
 
     Notes
     -----
@@ -477,14 +568,21 @@ def optimize_radius(
     >>> sol = ccm_opt.optimize_radius(75.0, 300.0, 50.0, 5 * ccm_opt.G0)
     >>> round(sol.r_sphere, 2), sol.active, sol.kkt.satisfied()
     (157.04, 'interior', True)
+    >>> late = ccm_opt.optimize_radius(75.0, 100.0, 50.0, 5 * ccm_opt.G0)
+    >>> late.status
+    'Infeasible_Limits'
+    >>> late.detail  # doctest: +NORMALIZE_WHITESPACE
+    'the region-2 acceleration limit (6.9) needs r_sphere >= 114.718 m but the region-1/3
+    acceleration limit (6.10) needs r_sphere <= 37.4668 m'
     """
     arrays = (speed, detection_distance, obstacle_radius, a_max)
     names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight")
     for name, value in zip(names, (*arrays, time_weight), strict=True):
         if np.ndim(value) != 0:
             raise InvalidParameterError(name, value, "must be a scalar; use optimize_radius_batch")
-    cols, _ = _solve(*arrays, objective, method, ipopt_options, 1, grid_step, time_weight)
-    return RadiusSolution._from_row({k: cols[k][0] for k in _COLUMNS})
+    cols, _ = _solve(*arrays, objective, method, ipopt_options, 1, grid_step, time_weight,
+                     "optimize_radius")  # fmt: skip
+    return RadiusSolution.from_dict({k: cols[k][0] for k in _COLUMNS})
 
 
 def optimize_radius_batch(
@@ -497,6 +595,7 @@ def optimize_radius_batch(
     threads: int | None = None,
     grid_step: float | None = None,
     time_weight=None,
+    progress: bool = False,
     **ipopt_options,
 ) -> pd.DataFrame:
     """Optimal avoidance radius for many cases, one row per case (Sec. 6.4.1, Eqs. 6.9-6.21).
@@ -518,22 +617,30 @@ def optimize_radius_batch(
         Threads solving chunks side by side (each with its own Ipopt instance; CasADi
         releases the GIL inside Ipopt). Default: the number of cores, at most 4. Results do
         not depend on it.
+    progress : bool, default False
+        Show a tqdm bar on standard error, counting the cases of the Ipopt chunks as they
+        finish (``method="kkt"``; the other methods are vectorized and take no time to
+        speak of).
 
     Returns
     -------
     pandas.DataFrame
         One row per case in C order of the broadcast shape, with the columns
         ``speed, detection_distance, obstacle_radius, a_max, time_weight, objective, method,
-        feasible,
-        status, active, r_sphere, r2, r_min, r_max, a_region2, a_region13, cost``, the
-        multipliers ``mu_a_region2, mu_a_region13, mu_obstacle, mu_detection, lambda_lower,
-        lambda_upper``, the certificate ``kkt_stationarity, kkt_primal_feasibility,
-        kkt_complementarity, kkt_dual_feasibility`` and ``iterations``.
+        feasible, status, detail, active, r_sphere, r2, r_min, r_max, a_region2, a_region13,
+        cost``, the multipliers ``mu_a_region2, mu_a_region13, mu_obstacle, mu_detection,
+        lambda_lower, lambda_upper``, the certificate ``kkt_stationarity,
+        kkt_primal_feasibility, kkt_complementarity, kkt_dual_feasibility`` and
+        ``iterations``. ``status`` is a pandas Categorical over the codes of
+        :data:`~ccm_opt.optimize.results.STATUSES` (a few distinct values however many
+        rows); ``detail`` holds each case's numbers (``""`` when there is nothing to add).
 
     Raises
     ------
     InvalidParameterError
         As :func:`optimize_radius`, and for shapes that do not broadcast.
+    TypeError
+        As :func:`optimize_radius`.
 
     Examples
     --------
@@ -541,11 +648,18 @@ def optimize_radius_batch(
     >>> df = ccm_opt.optimize_radius_batch(75.0, np.arange(100, 1001, 100), 50.0, 5 * ccm_opt.G0)
     >>> df["active"].tolist()[:3]
     ['infeasible', 'lower', 'interior']
+    >>> df["status"].value_counts().to_dict()
+    {'Solve_Succeeded': 9, 'Infeasible_Limits': 1}
     """
     if threads is None:
         threads = min(os.cpu_count() or 1, 4)
     whole_number("threads", threads)
+    if not isinstance(progress, bool | np.bool_):
+        raise InvalidParameterError("progress", progress, "must be True or False")
     with interruptible():  # Ctrl-C stops the batch, whichever library swallowed it
         cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
-                         ipopt_options, int(threads), grid_step, time_weight)  # fmt: skip
-    return pd.DataFrame({k: cols[k] for k in _COLUMNS})
+                         ipopt_options, int(threads), grid_step, time_weight,
+                         "optimize_radius_batch", bool(progress))  # fmt: skip
+    frame = pd.DataFrame({k: cols[k] for k in _COLUMNS})
+    frame["status"] = status_categorical(cols["status"])
+    return frame

@@ -3,16 +3,78 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 
+from ..errors import InvalidParameterError
 from ..models import geometry
 
-__all__ = ["CONSTRAINTS", "SUCCESS", "KKTCertificate", "Multipliers", "RadiusSolution"]
+__all__ = [
+    "CONSTRAINTS",
+    "IPOPT_STATUSES",
+    "STATUSES",
+    "SUCCESS",
+    "KKTCertificate",
+    "Multipliers",
+    "RadiusSolution",
+]
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 """Ipopt's return statuses of a converged solve."""
+
+IPOPT_STATUSES = (
+    "Solve_Succeeded", "Solved_To_Acceptable_Level", "Feasible_Point_Found",
+    "Infeasible_Problem_Detected", "Search_Direction_Becomes_Too_Small",
+    "Diverging_Iterates", "User_Requested_Stop", "Maximum_Iterations_Exceeded",
+    "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded", "Restoration_Failed",
+    "Error_In_Step_Computation", "Not_Enough_Degrees_Of_Freedom",
+    "Invalid_Problem_Definition", "Invalid_Option", "Invalid_Number_Detected",
+    "Unrecoverable_Exception", "NonIpopt_Exception_Thrown", "Insufficient_Memory",
+    "Internal_Error",
+)  # fmt: skip
+"""The return statuses of Ipopt, as CasADi reports them (``solver.stats()["return_status"]``)."""
+
+STATUSES = (*IPOPT_STATUSES, "Solved_Closed_Form", "Solved_Grid", "Infeasible_Limits",
+            "Infeasible_Grid")  # fmt: skip
+"""Every ``status`` of the radius and joint problems: a short code, the same for every case
+that ends the same way (the numbers of a case are in its ``detail``).
+
+- an Ipopt return status (:data:`IPOPT_STATUSES`) for ``method="kkt"`` and the joint problem;
+- ``"Solved_Closed_Form"``, ``"Solved_Grid"``: the other methods of the radius problem;
+- ``"Infeasible_Limits"``: the limits leave no admissible radius (the detail names the two
+  that collide and the radii they demand);
+- ``"Infeasible_Grid"``: ``method="grid"`` has no grid radius in the admissible range.
+"""
+
+
+def status_categorical(values) -> pd.Categorical:
+    """A status column as a pandas Categorical of the codes it holds.
+
+    Parameters
+    ----------
+    values : array_like of str
+        One status code per row.
+
+    Returns
+    -------
+    pandas.Categorical
+        Its categories are the codes that occur, in the order of :data:`STATUSES` (any code
+        outside it last), so that ``value_counts()`` lists the outcomes of this table only.
+
+    Examples
+    --------
+    >>> col = status_categorical(["Infeasible_Limits", "Solve_Succeeded", "Infeasible_Limits"])
+    >>> list(col.categories), col.codes.tolist()
+    (['Solve_Succeeded', 'Infeasible_Limits'], [1, 0, 1])
+    """
+    values = np.asarray(values, dtype=object)
+    seen = set(values.tolist())
+    order = [s for s in STATUSES if s in seen] + sorted(seen - set(STATUSES), key=str)
+    return pd.Categorical(values, categories=order)
+
 
 CONSTRAINTS = ("a_region2", "a_region13", "obstacle", "detection")
 """The radius problem's constraints (Eqs. 6.9-6.11), in the order of its multipliers."""
@@ -97,8 +159,13 @@ class RadiusSolution:
     feasible : bool
         False when the limits leave no admissible radius.
     status : str
-        Ipopt's return status for ``kkt``; ``Solved_Closed_Form`` or ``Solved_Grid``;
-        ``Infeasible_Limits: ...`` naming the limits that collide.
+        A short code of :data:`STATUSES`: Ipopt's return status for ``kkt``,
+        ``"Solved_Closed_Form"`` or ``"Solved_Grid"``, ``"Infeasible_Limits"`` (no admissible
+        radius) or ``"Infeasible_Grid"`` (no grid radius in the admissible range).
+    detail : str
+        What the status says about this case in words and numbers (for
+        ``"Infeasible_Limits"``: the two limits that collide and the radii they demand);
+        ``""`` when there is nothing to add.
     active : str
         ``"interior"``, ``"lower"`` (R_min), ``"upper"`` (R_max) or ``"infeasible"``.
     r_sphere, r2 : float
@@ -127,6 +194,7 @@ class RadiusSolution:
     method: str
     feasible: bool
     status: str
+    detail: str
     active: str
     r_sphere: float
     r2: float
@@ -173,15 +241,52 @@ class RadiusSolution:
         return d
 
     def to_dataframe(self) -> pd.DataFrame:
-        """One-row DataFrame with the columns of :func:`optimize_radius_batch`."""
-        return pd.DataFrame([self.to_dict()])
+        """One-row DataFrame with the columns of :func:`optimize_radius_batch` (``status`` a
+        Categorical over :data:`STATUSES`)."""
+        frame = pd.DataFrame([self.to_dict()])
+        frame["status"] = status_categorical(frame["status"])
+        return frame
 
     def _repr_html_(self) -> str:
         return self.to_dataframe().T.rename(columns={0: "value"}).to_html()
 
     @classmethod
-    def _from_row(cls, row: dict) -> RadiusSolution:
-        row = dict(row)
+    def from_dict(cls, data: Mapping) -> RadiusSolution:
+        """The solution back from the flat dictionary of :meth:`to_dict` (a saved scenario's
+        ``[radius_solution]`` table, or a row of :func:`optimize_radius_batch`).
+
+        Parameters
+        ----------
+        data : mapping
+            Every key of :meth:`to_dict`; other keys raise.
+
+        Returns
+        -------
+        RadiusSolution
+            Equal to the solution :meth:`to_dict` was called on.
+
+        Raises
+        ------
+        InvalidParameterError
+            For a missing or unknown key, naming it.
+
+        Examples
+        --------
+        >>> from ccm_opt import G0, optimize_radius
+        >>> sol = optimize_radius(75.0, 300.0, 50.0, 5 * G0)
+        >>> RadiusSolution.from_dict(sol.to_dict()) == sol
+        True
+        """
+        if not isinstance(data, Mapping):
+            raise InvalidParameterError("radius_solution", data, "must be a table of fields")
+        row = dict(data)
+        expected = _flat_keys()
+        for key in row:
+            if key not in expected:
+                raise InvalidParameterError(f"radius_solution.{key}", row[key], "unknown field")
+        for key in expected:
+            if key not in row:
+                raise InvalidParameterError(f"radius_solution.{key}", None, "missing field")
         mult = Multipliers(
             **{n: float(row.pop(f"mu_{n}")) for n in CONSTRAINTS},
             lower=float(row.pop("lambda_lower")),
@@ -190,11 +295,14 @@ class RadiusSolution:
         kkt = KKTCertificate(
             **{f.name: float(row.pop(f"kkt_{f.name}")) for f in dataclasses.fields(KKTCertificate)}
         )
-        typed = {}
-        for f in dataclasses.fields(cls):
-            if f.name in row:
-                v = row[f.name]
-                typed[f.name] = (
-                    v if isinstance(v, str) else (v.item() if hasattr(v, "item") else v)
-                )
+        typed = {k: (v.item() if hasattr(v, "item") else v) for k, v in row.items()}
         return cls(multipliers=mult, kkt=kkt, **typed)
+
+
+def _flat_keys() -> list[str]:
+    """The keys of :meth:`RadiusSolution.to_dict`."""
+    keys = [f.name for f in dataclasses.fields(RadiusSolution)]
+    keys.remove("multipliers")
+    keys.remove("kkt")
+    keys += [f"mu_{n}" for n in CONSTRAINTS] + ["lambda_lower", "lambda_upper"]
+    return keys + [f"kkt_{f.name}" for f in dataclasses.fields(KKTCertificate)]
