@@ -8,6 +8,7 @@ import argparse
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -278,11 +279,14 @@ def test_table_3_thesis_form_flags_its_trouble(table3_thesis):
     names = [e.name for e in traj.events]
     assert names == ["detection", "tangent point", "leave avoidance circle",
                      "commanded heading and elevation regained"]  # fmt: skip
-    assert m.settled and m.rejoin_heading_error < 1e-6  # Sec. 5.1's transition logic holds
+    # Sec. 5.1's transition logic holds: the maneuver ends on the commanded direction ...
+    assert m.maneuver_complete and m.rejoin_heading_error < 1e-6
     assert m.sphere_crossed and m.clearance < -5.0  # ... but the sphere is crossed
     assert m.plane_deviation > 0.1 and m.rejoin_offset > 0.5  # ... out of plane, off the line
+    assert m.final_offset > 0.5 and not m.settled  # and it stays off the line
+    assert traj.status == "Sphere_Violated"  # the first of its troubles
     for flag in ("avoidance sphere crossed", "leaves the plane", "off the commanded line"):
-        assert flag in traj.status
+        assert flag in traj.detail
     # the turn is weaker than V / R away from special directions: less peak and energy
     assert m.peak_a_lat_max < 0.85 * 18.0
     assert m.energy < simulate(thesis_scenario(3)).metrics().energy
@@ -316,7 +320,7 @@ def test_first_fix_turns_in_the_elevation_plane():
     traj = simulate(direction_scenario(0.0, 0.0), form="thesis")
     assert np.ptp(traj.heading) < 1e-12 and traj.metrics().plane_deviation < 1e-9
     assert traj.elevation.max() > 0.5  # it climbs: 1 fed for tan(phi)
-    assert traj.metrics().settled
+    assert traj.metrics().maneuver_complete
 
 
 def test_thesis_form_on_level_flight_turns_only_in_heading():
@@ -332,10 +336,12 @@ def test_thesis_form_in_singular_directions(name):
     for arr in (traj.position, traj.velocity, traj.heading, traj.elevation, traj.a_lat):
         assert np.all(np.isfinite(arr))
     if name in ("straight up", "straight down", "level south"):
-        assert "thesis form cannot avoid" in traj.status
-        assert m.sphere_crossed and not m.settled
+        # no turn: straight on through the (point) obstacle on the path
+        assert "thesis form cannot avoid" in traj.detail and traj.status == "Collision"
+        assert m.sphere_crossed and m.collision and not m.maneuver_complete
     else:  # North uses the first fix, East and West turn in heading
-        assert m.settled and "cannot avoid" not in traj.status
+        assert m.maneuver_complete and "cannot avoid" not in traj.detail
+        assert not m.collision and traj.status == "Sphere_Violated"
 
 
 @pytest.mark.parametrize("elevation", [89.5, 89.99, -89.7, 90 - 1e-9])
@@ -377,7 +383,9 @@ def test_compare_directions_reports_the_singular_ones():
     geo = table.xs("geometric", level="form")
     assert geo["settled"].all() and (geo["clearance"] > -1e-6).all()
     thesis = table.xs("thesis", level="form")
-    assert thesis["status"].str.contains("cannot avoid").sum() == 2
+    assert thesis["detail"].str.contains("cannot avoid").sum() == 2
+    assert list(thesis["status"]) == ["Collision", "Collision", "Sphere_Violated"]
+    assert isinstance(table["status"].dtype, pd.CategoricalDtype)
 
 
 def test_cli_prints_the_comparison(tmp_path, capsys):

@@ -62,9 +62,9 @@ def test_limits_are_measured_and_named(rs, limit, status):
     row = simulate_cases(75.0, 300.0, rs, 50.0, A_MAX).iloc[0]
     assert not row["feasible"]
     assert row["limit"] == limit
-    assert row["status"].startswith(status)
+    assert row["status"] == status
     for name in limit.split(","):
-        assert LIMITS[name] in row["status"]
+        assert LIMITS[name] in row["detail"]
 
 
 def test_obstacle_limit_is_the_closest_approach_on_the_trajectory():
@@ -133,8 +133,8 @@ def test_a_failing_simulation_is_recorded_and_the_others_go_on(monkeypatch):
 
     monkeypatch.setattr(sim, "simulate", flaky)
     rows = simulate_cases(75.0, 300.0, [150.0, 160.0, 170.0], 50.0, A_MAX)
-    assert rows["status"].tolist()[0] == "Simulated" and rows["status"].tolist()[2] == "Simulated"
-    assert rows["status"][1] == "Failed: RuntimeError: integrator blew up"
+    assert rows["status"].tolist() == ["Simulated", "Failed", "Simulated"]
+    assert rows["detail"].tolist() == ["", "RuntimeError: integrator blew up", ""]
     assert not rows["feasible"][1]
 
 

@@ -104,7 +104,9 @@ def test_guidance_seam_flies_a_law_that_never_turns(signal):
     assert isinstance(law, ccm_opt.Guidance)
     traj = ccm_opt.simulate(scenario, guidance=law)
     assert traj.events == () and law.switches == 0
-    assert traj.plan is None and traj.status == "no detection before t_final"
+    # never detected, it flies through the (point) obstacle on its path: the status says so
+    assert traj.plan is None and traj.status == "Collision"
+    assert "never detected" in traj.detail
     assert traj.t[0] == 0.0 and traj.t[-1] == pytest.approx(default_t_final(scenario), abs=1e-9)
     assert np.all(np.diff(traj.t) >= 0)
     line = np.asarray(scenario.start) + np.outer(traj.t, scenario.velocity)

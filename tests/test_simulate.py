@@ -143,7 +143,7 @@ def test_path_clear_flies_straight(scenario, u):
     traj = simulate(s, dt=max(0.01, dd / s.speed / 50))
     assert np.all(traj.region == 0)
     assert [e.name for e in traj.events] == ["detection (path clear)"]
-    assert traj.status.startswith("no maneuver")
+    assert traj.status == "No_Maneuver" and "clears the avoidance zone" in traj.detail
     assert traj.geometry_error() < 1e-6
 
 
@@ -152,7 +152,7 @@ def test_a_max_violation_is_flagged_not_clipped():
     traj = simulate(s)
     r2 = (75.0**2 - 50.0**2) / 100.0
     assert traj.exceeds_a_max and traj.a_lat_peak == pytest.approx(V**2 / r2, rel=1e-12)
-    assert "a_max exceeded" in traj.status
+    assert traj.status == "A_Max_Exceeded" and "a_max exceeded" in traj.detail
     assert traj.geometry_error() < 1e-4
     assert not simulate(thesis_scenario(1, vehicle=Vehicle(a_max=6 * G0))).exceeds_a_max
 
@@ -165,7 +165,12 @@ def test_discrete_guidance_switches_on_its_samples():
     np.testing.assert_allclose(times * rate, np.round(times * rate), atol=1e-6)
     exact = [e.time for e in simulate(s).events]
     assert np.all(times >= np.array(exact) - 1e-9) and np.all(times < np.array(exact) + 0.3)
-    assert traj.status == "ok" and traj.metrics().min_distance < 50.0 + 1.0
+    m = traj.metrics()
+    assert m.min_distance < 50.0 + 1.0 and not m.sphere_crossed
+    # switched late on its samples, region 3 overshoots the commanded heading: the vehicle
+    # ends off the line, and the status says so (judged on the samples, not on the switches)
+    assert m.maneuver_complete and not m.settled and m.final_offset > 1.0
+    assert traj.status == "Not_Rejoined" and "off the commanded line" in traj.detail
 
 
 def test_start_inside_detection_distance():
@@ -179,9 +184,11 @@ def test_start_inside_detection_distance():
 
 def test_short_t_final_is_incomplete():
     traj = simulate(thesis_scenario(1), t_final=5.0)
-    assert traj.status.startswith("incomplete") and traj.t[-1] == 5.0
-    assert math.isnan(traj.metrics().maneuver_duration)
-    assert simulate(thesis_scenario(1), t_final=1.0).status.startswith("no detection")
+    assert traj.status == "Simulation_Incomplete" and traj.t[-1] == 5.0
+    assert "came before the rejoin" in traj.detail
+    assert math.isnan(traj.metrics().maneuver_duration) and not traj.metrics().settled
+    early = simulate(thesis_scenario(1), t_final=1.0)
+    assert early.status == "No_Detection" and early.detail == "no detection before t_final=1 s"
 
 
 def test_samples_and_dataframes():
@@ -218,6 +225,10 @@ def test_bad_options_raise_before_work(kwargs, field):
 def test_unknown_integrator_option_is_a_type_error():
     with pytest.raises(TypeError, match=r"abstol_typo.*did you mean abstol"):
         simulate(thesis_scenario(1), abstol_typo=1e-8)
+    # a misspelled keyword of simulate itself: named, with simulate's own keywords listed
+    with pytest.raises(TypeError, match=r"simulate\(\) got an unexpected keyword argument "
+                       r"'t_finl' \(it takes scenario, maneuver, t_final, dt, "):  # fmt: skip
+        simulate(thesis_scenario(1), t_finl=10)
 
 
 @pytest.mark.parametrize("method", ["rk", "collocation"])

@@ -24,21 +24,28 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from .._casadi import check_integrator
-from .._validation import check_choice, real_number
+from .._casadi import check_integrator, interruptible
+from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
-from .guidance.base import Event, Guidance, closest_approach_time
+from .guidance.base import TANGENT_TOL, Event, Guidance, closest_approach_time
 from .guidance.planar import MANEUVERS, ReactiveGuidance
 from .guidance.thesis_form import ThesisGuidance
 from .scenario import Scenario, resolve_radius
-from .trajectory import FORMS, Trajectory
+from .trajectory import FORMS, SETTLE_TOL, STATUSES, Trajectory
 
-__all__ = ["DEFAULT_INTEGRATOR_OPTIONS", "default_t_final", "simulate"]
+__all__ = [
+    "CALL_BUDGET",
+    "DEFAULT_INTEGRATOR_OPTIONS",
+    "MAX_SAMPLES",
+    "SIMULATE_KEYWORDS",
+    "default_t_final",
+    "simulate",
+]
 
 DEFAULT_INTEGRATOR_OPTIONS = {
     "cvodes": {
@@ -59,6 +66,17 @@ CVODES runs its Adams method with functional iteration (no Jacobian)."""
 _LADDER = tuple(sorted({k * 2**e for e in range(2, 9) for k in (4, 5, 6, 7)}))
 _LOCAL = threading.local()  # per-thread CasADi buffers: a buffer is not re-entrant
 _MIN_STEPS = 16  # output steps at least in a region whose end is located as an event
+_MIN_PROGRESS = 1e-12  # relative to t_final: the finest output step (far above rounding)
+
+MAX_SAMPLES = 10_000_000
+"""Most output samples a replay makes unless ``simulate(..., max_samples=...)`` raises it:
+``t_final / dt + 1`` is checked against it before anything is allocated (ten million samples
+of position and velocity, with their derived arrays, take about 2 GB)."""
+
+CALL_BUDGET = 1000
+"""Integrator calls a replay may make beyond two per full output grid (``t_final / dt``
+samples in calls of at most 1792 steps); a replay that needs more ends with the status
+``"Guidance_Stalled"`` instead of looping. A regular replay makes a few dozen."""
 
 
 class _Segment:
@@ -69,7 +87,7 @@ class _Segment:
     that name, with its time derivative along the flow (``jtimes``).
     """
 
-    def __init__(self, guidance: Guidance, method: str, options: tuple, n: int, signal) -> None:
+    def __init__(self, guidance: Guidance, method: str, options: dict, n: int, signal) -> None:
         dyn, command, signals = guidance.dynamics, guidance.command, guidance.signals
         nx, npar = dyn.state_size, command.input_sizes[1]
         nq = signals.input_sizes[1]
@@ -121,7 +139,7 @@ def _segment(ctx: _Context, n: int, signal: str | None) -> _Segment:
     key = (ctx.method, ctx.options, n, signal, g.dynamics, g.command, g.signals)
     seg = cache.get(key)
     if seg is None:
-        seg = cache[key] = _Segment(g, ctx.method, ctx.options, n, signal)
+        seg = cache[key] = _Segment(g, ctx.method, ctx.plain, n, signal)
     return seg
 
 
@@ -133,6 +151,7 @@ class _Context:
     dt: float  # output step
     every: int  # 0: continuous guidance; k: the law is sampled every k output steps
     event_tol: float
+    plain: dict = field(compare=False)  # the options as given, for CasADi; `options` keys
 
 
 def _shift(x, base):
@@ -165,14 +184,27 @@ def _hermite_root(g0, g1, d0, d1, span) -> float:
     return u
 
 
-class _Run:
-    """Samples collected during one replay, as lists of per-chunk arrays."""
+class _Stalled(Exception):
+    """The replay used up its budget of integrator calls."""
 
-    def __init__(self, nx: int) -> None:
+
+class _Run:
+    """Samples collected during one replay, as lists of per-chunk arrays, and its cost."""
+
+    def __init__(self, nx: int, budget: int) -> None:
         self.nx = nx
         self.t: list[np.ndarray] = []
         self.x: list[np.ndarray] = []
         self.region: list[np.ndarray] = []
+        self.calls = 0
+        self.budget = budget
+
+    def integrate(self, segment: _Segment, x0, omega, h, q) -> np.ndarray:
+        """One integrator call, counted against the budget (:class:`_Stalled` beyond it)."""
+        if self.calls >= self.budget:
+            raise _Stalled(self.calls)
+        self.calls += 1
+        return segment(x0, omega, h, q)
 
     def add(self, t, x, region: int) -> None:
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -195,8 +227,9 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
     pred = law.predicted_duration
     if not ctx.every and 0.0 < pred < _MIN_STEPS * h:
         # A region shorter than a few output steps is sampled finer, so that a signal which
-        # leaves zero and comes back (region 2) is bracketed rather than stepped over.
-        h = pred / _MIN_STEPS
+        # leaves zero and comes back (region 2) is bracketed rather than stepped over; never
+        # finer than the switch tolerance, and never so fine that time stops advancing.
+        h = max(pred / _MIN_STEPS, min(ctx.dt, max(ctx.event_tol, _MIN_PROGRESS * abs(t_end))))
     t_start, flown, first = t0, 0, include_start
     while True:
         remaining = t_end - t0
@@ -205,12 +238,15 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
                 run.add(t0, _shift(state, base), law.region)
             return None
         horizon = remaining
-        if math.isfinite(law.predicted_duration):
-            ahead = 1.05 * law.predicted_duration + 2 * h - (t0 - t_start)
+        if math.isfinite(pred) and law.signal is not None:
+            elapsed = t0 - t_start
+            ahead = 1.05 * pred + 2 * h - elapsed
+            if elapsed > 2 * pred:  # far past the prediction: steps grow with the region
+                ahead = max(ahead, 0.25 * elapsed)
             horizon = min(remaining, max(ahead, 2 * h))
         need = max(1, math.ceil(horizon / h - 1e-9))
         n = next((k for k in _LADDER if k >= need), _LADDER[-1])
-        out = _segment(ctx, n, law.signal)(state, omega, h, qs)
+        out = run.integrate(_segment(ctx, n, law.signal), state, omega, h, qs)
         times = t0 + h * np.arange(n + 1)
         last = int(np.searchsorted(times, t_end - eps, side="right")) - 1
         hit = None
@@ -228,7 +264,7 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
             if ctx.every:
                 t_hit, x_hit = times[hit], out[:nx, hit]
             else:
-                t_hit, x_hit = _refine(out, hit, times, omega, qs, law.signal, ctx)
+                t_hit, x_hit = _refine(run, out, hit, times, omega, qs, law.signal, ctx)
             x_hit = _shift(x_hit, base)
             run.add(t_hit, x_hit, law.region)
             return t_hit, x_hit
@@ -237,12 +273,12 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
             if times[last] < t_end - eps:
                 # the partial step up to t_end is tested for the switch too
                 tail = _segment(ctx, 1, law.signal)
-                end = tail(out[:nx, last], omega, t_end - times[last], qs)
+                end = run.integrate(tail, out[:nx, last], omega, t_end - times[last], qs)
                 pair = np.column_stack([out[: end.shape[0], last], end[:, 1]])
                 pair_t = np.array([times[last], t_end])
                 g = law.direction * pair[nx] if law.signal is not None else None
                 if g is not None and not ctx.every and g[0] < 0 <= g[1]:
-                    t_hit, x_hit = _refine(pair, 1, pair_t, omega, qs, law.signal, ctx)
+                    t_hit, x_hit = _refine(run, pair, 1, pair_t, omega, qs, law.signal, ctx)
                     x_hit = _shift(x_hit, base)
                     run.add(t_hit, x_hit, law.region)
                     return t_hit, x_hit
@@ -253,21 +289,21 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
             h = ctx.dt
 
 
-def _refine(out, k, times, omega, qs, signal, ctx: _Context):
+def _refine(run, out, k, times, omega, qs, signal, ctx: _Context):
     """Place the zero crossing between output columns k-1 and k to ``event_tol``."""
     nx = ctx.guidance.dynamics.state_size
     span = times[k] - times[k - 1]
     g0, g1, d0, d1 = out[nx, k - 1], out[nx, k], out[nx + 1, k - 1], out[nx + 1, k]
     tau = _hermite_root(g0, g1, d0, d1, span) * span
     one = _segment(ctx, 1, signal)
-    res = one(out[:nx, k - 1], omega, tau, qs)
+    res = run.integrate(one, out[:nx, k - 1], omega, tau, qs)
     for _ in range(8):
         g, gd = res[nx, 1], res[nx + 1, 1]
         step = g / gd if gd != 0.0 else 0.0
         if abs(step) <= ctx.event_tol or not 0.0 < tau - step <= 2 * span:
             break
         tau -= step
-        res = one(out[:nx, k - 1], omega, tau, qs)
+        res = run.integrate(one, out[:nx, k - 1], omega, tau, qs)
     return times[k - 1] + tau, res[:nx, 1]
 
 
@@ -301,6 +337,23 @@ def default_t_final(scenario: Scenario) -> float:
     return 2 * max(t_close, 0.0) + 2 * scenario.detection_distance / scenario.speed
 
 
+SIMULATE_KEYWORDS = (
+    "scenario",
+    "maneuver",
+    "t_final",
+    "dt",
+    "form",
+    "guidance_rate",
+    "method",
+    "event_tol",
+    "elevation_band",
+    "settle_tol",
+    "guidance",
+    "max_samples",
+)
+"""The parameters of :func:`simulate`; any other keyword is an option of the integrator."""
+
+
 def simulate(
     scenario: Scenario,
     maneuver: str = "curvature",
@@ -314,6 +367,7 @@ def simulate(
     elevation_band: float = math.radians(1.0),
     settle_tol: float = 1e-6,
     guidance: Guidance | None = None,
+    max_samples: int = MAX_SAMPLES,
     **integrator_options,
 ) -> Trajectory:
     """Replay the reactive avoidance maneuver with a ``casadi.integrator`` (Secs. 4.3, 5.2).
@@ -352,20 +406,45 @@ def simulate(
         A guidance law to fly instead of the one ``form`` and ``maneuver`` name (any
         implementation of :class:`~ccm_opt.sim.guidance.base.Guidance`, built for this
         scenario with its radius resolved); ``form`` then only labels the result.
+    max_samples : int, default :data:`MAX_SAMPLES`
+        Most output samples (``t_final / dt + 1``) the replay may make, checked before any
+        work.
     **integrator_options
         Options of the plugin (e.g. ``abstol``, ``reltol``), merged over
-        :data:`DEFAULT_INTEGRATOR_OPTIONS`. Unknown options raise.
+        :data:`DEFAULT_INTEGRATOR_OPTIONS`; list values are fine. A keyword that is neither a
+        parameter above nor an option of the plugin raises :class:`TypeError`.
 
     Returns
     -------
     Trajectory
-        Samples, switches, the plan flown and, via ``metrics()``, its figures of merit.
+        Samples, switches, the plan flown and, via ``metrics()``, its figures of merit; its
+        ``status`` is a code of :data:`~ccm_opt.sim.trajectory.STATUSES` judged on what was
+        flown, its ``detail`` the text.
 
     Raises
     ------
     InvalidParameterError
-        For a bad scenario, maneuver, form, time, rate, method or integrator option (before
-        any work).
+        For a bad scenario, maneuver, form, time, rate, method or integrator option value, or
+        ``t_final / dt`` beyond ``max_samples`` (before any work).
+    TypeError
+        For a keyword that is neither a parameter nor an option of the integrator plugin.
+    KeyboardInterrupt
+        For Ctrl-C, also when it lands inside the integrator (never a result).
+
+    Notes
+    -----
+    The status is judged on the samples flown, for any guidance law and rate: the closest
+    sample against ``r_sphere`` (``Sphere_Violated``), the path against the obstacle's own
+    radius (``Collision``), the last sample against the commanded line (``Not_Rejoined``,
+    :data:`~ccm_opt.sim.trajectory.SETTLE_TOL`), and a flight that came within ``dd`` without
+    a detection (``Detection_Missed``: a discrete guidance loop that never sampled it).
+
+    The replay cannot stall. Each integrator call advances time by at least one output step,
+    and an output step is never finer than ``max(event_tol, 1e-12 t_final)`` (a short region
+    is sampled finer than ``dt``, but not below the switch tolerance, nor where time would
+    stop advancing in floating point). A replay that needs more than :data:`CALL_BUDGET` calls
+    beyond two per full output grid ends with ``"Guidance_Stalled"``. A path tangent to the
+    avoidance zone is a decided case (:data:`~ccm_opt.sim.guidance.base.TANGENT_TOL`).
 
     Examples
     --------
@@ -377,8 +456,10 @@ def simulate(
     >>> round(traj.metrics().min_distance, 6), traj.geometry_error() < 1e-4
     (50.0, True)
     >>> thesis = simulate(thesis_scenario(3), form="thesis")
-    >>> thesis.metrics().settled, round(thesis.metrics().clearance, 2)
+    >>> thesis.metrics().maneuver_complete, round(thesis.metrics().clearance, 2)
     (True, -6.1)
+    >>> thesis.status
+    'Sphere_Violated'
     """
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
@@ -392,16 +473,16 @@ def simulate(
     t_final = real_number("t_final", t_final, positive=True, allow_none=True)
     rate = real_number("guidance_rate", guidance_rate, positive=True, allow_none=True)
     event_tol = real_number("event_tol", event_tol, positive=True)
+    elevation_band = real_number("elevation_band", elevation_band)
+    settle_tol = real_number("settle_tol", settle_tol, positive=True)
+    max_samples = whole_number("max_samples", max_samples)
     check_choice("method", method, _METHODS)
     options = {**DEFAULT_INTEGRATOR_OPTIONS[method], **integrator_options}
-    options_key = tuple(sorted(options.items()))
-    try:
-        hash(options_key)
-    except TypeError:
-        raise InvalidParameterError(
-            "integrator_options", integrator_options, "values must be numbers or strings"
-        ) from None
-    check_integrator(method, options_key)
+    options_key = check_integrator(
+        method, options, function="simulate", keywords=SIMULATE_KEYWORDS
+    )
+    if t_final is not None:
+        _check_samples(t_final, dt, rate, max_samples, default=False)
     scenario = resolve_radius(scenario)
     if guidance is None:
         guidance = _guidance(scenario, maneuver, form, elevation_band, settle_tol)
@@ -409,77 +490,165 @@ def simulate(
         raise InvalidParameterError("guidance", guidance, "must implement the Guidance protocol")
     if t_final is None:
         t_final = default_t_final(scenario)
+        _check_samples(t_final, dt, rate, max_samples, default=True)
     every = 0
     if rate is not None:
         every = max(1, round(1.0 / (rate * dt)))
         dt = 1.0 / (rate * every)
-    ctx = _Context(guidance, method, options_key, dt, every, event_tol)
+    ctx = _Context(guidance, method, options_key, dt, every, event_tol, options)
 
     x = guidance.initial_state()
-    run = _Run(len(x))
+    budget = CALL_BUDGET + 2 * math.ceil(t_final / dt / _LADDER[-1])
+    run = _Run(len(x), budget)
     events: list[Event] = []
-    status: list[str] = []
+    trouble: list[tuple[str, str]] = []
     t = 0.0
     include = True
-    if guidance.detects(x):  # the start is already within dd, closing
-        run.add(t, x, 0)
-        event, x = guidance.switch(t, x)
-        events.append(event)
-    try:
-        while True:
-            law = guidance.law()
-            end = _fly_region(run, law, t, x, t_final, ctx, include)
-            if end is None:
-                break
-            t, x_end = end
-            event, x = guidance.switch(t, x_end)
+    with interruptible() as stop:
+        if guidance.detects(x):  # the start is already within dd, closing
+            run.add(t, x, 0)
+            event, x = guidance.switch(t, x)
             events.append(event)
-            include = event.region_to != event.region_from or event.heading_jump != 0.0
-    except RuntimeError as err:
-        status.append(f"integrator failed at t={t:g}: {str(err).splitlines()[-1][:160]}")
-    tt = np.concatenate(run.t)
-    xx = np.concatenate(run.x, axis=1).T
-    region = np.concatenate(run.region)
-    plan = guidance.plan
-    velocity, turn = guidance.flown(xx, region)
-    # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
-    peak = float(np.max(np.linalg.norm(turn, axis=1)) * scenario.speed)
-    a_max = scenario.vehicle.a_max
-    exceeds = bool(peak > a_max * (1 + 1e-9))
-    if plan is None:
-        status.append("no detection before t_final")
-    elif not plan.needed:
-        status.append("no maneuver: the commanded path clears the avoidance zone")
-    else:
-        status.extend(guidance.status(t_final, bool(status)))
-    if exceeds:
-        status.append(f"a_max exceeded: peak a_lat {peak:.6g} m/s^2 > a_max {a_max:.6g} m/s^2")
-    traj = Trajectory(
-        scenario=scenario,
-        maneuver=maneuver,
-        t=tt,
-        position=np.ascontiguousarray(xx[:, 0:3]),
-        velocity=np.ascontiguousarray(velocity),
-        region=region,
-        turn_rate=turn,
-        events=tuple(events),
-        plan=plan,
-        clearance_radius=scenario.r_sphere,
-        radius_source=scenario.radius_source,
-        a_lat_peak=peak,
-        exceeds_a_max=exceeds,
-        status="; ".join(status) or "ok",
-        method=method,
-        integrator_options=dict(options),
-        guidance_rate=rate,
-        form=form,
+        try:
+            while True:
+                law = guidance.law()
+                end = _fly_region(run, law, t, x, t_final, ctx, include)
+                if end is None:
+                    break
+                t, x_end = end
+                event, x = guidance.switch(t, x_end)
+                events.append(event)
+                include = event.region_to != event.region_from or event.heading_jump != 0.0
+        except RuntimeError as err:
+            stop.check()  # an interrupt that made the integrator fail is an interrupt
+            text = str(err).splitlines()[-1][:160]
+            trouble.append(("Integrator_Failed", f"integrator failed at t={t:g}: {text}"))
+        except _Stalled as err:
+            trouble.append(
+                ("Guidance_Stalled", f"{err.args[0]} integrator calls (the budget) without "
+                 f"reaching t_final={t_final:g} s; stopped after t={t:g} s")
+            )  # fmt: skip
+        if not run.t:  # failed before its first sample: the flight is its start
+            run.add(t, x, int(guidance.region))
+        tt = np.concatenate(run.t)
+        xx = np.concatenate(run.x, axis=1).T
+        region = np.concatenate(run.region)
+        plan = guidance.plan
+        velocity, turn = guidance.flown(xx, region)
+        # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
+        peak = float(np.max(np.linalg.norm(turn, axis=1)) * scenario.speed)
+        a_max = scenario.vehicle.a_max
+        exceeds = bool(peak > a_max * (1 + 1e-9))
+        traj = Trajectory(
+            scenario=scenario,
+            maneuver=maneuver,
+            t=tt,
+            position=np.ascontiguousarray(xx[:, 0:3]),
+            velocity=np.ascontiguousarray(velocity),
+            region=region,
+            turn_rate=turn,
+            events=tuple(events),
+            plan=plan,
+            clearance_radius=scenario.r_sphere,
+            radius_source=scenario.radius_source,
+            a_lat_peak=peak,
+            exceeds_a_max=exceeds,
+            status="ok",
+            method=method,
+            integrator_options=dict(options),
+            guidance_rate=rate,
+            form=form,
+            integrator_calls=run.calls,
+        )
+        failed = bool(trouble)  # the integrator failed, or the replay stalled
+        trouble.extend(_judge(traj, guidance, failed, t_final))
+    if not trouble:
+        return traj
+    rank = {code: k for k, code in enumerate(STATUSES)}
+    trouble.sort(key=lambda item: rank.get(item[0], len(rank)))
+    judged = dataclasses.replace(
+        traj, status=trouble[0][0], detail="; ".join(text for _, text in trouble)
     )
-    if plan is not None and plan.needed:
-        flags = guidance.review(traj)
-        if flags:
-            kept = [] if traj.status == "ok" else [traj.status]
-            traj = dataclasses.replace(traj, status="; ".join([*kept, *flags]))
-    return traj
+    for name in ("_metrics", "_angles", "a_lat", "plane_angle"):  # same samples: keep them
+        if name in traj.__dict__:
+            judged.__dict__[name] = traj.__dict__[name]
+    return judged
+
+
+def _judge(traj: Trajectory, guidance: Guidance, failed: bool, t_final: float) -> list:
+    """What the samples flown show, and what the law reports: ``(code, detail)`` pairs."""
+    m, scenario, plan = traj.metrics(), traj.scenario, traj.plan
+    found = []
+    if m.collision:
+        found.append(
+            ("Collision", f"the path comes within the obstacle's radius "
+             f"{scenario.obstacle.radius:g} m of its center (closest sample "
+             f"{m.min_distance:.6g} m)")
+        )  # fmt: skip
+    if m.sphere_crossed:
+        found.append(
+            ("Sphere_Violated", f"avoidance sphere crossed: min distance {m.min_distance:.6g} "
+             f"m < r_sphere {scenario.r_sphere:g} m at t={m.min_distance_time:.6g} s")
+        )  # fmt: skip
+    if plan is None:
+        found.append(_no_detection(traj, t_final))
+    elif not plan.needed:
+        found.append(("No_Maneuver", _path_clear(plan, scenario)))
+    else:
+        found.extend(guidance.status(t_final, failed))
+        found.extend(guidance.review(traj))
+        if m.maneuver_complete and not m.settled:
+            found.append(
+                ("Not_Rejoined", f"ends {m.final_offset:.3g} m off the commanded line, "
+                 f"heading error {m.final_heading_error:.3g} rad (settled within "
+                 f"{SETTLE_TOL:g} dd and {SETTLE_TOL:g} rad)")
+            )  # fmt: skip
+    if traj.exceeds_a_max:
+        found.append(
+            ("A_Max_Exceeded", f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
+             f"a_max {scenario.vehicle.a_max:.6g} m/s^2")
+        )  # fmt: skip
+    return found
+
+
+def _check_samples(t_final, dt, rate, max_samples, default: bool) -> None:
+    """Refuse a replay whose output grid exceeds ``max_samples``, before any allocation."""
+    step = dt if rate is None else 1.0 / (rate * max(1, round(1.0 / (rate * dt))))
+    samples = t_final / step + 1
+    if samples > max_samples:
+        which = " (the default, 2 t_cpa + 2 dd / V)" if default else ""
+        raise InvalidParameterError(
+            "t_final",
+            t_final,
+            f"needs {samples:.4g} output samples{which} at dt={step:g} s, above the limit "
+            f"max_samples={max_samples:,}; raise dt or max_samples",
+        )
+
+
+def _no_detection(traj, t_final) -> tuple[str, str]:
+    """No detection: missed by the law (the flight came within dd), or never within dd."""
+    s, rate = traj.scenario, traj.guidance_rate
+    dist = np.linalg.norm(traj.position - s.obstacle.position(traj.t), axis=1)
+    closest = float(dist.min())
+    if closest <= s.detection_distance:
+        loop = f" (the {rate:g} Hz guidance loop never sampled it there)" if rate else ""
+        return (
+            "Detection_Missed",
+            f"came within dd={s.detection_distance:g} m of the obstacle (closest sample "
+            f"{closest:.6g} m) but was never detected{loop}",
+        )
+    return ("No_Detection", f"no detection before t_final={t_final:g} s")
+
+
+def _path_clear(plan, scenario) -> str:
+    """Why no maneuver: the path clears the zone, or only touches it (tangency)."""
+    r_sphere, miss = scenario.r_sphere, plan.miss_distance
+    if miss < r_sphere:
+        return (
+            f"the commanded path is tangent to the avoidance zone (miss distance {miss:.9g} m, "
+            f"within {TANGENT_TOL:g} r_sphere of {r_sphere:g} m): flown straight"
+        )
+    return "the commanded path clears the avoidance zone"
 
 
 def _guidance(scenario, maneuver, form, elevation_band, settle_tol) -> Guidance:

@@ -14,8 +14,9 @@ peak acceleration, energy, time to settle, deviation from a plane, rejoin errors
 from __future__ import annotations
 
 import functools
+import html
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -25,10 +26,50 @@ from .guidance.base import Event, ManeuverPlan
 from .guidance.planar import plane_frame, reference_path
 from .scenario import Scenario
 
-__all__ = ["FORMS", "FlightPath", "Trajectory", "TrajectoryMetrics", "plane_deviation"]
+__all__ = [
+    "CONTACT_TOL",
+    "FORMS",
+    "SETTLE_TOL",
+    "STATUSES",
+    "FlightPath",
+    "Trajectory",
+    "TrajectoryMetrics",
+    "plane_deviation",
+]
 
 FORMS = ("geometric", "thesis")
 """Forms of the maneuver: the fixed-axis turn in the avoidance plane, or Eqs. 5.1-5.5."""
+
+STATUSES = {
+    "ok": "flown to the end, settled on the commanded line, every check passed",
+    "Integrator_Failed": "the integrator stopped with an error; the samples end there",
+    "Guidance_Stalled": "the replay stopped making progress (more integrator calls than its "
+    "budget); the samples end there",
+    "Collision": "the flown path passes within the obstacle's physical radius",
+    "Sphere_Violated": "the flown path enters the avoidance sphere by more than CONTACT_TOL",
+    "Cannot_Avoid": "the guidance law gives no turn at this direction of flight",
+    "Detection_Missed": "the flight came within dd of the obstacle but the law never detected "
+    "it (a discrete guidance loop too slow to sample it)",
+    "No_Detection": "the flight never came within dd of the obstacle before t_final",
+    "Simulation_Incomplete": "t_final came before the maneuver ended",
+    "Not_Rejoined": "the maneuver ended off the commanded line or heading (beyond SETTLE_TOL)",
+    "Plane_Left": "the path leaves the plane of the maneuver (thesis form)",
+    "A_Max_Exceeded": "the commanded lateral acceleration exceeds the vehicle's a_max",
+    "No_Maneuver": "detected, but the collision-cone test finds the path clear (or tangent)",
+}
+"""The status codes of a flight, in order of precedence: a flight's ``status`` is the first
+code whose condition holds, its ``detail`` the text of every condition that holds."""
+
+CONTACT_TOL = 1e-6
+"""Relative tolerance of the contact tests, in units of ``r_sphere``: the avoidance sphere
+counts as crossed when the closest sample is more than ``CONTACT_TOL * r_sphere`` inside it
+(the integrator's error is far below that), the obstacle as hit when the flown path (its
+samples joined by straight chords) comes within its radius plus ``CONTACT_TOL * r_sphere``."""
+
+SETTLE_TOL = 1e-6
+"""Tolerance of "settled": at the last sample the distance from the commanded line is at most
+``SETTLE_TOL * detection_distance`` and the angle between the velocity and the commanded
+direction at most ``SETTLE_TOL`` rad."""
 
 
 def plane_deviation(position, origin, tangent) -> float:
@@ -101,14 +142,24 @@ class TrajectoryMetrics:
         ``min_distance - clearance_radius`` [m] (the avoidance sphere's radius for CCM, the
         obstacle's for the optimal path): negative when the path crosses that sphere.
     sphere_crossed : bool
-        Whether it does, by more than 1e-6 of ``clearance_radius`` (integrator tolerance is far
-        below that).
+        Whether it does, by more than :data:`CONTACT_TOL` of ``clearance_radius``
+        (integrator tolerance is far below that).
     plane_deviation : float
         Largest distance of the samples from the plane through the commanded line that fits
         them best [m] (:func:`plane_deviation`): 0 for a planar maneuver.
     settled : bool
-        Whether the maneuver ended (a switch into region 4): the commanded heading (and
-        elevation) regained.
+        Whether the flight ends settled on the commanded line: the maneuver ended (a switch
+        into region 4) and at the last sample ``final_offset <= SETTLE_TOL *
+        detection_distance`` and ``final_heading_error <= SETTLE_TOL`` (:data:`SETTLE_TOL`).
+    maneuver_complete : bool
+        Whether the maneuver ended (a switch into region 4), wherever the vehicle then is.
+    final_offset : float
+        Distance of the last sample from the commanded line [m].
+    final_heading_error : float
+        Angle between the last velocity and the commanded direction [rad].
+    collision : bool
+        Whether the flown path, its samples joined by chords, comes within the obstacle's
+        physical radius (plus :data:`CONTACT_TOL` of ``r_sphere``) of its center.
     """
 
     min_distance: float
@@ -125,6 +176,10 @@ class TrajectoryMetrics:
     sphere_crossed: bool = False
     plane_deviation: float = math.nan
     settled: bool = False
+    maneuver_complete: bool = False
+    final_offset: float = math.nan
+    final_heading_error: float = math.nan
+    collision: bool = False
 
     def to_series(self) -> pd.Series:
         """The metrics as a labeled pandas Series (one entry per region for the peaks)."""
@@ -134,7 +189,7 @@ class TrajectoryMetrics:
         return pd.Series(data, name="metrics")
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class FlightPath:
     """A flight as samples, however it was flown, and the figures of merit measured on them.
 
@@ -165,7 +220,14 @@ class FlightPath:
     exceeds_a_max : bool
         Whether it exceeds the vehicle's ``a_max`` (the maneuver is flown anyway, not clipped).
     status : str
-        ``"ok"``, or what went wrong or was not flown, joined by ``"; "``.
+        A short code of :data:`STATUSES`: ``"ok"``, ``"Integrator_Failed"``,
+        ``"Guidance_Stalled"``, ``"Collision"``, ``"Sphere_Violated"``, ``"Cannot_Avoid"``,
+        ``"Detection_Missed"``, ``"No_Detection"``, ``"Simulation_Incomplete"``,
+        ``"Not_Rejoined"``, ``"Plane_Left"``, ``"A_Max_Exceeded"`` or ``"No_Maneuver"`` (the
+        first, in this order, whose condition holds).
+    detail : str, default ""
+        The per-case text of every condition that holds, joined by ``"; "`` (numbers,
+        messages); ``""`` when there is nothing to add.
     """
 
     scenario: Scenario
@@ -179,6 +241,36 @@ class FlightPath:
     a_lat_peak: float
     exceeds_a_max: bool
     status: str
+    detail: str = field(default="", kw_only=True)
+
+    def _summary(self) -> list[tuple[str, str]]:
+        """(label, text) lines of the short representation."""
+        s, m = self.scenario, self.metrics()
+        name = s.name or "scenario"
+        span = f"t = {self.t[0]:.6g} .. {self.t[-1]:.6g} s" if len(self.t) else "no samples"
+        lines = [
+            ("status", self.status + (f" ({self.detail})" if self.detail else "")),
+            ("samples", f"{len(self.t)}, {span}, {len(self.events)} events"),
+            ("scenario", f"{name}: {s.plane} plane, V {s.speed:.6g} m/s, dd "
+             f"{s.detection_distance:.6g} m, clearance radius {self.clearance_radius:.6g} m"),
+            ("metrics", f"min distance {m.min_distance:.6g} m (clearance {m.clearance:.4g} m), "
+             f"peak a_lat {self.a_lat_peak:.4g} m/s^2, settled {m.settled}"),
+        ]  # fmt: skip
+        return lines
+
+    def __repr__(self) -> str:
+        """A few lines: status, samples, scenario, key metrics (the arrays are not shown)."""
+        rows = "".join(f"\n  {label:<9}{text}" for label, text in self._summary())
+        return f"<{type(self).__name__}{rows}>"
+
+    def _repr_html_(self) -> str:
+        """The short representation as an HTML table, for Jupyter."""
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{html.escape(label)}</th>"
+            f"<td style='text-align:left'>{html.escape(text)}</td></tr>"
+            for label, text in self._summary()
+        )
+        return f"<b>{type(self).__name__}</b><table>{rows}</table>"
 
     @functools.cached_property
     def _angles(self) -> tuple[np.ndarray, np.ndarray]:
@@ -299,13 +391,24 @@ class FlightPath:
             # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
             heading_error = float(math.atan2(np.linalg.norm(np.cross(v, tangent)), v @ tangent))
         clearance = float(dist[k]) - self.clearance_radius
+        tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
+        rel = self.position[-1] - np.asarray(self.scenario.start)
+        final_offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
+        v = self.velocity[-1]
+        final_heading = float(math.atan2(np.linalg.norm(np.cross(v, tangent)), v @ tangent))
+        complete = bool(math.isfinite(t_rej))
+        dd = self.scenario.detection_distance
         return TrajectoryMetrics(
             clearance=clearance,
-            sphere_crossed=bool(clearance < -1e-6 * self.clearance_radius),
+            sphere_crossed=bool(clearance < -CONTACT_TOL * self.clearance_radius),
             plane_deviation=plane_deviation(
                 self.position, self.scenario.start, np.asarray(self.scenario.velocity)
             ),
-            settled=bool(math.isfinite(t_rej)),
+            settled=complete and final_offset <= SETTLE_TOL * dd and final_heading <= SETTLE_TOL,
+            maneuver_complete=complete,
+            final_offset=final_offset,
+            final_heading_error=final_heading,
+            collision=self._chord_distance(center) < self._collision_radius(),
             min_distance=float(dist[k]),
             min_distance_time=float(self.t[k]),
             peak_a_lat=peaks,
@@ -317,6 +420,29 @@ class FlightPath:
             rejoin_offset=offset,
             rejoin_heading_error=heading_error,
         )
+
+    def _collision_radius(self) -> float:
+        r_sphere = self.scenario.r_sphere
+        scale = r_sphere if isinstance(r_sphere, float) else self.clearance_radius
+        return self.scenario.obstacle.radius + CONTACT_TOL * scale
+
+    def _chord_distance(self, center) -> float:
+        """Least distance from the obstacle center to the samples joined by chords [m].
+
+        Where the path is straight (a pass the guidance never saw) the chords are the path, so
+        a pass through the obstacle between two samples is found; each chord is measured
+        against the center at its first sample.
+        """
+        p0, p1, c = self.position[:-1], self.position[1:], center[:-1]
+        if len(p0) == 0:
+            return float(np.linalg.norm(self.position - center, axis=1).min())
+        seg = p1 - p0
+        length2 = np.einsum("ij,ij->i", seg, seg)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            u = np.einsum("ij,ij->i", c - p0, seg) / length2
+        u = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0)
+        gap = p0 + u[:, None] * seg - c
+        return float(np.sqrt(np.einsum("ij,ij->i", gap, gap).min()))
 
     def metrics(self) -> TrajectoryMetrics:
         """Clearance, peaks, energy, time to settle, plane deviation, rejoin errors."""
@@ -339,7 +465,7 @@ class FlightPath:
         return plot_replay(self, path)
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class Trajectory(FlightPath):
     """A CCM replay: the flight's samples, the plan decided at detection and its switches.
 
@@ -347,8 +473,10 @@ class Trajectory(FlightPath):
     ----------
     scenario, t, position, velocity, region, turn_rate, events, clearance_radius
         As in :class:`FlightPath`; the clearance is measured against ``r_sphere``.
-    a_lat_peak, exceeds_a_max, status
-        As in :class:`FlightPath`.
+    a_lat_peak, exceeds_a_max, status, detail
+        As in :class:`FlightPath`: ``status`` a code of :data:`STATUSES`, judged on the
+        samples flown (the clearance, a collision, the rejoin and a detection a discrete
+        guidance loop missed, whatever the guidance rate), ``detail`` the text.
     maneuver : str
         ``"curvature"`` or ``"sharp"``.
     plan : ManeuverPlan or None
@@ -364,6 +492,9 @@ class Trajectory(FlightPath):
     form : str, default "geometric"
         ``"geometric"`` (the velocity turns about the normal of the avoidance plane) or
         ``"thesis"`` (Eqs. 5.1-5.5, :class:`~ccm_opt.sim.guidance.thesis_form.ThesisGuidance`).
+    integrator_calls : int, default 0
+        How many times the replay called its integrator (its cost; bounded, see
+        :func:`~ccm_opt.sim.replay.simulate`).
 
     Examples
     --------
@@ -371,6 +502,8 @@ class Trajectory(FlightPath):
     >>> traj = ccm_opt.simulate(ccm_opt.thesis.scenario(1))
     >>> traj.r_sphere, round(traj.metrics().clearance, 6) + 0.0
     (50.0, 0.0)
+    >>> traj.status, traj.detail
+    ('ok', '')
     """
 
     maneuver: str
@@ -380,6 +513,14 @@ class Trajectory(FlightPath):
     integrator_options: dict
     guidance_rate: float | None
     form: str = "geometric"
+    integrator_calls: int = field(default=0, kw_only=True)
+
+    def _summary(self) -> list[tuple[str, str]]:
+        lines = super()._summary()
+        rate = "continuous" if self.guidance_rate is None else f"{self.guidance_rate:g} Hz"
+        flown = (f"{self.maneuver} maneuver, {self.form} form, {rate} guidance, {self.method} "
+                 f"({self.integrator_calls} calls)")  # fmt: skip
+        return [lines[0], ("flown", flown), *lines[1:]]
 
     @property
     def r_sphere(self) -> float:

@@ -23,7 +23,7 @@ from ..models.kinematics import velocity_ned
 from ..sim.obstacles import Obstacle
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario
-from ..sim.trajectory import FORMS
+from ..sim.trajectory import FORMS, STATUSES
 from .thesis import scenario as thesis_scenario
 
 __all__ = [
@@ -45,6 +45,7 @@ COMPARISON_COLUMNS = (
     "rejoin_offset",
     "rejoin_heading_error_deg",
     "status",
+    "detail",
 )
 """Columns of :func:`compare_forms` and :func:`compare_directions`, in order."""
 
@@ -116,6 +117,7 @@ def _row(traj) -> dict:
         "rejoin_offset": m.rejoin_offset,
         "rejoin_heading_error_deg": math.degrees(m.rejoin_heading_error),
         "status": traj.status,
+        "detail": traj.detail,
     }
 
 
@@ -144,12 +146,15 @@ def compare_forms(scenario: Scenario, forms: Iterable[str] = FORMS, **options) -
     -------
     DataFrame
         Indexed by form, the columns of :data:`COMPARISON_COLUMNS`: ``settled`` (the maneuver
-        ended on the commanded direction), ``clearance`` (minimum distance to the center
+        ended and the vehicle is on the commanded line and direction,
+        :data:`~ccm_opt.sim.trajectory.SETTLE_TOL`), ``clearance`` (minimum distance to the center
         minus ``r_sphere`` [m]; negative: the sphere is crossed), ``min_distance`` [m],
         ``peak_a_lat_g`` [g], ``energy`` (integral of ``a_lat**2`` [m^2/s^3], Eq. 6.8),
         ``settle_time`` (detection to settled [s]), ``plane_deviation`` (from the best plane
         through the commanded line [m]), ``rejoin_offset`` (from the commanded line where
-        settled [m]), ``rejoin_heading_error_deg`` and ``status``.
+        settled [m]), ``rejoin_heading_error_deg``, ``status`` (a code of
+        :data:`~ccm_opt.sim.trajectory.STATUSES`, as a pandas Categorical) and ``detail``
+        (its text).
 
     Examples
     --------
@@ -157,12 +162,15 @@ def compare_forms(scenario: Scenario, forms: Iterable[str] = FORMS, **options) -
     >>> from ccm_opt import thesis
     >>> table = compare_forms(thesis.scenario(3))
     >>> table["clearance"].round(2).tolist(), table["settled"].tolist()
-    ([-0.0, -6.1], [True, True])
+    ([-0.0, -6.1], [True, False])
+    >>> table["status"].tolist()
+    ['ok', 'Sphere_Violated']
     """
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
     rows = {form: _row(simulate(scenario, form=form, **options)) for form in _forms(forms)}
     table = pd.DataFrame.from_dict(rows, orient="index", columns=list(COMPARISON_COLUMNS))
+    table["status"] = pd.Categorical(table["status"], categories=list(STATUSES))
     table.index.name = "form"
     return table
 
@@ -210,4 +218,6 @@ def compare_directions(
         frames.append(table)
     if not frames:
         raise InvalidParameterError("directions", directions, "must name at least one direction")
-    return pd.concat(frames)
+    table = pd.concat(frames)
+    table["status"] = pd.Categorical(table["status"], categories=list(STATUSES))
+    return table

@@ -21,7 +21,6 @@ as events, independently of it.
 
 from __future__ import annotations
 
-import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -30,17 +29,27 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
-from .._validation import check_choice, positive_array, positive_scalar, real_number, unique_grid
+from .._casadi import check_integrator
+from .._validation import (
+    check_choice,
+    positive_array,
+    positive_scalar,
+    real_number,
+    unique_grid,
+    whole_number,
+)
 from .._validation import time_weight as time_weight_of
-from ..errors import InvalidParameterError
+from ..errors import CCMError, InvalidParameterError
 from ..models.objectives import OBJECTIVES, measured_cost
 from ..sim.obstacles import Obstacle
-from ..sim.replay import simulate
+from ..sim.replay import DEFAULT_INTEGRATOR_OPTIONS, SIMULATE_KEYWORDS, simulate
 from ..sim.scenario import Scenario
 
 __all__ = [
+    "CASE_STATUSES",
     "COLUMNS",
     "LIMITS",
+    "MAX_CASES",
     "ExperimentResult",
     "case_scenario",
     "check_case_options",
@@ -68,6 +77,7 @@ COLUMNS = [
     "objective",
     "feasible",
     "status",
+    "detail",
     "limit",
     "a_region2",
     "a_region13",
@@ -78,10 +88,40 @@ COLUMNS = [
 ]
 """Columns of :func:`simulate_cases`, in order."""
 
+CASE_STATUSES = {
+    "Simulated": "flown, every limit kept",
+    "Infeasible_Limits": "flown, breaks the limits named in ``limit`` (and in ``detail``)",
+    "Not_Flown": "r_sphere >= dd: the vehicle would start inside the avoidance zone",
+    "Simulation_Incomplete": "flown, but the replay's status is not ok (it is in ``detail``)",
+    "Failed": "the replay raised an error (its type and message are in ``detail``)",
+}
+"""The ``status`` codes of a simulated case (the ``status`` column, a pandas Categorical)."""
+
+MAX_CASES = 100_000
+"""Most cases :func:`simulate_cases` and :func:`direct_experimentation` fly unless their
+``max_cases`` raises it (checked before any allocation); each case is a replay of a few
+milliseconds. Larger grids belong in :func:`ccm_opt.sweep` (``mode="experiment"``), which
+checkpoints and runs in parallel."""
+
 _SAMPLES = 80  # output points per 2 dd / V of flight; switches do not depend on them
+# what a case's replay may raise and the case records; anything else (an interrupt, a bug)
+# propagates
+_CASE_ERRORS = (CCMError, RuntimeError, ArithmeticError, np.linalg.LinAlgError)
+_CASE_KEYWORDS = ("speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max",
+                  "objective", "time_weight", "limit_tol", "progress", "max_cases")  # fmt: skip
+_SET_PER_CASE = ("scenario", "maneuver", "t_final", "dt", "guidance")
+_PASSED_ON = tuple(k for k in SIMULATE_KEYWORDS if k not in _SET_PER_CASE)  # to simulate
+_VETTED: set[str] = set()  # integrator options vetted by a short replay already
 
 
-def check_case_options(objective, time_weight, limit_tol, integrator_options) -> float:
+def check_case_options(
+    objective,
+    time_weight,
+    limit_tol,
+    integrator_options,
+    function: str = "simulate_cases",
+    keywords=_CASE_KEYWORDS,
+) -> float:
     """Check the options shared by every simulated case, before any work.
 
     Parameters
@@ -93,12 +133,25 @@ def check_case_options(objective, time_weight, limit_tol, integrator_options) ->
     limit_tol : float
         Relative tolerance of the limit checks, in [0, 1).
     integrator_options : dict
-        Options of :func:`ccm_opt.simulate`, vetted by one very short replay.
+        Keywords of :func:`ccm_opt.simulate` (all but those set per case: ``t_final``,
+        ``dt``, ``maneuver``, ``guidance``) and the integrator plugin's options, vetted once
+        per set by one very short replay.
+    function : str, default "simulate_cases"
+        The public function that took them as keyword arguments (named in a TypeError).
+    keywords : sequence of str
+        Its own parameters, listed in that TypeError.
 
     Returns
     -------
     float
         The time weight (0 for the objectives without one).
+
+    Raises
+    ------
+    TypeError
+        For a keyword that is neither ``function``'s nor an option of the integrator.
+    InvalidParameterError
+        For a bad objective, time weight, tolerance or option value.
 
     Examples
     --------
@@ -109,20 +162,34 @@ def check_case_options(objective, time_weight, limit_tol, integrator_options) ->
     check_choice("objective", objective, OBJECTIVES)
     weight = float(time_weight_of(objective, time_weight))
     real_number("limit_tol", limit_tol, nonneg=True, below=1.0)
-    key = tuple(sorted(integrator_options.items()))
-    try:
-        hash(key)
-    except TypeError:  # simulate names the option whose value is not a number or a string
-        _vet_integrator_options.__wrapped__(key)
-    _vet_integrator_options(key)
+    method = integrator_options.get("method", "cvodes")
+    check_choice("method", method, tuple(DEFAULT_INTEGRATOR_OPTIONS))
+    plugin = {k: v for k, v in integrator_options.items() if k not in _PASSED_ON}
+    taken = [*keywords, *_PASSED_ON]
+    for key in plugin:  # these of simulate's keywords are set per case, not passed on
+        if key in _SET_PER_CASE:
+            raise TypeError(
+                f"{function}() got an unexpected keyword argument {key!r} (it takes "
+                f"{', '.join(taken)}, or a {method} option)"
+            )
+    options = {**DEFAULT_INTEGRATOR_OPTIONS[method], **plugin}
+    check_integrator(method, options, function=function, keywords=taken)
+    key = repr(sorted(integrator_options.items()))
+    if key not in _VETTED:  # the simulator's own way, once per set of options
+        simulate(case_scenario(30.0, 75.0, 50.0), t_final=1e-3, dt=1e-3, **integrator_options)
+        _VETTED.add(key)
     return weight
 
 
-@functools.lru_cache(maxsize=64)
-def _vet_integrator_options(key: tuple) -> None:
-    """One very short replay vets the integrator options the simulator's way, once per set
-    (a sweep checks its options up front and again in every chunk)."""
-    simulate(case_scenario(30.0, 75.0, 50.0), t_final=1e-3, dt=1e-3, **dict(key))
+def _check_cases(n: int, max_cases, name: str) -> None:
+    """Refuse more than ``max_cases`` cases, before any allocation."""
+    if n > max_cases:
+        raise InvalidParameterError(
+            name,
+            f"{n:,} cases",
+            f"more than the limit max_cases={max_cases:,}; raise max_cases, or run the grid "
+            'as ccm_opt.sweep(mode="experiment") (checkpointed, parallel)',
+        )
 
 
 def case_scenario(speed: float, dd: float, rs: float) -> Scenario:
@@ -150,21 +217,23 @@ def case_scenario(speed: float, dd: float, rs: float) -> Scenario:
 
 
 def _fly(speed, dd, rs, ro, am, objective, weight, limit_tol, options) -> dict:
-    """Simulate one case and measure it; never raises."""
+    """Simulate one case and measure it; a failing replay is a row, an interrupt is not."""
     nan = math.nan
     row = dict.fromkeys(("a_region2", "a_region13", "min_distance", "energy", "duration"), nan)
-    row.update(cost=nan, feasible=False, limit="")
+    row.update(cost=nan, feasible=False, limit="", detail="")
     if rs >= dd:
         row["limit"] = "detection"
-        row["status"] = f"Not_Flown: r_sphere >= dd breaks the {LIMITS['detection']}"
+        row["status"] = "Not_Flown"
+        row["detail"] = f"r_sphere >= dd breaks the {LIMITS['detection']}"
         return row
     try:
         # the output step only places samples (switches are events): about _SAMPLES per
         # 2 dd / V, the length of the chord the maneuver spans
         dt = 2.0 * dd / (speed * _SAMPLES)
         traj = simulate(case_scenario(speed, dd, rs), "curvature", dt=dt, **options)
-    except Exception as err:  # a case that fails is recorded, the sweep goes on
-        row["status"] = f"Failed: {type(err).__name__}: {str(err).splitlines()[0][:160]}"
+    except _CASE_ERRORS as err:  # a case that fails is recorded, the sweep goes on
+        row["status"] = "Failed"
+        row["detail"] = f"{type(err).__name__}: {str(err).splitlines()[0][:160]}"
         return row
     region = traj.region
     omega, vel = traj.turn_rate, traj.velocity
@@ -190,13 +259,15 @@ def _fly(speed, dd, rs, ro, am, objective, weight, limit_tol, options) -> dict:
         cost=cost,
     )
     if traj.status != "ok":
-        row["status"] = f"Simulation_Incomplete: {traj.status}"
+        row["status"] = "Simulation_Incomplete"
+        row["detail"] = f"{traj.status}: {traj.detail}" if traj.detail else traj.status
         return row
     tests = (a2 > am * (1 + limit_tol), a13 > am * (1 + limit_tol), d_min < ro * (1 - limit_tol))
     broken = [name for name, bad in zip(LIMITS, tests, strict=False) if bad]
     row["limit"] = ",".join(broken)
     row["feasible"] = not broken
-    row["status"] = limit_status(row["limit"], "Simulated")
+    status = limit_status(row["limit"], "Simulated")
+    row["status"], _, row["detail"] = status.partition(": ")
     return row
 
 
@@ -213,7 +284,8 @@ def limit_status(limit: str, ok: str) -> str:
     Returns
     -------
     str
-        ``ok``, or ``"Infeasible_Limits: breaks the ..."`` naming each limit.
+        ``ok``, or ``"Infeasible_Limits: breaks the ..."`` naming each limit: the code, then
+        the detail after ``": "`` (``str.partition(": ")`` splits them).
 
     Examples
     --------
@@ -236,6 +308,7 @@ def simulate_cases(
     time_weight: float | None = None,
     limit_tol: float = 1e-6,
     progress=None,
+    max_cases: int = MAX_CASES,
     **integrator_options,
 ) -> pd.DataFrame:
     """Fly and measure a list of cases, one simulation each; one row per case.
@@ -256,24 +329,31 @@ def simulate_cases(
         error, so a radius exactly on a bound counts as within it).
     progress : callable, optional
         Called with the number of cases done after each case (for progress bars).
+    max_cases : int, default :data:`MAX_CASES`
+        Most cases flown (checked before any allocation).
     **integrator_options
         Passed to :func:`~ccm_opt.sim.replay.simulate` (e.g. ``reltol``, ``abstol``).
 
     Returns
     -------
     pandas.DataFrame
-        Columns :data:`COLUMNS`: the case, ``feasible``, ``status`` (``Simulated``,
-        ``Infeasible_Limits: ...``, ``Not_Flown: ...``, ``Simulation_Incomplete: ...`` or
-        ``Failed: ...``), ``limit`` (the broken limits of :data:`LIMITS`, comma-separated),
-        the measured ``a_region2, a_region13`` [m/s^2], ``min_distance`` [m], ``energy``
-        [m^2/s^3], ``duration`` [s] and ``cost``.
+        Columns :data:`COLUMNS`: the case, ``feasible``, ``status`` (a pandas Categorical of
+        the codes of :data:`CASE_STATUSES`: ``Simulated``, ``Infeasible_Limits``,
+        ``Not_Flown``, ``Simulation_Incomplete`` or ``Failed``), ``detail`` (the per-case
+        text, ``""`` when there is none), ``limit`` (the broken limits of :data:`LIMITS`,
+        comma-separated), the measured ``a_region2, a_region13`` [m/s^2], ``min_distance``
+        [m], ``energy`` [m^2/s^3], ``duration`` [s] and ``cost``.
 
     Raises
     ------
     InvalidParameterError
-        For non-positive or non-finite cases, an unknown objective, a missing or
-        misplaced ``time_weight``, or integrator options the simulator rejects. A case whose
-        simulation fails is not an error: its row says so.
+        For non-positive or non-finite cases, more than ``max_cases``, an unknown objective,
+        a missing or misplaced ``time_weight``, or integrator options the simulator rejects.
+        A case whose simulation fails is not an error: its row says so.
+    TypeError
+        For a keyword that is neither a parameter nor an integrator option.
+    KeyboardInterrupt
+        For Ctrl-C: an interrupted case is never a row.
 
     Examples
     --------
@@ -286,15 +366,20 @@ def simulate_cases(
     >>> round(a2 / G0, 2), round(cost / G0**2, 2)
     (3.65, 20.94)
     """
-    weight = check_case_options(objective, time_weight, limit_tol, integrator_options)
+    max_cases = whole_number("max_cases", max_cases)
+    if progress is not None and not callable(progress):
+        raise InvalidParameterError("progress", progress, "must be callable or None")
     names = ("speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max")
     values = (speed, detection_distance, r_sphere, obstacle_radius, a_max)
     arrays = [positive_array(n, v) for n, v in zip(names, values, strict=True)]
     try:
-        arrays = [np.ravel(a) for a in np.broadcast_arrays(*arrays)]
+        shape = np.broadcast_shapes(*(a.shape for a in arrays))
     except ValueError:
         shapes = {n: np.shape(a) for n, a in zip(names, arrays, strict=True)}
         raise InvalidParameterError("shapes", shapes, "do not broadcast together") from None
+    _check_cases(math.prod(shape), max_cases, "speed")
+    weight = check_case_options(objective, time_weight, limit_tol, integrator_options)
+    arrays = [np.ravel(a) for a in np.broadcast_arrays(*arrays)]
     return _simulate_arrays(*arrays, objective, weight, limit_tol, integrator_options, progress)
 
 
@@ -333,8 +418,9 @@ def _simulate_arrays(
         cols[key] = [r[key] for r in rows]
     frame = pd.DataFrame(cols, columns=COLUMNS)
     frame["feasible"] = frame["feasible"].astype(bool)
-    for key in ("objective", "status", "limit"):
+    for key in ("objective", "detail", "limit"):
         frame[key] = frame[key].astype(str)
+    frame["status"] = pd.Categorical(frame["status"], categories=list(CASE_STATUSES))
     return frame
 
 
@@ -428,6 +514,7 @@ def direct_experimentation(
     time_weight: float | None = None,
     limit_tol: float = 1e-6,
     progress: bool | None = None,
+    max_cases: int = MAX_CASES,
     **integrator_options,
 ) -> ExperimentResult:
     """The thesis's direct experimentation: simulate every (speed, radius), keep the best.
@@ -453,6 +540,8 @@ def direct_experimentation(
         Show a progress bar (tqdm) on standard error; default: when it is a terminal.
         For parallel runs and checkpoints use :func:`ccm_opt.studies.sweeps` with
         ``mode="experiment"``.
+    max_cases : int, default :data:`MAX_CASES`
+        Most cases ``len(speeds) * len(radii)`` flown (checked before any allocation).
 
     Returns
     -------
@@ -462,9 +551,12 @@ def direct_experimentation(
     Raises
     ------
     InvalidParameterError
-        For empty, non-finite, non-positive or repeated grid values, non-scalar fixed
-        parameters, ``detection_distance <= obstacle_radius``, and everything
-        :func:`simulate_cases` rejects; all before any simulation.
+        For empty, non-finite, non-positive or repeated grid values, more than
+        ``max_cases`` cases, non-scalar fixed parameters, ``detection_distance <=
+        obstacle_radius``, and everything :func:`simulate_cases` rejects; all before any
+        simulation.
+    TypeError
+        For a keyword that is neither a parameter nor an integrator option.
 
     Notes
     -----
@@ -494,7 +586,14 @@ def direct_experimentation(
     dd, ro, am = fixed["detection_distance"], fixed["obstacle_radius"], fixed["a_max"]
     if dd <= ro:
         raise InvalidParameterError("detection_distance", dd, f"must exceed obstacle_radius={ro}")
-    weight = check_case_options(objective, time_weight, limit_tol, integrator_options)
+    max_cases = whole_number("max_cases", max_cases)
+    _check_cases(v.size * rs.size, max_cases, "radii")
+    if progress is not None and not isinstance(progress, bool | np.bool_):
+        raise InvalidParameterError("progress", progress, "must be True, False or None")
+    weight = check_case_options(
+        objective, time_weight, limit_tol, integrator_options, "direct_experimentation",
+        ("speeds", "radii", "detection_distance", "obstacle_radius", "a_max", *_CASE_KEYWORDS[5:]),
+    )  # fmt: skip
     vv, rr = (a.ravel() for a in np.meshgrid(v, rs, indexing="ij"))
     n = vv.size
     show = sys.stderr.isatty() if progress is None else bool(progress)

@@ -33,6 +33,7 @@ from ...models.geometry import arc_centers, collision_cone
 from ..vehicles import VehicleDynamics
 
 __all__ = [
+    "TANGENT_TOL",
     "Event",
     "Guidance",
     "ManeuverPlan",
@@ -225,11 +226,24 @@ class Guidance(Protocol):
     def flown(self, states: np.ndarray, regions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """NED velocity and turn-rate vector ``omega`` (``a = omega x v``) of samples (N, 3)."""
 
-    def status(self, t_final: float, failed: bool) -> list[str]:
-        """What kept the maneuver from completing by ``t_final`` (empty when it did)."""
+    def status(self, t_final: float, failed: bool) -> list[tuple[str, str]]:
+        """What kept the maneuver from completing by ``t_final``: ``(code, detail)`` pairs.
 
-    def review(self, trajectory) -> list[str]:
-        """What the flown trajectory shows that the law did not mean (empty when nothing)."""
+        Codes are those of :data:`~ccm_opt.sim.trajectory.STATUSES` (empty when it did).
+        """
+
+    def review(self, trajectory) -> list[tuple[str, str]]:
+        """What the flown trajectory shows that the law did not mean: ``(code, detail)``.
+
+        The replay itself judges the clearance, the collision and the rejoin from the
+        samples; a law adds what only it knows (empty when nothing).
+        """
+
+
+TANGENT_TOL = 1e-7
+"""Relative tolerance of the collision-cone test: a straight flight whose miss distance is
+within ``TANGENT_TOL * r_sphere`` below ``r_sphere`` is tangent to the avoidance zone, not on a
+collision course (see :func:`collision_course`)."""
 
 
 def collision_course(position, velocity, center, r_sphere) -> tuple[bool, float, float]:
@@ -248,9 +262,21 @@ def collision_course(position, velocity, center, r_sphere) -> tuple[bool, float,
     -------
     needed : bool
         Whether the straight flight enters the zone ahead: closing (``t > 0``) with a miss
-        distance below ``r_sphere``.
+        distance below ``r_sphere (1 - TANGENT_TOL)``.
     miss_distance, time_to_closest : float
         Of :data:`~ccm_opt.models.geometry.collision_cone` [m, s].
+
+    Notes
+    -----
+    Tangency is a decided case. A path that misses the center by ``r_sphere (1 - eps)``
+    enters the zone by ``eps r_sphere``; the three-arc maneuver that would avoid it turns by
+    ``chi1 ~ 2 eps r_sphere / sqrt(dd**2 - r_sphere**2)``, and its region 2 shrinks to an arc
+    whose distance from the path changes by about ``r_sphere chi1**2``: for ``eps`` near
+    rounding (1e-16) the geometry is decided by rounding and the replay could stall or orbit,
+    and well below 1e-6 the switches of regions 2 and 3 are below what the integrator
+    resolves. For ``eps <= TANGENT_TOL`` (1e-7) the vehicle flies straight instead: it grazes
+    the zone by at most 1e-7 ``r_sphere``, a tenth of the tolerance below which the metrics
+    count the zone as kept (``TrajectoryMetrics.sphere_crossed``, 1e-6 ``r_sphere``).
 
     Examples
     --------
@@ -260,7 +286,7 @@ def collision_course(position, velocity, center, r_sphere) -> tuple[bool, float,
     """
     cone = scalar_call(collision_cone, position, velocity, center, r_sphere)
     miss, t_close = cone["miss_distance"], cone["time_to_closest"]
-    return bool(t_close > 0 and miss < r_sphere), miss, t_close
+    return bool(t_close > 0 and miss < r_sphere * (1.0 - TANGENT_TOL)), miss, t_close
 
 
 def arc_centers_ned(point, tangent, avoid_direction, dd, r_sphere, offset) -> np.ndarray:

@@ -446,14 +446,18 @@ class ReactiveGuidance:
         velocity = self.dynamics.velocity(np.asarray(states).T).T
         return velocity, table[regions]
 
-    def status(self, t_final: float, failed: bool) -> list[str]:
-        """``incomplete`` when ``t_final`` came before the rejoin (and nothing else failed)."""
+    def status(self, t_final: float, failed: bool) -> list[tuple[str, str]]:
+        """``Simulation_Incomplete`` when ``t_final`` came before the rejoin (and nothing
+        else failed)."""
         if self.region != Region.REJOINED and not failed:
-            return [f"incomplete: t_final={t_final:g} s came before the rejoin"]
+            return [
+                ("Simulation_Incomplete", f"t_final={t_final:g} s came before the rejoin "
+                 f"(still in region {int(self.region)})")
+            ]  # fmt: skip
         return []
 
-    def review(self, trajectory) -> list[str]:
-        """Nothing: the planar law flies the plan it decides (checked by the tests)."""
+    def review(self, trajectory) -> list[tuple[str, str]]:
+        """Nothing: the planar law flies the plan it decides (the replay checks the rest)."""
         return []
 
 

@@ -409,38 +409,40 @@ class ThesisGuidance:
         speed2 = np.sum(velocity**2, axis=1)
         return velocity, np.cross(velocity, acc) / speed2[:, None]
 
-    def status(self, t_final: float, failed: bool) -> list[str]:
-        """What kept the thesis form from completing its maneuver (Sec. 5.1)."""
+    def status(self, t_final: float, failed: bool) -> list[tuple[str, str]]:
+        """What kept the thesis form from completing its maneuver (Sec. 5.1).
+
+        ``Cannot_Avoid`` (no turn at this direction), ``Not_Rejoined`` (region 3 came back
+        without the heading and elevation) or ``Simulation_Incomplete`` (``t_final`` first).
+        """
         if self.no_turn:
             chi, gamma = np.degrees([self.heading0, self.elevation0]) + 0.0
             return [
-                f"thesis form cannot avoid: Eqs. 5.2-5.3 give no turn at heading {chi:.6g} deg, "
-                f"elevation {gamma:.6g} deg"
-            ]
+                ("Cannot_Avoid", f"thesis form cannot avoid: Eqs. 5.2-5.3 give no turn at "
+                 f"heading {chi:.6g} deg, elevation {gamma:.6g} deg")
+            ]  # fmt: skip
         if self.settled is False:
             errors = ", ".join(f"{e:.3g}" for e in self.settle_error)
             return [
-                f"did not settle: heading and elevation errors ({errors}) rad exceed "
-                f"settle_tol={self.settle_tol:g} where region 3 came back"
-            ]
-        if self.region != 4:
-            return [f"did not settle before t_final={t_final:g} s (still in region {self.region})"]
+                ("Not_Rejoined", f"did not settle: heading and elevation errors ({errors}) "
+                 f"rad exceed settle_tol={self.settle_tol:g} where region 3 came back")
+            ]  # fmt: skip
+        if self.region != 4 and not failed:
+            return [
+                ("Simulation_Incomplete", f"did not settle before t_final={t_final:g} s "
+                 f"(still in region {int(self.region)})")
+            ]  # fmt: skip
         return []
 
-    def review(self, trajectory) -> list[str]:
-        """Where the thesis form's path departs from the maneuver it means to fly."""
+    def review(self, trajectory) -> list[tuple[str, str]]:
+        """Where the thesis form's path leaves the plane of the maneuver it means to fly.
+
+        The clearance and the rejoin are judged by the replay for every law.
+        """
         m = trajectory.metrics()
-        flags = []
-        if m.sphere_crossed:
-            flags.append(
-                f"avoidance sphere crossed: min distance {m.min_distance:.6g} m < "
-                f"r_sphere {trajectory.r_sphere:g} m"
-            )
         if m.plane_deviation > 1e-6:
-            flags.append(f"path leaves the plane by {m.plane_deviation:.3g} m")
-        if m.settled and m.rejoin_offset > 1e-6:
-            flags.append(f"settles {m.rejoin_offset:.3g} m off the commanded line")
-        return flags
+            return [("Plane_Left", f"path leaves the plane by {m.plane_deviation:.3g} m")]
+        return []
 
 
 def thesis_acceleration(states, curvatures, elevation_band, unit_tan) -> np.ndarray:
