@@ -31,7 +31,7 @@ Quick start::
 
 from ._casadi import SymbolicFunction
 from ._version import __version__
-from .errors import CCMError, InvalidParameterError, SweepIncompleteError
+from .errors import CCMError, InvalidParameterError, StoreLockedError, SweepIncompleteError
 from .models import frames, geometry, kinematics, objectives
 from .models.geometry import G0
 from .models.objectives import OBJECTIVES
@@ -83,6 +83,7 @@ __all__ = [
     "Scenario",
     "SpeedRadiusSolution",
     "Static",
+    "StoreLockedError",
     "SweepIncompleteError",
     "SweepResult",
     "SymbolicFunction",

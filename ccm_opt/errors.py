@@ -9,7 +9,7 @@ as Python does. Physically infeasible cases are not errors: they are results wit
 
 from __future__ import annotations
 
-__all__ = ["CCMError", "InvalidParameterError", "SweepIncompleteError"]
+__all__ = ["CCMError", "InvalidParameterError", "StoreLockedError", "SweepIncompleteError"]
 
 
 class CCMError(Exception):
@@ -51,3 +51,34 @@ class SweepIncompleteError(CCMError, RuntimeError):
     The finished chunks are in the sweep's store, and ``resume=True`` computes only the
     missing ones.
     """
+
+
+class StoreLockedError(CCMError, RuntimeError):
+    """A sweep store is being written by another process: a second writer is refused.
+
+    A sweep holds an exclusive lock on its store for as long as it runs; the operating system
+    releases it when the process ends, however it ends, so a store is never left locked by a
+    process that no longer exists.
+
+    Parameters
+    ----------
+    store : str
+        The store's directory.
+    pid : int or None
+        The process that holds the lock, when it could be read.
+
+    Examples
+    --------
+    >>> err = StoreLockedError("runs/grid", 4242)
+    >>> err.pid, str(err).split(":")[0]
+    (4242, "store 'runs/grid' is being written by another sweep (process 4242)")
+    """
+
+    def __init__(self, store: str, pid: int | None) -> None:
+        self.store = store
+        self.pid = pid
+        who = f"process {pid}" if pid is not None else "process id unknown"
+        super().__init__(
+            f"store {store!r} is being written by another sweep ({who}): wait for it to end, "
+            "or use another store; load_sweep reads it meanwhile"
+        )

@@ -54,7 +54,8 @@ def test_kkt_sweep_is_the_batch_solve_in_grid_order():
     grids = np.meshgrid(*KKT.values(), indexing="ij")
     ref = ccm_opt.optimize_radius_batch(*(g.ravel() for g in grids), threads=1)
     assert res.data["case"].tolist() == list(range(len(ref)))
-    pd.testing.assert_frame_equal(res.data.drop(columns="case"), chunks.normalize(ref))
+    expected = chunks.normalize(ref).assign(status=ref["status"])  # the batch's Categorical
+    pd.testing.assert_frame_equal(res.data.drop(columns="case"), expected)
     assert res.dims == ("speed", "detection_distance", "obstacle_radius", "a_max")
     assert res.grid("r_sphere").shape == (9, 18, 2, 2)
     assert res.grid("r_sphere")[2, 3, 1, 1] == ref["r_sphere"][(2 * 18 + 3) * 4 + 3]
@@ -166,11 +167,11 @@ def test_interrupted_sweep_resumes_without_recomputing(tmp_path, monkeypatch):
     full = sweep(**EXP, mode="experiment", chunk_size=3)
     real, calls = executors.run_chunk, []
 
-    def interrupt(spec, k):
+    def interrupt(spec, k, *args):
         if k == 3:
             raise KeyboardInterrupt
         calls.append(k)
-        return real(spec, k)
+        return real(spec, k, *args)
 
     monkeypatch.setattr(executors, "run_chunk", interrupt)
     with pytest.raises(KeyboardInterrupt):
@@ -264,6 +265,7 @@ def test_a_foreign_directory_is_not_taken_as_a_store(tmp_path):
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(InvalidParameterError, match="not a sweep store"):
         sweep(**EXP, store=tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]  # nothing left in it
 
 
 # ------------------------------------------------------------------------------ bad input
@@ -332,10 +334,10 @@ def test_an_unreachable_scheduler_is_refused_quickly_naming_it(monkeypatch):
 def test_a_lost_chunk_is_reported_after_the_others_are_stored(tmp_path, monkeypatch):
     real = executors.run_chunk
 
-    def crash(spec, k):
+    def crash(spec, k, *args):
         if k == 1:
             raise MemoryError("worker lost")
-        return real(spec, k)
+        return real(spec, k, *args)
 
     monkeypatch.setattr(executors, "run_chunk", crash)
     with pytest.raises(SweepIncompleteError, match="resume=True"):
@@ -382,9 +384,10 @@ def test_cli_sweep_writes_a_table_and_resumes(tmp_path, capsys):
 def test_cli_grid_syntax():
     from ccm_opt.cli.sweep import _grid_values
 
-    assert _grid_values("20:100:20") == [20.0, 40.0, 60.0, 80.0, 100.0]
-    assert _grid_values("0.1:0.3:0.1") == pytest.approx([0.1, 0.2, 0.3])
-    assert _grid_values("5,7.5") == [5.0, 7.5]
+    assert _grid_values("20:100:20").values().tolist() == [20.0, 40.0, 60.0, 80.0, 100.0]
+    assert _grid_values("0.1:0.3:0.1").values().tolist() == pytest.approx([0.1, 0.2, 0.3])
+    assert _grid_values("5,7.5").values().tolist() == [5.0, 7.5]
+    assert _grid_values("0:1e9:1").count == 1_000_000_001  # counted, not made
     with pytest.raises(argparse.ArgumentTypeError):
         _grid_values("10:1:1")
 

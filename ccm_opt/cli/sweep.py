@@ -5,26 +5,51 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from pathlib import Path
+from dataclasses import dataclass
 
+import numpy as np
+
+from .._validation import check_output_path
 from ..models.geometry import G0
 from ..models.objectives import OBJECTIVES
-from ..studies.sweeps import MODES, sweep
+from ..studies.sweeps import MAX_CASES, MODES, check_grid_size, sweep
 
 __all__ = ["add_sweep_command", "run_sweep_command"]
 
+_OUTPUTS = (".csv", ".parquet", ".json")  # the tables --output writes
+
 
 # ------------------------------------------------------------------------------ command line
-def _grid_values(text: str) -> list[float]:
+@dataclass(frozen=True)
+class _Grid:
+    """A grid as written on the command line: its size is known before its values are made
+    (a range of a billion points is refused by its count, not by the memory it would take)."""
+
+    text: str
+    count: int
+    start: float = 0.0
+    step: float = 0.0
+    listed: tuple[float, ...] | None = None
+
+    def values(self, scale: float = 1.0) -> np.ndarray:
+        if self.listed is not None:
+            return np.asarray(self.listed) * scale
+        return (self.start + np.arange(self.count) * self.step) * scale
+
+
+def _grid_values(text: str) -> _Grid:
     """``"50"``, ``"20,30,45"`` or an inclusive range ``"start:stop:step"``."""
     try:
         if ":" in text:
             start, stop, step = (float(x) for x in text.split(":"))
             if not step > 0 or stop < start:
                 raise ValueError("a range needs start <= stop and a positive step")
-            count = math.floor((stop - start) / step * (1 + 1e-12)) + 1
-            return [start + k * step for k in range(count)]
-        return [float(x) for x in text.split(",") if x.strip()]
+            span = (stop - start) / step * (1 + 1e-12)
+            if not math.isfinite(span):
+                raise ValueError("the step is too small for the span")
+            return _Grid(text, math.floor(span) + 1, start, step)
+        listed = tuple(float(x) for x in text.split(",") if x.strip())
+        return _Grid(text, len(listed), listed=listed)
     except ValueError as err:
         raise argparse.ArgumentTypeError(
             f"{text!r}: expected a number, a list a,b,c or a range start:stop:step ({err})"
@@ -50,7 +75,7 @@ def add_sweep_command(subparsers) -> None:
     >>> parser = argparse.ArgumentParser(prog="ccm-opt")
     >>> add_sweep_command(parser.add_subparsers(dest="command"))
     >>> args = parser.parse_args(["sweep", "--speed", "20:40:10", "--detection-distance", "300"])
-    >>> args.speed, args.a_max_g
+    >>> args.speed.values().tolist(), args.a_max_g.values().tolist()
     ([20.0, 30.0, 40.0], [5.0])
     """
     grid = "a number, a list a,b,c or an inclusive range start:stop:step"
@@ -63,8 +88,8 @@ def add_sweep_command(subparsers) -> None:
     cmd.add_argument("--speed", type=_grid_values, required=True, help="V [m/s]")
     cmd.add_argument("--detection-distance", type=_grid_values, required=True, help="dd [m]")
     cmd.add_argument("--r-sphere", type=_grid_values, help="avoidance radii [m]")
-    cmd.add_argument("--obstacle-radius", type=_grid_values, default=[50.0], help="[m] (50)")
-    cmd.add_argument("--a-max-g", type=_grid_values, default=[5.0], help="limit [g] (5)")
+    cmd.add_argument("--obstacle-radius", type=_grid_values, default="50", help="[m] (50)")
+    cmd.add_argument("--a-max-g", type=_grid_values, default="5", help="limit [g] (5)")
     cmd.add_argument("--objective", choices=list(OBJECTIVES), default="thesis")
     cmd.add_argument("--time-weight", type=float, help="price on time [m^2/s^4]")
     cmd.add_argument("--store", help="checkpoint directory (manifest + Parquet chunks)")
@@ -72,7 +97,11 @@ def add_sweep_command(subparsers) -> None:
     cmd.add_argument("--workers", type=int, help="local worker processes (default serial)")
     cmd.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
     cmd.add_argument("--chunk-size", type=int, help="cases per chunk")
-    cmd.add_argument("--output", help="write the table: .csv, .parquet or .json")
+    cmd.add_argument(
+        "--max-cases", type=int, default=MAX_CASES,
+        help=f"refuse a grid of more cases than this ({MAX_CASES:,})",
+    )  # fmt: skip
+    cmd.add_argument("--output", help="write the table: " + ", ".join(_OUTPUTS))
     cmd.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmd.set_defaults(run=run_sweep_command)
 
@@ -90,7 +119,15 @@ def run_sweep_command(args) -> int:
     int
         0 after printing a summary (and the table, for a small sweep; ``--output`` writes
         the table); 130 when Ctrl-C stopped the sweep, the finished chunks kept in
-        ``--store``.
+        ``--store`` (one line on standard error says so).
+
+    Raises
+    ------
+    InvalidParameterError
+        Before any work: an ``--output`` whose folder does not exist or cannot be written
+        or whose suffix is not one of ``.csv``, ``.parquet``, ``.json``; a grid of more than
+        ``--max-cases`` cases (counted, not made); and whatever :func:`~ccm_opt.sweep`
+        refuses.
 
     Examples
     --------
@@ -105,25 +142,37 @@ def run_sweep_command(args) -> int:
     0
     """
     try:
-        res = sweep(
-            args.speed, args.detection_distance, args.obstacle_radius,
-            [a * G0 for a in args.a_max_g], args.r_sphere, mode=args.mode,
-            objective=args.objective, time_weight=args.time_weight, store=args.store,
-            resume=args.resume, workers=args.workers, scheduler=args.scheduler,
-            chunk_size=args.chunk_size, progress=False if args.no_progress else None,
-        )  # fmt: skip
+        return _run(args)
     except KeyboardInterrupt:
         kept = f"; finished chunks are in {args.store}: rerun with --resume" if args.store else ""
         print(f"ccm-opt: sweep interrupted{kept}", file=sys.stderr)
         return 130
+
+
+def _run(args) -> int:
+    out = check_output_path("--output", args.output, _OUTPUTS) if args.output else None
+    grids = {"speed": args.speed, "detection_distance": args.detection_distance,
+             "r_sphere": args.r_sphere, "obstacle_radius": args.obstacle_radius,
+             "a_max": args.a_max_g}  # fmt: skip
+    given = {k: g for k, g in grids.items() if g is not None}
+    counts, texts = {k: g.count for k, g in given.items()}, {k: g.text for k, g in given.items()}
+    check_grid_size(counts, args.max_cases, texts)  # before any grid is made
+    res = sweep(
+        grids["speed"].values(), grids["detection_distance"].values(),
+        grids["obstacle_radius"].values(), grids["a_max"].values(G0),
+        None if args.r_sphere is None else args.r_sphere.values(), mode=args.mode,
+        objective=args.objective, time_weight=args.time_weight, store=args.store,
+        resume=args.resume, workers=args.workers, scheduler=args.scheduler,
+        chunk_size=args.chunk_size, progress=False if args.no_progress else None,
+        max_cases=args.max_cases,
+    )  # fmt: skip
     data = res.data
     print(
         f"sweep ({res.mode}): {len(data)} cases, {int(data['feasible'].sum())} feasible, "
         f"{res.chunks_computed} chunks computed, {res.chunks_reused} reused, "
         f"{res.seconds:.3g} s" + (f", store {res.store}" if res.store else "") + " (SI units)"
     )
-    if args.output:
-        out = Path(args.output)
+    if out is not None:
         suffix = out.suffix.lower()
         if suffix == ".parquet":
             data.to_parquet(out, index=False)

@@ -9,8 +9,18 @@
 - :mod:`~ccm_opt.studies.sweeps.executors`: the executors (serial, local processes, Dask).
 """
 
-from ...errors import SweepIncompleteError
+from ...errors import StoreLockedError, SweepIncompleteError
 from .chunks import AXES
-from .run import MODES, SweepResult, load_sweep, sweep
+from .run import MAX_CASES, MODES, SweepResult, check_grid_size, load_sweep, sweep
 
-__all__ = ["AXES", "MODES", "SweepIncompleteError", "SweepResult", "load_sweep", "sweep"]
+__all__ = [
+    "AXES",
+    "MAX_CASES",
+    "MODES",
+    "StoreLockedError",
+    "SweepIncompleteError",
+    "SweepResult",
+    "check_grid_size",
+    "load_sweep",
+    "sweep",
+]

@@ -24,13 +24,29 @@ from ...optimize.radius import optimize_radius_batch
 from ..experiment import limit_status, simulate_cases
 
 # the interface of the sweep's modules; the public face is ccm_opt.sweep
-__all__ = ["AXES", "FORMAT", "SweepSpec", "chunk_rows", "normalize", "run_chunk"]
+__all__ = [
+    "AXES",
+    "FORMAT",
+    "STATUS_DETAIL",
+    "SweepSpec",
+    "chunk_rows",
+    "identity_digest",
+    "normalize",
+    "run_chunk",
+    "split_status",
+]
 
 AXES = ("speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max")
 """The sweep's dimensions, in the order of the grid (C order: the last varies fastest)."""
 
-FORMAT = "ccm_opt.sweep/1"
-"""The format of a sweep store, recorded in its manifest by :meth:`SweepSpec.identity`."""
+FORMAT = "ccm_opt.sweep/2"
+"""The format of a sweep store, recorded in its manifest by :meth:`SweepSpec.identity`.
+
+``/2``: ``status`` a short code beside a ``detail`` column, and a checksum of every chunk
+file. ``/1`` (a status with its text, no checksums) is still read, not resumed."""
+
+STATUS_DETAIL = {"status": "detail", "status_opt": "detail_opt"}
+"""Each status column of a chunk and the column of its per-case text."""
 
 _RADIUS_COLUMNS = (
     "speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max", "time_weight",
@@ -113,9 +129,8 @@ class SweepSpec:
 
     @property
     def digest(self) -> str:
-        """The SHA-256 of :meth:`identity` (as compact JSON with sorted keys), in hex."""
-        text = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        """The SHA-256 of :meth:`identity` (:func:`identity_digest`), in hex."""
+        return identity_digest(self.identity())
 
     def cases(self, k: int) -> dict[str, np.ndarray]:
         """The cases of chunk ``k``.
@@ -138,6 +153,30 @@ class SweepSpec:
         for (name, values), sub in zip(self.axes.items(), subs, strict=True):
             out[name] = np.asarray(values, dtype=float)[sub]
         return out
+
+
+def identity_digest(identity: dict) -> str:
+    """The SHA-256 of a sweep's identity, as compact JSON with sorted keys, in hex.
+
+    Parameters
+    ----------
+    identity : dict
+        Plain JSON: :meth:`SweepSpec.identity`, or the same keys read from a manifest.
+
+    Returns
+    -------
+    str
+        64 hexadecimal digits: the tag of every chunk of the sweep.
+
+    Examples
+    --------
+    >>> identity_digest({"b": 1, "a": [2.0]}) == identity_digest({"a": [2.0], "b": 1})
+    True
+    >>> len(identity_digest({}))
+    64
+    """
+    text = json.dumps(identity, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def chunk_rows(spec: SweepSpec, k: int) -> int:
@@ -171,8 +210,12 @@ def chunk_rows(spec: SweepSpec, k: int) -> int:
 
 
 # ------------------------------------------------------------------------------ computing
-def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
+def run_chunk(spec: SweepSpec, k: int, stop=None) -> pd.DataFrame:
     """Compute chunk ``k``; a case that fails is recorded with its status, never raised.
+
+    A case whose solve or simulation raises an :class:`Exception` is a row with the status
+    ``"Failed"`` and the error in ``detail``; an interrupt (:class:`KeyboardInterrupt`, not an
+    :class:`Exception`) is never a row: it propagates, and the chunk has no table.
 
     Parameters
     ----------
@@ -180,12 +223,16 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
         The sweep.
     k : int
         The chunk, from 0 to ``spec.n_chunks - 1``.
+    stop : callable, optional
+        Called without arguments after each simulated case: it raises
+        :class:`KeyboardInterrupt` to stop the chunk (the executors' Ctrl-C).
 
     Returns
     -------
     pandas.DataFrame
         One row per case of the chunk: ``case`` then the mode's columns (see
-        :func:`~ccm_opt.studies.sweeps.run.sweep`), with the dtypes of :func:`normalize`.
+        :func:`~ccm_opt.studies.sweeps.run.sweep`), each status a short code beside its
+        ``detail`` (:func:`split_status`), with the dtypes of :func:`normalize`.
 
     Examples
     --------
@@ -206,14 +253,17 @@ def run_chunk(spec: SweepSpec, k: int) -> pd.DataFrame:
     if spec.mode == "experiment":
         weight = o["time_weight"] if o["objective"] == "energy_time" else None
         cases = [c[n] for n in ("speed", "detection_distance", "r_sphere", "obstacle_radius")]
+        done = None if stop is None else (lambda n: stop())
         frame = simulate_cases(*cases, c["a_max"], objective=o["objective"], time_weight=weight,
-                               limit_tol=o["limit_tol"], **o["integrator_options"])  # fmt: skip
+                               limit_tol=o["limit_tol"], progress=done,
+                               max_cases=len(c["case"]),  # the sweep checked its size
+                               **o["integrator_options"])  # fmt: skip
     elif "r_sphere" in spec.axes:
         frame = _evaluate_radii(c, o)
     else:
         frame = _solve_cases(c, o)
     frame.insert(0, "case", c["case"])
-    return normalize(frame)
+    return normalize(split_status(frame))
 
 
 def _batch(c: dict, opts: dict) -> pd.DataFrame:
@@ -227,7 +277,7 @@ def _batch(c: dict, opts: dict) -> pd.DataFrame:
 def _solve_cases(c: dict, opts: dict) -> pd.DataFrame:
     try:
         return _batch(c, opts)
-    except Exception:  # not expected; keep the cases that do solve
+    except Exception:  # not expected; keep the cases that do solve (an interrupt is no Exception)
         rows = []
         for i in range(c["case"].size):
             one = {k: v[i : i + 1] for k, v in c.items()}
@@ -236,7 +286,7 @@ def _solve_cases(c: dict, opts: dict) -> pd.DataFrame:
             except Exception as err:
                 row = {k: float(one[k][0]) for k in AXES if k in one}
                 row.update(objective=opts["objective"], method="kkt", feasible=False)
-                row["status"] = f"Failed: {type(err).__name__}: {err}"
+                row.update(status="Failed", detail=f"{type(err).__name__}: {err}")
                 rows.append(pd.DataFrame([row]))
         return pd.concat(rows, ignore_index=True)
 
@@ -268,8 +318,50 @@ def _evaluate_radii(c: dict, opts: dict) -> pd.DataFrame:
     values = [v, dd, rs, ro, am, np.full(v.size, w), [objective] * v.size, feasible, status,
               limit, r2, r_min, r_max, a2, a13, cost]  # fmt: skip
     frame = pd.DataFrame(dict(zip(_RADIUS_COLUMNS, values, strict=True)))
-    for key in ("r_sphere", "cost", "active", "status"):
-        frame[f"{key}_opt"] = opt[key].to_numpy()
+    for key in ("r_sphere", "cost", "active", "status", "detail"):
+        if key in opt:  # the batch solve gives each status's text apart
+            frame[f"{key}_opt"] = opt[key].to_numpy()
+    return frame
+
+
+def split_status(frame: pd.DataFrame) -> pd.DataFrame:
+    """Each status column as a short code, its per-case text in a ``detail`` column beside it.
+
+    A status written ``"Code: text"`` (as a case's producer may give it, and as stores of
+    format ``ccm_opt.sweep/1`` hold it) becomes the code ``Code``, and ``text`` goes to the
+    detail column of :data:`STATUS_DETAIL` (made, right after the status, if absent); a
+    status that is a code already keeps its detail, ``""`` when there is none.
+
+    Parameters
+    ----------
+    frame : pandas.DataFrame
+        A chunk's table.
+
+    Returns
+    -------
+    pandas.DataFrame
+        A copy, with the status columns as codes and their detail columns as text.
+
+    Examples
+    --------
+    >>> import pandas as pd
+    >>> frame = pd.DataFrame({"status": ["Simulated", "Infeasible_Limits: breaks the ..."]})
+    >>> out = split_status(frame)
+    >>> out["status"].tolist(), out["detail"].tolist()
+    (['Simulated', 'Infeasible_Limits'], ['', 'breaks the ...'])
+    """
+    frame = frame.copy()
+    for status, detail in STATUS_DETAIL.items():
+        if status not in frame.columns:
+            continue
+        text = frame[status].astype(object).where(frame[status].notna(), "").astype(str)
+        if detail not in frame.columns:
+            frame.insert(frame.columns.get_loc(status) + 1, detail, "")
+        given = frame[detail].astype(object).where(frame[detail].notna(), "").astype(str)
+        parts = text.str.partition(": ")
+        joined = (parts[1] != "") & (given == "")
+        frame[status] = parts[0].where(joined, text).to_numpy()
+        frame[detail] = parts[2].where(joined, given).to_numpy()
     return frame
 
 

@@ -4,10 +4,25 @@
 local worker processes or on a Dask cluster reached by :func:`connect`; a chunk's result
 depends only on its cases, so every executor gives the same table. The public face is
 :mod:`ccm_opt.studies.sweeps`.
+
+A chunk's table reaches ``on_done`` (and so the store) only when every case of it finished:
+a Ctrl-C anywhere in a chunk stops the sweep and the chunk has no table. Run serially, a
+Ctrl-C is held back until the case being computed ends (a second press stops at once): the
+solver or integrator is never cut short, so it neither fails nor prints its state. Local
+workers leave Ctrl-C to the sweep's process, which stops them, and end when that process
+ends, however it ends (``kill -9`` included): none is left running.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import os
+import select
+import signal
+import sys
+import threading
+import time
 import uuid
 
 from ..._casadi import interruptible
@@ -132,23 +147,28 @@ def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> 
     failures = []
     if client is None and workers <= 1:
         for k in todo:
-            with interruptible():  # a Ctrl-C that a library swallowed still stops the sweep
+            # a Ctrl-C ends the block with KeyboardInterrupt, even one a library swallowed,
+            # and the chunk's table is dropped, never stored
+            with interruptible(), _held_interrupt() as stop:
                 try:
-                    frame = run_chunk(spec, k)
+                    frame = run_chunk(spec, k, stop)
                 except Exception as err:
                     failures.append((k, err))
                     continue
-                on_done(k, frame)
+            on_done(k, frame)
         return failures
     if client is None:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        with ProcessPoolExecutor(min(workers, len(todo)), _context()) as pool:
+        with ProcessPoolExecutor(
+            min(workers, len(todo)), _context(), initializer=_start_worker,
+            initargs=(os.getpid(),),
+        ) as pool:  # fmt: skip
             futures = {pool.submit(run_chunk, spec, k): k for k in todo}
             try:
                 _collect(as_completed(futures), futures, on_done, failures)
             except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
+                _stop_workers(pool)
                 raise
         return failures
     import distributed
@@ -164,6 +184,39 @@ def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> 
     return failures
 
 
+@contextlib.contextmanager
+def _held_interrupt():
+    """Hold a Ctrl-C back until the case being computed ends; yield the check made after each.
+
+    Python's handler would raise KeyboardInterrupt wherever the signal lands, inside the
+    solver's or the integrator's callbacks too, which then fail, print their state and give
+    a cut-short case. Here the first press is recorded and raised by the check (or at the end
+    of the block); a second press raises at once. Only Python's own handler is replaced, in
+    the main thread; an ignored or custom SIGINT is left alone.
+    """
+    pressed = []
+
+    def stop() -> None:
+        if pressed:
+            raise KeyboardInterrupt("sweep interrupted")
+
+    is_main = threading.current_thread() is threading.main_thread()
+    if not is_main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield stop
+        return
+
+    def hold(signum, frame) -> None:
+        stop()  # pressed again: now
+        pressed.append(signum)
+
+    signal.signal(signal.SIGINT, hold)
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    stop()
+
+
 def _context():
     """Start method of the worker processes: never a plain fork of this process, whose CasADi
     and Ipopt state (threads, solver memory) may be mid-flight. A forkserver that has only
@@ -176,6 +229,60 @@ def _context():
         context.set_forkserver_preload(["ccm_opt.studies.sweeps.chunks"])
         return context
     return multiprocessing.get_context("spawn")
+
+
+def _start_worker(sweep_pid: int) -> None:
+    """The initializer of every local worker.
+
+    Ctrl-C belongs to the sweep's process, which stops the workers: a worker that caught it
+    would record its cut-short cases as results. And a worker must not outlive the sweep: its
+    parent is the forkserver, which lives as long as any worker does, so the worker watches
+    the sweep's process itself (a thread waiting on it) and, on Linux, is killed by the kernel
+    if its parent dies.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    watch = threading.Thread(
+        target=_end_with, args=(sweep_pid, os.getppid()), name="ccm_opt-sweep-watch", daemon=True
+    )
+    watch.start()
+
+
+def _end_with(sweep_pid: int, parent: int) -> None:
+    """End this worker when the sweep's process ends (or when this worker is orphaned)."""
+    try:  # Linux: a descriptor that becomes readable when the process ends, exactly
+        handle = os.pidfd_open(sweep_pid)
+    except (AttributeError, OSError):  # no pidfd (or the process is gone already): poll
+        handle = None
+    if handle is not None:
+        select.select([handle], [], [])
+    else:
+        while os.getppid() == parent:
+            try:
+                os.kill(sweep_pid, 0)
+            except ProcessLookupError:
+                break
+            except OSError:  # no permission to signal it: it exists
+                pass
+            time.sleep(0.25)
+    os._exit(1)
+
+
+def _stop_workers(pool) -> None:
+    """Stop a pool now: cancel what has not started and end the workers, whose chunks then
+    have no table (the pool would otherwise wait for them to finish)."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python 3.14 and later
+    if terminate is not None:
+        terminate()
+        return
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # gone after shutdown
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
 
 
 def _collect(finished, futures: dict, on_done, failures: list) -> None:

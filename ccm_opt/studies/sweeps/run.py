@@ -17,18 +17,26 @@ fixed chunks (in C order of the grid); each chunk is one unit of work:
 Chunks run serially, on local processes (``workers=N``) or on a Dask cluster
 (``scheduler=``). A chunk's result depends only on its cases, so every executor gives the
 same table. With ``store=`` each chunk is written, as it finishes, to a Parquet file of a
-store directory (temporary name, then an atomic rename) beside a ``manifest.json`` recording
-the grid, the mode, the options and the chunking; ``resume=True`` carries on after an
-interruption without recomputing finished chunks, and a store of another sweep is refused.
+store directory (temporary name, then an atomic rename, and its checksum recorded) beside a
+``manifest.json`` recording the grid, the mode, the options and the chunking; ``resume=True``
+carries on after an interruption without recomputing finished chunks, a store of another
+sweep is refused, and so is a second sweep writing a store at the same time
+(:mod:`~ccm_opt.studies.sweeps.store`). A chunk is stored only when every case of it
+finished: a Ctrl-C stops the sweep and never leaves a cut-short case in the store.
+
+Sizes are checked before anything is allocated: a grid of more than ``max_cases`` cases
+(:data:`MAX_CASES` by default) is refused, naming its size and how to raise the limit.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
 import time
-from dataclasses import dataclass
+from collections.abc import Mapping, Sized
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -41,19 +49,39 @@ from ..._validation import time_weight as time_weight_of
 from ...errors import InvalidParameterError, SweepIncompleteError
 from ...models.objectives import OBJECTIVES
 from ...optimize.radius import IPOPT_DEFAULTS
+from ...optimize.results import status_categorical
 from ..experiment import check_case_options, mark_best
-from .chunks import AXES, SweepSpec, chunk_rows
+from .chunks import AXES, STATUS_DETAIL, SweepSpec, chunk_rows
 from .executors import connect, execute
-from .store import MANIFEST, chunk_name, prepare_store, read_chunks, valid_chunk, write_chunk
+from .store import check_store, open_store, read_store, write_chunk
 
 __all__ = [
     "AXES",
+    "MAX_CASES",
     "MODES",
+    "STATUS_CODES",
     "SweepIncompleteError",
     "SweepResult",
+    "check_grid_size",
     "load_sweep",
     "sweep",
 ]
+
+MAX_CASES = 10_000_000
+"""The largest sweep :func:`sweep` runs unless told otherwise (``max_cases=``, CLI
+``--max-cases``): ten million cases, a table of about 2 GB in memory, and hours of work in
+``mode="experiment"``. A grid is measured before anything is allocated."""
+
+STATUS_CODES = {
+    "Evaluated": "kkt with radii: the given radius breaks no limit",
+    "Infeasible_Limits": "the case breaks a limit, named in detail (and in limit)",
+    "Failed": "the case's solve or simulation raised an error, shown in detail",
+}
+"""The status codes a sweep itself gives, beside those of the solve and the simulation: a
+``kkt`` row has the codes of :func:`ccm_opt.optimize_radius_batch` (Ipopt's return status
+such as ``Solve_Succeeded``, or why a case is infeasible), an ``experiment`` row those of
+:func:`ccm_opt.studies.experiment.simulate_cases` (``Simulated``, ``Not_Flown``,
+``Simulation_Incomplete``, ...)."""
 
 MODES = ("kkt", "experiment")
 """``kkt``: batched Ipopt solve per chunk; ``experiment``: one simulation per case."""
@@ -73,6 +101,11 @@ class SweepResult:
         the grid), the five :data:`AXES` columns, then the mode's columns (those of
         :func:`ccm_opt.optimize_radius_batch` for ``kkt`` without a radius axis, of
         :func:`ccm_opt.studies.experiment.simulate_cases` for ``experiment``; see :func:`sweep`).
+        ``status`` (and ``status_opt`` with radii) is a short code, a pandas Categorical over
+        a finite set (:data:`STATUS_CODES` and those of the solve or the simulation, the
+        solve's first: :func:`ccm_opt.optimize.results.status_categorical`); the
+        per-case text (numbers, messages) is in ``detail`` (``detail_opt``), ``""`` when
+        there is nothing to add.
     axes : dict of str to ndarray
         The grid: the values of each of :data:`AXES`, in order.
     mode : str
@@ -87,6 +120,10 @@ class SweepResult:
         Chunks computed by this call and chunks found finished in the store.
     seconds : float
         Wall time of the call [s].
+    damaged : dict of int to str
+        Chunks of a store read by :func:`load_sweep` whose files are there but not whole
+        (a checksum that does not match, a file that cannot be read), with the reason: their
+        rows are absent, and resuming the sweep recomputes them.
     """
 
     data: pd.DataFrame
@@ -98,6 +135,7 @@ class SweepResult:
     chunks_computed: int = 0
     chunks_reused: int = 0
     seconds: float = float("nan")
+    damaged: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.data)
@@ -105,6 +143,8 @@ class SweepResult:
     def __repr__(self) -> str:
         grid = " x ".join(f"{k}[{len(v)}]" for k, v in self.axes.items())
         state = "complete" if self.complete else "partial"
+        if self.damaged:
+            state += f", damaged chunks {sorted(self.damaged)}"
         where = f", store={str(self.store)!r}" if self.store else ""
         return f"<SweepResult mode={self.mode!r} {grid}: {len(self)} rows, {state}{where}>"
 
@@ -212,17 +252,21 @@ def _assemble(spec: SweepSpec, frames: list[pd.DataFrame]) -> pd.DataFrame:
     data = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     if len(data):
         data = data.sort_values("case", kind="stable").reset_index(drop=True)
+        for status in STATUS_DETAIL:
+            if status in data:  # a few codes over any number of rows
+                data[status] = status_categorical(data[status].to_numpy())
         if "r_sphere" in spec.axes:
             by = [k for k in AXES if k != "r_sphere"]
             data["best"] = mark_best(data, by).to_numpy()
     return data
 
 
-def _result(spec, data, store, complete, computed, reused, seconds) -> SweepResult:
+def _result(spec, data, store, complete, computed, reused, seconds, damaged=None):
     axes = {k: np.asarray(v, dtype=float) for k, v in spec.axes.items()}
     return SweepResult(
-        data, axes, spec.mode, spec.options, store, complete, computed, reused, seconds
-    )
+        data, axes, spec.mode, spec.options, store, complete, computed, reused, seconds,
+        dict(damaged or {}),
+    )  # fmt: skip
 
 
 # ------------------------------------------------------------------------------ driver
@@ -259,7 +303,67 @@ def _options(mode, objective, time_weight, limit_tol, ipopt_options, integrator_
     return options
 
 
-def _spec(mode, grids: dict, options, chunk_size) -> SweepSpec:
+def check_grid_size(sizes: Mapping[str, int], max_cases: int = MAX_CASES, given=None) -> int:
+    """The number of cases of a grid with these axis lengths, refused above ``max_cases``.
+
+    Called before any grid is allocated (with lengths counted, not values made), so that a
+    grid too large is an error naming its size instead of a process killed for its memory.
+
+    Parameters
+    ----------
+    sizes : mapping of str to int
+        The number of values of each axis, by name.
+    max_cases : int, default :data:`MAX_CASES`
+        The largest number of cases allowed.
+    given : mapping of str to object, optional
+        What was given for each axis (the text of a command-line range, say), shown in the
+        error; default the lengths.
+
+    Returns
+    -------
+    int
+        The number of cases, the product of ``sizes``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming the largest axis, the grid's shape and size, and the limit.
+
+    Examples
+    --------
+    >>> check_grid_size({"speed": 9, "detection_distance": 18})
+    162
+    >>> check_grid_size({"speed": 1_000_000_001}, given={"speed": "0:1e9:1"})
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: speed='0:1e9:1': gives a grid of 1,000,000,001 cases ...
+    """
+    max_cases = whole_number("max_cases", max_cases)
+    n = math.prod(int(v) for v in sizes.values())
+    if n > max_cases:
+        name = max(sizes, key=lambda k: sizes[k])
+        shape = " x ".join(f"{k} {sizes[k]:,}" for k in sizes)
+        value = (given or {}).get(name, sizes[name])
+        raise InvalidParameterError(
+            name,
+            value,
+            f"gives a grid of {n:,} cases ({shape}), more than the limit of {max_cases:,}: "
+            "pass max_cases= (CLI --max-cases) to allow more",
+        )
+    return n
+
+
+def _length(value) -> int:
+    """The number of values of a grid as given, without making an array of it."""
+    if value is None:
+        return 1
+    if isinstance(value, np.ndarray):
+        return int(value.size)
+    return len(value) if isinstance(value, Sized) and not isinstance(value, str) else 1
+
+
+def _spec(mode, grids: dict, options, chunk_size, max_cases) -> SweepSpec:
+    check_grid_size({k: _length(v) for k, v in grids.items() if v is not None}, max_cases)
     axes = {}
     for name in AXES:
         if grids[name] is not None:
@@ -296,6 +400,7 @@ def sweep(
     scheduler=None,
     chunk_size: int | None = None,
     progress: bool | None = None,
+    max_cases: int = MAX_CASES,
     limit_tol: float | None = None,
     ipopt_options: dict | None = None,
     integrator_options: dict | None = None,
@@ -320,11 +425,14 @@ def sweep(
         Price of one second of maneuver [m^2/s^4].
     store : str or path-like, optional
         Directory for the checkpoint store: a ``manifest.json`` (grid, mode, options,
-        chunking and their hash) and one Parquet file per finished chunk, each written
-        under a temporary name and renamed atomically.
+        chunking and their hash), one Parquet file per finished chunk, each written under a
+        temporary name and renamed atomically, and their checksums. The sweep locks it while
+        it runs: a second sweep into the same store is refused
+        (:class:`~ccm_opt.errors.StoreLockedError`).
     resume : bool, default False
-        Carry on the sweep in ``store``: finished chunks are read, not recomputed. A store
-        made by a different grid or options is refused; an empty or absent store starts.
+        Carry on the sweep in ``store``: finished chunks are read, not recomputed, and a
+        chunk file that is not whole is recomputed. A store made by a different grid or
+        options is refused; an empty or absent store starts.
     workers : int, optional
         Local worker processes (forked from a fresh forkserver, or spawned); default serial.
         As with any such pool, a script must call :func:`sweep` under
@@ -337,6 +445,9 @@ def sweep(
     progress : bool, optional
         Progress bar (tqdm) on standard error: default when it is a terminal; True always,
         False never.
+    max_cases : int, default :data:`MAX_CASES`
+        The largest grid allowed, checked before anything is allocated
+        (:func:`check_grid_size`).
     limit_tol, integrator_options
         ``mode="experiment"`` only: the relative tolerance of the limit checks on measured
         values (default 1e-6) and options of the simulator's integrator.
@@ -351,18 +462,25 @@ def sweep(
         status, limit, r2, r_min, r_max, a_region2, a_region13, cost`` of the given radius
         and ``r_sphere_opt, cost_opt, active_opt, status_opt`` of the KKT optimum; for
         ``experiment`` the measured columns of :func:`~ccm_opt.studies.experiment.simulate_cases`.
-        With radii, ``best`` marks the cheapest feasible radius of each case.
+        With radii, ``best`` marks the cheapest feasible radius of each case. Each
+        ``status`` is a short code (a Categorical; :data:`STATUS_CODES`), its text in
+        ``detail``.
 
     Raises
     ------
     InvalidParameterError
-        Before any work: empty, non-finite, non-positive or repeated grid values, a detection
-        distance not beyond every obstacle radius, unknown or misplaced options, a store
-        that cannot be written or holds another sweep, bad ``workers`` or ``chunk_size``,
-        an unreachable scheduler.
+        Before any work: empty, non-finite, non-positive or repeated grid values, a grid of
+        more than ``max_cases`` cases, a detection distance not beyond every obstacle radius,
+        unknown or misplaced options, a store that is not a path, cannot be written or holds
+        another sweep, bad ``workers`` or ``chunk_size``, an unreachable scheduler.
+    StoreLockedError
+        When another process is writing ``store``; nothing is computed.
     SweepIncompleteError
         When whole chunks failed (a lost process); the others are in the store. A case
         whose solve or simulation fails is not an error: its row has the status.
+    KeyboardInterrupt
+        On Ctrl-C; the chunks finished before it are in the store, and no chunk it cut
+        short.
 
     Examples
     --------
@@ -382,39 +500,53 @@ def sweep(
         "obstacle_radius": obstacle_radius,
         "a_max": a_max,
     }
-    spec = _spec(mode, grids, options, chunk_size)
+    spec = _spec(mode, grids, options, chunk_size, max_cases)
     whole_number("workers", workers, allow_none=True)
+    for name, value in (("resume", resume), ("progress", progress)):
+        if not (isinstance(value, bool | np.bool_) or (name == "progress" and value is None)):
+            raise InvalidParameterError(name, value, "must be True or False")
     if scheduler is not None and workers is not None:
         raise InvalidParameterError("workers", workers, "give workers or scheduler, not both")
     if resume and store is None:
         raise InvalidParameterError("resume", resume, "needs a store to resume from")
+    if store is not None:
+        check_store(store)
     client, owned = connect(scheduler) if scheduler is not None else (None, False)
     try:
-        path, done = prepare_store(store, spec, resume) if store is not None else (None, set())
-        todo = [k for k in range(spec.n_chunks) if k not in done]
-        frames: dict[int, pd.DataFrame] = {}
-        show = sys.stderr.isatty() if progress is None else bool(progress)
-        reused_rows = sum(chunk_rows(spec, k) for k in done)
-        with tqdm(
-            total=spec.n_cases,
-            initial=reused_rows,
-            unit="case",
-            disable=not show,
-            desc=f"sweep ({mode})",
-            smoothing=0.1,
-        ) as bar:
-
-            def on_done(k: int, frame: pd.DataFrame) -> None:
-                if path is not None:
-                    write_chunk(path, spec, k, frame)
-                else:
-                    frames[k] = frame
-                bar.update(len(frame))
-
-            failures = execute(spec, todo, workers or 1, client, on_done) if todo else []
+        with contextlib.ExitStack() as held:
+            if store is not None:  # locked until the sweep ends
+                path, done = held.enter_context(open_store(store, spec, resume))
+            else:
+                path, done = None, {}
+            result = _run(spec, path, done, workers, client, progress, start)
     finally:
         if owned:
             client.close()
+    return result
+
+
+def _run(spec, path, done, workers, client, progress, start) -> SweepResult:
+    """Compute the chunks not ``done`` (the store, if any, held): the whole table."""
+    todo = [k for k in range(spec.n_chunks) if k not in done]
+    frames: dict[int, pd.DataFrame] = dict(done)
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    reused_rows = sum(chunk_rows(spec, k) for k in done)
+    with tqdm(
+        total=spec.n_cases,
+        initial=reused_rows,
+        unit="case",
+        disable=not show,
+        desc=f"sweep ({spec.mode})",
+        smoothing=0.1,
+    ) as bar:
+
+        def on_done(k: int, frame: pd.DataFrame) -> None:
+            if path is not None:
+                write_chunk(path, spec, k, frame)
+            frames[k] = frame
+            bar.update(len(frame))
+
+        failures = execute(spec, todo, workers or 1, client, on_done) if todo else []
     if failures:
         k, err = failures[0]
         kept = f"the finished ones are in {str(path)!r}: run again with resume=True"
@@ -424,9 +556,7 @@ def sweep(
             f"{len(failures)} of {spec.n_chunks} chunks failed (chunk {k}: "
             f"{type(err).__name__}: {err}); {kept}"
         )
-    chunks = range(spec.n_chunks)
-    parts = read_chunks(path, chunks) if path is not None else [frames[k] for k in chunks]
-    data = _assemble(spec, parts)
+    data = _assemble(spec, [frames[k] for k in range(spec.n_chunks)])
     return _result(spec, data, path, True, len(todo), len(done), time.perf_counter() - start)
 
 
@@ -438,15 +568,21 @@ def load_sweep(store) -> SweepResult:
     store : str or path-like
         A directory written by :func:`sweep`.
 
+    Another process may be writing the store: it is read as it stands, without waiting, each
+    chunk whole or absent, never a mix. A store of the previous format (``ccm_opt.sweep/1``,
+    whose status columns held their text) is read too, its statuses split into code and
+    detail.
+
     Returns
     -------
     SweepResult
-        The rows of the finished chunks; ``complete`` says whether every chunk is there.
+        The rows of the finished chunks; ``complete`` says whether every chunk is there, and
+        ``damaged`` lists the chunk files that are there but not whole (their rows absent).
 
     Raises
     ------
     InvalidParameterError
-        When ``store`` has no readable manifest.
+        When ``store`` is not a path or has no readable manifest.
 
     Examples
     --------
@@ -459,20 +595,7 @@ def load_sweep(store) -> SweepResult:
     >>> len(res), res.complete
     (2, True)
     """
-    path = Path(store)
-    try:
-        record = json.loads((path / MANIFEST).read_text())
-        axes = {k: tuple(v) for k, v in record["axes"].items()}
-        spec = SweepSpec(axes, record["mode"], record["options"], int(record["chunk_size"]))
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise InvalidParameterError(
-            "store", str(store), f"is not a readable sweep store: {err}"
-        ) from None
-    chunks = [
-        k
-        for k in range(spec.n_chunks)
-        if (path / chunk_name(k)).exists() and valid_chunk(path / chunk_name(k), spec, k)
-    ]
-    data = _assemble(spec, read_chunks(path, chunks))
-    complete = len(chunks) == spec.n_chunks
-    return _result(spec, data, path, complete, 0, len(chunks), float("nan"))
+    spec, frames, damaged = read_store(store)
+    data = _assemble(spec, [frames[k] for k in sorted(frames)])
+    complete = len(frames) == spec.n_chunks
+    return _result(spec, data, Path(store), complete, 0, len(frames), float("nan"), damaged)
