@@ -12,10 +12,12 @@ Subcommands::
     ccm-opt sweep --speed 20:100:10 --detection-distance 100:1000:100 [--r-sphere 50:500:1]
                   [--mode kkt|experiment] [--obstacle-radius 50] [--a-max-g 5] [--objective ...]
                   [--store DIR [--resume]] [--workers N | --scheduler tcp://host:8786]
-                  [--chunk-size N] [--output table.csv|.parquet|.json] [--no-progress]
+                  [--chunk-size N] [--max-cases N] [--output table.csv|.parquet|.json]
+                  [--no-progress]
     ccm-opt compare (--scenario NAME|FILE.toml | --table 5|7) [--obstacle-radius R]
                     [--a-max-g G] [--space plane|3d] [--format text|csv|json]
     ccm-opt figures --out DIR [--pdf] [--only NAME ...] [--dpi 100] | --list
+    ccm-opt --version
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from .._version import __version__
 from ..errors import CCMError
 from .compare import add_compare_command
 from .figures import add_figures_command
@@ -41,6 +44,7 @@ def _parser() -> argparse.ArgumentParser:
         prog="ccm-opt",
         description="Collision cone method: optimal avoidance radius, thesis tables, replays.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for add in (
         add_optimize_command,

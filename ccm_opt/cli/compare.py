@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 
 import pandas as pd
 
+from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..ocp.driver import compare_with_optimal
 from ..sim.obstacles import Obstacle
@@ -95,6 +97,7 @@ def run_compare(args: argparse.Namespace) -> int:
             vehicle = Vehicle(args.a_max_g * G0, scenario.vehicle.speed_min,
                               scenario.vehicle.speed_max)  # fmt: skip
             scenario = scenario.replace(vehicle=vehicle)
+        _check_sizable(scenario, args.scenario)
         table = compare_with_optimal(scenario, space=args.space)
     if args.format == "csv":
         print(table.to_csv().rstrip("\n"))
@@ -105,3 +108,18 @@ def run_compare(args: argparse.Namespace) -> int:
         with pd.option_context("display.width", 200, "display.max_colwidth", 70):
             print(table.to_string(float_format=trim))
     return 0
+
+
+def _check_sizable(scenario, name: str) -> None:
+    """The flags a scenario needs before the CCM radii can be sized, named together."""
+    missing = []
+    if not math.isfinite(scenario.vehicle.a_max):
+        missing.append("--a-max-g G (the scenario's vehicle has no a_max)")
+    if scenario.obstacle.radius <= 0:
+        missing.append("--obstacle-radius R > 0 (the scenario's obstacle is a point)")
+    if missing:
+        raise InvalidParameterError(
+            "--scenario",
+            name,
+            "comparing with the optimal trajectory needs " + " and ".join(missing),
+        )

@@ -93,7 +93,7 @@ def run_optimize(args: argparse.Namespace) -> int:
         return 0
     g = G0
     if not sol.feasible:
-        print(f"status      {sol.status}\nfeasible    False")
+        print(f"status      {sol.status}\ndetail      {sol.detail}\nfeasible    False")
         return 0
     lines = [
         f"status      {sol.status}",

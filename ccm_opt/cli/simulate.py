@@ -9,9 +9,12 @@ the table of :func:`~ccm_opt.studies.comparisons.compare_forms` (with ``--direct
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
+from .._validation import check_output_path
+from ..errors import InvalidParameterError
 from ..sim.guidance.planar import MANEUVERS
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, load_scenario
@@ -106,6 +109,10 @@ def scenario_from_name(name: str) -> Scenario:
     """
     if name in _THESIS_NAMES:
         return thesis_scenario(int(name[-1]))
+    if not Path(name).suffix and not Path(name).exists():
+        raise InvalidParameterError(
+            "--scenario", name, f"is neither a preset ({', '.join(_THESIS_NAMES)}) nor a file"
+        )
     return load_scenario(name)
 
 
@@ -141,10 +148,13 @@ def comparison_text(table) -> str:
     settled clearance min_distance peak_a_lat_g energy settle_time plane_deviation
     rejoin_offset rejoin_heading_error_deg
     """
-    body = table.drop(columns=["status"]).to_string(formatters={
-        c: _format for c in table.columns if c != "status"})  # fmt: skip
+    text = [c for c in ("status", "detail") if c in table.columns]
+    body = table.drop(columns=text).to_string(formatters={
+        c: _format for c in table.columns if c not in text})  # fmt: skip
+    details = list(table["detail"]) if "detail" in table.columns else [""] * len(table)
+    rows = zip(table["status"].items(), details, strict=True)
     notes = [f"  {' / '.join(str(k) for k in np.atleast_1d(key))}: {status}"
-             for key, status in table["status"].items()]  # fmt: skip
+             + (f" ({detail})" if detail else "") for (key, status), detail in rows]  # fmt: skip
     return "\n".join([body, "status:", *notes])
 
 
@@ -173,6 +183,16 @@ def run_simulate(args) -> int:
     >>> code
     0
     """
+    if args.csv:
+        check_output_path("--csv", args.csv, [".csv"])
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from matplotlib.figure import Figure
+
+        kinds = Figure().canvas.get_supported_filetypes()
+        check_output_path("--plot", args.plot, [f".{k}" for k in kinds])
     scenario = scenario_from_name(args.scenario)
     form = getattr(args, "form", "geometric")
     options = dict(t_final=args.t_final, dt=args.dt, guidance_rate=args.guidance_rate)
@@ -184,14 +204,13 @@ def run_simulate(args) -> int:
     print(f"maneuver   {traj.maneuver}, {form} form, r_sphere {traj.r_sphere:g} m")
     print(f"radius     {traj.radius_source}")
     print(f"status     {traj.status}")
+    if traj.detail:
+        print(f"detail     {traj.detail}")
     print(traj.events_dataframe().to_string(index=False))
     print(traj.metrics().to_series().to_string())
     if args.csv:
         traj.to_dataframe().to_csv(args.csv, index=False)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
         from ..plots.replay import plot_replay
 
         plot_replay(traj, args.plot)

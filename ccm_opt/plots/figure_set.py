@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .._validation import real_number
+from .._validation import check_output_folder, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..optimize.joint import pareto_front
@@ -144,7 +144,8 @@ def write_figures(out, formats=("png",), names=None, dpi: int = 100) -> list[Pat
     Raises
     ------
     InvalidParameterError
-        For an unknown format or figure name, or a non-positive dpi (before any work).
+        For an unknown format or figure name, a non-positive dpi, or a folder that cannot be
+        created or written (before any work).
 
     Examples
     --------
@@ -168,8 +169,7 @@ def write_figures(out, formats=("png",), names=None, dpi: int = 100) -> list[Pat
         if name not in FIGURES:
             raise InvalidParameterError("names", name, f"is not a figure; {list(FIGURES)}")
     real_number("dpi", dpi, positive=True)
-    folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = check_output_folder("out", out)
     written = []
     for name in [n for n in FIGURES if n in chosen]:
         fig = FIGURES[name][0]()

@@ -22,6 +22,10 @@ field), and load from and save to TOML files so that a study can be kept::
     [vehicle]                  # optional; limits default to none
     a_max = 49.03325
 
+A radius sized by :func:`ccm_opt.optimize_radius` is written as its number with the whole
+solution in a ``[radius_solution]`` table, so that a saved scenario reads back equal, with the
+same ``radius_source``.
+
 A 3D scenario adds ``plane = "3d"`` and, optionally, ``avoidance = "away"`` (the default),
 ``"horizontal"``, ``"vertical"``, an angle about the velocity [rad] or a NED vector
 ``[n, e, d]`` (see :mod:`ccm_opt.models.frames`). Planar files need no ``avoidance`` key and are
@@ -43,10 +47,11 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-from .._validation import real_number, vector3
+from .._validation import check_output_path, path_value, real_number, vector3
 from ..errors import InvalidParameterError
 from ..models.frames import avoidance_direction, parse_avoidance
 from ..optimize.radius import optimize_radius
+from ..optimize.results import RadiusSolution
 from .obstacles import Obstacle, Static
 from .vehicles import PointMass, Vehicle
 
@@ -260,8 +265,10 @@ class Scenario:
     def to_dict(self) -> dict:
         """Plain data for a TOML file (see the module notes for the layout).
 
-        A radius chosen by ``optimize_radius`` is written as its number, with the reason in the
-        informational key ``radius_source``.
+        A radius chosen by ``optimize_radius`` is written as its number, with the whole solution
+        (multipliers and certificate included) in the table ``[radius_solution]`` and, for the
+        reader of the file, the reason in the informational key ``radius_source``; so
+        ``Scenario.from_dict(s.to_dict()) == s``.
         """
         out: dict[str, Any] = {}
         if self.name:
@@ -280,6 +287,7 @@ class Scenario:
             out["objective"] = self.objective
         if self.radius_solution is not None:
             out["radius_source"] = self.radius_source
+            out["radius_solution"] = self.radius_solution.to_dict()
         if self.obstacle.motion != Static():
             raise InvalidParameterError(
                 "obstacle.motion", self.obstacle.motion, "only a static obstacle has a TOML form"
@@ -299,7 +307,7 @@ class Scenario:
             raise InvalidParameterError("scenario", data, "must be a table of fields")
         data = dict(data)
         data.pop("radius_source", None)  # informational only
-        known = {f.name for f in dataclasses.fields(cls)} - {"radius_solution"}
+        known = {f.name for f in dataclasses.fields(cls)}
         for key in data:
             if key not in known:
                 raise InvalidParameterError(
@@ -324,6 +332,8 @@ class Scenario:
                 key = sorted(unknown)[0]
                 raise InvalidParameterError(f"vehicle.{key}", vehicle[key], "unknown field")
             data["vehicle"] = Vehicle(**vehicle)
+        if isinstance(data.get("radius_solution"), dict):
+            data["radius_solution"] = RadiusSolution.from_dict(data["radius_solution"])
         return cls(**data)
 
     def to_toml(self, path: str | Path) -> Path:
@@ -339,7 +349,7 @@ class Scenario:
 def _check_solution(solution, r_sphere: float, speed: float, dd: float, ro: float) -> None:
     """A radius solution flies only the case it was sized for, and only if it is feasible."""
     if not getattr(solution, "feasible", False):
-        status = getattr(solution, "status", "?")
+        status = ": ".join(filter(None, (getattr(solution, k, "") for k in ("status", "detail"))))
         raise InvalidParameterError(
             "r_sphere", solution.r_sphere, f"the radius solution is infeasible: {status}"
         )
@@ -424,7 +434,7 @@ def _sized(scenario: Scenario) -> Scenario:
     )
     if not sol.feasible:
         raise InvalidParameterError(
-            "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}"
+            "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}: {sol.detail}"
         )
     return dataclasses.replace(scenario, r_sphere=sol.r_sphere, radius_solution=sol)
 
@@ -447,7 +457,8 @@ def save_scenario(scenario: Scenario, path: str | Path) -> Path:
     Raises
     ------
     InvalidParameterError
-        When ``scenario`` is not a :class:`Scenario`.
+        When ``scenario`` is not a :class:`Scenario`, ``path`` is not a path ending in
+        ``.toml``, its folder does not exist or the file cannot be written (before writing).
 
     Examples
     --------
@@ -460,8 +471,12 @@ def save_scenario(scenario: Scenario, path: str | Path) -> Path:
     """
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
-    path = Path(path)
-    path.write_text(tomli_w.dumps(scenario.to_dict()))
+    path = check_output_path("path", path, [".toml"])
+    text = tomli_w.dumps(scenario.to_dict())
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise InvalidParameterError("path", str(path), f"cannot be written: {err}") from None
     return path
 
 
@@ -481,8 +496,8 @@ def load_scenario(path: str | Path) -> Scenario:
     Raises
     ------
     InvalidParameterError
-        For a missing or unreadable file, TOML syntax errors, unknown or missing fields, and
-        every check of :class:`Scenario`.
+        For a path that is not one, a missing or unreadable file, a file that is not UTF-8,
+        TOML syntax errors, unknown or missing fields, and every check of :class:`Scenario`.
 
     Examples
     --------
@@ -493,11 +508,17 @@ def load_scenario(path: str | Path) -> Scenario:
     >>> load_scenario(path).plane
     'vertical'
     """
-    path = Path(path)
+    path = path_value("path", path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise InvalidParameterError("path", str(path), f"cannot be read: {err}") from None
+    except UnicodeDecodeError as err:
+        raise InvalidParameterError(
+            "path",
+            str(path),
+            f"is not UTF-8 text, as TOML must be: {err.reason} at byte {err.start}",
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -213,7 +213,8 @@ def _note(bad, th, sol_row, printed, params) -> str:
     """Explain a disagreement: what the equations give at the thesis's own radius."""
     if (printed is None) != (not sol_row["feasible"]):
         said = "no solution" if printed is None else "a solution"
-        return f"the thesis reports {said}; ours: {sol_row['status']}"
+        ours = ": ".join(str(sol_row[k]) for k in ("status", "detail") if sol_row[k])
+        return f"the thesis reports {said}; ours: {ours}"
     v, dd, rs = sol_row["speed"], sol_row["detection_distance"], th["r_sphere"]
     a_lat = geometry.maneuver.named(v, dd, rs)["a_lat"]
     cost = geometry.pointwise_cost(v, dd, rs) / geometry.G0**2
