@@ -5,7 +5,13 @@ from __future__ import annotations
 
 import contextlib
 import io
+import math
+from decimal import ROUND_CEILING, ROUND_DOWN, ROUND_FLOOR, ROUND_HALF_UP, Decimal
 from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar
 
 import ccm_opt
 from ccm_opt import G0, Obstacle, Scenario, Vehicle, geometry, thesis
@@ -48,3 +54,126 @@ def test_the_reproduce_command_prints_what_it_printed():
     with contextlib.redirect_stdout(out):
         assert main(["reproduce"]) == 0
     assert out.getvalue() == (DATA / "reproduce.txt").read_text()
+
+
+# ---------------------------------------------------------------------------------------------
+# "## The thesis's tables" and "## What the numbers say": each figure computed here with the
+# closed forms (Eqs. 3.6, 4.8, 6.8, 6.13, 6.14), independently of the package's solvers
+
+
+def _digits_of(text):
+    return len(text.partition(".")[2])
+
+
+def _prints_as(x, text, rule):
+    """``x`` rounded half up or truncated (``rule``: "round", "truncate", "ceil", "floor" or
+    "either") to the decimals of ``text`` is the printed value."""
+    modes = {"round": ROUND_HALF_UP, "truncate": ROUND_DOWN, "ceil": ROUND_CEILING,
+             "floor": ROUND_FLOOR}  # fmt: skip
+    chosen = ("round", "truncate") if rule == "either" else (rule,)
+    step = Decimal(1).scaleb(-_digits_of(text))
+    return any(Decimal(float(x)).quantize(step, rounding=modes[m]) == Decimal(text)
+               for m in chosen)  # fmt: skip
+
+
+def _cells(v, dd, rs, g):
+    """a_region2 [g], a_region13 [g], L [g^2] at a radius (Eqs. 3.6, 4.8, 6.14)."""
+    r2 = (dd**2 - rs**2) / (2 * rs)
+    a2, a13 = v**2 / rs / g, v**2 / r2 / g
+    return a2, a13, a2**2 + a13**2
+
+
+def _cases(number):
+    """(parameter, V, dd, printed cells) of the rows with a solution."""
+    for param, row in thesis.PRINTED[number].items():
+        if row is not None:
+            v, dd = (75.0, float(param)) if number == 5 else (float(param), 200.0)
+            yield param, v, dd, row
+
+
+def _solve(v, dd, g):
+    """Eq. 6.14's optimum at a_max = 5 g: its stationary point (scalar search, which does not
+    depend on g) clipped to Eq. 6.13's bounds, then the bounds as whole metres."""
+    k = v**2 / (5 * g)
+    lo, hi = max(50.0, k), -k + math.sqrt(k**2 + dd**2)
+    free = minimize_scalar(lambda r: _cells(v, dd, r, 1.0)[2], bounds=(1e-3 * dd, dd),
+                           method="bounded", options={"xatol": 1e-10}).x  # fmt: skip
+    rs = min(max(free, lo), hi)
+    return (lo, hi, rs, *_cells(v, dd, rs, g))
+
+
+def _disagreeing(g):
+    """{(table, parameter, quantity)} of the cells whose digits ours does not give."""
+    out = set()
+    for number in (5, 7):
+        rules = thesis.printed_rounding(number)["rule"]
+        for param, v, dd, row in _cases(number):
+            for q, x, text in zip(thesis.QUANTITIES, _solve(v, dd, g), row, strict=True):
+                if not _prints_as(x, text, rules[q]):
+                    out.add((number, param, q))
+    return out
+
+
+def test_g_9_81_does_not_reproduce_the_tables():
+    # "with it, Table 5 dd = 700 m gives a_region2 = 1.565 g (printed 1.57) and L = 3.844 g^2
+    # (3.85), and Table 7 V = 70 m/s gives L = 35.73 g^2 (35.8) ... V = 50 m/s's a_region2
+    # agrees (2.434 g)"
+    standard, rounded_g = _disagreeing(G0), _disagreeing(9.81)
+    assert standard == {(5, 200, "a_region2_g"), (5, 200, "a_region13_g"), (5, 400, "r_sphere"),
+                        (5, 800, "a_region13_g"), (7, 30, "a_region13_g"),
+                        (7, 50, "a_region2_g")}  # fmt: skip
+    assert rounded_g - standard == {(5, 700, "a_region2_g"), (5, 700, "cost_g2"),
+                                    (7, 70, "cost_g2")}  # fmt: skip
+    assert standard - rounded_g == {(7, 50, "a_region2_g")}
+    _, _, _, a2, _, cost = _solve(75.0, 700.0, 9.81)
+    assert (round(a2, 4), round(cost, 4)) == (1.5648, 3.8441)
+    assert round(_solve(70.0, 200.0, 9.81)[5], 2) == 35.73
+    assert round(_solve(50.0, 200.0, 9.81)[3], 3) == 2.434
+
+
+def test_the_printed_digits_pin_g():
+    # "its printed accelerations and L ... need 9.8027 < g <= 9.8077 m/s^2 (rounded or
+    # truncated) at the thesis's own radii": scan g and keep the values every cell allows
+    # (bar the two a_region13 cells that follow from no rounding of the thesis's radius)
+    g = np.arange(9.79, 9.83, 1e-6)
+    ok = np.ones_like(g, dtype=bool)
+    for number in (5, 7):
+        for param, v, dd, row in _cases(number):
+            values = _cells(v, dd, float(row[2]), g)
+            for q, x, text in zip(thesis.QUANTITIES[3:], values, row[3:], strict=True):
+                if (number, param, q) in {(5, 800, "a_region13_g"), (7, 30, "a_region13_g")}:
+                    continue
+                scale = 10.0 ** _digits_of(text)
+                target = round(float(text) * scale)
+                ok &= (np.floor(x * scale + 0.5) == target) | (np.floor(x * scale) == target)
+    allowed = g[ok]
+    assert np.all(np.diff(allowed) < 1.5e-6)  # one interval
+    assert (round(allowed.min(), 4), round(allowed.max(), 4)) == (9.8027, 9.8077)
+    assert allowed.min() < G0 < allowed.max() < 9.81
+
+
+def test_energy_saving_on_table5():
+    # "21-37 % less energy ... for dd = 300-1000 m, in a shorter maneuver, at the full 5 g;
+    # at dd = 200 m both objectives sit on R_min and the saving is 0"
+    def energy_and_time(v, dd, rs):  # Eq. 6.8 on the three arcs (Eqs. 4.8, 4.17-4.18)
+        r2 = (dd**2 - rs**2) / (2 * rs)
+        chi1 = math.acos(r2 / (r2 + rs))
+        return 2 * v**3 * chi1 * (1 / r2 + 1 / rs), (2 * r2 * chi1 + 2 * rs * chi1) / v
+
+    study = thesis.compare_objectives(5)
+    saving = {}
+    for dd in range(200, 1001, 100):
+        r_min, _, r_thesis, *_ = _solve(75.0, float(dd), G0)
+        (e_thesis, t_thesis), (e_energy, t_energy) = (
+            energy_and_time(75.0, dd, r) for r in (r_thesis, r_min)
+        )
+        saving[dd] = 1 - e_energy / e_thesis
+        assert study.loc[dd, ("energy_saving", "")] == pytest.approx(saving[dd], abs=1e-9)
+        assert study.loc[dd, ("a_peak_g", "energy")] == pytest.approx(5.0, rel=1e-12)
+        if dd > 200:
+            assert t_energy < t_thesis
+    assert r_min == pytest.approx(75.0**2 / (5 * G0))  # R_min is V^2/a_max: 5 g in region 2
+    assert abs(saving[200]) < 1e-12
+    assert (round(100 * saving[300]), round(100 * saving[1000])) == (21, 37)
+    grows = [saving[dd] for dd in range(300, 1001, 100)]
+    assert grows == sorted(grows)

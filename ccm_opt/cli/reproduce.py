@@ -8,7 +8,7 @@ import json
 import pandas as pd
 
 from ..optimize.radius import METHODS
-from ..studies.thesis import reproduce_table
+from ..studies.thesis import QUANTITIES, printed_rounding, reproduce_table
 from ._format import flat, jsonable, markdown, trim
 
 __all__ = ["add_reproduce_command", "run_reproduce"]
@@ -52,12 +52,35 @@ def add_reproduce_command(subparsers) -> None:
     rep.set_defaults(run=run_reproduce)
 
 
+def _rows(keys) -> str:
+    return ", ".join(str(k) for k in keys) or "-"
+
+
 def _text(number: int, table: pd.DataFrame, method: str) -> str:
-    shown = table.drop(columns=["note"], level=0)
+    # the per-cell verdicts are listed below the table, with their figures
+    cell_verdicts = [c for c in table.columns if c[1] in ("agrees", "reason")]
+    shown = table[[c for c in table.columns if c[0] != "note" and c not in cell_verdicts]]
     body = shown.to_string(float_format=trim, na_rep="-")
+    lines = [
+        f"{_TITLES[number]} - method {method}",
+        body,
+        "Printed digits (rule; rows that only rounding, only truncation, neither rule gives):",
+    ]
+    for q, rule in printed_rounding(number).iterrows():
+        if rule["rule"] in ("ceil", "floor"):
+            lines.append(f"  {q:<13} {rule['rule']:<7} {rule['source']}")
+        else:
+            lines.append(
+                f"  {q:<13} {rule['rule']:<7} rounded {_rows(rule['rounded'])}; truncated "
+                f"{_rows(rule['truncated'])}; neither {_rows(rule['unexplained'])}"
+            )
     agree = int(table[("agrees", "")].sum())
-    lines = [f"{_TITLES[number]} - method {method}", body, f"{agree}/{len(table)} rows agree "
-             "within the printed digits"]  # fmt: skip
+    compared = table[("solution", "thesis")] & table[("solution", "ours")]
+    bad = int((~table.loc[compared, [(q, "agrees") for q in QUANTITIES]]).to_numpy().sum())
+    lines.append(
+        f"{agree}/{len(table)} rows agree to the printed digits; {bad} of "
+        f"{int(compared.sum()) * len(QUANTITIES)} cells do not:"
+    )
     for key, note in table[("note", "")].items():
         if note:
             lines.append(f"  {table.index.name} = {key}: {note}")
@@ -76,7 +99,10 @@ def run_reproduce(args: argparse.Namespace) -> int:
     -------
     int
         0: each table is :func:`~ccm_opt.studies.thesis.reproduce_table`, printed as aligned
-        text with the notes below it, or as CSV, JSON or Markdown with flat column names.
+        text followed by the rule of each column's printed digits
+        (:func:`~ccm_opt.studies.thesis.printed_rounding`) and every disagreeing cell with
+        its reason and figures, or as CSV, JSON or Markdown with flat column names (each
+        cell's ``_agrees`` and ``_reason`` included).
 
     Examples
     --------

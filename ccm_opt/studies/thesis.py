@@ -1,13 +1,16 @@
 """The thesis's tables as data, and their reproduction side by side with ccm_opt's numbers.
 
 Tables 4 and 6 give the parameters of the avoidance-zone optimization (Sec. 6.4.3.1); Tables 5
-and 7 its results. :func:`reproduce_table` solves every row again with the chosen method and
-returns the thesis's value, ours and the difference for each column, with a note wherever the
-two disagree beyond the thesis's printed digits.
+and 7 its results, kept cell by cell as the thesis prints them (:data:`PRINTED`).
+:func:`printed_rounding` finds how the thesis turned each column's exact values into its
+digits; :func:`reproduce_table` solves every row again and calls a cell agreeing only when
+ours, put through that column's rule to the printed digits, is the printed value. Every other
+cell carries a reason from :data:`REASONS` and a note with the figures behind it.
 """
 
 from __future__ import annotations
 
+import decimal
 import math
 
 import numpy as np
@@ -24,14 +27,17 @@ from ..sim.scenario import Scenario
 from ..sim.vehicles import Vehicle
 
 __all__ = [
+    "PRINTED",
     "QUANTITIES",
+    "REASONS",
+    "ROUNDINGS",
     "TABLE4",
     "TABLE5",
     "TABLE6",
     "TABLE7",
-    "TOLERANCES",
     "compare_objectives",
     "optimality_gap",
+    "printed_rounding",
     "reproduce_table",
     "scenario",
     "study_scenario",
@@ -49,55 +55,100 @@ _COLS = ["r_min", "r_max", "r_sphere", "a_region2_g", "a_region13_g", "cost_g2"]
 QUANTITIES = tuple(_COLS)
 """Columns of Tables 5 and 7: bounds and radius [m], accelerations [g], L [g^2]."""
 
-# Table 5: detection distance [m] -> (min radius, max radius, radius, a2 [g], a13 [g], L [g^2]);
-# None is the thesis's "No Solution".
-TABLE5 = {
-    100: None,
-    200: (115, 115, 115, 4.98, 4.92, 49),
-    300: (115, 206, 157, 3.65, 2.75, 21),
-    400: (115, 301, 210, 2.73, 2.07, 11.8),
-    500: (115, 398, 262, 2.19, 1.65, 7.5),
-    600: (115, 496, 314, 1.83, 1.38, 5.23),
-    700: (115, 594, 366, 1.57, 1.18, 3.85),
-    800: (115, 693, 419, 1.37, 1.04, 2.94),
-    900: (115, 792, 471, 1.22, 0.92, 2.32),
-    1000: (115, 891, 523, 1.1, 0.83, 1.88),
+# parameter -> (min radius, max radius, radius [m], a2 [g], a13 [g], L [g^2]) as the text of
+# the thesis prints them; None is its "No Solution"
+PRINTED = {
+    5: {
+        100: None,
+        200: ("115", "115", "115", "4.98", "4.92", "49"),
+        300: ("115", "206", "157", "3.65", "2.75", "21"),
+        400: ("115", "301", "210", "2.73", "2.07", "11.8"),
+        500: ("115", "398", "262", "2.19", "1.65", "7.5"),
+        600: ("115", "496", "314", "1.83", "1.38", "5.23"),
+        700: ("115", "594", "366", "1.57", "1.18", "3.85"),
+        800: ("115", "693", "419", "1.37", "1.04", "2.94"),
+        900: ("115", "792", "471", "1.22", "0.92", "2.32"),
+        1000: ("115", "891", "523", "1.1", "0.83", "1.88"),
+    },
+    7: {
+        20: ("50", "192", "104.7", "0.39", "0.3", "0.24"),
+        30: ("50", "182", "104.7", "0.88", "0.67", "1.2"),
+        40: ("50", "170", "104.7", "1.56", "1.18", "3.81"),
+        50: ("51", "155", "104.7", "2.43", "1.83", "9.3"),
+        60: ("74", "139", "104.7", "3.5", "2.65", "19.3"),
+        70: ("100", "123", "104.7", "4.77", "3.6", "35.8"),
+        80: None,
+        90: None,
+        100: None,
+    },
 }
-"""Table 5 of the thesis, as printed."""
+"""Tables 5 and 7 cell by cell, as the thesis's text prints them (None: "No Solution").
 
-# Table 7: speed [m/s] -> the same columns.
-TABLE7 = {
-    20: (50, 192, 104.7, 0.39, 0.3, 0.24),
-    30: (50, 182, 104.7, 0.88, 0.67, 1.2),
-    40: (50, 170, 104.7, 1.56, 1.18, 3.81),
-    50: (51, 155, 104.7, 2.43, 1.83, 9.3),
-    60: (74, 139, 104.7, 3.5, 2.65, 19.3),
-    70: (100, 123, 104.7, 4.77, 3.6, 35.8),
-    80: None,
-    90: None,
-    100: None,
-}
-"""Table 7 of the thesis, as printed."""
+The text drops trailing zeros ("1.1", "0.3", "9.3"), so a cell's printed digits are its
+decimals as printed: "4.98" has two, "11.8" one, "49" none."""
 
-TOLERANCES = {
-    "r_min": 0.0,
-    "r_max": 0.0,
-    "r_sphere": 1.0,
-    "a_region2_g": 0.015,
-    "a_region13_g": 0.015,
-    "cost_g2": 0.025,
+
+def _number(text: str) -> int | float:
+    return float(text) if "." in text else int(text)
+
+
+TABLE5 = {k: None if row is None else tuple(_number(c) for c in row)
+          for k, row in PRINTED[5].items()}  # fmt: skip
+"""Table 5 of the thesis, as printed (as numbers; :data:`PRINTED` holds the text)."""
+
+TABLE7 = {k: None if row is None else tuple(_number(c) for c in row)
+          for k, row in PRINTED[7].items()}  # fmt: skip
+"""Table 7 of the thesis, as printed (as numbers; :data:`PRINTED` holds the text)."""
+
+ROUNDINGS = ("round", "truncate", "either", "ceil", "floor")
+"""How a column's exact values become its printed digits: rounded half up, truncated, either
+of the two (the column mixes them, or shows no difference), or the whole metre at or above
+(``ceil``) or at or below (``floor``) the value."""
+
+REASONS = {
+    "solution": "the thesis reports no solution where we find one, or the reverse",
+    "on_bound": "our optimum lies on a bound of Eq. 6.13 (lambda_1 or lambda_2 > 0, "
+    "Eq. 6.19), and the thesis prints the values at its grid's radius inside the range",
+    "thesis_grid": "the thesis's radius is not the optimum of its own grid: Eq. 6.14's L is "
+    "lower at another radius of that grid",
+    "typo": "no radius gives the row's printed accelerations together, rounded or truncated "
+    "(Eqs. 3.6, 4.8): likely a misprint",
+    "not_from_radius": "the printed value is neither the rounded nor the truncated value of "
+    "the equations at the thesis's own radius, though nearby radii give the row's printed "
+    "accelerations",
+    "printed_radius": "the printed value follows from the thesis's radius as printed, which "
+    "ours equals to its digits, and not from ours: the two values straddle a rounding edge",
+    "unexplained": "none of the above explains the difference",
 }
-"""Agreement within the thesis's printed digits: the bounds exactly (as whole metres), the
-radius within 1 m (0.1 m where the thesis prints a decimal, 104.7), the accelerations within
-0.015 g, and L within 2.5 % (relative)."""
+"""Why a cell of :func:`reproduce_table` disagrees: code -> meaning (the code is in each
+quantity's ``"reason"`` column, the figures in the row's note)."""
+
+_RULE_OF_BOUND = {"r_min": "ceil", "r_max": "floor"}
+_SOURCE = {
+    "r_min": "R_min of Eq. 6.13 (the smallest whole metre of the admissible range)",
+    "r_max": "R_max of Eq. 6.13 (the largest whole metre of the admissible range)",
+    "r_sphere": "the optimum of Eq. 6.14 (closed form, clipped to the bounds)",
+    "a_region2_g": "Eq. 3.6 at the printed radius",
+    "a_region13_g": "Eqs. 3.6 and 4.8 at the printed radius",
+    "cost_g2": "L of Eq. 6.14 at the printed radius",
+}
+_ACCELERATIONS = ("a_region2_g", "a_region13_g", "cost_g2")
+_MODES = {
+    "round": decimal.ROUND_HALF_UP,
+    "truncate": decimal.ROUND_DOWN,
+    "ceil": decimal.ROUND_CEILING,
+    "floor": decimal.ROUND_FLOOR,
+}
 
 
 def _tables(number: int):
     if number == 5:
-        p, data, key = TABLE4, TABLE5, "detection_distance"
+        p, key = TABLE4, "detection_distance"
+        data = PRINTED[5]
         v, dd = np.full(len(data), p["speed"]), np.array(list(data), dtype=float)
     elif number == 7:
-        p, data, key = TABLE6, TABLE7, "speed"
+        p, key = TABLE6, "speed"
+        data = PRINTED[7]
         v, dd = np.array(list(data), dtype=float), np.full(len(data), p["detection_distance"])
     else:
         raise InvalidParameterError(
@@ -107,19 +158,181 @@ def _tables(number: int):
     return p, data, key, v, dd
 
 
-def _resolution(value: float) -> float:
-    """Printed resolution of a radius: 1 m for whole numbers, 0.1 m for one decimal."""
-    return 1.0 if float(value).is_integer() else 0.1
+def _decimals(text: str) -> int:
+    return len(text.partition(".")[2])
 
 
-def _grid_step(data: dict) -> float:
+def _digits(x: float, text: str, mode: str) -> decimal.Decimal:
+    """``x`` (its exact binary value) to the decimals ``text`` prints, by ``mode``."""
+    return decimal.Decimal(float(x)).quantize(
+        decimal.Decimal(1).scaleb(-_decimals(text)), rounding=_MODES[mode]
+    )
+
+
+def _modes(rule: str) -> tuple[str, ...]:
+    return ("round", "truncate") if rule == "either" else (rule,)
+
+
+def _prints_as(x: float, text: str, rule: str) -> bool:
+    """Whether ``x`` put through ``rule`` to the decimals of ``text`` is the printed value."""
+    return any(_digits(x, text, m) == decimal.Decimal(text) for m in _modes(rule))
+
+
+def _shown(x: float, text: str, rule: str) -> str:
+    """What ``rule`` makes of ``x`` at the printed decimals: '1.03', or '2.44 or 2.43'."""
+    return " or ".join(dict.fromkeys(str(_digits(x, text, m)) for m in _modes(rule)))
+
+
+def _more(x: float, text: str) -> str:
+    """``x`` with three decimals more than ``text`` prints: where the rounding edge lies."""
+    return f"{x:.{_decimals(text) + 3}f}"
+
+
+def _grid_step(table: int) -> float:
     """The finest radius resolution a table prints (Table 7's 104.7 m needs 0.1 m)."""
-    radii = [row[2] for row in data.values() if row is not None]
-    return min(_resolution(r) for r in radii)
+    rows = [row for row in PRINTED[table].values() if row is not None]
+    return 10.0 ** -max(_decimals(row[2]) for row in rows)
+
+
+def _limits(params) -> tuple[float, float]:
+    return params["obstacle_radius"], params["a_max_g"] * geometry.G0
+
+
+def _at_printed_radius(table: int) -> dict[str, np.ndarray]:
+    """The exact values the thesis's digits come from, row by row (NaN: "No Solution").
+
+    The bounds and the radius from Eqs. 6.13-6.14, the accelerations and L from Eqs. 3.6,
+    4.8 and 6.14 at the radius the thesis prints.
+    """
+    params, data, _, v, dd = _tables(table)
+    ro, a_max = _limits(params)
+    has = np.array([row is not None for row in data.values()])
+    out = {q: np.full(len(data), np.nan) for q in _COLS}
+    bounds = geometry.radius_bounds.named(v[has], dd[has], ro, a_max)
+    best = optimize_radius_batch(v[has], dd[has], ro, a_max, method="closed_form")
+    rs = np.array([float(row[2]) for row in data.values() if row is not None])
+    a_lat = np.asarray(geometry.maneuver.named(v[has], dd[has], rs)["a_lat"])
+    out["r_min"][has], out["r_max"][has] = bounds["r_min"], bounds["r_max"]
+    out["r_sphere"][has] = best["r_sphere"].to_numpy()
+    out["a_region2_g"][has] = a_lat[:, 1] / geometry.G0
+    out["a_region13_g"][has] = a_lat[:, 0] / geometry.G0
+    out["cost_g2"][has] = geometry.pointwise_cost(v[has], dd[has], rs) / geometry.G0**2
+    return out
+
+
+def printed_rounding(table: int) -> pd.DataFrame:
+    """How the thesis turned each column of Table 5 or 7 into its printed digits.
+
+    Parameters
+    ----------
+    table : {5, 7}
+        The result table.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by :data:`QUANTITIES` (``quantity``), with columns
+
+        - ``rule``: one of :data:`ROUNDINGS`, the rule :func:`reproduce_table` applies to
+          our value of that column;
+        - ``source``: the exact value the printed digits are compared with;
+        - ``rounded``, ``truncated``: the rows (tuples of the table's parameter) whose printed
+          digits only rounding half up, or only truncation, of the exact value gives;
+        - ``unexplained``: the rows whose printed digits the rule does not give.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a table other than 5 or 7.
+
+    Notes
+    -----
+    The bounds are ``ceil(R_min)`` and ``floor(R_max)`` of Eq. 6.13 by what they are, the
+    smallest and largest radius of the thesis's 1 m grid inside the admissible range. For the
+    other columns the printed digits are compared with an exact value: the radius with the
+    optimum of Eq. 6.14 (a grid's optimum is its radius nearest the continuous one), the
+    accelerations and L with Eqs. 3.6, 4.8 and 6.14 at the radius the thesis prints (what its
+    direct experimentation evaluated). A column whose rows show rounding and never truncation
+    (a row where only rounding gives the printed digits, none where only truncation does)
+    rounds; the reverse truncates; a column with rows of both kinds, or with neither kind,
+    is ``"either"``: a value agrees there when its rounded or its truncated digits are the
+    printed ones. Table 5 has rows of both kinds in every acceleration column and in L (its
+    dd = 200 m row truncates 4.9877 g to 4.98, its dd = 500-1000 m rows round); Table 7
+    rounds ``a_region2_g`` and L and mixes ``a_region13_g``.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import printed_rounding
+    >>> rules = printed_rounding(7)
+    >>> rules["rule"].to_dict()  # doctest: +NORMALIZE_WHITESPACE
+    {'r_min': 'ceil', 'r_max': 'floor', 'r_sphere': 'round', 'a_region2_g': 'round',
+     'a_region13_g': 'either', 'cost_g2': 'round'}
+    >>> rules.loc["a_region13_g", "truncated"], rules.loc["a_region13_g", "unexplained"]
+    ((50,), (30,))
+    """
+    _, data, _, _, _ = _tables(table)
+    exact = _at_printed_radius(table)
+    rows = []
+    for j, q in enumerate(_COLS):
+        rounded, truncated, evidence = [], [], []
+        for i, (key, row) in enumerate(data.items()):
+            if row is None:
+                continue
+            by_round = _prints_as(exact[q][i], row[j], "round")
+            by_trunc = _prints_as(exact[q][i], row[j], "truncate")
+            evidence.append((key, row[j], exact[q][i]))
+            if by_round and not by_trunc:
+                rounded.append(key)
+            elif by_trunc and not by_round:
+                truncated.append(key)
+        if q in _RULE_OF_BOUND:
+            rule = _RULE_OF_BOUND[q]
+        elif rounded and not truncated:
+            rule = "round"
+        elif truncated and not rounded:
+            rule = "truncate"
+        else:
+            rule = "either"
+        unexplained = tuple(k for k, text, x in evidence if not _prints_as(x, text, rule))
+        rows.append({"rule": rule, "source": _SOURCE[q], "rounded": tuple(rounded),
+                     "truncated": tuple(truncated), "unexplained": unexplained})  # fmt: skip
+    return pd.DataFrame(rows, index=pd.Index(_COLS, name="quantity"))
+
+
+def _edges(text: str) -> tuple[float, float]:
+    """``[lo, hi)``: the positive values whose rounded or truncated digits are ``text``."""
+    p, h = float(text), 10.0 ** -_decimals(text)
+    return p - h / 2, p + h
+
+
+def _radii_printing(v: float, dd: float, a2_text: str, a13_text: str):
+    """The radii whose region-2 and region-1/3 accelerations print as the given texts.
+
+    Returns ``((lo, hi) for a_region2, (lo, hi) for a_region13)`` [m], the ends open or
+    closed as derived below; a radius gives both texts when it lies in both intervals.
+
+    Notes
+    -----
+    A positive value prints as ``P`` to ``d`` decimals, rounded half up or truncated, iff it
+    lies in ``[P - h/2, P + h)``, ``h = 10**-d``. ``a_region2 = V**2/R`` (Eq. 3.6) falls as R
+    grows, so it prints as P2 iff ``V**2/hi < R <= V**2/lo`` (in SI units): the region-2
+    radius bound of Eq. 6.9 with ``a_max`` at the interval's edges. ``a_region13 = V**2/R2``
+    with ``R2 = (dd**2 - R**2)/(2R)`` (Eq. 4.8) grows with R, so it prints as P13 iff
+    ``R_max13(lo) <= R < R_max13(hi)``, with ``R_max13(a) = -V**2/a + sqrt((V**2/a)**2 +
+    dd**2)`` the region-1/3 bound of Eqs. 6.10 and 6.13 at the limit ``a``.
+    """
+    lo2, hi2 = (e * geometry.G0 for e in _edges(a2_text))
+    lo13, hi13 = (e * geometry.G0 for e in _edges(a13_text))
+    b = geometry.radius_bounds.named
+    region2 = (float(b(v, dd, 0.0, hi2)["r_min_region2"]),
+               float(b(v, dd, 0.0, lo2)["r_min_region2"]))  # fmt: skip
+    region13 = (float(b(v, dd, 0.0, lo13)["r_max_region13"]),
+                float(b(v, dd, 0.0, hi13)["r_max_region13"]))  # fmt: skip
+    return region2, region13
 
 
 def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
-    """Tables 5 and 7 of the thesis next to ccm_opt's solution, column by column.
+    """Tables 5 and 7 of the thesis next to ccm_opt's solution, cell by cell.
 
     Parameters
     ----------
@@ -133,12 +346,17 @@ def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
     Returns
     -------
     pandas.DataFrame
-        Indexed by the table's varying parameter. Columns are a two-level index:
-        ``(quantity, "thesis" | "ours" | "delta")`` for each of :data:`QUANTITIES`, then
-        ``("solution", "thesis" | "ours")`` (False for "No Solution"), ``("agrees", "")``
-        (every quantity within :data:`TOLERANCES`) and ``("note", "")`` explaining each
-        disagreement. The bounds are shown as the thesis tabulates them: ``ceil(R_min)``
-        and ``floor(R_max)``, the whole metres inside the admissible range.
+        Indexed by the table's varying parameter. Columns are a two-level index. For each of
+        :data:`QUANTITIES`: ``(quantity, "thesis")`` the printed value, ``(quantity,
+        "ours")`` ours, ``(quantity, "delta")`` ours minus the thesis's, ``(quantity,
+        "agrees")`` whether ours, put through the column's rule of :func:`printed_rounding`
+        to the decimals the thesis prints in that cell, is the printed value, and
+        ``(quantity, "reason")`` a code of :data:`REASONS` where it is not (a Categorical,
+        ``""`` where it agrees). Then ``("solution", "thesis" | "ours")`` (False for "No
+        Solution"), ``("agrees", "")`` (every cell of the row agrees, "No Solution" with "No
+        Solution") and ``("note", "")``: the figures behind each disagreeing cell. The
+        bounds are shown as the thesis tabulates them, ``ceil(R_min)`` and ``floor(R_max)``:
+        the whole metres inside the admissible range.
 
     Raises
     ------
@@ -147,10 +365,18 @@ def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
 
     Notes
     -----
-    Table 5's dd = 200 m row: the thesis's radius is its 1 m grid's 115 m, while the
-    continuous optimum sits on the lower bound ``R_min = 114.72 m`` (Eq. 6.19, lambda_1 > 0)
-    where ``a_region2 = a_max`` = 5.00 g; the thesis prints 4.98 g, its value at 115 m. The
-    note on that row gives the accelerations the equations give at the thesis's radius.
+    The reasons are tried in this order. For an acceleration or L whose printed digits do
+    not follow from the thesis's own radius (:func:`printed_rounding`'s ``unexplained``):
+    ``"typo"`` when no radius gives the row's two printed accelerations together (the radii
+    that give each are intervals in closed form, Eqs. 3.6, 4.8 and 6.9-6.13 with ``a_max`` at
+    the edges of the printed digits), ``"not_from_radius"`` otherwise. Then ``"on_bound"``
+    when our optimum sits on R_min or R_max (Table 5's dd = 200 m: R_min = V^2/a_max =
+    114.72 m, lambda_1 > 0, where ``a_region2 = a_max`` = 5.00 g, while the thesis prints
+    4.98 g, the truncated value at its grid's 115 m); ``"thesis_grid"`` when the grid of
+    the thesis's resolution (1 m, or 0.1 m for Table 7) has its optimum of Eq. 6.14 at
+    another radius than the printed one; ``"printed_radius"`` when our radius gives the
+    printed radius; ``"unexplained"`` otherwise, and for a bound the equations do not give.
+    ``"solution"`` marks every cell of a row where only one side has a solution.
 
     Examples
     --------
@@ -158,80 +384,139 @@ def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
     >>> t7 = ccm_opt.reproduce_table(7)
     >>> bool(t7.loc[70, ("agrees", "")])
     True
+    >>> t7.loc[30, ("a_region13_g", "reason")]
+    'typo'
     """
     check_choice("method", method, METHODS)
     params, data, key, v, dd = _tables(table)
-    step = _grid_step(data)
-    a_max = params["a_max_g"] * geometry.G0
-    sol = optimize_radius_batch(v, dd, params["obstacle_radius"], a_max, method=method,
+    ro, a_max = _limits(params)
+    step = _grid_step(table)
+    rounding = printed_rounding(table)
+    rules = rounding["rule"].to_dict()
+    at_thesis = _at_printed_radius(table)
+    sol = optimize_radius_batch(v, dd, ro, a_max, method=method,
                                 **({"grid_step": step} if method == "grid" else {}))  # fmt: skip
-    ours = pd.DataFrame(
-        {
-            "r_min": np.ceil(sol["r_min"]),
-            "r_max": np.floor(sol["r_max"]),
-            "r_sphere": sol["r_sphere"],
-            "a_region2_g": sol["a_region2"] / geometry.G0,
-            "a_region13_g": sol["a_region13"] / geometry.G0,
-            "cost_g2": sol["cost"] / geometry.G0**2,
-        }
-    )
-    ours[~sol["feasible"].to_numpy()] = np.nan
+    own_grid = optimize_radius_batch(v, dd, ro, a_max, method="grid", grid_step=step)
+    exact = {
+        "r_min": sol["r_min"].to_numpy(),
+        "r_max": sol["r_max"].to_numpy(),
+        "r_sphere": sol["r_sphere"].to_numpy(),
+        "a_region2_g": sol["a_region2"].to_numpy() / geometry.G0,
+        "a_region13_g": sol["a_region13"].to_numpy() / geometry.G0,
+        "cost_g2": sol["cost"].to_numpy() / geometry.G0**2,
+    }
+    ours = dict(exact, r_min=np.ceil(exact["r_min"]), r_max=np.floor(exact["r_max"]))
+    feasible = sol["feasible"].to_numpy()
     rows = []
-    for i, printed in enumerate(data.values()):
-        row = {}
-        th = (
-            dict.fromkeys(_COLS, math.nan)
-            if printed is None
-            else dict(zip(_COLS, printed, strict=True))
-        )
-        ok_all = (printed is not None) == bool(sol["feasible"].iloc[i])
-        bad = []
-        for q in _COLS:
-            t, o = th[q], float(ours[q].iloc[i])
-            delta = o - t
-            row[(q, "thesis")], row[(q, "ours")], row[(q, "delta")] = t, o, delta
-            if printed is None or not sol["feasible"].iloc[i]:
-                continue
-            tol = TOLERANCES[q]
-            if q == "r_sphere":
-                tol = min(tol, _resolution(t))
-            err = abs(delta) / abs(t) if q == "cost_g2" else abs(delta)
-            if not err <= tol + 1e-12:
-                bad.append(q)
-        ok_all = ok_all and not bad
+    for i, (param, printed) in enumerate(data.items()):
+        row, reasons = {}, {}
+        for j, q in enumerate(_COLS):
+            t = math.nan if printed is None else float(printed[j])
+            o = float(ours[q][i]) if feasible[i] else math.nan
+            row[(q, "thesis")], row[(q, "ours")], row[(q, "delta")] = t, o, o - t
+            if printed is None or not feasible[i]:
+                reason = "" if (printed is None) == (not feasible[i]) else "solution"
+            elif _prints_as(exact[q][i], printed[j], rules[q]):
+                reason = ""
+            elif q in _ACCELERATIONS and param in rounding.loc[q, "unexplained"]:
+                r2_, r13_ = _radii_printing(v[i], dd[i], printed[3], printed[4])
+                reason = "typo" if max(r2_[0], r13_[0]) > min(r2_[1], r13_[1]) else (
+                    "not_from_radius")  # fmt: skip
+            elif q in _RULE_OF_BOUND:
+                reason = "unexplained"
+            elif sol["active"].iloc[i] in ("lower", "upper"):
+                reason = "on_bound"
+            elif not math.isclose(own_grid["r_sphere"].iloc[i], float(printed[2])):
+                reason = "thesis_grid"
+            elif _prints_as(exact["r_sphere"][i], printed[2], rules["r_sphere"]):
+                reason = "printed_radius"
+            else:
+                reason = "unexplained"
+            row[(q, "agrees")], row[(q, "reason")] = not reason, reason
+            if reason:
+                reasons.setdefault(reason, []).append(q)
         row[("solution", "thesis")] = printed is not None
-        row[("solution", "ours")] = bool(sol["feasible"].iloc[i])
-        row[("agrees", "")] = ok_all
-        row[("note", "")] = _note(bad, th, sol.iloc[i], printed, params) if not ok_all else ""
+        row[("solution", "ours")] = bool(feasible[i])
+        row[("agrees", "")] = not reasons
+        context = dict(i=i, printed=printed, sol=sol.iloc[i], exact=exact, rules=rules,
+                       at_thesis=at_thesis, own_grid=float(own_grid["r_sphere"].iloc[i]),
+                       step=step, v=float(v[i]), dd=float(dd[i]))  # fmt: skip
+        row[("note", "")] = "; ".join(
+            _note(reason, quantities, **context) for reason, quantities in reasons.items()
+        )
         rows.append(row)
     out = pd.DataFrame(rows, index=pd.Index(list(data), name=key))
     out.columns = pd.MultiIndex.from_tuples(out.columns)
+    for q in _COLS:
+        out[(q, "reason")] = pd.Categorical(out[(q, "reason")], categories=["", *REASONS])
     return out
 
 
-def _note(bad, th, sol_row, printed, params) -> str:
-    """Explain a disagreement: what the equations give at the thesis's own radius."""
-    if (printed is None) != (not sol_row["feasible"]):
+def _note(reason, quantities, *, i, printed, sol, exact, rules, at_thesis, own_grid, step, v,
+          dd) -> str:  # fmt: skip
+    """The figures behind the cells of one row that disagree for one reason."""
+    names = ", ".join(quantities)
+    if reason == "solution":
         said = "no solution" if printed is None else "a solution"
-        ours = ": ".join(str(sol_row[k]) for k in ("status", "detail") if sol_row[k])
-        return f"the thesis reports {said}; ours: {ours}"
-    v, dd, rs = sol_row["speed"], sol_row["detection_distance"], th["r_sphere"]
-    a_lat = geometry.maneuver.named(v, dd, rs)["a_lat"]
-    cost = geometry.pointwise_cost(v, dd, rs) / geometry.G0**2
-    text = (
-        f"{', '.join(bad)} outside the printed digits. Ours is the {sol_row['active']} optimum "
-        f"r_sphere = {sol_row['r_sphere']:.2f} m; at the thesis's r_sphere = {rs:g} m the "
-        f"equations give a_region2 = {a_lat[1] / geometry.G0:.3f} g, a_region13 = "
-        f"{a_lat[0] / geometry.G0:.3f} g, L = {cost:.3f} g^2"
-    )
-    at_thesis = {"a_region2_g": a_lat[1] / geometry.G0, "a_region13_g": a_lat[0] / geometry.G0}
-    fits = all(abs(at_thesis[q] - th[q]) <= TOLERANCES[q] for q in bad if q in at_thesis) and not {
-        "r_min",
-        "r_max",
-    } & set(bad)
-    if fits:
-        text += ": the thesis's digits follow from its own radius"
-    return text
+        ours = ": ".join(str(sol[k]) for k in ("status", "detail") if sol[k])
+        return f"{names} ({reason}): the thesis reports {said}; ours: {ours}"
+    col = {q: _COLS.index(q) for q in _COLS}
+    rs_text = printed[2]
+
+    def at_radius(qs):
+        return ", ".join(
+            f"{q} = {_more(at_thesis[q][i], printed[col[q]])} "
+            f"({_shown(at_thesis[q][i], printed[col[q]], rules[q])}"
+            f", printed {printed[col[q]]})"
+            for q in qs
+            if q in _ACCELERATIONS
+        )
+
+    def ours_gives(qs):
+        return ", ".join(
+            f"{q} = {_more(exact[q][i], printed[col[q]])} "
+            f"({_shown(exact[q][i], printed[col[q]], rules[q])}"
+            f", printed {printed[col[q]]})"
+            for q in qs
+        )
+
+    if reason in ("typo", "not_from_radius"):
+        (lo2, hi2), (lo13, hi13) = _radii_printing(v, dd, printed[3], printed[4])
+        text = (
+            f"{names} ({reason}): at the thesis's own r_sphere = {rs_text} m the equations "
+            f"give {at_radius(quantities)}; a_region2 prints as {printed[3]} for r_sphere in "
+            f"{lo2:.2f}-{hi2:.2f} m and a_region13 as {printed[4]} for {lo13:.2f}-{hi13:.2f} m "
+            "(rounded or truncated)"
+        )
+        if reason == "typo":
+            return text + ": no radius gives both, so the printed value is likely a misprint"
+        return text + f": radii {max(lo2, lo13):.2f}-{min(hi2, hi13):.2f} m give both"
+    if reason == "on_bound":
+        bound = "R_min" if sol["active"] == "lower" else "R_max"
+        return (
+            f"{names} ({reason}): ours is the optimum on the bound {bound} = "
+            f"{sol['r_sphere']:.2f} m, where {ours_gives(quantities)}; the thesis prints the "
+            f"values at its grid's r_sphere = {rs_text} m, where the equations give "
+            f"{at_radius(quantities)}"
+        )
+    if reason == "thesis_grid":
+        cost = geometry.pointwise_cost(v, dd, np.array([own_grid, float(rs_text)]))
+        cost = np.asarray(cost).ravel() / geometry.G0**2
+        text = (
+            f"{names} ({reason}): the thesis prints r_sphere = {rs_text} m, but on its own "
+            f"{step:g} m grid L (Eq. 6.14) is least at {own_grid:g} m: {cost[0]:.5f} g^2 "
+            f"against {cost[1]:.5f} g^2 at {rs_text} m (ours: r_sphere = "
+            f"{exact['r_sphere'][i]:.2f} m)"
+        )
+        shown = at_radius(quantities)
+        return text + (f"; at {rs_text} m the equations give {shown}" if shown else "")
+    if reason == "printed_radius":
+        return (
+            f"{names} ({reason}): at the thesis's r_sphere = {rs_text} m the equations give "
+            f"{at_radius(quantities)}; at ours, {exact['r_sphere'][i]:.3f} m ({rs_text} m to "
+            f"the printed digits), {ours_gives(quantities)}"
+        )
+    return f"{names} ({reason}): ours gives {ours_gives(quantities)}"
 
 
 def compare_objectives(table: int, time_weight: float | None = None) -> pd.DataFrame:
@@ -262,14 +547,16 @@ def compare_objectives(table: int, time_weight: float | None = None) -> pd.DataF
     Notes
     -----
     The energy integral grows with R_sphere, so the energy objective always takes the lower
-    bound R_min, while the thesis cost balances both accelerations at 0.523464 dd.
+    bound R_min, while the thesis cost balances both accelerations at 0.523464 dd. On Table
+    5's grid the saving grows from 21 % (dd = 300 m) to 37 % (dd = 1000 m); at dd = 200 m the
+    thesis's radius is R_min too, and the saving is 0.
 
     Examples
     --------
     >>> from ccm_opt.studies.thesis import compare_objectives
-    >>> study = compare_objectives(5)
-    >>> bool((study[("energy_saving", "")].dropna() >= 0).all())
-    True
+    >>> saving = 100 * compare_objectives(5)[("energy_saving", "")]
+    >>> [round(saving[dd]) for dd in (200, 300, 1000)]
+    [0, 21, 37]
     """
     params, data, key, v, dd = _tables(table)
     a_max = params["a_max_g"] * geometry.G0
