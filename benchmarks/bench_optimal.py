@@ -103,11 +103,15 @@ def run(quick: bool = False) -> list[dict]:
     for dd in distances:
         scenario = table5_scenario(dd)
         ccm = simulate(scenario)
-        optimal_avoidance(scenario, ccm=ccm)  # build once
-        runs = [optimal_avoidance(scenario, ccm=ccm) for _ in range(repeats)]
+        optimal_avoidance(scenario, ccm=ccm, warm_start="ccm")  # build once
+        runs = [optimal_avoidance(scenario, ccm=ccm, warm_start="ccm") for _ in range(repeats)]
         best = runs[0]
         warm.append(statistics.median(r.solve_time for r in runs))
-        calls.append(_median(lambda s=scenario, c=ccm: optimal_avoidance(s, ccm=c), repeats))
+
+        def call(s=scenario, c=ccm):
+            return optimal_avoidance(s, ccm=c, warm_start="ccm")
+
+        calls.append(_median(call, repeats))
         colds = [optimal_avoidance(scenario, ccm=ccm, warm_start="cold") for _ in range(repeats)]
         cold.append(statistics.median(r.solve_time for r in colds))
         plan = ccm.plan

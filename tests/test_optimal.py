@@ -108,10 +108,10 @@ def test_mesh_refinement_changes_energy_by_less_than_half_a_percent(table5_300):
 
 
 def test_cold_and_warm_starts_find_the_same_path(table5_300):
-    scenario, warm = table5_300
-    cold = optimal_avoidance(scenario, warm_start="cold")
-    assert cold.feasible and warm.warm_start == "ccm" and cold.warm_start == "cold"
-    assert abs(cold.energy - warm.energy) / warm.energy < 1e-3
+    scenario, cold = table5_300
+    warm = optimal_avoidance(scenario, warm_start="ccm")
+    assert warm.feasible and cold.warm_start == "cold" and warm.warm_start == "ccm"
+    assert abs(cold.energy - warm.energy) / cold.energy < 2e-4  # the 0.02 %
 
 
 def test_energy_integral_matches_a_quadrature_of_the_trajectory(table5_300):

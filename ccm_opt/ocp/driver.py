@@ -5,9 +5,16 @@ finds the path of least energy (Eq. 6.8, ``integral of a_lat**2 dt``) that leave
 line at the CCM's detection point and returns to it, with the commanded direction, where the
 CCM maneuver rejoins it, keeping ``|a_lat| <= a_max`` and clear of the *physical* obstacle (not
 of the avoidance sphere). It is a direct transcription in the along-track coordinate
-(:mod:`~ccm_opt.ocp.transcription`), solved by Ipopt, warm-started from the CCM replay. The
-result holds a :class:`~ccm_opt.FlightPath`, so the simulator's metrics and plots apply; its
-three regions are the three arcs of the CCM's analogue: the lateral acceleration's sign.
+(:mod:`~ccm_opt.ocp.transcription`), solved by Ipopt from a smooth bump around the obstacle
+(or, on request, from the CCM replay's path). The result holds a :class:`~ccm_opt.FlightPath`,
+so the simulator's metrics and plots apply; its three regions are the three arcs of the
+CCM's analogue: the lateral acceleration's sign.
+
+The clearance is imposed at sample points against the obstacle radius plus a margin for the
+dip of the path between two samples (:func:`clearance_margin`). The margin is sized on the
+solution, not on the guess: the problem is solved again with the margin the last solution
+needs until the two agree (:data:`MARGIN_RTOL`), so the answer does not depend on the
+initial guess.
 
 :func:`compare_with_optimal` puts CCM with the thesis's radius, CCM with the energy-optimal
 radius and the optimal trajectory side by side.
@@ -44,9 +51,12 @@ from .transcription import IPOPT_DEFAULTS, path_samples, solve_local
 
 __all__ = [
     "ENCOUNTER_RTOL",
+    "MARGIN_RTOL",
+    "MARGIN_SOLVES",
     "STATUSES",
     "VERIFY_RTOL",
     "OptimalAvoidance",
+    "clearance_margin",
     "compare_with_optimal",
     "optimal_avoidance",
 ]
@@ -54,10 +64,24 @@ __all__ = [
 SPACES = ("plane", "3d")
 WARM_STARTS = ("ccm", "cold")
 
-STATUSES = (*IPOPT_STATUSES, "Constraints_Violated")
-"""Every ``status`` of :class:`OptimalAvoidance`: Ipopt's return status, or
+STATUSES = (*IPOPT_STATUSES, "Constraints_Violated", "Margin_Not_Converged")
+"""Every ``status`` of :class:`OptimalAvoidance`: Ipopt's return status;
 ``"Constraints_Violated"`` when Ipopt converged to a path that fails a check of
-:data:`VERIFY_RTOL` (the failed checks and their numbers are in ``detail``)."""
+:data:`VERIFY_RTOL`; ``"Margin_Not_Converged"`` when :data:`MARGIN_SOLVES` solves left the
+clearance margin imposed and the margin the solution needs apart by more than
+:data:`MARGIN_RTOL` (the numbers are in ``detail``)."""
+
+MARGIN_RTOL = 1e-2
+"""How closely the clearance margin imposed must match the margin the solution needs
+(:func:`clearance_margin` of the solution's slope and curvature), relative: the solve is
+consistent when ``needed <= imposed <= needed * (1 + MARGIN_RTOL)``. The margin is a few
+centimetres, so the band is a fraction of a millimetre, and the energy it can move is far
+below the solver's tolerance."""
+
+MARGIN_SOLVES = 5
+"""Most solves :func:`optimal_avoidance` makes to bring the clearance margin to its fixed
+point (two suffice in practice: the margin depends on the solution only through its largest
+slope and curvature)."""
 
 VERIFY_RTOL = 1e-6
 """Tolerance of the checks on a converged path, relative: lengths (the clearance of the
@@ -70,6 +94,7 @@ ENCOUNTER_RTOL = 1e-9
 obstacle, detection distance, vehicle), relative to the detection distance for lengths and to
 the speed for velocities."""
 
+_CURVATURE_SAMPLES = 32  # per interval, where the solution's slope and curvature are read
 _KEYWORDS = ("scenario", "n_intervals", "warm_start", "space", "max_duration",
              "clearance_samples", "ccm", "progress")  # fmt: skip
 _COMPARE_OPTIONS = ("n_intervals", "warm_start", "space", "max_duration", "clearance_samples",
@@ -87,11 +112,12 @@ class OptimalAvoidance:
         acceleration changes sign, cruise after the rejoin), its clearance measured against the
         physical obstacle; None when Ipopt found no path.
     feasible : bool
-        Whether Ipopt converged to a path and that path passes every check of
-        :data:`VERIFY_RTOL` (clearance, acceleration limit, rejoin, time bound).
+        Whether Ipopt converged to a path, that path passes every check of
+        :data:`VERIFY_RTOL` (clearance, acceleration limit, rejoin, time bound) and its
+        clearance margin is consistent (:data:`MARGIN_RTOL`).
     status : str
-        A short code of :data:`STATUSES`: Ipopt's return status, or
-        ``"Constraints_Violated"`` for a converged path that fails a check.
+        A short code of :data:`STATUSES`: Ipopt's return status, ``"Constraints_Violated"``
+        for a converged path that fails a check, or ``"Margin_Not_Converged"``.
     detail : str
         The failed checks with their numbers; ``""`` when there is nothing to add.
     energy : float
@@ -111,15 +137,26 @@ class OptimalAvoidance:
     rejoin_heading_error : float
         Angle between the re-flown end velocity and the commanded direction [rad].
     ccm : Trajectory
-        The CCM replay that fixed the detection and rejoin points and the warm start.
+        The CCM replay that fixed the detection and rejoin points (and the guess of
+        ``warm_start="ccm"``).
     n_intervals : int
         Mesh intervals.
     warm_start : str
         ``"ccm"`` or ``"cold"``.
     iterations : int
-        Ipopt iterations.
+        Ipopt iterations, over every solve.
     solve_time : float
-        Wall time of the Ipopt call [s].
+        Wall time of the Ipopt calls [s].
+    margin : float
+        The clearance margin of the last solve [m]: the clearance samples keep
+        ``obstacle radius + margin`` from the obstacle center (:func:`clearance_margin`).
+    margin_needed : float
+        The margin the solution needs, :func:`clearance_margin` of its largest slope and
+        curvature [m]; within :data:`MARGIN_RTOL` below ``margin`` when the solve is
+        consistent (NaN when Ipopt found no path).
+    solves : int
+        Ipopt solves made to bring the margin to its fixed point (at most
+        :data:`MARGIN_SOLVES`).
     stats : dict
         Ipopt's statistics (scalars).
     multipliers : dict of ndarray
@@ -151,6 +188,9 @@ class OptimalAvoidance:
     warm_start: str
     iterations: int
     solve_time: float
+    margin: float
+    margin_needed: float
+    solves: int
     stats: dict
     multipliers: dict
 
@@ -189,7 +229,7 @@ class OptimalAvoidance:
         keys = ["feasible", "status", "detail", "energy", "duration", "path_length",
                 "peak_a_lat", "min_distance", "clearance", "resimulated_min_distance",
                 "rejoin_error", "rejoin_heading_error", "n_intervals", "warm_start",
-                "iterations", "solve_time"]  # fmt: skip
+                "iterations", "solve_time", "margin", "margin_needed", "solves"]  # fmt: skip
         return pd.Series({k: getattr(self, k) for k in keys}, name="optimal")
 
 
@@ -234,12 +274,93 @@ def _max_curvature(q, u) -> float:
     return float(np.sqrt(np.max(np.maximum(squared, 0.0))))
 
 
-def _sag(spacing, q, kappa) -> float:
-    """Largest dip below two clearance samples ``spacing`` apart along the track of a path of
-    curvature <= ``kappa``: ``ds**2 kappa / 8`` with the arc length ds between samples (the
-    distance to the center has second derivative >= -kappa along the arc)."""
-    ds = spacing * math.sqrt(1 + float(np.max(np.sum(np.asarray(q) ** 2, axis=0))))
-    return ds**2 * kappa / 8
+def clearance_margin(spacing: float, slope: float, curvature: float, radius: float) -> float:
+    """The margin that keeps a path sampled every ``spacing`` clear of a sphere between samples.
+
+    The clearance of the optimal trajectory (beyond the thesis: the obstacle constraint of
+    the energy problem, Eq. 6.8, imposed on the path itself rather than through an avoidance
+    sphere) is imposed at sample points ``spacing`` apart along the track; this is how much
+    farther than ``radius`` the samples must keep from the center so that the continuous path
+    between them stays outside ``radius``.
+
+    Parameters
+    ----------
+    spacing : float
+        Along-track distance between adjacent clearance samples, ``dx`` [m] (> 0).
+    slope : float
+        Largest ``|y'|`` of the path (the cross-track slope; its norm in 3D), >= 0.
+    curvature : float
+        Largest path curvature ``kappa`` [1/m], >= 0.
+    radius : float
+        The radius to stay outside, ``R`` [m], >= 0.
+
+    Returns
+    -------
+    float
+        The smallest margin ``m`` [m] with ``m >= (1 / (R + m - ds / 2) + kappa) ds**2 / 8``,
+        where ``ds = dx sqrt(1 + slope**2)`` bounds the arc length between two samples:
+        ``m = (kappa e - a + sqrt((a + kappa e)**2 + 4 e)) / 2`` with ``e = ds**2 / 8`` and
+        ``a = R - ds / 2``. For ``R = 0`` (a point obstacle) it is 0: every path keeps
+        ``d >= 0``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a ``spacing`` that is not > 0, or a ``slope``, ``curvature`` or ``radius`` that is
+        not a finite number >= 0.
+
+    Notes
+    -----
+    Let ``d(s) = |r(s) - c|`` be the distance to the center along the path, with arc length
+    ``s``, unit tangent ``t = r'``, ``r'' = kappa n``. Then ``d' = t.(r - c) / d`` and
+
+    ::
+
+        d'' = (1 - d'**2) / d + kappa n.(r - c) / d  <=  1 / d + kappa,
+
+    since ``|d'| <= 1`` and ``|n.(r - c)| <= d``. Take two adjacent samples at ``s = a`` and
+    ``b = a + ds``, both at ``d >= rho = R + m``. ``d`` is 1-Lipschitz in ``s``, so
+    ``d >= rho - ds / 2`` between them and ``d'' <= K = 1 / (rho - ds / 2) + kappa`` there.
+    ``h = d - l + K (s - a)(b - s) / 2``, with ``l`` the chord of ``d`` between the samples, has
+    ``h'' = d'' - K <= 0`` and ``h(a) = h(b) = 0``; concave, it is >= 0, so
+
+    ::
+
+        d(s) >= l(s) - K (s - a)(b - s) / 2  >=  rho - K ds**2 / 8.
+
+    The path stays outside ``R`` when ``m >= K ds**2 / 8``; with ``K`` depending on ``m``,
+    this is ``m**2 + (a - kappa e) m - e (1 + kappa a) >= 0``, whose larger root is the value
+    returned (it exceeds ``-a``, so ``rho - ds / 2 > 0``). The bound is nearly tight for a
+    straight line passing the sphere (``kappa = 0``), whose dip between two samples at
+    ``rho`` is ``rho - sqrt(rho**2 - ds**2 / 4) ~ ds**2 / (8 rho)``: the ``1 / d`` term, the
+    sphere's own curvature, dominates the path's ``kappa`` (at most ``a_max / V**2``).
+
+    Examples
+    --------
+    >>> from ccm_opt.ocp.driver import clearance_margin
+    >>> m = clearance_margin(2.0, 0.0, 0.0, 50.0)  # a straight line past a 50 m sphere
+    >>> rho = 50.0 + m  # the dip of the chord between samples 2 m apart, both at rho
+    >>> bool(rho - (rho**2 - 1.0) ** 0.5 <= m < 0.0105)
+    True
+    """
+    spacing = real_number("spacing", spacing, positive=True)
+    slope, curvature, radius = (real_number(name, value, nonneg=True) for name, value in
+                                (("slope", slope), ("curvature", curvature),
+                                 ("radius", radius)))  # fmt: skip
+    if radius == 0.0:
+        return 0.0
+    ds = spacing * math.sqrt(1.0 + slope**2)
+    e, a = ds**2 / 8.0, radius - ds / 2.0
+    b, c = a - curvature * e, e * (1.0 + curvature * a)  # m**2 + b m - c = 0
+    root = math.sqrt((a + curvature * e) ** 2 + 4.0 * e)  # sqrt(b**2 + 4 c)
+    # the larger root, in the form without cancellation when R >> ds
+    return 2.0 * c / (b + root) if b > 0 else 0.5 * (root - b)
+
+
+def _margin_needed(spacing, q, kappa, radius) -> float:
+    """:func:`clearance_margin` of a path with slopes ``q`` (dims, m) and curvature <= kappa."""
+    slope = float(np.sqrt(np.max(np.sum(np.asarray(q) ** 2, axis=0))))
+    return clearance_margin(spacing, slope, kappa, radius)
 
 
 def _resimulate(sol, frame, origin, speed, center, t0):
@@ -413,7 +534,7 @@ def _verify(sol, traj, resim, center, r_obs, a_max, t_max, length) -> str:
 def optimal_avoidance(
     scenario: Scenario,
     n_intervals: int = 40,
-    warm_start: str = "ccm",
+    warm_start: str = "cold",
     space: str = "plane",
     max_duration: float | None = None,
     clearance_samples: int = 8,
@@ -429,9 +550,15 @@ def optimal_avoidance(
         The encounter; its vehicle's ``a_max`` bounds the lateral acceleration (an unlimited
         vehicle leaves it unbounded).
     n_intervals : int, default 40
-        Mesh intervals along the track. Doubling it changes the energy by far less than 0.5 %.
-    warm_start : {"ccm", "cold"}, default "ccm"
-        Initial guess: the CCM replay's path, or a smooth bump that knows only the obstacle.
+        Mesh intervals along the track. Doubling it changes the energy by less than 0.5 %
+        (0.02-0.32 % on Table 5's grid, most of it the clearance margin, which shrinks with
+        the sample spacing).
+    warm_start : {"cold", "ccm"}, default "cold"
+        Initial guess: a smooth bump that knows only the obstacle, or the CCM replay's path.
+        Both reach the same optimum (the margin is sized on the solution); the bump is the
+        default because it gets there in fewer iterations: on Table 5's grid 6-14 against
+        15-19, in about half the time or less, the CCM path being a poor guess for a maneuver
+        that spends a tenth of its energy.
     space : {"plane", "3d"}, default "plane"
         Search in the CCM's plane of maneuver, or in 3D (both cross-track directions free).
     max_duration : float, optional
@@ -439,14 +566,15 @@ def optimal_avoidance(
     clearance_samples : int, default 8
         Points per interval where the clearance is imposed.
     ccm : Trajectory, optional
-        A CCM replay of this encounter to start from (default: ``simulate(scenario)``). Its
+        A CCM replay of this encounter (default: ``simulate(scenario)``): it fixes the
+        detection and rejoin points, and is the guess of ``warm_start="ccm"``. Its
         scenario must have the same start, velocity, obstacle, detection distance and vehicle
         (to :data:`ENCOUNTER_RTOL`); its radius, objective, plane and turn may differ, since
         they choose the CCM maneuver, whose detection and rejoin points the optimum keeps.
     progress : bool, default False
         Show a tqdm bar on standard error counting Ipopt's iterations (over every solve of
-        the call: the clearance margin is checked on the solution and solved again if it was
-        too small).
+        the call: the problem is solved again until the clearance margin is consistent with
+        the solution).
     **ipopt_options
         Passed to Ipopt, vetted before any work.
 
@@ -469,10 +597,26 @@ def optimal_avoidance(
     -----
     The start and end points, both on the commanded line, are those of the CCM replay:
     detection at distance dd, rejoin where the CCM's third arc ends (2 d along the track).
-    The clearance is imposed against the obstacle radius plus the largest dip the path can
-    make between two samples, ``ds**2 kappa / 8`` for curvature kappa (sized on the guess,
-    checked on the solution and solved again if it was too small; typically under 1 mm), so
-    the continuous path clears the obstacle too, which the re-simulation checks.
+    The clearance is imposed at ``clearance_samples`` points an interval against the obstacle
+    radius plus a margin m, the largest dip of the path below its samples
+    (:func:`clearance_margin`: ``m ~ (1 / R + kappa) ds**2 / 8`` for obstacle radius R,
+    sample spacing ds along the path and largest curvature kappa), so the continuous path
+    clears the obstacle too, which the dense samples and the re-simulation check. The margin
+    depends on the solution (its largest slope and curvature), so it is found as a fixed
+    point: a first margin from the guess; after each solve, the margin the solution needs;
+    solved again, from the last solution, with that margin (raised by half of
+    :data:`MARGIN_RTOL`) until ``needed <= imposed <= needed (1 + MARGIN_RTOL)``. The answer
+    is thus that of one problem, whatever the guess: both warm starts agree to 1e-5
+    (relative) on every row of Table 5's grid, and at V = 75 m/s, dd = 400 m so do CCM
+    guesses flown at radii of 100, 209.39 and 300 m. At most :data:`MARGIN_SOLVES` solves are
+    made; a margin still inconsistent after them is reported as
+    ``status="Margin_Not_Converged"``. On Table 5's grid (default mesh) the margin is 6-107 mm
+    (it grows with the square of the sample spacing, ``2 dd / 320``), and more
+    ``clearance_samples`` shrink it quadratically. On the same mesh, the clearance sampled
+    without a margin is a relaxation (a lower bound on the energy, its path possibly inside
+    the obstacle between samples) and with the margin a restriction (an upper bound, its path
+    certified clear): at dd = 400 m, 387.70 against 387.97 m^2/s^3 with 8 samples an
+    interval, 387.77 with 16 and 387.71 with 32.
 
     ``feasible`` is judged on the path, not on Ipopt's status alone: a converged path must
     clear the obstacle on its dense samples and when re-flown, keep ``|a_lat| <= a_max``,
@@ -512,29 +656,35 @@ def optimal_avoidance(
     else:
         guess = _cold_guess(obstacle, r_obs, x_nodes, dims)
     spacing = length / n_intervals / clearance_samples
-    kappa = 2 * _max_curvature(guess[1], guess[2])
+    kappa = _max_curvature(guess[1], guess[2])
     if math.isfinite(a_max):
         kappa = min(kappa, a_max / speed**2)
-    margin, solve_time, iterations = _sag(spacing, guess[1], kappa), 0.0, 0
+    # a first margin from the guess; the fixed point below makes the answer independent of it
+    margin, need = _margin_needed(spacing, guess[1], kappa, r_obs), math.nan
+    solve_time, iterations, solves, consistent = 0.0, 0, 0, False
     bar = tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)", disable=not progress)
     with bar:
-        for _ in range(3):  # the margin is sized on the guess, then checked on the solution
+        while True:
             t0 = time.perf_counter()
             sol = solve_local(speed, a_max, obstacle, r_obs + margin, length, dims, guess,
                               n_intervals, clearance_samples, t_max, options,
                               progress=bar if progress else None)  # fmt: skip
             solve_time += time.perf_counter() - t0
-            iterations += sol["iterations"]
+            iterations, solves = iterations + sol["iterations"], solves + 1
             if not sol["success"]:
+                need = math.nan
                 break
-            _, _, qs, us = path_samples(sol, per_interval=8)
-            need = _sag(spacing, qs, _max_curvature(qs, us))
-            if need <= margin:
+            _, _, qs, us = path_samples(sol, per_interval=_CURVATURE_SAMPLES)
+            need = _margin_needed(spacing, qs, _max_curvature(qs, us), r_obs)
+            consistent = need <= margin <= need * (1.0 + MARGIN_RTOL)
+            if consistent or solves == MARGIN_SOLVES:
                 break
-            margin, guess = 1.25 * need, (sol["y"], sol["q"], sol["u"])
+            # the middle of the band: the next solution's need moves by far less than that
+            margin, guess = need * (1.0 + 0.5 * MARGIN_RTOL), (sol["y"], sol["q"], sol["u"])
     multipliers = {k[4:]: v for k, v in sol.items() if k.startswith("lam_")}
     common = dict(ccm=ccm, n_intervals=n_intervals, warm_start=warm_start,
-                  iterations=iterations, solve_time=solve_time, stats=sol["stats"],
+                  iterations=iterations, solve_time=solve_time, margin=margin,
+                  margin_needed=need, solves=solves, stats=sol["stats"],
                   multipliers=multipliers)  # fmt: skip
     if not sol["success"]:
         nan = math.nan
@@ -548,9 +698,15 @@ def optimal_avoidance(
     distance = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
     resim = _resimulate(sol, frame, origin, speed, center, t_det)
     failed = _verify(sol, traj, resim, center, r_obs, a_max, t_max, length)
+    status = "Constraints_Violated" if failed else sol["status"]
+    if not consistent:  # a failed check keeps its status; the margin joins the detail
+        note = (f"after {solves} solves the clearance margin imposed, {margin:.6g} m, and the "
+                f"margin the solution needs, {need:.6g} m, differ by more than MARGIN_RTOL "
+                f"{MARGIN_RTOL:g}")  # fmt: skip
+        status = status if failed else "Margin_Not_Converged"
+        failed = f"{failed}; {note}" if failed else note
     return OptimalAvoidance(
-        trajectory=traj, feasible=not failed,
-        status="Constraints_Violated" if failed else sol["status"], detail=failed,
+        trajectory=traj, feasible=not failed, status=status, detail=failed,
         energy=sol["energy"], duration=sol["duration"], path_length=speed * sol["duration"],
         peak_a_lat=traj.a_lat_peak, min_distance=distance, resimulated_min_distance=resim[0],
         rejoin_error=resim[1], rejoin_heading_error=resim[2], **common,
@@ -610,7 +766,7 @@ def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
     ipopt = {k: v for k, v in options.items() if k not in own}
     if "ccm" in ipopt:
         raise TypeError("compare_with_optimal() flies its own CCM replays: it takes no 'ccm'")
-    defaults = {"n_intervals": 40, "warm_start": "ccm", "space": "plane", "max_duration": None,
+    defaults = {"n_intervals": 40, "warm_start": "cold", "space": "plane", "max_duration": None,
                 "clearance_samples": 8, "progress": False}  # fmt: skip
     _arguments("compare_with_optimal", scenario, **{**defaults, **own}, ccm=None,
                ipopt_options=ipopt)  # fmt: skip
