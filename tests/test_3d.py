@@ -24,7 +24,7 @@ from ccm_opt.models.frames import (
     thesis_turn_direction,
 )
 from ccm_opt.models.kinematics import velocity_ned
-from ccm_opt.sim.guidance import plane_frame
+from ccm_opt.sim.guidance import TRANSITIONS, plane_frame
 from ccm_opt.sim.replay import simulate
 from ccm_opt.studies.comparisons import (
     COMPARISON_COLUMNS,
@@ -173,6 +173,19 @@ def test_geometric_form_has_no_singular_direction(name, avoidance):
     assert_geometric_invariants(simulate(s))
 
 
+@pytest.mark.parametrize("name", SINGULAR)
+def test_geometric_form_settles_a_detection_distance_past_in_every_direction(name):
+    """Sec. 5.1's distance rule in the geometric 3D form: the same rejoin, 2 dd along."""
+    s = direction_scenario(*SINGULAR[name])
+    traj = simulate(s, transition="distance")
+    assert_geometric_invariants(traj)
+    assert traj.events[-1].name == "settled at the detection distance"
+    k = np.flatnonzero(traj.region == 3)[-1]
+    dd, t = s.detection_distance, np.asarray(s.velocity) / s.speed
+    np.testing.assert_allclose(traj.position[k], traj.plan.detection_point + 2 * dd * t,
+                               atol=1e-6)  # fmt: skip
+
+
 def _unit(v):
     v = np.asarray(v, dtype=float)
     return v / np.linalg.norm(v)
@@ -201,9 +214,10 @@ avoidances = st.one_of(
     ratio=st.floats(1.15, 5.0),
     offset=st.tuples(st.floats(-0.7, 0.7), st.floats(-0.7, 0.7)),
     start=st.tuples(*[st.floats(-1e3, 1e3)] * 3),
+    transition=st.sampled_from(TRANSITIONS),
 )
 def test_geometric_invariants_in_random_directions(
-    direction, avoidance, speed, r_sphere, ratio, offset, start
+    direction, avoidance, speed, r_sphere, ratio, offset, start, transition
 ):
     t = np.asarray(direction)
     if isinstance(avoidance, tuple) and np.linalg.norm(np.cross(avoidance, t)) < 0.05:
@@ -213,7 +227,7 @@ def test_geometric_invariants_in_random_directions(
     center = np.add(start, 1.5 * dd * t + r_sphere * (offset[0] * right + offset[1] * up))
     s = Scenario(start, tuple(speed * t), Obstacle(center), r_sphere, dd, plane="3d",
                  avoidance=avoidance)  # fmt: skip
-    traj = simulate(s, dt=max(0.01, dd / speed / 50))
+    traj = simulate(s, dt=max(0.01, dd / speed / 50), transition=transition)
     assert traj.plan.needed
     assert_geometric_invariants(traj)
     assert traj.geometry_error() < 1e-4 * max(1.0, r_sphere / 100)

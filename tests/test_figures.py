@@ -4,6 +4,7 @@ with units, and the command writes the files it names (PNG, and PDF when asked).
 from __future__ import annotations
 
 import argparse
+import math
 
 import matplotlib
 
@@ -140,3 +141,34 @@ def test_heatmap_needs_a_value_for_every_other_axis(close_all):
                                equal_nan=True)  # fmt: skip
     with pytest.raises(InvalidParameterError, match="value"):
         figures.plot_sweep_heatmap(res, "no_such_column", select={"a_max": 5 * G0})
+
+
+@pytest.mark.parametrize(("name", "form"), [("replay_table3", "geometric"),
+                                            ("replay_table3_thesis", "thesis")])  # fmt: skip
+def test_table_3_figures_are_figs_22_to_27_of_the_replay(name, form, close_all):
+    assert "Figs. 22-27" in figures.FIGURES[name][1] and form in figures.FIGURES[name][1]
+    fig = figures.FIGURES[name][0]()
+    traj = ccm_opt.simulate(ccm_opt.thesis.scenario(3), form=form)
+    path, *panels = _plot_axes(fig)
+    assert path.name == "3d" and f"{form} form" in path.get_title()  # Fig. 22
+    drawn = np.concatenate(
+        [
+            np.column_stack(line.get_data_3d())
+            for line in path.get_lines()
+            if line.get_label().startswith(("cruise", "region", "rejoined"))
+        ]
+    )
+    flown = traj.position * [1.0, 1.0, -1.0]  # North, East, altitude; regions in time order
+    np.testing.assert_allclose(drawn, flown)
+    labels = [ax.get_ylabel() for ax in panels]
+    assert labels == ["lateral acceleration [g]", "heading [deg]", "elevation [deg]",
+                      "downrange velocity [m/s]", "crossrange velocity [m/s]",
+                      "vertical velocity (up) [m/s]"]  # Figs. 23-27  # fmt: skip
+    # Table 3 at the start and, settled on the commanded direction, at the end: heading
+    # 60 deg, elevation 30 deg, V 30 m/s (downrange 30 cos 30 deg, vertical 30 sin 30 deg)
+    expected = [60.0, 30.0, 30 * math.cos(math.radians(30)), 0.0, 15.0]
+    for ax, value in zip(panels[1:], expected, strict=True):
+        y = ax.get_lines()[0].get_ydata()
+        np.testing.assert_allclose([y[0], y[-1]], [value, value], atol=1e-6)
+    peak = np.max(panels[0].get_lines()[0].get_ydata())
+    assert peak == pytest.approx(traj.a_lat_peak / G0, rel=1e-9)

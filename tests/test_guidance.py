@@ -140,6 +140,28 @@ def test_state_machine_sequence():
         g.switch(9.0, x)
 
 
+def test_distance_rule_ends_region_3_on_the_detection_signal():
+    """Sec. 5.1's first rule through the seam: region 3's law, its threshold, the settle."""
+    s = thesis_scenario(1)
+    g = ReactiveGuidance(s, transition="distance")
+    x = np.r_[detection_point(s), s.velocity]
+    for _ in range(3):
+        event, x = g.switch(1.0, x)
+    law = g.law()
+    assert g.region == 3 and (law.signal, law.direction) == ("detection", 1)
+    assert np.linalg.norm(law.turn_rate) == pytest.approx(V / 31.25)  # V / R2 (Eq. 4.7)
+    q = g.signal_parameters()
+    assert q[3] == g.plan.detection_distance == pytest.approx(75.0)
+    # the settle at a velocity 0.2 rad off the commanded direction, towards n: a jump of -0.2
+    t, n = g.plan.tangent, g.plan.avoid_direction
+    turned = 30 * math.sqrt(2) * (math.cos(0.2) * t + math.sin(0.2) * n)
+    event, after = g.switch(5.0, np.r_[detection_point(s), turned])
+    assert event.name == "settled at the detection distance" and g.region == 4
+    assert event.heading_jump == pytest.approx(-0.2, abs=1e-12)
+    np.testing.assert_allclose(after[3:6], s.velocity, atol=1e-12)
+    np.testing.assert_allclose(after[:3], detection_point(s), atol=0)  # not moved
+
+
 def test_sharp_plan_alpha_is_eq_4_1():
     s = thesis_scenario(1)
     plan = plan_maneuver(s, detection_point(s), s.velocity, "sharp")

@@ -132,6 +132,28 @@ def test_random_scenarios_follow_the_closed_form(scenario, sharp):
     assert traj.plan.needed and traj.events[-1].region_to == 4
 
 
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(scenario=scenarios, sharp=st.booleans())
+def test_random_scenarios_settle_a_detection_distance_past_the_obstacle(scenario, sharp):
+    """Sec. 5.1's distance rule ends region 3 where the heading rule does, off-path too."""
+    maneuver = "sharp" if sharp else "curvature"
+    traj = simulate(scenario, maneuver, transition="distance")
+    assert traj.status == "ok", traj.detail
+    assert traj.events[-1].name == "settled at the detection distance"
+    assert traj.geometry_error() < 1e-4
+    k = np.flatnonzero(traj.region == 3)[-1]
+    center = np.asarray(scenario.obstacle.center)
+    dd, s = traj.plan.detection_distance, scenario
+    assert np.linalg.norm(traj.position[k] - center) == pytest.approx(dd, rel=1e-9, abs=1e-7)
+    # the mirror image of the detection point about the normal through the obstacle
+    tangent = traj.plan.tangent
+    mirror = traj.plan.detection_point + 2 * (traj.plan.along * tangent)
+    assert np.linalg.norm(traj.position[k] - mirror) < 1e-4  # as geometry_error
+    # the two rules cross at the same point, to the replay's accuracy of position (1e-4 m)
+    heading = simulate(scenario, maneuver)
+    assert traj.events[-1].time == pytest.approx(heading.events[-1].time, abs=1e-4 / s.speed)
+
+
 @settings(max_examples=15, deadline=None)
 @given(scenario=scenarios, u=st.floats(0.02, 0.98))
 def test_path_clear_flies_straight(scenario, u):

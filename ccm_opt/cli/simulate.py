@@ -15,6 +15,7 @@ import numpy as np
 
 from .._validation import check_output_path
 from ..errors import InvalidParameterError
+from ..sim.guidance.base import TRANSITIONS
 from ..sim.guidance.planar import MANEUVERS
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, load_scenario
@@ -29,8 +30,14 @@ def add_simulate_command(subparsers) -> None:
     """Register ``ccm-opt simulate`` on an ``argparse`` sub-parser collection.
 
     ``ccm-opt simulate --scenario thesis-1|thesis-2|thesis-3|FILE.toml
-    [--maneuver curvature|sharp] [--form geometric|thesis] [--compare] [--directions]
-    [--plot out.png] [--csv out.csv] [--dt DT] [--t-final T] [--guidance-rate HZ]``
+    [--maneuver curvature|sharp] [--form geometric|thesis] [--transition heading|distance]
+    [--compare] [--directions] [--plot out.png] [--csv out.csv] [--dt DT] [--t-final T]
+    [--guidance-rate HZ]``
+
+    ``--transition`` picks Sec. 5.1's rule that ends region 3
+    (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`): the commanded heading regained (the
+    default), or the vehicle a detection distance away from the obstacle again; the form
+    comparisons are flown with the same rule.
 
     For a 3D scenario (and with ``--compare`` for any), the output ends with the comparison
     of both forms (:func:`~ccm_opt.compare_forms`); ``--directions`` adds it over a
@@ -53,6 +60,8 @@ def add_simulate_command(subparsers) -> None:
     >>> add_simulate_command(parser.add_subparsers())
     >>> parser.parse_args(["simulate", "--scenario", "thesis-3", "--form", "thesis"]).form
     'thesis'
+    >>> parser.parse_args(["simulate", "--scenario", "thesis-1"]).transition
+    'heading'
     """
     p = subparsers.add_parser(
         "simulate",
@@ -66,6 +75,13 @@ def add_simulate_command(subparsers) -> None:
         choices=FORMS,
         default="geometric",
         help="geometric avoidance-plane turn, or the thesis's Eqs. 5.1-5.5",
+    )
+    p.add_argument(
+        "--transition",
+        choices=TRANSITIONS,
+        default="heading",
+        help="end region 3 when the commanded heading is regained (default) or a detection "
+        "distance past the obstacle (Sec. 5.1)",
     )
     p.add_argument(
         "--compare",
@@ -195,13 +211,17 @@ def run_simulate(args) -> int:
         check_output_path("--plot", args.plot, [f".{k}" for k in kinds])
     scenario = scenario_from_name(args.scenario)
     form = getattr(args, "form", "geometric")
+    transition = getattr(args, "transition", "heading")
     options = dict(t_final=args.t_final, dt=args.dt, guidance_rate=args.guidance_rate)
+    if transition != "heading":
+        options["transition"] = transition
     traj = simulate(scenario, args.maneuver, form=form, **options)
     plane = f"{scenario.plane} plane"
     if scenario.plane == "3d":
         plane += f", avoidance {scenario.avoidance!r}"
     print(f"scenario   {scenario.name or args.scenario} ({plane})")
-    print(f"maneuver   {traj.maneuver}, {form} form, r_sphere {traj.r_sphere:g} m")
+    rule = "" if transition == "heading" else f", {transition} transition"
+    print(f"maneuver   {traj.maneuver}, {form} form{rule}, r_sphere {traj.r_sphere:g} m")
     print(f"radius     {traj.radius_source}")
     print(f"status     {traj.status}")
     if traj.detail:
@@ -221,5 +241,6 @@ def run_simulate(args) -> int:
     if getattr(args, "directions", False):
         base = scenario if scenario.plane == "3d" else None
         print("\nforms over directions of flight (Table 3's encounter, obstacle ahead)")
-        print(comparison_text(compare_directions(base=base, dt=args.dt)))
+        rule = {} if transition == "heading" else {"transition": transition}
+        print(comparison_text(compare_directions(base=base, dt=args.dt, **rule)))
     return 0

@@ -1,8 +1,9 @@
 """Study figures (matplotlib): the radius optimization, the joint problem, CCM against the
 optimal trajectory, sweeps; and the figure set written by ``ccm-opt figures``.
 
-The replay of one scenario (Figs. 11-20) is drawn by :mod:`ccm_opt.plots.replay`; this module
-draws the studies built on it, every figure computed from the public API when it is called:
+The replay of one scenario (Figs. 11-27) is drawn by :mod:`ccm_opt.plots.replay`; the figure
+set holds it for Tables 1-3 (Table 3, Figs. 22-27, in both 3D forms). This module draws the
+studies built on it, every figure computed from the public API when it is called:
 
 * the avoidance-zone optimization of Sec. 6.4.3.1: trajectories for several detection
   distances in 2D and 3D (Figs. 29-30), the trajectory between the smallest and largest
@@ -52,11 +53,43 @@ from .studies import (
     plot_speed_study,
 )
 
-__all__ = ["FIGURES", "write_figures"]
+__all__ = ["FIGURES", "replay_table3", "write_figures"]
 
 
 def _replay(number: int):
     return plot_replay(simulate(scenario(number)))
+
+
+def replay_table3(form: str = "geometric"):
+    """Table 3's replay as Figs. 22-27: the path in space, heading, elevation, velocities.
+
+    The panels of Figs. 22-27 (Sec. 5.2): the path with the avoidance sphere (Fig. 22), the
+    lateral acceleration, heading (Fig. 23) and elevation (Fig. 24), and the downrange,
+    crossrange and vertical velocities (Figs. 25-27).
+
+    Parameters
+    ----------
+    form : {"geometric", "thesis"}, default "geometric"
+        The 3D form flown (:func:`~ccm_opt.sim.replay.simulate`): the velocity turned about
+        the normal of the avoidance plane, or the thesis's coupled heading and elevation rates
+        (Eqs. 5.1-5.5), which its Figs. 22-27 show: the coupling it points out in Fig. 24, the
+        avoidance sphere crossed, the vehicle settled on the commanded direction off the line.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        :func:`~ccm_opt.plots.replay.plot_replay` of the replay.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from ccm_opt.plots.figure_set import replay_table3
+    >>> fig = replay_table3("thesis")
+    >>> len(fig.axes), fig.axes[1].get_title()
+    (7, 'thesis form')
+    """
+    return plot_replay(simulate(scenario(3), form=form))
 
 
 def _ccm_vs_optimal_table5():
@@ -92,6 +125,11 @@ def _heatmap():
 FIGURES = {
     "replay_table1": (lambda: _replay(1), "Table 1 replay, Figs. 11-15"),
     "replay_table2": (lambda: _replay(2), "Table 2 replay, Figs. 16-20"),
+    "replay_table3": (replay_table3, "Table 3 replay, geometric 3D form, Figs. 22-27"),
+    "replay_table3_thesis": (
+        lambda: replay_table3("thesis"),
+        "Table 3 replay, thesis 3D form (Eqs. 5.1-5.5), Figs. 22-27",
+    ),
     "sharp_vs_curvature": (_sharp_vs_curvature, "sharp turn against curvature maneuver"),
     "radius_table5": (lambda: plot_radius_optimization(5), "Tables 4-5 as curves"),
     "radius_table7": (lambda: plot_radius_optimization(7), "Tables 6-7 as curves"),

@@ -32,7 +32,7 @@ import numpy as np
 from .._casadi import check_integrator, interruptible
 from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
-from .guidance.base import TANGENT_TOL, Event, Guidance, closest_approach_time
+from .guidance.base import TANGENT_TOL, TRANSITIONS, Event, Guidance, closest_approach_time
 from .guidance.planar import MANEUVERS, ReactiveGuidance
 from .guidance.thesis_form import ThesisGuidance
 from .scenario import Scenario, resolve_radius
@@ -350,6 +350,7 @@ SIMULATE_KEYWORDS = (
     "settle_tol",
     "guidance",
     "max_samples",
+    "transition",
 )
 """The parameters of :func:`simulate`; any other keyword is an option of the integrator."""
 
@@ -368,6 +369,7 @@ def simulate(
     settle_tol: float = 1e-6,
     guidance: Guidance | None = None,
     max_samples: int = MAX_SAMPLES,
+    transition: str = "heading",
     **integrator_options,
 ) -> Trajectory:
     """Replay the reactive avoidance maneuver with a ``casadi.integrator`` (Secs. 4.3, 5.2).
@@ -409,6 +411,17 @@ def simulate(
     max_samples : int, default :data:`MAX_SAMPLES`
         Most output samples (``t_final / dt + 1``) the replay may make, checked before any
         work.
+    transition : {"heading", "distance"}, default "heading"
+        How region 3 ends, one of Sec. 5.1's two transition rules
+        (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`): ``"heading"``, the commanded heading
+        (and elevation) regained, as the thesis does in 3D; ``"distance"``, the vehicle a
+        detection distance away from the obstacle again (a switch located as an event, like
+        every other), where it takes the commanded direction from where it is
+        (:func:`~ccm_opt.sim.guidance.base.settle_velocity`; the turn is the event's
+        ``heading_jump``). The rules end the planar and geometric 3D maneuvers at the same
+        point (:func:`~ccm_opt.sim.guidance.base.distance_transition`); the thesis form
+        settles off the commanded line (status ``Not_Rejoined``). With ``guidance`` given,
+        the law's own ``transition`` attribute is recorded, if it has one.
     **integrator_options
         Options of the plugin (e.g. ``abstol``, ``reltol``), merged over
         :data:`DEFAULT_INTEGRATOR_OPTIONS`; list values are fine. A keyword that is neither a
@@ -424,7 +437,8 @@ def simulate(
     Raises
     ------
     InvalidParameterError
-        For a bad scenario, maneuver, form, time, rate, method or integrator option value, or
+        For a bad scenario, maneuver, form, transition, time, rate, method or integrator
+        option value, or
         ``t_final / dt`` beyond ``max_samples`` (before any work).
     TypeError
         For a keyword that is neither a parameter nor an option of the integrator plugin.
@@ -465,6 +479,7 @@ def simulate(
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
     check_choice("maneuver", maneuver, MANEUVERS)
     check_choice("form", form, FORMS)
+    check_choice("transition", transition, TRANSITIONS)
     if form == "thesis" and maneuver != "curvature":
         raise InvalidParameterError(
             "maneuver", maneuver, 'the thesis form (Ch. 5) flies the "curvature" maneuver only'
@@ -485,9 +500,11 @@ def simulate(
         _check_samples(t_final, dt, rate, max_samples, default=False)
     scenario = resolve_radius(scenario)
     if guidance is None:
-        guidance = _guidance(scenario, maneuver, form, elevation_band, settle_tol)
+        guidance = _guidance(scenario, maneuver, form, elevation_band, settle_tol, transition)
     elif not isinstance(guidance, Guidance):
         raise InvalidParameterError("guidance", guidance, "must implement the Guidance protocol")
+    else:
+        transition = getattr(guidance, "transition", transition)
     if t_final is None:
         t_final = default_t_final(scenario)
         _check_samples(t_final, dt, rate, max_samples, default=True)
@@ -559,6 +576,7 @@ def simulate(
             guidance_rate=rate,
             form=form,
             integrator_calls=run.calls,
+            transition=transition,
         )
         failed = bool(trouble)  # the integrator failed, or the replay stalled
         trouble.extend(_judge(traj, guidance, failed, t_final))
@@ -651,8 +669,8 @@ def _path_clear(plan, scenario) -> str:
     return "the commanded path clears the avoidance zone"
 
 
-def _guidance(scenario, maneuver, form, elevation_band, settle_tol) -> Guidance:
+def _guidance(scenario, maneuver, form, elevation_band, settle_tol, transition) -> Guidance:
     """The law that ``form`` names: the thesis's 3D equations, or the geometric form."""
     if form == "thesis":
-        return ThesisGuidance(scenario, elevation_band, settle_tol)
-    return ReactiveGuidance(scenario, maneuver)
+        return ThesisGuidance(scenario, elevation_band, settle_tol, transition)
+    return ReactiveGuidance(scenario, maneuver, transition=transition)

@@ -495,6 +495,9 @@ class Trajectory(FlightPath):
     integrator_calls : int, default 0
         How many times the replay called its integrator (its cost; bounded, see
         :func:`~ccm_opt.sim.replay.simulate`).
+    transition : str, default "heading"
+        The rule that ended region 3 (Sec. 5.1, :data:`~ccm_opt.sim.guidance.base.TRANSITIONS`):
+        ``"heading"`` or ``"distance"``.
 
     Examples
     --------
@@ -514,12 +517,14 @@ class Trajectory(FlightPath):
     guidance_rate: float | None
     form: str = "geometric"
     integrator_calls: int = field(default=0, kw_only=True)
+    transition: str = field(default="heading", kw_only=True)
 
     def _summary(self) -> list[tuple[str, str]]:
         lines = super()._summary()
         rate = "continuous" if self.guidance_rate is None else f"{self.guidance_rate:g} Hz"
-        flown = (f"{self.maneuver} maneuver, {self.form} form, {rate} guidance, {self.method} "
-                 f"({self.integrator_calls} calls)")  # fmt: skip
+        rule = "" if self.transition == "heading" else f", {self.transition} transition"
+        flown = (f"{self.maneuver} maneuver, {self.form} form{rule}, {rate} guidance, "
+                 f"{self.method} ({self.integrator_calls} calls)")  # fmt: skip
         return [lines[0], ("flown", flown), *lines[1:]]
 
     @property

@@ -1,7 +1,8 @@
 """Guidance laws: one declared interface (:class:`Guidance`), several laws.
 
 - :mod:`~ccm_opt.sim.guidance.base`: the :class:`Guidance` protocol and what every law
-  shares (:class:`Event`, :class:`RegionLaw`, :class:`ManeuverPlan`, :class:`Region`).
+  shares (:class:`Event`, :class:`RegionLaw`, :class:`ManeuverPlan`, :class:`Region`, the
+  transition rules of Sec. 5.1, :data:`TRANSITIONS`).
 - :mod:`~ccm_opt.sim.guidance.planar`: :class:`ReactiveGuidance`, the CCM of Ch. 4 in a
   plane, which is also the geometric form of the 3D maneuver (an avoidance plane).
 - :mod:`~ccm_opt.sim.guidance.thesis_form`: :class:`ThesisGuidance`, the thesis's 3D
@@ -9,12 +10,13 @@
 - :mod:`~ccm_opt.sim.guidance.signals`: the planar law's switching signals.
 """
 
-from .base import Event, Guidance, ManeuverPlan, Region, RegionLaw
+from .base import TRANSITIONS, Event, Guidance, ManeuverPlan, Region, RegionLaw
 from .planar import MANEUVERS, ReactiveGuidance, plan_maneuver, plane_frame, reference_path
 from .thesis_form import ThesisGuidance
 
 __all__ = [
     "MANEUVERS",
+    "TRANSITIONS",
     "Event",
     "Guidance",
     "ManeuverPlan",

@@ -16,10 +16,20 @@ output per switching signal), ``region``, ``plan``, and ``initial_state``, ``law
 ``command_parameters``, ``signal_parameters``, ``detects``, ``switch``, ``flown``, ``status``
 and ``review``. Pass the law to ``simulate(scenario, guidance=...)``. The tests fly a minimal
 law that never turns.
+
+Transition rules (Sec. 5.1)
+---------------------------
+How region 3 ends is the law's *transition rule*, one of :data:`TRANSITIONS`: the commanded
+heading (and elevation) regained (``"heading"``, the default of both laws), or the vehicle a
+detection distance away from the obstacle again (``"distance"``, Sec. 5.1's first rule). A law
+offering both keeps the rule in a ``transition`` attribute, ends region 3 by
+:func:`distance_transition` and settles the vehicle there with :func:`settle_velocity`; the
+replay records the attribute on its result.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import functools
 import math
@@ -34,6 +44,7 @@ from ..vehicles import VehicleDynamics
 
 __all__ = [
     "TANGENT_TOL",
+    "TRANSITIONS",
     "Event",
     "Guidance",
     "ManeuverPlan",
@@ -43,7 +54,9 @@ __all__ = [
     "closest_approach_time",
     "collision_course",
     "detection_time",
+    "distance_transition",
     "region_laws",
+    "settle_velocity",
     "straight_law",
 ]
 
@@ -56,6 +69,14 @@ class Region(enum.IntEnum):
     REGION2 = 2
     REGION3 = 3
     REJOINED = 4
+
+
+TRANSITIONS = ("heading", "distance")
+"""Transition rules, how region 3 ends (Sec. 5.1): ``"heading"``, when the commanded heading
+(and elevation) is regained, the rule the thesis keeps for 3D; ``"distance"``, when the vehicle
+is a detection distance away from the obstacle again, its first rule ("settling the vehicle on
+the trajectory when the vehicle is a detection distance away from the obstacle"), at which the
+vehicle takes the commanded direction where it is (:func:`settle_velocity`)."""
 
 
 @dataclass(frozen=True)
@@ -396,6 +417,108 @@ def straight_law(region, plan, cruise_guess) -> RegionLaw:
         predicted_duration=cruise_guess if waiting else math.inf,
         end_event="detection" if waiting else "",
     )
+
+
+def distance_transition(law: RegionLaw) -> RegionLaw:
+    """Region 3's law under Sec. 5.1's first transition rule: ended a detection distance away.
+
+    Parameters
+    ----------
+    law : RegionLaw
+        The law of region 3 under the heading rule (its turn and predicted duration are kept).
+
+    Returns
+    -------
+    RegionLaw
+        The same turn, ended when the ``detection`` signal, ``|R - R_obstacle|`` minus the
+        threshold the law passes in its ``detection_distance`` slot, rises through 0 (the
+        vehicle leaving the obstacle), with the event ``"settled at the detection distance"``.
+
+    Notes
+    -----
+    Sec. 5.1: "The transition is handled by settling the vehicle on the trajectory when the
+    vehicle is a detection distance away from the obstacle." The laws pass as the threshold
+    the distance at which they detected, ``plan.detection_distance``: ``dd``, or less when the
+    flight starts inside ``dd`` ("a detection distance away ... again").
+
+    For the three-arc maneuver the rule ends region 3 exactly where the heading rule does.
+    The circle of region 3 (radius ``R2``) is externally tangent to the avoidance circle, so
+    its center lies at ``D = R_sphere + R2`` from the obstacle; a point of it at the angle
+    ``theta`` from the tangent point (seen from the center) is at
+    ``|P - O|**2 = D**2 + R2**2 - 2 D R2 cos(theta)`` from the obstacle, which rises
+    monotonically on ``[0, pi]``. Region 3 turns through ``chi1``, ``cos(chi1) = R2 / D``
+    (Eqs. 4.17-4.18), where ``|P - O|**2 = D**2 - R2**2 = dd**2`` (Eq. 4.8): the distance first
+    reaches ``dd`` at the rejoin point, on the commanded line with the commanded heading, at
+    ``2 dd`` along the path from detection and ``2 chi1 (R2 + R_sphere) / V`` after it. The
+    maneuver is symmetric about the normal to the path through the obstacle, so an obstacle
+    off the path (offset ``h``) or off the plane (the geometric 3D form) and the sharp turn's
+    mirrored tangent leave at the distance of detection too. That is why the thesis says the
+    rule "works on a 2D motion"; in its coupled 3D equations (Eqs. 5.1-5.5) the vehicle is not
+    on the line there, and the thesis switches to the heading rule.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.base import distance_transition, region_laws
+    >>> laws = region_laws([0, 0, 1], [0.96, -0.6, 0.96], [31.25, 50.0, 31.25], [1, 2, 1],
+    ...                    [("heading_offset", 1, 0.0)] * 3, ["a", "b", "c"])
+    >>> law = distance_transition(laws[2])
+    >>> law.signal, law.direction, law.turn_rate, law.end_event
+    ('detection', 1, (0.0, 0.0, 0.96), 'settled at the detection distance')
+    """
+    return dataclasses.replace(
+        law,
+        signal="detection",
+        direction=+1,
+        ell=0.0,
+        end_event="settled at the detection distance",
+    )
+
+
+def settle_velocity(velocity, tangent, avoid_direction) -> tuple[np.ndarray, float]:
+    """The velocity after settling on the commanded trajectory, and the turn it takes (Sec. 5.1).
+
+    Parameters
+    ----------
+    velocity : array_like (3,)
+        The velocity where the vehicle settles [m/s].
+    tangent : array_like (3,)
+        Unit commanded direction ``t``.
+    avoid_direction : array_like (3,)
+        Unit direction ``n`` of the avoidance turn (signs the jump).
+
+    Returns
+    -------
+    velocity : ndarray (3,)
+        ``|v| t``: the commanded direction at the speed flown.
+    jump : float
+        The angle between ``v`` and ``t`` [rad], positive when the velocity turns towards
+        ``n`` (as :attr:`Event.heading_jump`): ``-sign(v . n) atan2(|v x t|, v . t)``.
+
+    Notes
+    -----
+    Reading of Sec. 5.1's "settling the vehicle on the trajectory": the turn stops and the
+    velocity takes the commanded direction, the turn angles of Eqs. 4.9-4.14 (or the heading
+    and elevation of Eq. 5.4) set back to the commanded ones; the position, the integral of
+    the velocity, is where the vehicle is. The thesis rotates only the velocity (Eqs. 4.10,
+    4.12, 5.5) and nowhere moves a position, and it identifies "in the commanded trajectory"
+    with "the heading and elevation angles are the same as in the commanded trajectory".
+    Where the vehicle is off the commanded line when it settles, it flies on parallel to it
+    (the replay's status says ``Not_Rejoined``).
+
+    Examples
+    --------
+    >>> import math
+    >>> from ccm_opt.sim.guidance.base import settle_velocity
+    >>> v, jump = settle_velocity([30 * math.cos(0.1), 30 * math.sin(0.1), 0], [1, 0, 0],
+    ...                           [0, 1, 0])
+    >>> v.round(12).tolist(), round(jump, 12)
+    ([30.0, 0.0, 0.0], -0.1)
+    """
+    v = np.asarray(velocity, dtype=float)
+    t = np.asarray(tangent, dtype=float)
+    angle = math.atan2(float(np.linalg.norm(np.cross(v, t))), float(v @ t))
+    jump = -math.copysign(angle, float(v @ np.asarray(avoid_direction, dtype=float)))
+    return float(np.linalg.norm(v)) * t, jump + 0.0
 
 
 def detection_time(scenario) -> float:

@@ -11,9 +11,16 @@ region  turn                                   ends when (tested on the vehicle'
 0       none (cruise)                          distance to the obstacle falls to ``dd``
 1       radius R2, away from the obstacle      range rate rises through 0 (tangent point)
 2       radius r_sphere, the other way         distance to the path falls below ``ell``
-3       radius R2, away again                  commanded heading regained
+3       radius R2, away again                  commanded heading regained (or, with
+                                               ``transition="distance"``, the distance to
+                                               the obstacle back at ``dd``, Sec. 5.1)
 4       none (rejoined)                        --
 ======  =====================================  ==========================================
+
+The two transition rules (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`) end region 3 at the
+same point of the three-arc maneuver (:func:`~ccm_opt.sim.guidance.base.distance_transition`
+derives it): on the commanded line, with the commanded heading, a detection distance past the
+obstacle.
 
 The ``"sharp"`` variant (Eq. 4.1) jumps the heading by ``alpha`` onto the tangent of the
 avoidance circle (region 1 straight), follows the circle (region 2) and comes back along the
@@ -40,6 +47,7 @@ to ``r_sphere`` at the closest point.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 
@@ -65,6 +73,7 @@ from ...models.kinematics import (
 )
 from ..vehicles import VehicleDynamics
 from .base import (
+    TRANSITIONS,
     Event,
     ManeuverPlan,
     Region,
@@ -72,7 +81,9 @@ from .base import (
     arc_centers_ned,
     collision_course,
     detection_time,
+    distance_transition,
     region_laws,
+    settle_velocity,
     straight_law,
 )
 from .signals import SIGNALS, guidance_signals
@@ -328,6 +339,13 @@ class ReactiveGuidance:
     dynamics : VehicleDynamics, optional
         The vehicle model commanded; default the scenario's ``vehicle.dynamics``. The law
         commands an acceleration (``command_size`` 3).
+    transition : {"heading", "distance"}, default "heading"
+        How region 3 ends (Sec. 5.1, :data:`~ccm_opt.sim.guidance.base.TRANSITIONS`): the
+        commanded heading regained (for the sharp turn, the commanded path reached, then its
+        jump back onto the commanded heading), or the distance to the obstacle back at the
+        distance of detection, where the vehicle takes the commanded direction
+        (:func:`~ccm_opt.sim.guidance.base.settle_velocity`). For this law both end on the
+        commanded line (:func:`~ccm_opt.sim.guidance.base.distance_transition`).
 
     Notes
     -----
@@ -350,9 +368,15 @@ class ReactiveGuidance:
     command = turn_command
     signals = planar_signals
 
-    def __init__(self, scenario, maneuver: str = "curvature", dynamics=None) -> None:
+    def __init__(
+        self, scenario, maneuver: str = "curvature", dynamics=None, transition: str = "heading"
+    ) -> None:
         if maneuver not in MANEUVERS:
             raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
+        if transition not in TRANSITIONS:
+            raise InvalidParameterError(
+                "transition", transition, f"must be one of {list(TRANSITIONS)}"
+            )
         dynamics = scenario.vehicle.dynamics if dynamics is None else dynamics
         if not isinstance(dynamics, VehicleDynamics) or dynamics.command_size != 3:
             raise InvalidParameterError(
@@ -361,6 +385,7 @@ class ReactiveGuidance:
         self.dynamics = dynamics
         self.scenario = scenario
         self.maneuver = maneuver
+        self.transition = transition
         self.region = Region.CRUISE
         self.plan: ManeuverPlan | None = None
         self.origin = np.asarray(scenario.start, dtype=float)
@@ -386,12 +411,16 @@ class ReactiveGuidance:
         """The parameters of :data:`planar_signals`, positions relative to ``origin``.
 
         ``[obstacle centre, dd, path origin, avoidance direction n, ell]``; the obstacle's
-        position is read through its motion model at the time of the last switch.
+        position is read through its motion model at the time of the last switch. In region
+        3 under the distance rule the ``dd`` slot holds the distance of detection, the
+        threshold of :func:`~ccm_opt.sim.guidance.base.distance_transition`.
         """
         base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
         n = np.zeros(3) if self.plan is None else self.plan.avoid_direction
         center = self.scenario.obstacle.position(self._time)
         dd = self.scenario.detection_distance
+        if self.region == Region.REGION3 and self.transition == "distance":
+            dd = self.plan.detection_distance
         return np.concatenate([center - base, [dd], self.origin - base, n, [self.law().ell]])
 
     def detects(self, state) -> bool:
@@ -419,6 +448,10 @@ class ReactiveGuidance:
             self.plan = plan_maneuver(self.scenario, state[:3], vel, self.maneuver, time)
             if not self.plan.needed:
                 return Event(float(time), "detection (path clear)", 0, 0), state
+            if self.transition == "distance":
+                laws = self.plan.laws
+                laws = (*laws[:2], distance_transition(laws[2]))
+                self.plan = dataclasses.replace(self.plan, laws=laws)
             self.region = Region.REGION1
             jump = self.plan.alpha if self.maneuver == "sharp" else 0.0
             if jump:
@@ -430,7 +463,10 @@ class ReactiveGuidance:
         if old == Region.REGION3:
             self.region = Region.REJOINED
             jump = 0.0
-            if self.maneuver == "sharp":
+            if self.transition == "distance":  # Sec. 5.1: settle on the commanded direction
+                plan = self.plan
+                state[3:6], jump = settle_velocity(state[3:6], plan.tangent, plan.avoid_direction)
+            elif self.maneuver == "sharp":
                 vel = state[3:6]
                 jump = -math.atan2(vel @ self.plan.avoid_direction, vel @ self.plan.tangent)
                 state[3:6] = rotate_about_axis(vel, self.plan.normal, jump)

@@ -32,6 +32,15 @@ Reading choices (the thesis leaves them open)
   (default 1e-6 rad): within it the vehicle is settled and flies straight on with the
   velocity it has (the thesis does not put it back on the commanded line); outside it the
   condition cannot hold and the vehicle keeps turning to the end of the replay.
+* Sec. 5.1's first transition rule, ``transition="distance"``: region 3 ends when the
+  distance to the obstacle rises back to the distance of detection
+  (:func:`~ccm_opt.sim.guidance.base.distance_transition`), and the vehicle settles there:
+  its heading and elevation are set to the commanded ones, a jump recorded in the event's
+  ``heading_jump``, and it flies on from where it is
+  (:func:`~ccm_opt.sim.guidance.base.settle_velocity`). The thesis gives the reason it keeps
+  the heading rule for 3D: with coupled rates the vehicle is not on the commanded line there
+  (on Table 3 it settles 7.95 m off it, turning by 21.1 deg, where the heading rule leaves it
+  0.87 m off), and the replay's status says ``Not_Rejoined`` (after any graver trouble).
 
 Where the equations give no turn at all (level flight heading South; vertical flight, where
 the band makes both rates vanish) the law cannot avoid: it says so in the detection event and
@@ -59,6 +68,7 @@ from ...models.geometry import maneuver as three_arc_maneuver
 from ...models.kinematics import body_to_ned, range_rate, velocity_ned
 from ..vehicles import AnglePointMass
 from .base import (
+    TRANSITIONS,
     Event,
     ManeuverPlan,
     Region,
@@ -66,7 +76,9 @@ from .base import (
     arc_centers_ned,
     collision_course,
     detection_time,
+    distance_transition,
     region_laws,
+    settle_velocity,
     straight_law,
 )
 from .signals import guidance_signals
@@ -209,13 +221,19 @@ class ThesisGuidance:
     settle_tol : float, default 1e-6
         Tolerance on the heading and elevation errors at which the vehicle counts as settled
         on the commanded direction [rad].
+    transition : {"heading", "distance"}, default "heading"
+        How region 3 ends (Sec. 5.1, :data:`~ccm_opt.sim.guidance.base.TRANSITIONS`): the
+        heading and elevation regained, or the distance to the obstacle back at the distance
+        of detection, where the heading and elevation are set to the commanded ones.
 
     Attributes
     ----------
     settled : bool or None
-        None until region 3 ends; then whether the heading and elevation were regained.
+        None until region 3 ends; then whether the heading and elevation were regained (under
+        the distance rule they are set, so True).
     settle_error : tuple of float
-        Heading and elevation errors where region 3 ended [rad] (NaN before).
+        Heading and elevation errors where region 3 ended [rad] (NaN before); under the
+        distance rule, the jumps of the settle.
     no_turn : bool
         The equations give no turn at the direction of flight at detection.
     unit_tan : bool
@@ -242,13 +260,24 @@ class ThesisGuidance:
     command = thesis_command
     signals = thesis_form_signals
 
-    def __init__(self, scenario, elevation_band: float = math.radians(1.0), settle_tol=1e-6):
+    def __init__(
+        self,
+        scenario,
+        elevation_band: float = math.radians(1.0),
+        settle_tol=1e-6,
+        transition: str = "heading",
+    ):
         elevation_band = real_number("elevation_band", elevation_band)
         settle_tol = real_number("settle_tol", settle_tol, positive=True)
         if not 0.0 <= elevation_band < math.pi / 2:
             raise InvalidParameterError("elevation_band", elevation_band, "must be in [0, pi/2)")
+        if transition not in TRANSITIONS:
+            raise InvalidParameterError(
+                "transition", transition, f"must be one of {list(TRANSITIONS)}"
+            )
         self.scenario = scenario
         self.maneuver = "curvature"
+        self.transition = transition
         self.region = Region.CRUISE
         self.plan: ManeuverPlan | None = None
         self.origin = np.asarray(scenario.start, dtype=float)
@@ -299,12 +328,15 @@ class ThesisGuidance:
     def signal_parameters(self, origin=None) -> np.ndarray:
         """The parameters of :data:`thesis_form_signals`, positions relative to ``origin``.
 
-        ``[obstacle centre, dd, path origin, tangent t, first turn n0, ell]``.
+        ``[obstacle centre, dd, path origin, tangent t, first turn n0, ell]``; in region 3
+        under the distance rule the ``dd`` slot holds the distance of detection.
         """
         base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
         n0 = np.zeros(3) if self.plan is None else self.plan.avoid_direction
         center = self.scenario.obstacle.position(self._time)
         dd = self.scenario.detection_distance
+        if self.region == Region.REGION3 and self.transition == "distance":
+            dd = self.plan.detection_distance
         parts = [center - base, [dd], self.origin - base, self.tangent, n0, [self.law().ell]]
         return np.concatenate(parts)
 
@@ -345,6 +377,8 @@ class ThesisGuidance:
         names = ["tangent point", "leave avoidance circle", "commanded heading and elevation"]
         signed = [s * speed / r for s, r in zip((1, -1, 1), radius, strict=True)]
         laws = region_laws(b, signed, radius, np.asarray(duration) / factor, signals, names)
+        if self.transition == "distance":
+            laws = (*laws[:2], distance_transition(laws[2]))
         return ManeuverPlan(
             maneuver="curvature", needed=needed, detection_time=float(time),
             detection_point=pos, detection_distance=dist, tangent=tangent, avoid_direction=n0,
@@ -365,7 +399,8 @@ class ThesisGuidance:
             The switch (``region_from == region_to`` when nothing changes: path clear, no
             turn possible, or heading and elevation not regained).
         state : ndarray (6,)
-            The state after it (unchanged: the thesis form has no jumps).
+            The state after it: unchanged, except under the distance rule at the end of
+            region 3, where the heading and elevation are set to the commanded ones.
         """
         state = np.array(state, dtype=float)
         self._time = float(time)
@@ -382,6 +417,8 @@ class ThesisGuidance:
         if old in (Region.REGION1, Region.REGION2):
             self.region = Region(old + 1)
             return Event(float(time), self.plan.laws[old - 1].end_event, old, old + 1), state
+        if old == Region.REGION3 and self.transition == "distance":
+            return self._settle(time, state)
         if old == Region.REGION3 and not self._gave_up:
             d_mu = abs(math.remainder(state[4] - self.heading0, 2 * math.pi))
             d_phi = abs(state[3] - self.elevation0)
@@ -394,6 +431,17 @@ class ThesisGuidance:
             name = f"heading and elevation not regained (errors {d_mu:.3g}, {d_phi:.3g} rad)"
             return Event(float(time), name, 3, 3), state
         raise InvalidParameterError("region", int(old), "has no end condition")
+
+    def _settle(self, time: float, state: np.ndarray) -> tuple[Event, np.ndarray]:
+        """Sec. 5.1's first rule: at the distance of detection, take the commanded angles."""
+        d_mu = math.remainder(state[4] - self.heading0, 2 * math.pi)
+        d_phi = state[3] - self.elevation0
+        self.settle_error = (abs(d_mu), abs(d_phi))
+        self.settled = True
+        _, jump = settle_velocity(self.velocity(state), self.tangent, self.plan.avoid_direction)
+        state[3], state[4] = self.elevation0, state[4] - d_mu
+        self.region = Region.REJOINED
+        return Event(float(time), self.plan.laws[2].end_event, 3, 4, jump), state
 
     def flown(self, states, regions) -> tuple[np.ndarray, np.ndarray]:
         """Velocity (Eq. 5.5) and the turn-rate vector of the acceleration actually flown.
@@ -413,7 +461,9 @@ class ThesisGuidance:
         """What kept the thesis form from completing its maneuver (Sec. 5.1).
 
         ``Cannot_Avoid`` (no turn at this direction), ``Not_Rejoined`` (region 3 came back
-        without the heading and elevation) or ``Simulation_Incomplete`` (``t_final`` first).
+        without the heading and elevation; under the distance rule, the settle had to turn
+        the vehicle by more than ``settle_tol``) or ``Simulation_Incomplete`` (``t_final``
+        first).
         """
         if self.no_turn:
             chi, gamma = np.degrees([self.heading0, self.elevation0]) + 0.0
@@ -421,6 +471,14 @@ class ThesisGuidance:
                 ("Cannot_Avoid", f"thesis form cannot avoid: Eqs. 5.2-5.3 give no turn at "
                  f"heading {chi:.6g} deg, elevation {gamma:.6g} deg")
             ]  # fmt: skip
+        if self.transition == "distance" and self.settled:
+            jumps = np.degrees(self.settle_error)
+            if max(self.settle_error) > self.settle_tol:
+                return [
+                    ("Not_Rejoined", f"settled at the detection distance by a jump of "
+                     f"{jumps[0]:.3g} deg in heading and {jumps[1]:.3g} deg in elevation")
+                ]  # fmt: skip
+            return []
         if self.settled is False:
             errors = ", ".join(f"{e:.3g}" for e in self.settle_error)
             return [
