@@ -17,6 +17,7 @@ Ctrl-C stop a solver call.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import os
 import signal
@@ -31,11 +32,14 @@ from .errors import InvalidParameterError
 
 __all__ = [
     "NLP_SOLVERS",
+    "NLPSolver",
     "SymbolicFunction",
     "check_integrator",
     "doctests",
     "interruptible",
     "nlp_options",
+    "nlpsol",
+    "plugin_options",
     "scalar_call",
     "symbolic",
 ]
@@ -344,10 +348,128 @@ def interruptible():
         raise KeyboardInterrupt("interrupted during a solver call")
 
 
-NLP_SOLVERS = {"ipopt": "ipopt"}
-"""The NLP solvers by name: the key a function's ``solver`` names, the CasADi plugin behind it.
-Ipopt is the default of every problem of ccm_opt; its options are passed through as one dict
-(the keyword arguments of the solving function), merged over that problem's defaults."""
+@dataclasses.dataclass(frozen=True)
+class NLPSolver:
+    """An NLP solver of the registry: the CasADi plugin and how its options are passed.
+
+    Attributes
+    ----------
+    plugin : str
+        The ``casadi.nlpsol`` plugin.
+    nested : bool
+        True when the plugin's own options go in a dict under its name (Ipopt:
+        ``{"ipopt": {...}}``), False when they are options of ``nlpsol`` itself
+        (``sqpmethod``: ``{"qpsol": ..., "tol_du": ...}``).
+    defaults : mapping
+        Options every problem gets unless it or the user overrides them (the QP solver of an
+        SQP method, silence).
+    """
+
+    plugin: str
+    nested: bool
+    defaults: Mapping = dataclasses.field(default_factory=dict)
+
+
+NLP_SOLVERS = {
+    "ipopt": NLPSolver("ipopt", nested=True),
+    # Sec. 6.3's sequential quadratic programming, with CasADi's own sparse active-set QP
+    # solver: an active-set method ends on the exact active set, so its bound multipliers
+    # are exact (an interior-point QP such as OSQP's ADMM would leave them approximate), it
+    # is sparse (a batch of the radius problem is one diagonal QP of up to 4096 variables,
+    # where the dense qpOASES would factorize a dense matrix) and it prints nothing.
+    "sqpmethod": NLPSolver(
+        "sqpmethod",
+        nested=False,
+        defaults={
+            "qpsol": "qrqp",
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+        },
+    ),
+}
+"""The NLP solvers by name: the key a function's ``solver`` names, the :class:`NLPSolver`
+behind it. Ipopt is the default of every problem of ccm_opt; ``"sqpmethod"`` is CasADi's SQP
+method with the QP solver ``qrqp``. A solver's options are passed through as one dict (the
+keyword arguments of the solving function), merged over that problem's defaults for that
+solver and the registry's."""
+
+_QP_DEFAULTS = {
+    "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
+    "qpoases": {"printLevel": "none"},  # its licence banner it prints whatever it is told
+    "osqp": {"osqp": {"verbose": False}},
+}
+"""``qpsol_options`` of an SQP method's QP solver, merged under the user's: silence, and
+``error_on_fail=False`` so that a QP stopped short (at its iteration limit) gives its step to
+the SQP method, whose own convergence test and status judge the answer, instead of raising."""
+
+
+class _Options(tuple):
+    """A mapping option in canonical hashable form (sorted pairs); :func:`plugin_options`
+    turns it back into a dict for CasADi."""
+
+    __slots__ = ()
+
+
+def _plain(value):
+    """The CasADi form of a canonical option value: mappings as dicts, sequences as lists."""
+    if isinstance(value, _Options):
+        return {k: _plain(v) for k, v in value}
+    if isinstance(value, tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+def plugin_options(solver: str, options: tuple) -> dict:
+    """The ``casadi.nlpsol`` options dict of a solver, from the key :func:`nlp_options` gave.
+
+    Parameters
+    ----------
+    solver : str
+        A name in :data:`NLP_SOLVERS`.
+    options : tuple of (str, value)
+        The canonical options of :func:`nlp_options`.
+
+    Returns
+    -------
+    dict
+        ``{"print_time": False, "ipopt": {...}}`` for Ipopt, the options themselves (beside
+        ``print_time``) for a plugin that takes them flat.
+
+    Examples
+    --------
+    >>> plugin_options("ipopt", (("tol", 1e-9),))
+    {'print_time': False, 'ipopt': {'tol': 1e-09}}
+    >>> plugin_options("sqpmethod", (("qpsol_options", _Options((("print_iter", False),))),))
+    {'print_time': False, 'qpsol_options': {'print_iter': False}}
+    """
+    entry = NLP_SOLVERS[solver]
+    plain = {k: _plain(v) for k, v in options}
+    if entry.nested:
+        return {"print_time": False, entry.plugin: plain}
+    return {"print_time": False, **plain}
+
+
+def nlpsol(name: str, solver: str, nlp: dict, options: tuple) -> ca.Function:
+    """``casadi.nlpsol`` for a solver of :data:`NLP_SOLVERS` with vetted options.
+
+    Parameters
+    ----------
+    name : str
+        The CasADi function's name.
+    solver : str
+        A name in :data:`NLP_SOLVERS`.
+    nlp : dict
+        The problem (``x``, ``p``, ``f``, ``g``).
+    options : tuple of (str, value)
+        The key :func:`nlp_options` returned.
+
+    Returns
+    -------
+    casadi.Function
+        The solver.
+    """
+    return ca.nlpsol(name, NLP_SOLVERS[solver].plugin, nlp, plugin_options(solver, options))
 
 
 def _unknown_option(err: RuntimeError, unknown_marks: tuple[str, ...]) -> tuple[str, str] | None:
@@ -383,33 +505,56 @@ class _UnknownNLPOption(TypeError):
         super().__init__(f"{plugin} options: {option!r} is not an option{hint}")
 
 
-def _build_nlp(plugin: str, options: tuple) -> None:
+def _build_nlp(solver: str, options: tuple) -> None:
     x = ca.SX.sym("x")
-    ca.nlpsol("check", plugin, {"x": x, "f": x**2}, {plugin: dict(options)})
+    nlpsol("check", solver, {"x": x, "f": x**2}, options)
 
 
 @functools.cache
-def _vet_nlp(plugin: str, options: tuple) -> None:
+def _vet_nlp(solver: str, options: tuple) -> None:
     """Build a one-variable NLP with ``options`` (cached: each set of options is vetted once).
 
     An option the plugin does not have raises :class:`_UnknownNLPOption` (a TypeError); a
-    value it rejects raises :class:`InvalidParameterError` naming that option when one option
-    alone is rejected, else the whole set.
+    value it rejects (an unknown option inside a dict-valued one, such as ``qpsol_options``,
+    included) raises :class:`InvalidParameterError` naming that option when one option alone
+    is rejected, else the whole set.
     """
+    plugin = NLP_SOLVERS[solver].plugin
     try:
-        _build_nlp(plugin, options)
+        _build_nlp(solver, options)
     except RuntimeError as err:
         unknown = _unknown_option(err, _NLP_UNKNOWN)
-        if unknown is not None:
+        if unknown is not None and unknown[0] in dict(options):
             raise _UnknownNLPOption(plugin, *unknown) from None
-        shown, reason = dict(options), _option_error(err, _NLP_UNKNOWN)[1]
-        for key, value in options:  # which option is it? (only on failure, so cheap enough)
+        shown, reason = _shown(options), _option_error(err, _NLP_UNKNOWN)[1]
+        given = dict(options)
+        qp = {"qpsol": given["qpsol"]} if "qpsol" in given else {}
+        # which option is it? Each alone, with the QP solver it is meant for (the QP solver
+        # itself first, as every other option is tried with it); only on failure, so cheap
+        for key, value in sorted(options, key=lambda kv: kv[0] != "qpsol"):
             try:
-                _build_nlp(plugin, ((key, value),))
+                _build_nlp(solver, _complete(solver, {**qp, key: value}))
             except RuntimeError as one:
-                shown, reason = {key: value}, f"{key}: {_option_error(one, _NLP_UNKNOWN)[1]}"
+                shown = {key: _plain(value)}
+                reason = f"{key}: {_option_error(one, _NLP_UNKNOWN)[1]}"
                 break
-        raise InvalidParameterError(f"{plugin}_options", shown, reason) from None
+        raise InvalidParameterError(f"{solver}_options", shown, reason) from None
+
+
+def _complete(solver: str, options: Mapping) -> tuple:
+    """``options`` over the registry's defaults and the QP solver's, in canonical form."""
+    merged = {**NLP_SOLVERS[solver].defaults, **options}
+    quiet = None if NLP_SOLVERS[solver].nested else _QP_DEFAULTS.get(merged.get("qpsol"))
+    if quiet is not None:  # under whatever the user asked of the QP solver
+        quiet = {**quiet, "error_on_fail": False}
+        asked = merged.get("qpsol_options", {})
+        asked = dict(asked) if isinstance(asked, _Options) else asked
+        merged["qpsol_options"] = {**quiet, **asked} if isinstance(asked, Mapping) else asked
+    return tuple(sorted((str(k), _hashable(v)) for k, v in merged.items()))
+
+
+def _shown(options: tuple) -> dict:
+    return {k: _plain(v) for k, v in options}
 
 
 def _hashable(value):
@@ -417,8 +562,10 @@ def _hashable(value):
     of pairs, numpy scalars as Python scalars (so equal options share one cache entry)."""
     if isinstance(value, np.generic):
         return value.item()
+    if isinstance(value, _Options):
+        return value
     if isinstance(value, Mapping):
-        return tuple(sorted((str(k), _hashable(v)) for k, v in value.items()))
+        return _Options(sorted((str(k), _hashable(v)) for k, v in value.items()))
     if isinstance(value, list | tuple | np.ndarray):
         return tuple(_hashable(v) for v in value)
     try:
@@ -443,7 +590,11 @@ def nlp_options(
     solver : str
         A name in :data:`NLP_SOLVERS`.
     defaults : mapping
-        The problem's own defaults (print level, tolerances).
+        The problem's own defaults for this solver (print level, tolerances), merged over the
+        registry's (:attr:`NLPSolver.defaults`). For an SQP method whose QP solver is
+        ``qrqp``, ``qpoases`` or ``osqp``, ``qpsol_options`` that silence it and set
+        ``error_on_fail=False`` (a QP stopped short hands its step to the SQP method, whose
+        convergence test and status judge the answer) are merged under the user's.
     options : mapping
         The user's options, passed through to the solver plugin (the keyword arguments of
         ``function`` that are not its own parameters).
@@ -480,12 +631,18 @@ def nlp_options(
     Traceback (most recent call last):
     ...
     TypeError: pareto_front() got an unexpected keyword argument 'n' (it takes n_points, or an ipopt option)
+    >>> dict(nlp_options("sqpmethod", {"tol_du": 1e-6}, {"max_iter": 20}))["qpsol"]
+    'qrqp'
+    >>> nlp_options("sqpmethod", {}, {"tol_duu": 1e-6})  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    TypeError: sqpmethod options: 'tol_duu' is not an option; did you mean tol_du, ...?
     """  # noqa: E501
-    if solver not in NLP_SOLVERS:
+    if not isinstance(solver, str) or solver not in NLP_SOLVERS:
         raise InvalidParameterError("solver", solver, f"must be one of {list(NLP_SOLVERS)}")
-    key = tuple(sorted((str(k), _hashable(v)) for k, v in {**defaults, **options}.items()))
+    key = _complete(solver, {**defaults, **options})
     try:
-        _vet_nlp(NLP_SOLVERS[solver], key)
+        _vet_nlp(solver, key)
     except _UnknownNLPOption as err:
         raise _unexpected(function, keywords, f"an {solver}", err.option, err.hint) from None
     return key

@@ -207,7 +207,7 @@ def big_batch_kkt(big_batch):
 
 def test_batch_larger_than_a_chunk_matches_closed_form(big_batch, big_batch_kkt):
     ok = big_batch_kkt["feasible"].to_numpy()
-    assert ok.sum() > opt._MAX_CHUNK
+    assert ok.sum() > opt._MAX_CHUNK["ipopt"]
     cf = optimize_radius_batch(*big_batch, method="closed_form")
     pd.testing.assert_series_equal(big_batch_kkt["feasible"], cf["feasible"])
     pd.testing.assert_series_equal(big_batch_kkt["active"], cf["active"])

@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 
-from .._casadi import SymbolicFunction, interruptible, nlp_options
+from .._casadi import SymbolicFunction, interruptible, nlp_options, nlpsol
 from .._validation import check_choice, positive_scalar, whole_number
 from .._validation import time_weight as time_weight_of
 from ..errors import InvalidParameterError
@@ -43,6 +43,13 @@ __all__ = [
 
 IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "bound_relax_factor": 0.0}
 """Ipopt options of the joint NLP unless overridden."""
+
+SQPMETHOD_DEFAULTS = {"tol_du": 1e-10, "tol_pr": 1e-10}
+"""``sqpmethod`` options of the joint NLP unless overridden: Ipopt's ``tol`` as SQP's stopping
+test (the QP solver ``qrqp`` comes from the registry)."""
+
+NLP_DEFAULTS = {"ipopt": IPOPT_DEFAULTS, "sqpmethod": SQPMETHOD_DEFAULTS}
+"""The joint problem's defaults for each solver of :data:`~ccm_opt._casadi.NLP_SOLVERS`."""
 _NAMES = ("a_region2", "a_region13", "obstacle", "detection", "v_stall", "v_max")
 
 
@@ -83,7 +90,7 @@ class SpeedRadiusSolution:
     feasible : bool
         False when no speed in range admits a radius within the limits.
     status : str
-        A short code of :data:`~ccm_opt.optimize.results.STATUSES`: Ipopt's return status,
+        A short code of :data:`~ccm_opt.optimize.results.STATUSES`: the solver's return status,
         or ``"Infeasible_Limits"`` when no speed in range admits a radius.
     detail : str
         The case's numbers behind the status (for ``"Infeasible_Limits"``: the radii the
@@ -109,7 +116,7 @@ class SpeedRadiusSolution:
     note : str
         What the solution says about the thesis's question (the boundary optimum).
     iterations : int
-        Ipopt iterations.
+        The solver's iterations (Ipopt's, or SQP's major iterations).
     """
 
     detection_distance: float
@@ -187,8 +194,8 @@ def _parts(objective: str) -> SymbolicFunction:
 
 
 @functools.cache
-def _solver(objective: str, options: tuple) -> ca.Function:
-    """Ipopt on z = (V / V_max, R_sphere / dd); cost divided by its value at a reference."""
+def _solver(objective: str, options: tuple, solver: str = "ipopt") -> ca.Function:
+    """The NLP on z = (V / V_max, R_sphere / dd); cost divided by its value at a reference."""
     cost_fn = OBJECTIVES[objective].casadi
     y, x = ca.SX.sym("y"), ca.SX.sym("x")
     p = ca.SX.sym("p", 5)  # v_max, dd, a_max, time weight, reference cost
@@ -197,19 +204,18 @@ def _solver(objective: str, options: tuple) -> ca.Function:
     lat = geometry.lateral_acceleration.casadi
     g = ca.vertcat(lat(v, rs), lat(v, geometry.r2.casadi(dd, rs, 0))) / am - 1
     nlp = {"x": ca.vertcat(y, x), "p": p, "f": cost_fn(v, dd, rs, w) / ref, "g": g}
-    return ca.nlpsol(f"joint_{objective}", "ipopt", nlp, {"print_time": False,
-                                                          "ipopt": dict(options)})  # fmt: skip
+    return nlpsol(f"joint_{objective}_{solver}", solver, nlp, options)
 
 
 _KEYWORDS = {
     "optimize_speed_and_radius": ("detection_distance", "obstacle_radius", "a_max", "v_stall",
-                                  "v_max", "objective", "time_weight"),
+                                  "v_max", "objective", "time_weight", "solver"),
     "pareto_front": ("detection_distance", "obstacle_radius", "a_max", "v_stall", "v_max",
-                     "n_points"),
+                     "n_points", "solver"),
 }  # fmt: skip
 
 
-def _validate(dd, ro, am, vs, vm, objective, time_weight, options, function):
+def _validate(dd, ro, am, vs, vm, objective, time_weight, options, function, solver="ipopt"):
     vals = {}
     for name, value in (("detection_distance", dd), ("obstacle_radius", ro), ("a_max", am),
                         ("v_stall", vs), ("v_max", vm)):  # fmt: skip
@@ -220,7 +226,8 @@ def _validate(dd, ro, am, vs, vm, objective, time_weight, options, function):
         raise InvalidParameterError("v_max", vm, f"must be at least v_stall={vs}")
     check_choice("objective", objective, OBJECTIVES)
     w = float(_in_range("time_weight", time_weight_of(objective, time_weight), allow_zero=True))
-    key = nlp_options("ipopt", IPOPT_DEFAULTS, options, function=function,
+    defaults = NLP_DEFAULTS.get(solver, {}) if isinstance(solver, str) else {}
+    key = nlp_options(solver, defaults, options, function=function,
                       keywords=_KEYWORDS[function])  # fmt: skip
     return vals, w, key
 
@@ -233,7 +240,8 @@ def optimize_speed_and_radius(
     v_max: float,
     objective: str = "thesis",
     time_weight: float | None = None,
-    **ipopt_options,
+    solver: str = "ipopt",
+    **solver_options,
 ) -> SpeedRadiusSolution:
     """Optimal speed and avoidance radius together (Eqs. 6.22-6.34 with 6.9-6.10).
 
@@ -251,8 +259,14 @@ def optimize_speed_and_radius(
         The cost (see :mod:`ccm_opt.models.objectives`).
     time_weight : float, optional
         Price on maneuver time [m^2/s^4], required by ``"energy_time"``.
-    **ipopt_options
-        Passed to Ipopt.
+    solver : {"ipopt", "sqpmethod"}, default "ipopt"
+        The NLP solver (a name of :data:`~ccm_opt._casadi.NLP_SOLVERS`): Ipopt's
+        interior-point method, or CasADi's ``sqpmethod`` (sequential quadratic programming,
+        Sec. 6.3, with the active-set QP solver ``qrqp``). Both stop at ``1e-10`` (Ipopt's
+        ``tol``, SQP's ``tol_du`` and ``tol_pr``) and the same active-set polish follows, so
+        the optimum, multipliers and certificate agree.
+    **solver_options
+        Passed to the solver (Ipopt's options, or ``sqpmethod``'s).
 
     Returns
     -------
@@ -264,15 +278,20 @@ def optimize_speed_and_radius(
     InvalidParameterError
         For non-positive or non-finite inputs, inputs outside
         :data:`~ccm_opt.optimize.radius.INPUT_RANGE`, ``dd <= obstacle_radius``, ``v_max <
-        v_stall``, an unknown objective, a missing or misplaced ``time_weight``, or an
-        option value Ipopt rejects.
+        v_stall``, an unknown objective or solver, a missing or misplaced ``time_weight``, or
+        an option value the solver rejects.
     TypeError
-        For a keyword that is neither a parameter nor an Ipopt option, before any solve.
+        For a keyword that is neither a parameter nor an option of the solver, before any
+        solve.
 
     Notes
     -----
     Feasibility is decided before the solve: the admissible radii (Eq. 6.13) shrink as the
     speed grows, so the problem is feasible exactly when they are not empty at ``v_stall``.
+
+    The multipliers are read from the solver's ``lam_x`` and ``lam_g``, whose sign CasADi fixes
+    for every plugin (positive at an upper bound, negative at a lower one), and scaled back to
+    physical units; the polish then refines them with the point.
 
     Examples
     --------
@@ -280,10 +299,14 @@ def optimize_speed_and_radius(
     >>> sol = ccm_opt.optimize_speed_and_radius(200.0, 50.0, 5 * ccm_opt.G0, 20.0, 200.0)
     >>> round(sol.speed, 6), sol.active, sol.unique
     (20.0, ('v_stall',), True)
+    >>> sqp = ccm_opt.optimize_speed_and_radius(200.0, 50.0, 5 * ccm_opt.G0, 20.0, 200.0,
+    ...                                         solver="sqpmethod")
+    >>> abs(sqp.r_sphere - sol.r_sphere) < 1e-9 * sol.r_sphere, sqp.status
+    (True, 'Solve_Succeeded')
     """
     vals, w, key = _validate(detection_distance, obstacle_radius, a_max, v_stall, v_max,
-                             objective, time_weight, ipopt_options,
-                             "optimize_speed_and_radius")  # fmt: skip
+                             objective, time_weight, solver_options,
+                             "optimize_speed_and_radius", solver)  # fmt: skip
     dd, ro, am = vals["detection_distance"], vals["obstacle_radius"], vals["a_max"]
     vs, vm = vals["v_stall"], vals["v_max"]
     base = dict(detection_distance=dd, obstacle_radius=ro, a_max=am, v_stall=vs, v_max=vm,
@@ -302,12 +325,12 @@ def optimize_speed_and_radius(
             note="no speed in range admits a radius within the limits", iterations=0,
         )  # fmt: skip
     ref = float(OBJECTIVES[objective](vm, dd, 0.5 * dd, w))
-    solver = _solver(objective, key)
+    nlp = _solver(objective, key, solver)
     with interruptible() as stop:
-        res = solver(x0=[vs / vm, 0.5 * (lo + hi) / dd], p=[vm, dd, am, w, ref],
-                     lbx=[vs / vm, ro / dd], ubx=[1.0, 1.0], lbg=-np.inf, ubg=0.0)  # fmt: skip
-        stop.check(solver.stats())
-    stats = solver.stats()
+        res = nlp(x0=[vs / vm, 0.5 * (lo + hi) / dd], p=[vm, dd, am, w, ref],
+                  lbx=[vs / vm, ro / dd], ubx=[1.0, 1.0], lbg=-np.inf, ubg=0.0)  # fmt: skip
+        stop.check(nlp.stats())
+    stats = nlp.stats()
     y, x = np.asarray(res["x"]).ravel()
     lam_x, lam_g = np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel()
     v, rs = float(y * vm), float(x * dd)
@@ -341,15 +364,15 @@ def optimize_speed_and_radius(
 
 
 def _polish(objective, v, rs, mu, args, scale, slack=1e-4):
-    """Active-set polish of Ipopt's answer: Newton on the KKT equations of the constraints
+    """Active-set polish of the solver's answer: Newton on the KKT equations of the constraints
     that are (nearly) active, so an active bound is met exactly rather than O(mu) inside.
 
     An interior point stops ``O(mu / lambda)`` short of an active constraint, which for a
     small multiplier can be 1e-4 m. The constraints within ``slack`` (relative) of their limit
-    are taken as active; Newton's method on ``grad f + J_A' mu_A = 0, c_A = 0`` from Ipopt's
+    are taken as active; Newton's method on ``grad f + J_A' mu_A = 0, c_A = 0`` from the solver's
     point and multipliers lands on them to rounding. The polished point is kept only if its
     multipliers are non-negative, the other constraints hold and the residual is smaller;
-    otherwise Ipopt's point stays, with the multipliers of inactive constraints set to zero.
+    otherwise the solver's point stays, with the multipliers of inactive constraints set to zero.
     """
     parts = _parts(objective)
 
@@ -417,7 +440,8 @@ def pareto_front(
     v_stall: float,
     v_max: float,
     n_points: int = 15,
-    **ipopt_options,
+    solver: str = "ipopt",
+    **solver_options,
 ) -> pd.DataFrame:
     """Energy against maneuver time over speed: the Pareto front of the joint problem.
 
@@ -433,8 +457,8 @@ def pareto_front(
         As in :func:`optimize_speed_and_radius`.
     n_points : int, default 15
         Number of points, evenly spaced in speed.
-    **ipopt_options
-        Passed to Ipopt.
+    solver, **solver_options
+        As in :func:`optimize_speed_and_radius`.
 
     Returns
     -------
@@ -448,7 +472,7 @@ def pareto_front(
         As :func:`optimize_speed_and_radius`, for ``n_points < 2``, or when no speed in
         range is feasible.
     TypeError
-        For a keyword that is neither a parameter nor an Ipopt option (``n=`` for
+        For a keyword that is neither a parameter nor an option of the solver (``n=`` for
         ``n_points=``), before any solve.
 
     Examples
@@ -459,7 +483,7 @@ def pareto_front(
     (True, True)
     """
     vals, _, _ = _validate(detection_distance, obstacle_radius, a_max, v_stall, v_max,
-                           "energy", None, ipopt_options, "pareto_front")  # fmt: skip
+                           "energy", None, solver_options, "pareto_front", solver)  # fmt: skip
     whole_number("n_points", n_points, minimum=2)
     dd, ro, am = vals["detection_distance"], vals["obstacle_radius"], vals["a_max"]
     vs, vm = vals["v_stall"], vals["v_max"]
@@ -476,8 +500,8 @@ def pareto_front(
     weights[0], weights[-1] = 0.0, 2.0 * weights[-1]
     rows = []
     for w in weights:
-        sol = optimize_speed_and_radius(dd, ro, am, vs, vm, "energy_time", float(w),
-                                        **ipopt_options)  # fmt: skip
+        sol = optimize_speed_and_radius(dd, ro, am, vs, vm, "energy_time", float(w), solver,
+                                        **solver_options)  # fmt: skip
         rows.append(sol.to_dict())
     frame = pd.DataFrame(rows)
     frame["status"] = status_categorical(frame["status"])

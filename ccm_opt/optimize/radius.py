@@ -1,4 +1,4 @@
-"""Optimal avoidance radius (thesis Sec. 6.4.1) on Ipopt, one case or a batch.
+"""Optimal avoidance radius (thesis Sec. 6.4.1) on Ipopt or SQP, one case or a batch.
 
 The problem, for a speed V, detection distance dd, obstacle radius r_obstacle and limit a_max:
 
@@ -8,14 +8,17 @@ The problem, for a speed V, detection distance dd, obstacle radius r_obstacle an
                 r_obstacle <= R_sphere <= dd         (6.11)
 
 Both acceleration limits are monotone in R_sphere, so, as the thesis does in Eq. 6.13, they
-combine with 6.11 into the bounds ``R_min <= R_sphere <= R_max``; Ipopt solves the problem in
-that form (bounds on the one decision variable, scaled to ``R_sphere / dd``), which keeps the
-KKT system of a batch diagonal. The multipliers of the four original constraints follow from
-Ipopt's bound multipliers, and the KKT certificate checks them against CasADi's derivatives of
-the original, unscaled problem, so it certifies the problem as stated above.
+combine with 6.11 into the bounds ``R_min <= R_sphere <= R_max``; the NLP solver solves the
+problem in that form (bounds on the one decision variable, scaled to ``R_sphere / dd``), which
+keeps the KKT system of a batch diagonal. The solver is Ipopt (an interior-point method) or
+CasADi's ``sqpmethod`` (sequential quadratic programming, Sec. 6.3, with the active-set QP
+solver ``qrqp``), chosen by name in :data:`~ccm_opt._casadi.NLP_SOLVERS`. The multipliers of the
+four original constraints follow from the bound multipliers at the polished answer, and the
+KKT certificate checks them against CasADi's derivatives of the original, unscaled problem, so
+it certifies the problem as stated above, whichever solver found the point.
 
-A batch is one NLP: its cases are separable, so one Ipopt run with one variable per case
-solves them all at once (in chunks of ``chunk_size`` cases).
+A batch is one NLP: its cases are separable, so one solver run with one variable per case
+solves them all at once (in chunks of up to 4096 cases).
 
 Every input lies in :data:`INPUT_RANGE` (SI units): within it every quantity the problem
 evaluates (``V**2 / a_max``, the costs up to ``V**4 / R**2`` and their derivatives) is a finite
@@ -33,14 +36,13 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
-from .._casadi import SymbolicFunction, interruptible, nlp_options
+from .._casadi import NLP_SOLVERS, SymbolicFunction, interruptible, nlp_options, plugin_options
 from .._validation import broadcast_named, check_choice, positive_array, whole_number
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.objectives import CLOSED_FORM_RATIO, OBJECTIVES
 from .results import (
     CONSTRAINTS,
-    SUCCESS,
     KKTCertificate,
     Multipliers,
     RadiusSolution,
@@ -50,6 +52,7 @@ from .results import (
 __all__ = [
     "INPUT_RANGE",
     "METHODS",
+    "NLP_DEFAULTS",
     "OBJECTIVES",
     "KKTCertificate",
     "Multipliers",
@@ -59,7 +62,8 @@ __all__ = [
 ]
 
 METHODS = ("kkt", "closed_form", "grid")
-"""``kkt``: Ipopt; ``closed_form``: stationary point clipped to the bounds; ``grid``: 1 m grid."""
+"""``kkt``: an NLP solver (Ipopt or SQP); ``closed_form``: stationary point clipped to the
+bounds; ``grid``: 1 m grid."""
 
 IPOPT_DEFAULTS = {
     "print_level": 0,
@@ -77,7 +81,22 @@ IPOPT_DEFAULTS = {
     "bound_relax_factor": 0.0,
 }
 """Ipopt options of the radius NLP unless overridden (keyword arguments of the solvers)."""
-_MAX_CHUNK = 4096
+
+SQPMETHOD_DEFAULTS = {
+    # the stopping test of Ipopt's tol, on the scaled problem (cost / its value at dd / 2,
+    # R_sphere / dd); the polish after it takes the answer the rest of the way, as for Ipopt
+    "tol_du": 1e-6,
+    "tol_pr": 1e-6,
+}
+"""``sqpmethod`` options of the radius NLP unless overridden (the QP solver ``qrqp`` and
+silence come from the registry, :data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
+
+NLP_DEFAULTS = {"ipopt": IPOPT_DEFAULTS, "sqpmethod": SQPMETHOD_DEFAULTS}
+"""The radius problem's defaults for each solver of :data:`~ccm_opt._casadi.NLP_SOLVERS`."""
+_MAX_CHUNK = {"ipopt": 4096, "sqpmethod": 256}
+"""Cases per NLP for each solver. An active-set QP takes one iteration per bound it activates,
+each costing O(cases), so SQP's work grows as the square of a chunk: 256 keeps it near
+Ipopt's time per case (an interior-point iteration costs O(cases), whatever the active set)."""
 _MAX_GRID = 10**7  # radii a grid may scan in one call (80 MB of costs)
 
 INPUT_RANGE = (1e-50, 1e50)
@@ -170,8 +189,9 @@ def _polish(v, dd, w, lo, hi, rs, objective, steps=2):
 
 
 @functools.cache
-def _solver(objective: str, n: int, options: tuple, slot: int = 0) -> ca.Function:
-    """Ipopt solver for ``n`` separable cases: decision ``x = R_sphere / dd``, one per case.
+def _solver(objective: str, n: int, options: tuple, slot: int = 0,
+            solver: str = "ipopt") -> ca.Function:  # fmt: skip
+    """NLP solver for ``n`` separable cases: decision ``x = R_sphere / dd``, one per case.
 
     Each case's cost is divided by its value at ``R_sphere = dd / 2`` so that every case is
     equally well scaled, whatever its speed and distance. ``slot`` gives each thread its own
@@ -182,8 +202,12 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0) -> ca.Functio
     p = ca.SX.sym("p", 4, n)  # rows: speed, detection distance, time weight, cost at dd / 2
     v, dd, w, ref = p[0, :], p[1, :], p[2, :], p[3, :]
     nlp = {"x": x, "p": ca.vec(p), "f": ca.sum2(cost_fn(v, dd, x.T * dd, w) / ref)}
-    opts = {"print_time": False, "ipopt": dict(options)}
-    return ca.nlpsol(f"radius_{objective}_{n}", "ipopt", nlp, opts)
+    opts = plugin_options(solver, options)
+    if opts.get("qpsol") == "qrqp" and isinstance(opts.get("qpsol_options"), dict):
+        # an active-set QP activates one bound per iteration and a batch can have a bound
+        # active in every case: allow that many, and more (qrqp's default is 1000)
+        opts["qpsol_options"].setdefault("max_iter", max(1000, 2 * n + 10))
+    return ca.nlpsol(f"radius_{objective}_{n}_{solver}", NLP_SOLVERS[solver].plugin, nlp, opts)
 
 
 # --------------------------------------------------------------------------------------------
@@ -191,9 +215,13 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0) -> ca.Functio
 
 
 def _validate(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
-              time_weight, function):  # fmt: skip
+              time_weight, function, solver="ipopt"):  # fmt: skip
     check_choice("objective", objective, OBJECTIVES)
     check_choice("method", method, METHODS)
+    if not isinstance(solver, str) or solver not in NLP_SOLVERS:
+        raise InvalidParameterError("solver", solver, f"must be one of {list(NLP_SOLVERS)}")
+    if method != "kkt" and solver != "ipopt":
+        raise InvalidParameterError("solver", solver, f"applies to method='kkt', not {method!r}")
     if objective == "energy_time":
         if time_weight is None:
             raise InvalidParameterError(
@@ -227,16 +255,16 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
             float(dd.ravel()[i]),
             f"must exceed obstacle_radius={float(ro.ravel()[i])}",
         )
-    key = None  # the Ipopt options, for method="kkt" only
+    key = None  # the solver's options, for method="kkt" only
     if method == "kkt":
-        key = nlp_options("ipopt", IPOPT_DEFAULTS, options, function=function,
+        key = nlp_options(solver, NLP_DEFAULTS[solver], options, function=function,
                           keywords=_KEYWORDS[function])  # fmt: skip
     elif options:
         # a misspelled keyword is a TypeError whatever the method; a real option is misplaced
-        nlp_options("ipopt", IPOPT_DEFAULTS, options, function=function,
+        nlp_options(solver, NLP_DEFAULTS[solver], options, function=function,
                     keywords=_KEYWORDS[function])  # fmt: skip
         raise InvalidParameterError(
-            "ipopt_options", options, f"Ipopt options apply to method='kkt', not {method!r}"
+            f"{solver}_options", options, f"{solver} options apply to method='kkt', not {method!r}"
         )
     return v, dd, ro, am, w, key
 
@@ -257,7 +285,7 @@ def _padded_size(m: int) -> int:
 
 
 def _start(v, dd, w, lo, hi, objective, probes=9):
-    """Ipopt's starting radius: the best of a few probes spread over [R_min, R_max]."""
+    """The NLP's starting radius: the best of a few probes spread over [R_min, R_max]."""
     frac = np.linspace(0.02, 0.98, probes)
     radii = lo[:, None] + (hi - lo)[:, None] * frac
     rep = (np.repeat(a, probes) for a in (v, dd))
@@ -265,35 +293,36 @@ def _start(v, dd, w, lo, hi, objective, probes=9):
     return radii[np.arange(v.size), np.argmin(cost.reshape(v.size, probes), axis=1)]
 
 
-def _ipopt_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot):
-    """One Ipopt run over a chunk of cases; returns x [m], status and iteration count."""
+def _nlp_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot, solver="ipopt"):
+    """One solver run over a chunk of cases; returns x [m], status and iteration count."""
     m = v.size
     pad = _padded_size(m) - m
     par = np.pad(np.vstack([v, dd, w, ref]), ((0, 0), (0, pad)), mode="edge")
     lbx = np.pad(lo / dd, (0, pad), mode="edge")
     ubx = np.pad(hi / dd, (0, pad), mode="edge")
     start = np.pad(x0 / dd, (0, pad), mode="edge")
-    solver = _solver(objective, m + pad, options, slot)
+    nlp = _solver(objective, m + pad, options, slot, solver)
     with interruptible() as stop:
-        res = solver(x0=start, p=par.T.ravel(), lbx=lbx, ubx=ubx)
-        stats = solver.stats()
+        res = nlp(x0=start, p=par.T.ravel(), lbx=lbx, ubx=ubx)
+        stats = nlp.stats()
         stop.check(stats)
     x = np.asarray(res["x"]).ravel()[:m] * dd
     status = np.full(m, stats["return_status"], dtype=object)
     iters = np.full(m, stats["iter_count"])
-    if stats["return_status"] not in SUCCESS and m > 1:
+    if not stats["success"] and m > 1:
         # one hard case must not spoil its neighbors: solve each case on its own
         for i in range(m):
             one = slice(i, i + 1)
             args = (v[one], dd[one], w[one], lo[one], hi[one], ref[one], x0[one])
-            x[one], status[one], iters[one] = _ipopt_chunk(*args, objective, options, slot)
+            x[one], status[one], iters[one] = _nlp_chunk(*args, objective, options, slot,
+                                                         solver)  # fmt: skip
     return x, status, iters
 
 
-def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False):
-    """Ipopt on feasible cases, polished; returns r_sphere, lambda_1, lambda_2, status, iters.
+def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False, solver="ipopt"):
+    """The NLP on feasible cases, polished; returns r_sphere, lambda_1, lambda_2, status, iters.
 
-    Chunks run on ``threads`` threads (CasADi releases the GIL inside Ipopt), each thread with
+    Chunks run on ``threads`` threads (CasADi releases the GIL inside the solver), each with
     solvers of its own; with ``progress`` a tqdm bar on standard error counts the cases of the
     chunks done.
     """
@@ -302,7 +331,7 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False):
     x0 = _start(v, dd, w, lo, hi, objective)
     # The chunking depends on n alone, so the answer does not depend on `threads`; an even
     # number of chunks (from 512 cases on) keeps two cores busy.
-    n_chunks = -(-n // _MAX_CHUNK)
+    n_chunks = -(-n // _MAX_CHUNK[solver])
     if n >= 512:
         n_chunks += n_chunks % 2
     threads = max(1, min(threads, n_chunks))
@@ -315,10 +344,10 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False):
         for k in range(slot, n_chunks, threads):
             sl = slice(edges[k], edges[k + 1])
             args = (v[sl], dd[sl], w[sl], lo[sl], hi[sl], ref[sl], x0[sl])
-            x[sl], status[sl], iters[sl] = _ipopt_chunk(*args, objective, options, slot)
+            x[sl], status[sl], iters[sl] = _nlp_chunk(*args, objective, options, slot, solver)
             bar.update(int(edges[k + 1] - edges[k]))  # tqdm's update is thread-safe
 
-    with bar, interruptible():  # Ctrl-C stops the batch, even inside Ipopt
+    with bar, interruptible():  # Ctrl-C stops the batch, even inside the solver
         if threads == 1:
             work(0)
         else:
@@ -362,7 +391,7 @@ def _solve_grid(v, dd, w, lo, hi, objective, step):
 
 def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
            threads=1, grid_step=None, time_weight=None, function="optimize_radius",
-           progress=False):  # fmt: skip
+           progress=False, solver="ipopt"):  # fmt: skip
     v, dd, ro, am, w, key = _validate(
         speed,
         detection_distance,
@@ -373,6 +402,7 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
         options,
         time_weight,
         function,
+        solver,
     )
     if grid_step is not None and method != "grid":
         raise InvalidParameterError("grid_step", grid_step, "applies to method='grid' only")
@@ -401,7 +431,7 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     if f.size:
         args = (v[f], dd[f], w[f], r_min[f], r_max[f])
         if method == "kkt":
-            rs, llo, lhi, st, it = _solve_kkt(*args, objective, key, threads, progress)
+            rs, llo, lhi, st, it = _solve_kkt(*args, objective, key, threads, progress, solver)
             cols["iterations"][f] = it
         elif method == "closed_form":
             rs, llo, lhi = _solve_closed_form(*args, objective)
@@ -490,13 +520,13 @@ _COLUMNS = [
 
 _KEYWORDS = {
     "optimize_radius": ("speed", "detection_distance", "obstacle_radius", "a_max", "objective",
-                        "method", "grid_step", "time_weight"),
+                        "method", "grid_step", "time_weight", "solver"),
     "optimize_radius_batch": ("speed", "detection_distance", "obstacle_radius", "a_max",
                               "objective", "method", "threads", "grid_step", "time_weight",
-                              "progress"),
+                              "progress", "solver"),
 }  # fmt: skip
 """The parameters of each public function, listed when a keyword is neither one of them nor
-an Ipopt option."""
+an option of the solver."""
 
 
 def optimize_radius(
@@ -508,7 +538,8 @@ def optimize_radius(
     method: str = "kkt",
     grid_step: float | None = None,
     time_weight: float | None = None,
-    **ipopt_options,
+    solver: str = "ipopt",
+    **solver_options,
 ) -> RadiusSolution:
     """Optimal avoidance-zone radius for one case (Sec. 6.4.1, Eqs. 6.9-6.21).
 
@@ -527,16 +558,23 @@ def optimize_radius(
         ``"energy"``: the energy integral of Eq. 6.8; ``"energy_time"``: the energy integral
         plus ``time_weight`` times the maneuver duration (see :mod:`ccm_opt.models.objectives`).
     method : {"kkt", "closed_form", "grid"}, default "kkt"
-        ``"kkt"`` solves the NLP with Ipopt; ``"closed_form"`` clips the objective's stationary
-        point to ``[R_min, R_max]``; ``"grid"`` scans whole metres as the thesis's direct
-        experimentation did.
+        ``"kkt"`` solves the NLP with ``solver``; ``"closed_form"`` clips the objective's
+        stationary point to ``[R_min, R_max]``; ``"grid"`` scans whole metres as the thesis's
+        direct experimentation did.
     grid_step : float, optional
         Spacing of the ``"grid"`` method's radii [m]; default 1 m. Only with ``method="grid"``.
     time_weight : float, optional
         Price of one second of maneuver [m^2/s^4]; required by, and only by,
         ``objective="energy_time"``.
-    **ipopt_options
-        Passed to Ipopt (e.g. ``tol=1e-12``, ``max_iter=50``); only with ``method="kkt"``.
+    solver : {"ipopt", "sqpmethod"}, default "ipopt"
+        The NLP solver of ``method="kkt"`` (a name of :data:`~ccm_opt._casadi.NLP_SOLVERS`):
+        Ipopt's interior-point method, or CasADi's ``sqpmethod``, the sequential quadratic
+        programming of Sec. 6.3, whose QP subproblems the active-set solver ``qrqp`` solves.
+        Both give the same radius, multipliers and certificate (see Notes).
+    **solver_options
+        Passed to the solver; only with ``method="kkt"``. Ipopt's options (e.g.
+        ``tol=1e-12``, ``max_iter=50``) or ``sqpmethod``'s (e.g. ``tol_du=1e-10``,
+        ``max_iter=20``, ``qpsol="qpoases"``, ``qpsol_options={...}``).
 
     Returns
     -------
@@ -549,11 +587,13 @@ def optimize_radius(
     ------
     InvalidParameterError
         For non-positive or non-finite inputs, inputs outside :data:`INPUT_RANGE`,
-        ``detection_distance <= obstacle_radius``, an unknown objective or method, or an
-        option value Ipopt does not accept. Infeasible limits are not an error: they give
+        ``detection_distance <= obstacle_radius``, an unknown objective, method or solver, a
+        solver other than Ipopt with a method other than ``"kkt"``, or an option value the
+        solver does not accept. Infeasible limits are not an error: they give
         ``feasible=False``, ``status="Infeasible_Limits"`` and ``active="infeasible"``.
     TypeError
-        For a keyword that is neither a parameter nor an Ipopt option, before any solve.
+        For a keyword that is neither a parameter nor an option of the solver, before any
+        solve.
 
     Notes
     -----
@@ -561,6 +601,13 @@ def optimize_radius(
     sqrt((V**2/a_max)**2 + dd**2)`` (Eq. 6.13). The thesis cost's stationary point is
     ``R_sphere = 0.523464 dd`` whatever the speed; the energy integral grows with
     ``R_sphere``, so its optimum is always ``R_min``.
+
+    Either solver stops near the optimum (``tol=1e-6`` for Ipopt, ``tol_du=tol_pr=1e-6`` for
+    ``sqpmethod``, both on the scaled problem) and the same two projected Newton steps on the
+    cost polish its point; the multipliers then follow from stationarity at the polished
+    point (Eqs. 6.15-6.18), so they and the certificate mean the same for either solver.
+    ``iterations`` counts the solver's own iterations (Ipopt's barrier iterations, or SQP's
+    major iterations, one QP each).
 
     Examples
     --------
@@ -580,8 +627,8 @@ def optimize_radius(
     for name, value in zip(names, (*arrays, time_weight), strict=True):
         if np.ndim(value) != 0:
             raise InvalidParameterError(name, value, "must be a scalar; use optimize_radius_batch")
-    cols, _ = _solve(*arrays, objective, method, ipopt_options, 1, grid_step, time_weight,
-                     "optimize_radius")  # fmt: skip
+    cols, _ = _solve(*arrays, objective, method, solver_options, 1, grid_step, time_weight,
+                     "optimize_radius", solver=solver)  # fmt: skip
     return RadiusSolution.from_dict({k: cols[k][0] for k in _COLUMNS})
 
 
@@ -596,29 +643,30 @@ def optimize_radius_batch(
     grid_step: float | None = None,
     time_weight=None,
     progress: bool = False,
-    **ipopt_options,
+    solver: str = "ipopt",
+    **solver_options,
 ) -> pd.DataFrame:
     """Optimal avoidance radius for many cases, one row per case (Sec. 6.4.1, Eqs. 6.9-6.21).
 
     The inputs broadcast against each other like numpy arrays. With ``method="kkt"`` all
-    feasible cases form one separable NLP (chunks of up to 4096 cases), solved by one Ipopt
-    run per chunk; if a chunk's run fails, its cases are solved one by one so a hard case
-    cannot spoil its neighbors.
+    feasible cases form one separable NLP (chunks of up to 4096 cases), solved by one solver
+    run per chunk; if a chunk's run fails (``stats()["success"]`` false), its cases are solved
+    one by one so a hard case cannot spoil its neighbors.
 
     Parameters
     ----------
     speed, detection_distance, obstacle_radius, a_max : float or array_like
         As in :func:`optimize_radius`, broadcast together.
-    objective, method, **ipopt_options
+    objective, method, solver, **solver_options
         As in :func:`optimize_radius`.
     grid_step, time_weight : float or array_like, optional
         As in :func:`optimize_radius`; ``time_weight`` broadcasts with the other inputs.
     threads : int, optional
-        Threads solving chunks side by side (each with its own Ipopt instance; CasADi
-        releases the GIL inside Ipopt). Default: the number of cores, at most 4. Results do
-        not depend on it.
+        Threads solving chunks side by side (each with its own solver instance; CasADi
+        releases the GIL inside the solver). Default: the number of cores, at most 4. Results
+        do not depend on it.
     progress : bool, default False
-        Show a tqdm bar on standard error, counting the cases of the Ipopt chunks as they
+        Show a tqdm bar on standard error, counting the cases of the solver's chunks as they
         finish (``method="kkt"``; the other methods are vectorized and take no time to
         speak of).
 
@@ -650,6 +698,10 @@ def optimize_radius_batch(
     ['infeasible', 'lower', 'interior']
     >>> df["status"].value_counts().to_dict()
     {'Solve_Succeeded': 9, 'Infeasible_Limits': 1}
+    >>> sqp = ccm_opt.optimize_radius_batch(75.0, np.arange(100, 1001, 100), 50.0,
+    ...                                     5 * ccm_opt.G0, solver="sqpmethod")
+    >>> bool(np.allclose(sqp["r_sphere"], df["r_sphere"], rtol=1e-9, equal_nan=True))
+    True
     """
     if threads is None:
         threads = min(os.cpu_count() or 1, 4)
@@ -658,8 +710,8 @@ def optimize_radius_batch(
         raise InvalidParameterError("progress", progress, "must be True or False")
     with interruptible():  # Ctrl-C stops the batch, whichever library swallowed it
         cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
-                         ipopt_options, int(threads), grid_step, time_weight,
-                         "optimize_radius_batch", bool(progress))  # fmt: skip
+                         solver_options, int(threads), grid_step, time_weight,
+                         "optimize_radius_batch", bool(progress), solver)  # fmt: skip
     frame = pd.DataFrame({k: cols[k] for k in _COLUMNS})
     frame["status"] = status_categorical(cols["status"])
     return frame

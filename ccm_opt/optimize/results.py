@@ -15,6 +15,7 @@ from ..models import geometry
 __all__ = [
     "CONSTRAINTS",
     "IPOPT_STATUSES",
+    "SQPMETHOD_STATUSES",
     "STATUSES",
     "SUCCESS",
     "KKTCertificate",
@@ -23,7 +24,8 @@ __all__ = [
 ]
 
 SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-"""Ipopt's return statuses of a converged solve."""
+"""The return statuses of a converged solve: Ipopt's two, of which ``"Solve_Succeeded"`` is
+also ``sqpmethod``'s (the statuses for which CasADi's ``stats()["success"]`` is true)."""
 
 IPOPT_STATUSES = (
     "Solve_Succeeded", "Solved_To_Acceptable_Level", "Feasible_Point_Found",
@@ -37,12 +39,25 @@ IPOPT_STATUSES = (
 )  # fmt: skip
 """The return statuses of Ipopt, as CasADi reports them (``solver.stats()["return_status"]``)."""
 
-STATUSES = (*IPOPT_STATUSES, "Solved_Closed_Form", "Solved_Grid", "Infeasible_Limits",
+SQPMETHOD_STATUSES = (
+    "Solve_Succeeded", "Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Small",
+    "Non_Regular_Sensitivities", "User_Requested_Stop",
+)  # fmt: skip
+"""The return statuses of CasADi's ``sqpmethod`` (the names it shares with Ipopt mean the same:
+converged, out of iterations, a step below ``min_step_size``, interrupted), and
+``"Non_Regular_Sensitivities"``, its own code for a step computation that broke down: a failed
+solve, like every code here but ``"Solve_Succeeded"``."""
+
+STATUSES = (*IPOPT_STATUSES,
+            *[s for s in SQPMETHOD_STATUSES if s not in IPOPT_STATUSES],
+            "Solved_Closed_Form", "Solved_Grid", "Infeasible_Limits",
             "Infeasible_Grid")  # fmt: skip
 """Every ``status`` of the radius and joint problems: a short code, the same for every case
 that ends the same way (the numbers of a case are in its ``detail``).
 
-- an Ipopt return status (:data:`IPOPT_STATUSES`) for ``method="kkt"`` and the joint problem;
+- a return status of the NLP solver for ``method="kkt"`` and the joint problem: Ipopt's
+  (:data:`IPOPT_STATUSES`) or ``sqpmethod``'s (:data:`SQPMETHOD_STATUSES`, the same names
+  where they mean the same);
 - ``"Solved_Closed_Form"``, ``"Solved_Grid"``: the other methods of the radius problem;
 - ``"Infeasible_Limits"``: the limits leave no admissible radius (the detail names the two
   that collide and the radii they demand);
@@ -97,7 +112,7 @@ class Multipliers:
         the region-1/3 limit is always the tighter upper bound.
     lower, upper : float
         The thesis's lambda_1 and lambda_2 of Eq. 6.14, for ``R_min - R_sphere <= 0`` and
-        ``R_sphere - R_max <= 0`` [cost per m]: Ipopt's bound multipliers.
+        ``R_sphere - R_max <= 0`` [cost per m]: the bound multipliers.
     """
 
     a_region2: float
@@ -155,11 +170,11 @@ class RadiusSolution:
     objective : str
         ``"thesis"`` (Eq. 6.14), ``"energy"`` (Eq. 6.8) or ``"energy_time"``.
     method : str
-        ``"kkt"`` (Ipopt), ``"closed_form"`` or ``"grid"``.
+        ``"kkt"`` (an NLP solver: Ipopt or SQP), ``"closed_form"`` or ``"grid"``.
     feasible : bool
         False when the limits leave no admissible radius.
     status : str
-        A short code of :data:`STATUSES`: Ipopt's return status for ``kkt``,
+        A short code of :data:`STATUSES`: the NLP solver's return status for ``kkt``,
         ``"Solved_Closed_Form"`` or ``"Solved_Grid"``, ``"Infeasible_Limits"`` (no admissible
         radius) or ``"Infeasible_Grid"`` (no grid radius in the admissible range).
     detail : str
@@ -182,7 +197,7 @@ class RadiusSolution:
     kkt : KKTCertificate
         Residuals at the solution (NaN for ``grid`` and infeasible cases).
     iterations : int
-        Ipopt iterations of the NLP that solved this case (0 for other methods).
+        Iterations of the NLP solver run that solved this case (0 for other methods).
     """
 
     speed: float
