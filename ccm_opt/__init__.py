@@ -33,6 +33,7 @@ from ._casadi import SymbolicFunction
 from ._version import __version__
 from .errors import CCMError, InvalidParameterError, StoreLockedError, SweepIncompleteError
 from .models import frames, geometry, kinematics, objectives
+from .models.cone import collision_cone
 from .models.geometry import G0
 from .models.objectives import OBJECTIVES
 from .ocp.driver import OptimalAvoidance, compare_with_optimal, optimal_avoidance
@@ -47,7 +48,7 @@ from .optimize.results import KKTCertificate, Multipliers, RadiusSolution
 from .sim import guidance, scenario, trajectory
 from .sim.guidance import Event, Guidance, ManeuverPlan, ReactiveGuidance, ThesisGuidance
 from .sim.guidance import thesis_form as guidance3d
-from .sim.obstacles import Obstacle, ObstacleMotion, Static
+from .sim.obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .sim.replay import simulate
 from .sim.scenario import Scenario, load_scenario, resolve_radius, save_scenario
 from .sim.trajectory import Trajectory, TrajectoryMetrics
@@ -66,6 +67,7 @@ __all__ = [
     "OBJECTIVES",
     "AnglePointMass",
     "CCMError",
+    "ConstantVelocity",
     "Event",
     "ExperimentResult",
     "Guidance",
@@ -88,12 +90,14 @@ __all__ = [
     "SweepResult",
     "SymbolicFunction",
     "ThesisGuidance",
+    "Track",
     "Trajectory",
     "TrajectoryMetrics",
     "Vehicle",
     "VehicleDynamics",
     "__version__",
     "avoidance",
+    "collision_cone",
     "compare3d",
     "compare_directions",
     "compare_forms",

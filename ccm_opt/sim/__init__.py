@@ -3,7 +3,7 @@
 - :mod:`~ccm_opt.sim.vehicles`: :class:`Vehicle` (limits) and the dynamics models
   (:class:`VehicleDynamics`, :class:`PointMass`, :class:`AnglePointMass`).
 - :mod:`~ccm_opt.sim.obstacles`: :class:`Obstacle` and its motion models
-  (:class:`ObstacleMotion`, :class:`Static`).
+  (:class:`ObstacleMotion`, :class:`Static`, :class:`ConstantVelocity`, :class:`Track`).
 - :mod:`~ccm_opt.sim.scenario`: :class:`Scenario` (validated, TOML) and
   :func:`resolve_radius`.
 - :mod:`~ccm_opt.sim.guidance`: the :class:`Guidance` protocol and its laws.
@@ -12,7 +12,7 @@
 """
 
 from .guidance import Guidance, ReactiveGuidance, ThesisGuidance
-from .obstacles import Obstacle, ObstacleMotion, Static
+from .obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .replay import simulate
 from .scenario import Scenario, load_scenario, resolve_radius, save_scenario
 from .trajectory import Trajectory, TrajectoryMetrics
@@ -20,6 +20,7 @@ from .vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
 
 __all__ = [
     "AnglePointMass",
+    "ConstantVelocity",
     "Guidance",
     "Obstacle",
     "ObstacleMotion",
@@ -28,6 +29,7 @@ __all__ = [
     "Scenario",
     "Static",
     "ThesisGuidance",
+    "Track",
     "Trajectory",
     "TrajectoryMetrics",
     "Vehicle",

@@ -22,6 +22,25 @@ field), and load from and save to TOML files so that a study can be kept::
     [vehicle]                  # optional; limits default to none
     a_max = 49.03325
 
+A moving obstacle (an intruder) adds its constant NED velocity [m/s] to the obstacle table,
+or a ``[obstacle.track]`` table of times [s] and NED waypoints [m], flown in straight segments
+and continued at the last segment's velocity (see :class:`~ccm_opt.sim.obstacles.Track`; the
+``center`` may then be left out, it is the track's position at ``t = 0``)::
+
+    [obstacle]                 # an intruder on a straight course
+    center = [1100.0, 0.0, 0.0]
+    radius = 20.0
+    velocity = [-25.0, 0.0, 0.0]
+
+or, for an intruder that turns (no ``velocity`` then)::
+
+    [obstacle]
+    radius = 20.0
+
+    [obstacle.track]
+    times = [0.0, 20.0, 40.0]
+    waypoints = [[1100.0, 0.0, 0.0], [600.0, 0.0, 0.0], [600.0, 500.0, 0.0]]
+
 A radius sized by :func:`ccm_opt.optimize_radius` is written as its number with the whole
 solution in a ``[radius_solution]`` table, so that a saved scenario reads back equal, with the
 same ``radius_source``.
@@ -52,7 +71,7 @@ from ..errors import InvalidParameterError
 from ..models.frames import avoidance_direction, parse_avoidance
 from ..optimize.radius import optimize_radius
 from ..optimize.results import RadiusSolution
-from .obstacles import Obstacle, Static
+from .obstacles import ConstantVelocity, Obstacle, Static, Track
 from .vehicles import PointMass, Vehicle
 
 __all__ = ["PLANES", "Scenario", "load_scenario", "resolve_radius", "save_scenario"]
@@ -268,7 +287,10 @@ class Scenario:
         A radius chosen by ``optimize_radius`` is written as its number, with the whole solution
         (multipliers and certificate included) in the table ``[radius_solution]`` and, for the
         reader of the file, the reason in the informational key ``radius_source``; so
-        ``Scenario.from_dict(s.to_dict()) == s``.
+        ``Scenario.from_dict(s.to_dict()) == s``. A moving obstacle is written as its
+        ``velocity`` (:class:`~ccm_opt.sim.obstacles.ConstantVelocity`) or its ``track`` table
+        (:class:`~ccm_opt.sim.obstacles.Track`); another motion model or vehicle dynamics
+        model has no TOML form and raises :class:`~ccm_opt.errors.InvalidParameterError`.
         """
         out: dict[str, Any] = {}
         if self.name:
@@ -288,15 +310,25 @@ class Scenario:
         if self.radius_solution is not None:
             out["radius_source"] = self.radius_source
             out["radius_solution"] = self.radius_solution.to_dict()
-        if self.obstacle.motion != Static():
+        obstacle = {"center": list(self.obstacle.center), "radius": self.obstacle.radius}
+        motion = self.obstacle.motion
+        if type(motion) is ConstantVelocity:
+            obstacle["velocity"] = list(motion.vector)
+        elif type(motion) is Track:
+            waypoints = [list(point) for point in motion.waypoints]
+            obstacle["track"] = {"times": list(motion.times), "waypoints": waypoints}
+        elif type(motion) is not Static:
             raise InvalidParameterError(
-                "obstacle.motion", self.obstacle.motion, "only a static obstacle has a TOML form"
+                "obstacle.motion",
+                motion,
+                "has no TOML form: only the built-in motion models (Static, ConstantVelocity, "
+                "Track) are written to a file",
             )
         if self.vehicle.dynamics != PointMass():
             raise InvalidParameterError(
                 "vehicle.dynamics", self.vehicle.dynamics, "only the point mass has a TOML form"
             )
-        out["obstacle"] = {"center": list(self.obstacle.center), "radius": self.obstacle.radius}
+        out["obstacle"] = obstacle
         out["vehicle"] = {key: getattr(self.vehicle, key) for key in _VEHICLE_KEYS}
         return out
 
@@ -318,12 +350,35 @@ class Scenario:
                 raise InvalidParameterError(key, None, "missing scenario field")
         obstacle = data["obstacle"]
         if isinstance(obstacle, dict):
-            unknown = set(obstacle) - {"center", "radius"}
+            obstacle = dict(obstacle)
+            unknown = set(obstacle) - {"center", "radius", "velocity", "track"}
             if unknown:
                 key = sorted(unknown)[0]
                 raise InvalidParameterError(f"obstacle.{key}", obstacle[key], "unknown field")
-            if "center" not in obstacle:
+            if "center" not in obstacle and "track" not in obstacle:
                 raise InvalidParameterError("obstacle.center", None, "missing obstacle field")
+            if "velocity" in obstacle and "track" in obstacle:
+                raise InvalidParameterError(
+                    "obstacle.track", obstacle["track"], "give either velocity or track, not both"
+                )
+            if "track" in obstacle:
+                track = obstacle.pop("track")
+                if not isinstance(track, dict):
+                    raise InvalidParameterError(
+                        "obstacle.track", track, "must be a table with times and waypoints"
+                    )
+                unknown = set(track) - {"times", "waypoints"}
+                if unknown:
+                    key = sorted(unknown)[0]
+                    raise InvalidParameterError(
+                        f"obstacle.track.{key}", track[key], "unknown field"
+                    )
+                for key in ("times", "waypoints"):
+                    if key not in track:
+                        raise InvalidParameterError(
+                            f"obstacle.track.{key}", None, "missing track field"
+                        )
+                obstacle["motion"] = Track(track["times"], track["waypoints"])
             data["obstacle"] = Obstacle(**obstacle)
         vehicle = data.get("vehicle")
         if isinstance(vehicle, dict):
