@@ -412,12 +412,13 @@ def test_ctrl_c_stops_a_kkt_sweep_and_it_resumes(tmp_path):
         if len(list(store.glob("chunk-*.parquet"))) >= 3:
             break
         time.sleep(0.005)
-    # CasADi's own interrupt polling can swallow a press that lands at an unlucky moment
-    # inside its calls; a user presses again, and so does this test
-    for _ in range(100):
+    # one press is enough: the sweep holds it until the case ends. Pressing again while the
+    # process exits would kill it (the interpreter restores the default handler as it shuts
+    # down), so press again only after a long wait, as a user would
+    for _ in range(6):
         os.kill(proc.pid, signal.SIGINT)
         try:
-            _, err = proc.communicate(timeout=0.5)
+            _, err = proc.communicate(timeout=10)
             break
         except subprocess.TimeoutExpired:
             continue
