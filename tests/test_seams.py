@@ -283,3 +283,73 @@ def test_motion_seam_refuses_what_is_not_a_model():
     with pytest.raises(InvalidParameterError) as err:
         Obstacle((150.0, 150.0, 10.0), motion=object())
     assert err.value.parameter == "obstacle.motion"
+
+
+# --------------------------------------------------------------------------- a law with a clock
+@symbolic([("state", 7), ("parameters", 1)], [("acceleration", (3, 1))])
+def ramp_command(x, p):
+    """A turn rate that grows with time: ``omega = [0, 0, p t]``, t the state's last entry."""
+    return ca.cross(ca.vertcat(0.0, 0.0, p[0] * x[6]), x[3:6])
+
+
+@symbolic([("state", 7), ("parameters", 1)], ["clock"])
+def clock_signal(x, q):
+    """Time past the switch time q: crosses 0 upward at t = q."""
+    return x[6] - q[0]
+
+
+class ClockLaw(MinimalLaw):
+    """Turns at a rate ``k t`` until ``t = T``, then flies straight: it reads the time."""
+
+    clock = True
+    command = ramp_command
+    signals = clock_signal
+
+    def __init__(self, scenario, k, t_switch) -> None:
+        super().__init__(scenario)
+        self.k, self.t_switch, self.times = k, t_switch, []
+
+    def law(self):
+        turning = not self.times
+        return RegionLaw(
+            region=int(self.region), turn_rate=(0.0, 0.0, 0.0), radius=math.inf,
+            signal="clock" if turning else None, direction=1, ell=0.0,
+            predicted_duration=math.inf, end_event="clock",
+        )  # fmt: skip
+
+    def command_parameters(self):
+        return np.array([self.k if not self.times else 0.0])
+
+    def signal_parameters(self, origin=None):
+        return np.array([self.t_switch])
+
+    def switch(self, time, state):
+        self.times.append(time)
+        event = ccm_opt.Event(time, "clock", int(self.region), int(self.region))
+        return event, np.asarray(state, dtype=float)
+
+    def flown(self, states, regions):
+        return np.asarray(states)[:, 3:6], np.zeros((len(states), 3))
+
+
+def test_a_law_with_a_clock_reads_the_time():
+    from scipy.integrate import quad
+
+    scenario = thesis.scenario(1)
+    k, t_switch = 0.02, 3.7
+    law = ClockLaw(scenario, k, t_switch)
+    traj = ccm_opt.simulate(scenario, t_final=6.0, guidance=law)
+    assert law.times == [pytest.approx(t_switch, abs=1e-9)]  # the switch is at the clock's time
+    # the heading turned by k t^2 / 2 up to the switch, then stayed (closed form)
+    psi0 = math.atan2(scenario.velocity[1], scenario.velocity[0])
+    heading = np.arctan2(traj.velocity[:, 1], traj.velocity[:, 0]) - psi0
+    expected = 0.5 * k * np.minimum(traj.t, t_switch) ** 2
+    np.testing.assert_allclose(heading, expected, rtol=0, atol=1e-8)
+    # the position at the end, by quadrature of the velocity
+    north = quad(lambda t: V * math.cos(psi0 + 0.5 * k * min(t, t_switch) ** 2), 0, 6.0,
+                 points=[t_switch], epsabs=1e-12)[0]  # fmt: skip
+    east = quad(lambda t: V * math.sin(psi0 + 0.5 * k * min(t, t_switch) ** 2), 0, 6.0,
+                points=[t_switch], epsabs=1e-12)[0]  # fmt: skip
+    np.testing.assert_allclose(
+        traj.position[-1, :2] - scenario.start[:2], [north, east], atol=1e-6
+    )

@@ -89,11 +89,14 @@ class _Segment:
 
     def __init__(self, guidance: Guidance, method: str, options: dict, n: int, signal) -> None:
         dyn, command, signals = guidance.dynamics, guidance.command, guidance.signals
-        nx, npar = dyn.state_size, command.input_sizes[1]
+        nv, npar = dyn.state_size, command.input_sizes[1]
+        nx = nv + _clock(guidance)  # a law with a clock integrates the time as a last state
         nq = signals.input_sizes[1]
         x, omega, h = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("h")
         q = ca.SX.sym("q", nq)
-        rhs = dyn.rhs(x, command.casadi(x, omega))
+        rhs = dyn.rhs(x[:nv], command.casadi(x, omega))
+        if nx > nv:
+            rhs = ca.vertcat(rhs, 1.0)
         dae = {"x": x, "p": ca.vertcat(omega, h), "ode": h * rhs}
         grid = [float(k) for k in range(n + 1)]
         integ = ca.integrator(f"replay_{n}", method, dae, 0.0, grid, dict(options))
@@ -129,6 +132,16 @@ class _Segment:
         self._q[:] = q
         self._eval()
         return self._out.reshape(self.n + 1, self.rows).T.copy()
+
+
+def _clock(guidance) -> int:
+    """1 for a law whose command or signals read the time (``clock = True``), else 0.
+
+    Such a law's ``command`` and ``signals`` take the vehicle's state with the time appended
+    (size ``dynamics.state_size + 1``); everything else it sees (``initial_state``,
+    ``switch``, ``detects``, ``flown``) is the vehicle's state alone.
+    """
+    return int(bool(getattr(guidance, "clock", False)))
 
 
 def _segment(ctx: _Context, n: int, signal: str | None) -> _Segment:
@@ -209,19 +222,23 @@ class _Run:
     def add(self, t, x, region: int) -> None:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         if t.size:
+            x = np.asarray(x)
             self.t.append(t)
-            self.x.append(np.reshape(x, (self.nx, -1)))
+            self.x.append(np.reshape(x[: self.nx], (self.nx, -1)))  # a clock row is dropped
             self.region.append(np.full(t.shape, region, dtype=int))
 
 
 def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
     """Integrate one region from ``(t0, x0)``; return ``(t, x)`` of its end event, or None."""
-    guidance, nx = ctx.guidance, len(x0)
+    guidance = ctx.guidance
     base = np.array(x0[0:3], dtype=float)
     # positions are integrated relative to the region's start point
     qs = np.asarray(guidance.signal_parameters(base), dtype=float)
     state = np.array(x0, dtype=float)
     state[0:3] = 0.0
+    if _clock(guidance):
+        state = np.append(state, t0)
+    nx = len(state)  # the signal and its rate follow the integrated state
     omega = np.asarray(guidance.command_parameters(), dtype=float)
     h, eps = ctx.dt, 1e-12 * max(1.0, abs(t_end))
     pred = law.predicted_duration
@@ -267,7 +284,7 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
                 t_hit, x_hit = _refine(run, out, hit, times, omega, qs, law.signal, ctx)
             x_hit = _shift(x_hit, base)
             run.add(t_hit, x_hit, law.region)
-            return t_hit, x_hit
+            return t_hit, x_hit[: run.nx]
         run.add(times[lo : last + 1], _shift(out[:nx, lo : last + 1], base), law.region)
         if last < n or times[n] >= t_end - eps:
             if times[last] < t_end - eps:
@@ -281,7 +298,7 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
                     t_hit, x_hit = _refine(run, pair, 1, pair_t, omega, qs, law.signal, ctx)
                     x_hit = _shift(x_hit, base)
                     run.add(t_hit, x_hit, law.region)
-                    return t_hit, x_hit
+                    return t_hit, x_hit[: run.nx]
                 run.add(t_end, _shift(end[:nx, 1], base), law.region)
             return None
         state, t0, flown, first = out[:nx, n].copy(), times[n], flown + n, False
@@ -291,7 +308,7 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
 
 def _refine(run, out, k, times, omega, qs, signal, ctx: _Context):
     """Place the zero crossing between output columns k-1 and k to ``event_tol``."""
-    nx = ctx.guidance.dynamics.state_size
+    nx = ctx.guidance.dynamics.state_size + _clock(ctx.guidance)
     span = times[k] - times[k - 1]
     g0, g1, d0, d1 = out[nx, k - 1], out[nx, k], out[nx + 1, k - 1], out[nx + 1, k]
     tau = _hermite_root(g0, g1, d0, d1, span) * span

@@ -17,6 +17,13 @@ output per switching signal), ``region``, ``plan``, and ``initial_state``, ``law
 and ``review``. Pass the law to ``simulate(scenario, guidance=...)``. The tests fly a minimal
 law that never turns.
 
+A law that reads the time (to follow a moving obstacle, say) sets a class attribute
+``clock = True``: the replay then integrates the time as one more state, appended to the
+vehicle's, so that ``command`` and ``signals`` take a state of ``dynamics.state_size + 1``
+entries whose last is the time [s] (absolute, from the start of the replay); everything else
+the law is given or returns (``initial_state``, ``detects``, ``switch``, ``flown``) is the
+vehicle's state alone. The tests fly a minimal law with a clock.
+
 Transition rules (Sec. 5.1)
 ---------------------------
 How region 3 ends is the law's *transition rule*, one of :data:`TRANSITIONS`: the commanded
