@@ -5,10 +5,11 @@
 - :mod:`~ccm_opt.studies.experiment`: :func:`direct_experimentation`, every case simulated.
 - :mod:`~ccm_opt.studies.comparisons`: the thesis's 3D form against the geometric one, and
   the CCM against the optimal trajectory.
+- :mod:`~ccm_opt.studies.encounters`: :func:`intruder_scenario`, encounters by class.
 - :mod:`~ccm_opt.studies.solvers`: :func:`compare_solvers`, Ipopt against SQP on Tables 5, 7.
 - :mod:`~ccm_opt.studies.sweeps`: :func:`sweep` over any grid, checkpointed, in parallel.
 """
 
-from . import comparisons, experiment, solvers, sweeps, thesis
+from . import comparisons, encounters, experiment, solvers, sweeps, thesis
 
-__all__ = ["comparisons", "experiment", "solvers", "sweeps", "thesis"]
+__all__ = ["comparisons", "encounters", "experiment", "solvers", "sweeps", "thesis"]
