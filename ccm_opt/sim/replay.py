@@ -32,7 +32,15 @@ import numpy as np
 from .._casadi import check_integrator, interruptible
 from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
-from .guidance.base import TANGENT_TOL, TRANSITIONS, Event, Guidance, closest_approach_time
+from .guidance.base import (
+    TANGENT_TOL,
+    TRANSITIONS,
+    Event,
+    Guidance,
+    closest_approach_time,
+    detection_time,
+)
+from .guidance.intruder import IntruderGuidance, is_moving
 from .guidance.planar import MANEUVERS, ReactiveGuidance
 from .guidance.thesis_form import ThesisGuidance
 from .scenario import Scenario, resolve_radius
@@ -341,7 +349,11 @@ def default_t_final(scenario: Scenario) -> float:
     float
         ``2 t_cpa + 2 dd / V`` [s]: ``t_cpa`` is the time to the closest point of approach on
         the commanded path (0 if it is behind); the rejoin lies ``d <= dd`` beyond it, so the
-        default covers the maneuver and some cruise after it.
+        default covers the maneuver and some cruise after it. Against a moving obstacle
+        (:func:`~ccm_opt.sim.guidance.intruder.is_moving`) ``t_cpa`` is that of the relative
+        motion, and the default is at least ``t_det + (pi + 2) dd / (V - |u|)`` (``V - |u|``
+        at least ``V / 10``): the virtual obstacle of the plan lies up to
+        ``dd / (1 - |u| / V)`` ahead.
 
     Examples
     --------
@@ -351,7 +363,17 @@ def default_t_final(scenario: Scenario) -> float:
     20.0
     """
     t_close = closest_approach_time(scenario)
-    return 2 * max(t_close, 0.0) + 2 * scenario.detection_distance / scenario.speed
+    static = 2 * max(t_close, 0.0) + 2 * scenario.detection_distance / scenario.speed
+    if not is_moving(scenario.obstacle):
+        return static
+    # against an intruder the virtual obstacle lies up to dd / (1 - |u| / V) from detection
+    # and the maneuver flies at most about pi times that
+    t_det = detection_time(scenario)
+    if not math.isfinite(t_det):
+        return static
+    u = float(np.linalg.norm(scenario.obstacle.velocity(t_det)))
+    gap = max(scenario.speed - u, 0.1 * scenario.speed)
+    return max(static, t_det + (math.pi + 2) * scenario.detection_distance / gap)
 
 
 SIMULATE_KEYWORDS = (
@@ -405,8 +427,14 @@ def simulate(
     form : {"geometric", "thesis"}, default "geometric"
         ``"geometric"``: the velocity turns about the normal of the avoidance plane (the
         scenario's plane, or for ``plane="3d"`` the plane of its ``avoidance``) at V / radius;
-        no direction of flight is singular. ``"thesis"``: the coupled heading and elevation
-        rates of Eqs. 5.1-5.5 (:class:`~ccm_opt.ThesisGuidance`), faithfully,
+        no direction of flight is singular. Against a moving obstacle (a
+        :class:`~ccm_opt.sim.obstacles.ConstantVelocity` or
+        :class:`~ccm_opt.sim.obstacles.Track` that moves) this form flies
+        :class:`~ccm_opt.sim.guidance.intruder.IntruderGuidance`: detection on the
+        obstacle's motion, the cone test in relative velocity, three arcs around a virtual
+        obstacle at its predicted position at passage (``Cannot_Keep_Sphere`` when no
+        maneuver within ``a_max`` keeps the sphere clear). ``"thesis"``: the coupled heading
+        and elevation rates of Eqs. 5.1-5.5 (:class:`~ccm_opt.ThesisGuidance`), faithfully,
         including where they misbehave; its trouble is in ``status`` and the metrics.
     guidance_rate : float, optional
         Rate of a discrete guidance loop [Hz]: the switching conditions are tested only every
@@ -454,8 +482,8 @@ def simulate(
     Raises
     ------
     InvalidParameterError
-        For a bad scenario, maneuver, form, transition, time, rate, method or integrator
-        option value, or
+        For a bad scenario, maneuver, form (the thesis form against a moving obstacle),
+        transition, time, rate, method or integrator option value, or
         ``t_final / dt`` beyond ``max_samples`` (before any work).
     TypeError
         For a keyword that is neither a parameter nor an option of the integrator plugin.
@@ -513,6 +541,13 @@ def simulate(
     options_key = check_integrator(
         method, options, function="simulate", keywords=SIMULATE_KEYWORDS
     )
+    if form == "thesis" and guidance is None and is_moving(scenario.obstacle):
+        raise InvalidParameterError(
+            "form",
+            form,
+            "the thesis form (Eqs. 5.1-5.5) is for a static obstacle; fly a "
+            'moving one in the "geometric" form',
+        )
     if t_final is not None:
         _check_samples(t_final, dt, rate, max_samples, default=False)
     scenario = resolve_radius(scenario)
@@ -690,4 +725,6 @@ def _guidance(scenario, maneuver, form, elevation_band, settle_tol, transition) 
     """The law that ``form`` names: the thesis's 3D equations, or the geometric form."""
     if form == "thesis":
         return ThesisGuidance(scenario, elevation_band, settle_tol, transition)
+    if is_moving(scenario.obstacle):
+        return IntruderGuidance(scenario, maneuver, transition=transition)
     return ReactiveGuidance(scenario, maneuver, transition=transition)

@@ -23,7 +23,7 @@ import pandas as pd
 
 from ..models.kinematics import heading_elevation, turn_acceleration
 from .guidance.base import Event, ManeuverPlan
-from .guidance.planar import plane_frame, reference_path
+from .guidance.planar import plane_frame, planned_path, reference_path
 from .scenario import Scenario
 
 __all__ = [
@@ -46,6 +46,9 @@ STATUSES = {
     "Guidance_Stalled": "the replay stopped making progress (more integrator calls than its "
     "budget); the samples end there",
     "Collision": "the flown path passes within the obstacle's physical radius",
+    "Cannot_Keep_Sphere": "a moving obstacle no maneuver within a_max keeps clear of the "
+    "avoidance sphere: the best one is flown; the separation it keeps and the detection "
+    "distance that would have sufficed are in detail (and in the plan)",
     "Sphere_Violated": "the flown path enters the avoidance sphere by more than CONTACT_TOL",
     "Cannot_Avoid": "the guidance law gives no turn at this direction of flight",
     "Detection_Missed": "the flight came within dd of the obstacle but the law never detected "
@@ -115,8 +118,8 @@ class TrajectoryMetrics:
     Attributes
     ----------
     min_distance : float
-        Minimum distance to the obstacle center over the samples [m] (``r_sphere`` for a
-        CCM maneuver flown exactly).
+        Minimum distance to the obstacle center over the samples [m], against the obstacle
+        where it is at each sample (``r_sphere`` for a CCM maneuver flown exactly).
     min_distance_time : float
         When it occurs [s].
     peak_a_lat : tuple of 5 float
@@ -160,6 +163,10 @@ class TrajectoryMetrics:
     collision : bool
         Whether the flown path, its samples joined by chords, comes within the obstacle's
         physical radius (plus :data:`CONTACT_TOL` of ``r_sphere``) of its center.
+    separation : float
+        Least distance from the samples to the physical obstacle's surface,
+        ``min_distance - obstacle.radius`` [m] (like ``min_distance``, against the obstacle
+        where it is at each sample).
     """
 
     min_distance: float
@@ -180,6 +187,7 @@ class TrajectoryMetrics:
     final_offset: float = math.nan
     final_heading_error: float = math.nan
     collision: bool = False
+    separation: float = math.nan
 
     def to_series(self) -> pd.Series:
         """The metrics as a labeled pandas Series (one entry per region for the peaks)."""
@@ -221,7 +229,8 @@ class FlightPath:
         Whether it exceeds the vehicle's ``a_max`` (the maneuver is flown anyway, not clipped).
     status : str
         A short code of :data:`STATUSES`: ``"ok"``, ``"Integrator_Failed"``,
-        ``"Guidance_Stalled"``, ``"Collision"``, ``"Sphere_Violated"``, ``"Cannot_Avoid"``,
+        ``"Guidance_Stalled"``, ``"Collision"``, ``"Cannot_Keep_Sphere"``,
+        ``"Sphere_Violated"``, ``"Cannot_Avoid"``,
         ``"Detection_Missed"``, ``"No_Detection"``, ``"Simulation_Incomplete"``,
         ``"Not_Rejoined"``, ``"Plane_Left"``, ``"A_Max_Exceeded"`` or ``"No_Maneuver"`` (the
         first, in this order, whose condition holds).
@@ -409,6 +418,7 @@ class FlightPath:
             final_offset=final_offset,
             final_heading_error=final_heading,
             collision=self._chord_distance(center) < self._collision_radius(),
+            separation=float(dist[k]) - self.scenario.obstacle.radius,
             min_distance=float(dist[k]),
             min_distance_time=float(self.t[k]),
             peak_a_lat=peaks,
@@ -533,7 +543,10 @@ class Trajectory(FlightPath):
         return self.clearance_radius
 
     def reference_position(self) -> np.ndarray:
-        """Closed-form position at the sample times (:func:`~.guidance.planar.reference_path`)."""
+        """Closed-form position at the sample times (:func:`~.guidance.planar.reference_path`;
+        against a moving obstacle, the plan's path, :func:`~.guidance.planar.planned_path`)."""
+        if self.plan is not None and math.isfinite(self.plan.planning_radius):
+            return planned_path(self.scenario, self.plan, self.t, self.maneuver)[0]
         return reference_path(self.scenario, self.t, self.maneuver)[0]
 
     def geometry_error(self) -> float:

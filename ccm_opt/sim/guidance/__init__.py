@@ -7,10 +7,13 @@
   plane, which is also the geometric form of the 3D maneuver (an avoidance plane).
 - :mod:`~ccm_opt.sim.guidance.thesis_form`: :class:`ThesisGuidance`, the thesis's 3D
   equations (Eqs. 5.1-5.5).
+- :mod:`~ccm_opt.sim.guidance.intruder`: :class:`IntruderGuidance`, the three-arc CCM
+  against a moving obstacle (:func:`plan_intruder`).
 - :mod:`~ccm_opt.sim.guidance.signals`: the planar law's switching signals.
 """
 
 from .base import TRANSITIONS, Event, Guidance, ManeuverPlan, Region, RegionLaw
+from .intruder import IntruderGuidance, plan_intruder
 from .planar import MANEUVERS, ReactiveGuidance, plan_maneuver, plane_frame, reference_path
 from .thesis_form import ThesisGuidance
 
@@ -19,11 +22,13 @@ __all__ = [
     "TRANSITIONS",
     "Event",
     "Guidance",
+    "IntruderGuidance",
     "ManeuverPlan",
     "ReactiveGuidance",
     "Region",
     "RegionLaw",
     "ThesisGuidance",
+    "plan_intruder",
     "plan_maneuver",
     "plane_frame",
     "reference_path",

@@ -179,6 +179,29 @@ class ManeuverPlan:
         Centers of the three arcs (rows; the middle one is the obstacle's projection) [m].
     laws : tuple of RegionLaw
         Laws of regions 1, 2, 3 (empty when no maneuver is needed).
+    obstacle_velocity : ndarray (3,)
+        Velocity of the obstacle at detection [m/s] (zero for a static obstacle); the fields
+        below are those of a plan against a moving obstacle
+        (:func:`~ccm_opt.sim.guidance.intruder.plan_intruder`), NaN for a static one, whose
+        plan is the thesis's geometry around the obstacle itself.
+    planning_radius : float
+        Radius R' of the virtual static obstacle the three arcs are flown around [m]
+        (``r_effective`` is its cut by the plane of the maneuver, as for ``r_sphere``).
+    passage_time : float
+        Time of passage t_p [s]: the middle of region 2, where the planned path is abeam of
+        the virtual obstacle.
+    passage_point : ndarray (3,)
+        The virtual obstacle's centre, the obstacle's predicted position at passage
+        ``c_p = c(t_p)`` [m] (its position at detection for a static obstacle).
+    predicted_distance : float
+        Least distance from the planned path to the predicted (moving) centre, from
+        detection on [m] (a lower bound, see ``plan_intruder``).
+    feasible : bool
+        Whether the plan keeps ``r_sphere`` clear of the moving obstacle within ``a_max``
+        (True for a static obstacle: the thesis's geometry keeps it exactly).
+    sufficient_detection_distance : float
+        When not feasible: the least detection distance at which the same planner finds a
+        feasible plan [m] (inf when none up to its search bound); NaN otherwise.
     """
 
     maneuver: str
@@ -205,6 +228,13 @@ class ManeuverPlan:
     a_lat: np.ndarray
     centers: np.ndarray
     laws: tuple[RegionLaw, ...]
+    obstacle_velocity: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    planning_radius: float = math.nan
+    passage_time: float = math.nan
+    passage_point: np.ndarray = dataclasses.field(default_factory=lambda: np.full(3, np.nan))
+    predicted_distance: float = math.nan
+    feasible: bool = True
+    sufficient_detection_distance: float = math.nan
 
 
 @runtime_checkable
@@ -531,6 +561,9 @@ def settle_velocity(velocity, tangent, avoid_direction) -> tuple[np.ndarray, flo
 def detection_time(scenario) -> float:
     """Closed-form time at which the commanded straight flight comes within dd [s].
 
+    Against a moving obstacle, of the straight relative motion: the obstacle's velocity at
+    ``t = 0`` held (exact for :class:`~ccm_opt.sim.obstacles.ConstantVelocity`).
+
     Parameters
     ----------
     scenario : Scenario
@@ -548,13 +581,13 @@ def detection_time(scenario) -> float:
     >>> round(detection_time(thesis.scenario(3)), 6)  # 100 m before the obstacle, at 30 m/s
     3.333333
     """
-    center = tuple(scenario.obstacle.position(0.0))
-    key = (scenario.start, scenario.velocity, center, scenario.r_sphere)
-    return _encounter(*key, scenario.detection_distance)[0]
+    return _encounter(*_encounter_key(scenario), scenario.detection_distance)[0]
 
 
 def closest_approach_time(scenario) -> float:
     """Time to the closest point of approach of the commanded straight flight [s].
+
+    Against a moving obstacle, of the straight relative motion, as :func:`detection_time`.
 
     Parameters
     ----------
@@ -574,15 +607,23 @@ def closest_approach_time(scenario) -> float:
     >>> round(closest_approach_time(thesis.scenario(3)), 6)  # 200 m at 30 m/s
     6.666667
     """
+    return _encounter(*_encounter_key(scenario), scenario.detection_distance)[1]
+
+
+def _encounter_key(scenario) -> tuple:
+    """The straight relative motion from the start: the vehicle's velocity relative to the
+    obstacle's at ``t = 0`` (the vehicle's own for an obstacle at rest, to the last bit)."""
     center = tuple(scenario.obstacle.position(0.0))
-    key = (scenario.start, scenario.velocity, center, scenario.r_sphere)
-    return _encounter(*key, scenario.detection_distance)[1]
+    relative = tuple(np.subtract(scenario.velocity, scenario.obstacle.velocity(0.0)) + 0.0)
+    return (scenario.start, relative, center, scenario.r_sphere)
 
 
 @functools.lru_cache(maxsize=1024)
 def _encounter(start, velocity, center, r_sphere, dd) -> tuple[float, float]:
     _, miss, t_close = collision_course(start, velocity, center, r_sphere)
     speed = float(np.linalg.norm(velocity))
+    if speed == 0.0:  # flying along with the obstacle: the separation never changes
+        return math.inf, math.inf
     if np.linalg.norm(np.subtract(center, start)) <= dd and t_close > 0:
         return 0.0, t_close
     if t_close > 0 and miss < dd:

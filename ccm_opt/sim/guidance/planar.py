@@ -91,9 +91,11 @@ from .signals import SIGNALS, guidance_signals
 __all__ = [
     "MANEUVERS",
     "ReactiveGuidance",
+    "plan_about",
     "plan_maneuver",
     "planar_signals",
     "plane_frame",
+    "planned_path",
     "reference_path",
     "turn_command",
 ]
@@ -196,10 +198,60 @@ def plan_maneuver(scenario, position, velocity, maneuver: str = "curvature", tim
     """
     if maneuver not in MANEUVERS:
         raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
+    center = scenario.obstacle.position(time)
+    return plan_about(scenario, position, velocity, maneuver, time, center, scenario.r_sphere)
+
+
+def plan_about(
+    scenario, position, velocity, maneuver, time, center, r_sphere, turn=None, needed=None
+):
+    """The three arcs (or the sharp turn) around a static sphere, from a state at detection.
+
+    The geometry of :func:`plan_maneuver` around a given centre and radius: the obstacle
+    itself for :func:`plan_maneuver`, a virtual obstacle for a moving one
+    (:func:`~ccm_opt.sim.guidance.intruder.plan_intruder`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario (plane of motion and turn preference).
+    position, velocity : array_like (3,)
+        The vehicle's state at detection.
+    maneuver : {"curvature", "sharp"}
+        The variant.
+    time : float
+        Time of detection [s].
+    center : array_like (3,)
+        Centre of the sphere to fly around [m].
+    r_sphere : float
+        Its radius [m].
+    turn : {-1, +1}, optional
+        The avoidance direction ``n`` as a multiple of the plane's ``side``
+        (:func:`plane_frame`): forced, even towards the sphere's side (an offset ``h < 0``,
+        the off-path geometry holds for ``-r < h < r``). Default: away from the centre's
+        side, on the path the scenario's ``turn`` side.
+    needed : bool, optional
+        Overrides the collision-cone test of the straight path against the sphere (a law
+        that decides on another test, e.g. in relative velocity). Default: that test.
+
+    Returns
+    -------
+    ManeuverPlan
+        With ``needed=False`` when the straight path clears the sphere.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.planar import plan_about
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> s = thesis_scenario(3)
+    >>> plan = plan_about(s, [0, 0, 0], [30, 0, 0], "curvature", 0.0, [100, 0, 0], 50.0)
+    >>> round(plan.r2, 6), plan.needed  # Eq. 4.8: (100**2 - 50**2) / (2 * 50)
+    (75.0, True)
+    """
     pos = np.asarray(position, dtype=float)
     vel = np.asarray(velocity, dtype=float)
-    center = scenario.obstacle.position(time)
-    rs = scenario.r_sphere
+    center = np.asarray(center, dtype=float)
+    rs = r_sphere
     speed = float(np.linalg.norm(vel))
     tangent = vel / speed
     _, side = plane_frame(scenario)
@@ -207,9 +259,12 @@ def plan_maneuver(scenario, position, velocity, maneuver: str = "curvature", tim
     side /= np.linalg.norm(side)
     rel = center - pos
     dist = float(np.linalg.norm(rel))
-    needed, miss, _ = collision_course(pos, vel, center, rs)
+    cone_says, miss, _ = collision_course(pos, vel, center, rs)
+    needed = cone_says if needed is None else bool(needed)
     lateral = float(rel @ side)
-    if abs(lateral) > _ON_PATH_TOL * dist:
+    if turn is not None:
+        n = float(turn) * side
+    elif abs(lateral) > _ON_PATH_TOL * dist:
         n = -math.copysign(1.0, lateral) * side
     else:
         n = -side if scenario.turn in ("left", "down") else side
@@ -430,6 +485,11 @@ class ReactiveGuidance:
         near = np.linalg.norm(pos - center) <= self.scenario.detection_distance
         return bool(near and range_rate(pos, vel, center) < 0)
 
+    def _decide(self, position, velocity, time: float) -> ManeuverPlan:
+        """The plan at detection (:func:`plan_maneuver`; a law for moving obstacles
+        overrides it)."""
+        return plan_maneuver(self.scenario, position, velocity, self.maneuver, time)
+
     def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
         """Apply the end of the current region at ``(time, state)``.
 
@@ -445,7 +505,7 @@ class ReactiveGuidance:
         old = self.region
         if old == Region.CRUISE:
             vel = self.dynamics.velocity(state)
-            self.plan = plan_maneuver(self.scenario, state[:3], vel, self.maneuver, time)
+            self.plan = self._decide(state[:3], vel, float(time))
             if not self.plan.needed:
                 return Event(float(time), "detection (path clear)", 0, 0), state
             if self.transition == "distance":
@@ -543,10 +603,50 @@ def reference_path(scenario, t, maneuver: str = "curvature"):
     if not math.isfinite(t_det):
         return straight, np.zeros(t.shape, dtype=int), None
     plan = plan_maneuver(scenario, start + t_det * vel, vel, maneuver, t_det)
-    if not plan.needed:
-        return straight, np.zeros(t.shape, dtype=int), plan
+    pos, region = planned_path(scenario, plan, t, maneuver)
+    return pos, region, plan
+
+
+def planned_path(scenario, plan, t, maneuver: str = "curvature"):
+    """Closed-form position of a flight that follows a plan (the line, its arcs, the line).
+
+    The commanded line, the plan's arcs from its detection point (or the line again if no
+    maneuver is needed), then the commanded line.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter (start and commanded velocity).
+    plan : ManeuverPlan or None
+        A plan (:func:`plan_maneuver`, or against a moving obstacle
+        :func:`~ccm_opt.sim.guidance.intruder.plan_intruder`).
+    t : array_like
+        Times [s].
+    maneuver : {"curvature", "sharp"}
+        The variant.
+
+    Returns
+    -------
+    position : ndarray (N, 3)
+        NED positions [m].
+    region : ndarray (N,) of int
+        Region at each time.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.planar import planned_path
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> pos, region = planned_path(thesis_scenario(1), None, [1.0])
+    >>> region.tolist()
+    [0]
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    start = np.asarray(scenario.start, dtype=float)
+    vel = np.asarray(scenario.velocity, dtype=float)
+    if plan is None or not plan.needed:
+        return start + np.outer(t, vel), np.zeros(t.shape, dtype=int)
     point = three_arc_point if maneuver == "curvature" else sharp_turn_point
-    s = scenario.speed * (t - t_det)
+    s = scenario.speed * (t - plan.detection_time)
     xy, _, region = point(s, plan.dd_effective, plan.r_effective, plan.offset)
     xy = np.reshape(xy, (-1, 2))
     pos = (
@@ -554,7 +654,7 @@ def reference_path(scenario, t, maneuver: str = "curvature"):
         + np.outer(xy[:, 0], plan.tangent)
         + np.outer(xy[:, 1], plan.avoid_direction)
     )
-    return pos, np.asarray(region, dtype=int).reshape(-1), plan
+    return pos, np.asarray(region, dtype=int).reshape(-1)
 
 
 __test__ = doctests(globals())

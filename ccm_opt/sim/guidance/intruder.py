@@ -1,0 +1,641 @@
+"""The three-arc CCM against a moving obstacle: an intruder (Sec. 7.1's further work).
+
+The thesis's algorithm is developed for stationary obstacles (Sec. 7.1). This law extends it:
+
+* **Detection** is where the distance to the obstacle's centre *where it is now* falls to
+  ``dd``, a switch located as an event: the law reads the time (``clock = True``), and its
+  signals hold the obstacle's motion as a CasADi expression of it (:func:`intruder_signals`).
+* **The decision** is the collision-cone test in relative velocity
+  (:data:`~ccm_opt.models.cone.collision_cone`, Chakravarthy and Ghose 1998): an intruder on a
+  non-colliding course is not avoided.
+* **The maneuver** is the thesis's three arcs (or the sharp turn) around a *virtual static
+  obstacle*: the intruder's predicted position at passage, with a planning radius ``R'`` and
+  a side chosen so that the planned path keeps ``r_sphere`` clear of the moving obstacle over
+  the whole flight (:func:`plan_intruder`). The regions then switch on the virtual obstacle's
+  signals exactly as the static law's do, and the vehicle rejoins its commanded line.
+
+For an obstacle at rest the replay flies the static law
+(:class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`), which this one reduces to
+(``c_p = c``, ``R' = r_sphere``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import casadi as ca
+import numpy as np
+
+from ..._casadi import doctests, scalar_call, symbolic
+from ...errors import InvalidParameterError
+from ...models.cone import collision_cone
+from ...models.geometry import maneuver as three_arc_maneuver
+from ...models.geometry import sharp_maneuver, sharp_turn_point, three_arc_point
+from ...models.kinematics import range_rate, turn_acceleration
+from ..obstacles import ConstantVelocity, Static, Track
+from .base import TANGENT_TOL, ManeuverPlan
+from .planar import ReactiveGuidance, plan_about, plane_frame
+from .signals import SIGNALS, guidance_signals
+
+__all__ = [
+    "IntruderGuidance",
+    "clocked_turn_command",
+    "intruder_signals",
+    "is_moving",
+    "plan_intruder",
+]
+
+_SCAN = 20  # planning radii scanned between r_sphere and the detection range
+_PER_REGION = 48  # samples of each region of a candidate path
+_FIXED_POINT_TOL = 1e-12  # relative change of the passage point that ends the iteration
+_FIXED_POINT_MAX = 60
+_DD_GROWTH = 64.0  # search bound of the sufficient detection distance, in units of dd
+_DD_STEPS = 14  # bisection steps on it
+
+
+def is_moving(obstacle) -> bool:
+    """Whether an obstacle moves under a built-in motion model the intruder law can follow.
+
+    Parameters
+    ----------
+    obstacle : Obstacle
+        The obstacle.
+
+    Returns
+    -------
+    bool
+        True for a :class:`~ccm_opt.sim.obstacles.ConstantVelocity` with a non-zero velocity
+        or a :class:`~ccm_opt.sim.obstacles.Track` with a moving segment; False at rest
+        (which replays as a static obstacle, exactly) and for a user-defined motion model
+        (whose position the static law reads at each switch).
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.obstacles import Obstacle
+    >>> from ccm_opt.sim.guidance.intruder import is_moving
+    >>> is_moving(Obstacle([0, 0, 0], velocity=[0, 0, 0])), is_moving(Obstacle([0, 0, 0],
+    ...     velocity=[-20, 0, 0]))
+    (False, True)
+    """
+    motion = obstacle.motion
+    if isinstance(motion, Static):
+        return False
+    if isinstance(motion, ConstantVelocity):
+        return bool(np.any(np.asarray(motion.vector) != 0.0))
+    if isinstance(motion, Track):
+        return bool(np.any(motion._arrays[2] != 0.0))
+    return False
+
+
+@symbolic([("state", 7), ("parameters", 3)], [("acceleration", (3, 1))])
+def clocked_turn_command(x, omega):
+    """The turn command of a law with a clock: ``omega x v`` (Eqs. 3.6, 4.7).
+
+    Parameters
+    ----------
+    state : array_like, shape (..., 7)
+        ``[position, velocity, time]`` [m, m/s, s].
+    parameters : array_like, shape (..., 3)
+        Turn-rate vector ``omega`` [rad/s].
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        :data:`~ccm_opt.models.kinematics.turn_acceleration` of the velocity.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.intruder import clocked_turn_command
+    >>> clocked_turn_command([0, 0, 0, 30, 0, 0, 4.0], [0, 0, 0.6])
+    array([ 0., 18.,  0.])
+    """
+    return turn_acceleration.casadi(x[3:6], omega)
+
+
+@functools.lru_cache(maxsize=16)
+def intruder_signals(breakpoints: int = 0):
+    """The switching signals with the obstacle's motion in them, for a law with a clock.
+
+    Parameters
+    ----------
+    breakpoints : int, default 0
+        Number of velocity changes of the obstacle's motion (the interior waypoints of a
+        :class:`~ccm_opt.sim.obstacles.Track`; 0 for a constant velocity).
+
+    Returns
+    -------
+    SymbolicFunction
+        ``(state (7), parameters (14 + 4 breakpoints))`` to the outputs of
+        :data:`~ccm_opt.sim.guidance.signals.SIGNALS`. The parameters are ``[c0 (3), u0 (3),
+        dd, path origin (3), n (3), ell]`` then ``[T_k, du_k (3)]`` per breakpoint.
+
+    Notes
+    -----
+    A piecewise-linear motion is a sum of ramps, one CasADi expression of the time ``t``
+    (the last state):
+
+    ``c(t) = c0 + u0 t + sum_k du_k max(t - T_k, 0)``, ``u(t) = u0 + sum_k du_k [t > T_k]``,
+
+    with ``u0`` the velocity of the track's first segment, ``du_k`` the change of velocity at
+    its interior waypoint time ``T_k`` and ``c0 = w_0 - u0 T_0``; before the first and after
+    the last waypoint it dead-reckons, as :class:`~ccm_opt.sim.obstacles.Track` does. A sum
+    of ramps keeps the signal continuous across the waypoints, so detection is located by
+    the replay's event search whatever the waypoint times are, without splitting the replay
+    there. ``detection`` is ``|p - c(t)| - dd`` and ``range_rate`` the rate of that distance,
+    with the relative velocity ``v - u(t)``; ``path_offset`` and ``heading_offset`` are those
+    of :data:`~ccm_opt.sim.guidance.signals.guidance_signals` (the law passes ``u = 0`` and
+    the virtual obstacle in regions 1-3, where the static law's signals switch).
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.intruder import intruder_signals
+    >>> q = [160, 0, 0, -20, 0, 0, 75.0, 0, 0, 0, 0, 1, 0, 4.0]
+    >>> [round(float(s), 4) for s in intruder_signals(0)([0, 10, 0, 30, 0, 0, 3.0], q)]
+    [25.4988, -49.7519, 6.0, 0.0]
+    """
+    k = int(breakpoints)
+
+    @symbolic([("state", 7), ("parameters", 14 + 4 * k)], list(SIGNALS))
+    def signals(x, q):
+        pos, vel, t = x[0:3], x[3:6], x[6]
+        center, u = q[0:3] + q[3:6] * t, q[3:6]
+        for j in range(k):
+            tk, du = q[14 + 4 * j], q[15 + 4 * j : 18 + 4 * j]
+            center = center + du * ca.fmax(t - tk, 0)
+            u = u + du * ca.if_else(t > tk, 1, 0)
+        relative = guidance_signals.casadi(pos, vel - u, center, q[6], q[7:10], q[10:13], q[13])
+        own = guidance_signals.casadi(pos, vel, center, q[6], q[7:10], q[10:13], q[13])
+        return relative[0], relative[1], own[2], own[3]
+
+    signals.name = f"intruder_signals_{k}"
+    return signals
+
+
+def _motion_parameters(obstacle) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``c0, u0`` and the breakpoints ``(K, 4)`` of :func:`intruder_signals`."""
+    motion = obstacle.motion
+    if isinstance(motion, Track):
+        times, points, vel = motion._arrays
+        c0 = points[0] - vel[0] * times[0]
+        rows = [[times[j], *(vel[j] - vel[j - 1])] for j in range(1, len(vel))]
+        return c0, vel[0].copy(), np.reshape(np.asarray(rows, dtype=float), (-1, 4))
+    return np.asarray(obstacle.center), obstacle.velocity(0.0), np.zeros((0, 4))
+
+
+# ------------------------------------------------------------------------- the planner
+class _Encounter:
+    """A candidate planner at one detection: paths around virtual obstacles, their clearance."""
+
+    def __init__(self, scenario, pos, vel, center, u, maneuver) -> None:
+        self.scenario, self.maneuver = scenario, maneuver
+        self.pos, self.vel = pos, vel
+        self.center, self.u = center, u
+        self.speed = float(np.linalg.norm(vel))
+        self.tangent = vel / self.speed
+        side = plane_frame(scenario)[1]
+        side = side - self.tangent * float(side @ self.tangent)
+        self.side = side / np.linalg.norm(side)
+        self.rs = float(scenario.r_sphere)
+        self.a_max = float(scenario.vehicle.a_max)
+        self.closing = self.speed + float(np.linalg.norm(u))
+
+    def _geometry(self, c, radius, n, b):
+        """Offsets of a virtual centre ``c`` and the maneuver around it (None: straight)."""
+        rel = c - self.pos
+        along, h, p = float(rel @ self.tangent), -float(rel @ n), float(rel @ b)
+        dist = float(np.linalg.norm(rel))
+        miss = math.hypot(h, p)
+        if dist <= radius or along <= 0 or miss >= radius * (1.0 - TANGENT_TOL):
+            return None  # the detection point inside, or the straight path clears it
+        r_eff = math.sqrt(radius**2 - p**2)
+        dd_eff = math.sqrt(max(dist**2 - p**2, 0.0))
+        if self.maneuver == "curvature":
+            m = scalar_call(three_arc_maneuver, self.speed, dd_eff, r_eff, h)
+            a_lat = np.asarray(m["a_lat"]).ravel()
+        else:
+            m = scalar_call(sharp_maneuver, self.speed, dd_eff, r_eff, h)
+            a_lat = np.array([0.0, self.speed**2 / r_eff, 0.0])
+        duration = np.asarray(m["duration"], dtype=float).ravel()
+        return dd_eff, r_eff, h, duration, a_lat
+
+    def candidate(self, radius: float, turn: float, start=None) -> dict | None:
+        """The plan around the fixed point ``c_p = c(t_p)`` at this radius and side (the
+        iteration starts from the relative closest approach, or from ``start``'s)."""
+        n = turn * self.side
+        b = np.cross(self.tangent, n)
+        if start is None:
+            cone = scalar_call(collision_cone, self.center - self.pos, self.vel - self.u, self.rs)
+            c = self.center + self.u * max(float(cone["time_to_closest"]), 0.0)
+        else:
+            c = start["center"]
+        geo = None
+        scale = float(np.linalg.norm(self.center - self.pos)) + radius
+        for _ in range(_FIXED_POINT_MAX):
+            geo = self._geometry(c, radius, n, b)
+            if geo is None:
+                return None
+            tau = float(geo[3][0] + 0.5 * geo[3][1])
+            c_new = self.center + self.u * tau
+            step = float(np.linalg.norm(c_new - c))
+            c = c_new
+            if step <= _FIXED_POINT_TOL * scale:
+                break
+        geo = self._geometry(c, radius, n, b)
+        if geo is None:
+            return None
+        dd_eff, r_eff, h, duration, a_lat = geo
+        distance = self.least_distance(dd_eff, r_eff, h, duration, a_lat, n)
+        return dict(radius=radius, turn=turn, center=c, tau=tau, distance=distance,
+                    a_ok=bool(a_lat.max() <= self.a_max * (1 + 1e-9)))  # fmt: skip
+
+    def least_distance(self, dd_eff, r_eff, h, duration, a_lat, n) -> float:
+        """A lower bound of the least distance from the planned path to the predicted centre.
+
+        Each region is sampled; on each interval the squared distance is bounded below by its
+        cubic Hermite interpolant less the interpolation error; after the rejoin both move
+        straight and the closest approach is closed form.
+        """
+        point = three_arc_point if self.maneuver == "curvature" else sharp_turn_point
+        edges = np.concatenate([[0.0], np.cumsum(duration)])
+        tau = np.concatenate(
+            [np.linspace(edges[k], edges[k + 1], _PER_REGION + 1) for k in range(3)]
+        )
+        region = np.repeat(np.arange(3), _PER_REGION + 1)
+        # each region's ends taken just inside it: the sharp turn jumps its heading there
+        lo, hi = self.speed * edges[region], self.speed * edges[region + 1]
+        s = np.clip(self.speed * tau, lo * (1 + 1e-15), hi * (1 - 1e-15))
+        xy, angle, _ = point(s, dd_eff, r_eff, h)
+        xy = np.reshape(xy, (-1, 2))
+        angle = np.reshape(angle, -1)
+        x = self.pos + np.outer(xy[:, 0], self.tangent) + np.outer(xy[:, 1], n)
+        xdot = self.speed * (np.outer(np.cos(angle), self.tangent) + np.outer(np.sin(angle), n))
+        r = self.center + np.outer(tau, self.u) - x
+        f = np.einsum("ij,ij->i", r, r)
+        fd = 2 * np.einsum("ij,ij->i", r, self.u - xdot)
+        lower = []
+        for k in range(3):
+            sl = slice(k * (_PER_REGION + 1), (k + 1) * (_PER_REGION + 1))
+            snap = self._snap(tau[sl], f[sl], a_lat[k])
+            lower.append(_hermite_lower(tau[sl], f[sl], fd[sl], snap))
+        v_rel = self.tangent * self.speed - self.u
+        tail = scalar_call(collision_cone, r[-1], v_rel, self.rs)
+        after = tail["miss_distance"] ** 2 if tail["time_to_closest"] > 0 else f[-1]
+        return math.sqrt(max(min(*lower, after), 0.0))
+
+    def _snap(self, tau, f, a_lat) -> np.ndarray:
+        """Bound of ``|d^4 |r|^2 / dt^4|`` on each interval (Notes of :func:`plan_intruder`)."""
+        v = self.speed
+        if a_lat == 0.0:
+            return np.zeros(len(f) - 1)
+        rho = v**2 / a_lat
+        # the distance within an interval: at most the larger end plus half the interval
+        # flown at the closing speed bound
+        d_hi = np.sqrt(np.maximum(f[:-1], f[1:])) + 0.5 * self.closing * np.diff(tau)
+        return 2 * (d_hi * v**4 / rho**3 + 4 * self.closing * v**3 / rho**2 + 3 * v**4 / rho**2)
+
+
+def _hermite_lower(t, f, fd, snap) -> float:
+    """Lower bound of ``f`` on ``[t0, tn]`` from samples of ``f``, ``f'`` and ``|f''''|``.
+
+    On each interval of width ``D``, ``f >= H - snap D**4 / 384`` with ``H`` the cubic
+    Hermite interpolant; ``min H`` is taken at the ends or at a root of ``H'`` inside.
+    """
+    dt = np.diff(t)
+    f0, f1, d0, d1 = f[:-1], f[1:], fd[:-1] * dt, fd[1:] * dt
+    b, c, d = d0, 3 * (f1 - f0) - 2 * d0 - d1, 2 * (f0 - f1) + d0 + d1
+    best = np.minimum(f0, f1)
+    disc = (2 * c) ** 2 - 12 * d * b
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.sqrt(np.maximum(disc, 0.0))
+        for u in ((-2 * c + root) / (6 * d), (-2 * c - root) / (6 * d), -b / (2 * c)):
+            ok = (disc >= 0) & (u > 0) & (u < 1) & np.isfinite(u)
+            value = f0 + b * u + c * u**2 + d * u**3
+            best = np.where(ok, np.minimum(best, value), best)
+    bound = best - snap * dt**4 / 384.0
+    return float(bound.min()) if bound.size else float(f.min())
+
+
+def _search(enc: _Encounter) -> tuple[dict | None, dict | None]:
+    """The smallest feasible planning radius over both sides, and the best infeasible one."""
+    top = float(np.linalg.norm(enc.center - enc.pos))
+    grid = enc.rs + (top - enc.rs) * (np.arange(_SCAN) / _SCAN) ** 2
+    best_bad, found = None, []
+    for turn in (1.0, -1.0):
+        prev = None
+        for radius in grid:
+            cand = enc.candidate(float(radius), turn)
+            if cand is None:
+                prev = None
+                continue
+            if cand["a_ok"] and cand["distance"] >= enc.rs:
+                found.append(_refine(enc, prev, cand) if prev is not None else cand)
+                break
+            if best_bad is None or _better(cand, best_bad):
+                best_bad = cand
+            prev = cand
+    if not found:
+        return None, best_bad
+    return min(found, key=lambda c: (c["radius"], -c["turn"] * _default_turn(enc))), best_bad
+
+
+def _better(a: dict, b: dict) -> bool:
+    """Within a_max first, then the larger separation."""
+    return (a["a_ok"], a["distance"]) > (b["a_ok"], b["distance"])
+
+
+def _default_turn(enc: _Encounter) -> float:
+    lateral = float((enc.center - enc.pos) @ enc.side)
+    return -math.copysign(1.0, lateral) if lateral else 1.0
+
+
+def _refine(enc: _Encounter, bad: dict, good: dict) -> dict:
+    """The boundary between a failing and a passing radius, to 1e-9 r_sphere; the passing end.
+
+    Regula falsi (Illinois) on the predicted distance less ``r_sphere`` while the failing end
+    is within ``a_max``, bisection otherwise; the fixed point starts from the passing end's.
+    """
+    lo, hi = bad, good
+    g_lo, g_hi = lo["distance"] - enc.rs, hi["distance"] - enc.rs
+    side = 0
+    while hi["radius"] - lo["radius"] > 1e-9 * enc.rs:
+        width = hi["radius"] - lo["radius"]
+        radius = 0.5 * (lo["radius"] + hi["radius"])
+        if lo["a_ok"] and g_hi > g_lo:
+            radius = lo["radius"] + width * (-g_lo) / (g_hi - g_lo)
+            # keep the step inside, off the ends by at least a rounding-safe margin
+            radius = min(max(radius, lo["radius"] + 1e-3 * width), hi["radius"] - 1e-3 * width)
+        mid = enc.candidate(radius, good["turn"], start=hi)
+        if mid is None:
+            return hi
+        if mid["a_ok"] and mid["distance"] >= enc.rs:
+            hi, g_hi = mid, mid["distance"] - enc.rs
+            g_lo = g_lo / 2 if side == 1 else g_lo
+            side = 1
+        else:
+            lo, g_lo = mid, mid["distance"] - enc.rs
+            g_hi = g_hi / 2 if side == -1 else g_hi
+            side = -1
+    return hi
+
+
+def plan_intruder(scenario, position, velocity, maneuver: str = "curvature", time: float = 0.0):
+    """The maneuver against a moving obstacle, decided at detection (three arcs, virtual obstacle).
+
+    Three arcs around a virtual obstacle at the intruder's predicted position at passage.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter, with a numeric ``r_sphere``.
+    position, velocity : array_like (3,)
+        The vehicle's state at detection.
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The variant flown around the virtual obstacle.
+    time : float, default 0
+        Time of detection [s].
+
+    Returns
+    -------
+    ManeuverPlan
+        ``needed`` from the cone test in relative velocity (with ``miss_distance`` the
+        relative miss distance); when needed, the geometry around the virtual obstacle
+        (``planning_radius``, ``passage_point``, ``passage_time``), ``predicted_distance``,
+        ``feasible`` and, when not, ``sufficient_detection_distance``.
+
+    Notes
+    -----
+    *Decision.* With ``r = c - p`` and the relative velocity ``w = v - u`` at detection, the
+    straight relative motion enters the sphere iff ``t_cpa = r.w / |w|**2 > 0`` and
+    ``|r - w t_cpa| < r_sphere (1 - TANGENT_TOL)`` (:data:`~ccm_opt.models.cone.collision_cone`;
+    for ``u = 0`` the static test, :func:`~ccm_opt.sim.guidance.base.collision_course`).
+
+    *Prediction.* The intruder dead-reckons from detection, ``c(tau) = c_d + u_d tau`` (what a
+    sensor of position and velocity predicts; exact for a constant velocity).
+
+    *Virtual obstacle.* For a planning radius ``R'`` and a side ``n``, the three arcs of the
+    static law (:func:`~ccm_opt.sim.guidance.planar.plan_about`) are flown around a static
+    sphere of radius ``R'`` centred at ``c_p = c(tau_p)``, ``tau_p`` the time to the middle of
+    region 2, where the symmetric maneuver is abeam of its centre (``tau_p = T1 + T2 / 2``,
+    the region durations of :data:`~ccm_opt.models.geometry.maneuver` for the offsets of
+    ``c_p``). ``c_p`` is a fixed point, ``c_p = c_d + u_d tau_p(c_p)``, found by iteration
+    from the relative closest approach; ``tau_p`` changes by about ``|dc_p| / V``, so the map
+    contracts by about ``|u| / V`` and converges for an intruder slower than the vehicle (the
+    iteration is bounded; its last iterate is used otherwise, which only costs optimality,
+    since the clearance below is measured on the path actually planned).
+
+    *Clearance.* The planned path is closed form (circles, then the commanded line): the
+    squared distance ``f = |c(tau) - X(tau)|**2`` to the predicted centre is sampled on each
+    region with its derivative ``f' = 2 (c - X) . (u - X')``; on each interval of width ``D``,
+    ``f >= H - M D**4 / 384`` with ``H`` the cubic Hermite interpolant and ``M`` a bound of
+    ``|f''''| = 2 |3 |X''|**2 + 4 r' . X''' + r . X''''|`` for a circle of radius ``rho`` flown
+    at ``V`` against a straight intruder: ``M = 2 (d V**4/rho**3 + 4 (V + |u|) V**3/rho**2 +
+    3 V**4/rho**2)`` (0 on a straight leg, where ``f`` is a quadratic). After the rejoin both
+    fly straight and the closest approach is that of the cone test. The bound is the
+    predicted least distance; the plan is *clear* when it is at least ``r_sphere``.
+
+    *Choice.* On each side (``n = +-side`` of the plane, even towards the virtual obstacle:
+    the off-path geometry holds for offsets ``-R' < h < R'``), planning radii from
+    ``r_sphere`` towards the distance at detection are scanned; the first clear one within
+    ``a_max`` (``V**2 / R_2`` and ``V**2 / r_eff`` at most ``a_max``) is refined by bisection
+    against the last failing one to ``1e-9 r_sphere`` (the passing end is kept). The side with
+    the smaller ``R'`` is flown (on a tie, the static law's side, away from the centre).
+
+    *Encounters that cannot be won.* When no scanned radius is clear within ``a_max``, the
+    vehicle flies the candidate within ``a_max`` with the largest predicted distance (or, if
+    none is within ``a_max``, the largest overall); ``feasible`` is False, and
+    ``sufficient_detection_distance`` is the least detection distance at which the same
+    planner finds a clear plan, by bisection (the state at an earlier detection on the same
+    straight relative motion, where ``|r + w s| = dd'``), searched up to 64 dd.
+
+    Static limit: for ``u = 0``, ``c_p = c_d`` and ``R' = r_sphere`` on the static law's side,
+    clear exactly (region 2 is the avoidance circle; the sampled bound, conservative by its
+    interpolation term, is not used there); the replay flies the static law itself.
+
+    Examples
+    --------
+    >>> from ccm_opt import Obstacle, Scenario
+    >>> from ccm_opt.sim.guidance.intruder import plan_intruder
+    >>> s = Scenario(start=[0, 0, 0], velocity=[30, 0, 0], r_sphere=50.0, detection_distance=150.0,
+    ...              obstacle=Obstacle([300, -60, 0], velocity=[0, 10, 0]))
+    >>> plan = plan_intruder(s, [0, 0, 0], [30, 0, 0])
+    >>> plan.needed, plan.feasible, round(plan.planning_radius, 3)
+    (True, True, 54.115)
+    >>> round(plan.predicted_distance, 6)  # r_sphere kept from the moving centre
+    50.0
+    """
+    pos = np.asarray(position, dtype=float)
+    vel = np.asarray(velocity, dtype=float)
+    obstacle = scenario.obstacle
+    center, u = obstacle.position(float(time)), obstacle.velocity(float(time))
+    return _plan(scenario, pos, vel, maneuver, float(time), center, u, search_dd=True)
+
+
+def _plan(scenario, pos, vel, maneuver, time, center, u, search_dd: bool) -> ManeuverPlan:
+    rs = float(scenario.r_sphere)
+    cone = scalar_call(collision_cone, center - pos, vel - u, rs)
+    miss, t_cpa = float(cone["miss_distance"]), float(cone["time_to_closest"])
+    needed = bool(t_cpa > 0 and miss < rs * (1.0 - TANGENT_TOL))
+    moving = dict(obstacle_velocity=np.asarray(u, dtype=float))
+    if not needed:
+        plan = plan_about(scenario, pos, vel, maneuver, time, center, rs, needed=False)
+        return dataclasses.replace(plan, miss_distance=miss, **moving)
+    enc = _Encounter(scenario, pos, vel, center, u, maneuver)
+    if not np.any(u):  # at rest: the thesis's geometry keeps r_sphere exactly (region 2)
+        cand = enc.candidate(rs, _default_turn(enc))
+        good, bad = (None, None) if cand is None else (dict(cand, distance=rs), None)
+    else:
+        good, bad = _search(enc)
+    chosen = good if good is not None else bad
+    if chosen is None:
+        # no virtual obstacle has a geometry (the intruder's passage point within R' of the
+        # vehicle): fly the static geometry around where it is now, and measure that
+        plan = plan_about(scenario, pos, vel, maneuver, time, center, rs, needed=True)
+        distance = enc.least_distance(
+            plan.dd_effective, plan.r_effective, plan.offset, plan.duration, plan.a_lat,
+            plan.avoid_direction,
+        )  # fmt: skip
+        chosen = dict(radius=rs, center=center, tau=0.0, distance=distance)
+        good = None
+        plan_fallback = plan
+    else:
+        plan_fallback = None
+    plan = plan_fallback or plan_about(
+        scenario, pos, vel, maneuver, time, chosen["center"], chosen["radius"],
+        turn=chosen["turn"], needed=True,
+    )  # fmt: skip
+    feasible = good is not None
+    sufficient = math.nan
+    if not feasible and search_dd:
+        sufficient = _sufficient_dd(scenario, pos, vel, maneuver, center, u)
+    return dataclasses.replace(
+        plan,
+        detection_distance=float(np.linalg.norm(center - pos)),
+        miss_distance=miss,
+        planning_radius=float(chosen["radius"]),
+        passage_time=time + float(chosen["tau"]),
+        passage_point=np.asarray(chosen["center"], dtype=float),
+        predicted_distance=float(chosen["distance"]),
+        feasible=feasible,
+        sufficient_detection_distance=sufficient,
+        **moving,
+    )
+
+
+def _sufficient_dd(scenario, pos, vel, maneuver, center, u) -> float:
+    """Least detection distance with a feasible plan, on the same relative motion (bisection)."""
+    rel, w = center - pos, vel - u
+    dd0 = float(np.linalg.norm(rel))
+
+    def feasible(dd: float) -> bool:
+        # earlier by s on the same straight motions: |rel + w s| = dd
+        rw, ww = float(rel @ w), float(w @ w)
+        s = (-rw + math.sqrt(max(rw**2 - ww * (rel @ rel - dd**2), 0.0))) / ww
+        p, c = pos - vel * s, center - u * s
+        plan = _plan(scenario, p, vel, maneuver, 0.0, c, u, search_dd=False)
+        return bool(plan.feasible and plan.needed)
+
+    lo, hi = dd0, 2 * dd0
+    while not feasible(hi):
+        lo, hi = hi, 2 * hi
+        if hi > _DD_GROWTH * dd0:
+            return math.inf
+    for _ in range(_DD_STEPS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if feasible(mid) else (mid, hi)
+    return float(hi)
+
+
+# ------------------------------------------------------------------------- the law
+class IntruderGuidance(ReactiveGuidance):
+    """The CCM against a moving obstacle: detection on its motion, arcs (:func:`plan_intruder`).
+
+    Three arcs around a virtual obstacle at the intruder's predicted position at passage.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter, with a numeric ``r_sphere`` and a
+        :class:`~ccm_opt.sim.obstacles.ConstantVelocity` or
+        :class:`~ccm_opt.sim.obstacles.Track` obstacle.
+    maneuver, dynamics, transition
+        As in :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` (the distance rule ends
+        region 3 at the distance of detection from the virtual obstacle, the rejoin point).
+
+    Notes
+    -----
+    The law reads the time (``clock = True``): in cruise its ``detection`` signal is the
+    distance to the obstacle where it is at that time (:func:`intruder_signals`); in regions
+    1-3 the signals are those of the static law about the virtual obstacle (``u = 0``), so
+    every switch is located as an event, as for a static obstacle. A plan that cannot keep
+    the sphere clear is flown all the same and reported by :meth:`review`
+    (``Cannot_Keep_Sphere``).
+
+    Examples
+    --------
+    >>> from ccm_opt import Obstacle, Scenario, simulate
+    >>> from ccm_opt.sim.guidance.intruder import IntruderGuidance
+    >>> s = Scenario(start=[0, 0, 0], velocity=[30, 0, 0], r_sphere=50.0, detection_distance=150.0,
+    ...              obstacle=Obstacle([300, -60, 0], velocity=[0, 10, 0]))
+    >>> traj = simulate(s, guidance=IntruderGuidance(s))
+    >>> traj.status, traj.metrics().clearance >= -1e-6 * 50
+    ('ok', True)
+    """
+
+    clock = True
+    command = clocked_turn_command
+
+    def __init__(self, scenario, maneuver="curvature", dynamics=None, transition="heading"):
+        super().__init__(scenario, maneuver, dynamics, transition)
+        if self.dynamics.state_size != 6:
+            raise InvalidParameterError(
+                "dynamics", dynamics, "the intruder law commands the point mass (state 6)"
+            )
+        self._c0, self._u0, self._breaks = _motion_parameters(scenario.obstacle)
+        self.signals = intruder_signals(len(self._breaks))
+
+    def _decide(self, position, velocity, time: float) -> ManeuverPlan:
+        return plan_intruder(self.scenario, position, velocity, self.maneuver, time)
+
+    def signal_parameters(self, origin=None) -> np.ndarray:
+        """``[c0, u0, dd, path origin, n, ell, breakpoints]`` of :func:`intruder_signals`:
+        the obstacle's motion in cruise, the virtual obstacle at rest after detection."""
+        base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
+        dd = self.scenario.detection_distance
+        breaks = self._breaks.copy()
+        if self.plan is None or not self.plan.needed:
+            c0, u0 = self._c0, self._u0
+        else:
+            c0, u0 = self.plan.passage_point, np.zeros(3)
+            breaks[:, 1:] = 0.0
+            if self.region == 3 and self.transition == "distance":
+                dd = float(np.linalg.norm(self.plan.passage_point - self.plan.detection_point))
+        n = np.zeros(3) if self.plan is None else self.plan.avoid_direction
+        head = [c0 - base, u0, [dd], self.origin - base, n, [self.law().ell]]
+        return np.concatenate([*head, breaks.ravel()])
+
+    def detects(self, state) -> bool:
+        """Within dd of the obstacle where it is at ``t = 0``, and closing on it."""
+        pos, vel = np.asarray(state[:3]), self.dynamics.velocity(state)
+        center = self.scenario.obstacle.position(0.0)
+        u = self.scenario.obstacle.velocity(0.0)
+        near = np.linalg.norm(pos - center) <= self.scenario.detection_distance
+        return bool(near and range_rate(pos, vel - u, center) < 0)
+
+    def review(self, trajectory) -> list[tuple[str, str]]:
+        """``Cannot_Keep_Sphere`` when the plan could not keep the sphere clear."""
+        plan = self.plan
+        if plan is None or not plan.needed or plan.feasible:
+            return []
+        ro = self.scenario.obstacle.radius
+        return [
+            ("Cannot_Keep_Sphere", f"no maneuver within a_max keeps r_sphere "
+             f"{self.scenario.r_sphere:g} m clear of the moving obstacle: the best planned "
+             f"keeps {plan.predicted_distance:.6g} m from its centre (separation "
+             f"{plan.predicted_distance - ro:.6g} m from its surface); a detection distance "
+             f"of {plan.sufficient_detection_distance:.6g} m would have sufficed")
+        ]  # fmt: skip
+
+
+__test__ = doctests(globals())

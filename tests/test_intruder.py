@@ -1,0 +1,210 @@
+"""The three-arc CCM against a moving obstacle (sim/guidance/intruder.py): detection on the
+obstacle's motion, the cone test in relative velocity, the clearance of the flown path against
+the moving centre (hypothesis, planar and 3D, checked densely with a dip bound), the static
+limit, encounters that cannot be won, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+import ccm_opt
+from ccm_opt import InvalidParameterError, Obstacle, Scenario, Track, simulate
+from ccm_opt.sim.guidance.intruder import IntruderGuidance, intruder_signals, plan_intruder
+from ccm_opt.sim.trajectory import STATUSES
+from ccm_opt.studies.thesis import scenario as thesis_scenario
+
+V, RS = 30.0, 50.0
+SETTINGS = settings(max_examples=8, deadline=None)
+
+
+def crossing(speed_ratio, angle, miss, dd=200.0, a_max=80.0, plane="horizontal", **kw):
+    """An intruder crossing the commanded line (north, at V) at ``angle``, aimed so that the
+    straight relative motion misses by ``miss`` (a closed form, not the code under test)."""
+    u = speed_ratio * V * np.array([math.cos(angle), math.sin(angle), 0.0])
+    w = np.array([V, 0.0, 0.0]) - u  # relative velocity
+    e = w / np.linalg.norm(w)
+    normal = np.array([-e[1], e[0], 0.0])
+    t_meet = 20.0  # the relative closest approach 20 s after the start
+    # relative position r(t) = r0 - w t must be miss * normal at t_meet
+    r0 = miss * normal + w * t_meet
+    obstacle = Obstacle(r0.tolist(), 5.0, velocity=u.tolist())
+    data = dict(start=[0.0, 0.0, 0.0], velocity=[V, 0.0, 0.0], r_sphere=RS,
+                detection_distance=dd, obstacle=obstacle, plane=plane,
+                vehicle=ccm_opt.Vehicle(a_max=a_max), **kw)  # fmt: skip
+    return Scenario(**data)
+
+
+def fly_densely(scenario):
+    """The replay at dt = 2 ms up to 2 s after the rejoin (a coarse replay finds it)."""
+    coarse = simulate(scenario, dt=0.05)
+    t_end = coarse.event_time(4)
+    t_final = t_end + 2.0 if math.isfinite(t_end) else coarse.t[-1]
+    return simulate(scenario, t_final=t_final, dt=0.002)
+
+
+def dense_min_distance(traj) -> float:
+    """Least distance to the moving centre, with the dip between samples bounded.
+
+    Between two samples ``|r|`` has ``|d2|r|/dt2| <= |r'|**2 / |r| + |r''|``; the minimum of
+    the samples less ``M dt**2 / 8`` is a lower bound of the continuous minimum.
+    """
+    s = traj.scenario
+    c = s.obstacle.position(traj.t)
+    d = np.linalg.norm(traj.position - c, axis=1)
+    rel_speed = np.linalg.norm(traj.velocity - s.obstacle.velocity(traj.t), axis=1).max()
+    a = np.abs(traj.a_lat).max()
+    dt = np.diff(traj.t).max()
+    bound = (rel_speed**2 / d.min() + a) * dt**2 / 8
+    return float(d.min() - bound)
+
+
+# ------------------------------------------------------------------ signals and decision
+def test_intruder_signals_follow_a_track_as_a_sum_of_ramps():
+    track = Track([-5.0, 4.0, 30.0], [[400, 0, 0], [310, 0, 0], [310, 260, 0]])
+    obstacle = Obstacle(None, motion=track)
+    g = IntruderGuidance(thesis_scenario(1).replace(obstacle=obstacle))
+    q = g.signal_parameters()
+    for t in (0.0, 2.0, 4.0, 9.5, 35.0):
+        x = [0.0, 0.0, 0.0, 30.0, 0.0, 0.0, t]
+        detection = intruder_signals(1).named(x, q)["detection"]
+        expected = np.linalg.norm(track.position(t)) - thesis_scenario(1).detection_distance
+        assert detection == pytest.approx(expected, abs=1e-9)
+
+
+@given(ratio=st.floats(0.1, 0.8), angle=st.floats(-math.pi, math.pi), miss=st.floats(60.0, 150.0))
+@SETTINGS
+def test_an_intruder_on_a_non_colliding_course_is_not_avoided(ratio, angle, miss):
+    scenario = crossing(ratio, angle, miss)
+    assume(np.linalg.norm(np.subtract(scenario.obstacle.center, scenario.start)) > 250)
+    traj = simulate(scenario, t_final=40.0, dt=0.05)
+    assert traj.status in ("No_Maneuver", "No_Detection")
+    assert [e.region_to for e in traj.events] in ([0], [])
+    if traj.plan is not None:  # the decision is the relative miss distance
+        assert traj.plan.miss_distance == pytest.approx(miss, rel=1e-6)
+
+
+def test_detection_is_where_the_moving_centre_is():
+    scenario = crossing(0.5, math.radians(120), 10.0)
+    traj = simulate(scenario, t_final=40.0)
+    t_det = traj.events[0].time
+    p = np.asarray(scenario.start) + t_det * np.asarray(scenario.velocity)
+    gap = np.linalg.norm(p - scenario.obstacle.position(t_det))
+    assert gap == pytest.approx(scenario.detection_distance, abs=1e-6)
+
+
+# ------------------------------------------------------------------ the clearance property
+@given(
+    ratio=st.floats(0.0, 0.7),
+    angle=st.floats(-math.pi, math.pi),
+    miss=st.floats(0.0, 45.0),
+    side=st.sampled_from([-1.0, 1.0]),
+)
+@SETTINGS
+def test_a_feasible_plan_keeps_the_sphere_clear_of_the_moving_obstacle(ratio, angle, miss, side):
+    assume(ratio > 0.02)
+    scenario = crossing(ratio, angle, side * miss, dd=250.0)
+    traj = fly_densely(scenario)
+    plan = traj.plan
+    assume(plan is not None and plan.needed and plan.feasible)
+    assert traj.status == "ok", traj.detail
+    assert dense_min_distance(traj) >= RS * (1 - 1e-6)
+    assert traj.metrics().peak_a_lat_max <= scenario.vehicle.a_max * (1 + 1e-9)
+    assert traj.metrics().settled  # back on the commanded line, with its heading
+    assert traj.geometry_error() < 1e-4  # the integrator flew the planned arcs
+
+
+@pytest.mark.slow
+@given(ratio=st.floats(0.05, 0.6), angle=st.floats(-math.pi, math.pi), miss=st.floats(0, 40))
+@SETTINGS
+def test_the_clearance_holds_in_3d(ratio, angle, miss):
+    scenario = crossing(ratio, angle, miss, dd=250.0, plane="3d", avoidance="vertical")
+    traj = fly_densely(scenario)
+    plan = traj.plan
+    assume(plan is not None and plan.needed and plan.feasible)
+    assert traj.status == "ok", traj.detail
+    assert dense_min_distance(traj) >= RS * (1 - 1e-6)
+    assert traj.metrics().settled
+
+
+def test_the_planning_radius_is_the_smallest_that_keeps_the_sphere():
+    """Against brute force: the plan at R' keeps r_sphere; at R' (1 - 1e-4) on the same side
+    and passage it would not (the distance on a fine grid of the closed-form arcs)."""
+    scenario = crossing(0.5, math.radians(100), 0.0, dd=250.0)
+    traj = simulate(scenario, dt=0.01)
+    plan = traj.plan
+    assert plan.feasible and plan.planning_radius > RS
+    t = np.linspace(plan.detection_time, traj.t[-1], 200_001)
+    pos = ccm_opt.sim.guidance.planar.planned_path(scenario, plan, t)[0]
+    d = np.linalg.norm(pos - scenario.obstacle.position(t), axis=1)
+    assert d.min() >= RS * (1 - 1e-9)
+    assert d.min() == pytest.approx(RS, rel=1e-5)  # tight: no larger radius than needed
+
+
+# ------------------------------------------------------------------ static limit
+@pytest.mark.parametrize("number", [1, 2, 3])
+def test_a_plan_against_an_obstacle_at_rest_is_the_thesis_geometry(number):
+    scenario = thesis_scenario(number)
+    reference = simulate(scenario)
+    plan = reference.plan
+    mine = plan_intruder(scenario, plan.detection_point, scenario.velocity,
+                         time=plan.detection_time)  # fmt: skip
+    assert mine.needed and mine.feasible
+    assert mine.planning_radius == pytest.approx(scenario.r_sphere, rel=1e-9)
+    np.testing.assert_allclose(mine.passage_point, scenario.obstacle.center, atol=1e-9)
+    assert mine.r2 == pytest.approx(plan.r2, rel=1e-9)
+
+
+@pytest.mark.parametrize("number", [1, 3])
+def test_an_obstacle_at_rest_replays_as_today(number):
+    static = thesis_scenario(number)
+    at_rest = static.replace(obstacle=Obstacle(static.obstacle.center, velocity=[0, 0, 0]))
+    a, b = simulate(static), simulate(at_rest)
+    np.testing.assert_allclose(a.position, b.position, rtol=0, atol=1e-9)
+    assert a.events == b.events
+
+
+# ------------------------------------------------------------------ cannot be won
+@pytest.mark.parametrize(
+    "ratio, angle, dd",
+    [(0.9, math.pi, 120.0), (1.5, math.radians(90), 120.0), (0.6, math.pi, 80.0)],
+    ids=["head-on", "crossing-faster", "head-on-short-dd"],
+)
+def test_an_encounter_that_cannot_be_won_says_so(ratio, angle, dd):
+    scenario = crossing(ratio, angle, 0.0, dd=dd, a_max=30.0)
+    traj = simulate(scenario, dt=0.01)
+    plan = traj.plan
+    assert plan.needed and not plan.feasible
+    assert traj.status in ("Cannot_Keep_Sphere", "Collision")
+    assert "Cannot_Keep_Sphere" in STATUSES and "would have sufficed" in traj.detail
+    assert plan.predicted_distance < RS
+    assert plan.sufficient_detection_distance > dd
+    if math.isfinite(plan.sufficient_detection_distance):  # it does suffice
+        longer = scenario.replace(detection_distance=plan.sufficient_detection_distance * 1.01)
+        assert simulate(longer, dt=0.01).plan.feasible
+
+
+def test_separation_is_measured_to_the_surface_of_the_moving_obstacle():
+    traj = simulate(crossing(0.5, math.radians(100), 0.0, dd=250.0), dt=0.01)
+    m, s = traj.metrics(), traj.scenario
+    d = np.linalg.norm(traj.position - s.obstacle.position(traj.t), axis=1)
+    assert m.separation == pytest.approx(d.min() - s.obstacle.radius, rel=1e-12)
+    assert m.clearance == pytest.approx(d.min() - RS, abs=1e-12)
+
+
+# ------------------------------------------------------------------ refusals
+def test_the_thesis_form_refuses_a_moving_obstacle():
+    with pytest.raises(InvalidParameterError) as err:
+        simulate(crossing(0.5, 2.0, 0.0), form="thesis")
+    assert err.value.parameter == "form"
+
+
+def test_an_intruder_that_starts_inside_the_sphere_is_refused():
+    with pytest.raises(InvalidParameterError) as err:
+        Scenario(start=[0, 0, 0], velocity=[V, 0, 0], r_sphere=RS, detection_distance=200.0,
+                 obstacle=Obstacle([30, 0, 0], velocity=[-10, 0, 0]))  # fmt: skip
+    assert err.value.parameter == "start"
