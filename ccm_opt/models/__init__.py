@@ -5,12 +5,14 @@
   (Eqs. 4.1, 4.8, 4.17-4.19), accelerations (3.6) and costs (6.8, 6.14).
 - :mod:`~ccm_opt.models.cone`: the collision cone in relative velocity (closest approach,
   the cone test against a moving obstacle).
+- :mod:`~ccm_opt.models.encounter`: the three arcs around an intruder's predicted point,
+  their costs and their certified clearance.
 - :mod:`~ccm_opt.models.objectives`: the objectives of the radius problem.
 - :mod:`~ccm_opt.models.frames`: flight and avoidance frames, the thesis's 3D rates (Ch. 5).
 
 Nothing here solves or simulates; every layer below evaluates or differentiates these.
 """
 
-from . import cone, frames, geometry, kinematics, objectives
+from . import cone, encounter, frames, geometry, kinematics, objectives
 
-__all__ = ["cone", "frames", "geometry", "kinematics", "objectives"]
+__all__ = ["cone", "encounter", "frames", "geometry", "kinematics", "objectives"]

@@ -4,21 +4,27 @@
   (Ipopt, closed form or grid; Eqs. 6.9-6.21).
 - :mod:`~ccm_opt.optimize.joint`: :func:`optimize_speed_and_radius` and
   :func:`pareto_front` (Sec. 6.4.2).
+- :mod:`~ccm_opt.optimize.encounter`: :func:`optimize_encounter` and
+  :func:`optimize_encounter_batch` (the radius problem against an intruder).
 - :mod:`~ccm_opt.optimize.results`: :class:`RadiusSolution`, :class:`Multipliers` and
   :class:`KKTCertificate`.
 """
 
+from .encounter import EncounterSolution, optimize_encounter, optimize_encounter_batch
 from .joint import JointMultipliers, SpeedRadiusSolution, optimize_speed_and_radius, pareto_front
 from .radius import METHODS, optimize_radius, optimize_radius_batch
 from .results import KKTCertificate, Multipliers, RadiusSolution
 
 __all__ = [
     "METHODS",
+    "EncounterSolution",
     "JointMultipliers",
     "KKTCertificate",
     "Multipliers",
     "RadiusSolution",
     "SpeedRadiusSolution",
+    "optimize_encounter",
+    "optimize_encounter_batch",
     "optimize_radius",
     "optimize_radius_batch",
     "optimize_speed_and_radius",

@@ -14,10 +14,13 @@ from ..models import geometry
 
 __all__ = [
     "CONSTRAINTS",
+    "ENCOUNTER_CONSTRAINTS",
     "IPOPT_STATUSES",
     "SQPMETHOD_STATUSES",
     "STATUSES",
     "SUCCESS",
+    "EncounterMultipliers",
+    "EncounterSolution",
     "KKTCertificate",
     "Multipliers",
     "RadiusSolution",
@@ -51,7 +54,7 @@ solve, like every code here but ``"Solve_Succeeded"``."""
 STATUSES = (*IPOPT_STATUSES,
             *[s for s in SQPMETHOD_STATUSES if s not in IPOPT_STATUSES],
             "Solved_Closed_Form", "Solved_Grid", "Infeasible_Limits",
-            "Infeasible_Grid")  # fmt: skip
+            "Infeasible_Grid", "No_Conflict", "Infeasible_Encounter")  # fmt: skip
 """Every ``status`` of the radius and joint problems: a short code, the same for every case
 that ends the same way (the numbers of a case are in its ``detail``).
 
@@ -61,7 +64,11 @@ that ends the same way (the numbers of a case are in its ``detail``).
 - ``"Solved_Closed_Form"``, ``"Solved_Grid"``: the other methods of the radius problem;
 - ``"Infeasible_Limits"``: the limits leave no admissible radius (the detail names the two
   that collide and the radii they demand);
-- ``"Infeasible_Grid"``: ``method="grid"`` has no grid radius in the admissible range.
+- ``"Infeasible_Grid"``: ``method="grid"`` has no grid radius in the admissible range;
+- ``"No_Conflict"`` (encounter sizing): the intruder's straight course keeps the protected
+  radius, so no maneuver is flown;
+- ``"Infeasible_Encounter"`` (encounter sizing): radii within a_max exist, but none keeps the
+  clearance from the moving obstacle (the detail gives the shortfall).
 """
 
 
@@ -321,3 +328,162 @@ def _flat_keys() -> list[str]:
     keys.remove("kkt")
     keys += [f"mu_{n}" for n in CONSTRAINTS] + ["lambda_lower", "lambda_upper"]
     return keys + [f"kkt_{f.name}" for f in dataclasses.fields(KKTCertificate)]
+
+
+ENCOUNTER_CONSTRAINTS = ("a_region2", "a_region13", "offset", "detection", "clearance")
+"""The encounter sizing's constraints, in the order of :class:`EncounterMultipliers`."""
+
+
+@dataclass(frozen=True)
+class EncounterMultipliers:
+    """Lagrange multipliers of the encounter sizing at the solution (all non-negative).
+
+    Attributes
+    ----------
+    a_region2 : float
+        Of ``V**2 / R - a_max <= 0`` (Eq. 6.9) [cost per m/s^2].
+    a_region13 : float
+        Of ``V**2 / R2 - a_max <= 0`` (Eq. 6.10, R2 at the predicted point) [cost per m/s^2].
+    offset : float
+        Of ``h - R <= 0``, the predicted point's offset below the radius [cost per m].
+    detection : float
+        Of ``R - range <= 0`` (Eq. 6.11 at the predicted point) [cost per m].
+    clearance : float
+        Of the clearance samples ``(r_p**2 - L_j) / (r_p + R) <= 0``, summed [cost per m];
+        for a static obstacle the obstacle multiplier of Eq. 6.11.
+    clearance_sample : int
+        Index of the binding clearance sample (-1 when none binds).
+    """
+
+    a_region2: float
+    a_region13: float
+    offset: float
+    detection: float
+    clearance: float
+    clearance_sample: int
+
+
+@dataclass(frozen=True)
+class EncounterSolution:
+    """The three-arc maneuver sized against an intruder at constant velocity, for one case.
+
+    Attributes
+    ----------
+    speed, detection_distance, obstacle_radius, a_max : float
+        The vehicle and obstacle [m/s, m, m, m/s^2].
+    intruder_speed, crossing_angle : float
+        The intruder's speed [m/s] and the angle of its velocity from the commanded one [rad].
+    protected_radius : float
+        The distance to the moving centre the maneuver keeps [m].
+    time_weight : float
+        Price on time of ``"energy_time"`` [m^2/s^4] (0 otherwise).
+    objective : str
+        ``"thesis"``, ``"energy"`` or ``"energy_time"``.
+    side : float
+        Side of the turn flown: +1 left, -1 right.
+    feasible : bool
+        False when no radius within a_max keeps the clearance.
+    status : str
+        A code of :data:`STATUSES`: Ipopt's return status, ``"No_Conflict"``,
+        ``"Infeasible_Limits"`` or ``"Infeasible_Encounter"``.
+    detail : str
+        The case's numbers in words (the shortfall of an infeasible encounter).
+    active : str
+        The binding constraint (a name of :data:`ENCOUNTER_CONSTRAINTS`), ``"interior"`` or
+        ``"infeasible"``.
+    r_sphere, r2 : float
+        Radius of region 2's arc around the predicted point, and of regions 1 and 3 [m].
+    r_min, r_max : float
+        The radii within the acceleration limits with the geometry defined [m].
+    t_pass : float
+        Time from detection to the middle of region 2 [s].
+    predicted_x, predicted_y : float
+        The predicted point in the encounter frame (x along the path, y to its left) [m].
+    range : float
+        Distance from the detection point to the predicted point [m].
+    min_distance : float
+        Least distance from the planned path to the moving centre, during and after the
+        maneuver (a dense time grid and the closed form after the rejoin) [m].
+    separation : float
+        ``min_distance - obstacle_radius``, the least distance to the surface [m].
+    a_region2, a_region13 : float
+        Lateral accelerations ``V**2 / R`` and ``V**2 / R2`` [m/s^2] (Eq. 3.6).
+    cost : float
+        The objective's value (0 for ``"No_Conflict"``).
+    cost_left, cost_right : float
+        The optimum on each side (NaN where that side was not solved or is infeasible).
+    separation_kept : float
+        For an infeasible encounter, the largest certified separation from the surface that
+        a radius within a_max keeps [m] (NaN otherwise).
+    detection_distance_needed : float
+        For an infeasible encounter, the smallest detection distance that would have
+        sufficed [m] (NaN otherwise, or when not computed).
+    multipliers : EncounterMultipliers
+        Multipliers of every constraint (NaN when infeasible).
+    kkt : KKTCertificate
+        Residuals at the solution (NaN when infeasible).
+    iterations : int
+        Ipopt iterations of the run that solved this case.
+    """
+
+    speed: float
+    detection_distance: float
+    obstacle_radius: float
+    a_max: float
+    intruder_speed: float
+    crossing_angle: float
+    protected_radius: float
+    time_weight: float
+    objective: str
+    side: float
+    feasible: bool
+    status: str
+    detail: str
+    active: str
+    r_sphere: float
+    r2: float
+    r_min: float
+    r_max: float
+    t_pass: float
+    predicted_x: float
+    predicted_y: float
+    range: float
+    min_distance: float
+    separation: float
+    a_region2: float
+    a_region13: float
+    cost: float
+    cost_left: float
+    cost_right: float
+    separation_kept: float
+    detection_distance_needed: float
+    multipliers: EncounterMultipliers
+    kkt: KKTCertificate
+    iterations: int
+
+    @property
+    def success(self) -> bool:
+        """True for a feasible case whose solve succeeded (or that needs no maneuver)."""
+        return self.feasible and (self.status in SUCCESS or self.status == "No_Conflict")
+
+    def to_dict(self) -> dict:
+        """Flat dictionary: the fields, multipliers as ``mu_*`` and ``clearance_sample``,
+        the certificate as ``kkt_*`` (the columns of ``optimize_encounter_batch``)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        mult, kkt = d.pop("multipliers"), d.pop("kkt")
+        for name in ENCOUNTER_CONSTRAINTS:
+            d[f"mu_{name}"] = getattr(mult, name)
+        d["clearance_sample"] = mult.clearance_sample
+        for f in dataclasses.fields(KKTCertificate):
+            d[f"kkt_{f.name}"] = getattr(kkt, f.name)
+        d["iterations"] = d.pop("iterations")
+        return d
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """One-row DataFrame with the columns of ``optimize_encounter_batch``."""
+        frame = pd.DataFrame([self.to_dict()])
+        frame["status"] = status_categorical(frame["status"])
+        return frame
+
+    def _repr_html_(self) -> str:
+        return self.to_dataframe().T.rename(columns={0: "value"}).to_html()
