@@ -8,7 +8,9 @@ of the avoidance sphere). It is a direct transcription in the along-track coordi
 (:mod:`~ccm_opt.ocp.transcription`), solved by Ipopt from a smooth bump around the obstacle
 (or, on request, from the CCM replay's path). The result holds a :class:`~ccm_opt.FlightPath`,
 so the simulator's metrics and plots apply; its three regions are the three arcs of the
-CCM's analogue: the lateral acceleration's sign.
+CCM's analogue: the lateral acceleration's sign. A moving obstacle (constant velocity or a
+track) is avoided where it is at each instant: the transcription carries the time, and the
+clearance is imposed against the obstacle's position then (:func:`optimal_avoidance`, Notes).
 
 The clearance is imposed at sample points against the obstacle radius plus a margin for the
 dip of the path between two samples (:func:`clearance_margin`). The margin is sized on the
@@ -27,6 +29,7 @@ bound; :data:`VERIFY_RTOL`), and a path that fails a check is reported as
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import warnings
@@ -43,11 +46,13 @@ from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..models.kinematics import path_curvature
 from ..optimize.results import IPOPT_STATUSES
+from ..sim.guidance import plane_frame
 from ..sim.guidance.base import Event
+from ..sim.obstacles import ConstantVelocity, Static, Track
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
 from ..sim.trajectory import FlightPath, Trajectory
-from .transcription import IPOPT_DEFAULTS, path_samples, solve_local
+from .transcription import IPOPT_DEFAULTS, MAX_SLOPE, path_samples, solve_local
 
 __all__ = [
     "ENCOUNTER_RTOL",
@@ -138,7 +143,8 @@ class OptimalAvoidance:
         Angle between the re-flown end velocity and the commanded direction [rad].
     ccm : Trajectory
         The CCM replay that fixed the detection and rejoin points (and the guess of
-        ``warm_start="ccm"``).
+        ``warm_start="ccm"``); for a moving obstacle the replay flown beside it, the
+        detection and rejoin being the scenario's own (:func:`optimal_avoidance`, Notes).
     n_intervals : int
         Mesh intervals.
     warm_start : str
@@ -274,7 +280,10 @@ def _max_curvature(q, u) -> float:
     return float(np.sqrt(np.max(np.maximum(squared, 0.0))))
 
 
-def clearance_margin(spacing: float, slope: float, curvature: float, radius: float) -> float:
+def clearance_margin(
+    spacing: float, slope: float, curvature: float, radius: float,
+    obstacle_speed_ratio: float = 0.0, turn_ratio: float = 0.0,
+) -> float:  # fmt: skip
     """The margin that keeps a path sampled every ``spacing`` clear of a sphere between samples.
 
     The clearance of the optimal trajectory (beyond the thesis: the obstacle constraint of
@@ -293,21 +302,32 @@ def clearance_margin(spacing: float, slope: float, curvature: float, radius: flo
         Largest path curvature ``kappa`` [1/m], >= 0.
     radius : float
         The radius to stay outside, ``R`` [m], >= 0.
+    obstacle_speed_ratio : float, default 0
+        For a moving obstacle: its largest speed over the maneuver over the vehicle's,
+        ``|u|max / V`` (>= 0); 0 for an obstacle at rest.
+    turn_ratio : float, default 0
+        For an obstacle that turns (a :class:`~ccm_opt.sim.obstacles.Track`): the sum over
+        its turns within the maneuver of ``|du| / V``, the change of its velocity over the
+        vehicle's speed (>= 0).
 
     Returns
     -------
     float
-        The smallest margin ``m`` [m] with ``m >= (1 / (R + m - ds / 2) + kappa) ds**2 / 8``,
+        For an obstacle at rest,
+        the smallest margin ``m`` [m] with ``m >= (1 / (R + m - ds / 2) + kappa) ds**2 / 8``,
         where ``ds = dx sqrt(1 + slope**2)`` bounds the arc length between two samples:
         ``m = (kappa e - a + sqrt((a + kappa e)**2 + 4 e)) / 2`` with ``e = ds**2 / 8`` and
         ``a = R - ds / 2``. For ``R = 0`` (a point obstacle) it is 0: every path keeps
-        ``d >= 0``.
+        ``d >= 0``. For a moving obstacle, the smallest ``m`` with
+        ``m >= (beta**2 / (R + m - beta ds / 2) + kappa) ds**2 / 8 + J ds / 4``, where
+        ``beta = 1 + obstacle_speed_ratio`` and ``J = turn_ratio`` (Notes); it is the static
+        margin when both are 0.
 
     Raises
     ------
     InvalidParameterError
-        For a ``spacing`` that is not > 0, or a ``slope``, ``curvature`` or ``radius`` that is
-        not a finite number >= 0.
+        For a ``spacing`` that is not > 0, or a ``slope``, ``curvature``, ``radius``,
+        ``obstacle_speed_ratio`` or ``turn_ratio`` that is not a finite number >= 0.
 
     Notes
     -----
@@ -335,6 +355,28 @@ def clearance_margin(spacing: float, slope: float, curvature: float, radius: flo
     ``rho`` is ``rho - sqrt(rho**2 - ds**2 / 4) ~ ds**2 / (8 rho)``: the ``1 / d`` term, the
     sphere's own curvature, dominates the path's ``kappa`` (at most ``a_max / V**2``).
 
+    A moving obstacle (beyond the thesis, Sec. 7.1): the vehicle reaches arc length ``s`` at
+    ``t = s / V``, when the centre is at ``c(s / V)``. With ``w = r - c``, on a stretch where
+    the obstacle's velocity ``u`` is constant, ``w' = t - u / V`` (so ``|w'| <= beta =
+    1 + |u| / V``) and ``w'' = kappa n``, and
+
+    ::
+
+        d'' = (|w'|**2 - d'**2) / d + kappa n.w / d  <=  beta**2 / d + kappa.
+
+    ``d`` is ``beta``-Lipschitz, so ``d >= rho - beta ds / 2`` between the samples and
+    ``K = beta**2 / (rho - beta ds / 2) + kappa`` bounds ``d''`` there. At a turn of the
+    obstacle, at ``s_j``, ``w'`` jumps by ``-du / V`` and ``d'`` by at most ``|du| / V``:
+    ``d''`` gains a point mass of at most ``J_j = |du_j| / V``. The comparison function
+    becomes ``h = d - l + K (s - a)(b - s) / 2 + sum_j J_j G_j(s)`` with the tent
+    ``G_j(s) = (s - a)(b - s_j) / ds`` left of ``s_j`` and ``(b - s)(s_j - a) / ds`` right of
+    it (``G_j'' = -delta(s - s_j)``, ``G_j <= ds / 4``); ``h'' <= 0``, ``h(a) = h(b) = 0``, so
+    ``h >= 0`` and ``d >= rho - K ds**2 / 8 - J ds / 4`` with ``J = sum_j J_j`` (counting
+    every turn of the maneuver in every interval, which is conservative). With ``e =
+    ds**2 / 8``, ``j = J ds / 4`` and ``A = R - beta ds / 2`` the condition is
+    ``m**2 + (A - j - kappa e) m - (j A + e (beta**2 + kappa A)) >= 0``, whose larger root is
+    returned; ``beta = 1``, ``J = 0`` is the static quadratic above.
+
     Examples
     --------
     >>> from ccm_opt.ocp.driver import clearance_margin
@@ -344,29 +386,39 @@ def clearance_margin(spacing: float, slope: float, curvature: float, radius: flo
     True
     """
     spacing = real_number("spacing", spacing, positive=True)
-    slope, curvature, radius = (real_number(name, value, nonneg=True) for name, value in
-                                (("slope", slope), ("curvature", curvature),
-                                 ("radius", radius)))  # fmt: skip
+    slope, curvature, radius, ratio, turn = (
+        real_number(name, value, nonneg=True) for name, value in
+        (("slope", slope), ("curvature", curvature), ("radius", radius),
+         ("obstacle_speed_ratio", obstacle_speed_ratio), ("turn_ratio", turn_ratio))
+    )  # fmt: skip
     if radius == 0.0:
         return 0.0
     ds = spacing * math.sqrt(1.0 + slope**2)
-    e, a = ds**2 / 8.0, radius - ds / 2.0
-    b, c = a - curvature * e, e * (1.0 + curvature * a)  # m**2 + b m - c = 0
-    root = math.sqrt((a + curvature * e) ** 2 + 4.0 * e)  # sqrt(b**2 + 4 c)
+    if ratio == 0.0 and turn == 0.0:  # at rest: the static bound, as it always was
+        e, a = ds**2 / 8.0, radius - ds / 2.0
+        b, c = a - curvature * e, e * (1.0 + curvature * a)  # m**2 + b m - c = 0
+        root = math.sqrt((a + curvature * e) ** 2 + 4.0 * e)  # sqrt(b**2 + 4 c)
+    else:
+        beta, j = 1.0 + ratio, turn * ds / 4.0
+        e, a = ds**2 / 8.0, radius - beta * ds / 2.0
+        b, c = a - j - curvature * e, j * a + e * (beta**2 + curvature * a)
+        root = math.sqrt(b**2 + 4.0 * c)
     # the larger root, in the form without cancellation when R >> ds
     return 2.0 * c / (b + root) if b > 0 else 0.5 * (root - b)
 
 
-def _margin_needed(spacing, q, kappa, radius) -> float:
-    """:func:`clearance_margin` of a path with slopes ``q`` (dims, m) and curvature <= kappa."""
+def _margin_needed(spacing, q, kappa, radius, ratios=(0.0, 0.0)) -> float:
+    """:func:`clearance_margin` of a path with slopes ``q`` (dims, m) and curvature <= kappa;
+    ``ratios``: the moving obstacle's ``obstacle_speed_ratio`` and ``turn_ratio``."""
     slope = float(np.sqrt(np.max(np.sum(np.asarray(q) ** 2, axis=0))))
-    return clearance_margin(spacing, slope, kappa, radius)
+    return clearance_margin(spacing, slope, kappa, radius, *ratios)
 
 
 def _resimulate(sol, frame, origin, speed, center, t0):
     """Re-fly the optimal control with CVODES: the point mass of Eqs. 3.2-3.3 under the
     lateral acceleration that the transcribed path prescribes at each along-track position.
-    Returns the smallest distance to the obstacle center [m], the distance of the end point
+    Returns the smallest distance to the obstacle center [m] (``center`` a point, or a
+    function of the time after detection for a moving obstacle), the distance of the end point
     from the rejoin point [m] and the end heading's angle to the commanded direction [rad]."""
     x_nodes, dims = sol["x"], sol["u"].shape[0]
     u_of_x = ca.interpolant("u", "linear", [x_nodes], sol["u"].ravel(order="F").tolist())
@@ -386,6 +438,8 @@ def _resimulate(sol, frame, origin, speed, center, t0):
     v0 = speed * frame[0]
     out = np.asarray(integ(x0=np.concatenate([origin, v0]))["xf"]).T
     path = np.vstack([origin, out[:, :3]])
+    if callable(center):  # a moving obstacle: its centre at each time after detection
+        center = center(grid)
     distance = float(np.min(np.linalg.norm(path - center, axis=1)))
     end, v_end = out[-1, :3], out[-1, 3:]
     target = origin + x_nodes[-1] * frame[0]
@@ -395,17 +449,59 @@ def _resimulate(sol, frame, origin, speed, center, t0):
 
 def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max):
     """A FlightPath: the CCM replay's cruise before and after, the optimal path between."""
+    xs, _, qs, us = path_samples(sol, per_interval=20)
+    norm = path_curvature.named(_planar_pad(qs), _planar_pad(us))["arc_rate"]
+    # time along the path; the trapezoid's small error is removed by scaling it to the
+    # transcription's own (Simpson) duration
+    ds = np.diff(xs) * 0.5 * (norm[1:] + norm[:-1])
+    t_loc = np.concatenate([[0.0], np.cumsum(ds)])
+    t_loc *= sol["duration"] / t_loc[-1]
+    before, after = ccm.t <= t_det, ccm.t >= t_rej
+    shift = (t_det + t_loc[-1]) - t_rej
+    cruise = ((ccm.t[before], ccm.position[before], ccm.velocity[before]),
+              (ccm.t[after] + shift, ccm.position[after], ccm.velocity[after]))  # fmt: skip
+    return _assemble(sol, ccm.scenario, frame, origin, speed, t_det, a_max, t_loc, cruise)
+
+
+def _straight_flight_path(sol, scenario, frame, origin, speed, t_det, a_max, tail):
+    """A FlightPath for a moving obstacle: straight cruise from the start to detection, the
+    optimal path (its clock integrated accurately: the obstacle's position depends on it),
+    straight cruise on the commanded line for ``tail`` seconds after the rejoin."""
+    t_loc = _path_clock(sol, per_interval=20) / speed
+    v = np.asarray(scenario.velocity, dtype=float)
+    t0 = np.linspace(0.0, t_det, 50) if t_det > 0 else np.zeros(0)
+    rejoin, t_rej = origin + sol["x"][-1] * frame[0], t_det + t_loc[-1]
+    t1 = np.linspace(0.0, tail, 200)
+    cruise = ((t0, np.asarray(scenario.start) + np.outer(t0, v), np.tile(v, (t0.size, 1))),
+              (t_rej + t1, rejoin + np.outer(t1, v), np.tile(v, (t1.size, 1))))  # fmt: skip
+    return _assemble(sol, scenario, frame, origin, speed, t_det, a_max, t_loc, cruise)
+
+
+def _path_clock(sol, per_interval: int) -> np.ndarray:
+    """Arc length [m] from detection at the samples of :func:`path_samples`: Gauss-Legendre
+    (5 points) on each step of the exact cubic's arc rate, to rounding."""
+    x, q, u = sol["x"], sol["q"], sol["u"]
+    h = x[1] - x[0]
+    nodes, weights = np.polynomial.legendre.leggauss(5)
+    edges = np.linspace(0.0, h, per_interval + 1)
+    a, b = edges[:-1, None], edges[1:, None]
+    z = 0.5 * (a + b) + 0.5 * (b - a) * nodes  # (per_interval, 5)
+    du = (u[:, 1:] - u[:, :-1])[:, :, None, None]
+    slope = q[:, :-1, None, None] + z * u[:, :-1, None, None] + z**2 * du / (2 * h)
+    rate = np.sqrt(1.0 + np.sum(slope**2, axis=0))  # (n, per_interval, 5)
+    steps = 0.5 * (b - a)[:, 0] * (rate @ weights)
+    return np.concatenate([[0.0], np.cumsum(steps.ravel())])
+
+
+def _assemble(sol, scenario, frame, origin, speed, t_det, a_max, t_loc, cruise):
+    """The FlightPath of the optimal path (local clock ``t_loc``) between two cruises, each
+    ``(t, position, velocity)``."""
     xs, ys, qs, us = path_samples(sol, per_interval=20)
     dims = ys.shape[0]
     pad = np.zeros((2 - dims, xs.size))
     c = path_curvature.named(_planar_pad(qs), _planar_pad(us))
     curv, norm = c["curvature"].T, c["arc_rate"]  # local frame; |r'(x)|
     t_hat = np.vstack([np.ones_like(xs), qs, pad]) / norm
-    # time along the path; the trapezoid's small error is removed by scaling it to the
-    # transcription's own (Simpson) duration
-    ds = np.diff(xs) * 0.5 * (norm[1:] + norm[:-1])
-    t_loc = np.concatenate([[0.0], np.cumsum(ds)])
-    t_loc *= sol["duration"] / t_loc[-1]
     pos = origin + (np.vstack([xs, ys, pad])).T @ frame
     vel = speed * t_hat.T @ frame
     acc = speed**2 * curv.T @ frame
@@ -416,13 +512,12 @@ def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max
     flips = np.flatnonzero(np.diff(np.sign(us[0])) != 0)
     if flips.size >= 2:
         region[: flips[0] + 1], region[flips[-1] + 1 :] = 1, 3
-    before, after = ccm.t <= t_det, ccm.t >= t_rej
-    shift = (t_det + t_loc[-1]) - t_rej
-    t = np.concatenate([ccm.t[before], t_det + t_loc, ccm.t[after] + shift])
-    position = np.vstack([ccm.position[before], pos, ccm.position[after]])
-    velocity = np.vstack([ccm.velocity[before], vel, ccm.velocity[after]])
-    regions = np.concatenate([np.zeros(before.sum(), int), region, np.full(after.sum(), 4)])
-    turn = np.vstack([np.zeros((before.sum(), 3)), omega, np.zeros((after.sum(), 3))])
+    (tb, pb, vb), (ta, pa, va) = cruise
+    t = np.concatenate([tb, t_det + t_loc, ta])
+    position = np.vstack([pb, pos, pa])
+    velocity = np.vstack([vb, vel, va])
+    regions = np.concatenate([np.zeros(tb.size, int), region, np.full(ta.size, 4)])
+    turn = np.vstack([np.zeros((tb.size, 3)), omega, np.zeros((ta.size, 3))])
     names = {1: "detection", 2: "inflection", 3: "inflection", 4: "commanded line regained"}
     events, prev = [], 0
     for k in np.flatnonzero(np.diff(regions) != 0):
@@ -431,8 +526,8 @@ def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max
         prev = nxt
     peak = float(np.max(np.linalg.norm(acc, axis=1)))
     return FlightPath(
-        scenario=ccm.scenario, t=t, position=position, velocity=velocity, region=regions,
-        turn_rate=turn, events=tuple(events), clearance_radius=ccm.scenario.obstacle.radius,
+        scenario=scenario, t=t, position=position, velocity=velocity, region=regions,
+        turn_rate=turn, events=tuple(events), clearance_radius=scenario.obstacle.radius,
         a_lat_peak=peak, exceeds_a_max=bool(peak > a_max * (1 + 1e-6)), status="ok",
     )  # fmt: skip
 
@@ -531,6 +626,122 @@ def _verify(sol, traj, resim, center, r_obs, a_max, t_max, length) -> str:
     return "; ".join(failed)
 
 
+def _turn_times(obstacle) -> tuple[float, ...]:
+    """Times at which the obstacle's velocity changes [s] (a track's inner waypoints)."""
+    motion = obstacle.motion
+    if isinstance(motion, Static | ConstantVelocity):
+        return ()
+    if isinstance(motion, Track):
+        return tuple(motion.times[1:-1])
+    raise InvalidParameterError(
+        "obstacle.motion", motion, "the optimal trajectory knows the Static, ConstantVelocity "
+        "and Track motions (a centre piecewise affine in time)"
+    )  # fmt: skip
+
+
+def _is_moving(obstacle) -> bool:
+    """Whether the centre ever moves: a zero velocity is at rest (the static problem)."""
+    times = _turn_times(obstacle)
+    probe = np.array([0.0, *times, *(np.asarray(obstacle.motion.times) if times else ())])
+    return bool(np.any(obstacle.velocity(probe) != 0.0))
+
+
+def _relative_pieces(obstacle, p0, v, t0, t1) -> list:
+    """The obstacle relative to a vehicle at ``p0 + v t``, over ``[t0, t1]``, in straight
+    pieces ``(a, b, P, W)``: ``c(t) - p0 - v t = P + W (t - a)`` for ``a <= t <= b``."""
+    cuts = [t for t in _turn_times(obstacle) if t0 < t < t1]
+    edges = [t0, *cuts, t1]
+    out = []
+    for a, b in itertools.pairwise(edges):
+        rel = obstacle.position(a) - (np.asarray(p0) + np.asarray(v) * a)
+        out.append((a, b, rel, obstacle.velocity(a) - np.asarray(v)))
+    return out
+
+
+def _closest(pieces) -> tuple[float, float]:
+    """Least distance and its (earliest) time over straight relative pieces (closed form)."""
+    best = (math.inf, math.nan)
+    for a, b, rel, w in pieces:
+        ww = float(w @ w)
+        s = 0.0 if ww == 0.0 else min(max(-float(rel @ w) / ww, 0.0), b - a)
+        d = float(np.linalg.norm(rel + w * s))
+        if d < best[0]:
+            best = (d, a + s)
+    return best
+
+
+def _first_within(pieces, distance) -> float:
+    """Earliest time the relative distance is at most ``distance`` (NaN if never): on each
+    piece the smallest root of ``|P + W s|**2 = distance**2`` in ``[0, b - a]``."""
+    for a, b, rel, w in pieces:
+        c = float(rel @ rel) - distance**2
+        if c <= 0.0:
+            return a
+        ww, pw = float(w @ w), float(rel @ w)
+        disc = pw**2 - ww * c
+        if ww > 0.0 and pw < 0.0 and disc >= 0.0:
+            s = c / (-pw + math.sqrt(disc))  # the smaller root, without cancellation
+            if s <= b - a:
+                return a + s
+    return math.nan
+
+
+def _moving_encounter(scenario: Scenario, max_slope: float) -> dict:
+    """Detection, rejoin, frame and the obstacle's motion in the local frame, for a moving
+    obstacle, from the scenario alone (:func:`optimal_avoidance`, Notes)."""
+    obstacle, start = scenario.obstacle, np.asarray(scenario.start, dtype=float)
+    v, speed = np.asarray(scenario.velocity, dtype=float), scenario.speed
+    pieces = _relative_pieces(obstacle, start, v, 0.0, math.inf)
+    t_det = _first_within(pieces, scenario.detection_distance)
+    nothing = "its straight flight never comes within the detection distance: nothing to avoid"
+    if math.isfinite(t_det):
+        miss, t_cpa = _closest(_relative_pieces(obstacle, start, v, t_det, math.inf))
+        nothing = (
+            f"its straight flight passes {miss:.6g} m from the moving obstacle, outside "
+            f"the avoidance sphere {scenario.r_sphere:.6g} m: nothing to avoid"
+        )
+    if not math.isfinite(t_det) or miss >= scenario.r_sphere:
+        raise InvalidParameterError("scenario", scenario.name or scenario, nothing)
+    origin = start + v * t_det
+    tangent, side = plane_frame(scenario)
+    rel_cpa = obstacle.position(t_cpa) - (start + v * t_cpa)
+    lateral, drift = float(rel_cpa @ side), float(obstacle.velocity(t_cpa) @ side)
+    if abs(lateral) > 1e-9 * scenario.detection_distance:
+        n = -math.copysign(1.0, lateral) * side  # away from where it passes
+    elif abs(drift) > 1e-9 * speed:
+        n = -math.copysign(1.0, drift) * side  # against its drift: behind a crossing one
+    else:
+        n = -side if scenario.turn in ("left", "down") else side
+    frame = np.vstack([tangent, n, np.cross(tangent, n)])
+    # the symmetric maneuver about the straight flight's closest approach, lengthened until
+    # that flight, continued from the rejoin point on schedule, keeps out of the sphere
+    length = 2.0 * speed * (t_cpa - t_det)
+    for _ in range(len(_turn_times(obstacle)) + 1):
+        later = _relative_pieces(obstacle, start, v, t_det + length / speed, math.inf)
+        d_later, t_later = _closest(later)
+        if d_later >= scenario.r_sphere:
+            break
+        length = 2.0 * speed * (t_later - t_det)
+    horizon = length * math.sqrt(1.0 + max_slope**2) / speed  # the longest maneuver allowed
+    turns, jumps = [], []
+    times = (-math.inf, *_turn_times(obstacle), math.inf)
+    for k in range(1, len(times) - 1):
+        if t_det < times[k] < t_det + horizon:
+            before = times[k] - 0.5 * (times[k] - times[k - 1]) if k > 1 else times[k] - 1.0
+            turns.append(times[k] - t_det)  # the velocity is right-continuous at a turn
+            jumps.append(frame @ (obstacle.velocity(times[k]) - obstacle.velocity(before)))
+    speeds = np.linalg.norm(obstacle.velocity(np.array([t_det, *(t + t_det for t in turns)])),
+                            axis=1)  # fmt: skip
+    return {
+        "t_det": t_det, "origin": origin, "frame": frame, "length": length,
+        "obstacle": frame @ (obstacle.position(t_det) - origin),
+        "at_cpa": frame @ (obstacle.position(t_cpa) - origin),
+        "motion": (frame @ obstacle.velocity(t_det), list(zip(turns, jumps, strict=True))),
+        "ratios": (float(speeds.max()) / speed,
+                   float(sum(np.linalg.norm(j) for j in jumps)) / speed),
+    }  # fmt: skip
+
+
 def optimal_avoidance(
     scenario: Scenario,
     n_intervals: int = 40,
@@ -618,6 +829,28 @@ def optimal_avoidance(
     certified clear): at dd = 400 m, 387.70 against 387.97 m^2/s^3 with 8 samples an
     interval, 387.77 with 16 and 387.71 with 32.
 
+    A moving obstacle (:class:`~ccm_opt.sim.obstacles.ConstantVelocity` or
+    :class:`~ccm_opt.sim.obstacles.Track`; beyond the thesis, Sec. 7.1) is taken from the
+    scenario alone, not from the CCM replay (whose law reads the obstacle where it is at
+    detection): detection is the earliest ``t >= 0`` with ``|start + v t - c(t)| = dd``,
+    closed form on each straight piece of the relative motion (the smaller root of a
+    quadratic); the maneuver is ``L = 2 V (t_c - t_det)`` long, symmetric about the straight
+    flight's closest approach ``t_c`` (today's ``2 d`` for an obstacle at rest), lengthened
+    (once per turn of a track) until that flight, continued from the rejoin point on
+    schedule, keeps out of the avoidance sphere. The clearance is imposed against the
+    obstacle where it is when the vehicle reaches each sample (the time is a state of the
+    transcription, :mod:`~ccm_opt.ocp.transcription`), with the margin of
+    :func:`clearance_margin` for a moving centre, and checked on the path's dense samples,
+    re-flown, and on the straight flight after the rejoin (which the solution reaches later
+    than on schedule: a miss there is ``"Constraints_Violated"``). The plane of the search is
+    the scenario's; the cold guess dodges away from where the straight flight passes the
+    obstacle (against its drift when it would pass through the centre: behind a crossing
+    intruder). Limits: the speed is fixed and the heading within ``atan(MAX_SLOPE)`` = 70 deg
+    of the commanded direction, so the vehicle cannot wait or turn back; an intruder that
+    only such a path escapes (overtaking the vehicle from behind at close range, a fast one
+    that sweeps the line) leaves Ipopt without a path: its status, with ``detail`` naming the
+    limit. A zero velocity is an obstacle at rest: today's problem, exactly.
+
     ``feasible`` is judged on the path, not on Ipopt's status alone: a converged path must
     clear the obstacle on its dense samples and when re-flown, keep ``|a_lat| <= a_max``,
     end on the rejoin point with the commanded direction and meet ``max_duration``, each to
@@ -637,30 +870,42 @@ def optimal_avoidance(
         clearance_samples, ccm, progress, ipopt_options,
     )  # fmt: skip
     ccm = simulate(scenario) if ccm is None else ccm
-    t_det, t_rej = ccm.event_time(1), ccm.event_time(4)
-    if ccm.plan is None or not ccm.plan.needed or not math.isfinite(t_rej):
-        raise InvalidParameterError(
-            "scenario", scenario.name or scenario, "its CCM replay has no complete maneuver"
-        )
-    frame, origin = _frame(ccm.plan), np.asarray(ccm.plan.detection_point, dtype=float)
-    end = ccm.position[np.searchsorted(ccm.t, t_rej)]
-    length = float((end - origin) @ frame[0])
-    center = np.asarray(scenario.obstacle.center, dtype=float)
-    obstacle = frame @ (center - origin)
     speed, r_obs = scenario.speed, scenario.obstacle.radius
     a_max = scenario.vehicle.a_max
     dims = 1 if space == "plane" else 2
+    moving = _is_moving(scenario.obstacle)
+    if moving:
+        enc = _moving_encounter(scenario, MAX_SLOPE)
+        t_det, frame, origin = enc["t_det"], enc["frame"], enc["origin"]
+        length, obstacle, motion, ratios = (enc["length"], enc["obstacle"], enc["motion"],
+                                            enc["ratios"])  # fmt: skip
+        t_rej = math.nan
+    else:
+        t_det, t_rej = ccm.event_time(1), ccm.event_time(4)
+        if ccm.plan is None or not ccm.plan.needed or not math.isfinite(t_rej):
+            raise InvalidParameterError(
+                "scenario", scenario.name or scenario, "its CCM replay has no complete maneuver"
+            )
+        frame, origin = _frame(ccm.plan), np.asarray(ccm.plan.detection_point, dtype=float)
+        end = ccm.position[np.searchsorted(ccm.t, t_rej)]
+        length = float((end - origin) @ frame[0])
+        center = np.asarray(scenario.obstacle.center, dtype=float)
+        obstacle, motion, ratios = frame @ (center - origin), None, (0.0, 0.0)
     x_nodes = np.linspace(0.0, length, n_intervals + 1)
     if warm_start == "ccm":
+        if moving and not np.any((ccm.region >= 1) & (ccm.region <= 3)):
+            raise InvalidParameterError(
+                "warm_start", warm_start, "the CCM replay flies no maneuver to start from"
+            )
         guess = _ccm_guess(ccm, frame, origin, x_nodes, dims)
-    else:
-        guess = _cold_guess(obstacle, r_obs, x_nodes, dims)
+    else:  # for a moving obstacle, around where the straight flight passes it
+        guess = _cold_guess(enc["at_cpa"] if moving else obstacle, r_obs, x_nodes, dims)
     spacing = length / n_intervals / clearance_samples
     kappa = _max_curvature(guess[1], guess[2])
     if math.isfinite(a_max):
         kappa = min(kappa, a_max / speed**2)
     # a first margin from the guess; the fixed point below makes the answer independent of it
-    margin, need = _margin_needed(spacing, guess[1], kappa, r_obs), math.nan
+    margin, need = _margin_needed(spacing, guess[1], kappa, r_obs, ratios), math.nan
     solve_time, iterations, solves, consistent = 0.0, 0, 0, False
     bar = tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)", disable=not progress)
     with bar:
@@ -668,14 +913,14 @@ def optimal_avoidance(
             t0 = time.perf_counter()
             sol = solve_local(speed, a_max, obstacle, r_obs + margin, length, dims, guess,
                               n_intervals, clearance_samples, t_max, options,
-                              progress=bar if progress else None)  # fmt: skip
+                              progress=bar if progress else None, motion=motion)  # fmt: skip
             solve_time += time.perf_counter() - t0
             iterations, solves = iterations + sol["iterations"], solves + 1
             if not sol["success"]:
                 need = math.nan
                 break
             _, _, qs, us = path_samples(sol, per_interval=_CURVATURE_SAMPLES)
-            need = _margin_needed(spacing, qs, _max_curvature(qs, us), r_obs)
+            need = _margin_needed(spacing, qs, _max_curvature(qs, us), r_obs, ratios)
             consistent = need <= margin <= need * (1.0 + MARGIN_RTOL)
             if consistent or solves == MARGIN_SOLVES:
                 break
@@ -688,16 +933,42 @@ def optimal_avoidance(
                   multipliers=multipliers)  # fmt: skip
     if not sol["success"]:
         nan = math.nan
+        detail = ""
+        if moving:
+            detail = (
+                f"no path found within headings of {math.degrees(math.atan(MAX_SLOPE)):.0f}"
+                " deg of the commanded direction (the along-track transcription's "
+                "limit), at constant speed, from detection to the rejoin point"
+            )
         return OptimalAvoidance(trajectory=None, feasible=False, status=sol["status"],
-                                detail="", energy=nan, duration=nan, path_length=nan,
+                                detail=detail, energy=nan, duration=nan, path_length=nan,
                                 peak_a_lat=nan, min_distance=nan,
                                 resimulated_min_distance=nan, rejoin_error=nan,
                                 rejoin_heading_error=nan, **common)  # fmt: skip
-    traj = _flight_path(sol, ccm, frame, origin, speed, t_det, t_rej, a_max)
-    inside = (traj.region >= 1) & (traj.region <= 3)
+    obstacle_now = scenario.obstacle
+    if moving:
+        after = _relative_pieces(obstacle_now, origin + length * frame[0]
+                                 - np.asarray(scenario.velocity) * (t_det + sol["duration"]),
+                                 scenario.velocity, t_det + sol["duration"], math.inf)  # fmt: skip
+        continued, t_close = _closest(after)
+        tail = max(sol["duration"], 2.0 * (t_close - t_det - sol["duration"]))
+        traj = _straight_flight_path(sol, scenario, frame, origin, speed, t_det, a_max, tail)
+        inside = (traj.region >= 1) & (traj.region <= 3)
+        center = obstacle_now.position(traj.t[inside])
+        resim = _resimulate(sol, frame, origin, speed,
+                            lambda t: obstacle_now.position(t_det + t), t_det)  # fmt: skip
+    else:
+        traj = _flight_path(sol, ccm, frame, origin, speed, t_det, t_rej, a_max)
+        inside = (traj.region >= 1) & (traj.region <= 3)
+        resim = _resimulate(sol, frame, origin, speed, center, t_det)
     distance = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
-    resim = _resimulate(sol, frame, origin, speed, center, t_det)
     failed = _verify(sol, traj, resim, center, r_obs, a_max, t_max, length)
+    if moving and not continued >= r_obs * (1 - VERIFY_RTOL):
+        note = (
+            f"after the rejoin, flying on along the commanded line passes "
+            f"{continued:.6g} m from the obstacle center, inside its radius {r_obs:.6g} m"
+        )
+        failed = f"{failed}; {note}" if failed else note
     status = "Constraints_Violated" if failed else sol["status"]
     if not consistent:  # a failed check keeps its status; the margin joins the detail
         note = (f"after {solves} solves the clearance margin imposed, {margin:.6g} m, and the "

@@ -19,6 +19,27 @@ with ``kappa**2 = (|r'|**2 |r''|**2 - (r'.r'')**2) / |r'|**6``. Since ``u`` is p
 integrals use Simpson's rule with the exact midpoint values, and the clearance is imposed at
 ``n_sub`` points of every interval, evaluated on the cubic. Everything here is in the local
 frame: origin at the detection point, first axis along the commanded direction.
+
+A moving obstacle (beyond the thesis, which names it as further work, Sec. 7.1) adds the
+time as a state: ``tau_k`` at every node, with one equality an interval,
+
+::
+
+    tau_{k+1} - tau_k = h / 6 (|r'(x_k)| + 4 |r'(x_k + h/2)| + |r'(x_{k+1})|) / V,
+
+the interval's own Simpson term, so that ``tau_n`` is the duration above exactly (the same
+sum). A clearance sample at ``s`` into the interval is at ``tau_k + s / 6 (|r'(x_k)| +
+4 |r'(x_k + s/2)| + |r'(x_k + s)|) / V`` (Simpson on ``[x_k, x_k + s]``, on the exact slope
+of the cubic). ``|r'| = sqrt(1 + |y'|**2)`` is smooth, so both rules err by at most
+``s**5 max|d^4 |r'| / dx^4| / (2880 V)``: on a 20 m interval of a path whose slope varies
+over 100 m, about 1e-11 s, far below anything the clearance can feel. The obstacle centre is
+piecewise affine in time (constant velocity, or a :class:`~ccm_opt.sim.obstacles.Track`'s
+straight segments), written as one expression valid at every time::
+
+    c(tau) = c_0 + u_0 tau + sum_j du_j max(tau - tau_j, 0)
+
+(the velocity ``u_0`` at detection, and the change ``du_j`` of velocity at each later turn
+``tau_j`` of the track), and the clearance is ``|r(x) - c(tau(x))| >= r_obstacle``.
 """
 
 from __future__ import annotations
@@ -84,8 +105,9 @@ class _IterationCallback(ca.Callback):
 
 @functools.cache
 def build_ocp(
-    n: int, dims: int, n_sub: int, options: tuple, progress: bool = False
-) -> tuple[ca.Function, dict]:
+    n: int, dims: int, n_sub: int, options: tuple, progress: bool = False,
+    turns: int | None = None,
+) -> tuple[ca.Function, dict]:  # fmt: skip
     """Ipopt solver of the transcription with ``n`` intervals; cached.
 
     The transcription is dimensionless: lengths are divided by the track length L, so the
@@ -96,13 +118,23 @@ def build_ocp(
     obstacle center / L (local, 3), ``T_max V / L``. With ``progress`` the solver calls an
     iteration callback, ``layout["callback"]``, which advances the tqdm bar set as its
     ``bar`` attribute.
+
+    With ``turns`` (an int, the number of later velocity changes of the obstacle; 0 for
+    constant velocity) the obstacle moves (module notes): the variables gain the time
+    ``tau`` [scaled by V / L] at each node, the constraints a last group ``"time"`` (one
+    equality an interval), and the parameters, after the eight above, ``u_0 / V`` (3) and,
+    for each turn, ``tau_j V / L`` and ``du_j / V`` (4 each). The obstacle center above is
+    then its position at detection. ``turns=None`` builds the static problem, unchanged.
     """
-    p = ca.SX.sym("p", 8)
+    moving = turns is not None
+    n_par = 8 + (3 + 4 * turns if moving else 0)
+    p = ca.SX.sym("p", n_par)
     h, c_acc, ro, obs, t_max = p[0], p[1], p[3], p[4:7], p[7]
     y = ca.SX.sym("y", dims, n + 1)
     q = ca.SX.sym("q", dims, n + 1)  # slope y'
     u = ca.SX.sym("u", dims, n + 1)  # y''
-    dyn, acc, clear = [], [], []
+    tau = ca.SX.sym("tau", n + 1) if moving else None  # time V / L at the nodes
+    dyn, acc, clear, clock = [], [], [], []
     energy, duration = 0, 0
     for k in range(n):
         du = u[:, k + 1] - u[:, k]
@@ -117,6 +149,8 @@ def build_ocp(
         )
         energy += h / 6 * (f0 + 4 * fm + f1)
         duration += h / 6 * (s0 + 4 * sm + s1)
+        if moving:
+            clock.append(tau[k + 1] - tau[k] - h / 6 * (s0 + 4 * sm + s1))
         acc += [k0, km]
         for j in range(n_sub):
             s = h * j / n_sub
@@ -124,9 +158,16 @@ def build_ocp(
             if j:  # the a_lat limit between nodes too: u is linear and q quadratic in s
                 slope = q[:, k] + s * u[:, k] + s**2 * du / (2 * h)
                 acc.append(_integrands(slope, u[:, k] + s * du / h)[1])
-            rel = ca.vertcat(k * h + s - obs[0], off - obs[1 : 1 + dims])
+            center = obs
+            if moving:  # the obstacle where it is when the vehicle reaches this sample
+                when = _sample_time(tau[k], q[:, k], u[:, k], du, h, s) if j else tau[k]
+                center = obs + p[8:11] * when
+                for i in range(turns):
+                    t_i, du_i = p[11 + 4 * i], p[12 + 4 * i : 15 + 4 * i]
+                    center = center + du_i * ca.fmax(when - t_i, 0)
+            rel = ca.vertcat(k * h + s - center[0], off - center[1 : 1 + dims])
             if dims == 1:
-                rel = ca.vertcat(rel, obs[2])  # the out-of-plane offset is fixed
+                rel = ca.vertcat(rel, center[2])  # the out-of-plane offset is not free
             clear.append(ro**2 - ca.sumsqr(rel))
     acc.append(_integrands(q[:, n], u[:, n])[1])
     n_acc = len(acc)
@@ -135,8 +176,9 @@ def build_ocp(
         ca.vertcat(*acc) * c_acc**2 - 1,  # (V**2 kappa / a_max)**2 <= 1
         ca.vertcat(*clear),
         duration / t_max - 1,
+        *clock,
     )
-    w = ca.vertcat(ca.vec(y), ca.vec(q), ca.vec(u))
+    w = ca.vertcat(ca.vec(y), ca.vec(q), ca.vec(u), *([tau] if moving else []))
     # the energy is V**3 / L times this integral
     nlp = {"x": w, "p": p, "f": energy, "g": g}
     opts = {"print_time": False, "calc_lam_p": False, "ipopt": dict(options)}
@@ -148,6 +190,7 @@ def build_ocp(
         opts["iteration_callback"] = callback
     solver = ca.nlpsol(f"ocp_{n}_{dims}", "ipopt", nlp, opts)
     m = dims * (n + 1)
+    n_fixed = 2 * dims * n + n_acc + n * n_sub + 1
     layout = {
         "y": slice(0, m),
         "q": slice(m, 2 * m),
@@ -155,12 +198,30 @@ def build_ocp(
         "dynamics": slice(0, 2 * dims * n),
         "a_lat": slice(2 * dims * n, 2 * dims * n + n_acc),
         "clearance": slice(2 * dims * n + n_acc, 2 * dims * n + n_acc + n * n_sub),
-        "duration": slice(g.numel() - 1, g.numel()),
+        "duration": slice(n_fixed - 1, n_fixed),
         "n_g": g.numel(),
         "aux": ca.Function("aux", [w, p], [energy, duration]),
         "callback": callback,  # kept alive with the solver that calls it
     }
+    if moving:
+        layout["tau"] = slice(3 * m, 3 * m + n + 1)
+        layout["time"] = slice(n_fixed, n_fixed + n)
     return solver, layout
+
+
+def _arc_rate(slope):
+    """``|r'(x)| = sqrt(1 + |y'|**2)`` (the arc rate of :data:`path_curvature`)."""
+    return ca.sqrt(1 + ca.sumsqr(slope))
+
+
+def _sample_time(tau0, q0, u0, du, h, s):
+    """Time (scaled by V / L) at ``s`` into an interval that starts at ``tau0``: Simpson's
+    rule on ``[0, s]`` of the exact arc rate of the cubic (module notes)."""
+
+    def slope(z):
+        return q0 + z * u0 + z**2 * du / (2 * h)
+
+    return tau0 + s / 6 * (_arc_rate(slope(0)) + 4 * _arc_rate(slope(s / 2)) + _arc_rate(slope(s)))
 
 
 class LocalSolution(dict):
@@ -181,6 +242,7 @@ def solve_local(
     options: dict | None = None,
     max_slope: float = MAX_SLOPE,
     progress=None,
+    motion: tuple | None = None,
 ) -> LocalSolution:
     """Solve the transcription once.
 
@@ -189,7 +251,7 @@ def solve_local(
     speed, a_max, obstacle_radius : float
         V [m/s], the acceleration limit [m/s^2], the physical obstacle radius [m].
     obstacle : ndarray (3,)
-        Obstacle center in the local frame [m].
+        Obstacle center in the local frame [m] (at detection, for a moving obstacle).
     length : float
         Along-track distance from detection to rejoin, L [m].
     dims : {1, 2}
@@ -208,13 +270,19 @@ def solve_local(
         good parameter of the path.
     progress : tqdm bar, optional
         Advanced by one at each Ipopt iteration.
+    motion : (ndarray (3,), sequence of (float, ndarray (3,))), optional
+        A moving obstacle, in the local frame: its velocity at detection ``u_0`` [m/s] and,
+        for each later turn, its time after detection ``tau_j`` [s] and change of velocity
+        ``du_j`` [m/s] (module notes). None (the default) for an obstacle at rest: the
+        static problem.
 
     Returns
     -------
     LocalSolution
         Keys ``x`` (nodes), ``y``, ``q``, ``u`` (dims, n + 1), ``energy`` [m^2/s^3],
         ``duration`` [s], ``status``, ``success``, ``iterations``, ``stats`` and the
-        multipliers ``lam_dynamics``, ``lam_a_lat``, ``lam_clearance``, ``lam_duration``.
+        multipliers ``lam_dynamics``, ``lam_a_lat``, ``lam_clearance``, ``lam_duration``; with
+        ``motion`` also ``tau``, the time after detection at each node [s], and ``lam_time``.
 
     Examples
     --------
@@ -230,7 +298,8 @@ def solve_local(
     (True, True)
     """
     key = nlp_options("ipopt", IPOPT_DEFAULTS, options or {})
-    solver, lay = build_ocp(n, dims, n_sub, key, progress is not None)
+    turns = None if motion is None else len(motion[1])
+    solver, lay = build_ocp(n, dims, n_sub, key, progress is not None, turns)
     c_acc = speed**2 / (a_max * length) if np.isfinite(a_max) else 0.0
     t_cap = t_max * speed / length if np.isfinite(t_max) else 1e3
     par = np.concatenate([[1.0 / n, c_acc, 0.0, obstacle_radius / length],
@@ -238,6 +307,14 @@ def solve_local(
     y0, q0, u0 = (np.asarray(a, dtype=float) for a in guess)
     w0 = np.concatenate([(y0 / length).ravel(order="F"), q0.ravel(order="F"),
                          (u0 * length).ravel(order="F")])  # fmt: skip
+    if motion is not None:
+        turn_par = [[t_j * speed / length, *(np.asarray(du_j, dtype=float) / speed)]
+                    for t_j, du_j in motion[1]]  # fmt: skip
+        par = np.concatenate([par, np.asarray(motion[0], dtype=float) / speed,
+                              np.ravel(turn_par)])  # fmt: skip
+        rate = np.sqrt(1.0 + np.sum(q0**2, axis=0))  # the guess's clock (trapezoid)
+        clock = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) / n)])
+        w0 = np.concatenate([w0, clock])
     lbx, ubx = np.full(w0.size, -np.inf), np.full(w0.size, np.inf)
     lbx[lay["q"]], ubx[lay["q"]] = -max_slope, max_slope
     for name in ("y", "q"):
@@ -245,9 +322,14 @@ def solve_local(
         for node in (0, n):
             idx = base + node * dims + np.arange(dims)
             lbx[idx] = ubx[idx] = 0.0
+    if motion is not None:
+        lbx[lay["tau"]] = 0.0
+        ubx[lay["tau"].start] = 0.0  # the clock starts at detection
     lbg = np.full(lay["n_g"], -np.inf)
     lbg[lay["dynamics"]] = 0.0
     ubg = np.zeros(lay["n_g"])
+    if motion is not None:
+        lbg[lay["time"]] = 0.0
     if lay["callback"] is not None:
         lay["callback"].bar = progress
     try:
@@ -272,7 +354,11 @@ def solve_local(
     )
     for name, scale in (("y", length), ("q", 1.0), ("u", 1.0 / length)):
         out[name] = scale * w[lay[name]].reshape((dims, n + 1), order="F")
-    for name in ("dynamics", "a_lat", "clearance", "duration"):
+    groups = ["dynamics", "a_lat", "clearance", "duration"]
+    if motion is not None:
+        out["tau"] = w[lay["tau"]] * length / speed
+        groups.append("time")
+    for name in groups:
         out[f"lam_{name}"] = lam[lay[name]]
     return out
 
