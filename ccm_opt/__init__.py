@@ -37,6 +37,7 @@ from .models.cone import collision_cone
 from .models.geometry import G0
 from .models.objectives import OBJECTIVES
 from .ocp.driver import OptimalAvoidance, compare_with_optimal, optimal_avoidance
+from .optimize.encounter import optimize_encounter, optimize_encounter_batch
 from .optimize.joint import (
     JointMultipliers,
     SpeedRadiusSolution,
@@ -44,9 +45,17 @@ from .optimize.joint import (
     pareto_front,
 )
 from .optimize.radius import optimize_radius, optimize_radius_batch
-from .optimize.results import KKTCertificate, Multipliers, RadiusSolution
+from .optimize.results import EncounterSolution, KKTCertificate, Multipliers, RadiusSolution
 from .sim import guidance, scenario, trajectory
-from .sim.guidance import Event, Guidance, ManeuverPlan, ReactiveGuidance, ThesisGuidance
+from .sim.guidance import (
+    ConeGuidance,
+    Event,
+    Guidance,
+    IntruderGuidance,
+    ManeuverPlan,
+    ReactiveGuidance,
+    ThesisGuidance,
+)
 from .sim.guidance import thesis_form as guidance3d
 from .sim.obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .sim.replay import simulate
@@ -54,8 +63,9 @@ from .sim.scenario import Scenario, load_scenario, resolve_radius, save_scenario
 from .sim.trajectory import Trajectory, TrajectoryMetrics
 from .sim.vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
 from .studies import comparisons as compare3d
-from .studies import experiment, thesis
+from .studies import encounters, experiment, thesis
 from .studies.comparisons import compare_directions, compare_forms, direction_scenario
+from .studies.encounters import intruder_scenario
 from .studies.experiment import ExperimentResult, direct_experimentation
 from .studies.sweeps import SweepResult, load_sweep, sweep
 from .studies.thesis import reproduce_table
@@ -67,10 +77,13 @@ __all__ = [
     "OBJECTIVES",
     "AnglePointMass",
     "CCMError",
+    "ConeGuidance",
     "ConstantVelocity",
+    "EncounterSolution",
     "Event",
     "ExperimentResult",
     "Guidance",
+    "IntruderGuidance",
     "InvalidParameterError",
     "JointMultipliers",
     "KKTCertificate",
@@ -104,16 +117,20 @@ __all__ = [
     "compare_with_optimal",
     "direct_experimentation",
     "direction_scenario",
+    "encounters",
     "experiment",
     "frames",
     "geometry",
     "guidance",
     "guidance3d",
+    "intruder_scenario",
     "kinematics",
     "load_scenario",
     "load_sweep",
     "objectives",
     "optimal_avoidance",
+    "optimize_encounter",
+    "optimize_encounter_batch",
     "optimize_radius",
     "optimize_radius_batch",
     "optimize_speed_and_radius",

@@ -73,3 +73,58 @@ def test_a_static_intruder_is_the_thesis_obstacle_on_the_path():
 def test_bad_encounters_are_refused(kwargs, name):
     with pytest.raises(InvalidParameterError, match=f"^{name}="):
         intruder_scenario(**kwargs)
+
+
+# ---- the studies ------------------------------------------------------------------------------
+
+
+def test_the_laws_compared_on_a_crossing_intruder():
+    from ccm_opt.studies.encounters import compare_intruder_laws
+
+    s = intruder_scenario("crossing", 25.0)
+    table, flights = compare_intruder_laws(s)
+    assert list(table.index) == ["ccm", "cone", "optimal"]
+    # recomputed here from the flights and the obstacle's own motion model
+    for law, path in flights.items():
+        gap = np.linalg.norm(path.position - s.obstacle.position(path.t), axis=1)
+        assert table.loc[law, "min_distance"] == pytest.approx(gap.min(), rel=1e-12)
+        assert table.loc[law, "separation"] == pytest.approx(gap.min() - 50.0, rel=1e-12)
+    keep = 150.0 * (1 - 1e-6)
+    assert table.loc["ccm", "min_distance"] >= keep and table.loc["cone", "min_distance"] >= keep
+    assert 50.0 * (1 - 1e-6) <= table.loc["optimal", "min_distance"] < 150.0
+    assert table.loc["optimal", "energy"] < table[["energy"]].drop("optimal").min().item()
+    with pytest.raises(InvalidParameterError, match=r"^laws="):
+        compare_intruder_laws(s, ["fastest"])
+
+
+def test_the_detection_range_needed_grows_head_on_and_is_the_static_one_at_rest():
+    from ccm_opt.studies.encounters import detection_range_study
+
+    table = detection_range_study([0.0, 20.0, 40.0], ["head-on"])
+    static = math.sqrt(3) * 75.0**2 / (5 * 9.80665)  # R_min = V^2/a_max meets R_max at dd
+    need = table["detection_distance_needed"].to_numpy()
+    assert need[0] == pytest.approx(static, rel=1e-5)
+    assert np.all(np.diff(need) > 0)
+    np.testing.assert_allclose(table["closing_speed"], [75.0, 95.0, 115.0])
+    with pytest.raises(InvalidParameterError, match=r"^classes="):
+        detection_range_study([10.0], ["sideways"])
+
+
+def test_an_optimal_radius_is_refused_against_a_moving_obstacle():
+    import ccm_opt
+
+    moving = intruder_scenario("crossing", 25.0).replace(r_sphere="optimal")
+    with pytest.raises(InvalidParameterError, match="optimize_encounter"):
+        ccm_opt.simulate(moving)
+    at_rest = intruder_scenario("crossing", 0.0).replace(r_sphere="optimal")
+    expected = ccm_opt.optimize_radius(75.0, 600.0, 50.0, 5 * 9.80665).r_sphere
+    assert ccm_opt.simulate(at_rest).r_sphere == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("law", ["ccm", "cone"])
+def test_the_cli_flies_intruder_presets_with_either_law(law, capsys):
+    from ccm_opt.cli import main
+
+    assert main(["simulate", "--scenario", "intruder-crossing", "--guidance", law]) == 0
+    out = capsys.readouterr().out
+    assert "intruder crossing, U 25 m/s" in out and "status     ok" in out

@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 CELL_TIMEOUT = 300  # seconds per cell: a guard against a hang, not a speed requirement
 EXPECTED = ("01_planar_maneuver", "02_3d_maneuver", "03_radius_optimization",
-            "04_speed_and_radius", "05_ccm_vs_optimal", "06_sweeps_at_scale")  # fmt: skip
+            "04_speed_and_radius", "05_ccm_vs_optimal", "06_sweeps_at_scale",
+            "07_moving_obstacles")  # fmt: skip
 
 
 def _read(path):

@@ -6,8 +6,9 @@ Subcommands::
                      [--a-max-g 5] [--objective thesis|energy] [--method kkt] [--json]
     ccm-opt reproduce [--table 5|7|all] [--method kkt|closed_form|grid]
                       [--format text|csv|json|markdown]
-    ccm-opt simulate --scenario thesis-1|thesis-2|thesis-3|FILE.toml
-                     [--maneuver curvature|sharp] [--form geometric|thesis] [--compare]
+    ccm-opt simulate --scenario thesis-1|thesis-2|thesis-3|intruder-CLASS|FILE.toml
+                     [--guidance ccm|cone] [--maneuver curvature|sharp]
+                     [--form geometric|thesis] [--transition heading|distance] [--compare]
                      [--directions] [--plot out.png] [--csv out.csv]
     ccm-opt sweep --speed 20:100:10 --detection-distance 100:1000:100 [--r-sphere 50:500:1]
                   [--mode kkt|experiment] [--obstacle-radius 50] [--a-max-g 5] [--objective ...]

@@ -16,11 +16,13 @@ import numpy as np
 from .._validation import check_output_path
 from ..errors import InvalidParameterError
 from ..sim.guidance.base import TRANSITIONS
+from ..sim.guidance.cone_law import ConeGuidance
 from ..sim.guidance.planar import MANEUVERS
-from ..sim.replay import simulate
+from ..sim.replay import default_t_final, simulate
 from ..sim.scenario import Scenario, load_scenario
 from ..sim.trajectory import FORMS
 from ..studies.comparisons import compare_directions, compare_forms
+from ..studies.encounters import ENCOUNTER_CLASSES, intruder_scenario
 from ..studies.thesis import scenario as thesis_scenario
 
 __all__ = ["add_simulate_command", "comparison_text", "run_simulate", "scenario_from_name"]
@@ -29,10 +31,10 @@ __all__ = ["add_simulate_command", "comparison_text", "run_simulate", "scenario_
 def add_simulate_command(subparsers) -> None:
     """Register ``ccm-opt simulate`` on an ``argparse`` sub-parser collection.
 
-    ``ccm-opt simulate --scenario thesis-1|thesis-2|thesis-3|FILE.toml
-    [--maneuver curvature|sharp] [--form geometric|thesis] [--transition heading|distance]
-    [--compare] [--directions] [--plot out.png] [--csv out.csv] [--dt DT] [--t-final T]
-    [--guidance-rate HZ]``
+    ``ccm-opt simulate --scenario thesis-1|thesis-2|thesis-3|intruder-CLASS|FILE.toml
+    [--guidance ccm|cone] [--maneuver curvature|sharp] [--form geometric|thesis]
+    [--transition heading|distance] [--compare] [--directions] [--plot out.png]
+    [--csv out.csv] [--dt DT] [--t-final T] [--guidance-rate HZ]``
 
     ``--transition`` picks Sec. 5.1's rule that ends region 3
     (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`): the commanded heading regained (the
@@ -68,7 +70,19 @@ def add_simulate_command(subparsers) -> None:
         help="replay the avoidance maneuver of a scenario and print its metrics",
         description="Replay the CCM avoidance maneuver with a casadi.integrator.",
     )
-    p.add_argument("--scenario", required=True, help="thesis-1, thesis-2, thesis-3 or a TOML file")
+    p.add_argument(
+        "--scenario",
+        required=True,
+        help="thesis-1, thesis-2, thesis-3, an intruder class (intruder-head-on, "
+        "intruder-crossing, intruder-oblique, intruder-overtaking) or a TOML file",
+    )
+    p.add_argument(
+        "--guidance",
+        choices=GUIDANCE_LAWS,
+        default="ccm",
+        help="the CCM (three arcs; against an intruder, around its predicted passage point) or "
+        "the classical collision-cone law",
+    )
     p.add_argument("--maneuver", choices=MANEUVERS, default="curvature")
     p.add_argument(
         "--form",
@@ -102,10 +116,19 @@ def add_simulate_command(subparsers) -> None:
 
 
 _THESIS_NAMES = ("thesis-1", "thesis-2", "thesis-3")
+_INTRUDER_NAMES = tuple(f"intruder-{name}" for name in ENCOUNTER_CLASSES)
+INTRUDER_SPEED = 25.0
+"""Speed of the intruder presets [m/s] (the vehicle flies 75 m/s)."""
+GUIDANCE_LAWS = ("ccm", "cone")
+"""``--guidance``: the CCM (:class:`~ccm_opt.IntruderGuidance` against an intruder) or the
+classical collision-cone law (:class:`~ccm_opt.ConeGuidance`)."""
 
 
 def scenario_from_name(name: str) -> Scenario:
-    """``thesis-1`` / ``thesis-2`` / ``thesis-3`` (Tables 1-3) or a TOML file path.
+    """A scenario by name: a preset of the thesis or an intruder class, or a TOML file.
+
+    ``thesis-1``, ``thesis-2``, ``thesis-3`` are Tables 1-3; ``intruder-<class>`` an intruder at
+    25 m/s on a collision course (:func:`~ccm_opt.studies.encounters.intruder_scenario`).
 
     Parameters
     ----------
@@ -125,10 +148,12 @@ def scenario_from_name(name: str) -> Scenario:
     """
     if name in _THESIS_NAMES:
         return thesis_scenario(int(name[-1]))
+    if name in _INTRUDER_NAMES:
+        return intruder_scenario(name.removeprefix("intruder-"), INTRUDER_SPEED)
     if not Path(name).suffix and not Path(name).exists():
-        raise InvalidParameterError(
-            "--scenario", name, f"is neither a preset ({', '.join(_THESIS_NAMES)}) nor a file"
-        )
+        presets = ", ".join((*_THESIS_NAMES, *_INTRUDER_NAMES))
+        reason = f"is neither a preset ({presets}) nor a file"
+        raise InvalidParameterError("--scenario", name, reason)
     return load_scenario(name)
 
 
@@ -215,7 +240,13 @@ def run_simulate(args) -> int:
     options = dict(t_final=args.t_final, dt=args.dt, guidance_rate=args.guidance_rate)
     if transition != "heading":
         options["transition"] = transition
-    traj = simulate(scenario, args.maneuver, form=form, **options)
+    if getattr(args, "guidance", "ccm") == "cone":
+        t_end = options["t_final"] or 2 * default_t_final(scenario)  # the return takes longer
+        options = {**options, "t_final": t_end}
+        traj = simulate(scenario, args.maneuver, form=form, guidance=ConeGuidance(scenario),
+                        **options)  # fmt: skip
+    else:
+        traj = simulate(scenario, args.maneuver, form=form, **options)
     plane = f"{scenario.plane} plane"
     if scenario.plane == "3d":
         plane += f", avoidance {scenario.avoidance!r}"

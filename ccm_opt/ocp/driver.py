@@ -45,10 +45,11 @@ from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..models.kinematics import path_curvature
+from ..optimize.radius import optimize_radius
 from ..optimize.results import IPOPT_STATUSES
 from ..sim.guidance import plane_frame
 from ..sim.guidance.base import Event
-from ..sim.obstacles import ConstantVelocity, Static, Track
+from ..sim.obstacles import ConstantVelocity, Static, Track, is_moving
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
 from ..sim.trajectory import FlightPath, Trajectory
@@ -991,7 +992,10 @@ def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
     ----------
     scenario : Scenario
         The encounter; its vehicle's limits size both CCM radii with
-        :func:`ccm_opt.optimize_radius` (objectives ``"thesis"`` and ``"energy"``).
+        :func:`ccm_opt.optimize_radius` (objectives ``"thesis"`` and ``"energy"``). Against a
+        moving obstacle the radii are sized as for the obstacle at rest, and the CCM against
+        an intruder (:class:`~ccm_opt.IntruderGuidance`) keeps that sphere from the obstacle
+        as it moves.
     **options
         Passed to :func:`optimal_avoidance` (``n_intervals``, ``warm_start``, ``space``,
         ``max_duration``, ``clearance_samples``, ``progress`` and Ipopt options), all checked
@@ -1048,9 +1052,15 @@ def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
         raise InvalidParameterError("obstacle.radius", scenario.obstacle.radius,
                                     "sizing the CCM radii needs a radius > 0")  # fmt: skip
     rows, flights = {}, {}
+    moving = is_moving(scenario.obstacle)
     for label, objective in (("ccm_thesis", "thesis"), ("ccm_energy", "energy")):
+        spec = "optimal"
+        if moving:  # the sphere sized as for the obstacle at rest, kept from it as it moves
+            spec = optimize_radius(scenario.speed, scenario.detection_distance,
+                                   scenario.obstacle.radius, scenario.vehicle.a_max,
+                                   objective=objective)  # fmt: skip
         try:
-            flights[label] = simulate(scenario.replace(r_sphere="optimal", objective=objective))
+            flights[label] = simulate(scenario.replace(r_sphere=spec, objective=objective))
         except InvalidParameterError as err:  # e.g. the radius is the obstacle's own surface
             rows[label] = {"note": f"not flown: {err}"}
     if not flights:

@@ -4,12 +4,15 @@
 - :mod:`~ccm_opt.plots.studies`: the maneuver studies of Sec. 6.4.3.1 (Figs. 29-34).
 - :mod:`~ccm_opt.plots.optimization`: radius, joint problem, Pareto front, CCM against the
   optimum, sweeps.
+- :mod:`~ccm_opt.plots.encounters`: flights past a moving obstacle, the detection range an
+  intruder needs.
 - :mod:`~ccm_opt.plots.figure_set`: :data:`FIGURES` and :func:`write_figures`.
 - :mod:`~ccm_opt.plots.style`: the colors and frames every figure shares.
 
 matplotlib is imported when a figure is drawn, not when this package is imported.
 """
 
+from .encounters import plot_detection_range, plot_intruder_encounter
 from .figure_set import FIGURES, write_figures
 from .optimization import (
     plot_ccm_vs_optimal,
@@ -50,7 +53,9 @@ __all__ = [
     "plot_cost_curves",
     "plot_detection_distance_accelerations",
     "plot_detection_distance_study",
+    "plot_detection_range",
     "plot_experiment_vs_ipopt",
+    "plot_intruder_encounter",
     "plot_joint_landscape",
     "plot_maneuver_variants",
     "plot_optimality_gap",

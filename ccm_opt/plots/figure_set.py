@@ -31,9 +31,11 @@ from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..optimize.joint import pareto_front
 from ..sim.replay import simulate
+from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
 from ..studies.experiment import direct_experimentation
 from ..studies.sweeps import sweep
 from ..studies.thesis import optimality_gap, scenario, study_scenario
+from .encounters import plot_detection_range, plot_intruder_encounter
 from .optimization import (
     plot_ccm_vs_optimal,
     plot_cost_curves,
@@ -114,6 +116,20 @@ def _gap():
     return plot_optimality_gap(optimality_gap(5))
 
 
+def _intruder_encounter():
+    s = intruder_scenario("crossing", 25.0)
+    _, flights = compare_intruder_laws(s)
+    labels = {"ccm": "CCM around the predicted passage point", "cone": "collision-cone law",
+              "optimal": "optimal avoidance (physical obstacle only)"}  # fmt: skip
+    return plot_intruder_encounter({labels[k]: p for k, p in flights.items()},
+                                   title="Crossing intruder, 25 m/s, r_sphere 150 m")  # fmt: skip
+
+
+def _detection_range():
+    table = detection_range_study([0.0, 15.0, 30.0, 45.0])
+    return plot_detection_range(table, static_range=float(table["static_need"].iloc[0]))
+
+
 def _heatmap():
     res = sweep(np.arange(20.0, 201.0, 5.0), np.arange(100.0, 1001.0, 25.0), 50.0, 5 * G0)
     fig = plot_sweep_heatmap(res, "r_sphere", label="optimal r_sphere [m]")
@@ -145,6 +161,8 @@ FIGURES = {
     "ccm_vs_optimal": (_ccm_vs_optimal_table5, "CCM against the optimal trajectory"),
     "optimality_gap": (_gap, "CCM energy over the optimum on Table 5's grid"),
     "sweep_heatmap": (_heatmap, "optimal radius over a (V, dd) sweep"),
+    "intruder_encounter": (_intruder_encounter, "a crossing intruder: CCM, cone law, optimum"),
+    "detection_range": (_detection_range, "detection range an intruder needs, closing speed"),
 }
 """Name -> (builder returning a Figure, what it shows) of the figure set."""
 

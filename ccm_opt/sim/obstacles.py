@@ -31,7 +31,7 @@ import numpy as np
 from .._validation import real_array, real_number, vector3
 from ..errors import InvalidParameterError
 
-__all__ = ["ConstantVelocity", "Obstacle", "ObstacleMotion", "Static", "Track"]
+__all__ = ["ConstantVelocity", "Obstacle", "ObstacleMotion", "Static", "Track", "is_moving"]
 
 _CENTER_TOL = 1e-12  # relative to the track's extent: a centre this close is on the track
 
@@ -339,3 +339,37 @@ def _check_on_track(center: tuple[float, float, float], track: Track) -> None:
             f"must be the track's position at t = 0, [{shown}] (or None to take it from the "
             "track)",
         )
+
+
+def is_moving(obstacle) -> bool:
+    """Whether an obstacle moves under a built-in motion model the intruder law can follow.
+
+    Parameters
+    ----------
+    obstacle : Obstacle
+        The obstacle.
+
+    Returns
+    -------
+    bool
+        True for a :class:`~ccm_opt.sim.obstacles.ConstantVelocity` with a non-zero velocity
+        or a :class:`~ccm_opt.sim.obstacles.Track` with a moving segment; False at rest
+        (which replays as a static obstacle, exactly) and for a user-defined motion model
+        (whose position the static law reads at each switch).
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.obstacles import Obstacle
+    >>> from ccm_opt.sim.obstacles import is_moving
+    >>> is_moving(Obstacle([0, 0, 0], velocity=[0, 0, 0])), is_moving(Obstacle([0, 0, 0],
+    ...     velocity=[-20, 0, 0]))
+    (False, True)
+    """
+    motion = obstacle.motion
+    if isinstance(motion, Static):
+        return False
+    if isinstance(motion, ConstantVelocity):
+        return bool(np.any(np.asarray(motion.vector) != 0.0))
+    if isinstance(motion, Track):
+        return bool(np.any(motion._arrays[2] != 0.0))
+    return False

@@ -40,9 +40,10 @@ from .guidance.base import (
     closest_approach_time,
     detection_time,
 )
-from .guidance.intruder import IntruderGuidance, is_moving
+from .guidance.intruder import IntruderGuidance
 from .guidance.planar import MANEUVERS, ReactiveGuidance
 from .guidance.thesis_form import ThesisGuidance
+from .obstacles import is_moving
 from .scenario import Scenario, resolve_radius
 from .trajectory import FORMS, SETTLE_TOL, STATUSES, Trajectory
 
@@ -350,7 +351,7 @@ def default_t_final(scenario: Scenario) -> float:
         ``2 t_cpa + 2 dd / V`` [s]: ``t_cpa`` is the time to the closest point of approach on
         the commanded path (0 if it is behind); the rejoin lies ``d <= dd`` beyond it, so the
         default covers the maneuver and some cruise after it. Against a moving obstacle
-        (:func:`~ccm_opt.sim.guidance.intruder.is_moving`) ``t_cpa`` is that of the relative
+        (:func:`~ccm_opt.sim.obstacles.is_moving`) ``t_cpa`` is that of the relative
         motion, and the default is at least ``t_det + (pi + 2) dd / (V - |u|)`` (``V - |u|``
         at least ``V / 10``): the virtual obstacle of the plan lies up to
         ``dd / (1 - |u| / V)`` ahead.

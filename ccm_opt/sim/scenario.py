@@ -71,7 +71,7 @@ from ..errors import InvalidParameterError
 from ..models.frames import avoidance_direction, parse_avoidance
 from ..optimize.radius import optimize_radius
 from ..optimize.results import RadiusSolution
-from .obstacles import ConstantVelocity, Obstacle, Static, Track
+from .obstacles import ConstantVelocity, Obstacle, Static, Track, is_moving
 from .vehicles import PointMass, Vehicle
 
 __all__ = ["PLANES", "Scenario", "load_scenario", "resolve_radius", "save_scenario"]
@@ -480,6 +480,13 @@ def resolve_radius(scenario: Scenario) -> Scenario:
 
 @functools.lru_cache(maxsize=512)
 def _sized(scenario: Scenario) -> Scenario:
+    motion = scenario.obstacle.motion
+    if is_moving(scenario.obstacle) or not isinstance(motion, Static | ConstantVelocity | Track):
+        # optimize_radius sizes a static obstacle: against a moving one it would be wrong
+        raise InvalidParameterError(
+            "r_sphere", "optimal", "sizes a static obstacle; against a moving one give r_sphere "
+            "as a number, or size the encounter with ccm_opt.optimize_encounter"
+        )  # fmt: skip
     sol = optimize_radius(
         scenario.speed,
         scenario.detection_distance,

@@ -25,15 +25,25 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 
-from .._validation import real_number
+from .._validation import positive_array, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
+from ..ocp.driver import optimal_avoidance
+from ..optimize.encounter import optimize_encounter_batch
+from ..sim.guidance.cone_law import ConeGuidance
 from ..sim.obstacles import Obstacle
+from ..sim.replay import default_t_final, simulate
 from ..sim.scenario import Scenario
 from ..sim.vehicles import Vehicle
 
-__all__ = ["ENCOUNTER_CLASSES", "intruder_scenario"]
+__all__ = [
+    "ENCOUNTER_CLASSES",
+    "compare_intruder_laws",
+    "detection_range_study",
+    "intruder_scenario",
+]
 
 ENCOUNTER_CLASSES = {
     "head-on": math.pi,
@@ -147,4 +157,142 @@ def intruder_scenario(
         dd,
         vehicle=Vehicle(a_max=a_max),
         name=f"intruder {name}, U {u_speed:g} m/s",
+    )
+
+
+LAWS = ("ccm", "cone", "optimal")
+"""The flights :func:`compare_intruder_laws` compares."""
+
+
+def compare_intruder_laws(scenario: Scenario, laws=LAWS) -> tuple[pd.DataFrame, dict]:
+    """The extended CCM, the classical collision-cone law and the optimum on one encounter.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        An encounter (static or moving obstacle; a numeric ``r_sphere``).
+    laws : sequence of {"ccm", "cone", "optimal"}, default all
+        ``"ccm"``: :func:`~ccm_opt.sim.replay.simulate`'s default law (against an intruder
+        :class:`~ccm_opt.IntruderGuidance`); ``"cone"``: :class:`~ccm_opt.ConeGuidance`, flown
+        for twice the default ``t_final`` (its return is slower); ``"optimal"``:
+        :func:`~ccm_opt.optimal_avoidance` (least energy, clear of the *physical* obstacle,
+        which it grazes: it keeps no avoidance sphere).
+
+    Returns
+    -------
+    table : pandas.DataFrame
+        One row per law: ``status``, ``min_distance`` [m] (to the obstacle's centre where it
+        is), ``separation`` [m] (past the obstacle's surface), ``peak_a_lat_g`` [g],
+        ``energy`` [m^2/s^3] and ``duration`` [s] of the maneuver.
+    flights : dict
+        The flights (Trajectory, or the optimum's FlightPath), by law.
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown law, and as the flights raise.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.encounters import compare_intruder_laws, intruder_scenario
+    >>> table, _ = compare_intruder_laws(intruder_scenario("crossing", 25.0), ["ccm", "cone"])
+    >>> table["status"].tolist(), bool((table["min_distance"] > 150 * (1 - 1e-6)).all())
+    (['ok', 'ok'], True)
+    """
+    laws = list(laws)
+    for law in laws:
+        if law not in LAWS:
+            raise InvalidParameterError("laws", law, f"must be among {list(LAWS)}")
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    rows, flights = {}, {}
+    for law in laws:
+        if law == "ccm":
+            path = simulate(scenario)
+            status = path.status
+        elif law == "cone":
+            t_final = 2 * default_t_final(scenario)
+            path = simulate(scenario, t_final=t_final, guidance=ConeGuidance(scenario))
+            status = path.status
+        else:
+            best = optimal_avoidance(scenario)
+            path, status = best.trajectory, best.status
+        m = path.metrics()
+        rows[law] = {
+            "status": status,
+            "min_distance": m.min_distance,
+            "separation": m.min_distance - scenario.obstacle.radius,
+            "peak_a_lat_g": m.peak_a_lat_max / G0,
+            "energy": m.energy,
+            "duration": m.maneuver_duration,
+        }
+        flights[law] = path
+    return pd.DataFrame.from_dict(rows, orient="index"), flights
+
+
+def detection_range_study(
+    intruder_speeds,
+    classes=("head-on", "crossing"),
+    *,
+    speed: float = 75.0,
+    obstacle_radius: float = 50.0,
+    a_max: float = 5 * G0,
+) -> pd.DataFrame:
+    """The detection range an intruder encounter needs, against the closing speed.
+
+    For each class and intruder speed, :func:`~ccm_opt.optimize_encounter_batch` is asked for
+    an encounter detected too late to be won (at 1.5 obstacle radii), and reports the
+    detection distance that would have sufficed: the least dd at which a three-arc maneuver
+    around the predicted passage point, within a_max, keeps the physical obstacle clear.
+
+    Parameters
+    ----------
+    intruder_speeds : array_like
+        Intruder speeds U [m/s] (0: the static obstacle).
+    classes : sequence of str, default ("head-on", "crossing")
+        Names of :data:`ENCOUNTER_CLASSES`.
+    speed, obstacle_radius, a_max : float
+        The vehicle's speed [m/s], the obstacle's radius [m], the vehicle's limit [m/s^2].
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per (class, U): ``encounter``, ``intruder_speed``, ``closing_speed``
+        (``|v - u|`` [m/s]), ``detection_distance_needed`` [m] (inf where no range suffices)
+        and ``static_need`` (``sqrt(3) V**2 / a_max``, the static obstacle's, Eq. 6.13's
+        R_min <= R_max with R_min = V^2/a_max).
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown class or a negative or non-finite speed.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.encounters import detection_range_study
+    >>> t = detection_range_study([0.0])
+    >>> bool(abs(t["detection_distance_needed"].iloc[0] / t["static_need"].iloc[0] - 1) < 1e-5)
+    True
+    """
+    speeds = positive_array("intruder_speeds", intruder_speeds, allow_zero=True).ravel()
+    for name in classes:
+        if name not in ENCOUNTER_CLASSES:
+            raise InvalidParameterError(
+                "classes", name, f"must be among {list(ENCOUNTER_CLASSES)}"
+            )
+    v = real_number("speed", speed, positive=True)
+    names = [n for n in classes for _ in speeds]
+    u = np.tile(speeds, len(classes))
+    theta = np.array([ENCOUNTER_CLASSES[n] for n in names])
+    late = 1.5 * obstacle_radius
+    table = optimize_encounter_batch(v, late, obstacle_radius, a_max, u, theta)
+    closing = np.hypot(v - u * np.cos(theta), u * np.sin(theta))
+    return pd.DataFrame(
+        {
+            "encounter": names,
+            "intruder_speed": u,
+            "closing_speed": closing,
+            "detection_distance_needed": table["detection_distance_needed"].to_numpy(),
+            "static_need": math.sqrt(3) * v**2 / a_max,
+        }
     )

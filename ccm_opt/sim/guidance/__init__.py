@@ -9,10 +9,13 @@
   equations (Eqs. 5.1-5.5).
 - :mod:`~ccm_opt.sim.guidance.intruder`: :class:`IntruderGuidance`, the three-arc CCM
   against a moving obstacle (:func:`plan_intruder`).
+- :mod:`~ccm_opt.sim.guidance.cone_law`: :class:`ConeGuidance`, the classical collision-cone
+  law (the relative velocity held on the cone's edge), the comparison for intruders.
 - :mod:`~ccm_opt.sim.guidance.signals`: the planar law's switching signals.
 """
 
 from .base import TRANSITIONS, Event, Guidance, ManeuverPlan, Region, RegionLaw
+from .cone_law import ConeGuidance
 from .intruder import IntruderGuidance, plan_intruder
 from .planar import MANEUVERS, ReactiveGuidance, plan_maneuver, plane_frame, reference_path
 from .thesis_form import ThesisGuidance
@@ -20,6 +23,7 @@ from .thesis_form import ThesisGuidance
 __all__ = [
     "MANEUVERS",
     "TRANSITIONS",
+    "ConeGuidance",
     "Event",
     "Guidance",
     "IntruderGuidance",

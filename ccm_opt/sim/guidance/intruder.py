@@ -34,7 +34,7 @@ from ...models.cone import collision_cone
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...models.geometry import sharp_maneuver, sharp_turn_point, three_arc_point
 from ...models.kinematics import range_rate, turn_acceleration
-from ..obstacles import ConstantVelocity, Static, Track
+from ..obstacles import Track
 from .base import TANGENT_TOL, ManeuverPlan
 from .planar import ReactiveGuidance, plan_about, plane_frame
 from .signals import SIGNALS, guidance_signals
@@ -43,7 +43,6 @@ __all__ = [
     "IntruderGuidance",
     "clocked_turn_command",
     "intruder_signals",
-    "is_moving",
     "plan_intruder",
 ]
 
@@ -53,40 +52,6 @@ _FIXED_POINT_TOL = 1e-12  # relative change of the passage point that ends the i
 _FIXED_POINT_MAX = 60
 _DD_GROWTH = 64.0  # search bound of the sufficient detection distance, in units of dd
 _DD_STEPS = 14  # bisection steps on it
-
-
-def is_moving(obstacle) -> bool:
-    """Whether an obstacle moves under a built-in motion model the intruder law can follow.
-
-    Parameters
-    ----------
-    obstacle : Obstacle
-        The obstacle.
-
-    Returns
-    -------
-    bool
-        True for a :class:`~ccm_opt.sim.obstacles.ConstantVelocity` with a non-zero velocity
-        or a :class:`~ccm_opt.sim.obstacles.Track` with a moving segment; False at rest
-        (which replays as a static obstacle, exactly) and for a user-defined motion model
-        (whose position the static law reads at each switch).
-
-    Examples
-    --------
-    >>> from ccm_opt.sim.obstacles import Obstacle
-    >>> from ccm_opt.sim.guidance.intruder import is_moving
-    >>> is_moving(Obstacle([0, 0, 0], velocity=[0, 0, 0])), is_moving(Obstacle([0, 0, 0],
-    ...     velocity=[-20, 0, 0]))
-    (False, True)
-    """
-    motion = obstacle.motion
-    if isinstance(motion, Static):
-        return False
-    if isinstance(motion, ConstantVelocity):
-        return bool(np.any(np.asarray(motion.vector) != 0.0))
-    if isinstance(motion, Track):
-        return bool(np.any(motion._arrays[2] != 0.0))
-    return False
 
 
 @symbolic([("state", 7), ("parameters", 3)], [("acceleration", (3, 1))])
