@@ -147,8 +147,9 @@ def _clock(guidance) -> int:
     """1 for a law whose command or signals read the time (``clock = True``), else 0.
 
     Such a law's ``command`` and ``signals`` take the vehicle's state with the time appended
-    (size ``dynamics.state_size + 1``); everything else it sees (``initial_state``,
-    ``switch``, ``detects``, ``flown``) is the vehicle's state alone.
+    (size ``dynamics.state_size + 1``), and so do the samples given to ``flown`` (which may
+    recompute a time-dependent command); ``initial_state``, ``switch`` and ``detects`` see
+    the vehicle's state alone (``switch`` is given the time, ``detects`` is asked at t = 0).
     """
     return int(bool(getattr(guidance, "clock", False)))
 
@@ -604,7 +605,8 @@ def simulate(
         xx = np.concatenate(run.x, axis=1).T
         region = np.concatenate(run.region)
         plan = guidance.plan
-        velocity, turn = guidance.flown(xx, region)
+        clocked = np.column_stack([xx, tt]) if _clock(guidance) else xx
+        velocity, turn = guidance.flown(clocked, region)
         # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
         peak = float(np.max(np.linalg.norm(turn, axis=1)) * scenario.speed)
         a_max = scenario.vehicle.a_max

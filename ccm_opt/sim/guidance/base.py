@@ -20,9 +20,10 @@ law that never turns.
 A law that reads the time (to follow a moving obstacle, say) sets a class attribute
 ``clock = True``: the replay then integrates the time as one more state, appended to the
 vehicle's, so that ``command`` and ``signals`` take a state of ``dynamics.state_size + 1``
-entries whose last is the time [s] (absolute, from the start of the replay); everything else
-the law is given or returns (``initial_state``, ``detects``, ``switch``, ``flown``) is the
-vehicle's state alone. The tests fly a minimal law with a clock.
+entries whose last is the time [s] (absolute, from the start of the replay), and so do the
+samples given to ``flown`` (to recompute a command that depends on the time); what else the
+law is given or returns (``initial_state``, ``detects``, asked at t = 0, and ``switch``, given
+the time) is the vehicle's state alone. The tests fly a minimal law with a clock.
 
 Transition rules (Sec. 5.1)
 ---------------------------

@@ -33,8 +33,6 @@ Usage: ``simulate(scenario, guidance=ConeGuidance(scenario))``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import ClassVar
 
 import casadi as ca
 import numpy as np
@@ -56,7 +54,7 @@ from .base import (
 )
 from .planar import plane_frame
 
-__all__ = ["CAPTURE_TOL", "ClockedPointMass", "ConeGuidance", "cone_command", "cone_signals"]
+__all__ = ["CAPTURE_TOL", "ConeGuidance", "cone_command", "cone_signals"]
 
 CAPTURE_TOL = 1e-7
 """Region 3 ends (the line regained) when ``(|y| / dd)**2 + |v/V - t|**2`` falls below
@@ -234,42 +232,6 @@ def cone_signals(x, q):
     )
 
 
-@dataclass(frozen=True)
-class ClockedPointMass:
-    """The point mass of :class:`~ccm_opt.sim.vehicles.PointMass` with the time as a 7th state.
-
-    State ``[north, east, down, v_north, v_east, v_down, t]``, command the NED acceleration;
-    ``dt/dt = 1``. The cone law flies it so that the time reaches every place it is needed:
-    its command and signals (as a ``clock`` would), and also :meth:`ConeGuidance.flown`,
-    which recomputes the commanded acceleration of each sample from its state.
-
-    Examples
-    --------
-    >>> import casadi as ca
-    >>> from ccm_opt.sim.guidance.cone_law import ClockedPointMass
-    >>> x, u = ca.SX.sym("x", 7), ca.SX.sym("u", 3)
-    >>> f = ca.Function("f", [x, u], [ClockedPointMass().rhs(x, u)])
-    >>> f([0, 0, 0, 30, 0, 0, 2.0], [0, 18, 0]).full().ravel().tolist()
-    [30.0, 0.0, 0.0, 0.0, 18.0, 0.0, 1.0]
-    """
-
-    name: ClassVar[str] = "clocked_point_mass"
-    state_size: ClassVar[int] = 7
-    command_size: ClassVar[int] = 3
-
-    def rhs(self, state, command):
-        """``[V, a, 1]``."""
-        return ca.vertcat(PointMass().rhs(state[0:6], command), 1.0)
-
-    def initial_state(self, position, velocity, time: float = 0.0) -> np.ndarray:
-        """``[position, velocity, time]``."""
-        return np.r_[np.asarray(position, float), np.asarray(velocity, float), float(time)]
-
-    def velocity(self, states) -> np.ndarray:
-        """The velocity states, ``states[3:6]``."""
-        return np.asarray(states, dtype=float)[3:6]
-
-
 class ConeGuidance:
     """The collision-cone guidance law against a constant-velocity (or static) obstacle.
 
@@ -365,7 +327,7 @@ class ConeGuidance:
             radius = math.sqrt(max(scenario.r_sphere**2 - p**2, 0.0))
             n0 = -side if scenario.turn in ("left", "down") else side
         self.scenario = scenario
-        self.dynamics = ClockedPointMass()
+        self.dynamics = PointMass()
         self.a_lat, self.a_max = a_lat, min(a_max, 1e300)
         self.u, self.c0, self.b, self.radius, self.n0 = u, c0, b, radius, n0
         self.tangent, self.origin = tangent, start
@@ -375,12 +337,13 @@ class ConeGuidance:
         self._base = np.zeros(3)
         self._durations = [self._time_to_detection(), math.inf, math.inf, math.inf]
 
+    clock = True  # the obstacle is where it is now: the replay appends the time to the state
     command = cone_command
     signals = cone_signals
 
     # ------------------------------------------------------------------ the Guidance protocol
     def initial_state(self) -> np.ndarray:
-        """``[start, velocity, 0]``."""
+        """``[start, velocity]``."""
         return self.dynamics.initial_state(self.scenario.start, self.scenario.velocity)
 
     def law(self) -> RegionLaw:
@@ -430,14 +393,14 @@ class ConeGuidance:
         return self.c0 + self.u * t
 
     def detects(self, state) -> bool:
-        """Within dd of the obstacle where it is, and closing (relative velocity)."""
+        """At the start (t = 0): within dd of the obstacle, and closing (relative velocity)."""
         state = np.asarray(state, dtype=float)
-        r = self._obstacle(state[6]) - state[:3]
+        r = self._obstacle(0.0) - state[:3]
         near = np.linalg.norm(r) <= self.scenario.detection_distance
         return bool(near and r @ (state[3:6] - self.u) > 0)
 
-    def _cone(self, state) -> dict:
-        r = self._obstacle(state[6]) - state[:3]
+    def _cone(self, time: float, state) -> dict:
+        r = self._obstacle(time) - state[:3]
         r = r - (r @ self.b) * self.b
         return scalar_call(collision_cone, r, state[3:6] - self.u, self.radius)
 
@@ -450,7 +413,7 @@ class ConeGuidance:
             if not self.plan.needed:
                 return Event(float(time), "detection (path clear)", 0, 0), state
             self.region = Region.REGION1
-            cone = self._cone(state)
+            cone = self._cone(time, state)
             half = math.asin(min(self.radius / max(np.linalg.norm(state[:3] - self._obstacle(
                 time)), self.radius), 1.0))  # fmt: skip
             beta = math.asin(min(cone["miss_distance"] / np.linalg.norm(
@@ -459,7 +422,7 @@ class ConeGuidance:
             self._durations[1] = max(half - beta, 1e-3) * w / self.a_lat
             return Event(float(time), "detection", 0, 1), state
         if old == Region.REGION1:
-            cone = self._cone(state)
+            cone = self._cone(time, state)
             self._durations[2] = max(cone["time_to_closest"], 0.0)
             self.region = Region.REGION2
             if cone["time_to_closest"] <= 0.0:  # already past the closest approach
@@ -515,7 +478,7 @@ class ConeGuidance:
 
     def _plan(self, time: float, state) -> ManeuverPlan:
         pos, vel = state[:3], state[3:6]
-        cone = self._cone(state)
+        cone = self._cone(time, state)
         miss, t_cpa = cone["miss_distance"], cone["time_to_closest"]
         needed = bool(t_cpa > 0 and miss < self.radius * (1.0 - TANGENT_TOL))
         rel = self._obstacle(time) - pos
