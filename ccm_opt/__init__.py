@@ -6,16 +6,16 @@ subpackages are layers, and data moves one way, downwards::
 
     errors, _validation, _casadi     our exceptions, every input check, SymbolicFunction,
          |                           solvers and their options, Ctrl-C in solver calls
-    models/      kinematics, geometry, objectives, frames     (CasADi SX functions)
+    models/      kinematics, geometry, cone, encounter, objectives, frames  (CasADi SX)
          |
-    optimize/    radius, joint       ---> RadiusSolution, SpeedRadiusSolution
-         |                                (value, multipliers, KKT certificate)
+    optimize/    radius, joint, encounter  ---> RadiusSolution, SpeedRadiusSolution,
+         |                                      EncounterSolution (multipliers, KKT)
     sim/         vehicles, obstacles, scenario, guidance/ (Guidance protocol and laws),
          |       replay (simulate)   ---> Trajectory, TrajectoryMetrics
     ocp/         transcription, driver (optimal_avoidance)  ---> OptimalAvoidance
          |
-    studies/     thesis (tables, presets), experiment, comparisons, sweeps/
-         |                           ---> DataFrames, ExperimentResult, SweepResult
+    studies/     thesis (tables, presets), experiment, comparisons, encounters, solvers,
+         |       sweeps/             ---> DataFrames, ExperimentResult, SweepResult
     plots/       every figure        cli/   ccm-opt, one module per sub-command
 
 A layer imports only from the layers above it (an import contract in ``pyproject.toml``,
