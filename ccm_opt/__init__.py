@@ -60,6 +60,7 @@ from .sim.guidance import thesis_form as guidance3d
 from .sim.obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .sim.replay import simulate
 from .sim.scenario import Scenario, load_scenario, resolve_radius, save_scenario
+from .sim.sensors import PerfectSensor, Sensor, SensorModel
 from .sim.trajectory import Trajectory, TrajectoryMetrics
 from .sim.vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
 from .studies import comparisons as compare3d
@@ -92,10 +93,13 @@ __all__ = [
     "Obstacle",
     "ObstacleMotion",
     "OptimalAvoidance",
+    "PerfectSensor",
     "PointMass",
     "RadiusSolution",
     "ReactiveGuidance",
     "Scenario",
+    "Sensor",
+    "SensorModel",
     "SpeedRadiusSolution",
     "Static",
     "StoreLockedError",

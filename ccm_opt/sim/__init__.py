@@ -4,6 +4,8 @@
   (:class:`VehicleDynamics`, :class:`PointMass`, :class:`AnglePointMass`).
 - :mod:`~ccm_opt.sim.obstacles`: :class:`Obstacle` and its motion models
   (:class:`ObstacleMotion`, :class:`Static`, :class:`ConstantVelocity`, :class:`Track`).
+- :mod:`~ccm_opt.sim.sensors`: the :class:`SensorModel` protocol, :class:`PerfectSensor`
+  (the thesis's, the default) and :class:`Sensor` (range, field of view, rate, noise).
 - :mod:`~ccm_opt.sim.scenario`: :class:`Scenario` (validated, TOML) and
   :func:`resolve_radius`.
 - :mod:`~ccm_opt.sim.guidance`: the :class:`Guidance` protocol and its laws.
@@ -15,6 +17,7 @@ from .guidance import Guidance, ReactiveGuidance, ThesisGuidance
 from .obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .replay import simulate
 from .scenario import Scenario, load_scenario, resolve_radius, save_scenario
+from .sensors import PerfectSensor, Sensor, SensorModel
 from .trajectory import Trajectory, TrajectoryMetrics
 from .vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
 
@@ -24,9 +27,12 @@ __all__ = [
     "Guidance",
     "Obstacle",
     "ObstacleMotion",
+    "PerfectSensor",
     "PointMass",
     "ReactiveGuidance",
     "Scenario",
+    "Sensor",
+    "SensorModel",
     "Static",
     "ThesisGuidance",
     "Track",

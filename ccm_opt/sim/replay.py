@@ -45,6 +45,7 @@ from .guidance.planar import MANEUVERS, ReactiveGuidance
 from .guidance.thesis_form import ThesisGuidance
 from .obstacles import is_moving
 from .scenario import Scenario, resolve_radius
+from .sensors import PerfectSensor, SensorModel
 from .trajectory import FORMS, SETTLE_TOL, STATUSES, Trajectory
 
 __all__ = [
@@ -334,6 +335,107 @@ def _refine(run, out, k, times, omega, qs, signal, ctx: _Context):
     return times[k - 1] + tau, res[:nx, 1]
 
 
+def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, include_start=True):
+    """Cruise until the sensor detects the obstacle; return ``(t, x)`` of the detection, or None.
+
+    With a rate the sensor is asked at its updates ``k / rate`` only (the output step divides
+    the update period here), once each, in time order: a detection at an update is exact. A
+    continuous sensor is asked at every output sample, and the detection is placed between the
+    last sample that does not see the obstacle and the first that does by bisection on fresh
+    integrator calls, to ``1e-3 event_tol`` (or rounding).
+    """
+    guidance = ctx.guidance
+    nv = guidance.dynamics.state_size
+    obstacle, dd = scenario.obstacle, scenario.detection_distance
+    base = np.array(x0[0:3], dtype=float)
+    qs = np.asarray(guidance.signal_parameters(base), dtype=float)
+    omega = np.asarray(guidance.command_parameters(), dtype=float)
+    state = np.array(x0, dtype=float)
+    state[0:3] = 0.0
+    if _clock(guidance):
+        state = np.append(state, t0)
+    nx = len(state)
+    rate = sensor.rate
+    every = 0 if rate is None else max(1, round(1.0 / (rate * ctx.dt)))
+    h = ctx.dt if rate is None else 1.0 / (rate * every)
+    j = round(t0 / h)  # the cruise starts at t = 0: output sample j is at j h
+    eps = 1e-12 * max(1.0, abs(t_end))
+
+    def sees(times, states):
+        """The sensor's answer at samples ``states`` (nx, N), positions relative to base."""
+        pos = (states[0:3] + base[:, None]).T
+        vel = guidance.dynamics.velocity(states[:nv]).T
+        centers, u = obstacle.position(times), obstacle.velocity(times)
+        rel = np.reshape(centers, (-1, 3)) - pos
+        w = vel - np.reshape(u, (-1, 3))
+        return np.asarray(sensor.detects(draws, rel, w, vel, dd), dtype=bool)
+
+    if include_start and (every == 0 or j % every == 0):
+        if sees(np.atleast_1d(t0), state[:, None])[0]:
+            run.add(t0, _shift(state, base), 0)
+            return t0, _shift(state, base)[: run.nx]
+    first = include_start
+    while True:
+        t_j = j * h
+        remaining = t_end - t_j
+        if remaining <= eps:
+            if first:
+                run.add(t_j, _shift(state, base), 0)
+            return None
+        need = max(1, math.ceil(remaining / h - 1e-9))
+        n = next((k for k in _LADDER if k >= min(need, 256)), _LADDER[-1])
+        out = run.integrate(_segment(ctx, n, None), state, omega, h, qs)
+        times = h * np.arange(j, j + n + 1)
+        last = int(np.searchsorted(times, t_end - eps, side="right")) - 1
+        cols = np.arange(1, last + 1)
+        if every:
+            cols = cols[(j + cols) % every == 0]
+        hit = None
+        if len(cols):
+            seen = sees(times[cols], out[:nx, cols])
+            if np.any(seen):
+                hit = int(cols[np.argmax(seen)])
+        lo = 0 if first else 1
+        if hit is not None:
+            run.add(times[lo:hit], _shift(out[:nx, lo:hit], base), 0)
+            t_hit, x_hit = times[hit], out[:nx, hit]
+            if not every:
+                t_hit, x_hit = _bisect(run, ctx, out[:nx, hit - 1], times[hit - 1], h, sees)
+            x_hit = _shift(x_hit, base)
+            run.add(t_hit, x_hit, 0)
+            return t_hit, x_hit[: run.nx]
+        run.add(times[lo : last + 1], _shift(out[:nx, lo : last + 1], base), 0)
+        if last < n or times[n] >= t_end - eps:
+            if times[last] < t_end - eps:  # the partial step up to t_end: no update on it
+                tail = run.integrate(_segment(ctx, 1, None), out[:nx, last], omega,
+                                     t_end - times[last], qs)  # fmt: skip
+                run.add(t_end, _shift(tail[:nx, 1], base), 0)
+            return None
+        state, j, first = out[:nx, n].copy(), j + n, False
+
+
+def _bisect(run, ctx: _Context, x_lo, t_lo, span, sees):
+    """The first time after ``t_lo`` (unseen) and within ``span`` (seen) the sensor sees."""
+    omega = np.asarray(ctx.guidance.command_parameters(), dtype=float)
+    qs = np.asarray(ctx.guidance.signal_parameters(np.zeros(3)), dtype=float)
+    one = _segment(ctx, 1, None)
+    lo, hi = 0.0, span
+    x_hi = None
+    tol = max(1e-3 * ctx.event_tol, 4 * np.spacing(max(1.0, t_lo + span)))
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            break
+        x_mid = run.integrate(one, x_lo, omega, mid, qs)[: len(x_lo), 1]
+        if sees(np.atleast_1d(t_lo + mid), x_mid[:, None])[0]:
+            hi, x_hi = mid, x_mid
+        else:
+            lo = mid
+    if x_hi is None:
+        x_hi = run.integrate(one, x_lo, omega, hi, qs)[: len(x_lo), 1]
+    return t_lo + hi, x_hi
+
+
 # --------------------------------------------------------------------------- driver
 _METHODS = tuple(DEFAULT_INTEGRATOR_OPTIONS)
 
@@ -392,6 +494,7 @@ SIMULATE_KEYWORDS = (
     "guidance",
     "max_samples",
     "transition",
+    "sensor",
 )
 """The parameters of :func:`simulate`; any other keyword is an option of the integrator."""
 
@@ -411,6 +514,7 @@ def simulate(
     guidance: Guidance | None = None,
     max_samples: int = MAX_SAMPLES,
     transition: str = "heading",
+    sensor: SensorModel | None = None,
     **integrator_options,
 ) -> Trajectory:
     """Replay the reactive avoidance maneuver with a ``casadi.integrator`` (Secs. 4.3, 5.2).
@@ -469,6 +573,15 @@ def simulate(
         point (:func:`~ccm_opt.sim.guidance.base.distance_transition`); the thesis form
         settles off the commanded line (status ``Not_Rejoined``). With ``guidance`` given,
         the law's own ``transition`` attribute is recorded, if it has one.
+    sensor : SensorModel, optional
+        What detects the obstacle (:mod:`~ccm_opt.sim.sensors`). Default
+        :class:`~ccm_opt.sim.sensors.PerfectSensor`, the thesis's: detection exactly at
+        ``dd``, continuously (the law's own detection test). A
+        :class:`~ccm_opt.sim.sensors.Sensor` detects at its first update at which the
+        obstacle is within its range and field of view, closing; the law plans from the
+        state there, at the actual distance. A keyword rather than a scenario field: like
+        ``guidance_rate`` it describes the vehicle's equipment, not the encounter, and one
+        scenario is flown under several sensors. Not with ``form="thesis"``.
     **integrator_options
         Options of the plugin (e.g. ``abstol``, ``reltol``), merged over
         :data:`DEFAULT_INTEGRATOR_OPTIONS`; list values are fine. A keyword that is neither a
@@ -550,6 +663,14 @@ def simulate(
             "the thesis form (Eqs. 5.1-5.5) is for a static obstacle; fly a "
             'moving one in the "geometric" form',
         )
+    if sensor is None:
+        sensor = PerfectSensor()
+    elif not isinstance(sensor, SensorModel):
+        raise InvalidParameterError("sensor", sensor, "must implement the SensorModel protocol")
+    elif form == "thesis" and guidance is None and not sensor.ideal:
+        raise InvalidParameterError(
+            "sensor", sensor, "the thesis form (Eqs. 5.1-5.5) flies the perfect sensor only"
+        )
     if t_final is not None:
         _check_samples(t_final, dt, rate, max_samples, default=False)
     scenario = resolve_radius(scenario)
@@ -575,15 +696,22 @@ def simulate(
     trouble: list[tuple[str, str]] = []
     t = 0.0
     include = True
+    sensing = not sensor.ideal
+    draws = sensor.generator()
+    if sensing and isinstance(guidance, ReactiveGuidance):
+        guidance.sensed = True
     with interruptible() as stop:
-        if guidance.detects(x):  # the start is already within dd, closing
+        if not sensing and guidance.detects(x):  # the start is already within dd, closing
             run.add(t, x, 0)
             event, x = guidance.switch(t, x)
             events.append(event)
         try:
             while True:
                 law = guidance.law()
-                end = _fly_region(run, law, t, x, t_final, ctx, include)
+                if sensing and guidance.plan is None and law.region == 0:
+                    end = _sense_cruise(run, t, x, t_final, ctx, scenario, sensor, draws, include)
+                else:
+                    end = _fly_region(run, law, t, x, t_final, ctx, include)
                 if end is None:
                     break
                 t, x_end = end
@@ -632,6 +760,7 @@ def simulate(
             form=form,
             integrator_calls=run.calls,
             transition=transition,
+            sensor=sensor,
         )
         failed = bool(trouble)  # the integrator failed, or the replay stalled
         trouble.extend(_judge(traj, guidance, failed, t_final))
@@ -665,6 +794,8 @@ def _judge(traj: Trajectory, guidance: Guidance, failed: bool, t_final: float) -
         )  # fmt: skip
     if plan is None:
         found.append(_no_detection(traj, t_final))
+    elif plan.needed and not plan.feasible and not plan.laws:  # detected inside r_sphere
+        found.extend(guidance.status(t_final, failed))
     elif not plan.needed:
         found.append(("No_Maneuver", _path_clear(plan, scenario)))
     else:
@@ -703,7 +834,16 @@ def _no_detection(traj, t_final) -> tuple[str, str]:
     s, rate = traj.scenario, traj.guidance_rate
     dist = np.linalg.norm(traj.position - s.obstacle.position(traj.t), axis=1)
     closest = float(dist.min())
-    if closest <= s.detection_distance:
+    sensor = traj.sensor
+    reach = getattr(sensor, "range", None)
+    if not sensor.ideal and reach is not None and closest <= reach:
+        return (
+            "Detection_Missed",
+            f"came within the sensor's range {reach:g} m of the obstacle (closest sample "
+            f"{closest:.6g} m) but never had it in its footprint at an update "
+            f"({sensor.describe() if hasattr(sensor, 'describe') else sensor})",
+        )
+    if sensor.ideal and closest <= s.detection_distance:
         loop = f" (the {rate:g} Hz guidance loop never sampled it there)" if rate else ""
         return (
             "Detection_Missed",

@@ -13,6 +13,7 @@ peak acceleration, energy, time to settle, deviation from a plane, rejoin errors
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import html
 import math
@@ -25,6 +26,7 @@ from ..models.kinematics import heading_elevation, turn_acceleration
 from .guidance.base import Event, ManeuverPlan
 from .guidance.planar import plane_frame, planned_path, reference_path
 from .scenario import Scenario
+from .sensors import SensorModel
 
 __all__ = [
     "CONTACT_TOL",
@@ -52,7 +54,8 @@ STATUSES = {
     "Sphere_Violated": "the flown path enters the avoidance sphere by more than CONTACT_TOL",
     "Cannot_Avoid": "the guidance law gives no turn at this direction of flight",
     "Detection_Missed": "the flight came within dd of the obstacle but the law never detected "
-    "it (a discrete guidance loop too slow to sample it)",
+    "it (a discrete guidance loop too slow to sample it); with a sensor, within its range but "
+    "never in its footprint at an update",
     "No_Detection": "the flight never came within dd of the obstacle before t_final",
     "Simulation_Incomplete": "t_final came before the maneuver ended",
     "Not_Rejoined": "the maneuver ended off the commanded line or heading (beyond SETTLE_TOL)",
@@ -167,6 +170,11 @@ class TrajectoryMetrics:
         Least distance from the samples to the physical obstacle's surface,
         ``min_distance - obstacle.radius`` [m] (like ``min_distance``, against the obstacle
         where it is at each sample).
+    detection_range : float
+        Distance from the vehicle to the obstacle's centre, where it is, at detection [m]:
+        ``dd`` with the perfect sensor, where it happens with a
+        :class:`~ccm_opt.sim.sensors.Sensor` (NaN without a detection, or for a flight
+        without a plan).
     """
 
     min_distance: float
@@ -188,6 +196,7 @@ class TrajectoryMetrics:
     final_heading_error: float = math.nan
     collision: bool = False
     separation: float = math.nan
+    detection_range: float = math.nan
 
     def to_series(self) -> pd.Series:
         """The metrics as a labeled pandas Series (one entry per region for the peaks)."""
@@ -508,6 +517,10 @@ class Trajectory(FlightPath):
     transition : str, default "heading"
         The rule that ended region 3 (Sec. 5.1, :data:`~ccm_opt.sim.guidance.base.TRANSITIONS`):
         ``"heading"`` or ``"distance"``.
+    sensor : SensorModel or None, default None
+        What detected the obstacle (:mod:`~ccm_opt.sim.sensors`; the replay records
+        :class:`~ccm_opt.sim.sensors.PerfectSensor` when none was given). The detection is
+        the first event, with its time; ``metrics().detection_range`` is the distance there.
 
     Examples
     --------
@@ -528,6 +541,14 @@ class Trajectory(FlightPath):
     form: str = "geometric"
     integrator_calls: int = field(default=0, kw_only=True)
     transition: str = field(default="heading", kw_only=True)
+    sensor: SensorModel | None = field(default=None, kw_only=True)
+
+    @functools.cached_property
+    def _metrics(self) -> TrajectoryMetrics:
+        metrics = FlightPath._metrics.func(self)
+        if self.plan is None:
+            return metrics
+        return dataclasses.replace(metrics, detection_range=float(self.plan.detection_distance))
 
     def _summary(self) -> list[tuple[str, str]]:
         lines = super()._summary()
@@ -535,7 +556,12 @@ class Trajectory(FlightPath):
         rule = "" if self.transition == "heading" else f", {self.transition} transition"
         flown = (f"{self.maneuver} maneuver, {self.form} form{rule}, {rate} guidance, "
                  f"{self.method} ({self.integrator_calls} calls)")  # fmt: skip
-        return [lines[0], ("flown", flown), *lines[1:]]
+        extra = []
+        if self.sensor is not None and not self.sensor.ideal:
+            seen = self.metrics().detection_range
+            text = getattr(self.sensor, "describe", lambda: repr(self.sensor))()
+            extra = [("sensor", f"{text}; detection at {seen:.6g} m")]
+        return [lines[0], ("flown", flown), *extra, *lines[1:]]
 
     @property
     def r_sphere(self) -> float:

@@ -447,6 +447,10 @@ class ReactiveGuidance:
         self.tangent = plane_frame(scenario)[0]
         self._time = 0.0
         self._cruise_guess = detection_time(scenario)
+        # set by the replay when a sensor (not the law's own test) detects: a detection at
+        # or inside r_sphere is then refused a plan (Cannot_Avoid); the law's own late
+        # detections (a slow guidance loop) fly today's plan
+        self.sensed = False
 
     def initial_state(self) -> np.ndarray:
         """The vehicle's state in the commanded flight at the start."""
@@ -505,6 +509,14 @@ class ReactiveGuidance:
         old = self.region
         if old == Region.CRUISE:
             vel = self.dynamics.velocity(state)
+            center = self.scenario.obstacle.position(float(time))
+            inside = np.linalg.norm(center - state[:3]) <= self.scenario.r_sphere
+            if self.sensed and inside:
+                # detected at or inside r_sphere (a late sensor): Eq. 4.8 has no arcs
+                plan = plan_about(self.scenario, state[:3], vel, self.maneuver, float(time),
+                                  center, self.scenario.r_sphere, needed=False)  # fmt: skip
+                self.plan = dataclasses.replace(plan, needed=True, feasible=False)
+                return Event(float(time), "detection (inside the avoidance sphere)", 0, 0), state
             self.plan = self._decide(state[:3], vel, float(time))
             if not self.plan.needed:
                 return Event(float(time), "detection (path clear)", 0, 0), state
@@ -545,6 +557,14 @@ class ReactiveGuidance:
     def status(self, t_final: float, failed: bool) -> list[tuple[str, str]]:
         """``Simulation_Incomplete`` when ``t_final`` came before the rejoin (and nothing
         else failed)."""
+        plan = self.plan
+        if plan is not None and plan.needed and not plan.laws:
+            return [
+                ("Cannot_Avoid", f"detected at {plan.detection_distance:.6g} m from the "
+                 f"obstacle's centre, within r_sphere {self.scenario.r_sphere:g} m: no "
+                 f"three-arc maneuver (Eq. 4.8 needs a detection distance above r_sphere); "
+                 f"flown straight")
+            ]  # fmt: skip
         if self.region != Region.REJOINED and not failed:
             return [
                 ("Simulation_Incomplete", f"t_final={t_final:g} s came before the rejoin "
