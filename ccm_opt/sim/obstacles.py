@@ -261,14 +261,20 @@ class Obstacle:
     velocity : array_like, shape (3,), optional
         Keyword only: a constant NED velocity [m/s], short for
         ``motion=ConstantVelocity(velocity)``; not together with ``motion``.
+    pop_up_time : float, optional
+        Keyword only: the time [s] from the start at which a pop-up obstacle appears to the
+        sensor (a building behind a ridge, an intruder out of cloud); finite, >= 0. None or
+        0 (kept as None): there from the start. The obstacle is physically there (and moves)
+        at all times, so the metrics measure it throughout; only its detection waits
+        (:func:`~ccm_opt.sim.replay.simulate`).
 
     Raises
     ------
     InvalidParameterError
         Naming the field: a centre or velocity that is not three finite numbers, a negative
         radius, a motion that is not a hashable :class:`ObstacleMotion`, ``velocity`` with
-        ``motion``, a missing ``center`` without a track, or a ``center`` off the track at
-        ``t = 0``.
+        ``motion``, a negative or non-finite ``pop_up_time``, a missing ``center`` without a
+        track, or a ``center`` off the track at ``t = 0``.
 
     Examples
     --------
@@ -281,13 +287,25 @@ class Obstacle:
     [1000.0, 0.0, 0.0]
     >>> Obstacle(None, motion=Track([-10, 30], [[0, 0, 0], [400, 0, 0]])).center
     (100.0, 0.0, 0.0)
+    >>> Obstacle([500, 0, 0], 10.0, pop_up_time=4).pop_up_time
+    4.0
     """
 
     center: tuple[float, float, float]
     radius: float = 0.0
     motion: ObstacleMotion = field(default_factory=Static)
+    pop_up_time: float | None = field(default=None, repr=False)
 
-    def __init__(self, center=None, radius=0.0, motion=None, *, velocity=None) -> None:
+    def __repr__(self) -> str:
+        pop = "" if self.pop_up_time is None else f", pop_up_time={self.pop_up_time!r}"
+        return (
+            f"Obstacle(center={self.center!r}, radius={self.radius!r}, "
+            f"motion={self.motion!r}{pop})"
+        )
+
+    def __init__(
+        self, center=None, radius=0.0, motion=None, *, velocity=None, pop_up_time=None
+    ) -> None:
         if velocity is not None:
             if motion is not None:
                 raise InvalidParameterError(
@@ -317,6 +335,8 @@ class Obstacle:
         object.__setattr__(self, "center", center)
         object.__setattr__(self, "radius", real_number("obstacle.radius", radius, nonneg=True))
         object.__setattr__(self, "motion", motion)
+        pop = real_number("obstacle.pop_up_time", pop_up_time, nonneg=True, allow_none=True)
+        object.__setattr__(self, "pop_up_time", pop or None)  # 0: there from the start
 
     def position(self, t) -> np.ndarray:
         """NED position of the centre at the times ``t`` [m], shape ``t.shape + (3,)``."""

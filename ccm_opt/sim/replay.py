@@ -342,11 +342,14 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
     the update period here), once each, in time order: a detection at an update is exact. A
     continuous sensor is asked at every output sample, and the detection is placed between the
     last sample that does not see the obstacle and the first that does by bisection on fresh
-    integrator calls, to ``1e-3 event_tol`` (or rounding).
+    integrator calls, to ``1e-3 event_tol`` (or rounding). A pop-up obstacle is not seen
+    before its ``pop_up_time``: the sensor is still asked (a noisy one draws its numbers, so
+    the draws after the pop-up are those of the same replay without it), its answer is masked.
     """
     guidance = ctx.guidance
     nv = guidance.dynamics.state_size
     obstacle, dd = scenario.obstacle, scenario.detection_distance
+    pop_up = obstacle.pop_up_time or 0.0
     base = np.array(x0[0:3], dtype=float)
     qs = np.asarray(guidance.signal_parameters(base), dtype=float)
     omega = np.asarray(guidance.command_parameters(), dtype=float)
@@ -368,7 +371,8 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
         centers, u = obstacle.position(times), obstacle.velocity(times)
         rel = np.reshape(centers, (-1, 3)) - pos
         w = vel - np.reshape(u, (-1, 3))
-        return np.asarray(sensor.detects(draws, rel, w, vel, dd), dtype=bool)
+        seen = np.asarray(sensor.detects(draws, rel, w, vel, dd), dtype=bool)
+        return seen & (np.asarray(times) >= pop_up)
 
     if include_start and (every == 0 or j % every == 0):
         if sees(np.atleast_1d(t0), state[:, None])[0]:
@@ -412,6 +416,16 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
                 run.add(t_end, _shift(tail[:nx, 1], base), 0)
             return None
         state, j, first = out[:nx, n].copy(), j + n, False
+
+
+def _perfect_sees(guidance, scenario, t, x) -> bool:
+    """The perfect sensor's answer at ``(t, x)``: within dd of the obstacle there, closing."""
+    obstacle = scenario.obstacle
+    vel = guidance.dynamics.velocity(np.asarray(x, dtype=float))
+    rel = obstacle.position(t) - np.asarray(x[0:3], dtype=float)
+    w = vel - obstacle.velocity(t)
+    dd = scenario.detection_distance
+    return bool(PerfectSensor().detects(None, rel[None], w[None], vel[None], dd)[0])
 
 
 def _bisect(run, ctx: _Context, x_lo, t_lo, span, sees):
@@ -698,14 +712,31 @@ def simulate(
     include = True
     sensing = not sensor.ideal
     draws = sensor.generator()
-    if sensing and isinstance(guidance, ReactiveGuidance):
-        guidance.sensed = True
+    pop_up = scenario.obstacle.pop_up_time or 0.0
+    if (sensing or pop_up) and isinstance(guidance, ReactiveGuidance):
+        guidance.sensed = True  # a late detection inside r_sphere has no plan (Cannot_Avoid)
     with interruptible() as stop:
-        if not sensing and guidance.detects(x):  # the start is already within dd, closing
+        if not sensing and not pop_up and guidance.detects(x):  # the start is within dd
             run.add(t, x, 0)
             event, x = guidance.switch(t, x)
             events.append(event)
         try:
+            if not sensing and pop_up:
+                # The perfect sensor's cruise is split at the pop-up: flown blind up to it
+                # (the sensed cruise, whose answers are masked before pop_up_time), then
+                # tested there once with the sensor's own test at the obstacle's position
+                # then (the law's `detects` is asked at t = 0 only), then the law's
+                # distance-to-dd event as usual. A detection is thus exactly at pop_up_time
+                # or exactly where the obstacle first comes within dd after it, and a replay
+                # whose vehicle is outside dd at the pop-up is today's from there on.
+                t = min(pop_up, t_final)
+                _sense_cruise(run, 0.0, x, t, ctx, scenario, sensor, draws, include)
+                x = run.x[-1][:, -1].copy()
+                include = False
+                if t < t_final and _perfect_sees(guidance, scenario, t, x):
+                    event, x = guidance.switch(t, x)
+                    events.append(event)
+                    include = True
             while True:
                 law = guidance.law()
                 if sensing and guidance.plan is None and law.region == 0:

@@ -18,6 +18,7 @@ field), and load from and save to TOML files so that a study can be kept::
     [obstacle]
     center = [150.0, 150.0, 10.0]
     radius = 0.0
+    # pop_up_time = 4.0        # optional: unseen until then [s]
 
     [vehicle]                  # optional; limits default to none
     a_max = 49.03325
@@ -291,6 +292,7 @@ class Scenario:
         ``velocity`` (:class:`~ccm_opt.sim.obstacles.ConstantVelocity`) or its ``track`` table
         (:class:`~ccm_opt.sim.obstacles.Track`); another motion model or vehicle dynamics
         model has no TOML form and raises :class:`~ccm_opt.errors.InvalidParameterError`.
+        A pop-up obstacle's ``pop_up_time = 4.0`` is written in ``[obstacle]`` only when set.
         """
         out: dict[str, Any] = {}
         if self.name:
@@ -328,6 +330,8 @@ class Scenario:
             raise InvalidParameterError(
                 "vehicle.dynamics", self.vehicle.dynamics, "only the point mass has a TOML form"
             )
+        if self.obstacle.pop_up_time is not None:
+            obstacle["pop_up_time"] = self.obstacle.pop_up_time
         out["obstacle"] = obstacle
         out["vehicle"] = {key: getattr(self.vehicle, key) for key in _VEHICLE_KEYS}
         return out
@@ -351,7 +355,7 @@ class Scenario:
         obstacle = data["obstacle"]
         if isinstance(obstacle, dict):
             obstacle = dict(obstacle)
-            unknown = set(obstacle) - {"center", "radius", "velocity", "track"}
+            unknown = set(obstacle) - {"center", "radius", "velocity", "track", "pop_up_time"}
             if unknown:
                 key = sorted(unknown)[0]
                 raise InvalidParameterError(f"obstacle.{key}", obstacle[key], "unknown field")
