@@ -427,10 +427,10 @@ def plot_ccm_vs_optimal(scenario, **options):
     >>> len(plot_ccm_vs_optimal(s).axes)
     2
     """
+    best = optimal_avoidance(scenario, **options)  # first: it checks the options before work
     flights = {}
     for label, objective in (("ccm_thesis", "thesis"), ("ccm_energy", "energy")):
         flights[label] = simulate(scenario.replace(r_sphere="optimal", objective=objective))
-    best = optimal_avoidance(scenario, ccm=flights["ccm_thesis"], **options)
     if best.trajectory is not None:
         flights["optimal"] = best.trajectory
     energies = {k: t.metrics().energy for k, t in flights.items()}
