@@ -640,13 +640,6 @@ def _turn_times(obstacle) -> tuple[float, ...]:
     )  # fmt: skip
 
 
-def _is_moving(obstacle) -> bool:
-    """Whether the centre ever moves: a zero velocity is at rest (the static problem)."""
-    times = _turn_times(obstacle)
-    probe = np.array([0.0, *times, *(np.asarray(obstacle.motion.times) if times else ())])
-    return bool(np.any(obstacle.velocity(probe) != 0.0))
-
-
 def _relative_pieces(obstacle, p0, v, t0, t1) -> list:
     """The obstacle relative to a vehicle at ``p0 + v t``, over ``[t0, t1]``, in straight
     pieces ``(a, b, P, W)``: ``c(t) - p0 - v t = P + W (t - a)`` for ``a <= t <= b``."""
@@ -874,7 +867,8 @@ def optimal_avoidance(
     speed, r_obs = scenario.speed, scenario.obstacle.radius
     a_max = scenario.vehicle.a_max
     dims = 1 if space == "plane" else 2
-    moving = _is_moving(scenario.obstacle)
+    _turn_times(scenario.obstacle)  # refuses a motion the transcription cannot follow
+    moving = is_moving(scenario.obstacle)  # a zero velocity is at rest: the static problem
     if moving:
         enc = _moving_encounter(scenario, MAX_SLOPE)
         t_det, frame, origin = enc["t_det"], enc["frame"], enc["origin"]

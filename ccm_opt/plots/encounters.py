@@ -41,8 +41,7 @@ def separation(path) -> np.ndarray:
     >>> round(float(separation(traj).min()), 6)
     50.0
     """
-    centers = path.scenario.obstacle.position(np.asarray(path.t, dtype=float))
-    return np.linalg.norm(np.asarray(path.position) - centers, axis=1)
+    return path.obstacle_distance
 
 
 def plot_intruder_encounter(paths: Mapping, title: str | None = None):

@@ -380,9 +380,25 @@ class FlightPath:
         )
 
     @functools.cached_property
+    def obstacle_distance(self) -> np.ndarray:
+        """Distance from each sample to the obstacle's centre where it is then [m], (N,).
+
+        Examples
+        --------
+        >>> import ccm_opt
+        >>> traj = ccm_opt.simulate(ccm_opt.thesis.scenario(1))
+        >>> round(float(traj.obstacle_distance.min()), 6)
+        50.0
+        """
+        return np.linalg.norm(self.position - self._centers, axis=1)
+
+    @functools.cached_property
+    def _centers(self) -> np.ndarray:
+        return self.scenario.obstacle.position(self.t)
+
+    @functools.cached_property
     def _metrics(self) -> TrajectoryMetrics:
-        center = self.scenario.obstacle.position(self.t)
-        dist = np.linalg.norm(self.position - center, axis=1)
+        center, dist = self._centers, self.obstacle_distance
         k = int(np.argmin(dist))
         a = np.abs(self.a_lat)
         peaks = tuple(

@@ -245,8 +245,7 @@ def _fly(speed, dd, rs, ro, am, objective, weight, limit_tol, options) -> dict:
     in2, in13 = region == 2, (region == 1) | (region == 3)
     a2 = math.sqrt(a_sq[in2].max()) if in2.any() else nan
     a13 = math.sqrt(a_sq[in13].max()) if in13.any() else nan
-    rel = traj.position - traj.scenario.obstacle.position(traj.t)
-    d_min = math.sqrt(np.einsum("ij,ij->i", rel, rel).min())
+    d_min = float(traj.obstacle_distance.min())
     energy = float(np.trapezoid(a_sq, traj.t))
     duration = traj.event_time(4) - traj.event_time(1)
     cost = measured_cost(objective, a2, a13, energy, duration, weight)

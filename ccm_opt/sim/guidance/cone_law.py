@@ -50,6 +50,7 @@ from .base import (
     ManeuverPlan,
     Region,
     RegionLaw,
+    detection_time,
     settle_velocity,
 )
 from .planar import plane_frame
@@ -335,7 +336,7 @@ class ConeGuidance:
         self.region = Region.CRUISE
         self.plan: ManeuverPlan | None = None
         self._base = np.zeros(3)
-        self._durations = [self._time_to_detection(), math.inf, math.inf, math.inf]
+        self._durations = [detection_time(scenario), math.inf, math.inf, math.inf]
 
     clock = True  # the obstacle is where it is now: the replay appends the time to the state
     command = cone_command
@@ -463,19 +464,6 @@ class ConeGuidance:
         return []
 
     # ------------------------------------------------------------------ helpers
-    def _time_to_detection(self) -> float:
-        """Closed-form time at which the straight relative motion comes within dd [s]."""
-        r = self.c0 - self.origin
-        w = np.asarray(self.scenario.velocity, dtype=float) - self.u
-        dd, ww = self.scenario.detection_distance, float(w @ w)
-        if ww == 0.0:
-            return math.inf
-        t_cpa = float(r @ w) / ww
-        miss2 = float(r @ r) - t_cpa**2 * ww
-        if t_cpa <= 0 or miss2 >= dd**2:
-            return math.inf
-        return max(t_cpa - math.sqrt(dd**2 - miss2) / math.sqrt(ww), 0.0)
-
     def _plan(self, time: float, state) -> ManeuverPlan:
         pos, vel = state[:3], state[3:6]
         cone = self._cone(time, state)
