@@ -9,10 +9,12 @@
   their costs and their certified clearance.
 - :mod:`~ccm_opt.models.objectives`: the objectives of the radius problem.
 - :mod:`~ccm_opt.models.frames`: flight and avoidance frames, the thesis's 3D rates (Ch. 5).
+- :mod:`~ccm_opt.models.enclosing`: the smallest sphere enclosing several avoidance spheres,
+  and the groups of overlapping ones (numpy: a combinatorial construction, not a formula).
 
 Nothing here solves or simulates; every layer below evaluates or differentiates these.
 """
 
-from . import cone, encounter, frames, geometry, kinematics, objectives
+from . import cone, enclosing, encounter, frames, geometry, kinematics, objectives
 
-__all__ = ["cone", "encounter", "frames", "geometry", "kinematics", "objectives"]
+__all__ = ["cone", "enclosing", "encounter", "frames", "geometry", "kinematics", "objectives"]
