@@ -48,6 +48,7 @@ from .optimize.radius import optimize_radius, optimize_radius_batch
 from .optimize.results import EncounterSolution, KKTCertificate, Multipliers, RadiusSolution
 from .sim import guidance, scenario, trajectory
 from .sim.guidance import (
+    ClutterGuidance,
     ConeGuidance,
     Event,
     Guidance,
@@ -78,6 +79,7 @@ __all__ = [
     "OBJECTIVES",
     "AnglePointMass",
     "CCMError",
+    "ClutterGuidance",
     "ConeGuidance",
     "ConstantVelocity",
     "EncounterSolution",

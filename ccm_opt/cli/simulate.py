@@ -20,12 +20,19 @@ from ..sim.guidance.cone_law import ConeGuidance
 from ..sim.guidance.planar import MANEUVERS
 from ..sim.replay import default_t_final, simulate
 from ..sim.scenario import Scenario, load_scenario
+from ..sim.sensors import Sensor
 from ..sim.trajectory import FORMS
 from ..studies.comparisons import compare_directions, compare_forms
 from ..studies.encounters import ENCOUNTER_CLASSES, intruder_scenario
 from ..studies.thesis import scenario as thesis_scenario
 
-__all__ = ["add_simulate_command", "comparison_text", "run_simulate", "scenario_from_name"]
+__all__ = [
+    "add_simulate_command",
+    "comparison_text",
+    "maneuvers_text",
+    "run_simulate",
+    "scenario_from_name",
+]
 
 
 def add_simulate_command(subparsers) -> None:
@@ -110,6 +117,24 @@ def add_simulate_command(subparsers) -> None:
     p.add_argument("--dt", type=float, default=0.01, help="output step [s]")
     p.add_argument("--t-final", type=float, default=None, help="end time [s]")
     p.add_argument("--guidance-rate", type=float, default=None, help="discrete loop [Hz]")
+    p.add_argument(
+        "--sensor-range",
+        type=float,
+        default=None,
+        help="fly with a sensor of this range [m] instead of the perfect one",
+    )
+    p.add_argument(
+        "--field-of-view",
+        type=float,
+        default=360.0,
+        help="the sensor's field of view [deg] (with --sensor-range)",
+    )
+    p.add_argument(
+        "--sensor-rate",
+        type=float,
+        default=None,
+        help="the sensor's update rate [Hz] (with --sensor-range; default continuous)",
+    )
     p.add_argument("--plot", help="save the trajectory and time histories to this image")
     p.add_argument("--csv", help="save the samples to this CSV file")
     p.set_defaults(run=run_simulate, func=run_simulate)
@@ -199,6 +224,41 @@ def comparison_text(table) -> str:
     return "\n".join([body, "status:", *notes])
 
 
+def maneuvers_text(traj) -> str:
+    """The maneuvers of a flight through a field, one line each.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A replay of :class:`~ccm_opt.ClutterGuidance` (its ``maneuvers``).
+
+    Returns
+    -------
+    str
+        Index, kind, time [s], threats, radius and range [m], and why.
+
+    Examples
+    --------
+    >>> from ccm_opt import Obstacle, Scenario, simulate
+    >>> from ccm_opt.cli.simulate import maneuvers_text
+    >>> field = Scenario([0, 0, 0], [30, 0, 0], obstacles=[Obstacle([400, 10, 0]),
+    ...                  Obstacle([900, -15, 0])], r_sphere=50.0, detection_distance=150.0)
+    >>> print(maneuvers_text(simulate(field)).splitlines()[0])
+    0  avoid   t=8.344   threats 0    radius 50    range 150   obstacle 0 detected
+    """
+    lines = []
+    for m in traj.maneuvers:
+        threats = "+".join(str(k) for k in m.threats) or "-"
+        extra = " (re-sized)" if m.resized else ""
+        if m.kind == "escape":
+            extra = f" (infeasible: needed a range of {m.needed_range:.4g} m)"
+        lines.append(
+            f"{m.index:<2} {m.kind:<7} t={m.time:<7.4g} threats {threats:<4} radius "
+            f"{_format(m.radius):<5} range {_format(m.range):<5} {m.reason}{extra}"
+        )
+    return "\n".join(lines) if lines else "none"
+
+
 def run_simulate(args) -> int:
     """Run ``ccm-opt simulate`` for parsed ``args``; print the metrics; return the exit code.
 
@@ -235,9 +295,16 @@ def run_simulate(args) -> int:
         kinds = Figure().canvas.get_supported_filetypes()
         check_output_path("--plot", args.plot, [f".{k}" for k in kinds])
     scenario = scenario_from_name(args.scenario)
+    sensor = None
+    if getattr(args, "sensor_range", None) is not None:
+        sensor = Sensor(args.sensor_range, args.field_of_view, args.sensor_rate)
+    elif getattr(args, "sensor_rate", None) is not None:
+        raise InvalidParameterError("--sensor-rate", args.sensor_rate, "needs --sensor-range")
     form = getattr(args, "form", "geometric")
     transition = getattr(args, "transition", "heading")
     options = dict(t_final=args.t_final, dt=args.dt, guidance_rate=args.guidance_rate)
+    if sensor is not None:
+        options["sensor"] = sensor
     if transition != "heading":
         options["transition"] = transition
     if getattr(args, "guidance", "ccm") == "cone":
@@ -257,8 +324,30 @@ def run_simulate(args) -> int:
     print(f"status     {traj.status}")
     if traj.detail:
         print(f"detail     {traj.detail}")
+    if sensor is not None:
+        print(f"sensor     {sensor.describe()}")
     print(traj.events_dataframe().to_string(index=False))
     print(traj.metrics().to_series().to_string())
+    if scenario.obstacle_count > 1:
+        print("\nobstacles (distances [m], times [s]; avoided_by: the maneuvers below)")
+        print(
+            traj.obstacle_metrics().to_string(
+                formatters={
+                    c: _format
+                    for c in (
+                        "detection_time",
+                        "detection_range",
+                        "min_distance",
+                        "min_distance_time",
+                        "radius",
+                        "clearance",
+                        "separation",
+                    )
+                }
+            )
+        )
+        print("\nmaneuvers")
+        print(maneuvers_text(traj))
     if args.csv:
         traj.to_dataframe().to_csv(args.csv, index=False)
     if args.plot:

@@ -40,13 +40,14 @@ from .guidance.base import (
     closest_approach_time,
     detection_time,
 )
+from .guidance.clutter import ClutterGuidance
 from .guidance.intruder import IntruderGuidance
 from .guidance.planar import MANEUVERS, ReactiveGuidance
 from .guidance.thesis_form import ThesisGuidance
 from .obstacles import is_moving
 from .scenario import Scenario, resolve_radius
 from .sensors import PerfectSensor, SensorModel
-from .trajectory import FORMS, SETTLE_TOL, STATUSES, Trajectory
+from .trajectory import CONTACT_TOL, FORMS, SETTLE_TOL, STATUSES, Trajectory
 
 __all__ = [
     "CALL_BUDGET",
@@ -239,8 +240,14 @@ class _Run:
             self.region.append(np.full(t.shape, region, dtype=int))
 
 
-def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
-    """Integrate one region from ``(t0, x0)``; return ``(t, x)`` of its end event, or None."""
+def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watch=None):
+    """Integrate one region from ``(t0, x0)``; return ``(t, x, seen)`` of its end, or None.
+
+    ``seen`` is None when the region's signal ended it. With ``watch`` (a continuous sensor
+    watched by the law: ``watch(times, states)`` of absolute states (nx, N) tells which
+    samples see a new obstacle) the region also ends at the first detection, placed by
+    bisection, and ``seen`` is True.
+    """
     guidance = ctx.guidance
     base = np.array(x0[0:3], dtype=float)
     # positions are integrated relative to the region's start point
@@ -287,6 +294,20 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
                 ks = np.flatnonzero((g[1:] >= 0) & (g[:-1] < 0)) + 1
             hit = int(ks[0]) if len(ks) else None
         lo = 0 if first else 1
+        if watch is not None and last >= 1:
+            sensed = _watched(run, out, times, 1, hit if hit is not None else last, base,
+                              watch, ctx)  # fmt: skip
+            if sensed is not None:
+                k, t_s, x_s = sensed
+                if hit is not None and k == hit:  # the same step: the earlier of the two
+                    t_hit, x_hit = _refine(run, out, hit, times, omega, qs, law.signal, ctx)
+                    if t_hit < t_s:
+                        sensed = None
+                if sensed is not None:
+                    run.add(times[lo:k], _shift(out[:nx, lo:k], base), law.region)
+                    x_s = _shift(x_s, base)
+                    run.add(t_s, x_s, law.region)
+                    return t_s, x_s[: run.nx], True
         if hit is not None:
             run.add(times[lo:hit], _shift(out[:nx, lo:hit], base), law.region)
             if ctx.every:
@@ -295,7 +316,7 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
                 t_hit, x_hit = _refine(run, out, hit, times, omega, qs, law.signal, ctx)
             x_hit = _shift(x_hit, base)
             run.add(t_hit, x_hit, law.region)
-            return t_hit, x_hit[: run.nx]
+            return t_hit, x_hit[: run.nx], None
         run.add(times[lo : last + 1], _shift(out[:nx, lo : last + 1], base), law.region)
         if last < n or times[n] >= t_end - eps:
             if times[last] < t_end - eps:
@@ -304,17 +325,40 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True):
                 end = run.integrate(tail, out[:nx, last], omega, t_end - times[last], qs)
                 pair = np.column_stack([out[: end.shape[0], last], end[:, 1]])
                 pair_t = np.array([times[last], t_end])
+                if watch is not None:
+                    sensed = _watched(run, pair, pair_t, 1, 1, base, watch, ctx)
+                    if sensed is not None:
+                        x_s = _shift(sensed[2], base)
+                        run.add(sensed[1], x_s, law.region)
+                        return sensed[1], x_s[: run.nx], True
                 g = law.direction * pair[nx] if law.signal is not None else None
                 if g is not None and not ctx.every and g[0] < 0 <= g[1]:
                     t_hit, x_hit = _refine(run, pair, 1, pair_t, omega, qs, law.signal, ctx)
                     x_hit = _shift(x_hit, base)
                     run.add(t_hit, x_hit, law.region)
-                    return t_hit, x_hit[: run.nx]
+                    return t_hit, x_hit[: run.nx], None
                 run.add(t_end, _shift(end[:nx, 1], base), law.region)
             return None
         state, t0, flown, first = out[:nx, n].copy(), times[n], flown + n, False
         if h < ctx.dt and t0 - t_start > 2 * pred:  # not where predicted: normal steps
             h = ctx.dt
+
+
+def _watched(run, out, times, first, stop, base, watch, ctx: _Context):
+    """The first detection of a watched obstacle in columns ``first..stop`` of an output
+    grid: ``(column, time, relative state)`` placed by bisection, or None."""
+    nx = ctx.guidance.dynamics.state_size + _clock(ctx.guidance)
+    cols = np.arange(first, stop + 1)
+    seen = watch(times[cols], _shift(out[:nx, cols], base))
+    if not np.any(seen):
+        return None
+    k = int(cols[np.argmax(seen)])
+
+    def sees(tt, states):
+        return watch(tt, _shift(states, base))
+
+    t_s, x_s = _bisect(run, ctx, out[:nx, k - 1], times[k - 1], times[k] - times[k - 1], sees)
+    return k, t_s, x_s
 
 
 def _refine(run, out, k, times, omega, qs, signal, ctx: _Context):
@@ -418,6 +462,89 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
         state, j, first = out[:nx, n].copy(), j + n, False
 
 
+class _Watcher:
+    """The sensor, asked about the obstacles a law that ``watches`` still waits for.
+
+    A law with ``watches = True`` (:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`)
+    leaves every detection to the sensor, in every region: the perfect sensor (within
+    ``dd``, closing) or a :class:`~ccm_opt.sim.sensors.Sensor`, each obstacle seen from its
+    ``pop_up_time`` on. A sensor with a rate is asked at its updates about every obstacle of
+    the field, in index order, so that its random draws do not depend on what was detected.
+    """
+
+    def __init__(self, guidance, scenario, sensor, draws) -> None:
+        self.guidance, self.sensor, self.draws = guidance, sensor, draws
+        self.obstacles = scenario.obstacles
+        self.dd = scenario.detection_distance
+        self.rate = sensor.rate
+        self.pop_up = np.array([ob.pop_up_time or 0.0 for ob in self.obstacles])
+
+    def _rows(self, k, times, states):
+        ob = self.obstacles[k]
+        pos, vel = states[0:3].T, states[3:6].T
+        rel = np.reshape(ob.position(times), (-1, 3)) - pos
+        w = vel - np.reshape(ob.velocity(times), (-1, 3))
+        return rel, w, vel
+
+    def continuous(self, times, states) -> np.ndarray:
+        """Which samples (columns of absolute states) see an obstacle still watched."""
+        times = np.asarray(times, dtype=float)
+        seen = np.zeros(times.shape, dtype=bool)
+        for k in self.guidance.watched():
+            rel, w, vel = self._rows(k, times, states)
+            hit = np.asarray(self.sensor.detects(self.draws, rel, w, vel, self.dd), dtype=bool)
+            seen |= hit & (times >= self.pop_up[k])
+        return seen
+
+    def now(self, time, state) -> list[int]:
+        """The watched obstacles seen at ``(time, state)`` (a rated sensor draws for all)."""
+        states = np.asarray(state, dtype=float)[:, None]
+        times = np.array([float(time)])
+        watched = set(self.guidance.watched())
+        if self.rate is None:
+            found = []
+            for k in sorted(watched):
+                rel, w, vel = self._rows(k, times, states)
+                seen = self.sensor.detects(self.draws, rel, w, vel, self.dd)[0]
+                if seen and time >= self.pop_up[k]:
+                    found.append(k)
+            return found
+        rel = np.concatenate([self._rows(k, times, states)[0] for k in range(len(self.obstacles))])
+        w = np.concatenate([self._rows(k, times, states)[1] for k in range(len(self.obstacles))])
+        vel = np.repeat(states[3:6].T, len(self.obstacles), axis=0)
+        hit = np.asarray(self.sensor.detects(self.draws, rel, w, vel, self.dd), dtype=bool)
+        return [k for k in range(len(self.obstacles))
+                if hit[k] and k in watched and time >= self.pop_up[k]]  # fmt: skip
+
+
+def _fly_watched(run, law, t, x, t_end, ctx: _Context, watcher: _Watcher, include):
+    """One region of a law that watches: ended by its signal or by a detection.
+
+    Returns ``(t, x, seen)``: ``seen`` None for the signal, else the obstacles detected; or
+    None at ``t_end``. A continuous sensor is watched on the output samples (the detection
+    bisected); a sensor with a rate at its updates ``k / rate``, each piece of flight ending
+    there, so a detection at an update is exact.
+    """
+    if watcher.rate is None:
+        end = _fly_region(run, law, t, x, t_end, ctx, include, watch=watcher.continuous)
+        if end is None or end[2] is None:
+            return end
+        return end[0], end[1], watcher.now(end[0], end[1])
+    eps = 1e-12 * max(1.0, abs(t_end))
+    while True:
+        t_next = (math.floor(t * watcher.rate + 1e-9) + 1) / watcher.rate
+        piece = min(t_end, t_next)
+        end = _fly_region(run, law, t, x, piece, ctx, include)
+        if end is not None:
+            return end
+        t, x, include = piece, run.x[-1][:, -1].copy(), False
+        if piece >= t_end - eps:
+            return None
+        seen = watcher.now(t, x)
+        if seen:
+            return t, x, seen
+
+
 def _perfect_sees(guidance, scenario, t, x) -> bool:
     """The perfect sensor's answer at ``(t, x)``: within dd of the obstacle there, closing."""
     obstacle = scenario.obstacle
@@ -471,7 +598,8 @@ def default_t_final(scenario: Scenario) -> float:
         (:func:`~ccm_opt.sim.obstacles.is_moving`) ``t_cpa`` is that of the relative
         motion, and the default is at least ``t_det + (pi + 2) dd / (V - |u|)`` (``V - |u|``
         at least ``V / 10``): the virtual obstacle of the plan lies up to
-        ``dd / (1 - |u| / V)`` ahead.
+        ``dd / (1 - |u| / V)`` ahead. For several obstacles, the largest of the defaults of
+        each alone plus ``2 dd / V`` (the return to the commanded line after the last).
 
     Examples
     --------
@@ -480,6 +608,10 @@ def default_t_final(scenario: Scenario) -> float:
     >>> round(default_t_final(thesis_scenario(3)), 6)
     20.0
     """
+    if scenario.obstacle is None:  # a field: the latest encounter, and a return after it
+        singles = [scenario.replace(obstacle=ob) for ob in scenario.obstacles]
+        after = 2 * scenario.detection_distance / scenario.speed
+        return max(map(default_t_final, singles)) + after
     t_close = closest_approach_time(scenario)
     static = 2 * max(t_close, 0.0) + 2 * scenario.detection_distance / scenario.speed
     if not is_moving(scenario.obstacle):
@@ -670,6 +802,11 @@ def simulate(
     options_key = check_integrator(
         method, options, function="simulate", keywords=SIMULATE_KEYWORDS
     )
+    if form == "thesis" and guidance is None and scenario.obstacle is None:
+        raise InvalidParameterError(
+            "form", form, "the thesis form (Eqs. 5.1-5.5) flies one obstacle; a field of "
+            f"{scenario.obstacle_count} is flown in the geometric form"
+        )  # fmt: skip
     if form == "thesis" and guidance is None and is_moving(scenario.obstacle):
         raise InvalidParameterError(
             "form",
@@ -703,8 +840,16 @@ def simulate(
         dt = 1.0 / (rate * every)
     ctx = _Context(guidance, method, options_key, dt, every, event_tol, options)
 
+    watching = bool(getattr(guidance, "watches", False))
+    if watching and rate is not None:
+        raise InvalidParameterError(
+            "guidance_rate", rate, "a law that watches the sensor (several obstacles) is "
+            "continuous; give the sensor a rate instead (Sensor(rate=...))"
+        )  # fmt: skip
     x = guidance.initial_state()
     budget = CALL_BUDGET + 2 * math.ceil(t_final / dt / _LADDER[-1])
+    if watching and sensor.rate is not None:
+        budget += 2 * math.ceil(t_final * sensor.rate)
     run = _Run(len(x), budget)
     events: list[Event] = []
     trouble: list[tuple[str, str]] = []
@@ -712,16 +857,39 @@ def simulate(
     include = True
     sensing = not sensor.ideal
     draws = sensor.generator()
-    pop_up = scenario.obstacle.pop_up_time or 0.0
+    pop_up = 0.0 if watching else scenario.obstacle.pop_up_time or 0.0
     if (sensing or pop_up) and isinstance(guidance, ReactiveGuidance):
         guidance.sensed = True  # a late detection inside r_sphere has no plan (Cannot_Avoid)
     with interruptible() as stop:
-        if not sensing and not pop_up and guidance.detects(x):  # the start is within dd
+        if not watching and not sensing and not pop_up and guidance.detects(x):  # within dd
             run.add(t, x, 0)
             event, x = guidance.switch(t, x)
             events.append(event)
         try:
-            if not sensing and pop_up:
+            if watching:
+                watcher = _Watcher(guidance, scenario, sensor, draws)
+                seen = watcher.now(0.0, x)
+                if seen:  # seen at the start (a rated sensor's first update is at t = 0)
+                    run.add(t, x, 0)
+                    event, x = guidance.sense(0.0, x, seen)
+                    events.append(event)
+            while watching:
+                law = guidance.law()
+                end = _fly_watched(run, law, t, x, t_final, ctx, watcher, include)
+                if end is None:
+                    break
+                t, x_end, seen = end
+                if seen is None:
+                    event, x = guidance.switch(t, x_end)
+                elif len(seen):
+                    event, x = guidance.sense(t, x_end, seen)
+                else:  # bisected onto a sample that sees nothing new (rounding): fly on
+                    x, include = x_end, False
+                    continue
+                events.append(event)
+                include = (event.region_to != event.region_from or event.heading_jump != 0.0
+                           or guidance.law().turn_rate != law.turn_rate)  # fmt: skip
+            if not watching and not sensing and pop_up:
                 # The perfect sensor's cruise is split at the pop-up: flown blind up to it
                 # (the sensed cruise, whose answers are masked before pop_up_time), then
                 # tested there once with the sensor's own test at the obstacle's position
@@ -737,7 +905,7 @@ def simulate(
                     event, x = guidance.switch(t, x)
                     events.append(event)
                     include = True
-            while True:
+            while not watching:
                 law = guidance.law()
                 if sensing and guidance.plan is None and law.region == 0:
                     end = _sense_cruise(run, t, x, t_final, ctx, scenario, sensor, draws, include)
@@ -745,7 +913,7 @@ def simulate(
                     end = _fly_region(run, law, t, x, t_final, ctx, include)
                 if end is None:
                     break
-                t, x_end = end
+                t, x_end = end[0], end[1]
                 event, x = guidance.switch(t, x_end)
                 events.append(event)
                 include = event.region_to != event.region_from or event.heading_jump != 0.0
@@ -792,9 +960,12 @@ def simulate(
             integrator_calls=run.calls,
             transition=transition,
             sensor=sensor,
+            maneuvers=tuple(getattr(guidance, "maneuvers", ())),
+            encounters=guidance.encounters() if hasattr(guidance, "encounters") else (),
         )
         failed = bool(trouble)  # the integrator failed, or the replay stalled
-        trouble.extend(_judge(traj, guidance, failed, t_final))
+        judge = _judge_field if watching else _judge
+        trouble.extend(judge(traj, guidance, failed, t_final))
     if not trouble:
         return traj
     rank = {code: k for k, code in enumerate(STATUSES)}
@@ -838,6 +1009,52 @@ def _judge(traj: Trajectory, guidance: Guidance, failed: bool, t_final: float) -
                  f"heading error {m.final_heading_error:.3g} rad (settled within "
                  f"{SETTLE_TOL:g} dd and {SETTLE_TOL:g} rad)")
             )  # fmt: skip
+    if traj.exceeds_a_max:
+        found.append(
+            ("A_Max_Exceeded", f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
+             f"a_max {scenario.vehicle.a_max:.6g} m/s^2")
+        )  # fmt: skip
+    return found
+
+
+def _judge_field(traj: Trajectory, guidance, failed: bool, t_final: float) -> list:
+    """What the samples of a flight through a field show, obstacle by obstacle, and what the
+    law reports (:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`)."""
+    m, scenario = traj.metrics(), traj.scenario
+    found = []
+    if m.collision:
+        found.append(
+            ("Collision", f"the path comes within an obstacle's physical radius (least "
+             f"separation from a surface {m.separation:.6g} m)")
+        )  # fmt: skip
+    found.extend(guidance.status(t_final, failed))
+    found.extend(guidance.review(traj))
+    table = traj.obstacle_metrics()
+    for row in table.itertuples():
+        if row.min_distance < row.radius * (1.0 - CONTACT_TOL):
+            found.append(
+                ("Sphere_Violated", f"avoidance sphere of obstacle {row.Index} crossed: min "
+                 f"distance {row.min_distance:.6g} m < {row.radius:g} m at "
+                 f"t={row.min_distance_time:.6g} s")
+            )  # fmt: skip
+    for man in traj.maneuvers:
+        if man.resized:
+            names = "+".join(str(k) for k in man.threats)
+            found.append(
+                ("Sphere_Reduced", f"obstacle {names} detected at {man.range:.6g} m: avoided "
+                 f"on a radius re-sized to {man.radius:.6g} m (r_sphere {scenario.r_sphere:g})")
+            )  # fmt: skip
+    avoided = [man for man in traj.maneuvers if man.kind != "return"]
+    if not any(e.detected for e in traj.encounters):
+        found.append(("No_Detection", f"no obstacle detected before t_final={t_final:g} s"))
+    elif not avoided:
+        found.append(("No_Maneuver", "obstacles detected, none on a collision course"))
+    elif not failed and not m.settled and not any(c == "Simulation_Incomplete" for c, _ in found):
+        found.append(
+            ("Not_Rejoined", f"ends {m.final_offset:.3g} m off the commanded line, heading "
+             f"error {m.final_heading_error:.3g} rad (settled within {SETTLE_TOL:g} dd and "
+             f"{SETTLE_TOL:g} rad)")
+        )  # fmt: skip
     if traj.exceeds_a_max:
         found.append(
             ("A_Max_Exceeded", f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
@@ -897,6 +1114,8 @@ def _path_clear(plan, scenario) -> str:
 
 def _guidance(scenario, maneuver, form, elevation_band, settle_tol, transition) -> Guidance:
     """The law that ``form`` names: the thesis's 3D equations, or the geometric form."""
+    if scenario.obstacle is None:  # several obstacles
+        return ClutterGuidance(scenario, maneuver, transition=transition)
     if form == "thesis":
         return ThesisGuidance(scenario, elevation_band, settle_tol, transition)
     if is_moving(scenario.obstacle):

@@ -42,6 +42,19 @@ or, for an intruder that turns (no ``velocity`` then)::
     times = [0.0, 20.0, 40.0]
     waypoints = [[1100.0, 0.0, 0.0], [600.0, 0.0, 0.0], [600.0, 500.0, 0.0]]
 
+Several obstacles (static and moving mixed, flown by
+:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`) are an array of tables, each with the
+keys of ``[obstacle]``::
+
+    [[obstacles]]
+    center = [300.0, 10.0, 0.0]
+    radius = 5.0
+
+    [[obstacles]]              # an intruder that pops up out of cloud at t = 6 s
+    center = [900.0, -20.0, 0.0]
+    velocity = [-10.0, 0.0, 0.0]
+    pop_up_time = 6.0
+
 A radius sized by :func:`ccm_opt.optimize_radius` is written as its number with the whole
 solution in a ``[radius_solution]`` table, so that a saved scenario reads back equal, with the
 same ``radius_source``.
@@ -84,6 +97,17 @@ direction of flight with the avoidance plane of the scenario's ``avoidance`` (Ta
 _TURNS = {"horizontal": ("right", "left"), "vertical": ("up", "down")}
 _LEVEL_TOL = 1e-9  # relative vertical speed below which flight counts as level
 _VEHICLE_KEYS = ("a_max", "speed_min", "speed_max")  # the vehicle as a TOML table
+_OBSTACLE_KEYS = {"center", "radius", "velocity", "track", "pop_up_time"}
+
+
+class _Derived(tuple):
+    """``Scenario.obstacles`` of a single-obstacle scenario: derived from ``obstacle``.
+
+    A ``dataclasses.replace(s, obstacle=other)`` carries the old tuple over; being derived,
+    it gives way to the new ``obstacle`` instead of counting as obstacles given twice.
+    """
+
+    __slots__ = ()
 
 
 @dataclass(frozen=True)
@@ -97,8 +121,8 @@ class Scenario:
         ``velocity``.
     velocity : array_like, shape (3,)
         Commanded NED velocity [m/s]; its norm is the constant speed V.
-    obstacle : Obstacle
-        The obstacle.
+    obstacle : Obstacle, optional
+        The obstacle (Chs. 4-5 have one). Either this or ``obstacles``.
     r_sphere : float, ``"optimal"`` or RadiusSolution
         Avoidance-zone radius R_sphere [m]. ``"optimal"`` asks for the radius that
         :func:`ccm_opt.optimize_radius` gives for the vehicle's ``a_max`` and ``objective``:
@@ -136,6 +160,14 @@ class Scenario:
         vector (its part perpendicular to the velocity), or ``"away"`` (away from the
         obstacle's offset; for an obstacle on the path, the thesis's own turn). See
         :mod:`ccm_opt.models.frames`. None for the planar planes.
+    obstacles : sequence of Obstacle, optional
+        Keyword: several obstacles, static and moving mixed, each with its own
+        ``pop_up_time`` (Sec. 7.1's cluttered world), in the horizontal or vertical plane;
+        flown by :class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`. A list of one is
+        the single form: ``obstacle`` is then that obstacle. With several, ``obstacle`` is
+        None, and the tools that handle one obstacle only say so. After construction
+        ``obstacles`` always holds every obstacle (one or more), and ``r_sphere`` is the
+        avoidance radius of each.
 
     Raises
     ------
@@ -146,7 +178,10 @@ class Scenario:
         speed outside the vehicle's limits, a start inside the avoidance zone, NaN anywhere,
         a velocity that does not fit the plane (climbing flight in the horizontal plane,
         vertical flight in the vertical plane), an unknown or zero-length ``avoidance`` (or
-        one parallel to the velocity), or ``avoidance`` with a planar plane.
+        one parallel to the velocity), or ``avoidance`` with a planar plane; obstacles given
+        both as ``obstacle=`` and ``obstacles=``, none at all, several with ``plane="3d"``,
+        or ``"optimal"`` for obstacles of different radii (each check of the zone names the
+        obstacle, ``obstacles[k]``).
 
     Examples
     --------
@@ -154,13 +189,18 @@ class Scenario:
     >>> s = Scenario([0, 0, 10], [30, 30, 0], Obstacle([150, 150, 10]), 50.0, 75.0)
     >>> round(s.speed, 4), s.turn, s.radius_source
     (42.4264, 'right', 'given')
+    >>> field = Scenario([0, 0, 0], [30, 0, 0], obstacles=[Obstacle([300, 10, 0]),
+    ...                  Obstacle([700, -20, 0], velocity=[-5, 0, 0])], r_sphere=50.0,
+    ...                  detection_distance=150.0)
+    >>> field.obstacle_count, field.obstacle
+    (2, None)
     """
 
     start: tuple[float, float, float]
     velocity: tuple[float, float, float]
-    obstacle: Obstacle
-    r_sphere: float | str
-    detection_distance: float
+    obstacle: Obstacle | None = None
+    r_sphere: float | str | None = None
+    detection_distance: float | None = None
     plane: str = "horizontal"
     vehicle: Vehicle = field(default_factory=Vehicle)
     turn: str | None = None
@@ -168,12 +208,15 @@ class Scenario:
     name: str = ""
     radius_solution: Any = field(default=None, repr=False)
     avoidance: Any = None
+    obstacles: tuple[Obstacle, ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
         start = vector3("start", self.start)
         velocity = vector3("velocity", self.velocity)
-        if not isinstance(self.obstacle, Obstacle):
-            raise InvalidParameterError("obstacle", self.obstacle, "must be an Obstacle")
+        obstacles = self._resolve_obstacles()
+        for key in ("r_sphere", "detection_distance"):
+            if getattr(self, key) is None:
+                raise InvalidParameterError(key, None, "missing scenario field")
         if not isinstance(self.vehicle, Vehicle):
             raise InvalidParameterError("vehicle", self.vehicle, "must be a Vehicle")
         if self.plane not in PLANES:
@@ -210,17 +253,62 @@ class Scenario:
             raise InvalidParameterError(
                 "velocity", self.velocity, 'must not be vertical for plane="vertical"'
             )
-        r_sphere, solution = self._check_radius(speed, dd)
+        r_sphere, solution = self._check_radius(speed, dd, obstacles)
         if r_sphere != "optimal":
-            _check_zone(r_sphere, dd, start, self.obstacle)
+            for k, obstacle in enumerate(obstacles):
+                _check_zone(r_sphere, dd, start, obstacle, k if len(obstacles) > 1 else None)
         if avoidance is not None:  # a vector parallel to the velocity names no plane
-            avoidance_direction(velocity, avoidance, start, self.obstacle.center)
+            avoidance_direction(velocity, avoidance, start, obstacles[0].center)
         pairs = [("start", start), ("velocity", velocity), ("turn", turn)]
         for key, value in [*pairs, ("avoidance", avoidance)]:
             object.__setattr__(self, key, value)
         object.__setattr__(self, "detection_distance", dd)
         object.__setattr__(self, "r_sphere", r_sphere)
         object.__setattr__(self, "radius_solution", solution)
+        if len(obstacles) == 1:  # one obstacle: the single form, whichever way it was given
+            object.__setattr__(self, "obstacle", obstacles[0])
+            object.__setattr__(self, "obstacles", _Derived(obstacles))
+        else:
+            object.__setattr__(self, "obstacle", None)
+            object.__setattr__(self, "obstacles", tuple(obstacles))
+
+    def _resolve_obstacles(self) -> tuple[Obstacle, ...]:
+        """The obstacles as given by ``obstacle=`` or ``obstacles=`` (not both)."""
+        given = self.obstacles
+        if isinstance(given, _Derived):  # carried over by a replace() of the single form
+            given = () if self.obstacle is not None else tuple(given)
+        if self.obstacle is not None and len(given):
+            raise InvalidParameterError(
+                "obstacles",
+                f"{len(given)} obstacles and obstacle={self.obstacle!r}",
+                "give the obstacles either as obstacle= (one) or as obstacles= (a list), not both",
+            )
+        if self.obstacle is not None:
+            if not isinstance(self.obstacle, Obstacle):
+                raise InvalidParameterError("obstacle", self.obstacle, "must be an Obstacle")
+            return (self.obstacle,)
+        if isinstance(given, Obstacle) or not isinstance(given, list | tuple):
+            raise InvalidParameterError(
+                "obstacles", given, "must be a list of Obstacle (or give obstacle= for one)"
+            )
+        if not given:
+            raise InvalidParameterError("obstacle", None, "missing scenario field")
+        for k, obstacle in enumerate(given):
+            if not isinstance(obstacle, Obstacle):
+                raise InvalidParameterError(f"obstacles[{k}]", obstacle, "must be an Obstacle")
+        if len(given) > 1 and self.plane == "3d":
+            raise InvalidParameterError(
+                "plane",
+                self.plane,
+                "several obstacles are avoided in the horizontal or vertical plane; the "
+                "clutter law has no 3D form",
+            )
+        return tuple(given)
+
+    @property
+    def obstacle_count(self) -> int:
+        """How many obstacles the scenario holds (``len(obstacles)``)."""
+        return len(self.obstacles)
 
     def _resolve_avoidance(self):
         if self.plane != "3d":
@@ -231,7 +319,7 @@ class Scenario:
             return None
         return parse_avoidance("away" if self.avoidance is None else self.avoidance)
 
-    def _check_radius(self, speed: float, dd: float) -> tuple[float | str, Any]:
+    def _check_radius(self, speed: float, dd: float, obstacles) -> tuple[float | str, Any]:
         spec, solution = self.r_sphere, self.radius_solution
         if isinstance(spec, str):
             if spec != "optimal":
@@ -244,12 +332,17 @@ class Scenario:
                 raise InvalidParameterError(
                     "radius_solution", solution, 'must be None with r_sphere="optimal"'
                 )
+            if len({obstacle.radius for obstacle in obstacles}) > 1:
+                raise InvalidParameterError(
+                    "r_sphere", spec, '"optimal" sizes one radius: the obstacles\' radii differ'
+                )
             return spec, None
         if hasattr(spec, "r_sphere") and hasattr(spec, "feasible"):
             solution, spec = spec, spec.r_sphere
         r_sphere = real_number("r_sphere", spec, positive=True)
         if solution is not None:
-            _check_solution(solution, r_sphere, speed, dd, self.obstacle.radius)
+            for obstacle in obstacles:
+                _check_solution(solution, r_sphere, speed, dd, obstacle.radius)
         return r_sphere, solution
 
     @property
@@ -279,7 +372,19 @@ class Scenario:
         >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
         >>> thesis_scenario(1).replace(r_sphere=60.0).r_sphere
         60.0
+
+        Replacing ``obstacles`` (a list) or ``obstacle`` (one) replaces them all:
+
+        >>> from ccm_opt import Obstacle
+        >>> two = thesis_scenario(1).replace(obstacles=[Obstacle([150, 150, 10]),
+        ...                                             Obstacle([400, 350, 10])])
+        >>> two.obstacle_count, two.obstacle is None
+        (2, True)
         """
+        if "obstacles" in changes and "obstacle" not in changes:
+            changes["obstacle"] = None
+        elif "obstacle" in changes and "obstacles" not in changes:
+            changes["obstacles"] = ()
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -312,27 +417,17 @@ class Scenario:
         if self.radius_solution is not None:
             out["radius_source"] = self.radius_source
             out["radius_solution"] = self.radius_solution.to_dict()
-        obstacle = {"center": list(self.obstacle.center), "radius": self.obstacle.radius}
-        motion = self.obstacle.motion
-        if type(motion) is ConstantVelocity:
-            obstacle["velocity"] = list(motion.vector)
-        elif type(motion) is Track:
-            waypoints = [list(point) for point in motion.waypoints]
-            obstacle["track"] = {"times": list(motion.times), "waypoints": waypoints}
-        elif type(motion) is not Static:
-            raise InvalidParameterError(
-                "obstacle.motion",
-                motion,
-                "has no TOML form: only the built-in motion models (Static, ConstantVelocity, "
-                "Track) are written to a file",
-            )
         if self.vehicle.dynamics != PointMass():
             raise InvalidParameterError(
                 "vehicle.dynamics", self.vehicle.dynamics, "only the point mass has a TOML form"
             )
-        if self.obstacle.pop_up_time is not None:
-            obstacle["pop_up_time"] = self.obstacle.pop_up_time
-        out["obstacle"] = obstacle
+        if self.obstacle is not None:
+            out["obstacle"] = _obstacle_dict(self.obstacle, "obstacle")
+        else:
+            out["obstacles"] = [
+                _obstacle_dict(obstacle, f"obstacles[{k}]")
+                for k, obstacle in enumerate(self.obstacles)
+            ]
         out["vehicle"] = {key: getattr(self.vehicle, key) for key in _VEHICLE_KEYS}
         return out
 
@@ -349,41 +444,18 @@ class Scenario:
                 raise InvalidParameterError(
                     key, data[key], f"unknown scenario field; {sorted(known)}"
                 )
-        for key in ("start", "velocity", "obstacle", "r_sphere", "detection_distance"):
+        for key in ("start", "velocity", "r_sphere", "detection_distance"):
             if key not in data:
                 raise InvalidParameterError(key, None, "missing scenario field")
-        obstacle = data["obstacle"]
-        if isinstance(obstacle, dict):
-            obstacle = dict(obstacle)
-            unknown = set(obstacle) - {"center", "radius", "velocity", "track", "pop_up_time"}
-            if unknown:
-                key = sorted(unknown)[0]
-                raise InvalidParameterError(f"obstacle.{key}", obstacle[key], "unknown field")
-            if "center" not in obstacle and "track" not in obstacle:
-                raise InvalidParameterError("obstacle.center", None, "missing obstacle field")
-            if "velocity" in obstacle and "track" in obstacle:
-                raise InvalidParameterError(
-                    "obstacle.track", obstacle["track"], "give either velocity or track, not both"
-                )
-            if "track" in obstacle:
-                track = obstacle.pop("track")
-                if not isinstance(track, dict):
-                    raise InvalidParameterError(
-                        "obstacle.track", track, "must be a table with times and waypoints"
-                    )
-                unknown = set(track) - {"times", "waypoints"}
-                if unknown:
-                    key = sorted(unknown)[0]
-                    raise InvalidParameterError(
-                        f"obstacle.track.{key}", track[key], "unknown field"
-                    )
-                for key in ("times", "waypoints"):
-                    if key not in track:
-                        raise InvalidParameterError(
-                            f"obstacle.track.{key}", None, "missing track field"
-                        )
-                obstacle["motion"] = Track(track["times"], track["waypoints"])
-            data["obstacle"] = Obstacle(**obstacle)
+        if "obstacle" not in data and "obstacles" not in data:
+            raise InvalidParameterError("obstacle", None, "missing scenario field")
+        if isinstance(data.get("obstacle"), dict):
+            data["obstacle"] = _obstacle_from(data["obstacle"], "obstacle")
+        if isinstance(data.get("obstacles"), list):
+            data["obstacles"] = [
+                _obstacle_from(item, f"obstacles[{k}]") if isinstance(item, dict) else item
+                for k, item in enumerate(data["obstacles"])
+            ]
         vehicle = data.get("vehicle")
         if isinstance(vehicle, dict):
             unknown = set(vehicle) - set(_VEHICLE_KEYS)
@@ -403,6 +475,57 @@ class Scenario:
     def from_toml(cls, path: str | Path) -> Scenario:
         """Read a scenario from a TOML file."""
         return load_scenario(path)
+
+
+def _obstacle_dict(obstacle: Obstacle, name: str) -> dict:
+    """One obstacle as a TOML table (``[obstacle]`` or one of ``[[obstacles]]``)."""
+    out = {"center": list(obstacle.center), "radius": obstacle.radius}
+    motion = obstacle.motion
+    if type(motion) is ConstantVelocity:
+        out["velocity"] = list(motion.vector)
+    elif type(motion) is Track:
+        waypoints = [list(point) for point in motion.waypoints]
+        out["track"] = {"times": list(motion.times), "waypoints": waypoints}
+    elif type(motion) is not Static:
+        raise InvalidParameterError(
+            f"{name}.motion",
+            motion,
+            "has no TOML form: only the built-in motion models (Static, ConstantVelocity, "
+            "Track) are written to a file",
+        )
+    if obstacle.pop_up_time is not None:
+        out["pop_up_time"] = obstacle.pop_up_time
+    return out
+
+
+def _obstacle_from(table: dict, name: str) -> Obstacle:
+    """The obstacle of a TOML table (:func:`_obstacle_dict`'s inverse; unknown keys raise)."""
+    table = dict(table)
+    unknown = set(table) - _OBSTACLE_KEYS
+    if unknown:
+        key = sorted(unknown)[0]
+        raise InvalidParameterError(f"{name}.{key}", table[key], "unknown field")
+    if "center" not in table and "track" not in table:
+        raise InvalidParameterError(f"{name}.center", None, "missing obstacle field")
+    if "velocity" in table and "track" in table:
+        raise InvalidParameterError(
+            f"{name}.track", table["track"], "give either velocity or track, not both"
+        )
+    if "track" in table:
+        track = table.pop("track")
+        if not isinstance(track, dict):
+            raise InvalidParameterError(
+                f"{name}.track", track, "must be a table with times and waypoints"
+            )
+        unknown = set(track) - {"times", "waypoints"}
+        if unknown:
+            key = sorted(unknown)[0]
+            raise InvalidParameterError(f"{name}.track.{key}", track[key], "unknown field")
+        for key in ("times", "waypoints"):
+            if key not in track:
+                raise InvalidParameterError(f"{name}.track.{key}", None, "missing track field")
+        table["motion"] = Track(track["times"], track["waypoints"])
+    return Obstacle(**table)
 
 
 def _check_solution(solution, r_sphere: float, speed: float, dd: float, ro: float) -> None:
@@ -431,18 +554,20 @@ def _check_solution(solution, r_sphere: float, speed: float, dd: float, ro: floa
             )
 
 
-def _check_zone(r_sphere: float, dd: float, start, obstacle: Obstacle) -> None:
+def _check_zone(r_sphere: float, dd: float, start, obstacle: Obstacle, index=None) -> None:
     """The avoidance zone between the obstacle and the detection distance, the start outside."""
+    name = "obstacle" if index is None else f"obstacles[{index}]"
     if r_sphere <= obstacle.radius:
         raise InvalidParameterError(
-            "r_sphere", r_sphere, f"must exceed obstacle.radius={obstacle.radius:g}"
+            "r_sphere", r_sphere, f"must exceed {name}.radius={obstacle.radius:g}"
         )
     if dd <= r_sphere:
         raise InvalidParameterError("detection_distance", dd, f"must exceed r_sphere={r_sphere:g}")
     gap = float(np.linalg.norm(np.subtract(start, obstacle.position(0.0))))
     if gap <= r_sphere:
+        where = "" if index is None else f" of {name}"
         raise InvalidParameterError(
-            "start", start, f"lies inside the avoidance zone (distance {gap:g} m)"
+            "start", start, f"lies inside the avoidance zone{where} (distance {gap:g} m)"
         )
 
 
@@ -484,8 +609,11 @@ def resolve_radius(scenario: Scenario) -> Scenario:
 
 @functools.lru_cache(maxsize=512)
 def _sized(scenario: Scenario) -> Scenario:
-    motion = scenario.obstacle.motion
-    if is_moving(scenario.obstacle) or not isinstance(motion, Static | ConstantVelocity | Track):
+    moving = any(
+        is_moving(obstacle) or not isinstance(obstacle.motion, Static | ConstantVelocity | Track)
+        for obstacle in scenario.obstacles
+    )
+    if moving:
         # optimize_radius sizes a static obstacle: against a moving one it would be wrong
         raise InvalidParameterError(
             "r_sphere", "optimal", "sizes a static obstacle; against a moving one give r_sphere "
@@ -494,7 +622,7 @@ def _sized(scenario: Scenario) -> Scenario:
     sol = optimize_radius(
         scenario.speed,
         scenario.detection_distance,
-        scenario.obstacle.radius,
+        scenario.obstacles[0].radius,  # the same for all (checked on construction)
         scenario.vehicle.a_max,
         objective=scenario.objective,
     )
@@ -502,7 +630,7 @@ def _sized(scenario: Scenario) -> Scenario:
         raise InvalidParameterError(
             "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}: {sol.detail}"
         )
-    return dataclasses.replace(scenario, r_sphere=sol.r_sphere, radius_solution=sol)
+    return scenario.replace(r_sphere=sol.r_sphere, radius_solution=sol)
 
 
 def save_scenario(scenario: Scenario, path: str | Path) -> Path:

@@ -25,6 +25,7 @@ import pandas as pd
 from ..models.kinematics import heading_elevation, turn_acceleration
 from .guidance.base import Event, ManeuverPlan
 from .guidance.planar import plane_frame, planned_path, reference_path
+from .obstacles import is_moving
 from .scenario import Scenario
 from .sensors import SensorModel
 
@@ -48,10 +49,15 @@ STATUSES = {
     "Guidance_Stalled": "the replay stopped making progress (more integrator calls than its "
     "budget); the samples end there",
     "Collision": "the flown path passes within the obstacle's physical radius",
+    "Avoidance_Infeasible": "an obstacle detected so late that no avoidance radius is feasible "
+    "within a_max at its range: the vehicle turned away at a_max; the range that would have "
+    "sufficed is in detail (clutter law)",
     "Cannot_Keep_Sphere": "a moving obstacle no maneuver within a_max keeps clear of the "
     "avoidance sphere: the best one is flown; the separation it keeps and the detection "
     "distance that would have sufficed are in detail (and in the plan)",
     "Sphere_Violated": "the flown path enters the avoidance sphere by more than CONTACT_TOL",
+    "Sphere_Reduced": "an obstacle detected late was avoided on a radius re-sized at its range, "
+    "below r_sphere (clutter law; the radius is in detail and in obstacle_metrics())",
     "Cannot_Avoid": "the guidance law gives no turn at this direction of flight",
     "Detection_Missed": "the flight came within dd of the obstacle but the law never detected "
     "it (a discrete guidance loop too slow to sample it); with a sensor, within its range but "
@@ -349,8 +355,13 @@ class FlightPath:
         -------
         DataFrame
             One row per sample: ``t, north, east, down, v_north, v_east, v_down,
-            heading_deg, elevation_deg, a_lat, region``.
+            heading_deg, elevation_deg, a_lat, region``; with several obstacles, then
+            ``distance_0, distance_1, ...``, the distance to each obstacle's centre where it
+            is [m] (:attr:`obstacle_distances`).
         """
+        extra = {}
+        if self.scenario.obstacle is None:
+            extra = {f"distance_{k}": d for k, d in enumerate(self.obstacle_distances.T)}
         return pd.DataFrame(
             {
                 "t": self.t,
@@ -364,6 +375,7 @@ class FlightPath:
                 "elevation_deg": np.degrees(self.elevation),
                 "a_lat": self.a_lat,
                 "region": self.region,
+                **extra,
             }
         )
 
@@ -383,6 +395,9 @@ class FlightPath:
     def obstacle_distance(self) -> np.ndarray:
         """Distance from each sample to the obstacle's centre where it is then [m], (N,).
 
+        With several obstacles, to the nearest one at that sample (the least of the columns of
+        :attr:`obstacle_distances`).
+
         Examples
         --------
         >>> import ccm_opt
@@ -390,15 +405,48 @@ class FlightPath:
         >>> round(float(traj.obstacle_distance.min()), 6)
         50.0
         """
-        return np.linalg.norm(self.position - self._centers, axis=1)
+        if self.scenario.obstacle is not None:
+            return np.linalg.norm(self.position - self._centers, axis=1)
+        return self.obstacle_distances.min(axis=1)
+
+    @functools.cached_property
+    def obstacle_distances(self) -> np.ndarray:
+        """Distance from each sample to each obstacle's centre where it is then [m], (N, M).
+
+        Column ``k`` is ``scenario.obstacles[k]``.
+
+        Examples
+        --------
+        >>> import ccm_opt
+        >>> traj = ccm_opt.simulate(ccm_opt.thesis.scenario(1))
+        >>> traj.obstacle_distances.shape == (len(traj.t), 1)
+        True
+        """
+        if self.scenario.obstacle is not None:
+            return self.obstacle_distance[:, None]
+        return np.linalg.norm(self.position[:, None, :] - self._all_centers, axis=2)
+
+    @functools.cached_property
+    def _all_centers(self) -> np.ndarray:
+        """Centres of every obstacle at every sample, (N, M, 3)."""
+        return np.stack([ob.position(self.t) for ob in self.scenario.obstacles], axis=1)
 
     @functools.cached_property
     def _centers(self) -> np.ndarray:
-        return self.scenario.obstacle.position(self.t)
+        """Centre of the obstacle (with several, the nearest) at every sample, (N, 3)."""
+        if self.scenario.obstacle is not None:
+            return self.scenario.obstacle.position(self.t)
+        nearest = np.argmin(self.obstacle_distances, axis=1)
+        return self._all_centers[np.arange(len(self.t)), nearest]
+
+    def _last_rejoin(self) -> float:
+        """Time of the last switch into region 4 (NaN when none): the end of the maneuvers."""
+        times = [e.time for e in self.events if e.region_to == 4 != e.region_from]
+        return times[-1] if times else math.nan
 
     @functools.cached_property
     def _metrics(self) -> TrajectoryMetrics:
-        center, dist = self._centers, self.obstacle_distance
+        dist = self.obstacle_distance
         k = int(np.argmin(dist))
         a = np.abs(self.a_lat)
         peaks = tuple(
@@ -406,7 +454,7 @@ class FlightPath:
             for r in range(5)
         )
         energy = float(np.trapezoid(a**2, self.t)) if len(self.t) > 1 else 0.0
-        t_det, t_rej = self.event_time(1), self.event_time(4)
+        t_det, t_rej = self.event_time(1), self._last_rejoin()
         nan = math.nan
         duration = length = lost = offset = heading_error = nan
         if math.isfinite(t_det) and math.isfinite(t_rej):
@@ -420,7 +468,7 @@ class FlightPath:
             lost = duration - gained / self.scenario.speed
             rel = self.position[last] - np.asarray(self.scenario.start)
             offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
-            after = np.flatnonzero(self.region == 4)[0]
+            after = np.flatnonzero((self.region == 4) & (self.t >= t_rej))[0]
             v = self.velocity[after]
             # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
             heading_error = float(math.atan2(np.linalg.norm(np.cross(v, tangent)), v @ tangent))
@@ -442,8 +490,8 @@ class FlightPath:
             maneuver_complete=complete,
             final_offset=final_offset,
             final_heading_error=final_heading,
-            collision=self._chord_distance(center) < self._collision_radius(),
-            separation=float(dist[k]) - self.scenario.obstacle.radius,
+            collision=self._collides(),
+            separation=self._separation(),
             min_distance=float(dist[k]),
             min_distance_time=float(self.t[k]),
             peak_a_lat=peaks,
@@ -456,10 +504,22 @@ class FlightPath:
             rejoin_heading_error=heading_error,
         )
 
-    def _collision_radius(self) -> float:
+    def _collides(self) -> bool:
+        """Whether the chords between samples come within any obstacle's physical radius."""
         r_sphere = self.scenario.r_sphere
         scale = r_sphere if isinstance(r_sphere, float) else self.clearance_radius
-        return self.scenario.obstacle.radius + CONTACT_TOL * scale
+        if self.scenario.obstacle is not None:
+            limit = self.scenario.obstacle.radius + CONTACT_TOL * scale
+            return self._chord_distance(self._centers) < limit
+        return any(
+            self._chord_distance(self._all_centers[:, j]) < ob.radius + CONTACT_TOL * scale
+            for j, ob in enumerate(self.scenario.obstacles)
+        )
+
+    def _separation(self) -> float:
+        """Least distance from the samples to any obstacle's surface [m]."""
+        radii = np.array([ob.radius for ob in self.scenario.obstacles])
+        return float(np.min(self.obstacle_distances.min(axis=0) - radii))
 
     def _chord_distance(self, center) -> float:
         """Least distance from the obstacle center to the samples joined by chords [m].
@@ -537,6 +597,14 @@ class Trajectory(FlightPath):
         What detected the obstacle (:mod:`~ccm_opt.sim.sensors`; the replay records
         :class:`~ccm_opt.sim.sensors.PerfectSensor` when none was given). The detection is
         the first event, with its time; ``metrics().detection_range`` is the distance there.
+    maneuvers : tuple of ClutterManeuver, default ()
+        A flight through several obstacles
+        (:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`): every maneuver decided, in
+        order (avoidances, escapes, returns to the commanded line); empty for a
+        single-obstacle law, whose maneuver is ``plan``.
+    encounters : tuple of ObstacleEncounter, default ()
+        Such a flight's record of each obstacle: its detection and what avoided it (read with
+        :meth:`obstacle_metrics`); empty for a single-obstacle law.
 
     Examples
     --------
@@ -558,6 +626,8 @@ class Trajectory(FlightPath):
     integrator_calls: int = field(default=0, kw_only=True)
     transition: str = field(default="heading", kw_only=True)
     sensor: SensorModel | None = field(default=None, kw_only=True)
+    maneuvers: tuple = field(default=(), kw_only=True)
+    encounters: tuple = field(default=(), kw_only=True)
 
     @functools.cached_property
     def _metrics(self) -> TrajectoryMetrics:
@@ -565,6 +635,56 @@ class Trajectory(FlightPath):
         if self.plan is None:
             return metrics
         return dataclasses.replace(metrics, detection_range=float(self.plan.detection_distance))
+
+    def obstacle_metrics(self) -> pd.DataFrame:
+        """Per obstacle: its detection, how close the flight came, and what avoided it.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One row per obstacle of ``scenario.obstacles`` (index ``obstacle``):
+            ``moving``, ``pop_up_time`` [s], ``detected``, ``detection_time`` [s],
+            ``detection_range`` [m] (from the vehicle to its centre where it was),
+            ``min_distance`` [m] and ``min_distance_time`` [s] (to its centre where it is),
+            ``radius`` [m] (the avoidance radius in force: ``r_sphere``, or a late
+            detection's re-sized one), ``clearance`` (``min_distance - radius``),
+            ``separation`` (``min_distance`` minus its physical radius) and
+            ``avoided_by`` (the indices of the maneuvers that had it among their threats,
+            :attr:`maneuvers`; for a single-obstacle law, ``(0,)`` when it maneuvered).
+
+        Examples
+        --------
+        >>> import ccm_opt
+        >>> row = ccm_opt.simulate(ccm_opt.thesis.scenario(1)).obstacle_metrics().iloc[0]
+        >>> float(round(row.detection_range, 6)), float(round(row.clearance, 6)) + 0.0
+        (75.0, 0.0)
+        >>> row.avoided_by
+        (0,)
+        """
+        dist = self.obstacle_distances
+        rows = []
+        for k, ob in enumerate(self.scenario.obstacles):
+            j = int(np.argmin(dist[:, k]))
+            if self.encounters:
+                e = self.encounters[k]
+                seen, t_det, r_det = e.detected, e.detection_time, e.detection_range
+                radius, by = e.radius, e.avoided_by
+            else:
+                plan = self.plan
+                seen = plan is not None
+                t_det = plan.detection_time if seen else math.nan
+                r_det = plan.detection_distance if seen else math.nan
+                radius = self.clearance_radius
+                by = (0,) if seen and plan.needed else ()
+            rows.append({
+                "obstacle": k, "moving": is_moving(ob), "pop_up_time": ob.pop_up_time,
+                "detected": bool(seen), "detection_time": float(t_det),
+                "detection_range": float(r_det), "min_distance": float(dist[j, k]),
+                "min_distance_time": float(self.t[j]), "radius": float(radius),
+                "clearance": float(dist[j, k] - radius),
+                "separation": float(dist[j, k] - ob.radius), "avoided_by": tuple(by),
+            })  # fmt: skip
+        return pd.DataFrame(rows).set_index("obstacle")
 
     def _summary(self) -> list[tuple[str, str]]:
         lines = super()._summary()

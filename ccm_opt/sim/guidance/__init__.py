@@ -11,10 +11,13 @@
   against a moving obstacle (:func:`plan_intruder`).
 - :mod:`~ccm_opt.sim.guidance.cone_law`: :class:`ConeGuidance`, the classical collision-cone
   law (the relative velocity held on the cone's edge), the comparison for intruders.
+- :mod:`~ccm_opt.sim.guidance.clutter`: :class:`ClutterGuidance`, the CCM over a field of
+  obstacles seen by a sensor (threat order, enclosing spheres, re-planning, late detection).
 - :mod:`~ccm_opt.sim.guidance.signals`: the planar law's switching signals.
 """
 
 from .base import TRANSITIONS, Event, Guidance, ManeuverPlan, Region, RegionLaw
+from .clutter import ClutterGuidance, ClutterManeuver, ObstacleEncounter
 from .cone_law import ConeGuidance
 from .intruder import IntruderGuidance, plan_intruder
 from .planar import MANEUVERS, ReactiveGuidance, plan_maneuver, plane_frame, reference_path
@@ -23,11 +26,14 @@ from .thesis_form import ThesisGuidance
 __all__ = [
     "MANEUVERS",
     "TRANSITIONS",
+    "ClutterGuidance",
+    "ClutterManeuver",
     "ConeGuidance",
     "Event",
     "Guidance",
     "IntruderGuidance",
     "ManeuverPlan",
+    "ObstacleEncounter",
     "ReactiveGuidance",
     "Region",
     "RegionLaw",

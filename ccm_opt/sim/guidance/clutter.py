@@ -1,0 +1,826 @@
+"""The collision cone method in a cluttered world: many obstacles, seen late (Sec. 7.1).
+
+The thesis avoids one obstacle, reported by a perfect sensor at the detection distance. Its
+Sec. 7.1 asks for pop-up obstacles and a detection algorithm. :class:`ClutterGuidance` flies
+a field of obstacles, static and moving mixed, as the sensor reports them (the replay asks the
+sensor in every region; see ``watches`` in :mod:`~ccm_opt.sim.guidance.base`). It is a state
+machine over the single-obstacle laws:
+
+* **Threat selection.** Of the obstacles detected and not yet passed, those whose avoidance
+  sphere the straight flight from the vehicle's state enters are threats (the collision-cone
+  test in relative velocity, :data:`~ccm_opt.models.cone.collision_cone`); the one with the
+  earliest closest approach is avoided first.
+* **The maneuver** is the single-obstacle law's from the vehicle's state at that instant:
+  :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` around a static threat,
+  :class:`~ccm_opt.sim.guidance.intruder.IntruderGuidance` around a moving one, each planned
+  on the line of flight the vehicle is on.
+* **Enclosing spheres.** Static obstacles whose spheres overlap (centres closer than
+  ``2 r_sphere``: no path between keeps both spheres) are avoided as one, the smallest sphere
+  enclosing their spheres (:func:`~ccm_opt.models.enclosing.enclosing_sphere`). So is a static
+  obstacle whose sphere the planned path would enter: it joins the group, and the group is
+  planned again, until the planned path keeps every known static sphere.
+* **Re-planning.** A detection during a maneuver re-plans from the state at that instant when
+  the rest of the planned path enters the newly detected obstacle's sphere; otherwise the
+  maneuver goes on and the obstacle is assessed when it ends.
+* **Late detection.** Detected closer than the three arcs need at ``a_max`` for
+  ``r_sphere`` (Eq. 6.10: ``R2 >= V**2 / a_max``), the radius is re-sized at the actual range
+  by :func:`~ccm_opt.optimize.radius.optimize_radius`; when no radius is feasible there, the
+  vehicle turns at ``a_max`` away from the threat until it has passed it
+  (``Avoidance_Infeasible``, with the range that would have sufficed).
+* **Return.** After the last threat the vehicle flies back to the commanded line on two arcs
+  (:func:`return_path`), when that path keeps every known sphere clear; otherwise it flies on
+  until it does.
+
+The law reads the time (``clock = True``), as the intruder law does, so that static and
+moving obstacles share one set of signals (:func:`~ccm_opt.sim.guidance.intruder.
+intruder_signals`). With one obstacle, :func:`~ccm_opt.sim.replay.simulate` keeps flying the
+single-obstacle laws; this law with one static obstacle flies the same path to the
+integrator's tolerance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..._casadi import doctests, scalar_call
+from ...errors import InvalidParameterError
+from ...models.cone import collision_cone
+from ...models.enclosing import enclosing_sphere, overlap_clusters
+from ...optimize.radius import optimize_radius
+from ..obstacles import Obstacle, is_moving
+from .base import (
+    TANGENT_TOL,
+    TRANSITIONS,
+    Event,
+    Region,
+    RegionLaw,
+)
+from .intruder import IntruderGuidance, _motion_parameters, clocked_turn_command, intruder_signals
+from .planar import MANEUVERS, ReactiveGuidance, plane_frame, planned_path
+
+__all__ = [
+    "MANEUVER_KINDS",
+    "ClutterGuidance",
+    "ClutterManeuver",
+    "ObstacleEncounter",
+    "return_path",
+]
+
+MANEUVER_KINDS = ("avoid", "escape", "return")
+"""What a :class:`ClutterManeuver` is: the three arcs (or the sharp turn) around a threat or
+an enclosing sphere, a turn at ``a_max`` away from a threat no radius avoids, or the two arcs
+back to the commanded line."""
+
+_SAMPLES = 48  # samples per region of a planned path checked against the known spheres
+_CLEAR_TOL = 1e-6  # relative to r_sphere: a planned path this close to a sphere keeps it
+_MAX_GROUP = 12  # largest group planned as one enclosing sphere
+_ON_LINE_TOL = 1e-7  # offset (in dd) and heading [rad] within which the vehicle is on its line:
+# a tenth of the replay's tolerance of "settled", far above what the return flies to
+
+
+@dataclass(frozen=True)
+class ClutterManeuver:
+    """One maneuver the clutter law decided, from the vehicle's state at ``time``.
+
+    Attributes
+    ----------
+    index : int
+        Its place in the flight (0 first).
+    kind : str
+        One of :data:`MANEUVER_KINDS`.
+    time : float
+        When it was decided [s].
+    threats : tuple of int
+        The obstacles it avoids (indices into ``scenario.obstacles``; several for an
+        enclosing sphere, none for a return).
+    center : ndarray (3,)
+        Centre of the sphere avoided at ``time`` [m] (the enclosing sphere's, or the
+        obstacle's where it is then); NaN for a return.
+    radius : float
+        Radius of the sphere avoided [m]: ``r_sphere``, a re-sized radius, or the enclosing
+        sphere's; NaN for a return.
+    range : float
+        Distance from the vehicle to ``center`` at ``time`` [m].
+    plan : ManeuverPlan or None
+        The single-obstacle law's plan (None for an escape or a return).
+    feasible : bool
+        Whether the maneuver keeps its sphere within ``a_max``.
+    resized : bool
+        Whether the radius was re-sized at a late detection (below the one asked for).
+    needed_range : float
+        For an infeasible threat: the least detection range at which a radius is feasible
+        [m] (``sqrt(R_lo**2 + 2 R_lo V**2 / a_max)``, see :class:`ClutterGuidance`); NaN
+        otherwise.
+    reason : str
+        Why it was decided (the detection, the end of the maneuver before, ...).
+    """
+
+    index: int
+    kind: str
+    time: float
+    threats: tuple[int, ...]
+    center: np.ndarray
+    radius: float
+    range: float
+    plan: object
+    feasible: bool
+    resized: bool
+    needed_range: float
+    reason: str
+
+
+@dataclass(frozen=True)
+class ObstacleEncounter:
+    """What happened with one obstacle of the field: its detection and what avoided it.
+
+    Attributes
+    ----------
+    index : int
+        Index into ``scenario.obstacles``.
+    detected : bool
+        Whether the sensor ever reported it.
+    detection_time, detection_range : float
+        When, and at what distance from its centre (where it was), it was first reported
+        [s, m]; NaN when never.
+    avoided_by : tuple of int
+        The maneuvers (:attr:`ClutterManeuver.index`) that had it among their threats.
+    radius : float
+        The radius its avoidance was sized for [m]: ``r_sphere`` (the scenario's; also for
+        a member of an enclosing sphere, whose sphere it contains), or the re-sized radius
+        of a late detection (the smallest, if several).
+    """
+
+    index: int
+    detected: bool
+    detection_time: float
+    detection_range: float
+    avoided_by: tuple[int, ...]
+    radius: float
+
+
+def _rotate_in_plane(t, n, angle) -> np.ndarray:
+    """The unit vector at ``angle`` from ``t`` towards ``n`` [rad]."""
+    return math.cos(angle) * t + math.sin(angle) * n
+
+
+def return_path(offset, heading, radius) -> tuple[list[tuple[int, float, float]], float]:
+    """The two arcs (and, far off, a straight leg) back to the commanded line (planar).
+
+    Parameters
+    ----------
+    offset : float
+        Distance of the vehicle from the commanded line, ``y >= 0`` [m], measured towards a
+        side ``n``.
+    heading : float
+        Angle of the velocity from the commanded direction, positive towards ``n`` (away
+        from the line) [rad], in ``(-pi, pi]``.
+    radius : float
+        Radius of both arcs ``rho`` [m].
+
+    Returns
+    -------
+    pieces : list of (sign, angle, length)
+        Each piece: ``sign`` +1 or -1 for an arc turning the heading up or down (0 for a
+        straight leg), the heading at its end [rad] and its length [m].
+    psi1 : float
+        The heading between the arcs [rad].
+
+    Notes
+    -----
+    On an arc of radius ``rho`` turning at ``d psi / ds = sigma / rho`` the offset changes
+    by ``dy = sin(psi) ds``, so from ``psi_a`` to ``psi_b``
+    ``y_b = y_a - (rho / sigma) (cos psi_b - cos psi_a)``. Two arcs, the first turning
+    ``sigma`` to ``psi1``, the second ``-sigma`` back to the commanded heading 0, end on the
+    line (``y = 0``) when
+
+    ``cos psi1 = (1 + cos psi0) / 2 + sigma y0 / (2 rho)``,
+
+    and the arcs turn the right way when ``sigma psi1 >= 0`` and ``sigma (psi1 - psi0) >= 0``.
+    Of the valid ``sigma`` the one that turns less is flown. A valid solution with
+    ``|psi1| <= pi / 2`` always exists near the line; farther off (``y0 > rho (1 + cos
+    psi0)``) the vehicle turns to ``psi1 = -pi / 2``, flies straight towards the line until
+    ``y = rho``, and turns back on the second arc (a Dubins CSC path).
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.clutter import return_path
+    >>> pieces, psi1 = return_path(20.0, 0.0, 50.0)   # cos psi1 = 1 - 20 / 100
+    >>> round(psi1, 6), [p[0] for p in pieces]
+    (-0.643501, [-1, 1])
+    """
+    y0, psi0, rho = float(offset), float(heading), float(radius)
+    best = None
+    for sigma in (-1, +1):
+        c = 0.5 * (1.0 + math.cos(psi0)) + sigma * y0 / (2.0 * rho)
+        if not -1.0 <= c <= 1.0:
+            continue
+        psi1 = sigma * math.acos(c)
+        if abs(psi1) > math.pi / 2 + 1e-12 or sigma * (psi1 - psi0) < -1e-12:
+            continue
+        turn = abs(psi1 - psi0) + abs(psi1)
+        if best is None or turn < best[0]:
+            best = (turn, sigma, psi1)
+    if best is not None:
+        _, sigma, psi1 = best
+        pieces = [
+            (sigma, psi1, rho * abs(psi1 - psi0)),
+            (-sigma, 0.0, rho * abs(psi1)),
+        ]
+        return pieces, psi1
+    psi1 = -math.pi / 2
+    first = 1 if psi0 < psi1 else -1
+    y1 = y0 - (rho / first) * (math.cos(psi1) - math.cos(psi0))
+    straight = max(y1 - rho, 0.0)
+    pieces = [
+        (first, psi1, rho * abs(psi1 - psi0)),
+        (0, psi1, straight),
+        (1, 0.0, rho * math.pi / 2),
+    ]
+    return pieces, psi1
+
+
+def _path_points(start, tangent, side, heading, pieces, radius, count=_SAMPLES) -> np.ndarray:
+    """Points along arcs and legs in the plane of ``tangent`` and ``side`` (N, 3) [m]."""
+    pos = np.asarray(start, dtype=float)
+    psi = float(heading)
+    out = [pos[None]]
+    for sign, end, length in pieces:
+        s = np.linspace(0.0, length, count + 1)[1:]
+        if sign == 0 or length == 0.0:
+            d = _rotate_in_plane(tangent, side, psi)
+            pts = pos + np.outer(s, d)
+        else:
+            ang = psi + sign * s / radius
+            # integral of (cos psi, sin psi) ds at d psi / ds = sign / radius
+            du = (np.sin(ang) - math.sin(psi)) * radius * sign
+            dv = -(np.cos(ang) - math.cos(psi)) * radius * sign
+            pts = pos + np.outer(du, tangent) + np.outer(dv, side)
+            psi = end
+        out.append(pts)
+        pos = pts[-1]
+    return np.concatenate(out)
+
+
+class ClutterGuidance:
+    """The CCM law over a field of obstacles, as the sensor reports them (Sec. 7.1).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The field, with a numeric ``r_sphere`` (:func:`~ccm_opt.sim.scenario.resolve_radius`),
+        in the horizontal or vertical plane; one obstacle or several
+        (``scenario.obstacles``), static and moving mixed.
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The single-obstacle maneuver flown against each threat.
+    dynamics : VehicleDynamics, optional
+        The vehicle model (the point mass, state 6); default the scenario's.
+    transition : {"heading", "distance"}, default "heading"
+        How region 3 of each three-arc maneuver ends (Sec. 5.1).
+    return_radius : float, optional
+        Radius of the arcs back to the commanded line [m]. Default: the thesis's R2 of the
+        scenario on its path (``(dd**2 - r_sphere**2) / (2 r_sphere)``, Eq. 4.8), at least
+        ``V**2 / a_max``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming the parameter: a 3D scenario, an unknown maneuver or transition, a
+        non-positive ``return_radius``, or dynamics other than the point mass.
+
+    Notes
+    -----
+    *Threat order.* A known obstacle ``k`` at ``c_k`` with velocity ``u_k`` is a threat when
+    the straight flight at the vehicle's velocity ``v`` enters its sphere:
+    ``collision_cone(c_k - p, v - u_k, r_sphere)`` gives a miss distance below
+    ``r_sphere (1 - TANGENT_TOL)`` and a time to closest approach ``t_k > 0``. The threat
+    with the smallest ``t_k`` is avoided first; a tie goes to the lower index.
+
+    *Enclosing sphere.* For equal spheres the smallest sphere enclosing a group is the
+    smallest ball around their centres, of radius ``rho_c``, grown by ``r_sphere``; it
+    contains every member's sphere, so keeping it keeps them all, and no smaller sphere
+    does. Its physical core (the radius passed to the radius problem on a late detection)
+    is ``rho_c + max r_obstacle``. Only static obstacles are grouped: a moving one has no
+    fixed enclosing sphere; it is avoided alone, by the intruder law.
+
+    *Late detection.* At a range ``d`` the three arcs around a sphere of radius ``R`` need
+    ``R2 = (d**2 - R**2) / (2 R) >= k = V**2 / a_max`` (Eq. 6.10), i.e.
+    ``R <= R_max(d) = d**2 / (k + sqrt(k**2 + d**2))``. When the sphere asked for is larger,
+    the radius is re-sized by ``optimize_radius(V, d, R_lo, a_max)``, ``R_lo`` the
+    physical radius (the core of an enclosing sphere), which also keeps region 2 within
+    ``a_max`` (Eq. 6.9, ``R >= k``). When ``max(R_lo, k) > R_max(d)`` no radius is feasible:
+    ``R_max(d) >= R_lo`` needs ``d >= sqrt(R_lo**2 + 2 k R_lo)``, the range reported as
+    ``needed_range``; the vehicle turns at ``a_max`` away from the threat until its range
+    rate to it rises through 0.
+
+    *Re-planning.* A plan from a state off the commanded line returns the vehicle to the line
+    of flight it was planned on; the return to the commanded line (:func:`return_path`) comes
+    after the last threat, flown only when its path keeps every known sphere (else the
+    vehicle flies on straight, a detection distance at a time, and checks again).
+
+    Examples
+    --------
+    >>> from ccm_opt import Obstacle, Scenario, simulate
+    >>> field = Scenario([0, 0, 0], [30, 0, 0], obstacles=[Obstacle([400, 10, 0]),
+    ...                  Obstacle([900, -15, 0])], r_sphere=50.0, detection_distance=150.0)
+    >>> traj = simulate(field)
+    >>> traj.status, [m.kind for m in traj.maneuvers]
+    ('ok', ['avoid', 'avoid'])
+    """
+
+    clock = True
+    watches = True
+    command = clocked_turn_command
+
+    def __init__(
+        self,
+        scenario,
+        maneuver: str = "curvature",
+        dynamics=None,
+        transition: str = "heading",
+        return_radius: float | None = None,
+    ) -> None:
+        if maneuver not in MANEUVERS:
+            raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
+        if transition not in TRANSITIONS:
+            raise InvalidParameterError(
+                "transition", transition, f"must be one of {list(TRANSITIONS)}"
+            )
+        if scenario.plane == "3d":
+            raise InvalidParameterError(
+                "scenario.plane", "3d", "the clutter law flies the horizontal or vertical plane"
+            )
+        if not isinstance(scenario.r_sphere, float):
+            raise InvalidParameterError(
+                "scenario.r_sphere", scenario.r_sphere, "must be resolved (resolve_radius)"
+            )
+        dynamics = scenario.vehicle.dynamics if dynamics is None else dynamics
+        if getattr(dynamics, "state_size", None) != 6 or dynamics.command_size != 3:
+            raise InvalidParameterError(
+                "dynamics", dynamics, "the clutter law commands the point mass (state 6)"
+            )
+        self.dynamics = dynamics
+        self.scenario = scenario
+        self.maneuver = maneuver
+        self.transition = transition
+        rs, dd, speed = scenario.r_sphere, scenario.detection_distance, scenario.speed
+        self._k = speed**2 / scenario.vehicle.a_max  # V^2 / a_max (0 without a limit)
+        if return_radius is None:
+            return_radius = max((dd**2 - rs**2) / (2 * rs), self._k)
+        elif not (isinstance(return_radius, int | float) and return_radius > 0):
+            raise InvalidParameterError("return_radius", return_radius, "must be > 0")
+        self.return_radius = float(return_radius)
+        self._motion = [_motion_parameters(ob) for ob in scenario.obstacles]
+        self._nbreak = max(len(m[2]) for m in self._motion)
+        self.signals = intruder_signals(self._nbreak)
+        self.tangent, self.side = plane_frame(scenario)
+        self.normal = np.cross(self.tangent, self.side)
+        self.origin = np.asarray(scenario.start, dtype=float)
+        self.region = Region.CRUISE
+        self.plan = None
+        self.maneuvers: list[ClutterManeuver] = []
+        self._detected: dict[int, tuple[float, float]] = {}
+        self._radius: dict[int, float] = {}
+        self._mode = "cruise"  # cruise, avoid, escape, return, hold, straight, rejoined
+        self._sub = None  # the single-obstacle law of the current avoid maneuver
+        self._group: tuple[int, ...] = ()
+        self._laws: list[RegionLaw] = []  # own laws (escape, return, hold)
+        self._params: list[np.ndarray] = []  # their signal parameters (absolute positions)
+        self._time = 0.0
+        self._trouble: list[tuple[str, str]] = []
+        self._sub_reviews: list = []
+        self._log: list[tuple[float, np.ndarray]] = [(0.0, np.zeros(3))]  # cruise from t = 0
+
+    # ----------------------------------------------------------------- the seam
+    def initial_state(self) -> np.ndarray:
+        """The vehicle's state in the commanded flight at the start."""
+        return self.dynamics.initial_state(self.scenario.start, self.scenario.velocity)
+
+    def law(self) -> RegionLaw:
+        """The law of the current region (the single-obstacle law's while avoiding)."""
+        if self._mode == "avoid":
+            return self._sub.law()
+        if self._laws:
+            return self._laws[0]
+        return RegionLaw(int(self.region), (0.0, 0.0, 0.0), math.inf, None, -1, 0.0,
+                         math.inf, "")  # fmt: skip
+
+    def command_parameters(self) -> np.ndarray:
+        """Turn-rate vector of the current region."""
+        return np.asarray(self.law().turn_rate, dtype=float)
+
+    def signal_parameters(self, origin=None) -> np.ndarray:
+        """The parameters of :func:`~ccm_opt.sim.guidance.intruder.intruder_signals`.
+
+        ``[c0, u0, dd, path origin, n, ell, breakpoints]``, positions relative to ``origin``:
+        the single-obstacle law's while avoiding (a static law's with ``u0 = 0`` and no
+        breakpoints), else those of the current region's own law.
+        """
+        base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
+        if self._mode == "avoid":
+            q = np.asarray(self._sub.signal_parameters(base), dtype=float)
+            if not getattr(self._sub, "clock", False):  # the static layout, 11 entries
+                q = np.concatenate([q[0:3], np.zeros(3), q[3:11]])
+        elif self._params:
+            q = self._params[0].copy()
+            q[0:3] -= base
+            q[7:10] -= base
+        else:
+            q = np.zeros(14)
+        pad = 14 + 4 * self._nbreak - len(q)
+        return np.concatenate([q, np.zeros(pad)]) if pad else q
+
+    def detects(self, state) -> bool:
+        """Whether any obstacle is within dd of the start and closing (the replay asks the
+        sensor instead: this law ``watches``)."""
+        return bool(self.watched_detections(0.0, state))
+
+    def watched(self) -> list[int]:
+        """The obstacles not detected yet (the replay asks the sensor for these only)."""
+        return [k for k in range(len(self.scenario.obstacles)) if k not in self._detected]
+
+    def watched_detections(self, time, state) -> list[int]:
+        """The perfect sensor's detections at ``(time, state)``: within dd, closing."""
+        pos, vel = np.asarray(state[0:3], dtype=float), np.asarray(state[3:6], dtype=float)
+        seen = []
+        for k in self.watched():
+            ob = self.scenario.obstacles[k]
+            if (ob.pop_up_time or 0.0) > time:
+                continue
+            rel = ob.position(time) - pos
+            if (
+                np.linalg.norm(rel) <= self.scenario.detection_distance
+                and rel @ (vel - ob.velocity(time)) > 0
+            ):
+                seen.append(k)
+        return seen
+
+    def sense(self, time: float, state, seen) -> tuple[Event, np.ndarray]:
+        """The sensor reported the obstacles ``seen`` at ``(time, state)``: decide again.
+
+        Parameters
+        ----------
+        time : float
+            Time of the detection [s].
+        state : array_like (6,)
+            The vehicle's state there.
+        seen : sequence of int
+            The newly detected obstacles (indices into ``scenario.obstacles``).
+
+        Returns
+        -------
+        event : Event
+            The detection (and the maneuver it starts, if any).
+        state : ndarray
+            The state after it (a sharp turn's jump applied).
+        """
+        state = np.array(state, dtype=float)
+        pos = state[0:3]
+        for k in seen:
+            ob = self.scenario.obstacles[k]
+            self._detected[k] = (float(time), float(np.linalg.norm(ob.position(time) - pos)))
+        names = "+".join(str(k) for k in sorted(seen))
+        label = f"obstacle {names} detected"
+        if self._mode == "avoid" and not self._conflicts(time, seen):
+            region = int(self.region)
+            return Event(float(time), f"{label} (maneuver kept)", region, region), state
+        return self._decide(time, state, f"{label}: re-planned" if self._mode == "avoid"
+                            else label)  # fmt: skip
+
+    def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
+        """End the current region at ``(time, state)`` (its signal crossed zero)."""
+        state = np.array(state, dtype=float)
+        self._time = float(time)
+        if self._mode == "avoid":
+            event, state = self._sub.switch(time, state)
+            self.region = Region(int(self._sub.region))
+            if self._sub.region != Region.REJOINED:
+                self._record(time, self._sub.law().turn_rate)
+                return event, state
+            done = f"maneuver {len(self.maneuvers) - 1} ended ({event.name})"
+            after, state = self._decide(time, state, done)
+            return Event(float(time), done, event.region_from, after.region_to,
+                         event.heading_jump + after.heading_jump), state  # fmt: skip
+        law = self._laws.pop(0)
+        self._params.pop(0)
+        if self._laws:
+            nxt = self._laws[0].region
+            self._record(time, self._laws[0].turn_rate)
+            return Event(float(time), law.end_event, int(law.region), int(nxt)), state
+        return self._decide(time, state, law.end_event)
+
+    def flown(self, states, regions) -> tuple[np.ndarray, np.ndarray]:
+        """Velocity and the commanded turn-rate vector of each sample (from the log)."""
+        states = np.asarray(states, dtype=float)
+        velocity = states[:, 3:6].copy()
+        times = states[:, 6]
+        log = self._log
+        starts = np.array([t0 for t0, _ in log])
+        omegas = np.array([om for _, om in log])
+        idx = np.searchsorted(starts, times, side="right") - 1
+        # a switch is sampled twice, end of one law then start of the next: the first of the
+        # pair belongs to the law that ends there
+        twin = np.flatnonzero(np.diff(times) == 0.0)
+        twin = twin[(idx[twin] > 0) & (starts[np.maximum(idx[twin], 0)] == times[twin])]
+        idx[twin] -= 1
+        return velocity, omegas[np.clip(idx, 0, len(log) - 1)]
+
+    def status(self, t_final: float, failed: bool) -> list[tuple[str, str]]:
+        """Infeasible avoidance, and a flight that ended before the maneuvers did."""
+        found = list(self._trouble)
+        if self._mode not in ("cruise", "rejoined", "straight") and not failed:
+            found.append(
+                ("Simulation_Incomplete", f"t_final={t_final:g} s came before the maneuvers "
+                 f"ended (in a {self._mode} maneuver, region {int(self.region)})")
+            )  # fmt: skip
+        return found
+
+    def review(self, trajectory) -> list[tuple[str, str]]:
+        """What the single-obstacle laws report (``Cannot_Keep_Sphere`` of an intruder)."""
+        found = []
+        for sub in self._sub_reviews:
+            found.extend(sub.review(trajectory))
+        return found
+
+    # ----------------------------------------------------------------- results
+    def encounters(self) -> tuple[ObstacleEncounter, ...]:
+        """One :class:`ObstacleEncounter` per obstacle of the field."""
+        out = []
+        for k in range(len(self.scenario.obstacles)):
+            t_det, r_det = self._detected.get(k, (math.nan, math.nan))
+            by = tuple(m.index for m in self.maneuvers if k in m.threats)
+            out.append(ObstacleEncounter(k, k in self._detected, t_det, r_det, by,
+                                         self._radius.get(k, self.scenario.r_sphere)))  # fmt: skip
+        return tuple(out)
+
+    # ----------------------------------------------------------------- decisions
+    def _record(self, time, omega) -> None:
+        """The commanded turn-rate vector from ``time`` on (the log :meth:`flown` reads)."""
+        if self._log and self._log[-1][0] == float(time):
+            self._log.pop()  # decided again at the same instant: the last decision holds
+        self._log.append((float(time), np.asarray(omega, dtype=float)))
+
+    def _threats(self, time, pos, vel, exclude=()) -> list[tuple[float, int]]:
+        """Known obstacles the straight flight enters the sphere of: ``(t_close, k)``."""
+        rs = self.scenario.r_sphere
+        found = []
+        for k in self._detected:
+            if k in exclude:
+                continue
+            ob = self.scenario.obstacles[k]
+            rel = ob.position(time) - pos
+            cone = scalar_call(collision_cone, rel, vel - ob.velocity(time), rs)
+            miss, t_close = float(cone["miss_distance"]), float(cone["time_to_closest"])
+            if t_close > 0 and miss < rs * (1.0 - TANGENT_TOL):
+                found.append((t_close, k))
+        return sorted(found)
+
+    def _conflicts(self, time, seen) -> bool:
+        """Whether the rest of the current plan enters the sphere of an obstacle in ``seen``."""
+        plan = self._sub.plan
+        end = plan.detection_time + float(np.sum(plan.duration))
+        times = np.linspace(time, max(end, time), 3 * _SAMPLES + 1)
+        path = planned_path(self._sub.scenario, plan, times, self.maneuver)[0]
+        return self._enters(times, path, seen) is not None
+
+    def _enters(self, times, path, which) -> int | None:
+        """The first obstacle in ``which`` whose sphere the sampled path enters (or None)."""
+        rs = self.scenario.r_sphere
+        for k in which:
+            ob = self.scenario.obstacles[k]
+            dist = np.linalg.norm(path - ob.position(times), axis=1)
+            if np.any(dist < rs * (1.0 - _CLEAR_TOL)):
+                return k
+        return None
+
+    def _decide(self, time, state, reason) -> tuple[Event, np.ndarray]:
+        """From ``(time, state)``: avoid the first threat, or return to the line, or fly on."""
+        region0 = int(self.region)
+        pos, vel = state[0:3], state[3:6]
+        threats = self._threats(time, pos, vel)
+        if threats:
+            return self._avoid(time, state, threats[0][1], reason, region0)
+        self._sub = None
+        offset, heading, n = self._line_offset(pos, vel)
+        speed = float(np.linalg.norm(vel))
+        on_line = offset <= _ON_LINE_TOL * self.scenario.detection_distance
+        if on_line and abs(heading) <= _ON_LINE_TOL:
+            self._mode = "rejoined" if self.maneuvers else "cruise"
+            self.region = Region.REJOINED if self.maneuvers else Region.CRUISE
+            self._laws, self._params = [], []
+            self._record(time, np.zeros(3))
+            return Event(float(time), reason, region0, int(self.region)), state
+        pieces, _ = return_path(offset, heading, self.return_radius)
+        path = _path_points(pos, self.tangent, n, heading, pieces, self.return_radius)
+        length = sum(p[2] for p in pieces)
+        times = time + np.linspace(0.0, length / speed, len(path))
+        blocker = self._enters(times, path, list(self._detected))
+        if blocker is not None:  # fly on straight, a detection distance, and look again
+            self._mode, self.region = "straight", Region.CRUISE
+            self._hold(time, pos, vel, blocker)
+            return Event(float(time), f"{reason}; return blocked by obstacle {blocker}",
+                         region0, 0), state  # fmt: skip
+        self._start_return(time, pos, pieces, heading, n, speed)
+        return Event(float(time), f"{reason}; return to the commanded line", region0, 3), state
+
+    def _line_offset(self, pos, vel):
+        """Offset from the commanded line (>= 0), heading from it, and the side measured."""
+        y = float((pos - self.origin) @ self.side)
+        psi = math.atan2(float(vel @ self.side), float(vel @ self.tangent))
+        sign = 1.0 if y > 0 or (y == 0 and psi >= 0) else -1.0
+        return abs(y), sign * psi, sign * self.side
+
+    def _hold(self, time, pos, vel, blocker) -> None:
+        """Straight flight until the distance to ``blocker`` grows by a detection distance."""
+        ob = self.scenario.obstacles[blocker]
+        dist = float(np.linalg.norm(ob.position(time) - pos))
+        c0, u0, breaks = self._motion[blocker]
+        q = np.concatenate([c0, u0, [dist + self.scenario.detection_distance], self.origin,
+                            np.zeros(3), [0.0], breaks.ravel()])  # fmt: skip
+        law = RegionLaw(0, (0.0, 0.0, 0.0), math.inf, "detection", +1, 0.0,
+                        self.scenario.detection_distance / self.scenario.speed,
+                        f"clear of obstacle {blocker}")  # fmt: skip
+        self._laws, self._params = [law], [q]
+        self._record(time, np.zeros(3))
+
+    def _start_return(self, time, pos, pieces, heading, n, speed) -> None:
+        """The regions of the return (:func:`return_path`), each ended by a signal."""
+        t, rho = self.tangent, self.return_radius
+        b = np.cross(t, n)  # a positive turn about b takes t towards n
+        laws, params = [], []
+        psi = heading
+        for k, (sign, end, length) in enumerate(pieces):
+            if sign == 0:
+                ell = rho * (1.0 - math.cos(end))
+                law = RegionLaw(3, (0.0, 0.0, 0.0), math.inf, "path_offset", -1, ell,
+                                length / speed, "return: turn back")  # fmt: skip
+                nn = n
+            else:
+                nn = _rotate_in_plane(n, -t, end)  # v . nn = V sin(psi - end)
+                omega = tuple(float(x) + 0.0 for x in sign * (speed / rho) * b)
+                last = k == len(pieces) - 1
+                name = "commanded line regained" if last else "return: heading reached"
+                law = RegionLaw(3, omega, rho, "heading_offset", sign, 0.0, length / speed,
+                                name)  # fmt: skip
+                ell = 0.0
+                psi = end
+            q = np.concatenate([np.zeros(3), np.zeros(3), [self.scenario.detection_distance],
+                                self.origin, nn, [ell], np.zeros(4 * self._nbreak)])  # fmt: skip
+            laws.append(law)
+            params.append(q)
+        del psi
+        self._laws, self._params = laws, params
+        self._mode, self.region = "return", Region.REGION3
+        self.maneuvers.append(ClutterManeuver(len(self.maneuvers), "return", float(time), (),
+                                              np.full(3, np.nan), math.nan, math.nan, None,
+                                              True, False, math.nan, "return"))  # fmt: skip
+        self._record(time, laws[0].turn_rate)
+
+    def _group_of(self, time, first) -> tuple[int, ...]:
+        """``first`` and the known static obstacles whose spheres overlap its group's."""
+        ob = self.scenario.obstacles[first]
+        if is_moving(ob):
+            return (first,)
+        static = [k for k in self._detected if not is_moving(self.scenario.obstacles[k])]
+        centers = np.array([self.scenario.obstacles[k].position(time) for k in static])
+        for group in overlap_clusters(centers, self.scenario.r_sphere):
+            members = tuple(sorted(static[j] for j in group))
+            if first in members:
+                return members
+        return (first,)  # pragma: no cover - first is static and known
+
+    def _avoid(self, time, state, first, reason, region0) -> tuple[Event, np.ndarray]:
+        """Plan against the threat ``first`` (and its group) from ``(time, state)``."""
+        group = self._group_of(time, first)
+        while True:
+            target = self._target(time, group)
+            sub, entry, switched = self._sub_law(time, state, group, target, reason)
+            if sub is None:  # infeasible: turn away at a_max
+                return self._escape(time, state, group, target, entry, reason, region0)
+            plan = sub.plan
+            if not plan.needed:  # the sub-law's own cone test finds the path tangent
+                break
+            end = plan.detection_time + float(np.sum(plan.duration))
+            times = np.linspace(time, end, 3 * _SAMPLES + 1)
+            path = planned_path(sub.scenario, plan, times, self.maneuver)[0]
+            others = [k for k in self._detected if k not in group
+                      and not is_moving(self.scenario.obstacles[k])]  # fmt: skip
+            hit = self._enters(times, path, others)
+            alone = is_moving(self.scenario.obstacles[first])
+            if hit is None or len(group) >= _MAX_GROUP or alone:
+                break
+            group = tuple(sorted({*group, hit, *self._group_of(time, hit)}))
+        event, new_state = switched
+        self._laws, self._params = [], []
+        if not sub.plan.needed:
+            self._sub, self._mode, self.region = None, "straight", Region.CRUISE
+            self._record(time, np.zeros(3))
+            return Event(float(time), f"{reason} (path tangent: flown on)", region0, 0), state
+        self._sub, self._group = sub, group
+        self._sub_reviews.append(sub)
+        self._mode = "avoid"
+        self.region = Region(int(sub.region))
+        self.plan = self.plan or sub.plan
+        entry = dataclasses.replace(entry, plan=sub.plan, index=len(self.maneuvers))
+        self.maneuvers.append(entry)
+        for k in group:
+            own = entry.radius if len(group) == 1 else self.scenario.r_sphere
+            self._radius[k] = min(self._radius.get(k, math.inf), own)
+        self._record(time, sub.law().turn_rate)
+        names = "+".join(str(k) for k in group)
+        what = "enclosing sphere of obstacles" if len(group) > 1 else "obstacle"
+        text = f"{reason}; avoid {what} {names}"
+        if entry.resized:
+            text += f" (radius re-sized to {entry.radius:.6g} m)"
+        return Event(float(time), text, region0, int(self.region), event.heading_jump), new_state
+
+    def _target(self, time, group) -> tuple[np.ndarray, float, float]:
+        """Centre, sphere radius and physical core radius of the group at ``time``."""
+        obs = [self.scenario.obstacles[k] for k in group]
+        rs = self.scenario.r_sphere
+        if len(obs) == 1:
+            return np.asarray(obs[0].position(time), dtype=float), rs, obs[0].radius
+        centers = np.array([ob.position(time) for ob in obs])
+        center, rho = enclosing_sphere(centers, 0.0)
+        return np.asarray(center, dtype=float), rho + rs, rho + max(ob.radius for ob in obs)
+
+    def _sub_law(self, time, state, group, target, reason):
+        """The single-obstacle law planned from ``state`` against ``target``, switched into
+        its region 1; or ``(None, entry)`` when no radius is feasible at this range."""
+        center, radius, core = target
+        pos, vel = state[0:3], state[3:6]
+        speed = float(np.linalg.norm(vel))
+        dist = float(np.linalg.norm(center - pos))
+        k = self._k
+        r_max = dist**2 / (k + math.sqrt(k * k + dist * dist)) if math.isfinite(k) else 0.0
+        resized = False
+        first = self.scenario.obstacles[group[0]]
+        moving = is_moving(first)
+        needed = math.nan
+        feasible = radius < dist and (k == 0.0 or radius <= r_max * (1 + 1e-12))
+        if not feasible and not moving:
+            sol = optimize_radius(speed, max(dist, 1e-9), core, self.scenario.vehicle.a_max,
+                                  objective=self.scenario.objective)  # fmt: skip
+            if sol.feasible and sol.r_sphere < dist:
+                radius, resized, feasible = float(sol.r_sphere), True, True
+        if not feasible and not moving:
+            low = max(core, k)
+            needed = math.sqrt(low * low + 2.0 * k * low)
+        entry = ClutterManeuver(0, "avoid" if feasible or moving else "escape", float(time),
+                                tuple(group), center, float(radius), dist, None, bool(feasible),
+                                resized, needed, reason)  # fmt: skip
+        if not feasible and not moving:
+            return None, entry, None
+        sub_scenario = self.scenario.replace(
+            start=tuple(pos), velocity=tuple(vel), r_sphere=float(radius),
+            detection_distance=max(self.scenario.detection_distance, dist * (1 + 1e-9)),
+            obstacles=[first if len(group) == 1 else Obstacle(tuple(center), core)],
+            radius_solution=None, name="",
+        )  # fmt: skip
+        law = IntruderGuidance if moving else ReactiveGuidance
+        sub = law(sub_scenario, self.maneuver, self.dynamics, self.transition)
+        return sub, entry, sub.switch(time, state)
+
+    def _escape(self, time, state, group, target, entry, reason, region0):
+        """Turn at ``a_max`` away from the threat until the range rate to it rises through 0."""
+        center = target[0]
+        pos, vel = state[0:3], state[3:6]
+        speed = float(np.linalg.norm(vel))
+        t_dir = vel / speed
+        side = self.side - t_dir * float(self.side @ t_dir)
+        side /= np.linalg.norm(side)
+        lateral = float((center - pos) @ side)
+        n = -math.copysign(1.0, lateral) if lateral != 0.0 else 1.0
+        b = np.cross(t_dir, n * side)
+        a_max = self.scenario.vehicle.a_max
+        rate = a_max / speed if math.isfinite(a_max) else 0.0
+        omega = tuple(float(x) + 0.0 for x in rate * b)
+        if len(group) == 1:
+            c0, u0, breaks = self._motion[group[0]]
+        else:
+            c0, u0, breaks = center, np.zeros(3), np.zeros((self._nbreak, 4))
+        pad = np.zeros((self._nbreak - len(breaks), 4))
+        q = np.concatenate([c0, u0, [self.scenario.detection_distance], self.origin,
+                            np.zeros(3), [0.0], breaks.ravel(), pad.ravel()])  # fmt: skip
+        law = RegionLaw(1, omega, speed / rate if rate else math.inf, "range_rate", +1, 0.0,
+                        math.pi / max(rate, 1e-9), "threat passed (escape ended)")  # fmt: skip
+        self._laws, self._params = [law], [q]
+        self._mode, self.region = "escape", Region.REGION1
+        self._sub = None
+        self.maneuvers.append(dataclasses.replace(entry, index=len(self.maneuvers), kind="escape"))
+        names = "+".join(str(k) for k in group)
+        self._trouble.append(
+            ("Avoidance_Infeasible", f"obstacle {names} detected at {entry.range:.6g} m: no "
+             f"avoidance radius is feasible within a_max there (a detection range of "
+             f"{entry.needed_range:.6g} m was needed, {entry.needed_range - entry.range:.6g} m "
+             f"more); turned at a_max away from it")
+        )  # fmt: skip
+        self._record(time, omega)
+        return Event(float(time), f"{reason}; escape from obstacle {names} at a_max", region0,
+                     1), state  # fmt: skip
+
+
+__test__ = doctests(globals())

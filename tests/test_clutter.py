@@ -1,0 +1,222 @@
+"""The CCM in a cluttered world: several obstacles, pop-ups, late detection (ClutterGuidance)."""
+
+import math
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ccm_opt
+from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Sensor, Vehicle, simulate
+from ccm_opt.sim.guidance.clutter import ClutterGuidance, return_path
+from ccm_opt.sim.trajectory import CONTACT_TOL
+
+R, DD, V = 50.0, 150.0, 30.0
+
+
+def field(*obstacles, dd=DD, a_max=math.inf, **kw) -> Scenario:
+    return Scenario([0, 0, 0], [V, 0, 0], obstacles=list(obstacles), r_sphere=R,
+                    detection_distance=dd, vehicle=Vehicle(a_max=a_max), **kw)  # fmt: skip
+
+
+def kept(traj, tol=CONTACT_TOL):
+    """Every obstacle's clearance from its radius in force, to tol r_sphere."""
+    return bool((traj.obstacle_metrics()["clearance"] >= -tol * R).all())
+
+
+# --------------------------------------------------------------------- reductions
+def test_one_obstacle_in_a_list_is_todays_scenario_and_replay():
+    s = ccm_opt.thesis.scenario(1)
+    listed = s.replace(obstacles=[s.obstacle])
+    assert listed == s and listed.obstacle == s.obstacle
+    a, b = simulate(s), simulate(listed)
+    assert np.array_equal(a.position, b.position) and a.events == b.events
+
+
+@pytest.mark.parametrize("number", [1, 2])
+def test_clutter_law_on_one_obstacle_flies_the_thesis_maneuver(number):
+    s = ccm_opt.thesis.scenario(number)
+    today = simulate(s)
+    clutter = simulate(s, guidance=ClutterGuidance(s))
+    assert clutter.status == today.status == "ok"
+    assert len(clutter.t) == len(today.t)
+    # the clutter law integrates the time as a 7th state: the same path to the integrator's
+    # tolerance (measured 5e-8 m), not bit for bit
+    assert np.max(np.abs(clutter.position - today.position)) < 1e-6
+    for e1, e2 in zip(clutter.events, today.events, strict=True):
+        assert abs(e1.time - e2.time) < 1e-8
+    assert clutter.metrics().energy == pytest.approx(today.metrics().energy, rel=1e-8)
+    assert clutter.geometry_error() < 1e-4
+
+
+# --------------------------------------------------------------------- threat order
+def test_earliest_closest_approach_is_avoided_first():
+    # both detected at t = 0 (dd = 800): A (index 0) first in the list, B (index 1) with the
+    # earlier closest approach
+    s = field(Obstacle([700, 20, 0]), Obstacle([200, -30, 0]), dd=800.0)
+    traj = simulate(s)
+    assert traj.maneuvers[0].threats == (1,)
+    assert traj.status == "ok" and kept(traj)
+
+
+def test_a_head_on_intruder_comes_before_a_nearer_static_threat():
+    # C closes at 60 m/s (t_close 6.5 s), D is static (t_close 7.3 s)
+    s = field(Obstacle([220, 25, 0]), Obstacle([390, 0, 0], velocity=[-30, 0, 0]), dd=400.0)
+    traj = simulate(s)
+    assert traj.maneuvers[0].threats == (1,)
+    assert traj.maneuvers[0].plan.planning_radius > 0  # the intruder law's plan
+
+
+def test_an_obstacle_off_the_path_is_no_threat():
+    traj = simulate(field(Obstacle([500, 100, 0]), Obstacle([900, -80, 0])))  # seen, missed
+    assert traj.status == "No_Maneuver" and not traj.maneuvers
+    assert traj.metrics().final_offset == 0.0
+
+
+# --------------------------------------------------------------------- enclosing sphere
+def test_overlapping_spheres_are_avoided_as_their_enclosing_sphere():
+    a, b = np.array([400.0, 30.0, 0.0]), np.array([400.0, -30.0, 0.0])  # 60 m < 2 r_sphere
+    traj = simulate(field(Obstacle(a), Obstacle(b)))
+    first = traj.maneuvers[0]
+    assert first.threats == (0, 1)
+    np.testing.assert_allclose(first.center, 0.5 * (a + b), atol=1e-9)
+    assert first.radius == pytest.approx(30.0 + R, rel=1e-12)
+    # flown around the enclosing sphere, exactly: its closest approach is its radius
+    closest = np.linalg.norm(traj.position - first.center, axis=1).min()
+    assert closest == pytest.approx(first.radius, abs=1e-6 * R)
+    assert traj.status == "ok" and kept(traj)
+
+
+def test_a_static_obstacle_the_plan_would_enter_joins_the_group():
+    # B, known from the start, lies clear of the straight path but on the arcs around A
+    solo = simulate(field(Obstacle([400, 10, 0]), dd=500.0))
+    k = np.argmax(np.abs(solo.position[:, 1]))
+    bump = solo.position[k]
+    b = bump + np.array([0.0, np.sign(bump[1]) * 30.0, 0.0])  # 30 m beyond the widest point
+    traj = simulate(field(Obstacle([400, 10, 0]), Obstacle(b), dd=500.0))
+    assert set(traj.maneuvers[0].threats) == {0, 1}
+    assert traj.status == "ok" and kept(traj)
+
+
+# --------------------------------------------------------------------- re-planning
+def test_a_pop_up_during_region_2_re_plans_from_that_state():
+    solo = simulate(field(Obstacle([400, 10, 0])))
+    t2, t3 = solo.event_time(2), solo.event_time(3)
+    t_pop = 0.5 * (t2 + t3)
+    # on the planned path, 140 m ahead of where the vehicle is at the pop-up
+    k = np.searchsorted(solo.t, t_pop + 140.0 / V)
+    ahead = solo.position[k]
+    popped = Obstacle(ahead + np.array([0.0, 5.0, 0.0]), pop_up_time=float(t_pop))
+    traj = simulate(field(Obstacle([400, 10, 0]), popped))
+    replan = [e for e in traj.events if "re-planned" in e.name]
+    assert replan and replan[0].time == pytest.approx(t_pop, abs=1e-9)
+    assert replan[0].region_from == 2  # it came during region 2
+    table = traj.obstacle_metrics()
+    assert table.loc[1, "detection_time"] == pytest.approx(t_pop, abs=1e-9)
+    assert any(1 in m.threats for m in traj.maneuvers)
+    assert traj.status == "ok" and kept(traj) and traj.metrics().settled
+
+
+def test_a_pop_up_obstacle_is_not_reacted_to_before_it_appears():
+    popped = Obstacle([500, 0, 0], pop_up_time=14.0)  # within dd from t = 11.7 s
+    traj = simulate(field(Obstacle([1500, 300, 0]), popped))
+    first = next(e for e in traj.events if "detected" in e.name)
+    assert first.time == pytest.approx(14.0, abs=1e-9)
+    assert np.all(traj.region[traj.t < 14.0] == 0)
+
+
+def test_an_obstacle_outside_the_footprint_is_never_detected():
+    sensor = Sensor(range=100.0, field_of_view=60.0, rate=None)
+    traj = simulate(field(Obstacle([500, 0, 0]), Obstacle([800, 300, 0])), sensor=sensor)
+    table = traj.obstacle_metrics()
+    assert bool(table.loc[0, "detected"]) and not bool(table.loc[1, "detected"])
+
+
+# --------------------------------------------------------------------- late detection
+def test_a_late_detection_re_sizes_the_radius_at_the_actual_range():
+    a_max = 5 * G0
+    s = field(Obstacle([600, 5, 0], 10.0), Obstacle([2000, 400, 0], 10.0), a_max=a_max)
+    traj = simulate(s, sensor=Sensor(range=60.0, field_of_view=360.0, rate=None))
+    first = traj.maneuvers[0]
+    assert first.resized and first.feasible
+    sol = ccm_opt.optimize_radius(V, first.range, 10.0, a_max)
+    assert first.radius == pytest.approx(sol.r_sphere, rel=1e-9)
+    k = V**2 / a_max  # Eq. 6.10 at the actual range: R_max(d) = d^2 / (k + sqrt(k^2 + d^2))
+    assert first.radius <= first.range**2 / (k + math.hypot(k, first.range)) * (1 + 1e-9)
+    assert traj.status == "Sphere_Reduced"
+    assert kept(traj)  # the re-sized sphere is kept
+    assert traj.a_lat_peak <= a_max * (1 + 1e-9)
+
+
+def test_no_feasible_radius_turns_away_at_a_max_and_says_by_how_much():
+    a_max = 5 * G0
+    s = field(Obstacle([600, 5, 0], 10.0), Obstacle([2000, 400, 0], 10.0), a_max=a_max)
+    traj = simulate(s, sensor=Sensor(range=30.0, field_of_view=360.0, rate=None))
+    escape = traj.maneuvers[0]
+    assert escape.kind == "escape" and not escape.feasible
+    k = V**2 / a_max
+    low = max(10.0, k)
+    assert escape.needed_range == pytest.approx(math.sqrt(low**2 + 2 * k * low), rel=1e-12)
+    assert traj.status == "Avoidance_Infeasible"
+    assert f"{escape.needed_range:.6g}" in traj.detail
+    assert traj.a_lat_peak == pytest.approx(a_max, rel=1e-9)
+    assert traj.metrics().settled  # back on the commanded line after the escape
+
+
+# --------------------------------------------------------------------- the return
+@pytest.mark.parametrize("seed", range(8))
+def test_return_path_ends_on_the_line_with_the_commanded_heading(seed):
+    rng = np.random.default_rng(seed)
+    y0, psi0, rho = rng.uniform(0, 400), rng.uniform(-1.4, 1.4), rng.uniform(20, 120)
+    pieces, _ = return_path(y0, psi0, rho)
+    y, psi = y0, psi0  # integrated independently: d psi = sign ds / rho, dy = sin(psi) ds
+    for sign, end, length in pieces:
+        n = 20000
+        ds = length / n
+        for _ in range(n):
+            mid = psi + 0.5 * sign * ds / rho
+            y += math.sin(mid) * ds
+            psi += sign * ds / rho
+        assert psi == pytest.approx(end, abs=1e-9)
+    assert abs(y) < 1e-6 * max(rho, y0) and abs(psi) < 1e-9
+
+
+# --------------------------------------------------------------------- inputs and files
+def test_fields_round_trip_through_toml():
+    s = field(Obstacle([400, 10, 0], 5.0), Obstacle([900, -15, 0], velocity=[-5, 0, 0],
+              pop_up_time=6.0))  # fmt: skip
+    path = Path(tempfile.mkdtemp()) / "field.toml"
+    assert ccm_opt.load_scenario(s.to_toml(path)) == s
+    assert "[[obstacles]]" in path.read_text()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"obstacle": Obstacle([300, 0, 0]), "obstacles": [Obstacle([500, 0, 0])]}, "obstacles"),
+        ({"obstacles": []}, "obstacle"),
+        ({"obstacles": [Obstacle([300, 0, 0]), "x"]}, "obstacles[1]"),
+        ({"obstacles": Obstacle([300, 0, 0])}, "obstacles"),
+        ({"obstacles": [Obstacle([300, 0, 0]), Obstacle([30, 0, 0])]}, "start"),
+        ({"obstacles": [Obstacle([300, 0, 0]), Obstacle([600, 0, 0], 60.0)]}, "r_sphere"),
+        ({"obstacles": [Obstacle([300, 0, 0]), Obstacle([600, 0, 0])], "plane": "3d"}, "plane"),
+    ],
+)
+def test_bad_fields_name_the_parameter(kwargs, name):
+    with pytest.raises(InvalidParameterError) as err:
+        Scenario([0, 0, 0], [V, 0, 0], r_sphere=R, detection_distance=DD, **kwargs)
+    assert err.value.parameter == name
+
+
+def test_a_field_refuses_what_flies_one_obstacle_only():
+    s = field(Obstacle([400, 10, 0]), Obstacle([900, -15, 0]))
+    with pytest.raises(InvalidParameterError) as err:
+        simulate(s, form="thesis")
+    assert err.value.parameter == "form"
+    with pytest.raises(InvalidParameterError) as err:
+        simulate(s, guidance_rate=10.0)
+    assert err.value.parameter == "guidance_rate"
+    with pytest.raises(InvalidParameterError) as err:
+        ClutterGuidance(s, return_radius=0.0)
+    assert err.value.parameter == "return_radius"
