@@ -62,10 +62,11 @@ def test_earliest_closest_approach_is_avoided_first():
 
 def test_a_head_on_intruder_comes_before_a_nearer_static_threat():
     # C closes at 60 m/s (t_close 6.5 s), D is static (t_close 7.3 s)
-    s = field(Obstacle([220, 25, 0]), Obstacle([390, 0, 0], velocity=[-30, 0, 0]), dd=400.0)
+    s = field(Obstacle([220, -25, 0]), Obstacle([390, 0, 0], velocity=[-30, 0, 0]), dd=400.0)
     traj = simulate(s)
     assert traj.maneuvers[0].threats == (1,)
     assert traj.maneuvers[0].plan.planning_radius > 0  # the intruder law's plan
+    assert traj.status == "ok" and kept(traj)
 
 
 def test_an_obstacle_off_the_path_is_no_threat():
@@ -220,3 +221,19 @@ def test_a_field_refuses_what_flies_one_obstacle_only():
     with pytest.raises(InvalidParameterError) as err:
         ClutterGuidance(s, return_radius=0.0)
     assert err.value.parameter == "return_radius"
+
+
+@pytest.mark.parametrize(
+    "tool",
+    [
+        lambda s: ccm_opt.ReactiveGuidance(s),
+        lambda s: ccm_opt.ConeGuidance(s),
+        lambda s: ccm_opt.optimal_avoidance(s),
+        lambda s: ccm_opt.compare_forms(s),
+    ],
+)
+def test_single_obstacle_tools_refuse_a_field_naming_it(tool):
+    s = field(Obstacle([400, 10, 0]), Obstacle([900, -15, 0]))
+    with pytest.raises(InvalidParameterError) as err:
+        tool(s)
+    assert err.value.parameter == "scenario" and "2 obstacles" in str(err.value)

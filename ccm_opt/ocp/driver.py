@@ -569,6 +569,7 @@ def _arguments(function, scenario, n_intervals, warm_start, space, max_duration,
     (radius resolved), ``max_duration`` as a float or inf, and the Ipopt options' key."""
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    scenario.single_obstacle(f"{function}()")
     whole_number("n_intervals", n_intervals, minimum=4)
     whole_number("clearance_samples", clearance_samples, minimum=1)
     check_choice("warm_start", warm_start, WARM_STARTS)

@@ -310,6 +310,39 @@ class Scenario:
         """How many obstacles the scenario holds (``len(obstacles)``)."""
         return len(self.obstacles)
 
+    def single_obstacle(self, what: str) -> Obstacle:
+        """The obstacle of a single-obstacle scenario, for a tool that handles one only.
+
+        Parameters
+        ----------
+        what : str
+            The tool asking (named in the error).
+
+        Returns
+        -------
+        Obstacle
+            ``obstacle``.
+
+        Raises
+        ------
+        InvalidParameterError
+            Naming ``scenario``, when it holds several obstacles.
+
+        Examples
+        --------
+        >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+        >>> thesis_scenario(1).single_obstacle("this tool").center
+        (150.0, 150.0, 10.0)
+        """
+        if self.obstacle is None:
+            raise InvalidParameterError(
+                "scenario",
+                self.name or f"{self.obstacle_count} obstacles",
+                f"holds {self.obstacle_count} obstacles; {what} handles one (a field is flown "
+                "by ClutterGuidance, the default of simulate)",
+            )
+        return self.obstacle
+
     def _resolve_avoidance(self):
         if self.plane != "3d":
             if self.avoidance not in (None, self.plane):

@@ -546,6 +546,9 @@ class FlightPath:
     def plot(self, path=None):
         """The flight and its time histories (:func:`~ccm_opt.plots.replay.plot_replay`).
 
+        A flight through several obstacles (``scenario.obstacle is None``) draws the field
+        instead: :func:`~ccm_opt.plots.clutter.plot_field`.
+
         Parameters
         ----------
         path : str or Path, optional
@@ -555,7 +558,12 @@ class FlightPath:
         -------
         matplotlib.figure.Figure
         """
-        from ..plots.replay import plot_replay  # the plots layer is drawn on request only
+        # the plots layer is drawn on request only
+        if self.scenario.obstacle is None:
+            from ..plots.clutter import plot_field
+
+            return plot_field(self, path)
+        from ..plots.replay import plot_replay
 
         return plot_replay(self, path)
 

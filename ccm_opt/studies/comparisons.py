@@ -168,6 +168,7 @@ def compare_forms(scenario: Scenario, forms: Iterable[str] = FORMS, **options) -
     """
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    scenario.single_obstacle("compare_forms()")
     rows = {form: _row(simulate(scenario, form=form, **options)) for form in _forms(forms)}
     table = pd.DataFrame.from_dict(rows, orient="index", columns=list(COMPARISON_COLUMNS))
     table["status"] = pd.Categorical(table["status"], categories=list(STATUSES))

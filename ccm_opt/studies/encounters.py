@@ -205,6 +205,7 @@ def compare_intruder_laws(scenario: Scenario, laws=LAWS) -> tuple[pd.DataFrame, 
             raise InvalidParameterError("laws", law, f"must be among {list(LAWS)}")
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    scenario.single_obstacle("compare_intruder_laws()")
     rows, flights = {}, {}
     for law in laws:
         if law == "ccm":

@@ -25,6 +25,17 @@ samples given to ``flown`` (to recompute a command that depends on the time); wh
 law is given or returns (``initial_state``, ``detects``, asked at t = 0, and ``switch``, given
 the time) is the vehicle's state alone. The tests fly a minimal law with a clock.
 
+A law that leaves every detection to the sensor (several obstacles, seen at any time) sets
+``watches = True`` and implements ``watched()`` (the indices into ``scenario.obstacles`` it
+still waits for) and ``sense(time, state, seen)`` (the newly detected ones; returns the event
+and the state after it, like ``switch``). The replay then asks the sensor about the watched
+obstacles in every region, not only in cruise (the perfect sensor: within ``dd`` and
+closing; a :class:`~ccm_opt.sim.sensors.Sensor` at its updates), ends the region at the first
+detection and calls ``sense``; the law's own signals still end regions through ``switch``. Such
+a law may also keep ``maneuvers`` and give ``encounters()``, which the replay records on the
+:class:`~ccm_opt.sim.trajectory.Trajectory`
+(:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance` is the one).
+
 Transition rules (Sec. 5.1)
 ---------------------------
 How region 3 ends is the law's *transition rule*, one of :data:`TRANSITIONS`: the commanded

@@ -373,6 +373,8 @@ class ClutterGuidance:
         elif not (isinstance(return_radius, int | float) and return_radius > 0):
             raise InvalidParameterError("return_radius", return_radius, "must be > 0")
         self.return_radius = float(return_radius)
+        # a closest approach this soon is passing now (an escape ends there): not ahead
+        self._ahead = 1e-9 * dd / speed
         self._motion = [_motion_parameters(ob) for ob in scenario.obstacles]
         self._nbreak = max(len(m[2]) for m in self._motion)
         self.signals = intruder_signals(self._nbreak)
@@ -574,7 +576,7 @@ class ClutterGuidance:
             rel = ob.position(time) - pos
             cone = scalar_call(collision_cone, rel, vel - ob.velocity(time), rs)
             miss, t_close = float(cone["miss_distance"]), float(cone["time_to_closest"])
-            if t_close > 0 and miss < rs * (1.0 - TANGENT_TOL):
+            if t_close > self._ahead and miss < rs * (1.0 - TANGENT_TOL):
                 found.append((t_close, k))
         return sorted(found)
 
@@ -588,13 +590,19 @@ class ClutterGuidance:
 
     def _enters(self, times, path, which) -> int | None:
         """The first obstacle in ``which`` whose sphere the sampled path enters (or None)."""
-        rs = self.scenario.r_sphere
+        return self._margins(times, path, which)[0]
+
+    def _margins(self, times, path, which) -> tuple[int | None, float]:
+        """The first obstacle in ``which`` whose sphere the sampled path enters (or None), and
+        the least clearance of the path from their spheres [m] (inf for none)."""
+        rs, first, least = self.scenario.r_sphere, None, math.inf
         for k in which:
             ob = self.scenario.obstacles[k]
-            dist = np.linalg.norm(path - ob.position(times), axis=1)
-            if np.any(dist < rs * (1.0 - _CLEAR_TOL)):
-                return k
-        return None
+            gap = float(np.min(np.linalg.norm(path - ob.position(times), axis=1))) - rs
+            least = min(least, gap)
+            if first is None and gap < -_CLEAR_TOL * rs:
+                first = k
+        return first, least
 
     def _decide(self, time, state, reason) -> tuple[Event, np.ndarray]:
         """From ``(time, state)``: avoid the first threat, or return to the line, or fly on."""
@@ -602,7 +610,7 @@ class ClutterGuidance:
         pos, vel = state[0:3], state[3:6]
         threats = self._threats(time, pos, vel)
         if threats:
-            return self._avoid(time, state, threats[0][1], reason, region0)
+            return self._avoid(time, state, [k for _, k in threats], reason, region0)
         self._sub = None
         offset, heading, n = self._line_offset(pos, vel)
         speed = float(np.linalg.norm(vel))
@@ -692,27 +700,69 @@ class ClutterGuidance:
                 return members
         return (first,)  # pragma: no cover - first is static and known
 
-    def _avoid(self, time, state, first, reason, region0) -> tuple[Event, np.ndarray]:
-        """Plan against the threat ``first`` (and its group) from ``(time, state)``."""
+    def _candidates(self, time, state, first, reason):
+        """The plans against the threat ``first``: with its group, then (when the group's
+        sphere holds the vehicle or the group's plan is infeasible) alone.
+
+        Yields ``(sub, entry, switched, group, margin)``: the single-obstacle law switched
+        into its maneuver (None when no radius is feasible), its :class:`ClutterManeuver`,
+        the event and state of that switch, the obstacles avoided, and the least clearance of
+        the planned path from every other known sphere (static ones at rest, moving ones where
+        they will be) [m]: it keeps them all when ``margin >= -_CLEAR_TOL r_sphere``.
+        """
         group = self._group_of(time, first)
-        while True:
+        tried, merge = set(), True
+        while group not in tried:
+            tried.add(group)
             target = self._target(time, group)
             sub, entry, switched = self._sub_law(time, state, group, target, reason)
-            if sub is None:  # infeasible: turn away at a_max
-                return self._escape(time, state, group, target, entry, reason, region0)
+            if sub is None or not sub.plan.needed:
+                yield sub, entry, switched, group, math.inf if sub is not None else -math.inf
+                if len(group) > 1:  # the enclosing sphere cannot be flown: the threat alone
+                    group, merge = (first,), False
+                continue
             plan = sub.plan
-            if not plan.needed:  # the sub-law's own cone test finds the path tangent
-                break
             end = plan.detection_time + float(np.sum(plan.duration))
             times = np.linspace(time, end, 3 * _SAMPLES + 1)
             path = planned_path(sub.scenario, plan, times, self.maneuver)[0]
-            others = [k for k in self._detected if k not in group
-                      and not is_moving(self.scenario.obstacles[k])]  # fmt: skip
-            hit = self._enters(times, path, others)
-            alone = is_moving(self.scenario.obstacles[first])
-            if hit is None or len(group) >= _MAX_GROUP or alone:
+            others = [k for k in self._detected if k not in group]
+            hit, margin = self._margins(times, path, others)
+            mergeable = (
+                merge
+                and hit is not None
+                and not is_moving(self.scenario.obstacles[hit])
+                and not is_moving(self.scenario.obstacles[first])
+                and len(group) < _MAX_GROUP
+            )
+            if mergeable:  # a static sphere the plan enters joins the group
+                group = tuple(sorted({*group, hit, *self._group_of(time, hit)}))
+                continue
+            yield sub, entry, switched, group, margin
+            if hit is not None and len(group) > 1:
+                group, merge = (first,), False
+
+    def _avoid(self, time, state, threats, reason, region0) -> tuple[Event, np.ndarray]:
+        """Avoid the first of ``threats`` (sorted by closest approach) from ``(time, state)``;
+        if its maneuver enters another known sphere, the first whose maneuver keeps every
+        known sphere; failing that, the feasible one that enters them least; failing that,
+        escape the first."""
+        chosen = best = None
+        keeps = -_CLEAR_TOL * self.scenario.r_sphere
+        for k in threats:
+            for candidate in self._candidates(time, state, k, reason):
+                sub, _, _, _, margin = candidate
+                if sub is not None and (best is None or margin > best[4]):
+                    best = candidate
+                if sub is not None and margin >= keeps:
+                    chosen = candidate
+                    break
+            if chosen is not None:
                 break
-            group = tuple(sorted({*group, hit, *self._group_of(time, hit)}))
+        chosen = chosen or best
+        if chosen is None:  # no radius is feasible: turn away from the first threat at a_max
+            _, entry, _, group, _ = next(self._candidates(time, state, threats[0], reason))
+            return self._escape(time, state, group, entry, reason, region0)
+        sub, entry, switched, group, _ = chosen
         event, new_state = switched
         self._laws, self._params = [], []
         if not sub.plan.needed:
@@ -761,14 +811,16 @@ class ClutterGuidance:
         moving = is_moving(first)
         needed = math.nan
         feasible = radius < dist and (k == 0.0 or radius <= r_max * (1 + 1e-12))
-        if not feasible and not moving:
+        limited = math.isfinite(self.scenario.vehicle.a_max)
+        if not feasible and not moving and limited:
             sol = optimize_radius(speed, max(dist, 1e-9), core, self.scenario.vehicle.a_max,
                                   objective=self.scenario.objective)  # fmt: skip
             if sol.feasible and sol.r_sphere < dist:
                 radius, resized, feasible = float(sol.r_sphere), True, True
         if not feasible and not moving:
+            # without a limit any range beyond the sphere would do; with one, Eq. 6.10's
             low = max(core, k)
-            needed = math.sqrt(low * low + 2.0 * k * low)
+            needed = math.sqrt(low * low + 2.0 * k * low) if limited else radius
         entry = ClutterManeuver(0, "avoid" if feasible or moving else "escape", float(time),
                                 tuple(group), center, float(radius), dist, None, bool(feasible),
                                 resized, needed, reason)  # fmt: skip
@@ -784,9 +836,15 @@ class ClutterGuidance:
         sub = law(sub_scenario, self.maneuver, self.dynamics, self.transition)
         return sub, entry, sub.switch(time, state)
 
-    def _escape(self, time, state, group, target, entry, reason, region0):
+    def _escape(self, time, state, group, entry, reason, region0):
         """Turn at ``a_max`` away from the threat until the range rate to it rises through 0."""
-        center = target[0]
+        first = group[0] if len(group) == 1 else self._threats(time, state[0:3], state[3:6])
+        first = (
+            first
+            if isinstance(first, int)
+            else next((k for _, k in first if k in group), group[0])
+        )  # the member closing first
+        center = np.asarray(self.scenario.obstacles[first].position(time), dtype=float)
         pos, vel = state[0:3], state[3:6]
         speed = float(np.linalg.norm(vel))
         t_dir = vel / speed
@@ -796,12 +854,10 @@ class ClutterGuidance:
         n = -math.copysign(1.0, lateral) if lateral != 0.0 else 1.0
         b = np.cross(t_dir, n * side)
         a_max = self.scenario.vehicle.a_max
-        rate = a_max / speed if math.isfinite(a_max) else 0.0
+        # at a_max; a vehicle without a limit turns on a circle of half the range
+        rate = a_max / speed if math.isfinite(a_max) else 2.0 * speed / max(entry.range, 1e-9)
         omega = tuple(float(x) + 0.0 for x in rate * b)
-        if len(group) == 1:
-            c0, u0, breaks = self._motion[group[0]]
-        else:
-            c0, u0, breaks = center, np.zeros(3), np.zeros((self._nbreak, 4))
+        c0, u0, breaks = self._motion[first]  # its range rate ends the escape
         pad = np.zeros((self._nbreak - len(breaks), 4))
         q = np.concatenate([c0, u0, [self.scenario.detection_distance], self.origin,
                             np.zeros(3), [0.0], breaks.ravel(), pad.ravel()])  # fmt: skip
@@ -812,12 +868,12 @@ class ClutterGuidance:
         self._sub = None
         self.maneuvers.append(dataclasses.replace(entry, index=len(self.maneuvers), kind="escape"))
         names = "+".join(str(k) for k in group)
-        self._trouble.append(
-            ("Avoidance_Infeasible", f"obstacle {names} detected at {entry.range:.6g} m: no "
+        text = ( f"obstacle {names} detected at {entry.range:.6g} m: no "
              f"avoidance radius is feasible within a_max there (a detection range of "
              f"{entry.needed_range:.6g} m was needed, {entry.needed_range - entry.range:.6g} m "
-             f"more); turned at a_max away from it")
-        )  # fmt: skip
+             f"more); turned at a_max away from it")  # fmt: skip
+        if ("Avoidance_Infeasible", text) not in self._trouble:
+            self._trouble.append(("Avoidance_Infeasible", text))
         self._record(time, omega)
         return Event(float(time), f"{reason}; escape from obstacle {names} at a_max", region0,
                      1), state  # fmt: skip

@@ -287,7 +287,7 @@ class ConeGuidance:
 
     def __init__(self, scenario, a_lat=None, gain=1.0) -> None:
         scenario = resolve_radius(scenario)
-        motion = scenario.obstacle.motion
+        motion = scenario.single_obstacle("ConeGuidance").motion
         if isinstance(motion, Static):
             u = np.zeros(3)
         elif isinstance(motion, ConstantVelocity):

@@ -432,6 +432,7 @@ class ReactiveGuidance:
             raise InvalidParameterError(
                 "transition", transition, f"must be one of {list(TRANSITIONS)}"
             )
+        scenario.single_obstacle(type(self).__name__)
         dynamics = scenario.vehicle.dynamics if dynamics is None else dynamics
         if not isinstance(dynamics, VehicleDynamics) or dynamics.command_size != 3:
             raise InvalidParameterError(

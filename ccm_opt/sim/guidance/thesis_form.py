@@ -267,6 +267,7 @@ class ThesisGuidance:
         settle_tol=1e-6,
         transition: str = "heading",
     ):
+        scenario.single_obstacle("ThesisGuidance")
         elevation_band = real_number("elevation_band", elevation_band)
         settle_tol = real_number("settle_tol", settle_tol, positive=True)
         if not 0.0 <= elevation_band < math.pi / 2:
