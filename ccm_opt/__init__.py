@@ -69,7 +69,8 @@ from .studies import encounters, experiment, thesis
 from .studies.comparisons import compare_directions, compare_forms, direction_scenario
 from .studies.encounters import intruder_scenario
 from .studies.experiment import ExperimentResult, direct_experimentation
-from .studies.sweeps import SweepResult, load_sweep, sweep
+from .studies.fields import field_study, fly_field, random_field
+from .studies.sweeps import SweepResult, load_sweep, sweep, sweep_fields
 from .studies.thesis import reproduce_table
 
 avoidance = frames  # the module of flight and avoidance frames, by its earlier name
@@ -125,6 +126,8 @@ __all__ = [
     "direction_scenario",
     "encounters",
     "experiment",
+    "field_study",
+    "fly_field",
     "frames",
     "geometry",
     "guidance",
@@ -141,12 +144,14 @@ __all__ = [
     "optimize_radius_batch",
     "optimize_speed_and_radius",
     "pareto_front",
+    "random_field",
     "reproduce_table",
     "resolve_radius",
     "save_scenario",
     "scenario",
     "simulate",
     "sweep",
+    "sweep_fields",
     "thesis",
     "trajectory",
 ]

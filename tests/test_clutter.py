@@ -237,3 +237,23 @@ def test_single_obstacle_tools_refuse_a_field_naming_it(tool):
     with pytest.raises(InvalidParameterError) as err:
         tool(s)
     assert err.value.parameter == "scenario" and "2 obstacles" in str(err.value)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_planned_path_clearances_are_exact_against_dense_samples(seed):
+    from ccm_opt.sim.guidance.clutter import _plan_pieces
+
+    rng = np.random.default_rng(seed)
+    s = field(Obstacle([400, rng.uniform(-40, 40), 0]), dd=rng.uniform(120, 300))
+    g = ClutterGuidance(s)
+    traj = simulate(s, guidance=g)
+    sub = g._sub_reviews[0]
+    pieces = _plan_pieces(sub, sub.plan, "curvature", sub.plan.detection_time)
+    dense = np.concatenate([piece.sample(20000)[1] for piece in pieces])
+    # the planned arcs are the flown ones (to the integrator's tolerance)
+    flown = traj.position[(traj.region >= 1) & (traj.region <= 3)]
+    assert min(p.distance(flown[len(flown) // 2]) for p in pieces) < 1e-6
+    for point in rng.uniform([0, -300, -20], [900, 300, 20], size=(40, 3)):
+        exact = min(p.distance(point) for p in pieces)
+        brute = np.linalg.norm(dense - point, axis=1).min()
+        assert exact <= brute + 1e-9 and brute - exact < 1e-4

@@ -24,6 +24,7 @@ import ccm_opt.studies.sweeps.executors as executors  # run_chunk is patched whe
 from ccm_opt.cli.sweep import add_sweep_command, run_sweep_command
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.studies.sweeps import SweepIncompleteError, load_sweep, sweep
+from ccm_opt.studies.sweeps.run import sweep_fields
 
 G0 = ccm_opt.G0
 ROOT = Path(__file__).resolve().parents[1]
@@ -431,3 +432,139 @@ def test_ctrl_c_stops_a_kkt_sweep_and_it_resumes(tmp_path):
     res = sweep(**grid, chunk_size=1024, store=store, resume=True)
     assert res.chunks_reused == done and res.chunks_computed == n_chunks - done
     _same(sweep(**grid, chunk_size=1024), res)
+
+
+# ------------------------------------------------------------------------------ field mode
+FIELDS = dict(
+    densities=[4.0, 10.0], sensor_ranges=(None, 150.0), seeds=2, length=800.0, width=300.0
+)
+
+
+def test_field_sweep_rows_are_the_seeded_fields_flown():
+    from ccm_opt.studies.fields import case_seed, field_sensor, fly_field, random_field
+
+    res = sweep_fields(**FIELDS, base_seed=5, chunk_size=3)
+    assert res.mode == "field" and res.dims == ("density", "sensor_range", "seed")
+    assert res.axes["sensor_range"].tolist() == [0.0, 150.0]  # 0.0: the perfect sensor
+    data = res.data
+    assert data["case"].tolist() == list(range(8))
+    assert data["seed"].tolist() == [0, 1] * 4 and str(data["status"].dtype) == "category"
+    for row in data.itertuples():
+        f = random_field(row.density, length=800.0, width=300.0, seed=case_seed(5, row.seed))
+        assert row.name == f.name and row.n_obstacles in (f.obstacle_count, 0)
+        sensor = field_sensor(row.sensor_range)
+        try:
+            expected = fly_field(f, sensor)
+        except ccm_opt.CCMError as err:  # the law may raise: then the row says so
+            assert row.status == "Failed" and type(err).__name__ in row.detail
+            continue
+        for key, value in expected.items():
+            got = getattr(row, key)
+            assert got == value or (isinstance(value, float) and math.isnan(value)
+                                    and math.isnan(got)), key  # fmt: skip
+    # both sensors of one replicate fly the same field, and a replicate's field is the same
+    # in every sweep that has it
+    by_field = data.groupby(["density", "seed"])["name"].nunique()
+    assert (by_field == 1).all()
+    more = sweep_fields(10.0, 150.0, 3, base_seed=5, length=800.0, width=300.0).data
+    kept = data[(data["density"] == 10.0) & (data["sensor_range"] == 150.0)]
+    pd.testing.assert_frame_equal(
+        more[more["seed"] < 2].drop(columns="case").reset_index(drop=True),
+        kept.drop(columns="case").reset_index(drop=True),
+        check_categorical=False,
+    )
+
+
+def test_field_sweep_is_the_same_serial_and_on_workers(tmp_path):
+    serial = sweep_fields(**FIELDS, chunk_size=3)
+    _same(serial, sweep_fields(**FIELDS, chunk_size=3, workers=2))
+    _same(serial, sweep_fields(**FIELDS, chunk_size=3, workers=2, store=tmp_path / "s"))
+    _same(serial, load_sweep(tmp_path / "s"))
+
+
+def test_field_sweep_store_records_its_options_and_resumes(tmp_path, monkeypatch):
+    full = sweep_fields(**FIELDS, chunk_size=3, a_max=math.inf, kind="mixed")
+    real, calls = executors.run_chunk, []
+
+    def interrupt(spec, k, *args):
+        if k == 2:
+            raise KeyboardInterrupt
+        calls.append(k)
+        return real(spec, k, *args)
+
+    monkeypatch.setattr(executors, "run_chunk", interrupt)
+    store = tmp_path / "s"
+    with pytest.raises(KeyboardInterrupt):
+        sweep_fields(**FIELDS, chunk_size=3, a_max=math.inf, kind="mixed", store=store)
+    manifest = json.loads((store / "manifest.json").read_text())
+    assert manifest["mode"] == "field" and manifest["n_chunks"] == 3
+    assert manifest["axes"] == {"density": [4.0, 10.0], "sensor_range": [0.0, 150.0],
+                                "seed": [0.0, 1.0]}  # fmt: skip
+    options = manifest["options"]
+    assert (options["kind"], options["base_seed"]) == ("mixed", 0)
+    assert options["field"]["length"] == 800.0 and options["field"]["a_max"] is None
+    assert options["field"]["intruder_speed"] == [5.0, 15.0]
+    assert options["sensor"] == {"field_of_view": 120.0, "rate": 10.0}
+    partial = load_sweep(store)
+    assert not partial.complete and len(partial) == 6
+    monkeypatch.setattr(executors, "run_chunk", real)
+    res = sweep_fields(**FIELDS, chunk_size=3, a_max=math.inf, kind="mixed", store=store,
+                       resume=True)  # fmt: skip
+    assert (res.chunks_reused, res.chunks_computed) == (2, 1)
+    _same(full, res)
+    with pytest.raises(InvalidParameterError, match=r"options\.kind"):
+        sweep_fields(**FIELDS, chunk_size=3, a_max=math.inf, store=store, resume=True)
+
+
+def test_a_field_case_that_fails_is_recorded_and_the_sweep_goes_on(monkeypatch):
+    real = chunks.fly_field
+
+    def flaky(scenario, sensor=None, **kwargs):
+        if scenario.name == "field-static-d10-s0-1" and sensor is not None:
+            raise RuntimeError("lost")
+        return real(scenario, sensor, **kwargs)
+
+    whole = sweep_fields(**FIELDS).data
+    monkeypatch.setattr(chunks, "fly_field", flaky)
+    data = sweep_fields(**FIELDS).data
+    lost = data["detail"] == "RuntimeError: lost"
+    assert data.loc[lost, ["density", "sensor_range", "seed"]].values.tolist() == [
+        [10.0, 150.0, 1]
+    ]
+    failed = data[lost].iloc[0]
+    assert failed.status == "Failed" and not failed.succeeded and failed.n_obstacles == 0
+    assert math.isnan(failed.energy)
+    pd.testing.assert_frame_equal(data[~lost], whole[~lost], check_categorical=False)
+
+
+@pytest.mark.parametrize(
+    ("change", "parameter"),
+    [
+        ({"densities": [2.0, 2.0]}, "densities"),
+        ({"densities": [-1.0]}, "densities"),
+        ({"densities": [math.nan]}, "densities"),
+        ({"densities": []}, "densities"),
+        ({"sensor_ranges": (None, 0.0)}, "sensor_ranges"),  # both the perfect sensor
+        ({"sensor_ranges": (-5.0,)}, "sensor_ranges"),
+        ({"seeds": 0}, "seeds"),
+        ({"kind": "flying"}, "kind"),
+        ({"base_seed": -1}, "base_seed"),
+        ({"length": 200.0}, "length"),
+        ({"pop_up_fraction": 2.0}, "pop_up_fraction"),
+        ({"chunk_size": 0}, "chunk_size"),
+        ({"workers": 0}, "workers"),
+        ({"resume": True}, "resume"),
+    ],
+)
+def test_bad_field_sweep_input_is_refused_before_any_work(change, parameter, monkeypatch):
+    monkeypatch.setattr(executors, "run_chunk", lambda *a: pytest.fail("work started"))
+    with pytest.raises(InvalidParameterError) as err:
+        sweep_fields(**{**FIELDS, **change})
+    assert err.value.parameter == parameter
+
+
+def test_an_unknown_field_option_is_a_type_error():
+    with pytest.raises(TypeError, match="lenght"):
+        sweep_fields([2.0], lenght=900.0)
+    with pytest.raises(TypeError, match="seed"):
+        sweep_fields([2.0], seed=3)  # the replicates are seeds=, their stream base_seed=

@@ -6,12 +6,15 @@
   optimum, sweeps.
 - :mod:`~ccm_opt.plots.encounters`: flights past a moving obstacle, the detection range an
   intruder needs.
+- :mod:`~ccm_opt.plots.clutter`: a flight through a field of obstacles, and a study over
+  random fields.
 - :mod:`~ccm_opt.plots.figure_set`: :data:`FIGURES` and :func:`write_figures`.
 - :mod:`~ccm_opt.plots.style`: the colors and frames every figure shares.
 
 matplotlib is imported when a figure is drawn, not when this package is imported.
 """
 
+from .clutter import field_footprints, plot_field, plot_field_study
 from .encounters import plot_detection_range, plot_intruder_encounter
 from .figure_set import FIGURES, write_figures
 from .optimization import (
@@ -47,6 +50,7 @@ __all__ = [
     "LIMIT_COLOR",
     "REGION_COLORS",
     "VARIANT_COLORS",
+    "field_footprints",
     "plane_coordinates",
     "plot_avoidance_zone_limits",
     "plot_ccm_vs_optimal",
@@ -55,6 +59,8 @@ __all__ = [
     "plot_detection_distance_study",
     "plot_detection_range",
     "plot_experiment_vs_ipopt",
+    "plot_field",
+    "plot_field_study",
     "plot_intruder_encounter",
     "plot_joint_landscape",
     "plot_maneuver_variants",

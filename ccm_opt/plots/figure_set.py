@@ -11,7 +11,10 @@ studies built on it, every figure computed from the public API when it is called
   (Figs. 33-34); Tables 5 and 7 with their bounds, active constraints and multipliers;
 * the joint speed-radius problem of Sec. 6.4.2: the cost over (V, R_sphere), direct
   experimentation against Ipopt, the energy/time Pareto front;
-* the CCM maneuver against the optimal avoidance trajectory, and sweep heat maps.
+* the CCM maneuver against the optimal avoidance trajectory, and sweep heat maps;
+* a flight through a field of obstacles (Sec. 7.1's pop-up obstacles and detection), with
+  the perfect sensor and with a short-range sensor of narrow field of view
+  (:func:`cluttered_field`, :func:`~ccm_opt.plots.clutter.plot_field`).
 
 The conventions are those of :mod:`ccm_opt.plots.replay`: accelerations in g, angles in degrees,
 lengths in m; the regions keep :data:`~ccm_opt.plots.replay.REGION_COLORS` everywhere (a switch
@@ -30,11 +33,16 @@ from .._validation import check_output_folder, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..optimize.joint import pareto_front
+from ..sim.obstacles import Obstacle
 from ..sim.replay import simulate
+from ..sim.scenario import Scenario
+from ..sim.sensors import Sensor
+from ..sim.vehicles import Vehicle
 from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
 from ..studies.experiment import direct_experimentation
 from ..studies.sweeps import sweep
 from ..studies.thesis import optimality_gap, scenario, study_scenario
+from .clutter import plot_field
 from .encounters import plot_detection_range, plot_intruder_encounter
 from .optimization import (
     plot_ccm_vs_optimal,
@@ -55,7 +63,7 @@ from .studies import (
     plot_speed_study,
 )
 
-__all__ = ["FIGURES", "replay_table3", "write_figures"]
+__all__ = ["FIGURES", "cluttered_field", "replay_table3", "write_figures"]
 
 
 def _replay(number: int):
@@ -130,6 +138,63 @@ def _detection_range():
     return plot_detection_range(table, static_range=float(table["static_need"].iloc[0]))
 
 
+def cluttered_field(a_max: float = 3 * G0) -> Scenario:
+    """The field of the figures ``cluttered_field`` and ``late_detection``: eight obstacles.
+
+    Flying East at 30 m/s (``r_sphere`` 50 m, ``dd`` 150 m, physical radii 10 m): a static
+    obstacle on the line (0), two whose spheres overlap across it (1 and 2,
+    centres 60 m apart: avoided as one enclosing sphere of radius 80 m), one off the line
+    (3), an intruder crossing from the South at 12 m/s (4), one coming head-on at 8 m/s
+    (5), one that pops up at t = 54 s when the vehicle is already within ``dd`` (6), and one
+    60 m off the line at the end (7).
+
+    Parameters
+    ----------
+    a_max : float, default 3 g
+        The vehicle's largest lateral acceleration [m/s^2] (the figures' 3 g: a late
+        detection must re-size the radius of the enclosing sphere).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    InvalidParameterError
+        For a non-positive ``a_max`` (:class:`~ccm_opt.sim.vehicles.Vehicle`).
+
+    Examples
+    --------
+    >>> from ccm_opt.plots.figure_set import cluttered_field
+    >>> s = cluttered_field()
+    >>> s.obstacle_count, s.obstacle is None
+    (8, True)
+    """
+    r = 10.0
+    obstacles = [
+        Obstacle([10.0, 350.0, 0.0], r),
+        Obstacle([-30.0, 700.0, 0.0], r),
+        Obstacle([30.0, 700.0, 0.0], r),
+        Obstacle([-130.0, 520.0, 0.0], r),
+        Obstacle([-400.0, 1000.0, 0.0], r, velocity=[12.0, 0.0, 0.0]),
+        Obstacle([25.0, 1750.0, 0.0], r, velocity=[0.0, -8.0, 0.0]),
+        Obstacle([-15.0, 1650.0, 0.0], r, pop_up_time=54.0),
+        Obstacle([-60.0, 1950.0, 0.0], r),
+    ]
+    return Scenario([0.0, 0.0, 0.0], [0.0, 30.0, 0.0], obstacles=obstacles, r_sphere=50.0,
+                    detection_distance=150.0, vehicle=Vehicle(a_max=a_max),
+                    name="cluttered field")  # fmt: skip
+
+
+def _cluttered_field():
+    return plot_field(simulate(cluttered_field()))
+
+
+def _late_detection():
+    sensor = Sensor(range=110.0, field_of_view=90.0, rate=5.0)
+    return plot_field(simulate(cluttered_field(), sensor=sensor))
+
+
 def _heatmap():
     res = sweep(np.arange(20.0, 201.0, 5.0), np.arange(100.0, 1001.0, 25.0), 50.0, 5 * G0)
     fig = plot_sweep_heatmap(res, "r_sphere", label="optimal r_sphere [m]")
@@ -163,6 +228,11 @@ FIGURES = {
     "sweep_heatmap": (_heatmap, "optimal radius over a (V, dd) sweep"),
     "intruder_encounter": (_intruder_encounter, "a crossing intruder: CCM, cone law, optimum"),
     "detection_range": (_detection_range, "detection range an intruder needs, closing speed"),
+    "cluttered_field": (_cluttered_field, "a field of eight obstacles, the perfect sensor"),
+    "late_detection": (
+        _late_detection,
+        "the same field seen late: sensor range 110 m, field of view 90 deg, 5 Hz",
+    ),
 }
 """Name -> (builder returning a Figure, what it shows) of the figure set."""
 

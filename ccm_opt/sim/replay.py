@@ -295,19 +295,23 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
             hit = int(ks[0]) if len(ks) else None
         lo = 0 if first else 1
         if watch is not None and last >= 1:
-            sensed = _watched(run, out, times, 1, hit if hit is not None else last, base,
-                              watch, ctx)  # fmt: skip
+            t_cap = None
+            if hit is not None and watch.rate is not None:  # its updates before the switch
+                t_cap = _refine(run, out, hit, times, omega, qs, law.signal, ctx)[0]
+            sensed = watch.scan(run, out, times, hit if hit is not None else last, t_cap,
+                                base, ctx)  # fmt: skip
             if sensed is not None:
-                k, t_s, x_s = sensed
-                if hit is not None and k == hit:  # the same step: the earlier of the two
+                k, t_s, x_s, seen = sensed
+                if hit is not None and k == hit and watch.rate is None:  # the same step
                     t_hit, x_hit = _refine(run, out, hit, times, omega, qs, law.signal, ctx)
                     if t_hit < t_s:
                         sensed = None
                 if sensed is not None:
-                    run.add(times[lo:k], _shift(out[:nx, lo:k], base), law.region)
+                    upto = k - 1 if t_s <= times[k - 1] else k
+                    run.add(times[lo:upto], _shift(out[:nx, lo:upto], base), law.region)
                     x_s = _shift(x_s, base)
                     run.add(t_s, x_s, law.region)
-                    return t_s, x_s[: run.nx], True
+                    return t_s, x_s[: run.nx], seen
         if hit is not None:
             run.add(times[lo:hit], _shift(out[:nx, lo:hit], base), law.region)
             if ctx.every:
@@ -326,11 +330,11 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
                 pair = np.column_stack([out[: end.shape[0], last], end[:, 1]])
                 pair_t = np.array([times[last], t_end])
                 if watch is not None:
-                    sensed = _watched(run, pair, pair_t, 1, 1, base, watch, ctx)
+                    sensed = watch.scan(run, pair, pair_t, 1, None, base, ctx)
                     if sensed is not None:
                         x_s = _shift(sensed[2], base)
                         run.add(sensed[1], x_s, law.region)
-                        return sensed[1], x_s[: run.nx], True
+                        return sensed[1], x_s[: run.nx], sensed[3]
                 g = law.direction * pair[nx] if law.signal is not None else None
                 if g is not None and not ctx.every and g[0] < 0 <= g[1]:
                     t_hit, x_hit = _refine(run, pair, 1, pair_t, omega, qs, law.signal, ctx)
@@ -342,23 +346,6 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
         state, t0, flown, first = out[:nx, n].copy(), times[n], flown + n, False
         if h < ctx.dt and t0 - t_start > 2 * pred:  # not where predicted: normal steps
             h = ctx.dt
-
-
-def _watched(run, out, times, first, stop, base, watch, ctx: _Context):
-    """The first detection of a watched obstacle in columns ``first..stop`` of an output
-    grid: ``(column, time, relative state)`` placed by bisection, or None."""
-    nx = ctx.guidance.dynamics.state_size + _clock(ctx.guidance)
-    cols = np.arange(first, stop + 1)
-    seen = watch(times[cols], _shift(out[:nx, cols], base))
-    if not np.any(seen):
-        return None
-    k = int(cols[np.argmax(seen)])
-
-    def sees(tt, states):
-        return watch(tt, _shift(states, base))
-
-    t_s, x_s = _bisect(run, ctx, out[:nx, k - 1], times[k - 1], times[k] - times[k - 1], sees)
-    return k, t_s, x_s
 
 
 def _refine(run, out, k, times, omega, qs, signal, ctx: _Context):
@@ -468,8 +455,16 @@ class _Watcher:
     A law with ``watches = True`` (:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`)
     leaves every detection to the sensor, in every region: the perfect sensor (within
     ``dd``, closing) or a :class:`~ccm_opt.sim.sensors.Sensor`, each obstacle seen from its
-    ``pop_up_time`` on. A sensor with a rate is asked at its updates about every obstacle of
-    the field, in index order, so that its random draws do not depend on what was detected.
+    ``pop_up_time`` on. :meth:`scan` looks for the first detection on an output grid.
+
+    A continuous sensor is asked at the grid's samples and the detection placed between the
+    last that does not see and the first that does: by regula falsi on the distance to the
+    detection sphere for the perfect sensor (a smooth crossing), by bisection otherwise, to
+    ``1e-3 event_tol``. A sensor with a rate is asked at its updates ``k / rate`` only, each
+    once and in time order, about every obstacle of the field in index order (so that its
+    random draws do not depend on what was detected): the state at an update is integrated
+    from the grid sample before it, and the updates of a grid are asked together, the
+    generator rewound to just after the first that detects.
     """
 
     def __init__(self, guidance, scenario, sensor, draws) -> None:
@@ -478,71 +473,151 @@ class _Watcher:
         self.dd = scenario.detection_distance
         self.rate = sensor.rate
         self.pop_up = np.array([ob.pop_up_time or 0.0 for ob in self.obstacles])
+        self.next = 0  # the next update to ask (a rated sensor)
+        # obstacles at rest need no motion model per sample
+        self.moving = [k for k, ob in enumerate(self.obstacles) if is_moving(ob)]
+        self.centers = np.array([ob.center for ob in self.obstacles], dtype=float)
 
-    def _rows(self, k, times, states):
-        ob = self.obstacles[k]
+    def _seen(self, times, states, generator) -> np.ndarray:
+        """(N, M): which states (absolute, columns) see which obstacles (every obstacle asked,
+        update-major), masked by what is watched and popped up."""
+        times = np.atleast_1d(np.asarray(times, dtype=float))
         pos, vel = states[0:3].T, states[3:6].T
-        rel = np.reshape(ob.position(times), (-1, 3)) - pos
-        w = vel - np.reshape(ob.velocity(times), (-1, 3))
-        return rel, w, vel
-
-    def continuous(self, times, states) -> np.ndarray:
-        """Which samples (columns of absolute states) see an obstacle still watched."""
-        times = np.asarray(times, dtype=float)
-        seen = np.zeros(times.shape, dtype=bool)
-        for k in self.guidance.watched():
-            rel, w, vel = self._rows(k, times, states)
-            hit = np.asarray(self.sensor.detects(self.draws, rel, w, vel, self.dd), dtype=bool)
-            seen |= hit & (times >= self.pop_up[k])
-        return seen
+        m = len(self.obstacles)
+        centers = np.broadcast_to(self.centers, (len(times), m, 3)).copy()
+        u = np.zeros((len(times), m, 3))
+        for k in self.moving:
+            centers[:, k] = self.obstacles[k].position(times)
+            u[:, k] = self.obstacles[k].velocity(times)
+        rel = centers - pos[:, None]
+        w = vel[:, None] - u
+        v = np.repeat(vel, m, axis=0)
+        hit = self.sensor.detects(generator, rel.reshape(-1, 3), w.reshape(-1, 3), v, self.dd)
+        hit = np.asarray(hit, dtype=bool).reshape(len(times), m)
+        watched = np.zeros(m, dtype=bool)
+        watched[self.guidance.watched()] = True
+        return hit & watched & (times[:, None] >= self.pop_up)
 
     def now(self, time, state) -> list[int]:
-        """The watched obstacles seen at ``(time, state)`` (a rated sensor draws for all)."""
-        states = np.asarray(state, dtype=float)[:, None]
-        times = np.array([float(time)])
-        watched = set(self.guidance.watched())
+        """The watched obstacles seen at ``(time, state)`` (a rated sensor's update there)."""
+        if self.rate is not None:
+            k = round(time * self.rate)
+            if abs(k / self.rate - time) > 1e-12 * max(1.0, time) or k < self.next:
+                return []
+            self.next = k + 1
+        seen = self._seen([time], np.asarray(state, dtype=float)[:, None], self.draws)
+        return [int(k) for k in np.flatnonzero(seen[0])]
+
+    def scan(self, run, out, times, stop, t_cap, base, ctx: _Context):
+        """The first detection on columns ``1..stop`` of an output grid (states relative to
+        ``base``), before ``t_cap``: ``(column, time, relative state, seen)`` or None.
+
+        ``column`` is the first grid column after the detection."""
+        nx = ctx.guidance.dynamics.state_size + _clock(ctx.guidance)
+        t_hi = times[stop] if t_cap is None else min(t_cap, times[stop])
         if self.rate is None:
-            found = []
-            for k in sorted(watched):
-                rel, w, vel = self._rows(k, times, states)
-                seen = self.sensor.detects(self.draws, rel, w, vel, self.dd)[0]
-                if seen and time >= self.pop_up[k]:
-                    found.append(k)
-            return found
-        rel = np.concatenate([self._rows(k, times, states)[0] for k in range(len(self.obstacles))])
-        w = np.concatenate([self._rows(k, times, states)[1] for k in range(len(self.obstacles))])
-        vel = np.repeat(states[3:6].T, len(self.obstacles), axis=0)
-        hit = np.asarray(self.sensor.detects(self.draws, rel, w, vel, self.dd), dtype=bool)
-        return [k for k in range(len(self.obstacles))
-                if hit[k] and k in watched and time >= self.pop_up[k]]  # fmt: skip
+            cols = np.arange(1, stop + 1)
+            cols = cols[times[cols] <= t_hi]
+            if not len(cols):
+                return None
+            seen = self._seen(times[cols], _shift(out[:nx, cols], base), self.draws).any(axis=1)
+            if not np.any(seen):
+                return None
+            k = int(cols[np.argmax(seen)])
+            t_s, x_s = self._place(run, ctx, out[:nx, k - 1], times[k - 1],
+                                   times[k] - times[k - 1], base)  # fmt: skip
+            return k, t_s, x_s, [int(j) for j in np.flatnonzero(self._seen(
+                [t_s], _shift(x_s[:, None], base), self.draws)[0])]  # fmt: skip
+        eps = 1e-12 * max(1.0, abs(t_hi))
+        last = math.floor(t_hi * self.rate + 1e-9)
+        if last / self.rate > t_hi + eps:
+            last -= 1
+        ks = np.arange(max(self.next, math.ceil(times[0] * self.rate - 1e-9)), last + 1)
+        if not len(ks):
+            return None
+        t_up = ks / self.rate
+        omega = np.asarray(ctx.guidance.command_parameters(), dtype=float)
+        qs = np.asarray(ctx.guidance.signal_parameters(base), dtype=float)
+        one = _segment(ctx, 1, None)
+        cols, states = [], []
+        for t_k in t_up:
+            j = int(np.searchsorted(times, t_k + eps, side="right")) - 1
+            if abs(times[j] - t_k) <= eps:
+                cols.append(j + 1)
+                states.append(out[:nx, j])
+            else:
+                cols.append(j + 1)
+                states.append(run.integrate(one, out[:nx, j], omega, t_k - times[j], qs)[:nx, 1])
+        states = np.array(states).T
+        saved = self.draws.bit_generator.state
+        seen = self._seen(t_up, _shift(states, base), self.draws)
+        hits = np.flatnonzero(seen.any(axis=1))
+        if not len(hits):
+            self.next = int(ks[-1]) + 1
+            return None
+        u = int(hits[0])
+        self.draws.bit_generator.state = saved  # draw again up to the detecting update only
+        self._seen(t_up[: u + 1], _shift(states[:, : u + 1], base), self.draws)
+        self.next = int(ks[u]) + 1
+        return cols[u], float(t_up[u]), states[:, u], [int(j) for j in np.flatnonzero(seen[u])]
+
+    def _place(self, run, ctx, x_lo, t_lo, span, base):
+        """The first time in ``(t_lo, t_lo + span]`` a continuous sensor sees (see above)."""
+        omega = np.asarray(ctx.guidance.command_parameters(), dtype=float)
+        qs = np.asarray(ctx.guidance.signal_parameters(np.zeros(3)), dtype=float)
+        one = _segment(ctx, 1, None)
+
+        def state(tau):
+            return run.integrate(one, x_lo, omega, tau, qs)[: len(x_lo), 1]
+
+        def sees(tt, xs):
+            return self._seen(tt, _shift(xs, base), self.draws).any(axis=1)
+
+        if not self.sensor.ideal:
+            return _bisect(run, ctx, x_lo, t_lo, span, sees)
+        x_hi = state(span)
+        new = np.flatnonzero(self._seen([t_lo + span], _shift(x_hi[:, None], base), self.draws)[0])
+
+        def gap(tau, x):  # distance to the first seen obstacle's detection sphere
+            ob = self.obstacles[int(new[0])]
+            return float(np.linalg.norm(ob.position(t_lo + tau) - (x[0:3] + base))) - self.dd
+
+        f_lo, f_hi = gap(0.0, x_lo), gap(span, x_hi)
+        if not f_lo > 0.0 >= f_hi:  # not a crossing of the sphere (a pop-up, or closing)
+            return _bisect(run, ctx, x_lo, t_lo, span, sees)
+        lo, hi, side = 0.0, span, 0
+        tol = max(1e-3 * ctx.event_tol, 4 * np.spacing(max(1.0, t_lo + span)))
+        for _ in range(60):  # Illinois regula falsi: the stale end's value halved
+            mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            if not lo < mid < hi:
+                mid = 0.5 * (lo + hi)
+            x_mid = state(mid)
+            f_mid = gap(mid, x_mid)
+            if f_mid > 0.0:
+                lo, f_lo = mid, f_mid
+                if side == +1:
+                    f_hi *= 0.5
+                side = +1
+            else:
+                hi, f_hi, x_hi = mid, f_mid, x_mid
+                if side == -1:
+                    f_lo *= 0.5
+                side = -1
+            if hi - lo <= tol or f_mid == 0.0:
+                break
+        if not sees(np.atleast_1d(t_lo + hi), x_hi[:, None])[0]:  # closing, to rounding
+            return _bisect(run, ctx, x_lo, t_lo, span, sees)
+        return t_lo + hi, x_hi
 
 
 def _fly_watched(run, law, t, x, t_end, ctx: _Context, watcher: _Watcher, include):
     """One region of a law that watches: ended by its signal or by a detection.
 
     Returns ``(t, x, seen)``: ``seen`` None for the signal, else the obstacles detected; or
-    None at ``t_end``. A continuous sensor is watched on the output samples (the detection
-    bisected); a sensor with a rate at its updates ``k / rate``, each piece of flight ending
-    there, so a detection at an update is exact.
+    None at ``t_end``.
     """
-    if watcher.rate is None:
-        end = _fly_region(run, law, t, x, t_end, ctx, include, watch=watcher.continuous)
-        if end is None or end[2] is None:
-            return end
-        return end[0], end[1], watcher.now(end[0], end[1])
-    eps = 1e-12 * max(1.0, abs(t_end))
-    while True:
-        t_next = (math.floor(t * watcher.rate + 1e-9) + 1) / watcher.rate
-        piece = min(t_end, t_next)
-        end = _fly_region(run, law, t, x, piece, ctx, include)
-        if end is not None:
-            return end
-        t, x, include = piece, run.x[-1][:, -1].copy(), False
-        if piece >= t_end - eps:
-            return None
-        seen = watcher.now(t, x)
-        if seen:
-            return t, x, seen
+    end = _fly_region(run, law, t, x, t_end, ctx, include, watch=watcher)
+    return end
 
 
 def _perfect_sees(guidance, scenario, t, x) -> bool:
@@ -883,7 +958,7 @@ def simulate(
                     event, x = guidance.switch(t, x_end)
                 elif len(seen):
                     event, x = guidance.sense(t, x_end, seen)
-                else:  # bisected onto a sample that sees nothing new (rounding): fly on
+                else:  # placed onto a state that sees nothing new (rounding): fly on
                     x, include = x_end, False
                     continue
                 events.append(event)

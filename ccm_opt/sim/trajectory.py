@@ -55,6 +55,8 @@ STATUSES = {
     "Cannot_Keep_Sphere": "a moving obstacle no maneuver within a_max keeps clear of the "
     "avoidance sphere: the best one is flown; the separation it keeps and the detection "
     "distance that would have sufficed are in detail (and in the plan)",
+    "Clutter_Infeasible": "in a field, no maneuver the clutter law can fly keeps every known "
+    "avoidance sphere: the one planned to enter them least was flown (depth in detail)",
     "Sphere_Violated": "the flown path enters the avoidance sphere by more than CONTACT_TOL",
     "Sphere_Reduced": "an obstacle detected late was avoided on a radius re-sized at its range, "
     "below r_sphere (clutter law; the radius is in detail and in obstacle_metrics())",
@@ -424,12 +426,16 @@ class FlightPath:
         """
         if self.scenario.obstacle is not None:
             return self.obstacle_distance[:, None]
-        return np.linalg.norm(self.position[:, None, :] - self._all_centers, axis=2)
+        gap = self.position[:, None, :] - self._all_centers
+        return np.sqrt(np.einsum("nmk,nmk->nm", gap, gap))
 
     @functools.cached_property
     def _all_centers(self) -> np.ndarray:
         """Centres of every obstacle at every sample, (N, M, 3)."""
-        return np.stack([ob.position(self.t) for ob in self.scenario.obstacles], axis=1)
+        out = np.empty((len(self.t), self.scenario.obstacle_count, 3))
+        for j, ob in enumerate(self.scenario.obstacles):
+            out[:, j] = ob.center if not is_moving(ob) else ob.position(self.t)
+        return out
 
     @functools.cached_property
     def _centers(self) -> np.ndarray:
@@ -458,7 +464,8 @@ class FlightPath:
         nan = math.nan
         duration = length = lost = offset = heading_error = nan
         if math.isfinite(t_det) and math.isfinite(t_rej):
-            inside = (self.region >= 1) & (self.region <= 3)
+            # the maneuvers up to the last rejoin (a field's flight may start another after it)
+            inside = (self.region >= 1) & (self.region <= 3) & (self.t <= t_rej)
             speed = np.linalg.norm(self.velocity[inside], axis=1)
             length = float(np.trapezoid(speed, self.t[inside]))
             duration = t_rej - t_det
@@ -511,9 +518,15 @@ class FlightPath:
         if self.scenario.obstacle is not None:
             limit = self.scenario.obstacle.radius + CONTACT_TOL * scale
             return self._chord_distance(self._centers) < limit
+        # a chord comes no closer than its nearer end less half its length: only obstacles
+        # the samples come that close to need the chords
+        half = 0.5 * float(np.sqrt(np.max(np.sum(np.diff(self.position, axis=0) ** 2, axis=1),
+                                          initial=0.0)))  # fmt: skip
+        nearest = self.obstacle_distances.min(axis=0)
         return any(
             self._chord_distance(self._all_centers[:, j]) < ob.radius + CONTACT_TOL * scale
             for j, ob in enumerate(self.scenario.obstacles)
+            if nearest[j] - half < ob.radius + CONTACT_TOL * scale
         )
 
     def _separation(self) -> float:

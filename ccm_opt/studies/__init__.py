@@ -6,10 +6,13 @@
 - :mod:`~ccm_opt.studies.comparisons`: the thesis's 3D form against the geometric one, and
   the CCM against the optimal trajectory.
 - :mod:`~ccm_opt.studies.encounters`: :func:`intruder_scenario`, encounters by class.
+- :mod:`~ccm_opt.studies.fields`: :func:`random_field`, seeded obstacle fields (static,
+  moving, mixed, pop-ups), flown and measured (:func:`fly_field`, :func:`field_study`).
 - :mod:`~ccm_opt.studies.solvers`: :func:`compare_solvers`, Ipopt against SQP on Tables 5, 7.
-- :mod:`~ccm_opt.studies.sweeps`: :func:`sweep` over any grid, checkpointed, in parallel.
+- :mod:`~ccm_opt.studies.sweeps`: :func:`sweep` over any grid, checkpointed, in parallel;
+  :func:`sweep_fields` over random fields, a seed per case.
 """
 
-from . import comparisons, encounters, experiment, solvers, sweeps, thesis
+from . import comparisons, encounters, experiment, fields, solvers, sweeps, thesis
 
-__all__ = ["comparisons", "encounters", "experiment", "solvers", "sweeps", "thesis"]
+__all__ = ["comparisons", "encounters", "experiment", "fields", "solvers", "sweeps", "thesis"]

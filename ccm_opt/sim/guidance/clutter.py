@@ -27,6 +27,9 @@ machine over the single-obstacle laws:
   by :func:`~ccm_opt.optimize.radius.optimize_radius`; when no radius is feasible there, the
   vehicle turns at ``a_max`` away from the threat until it has passed it
   (``Avoidance_Infeasible``, with the range that would have sufficed).
+* **Shortfalls.** When no maneuver the law can fly keeps every known sphere (a cluster seen
+  too late, a vehicle already inside a group's enclosing sphere), the one planned to enter them
+  least is flown, and the status says so (``Clutter_Infeasible``, with the depth planned).
 * **Return.** After the last threat the vehicle flies back to the commanded line on two arcs
   (:func:`return_path`), when that path keeps every known sphere clear; otherwise it flies on
   until it does.
@@ -60,7 +63,7 @@ from .base import (
     RegionLaw,
 )
 from .intruder import IntruderGuidance, _motion_parameters, clocked_turn_command, intruder_signals
-from .planar import MANEUVERS, ReactiveGuidance, plane_frame, planned_path
+from .planar import MANEUVERS, ReactiveGuidance, plan_about, plane_frame, planned_path
 
 __all__ = [
     "MANEUVER_KINDS",
@@ -243,26 +246,133 @@ def return_path(offset, heading, radius) -> tuple[list[tuple[int, float, float]]
     return pieces, psi1
 
 
-def _path_points(start, tangent, side, heading, pieces, radius, count=_SAMPLES) -> np.ndarray:
-    """Points along arcs and legs in the plane of ``tangent`` and ``side`` (N, 3) [m]."""
-    pos = np.asarray(start, dtype=float)
-    psi = float(heading)
-    out = [pos[None]]
-    for sign, end, length in pieces:
-        s = np.linspace(0.0, length, count + 1)[1:]
-        if sign == 0 or length == 0.0:
-            d = _rotate_in_plane(tangent, side, psi)
-            pts = pos + np.outer(s, d)
+@dataclass(frozen=True)
+class _Piece:
+    """A straight leg or a circular arc of a planned path, flown from ``t0`` to ``t1``.
+
+    An arc is ``C + rho (cos(theta) e1 + sin(theta) e2)`` for ``theta`` in ``[0, span]``
+    (``e2 = w x e1``, ``w`` the unit axis it turns about); a leg runs from ``start`` to
+    ``end`` (``center`` None).
+    """
+
+    t0: float
+    t1: float
+    start: np.ndarray
+    end: np.ndarray
+    center: np.ndarray | None = None
+    radius: float = math.inf
+    axis: np.ndarray | None = None
+    span: float = 0.0
+
+    def distance(self, point) -> float:
+        """Least distance from a fixed point to the piece [m] (exact)."""
+        p = np.asarray(point, dtype=float)
+        if self.center is None:
+            seg = self.end - self.start
+            length2 = float(seg @ seg)
+            u = 0.0 if length2 == 0.0 else min(max(float((p - self.start) @ seg) / length2, 0), 1)
+            return float(np.linalg.norm(self.start + u * seg - p))
+        q = p - self.center
+        out = float(q @ self.axis)
+        qp = q - out * self.axis
+        e1 = (self.start - self.center) / self.radius
+        e2 = np.cross(self.axis, e1)
+        phi = math.atan2(float(qp @ e2), float(qp @ e1)) % (2 * math.pi)
+        if phi <= self.span:
+            inside = abs(float(np.linalg.norm(qp)) - self.radius)
         else:
-            ang = psi + sign * s / radius
-            # integral of (cos psi, sin psi) ds at d psi / ds = sign / radius
-            du = (np.sin(ang) - math.sin(psi)) * radius * sign
-            dv = -(np.cos(ang) - math.cos(psi)) * radius * sign
-            pts = pos + np.outer(du, tangent) + np.outer(dv, side)
-            psi = end
-        out.append(pts)
-        pos = pts[-1]
-    return np.concatenate(out)
+            ends = (self.start - self.center, self.end - self.center)
+            inside = min(float(np.linalg.norm(qp - e)) for e in ends)
+        return math.hypot(inside, out)
+
+    def sample(self, count: int) -> tuple[np.ndarray, np.ndarray]:
+        """``count + 1`` times and points along the piece, ends included."""
+        u = np.linspace(0.0, 1.0, count + 1)
+        times = self.t0 + u * (self.t1 - self.t0)
+        if self.center is None:
+            return times, self.start + np.outer(u, self.end - self.start)
+        e1 = (self.start - self.center) / self.radius
+        e2 = np.cross(self.axis, e1)
+        th = u * self.span
+        pts = self.center + self.radius * (np.outer(np.cos(th), e1) + np.outer(np.sin(th), e2))
+        return times, pts
+
+
+def _planning_copy(obstacle) -> Obstacle:
+    """The obstacle as a single-obstacle law plans around it: no pop-up (it is detected) and,
+    at rest, no physical radius (a re-sized radius may come down to it); a moving one keeps
+    its radius, which the intruder law reports the separation from."""
+    if is_moving(obstacle):
+        return Obstacle(obstacle.center, obstacle.radius, motion=obstacle.motion)
+    return Obstacle(obstacle.center)
+
+
+def _arc(t0, t1, start, end, center, radius, axis) -> _Piece:
+    """The arc about ``center`` from ``start`` to ``end``, turning about ``axis``."""
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    e1 = (start - center) / radius
+    q = end - center
+    span = math.atan2(float(q @ np.cross(axis, e1)), float(q @ e1)) % (2 * math.pi)
+    if span > 2 * math.pi - 1e-9:  # the end is the start, to rounding
+        span = 0.0
+    return _Piece(t0, t1, start, end, center, radius, axis, span)
+
+
+def _plan_pieces(sub, plan, maneuver, time) -> list[_Piece]:
+    """The pieces of a single-obstacle plan from ``time`` to its rejoin."""
+    bounds = plan.detection_time + np.concatenate([[0.0], np.cumsum(plan.duration)])
+    points = planned_path(sub.scenario, plan, bounds, maneuver)[0]
+    pieces = []
+    for k, law in enumerate(plan.laws):
+        t0, t1 = float(bounds[k]), float(bounds[k + 1])
+        if t1 <= time:
+            continue
+        start = points[k]
+        if t0 < time:
+            start = planned_path(sub.scenario, plan, [time], maneuver)[0][0]
+            t0 = time
+        omega = np.asarray(law.turn_rate, dtype=float)
+        if not math.isfinite(law.radius) or not np.any(omega):
+            pieces.append(_Piece(t0, t1, start, points[k + 1]))
+        else:
+            center = np.asarray(plan.centers[k], dtype=float)
+            pieces.append(_arc(t0, t1, start, points[k + 1], center, law.radius, omega))
+    return pieces
+
+
+def _return_pieces(pos, tangent, side, heading, legs, radius, time, speed) -> list[_Piece]:
+    """The pieces of a :func:`return_path` from ``pos`` at ``time``."""
+    normal = np.cross(tangent, side)  # a positive turn about it takes tangent towards side
+    pieces, psi, t = [], float(heading), float(time)
+    start = np.asarray(pos, dtype=float)
+    for sign, end_heading, length in legs:
+        t1 = t + length / speed
+        d = _rotate_in_plane(tangent, side, psi)
+        if sign == 0 or length == 0.0:
+            end = start + length * d
+            pieces.append(_Piece(t, t1, start, end))
+        else:
+            axis = sign * normal
+            center = start - radius * np.cross(d, axis)
+            e1 = (start - center) / radius
+            span = length / radius
+            end = center + radius * (math.cos(span) * e1 + math.sin(span) * np.cross(axis, e1))
+            pieces.append(_Piece(t, t1, start, end, center, radius, axis, span))
+            psi = end_heading
+        start, t = end, t1
+    return pieces
+
+
+class _SidedGuidance(ReactiveGuidance):
+    """The planar law, its turn forced to one side when ``turn`` is set (+1 or -1 times the
+    plane's side, as :func:`~ccm_opt.sim.guidance.planar.plan_about` takes it)."""
+
+    turn = None
+
+    def _decide(self, position, velocity, time: float):
+        center = self.scenario.obstacle.position(time)
+        return plan_about(self.scenario, position, velocity, self.maneuver, time, center,
+                          self.scenario.r_sphere, turn=self.turn)  # fmt: skip
 
 
 class ClutterGuidance:
@@ -486,11 +596,22 @@ class ClutterGuidance:
             self._detected[k] = (float(time), float(np.linalg.norm(ob.position(time) - pos)))
         names = "+".join(str(k) for k in sorted(seen))
         label = f"obstacle {names} detected"
-        if self._mode == "avoid" and not self._conflicts(time, seen):
+        if self._mode != "avoid":
+            return self._decide(time, state, label)
+        pieces = _plan_pieces(self._sub, self._sub.plan, self.maneuver, time)
+        conflict = self._margins(pieces, seen)[0] is not None
+        # a threat of the line the maneuver rejoins is nearer, and harder, when it ends
+        plan = self._sub.plan
+        t_end, end = pieces[-1].t1, pieces[-1].end
+        later = {k for _, k in self._threats(t_end, end, plan.tangent * np.linalg.norm(
+            state[3:6]))}  # fmt: skip
+        ahead = any(k in later for k in seen) and bool(self._threats(time, state[0:3], state[3:6]))
+        if not conflict and not ahead:  # the rest of the maneuver keeps them
             region = int(self.region)
             return Event(float(time), f"{label} (maneuver kept)", region, region), state
-        return self._decide(time, state, f"{label}: re-planned" if self._mode == "avoid"
-                            else label)  # fmt: skip
+        others = [k for k in self._detected if k not in self._group]
+        keep = self._margins(pieces, others)[1]
+        return self._decide(time, state, f"{label}: re-planned", keep=keep)
 
     def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
         """End the current region at ``(time, state)`` (its signal crossed zero)."""
@@ -580,37 +701,39 @@ class ClutterGuidance:
                 found.append((t_close, k))
         return sorted(found)
 
-    def _conflicts(self, time, seen) -> bool:
-        """Whether the rest of the current plan enters the sphere of an obstacle in ``seen``."""
-        plan = self._sub.plan
-        end = plan.detection_time + float(np.sum(plan.duration))
-        times = np.linspace(time, max(end, time), 3 * _SAMPLES + 1)
-        path = planned_path(self._sub.scenario, plan, times, self.maneuver)[0]
-        return self._enters(times, path, seen) is not None
+    def _margins(self, pieces, which) -> tuple[int | None, float]:
+        """The first obstacle in ``which`` whose sphere a planned path enters (or None), and
+        the least clearance of the path from their spheres [m] (inf for none).
 
-    def _enters(self, times, path, which) -> int | None:
-        """The first obstacle in ``which`` whose sphere the sampled path enters (or None)."""
-        return self._margins(times, path, which)[0]
-
-    def _margins(self, times, path, which) -> tuple[int | None, float]:
-        """The first obstacle in ``which`` whose sphere the sampled path enters (or None), and
-        the least clearance of the path from their spheres [m] (inf for none)."""
+        Exact for a static obstacle (the distance from its centre to each arc and leg); for a
+        moving one, on samples of the path against its centre at the same times.
+        """
         rs, first, least = self.scenario.r_sphere, None, math.inf
         for k in which:
             ob = self.scenario.obstacles[k]
-            gap = float(np.min(np.linalg.norm(path - ob.position(times), axis=1))) - rs
+            if is_moving(ob):
+                dist = math.inf
+                for piece in pieces:
+                    times, pts = piece.sample(_SAMPLES)
+                    gaps = np.linalg.norm(pts - ob.position(times), axis=1)
+                    dist = min(dist, float(np.min(gaps)))
+            else:
+                center = ob.position(0.0)
+                dist = min((piece.distance(center) for piece in pieces), default=math.inf)
+            gap = dist - rs
             least = min(least, gap)
             if first is None and gap < -_CLEAR_TOL * rs:
                 first = k
         return first, least
 
-    def _decide(self, time, state, reason) -> tuple[Event, np.ndarray]:
-        """From ``(time, state)``: avoid the first threat, or return to the line, or fly on."""
+    def _decide(self, time, state, reason, keep=-math.inf) -> tuple[Event, np.ndarray]:
+        """From ``(time, state)``: avoid the first threat, or return to the line, or fly on
+        (``keep``: the margin of the maneuver in progress, which a re-plan must beat)."""
         region0 = int(self.region)
         pos, vel = state[0:3], state[3:6]
         threats = self._threats(time, pos, vel)
         if threats:
-            return self._avoid(time, state, [k for _, k in threats], reason, region0)
+            return self._avoid(time, state, [k for _, k in threats], reason, region0, keep)
         self._sub = None
         offset, heading, n = self._line_offset(pos, vel)
         speed = float(np.linalg.norm(vel))
@@ -622,10 +745,9 @@ class ClutterGuidance:
             self._record(time, np.zeros(3))
             return Event(float(time), reason, region0, int(self.region)), state
         pieces, _ = return_path(offset, heading, self.return_radius)
-        path = _path_points(pos, self.tangent, n, heading, pieces, self.return_radius)
-        length = sum(p[2] for p in pieces)
-        times = time + np.linspace(0.0, length / speed, len(path))
-        blocker = self._enters(times, path, list(self._detected))
+        path = _return_pieces(pos, self.tangent, n, heading, pieces, self.return_radius, time,
+                              speed)  # fmt: skip
+        blocker = self._margins(path, list(self._detected))[0]
         if blocker is not None:  # fly on straight, a detection distance, and look again
             self._mode, self.region = "straight", Region.CRUISE
             self._hold(time, pos, vel, blocker)
@@ -704,53 +826,85 @@ class ClutterGuidance:
         """The plans against the threat ``first``: with its group, then (when the group's
         sphere holds the vehicle or the group's plan is infeasible) alone.
 
-        Yields ``(sub, entry, switched, group, margin)``: the single-obstacle law switched
-        into its maneuver (None when no radius is feasible), its :class:`ClutterManeuver`,
-        the event and state of that switch, the obstacles avoided, and the least clearance of
-        the planned path from every other known sphere (static ones at rest, moving ones where
-        they will be) [m]: it keeps them all when ``margin >= -_CLEAR_TOL r_sphere``.
+        Yields ``(sub, entry, switched, group, margin, others)``: the single-obstacle law
+        switched into its maneuver (None when no radius is feasible), its
+        :class:`ClutterManeuver`, the event and state of that switch, the obstacles avoided,
+        and the margins of :meth:`_margin_of` [m]: the planned path keeps every other known
+        sphere (static ones at rest, moving ones where they will be) when ``others >=
+        -_CLEAR_TOL r_sphere``.
         """
         group = self._group_of(time, first)
         tried, merge = set(), True
+        alone_moving = is_moving(self.scenario.obstacles[first])
         while group not in tried:
             tried.add(group)
             target = self._target(time, group)
-            sub, entry, switched = self._sub_law(time, state, group, target, reason)
-            if sub is None or not sub.plan.needed:
-                yield sub, entry, switched, group, math.inf if sub is not None else -math.inf
-                if len(group) > 1:  # the enclosing sphere cannot be flown: the threat alone
+            hits, margins = [], []
+            for flip in (False, True):  # the law's own side, then (at rest) the other
+                if flip and (alone_moving or not margins or margins[0] >= 0):
+                    break
+                sub, entry, switched = self._sub_law(time, state, group, target, reason, flip)
+                if sub is None:
+                    yield sub, entry, switched, group, -math.inf, -math.inf
+                    break
+                hit, margin, others = self._margin_of(time, state, sub, entry, group, target)
+                yield sub, entry, switched, group, margin, others
+                hits.append(hit)
+                margins.append(margin)
+                if not sub.plan.needed:
+                    break
+            if not hits:  # no radius is feasible for the group: the threat alone
+                if len(group) > 1:
                     group, merge = (first,), False
                 continue
-            plan = sub.plan
-            end = plan.detection_time + float(np.sum(plan.duration))
-            times = np.linspace(time, end, 3 * _SAMPLES + 1)
-            path = planned_path(sub.scenario, plan, times, self.maneuver)[0]
-            others = [k for k in self._detected if k not in group]
-            hit, margin = self._margins(times, path, others)
+            hit = hits[0]
             mergeable = (
                 merge
                 and hit is not None
                 and not is_moving(self.scenario.obstacles[hit])
-                and not is_moving(self.scenario.obstacles[first])
+                and not alone_moving
                 and len(group) < _MAX_GROUP
             )
             if mergeable:  # a static sphere the plan enters joins the group
                 group = tuple(sorted({*group, hit, *self._group_of(time, hit)}))
-                continue
-            yield sub, entry, switched, group, margin
-            if hit is not None and len(group) > 1:
+            elif len(group) > 1 and max(margins) < 0:
                 group, merge = (first,), False
 
-    def _avoid(self, time, state, threats, reason, region0) -> tuple[Event, np.ndarray]:
+    def _short(self, time, group, margin) -> None:
+        """Report a maneuver flown although it cannot keep every known sphere."""
+        names = "+".join(str(k) for k in group)
+        self._trouble.append(
+            ("Clutter_Infeasible", f"at t={time:.6g} s no maneuver keeps every known sphere: "
+             f"the one flown around obstacle {names} is planned {-margin:.6g} m inside one")
+        )  # fmt: skip
+
+    def _margin_of(self, time, state, sub, entry, group, target):
+        """The first other known obstacle a candidate's path enters (or None), its margin (the
+        least clearance from every other known sphere and, for a re-sized radius or a path
+        flown on straight, what it gives up on the group's own sphere) and the first of these
+        alone [m]."""
+        own = entry.radius - target[1]  # a re-sized radius gives up the difference
+        if sub.plan.needed:
+            path = _plan_pieces(sub, sub.plan, self.maneuver, time)
+        else:  # the straight flight on, to well past the closest approach
+            pos, vel = state[0:3], state[3:6]
+            span = 2 * self.scenario.detection_distance / float(np.linalg.norm(vel))
+            path = [_Piece(time, time + span, pos, pos + span * vel)]
+            own = sub.plan.miss_distance - target[1]
+        hit, margin = self._margins(path, [k for k in self._detected if k not in group])
+        return hit, min(margin, own), margin
+
+    def _avoid(self, time, state, threats, reason, region0, keep=-math.inf):
         """Avoid the first of ``threats`` (sorted by closest approach) from ``(time, state)``;
         if its maneuver enters another known sphere, the first whose maneuver keeps every
-        known sphere; failing that, the feasible one that enters them least; failing that,
-        escape the first."""
+        known sphere; failing that, the feasible one that enters them least (the current
+        maneuver goes on instead when its own ``keep`` margin is larger); failing that, escape
+        the first."""
         chosen = best = None
         keeps = -_CLEAR_TOL * self.scenario.r_sphere
         for k in threats:
             for candidate in self._candidates(time, state, k, reason):
-                sub, _, _, _, margin = candidate
+                sub, margin = candidate[0], candidate[4]
                 if sub is not None and (best is None or margin > best[4]):
                     best = candidate
                 if sub is not None and margin >= keeps:
@@ -758,11 +912,20 @@ class ClutterGuidance:
                     break
             if chosen is not None:
                 break
+        current = keep > -math.inf  # a maneuver in progress, with that margin
+        if current and chosen is None and (best is None or best[4] < keep):  # it is better
+            region = int(self.region)
+            if keep < -_CLEAR_TOL * self.scenario.r_sphere:
+                self._short(time, self._group, keep)
+            return Event(float(time), f"{reason}: maneuver kept (no re-plan keeps more)",
+                         region, region), state  # fmt: skip
+        if chosen is None and best is not None and best[5] < -_CLEAR_TOL * self.scenario.r_sphere:
+            self._short(time, best[3], best[5])
         chosen = chosen or best
         if chosen is None:  # no radius is feasible: turn away from the first threat at a_max
-            _, entry, _, group, _ = next(self._candidates(time, state, threats[0], reason))
+            _, entry, _, group, _, _ = next(self._candidates(time, state, threats[0], reason))
             return self._escape(time, state, group, entry, reason, region0)
-        sub, entry, switched, group, _ = chosen
+        sub, entry, switched, group, _, _ = chosen
         event, new_state = switched
         self._laws, self._params = [], []
         if not sub.plan.needed:
@@ -776,8 +939,10 @@ class ClutterGuidance:
         self.plan = self.plan or sub.plan
         entry = dataclasses.replace(entry, plan=sub.plan, index=len(self.maneuvers))
         self.maneuvers.append(entry)
+        # each member keeps the sphere that the flown one contains around it: r_sphere, less
+        # what a late detection took off the enclosing sphere
+        own = entry.radius - (self._target(time, group)[1] - self.scenario.r_sphere)
         for k in group:
-            own = entry.radius if len(group) == 1 else self.scenario.r_sphere
             self._radius[k] = min(self._radius.get(k, math.inf), own)
         self._record(time, sub.law().turn_rate)
         names = "+".join(str(k) for k in group)
@@ -797,9 +962,10 @@ class ClutterGuidance:
         center, rho = enclosing_sphere(centers, 0.0)
         return np.asarray(center, dtype=float), rho + rs, rho + max(ob.radius for ob in obs)
 
-    def _sub_law(self, time, state, group, target, reason):
+    def _sub_law(self, time, state, group, target, reason, flip=False):
         """The single-obstacle law planned from ``state`` against ``target``, switched into
-        its region 1; or ``(None, entry)`` when no radius is feasible at this range."""
+        its region 1 (``flip``: turned to the other side than the law's own, for a static
+        target); or ``(None, entry, None)`` when no radius is feasible at this range."""
         center, radius, core = target
         pos, vel = state[0:3], state[3:6]
         speed = float(np.linalg.norm(vel))
@@ -829,11 +995,19 @@ class ClutterGuidance:
         sub_scenario = self.scenario.replace(
             start=tuple(pos), velocity=tuple(vel), r_sphere=float(radius),
             detection_distance=max(self.scenario.detection_distance, dist * (1 + 1e-9)),
-            obstacles=[first if len(group) == 1 else Obstacle(tuple(center), core)],
+            obstacles=[_planning_copy(first) if len(group) == 1 else Obstacle(tuple(center))],
             radius_solution=None, name="",
         )  # fmt: skip
-        law = IntruderGuidance if moving else ReactiveGuidance
-        sub = law(sub_scenario, self.maneuver, self.dynamics, self.transition)
+        if moving:
+            sub = IntruderGuidance(sub_scenario, self.maneuver, self.dynamics, self.transition)
+        else:
+            sub = _SidedGuidance(sub_scenario, self.maneuver, self.dynamics, self.transition)
+            if flip:
+                t_dir = vel / speed
+                side = self.side - t_dir * float(self.side @ t_dir)
+                lateral = float((center - pos) @ side)
+                own = -math.copysign(1.0, lateral) if lateral else 1.0
+                sub.turn = -own
         return sub, entry, sub.switch(time, state)
 
     def _escape(self, time, state, group, entry, reason, region0):

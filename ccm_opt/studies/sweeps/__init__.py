@@ -1,7 +1,7 @@
 """Sweeps: a grid of cases solved (KKT) or flown (direct experimentation), at scale.
 
-- :mod:`~ccm_opt.studies.sweeps.run`: :func:`sweep`, :func:`load_sweep` and
-  :class:`SweepResult`.
+- :mod:`~ccm_opt.studies.sweeps.run`: :func:`sweep`, :func:`sweep_fields` (random obstacle
+  fields, a seed per case), :func:`load_sweep` and :class:`SweepResult`.
 - :mod:`~ccm_opt.studies.sweeps.chunks`: the spec of a sweep (:class:`SweepSpec`, over
   :data:`AXES`) and the computation of one of its chunks.
 - :mod:`~ccm_opt.studies.sweeps.store`: the checkpoint store, a manifest and one Parquet
@@ -10,11 +10,12 @@
 """
 
 from ...errors import StoreLockedError, SweepIncompleteError
-from .chunks import AXES
-from .run import MAX_CASES, MODES, SweepResult, check_grid_size, load_sweep, sweep
+from .chunks import AXES, FIELD_AXES
+from .run import MAX_CASES, MODES, SweepResult, check_grid_size, load_sweep, sweep, sweep_fields
 
 __all__ = [
     "AXES",
+    "FIELD_AXES",
     "MAX_CASES",
     "MODES",
     "StoreLockedError",
@@ -23,4 +24,5 @@ __all__ = [
     "check_grid_size",
     "load_sweep",
     "sweep",
+    "sweep_fields",
 ]

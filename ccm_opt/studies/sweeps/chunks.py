@@ -18,18 +18,22 @@ import numpy as np
 import pandas as pd
 
 from ..._version import __version__
+from ...errors import CCMError
 from ...models import geometry
 from ...models.objectives import OBJECTIVES
 from ...optimize.radius import optimize_radius_batch
 from ..experiment import limit_status, simulate_cases
+from ..fields import FIELD_COLUMNS, case_seed, field_sensor, fly_field, random_field
 
 # the interface of the sweep's modules; the public face is ccm_opt.sweep
 __all__ = [
     "AXES",
+    "FIELD_AXES",
     "FORMAT",
     "STATUS_DETAIL",
     "SweepSpec",
     "chunk_rows",
+    "field_scenario",
     "identity_digest",
     "normalize",
     "run_chunk",
@@ -38,6 +42,10 @@ __all__ = [
 
 AXES = ("speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max")
 """The sweep's dimensions, in the order of the grid (C order: the last varies fastest)."""
+
+FIELD_AXES = ("density", "sensor_range", "seed")
+"""The dimensions of a field sweep (``mode="field"``): obstacles per km^2, the sensor's range
+[m] (0.0 for the perfect sensor), and the replicate (the seed index, 0, 1, ...)."""
 
 FORMAT = "ccm_opt.sweep/2"
 """The format of a sweep store, recorded in its manifest by :meth:`SweepSpec.identity`.
@@ -63,14 +71,18 @@ class SweepSpec:
     Parameters
     ----------
     axes : dict of str to tuple of float
-        The grid: for each swept one of :data:`AXES`, in that order, its values.
+        The grid: for each swept one of :data:`AXES`, in that order, its values; for
+        ``mode="field"`` the three :data:`FIELD_AXES`.
     mode : str
-        ``"kkt"`` or ``"experiment"`` (:data:`~ccm_opt.studies.sweeps.run.MODES`).
+        ``"kkt"`` or ``"experiment"`` (:data:`~ccm_opt.studies.sweeps.run.MODES`), or
+        ``"field"`` (:func:`~ccm_opt.studies.sweeps.run.sweep_fields`).
     options : dict
         The per-case options of the mode, plain numbers and strings (they are recorded in
         the manifest): ``objective``, ``time_weight`` and ``ipopt_options`` for ``kkt``;
         ``objective``, ``time_weight``, ``limit_tol`` and ``integrator_options`` for
-        ``experiment``.
+        ``experiment``; ``kind``, ``base_seed``, ``field`` (the options of
+        :func:`~ccm_opt.studies.fields.random_field`, ``a_max`` None for no limit) and
+        ``sensor`` (its field of view and rate) for ``field``.
     chunk_size : int
         Cases per chunk.
 
@@ -250,7 +262,9 @@ def run_chunk(spec: SweepSpec, k: int, stop=None) -> pd.DataFrame:
     157.04
     """
     c, o = spec.cases(k), spec.options
-    if spec.mode == "experiment":
+    if spec.mode == "field":
+        frame = _fly_fields(c, o, stop)
+    elif spec.mode == "experiment":
         weight = o["time_weight"] if o["objective"] == "energy_time" else None
         cases = [c[n] for n in ("speed", "detection_distance", "r_sphere", "obstacle_radius")]
         done = None if stop is None else (lambda n: stop())
@@ -264,6 +278,67 @@ def run_chunk(spec: SweepSpec, k: int, stop=None) -> pd.DataFrame:
         frame = _solve_cases(c, o)
     frame.insert(0, "case", c["case"])
     return normalize(split_status(frame))
+
+
+def field_scenario(options: dict, density: float, seed: int):
+    """The field of one case of a field sweep, rebuilt from the sweep's options.
+
+    Parameters
+    ----------
+    options : dict
+        The sweep's options (``SweepResult.options``, or those of a store's manifest).
+    density : float
+        The case's density [1/km^2] (its ``density`` column).
+    seed : int
+        The case's replicate (its ``seed`` column).
+
+    Returns
+    -------
+    Scenario
+        ``random_field(density, kind=options["kind"], seed=case_seed(options["base_seed"],
+        seed), **options["field"])``: the field the case flew.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.fields import case_seed, random_field
+    >>> options = {"kind": "static", "base_seed": 7, "field": {"length": 900.0}}
+    >>> field_scenario(options, 4.0, 2) == random_field(4.0, length=900.0, seed=case_seed(7, 2))
+    True
+    """
+    field_kw = dict(options["field"])
+    if "a_max" in field_kw and field_kw["a_max"] is None:  # JSON has no inf: None is no limit
+        field_kw["a_max"] = math.inf
+    seed = case_seed(int(options["base_seed"]), int(seed))
+    return random_field(float(density), kind=options["kind"], seed=seed, **field_kw)
+
+
+_CASE_ERRORS = (CCMError, RuntimeError, ArithmeticError, np.linalg.LinAlgError)
+
+
+def _fly_fields(c: dict, opts: dict, stop) -> pd.DataFrame:
+    """Each case's field, drawn from its seed and flown; a case that fails is a row."""
+    rows = []
+    for density, sensor_range, seed in zip(
+        c["density"], c["sensor_range"], c["seed"], strict=True
+    ):
+        head = {"density": float(density), "sensor_range": float(sensor_range),
+                "seed": int(seed)}  # fmt: skip
+        try:
+            field = field_scenario(opts, density, int(seed))
+            head["name"] = field.name
+            row = fly_field(field, field_sensor(float(sensor_range), **opts["sensor"]))
+        except _CASE_ERRORS as err:  # recorded, the sweep goes on (an interrupt is no error)
+            head.setdefault("name", "")
+            row = {key: math.nan for key in FIELD_COLUMNS}
+            row.update(status="Failed", detail=f"{type(err).__name__}: {err}"[:300],
+                       succeeded=False)  # fmt: skip
+            for key in ("n_obstacles", "n_detected", "n_maneuvers", "n_resized",
+                        "integrator_calls"):  # fmt: skip
+                row[key] = 0
+        rows.append({**head, **row})
+        if stop is not None:
+            stop()
+    return pd.DataFrame(rows)
 
 
 def _batch(c: dict, opts: dict) -> pd.DataFrame:

@@ -12,7 +12,11 @@ fixed chunks (in C order of the grid); each chunk is one unit of work:
   feasible radius of each case;
 * ``mode="experiment"``: direct experimentation, every case flown by the simulator and
   measured on its trajectory (:func:`ccm_opt.studies.experiment.simulate_cases`); it needs an
-  ``r_sphere`` axis, and ``best`` marks the cheapest feasible radius as above.
+  ``r_sphere`` axis, and ``best`` marks the cheapest feasible radius as above;
+* ``mode="field"`` (:func:`sweep_fields`, over its own axes
+  :data:`~ccm_opt.studies.sweeps.chunks.FIELD_AXES`: density, sensor range, seed): random
+  obstacle fields (:func:`~ccm_opt.studies.fields.random_field`), each drawn from its
+  case's seed and flown by :func:`~ccm_opt.studies.fields.fly_field`.
 
 Chunks run serially, on local processes (``workers=N``) or on a Dask cluster
 (``scheduler=``). A chunk's result depends only on its cases, so every executor gives the
@@ -31,6 +35,7 @@ Sizes are checked before anything is allocated: a grid of more than ``max_cases`
 from __future__ import annotations
 
 import contextlib
+import inspect
 import json
 import math
 import sys
@@ -44,14 +49,21 @@ import pandas as pd
 from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
 from ..._casadi import nlp_options
-from ..._validation import check_choice, unique_grid, whole_number
+from ..._validation import (
+    check_choice,
+    no_unknown_keywords,
+    real_array,
+    unique_grid,
+    whole_number,
+)
 from ..._validation import time_weight as time_weight_of
 from ...errors import InvalidParameterError, SweepIncompleteError
 from ...models.objectives import OBJECTIVES
 from ...optimize.radius import IPOPT_DEFAULTS
 from ...optimize.results import status_categorical
 from ..experiment import check_case_options, mark_best
-from .chunks import AXES, STATUS_DETAIL, SweepSpec, chunk_rows
+from ..fields import FIELD_KINDS, SENSOR_FIELD_OF_VIEW, SENSOR_RATE, field_sensor, random_field
+from .chunks import AXES, FIELD_AXES, STATUS_DETAIL, SweepSpec, chunk_rows
 from .executors import connect, execute
 from .store import check_store, open_store, read_store, write_chunk
 
@@ -65,6 +77,7 @@ __all__ = [
     "check_grid_size",
     "load_sweep",
     "sweep",
+    "sweep_fields",
 ]
 
 MAX_CASES = 10_000_000
@@ -84,9 +97,10 @@ such as ``Solve_Succeeded``, or why a case is infeasible), an ``experiment`` row
 ``Simulation_Incomplete``, ...)."""
 
 MODES = ("kkt", "experiment")
-"""``kkt``: batched Ipopt solve per chunk; ``experiment``: one simulation per case."""
+"""``kkt``: batched Ipopt solve per chunk; ``experiment``: one simulation per case. (The
+third mode, ``"field"``, has its own axes and its own entry point, :func:`sweep_fields`.)"""
 
-_DEFAULT_CHUNK = {"kkt": 4096, "experiment": 250}
+_DEFAULT_CHUNK = {"kkt": 4096, "experiment": 250, "field": 20}
 
 
 # ------------------------------------------------------------------------------ results
@@ -100,7 +114,8 @@ class SweepResult:
         Tidy table, one row per case in grid order: ``case`` (the flat index in C order of
         the grid), the five :data:`AXES` columns, then the mode's columns (those of
         :func:`ccm_opt.optimize_radius_batch` for ``kkt`` without a radius axis, of
-        :func:`ccm_opt.studies.experiment.simulate_cases` for ``experiment``; see :func:`sweep`).
+        :func:`ccm_opt.studies.experiment.simulate_cases` for ``experiment``; see :func:`sweep`);
+        for ``field``, the three axes of :func:`sweep_fields` and its columns.
         ``status`` (and ``status_opt`` with radii) is a short code, a pandas Categorical over
         a finite set (:data:`STATUS_CODES` and those of the solve or the simulation, the
         solve's first: :func:`ccm_opt.optimize.results.status_categorical`); the
@@ -109,7 +124,7 @@ class SweepResult:
     axes : dict of str to ndarray
         The grid: the values of each of :data:`AXES`, in order.
     mode : str
-        ``"kkt"`` or ``"experiment"``.
+        ``"kkt"``, ``"experiment"`` or ``"field"``.
     options : dict
         The per-case options recorded in the store's manifest.
     store : pathlib.Path or None
@@ -501,6 +516,11 @@ def sweep(
         "a_max": a_max,
     }
     spec = _spec(mode, grids, options, chunk_size, max_cases)
+    return _sweep(spec, store, resume, workers, scheduler, progress, start)
+
+
+def _sweep(spec, store, resume, workers, scheduler, progress, start) -> SweepResult:
+    """Check the executor and store arguments, hold the store, run the chunks not done."""
     whole_number("workers", workers, allow_none=True)
     for name, value in (("resume", resume), ("progress", progress)):
         if not (isinstance(value, bool | np.bool_) or (name == "progress" and value is None)):
@@ -558,6 +578,154 @@ def _run(spec, path, done, workers, client, progress, start) -> SweepResult:
         )
     data = _assemble(spec, [frames[k] for k in range(spec.n_chunks)])
     return _result(spec, data, path, True, len(todo), len(done), time.perf_counter() - start)
+
+
+def _field_grid(name: str, value, none_is_zero: bool = False) -> tuple[float, ...]:
+    """A field sweep's axis: finite numbers >= 0, none twice (None as 0 if allowed)."""
+    items = list(value) if isinstance(value, list | tuple | range | np.ndarray) else [value]
+    if none_is_zero:
+        items = [0.0 if x is None else x for x in items]
+    arr = np.atleast_1d(real_array(name, items))
+    if arr.ndim != 1 or arr.size == 0:
+        raise InvalidParameterError(name, value, "must be a number or a 1-D sequence of them")
+    for x in arr:
+        if not (np.isfinite(x) and x >= 0):
+            raise InvalidParameterError(name, float(x), "must be finite and >= 0")
+    _, first = np.unique(arr, return_index=True)
+    if first.size != arr.size:
+        raise InvalidParameterError(
+            name, float(np.delete(arr, first)[0]), "appears twice in the grid"
+        )
+    return tuple(float(x) for x in arr)
+
+
+_FIELD_OPTIONS = tuple(
+    name
+    for name in inspect.signature(random_field).parameters
+    if name not in ("density", "kind", "seed")
+)
+
+
+def sweep_fields(
+    densities,
+    sensor_ranges=(None,),
+    seeds: int = 10,
+    *,
+    kind: str = "static",
+    base_seed: int = 0,
+    store=None,
+    resume: bool = False,
+    workers: int | None = None,
+    scheduler=None,
+    chunk_size: int | None = None,
+    progress: bool | None = None,
+    max_cases: int = MAX_CASES,
+    **field_options,
+) -> SweepResult:
+    """Sweep random obstacle fields over density, sensor range and seed; one row per case.
+
+    The ``"field"`` mode of the sweeps: the store, its lock and checksums, resume and the
+    executors are those of :func:`sweep`.
+
+    Parameters
+    ----------
+    densities : float or 1-D array_like
+        Obstacles per km^2 of the corridor (:func:`~ccm_opt.studies.fields.random_field`),
+        finite, >= 0, none twice.
+    sensor_ranges : float, None or sequence of them, default (None,)
+        Sensor ranges [m]: None or 0.0 for the perfect sensor (detection at the detection
+        distance; recorded as ``0.0`` in the ``sensor_range`` axis and column, where JSON has
+        no room for None or inf), else ``Sensor(range, field_of_view=120, rate=10)``
+        (:func:`~ccm_opt.studies.fields.field_sensor`).
+    seeds : int, default 10
+        Replicates per (density, sensor range): the ``seed`` axis is ``0 .. seeds - 1``.
+    kind : {"static", "moving", "mixed"}, default "static"
+        The fields' obstacles (:data:`~ccm_opt.studies.fields.FIELD_KINDS`).
+    base_seed : int, default 0
+        The sweep's seed: replicate ``i`` draws its fields from
+        :func:`~ccm_opt.studies.fields.case_seed` ``(base_seed, i)``.
+    store, resume, workers, scheduler, progress, max_cases
+        As in :func:`sweep`.
+    chunk_size : int, optional
+        Cases per chunk (default 20).
+    **field_options
+        The other options of :func:`~ccm_opt.studies.fields.random_field` (``length``,
+        ``width``, ``speed``, ``r_sphere``, ``detection_distance``, ``obstacle_radius``,
+        ``a_max``, ``intruder_speed``, ``pop_up_fraction``, ``plane``); recorded, with the
+        defaults of those not given, in the store's manifest.
+
+    Returns
+    -------
+    SweepResult
+        ``mode="field"``, axes ``density``, ``sensor_range``, ``seed``; ``data`` has one row
+        per case in grid order (the seed fastest): ``case``, ``density``, ``sensor_range``,
+        ``seed`` (int), ``name`` (the field's), then the columns of
+        :func:`~ccm_opt.studies.fields.fly_field`, ``status`` a Categorical beside its
+        ``detail``. A case whose field or flight raises an error has the status
+        ``"Failed"`` (counts 0, measures NaN). Rebuild a case's field with
+        :func:`~ccm_opt.studies.sweeps.chunks.field_scenario` ``(result.options, density,
+        seed)``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Before any work: a bad grid, kind, seed count, base seed or field option (the field
+        of the first case is drawn to check them), and as :func:`sweep`.
+    TypeError
+        For an option :func:`~ccm_opt.studies.fields.random_field` does not take.
+    StoreLockedError, SweepIncompleteError, KeyboardInterrupt
+        As :func:`sweep`.
+
+    Notes
+    -----
+    The table is reproducible: a case's field is a function of ``base_seed``, its seed index,
+    its density and the options only (:func:`~ccm_opt.studies.fields.case_seed`, no global
+    random state), so the same rows come serially, on workers, on a cluster and resumed.
+    Within a replicate every sensor range flies the same field and the densities' fields are
+    nested (common random numbers).
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.sweeps.run import sweep_fields
+    >>> res = sweep_fields([2.0, 4.0], seeds=2, length=800.0, width=300.0)
+    >>> res.dims, len(res), res.data["seed"].tolist()
+    (('density', 'seed'), 4, [0, 1, 0, 1])
+    """
+    start = time.perf_counter()
+    no_unknown_keywords("sweep_fields", field_options, _FIELD_OPTIONS)
+    check_choice("kind", kind, FIELD_KINDS)
+    base_seed = whole_number("base_seed", base_seed, minimum=0)
+    n_seeds = whole_number("seeds", seeds)
+    sizes = {"density": _length(densities), "sensor_range": _length(sensor_ranges)}
+    check_grid_size({**sizes, "seed": n_seeds}, max_cases)
+    values = (
+        _field_grid("densities", densities),
+        _field_grid("sensor_ranges", sensor_ranges, none_is_zero=True),
+        tuple(float(i) for i in range(n_seeds)),
+    )
+    axes = dict(zip(FIELD_AXES, values, strict=True))
+    for r in axes["sensor_range"]:
+        field_sensor(r)
+    # every option as random_field takes it, defaults included; its first field checks them
+    defaults = {k: p.default for k, p in inspect.signature(random_field).parameters.items()}
+    given = {k: field_options.get(k, defaults[k]) for k in _FIELD_OPTIONS}
+    random_field(axes["density"][0], kind=kind, seed=0, **given)
+    recorded = {
+        k: v if k == "plane" else float(v) for k, v in given.items() if k != "intruder_speed"
+    }
+    recorded["intruder_speed"] = [float(x) for x in given["intruder_speed"]]
+    if recorded["a_max"] == math.inf:
+        recorded["a_max"] = None  # JSON has no inf
+    options = {
+        "kind": kind,
+        "base_seed": base_seed,
+        "field": recorded,
+        "sensor": {"field_of_view": SENSOR_FIELD_OF_VIEW, "rate": SENSOR_RATE},
+    }
+    if chunk_size is None:
+        chunk_size = _DEFAULT_CHUNK["field"]
+    spec = SweepSpec(axes, "field", options, whole_number("chunk_size", chunk_size))
+    return _sweep(spec, store, resume, workers, scheduler, progress, start)
 
 
 def load_sweep(store) -> SweepResult:
