@@ -6,16 +6,17 @@ subpackages are layers, and data moves one way, downwards::
 
     errors, _validation, _casadi     our exceptions, every input check, SymbolicFunction,
          |                           solvers and their options, Ctrl-C in solver calls
-    models/      kinematics, geometry, cone, encounter, objectives, frames  (CasADi SX)
+    models/      kinematics, geometry, cone, encounter, objectives, frames  (CasADi SX),
+         |       enclosing (numpy)
          |
     optimize/    radius, joint, encounter  ---> RadiusSolution, SpeedRadiusSolution,
          |                                      EncounterSolution (multipliers, KKT)
-    sim/         vehicles, obstacles, scenario, guidance/ (Guidance protocol and laws),
-         |       replay (simulate)   ---> Trajectory, TrajectoryMetrics
+    sim/         vehicles, obstacles, sensors, scenario, guidance/ (Guidance protocol and
+         |       laws: one obstacle, or a field), replay (simulate)  ---> Trajectory
     ocp/         transcription, driver (optimal_avoidance)  ---> OptimalAvoidance
          |
-    studies/     thesis (tables, presets), experiment, comparisons, encounters, solvers,
-         |       sweeps/             ---> DataFrames, ExperimentResult, SweepResult
+    studies/     thesis (tables, presets), experiment, comparisons, encounters, fields,
+         |       solvers, sweeps/    ---> DataFrames, ExperimentResult, SweepResult
     plots/       every figure        cli/   ccm-opt, one module per sub-command
 
 A layer imports only from the layers above it (an import contract in ``pyproject.toml``,

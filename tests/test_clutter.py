@@ -9,7 +9,8 @@ import pytest
 
 import ccm_opt
 from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Sensor, Vehicle, simulate
-from ccm_opt.sim.guidance.clutter import ClutterGuidance, return_path
+from ccm_opt.sim.guidance.clutter import ClutterGuidance
+from ccm_opt.sim.guidance.paths import return_path
 from ccm_opt.sim.trajectory import CONTACT_TOL
 
 R, DD, V = 50.0, 150.0, 30.0
@@ -43,9 +44,9 @@ def test_clutter_law_on_one_obstacle_flies_the_thesis_maneuver(number):
     assert len(clutter.t) == len(today.t)
     # the clutter law integrates the time as a 7th state: the same path to the integrator's
     # tolerance (measured 5e-8 m), not bit for bit
-    assert np.max(np.abs(clutter.position - today.position)) < 1e-6
+    assert np.max(np.abs(clutter.position - today.position)) < 1e-7  # README: "5e-8 m"
     for e1, e2 in zip(clutter.events, today.events, strict=True):
-        assert abs(e1.time - e2.time) < 1e-8
+        assert abs(e1.time - e2.time) < 1e-9
     assert clutter.metrics().energy == pytest.approx(today.metrics().energy, rel=1e-8)
     assert clutter.geometry_error() < 1e-4
 
@@ -241,7 +242,7 @@ def test_single_obstacle_tools_refuse_a_field_naming_it(tool):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_planned_path_clearances_are_exact_against_dense_samples(seed):
-    from ccm_opt.sim.guidance.clutter import _plan_pieces
+    from ccm_opt.sim.guidance.paths import _plan_pieces
 
     rng = np.random.default_rng(seed)
     s = field(Obstacle([400, rng.uniform(-40, 40), 0]), dd=rng.uniform(120, 300))

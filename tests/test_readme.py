@@ -49,6 +49,26 @@ def test_the_replay_and_optimal_examples():
     assert (round(best.energy), round(best.ccm.metrics().energy)) == (905, 9094)
 
 
+def test_the_field_example():
+    # "ok": five maneuvers, every sphere kept, back on the line; "the pair: one 80 m sphere";
+    # "late: re-sized radii, an escape"
+    field = Scenario([0, 0, 0], [30, 0, 0], r_sphere=50.0, detection_distance=150.0,
+                     vehicle=Vehicle(a_max=3 * G0), obstacles=[
+                         Obstacle([400, 10, 0], 10.0),
+                         Obstacle([700, 30, 0], 10.0), Obstacle([700, -30, 0], 10.0),
+                         Obstacle([1300, 30, 0], 10.0, velocity=[-10, 0, 0]),
+                         Obstacle([1650, -20, 0], 10.0, pop_up_time=45.0)])  # fmt: skip
+    traj = ccm_opt.simulate(field)
+    assert traj.status == "ok" and traj.metrics().settled
+    assert [m.kind for m in traj.maneuvers] == ["avoid"] * 5
+    assert (traj.obstacle_metrics()["clearance"] >= -1e-6 * 50).all()
+    pair = [m for m in traj.maneuvers if m.threats == (1, 2)]
+    assert len(pair) == 1 and pair[0].radius == pytest.approx(80.0, rel=1e-12)
+    late = ccm_opt.simulate(field, sensor=ccm_opt.Sensor(range=80, field_of_view=90, rate=5))
+    assert any(m.resized for m in late.maneuvers)
+    assert any(m.kind == "escape" for m in late.maneuvers)
+
+
 def test_the_reproduce_command_prints_what_it_printed():
     out = io.StringIO()
     with contextlib.redirect_stdout(out):

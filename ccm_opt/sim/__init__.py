@@ -6,9 +6,10 @@
   (:class:`ObstacleMotion`, :class:`Static`, :class:`ConstantVelocity`, :class:`Track`).
 - :mod:`~ccm_opt.sim.sensors`: the :class:`SensorModel` protocol, :class:`PerfectSensor`
   (the thesis's, the default) and :class:`Sensor` (range, field of view, rate, noise).
-- :mod:`~ccm_opt.sim.scenario`: :class:`Scenario` (validated, TOML) and
-  :func:`resolve_radius`.
-- :mod:`~ccm_opt.sim.guidance`: the :class:`Guidance` protocol and its laws.
+- :mod:`~ccm_opt.sim.scenario`: :class:`Scenario` (one obstacle or a field; validated, TOML)
+  and :func:`resolve_radius`.
+- :mod:`~ccm_opt.sim.guidance`: the :class:`Guidance` protocol and its laws (one obstacle,
+  or a field: :class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`).
 - :mod:`~ccm_opt.sim.replay`: :func:`simulate`, the integrator-based replay.
 - :mod:`~ccm_opt.sim.trajectory`: :class:`Trajectory` and :class:`TrajectoryMetrics`.
 """

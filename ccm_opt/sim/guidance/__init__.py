@@ -12,7 +12,9 @@
 - :mod:`~ccm_opt.sim.guidance.cone_law`: :class:`ConeGuidance`, the classical collision-cone
   law (the relative velocity held on the cone's edge), the comparison for intruders.
 - :mod:`~ccm_opt.sim.guidance.clutter`: :class:`ClutterGuidance`, the CCM over a field of
-  obstacles seen by a sensor (threat order, enclosing spheres, re-planning, late detection).
+  obstacles seen by a sensor (threat order, enclosing spheres, re-planning, late detection);
+  :mod:`~ccm_opt.sim.guidance.paths`: the arcs and legs of the maneuvers it checks, and the
+  return to the commanded line.
 - :mod:`~ccm_opt.sim.guidance.signals`: the planar law's switching signals.
 """
 

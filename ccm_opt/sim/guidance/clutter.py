@@ -31,8 +31,8 @@ machine over the single-obstacle laws:
   too late, a vehicle already inside a group's enclosing sphere), the one planned to enter them
   least is flown, and the status says so (``Clutter_Infeasible``, with the depth planned).
 * **Return.** After the last threat the vehicle flies back to the commanded line on two arcs
-  (:func:`return_path`), when that path keeps every known sphere clear; otherwise it flies on
-  until it does.
+  (:func:`~ccm_opt.sim.guidance.paths.return_path`), when that path keeps every known sphere
+  clear; otherwise it flies on until it does.
 
 The law reads the time (``clock = True``), as the intruder law does, so that static and
 moving obstacles share one set of signals (:func:`~ccm_opt.sim.guidance.intruder.
@@ -53,6 +53,7 @@ from ..._casadi import doctests, scalar_call
 from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
 from ...models.enclosing import enclosing_sphere, overlap_clusters
+from ...models.geometry import maneuver as three_arc_maneuver
 from ...optimize.radius import optimize_radius
 from ..obstacles import Obstacle, is_moving
 from .base import (
@@ -63,14 +64,14 @@ from .base import (
     RegionLaw,
 )
 from .intruder import IntruderGuidance, _motion_parameters, clocked_turn_command, intruder_signals
-from .planar import MANEUVERS, ReactiveGuidance, plan_about, plane_frame, planned_path
+from .paths import _Piece, _plan_pieces, _return_pieces, _rotate_in_plane, return_path
+from .planar import MANEUVERS, ReactiveGuidance, plan_about, plane_frame
 
 __all__ = [
     "MANEUVER_KINDS",
     "ClutterGuidance",
     "ClutterManeuver",
     "ObstacleEncounter",
-    "return_path",
 ]
 
 MANEUVER_KINDS = ("avoid", "escape", "return")
@@ -165,139 +166,6 @@ class ObstacleEncounter:
     radius: float
 
 
-def _rotate_in_plane(t, n, angle) -> np.ndarray:
-    """The unit vector at ``angle`` from ``t`` towards ``n`` [rad]."""
-    return math.cos(angle) * t + math.sin(angle) * n
-
-
-def return_path(offset, heading, radius) -> tuple[list[tuple[int, float, float]], float]:
-    """The two arcs (and, far off, a straight leg) back to the commanded line (planar).
-
-    Parameters
-    ----------
-    offset : float
-        Distance of the vehicle from the commanded line, ``y >= 0`` [m], measured towards a
-        side ``n``.
-    heading : float
-        Angle of the velocity from the commanded direction, positive towards ``n`` (away
-        from the line) [rad], in ``(-pi, pi]``.
-    radius : float
-        Radius of both arcs ``rho`` [m].
-
-    Returns
-    -------
-    pieces : list of (sign, angle, length)
-        Each piece: ``sign`` +1 or -1 for an arc turning the heading up or down (0 for a
-        straight leg), the heading at its end [rad] and its length [m].
-    psi1 : float
-        The heading between the arcs [rad].
-
-    Notes
-    -----
-    On an arc of radius ``rho`` turning at ``d psi / ds = sigma / rho`` the offset changes
-    by ``dy = sin(psi) ds``, so from ``psi_a`` to ``psi_b``
-    ``y_b = y_a - (rho / sigma) (cos psi_b - cos psi_a)``. Two arcs, the first turning
-    ``sigma`` to ``psi1``, the second ``-sigma`` back to the commanded heading 0, end on the
-    line (``y = 0``) when
-
-    ``cos psi1 = (1 + cos psi0) / 2 + sigma y0 / (2 rho)``,
-
-    and the arcs turn the right way when ``sigma psi1 >= 0`` and ``sigma (psi1 - psi0) >= 0``.
-    Of the valid ``sigma`` the one that turns less is flown. A valid solution with
-    ``|psi1| <= pi / 2`` always exists near the line; farther off (``y0 > rho (1 + cos
-    psi0)``) the vehicle turns to ``psi1 = -pi / 2``, flies straight towards the line until
-    ``y = rho``, and turns back on the second arc (a Dubins CSC path).
-
-    Examples
-    --------
-    >>> from ccm_opt.sim.guidance.clutter import return_path
-    >>> pieces, psi1 = return_path(20.0, 0.0, 50.0)   # cos psi1 = 1 - 20 / 100
-    >>> round(psi1, 6), [p[0] for p in pieces]
-    (-0.643501, [-1, 1])
-    """
-    y0, psi0, rho = float(offset), float(heading), float(radius)
-    best = None
-    for sigma in (-1, +1):
-        c = 0.5 * (1.0 + math.cos(psi0)) + sigma * y0 / (2.0 * rho)
-        if not -1.0 <= c <= 1.0:
-            continue
-        psi1 = sigma * math.acos(c)
-        if abs(psi1) > math.pi / 2 + 1e-12 or sigma * (psi1 - psi0) < -1e-12:
-            continue
-        turn = abs(psi1 - psi0) + abs(psi1)
-        if best is None or turn < best[0]:
-            best = (turn, sigma, psi1)
-    if best is not None:
-        _, sigma, psi1 = best
-        pieces = [
-            (sigma, psi1, rho * abs(psi1 - psi0)),
-            (-sigma, 0.0, rho * abs(psi1)),
-        ]
-        return pieces, psi1
-    psi1 = -math.pi / 2
-    first = 1 if psi0 < psi1 else -1
-    y1 = y0 - (rho / first) * (math.cos(psi1) - math.cos(psi0))
-    straight = max(y1 - rho, 0.0)
-    pieces = [
-        (first, psi1, rho * abs(psi1 - psi0)),
-        (0, psi1, straight),
-        (1, 0.0, rho * math.pi / 2),
-    ]
-    return pieces, psi1
-
-
-@dataclass(frozen=True)
-class _Piece:
-    """A straight leg or a circular arc of a planned path, flown from ``t0`` to ``t1``.
-
-    An arc is ``C + rho (cos(theta) e1 + sin(theta) e2)`` for ``theta`` in ``[0, span]``
-    (``e2 = w x e1``, ``w`` the unit axis it turns about); a leg runs from ``start`` to
-    ``end`` (``center`` None).
-    """
-
-    t0: float
-    t1: float
-    start: np.ndarray
-    end: np.ndarray
-    center: np.ndarray | None = None
-    radius: float = math.inf
-    axis: np.ndarray | None = None
-    span: float = 0.0
-
-    def distance(self, point) -> float:
-        """Least distance from a fixed point to the piece [m] (exact)."""
-        p = np.asarray(point, dtype=float)
-        if self.center is None:
-            seg = self.end - self.start
-            length2 = float(seg @ seg)
-            u = 0.0 if length2 == 0.0 else min(max(float((p - self.start) @ seg) / length2, 0), 1)
-            return float(np.linalg.norm(self.start + u * seg - p))
-        q = p - self.center
-        out = float(q @ self.axis)
-        qp = q - out * self.axis
-        e1 = (self.start - self.center) / self.radius
-        e2 = np.cross(self.axis, e1)
-        phi = math.atan2(float(qp @ e2), float(qp @ e1)) % (2 * math.pi)
-        if phi <= self.span:
-            inside = abs(float(np.linalg.norm(qp)) - self.radius)
-        else:
-            ends = (self.start - self.center, self.end - self.center)
-            inside = min(float(np.linalg.norm(qp - e)) for e in ends)
-        return math.hypot(inside, out)
-
-    def sample(self, count: int) -> tuple[np.ndarray, np.ndarray]:
-        """``count + 1`` times and points along the piece, ends included."""
-        u = np.linspace(0.0, 1.0, count + 1)
-        times = self.t0 + u * (self.t1 - self.t0)
-        if self.center is None:
-            return times, self.start + np.outer(u, self.end - self.start)
-        e1 = (self.start - self.center) / self.radius
-        e2 = np.cross(self.axis, e1)
-        th = u * self.span
-        pts = self.center + self.radius * (np.outer(np.cos(th), e1) + np.outer(np.sin(th), e2))
-        return times, pts
-
-
 def _planning_copy(obstacle) -> Obstacle:
     """The obstacle as a single-obstacle law plans around it: no pop-up (it is detected) and,
     at rest, no physical radius (a re-sized radius may come down to it); a moving one keeps
@@ -305,62 +173,6 @@ def _planning_copy(obstacle) -> Obstacle:
     if is_moving(obstacle):
         return Obstacle(obstacle.center, obstacle.radius, motion=obstacle.motion)
     return Obstacle(obstacle.center)
-
-
-def _arc(t0, t1, start, end, center, radius, axis) -> _Piece:
-    """The arc about ``center`` from ``start`` to ``end``, turning about ``axis``."""
-    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
-    e1 = (start - center) / radius
-    q = end - center
-    span = math.atan2(float(q @ np.cross(axis, e1)), float(q @ e1)) % (2 * math.pi)
-    if span > 2 * math.pi - 1e-9:  # the end is the start, to rounding
-        span = 0.0
-    return _Piece(t0, t1, start, end, center, radius, axis, span)
-
-
-def _plan_pieces(sub, plan, maneuver, time) -> list[_Piece]:
-    """The pieces of a single-obstacle plan from ``time`` to its rejoin."""
-    bounds = plan.detection_time + np.concatenate([[0.0], np.cumsum(plan.duration)])
-    points = planned_path(sub.scenario, plan, bounds, maneuver)[0]
-    pieces = []
-    for k, law in enumerate(plan.laws):
-        t0, t1 = float(bounds[k]), float(bounds[k + 1])
-        if t1 <= time:
-            continue
-        start = points[k]
-        if t0 < time:
-            start = planned_path(sub.scenario, plan, [time], maneuver)[0][0]
-            t0 = time
-        omega = np.asarray(law.turn_rate, dtype=float)
-        if not math.isfinite(law.radius) or not np.any(omega):
-            pieces.append(_Piece(t0, t1, start, points[k + 1]))
-        else:
-            center = np.asarray(plan.centers[k], dtype=float)
-            pieces.append(_arc(t0, t1, start, points[k + 1], center, law.radius, omega))
-    return pieces
-
-
-def _return_pieces(pos, tangent, side, heading, legs, radius, time, speed) -> list[_Piece]:
-    """The pieces of a :func:`return_path` from ``pos`` at ``time``."""
-    normal = np.cross(tangent, side)  # a positive turn about it takes tangent towards side
-    pieces, psi, t = [], float(heading), float(time)
-    start = np.asarray(pos, dtype=float)
-    for sign, end_heading, length in legs:
-        t1 = t + length / speed
-        d = _rotate_in_plane(tangent, side, psi)
-        if sign == 0 or length == 0.0:
-            end = start + length * d
-            pieces.append(_Piece(t, t1, start, end))
-        else:
-            axis = sign * normal
-            center = start - radius * np.cross(d, axis)
-            e1 = (start - center) / radius
-            span = length / radius
-            end = center + radius * (math.cos(span) * e1 + math.sin(span) * np.cross(axis, e1))
-            pieces.append(_Piece(t, t1, start, end, center, radius, axis, span))
-            psi = end_heading
-        start, t = end, t1
-    return pieces
 
 
 class _SidedGuidance(ReactiveGuidance):
@@ -409,6 +221,16 @@ class ClutterGuidance:
     ``r_sphere (1 - TANGENT_TOL)`` and a time to closest approach ``t_k > 0``. The threat
     with the smallest ``t_k`` is avoided first; a tie goes to the lower index.
 
+    *Candidates.* Each maneuver the law could fly is checked before it is flown, as arcs and
+    legs (:mod:`~ccm_opt.sim.guidance.paths`), against every other known obstacle: exactly
+    for one at rest (the distance from its centre to each arc), on samples against where it
+    will be for a moving one. Its *margin* is the least clearance from their spheres (and, for
+    a re-sized radius, what it gives up on its own). In threat order, for each threat: the
+    maneuver around its group on the law's own side, then (at rest) on the other side, then
+    around the threat alone; the first with a margin of at least ``-1e-6 r_sphere`` is flown.
+    When none has, the one with the largest margin is flown (``Clutter_Infeasible``, with its
+    depth), or, during a maneuver, that maneuver goes on if its own margin is larger.
+
     *Enclosing sphere.* For equal spheres the smallest sphere enclosing a group is the
     smallest ball around their centres, of radius ``rho_c``, grown by ``r_sphere``; it
     contains every member's sphere, so keeping it keeps them all, and no smaller sphere
@@ -424,12 +246,21 @@ class ClutterGuidance:
     ``a_max`` (Eq. 6.9, ``R >= k``). When ``max(R_lo, k) > R_max(d)`` no radius is feasible:
     ``R_max(d) >= R_lo`` needs ``d >= sqrt(R_lo**2 + 2 k R_lo)``, the range reported as
     ``needed_range``; the vehicle turns at ``a_max`` away from the threat until its range
-    rate to it rises through 0.
+    rate to it rises through 0. These are Eq. 6.10 on the path; off it (an offset ``h``) the
+    arcs of Eq. 4.8 are tighter, so the radius is then the largest, down to ``max(R_lo, k)``,
+    whose three arcs keep ``a_max`` (bisection on the radius over the plan's own geometry). A
+    moving threat no maneuver within ``a_max`` keeps clear of (the intruder law's plan
+    infeasible) is escaped in the same way, with the intruder law's sufficient detection
+    distance as ``needed_range``.
 
-    *Re-planning.* A plan from a state off the commanded line returns the vehicle to the line
-    of flight it was planned on; the return to the commanded line (:func:`return_path`) comes
-    after the last threat, flown only when its path keeps every known sphere (else the
-    vehicle flies on straight, a detection distance at a time, and checks again).
+    *Re-planning.* A detection during a maneuver re-plans from the state at that instant when
+    the rest of the maneuver enters the new obstacle's sphere, or when the new obstacle is a
+    threat of the line the maneuver rejoins (planned later, it would be nearer, and harder).
+    A plan from a state off the commanded line returns the vehicle to the line
+    of flight it was planned on; the return to the commanded line
+    (:func:`~ccm_opt.sim.guidance.paths.return_path`) comes after the last threat, flown only
+    when its path keeps every known sphere (else the vehicle flies on straight, a detection
+    distance at a time, and checks again).
 
     Examples
     --------
@@ -1000,15 +831,69 @@ class ClutterGuidance:
         )  # fmt: skip
         if moving:
             sub = IntruderGuidance(sub_scenario, self.maneuver, self.dynamics, self.transition)
+            switched = sub.switch(time, state)
+            plan = sub.plan
+            a_max = self.scenario.vehicle.a_max
+            if plan.needed and (not plan.feasible or np.max(plan.a_lat) > a_max * (1 + 1e-9)):
+                # no maneuver within a_max keeps the moving sphere: turn away at a_max
+                needed = plan.sufficient_detection_distance
+                entry = dataclasses.replace(entry, kind="escape", feasible=False,
+                                            needed_range=float(needed))  # fmt: skip
+                return None, entry, None
+            return sub, entry, switched
+        if limited and self.maneuver == "curvature":
+            # Eq. 6.10 above holds on the path; off it the arcs are tighter (Eq. 4.8 with the
+            # offset h): the largest radius whose arcs keep a_max, found on the plan's geometry
+            sub, entry = self._off_path(sub_scenario, time, state, flip, entry, core)
+            if sub is None:
+                return None, entry, None
         else:
-            sub = _SidedGuidance(sub_scenario, self.maneuver, self.dynamics, self.transition)
-            if flip:
-                t_dir = vel / speed
-                side = self.side - t_dir * float(self.side @ t_dir)
-                lateral = float((center - pos) @ side)
-                own = -math.copysign(1.0, lateral) if lateral else 1.0
-                sub.turn = -own
+            sub = self._sided(sub_scenario, state, flip)
         return sub, entry, sub.switch(time, state)
+
+    def _sided(self, scenario, state, flip) -> _SidedGuidance:
+        """The planar law for ``scenario``, turned to the other side when ``flip``."""
+        sub = _SidedGuidance(scenario, self.maneuver, self.dynamics, self.transition)
+        if flip:
+            pos, vel = state[0:3], state[3:6]
+            t_dir = vel / float(np.linalg.norm(vel))
+            side = self.side - t_dir * float(self.side @ t_dir)
+            lateral = float((np.asarray(scenario.obstacle.center) - pos) @ side)
+            sub.turn = math.copysign(1.0, lateral) if lateral else -1.0
+        return sub
+
+    def _off_path(self, scenario, time, state, flip, entry, core):
+        """The planar law at ``scenario``'s radius, or at the largest smaller one (down to the
+        physical core, and ``V**2 / a_max`` for region 2) whose three arcs keep ``a_max``
+        (Eq. 4.8 off the path, by bisection on the radius); ``(None, entry)`` when none does."""
+        a_max = self.scenario.vehicle.a_max
+        probe = self._sided(scenario, state, flip)
+        plan = probe._decide(state[0:3], state[3:6], float(time))
+        if not plan.needed or float(np.max(plan.a_lat)) <= a_max * (1 + 1e-9):
+            return probe, entry
+        speed, h, p = float(np.linalg.norm(state[3:6])), plan.offset, plan.out_of_plane
+
+        def keeps(r) -> bool:
+            if r * r <= p * p or r >= plan.dd_effective:
+                return False
+            m = scalar_call(three_arc_maneuver, speed, plan.dd_effective, math.sqrt(r * r - p * p),
+                            h)  # fmt: skip
+            return float(np.max(m["a_lat"])) <= a_max * (1 + 1e-9)
+
+        lo, hi = max(core, self._k, abs(h), abs(p)) * (1 + 1e-9), float(scenario.r_sphere)
+        if not keeps(lo):
+            low = max(core, self._k)
+            needed = math.sqrt(low * low + 2.0 * self._k * low)
+            return None, dataclasses.replace(entry, kind="escape", feasible=False,
+                                             needed_range=max(needed, entry.range))  # fmt: skip
+        for _ in range(50):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if keeps(mid) else (lo, mid)
+            if hi - lo <= 1e-9 * hi:
+                break
+        scenario = scenario.replace(r_sphere=lo)
+        entry = dataclasses.replace(entry, radius=lo, resized=True)
+        return self._sided(scenario, state, flip), entry
 
     def _escape(self, time, state, group, entry, reason, region0):
         """Turn at ``a_max`` away from the threat until the range rate to it rises through 0."""
