@@ -48,6 +48,7 @@ from .optimize.joint import (
 from .optimize.radius import optimize_radius, optimize_radius_batch
 from .optimize.results import EncounterSolution, KKTCertificate, Multipliers, RadiusSolution
 from .sim import guidance, scenario, trajectory
+from .sim.dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
 from .sim.guidance import (
     ClutterGuidance,
     ConeGuidance,
@@ -84,12 +85,15 @@ __all__ = [
     "ClutterGuidance",
     "ConeGuidance",
     "ConstantVelocity",
+    "CoordinatedTurn",
     "EncounterSolution",
     "Event",
     "ExperimentResult",
+    "FirstOrderLag",
     "Guidance",
     "IntruderGuidance",
     "InvalidParameterError",
+    "JerkLimited",
     "JointMultipliers",
     "KKTCertificate",
     "ManeuverPlan",
@@ -102,6 +106,7 @@ __all__ = [
     "RadiusSolution",
     "ReactiveGuidance",
     "Scenario",
+    "SecondOrderLag",
     "Sensor",
     "SensorModel",
     "SpeedRadiusSolution",

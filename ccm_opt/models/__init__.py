@@ -8,6 +8,7 @@
 - :mod:`~ccm_opt.models.encounter`: the three arcs around an intruder's predicted point,
   their costs and their certified clearance.
 - :mod:`~ccm_opt.models.objectives`: the objectives of the radius problem.
+- :mod:`~ccm_opt.models.lag`: the clearance a lagging vehicle loses (first order in tau).
 - :mod:`~ccm_opt.models.frames`: flight and avoidance frames, the thesis's 3D rates (Ch. 5).
 - :mod:`~ccm_opt.models.enclosing`: the smallest sphere enclosing several avoidance spheres,
   and the groups of overlapping ones (numpy: a combinatorial construction, not a formula).
@@ -15,6 +16,15 @@
 Nothing here solves or simulates; every layer below evaluates or differentiates these.
 """
 
-from . import cone, enclosing, encounter, frames, geometry, kinematics, objectives
+from . import cone, enclosing, encounter, frames, geometry, kinematics, lag, objectives
 
-__all__ = ["cone", "enclosing", "encounter", "frames", "geometry", "kinematics", "objectives"]
+__all__ = [
+    "cone",
+    "enclosing",
+    "encounter",
+    "frames",
+    "geometry",
+    "kinematics",
+    "lag",
+    "objectives",
+]

@@ -2,6 +2,9 @@
 
 - :mod:`~ccm_opt.sim.vehicles`: :class:`Vehicle` (limits) and the dynamics models
   (:class:`VehicleDynamics`, :class:`PointMass`, :class:`AnglePointMass`).
+- :mod:`~ccm_opt.sim.dynamics`: vehicles that do not fly the command exactly
+  (:class:`FirstOrderLag`, :class:`SecondOrderLag`, :class:`JerkLimited`,
+  :class:`CoordinatedTurn`).
 - :mod:`~ccm_opt.sim.obstacles`: :class:`Obstacle` and its motion models
   (:class:`ObstacleMotion`, :class:`Static`, :class:`ConstantVelocity`, :class:`Track`).
 - :mod:`~ccm_opt.sim.sensors`: the :class:`SensorModel` protocol, :class:`PerfectSensor`
@@ -14,6 +17,7 @@
 - :mod:`~ccm_opt.sim.trajectory`: :class:`Trajectory` and :class:`TrajectoryMetrics`.
 """
 
+from .dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
 from .guidance import Guidance, ReactiveGuidance, ThesisGuidance
 from .obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .replay import simulate
@@ -25,13 +29,17 @@ from .vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
 __all__ = [
     "AnglePointMass",
     "ConstantVelocity",
+    "CoordinatedTurn",
+    "FirstOrderLag",
     "Guidance",
+    "JerkLimited",
     "Obstacle",
     "ObstacleMotion",
     "PerfectSensor",
     "PointMass",
     "ReactiveGuidance",
     "Scenario",
+    "SecondOrderLag",
     "Sensor",
     "SensorModel",
     "Static",

@@ -105,7 +105,7 @@ class _Segment:
         nq = signals.input_sizes[1]
         x, omega, h = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("h")
         q = ca.SX.sym("q", nq)
-        rhs = dyn.rhs(x[:nv], command.casadi(x, omega))
+        rhs = dyn.rhs(x[:nv], command.casadi(_law_state(x, nv, command), omega))
         if nx > nv:
             rhs = ca.vertcat(rhs, 1.0)
         dae = {"x": x, "p": ca.vertcat(omega, h), "ode": h * rhs}
@@ -117,7 +117,7 @@ class _Segment:
         xs = integ(x0=x0, p=ca.vertcat(om, hh))["xf"]
         rows = [xs]
         if signal is not None:
-            sig = signals.named(x, q)[signal]
+            sig = signals.named(_law_state(x, nv, signals), q)[signal]
             gdot = ca.jtimes(sig, x, rhs)
             fsig = ca.Function("signal", [x, omega, q], [ca.vertcat(sig, gdot)])
             mapped = fsig.map(f"signal_{n}", "serial", n + 1, [1, 2], [])
@@ -143,6 +143,17 @@ class _Segment:
         self._q[:] = q
         self._eval()
         return self._out.reshape(self.n + 1, self.rows).T.copy()
+
+
+def _law_state(x, nv: int, function):
+    """The part of the integrated state a law's function reads: all of it, or, for a vehicle
+    model with more states than the law's (a lag keeps its acceleration after the velocity),
+    the position and velocity first and the clock, if any, after them."""
+    size = function.input_sizes[0]
+    if size == x.numel():
+        return x
+    clock = x.numel() - nv
+    return ca.vertcat(x[: size - clock], x[nv:])
 
 
 def _clock(guidance) -> int:
@@ -1009,6 +1020,12 @@ def simulate(
         plan = guidance.plan
         clocked = np.column_stack([xx, tt]) if _clock(guidance) else xx
         velocity, turn = guidance.flown(clocked, region)
+        dynamics = guidance.dynamics
+        if hasattr(dynamics, "acceleration"):  # a vehicle that does not fly the command exactly
+            # the turn-rate vector its actual lateral acceleration gives: a = omega x v
+            acc = np.asarray(dynamics.acceleration(xx.T), dtype=float).T
+            speed2 = np.einsum("ij,ij->i", velocity, velocity)[:, None]
+            turn = np.cross(velocity, acc) / speed2
         # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
         peak = float(np.max(np.linalg.norm(turn, axis=1)) * scenario.speed)
         a_max = scenario.vehicle.a_max

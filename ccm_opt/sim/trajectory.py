@@ -235,6 +235,10 @@ class FlightPath:
         0 before the maneuver, 1, 2, 3 its parts, 4 back on the commanded line.
     turn_rate : ndarray (N, 3)
         Turn-rate vector at each sample [rad/s]: the lateral acceleration is ``omega x v``.
+        For the ideal point mass the commanded one; for a vehicle whose model gives its
+        actual acceleration (``dynamics.acceleration``, a lag or a bank-angle model) the one
+        that acceleration makes, so that ``a_lat``, the peaks and the energy are what was
+        flown.
     events : tuple of Event
         Time, name and regions of each switch.
     clearance_radius : float

@@ -470,7 +470,7 @@ class ClutterGuidance:
         """Velocity and the commanded turn-rate vector of each sample (from the log)."""
         states = np.asarray(states, dtype=float)
         velocity = states[:, 3:6].copy()
-        times = states[:, 6]
+        times = states[:, -1]  # the clock, after the vehicle's states
         log = self._log
         starts = np.array([t0 for t0, _ in log])
         omegas = np.array([om for _, om in log])

@@ -1,0 +1,634 @@
+"""Vehicles that do not fly the commanded acceleration exactly: lags, a jerk limit, bank-to-turn.
+
+The ideal :class:`~ccm_opt.sim.vehicles.PointMass` turns the moment the guidance commands a
+turn. A real vehicle answers through its autopilot and airframe. The models here take the same
+command as the point mass (a NED acceleration, ``command_size`` 3, the ``omega x v`` of
+:data:`~ccm_opt.sim.guidance.planar.turn_command`) and fly only its *lateral* part, the part
+perpendicular to the velocity, through a response of their own. The speed stays constant, as
+it does in the thesis's maneuvers (Eqs. 3.6, 4.7).
+
+================  ==========================  ============================================
+model             state                       response of the lateral acceleration
+================  ==========================  ============================================
+FirstOrderLag     ``[p, v, a]`` (9)           first-order lag, time constant ``tau``
+SecondOrderLag    ``[p, v, a, a_dot]`` (12)   second order, ``natural_frequency``, ``damping``
+JerkLimited       ``[p, v, a]`` (9)           first-order lag, its rate clipped at
+                                              ``jerk_max``
+CoordinatedTurn   ``[p, v, phi]`` (7)         bank angle ``phi``: roll lag, roll-rate and
+                                              load-factor limits; ``g tan(phi)``
+================  ==========================  ============================================
+
+The flight frame
+----------------
+The lagged acceleration ``a`` of the first three models is a NED vector that the autopilot
+holds in the vehicle's frame: it turns with the velocity. The velocity turns at the rate
+``w = v x v_dot / |v|**2`` (the smallest rotation that carries the velocity along), so the
+state's derivative is the response plus that rotation of the state,
+``a_dot = f(a_c_lat, a) + w x a``. In the frame carried with the velocity the components then
+obey exactly the scalar response (the rotation terms cancel: ``(w x a) . e + a . (w x e) = 0``
+for each carried axis ``e``), which is what a step test measures and what the closed forms in
+each model's Notes describe; ``a`` stays perpendicular to the velocity when it starts so. A
+lag written in fixed NED components instead would let the velocity turn away from the held
+acceleration and lose part of it to the projection, by ``O((|w| tau)**2)``.
+
+Every model keeps the speed exactly: ``v_dot`` is the part of the flown acceleration
+perpendicular to ``v``, ``v_dot = a - (a . v) v / |v|**2``, so ``d|v|**2/dt = 0`` along the
+flow, whatever the integrator's steps.
+
+Each model is a frozen dataclass of floats (hashable: the replay caches its integrators by the
+model) with the attributes and methods of :class:`~ccm_opt.sim.vehicles.VehicleDynamics`, and
+:meth:`acceleration`, the acceleration the vehicle actually flies at a state, which the replay
+reads to report the turn that was flown rather than the one commanded.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import casadi as ca
+import numpy as np
+
+from .._validation import real_number, vector3
+from ..errors import InvalidParameterError
+from ..models.geometry import G0
+
+__all__ = ["CoordinatedTurn", "FirstOrderLag", "JerkLimited", "SecondOrderLag"]
+
+
+def _perpendicular(u, v):
+    """The part of ``u`` perpendicular to ``v``: ``u - (u . v) v / |v|**2``."""
+    return u - (ca.dot(u, v) / ca.dot(v, v)) * v
+
+
+def _frame_rate(v, v_dot):
+    """The rotation rate of the velocity's direction, ``v x v_dot / |v|**2`` [rad/s]."""
+    return ca.cross(v, v_dot) / ca.dot(v, v)
+
+
+@functools.lru_cache(maxsize=64)
+def _acceleration_function(model) -> ca.Function:
+    """The CasADi function of a model's flown acceleration, built once per model."""
+    x = ca.SX.sym("x", model.state_size)
+    return ca.Function(f"{model.name}_acceleration", [x], [model._flown(x)])
+
+
+class _LateralResponse:
+    """What the four models share: the position and velocity states, the checks, the
+    flown acceleration evaluated from its one CasADi expression."""
+
+    name: ClassVar[str]
+    state_size: ClassVar[int]
+    command_size: ClassVar[int] = 3
+
+    def _start(self, position, velocity) -> np.ndarray:
+        pos = vector3("position", position)
+        vel = vector3("velocity", velocity)
+        if not np.linalg.norm(vel) > 0:
+            raise InvalidParameterError("velocity", velocity, "must not be zero")
+        tail = np.zeros(self.state_size - 6)
+        return np.concatenate([pos, vel, tail])
+
+    def velocity(self, states) -> np.ndarray:
+        """The NED velocity of states given as columns: ``states[3:6]``.
+
+        Parameters
+        ----------
+        states : array_like, shape (state_size,) or (state_size, N)
+            States as columns.
+
+        Returns
+        -------
+        ndarray, shape (3,) or (3, N)
+            Velocity [m/s].
+        """
+        return np.asarray(states, dtype=float)[3:6]
+
+    def acceleration(self, states) -> np.ndarray:
+        """The NED acceleration the vehicle flies at states given as columns.
+
+        Parameters
+        ----------
+        states : array_like, shape (state_size,) or (state_size, N)
+            States as columns.
+
+        Returns
+        -------
+        ndarray, shape (3,) or (3, N)
+            ``v_dot`` [m/s^2]: the flown lateral acceleration (the model's Notes), independent
+            of the command.
+
+        Raises
+        ------
+        InvalidParameterError
+            For states whose first axis is not ``state_size`` long.
+        """
+        x = np.asarray(states, dtype=float)
+        if x.ndim not in (1, 2) or x.shape[0] != self.state_size:
+            raise InvalidParameterError(
+                "states", x.shape, f"must be {self.state_size} states as columns"
+            )
+        out = _acceleration_function(self)(ca.DM(x.reshape(self.state_size, -1))).full()
+        return out[:, 0] if x.ndim == 1 else out
+
+
+@dataclass(frozen=True)
+class FirstOrderLag(_LateralResponse):
+    """A vehicle whose lateral acceleration follows the command through a first-order lag.
+
+    State ``[p (3), v (3), a (3)]``: NED position, velocity and the lateral acceleration the
+    vehicle flies; command the NED acceleration. With ``a_c_lat`` the command's part
+    perpendicular to ``v`` and ``w = v x v_dot / |v|**2`` the velocity's turn rate
+    (module notes)::
+
+        p_dot = v
+        v_dot = a - (a . v) v / |v|**2
+        a_dot = (a_c_lat - a) / tau + w x a
+
+    Parameters
+    ----------
+    tau : float
+        Time constant [s], positive and finite.
+
+    Attributes
+    ----------
+    name : str
+        ``"first_order_lag"``.
+    state_size : int
+        9.
+    command_size : int
+        3 (the acceleration).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a ``tau`` that is not a positive, finite number.
+
+    Notes
+    -----
+    Step response: from steady flight (``a = 0``) under a commanded lateral acceleration of
+    constant magnitude ``a_c`` in the flight frame (the ``omega x v`` of a fixed turn-rate
+    vector ``omega`` normal to ``v``), the flown lateral acceleration is along the command
+    with magnitude
+
+    .. math:: a(t) = a_c \\left(1 - e^{-t/\\tau}\\right).
+
+    A small lag is a delay: ``H(s) = 1 / (1 + tau s) = exp(-tau s) + O(tau**2 s**2)``, so to
+    first order in ``tau`` the vehicle flies the command ``tau`` seconds late; a replay's
+    positions differ from the ideal point mass's (Eqs. 3.1-3.3) by ``O(tau)``.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.sim.dynamics import FirstOrderLag
+    >>> lag = FirstOrderLag(0.5)
+    >>> x0 = lag.initial_state([0, 0, 0], [30, 0, 0])
+    >>> x, u = ca.SX.sym("x", 9), ca.SX.sym("u", 3)
+    >>> f = ca.Function("f", [x, u], [lag.rhs(x, u)])
+    >>> (f(x0, [7, 18, 0]).full().ravel() + 0.0).tolist()  # the 7 along v is not flown
+    [30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 36.0, 0.0]
+    """
+
+    tau: float
+
+    name: ClassVar[str] = "first_order_lag"
+    state_size: ClassVar[int] = 9
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "tau", real_number("tau", self.tau, positive=True))
+
+    def rhs(self, state, command):
+        """``[v, a_perp, (a_c_lat - a) / tau + w x a]`` as a CasADi expression.
+
+        Parameters
+        ----------
+        state : casadi.SX (9,)
+            ``[p, v, a]``.
+        command : casadi.SX (3,)
+            Commanded NED acceleration [m/s^2].
+
+        Returns
+        -------
+        casadi.SX (9,)
+            The state's rate.
+        """
+        v, a = state[3:6], state[6:9]
+        v_dot = _perpendicular(a, v)
+        a_dot = (_perpendicular(command, v) - a) / self.tau + ca.cross(_frame_rate(v, v_dot), a)
+        return ca.vertcat(v, v_dot, a_dot)
+
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """Steady flight: ``[position, velocity, 0, 0, 0]``.
+
+        Parameters
+        ----------
+        position, velocity : array_like (3,)
+            NED position [m] and velocity [m/s] (not zero).
+
+        Returns
+        -------
+        ndarray (9,)
+        """
+        return self._start(position, velocity)
+
+    def _flown(self, x):
+        return _perpendicular(x[6:9], x[3:6])
+
+
+@dataclass(frozen=True)
+class SecondOrderLag(_LateralResponse):
+    """A vehicle whose lateral acceleration follows the command as a second-order system.
+
+    State ``[p (3), v (3), a (3), j (3)]``, ``j`` the rate of ``a`` in the flight frame; command
+    the NED acceleration. With ``a_c_lat``, ``w`` as in :class:`FirstOrderLag`, ``wn`` the
+    natural frequency and ``zeta`` the damping::
+
+        p_dot = v
+        v_dot = a - (a . v) v / |v|**2
+        a_dot = j + w x a
+        j_dot = wn**2 (a_c_lat - a) - 2 zeta wn j + w x j
+
+    so that in the flight frame ``a_ddot = wn**2 (a_c_lat - a) - 2 zeta wn a_dot``.
+
+    Parameters
+    ----------
+    natural_frequency : float
+        ``wn`` [rad/s], positive and finite.
+    damping : float
+        ``zeta``, positive and finite (1 critically damped).
+
+    Attributes
+    ----------
+    name : str
+        ``"second_order_lag"``.
+    state_size : int
+        12.
+    command_size : int
+        3 (the acceleration).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a ``natural_frequency`` or ``damping`` that is not a positive, finite number.
+
+    Notes
+    -----
+    Step response from steady flight to a commanded lateral acceleration ``a_c`` (constant in
+    the flight frame), with ``a(0) = a_dot(0) = 0``:
+
+    - underdamped, ``zeta < 1``, ``wd = wn sqrt(1 - zeta**2)``:
+      ``a(t) = a_c [1 - exp(-zeta wn t) (cos(wd t) + zeta / sqrt(1 - zeta**2) sin(wd t))]``;
+    - critically damped, ``zeta = 1``: ``a(t) = a_c [1 - exp(-wn t) (1 + wn t)]``;
+    - overdamped, ``zeta > 1``, ``s1,2 = -wn (zeta -+ sqrt(zeta**2 - 1))``:
+      ``a(t) = a_c [1 + (s2 exp(s1 t) - s1 exp(s2 t)) / (s1 - s2)]``.
+
+    For slow commands it is a delay: ``H(s) = wn**2 / (s**2 + 2 zeta wn s + wn**2)
+    = exp(-(2 zeta / wn) s) + O(s**2 / wn**2)``, a lag of ``2 zeta / wn`` seconds.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.sim.dynamics import SecondOrderLag
+    >>> lag = SecondOrderLag(natural_frequency=4.0, damping=0.7)
+    >>> x0 = lag.initial_state([0, 0, 0], [30, 0, 0])
+    >>> x, u = ca.SX.sym("x", 12), ca.SX.sym("u", 3)
+    >>> f = ca.Function("f", [x, u], [lag.rhs(x, u)])
+    >>> (f(x0, [0, 18, 0]).full().ravel()[9:] + 0.0).tolist()  # wn**2 * 18
+    [0.0, 288.0, 0.0]
+    """
+
+    natural_frequency: float
+    damping: float
+
+    name: ClassVar[str] = "second_order_lag"
+    state_size: ClassVar[int] = 12
+
+    def __post_init__(self) -> None:
+        wn = real_number("natural_frequency", self.natural_frequency, positive=True)
+        zeta = real_number("damping", self.damping, positive=True)
+        object.__setattr__(self, "natural_frequency", wn)
+        object.__setattr__(self, "damping", zeta)
+
+    def rhs(self, state, command):
+        """The second-order response of the class notes, as a CasADi expression.
+
+        Parameters
+        ----------
+        state : casadi.SX (12,)
+            ``[p, v, a, j]``.
+        command : casadi.SX (3,)
+            Commanded NED acceleration [m/s^2].
+
+        Returns
+        -------
+        casadi.SX (12,)
+            The state's rate.
+        """
+        v, a, j = state[3:6], state[6:9], state[9:12]
+        wn, zeta = self.natural_frequency, self.damping
+        v_dot = _perpendicular(a, v)
+        w = _frame_rate(v, v_dot)
+        j_dot = wn**2 * (_perpendicular(command, v) - a) - 2 * zeta * wn * j + ca.cross(w, j)
+        return ca.vertcat(v, v_dot, j + ca.cross(w, a), j_dot)
+
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """Steady flight: ``[position, velocity, 0 (3), 0 (3)]``.
+
+        Parameters
+        ----------
+        position, velocity : array_like (3,)
+            NED position [m] and velocity [m/s] (not zero).
+
+        Returns
+        -------
+        ndarray (12,)
+        """
+        return self._start(position, velocity)
+
+    def _flown(self, x):
+        return _perpendicular(x[6:9], x[3:6])
+
+
+@dataclass(frozen=True)
+class JerkLimited(_LateralResponse):
+    """A first-order lag of the lateral acceleration whose rate is limited in norm.
+
+    State ``[p (3), v (3), a (3)]``; command the NED acceleration. The lag's rate
+    ``r = (a_c_lat - a) / tau`` is clipped in norm to ``jerk_max``, as a vector (its direction
+    kept)::
+
+        p_dot = v
+        v_dot = a - (a . v) v / |v|**2
+        a_dot = r / max(1, |r| / jerk_max) + w x a
+
+    with ``w`` the velocity's turn rate (module notes). The clip is written
+    ``r jerk_max / sqrt(max(|r|**2, jerk_max**2))``: continuous, with a derivative defined
+    everywhere (also at ``r = 0``, the steady state), so a stiff integrator's Newton steps
+    stay finite; its derivative jumps where ``|r| = jerk_max``, which CVODES steps over.
+
+    Parameters
+    ----------
+    jerk_max : float
+        Largest rate of the lateral acceleration in the flight frame [m/s^3], positive and
+        finite.
+    tau : float
+        Time constant of the lag below the limit [s], positive and finite.
+
+    Attributes
+    ----------
+    name : str
+        ``"jerk_limited"``.
+    state_size : int
+        9.
+    command_size : int
+        3 (the acceleration).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a ``jerk_max`` or ``tau`` that is not a positive, finite number.
+
+    Notes
+    -----
+    The limit acts on the rate seen in the flight frame (what the autopilot changes), not on
+    the NED derivative of ``a``, which also carries its turn with the velocity.
+
+    Step response from steady flight to ``a_c`` (constant in the flight frame): a ramp at
+    ``jerk_max`` until the gap to the command is ``jerk_max tau``, then the exponential of
+    the lag,
+
+    .. math::
+
+        a(t) = j_{max} t, \\quad t \\le t_1 = (a_c - j_{max}\\tau) / j_{max}; \\qquad
+        a(t) = a_c - j_{max}\\tau\\, e^{-(t - t_1)/\\tau}, \\quad t > t_1,
+
+    and the plain lag of :class:`FirstOrderLag` when ``a_c <= jerk_max tau``. Small changes
+    of the command are the first-order lag, a delay ``tau`` to first order in ``tau``.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.sim.dynamics import JerkLimited
+    >>> lag = JerkLimited(jerk_max=30.0, tau=0.2)
+    >>> x0 = lag.initial_state([0, 0, 0], [30, 0, 0])
+    >>> x, u = ca.SX.sym("x", 9), ca.SX.sym("u", 3)
+    >>> f = ca.Function("f", [x, u], [lag.rhs(x, u)])
+    >>> (f(x0, [0, 18, 0]).full().ravel()[6:] + 0.0).tolist()  # 18 / 0.2 clipped to 30
+    [0.0, 30.0, 0.0]
+    """
+
+    jerk_max: float
+    tau: float
+
+    name: ClassVar[str] = "jerk_limited"
+    state_size: ClassVar[int] = 9
+
+    def __post_init__(self) -> None:
+        jerk = real_number("jerk_max", self.jerk_max, positive=True)
+        tau = real_number("tau", self.tau, positive=True)
+        object.__setattr__(self, "jerk_max", jerk)
+        object.__setattr__(self, "tau", tau)
+
+    def rhs(self, state, command):
+        """The clipped lag of the class notes, as a CasADi expression.
+
+        Parameters
+        ----------
+        state : casadi.SX (9,)
+            ``[p, v, a]``.
+        command : casadi.SX (3,)
+            Commanded NED acceleration [m/s^2].
+
+        Returns
+        -------
+        casadi.SX (9,)
+            The state's rate.
+        """
+        v, a = state[3:6], state[6:9]
+        jerk = self.jerk_max
+        v_dot = _perpendicular(a, v)
+        r = (_perpendicular(command, v) - a) / self.tau
+        clipped = r * (jerk / ca.sqrt(ca.fmax(ca.dot(r, r), jerk**2)))
+        return ca.vertcat(v, v_dot, clipped + ca.cross(_frame_rate(v, v_dot), a))
+
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """Steady flight: ``[position, velocity, 0, 0, 0]``.
+
+        Parameters
+        ----------
+        position, velocity : array_like (3,)
+            NED position [m] and velocity [m/s] (not zero).
+
+        Returns
+        -------
+        ndarray (9,)
+        """
+        return self._start(position, velocity)
+
+    def _flown(self, x):
+        return _perpendicular(x[6:9], x[3:6])
+
+
+@dataclass(frozen=True)
+class CoordinatedTurn(_LateralResponse):
+    """A fixed-wing vehicle that turns by banking: a coordinated turn in the horizontal plane.
+
+    State ``[p (3), v (3), phi]``, ``phi`` the bank angle [rad] (positive to the right);
+    command the NED acceleration. Its part along the horizontal right of the velocity,
+    ``right = down x v / |down x v|`` with ``down = (0, 0, 1)``, sets the commanded bank; the
+    vehicle rolls towards it through a lag, at a limited rate, and turns at the lateral
+    acceleration its lift gives in level flight::
+
+        phi_c = clip(atan2(a_c . right, g), -phi_max, phi_max),  phi_max = acos(1 / n_max)
+        phi_dot = clip((phi_c - phi) / T, -p_max, p_max)
+        p_dot = v
+        v_dot = g tan(phi) right
+
+    (``n_max`` the load-factor limit, ``T`` the roll time constant, ``p_max`` the roll-rate
+    limit). The command's vertical part and its part along ``v`` are not flown: the turn is
+    horizontal, the speed and the vertical velocity constant.
+
+    Parameters
+    ----------
+    roll_rate_max : float
+        ``p_max`` [rad/s], positive (inf: no roll-rate limit).
+    load_factor_max : float, default inf
+        ``n_max``, at least 1 (inf: banks up to, not including, 90 deg). The steady lateral
+        acceleration is at most ``g sqrt(n_max**2 - 1)``.
+    roll_time_constant : float, default 0.2
+        ``T`` [s], positive and finite.
+    g : float, default G0
+        Gravity [m/s^2], positive and finite.
+
+    Attributes
+    ----------
+    name : str
+        ``"coordinated_turn"``.
+    state_size : int
+        7.
+    command_size : int
+        3 (the acceleration).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a non-positive or NaN ``roll_rate_max``, ``roll_time_constant`` or ``g``, a
+        ``load_factor_max`` below 1, or a value that is not a real number.
+
+    Notes
+    -----
+    The load factor of a level coordinated turn is ``n = 1 / cos(phi)`` and its lateral
+    acceleration ``g tan(phi)``, so ``n <= n_max`` is ``|phi| <= acos(1 / n_max)``.
+
+    Step response from level flight (``phi = 0``) to a constant commanded lateral acceleration
+    ``a_c`` along ``right`` (the ``omega x v`` of a turn-rate vector about down): with
+    ``phi_c = min(atan(a_c / g), phi_max)``, the bank ramps at the roll-rate limit while the
+    lag asks for more, then closes exponentially,
+
+    .. math::
+
+        \\phi(t) = p_{max} t, \\quad t \\le t_1 = (\\phi_c - p_{max} T) / p_{max}; \\qquad
+        \\phi(t) = \\phi_c - p_{max} T\\, e^{-(t - t_1)/T}, \\quad t > t_1
+
+    (``phi(t) = phi_c (1 - exp(-t / T))`` when ``phi_c <= p_max T``), and the flown lateral
+    acceleration is ``g tan(phi(t))``. For small banks ``g tan(phi) ~ g phi`` follows the
+    command through the first-order lag ``T``: a delay of ``T`` to first order.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.sim.dynamics import CoordinatedTurn
+    >>> turn = CoordinatedTurn(roll_rate_max=1.0)
+    >>> x0 = turn.initial_state([0, 0, 0], [30, 0, 0])
+    >>> x, u = ca.SX.sym("x", 7), ca.SX.sym("u", 3)
+    >>> f = ca.Function("f", [x, u], [turn.rhs(x, u)])
+    >>> round(float(f(x0, [0, 9.80665, 0])[6]), 6)  # (pi/4) / 0.2, clipped at 1 rad/s
+    1.0
+    >>> x1 = x0.copy()
+    >>> x1[6] = 0.5
+    >>> [round(float(a), 6) + 0.0 for a in turn.acceleration(x1)]  # g tan(0.5), to the east
+    [0.0, 5.357397, 0.0]
+    """
+
+    roll_rate_max: float
+    load_factor_max: float = math.inf
+    roll_time_constant: float = 0.2
+    g: float = G0
+
+    name: ClassVar[str] = "coordinated_turn"
+    state_size: ClassVar[int] = 7
+
+    def __post_init__(self) -> None:
+        p_max = real_number("roll_rate_max", self.roll_rate_max, positive=True, allow_inf=True)
+        n_max = real_number("load_factor_max", self.load_factor_max, allow_inf=True)
+        if not n_max >= 1:
+            raise InvalidParameterError("load_factor_max", self.load_factor_max, "must be >= 1")
+        tc = real_number("roll_time_constant", self.roll_time_constant, positive=True)
+        g = real_number("g", self.g, positive=True)
+        object.__setattr__(self, "roll_rate_max", p_max)
+        object.__setattr__(self, "load_factor_max", n_max)
+        object.__setattr__(self, "roll_time_constant", tc)
+        object.__setattr__(self, "g", g)
+
+    @property
+    def bank_max(self) -> float:
+        """The largest bank angle, ``acos(1 / load_factor_max)`` [rad] (pi/2 for inf)."""
+        return math.acos(1.0 / self.load_factor_max)
+
+    def rhs(self, state, command):
+        """The bank-to-turn dynamics of the class notes, as a CasADi expression.
+
+        Parameters
+        ----------
+        state : casadi.SX (7,)
+            ``[p, v, phi]``.
+        command : casadi.SX (3,)
+            Commanded NED acceleration [m/s^2].
+
+        Returns
+        -------
+        casadi.SX (7,)
+            The state's rate.
+        """
+        v, phi = state[3:6], state[6]
+        right = _right(v)
+        lim = self.bank_max
+        phi_c = ca.fmin(ca.fmax(ca.atan2(ca.dot(command, right), self.g), -lim), lim)
+        rate = (phi_c - phi) / self.roll_time_constant
+        rate = ca.fmin(ca.fmax(rate, -self.roll_rate_max), self.roll_rate_max)
+        return ca.vertcat(v, self.g * ca.tan(phi) * right, rate)
+
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """Level, wings-level flight: ``[position, velocity, 0]``.
+
+        Parameters
+        ----------
+        position, velocity : array_like (3,)
+            NED position [m] and velocity [m/s] (with a horizontal part: the turn is about
+            down).
+
+        Returns
+        -------
+        ndarray (7,)
+
+        Raises
+        ------
+        InvalidParameterError
+            For a velocity without a horizontal part.
+        """
+        x = self._start(position, velocity)
+        if not math.hypot(x[3], x[4]) > 0:
+            raise InvalidParameterError(
+                "velocity", velocity, "must have a horizontal part (a turn about down)"
+            )
+        return x
+
+    def _flown(self, x):
+        return self.g * ca.tan(x[6]) * _right(x[3:6])
+
+
+def _right(v):
+    """The horizontal right of the velocity, ``down x v / |down x v|`` (NED)."""
+    return ca.vertcat(-v[1], v[0], 0) / ca.sqrt(v[0] ** 2 + v[1] ** 2)
