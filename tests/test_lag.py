@@ -82,3 +82,34 @@ def test_lag_study_refuses_bad_input_naming_it(args, name):
     with pytest.raises(InvalidParameterError) as err:
         lag_study([scenario], args[1])
     assert err.value.parameter == name
+
+
+def test_anticipating_the_ideal_vehicle_changes_nothing():
+    s = ccm_opt.thesis.scenario(1)
+    a = ccm_opt.simulate(s)
+    b = ccm_opt.simulate(s, guidance=ReactiveGuidance(s, anticipate=True))
+    assert np.array_equal(a.position, b.position) and a.events == b.events
+
+
+@pytest.mark.parametrize("case", ENCOUNTERS[:3])
+def test_anticipation_makes_the_lag_loss_second_order(case):
+    # planned from where the lagging vehicle will be a lead on, each region ended a lead
+    # early: the first-order loss V tau sin(chi1) is gone, what is left grows as tau**2
+    v, dd, r, side = case
+    s = encounter(v, dd, r, side)
+    ideal = ccm_opt.simulate(s).metrics().clearance
+    losses = []
+    for tau in (2e-3, 4e-3):
+        law = ReactiveGuidance(s, dynamics=FirstOrderLag(tau), anticipate=True)
+        flown = ccm_opt.simulate(s, guidance=law)
+        losses.append(ideal - flown.metrics().clearance)
+        first_order = float(lag_clearance_loss(v, tau, dd, r)[0])
+        assert abs(losses[-1]) < 0.05 * first_order
+        assert flown.metrics().final_heading_error < 1e-3
+    assert 3.0 < losses[1] / losses[0] < 5.0
+
+
+def test_anticipate_must_be_a_bool():
+    with pytest.raises(InvalidParameterError) as err:
+        ReactiveGuidance(ccm_opt.thesis.scenario(1), anticipate="yes")
+    assert err.value.parameter == "anticipate"

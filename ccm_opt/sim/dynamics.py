@@ -199,6 +199,12 @@ class FirstOrderLag(_LateralResponse):
     def __post_init__(self) -> None:
         object.__setattr__(self, "tau", real_number("tau", self.tau, positive=True))
 
+    @property
+    def lead(self) -> float:
+        """The effective delay [s]: ``tau`` (``1 / (1 + tau s) = exp(-tau s) + O(tau**2)``),
+        what a law that anticipates the vehicle leads by."""
+        return self.tau
+
     def rhs(self, state, command):
         """``[v, a_perp, (a_c_lat - a) / tau + w x a]`` as a CasADi expression.
 
@@ -310,6 +316,12 @@ class SecondOrderLag(_LateralResponse):
         zeta = real_number("damping", self.damping, positive=True)
         object.__setattr__(self, "natural_frequency", wn)
         object.__setattr__(self, "damping", zeta)
+
+    @property
+    def lead(self) -> float:
+        """The effective delay [s]: ``2 damping / natural_frequency``, the first-order term
+        of ``wn**2 / (s**2 + 2 zeta wn s + wn**2) = exp(-2 zeta s / wn) + O(s**2)``."""
+        return 2.0 * self.damping / self.natural_frequency
 
     def rhs(self, state, command):
         """The second-order response of the class notes, as a CasADi expression.
@@ -430,6 +442,12 @@ class JerkLimited(_LateralResponse):
         tau = real_number("tau", self.tau, positive=True)
         object.__setattr__(self, "jerk_max", jerk)
         object.__setattr__(self, "tau", tau)
+
+    @property
+    def lead(self) -> float:
+        """The effective delay [s] while the jerk limit is idle: ``tau`` (a ramp at the limit
+        delays a step of ``delta a`` by about ``delta a / (2 jerk_max)`` more)."""
+        return self.tau
 
     def rhs(self, state, command):
         """The clipped lag of the class notes, as a CasADi expression.
@@ -571,6 +589,13 @@ class CoordinatedTurn(_LateralResponse):
         object.__setattr__(self, "load_factor_max", n_max)
         object.__setattr__(self, "roll_time_constant", tc)
         object.__setattr__(self, "g", g)
+
+    @property
+    def lead(self) -> float:
+        """The effective delay [s] while the roll-rate limit is idle: the roll time constant
+        (a roll at the limit delays a change of bank ``delta phi`` by about
+        ``delta phi / (2 roll_rate_max)`` more)."""
+        return self.roll_time_constant
 
     @property
     def bank_max(self) -> float:

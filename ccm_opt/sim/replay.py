@@ -102,7 +102,7 @@ class _Segment:
         dyn, command, signals = guidance.dynamics, guidance.command, guidance.signals
         nv, npar = dyn.state_size, command.input_sizes[1]
         nx = nv + _clock(guidance)  # a law with a clock integrates the time as a last state
-        nq = signals.input_sizes[1]
+        nq = signals.input_sizes[1] + 1  # the law's signal parameters, then the region's lead
         x, omega, h = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("h")
         q = ca.SX.sym("q", nq)
         rhs = dyn.rhs(x[:nv], command.casadi(_law_state(x, nv, command), omega))
@@ -117,8 +117,14 @@ class _Segment:
         xs = integ(x0=x0, p=ca.vertcat(om, hh))["xf"]
         rows = [xs]
         if signal is not None:
-            sig = signals.named(_law_state(x, nv, signals), q)[signal]
+            sig = signals.named(_law_state(x, nv, signals), q[: nq - 1])[signal]
             gdot = ca.jtimes(sig, x, rhs)
+            # a lead L ends the region when the signal's value L ahead, g + L g', crosses 0;
+            # no lead is the signal itself, exactly (if_else: a NaN in g'' cannot leak in)
+            lead = q[nq - 1]
+            gddot = ca.jtimes(gdot, x, rhs)
+            sig, gdot = (ca.if_else(lead == 0, sig, sig + lead * gdot),
+                         ca.if_else(lead == 0, gdot, gdot + lead * gddot))  # fmt: skip
             fsig = ca.Function("signal", [x, omega, q], [ca.vertcat(sig, gdot)])
             mapped = fsig.map(f"signal_{n}", "serial", n + 1, [1, 2], [])
             rows.append(mapped(xs, om, qq))
@@ -143,6 +149,13 @@ class _Segment:
         self._q[:] = q
         self._eval()
         return self._out.reshape(self.n + 1, self.rows).T.copy()
+
+
+def _signal_q(guidance, origin, lead: float = 0.0) -> np.ndarray:
+    """The signal input of a segment: the law's signal parameters (positions relative to
+    ``origin``), then the region's lead [s]."""
+    q = np.asarray(guidance.signal_parameters(origin), dtype=float)
+    return np.append(q, float(lead))
 
 
 def _law_state(x, nv: int, function):
@@ -262,7 +275,7 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
     guidance = ctx.guidance
     base = np.array(x0[0:3], dtype=float)
     # positions are integrated relative to the region's start point
-    qs = np.asarray(guidance.signal_parameters(base), dtype=float)
+    qs = _signal_q(guidance, base, getattr(law, "lead", 0.0))
     state = np.array(x0, dtype=float)
     state[0:3] = 0.0
     if _clock(guidance):
@@ -393,7 +406,7 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
     obstacle, dd = scenario.obstacle, scenario.detection_distance
     pop_up = obstacle.pop_up_time or 0.0
     base = np.array(x0[0:3], dtype=float)
-    qs = np.asarray(guidance.signal_parameters(base), dtype=float)
+    qs = _signal_q(guidance, base)
     omega = np.asarray(guidance.command_parameters(), dtype=float)
     state = np.array(x0, dtype=float)
     state[0:3] = 0.0
@@ -548,7 +561,7 @@ class _Watcher:
             return None
         t_up = ks / self.rate
         omega = np.asarray(ctx.guidance.command_parameters(), dtype=float)
-        qs = np.asarray(ctx.guidance.signal_parameters(base), dtype=float)
+        qs = _signal_q(ctx.guidance, base)
         one = _segment(ctx, 1, None)
         cols, states = [], []
         for t_k in t_up:
@@ -575,7 +588,7 @@ class _Watcher:
     def _place(self, run, ctx, x_lo, t_lo, span, base):
         """The first time in ``(t_lo, t_lo + span]`` a continuous sensor sees (see above)."""
         omega = np.asarray(ctx.guidance.command_parameters(), dtype=float)
-        qs = np.asarray(ctx.guidance.signal_parameters(np.zeros(3)), dtype=float)
+        qs = _signal_q(ctx.guidance, np.zeros(3))
         one = _segment(ctx, 1, None)
 
         def state(tau):
@@ -644,7 +657,7 @@ def _perfect_sees(guidance, scenario, t, x) -> bool:
 def _bisect(run, ctx: _Context, x_lo, t_lo, span, sees):
     """The first time after ``t_lo`` (unseen) and within ``span`` (seen) the sensor sees."""
     omega = np.asarray(ctx.guidance.command_parameters(), dtype=float)
-    qs = np.asarray(ctx.guidance.signal_parameters(np.zeros(3)), dtype=float)
+    qs = _signal_q(ctx.guidance, np.zeros(3))
     one = _segment(ctx, 1, None)
     lo, hi = 0.0, span
     x_hi = None

@@ -144,6 +144,10 @@ class RegionLaw:
         Closed-form duration [s]; used only to size the integration horizon.
     end_event : str
         Name of the event that ends the region.
+    lead : float, default 0
+        Time by which the region ends early [s]: when the signal's value that far ahead,
+        ``g + lead g'``, crosses 0 (a law that anticipates a lagging vehicle; 0: on the
+        signal itself).
     """
 
     region: int
@@ -154,6 +158,7 @@ class RegionLaw:
     ell: float
     predicted_duration: float
     end_event: str
+    lead: float = 0.0
 
 
 @dataclass(frozen=True)

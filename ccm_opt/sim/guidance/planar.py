@@ -401,6 +401,11 @@ class ReactiveGuidance:
         distance of detection, where the vehicle takes the commanded direction
         (:func:`~ccm_opt.sim.guidance.base.settle_velocity`). For this law both end on the
         commanded line (:func:`~ccm_opt.sim.guidance.base.distance_transition`).
+    anticipate : bool, default False
+        Anticipate the vehicle's response (Sec. 7.1): with a model that has an effective
+        delay ``lead`` (:mod:`~ccm_opt.sim.dynamics`), plan the maneuver from the point the
+        vehicle reaches a lead after detection, ``p + lead v``, and end every region a lead
+        early (``RegionLaw.lead``). The ideal point mass has no lead: the same replay.
 
     Notes
     -----
@@ -424,7 +429,12 @@ class ReactiveGuidance:
     signals = planar_signals
 
     def __init__(
-        self, scenario, maneuver: str = "curvature", dynamics=None, transition: str = "heading"
+        self,
+        scenario,
+        maneuver: str = "curvature",
+        dynamics=None,
+        transition: str = "heading",
+        anticipate: bool = False,
     ) -> None:
         if maneuver not in MANEUVERS:
             raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
@@ -438,9 +448,13 @@ class ReactiveGuidance:
             raise InvalidParameterError(
                 "dynamics", dynamics, "must be a VehicleDynamics taking an acceleration (3)"
             )
+        if not isinstance(anticipate, bool):
+            raise InvalidParameterError("anticipate", anticipate, "must be True or False")
         self.dynamics = dynamics
         self.scenario = scenario
         self.maneuver = maneuver
+        # the vehicle's effective delay, anticipated (0 for the ideal point mass)
+        self.lead = float(getattr(dynamics, "lead", 0.0)) if anticipate else 0.0
         self.transition = transition
         self.region = Region.CRUISE
         self.plan: ManeuverPlan | None = None
@@ -518,7 +532,15 @@ class ReactiveGuidance:
                                   center, self.scenario.r_sphere, needed=False)  # fmt: skip
                 self.plan = dataclasses.replace(plan, needed=True, feasible=False)
                 return Event(float(time), "detection (inside the avoidance sphere)", 0, 0), state
-            self.plan = self._decide(state[:3], vel, float(time))
+            if self.lead:
+                # the vehicle answers the first turn a lead late, a lead further on: the
+                # maneuver is planned from there, and each region ends a lead early
+                ahead = state[:3] + self.lead * vel
+                self.plan = self._decide(ahead, vel, float(time) + self.lead)
+                laws = tuple(dataclasses.replace(law, lead=self.lead) for law in self.plan.laws)
+                self.plan = dataclasses.replace(self.plan, laws=laws)
+            else:
+                self.plan = self._decide(state[:3], vel, float(time))
             if not self.plan.needed:
                 return Event(float(time), "detection (path clear)", 0, 0), state
             if self.transition == "distance":
