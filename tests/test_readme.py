@@ -69,6 +69,16 @@ def test_the_field_example():
     assert any(m.kind == "escape" for m in late.maneuvers)
 
 
+def test_the_vehicle_dynamics_example():
+    # "-1.92 m: the thesis's law, unchanged"; "-0.08 m: planned a lead on, switched early"
+    s = thesis.scenario(1)
+    lag = ccm_opt.FirstOrderLag(0.05)
+    plain = ccm_opt.simulate(s, guidance=ccm_opt.ReactiveGuidance(s, dynamics=lag))
+    ahead = ccm_opt.ReactiveGuidance(s, dynamics=lag, anticipate=True)
+    assert round(plain.metrics().clearance, 2) == -1.92
+    assert round(ccm_opt.simulate(s, guidance=ahead).metrics().clearance, 2) == -0.08
+
+
 def test_the_reproduce_command_prints_what_it_printed():
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
