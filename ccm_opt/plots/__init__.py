@@ -8,6 +8,8 @@
   intruder needs.
 - :mod:`~ccm_opt.plots.clutter`: a flight through a field of obstacles, and a study over
   random fields.
+- :mod:`~ccm_opt.plots.dynamics`: the maneuver flown by vehicles that lag, and the clearance
+  they lose.
 - :mod:`~ccm_opt.plots.figure_set`: :data:`FIGURES` and :func:`write_figures`.
 - :mod:`~ccm_opt.plots.style`: the colors and frames every figure shares.
 
@@ -15,6 +17,7 @@ matplotlib is imported when a figure is drawn, not when this package is imported
 """
 
 from .clutter import field_footprints, plot_field, plot_field_study
+from .dynamics import plot_lag_study, plot_lagged_replay
 from .encounters import plot_detection_range, plot_intruder_encounter
 from .figure_set import FIGURES, write_figures
 from .optimization import (
@@ -63,6 +66,8 @@ __all__ = [
     "plot_field_study",
     "plot_intruder_encounter",
     "plot_joint_landscape",
+    "plot_lag_study",
+    "plot_lagged_replay",
     "plot_maneuver_variants",
     "plot_optimality_gap",
     "plot_pareto_front",

@@ -14,7 +14,10 @@ studies built on it, every figure computed from the public API when it is called
 * the CCM maneuver against the optimal avoidance trajectory, and sweep heat maps;
 * a flight through a field of obstacles (Sec. 7.1's pop-up obstacles and detection), with
   the perfect sensor and with a short-range sensor of narrow field of view
-  (:func:`cluttered_field`, :func:`~ccm_opt.plots.clutter.plot_field`).
+  (:func:`cluttered_field`, :func:`~ccm_opt.plots.clutter.plot_field`);
+* the clearance a lagging vehicle loses (Sec. 7.1's vehicle that "cannot change direction in
+  a sharp way"), against its first-order prediction and with the anticipating law
+  (:func:`~ccm_opt.plots.dynamics.plot_lag_study`).
 
 The conventions are those of :mod:`ccm_opt.plots.replay`: accelerations in g, angles in degrees,
 lengths in m; the regions keep :data:`~ccm_opt.plots.replay.REGION_COLORS` everywhere (a switch
@@ -33,16 +36,20 @@ from .._validation import check_output_folder, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..optimize.joint import pareto_front
+from ..sim.dynamics import FirstOrderLag
+from ..sim.guidance.planar import ReactiveGuidance
 from ..sim.obstacles import Obstacle
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario
 from ..sim.sensors import Sensor
 from ..sim.vehicles import Vehicle
+from ..studies.dynamics import lag_study
 from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
 from ..studies.experiment import direct_experimentation
 from ..studies.sweeps import sweep
 from ..studies.thesis import optimality_gap, scenario, study_scenario
 from .clutter import plot_field
+from .dynamics import plot_lag_study
 from .encounters import plot_detection_range, plot_intruder_encounter
 from .optimization import (
     plot_ccm_vs_optimal,
@@ -151,8 +158,10 @@ def cluttered_field(a_max: float = 3 * G0) -> Scenario:
     Parameters
     ----------
     a_max : float, default 3 g
-        The vehicle's largest lateral acceleration [m/s^2] (the figures' 3 g: a late
-        detection must re-size the radius of the enclosing sphere).
+        The vehicle's largest lateral acceleration [m/s^2] (the figures' 3 g: the pair's
+        80 m enclosing sphere then needs a detection range of 106 m, Eq. 6.10, so a
+        110 m sensor still flies it and a shorter one avoids the pair's nearer obstacle
+        alone, or re-sizes).
 
     Returns
     -------
@@ -195,6 +204,26 @@ def _late_detection():
     return plot_field(simulate(cluttered_field(), sensor=sensor))
 
 
+_LAG_TAUS = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
+
+
+def _lag_clearance():
+    cases = {s.name: s for s in (
+        scenario(1),
+        Scenario([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], Obstacle([400.0, 0.0, 0.0]), 50.0, 150.0,
+                 name="far detection, V 30 m/s, dd 150 m"),
+    )}  # fmt: skip
+    table = lag_study(list(cases.values()), _LAG_TAUS)
+    ideal = {name: simulate(s).metrics().clearance for name, s in cases.items()}
+    ahead = []
+    for row in table.itertuples():
+        s = cases[row.scenario]
+        law = ReactiveGuidance(s, dynamics=FirstOrderLag(row.tau), anticipate=True)
+        ahead.append(ideal[row.scenario] - simulate(s, guidance=law).metrics().clearance)
+    table["anticipated_loss"] = ahead
+    return plot_lag_study(table)
+
+
 def _heatmap():
     res = sweep(np.arange(20.0, 201.0, 5.0), np.arange(100.0, 1001.0, 25.0), 50.0, 5 * G0)
     fig = plot_sweep_heatmap(res, "r_sphere", label="optimal r_sphere [m]")
@@ -232,6 +261,10 @@ FIGURES = {
     "late_detection": (
         _late_detection,
         "the same field seen late: sensor range 110 m, field of view 90 deg, 5 Hz",
+    ),
+    "lag_clearance": (
+        _lag_clearance,
+        "clearance lost to a first-order lag: replays, V tau sin(chi1), anticipation",
     ),
 }
 """Name -> (builder returning a Figure, what it shows) of the figure set."""

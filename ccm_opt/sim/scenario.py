@@ -69,6 +69,7 @@ written without one.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import math
@@ -309,6 +310,21 @@ class Scenario:
     def obstacle_count(self) -> int:
         """How many obstacles the scenario holds (``len(obstacles)``)."""
         return len(self.obstacles)
+
+    def _planning(self, start, velocity, r_sphere, detection_distance, obstacle) -> Scenario:
+        """A copy for a guidance law's own plan, not validated as a user's scenario: the
+        vehicle's state and one obstacle (a field's threat, an enclosing sphere) at the
+        instant of a re-plan, where the checks at ``t = 0`` (the start outside a moving
+        obstacle's zone then) do not apply."""
+        plan = copy.copy(self)
+        fields = {"start": tuple(float(x) for x in start),
+                  "velocity": tuple(float(x) for x in velocity), "r_sphere": float(r_sphere),
+                  "detection_distance": float(detection_distance), "obstacle": obstacle,
+                  "obstacles": _Derived((obstacle,)), "radius_solution": None,
+                  "name": ""}  # fmt: skip
+        for key, value in fields.items():
+            object.__setattr__(plan, key, value)
+        return plan
 
     def single_obstacle(self, what: str) -> Obstacle:
         """The obstacle of a single-obstacle scenario, for a tool that handles one only.

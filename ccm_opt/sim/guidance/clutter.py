@@ -594,16 +594,19 @@ class ClutterGuidance:
         sign = 1.0 if y > 0 or (y == 0 and psi >= 0) else -1.0
         return abs(y), sign * psi, sign * self.side
 
-    def _hold(self, time, pos, vel, blocker) -> None:
-        """Straight flight until the distance to ``blocker`` grows by a detection distance."""
+    def _hold(self, time, pos, vel, blocker, passing=False) -> None:
+        """Straight flight until the distance to ``blocker`` grows by a detection distance,
+        or (``passing``) until the closest approach to it is passed (its range rate rises
+        through 0), when the law decides again."""
         ob = self.scenario.obstacles[blocker]
         dist = float(np.linalg.norm(ob.position(time) - pos))
         c0, u0, breaks = self._motion[blocker]
         q = np.concatenate([c0, u0, [dist + self.scenario.detection_distance], self.origin,
                             np.zeros(3), [0.0], breaks.ravel()])  # fmt: skip
-        law = RegionLaw(0, (0.0, 0.0, 0.0), math.inf, "detection", +1, 0.0,
+        signal, name = ("range_rate", "passed") if passing else ("detection", "clear of")
+        law = RegionLaw(0, (0.0, 0.0, 0.0), math.inf, signal, +1, 0.0,
                         self.scenario.detection_distance / self.scenario.speed,
-                        f"clear of obstacle {blocker}")  # fmt: skip
+                        f"{name} obstacle {blocker}")  # fmt: skip
         self._laws, self._params = [law], [q]
         self._record(time, np.zeros(3))
 
@@ -759,9 +762,9 @@ class ClutterGuidance:
         sub, entry, switched, group, _, _ = chosen
         event, new_state = switched
         self._laws, self._params = [], []
-        if not sub.plan.needed:
+        if not sub.plan.needed:  # flown on past it, then decided again (back to the line)
             self._sub, self._mode, self.region = None, "straight", Region.CRUISE
-            self._record(time, np.zeros(3))
+            self._hold(time, state[0:3], state[3:6], threats[0], passing=True)
             return Event(float(time), f"{reason} (path tangent: flown on)", region0, 0), state
         self._sub, self._group = sub, group
         self._sub_reviews.append(sub)
@@ -809,7 +812,7 @@ class ClutterGuidance:
         needed = math.nan
         feasible = radius < dist and (k == 0.0 or radius <= r_max * (1 + 1e-12))
         limited = math.isfinite(self.scenario.vehicle.a_max)
-        if not feasible and not moving and limited:
+        if not feasible and not moving and limited and dist > core * (1 + 1e-9):
             sol = optimize_radius(speed, max(dist, 1e-9), core, self.scenario.vehicle.a_max,
                                   objective=self.scenario.objective)  # fmt: skip
             if sol.feasible and sol.r_sphere < dist:
@@ -823,12 +826,12 @@ class ClutterGuidance:
                                 resized, needed, reason)  # fmt: skip
         if not feasible and not moving:
             return None, entry, None
-        sub_scenario = self.scenario.replace(
-            start=tuple(pos), velocity=tuple(vel), r_sphere=float(radius),
-            detection_distance=max(self.scenario.detection_distance, dist * (1 + 1e-9)),
-            obstacles=[_planning_copy(first) if len(group) == 1 else Obstacle(tuple(center))],
-            radius_solution=None, name="",
-        )  # fmt: skip
+        if moving and dist <= radius:  # inside the moving sphere already: no three arcs
+            entry = dataclasses.replace(entry, kind="escape", feasible=False, needed_range=radius)
+            return None, entry, None
+        obstacle = _planning_copy(first) if len(group) == 1 else Obstacle(tuple(center))
+        dd = max(self.scenario.detection_distance, dist * (1 + 1e-9))
+        sub_scenario = self.scenario._planning(pos, vel, radius, dd, obstacle)
         if moving:
             sub = IntruderGuidance(sub_scenario, self.maneuver, self.dynamics, self.transition)
             switched = sub.switch(time, state)
