@@ -18,7 +18,7 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 CELL_TIMEOUT = 300  # seconds per cell: a guard against a hang, not a speed requirement
 EXPECTED = ("01_planar_maneuver", "02_3d_maneuver", "03_radius_optimization",
             "04_speed_and_radius", "05_ccm_vs_optimal", "06_sweeps_at_scale",
-            "07_moving_obstacles", "08_cluttered_world")  # fmt: skip
+            "07_moving_obstacles", "08_cluttered_world", "09_vehicle_dynamics")  # fmt: skip
 
 
 def _read(path):

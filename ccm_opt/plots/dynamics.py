@@ -112,8 +112,8 @@ def plot_lag_study(table, path=None):
     >>> from ccm_opt.plots.dynamics import plot_lag_study
     >>> from ccm_opt.studies.dynamics import lag_study
     >>> fig = plot_lag_study(lag_study(thesis.scenario(1), [0.01, 0.02]))
-    >>> [ax.get_ylabel() for ax in fig.axes]
-    ['clearance lost / r_sphere [-]', 'time lost to the lag [s]']
+    >>> [ax.get_ylabel() for ax in fig.axes]  # the anticipating law's loss on the right
+    ['clearance lost / r_sphere [-]', 'clearance lost / r_sphere [-]']
     """
     if not isinstance(table, pd.DataFrame):
         raise InvalidParameterError("table", type(table).__name__, "must be a pandas.DataFrame")
@@ -231,6 +231,11 @@ def _models(models) -> dict:
     return dict(pairs)
 
 
+def _least_clearance(traj) -> str:
+    """The flight's least clearance to the centimetre, without a signed zero."""
+    return f"{round(traj.metrics().clearance, 2) + 0.0:+.2f}"
+
+
 def plot_lagged_replay(scenario, models, path=None):
     """The reactive maneuver flown by the ideal point mass and by vehicles that lag.
 
@@ -307,7 +312,7 @@ def plot_lagged_replay(scenario, models, path=None):
     ax_p.plot(*track(s, ideal.position), color="k", lw=1.6, gid="ideal",
               label="ideal point mass")  # fmt: skip
     ax_c.plot(ideal.t, ideal.obstacle_distance - r, color="k", lw=1.6, gid="ideal",
-              label=f"ideal point mass (min {ideal.metrics().clearance:+.2f} m)")  # fmt: skip
+              label=f"ideal point mass (min {_least_clearance(ideal)} m)")  # fmt: skip
     trajs = [ideal]
     for (label, (plain, ahead)), color in zip(flights.items(), family_colors(len(flights)),
                                               strict=True):  # fmt: skip
@@ -316,7 +321,7 @@ def plot_lagged_replay(scenario, models, path=None):
             ax_p.plot(*track(s, traj.position), color=color, lw=1.3, ls=ls, gid=gid,
                       label=f"{label}{what}")  # fmt: skip
             ax_c.plot(traj.t, traj.obstacle_distance - r, color=color, lw=1.3, ls=ls, gid=gid,
-                      label=f"{label}{what} (min {traj.metrics().clearance:+.2f} m)")  # fmt: skip
+                      label=f"{label}{what} (min {_least_clearance(traj)} m)")  # fmt: skip
             trajs.append(traj)
     along, cross = track_labels(s)
     ax_p.set(xlabel=along, ylabel=cross,
@@ -339,7 +344,7 @@ def plot_lagged_replay(scenario, models, path=None):
     ax_c.set(xlabel="time [s]", ylabel="clearance |p - c| - r_sphere [m]",
              title="clearance near the maneuver")  # fmt: skip
     ax_c.grid(alpha=0.3)
-    ax_c.legend(fontsize=8, loc="best")
+    ax_c.legend(fontsize=7, loc="upper center")
     if out is not None:
         fig.savefig(out, dpi=120)
     return fig

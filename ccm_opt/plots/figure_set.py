@@ -36,8 +36,6 @@ from .._validation import check_output_folder, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..optimize.joint import pareto_front
-from ..sim.dynamics import FirstOrderLag
-from ..sim.guidance.planar import ReactiveGuidance
 from ..sim.obstacles import Obstacle
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario
@@ -208,20 +206,12 @@ _LAG_TAUS = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 
 
 def _lag_clearance():
-    cases = {s.name: s for s in (
+    cases = [
         scenario(1),
         Scenario([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], Obstacle([400.0, 0.0, 0.0]), 50.0, 150.0,
                  name="far detection, V 30 m/s, dd 150 m"),
-    )}  # fmt: skip
-    table = lag_study(list(cases.values()), _LAG_TAUS)
-    ideal = {name: simulate(s).metrics().clearance for name, s in cases.items()}
-    ahead = []
-    for row in table.itertuples():
-        s = cases[row.scenario]
-        law = ReactiveGuidance(s, dynamics=FirstOrderLag(row.tau), anticipate=True)
-        ahead.append(ideal[row.scenario] - simulate(s, guidance=law).metrics().clearance)
-    table["anticipated_loss"] = ahead
-    return plot_lag_study(table)
+    ]  # fmt: skip
+    return plot_lag_study(lag_study(cases, _LAG_TAUS))
 
 
 def _heatmap():

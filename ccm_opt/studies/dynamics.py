@@ -25,13 +25,13 @@ from ..sim.scenario import Scenario, resolve_radius
 __all__ = ["LAG_COLUMNS", "lag_study"]
 
 LAG_COLUMNS = (
-    "tau", "tau_v_over_r", "clearance_loss", "predicted_loss", "relative_loss",
-    "time_lost", "energy", "energy_ideal", "final_offset", "status",
+    "r_sphere", "tau", "tau_v_over_r", "clearance_loss", "predicted_loss", "relative_loss",
+    "anticipated_loss", "time_lost", "energy", "energy_ideal", "final_offset", "status",
 )  # fmt: skip
 """The columns of :func:`lag_study`, after ``scenario``."""
 
 
-def lag_study(scenarios, taus, **simulate_kw) -> pd.DataFrame:
+def lag_study(scenarios, taus, *, anticipate: bool = True, **simulate_kw) -> pd.DataFrame:
     """Fly each scenario's reactive maneuver on first-order-lag vehicles; one row per lag.
 
     Parameters
@@ -40,18 +40,23 @@ def lag_study(scenarios, taus, **simulate_kw) -> pd.DataFrame:
         Single-obstacle encounters (static obstacle, horizontal or vertical plane).
     taus : float or 1-D array_like
         Time constants of the lag [s], > 0.
+    anticipate : bool, default True
+        Also fly the anticipating law (``ReactiveGuidance(..., anticipate=True)``) and
+        report its loss (``anticipated_loss``; NaN when False).
     **simulate_kw
         Passed to :func:`~ccm_opt.sim.replay.simulate` (``dt``, ``t_final``, ...).
 
     Returns
     -------
     pandas.DataFrame
-        One row per (scenario, tau): ``scenario`` (its name or index), ``tau`` [s],
+        One row per (scenario, tau): ``scenario`` (its name or index), ``r_sphere`` [m],
+        ``tau`` [s],
         ``tau_v_over_r`` (``tau V / R_sphere``), ``clearance_loss`` (the ideal replay's
         clearance minus the lagged one's [m]), ``predicted_loss``
         (:data:`~ccm_opt.models.lag.lag_clearance_loss`, first order in ``tau`` [m]),
-        ``relative_loss`` (``clearance_loss / R_sphere``), ``time_lost`` (its time lost minus
-        the ideal's [s], NaN without a rejoin), ``energy`` and ``energy_ideal`` (Eq. 6.8
+        ``relative_loss`` (``clearance_loss / R_sphere``), ``anticipated_loss`` (the same
+        loss of the anticipating law [m]: second order in ``tau``), ``time_lost`` (its time
+        lost minus the ideal's [s], NaN without a rejoin), ``energy`` and ``energy_ideal`` (Eq. 6.8
         over the flight [m^2/s^3]), ``final_offset`` (distance from the commanded line at
         the end [m]: the lag's heading overshoot after region 3) and ``status``.
 
@@ -85,6 +90,8 @@ def lag_study(scenarios, taus, **simulate_kw) -> pd.DataFrame:
         if is_moving(s.single_obstacle("lag_study()")):
             raise InvalidParameterError(f"scenarios[{k}]", s.name, "needs a static obstacle")
     taus = np.atleast_1d(positive_array("taus", taus)).ravel()
+    if not isinstance(anticipate, bool):
+        raise InvalidParameterError("anticipate", anticipate, "must be True or False")
     rows = []
     for k, s in enumerate(scenarios):
         s = resolve_radius(s)
@@ -99,10 +106,15 @@ def lag_study(scenarios, taus, **simulate_kw) -> pd.DataFrame:
             m = traj.metrics()
             loss = m0.clearance - m.clearance
             predicted = float(lag_clearance_loss(s.speed, tau, dd, plan.r_effective, h)[0])
+            ahead = math.nan
+            if anticipate:
+                law = ReactiveGuidance(s, dynamics=FirstOrderLag(float(tau)), anticipate=True)
+                ahead = m0.clearance - simulate(s, guidance=law, **simulate_kw).metrics().clearance
             rows.append({
-                "scenario": s.name or k, "tau": float(tau),
+                "scenario": s.name or k, "r_sphere": s.r_sphere, "tau": float(tau),
                 "tau_v_over_r": float(tau) * s.speed / s.r_sphere, "clearance_loss": loss,
                 "predicted_loss": predicted, "relative_loss": loss / s.r_sphere,
+                "anticipated_loss": ahead,
                 "time_lost": m.time_lost - m0.time_lost if math.isfinite(m.time_lost)
                 else math.nan,
                 "energy": m.energy, "energy_ideal": m0.energy, "final_offset": m.final_offset,
