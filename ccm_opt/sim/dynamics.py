@@ -91,6 +91,24 @@ class _LateralResponse:
         tail = np.zeros(self.state_size - 6)
         return np.concatenate([pos, vel, tail])
 
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """Steady flight: the position and velocity, every other state zero.
+
+        Parameters
+        ----------
+        position, velocity : array_like (3,)
+            NED position [m] and velocity [m/s] (not zero).
+
+        Returns
+        -------
+        ndarray (state_size,)
+        """
+        return self._start(position, velocity)
+
+    def _flown(self, x):
+        """The flown acceleration of a state (CasADi): the lagged one, off the velocity."""
+        return _perpendicular(x[6:9], x[3:6])
+
     def velocity(self, states) -> np.ndarray:
         """The NED velocity of states given as columns: ``states[3:6]``.
 
@@ -225,23 +243,6 @@ class FirstOrderLag(_LateralResponse):
         a_dot = (_perpendicular(command, v) - a) / self.tau + ca.cross(_frame_rate(v, v_dot), a)
         return ca.vertcat(v, v_dot, a_dot)
 
-    def initial_state(self, position, velocity) -> np.ndarray:
-        """Steady flight: ``[position, velocity, 0, 0, 0]``.
-
-        Parameters
-        ----------
-        position, velocity : array_like (3,)
-            NED position [m] and velocity [m/s] (not zero).
-
-        Returns
-        -------
-        ndarray (9,)
-        """
-        return self._start(position, velocity)
-
-    def _flown(self, x):
-        return _perpendicular(x[6:9], x[3:6])
-
 
 @dataclass(frozen=True)
 class SecondOrderLag(_LateralResponse):
@@ -344,23 +345,6 @@ class SecondOrderLag(_LateralResponse):
         w = _frame_rate(v, v_dot)
         j_dot = wn**2 * (_perpendicular(command, v) - a) - 2 * zeta * wn * j + ca.cross(w, j)
         return ca.vertcat(v, v_dot, j + ca.cross(w, a), j_dot)
-
-    def initial_state(self, position, velocity) -> np.ndarray:
-        """Steady flight: ``[position, velocity, 0 (3), 0 (3)]``.
-
-        Parameters
-        ----------
-        position, velocity : array_like (3,)
-            NED position [m] and velocity [m/s] (not zero).
-
-        Returns
-        -------
-        ndarray (12,)
-        """
-        return self._start(position, velocity)
-
-    def _flown(self, x):
-        return _perpendicular(x[6:9], x[3:6])
 
 
 @dataclass(frozen=True)
@@ -470,23 +454,6 @@ class JerkLimited(_LateralResponse):
         r = (_perpendicular(command, v) - a) / self.tau
         clipped = r * (jerk / ca.sqrt(ca.fmax(ca.dot(r, r), jerk**2)))
         return ca.vertcat(v, v_dot, clipped + ca.cross(_frame_rate(v, v_dot), a))
-
-    def initial_state(self, position, velocity) -> np.ndarray:
-        """Steady flight: ``[position, velocity, 0, 0, 0]``.
-
-        Parameters
-        ----------
-        position, velocity : array_like (3,)
-            NED position [m] and velocity [m/s] (not zero).
-
-        Returns
-        -------
-        ndarray (9,)
-        """
-        return self._start(position, velocity)
-
-    def _flown(self, x):
-        return _perpendicular(x[6:9], x[3:6])
 
 
 @dataclass(frozen=True)
