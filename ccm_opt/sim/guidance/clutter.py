@@ -581,10 +581,10 @@ class ClutterGuidance:
         blocker = self._margins(path, list(self._detected))[0]
         if blocker is not None:  # fly on straight, a detection distance, and look again
             self._mode, self.region = "straight", Region.CRUISE
-            self._hold(time, pos, vel, blocker)
+            self._hold(time, pos, blocker)
             return Event(float(time), f"{reason}; return blocked by obstacle {blocker}",
                          region0, 0), state  # fmt: skip
-        self._start_return(time, pos, pieces, heading, n, speed)
+        self._start_return(time, pieces, heading, n, speed)
         return Event(float(time), f"{reason}; return to the commanded line", region0, 3), state
 
     def _line_offset(self, pos, vel):
@@ -594,7 +594,7 @@ class ClutterGuidance:
         sign = 1.0 if y > 0 or (y == 0 and psi >= 0) else -1.0
         return abs(y), sign * psi, sign * self.side
 
-    def _hold(self, time, pos, vel, blocker, passing=False) -> None:
+    def _hold(self, time, pos, blocker, passing=False) -> None:
         """Straight flight until the distance to ``blocker`` grows by a detection distance,
         or (``passing``) until the closest approach to it is passed (its range rate rises
         through 0), when the law decides again."""
@@ -610,8 +610,9 @@ class ClutterGuidance:
         self._laws, self._params = [law], [q]
         self._record(time, np.zeros(3))
 
-    def _start_return(self, time, pos, pieces, heading, n, speed) -> None:
-        """The regions of the return (:func:`return_path`), each ended by a signal."""
+    def _start_return(self, time, pieces, heading, n, speed) -> None:
+        """The regions of the return (:func:`~ccm_opt.sim.guidance.paths.return_path`), each
+        ended by a signal."""
         t, rho = self.tangent, self.return_radius
         b = np.cross(t, n)  # a positive turn about b takes t towards n
         laws, params = [], []
@@ -764,7 +765,7 @@ class ClutterGuidance:
         self._laws, self._params = [], []
         if not sub.plan.needed:  # flown on past it, then decided again (back to the line)
             self._sub, self._mode, self.region = None, "straight", Region.CRUISE
-            self._hold(time, state[0:3], state[3:6], threats[0], passing=True)
+            self._hold(time, state[0:3], threats[0], passing=True)
             return Event(float(time), f"{reason} (path tangent: flown on)", region0, 0), state
         self._sub, self._group = sub, group
         self._sub_reviews.append(sub)
