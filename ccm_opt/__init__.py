@@ -47,6 +47,7 @@ from .optimize.joint import (
 )
 from .optimize.radius import optimize_radius, optimize_radius_batch
 from .optimize.results import EncounterSolution, KKTCertificate, Multipliers, RadiusSolution
+from .optimize.vehicle import VehicleRadiusSolution, optimize_radius_for_vehicle
 from .sim import guidance, scenario, trajectory
 from .sim.dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
 from .sim.guidance import (
@@ -121,6 +122,7 @@ __all__ = [
     "TrajectoryMetrics",
     "Vehicle",
     "VehicleDynamics",
+    "VehicleRadiusSolution",
     "__version__",
     "avoidance",
     "collision_cone",
@@ -148,6 +150,7 @@ __all__ = [
     "optimize_encounter_batch",
     "optimize_radius",
     "optimize_radius_batch",
+    "optimize_radius_for_vehicle",
     "optimize_speed_and_radius",
     "pareto_front",
     "random_field",

@@ -6,6 +6,8 @@
   :func:`pareto_front` (Sec. 6.4.2).
 - :mod:`~ccm_opt.optimize.encounter`: :func:`optimize_encounter` and
   :func:`optimize_encounter_batch` (the radius problem against an intruder).
+- :mod:`~ccm_opt.optimize.vehicle`: :func:`optimize_radius_for_vehicle`, the radius for a
+  vehicle that lags (the lag's clearance loss as a constraint, with its multiplier).
 - :mod:`~ccm_opt.optimize.results`: :class:`RadiusSolution`, :class:`Multipliers` and
   :class:`KKTCertificate`.
 """
@@ -14,6 +16,7 @@ from .encounter import EncounterSolution, optimize_encounter, optimize_encounter
 from .joint import JointMultipliers, SpeedRadiusSolution, optimize_speed_and_radius, pareto_front
 from .radius import METHODS, optimize_radius, optimize_radius_batch
 from .results import KKTCertificate, Multipliers, RadiusSolution
+from .vehicle import VehicleRadiusSolution, optimize_radius_for_vehicle
 
 __all__ = [
     "METHODS",
@@ -23,10 +26,12 @@ __all__ = [
     "Multipliers",
     "RadiusSolution",
     "SpeedRadiusSolution",
+    "VehicleRadiusSolution",
     "optimize_encounter",
     "optimize_encounter_batch",
     "optimize_radius",
     "optimize_radius_batch",
+    "optimize_radius_for_vehicle",
     "optimize_speed_and_radius",
     "pareto_front",
 ]

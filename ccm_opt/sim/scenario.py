@@ -86,6 +86,7 @@ from ..errors import InvalidParameterError
 from ..models.frames import avoidance_direction, parse_avoidance
 from ..optimize.radius import optimize_radius
 from ..optimize.results import RadiusSolution
+from ..optimize.vehicle import optimize_radius_for_vehicle
 from .obstacles import ConstantVelocity, Obstacle, Static, Track, is_moving
 from .vehicles import PointMass, Vehicle
 
@@ -633,7 +634,10 @@ def resolve_radius(scenario: Scenario) -> Scenario:
     Scenario
         With ``r_sphere`` the optimum of :func:`ccm_opt.optimize_radius` for the scenario's
         speed, detection distance, obstacle radius, ``vehicle.a_max`` and ``objective``, and
-        the solution in ``radius_solution``. Solved once per distinct scenario (cached).
+        the solution in ``radius_solution``; for a vehicle whose dynamics lag (a ``lead``),
+        of :func:`~ccm_opt.optimize.vehicle.optimize_radius_for_vehicle` (the lag's
+        clearance loss in the obstacle constraint). Solved once per distinct scenario
+        (cached).
 
     Raises
     ------
@@ -668,17 +672,27 @@ def _sized(scenario: Scenario) -> Scenario:
             "r_sphere", "optimal", "sizes a static obstacle; against a moving one give r_sphere "
             "as a number, or size the encounter with ccm_opt.optimize_encounter"
         )  # fmt: skip
-    sol = optimize_radius(
+    case = (
         scenario.speed,
         scenario.detection_distance,
         scenario.obstacles[0].radius,  # the same for all (checked on construction)
         scenario.vehicle.a_max,
-        objective=scenario.objective,
     )
+    lead = float(getattr(scenario.vehicle.dynamics, "lead", 0.0))
+    if lead > 0.0:  # a vehicle that lags: sized with the lag's clearance loss (6.11)
+        if scenario.objective not in ("thesis", "energy"):
+            raise InvalidParameterError(
+                "objective", scenario.objective, 'a lagging vehicle is sized for "thesis" or '
+                '"energy" (optimize_radius_for_vehicle)'
+            )  # fmt: skip
+        sol = optimize_radius_for_vehicle(*case, lead, scenario.objective)
+    else:
+        sol = optimize_radius(*case, objective=scenario.objective)
     if not sol.feasible:
         raise InvalidParameterError(
-            "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}: {sol.detail}"
-        )
+            "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}: "
+            f"{getattr(sol, 'detail', '')}"
+        )  # fmt: skip
     return scenario.replace(r_sphere=sol.r_sphere, radius_solution=sol)
 
 
