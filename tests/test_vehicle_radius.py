@@ -93,6 +93,7 @@ def test_an_optimal_sphere_for_a_lagging_vehicle_is_sized_with_the_lag():
                  vehicle=vehicle, objective="energy")  # fmt: skip
     sized = ccm_opt.resolve_radius(s)
     expected = optimize_radius_for_vehicle(30.0, 150.0, 40.0, 5 * G0, lag.lead, "energy")
-    assert sized.r_sphere == pytest.approx(expected.r_sphere, rel=1e-12) > 40.0
+    assert sized.r_sphere == pytest.approx(expected.r_sphere, rel=1e-12)
+    assert sized.r_sphere > 40.0  # larger than the obstacle: the lag's loss is paid for
     flown = ccm_opt.simulate(s)  # the scenario's vehicle flies its own lag
     assert flown.metrics().separation > -0.05 * 30.0 * 0.02
