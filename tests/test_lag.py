@@ -113,3 +113,35 @@ def test_anticipate_must_be_a_bool():
     with pytest.raises(InvalidParameterError) as err:
         ReactiveGuidance(ccm_opt.thesis.scenario(1), anticipate="yes")
     assert err.value.parameter == "anticipate"
+
+
+def test_the_command_line_flies_a_lagging_vehicle(capsys):
+    from ccm_opt.cli import main
+
+    assert main(["simulate", "--scenario", "thesis-1", "--dynamics", "lag:0.05",
+                 "--anticipate"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "vehicle    FirstOrderLag(tau=0.05), anticipating (lead 0.05 s)" in out
+    expected = ccm_opt.simulate(
+        ccm_opt.thesis.scenario(1),
+        guidance=ReactiveGuidance(ccm_opt.thesis.scenario(1), dynamics=FirstOrderLag(0.05),
+                                  anticipate=True),
+    ).metrics().clearance  # fmt: skip
+    assert f"{expected:.6g}"[:6] in out
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["--dynamics", "wobble:1"], "--dynamics"),
+        (["--dynamics", "lag:1,2"], "--dynamics"),
+        (["--dynamics", "lag:x"], "--dynamics"),
+        (["--dynamics", "lag:-1"], "tau"),
+        (["--anticipate"], "--anticipate"),
+    ],
+)
+def test_the_command_line_refuses_bad_dynamics_naming_the_flag(argv, flag, capsys):
+    from ccm_opt.cli import main
+
+    assert main(["simulate", "--scenario", "thesis-1", *argv]) == 2
+    assert flag in capsys.readouterr().err

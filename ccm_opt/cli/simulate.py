@@ -15,9 +15,11 @@ import numpy as np
 
 from .._validation import check_output_path
 from ..errors import InvalidParameterError
+from ..sim.dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
 from ..sim.guidance.base import TRANSITIONS
 from ..sim.guidance.cone_law import ConeGuidance
-from ..sim.guidance.planar import MANEUVERS
+from ..sim.guidance.planar import MANEUVERS, ReactiveGuidance
+from ..sim.obstacles import is_moving
 from ..sim.replay import default_t_final, simulate
 from ..sim.scenario import Scenario, load_scenario
 from ..sim.sensors import Sensor
@@ -27,8 +29,10 @@ from ..studies.encounters import ENCOUNTER_CLASSES, intruder_scenario
 from ..studies.thesis import scenario as thesis_scenario
 
 __all__ = [
+    "DYNAMICS",
     "add_simulate_command",
     "comparison_text",
+    "dynamics_from_text",
     "maneuvers_text",
     "run_simulate",
     "scenario_from_name",
@@ -135,6 +139,17 @@ def add_simulate_command(subparsers) -> None:
         default=None,
         help="the sensor's update rate [Hz] (with --sensor-range; default continuous)",
     )
+    p.add_argument(
+        "--dynamics",
+        default=None,
+        help="a vehicle that lags: lag:TAU, second-order:WN,ZETA, jerk:JMAX,TAU or "
+        "bank:ROLL_RATE[,N_MAX] (default the ideal point mass)",
+    )
+    p.add_argument(
+        "--anticipate",
+        action="store_true",
+        help="with --dynamics: plan a lead ahead and end each region a lead early",
+    )
     p.add_argument("--plot", help="save the trajectory and time histories to this image")
     p.add_argument("--csv", help="save the samples to this CSV file")
     p.set_defaults(run=run_simulate, func=run_simulate)
@@ -224,6 +239,57 @@ def comparison_text(table) -> str:
     return "\n".join([body, "status:", *notes])
 
 
+DYNAMICS = {
+    "lag": (FirstOrderLag, 1),
+    "second-order": (SecondOrderLag, 2),
+    "jerk": (JerkLimited, 2),
+    "bank": (CoordinatedTurn, (1, 2)),
+}
+"""``--dynamics NAME:NUMBERS``: the vehicle models of :mod:`~ccm_opt.sim.dynamics` and how
+many numbers each takes (their first parameters, in order)."""
+
+
+def dynamics_from_text(text: str):
+    """A vehicle model from ``--dynamics``: ``lag:0.05``, ``second-order:20,0.7``, ...
+
+    Parameters
+    ----------
+    text : str
+        ``NAME:NUMBERS``, ``NAME`` one of :data:`DYNAMICS`, the numbers comma-separated.
+
+    Returns
+    -------
+    VehicleDynamics
+        The model.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``--dynamics``, for an unknown name, a wrong count of numbers or a value the
+        model refuses (naming its parameter then).
+
+    Examples
+    --------
+    >>> from ccm_opt.cli.simulate import dynamics_from_text
+    >>> dynamics_from_text("lag:0.05")
+    FirstOrderLag(tau=0.05)
+    """
+    name, _, numbers = str(text).partition(":")
+    if name not in DYNAMICS:
+        raise InvalidParameterError("--dynamics", text, f"must start with one of {list(DYNAMICS)}")
+    model, count = DYNAMICS[name]
+    try:
+        values = [float(x) for x in numbers.split(",")] if numbers else []
+    except ValueError:
+        raise InvalidParameterError("--dynamics", text, "needs numbers after the colon") from None
+    counts = count if isinstance(count, tuple) else (count,)
+    if len(values) not in counts:
+        raise InvalidParameterError(
+            "--dynamics", text, f"{name} takes {' or '.join(map(str, counts))} number(s)"
+        )
+    return model(*values)
+
+
 def maneuvers_text(traj) -> str:
     """The maneuvers of a flight through a field, one line each.
 
@@ -307,7 +373,20 @@ def run_simulate(args) -> int:
         options["sensor"] = sensor
     if transition != "heading":
         options["transition"] = transition
-    if getattr(args, "guidance", "ccm") == "cone":
+    dynamics = getattr(args, "dynamics", None)
+    if getattr(args, "anticipate", False) and dynamics is None:
+        raise InvalidParameterError("--anticipate", True, "needs --dynamics")
+    if dynamics is not None:
+        model = dynamics_from_text(dynamics)
+        scenario.single_obstacle("--dynamics")
+        if is_moving(scenario.obstacle) or form == "thesis" or args.guidance == "cone":
+            raise InvalidParameterError(
+                "--dynamics", dynamics, "flies the geometric CCM against a static obstacle"
+            )
+        law = ReactiveGuidance(scenario, args.maneuver, dynamics=model, transition=transition,
+                               anticipate=bool(args.anticipate))  # fmt: skip
+        traj = simulate(scenario, args.maneuver, form=form, guidance=law, **options)
+    elif getattr(args, "guidance", "ccm") == "cone":
         t_end = options["t_final"] or 2 * default_t_final(scenario)  # the return takes longer
         options = {**options, "t_final": t_end}
         traj = simulate(scenario, args.maneuver, form=form, guidance=ConeGuidance(scenario),
@@ -326,6 +405,9 @@ def run_simulate(args) -> int:
         print(f"detail     {traj.detail}")
     if sensor is not None:
         print(f"sensor     {sensor.describe()}")
+    if dynamics is not None:
+        ahead = ", anticipating" if args.anticipate else ""
+        print(f"vehicle    {model}{ahead} (lead {model.lead:g} s)")
     print(traj.events_dataframe().to_string(index=False))
     print(traj.metrics().to_series().to_string())
     if scenario.obstacle_count > 1:
