@@ -49,7 +49,13 @@ from .optimize.radius import optimize_radius, optimize_radius_batch
 from .optimize.results import EncounterSolution, KKTCertificate, Multipliers, RadiusSolution
 from .optimize.vehicle import VehicleRadiusSolution, optimize_radius_for_vehicle
 from .sim import guidance, scenario, trajectory
-from .sim.dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
+from .sim.dynamics import (
+    CoordinatedTurn,
+    FirstOrderLag,
+    GravityPointMass,
+    JerkLimited,
+    SecondOrderLag,
+)
 from .sim.guidance import (
     ClutterGuidance,
     ConeGuidance,
@@ -91,6 +97,7 @@ __all__ = [
     "Event",
     "ExperimentResult",
     "FirstOrderLag",
+    "GravityPointMass",
     "Guidance",
     "IntruderGuidance",
     "InvalidParameterError",

@@ -4,7 +4,7 @@
   (:class:`VehicleDynamics`, :class:`PointMass`, :class:`AnglePointMass`).
 - :mod:`~ccm_opt.sim.dynamics`: vehicles that do not fly the command exactly
   (:class:`FirstOrderLag`, :class:`SecondOrderLag`, :class:`JerkLimited`,
-  :class:`CoordinatedTurn`).
+  :class:`CoordinatedTurn`), and :class:`GravityPointMass` (gravity and speed dynamics).
 - :mod:`~ccm_opt.sim.obstacles`: :class:`Obstacle` and its motion models
   (:class:`ObstacleMotion`, :class:`Static`, :class:`ConstantVelocity`, :class:`Track`).
 - :mod:`~ccm_opt.sim.sensors`: the :class:`SensorModel` protocol, :class:`PerfectSensor`
@@ -17,7 +17,13 @@
 - :mod:`~ccm_opt.sim.trajectory`: :class:`Trajectory` and :class:`TrajectoryMetrics`.
 """
 
-from .dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
+from .dynamics import (
+    CoordinatedTurn,
+    FirstOrderLag,
+    GravityPointMass,
+    JerkLimited,
+    SecondOrderLag,
+)
 from .guidance import Guidance, ReactiveGuidance, ThesisGuidance
 from .obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .replay import simulate
@@ -31,6 +37,7 @@ __all__ = [
     "ConstantVelocity",
     "CoordinatedTurn",
     "FirstOrderLag",
+    "GravityPointMass",
     "Guidance",
     "JerkLimited",
     "Obstacle",

@@ -55,7 +55,7 @@ from .._validation import real_number, vector3
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 
-__all__ = ["CoordinatedTurn", "FirstOrderLag", "JerkLimited", "SecondOrderLag"]
+__all__ = ["CoordinatedTurn", "FirstOrderLag", "GravityPointMass", "JerkLimited", "SecondOrderLag"]
 
 
 def _perpendicular(u, v):
@@ -624,3 +624,122 @@ class CoordinatedTurn(_LateralResponse):
 def _right(v):
     """The horizontal right of the velocity, ``down x v / |down x v|`` (NED)."""
     return ca.vertcat(-v[1], v[0], 0) / ca.sqrt(v[0] ** 2 + v[1] ** 2)
+
+
+@dataclass(frozen=True)
+class GravityPointMass:
+    """The point mass with gravity and speed dynamics: a climb trades speed for height.
+
+    State ``[p (3), v (3)]``, as the ideal point mass; command the NED acceleration, of which
+    the part perpendicular to the velocity is flown (the autopilot holds the load factor that
+    cancels gravity's normal component, as in level flight). Along the velocity the vehicle
+    feels gravity's component and the thrust minus the drag:
+
+    ``dV/dt = -g sin(gamma) + c (V_trim**2 - V**2)``
+
+    with ``sin(gamma) = -v_down / V`` (the flight-path angle, climbing positive), a constant
+    thrust that balances the drag ``c V**2`` at ``V_trim`` in level flight, and ``c`` the drag
+    per unit mass and squared speed [1/m]. With ``c = 0`` the thrust balances the drag at any
+    speed and the vehicle keeps its total energy: ``V**2 / 2 + g h`` is constant (``h =
+    -down``), so a climb of ``dh`` costs ``g dh`` of kinetic energy.
+
+    Parameters
+    ----------
+    trim_speed : float
+        ``V_trim`` [m/s], > 0: the speed of steady level flight.
+    drag_coefficient : float, default 0
+        ``c`` [1/m], >= 0.
+    g : float, default :data:`~ccm_opt.models.geometry.G0`
+        Gravity [m/s^2], > 0.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming the parameter, for a value out of its range.
+
+    Notes
+    -----
+    In a steady climb at ``gamma`` the speed settles at ``sqrt(V_trim**2 - g sin(gamma) /
+    c)`` (when positive); the thesis's maneuvers are flown at the speed they start with, so in
+    the vertical plane the lateral command ``omega x v`` of the law turns the vehicle on a
+    radius that shrinks as it slows (``|v| / |omega|``). The replay measures the potential
+    and kinetic energy this trades (``TrajectoryMetrics.potential_energy_peak`` and
+    ``kinetic_energy_lost``).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.sim.dynamics import GravityPointMass
+    >>> x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 3)
+    >>> f = ca.Function("f", [x, u], [GravityPointMass(30.0).rhs(x, u)])
+    >>> climbing = [0, 0, 0, 30 * 0.8, 0, -30 * 0.6]   # 36.9 deg up, at 30 m/s
+    >>> [round(float(a), 4) for a in f(climbing, [0, 0, 0]).full().ravel()[3:]]
+    [-4.7072, 0.0, 3.5304]
+    """
+
+    trim_speed: float
+    drag_coefficient: float = 0.0
+    g: float = G0
+
+    name: ClassVar[str] = "gravity_point_mass"
+    state_size: ClassVar[int] = 6
+    command_size: ClassVar[int] = 3
+
+    def __post_init__(self) -> None:
+        trim = real_number("trim_speed", self.trim_speed, positive=True)
+        c = real_number("drag_coefficient", self.drag_coefficient, nonneg=True)
+        g = real_number("g", self.g, positive=True)
+        object.__setattr__(self, "trim_speed", trim)
+        object.__setattr__(self, "drag_coefficient", c)
+        object.__setattr__(self, "g", g)
+
+    def rhs(self, state, command):
+        """``[v, perp(command) + (g v_down / V + c (V_trim**2 - V**2)) v / V]`` (CasADi).
+
+        Parameters
+        ----------
+        state : casadi.SX (6,)
+            ``[p, v]``.
+        command : casadi.SX (3,)
+            The commanded NED acceleration; its part along ``v`` is not flown.
+
+        Returns
+        -------
+        casadi.SX (6,)
+            The state's rate.
+        """
+        v = state[3:6]
+        speed = ca.norm_2(v)
+        along = self.g * v[2] / speed + self.drag_coefficient * (self.trim_speed**2 - speed**2)
+        return ca.vertcat(v, _perpendicular(command, v) + along * v / speed)
+
+    def initial_state(self, position, velocity) -> np.ndarray:
+        """``[position, velocity]``.
+
+        Parameters
+        ----------
+        position, velocity : array_like (3,)
+            NED position [m] and velocity [m/s] (not zero).
+
+        Returns
+        -------
+        ndarray (6,)
+        """
+        pos, vel = vector3("position", position), vector3("velocity", velocity)
+        if not np.linalg.norm(vel) > 0:
+            raise InvalidParameterError("velocity", velocity, "must not be zero")
+        return np.concatenate([pos, vel])
+
+    def velocity(self, states) -> np.ndarray:
+        """The velocity states, ``states[3:6]``, of states given as columns.
+
+        Parameters
+        ----------
+        states : array_like, shape (6,) or (6, N)
+            States as columns.
+
+        Returns
+        -------
+        ndarray, shape (3,) or (3, N)
+        """
+        return np.asarray(states, dtype=float)[3:6]

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from ..models.geometry import G0
 from ..models.kinematics import heading_elevation, turn_acceleration
 from .guidance.base import Event, ManeuverPlan
 from .guidance.planar import plane_frame, planned_path, reference_path
@@ -183,6 +184,14 @@ class TrajectoryMetrics:
         ``dd`` with the perfect sensor, where it happens with a
         :class:`~ccm_opt.sim.sensors.Sensor` (NaN without a detection, or for a flight
         without a plan).
+    potential_energy_peak : float
+        ``G0 max(h - h_line)`` over the flight [m^2/s^2, J/kg]: the most potential energy the
+        maneuver holds above the commanded line (``h = -down``; ``h_line`` the line's height
+        abeam of the sample); 0 in the horizontal plane.
+    kinetic_energy_lost : float
+        ``(V_start**2 - min V**2) / 2`` [m^2/s^2, J/kg]: the most kinetic energy given up
+        (0 for the constant-speed point mass; a climb's price for
+        :class:`~ccm_opt.sim.dynamics.GravityPointMass`).
     """
 
     min_distance: float
@@ -205,6 +214,8 @@ class TrajectoryMetrics:
     collision: bool = False
     separation: float = math.nan
     detection_range: float = math.nan
+    potential_energy_peak: float = 0.0
+    kinetic_energy_lost: float = 0.0
 
     def to_series(self) -> pd.Series:
         """The metrics as a labeled pandas Series (one entry per region for the peaks)."""
@@ -491,6 +502,7 @@ class FlightPath:
         final_heading = float(math.atan2(np.linalg.norm(np.cross(v, tangent)), v @ tangent))
         complete = bool(math.isfinite(t_rej))
         dd = self.scenario.detection_distance
+        speed2 = np.einsum("ij,ij->i", self.velocity, self.velocity)
         return TrajectoryMetrics(
             clearance=clearance,
             sphere_crossed=bool(clearance < -CONTACT_TOL * self.clearance_radius),
@@ -513,7 +525,16 @@ class FlightPath:
             time_lost=lost,
             rejoin_offset=offset,
             rejoin_heading_error=heading_error,
+            potential_energy_peak=G0 * self._height_above_line(),
+            kinetic_energy_lost=0.5 * float(speed2[0] - speed2.min()),
         )
+
+    def _height_above_line(self) -> float:
+        """The most height above the commanded line, at the same distance along it [m]."""
+        tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
+        rel = self.position - np.asarray(self.scenario.start)
+        on_line = np.outer(rel @ tangent, tangent)  # the line's point abeam of each sample
+        return float(np.max(on_line[:, 2] - rel[:, 2], initial=0.0))
 
     def _collides(self) -> bool:
         """Whether the chords between samples come within any obstacle's physical radius."""
