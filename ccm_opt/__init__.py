@@ -38,6 +38,7 @@ from .models.cone import collision_cone
 from .models.geometry import G0
 from .models.objectives import OBJECTIVES
 from .ocp.driver import OptimalAvoidance, compare_with_optimal, optimal_avoidance
+from .optimize.direction import DirectionSolution, optimal_direction
 from .optimize.encounter import optimize_encounter, optimize_encounter_batch
 from .optimize.joint import (
     JointMultipliers,
@@ -93,6 +94,7 @@ __all__ = [
     "ConeGuidance",
     "ConstantVelocity",
     "CoordinatedTurn",
+    "DirectionSolution",
     "EncounterSolution",
     "Event",
     "ExperimentResult",
@@ -153,6 +155,7 @@ __all__ = [
     "load_sweep",
     "objectives",
     "optimal_avoidance",
+    "optimal_direction",
     "optimize_encounter",
     "optimize_encounter_batch",
     "optimize_radius",

@@ -47,9 +47,11 @@ __all__ = [
     "zero_angles",
 ]
 
-AVOIDANCE = ("horizontal", "vertical", "away")
+AVOIDANCE = ("horizontal", "vertical", "away", "optimal")
 """Named avoidance directions; a float (angle about the velocity, rad) or a NED 3-vector also
-name one."""
+name one. ``"optimal"`` is the plane angle of least lateral energy, chosen by Ipopt for the
+encounter (:func:`ccm_opt.optimize.direction.optimal_direction`, resolved by the geometric
+law's plane of motion, not by :func:`avoidance_direction`)."""
 
 ZERO_ANGLE_TOL = 1e-9
 """Angles [rad] within this of 0 count as the thesis's "0 deg" (its fix for tan(phi), Sec. 5.1)."""

@@ -8,10 +8,13 @@
   :func:`optimize_encounter_batch` (the radius problem against an intruder).
 - :mod:`~ccm_opt.optimize.vehicle`: :func:`optimize_radius_for_vehicle`, the radius for a
   vehicle that lags (the lag's clearance loss as a constraint, with its multiplier).
+- :mod:`~ccm_opt.optimize.direction`: :func:`optimal_direction`, the 3D avoidance plane of
+  least lateral energy, potential energy or duration.
 - :mod:`~ccm_opt.optimize.results`: :class:`RadiusSolution`, :class:`Multipliers` and
   :class:`KKTCertificate`.
 """
 
+from .direction import DirectionSolution, optimal_direction
 from .encounter import EncounterSolution, optimize_encounter, optimize_encounter_batch
 from .joint import JointMultipliers, SpeedRadiusSolution, optimize_speed_and_radius, pareto_front
 from .radius import METHODS, optimize_radius, optimize_radius_batch
@@ -20,6 +23,7 @@ from .vehicle import VehicleRadiusSolution, optimize_radius_for_vehicle
 
 __all__ = [
     "METHODS",
+    "DirectionSolution",
     "EncounterSolution",
     "JointMultipliers",
     "KKTCertificate",
@@ -27,6 +31,7 @@ __all__ = [
     "RadiusSolution",
     "SpeedRadiusSolution",
     "VehicleRadiusSolution",
+    "optimal_direction",
     "optimize_encounter",
     "optimize_encounter_batch",
     "optimize_radius",

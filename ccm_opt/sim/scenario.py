@@ -259,7 +259,7 @@ class Scenario:
         if r_sphere != "optimal":
             for k, obstacle in enumerate(obstacles):
                 _check_zone(r_sphere, dd, start, obstacle, k if len(obstacles) > 1 else None)
-        if avoidance is not None:  # a vector parallel to the velocity names no plane
+        if avoidance not in (None, "optimal"):  # a vector parallel to the velocity: no plane
             avoidance_direction(velocity, avoidance, start, obstacles[0].center)
         pairs = [("start", start), ("velocity", velocity), ("turn", turn)]
         for key, value in [*pairs, ("avoidance", avoidance)]:

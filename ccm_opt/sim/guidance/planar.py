@@ -71,6 +71,7 @@ from ...models.kinematics import (
     turn_acceleration,
     velocity_ned,
 )
+from ...optimize.direction import optimal_direction
 from ..vehicles import VehicleDynamics
 from .base import (
     TRANSITIONS,
@@ -133,7 +134,11 @@ def plane_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
     >>> [round(float(x), 6) + 0.0 for x in side]
     [0.707107, 0.0, -0.707107]
     """
-    if scenario.plane == "3d":
+    if scenario.plane == "3d" and scenario.avoidance == "optimal":
+        key = (scenario.velocity, scenario.start, scenario.obstacle.center,
+               float(scenario.r_sphere), scenario.detection_distance)  # fmt: skip
+        tangent, side = _optimal_frame(*key)
+    elif scenario.plane == "3d":
         key = (scenario.velocity, scenario.avoidance, scenario.start, scenario.obstacle.center)
         tangent, side = _avoidance_frame(*key)
     else:
@@ -145,6 +150,21 @@ def plane_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
 def _avoidance_frame(velocity, avoidance, start, center) -> tuple[np.ndarray, np.ndarray]:
     vel = np.asarray(velocity, dtype=float)
     return vel / np.linalg.norm(vel), avoidance_direction(vel, avoidance, start, center)
+
+
+@functools.lru_cache(maxsize=256)
+def _optimal_frame(velocity, start, center, r_sphere, dd) -> tuple[np.ndarray, np.ndarray]:
+    """The plane of least lateral energy for this encounter (:func:`optimal_direction`); the
+    ``"away"`` plane when the straight path clears the sphere (no maneuver to choose)."""
+    vel = np.asarray(velocity, dtype=float)
+    tangent = vel / np.linalg.norm(vel)
+    rel = np.subtract(center, start)
+    q = rel - (rel @ tangent) * tangent
+    if float(np.linalg.norm(q)) >= r_sphere or dd <= float(np.linalg.norm(q)):
+        return tangent, avoidance_direction(vel, "away", start, center)
+    along = math.sqrt(dd**2 - float(q @ q))
+    sol = optimal_direction(float(np.linalg.norm(vel)), dd, r_sphere, along, q, velocity=vel)
+    return tangent, np.asarray(sol.direction, dtype=float)
 
 
 @functools.lru_cache(maxsize=256)
