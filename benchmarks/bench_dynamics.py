@@ -10,9 +10,7 @@ state, and its stiffer response, cost integrator steps).
 
 from __future__ import annotations
 
-import statistics
-import time
-
+from benchmarks import median_seconds
 from ccm_opt import (
     CoordinatedTurn,
     FirstOrderLag,
@@ -22,15 +20,6 @@ from ccm_opt import (
     simulate,
     thesis,
 )
-
-
-def _median(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -58,7 +47,7 @@ def run(quick: bool = False) -> list[dict]:
     rows, base = [], None
     for name, fly in flights.items():
         traj = fly()  # build once
-        seconds = _median(fly, repeats)
+        seconds = median_seconds(fly, repeats)
         base = seconds if base is None else base
         rows.append({
             "benchmark": "dynamics", "method": f"simulate, Table 1, {name}", "cases": 1,

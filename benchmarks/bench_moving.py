@@ -16,21 +16,12 @@ from __future__ import annotations
 
 import math
 import statistics
-import time
 
 import numpy as np
 
+from benchmarks import median_seconds
 from ccm_opt import G0, intruder_scenario, optimize_encounter, optimize_encounter_batch, simulate
 from ccm_opt.studies.encounters import ENCOUNTER_CLASSES
-
-
-def _median(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -42,8 +33,8 @@ def run(quick: bool = False) -> list[dict]:
         intruder = intruder_scenario(name, 25.0)
         at_rest = intruder_scenario(name, 0.0)
         simulate(intruder), simulate(at_rest)  # build once
-        moving.append(_median(lambda s=intruder: simulate(s), repeats))
-        still.append(_median(lambda s=at_rest: simulate(s), repeats))
+        moving.append(median_seconds(lambda s=intruder: simulate(s), repeats))
+        still.append(median_seconds(lambda s=at_rest: simulate(s), repeats))
     t_moving, t_still = statistics.median(moving), statistics.median(still)
 
     n = 16 if quick else 64
@@ -65,7 +56,7 @@ def run(quick: bool = False) -> list[dict]:
 
     batch()  # build once
     sizes = 1 if quick else 3
-    t_batch, t_loop = _median(batch, sizes), _median(loop, sizes)
+    t_batch, t_loop = median_seconds(batch, sizes), median_seconds(loop, sizes)
     solved = int((batch()["feasible"]).sum())
     return [
         {"benchmark": "moving", "method": "simulate, intruder at 25 m/s (4 classes)",

@@ -16,6 +16,7 @@ certificate ``f'(theta) = 0, f''(theta) >= 0``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -152,51 +153,53 @@ def optimal_direction(
         raise InvalidParameterError("offset", offset, f"clears the sphere of {rs:g} m")
     up = avoidance_direction(vel, 0.0, [0.0, 0.0, 0.0], t * d)
     right = avoidance_direction(vel, math.pi / 2, [0.0, 0.0, 0.0], t * d)
-    f, g = _measure(measure, v, dd, rs, t, q, up, right)
+    solver, parts = _problem(measure)
+    params = np.concatenate([[v, dd, rs], t, q, up, right])
+
+    def value(angle) -> float:  # NaN where the plane does not cut the sphere
+        f, g = (x.full().ravel() for x in parts(angle, params)[:2])
+        return math.nan if np.any(g > 0) else float(f[0])
+
     grid = np.linspace(-math.pi, math.pi, _GRID, endpoint=False)
-    values = np.array([_value(f, g, a) for a in grid])
+    values = np.array([value(a) for a in grid])
     start = float(grid[int(np.nanargmin(values))])
-    theta = ca.SX.sym("theta")
-    solver = ca.nlpsol("direction", "ipopt", {"x": theta, "f": f(theta), "g": g(theta)},
-                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                        "ipopt.tol": 1e-12})  # fmt: skip
-    sol = solver(x0=start, lbx=start - math.pi, ubx=start + math.pi, ubg=0.0)
+    sol = solver(x0=start, p=params, lbx=start - math.pi, ubx=start + math.pi, ubg=0.0)
     angle = float(sol["x"])
     angle = math.atan2(math.sin(angle), math.cos(angle))
-    grad = ca.Function("df", [theta], [ca.gradient(f(theta), theta)])
-    hess = ca.Function("d2f", [theta], [ca.hessian(f(theta), theta)[0]])
+    _, _, grad, hess = (float(x.full().ravel()[0]) for x in parts(angle, params))
     spread = float(np.nanmax(values) - np.nanmin(values))
     fixed = (("up", 0.0), ("right", math.pi / 2), ("down", math.pi), ("left", -math.pi / 2))
-    choices = {name: _value(f, g, a) for name, a in fixed}
     return DirectionSolution(
         angle=angle, direction=math.cos(angle) * up + math.sin(angle) * right, measure=measure,
-        value=_value(f, g, angle), choices=choices,
-        stationarity=abs(float(grad(angle))) / max(spread, 1e-300),
-        curvature=float(hess(angle)), status=solver.stats()["return_status"],
+        value=value(angle), choices={name: value(a) for name, a in fixed},
+        stationarity=abs(grad) / max(spread, 1e-300), curvature=hess,
+        status=solver.stats()["return_status"],
     )  # fmt: skip
 
 
-def _measure(measure, v, dd, rs, t, q, up, right):
-    """The measure ``f(theta)`` and the constraints ``g(theta) <= 0`` as CasADi functions."""
-    theta = ca.SX.sym("theta")
-    n = ca.cos(theta) * ca.DM(up) + ca.sin(theta) * ca.DM(right)
-    b = ca.cross(ca.DM(t), n)
-    p = ca.dot(ca.DM(q), b)
-    h = -ca.dot(ca.DM(q), n)
-    r_eff = ca.sqrt(rs**2 - p**2)
-    dd_eff = ca.sqrt(dd**2 - p**2)
+@functools.lru_cache(maxsize=len(MEASURES))
+def _problem(measure: str):
+    """The NLP over ``theta`` and the function ``(theta, p) -> (f, g, f', f'')``, built once per
+    measure; ``p = [V, dd, R, t (3), q (3), up (3), right (3)]``."""
+    theta, p = ca.SX.sym("theta"), ca.SX.sym("p", 15)
+    v, dd, rs = p[0], p[1], p[2]
+    t, q, up, right = p[3:6], p[6:9], p[9:12], p[12:15]
+    n = ca.cos(theta) * up + ca.sin(theta) * right
+    out_of_plane = ca.dot(q, ca.cross(t, n))
+    h = -ca.dot(q, n)
+    r_eff = ca.sqrt(rs**2 - out_of_plane**2)
+    dd_eff = ca.sqrt(dd**2 - out_of_plane**2)
     if measure == "lateral_energy":
-        value = geometry.energy_integral.casadi(v, dd_eff, r_eff, h)
+        f = geometry.energy_integral.casadi(v, dd_eff, r_eff, h)
     elif measure == "duration":
-        value = geometry.maneuver.named(v, dd_eff, r_eff, h)["total_duration"]
+        f = geometry.maneuver.named(v, dd_eff, r_eff, h)["total_duration"]
     else:  # the widest point's height above the line, times g (n . up with up = -down)
-        value = geometry.G0 * (r_eff - h) * (-n[2])
-    cons = ca.vertcat(p**2 - (1 - _EDGE) * rs**2, h**2 - (1 - _EDGE) * (rs**2 - p**2))
-    return (ca.Function("f", [theta], [value]), ca.Function("g", [theta], [cons / rs**2]))
-
-
-def _value(f, g, angle) -> float:
-    """The measure at ``angle``, NaN where the plane does not cut the sphere."""
-    if np.any(np.asarray(g(angle)) > 0):
-        return math.nan
-    return float(f(angle))
+        f = geometry.G0 * (r_eff - h) * (-n[2])
+    g = ca.vertcat(out_of_plane**2 - (1 - _EDGE) * rs**2,
+                   h**2 - (1 - _EDGE) * (rs**2 - out_of_plane**2)) / rs**2  # fmt: skip
+    solver = ca.nlpsol(f"direction_{measure}", "ipopt", {"x": theta, "p": p, "f": f, "g": g},
+                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                        "ipopt.tol": 1e-12})  # fmt: skip
+    grad = ca.gradient(f, theta)
+    parts = ca.Function("parts", [theta, p], [f, g, grad, ca.jacobian(grad, theta)])
+    return solver, parts

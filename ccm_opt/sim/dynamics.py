@@ -68,6 +68,15 @@ def _frame_rate(v, v_dot):
     return ca.cross(v, v_dot) / ca.dot(v, v)
 
 
+def _steady(position, velocity, size: int) -> np.ndarray:
+    """The state of steady flight: position, velocity (not zero), every other state zero."""
+    pos = vector3("position", position)
+    vel = vector3("velocity", velocity)
+    if not np.linalg.norm(vel) > 0:
+        raise InvalidParameterError("velocity", velocity, "must not be zero")
+    return np.concatenate([pos, vel, np.zeros(size - 6)])
+
+
 @functools.lru_cache(maxsize=64)
 def _acceleration_function(model) -> ca.Function:
     """The CasADi function of a model's flown acceleration, built once per model."""
@@ -84,12 +93,7 @@ class _LateralResponse:
     command_size: ClassVar[int] = 3
 
     def _start(self, position, velocity) -> np.ndarray:
-        pos = vector3("position", position)
-        vel = vector3("velocity", velocity)
-        if not np.linalg.norm(vel) > 0:
-            raise InvalidParameterError("velocity", velocity, "must not be zero")
-        tail = np.zeros(self.state_size - 6)
-        return np.concatenate([pos, vel, tail])
+        return _steady(position, velocity, self.state_size)
 
     def initial_state(self, position, velocity) -> np.ndarray:
         """Steady flight: the position and velocity, every other state zero.
@@ -725,10 +729,7 @@ class GravityPointMass:
         -------
         ndarray (6,)
         """
-        pos, vel = vector3("position", position), vector3("velocity", velocity)
-        if not np.linalg.norm(vel) > 0:
-            raise InvalidParameterError("velocity", velocity, "must not be zero")
-        return np.concatenate([pos, vel])
+        return _steady(position, velocity, 6)
 
     def velocity(self, states) -> np.ndarray:
         """The velocity states, ``states[3:6]``, of states given as columns.

@@ -634,16 +634,6 @@ class _Watcher:
         return t_lo + hi, x_hi
 
 
-def _fly_watched(run, law, t, x, t_end, ctx: _Context, watcher: _Watcher, include):
-    """One region of a law that watches: ended by its signal or by a detection.
-
-    Returns ``(t, x, seen)``: ``seen`` None for the signal, else the obstacles detected; or
-    None at ``t_end``.
-    """
-    end = _fly_region(run, law, t, x, t_end, ctx, include, watch=watcher)
-    return end
-
-
 def _perfect_sees(guidance, scenario, t, x) -> bool:
     """The perfect sensor's answer at ``(t, x)``: within dd of the obstacle there, closing."""
     obstacle = scenario.obstacle
@@ -974,7 +964,7 @@ def simulate(
                     events.append(event)
             while watching:
                 law = guidance.law()
-                end = _fly_watched(run, law, t, x, t_final, ctx, watcher, include)
+                end = _fly_region(run, law, t, x, t_final, ctx, include, watch=watcher)
                 if end is None:
                     break
                 t, x_end, seen = end

@@ -56,6 +56,7 @@ from ...models.enclosing import enclosing_sphere, overlap_clusters
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...optimize.radius import optimize_radius
 from ..obstacles import Obstacle, is_moving
+from ..sensors import PerfectSensor
 from .base import (
     TANGENT_TOL,
     TRANSITIONS,
@@ -377,29 +378,18 @@ class ClutterGuidance:
         return np.concatenate([q, np.zeros(pad)]) if pad else q
 
     def detects(self, state) -> bool:
-        """Whether any obstacle is within dd of the start and closing (the replay asks the
-        sensor instead: this law ``watches``)."""
-        return bool(self.watched_detections(0.0, state))
+        """Whether the perfect sensor sees an obstacle from ``state`` at ``t = 0`` (within dd,
+        closing, popped up). The replay asks its sensor instead: this law ``watches``."""
+        pos, vel = np.asarray(state[0:3], dtype=float), np.asarray(state[3:6], dtype=float)
+        obs = [ob for ob in self.scenario.obstacles if not ob.pop_up_time]
+        rel = np.array([ob.position(0.0) for ob in obs]).reshape(-1, 3) - pos
+        w = vel - np.array([ob.velocity(0.0) for ob in obs]).reshape(-1, 3)
+        dd = self.scenario.detection_distance
+        return bool(np.any(PerfectSensor().detects(None, rel, w, vel, dd)))
 
     def watched(self) -> list[int]:
         """The obstacles not detected yet (the replay asks the sensor for these only)."""
         return [k for k in range(len(self.scenario.obstacles)) if k not in self._detected]
-
-    def watched_detections(self, time, state) -> list[int]:
-        """The perfect sensor's detections at ``(time, state)``: within dd, closing."""
-        pos, vel = np.asarray(state[0:3], dtype=float), np.asarray(state[3:6], dtype=float)
-        seen = []
-        for k in self.watched():
-            ob = self.scenario.obstacles[k]
-            if (ob.pop_up_time or 0.0) > time:
-                continue
-            rel = ob.position(time) - pos
-            if (
-                np.linalg.norm(rel) <= self.scenario.detection_distance
-                and rel @ (vel - ob.velocity(time)) > 0
-            ):
-                seen.append(k)
-        return seen
 
     def sense(self, time: float, state, seen) -> tuple[Event, np.ndarray]:
         """The sensor reported the obstacles ``seen`` at ``(time, state)``: decide again.
