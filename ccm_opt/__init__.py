@@ -68,6 +68,7 @@ from .sim.guidance import (
     ThesisGuidance,
 )
 from .sim.guidance import thesis_form as guidance3d
+from .sim.keeping import SphereKeeping, keep_sphere
 from .sim.obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .sim.replay import simulate
 from .sim.scenario import Scenario, load_scenario, resolve_radius, save_scenario
@@ -120,6 +121,7 @@ __all__ = [
     "Sensor",
     "SensorModel",
     "SpeedRadiusSolution",
+    "SphereKeeping",
     "Static",
     "StoreLockedError",
     "SweepIncompleteError",
@@ -150,6 +152,7 @@ __all__ = [
     "guidance",
     "guidance3d",
     "intruder_scenario",
+    "keep_sphere",
     "kinematics",
     "load_scenario",
     "load_sweep",

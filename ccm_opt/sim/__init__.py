@@ -14,6 +14,8 @@
 - :mod:`~ccm_opt.sim.guidance`: the :class:`Guidance` protocol and its laws (one obstacle,
   or a field: :class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`).
 - :mod:`~ccm_opt.sim.replay`: :func:`simulate`, the integrator-based replay.
+- :mod:`~ccm_opt.sim.keeping`: :func:`keep_sphere`, the planning margin with which a vehicle
+  with dynamics keeps the sphere (shooting on the replay).
 - :mod:`~ccm_opt.sim.trajectory`: :class:`Trajectory` and :class:`TrajectoryMetrics`.
 """
 
@@ -25,6 +27,7 @@ from .dynamics import (
     SecondOrderLag,
 )
 from .guidance import Guidance, ReactiveGuidance, ThesisGuidance
+from .keeping import SphereKeeping, keep_sphere
 from .obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .replay import simulate
 from .scenario import Scenario, load_scenario, resolve_radius, save_scenario
@@ -49,6 +52,7 @@ __all__ = [
     "SecondOrderLag",
     "Sensor",
     "SensorModel",
+    "SphereKeeping",
     "Static",
     "ThesisGuidance",
     "Track",
@@ -56,6 +60,7 @@ __all__ = [
     "TrajectoryMetrics",
     "Vehicle",
     "VehicleDynamics",
+    "keep_sphere",
     "load_scenario",
     "resolve_radius",
     "save_scenario",

@@ -54,6 +54,7 @@ import math
 import numpy as np
 
 from ..._casadi import doctests, scalar_call, symbolic
+from ..._validation import real_number
 from ...errors import InvalidParameterError
 from ...models.frames import avoidance_direction
 from ...models.geometry import (
@@ -426,6 +427,11 @@ class ReactiveGuidance:
         delay ``lead`` (:mod:`~ccm_opt.sim.dynamics`), plan the maneuver from the point the
         vehicle reaches a lead after detection, ``p + lead v``, and end every region a lead
         early (``RegionLaw.lead``). The ideal point mass has no lead: the same replay.
+    margin : float, default 0
+        Plan the arcs on a sphere ``margin`` metres wider than ``r_sphere`` [m], >= 0 and
+        finite, while the replay still judges the flight against ``r_sphere``: the planning
+        margin that makes a vehicle which cannot fly the arcs exactly keep the sphere
+        (:func:`~ccm_opt.sim.keeping.keep_sphere` finds the least one by shooting).
 
     Notes
     -----
@@ -455,6 +461,7 @@ class ReactiveGuidance:
         dynamics=None,
         transition: str = "heading",
         anticipate: bool = False,
+        margin: float = 0.0,
     ) -> None:
         if maneuver not in MANEUVERS:
             raise InvalidParameterError("maneuver", maneuver, f"must be one of {list(MANEUVERS)}")
@@ -470,6 +477,7 @@ class ReactiveGuidance:
             )
         if not isinstance(anticipate, bool):
             raise InvalidParameterError("anticipate", anticipate, "must be True or False")
+        self.margin = real_number("margin", margin, nonneg=True)
         self.dynamics = dynamics
         self.scenario = scenario
         self.maneuver = maneuver
@@ -526,8 +534,12 @@ class ReactiveGuidance:
 
     def _decide(self, position, velocity, time: float) -> ManeuverPlan:
         """The plan at detection (:func:`plan_maneuver`; a law for moving obstacles
-        overrides it)."""
-        return plan_maneuver(self.scenario, position, velocity, self.maneuver, time)
+        overrides it), on the sphere widened by the planning ``margin``."""
+        if not self.margin:
+            return plan_maneuver(self.scenario, position, velocity, self.maneuver, time)
+        center = self.scenario.obstacle.position(time)
+        return plan_about(self.scenario, position, velocity, self.maneuver, time, center,
+                          self.scenario.r_sphere + self.margin)  # fmt: skip
 
     def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
         """Apply the end of the current region at ``(time, state)``.

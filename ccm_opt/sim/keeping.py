@@ -1,0 +1,282 @@
+"""The planning margin that makes a vehicle with dynamics keep the avoidance sphere (shooting).
+
+A vehicle that answers the command late flies the three arcs inside the sphere it plans. To
+first order the loss is ``V lead sin(chi1)`` (:data:`~ccm_opt.models.lag.lag_clearance_loss`),
+and a law that anticipates (``ReactiveGuidance(..., anticipate=True)``) removes that first
+order, which leaves a cut of order ``lead**2``: centimetres on Table 1. No closed form
+removes every order for every model, so :func:`keep_sphere` closes the gap by shooting on what
+is flown: the law plans on a sphere ``margin`` metres wider (``ReactiveGuidance(...,
+margin=...)``), the replay measures the least distance the vehicle actually keeps, and a
+secant iteration on the margin drives that distance onto ``r_sphere``.
+
+The replay still judges the flight against ``r_sphere``: the margin only moves the plan. When
+no margin the vehicle can fly (the widened sphere must leave the three arcs a detection
+distance beyond it, and their accelerations within ``a_max``) keeps the sphere, the result says
+so, with the shortfall at the widest admissible plan.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import real_number, whole_number
+from ..errors import InvalidParameterError
+from .guidance.planar import ReactiveGuidance
+from .obstacles import is_moving
+from .replay import simulate
+from .trajectory import Trajectory
+
+__all__ = ["KEEPING_STATUSES", "SphereKeeping", "flown_min_distance", "keep_sphere"]
+
+KEEPING_STATUSES = ("ok", "Cannot_Keep_Sphere", "Not_Converged")
+"""What :func:`keep_sphere` reports: the sphere kept to ``rtol``; no admissible margin keeps
+it (``shortfall`` says by how much); the iteration ran out of steps."""
+
+_GIVE_UP = 1e-4  # of r_sphere: the margins of no use are bracketed this closely
+_SAMPLES_PER_RADIUS = 500  # output samples per r_sphere / V of flight, for the flown distance
+
+
+@dataclass(frozen=True)
+class SphereKeeping:
+    """The least planning margin with which a vehicle keeps the sphere, and the flight.
+
+    Attributes
+    ----------
+    margin : float
+        The planning margin [m] (0 when the vehicle keeps the sphere as planned).
+    plan_radius : float
+        ``r_sphere + margin`` [m], the sphere the law plans on.
+    r_sphere : float
+        The sphere kept [m].
+    min_distance : float
+        The least distance to the obstacle's centre the flight keeps [m]
+        (:func:`flown_min_distance`).
+    shortfall : float
+        ``max(0, r_sphere - min_distance)`` [m]: 0 when kept (to ``rtol``).
+    status : str
+        One of :data:`KEEPING_STATUSES`.
+    iterations : int
+        Replays flown.
+    trajectory : Trajectory
+        The replay with ``margin`` (the widest admissible one when the sphere cannot be kept).
+    """
+
+    margin: float
+    plan_radius: float
+    r_sphere: float
+    min_distance: float
+    shortfall: float
+    status: str
+    iterations: int
+    trajectory: Trajectory
+
+    @property
+    def kept(self) -> bool:
+        """Whether the sphere is kept (``status == "ok"``)."""
+        return self.status == "ok"
+
+    def to_dict(self) -> dict:
+        """The numbers and the status (not the trajectory)."""
+        return {k: getattr(self, k) for k in ("margin", "plan_radius", "r_sphere",
+                                              "min_distance", "shortfall", "status",
+                                              "iterations")}  # fmt: skip
+
+    def __repr__(self) -> str:
+        return (f"SphereKeeping(margin={self.margin:.6g} m, min_distance="
+                f"{self.min_distance:.9g} m, shortfall={self.shortfall:.3g} m, "
+                f"status={self.status!r})")  # fmt: skip
+
+
+def flown_min_distance(trajectory: Trajectory) -> float:
+    """The least distance from the flown path to the obstacle's centre, between samples too.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A replay of a single-obstacle scenario.
+
+    Returns
+    -------
+    float
+        ``min_t |p(t) - c(t)|`` [m]: the least sampled distance refined by the parabola through
+        it and its two neighbours.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a trajectory of a field (several obstacles).
+
+    Notes
+    -----
+    The distance is smooth at its minimum (the vehicle's velocity is continuous), so with
+    samples ``d_{k-1}, d_k, d_{k+1}`` a step ``dt`` apart the parabola's vertex
+    ``d_k - (d_{k+1} - d_{k-1})**2 / (8 (d_{k+1} - 2 d_k + d_{k-1}))`` is the minimum to
+    ``O(dt**3)``, where the least sample alone is within ``O(dt**2)``. At the output step
+    :func:`keep_sphere` uses (``r_sphere / (500 V)``) the refined value agrees with a ten
+    times finer replay to about 1e-10 of the radius (test).
+
+    Examples
+    --------
+    >>> from ccm_opt import simulate, thesis
+    >>> from ccm_opt.sim.keeping import flown_min_distance
+    >>> round(flown_min_distance(simulate(thesis.scenario(1), dt=0.005)), 6)  # r_sphere 50
+    50.0
+    """
+    if trajectory.scenario.obstacle is None:
+        raise InvalidParameterError("trajectory", "a field", "must be of a single obstacle")
+    d = trajectory.obstacle_distances[:, 0]
+    k = int(np.argmin(d))
+    if 0 < k < len(d) - 1 and np.isclose(trajectory.t[k + 1] - trajectory.t[k],
+                                         trajectory.t[k] - trajectory.t[k - 1]):  # fmt: skip
+        lo, mid, hi = d[k - 1], d[k], d[k + 1]
+        bend = hi - 2 * mid + lo
+        if bend > 0:
+            return float(mid - (hi - lo) ** 2 / (8 * bend))
+    return float(d[k])
+
+
+def keep_sphere(
+    scenario,
+    maneuver: str = "curvature",
+    anticipate: bool = True,
+    rtol: float = 1e-7,
+    max_iter: int = 20,
+    **simulate_options,
+) -> SphereKeeping:
+    """The least planning margin with which the scenario's vehicle keeps ``r_sphere`` (shooting).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A single static obstacle, its radius resolved; its ``vehicle.dynamics`` is the model
+        flown (any of :mod:`~ccm_opt.sim.dynamics`, or the ideal point mass).
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The variant, as in :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`.
+    anticipate : bool, default True
+        Fly the anticipating law (a lead early, module notes), which leaves a second-order cut
+        for the margin to close; False closes the thesis's law's first-order one.
+    rtol : float, default 1e-7
+        The flown least distance is brought within ``rtol r_sphere`` of ``r_sphere`` (above it
+        by at most that, below it by at most that), in (0, 1e-3].
+    max_iter : int, default 20
+        Most replays flown, >= 2.
+    **simulate_options
+        Passed to :func:`~ccm_opt.sim.replay.simulate` (``t_final``, ``abstol``, ...); ``dt``
+        defaults to ``r_sphere / (500 V)``, fine enough for :func:`flown_min_distance`.
+
+    Returns
+    -------
+    SphereKeeping
+        The margin, the distance kept, the shortfall and the status; the replay flown.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a field, a moving obstacle, an unresolved radius, a ``rtol`` outside (0, 1e-3], a
+        ``max_iter`` below 2, or a ``guidance`` option (the law is this function's).
+
+    Notes
+    -----
+    Let ``d(m)`` be the least distance the vehicle keeps when the law plans on
+    ``r_sphere + m``. Widening the plan moves the whole maneuver outwards by about as much,
+    so ``d'(m) = 1 + O(lead / T)`` (``T`` the maneuver's time scale): the secant iteration
+    ``m_{k+1} = m_k - (d(m_k) - R) (m_k - m_{k-1}) / (d(m_k) - d(m_{k-1}))``, started from
+    ``m_0 = 0`` and ``m_1 = R - d(0)``, converges superlinearly, in two or three replays
+    after the first on Table 1 with a lag. The root is kept bracketed once it is: a step out
+    of the bracket is replaced by bisection.
+
+    A margin is admissible while the widened sphere leaves the three arcs (Eq. 4.8 needs the
+    detection distance, in the plane, beyond the radius) and their planned accelerations
+    within the vehicle's ``a_max``. A margin that is not is bisected back towards the widest
+    admissible one; when even that leaves ``d < R (1 - rtol)`` the status is
+    ``Cannot_Keep_Sphere`` with ``shortfall = R - d`` there.
+
+    Examples
+    --------
+    >>> from ccm_opt import Scenario, Vehicle, thesis
+    >>> from ccm_opt.sim.dynamics import FirstOrderLag
+    >>> from ccm_opt.sim.keeping import keep_sphere
+    >>> s = thesis.scenario(1, vehicle=Vehicle(dynamics=FirstOrderLag(0.05)))
+    >>> k = keep_sphere(s)
+    >>> k.status, round(k.margin, 4), abs(k.min_distance - s.r_sphere) < 1e-7 * s.r_sphere
+    ('ok', 0.0827, True)
+    """
+    scenario.single_obstacle("keep_sphere")
+    if is_moving(scenario.obstacle):
+        raise InvalidParameterError(
+            "scenario.obstacle", scenario.obstacle, "must be static: the margin is planned at rest"
+        )
+    if not isinstance(scenario.r_sphere, float):
+        raise InvalidParameterError("scenario.r_sphere", scenario.r_sphere,
+                                    "must be resolved (resolve_radius)")  # fmt: skip
+    rtol = real_number("rtol", rtol, positive=True, below=1e-3 * (1 + 1e-12))
+    max_iter = whole_number("max_iter", max_iter)
+    if max_iter < 2:
+        raise InvalidParameterError("max_iter", max_iter, "must be at least 2")
+    if "guidance" in simulate_options:
+        raise InvalidParameterError(
+            "guidance", simulate_options["guidance"], "is keep_sphere's own (with the margin)"
+        )
+    radius = scenario.r_sphere
+    simulate_options.setdefault("dt", radius / (_SAMPLES_PER_RADIUS * scenario.speed))
+    a_max = scenario.vehicle.a_max
+    flights: dict[float, tuple[float, Trajectory, bool]] = {}
+
+    def fly(margin: float) -> tuple[float, Trajectory, bool]:
+        """``d(margin)``, the replay, and whether the margin is admissible."""
+        if margin not in flights:
+            law = ReactiveGuidance(scenario, maneuver, anticipate=anticipate, margin=margin)
+            traj = simulate(scenario, maneuver, guidance=law, **simulate_options)
+            plan = law.plan
+            arcs = (
+                plan is None
+                or not plan.needed
+                or bool(
+                    plan.r_effective < plan.dd_effective
+                    and math.isfinite(plan.r2 if maneuver == "curvature" else plan.ell)
+                    and np.nanmax(plan.a_lat) <= a_max * (1 + 1e-9)
+                )
+            )
+            flights[margin] = (flown_min_distance(traj), traj, arcs)
+        return flights[margin]
+
+    def result(margin: float, status: str) -> SphereKeeping:
+        d, traj, _ = flights[margin]
+        return SphereKeeping(
+            margin=margin, plan_radius=radius + margin, r_sphere=radius, min_distance=d,
+            shortfall=max(0.0, radius - d), status=status, iterations=len(flights),
+            trajectory=traj,
+        )  # fmt: skip
+
+    d0, _, arcs0 = fly(0.0)
+    if d0 >= radius * (1 - rtol):
+        return result(0.0, "ok")  # kept as planned
+    if not arcs0:  # the plan is beyond the limits already: a wider one is further
+        return result(0.0, "Cannot_Keep_Sphere")
+    lo, f_lo = 0.0, d0 - radius  # the margin too small that keeps the most, its residual
+    prev, f_prev = lo, f_lo
+    hi = bad = math.inf  # the least margin too large; the least one of no use
+    trial = -f_lo
+    while len(flights) < max_iter:
+        if not lo < trial < min(hi, bad):  # out of the bracket: bisect it (or widen it)
+            top = min(hi, bad)
+            trial = 0.5 * (lo + top) if math.isfinite(top) else 2 * max(trial, lo, rtol * radius)
+        d, _, arcs = fly(trial)
+        f = d - radius
+        if arcs and abs(f) <= rtol * radius:
+            return result(trial, "ok")
+        if not arcs or f < f_lo:  # beyond the limits, or widening keeps less: of no use
+            bad = trial
+            if bad - lo <= _GIVE_UP * radius:
+                return result(lo, "Cannot_Keep_Sphere")
+            trial = 0.5 * (lo + bad)
+            continue
+        if f < 0:
+            lo, f_lo = trial, f
+        else:
+            hi = trial
+        trial, prev, f_prev = trial - f * (trial - prev) / (f - f_prev), trial, f
+    return result(lo if math.isinf(hi) else hi, "Not_Converged")
