@@ -162,3 +162,15 @@ def test_property_where_the_result_says_kept_the_flown_path_keeps_the_sphere(
         assert k.margin >= 0.0
     else:
         assert k.shortfall == pytest.approx(r - k.min_distance) and k.shortfall > 0
+
+
+def test_the_command_line_flies_the_margin(capsys):
+    from ccm_opt.cli import main
+
+    assert main(["simulate", "--scenario", "thesis-1", "--dynamics", "lag:0.05", "--anticipate",
+                 "--keep-sphere"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    k = keep_sphere(thesis.scenario(1), dynamics=FirstOrderLag(0.05))
+    assert f"margin     {k.margin:.6g} m planned beyond r_sphere (ok" in out
+    assert main(["simulate", "--scenario", "thesis-1", "--keep-sphere"]) == 2
+    assert "--keep-sphere" in capsys.readouterr().err

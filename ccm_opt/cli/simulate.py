@@ -19,6 +19,7 @@ from ..sim.dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOr
 from ..sim.guidance.base import TRANSITIONS
 from ..sim.guidance.cone_law import ConeGuidance
 from ..sim.guidance.planar import MANEUVERS, ReactiveGuidance
+from ..sim.keeping import keep_sphere
 from ..sim.obstacles import is_moving
 from ..sim.replay import default_t_final, simulate
 from ..sim.scenario import Scenario, load_scenario
@@ -149,6 +150,12 @@ def add_simulate_command(subparsers) -> None:
         "--anticipate",
         action="store_true",
         help="with --dynamics: plan a lead ahead and end each region a lead early",
+    )
+    p.add_argument(
+        "--keep-sphere",
+        action="store_true",
+        help="with --dynamics: plan on a sphere wider by the least margin (found by shooting "
+        "on the replay) with which the vehicle keeps r_sphere",
     )
     p.add_argument("--plot", help="save the trajectory and time histories to this image")
     p.add_argument("--csv", help="save the samples to this CSV file")
@@ -374,8 +381,9 @@ def run_simulate(args) -> int:
     if transition != "heading":
         options["transition"] = transition
     dynamics = getattr(args, "dynamics", None)
-    if getattr(args, "anticipate", False) and dynamics is None:
-        raise InvalidParameterError("--anticipate", True, "needs --dynamics")
+    for flag in ("anticipate", "keep_sphere"):
+        if getattr(args, flag, False) and dynamics is None:
+            raise InvalidParameterError(f"--{flag.replace('_', '-')}", True, "needs --dynamics")
     if dynamics is not None:
         model = dynamics_from_text(dynamics)
         scenario.single_obstacle("--dynamics")
@@ -383,9 +391,15 @@ def run_simulate(args) -> int:
             raise InvalidParameterError(
                 "--dynamics", dynamics, "flies the geometric CCM against a static obstacle"
             )
-        law = ReactiveGuidance(scenario, args.maneuver, dynamics=model, transition=transition,
-                               anticipate=bool(args.anticipate))  # fmt: skip
-        traj = simulate(scenario, args.maneuver, form=form, guidance=law, **options)
+        if getattr(args, "keep_sphere", False):
+            kept = keep_sphere(scenario, args.maneuver, bool(args.anticipate), model, transition,
+                               **{k: v for k, v in options.items()
+                                  if v is not None and k != "dt"})  # fmt: skip
+            traj = kept.trajectory
+        else:
+            law = ReactiveGuidance(scenario, args.maneuver, dynamics=model, transition=transition,
+                                   anticipate=bool(args.anticipate))  # fmt: skip
+            traj = simulate(scenario, args.maneuver, form=form, guidance=law, **options)
     elif getattr(args, "guidance", "ccm") == "cone":
         t_end = options["t_final"] or 2 * default_t_final(scenario)  # the return takes longer
         options = {**options, "t_final": t_end}
@@ -408,6 +422,11 @@ def run_simulate(args) -> int:
     if dynamics is not None:
         ahead = ", anticipating" if args.anticipate else ""
         print(f"vehicle    {model}{ahead} (lead {model.lead:g} s)")
+        if getattr(args, "keep_sphere", False):
+            print(
+                f"margin     {kept.margin:.6g} m planned beyond r_sphere ({kept.status}, "
+                f"least distance {kept.min_distance:.9g} m, {kept.iterations} replays)"
+            )
     print(traj.events_dataframe().to_string(index=False))
     print(traj.metrics().to_series().to_string())
     if scenario.obstacle_count > 1:

@@ -142,6 +142,8 @@ def keep_sphere(
     scenario,
     maneuver: str = "curvature",
     anticipate: bool = True,
+    dynamics=None,
+    transition: str = "heading",
     rtol: float = 1e-7,
     max_iter: int = 20,
     **simulate_options,
@@ -158,6 +160,10 @@ def keep_sphere(
     anticipate : bool, default True
         Fly the anticipating law (a lead early, module notes), which leaves a second-order cut
         for the margin to close; False closes the thesis's law's first-order one.
+    dynamics : VehicleDynamics, optional
+        The vehicle model flown; default the scenario's ``vehicle.dynamics``.
+    transition : {"heading", "distance"}, default "heading"
+        How region 3 ends, as in :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`.
     rtol : float, default 1e-7
         The flown least distance is brought within ``rtol r_sphere`` of ``r_sphere`` (above it
         by at most that, below it by at most that), in (0, 1e-3].
@@ -228,7 +234,7 @@ def keep_sphere(
     def fly(margin: float) -> tuple[float, Trajectory, bool]:
         """``d(margin)``, the replay, and whether the margin is admissible."""
         if margin not in flights:
-            law = ReactiveGuidance(scenario, maneuver, anticipate=anticipate, margin=margin)
+            law = ReactiveGuidance(scenario, maneuver, dynamics, transition, anticipate, margin)
             traj = simulate(scenario, maneuver, guidance=law, **simulate_options)
             plan = law.plan
             arcs = (
