@@ -9,6 +9,7 @@ are compared against the closed-form geometry (circles and lines).
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 
@@ -75,6 +76,68 @@ def replay_solve_ivp(scenario, maneuver="curvature", t_final=None, dt=0.01, tol=
     return np.concatenate(ts), np.concatenate(xs)
 
 
+def _planar_events(name, q, speed, down):
+    """The guidance signals of the horizontal plane as scalar functions of ``[n, e, psi]``."""
+    cn, ce, cd, dd, on, oe, nn, ne, ell = (float(q[k]) for k in (0, 1, 2, 3, 4, 5, 7, 8, 10))
+    dz2 = (down - cd) ** 2
+    if name == "detection":
+        return lambda _t, y: math.sqrt((y[0] - cn) ** 2 + (y[1] - ce) ** 2 + dz2) - dd
+    if name == "range_rate":
+        return lambda _t, y: (y[0] - cn) * math.cos(y[2]) + (y[1] - ce) * math.sin(y[2])
+    if name == "path_offset":
+        return lambda _t, y: (y[0] - on) * nn + (y[1] - oe) * ne - ell
+    return lambda _t, y: math.cos(y[2]) * nn + math.sin(y[2]) * ne
+
+
+def replay_planar_solve_ivp(scenario, maneuver="curvature", t_final=None, dt=0.01, tol=TOL):
+    """The strongest ``solve_ivp`` replay of a horizontal maneuver a competent user writes.
+
+    Three states ``[north, east, heading]`` at the constant speed V, a scalar right-hand side
+    ``(V cos psi, V sin psi, r)`` with ``r`` the region's turn rate about the down axis, the
+    switching signals as scalar terminal events, and the phases from the same guidance state
+    machine (:class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`). Each region's step is
+    at most a quarter of its predicted duration: DOP853 steps over a straight leg in one step
+    and would jump over the zero of a signal that falls and rises again within it.
+    """
+    if t_final is None:
+        t_final = default_t_final(scenario)
+    guidance = ReactiveGuidance(scenario, maneuver)
+    speed, down = scenario.speed, scenario.start[2]
+    vn, ve = scenario.velocity[0], scenario.velocity[1]
+    t, y = 0.0, np.array([scenario.start[0], scenario.start[1], math.atan2(ve, vn)])
+    ts, ys = [], []
+    while t < t_final:
+        law = guidance.law()
+        rate = float(law.turn_rate[2])
+
+        def rhs(_t, x, rate=rate):
+            return (speed * math.cos(x[2]), speed * math.sin(x[2]), rate)
+
+        events = None
+        if law.signal is not None:
+            event = _planar_events(law.signal, guidance.signal_parameters(), speed, down)
+            event.terminal = True
+            event.direction = law.direction
+            events = [event]
+        grid = np.arange(t, t_final, dt)
+        # a step may not jump over a signal's zero and back: a quarter of the region's time
+        step = law.predicted_duration / 4 if law.predicted_duration > 0 else np.inf
+        sol = solve_ivp(rhs, (t, t_final), y, method="DOP853", t_eval=grid, events=events,
+                        rtol=tol, atol=tol, max_step=step)  # fmt: skip
+        ts.append(sol.t)
+        ys.append(sol.y.T)
+        if sol.status != 1:
+            break
+        t, y = float(sol.t_events[0][0]), sol.y_events[0][0]
+        ts.append([t])
+        ys.append([y])
+        state = [y[0], y[1], down, speed * math.cos(y[2]), speed * math.sin(y[2]), 0.0]
+        _, state = guidance.switch(t, np.asarray(state))
+        y = np.array([state[0], state[1], math.atan2(state[4], state[3])])
+    t, y = np.concatenate(ts), np.concatenate(ys)
+    return t, np.column_stack([y[:, 0], y[:, 1], np.full(len(t), down)])
+
+
 def _median_time(fn, repeats, batches=3):
     times = []
     for _ in range(batches):
@@ -85,54 +148,55 @@ def _median_time(fn, repeats, batches=3):
     return statistics.median(times)
 
 
+def _closed_form_error(scenario, t, positions) -> float:
+    """The largest distance of a replay's samples from the closed-form path [m]."""
+    ref = reference_path(scenario, t)[0]
+    return float(np.max(np.linalg.norm(positions - ref, axis=1)))
+
+
 def run(quick: bool = False) -> list[dict]:
-    """Replays per second of both methods, their ratio and their geometry errors."""
+    """Replays per second of ``simulate`` and of both ``solve_ivp`` replays, at equal accuracy.
+
+    The strongest baseline is :func:`replay_planar_solve_ivp` (three states, scalar
+    right-hand side); :func:`replay_solve_ivp` (six states, numpy temporaries) is kept beside
+    it. ``simulate`` is timed at its default tolerance and at the loosest tolerance whose
+    error against the closed form is below the planar baseline's; every ratio is against the
+    planar baseline, measured in the same run.
+    """
     scenario = thesis_scenario(1)
     repeats = 20 if quick else 200
-    traj = simulate(scenario)  # warm the integrator caches
-    err_ccm = traj.geometry_error()
+    simulate(scenario)  # warm the integrator caches
+    t_pl, x_pl = replay_planar_solve_ivp(scenario)
+    err_pl = _closed_form_error(scenario, t_pl, x_pl)
     t_ivp, x_ivp = replay_solve_ivp(scenario)
-    ref = reference_path(scenario, t_ivp)[0]
-    err_ivp = float(np.max(np.linalg.norm(x_ivp[:, 0:3] - ref, axis=1)))
-    sec_ccm = _median_time(lambda: simulate(scenario), repeats)
-    sec_ivp = _median_time(lambda: replay_solve_ivp(scenario), max(repeats // 10, 2))
-    sec_ivp *= repeats / max(repeats // 10, 2)
-    rate_ccm, rate_ivp = repeats / sec_ccm, repeats / sec_ivp
-    # CVODES-Adams is less accurate than DOP853 at equal tolerances: also time simulate at the
-    # tolerance where its error is below the baseline's, for an equal-accuracy comparison.
-    tight = TOL / 10
+    err_ivp = _closed_form_error(scenario, t_ivp, x_ivp[:, 0:3])
+    err_ccm = simulate(scenario).geometry_error()
+    tight = next(
+        (tol for tol in (TOL, TOL / 10, TOL / 100, TOL / 1000)
+         if simulate(scenario, abstol=tol, reltol=tol).geometry_error() <= err_pl),
+        TOL / 1000,
+    )  # fmt: skip
     err_tight = simulate(scenario, abstol=tight, reltol=tight).geometry_error()
+    few = max(repeats // 4, 2)
+    sec_pl = _median_time(lambda: replay_planar_solve_ivp(scenario), few) * repeats / few
+    sec_ivp = _median_time(lambda: replay_solve_ivp(scenario), few) * repeats / few
+    sec_ccm = _median_time(lambda: simulate(scenario), repeats)
     sec_tight = _median_time(lambda: simulate(scenario, abstol=tight, reltol=tight), repeats)
-    rate_tight = repeats / sec_tight
-    note = f"Table 1, tol {TOL:g}, dt 0.01 s; max error vs closed form"
+    rate_pl = repeats / sec_pl
+    note = "Table 1, dt 0.01 s; max error vs closed form"
+
+    def row(method, seconds, error, extra=""):
+        rate = repeats / seconds
+        return {
+            "benchmark": "replay", "method": method, "cases": repeats, "seconds": seconds,
+            "rate": rate, "ratio": rate / rate_pl, "note": f"{extra}{note} {error:.2e} m",
+        }  # fmt: skip
+
     return [
-        {
-            "benchmark": "replay",
-            "method": f"ccm_opt.simulate (cvodes, tol {tight:g})",
-            "cases": repeats,
-            "seconds": sec_tight,
-            "rate": rate_tight,
-            "ratio": rate_tight / rate_ivp,
-            "note": f"equal accuracy; max error vs closed form {err_tight:.2e} m",
-        },
-        {
-            "benchmark": "replay",
-            "method": "ccm_opt.simulate (cvodes)",
-            "cases": repeats,
-            "seconds": sec_ccm,
-            "rate": rate_ccm,
-            "ratio": rate_ccm / rate_ivp,
-            "note": f"{note} {err_ccm:.2e} m",
-        },
-        {
-            "benchmark": "replay",
-            "method": "solve_ivp DOP853 + events",
-            "cases": repeats,
-            "seconds": sec_ivp,
-            "rate": rate_ivp,
-            "ratio": 1.0,
-            "note": f"{note} {err_ivp:.2e} m",
-        },
+        row(f"ccm_opt.simulate (cvodes, tol {tight:g})", sec_tight, err_tight, "equal accuracy; "),
+        row(f"ccm_opt.simulate (cvodes, tol {TOL:g})", sec_ccm, err_ccm),
+        row(f"solve_ivp DOP853, 3 scalar states (tol {TOL:g})", sec_pl, err_pl, "baseline; "),
+        row(f"solve_ivp DOP853, 6 numpy states (tol {TOL:g})", sec_ivp, err_ivp),
     ]
 
 
