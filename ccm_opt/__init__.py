@@ -78,6 +78,7 @@ from .sim.vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
 from .studies import comparisons as compare3d
 from .studies import encounters, experiment, thesis
 from .studies.comparisons import compare_directions, compare_forms, direction_scenario
+from .studies.direction import FlownDirection, flown_direction
 from .studies.encounters import intruder_scenario
 from .studies.experiment import ExperimentResult, direct_experimentation
 from .studies.fields import field_study, fly_field, random_field
@@ -100,6 +101,7 @@ __all__ = [
     "Event",
     "ExperimentResult",
     "FirstOrderLag",
+    "FlownDirection",
     "GravityPointMass",
     "Guidance",
     "IntruderGuidance",
@@ -146,6 +148,7 @@ __all__ = [
     "encounters",
     "experiment",
     "field_study",
+    "flown_direction",
     "fly_field",
     "frames",
     "geometry",

@@ -5,6 +5,8 @@
 - :mod:`~ccm_opt.studies.experiment`: :func:`direct_experimentation`, every case simulated.
 - :mod:`~ccm_opt.studies.comparisons`: the thesis's 3D form against the geometric one, and
   the CCM against the optimal trajectory.
+- :mod:`~ccm_opt.studies.direction`: :func:`flown_direction`, the 3D plane angle chosen on
+  what a vehicle with dynamics (gravity, a lag) flies, beside the ideal geometry's choice.
 - :mod:`~ccm_opt.studies.encounters`: :func:`intruder_scenario`, encounters by class.
 - :mod:`~ccm_opt.studies.fields`: :func:`random_field`, seeded obstacle fields (static,
   moving, mixed, pop-ups), flown and measured (:func:`fly_field`, :func:`field_study`).
@@ -13,6 +15,15 @@
   :func:`sweep_fields` over random fields, a seed per case.
 """
 
-from . import comparisons, encounters, experiment, fields, solvers, sweeps, thesis
+from . import comparisons, direction, encounters, experiment, fields, solvers, sweeps, thesis
 
-__all__ = ["comparisons", "encounters", "experiment", "fields", "solvers", "sweeps", "thesis"]
+__all__ = [
+    "comparisons",
+    "direction",
+    "encounters",
+    "experiment",
+    "fields",
+    "solvers",
+    "sweeps",
+    "thesis",
+]

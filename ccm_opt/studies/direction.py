@@ -1,0 +1,461 @@
+"""The avoidance direction chosen on what the vehicle flies: the flown plane angle (Ch. 5).
+
+:func:`~ccm_opt.optimize.direction.optimal_direction` chooses the plane of the 3D maneuver
+on the ideal geometry of Eq. 4.8: the point mass that flies the three arcs exactly at
+constant speed. A vehicle with dynamics of its own does not: under gravity
+(:class:`~ccm_opt.sim.dynamics.GravityPointMass`) a climb slows it and a dive speeds it up,
+so the same turn-rate command flies arcs of another radius; a lag flies the command late.
+:func:`flown_direction` asks the same question of the replay: the plane angle ``theta``
+whose *flown* maneuver (:func:`ccm_opt.simulate` of the scenario with ``avoidance=theta``)
+minimises a measure of :class:`~ccm_opt.sim.trajectory.TrajectoryMetrics`, solved by Ipopt
+over the one variable ``theta`` with the replay as a black box, and sets the ideal answer,
+flown on the same vehicle, beside it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pandas as pd
+
+from .._validation import check_choice, real_number, whole_number
+from ..errors import InvalidParameterError
+from ..models.frames import flight_frame
+from ..optimize.direction import DirectionSolution, optimal_direction
+from ..sim.obstacles import is_moving
+from ..sim.replay import simulate
+from ..sim.scenario import Scenario, resolve_radius
+
+__all__ = ["FLOWN_MEASURES", "FlownDirection", "flown_direction"]
+
+FLOWN_MEASURES = {
+    "lateral_energy": "energy",
+    "potential_energy": "potential_energy_peak",
+    "kinetic_energy_lost": "kinetic_energy_lost",
+    "duration": "maneuver_duration",
+}
+"""What the flown direction minimises, and the field of
+:class:`~ccm_opt.sim.trajectory.TrajectoryMetrics` that measures it: the energy integral of
+the lateral acceleration over the flight (Eq. 6.8), the most potential energy held above
+the commanded line (``G0 max(h - h_line)``, 0 for a maneuver that stays below it), the most
+kinetic energy given up (``(V_start**2 - min V**2) / 2``) and the time from detection to
+the rejoin."""
+
+_IDEAL_MEASURE = {
+    "lateral_energy": "lateral_energy",
+    "potential_energy": "potential_energy",
+    "duration": "duration",
+    "kinetic_energy_lost": "lateral_energy",  # the ideal point mass holds its speed: no such cost
+}
+
+FAILED = (
+    "Integrator_Failed", "Guidance_Stalled", "Simulation_Incomplete", "Collision",
+    "Cannot_Avoid", "Detection_Missed", "No_Detection", "No_Maneuver",
+)  # fmt: skip
+"""Replay statuses that count as failed (the measure is NaN there): the replay did not fly
+a complete maneuver, or flew into the obstacle. A flight that enters the avoidance sphere
+(``Sphere_Violated``), ends off the line (``Not_Rejoined``) or exceeds ``a_max`` is
+measured: its status and clearance are reported in :class:`FlownDirection`."""
+
+_FIXED = (("up", 0.0), ("right", math.pi / 2), ("down", math.pi), ("left", -math.pi / 2))
+_TOL = {"abstol": 1e-12, "reltol": 1e-12}  # the replay's default tolerance here
+_OWN_KEYWORDS = ("guidance", "form")  # what flown_direction decides itself
+_ON_PATH_TOL = 1e-9  # relative offset below which the obstacle is on the path (as the law's)
+_FLAT = 1e-9  # a range over the grid below this, in the measure's natural unit, is flat
+_IPOPT = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+          "ipopt.hessian_approximation": "limited-memory", "ipopt.nlp_scaling_method": "none",
+          "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 20,
+          "ipopt.tiny_step_tol": 1e-7}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class FlownDirection:
+    """The plane angle of least flown cost, the fixed choices and the ideal one beside it.
+
+    Attributes
+    ----------
+    angle : float
+        The plane angle ``theta`` [rad] of the direction flown, in ``(-pi, pi]`` (0 up,
+        pi/2 right, :mod:`~ccm_opt.models.frames`): for an obstacle off the path the
+        replay turns to its far side, so ``theta`` and ``theta + pi`` fly the same maneuver
+        and the angle is that of the side turned to.
+    direction : ndarray (3,)
+        The avoidance direction flown, NED (the plan's ``avoid_direction``).
+    measure : str
+        A key of :data:`FLOWN_MEASURES`.
+    value : float
+        The measure of the replay flown at ``angle``.
+    choices : dict of str to float
+        The same measure flown on the same vehicle at ``"up"`` (0), ``"right"`` (pi/2),
+        ``"down"`` (pi), ``"left"`` (-pi/2), ``"away"`` (the scenario's ``avoidance="away"``)
+        and ``"ideal"`` (the angle of :attr:`ideal`); NaN where the replay failed
+        (:data:`FAILED`).
+    stationarity : float
+        ``|f'(angle)|`` by central differences, relative to the measure's range over the
+        grid [1/rad].
+    curvature : float
+        ``f''(angle)`` by central differences (non-negative at a minimum) [unit/rad^2].
+    status : str
+        Ipopt's return status (Ipopt is not run for ``"Flat"``, a measure that does not
+        depend on the plane, nor for ``"Minimal_At_Start"``, a grid angle already no worse
+        than the angles a ``step`` either side of it, as at a kink), with ``"; at a plane
+        edge"`` when the answer is at the end of the directions flown (the obstacle's
+        offset in the plane vanishes) or a replay beside it failed, ``"; at the grid
+        bracket"`` when it is on a bound of the bracket Ipopt searched, and ``"; grid point
+        kept"`` when Ipopt ended worse than the grid's best (which is then the answer).
+    ideal : DirectionSolution
+        :func:`~ccm_opt.optimize.direction.optimal_direction` on the ideal geometry, for the
+        same measure (for ``"kinetic_energy_lost"``, which the constant-speed point mass
+        never pays, for ``"lateral_energy"``: the scenario's ``avoidance="optimal"``).
+    flown_status : str
+        The replay's status at the answer (``"ok"``, ``"Sphere_Violated"``, ...).
+    clearance : float
+        The replay's clearance at the answer [m] (negative inside the avoidance sphere).
+    step : float
+        The finite-difference step [rad].
+    replays : int
+        How many replays the answer took (each angle flown once, then cached).
+    """
+
+    angle: float
+    direction: np.ndarray
+    measure: str
+    value: float
+    choices: dict
+    stationarity: float
+    curvature: float
+    status: str
+    ideal: DirectionSolution
+    flown_status: str
+    clearance: float
+    step: float
+    replays: int
+
+    def __repr__(self) -> str:
+        return (f"FlownDirection(angle={math.degrees(self.angle):.4g} deg, "
+                f"{self.measure}={self.value:.6g}, ideal angle="
+                f"{math.degrees(self.ideal.angle):.4g} deg, status={self.status!r})")  # fmt: skip
+
+    def to_series(self) -> pd.Series:
+        """The result as a labeled pandas Series (angles in rad, one entry per choice).
+
+        Returns
+        -------
+        pandas.Series
+            ``angle, angle_deg, direction_north, direction_east, direction_down, measure,
+            value, choice_up, ..., choice_ideal, stationarity, curvature, status,
+            ideal_angle, ideal_value, ideal_status, flown_status, clearance, step, replays``.
+        """
+        data = {"angle": self.angle, "angle_deg": math.degrees(self.angle)}
+        for axis, x in zip(("north", "east", "down"), self.direction, strict=True):
+            data[f"direction_{axis}"] = float(x)
+        data.update(measure=self.measure, value=self.value)
+        data.update({f"choice_{name}": v for name, v in self.choices.items()})
+        data.update(stationarity=self.stationarity, curvature=self.curvature,
+                    status=self.status, ideal_angle=self.ideal.angle,
+                    ideal_measure=self.ideal.measure, ideal_value=self.ideal.value,
+                    ideal_status=self.ideal.status, flown_status=self.flown_status,
+                    clearance=self.clearance, step=self.step, replays=self.replays)  # fmt: skip
+        return pd.Series(data, name="flown_direction")
+
+
+class _Replays:
+    """The measure of the replay at a plane angle, each angle flown once (cached)."""
+
+    def __init__(self, scenario: Scenario, metric: str, simulate_kw: dict, failed) -> None:
+        self.scenario, self.metric, self.kw, self.failed = scenario, metric, simulate_kw, failed
+        self.flown: dict[object, tuple[float, object]] = {}
+
+    def fly(self, avoidance):
+        """``(value, trajectory)``; value NaN for a failed replay (:data:`FAILED`)."""
+        key = avoidance if isinstance(avoidance, str) else float(avoidance)
+        if key not in self.flown:
+            traj = simulate(self.scenario.replace(avoidance=key, turn=None), **self.kw)
+            m = traj.metrics()
+            value = float(getattr(m, self.metric))
+            if traj.status in self.failed or not m.maneuver_complete or not math.isfinite(value):
+                value = math.nan
+            self.flown[key] = (value, traj)
+        return self.flown[key]
+
+    def __call__(self, avoidance) -> float:
+        return self.fly(avoidance)[0]
+
+
+class _Objective(ca.Callback):
+    """``(f(theta) - offset) / scale`` of the replays, with a central-difference Jacobian."""
+
+    def __init__(self, name: str, replays: _Replays, offset: float, scale: float, step: float):
+        ca.Callback.__init__(self)
+        self.replays, self.offset, self.scale, self.step = replays, offset, scale, step
+        self._slope = None
+        self.construct(name, {})
+
+    def get_n_in(self) -> int:
+        return 1
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def eval(self, arg) -> list:
+        return [(self.replays(float(arg[0])) - self.offset) / self.scale]
+
+    def has_jacobian(self) -> bool:
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._slope = _Slope(name, self.replays, self.scale, self.step, opts)
+        return self._slope
+
+
+class _Slope(ca.Callback):
+    """The Jacobian of :class:`_Objective`: ``(theta, f) -> f'(theta) / scale``."""
+
+    def __init__(self, name: str, replays: _Replays, scale: float, step: float, opts) -> None:
+        ca.Callback.__init__(self)
+        self.replays, self.scale, self.step = replays, scale, step
+        self.construct(name, opts)
+
+    def get_n_in(self) -> int:
+        return 2
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def eval(self, arg) -> list:
+        slope = _derivatives(self.replays, float(arg[0]), self.step)[0]
+        return [slope / self.scale]
+
+
+def _derivatives(f, theta: float, step: float) -> tuple[float, float, bool]:
+    """``f'`` and ``f''`` at ``theta`` by central differences, and whether a neighbour failed
+    (then ``f'`` one-sided and ``f''`` NaN)."""
+    lo, mid, hi = f(theta - step), f(theta), f(theta + step)
+    if math.isfinite(lo) and math.isfinite(hi):
+        return (hi - lo) / (2 * step), (hi - 2 * mid + lo) / step**2, False
+    if math.isfinite(hi):
+        return (hi - mid) / step, math.nan, True
+    if math.isfinite(lo):
+        return (mid - lo) / step, math.nan, True
+    return math.nan, math.nan, True
+
+
+def _check(scenario, measure, grid, step, simulate_kw) -> tuple[Scenario, int, float]:
+    """Every input check of :func:`flown_direction`, before any replay."""
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    obstacle = scenario.single_obstacle("flown_direction()")
+    if scenario.plane != "3d":
+        raise InvalidParameterError(
+            "scenario.plane", scenario.plane, 'must be "3d": a planar maneuver has no plane '
+            "to choose"
+        )  # fmt: skip
+    if is_moving(obstacle) or obstacle.pop_up_time is not None:
+        raise InvalidParameterError(
+            "scenario.obstacle", obstacle, "must be static and seen at the detection distance "
+            "(the ideal geometry set beside the flown one is that encounter's)"
+        )  # fmt: skip
+    check_choice("measure", measure, FLOWN_MEASURES)
+    grid = whole_number("grid", grid, minimum=4)
+    step = real_number("step", step, positive=True, below=0.1)
+    for key in _OWN_KEYWORDS:
+        if key in simulate_kw:
+            raise InvalidParameterError(
+                key, simulate_kw[key], "flown_direction flies the geometric law of each plane "
+                "on the scenario's vehicle.dynamics; set the vehicle in the scenario"
+            )  # fmt: skip
+    return resolve_radius(scenario), grid, step
+
+
+def _encounter(scenario: Scenario) -> tuple[float, float, np.ndarray]:
+    """Distance at detection, the obstacle's distance along the velocity there and its offset
+    from the commanded line (what :func:`optimal_direction` takes)."""
+    t = np.asarray(scenario.velocity) / scenario.speed
+    rel = np.subtract(scenario.obstacle.center, scenario.start)
+    q = rel - (rel @ t) * t
+    miss = float(np.linalg.norm(q))
+    if not (miss < scenario.r_sphere and rel @ t > 0):
+        raise InvalidParameterError(
+            "scenario", scenario.name or scenario.obstacle.center, "the commanded path clears "
+            f"the avoidance sphere (miss distance {miss:g} m, r_sphere {scenario.r_sphere:g} "
+            "m): no maneuver, no direction to choose"
+        )  # fmt: skip
+    dd = min(scenario.detection_distance, float(np.linalg.norm(rel)))
+    return dd, math.sqrt(dd**2 - miss**2), q
+
+
+def _unit(scenario: Scenario, measure: str) -> float:
+    """The measure's natural unit: ``V**3 / R`` (Eq. 6.8 over an arc), ``V**2`` (energies per
+    unit mass) or ``R / V`` (time)."""
+    v, r = scenario.speed, scenario.r_sphere
+    return {"lateral_energy": v**3 / r, "duration": r / v}.get(measure, v**2)
+
+
+def _solve(f, start, f_start, spread, step, lower, upper) -> tuple[float, str]:
+    """Ipopt over ``[lower, upper]`` from ``start``; the answer and Ipopt's status."""
+    theta = ca.MX.sym("theta")
+    objective = _Objective("flown_measure", f, f_start, spread, step)
+    solver = ca.nlpsol("flown_direction", "ipopt", {"x": theta, "f": objective(theta)}, _IPOPT)
+    sol = solver(x0=start, lbx=lower, ubx=upper)
+    status = solver.stats()["return_status"]
+    answer = float(sol["x"])
+    if not f(answer) <= f_start:  # NaN or worse: the grid's best stands, and the status says
+        return start, status + "; grid point kept"
+    return answer, status
+
+
+def flown_direction(
+    scenario: Scenario,
+    measure: str = "lateral_energy",
+    grid: int = 24,
+    *,
+    step: float = 1e-3,
+    **simulate_kw,
+) -> FlownDirection:
+    """The avoidance plane angle that minimises a measure of the flown 3D maneuver (Ipopt).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A 3D single-obstacle encounter (``plane="3d"``, a static obstacle on the commanded
+        path or off it, within the avoidance sphere's reach), whose ``vehicle.dynamics`` is
+        flown: the ideal point mass, :class:`~ccm_opt.sim.dynamics.GravityPointMass` with or
+        without drag, a lag, ... Its ``avoidance`` is replaced by each angle tried.
+    measure : str, default "lateral_energy"
+        A key of :data:`FLOWN_MEASURES`.
+    grid : int, default 24
+        Starting angles (at least 4), one per plane: for an obstacle off the path evenly over
+        the half circle of directions that turn away from it (every plane that cuts the
+        sphere, flown to the obstacle's far side), on the path over the whole circle (the
+        angle then names the side). Ipopt starts from the best of them and searches within
+        one grid spacing of it.
+    step : float, default 1e-3
+        Central-difference step [rad] of the derivatives (below 0.1).
+    **simulate_kw
+        Passed to :func:`~ccm_opt.sim.replay.simulate` (``dt``, ``t_final``, ``sensor``,
+        ``abstol``, ...); ``abstol`` and ``reltol`` default to 1e-12 here. Not ``guidance``
+        or ``form``.
+
+    Returns
+    -------
+    FlownDirection
+
+    Raises
+    ------
+    InvalidParameterError
+        For something that is not a scenario, a field (naming ``scenario``), a planar
+        scenario (naming ``scenario.plane``), a moving or pop-up obstacle (naming
+        ``scenario.obstacle``), a commanded path that clears the sphere, a measure not in
+        :data:`FLOWN_MEASURES`, a ``grid`` below 4, a ``step`` not in (0, 0.1), a
+        ``guidance`` or ``form`` keyword, every check of ``simulate``, and a grid on which
+        no replay completes a maneuver.
+    TypeError
+        For a keyword that neither ``simulate`` nor its integrator takes.
+
+    Notes
+    -----
+    The cost is ``f(theta)``, the measure of ``simulate(scenario with avoidance=theta)``;
+    a replay that fails (:data:`FAILED`, or no complete maneuver) counts as NaN, so the
+    grid skips it and Ipopt's line search steps back from it. Off the path the replay turns
+    to the obstacle's far side: ``theta`` and ``theta + pi`` fly the same maneuver, and the
+    side flips where the obstacle's offset in the plane, ``h = -q . n(theta)``, changes
+    sign. Under gravity that flip turns a climb into a dive, and ``f`` jumps there. So the
+    search runs over the directions actually flown, ``|theta - theta_away| < pi / 2``
+    (``theta_away`` the angle of ``-q``, turning straight away from the offset ``q``), on
+    which ``f`` is continuous; its ends, ``h -> 0``, are the plane edges (kept ``2 h``
+    inside, so that the differences never cross them). The status says when the answer
+    is there: the measure still falls towards the plane in which the obstacle has no
+    offset. A measure whose range over the grid is below 1e-9 of its natural unit
+    (``V**3 / R``, ``V**2`` or ``R / V``) is flat: the status is ``"Flat"``, the answer the
+    grid's first best (``potential_energy`` is 0 on every plane that stays below the line).
+
+    Ipopt minimises ``(f(theta) - f(theta_0)) / S`` (``S`` the range of ``f`` over the grid,
+    ``theta_0`` its best point) over ``theta_0 +- 2 pi / grid`` with limited-memory Hessians,
+    the replay a ``casadi.Callback`` whose Jacobian is the central difference
+
+    .. math:: f'(\\theta) \\approx \\frac{f(\\theta + h) - f(\\theta - h)}{2h}, \\qquad
+              f''(\\theta) \\approx \\frac{f(\\theta + h) - 2 f(\\theta) + f(\\theta - h)}{h^2},
+
+    the second giving the certificate at the answer. A replay is smooth in ``theta`` to its
+    tolerances: the integrator's (1e-12 here) and the switches' (``event_tol``, 1e-10 s),
+    a relative error ``eps`` of about 1e-10 in ``f``. The differences' error is
+    ``eps |f| / h + h**2 |f'''| / 6`` for ``f'`` and ``eps |f| / h**2 + h**2 |f''''| / 12``
+    for ``f''``: with ``h = 1e-3`` rad about 1e-7 and 1e-4 of ``|f|``, well above the
+    noise and well below the scale on which ``f`` bends. The measures that are a peak over
+    the output samples (``potential_energy``, ``kinetic_energy_lost``) carry the sampling
+    error ``|d2 E/dt2| dt**2 / 8`` besides, which jumps as the peak moves from one sample to
+    the next: a finer ``dt`` makes their derivatives cleaner.
+
+    Physically: with the ideal point mass the replay flies the ideal geometry (to the
+    integrator's tolerance), and the answer is :func:`optimal_direction`'s. Under gravity
+    the vehicle trades speed for height, the same turn-rate command flies a tighter arc
+    climbing and a wider one diving, and the two answers part; the fixed choices and the
+    ideal one, flown on the same vehicle, measure by how much.
+
+    Examples
+    --------
+    >>> import math
+    >>> from ccm_opt import Obstacle, Scenario
+    >>> from ccm_opt.studies.direction import flown_direction
+    >>> s = Scenario([0, 0, 0], [30, 0, 0], Obstacle([300, 12, -6]), 50.0, 150.0, plane="3d")
+    >>> sol = flown_direction(s)   # the ideal point mass: the ideal answer, flown
+    >>> round(math.degrees(sol.angle), 2), round(math.degrees(sol.ideal.angle), 2)
+    (-116.57, -116.57)
+    >>> sol.value <= min(sol.choices["up"], sol.choices["right"])
+    True
+    """
+    scenario, grid, step = _check(scenario, measure, grid, step, simulate_kw)
+    dd, along, q = _encounter(scenario)
+    ideal = optimal_direction(scenario.speed, dd, scenario.r_sphere, along, q,
+                              measure=_IDEAL_MEASURE[measure],
+                              velocity=scenario.velocity)  # fmt: skip
+    f = _Replays(scenario, FLOWN_MEASURES[measure], {**_TOL, **simulate_kw}, FAILED)
+    _, right, up = flight_frame(scenario.velocity)
+    if float(np.linalg.norm(q)) > _ON_PATH_TOL * dd:  # the far side's half circle
+        away = math.atan2(-float(q @ right), -float(q @ up))
+        spacing = math.pi / grid
+        angles = away - math.pi / 2 + spacing * (np.arange(grid) + 0.5)
+        lower, upper = away - math.pi / 2 + 2 * step, away + math.pi / 2 - 2 * step
+    else:  # on the path: the angle names the side, every one of the circle
+        spacing = 2 * math.pi / grid
+        angles = np.linspace(-math.pi, math.pi, grid, endpoint=False)
+        lower, upper = -math.inf, math.inf
+    values = np.array([f(a) for a in angles])
+    if not np.any(np.isfinite(values)):
+        statuses = sorted({f.fly(float(a))[1].status for a in angles})
+        raise InvalidParameterError(
+            "scenario", scenario.name or scenario.obstacle.center,
+            f"no plane of the grid flies a complete maneuver (statuses {statuses})",
+        )  # fmt: skip
+    best = int(np.nanargmin(values))
+    start, f_start = float(angles[best]), float(values[best])
+    spread = float(np.nanmax(values) - f_start)
+    if spread <= _FLAT * _unit(scenario, measure):
+        answer, status, scale = start, "Flat", 1.0
+    elif f(start - step) >= f_start <= f(start + step):  # a minimum already, at the step
+        answer, status, scale = start, "Minimal_At_Start", spread
+    else:
+        bracket = max(start - spacing, lower), min(start + spacing, upper)
+        answer, status = _solve(f, start, f_start, spread, step, *bracket)
+        scale = spread
+    slope, curvature, edge = _derivatives(f, answer, step)
+    if edge or min(answer - lower, upper - answer) < step:
+        status += "; at a plane edge"
+    elif abs(answer - start) > spacing - step:
+        status += "; at the grid bracket"
+
+    value, traj = f.fly(answer)
+    n = np.asarray(traj.plan.avoid_direction, dtype=float)
+    angle = math.atan2(float(n @ right), float(n @ up))
+    choices = {name: f(a) for name, a in _FIXED}
+    choices["away"] = f("away")
+    choices["ideal"] = f(ideal.angle)
+    return FlownDirection(
+        angle=angle, direction=n + 0.0, measure=measure, value=value, choices=choices,
+        stationarity=abs(slope) / scale, curvature=curvature, status=status, ideal=ideal,
+        flown_status=traj.status, clearance=float(traj.metrics().clearance), step=step,
+        replays=len(f.flown),
+    )  # fmt: skip
