@@ -214,3 +214,13 @@ def test_point_mass_rhs_broadcasts():
     rate = point_mass_rhs(np.zeros((4, 3)), np.ones(3), np.arange(3.0))
     assert rate.shape == (4, 6)
     np.testing.assert_array_equal(rate, np.tile([1.0, 1.0, 1.0, 0.0, 1.0, 2.0], (4, 1)))
+
+
+def test_the_trajectorys_written_out_cross_product_is_turn_acceleration():
+    from ccm_opt.models.kinematics import turn_acceleration
+    from ccm_opt.sim.trajectory import _cross
+
+    rng = np.random.default_rng(3)
+    omega, vel = rng.normal(size=(50, 3)), rng.normal(size=(50, 3)) * 30
+    np.testing.assert_allclose(_cross(omega, vel), turn_acceleration(vel, omega), rtol=1e-14,
+                               atol=1e-13)  # fmt: skip

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ..models.geometry import G0
-from ..models.kinematics import heading_elevation, turn_acceleration
+from ..models.kinematics import heading_elevation
 from .guidance.base import Event, ManeuverPlan
 from .guidance.planar import plane_frame, planned_path, reference_path
 from .obstacles import is_moving
@@ -85,6 +85,17 @@ SETTLE_TOL = 1e-6
 """Tolerance of "settled": at the last sample the distance from the commanded line is at most
 ``SETTLE_TOL * detection_distance`` and the angle between the velocity and the commanded
 direction at most ``SETTLE_TOL`` rad."""
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise ``a x b`` of two (N, 3) arrays: the formula of
+    :data:`~ccm_opt.models.kinematics.turn_acceleration` (``omega x v``) written out, without
+    the per-call overhead of ``numpy.cross`` or of a mapped CasADi function on every sample."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def plane_deviation(position, origin, tangent) -> float:
@@ -357,11 +368,11 @@ class FlightPath:
         (horizontal plane), the up side (vertical plane) or the ``side`` of
         :func:`~ccm_opt.sim.guidance.plane_frame` (3D) of the scenario's plane.
         """
-        acc = np.reshape(turn_acceleration(self.velocity, self.turn_rate), (-1, 3))
+        acc = _cross(self.turn_rate, self.velocity)  # Eq. 3.6 (turn_acceleration), per row
         tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
         side = plane_frame(self.scenario)[1]
         normal = np.cross(tangent, side)
-        toward = np.cross(normal, self.velocity)
+        toward = _cross(np.broadcast_to(normal, self.velocity.shape), self.velocity)
         sign = np.where(np.einsum("ij,ij->i", acc, toward) < 0, -1.0, 1.0)
         return sign * np.linalg.norm(acc, axis=1)
 
