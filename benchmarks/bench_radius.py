@@ -5,7 +5,12 @@ The same random cases are solved three ways in one run:
 * ``optimize_radius_batch`` (one separable NLP per chunk, polished),
 * a Python loop calling ``optimize_radius`` once per case (one Ipopt run each),
 * a Python loop of ``scipy.optimize.minimize_scalar(method="bounded")`` on the thesis cost
-  written out in plain Python, the way a user would without ccm_opt.
+  written out in plain Python, the way a user would without ccm_opt;
+
+and, for a vehicle that lags (an effective delay ``lead`` of 0.02-0.2 s per case), the
+dynamics-aware batch ``optimize_radius_batch(..., lead=lead)`` on the same cases beside
+today's batch, and against a loop of the single-case NLP ``optimize_radius_for_vehicle`` (on
+a tenth of the cases: one Ipopt run each).
 
 Rates are cases per second from the median of repeated runs; ratios are against the batch.
 The answers are compared too: the largest radius difference to the batch is in the note.
@@ -37,6 +42,11 @@ def cases(n: int, seed: int = 0) -> tuple[np.ndarray, ...]:
     )
 
 
+def leads(n: int, seed: int = 1) -> np.ndarray:
+    """A vehicle's effective delay for each case: 0.02-0.2 s."""
+    return np.random.default_rng(seed).uniform(0.02, 0.2, n)
+
+
 def scipy_radius(v: float, dd: float, ro: float, am: float) -> float:
     """The thesis radius the plain way: bounds by hand, then a bounded scalar search."""
     k = v * v / am
@@ -61,7 +71,7 @@ def _median_time(fn, repeats: int) -> float:
 
 
 def run(quick: bool = False) -> list[dict]:
-    """Time the three ways on 10,000 cases (1,000 with ``quick``)."""
+    """Time the three ways, and the two with a lead, on 10,000 cases (1,000 with ``quick``)."""
     n = 1_000 if quick else 10_000
     v, dd, ro, am = cases(n)
     ccm_opt.optimize_radius_batch(v, dd, ro, am)  # build and cache the solvers once
@@ -69,8 +79,20 @@ def run(quick: bool = False) -> list[dict]:
     ccm_opt.optimize_radius_batch(v[:1], dd[:1], ro[:1], am[:1])
     build = time.perf_counter() - t0
 
+    lead = leads(n)
     batch = ccm_opt.optimize_radius_batch(v, dd, ro, am)
-    t_batch = _median_time(lambda: ccm_opt.optimize_radius_batch(v, dd, ro, am), 5)
+    lagged = ccm_opt.optimize_radius_batch(v, dd, ro, am, lead=lead)
+    # the batches with and without a lead alternate, so that a slow spell of the machine
+    # weighs on both alike; each rate is the median of its seven runs
+    runs = [
+        (
+            _median_time(lambda: ccm_opt.optimize_radius_batch(v, dd, ro, am), 1),
+            _median_time(lambda: ccm_opt.optimize_radius_batch(v, dd, ro, am, lead=lead), 1),
+        )
+        for _ in range(7)
+    ]
+    t_batch = statistics.median(r[0] for r in runs)
+    t_lagged = statistics.median(r[1] for r in runs)
 
     singles = np.empty(n)
 
@@ -87,6 +109,20 @@ def run(quick: bool = False) -> list[dict]:
             scipy_r[i] = scipy_radius(v[i], dd[i], ro[i], am[i])
 
     t_scipy = _median_time(loop_scipy, 3)
+
+    m = n // 10
+    vehicle_r = np.empty(m)
+
+    def loop_vehicle():
+        for i in range(m):
+            vehicle_r[i] = ccm_opt.optimize_radius_for_vehicle(v[i], dd[i], ro[i], am[i],
+                                                               lead[i]).r_sphere  # fmt: skip
+
+    t_vehicle = _median_time(loop_vehicle, 1)
+    lag_r = lagged["r_sphere"].to_numpy()
+    d_vehicle = float(np.nanmax(np.abs(vehicle_r - lag_r[:m]) / lag_r[:m]))
+    same_lag = bool(np.array_equal(np.isnan(lag_r[:m]), np.isnan(vehicle_r)))
+    lag_rate = n / t_lagged
 
     ref = batch["r_sphere"].to_numpy()
     d_single = float(np.nanmax(np.abs(singles - ref)))
@@ -121,5 +157,25 @@ def run(quick: bool = False) -> list[dict]:
             "rate": n / t_scipy,
             "ratio": rate / (n / t_scipy),
             "note": f"max |r - batch| = {d_scipy:.1e} m; same infeasible set: {same_feasible}",
+        },
+        {
+            "benchmark": "radius",
+            "method": "optimize_radius_batch(lead=0.02-0.2 s)",
+            "cases": n,
+            "seconds": t_lagged,
+            "rate": lag_rate,
+            "ratio": 1.0,
+            "note": f"{int(lagged['feasible'].sum())} feasible; "
+            f"{t_lagged / t_batch:.2f}x the time of the batch without a lead",
+        },
+        {
+            "benchmark": "radius",
+            "method": "loop of optimize_radius_for_vehicle",
+            "cases": m,
+            "seconds": t_vehicle,
+            "rate": m / t_vehicle,
+            "ratio": lag_rate / (m / t_vehicle),
+            "note": f"max |r - lagged batch| / r = {d_vehicle:.1e}; "
+            f"same infeasible set: {same_lag}",
         },
     ]

@@ -20,6 +20,12 @@ it certifies the problem as stated above, whichever solver found the point.
 A batch is one NLP: its cases are separable, so one solver run with one variable per case
 solves them all at once (in chunks of up to 4096 cases).
 
+For a vehicle that lags the command by an effective delay ``lead`` (a dynamics model's
+``lead``), the obstacle constraint (6.11) is on the sphere the vehicle keeps,
+``R_sphere - V lead sin(chi1) >= r_obstacle`` (the lag's first-order loss,
+:data:`~ccm_opt.models.lag.lag_clearance_loss`); it too is a lower bound on ``R_sphere``
+(see :func:`optimize_radius`, Notes), so every method solves the same bounded problem.
+
 Every input lies in :data:`INPUT_RANGE` (SI units): within it every quantity the problem
 evaluates (``V**2 / a_max``, the costs up to ``V**4 / R**2`` and their derivatives) is a finite
 float, so a case beyond the limits is an answer with its numbers, never an overflow.
@@ -40,12 +46,14 @@ from .._casadi import NLP_SOLVERS, SymbolicFunction, interruptible, nlp_options,
 from .._validation import broadcast_named, check_choice, positive_array, whole_number
 from ..errors import InvalidParameterError
 from ..models import geometry
+from ..models.lag import lag_clearance_loss
 from ..models.objectives import CLOSED_FORM_RATIO, OBJECTIVES
 from .results import (
     CONSTRAINTS,
     KKTCertificate,
     Multipliers,
     RadiusSolution,
+    _lagged_keys,
     status_categorical,
 )
 
@@ -101,10 +109,10 @@ _MAX_GRID = 10**7  # radii a grid may scan in one call (80 MB of costs)
 
 INPUT_RANGE = (1e-50, 1e50)
 """Smallest and largest magnitude of every number given to the radius and joint problems
-(speeds [m/s], lengths [m], accelerations [m/s^2], the price on time [m^2/s^4]; the obstacle
-radius and the price on time may also be 0). Far beyond anything physical, and narrow enough
-that every quantity evaluated from them stays a finite float (the fourth power of a speed over
-the square of a radius included): a value outside raises
+(speeds [m/s], lengths [m], accelerations [m/s^2], the price on time [m^2/s^4], the lead
+[s]; the obstacle radius, the price on time and the lead may also be 0). Far beyond anything
+physical, and narrow enough that every quantity evaluated from them stays a finite float (the
+fourth power of a speed over the square of a radius included): a value outside raises
 :class:`~ccm_opt.errors.InvalidParameterError`."""
 
 
@@ -154,6 +162,66 @@ def _derivatives(objective: str) -> SymbolicFunction:
 
     ins = [("speed", 1), ("detection_distance", 1), ("r", 1), ("time_weight", 1)]
     return SymbolicFunction(f"d_{objective}", ins, [("df", (1, 1)), ("d2f", (1, 1))], build)
+
+
+@functools.cache
+def _lag_parts() -> SymbolicFunction:
+    """The lag's clearance loss ``V lead sin(chi1)`` on the path and its derivative in R."""
+
+    def build(v, dd, lead, rs):
+        loss = lag_clearance_loss.casadi(v, lead, dd, rs, 0.0)[0]
+        return [loss, ca.gradient(loss, rs)]
+
+    ins = [("speed", 1), ("detection_distance", 1), ("lead", 1), ("r", 1)]
+    return SymbolicFunction("lag_loss", ins, [("loss", (1, 1)), ("dloss", (1, 1))], build)
+
+
+def _lagged_root(rho, kappa, max_iter=100):
+    """The root ``x`` of ``x (1 - kappa / (1 + x**2)) = rho``, ``0 <= kappa < 1``, ``rho >= 0``.
+
+    Safeguarded Newton, vectorised: the root lies in ``[rho, rho + kappa / 2]`` (the loss
+    ``kappa x / (1 + x**2)`` is between 0 and ``kappa / 2``), a bracket each iterate narrows;
+    a Newton step that leaves it is replaced by bisection. The derivative is at least
+    ``1 - kappa`` (see :func:`optimize_radius`, Notes), so Newton converges quadratically
+    and stops when a step is below a few rounding units of the root.
+    """
+    eps = np.finfo(float).eps
+    lo, hi = rho.copy(), rho + 0.5 * kappa
+    # the root of x (1 - kappa / (1 + rho**2)) = rho: the loss's slope at the obstacle
+    x = np.clip(rho * (1 + rho**2) / (1 + rho**2 - kappa), lo, hi)
+    todo = np.ones(x.shape, dtype=bool)
+    for _ in range(max_iter):
+        xi, k, r = x[todo], kappa[todo], rho[todo]
+        s = 1.0 + xi * xi
+        phi = xi - k * xi / s - r
+        dphi = 1.0 - k * (1.0 - xi * xi) / (s * s)
+        lo_i = np.where(phi <= 0, xi, lo[todo])
+        hi_i = np.where(phi >= 0, xi, hi[todo])
+        new = xi - phi / dphi
+        outside = ~((new >= lo_i) & (new <= hi_i))
+        new = np.where(outside, 0.5 * (lo_i + hi_i), new)
+        done = np.abs(new - xi) <= 4 * eps * np.abs(xi)
+        x[todo], lo[todo], hi[todo] = new, lo_i, hi_i
+        todo[np.flatnonzero(todo)[done]] = False
+        if not todo.any():
+            break
+    return x
+
+
+def _lagged_obstacle(v, dd, ro, lead):
+    """The lower bound the lagged obstacle constraint sets, and where the lag's loss is valid.
+
+    Returns ``r_obstacle_lagged`` (``r_obstacle`` itself where ``lead = 0``, NaN where the
+    first-order loss is not valid) and ``2 V lead < dd``.
+    """
+    valid = 2.0 * v * lead < dd
+    out = np.where(valid, ro, np.nan)
+    lag = valid & (lead > 0)
+    if lag.any():
+        d = dd[lag]
+        x = _lagged_root(ro[lag] / d, 2.0 * v[lag] * lead[lag] / d)
+        out[lag] = np.maximum(x * d, ro[lag])  # the root is never below r_obstacle
+    return out, valid
 
 
 def _bound_multipliers(rs, lo, hi, df):
@@ -215,7 +283,7 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0,
 
 
 def _validate(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
-              time_weight, function, solver="ipopt"):  # fmt: skip
+              time_weight, function, solver="ipopt", lead=None):  # fmt: skip
     check_choice("objective", objective, OBJECTIVES)
     check_choice("method", method, METHODS)
     if not isinstance(solver, str) or solver not in NLP_SOLVERS:
@@ -246,7 +314,11 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
     for name, arr in arrays.items():
         _in_range(name, arr, allow_zero=name == "obstacle_radius")
     arrays["time_weight"] = weight
-    v, dd, ro, am, w = broadcast_named(**arrays)
+    if lead is None:  # not given: no lag
+        arrays["lead"] = np.zeros(())
+    else:
+        arrays["lead"] = _in_range("lead", positive_array("lead", lead, allow_zero=True), True)
+    v, dd, ro, am, w, lag = broadcast_named(**arrays)
     bad = dd <= ro
     if bad.any():
         i = np.flatnonzero(bad.ravel())[0]
@@ -266,12 +338,18 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
         raise InvalidParameterError(
             f"{solver}_options", options, f"{solver} options apply to method='kkt', not {method!r}"
         )
-    return v, dd, ro, am, w, key
+    return v, dd, ro, am, w, lag, key
 
 
-def _infeasible_detail(r_min, r_max, r2_low, r13_high, ro, dd) -> str:
-    """The detail of ``Infeasible_Limits``: which limits collide, and the radii they demand."""
-    low = "region-2 acceleration limit (6.9)" if r2_low >= ro else "obstacle radius (6.11)"
+def _infeasible_detail(r_min, r_max, r2_low, r13_high, ro, dd, v=0.0, lead=0.0) -> str:
+    """The detail of ``Infeasible_Limits``: which limits collide, and the radii they demand
+    (``ro`` the obstacle's bound, lagged when ``lead > 0``)."""
+    if not 2 * v * lead < dd:
+        return (f"the lag's loss V lead = {v * lead:.6g} m is not small against dd / 2 = "
+                f"{0.5 * dd:.6g} m")  # fmt: skip
+    obstacle = "lagged obstacle constraint (6.11 with the lag's loss)" if lead > 0 else (
+        "obstacle radius (6.11)")  # fmt: skip
+    low = "region-2 acceleration limit (6.9)" if r2_low >= ro else obstacle
     high = "region-1/3 acceleration limit (6.10)" if r13_high <= dd else "detection distance"
     return (
         f"the {low} needs r_sphere >= {r_min:.6g} m but the {high} needs r_sphere <= {r_max:.6g} m"
@@ -391,8 +469,8 @@ def _solve_grid(v, dd, w, lo, hi, objective, step):
 
 def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
            threads=1, grid_step=None, time_weight=None, function="optimize_radius",
-           progress=False, solver="ipopt"):  # fmt: skip
-    v, dd, ro, am, w, key = _validate(
+           progress=False, solver="ipopt", lead=None):  # fmt: skip
+    v, dd, ro, am, w, lead, key = _validate(
         speed,
         detection_distance,
         obstacle_radius,
@@ -403,6 +481,7 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
         time_weight,
         function,
         solver,
+        lead,
     )
     if grid_step is not None and method != "grid":
         raise InvalidParameterError("grid_step", grid_step, "applies to method='grid' only")
@@ -411,14 +490,17 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     grid_step = 1.0 if grid_step is None else float(positive_array("grid_step", grid_step))
     _in_range("grid_step", grid_step)
     shape = v.shape
-    v, dd, ro, am, w = (a.ravel().astype(float) for a in (v, dd, ro, am, w))
+    v, dd, ro, am, w, lead = (a.ravel().astype(float) for a in (v, dd, ro, am, w, lead))
     n = v.size
+    # the obstacle's bound: r_obstacle, or for a lagging vehicle the radius that keeps it
+    ro_bound, lag_valid = _lagged_obstacle(v, dd, ro, lead)
     r_min, r_max, r2_low, r13_high = (np.atleast_1d(a) for a in
-                                      geometry.radius_bounds(v, dd, ro, am))  # fmt: skip
+                                      geometry.radius_bounds(v, dd, ro_bound, am))  # fmt: skip
+    r_min = np.where(lag_valid, r_min, np.nan)  # no bound where the lag's loss is not valid
     feasible = r_min <= r_max
     cols = {
         "speed": v, "detection_distance": dd, "obstacle_radius": ro, "a_max": am,
-        "time_weight": w, "objective": np.full(n, objective, dtype=object),
+        "time_weight": w, "lead": lead, "objective": np.full(n, objective, dtype=object),
         "method": np.full(n, method, dtype=object),
         "feasible": feasible.copy(), "status": np.empty(n, dtype=object),
         "detail": np.full(n, "", dtype=object),
@@ -448,9 +530,10 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     cols["status"][~feasible] = "Infeasible_Limits"
     for i in np.flatnonzero(~feasible):
         cols["detail"][i] = _infeasible_detail(r_min[i], r_max[i], r2_low[i], r13_high[i],
-                                               ro[i], dd[i])  # fmt: skip
+                                               ro_bound[i], dd[i], v[i], lead[i])  # fmt: skip
     step = grid_step if method == "grid" else None
-    _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro, r13_high <= dd, objective, step)
+    _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro_bound, r13_high <= dd, objective,
+            step)  # fmt: skip
     return cols, shape
 
 
@@ -469,11 +552,21 @@ def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, obj
 
 def _finish_columns(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel,
                     objective, grid_step):  # fmt: skip
-    v, dd, rs = cols["speed"], cols["detection_distance"], cols["r_sphere"]
+    v, dd, rs, lead = cols["speed"], cols["detection_distance"], cols["r_sphere"], cols["lead"]
     ok = cols["feasible"]
     rs_safe = np.where(ok, rs, 0.5 * dd)
     f, df, c, dc = _kkt_parts(objective)(v, dd, ro, am, rs_safe, w)
-    f, df, c, dc = np.atleast_1d(f), np.atleast_1d(df), np.atleast_2d(c), np.atleast_2d(dc)
+    f, df = np.atleast_1d(f), np.atleast_1d(df)
+    c, dc = np.array(np.atleast_2d(c)), np.array(np.atleast_2d(dc))
+    cols["kept"] = rs.copy()
+    lag = lead > 0
+    if lag.any():
+        # the obstacle constraint on the sphere kept: r_obstacle - (R - loss(R)) <= 0
+        loss, dloss = (np.atleast_1d(a) for a in _lag_parts()(v[lag], dd[lag], lead[lag],
+                                                               rs_safe[lag]))  # fmt: skip
+        c[lag, 2] = ro[lag] - (rs_safe[lag] - loss)
+        dc[lag, 2] = -(1.0 - dloss)
+        cols["kept"][lag] = np.where(ok[lag], rs_safe[lag] - loss, np.nan)
     acc = c[:, :2] + am[:, None]
     cols["r2"] = np.asarray(geometry.r2(dd, rs_safe)).ravel()
     cols["a_region2"], cols["a_region13"] = acc[:, 0], acc[:, 1]
@@ -518,12 +611,16 @@ _COLUMNS = [
     "kkt_primal_feasibility", "kkt_complementarity", "kkt_dual_feasibility", "iterations",
 ]  # fmt: skip
 
+_LAGGED_COLUMNS = _lagged_keys(_COLUMNS)
+"""The columns of a batch given a ``lead``: ``lead`` after ``time_weight``, ``kept`` after
+``r_sphere``."""
+
 _KEYWORDS = {
     "optimize_radius": ("speed", "detection_distance", "obstacle_radius", "a_max", "objective",
-                        "method", "grid_step", "time_weight", "solver"),
+                        "method", "grid_step", "time_weight", "solver", "lead"),
     "optimize_radius_batch": ("speed", "detection_distance", "obstacle_radius", "a_max",
                               "objective", "method", "threads", "grid_step", "time_weight",
-                              "progress", "solver"),
+                              "progress", "solver", "lead"),
 }  # fmt: skip
 """The parameters of each public function, listed when a keyword is neither one of them nor
 an option of the solver."""
@@ -539,6 +636,7 @@ def optimize_radius(
     grid_step: float | None = None,
     time_weight: float | None = None,
     solver: str = "ipopt",
+    lead: float = 0.0,
     **solver_options,
 ) -> RadiusSolution:
     """Optimal avoidance-zone radius for one case (Sec. 6.4.1, Eqs. 6.9-6.21).
@@ -571,6 +669,12 @@ def optimize_radius(
         Ipopt's interior-point method, or CasADi's ``sqpmethod``, the sequential quadratic
         programming of Sec. 6.3, whose QP subproblems the active-set solver ``qrqp`` solves.
         Both give the same radius, multipliers and certificate (see Notes).
+    lead : float, default 0
+        The vehicle's effective delay [s], >= 0: a dynamics model's ``lead`` (0 for the
+        ideal point mass of the thesis). With ``lead > 0`` the obstacle constraint (6.11) is
+        on the sphere the lagging vehicle keeps, ``R_sphere - V lead sin(chi1) >=
+        r_obstacle`` (see Notes); a case whose loss is not small, ``2 V lead >= dd``, is
+        infeasible (``status="Infeasible_Limits"``, the detail naming the lag).
     **solver_options
         Passed to the solver; only with ``method="kkt"``. Ipopt's options (e.g.
         ``tol=1e-12``, ``max_iter=50``) or ``sqpmethod``'s (e.g. ``tol_du=1e-10``,
@@ -586,8 +690,9 @@ def optimize_radius(
     Raises
     ------
     InvalidParameterError
-        For non-positive or non-finite inputs, inputs outside :data:`INPUT_RANGE`,
-        ``detection_distance <= obstacle_radius``, an unknown objective, method or solver, a
+        For non-positive or non-finite inputs (a negative or non-finite ``lead``), inputs
+        outside :data:`INPUT_RANGE`, ``detection_distance <= obstacle_radius``, an unknown
+        objective, method or solver, a
         solver other than Ipopt with a method other than ``"kkt"``, or an option value the
         solver does not accept. Infeasible limits are not an error: they give
         ``feasible=False``, ``status="Infeasible_Limits"`` and ``active="infeasible"``.
@@ -609,6 +714,31 @@ def optimize_radius(
     ``iterations`` counts the solver's own iterations (Ipopt's barrier iterations, or SQP's
     major iterations, one QP each).
 
+    *A vehicle that lags.* On the path ``sin(chi1) = 2 dd R / (dd**2 + R**2)``
+    (:data:`~ccm_opt.models.lag.lag_clearance_loss`), so the sphere kept is
+    ``f(R) = R (1 - c / (dd**2 + R**2))`` with ``c = 2 V lead dd``, and
+
+    ``f'(R) = 1 - c (dd**2 - R**2) / (dd**2 + R**2)**2 >= 1 - c / dd**2 = 1 - 2 V lead / dd``
+
+    (for ``|R| <= dd`` the fraction is largest at ``R = 0``, its numerator largest and its
+    denominator least; beyond ``dd`` it is negative). So when ``2 V lead < dd``, ``f`` is
+    increasing, ``f(0) = 0``, and ``f(R) >= r_obstacle`` is the bound ``R >=
+    r_obstacle_lagged = f^{-1}(r_obstacle)``, the one real root of the cubic ``R**3 -
+    r_obstacle R**2 + (dd**2 - c) R - r_obstacle dd**2 = 0``, which lies in ``[r_obstacle,
+    r_obstacle + V lead]`` (solved by safeguarded Newton to rounding). Then ``R_min =
+    max(r_obstacle_lagged, V**2 / a_max)`` and every method solves the problem above on the
+    new bounds. When ``2 V lead >= dd`` the loss ``V lead`` is not small against the
+    geometry and the first-order loss it rests on is no longer valid: the case is infeasible.
+
+    Where the lagged bound is active, stationarity of the bounded problem, ``cost'(R) =
+    lambda_1``, and of the original one, ``cost'(R) - mu_obstacle f'(R) = 0`` (the
+    constraint ``r_obstacle - f(R) <= 0``), give ``mu_obstacle = lambda_1 / f'(R)``: the
+    cost's sensitivity to the radius the vehicle must keep, ``d cost* / d r_obstacle``, and
+    the ``obstacle_lagged`` multiplier of
+    :func:`~ccm_opt.optimize.vehicle.optimize_radius_for_vehicle`. The certificate checks
+    the lagged constraint; ``kept`` is ``f(R_sphere)``. With ``lead = 0`` every number is
+    the thesis problem's.
+
     Examples
     --------
     >>> import ccm_opt
@@ -621,15 +751,24 @@ def optimize_radius(
     >>> late.detail  # doctest: +NORMALIZE_WHITESPACE
     'the region-2 acceleration limit (6.9) needs r_sphere >= 114.718 m but the region-1/3
     acceleration limit (6.10) needs r_sphere <= 37.4668 m'
+
+    A vehicle lagging by 0.2 s needs a larger sphere to keep the obstacle's 40 m:
+
+    >>> lagged = ccm_opt.optimize_radius(30.0, 150.0, 40.0, 5 * ccm_opt.G0,
+    ...                                  objective="energy", lead=0.2)
+    >>> round(lagged.r_sphere, 4), round(lagged.kept, 6), lagged.active
+    (43.1907, 40.0, 'lower')
+    >>> round(lagged.multipliers.obstacle, 4)  # the lag's price, per metre kept
+    5.7726
     """
     arrays = (speed, detection_distance, obstacle_radius, a_max)
-    names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight")
-    for name, value in zip(names, (*arrays, time_weight), strict=True):
+    names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "lead")
+    for name, value in zip(names, (*arrays, time_weight, lead), strict=True):
         if np.ndim(value) != 0:
             raise InvalidParameterError(name, value, "must be a scalar; use optimize_radius_batch")
     cols, _ = _solve(*arrays, objective, method, solver_options, 1, grid_step, time_weight,
-                     "optimize_radius", solver=solver)  # fmt: skip
-    return RadiusSolution.from_dict({k: cols[k][0] for k in _COLUMNS})
+                     "optimize_radius", solver=solver, lead=lead)  # fmt: skip
+    return RadiusSolution.from_dict({k: cols[k][0] for k in _LAGGED_COLUMNS})
 
 
 def optimize_radius_batch(
@@ -644,6 +783,7 @@ def optimize_radius_batch(
     time_weight=None,
     progress: bool = False,
     solver: str = "ipopt",
+    lead=None,
     **solver_options,
 ) -> pd.DataFrame:
     """Optimal avoidance radius for many cases, one row per case (Sec. 6.4.1, Eqs. 6.9-6.21).
@@ -669,6 +809,12 @@ def optimize_radius_batch(
         Show a tqdm bar on standard error, counting the cases of the solver's chunks as they
         finish (``method="kkt"``; the other methods are vectorized and take no time to
         speak of).
+    lead : float or array_like, optional
+        The vehicle's effective delay [s], >= 0, as in :func:`optimize_radius`, broadcast
+        with the other inputs. Not given: no lag, and the columns below; given (any value,
+        0 included): the columns ``lead`` (after ``time_weight``) and ``kept`` (after
+        ``r_sphere``) besides. A row with ``lead = 0`` is the row without a lead, bit for
+        bit.
 
     Returns
     -------
@@ -702,6 +848,12 @@ def optimize_radius_batch(
     ...                                     5 * ccm_opt.G0, solver="sqpmethod")
     >>> bool(np.allclose(sqp["r_sphere"], df["r_sphere"], rtol=1e-9, equal_nan=True))
     True
+    >>> lagged = ccm_opt.optimize_radius_batch(30.0, 150.0, 40.0, 5 * ccm_opt.G0,
+    ...                                        objective="energy", lead=[0.0, 0.2, 3.0])
+    >>> lagged[["lead", "r_sphere", "kept"]].round(4).values.tolist()
+    [[0.0, 40.0, 40.0], [0.2, 43.1907, 40.0], [3.0, nan, nan]]
+    >>> lagged["detail"].iloc[2]
+    "the lag's loss V lead = 90 m is not small against dd / 2 = 75 m"
     """
     if threads is None:
         threads = min(os.cpu_count() or 1, 4)
@@ -711,7 +863,7 @@ def optimize_radius_batch(
     with interruptible():  # Ctrl-C stops the batch, whichever library swallowed it
         cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
                          solver_options, int(threads), grid_step, time_weight,
-                         "optimize_radius_batch", bool(progress), solver)  # fmt: skip
-    frame = pd.DataFrame({k: cols[k] for k in _COLUMNS})
+                         "optimize_radius_batch", bool(progress), solver, lead)  # fmt: skip
+    frame = pd.DataFrame({k: cols[k] for k in (_COLUMNS if lead is None else _LAGGED_COLUMNS)})
     frame["status"] = status_categorical(cols["status"])
     return frame

@@ -205,6 +205,26 @@ class RadiusSolution:
         Residuals at the solution (NaN for ``grid`` and infeasible cases).
     iterations : int
         Iterations of the NLP solver run that solved this case (0 for other methods).
+    lead : float, default 0
+        The vehicle's effective delay the radius was sized for [s] (0: the ideal point mass
+        of the thesis); see :func:`~ccm_opt.optimize.radius.optimize_radius`.
+    kept : float, optional
+        The sphere the lagging vehicle keeps, ``r_sphere - V lead sin(chi1)`` [m]
+        (:data:`~ccm_opt.models.lag.lag_clearance_loss`); ``r_sphere`` itself when
+        ``lead = 0`` (its default then), NaN when infeasible.
+
+    Raises
+    ------
+    InvalidParameterError
+        For ``lead > 0`` without ``kept``, or ``lead = 0`` with a ``kept`` other than
+        ``r_sphere``.
+
+    Examples
+    --------
+    >>> from ccm_opt import G0, optimize_radius
+    >>> sol = optimize_radius(30.0, 150.0, 40.0, 5 * G0, objective="energy", lead=0.2)
+    >>> round(sol.r_sphere, 4), round(sol.kept, 6), sol.lead
+    (43.1907, 40.0, 0.2)
     """
 
     speed: float
@@ -228,6 +248,20 @@ class RadiusSolution:
     multipliers: Multipliers
     kkt: KKTCertificate
     iterations: int
+    lead: float = 0.0
+    kept: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kept is None:
+            if self.lead != 0:
+                raise InvalidParameterError(
+                    "kept", None, f"is needed for a radius sized with lead={self.lead!r}"
+                )
+            object.__setattr__(self, "kept", self.r_sphere)
+        elif self.lead == 0 and not _same(self.kept, self.r_sphere):
+            raise InvalidParameterError(
+                "kept", self.kept, f"must equal r_sphere={self.r_sphere!r} when lead is 0"
+            )
 
     @property
     def success(self) -> bool:
@@ -251,16 +285,26 @@ class RadiusSolution:
 
     def to_dict(self) -> dict:
         """Flat dictionary: the fields, with multipliers as ``mu_*``/``lambda_*`` and the
-        certificate as ``kkt_*`` (the columns of :func:`optimize_radius_batch`)."""
+        certificate as ``kkt_*`` (the columns of :func:`optimize_radius_batch`).
+
+        ``lead`` and ``kept`` are left out when ``lead = 0`` (the ideal point mass), so the
+        dictionary is the one of a solution sized without a lag; otherwise they follow
+        ``time_weight`` and ``r_sphere``, as in ``optimize_radius_batch(..., lead=...)``.
+        """
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         mult, kkt = d.pop("multipliers"), d.pop("kkt")
+        lead, kept = d.pop("lead"), d.pop("kept")
         for name in CONSTRAINTS:
             d[f"mu_{name}"] = getattr(mult, name)
         d["lambda_lower"], d["lambda_upper"] = mult.lower, mult.upper
         for f in dataclasses.fields(KKTCertificate):
             d[f"kkt_{f.name}"] = getattr(kkt, f.name)
         d["iterations"] = d.pop("iterations")  # last, as in optimize_radius_batch
-        return d
+        if lead == 0:
+            return d
+        order = _lagged_keys(list(d))
+        d |= {"lead": lead, "kept": kept}
+        return {k: d[k] for k in order}
 
     def to_dataframe(self) -> pd.DataFrame:
         """One-row DataFrame with the columns of :func:`optimize_radius_batch` (``status`` a
@@ -280,7 +324,8 @@ class RadiusSolution:
         Parameters
         ----------
         data : mapping
-            Every key of :meth:`to_dict`; other keys raise.
+            Every key of :meth:`to_dict`; other keys raise. ``lead`` and ``kept`` may be
+            absent (a solution sized without a lag: ``lead = 0``, ``kept = r_sphere``).
 
         Returns
         -------
@@ -307,7 +352,7 @@ class RadiusSolution:
             if key not in expected:
                 raise InvalidParameterError(f"radius_solution.{key}", row[key], "unknown field")
         for key in expected:
-            if key not in row:
+            if key not in row and key not in _OPTIONAL:
                 raise InvalidParameterError(f"radius_solution.{key}", None, "missing field")
         mult = Multipliers(
             **{n: float(row.pop(f"mu_{n}")) for n in CONSTRAINTS},
@@ -318,11 +363,50 @@ class RadiusSolution:
             **{f.name: float(row.pop(f"kkt_{f.name}")) for f in dataclasses.fields(KKTCertificate)}
         )
         typed = {k: (v.item() if hasattr(v, "item") else v) for k, v in row.items()}
+        if "lead" in typed:
+            typed["lead"] = float(typed["lead"])
         return cls(multipliers=mult, kkt=kkt, **typed)
 
 
+_OPTIONAL = ("lead", "kept")
+"""The keys of :meth:`RadiusSolution.to_dict` present only for a radius sized with a lag."""
+
+
+def _same(a: float, b: float) -> bool:
+    """Equal, NaN equal to NaN."""
+    return a == b or (a != a and b != b)
+
+
+def _lagged_keys(keys: list[str]) -> list[str]:
+    """The flat keys (or batch columns) ``keys`` with ``lead`` after ``time_weight`` and
+    ``kept`` after ``r_sphere``: the order of a radius sized with a lag.
+
+    Parameters
+    ----------
+    keys : list of str
+        The keys of a solution sized without a lag (holding ``time_weight`` and
+        ``r_sphere``).
+
+    Returns
+    -------
+    list of str
+        ``keys`` with the two inserted.
+
+    Examples
+    --------
+    >>> _lagged_keys(["speed", "time_weight", "r_sphere", "cost"])
+    ['speed', 'time_weight', 'lead', 'r_sphere', 'kept', 'cost']
+    """
+    out = []
+    for key in keys:
+        out.append(key)
+        if key in ("time_weight", "r_sphere"):
+            out.append("lead" if key == "time_weight" else "kept")
+    return out
+
+
 def _flat_keys() -> list[str]:
-    """The keys of :meth:`RadiusSolution.to_dict`."""
+    """The keys of :meth:`RadiusSolution.to_dict` (``lead``, ``kept`` included)."""
     keys = [f.name for f in dataclasses.fields(RadiusSolution)]
     keys.remove("multipliers")
     keys.remove("kkt")

@@ -86,7 +86,6 @@ from ..errors import InvalidParameterError
 from ..models.frames import avoidance_direction, parse_avoidance
 from ..optimize.radius import optimize_radius
 from ..optimize.results import RadiusSolution
-from ..optimize.vehicle import optimize_radius_for_vehicle
 from .obstacles import ConstantVelocity, Obstacle, Static, Track, is_moving
 from .vehicles import PointMass, Vehicle
 
@@ -392,7 +391,8 @@ class Scenario:
         r_sphere = real_number("r_sphere", spec, positive=True)
         if solution is not None:
             for obstacle in obstacles:
-                _check_solution(solution, r_sphere, speed, dd, obstacle.radius)
+                _check_solution(solution, r_sphere, speed, dd, obstacle.radius,
+                                float(getattr(self.vehicle.dynamics, "lead", 0.0)))  # fmt: skip
         return r_sphere, solution
 
     @property
@@ -578,7 +578,9 @@ def _obstacle_from(table: dict, name: str) -> Obstacle:
     return Obstacle(**table)
 
 
-def _check_solution(solution, r_sphere: float, speed: float, dd: float, ro: float) -> None:
+def _check_solution(
+    solution, r_sphere: float, speed: float, dd: float, ro: float, lead: float = 0.0
+) -> None:
     """A radius solution flies only the case it was sized for, and only if it is feasible."""
     if not getattr(solution, "feasible", False):
         status = ": ".join(filter(None, (getattr(solution, k, "") for k in ("status", "detail"))))
@@ -592,7 +594,7 @@ def _check_solution(solution, r_sphere: float, speed: float, dd: float, ro: floa
             f"differs from radius_solution.r_sphere={solution.r_sphere!r}; "
             "pass radius_solution=None to fly another radius",
         )
-    case = {"speed": speed, "detection_distance": dd, "obstacle_radius": ro}
+    case = {"speed": speed, "detection_distance": dd, "obstacle_radius": ro, "lead": lead}
     for key, value in case.items():
         sized = getattr(solution, key, value)
         if not math.isclose(sized, value, rel_tol=1e-12, abs_tol=1e-12):
@@ -635,9 +637,9 @@ def resolve_radius(scenario: Scenario) -> Scenario:
         With ``r_sphere`` the optimum of :func:`ccm_opt.optimize_radius` for the scenario's
         speed, detection distance, obstacle radius, ``vehicle.a_max`` and ``objective``, and
         the solution in ``radius_solution``; for a vehicle whose dynamics lag (a ``lead``),
-        of :func:`~ccm_opt.optimize.vehicle.optimize_radius_for_vehicle` (the lag's
-        clearance loss in the obstacle constraint). Solved once per distinct scenario
-        (cached).
+        with ``optimize_radius(..., lead=lead)`` (the lag's clearance loss in the obstacle
+        constraint, as :func:`~ccm_opt.optimize.vehicle.optimize_radius_for_vehicle`).
+        Solved once per distinct scenario (cached).
 
     Raises
     ------
@@ -678,16 +680,9 @@ def _sized(scenario: Scenario) -> Scenario:
         scenario.obstacles[0].radius,  # the same for all (checked on construction)
         scenario.vehicle.a_max,
     )
+    # a vehicle that lags is sized with the lag's clearance loss in (6.11); none: lead 0
     lead = float(getattr(scenario.vehicle.dynamics, "lead", 0.0))
-    if lead > 0.0:  # a vehicle that lags: sized with the lag's clearance loss (6.11)
-        if scenario.objective not in ("thesis", "energy"):
-            raise InvalidParameterError(
-                "objective", scenario.objective, 'a lagging vehicle is sized for "thesis" or '
-                '"energy" (optimize_radius_for_vehicle)'
-            )  # fmt: skip
-        sol = optimize_radius_for_vehicle(*case, lead, scenario.objective)
-    else:
-        sol = optimize_radius(*case, objective=scenario.objective)
+    sol = optimize_radius(*case, objective=scenario.objective, lead=lead)
     if not sol.feasible:
         raise InvalidParameterError(
             "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}: "
