@@ -95,9 +95,10 @@ def replay_planar_solve_ivp(scenario, maneuver="curvature", t_final=None, dt=0.0
     Three states ``[north, east, heading]`` at the constant speed V, a scalar right-hand side
     ``(V cos psi, V sin psi, r)`` with ``r`` the region's turn rate about the down axis, the
     switching signals as scalar terminal events, and the phases from the same guidance state
-    machine (:class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`). Each region's step is
-    at most a quarter of its predicted duration: DOP853 steps over a straight leg in one step
-    and would jump over the zero of a signal that falls and rises again within it.
+    machine (:class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`). A step is at most the
+    region's predicted duration: DOP853 crosses a straight leg in one step, and would jump
+    over the zero of a signal that falls and rises again within it (the detection distance
+    on the way past, region 2's offset).
     """
     if t_final is None:
         t_final = default_t_final(scenario)
@@ -120,8 +121,8 @@ def replay_planar_solve_ivp(scenario, maneuver="curvature", t_final=None, dt=0.0
             event.direction = law.direction
             events = [event]
         grid = np.arange(t, t_final, dt)
-        # a step may not jump over a signal's zero and back: a quarter of the region's time
-        step = law.predicted_duration / 4 if law.predicted_duration > 0 else np.inf
+        # a step may not jump over a signal's zero and back: at most the region's own time
+        step = law.predicted_duration if law.predicted_duration > 0 else np.inf
         sol = solve_ivp(rhs, (t, t_final), y, method="DOP853", t_eval=grid, events=events,
                         rtol=tol, atol=tol, max_step=step)  # fmt: skip
         ts.append(sol.t)
@@ -158,44 +159,50 @@ def run(quick: bool = False) -> list[dict]:
     """Replays per second of ``simulate`` and of both ``solve_ivp`` replays, at equal accuracy.
 
     The strongest baseline is :func:`replay_planar_solve_ivp` (three states, scalar
-    right-hand side); :func:`replay_solve_ivp` (six states, numpy temporaries) is kept beside
-    it. ``simulate`` is timed at its default tolerance and at the loosest tolerance whose
-    error against the closed form is below the planar baseline's; every ratio is against the
-    planar baseline, measured in the same run.
+    right-hand side) at the loosest tolerance whose error against the closed form is at most
+    ``simulate``'s at its default tolerance; it is also timed at ``simulate``'s tolerance, and
+    :func:`replay_solve_ivp` (six states, numpy temporaries) is kept beside it. Every ratio is
+    against the equal-accuracy baseline, measured in the same run.
     """
     scenario = thesis_scenario(1)
     repeats = 20 if quick else 200
-    simulate(scenario)  # warm the integrator caches
-    t_pl, x_pl = replay_planar_solve_ivp(scenario)
-    err_pl = _closed_form_error(scenario, t_pl, x_pl)
+    err_ccm = simulate(scenario).geometry_error()  # also warms the integrator caches
+    tols = [TOL * 10.0**k for k in (4, 3, 2, 1, 0)]
+    errors = {}
+    for tol in tols:
+        t_pl, x_pl = replay_planar_solve_ivp(scenario, tol=tol)
+        errors[tol] = _closed_form_error(scenario, t_pl, x_pl)
+    equal = next(tol for tol in tols if errors[tol] <= err_ccm or tol == TOL)
     t_ivp, x_ivp = replay_solve_ivp(scenario)
     err_ivp = _closed_form_error(scenario, t_ivp, x_ivp[:, 0:3])
-    err_ccm = simulate(scenario).geometry_error()
-    tight = next(
-        (tol for tol in (TOL, TOL / 10, TOL / 100, TOL / 1000)
-         if simulate(scenario, abstol=tol, reltol=tol).geometry_error() <= err_pl),
-        TOL / 1000,
-    )  # fmt: skip
-    err_tight = simulate(scenario, abstol=tight, reltol=tight).geometry_error()
     few = max(repeats // 4, 2)
-    sec_pl = _median_time(lambda: replay_planar_solve_ivp(scenario), few) * repeats / few
-    sec_ivp = _median_time(lambda: replay_solve_ivp(scenario), few) * repeats / few
-    sec_ccm = _median_time(lambda: simulate(scenario), repeats)
-    sec_tight = _median_time(lambda: simulate(scenario, abstol=tight, reltol=tight), repeats)
-    rate_pl = repeats / sec_pl
+
+    def per_replays(fn, n):
+        return _median_time(fn, n) * repeats / n
+
+    sec_eq = per_replays(lambda: replay_planar_solve_ivp(scenario, tol=equal), few)
+    sec_pl = per_replays(lambda: replay_planar_solve_ivp(scenario), few)
+    sec_ivp = per_replays(lambda: replay_solve_ivp(scenario), few)
+    sec_ccm = per_replays(lambda: simulate(scenario), repeats)
+    rate_eq = repeats / sec_eq
     note = "Table 1, dt 0.01 s; max error vs closed form"
 
     def row(method, seconds, error, extra=""):
         rate = repeats / seconds
         return {
             "benchmark": "replay", "method": method, "cases": repeats, "seconds": seconds,
-            "rate": rate, "ratio": rate / rate_pl, "note": f"{extra}{note} {error:.2e} m",
+            "rate": rate, "ratio": rate / rate_eq, "note": f"{extra}{note} {error:.2e} m",
         }  # fmt: skip
 
     return [
-        row(f"ccm_opt.simulate (cvodes, tol {tight:g})", sec_tight, err_tight, "equal accuracy; "),
         row(f"ccm_opt.simulate (cvodes, tol {TOL:g})", sec_ccm, err_ccm),
-        row(f"solve_ivp DOP853, 3 scalar states (tol {TOL:g})", sec_pl, err_pl, "baseline; "),
+        row(
+            f"solve_ivp DOP853, 3 scalar states (tol {equal:g})",
+            sec_eq,
+            errors[equal],
+            "baseline, equal accuracy; ",
+        ),
+        row(f"solve_ivp DOP853, 3 scalar states (tol {TOL:g})", sec_pl, errors[TOL]),
         row(f"solve_ivp DOP853, 6 numpy states (tol {TOL:g})", sec_ivp, err_ivp),
     ]
 
