@@ -88,7 +88,7 @@ direction at most ``SETTLE_TOL`` rad."""
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise ``a x b`` of two (N, 3) arrays: the formula of
+    """Row-wise ``a x b`` of two arrays of 3-vectors (broadcast): the formula of
     :data:`~ccm_opt.models.kinematics.turn_acceleration` (``omega x v``) written out, without
     the per-call overhead of ``numpy.cross`` or of a mapped CasADi function on every sample."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
@@ -124,9 +124,9 @@ def plane_deviation(position, origin, tangent) -> float:
     p = np.atleast_2d(np.asarray(position, dtype=float)) - np.asarray(origin, dtype=float)
     t = np.asarray(tangent, dtype=float)
     t = t / np.linalg.norm(t)
-    e1 = np.cross(t, [1.0, 0.0, 0.0] if abs(t[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 = _cross(t, np.array([1.0, 0.0, 0.0] if abs(t[0]) < 0.9 else [0.0, 1.0, 0.0]))
     e1 /= np.linalg.norm(e1)
-    e2 = np.cross(t, e1)
+    e2 = _cross(t, e1)
     q = np.stack([p @ e1, p @ e2], axis=1)
     if not np.any(q):
         return 0.0
@@ -371,8 +371,7 @@ class FlightPath:
         acc = _cross(self.turn_rate, self.velocity)  # Eq. 3.6 (turn_acceleration), per row
         tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
         side = plane_frame(self.scenario)[1]
-        normal = np.cross(tangent, side)
-        toward = _cross(np.broadcast_to(normal, self.velocity.shape), self.velocity)
+        toward = _cross(_cross(tangent, side), self.velocity)
         sign = np.where(np.einsum("ij,ij->i", acc, toward) < 0, -1.0, 1.0)
         return sign * np.linalg.norm(acc, axis=1)
 
@@ -504,13 +503,13 @@ class FlightPath:
             after = np.flatnonzero((self.region == 4) & (self.t >= t_rej))[0]
             v = self.velocity[after]
             # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
-            heading_error = float(math.atan2(np.linalg.norm(np.cross(v, tangent)), v @ tangent))
+            heading_error = float(math.atan2(np.linalg.norm(_cross(v, tangent)), v @ tangent))
         clearance = float(dist[k]) - self.clearance_radius
         tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
         rel = self.position[-1] - np.asarray(self.scenario.start)
         final_offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
         v = self.velocity[-1]
-        final_heading = float(math.atan2(np.linalg.norm(np.cross(v, tangent)), v @ tangent))
+        final_heading = float(math.atan2(np.linalg.norm(_cross(v, tangent)), v @ tangent))
         complete = bool(math.isfinite(t_rej))
         dd = self.scenario.detection_distance
         speed2 = np.einsum("ij,ij->i", self.velocity, self.velocity)
