@@ -29,6 +29,7 @@ bound; :data:`VERIFY_RTOL`), and a path that fails a check is reported as
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 import time
@@ -53,7 +54,14 @@ from ..sim.obstacles import ConstantVelocity, Static, Track, is_moving
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
 from ..sim.trajectory import FlightPath, Trajectory
+from ..sim.vehicles import AnglePointMass, PointMass
 from .transcription import IPOPT_DEFAULTS, MAX_SLOPE, path_samples, solve_local
+from .vehicle import (
+    VehicleOptimum,
+    _vehicle_flight_path,
+    _vehicle_guess,
+    solve_vehicle,
+)
 
 __all__ = [
     "ENCOUNTER_RTOL",
@@ -168,7 +176,13 @@ class OptimalAvoidance:
         Ipopt's statistics (scalars).
     multipliers : dict of ndarray
         Multipliers of the dynamics, the a_lat limit (nodes and midpoints), the clearance
-        samples and the duration bound.
+        samples and the duration bound; for a vehicle model (``vehicle``), of its
+        dynamics, the flown a_lat limit, the command limit, the clearance samples and the
+        end conditions.
+    vehicle : VehicleOptimum or None
+        For a vehicle whose dynamics are not the ideal point mass, the optimum planned for
+        its model (:mod:`~ccm_opt.ocp.vehicle`): the model's states at the mesh nodes, the
+        command, the states re-flown; None for the ideal point mass.
 
     Notes
     -----
@@ -200,6 +214,7 @@ class OptimalAvoidance:
     solves: int
     stats: dict
     multipliers: dict
+    vehicle: VehicleOptimum | None = None
 
     @property
     def clearance(self) -> float:
@@ -737,6 +752,138 @@ def _moving_encounter(scenario: Scenario, max_slope: float) -> dict:
     }  # fmt: skip
 
 
+def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
+                       ccm, progress, options) -> OptimalAvoidance:  # fmt: skip
+    """:func:`optimal_avoidance` for a vehicle whose dynamics are not the ideal point mass: the
+    time-domain transcription of its model (:mod:`~ccm_opt.ocp.vehicle`), the margin brought
+    to its fixed point and the solution checked re-flown, as for the point mass."""
+    model = scenario.vehicle.dynamics
+    if model.command_size != 3:
+        raise InvalidParameterError("vehicle.dynamics", model, "the vehicle transcription "
+                                    "commands a NED acceleration (command_size 3)")  # fmt: skip
+    if not getattr(model, "smooth", True):  # Ipopt needs derivatives of the dynamics
+        raise InvalidParameterError(
+            "vehicle.dynamics", model, "clips its response (a rate or bank limit), which the "
+            "transcription cannot differentiate; its optimum is not computed"
+        )  # fmt: skip
+    if is_moving(scenario.obstacle):
+        raise InvalidParameterError(
+            "scenario.obstacle", scenario.obstacle.motion, "the optimum for a vehicle model "
+            "avoids an obstacle at rest (a moving one: the ideal point mass only)"
+        )  # fmt: skip
+    ccm = simulate(scenario) if ccm is None else ccm
+    # the encounter of the ideal point mass: the same detection point, and the rejoin point
+    # where its CCM maneuver (flown exactly) regains the line, so that the optimum for the
+    # vehicle and the point mass's solve for the same end point
+    ideal = scenario.replace(
+        vehicle=dataclasses.replace(scenario.vehicle, dynamics=PointMass()), radius_solution=None
+    )  # the radius kept, as sized for the vehicle
+    exact = simulate(ideal)
+    t_det, t_rej = exact.event_time(1), exact.event_time(4)
+    if exact.plan is None or not exact.plan.needed or not math.isfinite(t_rej):
+        raise InvalidParameterError(
+            "scenario", scenario.name or scenario, "its CCM replay has no complete maneuver"
+        )
+    speed, r_obs, a_max = scenario.speed, scenario.obstacle.radius, scenario.vehicle.a_max
+    frame, origin = _frame(exact.plan), np.asarray(exact.plan.detection_point, dtype=float)
+    end = exact.position[np.searchsorted(exact.t, t_rej)]
+    length = float((end - origin) @ frame[0])
+    center = np.asarray(scenario.obstacle.center, dtype=float)
+    x0 = model.initial_state(origin, speed * frame[0])
+    dims, n, n_sub = (1 if space == "plane" else 2), n_intervals, clearance_samples
+    ref = ccm  # warm_start="ccm": the CCM replay of this vehicle, from detection to its rejoin
+    if warm_start == "cold":  # the ideal point mass's optimum, which knows nothing of CCM
+        pm = optimal_avoidance(ideal, n_intervals=n, space=space, clearance_samples=n_sub,
+                               max_duration=None if math.isinf(t_max) else t_max, ccm=exact,
+                               **options)  # fmt: skip
+        ref = ccm if pm.trajectory is None else pm.trajectory
+    inside = (ref.region >= 1) & (ref.region <= 3)
+    t0 = ref.t[inside][0]
+    guess = _vehicle_guess(model, x0, ref.t[inside] - t0, ref.position[inside],
+                           ref.velocity[inside],
+                           np.cross(ref.turn_rate[inside], ref.velocity[inside]), n)  # fmt: skip
+    kappa = a_max / speed**2 if math.isfinite(a_max) else 1.0 / r_obs if r_obs > 0 else 0.0
+    margin = clearance_margin(speed * guess["t"][-1] / (n * n_sub), 0.0, kappa, r_obs)
+    need, solve_time, iterations, solves, consistent = math.nan, 0.0, 0, 0, False
+    bar = tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)", disable=not progress)
+    with bar:
+        while True:
+            t_start = time.perf_counter()
+            sol = solve_vehicle(model, x0, frame, length, center, r_obs + margin, a_max, dims,
+                                guess, n, n_sub, t_max, options,
+                                progress=bar if progress else None)  # fmt: skip
+            solve_time += time.perf_counter() - t_start
+            iterations, solves = iterations + sol["iterations"], solves + 1
+            if not sol["success"]:
+                need = math.nan
+                break
+            spacing = sol["speed_max"] * float(np.max(np.diff(sol["t"]))) / n_sub
+            need = clearance_margin(spacing, 0.0, sol["curvature_max"], r_obs)
+            consistent = need <= margin <= need * (1.0 + MARGIN_RTOL)
+            if consistent or solves == MARGIN_SOLVES:
+                break
+            margin, guess = need * (1.0 + 0.5 * MARGIN_RTOL), sol["guess"]
+    common = dict(ccm=ccm, n_intervals=n, warm_start=warm_start, iterations=iterations,
+                  solve_time=solve_time, margin=margin, margin_needed=need, solves=solves,
+                  stats=sol["stats"], multipliers={k[4:]: v for k, v in sol.items()
+                                                   if k.startswith("lam_")})  # fmt: skip
+    if not sol["success"]:
+        nan = math.nan
+        return OptimalAvoidance(trajectory=None, feasible=False, status=sol["status"],
+                                detail="", energy=nan, duration=nan, path_length=nan,
+                                peak_a_lat=nan, min_distance=nan,
+                                resimulated_min_distance=nan, rejoin_error=nan,
+                                rejoin_heading_error=nan, **common)  # fmt: skip
+    traj, nodes, flown, resim_energy = _vehicle_flight_path(
+        model, scenario, ccm, frame, x0, t_det, sol["command"], sol["t"], a_max
+    )
+    inside = (traj.region >= 1) & (traj.region <= 3)
+    distance = float(np.min(np.linalg.norm(sol["dense"] - center, axis=1)))
+    resim_distance = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
+    target = origin + length * frame[0]
+    v_end = flown[-1, 3:6]
+    rejoin = float(np.linalg.norm(flown[-1, 0:3] - target))
+    heading = float(math.atan2(np.linalg.norm(np.cross(v_end, frame[0])), v_end @ frame[0]))
+    state_error = float(np.max(np.linalg.norm(nodes[:, 0:3] - sol["states"][:, 0:3], axis=1)))
+    tol = VERIFY_RTOL * length
+    checks = [
+        (distance >= r_obs - tol, f"passes {distance:.6g} m from the obstacle center, inside "
+         f"its radius {r_obs:.6g} m"),
+        (resim_distance >= r_obs - tol, f"re-flown, passes {resim_distance:.6g} m from the "
+         f"obstacle center, inside its radius {r_obs:.6g} m"),
+        (traj.a_lat_peak <= a_max * (1 + VERIFY_RTOL), f"peak flown a_lat "
+         f"{traj.a_lat_peak:.6g} m/s^2 > a_max {a_max:.6g} m/s^2"),
+        (rejoin <= tol, f"re-flown, ends {rejoin:.3g} m from the rejoin point"),
+        (heading <= 1e-6, f"re-flown, ends {heading:.3g} rad off the commanded direction"),
+        (state_error <= tol, f"re-flown, the states at the nodes are {state_error:.3g} m "
+         "from the transcription's"),
+        (sol["duration"] <= t_max * (1 + VERIFY_RTOL), f"duration {sol['duration']:.6g} s > "
+         f"max_duration {t_max:.6g} s"),
+    ]  # fmt: skip
+    failed = "; ".join(text for ok, text in checks if not ok)
+    status = "Constraints_Violated" if failed else sol["status"]
+    if not consistent:
+        note = (f"after {solves} solves the clearance margin imposed, {margin:.6g} m, and the "
+                f"margin the solution needs, {need:.6g} m, differ by more than MARGIN_RTOL "
+                f"{MARGIN_RTOL:g}")  # fmt: skip
+        status = status if failed else "Margin_Not_Converged"
+        failed = f"{failed}; {note}" if failed else note
+    optimum = VehicleOptimum(model=model, t=sol["t"], states=sol["states"],
+                             command=sol["command"], resimulated_states=nodes,
+                             state_error=state_error, resimulated_energy=resim_energy,
+                             regularization=sol["regularization"])  # fmt: skip
+    t_flown = np.append(0.0, sol["t"][:-1, None] + np.diff(sol["t"])[:, None]
+                        * np.arange(1, 17) / 16).ravel()  # fmt: skip
+    path_length = float(np.trapezoid(np.linalg.norm(flown[:, 3:6], axis=1), t_flown))
+    return OptimalAvoidance(
+        trajectory=traj, feasible=not failed, status=status, detail=failed,
+        energy=sol["energy"], duration=sol["duration"], path_length=path_length,
+        peak_a_lat=traj.a_lat_peak, min_distance=distance,
+        resimulated_min_distance=resim_distance, rejoin_error=rejoin,
+        rejoin_heading_error=heading, vehicle=optimum, **common,
+    )  # fmt: skip
+
+
 def optimal_avoidance(
     scenario: Scenario,
     n_intervals: int = 40,
@@ -795,7 +942,9 @@ def optimal_avoidance(
     InvalidParameterError
         For a bad argument, a ``ccm`` that is not a CCM replay of this encounter, an Ipopt
         option value Ipopt rejects, or a scenario whose CCM replay has no complete maneuver
-        (no obstacle on the way: nothing to avoid).
+        (no obstacle on the way: nothing to avoid); for a vehicle model (Notes), a moving
+        obstacle (``scenario.obstacle``) or a model not commanded by an acceleration
+        (``vehicle.dynamics``).
     TypeError
         For a keyword that is neither a parameter nor an Ipopt option, before any work.
 
@@ -846,6 +995,18 @@ def optimal_avoidance(
     that sweeps the line) leaves Ipopt without a path: its status, with ``detail`` naming the
     limit. A zero velocity is an obstacle at rest: today's problem, exactly.
 
+    A vehicle whose dynamics are not the ideal point mass (``scenario.vehicle.dynamics``: a
+    lag, a bank-to-turn model, :class:`~ccm_opt.sim.dynamics.GravityPointMass`) is planned
+    for with its own model (:mod:`~ccm_opt.ocp.vehicle`: a time-domain collocation whose state
+    is the model's and whose control is the command), between the detection and rejoin
+    points of the ideal point mass's CCM replay (the same track length, so that the two
+    optima compare), ending there on the line, in the commanded direction, its own states
+    at rest; the cost is the flown ``integral |a_lat|**2 dt``, what the replay measures. The
+    ``"cold"`` start is then the point mass's optimum, ``"ccm"`` the vehicle's CCM replay
+    (``ccm``); the result's ``vehicle`` holds the model's states and the command, and the
+    checks add the re-flown states at the nodes (within :data:`VERIFY_RTOL` of the track
+    length of the transcribed ones). An obstacle that moves is refused for such a vehicle.
+
     ``feasible`` is judged on the path, not on Ipopt's status alone: a converged path must
     clear the obstacle on its dense samples and when re-flown, keep ``|a_lat| <= a_max``,
     end on the rejoin point with the commanded direction and meet ``max_duration``, each to
@@ -864,6 +1025,9 @@ def optimal_avoidance(
         "optimal_avoidance", scenario, n_intervals, warm_start, space, max_duration,
         clearance_samples, ccm, progress, ipopt_options,
     )  # fmt: skip
+    if not isinstance(scenario.vehicle.dynamics, PointMass | AnglePointMass):
+        return _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max,
+                                  clearance_samples, ccm, progress, options)  # fmt: skip
     ccm = simulate(scenario) if ccm is None else ccm
     speed, r_obs = scenario.speed, scenario.obstacle.radius
     a_max = scenario.vehicle.a_max

@@ -384,6 +384,9 @@ class JerkLimited(_LateralResponse):
         9.
     command_size : int
         3 (the acceleration).
+    smooth : bool
+        False: the response is clipped, so it has no derivatives where a limit binds; the
+        optimal trajectory (:func:`~ccm_opt.optimal_avoidance`) is not computed for it.
 
     Raises
     ------
@@ -423,6 +426,7 @@ class JerkLimited(_LateralResponse):
     tau: float
 
     name: ClassVar[str] = "jerk_limited"
+    smooth: ClassVar[bool] = False  # its response is clipped: not differentiable
     state_size: ClassVar[int] = 9
 
     def __post_init__(self) -> None:
@@ -499,6 +503,9 @@ class CoordinatedTurn(_LateralResponse):
         7.
     command_size : int
         3 (the acceleration).
+    smooth : bool
+        False: the response is clipped, so it has no derivatives where a limit binds; the
+        optimal trajectory (:func:`~ccm_opt.optimal_avoidance`) is not computed for it.
 
     Raises
     ------
@@ -547,6 +554,7 @@ class CoordinatedTurn(_LateralResponse):
     g: float = G0
 
     name: ClassVar[str] = "coordinated_turn"
+    smooth: ClassVar[bool] = False  # its response is clipped: not differentiable
     state_size: ClassVar[int] = 7
 
     def __post_init__(self) -> None:
