@@ -174,3 +174,12 @@ def test_the_command_line_flies_the_margin(capsys):
     assert f"margin     {k.margin:.6g} m planned beyond r_sphere (ok" in out
     assert main(["simulate", "--scenario", "thesis-1", "--keep-sphere"]) == 2
     assert "--keep-sphere" in capsys.readouterr().err
+
+
+def test_a_margin_that_changes_nothing_is_reported_not_divided_by():
+    # Table 2 turns in the vertical plane; a bank-to-turn flies no vertical acceleration, so
+    # no margin moves the flight: the secant's slope is zero
+    s = thesis.scenario(2, vehicle=Vehicle(dynamics=CoordinatedTurn(3.0, 6.0)))
+    for anticipate in (True, False):
+        k = keep_sphere(s, anticipate=anticipate)
+        assert k.status == "Cannot_Keep_Sphere" and k.shortfall > 0.9 * s.r_sphere

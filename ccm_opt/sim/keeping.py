@@ -208,7 +208,7 @@ def keep_sphere(
     >>> s = thesis.scenario(1, vehicle=Vehicle(dynamics=FirstOrderLag(0.05)))
     >>> k = keep_sphere(s)
     >>> k.status, round(k.margin, 4), abs(k.min_distance - s.r_sphere) < 1e-7 * s.r_sphere
-    ('ok', 0.0827, True)
+    ('ok', 0.0829, True)
     """
     scenario.single_obstacle("keep_sphere")
     if is_moving(scenario.obstacle):
@@ -274,7 +274,7 @@ def keep_sphere(
         f = d - radius
         if arcs and abs(f) <= rtol * radius:
             return result(trial, "ok")
-        if not arcs or f < f_lo:  # beyond the limits, or widening keeps less: of no use
+        if not arcs or f <= f_lo:  # beyond the limits, or widening keeps no more: of no use
             bad = trial
             if bad - lo <= _GIVE_UP * radius:
                 return result(lo, "Cannot_Keep_Sphere")
@@ -284,5 +284,6 @@ def keep_sphere(
             lo, f_lo = trial, f
         else:
             hi = trial
-        trial, prev, f_prev = trial - f * (trial - prev) / (f - f_prev), trial, f
+        step = f * (trial - prev) / (f - f_prev) if f != f_prev else math.inf  # inf: bisect
+        trial, prev, f_prev = trial - step, trial, f
     return result(lo if math.isinf(hi) else hi, "Not_Converged")

@@ -29,7 +29,7 @@ from ..sim.obstacles import is_moving
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
 
-__all__ = ["FLOWN_MEASURES", "FlownDirection", "flown_direction"]
+__all__ = ["FAILED", "FLOWN_MEASURES", "FlownDirection", "flown_direction"]
 
 FLOWN_MEASURES = {
     "lateral_energy": "energy",
