@@ -266,3 +266,234 @@ def test_the_lag_clearance_figure_builds():
         slope = math.log(y[1] / y[0]) / math.log(x[1] / x[0])
         assert slope == pytest.approx(2.0, abs=0.1)
     assert right.get_yscale() == "log"
+
+
+# --- keep_sphere: the least distance against the margin, the flights with and without it ---
+
+LAG = FirstOrderLag(0.05)
+
+
+def _least_distance_by_hand(s, margin, factor=10):
+    """The least sampled distance of the anticipating law with ``margin``, flown ``factor``
+    times finer than keep_sphere's output step (no refinement between samples)."""
+    law = ReactiveGuidance(s, anticipate=True, margin=margin)
+    traj = ccm_opt.simulate(s, guidance=law, dt=s.r_sphere / (500 * factor * s.speed))
+    return float(np.min(np.linalg.norm(traj.position - np.asarray(s.obstacle.center), axis=1)))
+
+
+@pytest.fixture(scope="module")
+def keeping_figure():
+    from ccm_opt.plots import plot_sphere_keeping
+
+    models = {"lag": LAG, "ideal": ccm_opt.PointMass()}
+    return plot_sphere_keeping(FAR, models, margins=(0.0, 1.0, 2.0))
+
+
+def test_the_least_distances_are_the_flights_in_units_of_the_cut(keeping_figure):
+    left = keeping_figure.axes[0]
+    (line,) = _lines(left, "least_distance")
+    (answer,) = _lines(left, "answer")
+    s = FAR.replace(vehicle=ccm_opt.Vehicle(dynamics=LAG))
+    r = s.r_sphere
+    cut = r - _least_distance_by_hand(s, 0.0)
+    assert 0.0 < cut < 0.1  # second order: the anticipating law cuts centimetres in
+    margin = float(answer.get_xdata()[0]) * cut  # keep_sphere's, read back off the figure
+    # d'(m) ~ 1: the margin that keeps the sphere is about the cut
+    assert margin == pytest.approx(cut, rel=0.01)
+    x, y = line.get_xdata(), line.get_ydata()
+    np.testing.assert_allclose(x, [0.0, margin / cut, 2 * margin / cut], rtol=1e-3)
+    for xi, yi in zip(x, y, strict=True):
+        d = _least_distance_by_hand(s, xi * cut)
+        assert yi * cut + r == pytest.approx(d, abs=1e-6 * r)
+    assert abs(float(answer.get_ydata()[0])) * cut < 1e-6 * r  # the sphere kept
+    assert answer.get_marker() == "*"
+    (slope,) = _lines(left, "unit_slope")
+    sx, sy = slope.get_xdata(), slope.get_ydata()
+    np.testing.assert_allclose(sy, np.asarray(sx) - 1.0)  # through (0, -1), slope 1
+
+
+def test_the_ideal_vehicle_is_named_as_kept_without_a_line(keeping_figure):
+    left = keeping_figure.axes[0]
+    (named,) = _lines(left, "kept_as_planned")
+    assert named.get_label().startswith("ideal: kept as planned")
+    assert len(_lines(left, "least_distance")) == len(_lines(left, "answer")) == 1
+
+
+def test_the_right_panel_is_the_distance_flown_near_the_closest_approach(keeping_figure):
+    right = keeping_figure.axes[1]
+    (plain,) = _lines(right, "no_margin")
+    (kept,) = _lines(right, "margin")
+    s = FAR.replace(vehicle=ccm_opt.Vehicle(dynamics=LAG))
+    r = s.r_sphere
+    dt = r / (500 * s.speed)
+    traj = ccm_opt.simulate(s, guidance=ReactiveGuidance(s, anticipate=True), dt=dt)
+    dist = np.linalg.norm(traj.position - np.asarray(s.obstacle.center), axis=1)
+    cut = -float(np.min(plain.get_ydata()))
+    assert cut == pytest.approx(1.0, abs=1e-3)  # the dashed flight reaches -1 cut
+    t0 = traj.t[np.argmin(dist)]
+    near = np.abs(traj.t - t0) <= 0.5 * r / s.speed
+    scale = r - float(dist.min())
+    np.testing.assert_allclose(plain.get_xdata(), traj.t[near] - t0, atol=1e-9)
+    np.testing.assert_allclose(plain.get_ydata(), (dist[near] - r) / scale, rtol=1e-3,
+                               atol=1e-3)  # fmt: skip
+    assert float(np.min(kept.get_ydata())) * scale > -1e-6 * r  # with the margin: kept
+    assert plain.get_linestyle() == "--" and kept.get_linestyle() == "-"
+
+
+def test_a_vehicle_the_margin_cannot_help_is_marked_with_its_shortfall():
+    # rolling at 1 rad/s the coordinated turn is still banking when Table 1's region 1
+    # (5.87 g for 0.87 s) ends; its plan at 2.83 g (n_max 3) is beyond a_max from the start
+    from ccm_opt.plots import plot_sphere_keeping
+
+    turn = ccm_opt.CoordinatedTurn(roll_rate_max=1.0, load_factor_max=3.0)
+    vehicle = ccm_opt.Vehicle(a_max=ccm_opt.G0 * math.sqrt(8.0), dynamics=turn)
+    fig = plot_sphere_keeping(ccm_opt.thesis.scenario(1), [vehicle])
+    (answer,) = _lines(fig.axes[0], "answer")
+    (line,) = _lines(fig.axes[0], "least_distance")
+    assert answer.get_marker() == "X" and "Cannot_Keep_Sphere" in line.get_label()
+    assert "a_max 2.83 g" in line.get_label()
+    assert float(answer.get_xdata()[0]) == 0.0 and float(answer.get_ydata()[0]) == -1.0
+
+
+@pytest.mark.parametrize(
+    ("scenario", "kwargs", "named"),
+    [
+        ("thesis-1", {"models": LAG}, "scenario"),
+        (FAR.replace(obstacle=Obstacle([400, 0, 0], velocity=[-5, 0, 0])), {"models": LAG},
+         "scenario"),
+        (FAR, {"models": []}, "models"),
+        (FAR, {"models": ["lag"]}, "models"),
+        (FAR, {"models": [AnglePointMass()]}, "models"),
+        (FAR, {"models": LAG, "margins": []}, "margins"),
+        (FAR, {"models": LAG, "margins": [0.0, -1.0]}, "margins"),
+        (FAR, {"models": LAG, "margins": "x"}, "margins"),
+        (FAR, {"models": LAG, "path": "figure.txt"}, "path"),
+    ],
+)  # fmt: skip
+def test_plot_sphere_keeping_refuses_bad_input_before_flying(scenario, kwargs, named):
+    from ccm_opt.plots import plot_sphere_keeping
+
+    before = plt.get_fignums()
+    with pytest.raises(InvalidParameterError) as err:
+        plot_sphere_keeping(scenario, **kwargs)
+    assert err.value.parameter == named
+    assert plt.get_fignums() == before
+
+
+# --- flown_direction: the measure against the plane angle, on the vehicle and the ideal ---
+
+GRAVITY = ccm_opt.GravityPointMass(30.0, drag_coefficient=1e-3)
+OFF_PATH = Scenario([0, 0, 0], [30, 0, 0], Obstacle([300, 12, -6]), 50.0, 150.0, plane="3d",
+                    vehicle=ccm_opt.Vehicle(dynamics=GRAVITY))  # fmt: skip
+# the obstacle 12 m right of the path and 6 m above it: turning straight away from it is the
+# plane angle atan2(-12, -6), and the planes flown are those within 90 deg of it
+AWAY = math.degrees(math.atan2(-12.0, -6.0))
+TOL = {"abstol": 1e-12, "reltol": 1e-12}
+
+
+@pytest.fixture(scope="module")
+def direction_figure():
+    from ccm_opt.plots import plot_flown_direction
+    from ccm_opt.studies.direction import flown_direction
+
+    result = flown_direction(OFF_PATH, "duration", grid=8)
+    return result, plot_flown_direction(OFF_PATH, result=result, angles=6)
+
+
+def test_the_curves_are_the_replays_over_the_far_half_circle(direction_figure):
+    _, fig = direction_figure
+    top, bottom = fig.axes
+    (vehicle,) = _lines(top, "vehicle")
+    (ideal,) = _lines(top, "ideal")
+    expected = AWAY - 90.0 + 180.0 * (np.arange(6) + 0.5) / 6
+    np.testing.assert_allclose(vehicle.get_xdata(), expected, atol=1e-9)
+    np.testing.assert_allclose(ideal.get_xdata(), expected, atol=1e-9)
+    point_mass = OFF_PATH.replace(vehicle=ccm_opt.Vehicle())
+    for x, f, f_ideal in zip(expected, vehicle.get_ydata(), ideal.get_ydata(), strict=True):
+        a = math.radians(x)
+        flown = ccm_opt.simulate(OFF_PATH.replace(avoidance=a), **TOL).metrics()
+        assert f == pytest.approx(flown.maneuver_duration, rel=1e-12)
+        still = ccm_opt.simulate(point_mass.replace(avoidance=a), **TOL).metrics()
+        assert f_ideal == pytest.approx(still.maneuver_duration, rel=1e-12)
+    (c_ideal,) = _lines(bottom, "ideal")
+    # the ideal point mass flies the three arcs on the sphere: no clearance lost on any plane
+    assert np.max(np.abs(c_ideal.get_ydata())) < 1e-6
+
+
+def test_the_marks_are_the_result_and_the_fixed_choices_at_the_angles_flown(direction_figure):
+    result, fig = direction_figure
+    top, bottom = fig.axes
+    (best,) = _lines(top, "flown_optimum")
+    assert float(best.get_ydata()[0]) == result.value
+    x_best = float(best.get_xdata()[0])
+    assert math.remainder(math.radians(x_best) - result.angle, 2 * math.pi) == pytest.approx(0)
+    assert AWAY - 90.0 <= x_best <= AWAY + 90.0
+    (c_best,) = _lines(bottom, "flown_optimum")
+    assert float(c_best.get_ydata()[0]) == result.clearance
+    (ideal,) = _lines(top, "ideal_optimum")
+    assert float(ideal.get_ydata()[0]) == result.choices["ideal"]
+    (choices,) = _lines(top, "choices")
+    # off the path theta and theta + pi fly the same maneuver, to the obstacle's far side
+    # (down and left of it): up flies as down (-180 deg here), right as left (-90 deg)
+    np.testing.assert_allclose(choices.get_xdata(), [-180.0, -90.0, -180.0, -90.0, AWAY],
+                               atol=1e-6)  # fmt: skip
+    np.testing.assert_array_equal(
+        choices.get_ydata(), [result.choices[k] for k in ("up", "right", "down", "left", "away")]
+    )
+    names = sorted(t.get_text() for t in top.texts)
+    assert names == ["away", "right = left", "up = down"]
+    # the ideal optimum off the path turns straight away from the offset (optimal_direction)
+    assert float(ideal.get_xdata()[0]) == pytest.approx(AWAY, abs=1e-4)
+
+
+def test_the_ideal_point_mass_mark_is_its_own_replay(direction_figure):
+    result, fig = direction_figure
+    (mark,) = _lines(fig.axes[0], "ideal_optimum_point_mass")
+    flown = ccm_opt.simulate(
+        OFF_PATH.replace(vehicle=ccm_opt.Vehicle(), avoidance=result.ideal.angle), **TOL
+    )
+    assert float(mark.get_ydata()[0]) == pytest.approx(flown.metrics().maneuver_duration,
+                                                       rel=1e-12)  # fmt: skip
+    # and it is optimal_direction's value of the ideal geometry, by another method
+    assert float(mark.get_ydata()[0]) == pytest.approx(result.ideal.value, rel=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("args", "kwargs", "named"),
+    [
+        (("x",), {}, "scenario"),
+        ((FAR,), {}, "scenario"),
+        ((OFF_PATH, "comfort"), {}, "measure"),
+        ((OFF_PATH,), {"result": "no"}, "result"),
+        ((OFF_PATH,), {"angles": 3}, "angles"),
+        ((OFF_PATH,), {"guidance": None}, "guidance"),
+        ((OFF_PATH,), {"form": "thesis"}, "form"),
+        ((OFF_PATH,), {"path": "figure.txt"}, "path"),
+    ],
+)
+def test_plot_flown_direction_refuses_bad_input_before_flying(args, kwargs, named):
+    from ccm_opt.plots import plot_flown_direction
+
+    before = plt.get_fignums()
+    with pytest.raises(InvalidParameterError) as err:
+        plot_flown_direction(*args, **kwargs)
+    assert err.value.parameter == named
+    assert plt.get_fignums() == before
+
+
+def test_a_result_of_another_measure_is_refused(direction_figure):
+    from ccm_opt.plots import plot_flown_direction
+
+    result, _ = direction_figure
+    with pytest.raises(InvalidParameterError) as err:
+        plot_flown_direction(OFF_PATH, "lateral_energy", result=result)
+    assert err.value.parameter == "result"
+
+
+@pytest.mark.parametrize("name", ["sphere_keeping", "flown_direction"])
+def test_the_new_figures_of_the_set_build(name):
+    builder, description = FIGURES[name]
+    fig = builder()
+    gids = {ln.get_gid() for ax in fig.axes for ln in ax.get_lines()}
+    assert ("answer" if name == "sphere_keeping" else "flown_optimum") in gids
+    assert description

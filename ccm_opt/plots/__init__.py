@@ -8,8 +8,8 @@
   intruder needs.
 - :mod:`~ccm_opt.plots.clutter`: a flight through a field of obstacles, and a study over
   random fields.
-- :mod:`~ccm_opt.plots.dynamics`: the maneuver flown by vehicles that lag, and the clearance
-  they lose.
+- :mod:`~ccm_opt.plots.dynamics`: the maneuver flown by vehicles that lag, the clearance
+  they lose, the planning margin that keeps the sphere, and the plane chosen on the flight.
 - :mod:`~ccm_opt.plots.figure_set`: :data:`FIGURES` and :func:`write_figures`.
 - :mod:`~ccm_opt.plots.style`: the colors and frames every figure shares.
 
@@ -17,7 +17,12 @@ matplotlib is imported when a figure is drawn, not when this package is imported
 """
 
 from .clutter import field_footprints, plot_field, plot_field_study
-from .dynamics import plot_lag_study, plot_lagged_replay
+from .dynamics import (
+    plot_flown_direction,
+    plot_lag_study,
+    plot_lagged_replay,
+    plot_sphere_keeping,
+)
 from .encounters import plot_detection_range, plot_intruder_encounter
 from .figure_set import FIGURES, write_figures
 from .optimization import (
@@ -64,6 +69,7 @@ __all__ = [
     "plot_experiment_vs_ipopt",
     "plot_field",
     "plot_field_study",
+    "plot_flown_direction",
     "plot_intruder_encounter",
     "plot_joint_landscape",
     "plot_lag_study",
@@ -74,6 +80,7 @@ __all__ = [
     "plot_radius_optimization",
     "plot_replay",
     "plot_speed_study",
+    "plot_sphere_keeping",
     "plot_sweep_heatmap",
     "plot_time_histories",
     "plot_time_histories_3d",

@@ -5,7 +5,11 @@ a first-order lag costs, against ``tau V / R_sphere``, beside its first-order pr
 ``V tau sin(chi1)`` (:data:`~ccm_opt.models.lag.lag_clearance_loss`), and what is left with
 the anticipating law (or the time lost). :func:`plot_lagged_replay` draws the flights
 themselves: the ideal point mass and each vehicle model, with the plain and the anticipating
-law, in the plane of the maneuver and as clearance over time.
+law, in the plane of the maneuver and as clearance over time. :func:`plot_sphere_keeping` draws
+:func:`~ccm_opt.sim.keeping.keep_sphere`: the least distance flown against the planning margin,
+and the flights with and without it. :func:`plot_flown_direction` draws
+:func:`~ccm_opt.studies.direction.flown_direction`: the flown measure and clearance against the
+avoidance plane's angle, for the vehicle and for the ideal point mass.
 
 Coordinates are those of :func:`~ccm_opt.plots.style.track` (along-track and cross-track from
 the start); lengths in m, times in s. matplotlib is imported when a figure is drawn.
@@ -14,21 +18,32 @@ the start); lengths in m, times in s. matplotlib is imported when a figure is dr
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
 
-from .._validation import check_output_path
+from .._validation import check_output_path, whole_number
 from ..errors import InvalidParameterError
+from ..models.frames import flight_frame
+from ..models.geometry import G0
 from ..sim.guidance.planar import ReactiveGuidance
+from ..sim.keeping import flown_min_distance, keep_sphere
 from ..sim.obstacles import is_moving
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
-from ..sim.vehicles import PointMass, VehicleDynamics
+from ..sim.vehicles import PointMass, Vehicle, VehicleDynamics
+from ..studies.direction import FAILED, FLOWN_MEASURES, FlownDirection, flown_direction
 from .style import family_colors, figure, frame_maneuvers, track, track_circle, track_labels
 
-__all__ = ["model_label", "plot_lag_study", "plot_lagged_replay"]
+__all__ = [
+    "model_label",
+    "plot_flown_direction",
+    "plot_lag_study",
+    "plot_lagged_replay",
+    "plot_sphere_keeping",
+]
 
 _IMAGE_SUFFIXES = (".png", ".pdf", ".svg")
 _STUDY_COLUMNS = ("scenario", "tau_v_over_r", "clearance_loss", "relative_loss",
@@ -345,6 +360,396 @@ def plot_lagged_replay(scenario, models, path=None):
              title="clearance near the maneuver")  # fmt: skip
     ax_c.grid(alpha=0.3)
     ax_c.legend(fontsize=7, loc="upper center")
+    if out is not None:
+        fig.savefig(out, dpi=120)
+    return fig
+
+
+_MARGIN_FRACTIONS = (0.0, 0.5, 1.0, 1.5)
+
+
+def _vehicles(scenario, models) -> dict:
+    """Label -> the vehicle flown: the scenario's with each model, or a Vehicle as given."""
+    if isinstance(models, Mapping):
+        pairs = [(str(k), m) for k, m in models.items()]
+    elif isinstance(models, VehicleDynamics | Vehicle):
+        pairs = [(None, models)]
+    elif isinstance(models, list | tuple):
+        pairs = [(None, m) for m in models]
+    else:
+        raise InvalidParameterError(
+            "models", models, "must be a vehicle model or a Vehicle, a sequence or a mapping"
+        )
+    if not pairs:
+        raise InvalidParameterError("models", models, "needs at least one vehicle model")
+    chosen = {}
+    for label, m in pairs:
+        if isinstance(m, Vehicle):
+            vehicle = m
+        elif isinstance(m, VehicleDynamics):
+            vehicle = dataclasses.replace(scenario.vehicle, dynamics=m)
+        else:
+            raise InvalidParameterError("models", label or m, "must be a VehicleDynamics or "
+                                        "a Vehicle")  # fmt: skip
+        if vehicle.dynamics.command_size != 3:
+            raise InvalidParameterError(
+                "models", label or vehicle.dynamics, "must take an acceleration (3)"
+            )
+        if label is None:
+            label = model_label(vehicle.dynamics)
+            if isinstance(m, Vehicle) and math.isfinite(vehicle.a_max):
+                label += f", a_max {vehicle.a_max / G0:.3g} g"
+        chosen[label] = vehicle
+    return chosen
+
+
+def _fractions(margins) -> np.ndarray:
+    try:
+        values = np.asarray(margins, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError("margins", margins, "must be numbers") from None
+    if values.ndim != 1 or values.size == 0 or not (np.isfinite(values) & (values >= 0)).all():
+        raise InvalidParameterError(
+            "margins", margins, "must be a non-empty sequence of finite numbers >= 0"
+        )
+    return np.unique(values)
+
+
+def plot_sphere_keeping(scenario, models, margins=_MARGIN_FRACTIONS, *, anticipate=True,
+                        path=None):  # fmt: skip
+    """The planning margin that keeps the sphere, for each vehicle, and the flights with it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A single static obstacle (``r_sphere`` numeric or ``"optimal"``), in any plane.
+    models : VehicleDynamics or Vehicle, sequence or mapping of str to them
+        The vehicles: a model is flown on the scenario's vehicle (its ``a_max``), a
+        :class:`~ccm_opt.sim.vehicles.Vehicle` as it is (a model with its own ``a_max``); a
+        mapping gives their labels (default :func:`model_label`).
+    margins : sequence of float, default (0, 0.5, 1, 1.5)
+        The margins flown on the left, as fractions of each vehicle's
+        :func:`~ccm_opt.sim.keeping.keep_sphere` margin (>= 0).
+    anticipate : bool, default True
+        Fly the anticipating law (``ReactiveGuidance(..., anticipate=True)``), as
+        :func:`~ccm_opt.sim.keeping.keep_sphere` does by default; False the thesis's.
+    path : str or Path, optional
+        Image file (.png, .pdf or .svg) to save the figure to.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels, a color per vehicle, in units of each vehicle's ``cut``, the depth
+        ``r_sphere - d(0)`` the law flies into the sphere without a margin
+        (:func:`~ccm_opt.sim.keeping.flown_min_distance`). Left: ``(d(m) - r_sphere) / cut``
+        against ``m / cut`` for the margins flown (gid ``"least_distance"``), the line
+        ``d'(m) = 1`` through ``(0, -1)`` (gid ``"unit_slope"``) and keep_sphere's answer
+        (gid ``"answer"``: a star where the sphere is kept, a cross where it cannot be). Right:
+        ``(|p - c| - r_sphere) / cut`` near the closest approach, without the margin
+        (dashed, gid ``"no_margin"``) and with keep_sphere's (solid, gid ``"margin"``). A
+        vehicle that keeps the sphere as planned (keep_sphere's margin 0, status ``"ok"``)
+        is named in the legend only (gid ``"kept_as_planned"``).
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``scenario`` for something that is not a scenario with one static obstacle;
+        ``models`` for no model, or one that is not a vehicle model taking an acceleration;
+        ``margins`` for an empty sequence or one with a negative or non-finite fraction;
+        ``path`` for a file that cannot be written (all before any replay); and every check
+        of :func:`~ccm_opt.sim.keeping.keep_sphere`.
+
+    Notes
+    -----
+    With ``d(m)`` the least distance kept when the law plans on ``r_sphere + m``, widening
+    the plan moves the maneuver outwards by about as much: ``d(m) ~ d(0) + m``, so the
+    margin that keeps the sphere is about the cut, ``m* ~ r_sphere - d(0)``
+    (:func:`~ccm_opt.sim.keeping.keep_sphere`, Notes). In units of the cut every vehicle
+    for which that holds lies on the line ``y = x - 1`` on the left and crosses zero near
+    ``x = 1``; a vehicle the margin cannot help (a roll too slow for Table 1's 5.87 g within
+    0.87 s, a plan beyond ``a_max``) stays near ``y = -1``.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from ccm_opt import FirstOrderLag, thesis
+    >>> from ccm_opt.plots.dynamics import plot_sphere_keeping
+    >>> fig = plot_sphere_keeping(thesis.scenario(1), [FirstOrderLag(0.05)])
+    >>> (answer,) = [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "answer"]
+    >>> x, y = float(answer.get_xdata()[0]), float(answer.get_ydata()[0])
+    >>> round(x, 2), abs(y) < 1e-6  # the margin is the cut, and the sphere is kept
+    (1.0, True)
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    if scenario.obstacle is None or is_moving(scenario.obstacle):
+        raise InvalidParameterError("scenario", scenario.name, "needs one static obstacle")
+    vehicles = _vehicles(scenario, models)
+    fractions = _fractions(margins)
+    out = _output(path)
+    s = resolve_radius(scenario)
+    r = float(s.r_sphere)
+
+    cases = {}
+    for label, vehicle in vehicles.items():
+        sv = s.replace(vehicle=vehicle)
+        kept = keep_sphere(sv, anticipate=anticipate)
+        dt = float(np.median(np.diff(kept.trajectory.t)))  # keep_sphere's output step
+
+        def fly(margin, sv=sv, dt=dt):
+            law = ReactiveGuidance(sv, anticipate=anticipate, margin=margin)
+            return simulate(sv, guidance=law, dt=dt)
+
+        plain = kept.trajectory if kept.margin == 0.0 else fly(0.0)
+        cut = r - flown_min_distance(plain)
+        flown = [(f * kept.margin, plain if f * kept.margin == 0.0 else fly(f * kept.margin))
+                 for f in fractions] if kept.margin > 0 else [(0.0, plain)]  # fmt: skip
+        cases[label] = (kept, plain, cut, [(m, flown_min_distance(t)) for m, t in flown])
+
+    fig = figure((13, 5))
+    ax_d, ax_t = fig.subplots(1, 2)
+    x_top, lows = 1.0, [-1.0]
+    for (label, (kept, plain, cut, grid)), color in zip(cases.items(),
+                                                        family_colors(len(cases)),
+                                                        strict=True):  # fmt: skip
+        if kept.kept and kept.margin == 0.0:  # nothing to close: no cut to scale by
+            ax_d.plot([], [], " ", gid="kept_as_planned",
+                      label=f"{label}: kept as planned (least distance "
+                            f"{flown_min_distance(plain):.6g} m)")  # fmt: skip
+            continue
+        m, d = (np.array(v) for v in zip(*grid, strict=True))
+        ax_d.plot(m / cut, (d - r) / cut, "o-", color=color, ms=4, lw=1.2,
+                  gid="least_distance",
+                  label=f"{label}: cut {cut:.3g} m, margin {kept.margin:.3g} m "
+                        f"({kept.status}, {kept.iterations} replays)")  # fmt: skip
+        ok = kept.status == "ok"
+        ax_d.plot([kept.margin / cut], [(kept.min_distance - r) / cut], "*" if ok else "X",
+                  color=color, ms=13 if ok else 10, mec="k", mew=0.6, ls="none",
+                  gid="answer")  # fmt: skip
+        x_top = max(x_top, float(np.max(m / cut)))
+        t0 = float(plain.t[np.argmin(plain.obstacle_distance)])
+        window = 0.5 * r / s.speed
+        for traj, ls, gid, what in ((plain, "--", "no_margin", "no margin"),
+                                    (kept.trajectory, "-", "margin",
+                                     f"margin {kept.margin:.3g} m")):  # fmt: skip
+            near = np.abs(traj.t - t0) <= window
+            y = (traj.obstacle_distance[near] - r) / cut
+            ax_t.plot(traj.t[near] - t0, y, color=color, ls=ls, lw=1.3, gid=gid,
+                      label=f"{label}, {what}")  # fmt: skip
+            if y.size:
+                lows.append(float(y.min()))
+    ax_d.plot([0.0, x_top], [-1.0, x_top - 1.0], color="0.5", lw=1, ls=":", gid="unit_slope",
+              label="d'(m) = 1: the margin equals the cut")  # fmt: skip
+    law = "anticipating law" if anticipate else "thesis's law"
+    for ax in (ax_d, ax_t):
+        ax.axhline(0.0, color="k", lw=0.6)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    ax_d.set(xlabel="planning margin / cut [-]", ylabel="(least distance - r_sphere) / cut [-]",
+             title=f"{s.name or 'scenario'}: the margin by shooting ({law})")  # fmt: skip
+    ax_t.set_ylim(min(lows) - 0.15, 1.0)
+    ax_t.set(xlabel="time from the closest approach without margin [s]",
+             ylabel="(|p - c| - r_sphere) / cut [-]",
+             title="near the closest approach: without and with the margin")  # fmt: skip
+    if out is not None:
+        fig.savefig(out, dpi=120)
+    return fig
+
+
+_MEASURE_UNITS = {"lateral_energy": "m^2/s^3", "potential_energy": "J/kg",
+                  "kinetic_energy_lost": "J/kg", "duration": "s"}  # fmt: skip
+_REPLAY_TOL = {"abstol": 1e-12, "reltol": 1e-12}  # flown_direction's: the same replays
+_FIXED_CHOICES = (("up", 0.0), ("right", math.pi / 2), ("down", math.pi),
+                  ("left", -math.pi / 2), ("away", "away"))  # fmt: skip
+_ON_PATH = 1e-9  # relative offset below which the obstacle is on the path (flown_direction's)
+
+
+def _flown_angle(traj, right, up, commanded) -> float:
+    """The plane angle the replay flew, from its plan's avoidance direction."""
+    plan = traj.plan
+    n = None if plan is None else getattr(plan, "avoid_direction", None)
+    if n is None:
+        return math.nan if isinstance(commanded, str) else float(commanded)
+    n = np.asarray(n, dtype=float)
+    return math.atan2(float(n @ right), float(n @ up))
+
+
+def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path=None,
+                         **simulate_kw):  # fmt: skip
+    """The flown measure against the avoidance plane's angle, for the vehicle and the ideal.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A 3D single-obstacle encounter (``plane="3d"``, a static obstacle), whose
+        ``vehicle.dynamics`` is flown, as in
+        :func:`~ccm_opt.studies.direction.flown_direction`.
+    measure : str, optional
+        A key of :data:`~ccm_opt.studies.direction.FLOWN_MEASURES`; default the
+        ``result``'s, else ``"lateral_energy"``.
+    result : FlownDirection, optional
+        :func:`~ccm_opt.studies.direction.flown_direction` of this scenario and measure, if
+        computed already (it is computed otherwise).
+    angles : int, default 36
+        Planes flown for the curves (at least 4): over the half circle of directions that
+        turn away from an obstacle off the path, over the whole circle for one on it.
+    path : str or Path, optional
+        Image file (.png, .pdf or .svg) to save the figure to.
+    **simulate_kw
+        Passed to :func:`~ccm_opt.sim.replay.simulate` for every replay (and to
+        flown_direction); ``abstol`` and ``reltol`` default to 1e-12, as there.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels against the plane angle flown ``theta`` [deg] (0 up, 90 right). Top: the
+        measure flown on the vehicle (gid ``"vehicle"``) and on the ideal point mass (dashed,
+        gid ``"ideal"``), NaN where a replay failed; the flown optimum (gid
+        ``"flown_optimum"``), the ideal optimum of
+        :func:`~ccm_opt.optimize.direction.optimal_direction` flown on the vehicle (gid
+        ``"ideal_optimum"``) and on the point mass (gid ``"ideal_optimum_point_mass"``), and
+        the fixed choices up, right, down, left and away flown on the vehicle (gid
+        ``"choices"``, each named; choices that fly the same maneuver share a name,
+        ``"up = down"``). Bottom: the clearance to the avoidance sphere of the same
+        replays (negative inside it), with the flown optimum's.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``scenario`` (not a scenario, or not a 3D one with one static obstacle),
+        ``measure``, ``result`` (not a FlownDirection, or of another measure), ``angles``
+        (below 4), ``guidance`` or ``form`` (the law is the geometric one of each plane) or
+        ``path``, before any replay; and every check of flown_direction.
+
+    Notes
+    -----
+    Off the path the replay turns to the obstacle's far side: ``theta`` and ``theta + pi``
+    fly the same maneuver, and the planes flown are those within 90 deg of turning straight
+    away from the obstacle's offset ``q`` (``theta_away = atan2(-q . right, -q . up)``).
+    Each point is drawn at the angle the replay flew (its plan's avoidance direction), so a
+    fixed choice such as ``"up"`` sits where its far side is. On the ideal point mass the
+    replay flies the geometry of Eq. 4.8 and the dashed curve is the ideal measure; on a
+    vehicle with gravity the same turn-rate command ``a = omega x v`` flies an arc of
+    radius ``V / |omega|``, tighter where a climb slows the vehicle, which the clearance
+    panel shows.
+
+    Examples
+    --------
+    >>> import matplotlib
+    >>> matplotlib.use("Agg")
+    >>> from ccm_opt import Obstacle, Scenario
+    >>> from ccm_opt.plots.dynamics import plot_flown_direction
+    >>> s = Scenario([0, 0, 0], [30, 0, 0], Obstacle([300, 12, -6]), 50.0, 150.0, plane="3d")
+    >>> fig = plot_flown_direction(s, angles=8)
+    >>> sorted({ln.get_gid() for ln in fig.axes[0].get_lines()} - {None})
+    ['choices', 'flown_optimum', 'ideal', 'ideal_optimum', 'ideal_optimum_point_mass', 'vehicle']
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    if scenario.plane != "3d" or scenario.obstacle is None or is_moving(scenario.obstacle):
+        raise InvalidParameterError("scenario", scenario.name or scenario.plane,
+                                    "must be a 3D encounter with one static obstacle")  # fmt: skip
+    if result is not None and not isinstance(result, FlownDirection):
+        raise InvalidParameterError("result", type(result).__name__,
+                                    "must be a FlownDirection (flown_direction)")  # fmt: skip
+    if measure is None:
+        measure = "lateral_energy" if result is None else result.measure
+    if measure not in FLOWN_MEASURES:
+        raise InvalidParameterError("measure", measure, f"must be one of {list(FLOWN_MEASURES)}")
+    if result is not None and result.measure != measure:
+        raise InvalidParameterError("result", result.measure, f"is not of the measure {measure}")
+    angles = whole_number("angles", angles, minimum=4)
+    for key in ("guidance", "form"):
+        if key in simulate_kw:
+            raise InvalidParameterError(key, simulate_kw[key], "the law is the geometric one "
+                                        "of each plane, on the scenario's vehicle")  # fmt: skip
+    out = _output(path)
+    s = resolve_radius(scenario)
+    if result is None:
+        result = flown_direction(s, measure, **simulate_kw)
+    kw = {**_REPLAY_TOL, **simulate_kw}
+    metric = FLOWN_MEASURES[measure]
+    ideal_s = s.replace(vehicle=dataclasses.replace(s.vehicle, dynamics=PointMass()))
+
+    t = np.asarray(s.velocity, dtype=float) / s.speed
+    rel = np.subtract(s.obstacle.center, s.start)
+    q = rel - (rel @ t) * t
+    _, right, up = flight_frame(s.velocity)
+    if float(np.linalg.norm(q)) > _ON_PATH * float(np.linalg.norm(rel)):
+        middle = math.atan2(-float(q @ right), -float(q @ up))
+        thetas = middle - math.pi / 2 + math.pi * (np.arange(angles) + 0.5) / angles
+    else:
+        middle = 0.0
+        thetas = np.linspace(-math.pi, math.pi, angles + 1)
+
+    def fly(case, avoidance):
+        """(angle flown [deg], measure or NaN, clearance) of one replay."""
+        traj = simulate(case.replace(avoidance=avoidance, turn=None), **kw)
+        m = traj.metrics()
+        value = float(getattr(m, metric))
+        if traj.status in FAILED or not m.maneuver_complete or not math.isfinite(value):
+            value = math.nan
+        flown = _flown_angle(traj, right, up, avoidance)
+        x = middle + math.remainder(flown - middle, 2 * math.pi)
+        if not isinstance(avoidance, str) and abs(x - middle) > math.pi - 1e-9:
+            x = float(avoidance)  # on the path: +-180 deg, kept at the end it was asked for
+        return math.degrees(x), value, float(m.clearance)
+
+    fig = figure((10, 8))
+    ax_f, ax_c = fig.subplots(2, 1, sharex=True)
+    vehicle = model_label(s.vehicle.dynamics)
+    for case, gid, style, label in ((s, "vehicle", {"color": "C0", "lw": 1.6}, vehicle),
+                                    (ideal_s, "ideal", {"color": "k", "lw": 1.2, "ls": "--"},
+                                     "ideal point mass")):  # fmt: skip
+        x, f, c = (np.array(v) for v in zip(*(fly(case, float(a)) for a in thetas),
+                                            strict=True))  # fmt: skip
+        order = np.argsort(x, kind="stable")
+        ax_f.plot(x[order], f[order], gid=gid, label=label, **style)
+        ax_c.plot(x[order], c[order], gid=gid, label=label, **style)
+
+    x_best = math.degrees(middle + math.remainder(result.angle - middle, 2 * math.pi))
+    ax_f.plot([x_best], [result.value], "*", color="C3", ms=15, mec="k", mew=0.6,
+              gid="flown_optimum",
+              label=f"flown optimum {x_best:.1f} deg: {result.value:.4g} "
+                    f"({result.flown_status})")  # fmt: skip
+    ax_c.plot([x_best], [result.clearance], "*", color="C3", ms=15, mec="k", mew=0.6,
+              gid="flown_optimum", label=f"flown optimum: {result.clearance:.3g} m")  # fmt: skip
+    x_ideal, _, c_ideal = fly(s, float(result.ideal.angle))
+    ax_f.plot([x_ideal], [result.choices["ideal"]], "D", color="C2", ms=8, mec="k", mew=0.6,
+              gid="ideal_optimum",
+              label=f"ideal optimum ({result.ideal.measure}) flown on the vehicle: "
+                    f"{result.choices['ideal']:.4g}")  # fmt: skip
+    x_pm, f_pm, _ = fly(ideal_s, float(result.ideal.angle))
+    ax_f.plot([x_pm], [f_pm], "D", color="none", ms=8, mec="C2", mew=1.4,
+              gid="ideal_optimum_point_mass",
+              label=f"ideal optimum on the point mass: {f_pm:.4g}")  # fmt: skip
+    ax_c.plot([x_ideal], [c_ideal], "D", color="C2", ms=8, mec="k", mew=0.6,
+              gid="ideal_optimum", label=f"ideal optimum: {c_ideal:.3g} m")  # fmt: skip
+    marks = [(name, fly(s, a)[0], result.choices[name]) for name, a in _FIXED_CHOICES]
+    ax_f.plot([m[1] for m in marks], [m[2] for m in marks], "o", color="C1", ms=6, mec="k",
+              mew=0.5, ls="none", gid="choices",
+              label="fixed choices flown on the vehicle")  # fmt: skip
+    named: list[list] = []  # choices flown as the same maneuver share one name
+    for name, x, v in marks:
+        same = [g for g in named if abs(g[1] - x) < 1e-6 and np.isclose(g[2], v, rtol=1e-9)]
+        if same:
+            same[0][0] += f" = {name}"
+        else:
+            named.append([name, x, v])
+    for name, x, v in named:
+        if math.isfinite(v):
+            ax_f.annotate(name, (x, v), textcoords="offset points", xytext=(4, 6), fontsize=8)
+
+    unit = _MEASURE_UNITS[measure]
+    ax_f.set(ylabel=f"flown {measure.replace('_', ' ')} [{unit}]",
+             title=f"{s.name or 'encounter'}: the avoidance plane on {vehicle}")  # fmt: skip
+    ax_c.axhline(0.0, color="k", lw=0.6)
+    ax_c.set(xlabel="plane angle flown theta [deg] (0 up, 90 right)",
+             ylabel="clearance to the sphere [m]")  # fmt: skip
+    for ax in (ax_f, ax_c):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
     if out is not None:
         fig.savefig(out, dpi=120)
     return fig

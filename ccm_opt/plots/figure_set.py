@@ -17,7 +17,10 @@ studies built on it, every figure computed from the public API when it is called
   (:func:`cluttered_field`, :func:`~ccm_opt.plots.clutter.plot_field`);
 * the clearance a lagging vehicle loses (Sec. 7.1's vehicle that "cannot change direction in
   a sharp way"), against its first-order prediction and with the anticipating law
-  (:func:`~ccm_opt.plots.dynamics.plot_lag_study`).
+  (:func:`~ccm_opt.plots.dynamics.plot_lag_study`);
+* the planning margin with which a lagging vehicle keeps the sphere, found by shooting
+  (:func:`~ccm_opt.plots.dynamics.plot_sphere_keeping`), and the avoidance plane chosen on
+  what a vehicle under gravity flies (:func:`~ccm_opt.plots.dynamics.plot_flown_direction`).
 
 The conventions are those of :mod:`ccm_opt.plots.replay`: accelerations in g, angles in degrees,
 lengths in m; the regions keep :data:`~ccm_opt.plots.replay.REGION_COLORS` everywhere (a switch
@@ -36,6 +39,7 @@ from .._validation import check_output_folder, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..optimize.joint import pareto_front
+from ..sim.dynamics import FirstOrderLag, GravityPointMass, JerkLimited, SecondOrderLag
 from ..sim.obstacles import Obstacle
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario
@@ -47,7 +51,7 @@ from ..studies.experiment import direct_experimentation
 from ..studies.sweeps import sweep
 from ..studies.thesis import optimality_gap, scenario, study_scenario
 from .clutter import plot_field
-from .dynamics import plot_lag_study
+from .dynamics import plot_flown_direction, plot_lag_study, plot_sphere_keeping
 from .encounters import plot_detection_range, plot_intruder_encounter
 from .optimization import (
     plot_ccm_vs_optimal,
@@ -214,6 +218,22 @@ def _lag_clearance():
     return plot_lag_study(lag_study(cases, _LAG_TAUS))
 
 
+def _sphere_keeping():
+    models = {
+        "first-order lag, tau 0.05 s": FirstOrderLag(0.05),
+        "second-order, wn 20 rad/s, zeta 0.7": SecondOrderLag(20.0, 0.7),
+        "jerk-limited, 200 m/s^3, tau 0.05 s": JerkLimited(200.0, 0.05),
+    }
+    return plot_sphere_keeping(scenario(1).replace(name="Table 1"), models)
+
+
+def _flown_direction():
+    gravity = Vehicle(dynamics=GravityPointMass(30.0, drag_coefficient=1e-3))
+    s = Scenario([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], Obstacle([300.0, 12.0, -6.0]), 50.0, 150.0,
+                 plane="3d", name="obstacle 12 m right, 6 m up", vehicle=gravity)  # fmt: skip
+    return plot_flown_direction(s, "lateral_energy")
+
+
 def _heatmap():
     res = sweep(np.arange(20.0, 201.0, 5.0), np.arange(100.0, 1001.0, 25.0), 50.0, 5 * G0)
     fig = plot_sweep_heatmap(res, "r_sphere", label="optimal r_sphere [m]")
@@ -255,6 +275,14 @@ FIGURES = {
     "lag_clearance": (
         _lag_clearance,
         "clearance lost to a first-order lag: replays, V tau sin(chi1), anticipation",
+    ),
+    "sphere_keeping": (
+        _sphere_keeping,
+        "the planning margin that keeps the sphere, by shooting: lags on Table 1",
+    ),
+    "flown_direction": (
+        _flown_direction,
+        "the avoidance plane on what a vehicle under gravity flies: lateral energy, clearance",
     ),
 }
 """Name -> (builder returning a Figure, what it shows) of the figure set."""
