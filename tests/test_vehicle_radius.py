@@ -1,5 +1,6 @@
 """The avoidance radius for a vehicle that lags: the lag's loss as a constraint (Ipopt)."""
 
+import decimal
 import math
 
 import numpy as np
@@ -125,10 +126,9 @@ def kept_closed_form(v, dd, lead, rs):
 
 def lagged_bound_by_bisection(v, dd, ro, lead):
     """f^{-1}(r_obstacle) by 200 bisections in 60-digit arithmetic on [ro, ro + V lead]."""
-    import mpmath
-
-    with mpmath.workdps(60):
-        v, dd, ro, lead = (mpmath.mpf(float(x)) for x in (v, dd, ro, lead))
+    with decimal.localcontext() as ctx:
+        ctx.prec = 60
+        v, dd, ro, lead = (decimal.Decimal(float(x)) for x in (v, dd, ro, lead))
         lo, hi = ro, ro + v * lead
         for _ in range(200):
             mid = (lo + hi) / 2
