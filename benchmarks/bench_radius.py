@@ -14,13 +14,27 @@ a tenth of the cases: one Ipopt run each).
 
 Rates are cases per second from the median of repeated runs; ratios are against the batch.
 The answers are compared too: the largest radius difference to the batch is in the note.
+
+What a new user meets first, on 10,000 random cases of V 20-70 m/s, dd 200-1000 m, an
+obstacle of 50 m and 5 g (every case feasible): the first ``optimize_radius_batch`` in a fresh
+Python process (a subprocess per repeat, every solver and function build included, the import
+of ccm_opt timed apart), the warm batch in this process, and the scipy loop on the same cases,
+all measured in the same run; ratios are against that scipy loop, and each note gives the
+spread (lowest to highest) of the repeats. The solvers are built in the process, in a few
+milliseconds (a mapped block function, see ``ccm_opt.optimize.radius``): there is no cache on
+disk, so a fresh process with and without earlier runs is the same process.
 """
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -40,6 +54,94 @@ def cases(n: int, seed: int = 0) -> tuple[np.ndarray, ...]:
         rng.uniform(10, 100, n),
         rng.uniform(2, 8, n) * G0,
     )
+
+
+FIRST_CALL_RANGES = {"speed": (20.0, 70.0), "detection_distance": (200.0, 1000.0)}
+"""The cases of the first-call rows: uniform in these ranges, obstacle 50 m, a_max 5 g."""
+
+_FIRST_CALL = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+import ccm_opt
+t1 = time.perf_counter()
+rng = np.random.default_rng({seed})
+v, dd = rng.uniform({v0}, {v1}, {n}), rng.uniform({d0}, {d1}, {n})
+t2 = time.perf_counter()
+df = ccm_opt.optimize_radius_batch(v, dd, 50.0, 5 * ccm_opt.G0)
+t3 = time.perf_counter()
+print(json.dumps({{"import": t1 - t0, "call": t3 - t2, "feasible": int(df["feasible"].sum())}}))
+"""
+
+
+def first_call_cases(n: int, seed: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """The first-call rows' cases (the same draws as the fresh process makes)."""
+    rng = np.random.default_rng(seed)
+    (v0, v1), (d0, d1) = FIRST_CALL_RANGES.values()
+    return rng.uniform(v0, v1, n), rng.uniform(d0, d1, n)
+
+
+def fresh_first_call(n: int, seed: int = 2) -> dict:
+    """Time the first ``optimize_radius_batch`` of ``n`` cases in a new Python process.
+
+    Returns the seconds of ``import ccm_opt`` and of the call (every build included), and the
+    number of feasible cases.
+    """
+    (v0, v1), (d0, d1) = FIRST_CALL_RANGES.values()
+    code = "import json\n" + _FIRST_CALL.format(seed=seed, n=n, v0=v0, v1=v1, d0=d0, d1=d1)
+    root = str(Path(__file__).resolve().parents[1])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=root, env=env)  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _spread(times: list[float], n: int) -> str:
+    """The median rate and the lowest to highest rate of repeated timings of ``n`` cases."""
+    return f"{n / max(times):,.0f}-{n / min(times):,.0f} cases/s over {len(times)} runs"
+
+
+def first_call_rows(quick: bool = False) -> list[dict]:
+    """The first call in a fresh process and the warm batch, against the scipy loop."""
+    n, repeats = 10_000, (2 if quick else 7)
+    v, dd = first_call_cases(n)
+    am = 5 * G0
+    fresh = [fresh_first_call(n) for _ in range(repeats)]
+    t_first = [f["call"] for f in fresh]
+    t_import = statistics.median(f["import"] for f in fresh)
+
+    ccm_opt.optimize_radius_batch(v, dd, 50.0, am)  # this process's first call
+    t_warm = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        batch = ccm_opt.optimize_radius_batch(v, dd, 50.0, am)
+        t_warm.append(time.perf_counter() - t0)
+
+    scipy_r = np.empty(n)
+    t_scipy = []
+    for _ in range(max(2, repeats // 2)):
+        t0 = time.perf_counter()
+        for i in range(n):
+            scipy_r[i] = scipy_radius(v[i], dd[i], 50.0, am)
+        t_scipy.append(time.perf_counter() - t0)
+    ref = batch["r_sphere"].to_numpy()
+    d_scipy = float(np.nanmax(np.abs(scipy_r - ref)))
+    scipy_rate = n / statistics.median(t_scipy)
+
+    def row(method: str, times: list[float], note: str) -> dict:
+        sec = statistics.median(times)
+        return {"benchmark": "radius first call", "method": method, "cases": n,
+                "seconds": sec, "rate": n / sec, "ratio": n / sec / scipy_rate,
+                "note": f"{_spread(times, n)}; {note}"}  # fmt: skip
+
+    return [
+        row("optimize_radius_batch, first call in a fresh process", t_first,
+            f"every build included; import ccm_opt {t_import:.2f} s besides (median); "
+            f"{fresh[0]['feasible']} feasible; ratio against the scipy loop"),
+        row("optimize_radius_batch, warm", t_warm, "ratio against the scipy loop"),
+        row("loop of scipy minimize_scalar (same cases)", t_scipy,
+            f"max |r - batch| = {d_scipy:.1e} m"),
+    ]  # fmt: skip
 
 
 def leads(n: int, seed: int = 1) -> np.ndarray:
@@ -71,7 +173,12 @@ def _median_time(fn, repeats: int) -> float:
 
 
 def run(quick: bool = False) -> list[dict]:
-    """Time the three ways, and the two with a lead, on 10,000 cases (1,000 with ``quick``)."""
+    """Time the three ways, and the two with a lead, on 10,000 cases (1,000 with ``quick``);
+    then the first call in a fresh process and the warm batch against the scipy loop."""
+    return first_call_rows(quick) + _three_ways(quick)
+
+
+def _three_ways(quick: bool) -> list[dict]:
     n = 1_000 if quick else 10_000
     v, dd, ro, am = cases(n)
     ccm_opt.optimize_radius_batch(v, dd, ro, am)  # build and cache the solvers once

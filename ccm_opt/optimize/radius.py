@@ -33,6 +33,7 @@ float, so a case beyond the limits is an answer with its numbers, never an overf
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -245,15 +246,35 @@ def _polish(v, dd, w, lo, hi, rs, objective, steps=2):
     def residual(r, df):
         return np.abs(r - np.clip(r - df * (hi - lo), lo, hi))
 
-    df0, d2f = (np.atleast_1d(a) for a in deriv(v, dd, rs, w))
+    df0, d2f = _evaluate(deriv, v, dd, rs, w)
     new, df, res0 = rs, df0, residual(rs, df0)
     for _ in range(steps):
         step = np.where(d2f > 0, -df / np.where(d2f > 0, d2f, 1.0), 0.0)
         new = np.clip(new + step, lo, hi)
-        df, d2f = (np.atleast_1d(a) for a in deriv(v, dd, new, w))
+        df, d2f = _evaluate(deriv, v, dd, new, w)
     better = residual(new, df) <= res0
     rs, df = np.where(better, new, rs), np.where(better, df, df0)
     return rs, *_bound_multipliers(rs, lo, hi, df)
+
+
+_BLOCK = 64
+"""Cases per symbolic block of a large chunk's NLP (see :func:`_solver`)."""
+
+
+@functools.cache
+def _block(objective: str, b: int, slot: int) -> ca.Function:
+    """The scaled cost of ``b`` cases, summed: ``(x [b], p [4 x b]) -> f``, one SX function.
+
+    Each case's cost is divided by its value at ``R_sphere = dd / 2`` so that every case is
+    equally well scaled, whatever its speed and distance; ``x = R_sphere / dd``; the rows of
+    ``p`` are speed, detection distance, time weight and cost at ``dd / 2``.
+    """
+    cost_fn = OBJECTIVES[objective].casadi.map(b)
+    x = ca.SX.sym("x", b)
+    p = ca.SX.sym("p", 4, b)
+    v, dd, w, ref = p[0, :], p[1, :], p[2, :], p[3, :]
+    f = ca.sum2(cost_fn(v, dd, x.T * dd, w) / ref)
+    return ca.Function(f"radius_{objective}_block{b}_{slot}", [x, p], [f], ["x", "p"], ["f"])
 
 
 @functools.cache
@@ -261,21 +282,80 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0,
             solver: str = "ipopt") -> ca.Function:  # fmt: skip
     """NLP solver for ``n`` separable cases: decision ``x = R_sphere / dd``, one per case.
 
-    Each case's cost is divided by its value at ``R_sphere = dd / 2`` so that every case is
-    equally well scaled, whatever its speed and distance. ``slot`` gives each thread its own
-    solver instance.
+    The cost is :func:`_block`'s scaled cost. Up to :data:`_BLOCK` cases it is one SX
+    expression; beyond, ``n`` is a multiple of :data:`_BLOCK` (:func:`_padded_size`) and the
+    NLP maps one block function over ``n / _BLOCK`` blocks. Building a solver differentiates
+    its expression (gradient, Hessian, their sparsity): a flat expression of ``n`` cases costs
+    O(n) symbolic work (0.7 s at 4096 cases), a map of one block costs that of one block, a few
+    milliseconds whatever ``n``, and evaluates each block as fast as the flat expression (the
+    Hessian stays diagonal). ``slot`` gives each thread its own solver instance, and its own
+    block function.
     """
-    cost_fn = OBJECTIVES[objective].casadi.map(n)
-    x = ca.SX.sym("x", n)
-    p = ca.SX.sym("p", 4, n)  # rows: speed, detection distance, time weight, cost at dd / 2
-    v, dd, w, ref = p[0, :], p[1, :], p[2, :], p[3, :]
-    nlp = {"x": x, "p": ca.vec(p), "f": ca.sum2(cost_fn(v, dd, x.T * dd, w) / ref)}
+    if n <= _BLOCK:
+        x = ca.SX.sym("x", n)
+        p = ca.SX.sym("p", 4 * n)
+        f = _block(objective, n, slot)(x, ca.reshape(p, 4, n))
+    else:
+        m = n // _BLOCK
+        x = ca.MX.sym("x", n)
+        p = ca.MX.sym("p", 4 * n)
+        f = ca.sum2(_block(objective, _BLOCK, slot).map(m)(ca.reshape(x, _BLOCK, m),
+                                                           ca.reshape(p, 4, n)))  # fmt: skip
     opts = plugin_options(solver, options)
     if opts.get("qpsol") == "qrqp" and isinstance(opts.get("qpsol_options"), dict):
         # an active-set QP activates one bound per iteration and a batch can have a bound
         # active in every case: allow that many, and more (qrqp's default is 1000)
         opts["qpsol_options"].setdefault("max_iter", max(1000, 2 * n + 10))
+    nlp = {"x": x, "p": p, "f": f}
     return ca.nlpsol(f"radius_{objective}_{n}_{solver}", NLP_SOLVERS[solver].plugin, nlp, opts)
+
+
+_EVAL_BLOCK = 1024
+"""Points per call of a mapped function in :func:`_evaluate` (the largest map it builds)."""
+
+
+@functools.cache
+def _mapped(fn: SymbolicFunction, n: int) -> ca.Function:
+    """``fn``'s CasADi function mapped over ``n`` points, built once: building a map costs
+    O(n) (about 1 us a point), so :func:`_evaluate` uses a few fixed sizes."""
+    return fn.casadi if n == 1 else fn.casadi.map(n)
+
+
+def _evaluate(fn: SymbolicFunction, *args) -> tuple[np.ndarray, ...]:
+    """``fn`` at ``n`` points, its scalar inputs given as 1-D arrays of length ``n`` (or
+    scalars): one array per output, ``(n,)`` for a scalar output, ``(n, k)`` for a k-vector.
+
+    The same CasADi function as the broadcasting call of :class:`SymbolicFunction`, the
+    same numbers bit for bit, but evaluated through a buffer on the arrays themselves
+    (converting an array to a CasADi matrix costs several times the evaluation) and mapped
+    over blocks of a few fixed sizes (:data:`_EVAL_BLOCK`, or the power of two that holds a
+    smaller call, the last point repeated to fill it), each map built once per process. The
+    evaluation releases the GIL.
+    """
+    (n,) = np.broadcast_shapes((1,), *(np.shape(a) for a in args))
+    f = fn.casadi
+    sizes = [f.nnz_out(i) for i in range(f.n_out())]
+    if n == 0:
+        return tuple(np.zeros((0, k) if k > 1 else 0) for k in sizes)
+    block = min(_EVAL_BLOCK, 1 << (n - 1).bit_length())
+    total = -(-n // block) * block
+    ins = []
+    for a in args:
+        arr = np.broadcast_to(np.asarray(a, dtype=float), (n,))
+        ins.append(np.pad(arr, (0, total - n), mode="edge") if total > n else np.array(arr))
+    outs = [np.empty(total * k) for k in sizes]
+    buf, run = _mapped(fn, block).buffer()
+    for start in range(0, total, block):
+        for i, arr in enumerate(ins):
+            buf.set_arg(i, memoryview(arr[start : start + block]))
+        for i, (arr, k) in enumerate(zip(outs, sizes, strict=True)):
+            buf.set_res(i, memoryview(arr[start * k : (start + block) * k]))
+        run()
+    # + 0.0 turns -0.0 into 0.0, as the broadcasting call does
+    return tuple(
+        (o[:n] if k == 1 else o.reshape(total, k)[:n]) + 0.0
+        for o, k in zip(outs, sizes, strict=True)
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -367,7 +447,7 @@ def _start(v, dd, w, lo, hi, objective, probes=9):
     frac = np.linspace(0.02, 0.98, probes)
     radii = lo[:, None] + (hi - lo)[:, None] * frac
     rep = (np.repeat(a, probes) for a in (v, dd))
-    cost = np.asarray(OBJECTIVES[objective](*rep, radii.ravel(), np.repeat(w, probes)))
+    (cost,) = _evaluate(OBJECTIVES[objective], *rep, radii.ravel(), np.repeat(w, probes))
     return radii[np.arange(v.size), np.argmin(cost.reshape(v.size, probes), axis=1)]
 
 
@@ -380,11 +460,19 @@ def _nlp_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot, solver="ipop
     ubx = np.pad(hi / dd, (0, pad), mode="edge")
     start = np.pad(x0 / dd, (0, pad), mode="edge")
     nlp = _solver(objective, m + pad, options, slot, solver)
+    # through a buffer on the arrays themselves, as _evaluate does: no conversion to CasADi
+    # matrices; the arguments not set (lbg, ubg, lam_x0, lam_g0) are zero, their defaults
+    ins = {"x0": start, "p": np.ascontiguousarray(par.T).ravel(), "lbx": lbx, "ubx": ubx}
+    out = np.empty(m + pad)
+    buf, run = nlp.buffer()
+    for name, arr in ins.items():
+        buf.set_arg(nlp.index_in(name), memoryview(arr))
+    buf.set_res(nlp.index_out("x"), memoryview(out))
     with interruptible() as stop:
-        res = nlp(x0=start, p=par.T.ravel(), lbx=lbx, ubx=ubx)
-        stats = nlp.stats()
+        run()
+        stats = buf.stats()
         stop.check(stats)
-    x = np.asarray(res["x"]).ravel()[:m] * dd
+    x = out[:m] * dd
     status = np.full(m, stats["return_status"], dtype=object)
     iters = np.full(m, stats["iter_count"])
     if not stats["success"] and m > 1:
@@ -402,11 +490,10 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False, so
 
     Chunks run on ``threads`` threads (CasADi releases the GIL inside the solver), each with
     solvers of its own; with ``progress`` a tqdm bar on standard error counts the cases of the
-    chunks done.
+    chunks done. Every step is per case (the scale, the start, the solve, the polish), so each
+    thread does them on its own chunks: the answer is the same whatever the chunking.
     """
     n = v.size
-    ref = np.atleast_1d(OBJECTIVES[objective](v, dd, 0.5 * dd, w))
-    x0 = _start(v, dd, w, lo, hi, objective)
     # The chunking depends on n alone, so the answer does not depend on `threads`; an even
     # number of chunks (from 512 cases on) keeps two cores busy.
     n_chunks = -(-n // _MAX_CHUNK[solver])
@@ -414,30 +501,37 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False, so
         n_chunks += n_chunks % 2
     threads = max(1, min(threads, n_chunks))
     edges = np.linspace(0, n, n_chunks + 1).astype(int)
-    x, status, iters = np.empty(n), np.empty(n, dtype=object), np.empty(n, dtype=int)
+    rs, status, iters = np.empty(n), np.empty(n, dtype=object), np.empty(n, dtype=int)
+    lam_lo, lam_hi = np.empty(n), np.empty(n)
 
-    bar = tqdm(total=n, unit="case", desc="optimize_radius_batch", disable=not progress)
+    # no bar at all unless asked: a disabled tqdm still creates a multiprocessing lock the
+    # first time, a few milliseconds of a first call
+    bar = tqdm(total=n, unit="case", desc="optimize_radius_batch") if progress else None
 
     def work(slot: int) -> None:
         for k in range(slot, n_chunks, threads):
             sl = slice(edges[k], edges[k + 1])
-            args = (v[sl], dd[sl], w[sl], lo[sl], hi[sl], ref[sl], x0[sl])
-            x[sl], status[sl], iters[sl] = _nlp_chunk(*args, objective, options, slot, solver)
-            bar.update(int(edges[k + 1] - edges[k]))  # tqdm's update is thread-safe
+            case = (v[sl], dd[sl], w[sl], lo[sl], hi[sl])
+            (ref,) = _evaluate(OBJECTIVES[objective], v[sl], dd[sl], 0.5 * dd[sl], w[sl])
+            x0 = _start(*case, objective)
+            x, status[sl], iters[sl] = _nlp_chunk(*case, ref, x0, objective, options, slot,
+                                                  solver)  # fmt: skip
+            rs[sl], lam_lo[sl], lam_hi[sl] = _polish(*case, x, objective)
+            if bar is not None:
+                bar.update(int(edges[k + 1] - edges[k]))  # tqdm's update is thread-safe
 
-    with bar, interruptible():  # Ctrl-C stops the batch, even inside the solver
+    with bar or contextlib.nullcontext(), interruptible():  # Ctrl-C stops the batch
         if threads == 1:
             work(0)
         else:
             with ThreadPoolExecutor(threads) as pool:
                 list(pool.map(work, range(threads)))
-    rs, lam_lo, lam_hi = _polish(v, dd, w, lo, hi, x, objective)
     return rs, lam_lo, lam_hi, status, iters
 
 
 def _solve_closed_form(v, dd, w, lo, hi, objective):
     rs = np.clip(CLOSED_FORM_RATIO[objective] * dd, lo, hi)
-    df = np.atleast_1d(_derivatives(objective)(v, dd, rs, w)[0])
+    df = _evaluate(_derivatives(objective), v, dd, rs, w)[0]
     return rs, *_bound_multipliers(rs, lo, hi, df)
 
 
@@ -494,8 +588,7 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     n = v.size
     # the obstacle's bound: r_obstacle, or for a lagging vehicle the radius that keeps it
     ro_bound, lag_valid = _lagged_obstacle(v, dd, ro, lead)
-    r_min, r_max, r2_low, r13_high = (np.atleast_1d(a) for a in
-                                      geometry.radius_bounds(v, dd, ro_bound, am))  # fmt: skip
+    r_min, r_max, r2_low, r13_high = _evaluate(geometry.radius_bounds, v, dd, ro_bound, am)
     r_min = np.where(lag_valid, r_min, np.nan)  # no bound where the lag's loss is not valid
     feasible = r_min <= r_max
     cols = {
@@ -555,20 +648,17 @@ def _finish_columns(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_ac
     v, dd, rs, lead = cols["speed"], cols["detection_distance"], cols["r_sphere"], cols["lead"]
     ok = cols["feasible"]
     rs_safe = np.where(ok, rs, 0.5 * dd)
-    f, df, c, dc = _kkt_parts(objective)(v, dd, ro, am, rs_safe, w)
-    f, df = np.atleast_1d(f), np.atleast_1d(df)
-    c, dc = np.array(np.atleast_2d(c)), np.array(np.atleast_2d(dc))
+    f, df, c, dc = _evaluate(_kkt_parts(objective), v, dd, ro, am, rs_safe, w)
     cols["kept"] = rs.copy()
     lag = lead > 0
     if lag.any():
         # the obstacle constraint on the sphere kept: r_obstacle - (R - loss(R)) <= 0
-        loss, dloss = (np.atleast_1d(a) for a in _lag_parts()(v[lag], dd[lag], lead[lag],
-                                                               rs_safe[lag]))  # fmt: skip
+        loss, dloss = _evaluate(_lag_parts(), v[lag], dd[lag], lead[lag], rs_safe[lag])
         c[lag, 2] = ro[lag] - (rs_safe[lag] - loss)
         dc[lag, 2] = -(1.0 - dloss)
         cols["kept"][lag] = np.where(ok[lag], rs_safe[lag] - loss, np.nan)
     acc = c[:, :2] + am[:, None]
-    cols["r2"] = np.asarray(geometry.r2(dd, rs_safe)).ravel()
+    (cols["r2"],) = _evaluate(geometry.r2, dd, rs_safe, 0.0)
     cols["a_region2"], cols["a_region13"] = acc[:, 0], acc[:, 1]
     cols["cost"] = f
     # the thesis's bound multipliers belong to whichever original constraint sets that bound
