@@ -12,6 +12,14 @@ Times are medians of repeated solves after the first (which builds the solvers):
 solve of ``optimal_avoidance`` (its ``solve_time``; the whole call, with the CCM warm start, the
 integrator re-flight and the Trajectory, is in the note) against ``Opti.solve()``. The energies
 are compared, and the ratio is the baseline's median time over ccm_opt's warm one.
+
+The whole call (the time a user waits: solves, margin fixed point, re-flight, checks and
+Trajectory, the CCM replay given) is timed for Ipopt (today's default) and the fast path
+(``solver="fatrop"``: the stage-wise transcription, its functions compiled once per machine),
+against two Opti baselines: the handicapped one above, and a competent one, the same OCP with
+inline expressions (no function call per RK4 stage), RK4 on 200 intervals, a smooth bump as
+the guess. Each whole-call row gives the median over the scenarios of each scenario's median,
+and the spread (the smallest and largest scenario median).
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import time
 import casadi as ca
 import numpy as np
 
+from ccm_opt.ocp import stagewise
 from ccm_opt.ocp.driver import optimal_avoidance
 from ccm_opt.sim.replay import simulate
 from ccm_opt.studies.thesis import study_scenario
@@ -69,6 +78,61 @@ class OptiBaseline:
         return float(sol.value(self.opti.f)), sol.stats()["return_status"]
 
 
+class CompetentOpti:
+    """The same OCP as :class:`OptiBaseline`, written as a competent user does: inline
+    expressions in every RK4 stage (no MX function call), started from a smooth bump."""
+
+    def __init__(self, speed, a_max, obstacle_xy, r_obs, length, n=SHOOTING_INTERVALS):
+        opti = ca.Opti()
+        self.x, self.a, self.t = opti.variable(3, n + 1), opti.variable(1, n), opti.variable()
+
+        def rhs(s, a):
+            return ca.vertcat(speed * ca.cos(s[2]), speed * ca.sin(s[2]), a / speed)
+
+        dt = self.t / n
+        for k in range(n):
+            xk, ak = self.x[:, k], self.a[k]
+            k1 = rhs(xk, ak)
+            k2 = rhs(xk + dt / 2 * k1, ak)
+            k3 = rhs(xk + dt / 2 * k2, ak)
+            k4 = rhs(xk + dt * k3, ak)
+            opti.subject_to(self.x[:, k + 1] == xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+        opti.subject_to(self.x[:, 0] == 0)
+        opti.subject_to(self.x[:, n] == ca.vertcat(length, 0, 0))
+        dx, dy = self.x[0, :] - obstacle_xy[0], self.x[1, :] - obstacle_xy[1]
+        opti.subject_to(dx**2 + dy**2 >= r_obs**2)
+        opti.subject_to(opti.bounded(-a_max, self.a, a_max))
+        opti.subject_to(self.t >= length / speed)
+        opti.minimize(ca.sumsqr(self.a) * dt)
+        opti.solver("ipopt", {"print_time": False, "expand": True},
+                    {"print_level": 0, "sb": "yes"})  # fmt: skip
+        self.opti, self.n, self.speed, self.length = opti, n, speed, length
+        self.obstacle, self.r_obs = obstacle_xy, r_obs
+
+    def bump(self):
+        """A smooth bump clearing the obstacle by 10 % of its radius, at constant speed."""
+        s = np.linspace(0.0, 1.0, self.n + 1)
+        height = self.r_obs + max(-self.obstacle[1], 0.0) + 0.1 * self.r_obs
+        y = height * np.sin(np.pi * s) ** 2
+        chi = np.arctan(height * np.pi / self.length * np.sin(2 * np.pi * s))
+        t = self.length / self.speed * 1.1
+        a = self.speed * np.diff(chi) / (t / self.n)
+        return np.vstack([self.length * s, y, chi]), a, t
+
+    def solve(self):
+        gx, ga, gt = self.bump()
+        self.opti.set_initial(self.x, gx)
+        self.opti.set_initial(self.a, ga)
+        self.opti.set_initial(self.t, gt)
+        sol = self.opti.solve()
+        return float(sol.value(self.opti.f)), sol.stats()["return_status"]
+
+
+def _spread(per_case):
+    """(median, smallest, largest) of per-scenario medians."""
+    return statistics.median(per_case), min(per_case), max(per_case)
+
+
 def _ccm_guess(ccm, n):
     """The CCM maneuver resampled at n + 1 times: local (x, y, heading) and a_lat."""
     plan = ccm.plan
@@ -100,6 +164,8 @@ def run(quick: bool = False) -> list[dict]:
     distances = (300.0, 600.0, 1000.0) if quick else tuple(np.arange(200.0, 1001.0, 100.0))
     repeats = 3 if quick else 5
     warm, cold, plain, gaps, calls = [], [], [], [], []
+    whole = {"ipopt": [], "fatrop": [], "competent": [], "handicapped": []}
+    fast_gaps, competent_gaps, compiled = [], [], True
     for dd in distances:
         scenario = table5_scenario(dd)
         ccm = simulate(scenario)
@@ -124,9 +190,27 @@ def run(quick: bool = False) -> list[dict]:
         energy, _ = base.solve(gx, ga, gt)  # build once
         plain.append(_median(lambda b=base, g=(gx, ga, gt): b.solve(*g), repeats))
         gaps.append(abs(energy - best.energy) / best.energy)
+        whole["handicapped"].append(plain[-1])
+        ipopt_first = optimal_avoidance(scenario, ccm=ccm)
+        for solver in ("ipopt", "fatrop"):
+
+            def cold_call(s=scenario, c=ccm, solver=solver):
+                return optimal_avoidance(s, ccm=c, solver=solver)
+
+            first = cold_call()  # builds (and, once per machine, compiles) the solver
+            whole[solver].append(_median(cold_call, repeats))
+            if solver == "fatrop":
+                fast_gaps.append(abs(first.energy - ipopt_first.energy) / ipopt_first.energy)
+                compiled = compiled and stagewise.build_stagewise(
+                    40, 1, 8, None, True)[1]["compiled"]  # fmt: skip
+        competent = CompetentOpti(scenario.speed, scenario.vehicle.a_max, obstacle, 50.0,
+                                  length)  # fmt: skip
+        e_comp, _ = competent.solve()
+        whole["competent"].append(_median(competent.solve, repeats))
+        competent_gaps.append(abs(e_comp - ipopt_first.energy) / ipopt_first.energy)
     t_warm, t_cold, t_plain, t_call = (statistics.median(x) for x in (warm, cold, plain, calls))
     n = len(distances)
-    return [
+    rows = [
         {"benchmark": "optimal", "method": "optimal_avoidance, warm (CCM)", "cases": n,
          "seconds": t_warm, "rate": 1 / t_warm, "ratio": 1.0,
          "note": f"Ipopt solve; the whole call with checks and replay: {1e3 * t_call:.0f} ms"},
@@ -137,3 +221,30 @@ def run(quick: bool = False) -> list[dict]:
          "seconds": t_plain, "rate": 1 / t_plain, "ratio": t_plain / t_warm,
          "note": f"energy differs from ccm_opt's by at most {100 * max(gaps):.3f} %"},
     ]  # fmt: skip
+    med = {k: _spread(v) for k, v in whole.items()}
+    base = med["ipopt"][0]
+    labels = {
+        "ipopt": ("optimal_avoidance whole call, Ipopt (default)", "today's answers"),
+        "fatrop": ("optimal_avoidance whole call, fatrop (fast path)",
+                   f"{'compiled' if compiled else 'uncompiled'} stage-wise transcription; "
+                   f"energy within {100 * max(fast_gaps):.2g} % of Ipopt's"),
+        "competent": ("competent Opti: inline RK4, 200 intervals, bump guess",
+                      "Opti.solve(); energy differs by at most "
+                      f"{100 * max(competent_gaps):.3f} %"),
+        "handicapped": ("handicapped Opti: MX call per RK4 stage, CCM guess",
+                        "Opti.solve(), as the row above"),
+    }  # fmt: skip
+    for key, (method, note) in labels.items():
+        mid, low, high = med[key]
+        rows.append(
+            {
+                "benchmark": "optimal",
+                "method": method,
+                "cases": n,
+                "seconds": mid,
+                "rate": 1 / mid,
+                "ratio": mid / base,
+                "note": f"{note}; scenario medians {1e3 * low:.1f}-{1e3 * high:.1f} ms",
+            }
+        )
+    return rows

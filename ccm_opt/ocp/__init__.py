@@ -1,6 +1,8 @@
 """The optimal avoidance trajectory: the yardstick for the CCM maneuver.
 
 - :mod:`~ccm_opt.ocp.transcription`: the along-track direct transcription on Ipopt.
+- :mod:`~ccm_opt.ocp.stagewise`: the same transcription stage by stage, for fatrop (the
+  fast path), its functions compiled once per machine and cached.
 - :mod:`~ccm_opt.ocp.driver`: :func:`optimal_avoidance`, from a scenario to an
   :class:`OptimalAvoidance`, re-flown by an integrator.
 """

@@ -1,0 +1,113 @@
+"""The fast path of the optimal trajectory: fatrop on the stage-wise transcription, its
+compiled functions and their cache."""
+
+import casadi as ca
+import pytest
+
+from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle
+from ccm_opt.models.geometry import G0
+from ccm_opt.ocp import stagewise
+from ccm_opt.ocp.driver import optimal_avoidance
+from ccm_opt.studies.thesis import study_scenario
+
+
+@pytest.fixture(autouse=True)
+def no_compile(monkeypatch, tmp_path):
+    """Keep the compiler off the tests' path: the solver's functions uncompiled (a cached
+    solver built compiled elsewhere in this process is dropped), the cache in tmp_path."""
+    monkeypatch.setenv(stagewise.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setattr(stagewise, "_compiler", lambda: None)
+    stagewise.build_stagewise.cache_clear()
+    yield
+    stagewise.build_stagewise.cache_clear()
+
+
+@pytest.mark.parametrize("dd", [200.0, 500.0, 1000.0])
+def test_fatrop_matches_ipopt_on_table5(dd):
+    scenario = study_scenario(75.0, dd)
+    ipopt = optimal_avoidance(scenario)
+    with pytest.warns(RuntimeWarning, match="no C compiler"):
+        fast = optimal_avoidance(scenario, solver="fatrop")
+    assert fast.feasible and ipopt.feasible, (fast.status, fast.detail)
+    assert abs(fast.energy - ipopt.energy) <= 5e-4 * ipopt.energy
+    assert abs(fast.duration - ipopt.duration) <= 5e-4 * ipopt.duration
+    # the same clearance margin fixed point, and the re-flight lands on the rejoin point
+    assert fast.margin == pytest.approx(ipopt.margin, rel=2e-2)
+    assert fast.rejoin_error <= 1e-3 and fast.rejoin_heading_error <= 1e-6
+
+
+def test_fatrop_in_3d_matches_ipopt():
+    s = Scenario([0, 0, 0], [75, 0, 0], Obstacle([700, 20, 0], 50.0), "optimal", 300.0,
+                 vehicle=Vehicle(a_max=5 * G0))  # fmt: skip
+    ipopt = optimal_avoidance(s, space="3d")
+    with pytest.warns(RuntimeWarning):
+        fast = optimal_avoidance(s, space="3d", solver="fatrop")
+    assert fast.feasible
+    assert abs(fast.energy - ipopt.energy) <= 5e-4 * ipopt.energy
+
+
+def test_missing_compiler_falls_back_with_a_warning():
+    with pytest.warns(RuntimeWarning, match="not compiled"):
+        solver, layout = stagewise.build_stagewise(8, 1, 2, None, True)
+    assert not layout["compiled"]
+    assert solver.size_in("x0")[0] == 8 * layout["step"] + layout["nx"]
+
+
+def _source(power: int) -> str:
+    x = ca.SX.sym("x")
+    gen = ca.CodeGenerator("f.c")
+    gen.add(ca.Function("f", [x], [x**power]))
+    return gen.dump()
+
+
+def _check(path):
+    f = ca.external("f", str(path))
+    assert float(f(3.0)) in (9.0, 27.0)
+
+
+def _real_compiler(monkeypatch):
+    monkeypatch.undo()  # the autouse fixture's patches, then the cache dir again
+    if stagewise._compiler() is None:
+        pytest.skip("no C compiler on this machine")
+
+
+def test_cache_is_keyed_by_casadi_version_and_problem(monkeypatch, tmp_path):
+    _real_compiler(monkeypatch)
+    monkeypatch.setenv(stagewise.CACHE_ENV, str(tmp_path))
+    first = stagewise._cached_library(_source(2), "f", _check)
+    assert first is not None and first.parent == tmp_path
+    stamp = first.stat().st_mtime_ns
+    assert stagewise._cached_library(_source(2), "f", _check) == first
+    assert first.stat().st_mtime_ns == stamp  # found, not rebuilt
+    other = stagewise._cached_library(_source(3), "f", _check)
+    assert other != first and float(ca.external("f", str(other))(3.0)) == 27.0
+    monkeypatch.setattr(ca, "__version__", "0.0.0-other")
+    assert stagewise._cached_library(_source(2), "f", _check) not in (first, other)
+
+
+def test_corrupt_cache_file_is_rebuilt(monkeypatch, tmp_path):
+    _real_compiler(monkeypatch)
+    monkeypatch.setenv(stagewise.CACHE_ENV, str(tmp_path))
+    lib = stagewise._cached_library(_source(2), "f", _check)
+    good = lib.read_bytes()
+    lib.write_bytes(good[: len(good) // 2])  # truncated: its checksum no longer matches
+    again = stagewise._cached_library(_source(2), "f", _check)
+    assert again == lib and lib.read_bytes() == good
+    assert float(ca.external("f", str(lib))(3.0)) == 9.0
+
+
+def test_failing_compiler_falls_back_with_a_warning(monkeypatch, tmp_path):
+    monkeypatch.setattr(stagewise, "_compiler", lambda: "false")  # exits 1, compiles nothing
+    with pytest.warns(RuntimeWarning, match="compiling the solver's functions failed"):
+        assert stagewise._cached_library(_source(2), "f", _check) is None
+
+
+def test_bad_solver_name_is_refused():
+    with pytest.raises(InvalidParameterError, match="solver") as err:
+        optimal_avoidance(study_scenario(75.0, 400.0), solver="acados")
+    assert err.value.parameter == "solver"
+
+
+def test_fatrop_takes_no_ipopt_options():
+    with pytest.raises(TypeError, match="max_iter"):
+        optimal_avoidance(study_scenario(75.0, 400.0), solver="fatrop", max_iter=5)
