@@ -21,8 +21,13 @@ Python process (a subprocess per repeat, every solver and function build include
 of ccm_opt timed apart), the warm batch in this process, and the scipy loop on the same cases,
 all measured in the same run; ratios are against that scipy loop, and each note gives the
 spread (lowest to highest) of the repeats. The solvers are built in the process, in a few
-milliseconds (a mapped block function, see ``ccm_opt.optimize.radius``): there is no cache on
-disk, so a fresh process with and without earlier runs is the same process.
+milliseconds (a mapped block function, see ``ccm_opt.optimize.radius``); these rows run with an
+empty cache directory, so nothing compiled is loaded.
+
+Compiled: the same 10,000 cases with the functions compiled by
+``ccm_opt.optimize.radius.compile`` into a temporary cache directory (the compile is timed
+once), the warm batch with and without them in this process, and the first call of a fresh
+process whose cache is warm; ratios are against the uncompiled warm batch of the same run.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -81,16 +87,19 @@ def first_call_cases(n: int, seed: int = 2) -> tuple[np.ndarray, np.ndarray]:
     return rng.uniform(v0, v1, n), rng.uniform(d0, d1, n)
 
 
-def fresh_first_call(n: int, seed: int = 2) -> dict:
+def fresh_first_call(n: int, seed: int = 2, cache: str | None = None) -> dict:
     """Time the first ``optimize_radius_batch`` of ``n`` cases in a new Python process.
 
-    Returns the seconds of ``import ccm_opt`` and of the call (every build included), and the
-    number of feasible cases.
+    ``cache`` is its cache directory of compiled functions (default: the one this process
+    uses). Returns the seconds of ``import ccm_opt`` and of the call (every build included),
+    and the number of feasible cases.
     """
     (v0, v1), (d0, d1) = FIRST_CALL_RANGES.values()
     code = "import json\n" + _FIRST_CALL.format(seed=seed, n=n, v0=v0, v1=v1, d0=d0, d1=d1)
     root = str(Path(__file__).resolve().parents[1])
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
+    if cache is not None:
+        env["CCM_OPT_CACHE_DIR"] = cache
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=root, env=env)  # fmt: skip
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -172,10 +181,81 @@ def _median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
+def _warm_times(v, dd, repeats: int) -> list[float]:
+    ccm_opt.optimize_radius_batch(v, dd, 50.0, 5 * G0)  # builds (or loads) the solvers
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        ccm_opt.optimize_radius_batch(v, dd, 50.0, 5 * G0)
+        times.append(time.perf_counter() - t0)
+    return times
+
+
+def compiled_rows(quick: bool = False) -> list[dict]:
+    """The warm batch with and without compiled functions, and the first call of a fresh
+    process whose cache is warm, on the first-call rows' 10,000 cases."""
+    from ccm_opt.optimize import radius
+
+    n, repeats = 10_000, (3 if quick else 9)
+    v, dd = first_call_cases(n)
+    before = os.environ.get("CCM_OPT_CACHE_DIR")
+    with tempfile.TemporaryDirectory() as cold, tempfile.TemporaryDirectory() as warm:
+        try:
+            os.environ["CCM_OPT_CACHE_DIR"] = cold
+            radius._solver.cache_clear()
+            t_plain = _warm_times(v, dd, repeats)
+            os.environ["CCM_OPT_CACHE_DIR"] = warm
+            t0 = time.perf_counter()
+            built = radius.compile(["thesis"], batch_sizes=[n])
+            t_compile = time.perf_counter() - t0
+            t_compiled = _warm_times(v, dd, repeats)
+            fresh = [fresh_first_call(n, cache=warm) for _ in range(repeats // 2 + 1)]
+        finally:
+            if before is None:
+                os.environ.pop("CCM_OPT_CACHE_DIR", None)
+            else:
+                os.environ["CCM_OPT_CACHE_DIR"] = before
+            radius._solver.cache_clear()
+            radius._nlp_library.cache_clear()
+            for obj in OBJECTIVE_NAMES:
+                for fn in radius._hot_formulas(obj):
+                    fn._compiled = None
+    base = n / statistics.median(t_plain)
+
+    def row(method: str, times: list[float], note: str) -> dict:
+        sec = statistics.median(times)
+        return {"benchmark": "radius compiled", "method": method, "cases": n,
+                "seconds": sec, "rate": n / sec, "ratio": n / sec / base,
+                "note": f"{_spread(times, n)}; {note}"}  # fmt: skip
+
+    return [
+        row("optimize_radius_batch, warm, uncompiled", t_plain, "the baseline of these rows"),
+        row("optimize_radius_batch, warm, compiled", t_compiled,
+            f"{built} libraries compiled once in {t_compile:.1f} s (radius.compile)"),
+        row("optimize_radius_batch, first call in a fresh process, cache warm",
+            [f["call"] for f in fresh], "the compiled libraries loaded from the cache"),
+    ]  # fmt: skip
+
+
+OBJECTIVE_NAMES = ("thesis", "energy", "energy_time")
+
+
 def run(quick: bool = False) -> list[dict]:
     """Time the three ways, and the two with a lead, on 10,000 cases (1,000 with ``quick``);
-    then the first call in a fresh process and the warm batch against the scipy loop."""
-    return first_call_rows(quick) + _three_ways(quick)
+    then the first call in a fresh process and the warm batch against the scipy loop, and
+    the batch with compiled functions against the batch without."""
+    empty = tempfile.mkdtemp()  # no compiled functions unless the compiled rows make them
+    before = os.environ.get("CCM_OPT_CACHE_DIR")
+    os.environ["CCM_OPT_CACHE_DIR"] = empty
+    try:
+        rows = first_call_rows(quick) + _three_ways(quick)
+    finally:
+        if before is None:
+            os.environ.pop("CCM_OPT_CACHE_DIR", None)
+        else:
+            os.environ["CCM_OPT_CACHE_DIR"] = before
+        os.rmdir(empty)
+    return rows + compiled_rows(quick)
 
 
 def _three_ways(quick: bool) -> list[dict]:

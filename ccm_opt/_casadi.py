@@ -22,15 +22,19 @@ import functools
 import os
 import signal
 import threading
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 
 import casadi as ca
 import numpy as np
 
+from ._cache import CacheWarning, cached_library
+from ._cache import library_dir as _library_dir
 from ._validation import no_unknown_keywords, real_array
 from .errors import InvalidParameterError
 
 __all__ = [
+    "EVAL_BLOCK",
     "NLP_SOLVERS",
     "NLPSolver",
     "SymbolicFunction",
@@ -43,6 +47,12 @@ __all__ = [
     "scalar_call",
     "symbolic",
 ]
+
+EVAL_BLOCK = 1024
+"""Points per evaluation of a numeric call (:meth:`SymbolicFunction.evaluate`): the largest map
+it builds, and the one size its compiled library has."""
+
+_COMPILE_LOCK = threading.RLock()  # one lookup or build of a function's library at a time
 
 
 class SymbolicFunction:
@@ -81,6 +91,8 @@ class SymbolicFunction:
         self._build = build
         self.defaults = dict(defaults or {})
         self.__doc__ = doc
+        self._maps: dict[int, ca.Function] = {}
+        self._compiled: ca.Function | bool | None = None  # None: not looked up yet
 
     def __repr__(self) -> str:
         args = ", ".join(self.input_names)
@@ -115,16 +127,125 @@ class SymbolicFunction:
             out = (out,) if len(self.output_names) == 1 else out
         return dict(zip(self.output_names, out, strict=True))
 
-    @functools.lru_cache(maxsize=16)  # noqa: B019 - one cache per (function, size) is the point
-    def _mapped(self, n: int) -> ca.Function:
-        return self.casadi.map(n)
+    def _map(self, n: int) -> ca.Function:
+        """The CasADi function mapped over ``n`` points, built once per size (a map costs
+        about 1 us a point to build, so the numeric call uses a few fixed sizes)."""
+        func = self._maps.get(n)
+        if func is None:
+            func = self._maps[n] = self.casadi if n == 1 else self.casadi.map(n)
+        return func
+
+    def compile(self, build: bool = True) -> bool:
+        """Evaluate this function, in numeric calls of more than 64 points, compiled.
+
+        The CasADi function mapped over :data:`EVAL_BLOCK` points is written as C, compiled
+        by the system C compiler and kept in the user's cache
+        (:func:`ccm_opt._cache.cached_library`); later processes load it from there, and the
+        numeric call uses it without being asked whenever it is cached.
+
+        Parameters
+        ----------
+        build : bool, default True
+            Compile the library if it is not cached (about 0.1 s for a formula). With False,
+            only look it up.
+
+        Returns
+        -------
+        bool
+            Whether numeric calls now evaluate the compiled library. False (with a
+            :class:`~ccm_opt._cache.CacheWarning`) when no C compiler is found or it fails:
+            the calls are then evaluated by CasADi, as before.
+
+        Notes
+        -----
+        The compiled function is the same expression graph, evaluated in the same order with
+        the same operations; compiled without contracting a multiply and an add
+        (:data:`ccm_opt._cache.FLAGS`) it gives the same numbers as CasADi's virtual machine,
+        about ten times faster (the map's loop is C, not one virtual-machine call per point).
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> from ccm_opt.models.geometry import r2
+        >>> os.environ["CCM_OPT_CACHE_DIR"] = tempfile.mkdtemp()
+        >>> r2.compile(build=False)  # nothing cached yet
+        False
+        >>> del os.environ["CCM_OPT_CACHE_DIR"]
+        """
+        with _COMPILE_LOCK:
+            self._compiled = _load_compiled(self, build) or False
+            return self._compiled is not False
+
+    def _compiled_map(self) -> ca.Function | None:
+        """The compiled map when cached (looked up once per process, and only when the
+        cache's directory exists: no source is generated otherwise)."""
+        if self._compiled is None:
+            with _COMPILE_LOCK:
+                if self._compiled is None:
+                    found = _library_dir().exists() and _load_compiled(self, build=False)
+                    self._compiled = found or False
+        return self._compiled or None
+
+    def evaluate(self, *columns: np.ndarray, n: int) -> list[np.ndarray]:
+        """The outputs at ``n`` points, from inputs already flat: the numeric call's core.
+
+        Parameters
+        ----------
+        *columns : numpy.ndarray
+            One C-contiguous float array per input, ``n * size`` values, point after point.
+        n : int
+            The number of points, >= 1.
+
+        Returns
+        -------
+        list of numpy.ndarray
+            One flat array per output, ``n * rows * cols`` values, each point's block in
+            CasADi's column-major order.
+
+        Notes
+        -----
+        The arrays are handed to CasADi through a buffer (converting them to CasADi
+        matrices would cost several times the evaluation), over blocks of one fixed size:
+        :data:`EVAL_BLOCK` points, or the power of two that holds a smaller call, the last
+        point repeated to fill the last block. Each point is evaluated on its own, so the
+        padding and the block size change no number; the evaluation releases the GIL.
+        """
+        compiled = self._compiled_map() if n > 64 else None
+        block = EVAL_BLOCK if compiled is not None else min(EVAL_BLOCK, 1 << (n - 1).bit_length())
+        total = -(-n // block) * block
+        ins = []
+        for col, size in zip(columns, self.input_sizes, strict=True):
+            if total > n:
+                col = np.pad(col.reshape(n, size), ((0, total - n), (0, 0)), mode="edge").ravel()
+            ins.append(col)
+        f = self.casadi
+        per = [f.nnz_out(i) for i in range(f.n_out())]  # a sparse output stores its nonzeros
+        outs = [np.empty(total * k) for k in per]
+        buf, run = (compiled if compiled is not None else self._map(block)).buffer()
+        for start in range(0, total, block):
+            for i, (arr, size) in enumerate(zip(ins, self.input_sizes, strict=True)):
+                buf.set_arg(i, memoryview(arr[start * size : (start + block) * size]))
+            for i, (arr, k) in enumerate(zip(outs, per, strict=True)):
+                buf.set_res(i, memoryview(arr[start * k : (start + block) * k]))
+            run()
+        dense = []
+        for i, (o, k, (r, c)) in enumerate(zip(outs, per, self.output_shapes, strict=True)):
+            if k == r * c:
+                dense.append(o[: n * k])
+            else:  # scatter the nonzeros (column-major, as CasADi stores them) into place
+                rows, cols = f.sparsity_out(i).get_triplet()
+                full = np.zeros((n, r * c))
+                full[:, np.asarray(cols) * r + np.asarray(rows)] = o[: n * k].reshape(n, k)
+                dense.append(full.ravel())
+        return dense
 
     def __call__(self, *args, **kwargs):
         """Evaluate numerically; arguments broadcast like numpy ufuncs.
 
         Scalars give floats; arrays give arrays of the broadcast shape (with the output's
         own dimensions appended for vector and matrix outputs). Several outputs come back
-        as a tuple in the declared order.
+        as a tuple in the declared order. The points are evaluated by :meth:`evaluate`
+        (compiled when :meth:`compile` has cached this function's library).
         """
         values = self._bind(args, kwargs)
         arrays = []
@@ -146,20 +267,17 @@ class SymbolicFunction:
                 "shapes", shown, "these array shapes do not broadcast together"
             ) from None
         n = int(np.prod(shape)) if shape else 1
-        flat = []
-        for arr, size in zip(arrays, self.input_sizes, strict=True):
-            full = np.broadcast_to(arr, (*shape, size) if size > 1 else shape)
-            flat.append(full.reshape(n, size).T if size > 1 else full.reshape(1, n))
         if n == 0:
-            results = [np.zeros((r, 0)) for r, c in self.output_shapes]
+            results = [np.zeros(0) for _ in self.output_shapes]
         else:
-            func = self.casadi if n == 1 else self._mapped(n)
-            res = func(*flat)
-            res = [res] if len(self.output_names) == 1 else res
-            results = [np.asarray(r) for r in res]
+            flat = []
+            for arr, size in zip(arrays, self.input_sizes, strict=True):
+                full = np.broadcast_to(arr, (*shape, size) if size > 1 else shape)
+                flat.append(np.ascontiguousarray(full, dtype=float).reshape(n * size))
+            results = self.evaluate(*flat, n=n)
         out = []
         for res, (r, c) in zip(results, self.output_shapes, strict=True):
-            per = res.reshape(r, n, c).transpose(1, 0, 2)
+            per = res.reshape(n, c, r).transpose(0, 2, 1)
             dims = (r, c) if c > 1 else ((r,) if r > 1 else ())
             val = per.reshape((*shape, *dims)) + 0.0  # + 0.0 turns -0.0 into 0.0
             out.append(float(val) if val.ndim == 0 else val)
@@ -181,6 +299,41 @@ class SymbolicFunction:
         if missing:
             raise TypeError(f"{self.name}() missing required argument {missing[0]!r}")
         return [values.get(n, self.defaults.get(n)) for n in self.input_names]
+
+
+def _load_compiled(fn: SymbolicFunction, build: bool) -> ca.Function | None:
+    """``fn`` mapped over :data:`EVAL_BLOCK` points, loaded from its compiled library (built
+    first with ``build``), or None. The library is keyed by the generated code of ``fn``
+    itself (a fraction of a millisecond to write) and the map's size, which fix the code of
+    the map; that longer code is generated only to compile it."""
+    gen = ca.CodeGenerator(fn.name, {"with_header": False})
+    gen.add(fn.casadi)
+    key = gen.dump() + f"\n/* mapped serially over {EVAL_BLOCK} points */\n"
+    mapped = f"map{EVAL_BLOCK}_{fn.name}"
+
+    def source() -> str:
+        whole = ca.CodeGenerator(mapped, {"with_header": False})
+        whole.add(fn._map(EVAL_BLOCK))
+        return whole.dump()
+
+    path = cached_library(mapped, source, key=key, build=build)
+    if path is None:
+        return None
+    try:
+        ext = ca.external(mapped, str(path))
+    except RuntimeError as err:
+        warnings.warn(f"{path} does not hold {mapped} ({str(err).splitlines()[-1]}): "
+                      f"{fn.name} runs uncompiled", CacheWarning, stacklevel=3)  # fmt: skip
+        return None
+    want_in = [s * EVAL_BLOCK for s in fn.input_sizes]
+    want_out = [fn.casadi.nnz_out(i) * EVAL_BLOCK for i in range(fn.casadi.n_out())]
+    got_in = [ext.nnz_in(i) for i in range(ext.n_in())]
+    got_out = [ext.nnz_out(i) for i in range(ext.n_out())]
+    if (got_in, got_out) != (want_in, want_out):
+        warnings.warn(f"{path} has the wrong shapes for {mapped}: {fn.name} runs uncompiled",
+                      CacheWarning, stacklevel=3)  # fmt: skip
+        return None
+    return ext
 
 
 def symbolic(

@@ -2,22 +2,29 @@
 
 A chunk of more than 64 cases is one NLP whose cost maps one block function over its blocks
 (built in milliseconds whatever the chunk's size), and the hot path evaluates its formulas
-through fixed-size maps and buffers. These tests check that those pieces give the numbers of
-the plain ones: the broadcasting call of each formula bit for bit, the closed form and the
-flat one-expression NLP of a chunk to rounding, and that a second call builds nothing.
+through the numeric call of SymbolicFunction (fixed-size maps and buffers). These tests check
+that those pieces give the numbers of the plain ones: the numeric call against CasADi's own
+call of the mapped function bit for bit, the closed form and the flat one-expression NLP of a
+chunk to rounding, and that a second call builds nothing. Then the compiled path: the cache
+of compiled libraries (keyed, rebuilt when corrupt, the directory's override, the warnings
+when no compiler works) on tiny functions in a temporary directory, and compiled against
+uncompiled answers.
 """
 
 from __future__ import annotations
+
+import warnings
 
 import casadi as ca
 import numpy as np
 import pytest
 
 import ccm_opt
-from ccm_opt._casadi import nlp_options, plugin_options
-from ccm_opt.models import geometry
+from ccm_opt import _cache
+from ccm_opt._casadi import SymbolicFunction, nlp_options, plugin_options
+from ccm_opt.models import geometry, kinematics
 from ccm_opt.models.objectives import CLOSED_FORM_RATIO, OBJECTIVES
-from ccm_opt.optimize import radius
+from ccm_opt.optimize import joint, radius
 
 A5 = 5 * ccm_opt.G0
 
@@ -102,13 +109,17 @@ def test_the_block_nlp_has_the_diagonal_hessian():
     assert sp.nnz() == 256 and sp.is_diag()
 
 
+def maps_built():
+    return sum(len(fn._maps) for obj in OBJECTIVES for fn in radius._hot_formulas(obj))
+
+
 def test_a_second_call_builds_nothing():
     v, dd = cases(3000, seed=7)
     ccm_opt.optimize_radius_batch(v, dd, 50.0, A5)
-    before = radius._solver.cache_info().misses, radius._mapped.cache_info().misses
+    before = radius._solver.cache_info().misses, maps_built()
     v2, dd2 = cases(2990, seed=8)  # other cases, the same padded chunk sizes
     ccm_opt.optimize_radius_batch(v2, dd2, 50.0, A5)
-    after = radius._solver.cache_info().misses, radius._mapped.cache_info().misses
+    after = radius._solver.cache_info().misses, maps_built()
     assert after == before
 
 
@@ -119,3 +130,195 @@ def test_answers_do_not_depend_on_threads_bit_for_bit():
     num = one.select_dtypes("number").columns
     assert np.array_equal(one[num].to_numpy(), two[num].to_numpy(), equal_nan=True)
     assert one["status"].astype(str).tolist() == two["status"].astype(str).tolist()
+
+
+# --------------------------------------------------------------------------------------------
+# the numeric call of SymbolicFunction against CasADi's own call of the mapped function
+
+
+def casadi_call(fn, *columns):
+    """The plain way: DM matrices (a k x n matrix per k-vector input), one map over n."""
+    n = columns[0].shape[0]
+    args = [ca.DM(c.T) if c.ndim == 2 else ca.DM(c.reshape(1, n)) for c in columns]
+    res = fn.casadi.map(n)(*args) if n > 1 else fn.casadi(*args)
+    res = [res] if len(fn.output_names) == 1 else res
+    out = []
+    for r, (rows, cols) in zip(res, fn.output_shapes, strict=True):
+        per = np.asarray(r).reshape(rows, n, cols).transpose(1, 0, 2)
+        out.append(per.reshape((n, rows, cols) if cols > 1 else ((n, rows) if rows > 1 else n)))
+    return out
+
+
+@pytest.mark.parametrize("n", [1, 7, 64, 65, 1024, 2500])
+@pytest.mark.parametrize(
+    "fn, make",
+    [
+        (geometry.maneuver, lambda rng, n: [rng.uniform(20, 70, n), rng.uniform(200, 900, n),
+                                             rng.uniform(60, 190, n), rng.uniform(0, 40, n)]),
+        (radius._kkt_parts("energy"), lambda rng, n: [rng.uniform(20, 70, n),
+                                                      rng.uniform(200, 900, n), np.full(n, 50.0),
+                                                      np.full(n, A5), rng.uniform(60, 190, n),
+                                                      np.zeros(n)]),
+        (kinematics.path_curvature, None),
+        (kinematics.body_to_ned, None),
+        (joint._parts("energy"), None),  # a vector input; sparse matrix outputs
+    ],
+)  # fmt: skip
+def test_the_numeric_call_is_casadis_call_bit_for_bit(fn, make, n):
+    rng = np.random.default_rng(n)
+    if make is None:  # any inputs of the declared sizes (vectors as (n, k) arrays)
+        cols = [rng.uniform(-1.5, 1.5, (n, s)) if s > 1 else rng.uniform(-1.5, 1.5, n)
+                for s in fn.input_sizes]  # fmt: skip
+    else:
+        cols = make(rng, n)
+    got = fn(*cols)
+    got = got if isinstance(got, tuple) else (got,)
+    for g, e in zip(got, casadi_call(fn, *cols), strict=True):
+        assert np.array_equal(np.asarray(g), e + 0.0, equal_nan=True)
+
+
+# --------------------------------------------------------------------------------------------
+# the cache of compiled libraries, on tiny functions in a temporary directory
+
+
+def tiny(name="tiny_fn", scale=2.0):
+    """A small formula: vector and scalar inputs, a scalar and a 2-vector output."""
+
+    def build(a, v):
+        return [scale * ca.sqrt(a) + ca.sum1(v**2), ca.vertcat(ca.sin(a) * v[0], a / v[1])]
+
+    return SymbolicFunction(name, [("a", 1), ("v", 2)], [("s", (1, 1)), ("w", (2, 1))], build)
+
+
+def tiny_source(name="tiny_c", body="return 0;"):
+    return f"int {name}(void) {{ {body} }}\n"
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("CCM_OPT_CACHE_DIR", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def test_the_cache_directory_and_its_override(tmp_path, monkeypatch):
+    monkeypatch.setenv("CCM_OPT_CACHE_DIR", str(tmp_path / "mine"))
+    assert _cache.cache_dir() == tmp_path / "mine"
+    monkeypatch.delenv("CCM_OPT_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert _cache.cache_dir() == tmp_path / "xdg" / "ccm_opt"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert _cache.cache_dir() == tmp_path / "home" / ".cache" / "ccm_opt"
+    lib = _cache.library_dir()
+    assert lib.parent == _cache.cache_dir()
+    assert lib.name == f"casadi-{ca.__version__}_ccm_opt-{ccm_opt.__version__}"
+
+
+def test_a_library_is_keyed_by_its_source_and_built_once(cache):
+    assert _cache.cached_library("tiny_c", tiny_source(), build=False) is None
+    assert not cache.exists()  # a look-up writes nothing
+    first = _cache.cached_library("tiny_c", tiny_source())
+    assert first is not None and first.parent == _cache.library_dir()
+    stamp = first.stat().st_mtime_ns
+    again = _cache.cached_library("tiny_c", tiny_source(), build=False)
+    assert again == first and first.stat().st_mtime_ns == stamp  # found, not rebuilt
+    other = _cache.cached_library("tiny_c", tiny_source(body="return 1;"))
+    assert other is not None and other != first
+    # a key stands for the source: the source is not generated when the key is found
+    keyed = _cache.cached_library("tiny_c", tiny_source, key="recipe 1")
+    calls = []
+    found = _cache.cached_library("tiny_c", lambda: calls.append(1) or "", key="recipe 1")
+    assert found == keyed and calls == []
+    # no temporary file is left beside the libraries: three libraries and their digests
+    assert sorted(p.suffix for p in first.parent.iterdir()) == sorted([".sha256", ".so"] * 3)
+
+
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "digest"])
+def test_a_corrupt_library_is_rebuilt_with_a_warning_never_trusted(cache, damage):
+    path = _cache.cached_library("tiny_c", tiny_source())
+    good = path.read_bytes()
+    if damage == "garbage":
+        path.write_bytes(b"not a library")
+    elif damage == "truncated":
+        path.write_bytes(good[: len(good) // 3])
+    else:
+        path.with_suffix(".sha256").write_text("0" * 64)
+    with pytest.warns(_cache.CacheWarning, match="is not used"):
+        assert _cache.cached_library("tiny_c", tiny_source(), build=False) is None
+    assert not path.exists()  # deleted, not left to be trusted later
+    path.write_bytes(b"not a library either")
+    with pytest.warns(_cache.CacheWarning, match="rebuilt"):
+        rebuilt = _cache.cached_library("tiny_c", tiny_source())
+    assert rebuilt == path and path.read_bytes() != b"not a library either"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _cache.cached_library("tiny_c", tiny_source(), build=False) == path
+
+
+def test_a_missing_compiler_warns_and_the_function_runs_uncompiled(cache, monkeypatch):
+    monkeypatch.setenv("CC", "no-such-c-compiler")
+    fn = tiny("tiny_nocc")
+    with pytest.warns(_cache.CacheWarning, match="no C compiler"):
+        assert fn.compile() is False
+    a = np.linspace(1.0, 4.0, 300)
+    v = np.column_stack([a, a + 1.0])
+    s, w = fn(a, v)
+    np.testing.assert_array_equal(s, 2.0 * np.sqrt(a) + (a**2 + (a + 1.0) ** 2))
+    assert w.shape == (300, 2)
+
+
+def test_a_failing_compiler_warns_and_gives_none(cache):
+    with pytest.warns(_cache.CacheWarning, match="compiling broken_c failed"):
+        assert _cache.cached_library("broken_c", "int broken_c(void) { return }") is None
+    assert not list(_cache.library_dir().glob("broken_c*"))
+
+
+def test_compiled_and_uncompiled_formulas_are_equal(cache):
+    # Bit for bit: the compiled code performs the same operations in the same order as
+    # CasADi's virtual machine, with the same libm, and without fused multiply-adds
+    # (-ffp-contract=off); so the tolerance is zero.
+    rng = np.random.default_rng(4)
+    a = rng.uniform(0.1, 9.0, 2500)
+    v = rng.uniform(-3.0, 3.0, (2500, 2))
+    plain = tiny("tiny_cmp")(a, v)
+    fn = tiny("tiny_cmp")
+    if not fn.compile():
+        pytest.skip("no working C compiler")
+    assert fn._compiled_map() is not None
+    compiled = fn(a, v)
+    for p, c in zip(plain, compiled, strict=True):
+        assert np.array_equal(p, c)
+    # a fresh object (a new process) finds the library without being asked
+    assert tiny("tiny_cmp")._compiled_map() is not None
+
+
+@pytest.fixture
+def clean_solvers():
+    radius._solver.cache_clear()
+    radius._nlp_library.cache_clear()
+    yield
+    radius._solver.cache_clear()
+    radius._nlp_library.cache_clear()
+
+
+def test_compiled_and_uncompiled_nlps_give_the_same_answers(cache, clean_solvers):
+    # To rounding, rtol 1e-12: the compiled NLP sums its cost over cases, not over blocks of
+    # 64, so its cost differs in the last bits and Ipopt's iterates may too; the polish then
+    # takes each radius to the same fixed point to a few rounding units (1e-12 is far below
+    # the 1e-7 relative accuracy the certificate asks of an active bound).
+    v, dd = cases(8, seed=11)
+    plain = ccm_opt.optimize_radius_batch(v, dd, 50.0, A5, objective="energy_time",
+                                          time_weight=5.0)  # fmt: skip
+    if radius._nlp_library("energy_time", 8, build=True) is None:
+        pytest.skip("no working C compiler")
+    radius._nlp_library.cache_clear()
+    radius._solver.cache_clear()
+    key = nlp_options("ipopt", radius.NLP_DEFAULTS["ipopt"], {})
+    assert radius._solver("energy_time", 8, key).get_function("nlp_hess_l").class_name() == (
+        "External"
+    )
+    compiled = ccm_opt.optimize_radius_batch(v, dd, 50.0, A5, objective="energy_time",
+                                             time_weight=5.0)  # fmt: skip
+    np.testing.assert_allclose(compiled["r_sphere"], plain["r_sphere"], rtol=1e-12)
+    np.testing.assert_allclose(compiled["cost"], plain["cost"], rtol=1e-12)
+    assert compiled["status"].astype(str).tolist() == plain["status"].astype(str).tolist()

@@ -35,7 +35,9 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import itertools
 import os
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import casadi as ca
@@ -43,6 +45,7 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
+from .._cache import CacheWarning, cached_library, library_dir
 from .._casadi import NLP_SOLVERS, SymbolicFunction, interruptible, nlp_options, plugin_options
 from .._validation import broadcast_named, check_choice, positive_array, whole_number
 from ..errors import InvalidParameterError
@@ -66,6 +69,7 @@ __all__ = [
     "KKTCertificate",
     "Multipliers",
     "RadiusSolution",
+    "compile",
     "optimize_radius",
     "optimize_radius_batch",
 ]
@@ -290,7 +294,19 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0,
     milliseconds whatever ``n``, and evaluates each block as fast as the flat expression (the
     Hessian stays diagonal). ``slot`` gives each thread its own solver instance, and its own
     block function.
+
+    For Ipopt, the NLP's functions compiled by :func:`compile` are used when they are in the
+    cache (the library of :func:`_nlp_library`: the same problem, one case's cost mapped).
     """
+    opts = plugin_options(solver, options)
+    name = f"radius_{objective}_{n}_{solver}"
+    library = _nlp_library(objective, n) if solver == "ipopt" else None
+    if library is not None:
+        try:
+            return ca.nlpsol(name, NLP_SOLVERS[solver].plugin, str(library), opts)
+        except RuntimeError as err:  # not the library it should be: solve uncompiled
+            warnings.warn(f"{library} is not a radius NLP ({str(err).splitlines()[-1]}): "
+                          "solving uncompiled", CacheWarning, stacklevel=2)  # fmt: skip
     if n <= _BLOCK:
         x = ca.SX.sym("x", n)
         p = ca.SX.sym("p", 4 * n)
@@ -301,61 +317,162 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0,
         p = ca.MX.sym("p", 4 * n)
         f = ca.sum2(_block(objective, _BLOCK, slot).map(m)(ca.reshape(x, _BLOCK, m),
                                                            ca.reshape(p, 4, n)))  # fmt: skip
-    opts = plugin_options(solver, options)
     if opts.get("qpsol") == "qrqp" and isinstance(opts.get("qpsol_options"), dict):
         # an active-set QP activates one bound per iteration and a batch can have a bound
         # active in every case: allow that many, and more (qrqp's default is 1000)
         opts["qpsol_options"].setdefault("max_iter", max(1000, 2 * n + 10))
     nlp = {"x": x, "p": p, "f": f}
-    return ca.nlpsol(f"radius_{objective}_{n}_{solver}", NLP_SOLVERS[solver].plugin, nlp, opts)
-
-
-_EVAL_BLOCK = 1024
-"""Points per call of a mapped function in :func:`_evaluate` (the largest map it builds)."""
-
-
-@functools.cache
-def _mapped(fn: SymbolicFunction, n: int) -> ca.Function:
-    """``fn``'s CasADi function mapped over ``n`` points, built once: building a map costs
-    O(n) (about 1 us a point), so :func:`_evaluate` uses a few fixed sizes."""
-    return fn.casadi if n == 1 else fn.casadi.map(n)
+    return ca.nlpsol(name, NLP_SOLVERS[solver].plugin, nlp, opts)
 
 
 def _evaluate(fn: SymbolicFunction, *args) -> tuple[np.ndarray, ...]:
-    """``fn`` at ``n`` points, its scalar inputs given as 1-D arrays of length ``n`` (or
-    scalars): one array per output, ``(n,)`` for a scalar output, ``(n, k)`` for a k-vector.
+    """``fn``'s numeric call at 1-D arrays of one length (or scalars), its outputs as a tuple
+    (one output or several alike)."""
+    out = fn(*args)
+    return out if isinstance(out, tuple) else (out,)
 
-    The same CasADi function as the broadcasting call of :class:`SymbolicFunction`, the
-    same numbers bit for bit, but evaluated through a buffer on the arrays themselves
-    (converting an array to a CasADi matrix costs several times the evaluation) and mapped
-    over blocks of a few fixed sizes (:data:`_EVAL_BLOCK`, or the power of two that holds a
-    smaller call, the last point repeated to fill it), each map built once per process. The
-    evaluation releases the GIL.
+
+# --------------------------------------------------------------------------------------------
+# compiled functions
+
+
+def _hot_formulas(objective: str) -> list[SymbolicFunction]:
+    """The formulas a batch of ``objective`` evaluates at every case."""
+    return [OBJECTIVES[objective], _derivatives(objective), _kkt_parts(objective),
+            geometry.radius_bounds, geometry.r2, _lag_parts()]  # fmt: skip
+
+
+def _oracle(objective: str, n: int) -> dict:
+    """The NLP of :func:`_solver` for compiling: one case's scaled cost mapped over ``n``.
+
+    Compiled, a loop over one case runs as fast as a loop over blocks of 64, and its C code
+    is a 64th of the size: it compiles in a fraction of a second, not three."""
+    x = ca.MX.sym("x", n)
+    p = ca.MX.sym("p", 4 * n)
+    f = ca.sum2(_block(objective, 1, 0).map(n)(x.T, ca.reshape(p, 4, n)))
+    return {"x": x, "p": p, "f": f}
+
+
+def _oracle_key(objective: str, n: int) -> str:
+    """The text fixing :func:`_oracle`'s generated code: one case's code, ``n``, the recipe."""
+    gen = ca.CodeGenerator(f"radius_{objective}_case", {"with_header": False})
+    gen.add(_block(objective, 1, 0))
+    return gen.dump() + f"\n/* {n} cases: x [n], p [4 n], f = sum of the case map; ipopt */\n"
+
+
+_NLP_PARTS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "nlp_grad")
+
+
+@functools.cache
+def _nlp_library(objective: str, n: int, build: bool = False):
+    """The compiled library of the ``n``-case NLP's functions, or None (see :func:`compile`).
+
+    Without ``build`` only looked up, and only where the cache's directory exists."""
+    if not build and not library_dir().exists():
+        return None
+
+    def source() -> str:
+        quiet = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+        nlp = ca.nlpsol(f"radius_{objective}_{n}", "ipopt", _oracle(objective, n), quiet)
+        gen = ca.CodeGenerator(f"radius_{objective}_{n}", {"with_header": False})
+        gen.add(nlp.oracle())
+        for part in _NLP_PARTS:  # the functions Ipopt calls, by the names nlpsol loads
+            gen.add(nlp.get_function(part))
+        return gen.dump()
+
+    return cached_library(f"radius_{objective}_{n}", source, key=_oracle_key(objective, n),
+                          build=build)  # fmt: skip
+
+
+def _all_chunk_sizes() -> list[int]:
+    """Every solver size a chunk is padded to (:func:`_padded_size`), up to the largest chunk."""
+    small = [1 << k for k in range(_BLOCK.bit_length())]
+    return small + list(range(2 * _BLOCK, _MAX_CHUNK["ipopt"] + 1, _BLOCK))
+
+
+def compile(objectives=None, batch_sizes=None, threads: int | None = None) -> int:
+    """Compile the radius batch's functions with the C compiler, once per machine.
+
+    The formulas a batch evaluates at every case and the NLP functions Ipopt calls (cost,
+    gradient, Hessian) are written as C by CasADi, compiled by the system C compiler and kept
+    in the user's cache directory (:func:`ccm_opt._cache.cache_dir`: ``CCM_OPT_CACHE_DIR``,
+    else ``$XDG_CACHE_HOME/ccm_opt``, else ``~/.cache/ccm_opt``). Every later batch, in this
+    process or any other, loads them from there without being asked; nothing is compiled
+    unless this function is called.
+
+    Parameters
+    ----------
+    objectives : sequence of str, optional
+        The objectives to compile for; default all of :data:`OBJECTIVES`.
+    batch_sizes : sequence of int, optional
+        Numbers of feasible cases whose chunks' NLPs to compile (a batch of 10,000 cases
+        runs four chunks of 2,560 padded cases); default every chunk size a batch can have
+        (70 sizes, about 0.3 s each per objective, compiled ``threads`` at a time).
+    threads : int, optional
+        Compilers run side by side; default the number of cores.
+
+    Returns
+    -------
+    int
+        The number of libraries now in the cache for these objectives and sizes (fewer than
+        asked, with a :class:`~ccm_opt._cache.CacheWarning` each, when a compile failed or no
+        C compiler was found: those functions run uncompiled, as before).
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown objective or a batch size that is not a positive whole number.
+
+    Notes
+    -----
+    Why an explicit call, and not a compile in the background of the first batch: compiling
+    every size takes a minute of the machine's cores and writes to the user's disk, which a
+    library call should not do unasked; a background compile would also make the first
+    batches' timings depend on when it finished. Called once (a setup step, or the first
+    line of a long study), it makes every later process as fast as a warm one.
+
+    The compiled functions are the same CasADi expressions compiled without contracting a
+    multiply and an add (:data:`ccm_opt._cache.FLAGS`): the formulas give the same numbers
+    bit for bit, and the NLP the same iterates to rounding (its cost's sum is over cases,
+    not blocks of 64). Only Ipopt's NLP is compiled; ``solver="sqpmethod"`` uses the
+    compiled formulas and its own NLP.
+
+    Examples
+    --------
+    Once per machine, ``ccm_opt.optimize.radius.compile()``. Without a C compiler it warns
+    and compiles nothing, and every batch runs uncompiled, as before:
+
+    >>> import os, tempfile, warnings
+    >>> os.environ["CCM_OPT_CACHE_DIR"] = tempfile.mkdtemp()
+    >>> os.environ["CC"] = "no-such-compiler"
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     compile(["energy"], batch_sizes=[100])
+    0
+    >>> str(caught[0].message)[:18]
+    'no C compiler foun'
+    >>> del os.environ["CCM_OPT_CACHE_DIR"], os.environ["CC"]
     """
-    (n,) = np.broadcast_shapes((1,), *(np.shape(a) for a in args))
-    f = fn.casadi
-    sizes = [f.nnz_out(i) for i in range(f.n_out())]
-    if n == 0:
-        return tuple(np.zeros((0, k) if k > 1 else 0) for k in sizes)
-    block = min(_EVAL_BLOCK, 1 << (n - 1).bit_length())
-    total = -(-n // block) * block
-    ins = []
-    for a in args:
-        arr = np.broadcast_to(np.asarray(a, dtype=float), (n,))
-        ins.append(np.pad(arr, (0, total - n), mode="edge") if total > n else np.array(arr))
-    outs = [np.empty(total * k) for k in sizes]
-    buf, run = _mapped(fn, block).buffer()
-    for start in range(0, total, block):
-        for i, arr in enumerate(ins):
-            buf.set_arg(i, memoryview(arr[start : start + block]))
-        for i, (arr, k) in enumerate(zip(outs, sizes, strict=True)):
-            buf.set_res(i, memoryview(arr[start * k : (start + block) * k]))
-        run()
-    # + 0.0 turns -0.0 into 0.0, as the broadcasting call does
-    return tuple(
-        (o[:n] if k == 1 else o.reshape(total, k)[:n]) + 0.0
-        for o, k in zip(outs, sizes, strict=True)
-    )
+    objs = list(OBJECTIVES) if objectives is None else list(objectives)
+    for obj in objs:
+        check_choice("objective", obj, OBJECTIVES)
+    if batch_sizes is None:
+        sizes = _all_chunk_sizes()
+    else:
+        sizes = sorted({int(_padded_size(e1 - e0)) for n in batch_sizes
+                        for e0, e1 in _chunk_edges(whole_number("batch_sizes", n), "ipopt")
+                        if e1 > e0})  # fmt: skip
+    if threads is None:
+        threads = os.cpu_count() or 1
+    whole_number("threads", threads)
+    formulas = list({id(fn): fn for obj in objs for fn in _hot_formulas(obj)}.values())
+    jobs = [(obj, n) for obj in objs for n in sizes]
+    with ThreadPoolExecutor(max(1, int(threads))) as pool:
+        done = list(pool.map(lambda fn: fn.compile(build=True), formulas))
+        libs = list(pool.map(lambda job: _nlp_library(*job, build=True), jobs))
+    _nlp_library.cache_clear()
+    _solver.cache_clear()
+    return sum(done) + sum(lib is not None for lib in libs)
 
 
 # --------------------------------------------------------------------------------------------
@@ -485,6 +602,17 @@ def _nlp_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot, solver="ipop
     return x, status, iters
 
 
+def _chunk_edges(n: int, solver: str) -> list[tuple[int, int]]:
+    """The chunks of ``n`` cases, as (start, stop). The chunking depends on ``n`` alone, so
+    the answer does not depend on ``threads``; an even number of chunks (from 512 cases on)
+    keeps two cores busy."""
+    n_chunks = -(-n // _MAX_CHUNK[solver])
+    if n >= 512:
+        n_chunks += n_chunks % 2
+    edges = np.linspace(0, n, n_chunks + 1).astype(int).tolist()
+    return list(itertools.pairwise(edges))
+
+
 def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False, solver="ipopt"):
     """The NLP on feasible cases, polished; returns r_sphere, lambda_1, lambda_2, status, iters.
 
@@ -494,13 +622,9 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False, so
     thread does them on its own chunks: the answer is the same whatever the chunking.
     """
     n = v.size
-    # The chunking depends on n alone, so the answer does not depend on `threads`; an even
-    # number of chunks (from 512 cases on) keeps two cores busy.
-    n_chunks = -(-n // _MAX_CHUNK[solver])
-    if n >= 512:
-        n_chunks += n_chunks % 2
+    edges = [e0 for e0, _ in _chunk_edges(n, solver)] + [n]
+    n_chunks = len(edges) - 1
     threads = max(1, min(threads, n_chunks))
-    edges = np.linspace(0, n, n_chunks + 1).astype(int)
     rs, status, iters = np.empty(n), np.empty(n, dtype=object), np.empty(n, dtype=int)
     lam_lo, lam_hi = np.empty(n), np.empty(n)
 
