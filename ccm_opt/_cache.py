@@ -67,10 +67,12 @@ def cache_dir() -> Path:
     Examples
     --------
     >>> import os
+    >>> saved = os.environ.get("CCM_OPT_CACHE_DIR")
     >>> os.environ["CCM_OPT_CACHE_DIR"] = "/tmp/somewhere"
     >>> str(cache_dir())
     '/tmp/somewhere'
-    >>> del os.environ["CCM_OPT_CACHE_DIR"]
+    >>> _ = os.environ.pop("CCM_OPT_CACHE_DIR") if saved is None else os.environ.update(
+    ...     CCM_OPT_CACHE_DIR=saved)
     """
     override = os.environ.get("CCM_OPT_CACHE_DIR")
     if override:
@@ -182,6 +184,7 @@ def cached_library(
     Examples
     --------
     >>> import os, tempfile, casadi as ca
+    >>> saved = os.environ.get("CCM_OPT_CACHE_DIR")
     >>> os.environ["CCM_OPT_CACHE_DIR"] = tempfile.mkdtemp()
     >>> x = ca.SX.sym("x")
     >>> gen = ca.CodeGenerator("twice", {"with_header": False})
@@ -192,7 +195,8 @@ def cached_library(
     >>> path = cached_library("twice", src)  # compiled once per machine
     >>> path is None or float(ca.external("twice", str(path))(21.0)) == 42.0
     True
-    >>> del os.environ["CCM_OPT_CACHE_DIR"]
+    >>> _ = os.environ.pop("CCM_OPT_CACHE_DIR") if saved is None else os.environ.update(
+    ...     CCM_OPT_CACHE_DIR=saved)
     """
     if not name or not all(ch.isalnum() or ch in "_-" for ch in name):
         raise ValueError(f"library name {name!r}: letters, digits, '_' and '-' only")

@@ -1,10 +1,9 @@
 """The fast path of the optimal trajectory: fatrop on the stage-wise transcription, its
 compiled functions and their cache."""
 
-import casadi as ca
 import pytest
 
-from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle
+from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle, _cache
 from ccm_opt.models.geometry import G0
 from ccm_opt.ocp import stagewise
 from ccm_opt.ocp.driver import optimal_avoidance
@@ -15,8 +14,8 @@ from ccm_opt.studies.thesis import study_scenario
 def no_compile(monkeypatch, tmp_path):
     """Keep the compiler off the tests' path: the solver's functions uncompiled (a cached
     solver built compiled elsewhere in this process is dropped), the cache in tmp_path."""
-    monkeypatch.setenv(stagewise.CACHE_ENV, str(tmp_path / "cache"))
-    monkeypatch.setattr(stagewise, "_compiler", lambda: None)
+    monkeypatch.setenv("CCM_OPT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(_cache, "_compiler", lambda: None)
     stagewise.build_stagewise.cache_clear()
     yield
     stagewise.build_stagewise.cache_clear()
@@ -47,59 +46,17 @@ def test_fatrop_in_3d_matches_ipopt():
 
 
 def test_missing_compiler_falls_back_with_a_warning():
-    with pytest.warns(RuntimeWarning, match="not compiled"):
+    with pytest.warns(RuntimeWarning, match="runs uncompiled"):
         solver, layout = stagewise.build_stagewise(8, 1, 2, None, True)
     assert not layout["compiled"]
     assert solver.size_in("x0")[0] == 8 * layout["step"] + layout["nx"]
 
 
-def _source(power: int) -> str:
-    x = ca.SX.sym("x")
-    gen = ca.CodeGenerator("f.c")
-    gen.add(ca.Function("f", [x], [x**power]))
-    return gen.dump()
-
-
-def _check(path):
-    f = ca.external("f", str(path))
-    assert float(f(3.0)) in (9.0, 27.0)
-
-
-def _real_compiler(monkeypatch):
-    monkeypatch.undo()  # the autouse fixture's patches, then the cache dir again
-    if stagewise._compiler() is None:
-        pytest.skip("no C compiler on this machine")
-
-
-def test_cache_is_keyed_by_casadi_version_and_problem(monkeypatch, tmp_path):
-    _real_compiler(monkeypatch)
-    monkeypatch.setenv(stagewise.CACHE_ENV, str(tmp_path))
-    first = stagewise._cached_library(_source(2), "f", _check)
-    assert first is not None and first.parent == tmp_path
-    stamp = first.stat().st_mtime_ns
-    assert stagewise._cached_library(_source(2), "f", _check) == first
-    assert first.stat().st_mtime_ns == stamp  # found, not rebuilt
-    other = stagewise._cached_library(_source(3), "f", _check)
-    assert other != first and float(ca.external("f", str(other))(3.0)) == 27.0
-    monkeypatch.setattr(ca, "__version__", "0.0.0-other")
-    assert stagewise._cached_library(_source(2), "f", _check) not in (first, other)
-
-
-def test_corrupt_cache_file_is_rebuilt(monkeypatch, tmp_path):
-    _real_compiler(monkeypatch)
-    monkeypatch.setenv(stagewise.CACHE_ENV, str(tmp_path))
-    lib = stagewise._cached_library(_source(2), "f", _check)
-    good = lib.read_bytes()
-    lib.write_bytes(good[: len(good) // 2])  # truncated: its checksum no longer matches
-    again = stagewise._cached_library(_source(2), "f", _check)
-    assert again == lib and lib.read_bytes() == good
-    assert float(ca.external("f", str(lib))(3.0)) == 9.0
-
-
-def test_failing_compiler_falls_back_with_a_warning(monkeypatch, tmp_path):
-    monkeypatch.setattr(stagewise, "_compiler", lambda: "false")  # exits 1, compiles nothing
-    with pytest.warns(RuntimeWarning, match="compiling the solver's functions failed"):
-        assert stagewise._cached_library(_source(2), "f", _check) is None
+def test_a_failing_compiler_falls_back_with_a_warning(monkeypatch):
+    monkeypatch.setattr(_cache, "_compiler", lambda: "false")  # exits 1, compiles nothing
+    with pytest.warns(RuntimeWarning, match="compiling ocp_stagewise"):
+        _, layout = stagewise.build_stagewise(8, 1, 2, None, True)
+    assert not layout["compiled"]
 
 
 def test_bad_solver_name_is_refused():

@@ -21,143 +21,31 @@ stage ``k`` are its gap followed by its path constraints, the order fatrop's
 
 The stage is one CasADi function called ``n`` times, so its C code (and its derivatives')
 is small: with a C compiler the solver's functions are compiled once per machine and kept in
-a user cache directory (:func:`cache_dir`), keyed by the CasADi version and the generated
-code itself; a library that fails its checksum or does not load is rebuilt, and a compiler
-that is missing or fails leaves the functions uncompiled, with a warning.
+the user cache directory by :func:`ccm_opt._cache.cached_library`, keyed by the CasADi and
+ccm_opt versions and the generated code itself; a library that fails its checksum or does
+not load is rebuilt, and a compiler that is missing or fails leaves the functions
+uncompiled, with a warning.
 """
 
 from __future__ import annotations
 
 import functools
-import hashlib
 import os
-import shutil
-import subprocess
-import sys
 import tempfile
-import warnings
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
+from .._cache import cached_library
 from .._casadi import interruptible
 from .transcription import MAX_SLOPE, LocalSolution, _cubic, _integrands, _sample_time
 
-__all__ = ["CACHE_ENV", "FATROP_DEFAULTS", "build_stagewise", "cache_dir", "solve_stagewise"]
-
-CACHE_ENV = "CCM_OPT_CACHE_DIR"
-"""Environment variable that overrides the cache directory of compiled solver functions."""
+__all__ = ["FATROP_DEFAULTS", "build_stagewise", "solve_stagewise"]
 
 FATROP_DEFAULTS = {"print_level": 0, "tol": 1e-8, "mu_init": 1e-2}
 """fatrop's options of the transcription: silent, Ipopt's tolerance; the barrier starts at
 1e-2 (fatrop's default 1e-1 takes a third more iterations from the smooth-bump guess)."""
-
-_COMPILE_FLAGS = ("-O2", "-shared", "-fPIC")
-
-
-def cache_dir() -> Path:
-    """The directory where compiled solver functions are kept (not created here).
-
-    Parameters
-    ----------
-    None
-        It reads the environment: :data:`CACHE_ENV`, then the platform's conventions.
-
-    Returns
-    -------
-    pathlib.Path
-        ``$CCM_OPT_CACHE_DIR`` when set, else the platform's user cache directory
-        (``%LOCALAPPDATA%`` on Windows, ``~/Library/Caches`` on macOS, ``$XDG_CACHE_HOME``
-        or ``~/.cache`` elsewhere) with ``ccm_opt`` appended.
-
-    Notes
-    -----
-    The files in it are named by a SHA-256 digest of the CasADi version, the compiler
-    flags and the generated C source, so a new CasADi or a changed problem never meets an
-    old library; deleting the directory only costs a recompilation.
-
-    Examples
-    --------
-    >>> import os
-    >>> from ccm_opt.ocp.stagewise import CACHE_ENV, cache_dir
-    >>> saved = os.environ.pop(CACHE_ENV, None)
-    >>> cache_dir().name
-    'ccm_opt'
-    >>> os.environ[CACHE_ENV] = "solver-cache"
-    >>> cache_dir().name
-    'solver-cache'
-    >>> _ = os.environ.pop(CACHE_ENV) if saved is None else os.environ.update({CACHE_ENV: saved})
-    """
-    override = os.environ.get(CACHE_ENV)
-    if override:
-        return Path(override)
-    if sys.platform == "win32":
-        base = Path(os.environ.get("LOCALAPPDATA", Path.home() / "AppData" / "Local"))
-    elif sys.platform == "darwin":
-        base = Path.home() / "Library" / "Caches"
-    else:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    return base / "ccm_opt"
-
-
-def _compiler() -> str | None:
-    """The system's C compiler (``$CC``, ``cc``, ``gcc`` or ``clang``), or None."""
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
-
-
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def _cached_library(source: str, name: str, check) -> Path | None:
-    """The shared library of C ``source``, compiled once and cached (:func:`cache_dir`).
-
-    ``check(path)`` loads a library and raises if it is unusable. A cached file whose
-    checksum (kept beside it) differs, or that ``check`` rejects, is rebuilt. Returns None,
-    with a warning, when no compiler is found or compiling fails.
-    """
-    key = hashlib.sha256(
-        "\n".join([ca.__version__, " ".join(_COMPILE_FLAGS), source]).encode()
-    ).hexdigest()[:20]
-    folder = cache_dir()
-    lib = folder / f"{name}-{key}{'.dll' if sys.platform == 'win32' else '.so'}"
-    stamp = lib.with_suffix(lib.suffix + ".sha256")
-    if lib.exists() and stamp.exists():
-        try:
-            if stamp.read_text().strip() == _digest(lib):
-                check(lib)
-                return lib
-        except Exception:  # a corrupt library is rebuilt, whatever broke
-            pass
-    compiler = _compiler()
-    if compiler is None:
-        warnings.warn("no C compiler found: the solver's functions are not compiled "
-                      "(the answer is the same, only slower)", RuntimeWarning,
-                      stacklevel=3)  # fmt: skip
-        return None
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=folder) as tmp:
-            src, out = Path(tmp) / f"{name}.c", Path(tmp) / lib.name
-            src.write_text(source)
-            subprocess.run([compiler, *_COMPILE_FLAGS, str(src), "-o", str(out), "-lm"],
-                           check=True, capture_output=True, timeout=600)  # fmt: skip
-            check(out)
-            digest = _digest(out)
-            os.replace(out, lib)  # atomic: a concurrent reader sees the old file or the new
-            stamp.write_text(digest)
-    except Exception as err:  # any failure falls back, never an error
-        reason = err.stderr.decode(errors="replace")[-300:] if hasattr(err, "stderr") and \
-            isinstance(err.stderr, bytes) else str(err)  # fmt: skip
-        warnings.warn(f"compiling the solver's functions failed ({reason.strip()}): they are "
-                      "not compiled (the answer is the same, only slower)", RuntimeWarning,
-                      stacklevel=3)  # fmt: skip
-        return None
-    return lib
 
 
 def _stage(dims: int, n_sub: int, turns: int | None) -> ca.Function:
@@ -287,8 +175,7 @@ def build_stagewise(
                 source = Path(tmp, f"{name}.c").read_text()
             finally:
                 os.chdir(cwd)
-        lib = _cached_library(source, name, lambda path: ca.nlpsol(name, "fatrop", str(path),
-                                                                   opts))  # fmt: skip
+        lib = cached_library(name, source)
     if lib is not None:
         solver = ca.nlpsol(name, "fatrop", str(lib), opts)
     else:
