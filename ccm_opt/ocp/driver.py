@@ -50,14 +50,13 @@ from ..models.kinematics import path_curvature
 from ..optimize.radius import optimize_radius
 from ..optimize.results import IPOPT_STATUSES
 from ..sim.guidance import plane_frame
-from ..sim.guidance.base import Event
 from ..sim.obstacles import ConstantVelocity, Static, Track, is_moving
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
 from ..sim.trajectory import FlightPath, Trajectory
 from ..sim.vehicles import AnglePointMass, PointMass
 from .stagewise import solve_stagewise
-from .transcription import IPOPT_DEFAULTS, MAX_SLOPE, path_samples, solve_local
+from .transcription import IPOPT_DEFAULTS, MAX_SLOPE, path_samples, region_events, solve_local
 from .vehicle import (
     VehicleOptimum,
     _vehicle_flight_path,
@@ -600,12 +599,7 @@ def _assemble(sol, scenario, frame, origin, speed, t_det, a_max, t_loc, cruise):
     velocity = np.vstack([vb, vel, va])
     regions = np.concatenate([np.zeros(tb.size, int), region, np.full(ta.size, 4)])
     turn = np.vstack([np.zeros((tb.size, 3)), omega, np.zeros((ta.size, 3))])
-    names = {1: "detection", 2: "inflection", 3: "inflection", 4: "commanded line regained"}
-    events, prev = [], 0
-    for k in np.flatnonzero(np.diff(regions) != 0):
-        nxt = int(regions[k + 1])
-        events.append(Event(float(t[k + 1]), names.get(nxt, "region"), prev, nxt))
-        prev = nxt
+    events = region_events(t, regions)
     peak = float(np.max(np.linalg.norm(acc, axis=1)))
     return FlightPath(
         scenario=scenario, t=t, position=position, velocity=velocity, region=regions,

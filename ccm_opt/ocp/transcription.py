@@ -51,8 +51,12 @@ import numpy as np
 
 from .._casadi import interruptible, nlp_options
 from ..models.kinematics import path_curvature
+from ..sim.guidance.base import Event
 
-__all__ = ["MAX_SLOPE", "LocalSolution", "build_ocp", "path_samples", "solve_local"]
+__all__ = [
+    "MAX_SLOPE", "REGION_NAMES", "LocalSolution", "build_ocp", "path_samples", "region_events",
+    "run_solver", "solve_local",
+]  # fmt: skip
 
 # the adaptive barrier update takes about two thirds of the monotone one's iterations here
 IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-8, "mu_strategy": "adaptive"}
@@ -224,6 +228,89 @@ def _sample_time(tau0, q0, u0, du, h, s):
     return tau0 + s / 6 * (_arc_rate(slope(0)) + 4 * _arc_rate(slope(s / 2)) + _arc_rate(slope(s)))
 
 
+def run_solver(solver, layout: dict, progress, **arguments) -> tuple[dict, dict]:
+    """One interruptible solve: the iteration callback (if any) drives ``progress`` meanwhile.
+
+    Parameters
+    ----------
+    solver : casadi.Function
+        An ``nlpsol`` solver.
+    layout : dict
+        Its layout, with ``"callback"`` (an iteration callback, or None).
+    progress : tqdm bar or None
+        Set as the callback's ``bar`` for the solve, and cleared after it.
+    **arguments
+        The solver's inputs (``x0``, ``p``, ``lbx``, ...).
+
+    Returns
+    -------
+    result, stats : dict
+        The solver's outputs and its ``stats()``.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        When the solve was interrupted (:func:`~ccm_opt._casadi.interruptible`).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.ocp.transcription import run_solver
+    >>> x = ca.SX.sym("x")
+    >>> solver = ca.nlpsol("s", "ipopt", {"x": x, "f": (x - 2) ** 2},
+    ...                    {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})
+    >>> res, stats = run_solver(solver, {"callback": None}, None, x0=0.0)
+    >>> round(float(res["x"]), 6), stats["success"]
+    (2.0, True)
+    """
+    callback = layout.get("callback")
+    if callback is not None:
+        callback.bar = progress
+    try:
+        with interruptible() as stop:
+            res = solver(**arguments)
+            stop.check(solver.stats())
+    finally:
+        if callback is not None:
+            callback.bar = None
+    return res, solver.stats()
+
+
+REGION_NAMES = {1: "detection", 2: "inflection", 3: "inflection", 4: "commanded line regained"}
+"""What the optimal path's region labels are named where they begin: the detection, the
+changes of the curvature's sign, and the rejoin."""
+
+
+def region_events(t, regions) -> list:
+    """The events where an optimal path's region label changes (named by :data:`REGION_NAMES`).
+
+    Parameters
+    ----------
+    t : array_like (N,)
+        Sample times [s].
+    regions : array_like of int (N,)
+        The region of each sample (0 before detection, 4 after the rejoin).
+
+    Returns
+    -------
+    list of Event
+        One per change, at the first sample of the new region.
+
+    Examples
+    --------
+    >>> from ccm_opt.ocp.transcription import region_events
+    >>> [(e.time, e.name) for e in region_events([0.0, 1.0, 2.0, 3.0], [0, 1, 1, 4])]
+    [(1.0, 'detection'), (3.0, 'commanded line regained')]
+    """
+    regions = np.asarray(regions)
+    events, prev = [], 0
+    for k in np.flatnonzero(np.diff(regions) != 0):
+        nxt = int(regions[k + 1])
+        events.append(Event(float(t[k + 1]), REGION_NAMES.get(nxt, "region"), prev, nxt))
+        prev = nxt
+    return events
+
+
 class LocalSolution(dict):
     """Raw solution in the local frame: node arrays and Ipopt's output (a plain mapping)."""
 
@@ -330,16 +417,8 @@ def solve_local(
     ubg = np.zeros(lay["n_g"])
     if motion is not None:
         lbg[lay["time"]] = 0.0
-    if lay["callback"] is not None:
-        lay["callback"].bar = progress
-    try:
-        with interruptible() as stop:
-            res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            stop.check(solver.stats())
-    finally:
-        if lay["callback"] is not None:
-            lay["callback"].bar = None
-    stats = solver.stats()
+    res, stats = run_solver(solver, lay, progress, x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg,
+                            ubg=ubg)  # fmt: skip
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()
     e, t = (float(a) for a in lay["aux"](w, par))

@@ -97,9 +97,14 @@ import numpy as np
 import pandas as pd
 
 from .._casadi import interruptible, nlp_options
-from ..sim.guidance.base import Event
 from ..sim.trajectory import FlightPath
-from .transcription import IPOPT_DEFAULTS, MAX_SLOPE, _IterationCallback
+from .transcription import (
+    IPOPT_DEFAULTS,
+    MAX_SLOPE,
+    _IterationCallback,
+    region_events,
+    run_solver,
+)
 
 __all__ = ["DEGREE", "REGULARIZATION", "VehicleOptimum", "VehicleSolution", "solve_vehicle"]
 
@@ -400,16 +405,8 @@ def solve_vehicle(
     lbx[lay["T"]], lbx[lay["S"]] = 0.25, 0.0
     lbg, ubg = np.full(lay["n_g"], -np.inf), np.zeros(lay["n_g"])
     lbg[lay["dynamics"]] = lbg[lay["end"]] = 0.0
-    if lay["callback"] is not None:
-        lay["callback"].bar = progress
-    try:
-        with interruptible() as stop:
-            res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            stop.check(solver.stats())
-    finally:
-        if lay["callback"] is not None:
-            lay["callback"].bar = None
-    stats = solver.stats()
+    res, stats = run_solver(solver, lay, progress, x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg,
+                            ubg=ubg)  # fmt: skip
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()
     energy, reg = (float(v) for v in lay["aux"](w, par))
@@ -569,12 +566,7 @@ def _vehicle_flight_path(model, scenario, ccm, frame, x0, t_det, command, times,
     turn = np.cross(velocity, acc) / np.sum(velocity**2, axis=1)[:, None]
     regions = np.concatenate([np.zeros(int(before.sum()), int), region,
                               np.full(after.shape[0] + 1, 4)])  # fmt: skip
-    names = {1: "detection", 2: "inflection", 3: "inflection", 4: "commanded line regained"}
-    events, prev = [], 0
-    for k in np.flatnonzero(np.diff(regions) != 0):
-        nxt = int(regions[k + 1])
-        events.append(Event(float(t[k + 1]), names.get(nxt, "region"), prev, nxt))
-        prev = nxt
+    events = region_events(t, regions)
     peak = float(np.max(np.linalg.norm(maneuver, axis=1)))
     path = FlightPath(
         scenario=scenario,
