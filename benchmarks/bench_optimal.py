@@ -43,32 +43,38 @@ def table5_scenario(dd: float):
     return study_scenario(75.0, dd)
 
 
+def _build_opti(target, speed, a_max, obstacle_xy, r_obs, length, n, rhs, options):
+    """The planar energy-optimal OCP in Opti: RK4 multiple shooting of ``rhs``, free time."""
+    opti = ca.Opti()
+    target.x, target.a, target.t = opti.variable(3, n + 1), opti.variable(1, n), opti.variable()
+    dt = target.t / n
+    for k in range(n):
+        xk, ak = target.x[:, k], target.a[k]
+        k1 = rhs(xk, ak)
+        k2 = rhs(xk + dt / 2 * k1, ak)
+        k3 = rhs(xk + dt / 2 * k2, ak)
+        k4 = rhs(xk + dt * k3, ak)
+        opti.subject_to(target.x[:, k + 1] == xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
+    opti.subject_to(target.x[:, 0] == 0)
+    opti.subject_to(target.x[:, n] == ca.vertcat(length, 0, 0))
+    dx, dy = target.x[0, :] - obstacle_xy[0], target.x[1, :] - obstacle_xy[1]
+    opti.subject_to(dx**2 + dy**2 >= r_obs**2)
+    opti.subject_to(opti.bounded(-a_max, target.a, a_max))
+    opti.subject_to(target.t >= length / speed)
+    opti.minimize(ca.sumsqr(target.a) * dt)
+    opti.solver("ipopt", {"print_time": False, **options}, {"print_level": 0, "sb": "yes"})
+    target.opti, target.n, target.speed = opti, n, speed
+
+
 class OptiBaseline:
-    """Energy-optimal avoidance with Opti, RK4 multiple shooting, free final time (planar)."""
+    """Energy-optimal avoidance with Opti, RK4 multiple shooting, free final time (planar):
+    the dynamics an MX function called in every RK4 stage, as first written here."""
 
     def __init__(self, speed, a_max, obstacle_xy, r_obs, length, n=SHOOTING_INTERVALS):
-        opti = ca.Opti()
-        self.x, self.a, self.t = opti.variable(3, n + 1), opti.variable(1, n), opti.variable()
         s, a = ca.MX.sym("s", 3), ca.MX.sym("a")
         rhs = ca.Function("f", [s, a], [ca.vertcat(speed * ca.cos(s[2]),
                                                    speed * ca.sin(s[2]), a / speed)])  # fmt: skip
-        dt = self.t / n
-        for k in range(n):
-            xk, ak = self.x[:, k], self.a[k]
-            k1 = rhs(xk, ak)
-            k2 = rhs(xk + dt / 2 * k1, ak)
-            k3 = rhs(xk + dt / 2 * k2, ak)
-            k4 = rhs(xk + dt * k3, ak)
-            opti.subject_to(self.x[:, k + 1] == xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
-        opti.subject_to(self.x[:, 0] == 0)
-        opti.subject_to(self.x[:, n] == ca.vertcat(length, 0, 0))
-        dx, dy = self.x[0, :] - obstacle_xy[0], self.x[1, :] - obstacle_xy[1]
-        opti.subject_to(dx**2 + dy**2 >= r_obs**2)
-        opti.subject_to(opti.bounded(-a_max, self.a, a_max))
-        opti.subject_to(self.t >= length / speed)
-        opti.minimize(ca.sumsqr(self.a) * dt)
-        opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
-        self.opti, self.n, self.speed = opti, n, speed
+        _build_opti(self, speed, a_max, obstacle_xy, r_obs, length, n, rhs, {})
 
     def solve(self, guess_x, guess_a, guess_t):
         self.opti.set_initial(self.x, guess_x)
@@ -80,34 +86,15 @@ class OptiBaseline:
 
 class CompetentOpti:
     """The same OCP as :class:`OptiBaseline`, written as a competent user does: inline
-    expressions in every RK4 stage (no MX function call), started from a smooth bump."""
+    expressions in every RK4 stage (no MX function call), expanded to SX, started from a
+    smooth bump."""
 
     def __init__(self, speed, a_max, obstacle_xy, r_obs, length, n=SHOOTING_INTERVALS):
-        opti = ca.Opti()
-        self.x, self.a, self.t = opti.variable(3, n + 1), opti.variable(1, n), opti.variable()
-
         def rhs(s, a):
             return ca.vertcat(speed * ca.cos(s[2]), speed * ca.sin(s[2]), a / speed)
 
-        dt = self.t / n
-        for k in range(n):
-            xk, ak = self.x[:, k], self.a[k]
-            k1 = rhs(xk, ak)
-            k2 = rhs(xk + dt / 2 * k1, ak)
-            k3 = rhs(xk + dt / 2 * k2, ak)
-            k4 = rhs(xk + dt * k3, ak)
-            opti.subject_to(self.x[:, k + 1] == xk + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4))
-        opti.subject_to(self.x[:, 0] == 0)
-        opti.subject_to(self.x[:, n] == ca.vertcat(length, 0, 0))
-        dx, dy = self.x[0, :] - obstacle_xy[0], self.x[1, :] - obstacle_xy[1]
-        opti.subject_to(dx**2 + dy**2 >= r_obs**2)
-        opti.subject_to(opti.bounded(-a_max, self.a, a_max))
-        opti.subject_to(self.t >= length / speed)
-        opti.minimize(ca.sumsqr(self.a) * dt)
-        opti.solver("ipopt", {"print_time": False, "expand": True},
-                    {"print_level": 0, "sb": "yes"})  # fmt: skip
-        self.opti, self.n, self.speed, self.length = opti, n, speed, length
-        self.obstacle, self.r_obs = obstacle_xy, r_obs
+        _build_opti(self, speed, a_max, obstacle_xy, r_obs, length, n, rhs, {"expand": True})
+        self.length, self.obstacle, self.r_obs = length, obstacle_xy, r_obs
 
     def bump(self):
         """A smooth bump clearing the obstacle by 10 % of its radius, at constant speed."""

@@ -159,10 +159,10 @@ def run(quick: bool = False) -> list[dict]:
     """Replays per second of ``simulate`` and of both ``solve_ivp`` replays, at equal accuracy.
 
     The strongest baseline is :func:`replay_planar_solve_ivp` (three states, scalar
-    right-hand side) at the loosest tolerance whose error against the closed form is at most
-    ``simulate``'s at its default tolerance; it is also timed at ``simulate``'s tolerance, and
-    :func:`replay_solve_ivp` (six states, numpy temporaries) is kept beside it. Every ratio is
-    against the equal-accuracy baseline, measured in the same run.
+    right-hand side) at the fastest of the tolerances whose error against the closed form is
+    at most ``simulate``'s at its default tolerance; it is also timed at ``simulate``'s
+    tolerance, and :func:`replay_solve_ivp` (six states, numpy temporaries) is kept beside it.
+    Every ratio is against the equal-accuracy baseline, measured in the same run.
     """
     scenario = thesis_scenario(1)
     repeats = 20 if quick else 200
@@ -172,7 +172,7 @@ def run(quick: bool = False) -> list[dict]:
     for tol in tols:
         t_pl, x_pl = replay_planar_solve_ivp(scenario, tol=tol)
         errors[tol] = _closed_form_error(scenario, t_pl, x_pl)
-    equal = next(tol for tol in tols if errors[tol] <= err_ccm or tol == TOL)
+    accurate = [tol for tol in tols if errors[tol] <= err_ccm] or [TOL]
     t_ivp, x_ivp = replay_solve_ivp(scenario)
     err_ivp = _closed_form_error(scenario, t_ivp, x_ivp[:, 0:3])
     few = max(repeats // 4, 2)
@@ -180,8 +180,13 @@ def run(quick: bool = False) -> list[dict]:
     def per_replays(fn, n):
         return _median_time(fn, n) * repeats / n
 
-    sec_eq = per_replays(lambda: replay_planar_solve_ivp(scenario, tol=equal), few)
-    sec_pl = per_replays(lambda: replay_planar_solve_ivp(scenario), few)
+    # the baseline is the fastest of the tolerances as accurate as simulate (a competent user
+    # tunes it); each is timed, and the fastest kept
+    timed = {tol: per_replays(lambda tol=tol: replay_planar_solve_ivp(scenario, tol=tol), few)
+             for tol in accurate}  # fmt: skip
+    equal = min(timed, key=timed.get)
+    sec_eq = timed[equal]
+    sec_pl = timed.get(TOL) or per_replays(lambda: replay_planar_solve_ivp(scenario), few)
     sec_ivp = per_replays(lambda: replay_solve_ivp(scenario), few)
     sec_ccm = per_replays(lambda: simulate(scenario), repeats)
     rate_eq = repeats / sec_eq
