@@ -152,7 +152,8 @@ def run(quick: bool = False) -> list[dict]:
     repeats = 3 if quick else 5
     warm, cold, plain, gaps, calls = [], [], [], [], []
     whole = {"ipopt": [], "fatrop": [], "competent": [], "handicapped": []}
-    fast_gaps, competent_gaps, compiled = [], [], True
+    fast_gaps, competent_gaps = [], []
+    compiled = stagewise.compile(spaces=("plane",))["plane"]  # once per machine (cached)
     for dd in distances:
         scenario = table5_scenario(dd)
         ccm = simulate(scenario)
@@ -184,12 +185,10 @@ def run(quick: bool = False) -> list[dict]:
             def cold_call(s=scenario, c=ccm, solver=solver):
                 return optimal_avoidance(s, ccm=c, solver=solver)
 
-            first = cold_call()  # builds (and, once per machine, compiles) the solver
+            first = cold_call()  # builds the solver (loading the compiled functions)
             whole[solver].append(_median(cold_call, repeats))
             if solver == "fatrop":
                 fast_gaps.append(abs(first.energy - ipopt_first.energy) / ipopt_first.energy)
-                compiled = compiled and stagewise.build_stagewise(
-                    40, 1, 8, None, True)[1]["compiled"]  # fmt: skip
         competent = CompetentOpti(scenario.speed, scenario.vehicle.a_max, obstacle, 50.0,
                                   length)  # fmt: skip
         e_comp, _ = competent.solve()

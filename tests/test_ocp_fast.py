@@ -25,8 +25,7 @@ def no_compile(monkeypatch, tmp_path):
 def test_fatrop_matches_ipopt_on_table5(dd):
     scenario = study_scenario(75.0, dd)
     ipopt = optimal_avoidance(scenario)
-    with pytest.warns(RuntimeWarning, match="no C compiler"):
-        fast = optimal_avoidance(scenario, solver="fatrop")
+    fast = optimal_avoidance(scenario, solver="fatrop")  # uncompiled: nothing compiled unasked
     assert fast.feasible and ipopt.feasible, (fast.status, fast.detail)
     assert abs(fast.energy - ipopt.energy) <= 5e-4 * ipopt.energy
     assert abs(fast.duration - ipopt.duration) <= 5e-4 * ipopt.duration
@@ -39,15 +38,14 @@ def test_fatrop_in_3d_matches_ipopt():
     s = Scenario([0, 0, 0], [75, 0, 0], Obstacle([700, 20, 0], 50.0), "optimal", 300.0,
                  vehicle=Vehicle(a_max=5 * G0))  # fmt: skip
     ipopt = optimal_avoidance(s, space="3d")
-    with pytest.warns(RuntimeWarning):
-        fast = optimal_avoidance(s, space="3d", solver="fatrop")
+    fast = optimal_avoidance(s, space="3d", solver="fatrop")
     assert fast.feasible
     assert abs(fast.energy - ipopt.energy) <= 5e-4 * ipopt.energy
 
 
 def test_missing_compiler_falls_back_with_a_warning():
     with pytest.warns(RuntimeWarning, match="runs uncompiled"):
-        solver, layout = stagewise.build_stagewise(8, 1, 2, None, True)
+        solver, layout = stagewise.build_stagewise(8, 1, 2, None, "build")
     assert not layout["compiled"]
     assert solver.size_in("x0")[0] == 8 * layout["step"] + layout["nx"]
 
@@ -55,7 +53,7 @@ def test_missing_compiler_falls_back_with_a_warning():
 def test_a_failing_compiler_falls_back_with_a_warning(monkeypatch):
     monkeypatch.setattr(_cache, "_compiler", lambda: "false")  # exits 1, compiles nothing
     with pytest.warns(RuntimeWarning, match="compiling ocp_stagewise"):
-        _, layout = stagewise.build_stagewise(8, 1, 2, None, True)
+        _, layout = stagewise.build_stagewise(8, 1, 2, None, "build")
     assert not layout["compiled"]
 
 
@@ -68,3 +66,12 @@ def test_bad_solver_name_is_refused():
 def test_fatrop_takes_no_ipopt_options():
     with pytest.raises(TypeError, match="max_iter"):
         optimal_avoidance(study_scenario(75.0, 400.0), solver="fatrop", max_iter=5)
+
+
+def test_nothing_is_compiled_unasked(monkeypatch):
+    def refuse():
+        raise AssertionError("a compiler was looked for")
+
+    monkeypatch.setattr(_cache, "_compiler", refuse)
+    _, layout = stagewise.build_stagewise(8, 1, 2, None, True)  # looks the library up only
+    assert not layout["compiled"]

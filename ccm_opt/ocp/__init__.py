@@ -2,7 +2,8 @@
 
 - :mod:`~ccm_opt.ocp.transcription`: the along-track direct transcription on Ipopt.
 - :mod:`~ccm_opt.ocp.stagewise`: the same transcription stage by stage, for fatrop (the
-  fast path), its functions compiled once per machine and cached.
+  fast path), its functions compiled once per machine on request
+  (:func:`~ccm_opt.ocp.stagewise.compile`) and cached.
 - :mod:`~ccm_opt.ocp.driver`: :func:`optimal_avoidance`, from a scenario to an
   :class:`OptimalAvoidance`, re-flown by an integrator.
 """

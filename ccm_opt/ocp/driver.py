@@ -1003,11 +1003,11 @@ def optimal_avoidance(
         ``"ipopt"``: today's transcription and re-flight, every number as it always was.
         ``"fatrop"``: the fast path, the same problem ordered stage by stage
         (:mod:`~ccm_opt.ocp.stagewise`) and solved by the structure-exploiting fatrop, its
-        functions compiled once per machine (uncompiled, with a warning, without a C
-        compiler), re-solves of the margin fixed point started from the last solution, and
-        the re-flight by an integrator built once per mesh; on Table 5's grid its energy
-        agrees with Ipopt's to 1e-8 (relative). The ideal point mass only; it takes no
-        solver options.
+        functions compiled when :func:`~ccm_opt.ocp.stagewise.compile` has compiled them
+        once on this machine (otherwise evaluated by CasADi's virtual machine), re-solves of
+        the margin fixed point started from the last solution, and the re-flight by an
+        integrator built once per mesh; on Table 5's grid its energy agrees with Ipopt's to
+        1e-8 (relative). The ideal point mass only; it takes no solver options.
     **ipopt_options
         Passed to Ipopt, vetted before any work.
 

@@ -20,11 +20,12 @@ stage ``k`` are its gap followed by its path constraints, the order fatrop's
 ``structure_detection="auto"`` reads.
 
 The stage is one CasADi function called ``n`` times, so its C code (and its derivatives')
-is small: with a C compiler the solver's functions are compiled once per machine and kept in
-the user cache directory by :func:`ccm_opt._cache.cached_library`, keyed by the CasADi and
-ccm_opt versions and the generated code itself; a library that fails its checksum or does
-not load is rebuilt, and a compiler that is missing or fails leaves the functions
-uncompiled, with a warning.
+is small: with a C compiler, :func:`compile` compiles the solver's functions once per
+machine into the user cache directory (:func:`ccm_opt._cache.cached_library`, keyed by the
+CasADi and ccm_opt versions and the generated code itself), and every later solver loads
+them; a library that fails its checksum or does not load is rebuilt, and a compiler that is
+missing or fails leaves the functions uncompiled, with a warning. Nothing is compiled
+unasked.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from .._cache import cached_library
 from .._casadi import interruptible
 from .transcription import MAX_SLOPE, LocalSolution, _cubic, _integrands, _sample_time
 
-__all__ = ["FATROP_DEFAULTS", "build_stagewise", "solve_stagewise"]
+__all__ = ["FATROP_DEFAULTS", "build_stagewise", "compile", "solve_stagewise"]
 
 FATROP_DEFAULTS = {"print_level": 0, "tol": 1e-8, "mu_init": 1e-2}
 """fatrop's options of the transcription: silent, Ipopt's tolerance; the barrier starts at
@@ -90,7 +91,7 @@ def _stage(dims: int, n_sub: int, turns: int | None) -> ca.Function:
 
 @functools.cache
 def build_stagewise(
-    n: int, dims: int, n_sub: int, turns: int | None = None, compiled: bool = True
+    n: int, dims: int, n_sub: int, turns: int | None = None, compiled: bool | str = True
 ) -> tuple[ca.Function, dict]:
     """fatrop solver of the stage-wise transcription with ``n`` intervals; cached.
 
@@ -101,10 +102,11 @@ def build_stagewise(
     turns : int, optional
         The moving obstacle's number of later velocity changes (None: at rest), as
         :func:`~ccm_opt.ocp.transcription.build_ocp`; the parameters are the same.
-    compiled : bool, default True
-        Compile the solver's functions with the system's C compiler, once per machine
-        (cached, module notes); without a compiler, or when compiling fails, they are
-        evaluated by CasADi's virtual machine, with a warning.
+    compiled : bool or "build", default True
+        Use the solver's functions compiled with the system's C compiler when the cache
+        holds them (module notes); ``"build"`` compiles them first when it does not (what
+        :func:`compile` does, about 10 s per problem size). Without a compiler, or when
+        compiling fails, they are evaluated by CasADi's virtual machine, with a warning.
 
     Returns
     -------
@@ -166,16 +168,22 @@ def build_stagewise(
     name = f"ocp_stagewise_{n}_{dims}_{n_sub}_{'rest' if turns is None else turns}"
     lib = None
     if compiled:
-        symbolic = ca.nlpsol(name, "fatrop", nlp, opts)
-        with tempfile.TemporaryDirectory() as tmp:
-            cwd = os.getcwd()
-            try:  # generate_dependencies writes into the working directory
-                os.chdir(tmp)
-                symbolic.generate_dependencies(f"{name}.c")
-                source = Path(tmp, f"{name}.c").read_text()
-            finally:
-                os.chdir(cwd)
-        lib = cached_library(name, source)
+
+        def source() -> str:
+            symbolic = ca.nlpsol(name, "fatrop", nlp, opts)
+            with tempfile.TemporaryDirectory() as tmp:
+                cwd = os.getcwd()
+                try:  # generate_dependencies writes into the working directory
+                    os.chdir(tmp)
+                    symbolic.generate_dependencies(f"{name}.c")
+                    return Path(tmp, f"{name}.c").read_text()
+                finally:
+                    os.chdir(cwd)
+
+        # the stage function and the recipe fix the source: a look-up generates none
+        key = "\n".join([stage.serialize(), name, repr(sorted(opts["fatrop"].items())),
+                         repr(equality)])  # fmt: skip
+        lib = cached_library(name, source, key=key, build=compiled == "build")
     if lib is not None:
         solver = ca.nlpsol(name, "fatrop", str(lib), opts)
     else:
@@ -188,6 +196,47 @@ def build_stagewise(
         "compiled": lib is not None,
     }  # fmt: skip
     return solver, layout
+
+
+def compile(
+    n_intervals: int = 40, spaces: tuple = ("plane", "3d"), clearance_samples: int = 8
+) -> dict:
+    """Compile the fatrop transcription's functions once per machine, into the user cache.
+
+    ``optimal_avoidance(..., solver="fatrop")`` uses compiled functions when the cache holds
+    them and CasADi's virtual machine otherwise: compiling is never done unasked (it takes
+    about 10 s of the cores per problem size and writes to the user's disk). Later processes
+    load what is cached.
+
+    Parameters
+    ----------
+    n_intervals : int, default 40
+        The mesh of ``optimal_avoidance`` (its default).
+    spaces : tuple of {"plane", "3d"}, default both
+        The searches to compile for.
+    clearance_samples : int, default 8
+        As ``optimal_avoidance``'s (its default).
+
+    Returns
+    -------
+    dict
+        ``{space: compiled}``: whether each is compiled (False without a compiler, warned).
+
+    Examples
+    --------
+    >>> from ccm_opt.ocp import stagewise
+    >>> stagewise.compile  # doctest: +ELLIPSIS
+    <function compile at ...>
+    """
+    done = {}
+    for space in spaces:
+        dims = 1 if space == "plane" else 2
+        build_stagewise.cache_clear()  # a solver built before without the library is dropped
+        done[space] = build_stagewise(n_intervals, dims, clearance_samples, None, "build")[1][
+            "compiled"
+        ]
+    build_stagewise.cache_clear()
+    return done
 
 
 def solve_stagewise(
