@@ -313,3 +313,21 @@ def test_to_dict_omits_a_zero_lead_and_round_trips_a_lagged_solution():
     with pytest.raises(InvalidParameterError) as err:
         ccm_opt.RadiusSolution.from_dict({k: v for k, v in d.items() if k != "kept"})
     assert err.value.parameter == "kept"
+
+
+def test_a_vehicle_sizes_with_its_own_lead():
+    lagging = ccm_opt.Vehicle(a_max=A5, dynamics=FirstOrderLag(0.05))
+    by_vehicle = ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy", vehicle=lagging)
+    by_lead = ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy", lead=0.05)
+    assert by_vehicle == by_lead
+    ideal = ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy",
+                                    vehicle=ccm_opt.Vehicle(a_max=A5))  # fmt: skip
+    assert ideal == ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy")
+    batch = ccm_opt.optimize_radius_batch(30.0, [150.0, 300.0], 40.0, A5, "energy",
+                                          vehicle=lagging)  # fmt: skip
+    np.testing.assert_array_equal(batch["lead"], 0.05)
+    assert batch["r_sphere"].iloc[0] == by_lead.r_sphere
+    with pytest.raises(InvalidParameterError, match="lead"):
+        ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, lead=0.1, vehicle=lagging)
+    with pytest.raises(InvalidParameterError, match="vehicle"):
+        ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, vehicle="fast")

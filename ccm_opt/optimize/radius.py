@@ -831,13 +831,25 @@ _LAGGED_COLUMNS = _lagged_keys(_COLUMNS)
 
 _KEYWORDS = {
     "optimize_radius": ("speed", "detection_distance", "obstacle_radius", "a_max", "objective",
-                        "method", "grid_step", "time_weight", "solver", "lead"),
+                        "method", "grid_step", "time_weight", "solver", "lead", "vehicle"),
     "optimize_radius_batch": ("speed", "detection_distance", "obstacle_radius", "a_max",
                               "objective", "method", "threads", "grid_step", "time_weight",
-                              "progress", "solver", "lead"),
+                              "progress", "solver", "lead", "vehicle"),
 }  # fmt: skip
 """The parameters of each public function, listed when a keyword is neither one of them nor
 an option of the solver."""
+
+
+def _vehicle_lead(vehicle, lead, function: str):
+    """The lead a ``vehicle=`` argument gives (its ``dynamics.lead``; 0 without one)."""
+    if vehicle is None:
+        return lead
+    if lead is not None and (function == "optimize_radius_batch" or lead != 0.0):
+        raise InvalidParameterError("lead", lead, "is the vehicle's own: give vehicle or lead")
+    dynamics = getattr(vehicle, "dynamics", None)
+    if dynamics is None:
+        raise InvalidParameterError("vehicle", vehicle, "must be a Vehicle (with .dynamics)")
+    return float(getattr(dynamics, "lead", 0.0))
 
 
 def optimize_radius(
@@ -851,6 +863,7 @@ def optimize_radius(
     time_weight: float | None = None,
     solver: str = "ipopt",
     lead: float = 0.0,
+    vehicle=None,
     **solver_options,
 ) -> RadiusSolution:
     """Optimal avoidance-zone radius for one case (Sec. 6.4.1, Eqs. 6.9-6.21).
@@ -889,6 +902,9 @@ def optimize_radius(
         on the sphere the lagging vehicle keeps, ``R_sphere - V lead sin(chi1) >=
         r_obstacle`` (see Notes); a case whose loss is not small, ``2 V lead >= dd``, is
         infeasible (``status="Infeasible_Limits"``, the detail naming the lag).
+    vehicle : Vehicle, optional
+        Size for this vehicle: ``lead`` is its ``dynamics.lead`` (0 for the ideal point
+        mass); give one of ``vehicle`` and ``lead``. ``a_max`` stays the argument above.
     **solver_options
         Passed to the solver; only with ``method="kkt"``. Ipopt's options (e.g.
         ``tol=1e-12``, ``max_iter=50``) or ``sqpmethod``'s (e.g. ``tol_du=1e-10``,
@@ -975,6 +991,7 @@ def optimize_radius(
     >>> round(lagged.multipliers.obstacle, 4)  # the lag's price, per metre kept
     5.7726
     """
+    lead = _vehicle_lead(vehicle, lead, "optimize_radius")
     arrays = (speed, detection_distance, obstacle_radius, a_max)
     names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "lead")
     for name, value in zip(names, (*arrays, time_weight, lead), strict=True):
@@ -998,6 +1015,7 @@ def optimize_radius_batch(
     progress: bool = False,
     solver: str = "ipopt",
     lead=None,
+    vehicle=None,
     **solver_options,
 ) -> pd.DataFrame:
     """Optimal avoidance radius for many cases, one row per case (Sec. 6.4.1, Eqs. 6.9-6.21).
@@ -1029,6 +1047,9 @@ def optimize_radius_batch(
         0 included): the columns ``lead`` (after ``time_weight``) and ``kept`` (after
         ``r_sphere``) besides. A row with ``lead = 0`` is the row without a lead, bit for
         bit.
+    vehicle : Vehicle, optional
+        As in :func:`optimize_radius`: every case sized with its ``dynamics.lead`` (the
+        ``lead`` and ``kept`` columns included).
 
     Returns
     -------
@@ -1069,6 +1090,7 @@ def optimize_radius_batch(
     >>> lagged["detail"].iloc[2]
     "the lag's loss V lead = 90 m is not small against dd / 2 = 75 m"
     """
+    lead = _vehicle_lead(vehicle, lead, "optimize_radius_batch")
     if threads is None:
         threads = min(os.cpu_count() or 1, 4)
     whole_number("threads", threads)
