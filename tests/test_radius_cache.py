@@ -13,6 +13,7 @@ uncompiled answers.
 
 from __future__ import annotations
 
+import os
 import warnings
 
 import casadi as ca
@@ -237,10 +238,15 @@ def test_a_library_is_keyed_by_its_source_and_built_once(cache):
 def test_a_corrupt_library_is_rebuilt_with_a_warning_never_trusted(cache, damage):
     path = _cache.cached_library("tiny_c", tiny_source())
     good = path.read_bytes()
+    # the damaged file replaces the library (a new file, as another process's write would
+    # leave it): overwriting in place a library this process has mapped crashes it (SIGBUS)
+    damaged = path.with_name(path.name + ".damaged")
     if damage == "garbage":
-        path.write_bytes(b"not a library")
+        damaged.write_bytes(b"not a library")
+        os.replace(damaged, path)
     elif damage == "truncated":
-        path.write_bytes(good[: len(good) // 3])
+        damaged.write_bytes(good[: len(good) // 3])
+        os.replace(damaged, path)
     else:
         path.with_suffix(".sha256").write_text("0" * 64)
     with pytest.warns(_cache.CacheWarning, match="is not used"):
