@@ -1,11 +1,12 @@
 """The fast path of the optimal trajectory: fatrop on the stage-wise transcription, its
 compiled functions and their cache."""
 
+import numpy as np
 import pytest
 
 from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle, _cache
 from ccm_opt.models.geometry import G0
-from ccm_opt.ocp import stagewise
+from ccm_opt.ocp import driver, stagewise
 from ccm_opt.ocp.driver import optimal_avoidance
 from ccm_opt.studies.thesis import study_scenario
 
@@ -75,3 +76,39 @@ def test_nothing_is_compiled_unasked(monkeypatch):
     monkeypatch.setattr(_cache, "_compiler", refuse)
     _, layout = stagewise.build_stagewise(8, 1, 2, None, True)  # looks the library up only
     assert not layout["compiled"]
+
+
+def test_hermite_samples_of_a_circle_are_within_their_error_bound():
+    # uniform circular flight, radius 50 m at 75 m/s: r'''' = V**4 / R**3, exact samples
+    radius, speed = 50.0, 75.0
+    omega = speed / radius
+    t = np.linspace(0.0, 2.0, 41)
+
+    def at(time):
+        return radius * np.column_stack([np.sin(omega * time), 1 - np.cos(omega * time)])
+
+    vel = speed * np.column_stack([np.cos(omega * t), np.sin(omega * t)])
+    times, path = driver._hermite(t, at(t), vel, 10)
+    assert times.size == 40 * 10 + 1 and times[-1] == t[-1]
+    h = t[1] - t[0]
+    bound = h**4 / 384 * speed**4 / radius**3
+    assert np.max(np.linalg.norm(path - at(times), axis=1)) <= bound
+
+
+@pytest.mark.parametrize("dd", [200.0, 1000.0])
+def test_fast_reflight_agrees_with_the_reference_flight(dd, monkeypatch):
+    # the cached local-frame re-flight (ramps, coarse outputs and Hermite samples) against
+    # the reference CVODES flight in the world frame (tolerance 1e-11, 4001 outputs)
+    seen = {}
+    fast = driver._resimulate_fast
+
+    def spy(*args):
+        seen["args"] = args
+        return fast(*args)
+
+    monkeypatch.setattr(driver, "_resimulate_fast", spy)
+    optimal_avoidance(study_scenario(75.0, dd), solver="fatrop")
+    ours, ref = fast(*seen["args"]), driver._resimulate(*seen["args"])
+    assert ours[0] == pytest.approx(ref[0], abs=1e-5)
+    assert abs(ours[1] - ref[1]) <= 1e-4  # m, both far inside 1e-6 of the track length
+    assert abs(ours[2] - ref[2]) <= 1e-6  # rad

@@ -471,28 +471,31 @@ def _reflight(solver: str):
     return _resimulate if solver == "ipopt" else _resimulate_fast
 
 
-_REFLIGHT_TOL = 1e-10  # Adams-Moulton, functional iteration: the flight is not stiff
-_REFLIGHT_POINTS = 4001  # the samples of the clearance check, as _resimulate's grid
+_REFLIGHT_TOL = 1e-9  # Adams-Moulton, functional iteration: the flight is not stiff
+_REFLIGHT_STEPS = 400  # the integrator's outputs (positions and velocities)
+_REFLIGHT_REFINE = 10  # Hermite samples per output step: 4001 clearance samples, as _resimulate
 
 
 @functools.cache
 def _reflight_integrator(n: int, dims: int) -> ca.Function:
     """CVODES re-flight in the local frame, built once per mesh: states position and velocity
-    (1 + dims each), parameters the nodes' ``L y''`` (dims, n + 1) flattened, L, V and the
-    duration; time scaled to [0, 1] so that one output grid serves every solution."""
+    (1 + dims each), parameters the coefficients of ``L y''`` on the nodes (dims, n + 1:
+    the first node's value, the first slope, the slope changes at the inner nodes), L, V and
+    the duration; time scaled to [0, 1] so that one output grid serves every solution."""
     m = 1 + dims
-    state, nodes, const = ca.SX.sym("s", 2 * m), ca.SX.sym("u", dims * (n + 1)), ca.SX.sym("c", 3)
+    state, coef, const = ca.SX.sym("s", 2 * m), ca.SX.sym("u", dims * (n + 1)), ca.SX.sym("c", 3)
     length, speed, duration = const[0], const[1], const[2]
     z = ca.fmin(ca.fmax(state[0] / length, 0), 1) * n
-    # y''(x): the nodes' values joined linearly (hat functions, as the interpolant does)
-    hats = ca.vertcat(*[ca.fmax(0, 1 - ca.fabs(z - k)) for k in range(n + 1)])
-    ddy = ca.reshape(nodes, dims, n + 1) @ hats / length
+    # y''(x): the nodes' values joined linearly, as ramps from the inner nodes (the
+    # interpolant's line, in n + 1 terms instead of n + 1 hat functions)
+    ramps = ca.vertcat(1, z, *[ca.fmax(z - k, 0) for k in range(1, n)])
+    ddy = ca.reshape(coef, dims, n + 1) @ ramps / length
     vel = state[m:]
     pad = ca.DM.zeros(2 - dims)
     curv = path_curvature.named(ca.vertcat(vel[1:] / vel[0], pad), ca.vertcat(ddy, pad))
     acc = speed**2 * curv["curvature"][:m]
-    ode = {"x": state, "p": ca.vertcat(nodes, const), "ode": duration * ca.vertcat(vel, acc)}
-    grid = np.linspace(0.0, 1.0, _REFLIGHT_POINTS)
+    ode = {"x": state, "p": ca.vertcat(coef, const), "ode": duration * ca.vertcat(vel, acc)}
+    grid = np.linspace(0.0, 1.0, _REFLIGHT_STEPS + 1)
     opts = {
         "abstol": _REFLIGHT_TOL,
         "reltol": _REFLIGHT_TOL,
@@ -502,27 +505,49 @@ def _reflight_integrator(n: int, dims: int) -> ca.Function:
     return ca.integrator(f"reflight_{n}_{dims}", "cvodes", ode, 0.0, grid[1:], opts)
 
 
+def _hermite(t, position, velocity, refine: int) -> tuple[np.ndarray, np.ndarray]:
+    """Times and positions ``refine`` per step between the outputs ``(t, position,
+    velocity)`` of a flight: the cubic Hermite interpolant of each step, whose error is at
+    most ``h**4 / 384 max |r''''|`` (``h`` the step)."""
+    h = np.diff(t)[:, None, None]
+    s = (np.arange(refine) / refine)[None, :, None]
+    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
+    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
+    p0, p1 = position[:-1, None], position[1:, None]
+    v0, v1 = velocity[:-1, None], velocity[1:, None]
+    fine = h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1
+    times = (t[:-1, None] + h[:, :, 0] * s[:, :, 0]).ravel()
+    return (np.append(times, t[-1]),
+            np.vstack([fine.reshape(-1, position.shape[1]), position[-1]]))  # fmt: skip
+
+
 def _resimulate_fast(sol, frame, origin, speed, center, t0):
     """:func:`_resimulate` in the local frame, by an integrator built once per mesh: the
-    same point mass under the same lateral acceleration, the same three numbers."""
+    same point mass under the same lateral acceleration, the same three numbers. The
+    integrator returns the state at :data:`_REFLIGHT_STEPS` + 1 times; the clearance is read
+    on :data:`_REFLIGHT_REFINE` Hermite samples per step (positions and velocities known at
+    both ends), the dense samples of :func:`_resimulate`."""
     x_nodes, dims = sol["x"], sol["u"].shape[0]
     n, length = x_nodes.size - 1, float(x_nodes[-1])
     integ = _reflight_integrator(n, dims)
-    start = np.zeros(2 * (1 + dims))
-    start[1 + dims] = speed
-    par = np.concatenate([(sol["u"] * length).ravel(order="F"),
-                          [length, speed, sol["duration"]]])  # fmt: skip
-    out = np.asarray(integ(x0=start, p=par)["xf"]).T
-    path = np.vstack([start[: 1 + dims], out[:, : 1 + dims]])
-    grid = np.linspace(0.0, sol["duration"], _REFLIGHT_POINTS)
+    m = 1 + dims
+    start = np.zeros(2 * m)
+    start[m] = speed
+    node = sol["u"] * length  # (dims, n + 1): L y'' at the nodes
+    slope = np.diff(node, axis=1)
+    coef = np.hstack([node[:, :1], slope[:, :1], np.diff(slope, axis=1)])
+    par = np.concatenate([coef.ravel(order="F"), [length, speed, sol["duration"]]])
+    out = np.vstack([start, np.asarray(integ(x0=start, p=par)["xf"]).T])
+    grid = np.linspace(0.0, sol["duration"], _REFLIGHT_STEPS + 1)
+    times, path = _hermite(grid, out[:, :m], out[:, m:], _REFLIGHT_REFINE)
     if callable(center):
-        center = center(grid)
+        center = center(times)
     local = (np.asarray(center, dtype=float) - origin) @ frame.T
-    rel = np.atleast_2d(local)[:, : 1 + dims] - path
-    out_of_plane = np.atleast_2d(local)[:, 1 + dims :]
+    rel = np.atleast_2d(local)[:, :m] - path
+    out_of_plane = np.atleast_2d(local)[:, m:]
     distance = float(np.sqrt(np.min(np.sum(rel**2, axis=1) + np.sum(out_of_plane**2, axis=1))))
-    end, v_end = out[-1, : 1 + dims], out[-1, 1 + dims :]
-    target = np.zeros(1 + dims)
+    end, v_end = out[-1, :m], out[-1, m:]
+    target = np.zeros(m)
     target[0] = length
     cosang = np.clip(v_end[0] / np.linalg.norm(v_end), -1.0, 1.0)
     return distance, float(np.linalg.norm(end - target)), float(np.arccos(cosang))

@@ -44,9 +44,16 @@ from .transcription import MAX_SLOPE, LocalSolution, _cubic, _integrands, _sampl
 
 __all__ = ["FATROP_DEFAULTS", "build_stagewise", "compile", "solve_stagewise"]
 
-FATROP_DEFAULTS = {"print_level": 0, "tol": 1e-8, "mu_init": 1e-2}
+FATROP_DEFAULTS = {
+    "print_level": 0,
+    "tol": 1e-8,
+    "mu_init": 1e-5,
+    "mu_superlinear_decrease_power": 2.0,
+}
 """fatrop's options of the transcription: silent, Ipopt's tolerance; the barrier starts at
-1e-2 (fatrop's default 1e-1 takes a third more iterations from the smooth-bump guess)."""
+1e-5 and falls quadratically once it falls superlinearly (fatrop's defaults, 1e-1 and 1.5,
+take about 1.8 times the iterations on Table 5: 126 against 70 over its nine encounters,
+the guess being close to a solution in shape and every bound far from active)."""
 
 
 def _stage(dims: int, n_sub: int, turns: int | None) -> ca.Function:
