@@ -295,3 +295,14 @@ def test_switch_in_the_last_partial_step_is_found(dt):
     short = simulate(s, t_final=9.398, dt=dt)
     assert short.status == "ok"
     assert short.event_time(4) == pytest.approx(reference, abs=1e-8)
+
+
+def test_a_start_on_the_detection_sphere_to_rounding_is_detected():
+    # found by the property above: the start's distance rounds to 5.750000000000001 against
+    # dd = 5.75, while the replay's detection signal, on relative positions, starts at 0
+    s = _random_scenario("horizontal", 0.5409541280890697, 0.0, 5.0, 5.0, 1.15, 0.0, 0.0, 0.0,
+                         (0.0, 0.0, 0.0))  # fmt: skip
+    assert np.linalg.norm(np.subtract(s.obstacle.center, s.start)) > s.detection_distance
+    traj = simulate(s)
+    assert traj.status == "ok" and traj.event_time(1) == 0.0
+    assert traj.metrics().min_distance == pytest.approx(s.r_sphere, abs=1e-5)

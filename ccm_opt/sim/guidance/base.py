@@ -62,6 +62,7 @@ from ...models.geometry import arc_centers, collision_cone
 from ..vehicles import VehicleDynamics
 
 __all__ = [
+    "DETECTION_RTOL",
     "TANGENT_TOL",
     "TRANSITIONS",
     "Event",
@@ -77,6 +78,7 @@ __all__ = [
     "region_laws",
     "settle_velocity",
     "straight_law",
+    "within_detection",
 ]
 
 
@@ -573,6 +575,41 @@ def settle_velocity(velocity, tangent, avoid_direction) -> tuple[np.ndarray, flo
     angle = math.atan2(float(np.linalg.norm(np.cross(v, t))), float(v @ t))
     jump = -math.copysign(angle, float(v @ np.asarray(avoid_direction, dtype=float)))
     return float(np.linalg.norm(v)) * t, jump + 0.0
+
+
+DETECTION_RTOL = 1e-12
+"""Relative rounding within which a distance equal to dd counts as within it."""
+
+
+def within_detection(distance: float, dd: float) -> bool:
+    """Whether a distance is within the detection distance, a start on it included.
+
+    Parameters
+    ----------
+    distance, dd : float
+        The distance to the obstacle's centre and the detection distance [m].
+
+    Returns
+    -------
+    bool
+        ``distance <= dd (1 + DETECTION_RTOL)``.
+
+    Notes
+    -----
+    A vehicle that starts on the detection sphere, to rounding, is detected at the start. The
+    replay's detection signal, ``|p - c| - dd`` evaluated on positions relative to the
+    region's start, is then exactly 0 there and only falls: it never crosses zero, and the
+    start's own distance, from absolute positions, can round a unit above ``dd``. Without
+    the tolerance such a vehicle flew on without ever detecting (a case found by a
+    property test: 5.750000000000001 against dd = 5.75).
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.base import within_detection
+    >>> within_detection(5.750000000000001, 5.75), within_detection(5.7501, 5.75)
+    (True, False)
+    """
+    return bool(distance <= dd * (1.0 + DETECTION_RTOL))
 
 
 def detection_time(scenario) -> float:

@@ -52,6 +52,7 @@ from .base import (
     RegionLaw,
     detection_time,
     settle_velocity,
+    within_detection,
 )
 from .planar import plane_frame
 
@@ -397,7 +398,7 @@ class ConeGuidance:
         """At the start (t = 0): within dd of the obstacle, and closing (relative velocity)."""
         state = np.asarray(state, dtype=float)
         r = self._obstacle(0.0) - state[:3]
-        near = np.linalg.norm(r) <= self.scenario.detection_distance
+        near = within_detection(np.linalg.norm(r), self.scenario.detection_distance)
         return bool(near and r @ (state[3:6] - self.u) > 0)
 
     def _cone(self, time: float, state) -> dict:

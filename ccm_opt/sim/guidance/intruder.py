@@ -35,7 +35,7 @@ from ...models.geometry import maneuver as three_arc_maneuver
 from ...models.geometry import sharp_maneuver, sharp_turn_point, three_arc_point
 from ...models.kinematics import range_rate, turn_acceleration
 from ..obstacles import Track
-from .base import TANGENT_TOL, ManeuverPlan
+from .base import TANGENT_TOL, ManeuverPlan, within_detection
 from .planar import ReactiveGuidance, plan_about, plane_frame
 from .signals import SIGNALS, guidance_signals
 
@@ -585,7 +585,7 @@ class IntruderGuidance(ReactiveGuidance):
         pos, vel = np.asarray(state[:3]), self.dynamics.velocity(state)
         center = self.scenario.obstacle.position(0.0)
         u = self.scenario.obstacle.velocity(0.0)
-        near = np.linalg.norm(pos - center) <= self.scenario.detection_distance
+        near = within_detection(np.linalg.norm(pos - center), self.scenario.detection_distance)
         return bool(near and range_rate(pos, vel - u, center) < 0)
 
     def review(self, trajectory) -> list[tuple[str, str]]:

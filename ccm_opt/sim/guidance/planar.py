@@ -87,6 +87,7 @@ from .base import (
     region_laws,
     settle_velocity,
     straight_law,
+    within_detection,
 )
 from .signals import SIGNALS, guidance_signals
 
@@ -529,7 +530,7 @@ class ReactiveGuidance:
         """Detection test on a state: within dd and closing on the obstacle (Eq. 4.16)."""
         pos, vel = np.asarray(state[:3]), self.dynamics.velocity(state)
         center = self.scenario.obstacle.position(self._time)
-        near = np.linalg.norm(pos - center) <= self.scenario.detection_distance
+        near = within_detection(np.linalg.norm(pos - center), self.scenario.detection_distance)
         return bool(near and range_rate(pos, vel, center) < 0)
 
     def _decide(self, position, velocity, time: float) -> ManeuverPlan:
