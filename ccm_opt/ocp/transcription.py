@@ -54,7 +54,8 @@ from ..models.kinematics import path_curvature
 from ..sim.guidance.base import Event
 
 __all__ = [
-    "MAX_SLOPE", "REGION_NAMES", "LocalSolution", "build_ocp", "path_samples", "region_events",
+    "MAX_SLOPE", "REGION_NAMES", "LocalSolution", "build_ocp",
+    "ipopt_solver", "path_samples", "region_events",
     "run_solver", "solve_local",
 ]  # fmt: skip
 
@@ -105,6 +106,47 @@ class _IterationCallback(ca.Callback):
         if self.bar is not None:
             self.bar.update(1)
         return [0]
+
+
+def ipopt_solver(name: str, nlp: dict, options: tuple, progress: bool):
+    """Ipopt on ``nlp``, and the iteration callback that drives a progress bar (or None).
+
+    Parameters
+    ----------
+    name : str
+        The solver's name (the callback's is ``name + "_iterations"``).
+    nlp : dict
+        ``x``, ``p``, ``f``, ``g`` (CasADi SX).
+    options : tuple of (str, value)
+        Ipopt's options.
+    progress : bool
+        Build the callback (:class:`_IterationCallback`; set its ``bar`` per solve).
+
+    Returns
+    -------
+    solver : casadi.Function
+    callback : _IterationCallback or None
+        To be kept alive with the solver that calls it.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt.ocp.transcription import ipopt_solver
+    >>> x, p = ca.SX.sym("x"), ca.SX.sym("p")
+    >>> solver, callback = ipopt_solver("demo", {"x": x, "p": p, "f": (x - p) ** 2, "g": x},
+    ...                                 (("print_level", 0), ("sb", "yes")), False)
+    >>> round(float(solver(x0=0, p=3.0, lbg=-10, ubg=10)["x"]), 6), callback
+    (3.0, None)
+    """
+    opts = {"print_time": False, "calc_lam_p": False, "ipopt": dict(options)}
+    callback = None
+    if progress:
+        w, g, p = nlp["x"], nlp["g"], nlp["p"]
+        sizes = {"x": w.numel(), "f": 1, "g": g.numel(), "lam_x": w.numel(),
+                 "lam_g": g.numel(), "lam_p": p.numel()}  # fmt: skip
+        callback = _IterationCallback(f"{name}_iterations", sizes)
+        opts["iteration_callback"] = callback
+    return ca.nlpsol(name, "ipopt", nlp, opts), callback
 
 
 @functools.cache
@@ -184,15 +226,8 @@ def build_ocp(
     )
     w = ca.vertcat(ca.vec(y), ca.vec(q), ca.vec(u), *([tau] if moving else []))
     # the energy is V**3 / L times this integral
-    nlp = {"x": w, "p": p, "f": energy, "g": g}
-    opts = {"print_time": False, "calc_lam_p": False, "ipopt": dict(options)}
-    callback = None
-    if progress:
-        sizes = {"x": w.numel(), "f": 1, "g": g.numel(), "lam_x": w.numel(),
-                 "lam_g": g.numel(), "lam_p": p.numel()}  # fmt: skip
-        callback = _IterationCallback(f"ocp_{n}_{dims}_iterations", sizes)
-        opts["iteration_callback"] = callback
-    solver = ca.nlpsol(f"ocp_{n}_{dims}", "ipopt", nlp, opts)
+    solver, callback = ipopt_solver(f"ocp_{n}_{dims}", {"x": w, "p": p, "f": energy, "g": g},
+                                    options, progress)  # fmt: skip
     m = dims * (n + 1)
     n_fixed = 2 * dims * n + n_acc + n * n_sub + 1
     layout = {

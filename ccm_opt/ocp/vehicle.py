@@ -101,7 +101,7 @@ from ..sim.trajectory import FlightPath
 from .transcription import (
     IPOPT_DEFAULTS,
     MAX_SLOPE,
-    _IterationCallback,
+    ipopt_solver,
     region_events,
     run_solver,
 )
@@ -278,14 +278,7 @@ def build_vehicle_ocp(
     energy, reg = ca.sum2(energy), ca.sum2(reg)
     cost = (energy + REGULARIZATION * reg) / (a_ref**2 * t_ref)
     nlp = {"x": w, "p": p, "f": cost, "g": g}
-    opts = {"print_time": False, "calc_lam_p": False, "ipopt": dict(options)}
-    callback = None
-    if progress:
-        sizes = {"x": w.numel(), "f": 1, "g": g.numel(), "lam_x": w.numel(),
-                 "lam_g": g.numel(), "lam_p": p.numel()}  # fmt: skip
-        callback = _IterationCallback(f"vehicle_ocp_{model.name}_{n}_{dims}_iterations", sizes)
-        opts["iteration_callback"] = callback
-    solver = ca.nlpsol(f"vehicle_ocp_{model.name}_{n}_{dims}", "ipopt", nlp, opts)
+    solver, callback = ipopt_solver(f"vehicle_ocp_{model.name}_{n}_{dims}", nlp, options, progress)
     size_x = nx * (n * d + 1)
     layout.update(
         X=slice(0, size_x),
