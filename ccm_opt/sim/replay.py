@@ -95,10 +95,17 @@ class _Segment:
 
     The right-hand side is the guidance's vehicle model driven by its command,
     ``dynamics.rhs(x, command(x, p))``; the signal is the guidance's ``signals`` output of
-    that name, with its time derivative along the flow (``jtimes``).
+    that name. A lead ``L`` (``lead=True``; the region's lead is the last signal input) ends
+    the region when the signal's value ``L`` ahead, ``g + L g'``, crosses 0: that sum is then
+    the signal. Its time derivative along the flow (``jtimes``) is needed only where a sign
+    change brackets the switch, so a grid of more than one step evaluates the signal alone on
+    every sample and :meth:`rate` gives the derivative at the bracket, from the same
+    expressions (the same numbers); a one-step grid (the refinement's) carries both.
     """
 
-    def __init__(self, guidance: Guidance, method: str, options: dict, n: int, signal) -> None:
+    def __init__(
+        self, guidance: Guidance, method: str, options: dict, n: int, signal, lead: bool
+    ) -> None:
         dyn, command, signals = guidance.dynamics, guidance.command, guidance.signals
         nv, npar = dyn.state_size, command.input_sizes[1]
         nx = nv + _clock(guidance)  # a law with a clock integrates the time as a last state
@@ -116,39 +123,60 @@ class _Segment:
         )
         xs = integ(x0=x0, p=ca.vertcat(om, hh))["xf"]
         rows = [xs]
+        self.nx, self.n, self.rows = nx, n, nx
+        self._rate = None
         if signal is not None:
             sig = signals.named(_law_state(x, nv, signals), q[: nq - 1])[signal]
             gdot = ca.jtimes(sig, x, rhs)
-            # a lead L ends the region when the signal's value L ahead, g + L g', crosses 0;
-            # no lead is the signal itself, exactly (if_else: a NaN in g'' cannot leak in)
-            lead = q[nq - 1]
-            gddot = ca.jtimes(gdot, x, rhs)
-            sig, gdot = (ca.if_else(lead == 0, sig, sig + lead * gdot),
-                         ca.if_else(lead == 0, gdot, gdot + lead * gddot))  # fmt: skip
-            fsig = ca.Function("signal", [x, omega, q], [ca.vertcat(sig, gdot)])
-            mapped = fsig.map(f"signal_{n}", "serial", n + 1, [1, 2], [])
+            if lead:
+                gddot = ca.jtimes(gdot, x, rhs)
+                sig, gdot = sig + q[nq - 1] * gdot, gdot + q[nq - 1] * gddot
+            both = ca.Function("signal", [x, omega, q], [ca.vertcat(sig, gdot)])
+            self._rate = _Buffered(both, [nx, npar, nq], 2)
+            alone = both if n == 1 else ca.Function("signal", [x, omega, q], [sig])
+            mapped = alone.map(f"signal_{n}", "serial", n + 1, [1, 2], [])
             rows.append(mapped(xs, om, qq))
-        self.nx = nx
-        self.rows = nx + (2 if signal is not None else 0)
-        self.n = n
+            self.rows += alone.size1_out(0)
         fn = ca.Function(f"segment_{n}", [x0, om, hh, qq], [ca.vertcat(*rows)])
+        self._call = _Buffered(fn, [nx, npar, 1, nq], self.rows * (n + 1))
+
+    def __call__(self, x0, omega, h, q) -> np.ndarray:
+        """Output grid ``(rows, n + 1)``: the state, then the signal (and for ``n = 1`` its
+        rate); column 0 is ``x0``."""
+        out = self._call(x0, omega, h, q)
+        return out.reshape(self.n + 1, self.rows).T.copy()
+
+    def rate(self, x, omega, q) -> tuple[float, float]:
+        """The signal and its time derivative at the integrated state ``x``."""
+        g, gdot = self._rate(x, omega, q)
+        return float(g), float(gdot)
+
+    def column(self, out, k: int, omega, q) -> np.ndarray:
+        """Column ``k`` of an output grid with the signal's rate (the state, signal, rate)."""
+        col = out[:, k]
+        if self._rate is None or self.n == 1:
+            return col
+        return np.append(col, self.rate(col[: self.nx], omega, q)[1])
+
+
+class _Buffered:
+    """A CasADi function called through its buffer, on numpy arrays it owns (no conversions);
+    a buffer is not re-entrant, so an instance belongs to one thread."""
+
+    def __init__(self, fn: ca.Function, sizes: list[int], out_size: int) -> None:
         self._fn = fn  # keep alive: the buffer refers to it
         self._buf, self._eval = fn.buffer()
-        self._x0, self._om = np.zeros(nx), np.zeros(npar)
-        self._h, self._q = np.zeros(1), np.zeros(nq)
-        self._out = np.zeros(self.rows * (n + 1))
-        for k, arr in enumerate((self._x0, self._om, self._h, self._q)):
+        self._args = [np.zeros(k) for k in sizes]
+        self._out = np.zeros(out_size)
+        for k, arr in enumerate(self._args):
             self._buf.set_arg(k, memoryview(arr))
         self._buf.set_res(0, memoryview(self._out))
 
-    def __call__(self, x0, omega, h, q) -> np.ndarray:
-        """Output grid ``(rows, n + 1)``: state, then signal and its rate; column 0 is ``x0``."""
-        self._x0[:] = x0
-        self._om[:] = omega
-        self._h[0] = h
-        self._q[:] = q
+    def __call__(self, *args) -> np.ndarray:
+        for dst, src in zip(self._args, args, strict=True):
+            dst[:] = src
         self._eval()
-        return self._out.reshape(self.n + 1, self.rows).T.copy()
+        return self._out
 
 
 def _signal_q(guidance, origin, lead: float = 0.0) -> np.ndarray:
@@ -180,15 +208,16 @@ def _clock(guidance) -> int:
     return int(bool(getattr(guidance, "clock", False)))
 
 
-def _segment(ctx: _Context, n: int, signal: str | None) -> _Segment:
+def _segment(ctx: _Context, n: int, signal: str | None, lead: bool = False) -> _Segment:
     cache = getattr(_LOCAL, "segments", None)
     if cache is None:
         cache = _LOCAL.segments = {}
     g = ctx.guidance
-    key = (ctx.method, ctx.options, n, signal, g.dynamics, g.command, g.signals)
+    lead = bool(lead) and signal is not None
+    key = (ctx.method, ctx.options, n, signal, lead, g.dynamics, g.command, g.signals)
     seg = cache.get(key)
     if seg is None:
-        seg = cache[key] = _Segment(g, ctx.method, ctx.plain, n, signal)
+        seg = cache[key] = _Segment(g, ctx.method, ctx.plain, n, signal, lead)
     return seg
 
 
@@ -275,7 +304,8 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
     guidance = ctx.guidance
     base = np.array(x0[0:3], dtype=float)
     # positions are integrated relative to the region's start point
-    qs = _signal_q(guidance, base, getattr(law, "lead", 0.0))
+    lead = getattr(law, "lead", 0.0)
+    qs = _signal_q(guidance, base, lead)
     state = np.array(x0, dtype=float)
     state[0:3] = 0.0
     if _clock(guidance):
@@ -305,7 +335,8 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
             horizon = min(remaining, max(ahead, 2 * h))
         need = max(1, math.ceil(horizon / h - 1e-9))
         n = next((k for k in _LADDER if k >= need), _LADDER[-1])
-        out = run.integrate(_segment(ctx, n, law.signal), state, omega, h, qs)
+        seg = _segment(ctx, n, law.signal, lead != 0.0)
+        out = run.integrate(seg, state, omega, h, qs)
         times = t0 + h * np.arange(n + 1)
         last = int(np.searchsorted(times, t_end - eps, side="right")) - 1
         hit = None
@@ -349,9 +380,9 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
         if last < n or times[n] >= t_end - eps:
             if times[last] < t_end - eps:
                 # the partial step up to t_end is tested for the switch too
-                tail = _segment(ctx, 1, law.signal)
+                tail = _segment(ctx, 1, law.signal, lead != 0.0)
                 end = run.integrate(tail, out[:nx, last], omega, t_end - times[last], qs)
-                pair = np.column_stack([out[: end.shape[0], last], end[:, 1]])
+                pair = np.column_stack([seg.column(out, last, omega, qs), end[:, 1]])
                 pair_t = np.array([times[last], t_end])
                 if watch is not None:
                     sensed = watch.scan(run, pair, pair_t, 1, None, base, ctx)
@@ -376,9 +407,14 @@ def _refine(run, out, k, times, omega, qs, signal, ctx: _Context):
     """Place the zero crossing between output columns k-1 and k to ``event_tol``."""
     nx = ctx.guidance.dynamics.state_size + _clock(ctx.guidance)
     span = times[k] - times[k - 1]
-    g0, g1, d0, d1 = out[nx, k - 1], out[nx, k], out[nx + 1, k - 1], out[nx + 1, k]
+    one = _segment(ctx, 1, signal, qs[-1] != 0.0)
+    g0, g1 = out[nx, k - 1], out[nx, k]
+    if out.shape[0] > nx + 1:  # the grid carries the rate
+        d0, d1 = out[nx + 1, k - 1], out[nx + 1, k]
+    else:
+        d0 = one.rate(out[:nx, k - 1], omega, qs)[1]
+        d1 = one.rate(out[:nx, k], omega, qs)[1]
     tau = _hermite_root(g0, g1, d0, d1, span) * span
-    one = _segment(ctx, 1, signal)
     res = run.integrate(one, out[:nx, k - 1], omega, tau, qs)
     for _ in range(8):
         g, gd = res[nx, 1], res[nx + 1, 1]
@@ -1068,7 +1104,15 @@ def simulate(
     judged = dataclasses.replace(
         traj, status=trouble[0][0], detail="; ".join(text for _, text in trouble)
     )
-    for name in ("_metrics", "_angles", "a_lat", "plane_angle"):  # same samples: keep them
+    for name in (
+        "_checks",
+        "_metrics",
+        "_angles",
+        "a_lat",
+        "plane_angle",
+        "obstacle_distance",
+        "_centers",
+    ):  # same samples: keep them
         if name in traj.__dict__:
             judged.__dict__[name] = traj.__dict__[name]
     return judged
@@ -1076,7 +1120,7 @@ def simulate(
 
 def _judge(traj: Trajectory, guidance: Guidance, failed: bool, t_final: float) -> list:
     """What the samples flown show, and what the law reports: ``(code, detail)`` pairs."""
-    m, scenario, plan = traj.metrics(), traj.scenario, traj.plan
+    m, scenario, plan = traj._checks, traj.scenario, traj.plan  # not every metric: cheaper
     found = []
     if m.collision:
         found.append(

@@ -135,6 +135,21 @@ def plane_deviation(position, origin, tangent) -> float:
 
 
 @dataclass(frozen=True)
+class _Checks:
+    """What judging a flight reads of its metrics (fields of :class:`TrajectoryMetrics`)."""
+
+    min_distance: float
+    min_distance_time: float
+    clearance: float
+    sphere_crossed: bool
+    collision: bool
+    maneuver_complete: bool
+    settled: bool
+    final_offset: float
+    final_heading_error: float
+
+
+@dataclass(frozen=True)
 class TrajectoryMetrics:
     """Figures of merit of a replayed maneuver.
 
@@ -476,9 +491,35 @@ class FlightPath:
         return times[-1] if times else math.nan
 
     @functools.cached_property
-    def _metrics(self) -> TrajectoryMetrics:
+    def _checks(self) -> _Checks:
+        """The figures judging a flight reads, without the rest of :meth:`metrics`: the
+        closest sample, contact with the obstacle, and the end against the commanded line."""
         dist = self.obstacle_distance
         k = int(np.argmin(dist))
+        clearance = float(dist[k]) - self.clearance_radius
+        tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
+        rel = self.position[-1] - np.asarray(self.scenario.start)
+        final_offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
+        v = self.velocity[-1]
+        # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
+        final_heading = float(math.atan2(np.linalg.norm(_cross(v, tangent)), v @ tangent))
+        complete = bool(math.isfinite(self._last_rejoin()))
+        dd = self.scenario.detection_distance
+        return _Checks(
+            min_distance=float(dist[k]),
+            min_distance_time=float(self.t[k]),
+            clearance=clearance,
+            sphere_crossed=bool(clearance < -CONTACT_TOL * self.clearance_radius),
+            collision=self._collides(),
+            maneuver_complete=complete,
+            settled=complete and final_offset <= SETTLE_TOL * dd and final_heading <= SETTLE_TOL,
+            final_offset=final_offset,
+            final_heading_error=final_heading,
+        )
+
+    @functools.cached_property
+    def _metrics(self) -> TrajectoryMetrics:
+        c = self._checks
         a = np.abs(self.a_lat)
         peaks = tuple(
             float(a[self.region == r].max()) if np.any(self.region == r) else math.nan
@@ -502,31 +543,22 @@ class FlightPath:
             offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
             after = np.flatnonzero((self.region == 4) & (self.t >= t_rej))[0]
             v = self.velocity[after]
-            # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
             heading_error = float(math.atan2(np.linalg.norm(_cross(v, tangent)), v @ tangent))
-        clearance = float(dist[k]) - self.clearance_radius
-        tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
-        rel = self.position[-1] - np.asarray(self.scenario.start)
-        final_offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
-        v = self.velocity[-1]
-        final_heading = float(math.atan2(np.linalg.norm(_cross(v, tangent)), v @ tangent))
-        complete = bool(math.isfinite(t_rej))
-        dd = self.scenario.detection_distance
         speed2 = np.einsum("ij,ij->i", self.velocity, self.velocity)
         return TrajectoryMetrics(
-            clearance=clearance,
-            sphere_crossed=bool(clearance < -CONTACT_TOL * self.clearance_radius),
+            clearance=c.clearance,
+            sphere_crossed=c.sphere_crossed,
             plane_deviation=plane_deviation(
                 self.position, self.scenario.start, np.asarray(self.scenario.velocity)
             ),
-            settled=complete and final_offset <= SETTLE_TOL * dd and final_heading <= SETTLE_TOL,
-            maneuver_complete=complete,
-            final_offset=final_offset,
-            final_heading_error=final_heading,
-            collision=self._collides(),
+            settled=c.settled,
+            maneuver_complete=c.maneuver_complete,
+            final_offset=c.final_offset,
+            final_heading_error=c.final_heading_error,
+            collision=c.collision,
             separation=self._separation(),
-            min_distance=float(dist[k]),
-            min_distance_time=float(self.t[k]),
+            min_distance=c.min_distance,
+            min_distance_time=c.min_distance_time,
             peak_a_lat=peaks,
             peak_a_lat_max=float(np.nanmax(peaks)) if np.any(np.isfinite(peaks)) else nan,
             energy=energy,
