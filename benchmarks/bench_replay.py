@@ -149,6 +149,20 @@ def _median_time(fn, repeats, batches=3):
     return statistics.median(times)
 
 
+def _interleaved(fns, repeats, rounds=7) -> list[list[float]]:
+    """Seconds of ``repeats`` calls of each function, in ``rounds`` rounds; within a round
+    each runs its batch right after the other, so that a change of the machine's load falls
+    on all of them alike (the per-round ratios are then steadier than separate timings)."""
+    times = [[] for _ in fns]
+    for _ in range(rounds):
+        for k, fn in enumerate(fns):
+            start = time.perf_counter()
+            for _ in range(repeats):
+                fn()
+            times[k].append(time.perf_counter() - start)
+    return times
+
+
 def _closed_form_error(scenario, t, positions) -> float:
     """The largest distance of a replay's samples from the closed-form path [m]."""
     ref = reference_path(scenario, t)[0]
@@ -185,11 +199,19 @@ def run(quick: bool = False) -> list[dict]:
     timed = {tol: per_replays(lambda tol=tol: replay_planar_solve_ivp(scenario, tol=tol), few)
              for tol in accurate}  # fmt: skip
     equal = min(timed, key=timed.get)
-    sec_eq = timed[equal]
+    # simulate against that baseline: interleaved rounds, the ratio of each round
+    batch = max(repeats // 10, 2)
+    t_eq, t_ccm = _interleaved(
+        [lambda: replay_planar_solve_ivp(scenario, tol=equal), lambda: simulate(scenario)], batch
+    )
+    ratios = sorted(a / b for a, b in zip(t_eq, t_ccm, strict=True))
+    sec_eq = statistics.median(t_eq) * repeats / batch
+    sec_ccm = statistics.median(t_ccm) * repeats / batch
     sec_pl = timed.get(TOL) or per_replays(lambda: replay_planar_solve_ivp(scenario), few)
     sec_ivp = per_replays(lambda: replay_solve_ivp(scenario), few)
-    sec_ccm = per_replays(lambda: simulate(scenario), repeats)
     rate_eq = repeats / sec_eq
+    spread = (f"{statistics.median(ratios):.2f}x ({ratios[0]:.2f}-{ratios[-1]:.2f}) the "
+              f"baseline over {len(ratios)} interleaved rounds; ")  # fmt: skip
     note = "Table 1, dt 0.01 s; max error vs closed form"
 
     def row(method, seconds, error, extra=""):
@@ -200,7 +222,7 @@ def run(quick: bool = False) -> list[dict]:
         }  # fmt: skip
 
     return [
-        row(f"ccm_opt.simulate (cvodes, tol {TOL:g})", sec_ccm, err_ccm),
+        row(f"ccm_opt.simulate (cvodes, tol {TOL:g})", sec_ccm, err_ccm, spread),
         row(
             f"solve_ivp DOP853, 3 scalar states (tol {equal:g})",
             sec_eq,

@@ -981,8 +981,9 @@ def simulate(
     t = 0.0
     include = True
     sensing = not sensor.ideal
-    draws = sensor.generator()
     pop_up = 0.0 if watching else scenario.obstacle.pop_up_time or 0.0
+    # the perfect sensor's cruise without a pop-up asks no sensor: no generator to build
+    draws = sensor.generator() if watching or sensing or pop_up else None
     if (sensing or pop_up) and isinstance(guidance, ReactiveGuidance):
         guidance.sensed = True  # a late detection inside r_sphere has no plan (Cannot_Avoid)
     with interruptible() as stop:
@@ -1066,7 +1067,8 @@ def simulate(
             speed2 = np.einsum("ij,ij->i", velocity, velocity)[:, None]
             turn = np.cross(velocity, acc) / speed2
         # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
-        peak = float(np.max(np.linalg.norm(turn, axis=1)) * scenario.speed)
+        # max |omega| as sqrt(max |omega|^2): the same number (sqrt is monotonic), one sqrt
+        peak = math.sqrt(float(np.max(np.add.reduce(turn * turn, axis=1)))) * scenario.speed
         a_max = scenario.vehicle.a_max
         exceeds = bool(peak > a_max * (1 + 1e-9))
         traj = Trajectory(
