@@ -38,6 +38,7 @@ __all__ = [
     "NLP_SOLVERS",
     "NLPSolver",
     "SymbolicFunction",
+    "buffered_call",
     "check_integrator",
     "doctests",
     "interruptible",
@@ -215,13 +216,15 @@ class SymbolicFunction:
         total = -(-n // block) * block
         ins = []
         for col, size in zip(columns, self.input_sizes, strict=True):
-            if total > n:
-                col = np.pad(col.reshape(n, size), ((0, total - n), (0, 0)), mode="edge").ravel()
+            if total > n:  # the last point repeated
+                full = np.empty(total * size)
+                full[: n * size] = col
+                full[n * size :].reshape(total - n, size)[:] = col[(n - 1) * size : n * size]
+                col = full
             ins.append(col)
-        f = self.casadi
-        per = [f.nnz_out(i) for i in range(f.n_out())]  # a sparse output stores its nonzeros
+        per, scatter = self._layout
         outs = [np.empty(total * k) for k in per]
-        buf, run = (compiled if compiled is not None else self._map(block)).buffer()
+        buf, run = _buffer(compiled if compiled is not None else self._map(block))
         for start in range(0, total, block):
             for i, (arr, size) in enumerate(zip(ins, self.input_sizes, strict=True)):
                 buf.set_arg(i, memoryview(arr[start * size : (start + block) * size]))
@@ -229,15 +232,30 @@ class SymbolicFunction:
                 buf.set_res(i, memoryview(arr[start * k : (start + block) * k]))
             run()
         dense = []
-        for i, (o, k, (r, c)) in enumerate(zip(outs, per, self.output_shapes, strict=True)):
-            if k == r * c:
+        for o, k, (r, c), where in zip(outs, per, self.output_shapes, scatter, strict=True):
+            if where is None:
                 dense.append(o[: n * k])
             else:  # scatter the nonzeros (column-major, as CasADi stores them) into place
-                rows, cols = f.sparsity_out(i).get_triplet()
                 full = np.zeros((n, r * c))
-                full[:, np.asarray(cols) * r + np.asarray(rows)] = o[: n * k].reshape(n, k)
+                full[:, where] = o[: n * k].reshape(n, k)
                 dense.append(full.ravel())
         return dense
+
+    @functools.cached_property
+    def _layout(self) -> tuple[list[int], list]:
+        """Per output, its stored nonzeros and, for a sparse one, where they go in the dense
+        column-major block (None for a dense output)."""
+        f = self.casadi
+        per, scatter = [], []
+        for i, (r, c) in enumerate(self.output_shapes):
+            k = f.nnz_out(i)
+            per.append(k)
+            if k == r * c:
+                scatter.append(None)
+            else:
+                rows, cols = f.sparsity_out(i).get_triplet()
+                scatter.append(np.asarray(cols) * r + np.asarray(rows))
+        return per, scatter
 
     def __call__(self, *args, **kwargs):
         """Evaluate numerically; arguments broadcast like numpy ufuncs.
@@ -373,6 +391,55 @@ def doctests(namespace: dict) -> dict[str, str]:
 
 
 _LOCAL = threading.local()  # per-thread CasADi buffers: a buffer is not re-entrant
+
+
+def _buffer(f: ca.Function):
+    """This thread's buffer of ``f`` and its evaluation, made once (``Function.buffer()``
+    costs tens of microseconds); the caller sets every argument and result before each run."""
+    cache = getattr(_LOCAL, "function_buffers", None)
+    if cache is None:
+        cache = _LOCAL.function_buffers = {}
+    entry = cache.get(id(f))
+    if entry is None or entry[0] is not f:
+        entry = cache[id(f)] = (f, *f.buffer())  # f kept alive: the buffer refers to it
+    return entry[1], entry[2]
+
+
+def buffered_call(f: ca.Function, *args) -> list[np.ndarray]:
+    """Evaluate a CasADi function on numpy arguments through this thread's buffer of it.
+
+    Converting arguments to CasADi matrices and results back costs far more than a small
+    compiled function's evaluation; this hands numpy memory to CasADi instead.
+
+    Parameters
+    ----------
+    f : casadi.Function
+        With dense inputs and outputs.
+    *args : array_like
+        One per input, of its shape (column-major, as CasADi stores it).
+
+    Returns
+    -------
+    list of numpy.ndarray
+        One flat array per output, its values column-major.
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt._casadi import buffered_call
+    >>> x = ca.SX.sym("x", 2)
+    >>> buffered_call(ca.Function("f", [x], [2 * x]), [1.0, 3.0])[0].tolist()
+    [2.0, 6.0]
+    """
+    buf, run = _buffer(f)
+    ins = [np.asarray(a, dtype=float).ravel(order="F") for a in args]
+    outs = [np.empty(f.nnz_out(i)) for i in range(f.n_out())]
+    for i, a in enumerate(ins):
+        buf.set_arg(i, memoryview(a))
+    for i, o in enumerate(outs):
+        buf.set_res(i, memoryview(o))
+    run()
+    return outs
 
 
 def scalar_call(fn: SymbolicFunction, *args) -> dict:

@@ -6,7 +6,7 @@ import pytest
 
 from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle, _cache
 from ccm_opt.models.geometry import G0
-from ccm_opt.ocp import driver, stagewise
+from ccm_opt.ocp import driver, reflight, stagewise
 from ccm_opt.ocp.driver import optimal_avoidance
 from ccm_opt.studies.thesis import study_scenario
 
@@ -88,7 +88,7 @@ def test_hermite_samples_of_a_circle_are_within_their_error_bound():
         return radius * np.column_stack([np.sin(omega * time), 1 - np.cos(omega * time)])
 
     vel = speed * np.column_stack([np.cos(omega * t), np.sin(omega * t)])
-    times, path = driver._hermite(t, at(t), vel, 10)
+    times, path = reflight._hermite(t, at(t), vel, 10)
     assert times.size == 40 * 10 + 1 and times[-1] == t[-1]
     h = t[1] - t[0]
     bound = h**4 / 384 * speed**4 / radius**3

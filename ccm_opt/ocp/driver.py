@@ -29,15 +29,14 @@ bound; :data:`VERIFY_RTOL`), and a path that fails a check is reported as
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import functools
 import itertools
 import math
 import time
 import warnings
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 import pandas as pd
 from tqdm import tqdm  # the text bar: no widget library needed in notebooks
@@ -55,6 +54,7 @@ from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
 from ..sim.trajectory import FlightPath, Trajectory
 from ..sim.vehicles import AnglePointMass, PointMass
+from .reflight import _resimulate, _resimulate_fast
 from .stagewise import solve_stagewise
 from .transcription import IPOPT_DEFAULTS, MAX_SLOPE, path_samples, region_events, solve_local
 from .vehicle import (
@@ -432,131 +432,16 @@ def _margin_needed(spacing, q, kappa, radius, ratios=(0.0, 0.0)) -> float:
     return clearance_margin(spacing, slope, kappa, radius, *ratios)
 
 
-def _resimulate(sol, frame, origin, speed, center, t0):
-    """Re-fly the optimal control with CVODES: the point mass of Eqs. 3.2-3.3 under the
-    lateral acceleration that the transcribed path prescribes at each along-track position.
-    Returns the smallest distance to the obstacle center [m] (``center`` a point, or a
-    function of the time after detection for a moving obstacle), the distance of the end point
-    from the rejoin point [m] and the end heading's angle to the commanded direction [rad]."""
-    x_nodes, dims = sol["x"], sol["u"].shape[0]
-    u_of_x = ca.interpolant("u", "linear", [x_nodes], sol["u"].ravel(order="F").tolist())
-    state = ca.MX.sym("s", 6)
-    pos, vel = state[:3], state[3:]
-    f = ca.DM(frame)
-    loc_v = f @ vel
-    xl = ca.dot(f[0, :].T, pos - ca.DM(origin))
-    ddy = ca.vertcat(0, u_of_x(ca.fmin(ca.fmax(xl, 0), x_nodes[-1])), *([0] * (2 - dims)))
-    slope = loc_v[1:3] / loc_v[0]  # y'(x) from the current velocity
-    curv = path_curvature.named(slope, ddy[1:3])["curvature"]
-    acc = f.T @ (speed**2 * curv)
-    grid = np.linspace(0.0, sol["duration"], 4001)  # dense: the clearance between samples
-    ode = {"x": state, "ode": ca.vertcat(vel, acc)}
-    opts = {"abstol": 1e-11, "reltol": 1e-11}
-    integ = ca.integrator("resim", "cvodes", ode, 0.0, grid[1:], opts)
-    v0 = speed * frame[0]
-    out = np.asarray(integ(x0=np.concatenate([origin, v0]))["xf"]).T
-    path = np.vstack([origin, out[:, :3]])
-    if callable(center):  # a moving obstacle: its centre at each time after detection
-        center = center(grid)
-    distance = float(np.min(np.linalg.norm(path - center, axis=1)))
-    end, v_end = out[-1, :3], out[-1, 3:]
-    target = origin + x_nodes[-1] * frame[0]
-    cosang = np.clip(v_end @ frame[0] / np.linalg.norm(v_end), -1.0, 1.0)
-    return distance, float(np.linalg.norm(end - target)), float(np.arccos(cosang))
-
-
 def _reflight(solver: str):
     """The re-flight of ``solver``'s path: CVODES as always for Ipopt (today's numbers), the
     cached local-frame one (:func:`_resimulate_fast`) for the fast path."""
     return _resimulate if solver == "ipopt" else _resimulate_fast
 
 
-_REFLIGHT_TOL = 1e-9  # Adams-Moulton, functional iteration: the flight is not stiff
-_REFLIGHT_STEPS = 400  # the integrator's outputs (positions and velocities)
-_REFLIGHT_REFINE = 10  # Hermite samples per output step: 4001 clearance samples, as _resimulate
-
-
-@functools.cache
-def _reflight_integrator(n: int, dims: int) -> ca.Function:
-    """CVODES re-flight in the local frame, built once per mesh: states position and velocity
-    (1 + dims each), parameters the coefficients of ``L y''`` on the nodes (dims, n + 1:
-    the first node's value, the first slope, the slope changes at the inner nodes), L, V and
-    the duration; time scaled to [0, 1] so that one output grid serves every solution."""
-    m = 1 + dims
-    state, coef, const = ca.SX.sym("s", 2 * m), ca.SX.sym("u", dims * (n + 1)), ca.SX.sym("c", 3)
-    length, speed, duration = const[0], const[1], const[2]
-    z = ca.fmin(ca.fmax(state[0] / length, 0), 1) * n
-    # y''(x): the nodes' values joined linearly, as ramps from the inner nodes (the
-    # interpolant's line, in n + 1 terms instead of n + 1 hat functions)
-    ramps = ca.vertcat(1, z, *[ca.fmax(z - k, 0) for k in range(1, n)])
-    ddy = ca.reshape(coef, dims, n + 1) @ ramps / length
-    vel = state[m:]
-    pad = ca.DM.zeros(2 - dims)
-    curv = path_curvature.named(ca.vertcat(vel[1:] / vel[0], pad), ca.vertcat(ddy, pad))
-    acc = speed**2 * curv["curvature"][:m]
-    ode = {"x": state, "p": ca.vertcat(coef, const), "ode": duration * ca.vertcat(vel, acc)}
-    grid = np.linspace(0.0, 1.0, _REFLIGHT_STEPS + 1)
-    opts = {
-        "abstol": _REFLIGHT_TOL,
-        "reltol": _REFLIGHT_TOL,
-        "linear_multistep_method": "adams",
-        "nonlinear_solver_iteration": "functional",
-    }
-    return ca.integrator(f"reflight_{n}_{dims}", "cvodes", ode, 0.0, grid[1:], opts)
-
-
-def _hermite(t, position, velocity, refine: int) -> tuple[np.ndarray, np.ndarray]:
-    """Times and positions ``refine`` per step between the outputs ``(t, position,
-    velocity)`` of a flight: the cubic Hermite interpolant of each step, whose error is at
-    most ``h**4 / 384 max |r''''|`` (``h`` the step)."""
-    h = np.diff(t)[:, None, None]
-    s = (np.arange(refine) / refine)[None, :, None]
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    p0, p1 = position[:-1, None], position[1:, None]
-    v0, v1 = velocity[:-1, None], velocity[1:, None]
-    fine = h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1
-    times = (t[:-1, None] + h[:, :, 0] * s[:, :, 0]).ravel()
-    return (np.append(times, t[-1]),
-            np.vstack([fine.reshape(-1, position.shape[1]), position[-1]]))  # fmt: skip
-
-
-def _resimulate_fast(sol, frame, origin, speed, center, t0):
-    """:func:`_resimulate` in the local frame, by an integrator built once per mesh: the
-    same point mass under the same lateral acceleration, the same three numbers. The
-    integrator returns the state at :data:`_REFLIGHT_STEPS` + 1 times; the clearance is read
-    on :data:`_REFLIGHT_REFINE` Hermite samples per step (positions and velocities known at
-    both ends), the dense samples of :func:`_resimulate`."""
-    x_nodes, dims = sol["x"], sol["u"].shape[0]
-    n, length = x_nodes.size - 1, float(x_nodes[-1])
-    integ = _reflight_integrator(n, dims)
-    m = 1 + dims
-    start = np.zeros(2 * m)
-    start[m] = speed
-    node = sol["u"] * length  # (dims, n + 1): L y'' at the nodes
-    slope = np.diff(node, axis=1)
-    coef = np.hstack([node[:, :1], slope[:, :1], np.diff(slope, axis=1)])
-    par = np.concatenate([coef.ravel(order="F"), [length, speed, sol["duration"]]])
-    out = np.vstack([start, np.asarray(integ(x0=start, p=par)["xf"]).T])
-    grid = np.linspace(0.0, sol["duration"], _REFLIGHT_STEPS + 1)
-    times, path = _hermite(grid, out[:, :m], out[:, m:], _REFLIGHT_REFINE)
-    if callable(center):
-        center = center(times)
-    local = (np.asarray(center, dtype=float) - origin) @ frame.T
-    rel = np.atleast_2d(local)[:, :m] - path
-    out_of_plane = np.atleast_2d(local)[:, m:]
-    distance = float(np.sqrt(np.min(np.sum(rel**2, axis=1) + np.sum(out_of_plane**2, axis=1))))
-    end, v_end = out[-1, :m], out[-1, m:]
-    target = np.zeros(m)
-    target[0] = length
-    cosang = np.clip(v_end[0] / np.linalg.norm(v_end), -1.0, 1.0)
-    return distance, float(np.linalg.norm(end - target)), float(np.arccos(cosang))
-
-
 def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max):
     """A FlightPath: the CCM replay's cruise before and after, the optimal path between."""
-    xs, _, qs, us = path_samples(sol, per_interval=20)
-    norm = path_curvature.named(_planar_pad(qs), _planar_pad(us))["arc_rate"]
+    dense = _dense_path(sol)
+    xs, norm = dense[0][0], dense[1]["arc_rate"]
     # time along the path; the trapezoid's small error is removed by scaling it to the
     # transcription's own (Simpson) duration
     ds = np.diff(xs) * 0.5 * (norm[1:] + norm[:-1])
@@ -566,7 +451,8 @@ def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max
     shift = (t_det + t_loc[-1]) - t_rej
     cruise = ((ccm.t[before], ccm.position[before], ccm.velocity[before]),
               (ccm.t[after] + shift, ccm.position[after], ccm.velocity[after]))  # fmt: skip
-    return _assemble(sol, ccm.scenario, frame, origin, speed, t_det, a_max, t_loc, cruise)
+    return _assemble(sol, ccm.scenario, frame, origin, speed, t_det, a_max, t_loc, cruise,
+                     dense)  # fmt: skip
 
 
 def _straight_flight_path(sol, scenario, frame, origin, speed, t_det, a_max, tail):
@@ -599,13 +485,26 @@ def _path_clock(sol, per_interval: int) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(steps.ravel())])
 
 
-def _assemble(sol, scenario, frame, origin, speed, t_det, a_max, t_loc, cruise):
+class _NoBar(contextlib.nullcontext):
+    """The progress bar when none is asked for (a disabled tqdm bar costs 0.1 ms to make)."""
+
+    def update(self, n: int = 1) -> None:
+        """Nothing to show."""
+
+
+def _dense_path(sol) -> tuple[tuple, dict]:
+    """The samples of the transcribed path a FlightPath is made of (:func:`path_samples`, 20
+    per interval) and their :data:`path_curvature` outputs."""
+    samples = path_samples(sol, per_interval=20)
+    return samples, path_curvature.named(_planar_pad(samples[2]), _planar_pad(samples[3]))
+
+
+def _assemble(sol, scenario, frame, origin, speed, t_det, a_max, t_loc, cruise, dense=None):
     """The FlightPath of the optimal path (local clock ``t_loc``) between two cruises, each
-    ``(t, position, velocity)``."""
-    xs, ys, qs, us = path_samples(sol, per_interval=20)
+    ``(t, position, velocity)``; ``dense`` is :func:`_dense_path` when already computed."""
+    (xs, ys, qs, us), c = dense or _dense_path(sol)
     dims = ys.shape[0]
     pad = np.zeros((2 - dims, xs.size))
-    c = path_curvature.named(_planar_pad(qs), _planar_pad(us))
     curv, norm = c["curvature"].T, c["arc_rate"]  # local frame; |r'(x)|
     t_hat = np.vstack([np.ones_like(xs), qs, pad]) / norm
     pos = origin + (np.vstack([xs, ys, pad])).T @ frame
@@ -900,7 +799,8 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     kappa = a_max / speed**2 if math.isfinite(a_max) else 1.0 / r_obs if r_obs > 0 else 0.0
     margin = clearance_margin(speed * guess["t"][-1] / (n * n_sub), 0.0, kappa, r_obs)
     need, solve_time, iterations, solves, consistent = math.nan, 0.0, 0, 0, False
-    bar = tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)", disable=not progress)
+    bar = (tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)") if progress
+           else _NoBar())  # fmt: skip
     with bar:
         while True:
             t_start = time.perf_counter()
@@ -1172,7 +1072,8 @@ def optimal_avoidance(
     # a first margin from the guess; the fixed point below makes the answer independent of it
     margin, need = _margin_needed(spacing, guess[1], kappa, r_obs, ratios), math.nan
     solve_time, iterations, solves, consistent = 0.0, 0, 0, False
-    bar = tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)", disable=not progress)
+    bar = (tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)") if progress
+           else _NoBar())  # fmt: skip
     with bar:
         while True:
             t0 = time.perf_counter()

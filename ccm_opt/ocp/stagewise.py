@@ -40,6 +40,7 @@ import numpy as np
 
 from .._cache import cached_library
 from .._casadi import interruptible
+from . import reflight
 from .transcription import MAX_SLOPE, LocalSolution, _cubic, _integrands, _sample_time
 
 __all__ = ["FATROP_DEFAULTS", "build_stagewise", "compile", "solve_stagewise"]
@@ -208,12 +209,14 @@ def build_stagewise(
 def compile(
     n_intervals: int = 40, spaces: tuple = ("plane", "3d"), clearance_samples: int = 8
 ) -> dict:
-    """Compile the fatrop transcription's functions once per machine, into the user cache.
+    """Compile the fast path's functions once per machine, into the user cache.
 
     ``optimal_avoidance(..., solver="fatrop")`` uses compiled functions when the cache holds
     them and CasADi's virtual machine otherwise: compiling is never done unasked (it takes
     about 10 s of the cores per problem size and writes to the user's disk). Later processes
-    load what is cached.
+    load what is cached. Compiled are the fatrop transcription's functions and, by
+    :func:`ccm_opt.ocp.reflight.compile`, the re-flight and the path curvature that the
+    driver evaluates on its samples.
 
     Parameters
     ----------
@@ -227,7 +230,8 @@ def compile(
     Returns
     -------
     dict
-        ``{space: compiled}``: whether each is compiled (False without a compiler, warned).
+        ``{space: compiled}``: whether each space's transcription and re-flight are compiled
+        (False without a compiler, warned).
 
     Examples
     --------
@@ -236,12 +240,12 @@ def compile(
     <function compile at ...>
     """
     done = {}
+    flown = reflight.compile(n_intervals, spaces)
     for space in spaces:
         dims = 1 if space == "plane" else 2
         build_stagewise.cache_clear()  # a solver built before without the library is dropped
-        done[space] = build_stagewise(n_intervals, dims, clearance_samples, None, "build")[1][
-            "compiled"
-        ]
+        built = build_stagewise(n_intervals, dims, clearance_samples, None, "build")[1]
+        done[space] = built["compiled"] and flown[space]
     build_stagewise.cache_clear()
     return done
 
