@@ -39,6 +39,7 @@ __all__ = [
     "NLPSolver",
     "SymbolicFunction",
     "buffered_call",
+    "buffered_stats",
     "check_integrator",
     "doctests",
     "interruptible",
@@ -440,6 +441,26 @@ def buffered_call(f: ca.Function, *args) -> list[np.ndarray]:
         buf.set_res(i, memoryview(o))
     run()
     return outs
+
+
+def buffered_stats(f: ca.Function) -> dict:
+    """The statistics of this thread's last :func:`buffered_call` of ``f`` (a solver's
+    ``stats()``: its call through the buffer leaves ``f.stats()`` unset).
+
+    Examples
+    --------
+    >>> import casadi as ca
+    >>> from ccm_opt._casadi import buffered_call, buffered_stats
+    >>> x = ca.SX.sym("x")
+    >>> solver = ca.nlpsol("s", "ipopt", {"x": x, "f": (x - 1) ** 2},
+    ...                    {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"})
+    >>> out = dict(zip(solver.name_out(), buffered_call(solver, 0, [], -10, 10, [], [], 0, [])))
+    >>> round(float(out["x"][0]), 6)
+    1.0
+    >>> buffered_stats(solver)["success"]
+    True
+    """
+    return _buffer(f)[0].stats()
 
 
 def scalar_call(fn: SymbolicFunction, *args) -> dict:

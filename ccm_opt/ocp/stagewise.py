@@ -39,7 +39,7 @@ import casadi as ca
 import numpy as np
 
 from .._cache import cached_library
-from .._casadi import interruptible
+from .._casadi import buffered_call, buffered_stats, interruptible
 from . import reflight
 from .transcription import MAX_SLOPE, LocalSolution, _cubic, _integrands, _sample_time
 
@@ -332,14 +332,19 @@ def solve_stagewise(
     lbx, ubx = np.full(w0.size, -np.inf), np.full(w0.size, np.inf)
     for i in range(dims):
         lbx[index + dims + i], ubx[index + dims + i] = -max_slope, max_slope
-    start = {} if warm is None else {"lam_x0": warm["lam_w"], "lam_g0": warm["lam_g"]}
+    lbg, ubg = lay["lbg"], lay["ubg"]
+    lam_x0, lam_g0 = (np.zeros(w0.size), np.zeros(lbg.size)) if warm is None else (
+        warm["lam_w"], warm["lam_g"])  # fmt: skip
+    # through the solver's buffer: no conversion of its arrays to CasADi matrices and back
+    args = {"x0": w0, "p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg,
+            "lam_x0": lam_x0, "lam_g0": lam_g0}  # fmt: skip
     with interruptible() as stop:
-        res = solver(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lay["lbg"], ubg=lay["ubg"], **start)
-        stop.check(solver.stats())
-    stats = solver.stats()
-    w = np.asarray(res["x"]).ravel()
-    lam = np.asarray(res["lam_g"]).ravel()
-    e, t = (float(a) for a in lay["aux"](w, par))
+        res = buffered_call(solver, *(args[solver.name_in(i)] for i in range(solver.n_in())))
+        stats = buffered_stats(solver)
+        stop.check(stats)
+    res = dict(zip(solver.name_out(), res, strict=True))
+    w, lam = res["x"], res["lam_g"]
+    e, t = (float(a[0]) for a in buffered_call(lay["aux"], w, par))
     status = stats.get("return_status")
     out = LocalSolution(
         x=np.linspace(0.0, length, n + 1),
@@ -365,5 +370,5 @@ def solve_stagewise(
     if motion is not None:
         out["tau"] = states[3 * dims] * length / speed
         out["lam_time"] = gap[:, 3 * dims]
-    out["lam_w"], out["lam_g"] = np.asarray(res["lam_x"]).ravel(), lam
+    out["lam_w"], out["lam_g"] = res["lam_x"], lam
     return out
