@@ -5,7 +5,11 @@
   ``optimize_radius_batch`` call (no chunking, no store: the floor of the sweep's overhead).
 * Direct experimentation: 10,000 cases (20 speeds x 5 detection distances x 100 radii), each a
   full simulation, by ``ccm_opt.sweep(mode="experiment")`` serially and with ``workers=2``,
-  beside the loop a user would write: ``simulate`` and ``Trajectory.metrics()`` per case.
+  beside the loop a user would write: ``simulate`` and ``Trajectory.metrics()`` per case,
+  and the time the serial sweep spends inside its CasADi integrator calls alone: any engine
+  whose results are those of the single-case replay to 1e-9 m makes the same calls (an
+  integrator on another path differs by the replay's own error, about 1e-7 m), so twice that
+  rate bounds what 2 workers can reach.
 
 Times are wall times of one run, including the start-up of the worker processes (forked
 from a forkserver that imports ccm_opt; each worker builds its own solvers). ``ratio`` is
@@ -14,11 +18,13 @@ the (cold) 2-worker sweep's rate over the row's rate.
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
 
 import ccm_opt
+from ccm_opt.sim import replay
 from ccm_opt.sim.replay import simulate
 from ccm_opt.studies.experiment import case_scenario
 from ccm_opt.studies.sweeps import sweep
@@ -64,6 +70,26 @@ def _loop_of_simulate(grid: dict) -> int:
     return count
 
 
+@contextlib.contextmanager
+def _integrator_clock():
+    """Sum the wall time spent inside the replay's integrator calls (its one call site)."""
+    spent = [0.0]
+    call = replay._Run.integrate
+
+    def timed(self, *args):
+        start = time.perf_counter()
+        try:
+            return call(self, *args)
+        finally:
+            spent[0] += time.perf_counter() - start
+
+    replay._Run.integrate = timed
+    try:
+        yield spent
+    finally:
+        replay._Run.integrate = call
+
+
 def _rows(name: str, n: int, ways: list[tuple], t_best: float) -> list[dict]:
     """Rows of one benchmark; ``ratio`` is the cold 2-worker sweep's rate over the row's."""
     return [
@@ -104,11 +130,16 @@ def run(quick: bool = False) -> list[dict]:
     same = serial.data.equals(two.data)
     sub = {**exp, "speed": exp["speed"][:2], "detection_distance": exp["detection_distance"][:2]}
     m, t_loop = _timed(lambda: _loop_of_simulate(sub))
+    with _integrator_clock() as spent:
+        _, t_clocked = _timed(lambda: sweep(**exp, mode="experiment"))
     feasible = int(serial.data["feasible"].sum())
     rows += _rows("sweep experiment", n, [
         ("sweep, 2 workers", n, t_two, f"identical to serial: {same}; {feasible} feasible"),
         ("sweep, serial", n, t_serial, "chunks of 250 cases"),
         ("loop of simulate + metrics()", m, t_loop, f"{m} of the cases; default dt 0.01 s"),
+        ("the serial sweep's integrator calls alone", n, spent[0],
+         f"{100 * spent[0] / t_clocked:.0f} % of that sweep; with 2 workers at most "
+         f"{2 * n / spent[0]:,.0f} cases/s for an engine making the same calls"),
     ], t_two)  # fmt: skip
     return rows
 

@@ -23,6 +23,7 @@ __all__ = [
     "check_choice",
     "check_output_folder",
     "check_output_path",
+    "implements",
     "no_unknown_keywords",
     "path_value",
     "positive_array",
@@ -436,3 +437,54 @@ def check_output_folder(name: str, path) -> Path:
         ) from None
     writable_folder(name, path, folder)
     return folder
+
+
+_PROTOCOL_TYPES: dict[tuple[type, type], bool] = {}  # (type, protocol): every member on the type
+
+
+def implements(obj, protocol: type) -> bool:
+    """``isinstance(obj, protocol)`` for a ``runtime_checkable`` Protocol, remembered per type.
+
+    The check of such a Protocol looks up every member on the object, some tens of
+    microseconds, and the replay's models are checked each time a scenario or a law is made.
+    When the object's type itself carries every member (methods, properties, class
+    attributes) each of its instances satisfies the Protocol, and the answer is kept for the
+    type; otherwise (a member set per instance) the object is checked itself, each time.
+
+    Parameters
+    ----------
+    obj : object
+        The value to check.
+    protocol : type
+        A ``typing.Protocol`` decorated with ``typing.runtime_checkable``.
+
+    Returns
+    -------
+    bool
+        Whether ``obj`` has every member of ``protocol``.
+
+    Examples
+    --------
+    >>> from ccm_opt._validation import implements
+    >>> from ccm_opt.sim.sensors import PerfectSensor, SensorModel
+    >>> implements(PerfectSensor(), SensorModel), implements(object(), SensorModel)
+    (True, False)
+    """
+    key = (type(obj), protocol)
+    if _PROTOCOL_TYPES.get(key):
+        return True
+    found = isinstance(obj, protocol)
+    if found and all(hasattr(type(obj), name) for name in _members(protocol)):
+        _PROTOCOL_TYPES[key] = True
+    return found
+
+
+def _members(protocol: type) -> set[str]:
+    """The names a Protocol declares: its methods, properties and annotated attributes."""
+    names: set[str] = set()
+    for base in protocol.__mro__:
+        if base is object or base.__name__ in ("Protocol", "Generic"):
+            continue
+        names.update(getattr(base, "__annotations__", {}))
+        names.update(n for n in vars(base) if not n.startswith("_"))
+    return names

@@ -23,6 +23,8 @@ from .._cache import CacheWarning, cached_library, library_dir
 from .._casadi import buffered_call
 from ..models.kinematics import path_curvature
 
+__all__ = ["compile"]
+
 
 def _resimulate(sol, frame, origin, speed, center, t0):
     """Re-fly the optimal control with CVODES: the point mass of Eqs. 3.2-3.3 under the
@@ -136,10 +138,11 @@ def _reflight_integrator(n: int, dims: int) -> ca.Function:
 
 
 def compile(n_intervals: int = 40, spaces: tuple = ("plane", "3d")) -> dict:
-    """Compile the fast re-flight and the path curvature it and the driver evaluate, once per
-    machine, into the user cache (:func:`ccm_opt._cache.cached_library`).
+    """Compile the fast re-flight and the path curvature once per machine, into the user cache.
 
-    Called by :func:`ccm_opt.ocp.stagewise.compile`, which compiles the whole fast path;
+    The path curvature is evaluated by the re-flight and on the driver's samples; the
+    libraries go to :func:`ccm_opt._cache.cached_library`'s directory.
+    :func:`ccm_opt.ocp.stagewise.compile`, which compiles the whole fast path, calls it;
     nothing is compiled unasked.
 
     Parameters

@@ -28,7 +28,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .._validation import real_array, real_number, vector3
+from .._validation import implements, real_array, real_number, vector3
 from ..errors import InvalidParameterError
 
 __all__ = ["ConstantVelocity", "Obstacle", "ObstacleMotion", "Static", "Track", "is_moving"]
@@ -313,7 +313,7 @@ class Obstacle:
                 )
             motion = ConstantVelocity(velocity)
         motion = Static() if motion is None else motion
-        if not isinstance(motion, ObstacleMotion) or isinstance(motion, type):
+        if not implements(motion, ObstacleMotion) or isinstance(motion, type):
             raise InvalidParameterError(
                 "obstacle.motion", motion, "must be an obstacle motion model (ObstacleMotion)"
             )

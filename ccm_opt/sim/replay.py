@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from .._casadi import check_integrator, interruptible
-from .._validation import check_choice, real_number, whole_number
+from .._validation import check_choice, implements, real_number, whole_number
 from ..errors import InvalidParameterError
 from .guidance.base import (
     TANGENT_TOL,
@@ -941,7 +941,7 @@ def simulate(
         )
     if sensor is None:
         sensor = PerfectSensor()
-    elif not isinstance(sensor, SensorModel):
+    elif not implements(sensor, SensorModel):
         raise InvalidParameterError("sensor", sensor, "must implement the SensorModel protocol")
     elif form == "thesis" and guidance is None and not sensor.ideal:
         raise InvalidParameterError(
@@ -952,7 +952,7 @@ def simulate(
     scenario = resolve_radius(scenario)
     if guidance is None:
         guidance = _guidance(scenario, maneuver, form, elevation_band, settle_tol, transition)
-    elif not isinstance(guidance, Guidance):
+    elif not implements(guidance, Guidance):
         raise InvalidParameterError("guidance", guidance, "must implement the Guidance protocol")
     else:
         transition = getattr(guidance, "transition", transition)

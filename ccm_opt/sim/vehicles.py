@@ -29,7 +29,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 import casadi as ca
 import numpy as np
 
-from .._validation import real_number
+from .._validation import implements, real_number
 from ..errors import InvalidParameterError
 from ..models.frames import flight_angles
 from ..models.geometry import G0
@@ -196,7 +196,7 @@ class Vehicle:
         hi = real_number("speed_max", self.speed_max, positive=True, allow_inf=True)
         if lo > hi:
             raise InvalidParameterError("speed_min", lo, f"exceeds speed_max={hi}")
-        if not isinstance(self.dynamics, VehicleDynamics):
+        if not implements(self.dynamics, VehicleDynamics):
             raise InvalidParameterError(
                 "dynamics", self.dynamics, "must be a vehicle dynamics model (VehicleDynamics)"
             )

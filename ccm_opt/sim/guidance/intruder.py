@@ -586,7 +586,7 @@ class IntruderGuidance(ReactiveGuidance):
         center = self.scenario.obstacle.position(0.0)
         u = self.scenario.obstacle.velocity(0.0)
         near = within_detection(np.linalg.norm(pos - center), self.scenario.detection_distance)
-        return bool(near and range_rate(pos, vel - u, center) < 0)
+        return bool(near and scalar_call(range_rate, pos, vel - u, center)["range_rate"] < 0)
 
     def review(self, trajectory) -> list[tuple[str, str]]:
         """``Cannot_Keep_Sphere`` when the plan could not keep the sphere clear."""

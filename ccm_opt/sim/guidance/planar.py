@@ -54,7 +54,7 @@ import math
 import numpy as np
 
 from ..._casadi import doctests, scalar_call, symbolic
-from ..._validation import real_number
+from ..._validation import implements, real_number
 from ...errors import InvalidParameterError
 from ...models.frames import avoidance_direction
 from ...models.geometry import (
@@ -472,7 +472,7 @@ class ReactiveGuidance:
             )
         scenario.single_obstacle(type(self).__name__)
         dynamics = scenario.vehicle.dynamics if dynamics is None else dynamics
-        if not isinstance(dynamics, VehicleDynamics) or dynamics.command_size != 3:
+        if not implements(dynamics, VehicleDynamics) or dynamics.command_size != 3:
             raise InvalidParameterError(
                 "dynamics", dynamics, "must be a VehicleDynamics taking an acceleration (3)"
             )
@@ -531,7 +531,7 @@ class ReactiveGuidance:
         pos, vel = np.asarray(state[:3]), self.dynamics.velocity(state)
         center = self.scenario.obstacle.position(self._time)
         near = within_detection(np.linalg.norm(pos - center), self.scenario.detection_distance)
-        return bool(near and range_rate(pos, vel, center) < 0)
+        return bool(near and scalar_call(range_rate, pos, vel, center)["range_rate"] < 0)
 
     def _decide(self, position, velocity, time: float) -> ManeuverPlan:
         """The plan at detection (:func:`plan_maneuver`; a law for moving obstacles

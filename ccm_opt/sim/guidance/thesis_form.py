@@ -347,7 +347,7 @@ class ThesisGuidance:
         pos, vel = np.asarray(state[:3], dtype=float), self.velocity(state)
         center = self.scenario.obstacle.position(self._time)
         near = within_detection(np.linalg.norm(pos - center), self.scenario.detection_distance)
-        return bool(near and range_rate(pos, vel, center) < 0)
+        return bool(near and scalar_call(range_rate, pos, vel, center)["range_rate"] < 0)
 
     def _plan(self, time, pos, vel) -> ManeuverPlan:
         sc = self.scenario
