@@ -189,3 +189,36 @@ def test_version():
         [sys.executable, "-m", "ccm_opt.cli", "--version"], capture_output=True, text=True
     )
     assert proc.returncode == 0 and proc.stdout.strip() == f"ccm-opt {ccm_opt.__version__}"
+
+
+def test_implements_remembers_a_type_only_when_the_type_carries_every_member():
+    from typing import Protocol, runtime_checkable
+
+    from ccm_opt._validation import _PROTOCOL_TYPES, implements
+
+    @runtime_checkable
+    class Sized(Protocol):
+        size: int
+
+        def area(self) -> float: ...
+
+    class OnType:
+        size = 3
+
+        def area(self) -> float:
+            return 1.0
+
+    class PerInstance:
+        def __init__(self, with_size: bool) -> None:
+            if with_size:
+                self.size = 3
+
+        def area(self) -> float:
+            return 1.0
+
+    assert implements(OnType(), Sized) and (OnType, Sized) in _PROTOCOL_TYPES
+    # a member set per instance: each object is checked itself, nothing is remembered
+    assert implements(PerInstance(True), Sized)
+    assert not implements(PerInstance(False), Sized)
+    assert (PerInstance, Sized) not in _PROTOCOL_TYPES
+    assert not implements(object(), Sized)

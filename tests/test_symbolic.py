@@ -224,3 +224,23 @@ def test_bad_values_raise_invalid_parameter(call, parameter):
     assert isinstance(info.value, ValueError)
     assert info.value.parameter == parameter
     assert parameter in str(info.value)
+
+
+def test_buffered_call_gives_the_numbers_of_the_plain_call():
+    from ccm_opt._casadi import buffered_call, buffered_stats
+
+    x, p = ca.SX.sym("x", 3), ca.SX.sym("p", 2, 2)
+    f = ca.Function("f", [x, p], [ca.sin(x) * p[0, 1], ca.mtimes(p, x[:2])])
+    rng = np.random.default_rng(3)
+    for _ in range(3):  # the same thread's buffer, reused
+        xv, pv = rng.normal(size=3), rng.normal(size=(2, 2))
+        plain = [np.asarray(v).ravel(order="F") for v in f(xv, pv)]
+        for got, want in zip(buffered_call(f, xv, pv), plain, strict=True):
+            assert np.array_equal(got, want)
+    # a solver's statistics through its buffer
+    y = ca.SX.sym("y")
+    quiet = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
+    solver = ca.nlpsol("s", "ipopt", {"x": y, "f": (y - 2) ** 2}, quiet)
+    out = dict(zip(solver.name_out(), buffered_call(solver, 0, [], -10, 10, [], [], 0, []),
+                   strict=True))  # fmt: skip
+    assert out["x"][0] == pytest.approx(2.0) and buffered_stats(solver)["success"]
