@@ -112,3 +112,23 @@ def test_fast_reflight_agrees_with_the_reference_flight(dd, monkeypatch):
     assert ours[0] == pytest.approx(ref[0], abs=1e-5)
     assert abs(ours[1] - ref[1]) <= 1e-4  # m, both far inside 1e-6 of the track length
     assert abs(ours[2] - ref[2]) <= 1e-6  # rad
+
+
+def test_clearance_read_on_the_steps_that_can_hold_it_equals_the_least_of_all_samples():
+    # the pruned search gives the least of every Hermite sample, the same number
+    rng = np.random.default_rng(11)
+    frame, origin = np.eye(3), np.zeros(3)
+    for trial in range(20):
+        xs = np.linspace(0.0, 600.0, 401)
+        amp, width = rng.uniform(20, 90), rng.uniform(80, 250)
+        y = amp * np.exp(-(((xs - 300) / width) ** 2))
+        dy = np.gradient(y, xs)
+        t = np.cumsum(np.r_[0.0, np.diff(xs)]) / 75.0
+        value = np.column_stack([t, xs, y])
+        slope = np.column_stack([np.full_like(xs, 1 / 75.0), np.ones_like(xs), dy])
+        center = np.array([rng.uniform(200, 400), rng.uniform(-20, 40), rng.uniform(-5, 5)])
+        _, fine = reflight._hermite(xs, value, slope, reflight._REFLIGHT_REFINE)
+        every = float(np.sqrt(np.min(reflight._squared_distance(center, fine[:, 1:], frame,
+                                                                 origin, 2))))  # fmt: skip
+        pruned = reflight._least_distance_static(center, xs, value, slope, frame, origin, 2)
+        assert pruned == every, trial
