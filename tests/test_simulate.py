@@ -306,3 +306,28 @@ def test_a_start_on_the_detection_sphere_to_rounding_is_detected():
     traj = simulate(s)
     assert traj.status == "ok" and traj.event_time(1) == 0.0
     assert traj.metrics().min_distance == pytest.approx(s.r_sphere, abs=1e-5)
+
+
+def test_chords_measured_near_the_obstacle_only_decide_as_every_chord():
+    # the collision test reads only chords that can come within the limit: on random
+    # polylines past a point it decides as the least distance over every chord does
+    import dataclasses
+
+    rng = np.random.default_rng(21)
+    traj = simulate(thesis_scenario(1))
+    for trial in range(40):
+        n = int(rng.integers(2, 60))
+        pos = np.cumsum(rng.normal(0.0, rng.uniform(1, 30), (n, 3)), axis=0)
+        center = pos[rng.integers(n)] + rng.normal(0.0, 20.0, 3)
+        fake = dataclasses.replace(traj, t=np.arange(n, dtype=float), position=pos,
+                                   velocity=np.ones((n, 3)), region=np.zeros(n, int),
+                                   turn_rate=np.zeros((n, 3)))  # fmt: skip
+        centers = np.tile(center, (n, 1))
+        # every chord, by the exact point-segment distance
+        a, b = pos[:-1], pos[1:]
+        u = np.clip(np.einsum("ij,ij->i", center - a, b - a)
+                    / np.einsum("ij,ij->i", b - a, b - a), 0, 1)  # fmt: skip
+        least = np.min(np.linalg.norm(a + u[:, None] * (b - a) - center, axis=1))
+        for limit in (0.5 * least, least * (1 - 1e-9), least * (1 + 1e-9), 2 * least):
+            got = fake._chords_within(centers, np.linalg.norm(pos - center, axis=1), limit)
+            assert got == (least < limit), (trial, limit)

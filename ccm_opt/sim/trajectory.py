@@ -584,14 +584,18 @@ class FlightPath:
         scale = r_sphere if isinstance(r_sphere, float) else self.clearance_radius
         if self.scenario.obstacle is not None:
             limit = self.scenario.obstacle.radius + CONTACT_TOL * scale
-            return self._chord_distance(self._centers) < limit
+            return self._chords_within(self._centers, self.obstacle_distance, limit)
         # a chord comes no closer than its nearer end less half its length: only obstacles
         # the samples come that close to need the chords
         half = 0.5 * float(np.sqrt(np.max(np.sum(np.diff(self.position, axis=0) ** 2, axis=1),
                                           initial=0.0)))  # fmt: skip
         nearest = self.obstacle_distances.min(axis=0)
         return any(
-            self._chord_distance(self._all_centers[:, j]) < ob.radius + CONTACT_TOL * scale
+            self._chords_within(
+                self._all_centers[:, j],
+                self.obstacle_distances[:, j],
+                ob.radius + CONTACT_TOL * scale,
+            )
             for j, ob in enumerate(self.scenario.obstacles)
             if nearest[j] - half < ob.radius + CONTACT_TOL * scale
         )
@@ -601,23 +605,33 @@ class FlightPath:
         radii = np.array([ob.radius for ob in self.scenario.obstacles])
         return float(np.min(self.obstacle_distances.min(axis=0) - radii))
 
-    def _chord_distance(self, center) -> float:
-        """Least distance from the obstacle center to the samples joined by chords [m].
+    def _chords_within(self, center, distance, limit: float) -> bool:
+        """Whether the samples joined by chords come within ``limit`` of the obstacle center.
 
         Where the path is straight (a pass the guidance never saw) the chords are the path, so
         a pass through the obstacle between two samples is found; each chord is measured
-        against the center at its first sample.
+        against the center at its first sample (``center`` and ``distance``, the samples'
+        distances to it, per sample). Every point of a chord lies within its length of its
+        first sample, so a chord that starts farther than ``limit`` plus its length (and a
+        rounding allowance) cannot come within ``limit``: only the others are measured, the
+        same answer as measuring every chord.
         """
         p0, p1, c = self.position[:-1], self.position[1:], center[:-1]
         if len(p0) == 0:
-            return float(np.linalg.norm(self.position - center, axis=1).min())
+            return bool(float(np.linalg.norm(self.position - center, axis=1).min()) < limit)
         seg = p1 - p0
         length2 = np.einsum("ij,ij->i", seg, seg)
+        reach = np.sqrt(length2)
+        d0 = distance[:-1]
+        near = np.flatnonzero(d0 - reach <= limit + 1e-9 * (d0 + reach))
+        if not near.size:
+            return False
+        p0, seg, c, length2 = p0[near], seg[near], c[near], length2[near]
         with np.errstate(invalid="ignore", divide="ignore"):
             u = np.einsum("ij,ij->i", c - p0, seg) / length2
         u = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0)
         gap = p0 + u[:, None] * seg - c
-        return float(np.sqrt(np.einsum("ij,ij->i", gap, gap).min()))
+        return bool(float(np.sqrt(np.einsum("ij,ij->i", gap, gap).min())) < limit)
 
     def metrics(self) -> TrajectoryMetrics:
         """Clearance, peaks, energy, time to settle, plane deviation, rejoin errors."""
