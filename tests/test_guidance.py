@@ -117,7 +117,7 @@ def test_rhs_and_rotation_are_the_kinematics():
     )
     x, omega = ca.SX.sym("x", 6), ca.SX.sym("omega", 3)  # the point mass under the turn
     planar = ca.Function("planar", [x, omega], [PointMass().rhs(x, turn_command.casadi(x, omega))])
-    rhs = np.ravel(planar(np.r_[1.0, 2.0, 3.0, v], [0.0, 0.0, 0.5]))
+    rhs = planar(np.r_[1.0, 2.0, 3.0, v], [0.0, 0.0, 0.5]).full().ravel()
     np.testing.assert_allclose(rhs, np.r_[v, a])
     np.testing.assert_allclose(
         rotate_about_axis(v, [0, 0, 1.0], 0.3), rotation_heading(0.3) @ v, atol=1e-12
