@@ -146,8 +146,10 @@ class OptimalAvoidance:
         Smallest distance to the obstacle center along the transcribed path, sampled densely
         between the collocation points [m] (as ``TrajectoryMetrics.min_distance``).
     resimulated_min_distance : float
-        The same along the path re-flown by a ``casadi.integrator`` under the optimal control
-        (the lateral acceleration as a function of the along-track position) [m].
+        The same along the path re-flown under the optimal control (the lateral
+        acceleration as a function of the along-track position) [m]: by a
+        ``casadi.integrator`` (CVODES) for Ipopt's path, by RK4 along the track for fatrop's
+        (:mod:`~ccm_opt.ocp.reflight`).
     rejoin_error : float
         Distance of the re-flown end point from the rejoin point [m].
     rejoin_heading_error : float
@@ -433,8 +435,9 @@ def _margin_needed(spacing, q, kappa, radius, ratios=(0.0, 0.0)) -> float:
 
 
 def _reflight(solver: str):
-    """The re-flight of ``solver``'s path: CVODES as always for Ipopt (today's numbers), the
-    cached local-frame one (:func:`_resimulate_fast`) for the fast path."""
+    """The re-flight of ``solver``'s path (:mod:`~ccm_opt.ocp.reflight`): CVODES as always for
+    Ipopt (today's numbers), RK4 along the track (:func:`_resimulate_fast`) for the fast
+    path."""
     return _resimulate if solver == "ipopt" else _resimulate_fast
 
 
@@ -930,9 +933,10 @@ def optimal_avoidance(
         (:mod:`~ccm_opt.ocp.stagewise`) and solved by the structure-exploiting fatrop, its
         functions compiled when :func:`~ccm_opt.ocp.stagewise.compile` has compiled them
         once on this machine (otherwise evaluated by CasADi's virtual machine), re-solves of
-        the margin fixed point started from the last solution, and the re-flight by an
-        integrator built once per mesh; on Table 5's grid its energy agrees with Ipopt's to
-        1e-8 (relative). The ideal point mass only; it takes no solver options.
+        the margin fixed point started from the last solution, and the re-flight by RK4
+        along the track, its steps ending on the mesh's nodes, in one CasADi call (it agrees
+        with the CVODES re-flight to about 1e-7 m); on Table 5's grid its energy agrees with
+        Ipopt's to 1e-8 (relative). The ideal point mass only; it takes no solver options.
     **ipopt_options
         Passed to Ipopt, vetted before any work.
 
