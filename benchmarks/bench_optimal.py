@@ -25,11 +25,11 @@ and the spread (the smallest and largest scenario median).
 from __future__ import annotations
 
 import statistics
-import time
 
 import casadi as ca
 import numpy as np
 
+from benchmarks import median_seconds
 from ccm_opt.ocp import stagewise
 from ccm_opt.ocp.driver import optimal_avoidance
 from ccm_opt.sim.replay import simulate
@@ -137,15 +137,6 @@ def _ccm_guess(ccm, n):
     return np.vstack([xs, chi]), a, t[-1] - t[0]
 
 
-def _median(fn, repeats):
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
-    return statistics.median(out)
-
-
 def run(quick: bool = False) -> list[dict]:
     """Median solve times over the Table 5 scenarios (dd = 200-1000 m; 3 of them if quick)."""
     distances = (300.0, 600.0, 1000.0) if quick else tuple(np.arange(200.0, 1001.0, 100.0))
@@ -165,7 +156,7 @@ def run(quick: bool = False) -> list[dict]:
         def call(s=scenario, c=ccm):
             return optimal_avoidance(s, ccm=c, warm_start="ccm")
 
-        calls.append(_median(call, repeats))
+        calls.append(median_seconds(call, repeats))
         colds = [optimal_avoidance(scenario, ccm=ccm, warm_start="cold") for _ in range(repeats)]
         cold.append(statistics.median(r.solve_time for r in colds))
         plan = ccm.plan
@@ -176,7 +167,7 @@ def run(quick: bool = False) -> list[dict]:
         base = OptiBaseline(scenario.speed, scenario.vehicle.a_max, obstacle, 50.0, length)
         gx, ga, gt = _ccm_guess(ccm, SHOOTING_INTERVALS)
         energy, _ = base.solve(gx, ga, gt)  # build once
-        plain.append(_median(lambda b=base, g=(gx, ga, gt): b.solve(*g), repeats))
+        plain.append(median_seconds(lambda b=base, g=(gx, ga, gt): b.solve(*g), repeats))
         gaps.append(abs(energy - best.energy) / best.energy)
         whole["handicapped"].append(plain[-1])
         ipopt_first = optimal_avoidance(scenario, ccm=ccm)
@@ -186,13 +177,13 @@ def run(quick: bool = False) -> list[dict]:
                 return optimal_avoidance(s, ccm=c, solver=solver)
 
             first = cold_call()  # builds the solver (loading the compiled functions)
-            whole[solver].append(_median(cold_call, repeats))
+            whole[solver].append(median_seconds(cold_call, repeats))
             if solver == "fatrop":
                 fast_gaps.append(abs(first.energy - ipopt_first.energy) / ipopt_first.energy)
         competent = CompetentOpti(scenario.speed, scenario.vehicle.a_max, obstacle, 50.0,
                                   length)  # fmt: skip
         e_comp, _ = competent.solve()
-        whole["competent"].append(_median(competent.solve, repeats))
+        whole["competent"].append(median_seconds(competent.solve, repeats))
         competent_gaps.append(abs(e_comp - ipopt_first.energy) / ipopt_first.energy)
     t_warm, t_cold, t_plain, t_call = (statistics.median(x) for x in (warm, cold, plain, calls))
     n = len(distances)

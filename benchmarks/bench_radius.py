@@ -46,6 +46,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 import ccm_opt
+from benchmarks import median_seconds
 
 G0 = ccm_opt.G0
 
@@ -110,6 +111,16 @@ def _spread(times: list[float], n: int) -> str:
     return f"{n / max(times):,.0f}-{n / min(times):,.0f} cases/s over {len(times)} runs"
 
 
+def _timed_row(benchmark: str, method: str, times: list[float], n: int, base: float,
+               note: str) -> dict:  # fmt: skip
+    """A row of ``n`` cases timed ``times`` [s]: the median rate, its ratio to ``base``
+    [cases/s] and the spread of the rates before the note."""
+    sec = statistics.median(times)
+    return {"benchmark": benchmark, "method": method, "cases": n, "seconds": sec,
+            "rate": n / sec, "ratio": n / sec / base,
+            "note": f"{_spread(times, n)}; {note}"}  # fmt: skip
+
+
 def first_call_rows(quick: bool = False) -> list[dict]:
     """The first call in a fresh process and the warm batch, against the scipy loop."""
     n, repeats = 10_000, (2 if quick else 7)
@@ -138,10 +149,7 @@ def first_call_rows(quick: bool = False) -> list[dict]:
     scipy_rate = n / statistics.median(t_scipy)
 
     def row(method: str, times: list[float], note: str) -> dict:
-        sec = statistics.median(times)
-        return {"benchmark": "radius first call", "method": method, "cases": n,
-                "seconds": sec, "rate": n / sec, "ratio": n / sec / scipy_rate,
-                "note": f"{_spread(times, n)}; {note}"}  # fmt: skip
+        return _timed_row("radius first call", method, times, n, scipy_rate, note)
 
     return [
         row("optimize_radius_batch, first call in a fresh process", t_first,
@@ -170,15 +178,6 @@ def scipy_radius(v: float, dd: float, ro: float, am: float) -> float:
         return (v * v / r) ** 2 + (v * v / r2) ** 2
 
     return minimize_scalar(cost, bounds=(lo, hi), method="bounded", options={"xatol": 1e-8}).x
-
-
-def _median_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
 
 
 def _warm_times(v, dd, repeats: int) -> list[float]:
@@ -223,10 +222,7 @@ def compiled_rows(quick: bool = False) -> list[dict]:
     base = n / statistics.median(t_plain)
 
     def row(method: str, times: list[float], note: str) -> dict:
-        sec = statistics.median(times)
-        return {"benchmark": "radius compiled", "method": method, "cases": n,
-                "seconds": sec, "rate": n / sec, "ratio": n / sec / base,
-                "note": f"{_spread(times, n)}; {note}"}  # fmt: skip
+        return _timed_row("radius compiled", method, times, n, base, note)
 
     return [
         row("optimize_radius_batch, warm, uncompiled", t_plain, "the baseline of these rows"),
@@ -273,8 +269,8 @@ def _three_ways(quick: bool) -> list[dict]:
     # weighs on both alike; each rate is the median of its seven runs
     runs = [
         (
-            _median_time(lambda: ccm_opt.optimize_radius_batch(v, dd, ro, am), 1),
-            _median_time(lambda: ccm_opt.optimize_radius_batch(v, dd, ro, am, lead=lead), 1),
+            median_seconds(lambda: ccm_opt.optimize_radius_batch(v, dd, ro, am), 1),
+            median_seconds(lambda: ccm_opt.optimize_radius_batch(v, dd, ro, am, lead=lead), 1),
         )
         for _ in range(7)
     ]
@@ -287,7 +283,7 @@ def _three_ways(quick: bool) -> list[dict]:
         for i in range(n):
             singles[i] = ccm_opt.optimize_radius(v[i], dd[i], ro[i], am[i]).r_sphere
 
-    t_single = _median_time(loop_single, 1)
+    t_single = median_seconds(loop_single, 1)
 
     scipy_r = np.empty(n)
 
@@ -295,7 +291,7 @@ def _three_ways(quick: bool) -> list[dict]:
         for i in range(n):
             scipy_r[i] = scipy_radius(v[i], dd[i], ro[i], am[i])
 
-    t_scipy = _median_time(loop_scipy, 3)
+    t_scipy = median_seconds(loop_scipy, 3)
 
     m = n // 10
     vehicle_r = np.empty(m)
@@ -305,7 +301,7 @@ def _three_ways(quick: bool) -> list[dict]:
             vehicle_r[i] = ccm_opt.optimize_radius_for_vehicle(v[i], dd[i], ro[i], am[i],
                                                                lead[i]).r_sphere  # fmt: skip
 
-    t_vehicle = _median_time(loop_vehicle, 1)
+    t_vehicle = median_seconds(loop_vehicle, 1)
     lag_r = lagged["r_sphere"].to_numpy()
     d_vehicle = float(np.nanmax(np.abs(vehicle_r - lag_r[:m]) / lag_r[:m]))
     same_lag = bool(np.array_equal(np.isnan(lag_r[:m]), np.isnan(vehicle_r)))
