@@ -297,12 +297,30 @@ def test_switch_in_the_last_partial_step_is_found(dt):
     assert short.event_time(4) == pytest.approx(reference, abs=1e-8)
 
 
-def test_a_start_on_the_detection_sphere_to_rounding_is_detected():
-    # found by the property above: the start's distance rounds to 5.750000000000001 against
-    # dd = 5.75, while the replay's detection signal, on relative positions, starts at 0
+@pytest.mark.parametrize("ulps", [0, 1, 2, 8])
+def test_a_start_on_the_detection_sphere_to_rounding_is_detected(ulps):
+    # the obstacle dead ahead on the x axis, ``ulps`` units in the last place beyond dd: the
+    # start's distance is that number exactly on every machine (sqrt(fl(c^2)) = c), so the
+    # premise holds by construction; the replay's detection signal, on positions relative
+    # to the start, is then at most a few units above 0 and only falls
+    dd = 5.75
+    c = dd
+    for _ in range(ulps):
+        c = np.nextafter(c, np.inf)
+    s = Scenario((0.0, 0.0, 0.0), (5.0, 0.0, 0.0), Obstacle((c, 0.0, 0.0)), 5.0, dd)
+    assert np.linalg.norm(np.subtract(s.obstacle.center, s.start)) == c >= dd
+    traj = simulate(s)
+    assert traj.status == "ok" and traj.event_time(1) == 0.0
+    assert traj.metrics().min_distance == pytest.approx(s.r_sphere, abs=1e-5)
+
+
+def test_a_start_on_a_rotated_detection_sphere_is_detected():
+    # found by the property above: the start's distance rounds to 5.75 or a unit above it
+    # against dd = 5.75, depending on the machine's kernels; either way it is detected at once
     s = _random_scenario("horizontal", 0.5409541280890697, 0.0, 5.0, 5.0, 1.15, 0.0, 0.0, 0.0,
                          (0.0, 0.0, 0.0))  # fmt: skip
-    assert np.linalg.norm(np.subtract(s.obstacle.center, s.start)) > s.detection_distance
+    distance = np.linalg.norm(np.subtract(s.obstacle.center, s.start))
+    assert abs(distance - s.detection_distance) <= 4 * np.spacing(s.detection_distance)
     traj = simulate(s)
     assert traj.status == "ok" and traj.event_time(1) == 0.0
     assert traj.metrics().min_distance == pytest.approx(s.r_sphere, abs=1e-5)
