@@ -1,6 +1,7 @@
 """The CCM in a cluttered world: several obstacles, pop-ups, late detection (ClutterGuidance)."""
 
 import math
+import re
 import tempfile
 from pathlib import Path
 
@@ -258,3 +259,42 @@ def test_planned_path_clearances_are_exact_against_dense_samples(seed):
         exact = min(p.distance(point) for p in pieces)
         brute = np.linalg.norm(dense - point, axis=1).min()
         assert exact <= brute + 1e-9 and brute - exact < 1e-4
+
+
+# --------------------------------------------------- detections exactly on an output sample
+def _round_field(*obstacles, **kw):
+    """30 m/s along x from the origin, dd = 150 m: an obstacle at x = 600 m is exactly dd away
+    at t = 15 s, an output sample (as the issue's field of round numbers)."""
+    return Scenario([0, 0, 0], [30, 0, 0], r_sphere=50, detection_distance=150,
+                    vehicle=Vehicle(a_max=3 * G0), obstacles=list(obstacles), **kw)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "obstacles",
+    [
+        [Obstacle([600, 0, 0], 10), Obstacle([1500, 0, 0], 10)],  # in a row
+        [Obstacle([594, -42, 0], 10), Obstacle([594, 42, 0], 10)],  # a pair: 144^2 + 42^2 = dd^2
+        [Obstacle([600, y, 0], 10) for y in (-40.0, 0.0, 40.0)],  # a wall at one x
+        [Obstacle([600, 0, 0], 10, pop_up_time=15.0), Obstacle([2000, 0, 0], 10)],  # at dd
+    ],
+    ids=["row", "pair", "wall", "pop-up-at-dd"],
+)
+def test_a_detection_exactly_on_an_output_sample_is_placed_there(obstacles):
+    # the grid sample at t = 15 s sees the first obstacle exactly at dd: the detection is
+    # placed from that sample, not from the state integrated again to the same instant
+    # (which may round to just outside dd and see nothing)
+    traj = simulate(_round_field(*obstacles))
+    assert traj.status in ("ok", "Sphere_Reduced"), traj.status_detail
+    first = min(e.detection_time for e in traj.encounters if e.detected)
+    assert first == pytest.approx(15.0, abs=1e-6)
+    assert traj.metrics().separation > 0
+
+
+def test_a_field_of_round_numbers_flies_from_the_command_line(tmp_path, capsys):
+    from ccm_opt.cli import main
+
+    path = _round_field(Obstacle([600, 0, 0], 10), Obstacle([1500, 0, 0], 10)).to_toml(
+        tmp_path / "round.toml"
+    )
+    assert main(["simulate", "--scenario", str(path)]) == 0
+    assert re.search(r"^status +ok$", capsys.readouterr().out, re.MULTILINE)

@@ -495,7 +495,8 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
             run.add(times[lo:hit], _shift(out[:nx, lo:hit], base), 0)
             t_hit, x_hit = times[hit], out[:nx, hit]
             if not every:
-                t_hit, x_hit = _bisect(run, ctx, out[:nx, hit - 1], times[hit - 1], h, sees)
+                t_hit, x_hit = _bisect(run, ctx, out[:nx, hit - 1], x_hit, times[hit - 1], h,
+                                       sees)  # fmt: skip
             x_hit = _shift(x_hit, base)
             run.add(t_hit, x_hit, 0)
             return t_hit, x_hit[: run.nx]
@@ -584,7 +585,7 @@ class _Watcher:
             if not np.any(seen):
                 return None
             k = int(cols[np.argmax(seen)])
-            t_s, x_s = self._place(run, ctx, out[:nx, k - 1], times[k - 1],
+            t_s, x_s = self._place(run, ctx, out[:nx, k - 1], out[:nx, k], times[k - 1],
                                    times[k] - times[k - 1], base)  # fmt: skip
             return k, t_s, x_s, [int(j) for j in np.flatnonzero(self._seen(
                 [t_s], _shift(x_s[:, None], base), self.draws)[0])]  # fmt: skip
@@ -621,8 +622,13 @@ class _Watcher:
         self.next = int(ks[u]) + 1
         return cols[u], float(t_up[u]), states[:, u], [int(j) for j in np.flatnonzero(seen[u])]
 
-    def _place(self, run, ctx, x_lo, t_lo, span, base):
-        """The first time in ``(t_lo, t_lo + span]`` a continuous sensor sees (see above)."""
+    def _place(self, run, ctx, x_lo, x_hi, t_lo, span, base):
+        """The first time in ``(t_lo, t_lo + span]`` a continuous sensor sees (see above).
+
+        ``x_lo`` and ``x_hi`` are the grid's states at the two ends (relative to ``base``):
+        ``x_hi`` is the sample that sees. The search starts from that sample itself, never
+        from the state integrated again to the same instant, which can differ from it in the
+        last bits and so fail to see an obstacle that the grid saw exactly at ``dd``."""
         omega = np.asarray(ctx.guidance.command_parameters(), dtype=float)
         qs = _signal_q(ctx.guidance, np.zeros(3))
         one = _segment(ctx, 1, None)
@@ -634,8 +640,8 @@ class _Watcher:
             return self._seen(tt, _shift(xs, base), self.draws).any(axis=1)
 
         if not self.sensor.ideal:
-            return _bisect(run, ctx, x_lo, t_lo, span, sees)
-        x_hi = state(span)
+            return _bisect(run, ctx, x_lo, x_hi, t_lo, span, sees)
+        x_seen = x_hi
         new = np.flatnonzero(self._seen([t_lo + span], _shift(x_hi[:, None], base), self.draws)[0])
 
         def gap(tau, x):  # distance to the first seen obstacle's detection sphere
@@ -644,7 +650,7 @@ class _Watcher:
 
         f_lo, f_hi = gap(0.0, x_lo), gap(span, x_hi)
         if not f_lo > 0.0 >= f_hi:  # not a crossing of the sphere (a pop-up, or closing)
-            return _bisect(run, ctx, x_lo, t_lo, span, sees)
+            return _bisect(run, ctx, x_lo, x_hi, t_lo, span, sees)
         lo, hi, side = 0.0, span, 0
         tol = max(1e-3 * ctx.event_tol, 4 * np.spacing(max(1.0, t_lo + span)))
         for _ in range(60):  # Illinois regula falsi: the stale end's value halved
@@ -666,7 +672,7 @@ class _Watcher:
             if hi - lo <= tol or f_mid == 0.0:
                 break
         if not sees(np.atleast_1d(t_lo + hi), x_hi[:, None])[0]:  # closing, to rounding
-            return _bisect(run, ctx, x_lo, t_lo, span, sees)
+            return _bisect(run, ctx, x_lo, x_seen, t_lo, span, sees)
         return t_lo + hi, x_hi
 
 
@@ -680,13 +686,13 @@ def _perfect_sees(guidance, scenario, t, x) -> bool:
     return bool(PerfectSensor().detects(None, rel[None], w[None], vel[None], dd)[0])
 
 
-def _bisect(run, ctx: _Context, x_lo, t_lo, span, sees):
-    """The first time after ``t_lo`` (unseen) and within ``span`` (seen) the sensor sees."""
+def _bisect(run, ctx: _Context, x_lo, x_hi, t_lo, span, sees):
+    """The first time after ``t_lo`` (unseen, state ``x_lo``) and within ``span`` (seen,
+    state ``x_hi``) the sensor sees: the state returned is one that saw."""
     omega = np.asarray(ctx.guidance.command_parameters(), dtype=float)
     qs = _signal_q(ctx.guidance, np.zeros(3))
     one = _segment(ctx, 1, None)
     lo, hi = 0.0, span
-    x_hi = None
     tol = max(1e-3 * ctx.event_tol, 4 * np.spacing(max(1.0, t_lo + span)))
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
@@ -697,8 +703,6 @@ def _bisect(run, ctx: _Context, x_lo, t_lo, span, sees):
             hi, x_hi = mid, x_mid
         else:
             lo = mid
-    if x_hi is None:
-        x_hi = run.integrate(one, x_lo, omega, hi, qs)[: len(x_lo), 1]
     return t_lo + hi, x_hi
 
 
