@@ -279,6 +279,40 @@ def test_motion_seam_metrics_read_the_moving_position(u):
     assert abs(fixed - dist.min()) > 1e-3
 
 
+def _field_with(motion):
+    """A field of two: a head-on intruder under ``motion`` and a static obstacle beyond."""
+    obstacles = [Obstacle((900.0, 0.0, 0.0), 10.0, motion=motion),
+                 Obstacle((3000.0, 400.0, 0.0), 10.0)]  # fmt: skip
+    vehicle = Vehicle(a_max=3 * ccm_opt.G0)
+    return ccm_opt.Scenario((0, 0, 0), (30, 0, 0), r_sphere=50, detection_distance=150,
+                            vehicle=vehicle, obstacles=obstacles)  # fmt: skip
+
+
+def test_motion_seam_a_users_moving_model_in_a_field_is_flown_as_the_built_in_one():
+    # a user's own constant velocity is sensed, measured and avoided where it is, as the
+    # built-in ConstantVelocity is: not at its centre at t = 0 (which the vehicle flew
+    # through, "No_Maneuver", when only the built-in models counted as moving)
+    mine = ccm_opt.simulate(_field_with(ConstantVelocity((-30.0, 0.0, 0.0))))
+    builtin = ccm_opt.simulate(_field_with(ccm_opt.ConstantVelocity((-30.0, 0.0, 0.0))))
+    assert mine.status == builtin.status
+    assert mine.events == builtin.events
+    np.testing.assert_array_equal(mine.position, builtin.position)
+    table = mine.obstacle_metrics()
+    assert bool(table.loc[0, "moving"]) and bool(table.loc[0, "detected"])
+    assert table.loc[0, "min_distance"] == builtin.obstacle_metrics().loc[0, "min_distance"]
+    where = np.asarray(mine.scenario.obstacles[0].position(mine.t))
+    least = np.linalg.norm(mine.position - where, axis=1).min()
+    assert table.loc[0, "min_distance"] <= least
+
+
+def test_motion_seam_a_users_model_at_rest_in_a_field_is_static():
+    mine = ccm_opt.simulate(_field_with(AtRest()))
+    builtin = ccm_opt.simulate(_field_with(Static()))
+    assert mine.events == builtin.events
+    np.testing.assert_array_equal(mine.position, builtin.position)
+    assert not bool(mine.obstacle_metrics().loc[0, "moving"])
+
+
 def test_motion_seam_refuses_what_is_not_a_model():
     with pytest.raises(InvalidParameterError) as err:
         Obstacle((150.0, 150.0, 10.0), motion=object())

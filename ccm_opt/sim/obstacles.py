@@ -361,8 +361,14 @@ def _check_on_track(center: tuple[float, float, float], track: Track) -> None:
         )
 
 
+_DECADES = np.logspace(-3.0, 6.0, 181)
+_PROBE_TIMES = np.unique(np.concatenate([np.linspace(0.0, 3600.0, 36_001), _DECADES, -_DECADES]))
+"""Where a user-defined motion model is asked whether it moves [s]: every 0.1 s of the first
+hour, and at 20 times a decade from 1 ms to 10^6 s on either side of ``t = 0``."""
+
+
 def is_moving(obstacle) -> bool:
-    """Whether an obstacle moves under a built-in motion model the intruder law can follow.
+    """Whether an obstacle's centre moves: False only for a motion known to be at rest.
 
     Parameters
     ----------
@@ -372,10 +378,23 @@ def is_moving(obstacle) -> bool:
     Returns
     -------
     bool
-        True for a :class:`~ccm_opt.sim.obstacles.ConstantVelocity` with a non-zero velocity
-        or a :class:`~ccm_opt.sim.obstacles.Track` with a moving segment; False at rest
-        (which replays as a static obstacle, exactly) and for a user-defined motion model
-        (whose position the static law reads at each switch).
+        True for a :class:`~ccm_opt.sim.obstacles.ConstantVelocity` with a non-zero velocity,
+        a :class:`~ccm_opt.sim.obstacles.Track` with a moving segment, and a user-defined
+        motion model that reports a non-zero displacement or velocity at any of the probe
+        times :data:`_PROBE_TIMES`; False for :class:`Static` and those models at rest, which
+        replay as a static obstacle, exactly.
+
+    Notes
+    -----
+    Every consumer of this answer (the sensing of a field, the per-obstacle metrics, the
+    choice between the static and the intruder law) reads a moving obstacle through its
+    motion model at each time it needs, so the seam holds for every implementation of
+    :class:`ObstacleMotion`: a user's model of a moving obstacle is sensed, measured and
+    avoided where it is, as the built-in ones are. The built-in models answer from their
+    parameters. A user's model is known only by what it returns, so it is asked at the probe
+    times, vectorised in one call of each method: one that is zero at all of them is at rest
+    (a model that moves only between the probes, or only after 10^6 s, is not told apart).
+    The answer is remembered per model when the model is hashable.
 
     Examples
     --------
@@ -388,6 +407,22 @@ def is_moving(obstacle) -> bool:
     motion = obstacle.motion
     if isinstance(motion, Static):
         return False
+    if isinstance(motion, ConstantVelocity):
+        return bool(np.any(np.asarray(motion.vector) != 0.0))
+    if isinstance(motion, Track):
+        return bool(np.any(motion._arrays[2] != 0.0))
+    try:
+        return _probed_moving(motion)
+    except TypeError:  # not hashable: asked again each time
+        return _probed_moving.__wrapped__(motion)
+
+
+@functools.lru_cache(maxsize=256)
+def _probed_moving(motion) -> bool:
+    """Whether a user-defined motion model reports any motion at :data:`_PROBE_TIMES`."""
+    shifts = np.asarray(motion.displacement(_PROBE_TIMES), dtype=float)
+    speeds = np.asarray(motion.velocity(_PROBE_TIMES), dtype=float)
+    return bool(np.any(shifts != 0.0) or np.any(speeds != 0.0))
     if isinstance(motion, ConstantVelocity):
         return bool(np.any(np.asarray(motion.vector) != 0.0))
     if isinstance(motion, Track):
