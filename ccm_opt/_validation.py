@@ -33,7 +33,9 @@ __all__ = [
     "time_weight",
     "unique_grid",
     "vector3",
+    "vector_norm",
     "whole_number",
+    "within_limits",
     "writable_folder",
 ]
 
@@ -171,6 +173,95 @@ def vector3(name: str, value) -> tuple[float, float, float]:
     if not np.all(np.isfinite(arr)):
         raise InvalidParameterError(name, value, "must be finite (not NaN or inf)")
     return tuple(float(x) + 0.0 for x in arr)
+
+
+def vector_norm(value) -> float:
+    """The Euclidean norm of a finite vector, scaled so that it neither overflows nor underflows.
+
+    ``numpy.linalg.norm`` squares the components: ``[1e200, 0, 0]`` gives inf and
+    ``[1e-200, 0, 0]`` gives 0. Divided first by its largest absolute component ``m`` the
+    vector has components in [-1, 1], whose norm is computed exactly enough, and
+    ``m * |x / m|`` is the norm whenever it is a finite float. Every check of a vector's
+    length (a speed, a direction that must not be zero) measures it with this.
+
+    Parameters
+    ----------
+    value : array_like
+        The components (finite; checked before, e.g. by :func:`vector3`).
+
+    Returns
+    -------
+    float
+        ``|value|``: 0.0 only for the zero vector.
+
+    Examples
+    --------
+    >>> vector_norm([3.0, 4.0, 0.0])
+    5.0
+    >>> vector_norm([1e-200, 0.0, 0.0]), vector_norm([1e200, 0.0, 0.0])
+    (1e-200, 1e+200)
+    """
+    arr = np.asarray(value, dtype=float).ravel()
+    largest = float(np.max(np.abs(arr))) if arr.size else 0.0
+    if largest == 0.0:
+        return 0.0
+    return largest * float(np.linalg.norm(arr / largest))
+
+
+def within_limits(
+    name: str,
+    value,
+    limits: tuple[float, float],
+    *,
+    magnitude=None,
+    allow_zero: bool = False,
+    what: str = "",
+    source: str = "",
+) -> None:
+    """Raise unless every magnitude of ``value`` lies within ``limits`` (zero if allowed).
+
+    The range of numbers a computation can take without an intermediate overflowing or
+    underflowing (such as :data:`ccm_opt.optimize.radius.INPUT_RANGE`, 1e-50 to 1e50 in SI
+    units) is checked with this, before any work.
+
+    Parameters
+    ----------
+    name : str
+        The parameter, as the user wrote it.
+    value : object
+        What was given (finite, already checked), shown in the error.
+    limits : tuple of float
+        ``(smallest, largest)`` magnitude allowed; a smallest of 0 bounds only from above.
+    magnitude : float or array_like, optional
+        The magnitudes to check (a speed for a velocity); default ``abs(value)``, elementwise.
+    allow_zero : bool, default False
+        Accept a magnitude of exactly 0 below ``smallest``.
+    what : str, optional
+        What the magnitude is, for the message (``"its speed 1e+60"``); default the value.
+    source : str, optional
+        Where the limits are documented (``"INPUT_RANGE"``), named in the message.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``name`` and ``value``, with the limits.
+
+    Examples
+    --------
+    >>> within_limits("dd", 300.0, (1e-50, 1e50))
+    >>> within_limits("dd", 1e300, (1e-50, 1e50))
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: dd=1e+300: must lie between 1e-50 and 1e+50 (SI units)
+    """
+    lo, hi = limits
+    mags = np.abs(np.atleast_1d(np.asarray(value if magnitude is None else magnitude, float)))
+    bad = (mags > hi) | ((mags < lo) & ~((mags == 0.0) & allow_zero))
+    if np.any(bad):
+        bound = f"between {lo:g} and {hi:g}" if lo > 0 else f"at most {hi:g}"
+        subject = f"{what} must" if what else "must"
+        units = f"({source}, SI units)" if source else "(SI units)"
+        raise InvalidParameterError(name, value, f"{subject} lie {bound} {units}")
 
 
 def positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:

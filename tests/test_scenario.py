@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+import tomli_w
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -129,6 +130,59 @@ def test_toml_validates_like_the_constructor(tmp_path):
     with pytest.raises(InvalidParameterError) as err:
         load_scenario(path)
     assert err.value.parameter == "detection_distance"
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        (dict(velocity=(1e200, 0.0, 0.0)), "velocity"),  # squared, the norm overflowed to inf
+        (dict(velocity=(1e-200, 0.0, 0.0)), "velocity"),  # squared, it underflowed to zero
+        (dict(velocity=(1e51, 0.0, 0.0)), "velocity"),
+        (dict(r_sphere=1e300), "r_sphere"),
+        (dict(r_sphere=1e-60), "r_sphere"),
+        (dict(detection_distance=1e300), "detection_distance"),
+        (dict(start=(0.0, 1e60, 10.0)), "start"),
+        (dict(obstacle=Obstacle((1e300, 150.0, 10.0))), "obstacle.center"),
+        (dict(obstacle=Obstacle((150, 150, 10), radius=1e-60)), "obstacle.radius"),
+        (dict(obstacle=Obstacle((150, 150, 10), velocity=(-1e60, 0, 0))), "obstacle.velocity"),
+        (dict(obstacle=None, obstacles=[Obstacle((300, 10, 10)), Obstacle((1e300, 0, 10))]),
+         "obstacles[1].center"),
+    ],
+)  # fmt: skip
+def test_numbers_beyond_the_input_range_are_refused(changes, field):
+    # INPUT_RANGE (1e-50 to 1e50, SI units) holds for a scenario as for the radius problem
+    with pytest.raises(InvalidParameterError, match="INPUT_RANGE") as err:
+        base(**changes)
+    assert err.value.parameter == field
+
+
+def test_a_tiny_velocity_is_measured_not_called_zero():
+    with pytest.raises(InvalidParameterError) as err:
+        base(velocity=(1e-200, 0.0, 0.0))
+    assert "zero" not in err.value.reason and "1e-200" in err.value.reason
+    with pytest.raises(InvalidParameterError, match="must not be zero"):
+        base(velocity=(0.0, -0.0, 0.0))
+
+
+def test_the_ends_of_the_input_range_are_accepted():
+    # a speed of 1e-50 m/s and lengths of 1e50 m build (the zone checks, not the range, decide)
+    slow = base(velocity=(1e-50, 1e-50, 0.0), start=(0.0, 0.0, 1e50))
+    assert slow.speed == pytest.approx(math.sqrt(2) * 1e-50)
+    assert base(obstacle=Obstacle((150.0, 150.0, 10.0), radius=0.0)).obstacle.radius == 0.0
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("velocity", [1e200, 0.0, 0.0]), ("velocity", [1e-200, 0.0, 0.0]), ("r_sphere", 1e300)],
+)
+def test_toml_files_meet_the_input_range(tmp_path, key, value):
+    data = thesis_scenario(1).to_dict()
+    data[key] = value
+    path = tmp_path / "huge.toml"
+    path.write_text(tomli_w.dumps(data))
+    with pytest.raises(InvalidParameterError, match="INPUT_RANGE") as err:
+        load_scenario(path)
+    assert err.value.parameter == key
 
 
 @settings(max_examples=40, deadline=None)

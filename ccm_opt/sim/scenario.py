@@ -81,10 +81,17 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-from .._validation import check_output_path, path_value, real_number, vector3
+from .._validation import (
+    check_output_path,
+    path_value,
+    real_number,
+    vector3,
+    vector_norm,
+    within_limits,
+)
 from ..errors import InvalidParameterError
 from ..models.frames import avoidance_direction, parse_avoidance
-from ..optimize.radius import optimize_radius
+from ..optimize.radius import INPUT_RANGE, optimize_radius
 from ..optimize.results import RadiusSolution
 from .obstacles import ConstantVelocity, Obstacle, Static, Track, is_moving
 from .vehicles import PointMass, Vehicle
@@ -179,7 +186,10 @@ class Scenario:
         speed outside the vehicle's limits, a start inside the avoidance zone, NaN anywhere,
         a velocity that does not fit the plane (climbing flight in the horizontal plane,
         vertical flight in the vertical plane), an unknown or zero-length ``avoidance`` (or
-        one parallel to the velocity), or ``avoidance`` with a planar plane; obstacles given
+        one parallel to the velocity), or ``avoidance`` with a planar plane; a speed, radius
+        or detection distance outside :data:`~ccm_opt.optimize.radius.INPUT_RANGE` (1e-50 to
+        1e50, SI units; the obstacle's radius may be 0), or a position or an obstacle's
+        velocity component beyond 1e50 (the replay squares them); obstacles given
         both as ``obstacle=`` and ``obstacles=``, none at all, several with ``plane="3d"``,
         or ``"optimal"`` for obstacles of different radii (each check of the zone names the
         obstacle, ``obstacles[k]``).
@@ -235,9 +245,10 @@ class Scenario:
                 f"must be None with avoidance={avoidance!r} (it names its own side)"
             )  # fmt: skip
         dd = real_number("detection_distance", self.detection_distance, positive=True)
-        speed = float(np.linalg.norm(velocity))
+        speed = vector_norm(velocity)  # scaled: [1e-200, 0, 0] is not zero, [1e200, 0, 0] not inf
         if speed == 0.0:
             raise InvalidParameterError("velocity", self.velocity, "must not be zero")
+        _check_magnitudes(start, speed, dd, obstacles, self.velocity)
         lim = self.vehicle
         if not lim.speed_min <= speed <= lim.speed_max:
             raise InvalidParameterError(
@@ -389,6 +400,7 @@ class Scenario:
         if hasattr(spec, "r_sphere") and hasattr(spec, "feasible"):
             solution, spec = spec, spec.r_sphere
         r_sphere = real_number("r_sphere", spec, positive=True)
+        within_limits("r_sphere", r_sphere, INPUT_RANGE, source="INPUT_RANGE")
         if solution is not None:
             for obstacle in obstacles:
                 _check_solution(solution, r_sphere, speed, dd, obstacle.radius,
@@ -604,6 +616,24 @@ def _check_solution(
                 f"was sized for another case (this scenario has {key}={value!r}); pass "
                 'r_sphere="optimal" to size it again, or radius_solution=None',
             )
+
+
+def _check_magnitudes(start, speed: float, dd: float, obstacles, velocity) -> None:
+    """Every length and speed within :data:`~ccm_opt.optimize.radius.INPUT_RANGE` (positions
+    only bounded above, an obstacle's radius may be 0): the replay squares and divides them."""
+    limits, above = INPUT_RANGE, (0.0, INPUT_RANGE[1])
+    within = functools.partial(within_limits, source="INPUT_RANGE")
+    within("start", start, above)
+    within("velocity", velocity, limits, magnitude=speed, what=f"its speed {speed:g}")
+    within("detection_distance", dd, limits)
+    for k, obstacle in enumerate(obstacles):
+        name = "obstacle" if len(obstacles) == 1 else f"obstacles[{k}]"
+        within(f"{name}.radius", obstacle.radius, limits, allow_zero=True)
+        # at t = 0: the center given, or the track's start
+        center = tuple(np.asarray(obstacle.position(0.0), dtype=float).tolist())
+        within(f"{name}.center", center, above)
+        motion = tuple(np.asarray(obstacle.velocity(0.0), dtype=float).tolist())
+        within(f"{name}.velocity", motion, above)
 
 
 def _check_zone(r_sphere: float, dd: float, start, obstacle: Obstacle, index=None) -> None:
