@@ -284,7 +284,7 @@ def test_a_detection_exactly_on_an_output_sample_is_placed_there(obstacles):
     # placed from that sample, not from the state integrated again to the same instant
     # (which may round to just outside dd and see nothing)
     traj = simulate(_round_field(*obstacles))
-    assert traj.status in ("ok", "Sphere_Reduced"), traj.status_detail
+    assert traj.status in ("ok", "Sphere_Reduced"), traj.detail
     first = min(e.detection_time for e in traj.encounters if e.detected)
     assert first == pytest.approx(15.0, abs=1e-6)
     assert traj.metrics().separation > 0

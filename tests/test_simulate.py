@@ -349,3 +349,34 @@ def test_chords_measured_near_the_obstacle_only_decide_as_every_chord():
         for limit in (0.5 * least, least * (1 - 1e-9), least * (1 + 1e-9), 2 * least):
             got = fake._chords_within(centers, np.linalg.norm(pos - center, axis=1), limit)
             assert got == (least < limit), (trial, limit)
+
+
+@pytest.mark.parametrize(
+    "obstacle",
+    [
+        Obstacle((-100.0, 0.0, 0.0), 10.0),  # behind, within dd
+        Obstacle((0.0, 120.0, 0.0), 10.0),  # abeam, within dd
+        Obstacle((100.0, 0.0, 0.0), 10.0, velocity=(60.0, 0.0, 0.0)),  # ahead, receding
+        Obstacle((100.0, 0.0, 0.0), 10.0, velocity=(30.0, 0.0, 0.0)),  # moving with it
+    ],
+    ids=["behind", "abeam", "receding", "co-moving"],
+)
+def test_an_obstacle_never_closed_on_is_no_missed_detection(obstacle):
+    # within dd but never closing (Eq. 4.16): the perfect sensor is not meant to see it, so
+    # the flight is straight and no detection failed
+    s = Scenario((0, 0, 0), (30, 0, 0), obstacle, 50.0, 150.0)
+    traj = simulate(s)
+    assert traj.status == "No_Detection", traj.detail
+    assert "never closing" in traj.detail
+    assert traj.events == () and np.all(traj.region == 0)
+
+
+def test_a_guidance_loop_that_never_samples_a_closing_obstacle_misses_it():
+    # a 0.5 Hz loop samples at 0, 2, 4 s; the intruder, 60 m abeam of the path and closing at
+    # 130 m/s, is within dd = 75 m only for 2 sqrt(75^2 - 60^2) / 130 = 0.69 s around
+    # t = 200 / 130 = 1.54 s: closed on within dd, never sampled there
+    s = Scenario((0, 0, 0), (30, 0, 0), Obstacle((200.0, 60.0, 0.0), velocity=(-100.0, 0, 0)),
+                 50.0, 75.0)  # fmt: skip
+    traj = simulate(s, guidance_rate=0.5)
+    assert traj.status == "Detection_Missed", traj.detail
+    assert "closed on the obstacle within dd=75 m" in traj.detail

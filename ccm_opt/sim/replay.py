@@ -21,8 +21,11 @@ relative tolerance meaningful far from the origin. The result is a
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import re
+import sys
 import threading
 from dataclasses import dataclass, field
 
@@ -46,7 +49,7 @@ from .guidance.planar import MANEUVERS, ReactiveGuidance
 from .guidance.thesis_form import ThesisGuidance
 from .obstacles import is_moving
 from .scenario import Scenario, resolve_radius
-from .sensors import PerfectSensor, SensorModel
+from .sensors import PerfectSensor, SensorModel, _closing
 from .trajectory import CONTACT_TOL, FORMS, SETTLE_TOL, STATUSES, Trajectory
 
 __all__ = [
@@ -69,8 +72,80 @@ DEFAULT_INTEGRATOR_OPTIONS = {
     "rk": {"number_of_finite_elements": 4},
     "collocation": {"number_of_finite_elements": 2, "interpolation_order": 4},
 }
-"""Options used for each integrator method unless overridden. The problem is not stiff, so
-CVODES runs its Adams method with functional iteration (no Jacobian)."""
+"""Options used for each integrator method unless overridden. The point mass is not stiff, so
+CVODES runs its Adams method with functional iteration (no Jacobian). A vehicle model that
+declares itself ``stiff`` (a lag faster than :data:`~ccm_opt.sim.vehicles.STIFF_TIME_CONSTANT`)
+is integrated by CVODES with BDF and Newton iteration instead (``linear_multistep_method="bdf",
+nonlinear_solver_iteration="newton"`` over these; IDAS is BDF already); options given to
+:func:`simulate` override either. What the integrator prints when it fails (SUNDIALS's
+message, CasADi's dump of the call's inputs) goes into the flight's ``detail``, not stderr."""
+
+_STIFF_OPTIONS = {
+    "cvodes": {"linear_multistep_method": "bdf", "nonlinear_solver_iteration": "newton"},
+}
+_SAID = threading.local()  # per thread: what CasADi writes to sys.stderr while a replay flies
+_HEARING = threading.Lock()
+_LISTENERS = [0, None]  # replays listening, and the stand-in for sys.stderr while any is
+
+
+class _Stderr:
+    """``sys.stderr`` while replays listen: a listening thread's text kept, others' passed on."""
+
+    def __init__(self, stream) -> None:
+        self.stream = stream
+
+    def write(self, text: str) -> int:
+        kept = getattr(_SAID, "text", None)
+        if kept is None:
+            return self.stream.write(text)
+        kept.append(text)
+        return len(text)
+
+    def flush(self) -> None:
+        self.stream.flush()
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+
+@contextlib.contextmanager
+def _solver_messages():
+    """Keep what CasADi writes to ``sys.stderr`` in this thread (the list yielded).
+
+    CasADi's Python build writes SUNDIALS's messages and, when a call fails, the dump of its
+    inputs through ``sys.stderr``; the replay turns them into the status detail. What is
+    left in the list at the end (a warning of a flight that did not fail) is passed on.
+    """
+    with _HEARING:
+        if _LISTENERS[0] == 0:
+            _LISTENERS[1] = _Stderr(sys.stderr)
+            sys.stderr = _LISTENERS[1]
+        _LISTENERS[0] += 1
+    before, kept = getattr(_SAID, "text", None), []
+    _SAID.text = kept
+    try:
+        yield kept
+    finally:
+        _SAID.text = before
+        with _HEARING:
+            _LISTENERS[0] -= 1
+            stand_in = _LISTENERS[1]
+            if _LISTENERS[0] == 0 and sys.stderr is stand_in:
+                sys.stderr = stand_in.stream
+        if kept:
+            print("".join(kept), end="", file=sys.stderr)
+
+
+def _solver_text(kept: list) -> str:
+    """The solver's account of a failure for the detail: its lines joined, less the empty
+    inputs of CasADi's dump and the object's address; '' when it said nothing."""
+    lines = [ln.strip() for ln in "".join(kept).splitlines()]
+    kept.clear()
+    lines = [re.sub(r" \(0x[0-9a-f]+\)", "", ln) for ln in lines
+             if ln and not re.fullmatch(r"Input \d+ \(\w+\): 0x\d+", ln)]  # fmt: skip
+    said = "; ".join(lines)
+    return f" (the solver: {said[:600]})" if said else ""
+
 
 # Output-grid sizes of the cached integrators: steps of at most 25% keep the overshoot past a
 # predicted switch small; longer flights take several calls of the largest.
@@ -722,7 +797,8 @@ def default_t_final(scenario: Scenario) -> float:
     -------
     float
         ``2 t_cpa + 2 dd / V`` [s]: ``t_cpa`` is the time to the closest point of approach on
-        the commanded path (0 if it is behind); the rejoin lies ``d <= dd`` beyond it, so the
+        the commanded path (0 if it is behind, or if it moves with the vehicle and the
+        separation never changes); the rejoin lies ``d <= dd`` beyond it, so the
         default covers the maneuver and some cruise after it. Against a moving obstacle
         (:func:`~ccm_opt.sim.obstacles.is_moving`) ``t_cpa`` is that of the relative
         motion, and the default is at least ``t_det + (pi + 2) dd / (V - |u|)`` (``V - |u|``
@@ -742,6 +818,8 @@ def default_t_final(scenario: Scenario) -> float:
         after = 2 * scenario.detection_distance / scenario.speed
         return max(map(default_t_final, singles)) + after
     t_close = closest_approach_time(scenario)
+    if not math.isfinite(t_close):  # moving with the vehicle: every instant is the closest
+        t_close = 0.0
     static = 2 * max(t_close, 0.0) + 2 * scenario.detection_distance / scenario.speed
     if not is_moving(scenario.obstacle):
         return static
@@ -967,6 +1045,12 @@ def simulate(
     if rate is not None:
         every = max(1, round(1.0 / (rate * dt)))
         dt = 1.0 / (rate * every)
+    if getattr(guidance.dynamics, "stiff", False) and method in _STIFF_OPTIONS:
+        # a fast lag: BDF with Newton iteration (DEFAULT_INTEGRATOR_OPTIONS); the user's win
+        options = {**options, **_STIFF_OPTIONS[method], **integrator_options}
+        options_key = check_integrator(
+            method, options, function="simulate", keywords=SIMULATE_KEYWORDS
+        )
     ctx = _Context(guidance, method, options_key, dt, every, event_tol, options)
 
     watching = bool(getattr(guidance, "watches", False))
@@ -990,7 +1074,7 @@ def simulate(
     draws = sensor.generator() if watching or sensing or pop_up else None
     if (sensing or pop_up) and isinstance(guidance, ReactiveGuidance):
         guidance.sensed = True  # a late detection inside r_sphere has no plan (Cannot_Avoid)
-    with interruptible() as stop:
+    with interruptible() as stop, _solver_messages() as said:
         if not watching and not sensing and not pop_up and guidance.detects(x):  # within dd
             run.add(t, x, 0)
             event, x = guidance.switch(t, x)
@@ -1049,7 +1133,7 @@ def simulate(
                 include = event.region_to != event.region_from or event.heading_jump != 0.0
         except RuntimeError as err:
             stop.check()  # an interrupt that made the integrator fail is an interrupt
-            text = str(err).splitlines()[-1][:160]
+            text = str(err).splitlines()[-1][:160] + _solver_text(said)
             trouble.append(("Integrator_Failed", f"integrator failed at t={t:g}: {text}"))
         except _Stalled as err:
             trouble.append(
@@ -1223,25 +1307,43 @@ def _check_samples(t_final, dt, rate, max_samples, default: bool) -> None:
 
 
 def _no_detection(traj, t_final) -> tuple[str, str]:
-    """No detection: missed by the law (the flight came within dd), or never within dd."""
-    s, rate = traj.scenario, traj.guidance_rate
-    dist = np.linalg.norm(traj.position - s.obstacle.position(traj.t), axis=1)
-    closest = float(dist.min())
-    sensor = traj.sensor
-    reach = getattr(sensor, "range", None)
-    if not sensor.ideal and reach is not None and closest <= reach:
-        return (
-            "Detection_Missed",
-            f"came within the sensor's range {reach:g} m of the obstacle (closest sample "
-            f"{closest:.6g} m) but never had it in its footprint at an update "
-            f"({sensor.describe() if hasattr(sensor, 'describe') else sensor})",
-        )
-    if sensor.ideal and closest <= s.detection_distance:
+    """No detection: missed by the law, or never detectable.
+
+    A detection was missed only where a sample could have been one: within ``dd`` (with a
+    rated sensor, its range: a field of view too narrow to see it is a miss) and closing on
+    the obstacle (Eq. 4.16, the sensors' own closing test). An obstacle the flight came near
+    without ever closing on it (behind, abeam, receding, or moving with the vehicle) is no
+    failure of detection: no sensor is meant to report it.
+    """
+    s, rate, sensor = traj.scenario, traj.guidance_rate, traj.sensor
+    rel = s.obstacle.position(traj.t) - traj.position
+    closing = _closing(rel, traj.velocity - s.obstacle.velocity(traj.t))
+    dist = np.linalg.norm(rel, axis=1)
+    reach = s.detection_distance if sensor.ideal else getattr(sensor, "range", None)
+    if reach is None:  # a sensor model of the user's: the law's own account is all there is
+        return ("No_Detection", f"no detection before t_final={t_final:g} s")
+    near = dist <= reach
+    could = near & closing
+    if np.any(could):
+        closest = float(dist[could].min())
+        if not sensor.ideal:
+            return (
+                "Detection_Missed",
+                f"closed on the obstacle within the sensor's range {reach:g} m (closest such "
+                f"sample {closest:.6g} m) but never had it in its footprint at an update "
+                f"({sensor.describe() if hasattr(sensor, 'describe') else sensor})",
+            )
         loop = f" (the {rate:g} Hz guidance loop never sampled it there)" if rate else ""
         return (
             "Detection_Missed",
-            f"came within dd={s.detection_distance:g} m of the obstacle (closest sample "
-            f"{closest:.6g} m) but was never detected{loop}",
+            f"closed on the obstacle within dd={reach:g} m (closest such sample "
+            f"{closest:.6g} m) but never detected it{loop}",
+        )
+    if np.any(near):
+        return (
+            "No_Detection",
+            f"within {reach:g} m of the obstacle (closest sample {float(dist.min()):.6g} m) "
+            f"but never closing on it there: no threat to detect before t_final={t_final:g} s",
         )
     return ("No_Detection", f"no detection before t_final={t_final:g} s")
 

@@ -62,10 +62,11 @@ STATUSES = {
     "Sphere_Reduced": "an obstacle detected late was avoided on a radius re-sized at its range, "
     "below r_sphere (clutter law; the radius is in detail and in obstacle_metrics())",
     "Cannot_Avoid": "the guidance law gives no turn at this direction of flight",
-    "Detection_Missed": "the flight came within dd of the obstacle but the law never detected "
-    "it (a discrete guidance loop too slow to sample it); with a sensor, within its range but "
-    "never in its footprint at an update",
-    "No_Detection": "the flight never came within dd of the obstacle before t_final",
+    "Detection_Missed": "the flight came within dd of the obstacle, closing on it, but the law "
+    "never detected it (a discrete guidance loop too slow to sample it); with a sensor, within "
+    "its range, closing, but never in its footprint at an update",
+    "No_Detection": "the flight never closed on the obstacle within dd (or the sensor's "
+    "range) before t_final: it was out of reach, behind, abeam, receding or moving with it",
     "Simulation_Incomplete": "t_final came before the maneuver ended",
     "Not_Rejoined": "the maneuver ended off the commanded line or heading (beyond SETTLE_TOL)",
     "Plane_Left": "the path leaves the plane of the maneuver (thesis form)",
