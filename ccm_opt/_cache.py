@@ -13,8 +13,12 @@ once and every later process loads it in a millisecond:
 * it is written atomically (compiled to a temporary name, then renamed), with the SHA-256 of
   its bytes beside it; a library whose bytes do not match, or that does not load, is never
   trusted: it is deleted, with a warning, and rebuilt when building is allowed;
+* a library that does not hold the functions its caller loads from it (``symbols``) is
+  treated as corrupt, so a wrong library falls back like a damaged one;
 * a missing compiler, or one that fails, gives a warning and ``None``: the caller evaluates
-  its functions uncompiled, never an error.
+  its functions uncompiled, never an error. A missing compiler is said once per process
+  (and per ``CC`` and ``PATH``), not once per library: :func:`ccm_opt.optimize.radius.compile`
+  asks for some two hundred.
 
 Compiling is only ever done when a caller asks for it (``build=True``); looking up a library
 never compiles.
@@ -22,15 +26,16 @@ never compiles.
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import tempfile
+import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import casadi as ca
@@ -45,6 +50,8 @@ an add into one rounding (as it may on processors with FMA), so a compiled funct
 CasADi's virtual machine does."""
 
 _COMPILE_TIMEOUT = 600.0  # seconds: a compiler that hangs is a compiler that fails
+_UNFOUND: set[tuple[str, str]] = set()  # (CC, PATH) already warned to name no compiler
+_UNFOUND_LOCK = threading.Lock()
 
 
 class CacheWarning(RuntimeWarning):
@@ -104,20 +111,46 @@ def _digest(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _compiler() -> str | None:
-    """The C compiler: ``$CC`` when set, else the first of cc, gcc and clang on the path."""
-    given = os.environ.get("CC")
+def _compiler() -> list[str] | None:
+    """The C compiler's command: ``$CC`` when set, else the first of cc, gcc and clang on the
+    path. ``$CC`` is a command line, as ``make`` reads it (``"gcc -m64"``, ``"ccache cc"``):
+    its first word is the program, looked up on the path, the others its first arguments."""
+    given = os.environ.get("CC", "").strip()
     if given:
-        return shutil.which(given)
+        try:
+            words = shlex.split(given)
+        except ValueError:  # an unbalanced quote: no command
+            return None
+        found = shutil.which(words[0]) if words else None
+        return [found, *words[1:]] if found else None
     for name in ("cc", "gcc", "clang"):
         found = shutil.which(name)
         if found:
-            return found
+            return [found]
     return None
 
 
-def _trusted(path: Path, sidecar: Path) -> str | None:
-    """None when the library at ``path`` matches its recorded digest and loads, else why not."""
+def _warn_no_compiler() -> None:
+    """Say once per process, and per ``CC`` and ``PATH``, that no C compiler is found."""
+    given = os.environ.get("CC", "")
+    setting = (given, os.environ.get("PATH", ""))
+    with _UNFOUND_LOCK:
+        if setting in _UNFOUND:
+            return
+        _UNFOUND.add(setting)
+    where = f"CC={given!r} names no program on the path" if given.strip() else (
+        "set CC, or install cc, gcc or clang")  # fmt: skip
+    warnings.warn(
+        f"no C compiler found ({where}): the functions that would be compiled run "
+        "uncompiled (said once per process)",
+        CacheWarning,
+        stacklevel=3,
+    )
+
+
+def _trusted(path: Path, sidecar: Path, symbols: Sequence[str] = ()) -> str | None:
+    """None when the library at ``path`` matches its recorded digest, loads and holds every
+    one of ``symbols``, else why not."""
     try:
         recorded = sidecar.read_text().strip()
         actual = _digest(path.read_bytes())
@@ -126,16 +159,26 @@ def _trusted(path: Path, sidecar: Path) -> str | None:
     if recorded != actual:
         return "its bytes do not match the digest recorded when it was built"
     try:
-        ctypes.CDLL(str(path))
+        library = ctypes.CDLL(str(path))
     except OSError as err:
         return f"it does not load ({err})"
+    missing = [symbol for symbol in symbols if not hasattr(library, symbol)]
+    if missing:
+        return f"it does not hold {', '.join(missing)}, which its caller loads"
     return None
 
 
-def _discard(*paths: Path) -> None:
+def _discard(*paths: Path) -> str | None:
+    """Delete ``paths`` (those that exist); None when done, else why one could not be."""
+    why = None
     for p in paths:
-        with contextlib.suppress(OSError):
+        try:
             p.unlink()
+        except FileNotFoundError:
+            pass
+        except OSError as err:
+            why = why or f"{err.strerror} in {str(p.parent)!r}"
+    return why
 
 
 def cached_library(
@@ -144,6 +187,7 @@ def cached_library(
     *,
     key: str | None = None,
     build: bool = True,
+    symbols: Sequence[str] = (),
 ) -> Path | None:
     """The compiled library of a C source, from the cache, compiled there first if asked.
 
@@ -160,12 +204,16 @@ def cached_library(
         (the generated code of its parts and the recipe that assembles them).
     build : bool, default True
         Compile the library when it is not in the cache. With False, only look it up.
+    symbols : sequence of str, optional
+        The functions the caller loads from the library (``"map1024_r2"``, ``"nlp_f"``): a
+        library without one of them is not used (as a corrupt one), however it came there.
 
     Returns
     -------
     pathlib.Path or None
         The library's path, or None when it is not cached and ``build`` is False, or when it
-        could not be compiled (with a :class:`CacheWarning`).
+        could not be compiled (with a :class:`CacheWarning`; without a compiler, one such
+        warning per process).
 
     Raises
     ------
@@ -176,8 +224,10 @@ def cached_library(
     -----
     The file is ``library_dir() / f"{name}-{h}.so"`` with ``h`` the first 24 hex digits of the
     SHA-256 of ``key`` and :data:`FLAGS`; beside it ``.sha256`` holds the SHA-256 of the
-    library's bytes. A cached library is used only if its bytes match that digest and it loads;
-    else it is deleted with a warning and, with ``build``, compiled again. A new library is
+    library's bytes. A cached library is used only if its bytes match that digest, it loads
+    and it holds ``symbols``; else it is deleted with a warning and, with ``build``, compiled
+    again (in a cache that cannot be written it stays, unused, and the warning says so). A
+    missing compiler is found before any source is generated. A new library is
     compiled to a temporary file in the same directory and renamed into place, so a reader in
     another process sees either no library or a whole one.
 
@@ -208,31 +258,38 @@ def cached_library(
     path = folder / f"{name}-{h}.so"
     sidecar = folder / f"{name}-{h}.sha256"
     if path.exists() or sidecar.exists():
-        why = _trusted(path, sidecar)
+        why = _trusted(path, sidecar, symbols)
         if why is None:
             return path
+        kept = _discard(path, sidecar)  # said as it is: a read-only cache keeps the file
+        if kept is not None:
+            fate = f"it cannot be deleted ({kept}): it stays, unused, and the functions run "
+            fate += "uncompiled"
+        elif build:
+            fate = "it is deleted and rebuilt"
+        else:
+            fate = "it is deleted, and the functions run uncompiled"
         warnings.warn(
-            f"the cached library {path} is not used: {why}; "
-            + ("it is rebuilt" if build else "it is deleted, and the functions run uncompiled"),
-            CacheWarning,
-            stacklevel=2,
+            f"the cached library {path} is not used: {why}; {fate}", CacheWarning, stacklevel=2
         )
-        _discard(path, sidecar)
+        if kept is not None:
+            return None
     if not build:
         return None
-    return _build(name, source if isinstance(source, str) else source(), path, sidecar)
-
-
-def _build(name: str, source: str, path: Path, sidecar: Path) -> Path | None:
-    """Compile ``source`` to ``path`` atomically, with its digest; None (warned) on failure."""
     cc = _compiler()
-    if cc is None:
-        warnings.warn(
-            f"no C compiler found (set CC, or install cc, gcc or clang): {name} runs uncompiled",
-            CacheWarning,
-            stacklevel=3,
-        )
+    if cc is None:  # before the source is generated: that can cost more than the compile
+        _warn_no_compiler()
         return None
+    text = source if isinstance(source, str) else source()
+    return _build(name, text, path, sidecar, cc, symbols)
+
+
+def _build(
+    name: str, source: str, path: Path, sidecar: Path, cc: list[str], symbols: Sequence[str]
+) -> Path | None:
+    """Compile ``source`` with the command ``cc`` to ``path`` atomically, with its digest;
+    None (warned) on failure."""
+    shown = shlex.join(cc)
     folder = path.parent
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -241,7 +298,7 @@ def _build(name: str, source: str, path: Path, sidecar: Path) -> Path | None:
             src.write_text(source)
             out = Path(tmp) / f"{name}.so"
             done = subprocess.run(
-                [cc, *FLAGS, str(src), "-o", str(out), "-lm"],
+                [*cc, *FLAGS, str(src), "-o", str(out), "-lm"],
                 capture_output=True,
                 text=True,
                 timeout=_COMPILE_TIMEOUT,
@@ -250,7 +307,7 @@ def _build(name: str, source: str, path: Path, sidecar: Path) -> Path | None:
             if done.returncode != 0 or not out.exists():
                 tail = " ".join((done.stderr or done.stdout).strip().splitlines()[-3:])
                 warnings.warn(
-                    f"compiling {name} failed ({cc} exited {done.returncode}: {tail[:300]}): "
+                    f"compiling {name} failed ({shown} exited {done.returncode}: {tail[:300]}): "
                     "it runs uncompiled",
                     CacheWarning,
                     stacklevel=3,
@@ -265,7 +322,7 @@ def _build(name: str, source: str, path: Path, sidecar: Path) -> Path | None:
         warnings.warn(f"compiling {name} failed ({err}): it runs uncompiled", CacheWarning,
                       stacklevel=3)  # fmt: skip
         return None
-    why = _trusted(path, sidecar)
+    why = _trusted(path, sidecar, symbols)
     if why is not None:
         warnings.warn(f"the library built for {name} is not used: {why}", CacheWarning,
                       stacklevel=3)  # fmt: skip

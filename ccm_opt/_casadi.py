@@ -335,7 +335,7 @@ def _load_compiled(fn: SymbolicFunction, build: bool) -> ca.Function | None:
         whole.add(fn._map(EVAL_BLOCK))
         return whole.dump()
 
-    path = cached_library(mapped, source, key=key, build=build)
+    path = cached_library(mapped, source, key=key, build=build, symbols=(mapped,))
     if path is None:
         return None
     try:

@@ -13,6 +13,7 @@ uncompiled answers.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import warnings
 
@@ -21,7 +22,8 @@ import numpy as np
 import pytest
 
 import ccm_opt
-from ccm_opt import _cache
+from ccm_opt import _cache, _casadi
+from ccm_opt._cache import cached_library
 from ccm_opt._casadi import SymbolicFunction, nlp_options, plugin_options
 from ccm_opt.models import geometry, kinematics
 from ccm_opt.models.objectives import CLOSED_FORM_RATIO, OBJECTIVES
@@ -197,6 +199,7 @@ def tiny_source(name="tiny_c", body="return 0;"):
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
+    monkeypatch.setattr(_cache, "_UNFOUND", set())  # the missing compiler said afresh
     monkeypatch.setenv("CCM_OPT_CACHE_DIR", str(tmp_path / "cache"))
     return tmp_path / "cache"
 
@@ -271,6 +274,109 @@ def test_a_missing_compiler_warns_and_the_function_runs_uncompiled(cache, monkey
     s, w = fn(a, v)
     np.testing.assert_array_equal(s, 2.0 * np.sqrt(a) + (a**2 + (a + 1.0) ** 2))
     assert w.shape == (300, 2)
+
+
+def test_cc_is_a_command_line_with_arguments(cache, monkeypatch):
+    # CC="gcc -m64" is a program and its first argument, as make reads it, not a file name
+    if _cache._compiler() is None:
+        pytest.skip("no C compiler")
+    program = os.path.basename(_cache._compiler()[0])
+    monkeypatch.setenv("CC", f"{program} -DTINY_BODY=7")
+    assert _cache._compiler()[1:] == ["-DTINY_BODY=7"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        path = _cache.cached_library("tiny_c", tiny_source(body="return TINY_BODY;"))
+    assert path is not None and ctypes.CDLL(str(path)).tiny_c() == 7
+    monkeypatch.setenv("CC", "no-such-c-compiler -m64")
+    assert _cache._compiler() is None
+
+
+def test_a_missing_compiler_is_said_once_per_process(cache, monkeypatch):
+    # radius.compile() asks for 222 libraries: one warning says it, and no source is made
+    monkeypatch.setenv("CC", "no-such-c-compiler")
+    made = []
+    with pytest.warns(_cache.CacheWarning) as caught:
+        for k in range(5):
+            source = lambda k=k: made.append(k) or tiny_source(f"many_{k}")  # noqa: E731
+            assert _cache.cached_library(f"many_{k}", source, key=f"recipe {k}") is None
+        assert tiny("tiny_once").compile() is False
+    assert len(caught) == 1 and made == []
+    assert "CC='no-such-c-compiler' names no program" in str(caught[0].message)
+    monkeypatch.setenv("CC", "another-missing-compiler")  # another setting: said again
+    with pytest.warns(_cache.CacheWarning, match="another-missing-compiler") as caught:
+        assert _cache.cached_library("many_0", tiny_source("many_0")) is None
+    assert len(caught) == 1
+
+
+def test_radius_compile_without_a_compiler_warns_once(cache, monkeypatch):
+    monkeypatch.setenv("CC", "no-such-c-compiler")
+    with pytest.warns(_cache.CacheWarning) as caught:
+        assert radius.compile(["energy"], batch_sizes=[100, 3000], threads=2) == 0
+    assert [str(w.message)[:19] for w in caught] == ["no C compiler found"]
+
+
+@pytest.mark.parametrize("how", ["refused", "chmod"])
+def test_a_read_only_cache_says_the_library_stays(cache, monkeypatch, how):
+    # A cache the user cannot write (another user's, a read-only mount) keeps a damaged
+    # library: the warning says so, instead of calling it deleted. Root deletes in a folder
+    # of mode 0o555, so "refused" has the file system's own error raised for every user.
+    path = _cache.cached_library("tiny_c", tiny_source())
+    path.with_suffix(".sha256").write_text("0" * 64)
+
+    def refuse(self, missing_ok=False):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    with monkeypatch.context() as patch:
+        if how == "refused":
+            patch.setattr(type(path), "unlink", refuse)
+        elif os.geteuid() == 0:
+            pytest.skip("root deletes files in a read-only folder")
+        else:
+            path.parent.chmod(0o555)
+        try:
+            for build in (False, True):
+                with pytest.warns(_cache.CacheWarning) as caught:
+                    assert _cache.cached_library("tiny_c", tiny_source(), build=build) is None
+                (message,) = [str(w.message) for w in caught]
+                assert "cannot be deleted (Permission denied" in message
+                assert "stays, unused" in message
+                assert "is deleted" not in message and "rebuilt" not in message
+                assert path.exists()
+        finally:
+            path.parent.chmod(0o755)
+    with pytest.warns(_cache.CacheWarning, match="it is deleted, and the functions run"):
+        assert _cache.cached_library("tiny_c", tiny_source(), build=False) is None
+    assert not path.exists()
+
+
+def test_a_library_without_the_callers_symbols_is_not_used(cache, monkeypatch):
+    # the right digest, the wrong functions (built under the key from another source): used
+    # as a corrupt library is, never an error. (Rebuilt, the right one serves the next
+    # process: this one keeps the wrong one mapped under the same path.)
+    seen = {}
+
+    def spy(name, source, **options):
+        seen.update(name=name, key=options["key"])
+        return cached_library(name, source, **options)
+
+    monkeypatch.setattr(_casadi, "cached_library", spy)
+    fn = tiny("tiny_sym")
+    assert fn.compile(build=False) is False  # nothing cached, nothing said
+    if _cache.cached_library(seen["name"], tiny_source(), key=seen["key"]) is None:
+        pytest.skip("no working C compiler")
+    with pytest.warns(_cache.CacheWarning, match=f"does not hold {seen['name']}, which"):
+        assert fn.compile(build=False) is False
+    assert not list(_cache.library_dir().glob(f"{seen['name']}-*"))  # deleted
+    a = np.linspace(1.0, 4.0, 300)
+    v = np.column_stack([a, a + 1.0])
+    np.testing.assert_array_equal(fn(a, v)[0], 2.0 * np.sqrt(a) + (a**2 + v[:, 1] ** 2))
+    # the check itself, on a library that holds its symbol and one that does not
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _cache.cached_library("tiny_c", tiny_source(), symbols=["tiny_c"]) is not None
+    with pytest.warns(_cache.CacheWarning, match="does not hold absent_fn"):
+        assert _cache.cached_library("tiny_c", tiny_source(), symbols=["absent_fn"],
+                                     build=False) is None  # fmt: skip
 
 
 def test_a_failing_compiler_warns_and_gives_none(cache):
