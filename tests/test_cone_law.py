@@ -225,11 +225,22 @@ def test_cone_law_decides_as_the_collision_cone():
 
 
 def test_too_late_a_detection_is_reported_not_hidden():
+    """No reachable track keeps the sphere: the best is flown, and its shortfall reported."""
     s = _encounter("horizontal", 0.0, 0.5, math.pi, 0.0, 10.0)
     s = dataclasses.replace(s, detection_distance=60.0)
     traj = _fly(s, t_final=30.0)
-    assert traj.status == "Sphere_Violated"
-    assert traj.metrics().min_distance < R
+    assert traj.status == "Cannot_Keep_Sphere"
+    assert "Sphere_Violated" not in traj.detail and "avoidance sphere crossed" in traj.detail
+    m, plan = traj.metrics(), traj.plan
+    assert m.min_distance < R and not plan.feasible
+    # the flown path is the planned best track: it passes where the plan said
+    assert m.min_distance == pytest.approx(plan.predicted_distance, abs=1e-6 * R)
+    assert f"shortfall of {R - plan.predicted_distance:.6g} m" in traj.detail
+    # the detection distance that would have sufficed does: flown from it, the sphere holds
+    enough = plan.sufficient_detection_distance
+    assert DD > enough > s.detection_distance
+    late = _fly(dataclasses.replace(s, detection_distance=enough), t_final=30.0)
+    assert late.plan.feasible and late.metrics().min_distance >= R * (1 - 1e-6)
 
 
 @pytest.mark.parametrize(
