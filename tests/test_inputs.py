@@ -13,6 +13,9 @@ import sys
 
 import numpy as np
 import pytest
+import tomli_w
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ccm_opt
 from ccm_opt import G0, Obstacle, Scenario, Vehicle, load_scenario, save_scenario
@@ -23,9 +26,12 @@ from ccm_opt._validation import (
     real_array,
     real_number,
     vector3,
+    vector_norm,
     whole_number,
+    within_limits,
 )
-from ccm_opt.cli import main
+from ccm_opt.cli import _exit, main
+from ccm_opt.cli import simulate as simulate_command
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.studies.thesis import scenario as thesis_scenario
 
@@ -182,6 +188,140 @@ def test_figures_refuses_an_unwritable_folder_before_drawing(capsys, tmp_path):
     (tmp_path / "file").write_text("")
     code, out, err = run(["figures", "--out", str(tmp_path / "file" / "figs")], capsys)
     assert code == 2 and out == "" and "cannot be written" in err
+
+
+def test_vector_norm_neither_overflows_nor_underflows():
+    assert vector_norm([1e200, 0.0, 0.0]) == 1e200 and vector_norm([1e-200, 0.0, 0.0]) == 1e-200
+    assert vector_norm([1e308, 1e308, 0.0]) == pytest.approx(np.sqrt(2) * 1e308)
+    assert vector_norm([0.0, -0.0, 0.0]) == 0.0
+    with np.errstate(over="ignore"):
+        assert np.linalg.norm([1e200, 0.0, 0.0]) == np.inf  # why it exists
+
+
+COMPONENT = st.floats(-1e3, 1e3).filter(lambda x: x == 0.0 or abs(x) > 1e-3)
+
+
+@settings(max_examples=60, deadline=None)
+@given(vector=st.lists(COMPONENT, min_size=3, max_size=3).filter(any),
+       power=st.integers(-300, 300))  # fmt: skip
+def test_vector_norm_scales_with_its_vector(vector, power):
+    # |s v| = |s| |v| to rounding for any scale s = 10**power (the scaled components stay
+    # normal floats), and |v| as numpy gives it where numpy does not overflow
+    scale = 10.0**power
+    want = float(np.linalg.norm(vector)) * scale
+    assert vector_norm([x * scale for x in vector]) == pytest.approx(want, rel=1e-13)
+    assert vector_norm(vector) == pytest.approx(np.linalg.norm(vector), rel=1e-15)
+
+
+def test_within_limits_names_the_parameter_and_the_limits():
+    within_limits("r_sphere", 0.0, (1e-50, 1e50), allow_zero=True)
+    with pytest.raises(InvalidParameterError, match=r"r_sphere=0.0: must lie between 1e-50"):
+        within_limits("r_sphere", 0.0, (1e-50, 1e50))
+    with pytest.raises(InvalidParameterError, match=r"its speed 1e\+60 must lie .*\(X, SI"):
+        within_limits("velocity", [1e60, 0, 0], (1e-50, 1e50), magnitude=1e60,
+                      what="its speed 1e+60", source="X")  # fmt: skip
+    with pytest.raises(InvalidParameterError, match=r"start=.*: must lie at most 1e\+50"):
+        within_limits("start", [0.0, -2e50, 0.0], (0.0, 1e50))
+
+
+@pytest.mark.parametrize(
+    ("argv", "said"),
+    [
+        (["simulate", "--scenario", "thesis-1", "--sensor-range", "0"], "--sensor-range=0.0: "),
+        (["simulate", "--scenario", "thesis-1", "--sensor-range", "100", "--field-of-view", "0"],
+         "--field-of-view=0.0: "),
+        (["simulate", "--scenario", "thesis-1", "--sensor-range", "100", "--sensor-rate", "0"],
+         "--sensor-rate=0.0: "),
+        (["simulate", "--scenario", "thesis-1", "--dt", "0"], "--dt=0.0: "),
+        (["simulate", "--scenario", "thesis-1", "--guidance-rate", "0"], "--guidance-rate=0.0"),
+        (["optimize", "--speed", "75", "--detection-distance", "300", "--a-max-g", "-2"],
+         "--a-max-g=-2.0: must be positive"),  # in g, as given, not -19.6133 m/s^2
+        (["optimize", "--speed", "0", "--detection-distance", "300"], "--speed=0.0: "),
+        (["sweep", "--speed", "75", "--detection-distance", "300", "--mode", "experiment",
+          "--no-progress"], "--r-sphere is not given: mode='experiment' flies given radii"),
+        (["sweep", "--speed", "75", "--detection-distance", "300", "--workers", "0",
+          "--no-progress"], "--workers=0: "),
+        (["compare", "--scenario", "thesis-1", "--a-max-g", "5", "--obstacle-radius", "-1"],
+         "--obstacle-radius=-1.0: must be non-negative"),
+    ],
+)  # fmt: skip
+def test_the_command_line_names_the_flag_not_the_parameter(argv, said, capsys):
+    code, out, err = run(argv, capsys)
+    assert code == 2 and out == ""
+    assert err.startswith(f"ccm-opt: error: {said}"), err
+
+
+def test_a_scenario_files_field_keeps_its_own_name(tmp_path, capsys):
+    # no flag set it: the TOML key is what the user wrote
+    data = thesis_scenario(1).to_dict()
+    data["velocity"] = [1e200, 0.0, 0.0]
+    path = tmp_path / "huge.toml"
+    path.write_text(tomli_w.dumps(data))
+    code, out, err = run(["simulate", "--scenario", str(path)], capsys)
+    assert code == 2 and out == "" and "error: velocity=[1e+200, 0.0, 0.0]: its speed" in err
+
+
+@pytest.mark.parametrize(
+    "flags", [["--field-of-view", "90"], ["--sensor-rate", "10"], ["--field-of-view", "360"]]
+)
+def test_sensor_flags_without_a_sensor_range_are_refused(flags, capsys, monkeypatch):
+    monkeypatch.setattr(simulate_command, "simulate", lambda *a, **k: pytest.fail("flown"))
+    code, out, err = run(["simulate", "--scenario", "thesis-1", *flags], capsys)
+    assert code == 2 and out == ""
+    assert f"{flags[0]}={float(flags[1])!r}: needs --sensor-range" in err
+
+
+def test_the_incomplete_statuses_are_statuses():
+    from ccm_opt.sim.trajectory import STATUSES
+
+    assert set(_exit.INCOMPLETE) <= set(STATUSES)
+    assert {_exit.flight_exit_code(s) for s in STATUSES if s not in _exit.INCOMPLETE} == {0}
+
+
+def _failing_integrator(monkeypatch):
+    flown = simulate_command.simulate  # CVODES allowed one step: it fails, for real
+    monkeypatch.setattr(simulate_command, "simulate",
+                        lambda *a, **k: flown(*a, **k, max_num_steps=1))  # fmt: skip
+
+
+def _stalling_replay(monkeypatch):
+    from ccm_opt.sim import replay
+
+    monkeypatch.setattr(replay, "CALL_BUDGET", -(10**9))  # no integrator call allowed
+
+
+@pytest.mark.parametrize(
+    ("status", "argv", "prepare"),
+    [
+        ("Integrator_Failed", [], _failing_integrator),
+        ("Guidance_Stalled", [], _stalling_replay),
+        ("Simulation_Incomplete", ["--t-final", "5"], None),
+        ("Collision", ["--guidance-rate", "0.1"], None),  # completed: a result, exit code 0
+        ("ok", [], None),
+    ],
+)
+def test_the_exit_code_says_whether_the_flight_completed(status, argv, prepare, capsys,
+                                                         monkeypatch):  # fmt: skip
+    if prepare is not None:
+        prepare(monkeypatch)
+    code, out, err = run(["simulate", "--scenario", "thesis-1", *argv], capsys)
+    assert f"status     {status}\n" in out
+    if status in _exit.INCOMPLETE:
+        assert code == _exit.EXIT_INCOMPLETE == 3
+        assert f"the flight did not complete ({status}): exit code 3" in err
+    else:
+        assert code == 0 and err == ""
+
+
+def test_the_exit_codes_are_documented_and_seen_by_the_shell():
+    cli = [sys.executable, "-m", "ccm_opt.cli"]
+    done = subprocess.run([*cli, "simulate", "--scenario", "thesis-1", "--t-final", "5"],
+                          capture_output=True, text=True)  # fmt: skip
+    assert done.returncode == 3, done.stderr
+    assert "Simulation_Incomplete" in done.stdout and "did not complete" in done.stderr
+    for argv in ([], ["simulate"]):
+        shown = subprocess.run([*cli, *argv, "--help"], capture_output=True, text=True).stdout
+        assert re.search(r"3 a\s+flight that\s+did\s+not\s+complete", shown), shown
 
 
 def test_version():

@@ -9,6 +9,7 @@ the table of :func:`~ccm_opt.studies.comparisons.compare_forms` (with ``--direct
 from __future__ import annotations
 
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,7 @@ from ..sim.trajectory import FORMS
 from ..studies.comparisons import compare_directions, compare_forms
 from ..studies.encounters import ENCOUNTER_CLASSES, intruder_scenario
 from ..studies.thesis import scenario as thesis_scenario
+from ._exit import EPILOG, flight_exit_code
 
 __all__ = [
     "DYNAMICS",
@@ -81,6 +83,7 @@ def add_simulate_command(subparsers) -> None:
         "simulate",
         help="replay the avoidance maneuver of a scenario and print its metrics",
         description="Replay the CCM avoidance maneuver with a casadi.integrator.",
+        epilog=EPILOG,
     )
     p.add_argument(
         "--scenario",
@@ -131,8 +134,8 @@ def add_simulate_command(subparsers) -> None:
     p.add_argument(
         "--field-of-view",
         type=float,
-        default=360.0,
-        help="the sensor's field of view [deg] (with --sensor-range)",
+        default=None,
+        help="the sensor's field of view [deg] (with --sensor-range; default 360, all round)",
     )
     p.add_argument(
         "--sensor-rate",
@@ -332,6 +335,23 @@ def maneuvers_text(traj) -> str:
     return "\n".join(lines) if lines else "none"
 
 
+def _sensor(args) -> Sensor | None:
+    """The sensor of ``--sensor-range`` (with its field of view and rate), or None for the
+    perfect one; a sensor flag without ``--sensor-range`` would be ignored: refused."""
+    if getattr(args, "sensor_range", None) is None:
+        for flag in ("field_of_view", "sensor_rate"):
+            value = getattr(args, flag, None)
+            if value is not None:
+                raise InvalidParameterError(
+                    f"--{flag.replace('_', '-')}", value,
+                    "needs --sensor-range: without it the thesis's perfect sensor flies, and "
+                    "the flag would be ignored",
+                )  # fmt: skip
+        return None
+    fov = 360.0 if args.field_of_view is None else args.field_of_view
+    return Sensor(args.sensor_range, fov, args.sensor_rate)
+
+
 def run_simulate(args) -> int:
     """Run ``ccm-opt simulate`` for parsed ``args``; print the metrics; return the exit code.
 
@@ -343,7 +363,19 @@ def run_simulate(args) -> int:
     Returns
     -------
     int
-        0 (errors are raised as :class:`~ccm_opt.errors.InvalidParameterError`).
+        0 for a flight flown to its end, whatever its status (a collision is a result);
+        3 for a flight that did not complete (``Integrator_Failed``, ``Guidance_Stalled``,
+        ``Simulation_Incomplete``: :data:`~ccm_opt.cli._exit.INCOMPLETE`), said on standard
+        error after the output. Errors are raised as
+        :class:`~ccm_opt.errors.InvalidParameterError` (exit code 2 from ``ccm-opt``).
+
+    Raises
+    ------
+    InvalidParameterError
+        Before any replay: an output that cannot be written, an unknown scenario,
+        ``--field-of-view`` or ``--sensor-rate`` without ``--sensor-range``,
+        ``--anticipate`` or ``--keep-sphere`` without ``--dynamics``, and every value the
+        library refuses (named by its flag at ``ccm-opt``'s edge).
 
     Examples
     --------
@@ -367,12 +399,8 @@ def run_simulate(args) -> int:
 
         kinds = Figure().canvas.get_supported_filetypes()
         check_output_path("--plot", args.plot, [f".{k}" for k in kinds])
+    sensor = _sensor(args)
     scenario = scenario_from_name(args.scenario)
-    sensor = None
-    if getattr(args, "sensor_range", None) is not None:
-        sensor = Sensor(args.sensor_range, args.field_of_view, args.sensor_rate)
-    elif getattr(args, "sensor_rate", None) is not None:
-        raise InvalidParameterError("--sensor-rate", args.sensor_rate, "needs --sensor-range")
     form = getattr(args, "form", "geometric")
     transition = getattr(args, "transition", "heading")
     options = dict(t_final=args.t_final, dt=args.dt, guidance_rate=args.guidance_rate)
@@ -464,4 +492,8 @@ def run_simulate(args) -> int:
         print("\nforms over directions of flight (Table 3's encounter, obstacle ahead)")
         rule = {} if transition == "heading" else {"transition": transition}
         print(comparison_text(compare_directions(base=base, dt=args.dt, **rule)))
-    return 0
+    code = flight_exit_code(traj.status)
+    if code:
+        print(f"ccm-opt: the flight did not complete ({traj.status}): exit code {code}",
+              file=sys.stderr)  # fmt: skip
+    return code
