@@ -251,6 +251,13 @@ def test_the_command_line_names_the_flag_not_the_parameter(argv, said, capsys):
     assert err.startswith(f"ccm-opt: error: {said}"), err
 
 
+def test_a_scenario_file_that_cannot_be_read_is_named_by_its_flag(tmp_path, capsys):
+    (tmp_path / "bad.toml").write_text("start = [0, 0")
+    code, out, err = run(["simulate", "--scenario", str(tmp_path / "bad.toml")], capsys)
+    assert code == 2 and out == ""
+    assert err.startswith("ccm-opt: error: --scenario='") and "is not valid TOML" in err
+
+
 def test_a_scenario_files_field_keeps_its_own_name(tmp_path, capsys):
     # no flag set it: the TOML key is what the user wrote
     data = thesis_scenario(1).to_dict()

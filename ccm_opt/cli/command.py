@@ -56,6 +56,7 @@ FLAG_ALIASES = {
     "range": ("sensor_range", 1.0),
     "rate": ("sensor_rate", 1.0),
     "obstacle.radius": ("obstacle_radius", 1.0),
+    "path": ("scenario", 1.0),  # the scenario file load_scenario reads
 }
 """Library parameters set by a flag of another name: ``{parameter: (flag's dest, unit)}``,
 the library's value being the flag's times ``unit`` (``--a-max-g`` is in g). Used only when
