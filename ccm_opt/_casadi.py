@@ -155,8 +155,9 @@ class SymbolicFunction:
         -------
         bool
             Whether numeric calls now evaluate the compiled library. False (with a
-            :class:`~ccm_opt._cache.CacheWarning`) when no C compiler is found or it fails:
-            the calls are then evaluated by CasADi, as before.
+            :class:`~ccm_opt._cache.CacheWarning`) when no C compiler is found (said once
+            per process) or it fails, or when the cached library does not hold this
+            function: the calls are then evaluated by CasADi, as before.
 
         Notes
         -----
