@@ -91,7 +91,7 @@ _N_COMMAND = 29
 _N_SIGNAL = 23
 _SIGNALS = ["detection", "turn_remaining", "range_rate", "capture"]
 _TINY = 1e-12
-_HOLD_FLOOR = 1e-3  # the hold's authority floor: |P_v n_w|**2 + _HOLD_FLOOR**2
+_HOLD_FLOOR = 0.05  # the hold's authority floor: |P_v n_w|**2 + _HOLD_FLOOR**2
 _SAMPLES = 1024  # reachable tracks sampled over half a turn (0.18 deg apart)
 
 
@@ -159,14 +159,19 @@ def cone_command(x, q):
     The regions command:
 
     - region 1: ``a = a_lat (e x v) / |v|``;
-    - region 2: ``a = sat(-k (m - R) P_v n_w / (max(t_cpa, 1/k) (g**2 + eps**2)))``, with
-      ``g = |P_v n_w|``, ``P_v = I - v v^T / V**2``, ``eps = 1e-3`` and ``sat`` the scaling
-      to ``|a| <= a_max``: then ``n_w . a = alpha g**2`` for ``a = alpha P_v n_w``, so
-      ``d(m - R)/dt = -k (m - R) g**2 / (g**2 + eps**2)``, ``-k (m - R)`` to a part in
-      ``1e-6`` wherever ``g > 1e-3`` while ``t_cpa >= 1/k``; zero on the edge. The command
-      is continuous in the state where ``g`` passes through 0 (no unit vector ``P_v n_w /
-      g`` that flips there); exactly head-on (``m = 0``) ``n_w`` is taken as ``n0`` made
-      perpendicular to ``w``;
+    - region 2: ``a = sat(-k (m - R) t_cpa P_v n_w / ((t_cpa**2 + k**-2) (g**2 +
+      eps**2)))``, with ``g = |P_v n_w|``, ``P_v = I - v v^T / V**2``, ``eps = 0.05`` and
+      ``sat`` the scaling to ``|a| <= a_max``: then ``n_w . a = alpha g**2`` for
+      ``a = alpha P_v n_w``, so ``d(m - R)/dt = -k (m - R) q``, ``q = t_cpa**2 / (t_cpa**2
+      + k**-2) * g**2 / (g**2 + eps**2)`` in ``[0, 1)``: ``-k (m - R)`` wherever
+      ``|t_cpa| >> 1/k`` and ``g >> eps``, and never a growth of ``|m - R|``, on either
+      side of the closest approach (the authority ``t_cpa`` changes sign there; a divisor
+      ``max(t_cpa, 1/k)`` would turn the feedback around past it, where the integrator
+      flies to the end of its step before the event is placed, and drive ``m`` to the
+      head-on switch of ``n_w``, a discontinuity it cannot step over). Zero on the edge.
+      The command is continuous in the state where ``g`` passes through 0 (no unit vector
+      ``P_v n_w / g`` that flips there); exactly head-on (``m = 0``) ``n_w`` is taken as
+      ``n0`` made perpendicular to ``w``;
     - region 3: the line pursuit ``a_nom = k_p V (e_l - (e_l . v) v / V**2)`` towards the
       point ``lambda`` ahead on the line (``e_l`` the unit vector to it, ``k_p = 4 V /
       lambda``: the linearised offset ``y'' + k_p y' + (k_p V / lambda) y = 0`` is
@@ -203,8 +208,9 @@ def cone_command(x, q):
     vv = ca.dot(vel, vel)
     a1 = a_lat * ca.cross(axis, vel) / ca.sqrt(vv)
     pn = n_w - ca.dot(n_w, vel) / vv * vel
-    authority = ca.fmax(t_cpa, 1.0 / gain) * (ca.dot(pn, pn) + _HOLD_FLOOR**2)
-    hold = -gain * (miss - radius) / authority * pn
+    # d(m - R)/dt = t_cpa (n_w . a): the authority changes sign at the closest approach
+    authority = (t_cpa**2 + gain**-2) * (ca.dot(pn, pn) + _HOLD_FLOOR**2)
+    hold = -gain * (miss - radius) * t_cpa / authority * pn
     a2 = hold * ca.fmin(1.0, a_max / ca.fmax(ca.norm_2(hold), _TINY))
     rel = pos - origin
     y = rel - ca.dot(rel, tangent) * tangent
@@ -750,21 +756,29 @@ class ConeGuidance:
         Returns
         -------
         float
-            ``t_det + T_turn + t_cpa + 10 lambda / V``: the detection on the straight
-            flight (:func:`~ccm_opt.sim.guidance.base.detection_time`), the turn to the
-            track decided there (:func:`reachable_track`), the time from its end to the
-            closest approach, and the return (``lambda = 4 V**2 / a_lat``); the straight
-            flight's ``2 t_cpa + 2 dd / V`` when there is nothing to avoid.
+            ``t_det + T_turn + t_cpa + psi0 V / a_lat + sqrt(2) |y0| / V + 12 lambda / V``:
+            the detection on the straight flight
+            (:func:`~ccm_opt.sim.guidance.base.detection_time`), the turn to the track
+            decided there (:func:`reachable_track`), the time from its end to the closest
+            approach, and the return from there (``psi0`` the track's angle to the commanded
+            direction, ``y0`` the offset of the closest approach from the line,
+            ``lambda = 4 V**2 / a_lat``); the straight flight's ``2 t_cpa + 2 dd / V`` when
+            there is nothing to avoid.
 
         Notes
         -----
-        The return is a critically damped pursuit whose linearised offset obeys
-        ``y'' + 2 omega_n y' + omega_n**2 y = 0``, ``omega_n = 2 V / lambda``, so
-        ``y = (y0 + (y0' + omega_n y0) t) exp(-omega_n t)``. It ends when the offset (in
-        units of ``dd``) and the heading error fall below ``CAPTURE_TOL = 1e-7``: with
-        both of order one at the closest approach, ``(1 + omega_n t) exp(-omega_n t) =
-        1e-7`` at ``omega_n t = 19.3``, ``t = 9.7 lambda / V``; ``10 lambda / V = 40 V /
-        a_lat`` covers it (some 760 s at a turn rate of 3 deg/s).
+        The return first turns the velocity towards the line at most at ``a_lat``
+        (``psi0 V / a_lat``), then, while ``|y| > lambda``, flies towards the point
+        ``lambda`` ahead on it, closing at ``V |y| / sqrt(y**2 + lambda**2) >= V / sqrt(2)``
+        (at most ``sqrt(2) |y0| / V``), and from ``|y| <= lambda`` on is the critically
+        damped pursuit whose linearised offset obeys ``y'' + 2 omega_n y' + omega_n**2 y =
+        0``, ``omega_n = 2 V / lambda``: ``y = (y0 + (y0' + omega_n y0) t) exp(-omega_n
+        t)``. It ends when the offset (in units of ``dd``) and the heading error fall below
+        ``CAPTURE_TOL = 1e-7``: with both of order one, ``(1 + omega_n t) exp(-omega_n t) =
+        1e-7`` at ``omega_n t = 19.3``, ``t = 9.7 lambda / V``; ``12 lambda / V = 48 V /
+        a_lat`` covers it with a margin for larger ones (some 920 s at a turn rate of
+        3 deg/s). The replay's default ``t_final`` does not know the law and may end before
+        (``Simulation_Incomplete``): fly ``simulate(s, t_final=law.horizon(), guidance=law)``.
 
         Examples
         --------
@@ -772,7 +786,7 @@ class ConeGuidance:
         >>> from ccm_opt.sim.guidance.cone_law import ConeGuidance
         >>> s = thesis.scenario(1, vehicle=Vehicle(a_max=60.0))
         >>> round(ConeGuidance(s).horizon(), 3)
-        32.524
+        39.751
         """
         s = self.scenario
         t_det = detection_time(s)
@@ -791,7 +805,11 @@ class ConeGuidance:
         end = np.concatenate([state[:3] + turn / omega, track.velocity])
         r, w = self._sight(t_det + track.duration, end)
         t_cpa = max(float(r @ w) / float(w @ w), 0.0)
-        return t_det + track.duration + t_cpa + 10.0 * self.lookahead / s.speed
+        rel = end[:3] + track.velocity * t_cpa - self.origin  # the closest approach
+        offset = float(np.linalg.norm(rel - (rel @ self.tangent) * self.tangent))
+        error = math.acos(min(max(float(track.velocity @ self.tangent) / s.speed, -1.0), 1.0))
+        back = error * s.speed / self.a_lat + math.sqrt(2.0) * offset / s.speed
+        return t_det + track.duration + t_cpa + back + 12.0 * self.lookahead / s.speed
 
     # ------------------------------------------------------------------ helpers
     def _side_axis(self, time: float, state) -> np.ndarray:
