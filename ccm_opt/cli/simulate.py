@@ -48,7 +48,12 @@ def add_simulate_command(subparsers) -> None:
     ``ccm-opt simulate --scenario thesis-1|thesis-2|thesis-3|intruder-CLASS|FILE.toml
     [--guidance ccm|cone] [--maneuver curvature|sharp] [--form geometric|thesis]
     [--transition heading|distance] [--compare] [--directions] [--plot out.png]
-    [--csv out.csv] [--dt DT] [--t-final T] [--guidance-rate HZ]``
+    [--csv out.csv] [--dt DT] [--t-final T] [--guidance-rate HZ]
+    [--sensor-range M [--field-of-view DEG] [--sensor-rate HZ]]``
+
+    The exit code is 3 for a flight that did not complete (``Integrator_Failed``,
+    ``Guidance_Stalled``, ``Simulation_Incomplete``), 0 for any other status: the help's
+    epilog lists every code (:mod:`ccm_opt.cli._exit`).
 
     ``--transition`` picks Sec. 5.1's rule that ends region 3
     (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`): the commanded heading regained (the
@@ -348,8 +353,10 @@ def _sensor(args) -> Sensor | None:
                     "the flag would be ignored",
                 )  # fmt: skip
         return None
-    fov = 360.0 if args.field_of_view is None else args.field_of_view
-    return Sensor(args.sensor_range, fov, args.sensor_rate)
+    fov = getattr(args, "field_of_view", None)
+    return Sensor(
+        args.sensor_range, 360.0 if fov is None else fov, getattr(args, "sensor_rate", None)
+    )
 
 
 def run_simulate(args) -> int:
