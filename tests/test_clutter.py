@@ -298,3 +298,26 @@ def test_a_field_of_round_numbers_flies_from_the_command_line(tmp_path, capsys):
     )
     assert main(["simulate", "--scenario", str(path)]) == 0
     assert re.search(r"^status +ok$", capsys.readouterr().out, re.MULTILINE)
+
+
+def _readme_field() -> Scenario:
+    return field(Obstacle([400, 10, 0], 10.0), Obstacle([700, 30, 0], 10.0),
+                 Obstacle([700, -30, 0], 10.0),
+                 Obstacle([1300, 30, 0], 10.0, velocity=[-10, 0, 0]),
+                 Obstacle([1650, -20, 0], 10.0, pop_up_time=45.0), a_max=3 * G0)  # fmt: skip
+
+
+@pytest.mark.slow
+def test_per_obstacle_minima_are_refined_between_samples():
+    # the README's field: the least sample lies up to 5e-5 m above the least distance; the
+    # table's minima agree with the least samples of a replay forty times finer (whose own
+    # sampling error is below 1e-7 m here) and never exceed the least sample
+    traj = simulate(_readme_field())
+    table = traj.obstacle_metrics()
+    raw = traj.obstacle_distances.min(axis=0)
+    assert np.all(table["min_distance"].to_numpy() <= raw)
+    assert np.max(raw - table["min_distance"].to_numpy()) > 1e-5
+    fine = simulate(_readme_field(), dt=traj.t[1] / 40)
+    np.testing.assert_allclose(table["min_distance"], fine.obstacle_distances.min(axis=0),
+                               atol=2e-7)  # fmt: skip
+    np.testing.assert_allclose(table["separation"], table["min_distance"] - 10.0, atol=1e-12)

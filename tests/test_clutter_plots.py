@@ -117,8 +117,13 @@ def test_every_obstacle_is_drawn_where_it_is_at_its_closest_approach(drawn, perf
     obstacles = perfect.scenario.obstacles
     assert len(spheres) == len(bodies) == len(obstacles)
     assert len([p for p in ax.patches if isinstance(p, Circle)]) >= 2 * len(obstacles)
+    table = perfect.obstacle_metrics()
     for k, ob in enumerate(obstacles):
-        when = perfect.t[_closest_sample(perfect, ob)] if is_moving(ob) else 0.0
+        when = 0.0
+        if is_moving(ob):  # the closest approach, between the samples beside the closest one
+            j = _closest_sample(perfect, ob)
+            when = float(table.loc[k, "min_distance_time"])
+            assert perfect.t[max(j - 1, 0)] <= when <= perfect.t[min(j + 1, len(perfect.t) - 1)]
         north, east, _ = ob.position(when)
         np.testing.assert_allclose(spheres[k].center, (east, north), atol=1e-9)
         np.testing.assert_allclose(bodies[k].center, (east, north), atol=1e-9)

@@ -192,8 +192,14 @@ def test_separation_is_measured_to_the_surface_of_the_moving_obstacle():
     traj = simulate(crossing(0.5, math.radians(100), 0.0, dd=250.0), dt=0.01)
     m, s = traj.metrics(), traj.scenario
     d = np.linalg.norm(traj.position - s.obstacle.position(traj.t), axis=1)
-    assert m.separation == pytest.approx(d.min() - s.obstacle.radius, rel=1e-12)
     assert m.clearance == pytest.approx(d.min() - RS, abs=1e-12)
+    # between samples too: below the least sample (1.2e-4 m here, the relative motion steps
+    # about 1 m a sample), and at the least sample of a replay fifty times finer (whose own
+    # sampling error is about 2e-9 m)
+    assert m.separation < d.min() - s.obstacle.radius - 1e-5
+    fine = simulate(s, dt=0.0002)
+    d_fine = np.linalg.norm(fine.position - s.obstacle.position(fine.t), axis=1)
+    assert m.separation == pytest.approx(d_fine.min() - s.obstacle.radius, abs=1e-7)
 
 
 # ------------------------------------------------------------------ refusals
@@ -208,3 +214,20 @@ def test_an_intruder_that_starts_inside_the_sphere_is_refused():
         Scenario(start=[0, 0, 0], velocity=[V, 0, 0], r_sphere=RS, detection_distance=200.0,
                  obstacle=Obstacle([30, 0, 0], velocity=[-10, 0, 0]))  # fmt: skip
     assert err.value.parameter == "start"
+
+
+@pytest.mark.parametrize(("speed", "dt"), [(250.0, 0.05), (100.0, 0.25), (200.0, 1.0)])
+def test_a_fast_intruder_through_the_vehicle_between_samples_is_a_collision(speed, dt):
+    # the intruder crosses the path at `speed` and passes through the vehicle's position at
+    # t* = 40.5 dt, half-way between two samples: both samples beside it are
+    # dt/2 sqrt(30^2 + speed^2) > 6 m away, beyond its 2 m radius (and outside dd = 4 m,
+    # so nothing is detected); the relative chord between them goes through the centre
+    t_star = 40.5 * dt
+    ob = Obstacle((30.0 * t_star, -speed * t_star, 0.0), 2.0, velocity=(0.0, speed, 0.0))
+    s = Scenario((0, 0, 0), (30, 0, 0), ob, 3.0, 4.0)
+    traj = simulate(s, dt=dt)
+    gaps = np.linalg.norm(traj.position - ob.position(traj.t), axis=1)
+    assert gaps.min() > 3 * ob.radius  # the premise: no sample comes near
+    m = traj.metrics()
+    assert m.collision and traj.status == "Collision"
+    assert m.separation < -0.99 * ob.radius  # the pass is through the centre, to 2 cm

@@ -1215,8 +1215,8 @@ def _judge(traj: Trajectory, guidance: Guidance, failed: bool, t_final: float) -
     if m.collision:
         found.append(
             ("Collision", f"the path comes within the obstacle's radius "
-             f"{scenario.obstacle.radius:g} m of its center (closest sample "
-             f"{m.min_distance:.6g} m)")
+             f"{scenario.obstacle.radius:g} m of its center, between samples too (closest "
+             f"sample {m.min_distance:.6g} m)")
         )  # fmt: skip
     if m.sphere_crossed:
         found.append(

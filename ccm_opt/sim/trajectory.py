@@ -203,9 +203,10 @@ class TrajectoryMetrics:
         Whether the flown path, its samples joined by chords, comes within the obstacle's
         physical radius (plus :data:`CONTACT_TOL` of ``r_sphere``) of its center.
     separation : float
-        Least distance from the samples to the physical obstacle's surface,
-        ``min_distance - obstacle.radius`` [m] (like ``min_distance``, against the obstacle
-        where it is at each sample).
+        Least distance from the path to the physical obstacle's surface [m], against the
+        obstacle where it is, between samples too (the path interpolated by cubic Hermite
+        from the samples' positions and velocities): at most ``min_distance -
+        obstacle.radius``, and negative for a pass through it between two samples.
     detection_range : float
         Distance from the vehicle to the obstacle's centre, where it is, at detection [m]:
         ``dd`` with the perfect sensor, where it happens with a
@@ -601,37 +602,115 @@ class FlightPath:
             if nearest[j] - half < ob.radius + CONTACT_TOL * scale
         )
 
+    def _least_distance(self, obstacle, distance) -> tuple[float, float]:
+        """The least distance to ``obstacle``'s centre between samples too, and its time.
+
+        Parameters
+        ----------
+        obstacle : Obstacle
+            One of the scenario's obstacles.
+        distance : ndarray, shape (N,)
+            The samples' distances to it (a column of :attr:`obstacle_distances`).
+
+        Returns
+        -------
+        least, time : float
+            ``min_t |p(t) - c(t)|`` [m] and where it is [s].
+
+        Notes
+        -----
+        Between samples ``k`` and ``k + 1`` (``h = t_{k+1} - t_k``) the vehicle's position is
+        the cubic Hermite interpolant of the samples' positions and velocities,
+        ``p(s) = h00 p_k + h10 h v_k + h01 p_{k+1} + h11 h v_{k+1}`` with
+        ``h00 = 2s^3 - 3s^2 + 1``, ``h10 = s^3 - 2s^2 + s``, ``h01 = -2s^3 + 3s^2``,
+        ``h11 = s^3 - s^2`` (error ``O(h^4)``); the centre is the motion model's own
+        ``c(t_k + s h)``. The distance is smooth near its least value, and the relative
+        motion is locally close to straight (whose distance is convex), so the least lies on
+        one of the two steps beside the least sample: each is searched by zooming on a grid
+        of 33 points eight times (to ``32^-8`` of the step), and the smaller of the result
+        and the least sample is kept. The least sample alone is within ``O(h^2)`` of the
+        true value, and misses a fast pass between two samples altogether.
+        """
+        j = int(np.argmin(distance))
+        least, when = float(distance[j]), float(self.t[j])
+        for a in (j - 1, j):
+            b = a + 1
+            if a < 0 or b >= len(self.t) or not self.t[b] > self.t[a]:
+                continue
+            h = float(self.t[b] - self.t[a])
+            p0, p1 = self.position[a], self.position[b]
+            m0, m1 = h * self.velocity[a], h * self.velocity[b]
+            lo, hi = 0.0, 1.0
+            for _ in range(8):
+                s = np.linspace(lo, hi, 33)
+                s2, s3 = s * s, s * s * s
+                p = (np.outer(2 * s3 - 3 * s2 + 1, p0) + np.outer(s3 - 2 * s2 + s, m0)
+                     + np.outer(3 * s2 - 2 * s3, p1) + np.outer(s3 - s2, m1))  # fmt: skip
+                gap = p - obstacle.position(self.t[a] + s * h)
+                d = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+                i = int(np.argmin(d))
+                if d[i] < least:
+                    least, when = float(d[i]), float(self.t[a] + s[i] * h)
+                step = (hi - lo) / 32
+                lo, hi = max(lo, s[i] - step), min(hi, s[i] + step)
+        return least, when
+
     def _separation(self) -> float:
-        """Least distance from the samples to any obstacle's surface [m]."""
-        radii = np.array([ob.radius for ob in self.scenario.obstacles])
-        return float(np.min(self.obstacle_distances.min(axis=0) - radii))
+        """Least distance from the path, between samples too, to any obstacle's surface [m].
+
+        Each obstacle's least distance is refined between samples (:meth:`_least_distance`);
+        an obstacle whose least sample lies farther than the longest relative step beyond
+        the best refined separation cannot hold the least, and is not refined.
+        """
+        obstacles = self.scenario.obstacles
+        radii = np.array([ob.radius for ob in obstacles])
+        dist = self.obstacle_distances
+        sampled = dist.min(axis=0) - radii
+        if len(self.t) < 2:
+            return float(sampled.min())
+        if self.scenario.obstacle is not None:
+            steps = np.diff(self.position - self._centers, axis=0)
+            reach = np.sqrt(np.max(np.einsum("ij,ij->i", steps, steps)))[None]
+        else:
+            steps = np.diff(self.position[:, None, :] - self._all_centers, axis=0)
+            reach = np.sqrt(np.max(np.einsum("nmk,nmk->nm", steps, steps), axis=0))
+        best = math.inf
+        for k in np.argsort(sampled):
+            if sampled[k] - reach[k] >= best:
+                continue
+            best = min(best, self._least_distance(obstacles[k], dist[:, k])[0] - radii[k])
+        return float(best)
 
     def _chords_within(self, center, distance, limit: float) -> bool:
-        """Whether the samples joined by chords come within ``limit`` of the obstacle center.
+        """Whether the motion relative to the obstacle, between samples, comes within ``limit``.
 
-        Where the path is straight (a pass the guidance never saw) the chords are the path, so
-        a pass through the obstacle between two samples is found; each chord is measured
-        against the center at its first sample (``center`` and ``distance``, the samples'
-        distances to it, per sample). Every point of a chord lies within its length of its
-        first sample, so a chord that starts farther than ``limit`` plus its length (and a
-        rounding allowance) cannot come within ``limit``: only the others are measured, the
-        same answer as measuring every chord.
+        Over a chord both motions are known: the vehicle's from one sample to the next, the
+        obstacle's centre from where it is at the first sample to where it is at the second
+        (``center``, per sample; ``distance``, the samples' distances to it). The relative
+        position ``r(s) = r_0 + s (r_1 - r_0)``, ``s`` in [0, 1], is closest at
+        ``s* = clip(-r_0 . (r_1 - r_0) / |r_1 - r_0|^2, 0, 1)``: the exact least distance of
+        the relative chord, so a pass through the centre of an obstacle (static, or a fast
+        intruder that crosses the path between two samples) is found. Every point of a chord
+        lies within its length ``|r_1 - r_0|`` of its first point, so a chord that starts
+        farther than ``limit`` plus its length (and a rounding allowance) cannot come within
+        ``limit``: only the others are measured, the same answer as measuring every chord.
+        For an obstacle at rest the relative chord is the vehicle's own.
         """
-        p0, p1, c = self.position[:-1], self.position[1:], center[:-1]
-        if len(p0) == 0:
-            return bool(float(np.linalg.norm(self.position - center, axis=1).min()) < limit)
-        seg = p1 - p0
+        rel = self.position - center
+        if len(rel) < 2:
+            return bool(float(np.linalg.norm(rel, axis=1).min()) < limit)
+        r0, seg = rel[:-1], np.diff(rel, axis=0)
         length2 = np.einsum("ij,ij->i", seg, seg)
         reach = np.sqrt(length2)
         d0 = distance[:-1]
         near = np.flatnonzero(d0 - reach <= limit + 1e-9 * (d0 + reach))
         if not near.size:
             return False
-        p0, seg, c, length2 = p0[near], seg[near], c[near], length2[near]
+        r0, seg, length2 = r0[near], seg[near], length2[near]
         with np.errstate(invalid="ignore", divide="ignore"):
-            u = np.einsum("ij,ij->i", c - p0, seg) / length2
+            u = -np.einsum("ij,ij->i", r0, seg) / length2
         u = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0)
-        gap = p0 + u[:, None] * seg - c
+        gap = r0 + u[:, None] * seg
         return bool(float(np.sqrt(np.einsum("ij,ij->i", gap, gap).min())) < limit)
 
     def metrics(self) -> TrajectoryMetrics:
@@ -748,7 +827,8 @@ class Trajectory(FlightPath):
             One row per obstacle of ``scenario.obstacles`` (index ``obstacle``):
             ``moving``, ``pop_up_time`` [s], ``detected``, ``detection_time`` [s],
             ``detection_range`` [m] (from the vehicle to its centre where it was),
-            ``min_distance`` [m] and ``min_distance_time`` [s] (to its centre where it is),
+            ``min_distance`` [m] and ``min_distance_time`` [s] (to its centre where it is,
+            between samples too: :meth:`_least_distance`),
             ``radius`` [m] (the avoidance radius in force: ``r_sphere``, or a late
             detection's re-sized one), ``clearance`` (``min_distance - radius``),
             ``separation`` (``min_distance`` minus its physical radius) and
@@ -767,7 +847,7 @@ class Trajectory(FlightPath):
         dist = self.obstacle_distances
         rows = []
         for k, ob in enumerate(self.scenario.obstacles):
-            j = int(np.argmin(dist[:, k]))
+            least, when = self._least_distance(ob, dist[:, k])
             if self.encounters:
                 e = self.encounters[k]
                 seen, t_det, r_det = e.detected, e.detection_time, e.detection_range
@@ -782,10 +862,10 @@ class Trajectory(FlightPath):
             rows.append({
                 "obstacle": k, "moving": is_moving(ob), "pop_up_time": ob.pop_up_time,
                 "detected": bool(seen), "detection_time": float(t_det),
-                "detection_range": float(r_det), "min_distance": float(dist[j, k]),
-                "min_distance_time": float(self.t[j]), "radius": float(radius),
-                "clearance": float(dist[j, k] - radius),
-                "separation": float(dist[j, k] - ob.radius), "avoided_by": tuple(by),
+                "detection_range": float(r_det), "min_distance": least,
+                "min_distance_time": when, "radius": float(radius),
+                "clearance": least - float(radius),
+                "separation": least - ob.radius, "avoided_by": tuple(by),
             })  # fmt: skip
         return pd.DataFrame(rows).set_index("obstacle")
 
