@@ -11,7 +11,8 @@ it does in the thesis's maneuvers (Eqs. 3.6, 4.7).
 model             state                       response of the lateral acceleration
 ================  ==========================  ============================================
 FirstOrderLag     ``[p, v, a]`` (9)           first-order lag, time constant ``tau``
-SecondOrderLag    ``[p, v, a, a_dot]`` (12)   second order, ``natural_frequency``, ``damping``
+SecondOrderLag    ``[p, v, a, b]`` (12)       second order, ``natural_frequency``, ``damping``
+                                              (``b = a_dot / natural_frequency``)
 JerkLimited       ``[p, v, a]`` (9)           first-order lag, its rate clipped at
                                               ``jerk_max``
 CoordinatedTurn   ``[p, v, phi]`` (7)         bank angle ``phi``: roll lag, roll-rate and
@@ -35,6 +36,18 @@ Every model keeps the speed exactly: ``v_dot`` is the part of the flown accelera
 perpendicular to ``v``, ``v_dot = a - (a . v) v / |v|**2``, so ``d|v|**2/dt = 0`` along the
 flow, whatever the integrator's steps.
 
+Stiffness
+---------
+A fast response makes the replay's ODE stiff: its Jacobian has an eigenvalue of size
+``1 / fastest_time_constant`` while the flight changes on the scale of seconds. CVODES's
+Adams method with functional iteration, the point mass's, converges only on steps ``h`` with
+``h |lambda|`` below about one, so it crawls at ``h ~ tau`` (``FirstOrderLag(1e-4)``: seconds
+per replay) and for ``tau <= 1e-5`` runs out of steps (``CV_TOO_MUCH_WORK``). Each model
+therefore declares its :attr:`fastest_time_constant` and whether it is :attr:`stiff` (that
+constant below :data:`~ccm_opt.sim.vehicles.STIFF_TIME_CONSTANT`); the replay integrates a
+stiff model with BDF and Newton iteration (:data:`~ccm_opt.sim.replay.DEFAULT_INTEGRATOR_OPTIONS`),
+whose steps follow the flight, not the lag.
+
 Each model is a frozen dataclass of floats (hashable: the replay caches its integrators by the
 model) with the attributes and methods of :class:`~ccm_opt.sim.vehicles.VehicleDynamics`, and
 :meth:`acceleration`, the acceleration the vehicle actually flies at a state, which the replay
@@ -54,6 +67,7 @@ import numpy as np
 from .._validation import real_number, vector3
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
+from .vehicles import STIFF_TIME_CONSTANT
 
 __all__ = ["CoordinatedTurn", "FirstOrderLag", "GravityPointMass", "JerkLimited", "SecondOrderLag"]
 
@@ -94,6 +108,12 @@ class _LateralResponse:
 
     def _start(self, position, velocity) -> np.ndarray:
         return _steady(position, velocity, self.state_size)
+
+    @property
+    def stiff(self) -> bool:
+        """Whether the replay integrates this model as stiff (BDF with Newton iteration):
+        ``fastest_time_constant < STIFF_TIME_CONSTANT`` (module notes)."""
+        return self.fastest_time_constant < STIFF_TIME_CONSTANT
 
     def initial_state(self, position, velocity) -> np.ndarray:
         """Steady flight: the position and velocity, every other state zero.
@@ -227,6 +247,11 @@ class FirstOrderLag(_LateralResponse):
         what a law that anticipates the vehicle leads by."""
         return self.tau
 
+    @property
+    def fastest_time_constant(self) -> float:
+        """``tau`` [s]: the lag's one eigenvalue is ``-1 / tau``."""
+        return self.tau
+
     def rhs(self, state, command):
         """``[v, a_perp, (a_c_lat - a) / tau + w x a]`` as a CasADi expression.
 
@@ -252,14 +277,14 @@ class FirstOrderLag(_LateralResponse):
 class SecondOrderLag(_LateralResponse):
     """A vehicle whose lateral acceleration follows the command as a second-order system.
 
-    State ``[p (3), v (3), a (3), j (3)]``, ``j`` the rate of ``a`` in the flight frame; command
-    the NED acceleration. With ``a_c_lat``, ``w`` as in :class:`FirstOrderLag`, ``wn`` the
-    natural frequency and ``zeta`` the damping::
+    State ``[p (3), v (3), a (3), b (3)]``, ``b`` the rate of ``a`` in the flight frame divided
+    by ``wn`` (an acceleration [m/s^2]); command the NED acceleration. With ``a_c_lat``, ``w``
+    as in :class:`FirstOrderLag`, ``wn`` the natural frequency and ``zeta`` the damping::
 
         p_dot = v
         v_dot = a - (a . v) v / |v|**2
-        a_dot = j + w x a
-        j_dot = wn**2 (a_c_lat - a) - 2 zeta wn j + w x j
+        a_dot = wn b + w x a
+        b_dot = wn (a_c_lat - a) - 2 zeta wn b + w x b
 
     so that in the flight frame ``a_ddot = wn**2 (a_c_lat - a) - 2 zeta wn a_dot``.
 
@@ -298,6 +323,13 @@ class SecondOrderLag(_LateralResponse):
     For slow commands it is a delay: ``H(s) = wn**2 / (s**2 + 2 zeta wn s + wn**2)
     = exp(-(2 zeta / wn) s) + O(s**2 / wn**2)``, a lag of ``2 zeta / wn`` seconds.
 
+    Why ``b = a_dot / wn`` and not ``a_dot``: once the transient has died, ``b`` follows
+    ``(a_c_lat - a) / (2 zeta)`` and is of the size of the accelerations, whatever ``wn``. A
+    state ``a_dot`` would follow ``wn (a_c_lat - a) / (2 zeta)``, which multiplies the rounding
+    of ``a`` (1e-15 of it) by ``wn``: beyond the replay's absolute tolerance 1e-10 for ``wn``
+    above about 1e5 rad/s, where no step passes CVODES's error test (``CV_TOO_MUCH_WORK`` at
+    ``wn = 1e6``).
+
     Examples
     --------
     >>> import casadi as ca
@@ -306,8 +338,8 @@ class SecondOrderLag(_LateralResponse):
     >>> x0 = lag.initial_state([0, 0, 0], [30, 0, 0])
     >>> x, u = ca.SX.sym("x", 12), ca.SX.sym("u", 3)
     >>> f = ca.Function("f", [x, u], [lag.rhs(x, u)])
-    >>> (f(x0, [0, 18, 0]).full().ravel()[9:] + 0.0).tolist()  # wn**2 * 18
-    [0.0, 288.0, 0.0]
+    >>> (f(x0, [0, 18, 0]).full().ravel()[9:] + 0.0).tolist()  # b_dot = wn * 18
+    [0.0, 72.0, 0.0]
     """
 
     natural_frequency: float
@@ -328,13 +360,21 @@ class SecondOrderLag(_LateralResponse):
         of ``wn**2 / (s**2 + 2 zeta wn s + wn**2) = exp(-2 zeta s / wn) + O(s**2)``."""
         return 2.0 * self.damping / self.natural_frequency
 
+    @property
+    def fastest_time_constant(self) -> float:
+        """``1 / max |s|`` [s] over the roots of ``s**2 + 2 zeta wn s + wn**2``: ``1 / wn``
+        when ``zeta <= 1`` (complex or double roots of modulus ``wn``), else
+        ``1 / (wn (zeta + sqrt(zeta**2 - 1)))``, the faster real root."""
+        zeta = self.damping
+        return 1.0 / (self.natural_frequency * (zeta + math.sqrt(max(zeta * zeta - 1.0, 0.0))))
+
     def rhs(self, state, command):
         """The second-order response of the class notes, as a CasADi expression.
 
         Parameters
         ----------
         state : casadi.SX (12,)
-            ``[p, v, a, j]``.
+            ``[p, v, a, b]``.
         command : casadi.SX (3,)
             Commanded NED acceleration [m/s^2].
 
@@ -343,12 +383,12 @@ class SecondOrderLag(_LateralResponse):
         casadi.SX (12,)
             The state's rate.
         """
-        v, a, j = state[3:6], state[6:9], state[9:12]
+        v, a, b = state[3:6], state[6:9], state[9:12]
         wn, zeta = self.natural_frequency, self.damping
         v_dot = _perpendicular(a, v)
         w = _frame_rate(v, v_dot)
-        j_dot = wn**2 * (_perpendicular(command, v) - a) - 2 * zeta * wn * j + ca.cross(w, j)
-        return ca.vertcat(v, v_dot, j + ca.cross(w, a), j_dot)
+        b_dot = wn * (_perpendicular(command, v) - a) - 2 * zeta * wn * b + ca.cross(w, b)
+        return ca.vertcat(v, v_dot, wn * b + ca.cross(w, a), b_dot)
 
 
 @dataclass(frozen=True)
@@ -439,6 +479,12 @@ class JerkLimited(_LateralResponse):
     def lead(self) -> float:
         """The effective delay [s] while the jerk limit is idle: ``tau`` (a ramp at the limit
         delays a step of ``delta a`` by about ``delta a / (2 jerk_max)`` more)."""
+        return self.tau
+
+    @property
+    def fastest_time_constant(self) -> float:
+        """``tau`` [s]: below the limit the response is the lag's, eigenvalue ``-1 / tau``; at
+        the limit the rate is ``jerk_max`` along ``r``, whose derivative is smaller."""
         return self.tau
 
     def rhs(self, state, command):
@@ -532,6 +578,20 @@ class CoordinatedTurn(_LateralResponse):
     acceleration is ``g tan(phi(t))``. For small banks ``g tan(phi) ~ g phi`` follows the
     command through the first-order lag ``T``: a delay of ``T`` to first order.
 
+    Two limits the thesis's point mass does not have:
+
+    - *The load factor limits lift, not the lateral acceleration.* With ``load_factor_max =
+      n`` the steepest bank gives ``g tan(phi_max) = g sqrt(n**2 - 1)``
+      (:attr:`lateral_acceleration_max`): ``n = 5`` turns at ``g sqrt(24) = 4.90 g``, not 5 g.
+      The radius the tables size for ``a_max = 5 g`` asks for 5 g at its bound, so this
+      vehicle saturates its bank, flies a wider arc than planned and cuts into the sphere.
+      The vehicle that flies a lateral ``a_max`` has ``load_factor_max = sqrt(1 + (a_max /
+      g)**2)`` (5.10 for 5 g).
+    - *The turn is horizontal.* Only the command's part along the horizontal right of the
+      velocity is flown, so an avoidance in the vertical plane (Table 2) is not flown at all:
+      the vehicle holds its straight line into the obstacle, and the replay's status says
+      what that does to the flight (``Sphere_Violated`` or ``Collision``).
+
     Examples
     --------
     >>> import casadi as ca
@@ -577,9 +637,22 @@ class CoordinatedTurn(_LateralResponse):
         return self.roll_time_constant
 
     @property
+    def fastest_time_constant(self) -> float:
+        """The roll time constant [s]: the roll lag's eigenvalue is ``-1 / T`` (the turn, ``g
+        tan(phi) / V``, is slow)."""
+        return self.roll_time_constant
+
+    @property
     def bank_max(self) -> float:
         """The largest bank angle, ``acos(1 / load_factor_max)`` [rad] (pi/2 for inf)."""
         return math.acos(1.0 / self.load_factor_max)
+
+    @property
+    def lateral_acceleration_max(self) -> float:
+        """The largest steady lateral acceleration, ``g tan(bank_max) = g sqrt(n_max**2 - 1)``
+        [m/s^2] (inf for an unlimited load factor): 4.90 g for ``load_factor_max = 5``."""
+        n = self.load_factor_max
+        return math.inf if math.isinf(n) else self.g * math.sqrt(n * n - 1.0)
 
     def rhs(self, state, command):
         """The bank-to-turn dynamics of the class notes, as a CasADi expression.
@@ -678,6 +751,19 @@ class GravityPointMass:
     and kinetic energy this trades (``TrajectoryMetrics.potential_energy_peak`` and
     ``kinetic_energy_lost``).
 
+    *Gravity's normal component is cancelled for free.* The flown normal acceleration is the
+    command's, ``perp(a_c)``; the lift that also holds ``g cos(gamma)`` up against gravity is
+    not counted. The load the vehicle pulls is ``|perp(a_c) - perp(g)|``, ``g`` pointing down:
+    a "5 g" pull-up from level flight is 6 g of lift and a 5 g push-over 4 g, while the
+    replay's ``a_lat_peak`` and its ``A_Max_Exceeded`` check see 5 g; the energy metrics
+    (``|a_lat|**2``, Eq. 6.8) likewise leave out the 1 g that holds level flight. In the
+    horizontal plane the lift is ``sqrt(a_c**2 + g**2)`` (5.10 g for a 5 g turn). A vehicle
+    whose limit is on lift is given ``a_max`` less what it spends on gravity (4 g for a 5 g
+    airframe pulling up from level flight).
+
+    Its one time constant is the drag's on the speed, ``1 / (2 c V_trim)``
+    (``d(dV/dt)/dV = -2 c V``); gravity's exchange with the speed is slow (``V / g``).
+
     Examples
     --------
     >>> import casadi as ca
@@ -704,6 +790,19 @@ class GravityPointMass:
         object.__setattr__(self, "trim_speed", trim)
         object.__setattr__(self, "drag_coefficient", c)
         object.__setattr__(self, "g", g)
+
+    @property
+    def fastest_time_constant(self) -> float:
+        """The drag's time constant on the speed, ``1 / (2 c V_trim)`` [s] (inf without
+        drag; class notes)."""
+        c = self.drag_coefficient
+        return math.inf if c == 0 else 1.0 / (2.0 * c * self.trim_speed)
+
+    @property
+    def stiff(self) -> bool:
+        """Whether the replay integrates it as stiff: ``fastest_time_constant <
+        STIFF_TIME_CONSTANT`` (a drag of tens per metre; never in practice)."""
+        return self.fastest_time_constant < STIFF_TIME_CONSTANT
 
     def rhs(self, state, command):
         """``[v, perp(command) + (g v_down / V + c (V_trim**2 - V**2)) v / V]`` (CasADi).

@@ -18,6 +18,13 @@ Write a frozen dataclass with the attributes and methods of :class:`VehicleDynam
 the position in the first three states, and pass it to a guidance law that commands its
 kind of input (``ReactiveGuidance(scenario, dynamics=...)`` commands an acceleration). The
 tests fly a minimal such model through :func:`ccm_opt.sim.replay`.
+
+A model whose response is fast against the flight (a lag of milliseconds) makes the replay's
+ODE stiff. Such a model says so with a ``stiff`` attribute (True), and the replay integrates
+it with BDF and Newton iteration instead of the point mass's Adams method
+(:data:`~ccm_opt.sim.replay.DEFAULT_INTEGRATOR_OPTIONS`). The models of
+:mod:`~ccm_opt.sim.dynamics` declare ``stiff`` from their ``fastest_time_constant`` and
+:data:`STIFF_TIME_CONSTANT`; a model without the attribute is flown as not stiff.
 """
 
 from __future__ import annotations
@@ -35,7 +42,18 @@ from ..models.frames import flight_angles
 from ..models.geometry import G0
 from ..models.kinematics import angle_state_rhs, point_mass_rhs, velocity_ned
 
-__all__ = ["AnglePointMass", "PointMass", "Vehicle", "VehicleDynamics"]
+__all__ = ["STIFF_TIME_CONSTANT", "AnglePointMass", "PointMass", "Vehicle", "VehicleDynamics"]
+
+STIFF_TIME_CONSTANT = 0.02
+"""Fastest time constant [s] below which a dynamics model is stiff (its ``stiff`` attribute).
+
+CVODES's Adams method with functional iteration converges only on steps ``h`` with ``h
+|lambda|`` below about one (``lambda`` the Jacobian's largest eigenvalue, ``1 /
+fastest_time_constant``), while the replay's accuracy (``reltol = 1e-10``) asks for steps of
+some hundredths of a second on the thesis's flights (``r_sphere / V`` of one or two seconds).
+Below about 0.02 s the lag, not the flight, sets Adams's step and BDF with Newton iteration
+is the faster of the two (``python -m benchmarks --only dynamics`` prints both); above it
+Adams is, and the replay of those models stays as it was."""
 
 
 @runtime_checkable
@@ -50,6 +68,11 @@ class VehicleDynamics(Protocol):
         Length of the state; its first three entries are the NED position [m].
     command_size : int
         Length of the command ``u`` the guidance gives.
+
+    Notes
+    -----
+    Optional: ``stiff`` (bool), whether the replay integrates the model as a stiff ODE (module
+    notes); a model without it is not stiff.
     """
 
     name: str
@@ -81,6 +104,10 @@ class PointMass:
         6.
     command_size : int
         3 (the acceleration).
+    fastest_time_constant : float
+        inf: the acceleration is the command's, no response of its own.
+    stiff : bool
+        False: the replay integrates it with Adams's method.
 
     Examples
     --------
@@ -95,6 +122,8 @@ class PointMass:
     name: ClassVar[str] = "point_mass"
     state_size: ClassVar[int] = 6
     command_size: ClassVar[int] = 3
+    fastest_time_constant: ClassVar[float] = math.inf
+    stiff: ClassVar[bool] = False
 
     def rhs(self, state, command):
         """``[V, a]``: :data:`~ccm_opt.models.kinematics.point_mass_rhs`."""
@@ -126,6 +155,10 @@ class AnglePointMass:
         6.
     command_size : int
         2 (the elevation and heading rates).
+    fastest_time_constant : float
+        inf: the rates are the command's.
+    stiff : bool
+        False.
 
     Examples
     --------
@@ -140,6 +173,8 @@ class AnglePointMass:
     name: ClassVar[str] = "angle_point_mass"
     state_size: ClassVar[int] = 6
     command_size: ClassVar[int] = 2
+    fastest_time_constant: ClassVar[float] = math.inf
+    stiff: ClassVar[bool] = False
 
     def rhs(self, state, command):
         """:data:`~ccm_opt.models.kinematics.angle_state_rhs` (Eqs. 5.4-5.5)."""
