@@ -255,9 +255,22 @@ def within_limits(
     ccm_opt.errors.InvalidParameterError: dd=1e+300: must lie between 1e-50 and 1e+50 (SI units)
     """
     lo, hi = limits
-    mags = np.abs(np.atleast_1d(np.asarray(value if magnitude is None else magnitude, float)))
-    bad = (mags > hi) | ((mags < lo) & ~((mags == 0.0) & allow_zero))
-    if np.any(bad):
+    given = value if magnitude is None else magnitude
+    # plain floats for the common cases (a number, three of them): a scenario is checked on
+    # every replace(), and numpy's overhead on three numbers is most of the check's time
+    if isinstance(given, _REAL):
+        mags = (given,)
+    elif isinstance(given, tuple | list) and all(isinstance(x, _REAL) for x in given):
+        mags = given
+    else:
+        mags = np.asarray(given, dtype=float).ravel().tolist()
+    bad = False
+    for x in mags:
+        x = abs(x)
+        if x > hi or (x < lo and not (x == 0.0 and allow_zero)):
+            bad = True
+            break
+    if bad:
         bound = f"between {lo:g} and {hi:g}" if lo > 0 else f"at most {hi:g}"
         subject = f"{what} must" if what else "must"
         units = f"({source}, SI units)" if source else "(SI units)"

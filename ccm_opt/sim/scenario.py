@@ -620,20 +620,21 @@ def _check_solution(
 
 def _check_magnitudes(start, speed: float, dd: float, obstacles, velocity) -> None:
     """Every length and speed within :data:`~ccm_opt.optimize.radius.INPUT_RANGE` (positions
-    only bounded above, an obstacle's radius may be 0): the replay squares and divides them."""
-    limits, above = INPUT_RANGE, (0.0, INPUT_RANGE[1])
-    within = functools.partial(within_limits, source="INPUT_RANGE")
-    within("start", start, above)
-    within("velocity", velocity, limits, magnitude=speed, what=f"its speed {speed:g}")
-    within("detection_distance", dd, limits)
+    and an obstacle's velocity bounded only above, an obstacle's radius may be 0): the replay
+    squares and divides them."""
+    limits, above, source = INPUT_RANGE, (0.0, INPUT_RANGE[1]), "INPUT_RANGE"
+    within_limits("start", start, above, source=source)
+    within_limits("velocity", velocity, limits, magnitude=speed, what=f"its speed {speed:g}",
+                  source=source)  # fmt: skip
+    within_limits("detection_distance", dd, limits, source=source)
     for k, obstacle in enumerate(obstacles):
         name = "obstacle" if len(obstacles) == 1 else f"obstacles[{k}]"
-        within(f"{name}.radius", obstacle.radius, limits, allow_zero=True)
+        within_limits(f"{name}.radius", obstacle.radius, limits, allow_zero=True, source=source)
         # at t = 0: the center given, or the track's start
         center = tuple(np.asarray(obstacle.position(0.0), dtype=float).tolist())
-        within(f"{name}.center", center, above)
+        within_limits(f"{name}.center", center, above, source=source)
         motion = tuple(np.asarray(obstacle.velocity(0.0), dtype=float).tolist())
-        within(f"{name}.velocity", motion, above)
+        within_limits(f"{name}.velocity", motion, above, source=source)
 
 
 def _check_zone(r_sphere: float, dd: float, start, obstacle: Obstacle, index=None) -> None:
