@@ -13,7 +13,9 @@ from ccm_opt.sim.obstacles import is_moving
 from ccm_opt.studies.fields import (
     FIELD_COLUMNS,
     FIELD_KINDS,
+    MAX_FIELD_OBSTACLES,
     case_seed,
+    check_field_size,
     field_sensor,
     field_study,
     fly_field,
@@ -184,6 +186,23 @@ def test_bad_input_is_named(change, parameter):
     with pytest.raises(InvalidParameterError) as err:
         random_field(args.pop("density"), **args)
     assert err.value.parameter == parameter
+
+
+@pytest.mark.parametrize("density", [1e7, math.nextafter(1000.0 / 1.2, math.inf)])
+def test_a_field_above_the_size_limit_is_refused_before_any_draw(density):
+    # 1e7 per km^2 would be twelve million obstacles in the default corridor; the second is
+    # a unit above the limit's density (1000 / 1.2 km^2): both are refused at once, naming it
+    with pytest.raises(InvalidParameterError, match="MAX_FIELD_OBSTACLES") as err:
+        random_field(density)
+    assert err.value.parameter == "density"
+    with pytest.raises(InvalidParameterError, match="MAX_FIELD_OBSTACLES") as err:
+        ccm_opt.studies.sweeps.sweep_fields([1.0, density], seeds=2)
+    assert err.value.parameter == "density"
+
+
+def test_the_size_limit_admits_its_own_density():
+    assert check_field_size(MAX_FIELD_OBSTACLES / 1.2) == pytest.approx(MAX_FIELD_OBSTACLES)
+    assert check_field_size(0.0) == 0.0
 
 
 # ------------------------------------------------------------------------------ the row

@@ -36,9 +36,11 @@ __all__ = [
     "FIELD_COLUMNS",
     "FIELD_KINDS",
     "FIELD_PLANES",
+    "MAX_FIELD_OBSTACLES",
     "SENSOR_FIELD_OF_VIEW",
     "SENSOR_RATE",
     "case_seed",
+    "check_field_size",
     "field_sensor",
     "field_study",
     "fly_field",
@@ -51,6 +53,13 @@ velocity, or each moving with probability 1/2."""
 
 FIELD_PLANES = ("horizontal", "vertical")
 """The planes a field is drawn in (the clutter law flies these two)."""
+
+MAX_FIELD_OBSTACLES = 1000
+"""Most obstacles :func:`random_field` draws: the expected count ``density * length * width /
+1e6`` is checked against it before any draw, and so is the count drawn. A replay through a
+field keeps every obstacle's distance at every output sample (a few thousand samples times
+the obstacles, three times over for their centres), and a thousand spheres of the default
+50 m radius already cover the default corridor six times over."""
 
 SENSOR_FIELD_OF_VIEW = 120.0
 """Field of view [deg] of the sensor of a given range in :func:`field_study` and the field
@@ -180,7 +189,8 @@ def random_field(
         Before any draw: a negative or non-finite density, an unknown kind or plane,
         non-positive lengths or speed, ``length <= 2 dd``, ``r_sphere <= obstacle_radius``,
         ``dd <= r_sphere``, a bad ``intruder_speed`` or ``pop_up_fraction``, a seed that is
-        neither a non-negative integer nor a SeedSequence.
+        neither a non-negative integer nor a SeedSequence, and a density whose expected
+        count (or count drawn) exceeds :data:`MAX_FIELD_OBSTACLES`.
 
     Notes
     -----
@@ -245,8 +255,13 @@ def random_field(
         )  # fmt: skip
     root = _seed_sequence(seed)
 
-    expected = density * length * width / 1e6
+    expected = check_field_size(density, length, width)
     n = max(1, int(np.random.default_rng(root).poisson(expected)))
+    if n > MAX_FIELD_OBSTACLES:
+        raise InvalidParameterError(
+            "density", density, f"drew {n:,} obstacles, above the limit MAX_FIELD_OBSTACLES="
+            f"{MAX_FIELD_OBSTACLES:,}: lower the density or the corridor"
+        )  # fmt: skip
     points, motions, pops = (_stream(root, j) for j in range(3))
     tangent = np.array([1.0, 0.0, 0.0])
     side = np.array([0.0, 1.0, 0.0]) if plane == "horizontal" else np.array([0.0, 0.0, 1.0])
@@ -292,6 +307,46 @@ def random_field(
         vehicle=Vehicle(a_max=a_max),
         name=f"field-{kind}-d{density:g}-s{_seed_label(seed)}",
     )
+
+
+def check_field_size(density, length: float = 2000.0, width: float = 600.0) -> float:
+    """The expected obstacle count of a field, refused above :data:`MAX_FIELD_OBSTACLES`.
+
+    Parameters
+    ----------
+    density : float
+        Obstacles per km^2, finite and >= 0.
+    length, width : float, default 2000, 600
+        The corridor [m], > 0.
+
+    Returns
+    -------
+    float
+        ``density * length * width / 1e6``, the mean of the Poisson count.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``density``, when the expected count exceeds :data:`MAX_FIELD_OBSTACLES`
+        (before any draw or allocation), or the parameter that is not a finite number in
+        its range.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.fields import check_field_size
+    >>> check_field_size(5.0)
+    6.0
+    """
+    density = real_number("density", density, nonneg=True)
+    length = real_number("length", length, positive=True)
+    width = real_number("width", width, positive=True)
+    expected = density * length * width / 1e6
+    if expected > MAX_FIELD_OBSTACLES:
+        raise InvalidParameterError(
+            "density", density, f"expects {expected:.4g} obstacles in the {length:g} m x "
+            f"{width:g} m corridor, above the limit MAX_FIELD_OBSTACLES={MAX_FIELD_OBSTACLES:,}"
+        )  # fmt: skip
+    return expected
 
 
 def case_seed(base_seed, case) -> np.random.SeedSequence:

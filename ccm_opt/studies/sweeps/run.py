@@ -62,7 +62,14 @@ from ...models.objectives import OBJECTIVES
 from ...optimize.radius import IPOPT_DEFAULTS
 from ...optimize.results import status_categorical
 from ..experiment import check_case_options, mark_best
-from ..fields import FIELD_KINDS, SENSOR_FIELD_OF_VIEW, SENSOR_RATE, field_sensor, random_field
+from ..fields import (
+    FIELD_KINDS,
+    SENSOR_FIELD_OF_VIEW,
+    SENSOR_RATE,
+    check_field_size,
+    field_sensor,
+    random_field,
+)
 from .chunks import AXES, FIELD_AXES, STATUS_DETAIL, SweepSpec, chunk_rows
 from .executors import connect, execute
 from .store import check_store, open_store, read_store, write_chunk
@@ -706,9 +713,11 @@ def sweep_fields(
     axes = dict(zip(FIELD_AXES, values, strict=True))
     for r in axes["sensor_range"]:
         field_sensor(r)
-    # every option as random_field takes it, defaults included; its first field checks them
+    # every option as random_field takes it, defaults included; its first field checks them,
+    # after the densest field's expected size (a field too large to draw is refused at once)
     defaults = {k: p.default for k, p in inspect.signature(random_field).parameters.items()}
     given = {k: field_options.get(k, defaults[k]) for k in _FIELD_OPTIONS}
+    check_field_size(max(axes["density"]), given["length"], given["width"])
     random_field(axes["density"][0], kind=kind, seed=0, **given)
     recorded = {
         k: v if k == "plane" else float(v) for k, v in given.items() if k != "intruder_speed"
