@@ -163,7 +163,8 @@ def add_simulate_command(subparsers) -> None:
         "--keep-sphere",
         action="store_true",
         help="with --dynamics: plan on a sphere wider by the least margin (found by shooting "
-        "on the replay) with which the vehicle keeps r_sphere",
+        "on the replay) with which the vehicle keeps r_sphere (exit code 3 when a replay "
+        "stopped before its closest approach)",
     )
     p.add_argument("--plot", help="save the trajectory and time histories to this image")
     p.add_argument("--csv", help="save the samples to this CSV file")
@@ -373,8 +374,10 @@ def run_simulate(args) -> int:
         0 for a flight flown to its end, whatever its status (a collision is a result);
         3 for a flight that did not complete (``Integrator_Failed``, ``Guidance_Stalled``,
         ``Simulation_Incomplete``: :data:`~ccm_opt.cli._exit.INCOMPLETE`), said on standard
-        error after the output. Errors are raised as
-        :class:`~ccm_opt.errors.InvalidParameterError` (exit code 2 from ``ccm-opt``).
+        error after the output; with ``--keep-sphere``, 3 also when the replay of a margin
+        stopped before its closest approach (the keeping status, one of those codes).
+        Errors are raised as :class:`~ccm_opt.errors.InvalidParameterError` (exit code 2
+        from ``ccm-opt``).
 
     Raises
     ------
@@ -462,6 +465,8 @@ def run_simulate(args) -> int:
                 f"margin     {kept.margin:.6g} m planned beyond r_sphere ({kept.status}, "
                 f"least distance {kept.min_distance:.9g} m, {kept.iterations} replays)"
             )
+            if kept.detail:
+                print(f"           {kept.detail}")
     print(traj.events_dataframe().to_string(index=False))
     print(traj.metrics().to_series().to_string())
     if scenario.obstacle_count > 1:
@@ -499,8 +504,11 @@ def run_simulate(args) -> int:
         print("\nforms over directions of flight (Table 3's encounter, obstacle ahead)")
         rule = {} if transition == "heading" else {"transition": transition}
         print(comparison_text(compare_directions(base=base, dt=args.dt, **rule)))
-    code = flight_exit_code(traj.status)
+    status = traj.status
+    if getattr(args, "keep_sphere", False) and flight_exit_code(kept.status):
+        status = kept.status  # a margin's replay stopped before its closest approach
+    code = flight_exit_code(status)
     if code:
-        print(f"ccm-opt: the flight did not complete ({traj.status}): exit code {code}",
+        print(f"ccm-opt: the flight did not complete ({status}): exit code {code}",
               file=sys.stderr)  # fmt: skip
     return code

@@ -12,7 +12,10 @@ secant iteration on the margin drives that distance onto ``r_sphere``.
 The replay still judges the flight against ``r_sphere``: the margin only moves the plan. When
 no margin the vehicle can fly (the widened sphere must leave the three arcs a detection
 distance beyond it, and their accelerations within ``a_max``) keeps the sphere, the result says
-so, with the shortfall at the widest admissible plan.
+so, with the shortfall at the widest admissible plan. A replay that does not fly past its
+closest approach (the integrator failed, the replay stalled, or ``t_final`` came first)
+measures no least distance: the result then carries that replay's status, with no margin
+claimed.
 """
 
 from __future__ import annotations
@@ -29,11 +32,17 @@ from .obstacles import is_moving
 from .replay import simulate
 from .trajectory import Trajectory
 
-__all__ = ["KEEPING_STATUSES", "SphereKeeping", "flown_min_distance", "keep_sphere"]
+__all__ = ["KEEPING_STATUSES", "UNFINISHED", "SphereKeeping", "flown_min_distance", "keep_sphere"]
 
-KEEPING_STATUSES = ("ok", "Cannot_Keep_Sphere", "Not_Converged")
+UNFINISHED = ("Integrator_Failed", "Guidance_Stalled", "Simulation_Incomplete")
+"""The replay statuses (:data:`~ccm_opt.sim.trajectory.STATUSES`) of a flight that stopped
+before it showed its closest approach, so that its least distance is no measurement."""
+
+KEEPING_STATUSES = ("ok", "Cannot_Keep_Sphere", "Not_Converged", *UNFINISHED)
 """What :func:`keep_sphere` reports: the sphere kept to ``rtol``; no admissible margin keeps
-it (``shortfall`` says by how much); the iteration ran out of steps."""
+it (``shortfall`` says by how much); the iteration ran out of steps; or a code of
+:data:`UNFINISHED`, the replay of the margin tried last stopped before its closest approach
+(``detail`` says why; the least distance and the shortfall are NaN)."""
 
 _GIVE_UP = 1e-4  # of r_sphere: the margins of no use are bracketed this closely
 _SAMPLES_PER_RADIUS = 500  # output samples per r_sphere / V of flight, for the flown distance
@@ -46,22 +55,26 @@ class SphereKeeping:
     Attributes
     ----------
     margin : float
-        The planning margin [m] (0 when the vehicle keeps the sphere as planned).
+        The planning margin [m] (0 when the vehicle keeps the sphere as planned; for a status
+        of :data:`UNFINISHED`, the margin whose replay stopped).
     plan_radius : float
         ``r_sphere + margin`` [m], the sphere the law plans on.
     r_sphere : float
         The sphere kept [m].
     min_distance : float
         The least distance to the obstacle's centre the flight keeps [m]
-        (:func:`flown_min_distance`).
+        (:func:`flown_min_distance`); NaN when the replay stopped before its closest approach.
     shortfall : float
-        ``max(0, r_sphere - min_distance)`` [m]: 0 when kept (to ``rtol``).
+        ``max(0, r_sphere - min_distance)`` [m]: 0 when kept (to ``rtol``); NaN with
+        ``min_distance``.
     status : str
         One of :data:`KEEPING_STATUSES`.
     iterations : int
         Replays flown.
     trajectory : Trajectory
         The replay with ``margin`` (the widest admissible one when the sphere cannot be kept).
+    detail : str
+        Why the status is not ``"ok"`` ('' when it is).
     """
 
     margin: float
@@ -72,6 +85,7 @@ class SphereKeeping:
     status: str
     iterations: int
     trajectory: Trajectory
+    detail: str = ""
 
     @property
     def kept(self) -> bool:
@@ -79,10 +93,10 @@ class SphereKeeping:
         return self.status == "ok"
 
     def to_dict(self) -> dict:
-        """The numbers and the status (not the trajectory)."""
+        """The numbers, the status and its detail (not the trajectory)."""
         return {k: getattr(self, k) for k in ("margin", "plan_radius", "r_sphere",
                                               "min_distance", "shortfall", "status",
-                                              "iterations")}  # fmt: skip
+                                              "iterations", "detail")}  # fmt: skip
 
     def __repr__(self) -> str:
         return (f"SphereKeeping(margin={self.margin:.6g} m, min_distance="
@@ -138,6 +152,27 @@ def flown_min_distance(trajectory: Trajectory) -> float:
     return float(d[k])
 
 
+def _unfinished(trajectory: Trajectory) -> str | None:
+    """The code of :data:`UNFINISHED` that says why a replay shows no closest approach, or None.
+
+    Notes
+    -----
+    The replay's own status says when the integrator failed or the replay stalled (they
+    outrank every verdict). ``Simulation_Incomplete`` ranks below ``Sphere_Violated``, so
+    the flight is read too: a maneuver planned (a plan that needs one and has its laws) must
+    have ended (:attr:`TrajectoryMetrics.maneuver_complete`), and a flight without one must
+    have passed its least distance (the distance least at a sample before the last: still
+    closing at the end is no closest approach).
+    """
+    if trajectory.status in UNFINISHED:
+        return trajectory.status
+    plan = trajectory.plan
+    if plan is not None and plan.needed and plan.feasible:
+        return None if trajectory._checks.maneuver_complete else "Simulation_Incomplete"
+    d = trajectory.obstacle_distances[:, 0]
+    return "Simulation_Incomplete" if int(np.argmin(d)) == len(d) - 1 else None
+
+
 def keep_sphere(
     scenario,
     maneuver: str = "curvature",
@@ -176,7 +211,9 @@ def keep_sphere(
     Returns
     -------
     SphereKeeping
-        The margin, the distance kept, the shortfall and the status; the replay flown.
+        The margin, the distance kept, the shortfall and the status; the replay flown. A
+        replay that stops before its closest approach ends the search with its status (a
+        code of :data:`UNFINISHED`, ``kept`` False): a result, not an exception.
 
     Raises
     ------
@@ -230,9 +267,11 @@ def keep_sphere(
     simulate_options.setdefault("dt", radius / (_SAMPLES_PER_RADIUS * scenario.speed))
     a_max = scenario.vehicle.a_max
     flights: dict[float, tuple[float, Trajectory, bool]] = {}
+    stopped: list[float] = []  # the margin whose replay stopped before its closest approach
 
     def fly(margin: float) -> tuple[float, Trajectory, bool]:
-        """``d(margin)``, the replay, and whether the margin is admissible."""
+        """``d(margin)``, the replay, and whether the margin is admissible (NaN, and not
+        admissible, for a replay that stopped before its closest approach)."""
         if margin not in flights:
             law = ReactiveGuidance(scenario, maneuver, dynamics, transition, anticipate, margin)
             traj = simulate(scenario, maneuver, guidance=law, **simulate_options)
@@ -246,18 +285,37 @@ def keep_sphere(
                     and np.nanmax(plan.a_lat) <= a_max * (1 + 1e-9)
                 )
             )
-            flights[margin] = (flown_min_distance(traj), traj, arcs)
+            if _unfinished(traj):
+                stopped.append(margin)
+                flights[margin] = (math.nan, traj, False)
+            else:
+                flights[margin] = (flown_min_distance(traj), traj, arcs)
         return flights[margin]
 
     def result(margin: float, status: str) -> SphereKeeping:
         d, traj, _ = flights[margin]
+        detail = ""
+        if status in UNFINISHED:
+            detail = (f"the replay planned {margin:.6g} m beyond r_sphere stopped before its "
+                      f"closest approach ({traj.status}: {traj.detail})")  # fmt: skip
+        elif status == "Cannot_Keep_Sphere":
+            detail = (f"no admissible margin keeps r_sphere {radius:g} m: {d:.9g} m kept at "
+                      f"the widest, {margin:.6g} m")  # fmt: skip
+        elif status == "Not_Converged":
+            detail = f"{len(flights)} replays (max_iter) without reaching rtol={rtol:g}"
+        short = radius - d
         return SphereKeeping(
             margin=margin, plan_radius=radius + margin, r_sphere=radius, min_distance=d,
-            shortfall=max(0.0, radius - d), status=status, iterations=len(flights),
-            trajectory=traj,
+            shortfall=short if math.isnan(short) else max(0.0, short), status=status,
+            iterations=len(flights), trajectory=traj, detail=detail,
         )  # fmt: skip
 
+    def stop(margin: float) -> SphereKeeping:
+        return result(margin, _unfinished(flights[margin][1]))
+
     d0, _, arcs0 = fly(0.0)
+    if stopped:
+        return stop(0.0)
     if d0 >= radius * (1 - rtol):
         return result(0.0, "ok")  # kept as planned
     if not arcs0:  # the plan is beyond the limits already: a wider one is further
@@ -271,6 +329,8 @@ def keep_sphere(
             top = min(hi, bad)
             trial = 0.5 * (lo + top) if math.isfinite(top) else 2 * max(trial, lo, rtol * radius)
         d, _, arcs = fly(trial)
+        if stopped:
+            return stop(trial)
         f = d - radius
         if arcs and abs(f) <= rtol * radius:
             return result(trial, "ok")
