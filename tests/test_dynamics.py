@@ -324,3 +324,153 @@ def test_a_vanishing_lag_converges_to_the_ideal_point_mass():
     assert errors[0] < 0.1
     for big, small in zip(errors[1:], errors[:-1], strict=True):
         assert big / small == pytest.approx(10.0, rel=0.1)
+
+
+# ------------------------------------------------------------------ stiffness
+def _rhs_jacobian(model, x0):
+    """The Jacobian of the model's right-hand side at ``x0`` under no command."""
+    x = ca.SX.sym("x", model.state_size)
+    jac = ca.Function("rhs_jacobian", [x], [ca.jacobian(model.rhs(x, ca.DM.zeros(3)), x)])
+    return jac(x0).full()
+
+
+@pytest.mark.parametrize(
+    ("model", "expected"),
+    [
+        (FirstOrderLag(0.3), 0.3),
+        (SecondOrderLag(4.0, 0.5), 0.25),
+        (SecondOrderLag(4.0, 1.0), 0.25),
+        (SecondOrderLag(4.0, 2.0), 1.0 / (4.0 * (2.0 + math.sqrt(3.0)))),
+        (JerkLimited(30.0, 0.2), 0.2),
+        (CoordinatedTurn(1.0, roll_time_constant=0.1), 0.1),
+        (ccm_opt.GravityPointMass(30.0, 0.01), 1.0 / (2 * 0.01 * 30.0)),
+    ],
+    ids=lambda p: getattr(p, "name", ""),
+)
+def test_the_declared_time_constant_is_the_jacobians(model, expected):
+    assert model.fastest_time_constant == pytest.approx(expected, rel=1e-12)
+    x0 = model.initial_state([0.0, 0.0, -100.0], [V, 0.0, 0.0])  # steady at trim speed
+    eig = np.linalg.eigvals(_rhs_jacobian(model, x0))
+    assert np.max(np.abs(eig)) * model.fastest_time_constant == pytest.approx(1.0, rel=1e-9)
+
+
+def test_the_point_masses_are_not_stiff_and_keep_adams():
+    from ccm_opt.sim.replay import DEFAULT_INTEGRATOR_OPTIONS
+    from ccm_opt.sim.vehicles import AnglePointMass, PointMass
+
+    for model in (PointMass(), AnglePointMass(), ccm_opt.GravityPointMass(V)):
+        assert model.fastest_time_constant == math.inf and model.stiff is False
+    traj = ccm_opt.simulate(ccm_opt.thesis.scenario(1))
+    assert traj.integrator_options == DEFAULT_INTEGRATOR_OPTIONS["cvodes"]
+    assert traj.integrator_options["linear_multistep_method"] == "adams"
+    assert traj.integrator_options["nonlinear_solver_iteration"] == "functional"
+
+
+@pytest.mark.parametrize(
+    ("model", "stiff"),
+    [(FirstOrderLag(0.05), False), (FirstOrderLag(0.01), True), (SecondOrderLag(20.0, 0.7), False),
+     (SecondOrderLag(100.0, 0.7), True), (JerkLimited(200.0, 0.05), False),
+     (CoordinatedTurn(3.0), False), (CoordinatedTurn(3.0, roll_time_constant=1e-3), True)],
+    ids=repr,
+)  # fmt: skip
+def test_the_replay_picks_bdf_for_a_stiff_model_only(model, stiff):
+    from ccm_opt.sim.vehicles import STIFF_TIME_CONSTANT
+
+    assert model.stiff is stiff
+    assert stiff == (model.fastest_time_constant < STIFF_TIME_CONSTANT)
+    s = ccm_opt.thesis.scenario(1)
+    traj = ccm_opt.simulate(s, guidance=ccm_opt.ReactiveGuidance(s, dynamics=model))
+    options = traj.integrator_options
+    assert options["linear_multistep_method"] == ("bdf" if stiff else "adams")
+    assert options["nonlinear_solver_iteration"] == ("newton" if stiff else "functional")
+    assert options["abstol"] == options["reltol"] == 1e-10  # the same accuracy either way
+    given = ccm_opt.simulate(s, guidance=ccm_opt.ReactiveGuidance(s, dynamics=model),
+                             linear_multistep_method="adams")  # fmt: skip
+    assert given.integrator_options["linear_multistep_method"] == "adams"  # the user's win
+
+
+STIFF = [FirstOrderLag(1e-6), SecondOrderLag(1e6, 0.7), JerkLimited(1e9, 1e-6)]
+
+
+@pytest.mark.parametrize("model", STIFF, ids=repr)
+def test_a_microsecond_lag_flies_as_the_point_mass_does(model):
+    # Adams with functional iteration ran out of steps on each (CV_TOO_MUCH_WORK)
+    s = ccm_opt.thesis.scenario(1)
+    ideal = ccm_opt.simulate(s)
+    traj = ccm_opt.simulate(s, guidance=ccm_opt.ReactiveGuidance(s, dynamics=model))
+    assert traj.status not in ("Integrator_Failed", "Guidance_Stalled"), traj.detail
+    assert len(traj.events) == len(ideal.events) == 4
+    assert traj.integrator_calls <= ideal.integrator_calls + 2
+    # the loss is V lead sin(chi1) <= V lead to first order (ccm_opt.models.lag)
+    loss = ideal.metrics().min_distance - traj.metrics().min_distance
+    assert -1e-7 < loss <= s.speed * model.lead * (1 + 1e-3) + 1e-7
+
+
+def test_lags_down_to_a_microsecond_converge_at_order_tau():
+    scenario = ccm_opt.thesis.scenario(1)
+    ideal = ccm_opt.simulate(scenario)
+    t = np.linspace(0.0, ideal.t[-1], 4001)
+    reference = _positions(ideal, t)
+    errors = []
+    for tau in (1e-6, 1e-5, 1e-4):
+        guidance = ccm_opt.ReactiveGuidance(scenario, dynamics=FirstOrderLag(tau))
+        traj = ccm_opt.simulate(scenario, guidance=guidance)
+        errors.append(np.max(np.linalg.norm(_positions(traj, t) - reference, axis=1)))
+    for big, small in zip(errors[1:], errors[:-1], strict=True):
+        assert big / small == pytest.approx(10.0, rel=0.1)
+
+
+def test_bdf_and_adams_fly_a_stiff_lag_alike():
+    s = ccm_opt.thesis.scenario(1)
+    law = ccm_opt.ReactiveGuidance(s, dynamics=FirstOrderLag(0.01))
+    bdf = ccm_opt.simulate(s, guidance=law)
+    law = ccm_opt.ReactiveGuidance(s, dynamics=FirstOrderLag(0.01))
+    adams = ccm_opt.simulate(s, guidance=law, linear_multistep_method="adams",
+                             nonlinear_solver_iteration="functional")  # fmt: skip
+    assert bdf.integrator_options["linear_multistep_method"] == "bdf"
+    assert [e.name for e in bdf.events] == [e.name for e in adams.events]
+    for a, b in zip(bdf.events, adams.events, strict=True):
+        assert a.time == pytest.approx(b.time, abs=1e-7)
+    assert bdf.metrics().min_distance == pytest.approx(adams.metrics().min_distance, abs=1e-6)
+    np.testing.assert_allclose(bdf.position[-1], adams.position[-1], atol=1e-5)
+
+
+def test_an_integrator_failure_is_in_the_detail_and_never_on_stderr(capfd):
+    import sys
+
+    s = ccm_opt.thesis.scenario(1)
+    law = ccm_opt.ReactiveGuidance(s, dynamics=FirstOrderLag(1e-6))
+    stream = sys.stderr
+    # the point mass's Adams forced onto a microsecond lag: CVODES runs out of steps
+    traj = ccm_opt.simulate(s, guidance=law, linear_multistep_method="adams",
+                            nonlinear_solver_iteration="functional")  # fmt: skip
+    assert traj.status == "Integrator_Failed"
+    assert "CV_TOO_MUCH_WORK" in traj.detail
+    assert "mxstep steps taken before reaching tout" in traj.detail  # SUNDIALS's message
+    assert "Input 0 (x0)" in traj.detail  # and CasADi's dump of the failed call
+    assert sys.stderr is stream
+    assert capfd.readouterr().err == ""
+
+
+def test_a_bank_to_turn_vehicle_flies_g_sqrt_n2_minus_1_at_most():
+    turn = CoordinatedTurn(math.inf, load_factor_max=5.0)
+    assert turn.lateral_acceleration_max == pytest.approx(G0 * math.sqrt(24.0), rel=1e-15)
+    assert turn.lateral_acceleration_max < 5 * G0  # 4.90 g: the tables' 5 g is not flown
+    omega = [0.0, 0.0, 5 * G0 / V]  # a 5 g command
+    _, x = fly(turn, omega, t_end=6.0, n=60)
+    along, _ = lateral(turn, x)
+    assert along[-1] == pytest.approx(G0 * math.sqrt(24.0), rel=1e-7)  # TOL, over 30 T
+    enough = CoordinatedTurn(math.inf, load_factor_max=math.sqrt(26.0))
+    _, x = fly(enough, omega, t_end=6.0, n=60)
+    assert lateral(enough, x)[0][-1] == pytest.approx(5 * G0, rel=1e-7)
+
+
+def test_a_bank_to_turn_vehicle_does_not_fly_a_vertical_avoidance():
+    s = ccm_opt.thesis.scenario(2)  # Table 2: the vertical plane
+    traj = ccm_opt.simulate(s, guidance=ccm_opt.ReactiveGuidance(s, dynamics=CoordinatedTurn(3.0)))
+    assert s.plane == "vertical"
+    assert traj.status in ("Collision", "Sphere_Violated")
+    # it holds its line: the turn is about down, and the command has no horizontal part
+    rel = traj.position - np.asarray(s.start)
+    along = np.asarray(s.velocity) / s.speed
+    assert np.max(np.linalg.norm(rel - np.outer(rel @ along, along), axis=1)) < 1e-6

@@ -366,7 +366,8 @@ class SecondOrderLag(_LateralResponse):
         when ``zeta <= 1`` (complex or double roots of modulus ``wn``), else
         ``1 / (wn (zeta + sqrt(zeta**2 - 1)))``, the faster real root."""
         zeta = self.damping
-        return 1.0 / (self.natural_frequency * (zeta + math.sqrt(max(zeta * zeta - 1.0, 0.0))))
+        fastest = 1.0 if zeta <= 1.0 else zeta + math.sqrt(zeta * zeta - 1.0)
+        return 1.0 / (self.natural_frequency * fastest)
 
     def rhs(self, state, command):
         """The second-order response of the class notes, as a CasADi expression.

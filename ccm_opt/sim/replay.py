@@ -913,8 +913,8 @@ def simulate(
         implementation of :class:`~ccm_opt.sim.guidance.base.Guidance`, built for this
         scenario with its radius resolved); ``form`` then only labels the result.
     max_samples : int, default :data:`MAX_SAMPLES`
-        Most output samples (``t_final / dt + 1``) the replay may make, checked before any
-        work.
+        Most output samples (``t_final / dt + 1``) the replay may make, and most updates of a
+        rated sensor (``t_final * sensor.rate + 1``), checked before any work.
     transition : {"heading", "distance"}, default "heading"
         How region 3 ends, one of Sec. 5.1's two transition rules
         (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`): ``"heading"``, the commanded heading
@@ -1030,7 +1030,7 @@ def simulate(
             "sensor", sensor, "the thesis form (Eqs. 5.1-5.5) flies the perfect sensor only"
         )
     if t_final is not None:
-        _check_samples(t_final, dt, rate, max_samples, default=False)
+        _check_samples(t_final, dt, rate, max_samples, default=False, sensor=sensor)
     scenario = resolve_radius(scenario)
     if guidance is None:
         guidance = _guidance(scenario, maneuver, form, elevation_band, settle_tol, transition)
@@ -1040,7 +1040,7 @@ def simulate(
         transition = getattr(guidance, "transition", transition)
     if t_final is None:
         t_final = default_t_final(scenario)
-        _check_samples(t_final, dt, rate, max_samples, default=True)
+        _check_samples(t_final, dt, rate, max_samples, default=True, sensor=sensor)
     every = 0
     if rate is not None:
         every = max(1, round(1.0 / (rate * dt)))
@@ -1292,17 +1292,27 @@ def _judge_field(traj: Trajectory, guidance, failed: bool, t_final: float) -> li
     return found
 
 
-def _check_samples(t_final, dt, rate, max_samples, default: bool) -> None:
-    """Refuse a replay whose output grid exceeds ``max_samples``, before any allocation."""
+def _check_samples(t_final, dt, rate, max_samples, default: bool, sensor=None) -> None:
+    """Refuse a replay whose output grid, or whose sensor's updates (``t_final * rate + 1``,
+    each asked at its own state), exceed ``max_samples``, before any allocation."""
     step = dt if rate is None else 1.0 / (rate * max(1, round(1.0 / (rate * dt))))
     samples = t_final / step + 1
+    which = " (the default, 2 t_cpa + 2 dd / V)" if default else ""
     if samples > max_samples:
-        which = " (the default, 2 t_cpa + 2 dd / V)" if default else ""
         raise InvalidParameterError(
             "t_final",
             t_final,
             f"needs {samples:.4g} output samples{which} at dt={step:g} s, above the limit "
             f"max_samples={max_samples:,}; raise dt or max_samples",
+        )
+    sensor_rate = None if sensor is None else sensor.rate
+    if sensor_rate is not None and t_final * sensor_rate + 1 > max_samples:
+        raise InvalidParameterError(
+            "sensor.rate",
+            sensor_rate,
+            f"makes {t_final * sensor_rate + 1:.4g} sensor updates in t_final={t_final:g} s"
+            f"{which}, above the limit max_samples={max_samples:,}; lower the rate or raise "
+            "max_samples",
         )
 
 
