@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ccm_opt import Obstacle, Scenario, Vehicle
+from ccm_opt import Obstacle, Scenario, Sensor, Vehicle
 from ccm_opt.cli.simulate import add_simulate_command
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.models.geometry import G0, energy_integral, maneuver, sharp_maneuver
@@ -326,28 +326,31 @@ def test_a_start_on_a_rotated_detection_sphere_is_detected():
     assert traj.metrics().min_distance == pytest.approx(s.r_sphere, abs=1e-5)
 
 
-def test_chords_measured_near_the_obstacle_only_decide_as_every_chord():
-    # the collision test reads only chords that can come within the limit: on random
-    # polylines past a point it decides as the least distance over every chord does
+def test_the_pruned_search_between_samples_decides_as_every_step_densely():
+    # the collision test searches only the steps whose relative chord can come within the
+    # limit; on random paths past a point it decides as the least distance of an
+    # independent cubic Hermite interpolant (scipy's), sampled densely on every step, does
     import dataclasses
+
+    from scipy.interpolate import CubicHermiteSpline
 
     rng = np.random.default_rng(21)
     traj = simulate(thesis_scenario(1))
     for trial in range(40):
         n = int(rng.integers(2, 60))
+        t = np.cumsum(rng.uniform(0.2, 1.0, n))
         pos = np.cumsum(rng.normal(0.0, rng.uniform(1, 30), (n, 3)), axis=0)
-        center = pos[rng.integers(n)] + rng.normal(0.0, 20.0, 3)
-        fake = dataclasses.replace(traj, t=np.arange(n, dtype=float), position=pos,
-                                   velocity=np.ones((n, 3)), region=np.zeros(n, int),
+        vel = np.gradient(pos, t, axis=0) + rng.normal(0.0, 1.0, (n, 3))
+        fake = dataclasses.replace(traj, t=t, position=pos, velocity=vel, region=np.zeros(n, int),
                                    turn_rate=np.zeros((n, 3)))  # fmt: skip
-        centers = np.tile(center, (n, 1))
-        # every chord, by the exact point-segment distance
-        a, b = pos[:-1], pos[1:]
-        u = np.clip(np.einsum("ij,ij->i", center - a, b - a)
-                    / np.einsum("ij,ij->i", b - a, b - a), 0, 1)  # fmt: skip
-        least = np.min(np.linalg.norm(a + u[:, None] * (b - a) - center, axis=1))
-        for limit in (0.5 * least, least * (1 - 1e-9), least * (1 + 1e-9), 2 * least):
-            got = fake._chords_within(centers, np.linalg.norm(pos - center, axis=1), limit)
+        center = pos[rng.integers(n)] + rng.normal(0.0, 20.0, 3)
+        obstacle = Obstacle(center)
+        dense = np.linspace(t[0], t[-1], 4000 * (n - 1) + 1)
+        path = CubicHermiteSpline(t, pos, vel)(dense)
+        least = float(np.linalg.norm(path - center, axis=1).min())
+        distance = np.linalg.norm(pos - center, axis=1)
+        for limit in (0.5 * least, least * (1 - 1e-3), least * (1 + 1e-3), 2 * least):
+            got = fake._passes_within(obstacle, np.tile(center, (n, 1)), distance, limit)
             assert got == (least < limit), (trial, limit)
 
 
@@ -380,3 +383,28 @@ def test_a_guidance_loop_that_never_samples_a_closing_obstacle_misses_it():
     traj = simulate(s, guidance_rate=0.5)
     assert traj.status == "Detection_Missed", traj.detail
     assert "closed on the obstacle within dd=75 m" in traj.detail
+
+
+def test_a_sphere_closer_to_the_obstacle_than_the_contact_tolerance_is_kept_not_hit():
+    # r_sphere 50.0000001 m around an obstacle of 50 m: the allowance CONTACT_TOL r_sphere
+    # (5e-5 m) is wider than the gap (1e-7 m), and the chords of region 2 cut 2e-4 m inside
+    # the arc; the flight on the sphere neither enters nor touches the obstacle
+    t1 = thesis_scenario(1)
+    s = Scenario(t1.start, t1.velocity, Obstacle(t1.obstacle.center, 50.0), 50.0000001,
+                 t1.detection_distance)  # fmt: skip
+    traj = simulate(s)
+    m = traj.metrics()
+    assert m.separation > 0.0 and not m.collision
+    assert traj.status == "ok", traj.detail
+
+
+def test_a_rated_sensor_with_more_updates_than_max_samples_is_refused_before_flying():
+    with pytest.raises(InvalidParameterError, match="sensor updates") as err:
+        simulate(thesis_scenario(1), sensor=Sensor(150.0, 360.0, 1e9))
+    assert err.value.parameter == "sensor.rate" and err.value.value == 1e9
+    # 200 Hz over 10 s: 2001 updates, against 1001 output samples at dt = 0.01 s
+    with pytest.raises(InvalidParameterError, match="sensor updates"):
+        simulate(thesis_scenario(1), sensor=Sensor(150.0, 360.0, 200.0), t_final=10.0,
+                 max_samples=2000)  # fmt: skip
+    assert simulate(thesis_scenario(1), sensor=Sensor(150.0, 360.0, 200.0), t_final=10.0,
+                    max_samples=2001).status  # fmt: skip

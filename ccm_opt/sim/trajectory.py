@@ -200,8 +200,9 @@ class TrajectoryMetrics:
     final_heading_error : float
         Angle between the last velocity and the commanded direction [rad].
     collision : bool
-        Whether the flown path, its samples joined by chords, comes within the obstacle's
-        physical radius (plus :data:`CONTACT_TOL` of ``r_sphere``) of its center.
+        Whether the flown path, its samples joined by chords (in the motion relative to the
+        obstacle), comes within the obstacle's physical radius of its center, plus
+        :data:`CONTACT_TOL` of ``r_sphere`` (at most half the gap between the two).
     separation : float
         Least distance from the path to the physical obstacle's surface [m], against the
         obstacle where it is, between samples too (the path interpolated by cubic Hermite
@@ -580,80 +581,34 @@ class FlightPath:
         on_line = np.outer(rel @ tangent, tangent)  # the line's point abeam of each sample
         return float(np.max(on_line[:, 2] - rel[:, 2], initial=0.0))
 
-    def _collides(self) -> bool:
-        """Whether the chords between samples come within any obstacle's physical radius."""
+    def _contact_limit(self, radius: float) -> float:
+        """The distance from an obstacle's centre within which the path touches it [m].
+
+        Its physical radius plus ``CONTACT_TOL * r_sphere``, the allowance capped at half the
+        gap between the avoidance sphere and the obstacle: a gap narrower than the
+        allowance (``r_sphere`` 50.0000001 m around an obstacle of 50 m) would otherwise
+        judge a flight on the sphere a collision. Where the path keeps the obstacle itself
+        (no gap, the optimal path's clearance), the allowance is the plain one.
+        """
         r_sphere = self.scenario.r_sphere
         scale = r_sphere if isinstance(r_sphere, float) else self.clearance_radius
+        allowance = CONTACT_TOL * scale
+        if scale > radius:
+            allowance = min(allowance, 0.5 * (scale - radius))
+        return radius + allowance
+
+    def _collides(self) -> bool:
+        """Whether the path, between samples too, comes within any obstacle's contact limit
+        (:meth:`_contact_limit`, :meth:`_passes_within`)."""
         if self.scenario.obstacle is not None:
-            limit = self.scenario.obstacle.radius + CONTACT_TOL * scale
-            return self._chords_within(self._centers, self.obstacle_distance, limit)
-        # a chord comes no closer than its nearer end less half its length: only obstacles
-        # the samples come that close to need the chords
-        half = 0.5 * float(np.sqrt(np.max(np.sum(np.diff(self.position, axis=0) ** 2, axis=1),
-                                          initial=0.0)))  # fmt: skip
-        nearest = self.obstacle_distances.min(axis=0)
+            ob = self.scenario.obstacle
+            limit = self._contact_limit(ob.radius)
+            return self._passes_within(ob, self._centers, self.obstacle_distance, limit)
+        centers, dist = self._all_centers, self.obstacle_distances
         return any(
-            self._chords_within(
-                self._all_centers[:, j],
-                self.obstacle_distances[:, j],
-                ob.radius + CONTACT_TOL * scale,
-            )
+            self._passes_within(ob, centers[:, j], dist[:, j], self._contact_limit(ob.radius))
             for j, ob in enumerate(self.scenario.obstacles)
-            if nearest[j] - half < ob.radius + CONTACT_TOL * scale
         )
-
-    def _least_distance(self, obstacle, distance) -> tuple[float, float]:
-        """The least distance to ``obstacle``'s centre between samples too, and its time.
-
-        Parameters
-        ----------
-        obstacle : Obstacle
-            One of the scenario's obstacles.
-        distance : ndarray, shape (N,)
-            The samples' distances to it (a column of :attr:`obstacle_distances`).
-
-        Returns
-        -------
-        least, time : float
-            ``min_t |p(t) - c(t)|`` [m] and where it is [s].
-
-        Notes
-        -----
-        Between samples ``k`` and ``k + 1`` (``h = t_{k+1} - t_k``) the vehicle's position is
-        the cubic Hermite interpolant of the samples' positions and velocities,
-        ``p(s) = h00 p_k + h10 h v_k + h01 p_{k+1} + h11 h v_{k+1}`` with
-        ``h00 = 2s^3 - 3s^2 + 1``, ``h10 = s^3 - 2s^2 + s``, ``h01 = -2s^3 + 3s^2``,
-        ``h11 = s^3 - s^2`` (error ``O(h^4)``); the centre is the motion model's own
-        ``c(t_k + s h)``. The distance is smooth near its least value, and the relative
-        motion is locally close to straight (whose distance is convex), so the least lies on
-        one of the two steps beside the least sample: each is searched by zooming on a grid
-        of 33 points eight times (to ``32^-8`` of the step), and the smaller of the result
-        and the least sample is kept. The least sample alone is within ``O(h^2)`` of the
-        true value, and misses a fast pass between two samples altogether.
-        """
-        j = int(np.argmin(distance))
-        least, when = float(distance[j]), float(self.t[j])
-        for a in (j - 1, j):
-            b = a + 1
-            if a < 0 or b >= len(self.t) or not self.t[b] > self.t[a]:
-                continue
-            h = float(self.t[b] - self.t[a])
-            p0, p1 = self.position[a], self.position[b]
-            m0, m1 = h * self.velocity[a], h * self.velocity[b]
-            lo, hi = 0.0, 1.0
-            for _ in range(8):
-                s = np.linspace(lo, hi, 33)
-                s2, s3 = s * s, s * s * s
-                p = (np.outer(2 * s3 - 3 * s2 + 1, p0) + np.outer(s3 - 2 * s2 + s, m0)
-                     + np.outer(3 * s2 - 2 * s3, p1) + np.outer(s3 - s2, m1))  # fmt: skip
-                gap = p - obstacle.position(self.t[a] + s * h)
-                d = np.sqrt(np.einsum("ij,ij->i", gap, gap))
-                i = int(np.argmin(d))
-                if d[i] < least:
-                    least, when = float(d[i]), float(self.t[a] + s[i] * h)
-                step = (hi - lo) / 32
-                lo, hi = max(lo, s[i] - step), min(hi, s[i] + step)
-        return least, when
 
     def _separation(self) -> float:
         """Least distance from the path, between samples too, to any obstacle's surface [m].
@@ -681,20 +636,93 @@ class FlightPath:
             best = min(best, self._least_distance(obstacles[k], dist[:, k])[0] - radii[k])
         return float(best)
 
-    def _chords_within(self, center, distance, limit: float) -> bool:
-        """Whether the motion relative to the obstacle, between samples, comes within ``limit``.
+    def _between(self, position, steps) -> tuple[np.ndarray, np.ndarray]:
+        """The least distance to a moving point on each of the given steps, and where.
 
-        Over a chord both motions are known: the vehicle's from one sample to the next, the
-        obstacle's centre from where it is at the first sample to where it is at the second
-        (``center``, per sample; ``distance``, the samples' distances to it). The relative
-        position ``r(s) = r_0 + s (r_1 - r_0)``, ``s`` in [0, 1], is closest at
-        ``s* = clip(-r_0 . (r_1 - r_0) / |r_1 - r_0|^2, 0, 1)``: the exact least distance of
-        the relative chord, so a pass through the centre of an obstacle (static, or a fast
-        intruder that crosses the path between two samples) is found. Every point of a chord
-        lies within its length ``|r_1 - r_0|`` of its first point, so a chord that starts
-        farther than ``limit`` plus its length (and a rounding allowance) cannot come within
-        ``limit``: only the others are measured, the same answer as measuring every chord.
-        For an obstacle at rest the relative chord is the vehicle's own.
+        Parameters
+        ----------
+        position : callable
+            The point's position at times of any shape, ``t.shape + (3,)`` [m] (an
+            obstacle's :meth:`~ccm_opt.sim.obstacles.Obstacle.position`).
+        steps : ndarray of int, shape (K,)
+            Steps ``k`` (from sample ``k`` to ``k + 1``) to search, each of positive length.
+
+        Returns
+        -------
+        least, time : ndarray, shape (K,)
+            ``min |p(t) - c(t)|`` on each step [m], and its time [s].
+
+        Notes
+        -----
+        On the step from ``t_k`` to ``t_{k+1}`` (``h`` its length) the vehicle's position is
+        the cubic Hermite interpolant of the samples' positions and velocities,
+        ``p(s) = h00 p_k + h10 h v_k + h01 p_{k+1} + h11 h v_{k+1}`` with
+        ``h00 = 2s^3 - 3s^2 + 1``, ``h10 = s^3 - 2s^2 + s``, ``h01 = -2s^3 + 3s^2``,
+        ``h11 = s^3 - s^2``, ``s`` in [0, 1] (its error is ``O(h^4)``: an arc of radius 50 m
+        sampled every 0.3 m is followed to about 1e-12 m, where its chord cuts 2e-4 m
+        inside); the point is where its own model puts it, ``c(t_k + s h)``. Over one step
+        the distance has a single minimum in every case the replay meets (the relative
+        motion is nearly straight, and the distance of a straight relative motion is
+        convex), searched on every step at once by zooming eight times on a grid of 33
+        points (to ``32^-8`` of the step, the grid's best point and its two neighbours kept
+        each time).
+        """
+        k = np.asarray(steps, dtype=int)
+        t0, h = self.t[k], self.t[k + 1] - self.t[k]
+        p0, p1 = self.position[k], self.position[k + 1]
+        m0, m1 = h[:, None] * self.velocity[k], h[:, None] * self.velocity[k + 1]
+        lo, hi = np.zeros(len(k)), np.ones(len(k))
+        rows = np.arange(len(k))
+        least, when = np.full(len(k), math.inf), t0.copy()
+        for _ in range(8):
+            s = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, 33)
+            s2, s3 = s * s, s * s * s
+            p = ((2 * s3 - 3 * s2 + 1)[..., None] * p0[:, None] + (s3 - 2 * s2 + s)[..., None]
+                 * m0[:, None] + (3 * s2 - 2 * s3)[..., None] * p1[:, None]
+                 + (s3 - s2)[..., None] * m1[:, None])  # fmt: skip
+            times = t0[:, None] + s * h[:, None]
+            gap = p - np.asarray(position(times), dtype=float)
+            d = np.sqrt(np.einsum("kij,kij->ki", gap, gap))
+            i = np.argmin(d, axis=1)
+            better = d[rows, i] < least
+            least = np.where(better, d[rows, i], least)
+            when = np.where(better, times[rows, i], when)
+            step = (hi - lo) / 32
+            lo, hi = np.maximum(lo, s[rows, i] - step), np.minimum(hi, s[rows, i] + step)
+        return least, when
+
+    def _least_distance(self, obstacle, distance) -> tuple[float, float]:
+        """The least distance to ``obstacle``'s centre between samples too, and its time.
+
+        The least sample ``j`` of ``distance`` (the samples' distances to the obstacle, a
+        column of :attr:`obstacle_distances`), refined on the two steps beside it
+        (:meth:`_between`): the least sample alone is within ``O(h^2)`` of the least
+        distance.
+        """
+        j = int(np.argmin(distance))
+        least, when = float(distance[j]), float(self.t[j])
+        steps = [a for a in (j - 1, j) if 0 <= a < len(self.t) - 1 and self.t[a + 1] > self.t[a]]
+        if steps:
+            d, t = self._between(obstacle.position, np.array(steps))
+            i = int(np.argmin(d))
+            if d[i] < least:
+                least, when = float(d[i]), float(t[i])
+        return least, when
+
+    def _passes_within(self, obstacle, center, distance, limit: float) -> bool:
+        """Whether the path, between samples too, comes within ``limit`` of the obstacle.
+
+        ``center`` and ``distance`` are the obstacle's centre and its distance at each sample.
+        A step is searched (:meth:`_between`) only if it can come that close: the chord of
+        the relative motion, from ``p_k - c_k`` to ``p_{k+1} - c_{k+1}``, has its exact least
+        distance ``|r_0 + s* (r_1 - r_0)|`` at ``s* = clip(-r_0 . (r_1 - r_0) / |r_1 -
+        r_0|^2, 0, 1)``, and the Hermite path departs from the vehicle's chord by at most
+        ``0.0963 |p_{k+1} - p_k| + (4/27) (|m_k| + |m_{k+1}|)`` (the largest values of
+        ``|h01(s) - s|`` and of ``|h10|``, ``|h11|`` on [0, 1]). A chord that starts farther
+        than ``limit`` plus its length and that bound cannot come within ``limit`` and is not
+        measured at all. So a pass through an obstacle between two samples is found (a fast
+        intruder that crosses the path, the relative chord through its centre), and an arc
+        that keeps a sphere is not taken for one that cuts it (its chords do).
         """
         rel = self.position - center
         if len(rel) < 2:
@@ -702,8 +730,12 @@ class FlightPath:
         r0, seg = rel[:-1], np.diff(rel, axis=0)
         length2 = np.einsum("ij,ij->i", seg, seg)
         reach = np.sqrt(length2)
+        h = np.diff(self.t)
+        own = np.linalg.norm(np.diff(self.position, axis=0), axis=1)
+        speed = np.linalg.norm(self.velocity, axis=1)
+        bend = 0.0963 * own + (4.0 / 27.0) * h * (speed[:-1] + speed[1:])
         d0 = distance[:-1]
-        near = np.flatnonzero(d0 - reach <= limit + 1e-9 * (d0 + reach))
+        near = np.flatnonzero(d0 - reach - bend <= limit + 1e-9 * (d0 + reach))
         if not near.size:
             return False
         r0, seg, length2 = r0[near], seg[near], length2[near]
@@ -711,7 +743,14 @@ class FlightPath:
             u = -np.einsum("ij,ij->i", r0, seg) / length2
         u = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0)
         gap = r0 + u[:, None] * seg
-        return bool(float(np.sqrt(np.einsum("ij,ij->i", gap, gap).min())) < limit)
+        chord = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+        ends = np.minimum(d0[near], distance[1:][near])
+        if float(ends.min()) < limit:
+            return True
+        steps = near[(chord - bend[near] < limit) & (h[near] > 0)]
+        if not steps.size:
+            return False
+        return bool(float(self._between(obstacle.position, steps)[0].min()) < limit)
 
     def metrics(self) -> TrajectoryMetrics:
         """Clearance, peaks, energy, time to settle, plane deviation, rejoin errors."""
