@@ -386,16 +386,16 @@ def _check_against_brute_force(kind, ratio, course, miss, side, dd):
     p0, v0, c0, u = _detection_state(traj)
     turns = np.linspace(0.0, math.pi, 721)
     best = _track_distances(p0, v0, c0, u, _turn_side(traj), RATE, turns).max()
-    m = traj.metrics()
+    flown = _dense_min_distance(traj)  # between the samples too
     if best >= SPHERE * (1 + 1e-3):  # a conflict-free track on the side the law turns to
         assert traj.status == "ok", traj.detail
-        assert m.min_distance >= SPHERE * (1 - 1e-6) and m.settled
+        assert flown >= SPHERE * (1 - 1e-6) and traj.metrics().settled
         return "kept"
     if best <= SPHERE * (1 - 1e-3):  # none: the best reachable one, and its shortfall
         assert traj.status == "Cannot_Keep_Sphere", traj.detail
         planned = traj.plan.predicted_distance
         assert planned >= best - 1e-4 * SPHERE  # at least the brute force's best
-        assert m.min_distance == pytest.approx(planned, abs=1e-6 * SPHERE)  # and flown
+        assert flown == pytest.approx(planned, abs=1e-6 * SPHERE)  # and flown
         assert f"shortfall of {SPHERE - planned:.6g} m" in traj.detail
         return "short"
     return "borderline"
@@ -557,3 +557,18 @@ def test_horizon_covers_the_rejoin_of_the_default_encounters():
     traj = simulate(s, t_final=law.horizon(), dt=0.05, guidance=law)
     assert traj.status == "ok", traj.detail
     assert traj.events[-1].name == "commanded line regained"
+
+
+@pytest.mark.parametrize(
+    ("change", "parameter"),
+    [(dict(radius=0.0), "radius"), (dict(turn_rate=-0.1), "turn_rate"),
+     (dict(turn_rate=math.inf), "turn_rate"), (dict(velocity=[0, 0, 0]), "velocity"),
+     (dict(axis=[1, 0, 0]), "axis"), (dict(axis=[0, 0, 2]), "axis"),
+     (dict(normal=[0, 0, 3]), "normal"), (dict(relative_position=[1, 2]), "relative_position")],
+)  # fmt: skip
+def test_reachable_track_refuses(change, parameter):
+    args = dict(relative_position=[3000, 0, 0], velocity=[60, 0, 0], radius=1000.0,
+                obstacle_velocity=[-60, 0, 0], turn_rate=0.1, axis=[0, 0, 1])  # fmt: skip
+    with pytest.raises(InvalidParameterError) as err:
+        reachable_track(**{**args, **change})
+    assert err.value.parameter == parameter

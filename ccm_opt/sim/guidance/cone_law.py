@@ -348,8 +348,9 @@ def reachable_track(
     Raises
     ------
     InvalidParameterError
-        Naming ``radius`` or ``turn_rate`` (not positive and finite), ``velocity`` (zero)
-        or ``axis`` (not a unit vector perpendicular to ``velocity``).
+        Naming ``radius`` or ``turn_rate`` (not positive and finite), ``velocity`` (zero),
+        ``axis`` (not a unit vector perpendicular to ``velocity``) or ``normal`` (neither a
+        unit vector nor zero), or a vector that is not three finite numbers.
 
     Notes
     -----
@@ -406,6 +407,8 @@ def reachable_track(
         raise InvalidParameterError(
             "axis", tuple(e), "must be a unit vector perpendicular to the velocity"
         )
+    if np.any(b) and abs(np.linalg.norm(b) - 1.0) > 1e-9:
+        raise InvalidParameterError("normal", tuple(b), "must be a unit vector, or zero")
     k = np.cross(e, v0)
 
     def state(s):
