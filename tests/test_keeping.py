@@ -21,7 +21,7 @@ from ccm_opt import (
     keep_sphere,
     thesis,
 )
-from ccm_opt.sim.keeping import KEEPING_STATUSES, flown_min_distance
+from ccm_opt.sim.keeping import KEEPING_STATUSES, UNFINISHED, flown_min_distance
 
 
 def encounter(v, dd, r, side, model, a_max=math.inf):
@@ -183,3 +183,48 @@ def test_a_margin_that_changes_nothing_is_reported_not_divided_by():
     for anticipate in (True, False):
         k = keep_sphere(s, anticipate=anticipate)
         assert k.status == "Cannot_Keep_Sphere" and k.shortfall > 0.9 * s.r_sphere
+
+
+def test_a_replay_cut_short_by_t_final_keeps_nothing():
+    # t_final = 4 s ends the flight in region 1: the closest approach is not flown
+    s = thesis.scenario(1, vehicle=Vehicle(dynamics=FirstOrderLag(0.05)))
+    k = keep_sphere(s, t_final=4.0)
+    assert k.status == "Simulation_Incomplete" and not k.kept
+    assert k.status in KEEPING_STATUSES and k.status in UNFINISHED
+    assert (k.margin, k.iterations) == (0.0, 1)
+    assert math.isnan(k.min_distance) and math.isnan(k.shortfall)
+    assert "t_final=4 s came before the rejoin" in k.detail
+    assert k.to_dict()["detail"] == k.detail
+
+
+def test_a_flight_stopped_before_its_rejoin_is_not_measured_either():
+    # 5.5 s: past the least sample so far, but region 2 may still come closer (a lag cuts in
+    # where the arcs join): only a finished maneuver shows its closest approach
+    s = thesis.scenario(1, vehicle=Vehicle(dynamics=FirstOrderLag(0.05)))
+    assert keep_sphere(s, t_final=5.5).status == "Simulation_Incomplete"
+    assert keep_sphere(s).status == "ok"
+
+
+def test_a_failed_replay_keeps_nothing_and_prints_nothing(capfd):
+    s = thesis.scenario(1, vehicle=Vehicle(dynamics=FirstOrderLag(1e-6)))
+    # the point mass's Adams forced onto a microsecond lag runs out of steps
+    k = keep_sphere(s, linear_multistep_method="adams", nonlinear_solver_iteration="functional")
+    assert k.status == "Integrator_Failed" and not k.kept
+    assert k.trajectory.status == "Integrator_Failed"
+    assert math.isnan(k.min_distance) and "CV_TOO_MUCH_WORK" in k.detail
+    assert capfd.readouterr().err == ""
+    fine = keep_sphere(s)  # its own integrator (BDF) flies it
+    assert fine.status == "ok" and fine.min_distance == pytest.approx(s.r_sphere, rel=1e-7)
+
+
+def test_the_command_line_exits_3_when_the_margin_was_not_flown(capsys):
+    from ccm_opt.cli import main
+    from ccm_opt.cli._exit import EXIT_INCOMPLETE
+
+    code = main(["simulate", "--scenario", "thesis-1", "--dynamics", "lag:0.05", "--keep-sphere",
+                 "--t-final", "4"])  # fmt: skip
+    assert code == EXIT_INCOMPLETE == 3
+    out, err = capsys.readouterr()
+    assert "(Simulation_Incomplete, least distance nan m" in out
+    assert "stopped before its closest approach" in out
+    assert "exit code 3" in err

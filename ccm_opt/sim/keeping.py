@@ -27,9 +27,10 @@ import numpy as np
 
 from .._validation import real_number, whole_number
 from ..errors import InvalidParameterError
+from .guidance.base import Region
 from .guidance.planar import ReactiveGuidance
 from .obstacles import is_moving
-from .replay import simulate
+from .replay import default_t_final, simulate
 from .trajectory import Trajectory
 
 __all__ = ["KEEPING_STATUSES", "UNFINISHED", "SphereKeeping", "flown_min_distance", "keep_sphere"]
@@ -158,19 +159,25 @@ def _unfinished(trajectory: Trajectory) -> str | None:
     Notes
     -----
     The replay's own status says when the integrator failed or the replay stalled (they
-    outrank every verdict). ``Simulation_Incomplete`` ranks below ``Sphere_Violated``, so
-    the flight is read too: a maneuver planned (a plan that needs one and has its laws) must
-    have ended (:attr:`TrajectoryMetrics.maneuver_complete`), and a flight without one must
-    have passed its least distance (the distance least at a sample before the last: still
-    closing at the end is no closest approach).
+    outrank every verdict). ``Simulation_Incomplete`` ranks below ``Sphere_Violated``, so the
+    flight itself is read. Flown to the replay's default horizon
+    (:func:`~ccm_opt.sim.replay.default_t_final`, ``2 t_cpa + 2 dd / V``: twice the time to
+    the planned path's closest approach, and a cruise beyond) it has passed the obstacle,
+    and its least distance is what it shows, also for a vehicle still turning there (one that
+    cannot turn in time, or not in the maneuver's plane at all). Stopped earlier by a shorter
+    ``t_final``, it has not flown its closest approach while its distance still shrinks at
+    the end (the least sample is the last, or the last step closes), nor while the law is
+    still in region 1 or 2, turning around the obstacle, where a lagging vehicle's distance
+    dips again where the arcs join.
     """
-    if trajectory.status in UNFINISHED:
+    if trajectory.status in ("Integrator_Failed", "Guidance_Stalled"):
         return trajectory.status
-    plan = trajectory.plan
-    if plan is not None and plan.needed and plan.feasible:
-        return None if trajectory._checks.maneuver_complete else "Simulation_Incomplete"
+    if trajectory.t[-1] >= default_t_final(trajectory.scenario) * (1 - 1e-12):
+        return None
     d = trajectory.obstacle_distances[:, 0]
-    return "Simulation_Incomplete" if int(np.argmin(d)) == len(d) - 1 else None
+    closing = len(d) < 2 or int(np.argmin(d)) == len(d) - 1 or bool(d[-1] < d[-2])
+    turning = int(trajectory.region[-1]) < Region.REGION3
+    return "Simulation_Incomplete" if closing or turning else None
 
 
 def keep_sphere(
