@@ -73,3 +73,29 @@ def test_bad_input_is_refused_naming_it(kwargs, name):
     with pytest.raises(InvalidParameterError) as err:
         GravityPointMass(**kwargs)
     assert err.value.parameter == name
+
+
+def _rate(model, state, command):
+    x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 3)
+    return ca.Function("rate", [x, u], [model.rhs(x, u)])(state, command).full().ravel()
+
+
+@pytest.mark.parametrize("sign", [-1.0, 1.0], ids=["pull_up", "push_over"])
+def test_gravitys_normal_component_is_cancelled_for_free(sign):
+    # a "5 g" command normal to level flight is flown as 5 g: the lift that also holds the
+    # 1 g of gravity (6 g pulling up, 4 g pushing over) is not the model's (class notes)
+    level = [0.0, 0.0, -100.0, V, 0.0, 0.0]
+    command = [0.0, 0.0, sign * 5 * G0]  # NED: -5 g down is 5 g up
+    v_dot = _rate(GravityPointMass(V), level, command)[3:]
+    np.testing.assert_allclose(v_dot, command, rtol=0, atol=1e-12)
+    lift = np.asarray(command) - np.array([0.0, 0.0, G0])  # what an airframe would pull
+    assert np.linalg.norm(lift) / G0 == pytest.approx(5 - sign, rel=1e-12)
+
+
+def test_its_time_constant_is_the_drags_and_it_is_never_stiff_in_practice():
+    assert GravityPointMass(V).fastest_time_constant == math.inf
+    assert not GravityPointMass(V).stiff
+    drag = GravityPointMass(V, drag_coefficient=1e-3)
+    assert drag.fastest_time_constant == pytest.approx(1 / (2 * 1e-3 * V), rel=1e-15)  # 16.7 s
+    assert not drag.stiff
+    assert GravityPointMass(V, drag_coefficient=10.0).stiff  # 1.7 ms: BDF would be chosen

@@ -331,3 +331,20 @@ def test_a_vehicle_sizes_with_its_own_lead():
         ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, lead=0.1, vehicle=lagging)
     with pytest.raises(InvalidParameterError, match="vehicle"):
         ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, vehicle="fast")
+
+
+def test_a_vehicle_whose_own_a_max_conflicts_is_refused_by_name():
+    lagging = ccm_opt.Vehicle(a_max=1 * G0, dynamics=FirstOrderLag(0.05))
+    with pytest.raises(InvalidParameterError) as err:  # it was sized for 5 g, silently
+        ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy", vehicle=lagging)
+    assert err.value.parameter == "vehicle"
+    assert "a_max=9.80665 m/s^2" in str(err.value) and "49.03" in str(err.value)
+    with pytest.raises(InvalidParameterError, match="vehicle"):
+        ccm_opt.optimize_radius_batch(30.0, 150.0, 40.0, [A5, 1 * G0], "energy",
+                                      vehicle=ccm_opt.Vehicle(a_max=A5))  # fmt: skip
+    # a vehicle without a limit of its own takes the argument's; the same limit is no conflict
+    free = ccm_opt.Vehicle(dynamics=FirstOrderLag(0.05))
+    by_lead = ccm_opt.optimize_radius(20.0, 150.0, 40.0, 1 * G0, "energy", lead=0.05)
+    assert by_lead.feasible and by_lead.r_min == pytest.approx(20.0**2 / G0, rel=1e-12)
+    assert ccm_opt.optimize_radius(20.0, 150.0, 40.0, 1 * G0, "energy", vehicle=free) == by_lead
+    assert ccm_opt.optimize_radius(20.0, 150.0, 40.0, 1 * G0, "energy", vehicle=lagging) == by_lead

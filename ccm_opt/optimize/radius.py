@@ -36,6 +36,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import itertools
+import math
 import os
 import warnings
 from concurrent.futures import ThreadPoolExecutor
@@ -840,8 +841,14 @@ _KEYWORDS = {
 an option of the solver."""
 
 
-def _vehicle_lead(vehicle, lead, function: str):
-    """The lead a ``vehicle=`` argument gives (its ``dynamics.lead``; 0 without one)."""
+def _vehicle_lead(vehicle, lead, a_max, function: str):
+    """The lead a ``vehicle=`` argument gives (its ``dynamics.lead``; 0 without one).
+
+    A vehicle's own finite ``a_max`` must be the ``a_max`` argument (to 1e-12): the radius is
+    sized for one limit, and a vehicle that says another is a conflict, refused rather than
+    one of the two silently used. A vehicle without a limit (``a_max = inf``, the default)
+    takes the argument's.
+    """
     if vehicle is None:
         return lead
     if lead is not None and (function == "optimize_radius_batch" or lead != 0.0):
@@ -849,6 +856,16 @@ def _vehicle_lead(vehicle, lead, function: str):
     dynamics = getattr(vehicle, "dynamics", None)
     if dynamics is None:
         raise InvalidParameterError("vehicle", vehicle, "must be a Vehicle (with .dynamics)")
+    own = float(getattr(vehicle, "a_max", math.inf))
+    try:
+        given = np.asarray(a_max, dtype=float)
+    except (TypeError, ValueError):  # not numbers: the input checks name a_max
+        given = np.asarray(own)
+    if math.isfinite(own) and not np.all(np.abs(given - own) <= 1e-12 * own):
+        raise InvalidParameterError(
+            "vehicle", vehicle, f"has a_max={own:.9g} m/s^2 but a_max={a_max!r} is given: "
+            "size for one limit (the same a_max, or a vehicle without one)"
+        )  # fmt: skip
     return float(getattr(dynamics, "lead", 0.0))
 
 
@@ -904,7 +921,8 @@ def optimize_radius(
         infeasible (``status="Infeasible_Limits"``, the detail naming the lag).
     vehicle : Vehicle, optional
         Size for this vehicle: ``lead`` is its ``dynamics.lead`` (0 for the ideal point
-        mass); give one of ``vehicle`` and ``lead``. ``a_max`` stays the argument above.
+        mass); give one of ``vehicle`` and ``lead``. ``a_max`` stays the argument above; a
+        vehicle with a finite ``a_max`` of its own must have that one (a conflict raises).
     **solver_options
         Passed to the solver; only with ``method="kkt"``. Ipopt's options (e.g.
         ``tol=1e-12``, ``max_iter=50``) or ``sqpmethod``'s (e.g. ``tol_du=1e-10``,
@@ -921,8 +939,8 @@ def optimize_radius(
     ------
     InvalidParameterError
         For non-positive or non-finite inputs (a negative or non-finite ``lead``), inputs
-        outside :data:`INPUT_RANGE`, ``detection_distance <= obstacle_radius``, an unknown
-        objective, method or solver, a
+        outside :data:`INPUT_RANGE`, ``detection_distance <= obstacle_radius``, a ``vehicle``
+        whose own ``a_max`` is not ``a_max``, an unknown objective, method or solver, a
         solver other than Ipopt with a method other than ``"kkt"``, or an option value the
         solver does not accept. Infeasible limits are not an error: they give
         ``feasible=False``, ``status="Infeasible_Limits"`` and ``active="infeasible"``.
@@ -991,7 +1009,7 @@ def optimize_radius(
     >>> round(lagged.multipliers.obstacle, 4)  # the lag's price, per metre kept
     5.7726
     """
-    lead = _vehicle_lead(vehicle, lead, "optimize_radius")
+    lead = _vehicle_lead(vehicle, lead, a_max, "optimize_radius")
     arrays = (speed, detection_distance, obstacle_radius, a_max)
     names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "lead")
     for name, value in zip(names, (*arrays, time_weight, lead), strict=True):
@@ -1049,7 +1067,8 @@ def optimize_radius_batch(
         bit.
     vehicle : Vehicle, optional
         As in :func:`optimize_radius`: every case sized with its ``dynamics.lead`` (the
-        ``lead`` and ``kept`` columns included).
+        ``lead`` and ``kept`` columns included); its own finite ``a_max``, if any, must be
+        every case's ``a_max``.
 
     Returns
     -------
@@ -1090,7 +1109,7 @@ def optimize_radius_batch(
     >>> lagged["detail"].iloc[2]
     "the lag's loss V lead = 90 m is not small against dd / 2 = 75 m"
     """
-    lead = _vehicle_lead(vehicle, lead, "optimize_radius_batch")
+    lead = _vehicle_lead(vehicle, lead, a_max, "optimize_radius_batch")
     if threads is None:
         threads = min(os.cpu_count() or 1, 4)
     whole_number("threads", threads)
