@@ -572,3 +572,19 @@ def test_reachable_track_refuses(change, parameter):
     with pytest.raises(InvalidParameterError) as err:
         reachable_track(**{**args, **change})
     assert err.value.parameter == parameter
+
+
+def test_a_closest_approach_inside_the_sphere_is_not_the_edge():
+    """An intruder at 1.79 V seen too late: the closest approach comes inside the sphere,
+    during the turn, and is logged as such (it was "cone edge reached", a ``t_cpa`` of
+    rounding taken for a positive one), with the best reachable track and its shortfall."""
+    s = _rated_encounter(1.787, -1.055, 0.226, 1.0, 4115.0)
+    law = ConeGuidance(s)
+    traj = simulate(s, t_final=law.horizon(), dt=0.05, guidance=law)
+    assert [e.name for e in traj.events] == [
+        "detection", "closest approach (edge not reached)", "commanded line regained"
+    ]  # fmt: skip
+    assert traj.status == "Cannot_Keep_Sphere"
+    assert _dense_min_distance(traj) == pytest.approx(traj.plan.predicted_distance,
+                                                      abs=1e-6 * SPHERE)  # fmt: skip
+    assert traj.plan.predicted_distance < 0.9 * SPHERE

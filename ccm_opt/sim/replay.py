@@ -785,6 +785,20 @@ def _bisect(run, ctx: _Context, x_lo, x_hi, t_lo, span, sees):
 _METHODS = tuple(DEFAULT_INTEGRATOR_OPTIONS)
 
 
+def _next_revision(guidance, t: float, t_final: float, ctx: _Context) -> float:
+    """Where the replay stops a region for the law to look at its obstacle again: the law's
+    ``next_revision(t, t_final)`` (a law without one never revises), on a discrete loop
+    the first of its samples at or after it (a sampled law acts only there)."""
+    ask = getattr(guidance, "next_revision", None)
+    if ask is None:
+        return t_final
+    when = float(ask(t, t_final))
+    if ctx.every and when < t_final:
+        step = ctx.dt * ctx.every
+        when = min(t_final, math.ceil(when / step - 1e-9) * step)
+    return when if when > t else t_final
+
+
 def default_t_final(scenario: Scenario) -> float:
     """Default end time of a replay: ``2 t_cpa + 2 dd / V`` [s].
 
@@ -1124,7 +1138,16 @@ def simulate(
                 if sensing and guidance.plan is None and law.region == 0:
                     end = _sense_cruise(run, t, x, t_final, ctx, scenario, sensor, draws, include)
                 else:
-                    end = _fly_region(run, law, t, x, t_final, ctx, include)
+                    t_stop = _next_revision(guidance, t, t_final, ctx)
+                    end = _fly_region(run, law, t, x, t_stop, ctx, include)
+                    if end is None and t_stop < t_final:  # the law looks at its obstacle again
+                        t, x = t_stop, run.x[-1][:, -1].copy()
+                        revised = guidance.revise(t, x)
+                        include = revised is not None
+                        if revised is not None:
+                            event, x = revised
+                            events.append(event)
+                        continue
                 if end is None:
                     break
                 t, x_end = end[0], end[1]
