@@ -469,7 +469,9 @@ def test_a_long_hold_past_the_closest_approach_is_integrated():
 
 
 def _hold(x, law):
-    return np.asarray(cone_command(x, law._parameters(2, np.zeros(3))), dtype=float).ravel()
+    """The command of region 2 (the hold) at the state ``x``."""
+    law.region = 2
+    return np.asarray(cone_command(x, law.command_parameters()), dtype=float).ravel()
 
 
 @settings(max_examples=30, deadline=None)

@@ -377,14 +377,17 @@ def reachable_track(
     non-increasing, every later track enters the sphere too: no track on the side keeps it.
     Otherwise ``A(theta*) >= R``, and ``theta*`` is the least turn that keeps it, with
     ``S(theta*) = R``: ``w`` on the cone's edge, closing. This is the law's decision: a
-    finite turn rate reaches a conflict-free track whenever one exists on its side, which a
-    law that follows the gradient of the miss distance (zero where ``v ⊥ w``) does not.
+    finite turn rate reaches a conflict-free track whenever one exists on its side (within
+    half a turn), which a law that follows the gradient of the miss distance (zero where
+    ``v ⊥ w``) does not.
 
-    ``S`` is sampled at 1024 tracks over ``[0, pi]`` (0.18 deg apart) and its first rise
-    through ``R`` is placed by Brent's method. ``A`` is the least of ``|r|`` at ``s = 0``,
-    at the end, and at the minima of ``|r(s)|`` on the turn (where ``r . w`` falls through 0,
-    placed by Brent's method). When no track keeps the sphere, the greatest of ``D`` on the
-    samples is refined by a bounded scalar search between its neighbours.
+    ``S`` is sampled at 1024 tracks over ``[0, pi]`` (0.18 deg apart; a window of free
+    tracks narrower than that, between two samples that enter the sphere, can be missed)
+    and its first rise through ``R`` is placed by Brent's method. ``A`` is the least of
+    ``|r|`` at ``s = 0``, at the end, and at the minima of ``|r(s)|`` on the turn (where
+    ``r . w`` falls through 0, placed by Brent's method). When no track keeps the sphere,
+    the greatest of ``D`` on the samples is refined by a bounded scalar search between its
+    neighbours.
 
     Examples
     --------
