@@ -228,3 +228,18 @@ def test_the_command_line_exits_3_when_the_margin_was_not_flown(capsys):
     assert "(Simulation_Incomplete, least distance nan m" in out
     assert "stopped before its closest approach" in out
     assert "exit code 3" in err
+
+
+def test_a_bank_limit_below_the_plan_is_said_where_it_matters():
+    # load factor 5: g sqrt(24) = 4.90 g at most, while Table 1's arcs ask more
+    s = thesis.scenario(1, vehicle=Vehicle(dynamics=CoordinatedTurn(3.0, 5.0)))
+    k = keep_sphere(s)
+    assert k.status == "Cannot_Keep_Sphere" and k.iterations == 1  # no margin lowers the ask
+    limit = 9.80665 * math.sqrt(24.0)
+    assert f"(limit {limit:.4g} m/s^2)" in k.detail
+    assert k.trajectory.a_lat_peak <= limit * (1 + 1e-9)  # what it flew: within its bank
+    # Table 2 in the vertical plane: the bank-to-turn vehicle flies none of the plan
+    s = thesis.scenario(2, vehicle=Vehicle(dynamics=CoordinatedTurn(3.0, 6.0)))
+    k = keep_sphere(s)
+    assert k.status == "Cannot_Keep_Sphere"
+    assert k.detail.endswith("where the vehicle flew up to 0 m/s^2")

@@ -240,9 +240,13 @@ def keep_sphere(
 
     A margin is admissible while the widened sphere leaves the three arcs (Eq. 4.8 needs the
     detection distance, in the plane, beyond the radius) and their planned accelerations
-    within the vehicle's ``a_max``. A margin that is not is bisected back towards the widest
-    admissible one; when even that leaves ``d < R (1 - rtol)`` the status is
-    ``Cannot_Keep_Sphere`` with ``shortfall = R - d`` there.
+    within the vehicle's ``a_max`` and within what its model can fly, its
+    ``lateral_acceleration_max`` where it has one (a bank-to-turn vehicle's ``g sqrt(n_max**2
+    - 1)``: 4.90 g for ``load_factor_max = 5``, below the tables' 5 g). A margin that is not
+    is bisected back towards the widest admissible one; when even that leaves ``d < R (1 -
+    rtol)`` the status is ``Cannot_Keep_Sphere`` with ``shortfall = R - d`` there, and the
+    detail compares the accelerations planned with those flown (a bank-to-turn vehicle in
+    the vertical plane flies none).
 
     Examples
     --------
@@ -272,7 +276,9 @@ def keep_sphere(
         )
     radius = scenario.r_sphere
     simulate_options.setdefault("dt", radius / (_SAMPLES_PER_RADIUS * scenario.speed))
-    a_max = scenario.vehicle.a_max
+    model = scenario.vehicle.dynamics if dynamics is None else dynamics
+    # what the model can fly bounds the plan too: a bank-to-turn vehicle g sqrt(n_max**2 - 1)
+    a_max = min(scenario.vehicle.a_max, getattr(model, "lateral_acceleration_max", math.inf))
     flights: dict[float, tuple[float, Trajectory, bool]] = {}
     stopped: list[float] = []  # the margin whose replay stopped before its closest approach
 
@@ -306,8 +312,12 @@ def keep_sphere(
             detail = (f"the replay planned {margin:.6g} m beyond r_sphere stopped before its "
                       f"closest approach ({traj.status}: {traj.detail})")  # fmt: skip
         elif status == "Cannot_Keep_Sphere":
+            plan = traj.plan
+            asked = math.nan if plan is None or not plan.needed else float(np.nanmax(plan.a_lat))
             detail = (f"no admissible margin keeps r_sphere {radius:g} m: {d:.9g} m kept at "
-                      f"the widest, {margin:.6g} m")  # fmt: skip
+                      f"the widest, {margin:.6g} m, whose plan asks up to {asked:.4g} m/s^2 "
+                      f"(limit {a_max:.4g} m/s^2) where the vehicle flew up to "
+                      f"{traj.a_lat_peak:.4g} m/s^2")  # fmt: skip
         elif status == "Not_Converged":
             detail = f"{len(flights)} replays (max_iter) without reaching rtol={rtol:g}"
         short = radius - d
