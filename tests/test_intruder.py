@@ -5,6 +5,7 @@ limit, encounters that cannot be won, bad input."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -13,9 +14,14 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import ccm_opt
-from ccm_opt import InvalidParameterError, Obstacle, Scenario, Track, simulate
-from ccm_opt.sim.guidance.intruder import IntruderGuidance, intruder_signals, plan_intruder
-from ccm_opt.sim.trajectory import STATUSES
+from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Track, Vehicle, simulate
+from ccm_opt.sim.guidance.intruder import (
+    REVISION_PERIOD,
+    IntruderGuidance,
+    intruder_signals,
+    plan_intruder,
+)
+from ccm_opt.sim.trajectory import CONTACT_TOL, STATUSES
 from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 V, RS = 30.0, 50.0
@@ -231,3 +237,70 @@ def test_a_fast_intruder_through_the_vehicle_between_samples_is_a_collision(spee
     m = traj.metrics()
     assert m.collision and traj.status == "Collision"
     assert m.separation < -0.99 * ob.radius  # the pass is through the centre, to 2 cm
+
+
+# ------------------------------------------------------------- an intruder that turns later
+def _turns_after_clear_detection(motion=None):
+    """The intruder is 600 m off the path and parallel to it when detected (no threat); at
+    30 s it turns onto a course that crosses the vehicle's path where the vehicle will be."""
+    track = Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0)))
+    obstacle = Obstacle(track.position(0.0).tolist(), 20.0, motion=motion) if motion else (
+        Obstacle(None, 20.0, motion=track))  # fmt: skip
+    return Scenario([0, 0, 0], [60, 0, 0], obstacle, 150.0, 1200.0,
+                    vehicle=Vehicle(a_max=2 * G0))  # fmt: skip
+
+
+def test_an_intruder_that_turns_after_a_clear_detection_is_watched_and_avoided():
+    # detected at 23 s on a course that clears the path; the law looks again at its turn at
+    # 30 s, finds a threat, and flies a maneuver from there (it flew on into it before)
+    traj = simulate(_turns_after_clear_detection())
+    names = [(round(e.time, 6), e.name) for e in traj.events]
+    assert names[0][1] == "detection (path clear)"
+    assert names[1] == (30.0, "prediction changed: re-planned")
+    assert traj.status == "ok", traj.detail
+    assert traj.metrics().clearance >= -CONTACT_TOL * 150.0
+    assert traj.metrics().separation > 129.9
+
+
+@dataclasses.dataclass(frozen=True)
+class _Replayed:
+    """A user's motion model that flies a track: its changes are not known in advance."""
+
+    track: Track
+
+    def displacement(self, t):
+        return self.track.displacement(t)
+
+    def velocity(self, t):
+        return self.track.velocity(t)
+
+
+def test_a_users_turning_motion_is_looked_at_every_revision_period():
+    scenario = _turns_after_clear_detection(_Replayed(
+        Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0)))))  # fmt: skip
+    traj = simulate(scenario)
+    replans = [e.time for e in traj.events if e.name.startswith("prediction changed")]
+    # looked at every REVISION_PERIOD from the detection at 23 s (24, 25, ... s): the first
+    # look at or after the turn is at 30 s, where the velocity is the new segment's
+    assert REVISION_PERIOD == 1.0
+    assert replans and replans[0] == pytest.approx(30.0, abs=1e-9)
+    assert traj.metrics().clearance >= -CONTACT_TOL * 150.0
+
+
+@pytest.mark.parametrize("t_turn", [12.0, 14.0, 16.0])
+def test_a_maneuver_that_no_longer_keeps_the_sphere_is_re_planned(t_turn):
+    # head-on, detected at 11.7 s; at t_turn the intruder turns 53 deg towards the side the
+    # vehicle avoids on: the maneuver in force would cut its sphere (by 55 to 94 m before),
+    # so the law re-plans from there (or leaves the maneuver when straight flight clears)
+    c0 = np.array([1200.0, 20.0, 0.0])
+    p1 = c0 + np.array([-20.0, 0.0, 0.0]) * t_turn
+    p2 = p1 + np.array([-12.0, -16.0, 0.0]) * 60
+    track = Track((0.0, t_turn, t_turn + 60.0), (tuple(c0), tuple(p1), tuple(p2)))
+    s = Scenario([0, 0, 0], [40, 0, 0], Obstacle(None, 10.0, motion=track), 100.0, 500.0,
+                 vehicle=Vehicle(a_max=3 * G0))  # fmt: skip
+    traj = simulate(s)
+    changed = [e for e in traj.events if e.name.startswith("prediction changed")]
+    assert len(changed) >= 1 and changed[0].time == pytest.approx(t_turn, abs=1e-12)
+    assert changed[0].region_from in (1, 2, 3)
+    assert traj.metrics().clearance >= -CONTACT_TOL * 100.0, traj.detail
+    assert traj.status in ("ok", "Not_Rejoined"), traj.detail

@@ -34,12 +34,14 @@ from ...models.cone import collision_cone
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...models.geometry import sharp_maneuver, sharp_turn_point, three_arc_point
 from ...models.kinematics import range_rate, turn_acceleration
-from ..obstacles import Track
-from .base import TANGENT_TOL, ManeuverPlan, within_detection
+from ..obstacles import ConstantVelocity, Track
+from .base import TANGENT_TOL, Event, ManeuverPlan, Region, within_detection
+from .paths import _plan_pieces
 from .planar import ReactiveGuidance, plan_about, plane_frame
 from .signals import SIGNALS, guidance_signals
 
 __all__ = [
+    "REVISION_PERIOD",
     "IntruderGuidance",
     "clocked_turn_command",
     "intruder_signals",
@@ -52,6 +54,13 @@ _FIXED_POINT_TOL = 1e-12  # relative change of the passage point that ends the i
 _FIXED_POINT_MAX = 60
 _DD_GROWTH = 64.0  # search bound of the sufficient detection distance, in units of dd
 _DD_STEPS = 14  # bisection steps on it
+_KEPT_SAMPLES = 257  # samples of each piece of a plan checked against a new prediction
+
+REVISION_PERIOD = 1.0
+"""How often [s] the intruder law looks again at an obstacle under a motion model whose changes
+it cannot know in advance (a user's :class:`~ccm_opt.sim.obstacles.ObstacleMotion`); a
+:class:`~ccm_opt.sim.obstacles.Track` is looked at again at each of its waypoint times, where
+its velocity changes, and a constant velocity never needs it."""
 
 
 @symbolic([("state", 7), ("parameters", 3)], [("acceleration", (3, 1))])
@@ -562,6 +571,89 @@ class IntruderGuidance(ReactiveGuidance):
 
     def _decide(self, position, velocity, time: float) -> ManeuverPlan:
         return plan_intruder(self.scenario, position, velocity, self.maneuver, time)
+
+    def next_revision(self, time: float, t_end: float) -> float:
+        """The next time after ``time``, at most ``t_end``, the law looks at the intruder
+        again (:meth:`revise`): where the straight prediction it planned on can change.
+
+        Before detection there is none (the detection comes first); after it, the next
+        waypoint time of a :class:`~ccm_opt.sim.obstacles.Track`, every
+        :data:`REVISION_PERIOD` for a user's motion model, never for a constant velocity.
+        """
+        if self.plan is None:
+            return t_end
+        motion = self.scenario.obstacle.motion
+        if isinstance(motion, ConstantVelocity):
+            return t_end
+        if isinstance(motion, Track):
+            later = self._breaks[:, 0][self._breaks[:, 0] > time * (1 + 1e-12) + 1e-12]
+            return float(min(t_end, later.min())) if later.size else t_end
+        return min(t_end, (math.floor(time / REVISION_PERIOD + 1e-9) + 1) * REVISION_PERIOD)
+
+    def revise(self, time: float, state) -> tuple[Event, np.ndarray] | None:
+        """Look at the intruder again at ``(time, state)``; re-plan when it matters.
+
+        Returns
+        -------
+        (Event, ndarray) or None
+            None when nothing changes: the intruder is beyond ``dd``, or its new straight
+            prediction is no threat to the straight flight (cruise, or after the rejoin), or
+            the maneuver in force still keeps ``r_sphere`` from it. Otherwise the re-plan
+            (an event named ``"prediction changed: ..."``) and the state after it.
+
+        Notes
+        -----
+        The plan made at detection dead-reckons the intruder, ``c(t) = c_d + u_d (t - t_d)``.
+        When its velocity changes (a track's waypoint), the new prediction ``c(t) = c(t_r) +
+        u(t_r) (t - t_r)`` is checked as the detection checked the first: in straight
+        flight by the collision-cone test from the current state, during a maneuver by the
+        least distance of the rest of the planned path (its arcs and legs sampled, then the
+        straight flight after the rejoin, whose closest approach is closed form) from the
+        new prediction, against ``r_sphere (1 - TANGENT_TOL)``. A threat, or a maneuver
+        that no longer keeps the sphere, is re-planned from the current state by
+        :func:`plan_intruder`, the path of the new plan being the current line of flight
+        (its origin the current position): a maneuver begun off the commanded line ends on
+        that new line, which the status reports (``Not_Rejoined``) when it is not the
+        commanded one. A maneuver whose re-plan finds the straight flight clear is left
+        for it. Within ``dd`` is the watch's range, as it is the detection's.
+        """
+        state = np.array(state, dtype=float)
+        pos = state[:3]
+        obstacle = self.scenario.obstacle
+        center, u = obstacle.position(float(time)), obstacle.velocity(float(time))
+        if np.linalg.norm(center - pos) > self.scenario.detection_distance:
+            return None
+        flying = self.region in (Region.REGION1, Region.REGION2, Region.REGION3)
+        if flying and self._keeps(time, center, u):
+            return None
+        plan = self._plan_from(time, state)
+        old = int(self.region)
+        if not plan.needed:
+            if not flying:
+                return None
+            self.region = Region.REJOINED  # the plan in force stays the one reported
+            name = "prediction changed: maneuver left, the straight flight clears it"
+            return Event(float(time), name, old, int(Region.REJOINED)), state
+        self.plan, self.origin = plan, pos.copy()
+        event, state = self._begin(time, state, "prediction changed: re-planned")
+        return dataclasses.replace(event, region_from=old), state
+
+    def _keeps(self, time: float, center, u) -> bool:
+        """Whether the rest of the maneuver in force keeps r_sphere from ``center + u t``."""
+        plan, rs = self.plan, float(self.scenario.r_sphere)
+        least = math.inf
+        pieces = _plan_pieces(self, plan, self.maneuver, time)
+        for piece in pieces:
+            times, pts = piece.sample(_KEPT_SAMPLES)
+            gaps = pts - (center + np.outer(np.asarray(times) - time, u))
+            least = min(least, float(np.sqrt(np.einsum("ij,ij->i", gaps, gaps).min())))
+        if pieces:  # then straight along the commanded direction, from the rejoin
+            t_end, end = pieces[-1].t1, pieces[-1].end
+            w = self.scenario.speed * plan.tangent - u
+            cone = scalar_call(collision_cone, center + u * (t_end - time) - end, w, rs)
+            if cone["time_to_closest"] > 0:
+                least = min(least, float(cone["miss_distance"]))
+        return least >= rs * (1.0 - TANGENT_TOL)
 
     def signal_parameters(self, origin=None) -> np.ndarray:
         """``[c0, u0, dd, path origin, n, ell, breakpoints]`` of :func:`intruder_signals`:

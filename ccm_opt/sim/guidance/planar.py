@@ -542,6 +542,30 @@ class ReactiveGuidance:
         return plan_about(self.scenario, position, velocity, self.maneuver, time, center,
                           self.scenario.r_sphere + self.margin)  # fmt: skip
 
+    def _plan_from(self, time: float, state) -> ManeuverPlan:
+        """The plan decided at ``(time, state)`` (:meth:`_decide`), a lead ahead if any."""
+        vel = self.dynamics.velocity(state)
+        if not self.lead:
+            return self._decide(state[:3], vel, float(time))
+        # the vehicle answers the first turn a lead late, a lead further on: the maneuver is
+        # planned from there, and each region ends a lead early
+        ahead = state[:3] + self.lead * vel
+        plan = self._decide(ahead, vel, float(time) + self.lead)
+        laws = tuple(dataclasses.replace(law, lead=self.lead) for law in plan.laws)
+        return dataclasses.replace(plan, laws=laws)
+
+    def _begin(self, time: float, state, name: str) -> tuple[Event, np.ndarray]:
+        """Start the maneuver of :attr:`plan` (needed) at ``(time, state)``: region 1."""
+        if self.transition == "distance":
+            laws = self.plan.laws
+            laws = (*laws[:2], distance_transition(laws[2]))
+            self.plan = dataclasses.replace(self.plan, laws=laws)
+        old, self.region = int(self.region), Region.REGION1
+        jump = self.plan.alpha if self.maneuver == "sharp" else 0.0
+        if jump:
+            state[3:6] = rotate_about_axis(state[3:6], self.plan.normal, jump)
+        return Event(float(time), name, old, 1, float(jump)), state
+
     def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
         """Apply the end of the current region at ``(time, state)``.
 
@@ -565,26 +589,10 @@ class ReactiveGuidance:
                                   center, self.scenario.r_sphere, needed=False)  # fmt: skip
                 self.plan = dataclasses.replace(plan, needed=True, feasible=False)
                 return Event(float(time), "detection (inside the avoidance sphere)", 0, 0), state
-            if self.lead:
-                # the vehicle answers the first turn a lead late, a lead further on: the
-                # maneuver is planned from there, and each region ends a lead early
-                ahead = state[:3] + self.lead * vel
-                self.plan = self._decide(ahead, vel, float(time) + self.lead)
-                laws = tuple(dataclasses.replace(law, lead=self.lead) for law in self.plan.laws)
-                self.plan = dataclasses.replace(self.plan, laws=laws)
-            else:
-                self.plan = self._decide(state[:3], vel, float(time))
+            self.plan = self._plan_from(time, state)
             if not self.plan.needed:
                 return Event(float(time), "detection (path clear)", 0, 0), state
-            if self.transition == "distance":
-                laws = self.plan.laws
-                laws = (*laws[:2], distance_transition(laws[2]))
-                self.plan = dataclasses.replace(self.plan, laws=laws)
-            self.region = Region.REGION1
-            jump = self.plan.alpha if self.maneuver == "sharp" else 0.0
-            if jump:
-                state[3:6] = rotate_about_axis(state[3:6], self.plan.normal, jump)
-            return Event(float(time), "detection", 0, 1, float(jump)), state
+            return self._begin(time, state, "detection")
         if old in (Region.REGION1, Region.REGION2):
             self.region = Region(old + 1)
             return Event(float(time), self.plan.laws[old - 1].end_event, old, old + 1), state
