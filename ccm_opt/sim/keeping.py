@@ -11,11 +11,11 @@ secant iteration on the margin drives that distance onto ``r_sphere``.
 
 The replay still judges the flight against ``r_sphere``: the margin only moves the plan. When
 no margin the vehicle can fly (the widened sphere must leave the three arcs a detection
-distance beyond it, and their accelerations within ``a_max``) keeps the sphere, the result says
-so, with the shortfall at the widest admissible plan. A replay that does not fly past its
-closest approach (the integrator failed, the replay stalled, or ``t_final`` came first)
-measures no least distance: the result then carries that replay's status, with no margin
-claimed.
+distance beyond it, and their accelerations within ``a_max`` and what the model can fly)
+keeps the sphere, the result says so, with the shortfall at the widest admissible plan. A
+replay that does not fly past its closest approach (the integrator failed, the replay
+stalled, or ``t_final`` came first) measures no least distance: the result then carries that
+replay's status, with no margin claimed.
 """
 
 from __future__ import annotations
@@ -155,6 +155,17 @@ def flown_min_distance(trajectory: Trajectory) -> float:
 
 def _unfinished(trajectory: Trajectory) -> str | None:
     """The code of :data:`UNFINISHED` that says why a replay shows no closest approach, or None.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A replay of :func:`keep_sphere`'s (a single static obstacle).
+
+    Returns
+    -------
+    str or None
+        ``"Integrator_Failed"``, ``"Guidance_Stalled"`` or ``"Simulation_Incomplete"``; None
+        for a flight whose least distance is a measurement.
 
     Notes
     -----
