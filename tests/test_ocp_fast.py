@@ -45,7 +45,7 @@ def test_fatrop_in_3d_matches_ipopt():
 
 
 def test_missing_compiler_falls_back_with_a_warning():
-    with pytest.warns(RuntimeWarning, match="runs uncompiled"):
+    with pytest.warns(RuntimeWarning, match="uncompiled"):
         solver, layout = stagewise.build_stagewise(8, 1, 2, None, "build")
     assert not layout["compiled"]
     assert solver.size_in("x0")[0] == 8 * layout["step"] + layout["nx"]

@@ -20,6 +20,8 @@ from ccm_opt.ocp import driver
 from ccm_opt.ocp.driver import MARGIN_RTOL, clearance_margin, optimal_avoidance
 from ccm_opt.studies.thesis import study_scenario
 
+SAMPLES = inspect.signature(optimal_avoidance).parameters["clearance_samples"].default
+
 TABLE5_DD = (200.0, 300.0, 400.0, 500.0, 600.0, 700.0, 800.0, 900.0, 1000.0)
 AGREE = 2e-4  # the 0.02 %
 
@@ -121,14 +123,14 @@ def local_path(best):
 
 
 def test_margin_is_a_fixed_point_on_the_returned_path(table5_400):
-    best = optimal_avoidance(table5_400)
+    best = optimal_avoidance(table5_400, clearance_samples=SAMPLES)
     assert best.feasible and best.solves >= 1
     assert best.margin_needed <= best.margin <= best.margin_needed * (1 + MARGIN_RTOL)
     # the margin the path needs, read off the FlightPath (velocities and accelerations, not
     # the transcription) and solved for independently
     _, slope, kappa = local_path(best)
     length = 2 * 400.0  # detection to rejoin: 2 dd along the track
-    spacing = length / best.n_intervals / 8
+    spacing = length / best.n_intervals / SAMPLES
     ds = spacing * math.sqrt(1 + slope.max() ** 2)
     r_obs = table5_400.obstacle.radius
 

@@ -36,6 +36,7 @@ import math
 import time
 import warnings
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -66,13 +67,16 @@ from .vehicle import (
 
 __all__ = [
     "ENCOUNTER_RTOL",
+    "GAP_RTOL",
     "MARGIN_RTOL",
     "MARGIN_SOLVES",
+    "MAX_REFINEMENTS",
     "STATUSES",
     "VERIFY_RTOL",
     "OptimalAvoidance",
     "clearance_margin",
     "compare_with_optimal",
+    "extrapolated_optimum",
     "optimal_avoidance",
 ]
 
@@ -99,6 +103,14 @@ MARGIN_SOLVES = 5
 point (two suffice in practice: the margin depends on the solution only through its largest
 slope and curvature)."""
 
+GAP_RTOL = 5e-4
+"""Default ``gap_rtol`` of :func:`optimal_avoidance`: the estimated gap to the continuous
+optimum, relative, that the result must meet before the mesh is no longer refined."""
+
+MAX_REFINEMENTS = 2
+"""Most doublings of the mesh :func:`optimal_avoidance` makes to bring the estimated gap
+below ``gap_rtol`` (from 40 intervals: 80, then 160)."""
+
 VERIFY_RTOL = 1e-6
 """Tolerance of the checks on a converged path, relative: lengths (the clearance of the
 obstacle on the dense samples and re-flown, the rejoin point) to the track length, the peak
@@ -112,9 +124,9 @@ the speed for velocities."""
 
 _CURVATURE_SAMPLES = 32  # per interval, where the solution's slope and curvature are read
 _KEYWORDS = ("scenario", "n_intervals", "warm_start", "space", "max_duration",
-             "clearance_samples", "ccm", "progress", "solver")  # fmt: skip
+             "clearance_samples", "ccm", "progress", "solver", "gap_rtol")  # fmt: skip
 _COMPARE_OPTIONS = ("n_intervals", "warm_start", "space", "max_duration", "clearance_samples",
-                    "progress", "solver")  # fmt: skip
+                    "progress", "solver", "gap_rtol")  # fmt: skip
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -159,11 +171,11 @@ class OptimalAvoidance:
         ``warm_start="ccm"``); for a moving obstacle the replay flown beside it, the
         detection and rejoin being the scenario's own (:func:`optimal_avoidance`, Notes).
     n_intervals : int
-        Mesh intervals.
+        Mesh intervals of the result (the first mesh, or its last refinement).
     warm_start : str
         ``"ccm"`` or ``"cold"``.
     iterations : int
-        Ipopt iterations, over every solve.
+        Ipopt iterations, over every solve (every mesh, the companion's too).
     solve_time : float
         Wall time of the Ipopt calls [s].
     margin : float
@@ -174,7 +186,7 @@ class OptimalAvoidance:
         curvature [m]; within :data:`MARGIN_RTOL` below ``margin`` when the solve is
         consistent (NaN when Ipopt found no path).
     solves : int
-        Ipopt solves made to bring the margin to its fixed point (at most
+        Ipopt solves made to bring the margin to its fixed point on the result's mesh (at most
         :data:`MARGIN_SOLVES`).
     stats : dict
         Ipopt's statistics (scalars).
@@ -187,6 +199,16 @@ class OptimalAvoidance:
         For a vehicle whose dynamics are not the ideal point mass, the optimum planned for
         its model (:mod:`~ccm_opt.ocp.vehicle`): the model's states at the mesh nodes, the
         command, the states re-flown; None for the ideal point mass.
+    estimated_optimum : float
+        The continuous optimum estimated from the result's mesh and a companion mesh by
+        Richardson extrapolation [m^2/s^3] (:func:`optimal_avoidance`, Notes); NaN when no
+        estimate could be made.
+    estimated_gap : float
+        ``energy / estimated_optimum - 1``: how far above the continuous optimum the
+        result's energy is estimated to be (NaN without an estimate).
+    meshes : tuple of (int, float)
+        Every mesh solved, ``(n_intervals, energy)``, in the order solved: the first, its
+        companion, then each refinement.
 
     Notes
     -----
@@ -219,6 +241,9 @@ class OptimalAvoidance:
     stats: dict
     multipliers: dict
     vehicle: VehicleOptimum | None = None
+    estimated_optimum: float = math.nan
+    estimated_gap: float = math.nan
+    meshes: tuple = ()
 
     @property
     def clearance(self) -> float:
@@ -243,7 +268,7 @@ class OptimalAvoidance:
         return self.resimulated_min_distance
 
     def __repr__(self) -> str:
-        mesh = f"n_intervals={self.n_intervals}"
+        mesh = f"n_intervals={self.n_intervals}, estimated_gap={self.estimated_gap:.2g}"
         return (
             f"OptimalAvoidance(status={self.status!r}, feasible={self.feasible}, "
             f"energy={self.energy:.6g} m^2/s^3, duration={self.duration:.6g} s, "
@@ -255,7 +280,8 @@ class OptimalAvoidance:
         keys = ["feasible", "status", "detail", "energy", "duration", "path_length",
                 "peak_a_lat", "min_distance", "clearance", "resimulated_min_distance",
                 "rejoin_error", "rejoin_heading_error", "n_intervals", "warm_start",
-                "iterations", "solve_time", "margin", "margin_needed", "solves"]  # fmt: skip
+                "iterations", "solve_time", "margin", "margin_needed", "solves",
+                "estimated_optimum", "estimated_gap"]  # fmt: skip
         return pd.Series({k: getattr(self, k) for k in keys}, name="optimal")
 
 
@@ -286,6 +312,123 @@ def _cold_guess(obstacle, r_obs, x_nodes, dims):
     y, q, u = (np.zeros((dims, x_nodes.size)) for _ in range(3))
     y[0], q[0], u[0] = height * shape, height * slope, height * curve
     return y, q, u
+
+
+def _resampled(sol, x_nodes):
+    """Another mesh's local solution (``x``, ``y``, ``q``, ``u``) at the nodes ``x_nodes``: the
+    guess of a companion mesh (:func:`optimal_avoidance`, Notes), read on its exact cubics."""
+    xs, ys, qs, us = path_samples(sol, per_interval=8)
+    return tuple(np.vstack([np.interp(x_nodes, xs, row) for row in a]) for a in (ys, qs, us))
+
+
+def extrapolated_optimum(fine: tuple, coarse: tuple, order: float = 2.0) -> float:
+    """Richardson's estimate of the continuous optimum from the optima on two meshes.
+
+    Parameters
+    ----------
+    fine, coarse : (int, float)
+        ``(n_intervals, energy)`` of the finer and the coarser mesh (``n_fine > n_coarse``).
+    order : float, default 2
+        The order ``p`` of the error in the interval (Notes).
+
+    Returns
+    -------
+    float
+        ``E* = E_f + (E_f - E_c) / (r**p - 1)`` with ``r = n_f / n_c``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For meshes that are not ``n_fine > n_coarse >= 1``, or an ``order`` that is not > 0.
+
+    Notes
+    -----
+    On a mesh of ``n`` intervals the optimum is ``E(n) = E* + C n**-p + o(n**-p)``, and two
+    meshes eliminate ``C``. The order is 2 here: the error is dominated by the clearance
+    margin (:func:`clearance_margin`, ``m ~ ds**2 / 8 (1 / R + kappa)``, the sample spacing
+    ``ds`` proportional to ``1 / n``), which costs energy in proportion to ``m`` (the
+    clearance multiplier times ``m``); the cubic's own error and the quadrature's are of
+    higher order. Measured on Table 5's dd = 400 m (8 samples an interval): 388.826, 387.974,
+    387.766, 387.715 m^2/s^3 at 20, 40, 80, 160 intervals, the successive differences falling
+    by 4.1 and 4.1, as ``p = 2`` has it.
+
+    Examples
+    --------
+    >>> from ccm_opt.ocp.driver import extrapolated_optimum
+    >>> round(extrapolated_optimum((40, 1.0 + 1 / 40**2), (20, 1.0 + 1 / 20**2)), 12)
+    1.0
+    """
+    (n_f, e_f), (n_c, e_c) = fine, coarse
+    n_f, n_c = (whole_number(name, v, minimum=1) for name, v in
+                (("fine", n_f), ("coarse", n_c)))  # fmt: skip
+    if not n_f > n_c:
+        raise InvalidParameterError("fine", fine, f"must have more intervals than {coarse}")
+    order = real_number("order", order, positive=True)
+    return float(e_f + (e_f - e_c) / ((n_f / n_c) ** order - 1.0))
+
+
+class _MeshEnergy(NamedTuple):
+    """What a companion mesh of :func:`optimal_avoidance` reports: its energy (NaN when the
+    solver found no path), the solver's status, its iterations and time."""
+
+    energy: float
+    status: str
+    iterations: int
+    solve_time: float
+
+
+def _estimated(solve, n_intervals: int, gap_rtol: float) -> OptimalAvoidance:
+    """The result on ``n_intervals``, with the estimate of its gap to the continuous optimum
+    from a companion mesh, refined while the gap exceeds ``gap_rtol`` (:func:`optimal_avoidance`,
+    Notes). ``solve(n, previous, full)`` solves one mesh from another's ``(result,
+    solution)``; ``full=False`` reads its energy alone."""
+    best, n = solve(n_intervals, None), n_intervals
+    meshes, spent, notes, estimate = [(n, best[0].energy)], [best[0]], [], math.nan
+    if math.isfinite(best[0].energy):
+        coarse = n // 2 if n // 2 >= 4 else None  # the smallest meshes: a finer companion
+        other = solve(coarse, best, full=False) if coarse else solve(2 * n, best)
+        spent.append(other[0])
+        meshes.append((coarse or 2 * n, other[0].energy))
+        if not math.isfinite(other[0].energy):
+            notes.append(f"the companion mesh of {coarse or 2 * n} intervals found no path "
+                         f"({other[0].status}): no estimate of the gap")  # fmt: skip
+        elif coarse:
+            estimate = extrapolated_optimum((n, best[0].energy), (coarse, other[0].energy))
+        else:
+            estimate = extrapolated_optimum((2 * n, other[0].energy), (n, best[0].energy))
+            best, n = other, 2 * n
+        for _ in range(MAX_REFINEMENTS):
+            if not abs(_gap(best[0].energy, estimate)) > gap_rtol:  # NaN: no estimate
+                break
+            finer = solve(2 * n, best)
+            spent.append(finer[0])
+            meshes.append((2 * n, finer[0].energy))
+            if not math.isfinite(finer[0].energy):
+                notes.append(f"the refined mesh of {2 * n} intervals found no path "
+                             f"({finer[0].status})")  # fmt: skip
+                break
+            estimate = extrapolated_optimum((2 * n, finer[0].energy), (n, best[0].energy))
+            best, n = finer, 2 * n
+    result = best[0]
+    gap = _gap(result.energy, estimate)
+    if abs(gap) > gap_rtol:
+        notes.append(f"the estimated gap to the continuous optimum, {gap:.3g}, exceeds "
+                     f"gap_rtol {gap_rtol:g} after {MAX_REFINEMENTS} refinements")  # fmt: skip
+    detail = "; ".join(text for text in (result.detail, *notes) if text)
+    return dataclasses.replace(
+        result, detail=detail, estimated_optimum=estimate, estimated_gap=gap,
+        meshes=tuple(meshes), iterations=sum(r.iterations for r in spent),
+        solve_time=sum(r.solve_time for r in spent),
+    )  # fmt: skip
+
+
+def _gap(energy: float, estimate: float) -> float:
+    """``energy / estimate - 1``; NaN without an estimate."""
+    if not (math.isfinite(energy) and math.isfinite(estimate)):
+        return math.nan
+    if estimate <= 0.0:  # a straight flight: no energy to compare with
+        return 0.0 if energy == estimate else math.inf
+    return energy / estimate - 1.0
 
 
 def _planar_pad(a) -> np.ndarray:
@@ -567,9 +710,10 @@ def _same_encounter(scenario: Scenario, other: Scenario) -> str | None:
 
 def _arguments(function, scenario, n_intervals, warm_start, space, max_duration,
                clearance_samples, ccm, progress, ipopt_options,
-               solver="ipopt") -> tuple:  # fmt: skip
+               solver="ipopt", gap_rtol=GAP_RTOL) -> tuple:  # fmt: skip
     """Every check of :func:`optimal_avoidance`'s arguments, before any work: the scenario
-    (radius resolved), ``max_duration`` as a float or inf, and the Ipopt options' key."""
+    (radius resolved), ``max_duration`` as a float or inf, the Ipopt options' key and
+    ``gap_rtol`` as a float."""
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
     scenario.single_obstacle(f"{function}()")
@@ -578,6 +722,7 @@ def _arguments(function, scenario, n_intervals, warm_start, space, max_duration,
     check_choice("warm_start", warm_start, WARM_STARTS)
     check_choice("space", space, SPACES)
     t_max = real_number("max_duration", max_duration, positive=True, allow_none=True)
+    gap_rtol = real_number("gap_rtol", gap_rtol, positive=True, allow_inf=True)
     if not isinstance(progress, bool | np.bool_):
         raise InvalidParameterError("progress", progress, "must be True or False")
     check_choice("solver", solver, SOLVERS)
@@ -605,7 +750,7 @@ def _arguments(function, scenario, n_intervals, warm_start, space, max_duration,
                 f"was flown in another encounter: its scenario's {differs} is {theirs!r}, "
                 f"this scenario's is {ours!r} (they must agree to {ENCOUNTER_RTOL:g})",
             )  # fmt: skip
-    return scenario, math.inf if t_max is None else t_max, dict(key)
+    return scenario, math.inf if t_max is None else t_max, dict(key), gap_rtol
 
 
 def _field(scenario: Scenario, dotted: str):
@@ -749,11 +894,8 @@ def _moving_encounter(scenario: Scenario, max_slope: float) -> dict:
     }  # fmt: skip
 
 
-def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
-                       ccm, progress, options) -> OptimalAvoidance:  # fmt: skip
-    """:func:`optimal_avoidance` for a vehicle whose dynamics are not the ideal point mass: the
-    time-domain transcription of its model (:mod:`~ccm_opt.ocp.vehicle`), the margin brought
-    to its fixed point and the solution checked re-flown, as for the point mass."""
+def _vehicle_checks(scenario) -> None:
+    """What :func:`optimal_avoidance` refuses of a vehicle model, before any work."""
     model = scenario.vehicle.dynamics
     if model.command_size != 3:
         raise InvalidParameterError("vehicle.dynamics", model, "the vehicle transcription "
@@ -768,7 +910,18 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
             "scenario.obstacle", scenario.obstacle.motion, "the optimum for a vehicle model "
             "avoids an obstacle at rest (a moving one: the ideal point mass only)"
         )  # fmt: skip
-    ccm = simulate(scenario) if ccm is None else ccm
+
+
+def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
+                       ccm, progress, options, guess_path=None,
+                       full=True) -> OptimalAvoidance:  # fmt: skip
+    """One mesh of :func:`optimal_avoidance` for a vehicle whose dynamics are not the ideal
+    point mass: the time-domain transcription of its model (:mod:`~ccm_opt.ocp.vehicle`),
+    the margin brought to its fixed point and the solution checked re-flown, as for the point
+    mass. ``guess_path``: another mesh's optimal flight, the guess when given (no inner solve
+    of the point mass); the result is without the estimate of the gap. With ``full=False``
+    (a companion mesh) a :class:`_MeshEnergy`, the command not flown again."""
+    model = scenario.vehicle.dynamics
     # the encounter of the ideal point mass: the same detection point, and the rejoin point
     # where its CCM maneuver (flown exactly) regains the line, so that the optimum for the
     # vehicle and the point mass's solve for the same end point
@@ -789,10 +942,11 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     x0 = model.initial_state(origin, speed * frame[0])
     dims, n, n_sub = (1 if space == "plane" else 2), n_intervals, clearance_samples
     ref = ccm  # warm_start="ccm": the CCM replay of this vehicle, from detection to its rejoin
-    if warm_start == "cold":  # the ideal point mass's optimum, which knows nothing of CCM
-        pm = optimal_avoidance(ideal, n_intervals=n, space=space, clearance_samples=n_sub,
-                               max_duration=None if math.isinf(t_max) else t_max, ccm=exact,
-                               **options)  # fmt: skip
+    if guess_path is not None:  # another mesh's optimum for this vehicle
+        ref = guess_path
+    elif warm_start == "cold":  # the ideal point mass's optimum, which knows nothing of CCM
+        pm, _ = _point_mass_avoidance(ideal, n, "cold", space, t_max, n_sub, exact, False,
+                                      options, "ipopt")  # fmt: skip
         ref = ccm if pm.trajectory is None else pm.trajectory
     inside = (ref.region >= 1) & (ref.region <= 3)
     t0 = ref.t[inside][0]
@@ -821,6 +975,9 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
             if consistent or solves == MARGIN_SOLVES:
                 break
             margin, guess = need * (1.0 + 0.5 * MARGIN_RTOL), sol["guess"]
+    if not full:
+        return _MeshEnergy(sol["energy"] if sol["success"] else math.nan, sol["status"],
+                           iterations, solve_time)  # fmt: skip
     common = dict(ccm=ccm, n_intervals=n, warm_start=warm_start, iterations=iterations,
                   solve_time=solve_time, margin=margin, margin_needed=need, solves=solves,
                   stats=sol["stats"], multipliers={k[4:]: v for k, v in sol.items()
@@ -833,8 +990,9 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
                                 resimulated_min_distance=nan, rejoin_error=nan,
                                 rejoin_heading_error=nan, **common)  # fmt: skip
     traj, nodes, flown, resim_energy = _vehicle_flight_path(
-        model, scenario, ccm, frame, x0, t_det, sol["command"], sol["t"], a_max
-    )
+        model, scenario, ccm, frame, x0, t_det, sol["command"], sol["t"], a_max,
+        command_before=sol["command_before"],
+    )  # fmt: skip
     inside = (traj.region >= 1) & (traj.region <= 3)
     distance = float(np.min(np.linalg.norm(sol["dense"] - center, axis=1)))
     resim_distance = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
@@ -869,7 +1027,8 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     optimum = VehicleOptimum(model=model, t=sol["t"], states=sol["states"],
                              command=sol["command"], resimulated_states=nodes,
                              state_error=state_error, resimulated_energy=resim_energy,
-                             regularization=sol["regularization"])  # fmt: skip
+                             regularization=sol["regularization"],
+                             command_before=sol["command_before"])  # fmt: skip
     t_flown = np.append(0.0, sol["t"][:-1, None] + np.diff(sol["t"])[:, None]
                         * np.arange(1, 17) / 16).ravel()  # fmt: skip
     path_length = float(np.trapezoid(np.linalg.norm(flown[:, 3:6], axis=1), t_flown))
@@ -888,10 +1047,11 @@ def optimal_avoidance(
     warm_start: str = "cold",
     space: str = "plane",
     max_duration: float | None = None,
-    clearance_samples: int = 8,
+    clearance_samples: int = 16,
     ccm: Trajectory | None = None,
     progress: bool = False,
     solver: str = "ipopt",
+    gap_rtol: float = GAP_RTOL,
     **ipopt_options,
 ) -> OptimalAvoidance:
     """Least-energy avoidance path for a scenario's vehicle and obstacle (beyond the thesis).
@@ -902,9 +1062,9 @@ def optimal_avoidance(
         The encounter; its vehicle's ``a_max`` bounds the lateral acceleration (an unlimited
         vehicle leaves it unbounded).
     n_intervals : int, default 40
-        Mesh intervals along the track. Doubling it changes the energy by less than 0.5 %
-        (0.02-0.32 % on Table 5's grid, most of it the clearance margin, which shrinks with
-        the sample spacing).
+        Mesh intervals along the track (for a vehicle model, in time) of the first solve. The
+        result is on this mesh unless its estimated gap to the continuous optimum exceeds
+        ``gap_rtol``, when the mesh is doubled (Notes).
     warm_start : {"cold", "ccm"}, default "cold"
         Initial guess: a smooth bump that knows only the obstacle, or the CCM replay's path.
         Both reach the same optimum (the margin is sized on the solution); the bump is the
@@ -915,8 +1075,10 @@ def optimal_avoidance(
         Search in the CCM's plane of maneuver, or in 3D (both cross-track directions free).
     max_duration : float, optional
         Upper bound on the maneuver time [s] (the time is otherwise free).
-    clearance_samples : int, default 8
-        Points per interval where the clearance is imposed.
+    clearance_samples : int, default 16
+        Points per interval where the clearance is imposed. The clearance margin, the main
+        error of the transcription, shrinks with the square of the sample spacing: 16 an
+        interval at 40 intervals gives the energy of 8 at 80, in about the time of 8 at 40.
     ccm : Trajectory, optional
         A CCM replay of this encounter (default: ``simulate(scenario)``): it fixes the
         detection and rejoin points, and is the guess of ``warm_start="ccm"``. Its
@@ -937,19 +1099,25 @@ def optimal_avoidance(
         along the track, its steps ending on the mesh's nodes, in one CasADi call (it agrees
         with the CVODES re-flight to about 1e-7 m); on Table 5's grid its energy agrees with
         Ipopt's to 1e-8 (relative). The ideal point mass only; it takes no solver options.
+    gap_rtol : float, default :data:`GAP_RTOL` (5e-4)
+        The estimated gap to the continuous optimum, relative, the result must meet: while
+        it is larger, the mesh is doubled, at most :data:`MAX_REFINEMENTS` times (``inf``:
+        the estimate alone, never a refinement).
     **ipopt_options
         Passed to Ipopt, vetted before any work.
 
     Returns
     -------
     OptimalAvoidance
-        The trajectory, energy, clearance checks, Ipopt's statistics and multipliers; its
-        ``status`` is a code of :data:`STATUSES`.
+        The trajectory, energy, clearance checks, Ipopt's statistics and multipliers, the
+        estimated continuous optimum and the gap to it (``estimated_optimum``,
+        ``estimated_gap``); its ``status`` is a code of :data:`STATUSES`.
 
     Raises
     ------
     InvalidParameterError
-        For a bad argument, a ``ccm`` that is not a CCM replay of this encounter, an Ipopt
+        For a bad argument (a ``gap_rtol`` that is not > 0), a ``ccm`` that is not a CCM
+        replay of this encounter, an Ipopt
         option value Ipopt rejects, or a scenario whose CCM replay has no complete maneuver
         (no obstacle on the way: nothing to avoid); for a vehicle model (Notes), a moving
         obstacle (``scenario.obstacle``) or a model not commanded by an acceleration
@@ -974,13 +1142,30 @@ def optimal_avoidance(
     (relative) on every row of Table 5's grid, and at V = 75 m/s, dd = 400 m so do CCM
     guesses flown at radii of 100, 209.39 and 300 m. At most :data:`MARGIN_SOLVES` solves are
     made; a margin still inconsistent after them is reported as
-    ``status="Margin_Not_Converged"``. On Table 5's grid (default mesh) the margin is 6-107 mm
-    (it grows with the square of the sample spacing, ``2 dd / 320``), and more
-    ``clearance_samples`` shrink it quadratically. On the same mesh, the clearance sampled
+    ``status="Margin_Not_Converged"``. On Table 5's grid at 40 intervals of 8 samples the
+    margin is 6-107 mm (it grows with the square of the sample spacing, ``2 dd / 320``), and
+    more ``clearance_samples`` shrink it quadratically (the default 16: a quarter). On the same mesh, the clearance sampled
     without a margin is a relaxation (a lower bound on the energy, its path possibly inside
     the obstacle between samples) and with the margin a restriction (an upper bound, its path
     certified clear): at dd = 400 m, 387.70 against 387.97 m^2/s^3 with 8 samples an
     interval, 387.77 with 16 and 387.71 with 32.
+
+    The gap to the continuous optimum is estimated a posteriori, by Richardson extrapolation
+    (:func:`extrapolated_optimum`): after the solve on ``n`` intervals, the same problem is
+    solved on a companion mesh of ``n // 2`` intervals (of ``2 n`` below 8), started from the
+    first solution resampled on its nodes, and, the error being of second order in the
+    interval (the clearance margin, ``O(ds**2)``, dominates it),
+    ``E* = E_n + (E_n - E_c) / (r**2 - 1)`` with ``r = n / n_c``; ``estimated_gap`` is
+    ``E_n / E* - 1``. While it exceeds ``gap_rtol`` the mesh is doubled, each new mesh
+    started from the last solution, and the estimate is taken from the last two meshes;
+    ``meshes`` lists every mesh solved with its energy, and ``iterations`` and
+    ``solve_time`` count every solve. A gap still above ``gap_rtol`` after
+    :data:`MAX_REFINEMENTS` doublings, or a companion mesh without a path (no estimate:
+    NaN), is said in ``detail``; neither changes ``feasible``, which judges the path
+    returned. Checked against optima computed independently (tests): on Table 5's
+    dd = 300 and 400 m the default result is within 1.1e-4 and 1.8e-4 of the optimum that
+    meshes of up to 400 intervals converge to (905.03 and 387.698 m^2/s^3), and the estimate
+    within 1e-5 of it; for ``FirstOrderLag(0.1)`` on dd = 300 m, 913.465 against 913.445.
 
     A moving obstacle (:class:`~ccm_opt.sim.obstacles.ConstantVelocity` or
     :class:`~ccm_opt.sim.obstacles.Track`; beyond the thesis, Sec. 7.1) is taken from the
@@ -1030,14 +1215,42 @@ def optimal_avoidance(
     >>> best.feasible, best.energy < best.ccm.metrics().energy
     (True, True)
     """
-    scenario, t_max, options = _arguments(
+    scenario, t_max, options, gap_rtol = _arguments(
         "optimal_avoidance", scenario, n_intervals, warm_start, space, max_duration,
-        clearance_samples, ccm, progress, ipopt_options, solver,
+        clearance_samples, ccm, progress, ipopt_options, solver, gap_rtol,
     )  # fmt: skip
-    if not isinstance(scenario.vehicle.dynamics, PointMass | AnglePointMass):
-        return _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max,
-                                  clearance_samples, ccm, progress, options)  # fmt: skip
+    vehicle = not isinstance(scenario.vehicle.dynamics, PointMass | AnglePointMass)
+    if vehicle:
+        _vehicle_checks(scenario)
     ccm = simulate(scenario) if ccm is None else ccm
+    if vehicle:
+
+        def solve(n, previous, full=True):
+            path = None if previous is None else previous[0].trajectory
+            return _vehicle_avoidance(scenario, n, warm_start, space, t_max,
+                                      clearance_samples, ccm, progress, options,
+                                      guess_path=path, full=full), None  # fmt: skip
+    else:
+
+        def solve(n, previous, full=True):
+            return _point_mass_avoidance(scenario, n, warm_start, space, t_max,
+                                         clearance_samples, ccm, progress, options, solver,
+                                         None if previous is None else previous[1],
+                                         full)  # fmt: skip
+
+    return _estimated(solve, n_intervals, gap_rtol)
+
+
+def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
+                          ccm, progress, options, solver, previous=None,
+                          full=True) -> tuple:  # fmt: skip
+    """One mesh of :func:`optimal_avoidance` for the ideal point mass: the transcription
+    (:mod:`~ccm_opt.ocp.transcription`, or :mod:`~ccm_opt.ocp.stagewise` for fatrop) with
+    its margin brought to the fixed point, flown again and checked. ``previous``: the local
+    solution of another mesh, the guess (resampled on this mesh's nodes) when given. Returns
+    the result, without the estimate of the gap, and the local solution; with ``full=False``
+    (a companion mesh, whose energy alone is read) a :class:`_MeshEnergy`, the path neither
+    flown again nor checked."""
     speed, r_obs = scenario.speed, scenario.obstacle.radius
     a_max = scenario.vehicle.a_max
     dims = 1 if space == "plane" else 2
@@ -1069,6 +1282,8 @@ def optimal_avoidance(
         guess = _ccm_guess(ccm, frame, origin, x_nodes, dims)
     else:  # for a moving obstacle, around where the straight flight passes it
         guess = _cold_guess(enc["at_cpa"] if moving else obstacle, r_obs, x_nodes, dims)
+    if previous is not None:  # another mesh's solution: a far better guess than either
+        guess = _resampled(previous, x_nodes)
     spacing = length / n_intervals / clearance_samples
     kappa = _max_curvature(guess[1], guess[2])
     if math.isfinite(a_max):
@@ -1102,6 +1317,9 @@ def optimal_avoidance(
                 break
             # the middle of the band: the next solution's need moves by far less than that
             margin, guess = need * (1.0 + 0.5 * MARGIN_RTOL), (sol["y"], sol["q"], sol["u"])
+    if not full:
+        return _MeshEnergy(sol["energy"] if sol["success"] else math.nan, sol["status"],
+                           iterations, solve_time), sol  # fmt: skip
     multipliers = {k[4:]: v for k, v in sol.items() if k.startswith("lam_")}
     common = dict(ccm=ccm, n_intervals=n_intervals, warm_start=warm_start,
                   iterations=iterations, solve_time=solve_time, margin=margin,
@@ -1120,7 +1338,7 @@ def optimal_avoidance(
                                 detail=detail, energy=nan, duration=nan, path_length=nan,
                                 peak_a_lat=nan, min_distance=nan,
                                 resimulated_min_distance=nan, rejoin_error=nan,
-                                rejoin_heading_error=nan, **common)  # fmt: skip
+                                rejoin_heading_error=nan, **common), None  # fmt: skip
     obstacle_now = scenario.obstacle
     if moving:
         after = _relative_pieces(obstacle_now, origin + length * frame[0]
@@ -1157,7 +1375,7 @@ def optimal_avoidance(
         energy=sol["energy"], duration=sol["duration"], path_length=speed * sol["duration"],
         peak_a_lat=traj.a_lat_peak, min_distance=distance, resimulated_min_distance=resim[0],
         rejoin_error=resim[1], rejoin_heading_error=resim[2], **common,
-    )  # fmt: skip
+    ), sol  # fmt: skip
 
 
 def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
@@ -1217,7 +1435,7 @@ def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
     if "ccm" in ipopt:
         raise TypeError("compare_with_optimal() flies its own CCM replays: it takes no 'ccm'")
     defaults = {"n_intervals": 40, "warm_start": "cold", "space": "plane", "max_duration": None,
-                "clearance_samples": 8, "progress": False}  # fmt: skip
+                "clearance_samples": 16, "progress": False}  # fmt: skip
     _arguments("compare_with_optimal", scenario, **{**defaults, **own}, ccm=None,
                ipopt_options=ipopt)  # fmt: skip
     if not math.isfinite(scenario.vehicle.a_max):

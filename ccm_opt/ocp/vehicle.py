@@ -26,17 +26,30 @@ like.
 Notes
 -----
 Transcription: direct collocation on ``n`` intervals of the free duration ``T``, the
-command linear on each interval (continuous, its values at the nodes the variables), the
-state a polynomial of degree :data:`DEGREE` through the interval's start and the
-:data:`DEGREE` Radau points (Radau IIA, order ``2 DEGREE - 1`` at the interval ends; the last
-Radau point is the interval's end, so continuity is the shared variable). The first
-``n - 1`` intervals are equal; the last, the settling interval, has a free length of at most
-theirs. The end conditions put a lag at rest, and a fast lag (``tau`` well below an
-interval) can drop its acceleration to zero in a few ``tau``: on an interval of fixed
-length the command would have to ramp down over all of it, which costs ``O(h)`` of energy
-(2 % at 40 intervals) that the vehicle does not pay; with the settling interval free the
-optimum tends to the point mass's as ``tau -> 0`` (``O(tau)``: 1.5e-4 relative at
-``tau = 1e-3`` s on Table 5's dd = 300 m).
+command linear on each interval (its values at the nodes the variables), the state a
+polynomial of degree :data:`DEGREE` through the interval's start and the :data:`DEGREE` Radau
+points (Radau IIA, order ``2 DEGREE - 1`` at the interval ends; the last Radau point is the
+interval's end, so continuity is the shared variable). The ``n - 2`` intervals between the
+first and the last are equal; the first (the onset interval) and the last (the settling
+interval) have free lengths of at most theirs (the onset's at least :data:`ONSET_MIN` of
+theirs), and the command may jump at their inner ends (nodes 1 and ``n - 1``); elsewhere it
+is continuous.
+
+Why (the command a lag needs). The cost does not depend on the command, which acts only
+through the dynamics (``a' = (u - a) / tau`` for a first-order lag): the optimal command is
+at a bound (``|u| = a_max``) or on a singular arc, where it is whatever flies the wanted
+acceleration, ``u = a + tau a'``. At detection the lag flies ``a = 0`` while the least-energy
+path wants an acceleration at once, so the optimum commands ``a_max`` for a short time
+(``tau ln(a_max / (a_max - a))``, 0.045 s for ``tau = 0.1`` s on Table 5's dd = 300 m) and
+jumps to the singular arc; at the rejoin it jumps to ``-a_max`` for the time that brings the
+lag to rest. A command continuous on a fixed mesh spreads each jump over an interval and
+rings after it: the energy converged at first order or worse (917.16, 916.23, 915.03 m^2/s^3
+at 40, 80, 160 intervals, 8 clearance samples). With the two free end intervals and the
+jumps at their inner ends, both bang arcs are represented exactly; the remaining errors are
+the clearance margin and the singular arc's kinks, of second order: 913.465 and 913.450 at
+40 and 80 intervals (16 samples). On an interval of fixed length, bringing a fast lag to rest
+would cost ``O(h)`` of energy (2 % at 40 intervals) that the vehicle does not pay; with the
+free end intervals the optimum tends to the point mass's as ``tau -> 0`` (``O(tau)``).
 
 Collocation rather than multiple shooting with explicit steps because the lags may be stiff:
 a ``tau`` of 1e-3 s would need RK4 steps below 3 ms for stability, while Radau IIA is
@@ -106,7 +119,8 @@ from .transcription import (
     run_solver,
 )
 
-__all__ = ["DEGREE", "REGULARIZATION", "VehicleOptimum", "VehicleSolution", "solve_vehicle"]
+__all__ = ["DEGREE", "ONSET_MIN", "REGULARIZATION", "VehicleOptimum", "VehicleSolution",
+           "solve_vehicle"]  # fmt: skip
 
 DEGREE = 5
 """Radau collocation degree: 5 points an interval, order 9 at the interval ends."""
@@ -114,6 +128,12 @@ DEGREE = 5
 REGULARIZATION = 1e-6
 """Weight of ``integral |u|**2 dt`` against the flown energy in the cost (module notes): it
 removes the command's unflown direction and moves the energy by about this fraction."""
+
+ONSET_MIN = 0.1
+"""The onset interval is at least this fraction of the regular intervals (module notes): an
+interval allowed to shrink to nothing leaves its command without influence, and Ipopt can
+stop there with the command on the wrong bound (913.46 against 916.36 m^2/s^3 at 80
+intervals for ``FirstOrderLag(0.1)`` on Table 5's dd = 300 m)."""
 
 _INTEGRATOR = {"abstol": 1e-10, "reltol": 1e-10, "max_num_steps": 100000}
 _DENSE = 32  # samples an interval where the solution's speed and curvature are read
@@ -247,13 +267,17 @@ def build_vehicle_ocp(
     center, radius, cap, scale = p[16:19], p[19], p[20], p[_N_PAR:]
     offset = ca.vertcat(origin, ca.DM.zeros(nx - 3))
     X = ca.MX.sym("X", nx, n * d + 1)
-    U = ca.MX.sym("U", m, n + 1)  # at the nodes: the command is linear on each interval
-    T = ca.MX.sym("T")  # the first n - 1 intervals, scaled by T_ref
+    U = ca.MX.sym("U", m, n + 1)  # at the nodes, from the right (the last: from the left)
+    J = ca.MX.sym("J", m, 2)  # from the left at nodes 1 and n - 1: the command may jump there
+    R = ca.MX.sym("R")  # the first, onset interval (module notes), scaled by T_ref
+    T = ca.MX.sym("T")  # the n - 2 intervals between, scaled by T_ref
     S = ca.MX.sym("S")  # the last, settling interval (module notes)
     blocks = ca.horzcat(*[X[:, k * d : k * d + d + 1] for k in range(n)])
-    h = ca.horzcat(ca.repmat(T / (n - 1), 1, n - 1), S) * t_ref
-    dyn, energy, reg, acc, clear, heading = interval.map(n)(blocks, U[:, :-1], U[:, 1:], h, p)
-    cmd = ca.vec(ca.sum1(U**2) - 1) if limited else ca.MX(0, 1)
+    h = ca.horzcat(R, ca.repmat(T / (n - 2), 1, n - 2), S) * t_ref
+    ends = ca.horzcat(J[:, 0], U[:, 2 : n - 1], J[:, 1], U[:, n])
+    dyn, energy, reg, acc, clear, heading = interval.map(n)(blocks, U[:, :-1], ends, h, p)
+    both = ca.horzcat(U, J)
+    cmd = ca.vec(ca.sum1(both**2) - 1) if limited else ca.MX(0, 1)
     end = offset + scale * X[:, -1]
     local = frame @ (end[0:3] - origin) / length
     lateral = frame[1 : 1 + dims, :]
@@ -267,24 +291,29 @@ def build_vehicle_ocp(
     groups = {"dynamics": ca.vec(dyn), "a_lat": ca.vec(acc), "command": cmd,
               "clearance": ca.vertcat(ca.vec(clear), last), "heading": ca.vec(heading),
               "end": ca.vertcat(*rest),
-              "settling": S - T / (n - 1),  # no longer than the other intervals
-              "duration": (T + S) / cap - 1}  # fmt: skip
+              "settling": ca.vertcat(R - T / (n - 2), S - T / (n - 2),
+                                     ONSET_MIN * T / (n - 2) - R),
+              "duration": (R + T + S) / cap - 1}  # fmt: skip
     layout, start = {}, 0
     for name, item in groups.items():
         layout[name] = slice(start, start + item.numel())
         start += item.numel()
     g = ca.vertcat(*groups.values())
-    w = ca.vertcat(ca.vec(X), ca.vec(U), T, S)
+    w = ca.vertcat(ca.vec(X), ca.vec(U), ca.vec(J), R, T, S)
     energy, reg = ca.sum2(energy), ca.sum2(reg)
     cost = (energy + REGULARIZATION * reg) / (a_ref**2 * t_ref)
     nlp = {"x": w, "p": p, "f": cost, "g": g}
     solver, callback = ipopt_solver(f"vehicle_ocp_{model.name}_{n}_{dims}", nlp, options, progress)
     size_x = nx * (n * d + 1)
+    size_u = m * (n + 1)
+    size_j = 2 * m
     layout.update(
         X=slice(0, size_x),
-        U=slice(size_x, size_x + m * (n + 1)),
-        T=size_x + m * (n + 1),
-        S=size_x + m * (n + 1) + 1,
+        U=slice(size_x, size_x + size_u),
+        J=slice(size_x + size_u, size_x + size_u + size_j),
+        R=size_x + size_u + size_j,
+        T=size_x + size_u + size_j + 1,
+        S=size_x + size_u + size_j + 2,
         n_g=g.numel(),
         n_w=w.numel(),
         aux=ca.Function("aux", [w, p], [energy, reg]),
@@ -390,12 +419,16 @@ def solve_vehicle(
     par = np.concatenate([origin, frame.ravel(), [length, speed, a_ref, t_ref],
                           np.asarray(obstacle, dtype=float), [clearance_radius],
                           [t_max / t_ref if np.isfinite(t_max) else 1e3], scale])  # fmt: skip
+    command0 = np.asarray(guess["U"], dtype=float)
+    before0 = np.asarray(guess.get("U_before", command0), dtype=float)
     w0 = np.concatenate([((np.asarray(guess["X"]) - offset) / scale).ravel(),
-                         (np.asarray(guess["U"]) @ frame[:m].T / a_ref).ravel(),
-                         [times[-2] / t_ref, (times[-1] - times[-2]) / t_ref]])  # fmt: skip
+                         (command0 @ frame[:m].T / a_ref).ravel(),
+                         (before0[[1, n - 1]] @ frame[:m].T / a_ref).ravel(),
+                         [times[1] / t_ref, (times[-2] - times[1]) / t_ref,
+                          (times[-1] - times[-2]) / t_ref]])  # fmt: skip
     lbx, ubx = np.full(lay["n_w"], -np.inf), np.full(lay["n_w"], np.inf)
     lbx[:nx] = ubx[:nx] = (x0 - offset) / scale
-    lbx[lay["T"]], lbx[lay["S"]] = 0.25, 0.0
+    lbx[lay["T"]], lbx[lay["R"]], lbx[lay["S"]] = 0.25, 0.0, 0.0
     lbg, ubg = np.full(lay["n_g"], -np.inf), np.zeros(lay["n_g"])
     lbg[lay["dynamics"]] = lbg[lay["end"]] = 0.0
     res, stats = run_solver(solver, lay, progress, x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg,
@@ -405,15 +438,18 @@ def solve_vehicle(
     energy, reg = (float(v) for v in lay["aux"](w, par))
     points = offset + scale * w[lay["X"]].reshape((-1, nx))
     command = a_ref * w[lay["U"]].reshape((n + 1, m)) @ frame[:m]
-    main, last = float(w[lay["T"]]) * t_ref, float(w[lay["S"]]) * t_ref
-    t = np.append(np.linspace(0.0, main, n), main + last)
+    before = command.copy()
+    before[[1, n - 1]] = a_ref * w[lay["J"]].reshape((2, m)) @ frame[:m]
+    onset, main, last = (float(w[lay[k]]) * t_ref for k in ("R", "T", "S"))
+    t = np.concatenate([[0.0], onset + np.linspace(0.0, main, n - 1), [onset + main + last]])
     duration = float(t[-1])
-    speed_max, curvature_max, dense = _polynomial_reading(model, points, command, n)
+    speed_max, curvature_max, dense = _polynomial_reading(model, points, command, before, n)
     out = VehicleSolution(
         t=t,
         states=points[::DEGREE],
         points=points,
         command=command,
+        command_before=before,
         duration=duration,
         energy=energy,
         regularization=reg,
@@ -424,7 +460,7 @@ def solve_vehicle(
         success=bool(stats["success"]),
         iterations=int(stats["iter_count"]),
         stats={k: v for k, v in stats.items() if isinstance(v, int | float | str | bool)},
-        guess={"t": t, "X": points, "U": command, "scale": scale},
+        guess={"t": t, "X": points, "U": command, "U_before": before, "scale": scale},
     )
     for name in ("dynamics", "a_lat", "command", "clearance", "heading", "end", "settling",
                  "duration"):  # fmt: skip
@@ -432,7 +468,7 @@ def solve_vehicle(
     return out
 
 
-def _polynomial_reading(model, points, command, n):
+def _polynomial_reading(model, points, command, before, n):
     """Largest speed and ``|a_lat| / |v|**2`` on :data:`_DENSE` samples an interval of the
     state polynomials, and the positions there."""
     _, _, _, interp = _collocation(DEGREE, _DENSE)
@@ -441,7 +477,7 @@ def _polynomial_reading(model, points, command, n):
     nodes = np.concatenate([cols, points[DEGREE::DEGREE][:, None]], axis=1)  # (n, d+1, nx)
     samples = np.einsum("ir,krx->kix", interp, nodes).reshape(-1, nx)
     samples = np.vstack([samples, points[-1]])
-    u = _command_samples(command, np.arange(_DENSE) / _DENSE)[1:]
+    u = _command_samples(command, np.arange(_DENSE) / _DENSE, before)[1:]
     u = np.vstack([u, command[-1]])
     _, a_fun = _model_functions(model)
     a_lat = np.asarray(a_fun.map(samples.shape[0])(samples.T, u.T)).T
@@ -450,11 +486,13 @@ def _polynomial_reading(model, points, command, n):
     return float(np.sqrt(v2.max())), float(curvature.max()), samples[:, 0:3]
 
 
-def _command_samples(command, fractions) -> np.ndarray:
-    """The command (n + 1, 3) at the nodes, linear on each interval, at the start and at
-    ``fractions`` of every interval: (1 + n len(fractions), 3)."""
+def _command_samples(command, fractions, before=None) -> np.ndarray:
+    """The command (n + 1, 3) at the nodes, linear on each interval from ``command[k]`` to
+    ``before[k + 1]`` (its value from the left, ``command`` when it does not jump), at the
+    start and at ``fractions`` of every interval: (1 + n len(fractions), 3)."""
     command, f = np.asarray(command, dtype=float), np.asarray(fractions, dtype=float)
-    inner = command[:-1, None] + f[None, :, None] * (command[1:, None] - command[:-1, None])
+    before = command if before is None else np.asarray(before, dtype=float)
+    inner = command[:-1, None] + f[None, :, None] * (before[1:, None] - command[:-1, None])
     return np.vstack([command[:1], inner.reshape(-1, 3)])
 
 
@@ -469,11 +507,13 @@ def _interval_integrator(model, grid: tuple) -> ca.Function:
     return ca.integrator(f"{model.name}_interval", "cvodes", ode, 0.0, list(grid), _INTEGRATOR)
 
 
-def _reintegrate(model, x0, command, times, grid) -> np.ndarray:
+def _reintegrate(model, x0, command, times, grid, before=None) -> np.ndarray:
     """The model flown from ``x0`` under the piecewise-linear ``command`` (n + 1, 3, at the
-    nodes ``times`` [s]), by CVODES: the states at ``x0`` and at the fractions ``grid`` of
-    every interval, (1 + n len(grid), state_size)."""
+    nodes ``times`` [s], from ``command[k]`` to ``before[k + 1]`` on interval ``k``), by
+    CVODES: the states at ``x0`` and at the fractions ``grid`` of every interval,
+    (1 + n len(grid), state_size)."""
     command = np.asarray(command, dtype=float)
+    before = command if before is None else np.asarray(before, dtype=float)
     n = len(command) - 1
     integ = _interval_integrator(model, tuple(float(g) for g in grid))
     steps = np.diff(np.asarray(times, dtype=float))
@@ -481,7 +521,7 @@ def _reintegrate(model, x0, command, times, grid) -> np.ndarray:
     with interruptible() as stop:
         for k in range(n):
             try:
-                par = np.concatenate([command[k], command[k + 1], [steps[k]]])
+                par = np.concatenate([command[k], before[k + 1], [steps[k]]])
                 xf = np.asarray(integ(x0=x, p=par)["xf"]).T
             except RuntimeError:
                 stop.check()
@@ -527,7 +567,7 @@ def _vehicle_guess(model, x0, t, position, velocity, acceleration, n) -> dict:
 
 
 def _vehicle_flight_path(model, scenario, ccm, frame, x0, t_det, command, times, a_max,
-                         per=16):  # fmt: skip
+                         per=16, command_before=None):  # fmt: skip
     """The FlightPath of the optimum: the CCM replay's cruise to detection, the model re-flown
     under the optimal command (``per`` samples an interval), then flown on with no command
     for as long as the replay flies after its rejoin (at least the maneuver's duration).
@@ -536,8 +576,8 @@ def _vehicle_flight_path(model, scenario, ccm, frame, x0, t_det, command, times,
     times = np.asarray(times, dtype=float)
     duration = float(times[-1])
     grid = np.arange(1, per + 1) / per
-    states = _reintegrate(model, x0, command, times, grid)
-    u = _command_samples(command, grid)
+    states = _reintegrate(model, x0, command, times, grid, command_before)
+    u = _command_samples(command, grid, command_before)
     t_loc = np.append(0.0, (times[:-1, None] + grid * np.diff(times)[:, None]).ravel())
     tail = max(duration, float(ccm.t[-1] - ccm.event_time(4)))
     after = _reintegrate(model, states[-1], np.zeros((per + 1, 3)),
@@ -590,8 +630,8 @@ class VehicleOptimum:
     states : ndarray (n + 1, state_size)
         The model's states at the nodes, as transcribed (NED).
     command : ndarray (n + 1, 3)
-        The optimal command at the nodes, linear on each interval (NED acceleration
-        [m/s^2]).
+        The optimal command at the nodes, from the right (at the last node, from the left),
+        linear on each interval (NED acceleration [m/s^2]).
     resimulated_states : ndarray (n + 1, state_size)
         The states at the nodes when the model is re-flown from detection under ``command``
         by CVODES (tolerances 1e-10).
@@ -603,6 +643,11 @@ class VehicleOptimum:
     regularization : float
         ``integral |u|**2 dt`` of the command [m^2/s^3]; the cost carried
         :data:`REGULARIZATION` times it.
+    command_before : ndarray (n + 1, 3) or None
+        The command at the nodes from the left: on interval ``k`` it runs linearly from
+        ``command[k]`` to ``command_before[k + 1]``. It differs from ``command`` at nodes 1
+        and ``n - 1``, where the command may jump (module notes); None for a command
+        continuous at every node.
 
     Examples
     --------
@@ -623,6 +668,7 @@ class VehicleOptimum:
     state_error: float
     resimulated_energy: float
     regularization: float
+    command_before: np.ndarray | None = None
 
     def to_dataframe(self) -> pd.DataFrame:
         """The nodes: ``t``, ``x0 .. x{state_size - 1}`` and the command there

@@ -1103,7 +1103,16 @@ def simulate(
                     events.append(event)
             while watching:
                 law = guidance.law()
-                end = _fly_region(run, law, t, x, t_final, ctx, include, watch=watcher)
+                t_stop = _next_revision(guidance, t, t_final, ctx)
+                end = _fly_region(run, law, t, x, t_stop, ctx, include, watch=watcher)
+                if end is None and t_stop < t_final:  # the law looks at its obstacles again
+                    t, x = t_stop, run.x[-1][:, -1].copy()
+                    revised = guidance.revise(t, x)
+                    include = revised is not None
+                    if revised is not None:
+                        event, x = revised
+                        events.append(event)
+                    continue
                 if end is None:
                     break
                 t, x_end, seen = end
