@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import ccm_opt
-from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Sensor, Vehicle, simulate
+from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Sensor, Track, Vehicle, simulate
 from ccm_opt.sim.guidance.clutter import ClutterGuidance
 from ccm_opt.sim.guidance.paths import return_path
 from ccm_opt.sim.trajectory import CONTACT_TOL
@@ -321,3 +321,18 @@ def test_per_obstacle_minima_are_refined_between_samples():
     np.testing.assert_allclose(table["min_distance"], fine.obstacle_distances.min(axis=0),
                                atol=2e-7)  # fmt: skip
     np.testing.assert_allclose(table["separation"], table["min_distance"] - 10.0, atol=1e-12)
+
+
+def test_a_field_law_looks_again_at_an_intruder_that_turns_after_a_clear_detection():
+    # the trust issue's turning intruder in a field: detected at 23 s on a clear course, it
+    # turns at 30 s towards the vehicle's path; the field law looks again there and avoids
+    # it (the vehicle flew through it before), and flies on to the static obstacle beyond
+    track = Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0)))
+    obstacles = [Obstacle(None, 20, motion=track), Obstacle([6000, 900, 0], 20)]
+    s = Scenario([0, 0, 0], [60, 0, 0], r_sphere=150, detection_distance=1200,
+                 vehicle=Vehicle(a_max=2 * G0), obstacles=obstacles)  # fmt: skip
+    traj = simulate(s)
+    changed = [e for e in traj.events if e.name.startswith("prediction of obstacle 0 changed")]
+    assert len(changed) == 1 and changed[0].time == 30.0 and changed[0].region_to == 1
+    assert traj.status == "ok", traj.detail
+    assert kept(traj) and traj.metrics().separation > 129.9

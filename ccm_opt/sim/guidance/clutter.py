@@ -55,7 +55,7 @@ from ...models.cone import collision_cone
 from ...models.enclosing import enclosing_sphere, overlap_clusters
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...optimize.radius import optimize_radius
-from ..obstacles import Obstacle, is_moving
+from ..obstacles import ConstantVelocity, Obstacle, Track, is_moving
 from ..sensors import PerfectSensor
 from .base import (
     TANGENT_TOL,
@@ -64,7 +64,13 @@ from .base import (
     Region,
     RegionLaw,
 )
-from .intruder import IntruderGuidance, _motion_parameters, clocked_turn_command, intruder_signals
+from .intruder import (
+    REVISION_PERIOD,
+    IntruderGuidance,
+    _motion_parameters,
+    clocked_turn_command,
+    intruder_signals,
+)
 from .paths import _Piece, _plan_pieces, _return_pieces, _rotate_in_plane, return_path
 from .planar import MANEUVERS, ReactiveGuidance, plan_about, plane_frame
 
@@ -416,23 +422,92 @@ class ClutterGuidance:
             ob = self.scenario.obstacles[k]
             self._detected[k] = (float(time), float(np.linalg.norm(ob.position(time) - pos)))
         names = "+".join(str(k) for k in sorted(seen))
-        label = f"obstacle {names} detected"
+        return self._reconsider(time, state, seen, f"obstacle {names} detected")
+
+    def _reconsider(self, time, state, which, label, quiet=False):
+        """Decide again at ``(time, state)`` about the known obstacles ``which``.
+
+        Out of a maneuver, decide as at a detection; in one, re-plan only when the rest of
+        the maneuver enters their spheres, or when one of them is a threat of the line it
+        rejoins. ``quiet`` (a look again, not a detection): None instead of an event when
+        nothing changes (no threat among ``which`` out of a maneuver, or the maneuver kept).
+        """
         if self._mode != "avoid":
+            if quiet:
+                threats = {k for _, k in self._threats(time, state[0:3], state[3:6])}
+                if not threats.intersection(which):
+                    return None
             return self._decide(time, state, label)
         pieces = _plan_pieces(self._sub, self._sub.plan, self.maneuver, time)
-        conflict = self._margins(pieces, seen)[0] is not None
+        conflict = self._margins(pieces, which)[0] is not None
         # a threat of the line the maneuver rejoins is nearer, and harder, when it ends
         plan = self._sub.plan
         t_end, end = pieces[-1].t1, pieces[-1].end
         later = {k for _, k in self._threats(t_end, end, plan.tangent * np.linalg.norm(
             state[3:6]))}  # fmt: skip
-        ahead = any(k in later for k in seen) and bool(self._threats(time, state[0:3], state[3:6]))
+        ahead = any(k in later for k in which) and bool(
+            self._threats(time, state[0:3], state[3:6]))  # fmt: skip
         if not conflict and not ahead:  # the rest of the maneuver keeps them
+            if quiet:
+                return None
             region = int(self.region)
             return Event(float(time), f"{label} (maneuver kept)", region, region), state
         others = [k for k in self._detected if k not in self._group]
         keep = self._margins(pieces, others)[1]
         return self._decide(time, state, f"{label}: re-planned", keep=keep)
+
+    def _changing(self) -> list[int]:
+        """The known obstacles whose straight prediction can change: those on a track or
+        under a user's motion model (a constant velocity never changes)."""
+        obstacles = self.scenario.obstacles
+        return [k for k in self._detected if is_moving(obstacles[k])
+                and not isinstance(obstacles[k].motion, ConstantVelocity)]  # fmt: skip
+
+    def _changes_at(self, k: int, time: float) -> bool:
+        """Whether obstacle ``k``'s velocity changes at ``time`` (a track's waypoint; every
+        revision time for a user's motion model)."""
+        motion = self.scenario.obstacles[k].motion
+        if not isinstance(motion, Track):
+            return True
+        times = motion._arrays[0]
+        return bool(np.any(np.abs(times - time) <= 1e-12 * max(1.0, abs(time))))
+
+    def next_revision(self, time: float, t_end: float) -> float:
+        """The next time after ``time``, at most ``t_end``, the law looks again at the known
+        obstacles whose prediction can change (:meth:`revise`): a track's next waypoint
+        time, every :data:`~ccm_opt.sim.guidance.intruder.REVISION_PERIOD` for a user's
+        motion model."""
+        when = t_end
+        for k in self._changing():
+            motion = self.scenario.obstacles[k].motion
+            if isinstance(motion, Track):
+                times = motion._arrays[0]
+                later = times[times > time * (1 + 1e-12) + 1e-12]
+                if later.size:
+                    when = min(when, float(later.min()))
+            else:
+                step = REVISION_PERIOD
+                when = min(when, (math.floor(time / step + 1e-9) + 1) * step)
+        return when
+
+    def revise(self, time: float, state):
+        """Look again at the known obstacles whose velocity changes at ``time``, within dd.
+
+        Returns None when nothing changes (none of them is a threat of the straight flight,
+        or the maneuver in force keeps their spheres), else the re-plan's event and the
+        state after it (:meth:`sense`'s rules, the obstacles' detections kept as they
+        were).
+        """
+        state = np.array(state, dtype=float)
+        dd = self.scenario.detection_distance
+        which = [k for k in self._changing() if self._changes_at(k, time)
+                 and np.linalg.norm(self.scenario.obstacles[k].position(time) - state[0:3])
+                 <= dd]  # fmt: skip
+        if not which:
+            return None
+        names = "+".join(str(k) for k in sorted(which))
+        return self._reconsider(time, state, which, f"prediction of obstacle {names} changed",
+                                quiet=True)  # fmt: skip
 
     def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
         """End the current region at ``(time, state)`` (its signal crossed zero)."""
