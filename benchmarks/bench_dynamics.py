@@ -12,7 +12,9 @@ second-order and jerk-limited models, in interleaved rounds with the point mass 
 of each per round, so that a busy machine slows all of them alike); its ratios are medians
 over those rounds, and each row names the integrator the replay chose for the model (BDF
 with Newton iteration below :data:`~ccm_opt.sim.vehicles.STIFF_TIME_CONSTANT`, Adams with
-functional iteration above it, as for the point mass).
+functional iteration above it, as for the point mass) and the time of its first replay, which
+builds the model's integrators (the point mass's are built by then: its first replay there
+is a warm one).
 """
 
 from __future__ import annotations
