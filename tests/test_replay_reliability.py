@@ -144,7 +144,14 @@ def test_a_tangent_path_is_decided_and_flown_straight(eps, maneuver):
                                       (100.0, -40.0, 0.0)), maneuver)  # fmt: skip
     assert [e.name for e in traj.events] == ["detection (path clear)"]
     assert traj.status == "No_Maneuver" and np.all(traj.region == 0)
-    if eps < 0:
+    # The detail names a tangent path when the law's miss distance is below r_sphere. For
+    # |eps| <= 3.56e-16 that miss is r_sphere to a few ulps, on the side the machine's rounding
+    # of the frame and of the flight puts it (eps = -1e-16 and eps = 0 alike): the detail is
+    # checked against the computed miss on every row, and "tangent" is required where eps
+    # puts the path thousands of ulps inside the sphere, on every machine.
+    miss = traj.plan.miss_distance
+    assert ("tangent" in traj.detail) == (miss < 107.9), (miss, traj.detail)
+    if eps <= -1e-12:
         assert "tangent" in traj.detail
     assert traj.integrator_calls < 20
     assert cross_track(traj) < 1e-9 * 107.9  # straight on the line
