@@ -9,7 +9,13 @@ from hypothesis import strategies as st
 
 import ccm_opt
 from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle
-from ccm_opt.ocp.driver import compare_with_optimal, optimal_avoidance
+from ccm_opt.ocp.driver import (
+    GAP_RTOL,
+    MAX_REFINEMENTS,
+    compare_with_optimal,
+    extrapolated_optimum,
+    optimal_avoidance,
+)
 from ccm_opt.ocp.transcription import build_ocp
 
 G0 = ccm_opt.G0
@@ -150,6 +156,8 @@ def test_infeasible_setup_is_reported_not_returned():
     best = optimal_avoidance(scenario)
     assert not best.feasible
     assert best.trajectory is None and math.isnan(best.energy)
+    # no companion mesh for a problem without a path, and no estimate
+    assert math.isnan(best.estimated_gap) and len(best.meshes) == 1
     assert best.status in ("Infeasible_Problem_Detected", "Restoration_Failed",
                            "Local_Infeasibility", "Maximum_Iterations_Exceeded")  # fmt: skip
 
@@ -214,6 +222,9 @@ def test_compare_with_optimal_table():
         ({"space": "4d"}, "space"),
         ({"max_duration": -1.0}, "max_duration"),
         ({"clearance_samples": 0}, "clearance_samples"),
+        ({"gap_rtol": 0.0}, "gap_rtol"),
+        ({"gap_rtol": -1e-3}, "gap_rtol"),
+        ({"gap_rtol": "tight"}, "gap_rtol"),
     ],
 )
 def test_bad_input(table5_300, kwargs, name):
@@ -226,3 +237,103 @@ def test_nothing_to_avoid_is_an_error():
     clear = encounter(offset=400.0, r_sphere=60.0)
     with pytest.raises(InvalidParameterError, match="scenario"):
         optimal_avoidance(clear)
+
+
+# ---------------------------------------------------------------------------------------------
+# The estimated gap to the continuous optimum (issue 23, section 5). The solver's tolerance is
+# 1e-8 (IPOPT_DEFAULTS) and the margin's band MARGIN_RTOL moves the energy by far less than
+# 1e-6: the tolerances below are set by the meshes' own errors, never by the last bits.
+
+
+def test_every_result_carries_the_estimate(table5_300):
+    _, best = table5_300
+    (n, energy), (companion, coarse) = best.meshes
+    assert (n, companion) == (40, 20) and energy == best.energy and coarse > energy
+    assert best.estimated_optimum == pytest.approx(energy + (energy - coarse) / 3, rel=1e-12)
+    assert 0.0 < best.estimated_gap <= GAP_RTOL
+    assert best.estimated_gap == pytest.approx(best.energy / best.estimated_optimum - 1)
+    row = best.to_series()
+    assert row["estimated_gap"] == best.estimated_gap
+    assert row["estimated_optimum"] == best.estimated_optimum
+    assert "estimated_gap=" in repr(best)
+
+
+def test_richardson_removes_a_second_order_error():
+    # E(n) = E* + C / n**2 + D / n**4: two meshes leave the fourth-order term alone
+    star, c, d = 7.0, 3.0, 50.0
+
+    def energy(n):
+        return star + c / n**2 + d / n**4
+
+    for fine, coarse in ((40, 20), (80, 40), (30, 20)):
+        estimate = extrapolated_optimum((fine, energy(fine)), (coarse, energy(coarse)))
+        ratio = fine / coarse
+        exact_residual = d / fine**4 - (d / coarse**4 - d / fine**4) / (ratio**2 - 1)
+        assert estimate - star == pytest.approx(exact_residual, rel=1e-9, abs=1e-14)
+    first = extrapolated_optimum((40, 1.0 + 1 / 40), (20, 1.0 + 1 / 20), order=1.0)
+    assert first == pytest.approx(1.0, rel=1e-14)
+
+
+@pytest.mark.parametrize(("fine", "coarse", "order", "name"),
+                         [((20, 1.0), (20, 2.0), 2.0, "fine"), ((0, 1.0), (0, 2.0), 2.0, "fine"),
+                          ((40, 1.0), (20, 2.0), 0.0, "order")])  # fmt: skip
+def test_richardson_bad_input(fine, coarse, order, name):
+    with pytest.raises(InvalidParameterError, match=name):
+        extrapolated_optimum(fine, coarse, order)
+
+
+def test_a_gap_above_gap_rtol_refines_the_mesh(table5_300):
+    scenario, best = table5_300
+    tight = optimal_avoidance(scenario, gap_rtol=1e-9, ccm=best.ccm)
+    assert [m[0] for m in tight.meshes] == [40, 20, 80, 160][: 2 + MAX_REFINEMENTS]
+    assert tight.n_intervals == 160 and tight.feasible
+    assert "exceeds gap_rtol" in tight.detail
+    # the refinements approach the optimum from above, and the estimate stays where it was
+    energies = [m[1] for m in tight.meshes]
+    assert energies[1] > energies[0] > energies[2] > energies[3]
+    assert tight.estimated_optimum == pytest.approx(best.estimated_optimum, rel=1e-5)
+    assert 0.0 < tight.estimated_gap < best.estimated_gap / 10
+    loose = optimal_avoidance(scenario, gap_rtol=math.inf, ccm=best.ccm)
+    assert loose.energy == best.energy and len(loose.meshes) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("dd", [300.0, 400.0])
+def test_the_default_is_within_gap_rtol_of_a_fine_mesh_optimum(dd):
+    # the reference: the same problem on 320 intervals, 8 times finer; its own error is 1/64
+    # of the default's (second order), below 3e-6, and does not use the estimate
+    scenario = encounter(dd)
+    best = optimal_avoidance(scenario)
+    reference = optimal_avoidance(scenario, n_intervals=320, gap_rtol=math.inf).energy
+    fine_error = 3e-6
+    assert best.feasible and best.n_intervals == 40
+    # above the optimum (the margin makes every mesh a restriction), within gap_rtol of it
+    assert reference * (1 - fine_error) <= best.energy <= reference * (1 + GAP_RTOL)
+    # the estimate of the optimum and of the gap, against the reference
+    assert best.estimated_optimum == pytest.approx(reference, rel=fine_error + 1e-5)
+    assert best.estimated_gap == pytest.approx(best.energy / reference - 1, abs=fine_error + 1e-5)
+
+
+@pytest.mark.slow
+def test_the_estimate_against_the_small_deflection_closed_form():
+    # An obstacle that reaches h = 1 m across the commanded line: the least-energy path is a
+    # clamped beam under a point load at the contact, a along the track of L, where
+    # integral y''**2 dx = 3 L**3 h**2 / (a**3 b**3), b = L - a; the energy is V**3 times it,
+    # to the small slopes' relative O(|y'|**2) (about 1e-4 here). The margin, a few mm, is a
+    # large part of h: the default's gap exceeds gap_rtol and the mesh is refined.
+    speed, radius, h, dd = 75.0, 50.0, 1.0, 300.0
+    center = np.array([dd + 400.0, radius - h, 0.0])
+    scenario = Scenario([0, 0, 0], [speed, 0, 0], Obstacle(center, radius), 200.0, dd,
+                        vehicle=Vehicle(a_max=5 * G0))  # fmt: skip
+    best = optimal_avoidance(scenario)
+    assert best.feasible
+    inside = (best.trajectory.region >= 1) & (best.trajectory.region <= 3)
+    first, last = best.trajectory.position[inside][[0, -1]]
+    length = float(np.linalg.norm(last - first))
+    a = float((center - first) @ (last - first)) / length
+    closed = 3 * length**3 * h**2 * speed**3 / (a**3 * (length - a) ** 3)
+    assert len(best.meshes) > 2  # refined: the first mesh's gap was above gap_rtol
+    first_gap = best.meshes[0][1] / closed - 1
+    assert first_gap > GAP_RTOL
+    assert best.estimated_optimum == pytest.approx(closed, rel=3e-4)
+    assert best.energy / closed - 1 <= GAP_RTOL + 3e-4

@@ -49,6 +49,66 @@ def test_the_replay_and_optimal_examples():
     assert (round(best.energy), round(best.ccm.metrics().energy)) == (905, 9094)
 
 
+def _quick_start(dd=300.0, dynamics=None):
+    """The README's quick-start scenario ``s`` (Table 5's encounter), at ``dd``."""
+    vehicle = Vehicle(a_max=5 * G0) if dynamics is None else Vehicle(5 * G0, dynamics=dynamics)
+    return Scenario([0, 0, 0], [75, 0, 0], Obstacle([1100, 0, 0], 50.0), "optimal", dd,
+                    vehicle=vehicle)  # fmt: skip
+
+
+def test_the_optimal_trajectory_section():
+    # "905.03 m^2/s^3 for the continuous problem; 1.0e-04"; "dd = 400 m: 387.766 m^2/s^3
+    # from the default start"; "the default result is 1.0e-4 and 1.8e-4 above"
+    best = ccm_opt.optimal_avoidance(_quick_start())
+    assert round(best.estimated_optimum, 2) == 905.03
+    assert f"{best.estimated_gap:.1e}" == "1.0e-04"
+    at_400 = ccm_opt.optimal_avoidance(_quick_start(400.0))
+    assert round(at_400.energy, 3) == 387.766 and f"{at_400.estimated_gap:.1e}" == "1.8e-04"
+
+
+@pytest.mark.slow
+def test_the_optimal_trajectory_references_and_iterations():
+    # "meshes of up to 320 intervals converge to (905.03 and 387.70 m^2/s^3), and the
+    # estimate is within 1e-5 of it"; "14-28 iterations on Table 5's grid against 26-64"
+    for dd, printed in ((300.0, 905.03), (400.0, 387.70)):
+        s = _quick_start(dd)
+        fine = ccm_opt.optimal_avoidance(s, n_intervals=320, gap_rtol=math.inf).energy
+        assert round(fine, 2) == printed
+        assert abs(ccm_opt.optimal_avoidance(s).estimated_optimum / fine - 1) < 1e-5
+    iterations = {"cold": [], "ccm": []}
+    for dd in range(200, 1001, 100):
+        s = thesis.study_scenario(75.0, float(dd))
+        ccm = ccm_opt.simulate(s)
+        for start, seen in iterations.items():
+            seen.append(ccm_opt.optimal_avoidance(s, ccm=ccm, warm_start=start).iterations)
+    assert (min(iterations["cold"]), max(iterations["cold"])) == (14, 28)
+    assert (min(iterations["ccm"]), max(iterations["ccm"])) == (26, 64)
+
+
+@pytest.mark.slow
+def test_ccm_against_the_optimum():
+    # "5-108 times less energy than CCM with the thesis's radius, and 5-68 times less than
+    # CCM with the energy-optimal radius"
+    gap = thesis.optimality_gap(5).dropna()
+    for column, printed in (("ratio_ccm_thesis", (5, 108)), ("ratio_ccm_energy", (5, 68))):
+        assert (int(gap[column].min()), int(gap[column].max())) == printed
+
+
+@pytest.mark.slow
+def test_the_optimum_for_the_vehicle():
+    # "costs 913.5 m^2/s^3, its estimated_gap 4.3e-04"; "905.3 for FirstOrderLag(0.001) (the
+    # point mass: 905.1)"; "the lagging CCM replay spends ten times as much"
+    s = _quick_start()
+    lagging = s.replace(vehicle=Vehicle(5 * G0, dynamics=ccm_opt.FirstOrderLag(0.1)))
+    best = ccm_opt.optimal_avoidance(lagging)
+    assert best.feasible, best.detail
+    assert round(best.energy, 1) == 913.5 and f"{best.estimated_gap:.1e}" == "4.3e-04"
+    assert round(ccm_opt.simulate(lagging).metrics().energy / best.energy) == 10
+    fast = s.replace(vehicle=Vehicle(5 * G0, dynamics=ccm_opt.FirstOrderLag(0.001)))
+    assert round(ccm_opt.optimal_avoidance(fast).energy, 1) == 905.3
+    assert round(ccm_opt.optimal_avoidance(s).energy, 1) == 905.1
+
+
 def test_the_field_example():
     # "ok": five maneuvers, every sphere kept, back on the line; "the pair: one 80 m sphere";
     # "late: re-sized radii, an escape"

@@ -954,7 +954,7 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
                            ref.velocity[inside],
                            np.cross(ref.turn_rate[inside], ref.velocity[inside]), n)  # fmt: skip
     kappa = a_max / speed**2 if math.isfinite(a_max) else 1.0 / r_obs if r_obs > 0 else 0.0
-    margin = clearance_margin(speed * guess["t"][-1] / (n * n_sub), 0.0, kappa, r_obs)
+    margin = clearance_margin(speed * guess["t"][-1] / ((n - 2) * n_sub), 0.0, kappa, r_obs)
     need, solve_time, iterations, solves, consistent = math.nan, 0.0, 0, 0, False
     bar = (tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)") if progress
            else _NoBar())  # fmt: skip
@@ -969,8 +969,11 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
             if not sol["success"]:
                 need = math.nan
                 break
-            spacing = sol["speed_max"] * float(np.max(np.diff(sol["t"]))) / n_sub
-            need = clearance_margin(spacing, 0.0, sol["curvature_max"], r_obs)
+            # bounds that the free end intervals do not move from solve to solve: every
+            # interval is at most duration / (n - 2) long, and the curvature at most the
+            # limit's (the flown |a_lat| <= a_max), unless the path reads more
+            spacing = sol["speed_max"] * sol["duration"] / (n - 2) / n_sub
+            need = clearance_margin(spacing, 0.0, max(sol["curvature_max"], kappa), r_obs)
             consistent = need <= margin <= need * (1.0 + MARGIN_RTOL)
             if consistent or solves == MARGIN_SOLVES:
                 break
@@ -1144,11 +1147,11 @@ def optimal_avoidance(
     made; a margin still inconsistent after them is reported as
     ``status="Margin_Not_Converged"``. On Table 5's grid at 40 intervals of 8 samples the
     margin is 6-107 mm (it grows with the square of the sample spacing, ``2 dd / 320``), and
-    more ``clearance_samples`` shrink it quadratically (the default 16: a quarter). On the same mesh, the clearance sampled
-    without a margin is a relaxation (a lower bound on the energy, its path possibly inside
-    the obstacle between samples) and with the margin a restriction (an upper bound, its path
-    certified clear): at dd = 400 m, 387.70 against 387.97 m^2/s^3 with 8 samples an
-    interval, 387.77 with 16 and 387.71 with 32.
+    more ``clearance_samples`` shrink it quadratically (the default 16: a quarter). On the
+    same mesh, the clearance sampled without a margin is a relaxation (a lower bound on the
+    energy, its path possibly inside the obstacle between samples) and with the margin a
+    restriction (an upper bound, its path certified clear): at dd = 400 m, 387.70 against
+    387.97 m^2/s^3 with 8 samples an interval, 387.77 with 16 and 387.71 with 32.
 
     The gap to the continuous optimum is estimated a posteriori, by Richardson extrapolation
     (:func:`extrapolated_optimum`): after the solve on ``n`` intervals, the same problem is

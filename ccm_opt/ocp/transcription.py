@@ -108,7 +108,7 @@ class _IterationCallback(ca.Callback):
         return [0]
 
 
-def ipopt_solver(name: str, nlp: dict, options: tuple, progress: bool):
+def ipopt_solver(name: str, nlp: dict, options: tuple, progress: bool, expand: bool = False):
     """Ipopt on ``nlp``, and the iteration callback that drives a progress bar (or None).
 
     Parameters
@@ -121,6 +121,9 @@ def ipopt_solver(name: str, nlp: dict, options: tuple, progress: bool):
         Ipopt's options.
     progress : bool
         Build the callback (:class:`_IterationCallback`; set its ``bar`` per solve).
+    expand : bool, default False
+        Expand an MX problem into SX before solving (CasADi's ``expand``): its derivatives
+        are then evaluated without the MX virtual machine's overhead per call.
 
     Returns
     -------
@@ -138,7 +141,7 @@ def ipopt_solver(name: str, nlp: dict, options: tuple, progress: bool):
     >>> round(float(solver(x0=0, p=3.0, lbg=-10, ubg=10)["x"]), 6), callback
     (3.0, None)
     """
-    opts = {"print_time": False, "calc_lam_p": False, "ipopt": dict(options)}
+    opts = {"print_time": False, "calc_lam_p": False, "ipopt": dict(options), "expand": expand}
     callback = None
     if progress:
         w, g, p = nlp["x"], nlp["g"], nlp["p"]

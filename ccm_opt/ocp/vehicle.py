@@ -303,7 +303,8 @@ def build_vehicle_ocp(
     energy, reg = ca.sum2(energy), ca.sum2(reg)
     cost = (energy + REGULARIZATION * reg) / (a_ref**2 * t_ref)
     nlp = {"x": w, "p": p, "f": cost, "g": g}
-    solver, callback = ipopt_solver(f"vehicle_ocp_{model.name}_{n}_{dims}", nlp, options, progress)
+    solver, callback = ipopt_solver(f"vehicle_ocp_{model.name}_{n}_{dims}", nlp, options, progress,
+                                    expand=True)  # fmt: skip
     size_x = nx * (n * d + 1)
     size_u = m * (n + 1)
     size_j = 2 * m

@@ -894,7 +894,9 @@ def simulate(
         The three-arc maneuver of Ch. 4, or the sharp turn of Eq. 4.1 (geometric form only).
     t_final : float, optional
         End time [s]. Default: twice the time to the closest point of approach on the
-        commanded path plus ``2 dd / V``, which covers the maneuver and some cruise after it.
+        commanded path plus ``2 dd / V``, which covers the maneuver and some cruise after it
+        (:func:`default_t_final`), or a law's own ``horizon()`` where it is longer (the
+        cone law's return to its line takes minutes at a low turn rate).
     dt : float, default 0.01
         Output step [s]. Switches are located independently of it.
     form : {"geometric", "thesis"}, default "geometric"
