@@ -22,6 +22,7 @@ from ccm_opt.sim.guidance.intruder import (
     plan_intruder,
 )
 from ccm_opt.sim.trajectory import CONTACT_TOL, STATUSES
+from ccm_opt.studies.encounters import intruder_scenario
 from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 V, RS = 30.0, 50.0
@@ -304,3 +305,25 @@ def test_a_maneuver_that_no_longer_keeps_the_sphere_is_re_planned(t_turn):
     assert changed[0].region_from in (1, 2, 3)
     assert traj.metrics().clearance >= -CONTACT_TOL * 100.0, traj.detail
     assert traj.status in ("ok", "Not_Rejoined"), traj.detail
+
+
+def test_an_intruder_overtaken_at_1_m_per_s_keeps_the_sphere_to_the_contact_tolerance():
+    # closing at 1 m/s the virtual obstacle lies 45 km ahead and region 1 lasts 600 s: with
+    # positions integrated relative to each call's start (not the region's) the flight
+    # follows the plan to 4e-5 m and keeps r_sphere (it entered it by 0.27 mm, 1.8 CONTACT_TOL
+    # r_sphere, integrating tens of km under one relative tolerance)
+    from ccm_opt.sim.guidance.planar import planned_path
+
+    s = intruder_scenario("overtaking", 74.0)
+    traj = simulate(s)
+    assert traj.status == "ok", traj.detail
+    planned = planned_path(s, traj.plan, traj.t, "curvature")[0]
+    assert np.max(np.linalg.norm(planned - traj.position, axis=1)) < 1e-3
+    assert traj.metrics().clearance >= -CONTACT_TOL * s.r_sphere
+
+
+def test_cannot_keep_sphere_says_what_the_intruder_law_searched():
+    traj = simulate(intruder_scenario("oblique", 75.0))
+    assert traj.status == "Cannot_Keep_Sphere"
+    assert "no three-arc maneuver the intruder law searched" in traj.detail
+    assert "planning radii from r_sphere to the detection range" in traj.detail

@@ -294,12 +294,20 @@ def test_motion_seam_a_users_moving_model_in_a_field_is_flown_as_the_built_in_on
     # through, "No_Maneuver", when only the built-in models counted as moving)
     mine = ccm_opt.simulate(_field_with(ConstantVelocity((-30.0, 0.0, 0.0))))
     builtin = ccm_opt.simulate(_field_with(ccm_opt.ConstantVelocity((-30.0, 0.0, 0.0))))
+    # the law looks again at a user's model every REVISION_PERIOD (it cannot know that it
+    # holds a constant velocity): the integration is split there, so the flight is the same
+    # to the replay's own accuracy (switches to 1e-7 s, positions to 1e-9 of the distance
+    # flown), not bit for bit, and has a sample at each look
     assert mine.status == builtin.status
-    assert mine.events == builtin.events
-    np.testing.assert_array_equal(mine.position, builtin.position)
+    assert [(e.name, e.region_from, e.region_to) for e in mine.events] == [
+        (e.name, e.region_from, e.region_to) for e in builtin.events]  # fmt: skip
+    np.testing.assert_allclose([e.time for e in mine.events], [e.time for e in builtin.events],
+                               rtol=0, atol=1e-7)  # fmt: skip
+    np.testing.assert_allclose(mine.position[-1], builtin.position[-1], rtol=1e-9, atol=1e-6)
     table = mine.obstacle_metrics()
     assert bool(table.loc[0, "moving"]) and bool(table.loc[0, "detected"])
-    assert table.loc[0, "min_distance"] == builtin.obstacle_metrics().loc[0, "min_distance"]
+    assert table.loc[0, "min_distance"] == pytest.approx(
+        builtin.obstacle_metrics().loc[0, "min_distance"], abs=1e-6)  # fmt: skip
     where = np.asarray(mine.scenario.obstacles[0].position(mine.t))
     least = np.linalg.norm(mine.position - where, axis=1).min()
     assert table.loc[0, "min_distance"] <= least

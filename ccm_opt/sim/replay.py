@@ -474,6 +474,13 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
                 run.add(t_end, _shift(end[:nx, 1], base), law.region)
             return None
         state, t0, flown, first = out[:nx, n].copy(), times[n], flown + n, False
+        # each call integrates positions relative to its own start: a long region (an
+        # overtaking intruder's arcs run for tens of km) keeps the relative tolerance on
+        # the call's displacement, not on the distance flown since the region began
+        base = base + state[0:3]
+        state[0:3] = 0.0
+        qs = _signal_q(guidance, base, lead)  # signals first: a law may read the new base
+        omega = np.asarray(guidance.command_parameters(), dtype=float)
         if h < ctx.dt and t0 - t_start > 2 * pred:  # not where predicted: normal steps
             h = ctx.dt
 
@@ -1056,6 +1063,9 @@ def simulate(
         transition = getattr(guidance, "transition", transition)
     if t_final is None:
         t_final = default_t_final(scenario)
+        horizon = getattr(guidance, "horizon", None)  # a law that knows how long it needs
+        if horizon is not None:
+            t_final = max(t_final, float(horizon()))
         _check_samples(t_final, dt, rate, max_samples, default=True, sensor=sensor)
     every = 0
     if rate is not None:

@@ -53,9 +53,11 @@ STATUSES = {
     "Avoidance_Infeasible": "an obstacle detected so late that no avoidance radius is feasible "
     "within a_max at its range: the vehicle turned away at a_max; the range that would have "
     "sufficed is in detail (clutter law)",
-    "Cannot_Keep_Sphere": "a moving obstacle no maneuver within a_max keeps clear of the "
-    "avoidance sphere: the best one is flown; the separation it keeps and the detection "
-    "distance that would have sufficed are in detail (and in the plan)",
+    "Cannot_Keep_Sphere": "a moving obstacle that no maneuver the law searched (the intruder "
+    "law: three arcs of every planning radius and side within a_max; the cone law: the tracks "
+    "its turn reaches) keeps clear of the avoidance sphere: the best one is flown; what it "
+    "keeps, and for the intruder law the detection distance that would have sufficed, are "
+    "in detail (and in the plan)",
     "Clutter_Infeasible": "in a field, no maneuver the clutter law can fly keeps every known "
     "avoidance sphere: the one planned to enter them least was flown (depth in detail)",
     "Sphere_Violated": "the flown path enters the avoidance sphere by more than CONTACT_TOL",

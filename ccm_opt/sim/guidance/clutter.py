@@ -68,6 +68,7 @@ from .intruder import (
     REVISION_PERIOD,
     IntruderGuidance,
     _motion_parameters,
+    _same_velocity,
     clocked_turn_command,
     intruder_signals,
 )
@@ -333,6 +334,7 @@ class ClutterGuidance:
         self.plan = None
         self.maneuvers: list[ClutterManeuver] = []
         self._detected: dict[int, tuple[float, float]] = {}
+        self._predicted: dict[int, np.ndarray] = {}  # the velocity each was last seen at
         self._radius: dict[int, float] = {}
         self._mode = "cruise"  # cruise, avoid, escape, return, hold, straight, rejoined
         self._sub = None  # the single-obstacle law of the current avoid maneuver
@@ -421,6 +423,7 @@ class ClutterGuidance:
         for k in seen:
             ob = self.scenario.obstacles[k]
             self._detected[k] = (float(time), float(np.linalg.norm(ob.position(time) - pos)))
+            self._predicted[k] = ob.velocity(float(time))
         names = "+".join(str(k) for k in sorted(seen))
         return self._reconsider(time, state, seen, f"obstacle {names} detected")
 
@@ -493,18 +496,24 @@ class ClutterGuidance:
     def revise(self, time: float, state):
         """Look again at the known obstacles whose velocity changes at ``time``, within dd.
 
-        Returns None when nothing changes (none of them is a threat of the straight flight,
+        Only those whose velocity differs from the one last seen (:func:`_same_velocity`)
+        are looked at. Returns None when nothing changes (none of them is a threat of the
+        straight flight,
         or the maneuver in force keeps their spheres), else the re-plan's event and the
         state after it (:meth:`sense`'s rules, the obstacles' detections kept as they
         were).
         """
         state = np.array(state, dtype=float)
         dd = self.scenario.detection_distance
+        obstacles = self.scenario.obstacles
+        seen = self._predicted
         which = [k for k in self._changing() if self._changes_at(k, time)
-                 and np.linalg.norm(self.scenario.obstacles[k].position(time) - state[0:3])
-                 <= dd]  # fmt: skip
+                 and np.linalg.norm(obstacles[k].position(time) - state[0:3]) <= dd
+                 and not _same_velocity(obstacles[k].velocity(time), seen[k])]  # fmt: skip
         if not which:
             return None
+        for k in which:
+            self._predicted[k] = obstacles[k].velocity(float(time))
         names = "+".join(str(k) for k in sorted(which))
         return self._reconsider(time, state, which, f"prediction of obstacle {names} changed",
                                 quiet=True)  # fmt: skip

@@ -497,6 +497,13 @@ def _plan(scenario, pos, vel, maneuver, time, center, u, search_dd: bool) -> Man
     )
 
 
+def _same_velocity(u, v) -> bool:
+    """Whether two velocities agree to ``1e-9`` of the larger (a prediction that holds)."""
+    u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+    scale = max(float(np.max(np.abs(u))), float(np.max(np.abs(v))), 1e-300)
+    return bool(np.max(np.abs(u - v)) <= 1e-9 * scale)
+
+
 def _sufficient_dd(scenario, pos, vel, maneuver, center, u) -> float:
     """Least detection distance with a feasible plan, on the same relative motion (bisection)."""
     rel, w = center - pos, vel - u
@@ -567,9 +574,11 @@ class IntruderGuidance(ReactiveGuidance):
                 "dynamics", dynamics, "the intruder law commands the point mass (state 6)"
             )
         self._c0, self._u0, self._breaks = _motion_parameters(scenario.obstacle)
+        self._predicted = self._u0  # the velocity the plan in force dead-reckons
         self.signals = intruder_signals(len(self._breaks))
 
     def _decide(self, position, velocity, time: float) -> ManeuverPlan:
+        self._predicted = self.scenario.obstacle.velocity(float(time))  # what it plans on
         return plan_intruder(self.scenario, position, velocity, self.maneuver, time)
 
     def next_revision(self, time: float, t_end: float) -> float:
@@ -604,9 +613,11 @@ class IntruderGuidance(ReactiveGuidance):
         Notes
         -----
         The plan made at detection dead-reckons the intruder, ``c(t) = c_d + u_d (t - t_d)``.
-        When its velocity changes (a track's waypoint), the new prediction ``c(t) = c(t_r) +
-        u(t_r) (t - t_r)`` is checked as the detection checked the first: in straight
-        flight by the collision-cone test from the current state, during a maneuver by the
+        When its velocity differs from the one planned on (by more than ``1e-9`` of its
+        magnitude: a track's waypoint, a user's model that turns), the new prediction
+        ``c(t) = c(t_r) + u(t_r) (t - t_r)`` is checked as the detection checked the first:
+        in straight flight by the collision-cone test from the current state, during a
+        maneuver by the
         least distance of the rest of the planned path (its arcs and legs sampled, then the
         straight flight after the rejoin, whose closest approach is closed form) from the
         new prediction, against ``r_sphere (1 - TANGENT_TOL)``. A threat, or a maneuver
@@ -623,6 +634,9 @@ class IntruderGuidance(ReactiveGuidance):
         center, u = obstacle.position(float(time)), obstacle.velocity(float(time))
         if np.linalg.norm(center - pos) > self.scenario.detection_distance:
             return None
+        if _same_velocity(u, self._predicted):  # the prediction in force still holds
+            return None
+        self._predicted = u
         flying = self.region in (Region.REGION1, Region.REGION2, Region.REGION3)
         if flying and self._keeps(time, center, u):
             return None
@@ -687,11 +701,14 @@ class IntruderGuidance(ReactiveGuidance):
             return []
         ro = self.scenario.obstacle.radius
         return [
-            ("Cannot_Keep_Sphere", f"no maneuver within a_max keeps r_sphere "
+            ("Cannot_Keep_Sphere", f"no three-arc maneuver the intruder law searched "
+             f"(planning radii from r_sphere to the detection range, on either side, within "
+             f"a_max, about the predicted passage point) keeps r_sphere "
              f"{self.scenario.r_sphere:g} m clear of the moving obstacle: the best planned "
              f"keeps {plan.predicted_distance:.6g} m from its centre (separation "
              f"{plan.predicted_distance - ro:.6g} m from its surface); a detection distance "
-             f"of {plan.sufficient_detection_distance:.6g} m would have sufficed")
+             f"of {plan.sufficient_detection_distance:.6g} m would have sufficed (a law of "
+             f"another shape, such as ConeGuidance, may keep it at this one)")
         ]  # fmt: skip
 
 
