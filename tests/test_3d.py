@@ -415,3 +415,16 @@ def test_cli_prints_the_comparison(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "thesis form" in out and "form comparison" in out and "plane_deviation" in out
     assert "geometric: ok" in out and png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1.0, 1e200])
+def test_an_avoidance_vector_of_any_magnitude_gives_its_direction(scale):
+    # the vector is scaled by its largest component before it is measured: 1e200 does not
+    # overflow into "parallel to the velocity", 1e-200 does not underflow into it
+    from ccm_opt.models.frames import avoidance_direction
+
+    n = avoidance_direction([30.0, 0.0, 0.0], [0.0, 3.0 * scale, 4.0 * scale])
+    np.testing.assert_allclose(n, [0.0, 0.6, 0.8], rtol=0, atol=1e-15)
+    with pytest.raises(InvalidParameterError) as err:
+        avoidance_direction([30.0, 0.0, 0.0], [2.0 * scale, 0.0, 0.0])
+    assert err.value.parameter == "avoidance"

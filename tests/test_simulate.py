@@ -408,3 +408,12 @@ def test_a_rated_sensor_with_more_updates_than_max_samples_is_refused_before_fly
                  max_samples=2000)  # fmt: skip
     assert simulate(thesis_scenario(1), sensor=Sensor(150.0, 360.0, 200.0), t_final=10.0,
                     max_samples=2001).status  # fmt: skip
+
+
+@pytest.mark.parametrize("rate", [1e-40, 1e-8])
+def test_a_guidance_loop_slower_than_any_grid_is_refused_by_name(rate):
+    # a period of 1e40 s (or 1e8 s) is more output steps than any replay makes: refused
+    # before any work, not an OverflowError from the loop's sample count
+    with pytest.raises(InvalidParameterError, match="period") as err:
+        simulate(thesis_scenario(1), guidance_rate=rate)
+    assert err.value.parameter == "guidance_rate" and err.value.value == rate

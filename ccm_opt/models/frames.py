@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from .._casadi import doctests, scalar_call, symbolic
+from .._validation import vector_norm
 from ..errors import InvalidParameterError
 from .kinematics import angle_state_rhs, body_to_ned, heading_elevation
 
@@ -384,9 +385,10 @@ def avoidance_direction(velocity, avoidance, start=None, center=None) -> np.ndar
         n = thesis_turn_direction(velocity)
         return n if np.any(n) else up
     vec = np.asarray(spec, dtype=float)
+    vec = vec / max(float(np.max(np.abs(vec))), np.finfo(float).tiny)  # scaled: no over/underflow
     perp = vec - (vec @ tangent) * tangent
-    size = float(np.linalg.norm(perp))
-    if not size > 1e-9 * float(np.linalg.norm(vec)):
+    size = vector_norm(perp)
+    if not size > 1e-9 * vector_norm(vec):
         raise InvalidParameterError(
             "avoidance", spec, "is parallel to the velocity: no avoidance direction"
         )

@@ -1023,6 +1023,12 @@ def simulate(
     dt = real_number("dt", dt, positive=True)
     t_final = real_number("t_final", t_final, positive=True, allow_none=True)
     rate = real_number("guidance_rate", guidance_rate, positive=True, allow_none=True)
+    if rate is not None and 1.0 / (rate * dt) > MAX_SAMPLES:
+        raise InvalidParameterError(
+            "guidance_rate", guidance_rate, f"has a period 1 / guidance_rate of "
+            f"{1.0 / rate:.4g} s, more than MAX_SAMPLES={MAX_SAMPLES:,} output steps of "
+            f"dt={dt:g} s"
+        )  # fmt: skip
     event_tol = real_number("event_tol", event_tol, positive=True)
     elevation_band = real_number("elevation_band", elevation_band)
     settle_tol = real_number("settle_tol", settle_tol, positive=True)
