@@ -13,13 +13,14 @@ solve of ``optimal_avoidance`` (its ``solve_time``; the whole call, with the CCM
 integrator re-flight and the Trajectory, is in the note) against ``Opti.solve()``. The energies
 are compared, and the ratio is the baseline's median time over ccm_opt's warm one.
 
-The whole call (the time a user waits: solves, margin fixed point, re-flight, checks and
-Trajectory, the CCM replay given) is timed for Ipopt (today's default) and the fast path
-(``solver="fatrop"``: the stage-wise transcription, its functions compiled once per machine),
-against two Opti baselines: the handicapped one above, and a competent one, the same OCP with
-inline expressions (no function call per RK4 stage), RK4 on 200 intervals, a smooth bump as
-the guess. Each whole-call row gives the median over the scenarios of each scenario's median,
-and the spread (the smallest and largest scenario median).
+The whole call (the time a user waits: solves, margin fixed point, re-flight, checks,
+FlightPath and the estimate of the gap to the continuous optimum, whose companion mesh and any
+refinement are solves too; the CCM replay given) is timed for Ipopt (today's default) and the
+fast path (``solver="fatrop"``: the stage-wise transcription, its functions compiled once per
+machine), against two Opti baselines: the handicapped one above, and a competent one, the
+same OCP with inline expressions (no function call per RK4 stage), RK4 on 200 intervals, a
+smooth bump as the guess. Each whole-call row gives the median over the scenarios of each
+scenario's median, and the spread (the smallest and largest scenario median).
 """
 
 from __future__ import annotations
@@ -143,7 +144,7 @@ def run(quick: bool = False) -> list[dict]:
     repeats = 3 if quick else 5
     warm, cold, plain, gaps, calls = [], [], [], [], []
     whole = {"ipopt": [], "fatrop": [], "competent": [], "handicapped": []}
-    fast_gaps, competent_gaps = [], []
+    fast_gaps, competent_gaps, refined = [], [], 0
     compiled = stagewise.compile(spaces=("plane",))["plane"]  # once per machine (cached)
     for dd in distances:
         scenario = table5_scenario(dd)
@@ -178,6 +179,8 @@ def run(quick: bool = False) -> list[dict]:
 
             first = cold_call()  # builds the solver (loading the compiled functions)
             whole[solver].append(median_seconds(cold_call, repeats))
+            if solver == "ipopt":
+                refined += len(first.meshes) > 2
             if solver == "fatrop":
                 fast_gaps.append(abs(first.energy - ipopt_first.energy) / ipopt_first.energy)
         competent = CompetentOpti(scenario.speed, scenario.vehicle.a_max, obstacle, 50.0,
@@ -201,7 +204,9 @@ def run(quick: bool = False) -> list[dict]:
     med = {k: _spread(v) for k, v in whole.items()}
     base = med["ipopt"][0]
     labels = {
-        "ipopt": ("optimal_avoidance whole call, Ipopt (default)", "today's answers"),
+        "ipopt": ("optimal_avoidance whole call, Ipopt (default)",
+                  "the gap estimate's companion mesh included, and a refinement where the gap "
+                  f"asks for one (on {refined} of {n})"),
         "fatrop": ("optimal_avoidance whole call, fatrop (fast path)",
                    f"{'compiled' if compiled else 'uncompiled'} stage-wise transcription; "
                    f"energy within {100 * max(fast_gaps):.2g} % of Ipopt's"),
