@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 import ccm_opt
-from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle, simulate, thesis
+from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Vehicle, simulate, thesis
 from ccm_opt._casadi import scalar_call
 from ccm_opt.models.cone import collision_cone
 from ccm_opt.sim.guidance.base import detection_time
@@ -250,8 +250,6 @@ def test_too_late_a_detection_is_reported_not_hidden():
 @pytest.mark.parametrize(
     ("change", "parameter"),
     [
-        (dict(obstacle=Obstacle(None, motion=Track([0, 20], [[600, 0, 0], [400, 0, 0]]))),
-         "obstacle.motion"),
         (dict(obstacle=Obstacle((600, 0, 0), velocity=(-10, 0, 3))), "obstacle.velocity"),
         (dict(vehicle=Vehicle()), "a_lat"),
     ],
@@ -590,3 +588,19 @@ def test_a_closest_approach_inside_the_sphere_is_not_the_edge():
     assert _dense_min_distance(traj) == pytest.approx(traj.plan.predicted_distance,
                                                       abs=1e-6 * SPHERE)  # fmt: skip
     assert traj.plan.predicted_distance < 0.9 * SPHERE
+
+
+def test_the_cone_law_looks_again_at_an_intruder_that_turns_after_a_clear_detection():
+    # the trust issue's turning intruder: clear at detection (23 s), it turns at 30 s onto a
+    # course through the vehicle's path; the cone law predicts from its new velocity there,
+    # turns to a conflict-free track, and keeps the sphere (it could not fly a Track before)
+    track = Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0)))
+    s = Scenario((0, 0, 0), (60, 0, 0), Obstacle(None, 20.0, motion=track), 150.0, 1200.0,
+                 vehicle=Vehicle(a_max=2 * G0))  # fmt: skip
+    law = ConeGuidance(s)
+    traj = simulate(s, guidance=law)
+    names = [(e.time, e.name) for e in traj.events]
+    assert names[0][1] == "detection (path clear)"
+    assert names[1] == (30.0, "prediction changed: re-planned")
+    assert traj.metrics().clearance >= -1e-6 * 150.0, traj.detail
+    assert traj.status == "ok", traj.detail

@@ -49,7 +49,7 @@ from ..._casadi import doctests, scalar_call, symbolic
 from ..._validation import real_number, vector3
 from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
-from ..obstacles import ConstantVelocity, Static
+from ..obstacles import ConstantVelocity, Static, Track
 from ..scenario import resolve_radius
 from ..vehicles import PointMass
 from .base import (
@@ -63,6 +63,7 @@ from .base import (
     settle_velocity,
     within_detection,
 )
+from .intruder import REVISION_PERIOD, _same_velocity
 from .planar import plane_frame
 
 __all__ = [
@@ -500,8 +501,7 @@ class ConeGuidance:
     Raises
     ------
     InvalidParameterError
-        Naming ``obstacle.motion`` (a :class:`~ccm_opt.sim.obstacles.Track` or another
-        model), ``obstacle.velocity`` (off the plane of a planar scenario), ``dynamics``
+        Naming ``obstacle.velocity`` (off the plane of a planar scenario), ``dynamics``
         (not a point mass), ``a_lat`` (not positive, above ``a_max``, or missing with an
         infinite ``a_max``) or ``gain``.
 
@@ -549,16 +549,8 @@ class ConeGuidance:
 
     def __init__(self, scenario, a_lat=None, gain=1.0) -> None:
         scenario = resolve_radius(scenario)
-        motion = scenario.single_obstacle("ConeGuidance").motion
-        if isinstance(motion, Static):
-            u = np.zeros(3)
-        elif isinstance(motion, ConstantVelocity):
-            u = np.asarray(motion.vector, dtype=float)
-        else:
-            raise InvalidParameterError(
-                "obstacle.motion", motion, "the cone law flies a Static or ConstantVelocity "
-                "obstacle (a Track's turns are not in its prediction)"
-            )  # fmt: skip
+        obstacle = scenario.single_obstacle("ConeGuidance")
+        u = np.asarray(obstacle.velocity(0.0), dtype=float) + 0.0
         if not isinstance(scenario.vehicle.dynamics, PointMass):
             raise InvalidParameterError(
                 "dynamics", scenario.vehicle.dynamics, "the cone law commands a PointMass"
@@ -574,7 +566,7 @@ class ConeGuidance:
             raise InvalidParameterError("a_lat", a_lat, f"exceeds the vehicle's a_max={a_max:g}")
         self.gain = real_number("gain", gain, positive=True)
         tangent, side = plane_frame(scenario)
-        c0 = np.asarray(scenario.obstacle.center, dtype=float)
+        c0 = np.asarray(obstacle.position(0.0), dtype=float)
         start = np.asarray(scenario.start, dtype=float)
         if scenario.plane == "3d":
             b, radius, n0 = np.zeros(3), scenario.r_sphere, side
@@ -702,11 +694,7 @@ class ConeGuidance:
             self.plan = self._plan(time, state)
             if not self.plan.needed:
                 return Event(float(time), "detection (path clear)", 0, 0), state
-            if self.track.turn <= 0.0:  # no turn helps: the straight track is the best
-                return self._hand_over(time, state, 0), state
-            self.region = Region.REGION1
-            self._durations[1] = self.track.duration
-            return Event(float(time), "detection", 0, 1), state
+            return self._turn(time, state, 0, "detection"), state
         if old == Region.REGION1:
             return self._hand_over(time, state, 1), state
         if old == Region.REGION2:
@@ -718,6 +706,70 @@ class ConeGuidance:
             state[3:6], jump = settle_velocity(state[3:6], self.tangent, self.plan.avoid_direction)
             return Event(float(time), "commanded line regained", 3, 4, float(jump)), state
         raise InvalidParameterError("region", old, "has no end condition")
+
+    def _turn(self, time: float, state, old: int, name: str) -> Event:
+        """Start the turn to the track of :attr:`plan` (needed): region 1, or the hold at once
+        when no turn helps (the straight track is the best)."""
+        if self.track.turn <= 0.0:
+            return self._hand_over(time, state, old)
+        self.region = Region.REGION1
+        self._durations[1] = self.track.duration
+        return Event(float(time), name, old, 1)
+
+    def next_revision(self, time: float, t_end: float) -> float:
+        """The next time after ``time``, at most ``t_end``, the law looks at the obstacle
+        again (:meth:`revise`): after detection, a :class:`~ccm_opt.sim.obstacles.Track`'s
+        next waypoint time, every :data:`~ccm_opt.sim.guidance.intruder.REVISION_PERIOD`
+        under a user's motion model; never before detection or for a constant velocity."""
+        motion = self.scenario.obstacle.motion
+        if self.plan is None or isinstance(motion, Static | ConstantVelocity):
+            return t_end
+        if isinstance(motion, Track):
+            times = motion._arrays[0]
+            later = times[times > time * (1 + 1e-12) + 1e-12]
+            return float(min(t_end, later.min())) if later.size else t_end
+        return min(t_end, (math.floor(time / REVISION_PERIOD + 1e-9) + 1) * REVISION_PERIOD)
+
+    def revise(self, time: float, state) -> tuple[Event, np.ndarray] | None:
+        """Look at the obstacle again at ``(time, state)``: a new straight prediction.
+
+        Returns
+        -------
+        (Event, ndarray) or None
+            None when the obstacle's velocity is the one the law predicts with (to ``1e-9``
+            of it), or beyond ``dd``, or when the new prediction only moves the edge the
+            law already follows (the hold and the return read the prediction, which is
+            updated); otherwise the re-plan and the state.
+
+        Notes
+        -----
+        The law predicts ``c(t) = c0 + u t``; at a velocity change it predicts from there,
+        ``u = u(t_r)``, ``c0 = c(t_r) - u t_r``. Out of a turn (in cruise after a clear
+        detection, holding, returning or rejoined) a collision course on the new
+        prediction (the collision-cone test from the state) starts a turn to the first
+        conflict-free reachable track from there (:func:`reachable_track`); during a turn
+        the track is decided again from the state, and the turn ends for the return if the
+        new prediction is clear.
+        """
+        state = np.array(state, dtype=float)
+        obstacle = self.scenario.obstacle
+        u = np.asarray(obstacle.velocity(float(time)), dtype=float)
+        center = np.asarray(obstacle.position(float(time)), dtype=float)
+        if np.linalg.norm(center - state[:3]) > self.scenario.detection_distance:
+            return None
+        if _same_velocity(u, self.u):
+            return None
+        self.u, self.c0 = u, center - u * float(time)
+        old = int(self.region)
+        plan = self._plan(time, state)
+        if plan.needed:
+            self.plan = plan
+            return self._turn(time, state, old, "prediction changed: re-planned"), state
+        if old == Region.REGION1:  # the turn's track is no longer needed: return
+            self.region = Region.REGION3
+            self._durations[3] = 10.0 * self.lookahead / self.scenario.speed
+            return Event(float(time), "prediction changed: path clear, return", 1, 3), state
+        return None
 
     def flown(self, states, regions) -> tuple[np.ndarray, np.ndarray]:
         """Velocity and turn-rate vector ``omega = v x a / V**2`` of each sample (N, 3)."""
