@@ -17,7 +17,7 @@ from ccm_opt import (
     SecondOrderLag,
     Vehicle,
 )
-from ccm_opt.ocp.driver import compare_with_optimal, optimal_avoidance
+from ccm_opt.ocp.driver import GAP_RTOL, compare_with_optimal, optimal_avoidance
 
 G0 = ccm_opt.G0
 N = 20  # a small mesh: each solve takes about a second
@@ -182,3 +182,20 @@ def test_a_model_with_clipped_response_is_refused_before_any_work(model):
     s = ccm_opt.thesis.scenario(1, vehicle=ccm_opt.Vehicle(dynamics=model))
     with pytest.raises(InvalidParameterError, match=r"vehicle\.dynamics"):
         ccm_opt.optimal_avoidance(s)
+
+
+@pytest.mark.slow
+def test_the_lag_default_is_within_gap_rtol_of_a_finer_optimum():
+    # FirstOrderLag(0.1) on Table 5's dd = 300 m: the command a lag needs jumps (a bang at
+    # a_max after detection and before the rejoin); with the free end intervals the default
+    # mesh is within gap_rtol of the optimum on twice the intervals, a solve that does not use
+    # the estimate, and the estimate (from 20 intervals, not yet asymptotic) errs on the safe
+    # side: its gap is larger than the one measured
+    scenario = table5(dynamics=FirstOrderLag(0.1))
+    best = optimal_avoidance(scenario)
+    assert best.feasible, best.detail
+    finer = optimal_avoidance(scenario, n_intervals=80, gap_rtol=math.inf)
+    assert finer.feasible, finer.detail
+    measured = best.energy / finer.energy - 1
+    assert 0.0 <= measured <= GAP_RTOL
+    assert measured <= best.estimated_gap <= GAP_RTOL

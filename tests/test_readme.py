@@ -69,7 +69,7 @@ def test_the_optimal_trajectory_section():
 @pytest.mark.slow
 def test_the_optimal_trajectory_references_and_iterations():
     # "meshes of up to 320 intervals converge to (905.03 and 387.70 m^2/s^3), and the
-    # estimate is within 1e-5 of it"; "14-28 iterations on Table 5's grid against 26-64"
+    # estimate is within 1e-5 of it"; "13-21 iterations on Table 5's grid against 24-57"
     for dd, printed in ((300.0, 905.03), (400.0, 387.70)):
         s = _quick_start(dd)
         fine = ccm_opt.optimal_avoidance(s, n_intervals=320, gap_rtol=math.inf).energy
@@ -81,8 +81,8 @@ def test_the_optimal_trajectory_references_and_iterations():
         ccm = ccm_opt.simulate(s)
         for start, seen in iterations.items():
             seen.append(ccm_opt.optimal_avoidance(s, ccm=ccm, warm_start=start).iterations)
-    assert (min(iterations["cold"]), max(iterations["cold"])) == (14, 28)
-    assert (min(iterations["ccm"]), max(iterations["ccm"])) == (26, 64)
+    assert (min(iterations["cold"]), max(iterations["cold"])) == (13, 21)
+    assert (min(iterations["ccm"]), max(iterations["ccm"])) == (24, 57)
 
 
 @pytest.mark.slow

@@ -1293,6 +1293,10 @@ def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clear
         kappa = min(kappa, a_max / speed**2)
     # a first margin from the guess; the fixed point below makes the answer independent of it
     margin, need = _margin_needed(spacing, guess[1], kappa, r_obs, ratios), math.nan
+    if previous is not None:  # what another mesh's solution needs at this spacing: mostly
+        _, _, qs, us = path_samples(previous, per_interval=_CURVATURE_SAMPLES)  # one solve
+        margin = _margin_needed(spacing, qs, _max_curvature(qs, us), r_obs, ratios)
+        margin *= 1.0 + 0.5 * MARGIN_RTOL
     solve_time, iterations, solves, consistent = 0.0, 0, 0, False
     bar = (tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)") if progress
            else _NoBar())  # fmt: skip

@@ -207,7 +207,7 @@ def build_stagewise(
 
 
 def compile(
-    n_intervals: int = 40, spaces: tuple = ("plane", "3d"), clearance_samples: int = 8
+    n_intervals: int = 40, spaces: tuple = ("plane", "3d"), clearance_samples: int = 16
 ) -> dict:
     """Compile the fast path's functions once per machine, into the user cache.
 
@@ -221,10 +221,12 @@ def compile(
     Parameters
     ----------
     n_intervals : int, default 40
-        The mesh of ``optimal_avoidance`` (its default).
+        The mesh of ``optimal_avoidance`` (its default). Its companion mesh, of half the
+        intervals, and its first refinement, of twice as many (the estimate of the gap to the
+        continuous optimum, :func:`~ccm_opt.optimal_avoidance`), are compiled too.
     spaces : tuple of {"plane", "3d"}, default both
         The searches to compile for.
-    clearance_samples : int, default 8
+    clearance_samples : int, default 16
         As ``optimal_avoidance``'s (its default).
 
     Returns
@@ -240,12 +242,14 @@ def compile(
     <function compile at ...>
     """
     done = {}
-    flown = reflight.compile(n_intervals, spaces)
+    meshes = sorted({max(n_intervals // 2, 4), n_intervals, 2 * n_intervals})
+    flown = [reflight.compile(n, spaces) for n in (n_intervals, 2 * n_intervals)]
     for space in spaces:
         dims = 1 if space == "plane" else 2
         build_stagewise.cache_clear()  # a solver built before without the library is dropped
-        built = build_stagewise(n_intervals, dims, clearance_samples, None, "build")[1]
-        done[space] = built["compiled"] and flown[space]
+        built = [build_stagewise(n, dims, clearance_samples, None, "build")[1]["compiled"]
+                 for n in meshes]  # fmt: skip
+        done[space] = all(built) and all(f[space] for f in flown)
     build_stagewise.cache_clear()
     return done
 
