@@ -474,3 +474,20 @@ def test_a_bank_to_turn_vehicle_does_not_fly_a_vertical_avoidance():
     rel = traj.position - np.asarray(s.start)
     along = np.asarray(s.velocity) / s.speed
     assert np.max(np.linalg.norm(rel - np.outer(rel @ along, along), axis=1)) < 1e-6
+
+
+def test_the_replays_status_says_what_a_bank_to_turn_vehicle_cannot_fly():
+    # Table 1's plan turns at 57.6 m/s^2 against the 48.04 m/s^2 (g sqrt(24)) a load factor
+    # of 5 banks to; Table 2's maneuver is in the vertical plane, which banking does not fly
+    bank = CoordinatedTurn(1.0, load_factor_max=5.0)
+    assert bank.lateral_acceleration_max == pytest.approx(G0 * math.sqrt(24.0), rel=1e-15)
+    level = ccm_opt.thesis.scenario(1)
+    level = level.replace(vehicle=ccm_opt.Vehicle(dynamics=bank))
+    traj = ccm_opt.simulate(level)
+    assert "beyond the 48.0426 m/s^2 the vehicle's model can fly (CoordinatedTurn)" in traj.detail
+    climb = ccm_opt.thesis.scenario(2)
+    climb = climb.replace(vehicle=ccm_opt.Vehicle(dynamics=bank))
+    traj = ccm_opt.simulate(climb)
+    assert "turns only in the horizontal plane" in traj.detail
+    # a point mass flies both: nothing of the kind is said
+    assert "vehicle's model" not in ccm_opt.simulate(ccm_opt.thesis.scenario(2)).detail

@@ -648,6 +648,8 @@ class CoordinatedTurn(_LateralResponse):
         """The largest bank angle, ``acos(1 / load_factor_max)`` [rad] (pi/2 for inf)."""
         return math.acos(1.0 / self.load_factor_max)
 
+    horizontal_turns_only = True  # not a field: the model's kind, read by the laws' review
+
     @property
     def lateral_acceleration_max(self) -> float:
         """The largest steady lateral acceleration, ``g tan(bank_max) = g sqrt(n_max**2 - 1)``

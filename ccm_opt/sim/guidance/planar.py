@@ -637,8 +637,34 @@ class ReactiveGuidance:
         return []
 
     def review(self, trajectory) -> list[tuple[str, str]]:
-        """Nothing: the planar law flies the plan it decides (the replay checks the rest)."""
-        return []
+        """What the vehicle model cannot fly of the plan: ``(code, detail)`` pairs.
+
+        A vehicle that declares its largest lateral acceleration
+        (``lateral_acceleration_max``, as the bank-to-turn
+        :class:`~ccm_opt.sim.dynamics.CoordinatedTurn`: ``g sqrt(n_max**2 - 1)``, 4.90 g
+        for ``n_max = 5``) below the plan's peak is ``A_Max_Exceeded`` with both numbers; a
+        vehicle that declares it turns only in the horizontal plane
+        (``horizontal_turns_only``) given a maneuver in another plane is ``Cannot_Avoid``.
+        The replay judges the rest from the samples.
+        """
+        plan, found = self.plan, []
+        if plan is None or not plan.needed or not plan.laws:
+            return found
+        limit = getattr(self.dynamics, "lateral_acceleration_max", math.inf)
+        peak = float(np.max(plan.a_lat))
+        if peak > limit * (1 + 1e-9):
+            found.append(
+                ("A_Max_Exceeded", f"the plan turns at up to {peak:.6g} m/s^2, beyond the "
+                 f"{limit:.6g} m/s^2 the vehicle's model can fly ({type(self.dynamics).__name__})")
+            )  # fmt: skip
+        vertical = abs(float(plan.normal[2])) < 1.0 - 1e-9  # the turn's axis is not down
+        if getattr(self.dynamics, "horizontal_turns_only", False) and vertical:
+            found.append(
+                ("Cannot_Avoid", f"the vehicle's model ({type(self.dynamics).__name__}) turns "
+                 f"only in the horizontal plane: a maneuver about the axis "
+                 f"{np.round(plan.normal, 6).tolist()} is not flown")
+            )  # fmt: skip
+        return found
 
 
 def reference_path(scenario, t, maneuver: str = "curvature"):
