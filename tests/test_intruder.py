@@ -15,12 +15,8 @@ from hypothesis import strategies as st
 
 import ccm_opt
 from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Track, Vehicle, simulate
-from ccm_opt.sim.guidance.intruder import (
-    REVISION_PERIOD,
-    IntruderGuidance,
-    intruder_signals,
-    plan_intruder,
-)
+from ccm_opt.sim.guidance.intruder import IntruderGuidance, intruder_signals, plan_intruder
+from ccm_opt.sim.obstacles import REVISION_PERIOD
 from ccm_opt.sim.trajectory import CONTACT_TOL, STATUSES
 from ccm_opt.studies.encounters import intruder_scenario
 from ccm_opt.studies.thesis import scenario as thesis_scenario

@@ -23,6 +23,7 @@ tests plug a minimal one into a replay. Only the built-in models have a TOML for
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
@@ -31,7 +32,16 @@ import numpy as np
 from .._validation import implements, real_array, real_number, vector3
 from ..errors import InvalidParameterError
 
-__all__ = ["ConstantVelocity", "Obstacle", "ObstacleMotion", "Static", "Track", "is_moving"]
+__all__ = [
+    "REVISION_PERIOD",
+    "ConstantVelocity",
+    "Obstacle",
+    "ObstacleMotion",
+    "Static",
+    "Track",
+    "is_moving",
+    "next_prediction_change",
+]
 
 _CENTER_TOL = 1e-12  # relative to the track's extent: a centre this close is on the track
 
@@ -415,6 +425,47 @@ def is_moving(obstacle) -> bool:
         return _probed_moving(motion)
     except TypeError:  # not hashable: asked again each time
         return _probed_moving.__wrapped__(motion)
+
+
+REVISION_PERIOD = 1.0
+"""How often [s] a law looks again at an obstacle under a motion model whose changes it cannot
+know in advance (a user's :class:`ObstacleMotion`); a :class:`Track` is looked at again at each
+of its waypoint times, where its velocity changes, and a constant velocity (or rest) never
+needs it."""
+
+
+def next_prediction_change(motion, time: float, t_end: float) -> float:
+    """The next time after ``time``, at most ``t_end``, at which a straight prediction of an
+    obstacle under ``motion`` can change [s].
+
+    Parameters
+    ----------
+    motion : ObstacleMotion
+        The obstacle's motion model.
+    time, t_end : float
+        Now and the end of the flight [s].
+
+    Returns
+    -------
+    float
+        ``t_end`` for :class:`Static` and :class:`ConstantVelocity` (never); the next
+        waypoint time of a :class:`Track` (its velocity is right-continuous, so the new
+        segment's velocity is read there); the next multiple of :data:`REVISION_PERIOD`
+        for any other model.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.obstacles import Track, next_prediction_change
+    >>> next_prediction_change(Track([0, 10, 30], [[0, 0, 0], [50, 0, 0], [50, 80, 0]]), 12, 60)
+    30.0
+    """
+    if isinstance(motion, Static | ConstantVelocity):
+        return t_end
+    if isinstance(motion, Track):
+        times = motion._arrays[0]
+        later = times[times > time * (1 + 1e-12) + 1e-12]
+        return float(min(t_end, later.min())) if later.size else t_end
+    return min(t_end, (math.floor(time / REVISION_PERIOD + 1e-9) + 1) * REVISION_PERIOD)
 
 
 @functools.lru_cache(maxsize=256)

@@ -806,6 +806,19 @@ def _next_revision(guidance, t: float, t_final: float, ctx: _Context) -> float:
     return when if when > t else t_final
 
 
+def _look_again(run, guidance, t: float, events: list) -> tuple[float, np.ndarray, bool]:
+    """The law's ``revise`` at the last sample (at ``t``): the time and state to fly on
+    from, the re-plan's event appended, and whether that state starts a new region's
+    samples (only after a re-plan)."""
+    x = run.x[-1][:, -1].copy()
+    revised = guidance.revise(t, x)
+    if revised is None:
+        return t, x, False
+    event, x = revised
+    events.append(event)
+    return t, x, True
+
+
 def default_t_final(scenario: Scenario) -> float:
     """Default end time of a replay: ``2 t_cpa + 2 dd / V`` [s].
 
@@ -1124,12 +1137,7 @@ def simulate(
                 t_stop = _next_revision(guidance, t, t_final, ctx)
                 end = _fly_region(run, law, t, x, t_stop, ctx, include, watch=watcher)
                 if end is None and t_stop < t_final:  # the law looks at its obstacles again
-                    t, x = t_stop, run.x[-1][:, -1].copy()
-                    revised = guidance.revise(t, x)
-                    include = revised is not None
-                    if revised is not None:
-                        event, x = revised
-                        events.append(event)
+                    t, x, include = _look_again(run, guidance, t_stop, events)
                     continue
                 if end is None:
                     break
@@ -1168,12 +1176,7 @@ def simulate(
                     t_stop = _next_revision(guidance, t, t_final, ctx)
                     end = _fly_region(run, law, t, x, t_stop, ctx, include)
                     if end is None and t_stop < t_final:  # the law looks at its obstacle again
-                        t, x = t_stop, run.x[-1][:, -1].copy()
-                        revised = guidance.revise(t, x)
-                        include = revised is not None
-                        if revised is not None:
-                            event, x = revised
-                            events.append(event)
+                        t, x, include = _look_again(run, guidance, t_stop, events)
                         continue
                 if end is None:
                     break

@@ -55,7 +55,7 @@ from ...models.cone import collision_cone
 from ...models.enclosing import enclosing_sphere, overlap_clusters
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...optimize.radius import optimize_radius
-from ..obstacles import ConstantVelocity, Obstacle, Track, is_moving
+from ..obstacles import ConstantVelocity, Obstacle, Track, is_moving, next_prediction_change
 from ..sensors import PerfectSensor
 from .base import (
     TANGENT_TOL,
@@ -65,7 +65,6 @@ from .base import (
     RegionLaw,
 )
 from .intruder import (
-    REVISION_PERIOD,
     IntruderGuidance,
     _motion_parameters,
     _same_velocity,
@@ -478,20 +477,11 @@ class ClutterGuidance:
     def next_revision(self, time: float, t_end: float) -> float:
         """The next time after ``time``, at most ``t_end``, the law looks again at the known
         obstacles whose prediction can change (:meth:`revise`): a track's next waypoint
-        time, every :data:`~ccm_opt.sim.guidance.intruder.REVISION_PERIOD` for a user's
-        motion model."""
-        when = t_end
-        for k in self._changing():
-            motion = self.scenario.obstacles[k].motion
-            if isinstance(motion, Track):
-                times = motion._arrays[0]
-                later = times[times > time * (1 + 1e-12) + 1e-12]
-                if later.size:
-                    when = min(when, float(later.min()))
-            else:
-                step = REVISION_PERIOD
-                when = min(when, (math.floor(time / step + 1e-9) + 1) * step)
-        return when
+        time, every :data:`~ccm_opt.sim.obstacles.REVISION_PERIOD` for a user's motion model
+        (:func:`~ccm_opt.sim.obstacles.next_prediction_change`)."""
+        obstacles = self.scenario.obstacles
+        return min([t_end] + [next_prediction_change(obstacles[k].motion, time, t_end)
+                              for k in self._changing()])  # fmt: skip
 
     def revise(self, time: float, state):
         """Look again at the known obstacles whose velocity changes at ``time``, within dd.

@@ -49,7 +49,7 @@ from ..._casadi import doctests, scalar_call, symbolic
 from ..._validation import real_number, vector3
 from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
-from ..obstacles import ConstantVelocity, Static, Track
+from ..obstacles import next_prediction_change
 from ..scenario import resolve_radius
 from ..vehicles import PointMass
 from .base import (
@@ -63,7 +63,7 @@ from .base import (
     settle_velocity,
     within_detection,
 )
-from .intruder import REVISION_PERIOD, _same_velocity
+from .intruder import _same_velocity
 from .planar import plane_frame
 
 __all__ = [
@@ -719,16 +719,12 @@ class ConeGuidance:
     def next_revision(self, time: float, t_end: float) -> float:
         """The next time after ``time``, at most ``t_end``, the law looks at the obstacle
         again (:meth:`revise`): after detection, a :class:`~ccm_opt.sim.obstacles.Track`'s
-        next waypoint time, every :data:`~ccm_opt.sim.guidance.intruder.REVISION_PERIOD`
-        under a user's motion model; never before detection or for a constant velocity."""
-        motion = self.scenario.obstacle.motion
-        if self.plan is None or isinstance(motion, Static | ConstantVelocity):
+        next waypoint time, every :data:`~ccm_opt.sim.obstacles.REVISION_PERIOD` under a
+        user's motion model; never before detection or for a constant velocity
+        (:func:`~ccm_opt.sim.obstacles.next_prediction_change`)."""
+        if self.plan is None:
             return t_end
-        if isinstance(motion, Track):
-            times = motion._arrays[0]
-            later = times[times > time * (1 + 1e-12) + 1e-12]
-            return float(min(t_end, later.min())) if later.size else t_end
-        return min(t_end, (math.floor(time / REVISION_PERIOD + 1e-9) + 1) * REVISION_PERIOD)
+        return next_prediction_change(self.scenario.obstacle.motion, time, t_end)
 
     def revise(self, time: float, state) -> tuple[Event, np.ndarray] | None:
         """Look at the obstacle again at ``(time, state)``: a new straight prediction.

@@ -34,14 +34,13 @@ from ...models.cone import collision_cone
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...models.geometry import sharp_maneuver, sharp_turn_point, three_arc_point
 from ...models.kinematics import range_rate, turn_acceleration
-from ..obstacles import ConstantVelocity, Track
+from ..obstacles import Track, next_prediction_change
 from .base import TANGENT_TOL, Event, ManeuverPlan, Region, within_detection
 from .paths import _plan_pieces
 from .planar import ReactiveGuidance, plan_about, plane_frame
 from .signals import SIGNALS, guidance_signals
 
 __all__ = [
-    "REVISION_PERIOD",
     "IntruderGuidance",
     "clocked_turn_command",
     "intruder_signals",
@@ -55,12 +54,6 @@ _FIXED_POINT_MAX = 60
 _DD_GROWTH = 64.0  # search bound of the sufficient detection distance, in units of dd
 _DD_STEPS = 14  # bisection steps on it
 _KEPT_SAMPLES = 257  # samples of each piece of a plan checked against a new prediction
-
-REVISION_PERIOD = 1.0
-"""How often [s] the intruder law looks again at an obstacle under a motion model whose changes
-it cannot know in advance (a user's :class:`~ccm_opt.sim.obstacles.ObstacleMotion`); a
-:class:`~ccm_opt.sim.obstacles.Track` is looked at again at each of its waypoint times, where
-its velocity changes, and a constant velocity never needs it."""
 
 
 @symbolic([("state", 7), ("parameters", 3)], [("acceleration", (3, 1))])
@@ -587,17 +580,12 @@ class IntruderGuidance(ReactiveGuidance):
 
         Before detection there is none (the detection comes first); after it, the next
         waypoint time of a :class:`~ccm_opt.sim.obstacles.Track`, every
-        :data:`REVISION_PERIOD` for a user's motion model, never for a constant velocity.
+        :data:`~ccm_opt.sim.obstacles.REVISION_PERIOD` for a user's motion model, never for a
+        constant velocity (:func:`~ccm_opt.sim.obstacles.next_prediction_change`).
         """
         if self.plan is None:
             return t_end
-        motion = self.scenario.obstacle.motion
-        if isinstance(motion, ConstantVelocity):
-            return t_end
-        if isinstance(motion, Track):
-            later = self._breaks[:, 0][self._breaks[:, 0] > time * (1 + 1e-12) + 1e-12]
-            return float(min(t_end, later.min())) if later.size else t_end
-        return min(t_end, (math.floor(time / REVISION_PERIOD + 1e-9) + 1) * REVISION_PERIOD)
+        return next_prediction_change(self.scenario.obstacle.motion, time, t_end)
 
     def revise(self, time: float, state) -> tuple[Event, np.ndarray] | None:
         """Look at the intruder again at ``(time, state)``; re-plan when it matters.
