@@ -337,3 +337,11 @@ def test_the_estimate_against_the_small_deflection_closed_form():
     assert first_gap > GAP_RTOL
     assert best.estimated_optimum == pytest.approx(closed, rel=3e-4)
     assert best.energy / closed - 1 <= GAP_RTOL + 3e-4
+
+
+def test_a_straight_flight_has_no_gap():
+    # Table 3's obstacle is a point (radius 0): the optimum flies straight through, its energy
+    # at the solver's zero on every mesh, and there is nothing to refine
+    best = optimal_avoidance(ccm_opt.thesis.scenario(3), space="3d")
+    assert best.feasible and best.energy < 1e-12
+    assert best.estimated_gap == 0.0 and len(best.meshes) == 2 and best.detail == ""

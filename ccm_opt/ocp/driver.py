@@ -377,11 +377,16 @@ class _MeshEnergy(NamedTuple):
     solve_time: float
 
 
-def _estimated(solve, n_intervals: int, gap_rtol: float) -> OptimalAvoidance:
+def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0) -> OptimalAvoidance:
     """The result on ``n_intervals``, with the estimate of its gap to the continuous optimum
     from a companion mesh, refined while the gap exceeds ``gap_rtol`` (:func:`optimal_avoidance`,
     Notes). ``solve(n, previous, full)`` solves one mesh from another's ``(result,
-    solution)``; ``full=False`` reads its energy alone."""
+    solution)``; ``full=False`` reads its energy alone. Energies up to ``floor`` are zero (a
+    straight flight): their gap is 0."""
+
+    def gap(energy, estimate):
+        return _gap(energy, estimate, floor)
+
     best, n = solve(n_intervals, None), n_intervals
     meshes, spent, notes, estimate = [(n, best[0].energy)], [best[0]], [], math.nan
     if math.isfinite(best[0].energy):
@@ -398,7 +403,7 @@ def _estimated(solve, n_intervals: int, gap_rtol: float) -> OptimalAvoidance:
             estimate = extrapolated_optimum((2 * n, other[0].energy), (n, best[0].energy))
             best, n = other, 2 * n
         for _ in range(MAX_REFINEMENTS):
-            if not abs(_gap(best[0].energy, estimate)) > gap_rtol:  # NaN: no estimate
+            if not abs(gap(best[0].energy, estimate)) > gap_rtol:  # NaN: no estimate
                 break
             finer = solve(2 * n, best)
             spent.append(finer[0])
@@ -410,24 +415,28 @@ def _estimated(solve, n_intervals: int, gap_rtol: float) -> OptimalAvoidance:
             estimate = extrapolated_optimum((2 * n, finer[0].energy), (n, best[0].energy))
             best, n = finer, 2 * n
     result = best[0]
-    gap = _gap(result.energy, estimate)
-    if abs(gap) > gap_rtol:
-        notes.append(f"the estimated gap to the continuous optimum, {gap:.3g}, exceeds "
+    estimate = max(estimate, 0.0) if math.isfinite(estimate) else estimate  # energy >= 0
+    last = gap(result.energy, estimate)
+    if abs(last) > gap_rtol:
+        notes.append(f"the estimated gap to the continuous optimum, {last:.3g}, exceeds "
                      f"gap_rtol {gap_rtol:g} after {MAX_REFINEMENTS} refinements")  # fmt: skip
     detail = "; ".join(text for text in (result.detail, *notes) if text)
     return dataclasses.replace(
-        result, detail=detail, estimated_optimum=estimate, estimated_gap=gap,
+        result, detail=detail, estimated_optimum=estimate, estimated_gap=last,
         meshes=tuple(meshes), iterations=sum(r.iterations for r in spent),
         solve_time=sum(r.solve_time for r in spent),
     )  # fmt: skip
 
 
-def _gap(energy: float, estimate: float) -> float:
-    """``energy / estimate - 1``; NaN without an estimate."""
+def _gap(energy: float, estimate: float, floor: float = 0.0) -> float:
+    """``energy / estimate - 1``; NaN without an estimate; 0 when both are at most ``floor``
+    (a straight flight), inf for an energy above an estimate at or below it."""
     if not (math.isfinite(energy) and math.isfinite(estimate)):
         return math.nan
-    if estimate <= 0.0:  # a straight flight: no energy to compare with
-        return 0.0 if energy == estimate else math.inf
+    if max(abs(energy), abs(estimate)) <= floor:
+        return 0.0
+    if estimate <= floor:
+        return math.inf
     return energy / estimate - 1.0
 
 
@@ -1241,7 +1250,10 @@ def optimal_avoidance(
                                          None if previous is None else previous[1],
                                          full)  # fmt: skip
 
-    return _estimated(solve, n_intervals, gap_rtol)
+    # energies below the solver's tolerance on the scaled cost (V**3 / L times 1e-8) are a
+    # straight flight's zero, whose gap is 0
+    floor = IPOPT_DEFAULTS["tol"] * scenario.speed**3 / scenario.detection_distance
+    return _estimated(solve, n_intervals, gap_rtol, floor)
 
 
 def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
