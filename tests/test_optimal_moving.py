@@ -259,3 +259,20 @@ def test_compare_with_optimal_runs_for_an_intruder():
     assert list(table.index) == ["ccm_thesis", "ccm_energy", "optimal"]
     assert np.isfinite(table.loc["optimal", "energy"])
     assert 0.0 <= table.loc["optimal", "clearance"] < 0.05
+
+
+@pytest.mark.slow
+def test_against_a_moving_obstacle_the_default_is_within_gap_rtol_of_a_fine_mesh():
+    # A crossing intruder at 25 m/s: the error falls at about first order in the interval
+    # (146.017, 145.902, 145.814 m^2/s^3 at 20, 40, 320 intervals), so the estimate takes
+    # p = 1, finds the first mesh's gap above gap_rtol and refines; the reference, 320
+    # intervals, does not use the estimate
+    from ccm_opt.studies.encounters import intruder_scenario
+
+    scenario = intruder_scenario("crossing", 25.0)
+    best = optimal_avoidance(scenario)
+    assert best.feasible, best.detail
+    reference = optimal_avoidance(scenario, n_intervals=320, gap_rtol=math.inf).energy
+    measured = best.energy / reference - 1
+    assert 0.0 <= measured <= driver.GAP_RTOL
+    assert measured <= best.estimated_gap <= driver.GAP_RTOL  # on the safe side

@@ -377,12 +377,14 @@ class _MeshEnergy(NamedTuple):
     solve_time: float
 
 
-def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0) -> OptimalAvoidance:
+def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0,
+               order: float = 2.0) -> OptimalAvoidance:  # fmt: skip
     """The result on ``n_intervals``, with the estimate of its gap to the continuous optimum
     from a companion mesh, refined while the gap exceeds ``gap_rtol`` (:func:`optimal_avoidance`,
     Notes). ``solve(n, previous, full)`` solves one mesh from another's ``(result,
     solution)``; ``full=False`` reads its energy alone. Energies up to ``floor`` are zero (a
-    straight flight): their gap is 0."""
+    straight flight): their gap is 0. ``order``: of the error in the interval, for
+    :func:`extrapolated_optimum`."""
 
     def gap(energy, estimate):
         return _gap(energy, estimate, floor)
@@ -398,9 +400,9 @@ def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0) -> 
             notes.append(f"the companion mesh of {coarse or 2 * n} intervals found no path "
                          f"({other[0].status}): no estimate of the gap")  # fmt: skip
         elif coarse:
-            estimate = extrapolated_optimum((n, best[0].energy), (coarse, other[0].energy))
+            estimate = extrapolated_optimum((n, best[0].energy), (coarse, other[0].energy), order)
         else:
-            estimate = extrapolated_optimum((2 * n, other[0].energy), (n, best[0].energy))
+            estimate = extrapolated_optimum((2 * n, other[0].energy), (n, best[0].energy), order)
             best, n = other, 2 * n
         for _ in range(MAX_REFINEMENTS):
             if not abs(gap(best[0].energy, estimate)) > gap_rtol:  # NaN: no estimate
@@ -412,7 +414,7 @@ def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0) -> 
                 notes.append(f"the refined mesh of {2 * n} intervals found no path "
                              f"({finer[0].status})")  # fmt: skip
                 break
-            estimate = extrapolated_optimum((2 * n, finer[0].energy), (n, best[0].energy))
+            estimate = extrapolated_optimum((2 * n, finer[0].energy), (n, best[0].energy), order)
             best, n = finer, 2 * n
     result = best[0]
     estimate = max(estimate, 0.0) if math.isfinite(estimate) else estimate  # energy >= 0
@@ -1175,9 +1177,13 @@ def optimal_avoidance(
     :data:`MAX_REFINEMENTS` doublings, or a companion mesh without a path (no estimate:
     NaN), is said in ``detail``; neither changes ``feasible``, which judges the path
     returned. Checked against optima computed independently (tests): on Table 5's
-    dd = 300 and 400 m the default result is within 1.1e-4 and 1.8e-4 of the optimum that
-    meshes of up to 400 intervals converge to (905.03 and 387.698 m^2/s^3), and the estimate
-    within 1e-5 of it; for ``FirstOrderLag(0.1)`` on dd = 300 m, 913.465 against 913.445.
+    dd = 300 and 400 m the default result is within 1.0e-4 and 1.8e-4 of the optimum that
+    meshes of up to 320 intervals converge to (905.03 and 387.70 m^2/s^3), and the estimate
+    within 1e-5 of it; for ``FirstOrderLag(0.1)`` on dd = 300 m, 913.49 against 913.44 (40
+    and 80 intervals extrapolated), the estimate from 20 intervals, not yet asymptotic for a
+    lag, erring on the safe side (4.3e-4 against 5e-5). Against a moving obstacle the error
+    falls at about first order (a crossing intruder at 25 m/s: 146.017, 145.902 and 145.814
+    m^2/s^3 at 20, 40 and 320 intervals), and the estimate takes ``p = 1``.
 
     A moving obstacle (:class:`~ccm_opt.sim.obstacles.ConstantVelocity` or
     :class:`~ccm_opt.sim.obstacles.Track`; beyond the thesis, Sec. 7.1) is taken from the
@@ -1253,7 +1259,10 @@ def optimal_avoidance(
     # energies below the solver's tolerance on the scaled cost (V**3 / L times 1e-8) are a
     # straight flight's zero, whose gap is 0
     floor = IPOPT_DEFAULTS["tol"] * scenario.speed**3 / scenario.detection_distance
-    return _estimated(solve, n_intervals, gap_rtol, floor)
+    # the order of the error in the interval: measured 2 at rest, about 1 against a moving
+    # obstacle (Notes), where the second-order estimate would fall short of the gap
+    order = 1.0 if is_moving(scenario.obstacle) else 2.0
+    return _estimated(solve, n_intervals, gap_rtol, floor, order)
 
 
 def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
