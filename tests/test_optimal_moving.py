@@ -122,8 +122,12 @@ def test_static_limit_zero_velocity_is_todays_problem():
 def test_static_limit_of_the_moving_formulation():
     """A barely moving obstacle goes through the moving transcription (time states, its own
     detection and rejoin, the moving margin): it lands on the static answer."""
-    rest = optimal_avoidance(encounter(Obstacle([1100, 0, 0], 50.0)))
-    creep = optimal_avoidance(encounter(Obstacle([1100, 0, 0], 50.0, velocity=[1e-9, 0, 0])))
+    # on one mesh each: the estimate of the gap takes the first order for any moving
+    # obstacle (optimal_avoidance, Notes), and could refine the creeping one alone
+    rest = optimal_avoidance(encounter(Obstacle([1100, 0, 0], 50.0)), gap_rtol=math.inf)
+    creep = optimal_avoidance(encounter(Obstacle([1100, 0, 0], 50.0, velocity=[1e-9, 0, 0])),
+                              gap_rtol=math.inf)  # fmt: skip
+    assert rest.n_intervals == creep.n_intervals == 40
     assert "tau" in creep.multipliers or "time" in creep.multipliers
     assert creep.feasible and rest.feasible
     assert creep.energy == pytest.approx(rest.energy, rel=1e-5)

@@ -929,7 +929,8 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     """One mesh of :func:`optimal_avoidance` for a vehicle whose dynamics are not the ideal
     point mass: the time-domain transcription of its model (:mod:`~ccm_opt.ocp.vehicle`),
     the margin brought to its fixed point and the solution checked re-flown, as for the point
-    mass. ``guess_path``: another mesh's optimal flight, the guess when given (no inner solve
+    mass (``progress``: the call's tqdm bar, or None). ``guess_path``: another mesh's
+    optimal flight, the guess when given (no inner solve
     of the point mass); the result is without the estimate of the gap. With ``full=False``
     (a companion mesh) a :class:`_MeshEnergy`, the command not flown again."""
     model = scenario.vehicle.dynamics
@@ -956,7 +957,7 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     if guess_path is not None:  # another mesh's optimum for this vehicle
         ref = guess_path
     elif warm_start == "cold":  # the ideal point mass's optimum, which knows nothing of CCM
-        pm, _ = _point_mass_avoidance(ideal, n, "cold", space, t_max, n_sub, exact, False,
+        pm, _ = _point_mass_avoidance(ideal, n, "cold", space, t_max, n_sub, exact, progress,
                                       options, "ipopt")  # fmt: skip
         ref = ccm if pm.trajectory is None else pm.trajectory
     inside = (ref.region >= 1) & (ref.region <= 3)
@@ -967,14 +968,12 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     kappa = a_max / speed**2 if math.isfinite(a_max) else 1.0 / r_obs if r_obs > 0 else 0.0
     margin = clearance_margin(speed * guess["t"][-1] / ((n - 2) * n_sub), 0.0, kappa, r_obs)
     need, solve_time, iterations, solves, consistent = math.nan, 0.0, 0, 0, False
-    bar = (tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)") if progress
-           else _NoBar())  # fmt: skip
-    with bar:
+    with contextlib.nullcontext():
         while True:
             t_start = time.perf_counter()
             sol = solve_vehicle(model, x0, frame, length, center, r_obs + margin, a_max, dims,
                                 guess, n, n_sub, t_max, options,
-                                progress=bar if progress else None)  # fmt: skip
+                                progress=progress)  # fmt: skip
             solve_time += time.perf_counter() - t_start
             iterations, solves = iterations + sol["iterations"], solves + 1
             if not sol["success"]:
@@ -1241,18 +1240,20 @@ def optimal_avoidance(
     if vehicle:
         _vehicle_checks(scenario)
     ccm = simulate(scenario) if ccm is None else ccm
+    # one bar for the whole call: every mesh's iterations, the companion's too
+    bar = tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)") if progress else None
     if vehicle:
 
         def solve(n, previous, full=True):
             path = None if previous is None else previous[0].trajectory
             return _vehicle_avoidance(scenario, n, warm_start, space, t_max,
-                                      clearance_samples, ccm, progress, options,
+                                      clearance_samples, ccm, bar, options,
                                       guess_path=path, full=full), None  # fmt: skip
     else:
 
         def solve(n, previous, full=True):
             return _point_mass_avoidance(scenario, n, warm_start, space, t_max,
-                                         clearance_samples, ccm, progress, options, solver,
+                                         clearance_samples, ccm, bar, options, solver,
                                          None if previous is None else previous[1],
                                          full)  # fmt: skip
 
@@ -1262,7 +1263,8 @@ def optimal_avoidance(
     # the order of the error in the interval: measured 2 at rest, about 1 against a moving
     # obstacle (Notes), where the second-order estimate would fall short of the gap
     order = 1.0 if is_moving(scenario.obstacle) else 2.0
-    return _estimated(solve, n_intervals, gap_rtol, floor, order)
+    with contextlib.nullcontext() if bar is None else bar:
+        return _estimated(solve, n_intervals, gap_rtol, floor, order)
 
 
 def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
@@ -1270,7 +1272,8 @@ def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clear
                           full=True) -> tuple:  # fmt: skip
     """One mesh of :func:`optimal_avoidance` for the ideal point mass: the transcription
     (:mod:`~ccm_opt.ocp.transcription`, or :mod:`~ccm_opt.ocp.stagewise` for fatrop) with
-    its margin brought to the fixed point, flown again and checked. ``previous``: the local
+    its margin brought to the fixed point, flown again and checked (``progress``: the
+    call's tqdm bar, or None). ``previous``: the local
     solution of another mesh, the guess (resampled on this mesh's nodes) when given. Returns
     the result, without the estimate of the gap, and the local solution; with ``full=False``
     (a companion mesh, whose energy alone is read) a :class:`_MeshEnergy`, the path neither
@@ -1319,15 +1322,14 @@ def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clear
         margin = _margin_needed(spacing, qs, _max_curvature(qs, us), r_obs, ratios)
         margin *= 1.0 + 0.5 * MARGIN_RTOL
     solve_time, iterations, solves, consistent = 0.0, 0, 0, False
-    bar = (tqdm(unit="it", desc="optimal_avoidance (Ipopt iterations)") if progress
-           else _NoBar())  # fmt: skip
-    with bar:
+    bar = _NoBar() if progress is None else progress  # the call's one bar, or none
+    with contextlib.nullcontext():
         while True:
             t0 = time.perf_counter()
             if solver == "ipopt":
                 sol = solve_local(speed, a_max, obstacle, r_obs + margin, length, dims, guess,
                                   n_intervals, clearance_samples, t_max, options,
-                                  progress=bar if progress else None, motion=motion)  # fmt: skip
+                                  progress=progress, motion=motion)  # fmt: skip
             else:  # from the last solution's multipliers too, when re-solving
                 sol = solve_stagewise(speed, a_max, obstacle, r_obs + margin, length, dims,
                                       guess, n_intervals, clearance_samples, t_max,
