@@ -957,7 +957,7 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     if guess_path is not None:  # another mesh's optimum for this vehicle
         ref = guess_path
     elif warm_start == "cold":  # the ideal point mass's optimum, which knows nothing of CCM
-        pm, _ = _point_mass_avoidance(ideal, n, "cold", space, t_max, n_sub, exact, progress,
+        pm, _ = _point_mass_avoidance(ideal, n, "cold", space, t_max, n_sub, exact, None,
                                       options, "ipopt")  # fmt: skip
         ref = ccm if pm.trajectory is None else pm.trajectory
     inside = (ref.region >= 1) & (ref.region <= 3)
