@@ -146,8 +146,9 @@ def test_bad_arguments_are_refused_before_any_work(scenario, kwargs, name, monke
 
 
 def test_numpy_integers_are_whole_numbers(scenario, flown, best):
+    # the defaults given as numpy integers (40 intervals, 16 clearance samples each)
     sol = driver.optimal_avoidance(scenario, ccm=flown, n_intervals=np.int64(40),
-                                   clearance_samples=np.int32(8))  # fmt: skip
+                                   clearance_samples=np.int32(16))  # fmt: skip
     assert sol.feasible and sol.energy == best.energy
 
 

@@ -256,7 +256,7 @@ def test_the_cli_refuses_a_huge_t_final(capsys):
     from ccm_opt.cli import main
 
     assert main(["simulate", "--scenario", "thesis-1", "--t-final", "1e9"]) != 0
-    assert "t_final=1000000000.0: needs 1e+11 output samples" in capsys.readouterr().err
+    assert "--t-final=1000000000.0: needs 1e+11 output samples" in capsys.readouterr().err
 
 
 def test_too_many_experiment_cases_are_refused_before_any_work():
