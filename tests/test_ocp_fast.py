@@ -10,6 +10,8 @@ from ccm_opt.ocp import driver, reflight, stagewise
 from ccm_opt.ocp.driver import optimal_avoidance
 from ccm_opt.studies.thesis import study_scenario
 
+_COMPILER = _cache._compiler  # the machine's, before the fixture below takes it away
+
 
 @pytest.fixture(autouse=True)
 def no_compile(monkeypatch, tmp_path):
@@ -56,6 +58,21 @@ def test_a_failing_compiler_falls_back_with_a_warning(monkeypatch):
     with pytest.warns(RuntimeWarning, match="compiling ocp_stagewise"):
         _, layout = stagewise.build_stagewise(8, 1, 2, None, "build")
     assert not layout["compiled"]
+
+
+def test_a_cached_library_that_is_no_fatrop_nlp_falls_back_with_a_warning(tmp_path, monkeypatch):
+    # the cache hands over a library with the right name but none of the NLP's functions (a
+    # library built under the key from another source): fatrop solves uncompiled, with one
+    # warning, instead of raising CasADi's "Could not find any function/symbol" error
+    monkeypatch.setattr(_cache, "_compiler", _COMPILER)  # this test compiles its library
+    lib = _cache.cached_library("not_an_nlp", "int not_an_nlp(void) { return 0; }\n")
+    if lib is None:
+        pytest.skip("no working C compiler")
+    monkeypatch.setattr(stagewise, "cached_library", lambda *args, **kwargs: lib)
+    with pytest.warns(_cache.CacheWarning, match="is not a fatrop NLP"):
+        solver, layout = stagewise.build_stagewise(8, 1, 2, None, "build")
+    assert not layout["compiled"]
+    assert solver.size_in("x0")[0] == 8 * layout["step"] + layout["nx"]
 
 
 def test_bad_solver_name_is_refused():

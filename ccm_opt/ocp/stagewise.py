@@ -33,12 +33,13 @@ from __future__ import annotations
 import functools
 import os
 import tempfile
+import warnings
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .._cache import cached_library
+from .._cache import CacheWarning, cached_library
 from .._casadi import buffered_call, buffered_stats, interruptible
 from . import reflight
 from .transcription import MAX_SLOPE, LocalSolution, _cubic, _integrands, _sample_time
@@ -192,9 +193,15 @@ def build_stagewise(
         key = "\n".join([stage.serialize(), name, repr(sorted(opts["fatrop"].items())),
                          repr(equality)])  # fmt: skip
         lib = cached_library(name, source, key=key, build=compiled == "build")
+    solver = None
     if lib is not None:
-        solver = ca.nlpsol(name, "fatrop", str(lib), opts)
-    else:
+        try:
+            solver = ca.nlpsol(name, "fatrop", str(lib), opts)
+        except RuntimeError as err:  # not the library it should be: solve uncompiled
+            warnings.warn(f"{lib} is not a fatrop NLP ({str(err).splitlines()[-1]}): solving "
+                          "uncompiled", CacheWarning, stacklevel=2)  # fmt: skip
+            lib = None
+    if solver is None:
         solver = ca.nlpsol(name, "fatrop", nlp, {**opts, "expand": True})
     aux = ca.Function("aux", [wv, p], [energy, last[3 * dims]]).expand()
     layout = {
