@@ -435,8 +435,9 @@ needs it."""
 
 
 def next_prediction_change(motion, time: float, t_end: float) -> float:
-    """The next time after ``time``, at most ``t_end``, at which a straight prediction of an
-    obstacle under ``motion`` can change [s].
+    """The next time after ``time`` that a straight prediction under ``motion`` can change.
+
+    At most ``t_end`` [s].
 
     Parameters
     ----------
