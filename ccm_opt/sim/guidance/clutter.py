@@ -55,7 +55,7 @@ from ...models.cone import collision_cone
 from ...models.enclosing import enclosing_sphere, overlap_clusters
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...optimize.radius import optimize_radius
-from ..obstacles import ConstantVelocity, Obstacle, Track, is_moving, next_prediction_change
+from ..obstacles import ConstantVelocity, Obstacle, is_moving, next_prediction_change
 from ..sensors import PerfectSensor
 from .base import (
     TANGENT_TOL,
@@ -465,15 +465,6 @@ class ClutterGuidance:
         return [k for k in self._detected if is_moving(obstacles[k])
                 and not isinstance(obstacles[k].motion, ConstantVelocity)]  # fmt: skip
 
-    def _changes_at(self, k: int, time: float) -> bool:
-        """Whether obstacle ``k``'s velocity changes at ``time`` (a track's waypoint; every
-        revision time for a user's motion model)."""
-        motion = self.scenario.obstacles[k].motion
-        if not isinstance(motion, Track):
-            return True
-        times = motion._arrays[0]
-        return bool(np.any(np.abs(times - time) <= 1e-12 * max(1.0, abs(time))))
-
     def next_revision(self, time: float, t_end: float) -> float:
         """The next time after ``time``, at most ``t_end``, the law looks again at the known
         obstacles whose prediction can change (:meth:`revise`): a track's next waypoint
@@ -484,21 +475,20 @@ class ClutterGuidance:
                               for k in self._changing()])  # fmt: skip
 
     def revise(self, time: float, state):
-        """Look again at the known obstacles whose velocity changes at ``time``, within dd.
+        """Look again at the known obstacles, within dd, whose velocity has changed.
 
         Only those whose velocity differs from the one last seen (:func:`_same_velocity`)
         are looked at. Returns None when nothing changes (none of them is a threat of the
-        straight flight,
-        or the maneuver in force keeps their spheres), else the re-plan's event and the
-        state after it (:meth:`sense`'s rules, the obstacles' detections kept as they
-        were).
+        straight flight, or the maneuver in force keeps their spheres), else the re-plan's
+        event and the state after it (:meth:`sense`'s rules, the obstacles' detections kept
+        as they were).
         """
         state = np.array(state, dtype=float)
         dd = self.scenario.detection_distance
         obstacles = self.scenario.obstacles
         seen = self._predicted
-        which = [k for k in self._changing() if self._changes_at(k, time)
-                 and np.linalg.norm(obstacles[k].position(time) - state[0:3]) <= dd
+        which = [k for k in self._changing()
+                 if np.linalg.norm(obstacles[k].position(time) - state[0:3]) <= dd
                  and not _same_velocity(obstacles[k].velocity(time), seen[k])]  # fmt: skip
         if not which:
             return None
