@@ -222,3 +222,14 @@ def test_no_import_cycle_between_modules():
         if graph.chain_exists(importer=imported, imported=importer)
     ]
     assert not offenders, "import cycles:\n" + "\n".join(offenders)
+
+
+def test_the_tests_mirror_the_subpackages():
+    """Each folder of ``tests/`` (but its data) is named for a subpackage of ``ccm_opt``, and
+    only the package's shared ground and the project as a whole are tested at the top."""
+    tests = ROOT / "tests"
+    folders = {p.name for p in tests.iterdir() if p.is_dir() and not p.name.startswith((".", "_"))}
+    subpackages = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()}
+    assert folders - {"data"} <= subpackages, sorted(folders - {"data"} - subpackages)
+    for folder in folders - {"data"}:
+        assert any((tests / folder).glob("test_*.py")), f"tests/{folder} holds no tests"

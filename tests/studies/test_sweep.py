@@ -27,7 +27,7 @@ from ccm_opt.studies.sweeps import SweepIncompleteError, load_sweep, sweep
 from ccm_opt.studies.sweeps.run import sweep_fields
 
 G0 = ccm_opt.G0
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # a KKT grid of several chunks, and a small simulated one
 KKT = dict(

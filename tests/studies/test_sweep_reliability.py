@@ -32,7 +32,7 @@ from ccm_opt.studies.sweeps.store import open_store
 psutil = pytest.importorskip("psutil")
 
 G0 = ccm_opt.G0
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # a KKT grid of radii in three chunks, and a simulated one of ten chunks
 KKT = dict(

@@ -20,7 +20,7 @@ from scipy.optimize import minimize_scalar
 
 from ccm_opt import G0, InvalidParameterError, reproduce_table, thesis
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 COLUMNS = ["r_min", "r_max", "r_sphere", "a_region2_g", "a_region13_g", "cost_g2"]
 ACCELERATIONS = ["a_region2_g", "a_region13_g", "cost_g2"]
 

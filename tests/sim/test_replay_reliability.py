@@ -33,7 +33,7 @@ from ccm_opt.sim.vehicles import PointMass
 from ccm_opt.studies.comparisons import compare_forms
 from ccm_opt.studies.experiment import CASE_STATUSES, direct_experimentation, simulate_cases
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # the README's encounter: 75 m/s, dd 300 m, obstacle of radius 50 m on the path, 1100 m ahead
 README = Scenario([0, 0, 0], [75, 0, 0], Obstacle([1100, 0, 0], 50.0), 157.0, 300.0)
 
