@@ -21,7 +21,7 @@ import statistics
 import time
 
 from ccm_opt import Sensor, simulate
-from ccm_opt.sim.guidance.clutter import ClutterGuidance
+from ccm_opt.sim.guidance.clutter_law import ClutterGuidance
 from ccm_opt.sim.replay import default_t_final
 from ccm_opt.studies.fields import random_field
 from ccm_opt.studies.thesis import scenario as thesis_scenario

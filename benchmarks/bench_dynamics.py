@@ -1,7 +1,7 @@
 """Vehicle dynamics: replays of Table 1's encounter by each vehicle model against the ideal
 point mass.
 
-Each model of :mod:`ccm_opt.sim.dynamics` flies :func:`ccm_opt.thesis.scenario` 1 under the
+Each model of :mod:`ccm_opt.sim.dynamic_models` flies :func:`ccm_opt.thesis.scenario` 1 under the
 thesis's law (``ReactiveGuidance(scenario, dynamics=model)``), and the first-order lag also
 under the anticipating law (``anticipate=True``). Medians of repeated replays after the first
 (which builds the integrators); the ratio is a model's time over the point mass's (its longer

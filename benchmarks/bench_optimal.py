@@ -145,7 +145,8 @@ def run(quick: bool = False) -> list[dict]:
     warm, cold, plain, gaps, calls = [], [], [], [], []
     whole = {"ipopt": [], "fatrop": [], "competent": [], "handicapped": []}
     fast_gaps, competent_gaps, refined = [], [], 0
-    compiled = stagewise.compile(spaces=("plane",))["plane"]  # once per machine (cached)
+    # once per machine (cached)
+    compiled = stagewise.compile_fatrop_path(spaces=("plane",))["plane"]
     for dd in distances:
         scenario = table5_scenario(dd)
         ccm = simulate(scenario)

@@ -25,8 +25,8 @@ milliseconds (a mapped block function, see ``ccm_opt.optimize.radius``); these r
 empty cache directory, so nothing compiled is loaded.
 
 Compiled: the same 10,000 cases with the functions compiled by
-``ccm_opt.optimize.radius.compile`` into a temporary cache directory (the compile is timed
-once), the warm batch with and without them in this process, and the first call of a fresh
+``ccm_opt.optimize.radius.compile_radius_nlps`` into a temporary cache directory (the compile is
+timed once), the warm batch with and without them in this process, and the first call of a fresh
 process whose cache is warm; ratios are against the uncompiled warm batch of the same run.
 """
 
@@ -205,7 +205,7 @@ def compiled_rows(quick: bool = False) -> list[dict]:
             t_plain = _warm_times(v, dd, repeats)
             os.environ["CCM_OPT_CACHE_DIR"] = warm
             t0 = time.perf_counter()
-            built = radius.compile(["thesis"], batch_sizes=[n])
+            built = radius.compile_radius_nlps(["thesis"], batch_sizes=[n])
             t_compile = time.perf_counter() - t0
             t_compiled = _warm_times(v, dd, repeats)
             fresh = [fresh_first_call(n, cache=warm) for _ in range(repeats // 2 + 1)]
@@ -227,7 +227,7 @@ def compiled_rows(quick: bool = False) -> list[dict]:
     return [
         row("optimize_radius_batch, warm, uncompiled", t_plain, "the baseline of these rows"),
         row("optimize_radius_batch, warm, compiled", t_compiled,
-            f"{built} libraries compiled once in {t_compile:.1f} s (radius.compile)"),
+            f"{built} libraries compiled once in {t_compile:.1f} s (radius.compile_radius_nlps)"),
         row("optimize_radius_batch, first call in a fresh process, cache warm",
             [f["call"] for f in fresh], "the compiled libraries loaded from the cache"),
     ]  # fmt: skip

@@ -39,7 +39,7 @@ from .models.geometry import G0
 from .models.objectives import OBJECTIVES
 from .ocp.driver import OptimalAvoidance, compare_with_optimal, optimal_avoidance
 from .optimize.direction import DirectionSolution, optimal_direction
-from .optimize.encounter import optimize_encounter, optimize_encounter_batch
+from .optimize.intruder_radius import optimize_encounter, optimize_encounter_batch
 from .optimize.joint import (
     JointMultipliers,
     SpeedRadiusSolution,
@@ -48,9 +48,9 @@ from .optimize.joint import (
 )
 from .optimize.radius import optimize_radius, optimize_radius_batch
 from .optimize.results import EncounterSolution, KKTCertificate, Multipliers, RadiusSolution
-from .optimize.vehicle import VehicleRadiusSolution, optimize_radius_for_vehicle
+from .optimize.vehicle_radius import VehicleRadiusSolution, optimize_radius_for_vehicle
 from .sim import guidance, scenario, trajectory
-from .sim.dynamics import (
+from .sim.dynamic_models import (
     CoordinatedTurn,
     FirstOrderLag,
     GravityPointMass,
@@ -67,7 +67,6 @@ from .sim.guidance import (
     ReactiveGuidance,
     ThesisGuidance,
 )
-from .sim.guidance import thesis_form as guidance3d
 from .sim.keeping import SphereKeeping, keep_sphere
 from .sim.obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
 from .sim.replay import simulate
@@ -75,17 +74,14 @@ from .sim.scenario import Scenario, load_scenario, resolve_radius, save_scenario
 from .sim.sensors import PerfectSensor, Sensor, SensorModel
 from .sim.trajectory import Trajectory, TrajectoryMetrics
 from .sim.vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
-from .studies import comparisons as compare3d
 from .studies import encounters, experiment, thesis
 from .studies.comparisons import compare_directions, compare_forms, direction_scenario
-from .studies.direction import FlownDirection, flown_direction
 from .studies.encounters import intruder_scenario
 from .studies.experiment import ExperimentResult, direct_experimentation
 from .studies.fields import field_study, fly_field, random_field
+from .studies.flown_plane import FlownDirection, flown_direction
 from .studies.sweeps import SweepResult, load_sweep, sweep, sweep_fields
 from .studies.thesis import reproduce_table
-
-avoidance = frames  # the module of flight and avoidance frames, by its earlier name
 
 __all__ = [
     "G0",
@@ -137,9 +133,7 @@ __all__ = [
     "VehicleDynamics",
     "VehicleRadiusSolution",
     "__version__",
-    "avoidance",
     "collision_cone",
-    "compare3d",
     "compare_directions",
     "compare_forms",
     "compare_with_optimal",
@@ -153,7 +147,6 @@ __all__ = [
     "frames",
     "geometry",
     "guidance",
-    "guidance3d",
     "intruder_scenario",
     "keep_sphere",
     "kinematics",

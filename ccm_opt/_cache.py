@@ -17,8 +17,8 @@ once and every later process loads it in a millisecond:
   treated as corrupt, so a wrong library falls back like a damaged one;
 * a missing compiler, or one that fails, gives a warning and ``None``: the caller evaluates
   its functions uncompiled, never an error. A missing compiler is said once per process
-  (and per ``CC`` and ``PATH``), not once per library: :func:`ccm_opt.optimize.radius.compile`
-  asks for some two hundred.
+  (and per ``CC`` and ``PATH``), not once per library:
+  :func:`ccm_opt.optimize.radius.compile_radius_nlps` asks for some two hundred.
 
 Compiling is only ever done when a caller asks for it (``build=True``); looking up a library
 never compiles.

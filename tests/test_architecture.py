@@ -233,3 +233,19 @@ def test_the_tests_mirror_the_subpackages():
     assert folders - {"data"} <= subpackages, sorted(folders - {"data"} - subpackages)
     for folder in folders - {"data"}:
         assert any((tests / folder).glob("test_*.py")), f"tests/{folder} holds no tests"
+
+
+def test_module_names_are_unique_by_role():
+    """No two modules share a name: a name says which role a module plays (``intruder_radius``,
+    ``intruder_geometry``, ``encounter_figures``), so a traceback or an import names one file."""
+    names = {}
+    for path, module, is_package in module_files():
+        if not is_package and path.stem != "__main__":
+            names.setdefault(path.stem, []).append(module)
+    assert not {n: m for n, m in names.items() if len(m) > 1}
+
+
+def test_the_legacy_aliases_are_gone():
+    """The earlier names of three modules were removed (see CHANGELOG.md): one name each."""
+    for alias in ("avoidance", "guidance3d", "compare3d"):
+        assert not hasattr(ccm_opt, alias), alias

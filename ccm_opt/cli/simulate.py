@@ -16,7 +16,7 @@ import numpy as np
 
 from .._validation import check_output_path
 from ..errors import InvalidParameterError
-from ..sim.dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
+from ..sim.dynamic_models import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
 from ..sim.guidance.base import TRANSITIONS
 from ..sim.guidance.cone_law import ConeGuidance
 from ..sim.guidance.planar import MANEUVERS, ReactiveGuidance
@@ -261,7 +261,7 @@ DYNAMICS = {
     "jerk": (JerkLimited, 2),
     "bank": (CoordinatedTurn, (1, 2)),
 }
-"""``--dynamics NAME:NUMBERS``: the vehicle models of :mod:`~ccm_opt.sim.dynamics` and how
+"""``--dynamics NAME:NUMBERS``: the vehicle models of :mod:`~ccm_opt.sim.dynamic_models` and how
 many numbers each takes (their first parameters, in order)."""
 
 
@@ -492,7 +492,7 @@ def run_simulate(args) -> int:
     if args.csv:
         traj.to_dataframe().to_csv(args.csv, index=False)
     if args.plot:
-        from ..plots.replay import plot_replay
+        from ..plots.replay_figures import plot_replay
 
         plot_replay(traj, args.plot)
     if scenario.plane == "3d" or getattr(args, "compare", False):

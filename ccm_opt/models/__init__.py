@@ -5,7 +5,7 @@
   (Eqs. 4.1, 4.8, 4.17-4.19), accelerations (3.6) and costs (6.8, 6.14).
 - :mod:`~ccm_opt.models.cone`: the collision cone in relative velocity (closest approach,
   the cone test against a moving obstacle).
-- :mod:`~ccm_opt.models.encounter`: the three arcs around an intruder's predicted point,
+- :mod:`~ccm_opt.models.intruder_geometry`: the three arcs around an intruder's predicted point,
   their costs and their certified clearance.
 - :mod:`~ccm_opt.models.objectives`: the objectives of the radius problem.
 - :mod:`~ccm_opt.models.lag`: the clearance a lagging vehicle loses (first order in tau).
@@ -16,14 +16,14 @@
 Nothing here solves or simulates; every layer below evaluates or differentiates these.
 """
 
-from . import cone, enclosing, encounter, frames, geometry, kinematics, lag, objectives
+from . import cone, enclosing, frames, geometry, intruder_geometry, kinematics, lag, objectives
 
 __all__ = [
     "cone",
     "enclosing",
-    "encounter",
     "frames",
     "geometry",
+    "intruder_geometry",
     "kinematics",
     "lag",
     "objectives",

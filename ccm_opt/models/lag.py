@@ -3,7 +3,7 @@
 The thesis's point mass "carries out all the commanded maneuvers"; its Sec. 7.1 notes that
 "every vehicle cannot change direction in a sharp way or in short time". A vehicle whose
 lateral acceleration follows the command through a first-order lag of time constant ``tau``
-(:class:`~ccm_opt.sim.dynamics.FirstOrderLag`) flies the reactive law's regions late, and
+(:class:`~ccm_opt.sim.dynamic_models.FirstOrderLag`) flies the reactive law's regions late, and
 cuts into the avoidance sphere. :data:`lag_clearance_loss` is how deep, to first order in
 ``tau``.
 """
@@ -80,7 +80,7 @@ def lag_clearance_loss(v, tau, dd, rs, h):
     On the path (``h = 0``) ``sin(chi1) = dd / (R2 + R_sphere) = 2 dd R_sphere / (dd**2 +
     R_sphere**2)``: largest, 1, when the detection distance is the sphere's radius, and
     falling as ``2 R_sphere / dd`` for a far detection. The tests check the formula against
-    replays of :class:`~ccm_opt.sim.dynamics.FirstOrderLag` (on and off the path, the error
+    replays of :class:`~ccm_opt.sim.dynamic_models.FirstOrderLag` (on and off the path, the error
     is second order in ``tau``).
 
     Examples

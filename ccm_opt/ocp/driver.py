@@ -57,13 +57,13 @@ from ..sim.trajectory import FlightPath, Trajectory
 from ..sim.vehicles import AnglePointMass, PointMass
 from .reflight import _resimulate, _resimulate_fast
 from .stagewise import solve_stagewise
-from .transcription import IPOPT_DEFAULTS, MAX_SLOPE, path_samples, region_events, solve_local
-from .vehicle import (
+from .time_domain import (
     VehicleOptimum,
     _vehicle_flight_path,
     _vehicle_guess,
     solve_vehicle,
 )
+from .transcription import IPOPT_DEFAULTS, MAX_SLOPE, path_samples, region_events, solve_local
 
 __all__ = [
     "ENCOUNTER_RTOL",
@@ -197,7 +197,7 @@ class OptimalAvoidance:
         end conditions.
     vehicle : VehicleOptimum or None
         For a vehicle whose dynamics are not the ideal point mass, the optimum planned for
-        its model (:mod:`~ccm_opt.ocp.vehicle`): the model's states at the mesh nodes, the
+        its model (:mod:`~ccm_opt.ocp.time_domain`): the model's states at the mesh nodes, the
         command, the states re-flown; None for the ideal point mass.
     estimated_optimum : float
         The continuous optimum estimated from the result's mesh and a companion mesh by
@@ -927,7 +927,7 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
                        ccm, progress, options, guess_path=None,
                        full=True) -> OptimalAvoidance:  # fmt: skip
     """One mesh of :func:`optimal_avoidance` for a vehicle whose dynamics are not the ideal
-    point mass: the time-domain transcription of its model (:mod:`~ccm_opt.ocp.vehicle`),
+    point mass: the time-domain transcription of its model (:mod:`~ccm_opt.ocp.time_domain`),
     the margin brought to its fixed point and the solution checked re-flown, as for the point
     mass (``progress``: the call's tqdm bar, or None). ``guess_path``: another mesh's
     optimal flight, the guess when given (no inner solve
@@ -1106,8 +1106,8 @@ def optimal_avoidance(
         ``"ipopt"``: today's transcription and re-flight, every number as it always was.
         ``"fatrop"``: the fast path, the same problem ordered stage by stage
         (:mod:`~ccm_opt.ocp.stagewise`) and solved by the structure-exploiting fatrop, its
-        functions compiled when :func:`~ccm_opt.ocp.stagewise.compile` has compiled them
-        once on this machine (otherwise evaluated by CasADi's virtual machine), re-solves of
+        functions compiled when :func:`~ccm_opt.ocp.stagewise.compile_fatrop_path` has compiled
+        them once on this machine (otherwise evaluated by CasADi's virtual machine), re-solves of
         the margin fixed point started from the last solution, and the re-flight by RK4
         along the track, its steps ending on the mesh's nodes, in one CasADi call (it agrees
         with the CVODES re-flight to about 1e-7 m); on Table 5's grid its energy agrees with
@@ -1207,8 +1207,8 @@ def optimal_avoidance(
     limit. A zero velocity is an obstacle at rest: today's problem, exactly.
 
     A vehicle whose dynamics are not the ideal point mass (``scenario.vehicle.dynamics``: a
-    lag, a bank-to-turn model, :class:`~ccm_opt.sim.dynamics.GravityPointMass`) is planned
-    for with its own model (:mod:`~ccm_opt.ocp.vehicle`: a time-domain collocation whose state
+    lag, a bank-to-turn model, :class:`~ccm_opt.sim.dynamic_models.GravityPointMass`) is planned
+    for with its own model (:mod:`~ccm_opt.ocp.time_domain`: a time-domain collocation whose state
     is the model's and whose control is the command), between the detection and rejoin
     points of the ideal point mass's CCM replay (the same track length, so that the two
     optima compare), ending there on the line, in the commanded direction, its own states

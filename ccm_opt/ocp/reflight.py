@@ -7,8 +7,8 @@ and reports the flight's least distance to the obstacle and where and how it end
 - :func:`_resimulate`, the reference (Ipopt's path, today's numbers): CVODES in the world
   frame, tolerance 1e-11, 4001 outputs.
 - :func:`_resimulate_fast` (fatrop's path): RK4 along the track, its steps ending on the
-  mesh's nodes, in one CasADi call (compiled by :func:`compile` on request), the clearance on
-  cubic Hermite samples; it agrees with the reference to about 1e-7 m.
+  mesh's nodes, in one CasADi call (compiled by :func:`compile_reflights` on request), the
+  clearance on cubic Hermite samples; it agrees with the reference to about 1e-7 m.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from .._cache import CacheWarning, cached_library, library_dir
 from .._casadi import buffered_call
 from ..models.kinematics import path_curvature
 
-__all__ = ["compile"]
+__all__ = ["compile_reflights"]
 
 
 def _resimulate(sol, frame, origin, speed, center, t0):
@@ -122,7 +122,7 @@ def _reflight_library(n: int, dims: int, build: bool):
 def _reflight_integrator(n: int, dims: int) -> ca.Function:
     """The fast re-flight over a mesh of ``n`` intervals: :func:`_reflight_interval` mapped
     with accumulation, one CasADi call for the whole path; the compiled library when the
-    cache holds it (:func:`compile`), which gives the same numbers
+    cache holds it (:func:`compile_reflights`), which gives the same numbers
     (:data:`ccm_opt._cache.FLAGS`)."""
     name = f"reflight_{n}_{dims}"
     plain = _reflight_interval(dims).mapaccum(name, n, [0], [0])
@@ -137,13 +137,13 @@ def _reflight_integrator(n: int, dims: int) -> ca.Function:
         return plain
 
 
-def compile(n_intervals: int = 40, spaces: tuple = ("plane", "3d")) -> dict:
+def compile_reflights(n_intervals: int = 40, spaces: tuple = ("plane", "3d")) -> dict:
     """Compile the fast re-flight and the path curvature once per machine, into the user cache.
 
     The path curvature is evaluated by the re-flight and on the driver's samples; the
     libraries go to :func:`ccm_opt._cache.cached_library`'s directory.
-    :func:`ccm_opt.ocp.stagewise.compile`, which compiles the whole fast path, calls it;
-    nothing is compiled unasked.
+    :func:`ccm_opt.ocp.stagewise.compile_fatrop_path`, which compiles the whole fast path, calls
+    it; nothing is compiled unasked.
 
     Parameters
     ----------
@@ -161,8 +161,8 @@ def compile(n_intervals: int = 40, spaces: tuple = ("plane", "3d")) -> dict:
     Examples
     --------
     >>> from ccm_opt.ocp import reflight
-    >>> reflight.compile  # doctest: +ELLIPSIS
-    <function compile at ...>
+    >>> reflight.compile_reflights  # doctest: +ELLIPSIS
+    <function compile_reflights at ...>
     """
     path_curvature.compile()
     done = {}

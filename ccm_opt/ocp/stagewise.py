@@ -20,7 +20,7 @@ stage ``k`` are its gap followed by its path constraints, the order fatrop's
 ``structure_detection="auto"`` reads.
 
 The stage is one CasADi function called ``n`` times, so its C code (and its derivatives')
-is small: with a C compiler, :func:`compile` compiles the solver's functions once per
+is small: with a C compiler, :func:`compile_fatrop_path` compiles the solver's functions once per
 machine into the user cache directory (:func:`ccm_opt._cache.cached_library`, keyed by the
 CasADi and ccm_opt versions and the generated code itself), and every later solver loads
 them; a library that fails its checksum or does not load is rebuilt, and a compiler that is
@@ -44,7 +44,7 @@ from .._casadi import buffered_call, buffered_stats, interruptible
 from . import reflight
 from .transcription import MAX_SLOPE, LocalSolution, _cubic, _integrands, _sample_time
 
-__all__ = ["FATROP_DEFAULTS", "build_stagewise", "compile", "solve_stagewise"]
+__all__ = ["FATROP_DEFAULTS", "build_stagewise", "compile_fatrop_path", "solve_stagewise"]
 
 FATROP_DEFAULTS = {
     "print_level": 0,
@@ -114,7 +114,7 @@ def build_stagewise(
     compiled : bool or "build", default True
         Use the solver's functions compiled with the system's C compiler when the cache
         holds them (module notes); ``"build"`` compiles them first when it does not (what
-        :func:`compile` does, about 10 s per problem size). Without a compiler, or when
+        :func:`compile_fatrop_path` does, about 10 s per problem size). Without a compiler, or when
         compiling fails, they are evaluated by CasADi's virtual machine, with a warning.
 
     Returns
@@ -213,7 +213,7 @@ def build_stagewise(
     return solver, layout
 
 
-def compile(
+def compile_fatrop_path(
     n_intervals: int = 40, spaces: tuple = ("plane", "3d"), clearance_samples: int = 16
 ) -> dict:
     """Compile the fast path's functions once per machine, into the user cache.
@@ -222,7 +222,7 @@ def compile(
     them and CasADi's virtual machine otherwise: compiling is never done unasked (it takes
     about 10 s of the cores per problem size and writes to the user's disk). Later processes
     load what is cached. Compiled are the fatrop transcription's functions and, by
-    :func:`ccm_opt.ocp.reflight.compile`, the re-flight and the path curvature that the
+    :func:`ccm_opt.ocp.reflight.compile_reflights`, the re-flight and the path curvature that the
     driver evaluates on its samples.
 
     Parameters
@@ -245,12 +245,12 @@ def compile(
     Examples
     --------
     >>> from ccm_opt.ocp import stagewise
-    >>> stagewise.compile  # doctest: +ELLIPSIS
-    <function compile at ...>
+    >>> stagewise.compile_fatrop_path  # doctest: +ELLIPSIS
+    <function compile_fatrop_path at ...>
     """
     done = {}
     meshes = sorted({max(n_intervals // 2, 4), n_intervals, 2 * n_intervals})
-    flown = [reflight.compile(n, spaces) for n in (n_intervals, 2 * n_intervals)]
+    flown = [reflight.compile_reflights(n, spaces) for n in (n_intervals, 2 * n_intervals)]
     for space in spaces:
         dims = 1 if space == "plane" else 2
         build_stagewise.cache_clear()  # a solver built before without the library is dropped

@@ -70,7 +70,7 @@ __all__ = [
     "KKTCertificate",
     "Multipliers",
     "RadiusSolution",
-    "compile",
+    "compile_radius_nlps",
     "optimize_radius",
     "optimize_radius_batch",
 ]
@@ -296,8 +296,8 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0,
     Hessian stays diagonal). ``slot`` gives each thread its own solver instance, and its own
     block function.
 
-    For Ipopt, the NLP's functions compiled by :func:`compile` are used when they are in the
-    cache (the library of :func:`_nlp_library`: the same problem, one case's cost mapped).
+    For Ipopt, the NLP's functions compiled by :func:`compile_radius_nlps` are used when they are
+    in the cache (the library of :func:`_nlp_library`: the same problem, one case's cost mapped).
     """
     opts = plugin_options(solver, options)
     name = f"radius_{objective}_{n}_{solver}"
@@ -366,7 +366,8 @@ _NLP_PARTS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l", "nlp_gr
 
 @functools.cache
 def _nlp_library(objective: str, n: int, build: bool = False):
-    """The compiled library of the ``n``-case NLP's functions, or None (see :func:`compile`).
+    """The compiled library of the ``n``-case NLP's functions, or None (see
+    :func:`compile_radius_nlps`).
 
     Without ``build`` only looked up, and only where the cache's directory exists."""
     if not build and not library_dir().exists():
@@ -391,7 +392,7 @@ def _all_chunk_sizes() -> list[int]:
     return small + list(range(2 * _BLOCK, _MAX_CHUNK["ipopt"] + 1, _BLOCK))
 
 
-def compile(objectives=None, batch_sizes=None, threads: int | None = None) -> int:
+def compile_radius_nlps(objectives=None, batch_sizes=None, threads: int | None = None) -> int:
     """Compile the radius batch's functions with the C compiler, once per machine.
 
     The formulas a batch evaluates at every case and the NLP functions Ipopt calls (cost,
@@ -440,15 +441,15 @@ def compile(objectives=None, batch_sizes=None, threads: int | None = None) -> in
 
     Examples
     --------
-    Once per machine, ``ccm_opt.optimize.radius.compile()``. Without a C compiler it warns
-    and compiles nothing, and every batch runs uncompiled, as before:
+    Once per machine, ``ccm_opt.optimize.radius.compile_radius_nlps()``. Without a C compiler it
+    warns and compiles nothing, and every batch runs uncompiled, as before:
 
     >>> import os, tempfile, warnings
     >>> os.environ["CCM_OPT_CACHE_DIR"] = tempfile.mkdtemp()
     >>> os.environ["CC"] = "no-such-compiler"
     >>> with warnings.catch_warnings(record=True) as caught:
     ...     warnings.simplefilter("always")
-    ...     compile(["energy"], batch_sizes=[100])
+    ...     compile_radius_nlps(["energy"], batch_sizes=[100])
     0
     >>> str(caught[0].message)[:18]
     'no C compiler foun'
@@ -983,7 +984,7 @@ def optimize_radius(
     constraint ``r_obstacle - f(R) <= 0``), give ``mu_obstacle = lambda_1 / f'(R)``: the
     cost's sensitivity to the radius the vehicle must keep, ``d cost* / d r_obstacle``, and
     the ``obstacle_lagged`` multiplier of
-    :func:`~ccm_opt.optimize.vehicle.optimize_radius_for_vehicle`. The certificate checks
+    :func:`~ccm_opt.optimize.vehicle_radius.optimize_radius_for_vehicle`. The certificate checks
     the lagged constraint; ``kept`` is ``f(R_sphere)``. With ``lead = 0`` every number is
     the thesis problem's.
 

@@ -1,14 +1,14 @@
 """Every matplotlib figure of ccm_opt, and the figure set of ``ccm-opt figures``.
 
-- :mod:`~ccm_opt.plots.replay`: a replayed flight (Figs. 11-27).
-- :mod:`~ccm_opt.plots.studies`: the maneuver studies of Sec. 6.4.3.1 (Figs. 29-34).
-- :mod:`~ccm_opt.plots.optimization`: radius, joint problem, Pareto front, CCM against the
+- :mod:`~ccm_opt.plots.replay_figures`: a replayed flight (Figs. 11-27).
+- :mod:`~ccm_opt.plots.study_figures`: the maneuver studies of Sec. 6.4.3.1 (Figs. 29-34).
+- :mod:`~ccm_opt.plots.optimization_figures`: radius, joint problem, Pareto front, CCM against the
   optimum, sweeps.
-- :mod:`~ccm_opt.plots.encounters`: flights past a moving obstacle, the detection range an
+- :mod:`~ccm_opt.plots.encounter_figures`: flights past a moving obstacle, the detection range an
   intruder needs.
-- :mod:`~ccm_opt.plots.clutter`: a flight through a field of obstacles, and a study over
+- :mod:`~ccm_opt.plots.field_figures`: a flight through a field of obstacles, and a study over
   random fields.
-- :mod:`~ccm_opt.plots.dynamics`: the maneuver flown by vehicles that lag, the clearance
+- :mod:`~ccm_opt.plots.dynamics_figures`: the maneuver flown by vehicles that lag, the clearance
   they lose, the planning margin that keeps the sphere, and the plane chosen on the flight.
 - :mod:`~ccm_opt.plots.figure_set`: :data:`FIGURES` and :func:`write_figures`.
 - :mod:`~ccm_opt.plots.style`: the colors and frames every figure shares.
@@ -16,16 +16,16 @@
 matplotlib is imported when a figure is drawn, not when this package is imported.
 """
 
-from .clutter import field_footprints, plot_field, plot_field_study
-from .dynamics import (
+from .dynamics_figures import (
     plot_flown_direction,
     plot_lag_study,
     plot_lagged_replay,
     plot_sphere_keeping,
 )
-from .encounters import plot_detection_range, plot_intruder_encounter
+from .encounter_figures import plot_detection_range, plot_intruder_encounter
+from .field_figures import field_footprints, plot_field, plot_field_study
 from .figure_set import FIGURES, write_figures
-from .optimization import (
+from .optimization_figures import (
     plot_ccm_vs_optimal,
     plot_cost_curves,
     plot_experiment_vs_ipopt,
@@ -35,7 +35,7 @@ from .optimization import (
     plot_radius_optimization,
     plot_sweep_heatmap,
 )
-from .replay import (
+from .replay_figures import (
     plane_coordinates,
     plot_replay,
     plot_time_histories,
@@ -43,7 +43,7 @@ from .replay import (
     plot_trajectory,
     plot_trajectory_3d,
 )
-from .studies import (
+from .study_figures import (
     plot_avoidance_zone_limits,
     plot_detection_distance_accelerations,
     plot_detection_distance_study,

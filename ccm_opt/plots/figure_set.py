@@ -1,8 +1,8 @@
 """Study figures (matplotlib): the radius optimization, the joint problem, CCM against the
 optimal trajectory, sweeps; and the figure set written by ``ccm-opt figures``.
 
-The replay of one scenario (Figs. 11-27) is drawn by :mod:`ccm_opt.plots.replay`; the figure
-set holds it for Tables 1-3 (Table 3, Figs. 22-27, in both 3D forms). This module draws the
+The replay of one scenario (Figs. 11-27) is drawn by :mod:`ccm_opt.plots.replay_figures`; the
+figure set holds it for Tables 1-3 (Table 3, Figs. 22-27, in both 3D forms). This module draws the
 studies built on it, every figure computed from the public API when it is called:
 
 * the avoidance-zone optimization of Sec. 6.4.3.1: trajectories for several detection
@@ -14,18 +14,19 @@ studies built on it, every figure computed from the public API when it is called
 * the CCM maneuver against the optimal avoidance trajectory, and sweep heat maps;
 * a flight through a field of obstacles (Sec. 7.1's pop-up obstacles and detection), with
   the perfect sensor and with a short-range sensor of narrow field of view
-  (:func:`cluttered_field`, :func:`~ccm_opt.plots.clutter.plot_field`);
+  (:func:`cluttered_field`, :func:`~ccm_opt.plots.field_figures.plot_field`);
 * the clearance a lagging vehicle loses (Sec. 7.1's vehicle that "cannot change direction in
   a sharp way"), against its first-order prediction and with the anticipating law
-  (:func:`~ccm_opt.plots.dynamics.plot_lag_study`);
+  (:func:`~ccm_opt.plots.dynamics_figures.plot_lag_study`);
 * the planning margin with which a lagging vehicle keeps the sphere, found by shooting
-  (:func:`~ccm_opt.plots.dynamics.plot_sphere_keeping`), and the avoidance plane chosen on
-  what a vehicle under gravity flies (:func:`~ccm_opt.plots.dynamics.plot_flown_direction`).
+  (:func:`~ccm_opt.plots.dynamics_figures.plot_sphere_keeping`), and the avoidance plane chosen
+  on what a vehicle under gravity flies
+  (:func:`~ccm_opt.plots.dynamics_figures.plot_flown_direction`).
 
-The conventions are those of :mod:`ccm_opt.plots.replay`: accelerations in g, angles in degrees,
-lengths in m; the regions keep :data:`~ccm_opt.plots.replay.REGION_COLORS` everywhere (a switch
-marker has the color of the region it enters, an acceleration of region 2 the color of
-region 2); the admissible range of radii is :data:`LIMIT_COLOR`, infeasible cases
+The conventions are those of :mod:`ccm_opt.plots.replay_figures`: accelerations in g, angles in
+degrees, lengths in m; the regions keep :data:`~ccm_opt.plots.replay_figures.REGION_COLORS`
+everywhere (a switch marker has the color of the region it enters, an acceleration of region 2 the
+color of region 2); the admissible range of radii is :data:`LIMIT_COLOR`, infeasible cases
 :data:`INFEASIBLE_COLOR`, and each avoidance variant keeps its :data:`VARIANT_COLORS`.
 """
 
@@ -39,21 +40,21 @@ from .._validation import check_output_folder, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..optimize.joint import pareto_front
-from ..sim.dynamics import FirstOrderLag, GravityPointMass, JerkLimited, SecondOrderLag
+from ..sim.dynamic_models import FirstOrderLag, GravityPointMass, JerkLimited, SecondOrderLag
 from ..sim.obstacles import Obstacle
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario
 from ..sim.sensors import Sensor
 from ..sim.vehicles import Vehicle
-from ..studies.dynamics import lag_study
 from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
 from ..studies.experiment import direct_experimentation
+from ..studies.lags import lag_study
 from ..studies.sweeps import sweep
 from ..studies.thesis import optimality_gap, scenario, study_scenario
-from .clutter import plot_field
-from .dynamics import plot_flown_direction, plot_lag_study, plot_sphere_keeping
-from .encounters import plot_detection_range, plot_intruder_encounter
-from .optimization import (
+from .dynamics_figures import plot_flown_direction, plot_lag_study, plot_sphere_keeping
+from .encounter_figures import plot_detection_range, plot_intruder_encounter
+from .field_figures import plot_field
+from .optimization_figures import (
     plot_ccm_vs_optimal,
     plot_cost_curves,
     plot_experiment_vs_ipopt,
@@ -63,8 +64,8 @@ from .optimization import (
     plot_radius_optimization,
     plot_sweep_heatmap,
 )
-from .replay import plot_replay
-from .studies import (
+from .replay_figures import plot_replay
+from .study_figures import (
     plot_avoidance_zone_limits,
     plot_detection_distance_accelerations,
     plot_detection_distance_study,
@@ -97,7 +98,7 @@ def replay_table3(form: str = "geometric"):
     Returns
     -------
     matplotlib.figure.Figure
-        :func:`~ccm_opt.plots.replay.plot_replay` of the replay.
+        :func:`~ccm_opt.plots.replay_figures.plot_replay` of the replay.
 
     Examples
     --------

@@ -2,7 +2,7 @@
 
 - :mod:`~ccm_opt.sim.vehicles`: :class:`Vehicle` (limits) and the dynamics models
   (:class:`VehicleDynamics`, :class:`PointMass`, :class:`AnglePointMass`).
-- :mod:`~ccm_opt.sim.dynamics`: vehicles that do not fly the command exactly
+- :mod:`~ccm_opt.sim.dynamic_models`: vehicles that do not fly the command exactly
   (:class:`FirstOrderLag`, :class:`SecondOrderLag`, :class:`JerkLimited`,
   :class:`CoordinatedTurn`), and :class:`GravityPointMass` (gravity and speed dynamics).
 - :mod:`~ccm_opt.sim.obstacles`: :class:`Obstacle` and its motion models
@@ -12,14 +12,14 @@
 - :mod:`~ccm_opt.sim.scenario`: :class:`Scenario` (one obstacle or a field; validated, TOML)
   and :func:`resolve_radius`.
 - :mod:`~ccm_opt.sim.guidance`: the :class:`Guidance` protocol and its laws (one obstacle,
-  or a field: :class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`).
+  or a field: :class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`).
 - :mod:`~ccm_opt.sim.replay`: :func:`simulate`, the integrator-based replay.
 - :mod:`~ccm_opt.sim.keeping`: :func:`keep_sphere`, the planning margin with which a vehicle
   with dynamics keeps the sphere (shooting on the replay).
 - :mod:`~ccm_opt.sim.trajectory`: :class:`Trajectory` and :class:`TrajectoryMetrics`.
 """
 
-from .dynamics import (
+from .dynamic_models import (
     CoordinatedTurn,
     FirstOrderLag,
     GravityPointMass,

@@ -207,7 +207,7 @@ def keep_sphere(
     ----------
     scenario : Scenario
         A single static obstacle, its radius resolved; its ``vehicle.dynamics`` is the model
-        flown (any of :mod:`~ccm_opt.sim.dynamics`, or the ideal point mass).
+        flown (any of :mod:`~ccm_opt.sim.dynamic_models`, or the ideal point mass).
     maneuver : {"curvature", "sharp"}, default "curvature"
         The variant, as in :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`.
     anticipate : bool, default True
@@ -262,7 +262,7 @@ def keep_sphere(
     Examples
     --------
     >>> from ccm_opt import Scenario, Vehicle, thesis
-    >>> from ccm_opt.sim.dynamics import FirstOrderLag
+    >>> from ccm_opt.sim.dynamic_models import FirstOrderLag
     >>> from ccm_opt.sim.keeping import keep_sphere
     >>> s = thesis.scenario(1, vehicle=Vehicle(dynamics=FirstOrderLag(0.05)))
     >>> k = keep_sphere(s)

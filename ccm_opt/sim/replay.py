@@ -43,7 +43,7 @@ from .guidance.base import (
     closest_approach_time,
     detection_time,
 )
-from .guidance.clutter import ClutterGuidance
+from .guidance.clutter_law import ClutterGuidance
 from .guidance.intruder import IntruderGuidance
 from .guidance.planar import MANEUVERS, ReactiveGuidance
 from .guidance.thesis_form import ThesisGuidance
@@ -595,7 +595,7 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
 class _Watcher:
     """The sensor, asked about the obstacles a law that ``watches`` still waits for.
 
-    A law with ``watches = True`` (:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`)
+    A law with ``watches = True`` (:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`)
     leaves every detection to the sensor, in every region: the perfect sensor (within
     ``dd``, closing) or a :class:`~ccm_opt.sim.sensors.Sensor`, each obstacle seen from its
     ``pop_up_time`` on. :meth:`scan` looks for the first detection on an output grid.
@@ -1301,7 +1301,7 @@ def _judge(traj: Trajectory, guidance: Guidance, failed: bool, t_final: float) -
 
 def _judge_field(traj: Trajectory, guidance, failed: bool, t_final: float) -> list:
     """What the samples of a flight through a field show, obstacle by obstacle, and what the
-    law reports (:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`)."""
+    law reports (:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`)."""
     m, scenario = traj.metrics(), traj.scenario
     found = []
     if m.collision:

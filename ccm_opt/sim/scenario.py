@@ -43,7 +43,7 @@ or, for an intruder that turns (no ``velocity`` then)::
     waypoints = [[1100.0, 0.0, 0.0], [600.0, 0.0, 0.0], [600.0, 500.0, 0.0]]
 
 Several obstacles (static and moving mixed, flown by
-:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`) are an array of tables, each with the
+:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`) are an array of tables, each with the
 keys of ``[obstacle]``::
 
     [[obstacles]]
@@ -171,7 +171,7 @@ class Scenario:
     obstacles : sequence of Obstacle, optional
         Keyword: several obstacles, static and moving mixed, each with its own
         ``pop_up_time`` (Sec. 7.1's cluttered world), in the horizontal or vertical plane;
-        flown by :class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`. A list of one is
+        flown by :class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`. A list of one is
         the single form: ``obstacle`` is then that obstacle. With several, ``obstacle`` is
         None, and the tools that handle one obstacle only say so. After construction
         ``obstacles`` always holds every obstacle (one or more), and ``r_sphere`` is the
@@ -669,7 +669,7 @@ def resolve_radius(scenario: Scenario) -> Scenario:
         speed, detection distance, obstacle radius, ``vehicle.a_max`` and ``objective``, and
         the solution in ``radius_solution``; for a vehicle whose dynamics lag (a ``lead``),
         with ``optimize_radius(..., lead=lead)`` (the lag's clearance loss in the obstacle
-        constraint, as :func:`~ccm_opt.optimize.vehicle.optimize_radius_for_vehicle`).
+        constraint, as :func:`~ccm_opt.optimize.vehicle_radius.optimize_radius_for_vehicle`).
         Solved once per distinct scenario (cached).
 
     Raises

@@ -222,7 +222,7 @@ class TrajectoryMetrics:
     kinetic_energy_lost : float
         ``(V_start**2 - min V**2) / 2`` [m^2/s^2, J/kg]: the most kinetic energy given up
         (0 for the constant-speed point mass; a climb's price for
-        :class:`~ccm_opt.sim.dynamics.GravityPointMass`).
+        :class:`~ccm_opt.sim.dynamic_models.GravityPointMass`).
     """
 
     min_distance: float
@@ -759,10 +759,10 @@ class FlightPath:
         return self._metrics
 
     def plot(self, path=None):
-        """The flight and its time histories (:func:`~ccm_opt.plots.replay.plot_replay`).
+        """The flight and its time histories (:func:`~ccm_opt.plots.replay_figures.plot_replay`).
 
         A flight through several obstacles (``scenario.obstacle is None``) draws the field
-        instead: :func:`~ccm_opt.plots.clutter.plot_field`.
+        instead: :func:`~ccm_opt.plots.field_figures.plot_field`.
 
         Parameters
         ----------
@@ -775,10 +775,10 @@ class FlightPath:
         """
         # the plots layer is drawn on request only
         if self.scenario.obstacle is None:
-            from ..plots.clutter import plot_field
+            from ..plots.field_figures import plot_field
 
             return plot_field(self, path)
-        from ..plots.replay import plot_replay
+        from ..plots.replay_figures import plot_replay
 
         return plot_replay(self, path)
 
@@ -822,7 +822,7 @@ class Trajectory(FlightPath):
         the first event, with its time; ``metrics().detection_range`` is the distance there.
     maneuvers : tuple of ClutterManeuver, default ()
         A flight through several obstacles
-        (:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`): every maneuver decided, in
+        (:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`): every maneuver decided, in
         order (avoidances, escapes, returns to the commanded line); empty for a
         single-obstacle law, whose maneuver is ``plan``.
     encounters : tuple of ObstacleEncounter, default ()

@@ -23,7 +23,7 @@ A model whose response is fast against the flight (a lag of milliseconds) makes 
 ODE stiff. Such a model says so with a ``stiff`` attribute (True), and the replay integrates
 it with BDF and Newton iteration instead of the point mass's Adams method
 (:data:`~ccm_opt.sim.replay.DEFAULT_INTEGRATOR_OPTIONS`). The models of
-:mod:`~ccm_opt.sim.dynamics` declare ``stiff`` from their ``fastest_time_constant`` and
+:mod:`~ccm_opt.sim.dynamic_models` declare ``stiff`` from their ``fastest_time_constant`` and
 :data:`STIFF_TIME_CONSTANT`; a model without the attribute is flown as not stiff.
 """
 

@@ -5,7 +5,7 @@
 - :mod:`~ccm_opt.studies.experiment`: :func:`direct_experimentation`, every case simulated.
 - :mod:`~ccm_opt.studies.comparisons`: the thesis's 3D form against the geometric one, and
   the CCM against the optimal trajectory.
-- :mod:`~ccm_opt.studies.direction`: :func:`flown_direction`, the 3D plane angle chosen on
+- :mod:`~ccm_opt.studies.flown_plane`: :func:`flown_direction`, the 3D plane angle chosen on
   what a vehicle with dynamics (gravity, a lag) flies, beside the ideal geometry's choice.
 - :mod:`~ccm_opt.studies.encounters`: :func:`intruder_scenario`, encounters by class.
 - :mod:`~ccm_opt.studies.fields`: :func:`random_field`, seeded obstacle fields (static,
@@ -15,14 +15,14 @@
   :func:`sweep_fields` over random fields, a seed per case.
 """
 
-from . import comparisons, direction, encounters, experiment, fields, solvers, sweeps, thesis
+from . import comparisons, encounters, experiment, fields, flown_plane, solvers, sweeps, thesis
 
 __all__ = [
     "comparisons",
-    "direction",
     "encounters",
     "experiment",
     "fields",
+    "flown_plane",
     "solvers",
     "sweeps",
     "thesis",

@@ -31,7 +31,7 @@ from .._validation import positive_array, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..ocp.driver import optimal_avoidance
-from ..optimize.encounter import optimize_encounter_batch
+from ..optimize.intruder_radius import optimize_encounter_batch
 from ..sim.guidance.cone_law import ConeGuidance
 from ..sim.obstacles import Obstacle
 from ..sim.replay import default_t_final, simulate

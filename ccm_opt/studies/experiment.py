@@ -492,13 +492,13 @@ class ExperimentResult:
 
     def plot(self):
         """Every simulated case's cost against Ipopt's radius, speed by speed
-        (:func:`~ccm_opt.plots.optimization.plot_experiment_vs_ipopt`).
+        (:func:`~ccm_opt.plots.optimization_figures.plot_experiment_vs_ipopt`).
 
         Returns
         -------
         matplotlib.figure.Figure
         """
-        from ..plots.optimization import plot_experiment_vs_ipopt  # drawn on request only
+        from ..plots.optimization_figures import plot_experiment_vs_ipopt  # drawn on request only
 
         return plot_experiment_vs_ipopt(self)
 

@@ -4,7 +4,7 @@ Sec. 7.1 of the thesis asks how the collision cone method fares in a cluttered w
 *field* is a :class:`~ccm_opt.sim.scenario.Scenario` with several obstacles scattered over a
 corridor ahead of the vehicle at a given density (obstacles per km^2), static, moving or
 both, some of them popping up late (:func:`random_field`). :func:`fly_field` flies one
-(:func:`ccm_opt.simulate`, :class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`) and
+(:func:`ccm_opt.simulate`, :class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`) and
 reduces the flight to one row of outcomes; :func:`field_study` flies every combination of
 densities, kinds, sensors and seeds in a plain loop. The checkpointed, parallel form of that
 loop is the ``field`` mode of the sweeps

@@ -9,7 +9,7 @@ import ccm_opt
 from ccm_opt import FirstOrderLag, InvalidParameterError, Obstacle, ReactiveGuidance, Scenario
 from ccm_opt.models.geometry import r2, tangent_angles
 from ccm_opt.models.lag import lag_clearance_loss
-from ccm_opt.studies.dynamics import LAG_COLUMNS, lag_study
+from ccm_opt.studies.lags import LAG_COLUMNS, lag_study
 
 ENCOUNTERS = [  # V, dd, r_sphere, lateral offset of the obstacle [m]
     (42.43, 75.0, 50.0, 0.0),

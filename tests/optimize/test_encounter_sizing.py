@@ -10,7 +10,7 @@ import pytest
 
 from ccm_opt import G0, optimize_radius_batch
 from ccm_opt.errors import InvalidParameterError
-from ccm_opt.models.encounter import encounter_clearance, predicted_passage
+from ccm_opt.models.intruder_geometry import encounter_clearance, predicted_passage
 from ccm_opt.optimize import optimize_encounter, optimize_encounter_batch
 from ccm_opt.studies.thesis import TABLE4, TABLE6
 

@@ -292,7 +292,8 @@ def test_cc_is_a_command_line_with_arguments(cache, monkeypatch):
 
 
 def test_a_missing_compiler_is_said_once_per_process(cache, monkeypatch):
-    # radius.compile() asks for 222 libraries: one warning says it, and no source is made
+    # radius.compile_radius_nlps() asks for 222 libraries: one warning says it, and no source is
+    # made
     monkeypatch.setenv("CC", "no-such-c-compiler")
     made = []
     with pytest.warns(_cache.CacheWarning) as caught:
@@ -311,7 +312,7 @@ def test_a_missing_compiler_is_said_once_per_process(cache, monkeypatch):
 def test_radius_compile_without_a_compiler_warns_once(cache, monkeypatch):
     monkeypatch.setenv("CC", "no-such-c-compiler")
     with pytest.warns(_cache.CacheWarning) as caught:
-        assert radius.compile(["energy"], batch_sizes=[100, 3000], threads=2) == 0
+        assert radius.compile_radius_nlps(["energy"], batch_sizes=[100, 3000], threads=2) == 0
     assert [str(w.message)[:19] for w in caught] == ["no C compiler found"]
 
 

@@ -10,7 +10,7 @@ import ccm_opt
 from ccm_opt import G0, FirstOrderLag, InvalidParameterError, Obstacle, ReactiveGuidance, Scenario
 from ccm_opt.models.geometry import r2
 from ccm_opt.models.lag import lag_clearance_loss
-from ccm_opt.optimize.vehicle import VEHICLE_CONSTRAINTS, optimize_radius_for_vehicle
+from ccm_opt.optimize.vehicle_radius import VEHICLE_CONSTRAINTS, optimize_radius_for_vehicle
 
 CASES = [(30.0, 150.0, 40.0), (75.0, 300.0, 50.0), (30.0, 150.0, 10.0), (50.0, 400.0, 120.0)]
 

@@ -20,9 +20,9 @@ from ccm_opt import FirstOrderLag, Obstacle, ReactiveGuidance, Scenario, SecondO
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.models.lag import lag_clearance_loss
 from ccm_opt.plots import FIGURES, plot_lag_study, plot_lagged_replay
-from ccm_opt.plots.dynamics import model_label
+from ccm_opt.plots.dynamics_figures import model_label
 from ccm_opt.sim.vehicles import AnglePointMass
-from ccm_opt.studies.dynamics import lag_study
+from ccm_opt.studies.lags import lag_study
 
 PNG = b"\x89PNG\r\n\x1a\n"
 TAUS = (0.01, 0.05)
@@ -394,7 +394,7 @@ TOL = {"abstol": 1e-12, "reltol": 1e-12}
 @pytest.fixture(scope="module")
 def direction_figure():
     from ccm_opt.plots import plot_flown_direction
-    from ccm_opt.studies.direction import flown_direction
+    from ccm_opt.studies.flown_plane import flown_direction
 
     result = flown_direction(OFF_PATH, "duration", grid=8)
     return result, plot_flown_direction(OFF_PATH, result=result, angles=6)

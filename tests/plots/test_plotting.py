@@ -10,7 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from ccm_opt.plots.replay import (
+from ccm_opt.plots.replay_figures import (
     plane_coordinates,
     plot_replay,
     plot_time_histories,
@@ -60,7 +60,7 @@ def traj3d(request):
 
 
 def test_3d_trajectory_draws_path_sphere_and_line(traj3d):
-    from ccm_opt.plots.replay import plot_trajectory_3d
+    from ccm_opt.plots.replay_figures import plot_trajectory_3d
 
     ax = plot_trajectory_3d(traj3d)
     assert ax.name == "3d" and ax.get_zlabel() == "altitude [m]"
@@ -73,7 +73,7 @@ def test_3d_trajectory_draws_path_sphere_and_line(traj3d):
 
 
 def test_3d_time_histories_are_figs_23_to_27(traj3d):
-    from ccm_opt.plots.replay import plot_time_histories_3d
+    from ccm_opt.plots.replay_figures import plot_time_histories_3d
 
     axes = plot_time_histories_3d(traj3d)
     assert len(axes) == 6 and all(len(ax.patches) == 3 for ax in axes)

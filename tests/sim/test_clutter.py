@@ -10,7 +10,7 @@ import pytest
 
 import ccm_opt
 from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Sensor, Track, Vehicle, simulate
-from ccm_opt.sim.guidance.clutter import ClutterGuidance
+from ccm_opt.sim.guidance.clutter_law import ClutterGuidance
 from ccm_opt.sim.guidance.paths import return_path
 from ccm_opt.sim.trajectory import CONTACT_TOL
 

@@ -1,4 +1,4 @@
-"""The lag, jerk-limited and bank-to-turn vehicle models (ccm_opt.sim.dynamics).
+"""The lag, jerk-limited and bank-to-turn vehicle models (ccm_opt.sim.dynamic_models).
 
 Each model is flown by ``casadi.integrator`` under the command the planar law gives,
 ``omega x v`` with a fixed turn-rate vector about down, from steady straight flight; the flown
@@ -18,7 +18,7 @@ from scipy.interpolate import CubicHermiteSpline
 import ccm_opt
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.models.geometry import G0
-from ccm_opt.sim.dynamics import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
+from ccm_opt.sim.dynamic_models import CoordinatedTurn, FirstOrderLag, JerkLimited, SecondOrderLag
 from ccm_opt.sim.replay import default_t_final
 from ccm_opt.sim.vehicles import VehicleDynamics
 

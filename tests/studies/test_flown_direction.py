@@ -7,7 +7,7 @@ import pytest
 
 import ccm_opt
 from ccm_opt import G0, GravityPointMass, InvalidParameterError, Obstacle, Scenario, Vehicle
-from ccm_opt.studies.direction import FLOWN_MEASURES, flown_direction
+from ccm_opt.studies.flown_plane import FLOWN_MEASURES, flown_direction
 
 V, R, DD = 30.0, 50.0, 150.0
 TOL = {"abstol": 1e-12, "reltol": 1e-12}

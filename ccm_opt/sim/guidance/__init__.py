@@ -11,7 +11,7 @@
   against a moving obstacle (:func:`plan_intruder`).
 - :mod:`~ccm_opt.sim.guidance.cone_law`: :class:`ConeGuidance`, the classical collision-cone
   law (the relative velocity held on the cone's edge), the comparison for intruders.
-- :mod:`~ccm_opt.sim.guidance.clutter`: :class:`ClutterGuidance`, the CCM over a field of
+- :mod:`~ccm_opt.sim.guidance.clutter_law`: :class:`ClutterGuidance`, the CCM over a field of
   obstacles seen by a sensor (threat order, enclosing spheres, re-planning, late detection);
   :mod:`~ccm_opt.sim.guidance.paths`: the arcs and legs of the maneuvers it checks, and the
   return to the commanded line.
@@ -19,7 +19,7 @@
 """
 
 from .base import TRANSITIONS, Event, Guidance, ManeuverPlan, Region, RegionLaw
-from .clutter import ClutterGuidance, ClutterManeuver, ObstacleEncounter
+from .clutter_law import ClutterGuidance, ClutterManeuver, ObstacleEncounter
 from .cone_law import ConeGuidance
 from .intruder import IntruderGuidance, plan_intruder
 from .planar import MANEUVERS, ReactiveGuidance, plan_maneuver, plane_frame, reference_path

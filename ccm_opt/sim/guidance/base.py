@@ -34,7 +34,7 @@ closing; a :class:`~ccm_opt.sim.sensors.Sensor` at its updates), ends the region
 detection and calls ``sense``; the law's own signals still end regions through ``switch``. Such
 a law may also keep ``maneuvers`` and give ``encounters()``, which the replay records on the
 :class:`~ccm_opt.sim.trajectory.Trajectory`
-(:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance` is the one).
+(:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance` is the one).
 
 Transition rules (Sec. 5.1)
 ---------------------------

@@ -1,6 +1,6 @@
 """Planned paths of the clutter law: the arcs and legs of a maneuver, and the way back.
 
-:class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance` checks each maneuver it could fly
+:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance` checks each maneuver it could fly
 against every obstacle it knows before it flies one. A maneuver is a few circular arcs and
 straight legs (:class:`_Piece`): those of a single-obstacle plan (:func:`_plan_pieces`, the
 three arcs of Eq. 4.8 or the sharp turn) and those of the return to the commanded line

@@ -425,7 +425,7 @@ class ReactiveGuidance:
         commanded line (:func:`~ccm_opt.sim.guidance.base.distance_transition`).
     anticipate : bool, default False
         Anticipate the vehicle's response (Sec. 7.1): with a model that has an effective
-        delay ``lead`` (:mod:`~ccm_opt.sim.dynamics`), plan the maneuver from the point the
+        delay ``lead`` (:mod:`~ccm_opt.sim.dynamic_models`), plan the maneuver from the point the
         vehicle reaches a lead after detection, ``p + lead v``, and end every region a lead
         early (``RegionLaw.lead``). The ideal point mass has no lead: the same replay.
     margin : float, default 0
@@ -641,7 +641,7 @@ class ReactiveGuidance:
 
         A vehicle that declares its largest lateral acceleration
         (``lateral_acceleration_max``, as the bank-to-turn
-        :class:`~ccm_opt.sim.dynamics.CoordinatedTurn`: ``g sqrt(n_max**2 - 1)``, 4.90 g
+        :class:`~ccm_opt.sim.dynamic_models.CoordinatedTurn`: ``g sqrt(n_max**2 - 1)``, 4.90 g
         for ``n_max = 5``) below the plan's peak is ``A_Max_Exceeded`` with both numbers; a
         vehicle that declares it turns only in the horizontal plane
         (``horizontal_turns_only``) given a maneuver in another plane is ``Cannot_Avoid``.

@@ -217,7 +217,7 @@ class ThesisGuidance:
     scenario : Scenario
         The encounter (any plane; the thesis form does not use ``avoidance``).
     elevation_band : float, default radians(1)
-        Half-width of the band around +-90 deg elevation [rad] (:data:`~ccm_opt.avoidance.
+        Half-width of the band around +-90 deg elevation [rad] (:data:`~ccm_opt.models.frames.
         thesis_rates`).
     settle_tol : float, default 1e-6
         Tolerance on the heading and elevation errors at which the vehicle counts as settled

@@ -252,7 +252,7 @@ class SweepResult:
 
     def plot(self, value: str = "r_sphere", **options):
         """A column as a heat map over two swept axes
-        (:func:`~ccm_opt.plots.optimization.plot_sweep_heatmap`).
+        (:func:`~ccm_opt.plots.optimization_figures.plot_sweep_heatmap`).
 
         Parameters
         ----------
@@ -265,7 +265,7 @@ class SweepResult:
         -------
         matplotlib.figure.Figure
         """
-        from ...plots.optimization import plot_sweep_heatmap  # drawn on request only
+        from ...plots.optimization_figures import plot_sweep_heatmap  # drawn on request only
 
         return plot_sweep_heatmap(self, value, **options)
 

@@ -2,7 +2,7 @@
 
 The radius problem of Sec. 6.4.1 (:mod:`~ccm_opt.optimize.radius`) assumes the ideal point
 mass. A vehicle whose lateral acceleration lags the command by an effective delay ``lead``
-(:mod:`~ccm_opt.sim.dynamics`) flies the thesis's law ``V lead sin(chi1)`` inside the
+(:mod:`~ccm_opt.sim.dynamic_models`) flies the thesis's law ``V lead sin(chi1)`` inside the
 sphere it plans (:data:`~ccm_opt.models.lag.lag_clearance_loss`). Sized for that vehicle the
 obstacle constraint (6.11) becomes one on the sphere actually kept:
 
@@ -121,7 +121,7 @@ def optimize_radius_for_vehicle(
         As in :func:`~ccm_opt.optimize.radius.optimize_radius` [m/s, m, m, m/s^2].
     lead : float
         The vehicle's effective delay [s], >= 0: a model's ``lead``
-        (:class:`~ccm_opt.sim.dynamics.FirstOrderLag` ``tau``, ...); 0 for the ideal point
+        (:class:`~ccm_opt.sim.dynamic_models.FirstOrderLag` ``tau``, ...); 0 for the ideal point
         mass.
     objective : {"thesis", "energy"}, default "thesis"
         The cost.
@@ -150,7 +150,7 @@ def optimize_radius_for_vehicle(
     Examples
     --------
     >>> from ccm_opt import G0
-    >>> from ccm_opt.optimize.vehicle import optimize_radius_for_vehicle
+    >>> from ccm_opt.optimize.vehicle_radius import optimize_radius_for_vehicle
     >>> ideal = optimize_radius_for_vehicle(30.0, 150.0, 40.0, 5 * G0, 0.0, "energy")
     >>> lagged = optimize_radius_for_vehicle(30.0, 150.0, 40.0, 5 * G0, 0.2, "energy")
     >>> round(ideal.r_sphere, 4), round(lagged.r_sphere, 4), round(lagged.kept, 6)

@@ -3,7 +3,7 @@
 :func:`~ccm_opt.optimize.direction.optimal_direction` chooses the plane of the 3D maneuver
 on the ideal geometry of Eq. 4.8: the point mass that flies the three arcs exactly at
 constant speed. A vehicle with dynamics of its own does not: under gravity
-(:class:`~ccm_opt.sim.dynamics.GravityPointMass`) a climb slows it and a dive speeds it up,
+(:class:`~ccm_opt.sim.dynamic_models.GravityPointMass`) a climb slows it and a dive speeds it up,
 so the same turn-rate command flies arcs of another radius; a lag flies the command late.
 :func:`flown_direction` asks the same question of the replay: the plane angle ``theta``
 whose *flown* maneuver (:func:`ccm_opt.simulate` of the scenario with ``avoidance=theta``)
@@ -322,7 +322,7 @@ def flown_direction(
     scenario : Scenario
         A 3D single-obstacle encounter (``plane="3d"``, a static obstacle on the commanded
         path or off it, within the avoidance sphere's reach), whose ``vehicle.dynamics`` is
-        flown: the ideal point mass, :class:`~ccm_opt.sim.dynamics.GravityPointMass` with or
+        flown: the ideal point mass, :class:`~ccm_opt.sim.dynamic_models.GravityPointMass` with or
         without drag, a lag, ... Its ``avoidance`` is replaced by each angle tried.
     measure : str, default "lateral_energy"
         A key of :data:`FLOWN_MEASURES`.
@@ -399,7 +399,7 @@ def flown_direction(
     --------
     >>> import math
     >>> from ccm_opt import Obstacle, Scenario
-    >>> from ccm_opt.studies.direction import flown_direction
+    >>> from ccm_opt.studies.flown_plane import flown_direction
     >>> s = Scenario([0, 0, 0], [30, 0, 0], Obstacle([300, 12, -6]), 50.0, 150.0, plane="3d")
     >>> sol = flown_direction(s)   # the ideal point mass: the ideal answer, flown
     >>> round(math.degrees(sol.angle), 2), round(math.degrees(sol.ideal.angle), 2)

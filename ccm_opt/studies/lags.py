@@ -1,7 +1,7 @@
 """What the vehicle's dynamics do to the thesis's maneuver: the lag study (Sec. 7.1).
 
 :func:`lag_study` flies the reactive law unchanged on vehicles that lag
-(:class:`~ccm_opt.sim.dynamics.FirstOrderLag`) and measures what they lose against the ideal
+(:class:`~ccm_opt.sim.dynamic_models.FirstOrderLag`) and measures what they lose against the ideal
 point mass: the clearance (against its first-order prediction,
 :data:`~ccm_opt.models.lag.lag_clearance_loss`), the time and the energy.
 """
@@ -16,7 +16,7 @@ import pandas as pd
 from .._validation import positive_array
 from ..errors import InvalidParameterError
 from ..models.lag import lag_clearance_loss
-from ..sim.dynamics import FirstOrderLag
+from ..sim.dynamic_models import FirstOrderLag
 from ..sim.guidance.planar import ReactiveGuidance
 from ..sim.obstacles import is_moving
 from ..sim.replay import simulate
@@ -76,7 +76,7 @@ def lag_study(scenarios, taus, *, anticipate: bool = True, **simulate_kw) -> pd.
     Examples
     --------
     >>> from ccm_opt import thesis
-    >>> from ccm_opt.studies.dynamics import lag_study
+    >>> from ccm_opt.studies.lags import lag_study
     >>> row = lag_study(thesis.scenario(1), [0.01]).iloc[0]
     >>> round(float(row.clearance_loss), 3), round(float(row.predicted_loss), 3)
     (0.39, 0.392)

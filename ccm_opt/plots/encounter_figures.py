@@ -36,7 +36,7 @@ def separation(path) -> np.ndarray:
     Examples
     --------
     >>> import ccm_opt
-    >>> from ccm_opt.plots.encounters import separation
+    >>> from ccm_opt.plots.encounter_figures import separation
     >>> traj = ccm_opt.simulate(ccm_opt.thesis.scenario(1))
     >>> round(float(separation(traj).min()), 6)
     50.0
@@ -67,7 +67,7 @@ def plot_intruder_encounter(paths: Mapping, title: str | None = None):
     Examples
     --------
     >>> import ccm_opt
-    >>> from ccm_opt.plots.encounters import plot_intruder_encounter
+    >>> from ccm_opt.plots.encounter_figures import plot_intruder_encounter
     >>> s = ccm_opt.thesis.scenario(1)
     >>> len(plot_intruder_encounter({"CCM": ccm_opt.simulate(s)}).axes)
     2
@@ -146,7 +146,7 @@ def plot_detection_range(table, static_range: float | None = None):
     Examples
     --------
     >>> import pandas as pd
-    >>> from ccm_opt.plots.encounters import plot_detection_range
+    >>> from ccm_opt.plots.encounter_figures import plot_detection_range
     >>> t = pd.DataFrame({"encounter": ["head-on"] * 2, "closing_speed": [80.0, 100.0],
     ...                   "detection_distance_needed": [200.0, 260.0]})
     >>> len(plot_detection_range(t).axes)

@@ -2,9 +2,9 @@
 
 :mod:`~ccm_opt.ocp.transcription` plans for the ideal point mass, which flies every commanded
 acceleration the moment it is commanded. A lagging vehicle (a
-:class:`~ccm_opt.sim.dynamics.FirstOrderLag`, a bank-to-turn
-:class:`~ccm_opt.sim.dynamics.CoordinatedTurn`, ...) or one whose speed trades with height
-(:class:`~ccm_opt.sim.dynamics.GravityPointMass`) flies something else; the yardstick for it
+:class:`~ccm_opt.sim.dynamic_models.FirstOrderLag`, a bank-to-turn
+:class:`~ccm_opt.sim.dynamic_models.CoordinatedTurn`, ...) or one whose speed trades with height
+(:class:`~ccm_opt.sim.dynamic_models.GravityPointMass`) flies something else; the yardstick for it
 is the optimum of its own dynamics. Here the state is the model's own state ``x`` (position,
 velocity and whatever the model carries: a lagged acceleration, its rate, a bank angle) and
 the control is the command ``u``, the NED acceleration the guidance would give (in the plane
@@ -76,7 +76,7 @@ the free directions: 1 in the plane, 2 in 3D), the velocity along the commanded 
 and the model's own states at rest there: a state block of three (a lagged acceleration or
 its rate, NED vectors carried with the velocity) has no component along the free lateral
 directions, any other state (a bank angle) is zero. The speed is free (a
-:class:`~ccm_opt.sim.dynamics.GravityPointMass` may end slower). The components the motion
+:class:`~ccm_opt.sim.dynamic_models.GravityPointMass` may end slower). The components the motion
 cannot have (out of the plane in a planar search, along the velocity for a lag) are not
 imposed: they are zero by the dynamics, and imposing them too would make the constraints
 dependent.
@@ -92,7 +92,7 @@ constant (``h / tau``): at 20 intervals of 0.4 s a FirstOrderLag of ``tau = 0.5`
 re-flown to 3e-7 m, one of 0.3 s to 2e-5 m; the driver checks it (``state_error``).
 
 Supported: any model of the seam with ``command_size`` 3 and position and velocity as its
-first six states (:mod:`~ccm_opt.sim.dynamics`; models with clipped rates, a jerk limit or a
+first six states (:mod:`~ccm_opt.sim.dynamic_models`; models with clipped rates, a jerk limit or a
 roll-rate limit, are non-smooth: Ipopt may not converge on them, and says so in the status),
 a static obstacle, a planar or a 3D search. Not supported: a moving obstacle (the driver
 refuses it), models commanded otherwise than by an acceleration (``AnglePointMass``: the
@@ -394,7 +394,7 @@ def solve_vehicle(
     --------
     >>> import numpy as np
     >>> from ccm_opt import FirstOrderLag
-    >>> from ccm_opt.ocp.vehicle import DEGREE, solve_vehicle
+    >>> from ccm_opt.ocp.time_domain import DEGREE, solve_vehicle
     >>> lag, n, V, L = FirstOrderLag(0.3), 12, 50.0, 600.0
     >>> t = np.linspace(0.0, L / V, n * DEGREE + 1)  # a straight guess past a side obstacle
     >>> X = np.zeros((t.size, 9))
@@ -654,7 +654,7 @@ class VehicleOptimum:
     --------
     >>> import numpy as np
     >>> from ccm_opt import FirstOrderLag
-    >>> from ccm_opt.ocp.vehicle import VehicleOptimum
+    >>> from ccm_opt.ocp.time_domain import VehicleOptimum
     >>> z = VehicleOptimum(FirstOrderLag(0.1), np.zeros(2), np.zeros((2, 9)), np.zeros((2, 3)),
     ...                    np.zeros((2, 9)), 0.0, 0.0, 0.0)
     >>> z.to_dataframe().shape

@@ -2,7 +2,7 @@
 
 The radius problem of Sec. 6.4.1 generalised to an encounter: the vehicle flies the three arcs
 of Ch. 4 around the obstacle's *predicted* position at passage
-(:mod:`~ccm_opt.models.encounter`), and the radius R of region 2's arc is chosen so that
+(:mod:`~ccm_opt.models.intruder_geometry`), and the radius R of region 2's arc is chosen so that
 
     minimize    cost(R)                               (thesis, energy or energy_time)
     subject to  V**2 / R  <= a_max                    (6.9,  region 2)
@@ -13,7 +13,7 @@ of Ch. 4 around the obstacle's *predicted* position at passage
 
 with ``h`` and ``range`` the predicted point's offset and distance (functions of R through
 the passage time) and ``clearance_j`` the certified bounds of
-:data:`~ccm_opt.models.encounter.encounter_clearance`. For a static obstacle the clearance
+:data:`~ccm_opt.models.intruder_geometry.encounter_clearance`. For a static obstacle the clearance
 of region 2 is exactly ``r_obstacle - R`` and every other entry is slack, so the problem is
 the radius problem, and its answers are :func:`~ccm_opt.optimize.radius.optimize_radius`'s.
 
@@ -36,7 +36,7 @@ import pandas as pd
 from .._casadi import SymbolicFunction, interruptible, nlp_options, nlpsol
 from .._validation import broadcast_named, check_choice, positive_array, real_array
 from ..errors import InvalidParameterError
-from ..models import cone, encounter
+from ..models import cone, intruder_geometry
 from ..models.objectives import OBJECTIVES
 from .results import (
     ENCOUNTER_CONSTRAINTS,
@@ -60,7 +60,7 @@ IPOPT_DEFAULTS = {
 _CHUNK = 64
 _SCAN = 48  # radii of each scan stage
 _BISECT = 40  # bisection steps on an interval edge (2**-40 of a grid step)
-_NC = 4 + 3 * encounter.CLEARANCE_SAMPLES + 1
+_NC = 4 + 3 * intruder_geometry.CLEARANCE_SAMPLES + 1
 _INPUTS = ("speed", "detection_distance", "intruder_speed", "crossing_angle", "side",
            "protected_radius", "a_max", "time_weight", "r_sphere")  # fmt: skip
 
@@ -70,9 +70,9 @@ def _parts(objective: str) -> SymbolicFunction:
     """Cost, its derivative, the constraints ``c <= 0`` and their derivatives, per case."""
 
     def build(v, dd, u, theta, side, rp, amax, w, rs):
-        costs = encounter.encounter_costs.named(v, dd, u, theta, side, rs, w)
-        p = encounter.predicted_passage.named(v, dd, u, theta, side, rs)
-        clear = encounter.encounter_clearance.named(v, dd, u, theta, side, rs, rp)
+        costs = intruder_geometry.encounter_costs.named(v, dd, u, theta, side, rs, w)
+        p = intruder_geometry.predicted_passage.named(v, dd, u, theta, side, rs)
+        clear = intruder_geometry.encounter_clearance.named(v, dd, u, theta, side, rs, rp)
         f = costs[objective]
         c = ca.vertcat(
             costs["a_region2"] - amax,
@@ -506,8 +506,8 @@ def _one_side(objective, case, key, shortfall):
                           np.array(ENCOUNTER_CONSTRAINTS[:4], dtype=object)[mu[:, :4].argmax(1)],
                           "clearance")  # fmt: skip
         res["active"][f] = np.where(mu.max(axis=1) > 0, active, "interior")
-        p = encounter.predicted_passage.named(*sub[:5], rs)
-        costs = encounter.encounter_costs.named(*sub[:5], rs, sub[7])
+        p = intruder_geometry.predicted_passage.named(*sub[:5], rs)
+        costs = intruder_geometry.encounter_costs.named(*sub[:5], rs, sub[7])
         res["t_pass"][f], res["range"][f], res["r2"][f] = p["t_pass"], p["range"], p["r2"]
         res["predicted_x"][f] = p["along"]
         res["predicted_y"][f] = -sub[4] * p["offset"]
@@ -540,14 +540,14 @@ def _one_side(objective, case, key, shortfall):
 def _dense_min_distance(case, rs, samples=2001):
     """The least distance to the moving centre on a dense time grid and after the rejoin."""
     v, dd, u, theta, side = case[:5]
-    p = encounter.predicted_passage.named(v, dd, u, theta, side, rs)
+    p = intruder_geometry.predicted_passage.named(v, dd, u, theta, side, rs)
     total = 2 * (p["r2"] + rs) * p["chi1"] / v
     t = np.linspace(0.0, 1.0, samples)[None, :] * np.atleast_1d(total)[:, None]
     args = [np.broadcast_to(np.atleast_1d(a)[:, None], t.shape) for a in (v, dd, u, theta,
                                                                            side, rs)]  # fmt: skip
-    veh, obs, _ = encounter.encounter_point(t, *args)
+    veh, obs, _ = intruder_geometry.encounter_point(t, *args)
     dist = np.sqrt(((veh - obs) ** 2).sum(axis=-1)).min(axis=-1)
-    clear = encounter.encounter_clearance.named(v, dd, u, theta, side, rs, 0.0)
+    clear = intruder_geometry.encounter_clearance.named(v, dd, u, theta, side, rs, 0.0)
     after = np.atleast_1d(clear["clearance"])[..., -1] * -1.0  # (0 - L) / R with r_p = 0
     after = np.sqrt(np.maximum(after * rs, 0.0))
     return np.minimum(dist, after)
@@ -645,8 +645,8 @@ def optimize_encounter(
 
     Notes
     -----
-    The maneuver and its clearance bound are derived in :mod:`ccm_opt.models.encounter`;
-    the problem is stated in :mod:`ccm_opt.optimize.encounter`. The status is Ipopt's
+    The maneuver and its clearance bound are derived in :mod:`ccm_opt.models.intruder_geometry`;
+    the problem is stated in :mod:`ccm_opt.optimize.intruder_radius`. The status is Ipopt's
     return status for a solved case, ``"No_Conflict"`` when the cone test in relative
     velocity (:func:`~ccm_opt.models.cone.collision_cone`) says the straight course keeps
     the protected radius, ``"Infeasible_Limits"`` when no radius meets the acceleration

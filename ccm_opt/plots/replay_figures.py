@@ -59,7 +59,7 @@ def plane_coordinates(scenario, points) -> tuple[np.ndarray, np.ndarray, tuple[s
 
     Examples
     --------
-    >>> from ccm_opt.plots.replay import plane_coordinates
+    >>> from ccm_opt.plots.replay_figures import plane_coordinates
     >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
     >>> x, y, labels = plane_coordinates(thesis_scenario(3), [[0.0, 0.0, 0.0]])
     >>> labels
@@ -117,7 +117,7 @@ def plot_trajectory(traj, ax=None):
     --------
     >>> import matplotlib
     >>> matplotlib.use("Agg")
-    >>> from ccm_opt.plots.replay import plot_trajectory
+    >>> from ccm_opt.plots.replay_figures import plot_trajectory
     >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
     >>> from ccm_opt.sim.replay import simulate
     >>> plot_trajectory(simulate(thesis_scenario(1), dt=0.1)).get_xlabel()
@@ -207,7 +207,7 @@ def plot_time_histories(traj, fig=None):
     --------
     >>> import matplotlib
     >>> matplotlib.use("Agg")
-    >>> from ccm_opt.plots.replay import plot_time_histories
+    >>> from ccm_opt.plots.replay_figures import plot_time_histories
     >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
     >>> from ccm_opt.sim.replay import simulate
     >>> len(plot_time_histories(simulate(thesis_scenario(2), dt=0.1)))
@@ -262,7 +262,7 @@ def plot_replay(traj, path=None):
     --------
     >>> import matplotlib
     >>> matplotlib.use("Agg")
-    >>> from ccm_opt.plots.replay import plot_replay
+    >>> from ccm_opt.plots.replay_figures import plot_replay
     >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
     >>> from ccm_opt.sim.replay import simulate
     >>> len(plot_replay(simulate(thesis_scenario(3), dt=0.1)).axes)
@@ -311,7 +311,7 @@ def plot_trajectory_3d(trajs, ax=None, labels: Sequence[str] | None = None):
     --------
     >>> import matplotlib
     >>> matplotlib.use("Agg")
-    >>> from ccm_opt.plots.replay import plot_trajectory_3d
+    >>> from ccm_opt.plots.replay_figures import plot_trajectory_3d
     >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
     >>> from ccm_opt.sim.replay import simulate
     >>> s = thesis_scenario(3)
@@ -404,7 +404,7 @@ def plot_time_histories_3d(traj, fig=None):
     --------
     >>> import matplotlib
     >>> matplotlib.use("Agg")
-    >>> from ccm_opt.plots.replay import plot_time_histories_3d
+    >>> from ccm_opt.plots.replay_figures import plot_time_histories_3d
     >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
     >>> from ccm_opt.sim.replay import simulate
     >>> len(plot_time_histories_3d(simulate(thesis_scenario(3), dt=0.1, form="thesis")))

@@ -3,10 +3,10 @@
 The thesis's Sec. 7.1 asks for pop-up obstacles and a detection algorithm; these figures show
 how the collision cone method copes with both.
 
-:func:`plot_field` draws one flight of :class:`~ccm_opt.sim.guidance.clutter.ClutterGuidance`
+:func:`plot_field` draws one flight of :class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`
 seen from above (the plane of the maneuver, in the coordinates of
-:func:`~ccm_opt.plots.replay.plane_coordinates`): the path by region, every obstacle with its
-avoidance sphere, the enclosing spheres, what the sensor saw at each detection; beside it the
+:func:`~ccm_opt.plots.replay_figures.plane_coordinates`): the path by region, every obstacle with
+its avoidance sphere, the enclosing spheres, what the sensor saw at each detection; beside it the
 clearance kept from each obstacle over time. :func:`plot_field_study` draws the success rate
 and the energy of many such flights against the density of the field. matplotlib is imported
 when a figure is drawn.
@@ -21,7 +21,7 @@ import pandas as pd
 
 from ..errors import InvalidParameterError
 from ..sim.obstacles import is_moving
-from .replay import plane_coordinates
+from .replay_figures import plane_coordinates
 from .style import (
     INFEASIBLE_COLOR,
     LIMIT_COLOR,
@@ -119,7 +119,7 @@ def field_footprints(trajectory) -> list[dict]:
     Examples
     --------
     >>> import ccm_opt
-    >>> from ccm_opt.plots.clutter import field_footprints
+    >>> from ccm_opt.plots.field_figures import field_footprints
     >>> (fp,) = field_footprints(ccm_opt.simulate(ccm_opt.thesis.scenario(1)))
     >>> fp["obstacle"], fp["range"], fp["field_of_view"]
     (0, 75.0, 360.0)
@@ -344,7 +344,7 @@ def plot_field(trajectory, path=None, ax=None, footprints: bool = True):
     -------
     matplotlib.figure.Figure
         Top view (the plane of the maneuver as in
-        :func:`~ccm_opt.plots.replay.plane_coordinates`: East right and North up in the
+        :func:`~ccm_opt.plots.replay_figures.plane_coordinates`: East right and North up in the
         horizontal plane, downrange and altitude ``-down`` in the vertical plane): the path
         by region; each obstacle's physical radius (filled) and the avoidance radius in force
         (dashed; the asked ``r_sphere`` dotted when a late detection re-sized it), a moving
@@ -373,7 +373,7 @@ def plot_field(trajectory, path=None, ax=None, footprints: bool = True):
     >>> import matplotlib
     >>> matplotlib.use("Agg")
     >>> from ccm_opt import Obstacle, Scenario, simulate
-    >>> from ccm_opt.plots.clutter import plot_field
+    >>> from ccm_opt.plots.field_figures import plot_field
     >>> field = Scenario([0, 0, 0], [0, 30, 0], obstacles=[Obstacle([10, 400, 0]),
     ...                  Obstacle([-15, 900, 0], velocity=[2, 0, 0])], r_sphere=50.0,
     ...                  detection_distance=150.0)
@@ -460,7 +460,7 @@ def plot_field_study(table, path=None):
     >>> import matplotlib
     >>> matplotlib.use("Agg")
     >>> import pandas as pd
-    >>> from ccm_opt.plots.clutter import plot_field_study
+    >>> from ccm_opt.plots.field_figures import plot_field_study
     >>> t = pd.DataFrame({"density": [2.0, 2.0, 4.0, 4.0], "kind": ["static"] * 4,
     ...                   "sensor_range": [None] * 4, "succeeded": [True, True, True, False],
     ...                   "energy": [10.0, 30.0, 40.0, 99.0]})

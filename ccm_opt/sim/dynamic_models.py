@@ -224,7 +224,7 @@ class FirstOrderLag(_LateralResponse):
     Examples
     --------
     >>> import casadi as ca
-    >>> from ccm_opt.sim.dynamics import FirstOrderLag
+    >>> from ccm_opt.sim.dynamic_models import FirstOrderLag
     >>> lag = FirstOrderLag(0.5)
     >>> x0 = lag.initial_state([0, 0, 0], [30, 0, 0])
     >>> x, u = ca.SX.sym("x", 9), ca.SX.sym("u", 3)
@@ -333,7 +333,7 @@ class SecondOrderLag(_LateralResponse):
     Examples
     --------
     >>> import casadi as ca
-    >>> from ccm_opt.sim.dynamics import SecondOrderLag
+    >>> from ccm_opt.sim.dynamic_models import SecondOrderLag
     >>> lag = SecondOrderLag(natural_frequency=4.0, damping=0.7)
     >>> x0 = lag.initial_state([0, 0, 0], [30, 0, 0])
     >>> x, u = ca.SX.sym("x", 12), ca.SX.sym("u", 3)
@@ -454,7 +454,7 @@ class JerkLimited(_LateralResponse):
     Examples
     --------
     >>> import casadi as ca
-    >>> from ccm_opt.sim.dynamics import JerkLimited
+    >>> from ccm_opt.sim.dynamic_models import JerkLimited
     >>> lag = JerkLimited(jerk_max=30.0, tau=0.2)
     >>> x0 = lag.initial_state([0, 0, 0], [30, 0, 0])
     >>> x, u = ca.SX.sym("x", 9), ca.SX.sym("u", 3)
@@ -596,7 +596,7 @@ class CoordinatedTurn(_LateralResponse):
     Examples
     --------
     >>> import casadi as ca
-    >>> from ccm_opt.sim.dynamics import CoordinatedTurn
+    >>> from ccm_opt.sim.dynamic_models import CoordinatedTurn
     >>> turn = CoordinatedTurn(roll_rate_max=1.0)
     >>> x0 = turn.initial_state([0, 0, 0], [30, 0, 0])
     >>> x, u = ca.SX.sym("x", 7), ca.SX.sym("u", 3)
@@ -770,7 +770,7 @@ class GravityPointMass:
     Examples
     --------
     >>> import casadi as ca
-    >>> from ccm_opt.sim.dynamics import GravityPointMass
+    >>> from ccm_opt.sim.dynamic_models import GravityPointMass
     >>> x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 3)
     >>> f = ca.Function("f", [x, u], [GravityPointMass(30.0).rhs(x, u)])
     >>> climbing = [0, 0, 0, 30 * 0.8, 0, -30 * 0.6]   # 36.9 deg up, at 30 m/s

@@ -2,7 +2,7 @@
 multipliers, the cost curves, the joint speed-radius problem, direct experimentation against
 Ipopt, the energy/time Pareto front, CCM against the optimal trajectory and sweep heat maps.
 
-Conventions and colors as in :mod:`ccm_opt.plots.studies`; the figure set is in
+Conventions and colors as in :mod:`ccm_opt.plots.study_figures`; the figure set is in
 :mod:`ccm_opt.plots.figure_set`.
 """
 

@@ -140,7 +140,7 @@ def predicted_passage(v, dd, u, theta, side, rs):
 
     Examples
     --------
-    >>> from ccm_opt.models.encounter import predicted_passage
+    >>> from ccm_opt.models.intruder_geometry import predicted_passage
     >>> p = predicted_passage.named(75.0, 300.0, 0.0, 0.0, 1.0, 157.0)
     >>> round(p["range"], 9), round(p["r2"], 4)
     (300.0, 208.1242)
@@ -190,7 +190,7 @@ def encounter_costs(v, dd, u, theta, side, rs, w):
     Examples
     --------
     >>> from ccm_opt import G0
-    >>> from ccm_opt.models.encounter import encounter_costs
+    >>> from ccm_opt.models.intruder_geometry import encounter_costs
     >>> c = encounter_costs.named(75.0, 300.0, 0.0, 0.0, 1.0, 157.0)
     >>> round(c["thesis"] / G0**2, 2)
     20.94
@@ -287,7 +287,7 @@ def encounter_clearance(v, dd, u, theta, side, rs, rp):
 
     Examples
     --------
-    >>> from ccm_opt.models.encounter import encounter_clearance
+    >>> from ccm_opt.models.intruder_geometry import encounter_clearance
     >>> c, bound, sample = encounter_clearance(75.0, 300.0, 0.0, 0.0, 1.0, 157.0, 50.0)
     >>> round(float(c.max()), 9), round(bound, 9), round(sample, 9)
     (-107.0, 157.0, 157.0)
@@ -366,7 +366,7 @@ def encounter_point(s_t, v, dd, u, theta, side, rs):
 
     Examples
     --------
-    >>> from ccm_opt.models.encounter import encounter_point, predicted_passage
+    >>> from ccm_opt.models.intruder_geometry import encounter_point, predicted_passage
     >>> t = predicted_passage.named(75.0, 300.0, 10.0, 1.0, 1.0, 157.0)["t_pass"]
     >>> p, o, region = encounter_point(t, 75.0, 300.0, 10.0, 1.0, 1.0, 157.0)
     >>> round(float(((p - o) ** 2).sum() ** 0.5), 6), region

@@ -1,6 +1,6 @@
 """Figures of the thesis's maneuver flown by vehicles that lag (Sec. 7.1).
 
-:func:`plot_lag_study` draws a :func:`~ccm_opt.studies.dynamics.lag_study` table: the clearance
+:func:`plot_lag_study` draws a :func:`~ccm_opt.studies.lags.lag_study` table: the clearance
 a first-order lag costs, against ``tau V / R_sphere``, beside its first-order prediction
 ``V tau sin(chi1)`` (:data:`~ccm_opt.models.lag.lag_clearance_loss`), and what is left with
 the anticipating law (or the time lost). :func:`plot_lagged_replay` draws the flights
@@ -8,7 +8,7 @@ themselves: the ideal point mass and each vehicle model, with the plain and the 
 law, in the plane of the maneuver and as clearance over time. :func:`plot_sphere_keeping` draws
 :func:`~ccm_opt.sim.keeping.keep_sphere`: the least distance flown against the planning margin,
 and the flights with and without it. :func:`plot_flown_direction` draws
-:func:`~ccm_opt.studies.direction.flown_direction`: the flown measure and clearance against the
+:func:`~ccm_opt.studies.flown_plane.flown_direction`: the flown measure and clearance against the
 avoidance plane's angle, for the vehicle and for the ideal point mass.
 
 Coordinates are those of :func:`~ccm_opt.plots.style.track` (along-track and cross-track from
@@ -34,7 +34,7 @@ from ..sim.obstacles import is_moving
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
 from ..sim.vehicles import PointMass, Vehicle, VehicleDynamics
-from ..studies.direction import FAILED, FLOWN_MEASURES, FlownDirection, flown_direction
+from ..studies.flown_plane import FAILED, FLOWN_MEASURES, FlownDirection, flown_direction
 from .style import family_colors, figure, frame_maneuvers, track, track_circle, track_labels
 
 __all__ = [
@@ -83,7 +83,7 @@ def plot_lag_study(table, path=None):
     Parameters
     ----------
     table : pandas.DataFrame
-        A :func:`~ccm_opt.studies.dynamics.lag_study` table: the columns ``scenario``,
+        A :func:`~ccm_opt.studies.lags.lag_study` table: the columns ``scenario``,
         ``tau_v_over_r``, ``clearance_loss`` [m], ``relative_loss`` and ``predicted_loss``
         [m]; then either ``anticipated_loss`` (the clearance lost with
         ``ReactiveGuidance(..., anticipate=True)`` [m]) or ``time_lost`` [s]. An ``r_sphere``
@@ -124,8 +124,8 @@ def plot_lag_study(table, path=None):
     >>> import matplotlib
     >>> matplotlib.use("Agg")
     >>> from ccm_opt import thesis
-    >>> from ccm_opt.plots.dynamics import plot_lag_study
-    >>> from ccm_opt.studies.dynamics import lag_study
+    >>> from ccm_opt.plots.dynamics_figures import plot_lag_study
+    >>> from ccm_opt.studies.lags import lag_study
     >>> fig = plot_lag_study(lag_study(thesis.scenario(1), [0.01, 0.02]))
     >>> [ax.get_ylabel() for ax in fig.axes]  # the anticipating law's loss on the right
     ['clearance lost / r_sphere [-]', 'clearance lost / r_sphere [-]']
@@ -198,7 +198,7 @@ def model_label(model) -> str:
     Parameters
     ----------
     model : VehicleDynamics
-        A dataclass model (:mod:`~ccm_opt.sim.dynamics`) or any object.
+        A dataclass model (:mod:`~ccm_opt.sim.dynamic_models`) or any object.
 
     Returns
     -------
@@ -209,7 +209,7 @@ def model_label(model) -> str:
     Examples
     --------
     >>> from ccm_opt import CoordinatedTurn
-    >>> from ccm_opt.plots.dynamics import model_label
+    >>> from ccm_opt.plots.dynamics_figures import model_label
     >>> model_label(CoordinatedTurn(roll_rate_max=1.0, load_factor_max=3.0))
     'CoordinatedTurn(roll_rate_max=1, load_factor_max=3)'
     """
@@ -260,7 +260,7 @@ def plot_lagged_replay(scenario, models, path=None):
         A horizontal-plane encounter with one static obstacle (``r_sphere`` numeric or
         ``"optimal"``).
     models : VehicleDynamics, sequence or mapping of str to VehicleDynamics
-        The vehicle models (:mod:`~ccm_opt.sim.dynamics`), each flown with
+        The vehicle models (:mod:`~ccm_opt.sim.dynamic_models`), each flown with
         ``ReactiveGuidance(scenario, dynamics=model)`` and with ``anticipate=True``; a mapping
         gives their labels (default :func:`model_label`).
     path : str or Path, optional
@@ -296,7 +296,7 @@ def plot_lagged_replay(scenario, models, path=None):
     >>> import matplotlib
     >>> matplotlib.use("Agg")
     >>> from ccm_opt import FirstOrderLag, thesis
-    >>> from ccm_opt.plots.dynamics import plot_lagged_replay
+    >>> from ccm_opt.plots.dynamics_figures import plot_lagged_replay
     >>> fig = plot_lagged_replay(thesis.scenario(1), [FirstOrderLag(0.1)])
     >>> sorted({ln.get_gid() for ln in fig.axes[0].get_lines()} - {None})
     ['anticipated', 'avoidance', 'ideal', 'plain']
@@ -474,7 +474,7 @@ def plot_sphere_keeping(scenario, models, margins=_MARGIN_FRACTIONS, *, anticipa
     >>> import matplotlib
     >>> matplotlib.use("Agg")
     >>> from ccm_opt import FirstOrderLag, thesis
-    >>> from ccm_opt.plots.dynamics import plot_sphere_keeping
+    >>> from ccm_opt.plots.dynamics_figures import plot_sphere_keeping
     >>> fig = plot_sphere_keeping(thesis.scenario(1), [FirstOrderLag(0.05)])
     >>> (answer,) = [ln for ln in fig.axes[0].get_lines() if ln.get_gid() == "answer"]
     >>> x, y = float(answer.get_xdata()[0]), float(answer.get_ydata()[0])
@@ -584,12 +584,12 @@ def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path
     scenario : Scenario
         A 3D single-obstacle encounter (``plane="3d"``, a static obstacle), whose
         ``vehicle.dynamics`` is flown, as in
-        :func:`~ccm_opt.studies.direction.flown_direction`.
+        :func:`~ccm_opt.studies.flown_plane.flown_direction`.
     measure : str, optional
-        A key of :data:`~ccm_opt.studies.direction.FLOWN_MEASURES`; default the
+        A key of :data:`~ccm_opt.studies.flown_plane.FLOWN_MEASURES`; default the
         ``result``'s, else ``"lateral_energy"``.
     result : FlownDirection, optional
-        :func:`~ccm_opt.studies.direction.flown_direction` of this scenario and measure, if
+        :func:`~ccm_opt.studies.flown_plane.flown_direction` of this scenario and measure, if
         computed already (it is computed otherwise).
     angles : int, default 36
         Planes flown for the curves (at least 4): over the half circle of directions that
@@ -639,7 +639,7 @@ def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path
     >>> import matplotlib
     >>> matplotlib.use("Agg")
     >>> from ccm_opt import Obstacle, Scenario
-    >>> from ccm_opt.plots.dynamics import plot_flown_direction
+    >>> from ccm_opt.plots.dynamics_figures import plot_flown_direction
     >>> s = Scenario([0, 0, 0], [30, 0, 0], Obstacle([300, 12, -6]), 50.0, 150.0, plane="3d")
     >>> fig = plot_flown_direction(s, angles=8)
     >>> sorted({ln.get_gid() for ln in fig.axes[0].get_lines()} - {None})
