@@ -62,6 +62,7 @@ from .sim.guidance import (
     ConeGuidance,
     Event,
     Guidance,
+    GuidanceBase,
     IntruderGuidance,
     ManeuverPlan,
     ReactiveGuidance,
@@ -69,11 +70,11 @@ from .sim.guidance import (
 )
 from .sim.keeping import SphereKeeping, keep_sphere
 from .sim.obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
-from .sim.replay import simulate
+from .sim.replay import ReplaySettings, simulate
 from .sim.scenario import Scenario, load_scenario, resolve_radius, save_scenario
 from .sim.sensors import PerfectSensor, Sensor, SensorModel
 from .sim.trajectory import Trajectory, TrajectoryMetrics
-from .sim.vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
+from .sim.vehicles import AnglePointMass, DynamicsBase, PointMass, Vehicle, VehicleDynamics
 from .studies import encounters, experiment, thesis
 from .studies.comparisons import compare_directions, compare_forms, direction_scenario
 from .studies.encounters import intruder_scenario
@@ -93,6 +94,7 @@ __all__ = [
     "ConstantVelocity",
     "CoordinatedTurn",
     "DirectionSolution",
+    "DynamicsBase",
     "EncounterSolution",
     "Event",
     "ExperimentResult",
@@ -100,6 +102,7 @@ __all__ = [
     "FlownDirection",
     "GravityPointMass",
     "Guidance",
+    "GuidanceBase",
     "IntruderGuidance",
     "InvalidParameterError",
     "JerkLimited",
@@ -114,6 +117,7 @@ __all__ = [
     "PointMass",
     "RadiusSolution",
     "ReactiveGuidance",
+    "ReplaySettings",
     "Scenario",
     "SecondOrderLag",
     "Sensor",

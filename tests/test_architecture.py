@@ -249,3 +249,26 @@ def test_the_legacy_aliases_are_gone():
     """The earlier names of three modules were removed (see CHANGELOG.md): one name each."""
     for alias in ("avoidance", "guidance3d", "compare3d"):
         assert not hasattr(ccm_opt, alias), alias
+
+
+def test_the_replay_never_probes_the_law_or_the_vehicle():
+    """``simulate`` reads the law and the vehicle model through their declared contracts:
+    no ``getattr``/``hasattr`` on them and no ``isinstance`` of a concrete law anywhere in
+    the replay's modules (DESIGN.md, the Guidance seam)."""
+    laws = {"ReactiveGuidance", "IntruderGuidance", "ClutterGuidance", "ConeGuidance",
+            "ThesisGuidance"}  # fmt: skip
+    offenders = []
+    for path in sorted((PACKAGE / "sim" / "replay").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)):
+                continue
+            first = ast.unparse(node.args[0]) if node.args else ""
+            probed = node.func.id in ("getattr", "hasattr") and re.search(
+                r"guidance|dynamics|law", first
+            )
+            kind = node.func.id == "isinstance" and any(
+                name in ast.unparse(node.args[1]) for name in laws
+            )
+            if probed or kind:
+                offenders.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
+    assert not offenders, "\n".join(offenders)

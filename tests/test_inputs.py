@@ -294,7 +294,7 @@ def _failing_integrator(monkeypatch):
 def _stalling_replay(monkeypatch):
     from ccm_opt.sim import replay
 
-    monkeypatch.setattr(replay, "CALL_BUDGET", -(10**9))  # no integrator call allowed
+    monkeypatch.setattr(replay.flight, "CALL_BUDGET", -(10**9))  # no integrator call allowed
 
 
 @pytest.mark.parametrize(

@@ -26,28 +26,31 @@ from .dynamic_models import (
     JerkLimited,
     SecondOrderLag,
 )
-from .guidance import Guidance, ReactiveGuidance, ThesisGuidance
+from .guidance import Guidance, GuidanceBase, ReactiveGuidance, ThesisGuidance
 from .keeping import SphereKeeping, keep_sphere
 from .obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
-from .replay import simulate
+from .replay import ReplaySettings, simulate
 from .scenario import Scenario, load_scenario, resolve_radius, save_scenario
 from .sensors import PerfectSensor, Sensor, SensorModel
 from .trajectory import Trajectory, TrajectoryMetrics
-from .vehicles import AnglePointMass, PointMass, Vehicle, VehicleDynamics
+from .vehicles import AnglePointMass, DynamicsBase, PointMass, Vehicle, VehicleDynamics
 
 __all__ = [
     "AnglePointMass",
     "ConstantVelocity",
     "CoordinatedTurn",
+    "DynamicsBase",
     "FirstOrderLag",
     "GravityPointMass",
     "Guidance",
+    "GuidanceBase",
     "JerkLimited",
     "Obstacle",
     "ObstacleMotion",
     "PerfectSensor",
     "PointMass",
     "ReactiveGuidance",
+    "ReplaySettings",
     "Scenario",
     "SecondOrderLag",
     "Sensor",

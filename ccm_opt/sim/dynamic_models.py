@@ -67,7 +67,7 @@ import numpy as np
 from .._validation import real_number, vector3
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
-from .vehicles import STIFF_TIME_CONSTANT
+from .vehicles import STIFF_TIME_CONSTANT, DynamicsBase
 
 __all__ = ["CoordinatedTurn", "FirstOrderLag", "GravityPointMass", "JerkLimited", "SecondOrderLag"]
 
@@ -98,7 +98,7 @@ def _acceleration_function(model) -> ca.Function:
     return ca.Function(f"{model.name}_acceleration", [x], [model._flown(x)])
 
 
-class _LateralResponse:
+class _LateralResponse(DynamicsBase):
     """What the four models share: the position and velocity states, the checks, the
     flown acceleration evaluated from its one CasADi expression."""
 
@@ -715,7 +715,7 @@ def _right(v):
 
 
 @dataclass(frozen=True)
-class GravityPointMass:
+class GravityPointMass(DynamicsBase):
     """The point mass with gravity and speed dynamics: a climb trades speed for height.
 
     State ``[p (3), v (3)]``, as the ideal point mass; command the NED acceleration, of which

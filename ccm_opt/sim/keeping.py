@@ -289,7 +289,7 @@ def keep_sphere(
     simulate_options.setdefault("dt", radius / (_SAMPLES_PER_RADIUS * scenario.speed))
     model = scenario.vehicle.dynamics if dynamics is None else dynamics
     # what the model can fly bounds the plan too: a bank-to-turn vehicle g sqrt(n_max**2 - 1)
-    a_max = min(scenario.vehicle.a_max, getattr(model, "lateral_acceleration_max", math.inf))
+    a_max = min(scenario.vehicle.a_max, model.lateral_acceleration_max)
     flights: dict[float, tuple[float, Trajectory, bool]] = {}
     stopped: list[float] = []  # the margin whose replay stopped before its closest approach
 

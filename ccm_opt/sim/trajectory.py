@@ -24,11 +24,11 @@ import pandas as pd
 
 from ..models.geometry import G0
 from ..models.kinematics import heading_elevation
-from .guidance.base import Event, ManeuverPlan
+from .guidance.base import TANGENT_TOL, Event, ManeuverPlan
 from .guidance.planar import plane_frame, planned_path, reference_path
 from .obstacles import is_moving
 from .scenario import Scenario
-from .sensors import SensorModel
+from .sensors import SensorModel, _closing
 
 __all__ = [
     "CONTACT_TOL",
@@ -852,6 +852,53 @@ class Trajectory(FlightPath):
     maneuvers: tuple = field(default=(), kw_only=True)
     encounters: tuple = field(default=(), kw_only=True)
 
+    def judged(self, guidance, failed: bool, t_final: float, trouble=()) -> Trajectory:
+        """The flight with its status judged: what the samples show and what the law says.
+
+        Parameters
+        ----------
+        guidance : Guidance
+            The law flown: its ``status`` and ``review`` add what only it knows; a law that
+            ``watches`` several obstacles is judged obstacle by obstacle.
+        failed : bool
+            Whether the integrator failed or the replay stalled before ``t_final``.
+        t_final : float
+            The end time the replay flew to [s].
+        trouble : sequence of (str, str), optional
+            What the replay itself met (``Integrator_Failed``, ``Guidance_Stalled``).
+
+        Returns
+        -------
+        Trajectory
+            ``self`` when nothing is found; otherwise a copy with ``status`` the most severe
+            code found (the order of :data:`STATUSES`) and ``detail`` every finding's text,
+            the measures already computed on the same samples kept.
+
+        Notes
+        -----
+        The single-obstacle judge: the path within the obstacle's radius (``Collision``,
+        between samples too), the closest sample within ``r_sphere`` (``Sphere_Violated``),
+        no plan (``No_Detection`` or ``Detection_Missed``: a sample that could have been a
+        detection, within ``dd`` and closing), a plan not needed (``No_Maneuver``), the law's
+        status and review, the rejoin (``Not_Rejoined``, :data:`SETTLE_TOL`) and the peak
+        lateral acceleration (``A_Max_Exceeded``). The field judge reads every obstacle's
+        sphere (:meth:`obstacle_metrics`, :data:`CONTACT_TOL`), the re-sized radii
+        (``Sphere_Reduced``) and the maneuvers.
+        """
+        judge = _field_verdicts if guidance.watches else _verdicts
+        found = list(trouble) + judge(self, guidance, failed, t_final)
+        if not found:
+            return self
+        rank = {code: k for k, code in enumerate(STATUSES)}
+        found.sort(key=lambda item: rank.get(item[0], len(rank)))
+        judged = dataclasses.replace(
+            self, status=found[0][0], detail="; ".join(text for _, text in found)
+        )
+        for name in _SAMPLE_CACHES:  # the same samples: what was measured on them stands
+            if name in self.__dict__:
+                judged.__dict__[name] = self.__dict__[name]
+        return judged
+
     @functools.cached_property
     def _metrics(self) -> TrajectoryMetrics:
         metrics = FlightPath._metrics.func(self)
@@ -938,3 +985,146 @@ class Trajectory(FlightPath):
     def geometry_error(self) -> float:
         """Largest distance between the replayed and the closed-form positions [m]."""
         return float(np.max(np.linalg.norm(self.position - self.reference_position(), axis=1)))
+
+
+_SAMPLE_CACHES = ("_checks", "_metrics", "_angles", "a_lat", "plane_angle", "obstacle_distance",
+                  "_centers")  # fmt: skip
+"""The measures a :class:`Trajectory` caches on its samples (:meth:`~Trajectory.judged` keeps
+them)."""
+
+
+def _verdicts(traj: Trajectory, guidance, failed: bool, t_final: float) -> list:
+    """What the samples flown show, and what the law reports: ``(code, detail)`` pairs."""
+    m, scenario, plan = traj._checks, traj.scenario, traj.plan  # not every metric: cheaper
+    found = []
+    if m.collision:
+        found.append(
+            ("Collision", f"the path comes within the obstacle's radius "
+             f"{scenario.obstacle.radius:g} m of its center, between samples too (closest "
+             f"sample {m.min_distance:.6g} m)")
+        )  # fmt: skip
+    if m.sphere_crossed:
+        found.append(
+            ("Sphere_Violated", f"avoidance sphere crossed: min distance {m.min_distance:.6g} "
+             f"m < r_sphere {scenario.r_sphere:g} m at t={m.min_distance_time:.6g} s")
+        )  # fmt: skip
+    if plan is None:
+        found.append(_no_detection(traj, t_final))
+    elif plan.needed and not plan.feasible and not plan.laws:  # detected inside r_sphere
+        found.extend(guidance.status(t_final, failed))
+    elif not plan.needed:
+        found.append(("No_Maneuver", _path_clear(plan, scenario)))
+    else:
+        found.extend(guidance.status(t_final, failed))
+        found.extend(guidance.review(traj))
+        if m.maneuver_complete and not m.settled:
+            found.append(
+                ("Not_Rejoined", f"ends {m.final_offset:.3g} m off the commanded line, "
+                 f"heading error {m.final_heading_error:.3g} rad (settled within "
+                 f"{SETTLE_TOL:g} dd and {SETTLE_TOL:g} rad)")
+            )  # fmt: skip
+    if traj.exceeds_a_max:
+        found.append(
+            ("A_Max_Exceeded", f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
+             f"a_max {scenario.vehicle.a_max:.6g} m/s^2")
+        )  # fmt: skip
+    return found
+
+
+def _field_verdicts(traj: Trajectory, guidance, failed: bool, t_final: float) -> list:
+    """What the samples of a flight through a field show, obstacle by obstacle, and what the
+    law reports (:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`)."""
+    m, scenario = traj.metrics(), traj.scenario
+    found = []
+    if m.collision:
+        found.append(
+            ("Collision", f"the path comes within an obstacle's physical radius (least "
+             f"separation from a surface {m.separation:.6g} m)")
+        )  # fmt: skip
+    found.extend(guidance.status(t_final, failed))
+    found.extend(guidance.review(traj))
+    table = traj.obstacle_metrics()
+    for row in table.itertuples():
+        if row.min_distance < row.radius * (1.0 - CONTACT_TOL):
+            found.append(
+                ("Sphere_Violated", f"avoidance sphere of obstacle {row.Index} crossed: min "
+                 f"distance {row.min_distance:.6g} m < {row.radius:g} m at "
+                 f"t={row.min_distance_time:.6g} s")
+            )  # fmt: skip
+    for man in traj.maneuvers:
+        if man.resized:
+            names = "+".join(str(k) for k in man.threats)
+            found.append(
+                ("Sphere_Reduced", f"obstacle {names} detected at {man.range:.6g} m: avoided "
+                 f"on a radius re-sized to {man.radius:.6g} m (r_sphere {scenario.r_sphere:g})")
+            )  # fmt: skip
+    avoided = [man for man in traj.maneuvers if man.kind != "return"]
+    if not any(e.detected for e in traj.encounters):
+        found.append(("No_Detection", f"no obstacle detected before t_final={t_final:g} s"))
+    elif not avoided:
+        found.append(("No_Maneuver", "obstacles detected, none on a collision course"))
+    elif not failed and not m.settled and not any(c == "Simulation_Incomplete" for c, _ in found):
+        found.append(
+            ("Not_Rejoined", f"ends {m.final_offset:.3g} m off the commanded line, heading "
+             f"error {m.final_heading_error:.3g} rad (settled within {SETTLE_TOL:g} dd and "
+             f"{SETTLE_TOL:g} rad)")
+        )  # fmt: skip
+    if traj.exceeds_a_max:
+        found.append(
+            ("A_Max_Exceeded", f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
+             f"a_max {scenario.vehicle.a_max:.6g} m/s^2")
+        )  # fmt: skip
+    return found
+
+
+def _no_detection(traj, t_final) -> tuple[str, str]:
+    """No detection: missed by the law, or never detectable.
+
+    A detection was missed only where a sample could have been one: within ``dd`` (with a
+    rated sensor, its range: a field of view too narrow to see it is a miss) and closing on
+    the obstacle (Eq. 4.16, the sensors' own closing test). An obstacle the flight came near
+    without ever closing on it (behind, abeam, receding, or moving with the vehicle) is no
+    failure of detection: no sensor is meant to report it.
+    """
+    s, rate, sensor = traj.scenario, traj.guidance_rate, traj.sensor
+    rel = s.obstacle.position(traj.t) - traj.position
+    closing = _closing(rel, traj.velocity - s.obstacle.velocity(traj.t))
+    dist = np.linalg.norm(rel, axis=1)
+    reach = s.detection_distance if sensor.ideal else getattr(sensor, "range", None)
+    if reach is None:  # a sensor model of the user's: the law's own account is all there is
+        return ("No_Detection", f"no detection before t_final={t_final:g} s")
+    near = dist <= reach
+    could = near & closing
+    if np.any(could):
+        closest = float(dist[could].min())
+        if not sensor.ideal:
+            return (
+                "Detection_Missed",
+                f"closed on the obstacle within the sensor's range {reach:g} m (closest such "
+                f"sample {closest:.6g} m) but never had it in its footprint at an update "
+                f"({sensor.describe() if hasattr(sensor, 'describe') else sensor})",
+            )
+        loop = f" (the {rate:g} Hz guidance loop never sampled it there)" if rate else ""
+        return (
+            "Detection_Missed",
+            f"closed on the obstacle within dd={reach:g} m (closest such sample "
+            f"{closest:.6g} m) but never detected it{loop}",
+        )
+    if np.any(near):
+        return (
+            "No_Detection",
+            f"within {reach:g} m of the obstacle (closest sample {float(dist.min()):.6g} m) "
+            f"but never closing on it there: no threat to detect before t_final={t_final:g} s",
+        )
+    return ("No_Detection", f"no detection before t_final={t_final:g} s")
+
+
+def _path_clear(plan, scenario) -> str:
+    """Why no maneuver: the path clears the zone, or only touches it (tangency)."""
+    r_sphere, miss = scenario.r_sphere, plan.miss_distance
+    if miss < r_sphere:
+        return (
+            f"the commanded path is tangent to the avoidance zone (miss distance {miss:.9g} m, "
+            f"within {TANGENT_TOL:g} r_sphere of {r_sphere:g} m): flown straight"
+        )
+    return "the commanded path clears the avoidance zone"

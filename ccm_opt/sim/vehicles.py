@@ -13,18 +13,20 @@ exactly; and :class:`AnglePointMass`, the same point mass in the angle state of 
 
 Adding a model
 --------------
-Write a frozen dataclass with the attributes and methods of :class:`VehicleDynamics`
-(``name``, ``state_size``, ``command_size``, ``rhs``, ``initial_state``, ``velocity``), keeping
-the position in the first three states, and pass it to a guidance law that commands its
-kind of input (``ReactiveGuidance(scenario, dynamics=...)`` commands an acceleration). The
-tests fly a minimal such model through :func:`ccm_opt.sim.replay`.
+Write a frozen dataclass that subclasses :class:`DynamicsBase` and has the required members
+of :class:`VehicleDynamics` (``name``, ``state_size``, ``command_size``, ``rhs``,
+``initial_state``, ``velocity``), keeping the position in the first three states, and pass
+it to a guidance law that commands its kind of input (``ReactiveGuidance(scenario,
+dynamics=...)`` commands an acceleration). :class:`DynamicsBase` gives the optional members
+their defaults (a model that flies its command exactly); override the ones that differ. The
+tests fly a minimal such model through :func:`ccm_opt.sim.replay.simulate`.
 
 A model whose response is fast against the flight (a lag of milliseconds) makes the replay's
 ODE stiff. Such a model says so with a ``stiff`` attribute (True), and the replay integrates
 it with BDF and Newton iteration instead of the point mass's Adams method
 (:data:`~ccm_opt.sim.replay.DEFAULT_INTEGRATOR_OPTIONS`). The models of
 :mod:`~ccm_opt.sim.dynamic_models` declare ``stiff`` from their ``fastest_time_constant`` and
-:data:`STIFF_TIME_CONSTANT`; a model without the attribute is flown as not stiff.
+:data:`STIFF_TIME_CONSTANT`; :class:`DynamicsBase` says False.
 """
 
 from __future__ import annotations
@@ -42,7 +44,14 @@ from ..models.frames import flight_angles
 from ..models.geometry import G0
 from ..models.kinematics import angle_state_rhs, point_mass_rhs, velocity_ned
 
-__all__ = ["STIFF_TIME_CONSTANT", "AnglePointMass", "PointMass", "Vehicle", "VehicleDynamics"]
+__all__ = [
+    "STIFF_TIME_CONSTANT",
+    "AnglePointMass",
+    "DynamicsBase",
+    "PointMass",
+    "Vehicle",
+    "VehicleDynamics",
+]
 
 STIFF_TIME_CONSTANT = 0.02
 """Fastest time constant [s] below which a dynamics model is stiff (its ``stiff`` attribute).
@@ -69,15 +78,30 @@ class VehicleDynamics(Protocol):
     command_size : int
         Length of the command ``u`` the guidance gives.
 
+    stiff : bool
+        Whether the replay integrates the model as a stiff ODE (module notes).
+    lead : float
+        The model's effective delay [s], what a law that anticipates the vehicle leads by
+        (0 for a model that flies its command at once).
+    lateral_acceleration_max : float
+        The largest lateral acceleration the model can fly [m/s^2] (inf: no limit of its
+        own beyond the vehicle's ``a_max``).
+    horizontal_turns_only : bool
+        Whether the model turns only in the horizontal plane (a bank-to-turn aircraft).
+
     Notes
     -----
-    Optional: ``stiff`` (bool), whether the replay integrates the model as a stiff ODE (module
-    notes); a model without it is not stiff.
+    The last four members and :meth:`acceleration` have defaults in :class:`DynamicsBase`,
+    which a model subclasses; the replay reads every member by name, never by probing.
     """
 
     name: str
     state_size: int
     command_size: int
+    stiff: bool
+    lead: float
+    lateral_acceleration_max: float
+    horizontal_turns_only: bool
 
     def rhs(self, state: ca.SX, command: ca.SX) -> ca.SX:
         """``x_dot = f(x, u)`` as a CasADi expression of the state and the command."""
@@ -88,9 +112,46 @@ class VehicleDynamics(Protocol):
     def velocity(self, states) -> np.ndarray:
         """NED velocity of states given as columns, shape ``(3,)`` or ``(3, N)``."""
 
+    def acceleration(self, states) -> np.ndarray | None:
+        """The NED acceleration the model flies at states given as columns ``(3, N)``, or
+        None for a model that flies the commanded acceleration exactly."""
+
+
+class DynamicsBase:
+    """The defaults of :class:`VehicleDynamics`'s optional members: a model that flies its
+    command exactly, at once, in any plane, and is not stiff.
+
+    Attributes
+    ----------
+    stiff : bool
+        False: the replay integrates the model with Adams's method.
+    lead : float
+        0.0 [s]: nothing to anticipate.
+    lateral_acceleration_max : float
+        inf [m/s^2]: no limit of the model's own.
+    horizontal_turns_only : bool
+        False: turns in any plane.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.vehicles import DynamicsBase, PointMass
+    >>> isinstance(PointMass(), DynamicsBase), PointMass().acceleration(None) is None
+    (True, True)
+    """
+
+    stiff: ClassVar[bool] = False
+    lead: ClassVar[float] = 0.0
+    lateral_acceleration_max: ClassVar[float] = math.inf
+    horizontal_turns_only: ClassVar[bool] = False
+
+    def acceleration(self, states) -> np.ndarray | None:
+        """None: the model flies the commanded acceleration exactly (the replay measures
+        the turn from the law's command)."""
+        return None
+
 
 @dataclass(frozen=True)
-class PointMass:
+class PointMass(DynamicsBase):
     """The ideal 3-DOF point mass in NED (Eqs. 3.1-3.3): the acceleration is what is commanded.
 
     State ``[north, east, down, v_north, v_east, v_down]``; command the NED acceleration
@@ -139,7 +200,7 @@ class PointMass:
 
 
 @dataclass(frozen=True)
-class AnglePointMass:
+class AnglePointMass(DynamicsBase):
     """The point mass in the angle state of the thesis's 3D form (Eqs. 5.4-5.5).
 
     State ``[north, east, down, phi, mu, V]`` (elevation and heading [rad], speed [m/s]);

@@ -25,7 +25,7 @@ from ccm_opt._casadi import symbolic
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.models.kinematics import velocity_ned
 from ccm_opt.sim import replay
-from ccm_opt.sim.guidance import plane_frame
+from ccm_opt.sim.guidance import GuidanceBase, plane_frame
 from ccm_opt.sim.guidance.base import TANGENT_TOL, Region, RegionLaw
 from ccm_opt.sim.replay import MAX_SAMPLES, simulate
 from ccm_opt.sim.trajectory import STATUSES
@@ -164,7 +164,7 @@ def two_signals(x, q):
     return d - q[3], d + q[3]
 
 
-class _TinyRegionLaw:
+class _TinyRegionLaw(GuidanceBase):
     """Cruise until 75 m from the obstacle, then a region predicted to last 1e-17 s whose
     signal never crosses: without a minimum step the replay stops advancing time there."""
 
@@ -227,7 +227,7 @@ def test_a_region_predicted_shorter_than_rounding_still_advances_time():
 
 
 def test_the_call_budget_ends_a_replay_with_a_status(monkeypatch):
-    monkeypatch.setattr(replay, "CALL_BUDGET", 3)
+    monkeypatch.setattr(replay.flight, "CALL_BUDGET", 3)
     traj = simulate(thesis.scenario(1))
     assert traj.status == "Guidance_Stalled" and "integrator calls" in traj.detail
     assert traj.integrator_calls == 3 + 2  # the budget: 3 + two per full grid of 1792 steps

@@ -15,9 +15,9 @@ import pytest
 import ccm_opt
 from ccm_opt import InvalidParameterError, Obstacle, Static, Vehicle, thesis
 from ccm_opt._casadi import symbolic
-from ccm_opt.sim.guidance.base import Region, RegionLaw
+from ccm_opt.sim.guidance.base import GuidanceBase, Region, RegionLaw
 from ccm_opt.sim.replay import default_t_final
-from ccm_opt.sim.vehicles import PointMass
+from ccm_opt.sim.vehicles import DynamicsBase, PointMass
 
 V = 30 * math.sqrt(2)  # Table 1: velocity [30 30 0] m/s
 T_DET = (150 * math.sqrt(2) - 75.0) / V  # obstacle on the path 150 sqrt(2) m ahead, dd 75 m
@@ -37,7 +37,7 @@ def never_signal(x, q):
     return ca.norm_2(x[0:3] - q[0:3]) + q[3]
 
 
-class MinimalLaw:
+class MinimalLaw(GuidanceBase):
     """A guidance law with one region that never ends: a constant turn-rate vector forever.
 
     ``signal=None`` names no switching signal; ``signal="never"`` names one that cannot cross,
@@ -147,7 +147,7 @@ def test_guidance_seam_refuses_what_is_not_a_law():
 
 # --------------------------------------------------------------------------- vehicle dynamics
 @dataclass(frozen=True)
-class GainPointMass:
+class GainPointMass(DynamicsBase):
     """A point mass that gets ``k`` times the commanded acceleration: ``[v, k a]``."""
 
     k: float = 1.0
@@ -395,3 +395,18 @@ def test_a_law_with_a_clock_reads_the_time():
     np.testing.assert_allclose(
         traj.position[-1, :2] - scenario.start[:2], [north, east], atol=1e-6
     )
+
+
+def test_guidance_seam_a_law_missing_a_member_of_the_contract_is_refused_by_name():
+    """The Protocol is the whole contract: a law with the required members but not the
+    optional ones (no :class:`GuidanceBase`) is refused before any work, not probed and
+    defaulted; with the base's defaults the same law flies."""
+    own = {k: v for k, v in MinimalLaw.__dict__.items() if not k.startswith("__")}
+    bare = type("Bare", (), {**own, "__init__": MinimalLaw.__init__})
+    scenario = thesis.scenario(1)
+    with pytest.raises(InvalidParameterError, match=r"guidance=.*Guidance protocol"):
+        ccm_opt.simulate(scenario, t_final=1.0, guidance=bare(scenario))
+    based = type("Based", (bare, GuidanceBase), {})
+    flown = ccm_opt.simulate(scenario, t_final=1.0, guidance=based(scenario))
+    reference = ccm_opt.simulate(scenario, t_final=1.0, guidance=MinimalLaw(scenario))
+    assert np.array_equal(flown.position, reference.position)

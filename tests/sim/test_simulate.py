@@ -10,7 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ccm_opt import Obstacle, Scenario, Sensor, Vehicle
+from ccm_opt import Obstacle, ReplaySettings, Scenario, Sensor, Vehicle
 from ccm_opt.cli.simulate import add_simulate_command
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.models.geometry import G0, energy_integral, maneuver, sharp_maneuver
@@ -417,3 +417,38 @@ def test_a_guidance_loop_slower_than_any_grid_is_refused_by_name(rate):
     with pytest.raises(InvalidParameterError, match="period") as err:
         simulate(thesis_scenario(1), guidance_rate=rate)
     assert err.value.parameter == "guidance_rate" and err.value.value == rate
+
+
+def test_settings_whole_fly_as_the_same_knobs_field_by_field():
+    """``simulate(s, settings=ReplaySettings(...))`` is ``simulate(s, dt=..., reltol=...)``:
+    the same integrator calls, so the same samples to the bit."""
+    s = thesis_scenario(2)
+    by_field = simulate(s, dt=0.02, event_tol=1e-11, reltol=1e-11)
+    whole = simulate(s, settings=ReplaySettings(dt=0.02, event_tol=1e-11, reltol=1e-11))
+    assert np.array_equal(whole.t, by_field.t)
+    assert np.array_equal(whole.position, by_field.position)
+    assert whole.integrator_options == by_field.integrator_options
+
+
+@pytest.mark.parametrize(
+    ("keywords", "message"),
+    [
+        (dict(dt=0.02), r"settings=.*holds the knobs given beside it too: \['dt'\]"),
+        (dict(reltol=1e-9), r"settings=.*\['reltol'\]"),
+        (dict(settings="fine"), r"settings='fine': must be a ReplaySettings"),
+    ],
+)
+def test_settings_beside_their_own_knobs_are_refused(keywords, message):
+    keywords = {"settings": ReplaySettings(), **keywords}
+    with pytest.raises(InvalidParameterError, match=message):
+        simulate(thesis_scenario(1), **keywords)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("dt", 0.0), ("event_tol", -1.0), ("max_samples", 2.5), ("method", "x")]
+)
+def test_settings_are_checked_when_made(field, value):
+    with pytest.raises(InvalidParameterError, match=field):
+        ReplaySettings(**{field: value})
+    with pytest.raises(TypeError, match="bogus"):
+        ReplaySettings(bogus=1)

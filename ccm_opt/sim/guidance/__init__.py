@@ -1,8 +1,9 @@
 """Guidance laws: one declared interface (:class:`Guidance`), several laws.
 
-- :mod:`~ccm_opt.sim.guidance.base`: the :class:`Guidance` protocol and what every law
-  shares (:class:`Event`, :class:`RegionLaw`, :class:`ManeuverPlan`, :class:`Region`, the
-  transition rules of Sec. 5.1, :data:`TRANSITIONS`).
+- :mod:`~ccm_opt.sim.guidance.base`: the :class:`Guidance` protocol, the whole contract the replay
+  reads, its defaults in :class:`GuidanceBase`, and what every law shares (:class:`Event`,
+  :class:`RegionLaw`, :class:`ManeuverPlan`, :class:`Region`, the transition rules of Sec. 5.1,
+  :data:`TRANSITIONS`).
 - :mod:`~ccm_opt.sim.guidance.planar`: :class:`ReactiveGuidance`, the CCM of Ch. 4 in a
   plane, which is also the geometric form of the 3D maneuver (an avoidance plane).
 - :mod:`~ccm_opt.sim.guidance.thesis_form`: :class:`ThesisGuidance`, the thesis's 3D
@@ -18,7 +19,7 @@
 - :mod:`~ccm_opt.sim.guidance.signals`: the planar law's switching signals.
 """
 
-from .base import TRANSITIONS, Event, Guidance, ManeuverPlan, Region, RegionLaw
+from .base import TRANSITIONS, Event, Guidance, GuidanceBase, ManeuverPlan, Region, RegionLaw
 from .clutter_law import ClutterGuidance, ClutterManeuver, ObstacleEncounter
 from .cone_law import ConeGuidance
 from .intruder import IntruderGuidance, plan_intruder
@@ -33,6 +34,7 @@ __all__ = [
     "ConeGuidance",
     "Event",
     "Guidance",
+    "GuidanceBase",
     "IntruderGuidance",
     "ManeuverPlan",
     "ObstacleEncounter",

@@ -4,26 +4,27 @@ A guidance law is a state machine over regions (:class:`Region`): in each region
 the vehicle (a CasADi expression of the state and the region's parameters) and names the
 signal (a CasADi state function) whose zero crossing ends the region; at the crossing the
 simulator calls :meth:`Guidance.switch` with the time and the state there, and the law moves
-on. :func:`ccm_opt.sim.replay` drives any :class:`Guidance` this way, without knowing which law
-it has.
+on. :func:`ccm_opt.sim.replay.simulate` drives any :class:`Guidance` this way, without knowing
+which law it has.
 
 Adding a law
 ------------
-Implement the attributes and methods of :class:`Guidance`: ``dynamics`` (the
-:class:`~ccm_opt.sim.vehicles.VehicleDynamics` commanded), ``command`` and ``signals`` (two
-:class:`~ccm_opt.SymbolicFunction` of ``(state, parameters)``, the second with one named
-output per switching signal), ``region``, ``plan``, and ``initial_state``, ``law``,
+Subclass :class:`GuidanceBase` and write the required members of :class:`Guidance`:
+``dynamics`` (the :class:`~ccm_opt.sim.vehicles.VehicleDynamics` commanded), ``command`` and
+``signals`` (two :class:`~ccm_opt.SymbolicFunction` of ``(state, parameters)``, the second with
+one named output per switching signal), ``region``, ``plan``, and ``initial_state``, ``law``,
 ``command_parameters``, ``signal_parameters``, ``detects``, ``switch``, ``flown``, ``status``
-and ``review``. Pass the law to ``simulate(scenario, guidance=...)``. The tests fly a minimal
-law that never turns.
+and ``review``. :class:`GuidanceBase` gives the rest of the contract its defaults; override
+the ones the law needs. Pass the law to ``simulate(scenario, guidance=...)``. The tests fly a
+minimal law that never turns, and refuse one that lacks a member of the contract.
 
-A law that reads the time (to follow a moving obstacle, say) sets a class attribute
-``clock = True``: the replay then integrates the time as one more state, appended to the
-vehicle's, so that ``command`` and ``signals`` take a state of ``dynamics.state_size + 1``
-entries whose last is the time [s] (absolute, from the start of the replay), and so do the
-samples given to ``flown`` (to recompute a command that depends on the time); what else the
-law is given or returns (``initial_state``, ``detects``, asked at t = 0, and ``switch``, given
-the time) is the vehicle's state alone. The tests fly a minimal law with a clock.
+A law that reads the time (to follow a moving obstacle, say) sets ``clock = True``: the
+replay then integrates the time as one more state, appended to the vehicle's, so that
+``command`` and ``signals`` take a state of ``dynamics.state_size + 1`` entries whose last is
+the time [s] (absolute, from the start of the replay), and so do the samples given to
+``flown`` (to recompute a command that depends on the time); what else the law is given or
+returns (``initial_state``, ``detects``, asked at t = 0, and ``switch``, given the time) is
+the vehicle's state alone. The tests fly a minimal law with a clock.
 
 A law that leaves every detection to the sensor (several obstacles, seen at any time) sets
 ``watches = True`` and implements ``watched()`` (the indices into ``scenario.obstacles`` it
@@ -34,7 +35,10 @@ closing; a :class:`~ccm_opt.sim.sensors.Sensor` at its updates), ends the region
 detection and calls ``sense``; the law's own signals still end regions through ``switch``. Such
 a law may also keep ``maneuvers`` and give ``encounters()``, which the replay records on the
 :class:`~ccm_opt.sim.trajectory.Trajectory`
-(:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance` is the one).
+(:class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance` is the one). A law whose
+obstacle's prediction can change stops the flight at ``next_revision(time, t_end)`` and
+re-plans in ``revise(time, state)``; one that needs a longer flight than the scenario's default
+says so in ``horizon()``.
 
 Transition rules (Sec. 5.1)
 ---------------------------
@@ -67,6 +71,7 @@ __all__ = [
     "TRANSITIONS",
     "Event",
     "Guidance",
+    "GuidanceBase",
     "ManeuverPlan",
     "Region",
     "RegionLaw",
@@ -258,7 +263,11 @@ class ManeuverPlan:
 
 @runtime_checkable
 class Guidance(Protocol):
-    """A guidance law as the simulator drives it: commands, switching signals, switches.
+    """A guidance law as the replay drives it: the whole contract, every member declared.
+
+    The replay (:func:`~ccm_opt.sim.replay.simulate`) reads these members and nothing else;
+    it never asks which law it holds. The members from ``clock`` on have defaults in
+    :class:`GuidanceBase`, which the laws subclass.
 
     Attributes
     ----------
@@ -274,6 +283,19 @@ class Guidance(Protocol):
         The current region.
     plan : ManeuverPlan or None
         The maneuver decided at detection (None before).
+    clock : bool
+        Whether ``command`` and ``signals`` read the time: the replay then integrates it as
+        a last state (module notes).
+    watches : bool
+        Whether the law leaves every detection to the sensor, in every region (several
+        obstacles): the replay asks the sensor about :meth:`watched` and calls :meth:`sense`.
+    transition : str
+        How region 3 ends, one of :data:`TRANSITIONS` (recorded on the trajectory).
+    lead : float
+        The time by which the law anticipates its vehicle [s] (0: none).
+    maneuvers : tuple
+        The maneuvers the law decided, recorded on the trajectory (``()`` for a law that
+        flies one plan, :attr:`plan`).
     """
 
     dynamics: VehicleDynamics
@@ -281,6 +303,11 @@ class Guidance(Protocol):
     signals: SymbolicFunction
     region: int
     plan: ManeuverPlan | None
+    clock: bool
+    watches: bool
+    transition: str
+    lead: float
+    maneuvers: tuple
 
     def initial_state(self) -> np.ndarray:
         """The vehicle's state at ``t = 0``."""
@@ -312,9 +339,103 @@ class Guidance(Protocol):
     def review(self, trajectory) -> list[tuple[str, str]]:
         """What the flown trajectory shows that the law did not mean: ``(code, detail)``.
 
-        The replay itself judges the clearance, the collision and the rejoin from the
+        The trajectory itself judges the clearance, the collision and the rejoin from the
         samples; a law adds what only it knows (empty when nothing).
         """
+
+    def use_sensor(self, sensor) -> None:
+        """Told once, before the flight, which sensor detects for the law."""
+
+    def watched(self) -> list[int]:
+        """The indices into ``scenario.obstacles`` the law still waits to detect."""
+
+    def sense(self, time: float, state, seen) -> tuple[Event, np.ndarray]:
+        """The sensor detected the obstacles ``seen`` at ``(time, state)``: the event and the
+        state after it."""
+
+    def encounters(self) -> tuple:
+        """What the law knows of each obstacle after the flight (recorded on the trajectory)."""
+
+    def next_revision(self, time: float, t_end: float) -> float:
+        """The next time after ``time``, at most ``t_end``, the law looks at its obstacles
+        again (:meth:`revise`)."""
+
+    def revise(self, time: float, state) -> tuple[Event, np.ndarray] | None:
+        """Look at the obstacles again at ``(time, state)``: a re-plan's event and state, or
+        None when nothing changes."""
+
+    def horizon(self) -> float:
+        """How long the law needs to fly its maneuver [s] (the replay flies at least that
+        long when ``t_final`` is not given; 0 when the scenario's default suffices)."""
+
+
+class GuidanceBase:
+    """The defaults of :class:`Guidance`'s optional members, shared by every law.
+
+    A law that subclasses it writes the required members (``dynamics``, ``command``,
+    ``signals``, ``region``, ``plan``, :meth:`~Guidance.initial_state`,
+    :meth:`~Guidance.law`, :meth:`~Guidance.command_parameters`,
+    :meth:`~Guidance.signal_parameters`, :meth:`~Guidance.detects`,
+    :meth:`~Guidance.switch`, :meth:`~Guidance.flown`, :meth:`~Guidance.status`,
+    :meth:`~Guidance.review`) and overrides the defaults that differ: a law without a clock,
+    that detects its one obstacle by its own signal in cruise (the perfect sensor's test,
+    or a sensor's in the replay), records no maneuvers of its own, never looks again and
+    needs no longer than the scenario's default flight.
+
+    Attributes
+    ----------
+    clock : bool
+        False.
+    watches : bool
+        False.
+    transition : str
+        ``"heading"``.
+    lead : float
+        0.0.
+    maneuvers : tuple
+        ``()``.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance import GuidanceBase, ReactiveGuidance
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> law = ReactiveGuidance(scenario(1))
+    >>> isinstance(law, GuidanceBase), law.watches, law.next_revision(0.0, 20.0)
+    (True, False, 20.0)
+    """
+
+    clock: bool = False
+    watches: bool = False
+    transition: str = "heading"
+    lead: float = 0.0
+    maneuvers: tuple = ()
+
+    def use_sensor(self, sensor) -> None:
+        """Nothing: the law plans alike whichever sensor detects."""
+
+    def watched(self) -> list[int]:
+        """``[]``: a law that does not watch leaves nothing to the sensor beyond cruise."""
+        return []
+
+    def sense(self, time: float, state, seen) -> tuple[Event, np.ndarray]:
+        """A detection by the sensor is the law's own detection: :meth:`~Guidance.switch`."""
+        return self.switch(time, state)
+
+    def encounters(self) -> tuple:
+        """``()``: the trajectory measures the one obstacle itself."""
+        return ()
+
+    def next_revision(self, time: float, t_end: float) -> float:
+        """``t_end``: the law never looks again."""
+        return t_end
+
+    def revise(self, time: float, state) -> tuple[Event, np.ndarray] | None:
+        """None: nothing changes."""
+        return None
+
+    def horizon(self) -> float:
+        """0.0: the scenario's default flight suffices."""
+        return 0.0
 
 
 TANGENT_TOL = 1e-7

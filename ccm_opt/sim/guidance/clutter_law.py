@@ -57,13 +57,7 @@ from ...models.geometry import maneuver as three_arc_maneuver
 from ...optimize.radius import optimize_radius
 from ..obstacles import ConstantVelocity, Obstacle, is_moving, next_prediction_change
 from ..sensors import PerfectSensor
-from .base import (
-    TANGENT_TOL,
-    TRANSITIONS,
-    Event,
-    Region,
-    RegionLaw,
-)
+from .base import TANGENT_TOL, TRANSITIONS, Event, GuidanceBase, Region, RegionLaw
 from .intruder import (
     IntruderGuidance,
     _motion_parameters,
@@ -194,7 +188,7 @@ class _SidedGuidance(ReactiveGuidance):
                           self.scenario.r_sphere, turn=self.turn)  # fmt: skip
 
 
-class ClutterGuidance:
+class ClutterGuidance(GuidanceBase):
     """The CCM law over a field of obstacles, as the sensor reports them (Sec. 7.1).
 
     Parameters
@@ -373,7 +367,7 @@ class ClutterGuidance:
         base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
         if self._mode == "avoid":
             q = np.asarray(self._sub.signal_parameters(base), dtype=float)
-            if not getattr(self._sub, "clock", False):  # the static layout, 11 entries
+            if not self._sub.clock:  # the static layout, 11 entries
                 q = np.concatenate([q[0:3], np.zeros(3), q[3:11]])
         elif self._params:
             q = self._params[0].copy()

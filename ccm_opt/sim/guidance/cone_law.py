@@ -55,6 +55,7 @@ from ..vehicles import PointMass
 from .base import (
     TANGENT_TOL,
     Event,
+    GuidanceBase,
     ManeuverPlan,
     Region,
     RegionLaw,
@@ -481,7 +482,7 @@ def reachable_track(
     return result(*best)
 
 
-class ConeGuidance:
+class ConeGuidance(GuidanceBase):
     """The collision-cone guidance law against a constant-velocity (or static) obstacle.
 
     Parameters

@@ -77,6 +77,7 @@ from ..vehicles import VehicleDynamics
 from .base import (
     TRANSITIONS,
     Event,
+    GuidanceBase,
     ManeuverPlan,
     Region,
     RegionLaw,
@@ -404,7 +405,7 @@ def planar_signals(x, q):
     return guidance_signals.casadi(x[0:3], x[3:6], q[0:3], q[3], q[4:7], q[7:10], q[10])
 
 
-class ReactiveGuidance:
+class ReactiveGuidance(GuidanceBase):
     """The CCM guidance law as a state machine driven by the vehicle's state (Sec. 4.2).
 
     Parameters
@@ -483,7 +484,7 @@ class ReactiveGuidance:
         self.scenario = scenario
         self.maneuver = maneuver
         # the vehicle's effective delay, anticipated (0 for the ideal point mass)
-        self.lead = float(getattr(dynamics, "lead", 0.0)) if anticipate else 0.0
+        self.lead = float(dynamics.lead) if anticipate else 0.0
         self.transition = transition
         self.region = Region.CRUISE
         self.plan: ManeuverPlan | None = None
@@ -491,10 +492,21 @@ class ReactiveGuidance:
         self.tangent = plane_frame(scenario)[0]
         self._time = 0.0
         self._cruise_guess = detection_time(scenario)
-        # set by the replay when a sensor (not the law's own test) detects: a detection at
-        # or inside r_sphere is then refused a plan (Cannot_Avoid); the law's own late
+        # a sensor (not the law's own test) detects (:meth:`use_sensor`): a detection at or
+        # inside r_sphere is then refused a plan (Cannot_Avoid); the law's own late
         # detections (a slow guidance loop) fly today's plan
         self.sensed = False
+
+    def use_sensor(self, sensor) -> None:
+        """Told the sensor before the flight: a rated sensor, or a pop-up obstacle (which
+        only the sensor's test sees appear), detects for the law instead of its own signal.
+
+        Parameters
+        ----------
+        sensor : SensorModel
+            The replay's sensor.
+        """
+        self.sensed = not sensor.ideal or bool(self.scenario.obstacle.pop_up_time)
 
     def initial_state(self) -> np.ndarray:
         """The vehicle's state in the commanded flight at the start."""
@@ -650,7 +662,7 @@ class ReactiveGuidance:
         plan, found = self.plan, []
         if plan is None or not plan.needed or not plan.laws:
             return found
-        limit = getattr(self.dynamics, "lateral_acceleration_max", math.inf)
+        limit = self.dynamics.lateral_acceleration_max
         peak = float(np.max(plan.a_lat))
         if peak > limit * (1 + 1e-9):
             found.append(
@@ -658,7 +670,7 @@ class ReactiveGuidance:
                  f"{limit:.6g} m/s^2 the vehicle's model can fly ({type(self.dynamics).__name__})")
             )  # fmt: skip
         vertical = abs(float(plan.normal[2])) < 1.0 - 1e-9  # the turn's axis is not down
-        if getattr(self.dynamics, "horizontal_turns_only", False) and vertical:
+        if self.dynamics.horizontal_turns_only and vertical:
             found.append(
                 ("Cannot_Avoid", f"the vehicle's model ({type(self.dynamics).__name__}) turns "
                  f"only in the horizontal plane: a maneuver about the axis "

@@ -70,6 +70,7 @@ from ..vehicles import AnglePointMass
 from .base import (
     TRANSITIONS,
     Event,
+    GuidanceBase,
     ManeuverPlan,
     Region,
     RegionLaw,
@@ -209,7 +210,7 @@ def thesis_form_signals(x, q):
     return thesis_signals.casadi(x[0:3], vel, q[0:3], q[3], q[4:7], q[7:10], q[10:13], q[13])
 
 
-class ThesisGuidance:
+class ThesisGuidance(GuidanceBase):
     """The thesis's 3D guidance law (Ch. 5) as a state machine on ``[R, phi, mu, V]``.
 
     Parameters
