@@ -39,9 +39,11 @@ __all__ = [
     "AVOIDANCE",
     "ZERO_ANGLE_TOL",
     "avoidance_direction",
+    "away_angle",
     "flight_angles",
     "flight_frame",
     "parse_avoidance",
+    "plane_angle",
     "thesis_rates",
     "thesis_rhs",
     "thesis_turn_direction",
@@ -393,6 +395,65 @@ def avoidance_direction(velocity, avoidance, start=None, center=None) -> np.ndar
             "avoidance", spec, "is parallel to the velocity: no avoidance direction"
         )
     return perp / size
+
+
+def plane_angle(direction, right, up) -> float:
+    """The angle about the velocity that names an avoidance direction (see the module notes).
+
+    Parameters
+    ----------
+    direction : array_like (3,)
+        Avoidance direction ``n``, perpendicular to the velocity.
+    right, up : array_like (3,)
+        The right and up sides of the flight frame (:func:`flight_frame`).
+
+    Returns
+    -------
+    float
+        ``theta = atan2(n . right, n . up)`` [rad], in ``[-pi, pi]``: the inverse of
+        ``n = cos(theta) up + sin(theta) right`` (:func:`avoidance_direction` of an angle) for
+        a unit ``n``; 0 turns up, ``pi/2`` right.
+
+    Examples
+    --------
+    >>> import math
+    >>> from ccm_opt.models.frames import flight_frame, plane_angle
+    >>> _, right, up = flight_frame([30.0, 0.0, 0.0])
+    >>> round(math.degrees(plane_angle([0.0, 1.0, 0.0], right, up)), 12)
+    90.0
+    """
+    n = np.asarray(direction, dtype=float)
+    return math.atan2(float(n @ right), float(n @ up))
+
+
+def away_angle(offset, right, up) -> float:
+    """The angle about the velocity of the ``"away"`` plane: away from the obstacle's offset.
+
+    Parameters
+    ----------
+    offset : array_like (3,)
+        The obstacle center's offset ``q`` from the commanded line (its part perpendicular to
+        the velocity) [m], nonzero.
+    right, up : array_like (3,)
+        The right and up sides of the flight frame (:func:`flight_frame`).
+
+    Returns
+    -------
+    float
+        ``atan2(-q . right, -q . up)`` [rad]: the :func:`plane_angle` of ``-q``, the
+        direction :func:`avoidance_direction` names ``"away"`` for an obstacle off the path.
+        The middle of the half circle of planes that turn away from the obstacle.
+
+    Examples
+    --------
+    >>> import math
+    >>> from ccm_opt.models.frames import away_angle, flight_frame
+    >>> _, right, up = flight_frame([30.0, 0.0, 0.0])
+    >>> round(math.degrees(away_angle([0.0, -5.0, 0.0], right, up)), 12)  # obstacle on the left
+    90.0
+    """
+    q = np.asarray(offset, dtype=float)
+    return math.atan2(-float(q @ right), -float(q @ up))
 
 
 __test__ = doctests(globals())

@@ -29,6 +29,7 @@ __all__ = [
     "G0",
     "arc_centers",
     "collision_cone",
+    "effective_detection_distance",
     "energy_integral",
     "intersection_distance",
     "lateral_acceleration",
@@ -447,7 +448,33 @@ def collision_cone(pos, vel, obstacle, rs):
     return ca.asin(ca.fmin(1, rs / dist)), bearing, miss, along / speed
 
 
-def _along(dd, h):
+@symbolic(["detection_distance", "miss_distance"], ["distance"])
+def effective_detection_distance(dd, h):
+    """Distance along the path from the detection point to the obstacle's closest approach.
+
+    Parameters
+    ----------
+    detection_distance : float or array_like
+        Distance dd from the vehicle to the obstacle center [m].
+    miss_distance : float or array_like
+        Distance from the center to the straight line of flight (the ``offset`` of the
+        three arcs) [m].
+
+    Returns
+    -------
+    float or ndarray
+        ``d = sqrt(dd**2 - miss**2)`` [m] (Fig. 10: ``d**2 + offset**2 = dd**2``, the
+        off-path form of Eq. 4.8); ``d = dd`` on the path (the thesis). NaN for
+        ``miss > dd`` (no such point: the center is not that far), as CasADi's ``sqrt``
+        gives; callers test ``miss < dd`` first. Divided by the speed, it is the time from
+        detection to the closest approach.
+
+    Examples
+    --------
+    >>> from ccm_opt.models.geometry import effective_detection_distance
+    >>> effective_detection_distance(150.0, 90.0)
+    120.0
+    """
     return ca.sqrt(dd**2 - h**2)
 
 
@@ -485,7 +512,7 @@ def arc_centers(dd, rs, h):
     ([0.0, 31.25], [75.0, 0.0], [150.0, 31.25])
     """
     rr = r2.casadi(dd, rs, h)
-    d = _along(dd, h)
+    d = effective_detection_distance.casadi(dd, h)
     return ca.vertcat(0, rr), ca.vertcat(d, -h), ca.vertcat(2 * d, rr)
 
 
@@ -536,7 +563,7 @@ def three_arc_point(s, dd, rs, h):
     """
     rr = r2.casadi(dd, rs, h)
     chi1, _ = tangent_angles.casadi(rr, rs, h)
-    d = _along(dd, h)
+    d = effective_detection_distance.casadi(dd, h)
     l1, l2 = rr * chi1, 2 * rs * chi1
     c1, c2, c3 = ca.vertcat(0, rr), ca.vertcat(d, -h), ca.vertcat(2 * d, rr)
     th1 = s / rr
@@ -609,7 +636,7 @@ def sharp_maneuver(v, dd, rs, h):
     >>> round(float(np.degrees(m[0])), 6), round(m[2], 6)
     (30.0, 43.30127)
     """
-    d = _along(dd, h)
+    d = effective_detection_distance.casadi(dd, h)
     alpha = sharp_turn_angle.casadi(rs, dd) - ca.atan2(h, d)
     lt = ca.sqrt(dd**2 - rs**2)
     length = ca.vertcat(lt, 2 * alpha * rs, lt)
@@ -650,7 +677,7 @@ def sharp_turn_point(s, dd, rs, h):
     >>> [round(float(p), 9) + 0.0 for p in pos], region
     ([201.0, 0.0], 4.0)
     """
-    d = _along(dd, h)
+    d = effective_detection_distance.casadi(dd, h)
     alpha = sharp_turn_angle.casadi(rs, dd) - ca.atan2(h, d)
     lt = ca.sqrt(dd**2 - rs**2)
     l2 = 2 * alpha * rs

@@ -19,6 +19,7 @@ import casadi as ca
 from .._casadi import doctests, symbolic
 
 __all__ = [
+    "angle_between",
     "angle_state_rhs",
     "body_to_ned",
     "heading_elevation",
@@ -29,6 +30,7 @@ __all__ = [
     "rotation_elevation",
     "rotation_heading",
     "turn_acceleration",
+    "turn_rate_vector",
     "velocity_ned",
 ]
 
@@ -199,6 +201,39 @@ def point_mass_rhs(pos, vel, acc):
     return ca.vertcat(vel, acc)
 
 
+@symbolic([("first", 3), ("second", 3)], ["angle"])
+def angle_between(a, b):
+    """Angle between two vectors, from its sine and cosine.
+
+    Parameters
+    ----------
+    first, second : array_like, shape (..., 3)
+        The two vectors (any lengths; a velocity and a direction, say).
+
+    Returns
+    -------
+    float or ndarray
+        ``atan2(|a x b|, a . b)`` [rad], in ``[0, pi]``: 0 for parallel vectors, pi for
+        opposite ones, and 0 when either is zero.
+
+    Notes
+    -----
+    ``|a x b| = |a| |b| sin(angle)`` and ``a . b = |a| |b| cos(angle)``: the atan2 of the two
+    keeps full precision at every angle, where ``acos`` of the cosine cannot resolve an angle
+    below about 1.5e-8 rad (nor one near pi). It measures a heading error against the
+    commanded direction (Sec. 5.1's settling, the metrics) and the bearing of the line of
+    sight (Eq. 4.16's geometry, the sensor's field of view).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.models.kinematics import angle_between
+    >>> round(float(np.degrees(angle_between([30.0, 0.0, 0.0], [100.0, 100.0, 0.0]))), 12)
+    45.0
+    """
+    return ca.atan2(ca.norm_2(ca.cross(a, b)), ca.dot(a, b))
+
+
 @symbolic([("position", 3), ("velocity", 3), ("obstacle_center", 3)], ["range_rate"])
 def range_rate(pos, vel, obstacle):
     """Rate of change of the distance to the obstacle center: the closing test of Eq. 4.16.
@@ -252,6 +287,37 @@ def turn_acceleration(vel, omega):
     array([ 0., 18.,  0.])
     """
     return ca.cross(omega, vel)
+
+
+@symbolic([("velocity", 3), ("acceleration", 3), "speed_squared"], [("turn_rate", (3, 1))])
+def turn_rate_vector(vel, acc, v2):
+    """Turn-rate vector of an acceleration: the inverse of :data:`turn_acceleration` (Eq. 3.6).
+
+    Parameters
+    ----------
+    velocity : array_like, shape (..., 3)
+        NED velocity v [m/s].
+    acceleration : array_like, shape (..., 3)
+        NED acceleration a [m/s^2].
+    speed_squared : float or array_like
+        ``V**2`` [m^2/s^2]: ``|v|**2``, or the square of the commanded speed the path is
+        flown at.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        ``omega = v x a / V**2`` [rad/s]. For ``a`` perpendicular to ``v`` and
+        ``V = |v|``, ``omega x v = a``: the velocity turns about ``omega`` at
+        ``|omega| = |a| / V = V / rho`` (Eqs. 3.6, 4.7); a part of ``a`` along ``v`` (a
+        speed change) gives no turn.
+
+    Examples
+    --------
+    >>> from ccm_opt.models.kinematics import turn_rate_vector
+    >>> turn_rate_vector([30.0, 0.0, 0.0], [0.0, 18.0, 0.0], 900.0)
+    array([0. , 0. , 0.6])
+    """
+    return ca.cross(vel, acc) / v2
 
 
 @symbolic([("vector", 3), ("axis", 3), "angle"], [("rotated", (3, 1))])
