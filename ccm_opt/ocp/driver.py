@@ -42,11 +42,11 @@ import numpy as np
 import pandas as pd
 from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
-from .._casadi import nlp_options
+from .._casadi import nlp_options, scalar_call
 from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
-from ..models.kinematics import path_curvature
+from ..models.kinematics import angle_between, path_curvature, turn_rate_vector
 from ..optimize.radius import optimize_radius
 from ..optimize.results import IPOPT_STATUSES
 from ..sim.guidance import plane_frame
@@ -667,7 +667,7 @@ def _assemble(sol, scenario, frame, origin, speed, t_det, a_max, t_loc, cruise, 
     pos = origin + (np.vstack([xs, ys, pad])).T @ frame
     vel = speed * t_hat.T @ frame
     acc = speed**2 * curv.T @ frame
-    omega = np.cross(vel, acc) / speed**2
+    omega = turn_rate_vector(vel, acc, speed**2)
     # regions 1-3: where the acceleration towards the avoidance side changes sign, the
     # optimal path's analogue of the CCM's three arcs
     region = np.full(xs.size, 2)
@@ -1012,7 +1012,7 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     target = origin + length * frame[0]
     v_end = flown[-1, 3:6]
     rejoin = float(np.linalg.norm(flown[-1, 0:3] - target))
-    heading = float(math.atan2(np.linalg.norm(np.cross(v_end, frame[0])), v_end @ frame[0]))
+    heading = scalar_call(angle_between, v_end, frame[0])["angle"]
     state_error = float(np.max(np.linalg.norm(nodes[:, 0:3] - sol["states"][:, 0:3], axis=1)))
     tol = VERIFY_RTOL * length
     checks = [

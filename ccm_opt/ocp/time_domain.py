@@ -110,6 +110,7 @@ import numpy as np
 import pandas as pd
 
 from .._casadi import interruptible, nlp_options
+from ..models.kinematics import turn_rate_vector
 from ..sim.trajectory import FlightPath
 from .transcription import (
     IPOPT_DEFAULTS,
@@ -597,7 +598,7 @@ def _vehicle_flight_path(model, scenario, ccm, frame, x0, t_det, command, times,
     t_rej = t_det + duration
     t = np.concatenate([ccm.t[before], t_det + t_loc, [t_rej], t_rej + t_after])
     velocity = both[:, 3:6]
-    turn = np.cross(velocity, acc) / np.sum(velocity**2, axis=1)[:, None]
+    turn = turn_rate_vector(velocity, acc, np.sum(velocity**2, axis=1))
     regions = np.concatenate([np.zeros(int(before.sum()), int), region,
                               np.full(after.shape[0] + 1, 4)])  # fmt: skip
     events = region_events(t, regions)

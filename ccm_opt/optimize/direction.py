@@ -188,7 +188,7 @@ def _problem(measure: str):
     out_of_plane = ca.dot(q, ca.cross(t, n))
     h = -ca.dot(q, n)
     r_eff = ca.sqrt(rs**2 - out_of_plane**2)
-    dd_eff = ca.sqrt(dd**2 - out_of_plane**2)
+    dd_eff = geometry.effective_detection_distance.casadi(dd, out_of_plane)
     if measure == "lateral_energy":
         f = geometry.energy_integral.casadi(v, dd_eff, r_eff, h)
     elif measure == "duration":

@@ -26,7 +26,7 @@ import pandas as pd
 
 from .._validation import check_output_path, whole_number
 from ..errors import InvalidParameterError
-from ..models.frames import flight_frame
+from ..models.frames import away_angle, flight_frame, plane_angle
 from ..models.geometry import G0
 from ..sim.guidance.planar import ReactiveGuidance
 from ..sim.keeping import flown_min_distance, keep_sphere
@@ -571,8 +571,7 @@ def _flown_angle(traj, right, up, commanded) -> float:
     n = None if plan is None else getattr(plan, "avoid_direction", None)
     if n is None:
         return math.nan if isinstance(commanded, str) else float(commanded)
-    n = np.asarray(n, dtype=float)
-    return math.atan2(float(n @ right), float(n @ up))
+    return plane_angle(n, right, up)
 
 
 def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path=None,
@@ -677,7 +676,7 @@ def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path
     q = rel - (rel @ t) * t
     _, right, up = flight_frame(s.velocity)
     if float(np.linalg.norm(q)) > _ON_PATH * float(np.linalg.norm(rel)):
-        middle = math.atan2(-float(q @ right), -float(q @ up))
+        middle = away_angle(q, right, up)
         thetas = middle - math.pi / 2 + math.pi * (np.arange(angles) + 0.5) / angles
     else:
         middle = 0.0

@@ -67,6 +67,7 @@ import numpy as np
 from .._validation import real_number, vector3
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
+from ..models.kinematics import turn_rate_vector
 from .vehicles import STIFF_TIME_CONSTANT
 
 __all__ = ["CoordinatedTurn", "FirstOrderLag", "GravityPointMass", "JerkLimited", "SecondOrderLag"]
@@ -79,7 +80,7 @@ def _perpendicular(u, v):
 
 def _frame_rate(v, v_dot):
     """The rotation rate of the velocity's direction, ``v x v_dot / |v|**2`` [rad/s]."""
-    return ca.cross(v, v_dot) / ca.dot(v, v)
+    return turn_rate_vector.casadi(v, v_dot, ca.dot(v, v))
 
 
 def _steady(position, velocity, size: int) -> np.ndarray:

@@ -35,6 +35,7 @@ import numpy as np
 from .._casadi import check_integrator, interruptible
 from .._validation import check_choice, implements, real_number, whole_number
 from ..errors import InvalidParameterError
+from ..models.kinematics import turn_rate_vector
 from .guidance.base import (
     TANGENT_TOL,
     TRANSITIONS,
@@ -1205,8 +1206,8 @@ def simulate(
         if hasattr(dynamics, "acceleration"):  # a vehicle that does not fly the command exactly
             # the turn-rate vector its actual lateral acceleration gives: a = omega x v
             acc = np.asarray(dynamics.acceleration(xx.T), dtype=float).T
-            speed2 = np.einsum("ij,ij->i", velocity, velocity)[:, None]
-            turn = np.cross(velocity, acc) / speed2
+            speed2 = np.einsum("ij,ij->i", velocity, velocity)
+            turn = turn_rate_vector(velocity, acc, speed2)
         # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
         # max |omega| as sqrt(max |omega|^2): the same number (sqrt is monotonic), one sqrt
         peak = math.sqrt(float(np.max(np.add.reduce(turn * turn, axis=1)))) * scenario.speed

@@ -32,6 +32,7 @@ import numpy as np
 
 from .._validation import real_number, whole_number
 from ..errors import InvalidParameterError
+from ..models.kinematics import angle_between
 
 __all__ = ["PerfectSensor", "Sensor", "SensorModel", "bearing_angle"]
 
@@ -84,8 +85,7 @@ def bearing_angle(relative_position, velocity) -> np.ndarray:
     """
     r = np.asarray(relative_position, dtype=float)
     v = np.asarray(velocity, dtype=float)
-    cross = np.linalg.norm(np.cross(v, r), axis=-1)
-    return np.degrees(np.arctan2(cross, np.einsum("...i,...i->...", v, r)))
+    return np.degrees(angle_between(v, r))
 
 
 def _closing(relative_position, relative_velocity) -> np.ndarray:

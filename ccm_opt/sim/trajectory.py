@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from .._casadi import scalar_call
 from ..models.geometry import G0
-from ..models.kinematics import heading_elevation
+from ..models.kinematics import angle_between, heading_elevation
 from .guidance.base import Event, ManeuverPlan
 from .guidance.planar import plane_frame, planned_path, reference_path
 from .obstacles import is_moving
@@ -507,7 +508,7 @@ class FlightPath:
         final_offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
         v = self.velocity[-1]
         # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
-        final_heading = float(math.atan2(np.linalg.norm(_cross(v, tangent)), v @ tangent))
+        final_heading = scalar_call(angle_between, v, tangent)["angle"]
         complete = bool(math.isfinite(self._last_rejoin()))
         dd = self.scenario.detection_distance
         return _Checks(
@@ -548,7 +549,7 @@ class FlightPath:
             offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
             after = np.flatnonzero((self.region == 4) & (self.t >= t_rej))[0]
             v = self.velocity[after]
-            heading_error = float(math.atan2(np.linalg.norm(_cross(v, tangent)), v @ tangent))
+            heading_error = scalar_call(angle_between, v, tangent)["angle"]
         speed2 = np.einsum("ij,ij->i", self.velocity, self.velocity)
         return TrajectoryMetrics(
             clearance=c.clearance,

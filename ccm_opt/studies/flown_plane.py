@@ -21,9 +21,11 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 
+from .._casadi import scalar_call
 from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
-from ..models.frames import flight_frame
+from ..models.frames import away_angle, flight_frame, plane_angle
+from ..models.geometry import effective_detection_distance
 from ..optimize.direction import DirectionSolution, optimal_direction
 from ..sim.obstacles import is_moving
 from ..sim.replay import simulate
@@ -284,7 +286,7 @@ def _encounter(scenario: Scenario) -> tuple[float, float, np.ndarray]:
             "m): no maneuver, no direction to choose"
         )  # fmt: skip
     dd = min(scenario.detection_distance, float(np.linalg.norm(rel)))
-    return dd, math.sqrt(dd**2 - miss**2), q
+    return dd, scalar_call(effective_detection_distance, dd, miss)["distance"], q
 
 
 def _unit(scenario: Scenario, measure: str) -> float:
@@ -415,7 +417,7 @@ def flown_direction(
     f = _Replays(scenario, FLOWN_MEASURES[measure], {**_TOL, **simulate_kw}, FAILED)
     _, right, up = flight_frame(scenario.velocity)
     if float(np.linalg.norm(q)) > _ON_PATH_TOL * dd:  # the far side's half circle
-        away = math.atan2(-float(q @ right), -float(q @ up))
+        away = away_angle(q, right, up)
         spacing = math.pi / grid
         angles = away - math.pi / 2 + spacing * (np.arange(grid) + 0.5)
         lower, upper = away - math.pi / 2 + 2 * step, away + math.pi / 2 - 2 * step
@@ -449,7 +451,7 @@ def flown_direction(
 
     value, traj = f.fly(answer)
     n = np.asarray(traj.plan.avoid_direction, dtype=float)
-    angle = math.atan2(float(n @ right), float(n @ up))
+    angle = plane_angle(n, right, up)
     choices = {name: f(a) for name, a in _FIXED}
     choices["away"] = f("away")
     choices["ideal"] = f(ideal.angle)

@@ -58,7 +58,8 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..._casadi import SymbolicFunction, scalar_call
-from ...models.geometry import arc_centers, collision_cone
+from ...models.geometry import arc_centers, collision_cone, effective_detection_distance
+from ...models.kinematics import angle_between
 from ..vehicles import VehicleDynamics
 
 __all__ = [
@@ -572,7 +573,7 @@ def settle_velocity(velocity, tangent, avoid_direction) -> tuple[np.ndarray, flo
     """
     v = np.asarray(velocity, dtype=float)
     t = np.asarray(tangent, dtype=float)
-    angle = math.atan2(float(np.linalg.norm(np.cross(v, t))), float(v @ t))
+    angle = scalar_call(angle_between, v, t)["angle"]
     jump = -math.copysign(angle, float(v @ np.asarray(avoid_direction, dtype=float)))
     return float(np.linalg.norm(v)) * t, jump + 0.0
 
@@ -681,5 +682,6 @@ def _encounter(start, velocity, center, r_sphere, dd) -> tuple[float, float]:
     if np.linalg.norm(np.subtract(center, start)) <= dd and t_close > 0:
         return 0.0, t_close
     if t_close > 0 and miss < dd:
-        return t_close - math.sqrt(dd**2 - miss**2) / speed, t_close
+        along = scalar_call(effective_detection_distance, dd, miss)["distance"]
+        return t_close - along / speed, t_close
     return math.inf, t_close

@@ -54,6 +54,7 @@ from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
 from ...models.enclosing import enclosing_sphere, overlap_clusters
 from ...models.geometry import maneuver as three_arc_maneuver
+from ...models.geometry import r2
 from ...optimize.radius import optimize_radius
 from ..obstacles import ConstantVelocity, Obstacle, is_moving, next_prediction_change
 from ..sensors import PerfectSensor
@@ -317,7 +318,7 @@ class ClutterGuidance:
         rs, dd, speed = scenario.r_sphere, scenario.detection_distance, scenario.speed
         self._k = speed**2 / scenario.vehicle.a_max  # V^2 / a_max (0 without a limit)
         if return_radius is None:
-            return_radius = max((dd**2 - rs**2) / (2 * rs), self._k)
+            return_radius = max(scalar_call(r2, dd, rs, 0.0)["r2"], self._k)
         elif not (isinstance(return_radius, int | float) and return_radius > 0):
             raise InvalidParameterError("return_radius", return_radius, "must be > 0")
         self.return_radius = float(return_radius)

@@ -49,6 +49,7 @@ from ..._casadi import doctests, scalar_call, symbolic
 from ..._validation import real_number, vector3
 from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
+from ...models.kinematics import turn_rate_vector
 from ..obstacles import next_prediction_change
 from ..scenario import resolve_radius
 from ..vehicles import PointMass
@@ -773,7 +774,7 @@ class ConeGuidance:
         params = np.stack([self._parameters(int(k), np.zeros(3)) for k in range(5)])
         acc = np.reshape(cone_command(states, params[np.asarray(regions)]), (-1, 3))
         vel = states[:, 3:6]
-        omega = np.cross(vel, acc) / np.einsum("ij,ij->i", vel, vel)[:, None]
+        omega = turn_rate_vector(vel, acc, np.einsum("ij,ij->i", vel, vel))
         return vel.copy(), omega
 
     def status(self, t_final: float, failed: bool) -> list[tuple[str, str]]:

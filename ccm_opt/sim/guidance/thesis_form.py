@@ -65,7 +65,7 @@ from ...models.frames import (
     zero_angles,
 )
 from ...models.geometry import maneuver as three_arc_maneuver
-from ...models.kinematics import body_to_ned, range_rate, velocity_ned
+from ...models.kinematics import body_to_ned, range_rate, turn_rate_vector, velocity_ned
 from ..vehicles import AnglePointMass
 from .base import (
     TRANSITIONS,
@@ -457,7 +457,7 @@ class ThesisGuidance:
             states, self.curvatures()[regions], self.elevation_band, self.unit_tan
         )
         speed2 = np.sum(velocity**2, axis=1)
-        return velocity, np.cross(velocity, acc) / speed2[:, None]
+        return velocity, turn_rate_vector(velocity, acc, speed2)
 
     def status(self, t_final: float, failed: bool) -> list[tuple[str, str]]:
         """What kept the thesis form from completing its maneuver (Sec. 5.1).
