@@ -16,7 +16,10 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 from ccm_opt import G0
+from ccm_opt._casadi import scalar_call
 from ccm_opt.models.geometry import (
+    arc_centers,
+    effective_detection_distance,
     energy_integral,
     intersection_distance,
     lateral_acceleration,
@@ -324,3 +327,38 @@ def test_notes_check_dd300_v75_rs157():
     assert round(a2, 2) == 3.65
     assert truncate(a13) == 2.75  # the thesis truncates this one (2.756)
     assert round(pointwise_cost(v, dd, rs) / G0**2) == 21
+
+
+# The effective detection distance: Pythagoras, and the number of the line it replaced.
+
+
+PYTHAGORAS = [(150.0, 90.0, 120.0), (5.0, 3.0, 4.0), (300.0, 0.0, 300.0), (75.0, 75.0, 0.0)]
+
+
+@pytest.mark.parametrize(("dd", "miss", "d"), PYTHAGORAS)
+def test_effective_detection_distance_is_pythagoras(dd, miss, d):
+    assert effective_detection_distance(dd, miss) == d
+    assert scalar_call(effective_detection_distance, dd, miss)["distance"] == d
+
+
+def test_effective_detection_distance_beyond_the_detection_distance_is_nan():
+    # no point of the line is dd from the centre; the callers test miss < dd first
+    assert math.isnan(effective_detection_distance(100.0, 120.0))
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.floats(1.0, 1e4), st.floats(0.0, 1.0))
+def test_effective_detection_distance_is_the_square_root_written_out(dd, fraction):
+    miss = dd * fraction
+    assert effective_detection_distance(dd, miss) == math.sqrt(dd * dd - miss * miss)
+
+
+def test_the_arc_centers_sit_at_the_effective_detection_distance():
+    dd, rs, h = 300.0, 157.0, 40.0
+    c2 = arc_centers.named(dd, rs, h)["center2"]
+    assert c2.tolist() == [effective_detection_distance(dd, h), -h]
+
+
+def test_r2_without_offset_is_the_clutter_laws_return_radius():
+    dd, rs = 150.0, 50.0
+    assert scalar_call(r2, dd, rs, 0.0)["r2"] == (dd * dd - rs * rs) / (2 * rs)

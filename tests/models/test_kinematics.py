@@ -7,13 +7,17 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from ccm_opt._casadi import scalar_call
 from ccm_opt.models.kinematics import (
+    angle_between,
     body_to_ned,
     heading_elevation,
     point_mass_rhs,
     range_rate,
     rotation_elevation,
     rotation_heading,
+    turn_acceleration,
+    turn_rate_vector,
     velocity_ned,
 )
 
@@ -224,3 +228,61 @@ def test_the_trajectorys_written_out_cross_product_is_turn_acceleration():
     omega, vel = rng.normal(size=(50, 3)), rng.normal(size=(50, 3)) * 30
     np.testing.assert_allclose(_cross(omega, vel), turn_acceleration(vel, omega), rtol=1e-14,
                                atol=1e-13)  # fmt: skip
+
+
+# The angle between two vectors and the turn-rate vector: closed forms, and the numbers of
+# the numpy lines they replaced (the same operations: a cross product, a sequential dot).
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "angle"),
+    [
+        ([30.0, 0.0, 0.0], [100.0, 100.0, 0.0], math.pi / 4),
+        ([1.0, 0.0, 0.0], [0.0, 0.0, -2.0], math.pi / 2),
+        ([1.0, 2.0, 3.0], [-2.0, -4.0, -6.0], math.pi),
+        ([0.0, 3.0, 0.0], [0.0, 1.0, 0.0], 0.0),
+    ],
+)
+def test_angle_between_known_vectors(a, b, angle):
+    assert angle_between(a, b) == pytest.approx(angle, abs=1e-15)
+
+
+def test_angle_between_resolves_tiny_angles_and_zero_vectors():
+    eps = 1e-10  # acos of the cosine would give 0 here (cos = 1 - 5e-21 rounds to 1)
+    assert angle_between([1.0, 0.0, 0.0], [1.0, eps, 0.0]) == pytest.approx(eps, rel=1e-15)
+    assert angle_between([0.0, 0.0, 0.0], [1.0, 2.0, 3.0]) == 0.0
+
+
+@SETTINGS
+@given(vectors, vectors)
+def test_angle_between_is_the_atan2_of_sine_and_cosine_bit_for_bit(a, b):
+    expected = math.atan2(float(np.linalg.norm(np.cross(a, b))), float(a @ b))
+    assert scalar_call(angle_between, a, b)["angle"] == expected
+    assert angle_between(a, b) == expected
+
+
+def test_angle_between_broadcasts():
+    a = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    assert np.allclose(angle_between(a, [1.0, 1.0, 0.0]), [math.pi / 4, math.pi / 4])
+
+
+@SETTINGS
+@given(vectors, vectors)
+def test_turn_rate_vector_turns_the_velocity_by_a_perpendicular_acceleration(v, a):
+    vv = float(v @ v)
+    assume(vv > 1e-6)
+    lateral = a - (a @ v) / vv * v
+    omega = turn_rate_vector(v, lateral, vv)
+    assert np.allclose(turn_acceleration(v, omega), lateral, atol=1e-9 * (1 + np.abs(a).max()))
+    assert abs(float(omega @ v)) <= 1e-9 * (1 + np.linalg.norm(omega) * np.linalg.norm(v))
+
+
+def test_turn_rate_vector_is_the_cross_product_over_the_speed_squared_bit_for_bit():
+    rng = np.random.default_rng(4)
+    v, a = rng.normal(size=(500, 3)) * 30, rng.normal(size=(500, 3)) * 9
+    v2 = np.einsum("ij,ij->i", v, v)
+    assert np.array_equal(turn_rate_vector(v, a, v2), np.cross(v, a) / v2[:, None])
+
+
+def test_turn_rate_vector_of_an_acceleration_along_the_velocity_is_zero():
+    assert turn_rate_vector([30.0, 0.0, 0.0], [5.0, 0.0, 0.0], 900.0).tolist() == [0.0, 0.0, 0.0]
