@@ -16,6 +16,7 @@ import numpy as np
 from ..._casadi import interruptible
 from ..._validation import check_choice, implements, real_number
 from ...errors import InvalidParameterError
+from ...models.kinematics import turn_rate_vector
 from ..guidance.base import TRANSITIONS, Event, Guidance, closest_approach_time, detection_time
 from ..guidance.clutter_law import ClutterGuidance
 from ..guidance.intruder import IntruderGuidance
@@ -407,8 +408,8 @@ def _trajectory(run: _Run, flight: _Flight, maneuver: str, events: tuple[Event, 
     if acc is not None:  # a vehicle that does not fly the command exactly
         # the turn-rate vector its actual lateral acceleration gives: a = omega x v
         acc = np.asarray(acc, dtype=float).T
-        speed2 = np.einsum("ij,ij->i", velocity, velocity)[:, None]
-        turn = np.cross(velocity, acc) / speed2
+        speed2 = np.einsum("ij,ij->i", velocity, velocity)
+        turn = turn_rate_vector(velocity, acc, speed2)
     # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
     # max |omega| as sqrt(max |omega|^2): the same number (sqrt is monotonic), one sqrt
     peak = math.sqrt(float(np.max(np.add.reduce(turn * turn, axis=1)))) * scenario.speed
