@@ -8,7 +8,7 @@ velocity is the vehicle's own and the cone is the one of the thesis (Fig. 7, hal
 Eq. 4.1); the same test, with the obstacle's velocity subtracted, decides for an intruder.
 
 Conventions: ``relative_position = r = p_obstacle - p_vehicle`` (the line of sight from the
-vehicle, as :data:`~ccm_opt.models.geometry.collision_cone` takes it) and
+vehicle, as :data:`~ccm_opt.models.geometry.cone_angles` takes it) and
 ``relative_velocity = v = v_vehicle - v_obstacle`` (the vehicle's velocity relative to the
 obstacle, the vector that lies in the cone), so that the separation evolves as
 ``r(t) = r - v t``. For a static obstacle: ``collision_cone(center - position, velocity, R)``.
@@ -119,7 +119,7 @@ def collision_cone(r, v, radius):
 
     Static special case: with the obstacle at rest, ``r = center - position`` and ``v`` the
     vehicle's velocity; ``miss_distance`` and ``time_to_closest`` are then those of
-    :data:`~ccm_opt.models.geometry.collision_cone` (``|r x v| / |v|`` and
+    :data:`~ccm_opt.models.geometry.cone_angles` (``|r x v| / |v|`` and
     ``(r . v) / |v|**2``), and ``inside`` is the off-path test the replay decides detection
     with (:func:`~ccm_opt.sim.guidance.base.collision_course`, which also counts a path
     within ``TANGENT_TOL`` of tangency as clear).

@@ -28,7 +28,7 @@ from .._casadi import doctests, symbolic
 __all__ = [
     "G0",
     "arc_centers",
-    "collision_cone",
+    "cone_angles",
     "effective_detection_distance",
     "energy_integral",
     "intersection_distance",
@@ -399,8 +399,8 @@ def radius_bounds(v, dd, ro, amax):
     [("position", 3), ("velocity", 3), ("obstacle_center", 3), "r_sphere"],
     ["half_angle", "bearing", "miss_distance", "time_to_closest"],
 )
-def collision_cone(pos, vel, obstacle, rs):
-    """The collision-cone test: does the straight path enter the avoidance zone? (Fig. 7).
+def cone_angles(pos, vel, obstacle, rs):
+    """The collision cone's angles: does the straight path enter the avoidance zone? (Fig. 7).
 
     Parameters
     ----------
@@ -431,11 +431,14 @@ def collision_cone(pos, vel, obstacle, rs):
     vehicle closes on the obstacle (``time_to_closest > 0``) and ``miss_distance < R_sphere``.
     The thesis puts the obstacle on the path (``miss_distance = 0``); this test is what decides,
     for an obstacle off the path, whether a maneuver is flown at all.
+    The test itself, in relative motion and in 2D or 3D, is the one
+    :data:`~ccm_opt.models.cone.collision_cone` (``ccm_opt.collision_cone``); these are its
+    angles, which the guidance reads at detection.
 
     Examples
     --------
-    >>> from ccm_opt.models.geometry import collision_cone
-    >>> cone = collision_cone([0, 0, 0], [30, 0, 0], [100, 40, 0], 50.0)
+    >>> from ccm_opt.models.geometry import cone_angles
+    >>> cone = cone_angles([0, 0, 0], [30, 0, 0], [100, 40, 0], 50.0)
     >>> [round(float(c), 4) for c in cone]
     [0.4828, 0.3805, 40.0, 3.3333]
     """

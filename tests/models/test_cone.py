@@ -215,7 +215,7 @@ def test_static_case_is_the_replays_collision_course_test(case):
 
 def test_static_case_matches_the_geometry_cone_on_its_example():
     cone = collision_cone.named([100.0, 40.0, 0.0], [30.0, 0.0, 0.0], 50.0)
-    old = geometry.collision_cone.named([0, 0, 0], [30, 0, 0], [100, 40, 0], 50.0)
+    old = geometry.cone_angles.named([0, 0, 0], [30, 0, 0], [100, 40, 0], 50.0)
     assert cone["miss_distance"] == pytest.approx(old["miss_distance"], rel=1e-14)
     assert cone["time_to_closest"] == pytest.approx(old["time_to_closest"], rel=1e-14)
     assert cone["inside"] == float(old["bearing"] < old["half_angle"]) == 1.0

@@ -62,7 +62,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..._casadi import SymbolicFunction, scalar_call
-from ...models.geometry import arc_centers, collision_cone, effective_detection_distance
+from ...models.geometry import arc_centers, cone_angles, effective_detection_distance
 from ...models.kinematics import angle_between
 from ..vehicles import VehicleDynamics
 
@@ -463,7 +463,7 @@ def collision_course(position, velocity, center, r_sphere) -> tuple[bool, float,
         Whether the straight flight enters the zone ahead: closing (``t > 0``) with a miss
         distance below ``r_sphere (1 - TANGENT_TOL)``.
     miss_distance, time_to_closest : float
-        Of :data:`~ccm_opt.models.geometry.collision_cone` [m, s].
+        Of :data:`~ccm_opt.models.geometry.cone_angles` [m, s].
 
     Notes
     -----
@@ -483,7 +483,7 @@ def collision_course(position, velocity, center, r_sphere) -> tuple[bool, float,
     >>> collision_course([0, 0, 0], [30, 0, 0], [300, 40, 0], 50.0)
     (True, 40.0, 10.0)
     """
-    cone = scalar_call(collision_cone, position, velocity, center, r_sphere)
+    cone = scalar_call(cone_angles, position, velocity, center, r_sphere)
     miss, t_close = cone["miss_distance"], cone["time_to_closest"]
     return bool(t_close > 0 and miss < r_sphere * (1.0 - TANGENT_TOL)), miss, t_close
 
@@ -774,7 +774,7 @@ def closest_approach_time(scenario) -> float:
     -------
     float
         Time from the start [s]; negative when the obstacle is already behind
-        (:data:`~ccm_opt.models.geometry.collision_cone`).
+        (:data:`~ccm_opt.models.geometry.cone_angles`).
 
     Examples
     --------
