@@ -33,6 +33,11 @@ plugins:
             heading_level: 2
             extensions:
               - docs/symbolic_signatures.py:SymbolicSignatures
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 hooks:
   - docs/hooks.py
 nav:
