@@ -1,11 +1,14 @@
-"""What the README prints stays what the package computes: its examples' numbers and the
-output of ``ccm-opt reproduce`` (kept from before the package was reorganized)."""
+"""What the README and the guide (``docs/``) print stays what the package computes: their
+examples' numbers and the output of ``ccm-opt reproduce`` (kept from before the package was
+reorganized). The README stays a front door: short, its links resolving, its two set-up
+commands the ones CI runs; each number checked here is quoted from the page that prints it."""
 
 from __future__ import annotations
 
 import contextlib
 import io
 import math
+import re
 from decimal import ROUND_CEILING, ROUND_DOWN, ROUND_FLOOR, ROUND_HALF_UP, Decimal
 from pathlib import Path
 
@@ -18,6 +21,77 @@ from ccm_opt import G0, Obstacle, Scenario, Vehicle, geometry, thesis
 from ccm_opt.cli import main
 
 DATA = Path(__file__).parent / "data"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+SETUP = ("pip install . && ccm-opt reproduce", 'pip install ".[test]" && python -m pytest')
+
+# (page, what it prints) for every figure the tests below compute; whitespace is not compared
+PRINTED = [
+    ("README.md", "157.04 m, 3.65 g, True"),
+    ("README.md", "905 against the CCM's 9094 m^2/s^3"),
+    ("docs/radius.md", "157.04 m, 3.65 g, 2.76 g, 20.94 g^2"),
+    ("docs/radius.md", "'interior', ..., True"),
+    ("docs/radius.md", "Eq. 4.8: 208.1 m"),
+    ("docs/radius.md", "20.0, 104.69, 4.58, True"),
+    ("docs/replay.md", "1e-7 m from the exact three arcs"),
+    ("docs/optimal.md", "905 against the CCM's 9094 m^2/s^3"),
+    ("docs/optimal.md", "905.03 m^2/s^3 for the continuous problem; 1.0e-04"),
+    ("docs/optimal.md", "dd = 400 m: 387.766 m^2/s^3 from the default start"),
+    ("docs/optimal.md", "the default result is 1.0e-4 and 1.8e-4 above"),
+    (
+        "docs/optimal.md",
+        "converge to (905.03 and 387.70 m^2/s^3), and the estimate is within 1e-5",
+    ),
+    ("docs/optimal.md", "13-21 iterations on Table 5's grid against 24-57"),
+    ("docs/thesis.md", "5-108 times less energy than CCM with the thesis's radius, and 5-68"),
+    ("docs/dynamics.md", "costs 913.5 m^2/s^3, its `estimated_gap` 4.3e-04"),
+    ("docs/dynamics.md", "905.3 for `FirstOrderLag(0.001)` (the point mass: 905.1)"),
+    ("docs/dynamics.md", "the lagging CCM replay spends ten times as much"),
+    ("docs/dynamics.md", "-1.92 m: the thesis's law, unchanged"),
+    ("docs/dynamics.md", "-0.08 m: planned a lead on, switched early"),
+    ("docs/fields.md", '"ok": five maneuvers, every sphere kept, back on the line'),
+    ("docs/fields.md", "the pair: one 80 m sphere"),
+    ("docs/fields.md", "late: re-sized radii, an escape"),
+    (
+        "docs/thesis.md",
+        "Table 5 dd = 700 m gives a_region2 = 1.565 g (printed 1.57) and L = 3.844 g^2",
+    ),
+    ("docs/thesis.md", "Table 7 V = 70 m/s gives L = 35.73 g^2 (35.8)"),
+    ("docs/thesis.md", "Table 7 V = 50 m/s's a_region2 (2.434 g)"),
+    ("docs/thesis.md", "need 9.8027 < g <= 9.8077 m/s^2"),
+    ("docs/thesis.md", "for dd = 300-1000 m, it spends 21-37 % less energy"),
+    ("docs/thesis.md", "At dd = 200 m both objectives sit on R_min and the saving is 0"),
+]
+
+
+def _words(text):
+    return " ".join(text.split())
+
+
+@pytest.mark.parametrize(("page", "printed"), PRINTED)
+def test_the_numbers_checked_here_are_where_they_are_printed(page, printed):
+    assert _words(printed) in _words((ROOT / page).read_text()), f"{page}: {printed!r}"
+
+
+def test_the_readme_is_a_front_door():
+    text = README.read_text()
+    assert len(text.splitlines()) <= 200
+    blocks = re.findall(r"```bash\n(.*?)\n```", text, flags=re.DOTALL)
+    assert [b for b in blocks if b in SETUP] == list(SETUP)  # the two set-up commands, as they are
+    assert SETUP[1] in (ROOT / ".ci" / "run").read_text()  # CI runs the README's test command
+
+
+def test_every_link_of_the_readme_resolves():
+    links = re.findall(r"\]\(([^)\s]+)\)", README.read_text())
+    local = [link.split("#")[0] for link in links if not re.match(r"[a-z]+://", link)]
+    assert local, "the README links to nothing of the repository"
+    missing = [link for link in local if not (ROOT / link).exists()]
+    assert not missing, f"the README links to files that do not exist: {missing}"
+
+
+def test_the_readme_lists_every_notebook_in_order():
+    linked = re.findall(r"\]\((notebooks/[^)]+\.ipynb)\)", README.read_text())
+    assert linked == sorted(p.relative_to(ROOT).as_posix() for p in ROOT.glob("notebooks/*.ipynb"))
 
 
 def test_the_radius_example():
