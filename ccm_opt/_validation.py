@@ -9,6 +9,7 @@ convention for a keyword the function does not take is :class:`TypeError`
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from collections.abc import Iterable, Mapping
@@ -21,9 +22,22 @@ from .errors import InvalidParameterError
 __all__ = [
     "broadcast_named",
     "check_choice",
+    "check_flag",
+    "check_given",
+    "check_hashable",
+    "check_instance",
+    "check_known_fields",
+    "check_length",
     "check_output_folder",
     "check_output_path",
+    "check_position",
+    "check_radius_solution",
+    "check_required_fields",
+    "check_scalars",
+    "check_speed",
+    "check_zone",
     "implements",
+    "in_range",
     "no_unknown_keywords",
     "path_value",
     "positive_array",
@@ -275,6 +289,338 @@ def within_limits(
         subject = f"{what} must" if what else "must"
         units = f"({source}, SI units)" if source else "(SI units)"
         raise InvalidParameterError(name, value, f"{subject} lie {bound} {units}")
+
+
+def in_range(
+    name: str, value, limits: tuple[float, float], *, allow_zero: bool = False, source: str = ""
+) -> np.ndarray:
+    """``value`` (already finite and positive, or non-negative) within ``limits``, elementwise.
+
+    Unlike :func:`within_limits`, the error shows the first element outside, not the array.
+
+    Parameters
+    ----------
+    name : str
+        The parameter, as the user wrote it.
+    value : array_like
+        The magnitudes to check.
+    limits : tuple of float
+        ``(smallest, largest)`` allowed.
+    allow_zero : bool, default False
+        Accept exactly 0 below ``smallest``.
+    source : str, optional
+        Where the limits are documented (``"INPUT_RANGE"``), named in the message.
+
+    Returns
+    -------
+    ndarray
+        ``value`` as an array.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``name`` and the first value outside.
+
+    Examples
+    --------
+    >>> in_range("speed", [1.0, 1e60], (1e-50, 1e50), source="INPUT_RANGE")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: speed=1e+60: must lie between 1e-50 and 1e+50 \
+(INPUT_RANGE, SI units)
+    """
+    arr = np.asarray(value)
+    lo, hi = limits
+    bad = (arr > hi) | ((arr < lo) & ~((arr == 0) & allow_zero))
+    if np.any(bad):
+        units = f"({source}, SI units)" if source else "(SI units)"
+        raise InvalidParameterError(
+            name, arr[bad].flat[0].item(), f"must lie between {lo:g} and {hi:g} {units}"
+        )
+    return arr
+
+
+def check_length(name: str, value, limits: tuple[float, float], *, source: str = "") -> float:
+    """A positive, finite length (a radius, a detection distance) within ``limits``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``name`` and ``value``: not a real number, not finite, not positive, or outside
+        ``limits`` (:func:`within_limits`).
+
+    Examples
+    --------
+    >>> check_length("detection_distance", 300, (1e-50, 1e50))
+    300.0
+    """
+    length = real_number(name, value, positive=True)
+    within_limits(name, length, limits, source=source)
+    return length
+
+
+def check_position(name: str, value, largest: float, *, source: str = "") -> tuple:
+    """A NED position: three finite numbers (:func:`vector3`), none larger than ``largest``.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``name`` and ``value``.
+
+    Examples
+    --------
+    >>> check_position("start", [0, 0, 10], 1e50)
+    (0.0, 0.0, 10.0)
+    """
+    point = vector3(name, value)
+    within_limits(name, point, (0.0, largest), source=source)
+    return point
+
+
+def check_speed(
+    name: str,
+    value,
+    vector,
+    limits: tuple[float, float],
+    vehicle_limits: tuple[float, float] = (0.0, np.inf),
+    *,
+    source: str = "",
+) -> float:
+    """The speed of a velocity: not zero, within ``limits`` and within the vehicle's limits.
+
+    Parameters
+    ----------
+    name : str
+        The parameter, as the user wrote it.
+    value : object
+        The velocity as given (shown in the error).
+    vector : tuple of float
+        The velocity, checked by :func:`vector3`.
+    limits : tuple of float
+        The speeds a computation takes (:func:`within_limits`).
+    vehicle_limits : tuple of float, default (0, inf)
+        ``(speed_min, speed_max)`` of the vehicle that flies it [m/s].
+    source : str, optional
+        Where ``limits`` are documented, named in the message.
+
+    Returns
+    -------
+    float
+        ``|vector|`` (:func:`vector_norm`).
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``name`` and ``value``.
+
+    Examples
+    --------
+    >>> check_speed("velocity", [3, 4, 0], (3.0, 4.0, 0.0), (1e-50, 1e50))
+    5.0
+    """
+    speed = vector_norm(vector)  # scaled: [1e-200, 0, 0] is not zero, [1e200, 0, 0] not inf
+    if speed == 0.0:
+        raise InvalidParameterError(name, value, "must not be zero")
+    within_limits(name, value, limits, magnitude=speed, what=f"its speed {speed:g}", source=source)
+    lo, hi = vehicle_limits
+    if not lo <= speed <= hi:
+        raise InvalidParameterError(
+            name, value, f"speed {speed:g} m/s is outside the vehicle's limits [{lo:g}, {hi:g}]"
+        )
+    return speed
+
+
+def check_zone(r_sphere: float, dd: float, start, center, radius: float, name: str) -> None:
+    """The avoidance zone between the obstacle and the detection distance, the start outside.
+
+    Parameters
+    ----------
+    r_sphere, dd : float
+        The zone's radius and the detection distance [m].
+    start, center : array_like (3,)
+        The start and the obstacle's position at ``t = 0`` [m].
+    radius : float
+        The obstacle's radius [m].
+    name : str
+        The obstacle as the message names it (``"obstacle"``, ``"obstacles[2]"``).
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``r_sphere`` (not above the obstacle's radius), ``detection_distance`` (not
+        above ``r_sphere``) or ``start`` (inside the zone).
+
+    Examples
+    --------
+    >>> check_zone(50.0, 75.0, (0, 0, 0), (150, 150, 0), 0.0, "obstacle")
+    """
+    if r_sphere <= radius:
+        raise InvalidParameterError("r_sphere", r_sphere, f"must exceed {name}.radius={radius:g}")
+    if dd <= r_sphere:
+        raise InvalidParameterError("detection_distance", dd, f"must exceed r_sphere={r_sphere:g}")
+    gap = float(np.linalg.norm(np.subtract(start, center)))
+    if gap <= r_sphere:
+        where = "" if name == "obstacle" else f" of {name}"
+        raise InvalidParameterError(
+            "start", start, f"lies inside the avoidance zone{where} (distance {gap:g} m)"
+        )
+
+
+def check_radius_solution(solution, r_sphere: float, case: Mapping[str, float]) -> None:
+    """A radius solution flies only the case it was sized for, and only if it is feasible.
+
+    Parameters
+    ----------
+    solution : object
+        The solution (a :class:`~ccm_opt.optimize.results.RadiusSolution`).
+    r_sphere : float
+        The radius to be flown [m].
+    case : mapping of str to float
+        ``speed``, ``detection_distance``, ``obstacle_radius``, ``lead`` of the case flown;
+        each must equal the solution's own (to 1e-12).
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``r_sphere`` (an infeasible solution, another radius) or ``radius_solution``
+        (another case).
+    """
+    if not getattr(solution, "feasible", False):
+        status = ": ".join(filter(None, (getattr(solution, k, "") for k in ("status", "detail"))))
+        raise InvalidParameterError(
+            "r_sphere", solution.r_sphere, f"the radius solution is infeasible: {status}"
+        )
+    if not math.isclose(r_sphere, solution.r_sphere, rel_tol=1e-12):
+        raise InvalidParameterError(
+            "r_sphere",
+            r_sphere,
+            f"differs from radius_solution.r_sphere={solution.r_sphere!r}; "
+            "pass radius_solution=None to fly another radius",
+        )
+    for key, value in case.items():
+        sized = getattr(solution, key, value)
+        if not math.isclose(sized, value, rel_tol=1e-12, abs_tol=1e-12):
+            raise InvalidParameterError(
+                "radius_solution",
+                f"{key}={sized!r}",
+                f"was sized for another case (this scenario has {key}={value!r}); pass "
+                'r_sphere="optimal" to size it again, or radius_solution=None',
+            )
+
+
+def check_instance(name: str, value, kind: type | tuple[type, ...], what: str):
+    """Return ``value`` if it is an instance of ``kind``, else raise ``must be {what}``.
+
+    Examples
+    --------
+    >>> check_instance("name", "t1", str, "a string")
+    't1'
+    >>> check_instance("name", 1, str, "a string")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: name=1: must be a string
+    """
+    if not isinstance(value, kind):
+        raise InvalidParameterError(name, value, f"must be {what}")
+    return value
+
+
+def check_flag(name: str, value, *, numpy: bool = True, allow_none: bool = False):
+    """Return ``value`` if it is True or False (a numpy bool too, unless ``numpy=False``).
+
+    Examples
+    --------
+    >>> check_flag("progress", True)
+    True
+    >>> check_flag("progress", 1)
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: progress=1: must be True or False
+    """
+    kinds = (bool, np.bool_) if numpy else bool
+    if not (isinstance(value, kinds) or (allow_none and value is None)):
+        raise InvalidParameterError(name, value, "must be True or False")
+    return value
+
+
+def check_given(name: str, value, reason: str = "missing field"):
+    """Return ``value`` unless it is None (a field that must be given).
+
+    Examples
+    --------
+    >>> check_given("r_sphere", None, "missing scenario field")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: r_sphere=None: missing scenario field
+    """
+    if value is None:
+        raise InvalidParameterError(name, None, reason)
+    return value
+
+
+def check_hashable(name: str, value) -> None:
+    """Raise unless ``value`` hashes (the models that caches are keyed by).
+
+    Examples
+    --------
+    >>> check_hashable("motion", [1, 2])
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: motion=[1, 2]: must be hashable (a frozen dataclass)
+    """
+    try:
+        hash(value)
+    except TypeError:
+        raise InvalidParameterError(name, value, "must be hashable (a frozen dataclass)") from None
+
+
+def check_known_fields(prefix: str, table: Mapping, known: Iterable[str]) -> None:
+    """Raise for a key of ``table`` not in ``known``, naming ``prefix.key`` (first in order).
+
+    Examples
+    --------
+    >>> check_known_fields("vehicle", {"a_max": 1.0, "mass": 2.0}, ["a_max"])
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: vehicle.mass=2.0: unknown field
+    """
+    unknown = set(table) - set(known)
+    if unknown:
+        key = sorted(unknown)[0]
+        raise InvalidParameterError(f"{prefix}.{key}", table[key], "unknown field")
+
+
+def check_required_fields(
+    prefix: str, table: Mapping, required: Iterable[str], reason: str = "missing field"
+) -> None:
+    """Raise for the first of ``required`` missing from ``table``, naming ``prefix.key``.
+
+    Examples
+    --------
+    >>> check_required_fields("track", {"times": [0.0]}, ["times", "waypoints"])
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: track.waypoints=None: missing field
+    """
+    for key in required:
+        if key not in table:
+            raise InvalidParameterError(f"{prefix}.{key}" if prefix else key, None, reason)
+
+
+def check_scalars(values: Mapping[str, object], batch: str) -> None:
+    """Raise for a value of ``values`` (None skipped) that is an array, pointing to ``batch``.
+
+    Examples
+    --------
+    >>> check_scalars({"speed": [70.0, 75.0]}, "optimize_radius_batch")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: speed=[70.0, 75.0]: must be a scalar; use \
+optimize_radius_batch
+    """
+    for name, value in values.items():
+        if value is not None and np.ndim(value) != 0:
+            raise InvalidParameterError(name, value, f"must be a scalar; use {batch}")
 
 
 def positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:

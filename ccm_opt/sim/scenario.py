@@ -69,7 +69,6 @@ written without one.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import functools
 import math
@@ -82,11 +81,19 @@ import numpy as np
 import tomli_w
 
 from .._validation import (
+    check_choice,
+    check_given,
+    check_instance,
+    check_known_fields,
+    check_length,
     check_output_path,
+    check_position,
+    check_radius_solution,
+    check_required_fields,
+    check_speed,
+    check_zone,
     path_value,
-    real_number,
     vector3,
-    vector_norm,
     within_limits,
 )
 from ..errors import InvalidParameterError
@@ -222,41 +229,31 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
-        start = vector3("start", self.start)
+        start = check_position("start", self.start, INPUT_RANGE[1], source="INPUT_RANGE")
         velocity = vector3("velocity", self.velocity)
         obstacles = self._resolve_obstacles()
         for key in ("r_sphere", "detection_distance"):
-            if getattr(self, key) is None:
-                raise InvalidParameterError(key, None, "missing scenario field")
-        if not isinstance(self.vehicle, Vehicle):
-            raise InvalidParameterError("vehicle", self.vehicle, "must be a Vehicle")
-        if self.plane not in PLANES:
-            raise InvalidParameterError("plane", self.plane, f"must be one of {list(PLANES)}")
-        if not isinstance(self.name, str):
-            raise InvalidParameterError("name", self.name, "must be a string")
-        if not isinstance(self.objective, str):
-            raise InvalidParameterError("objective", self.objective, "must be a string")
+            check_given(key, getattr(self, key), "missing scenario field")
+        check_instance("vehicle", self.vehicle, Vehicle, "a Vehicle")
+        check_choice("plane", self.plane, PLANES)
+        check_instance("name", self.name, str, "a string")
+        check_instance("objective", self.objective, str, "a string")
         avoidance = self._resolve_avoidance()
         turns = _TURNS.get(self.plane if avoidance is None else avoidance, (None,))
         turn = turns[0] if self.turn is None else self.turn
-        if turn not in turns:
+        if turns[0]:
+            check_choice("turn", turn, turns)
+        elif turn is not None:
             raise InvalidParameterError(
-                "turn", self.turn, f"must be one of {list(turns)}" if turns[0] else
-                f"must be None with avoidance={avoidance!r} (it names its own side)"
+                "turn", self.turn, f"must be None with avoidance={avoidance!r} (it names its own "
+                "side)"
             )  # fmt: skip
-        dd = real_number("detection_distance", self.detection_distance, positive=True)
-        speed = vector_norm(velocity)  # scaled: [1e-200, 0, 0] is not zero, [1e200, 0, 0] not inf
-        if speed == 0.0:
-            raise InvalidParameterError("velocity", self.velocity, "must not be zero")
-        _check_magnitudes(start, speed, dd, obstacles, self.velocity)
+        dd = check_length("detection_distance", self.detection_distance, INPUT_RANGE,
+                          source="INPUT_RANGE")  # fmt: skip
         lim = self.vehicle
-        if not lim.speed_min <= speed <= lim.speed_max:
-            raise InvalidParameterError(
-                "velocity",
-                self.velocity,
-                f"speed {speed:g} m/s is outside the vehicle's limits "
-                f"[{lim.speed_min:g}, {lim.speed_max:g}]",
-            )
+        speed = check_speed("velocity", self.velocity, velocity, INPUT_RANGE,
+                            (lim.speed_min, lim.speed_max), source="INPUT_RANGE")  # fmt: skip
+        _check_obstacle_magnitudes(obstacles)
         if self.plane == "horizontal" and abs(velocity[2]) > _LEVEL_TOL * speed:
             raise InvalidParameterError(
                 "velocity", self.velocity, 'must be level (down-velocity 0) for plane="horizontal"'
@@ -267,8 +264,7 @@ class Scenario:
             )
         r_sphere, solution = self._check_radius(speed, dd, obstacles)
         if r_sphere != "optimal":
-            for k, obstacle in enumerate(obstacles):
-                _check_zone(r_sphere, dd, start, obstacle, k if len(obstacles) > 1 else None)
+            _check_zones(r_sphere, dd, start, obstacles)
         if avoidance not in (None, "optimal"):  # a vector parallel to the velocity: no plane
             avoidance_direction(velocity, avoidance, start, obstacles[0].center)
         pairs = [("start", start), ("velocity", velocity), ("turn", turn)]
@@ -296,9 +292,7 @@ class Scenario:
                 "give the obstacles either as obstacle= (one) or as obstacles= (a list), not both",
             )
         if self.obstacle is not None:
-            if not isinstance(self.obstacle, Obstacle):
-                raise InvalidParameterError("obstacle", self.obstacle, "must be an Obstacle")
-            return (self.obstacle,)
+            return (check_instance("obstacle", self.obstacle, Obstacle, "an Obstacle"),)
         if isinstance(given, Obstacle) or not isinstance(given, list | tuple):
             raise InvalidParameterError(
                 "obstacles", given, "must be a list of Obstacle (or give obstacle= for one)"
@@ -306,8 +300,7 @@ class Scenario:
         if not given:
             raise InvalidParameterError("obstacle", None, "missing scenario field")
         for k, obstacle in enumerate(given):
-            if not isinstance(obstacle, Obstacle):
-                raise InvalidParameterError(f"obstacles[{k}]", obstacle, "must be an Obstacle")
+            check_instance(f"obstacles[{k}]", obstacle, Obstacle, "an Obstacle")
         if len(given) > 1 and self.plane == "3d":
             raise InvalidParameterError(
                 "plane",
@@ -322,20 +315,37 @@ class Scenario:
         """How many obstacles the scenario holds (``len(obstacles)``)."""
         return len(self.obstacles)
 
+    @classmethod
+    def _trusted(cls, **fields) -> Scenario:
+        """A scenario from fields already checked, built without :meth:`__post_init__`.
+
+        The one way inside :mod:`ccm_opt.sim` to make a scenario that is not validated: every
+        field must be given, in the form the validating constructor leaves it in (tuples of
+        floats, ``obstacles`` as ``_Derived((obstacle,))`` for the single form, a float or
+        ``"optimal"`` for ``r_sphere``). See :meth:`_copy`.
+        """
+        scenario = object.__new__(cls)
+        for f in dataclasses.fields(cls):
+            object.__setattr__(scenario, f.name, fields.pop(f.name))
+        if fields:
+            raise TypeError(f"Scenario._trusted() got unknown fields {sorted(fields)}")
+        return scenario
+
+    def _copy(self, **changes) -> Scenario:
+        """A copy with ``changes``, trusted: the changed values are checked by the caller."""
+        fields = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return Scenario._trusted(**{**fields, **changes})
+
     def _planning(self, start, velocity, r_sphere, detection_distance, obstacle) -> Scenario:
         """A copy for a guidance law's own plan, not validated as a user's scenario: the
         vehicle's state and one obstacle (a field's threat, an enclosing sphere) at the
         instant of a re-plan, where the checks at ``t = 0`` (the start outside a moving
         obstacle's zone then) do not apply."""
-        plan = copy.copy(self)
-        fields = {"start": tuple(float(x) for x in start),
-                  "velocity": tuple(float(x) for x in velocity), "r_sphere": float(r_sphere),
-                  "detection_distance": float(detection_distance), "obstacle": obstacle,
-                  "obstacles": _Derived((obstacle,)), "radius_solution": None,
-                  "name": ""}  # fmt: skip
-        for key, value in fields.items():
-            object.__setattr__(plan, key, value)
-        return plan
+        return self._copy(start=tuple(float(x) for x in start),
+                          velocity=tuple(float(x) for x in velocity), r_sphere=float(r_sphere),
+                          detection_distance=float(detection_distance), obstacle=obstacle,
+                          obstacles=_Derived((obstacle,)), radius_solution=None,
+                          name="")  # fmt: skip
 
     def single_obstacle(self, what: str) -> Obstacle:
         """The obstacle of a single-obstacle scenario, for a tool that handles one only.
@@ -399,12 +409,13 @@ class Scenario:
             return spec, None
         if hasattr(spec, "r_sphere") and hasattr(spec, "feasible"):
             solution, spec = spec, spec.r_sphere
-        r_sphere = real_number("r_sphere", spec, positive=True)
-        within_limits("r_sphere", r_sphere, INPUT_RANGE, source="INPUT_RANGE")
+        r_sphere = check_length("r_sphere", spec, INPUT_RANGE, source="INPUT_RANGE")
         if solution is not None:
+            lead = float(getattr(self.vehicle.dynamics, "lead", 0.0))
             for obstacle in obstacles:
-                _check_solution(solution, r_sphere, speed, dd, obstacle.radius,
-                                float(getattr(self.vehicle.dynamics, "lead", 0.0)))  # fmt: skip
+                case = {"speed": speed, "detection_distance": dd,
+                        "obstacle_radius": obstacle.radius, "lead": lead}  # fmt: skip
+                check_radius_solution(solution, r_sphere, case)
         return r_sphere, solution
 
     @property
@@ -506,9 +517,8 @@ class Scenario:
                 raise InvalidParameterError(
                     key, data[key], f"unknown scenario field; {sorted(known)}"
                 )
-        for key in ("start", "velocity", "r_sphere", "detection_distance"):
-            if key not in data:
-                raise InvalidParameterError(key, None, "missing scenario field")
+        required = ("start", "velocity", "r_sphere", "detection_distance")
+        check_required_fields("", data, required, "missing scenario field")
         if "obstacle" not in data and "obstacles" not in data:
             raise InvalidParameterError("obstacle", None, "missing scenario field")
         if isinstance(data.get("obstacle"), dict):
@@ -520,10 +530,7 @@ class Scenario:
             ]
         vehicle = data.get("vehicle")
         if isinstance(vehicle, dict):
-            unknown = set(vehicle) - set(_VEHICLE_KEYS)
-            if unknown:
-                key = sorted(unknown)[0]
-                raise InvalidParameterError(f"vehicle.{key}", vehicle[key], "unknown field")
+            check_known_fields("vehicle", vehicle, _VEHICLE_KEYS)
             data["vehicle"] = Vehicle(**vehicle)
         if isinstance(data.get("radius_solution"), dict):
             data["radius_solution"] = RadiusSolution.from_dict(data["radius_solution"])
@@ -563,10 +570,7 @@ def _obstacle_dict(obstacle: Obstacle, name: str) -> dict:
 def _obstacle_from(table: dict, name: str) -> Obstacle:
     """The obstacle of a TOML table (:func:`_obstacle_dict`'s inverse; unknown keys raise)."""
     table = dict(table)
-    unknown = set(table) - _OBSTACLE_KEYS
-    if unknown:
-        key = sorted(unknown)[0]
-        raise InvalidParameterError(f"{name}.{key}", table[key], "unknown field")
+    check_known_fields(name, table, _OBSTACLE_KEYS)
     if "center" not in table and "track" not in table:
         raise InvalidParameterError(f"{name}.center", None, "missing obstacle field")
     if "velocity" in table and "track" in table:
@@ -579,54 +583,17 @@ def _obstacle_from(table: dict, name: str) -> Obstacle:
             raise InvalidParameterError(
                 f"{name}.track", track, "must be a table with times and waypoints"
             )
-        unknown = set(track) - {"times", "waypoints"}
-        if unknown:
-            key = sorted(unknown)[0]
-            raise InvalidParameterError(f"{name}.track.{key}", track[key], "unknown field")
-        for key in ("times", "waypoints"):
-            if key not in track:
-                raise InvalidParameterError(f"{name}.track.{key}", None, "missing track field")
+        keys = ("times", "waypoints")
+        check_known_fields(f"{name}.track", track, keys)
+        check_required_fields(f"{name}.track", track, keys, "missing track field")
         table["motion"] = Track(track["times"], track["waypoints"])
     return Obstacle(**table)
 
 
-def _check_solution(
-    solution, r_sphere: float, speed: float, dd: float, ro: float, lead: float = 0.0
-) -> None:
-    """A radius solution flies only the case it was sized for, and only if it is feasible."""
-    if not getattr(solution, "feasible", False):
-        status = ": ".join(filter(None, (getattr(solution, k, "") for k in ("status", "detail"))))
-        raise InvalidParameterError(
-            "r_sphere", solution.r_sphere, f"the radius solution is infeasible: {status}"
-        )
-    if not math.isclose(r_sphere, solution.r_sphere, rel_tol=1e-12):
-        raise InvalidParameterError(
-            "r_sphere",
-            r_sphere,
-            f"differs from radius_solution.r_sphere={solution.r_sphere!r}; "
-            "pass radius_solution=None to fly another radius",
-        )
-    case = {"speed": speed, "detection_distance": dd, "obstacle_radius": ro, "lead": lead}
-    for key, value in case.items():
-        sized = getattr(solution, key, value)
-        if not math.isclose(sized, value, rel_tol=1e-12, abs_tol=1e-12):
-            raise InvalidParameterError(
-                "radius_solution",
-                f"{key}={sized!r}",
-                f"was sized for another case (this scenario has {key}={value!r}); pass "
-                'r_sphere="optimal" to size it again, or radius_solution=None',
-            )
-
-
-def _check_magnitudes(start, speed: float, dd: float, obstacles, velocity) -> None:
-    """Every length and speed within :data:`~ccm_opt.optimize.radius.INPUT_RANGE` (positions
-    and an obstacle's velocity bounded only above, an obstacle's radius may be 0): the replay
-    squares and divides them."""
+def _check_obstacle_magnitudes(obstacles) -> None:
+    """Every obstacle's radius within :data:`~ccm_opt.optimize.radius.INPUT_RANGE` (it may be 0),
+    its position and velocity at ``t = 0`` bounded above: the replay squares and divides them."""
     limits, above, source = INPUT_RANGE, (0.0, INPUT_RANGE[1]), "INPUT_RANGE"
-    within_limits("start", start, above, source=source)
-    within_limits("velocity", velocity, limits, magnitude=speed, what=f"its speed {speed:g}",
-                  source=source)  # fmt: skip
-    within_limits("detection_distance", dd, limits, source=source)
     for k, obstacle in enumerate(obstacles):
         name = "obstacle" if len(obstacles) == 1 else f"obstacles[{k}]"
         within_limits(f"{name}.radius", obstacle.radius, limits, allow_zero=True, source=source)
@@ -637,21 +604,11 @@ def _check_magnitudes(start, speed: float, dd: float, obstacles, velocity) -> No
         within_limits(f"{name}.velocity", motion, above, source=source)
 
 
-def _check_zone(r_sphere: float, dd: float, start, obstacle: Obstacle, index=None) -> None:
-    """The avoidance zone between the obstacle and the detection distance, the start outside."""
-    name = "obstacle" if index is None else f"obstacles[{index}]"
-    if r_sphere <= obstacle.radius:
-        raise InvalidParameterError(
-            "r_sphere", r_sphere, f"must exceed {name}.radius={obstacle.radius:g}"
-        )
-    if dd <= r_sphere:
-        raise InvalidParameterError("detection_distance", dd, f"must exceed r_sphere={r_sphere:g}")
-    gap = float(np.linalg.norm(np.subtract(start, obstacle.position(0.0))))
-    if gap <= r_sphere:
-        where = "" if index is None else f" of {name}"
-        raise InvalidParameterError(
-            "start", start, f"lies inside the avoidance zone{where} (distance {gap:g} m)"
-        )
+def _check_zones(r_sphere: float, dd: float, start, obstacles) -> None:
+    """Each obstacle's avoidance zone between it and the detection distance, the start outside."""
+    for k, obstacle in enumerate(obstacles):
+        name = "obstacle" if len(obstacles) == 1 else f"obstacles[{k}]"
+        check_zone(r_sphere, dd, start, obstacle.position(0.0), obstacle.radius, name)
 
 
 def resolve_radius(scenario: Scenario) -> Scenario:
@@ -686,8 +643,7 @@ def resolve_radius(scenario: Scenario) -> Scenario:
     >>> s.r_sphere, round(resolve_radius(s).r_sphere, 2)
     ('optimal', 157.04)
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     if scenario.r_sphere != "optimal":
         return scenario
     return _sized(scenario)
@@ -719,7 +675,11 @@ def _sized(scenario: Scenario) -> Scenario:
             "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}: "
             f"{getattr(sol, 'detail', '')}"
         )  # fmt: skip
-    return scenario.replace(r_sphere=sol.r_sphere, radius_solution=sol)
+    # the copy is trusted: sol was sized for this very case (no need to compare it with the
+    # case again), and its radius is Ipopt's, within the detection distance; only the zone
+    # it draws around each obstacle, with the start outside, is new
+    _check_zones(sol.r_sphere, scenario.detection_distance, scenario.start, scenario.obstacles)
+    return scenario._copy(r_sphere=sol.r_sphere, radius_solution=sol)
 
 
 def save_scenario(scenario: Scenario, path: str | Path) -> Path:
@@ -752,8 +712,7 @@ def save_scenario(scenario: Scenario, path: str | Path) -> Path:
     >>> load_scenario(save_scenario(thesis_scenario(1), path)) == thesis_scenario(1)
     True
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     path = check_output_path("path", path, [".toml"])
     text = tomli_w.dumps(scenario.to_dict())
     try:
