@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .._validation import check_choice
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.frames import avoidance_direction
@@ -138,8 +139,7 @@ def optimal_direction(
     >>> round(abs(sol.angle), 4), sol.status  # turn left, away from it: -pi/2
     (1.5708, 'Solve_Succeeded')
     """
-    if measure not in MEASURES:
-        raise InvalidParameterError("measure", measure, f"must be one of {list(MEASURES)}")
+    check_choice("measure", measure, MEASURES)
     v, dd, rs, d = (float(x) for x in (speed, detection_distance, r_sphere, along))
     for name, x in (("speed", v), ("detection_distance", dd), ("r_sphere", rs), ("along", d)):
         if not (math.isfinite(x) and x > 0):

@@ -34,7 +34,15 @@ import numpy as np
 import pandas as pd
 
 from .._casadi import SymbolicFunction, interruptible, nlp_options, nlpsol
-from .._validation import broadcast_named, check_choice, positive_array, real_array
+from .._validation import (
+    broadcast_named,
+    check_choice,
+    check_flag,
+    check_scalars,
+    positive_array,
+    real_array,
+)
+from .._validation import time_weight as time_weight_of
 from ..errors import InvalidParameterError
 from ..models import cone, intruder_geometry
 from ..models.objectives import OBJECTIVES
@@ -370,18 +378,7 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, intruder_speed,
     else:
         arrays["protected_radius"] = positive_array("protected_radius", protected_radius,
                                                     allow_zero=True)  # fmt: skip
-    if objective == "energy_time":
-        if time_weight is None:
-            raise InvalidParameterError(
-                "time_weight", None, "objective='energy_time' needs a price on time [m^2/s^4]"
-            )
-        arrays["time_weight"] = positive_array("time_weight", time_weight, allow_zero=True)
-    elif time_weight is not None:
-        raise InvalidParameterError(
-            "time_weight", time_weight, "applies to objective='energy_time' only"
-        )
-    else:
-        arrays["time_weight"] = np.zeros(())
+    arrays["time_weight"] = time_weight_of(objective, time_weight)
     out = dict(zip(arrays, broadcast_named(**arrays), strict=True))
     bad = out["protected_radius"] < out["obstacle_radius"]
     if bad.any():
@@ -566,8 +563,7 @@ _COLUMNS = ["speed", "detection_distance", "obstacle_radius", "a_max", "intruder
 def _solve(speed, detection_distance, obstacle_radius, a_max, intruder_speed, crossing_angle,
            objective, side, protected_radius, time_weight, shortfall, options,
            function):  # fmt: skip
-    if not isinstance(shortfall, bool | np.bool_):
-        raise InvalidParameterError("shortfall", shortfall, "must be True or False")
+    check_flag("shortfall", shortfall)
     arrays, key = _validate(speed, detection_distance, obstacle_radius, a_max, intruder_speed,
                             crossing_angle, objective, side, protected_radius, time_weight,
                             function, options)  # fmt: skip
@@ -678,14 +674,11 @@ def optimize_encounter(
     >>> head_on.feasible, head_on.min_distance >= 50.0, head_on.kkt.satisfied()
     (True, True, True)
     """
-    for name, value in (("speed", speed), ("detection_distance", detection_distance),
-                        ("obstacle_radius", obstacle_radius), ("a_max", a_max),
-                        ("intruder_speed", intruder_speed), ("crossing_angle", crossing_angle),
-                        ("side", side), ("protected_radius", protected_radius),
-                        ("time_weight", time_weight)):  # fmt: skip
-        if value is not None and np.ndim(value) != 0:
-            raise InvalidParameterError(name, value, "must be a scalar; use "
-                                        "optimize_encounter_batch")  # fmt: skip
+    check_scalars({"speed": speed, "detection_distance": detection_distance,
+                   "obstacle_radius": obstacle_radius, "a_max": a_max,
+                   "intruder_speed": intruder_speed, "crossing_angle": crossing_angle,
+                   "side": side, "protected_radius": protected_radius,
+                   "time_weight": time_weight}, "optimize_encounter_batch")  # fmt: skip
     cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, intruder_speed,
                      crossing_angle, objective, side, protected_radius, time_weight, shortfall,
                      solver_options, "optimize_encounter")  # fmt: skip

@@ -48,7 +48,16 @@ from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
 from .._cache import CacheWarning, cached_library, library_dir
 from .._casadi import NLP_SOLVERS, SymbolicFunction, interruptible, nlp_options, plugin_options
-from .._validation import broadcast_named, check_choice, positive_array, whole_number
+from .._validation import (
+    broadcast_named,
+    check_choice,
+    check_flag,
+    check_scalars,
+    in_range,
+    positive_array,
+    whole_number,
+)
+from .._validation import time_weight as time_weight_of
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.lag import lag_clearance_loss
@@ -124,15 +133,7 @@ fourth power of a speed over the square of a radius included): a value outside r
 
 def _in_range(name: str, arr, allow_zero: bool = False) -> np.ndarray:
     """``arr`` (already finite and positive, or non-negative) within :data:`INPUT_RANGE`."""
-    arr = np.asarray(arr)
-    lo, hi = INPUT_RANGE
-    bad = (arr > hi) | ((arr < lo) & ~((arr == 0) & allow_zero))
-    if np.any(bad):
-        value = arr[bad].flat[0].item()
-        raise InvalidParameterError(
-            name, value, f"must lie between {lo:g} and {hi:g} (INPUT_RANGE, SI units)"
-        )
-    return arr
+    return in_range(name, arr, INPUT_RANGE, allow_zero=allow_zero, source="INPUT_RANGE")
 
 
 # --------------------------------------------------------------------------------------------
@@ -485,24 +486,10 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
               time_weight, function, solver="ipopt", lead=None):  # fmt: skip
     check_choice("objective", objective, OBJECTIVES)
     check_choice("method", method, METHODS)
-    if not isinstance(solver, str) or solver not in NLP_SOLVERS:
-        raise InvalidParameterError("solver", solver, f"must be one of {list(NLP_SOLVERS)}")
+    check_choice("solver", solver, NLP_SOLVERS)
     if method != "kkt" and solver != "ipopt":
         raise InvalidParameterError("solver", solver, f"applies to method='kkt', not {method!r}")
-    if objective == "energy_time":
-        if time_weight is None:
-            raise InvalidParameterError(
-                "time_weight", None, "objective='energy_time' needs a price on time [m^2/s^4]"
-            )
-        weight = _in_range(
-            "time_weight", positive_array("time_weight", time_weight, allow_zero=True), True
-        )
-    elif time_weight is not None:
-        raise InvalidParameterError(
-            "time_weight", time_weight, "applies to objective='energy_time' only"
-        )
-    else:
-        weight = np.zeros(())
+    weight = _in_range("time_weight", time_weight_of(objective, time_weight), True)
     arrays = {
         "speed": positive_array("speed", speed),
         "detection_distance": positive_array("detection_distance", detection_distance),
@@ -1013,9 +1000,8 @@ def optimize_radius(
     lead = _vehicle_lead(vehicle, lead, a_max, "optimize_radius")
     arrays = (speed, detection_distance, obstacle_radius, a_max)
     names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "lead")
-    for name, value in zip(names, (*arrays, time_weight, lead), strict=True):
-        if np.ndim(value) != 0:
-            raise InvalidParameterError(name, value, "must be a scalar; use optimize_radius_batch")
+    values = dict(zip(names, (*arrays, time_weight, lead), strict=True))
+    check_scalars(values, "optimize_radius_batch")
     cols, _ = _solve(*arrays, objective, method, solver_options, 1, grid_step, time_weight,
                      "optimize_radius", solver=solver, lead=lead)  # fmt: skip
     return RadiusSolution.from_dict({k: cols[k][0] for k in _LAGGED_COLUMNS})
@@ -1114,8 +1100,7 @@ def optimize_radius_batch(
     if threads is None:
         threads = min(os.cpu_count() or 1, 4)
     whole_number("threads", threads)
-    if not isinstance(progress, bool | np.bool_):
-        raise InvalidParameterError("progress", progress, "must be True or False")
+    check_flag("progress", progress)
     with interruptible():  # Ctrl-C stops the batch, whichever library swallowed it
         cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
                          solver_options, int(threads), grid_step, time_weight,

@@ -24,7 +24,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from .._validation import check_output_path, whole_number
+from .._validation import check_instance, check_output_path, whole_number
 from ..errors import InvalidParameterError
 from ..models.frames import flight_frame
 from ..models.geometry import G0
@@ -301,8 +301,7 @@ def plot_lagged_replay(scenario, models, path=None):
     >>> sorted({ln.get_gid() for ln in fig.axes[0].get_lines()} - {None})
     ['anticipated', 'avoidance', 'ideal', 'plain']
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     if scenario.plane != "horizontal":
         raise InvalidParameterError("scenario", scenario.plane, "must fly the horizontal plane")
     if scenario.obstacle is None or is_moving(scenario.obstacle):
@@ -481,8 +480,7 @@ def plot_sphere_keeping(scenario, models, margins=_MARGIN_FRACTIONS, *, anticipa
     >>> round(x, 2), abs(y) < 1e-6  # the margin is the cut, and the sphere is kept
     (1.0, True)
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     if scenario.obstacle is None or is_moving(scenario.obstacle):
         raise InvalidParameterError("scenario", scenario.name, "needs one static obstacle")
     vehicles = _vehicles(scenario, models)
@@ -645,8 +643,7 @@ def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path
     >>> sorted({ln.get_gid() for ln in fig.axes[0].get_lines()} - {None})
     ['choices', 'flown_optimum', 'ideal', 'ideal_optimum', 'ideal_optimum_point_mass', 'vehicle']
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     if scenario.plane != "3d" or scenario.obstacle is None or is_moving(scenario.obstacle):
         raise InvalidParameterError("scenario", scenario.name or scenario.plane,
                                     "must be a 3D encounter with one static obstacle")  # fmt: skip

@@ -19,6 +19,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from .._validation import check_flag
 from ..errors import InvalidParameterError
 from ..sim.obstacles import is_moving
 from .replay_figures import plane_coordinates
@@ -381,8 +382,7 @@ def plot_field(trajectory, path=None, ax=None, footprints: bool = True):
     2
     """
     _check_trajectory(trajectory)
-    if not isinstance(footprints, bool):
-        raise InvalidParameterError("footprints", footprints, "must be True or False")
+    check_flag("footprints", footprints, numpy=False)
     colors = _obstacle_colors(trajectory.scenario.obstacle_count)
     if ax is not None:
         _draw_plan(ax, trajectory, colors, footprints)

@@ -29,7 +29,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .._validation import implements, real_array, real_number, vector3
+from .._validation import check_hashable, implements, real_array, real_number, vector3
 from ..errors import InvalidParameterError
 
 __all__ = [
@@ -327,12 +327,7 @@ class Obstacle:
             raise InvalidParameterError(
                 "obstacle.motion", motion, "must be an obstacle motion model (ObstacleMotion)"
             )
-        try:  # scenarios are hashable (their sized radii are cached)
-            hash(motion)
-        except TypeError:
-            raise InvalidParameterError(
-                "obstacle.motion", motion, "must be hashable (a frozen dataclass)"
-            ) from None
+        check_hashable("obstacle.motion", motion)  # scenarios are hashable (sized radii cached)
         if center is None:
             if not isinstance(motion, Track):
                 raise InvalidParameterError(

@@ -201,6 +201,18 @@ class Scenario:
         or ``"optimal"`` for obstacles of different radii (each check of the zone names the
         obstacle, ``obstacles[k]``).
 
+    Notes
+    -----
+    A scenario is validated once. The public constructor (and :meth:`replace`, which goes
+    through it) runs every check of :mod:`ccm_opt._validation` in ``__post_init__``; a copy
+    that the package makes from values already checked (a guidance law's plan, the radius
+    :func:`resolve_radius` has just sized) is built by the private classmethod ``_trusted``
+    instead, which makes the instance with ``object.__new__`` and sets each field with
+    ``object.__setattr__``, as a frozen dataclass's own ``__init__`` does, without calling
+    ``__post_init__``. A flag on ``dataclasses.replace`` would have to be a field (and would
+    show in ``repr``, equality and the TOML form); a classmethod keeps the trusted path out of
+    the public signature and of the data.
+
     Examples
     --------
     >>> from ccm_opt import Obstacle, Scenario

@@ -36,7 +36,7 @@ from typing import ClassVar, Protocol, runtime_checkable
 import casadi as ca
 import numpy as np
 
-from .._validation import implements, real_number
+from .._validation import check_hashable, implements, real_number
 from ..errors import InvalidParameterError
 from ..models.frames import flight_angles
 from ..models.geometry import G0
@@ -235,12 +235,7 @@ class Vehicle:
             raise InvalidParameterError(
                 "dynamics", self.dynamics, "must be a vehicle dynamics model (VehicleDynamics)"
             )
-        try:  # the simulator caches its integrators by model
-            hash(self.dynamics)
-        except TypeError:
-            raise InvalidParameterError(
-                "dynamics", self.dynamics, "must be hashable (a frozen dataclass)"
-            ) from None
+        check_hashable("dynamics", self.dynamics)  # the simulator caches its integrators by model
         object.__setattr__(self, "a_max", a_max)
         object.__setattr__(self, "speed_min", lo)
         object.__setattr__(self, "speed_max", hi)

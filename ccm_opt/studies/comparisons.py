@@ -16,7 +16,7 @@ from collections.abc import Iterable
 import numpy as np
 import pandas as pd
 
-from .._validation import real_number
+from .._validation import check_instance, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..models.kinematics import velocity_ned
@@ -84,8 +84,7 @@ def direction_scenario(heading_deg: float, elevation_deg: float, base=None) -> S
     ([0.0, 0.0, -30.0], -200.0)
     """
     base = thesis_scenario(3) if base is None else base
-    if not isinstance(base, Scenario):
-        raise InvalidParameterError("base", base, "must be a Scenario")
+    check_instance("base", base, Scenario, "a Scenario")
     chi = math.radians(real_number("heading_deg", heading_deg))
     gamma = math.radians(real_number("elevation_deg", elevation_deg))
     distance = float(np.linalg.norm(np.subtract(base.obstacle.center, base.start)))
@@ -166,8 +165,7 @@ def compare_forms(scenario: Scenario, forms: Iterable[str] = FORMS, **options) -
     >>> table["status"].tolist()
     ['ok', 'Sphere_Violated']
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     scenario.single_obstacle("compare_forms()")
     rows = {form: _row(simulate(scenario, form=form, **options)) for form in _forms(forms)}
     table = pd.DataFrame.from_dict(rows, orient="index", columns=list(COMPARISON_COLUMNS))

@@ -27,7 +27,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .._validation import positive_array, real_number
+from .._validation import check_instance, positive_array, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..ocp.driver import optimal_avoidance
@@ -203,8 +203,7 @@ def compare_intruder_laws(scenario: Scenario, laws=LAWS) -> tuple[pd.DataFrame, 
     for law in laws:
         if law not in LAWS:
             raise InvalidParameterError("laws", law, f"must be among {list(LAWS)}")
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     scenario.single_obstacle("compare_intruder_laws()")
     rows, flights = {}, {}
     for law in laws:

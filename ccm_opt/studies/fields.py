@@ -22,7 +22,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .._validation import check_choice, real_array, real_number, whole_number
+from .._validation import check_choice, check_instance, real_array, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..sim.obstacles import Obstacle
@@ -487,8 +487,7 @@ def fly_field(scenario: Scenario, sensor=None, **simulate_kw) -> dict:
     >>> row["status"], row["succeeded"], row["n_maneuvers"], round(row["min_clearance"], 6) + 0
     ('ok', True, 2, 0.0)
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     traj = simulate(scenario, sensor=sensor, **simulate_kw)
     metrics = traj.metrics()
     table = traj.obstacle_metrics()

@@ -21,7 +21,7 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 
-from .._validation import check_choice, real_number, whole_number
+from .._validation import check_choice, check_instance, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.frames import flight_frame
 from ..optimize.direction import DirectionSolution, optimal_direction
@@ -245,8 +245,7 @@ def _derivatives(f, theta: float, step: float) -> tuple[float, float, bool]:
 
 def _check(scenario, measure, grid, step, simulate_kw) -> tuple[Scenario, int, float]:
     """Every input check of :func:`flown_direction`, before any replay."""
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     obstacle = scenario.single_obstacle("flown_direction()")
     if scenario.plane != "3d":
         raise InvalidParameterError(

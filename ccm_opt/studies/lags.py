@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from .._validation import positive_array
+from .._validation import check_flag, check_instance, positive_array
 from ..errors import InvalidParameterError
 from ..models.lag import lag_clearance_loss
 from ..sim.dynamic_models import FirstOrderLag
@@ -85,13 +85,11 @@ def lag_study(scenarios, taus, *, anticipate: bool = True, **simulate_kw) -> pd.
         scenarios = [scenarios]
     scenarios = list(scenarios)
     for k, s in enumerate(scenarios):
-        if not isinstance(s, Scenario):
-            raise InvalidParameterError(f"scenarios[{k}]", s, "must be a Scenario")
+        check_instance(f"scenarios[{k}]", s, Scenario, "a Scenario")
         if is_moving(s.single_obstacle("lag_study()")):
             raise InvalidParameterError(f"scenarios[{k}]", s.name, "needs a static obstacle")
     taus = np.atleast_1d(positive_array("taus", taus)).ravel()
-    if not isinstance(anticipate, bool):
-        raise InvalidParameterError("anticipate", anticipate, "must be True or False")
+    check_flag("anticipate", anticipate, numpy=False)
     rows = []
     for k, s in enumerate(scenarios):
         s = resolve_radius(s)

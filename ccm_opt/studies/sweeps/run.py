@@ -51,6 +51,7 @@ from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 from ..._casadi import nlp_options
 from ..._validation import (
     check_choice,
+    check_flag,
     no_unknown_keywords,
     real_array,
     unique_grid,
@@ -529,9 +530,8 @@ def sweep(
 def _sweep(spec, store, resume, workers, scheduler, progress, start) -> SweepResult:
     """Check the executor and store arguments, hold the store, run the chunks not done."""
     whole_number("workers", workers, allow_none=True)
-    for name, value in (("resume", resume), ("progress", progress)):
-        if not (isinstance(value, bool | np.bool_) or (name == "progress" and value is None)):
-            raise InvalidParameterError(name, value, "must be True or False")
+    check_flag("resume", resume)
+    check_flag("progress", progress, allow_none=True)
     if scheduler is not None and workers is not None:
         raise InvalidParameterError("workers", workers, "give workers or scheduler, not both")
     if resume and store is None:
