@@ -30,7 +30,7 @@ import numpy as np
 
 from ._cache import CacheWarning, cached_library
 from ._cache import library_dir as _library_dir
-from ._validation import no_unknown_keywords, real_array
+from ._validation import check_choice, no_unknown_keywords, real_array
 from .errors import InvalidParameterError
 
 __all__ = [
@@ -41,6 +41,7 @@ __all__ = [
     "buffered_call",
     "buffered_stats",
     "check_integrator",
+    "default_options",
     "doctests",
     "interruptible",
     "nlp_options",
@@ -613,7 +614,8 @@ class NLPSolver:
 
 
 NLP_SOLVERS = {
-    "ipopt": NLPSolver("ipopt", nested=True),
+    # silence (print_time is False for every plugin, see plugin_options): no banner, no log
+    "ipopt": NLPSolver("ipopt", nested=True, defaults={"print_level": 0, "sb": "yes"}),
     # Sec. 6.3's sequential quadratic programming, with CasADi's own sparse active-set QP
     # solver: an active-set method ends on the exact active set, so its bound multipliers
     # are exact (an interior-point QP such as OSQP's ADMM would leave them approximate), it
@@ -634,7 +636,8 @@ NLP_SOLVERS = {
 behind it. Ipopt is the default of every problem of ccm_opt; ``"sqpmethod"`` is CasADi's SQP
 method with the QP solver ``qrqp``. A solver's options are passed through as one dict (the
 keyword arguments of the solving function), merged over that problem's defaults for that
-solver and the registry's."""
+solver and the registry's. Silence is the registry's: a problem's defaults hold only its own
+numerical settings."""
 
 _QP_DEFAULTS = {
     "qrqp": {"print_iter": False, "print_header": False, "print_info": False},
@@ -690,6 +693,31 @@ def plugin_options(solver: str, options: tuple) -> dict:
     if entry.nested:
         return {"print_time": False, entry.plugin: plain}
     return {"print_time": False, **plain}
+
+
+def default_options(solver: str, defaults: Mapping) -> dict:
+    """The ``casadi.nlpsol`` options of a problem's own ``defaults`` over the registry's.
+
+    For a solver built once inside ccm_opt, with no options of the user's (so not vetted, as
+    :func:`nlp_options` vets them).
+
+    Parameters
+    ----------
+    solver : str
+        A name in :data:`NLP_SOLVERS`.
+    defaults : mapping
+        The problem's own options (tolerances, the Hessian), without the plugin's prefix.
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> default_options("ipopt", {"tol": 1e-12})
+    {'print_time': False, 'ipopt': {'print_level': 0, 'sb': 'yes', 'tol': 1e-12}}
+    """
+    return plugin_options(solver, _complete(solver, defaults))
 
 
 def nlpsol(name: str, solver: str, nlp: dict, options: tuple) -> ca.Function:
@@ -863,8 +891,8 @@ def nlp_options(
 
     Examples
     --------
-    >>> nlp_options("ipopt", {"print_level": 0}, {"tol": 1e-9})
-    (('print_level', 0), ('tol', 1e-09))
+    >>> nlp_options("ipopt", {"mu_init": 1e-3}, {"tol": 1e-9})  # silence is the registry's
+    (('mu_init', 0.001), ('print_level', 0), ('sb', 'yes'), ('tol', 1e-09))
     >>> nlp_options("ipopt", {}, {"tol2": 1e-9})
     Traceback (most recent call last):
     ...
@@ -880,8 +908,7 @@ def nlp_options(
     ...
     TypeError: sqpmethod options: 'tol_duu' is not an option; did you mean tol_du, ...?
     """  # noqa: E501
-    if not isinstance(solver, str) or solver not in NLP_SOLVERS:
-        raise InvalidParameterError("solver", solver, f"must be one of {list(NLP_SOLVERS)}")
+    check_choice("solver", solver, NLP_SOLVERS)
     key = _complete(solver, {**defaults, **options})
     try:
         _vet_nlp(solver, key)

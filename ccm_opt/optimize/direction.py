@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .._casadi import default_options
 from .._validation import check_choice
 from ..errors import InvalidParameterError
 from ..models import geometry
@@ -34,6 +35,10 @@ MEASURES = ("lateral_energy", "potential_energy", "duration")
 """What the direction minimises: the energy integral of the lateral acceleration (Eq. 6.8),
 the potential energy held at the maneuver's widest point, ``G0 (r_eff - h) n . up`` (negative
 diving: potential turned into kinetic energy), or the maneuver's duration."""
+
+IPOPT_DEFAULTS = {"tol": 1e-12}
+"""Ipopt options of the direction NLP (silence comes from the registry,
+:data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
 
 _GRID = 72  # starting angles
 _EDGE = 1e-6  # relative margin kept from the planes that do not cut the sphere
@@ -198,8 +203,7 @@ def _problem(measure: str):
     g = ca.vertcat(out_of_plane**2 - (1 - _EDGE) * rs**2,
                    h**2 - (1 - _EDGE) * (rs**2 - out_of_plane**2)) / rs**2  # fmt: skip
     solver = ca.nlpsol(f"direction_{measure}", "ipopt", {"x": theta, "p": p, "f": f, "g": g},
-                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                        "ipopt.tol": 1e-12})  # fmt: skip
+                       default_options("ipopt", IPOPT_DEFAULTS))  # fmt: skip
     grad = ca.gradient(f, theta)
     parts = ca.Function("parts", [theta, p], [f, g, grad, ca.jacobian(grad, theta)])
     return solver, parts

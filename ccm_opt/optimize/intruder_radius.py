@@ -56,14 +56,9 @@ from .results import (
 
 __all__ = ["EncounterSolution", "optimize_encounter", "optimize_encounter_batch"]
 
-IPOPT_DEFAULTS = {
-    "print_level": 0,
-    "sb": "yes",
-    "mu_init": 1e-3,
-    "tol": 1e-8,
-    "bound_relax_factor": 0.0,
-}
-"""Ipopt options of the encounter NLP unless overridden."""
+IPOPT_DEFAULTS = {"mu_init": 1e-3, "tol": 1e-8, "bound_relax_factor": 0.0}
+"""Ipopt options of the encounter NLP unless overridden (silence comes from the registry,
+:data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
 
 _CHUNK = 64
 _SCAN = 48  # radii of each scan stage

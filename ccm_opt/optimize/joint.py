@@ -41,8 +41,9 @@ __all__ = [
     "pareto_front",
 ]
 
-IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-10, "bound_relax_factor": 0.0}
-"""Ipopt options of the joint NLP unless overridden."""
+IPOPT_DEFAULTS = {"tol": 1e-10, "bound_relax_factor": 0.0}
+"""Ipopt options of the joint NLP unless overridden (silence comes from the registry,
+:data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
 
 SQPMETHOD_DEFAULTS = {"tol_du": 1e-10, "tol_pr": 1e-10}
 """``sqpmethod`` options of the joint NLP unless overridden: Ipopt's ``tol`` as SQP's stopping

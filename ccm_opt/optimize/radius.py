@@ -47,7 +47,14 @@ import pandas as pd
 from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 
 from .._cache import CacheWarning, cached_library, library_dir
-from .._casadi import NLP_SOLVERS, SymbolicFunction, interruptible, nlp_options, plugin_options
+from .._casadi import (
+    NLP_SOLVERS,
+    SymbolicFunction,
+    default_options,
+    interruptible,
+    nlp_options,
+    plugin_options,
+)
 from .._validation import (
     broadcast_named,
     check_choice,
@@ -89,8 +96,6 @@ METHODS = ("kkt", "closed_form", "grid")
 bounds; ``grid``: 1 m grid."""
 
 IPOPT_DEFAULTS = {
-    "print_level": 0,
-    "sb": "yes",
     # Ipopt starts near the answer (the best of nine probe radii), hence a small barrier
     "mu_init": 1e-3,
     # Ipopt finds the active set and a point within ~1e-6; the active-set polish after it
@@ -103,7 +108,8 @@ IPOPT_DEFAULTS = {
     # Keep the iterates inside the true bounds, so an active bound is met to ~1e-10 relative.
     "bound_relax_factor": 0.0,
 }
-"""Ipopt options of the radius NLP unless overridden (keyword arguments of the solvers)."""
+"""Ipopt options of the radius NLP unless overridden (keyword arguments of the solvers);
+silence comes from the registry, :data:`~ccm_opt._casadi.NLP_SOLVERS`."""
 
 SQPMETHOD_DEFAULTS = {
     # the stopping test of Ipopt's tol, on the scaled problem (cost / its value at dd / 2,
@@ -375,7 +381,7 @@ def _nlp_library(objective: str, n: int, build: bool = False):
         return None
 
     def source() -> str:
-        quiet = {"print_time": False, "ipopt": {"print_level": 0, "sb": "yes"}}
+        quiet = default_options("ipopt", {})
         nlp = ca.nlpsol(f"radius_{objective}_{n}", "ipopt", _oracle(objective, n), quiet)
         gen = ca.CodeGenerator(f"radius_{objective}_{n}", {"with_header": False})
         gen.add(nlp.oracle())

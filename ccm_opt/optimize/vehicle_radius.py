@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .._casadi import default_options
 from .._validation import real_number
 from ..errors import InvalidParameterError
 from ..models import geometry
@@ -36,6 +37,10 @@ __all__ = ["VEHICLE_CONSTRAINTS", "VehicleRadiusSolution", "optimize_radius_for_
 
 VEHICLE_CONSTRAINTS = ("a_region2", "a_region13", "obstacle_lagged", "detection")
 """The constraints of the vehicle's radius problem, in the order of its multipliers."""
+
+IPOPT_DEFAULTS = {"tol": 1e-12, "constr_viol_tol": 1e-12, "bound_relax_factor": 0.0}
+"""Ipopt options of the lagging vehicle's radius NLP (silence comes from the registry,
+:data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
 
 _KKT_TOL = 1e-6
 
@@ -97,9 +102,7 @@ def _problem(objective: str):
     g = ca.vertcat(v**2 / rs - am, v**2 / rr - am, ro - (rs - loss), rs - dd)
     scale = ca.vertcat(am, am, dd, dd)
     solver = ca.nlpsol("vehicle_radius", "ipopt", {"x": x, "p": p, "f": cost, "g": g / scale},
-                       {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                        "ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12,
-                        "ipopt.bound_relax_factor": 0.0})  # fmt: skip
+                       default_options("ipopt", IPOPT_DEFAULTS))  # fmt: skip
     parts = ca.Function("parts", [x, p], [cost, ca.gradient(cost, x), g, ca.jacobian(g, x),
                                           scale, rs - loss])  # fmt: skip
     return solver, parts

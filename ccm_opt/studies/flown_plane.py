@@ -21,6 +21,7 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 
+from .._casadi import default_options
 from .._validation import check_choice, check_instance, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.frames import flight_frame
@@ -65,10 +66,11 @@ _TOL = {"abstol": 1e-12, "reltol": 1e-12}  # the replay's default tolerance here
 _OWN_KEYWORDS = ("guidance", "form")  # what flown_direction decides itself
 _ON_PATH_TOL = 1e-9  # relative offset below which the obstacle is on the path (as the law's)
 _FLAT = 1e-9  # a range over the grid below this, in the measure's natural unit, is flat
-_IPOPT = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-          "ipopt.hessian_approximation": "limited-memory", "ipopt.nlp_scaling_method": "none",
-          "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 20,
-          "ipopt.tiny_step_tol": 1e-7}  # fmt: skip
+IPOPT_DEFAULTS = {"hessian_approximation": "limited-memory", "nlp_scaling_method": "none",
+                  "tol": 1e-9, "acceptable_tol": 1e-6, "max_iter": 20,
+                  "tiny_step_tol": 1e-7}  # fmt: skip
+"""Ipopt options of the flown direction's one-variable search (silence comes from the
+registry, :data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
 
 
 @dataclass(frozen=True)
@@ -297,7 +299,12 @@ def _solve(f, start, f_start, spread, step, lower, upper) -> tuple[float, str]:
     """Ipopt over ``[lower, upper]`` from ``start``; the answer and Ipopt's status."""
     theta = ca.MX.sym("theta")
     objective = _Objective("flown_measure", f, f_start, spread, step)
-    solver = ca.nlpsol("flown_direction", "ipopt", {"x": theta, "f": objective(theta)}, _IPOPT)
+    solver = ca.nlpsol(
+        "flown_direction",
+        "ipopt",
+        {"x": theta, "f": objective(theta)},
+        default_options("ipopt", IPOPT_DEFAULTS),
+    )
     sol = solver(x0=start, lbx=lower, ubx=upper)
     status = solver.stats()["return_status"]
     answer = float(sol["x"])

@@ -17,6 +17,7 @@ from scipy.optimize import brentq, minimize_scalar
 
 import ccm_opt
 from ccm_opt import G0, InvalidParameterError, optimize_radius, optimize_radius_batch
+from ccm_opt._casadi import nlp_options
 from ccm_opt.models.geometry import energy_integral, pointwise_cost
 from ccm_opt.optimize import radius as opt
 
@@ -369,7 +370,7 @@ def test_upper_branch_of_the_solvers(solver):
     lo, hi = 0.2 * dd, 0.45 * dd
     w = np.zeros(2)  # no price on time
     if solver == "kkt":
-        key = tuple(sorted(opt.IPOPT_DEFAULTS.items()))
+        key = nlp_options("ipopt", opt.IPOPT_DEFAULTS, {})  # with the registry's silence
         rs, lam_lo, lam_hi, status, _ = opt._solve_kkt(v, dd, w, lo, hi, "thesis", key, 1)
         assert list(status) == ["Solve_Succeeded"] * 2
     else:

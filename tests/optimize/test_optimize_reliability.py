@@ -206,8 +206,9 @@ def test_options_are_cached_in_a_canonical_form():
     plain = nlp_options("ipopt", {"print_level": 0}, {"tol": 1e-9, "max_iter": 50})
     numpy = nlp_options("ipopt", {"print_level": 0}, {"tol": np.float64(1e-9),
                                                      "max_iter": np.int64(50)})  # fmt: skip
-    assert plain == numpy == (("max_iter", 50), ("print_level", 0), ("tol", 1e-9))
-    assert all(type(v) in (int, float) for _, v in numpy)
+    # the registry's silence (print_level, sb) under the problem's defaults and the user's
+    assert plain == numpy == (("max_iter", 50), ("print_level", 0), ("sb", "yes"), ("tol", 1e-9))
+    assert all(type(v) in (int, float, str) for _, v in numpy)  # no numpy scalar kept
 
 
 # ---------------------------------------------------------------------------------------------
