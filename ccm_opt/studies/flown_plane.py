@@ -77,37 +77,38 @@ registry, :data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
 class FlownDirection:
     """The plane angle of least flown cost, the fixed choices and the ideal one beside it.
 
+    The answer on what the vehicle flies is a :class:`DirectionSolution` (``flown``) as the
+    ideal geometry's is (``ideal``); its fields read as this result's own (``angle``,
+    ``value``, ...), and the replay's account of the answer comes beside them.
+
     Attributes
     ----------
-    angle : float
-        The plane angle ``theta`` [rad] of the direction flown, in ``(-pi, pi]`` (0 up,
-        pi/2 right, :mod:`~ccm_opt.models.frames`): for an obstacle off the path the
-        replay turns to its far side, so ``theta`` and ``theta + pi`` fly the same maneuver
-        and the angle is that of the side turned to.
-    direction : ndarray (3,)
-        The avoidance direction flown, NED (the plan's ``avoid_direction``).
-    measure : str
-        A key of :data:`FLOWN_MEASURES`.
-    value : float
-        The measure of the replay flown at ``angle``.
-    choices : dict of str to float
-        The same measure flown on the same vehicle at ``"up"`` (0), ``"right"`` (pi/2),
-        ``"down"`` (pi), ``"left"`` (-pi/2), ``"away"`` (the scenario's ``avoidance="away"``)
-        and ``"ideal"`` (the angle of :attr:`ideal`); NaN where the replay failed
-        (:data:`FAILED`).
-    stationarity : float
-        ``|f'(angle)|`` by central differences, relative to the measure's range over the
-        grid [1/rad].
-    curvature : float
-        ``f''(angle)`` by central differences (non-negative at a minimum) [unit/rad^2].
-    status : str
-        Ipopt's return status (Ipopt is not run for ``"Flat"``, a measure that does not
-        depend on the plane, nor for ``"Minimal_At_Start"``, a grid angle already no worse
-        than the angles a ``step`` either side of it, as at a kink), with ``"; at a plane
-        edge"`` when the answer is at the end of the directions flown (the obstacle's
-        offset in the plane vanishes) or a replay beside it failed, ``"; at the grid
-        bracket"`` when it is on a bound of the bracket Ipopt searched, and ``"; grid point
-        kept"`` when Ipopt ended worse than the grid's best (which is then the answer).
+    flown : DirectionSolution
+        The flown answer. Its fields are read through this result as well:
+
+        ``angle`` (float): the plane angle ``theta`` [rad] of the direction flown, in
+        ``(-pi, pi]`` (0 up, pi/2 right, :mod:`~ccm_opt.models.frames`): for an obstacle
+        off the path the replay turns to its far side, so ``theta`` and ``theta + pi`` fly
+        the same maneuver and the angle is that of the side turned to.
+        ``direction`` (ndarray (3,)): the avoidance direction flown, NED (the plan's
+        ``avoid_direction``).
+        ``measure`` (str): a key of :data:`FLOWN_MEASURES`.
+        ``value`` (float): the measure of the replay flown at ``angle``.
+        ``choices`` (dict of str to float): the same measure flown on the same vehicle at
+        ``"up"`` (0), ``"right"`` (pi/2), ``"down"`` (pi), ``"left"`` (-pi/2), ``"away"``
+        (the scenario's ``avoidance="away"``) and ``"ideal"`` (the angle of :attr:`ideal`);
+        NaN where the replay failed (:data:`FAILED`).
+        ``stationarity`` (float): ``|f'(angle)|`` by central differences, relative to the
+        measure's range over the grid [1/rad].
+        ``curvature`` (float): ``f''(angle)`` by central differences (non-negative at a
+        minimum) [unit/rad^2].
+        ``status`` (str): Ipopt's return status (Ipopt is not run for ``"Flat"``, a measure
+        that does not depend on the plane, nor for ``"Minimal_At_Start"``, a grid angle
+        already no worse than the angles a ``step`` either side of it, as at a kink), with
+        ``"; at a plane edge"`` when the answer is at the end of the directions flown (the
+        obstacle's offset in the plane vanishes) or a replay beside it failed, ``"; at the
+        grid bracket"`` when it is on a bound of the bracket Ipopt searched, and ``"; grid
+        point kept"`` when Ipopt ended worse than the grid's best (which is then the answer).
     ideal : DirectionSolution
         :func:`~ccm_opt.optimize.direction.optimal_direction` on the ideal geometry, for the
         same measure (for ``"kinetic_energy_lost"``, which the constant-speed point mass
@@ -122,19 +123,52 @@ class FlownDirection:
         How many replays the answer took (each angle flown once, then cached).
     """
 
-    angle: float
-    direction: np.ndarray
-    measure: str
-    value: float
-    choices: dict
-    stationarity: float
-    curvature: float
-    status: str
+    flown: DirectionSolution
     ideal: DirectionSolution
     flown_status: str
     clearance: float
     step: float
     replays: int
+
+    @property
+    def angle(self) -> float:
+        """The plane angle flown [rad] (``flown.angle``)."""
+        return self.flown.angle
+
+    @property
+    def direction(self) -> np.ndarray:
+        """The avoidance direction flown, NED (``flown.direction``)."""
+        return self.flown.direction
+
+    @property
+    def measure(self) -> str:
+        """The measure minimised, a key of :data:`FLOWN_MEASURES` (``flown.measure``)."""
+        return self.flown.measure
+
+    @property
+    def value(self) -> float:
+        """The measure of the replay flown at :attr:`angle` (``flown.value``)."""
+        return self.flown.value
+
+    @property
+    def choices(self) -> dict:
+        """The measure flown at the fixed choices, ``"away"`` and ``"ideal"``."""
+        return self.flown.choices
+
+    @property
+    def stationarity(self) -> float:
+        """``|f'(angle)|`` relative to the measure's range over the grid [1/rad]."""
+        return self.flown.stationarity
+
+    @property
+    def curvature(self) -> float:
+        """``f''(angle)`` by central differences [unit/rad^2]."""
+        return self.flown.curvature
+
+    @property
+    def status(self) -> str:
+        """Ipopt's return status of the flown search, with the notes on where it ended."""
+        return self.flown.status
 
     def __repr__(self) -> str:
         return (f"FlownDirection(angle={math.degrees(self.angle):.4g} deg, "
@@ -459,9 +493,10 @@ def flown_direction(
     choices = {name: f(a) for name, a in _FIXED}
     choices["away"] = f("away")
     choices["ideal"] = f(ideal.angle)
-    return FlownDirection(
+    flown = DirectionSolution(
         angle=angle, direction=n + 0.0, measure=measure, value=value, choices=choices,
-        stationarity=abs(slope) / scale, curvature=curvature, status=status, ideal=ideal,
-        flown_status=traj.status, clearance=float(traj.metrics().clearance), step=step,
-        replays=len(f.flown),
+        stationarity=abs(slope) / scale, curvature=curvature, status=status,
     )  # fmt: skip
+    return FlownDirection(flown=flown, ideal=ideal, flown_status=traj.status,
+                          clearance=float(traj.metrics().clearance), step=step,
+                          replays=len(f.flown))  # fmt: skip
