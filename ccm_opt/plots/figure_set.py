@@ -46,6 +46,7 @@ from ..sim.replay import simulate
 from ..sim.scenario import Scenario
 from ..sim.sensors import Sensor
 from ..sim.vehicles import Vehicle
+from ..studies.comparisons import fly_maneuver_variants
 from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
 from ..studies.experiment import direct_experimentation
 from ..studies.lags import lag_study
@@ -117,7 +118,8 @@ def _ccm_vs_optimal_table5():
 
 
 def _sharp_vs_curvature():
-    return plot_maneuver_variants(scenario(1))
+    flown = fly_maneuver_variants(scenario(1))
+    return plot_maneuver_variants(scenario(1), trajectories=flown)
 
 
 def _experiment_vs_ipopt():

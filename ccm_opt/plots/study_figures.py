@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..sim.replay import simulate
+from ..studies.comparisons import fly_maneuver_variants
 from ..studies.thesis import study_scenario
 from .style import (
     INFEASIBLE_COLOR,
@@ -105,7 +106,9 @@ def _accelerations(ax, trajs, labels):
 
 
 # --------------------------------------------------------------------------- Ch. 4
-def plot_maneuver_variants(scenario, maneuvers=("curvature", "sharp"), dt: float = 0.01):
+def plot_maneuver_variants(
+    scenario, maneuvers=("curvature", "sharp"), dt: float = 0.01, *, trajectories=None
+):
     """The sharp turn (Eq. 4.1) against the curvature maneuver (Ch. 4) on one scenario.
 
     Parameters
@@ -113,9 +116,13 @@ def plot_maneuver_variants(scenario, maneuvers=("curvature", "sharp"), dt: float
     scenario : Scenario
         The encounter (e.g. ``ccm_opt.studies.thesis.scenario(1)``, Table 1).
     maneuvers : sequence of {"curvature", "sharp"}, default ("curvature", "sharp")
-        The variants to fly and overlay; the regions of the first are shaded.
+        The variants to overlay; the regions of the first are shaded.
     dt : float, default 0.01
-        Output step of the replays [s].
+        Output step of the replays [s] (when they are flown here).
+    trajectories : dict of str to Trajectory, optional
+        The replays to draw, by maneuver, as
+        :func:`~ccm_opt.studies.comparisons.fly_maneuver_variants` returns them; default:
+        flown by it for ``scenario``, ``maneuvers`` and ``dt``.
 
     Returns
     -------
@@ -132,7 +139,10 @@ def plot_maneuver_variants(scenario, maneuvers=("curvature", "sharp"), dt: float
     >>> len(fig.axes)
     3
     """
-    trajs = {m: simulate(scenario, m, dt=dt) for m in maneuvers}
+    if trajectories is None:
+        trajectories = fly_maneuver_variants(scenario, maneuvers, dt)
+    trajs = dict(trajectories)
+    maneuvers = tuple(trajs)  # the ones given (the first's regions shaded)
     fig = figure((13, 5.5))
     grid = fig.add_gridspec(2, 2, width_ratios=[1.1, 1])
     ax_path = fig.add_subplot(grid[:, 0])

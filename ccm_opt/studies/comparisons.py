@@ -32,6 +32,7 @@ __all__ = [
     "compare_directions",
     "compare_forms",
     "direction_scenario",
+    "fly_maneuver_variants",
 ]
 
 COMPARISON_COLUMNS = (
@@ -220,3 +221,38 @@ def compare_directions(
     table = pd.concat(frames)
     table["status"] = pd.Categorical(table["status"], categories=list(STATUSES))
     return table
+
+
+def fly_maneuver_variants(
+    scenario: Scenario, maneuvers: Iterable[str] = ("curvature", "sharp"), dt: float = 0.01
+) -> dict:
+    """The sharp turn (Eq. 4.1) and the curvature maneuver (Ch. 4) flown on one scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter (e.g. ``ccm_opt.studies.thesis.scenario(1)``, Table 1).
+    maneuvers : sequence of {"curvature", "sharp"}, default ("curvature", "sharp")
+        The variants to fly, in this order.
+    dt : float, default 0.01
+        Output step of the replays [s].
+
+    Returns
+    -------
+    dict of str to Trajectory
+        ``simulate(scenario, maneuver, dt=dt)`` for each maneuver, in the order given (what
+        :func:`~ccm_opt.plots.plot_maneuver_variants` draws).
+
+    Raises
+    ------
+    InvalidParameterError
+        For every check of :func:`~ccm_opt.sim.replay.simulate`.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.comparisons import fly_maneuver_variants
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> sorted(fly_maneuver_variants(scenario(1)))
+    ['curvature', 'sharp']
+    """
+    return {m: simulate(scenario, m, dt=dt) for m in maneuvers}
