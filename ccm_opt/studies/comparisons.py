@@ -16,7 +16,7 @@ from collections.abc import Iterable
 import numpy as np
 import pandas as pd
 
-from .._validation import real_number
+from .._validation import check_instance, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..models.kinematics import velocity_ned
@@ -32,6 +32,7 @@ __all__ = [
     "compare_directions",
     "compare_forms",
     "direction_scenario",
+    "fly_maneuver_variants",
 ]
 
 COMPARISON_COLUMNS = (
@@ -84,8 +85,7 @@ def direction_scenario(heading_deg: float, elevation_deg: float, base=None) -> S
     ([0.0, 0.0, -30.0], -200.0)
     """
     base = thesis_scenario(3) if base is None else base
-    if not isinstance(base, Scenario):
-        raise InvalidParameterError("base", base, "must be a Scenario")
+    check_instance("base", base, Scenario, "a Scenario")
     chi = math.radians(real_number("heading_deg", heading_deg))
     gamma = math.radians(real_number("elevation_deg", elevation_deg))
     distance = float(np.linalg.norm(np.subtract(base.obstacle.center, base.start)))
@@ -166,8 +166,7 @@ def compare_forms(scenario: Scenario, forms: Iterable[str] = FORMS, **options) -
     >>> table["status"].tolist()
     ['ok', 'Sphere_Violated']
     """
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     scenario.single_obstacle("compare_forms()")
     rows = {form: _row(simulate(scenario, form=form, **options)) for form in _forms(forms)}
     table = pd.DataFrame.from_dict(rows, orient="index", columns=list(COMPARISON_COLUMNS))
@@ -222,3 +221,38 @@ def compare_directions(
     table = pd.concat(frames)
     table["status"] = pd.Categorical(table["status"], categories=list(STATUSES))
     return table
+
+
+def fly_maneuver_variants(
+    scenario: Scenario, maneuvers: Iterable[str] = ("curvature", "sharp"), dt: float = 0.01
+) -> dict:
+    """The sharp turn (Eq. 4.1) and the curvature maneuver (Ch. 4) flown on one scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter (e.g. ``ccm_opt.studies.thesis.scenario(1)``, Table 1).
+    maneuvers : sequence of {"curvature", "sharp"}, default ("curvature", "sharp")
+        The variants to fly, in this order.
+    dt : float, default 0.01
+        Output step of the replays [s].
+
+    Returns
+    -------
+    dict of str to Trajectory
+        ``simulate(scenario, maneuver, dt=dt)`` for each maneuver, in the order given (what
+        :func:`~ccm_opt.plots.plot_maneuver_variants` draws).
+
+    Raises
+    ------
+    InvalidParameterError
+        For every check of :func:`~ccm_opt.sim.replay.simulate`.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.comparisons import fly_maneuver_variants
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> sorted(fly_maneuver_variants(scenario(1)))
+    ['curvature', 'sharp']
+    """
+    return {m: simulate(scenario, m, dt=dt) for m in maneuvers}

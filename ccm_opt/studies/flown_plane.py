@@ -21,8 +21,8 @@ import casadi as ca
 import numpy as np
 import pandas as pd
 
-from .._casadi import scalar_call
-from .._validation import check_choice, real_number, whole_number
+from .._casadi import default_options, scalar_call
+from .._validation import check_choice, check_instance, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.frames import away_angle, flight_frame, plane_angle
 from ..models.geometry import effective_detection_distance
@@ -67,47 +67,49 @@ _TOL = {"abstol": 1e-12, "reltol": 1e-12}  # the replay's default tolerance here
 _OWN_KEYWORDS = ("guidance", "form")  # what flown_direction decides itself
 _ON_PATH_TOL = 1e-9  # relative offset below which the obstacle is on the path (as the law's)
 _FLAT = 1e-9  # a range over the grid below this, in the measure's natural unit, is flat
-_IPOPT = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-          "ipopt.hessian_approximation": "limited-memory", "ipopt.nlp_scaling_method": "none",
-          "ipopt.tol": 1e-9, "ipopt.acceptable_tol": 1e-6, "ipopt.max_iter": 20,
-          "ipopt.tiny_step_tol": 1e-7}  # fmt: skip
+IPOPT_DEFAULTS = {"hessian_approximation": "limited-memory", "nlp_scaling_method": "none",
+                  "tol": 1e-9, "acceptable_tol": 1e-6, "max_iter": 20,
+                  "tiny_step_tol": 1e-7}  # fmt: skip
+"""Ipopt options of the flown direction's one-variable search (silence comes from the
+registry, :data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
 
 
 @dataclass(frozen=True)
 class FlownDirection:
     """The plane angle of least flown cost, the fixed choices and the ideal one beside it.
 
+    The answer on what the vehicle flies is a :class:`DirectionSolution` (``flown``) as the
+    ideal geometry's is (``ideal``); its fields read as this result's own (``angle``,
+    ``value``, ...), and the replay's account of the answer comes beside them.
+
     Attributes
     ----------
-    angle : float
-        The plane angle ``theta`` [rad] of the direction flown, in ``(-pi, pi]`` (0 up,
-        pi/2 right, :mod:`~ccm_opt.models.frames`): for an obstacle off the path the
-        replay turns to its far side, so ``theta`` and ``theta + pi`` fly the same maneuver
-        and the angle is that of the side turned to.
-    direction : ndarray (3,)
-        The avoidance direction flown, NED (the plan's ``avoid_direction``).
-    measure : str
-        A key of :data:`FLOWN_MEASURES`.
-    value : float
-        The measure of the replay flown at ``angle``.
-    choices : dict of str to float
-        The same measure flown on the same vehicle at ``"up"`` (0), ``"right"`` (pi/2),
-        ``"down"`` (pi), ``"left"`` (-pi/2), ``"away"`` (the scenario's ``avoidance="away"``)
-        and ``"ideal"`` (the angle of :attr:`ideal`); NaN where the replay failed
-        (:data:`FAILED`).
-    stationarity : float
-        ``|f'(angle)|`` by central differences, relative to the measure's range over the
-        grid [1/rad].
-    curvature : float
-        ``f''(angle)`` by central differences (non-negative at a minimum) [unit/rad^2].
-    status : str
-        Ipopt's return status (Ipopt is not run for ``"Flat"``, a measure that does not
-        depend on the plane, nor for ``"Minimal_At_Start"``, a grid angle already no worse
-        than the angles a ``step`` either side of it, as at a kink), with ``"; at a plane
-        edge"`` when the answer is at the end of the directions flown (the obstacle's
-        offset in the plane vanishes) or a replay beside it failed, ``"; at the grid
-        bracket"`` when it is on a bound of the bracket Ipopt searched, and ``"; grid point
-        kept"`` when Ipopt ended worse than the grid's best (which is then the answer).
+    flown : DirectionSolution
+        The flown answer. Its fields are read through this result as well:
+
+        ``angle`` (float): the plane angle ``theta`` [rad] of the direction flown, in
+        ``(-pi, pi]`` (0 up, pi/2 right, :mod:`~ccm_opt.models.frames`): for an obstacle
+        off the path the replay turns to its far side, so ``theta`` and ``theta + pi`` fly
+        the same maneuver and the angle is that of the side turned to.
+        ``direction`` (ndarray (3,)): the avoidance direction flown, NED (the plan's
+        ``avoid_direction``).
+        ``measure`` (str): a key of :data:`FLOWN_MEASURES`.
+        ``value`` (float): the measure of the replay flown at ``angle``.
+        ``choices`` (dict of str to float): the same measure flown on the same vehicle at
+        ``"up"`` (0), ``"right"`` (pi/2), ``"down"`` (pi), ``"left"`` (-pi/2), ``"away"``
+        (the scenario's ``avoidance="away"``) and ``"ideal"`` (the angle of :attr:`ideal`);
+        NaN where the replay failed (:data:`FAILED`).
+        ``stationarity`` (float): ``|f'(angle)|`` by central differences, relative to the
+        measure's range over the grid [1/rad].
+        ``curvature`` (float): ``f''(angle)`` by central differences (non-negative at a
+        minimum) [unit/rad^2].
+        ``status`` (str): Ipopt's return status (Ipopt is not run for ``"Flat"``, a measure
+        that does not depend on the plane, nor for ``"Minimal_At_Start"``, a grid angle
+        already no worse than the angles a ``step`` either side of it, as at a kink), with
+        ``"; at a plane edge"`` when the answer is at the end of the directions flown (the
+        obstacle's offset in the plane vanishes) or a replay beside it failed, ``"; at the
+        grid bracket"`` when it is on a bound of the bracket Ipopt searched, and ``"; grid
+        point kept"`` when Ipopt ended worse than the grid's best (which is then the answer).
     ideal : DirectionSolution
         :func:`~ccm_opt.optimize.direction.optimal_direction` on the ideal geometry, for the
         same measure (for ``"kinetic_energy_lost"``, which the constant-speed point mass
@@ -122,19 +124,52 @@ class FlownDirection:
         How many replays the answer took (each angle flown once, then cached).
     """
 
-    angle: float
-    direction: np.ndarray
-    measure: str
-    value: float
-    choices: dict
-    stationarity: float
-    curvature: float
-    status: str
+    flown: DirectionSolution
     ideal: DirectionSolution
     flown_status: str
     clearance: float
     step: float
     replays: int
+
+    @property
+    def angle(self) -> float:
+        """The plane angle flown [rad] (``flown.angle``)."""
+        return self.flown.angle
+
+    @property
+    def direction(self) -> np.ndarray:
+        """The avoidance direction flown, NED (``flown.direction``)."""
+        return self.flown.direction
+
+    @property
+    def measure(self) -> str:
+        """The measure minimised, a key of :data:`FLOWN_MEASURES` (``flown.measure``)."""
+        return self.flown.measure
+
+    @property
+    def value(self) -> float:
+        """The measure of the replay flown at :attr:`angle` (``flown.value``)."""
+        return self.flown.value
+
+    @property
+    def choices(self) -> dict:
+        """The measure flown at the fixed choices, ``"away"`` and ``"ideal"``."""
+        return self.flown.choices
+
+    @property
+    def stationarity(self) -> float:
+        """``|f'(angle)|`` relative to the measure's range over the grid [1/rad]."""
+        return self.flown.stationarity
+
+    @property
+    def curvature(self) -> float:
+        """``f''(angle)`` by central differences [unit/rad^2]."""
+        return self.flown.curvature
+
+    @property
+    def status(self) -> str:
+        """Ipopt's return status of the flown search, with the notes on where it ended."""
+        return self.flown.status
 
     def __repr__(self) -> str:
         return (f"FlownDirection(angle={math.degrees(self.angle):.4g} deg, "
@@ -247,8 +282,7 @@ def _derivatives(f, theta: float, step: float) -> tuple[float, float, bool]:
 
 def _check(scenario, measure, grid, step, simulate_kw) -> tuple[Scenario, int, float]:
     """Every input check of :func:`flown_direction`, before any replay."""
-    if not isinstance(scenario, Scenario):
-        raise InvalidParameterError("scenario", scenario, "must be a Scenario")
+    check_instance("scenario", scenario, Scenario, "a Scenario")
     obstacle = scenario.single_obstacle("flown_direction()")
     if scenario.plane != "3d":
         raise InvalidParameterError(
@@ -300,7 +334,12 @@ def _solve(f, start, f_start, spread, step, lower, upper) -> tuple[float, str]:
     """Ipopt over ``[lower, upper]`` from ``start``; the answer and Ipopt's status."""
     theta = ca.MX.sym("theta")
     objective = _Objective("flown_measure", f, f_start, spread, step)
-    solver = ca.nlpsol("flown_direction", "ipopt", {"x": theta, "f": objective(theta)}, _IPOPT)
+    solver = ca.nlpsol(
+        "flown_direction",
+        "ipopt",
+        {"x": theta, "f": objective(theta)},
+        default_options("ipopt", IPOPT_DEFAULTS),
+    )
     sol = solver(x0=start, lbx=lower, ubx=upper)
     status = solver.stats()["return_status"]
     answer = float(sol["x"])
@@ -455,9 +494,10 @@ def flown_direction(
     choices = {name: f(a) for name, a in _FIXED}
     choices["away"] = f("away")
     choices["ideal"] = f(ideal.angle)
-    return FlownDirection(
+    flown = DirectionSolution(
         angle=angle, direction=n + 0.0, measure=measure, value=value, choices=choices,
-        stationarity=abs(slope) / scale, curvature=curvature, status=status, ideal=ideal,
-        flown_status=traj.status, clearance=float(traj.metrics().clearance), step=step,
-        replays=len(f.flown),
+        stationarity=abs(slope) / scale, curvature=curvature, status=status,
     )  # fmt: skip
+    return FlownDirection(flown=flown, ideal=ideal, flown_status=traj.status,
+                          clearance=float(traj.metrics().clearance), step=step,
+                          replays=len(f.flown))  # fmt: skip
