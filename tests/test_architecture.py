@@ -272,3 +272,17 @@ def test_the_replay_never_probes_the_law_or_the_vehicle():
             if probed or kind:
                 offenders.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
     assert not offenders, "\n".join(offenders)
+
+
+def test_no_law_reads_its_parameters_by_index():
+    """A law's parameters reach CasADi by name (``ParameterLayout``): no ``q[3]``, ``p[4:7]``
+    or ``q[: nq - 1]`` in the laws or the replay."""
+    pattern = re.compile(r"\b[pq]s?\[\s*-?\d|\[\s*:\s*nq\b|\bnq - 1\b")
+    offenders = [
+        f"{path.relative_to(ROOT)}:{k}: {line.strip()}"
+        for folder in ("guidance", "replay")
+        for path in sorted((PACKAGE / "sim" / folder).glob("*.py"))
+        for k, line in enumerate(path.read_text().splitlines(), 1)
+        if pattern.search(line.split("#")[0]) and ">>>" not in line
+    ]
+    assert not offenders, "\n".join(offenders)

@@ -13,6 +13,7 @@ from ccm_opt.errors import InvalidParameterError
 from ccm_opt.models.geometry import arc_centers, sharp_maneuver, sharp_turn_point, three_arc_point
 from ccm_opt.models.kinematics import rotate_about_axis, rotation_heading, turn_acceleration
 from ccm_opt.sim.guidance import ReactiveGuidance, plan_maneuver, plane_frame, reference_path
+from ccm_opt.sim.guidance.base import ParameterLayout
 from ccm_opt.sim.guidance.planar import turn_command
 from ccm_opt.sim.guidance.signals import guidance_signals
 from ccm_opt.sim.vehicles import PointMass
@@ -196,3 +197,19 @@ def test_reference_path_on_path_at_both_ends():
     assert np.linalg.norm(rel - (rel @ t) * t) < 1e-9
     with pytest.raises(InvalidParameterError):
         reference_path(s, [0.0], "loop")
+
+
+def test_a_parameter_layout_packs_and_unpacks_by_name():
+    """The named layout of a law's parameters: parts in order, scalars as scalars, the same
+    slices for CasADi symbols as for numbers, and a wrong set of names refused."""
+    layout = ParameterLayout(("center", 3), ("dd", 1), ("n", 3))
+    q = layout.pack(n=[0.0, 1.0, 0.0], center=[1.0, 2.0, 3.0], dd=75.0)
+    assert q.tolist() == [1.0, 2.0, 3.0, 75.0, 0.0, 1.0, 0.0] and layout.size == 7
+    parts = layout.unpack(q)
+    assert parts["dd"] == 75.0 and parts["n"].tolist() == [0.0, 1.0, 0.0]
+    sym = ca.SX.sym("q", layout.size)
+    f = ca.Function("f", [sym], [layout.unpack(sym)["center"] * layout.unpack(sym)["dd"]])
+    assert f(q).full().ravel().tolist() == [75.0, 150.0, 225.0]
+    assert layout.extend(("lead", 1)).unpack(np.append(q, 0.5))["lead"] == 0.5
+    with pytest.raises(KeyError, match="dd"):
+        layout.pack(center=[0, 0, 0], n=[0, 0, 1])

@@ -74,6 +74,7 @@ __all__ = [
     "Guidance",
     "GuidanceBase",
     "ManeuverPlan",
+    "ParameterLayout",
     "Region",
     "RegionLaw",
     "arc_centers_ned",
@@ -437,6 +438,63 @@ class GuidanceBase:
     def horizon(self) -> float:
         """0.0: the scenario's default flight suffices."""
         return 0.0
+
+
+class ParameterLayout:
+    """Named parts of a flat parameter vector, so that no code reads a law's parameters by
+    index: the law packs them by name (numpy) and its symbolic functions unpack them by name
+    (CasADi or numpy), from one declaration.
+
+    Parameters
+    ----------
+    *parts : (str, int)
+        Each part's name and length, in the vector's order; a part of length 1 is a scalar.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.base import ParameterLayout
+    >>> layout = ParameterLayout(("center", 3), ("detection_distance", 1))
+    >>> q = layout.pack(center=[100.0, 0.0, 0.0], detection_distance=75.0)
+    >>> q.tolist(), layout.size, float(layout.unpack(q)["detection_distance"])
+    ([100.0, 0.0, 0.0, 75.0], 4, 75.0)
+    >>> layout.extend(("lead", 1)).names
+    ('center', 'detection_distance', 'lead')
+    """
+
+    def __init__(self, *parts: tuple[str, int]) -> None:
+        self.parts = tuple((str(name), int(length)) for name, length in parts)
+        self.names = tuple(name for name, _ in self.parts)
+        edges = np.cumsum([0] + [length for _, length in self.parts])
+        self._slices = {
+            name: (int(lo), int(hi))
+            for (name, _), lo, hi in zip(self.parts, edges[:-1], edges[1:], strict=True)
+        }
+        self.size = int(edges[-1])
+
+    def extend(self, *parts: tuple[str, int]) -> ParameterLayout:
+        """This layout with ``parts`` appended."""
+        return ParameterLayout(*self.parts, *parts)
+
+    def pack(self, **values) -> np.ndarray:
+        """The vector of ``values`` by name, in the layout's order (every part given).
+
+        Raises
+        ------
+        KeyError
+            For a part missing or not in the layout (a law's own mistake, not a user's).
+        """
+        if set(values) != set(self.names):
+            odd = sorted(set(values) ^ set(self.names))
+            raise KeyError(f"parts {odd} do not fit the layout {self.names}")
+        return np.concatenate([np.ravel(np.asarray(values[name], dtype=float))
+                               for name in self.names])  # fmt: skip
+
+    def unpack(self, q) -> dict:
+        """The parts of a vector ``q`` (CasADi or numpy) by name: slices, scalars for the
+        parts of length 1."""
+        return {
+            name: q[lo] if hi - lo == 1 else q[lo:hi] for name, (lo, hi) in self._slices.items()
+        }
 
 
 TANGENT_TOL = 1e-7

@@ -64,10 +64,12 @@ from .intruder import (
     _motion_parameters,
     _same_velocity,
     clocked_turn_command,
+    intruder_parameters,
     intruder_signals,
+    intruder_vector,
 )
 from .paths import _Piece, _plan_pieces, _return_pieces, _rotate_in_plane, return_path
-from .planar import MANEUVERS, ReactiveGuidance, plan_about, plane_frame
+from .planar import MANEUVERS, PLANAR_PARAMETERS, ReactiveGuidance, plan_about, plane_frame
 
 __all__ = [
     "MANEUVER_KINDS",
@@ -368,15 +370,18 @@ class ClutterGuidance(GuidanceBase):
         base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
         if self._mode == "avoid":
             q = np.asarray(self._sub.signal_parameters(base), dtype=float)
-            if not self._sub.clock:  # the static layout, 11 entries
-                q = np.concatenate([q[0:3], np.zeros(3), q[3:11]])
+            if not self._sub.clock:  # the static law's layout: at rest, no waypoints
+                p = PLANAR_PARAMETERS.unpack(q)
+                at_rest = (p["obstacle_center"], np.zeros(3), p["detection_distance"])
+                q = intruder_vector(*at_rest, p["path_origin"], p["avoid_direction"], p["ell"], [])
         elif self._params:
             q = self._params[0].copy()
-            q[0:3] -= base
-            q[7:10] -= base
+            p = intruder_parameters(self._nbreak).unpack(q)  # views of q
+            p["center_at_zero"] -= base
+            p["path_origin"] -= base
         else:
-            q = np.zeros(14)
-        pad = 14 + 4 * self._nbreak - len(q)
+            q = np.zeros(intruder_parameters(0).size)
+        pad = intruder_parameters(self._nbreak).size - len(q)  # waypoints that change nothing
         return np.concatenate([q, np.zeros(pad)]) if pad else q
 
     def detects(self, state) -> bool:
@@ -650,8 +655,8 @@ class ClutterGuidance(GuidanceBase):
         ob = self.scenario.obstacles[blocker]
         dist = float(np.linalg.norm(ob.position(time) - pos))
         c0, u0, breaks = self._motion[blocker]
-        q = np.concatenate([c0, u0, [dist + self.scenario.detection_distance], self.origin,
-                            np.zeros(3), [0.0], breaks.ravel()])  # fmt: skip
+        q = intruder_vector(c0, u0, dist + self.scenario.detection_distance, self.origin,
+                            np.zeros(3), 0.0, breaks)  # fmt: skip
         signal, name = ("range_rate", "passed") if passing else ("detection", "clear of")
         law = RegionLaw(0, (0.0, 0.0, 0.0), math.inf, signal, +1, 0.0,
                         self.scenario.detection_distance / self.scenario.speed,
@@ -681,8 +686,8 @@ class ClutterGuidance(GuidanceBase):
                                 name)  # fmt: skip
                 ell = 0.0
                 psi = end
-            q = np.concatenate([np.zeros(3), np.zeros(3), [self.scenario.detection_distance],
-                                self.origin, nn, [ell], np.zeros(4 * self._nbreak)])  # fmt: skip
+            q = intruder_vector(np.zeros(3), np.zeros(3), self.scenario.detection_distance,
+                                self.origin, nn, ell, np.zeros((self._nbreak, 4)))  # fmt: skip
             laws.append(law)
             params.append(q)
         del psi
@@ -971,8 +976,8 @@ class ClutterGuidance(GuidanceBase):
         omega = tuple(float(x) + 0.0 for x in rate * b)
         c0, u0, breaks = self._motion[first]  # its range rate ends the escape
         pad = np.zeros((self._nbreak - len(breaks), 4))
-        q = np.concatenate([c0, u0, [self.scenario.detection_distance], self.origin,
-                            np.zeros(3), [0.0], breaks.ravel(), pad.ravel()])  # fmt: skip
+        q = intruder_vector(c0, u0, self.scenario.detection_distance, self.origin, np.zeros(3),
+                            0.0, np.vstack([np.reshape(breaks, (-1, 4)), pad]))  # fmt: skip
         law = RegionLaw(1, omega, speed / rate if rate else math.inf, "range_rate", +1, 0.0,
                         math.pi / max(rate, 1e-9), "threat passed (escape ended)")  # fmt: skip
         self._laws, self._params = [law], [q]

@@ -58,6 +58,7 @@ from .base import (
     Event,
     GuidanceBase,
     ManeuverPlan,
+    ParameterLayout,
     Region,
     RegionLaw,
     closest_approach_time,
@@ -90,8 +91,23 @@ CLOSING_TOL = 1e-9
 that rounding, some ``1e-16`` of it, cannot decide); else the closest approach is passed, and
 the return starts."""
 
-_N_COMMAND = 29
-_N_SIGNAL = 23
+CONE_COMMAND_PARAMETERS = ParameterLayout(
+    ("center_at_zero", 3), ("velocity", 3), ("radius", 1), ("plane_normal", 3),
+    ("turn_axis", 3), ("a_lat", 1), ("a_max", 1), ("gain", 1), ("path_origin", 3),
+    ("tangent", 3), ("lookahead", 1), ("turn_weight", 1), ("hold_weight", 1),
+    ("return_weight", 1), ("return_axis", 3),
+)  # fmt: skip
+"""The cone law's command parameters, by name (:data:`cone_command`): the obstacle's motion
+relative to the segment's start, the sphere, the plane, the turn's axis and acceleration, the
+gain, the commanded line, and one weight per region (1 in force, 0 otherwise)."""
+_N_COMMAND = CONE_COMMAND_PARAMETERS.size
+CONE_SIGNAL_PARAMETERS = ParameterLayout(
+    ("center_at_zero", 3), ("velocity", 3), ("radius", 1), ("plane_normal", 3),
+    ("detection_distance", 1), ("path_origin", 3), ("tangent", 3), ("target", 3),
+    ("return_axis", 3),
+)  # fmt: skip
+"""The cone law's signal parameters, by name (:data:`cone_signals`)."""
+_N_SIGNAL = CONE_SIGNAL_PARAMETERS.size
 _SIGNALS = ["detection", "turn_remaining", "range_rate", "capture"]
 _TINY = 1e-12
 _HOLD_FLOOR = 0.05  # the hold's authority floor: |P_v n_w|**2 + _HOLD_FLOOR**2
@@ -196,10 +212,13 @@ def cone_command(x, q):
     >>> cone_command([0, 0, 0, 30, 0, 0, 0], q).round(9).tolist()  # turn away, -east
     [0.0, -20.0, 0.0]
     """
-    c0, u, radius, b, n0 = q[0:3], q[3:6], q[6], q[7:10], q[10:13]
-    a_lat, a_max, gain = q[13], q[14], q[15]
-    origin, tangent, lookahead, w1, w2, w3 = q[16:19], q[19:22], q[22], q[23], q[24], q[25]
-    axis = q[26:29]
+    p = CONE_COMMAND_PARAMETERS.unpack(q)
+    c0, u, radius, b, n0 = (p[k] for k in ("center_at_zero", "velocity", "radius",
+                                           "plane_normal", "turn_axis"))  # fmt: skip
+    a_lat, a_max, gain = p["a_lat"], p["a_max"], p["gain"]
+    origin, tangent, lookahead = p["path_origin"], p["tangent"], p["lookahead"]
+    w1, w2, w3 = p["turn_weight"], p["hold_weight"], p["return_weight"]
+    axis = p["return_axis"]
     pos, vel, r, w, ww, miss2, t_cpa = _geometry(x, c0, u, radius, b)
     miss = ca.sqrt(miss2)
     away = -(r - t_cpa * w)  # -P_w r, of norm m
@@ -272,8 +291,11 @@ def cone_signals(x, q):
     >>> [round(float(s), 4) + 0.0 for s in cone_signals([0, 0, 0, 30, 0, 0, 0], q)]
     [202.6549, 1.5708, -29.7368, 0.0]
     """
-    c0, u, radius, b, dd = q[0:3], q[3:6], q[6], q[7:10], q[10]
-    origin, tangent, target, axis = q[11:14], q[14:17], q[17:20], q[20:23]
+    p = CONE_SIGNAL_PARAMETERS.unpack(q)
+    c0, u, radius, b, dd = (p[k] for k in ("center_at_zero", "velocity", "radius",
+                                           "plane_normal", "detection_distance"))  # fmt: skip
+    origin, tangent, target, axis = (p[k] for k in ("path_origin", "tangent", "target",
+                                                    "return_axis"))  # fmt: skip
     pos, vel, r, w, _, _, _ = _geometry(x, c0, u, radius, b)
     dist = ca.norm_2(c0 + u * x[6] - pos)
     rel = pos - origin
@@ -628,11 +650,13 @@ class ConeGuidance(GuidanceBase):
             weights[region - 1] = 1.0
         if region == 2 and self.track is not None and not self.track.feasible:
             weights[1] = 0.0  # the best reachable track, flown straight
-        return np.concatenate([
-            self.c0 - base, self.u, [self.radius], self.b, self.n0,
-            [self.a_lat, self.a_max, self.gain], self.origin - base, self.tangent,
-            [self.lookahead], weights, self.axis,
-        ])  # fmt: skip
+        return CONE_COMMAND_PARAMETERS.pack(
+            center_at_zero=self.c0 - base, velocity=self.u, radius=self.radius,
+            plane_normal=self.b, turn_axis=self.n0, a_lat=self.a_lat, a_max=self.a_max,
+            gain=self.gain, path_origin=self.origin - base, tangent=self.tangent,
+            lookahead=self.lookahead, turn_weight=weights[0], hold_weight=weights[1],
+            return_weight=weights[2], return_axis=self.axis,
+        )  # fmt: skip
 
     def command_parameters(self) -> np.ndarray:
         """The parameters of :data:`cone_command` in the current region.
@@ -646,11 +670,12 @@ class ConeGuidance(GuidanceBase):
         """The parameters of :data:`cone_signals`, positions relative to ``origin``."""
         self._base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
         base = self._base
-        return np.concatenate([
-            self.c0 - base, self.u, [self.radius], self.b,
-            [self.scenario.detection_distance], self.origin - base, self.tangent,
-            self.target, self.axis,
-        ])  # fmt: skip
+        return CONE_SIGNAL_PARAMETERS.pack(
+            center_at_zero=self.c0 - base, velocity=self.u, radius=self.radius,
+            plane_normal=self.b, detection_distance=self.scenario.detection_distance,
+            path_origin=self.origin - base, tangent=self.tangent, target=self.target,
+            return_axis=self.axis,
+        )  # fmt: skip
 
     def _obstacle(self, t: float) -> np.ndarray:
         return self.c0 + self.u * t

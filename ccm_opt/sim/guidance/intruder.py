@@ -35,7 +35,7 @@ from ...models.geometry import maneuver as three_arc_maneuver
 from ...models.geometry import sharp_maneuver, sharp_turn_point, three_arc_point
 from ...models.kinematics import range_rate, turn_acceleration
 from ..obstacles import Track, next_prediction_change
-from .base import TANGENT_TOL, Event, ManeuverPlan, Region, within_detection
+from .base import TANGENT_TOL, Event, ManeuverPlan, ParameterLayout, Region, within_detection
 from .paths import _plan_pieces
 from .planar import ReactiveGuidance, plan_about, plane_frame
 from .signals import SIGNALS, guidance_signals
@@ -43,7 +43,9 @@ from .signals import SIGNALS, guidance_signals
 __all__ = [
     "IntruderGuidance",
     "clocked_turn_command",
+    "intruder_parameters",
     "intruder_signals",
+    "intruder_vector",
     "plan_intruder",
 ]
 
@@ -79,6 +81,82 @@ def clocked_turn_command(x, omega):
     array([ 0., 18.,  0.])
     """
     return turn_acceleration.casadi(x[3:6], omega)
+
+
+def intruder_parameters(breakpoints: int) -> ParameterLayout:
+    """The intruder law's signal parameters, by name: the obstacle's motion (its centre at
+    ``t = 0`` relative to the segment's start and its velocity), the static law's parameters
+    (:data:`~ccm_opt.sim.guidance.planar.PLANAR_PARAMETERS` but the centre), then per
+    waypoint of a :class:`~ccm_opt.sim.obstacles.Track` its time and velocity change.
+
+    Parameters
+    ----------
+    breakpoints : int
+        The number of waypoints after the first.
+
+    Returns
+    -------
+    ParameterLayout
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.intruder import intruder_parameters
+    >>> layout = intruder_parameters(1)
+    >>> layout.size, layout.names[-2:]
+    (18, ('break_time_0', 'velocity_change_0'))
+    """
+    waypoints = []
+    for j in range(int(breakpoints)):
+        waypoints += [(f"break_time_{j}", 1), (f"velocity_change_{j}", 3)]
+    return ParameterLayout(
+        ("center_at_zero", 3),
+        ("velocity", 3),
+        ("detection_distance", 1),
+        ("path_origin", 3),
+        ("avoid_direction", 3),
+        ("ell", 1),
+        *waypoints,
+    )
+
+
+def intruder_vector(
+    center_at_zero, velocity, detection_distance, path_origin, avoid_direction, ell, breaks
+) -> np.ndarray:
+    """The parameters of :func:`intruder_signals` packed by name (:func:`intruder_parameters`).
+
+    Parameters
+    ----------
+    center_at_zero, velocity : array_like (3,)
+        The obstacle's centre at ``t = 0`` [m] (relative to the segment's start) and velocity
+        [m/s].
+    detection_distance : float
+        ``dd`` [m] (or the distance that ends the region).
+    path_origin, avoid_direction : array_like (3,)
+        The commanded line's origin [m] (relative to the segment's start) and the avoidance
+        direction.
+    ell : float
+        The ``path_offset`` threshold [m].
+    breaks : array_like (k, 4)
+        Per waypoint its time [s] and velocity change [m/s].
+
+    Returns
+    -------
+    ndarray (14 + 4 k,)
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.intruder import intruder_vector
+    >>> intruder_vector([1, 0, 0], [0, 0, 0], 75.0, [0, 0, 0], [0, 1, 0], 4.0, []).size
+    14
+    """
+    breaks = np.reshape(np.asarray(breaks, dtype=float), (-1, 4))
+    waypoints = {}
+    for j, row in enumerate(breaks):
+        waypoints[f"break_time_{j}"], waypoints[f"velocity_change_{j}"] = row[0], row[1:]
+    return intruder_parameters(len(breaks)).pack(
+        center_at_zero=center_at_zero, velocity=velocity, detection_distance=detection_distance,
+        path_origin=path_origin, avoid_direction=avoid_direction, ell=ell, **waypoints,
+    )  # fmt: skip
 
 
 @functools.lru_cache(maxsize=16)
@@ -124,16 +202,20 @@ def intruder_signals(breakpoints: int = 0):
     """
     k = int(breakpoints)
 
-    @symbolic([("state", 7), ("parameters", 14 + 4 * k)], list(SIGNALS))
+    layout = intruder_parameters(k)
+
+    @symbolic([("state", 7), ("parameters", layout.size)], list(SIGNALS))
     def signals(x, q):
         pos, vel, t = x[0:3], x[3:6], x[6]
-        center, u = q[0:3] + q[3:6] * t, q[3:6]
+        p = layout.unpack(q)
+        center, u = p["center_at_zero"] + p["velocity"] * t, p["velocity"]
         for j in range(k):
-            tk, du = q[14 + 4 * j], q[15 + 4 * j : 18 + 4 * j]
+            tk, du = p[f"break_time_{j}"], p[f"velocity_change_{j}"]
             center = center + du * ca.fmax(t - tk, 0)
             u = u + du * ca.if_else(t > tk, 1, 0)
-        relative = guidance_signals.casadi(pos, vel - u, center, q[6], q[7:10], q[10:13], q[13])
-        own = guidance_signals.casadi(pos, vel, center, q[6], q[7:10], q[10:13], q[13])
+        static = [p[name] for name in ("detection_distance", "path_origin", "avoid_direction")]
+        relative = guidance_signals.casadi(pos, vel - u, center, *static, p["ell"])
+        own = guidance_signals.casadi(pos, vel, center, *static, p["ell"])
         return relative[0], relative[1], own[2], own[3]
 
     signals.name = f"intruder_signals_{k}"
@@ -671,8 +753,7 @@ class IntruderGuidance(ReactiveGuidance):
             if self.region == 3 and self.transition == "distance":
                 dd = float(np.linalg.norm(self.plan.passage_point - self.plan.detection_point))
         n = np.zeros(3) if self.plan is None else self.plan.avoid_direction
-        head = [c0 - base, u0, [dd], self.origin - base, n, [self.law().ell]]
-        return np.concatenate([*head, breaks.ravel()])
+        return intruder_vector(c0 - base, u0, dd, self.origin - base, n, self.law().ell, breaks)
 
     def detects(self, state) -> bool:
         """Within dd of the obstacle where it is at ``t = 0``, and closing on it."""

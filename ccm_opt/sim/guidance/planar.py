@@ -79,6 +79,7 @@ from .base import (
     Event,
     GuidanceBase,
     ManeuverPlan,
+    ParameterLayout,
     Region,
     RegionLaw,
     arc_centers_ned,
@@ -350,7 +351,18 @@ def plan_about(
     )  # fmt: skip
 
 
-_PLANAR_SIGNAL_IN = [("state", 6), ("parameters", 11)]
+PLANAR_PARAMETERS = ParameterLayout(
+    ("obstacle_center", 3),
+    ("detection_distance", 1),
+    ("path_origin", 3),
+    ("avoid_direction", 3),
+    ("ell", 1),
+)
+"""The planar law's signal parameters, by name (:meth:`ReactiveGuidance.signal_parameters`):
+the obstacle's centre and the path's origin relative to the segment's start, ``dd`` (or the
+distance of detection under the distance rule), the avoidance direction and ``ell``."""
+
+_PLANAR_SIGNAL_IN = [("state", 6), ("parameters", PLANAR_PARAMETERS.size)]
 
 
 @symbolic([("state", 6), ("parameters", 3)], [("acceleration", (3, 1))])
@@ -402,7 +414,9 @@ def planar_signals(x, q):
     >>> [round(float(s), 4) for s in planar_signals([0, 10, 0, 30, 0, 0], q)]
     [25.4988, -29.8511, 6.0, 0.0]
     """
-    return guidance_signals.casadi(x[0:3], x[3:6], q[0:3], q[3], q[4:7], q[7:10], q[10])
+    p = PLANAR_PARAMETERS.unpack(q)
+    return guidance_signals.casadi(x[0:3], x[3:6], p["obstacle_center"], p["detection_distance"],
+                                   p["path_origin"], p["avoid_direction"], p["ell"])  # fmt: skip
 
 
 class ReactiveGuidance(GuidanceBase):
@@ -536,7 +550,9 @@ class ReactiveGuidance(GuidanceBase):
         dd = self.scenario.detection_distance
         if self.region == Region.REGION3 and self.transition == "distance":
             dd = self.plan.detection_distance
-        return np.concatenate([center - base, [dd], self.origin - base, n, [self.law().ell]])
+        return PLANAR_PARAMETERS.pack(obstacle_center=center - base, detection_distance=dd,
+                                      path_origin=self.origin - base, avoid_direction=n,
+                                      ell=self.law().ell)  # fmt: skip
 
     def detects(self, state) -> bool:
         """Detection test on a state: within dd and closing on the obstacle (Eq. 4.16)."""

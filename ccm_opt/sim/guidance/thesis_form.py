@@ -72,6 +72,7 @@ from .base import (
     Event,
     GuidanceBase,
     ManeuverPlan,
+    ParameterLayout,
     Region,
     RegionLaw,
     arc_centers_ned,
@@ -182,7 +183,19 @@ def thesis_command(x, par):
     return ca.vertcat(phidot, mudot)
 
 
-@symbolic([("state", 6), ("parameters", 14)], list(THESIS_SIGNALS))
+THESIS_FORM_PARAMETERS = ParameterLayout(
+    ("obstacle_center", 3),
+    ("detection_distance", 1),
+    ("path_origin", 3),
+    ("tangent", 3),
+    ("turn_direction", 3),
+    ("ell", 1),
+)
+"""The thesis form's signal parameters, by name (the inputs of :data:`thesis_signals` after the
+state): positions relative to the segment's start."""
+
+
+@symbolic([("state", 6), ("parameters", THESIS_FORM_PARAMETERS.size)], list(THESIS_SIGNALS))
 def thesis_form_signals(x, q):
     """The thesis form's switching signals of an angle state, with its parameter vector.
 
@@ -207,7 +220,8 @@ def thesis_form_signals(x, q):
     [25.1249, -29.9626, 1.0, 0.0]
     """
     vel = velocity_ned.casadi(x[5], x[4], x[3])
-    return thesis_signals.casadi(x[0:3], vel, q[0:3], q[3], q[4:7], q[7:10], q[10:13], q[13])
+    p = THESIS_FORM_PARAMETERS.unpack(q)
+    return thesis_signals.casadi(x[0:3], vel, *(p[name] for name in THESIS_FORM_PARAMETERS.names))
 
 
 class ThesisGuidance(GuidanceBase):
@@ -340,8 +354,9 @@ class ThesisGuidance(GuidanceBase):
         dd = self.scenario.detection_distance
         if self.region == Region.REGION3 and self.transition == "distance":
             dd = self.plan.detection_distance
-        parts = [center - base, [dd], self.origin - base, self.tangent, n0, [self.law().ell]]
-        return np.concatenate(parts)
+        return THESIS_FORM_PARAMETERS.pack(obstacle_center=center - base, detection_distance=dd,
+                                           path_origin=self.origin - base, tangent=self.tangent,
+                                           turn_direction=n0, ell=self.law().ell)  # fmt: skip
 
     def detects(self, state) -> bool:
         """Detection test on a state: within dd and closing on the obstacle (Eq. 4.16)."""

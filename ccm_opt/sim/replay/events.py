@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .segment import _LADDER, _clock, _Context, _segment, _shift, _signal_q
+from .segment import _LADDER, _clock, _Context, _segment, _shift, _signal_layout, _signal_q
 
 __all__: list[str] = []
 
@@ -165,7 +165,7 @@ def _refine(run, out, k, times, omega, qs, signal, ctx: _Context):
     """Place the zero crossing between output columns k-1 and k to ``event_tol``."""
     nx = ctx.guidance.dynamics.state_size + _clock(ctx.guidance)
     span = times[k] - times[k - 1]
-    one = _segment(ctx, 1, signal, qs[-1] != 0.0)
+    one = _segment(ctx, 1, signal, _signal_layout(ctx.guidance.signals).unpack(qs)["lead"] != 0.0)
     g0, g1 = out[nx, k - 1], out[nx, k]
     if out.shape[0] > nx + 1:  # the grid carries the rate
         d0, d1 = out[nx + 1, k - 1], out[nx + 1, k]

@@ -8,13 +8,14 @@ size, signal, vehicle model, law) and cached per thread (a CasADi buffer is not 
 
 from __future__ import annotations
 
+import functools
 import threading
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from ..guidance.base import Guidance
+from ..guidance.base import Guidance, ParameterLayout
 
 __all__: list[str] = []
 
@@ -43,7 +44,8 @@ class _Segment:
         dyn, command, signals = guidance.dynamics, guidance.command, guidance.signals
         nv, npar = dyn.state_size, command.input_sizes[1]
         nx = nv + _clock(guidance)  # a law with a clock integrates the time as a last state
-        nq = signals.input_sizes[1] + 1  # the law's signal parameters, then the region's lead
+        layout = _signal_layout(signals)  # the law's signal parameters, then the region's lead
+        nq = layout.size
         x, omega, h = ca.SX.sym("x", nx), ca.SX.sym("p", npar), ca.SX.sym("h")
         q = ca.SX.sym("q", nq)
         rhs = dyn.rhs(x[:nv], command.casadi(_law_state(x, nv, command), omega))
@@ -60,11 +62,13 @@ class _Segment:
         self.nx, self.n, self.rows = nx, n, nx
         self._rate = None
         if signal is not None:
-            sig = signals.named(_law_state(x, nv, signals), q[: nq - 1])[signal]
+            part = layout.unpack(q)
+            sig = signals.named(_law_state(x, nv, signals), part["law"])[signal]
             gdot = ca.jtimes(sig, x, rhs)
             if lead:
                 gddot = ca.jtimes(gdot, x, rhs)
-                sig, gdot = sig + q[nq - 1] * gdot, gdot + q[nq - 1] * gddot
+                lead_time = part["lead"]
+                sig, gdot = sig + lead_time * gdot, gdot + lead_time * gddot
             both = ca.Function("signal", [x, omega, q], [ca.vertcat(sig, gdot)])
             self._rate = _Buffered(both, [nx, npar, nq], 2)
             alone = both if n == 1 else ca.Function("signal", [x, omega, q], [sig])
@@ -117,7 +121,17 @@ def _signal_q(guidance, origin, lead: float = 0.0) -> np.ndarray:
     """The signal input of a segment: the law's signal parameters (positions relative to
     ``origin``), then the region's lead [s]."""
     q = np.asarray(guidance.signal_parameters(origin), dtype=float)
-    return np.append(q, float(lead))
+    return _signal_layout(guidance.signals).pack(law=q, lead=float(lead))
+
+
+def _signal_layout(signals) -> ParameterLayout:
+    """A segment's signal input by name: the law's signal parameters, then the region's lead."""
+    return _layout(int(signals.input_sizes[1]))
+
+
+@functools.lru_cache(maxsize=64)
+def _layout(size: int) -> ParameterLayout:
+    return ParameterLayout(("law", size), ("lead", 1))
 
 
 def _law_state(x, nv: int, function):
