@@ -84,8 +84,14 @@ def run(quick: bool = False) -> list[dict]:
         }
         for key, (seconds, _) in timed.items():
             rows.append(
-                {"benchmark": "clutter", "method": f"{names[key]} ({label})",
-                 "cases": N_OBSTACLES if key == "field" else 1, "seconds": seconds,
-                 "rate": 1.0 / seconds, "ratio": seconds / t_one, "note": notes[key]}
-            )  # fmt: skip
+                {
+                    "benchmark": "clutter",
+                    "method": f"{names[key]} ({label})",
+                    "cases": N_OBSTACLES if key == "field" else 1,
+                    "seconds": seconds,
+                    "rate": 1.0 / seconds,
+                    "ratio": seconds / t_one,
+                    "note": notes[key],
+                }
+            )
     return rows

@@ -41,11 +41,15 @@ def _row(name: str, seconds: float, ratio: float, traj, extra: str = "") -> dict
     options = traj.integrator_options
     scheme = f"{options['linear_multistep_method']}/{options['nonlinear_solver_iteration']}"
     return {
-        "benchmark": "dynamics", "method": f"simulate, Table 1, {name}", "cases": 1,
-        "seconds": seconds, "rate": 1 / seconds, "ratio": ratio,
+        "benchmark": "dynamics",
+        "method": f"simulate, Table 1, {name}",
+        "cases": 1,
+        "seconds": seconds,
+        "rate": 1 / seconds,
+        "ratio": ratio,
         "note": f"{scheme}, clearance {traj.metrics().clearance:.3g} m, "
-                f"{traj.integrator_calls} integrator calls, {traj.status}{extra}",
-    }  # fmt: skip
+        f"{traj.integrator_calls} integrator calls, {traj.status}{extra}",
+    }
 
 
 def _sweep(s, repeats: int) -> list[dict]:
@@ -76,8 +80,15 @@ def _sweep(s, repeats: int) -> list[dict]:
     rows = []
     for name in flights:
         ratio = statistics.median(t / b for t, b in zip(times[name], base, strict=True))
-        rows.append(_row(f"lag sweep, {name}", statistics.median(times[name]), ratio,
-                         trajectories[name], f", first replay {first[name]:.3g} s"))  # fmt: skip
+        rows.append(
+            _row(
+                f"lag sweep, {name}",
+                statistics.median(times[name]),
+                ratio,
+                trajectories[name],
+                f", first replay {first[name]:.3g} s",
+            )
+        )
     return rows
 
 

@@ -40,35 +40,69 @@ def run(quick: bool = False) -> list[dict]:
     n = 16 if quick else 64
     rng = np.random.default_rng(13)
     cases = dict(
-        speed=rng.uniform(40.0, 90.0, n), detection_distance=rng.uniform(300.0, 900.0, n),
-        intruder_speed=rng.uniform(0.0, 30.0, n), crossing_angle=rng.uniform(-math.pi, math.pi, n),
-    )  # fmt: skip
+        speed=rng.uniform(40.0, 90.0, n),
+        detection_distance=rng.uniform(300.0, 900.0, n),
+        intruder_speed=rng.uniform(0.0, 30.0, n),
+        crossing_angle=rng.uniform(-math.pi, math.pi, n),
+    )
     common = dict(obstacle_radius=50.0, a_max=5 * G0, side=1.0, shortfall=False)
 
     def batch():
         return optimize_encounter_batch(**cases, **common)
 
     def loop():
-        return [optimize_encounter(*(cases[k][i] for k in ("speed", "detection_distance")),
-                                   common["obstacle_radius"], common["a_max"],
-                                   cases["intruder_speed"][i], cases["crossing_angle"][i],
-                                   side=1.0, shortfall=False) for i in range(n)]  # fmt: skip
+        return [
+            optimize_encounter(
+                *(cases[k][i] for k in ("speed", "detection_distance")),
+                common["obstacle_radius"],
+                common["a_max"],
+                cases["intruder_speed"][i],
+                cases["crossing_angle"][i],
+                side=1.0,
+                shortfall=False,
+            )
+            for i in range(n)
+        ]
 
     batch()  # build once
     sizes = 1 if quick else 3
     t_batch, t_loop = median_seconds(batch, sizes), median_seconds(loop, sizes)
     solved = int((batch()["feasible"]).sum())
     return [
-        {"benchmark": "moving", "method": "simulate, intruder at 25 m/s (4 classes)",
-         "cases": len(moving), "seconds": t_moving, "rate": 1 / t_moving,
-         "ratio": t_moving / t_still, "note": "the CCM around the predicted passage point"},
-        {"benchmark": "moving", "method": "simulate, the same encounters at rest",
-         "cases": len(still), "seconds": t_still, "rate": 1 / t_still, "ratio": 1.0,
-         "note": "the thesis's maneuver"},
-        {"benchmark": "moving", "method": "optimize_encounter_batch", "cases": n,
-         "seconds": t_batch, "rate": n / t_batch, "ratio": 1.0,
-         "note": f"{solved} of {n} random encounters feasible"},
-        {"benchmark": "moving", "method": "loop of optimize_encounter", "cases": n,
-         "seconds": t_loop, "rate": n / t_loop, "ratio": t_loop / t_batch,
-         "note": "one NLP per case"},
-    ]  # fmt: skip
+        {
+            "benchmark": "moving",
+            "method": "simulate, intruder at 25 m/s (4 classes)",
+            "cases": len(moving),
+            "seconds": t_moving,
+            "rate": 1 / t_moving,
+            "ratio": t_moving / t_still,
+            "note": "the CCM around the predicted passage point",
+        },
+        {
+            "benchmark": "moving",
+            "method": "simulate, the same encounters at rest",
+            "cases": len(still),
+            "seconds": t_still,
+            "rate": 1 / t_still,
+            "ratio": 1.0,
+            "note": "the thesis's maneuver",
+        },
+        {
+            "benchmark": "moving",
+            "method": "optimize_encounter_batch",
+            "cases": n,
+            "seconds": t_batch,
+            "rate": n / t_batch,
+            "ratio": 1.0,
+            "note": f"{solved} of {n} random encounters feasible",
+        },
+        {
+            "benchmark": "moving",
+            "method": "loop of optimize_encounter",
+            "cases": n,
+            "seconds": t_loop,
+            "rate": n / t_loop,
+            "ratio": t_loop / t_batch,
+            "note": "one NLP per case",
+        },
+    ]

@@ -73,8 +73,9 @@ class OptiBaseline:
 
     def __init__(self, speed, a_max, obstacle_xy, r_obs, length, n=SHOOTING_INTERVALS):
         s, a = ca.MX.sym("s", 3), ca.MX.sym("a")
-        rhs = ca.Function("f", [s, a], [ca.vertcat(speed * ca.cos(s[2]),
-                                                   speed * ca.sin(s[2]), a / speed)])  # fmt: skip
+        rhs = ca.Function(
+            "f", [s, a], [ca.vertcat(speed * ca.cos(s[2]), speed * ca.sin(s[2]), a / speed)]
+        )
         _build_opti(self, speed, a_max, obstacle_xy, r_obs, length, n, rhs, {})
 
     def solve(self, guess_x, guess_a, guess_t):
@@ -163,9 +164,12 @@ def run(quick: bool = False) -> list[dict]:
         cold.append(statistics.median(r.solve_time for r in colds))
         plan = ccm.plan
         obstacle = (np.asarray(scenario.obstacle.center) - plan.detection_point) @ np.vstack(
-            [plan.tangent, plan.avoid_direction]).T  # fmt: skip
-        length = float((ccm.position[np.searchsorted(ccm.t, ccm.event_time(4))]
-                        - plan.detection_point) @ plan.tangent)  # fmt: skip
+            [plan.tangent, plan.avoid_direction]
+        ).T
+        length = float(
+            (ccm.position[np.searchsorted(ccm.t, ccm.event_time(4))] - plan.detection_point)
+            @ plan.tangent
+        )
         base = OptiBaseline(scenario.speed, scenario.vehicle.a_max, obstacle, 50.0, length)
         gx, ga, gt = _ccm_guess(ccm, SHOOTING_INTERVALS)
         energy, _ = base.solve(gx, ga, gt)  # build once
@@ -184,39 +188,63 @@ def run(quick: bool = False) -> list[dict]:
                 refined += len(first.meshes) > 2
             if solver == "fatrop":
                 fast_gaps.append(abs(first.energy - ipopt_first.energy) / ipopt_first.energy)
-        competent = CompetentOpti(scenario.speed, scenario.vehicle.a_max, obstacle, 50.0,
-                                  length)  # fmt: skip
+        competent = CompetentOpti(scenario.speed, scenario.vehicle.a_max, obstacle, 50.0, length)
         e_comp, _ = competent.solve()
         whole["competent"].append(median_seconds(competent.solve, repeats))
         competent_gaps.append(abs(e_comp - ipopt_first.energy) / ipopt_first.energy)
     t_warm, t_cold, t_plain, t_call = (statistics.median(x) for x in (warm, cold, plain, calls))
     n = len(distances)
     rows = [
-        {"benchmark": "optimal", "method": "optimal_avoidance, warm (CCM)", "cases": n,
-         "seconds": t_warm, "rate": 1 / t_warm, "ratio": 1.0,
-         "note": f"Ipopt solve; the whole call with checks and replay: {1e3 * t_call:.0f} ms"},
-        {"benchmark": "optimal", "method": "optimal_avoidance, cold", "cases": n,
-         "seconds": t_cold, "rate": 1 / t_cold, "ratio": t_cold / t_warm,
-         "note": "smooth bump guess, no CCM"},
-        {"benchmark": "optimal", "method": "Opti + RK4 shooting, 200 intervals", "cases": n,
-         "seconds": t_plain, "rate": 1 / t_plain, "ratio": t_plain / t_warm,
-         "note": f"energy differs from ccm_opt's by at most {100 * max(gaps):.3f} %"},
-    ]  # fmt: skip
+        {
+            "benchmark": "optimal",
+            "method": "optimal_avoidance, warm (CCM)",
+            "cases": n,
+            "seconds": t_warm,
+            "rate": 1 / t_warm,
+            "ratio": 1.0,
+            "note": f"Ipopt solve; the whole call with checks and replay: {1e3 * t_call:.0f} ms",
+        },
+        {
+            "benchmark": "optimal",
+            "method": "optimal_avoidance, cold",
+            "cases": n,
+            "seconds": t_cold,
+            "rate": 1 / t_cold,
+            "ratio": t_cold / t_warm,
+            "note": "smooth bump guess, no CCM",
+        },
+        {
+            "benchmark": "optimal",
+            "method": "Opti + RK4 shooting, 200 intervals",
+            "cases": n,
+            "seconds": t_plain,
+            "rate": 1 / t_plain,
+            "ratio": t_plain / t_warm,
+            "note": f"energy differs from ccm_opt's by at most {100 * max(gaps):.3f} %",
+        },
+    ]
     med = {k: _spread(v) for k, v in whole.items()}
     base = med["ipopt"][0]
     labels = {
-        "ipopt": ("optimal_avoidance whole call, Ipopt (default)",
-                  "the gap estimate's companion mesh included, and a refinement where the gap "
-                  f"asks for one (on {refined} of {n})"),
-        "fatrop": ("optimal_avoidance whole call, fatrop (fast path)",
-                   f"{'compiled' if compiled else 'uncompiled'} stage-wise transcription; "
-                   f"energy within {100 * max(fast_gaps):.2g} % of Ipopt's"),
-        "competent": ("competent Opti: inline RK4, 200 intervals, bump guess",
-                      "Opti.solve(); energy differs by at most "
-                      f"{100 * max(competent_gaps):.3f} %"),
-        "handicapped": ("handicapped Opti: MX call per RK4 stage, CCM guess",
-                        "Opti.solve(), as the row above"),
-    }  # fmt: skip
+        "ipopt": (
+            "optimal_avoidance whole call, Ipopt (default)",
+            "the gap estimate's companion mesh included, and a refinement where the gap "
+            f"asks for one (on {refined} of {n})",
+        ),
+        "fatrop": (
+            "optimal_avoidance whole call, fatrop (fast path)",
+            f"{'compiled' if compiled else 'uncompiled'} stage-wise transcription; "
+            f"energy within {100 * max(fast_gaps):.2g} % of Ipopt's",
+        ),
+        "competent": (
+            "competent Opti: inline RK4, 200 intervals, bump guess",
+            f"Opti.solve(); energy differs by at most {100 * max(competent_gaps):.3f} %",
+        ),
+        "handicapped": (
+            "handicapped Opti: MX call per RK4 stage, CCM guess",
+            "Opti.solve(), as the row above",
+        ),
+    }
     for key, (method, note) in labels.items():
         mid, low, high = med[key]
         rows.append(

@@ -101,8 +101,9 @@ def fresh_first_call(n: int, seed: int = 2, cache: str | None = None) -> dict:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}
     if cache is not None:
         env["CCM_OPT_CACHE_DIR"] = cache
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, cwd=root, env=env)  # fmt: skip
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=root, env=env
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -111,14 +112,21 @@ def _spread(times: list[float], n: int) -> str:
     return f"{n / max(times):,.0f}-{n / min(times):,.0f} cases/s over {len(times)} runs"
 
 
-def _timed_row(benchmark: str, method: str, times: list[float], n: int, base: float,
-               note: str) -> dict:  # fmt: skip
+def _timed_row(
+    benchmark: str, method: str, times: list[float], n: int, base: float, note: str
+) -> dict:
     """A row of ``n`` cases timed ``times`` [s]: the median rate, its ratio to ``base``
     [cases/s] and the spread of the rates before the note."""
     sec = statistics.median(times)
-    return {"benchmark": benchmark, "method": method, "cases": n, "seconds": sec,
-            "rate": n / sec, "ratio": n / sec / base,
-            "note": f"{_spread(times, n)}; {note}"}  # fmt: skip
+    return {
+        "benchmark": benchmark,
+        "method": method,
+        "cases": n,
+        "seconds": sec,
+        "rate": n / sec,
+        "ratio": n / sec / base,
+        "note": f"{_spread(times, n)}; {note}",
+    }
 
 
 def first_call_rows(quick: bool = False) -> list[dict]:
@@ -152,13 +160,19 @@ def first_call_rows(quick: bool = False) -> list[dict]:
         return _timed_row("radius first call", method, times, n, scipy_rate, note)
 
     return [
-        row("optimize_radius_batch, first call in a fresh process", t_first,
+        row(
+            "optimize_radius_batch, first call in a fresh process",
+            t_first,
             f"every build included; import ccm_opt {t_import:.2f} s besides (median); "
-            f"{fresh[0]['feasible']} feasible; ratio against the scipy loop"),
+            f"{fresh[0]['feasible']} feasible; ratio against the scipy loop",
+        ),
         row("optimize_radius_batch, warm", t_warm, "ratio against the scipy loop"),
-        row("loop of scipy minimize_scalar (same cases)", t_scipy,
-            f"max |r - batch| = {d_scipy:.1e} m"),
-    ]  # fmt: skip
+        row(
+            "loop of scipy minimize_scalar (same cases)",
+            t_scipy,
+            f"max |r - batch| = {d_scipy:.1e} m",
+        ),
+    ]
 
 
 def leads(n: int, seed: int = 1) -> np.ndarray:
@@ -226,11 +240,17 @@ def compiled_rows(quick: bool = False) -> list[dict]:
 
     return [
         row("optimize_radius_batch, warm, uncompiled", t_plain, "the baseline of these rows"),
-        row("optimize_radius_batch, warm, compiled", t_compiled,
-            f"{built} libraries compiled once in {t_compile:.1f} s (radius.compile_radius_nlps)"),
-        row("optimize_radius_batch, first call in a fresh process, cache warm",
-            [f["call"] for f in fresh], "the compiled libraries loaded from the cache"),
-    ]  # fmt: skip
+        row(
+            "optimize_radius_batch, warm, compiled",
+            t_compiled,
+            f"{built} libraries compiled once in {t_compile:.1f} s (radius.compile_radius_nlps)",
+        ),
+        row(
+            "optimize_radius_batch, first call in a fresh process, cache warm",
+            [f["call"] for f in fresh],
+            "the compiled libraries loaded from the cache",
+        ),
+    ]
 
 
 OBJECTIVE_NAMES = ("thesis", "energy", "energy_time")
@@ -298,8 +318,9 @@ def _three_ways(quick: bool) -> list[dict]:
 
     def loop_vehicle():
         for i in range(m):
-            vehicle_r[i] = ccm_opt.optimize_radius_for_vehicle(v[i], dd[i], ro[i], am[i],
-                                                               lead[i]).r_sphere  # fmt: skip
+            vehicle_r[i] = ccm_opt.optimize_radius_for_vehicle(
+                v[i], dd[i], ro[i], am[i], lead[i]
+            ).r_sphere
 
     t_vehicle = median_seconds(loop_vehicle, 1)
     lag_r = lagged["r_sphere"].to_numpy()

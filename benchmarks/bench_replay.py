@@ -123,8 +123,17 @@ def replay_planar_solve_ivp(scenario, maneuver="curvature", t_final=None, dt=0.0
         grid = np.arange(t, t_final, dt)
         # a step may not jump over a signal's zero and back: at most the region's own time
         step = law.predicted_duration if law.predicted_duration > 0 else np.inf
-        sol = solve_ivp(rhs, (t, t_final), y, method="DOP853", t_eval=grid, events=events,
-                        rtol=tol, atol=tol, max_step=step)  # fmt: skip
+        sol = solve_ivp(
+            rhs,
+            (t, t_final),
+            y,
+            method="DOP853",
+            t_eval=grid,
+            events=events,
+            rtol=tol,
+            atol=tol,
+            max_step=step,
+        )
         ts.append(sol.t)
         ys.append(sol.y.T)
         if sol.status != 1:
@@ -196,8 +205,10 @@ def run(quick: bool = False) -> list[dict]:
 
     # the baseline is the fastest of the tolerances as accurate as simulate (a competent user
     # tunes it); each is timed, and the fastest kept
-    timed = {tol: per_replays(lambda tol=tol: replay_planar_solve_ivp(scenario, tol=tol), few)
-             for tol in accurate}  # fmt: skip
+    timed = {
+        tol: per_replays(lambda tol=tol: replay_planar_solve_ivp(scenario, tol=tol), few)
+        for tol in accurate
+    }
     equal = min(timed, key=timed.get)
     # simulate against that baseline: interleaved rounds, the ratio of each round
     batch = max(repeats // 10, 2)
@@ -210,16 +221,23 @@ def run(quick: bool = False) -> list[dict]:
     sec_pl = timed.get(TOL) or per_replays(lambda: replay_planar_solve_ivp(scenario), few)
     sec_ivp = per_replays(lambda: replay_solve_ivp(scenario), few)
     rate_eq = repeats / sec_eq
-    spread = (f"{statistics.median(ratios):.2f}x ({ratios[0]:.2f}-{ratios[-1]:.2f}) the "
-              f"baseline over {len(ratios)} interleaved rounds; ")  # fmt: skip
+    spread = (
+        f"{statistics.median(ratios):.2f}x ({ratios[0]:.2f}-{ratios[-1]:.2f}) the "
+        f"baseline over {len(ratios)} interleaved rounds; "
+    )
     note = "Table 1, dt 0.01 s; max error vs closed form"
 
     def row(method, seconds, error, extra=""):
         rate = repeats / seconds
         return {
-            "benchmark": "replay", "method": method, "cases": repeats, "seconds": seconds,
-            "rate": rate, "ratio": rate / rate_eq, "note": f"{extra}{note} {error:.2e} m",
-        }  # fmt: skip
+            "benchmark": "replay",
+            "method": method,
+            "cases": repeats,
+            "seconds": seconds,
+            "rate": rate,
+            "ratio": rate / rate_eq,
+            "note": f"{extra}{note} {error:.2e} m",
+        }
 
     return [
         row(f"ccm_opt.simulate (cvodes, tol {TOL:g})", sec_ccm, err_ccm, spread),

@@ -93,10 +93,17 @@ def _integrator_clock():
 def _rows(name: str, n: int, ways: list[tuple], t_best: float) -> list[dict]:
     """Rows of one benchmark; ``ratio`` is the cold 2-worker sweep's rate over the row's."""
     return [
-        dict(benchmark=name, method=method, cases=cases, seconds=seconds, rate=cases / seconds,
-             ratio=(n / t_best) / (cases / seconds), note=note)
+        dict(
+            benchmark=name,
+            method=method,
+            cases=cases,
+            seconds=seconds,
+            rate=cases / seconds,
+            ratio=(n / t_best) / (cases / seconds),
+            note=note,
+        )
         for method, cases, seconds, note in ways
-    ]  # fmt: skip
+    ]
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -115,12 +122,22 @@ def run(quick: bool = False) -> list[dict]:
     n = len(batch)
     same = serial.data.equals(cold.data) and serial.data.equals(warm.data)
     feasible = int(serial.data["feasible"].sum())
-    rows = _rows("sweep kkt", n, [
-        ("sweep, 2 workers (cold)", n, t_cold, f"same as serial: {same}; {feasible} feasible"),
-        ("sweep, 2 workers (warm forkserver)", n, t_warm, "second 2-worker sweep"),
-        ("sweep, serial", n, t_serial, "chunks of 4096 cases, one NLP each"),
-        ("optimize_radius_batch (one call)", n, t_batch, "no chunks, no store; default threads"),
-    ], t_cold)  # fmt: skip
+    rows = _rows(
+        "sweep kkt",
+        n,
+        [
+            ("sweep, 2 workers (cold)", n, t_cold, f"same as serial: {same}; {feasible} feasible"),
+            ("sweep, 2 workers (warm forkserver)", n, t_warm, "second 2-worker sweep"),
+            ("sweep, serial", n, t_serial, "chunks of 4096 cases, one NLP each"),
+            (
+                "optimize_radius_batch (one call)",
+                n,
+                t_batch,
+                "no chunks, no store; default threads",
+            ),
+        ],
+        t_cold,
+    )
 
     exp = experiment_grid(quick)
     sweep(**{**exp, "r_sphere": exp["r_sphere"][:2], "speed": exp["speed"][:1]}, mode="experiment")
@@ -133,14 +150,23 @@ def run(quick: bool = False) -> list[dict]:
     with _integrator_clock() as spent:
         _, t_clocked = _timed(lambda: sweep(**exp, mode="experiment"))
     feasible = int(serial.data["feasible"].sum())
-    rows += _rows("sweep experiment", n, [
-        ("sweep, 2 workers", n, t_two, f"identical to serial: {same}; {feasible} feasible"),
-        ("sweep, serial", n, t_serial, "chunks of 250 cases"),
-        ("loop of simulate + metrics()", m, t_loop, f"{m} of the cases; default dt 0.01 s"),
-        ("the serial sweep's integrator calls alone", n, spent[0],
-         f"{100 * spent[0] / t_clocked:.0f} % of that sweep; with 2 workers at most "
-         f"{2 * n / spent[0]:,.0f} cases/s for an engine making the same calls"),
-    ], t_two)  # fmt: skip
+    rows += _rows(
+        "sweep experiment",
+        n,
+        [
+            ("sweep, 2 workers", n, t_two, f"identical to serial: {same}; {feasible} feasible"),
+            ("sweep, serial", n, t_serial, "chunks of 250 cases"),
+            ("loop of simulate + metrics()", m, t_loop, f"{m} of the cases; default dt 0.01 s"),
+            (
+                "the serial sweep's integrator calls alone",
+                n,
+                spent[0],
+                f"{100 * spent[0] / t_clocked:.0f} % of that sweep; with 2 workers at most "
+                f"{2 * n / spent[0]:,.0f} cases/s for an engine making the same calls",
+            ),
+        ],
+        t_two,
+    )
     return rows
 
 

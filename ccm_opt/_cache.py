@@ -138,8 +138,11 @@ def _warn_no_compiler() -> None:
         if setting in _UNFOUND:
             return
         _UNFOUND.add(setting)
-    where = f"CC={given!r} names no program on the path" if given.strip() else (
-        "set CC, or install cc, gcc or clang")  # fmt: skip
+    where = (
+        f"CC={given!r} names no program on the path"
+        if given.strip()
+        else ("set CC, or install cc, gcc or clang")
+    )
     warnings.warn(
         f"no C compiler found ({where}): the functions that would be compiled run "
         "uncompiled (said once per process)",
@@ -319,13 +322,15 @@ def _build(
             os.replace(out, path)
             os.replace(digest, sidecar)
     except (OSError, subprocess.SubprocessError) as err:
-        warnings.warn(f"compiling {name} failed ({err}): it runs uncompiled", CacheWarning,
-                      stacklevel=3)  # fmt: skip
+        warnings.warn(
+            f"compiling {name} failed ({err}): it runs uncompiled", CacheWarning, stacklevel=3
+        )
         return None
     why = _trusted(path, sidecar, symbols)
     if why is not None:
-        warnings.warn(f"the library built for {name} is not used: {why}", CacheWarning,
-                      stacklevel=3)  # fmt: skip
+        warnings.warn(
+            f"the library built for {name} is not used: {why}", CacheWarning, stacklevel=3
+        )
         _discard(path, sidecar)
         return None
     return path

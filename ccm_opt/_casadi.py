@@ -343,16 +343,23 @@ def _load_compiled(fn: SymbolicFunction, build: bool) -> ca.Function | None:
     try:
         ext = ca.external(mapped, str(path))
     except RuntimeError as err:
-        warnings.warn(f"{path} does not hold {mapped} ({str(err).splitlines()[-1]}): "
-                      f"{fn.name} runs uncompiled", CacheWarning, stacklevel=3)  # fmt: skip
+        warnings.warn(
+            f"{path} does not hold {mapped} ({str(err).splitlines()[-1]}): "
+            f"{fn.name} runs uncompiled",
+            CacheWarning,
+            stacklevel=3,
+        )
         return None
     want_in = [s * EVAL_BLOCK for s in fn.input_sizes]
     want_out = [fn.casadi.nnz_out(i) * EVAL_BLOCK for i in range(fn.casadi.n_out())]
     got_in = [ext.nnz_in(i) for i in range(ext.n_in())]
     got_out = [ext.nnz_out(i) for i in range(ext.n_out())]
     if (got_in, got_out) != (want_in, want_out):
-        warnings.warn(f"{path} has the wrong shapes for {mapped}: {fn.name} runs uncompiled",
-                      CacheWarning, stacklevel=3)  # fmt: skip
+        warnings.warn(
+            f"{path} has the wrong shapes for {mapped}: {fn.name} runs uncompiled",
+            CacheWarning,
+            stacklevel=3,
+        )
         return None
     return ext
 

@@ -255,8 +255,13 @@ def test_the_replay_never_probes_the_law_or_the_vehicle():
     """``simulate`` reads the law and the vehicle model through their declared contracts:
     no ``getattr``/``hasattr`` on them and no ``isinstance`` of a concrete law anywhere in
     the replay's modules (DESIGN.md, the Guidance seam)."""
-    laws = {"ReactiveGuidance", "IntruderGuidance", "ClutterGuidance", "ConeGuidance",
-            "ThesisGuidance"}  # fmt: skip
+    laws = {
+        "ReactiveGuidance",
+        "IntruderGuidance",
+        "ClutterGuidance",
+        "ConeGuidance",
+        "ThesisGuidance",
+    }
     offenders = []
     for path in sorted((PACKAGE / "sim" / "replay").glob("*.py")):
         for node in ast.walk(ast.parse(path.read_text())):

@@ -202,8 +202,9 @@ COMPONENT = st.floats(-1e3, 1e3).filter(lambda x: x == 0.0 or abs(x) > 1e-3)
 
 
 @settings(max_examples=60, deadline=None)
-@given(vector=st.lists(COMPONENT, min_size=3, max_size=3).filter(any),
-       power=st.integers(-300, 300))  # fmt: skip
+@given(
+    vector=st.lists(COMPONENT, min_size=3, max_size=3).filter(any), power=st.integers(-300, 300)
+)
 def test_vector_norm_scales_with_its_vector(vector, power):
     # |s v| = |s| |v| to rounding for any scale s = 10**power (the scaled components stay
     # normal floats), and |v| as numpy gives it where numpy does not overflow
@@ -218,8 +219,14 @@ def test_within_limits_names_the_parameter_and_the_limits():
     with pytest.raises(InvalidParameterError, match=r"r_sphere=0.0: must lie between 1e-50"):
         within_limits("r_sphere", 0.0, (1e-50, 1e50))
     with pytest.raises(InvalidParameterError, match=r"its speed 1e\+60 must lie .*\(X, SI"):
-        within_limits("velocity", [1e60, 0, 0], (1e-50, 1e50), magnitude=1e60,
-                      what="its speed 1e+60", source="X")  # fmt: skip
+        within_limits(
+            "velocity",
+            [1e60, 0, 0],
+            (1e-50, 1e50),
+            magnitude=1e60,
+            what="its speed 1e+60",
+            source="X",
+        )
     with pytest.raises(InvalidParameterError, match=r"start=.*: must lie at most 1e\+50"):
         within_limits("start", [0.0, -2e50, 0.0], (0.0, 1e50))
 
@@ -228,23 +235,61 @@ def test_within_limits_names_the_parameter_and_the_limits():
     ("argv", "said"),
     [
         (["simulate", "--scenario", "thesis-1", "--sensor-range", "0"], "--sensor-range=0.0: "),
-        (["simulate", "--scenario", "thesis-1", "--sensor-range", "100", "--field-of-view", "0"],
-         "--field-of-view=0.0: "),
-        (["simulate", "--scenario", "thesis-1", "--sensor-range", "100", "--sensor-rate", "0"],
-         "--sensor-rate=0.0: "),
+        (
+            [
+                "simulate",
+                "--scenario",
+                "thesis-1",
+                "--sensor-range",
+                "100",
+                "--field-of-view",
+                "0",
+            ],
+            "--field-of-view=0.0: ",
+        ),
+        (
+            ["simulate", "--scenario", "thesis-1", "--sensor-range", "100", "--sensor-rate", "0"],
+            "--sensor-rate=0.0: ",
+        ),
         (["simulate", "--scenario", "thesis-1", "--dt", "0"], "--dt=0.0: "),
         (["simulate", "--scenario", "thesis-1", "--guidance-rate", "0"], "--guidance-rate=0.0"),
-        (["optimize", "--speed", "75", "--detection-distance", "300", "--a-max-g", "-2"],
-         "--a-max-g=-2.0: must be positive"),  # in g, as given, not -19.6133 m/s^2
+        (
+            ["optimize", "--speed", "75", "--detection-distance", "300", "--a-max-g", "-2"],
+            "--a-max-g=-2.0: must be positive",
+        ),  # in g, as given, not -19.6133 m/s^2
         (["optimize", "--speed", "0", "--detection-distance", "300"], "--speed=0.0: "),
-        (["sweep", "--speed", "75", "--detection-distance", "300", "--mode", "experiment",
-          "--no-progress"], "--r-sphere is not given: mode='experiment' flies given radii"),
-        (["sweep", "--speed", "75", "--detection-distance", "300", "--workers", "0",
-          "--no-progress"], "--workers=0: "),
-        (["compare", "--scenario", "thesis-1", "--a-max-g", "5", "--obstacle-radius", "-1"],
-         "--obstacle-radius=-1.0: must be non-negative"),
+        (
+            [
+                "sweep",
+                "--speed",
+                "75",
+                "--detection-distance",
+                "300",
+                "--mode",
+                "experiment",
+                "--no-progress",
+            ],
+            "--r-sphere is not given: mode='experiment' flies given radii",
+        ),
+        (
+            [
+                "sweep",
+                "--speed",
+                "75",
+                "--detection-distance",
+                "300",
+                "--workers",
+                "0",
+                "--no-progress",
+            ],
+            "--workers=0: ",
+        ),
+        (
+            ["compare", "--scenario", "thesis-1", "--a-max-g", "5", "--obstacle-radius", "-1"],
+            "--obstacle-radius=-1.0: must be non-negative",
+        ),
     ],
-)  # fmt: skip
+)
 def test_the_command_line_names_the_flag_not_the_parameter(argv, said, capsys):
     code, out, err = run(argv, capsys)
     assert code == 2 and out == ""
@@ -287,8 +332,9 @@ def test_the_incomplete_statuses_are_statuses():
 
 def _failing_integrator(monkeypatch):
     flown = simulate_command.simulate  # CVODES allowed one step: it fails, for real
-    monkeypatch.setattr(simulate_command, "simulate",
-                        lambda *a, **k: flown(*a, **k, max_num_steps=1))  # fmt: skip
+    monkeypatch.setattr(
+        simulate_command, "simulate", lambda *a, **k: flown(*a, **k, max_num_steps=1)
+    )
 
 
 def _stalling_replay(monkeypatch):
@@ -307,8 +353,9 @@ def _stalling_replay(monkeypatch):
         ("ok", [], None),
     ],
 )
-def test_the_exit_code_says_whether_the_flight_completed(status, argv, prepare, capsys,
-                                                         monkeypatch):  # fmt: skip
+def test_the_exit_code_says_whether_the_flight_completed(
+    status, argv, prepare, capsys, monkeypatch
+):
     if prepare is not None:
         prepare(monkeypatch)
     code, out, err = run(["simulate", "--scenario", "thesis-1", *argv], capsys)
@@ -322,8 +369,11 @@ def test_the_exit_code_says_whether_the_flight_completed(status, argv, prepare, 
 
 def test_the_exit_codes_are_documented_and_seen_by_the_shell():
     cli = [sys.executable, "-m", "ccm_opt.cli"]
-    done = subprocess.run([*cli, "simulate", "--scenario", "thesis-1", "--t-final", "5"],
-                          capture_output=True, text=True)  # fmt: skip
+    done = subprocess.run(
+        [*cli, "simulate", "--scenario", "thesis-1", "--t-final", "5"],
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 3, done.stderr
     assert "Simulation_Incomplete" in done.stdout and "did not complete" in done.stderr
     for argv in ([], ["simulate"]):

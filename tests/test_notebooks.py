@@ -16,9 +16,17 @@ nbclient = pytest.importorskip("nbclient")
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 CELL_TIMEOUT = 300  # seconds per cell: a guard against a hang, not a speed requirement
-EXPECTED = ("01_planar_maneuver", "02_3d_maneuver", "03_radius_optimization",
-            "04_speed_and_radius", "05_ccm_vs_optimal", "06_sweeps_at_scale",
-            "07_moving_obstacles", "08_cluttered_world", "09_vehicle_dynamics")  # fmt: skip
+EXPECTED = (
+    "01_planar_maneuver",
+    "02_3d_maneuver",
+    "03_radius_optimization",
+    "04_speed_and_radius",
+    "05_ccm_vs_optimal",
+    "06_sweeps_at_scale",
+    "07_moving_obstacles",
+    "08_cluttered_world",
+    "09_vehicle_dynamics",
+)
 
 
 def _read(path):
@@ -78,6 +86,7 @@ def test_runs_top_to_bottom_in_a_fresh_kernel(path, monkeypatch):
     start = time.perf_counter()
     client.execute()
     print(f"{path.name}: {time.perf_counter() - start:.1f} s")
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs
-              if o.output_type == "error"]  # fmt: skip
+    errors = [
+        o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"
+    ]
     assert not errors

@@ -117,8 +117,14 @@ def test_the_joint_example():
 def test_the_replay_and_optimal_examples():
     # "1e-7 m from the exact three arcs"; "905 against the CCM's 9094 m^2/s^3"
     assert ccm_opt.simulate(thesis.scenario(1)).geometry_error() < 2e-7
-    s = Scenario([0, 0, 0], [75, 0, 0], Obstacle([1100, 0, 0], 50.0), "optimal", 300.0,
-                 vehicle=Vehicle(a_max=5 * G0))  # fmt: skip
+    s = Scenario(
+        [0, 0, 0],
+        [75, 0, 0],
+        Obstacle([1100, 0, 0], 50.0),
+        "optimal",
+        300.0,
+        vehicle=Vehicle(a_max=5 * G0),
+    )
     best = ccm_opt.optimal_avoidance(s)
     assert (round(best.energy), round(best.ccm.metrics().energy)) == (905, 9094)
 
@@ -126,8 +132,9 @@ def test_the_replay_and_optimal_examples():
 def _quick_start(dd=300.0, dynamics=None):
     """The README's quick-start scenario ``s`` (Table 5's encounter), at ``dd``."""
     vehicle = Vehicle(a_max=5 * G0) if dynamics is None else Vehicle(5 * G0, dynamics=dynamics)
-    return Scenario([0, 0, 0], [75, 0, 0], Obstacle([1100, 0, 0], 50.0), "optimal", dd,
-                    vehicle=vehicle)  # fmt: skip
+    return Scenario(
+        [0, 0, 0], [75, 0, 0], Obstacle([1100, 0, 0], 50.0), "optimal", dd, vehicle=vehicle
+    )
 
 
 def test_the_optimal_trajectory_section():
@@ -186,12 +193,20 @@ def test_the_optimum_for_the_vehicle():
 def test_the_field_example():
     # "ok": five maneuvers, every sphere kept, back on the line; "the pair: one 80 m sphere";
     # "late: re-sized radii, an escape"
-    field = Scenario([0, 0, 0], [30, 0, 0], r_sphere=50.0, detection_distance=150.0,
-                     vehicle=Vehicle(a_max=3 * G0), obstacles=[
-                         Obstacle([400, 10, 0], 10.0),
-                         Obstacle([700, 30, 0], 10.0), Obstacle([700, -30, 0], 10.0),
-                         Obstacle([1300, 30, 0], 10.0, velocity=[-10, 0, 0]),
-                         Obstacle([1650, -20, 0], 10.0, pop_up_time=45.0)])  # fmt: skip
+    field = Scenario(
+        [0, 0, 0],
+        [30, 0, 0],
+        r_sphere=50.0,
+        detection_distance=150.0,
+        vehicle=Vehicle(a_max=3 * G0),
+        obstacles=[
+            Obstacle([400, 10, 0], 10.0),
+            Obstacle([700, 30, 0], 10.0),
+            Obstacle([700, -30, 0], 10.0),
+            Obstacle([1300, 30, 0], 10.0, velocity=[-10, 0, 0]),
+            Obstacle([1650, -20, 0], 10.0, pop_up_time=45.0),
+        ],
+    )
     traj = ccm_opt.simulate(field)
     assert traj.status == "ok" and traj.metrics().settled
     assert [m.kind for m in traj.maneuvers] == ["avoid"] * 5
@@ -232,12 +247,17 @@ def _digits_of(text):
 def _prints_as(x, text, rule):
     """``x`` rounded half up or truncated (``rule``: "round", "truncate", "ceil", "floor" or
     "either") to the decimals of ``text`` is the printed value."""
-    modes = {"round": ROUND_HALF_UP, "truncate": ROUND_DOWN, "ceil": ROUND_CEILING,
-             "floor": ROUND_FLOOR}  # fmt: skip
+    modes = {
+        "round": ROUND_HALF_UP,
+        "truncate": ROUND_DOWN,
+        "ceil": ROUND_CEILING,
+        "floor": ROUND_FLOOR,
+    }
     chosen = ("round", "truncate") if rule == "either" else (rule,)
     step = Decimal(1).scaleb(-_digits_of(text))
-    return any(Decimal(float(x)).quantize(step, rounding=modes[m]) == Decimal(text)
-               for m in chosen)  # fmt: skip
+    return any(
+        Decimal(float(x)).quantize(step, rounding=modes[m]) == Decimal(text) for m in chosen
+    )
 
 
 def _cells(v, dd, rs, g):
@@ -260,8 +280,12 @@ def _solve(v, dd, g):
     depend on g) clipped to Eq. 6.13's bounds, then the bounds as whole metres."""
     k = v**2 / (5 * g)
     lo, hi = max(50.0, k), -k + math.sqrt(k**2 + dd**2)
-    free = minimize_scalar(lambda r: _cells(v, dd, r, 1.0)[2], bounds=(1e-3 * dd, dd),
-                           method="bounded", options={"xatol": 1e-10}).x  # fmt: skip
+    free = minimize_scalar(
+        lambda r: _cells(v, dd, r, 1.0)[2],
+        bounds=(1e-3 * dd, dd),
+        method="bounded",
+        options={"xatol": 1e-10},
+    ).x
     rs = min(max(free, lo), hi)
     return (lo, hi, rs, *_cells(v, dd, rs, g))
 
@@ -283,11 +307,19 @@ def test_g_9_81_does_not_reproduce_the_tables():
     # (3.85), and Table 7 V = 70 m/s gives L = 35.73 g^2 (35.8) ... V = 50 m/s's a_region2
     # agrees (2.434 g)"
     standard, rounded_g = _disagreeing(G0), _disagreeing(9.81)
-    assert standard == {(5, 200, "a_region2_g"), (5, 200, "a_region13_g"), (5, 400, "r_sphere"),
-                        (5, 800, "a_region13_g"), (7, 30, "a_region13_g"),
-                        (7, 50, "a_region2_g")}  # fmt: skip
-    assert rounded_g - standard == {(5, 700, "a_region2_g"), (5, 700, "cost_g2"),
-                                    (7, 70, "cost_g2")}  # fmt: skip
+    assert standard == {
+        (5, 200, "a_region2_g"),
+        (5, 200, "a_region13_g"),
+        (5, 400, "r_sphere"),
+        (5, 800, "a_region13_g"),
+        (7, 30, "a_region13_g"),
+        (7, 50, "a_region2_g"),
+    }
+    assert rounded_g - standard == {
+        (5, 700, "a_region2_g"),
+        (5, 700, "cost_g2"),
+        (7, 70, "cost_g2"),
+    }
     assert standard - rounded_g == {(7, 50, "a_region2_g")}
     _, _, _, a2, _, cost = _solve(75.0, 700.0, 9.81)
     assert (round(a2, 4), round(cost, 4)) == (1.5648, 3.8441)

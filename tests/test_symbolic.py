@@ -241,6 +241,7 @@ def test_buffered_call_gives_the_numbers_of_the_plain_call():
     y = ca.SX.sym("y")
     quiet = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes"}
     solver = ca.nlpsol("s", "ipopt", {"x": y, "f": (y - 2) ** 2}, quiet)
-    out = dict(zip(solver.name_out(), buffered_call(solver, 0, [], -10, 10, [], [], 0, []),
-                   strict=True))  # fmt: skip
+    out = dict(
+        zip(solver.name_out(), buffered_call(solver, 0, [], -10, 10, [], [], 0, []), strict=True)
+    )
     assert out["x"][0] == pytest.approx(2.0) and buffered_stats(solver)["success"]

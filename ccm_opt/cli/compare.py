@@ -94,8 +94,9 @@ def run_compare(args: argparse.Namespace) -> int:
             obstacle = Obstacle(scenario.obstacle.center, args.obstacle_radius)
             scenario = scenario.replace(obstacle=obstacle)
         if args.a_max_g is not None:
-            vehicle = Vehicle(args.a_max_g * G0, scenario.vehicle.speed_min,
-                              scenario.vehicle.speed_max)  # fmt: skip
+            vehicle = Vehicle(
+                args.a_max_g * G0, scenario.vehicle.speed_min, scenario.vehicle.speed_max
+            )
             scenario = scenario.replace(vehicle=vehicle)
         _check_sizable(scenario, args.scenario)
         table = compare_with_optimal(scenario, space=args.space)

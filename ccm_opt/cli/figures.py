@@ -40,8 +40,13 @@ def add_figures_command(subparsers) -> None:
     )
     p.add_argument("--out", help="output directory (required unless --list)")
     p.add_argument("--pdf", action="store_true", help="write a PDF beside each PNG")
-    p.add_argument("--only", nargs="+", choices=list(FIGURES), metavar="NAME",
-                   help="only these figures (see --list)")  # fmt: skip
+    p.add_argument(
+        "--only",
+        nargs="+",
+        choices=list(FIGURES),
+        metavar="NAME",
+        help="only these figures (see --list)",
+    )
     p.add_argument("--dpi", type=int, default=100, help="PNG resolution (default 100)")
     p.add_argument("--list", action="store_true", help="list the figures and exit")
     p.set_defaults(run=run_figures_command, func=run_figures_command)

@@ -246,12 +246,16 @@ def comparison_text(table) -> str:
     rejoin_offset rejoin_heading_error_deg
     """
     text = [c for c in ("status", "detail") if c in table.columns]
-    body = table.drop(columns=text).to_string(formatters={
-        c: _format for c in table.columns if c not in text})  # fmt: skip
+    body = table.drop(columns=text).to_string(
+        formatters={c: _format for c in table.columns if c not in text}
+    )
     details = list(table["detail"]) if "detail" in table.columns else [""] * len(table)
     rows = zip(table["status"].items(), details, strict=True)
-    notes = [f"  {' / '.join(str(k) for k in np.atleast_1d(key))}: {status}"
-             + (f" ({detail})" if detail else "") for (key, status), detail in rows]  # fmt: skip
+    notes = [
+        f"  {' / '.join(str(k) for k in np.atleast_1d(key))}: {status}"
+        + (f" ({detail})" if detail else "")
+        for (key, status), detail in rows
+    ]
     return "\n".join([body, "status:", *notes])
 
 
@@ -349,10 +353,11 @@ def _sensor(args) -> Sensor | None:
             value = getattr(args, flag, None)
             if value is not None:
                 raise InvalidParameterError(
-                    f"--{flag.replace('_', '-')}", value,
+                    f"--{flag.replace('_', '-')}",
+                    value,
                     "needs --sensor-range: without it the thesis's perfect sensor flies, and "
                     "the flag would be ignored",
-                )  # fmt: skip
+                )
         return None
     fov = getattr(args, "field_of_view", None)
     return Sensor(
@@ -430,19 +435,30 @@ def run_simulate(args) -> int:
                 "--dynamics", dynamics, "flies the geometric CCM against a static obstacle"
             )
         if getattr(args, "keep_sphere", False):
-            kept = keep_sphere(scenario, args.maneuver, bool(args.anticipate), model, transition,
-                               **{k: v for k, v in options.items()
-                                  if v is not None and k != "dt"})  # fmt: skip
+            kept = keep_sphere(
+                scenario,
+                args.maneuver,
+                bool(args.anticipate),
+                model,
+                transition,
+                **{k: v for k, v in options.items() if v is not None and k != "dt"},
+            )
             traj = kept.trajectory
         else:
-            law = ReactiveGuidance(scenario, args.maneuver, dynamics=model, transition=transition,
-                                   anticipate=bool(args.anticipate))  # fmt: skip
+            law = ReactiveGuidance(
+                scenario,
+                args.maneuver,
+                dynamics=model,
+                transition=transition,
+                anticipate=bool(args.anticipate),
+            )
             traj = simulate(scenario, args.maneuver, form=form, guidance=law, **options)
     elif getattr(args, "guidance", "ccm") == "cone":
         t_end = options["t_final"] or 2 * default_t_final(scenario)  # the return takes longer
         options = {**options, "t_final": t_end}
-        traj = simulate(scenario, args.maneuver, form=form, guidance=ConeGuidance(scenario),
-                        **options)  # fmt: skip
+        traj = simulate(
+            scenario, args.maneuver, form=form, guidance=ConeGuidance(scenario), **options
+        )
     else:
         traj = simulate(scenario, args.maneuver, form=form, **options)
     plane = f"{scenario.plane} plane"
@@ -496,8 +512,10 @@ def run_simulate(args) -> int:
 
         plot_replay(traj, args.plot)
     if scenario.plane == "3d" or getattr(args, "compare", False):
-        print("\nform comparison (clearance = min distance - r_sphere [m], energy [m^2/s^3], "
-              "times [s], distances [m])")  # fmt: skip
+        print(
+            "\nform comparison (clearance = min distance - r_sphere [m], energy [m^2/s^3], "
+            "times [s], distances [m])"
+        )
         print(comparison_text(compare_forms(scenario, **options)))
     if getattr(args, "directions", False):
         base = scenario if scenario.plane == "3d" else None
@@ -509,6 +527,7 @@ def run_simulate(args) -> int:
         status = kept.status  # a margin's replay stopped before its closest approach
     code = flight_exit_code(status)
     if code:
-        print(f"ccm-opt: the flight did not complete ({status}): exit code {code}",
-              file=sys.stderr)  # fmt: skip
+        print(
+            f"ccm-opt: the flight did not complete ({status}): exit code {code}", file=sys.stderr
+        )
     return code

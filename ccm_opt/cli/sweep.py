@@ -98,9 +98,11 @@ def add_sweep_command(subparsers) -> None:
     cmd.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
     cmd.add_argument("--chunk-size", type=int, help="cases per chunk")
     cmd.add_argument(
-        "--max-cases", type=int, default=MAX_CASES,
+        "--max-cases",
+        type=int,
+        default=MAX_CASES,
         help=f"refuse a grid of more cases than this ({MAX_CASES:,})",
-    )  # fmt: skip
+    )
     cmd.add_argument("--output", help="write the table: " + ", ".join(_OUTPUTS))
     cmd.add_argument("--no-progress", action="store_true", help="no progress bar")
     cmd.set_defaults(run=run_sweep_command)
@@ -151,21 +153,33 @@ def run_sweep_command(args) -> int:
 
 def _run(args) -> int:
     out = check_output_path("--output", args.output, _OUTPUTS) if args.output else None
-    grids = {"speed": args.speed, "detection_distance": args.detection_distance,
-             "r_sphere": args.r_sphere, "obstacle_radius": args.obstacle_radius,
-             "a_max": args.a_max_g}  # fmt: skip
+    grids = {
+        "speed": args.speed,
+        "detection_distance": args.detection_distance,
+        "r_sphere": args.r_sphere,
+        "obstacle_radius": args.obstacle_radius,
+        "a_max": args.a_max_g,
+    }
     given = {k: g for k, g in grids.items() if g is not None}
     counts, texts = {k: g.count for k, g in given.items()}, {k: g.text for k, g in given.items()}
     check_grid_size(counts, args.max_cases, texts)  # before any grid is made
     res = sweep(
-        grids["speed"].values(), grids["detection_distance"].values(),
-        grids["obstacle_radius"].values(), grids["a_max"].values(G0),
-        None if args.r_sphere is None else args.r_sphere.values(), mode=args.mode,
-        objective=args.objective, time_weight=args.time_weight, store=args.store,
-        resume=args.resume, workers=args.workers, scheduler=args.scheduler,
-        chunk_size=args.chunk_size, progress=False if args.no_progress else None,
+        grids["speed"].values(),
+        grids["detection_distance"].values(),
+        grids["obstacle_radius"].values(),
+        grids["a_max"].values(G0),
+        None if args.r_sphere is None else args.r_sphere.values(),
+        mode=args.mode,
+        objective=args.objective,
+        time_weight=args.time_weight,
+        store=args.store,
+        resume=args.resume,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        chunk_size=args.chunk_size,
+        progress=False if args.no_progress else None,
         max_cases=args.max_cases,
-    )  # fmt: skip
+    )
     data = res.data
     print(
         f"sweep ({res.mode}): {len(data)} cases, {int(data['feasible'].sum())} feasible, "
@@ -182,8 +196,22 @@ def _run(args) -> int:
             data.to_csv(out, index=False)
         print(f"table written to {out}")
     elif len(data) <= 50:
-        shown = [c for c in (*res.axes, "feasible", "r_sphere", "r_sphere_opt", "limit", "active",
-                             "a_region2", "a_region13", "cost", "best") if c in data]  # fmt: skip
+        shown = [
+            c
+            for c in (
+                *res.axes,
+                "feasible",
+                "r_sphere",
+                "r_sphere_opt",
+                "limit",
+                "active",
+                "a_region2",
+                "a_region13",
+                "cost",
+                "best",
+            )
+            if c in data
+        ]
         print(
             data[list(dict.fromkeys(shown))].to_string(index=False, float_format="{:.6g}".format)
         )

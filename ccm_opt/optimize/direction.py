@@ -79,8 +79,10 @@ class DirectionSolution:
     status: str
 
     def __repr__(self) -> str:
-        return (f"DirectionSolution(angle={math.degrees(self.angle):.4g} deg, "
-                f"{self.measure}={self.value:.6g}, status={self.status!r})")  # fmt: skip
+        return (
+            f"DirectionSolution(angle={math.degrees(self.angle):.4g} deg, "
+            f"{self.measure}={self.value:.6g}, status={self.status!r})"
+        )
 
 
 def optimal_direction(
@@ -175,11 +177,15 @@ def optimal_direction(
     spread = float(np.nanmax(values) - np.nanmin(values))
     fixed = (("up", 0.0), ("right", math.pi / 2), ("down", math.pi), ("left", -math.pi / 2))
     return DirectionSolution(
-        angle=angle, direction=math.cos(angle) * up + math.sin(angle) * right, measure=measure,
-        value=value(angle), choices={name: value(a) for name, a in fixed},
-        stationarity=abs(grad) / max(spread, 1e-300), curvature=hess,
+        angle=angle,
+        direction=math.cos(angle) * up + math.sin(angle) * right,
+        measure=measure,
+        value=value(angle),
+        choices={name: value(a) for name, a in fixed},
+        stationarity=abs(grad) / max(spread, 1e-300),
+        curvature=hess,
         status=solver.stats()["return_status"],
-    )  # fmt: skip
+    )
 
 
 @functools.lru_cache(maxsize=len(MEASURES))
@@ -200,10 +206,18 @@ def _problem(measure: str):
         f = geometry.maneuver.named(v, dd_eff, r_eff, h)["total_duration"]
     else:  # the widest point's height above the line, times g (n . up with up = -down)
         f = geometry.G0 * (r_eff - h) * (-n[2])
-    g = ca.vertcat(out_of_plane**2 - (1 - _EDGE) * rs**2,
-                   h**2 - (1 - _EDGE) * (rs**2 - out_of_plane**2)) / rs**2  # fmt: skip
-    solver = ca.nlpsol(f"direction_{measure}", "ipopt", {"x": theta, "p": p, "f": f, "g": g},
-                       default_options("ipopt", IPOPT_DEFAULTS))  # fmt: skip
+    g = (
+        ca.vertcat(
+            out_of_plane**2 - (1 - _EDGE) * rs**2, h**2 - (1 - _EDGE) * (rs**2 - out_of_plane**2)
+        )
+        / rs**2
+    )
+    solver = ca.nlpsol(
+        f"direction_{measure}",
+        "ipopt",
+        {"x": theta, "p": p, "f": f, "g": g},
+        default_options("ipopt", IPOPT_DEFAULTS),
+    )
     grad = ca.gradient(f, theta)
     parts = ca.Function("parts", [theta, p], [f, g, grad, ca.jacobian(grad, theta)])
     return solver, parts

@@ -64,8 +64,17 @@ _CHUNK = 64
 _SCAN = 48  # radii of each scan stage
 _BISECT = 40  # bisection steps on an interval edge (2**-40 of a grid step)
 _NC = 4 + 3 * intruder_geometry.CLEARANCE_SAMPLES + 1
-_INPUTS = ("speed", "detection_distance", "intruder_speed", "crossing_angle", "side",
-           "protected_radius", "a_max", "time_weight", "r_sphere")  # fmt: skip
+_INPUTS = (
+    "speed",
+    "detection_distance",
+    "intruder_speed",
+    "crossing_angle",
+    "side",
+    "protected_radius",
+    "a_max",
+    "time_weight",
+    "r_sphere",
+)
 
 
 @functools.cache
@@ -87,8 +96,14 @@ def _parts(objective: str) -> SymbolicFunction:
         ok = ca.logic_and(ca.fabs(p["residual"]) <= 1e-9 * (1 + p["t_pass"]), p["along"] > 0)
         return [f, ca.gradient(f, rs), c, ca.jacobian(c, rs), ok, clear["distance_bound"]]
 
-    outs = [("f", (1, 1)), ("df", (1, 1)), ("c", (_NC, 1)), ("dc", (_NC, 1)),
-            ("converged", (1, 1)), ("distance_bound", (1, 1))]  # fmt: skip
+    outs = [
+        ("f", (1, 1)),
+        ("df", (1, 1)),
+        ("c", (_NC, 1)),
+        ("dc", (_NC, 1)),
+        ("converged", (1, 1)),
+        ("distance_bound", (1, 1)),
+    ]
     return SymbolicFunction(f"encounter_{objective}", [(n, 1) for n in _INPUTS], outs, build)
 
 
@@ -151,12 +166,14 @@ def _scan(objective, case):
     lo, hi = grid[rows, first], grid[rows, last]
     sub = any_good & (first > 0)
     if sub.any():
-        lo[sub] = _edge(objective, tuple(a[sub] for a in case), lo[sub],
-                        grid[rows[sub], first[sub] - 1])  # fmt: skip
+        lo[sub] = _edge(
+            objective, tuple(a[sub] for a in case), lo[sub], grid[rows[sub], first[sub] - 1]
+        )
     sup = any_good & (last < _SCAN - 1)
     if sup.any():
-        hi[sup] = _edge(objective, tuple(a[sup] for a in case), hi[sup],
-                        grid[rows[sup], last[sup] + 1])  # fmt: skip
+        hi[sup] = _edge(
+            objective, tuple(a[sup] for a in case), hi[sup], grid[rows[sup], last[sup] + 1]
+        )
     lo, hi = np.where(any_good, lo, np.nan), np.where(any_good, hi, np.nan)
     fine = np.where(any_good, lo, k)[:, None] + np.where(any_good, hi - lo, 0)[:, None] * frac
     f, _, c, _, ok, bound = _evaluate(objective, case, fine)
@@ -305,8 +322,10 @@ def _polish(objective, case, rs, lo, hi, steps=4):
     keep = better[:, None]
     rs = np.where(better, new, rs)
     mu = np.where(keep, mu, mu0)
-    f, df, c, dc = (np.where(better.reshape(-1, *[1] * (a.ndim - 1)), a2, a)
-                    for a, a2 in ((f, f2), (df, df2), (c, c2), (dc, dc2)))  # fmt: skip
+    f, df, c, dc = (
+        np.where(better.reshape(-1, *[1] * (a.ndim - 1)), a2, a)
+        for a, a2 in ((f, f2), (df, df2), (c, c2), (dc, dc2))
+    )
     cert = _certificate(f, df, c, dc, mu, rs, scale)
     return rs, f, c, mu, cert
 
@@ -345,9 +364,20 @@ def _needed_distance(objective, case, rel=1e-6):
     return np.where(ok, dd * hi_f, np.inf)
 
 
-def _validate(speed, detection_distance, obstacle_radius, a_max, intruder_speed,
-              crossing_angle, objective, side, protected_radius, time_weight, function,
-              options):  # fmt: skip
+def _validate(
+    speed,
+    detection_distance,
+    obstacle_radius,
+    a_max,
+    intruder_speed,
+    crossing_angle,
+    objective,
+    side,
+    protected_radius,
+    time_weight,
+    function,
+    options,
+):
     check_choice("objective", objective, OBJECTIVES)
     arrays = {
         "speed": positive_array("speed", speed),
@@ -371,31 +401,47 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, intruder_speed,
     if protected_radius is None:
         arrays["protected_radius"] = arrays["obstacle_radius"]
     else:
-        arrays["protected_radius"] = positive_array("protected_radius", protected_radius,
-                                                    allow_zero=True)  # fmt: skip
+        arrays["protected_radius"] = positive_array(
+            "protected_radius", protected_radius, allow_zero=True
+        )
     arrays["time_weight"] = time_weight_of(objective, time_weight)
     out = dict(zip(arrays, broadcast_named(**arrays), strict=True))
     bad = out["protected_radius"] < out["obstacle_radius"]
     if bad.any():
-        raise InvalidParameterError("protected_radius", float(out["protected_radius"][bad][0]),
-                                    "must be at least obstacle_radius")  # fmt: skip
+        raise InvalidParameterError(
+            "protected_radius",
+            float(out["protected_radius"][bad][0]),
+            "must be at least obstacle_radius",
+        )
     bad = out["detection_distance"] <= out["protected_radius"]
     if bad.any():
         raise InvalidParameterError(
-            "detection_distance", float(out["detection_distance"][bad][0]),
+            "detection_distance",
+            float(out["detection_distance"][bad][0]),
             "must exceed the protected radius: the intruder starts inside the sphere",
-        )  # fmt: skip
-    key = nlp_options("ipopt", IPOPT_DEFAULTS, options, function=function,
-                      keywords=_KEYWORDS[function])  # fmt: skip
+        )
+    key = nlp_options(
+        "ipopt", IPOPT_DEFAULTS, options, function=function, keywords=_KEYWORDS[function]
+    )
     return out, key
 
 
 _KEYWORDS = {
-    f: ("speed", "detection_distance", "obstacle_radius", "a_max", "intruder_speed",
-        "crossing_angle", "objective", "side", "protected_radius", "time_weight",
-        "shortfall")
+    f: (
+        "speed",
+        "detection_distance",
+        "obstacle_radius",
+        "a_max",
+        "intruder_speed",
+        "crossing_angle",
+        "objective",
+        "side",
+        "protected_radius",
+        "time_weight",
+        "shortfall",
+    )
     for f in ("optimize_encounter", "optimize_encounter_batch")
-}  # fmt: skip
+}
 
 
 def _solve_sides(objective, cols, key, shortfall):
@@ -408,8 +454,9 @@ def _solve_sides(objective, cols, key, shortfall):
     out["clearance_sample"] = np.full(n, -1, dtype=int)
     out["iterations"] = np.zeros(n, dtype=int)
     out["feasible"] = np.zeros(n, dtype=bool)
-    v, dd, u, theta = (cols[k] for k in ("speed", "detection_distance", "intruder_speed",
-                                         "crossing_angle"))  # fmt: skip
+    v, dd, u, theta = (
+        cols[k] for k in ("speed", "detection_distance", "intruder_speed", "crossing_angle")
+    )
     rp, side0 = cols["protected_radius"], cols["side"]
     # the cone test in relative velocity: only an intruder on a colliding course is avoided
     rel_v = np.stack([v - u * np.cos(theta), -u * np.sin(theta)], axis=-1)
@@ -422,9 +469,19 @@ def _solve_sides(objective, cols, key, shortfall):
     for s in (1.0, -1.0):
         want = inside & ((side0 == s) | ((side0 == 0) & ((s > 0) | ~mirror)))
         if want.any():
-            case = tuple(np.full(want.sum(), s) if k == "side" else cols[k][want] for k in
-                         ("speed", "detection_distance", "intruder_speed", "crossing_angle",
-                          "side", "protected_radius", "a_max", "time_weight"))  # fmt: skip
+            case = tuple(
+                np.full(want.sum(), s) if k == "side" else cols[k][want]
+                for k in (
+                    "speed",
+                    "detection_distance",
+                    "intruder_speed",
+                    "crossing_angle",
+                    "side",
+                    "protected_radius",
+                    "a_max",
+                    "time_weight",
+                )
+            )
             per_side[s] = (np.flatnonzero(want), _one_side(objective, case, key, shortfall))
     out["cost_left"], out["cost_right"] = np.full(n, np.nan), np.full(n, np.nan)
     for s, (idx, res) in per_side.items():
@@ -452,17 +509,35 @@ def _solve_sides(objective, cols, key, shortfall):
     out["min_distance"][clear] = np.where(np.atleast_1d(t_cpa) > 0, np.atleast_1d(miss), dd)[clear]
     out["cost"][clear] = 0.0
     for i in np.flatnonzero(clear):
-        out["detail"][i] = (f"the straight course passes {out['min_distance'][i]:.6g} m from "
-                            f"the centre (protected radius {rp[i]:.6g} m)")  # fmt: skip
+        out["detail"][i] = (
+            f"the straight course passes {out['min_distance'][i]:.6g} m from "
+            f"the centre (protected radius {rp[i]:.6g} m)"
+        )
     out["separation"] = out["min_distance"] - cols["obstacle_radius"]
     return out
 
 
-_FLOATS = ("r_sphere", "r2", "r_min", "r_max", "t_pass", "predicted_x", "predicted_y",
-           "range", "min_distance", "a_region2", "a_region13", "cost", "separation_kept",
-           "detection_distance_needed", *[f"mu_{c}" for c in ENCOUNTER_CONSTRAINTS],
-           *[f"kkt_{f}" for f in ("stationarity", "primal_feasibility", "complementarity",
-                                  "dual_feasibility")])  # fmt: skip
+_FLOATS = (
+    "r_sphere",
+    "r2",
+    "r_min",
+    "r_max",
+    "t_pass",
+    "predicted_x",
+    "predicted_y",
+    "range",
+    "min_distance",
+    "a_region2",
+    "a_region13",
+    "cost",
+    "separation_kept",
+    "detection_distance_needed",
+    *[f"mu_{c}" for c in ENCOUNTER_CONSTRAINTS],
+    *[
+        f"kkt_{f}"
+        for f in ("stationarity", "primal_feasibility", "complementarity", "dual_feasibility")
+    ],
+)
 
 
 def _one_side(objective, case, key, shortfall):
@@ -494,9 +569,11 @@ def _one_side(objective, case, key, shortfall):
         res["clearance_sample"][f] = np.where(mu[:, 4:].max(axis=1) > 0, binding, -1)
         for name, val in cert.items():
             res[f"kkt_{name}"][f] = val
-        active = np.where(mu[:, :4].max(axis=1) >= mu[:, 4:].max(axis=1),
-                          np.array(ENCOUNTER_CONSTRAINTS[:4], dtype=object)[mu[:, :4].argmax(1)],
-                          "clearance")  # fmt: skip
+        active = np.where(
+            mu[:, :4].max(axis=1) >= mu[:, 4:].max(axis=1),
+            np.array(ENCOUNTER_CONSTRAINTS[:4], dtype=object)[mu[:, :4].argmax(1)],
+            "clearance",
+        )
         res["active"][f] = np.where(mu.max(axis=1) > 0, active, "interior")
         p = intruder_geometry.predicted_passage.named(*sub[:5], rs)
         costs = intruder_geometry.encounter_costs.named(*sub[:5], rs, sub[7])
@@ -509,12 +586,12 @@ def _one_side(objective, case, key, shortfall):
     if infeasible.size:
         sub = tuple(a[infeasible] for a in case)
         res["separation_kept"][infeasible] = kept[infeasible] - 0.0
-        need = _needed_distance(objective, sub) if shortfall else np.full(infeasible.size,
-                                                                          np.nan)  # fmt: skip
+        need = _needed_distance(objective, sub) if shortfall else np.full(infeasible.size, np.nan)
         res["detection_distance_needed"][infeasible] = need
         no_radius = np.isnan(lo[infeasible])
-        res["status"][infeasible] = np.where(no_radius, "Infeasible_Limits",
-                                             "Infeasible_Encounter")  # fmt: skip
+        res["status"][infeasible] = np.where(
+            no_radius, "Infeasible_Limits", "Infeasible_Encounter"
+        )
         for i, j in enumerate(infeasible):
             if no_radius[i]:
                 text = "no radius satisfies the acceleration limits (6.9-6.10) at this range"
@@ -535,8 +612,9 @@ def _dense_min_distance(case, rs, samples=2001):
     p = intruder_geometry.predicted_passage.named(v, dd, u, theta, side, rs)
     total = 2 * (p["r2"] + rs) * p["chi1"] / v
     t = np.linspace(0.0, 1.0, samples)[None, :] * np.atleast_1d(total)[:, None]
-    args = [np.broadcast_to(np.atleast_1d(a)[:, None], t.shape) for a in (v, dd, u, theta,
-                                                                           side, rs)]  # fmt: skip
+    args = [
+        np.broadcast_to(np.atleast_1d(a)[:, None], t.shape) for a in (v, dd, u, theta, side, rs)
+    ]
     veh, obs, _ = intruder_geometry.encounter_point(t, *args)
     dist = np.sqrt(((veh - obs) ** 2).sum(axis=-1)).min(axis=-1)
     clear = intruder_geometry.encounter_clearance.named(v, dd, u, theta, side, rs, 0.0)
@@ -545,23 +623,78 @@ def _dense_min_distance(case, rs, samples=2001):
     return np.minimum(dist, after)
 
 
-_COLUMNS = ["speed", "detection_distance", "obstacle_radius", "a_max", "intruder_speed",
-            "crossing_angle", "protected_radius", "time_weight", "objective", "side",
-            "feasible", "status", "detail", "active", "r_sphere", "r2", "r_min", "r_max",
-            "t_pass", "predicted_x", "predicted_y", "range", "min_distance", "separation",
-            "a_region2", "a_region13", "cost", "cost_left", "cost_right", "separation_kept",
-            "detection_distance_needed", *[f"mu_{c}" for c in ENCOUNTER_CONSTRAINTS],
-            "clearance_sample", "kkt_stationarity", "kkt_primal_feasibility",
-            "kkt_complementarity", "kkt_dual_feasibility", "iterations"]  # fmt: skip
+_COLUMNS = [
+    "speed",
+    "detection_distance",
+    "obstacle_radius",
+    "a_max",
+    "intruder_speed",
+    "crossing_angle",
+    "protected_radius",
+    "time_weight",
+    "objective",
+    "side",
+    "feasible",
+    "status",
+    "detail",
+    "active",
+    "r_sphere",
+    "r2",
+    "r_min",
+    "r_max",
+    "t_pass",
+    "predicted_x",
+    "predicted_y",
+    "range",
+    "min_distance",
+    "separation",
+    "a_region2",
+    "a_region13",
+    "cost",
+    "cost_left",
+    "cost_right",
+    "separation_kept",
+    "detection_distance_needed",
+    *[f"mu_{c}" for c in ENCOUNTER_CONSTRAINTS],
+    "clearance_sample",
+    "kkt_stationarity",
+    "kkt_primal_feasibility",
+    "kkt_complementarity",
+    "kkt_dual_feasibility",
+    "iterations",
+]
 
 
-def _solve(speed, detection_distance, obstacle_radius, a_max, intruder_speed, crossing_angle,
-           objective, side, protected_radius, time_weight, shortfall, options,
-           function):  # fmt: skip
+def _solve(
+    speed,
+    detection_distance,
+    obstacle_radius,
+    a_max,
+    intruder_speed,
+    crossing_angle,
+    objective,
+    side,
+    protected_radius,
+    time_weight,
+    shortfall,
+    options,
+    function,
+):
     check_flag("shortfall", shortfall)
-    arrays, key = _validate(speed, detection_distance, obstacle_radius, a_max, intruder_speed,
-                            crossing_angle, objective, side, protected_radius, time_weight,
-                            function, options)  # fmt: skip
+    arrays, key = _validate(
+        speed,
+        detection_distance,
+        obstacle_radius,
+        a_max,
+        intruder_speed,
+        crossing_angle,
+        objective,
+        side,
+        protected_radius,
+        time_weight,
+        function,
+        options,
+    )
     shape = arrays["speed"].shape
     cols = {k: a.ravel().astype(float) for k, a in arrays.items()}
     with interruptible():
@@ -669,14 +802,35 @@ def optimize_encounter(
     >>> head_on.feasible, head_on.min_distance >= 50.0, head_on.kkt.satisfied()
     (True, True, True)
     """
-    check_scalars({"speed": speed, "detection_distance": detection_distance,
-                   "obstacle_radius": obstacle_radius, "a_max": a_max,
-                   "intruder_speed": intruder_speed, "crossing_angle": crossing_angle,
-                   "side": side, "protected_radius": protected_radius,
-                   "time_weight": time_weight}, "optimize_encounter_batch")  # fmt: skip
-    cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, intruder_speed,
-                     crossing_angle, objective, side, protected_radius, time_weight, shortfall,
-                     solver_options, "optimize_encounter")  # fmt: skip
+    check_scalars(
+        {
+            "speed": speed,
+            "detection_distance": detection_distance,
+            "obstacle_radius": obstacle_radius,
+            "a_max": a_max,
+            "intruder_speed": intruder_speed,
+            "crossing_angle": crossing_angle,
+            "side": side,
+            "protected_radius": protected_radius,
+            "time_weight": time_weight,
+        },
+        "optimize_encounter_batch",
+    )
+    cols, _ = _solve(
+        speed,
+        detection_distance,
+        obstacle_radius,
+        a_max,
+        intruder_speed,
+        crossing_angle,
+        objective,
+        side,
+        protected_radius,
+        time_weight,
+        shortfall,
+        solver_options,
+        "optimize_encounter",
+    )
     row = {k: cols[k][0] for k in _COLUMNS}
     return _solution(row)
 
@@ -686,9 +840,12 @@ def _solution(row) -> EncounterSolution:
         **{c: float(row.pop(f"mu_{c}")) for c in ENCOUNTER_CONSTRAINTS},
         clearance_sample=int(row.pop("clearance_sample")),
     )
-    kkt = KKTCertificate(**{k: float(row.pop(f"kkt_{k}")) for k in
-                            ("stationarity", "primal_feasibility", "complementarity",
-                             "dual_feasibility")})  # fmt: skip
+    kkt = KKTCertificate(
+        **{
+            k: float(row.pop(f"kkt_{k}"))
+            for k in ("stationarity", "primal_feasibility", "complementarity", "dual_feasibility")
+        }
+    )
     typed = {k: (v.item() if hasattr(v, "item") else v) for k, v in row.items()}
     return EncounterSolution(multipliers=mult, kkt=kkt, **typed)
 
@@ -745,9 +902,21 @@ def optimize_encounter_batch(
     >>> df["status"].tolist()
     ['Solve_Succeeded', 'Solve_Succeeded', 'No_Conflict']
     """
-    cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, intruder_speed,
-                     crossing_angle, objective, side, protected_radius, time_weight, shortfall,
-                     solver_options, "optimize_encounter_batch")  # fmt: skip
+    cols, _ = _solve(
+        speed,
+        detection_distance,
+        obstacle_radius,
+        a_max,
+        intruder_speed,
+        crossing_angle,
+        objective,
+        side,
+        protected_radius,
+        time_weight,
+        shortfall,
+        solver_options,
+        "optimize_encounter_batch",
+    )
     frame = pd.DataFrame(cols)
     frame["status"] = status_categorical(cols["status"])
     return frame

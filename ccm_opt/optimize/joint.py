@@ -189,8 +189,16 @@ def _parts(objective: str) -> SymbolicFunction:
         return [f, ca.gradient(f, z), c, ca.jacobian(c, z), hess, rr, energy, duration]
 
     ins = [(n, 1) for n in ("v", "rs", "dd", "ro", "am", "vs", "vm", "w")] + [("mu", 6)]
-    outs = [("f", (1, 1)), ("df", (2, 1)), ("c", (6, 1)), ("dc", (6, 2)), ("hess", (2, 2)),
-            ("r2", (1, 1)), ("energy", (1, 1)), ("duration", (1, 1))]  # fmt: skip
+    outs = [
+        ("f", (1, 1)),
+        ("df", (2, 1)),
+        ("c", (6, 1)),
+        ("dc", (6, 2)),
+        ("hess", (2, 2)),
+        ("r2", (1, 1)),
+        ("energy", (1, 1)),
+        ("duration", (1, 1)),
+    ]
     return SymbolicFunction(f"joint_{objective}", ins, outs, build)
 
 
@@ -209,17 +217,37 @@ def _solver(objective: str, options: tuple, solver: str = "ipopt") -> ca.Functio
 
 
 _KEYWORDS = {
-    "optimize_speed_and_radius": ("detection_distance", "obstacle_radius", "a_max", "v_stall",
-                                  "v_max", "objective", "time_weight", "solver"),
-    "pareto_front": ("detection_distance", "obstacle_radius", "a_max", "v_stall", "v_max",
-                     "n_points", "solver"),
-}  # fmt: skip
+    "optimize_speed_and_radius": (
+        "detection_distance",
+        "obstacle_radius",
+        "a_max",
+        "v_stall",
+        "v_max",
+        "objective",
+        "time_weight",
+        "solver",
+    ),
+    "pareto_front": (
+        "detection_distance",
+        "obstacle_radius",
+        "a_max",
+        "v_stall",
+        "v_max",
+        "n_points",
+        "solver",
+    ),
+}
 
 
 def _validate(dd, ro, am, vs, vm, objective, time_weight, options, function, solver="ipopt"):
     vals = {}
-    for name, value in (("detection_distance", dd), ("obstacle_radius", ro), ("a_max", am),
-                        ("v_stall", vs), ("v_max", vm)):  # fmt: skip
+    for name, value in (
+        ("detection_distance", dd),
+        ("obstacle_radius", ro),
+        ("a_max", am),
+        ("v_stall", vs),
+        ("v_max", vm),
+    ):
         vals[name] = float(_in_range(name, positive_scalar(name, value)))
     if vals["detection_distance"] <= vals["obstacle_radius"]:
         raise InvalidParameterError("detection_distance", dd, f"must exceed obstacle_radius={ro}")
@@ -228,8 +256,7 @@ def _validate(dd, ro, am, vs, vm, objective, time_weight, options, function, sol
     check_choice("objective", objective, OBJECTIVES)
     w = float(_in_range("time_weight", time_weight_of(objective, time_weight), allow_zero=True))
     defaults = NLP_DEFAULTS.get(solver, {}) if isinstance(solver, str) else {}
-    key = nlp_options(solver, defaults, options, function=function,
-                      keywords=_KEYWORDS[function])  # fmt: skip
+    key = nlp_options(solver, defaults, options, function=function, keywords=_KEYWORDS[function])
     return vals, w, key
 
 
@@ -305,41 +332,82 @@ def optimize_speed_and_radius(
     >>> abs(sqp.r_sphere - sol.r_sphere) < 1e-9 * sol.r_sphere, sqp.status
     (True, 'Solve_Succeeded')
     """
-    vals, w, key = _validate(detection_distance, obstacle_radius, a_max, v_stall, v_max,
-                             objective, time_weight, solver_options,
-                             "optimize_speed_and_radius", solver)  # fmt: skip
+    vals, w, key = _validate(
+        detection_distance,
+        obstacle_radius,
+        a_max,
+        v_stall,
+        v_max,
+        objective,
+        time_weight,
+        solver_options,
+        "optimize_speed_and_radius",
+        solver,
+    )
     dd, ro, am = vals["detection_distance"], vals["obstacle_radius"], vals["a_max"]
     vs, vm = vals["v_stall"], vals["v_max"]
-    base = dict(detection_distance=dd, obstacle_radius=ro, a_max=am, v_stall=vs, v_max=vm,
-                objective=objective, time_weight=w)  # fmt: skip
+    base = dict(
+        detection_distance=dd,
+        obstacle_radius=ro,
+        a_max=am,
+        v_stall=vs,
+        v_max=vm,
+        objective=objective,
+        time_weight=w,
+    )
     lo, hi, _, _ = geometry.radius_bounds(vs, dd, ro, am)
     if lo > hi:
         nan = float("nan")
-        detail = (f"even at v_stall = {vs:.6g} m/s the radius must be >= {lo:.6g} m and "
-                  f"<= {hi:.6g} m")  # fmt: skip
+        detail = (
+            f"even at v_stall = {vs:.6g} m/s the radius must be >= {lo:.6g} m and <= {hi:.6g} m"
+        )
         return SpeedRadiusSolution(
-            **base, feasible=False, status="Infeasible_Limits", detail=detail, speed=nan,
-            r_sphere=nan, r2=nan, a_region2=nan, a_region13=nan, cost=nan, energy=nan,
-            duration=nan, active=(),
+            **base,
+            feasible=False,
+            status="Infeasible_Limits",
+            detail=detail,
+            speed=nan,
+            r_sphere=nan,
+            r2=nan,
+            a_region2=nan,
+            a_region13=nan,
+            cost=nan,
+            energy=nan,
+            duration=nan,
+            active=(),
             multipliers=JointMultipliers(*[nan] * 6),
-            kkt=KKTCertificate(nan, nan, nan, nan), unique=False, reduced_hessian_eig=nan,
-            note="no speed in range admits a radius within the limits", iterations=0,
-        )  # fmt: skip
+            kkt=KKTCertificate(nan, nan, nan, nan),
+            unique=False,
+            reduced_hessian_eig=nan,
+            note="no speed in range admits a radius within the limits",
+            iterations=0,
+        )
     ref = float(OBJECTIVES[objective](vm, dd, 0.5 * dd, w))
     nlp = _solver(objective, key, solver)
     with interruptible() as stop:
-        res = nlp(x0=[vs / vm, 0.5 * (lo + hi) / dd], p=[vm, dd, am, w, ref],
-                  lbx=[vs / vm, ro / dd], ubx=[1.0, 1.0], lbg=-np.inf, ubg=0.0)  # fmt: skip
+        res = nlp(
+            x0=[vs / vm, 0.5 * (lo + hi) / dd],
+            p=[vm, dd, am, w, ref],
+            lbx=[vs / vm, ro / dd],
+            ubx=[1.0, 1.0],
+            lbg=-np.inf,
+            ubg=0.0,
+        )
         stop.check(nlp.stats())
     stats = nlp.stats()
     y, x = np.asarray(res["x"]).ravel()
     lam_x, lam_g = np.asarray(res["lam_x"]).ravel(), np.asarray(res["lam_g"]).ravel()
     v, rs = float(y * vm), float(x * dd)
-    mu = np.array([
-        max(lam_g[0], 0.0) * ref / am, max(lam_g[1], 0.0) * ref / am,
-        max(-lam_x[1], 0.0) * ref / dd, max(lam_x[1], 0.0) * ref / dd,
-        max(-lam_x[0], 0.0) * ref / vm, max(lam_x[0], 0.0) * ref / vm,
-    ])  # fmt: skip
+    mu = np.array(
+        [
+            max(lam_g[0], 0.0) * ref / am,
+            max(lam_g[1], 0.0) * ref / am,
+            max(-lam_x[1], 0.0) * ref / dd,
+            max(lam_x[1], 0.0) * ref / dd,
+            max(-lam_x[0], 0.0) * ref / vm,
+            max(lam_x[0], 0.0) * ref / vm,
+        ]
+    )
     scale = np.array([am, am, ro, dd, vs, vm])
     args = (dd, ro, am, vs, vm, w)
     v, rs, mu, active_mask = _polish(objective, v, rs, mu, args, scale)
@@ -357,11 +425,26 @@ def optimize_speed_and_radius(
     unique, eig = _strict_minimum(dc[active_mask], mu[active_mask], hess, f / np.outer(z, z))
     note = _note(objective, v, vs, mu, df)
     return SpeedRadiusSolution(
-        **base, feasible=True, status=stats["return_status"], detail="", speed=v, r_sphere=rs,
-        r2=rr, a_region2=v**2 / rs, a_region13=v**2 / rr, cost=f, energy=energy, duration=duration,
-        active=active, multipliers=JointMultipliers(*map(float, mu)), kkt=kkt, unique=unique,
-        reduced_hessian_eig=eig, note=note, iterations=stats["iter_count"],
-    )  # fmt: skip
+        **base,
+        feasible=True,
+        status=stats["return_status"],
+        detail="",
+        speed=v,
+        r_sphere=rs,
+        r2=rr,
+        a_region2=v**2 / rs,
+        a_region13=v**2 / rr,
+        cost=f,
+        energy=energy,
+        duration=duration,
+        active=active,
+        multipliers=JointMultipliers(*map(float, mu)),
+        kkt=kkt,
+        unique=unique,
+        reduced_hessian_eig=eig,
+        note=note,
+        iterations=stats["iter_count"],
+    )
 
 
 def _polish(objective, v, rs, mu, args, scale, slack=1e-4):
@@ -483,8 +566,18 @@ def pareto_front(
     >>> bool(front["energy"].is_monotonic_increasing), bool(front["unique"].all())
     (True, True)
     """
-    vals, _, _ = _validate(detection_distance, obstacle_radius, a_max, v_stall, v_max,
-                           "energy", None, solver_options, "pareto_front", solver)  # fmt: skip
+    vals, _, _ = _validate(
+        detection_distance,
+        obstacle_radius,
+        a_max,
+        v_stall,
+        v_max,
+        "energy",
+        None,
+        solver_options,
+        "pareto_front",
+        solver,
+    )
     whole_number("n_points", n_points, minimum=2)
     dd, ro, am = vals["detection_distance"], vals["obstacle_radius"], vals["a_max"]
     vs, vm = vals["v_stall"], vals["v_max"]
@@ -501,8 +594,9 @@ def pareto_front(
     weights[0], weights[-1] = 0.0, 2.0 * weights[-1]
     rows = []
     for w in weights:
-        sol = optimize_speed_and_radius(dd, ro, am, vs, vm, "energy_time", float(w), solver,
-                                        **solver_options)  # fmt: skip
+        sol = optimize_speed_and_radius(
+            dd, ro, am, vs, vm, "energy_time", float(w), solver, **solver_options
+        )
         rows.append(sol.to_dict())
     frame = pd.DataFrame(rows)
     frame["status"] = status_categorical(frame["status"])

@@ -290,8 +290,9 @@ def _block(objective: str, b: int, slot: int) -> ca.Function:
 
 
 @functools.cache
-def _solver(objective: str, n: int, options: tuple, slot: int = 0,
-            solver: str = "ipopt") -> ca.Function:  # fmt: skip
+def _solver(
+    objective: str, n: int, options: tuple, slot: int = 0, solver: str = "ipopt"
+) -> ca.Function:
     """NLP solver for ``n`` separable cases: decision ``x = R_sphere / dd``, one per case.
 
     The cost is :func:`_block`'s scaled cost. Up to :data:`_BLOCK` cases it is one SX
@@ -313,8 +314,11 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0,
         try:
             return ca.nlpsol(name, NLP_SOLVERS[solver].plugin, str(library), opts)
         except RuntimeError as err:  # not the library it should be: solve uncompiled
-            warnings.warn(f"{library} is not a radius NLP ({str(err).splitlines()[-1]}): "
-                          "solving uncompiled", CacheWarning, stacklevel=2)  # fmt: skip
+            warnings.warn(
+                f"{library} is not a radius NLP ({str(err).splitlines()[-1]}): solving uncompiled",
+                CacheWarning,
+                stacklevel=2,
+            )
     if n <= _BLOCK:
         x = ca.SX.sym("x", n)
         p = ca.SX.sym("p", 4 * n)
@@ -323,8 +327,9 @@ def _solver(objective: str, n: int, options: tuple, slot: int = 0,
         m = n // _BLOCK
         x = ca.MX.sym("x", n)
         p = ca.MX.sym("p", 4 * n)
-        f = ca.sum2(_block(objective, _BLOCK, slot).map(m)(ca.reshape(x, _BLOCK, m),
-                                                           ca.reshape(p, 4, n)))  # fmt: skip
+        f = ca.sum2(
+            _block(objective, _BLOCK, slot).map(m)(ca.reshape(x, _BLOCK, m), ca.reshape(p, 4, n))
+        )
     if opts.get("qpsol") == "qrqp" and isinstance(opts.get("qpsol_options"), dict):
         # an active-set QP activates one bound per iteration and a batch can have a bound
         # active in every case: allow that many, and more (qrqp's default is 1000)
@@ -346,8 +351,14 @@ def _evaluate(fn: SymbolicFunction, *args) -> tuple[np.ndarray, ...]:
 
 def _hot_formulas(objective: str) -> list[SymbolicFunction]:
     """The formulas a batch of ``objective`` evaluates at every case."""
-    return [OBJECTIVES[objective], _derivatives(objective), _kkt_parts(objective),
-            geometry.radius_bounds, geometry.r2, _lag_parts()]  # fmt: skip
+    return [
+        OBJECTIVES[objective],
+        _derivatives(objective),
+        _kkt_parts(objective),
+        geometry.radius_bounds,
+        geometry.r2,
+        _lag_parts(),
+    ]
 
 
 def _oracle(objective: str, n: int) -> dict:
@@ -389,8 +400,9 @@ def _nlp_library(objective: str, n: int, build: bool = False):
             gen.add(nlp.get_function(part))
         return gen.dump()
 
-    return cached_library(f"radius_{objective}_{n}", source, key=_oracle_key(objective, n),
-                          build=build)  # fmt: skip
+    return cached_library(
+        f"radius_{objective}_{n}", source, key=_oracle_key(objective, n), build=build
+    )
 
 
 def _all_chunk_sizes() -> list[int]:
@@ -468,9 +480,14 @@ def compile_radius_nlps(objectives=None, batch_sizes=None, threads: int | None =
     if batch_sizes is None:
         sizes = _all_chunk_sizes()
     else:
-        sizes = sorted({int(_padded_size(e1 - e0)) for n in batch_sizes
-                        for e0, e1 in _chunk_edges(whole_number("batch_sizes", n), "ipopt")
-                        if e1 > e0})  # fmt: skip
+        sizes = sorted(
+            {
+                int(_padded_size(e1 - e0))
+                for n in batch_sizes
+                for e0, e1 in _chunk_edges(whole_number("batch_sizes", n), "ipopt")
+                if e1 > e0
+            }
+        )
     if threads is None:
         threads = os.cpu_count() or 1
     whole_number("threads", threads)
@@ -488,8 +505,19 @@ def compile_radius_nlps(objectives=None, batch_sizes=None, threads: int | None =
 # solving
 
 
-def _validate(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
-              time_weight, function, solver="ipopt", lead=None):  # fmt: skip
+def _validate(
+    speed,
+    detection_distance,
+    obstacle_radius,
+    a_max,
+    objective,
+    method,
+    options,
+    time_weight,
+    function,
+    solver="ipopt",
+    lead=None,
+):
     check_choice("objective", objective, OBJECTIVES)
     check_choice("method", method, METHODS)
     check_choice("solver", solver, NLP_SOLVERS)
@@ -521,12 +549,14 @@ def _validate(speed, detection_distance, obstacle_radius, a_max, objective, meth
         )
     key = None  # the solver's options, for method="kkt" only
     if method == "kkt":
-        key = nlp_options(solver, NLP_DEFAULTS[solver], options, function=function,
-                          keywords=_KEYWORDS[function])  # fmt: skip
+        key = nlp_options(
+            solver, NLP_DEFAULTS[solver], options, function=function, keywords=_KEYWORDS[function]
+        )
     elif options:
         # a misspelled keyword is a TypeError whatever the method; a real option is misplaced
-        nlp_options(solver, NLP_DEFAULTS[solver], options, function=function,
-                    keywords=_KEYWORDS[function])  # fmt: skip
+        nlp_options(
+            solver, NLP_DEFAULTS[solver], options, function=function, keywords=_KEYWORDS[function]
+        )
         raise InvalidParameterError(
             f"{solver}_options", options, f"{solver} options apply to method='kkt', not {method!r}"
         )
@@ -537,10 +567,15 @@ def _infeasible_detail(r_min, r_max, r2_low, r13_high, ro, dd, v=0.0, lead=0.0) 
     """The detail of ``Infeasible_Limits``: which limits collide, and the radii they demand
     (``ro`` the obstacle's bound, lagged when ``lead > 0``)."""
     if not 2 * v * lead < dd:
-        return (f"the lag's loss V lead = {v * lead:.6g} m is not small against dd / 2 = "
-                f"{0.5 * dd:.6g} m")  # fmt: skip
-    obstacle = "lagged obstacle constraint (6.11 with the lag's loss)" if lead > 0 else (
-        "obstacle radius (6.11)")  # fmt: skip
+        return (
+            f"the lag's loss V lead = {v * lead:.6g} m is not small against dd / 2 = "
+            f"{0.5 * dd:.6g} m"
+        )
+    obstacle = (
+        "lagged obstacle constraint (6.11 with the lag's loss)"
+        if lead > 0
+        else ("obstacle radius (6.11)")
+    )
     low = "region-2 acceleration limit (6.9)" if r2_low >= ro else obstacle
     high = "region-1/3 acceleration limit (6.10)" if r13_high <= dd else "detection distance"
     return (
@@ -592,8 +627,7 @@ def _nlp_chunk(v, dd, w, lo, hi, ref, x0, objective, options, slot, solver="ipop
         for i in range(m):
             one = slice(i, i + 1)
             args = (v[one], dd[one], w[one], lo[one], hi[one], ref[one], x0[one])
-            x[one], status[one], iters[one] = _nlp_chunk(*args, objective, options, slot,
-                                                         solver)  # fmt: skip
+            x[one], status[one], iters[one] = _nlp_chunk(*args, objective, options, slot, solver)
     return x, status, iters
 
 
@@ -633,8 +667,7 @@ def _solve_kkt(v, dd, w, lo, hi, objective, options, threads, progress=False, so
             case = (v[sl], dd[sl], w[sl], lo[sl], hi[sl])
             (ref,) = _evaluate(OBJECTIVES[objective], v[sl], dd[sl], 0.5 * dd[sl], w[sl])
             x0 = _start(*case, objective)
-            x, status[sl], iters[sl] = _nlp_chunk(*case, ref, x0, objective, options, slot,
-                                                  solver)  # fmt: skip
+            x, status[sl], iters[sl] = _nlp_chunk(*case, ref, x0, objective, options, slot, solver)
             rs[sl], lam_lo[sl], lam_hi[sl] = _polish(*case, x, objective)
             if bar is not None:
                 bar.update(int(edges[k + 1] - edges[k]))  # tqdm's update is thread-safe
@@ -660,9 +693,11 @@ def _solve_grid(v, dd, w, lo, hi, objective, step):
     counts = np.maximum(last - first + 1, 0)
     if counts.sum() > _MAX_GRID:
         raise InvalidParameterError(
-            "grid_step", step, f"gives {counts.sum():.3g} grid radii; at most {_MAX_GRID:g} "
-            "are scanned in one call (a coarser grid, or method='kkt')"
-        )  # fmt: skip
+            "grid_step",
+            step,
+            f"gives {counts.sum():.3g} grid radii; at most {_MAX_GRID:g} "
+            "are scanned in one call (a coarser grid, or method='kkt')",
+        )
     counts = counts.astype(int)
     rs = np.full(v.size, np.nan)
     has = counts > 0
@@ -680,9 +715,22 @@ def _solve_grid(v, dd, w, lo, hi, objective, step):
     return rs, has
 
 
-def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method, options,
-           threads=1, grid_step=None, time_weight=None, function="optimize_radius",
-           progress=False, solver="ipopt", lead=None):  # fmt: skip
+def _solve(
+    speed,
+    detection_distance,
+    obstacle_radius,
+    a_max,
+    objective,
+    method,
+    options,
+    threads=1,
+    grid_step=None,
+    time_weight=None,
+    function="optimize_radius",
+    progress=False,
+    solver="ipopt",
+    lead=None,
+):
     v, dd, ro, am, w, lead, key = _validate(
         speed,
         detection_distance,
@@ -711,15 +759,23 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
     r_min = np.where(lag_valid, r_min, np.nan)  # no bound where the lag's loss is not valid
     feasible = r_min <= r_max
     cols = {
-        "speed": v, "detection_distance": dd, "obstacle_radius": ro, "a_max": am,
-        "time_weight": w, "lead": lead, "objective": np.full(n, objective, dtype=object),
+        "speed": v,
+        "detection_distance": dd,
+        "obstacle_radius": ro,
+        "a_max": am,
+        "time_weight": w,
+        "lead": lead,
+        "objective": np.full(n, objective, dtype=object),
         "method": np.full(n, method, dtype=object),
-        "feasible": feasible.copy(), "status": np.empty(n, dtype=object),
+        "feasible": feasible.copy(),
+        "status": np.empty(n, dtype=object),
         "detail": np.full(n, "", dtype=object),
         "active": np.full(n, "infeasible", dtype=object),
-        "r_sphere": np.full(n, np.nan), "r_min": r_min, "r_max": r_max,
+        "r_sphere": np.full(n, np.nan),
+        "r_min": r_min,
+        "r_max": r_max,
         "iterations": np.zeros(n, dtype=int),
-    }  # fmt: skip
+    }
     lam_lo, lam_hi = np.full(n, np.nan), np.full(n, np.nan)
     f = np.flatnonzero(feasible)
     if f.size:
@@ -735,22 +791,25 @@ def _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
             llo = lhi = np.nan
             st = np.where(on_grid, "Solved_Grid", "Infeasible_Grid").astype(object)
             for i in f[~on_grid]:
-                cols["detail"][i] = (f"no multiple of {grid_step:g} m lies in [r_min, r_max] = "
-                                     f"[{r_min[i]:.6g}, {r_max[i]:.6g}] m")  # fmt: skip
+                cols["detail"][i] = (
+                    f"no multiple of {grid_step:g} m lies in [r_min, r_max] = "
+                    f"[{r_min[i]:.6g}, {r_max[i]:.6g}] m"
+                )
             cols["feasible"][f] = on_grid
         cols["r_sphere"][f], lam_lo[f], lam_hi[f], cols["status"][f] = rs, llo, lhi, st
     cols["status"][~feasible] = "Infeasible_Limits"
     for i in np.flatnonzero(~feasible):
-        cols["detail"][i] = _infeasible_detail(r_min[i], r_max[i], r2_low[i], r13_high[i],
-                                               ro_bound[i], dd[i], v[i], lead[i])  # fmt: skip
+        cols["detail"][i] = _infeasible_detail(
+            r_min[i], r_max[i], r2_low[i], r13_high[i], ro_bound[i], dd[i], v[i], lead[i]
+        )
     step = grid_step if method == "grid" else None
-    _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro_bound, r13_high <= dd, objective,
-            step)  # fmt: skip
+    _finish(cols, lam_lo, lam_hi, ro, am, w, r2_low >= ro_bound, r13_high <= dd, objective, step)
     return cols, shape
 
 
-def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective,
-            grid_step=None):  # fmt: skip
+def _finish(
+    cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective, grid_step=None
+):
     """Accelerations, cost, active set, per-constraint multipliers and the KKT certificate.
 
     Infeasible cases are evaluated at ``dd / 2`` and then masked with NaN: their overflows
@@ -758,12 +817,14 @@ def _finish(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, obj
     about them.
     """
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        _finish_columns(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel,
-                        objective, grid_step)  # fmt: skip
+        _finish_columns(
+            cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective, grid_step
+        )
 
 
-def _finish_columns(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel,
-                    objective, grid_step):  # fmt: skip
+def _finish_columns(
+    cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_accel, objective, grid_step
+):
     v, dd, rs, lead = cols["speed"], cols["detection_distance"], cols["r_sphere"], cols["lead"]
     ok = cols["feasible"]
     rs_safe = np.where(ok, rs, 0.5 * dd)
@@ -813,24 +874,71 @@ def _finish_columns(cols, lam_lo, lam_hi, ro, am, w, lower_is_accel, upper_is_ac
 
 
 _COLUMNS = [
-    "speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "objective",
-    "method", "feasible", "status", "detail", "active", "r_sphere", "r2", "r_min", "r_max",
-    "a_region2", "a_region13", "cost", "mu_a_region2", "mu_a_region13", "mu_obstacle",
-    "mu_detection", "lambda_lower", "lambda_upper", "kkt_stationarity",
-    "kkt_primal_feasibility", "kkt_complementarity", "kkt_dual_feasibility", "iterations",
-]  # fmt: skip
+    "speed",
+    "detection_distance",
+    "obstacle_radius",
+    "a_max",
+    "time_weight",
+    "objective",
+    "method",
+    "feasible",
+    "status",
+    "detail",
+    "active",
+    "r_sphere",
+    "r2",
+    "r_min",
+    "r_max",
+    "a_region2",
+    "a_region13",
+    "cost",
+    "mu_a_region2",
+    "mu_a_region13",
+    "mu_obstacle",
+    "mu_detection",
+    "lambda_lower",
+    "lambda_upper",
+    "kkt_stationarity",
+    "kkt_primal_feasibility",
+    "kkt_complementarity",
+    "kkt_dual_feasibility",
+    "iterations",
+]
 
 _LAGGED_COLUMNS = _lagged_keys(_COLUMNS)
 """The columns of a batch given a ``lead``: ``lead`` after ``time_weight``, ``kept`` after
 ``r_sphere``."""
 
 _KEYWORDS = {
-    "optimize_radius": ("speed", "detection_distance", "obstacle_radius", "a_max", "objective",
-                        "method", "grid_step", "time_weight", "solver", "lead", "vehicle"),
-    "optimize_radius_batch": ("speed", "detection_distance", "obstacle_radius", "a_max",
-                              "objective", "method", "threads", "grid_step", "time_weight",
-                              "progress", "solver", "lead", "vehicle"),
-}  # fmt: skip
+    "optimize_radius": (
+        "speed",
+        "detection_distance",
+        "obstacle_radius",
+        "a_max",
+        "objective",
+        "method",
+        "grid_step",
+        "time_weight",
+        "solver",
+        "lead",
+        "vehicle",
+    ),
+    "optimize_radius_batch": (
+        "speed",
+        "detection_distance",
+        "obstacle_radius",
+        "a_max",
+        "objective",
+        "method",
+        "threads",
+        "grid_step",
+        "time_weight",
+        "progress",
+        "solver",
+        "lead",
+        "vehicle",
+    ),
+}
 """The parameters of each public function, listed when a keyword is neither one of them nor
 an option of the solver."""
 
@@ -857,9 +965,11 @@ def _vehicle_lead(vehicle, lead, a_max, function: str):
         given = np.asarray(own)
     if math.isfinite(own) and not np.all(np.abs(given - own) <= 1e-12 * own):
         raise InvalidParameterError(
-            "vehicle", vehicle, f"has a_max={own:.9g} m/s^2 but a_max={a_max!r} is given: "
-            "size for one limit (the same a_max, or a vehicle without one)"
-        )  # fmt: skip
+            "vehicle",
+            vehicle,
+            f"has a_max={own:.9g} m/s^2 but a_max={a_max!r} is given: "
+            "size for one limit (the same a_max, or a vehicle without one)",
+        )
     return float(getattr(dynamics, "lead", 0.0))
 
 
@@ -1008,8 +1118,18 @@ def optimize_radius(
     names = ("speed", "detection_distance", "obstacle_radius", "a_max", "time_weight", "lead")
     values = dict(zip(names, (*arrays, time_weight, lead), strict=True))
     check_scalars(values, "optimize_radius_batch")
-    cols, _ = _solve(*arrays, objective, method, solver_options, 1, grid_step, time_weight,
-                     "optimize_radius", solver=solver, lead=lead)  # fmt: skip
+    cols, _ = _solve(
+        *arrays,
+        objective,
+        method,
+        solver_options,
+        1,
+        grid_step,
+        time_weight,
+        "optimize_radius",
+        solver=solver,
+        lead=lead,
+    )
     return RadiusSolution.from_dict({k: cols[k][0] for k in _LAGGED_COLUMNS})
 
 
@@ -1108,9 +1228,22 @@ def optimize_radius_batch(
     whole_number("threads", threads)
     check_flag("progress", progress)
     with interruptible():  # Ctrl-C stops the batch, whichever library swallowed it
-        cols, _ = _solve(speed, detection_distance, obstacle_radius, a_max, objective, method,
-                         solver_options, int(threads), grid_step, time_weight,
-                         "optimize_radius_batch", bool(progress), solver, lead)  # fmt: skip
+        cols, _ = _solve(
+            speed,
+            detection_distance,
+            obstacle_radius,
+            a_max,
+            objective,
+            method,
+            solver_options,
+            int(threads),
+            grid_step,
+            time_weight,
+            "optimize_radius_batch",
+            bool(progress),
+            solver,
+            lead,
+        )
     frame = pd.DataFrame({k: cols[k] for k in (_COLUMNS if lead is None else _LAGGED_COLUMNS)})
     frame["status"] = status_categorical(cols["status"])
     return frame

@@ -31,30 +31,51 @@ SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 also ``sqpmethod``'s (the statuses for which CasADi's ``stats()["success"]`` is true)."""
 
 IPOPT_STATUSES = (
-    "Solve_Succeeded", "Solved_To_Acceptable_Level", "Feasible_Point_Found",
-    "Infeasible_Problem_Detected", "Search_Direction_Becomes_Too_Small",
-    "Diverging_Iterates", "User_Requested_Stop", "Maximum_Iterations_Exceeded",
-    "Maximum_CpuTime_Exceeded", "Maximum_WallTime_Exceeded", "Restoration_Failed",
-    "Error_In_Step_Computation", "Not_Enough_Degrees_Of_Freedom",
-    "Invalid_Problem_Definition", "Invalid_Option", "Invalid_Number_Detected",
-    "Unrecoverable_Exception", "NonIpopt_Exception_Thrown", "Insufficient_Memory",
+    "Solve_Succeeded",
+    "Solved_To_Acceptable_Level",
+    "Feasible_Point_Found",
+    "Infeasible_Problem_Detected",
+    "Search_Direction_Becomes_Too_Small",
+    "Diverging_Iterates",
+    "User_Requested_Stop",
+    "Maximum_Iterations_Exceeded",
+    "Maximum_CpuTime_Exceeded",
+    "Maximum_WallTime_Exceeded",
+    "Restoration_Failed",
+    "Error_In_Step_Computation",
+    "Not_Enough_Degrees_Of_Freedom",
+    "Invalid_Problem_Definition",
+    "Invalid_Option",
+    "Invalid_Number_Detected",
+    "Unrecoverable_Exception",
+    "NonIpopt_Exception_Thrown",
+    "Insufficient_Memory",
     "Internal_Error",
-)  # fmt: skip
+)
 """The return statuses of Ipopt, as CasADi reports them (``solver.stats()["return_status"]``)."""
 
 SQPMETHOD_STATUSES = (
-    "Solve_Succeeded", "Maximum_Iterations_Exceeded", "Search_Direction_Becomes_Too_Small",
-    "Non_Regular_Sensitivities", "User_Requested_Stop",
-)  # fmt: skip
+    "Solve_Succeeded",
+    "Maximum_Iterations_Exceeded",
+    "Search_Direction_Becomes_Too_Small",
+    "Non_Regular_Sensitivities",
+    "User_Requested_Stop",
+)
 """The return statuses of CasADi's ``sqpmethod`` (the names it shares with Ipopt mean the same:
 converged, out of iterations, a step below ``min_step_size``, interrupted), and
 ``"Non_Regular_Sensitivities"``, its own code for a step computation that broke down: a failed
 solve, like every code here but ``"Solve_Succeeded"``."""
 
-STATUSES = (*IPOPT_STATUSES,
-            *[s for s in SQPMETHOD_STATUSES if s not in IPOPT_STATUSES],
-            "Solved_Closed_Form", "Solved_Grid", "Infeasible_Limits",
-            "Infeasible_Grid", "No_Conflict", "Infeasible_Encounter")  # fmt: skip
+STATUSES = (
+    *IPOPT_STATUSES,
+    *[s for s in SQPMETHOD_STATUSES if s not in IPOPT_STATUSES],
+    "Solved_Closed_Form",
+    "Solved_Grid",
+    "Infeasible_Limits",
+    "Infeasible_Grid",
+    "No_Conflict",
+    "Infeasible_Encounter",
+)
 """Every ``status`` of the radius and joint problems: a short code, the same for every case
 that ends the same way (the numbers of a case are in its ``detail``).
 

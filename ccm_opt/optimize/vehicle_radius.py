@@ -86,8 +86,10 @@ class VehicleRadiusSolution:
     stationarity: float
 
     def __repr__(self) -> str:
-        return (f"VehicleRadiusSolution(r_sphere={self.r_sphere:.6g}, kept={self.kept:.6g}, "
-                f"lead={self.lead:g}, status={self.status!r})")  # fmt: skip
+        return (
+            f"VehicleRadiusSolution(r_sphere={self.r_sphere:.6g}, kept={self.kept:.6g}, "
+            f"lead={self.lead:g}, status={self.status!r})"
+        )
 
 
 @functools.lru_cache(maxsize=8)
@@ -101,10 +103,15 @@ def _problem(objective: str):
     rr = geometry.r2.casadi(dd, rs, 0.0)
     g = ca.vertcat(v**2 / rs - am, v**2 / rr - am, ro - (rs - loss), rs - dd)
     scale = ca.vertcat(am, am, dd, dd)
-    solver = ca.nlpsol("vehicle_radius", "ipopt", {"x": x, "p": p, "f": cost, "g": g / scale},
-                       default_options("ipopt", IPOPT_DEFAULTS))  # fmt: skip
-    parts = ca.Function("parts", [x, p], [cost, ca.gradient(cost, x), g, ca.jacobian(g, x),
-                                          scale, rs - loss])  # fmt: skip
+    solver = ca.nlpsol(
+        "vehicle_radius",
+        "ipopt",
+        {"x": x, "p": p, "f": cost, "g": g / scale},
+        default_options("ipopt", IPOPT_DEFAULTS),
+    )
+    parts = ca.Function(
+        "parts", [x, p], [cost, ca.gradient(cost, x), g, ca.jacobian(g, x), scale, rs - loss]
+    )
     return solver, parts
 
 
@@ -189,10 +196,17 @@ def optimize_radius_for_vehicle(
     if not feasible:
         status = "Infeasible_Limits"
     return VehicleRadiusSolution(
-        speed=v, detection_distance=dd, obstacle_radius=ro, a_max=am, lead=lead,
-        objective=objective, r_sphere=x * dd if feasible else math.nan,
-        cost=float(cost[0]) if feasible else math.nan, feasible=feasible, status=status,
+        speed=v,
+        detection_distance=dd,
+        obstacle_radius=ro,
+        a_max=am,
+        lead=lead,
+        objective=objective,
+        r_sphere=x * dd if feasible else math.nan,
+        cost=float(cost[0]) if feasible else math.nan,
+        feasible=feasible,
+        status=status,
         kept=float(kept[0]) if feasible else math.nan,
         multipliers=dict(zip(VEHICLE_CONSTRAINTS, (float(m) for m in mu), strict=True)),
         stationarity=float(residual),
-    )  # fmt: skip
+    )

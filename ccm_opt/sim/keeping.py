@@ -95,14 +95,26 @@ class SphereKeeping:
 
     def to_dict(self) -> dict:
         """The numbers, the status and its detail (not the trajectory)."""
-        return {k: getattr(self, k) for k in ("margin", "plan_radius", "r_sphere",
-                                              "min_distance", "shortfall", "status",
-                                              "iterations", "detail")}  # fmt: skip
+        return {
+            k: getattr(self, k)
+            for k in (
+                "margin",
+                "plan_radius",
+                "r_sphere",
+                "min_distance",
+                "shortfall",
+                "status",
+                "iterations",
+                "detail",
+            )
+        }
 
     def __repr__(self) -> str:
-        return (f"SphereKeeping(margin={self.margin:.6g} m, min_distance="
-                f"{self.min_distance:.9g} m, shortfall={self.shortfall:.3g} m, "
-                f"status={self.status!r})")  # fmt: skip
+        return (
+            f"SphereKeeping(margin={self.margin:.6g} m, min_distance="
+            f"{self.min_distance:.9g} m, shortfall={self.shortfall:.3g} m, "
+            f"status={self.status!r})"
+        )
 
 
 def flown_min_distance(trajectory: Trajectory) -> float:
@@ -144,8 +156,9 @@ def flown_min_distance(trajectory: Trajectory) -> float:
         raise InvalidParameterError("trajectory", "a field", "must be of a single obstacle")
     d = trajectory.obstacle_distances[:, 0]
     k = int(np.argmin(d))
-    if 0 < k < len(d) - 1 and np.isclose(trajectory.t[k + 1] - trajectory.t[k],
-                                         trajectory.t[k] - trajectory.t[k - 1]):  # fmt: skip
+    if 0 < k < len(d) - 1 and np.isclose(
+        trajectory.t[k + 1] - trajectory.t[k], trajectory.t[k] - trajectory.t[k - 1]
+    ):
         lo, mid, hi = d[k - 1], d[k], d[k + 1]
         bend = hi - 2 * mid + lo
         if bend > 0:
@@ -275,8 +288,9 @@ def keep_sphere(
             "scenario.obstacle", scenario.obstacle, "must be static: the margin is planned at rest"
         )
     if not isinstance(scenario.r_sphere, float):
-        raise InvalidParameterError("scenario.r_sphere", scenario.r_sphere,
-                                    "must be resolved (resolve_radius)")  # fmt: skip
+        raise InvalidParameterError(
+            "scenario.r_sphere", scenario.r_sphere, "must be resolved (resolve_radius)"
+        )
     rtol = real_number("rtol", rtol, positive=True, below=1e-3 * (1 + 1e-12))
     max_iter = whole_number("max_iter", max_iter)
     if max_iter < 2:
@@ -320,23 +334,33 @@ def keep_sphere(
         d, traj, _ = flights[margin]
         detail = ""
         if status in UNFINISHED:
-            detail = (f"the replay planned {margin:.6g} m beyond r_sphere stopped before its "
-                      f"closest approach ({traj.status}: {traj.detail})")  # fmt: skip
+            detail = (
+                f"the replay planned {margin:.6g} m beyond r_sphere stopped before its "
+                f"closest approach ({traj.status}: {traj.detail})"
+            )
         elif status == "Cannot_Keep_Sphere":
             plan = traj.plan
             asked = math.nan if plan is None or not plan.needed else float(np.nanmax(plan.a_lat))
-            detail = (f"no admissible margin keeps r_sphere {radius:g} m: {d:.9g} m kept at "
-                      f"the widest, {margin:.6g} m, whose plan asks up to {asked:.4g} m/s^2 "
-                      f"(limit {a_max:.4g} m/s^2) where the vehicle flew up to "
-                      f"{traj.a_lat_peak:.4g} m/s^2")  # fmt: skip
+            detail = (
+                f"no admissible margin keeps r_sphere {radius:g} m: {d:.9g} m kept at "
+                f"the widest, {margin:.6g} m, whose plan asks up to {asked:.4g} m/s^2 "
+                f"(limit {a_max:.4g} m/s^2) where the vehicle flew up to "
+                f"{traj.a_lat_peak:.4g} m/s^2"
+            )
         elif status == "Not_Converged":
             detail = f"{len(flights)} replays (max_iter) without reaching rtol={rtol:g}"
         short = radius - d
         return SphereKeeping(
-            margin=margin, plan_radius=radius + margin, r_sphere=radius, min_distance=d,
-            shortfall=short if math.isnan(short) else max(0.0, short), status=status,
-            iterations=len(flights), trajectory=traj, detail=detail,
-        )  # fmt: skip
+            margin=margin,
+            plan_radius=radius + margin,
+            r_sphere=radius,
+            min_distance=d,
+            shortfall=short if math.isnan(short) else max(0.0, short),
+            status=status,
+            iterations=len(flights),
+            trajectory=traj,
+            detail=detail,
+        )
 
     def stop(margin: float) -> SphereKeeping:
         return result(margin, _unfinished(flights[margin][1]))

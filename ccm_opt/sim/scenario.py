@@ -257,14 +257,22 @@ class Scenario:
             check_choice("turn", turn, turns)
         elif turn is not None:
             raise InvalidParameterError(
-                "turn", self.turn, f"must be None with avoidance={avoidance!r} (it names its own "
-                "side)"
-            )  # fmt: skip
-        dd = check_length("detection_distance", self.detection_distance, INPUT_RANGE,
-                          source="INPUT_RANGE")  # fmt: skip
+                "turn",
+                self.turn,
+                f"must be None with avoidance={avoidance!r} (it names its own side)",
+            )
+        dd = check_length(
+            "detection_distance", self.detection_distance, INPUT_RANGE, source="INPUT_RANGE"
+        )
         lim = self.vehicle
-        speed = check_speed("velocity", self.velocity, velocity, INPUT_RANGE,
-                            (lim.speed_min, lim.speed_max), source="INPUT_RANGE")  # fmt: skip
+        speed = check_speed(
+            "velocity",
+            self.velocity,
+            velocity,
+            INPUT_RANGE,
+            (lim.speed_min, lim.speed_max),
+            source="INPUT_RANGE",
+        )
         _check_obstacle_magnitudes(obstacles)
         if self.plane == "horizontal" and abs(velocity[2]) > _LEVEL_TOL * speed:
             raise InvalidParameterError(
@@ -353,11 +361,16 @@ class Scenario:
         vehicle's state and one obstacle (a field's threat, an enclosing sphere) at the
         instant of a re-plan, where the checks at ``t = 0`` (the start outside a moving
         obstacle's zone then) do not apply."""
-        return self._copy(start=tuple(float(x) for x in start),
-                          velocity=tuple(float(x) for x in velocity), r_sphere=float(r_sphere),
-                          detection_distance=float(detection_distance), obstacle=obstacle,
-                          obstacles=_Derived((obstacle,)), radius_solution=None,
-                          name="")  # fmt: skip
+        return self._copy(
+            start=tuple(float(x) for x in start),
+            velocity=tuple(float(x) for x in velocity),
+            r_sphere=float(r_sphere),
+            detection_distance=float(detection_distance),
+            obstacle=obstacle,
+            obstacles=_Derived((obstacle,)),
+            radius_solution=None,
+            name="",
+        )
 
     def single_obstacle(self, what: str) -> Obstacle:
         """The obstacle of a single-obstacle scenario, for a tool that handles one only.
@@ -425,8 +438,12 @@ class Scenario:
         if solution is not None:
             lead = float(getattr(self.vehicle.dynamics, "lead", 0.0))
             for obstacle in obstacles:
-                case = {"speed": speed, "detection_distance": dd,
-                        "obstacle_radius": obstacle.radius, "lead": lead}  # fmt: skip
+                case = {
+                    "speed": speed,
+                    "detection_distance": dd,
+                    "obstacle_radius": obstacle.radius,
+                    "lead": lead,
+                }
                 check_radius_solution(solution, r_sphere, case)
         return r_sphere, solution
 
@@ -670,9 +687,11 @@ def _sized(scenario: Scenario) -> Scenario:
     if moving:
         # optimize_radius sizes a static obstacle: against a moving one it would be wrong
         raise InvalidParameterError(
-            "r_sphere", "optimal", "sizes a static obstacle; against a moving one give r_sphere "
-            "as a number, or size the encounter with ccm_opt.optimize_encounter"
-        )  # fmt: skip
+            "r_sphere",
+            "optimal",
+            "sizes a static obstacle; against a moving one give r_sphere "
+            "as a number, or size the encounter with ccm_opt.optimize_encounter",
+        )
     case = (
         scenario.speed,
         scenario.detection_distance,
@@ -684,9 +703,10 @@ def _sized(scenario: Scenario) -> Scenario:
     sol = optimize_radius(*case, objective=scenario.objective, lead=lead)
     if not sol.feasible:
         raise InvalidParameterError(
-            "r_sphere", "optimal", f"the radius solution is infeasible: {sol.status}: "
-            f"{getattr(sol, 'detail', '')}"
-        )  # fmt: skip
+            "r_sphere",
+            "optimal",
+            f"the radius solution is infeasible: {sol.status}: {getattr(sol, 'detail', '')}",
+        )
     # the copy is trusted: sol was sized for this very case (no need to compare it with the
     # case again), and its radius is Ipopt's, within the detection distance; only the zone
     # it draws around each obstacle, with the start outside, is new

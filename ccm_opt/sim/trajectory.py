@@ -324,11 +324,17 @@ class FlightPath:
         lines = [
             ("status", self.status + (f" ({self.detail})" if self.detail else "")),
             ("samples", f"{len(self.t)}, {span}, {len(self.events)} events"),
-            ("scenario", f"{name}: {s.plane} plane, V {s.speed:.6g} m/s, dd "
-             f"{s.detection_distance:.6g} m, clearance radius {self.clearance_radius:.6g} m"),
-            ("metrics", f"min distance {m.min_distance:.6g} m (clearance {m.clearance:.4g} m), "
-             f"peak a_lat {self.a_lat_peak:.4g} m/s^2, settled {m.settled}"),
-        ]  # fmt: skip
+            (
+                "scenario",
+                f"{name}: {s.plane} plane, V {s.speed:.6g} m/s, dd "
+                f"{s.detection_distance:.6g} m, clearance radius {self.clearance_radius:.6g} m",
+            ),
+            (
+                "metrics",
+                f"min distance {m.min_distance:.6g} m (clearance {m.clearance:.4g} m), "
+                f"peak a_lat {self.a_lat_peak:.4g} m/s^2, settled {m.settled}",
+            ),
+        ]
         return lines
 
     def __repr__(self) -> str:
@@ -680,9 +686,12 @@ class FlightPath:
         for _ in range(8):
             s = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, 33)
             s2, s3 = s * s, s * s * s
-            p = ((2 * s3 - 3 * s2 + 1)[..., None] * p0[:, None] + (s3 - 2 * s2 + s)[..., None]
-                 * m0[:, None] + (3 * s2 - 2 * s3)[..., None] * p1[:, None]
-                 + (s3 - s2)[..., None] * m1[:, None])  # fmt: skip
+            p = (
+                (2 * s3 - 3 * s2 + 1)[..., None] * p0[:, None]
+                + (s3 - 2 * s2 + s)[..., None] * m0[:, None]
+                + (3 * s2 - 2 * s3)[..., None] * p1[:, None]
+                + (s3 - s2)[..., None] * m1[:, None]
+            )
             times = t0[:, None] + s * h[:, None]
             gap = p - np.asarray(position(times), dtype=float)
             d = np.sqrt(np.einsum("kij,kij->ki", gap, gap))
@@ -948,22 +957,32 @@ class Trajectory(FlightPath):
                 r_det = plan.detection_distance if seen else math.nan
                 radius = self.clearance_radius
                 by = (0,) if seen and plan.needed else ()
-            rows.append({
-                "obstacle": k, "moving": is_moving(ob), "pop_up_time": ob.pop_up_time,
-                "detected": bool(seen), "detection_time": float(t_det),
-                "detection_range": float(r_det), "min_distance": least,
-                "min_distance_time": when, "radius": float(radius),
-                "clearance": least - float(radius),
-                "separation": least - ob.radius, "avoided_by": tuple(by),
-            })  # fmt: skip
+            rows.append(
+                {
+                    "obstacle": k,
+                    "moving": is_moving(ob),
+                    "pop_up_time": ob.pop_up_time,
+                    "detected": bool(seen),
+                    "detection_time": float(t_det),
+                    "detection_range": float(r_det),
+                    "min_distance": least,
+                    "min_distance_time": when,
+                    "radius": float(radius),
+                    "clearance": least - float(radius),
+                    "separation": least - ob.radius,
+                    "avoided_by": tuple(by),
+                }
+            )
         return pd.DataFrame(rows).set_index("obstacle")
 
     def _summary(self) -> list[tuple[str, str]]:
         lines = super()._summary()
         rate = "continuous" if self.guidance_rate is None else f"{self.guidance_rate:g} Hz"
         rule = "" if self.transition == "heading" else f", {self.transition} transition"
-        flown = (f"{self.maneuver} maneuver, {self.form} form{rule}, {rate} guidance, "
-                 f"{self.method} ({self.integrator_calls} calls)")  # fmt: skip
+        flown = (
+            f"{self.maneuver} maneuver, {self.form} form{rule}, {rate} guidance, "
+            f"{self.method} ({self.integrator_calls} calls)"
+        )
         extra = []
         if self.sensor is not None and not self.sensor.ideal:
             seen = self.metrics().detection_range
@@ -988,8 +1007,15 @@ class Trajectory(FlightPath):
         return float(np.max(np.linalg.norm(self.position - self.reference_position(), axis=1)))
 
 
-_SAMPLE_CACHES = ("_checks", "_metrics", "_angles", "a_lat", "plane_angle", "obstacle_distance",
-                  "_centers")  # fmt: skip
+_SAMPLE_CACHES = (
+    "_checks",
+    "_metrics",
+    "_angles",
+    "a_lat",
+    "plane_angle",
+    "obstacle_distance",
+    "_centers",
+)
 """The measures a :class:`Trajectory` caches on its samples (:meth:`~Trajectory.judged` keeps
 them)."""
 
@@ -1000,15 +1026,21 @@ def _verdicts(traj: Trajectory, guidance, failed: bool, t_final: float) -> list:
     found = []
     if m.collision:
         found.append(
-            ("Collision", f"the path comes within the obstacle's radius "
-             f"{scenario.obstacle.radius:g} m of its center, between samples too (closest "
-             f"sample {m.min_distance:.6g} m)")
-        )  # fmt: skip
+            (
+                "Collision",
+                f"the path comes within the obstacle's radius "
+                f"{scenario.obstacle.radius:g} m of its center, between samples too (closest "
+                f"sample {m.min_distance:.6g} m)",
+            )
+        )
     if m.sphere_crossed:
         found.append(
-            ("Sphere_Violated", f"avoidance sphere crossed: min distance {m.min_distance:.6g} "
-             f"m < r_sphere {scenario.r_sphere:g} m at t={m.min_distance_time:.6g} s")
-        )  # fmt: skip
+            (
+                "Sphere_Violated",
+                f"avoidance sphere crossed: min distance {m.min_distance:.6g} "
+                f"m < r_sphere {scenario.r_sphere:g} m at t={m.min_distance_time:.6g} s",
+            )
+        )
     if plan is None:
         found.append(_no_detection(traj, t_final))
     elif plan.needed and not plan.feasible and not plan.laws:  # detected inside r_sphere
@@ -1020,15 +1052,21 @@ def _verdicts(traj: Trajectory, guidance, failed: bool, t_final: float) -> list:
         found.extend(guidance.review(traj))
         if m.maneuver_complete and not m.settled:
             found.append(
-                ("Not_Rejoined", f"ends {m.final_offset:.3g} m off the commanded line, "
-                 f"heading error {m.final_heading_error:.3g} rad (settled within "
-                 f"{SETTLE_TOL:g} dd and {SETTLE_TOL:g} rad)")
-            )  # fmt: skip
+                (
+                    "Not_Rejoined",
+                    f"ends {m.final_offset:.3g} m off the commanded line, "
+                    f"heading error {m.final_heading_error:.3g} rad (settled within "
+                    f"{SETTLE_TOL:g} dd and {SETTLE_TOL:g} rad)",
+                )
+            )
     if traj.exceeds_a_max:
         found.append(
-            ("A_Max_Exceeded", f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
-             f"a_max {scenario.vehicle.a_max:.6g} m/s^2")
-        )  # fmt: skip
+            (
+                "A_Max_Exceeded",
+                f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
+                f"a_max {scenario.vehicle.a_max:.6g} m/s^2",
+            )
+        )
     return found
 
 
@@ -1039,26 +1077,35 @@ def _field_verdicts(traj: Trajectory, guidance, failed: bool, t_final: float) ->
     found = []
     if m.collision:
         found.append(
-            ("Collision", f"the path comes within an obstacle's physical radius (least "
-             f"separation from a surface {m.separation:.6g} m)")
-        )  # fmt: skip
+            (
+                "Collision",
+                f"the path comes within an obstacle's physical radius (least "
+                f"separation from a surface {m.separation:.6g} m)",
+            )
+        )
     found.extend(guidance.status(t_final, failed))
     found.extend(guidance.review(traj))
     table = traj.obstacle_metrics()
     for row in table.itertuples():
         if row.min_distance < row.radius * (1.0 - CONTACT_TOL):
             found.append(
-                ("Sphere_Violated", f"avoidance sphere of obstacle {row.Index} crossed: min "
-                 f"distance {row.min_distance:.6g} m < {row.radius:g} m at "
-                 f"t={row.min_distance_time:.6g} s")
-            )  # fmt: skip
+                (
+                    "Sphere_Violated",
+                    f"avoidance sphere of obstacle {row.Index} crossed: min "
+                    f"distance {row.min_distance:.6g} m < {row.radius:g} m at "
+                    f"t={row.min_distance_time:.6g} s",
+                )
+            )
     for man in traj.maneuvers:
         if man.resized:
             names = "+".join(str(k) for k in man.threats)
             found.append(
-                ("Sphere_Reduced", f"obstacle {names} detected at {man.range:.6g} m: avoided "
-                 f"on a radius re-sized to {man.radius:.6g} m (r_sphere {scenario.r_sphere:g})")
-            )  # fmt: skip
+                (
+                    "Sphere_Reduced",
+                    f"obstacle {names} detected at {man.range:.6g} m: avoided "
+                    f"on a radius re-sized to {man.radius:.6g} m (r_sphere {scenario.r_sphere:g})",
+                )
+            )
     avoided = [man for man in traj.maneuvers if man.kind != "return"]
     if not any(e.detected for e in traj.encounters):
         found.append(("No_Detection", f"no obstacle detected before t_final={t_final:g} s"))
@@ -1066,15 +1113,21 @@ def _field_verdicts(traj: Trajectory, guidance, failed: bool, t_final: float) ->
         found.append(("No_Maneuver", "obstacles detected, none on a collision course"))
     elif not failed and not m.settled and not any(c == "Simulation_Incomplete" for c, _ in found):
         found.append(
-            ("Not_Rejoined", f"ends {m.final_offset:.3g} m off the commanded line, heading "
-             f"error {m.final_heading_error:.3g} rad (settled within {SETTLE_TOL:g} dd and "
-             f"{SETTLE_TOL:g} rad)")
-        )  # fmt: skip
+            (
+                "Not_Rejoined",
+                f"ends {m.final_offset:.3g} m off the commanded line, heading "
+                f"error {m.final_heading_error:.3g} rad (settled within {SETTLE_TOL:g} dd and "
+                f"{SETTLE_TOL:g} rad)",
+            )
+        )
     if traj.exceeds_a_max:
         found.append(
-            ("A_Max_Exceeded", f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
-             f"a_max {scenario.vehicle.a_max:.6g} m/s^2")
-        )  # fmt: skip
+            (
+                "A_Max_Exceeded",
+                f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
+                f"a_max {scenario.vehicle.a_max:.6g} m/s^2",
+            )
+        )
     return found
 
 

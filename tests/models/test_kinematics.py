@@ -226,8 +226,9 @@ def test_the_trajectorys_written_out_cross_product_is_turn_acceleration():
 
     rng = np.random.default_rng(3)
     omega, vel = rng.normal(size=(50, 3)), rng.normal(size=(50, 3)) * 30
-    np.testing.assert_allclose(_cross(omega, vel), turn_acceleration(vel, omega), rtol=1e-14,
-                               atol=1e-13)  # fmt: skip
+    np.testing.assert_allclose(
+        _cross(omega, vel), turn_acceleration(vel, omega), rtol=1e-14, atol=1e-13
+    )
 
 
 # The angle between two vectors and the turn-rate vector: closed forms, and the numbers of

@@ -60,8 +60,7 @@ def test_the_replay_loses_what_the_asymptote_says_to_second_order(case):
 
 
 def test_lag_study_tabulates_the_loss_against_tau_v_over_r():
-    table = lag_study([ccm_opt.thesis.scenario(1), encounter(30.0, 150.0, 50.0, 0.0)],
-                      [0.01, 0.1])  # fmt: skip
+    table = lag_study([ccm_opt.thesis.scenario(1), encounter(30.0, 150.0, 50.0, 0.0)], [0.01, 0.1])
     assert list(table.columns) == ["scenario", *LAG_COLUMNS] and len(table) == 4
     first = table.iloc[0]
     assert first.tau_v_over_r == pytest.approx(0.01 * ccm_opt.thesis.scenario(1).speed / 50)
@@ -118,15 +117,21 @@ def test_anticipate_must_be_a_bool():
 def test_the_command_line_flies_a_lagging_vehicle(capsys):
     from ccm_opt.cli import main
 
-    assert main(["simulate", "--scenario", "thesis-1", "--dynamics", "lag:0.05",
-                 "--anticipate"]) == 0  # fmt: skip
+    assert (
+        main(["simulate", "--scenario", "thesis-1", "--dynamics", "lag:0.05", "--anticipate"]) == 0
+    )
     out = capsys.readouterr().out
     assert "vehicle    FirstOrderLag(tau=0.05), anticipating (lead 0.05 s)" in out
-    expected = ccm_opt.simulate(
-        ccm_opt.thesis.scenario(1),
-        guidance=ReactiveGuidance(ccm_opt.thesis.scenario(1), dynamics=FirstOrderLag(0.05),
-                                  anticipate=True),
-    ).metrics().clearance  # fmt: skip
+    expected = (
+        ccm_opt.simulate(
+            ccm_opt.thesis.scenario(1),
+            guidance=ReactiveGuidance(
+                ccm_opt.thesis.scenario(1), dynamics=FirstOrderLag(0.05), anticipate=True
+            ),
+        )
+        .metrics()
+        .clearance
+    )
     assert f"{expected:.6g}"[:6] in out
 
 

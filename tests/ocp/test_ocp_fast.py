@@ -38,8 +38,14 @@ def test_fatrop_matches_ipopt_on_table5(dd):
 
 
 def test_fatrop_in_3d_matches_ipopt():
-    s = Scenario([0, 0, 0], [75, 0, 0], Obstacle([700, 20, 0], 50.0), "optimal", 300.0,
-                 vehicle=Vehicle(a_max=5 * G0))  # fmt: skip
+    s = Scenario(
+        [0, 0, 0],
+        [75, 0, 0],
+        Obstacle([700, 20, 0], 50.0),
+        "optimal",
+        300.0,
+        vehicle=Vehicle(a_max=5 * G0),
+    )
     ipopt = optimal_avoidance(s, space="3d")
     fast = optimal_avoidance(s, space="3d", solver="fatrop")
     assert fast.feasible
@@ -145,7 +151,8 @@ def test_clearance_read_on_the_steps_that_can_hold_it_equals_the_least_of_all_sa
         slope = np.column_stack([np.full_like(xs, 1 / 75.0), np.ones_like(xs), dy])
         center = np.array([rng.uniform(200, 400), rng.uniform(-20, 40), rng.uniform(-5, 5)])
         _, fine = reflight._hermite(xs, value, slope, reflight._REFLIGHT_REFINE)
-        every = float(np.sqrt(np.min(reflight._squared_distance(center, fine[:, 1:], frame,
-                                                                 origin, 2))))  # fmt: skip
+        every = float(
+            np.sqrt(np.min(reflight._squared_distance(center, fine[:, 1:], frame, origin, 2)))
+        )
         pruned = reflight._least_distance_static(center, xs, value, slope, frame, origin, 2)
         assert pruned == every, trial

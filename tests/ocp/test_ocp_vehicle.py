@@ -26,8 +26,15 @@ N = 20  # a small mesh: each solve takes about a second
 def table5(dd=300.0, dynamics=None, plane="horizontal", speed=75.0):
     """Table 5's encounter (Sec. 6.4.3.1): the obstacle 1100 m ahead, 50 m, 5 g."""
     vehicle = Vehicle(a_max=5 * G0) if dynamics is None else Vehicle(5 * G0, dynamics=dynamics)
-    return Scenario([0, 0, 0], [speed, 0, 0], Obstacle([dd + 400.0, 0, 0], 50.0), "optimal",
-                    dd, plane=plane, vehicle=vehicle)  # fmt: skip
+    return Scenario(
+        [0, 0, 0],
+        [speed, 0, 0],
+        Obstacle([dd + 400.0, 0, 0], 50.0),
+        "optimal",
+        dd,
+        plane=plane,
+        vehicle=vehicle,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -69,8 +76,11 @@ def test_a_fast_lag_tends_to_the_point_mass_optimum(ideal_300):
 
 
 def test_the_gap_to_the_point_mass_is_first_order_in_tau(ideal_300):
-    gaps = [optimal_avoidance(table5(dynamics=FirstOrderLag(tau)), n_intervals=N).energy
-            - ideal_300.energy for tau in (0.02, 0.04)]  # fmt: skip
+    gaps = [
+        optimal_avoidance(table5(dynamics=FirstOrderLag(tau)), n_intervals=N).energy
+        - ideal_300.energy
+        for tau in (0.02, 0.04)
+    ]
     assert 0 < gaps[0] < gaps[1]
     assert 1.6 < gaps[1] / gaps[0] < 2.4  # linear in tau: doubling tau doubles it
 
@@ -153,12 +163,19 @@ def test_compare_with_optimal_measures_the_gap_for_the_lagging_vehicle():
 @pytest.mark.parametrize(
     ("make", "kwargs", "name"),
     [
-        (lambda s: s.replace(obstacle=Obstacle([700.0, 0, 0], 50.0, ConstantVelocity([-5, 0, 0])),
-                             r_sphere=200.0, radius_solution=None), {}, "scenario.obstacle"),
+        (
+            lambda s: s.replace(
+                obstacle=Obstacle([700.0, 0, 0], 50.0, ConstantVelocity([-5, 0, 0])),
+                r_sphere=200.0,
+                radius_solution=None,
+            ),
+            {},
+            "scenario.obstacle",
+        ),
         (lambda s: s, {"n_intervals": 2}, "n_intervals"),
         (lambda s: s, {"space": "4d"}, "space"),
     ],
-)  # fmt: skip
+)
 def test_bad_input_is_refused_naming_it(make, kwargs, name):
     scenario = make(table5(dynamics=FirstOrderLag(0.3)))
     with pytest.raises(InvalidParameterError) as err:

@@ -21,17 +21,33 @@ from ccm_opt.ocp.transcription import build_ocp
 G0 = ccm_opt.G0
 
 
-def encounter(dd=300.0, speed=75.0, r_obs=50.0, a_max_g=5.0, offset=0.0, heading=0.0,
-              plane="horizontal", r_sphere="optimal", objective="thesis"):  # fmt: skip
+def encounter(
+    dd=300.0,
+    speed=75.0,
+    r_obs=50.0,
+    a_max_g=5.0,
+    offset=0.0,
+    heading=0.0,
+    plane="horizontal",
+    r_sphere="optimal",
+    objective="thesis",
+):
     """An encounter ahead of the start, the obstacle ``offset`` to the right of the path."""
     direction = np.array([math.cos(heading), math.sin(heading), 0.0])
     right = np.array([-math.sin(heading), math.cos(heading), 0.0])
     center = (dd + 400.0) * direction + offset * right
     if plane == "vertical":
         direction, center = np.array([1.0, 0.0, 0.0]), np.array([dd + 400.0, 0.0, -offset])
-    return Scenario([0, 0, 0], speed * direction, Obstacle(center, r_obs), r_sphere, dd,
-                    plane=plane, vehicle=Vehicle(a_max=a_max_g * G0),
-                    objective=objective)  # fmt: skip
+    return Scenario(
+        [0, 0, 0],
+        speed * direction,
+        Obstacle(center, r_obs),
+        r_sphere,
+        dd,
+        plane=plane,
+        vehicle=Vehicle(a_max=a_max_g * G0),
+        objective=objective,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -86,13 +102,16 @@ def test_table5_encounter(table5_300):
     heading=st.floats(-math.pi, math.pi),
 )
 def test_random_planar_encounters(dd, speed, r_obs, offset_frac, heading):
-    sized = [ccm_opt.optimize_radius(speed, dd, r_obs, 8.0 * G0, objective=objective)
-             for objective in ("thesis", "energy")]  # fmt: skip
+    sized = [
+        ccm_opt.optimize_radius(speed, dd, r_obs, 8.0 * G0, objective=objective)
+        for objective in ("thesis", "energy")
+    ]
     # a radius on the obstacle bound is the obstacle's surface, which no scenario can fly
     assume(all(s.feasible and s.multipliers.obstacle == 0.0 for s in sized))
     rs = sized[0].r_sphere
-    scenario = encounter(dd=dd, speed=speed, r_obs=r_obs, heading=heading, a_max_g=8.0,
-                         offset=offset_frac * rs)  # fmt: skip
+    scenario = encounter(
+        dd=dd, speed=speed, r_obs=r_obs, heading=heading, a_max_g=8.0, offset=offset_frac * rs
+    )
     check_invariants(scenario, optimal_avoidance(scenario))
 
 
@@ -158,8 +177,12 @@ def test_infeasible_setup_is_reported_not_returned():
     assert best.trajectory is None and math.isnan(best.energy)
     # no companion mesh for a problem without a path, and no estimate
     assert math.isnan(best.estimated_gap) and len(best.meshes) == 1
-    assert best.status in ("Infeasible_Problem_Detected", "Restoration_Failed",
-                           "Local_Infeasibility", "Maximum_Iterations_Exceeded")  # fmt: skip
+    assert best.status in (
+        "Infeasible_Problem_Detected",
+        "Restoration_Failed",
+        "Local_Infeasibility",
+        "Maximum_Iterations_Exceeded",
+    )
 
 
 def test_multipliers_and_stats(table5_300):
@@ -274,9 +297,14 @@ def test_richardson_removes_a_second_order_error():
     assert first == pytest.approx(1.0, rel=1e-14)
 
 
-@pytest.mark.parametrize(("fine", "coarse", "order", "name"),
-                         [((20, 1.0), (20, 2.0), 2.0, "fine"), ((0, 1.0), (0, 2.0), 2.0, "fine"),
-                          ((40, 1.0), (20, 2.0), 0.0, "order")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("fine", "coarse", "order", "name"),
+    [
+        ((20, 1.0), (20, 2.0), 2.0, "fine"),
+        ((0, 1.0), (0, 2.0), 2.0, "fine"),
+        ((40, 1.0), (20, 2.0), 0.0, "order"),
+    ],
+)
 def test_richardson_bad_input(fine, coarse, order, name):
     with pytest.raises(InvalidParameterError, match=name):
         extrapolated_optimum(fine, coarse, order)
@@ -323,8 +351,14 @@ def test_the_estimate_against_the_small_deflection_closed_form():
     # large part of h: the default's gap exceeds gap_rtol and the mesh is refined.
     speed, radius, h, dd = 75.0, 50.0, 1.0, 300.0
     center = np.array([dd + 400.0, radius - h, 0.0])
-    scenario = Scenario([0, 0, 0], [speed, 0, 0], Obstacle(center, radius), 200.0, dd,
-                        vehicle=Vehicle(a_max=5 * G0))  # fmt: skip
+    scenario = Scenario(
+        [0, 0, 0],
+        [speed, 0, 0],
+        Obstacle(center, radius),
+        200.0,
+        dd,
+        vehicle=Vehicle(a_max=5 * G0),
+    )
     best = optimal_avoidance(scenario)
     assert best.feasible
     inside = (best.trajectory.region >= 1) & (best.trajectory.region <= 3)

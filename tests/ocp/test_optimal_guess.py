@@ -50,9 +50,14 @@ def random_curves(rng, n, ds, kappa, rho, pieces=4, steps=400):
 
 @pytest.mark.parametrize(
     ("spacing", "slope", "kappa", "radius"),
-    [(2.5, 0.0, 0.0, 50.0), (2.5, 0.4, 49.03 / 75**2, 50.0), (6.25, 0.3, 0.01, 50.0),
-     (1.0, 1.0, 0.05, 10.0), (3.0, 0.0, 0.02, 4.0)],
-)  # fmt: skip
+    [
+        (2.5, 0.0, 0.0, 50.0),
+        (2.5, 0.4, 49.03 / 75**2, 50.0),
+        (6.25, 0.3, 0.01, 50.0),
+        (1.0, 1.0, 0.05, 10.0),
+        (3.0, 0.0, 0.02, 4.0),
+    ],
+)
 def test_margin_bound_holds_on_dense_samples_of_bounded_curvature_curves(
     spacing, slope, kappa, radius
 ):
@@ -98,9 +103,13 @@ def test_margin_solves_its_own_condition():
 
 @pytest.mark.parametrize(
     ("name", "args"),
-    [("spacing", (0.0, 0.1, 0.01, 50.0)), ("slope", (1.0, -0.1, 0.01, 50.0)),
-     ("curvature", (1.0, 0.1, math.nan, 50.0)), ("radius", (1.0, 0.1, 0.01, -1.0))],
-)  # fmt: skip
+    [
+        ("spacing", (0.0, 0.1, 0.01, 50.0)),
+        ("slope", (1.0, -0.1, 0.01, 50.0)),
+        ("curvature", (1.0, 0.1, math.nan, 50.0)),
+        ("radius", (1.0, 0.1, 0.01, -1.0)),
+    ],
+)
 def test_margin_bad_input(name, args):
     with pytest.raises(InvalidParameterError, match=name):
         clearance_margin(*args)
@@ -149,8 +158,9 @@ def test_contact_between_clearance_samples_stays_clear(table5_400, n_intervals, 
     former margin let the path into the obstacle (by 14 mm and 78 mm from the cold start)."""
     r_obs = table5_400.obstacle.radius
     for warm_start in ("cold", "ccm"):
-        best = optimal_avoidance(table5_400, n_intervals=n_intervals,
-                                 clearance_samples=samples, warm_start=warm_start)  # fmt: skip
+        best = optimal_avoidance(
+            table5_400, n_intervals=n_intervals, clearance_samples=samples, warm_start=warm_start
+        )
         assert best.feasible, best.detail
         assert best.clearance >= 0 and best.resimulated_min_distance >= r_obs
 
@@ -225,8 +235,14 @@ def test_an_inconsistent_margin_is_reported(monkeypatch, table5_400):
 def test_a_point_obstacle_needs_no_margin():
     # radius 0: every path keeps d >= 0, so no margin, and the optimum flies straight on
     assert clearance_margin(3.0, 0.5, 0.02, 0.0) == 0.0
-    s = Scenario([0, 0, 0], [75, 0, 0], Obstacle([700, 0, 0], 0.0), 120.0, 300.0,
-                 vehicle=Vehicle(a_max=5 * ccm_opt.G0))  # fmt: skip
+    s = Scenario(
+        [0, 0, 0],
+        [75, 0, 0],
+        Obstacle([700, 0, 0], 0.0),
+        120.0,
+        300.0,
+        vehicle=Vehicle(a_max=5 * ccm_opt.G0),
+    )
     best = optimal_avoidance(s)
     assert best.feasible, best.detail
     assert best.margin == 0.0 and best.energy == pytest.approx(0.0, abs=1e-9)

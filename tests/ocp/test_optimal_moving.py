@@ -23,8 +23,7 @@ TRACK = ([0.0, 8.0, 40.0], [[1500.0, -100.0, 0.0], [1300.0, -100.0, 0.0], [1300.
 
 
 def encounter(obstacle, dd=400.0, r_sphere=157.0, a_max=A_MAX, speed=75.0):
-    return Scenario([0, 0, 0], [speed, 0, 0], obstacle, r_sphere, dd,
-                    vehicle=Vehicle(a_max=a_max))  # fmt: skip
+    return Scenario([0, 0, 0], [speed, 0, 0], obstacle, r_sphere, dd, vehicle=Vehicle(a_max=a_max))
 
 
 def densify(traj, per=8):
@@ -125,8 +124,9 @@ def test_static_limit_of_the_moving_formulation():
     # on one mesh each: the estimate of the gap takes the first order for any moving
     # obstacle (optimal_avoidance, Notes), and could refine the creeping one alone
     rest = optimal_avoidance(encounter(Obstacle([1100, 0, 0], 50.0)), gap_rtol=math.inf)
-    creep = optimal_avoidance(encounter(Obstacle([1100, 0, 0], 50.0, velocity=[1e-9, 0, 0])),
-                              gap_rtol=math.inf)  # fmt: skip
+    creep = optimal_avoidance(
+        encounter(Obstacle([1100, 0, 0], 50.0, velocity=[1e-9, 0, 0])), gap_rtol=math.inf
+    )
     assert rest.n_intervals == creep.n_intervals == 40
     assert "tau" in creep.multipliers or "time" in creep.multipliers
     assert creep.feasible and rest.feasible
@@ -191,9 +191,13 @@ def moving_curves(rng, n, ds, kappa, rho, ratio, jump, steps=400):
 
 @pytest.mark.parametrize(
     ("spacing", "slope", "kappa", "radius", "ratio", "jump"),
-    [(2.5, 0.0, 0.0, 50.0, 0.4, 0.0), (2.5, 0.4, 49.03 / 75**2, 50.0, 0.8, 0.0),
-     (3.0, 0.3, 0.02, 10.0, 1.2, 0.0), (2.5, 0.2, 0.01, 20.0, 0.5, 0.6)],
-)  # fmt: skip
+    [
+        (2.5, 0.0, 0.0, 50.0, 0.4, 0.0),
+        (2.5, 0.4, 49.03 / 75**2, 50.0, 0.8, 0.0),
+        (3.0, 0.3, 0.02, 10.0, 1.2, 0.0),
+        (2.5, 0.2, 0.01, 20.0, 0.5, 0.6),
+    ],
+)
 def test_moving_margin_bound_holds_by_brute_force(spacing, slope, kappa, radius, ratio, jump):
     m = clearance_margin(spacing, slope, kappa, radius, ratio, jump)
     ds = spacing * math.sqrt(1 + slope**2)
@@ -225,8 +229,9 @@ def test_moving_margin_bad_input(name):
 def test_an_intruder_that_cannot_be_escaped_is_a_status():
     # a head-on intruder detected late, with a tenth of a g: no path within a_max
     center, velocity = HEAD_ON
-    scenario = encounter(Obstacle(center, 50.0, velocity=velocity), dd=250.0, r_sphere=60.0,
-                         a_max=0.1 * G0)  # fmt: skip
+    scenario = encounter(
+        Obstacle(center, 50.0, velocity=velocity), dd=250.0, r_sphere=60.0, a_max=0.1 * G0
+    )
     best = optimal_avoidance(scenario)
     assert not best.feasible and best.trajectory is None and math.isnan(best.energy)
     assert best.status in driver.STATUSES and "Succeeded" not in best.status

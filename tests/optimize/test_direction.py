@@ -67,12 +67,21 @@ def test_on_the_path_every_plane_costs_the_same_lateral_energy_and_diving_the_le
 
 @pytest.mark.parametrize(
     ("kwargs", "name"),
-    [({"measure": "noise"}, "measure"), ({"offset": [0, 60.0, 0]}, "offset"),
-     ({"offset": [5.0, 10.0, 0]}, "offset"), ({"speed": 0.0}, "speed")],
-)  # fmt: skip
+    [
+        ({"measure": "noise"}, "measure"),
+        ({"offset": [0, 60.0, 0]}, "offset"),
+        ({"offset": [5.0, 10.0, 0]}, "offset"),
+        ({"speed": 0.0}, "speed"),
+    ],
+)
 def test_bad_input_is_refused_naming_it(kwargs, name):
-    args = dict(zip(("speed", "detection_distance", "r_sphere", "along", "offset"),
-                    case([0, 10.0, 0]), strict=True))  # fmt: skip
+    args = dict(
+        zip(
+            ("speed", "detection_distance", "r_sphere", "along", "offset"),
+            case([0, 10.0, 0]),
+            strict=True,
+        )
+    )
     with pytest.raises(InvalidParameterError) as err:
         optimal_direction(**{**args, **kwargs})
     assert err.value.parameter == name

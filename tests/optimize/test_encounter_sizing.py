@@ -42,16 +42,21 @@ def test_static_limit_is_the_radius_problem(objective, weight):
     # Tables 5 and 7 (parameters of Tables 4 and 6), U = 0: the same radius, cost, multipliers
     v, dd = _static_cases()
     ref = optimize_radius_batch(v, dd, 50.0, A_MAX, objective=objective, time_weight=weight)
-    got = optimize_encounter_batch(v, dd, 50.0, A_MAX, 0.0, 0.0, objective=objective,
-                                   time_weight=weight, shortfall=False)  # fmt: skip
+    got = optimize_encounter_batch(
+        v, dd, 50.0, A_MAX, 0.0, 0.0, objective=objective, time_weight=weight, shortfall=False
+    )
     assert got["feasible"].tolist() == ref["feasible"].tolist()
     ok = ref["feasible"].to_numpy()
     assert (got["status"][~ok] == "Infeasible_Limits").all()
     assert _close(got["r_sphere"][ok], ref["r_sphere"][ok])
     assert _close(got["cost"][ok], ref["cost"][ok])
     scale = ref["cost"][ok].to_numpy()
-    pairs = [("mu_a_region2", "mu_a_region2"), ("mu_a_region13", "mu_a_region13"),
-             ("mu_clearance", "mu_obstacle"), ("mu_detection", "mu_detection")]  # fmt: skip
+    pairs = [
+        ("mu_a_region2", "mu_a_region2"),
+        ("mu_a_region13", "mu_a_region13"),
+        ("mu_clearance", "mu_obstacle"),
+        ("mu_detection", "mu_detection"),
+    ]
     for mine, theirs in pairs:
         assert _close(got[mine][ok] / scale, ref[theirs][ok] / scale, atol=1e-9), mine
     assert (got["min_distance"][ok] == got["r_sphere"][ok]).all() or _close(
@@ -88,9 +93,11 @@ def _path(sol, t):
     l3 = sol.r2 * abs(a3e - a3s)
     dist = sol.speed * t
     pts = np.empty((t.size, 2))
-    for lo, length, c, rad, a0, a1 in ((0, l1, c1, sol.r2, a1s, a1e),
-                                       (l1, l2, cp, sol.r_sphere, a2s, a2e),
-                                       (l1 + l2, l3, c3, sol.r2, a3s, a3e)):  # fmt: skip
+    for lo, length, c, rad, a0, a1 in (
+        (0, l1, c1, sol.r2, a1s, a1e),
+        (l1, l2, cp, sol.r_sphere, a2s, a2e),
+        (l1 + l2, l3, c3, sol.r2, a3s, a3e),
+    ):
         on = (dist >= lo) & (dist <= lo + length)
         a = a0 + (a1 - a0) * (dist[on] - lo) / length
         pts[on] = c + rad * np.column_stack([np.cos(a), np.sin(a)])
@@ -120,10 +127,15 @@ def test_feasible_plan_keeps_the_clearance(v, dd, u, theta):
     sol = optimize_encounter(v, dd, 50.0, A_MAX, u, theta)
     assert sol.feasible and sol.status == "Solve_Succeeded", sol.detail
     # the predicted point is where the obstacle is at passage
-    assert _close(np.hypot(sol.predicted_x - dd, sol.predicted_y), u * sol.t_pass, rtol=1e-9,
-                  atol=1e-9)  # fmt: skip
-    t_total = 2 * (sol.r2 + sol.r_sphere) * predicted_passage.named(
-        v, dd, u, theta, sol.side, sol.r_sphere)["chi1"] / v  # fmt: skip
+    assert _close(
+        np.hypot(sol.predicted_x - dd, sol.predicted_y), u * sol.t_pass, rtol=1e-9, atol=1e-9
+    )
+    t_total = (
+        2
+        * (sol.r2 + sol.r_sphere)
+        * predicted_passage.named(v, dd, u, theta, sol.side, sol.r_sphere)["chi1"]
+        / v
+    )
     t = np.linspace(0.0, 3 * t_total + 20 * dd / v, 400001)
     pts, total = _path(sol, t)
     assert _close(total, t_total, rtol=1e-9)
@@ -165,16 +177,26 @@ def test_clearance_bound_is_below_the_true_distance():
 def test_multipliers_are_non_negative_and_complementary():
     rng = np.random.default_rng(7)
     n = 24
-    df = optimize_encounter_batch(rng.uniform(40, 90, n), rng.uniform(400, 900, n),
-                                  rng.uniform(0, 120, n), A_MAX, rng.uniform(0, 30, n),
-                                  rng.uniform(-np.pi, np.pi, n), objective="energy",
-                                  shortfall=False)  # fmt: skip
+    df = optimize_encounter_batch(
+        rng.uniform(40, 90, n),
+        rng.uniform(400, 900, n),
+        rng.uniform(0, 120, n),
+        A_MAX,
+        rng.uniform(0, 30, n),
+        rng.uniform(-np.pi, np.pi, n),
+        objective="energy",
+        shortfall=False,
+    )
     solved = df[df["status"] == "Solve_Succeeded"]
     assert len(solved) >= 5
     mu = solved[[c for c in df.columns if c.startswith("mu_")]].to_numpy()
     assert (mu >= 0).all()
-    for col in ("kkt_stationarity", "kkt_primal_feasibility", "kkt_complementarity",
-                "kkt_dual_feasibility"):  # fmt: skip
+    for col in (
+        "kkt_stationarity",
+        "kkt_primal_feasibility",
+        "kkt_complementarity",
+        "kkt_dual_feasibility",
+    ):
         assert (solved[col] <= 1e-8).all(), col
     # the energy grows with R: a lower-type constraint is always active
     assert (solved["active"] != "interior").all()
@@ -198,8 +220,9 @@ def test_encounters_that_cannot_be_won_report_the_shortfall(dd, u, theta):
     assert need > dd and f"{need:.6g}" in sol.detail
     # the needed distance is the edge: just beyond it the encounter is won, just short not
     assert optimize_encounter(75.0, need * 1.001, 50.0, A_MAX, u, theta).feasible
-    assert not optimize_encounter(75.0, need * 0.995, 50.0, A_MAX, u, theta,
-                                  shortfall=False).feasible  # fmt: skip
+    assert not optimize_encounter(
+        75.0, need * 0.995, 50.0, A_MAX, u, theta, shortfall=False
+    ).feasible
 
 
 def test_static_needed_distance_is_the_closed_form():
@@ -270,8 +293,15 @@ def test_batch_equals_single_solves():
     ],
 )
 def test_bad_input_is_refused(kwargs, name):
-    args = {"speed": 75.0, "detection_distance": 600.0, "obstacle_radius": 50.0,
-            "a_max": A_MAX, "intruder_speed": 25.0, "crossing_angle": np.pi, **kwargs}  # fmt: skip
+    args = {
+        "speed": 75.0,
+        "detection_distance": 600.0,
+        "obstacle_radius": 50.0,
+        "a_max": A_MAX,
+        "intruder_speed": 25.0,
+        "crossing_angle": np.pi,
+        **kwargs,
+    }
     with pytest.raises(InvalidParameterError) as err:
         optimize_encounter(**args)
     assert err.value.parameter == name

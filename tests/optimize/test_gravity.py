@@ -46,8 +46,14 @@ def test_a_steady_climb_settles_at_its_closed_form_speed():
     model = GravityPointMass(V, drag_coefficient=2e-3)
     gamma = math.radians(10.0)
     x, u = ca.SX.sym("x", 6), ca.SX.sym("u", 3)
-    f = ca.integrator("f", "cvodes", {"x": x, "p": u, "ode": model.rhs(x, u)}, 0.0, 2000.0,
-                      {"abstol": 1e-12, "reltol": 1e-12})  # fmt: skip
+    f = ca.integrator(
+        "f",
+        "cvodes",
+        {"x": x, "p": u, "ode": model.rhs(x, u)},
+        0.0,
+        2000.0,
+        {"abstol": 1e-12, "reltol": 1e-12},
+    )
     x0 = model.initial_state([0, 0, 0], [V * math.cos(gamma), 0, -V * math.sin(gamma)])
     end = f(x0=x0, p=[0, 0, 0])["xf"].full().ravel()
     speed = np.linalg.norm(end[3:6])
@@ -66,9 +72,12 @@ def test_below_its_trim_speed_the_engine_pays_part_of_the_climb():
 
 @pytest.mark.parametrize(
     ("kwargs", "name"),
-    [({"trim_speed": 0.0}, "trim_speed"), ({"trim_speed": V, "drag_coefficient": -1.0},
-     "drag_coefficient"), ({"trim_speed": V, "g": 0.0}, "g")],
-)  # fmt: skip
+    [
+        ({"trim_speed": 0.0}, "trim_speed"),
+        ({"trim_speed": V, "drag_coefficient": -1.0}, "drag_coefficient"),
+        ({"trim_speed": V, "g": 0.0}, "g"),
+    ],
+)
 def test_bad_input_is_refused_naming_it(kwargs, name):
     with pytest.raises(InvalidParameterError) as err:
         GravityPointMass(**kwargs)

@@ -26,8 +26,14 @@ A5 = 5 * G0
 
 
 def encounter(r_obs=50.0, a_max=A5, dd=300.0, start=(0.0, 0.0, 0.0), r_sphere=157.0):
-    return Scenario(list(start), [75, 0, 0], Obstacle([1100, 0, 0], r_obs), r_sphere, dd,
-                    vehicle=Vehicle(a_max=a_max))  # fmt: skip
+    return Scenario(
+        list(start),
+        [75, 0, 0],
+        Obstacle([1100, 0, 0], r_obs),
+        r_sphere,
+        dd,
+        vehicle=Vehicle(a_max=a_max),
+    )
 
 
 @pytest.fixture(scope="module")
@@ -105,9 +111,19 @@ def test_a_converged_path_that_hits_the_obstacle_is_not_feasible(scenario, flown
     # what a wrong problem gives: Ipopt "succeeds" on the straight line through the obstacle
     def straight(speed, a_max, obstacle, r_obs, length, dims, guess, n, *args, **kwargs):
         zeros = np.zeros((dims, n + 1))
-        return {"x": np.linspace(0.0, length, n + 1), "y": zeros, "q": zeros, "u": zeros,
-                "energy": 0.0, "duration": length / speed, "status": "Solve_Succeeded",
-                "success": True, "iterations": 1, "stats": {}, "lam_dynamics": zeros}  # fmt: skip
+        return {
+            "x": np.linspace(0.0, length, n + 1),
+            "y": zeros,
+            "q": zeros,
+            "u": zeros,
+            "energy": 0.0,
+            "duration": length / speed,
+            "status": "Solve_Succeeded",
+            "success": True,
+            "iterations": 1,
+            "stats": {},
+            "lam_dynamics": zeros,
+        }
 
     monkeypatch.setattr(driver, "solve_local", straight)
     sol = driver.optimal_avoidance(scenario, ccm=flown)
@@ -147,8 +163,9 @@ def test_bad_arguments_are_refused_before_any_work(scenario, kwargs, name, monke
 
 def test_numpy_integers_are_whole_numbers(scenario, flown, best):
     # the defaults given as numpy integers (40 intervals, 16 clearance samples each)
-    sol = driver.optimal_avoidance(scenario, ccm=flown, n_intervals=np.int64(40),
-                                   clearance_samples=np.int32(16))  # fmt: skip
+    sol = driver.optimal_avoidance(
+        scenario, ccm=flown, n_intervals=np.int64(40), clearance_samples=np.int32(16)
+    )
     assert sol.feasible and sol.energy == best.energy
 
 
@@ -204,8 +221,9 @@ def test_an_option_of_the_wrong_kind_names_the_option(value):
 
 def test_options_are_cached_in_a_canonical_form():
     plain = nlp_options("ipopt", {"print_level": 0}, {"tol": 1e-9, "max_iter": 50})
-    numpy = nlp_options("ipopt", {"print_level": 0}, {"tol": np.float64(1e-9),
-                                                     "max_iter": np.int64(50)})  # fmt: skip
+    numpy = nlp_options(
+        "ipopt", {"print_level": 0}, {"tol": np.float64(1e-9), "max_iter": np.int64(50)}
+    )
     # the registry's silence (print_level, sb) under the problem's defaults and the user's
     assert plain == numpy == (("max_iter", 50), ("print_level", 0), ("sb", "yes"), ("tol", 1e-9))
     assert all(type(v) in (int, float, str) for _, v in numpy)  # no numpy scalar kept
@@ -288,8 +306,9 @@ def test_the_optimum_scales_with_the_units(length, time, objective):
     speed, accel = length / time, length / time**2
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        sol = ccm_opt.optimize_radius(75.0 * speed, 300.0 * length, 50.0 * length, A5 * accel,
-                                      objective=objective)  # fmt: skip
+        sol = ccm_opt.optimize_radius(
+            75.0 * speed, 300.0 * length, 50.0 * length, A5 * accel, objective=objective
+        )
     assert sol.success and sol.active == base.active
     assert sol.r_sphere == pytest.approx(base.r_sphere * length, rel=1e-9)
 
@@ -324,8 +343,7 @@ def test_a_solution_frame_has_a_categorical_status():
 
 
 def test_batch_progress_bar(capsys):
-    ccm_opt.optimize_radius_batch(75.0, np.arange(200.0, 1200.0, 100.0), 50.0, A5,
-                                  progress=True)  # fmt: skip
+    ccm_opt.optimize_radius_batch(75.0, np.arange(200.0, 1200.0, 100.0), 50.0, A5, progress=True)
     shown = capsys.readouterr().err
     assert "optimize_radius_batch" in shown and "10/10" in shown
     ccm_opt.optimize_radius_batch(75.0, 300.0, 50.0, A5)

@@ -156,22 +156,38 @@ def casadi_call(fn, *columns):
 @pytest.mark.parametrize(
     "fn, make",
     [
-        (geometry.maneuver, lambda rng, n: [rng.uniform(20, 70, n), rng.uniform(200, 900, n),
-                                             rng.uniform(60, 190, n), rng.uniform(0, 40, n)]),
-        (radius._kkt_parts("energy"), lambda rng, n: [rng.uniform(20, 70, n),
-                                                      rng.uniform(200, 900, n), np.full(n, 50.0),
-                                                      np.full(n, A5), rng.uniform(60, 190, n),
-                                                      np.zeros(n)]),
+        (
+            geometry.maneuver,
+            lambda rng, n: [
+                rng.uniform(20, 70, n),
+                rng.uniform(200, 900, n),
+                rng.uniform(60, 190, n),
+                rng.uniform(0, 40, n),
+            ],
+        ),
+        (
+            radius._kkt_parts("energy"),
+            lambda rng, n: [
+                rng.uniform(20, 70, n),
+                rng.uniform(200, 900, n),
+                np.full(n, 50.0),
+                np.full(n, A5),
+                rng.uniform(60, 190, n),
+                np.zeros(n),
+            ],
+        ),
         (kinematics.path_curvature, None),
         (kinematics.body_to_ned, None),
         (joint._parts("energy"), None),  # a vector input; sparse matrix outputs
     ],
-)  # fmt: skip
+)
 def test_the_numeric_call_is_casadis_call_bit_for_bit(fn, make, n):
     rng = np.random.default_rng(n)
     if make is None:  # any inputs of the declared sizes (vectors as (n, k) arrays)
-        cols = [rng.uniform(-1.5, 1.5, (n, s)) if s > 1 else rng.uniform(-1.5, 1.5, n)
-                for s in fn.input_sizes]  # fmt: skip
+        cols = [
+            rng.uniform(-1.5, 1.5, (n, s)) if s > 1 else rng.uniform(-1.5, 1.5, n)
+            for s in fn.input_sizes
+        ]
     else:
         cols = make(rng, n)
     got = fn(*cols)
@@ -376,8 +392,10 @@ def test_a_library_without_the_callers_symbols_is_not_used(cache, monkeypatch):
         warnings.simplefilter("error")
         assert _cache.cached_library("tiny_c", tiny_source(), symbols=["tiny_c"]) is not None
     with pytest.warns(_cache.CacheWarning, match="does not hold absent_fn"):
-        assert _cache.cached_library("tiny_c", tiny_source(), symbols=["absent_fn"],
-                                     build=False) is None  # fmt: skip
+        assert (
+            _cache.cached_library("tiny_c", tiny_source(), symbols=["absent_fn"], build=False)
+            is None
+        )
 
 
 def test_a_failing_compiler_warns_and_gives_none(cache):
@@ -420,8 +438,9 @@ def test_compiled_and_uncompiled_nlps_give_the_same_answers(cache, clean_solvers
     # takes each radius to the same fixed point to a few rounding units (1e-12 is far below
     # the 1e-7 relative accuracy the certificate asks of an active bound).
     v, dd = cases(8, seed=11)
-    plain = ccm_opt.optimize_radius_batch(v, dd, 50.0, A5, objective="energy_time",
-                                          time_weight=5.0)  # fmt: skip
+    plain = ccm_opt.optimize_radius_batch(
+        v, dd, 50.0, A5, objective="energy_time", time_weight=5.0
+    )
     if radius._nlp_library("energy_time", 8, build=True) is None:
         pytest.skip("no working C compiler")
     radius._nlp_library.cache_clear()
@@ -430,8 +449,9 @@ def test_compiled_and_uncompiled_nlps_give_the_same_answers(cache, clean_solvers
     assert radius._solver("energy_time", 8, key).get_function("nlp_hess_l").class_name() == (
         "External"
     )
-    compiled = ccm_opt.optimize_radius_batch(v, dd, 50.0, A5, objective="energy_time",
-                                             time_weight=5.0)  # fmt: skip
+    compiled = ccm_opt.optimize_radius_batch(
+        v, dd, 50.0, A5, objective="energy_time", time_weight=5.0
+    )
     np.testing.assert_allclose(compiled["r_sphere"], plain["r_sphere"], rtol=1e-12)
     np.testing.assert_allclose(compiled["cost"], plain["cost"], rtol=1e-12)
     assert compiled["status"].astype(str).tolist() == plain["status"].astype(str).tolist()

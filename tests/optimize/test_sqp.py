@@ -166,8 +166,9 @@ def test_sqp_failure_is_a_status_not_a_success():
 
 
 def test_sqp_failure_in_a_batch_is_reported_per_case():
-    df = optimize_radius_batch(75.0, [100.0, 300.0, 600.0], 50.0, A5, solver="sqpmethod",
-                               max_iter=0, threads=1)  # fmt: skip
+    df = optimize_radius_batch(
+        75.0, [100.0, 300.0, 600.0], 50.0, A5, solver="sqpmethod", max_iter=0, threads=1
+    )
     assert (
         df["status"].astype(str).tolist()
         == ["Infeasible_Limits"] + ["Maximum_Iterations_Exceeded"] * 2
@@ -242,8 +243,9 @@ def test_the_registry_names_the_two_solvers():
 
 def test_sqp_prints_nothing(capfd):
     optimize_radius(80.0, 350.0, 50.0, A5, solver="sqpmethod", tol_du=1e-7)
-    ccm_opt.optimize_speed_and_radius(350.0, 50.0, A5, 20.0, 100.0, solver="sqpmethod",
-                                      tol_du=1e-9)  # fmt: skip
+    ccm_opt.optimize_speed_and_radius(
+        350.0, 50.0, A5, 20.0, 100.0, solver="sqpmethod", tol_du=1e-9
+    )
     out, err = capfd.readouterr()
     assert out == "" and "QRQP" not in err
 
@@ -293,9 +295,13 @@ def test_raw_multipliers_share_casadis_sign_convention(objective, args, weight):
     for solver in ("ipopt", "sqpmethod"):
         key = nlp_options(solver, joint.NLP_DEFAULTS[solver], {})
         res = joint._solver(objective, key, solver)(
-            x0=[vs / vm, 0.5 * (lo + hi) / dd], p=[vm, dd, am, weight, ref],
-            lbx=[vs / vm, ro / dd], ubx=[1.0, 1.0], lbg=-np.inf, ubg=0.0,
-        )  # fmt: skip
+            x0=[vs / vm, 0.5 * (lo + hi) / dd],
+            p=[vm, dd, am, weight, ref],
+            lbx=[vs / vm, ro / dd],
+            ubx=[1.0, 1.0],
+            lbg=-np.inf,
+            ubg=0.0,
+        )
         raw[solver] = np.concatenate([np.asarray(res[k]).ravel() for k in ("lam_x", "lam_g")])
     a, b = raw["ipopt"], raw["sqpmethod"]
     # Ipopt's multipliers of inactive constraints are O(mu) = 1e-11, SQP's exactly 0
@@ -335,8 +341,9 @@ def test_compare_solvers_table(table):
     v, dd = np.broadcast_arrays(*TABLES[table][:2])
     lo, hi = bounds(v, dd, 50.0, A5)
     for s in ("ipopt", "sqpmethod"):
-        np.testing.assert_allclose(df.loc[ok, f"r_sphere_{s}"], np.clip(X_STAR * dd, lo, hi)[ok],
-                                   rtol=RTOL)  # fmt: skip
+        np.testing.assert_allclose(
+            df.loc[ok, f"r_sphere_{s}"], np.clip(X_STAR * dd, lo, hi)[ok], rtol=RTOL
+        )
         assert (df.loc[ok, f"iterations_{s}"] > 0).all()
         assert (df.loc[none, f"iterations_{s}"] == 0).all()
         assert df.loc[ok, f"status_{s}"].astype(str).eq("Solve_Succeeded").all()

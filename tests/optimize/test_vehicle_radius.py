@@ -55,8 +55,9 @@ def test_the_lag_constraint_binds_with_its_price():
     assert sol.kept == pytest.approx(ro, rel=1e-9) and sol.multipliers["obstacle_lagged"] > 0
     # the price is the cost's sensitivity to the radius that must be kept (envelope theorem)
     up = optimize_radius_for_vehicle(v, dd, ro + 1e-3, am, lead, "energy")
-    assert (up.cost - sol.cost) / 1e-3 == pytest.approx(sol.multipliers["obstacle_lagged"],
-                                                       rel=1e-3)  # fmt: skip
+    assert (up.cost - sol.cost) / 1e-3 == pytest.approx(
+        sol.multipliers["obstacle_lagged"], rel=1e-3
+    )
 
 
 def test_the_lagging_vehicle_flown_at_that_radius_keeps_the_obstacle_to_second_order():
@@ -75,10 +76,13 @@ def test_infeasible_limits_are_a_result():
 
 @pytest.mark.parametrize(
     ("args", "name"),
-    [((0.0, 150.0, 40.0, 49.0, 0.1), "speed"), ((30.0, 150.0, 40.0, 49.0, -0.1), "lead"),
-     ((30.0, 30.0, 40.0, 49.0, 0.1), "detection_distance"),
-     ((30.0, 150.0, 40.0, 0.0, 0.1), "a_max")],
-)  # fmt: skip
+    [
+        ((0.0, 150.0, 40.0, 49.0, 0.1), "speed"),
+        ((30.0, 150.0, 40.0, 49.0, -0.1), "lead"),
+        ((30.0, 30.0, 40.0, 49.0, 0.1), "detection_distance"),
+        ((30.0, 150.0, 40.0, 0.0, 0.1), "a_max"),
+    ],
+)
 def test_bad_input_is_refused_naming_it(args, name):
     with pytest.raises(InvalidParameterError) as err:
         optimize_radius_for_vehicle(*args)
@@ -90,8 +94,15 @@ def test_bad_input_is_refused_naming_it(args, name):
 def test_an_optimal_sphere_for_a_lagging_vehicle_is_sized_with_the_lag():
     lag = FirstOrderLag(0.02)
     vehicle = ccm_opt.Vehicle(a_max=5 * G0, dynamics=lag)
-    s = Scenario([0, 0, 0], [30, 0, 0], Obstacle([400, 0, 0], 40.0), "optimal", 150.0,
-                 vehicle=vehicle, objective="energy")  # fmt: skip
+    s = Scenario(
+        [0, 0, 0],
+        [30, 0, 0],
+        Obstacle([400, 0, 0], 40.0),
+        "optimal",
+        150.0,
+        vehicle=vehicle,
+        objective="energy",
+    )
     sized = ccm_opt.resolve_radius(s)
     expected = optimize_radius_for_vehicle(30.0, 150.0, 40.0, 5 * G0, lag.lead, "energy")
     assert sized.r_sphere == pytest.approx(expected.r_sphere, rel=1e-12)
@@ -103,8 +114,15 @@ def test_an_optimal_sphere_for_a_lagging_vehicle_is_sized_with_the_lag():
         expected.multipliers["obstacle_lagged"], rel=1e-6
     )
     with pytest.raises(InvalidParameterError, match="radius_solution"):  # not for the ideal
-        Scenario([0, 0, 0], [30, 0, 0], Obstacle([400, 0, 0], 40.0), solution, 150.0,
-                 vehicle=ccm_opt.Vehicle(a_max=5 * G0), objective="energy")  # fmt: skip
+        Scenario(
+            [0, 0, 0],
+            [30, 0, 0],
+            Obstacle([400, 0, 0], 40.0),
+            solution,
+            150.0,
+            vehicle=ccm_opt.Vehicle(a_max=5 * G0),
+            objective="energy",
+        )
     flown = ccm_opt.simulate(s)  # the scenario's vehicle flies its own lag
     assert flown.metrics().separation > -0.05 * 30.0 * 0.02
 
@@ -173,36 +191,47 @@ def test_lead_agrees_with_the_vehicle_problem(case, lead, objective):
     assert mine.feasible == ref.feasible
     assert mine.r_sphere == pytest.approx(ref.r_sphere, rel=1e-9)
     assert mine.kept == pytest.approx(ref.kept, rel=1e-9)
-    assert mine.kept == pytest.approx(kept_closed_form(case[0], case[1], lead, mine.r_sphere),
-                                      rel=1e-13)  # fmt: skip
+    assert mine.kept == pytest.approx(
+        kept_closed_form(case[0], case[1], lead, mine.r_sphere), rel=1e-13
+    )
     assert mine.kept >= case[2] * (1 - 1e-14) and mine.lead == lead
-    assert mine.multipliers.obstacle == pytest.approx(ref.multipliers["obstacle_lagged"],
-                                                      rel=1e-6, abs=1e-9)  # fmt: skip
+    assert mine.multipliers.obstacle == pytest.approx(
+        ref.multipliers["obstacle_lagged"], rel=1e-6, abs=1e-9
+    )
     assert mine.kkt.satisfied(1e-10)
 
 
 def test_the_lag_binds_in_both_objectives_of_the_cases():
     # the comparison above covers the lagged bound active, interior and region-2 answers
     actives = {
-        (ccm_opt.optimize_radius(*c, A5, objective=o, lead=0.2).active,
-         ccm_opt.optimize_radius(*c, A5, objective=o, lead=0.2).multipliers.obstacle > 0)
-        for c in LAG_CASES for o in ("thesis", "energy")
-    }  # fmt: skip
+        (
+            ccm_opt.optimize_radius(*c, A5, objective=o, lead=0.2).active,
+            ccm_opt.optimize_radius(*c, A5, objective=o, lead=0.2).multipliers.obstacle > 0,
+        )
+        for c in LAG_CASES
+        for o in ("thesis", "energy")
+    }
     assert {("lower", True), ("interior", False), ("lower", False)} <= actives
 
 
 @pytest.mark.parametrize(
     ("case", "objective"),
-    [((30.0, 150.0, 40.0), "energy"), ((30.0, 150.0, 80.0), "thesis"),
-     ((60.0, 500.0, 265.0), "thesis"), ((75.0, 300.0, 120.0), "energy")],
-)  # fmt: skip
+    [
+        ((30.0, 150.0, 40.0), "energy"),
+        ((30.0, 150.0, 80.0), "thesis"),
+        ((60.0, 500.0, 265.0), "thesis"),
+        ((75.0, 300.0, 120.0), "energy"),
+    ],
+)
 def test_the_obstacle_multiplier_is_the_envelope_derivative(case, objective):
     v, dd, ro = case
     sol = ccm_opt.optimize_radius(v, dd, ro, A5, objective=objective, lead=0.1)
     assert sol.active == "lower" and sol.multipliers.obstacle > 0
     h = 1e-4 * ro
-    up, down = (ccm_opt.optimize_radius(v, dd, r, A5, objective=objective, lead=0.1).cost
-                for r in (ro + h, ro - h))  # fmt: skip
+    up, down = (
+        ccm_opt.optimize_radius(v, dd, r, A5, objective=objective, lead=0.1).cost
+        for r in (ro + h, ro - h)
+    )
     assert (up - down) / (2 * h) == pytest.approx(sol.multipliers.obstacle, rel=1e-6)
     # and lambda_1 / f'(R), f'(R) = 1 - c (dd**2 - R**2) / (dd**2 + R**2)**2, c = 2 V lead dd
     rs = sol.r_sphere
@@ -247,8 +276,9 @@ def test_the_batch_agrees_with_single_calls_with_a_lead():
 def test_every_method_solves_the_lagged_bounds():
     case, lead = (30.0, 150.0, 40.0), 0.2
     kkt = ccm_opt.optimize_radius(*case, A5, objective="energy", lead=lead)
-    closed = ccm_opt.optimize_radius(*case, A5, objective="energy", lead=lead,
-                                     method="closed_form")  # fmt: skip
+    closed = ccm_opt.optimize_radius(
+        *case, A5, objective="energy", lead=lead, method="closed_form"
+    )
     grid = ccm_opt.optimize_radius(*case, A5, objective="energy", lead=lead, method="grid")
     assert closed.r_sphere == kkt.r_sphere == kkt.r_min  # the energy cost's optimum is R_min
     assert grid.r_sphere == math.ceil(kkt.r_min) and grid.kept > case[2]
@@ -256,8 +286,7 @@ def test_every_method_solves_the_lagged_bounds():
 
 def test_a_lag_that_is_not_small_is_infeasible_not_an_error():
     v, dd = 30.0, 150.0
-    df = ccm_opt.optimize_radius_batch(v, dd, 100.0, A5,
-                                       lead=[dd / (2 * v), 0.999 * dd / (2 * v)])  # fmt: skip
+    df = ccm_opt.optimize_radius_batch(v, dd, 100.0, A5, lead=[dd / (2 * v), 0.999 * dd / (2 * v)])
     assert not df["feasible"].any()
     assert df["status"].tolist() == ["Infeasible_Limits"] * 2
     expected = "the lag's loss V lead = 75 m is not small against dd / 2 = 75 m"
@@ -320,11 +349,13 @@ def test_a_vehicle_sizes_with_its_own_lead():
     by_vehicle = ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy", vehicle=lagging)
     by_lead = ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy", lead=0.05)
     assert by_vehicle == by_lead
-    ideal = ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy",
-                                    vehicle=ccm_opt.Vehicle(a_max=A5))  # fmt: skip
+    ideal = ccm_opt.optimize_radius(
+        30.0, 150.0, 40.0, A5, "energy", vehicle=ccm_opt.Vehicle(a_max=A5)
+    )
     assert ideal == ccm_opt.optimize_radius(30.0, 150.0, 40.0, A5, "energy")
-    batch = ccm_opt.optimize_radius_batch(30.0, [150.0, 300.0], 40.0, A5, "energy",
-                                          vehicle=lagging)  # fmt: skip
+    batch = ccm_opt.optimize_radius_batch(
+        30.0, [150.0, 300.0], 40.0, A5, "energy", vehicle=lagging
+    )
     np.testing.assert_array_equal(batch["lead"], 0.05)
     assert batch["r_sphere"].iloc[0] == by_lead.r_sphere
     with pytest.raises(InvalidParameterError, match="lead"):
@@ -340,8 +371,9 @@ def test_a_vehicle_whose_own_a_max_conflicts_is_refused_by_name():
     assert err.value.parameter == "vehicle"
     assert "a_max=9.80665 m/s^2" in str(err.value) and "49.03" in str(err.value)
     with pytest.raises(InvalidParameterError, match="vehicle"):
-        ccm_opt.optimize_radius_batch(30.0, 150.0, 40.0, [A5, 1 * G0], "energy",
-                                      vehicle=ccm_opt.Vehicle(a_max=A5))  # fmt: skip
+        ccm_opt.optimize_radius_batch(
+            30.0, 150.0, 40.0, [A5, 1 * G0], "energy", vehicle=ccm_opt.Vehicle(a_max=A5)
+        )
     # a vehicle without a limit of its own takes the argument's; the same limit is no conflict
     free = ccm_opt.Vehicle(dynamics=FirstOrderLag(0.05))
     by_lead = ccm_opt.optimize_radius(20.0, 150.0, 40.0, 1 * G0, "energy", lead=0.05)

@@ -174,8 +174,7 @@ def test_perfect_footprints_are_dd_circles_around_the_detections(drawn, perfect)
 
 def test_sensor_footprints_are_sectors_about_the_velocity(drawn, sensed):
     prints = _patches(_plan(drawn["sensed"]), "footprint", Wedge)
-    detected = sorted((e for e in sensed.encounters if e.detected),
-                      key=lambda e: e.detection_time)  # fmt: skip
+    detected = sorted((e for e in sensed.encounters if e.detected), key=lambda e: e.detection_time)
     assert len(prints) == len(detected)
     markers = [ln for ln in _plan(drawn["sensed"]).get_lines() if ln.get_gid() == "detection"]
     assert len(markers[0].get_xdata()) == len(detected)
@@ -268,9 +267,16 @@ def _study_table() -> pd.DataFrame:
             for density in (2.0, 4.0, 8.0):
                 for seed in range(5):
                     ok = bool(rng.random() < 0.9 - 0.05 * density)
-                    rows.append({"density": density, "kind": kind, "sensor_range": sensor_range,
-                                 "seed": seed, "succeeded": ok,
-                                 "energy": float(rng.uniform(100, 900))})  # fmt: skip
+                    rows.append(
+                        {
+                            "density": density,
+                            "kind": kind,
+                            "sensor_range": sensor_range,
+                            "seed": seed,
+                            "succeeded": ok,
+                            "energy": float(rng.uniform(100, 900)),
+                        }
+                    )
     table = pd.DataFrame(rows)
     # a density where no flight succeeded has no energy
     table.loc[(table["kind"] == "moving") & (table["density"] == 8.0), "succeeded"] = False
@@ -288,11 +294,20 @@ def test_plot_field_study_draws_the_rates_and_medians(tmp_path):
     assert set(rates) == {f"{k}, {s}" for k in ("static", "moving") for s in names}
     for label, line in rates.items():
         kind, sensor = label.split(", ")
-        for x, y, e in zip(line.get_xdata(), line.get_ydata(),
-                           energies[label].get_ydata(), strict=True):  # fmt: skip
-            flights = [r for r in table.itertuples() if r.kind == kind and r.density == x
-                       and (pd.isna(r.sensor_range) if names[sensor] is None
-                            else r.sensor_range == names[sensor])]  # fmt: skip
+        for x, y, e in zip(
+            line.get_xdata(), line.get_ydata(), energies[label].get_ydata(), strict=True
+        ):
+            flights = [
+                r
+                for r in table.itertuples()
+                if r.kind == kind
+                and r.density == x
+                and (
+                    pd.isna(r.sensor_range)
+                    if names[sensor] is None
+                    else r.sensor_range == names[sensor]
+                )
+            ]
             good = sorted(r.energy for r in flights if r.succeeded)
             assert y == pytest.approx(100.0 * len(good) / len(flights))
             if good:
@@ -304,10 +319,15 @@ def test_plot_field_study_draws_the_rates_and_medians(tmp_path):
 
 
 def test_plot_field_study_reads_nan_zero_and_inf_as_the_perfect_sensor():
-    table = pd.DataFrame({"density": [2.0] * 4, "kind": ["static"] * 4,
-                          "sensor_range": [np.nan, 0.0, math.inf, None],
-                          "succeeded": [True, False, True, True],
-                          "energy": [1.0, 2.0, 3.0, 5.0]})  # fmt: skip
+    table = pd.DataFrame(
+        {
+            "density": [2.0] * 4,
+            "kind": ["static"] * 4,
+            "sensor_range": [np.nan, 0.0, math.inf, None],
+            "succeeded": [True, False, True, True],
+            "energy": [1.0, 2.0, 3.0, 5.0],
+        }
+    )
     fig = plot_field_study(table)
     (line,) = fig.axes[0].get_lines()
     assert line.get_label() == "static, perfect sensor"
@@ -317,8 +337,13 @@ def test_plot_field_study_reads_nan_zero_and_inf_as_the_perfect_sensor():
 
 
 _COLUMNS = ["density", "kind", "sensor_range", "succeeded", "energy"]
-_ROW = {"density": [1.0], "kind": ["static"], "sensor_range": [None], "succeeded": [True],
-        "energy": [1.0]}  # fmt: skip
+_ROW = {
+    "density": [1.0],
+    "kind": ["static"],
+    "sensor_range": [None],
+    "succeeded": [True],
+    "energy": [1.0],
+}
 
 
 @pytest.mark.parametrize(

@@ -80,10 +80,16 @@ def test_without_anticipation_the_right_panel_is_the_time_lost(table):
 
 
 def _synthetic(anticipated, r_sphere=None):
-    t = pd.DataFrame({"scenario": ["a"] * 3, "tau_v_over_r": [0.04, 0.01, 0.02],
-                      "clearance_loss": [2.0, 0.5, 1.0], "relative_loss": [0.04, 0.01, 0.02],
-                      "predicted_loss": [2.2, 0.55, 1.1],
-                      "anticipated_loss": anticipated})  # fmt: skip
+    t = pd.DataFrame(
+        {
+            "scenario": ["a"] * 3,
+            "tau_v_over_r": [0.04, 0.01, 0.02],
+            "clearance_loss": [2.0, 0.5, 1.0],
+            "relative_loss": [0.04, 0.01, 0.02],
+            "predicted_loss": [2.2, 0.55, 1.1],
+            "anticipated_loss": anticipated,
+        }
+    )
     if r_sphere is not None:
         t["r_sphere"] = r_sphere
     return t
@@ -163,8 +169,10 @@ def _track(s, points):
     return rel @ t, rel @ right
 
 
-MODELS = {"lag 0.1 s": FirstOrderLag(0.1),
-          "second order": SecondOrderLag(natural_frequency=10.0, damping=0.7)}  # fmt: skip
+MODELS = {
+    "lag 0.1 s": FirstOrderLag(0.1),
+    "second order": SecondOrderLag(natural_frequency=10.0, damping=0.7),
+}
 
 
 @pytest.fixture(scope="module")
@@ -177,8 +185,9 @@ def test_the_replay_figure_draws_the_flights(replay_figure):
     s, fig = replay_figure
     plan, clearance = fig.axes
     flights = {"ideal": [ccm_opt.simulate(s)]}
-    flights["plain"] = [ccm_opt.simulate(s, guidance=ReactiveGuidance(s, dynamics=m))
-                        for m in MODELS.values()]  # fmt: skip
+    flights["plain"] = [
+        ccm_opt.simulate(s, guidance=ReactiveGuidance(s, dynamics=m)) for m in MODELS.values()
+    ]
     flights["anticipated"] = [
         ccm_opt.simulate(s, guidance=ReactiveGuidance(s, dynamics=m, anticipate=True))
         for m in MODELS.values()
@@ -334,8 +343,7 @@ def test_the_right_panel_is_the_distance_flown_near_the_closest_approach(keeping
     near = np.abs(traj.t - t0) <= 0.5 * r / s.speed
     scale = r - float(dist.min())
     np.testing.assert_allclose(plain.get_xdata(), traj.t[near] - t0, atol=1e-9)
-    np.testing.assert_allclose(plain.get_ydata(), (dist[near] - r) / scale, rtol=1e-3,
-                               atol=1e-3)  # fmt: skip
+    np.testing.assert_allclose(plain.get_ydata(), (dist[near] - r) / scale, rtol=1e-3, atol=1e-3)
     assert float(np.min(kept.get_ydata())) * scale > -1e-6 * r  # with the margin: kept
     assert plain.get_linestyle() == "--" and kept.get_linestyle() == "-"
 
@@ -359,8 +367,11 @@ def test_a_vehicle_the_margin_cannot_help_is_marked_with_its_shortfall():
     ("scenario", "kwargs", "named"),
     [
         ("thesis-1", {"models": LAG}, "scenario"),
-        (FAR.replace(obstacle=Obstacle([400, 0, 0], velocity=[-5, 0, 0])), {"models": LAG},
-         "scenario"),
+        (
+            FAR.replace(obstacle=Obstacle([400, 0, 0], velocity=[-5, 0, 0])),
+            {"models": LAG},
+            "scenario",
+        ),
         (FAR, {"models": []}, "models"),
         (FAR, {"models": ["lag"]}, "models"),
         (FAR, {"models": [AnglePointMass()]}, "models"),
@@ -369,7 +380,7 @@ def test_a_vehicle_the_margin_cannot_help_is_marked_with_its_shortfall():
         (FAR, {"models": LAG, "margins": "x"}, "margins"),
         (FAR, {"models": LAG, "path": "figure.txt"}, "path"),
     ],
-)  # fmt: skip
+)
 def test_plot_sphere_keeping_refuses_bad_input_before_flying(scenario, kwargs, named):
     from ccm_opt.plots import plot_sphere_keeping
 
@@ -383,8 +394,15 @@ def test_plot_sphere_keeping_refuses_bad_input_before_flying(scenario, kwargs, n
 # --- flown_direction: the measure against the plane angle, on the vehicle and the ideal ---
 
 GRAVITY = ccm_opt.GravityPointMass(30.0, drag_coefficient=1e-3)
-OFF_PATH = Scenario([0, 0, 0], [30, 0, 0], Obstacle([300, 12, -6]), 50.0, 150.0, plane="3d",
-                    vehicle=ccm_opt.Vehicle(dynamics=GRAVITY))  # fmt: skip
+OFF_PATH = Scenario(
+    [0, 0, 0],
+    [30, 0, 0],
+    Obstacle([300, 12, -6]),
+    50.0,
+    150.0,
+    plane="3d",
+    vehicle=ccm_opt.Vehicle(dynamics=GRAVITY),
+)
 # the obstacle 12 m right of the path and 6 m above it: turning straight away from it is the
 # plane angle atan2(-12, -6), and the planes flown are those within 90 deg of it
 AWAY = math.degrees(math.atan2(-12.0, -6.0))
@@ -435,8 +453,9 @@ def test_the_marks_are_the_result_and_the_fixed_choices_at_the_angles_flown(dire
     (choices,) = _lines(top, "choices")
     # off the path theta and theta + pi fly the same maneuver, to the obstacle's far side
     # (down and left of it): up flies as down (-180 deg here), right as left (-90 deg)
-    np.testing.assert_allclose(choices.get_xdata(), [-180.0, -90.0, -180.0, -90.0, AWAY],
-                               atol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(
+        choices.get_xdata(), [-180.0, -90.0, -180.0, -90.0, AWAY], atol=1e-6
+    )
     np.testing.assert_array_equal(
         choices.get_ydata(), [result.choices[k] for k in ("up", "right", "down", "left", "away")]
     )
@@ -452,8 +471,9 @@ def test_the_ideal_point_mass_mark_is_its_own_replay(direction_figure):
     flown = ccm_opt.simulate(
         OFF_PATH.replace(vehicle=ccm_opt.Vehicle(), avoidance=result.ideal.angle), **TOL
     )
-    assert float(mark.get_ydata()[0]) == pytest.approx(flown.metrics().maneuver_duration,
-                                                       rel=1e-12)  # fmt: skip
+    assert float(mark.get_ydata()[0]) == pytest.approx(
+        flown.metrics().maneuver_duration, rel=1e-12
+    )
     # and it is optimal_direction's value of the ideal geometry, by another method
     assert float(mark.get_ydata()[0]) == pytest.approx(result.ideal.value, rel=1e-6)
 

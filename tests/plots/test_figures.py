@@ -70,8 +70,12 @@ def test_the_command_writes_every_png_and_nothing_else(tmp_path, capsys):
 def test_pdf_on_request(tmp_path):
     assert _cli(["--out", str(tmp_path), "--pdf", "--only", "radius_table7", "cost_curves"]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["cost_curves.pdf", "cost_curves.png", "radius_table7.pdf",
-                     "radius_table7.png"]  # fmt: skip
+    assert names == [
+        "cost_curves.pdf",
+        "cost_curves.png",
+        "radius_table7.pdf",
+        "radius_table7.png",
+    ]
     for pdf in tmp_path.glob("*.pdf"):
         assert pdf.read_bytes()[:5] == b"%PDF-"
 
@@ -106,15 +110,20 @@ def test_the_list_and_bad_requests(tmp_path, capsys):
 
 def test_regions_keep_their_colors(close_all):
     fig = figures.plot_radius_optimization(5, n_points=31)
-    colors = {line.get_label(): matplotlib.colors.to_hex(line.get_color())
-              for line in fig.axes[1].get_lines()}  # fmt: skip
+    colors = {
+        line.get_label(): matplotlib.colors.to_hex(line.get_color())
+        for line in fig.axes[1].get_lines()
+    }
     assert colors["region 2"] == REGION_COLORS[2] and colors["regions 1 & 3"] == REGION_COLORS[1]
     fig = figures.plot_avoidance_zone_limits()
     lines = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("enters")]
     markers = {ln.get_label(): matplotlib.colors.to_hex(ln.get_color()) for ln in lines}
-    assert markers == {"enters region 1": REGION_COLORS[1], "enters region 2": REGION_COLORS[2],
-                       "enters region 3": REGION_COLORS[3],
-                       "enters rejoined": REGION_COLORS[4]}  # fmt: skip
+    assert markers == {
+        "enters region 1": REGION_COLORS[1],
+        "enters region 2": REGION_COLORS[2],
+        "enters region 3": REGION_COLORS[3],
+        "enters rejoined": REGION_COLORS[4],
+    }
 
 
 def test_radius_figure_draws_the_solution_it_reports(close_all):
@@ -135,16 +144,20 @@ def test_heatmap_needs_a_value_for_every_other_axis(close_all):
     mesh = fig.axes[0].collections[0]
     table = res.data[np.isclose(res.data["a_max"], 5 * G0)]
     expected = table.pivot(index="detection_distance", columns="speed", values="r_sphere")
-    np.testing.assert_allclose(np.ma.filled(mesh.get_array(), np.nan).reshape(2, 2),
-                               expected.where(table.pivot(index="detection_distance",
-                                              columns="speed", values="feasible")).to_numpy(),
-                               equal_nan=True)  # fmt: skip
+    np.testing.assert_allclose(
+        np.ma.filled(mesh.get_array(), np.nan).reshape(2, 2),
+        expected.where(
+            table.pivot(index="detection_distance", columns="speed", values="feasible")
+        ).to_numpy(),
+        equal_nan=True,
+    )
     with pytest.raises(InvalidParameterError, match="value"):
         figures.plot_sweep_heatmap(res, "no_such_column", select={"a_max": 5 * G0})
 
 
-@pytest.mark.parametrize(("name", "form"), [("replay_table3", "geometric"),
-                                            ("replay_table3_thesis", "thesis")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("name", "form"), [("replay_table3", "geometric"), ("replay_table3_thesis", "thesis")]
+)
 def test_table_3_figures_are_figs_22_to_27_of_the_replay(name, form, close_all):
     assert "Figs. 22-27" in figures.FIGURES[name][1] and form in figures.FIGURES[name][1]
     fig = figures.FIGURES[name][0]()
@@ -161,9 +174,14 @@ def test_table_3_figures_are_figs_22_to_27_of_the_replay(name, form, close_all):
     flown = traj.position * [1.0, 1.0, -1.0]  # North, East, altitude; regions in time order
     np.testing.assert_allclose(drawn, flown)
     labels = [ax.get_ylabel() for ax in panels]
-    assert labels == ["lateral acceleration [g]", "heading [deg]", "elevation [deg]",
-                      "downrange velocity [m/s]", "crossrange velocity [m/s]",
-                      "vertical velocity (up) [m/s]"]  # Figs. 23-27  # fmt: skip
+    assert labels == [
+        "lateral acceleration [g]",
+        "heading [deg]",
+        "elevation [deg]",
+        "downrange velocity [m/s]",
+        "crossrange velocity [m/s]",
+        "vertical velocity (up) [m/s]",
+    ]  # Figs. 23-27
     # Table 3 at the start and, settled on the commanded direction, at the end: heading
     # 60 deg, elevation 30 deg, V 30 m/s (downrange 30 cos 30 deg, vertical 30 sin 30 deg)
     expected = [60.0, 30.0, 30 * math.cos(math.radians(30)), 0.0, 15.0]

@@ -104,8 +104,11 @@ def test_results_plot_themselves(tmp_path):
     fig = traj.plot(tmp_path / "replay.png")
     assert (tmp_path / "replay.png").stat().st_size > 0
     assert len(fig.axes) == len(plot_replay(traj).axes)
-    sized = s.replace(r_sphere="optimal", obstacle=ccm_opt.Obstacle(s.obstacle.center, 10.0),
-                      vehicle=ccm_opt.Vehicle(a_max=5 * ccm_opt.G0))  # fmt: skip
+    sized = s.replace(
+        r_sphere="optimal",
+        obstacle=ccm_opt.Obstacle(s.obstacle.center, 10.0),
+        vehicle=ccm_opt.Vehicle(a_max=5 * ccm_opt.G0),
+    )
     path = ccm_opt.optimal_avoidance(sized).trajectory  # a flight path with no CCM plan
     assert "flight path" in path.plot().axes[0].get_title()
     res = ccm_opt.sweep([60.0, 75.0], [200.0, 300.0], 50.0, 5 * ccm_opt.G0, progress=False)

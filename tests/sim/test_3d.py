@@ -61,11 +61,13 @@ def assert_geometric_invariants(traj):
     assert m.min_distance >= s.r_sphere * (1 - 1e-8)
     # the closed-form path ends on the line: the replay ends off it by no more than its own
     # distance from that path (integration error, which grows with a long, slow flight)
-    assert m.settled and m.rejoin_offset < max(1e-6 * max(1.0, scale / 1e3),
-                                               1.01 * traj.geometry_error())  # fmt: skip
+    assert m.settled and m.rejoin_offset < max(
+        1e-6 * max(1.0, scale / 1e3), 1.01 * traj.geometry_error()
+    )
     assert m.rejoin_heading_error < 1e-6
-    np.testing.assert_allclose(traj.velocity[-1] / s.speed, np.asarray(s.velocity) / s.speed,
-                               atol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(
+        traj.velocity[-1] / s.speed, np.asarray(s.velocity) / s.speed, atol=1e-6
+    )
     assert np.all(np.isfinite(traj.position)) and np.all(np.isfinite(traj.elevation))
 
 
@@ -185,8 +187,7 @@ def test_geometric_form_settles_a_detection_distance_past_in_every_direction(nam
     assert traj.events[-1].name == "settled at the detection distance"
     k = np.flatnonzero(traj.region == 3)[-1]
     dd, t = s.detection_distance, np.asarray(s.velocity) / s.speed
-    np.testing.assert_allclose(traj.position[k], traj.plan.detection_point + 2 * dd * t,
-                               atol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(traj.position[k], traj.plan.detection_point + 2 * dd * t, atol=1e-6)
 
 
 def _unit(v):
@@ -228,8 +229,9 @@ def test_geometric_invariants_in_random_directions(
     _, right, up = flight_frame(t)
     dd = ratio * r_sphere
     center = np.add(start, 1.5 * dd * t + r_sphere * (offset[0] * right + offset[1] * up))
-    s = Scenario(start, tuple(speed * t), Obstacle(center), r_sphere, dd, plane="3d",
-                 avoidance=avoidance)  # fmt: skip
+    s = Scenario(
+        start, tuple(speed * t), Obstacle(center), r_sphere, dd, plane="3d", avoidance=avoidance
+    )
     traj = simulate(s, dt=max(0.01, dd / speed / 50), transition=transition)
     assert traj.plan.needed
     assert_geometric_invariants(traj)
@@ -251,8 +253,9 @@ def test_geometric_invariants_in_random_directions(
 @pytest.mark.parametrize("maneuver", ["curvature", "sharp"])
 def test_planar_scenarios_are_special_cases(number, changes, maneuver):
     planar = thesis_scenario(number, turn=changes.get("turn"))
-    spatial = planar.replace(plane="3d", turn=changes.get("turn"), **{
-        k: v for k, v in changes.items() if k != "turn"})  # fmt: skip
+    spatial = planar.replace(
+        plane="3d", turn=changes.get("turn"), **{k: v for k, v in changes.items() if k != "turn"}
+    )
     a, b = simulate(planar, maneuver), simulate(spatial, maneuver)
     assert a.status == b.status == "ok"
     assert [e.name for e in a.events] == [e.name for e in b.events]
@@ -294,8 +297,12 @@ def test_table_3_thesis_form_flags_its_trouble(table3_thesis):
     traj = table3_thesis
     m = traj.metrics()
     names = [e.name for e in traj.events]
-    assert names == ["detection", "tangent point", "leave avoidance circle",
-                     "commanded heading and elevation regained"]  # fmt: skip
+    assert names == [
+        "detection",
+        "tangent point",
+        "leave avoidance circle",
+        "commanded heading and elevation regained",
+    ]
     # Sec. 5.1's transition logic holds: the maneuver ends on the commanded direction ...
     assert m.maneuver_complete and m.rejoin_heading_error < 1e-6
     assert m.sphere_crossed and m.clearance < -5.0  # ... but the sphere is crossed
@@ -322,8 +329,7 @@ def test_thesis_form_integrates_eqs_5_2_to_5_5(table3_thesis):
         vn, ve = v * math.cos(phi) * math.cos(mu), v * math.cos(phi) * math.sin(mu)
         return [vn * math.tan(phi) / r2, ve / (r2 * math.cos(phi))]
 
-    sol = solve_ivp(rates, (t[0], t[-1]), [30 * DEG, 60 * DEG], t_eval=t, rtol=1e-11,
-                    atol=1e-12)  # fmt: skip
+    sol = solve_ivp(rates, (t[0], t[-1]), [30 * DEG, 60 * DEG], t_eval=t, rtol=1e-11, atol=1e-12)
     expected = velocity_ned(v, sol.y[1], sol.y[0])  # Eq. 5.5
     np.testing.assert_allclose(traj.velocity[first], expected, atol=1e-6)
     np.testing.assert_allclose(traj.elevation[first], sol.y[0], atol=1e-8)
@@ -377,8 +383,12 @@ def test_thesis_form_never_raises_or_nans(direction):
     assert np.all(np.isfinite(traj.position)) and np.all(np.isfinite(traj.velocity))
     m = traj.metrics()
     assert math.isfinite(m.clearance) and math.isfinite(m.plane_deviation)
-    assert (traj.status == "ok") == (not m.sphere_crossed and m.plane_deviation <= 1e-6
-                                     and m.settled and m.rejoin_offset <= 1e-6)  # fmt: skip
+    assert (traj.status == "ok") == (
+        not m.sphere_crossed
+        and m.plane_deviation <= 1e-6
+        and m.settled
+        and m.rejoin_offset <= 1e-6
+    )
 
 
 # --------------------------------------------------------------------------- comparison
@@ -409,8 +419,19 @@ def test_cli_prints_the_comparison(tmp_path, capsys):
     parser = argparse.ArgumentParser()
     add_simulate_command(parser.add_subparsers())
     png = tmp_path / "t3.png"
-    args = parser.parse_args(["simulate", "--scenario", "thesis-3", "--form", "thesis",
-                              "--plot", str(png), "--dt", "0.05"])  # fmt: skip
+    args = parser.parse_args(
+        [
+            "simulate",
+            "--scenario",
+            "thesis-3",
+            "--form",
+            "thesis",
+            "--plot",
+            str(png),
+            "--dt",
+            "0.05",
+        ]
+    )
     assert args.run(args) == 0
     out = capsys.readouterr().out
     assert "thesis form" in out and "form comparison" in out and "plane_deviation" in out

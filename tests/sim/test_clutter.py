@@ -18,8 +18,15 @@ R, DD, V = 50.0, 150.0, 30.0
 
 
 def field(*obstacles, dd=DD, a_max=math.inf, **kw) -> Scenario:
-    return Scenario([0, 0, 0], [V, 0, 0], obstacles=list(obstacles), r_sphere=R,
-                    detection_distance=dd, vehicle=Vehicle(a_max=a_max), **kw)  # fmt: skip
+    return Scenario(
+        [0, 0, 0],
+        [V, 0, 0],
+        obstacles=list(obstacles),
+        r_sphere=R,
+        detection_distance=dd,
+        vehicle=Vehicle(a_max=a_max),
+        **kw,
+    )
 
 
 def kept(traj, tol=CONTACT_TOL):
@@ -187,8 +194,9 @@ def test_return_path_ends_on_the_line_with_the_commanded_heading(seed):
 
 # --------------------------------------------------------------------- inputs and files
 def test_fields_round_trip_through_toml():
-    s = field(Obstacle([400, 10, 0], 5.0), Obstacle([900, -15, 0], velocity=[-5, 0, 0],
-              pop_up_time=6.0))  # fmt: skip
+    s = field(
+        Obstacle([400, 10, 0], 5.0), Obstacle([900, -15, 0], velocity=[-5, 0, 0], pop_up_time=6.0)
+    )
     path = Path(tempfile.mkdtemp()) / "field.toml"
     assert ccm_opt.load_scenario(s.to_toml(path)) == s
     assert "[[obstacles]]" in path.read_text()
@@ -265,8 +273,15 @@ def test_planned_path_clearances_are_exact_against_dense_samples(seed):
 def _round_field(*obstacles, **kw):
     """30 m/s along x from the origin, dd = 150 m: an obstacle at x = 600 m is exactly dd away
     at t = 15 s, an output sample (as the issue's field of round numbers)."""
-    return Scenario([0, 0, 0], [30, 0, 0], r_sphere=50, detection_distance=150,
-                    vehicle=Vehicle(a_max=3 * G0), obstacles=list(obstacles), **kw)  # fmt: skip
+    return Scenario(
+        [0, 0, 0],
+        [30, 0, 0],
+        r_sphere=50,
+        detection_distance=150,
+        vehicle=Vehicle(a_max=3 * G0),
+        obstacles=list(obstacles),
+        **kw,
+    )
 
 
 @pytest.mark.parametrize(
@@ -301,10 +316,14 @@ def test_a_field_of_round_numbers_flies_from_the_command_line(tmp_path, capsys):
 
 
 def _readme_field() -> Scenario:
-    return field(Obstacle([400, 10, 0], 10.0), Obstacle([700, 30, 0], 10.0),
-                 Obstacle([700, -30, 0], 10.0),
-                 Obstacle([1300, 30, 0], 10.0, velocity=[-10, 0, 0]),
-                 Obstacle([1650, -20, 0], 10.0, pop_up_time=45.0), a_max=3 * G0)  # fmt: skip
+    return field(
+        Obstacle([400, 10, 0], 10.0),
+        Obstacle([700, 30, 0], 10.0),
+        Obstacle([700, -30, 0], 10.0),
+        Obstacle([1300, 30, 0], 10.0, velocity=[-10, 0, 0]),
+        Obstacle([1650, -20, 0], 10.0, pop_up_time=45.0),
+        a_max=3 * G0,
+    )
 
 
 @pytest.mark.slow
@@ -318,8 +337,9 @@ def test_per_obstacle_minima_are_refined_between_samples():
     assert np.all(table["min_distance"].to_numpy() <= raw)
     assert np.max(raw - table["min_distance"].to_numpy()) > 1e-5
     fine = simulate(_readme_field(), dt=traj.t[1] / 40)
-    np.testing.assert_allclose(table["min_distance"], fine.obstacle_distances.min(axis=0),
-                               atol=2e-7)  # fmt: skip
+    np.testing.assert_allclose(
+        table["min_distance"], fine.obstacle_distances.min(axis=0), atol=2e-7
+    )
     np.testing.assert_allclose(table["separation"], table["min_distance"] - 10.0, atol=1e-12)
 
 
@@ -329,8 +349,14 @@ def test_a_field_law_looks_again_at_an_intruder_that_turns_after_a_clear_detecti
     # it (the vehicle flew through it before), and flies on to the static obstacle beyond
     track = Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0)))
     obstacles = [Obstacle(None, 20, motion=track), Obstacle([6000, 900, 0], 20)]
-    s = Scenario([0, 0, 0], [60, 0, 0], r_sphere=150, detection_distance=1200,
-                 vehicle=Vehicle(a_max=2 * G0), obstacles=obstacles)  # fmt: skip
+    s = Scenario(
+        [0, 0, 0],
+        [60, 0, 0],
+        r_sphere=150,
+        detection_distance=1200,
+        vehicle=Vehicle(a_max=2 * G0),
+        obstacles=obstacles,
+    )
     traj = simulate(s)
     changed = [e for e in traj.events if e.name.startswith("prediction of obstacle 0 changed")]
     assert len(changed) == 1 and changed[0].time == 30.0 and changed[0].region_to == 1

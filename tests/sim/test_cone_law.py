@@ -24,8 +24,9 @@ VEHICLE = Vehicle(a_max=A_MAX)
 
 def _encounter(plane, heading, speed_ratio, course, miss_frac, t_cpa, side=1.0, elev=0.0):
     """An intruder whose straight relative motion passes ``miss_frac R`` from the vehicle."""
-    v = V * np.array([math.cos(elev) * math.cos(heading), math.cos(elev) * math.sin(heading),
-                      -math.sin(elev)])  # fmt: skip
+    v = V * np.array(
+        [math.cos(elev) * math.cos(heading), math.cos(elev) * math.sin(heading), -math.sin(elev)]
+    )
     u = speed_ratio * V * np.array([math.cos(course), math.sin(course), 0.0])
     w = v - u
     if plane == "3d":
@@ -36,10 +37,16 @@ def _encounter(plane, heading, speed_ratio, course, miss_frac, t_cpa, side=1.0, 
     start = np.array([0.0, 0.0, -100.0])
     center = start + miss_frac * R * perp + w * t_cpa  # r(t_cpa) = r0 - w t_cpa
     return Scenario(
-        start=tuple(start), velocity=tuple(v), obstacle=Obstacle(tuple(center), velocity=tuple(u)),
-        r_sphere=R, detection_distance=DD, plane=plane, vehicle=VEHICLE,
-        avoidance="away" if plane == "3d" else None, turn=None if plane == "3d" else "right",
-    )  # fmt: skip
+        start=tuple(start),
+        velocity=tuple(v),
+        obstacle=Obstacle(tuple(center), velocity=tuple(u)),
+        r_sphere=R,
+        detection_distance=DD,
+        plane=plane,
+        vehicle=VEHICLE,
+        avoidance="away" if plane == "3d" else None,
+        turn=None if plane == "3d" else "right",
+    )
 
 
 def _fly(scenario, t_final=80.0, **kw):
@@ -65,8 +72,12 @@ def _dense_min_distance(traj, k=40):
     )
     s = np.linspace(0.0, 1.0, k)[:, None, None]
     h3 = h[None, :, None]
-    pos = ((2 * s**3 - 3 * s**2 + 1) * p0 + (s**3 - 2 * s**2 + s) * h3 * v0
-           + (-2 * s**3 + 3 * s**2) * p1 + (s**3 - s**2) * h3 * v1)  # fmt: skip
+    pos = (
+        (2 * s**3 - 3 * s**2 + 1) * p0
+        + (s**3 - 2 * s**2 + s) * h3 * v0
+        + (-2 * s**3 + 3 * s**2) * p1
+        + (s**3 - s**2) * h3 * v1
+    )
     times = t0[None, :] + s[..., 0] * h[None, :]
     center = traj.scenario.obstacle.position(times)
     return float(np.linalg.norm(pos - center, axis=-1).min())
@@ -113,8 +124,10 @@ encounters = st.tuples(
 @given(encounters, st.sampled_from(["horizontal", "3d"]))
 def test_clearance_acceleration_and_rejoin_on_random_encounters(enc, plane):
     heading, ratio, course, miss, side = enc
-    w = np.linalg.norm(np.array([math.cos(heading), math.sin(heading)]) * V
-                       - ratio * V * np.array([math.cos(course), math.sin(course)]))  # fmt: skip
+    w = np.linalg.norm(
+        np.array([math.cos(heading), math.sin(heading)]) * V
+        - ratio * V * np.array([math.cos(course), math.sin(course)])
+    )
     t_cpa = (DD + 150.0) / w  # detection well after the start
     s = _encounter(plane, heading, ratio, course, miss, t_cpa, side, 0.2 if plane == "3d" else 0)
     traj = _fly(s, t_final=t_cpa + 80.0)
@@ -128,21 +141,36 @@ def test_clearance_acceleration_and_rejoin_on_random_encounters(enc, plane):
 
 @pytest.mark.parametrize(
     ("name", "ratio", "course", "miss"),
-    [("head-on", 0.5, math.pi, 0.0), ("crossing", 0.5, math.pi / 2, 0.3),
-     ("overtaking", 0.4, 0.0, 0.2), ("static", 0.0, 0.0, 0.1)],
-)  # fmt: skip
+    [
+        ("head-on", 0.5, math.pi, 0.0),
+        ("crossing", 0.5, math.pi / 2, 0.3),
+        ("overtaking", 0.4, 0.0, 0.2),
+        ("static", 0.0, 0.0, 0.1),
+    ],
+)
 @pytest.mark.parametrize("plane", ["horizontal", "vertical", "3d"])
 def test_encounter_classes_hold_the_edge(name, ratio, course, miss, plane):
-    s = _encounter(plane if plane != "vertical" else "horizontal", 0.0, ratio, course, miss,
-                   12.0 if ratio < 0.45 else 8.0)  # fmt: skip
+    s = _encounter(
+        plane if plane != "vertical" else "horizontal",
+        0.0,
+        ratio,
+        course,
+        miss,
+        12.0 if ratio < 0.45 else 8.0,
+    )
     if plane == "vertical":  # the same encounter turned into the vertical plane
         swap = lambda x: (x[0], x[2], x[1])  # noqa: E731
         ob = s.obstacle
         s = Scenario(
-            start=swap(s.start), velocity=swap(s.velocity),
-            obstacle=Obstacle(swap(ob.center), velocity=swap(ob.velocity(0.0))), r_sphere=R,
-            detection_distance=DD, plane="vertical", vehicle=VEHICLE, turn="up",
-        )  # fmt: skip
+            start=swap(s.start),
+            velocity=swap(s.velocity),
+            obstacle=Obstacle(swap(ob.center), velocity=swap(ob.velocity(0.0))),
+            r_sphere=R,
+            detection_distance=DD,
+            plane="vertical",
+            vehicle=VEHICLE,
+            turn="up",
+        )
     s = dataclasses.replace(s, detection_distance=300.0) if ratio < 0.45 else s
     traj = _fly(s, t_final=90.0)
     _check_flight(traj)
@@ -204,19 +232,27 @@ def test_static_obstacle_against_the_default_law():
 
 
 @settings(max_examples=6, deadline=None)
-@given(st.floats(-math.pi, math.pi), st.floats(0.0, 0.7), st.floats(-math.pi, math.pi),
-       st.floats(1.05, 3.0), st.sampled_from(["horizontal", "3d"]))  # fmt: skip
+@given(
+    st.floats(-math.pi, math.pi),
+    st.floats(0.0, 0.7),
+    st.floats(-math.pi, math.pi),
+    st.floats(1.05, 3.0),
+    st.sampled_from(["horizontal", "3d"]),
+)
 def test_a_non_colliding_intruder_is_not_avoided(heading, ratio, course, miss, plane):
-    w = np.linalg.norm(np.array([math.cos(heading), math.sin(heading)]) * V
-                       - ratio * V * np.array([math.cos(course), math.sin(course)]))  # fmt: skip
+    w = np.linalg.norm(
+        np.array([math.cos(heading), math.sin(heading)]) * V
+        - ratio * V * np.array([math.cos(course), math.sin(course)])
+    )
     t_cpa = (DD + 150.0) / w
     s = _encounter(plane, heading, ratio, course, miss, t_cpa)
     traj = _fly(s, t_final=t_cpa + 5.0)
     assert [e.name for e in traj.events] == ["detection (path clear)"]
     assert traj.status == "No_Maneuver"
     np.testing.assert_array_equal(traj.turn_rate, 0.0)
-    np.testing.assert_allclose(traj.velocity, np.broadcast_to(s.velocity, traj.velocity.shape),
-                               rtol=0, atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        traj.velocity, np.broadcast_to(s.velocity, traj.velocity.shape), rtol=0, atol=1e-9
+    )
     assert traj.metrics().min_distance >= miss * R * (1 - 1e-9)
 
 
@@ -253,19 +289,26 @@ def test_too_late_a_detection_is_reported_not_hidden():
         (dict(obstacle=Obstacle((600, 0, 0), velocity=(-10, 0, 3))), "obstacle.velocity"),
         (dict(vehicle=Vehicle()), "a_lat"),
     ],
-)  # fmt: skip
+)
 def test_refuses(change, parameter):
-    base = dict(start=(0, 0, 0), velocity=(30, 0, 0), obstacle=Obstacle((600, 0, 0)),
-                r_sphere=R, detection_distance=DD, plane="horizontal",
-                vehicle=VEHICLE)  # fmt: skip
+    base = dict(
+        start=(0, 0, 0),
+        velocity=(30, 0, 0),
+        obstacle=Obstacle((600, 0, 0)),
+        r_sphere=R,
+        detection_distance=DD,
+        plane="horizontal",
+        vehicle=VEHICLE,
+    )
     with pytest.raises(InvalidParameterError) as err:
         ConeGuidance(Scenario(**{**base, **change}))
     assert err.value.parameter == parameter
 
 
-@pytest.mark.parametrize(("kw", "parameter"), [(dict(a_lat=70.0), "a_lat"),
-                                               (dict(a_lat=-1.0), "a_lat"),
-                                               (dict(gain=0.0), "gain")])  # fmt: skip
+@pytest.mark.parametrize(
+    ("kw", "parameter"),
+    [(dict(a_lat=70.0), "a_lat"), (dict(a_lat=-1.0), "a_lat"), (dict(gain=0.0), "gain")],
+)
 def test_refuses_bad_settings(kw, parameter):
     with pytest.raises(InvalidParameterError) as err:
         ConeGuidance(thesis.scenario(1, vehicle=VEHICLE), **kw)
@@ -293,10 +336,15 @@ def _rated_encounter(ratio, course, miss, side, dd):
     start = np.array([0.0, 0.0, -1000.0])
     center = start + miss * SPHERE * perp + w * (dd + 500.0) / np.linalg.norm(w)
     return Scenario(
-        start=tuple(start), velocity=tuple(v), obstacle=Obstacle(tuple(center), velocity=tuple(u)),
-        r_sphere=SPHERE, detection_distance=dd, plane="horizontal",
-        vehicle=Vehicle(a_max=A_TURN), turn="right",
-    )  # fmt: skip
+        start=tuple(start),
+        velocity=tuple(v),
+        obstacle=Obstacle(tuple(center), velocity=tuple(u)),
+        r_sphere=SPHERE,
+        detection_distance=dd,
+        plane="horizontal",
+        vehicle=Vehicle(a_max=A_TURN),
+        turn="right",
+    )
 
 
 def _random_encounters(n, seed):
@@ -313,8 +361,9 @@ def _random_encounters(n, seed):
             course = rng.uniform(-0.35, 0.35)
             ratio = rng.uniform(1.4, 2.5) if rng.random() < 0.5 else rng.uniform(0.1, 0.6)
         miss, side, dd = rng.uniform(0.0, 0.9), rng.choice([-1.0, 1.0]), rng.uniform(3, 8)
-        cases.append(pytest.param(kind, ratio, course, miss, side, dd * SPHERE,
-                                  id=f"{seed}-{k}-{kind}"))  # fmt: skip
+        cases.append(
+            pytest.param(kind, ratio, course, miss, side, dd * SPHERE, id=f"{seed}-{k}-{kind}")
+        )
     return cases
 
 
@@ -399,24 +448,28 @@ def _check_against_brute_force(kind, ratio, course, miss, side, dd):
     return "borderline"
 
 
-@pytest.mark.parametrize(("kind", "ratio", "course", "miss", "side", "dd"),
-                         _random_encounters(6, seed=23))  # fmt: skip
-def test_finite_rate_keeps_the_sphere_when_a_reachable_track_does(kind, ratio, course, miss,
-                                                                  side, dd):  # fmt: skip
+@pytest.mark.parametrize(
+    ("kind", "ratio", "course", "miss", "side", "dd"), _random_encounters(6, seed=23)
+)
+def test_finite_rate_keeps_the_sphere_when_a_reachable_track_does(
+    kind, ratio, course, miss, side, dd
+):
     """Every encounter with a conflict-free track on the side turned to keeps the sphere, and
     every other says Cannot_Keep_Sphere with the shortfall, against the brute force."""
     _check_against_brute_force(kind, ratio, course, miss, side, dd)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("kind", "ratio", "course", "miss", "side", "dd"),
-                         _random_encounters(60, seed=2023))  # fmt: skip
+@pytest.mark.parametrize(
+    ("kind", "ratio", "course", "miss", "side", "dd"), _random_encounters(60, seed=2023)
+)
 def test_finite_rate_keeps_the_sphere_on_a_larger_set(kind, ratio, course, miss, side, dd):
     _check_against_brute_force(kind, ratio, course, miss, side, dd)
 
 
-@pytest.mark.parametrize(("kind", "ratio", "course", "miss", "side", "dd"),
-                         _random_encounters(6, seed=24))  # fmt: skip
+@pytest.mark.parametrize(
+    ("kind", "ratio", "course", "miss", "side", "dd"), _random_encounters(6, seed=24)
+)
 def test_reachable_track_is_the_first_conflict_free_one(kind, ratio, course, miss, side, dd):
     """The plan against the brute force: every smaller turn enters the sphere, the planned
     one is tangent to it; or, with none free, the planned one is the best."""
@@ -453,8 +506,11 @@ def test_the_turn_goes_on_past_a_local_maximum_of_the_miss_distance():
     assert traj.status == "ok", traj.detail
     assert traj.metrics().min_distance == pytest.approx(SPHERE, rel=1e-6)
     assert [e.name for e in traj.events] == [
-        "detection", "cone edge reached", "closest approach", "commanded line regained"
-    ]  # fmt: skip
+        "detection",
+        "cone edge reached",
+        "closest approach",
+        "commanded line regained",
+    ]
 
 
 def test_a_long_hold_past_the_closest_approach_is_integrated():
@@ -473,10 +529,16 @@ def _hold(x, law):
 
 
 @settings(max_examples=30, deadline=None)
-@given(st.floats(-300.0, 300.0), st.floats(0.5, 1.5), st.floats(-math.pi, math.pi),
-       st.floats(0.3, 2.5), st.floats(-math.pi, math.pi))  # fmt: skip
-def test_the_hold_never_drives_the_miss_away_from_the_edge(t_cpa, miss_frac, heading, ratio,
-                                                           course):  # fmt: skip
+@given(
+    st.floats(-300.0, 300.0),
+    st.floats(0.5, 1.5),
+    st.floats(-math.pi, math.pi),
+    st.floats(0.3, 2.5),
+    st.floats(-math.pi, math.pi),
+)
+def test_the_hold_never_drives_the_miss_away_from_the_edge(
+    t_cpa, miss_frac, heading, ratio, course
+):
     """``d(m - R)/dt = t_cpa (n_w . a)`` (independent of the law) has the sign of ``-(m - R)``
     on both sides of the closest approach, and is zero on the edge."""
     s = _rated_encounter(0.5, math.pi, 0.0, 1.0, 5000.0)
@@ -519,10 +581,16 @@ def test_a_track_reached_at_the_closest_approach_is_the_closest_approach(offset)
     """``t_cpa`` there is rounding: ``r . w`` a few ulps either side of 0 (made here exactly,
     ``offset |w|`` with ``r_x w_x = 0``: ``t_cpa = 3.3e-15`` s for ``1e-13``, which a test
     ``t_cpa <= 0`` called the edge), never "cone edge reached"."""
-    s = Scenario(start=(0.0, 0.0, -100.0), velocity=(30.0, 0.0, 0.0),
-                 obstacle=Obstacle((600.0, 0.0, -100.0), velocity=(-15.0, 0.0, 0.0)),
-                 r_sphere=R, detection_distance=DD, plane="horizontal", vehicle=VEHICLE,
-                 turn="right")  # fmt: skip
+    s = Scenario(
+        start=(0.0, 0.0, -100.0),
+        velocity=(30.0, 0.0, 0.0),
+        obstacle=Obstacle((600.0, 0.0, -100.0), velocity=(-15.0, 0.0, 0.0)),
+        r_sphere=R,
+        detection_distance=DD,
+        plane="horizontal",
+        vehicle=VEHICLE,
+        turn="right",
+    )
     law = ConeGuidance(s)
     x0 = np.array([600.0 - 15.0 * 8.0 - DD, 0.0, -100.0, 30.0, 0.0, 0.0])
     event, _ = law.switch(8.0, x0)  # detection at t = 8 s, dd from the centre
@@ -538,10 +606,16 @@ def test_a_track_reached_at_the_closest_approach_is_the_closest_approach(offset)
 
 
 def test_a_track_reached_while_closing_is_held():
-    s = Scenario(start=(0.0, 0.0, -100.0), velocity=(30.0, 0.0, 0.0),
-                 obstacle=Obstacle((600.0, 0.0, -100.0), velocity=(-15.0, 0.0, 0.0)),
-                 r_sphere=R, detection_distance=DD, plane="horizontal", vehicle=VEHICLE,
-                 turn="right")  # fmt: skip
+    s = Scenario(
+        start=(0.0, 0.0, -100.0),
+        velocity=(30.0, 0.0, 0.0),
+        obstacle=Obstacle((600.0, 0.0, -100.0), velocity=(-15.0, 0.0, 0.0)),
+        r_sphere=R,
+        detection_distance=DD,
+        plane="horizontal",
+        vehicle=VEHICLE,
+        turn="right",
+    )
     law = ConeGuidance(s)
     law.switch(8.0, np.array([600.0 - 120.0 - DD, 0.0, -100.0, 30.0, 0.0, 0.0]))
     state = np.array([460.0, -1e-3, -100.0, -15.0, 30.0, 0.0])  # r . w = 0.03 m^2/s
@@ -561,14 +635,26 @@ def test_horizon_covers_the_rejoin_of_the_default_encounters():
 
 @pytest.mark.parametrize(
     ("change", "parameter"),
-    [(dict(radius=0.0), "radius"), (dict(turn_rate=-0.1), "turn_rate"),
-     (dict(turn_rate=math.inf), "turn_rate"), (dict(velocity=[0, 0, 0]), "velocity"),
-     (dict(axis=[1, 0, 0]), "axis"), (dict(axis=[0, 0, 2]), "axis"),
-     (dict(normal=[0, 0, 3]), "normal"), (dict(relative_position=[1, 2]), "relative_position")],
-)  # fmt: skip
+    [
+        (dict(radius=0.0), "radius"),
+        (dict(turn_rate=-0.1), "turn_rate"),
+        (dict(turn_rate=math.inf), "turn_rate"),
+        (dict(velocity=[0, 0, 0]), "velocity"),
+        (dict(axis=[1, 0, 0]), "axis"),
+        (dict(axis=[0, 0, 2]), "axis"),
+        (dict(normal=[0, 0, 3]), "normal"),
+        (dict(relative_position=[1, 2]), "relative_position"),
+    ],
+)
 def test_reachable_track_refuses(change, parameter):
-    args = dict(relative_position=[3000, 0, 0], velocity=[60, 0, 0], radius=1000.0,
-                obstacle_velocity=[-60, 0, 0], turn_rate=0.1, axis=[0, 0, 1])  # fmt: skip
+    args = dict(
+        relative_position=[3000, 0, 0],
+        velocity=[60, 0, 0],
+        radius=1000.0,
+        obstacle_velocity=[-60, 0, 0],
+        turn_rate=0.1,
+        axis=[0, 0, 1],
+    )
     with pytest.raises(InvalidParameterError) as err:
         reachable_track(**{**args, **change})
     assert err.value.parameter == parameter
@@ -582,11 +668,14 @@ def test_a_closest_approach_inside_the_sphere_is_not_the_edge():
     law = ConeGuidance(s)
     traj = simulate(s, t_final=law.horizon(), dt=0.05, guidance=law)
     assert [e.name for e in traj.events] == [
-        "detection", "closest approach (edge not reached)", "commanded line regained"
-    ]  # fmt: skip
+        "detection",
+        "closest approach (edge not reached)",
+        "commanded line regained",
+    ]
     assert traj.status == "Cannot_Keep_Sphere"
-    assert _dense_min_distance(traj) == pytest.approx(traj.plan.predicted_distance,
-                                                      abs=1e-6 * SPHERE)  # fmt: skip
+    assert _dense_min_distance(traj) == pytest.approx(
+        traj.plan.predicted_distance, abs=1e-6 * SPHERE
+    )
     assert traj.plan.predicted_distance < 0.9 * SPHERE
 
 
@@ -595,8 +684,14 @@ def test_the_cone_law_looks_again_at_an_intruder_that_turns_after_a_clear_detect
     # course through the vehicle's path; the cone law predicts from its new velocity there,
     # turns to a conflict-free track, and keeps the sphere (it could not fly a Track before)
     track = Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0)))
-    s = Scenario((0, 0, 0), (60, 0, 0), Obstacle(None, 20.0, motion=track), 150.0, 1200.0,
-                 vehicle=Vehicle(a_max=2 * G0))  # fmt: skip
+    s = Scenario(
+        (0, 0, 0),
+        (60, 0, 0),
+        Obstacle(None, 20.0, motion=track),
+        150.0,
+        1200.0,
+        vehicle=Vehicle(a_max=2 * G0),
+    )
     law = ConeGuidance(s)
     traj = simulate(s, guidance=law)
     names = [(e.time, e.name) for e in traj.events]

@@ -39,9 +39,13 @@ def fly(model, omega, velocity=(V, 0.0, 0.0), t_end=6.0, n=600, along=0.0, tol=T
     command = ca.cross(ca.DM(omega), v) + along * v / ca.norm_2(v)
     t = np.linspace(0.0, t_end, n + 1)
     integ = ca.integrator(
-        "fly", "cvodes", {"x": x, "ode": model.rhs(x, command)}, 0.0, list(t[1:]),
+        "fly",
+        "cvodes",
+        {"x": x, "ode": model.rhs(x, command)},
+        0.0,
+        list(t[1:]),
         {"abstol": tol, "reltol": tol},
-    )  # fmt: skip
+    )
     x0 = model.initial_state([0.0, 0.0, -100.0], velocity)
     return t, np.column_stack([x0, integ(x0=x0)["xf"].full()])
 
@@ -368,11 +372,17 @@ def test_the_point_masses_are_not_stiff_and_keep_adams():
 
 @pytest.mark.parametrize(
     ("model", "stiff"),
-    [(FirstOrderLag(0.05), False), (FirstOrderLag(0.01), True), (SecondOrderLag(20.0, 0.7), False),
-     (SecondOrderLag(100.0, 0.7), True), (JerkLimited(200.0, 0.05), False),
-     (CoordinatedTurn(3.0), False), (CoordinatedTurn(3.0, roll_time_constant=1e-3), True)],
+    [
+        (FirstOrderLag(0.05), False),
+        (FirstOrderLag(0.01), True),
+        (SecondOrderLag(20.0, 0.7), False),
+        (SecondOrderLag(100.0, 0.7), True),
+        (JerkLimited(200.0, 0.05), False),
+        (CoordinatedTurn(3.0), False),
+        (CoordinatedTurn(3.0, roll_time_constant=1e-3), True),
+    ],
     ids=repr,
-)  # fmt: skip
+)
 def test_the_replay_picks_bdf_for_a_stiff_model_only(model, stiff):
     from ccm_opt.sim.vehicles import STIFF_TIME_CONSTANT
 
@@ -384,8 +394,9 @@ def test_the_replay_picks_bdf_for_a_stiff_model_only(model, stiff):
     assert options["linear_multistep_method"] == ("bdf" if stiff else "adams")
     assert options["nonlinear_solver_iteration"] == ("newton" if stiff else "functional")
     assert options["abstol"] == options["reltol"] == 1e-10  # the same accuracy either way
-    given = ccm_opt.simulate(s, guidance=ccm_opt.ReactiveGuidance(s, dynamics=model),
-                             linear_multistep_method="adams")  # fmt: skip
+    given = ccm_opt.simulate(
+        s, guidance=ccm_opt.ReactiveGuidance(s, dynamics=model), linear_multistep_method="adams"
+    )
     assert given.integrator_options["linear_multistep_method"] == "adams"  # the user's win
 
 
@@ -425,8 +436,9 @@ def test_bdf_and_adams_fly_a_stiff_lag_alike():
     law = ccm_opt.ReactiveGuidance(s, dynamics=FirstOrderLag(0.01))
     bdf = ccm_opt.simulate(s, guidance=law)
     law = ccm_opt.ReactiveGuidance(s, dynamics=FirstOrderLag(0.01))
-    adams = ccm_opt.simulate(s, guidance=law, linear_multistep_method="adams",
-                             nonlinear_solver_iteration="functional")  # fmt: skip
+    adams = ccm_opt.simulate(
+        s, guidance=law, linear_multistep_method="adams", nonlinear_solver_iteration="functional"
+    )
     assert bdf.integrator_options["linear_multistep_method"] == "bdf"
     assert [e.name for e in bdf.events] == [e.name for e in adams.events]
     for a, b in zip(bdf.events, adams.events, strict=True):
@@ -442,8 +454,9 @@ def test_an_integrator_failure_is_in_the_detail_and_never_on_stderr(capfd):
     law = ccm_opt.ReactiveGuidance(s, dynamics=FirstOrderLag(1e-6))
     stream = sys.stderr
     # the point mass's Adams forced onto a microsecond lag: CVODES runs out of steps
-    traj = ccm_opt.simulate(s, guidance=law, linear_multistep_method="adams",
-                            nonlinear_solver_iteration="functional")  # fmt: skip
+    traj = ccm_opt.simulate(
+        s, guidance=law, linear_multistep_method="adams", nonlinear_solver_iteration="functional"
+    )
     assert traj.status == "Integrator_Failed"
     assert "CV_TOO_MUCH_WORK" in traj.detail
     assert "mxstep steps taken before reaching tout" in traj.detail  # SUNDIALS's message

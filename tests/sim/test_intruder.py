@@ -36,9 +36,16 @@ def crossing(speed_ratio, angle, miss, dd=200.0, a_max=80.0, plane="horizontal",
     # relative position r(t) = r0 - w t must be miss * normal at t_meet
     r0 = miss * normal + w * t_meet
     obstacle = Obstacle(r0.tolist(), 5.0, velocity=u.tolist())
-    data = dict(start=[0.0, 0.0, 0.0], velocity=[V, 0.0, 0.0], r_sphere=RS,
-                detection_distance=dd, obstacle=obstacle, plane=plane,
-                vehicle=ccm_opt.Vehicle(a_max=a_max), **kw)  # fmt: skip
+    data = dict(
+        start=[0.0, 0.0, 0.0],
+        velocity=[V, 0.0, 0.0],
+        r_sphere=RS,
+        detection_distance=dd,
+        obstacle=obstacle,
+        plane=plane,
+        vehicle=ccm_opt.Vehicle(a_max=a_max),
+        **kw,
+    )
     return Scenario(**data)
 
 
@@ -154,8 +161,9 @@ def test_a_plan_against_an_obstacle_at_rest_is_the_thesis_geometry(number):
     scenario = thesis_scenario(number)
     reference = simulate(scenario)
     plan = reference.plan
-    mine = plan_intruder(scenario, plan.detection_point, scenario.velocity,
-                         time=plan.detection_time)  # fmt: skip
+    mine = plan_intruder(
+        scenario, plan.detection_point, scenario.velocity, time=plan.detection_time
+    )
     assert mine.needed and mine.feasible
     assert mine.planning_radius == pytest.approx(scenario.r_sphere, rel=1e-9)
     np.testing.assert_allclose(mine.passage_point, scenario.obstacle.center, atol=1e-9)
@@ -214,8 +222,13 @@ def test_the_thesis_form_refuses_a_moving_obstacle():
 
 def test_an_intruder_that_starts_inside_the_sphere_is_refused():
     with pytest.raises(InvalidParameterError) as err:
-        Scenario(start=[0, 0, 0], velocity=[V, 0, 0], r_sphere=RS, detection_distance=200.0,
-                 obstacle=Obstacle([30, 0, 0], velocity=[-10, 0, 0]))  # fmt: skip
+        Scenario(
+            start=[0, 0, 0],
+            velocity=[V, 0, 0],
+            r_sphere=RS,
+            detection_distance=200.0,
+            obstacle=Obstacle([30, 0, 0], velocity=[-10, 0, 0]),
+        )
     assert err.value.parameter == "start"
 
 
@@ -241,10 +254,12 @@ def _turns_after_clear_detection(motion=None):
     """The intruder is 600 m off the path and parallel to it when detected (no threat); at
     30 s it turns onto a course that crosses the vehicle's path where the vehicle will be."""
     track = Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0)))
-    obstacle = Obstacle(track.position(0.0).tolist(), 20.0, motion=motion) if motion else (
-        Obstacle(None, 20.0, motion=track))  # fmt: skip
-    return Scenario([0, 0, 0], [60, 0, 0], obstacle, 150.0, 1200.0,
-                    vehicle=Vehicle(a_max=2 * G0))  # fmt: skip
+    obstacle = (
+        Obstacle(track.position(0.0).tolist(), 20.0, motion=motion)
+        if motion
+        else (Obstacle(None, 20.0, motion=track))
+    )
+    return Scenario([0, 0, 0], [60, 0, 0], obstacle, 150.0, 1200.0, vehicle=Vehicle(a_max=2 * G0))
 
 
 def test_an_intruder_that_turns_after_a_clear_detection_is_watched_and_avoided():
@@ -273,8 +288,9 @@ class _Replayed:
 
 
 def test_a_users_turning_motion_is_looked_at_every_revision_period():
-    scenario = _turns_after_clear_detection(_Replayed(
-        Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0)))))  # fmt: skip
+    scenario = _turns_after_clear_detection(
+        _Replayed(Track((0, 30, 80), ((1500, 600, 0), (2700, 600, 0), (2700, -1400, 0))))
+    )
     traj = simulate(scenario)
     replans = [e.time for e in traj.events if e.name.startswith("prediction changed")]
     # looked at every REVISION_PERIOD from the detection at 23 s (24, 25, ... s): the first
@@ -293,8 +309,14 @@ def test_a_maneuver_that_no_longer_keeps_the_sphere_is_re_planned(t_turn):
     p1 = c0 + np.array([-20.0, 0.0, 0.0]) * t_turn
     p2 = p1 + np.array([-12.0, -16.0, 0.0]) * 60
     track = Track((0.0, t_turn, t_turn + 60.0), (tuple(c0), tuple(p1), tuple(p2)))
-    s = Scenario([0, 0, 0], [40, 0, 0], Obstacle(None, 10.0, motion=track), 100.0, 500.0,
-                 vehicle=Vehicle(a_max=3 * G0))  # fmt: skip
+    s = Scenario(
+        [0, 0, 0],
+        [40, 0, 0],
+        Obstacle(None, 10.0, motion=track),
+        100.0,
+        500.0,
+        vehicle=Vehicle(a_max=3 * G0),
+    )
     traj = simulate(s)
     changed = [e for e in traj.events if e.name.startswith("prediction changed")]
     assert len(changed) >= 1 and changed[0].time == pytest.approx(t_turn, abs=1e-12)

@@ -27,8 +27,9 @@ from ccm_opt.sim.keeping import KEEPING_STATUSES, UNFINISHED, flown_min_distance
 def encounter(v, dd, r, side, model, a_max=math.inf):
     along = math.sqrt(dd**2 - side**2)
     vehicle = Vehicle(a_max=a_max, dynamics=model)
-    return Scenario([0, 0, 0], [v, 0, 0], Obstacle([along + 200.0, side, 0]), r, dd,
-                    vehicle=vehicle)  # fmt: skip
+    return Scenario(
+        [0, 0, 0], [v, 0, 0], Obstacle([along + 200.0, side, 0]), r, dd, vehicle=vehicle
+    )
 
 
 def finely_flown(s, k, factor=10):
@@ -111,9 +112,13 @@ def test_a_limit_on_the_acceleration_bounds_the_margin():
 
 @pytest.mark.parametrize(
     ("kwargs", "name"),
-    [({"rtol": 0.0}, "rtol"), ({"rtol": 0.01}, "rtol"), ({"max_iter": 1}, "max_iter"),
-     ({"guidance": None}, "guidance")],
-)  # fmt: skip
+    [
+        ({"rtol": 0.0}, "rtol"),
+        ({"rtol": 0.01}, "rtol"),
+        ({"max_iter": 1}, "max_iter"),
+        ({"guidance": None}, "guidance"),
+    ],
+)
 def test_bad_input_is_refused_by_name(kwargs, name):
     s = thesis.scenario(1, vehicle=Vehicle(dynamics=FirstOrderLag(0.05)))
     with pytest.raises(InvalidParameterError, match=name):
@@ -123,12 +128,23 @@ def test_bad_input_is_refused_by_name(kwargs, name):
 def test_a_moving_obstacle_or_a_field_is_refused():
     from ccm_opt import ConstantVelocity
 
-    s = Scenario([0, 0, 0], [30, 0, 0], Obstacle([300, 0, 0], motion=ConstantVelocity([-5, 0, 0])),
-                 50.0, 150.0)  # fmt: skip
+    s = Scenario(
+        [0, 0, 0],
+        [30, 0, 0],
+        Obstacle([300, 0, 0], motion=ConstantVelocity([-5, 0, 0])),
+        50.0,
+        150.0,
+    )
     with pytest.raises(InvalidParameterError, match=r"scenario\.obstacle"):
         keep_sphere(s)
-    field = Scenario([0, 0, 0], [30, 0, 0], None, 20.0, 80.0,
-                     obstacles=[Obstacle([300, 0, 0]), Obstacle([600, 50, 0])])  # fmt: skip
+    field = Scenario(
+        [0, 0, 0],
+        [30, 0, 0],
+        None,
+        20.0,
+        80.0,
+        obstacles=[Obstacle([300, 0, 0]), Obstacle([600, 50, 0])],
+    )
     with pytest.raises(InvalidParameterError, match="scenario"):
         keep_sphere(field)
     with pytest.raises(InvalidParameterError, match="margin"):
@@ -167,8 +183,20 @@ def test_property_where_the_result_says_kept_the_flown_path_keeps_the_sphere(
 def test_the_command_line_flies_the_margin(capsys):
     from ccm_opt.cli import main
 
-    assert main(["simulate", "--scenario", "thesis-1", "--dynamics", "lag:0.05", "--anticipate",
-                 "--keep-sphere"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "thesis-1",
+                "--dynamics",
+                "lag:0.05",
+                "--anticipate",
+                "--keep-sphere",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     k = keep_sphere(thesis.scenario(1), dynamics=FirstOrderLag(0.05))
     assert f"margin     {k.margin:.6g} m planned beyond r_sphere (ok" in out
@@ -221,8 +249,18 @@ def test_the_command_line_exits_3_when_the_margin_was_not_flown(capsys):
     from ccm_opt.cli import main
     from ccm_opt.cli._exit import EXIT_INCOMPLETE
 
-    code = main(["simulate", "--scenario", "thesis-1", "--dynamics", "lag:0.05", "--keep-sphere",
-                 "--t-final", "4"])  # fmt: skip
+    code = main(
+        [
+            "simulate",
+            "--scenario",
+            "thesis-1",
+            "--dynamics",
+            "lag:0.05",
+            "--keep-sphere",
+            "--t-final",
+            "4",
+        ]
+    )
     assert code == EXIT_INCOMPLETE == 3
     out, err = capsys.readouterr()
     assert "(Simulation_Incomplete, least distance nan m" in out

@@ -262,20 +262,31 @@ def test_track_read_by_hand_without_a_center(tmp_path):
     ("obstacle", "parameter"),
     [
         ("[obstacle]\ncenter = [150, 150, 10]\nvelocity = [1, 0]", "obstacle.velocity"),
-        ("[obstacle]\ncenter = [150, 150, 10]\nvelocity = [1, 0, 0]\n\n[obstacle.track]\n"
-         "times = [0, 1]\nwaypoints = [[150, 150, 10], [151, 150, 10]]", "obstacle.track"),
+        (
+            "[obstacle]\ncenter = [150, 150, 10]\nvelocity = [1, 0, 0]\n\n[obstacle.track]\n"
+            "times = [0, 1]\nwaypoints = [[150, 150, 10], [151, 150, 10]]",
+            "obstacle.track",
+        ),
         ("[obstacle]\ncenter = [150, 150, 10]\ntrack = [0, 1]", "obstacle.track"),
-        ("[obstacle.track]\ntimes = [0, 1]\nwaypoints = [[150, 150, 10], [151, 150, 10]]\n"
-         "speed = 3", "obstacle.track.speed"),
+        (
+            "[obstacle.track]\ntimes = [0, 1]\nwaypoints = [[150, 150, 10], [151, 150, 10]]\n"
+            "speed = 3",
+            "obstacle.track.speed",
+        ),
         ("[obstacle.track]\ntimes = [0, 1]", "obstacle.track.waypoints"),
-        ("[obstacle.track]\ntimes = [1, 0]\nwaypoints = [[150, 150, 10], [151, 150, 10]]",
-         "obstacle.track.times"),
-        ("[obstacle]\ncenter = [0, 0, 0]\n\n[obstacle.track]\ntimes = [0, 1]\n"
-         "waypoints = [[150, 150, 10], [151, 150, 10]]", "obstacle.center"),
+        (
+            "[obstacle.track]\ntimes = [1, 0]\nwaypoints = [[150, 150, 10], [151, 150, 10]]",
+            "obstacle.track.times",
+        ),
+        (
+            "[obstacle]\ncenter = [0, 0, 0]\n\n[obstacle.track]\ntimes = [0, 1]\n"
+            "waypoints = [[150, 150, 10], [151, 150, 10]]",
+            "obstacle.center",
+        ),
         ("[obstacle]\nradius = 1.0", "obstacle.center"),
         ("[obstacle]\ncenter = [150, 150, 10]\nspin = 1", "obstacle.spin"),
     ],
-)  # fmt: skip
+)
 def test_bad_moving_obstacles_in_files_are_refused_by_name(tmp_path, obstacle, parameter):
     with pytest.raises(InvalidParameterError) as err:
         load_scenario(_intruder_file(tmp_path, obstacle))

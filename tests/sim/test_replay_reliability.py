@@ -140,8 +140,12 @@ def test_near_tangent_obstacles_always_return_and_keep_the_sphere(scenario, shar
 @pytest.mark.parametrize("eps", [0.0, 1e-16, -1e-16, 3.56e-16, -1e-12, -1e-8, -0.9 * TANGENT_TOL])
 @pytest.mark.parametrize("maneuver", ["curvature", "sharp"])
 def test_a_tangent_path_is_decided_and_flown_straight(eps, maneuver):
-    traj = simulate(_tangent_scenario("horizontal", 0.3, 0.0, 8.12, 107.9, 3.18, 50.0, 1.0, eps,
-                                      (100.0, -40.0, 0.0)), maneuver)  # fmt: skip
+    traj = simulate(
+        _tangent_scenario(
+            "horizontal", 0.3, 0.0, 8.12, 107.9, 3.18, 50.0, 1.0, eps, (100.0, -40.0, 0.0)
+        ),
+        maneuver,
+    )
     assert [e.name for e in traj.events] == ["detection (path clear)"]
     assert traj.status == "No_Maneuver" and np.all(traj.region == 0)
     # The detail names a tangent path when the law's miss distance is below r_sphere. For
@@ -181,9 +185,16 @@ class _TinyRegionLaw(GuidanceBase):
 
     def law(self):
         first = self.region == Region.CRUISE
-        return RegionLaw(int(self.region), (0.0, 0.0, 0.0), math.inf,
-                         "close" if first else "never", -1, 0.0, 3.0 if first else 1e-17,
-                         "near" if first else "")  # fmt: skip
+        return RegionLaw(
+            int(self.region),
+            (0.0, 0.0, 0.0),
+            math.inf,
+            "close" if first else "never",
+            -1,
+            0.0,
+            3.0 if first else 1e-17,
+            "near" if first else "",
+        )
 
     def command_parameters(self):
         return np.zeros(3)
@@ -288,8 +299,13 @@ while True:
 def _interrupt(setup: str, run: str) -> subprocess.CompletedProcess:
     code = textwrap.dedent(_CHILD).format(setup=setup, run=run)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                             stderr=subprocess.PIPE, text=True, env=env)  # fmt: skip
+    child = subprocess.Popen(
+        [sys.executable, "-c", code],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         assert child.stdout.readline().strip() == "ready"
         for _ in range(8):  # several Ctrl-C, each landing wherever the child is
@@ -336,8 +352,9 @@ def test_an_interrupt_is_never_an_experiment_row(monkeypatch):
 
     monkeypatch.setattr(experiment, "simulate", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        experiment._simulate_arrays(*[np.array([x]) for x in (75.0, 300.0, 150.0, 50.0, 49.0)],
-                                    "thesis", 0.0, 1e-6, {})  # fmt: skip
+        experiment._simulate_arrays(
+            *[np.array([x]) for x in (75.0, 300.0, 150.0, 50.0, 49.0)], "thesis", 0.0, 1e-6, {}
+        )
 
 
 # --------------------------------------------------------------------------- item 12
@@ -385,8 +402,13 @@ def test_every_number_is_validated(call, parameter):
 
 
 def test_numpy_numbers_are_numbers():
-    traj = simulate(thesis.scenario(1), np.str_("curvature"), np.int64(15), np.float64(0.05),
-                    max_samples=np.int64(10**6))  # fmt: skip
+    traj = simulate(
+        thesis.scenario(1),
+        np.str_("curvature"),
+        np.int64(15),
+        np.float64(0.05),
+        max_samples=np.int64(10**6),
+    )
     assert traj.status == "ok" and traj.t[-1] == 15.0
 
 

@@ -145,10 +145,12 @@ def test_toml_validates_like_the_constructor(tmp_path):
         (dict(obstacle=Obstacle((1e300, 150.0, 10.0))), "obstacle.center"),
         (dict(obstacle=Obstacle((150, 150, 10), radius=1e-60)), "obstacle.radius"),
         (dict(obstacle=Obstacle((150, 150, 10), velocity=(-1e60, 0, 0))), "obstacle.velocity"),
-        (dict(obstacle=None, obstacles=[Obstacle((300, 10, 10)), Obstacle((1e300, 0, 10))]),
-         "obstacles[1].center"),
+        (
+            dict(obstacle=None, obstacles=[Obstacle((300, 10, 10)), Obstacle((1e300, 0, 10))]),
+            "obstacles[1].center",
+        ),
     ],
-)  # fmt: skip
+)
 def test_numbers_beyond_the_input_range_are_refused(changes, field):
     # INPUT_RANGE (1e-50 to 1e50, SI units) holds for a scenario as for the radius problem
     with pytest.raises(InvalidParameterError, match="INPUT_RANGE") as err:
@@ -268,8 +270,9 @@ def test_scenario_runs_no_solver(monkeypatch):
 
 def test_optimal_radius_follows_a_replace():
     # the energy radius is R_min = V**2 / a_max: it moves with the speed
-    s = thesis_scenario(1, r_sphere="optimal", vehicle=Vehicle(a_max=10 * G0), obstacle=ROCK,
-                        objective="energy")  # fmt: skip
+    s = thesis_scenario(
+        1, r_sphere="optimal", vehicle=Vehicle(a_max=10 * G0), obstacle=ROCK, objective="energy"
+    )
     faster = s.replace(velocity=(40.0, 40.0, 0.0))
     sol = optimize.optimize_radius(40.0 * math.sqrt(2), 75.0, 10.0, 10 * G0, objective="energy")
     assert faster.r_sphere == "optimal"

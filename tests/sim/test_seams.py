@@ -175,8 +175,9 @@ def test_dynamics_seam_with_unit_gain_is_the_point_mass():
     assert isinstance(GainPointMass(), ccm_opt.VehicleDynamics)
     mine, builtin = _fly(GainPointMass(1.0)), _fly(PointMass())
     assert [e.name for e in mine.events] == [e.name for e in builtin.events]
-    np.testing.assert_allclose([e.time for e in mine.events], [e.time for e in builtin.events],
-                               rtol=0, atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        [e.time for e in mine.events], [e.time for e in builtin.events], rtol=0, atol=1e-9
+    )
     assert mine.t.shape == builtin.t.shape
     np.testing.assert_allclose(mine.t, builtin.t, rtol=0, atol=1e-9)
     np.testing.assert_allclose(mine.position, builtin.position, rtol=0, atol=1e-9)
@@ -281,11 +282,19 @@ def test_motion_seam_metrics_read_the_moving_position(u):
 
 def _field_with(motion):
     """A field of two: a head-on intruder under ``motion`` and a static obstacle beyond."""
-    obstacles = [Obstacle((900.0, 0.0, 0.0), 10.0, motion=motion),
-                 Obstacle((3000.0, 400.0, 0.0), 10.0)]  # fmt: skip
+    obstacles = [
+        Obstacle((900.0, 0.0, 0.0), 10.0, motion=motion),
+        Obstacle((3000.0, 400.0, 0.0), 10.0),
+    ]
     vehicle = Vehicle(a_max=3 * ccm_opt.G0)
-    return ccm_opt.Scenario((0, 0, 0), (30, 0, 0), r_sphere=50, detection_distance=150,
-                            vehicle=vehicle, obstacles=obstacles)  # fmt: skip
+    return ccm_opt.Scenario(
+        (0, 0, 0),
+        (30, 0, 0),
+        r_sphere=50,
+        detection_distance=150,
+        vehicle=vehicle,
+        obstacles=obstacles,
+    )
 
 
 def test_motion_seam_a_users_moving_model_in_a_field_is_flown_as_the_built_in_one():
@@ -300,14 +309,17 @@ def test_motion_seam_a_users_moving_model_in_a_field_is_flown_as_the_built_in_on
     # flown), not bit for bit, and has a sample at each look
     assert mine.status == builtin.status
     assert [(e.name, e.region_from, e.region_to) for e in mine.events] == [
-        (e.name, e.region_from, e.region_to) for e in builtin.events]  # fmt: skip
-    np.testing.assert_allclose([e.time for e in mine.events], [e.time for e in builtin.events],
-                               rtol=0, atol=1e-7)  # fmt: skip
+        (e.name, e.region_from, e.region_to) for e in builtin.events
+    ]
+    np.testing.assert_allclose(
+        [e.time for e in mine.events], [e.time for e in builtin.events], rtol=0, atol=1e-7
+    )
     np.testing.assert_allclose(mine.position[-1], builtin.position[-1], rtol=1e-9, atol=1e-6)
     table = mine.obstacle_metrics()
     assert bool(table.loc[0, "moving"]) and bool(table.loc[0, "detected"])
     assert table.loc[0, "min_distance"] == pytest.approx(
-        builtin.obstacle_metrics().loc[0, "min_distance"], abs=1e-6)  # fmt: skip
+        builtin.obstacle_metrics().loc[0, "min_distance"], abs=1e-6
+    )
     where = np.asarray(mine.scenario.obstacles[0].position(mine.t))
     least = np.linalg.norm(mine.position - where, axis=1).min()
     assert table.loc[0, "min_distance"] <= least
@@ -354,10 +366,15 @@ class ClockLaw(MinimalLaw):
     def law(self):
         turning = not self.times
         return RegionLaw(
-            region=int(self.region), turn_rate=(0.0, 0.0, 0.0), radius=math.inf,
-            signal="clock" if turning else None, direction=1, ell=0.0,
-            predicted_duration=math.inf, end_event="clock",
-        )  # fmt: skip
+            region=int(self.region),
+            turn_rate=(0.0, 0.0, 0.0),
+            radius=math.inf,
+            signal="clock" if turning else None,
+            direction=1,
+            ell=0.0,
+            predicted_duration=math.inf,
+            end_event="clock",
+        )
 
     def command_parameters(self):
         return np.array([self.k if not self.times else 0.0])
@@ -388,10 +405,20 @@ def test_a_law_with_a_clock_reads_the_time():
     expected = 0.5 * k * np.minimum(traj.t, t_switch) ** 2
     np.testing.assert_allclose(heading, expected, rtol=0, atol=1e-8)
     # the position at the end, by quadrature of the velocity
-    north = quad(lambda t: V * math.cos(psi0 + 0.5 * k * min(t, t_switch) ** 2), 0, 6.0,
-                 points=[t_switch], epsabs=1e-12)[0]  # fmt: skip
-    east = quad(lambda t: V * math.sin(psi0 + 0.5 * k * min(t, t_switch) ** 2), 0, 6.0,
-                points=[t_switch], epsabs=1e-12)[0]  # fmt: skip
+    north = quad(
+        lambda t: V * math.cos(psi0 + 0.5 * k * min(t, t_switch) ** 2),
+        0,
+        6.0,
+        points=[t_switch],
+        epsabs=1e-12,
+    )[0]
+    east = quad(
+        lambda t: V * math.sin(psi0 + 0.5 * k * min(t, t_switch) ** 2),
+        0,
+        6.0,
+        points=[t_switch],
+        epsabs=1e-12,
+    )[0]
     np.testing.assert_allclose(
         traj.position[-1, :2] - scenario.start[:2], [north, east], atol=1e-6
     )

@@ -13,14 +13,23 @@ from ccm_opt.sim.sensors import SensorModel, bearing_angle
 
 
 def _head_on(**kw) -> Scenario:
-    return Scenario(start=[0, 0, 0], velocity=[30, 0, 0], r_sphere=50.0,
-                    detection_distance=150.0, obstacle=Obstacle([300, 0, 0], **kw))  # fmt: skip
+    return Scenario(
+        start=[0, 0, 0],
+        velocity=[30, 0, 0],
+        r_sphere=50.0,
+        detection_distance=150.0,
+        obstacle=Obstacle([300, 0, 0], **kw),
+    )
 
 
 def _intruder() -> Scenario:
-    return Scenario(start=[0, 0, 0], velocity=[30, 0, 0], r_sphere=50.0,
-                    detection_distance=150.0,
-                    obstacle=Obstacle([300, -60, 0], velocity=[0, 10, 0]))  # fmt: skip
+    return Scenario(
+        start=[0, 0, 0],
+        velocity=[30, 0, 0],
+        r_sphere=50.0,
+        detection_distance=150.0,
+        obstacle=Obstacle([300, -60, 0], velocity=[0, 10, 0]),
+    )
 
 
 CASES = [thesis.scenario(1), thesis.scenario(2), thesis.scenario(3), _intruder()]
@@ -70,8 +79,13 @@ def test_a_sensor_with_a_rate_detects_at_its_first_update_inside_range(rate):
 
 
 def test_a_narrow_field_of_view_that_never_sees_the_obstacle_is_never_reacted_to():
-    s = Scenario(start=[0, 0, 0], velocity=[30, 0, 0], r_sphere=50.0, detection_distance=150.0,
-                 obstacle=Obstacle([300, 40, 0]))  # fmt: skip
+    s = Scenario(
+        start=[0, 0, 0],
+        velocity=[30, 0, 0],
+        r_sphere=50.0,
+        detection_distance=150.0,
+        obstacle=Obstacle([300, 40, 0]),
+    )
     # within 150 m the bearing is at least asin(40 / 150) = 15.5 deg > 5 deg
     assert math.degrees(math.asin(40 / 150)) > 5.0
     traj = simulate(s, sensor=Sensor(150.0, 10.0, 20.0))

@@ -248,8 +248,11 @@ def test_unknown_integrator_option_is_a_type_error():
     with pytest.raises(TypeError, match=r"abstol_typo.*did you mean abstol"):
         simulate(thesis_scenario(1), abstol_typo=1e-8)
     # a misspelled keyword of simulate itself: named, with simulate's own keywords listed
-    with pytest.raises(TypeError, match=r"simulate\(\) got an unexpected keyword argument "
-                       r"'t_finl' \(it takes scenario, maneuver, t_final, dt, "):  # fmt: skip
+    with pytest.raises(
+        TypeError,
+        match=r"simulate\(\) got an unexpected keyword argument "
+        r"'t_finl' \(it takes scenario, maneuver, t_final, dt, ",
+    ):
         simulate(thesis_scenario(1), t_finl=10)
 
 
@@ -262,8 +265,9 @@ def test_other_casadi_integrators(method):
 def test_flies_the_chosen_radius():
     optimize = pytest.importorskip("ccm_opt.optimize")
     vehicle = Vehicle(a_max=10 * G0)
-    s = thesis_scenario(1, r_sphere="optimal", vehicle=vehicle,
-                        obstacle=Obstacle((150, 150, 10), 10.0))  # fmt: skip
+    s = thesis_scenario(
+        1, r_sphere="optimal", vehicle=vehicle, obstacle=Obstacle((150, 150, 10), 10.0)
+    )
     traj = simulate(s)
     sol = optimize.optimize_radius(V, 75.0, 10.0, vehicle.a_max)
     assert traj.r_sphere == pytest.approx(sol.r_sphere, rel=1e-9)
@@ -317,8 +321,9 @@ def test_a_start_on_the_detection_sphere_to_rounding_is_detected(ulps):
 def test_a_start_on_a_rotated_detection_sphere_is_detected():
     # found by the property above: the start's distance rounds to 5.75 or a unit above it
     # against dd = 5.75, depending on the machine's kernels; either way it is detected at once
-    s = _random_scenario("horizontal", 0.5409541280890697, 0.0, 5.0, 5.0, 1.15, 0.0, 0.0, 0.0,
-                         (0.0, 0.0, 0.0))  # fmt: skip
+    s = _random_scenario(
+        "horizontal", 0.5409541280890697, 0.0, 5.0, 5.0, 1.15, 0.0, 0.0, 0.0, (0.0, 0.0, 0.0)
+    )
     distance = np.linalg.norm(np.subtract(s.obstacle.center, s.start))
     assert abs(distance - s.detection_distance) <= 4 * np.spacing(s.detection_distance)
     traj = simulate(s)
@@ -341,8 +346,14 @@ def test_the_pruned_search_between_samples_decides_as_every_step_densely():
         t = np.cumsum(rng.uniform(0.2, 1.0, n))
         pos = np.cumsum(rng.normal(0.0, rng.uniform(1, 30), (n, 3)), axis=0)
         vel = np.gradient(pos, t, axis=0) + rng.normal(0.0, 1.0, (n, 3))
-        fake = dataclasses.replace(traj, t=t, position=pos, velocity=vel, region=np.zeros(n, int),
-                                   turn_rate=np.zeros((n, 3)))  # fmt: skip
+        fake = dataclasses.replace(
+            traj,
+            t=t,
+            position=pos,
+            velocity=vel,
+            region=np.zeros(n, int),
+            turn_rate=np.zeros((n, 3)),
+        )
         center = pos[rng.integers(n)] + rng.normal(0.0, 20.0, 3)
         obstacle = Obstacle(center)
         dense = np.linspace(t[0], t[-1], 4000 * (n - 1) + 1)
@@ -378,8 +389,9 @@ def test_a_guidance_loop_that_never_samples_a_closing_obstacle_misses_it():
     # a 0.5 Hz loop samples at 0, 2, 4 s; the intruder, 60 m abeam of the path and closing at
     # 130 m/s, is within dd = 75 m only for 2 sqrt(75^2 - 60^2) / 130 = 0.69 s around
     # t = 200 / 130 = 1.54 s: closed on within dd, never sampled there
-    s = Scenario((0, 0, 0), (30, 0, 0), Obstacle((200.0, 60.0, 0.0), velocity=(-100.0, 0, 0)),
-                 50.0, 75.0)  # fmt: skip
+    s = Scenario(
+        (0, 0, 0), (30, 0, 0), Obstacle((200.0, 60.0, 0.0), velocity=(-100.0, 0, 0)), 50.0, 75.0
+    )
     traj = simulate(s, guidance_rate=0.5)
     assert traj.status == "Detection_Missed", traj.detail
     assert "closed on the obstacle within dd=75 m" in traj.detail
@@ -390,8 +402,13 @@ def test_a_sphere_closer_to_the_obstacle_than_the_contact_tolerance_is_kept_not_
     # (5e-5 m) is wider than the gap (1e-7 m), and the chords of region 2 cut 2e-4 m inside
     # the arc; the flight on the sphere neither enters nor touches the obstacle
     t1 = thesis_scenario(1)
-    s = Scenario(t1.start, t1.velocity, Obstacle(t1.obstacle.center, 50.0), 50.0000001,
-                 t1.detection_distance)  # fmt: skip
+    s = Scenario(
+        t1.start,
+        t1.velocity,
+        Obstacle(t1.obstacle.center, 50.0),
+        50.0000001,
+        t1.detection_distance,
+    )
     traj = simulate(s)
     m = traj.metrics()
     assert m.separation > 0.0 and not m.collision
@@ -404,10 +421,12 @@ def test_a_rated_sensor_with_more_updates_than_max_samples_is_refused_before_fly
     assert err.value.parameter == "sensor.rate" and err.value.value == 1e9
     # 200 Hz over 10 s: 2001 updates, against 1001 output samples at dt = 0.01 s
     with pytest.raises(InvalidParameterError, match="sensor updates"):
-        simulate(thesis_scenario(1), sensor=Sensor(150.0, 360.0, 200.0), t_final=10.0,
-                 max_samples=2000)  # fmt: skip
-    assert simulate(thesis_scenario(1), sensor=Sensor(150.0, 360.0, 200.0), t_final=10.0,
-                    max_samples=2001).status  # fmt: skip
+        simulate(
+            thesis_scenario(1), sensor=Sensor(150.0, 360.0, 200.0), t_final=10.0, max_samples=2000
+        )
+    assert simulate(
+        thesis_scenario(1), sensor=Sensor(150.0, 360.0, 200.0), t_final=10.0, max_samples=2001
+    ).status
 
 
 @pytest.mark.parametrize("rate", [1e-40, 1e-8])

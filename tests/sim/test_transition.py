@@ -76,8 +76,9 @@ def test_both_rules_fly_the_same_maneuver_in_the_plane(number):
     s = thesis_scenario(number)
     heading, distance = simulate(s), simulate(s, transition="distance")
     assert heading.transition == "heading" and heading.events[-1].name != SETTLED
-    np.testing.assert_allclose([e.time for e in distance.events],
-                               [e.time for e in heading.events], atol=1e-9)  # fmt: skip
+    np.testing.assert_allclose(
+        [e.time for e in distance.events], [e.time for e in heading.events], atol=1e-9
+    )
     # the jump of the settle is the heading error the integrator leaves at the crossing
     assert abs(distance.events[-1].heading_jump) < 1e-8
     a, b = heading.metrics(), distance.metrics()
@@ -108,8 +109,9 @@ def test_start_inside_dd_settles_at_the_distance_of_detection():
     traj = simulate(s.replace(start=start), transition="distance")
     assert traj.status == "ok" and traj.plan.detection_distance == pytest.approx(60.0)
     _, p_end, _ = _settle_state(traj)
-    np.testing.assert_allclose(p_end, [150 + 60 / math.sqrt(2), 150 + 60 / math.sqrt(2), 10.0],
-                               atol=1e-6)  # fmt: skip
+    np.testing.assert_allclose(
+        p_end, [150 + 60 / math.sqrt(2), 150 + 60 / math.sqrt(2), 10.0], atol=1e-6
+    )
     assert traj.events[-1].time == pytest.approx(_closed_form(60.0, 50.0, s.speed), abs=1e-8)
 
 

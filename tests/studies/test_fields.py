@@ -27,8 +27,14 @@ LENGTH, WIDTH = 2000.0, 600.0
 
 
 def field(*obstacles, a_max=math.inf) -> Scenario:
-    return Scenario([0, 0, 0], [V, 0, 0], obstacles=list(obstacles), r_sphere=R,
-                    detection_distance=DD, vehicle=Vehicle(a_max=a_max))  # fmt: skip
+    return Scenario(
+        [0, 0, 0],
+        [V, 0, 0],
+        obstacles=list(obstacles),
+        r_sphere=R,
+        detection_distance=DD,
+        vehicle=Vehicle(a_max=a_max),
+    )
 
 
 def crossing_point(obstacle, speed=V):
@@ -214,9 +220,13 @@ def _detection_distance_at(traj, k):
 
 
 def test_fly_field_row_against_the_trajectory_by_brute_force():
-    f = field(Obstacle([400, 10, 0], 10.0), Obstacle([900, -15, 0], 10.0),
-              Obstacle([600, 120, 0], 10.0), Obstacle([1300, 30, 0], 10.0, velocity=[-10, 0, 0]),
-              Obstacle([1500, -60, 0], 10.0, pop_up_time=40))  # fmt: skip
+    f = field(
+        Obstacle([400, 10, 0], 10.0),
+        Obstacle([900, -15, 0], 10.0),
+        Obstacle([600, 120, 0], 10.0),
+        Obstacle([1300, 30, 0], 10.0, velocity=[-10, 0, 0]),
+        Obstacle([1500, -60, 0], 10.0, pop_up_time=40),
+    )
     row = fly_field(f)
     traj = simulate(f)
     assert list(row) == list(FIELD_COLUMNS)
@@ -249,8 +259,11 @@ def test_fly_field_row_against_the_trajectory_by_brute_force():
 def test_fly_field_of_one_obstacle_counts_its_plan():
     row = fly_field(ccm_opt.thesis.scenario(1))
     assert (row["status"], row["succeeded"], row["n_obstacles"], row["n_maneuvers"]) == (
-        "ok", True, 1, 1
-    )  # fmt: skip
+        "ok",
+        True,
+        1,
+        1,
+    )
     assert row["min_clearance"] == pytest.approx(0.0, abs=1e-6)  # the CCM keeps r_sphere
     assert row["first_detection_range"] == pytest.approx(75.0, abs=1e-9)  # Table 1's dd
     assert row["time_lost"] > 0
@@ -267,8 +280,9 @@ def test_a_straight_flight_succeeds_and_loses_nothing():
 
 def test_an_obstacle_seen_too_late_is_no_success():
     # it pops up 30 m ahead of a vehicle that turns at 1 g: no radius avoids it
-    f = field(Obstacle([600, 0, 0], 10.0, pop_up_time=19.0), Obstacle([1500, 400, 0], 10.0),
-              a_max=G0)  # fmt: skip
+    f = field(
+        Obstacle([600, 0, 0], 10.0, pop_up_time=19.0), Obstacle([1500, 400, 0], 10.0), a_max=G0
+    )
     row = fly_field(f)
     assert not row["succeeded"]
     assert row["first_detection_range"] == pytest.approx(600.0 - 19.0 * V, abs=1e-6)
@@ -296,9 +310,11 @@ def test_an_obstacle_never_in_the_footprint_is_never_detected(fov, seen):
 
 @pytest.mark.parametrize(
     ("sensor", "at_dd", "popped"),
-    [(None, (905.0 - DD) / V, 27.03), (Sensor(range=150.0, field_of_view=120.0, rate=10.0),
-                                      25.2, 27.1)],
-)  # fmt: skip
+    [
+        (None, (905.0 - DD) / V, 27.03),
+        (Sensor(range=150.0, field_of_view=120.0, rate=10.0), 25.2, 27.1),
+    ],
+)
 def test_a_pop_up_obstacle_is_not_detected_before_its_pop_up_time(sensor, at_dd, popped):
     # on the path, 905 m ahead: within 150 m from t = 25.17 s (a 10 Hz sensor sees it at its
     # next update, 25.2 s), but hidden until 27.03 s (the perfect sensor sees it then, the
@@ -325,8 +341,14 @@ def test_field_sensor_maps_none_and_zero_to_the_perfect_sensor():
 
 # ------------------------------------------------------------------------------ the study
 def test_field_study_flies_every_combination_on_the_same_fields():
-    table = field_study([2.0, 6.0], kinds=("static", "mixed"), sensor_ranges=(None, 200.0),
-                        seeds=[0, 1], length=900.0, width=300.0)  # fmt: skip
+    table = field_study(
+        [2.0, 6.0],
+        kinds=("static", "mixed"),
+        sensor_ranges=(None, 200.0),
+        seeds=[0, 1],
+        length=900.0,
+        width=300.0,
+    )
     assert len(table) == 2 * 2 * 2 * 2
     first = table.iloc[0]
     assert (first.density, first.kind, first.sensor_range, first.seed) == (2.0, "static", 0.0, 0)
@@ -335,8 +357,9 @@ def test_field_study_flies_every_combination_on_the_same_fields():
         f = random_field(density, kind=kind, seed=seed, length=900.0, width=300.0)
         assert set(group["name"]) == {f.name} and set(group["n_obstacles"]) == {f.obstacle_count}
     perfect = table[table["sensor_range"] == 0.0].iloc[1]
-    f = random_field(perfect.density, kind=perfect.kind, seed=int(perfect.seed), length=900.0,
-                     width=300.0)  # fmt: skip
+    f = random_field(
+        perfect.density, kind=perfect.kind, seed=int(perfect.seed), length=900.0, width=300.0
+    )
     assert perfect.status == simulate(f).status
     with pytest.raises(InvalidParameterError):
         field_study([2.0], kinds=("static", "bad"))
@@ -350,8 +373,14 @@ def check_clear_and_settled(density, seed):
     (the law reports no shortfall: a cluster seen too late to fly around is
     ``Clutter_Infeasible``), the flight keeps every sphere and, if it maneuvered, ends
     settled on the commanded line."""
-    f = random_field(density, seed=seed, detection_distance=150.0, r_sphere=50.0,
-                     obstacle_radius=10.0, a_max=math.inf)  # fmt: skip
+    f = random_field(
+        density,
+        seed=seed,
+        detection_distance=150.0,
+        r_sphere=50.0,
+        obstacle_radius=10.0,
+        a_max=math.inf,
+    )
     traj = simulate(f)
     reproducer = f"random_field({density!r}, seed={seed}, a_max=math.inf): {traj.detail}"
     if traj.status == "Clutter_Infeasible":
@@ -367,8 +396,9 @@ def check_clear_and_settled(density, seed):
     return traj
 
 
-@settings(max_examples=15, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+@settings(
+    max_examples=15, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(density=st.floats(2.0, 8.0), seed=st.integers(0, 2**32 - 1))
 def test_static_fields_with_the_perfect_sensor_are_flown_clear_and_settled(density, seed):
     check_clear_and_settled(density, seed)

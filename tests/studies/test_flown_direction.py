@@ -131,8 +131,13 @@ def test_bad_scenarios_are_refused_naming_the_field():
     field = planar.replace(obstacles=[Obstacle([300, 0, 0]), Obstacle([700, 5, 0])])
     moving = encounter().replace(obstacle=Obstacle([300, 12, -6], velocity=[-5, 0, 0]))
     clear = encounter((300.0, 60.0, 0.0))
-    cases = [("nothing", "scenario"), (planar, "scenario.plane"), (field, "scenario"),
-             (moving, "scenario.obstacle"), (clear, "scenario")]  # fmt: skip
+    cases = [
+        ("nothing", "scenario"),
+        (planar, "scenario.plane"),
+        (field, "scenario"),
+        (moving, "scenario.obstacle"),
+        (clear, "scenario"),
+    ]
     for scenario, name in cases:
         with pytest.raises(InvalidParameterError) as err:
             flown_direction(scenario)

@@ -397,8 +397,17 @@ def test_cli_grid_syntax():
 def test_ctrl_c_stops_a_kkt_sweep_and_it_resumes(tmp_path):
     # CasADi swallows a SIGINT that lands inside Ipopt; the sweep must stop all the same
     store = tmp_path / "interrupted"
-    args = ["--speed", "20:200:0.5", "--detection-distance", "100:1000:4", "--store",
-            str(store), "--chunk-size", "1024", "--no-progress"]  # fmt: skip
+    args = [
+        "--speed",
+        "20:200:0.5",
+        "--detection-distance",
+        "100:1000:4",
+        "--store",
+        str(store),
+        "--chunk-size",
+        "1024",
+        "--no-progress",
+    ]
     cmd = [sys.executable, "-m", "ccm_opt.cli", "sweep", *args]
 
     # a shell without job control starts background children with SIGINT ignored; give the
@@ -406,8 +415,9 @@ def test_ctrl_c_stops_a_kkt_sweep_and_it_resumes(tmp_path):
     def usual_ctrl_c():
         signal.signal(signal.SIGINT, signal.SIG_DFL)
 
-    proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=usual_ctrl_c)  # fmt: skip
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stderr=subprocess.PIPE, text=True, preexec_fn=usual_ctrl_c
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and proc.poll() is None:
         if len(list(store.glob("chunk-*.parquet"))) >= 3:
@@ -427,8 +437,12 @@ def test_ctrl_c_stops_a_kkt_sweep_and_it_resumes(tmp_path):
     n_chunks = -(-361 * 226 // 1024)
     assert proc.returncode == 130, err
     assert 3 <= done < n_chunks and "--resume" in err
-    grid = dict(speed=np.arange(20.0, 200.25, 0.5), detection_distance=np.arange(100.0, 1000.5, 4),
-                obstacle_radius=50.0, a_max=5 * G0)  # fmt: skip
+    grid = dict(
+        speed=np.arange(20.0, 200.25, 0.5),
+        detection_distance=np.arange(100.0, 1000.5, 4),
+        obstacle_radius=50.0,
+        a_max=5 * G0,
+    )
     res = sweep(**grid, chunk_size=1024, store=store, resume=True)
     assert res.chunks_reused == done and res.chunks_computed == n_chunks - done
     _same(sweep(**grid, chunk_size=1024), res)
@@ -460,8 +474,9 @@ def test_field_sweep_rows_are_the_seeded_fields_flown():
             continue
         for key, value in expected.items():
             got = getattr(row, key)
-            assert got == value or (isinstance(value, float) and math.isnan(value)
-                                    and math.isnan(got)), key  # fmt: skip
+            assert got == value or (
+                isinstance(value, float) and math.isnan(value) and math.isnan(got)
+            ), key
     # both sensors of one replicate fly the same field, and a replicate's field is the same
     # in every sweep that has it
     by_field = data.groupby(["density", "seed"])["name"].nunique()
@@ -498,8 +513,11 @@ def test_field_sweep_store_records_its_options_and_resumes(tmp_path, monkeypatch
         sweep_fields(**FIELDS, chunk_size=3, a_max=math.inf, kind="mixed", store=store)
     manifest = json.loads((store / "manifest.json").read_text())
     assert manifest["mode"] == "field" and manifest["n_chunks"] == 3
-    assert manifest["axes"] == {"density": [4.0, 10.0], "sensor_range": [0.0, 150.0],
-                                "seed": [0.0, 1.0]}  # fmt: skip
+    assert manifest["axes"] == {
+        "density": [4.0, 10.0],
+        "sensor_range": [0.0, 150.0],
+        "seed": [0.0, 1.0],
+    }
     options = manifest["options"]
     assert (options["kind"], options["base_seed"]) == ("mixed", 0)
     assert options["field"]["length"] == 800.0 and options["field"]["a_max"] is None
@@ -508,8 +526,9 @@ def test_field_sweep_store_records_its_options_and_resumes(tmp_path, monkeypatch
     partial = load_sweep(store)
     assert not partial.complete and len(partial) == 6
     monkeypatch.setattr(executors, "run_chunk", real)
-    res = sweep_fields(**FIELDS, chunk_size=3, a_max=math.inf, kind="mixed", store=store,
-                       resume=True)  # fmt: skip
+    res = sweep_fields(
+        **FIELDS, chunk_size=3, a_max=math.inf, kind="mixed", store=store, resume=True
+    )
     assert (res.chunks_reused, res.chunks_computed) == (2, 1)
     _same(full, res)
     with pytest.raises(InvalidParameterError, match=r"options\.kind"):

@@ -88,12 +88,16 @@ def experiment():
 def test_a_second_writer_is_refused_naming_the_holder_and_never_merged(tmp_path):
     store = tmp_path / "s"
     spec = chunks.SweepSpec(
-        {"speed": (40.0,), "detection_distance": (300.0,), "obstacle_radius": (50.0,),
-         "a_max": (5 * G0,)},
+        {
+            "speed": (40.0,),
+            "detection_distance": (300.0,),
+            "obstacle_radius": (50.0,),
+            "a_max": (5 * G0,),
+        },
         "kkt",
         {"objective": "thesis", "time_weight": 0.0, "ipopt_options": {}},
         4096,
-    )  # fmt: skip
+    )
     args = dict(detection_distance=300.0, obstacle_radius=50.0, a_max=5 * G0)
     with open_store(store, spec, resume=False):
         before = sorted(p.name for p in store.iterdir())
@@ -128,10 +132,11 @@ RACER = """
 def test_two_sweeps_started_at_once_into_one_store(tmp_path, experiment):
     go, store = tmp_path / "go", tmp_path / "store"
     procs = [
-        _python(RACER, str(go), str(store), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                text=True)
+        _python(
+            RACER, str(go), str(store), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
         for _ in range(2)
-    ]  # fmt: skip
+    ]
     time.sleep(1.0)  # let both import ccm_opt; then both start together
     go.touch()
     runs = [(p.pid, *p.communicate(timeout=120), p.returncode) for p in procs]
@@ -236,9 +241,22 @@ def test_ctrl_c_during_a_simulated_sweep_and_resume(tmp_path, experiment):
         from ccm_opt.cli import main
         sys.exit(main(sys.argv[1:]))
     """
-    argv = ["sweep", "--mode", "experiment", "--speed", "40,60,75,90", "--detection-distance",
-            "300", "--r-sphere", "100:235:15", "--store", str(store), "--chunk-size",
-            str(EXP_CHUNK), "--no-progress"]  # fmt: skip
+    argv = [
+        "sweep",
+        "--mode",
+        "experiment",
+        "--speed",
+        "40,60,75,90",
+        "--detection-distance",
+        "300",
+        "--r-sphere",
+        "100:235:15",
+        "--store",
+        str(store),
+        "--chunk-size",
+        str(EXP_CHUNK),
+        "--no-progress",
+    ]
     proc = _python(cli, *argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert _wait_for(lambda: any(store.glob("chunk-*.parquet")), proc)
     proc.send_signal(signal.SIGINT)  # mid-chunk: a case is being flown
@@ -312,10 +330,13 @@ def _old_store(path: Path, res) -> dict:
     """A store as format ccm_opt.sweep/1 wrote it: statuses with their text, no checksums."""
     path.mkdir()
     identity = {
-        "format": "ccm_opt.sweep/1", "ccm_opt_version": "0.9.0", "mode": "kkt",
+        "format": "ccm_opt.sweep/1",
+        "ccm_opt_version": "0.9.0",
+        "mode": "kkt",
         "axes": {k: [float(x) for x in v] for k, v in res.axes.items()},
-        "options": res.options, "chunk_size": 7,
-    }  # fmt: skip
+        "options": res.options,
+        "chunk_size": 7,
+    }
     digest = identity_digest(identity)
     record = {**identity, "digest": digest, "n_cases": 18, "n_chunks": 3}
     (path / "manifest.json").write_text(json.dumps(record))

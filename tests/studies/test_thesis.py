@@ -50,11 +50,23 @@ PRINTED = {5: read_table(5), 7: read_table(7)}
 # printed digits (of the Eq. 6.14 optimum for the radius, of the equations at the printed
 # radius for the accelerations and L).
 RULES = {
-    5: dict(r_min="ceil", r_max="floor", r_sphere="round", a_region2_g="either",
-            a_region13_g="either", cost_g2="either"),
-    7: dict(r_min="ceil", r_max="floor", r_sphere="round", a_region2_g="round",
-            a_region13_g="either", cost_g2="round"),
-}  # fmt: skip
+    5: dict(
+        r_min="ceil",
+        r_max="floor",
+        r_sphere="round",
+        a_region2_g="either",
+        a_region13_g="either",
+        cost_g2="either",
+    ),
+    7: dict(
+        r_min="ceil",
+        r_max="floor",
+        r_sphere="round",
+        a_region2_g="round",
+        a_region13_g="either",
+        cost_g2="round",
+    ),
+}
 EVIDENCE = {
     5: {
         "r_sphere": ((200, 500, 800), (), (400,)),
@@ -97,8 +109,12 @@ DISAGREE = {
     (7, "grid"): {(30, "a_region13_g"): "typo"},
 }
 
-MODES = {"round": ROUND_HALF_UP, "truncate": ROUND_DOWN, "ceil": ROUND_CEILING,
-         "floor": ROUND_FLOOR}  # fmt: skip
+MODES = {
+    "round": ROUND_HALF_UP,
+    "truncate": ROUND_DOWN,
+    "ceil": ROUND_CEILING,
+    "floor": ROUND_FLOOR,
+}
 
 
 def decimals(text):
@@ -152,8 +168,12 @@ def bounds(v, dd, g=G0):
 def optimum(v, dd, g=G0):
     """Eq. 6.14's optimum by a bounded scalar search (independent of the package's solvers)."""
     lo, hi = bounds(v, dd, g)
-    res = minimize_scalar(lambda r: equations_at(v, dd, r, g)[2], bounds=(lo, hi),
-                          method="bounded", options={"xatol": 1e-10})  # fmt: skip
+    res = minimize_scalar(
+        lambda r: equations_at(v, dd, r, g)[2],
+        bounds=(lo, hi),
+        method="bounded",
+        options={"xatol": 1e-10},
+    )
     return res.x
 
 
@@ -234,8 +254,11 @@ def test_rules_follow_from_the_evidence():
     # a column rounds when some row only rounding explains and none only truncation does
     for number in (5, 7):
         for q, (rounded, truncated, _) in EVIDENCE[number].items():
-            expected = "either" if bool(rounded) == bool(truncated) else (
-                "round" if rounded else "truncate")  # fmt: skip
+            expected = (
+                "either"
+                if bool(rounded) == bool(truncated)
+                else ("round" if rounded else "truncate")
+            )
             assert RULES[number][q] == expected
 
 
@@ -302,8 +325,15 @@ def test_disagreeing_cells_are_exactly_the_known_ones(reproduction):
                 assert f"({reason})" in note and q in note
 
 
-REASONS_DOCUMENTED = ["solution", "on_bound", "thesis_grid", "typo", "not_from_radius",
-                      "printed_radius", "unexplained"]  # fmt: skip
+REASONS_DOCUMENTED = [
+    "solution",
+    "on_bound",
+    "thesis_grid",
+    "typo",
+    "not_from_radius",
+    "printed_radius",
+    "unexplained",
+]
 
 
 def test_each_cell_agrees_by_the_rule_of_its_column(reproduction):

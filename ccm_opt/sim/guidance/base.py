@@ -486,8 +486,9 @@ class ParameterLayout:
         if set(values) != set(self.names):
             odd = sorted(set(values) ^ set(self.names))
             raise KeyError(f"parts {odd} do not fit the layout {self.names}")
-        return np.concatenate([np.ravel(np.asarray(values[name], dtype=float))
-                               for name in self.names])  # fmt: skip
+        return np.concatenate(
+            [np.ravel(np.asarray(values[name], dtype=float)) for name in self.names]
+        )
 
     def unpack(self, q) -> dict:
         """The parts of a vector ``q`` (CasADi or numpy) by name: slices, scalars for the

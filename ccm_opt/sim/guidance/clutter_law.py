@@ -187,8 +187,16 @@ class _SidedGuidance(ReactiveGuidance):
 
     def _decide(self, position, velocity, time: float):
         center = self.scenario.obstacle.position(time)
-        return plan_about(self.scenario, position, velocity, self.maneuver, time, center,
-                          self.scenario.r_sphere, turn=self.turn)  # fmt: skip
+        return plan_about(
+            self.scenario,
+            position,
+            velocity,
+            self.maneuver,
+            time,
+            center,
+            self.scenario.r_sphere,
+            turn=self.turn,
+        )
 
 
 class ClutterGuidance(GuidanceBase):
@@ -353,8 +361,7 @@ class ClutterGuidance(GuidanceBase):
             return self._sub.law()
         if self._laws:
             return self._laws[0]
-        return RegionLaw(int(self.region), (0.0, 0.0, 0.0), math.inf, None, -1, 0.0,
-                         math.inf, "")  # fmt: skip
+        return RegionLaw(int(self.region), (0.0, 0.0, 0.0), math.inf, None, -1, 0.0, math.inf, "")
 
     def command_parameters(self) -> np.ndarray:
         """Turn-rate vector of the current region."""
@@ -445,10 +452,12 @@ class ClutterGuidance(GuidanceBase):
         # a threat of the line the maneuver rejoins is nearer, and harder, when it ends
         plan = self._sub.plan
         t_end, end = pieces[-1].t1, pieces[-1].end
-        later = {k for _, k in self._threats(t_end, end, plan.tangent * np.linalg.norm(
-            state[3:6]))}  # fmt: skip
+        later = {
+            k for _, k in self._threats(t_end, end, plan.tangent * np.linalg.norm(state[3:6]))
+        }
         ahead = any(k in later for k in which) and bool(
-            self._threats(time, state[0:3], state[3:6]))  # fmt: skip
+            self._threats(time, state[0:3], state[3:6])
+        )
         if not conflict and not ahead:  # the rest of the maneuver keeps them
             if quiet:
                 return None
@@ -462,8 +471,11 @@ class ClutterGuidance(GuidanceBase):
         """The known obstacles whose straight prediction can change: those on a track or
         under a user's motion model (a constant velocity never changes)."""
         obstacles = self.scenario.obstacles
-        return [k for k in self._detected if is_moving(obstacles[k])
-                and not isinstance(obstacles[k].motion, ConstantVelocity)]  # fmt: skip
+        return [
+            k
+            for k in self._detected
+            if is_moving(obstacles[k]) and not isinstance(obstacles[k].motion, ConstantVelocity)
+        ]
 
     def next_revision(self, time: float, t_end: float) -> float:
         """The next time after ``time``, at most ``t_end``, the law looks again at the known
@@ -471,8 +483,10 @@ class ClutterGuidance(GuidanceBase):
         time, every :data:`~ccm_opt.sim.obstacles.REVISION_PERIOD` for a user's motion model
         (:func:`~ccm_opt.sim.obstacles.next_prediction_change`)."""
         obstacles = self.scenario.obstacles
-        return min([t_end] + [next_prediction_change(obstacles[k].motion, time, t_end)
-                              for k in self._changing()])  # fmt: skip
+        return min(
+            [t_end]
+            + [next_prediction_change(obstacles[k].motion, time, t_end) for k in self._changing()]
+        )
 
     def revise(self, time: float, state):
         """Look again at the known obstacles, within dd, whose velocity has changed.
@@ -487,16 +501,20 @@ class ClutterGuidance(GuidanceBase):
         dd = self.scenario.detection_distance
         obstacles = self.scenario.obstacles
         seen = self._predicted
-        which = [k for k in self._changing()
-                 if np.linalg.norm(obstacles[k].position(time) - state[0:3]) <= dd
-                 and not _same_velocity(obstacles[k].velocity(time), seen[k])]  # fmt: skip
+        which = [
+            k
+            for k in self._changing()
+            if np.linalg.norm(obstacles[k].position(time) - state[0:3]) <= dd
+            and not _same_velocity(obstacles[k].velocity(time), seen[k])
+        ]
         if not which:
             return None
         for k in which:
             self._predicted[k] = obstacles[k].velocity(float(time))
         names = "+".join(str(k) for k in sorted(which))
-        return self._reconsider(time, state, which, f"prediction of obstacle {names} changed",
-                                quiet=True)  # fmt: skip
+        return self._reconsider(
+            time, state, which, f"prediction of obstacle {names} changed", quiet=True
+        )
 
     def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
         """End the current region at ``(time, state)`` (its signal crossed zero)."""
@@ -510,8 +528,13 @@ class ClutterGuidance(GuidanceBase):
                 return event, state
             done = f"maneuver {len(self.maneuvers) - 1} ended ({event.name})"
             after, state = self._decide(time, state, done)
-            return Event(float(time), done, event.region_from, after.region_to,
-                         event.heading_jump + after.heading_jump), state  # fmt: skip
+            return Event(
+                float(time),
+                done,
+                event.region_from,
+                after.region_to,
+                event.heading_jump + after.heading_jump,
+            ), state
         law = self._laws.pop(0)
         self._params.pop(0)
         if self._laws:
@@ -541,9 +564,12 @@ class ClutterGuidance(GuidanceBase):
         found = list(self._trouble)
         if self._mode not in ("cruise", "rejoined", "straight") and not failed:
             found.append(
-                ("Simulation_Incomplete", f"t_final={t_final:g} s came before the maneuvers "
-                 f"ended (in a {self._mode} maneuver, region {int(self.region)})")
-            )  # fmt: skip
+                (
+                    "Simulation_Incomplete",
+                    f"t_final={t_final:g} s came before the maneuvers "
+                    f"ended (in a {self._mode} maneuver, region {int(self.region)})",
+                )
+            )
         return found
 
     def review(self, trajectory) -> list[tuple[str, str]]:
@@ -560,8 +586,16 @@ class ClutterGuidance(GuidanceBase):
         for k in range(len(self.scenario.obstacles)):
             t_det, r_det = self._detected.get(k, (math.nan, math.nan))
             by = tuple(m.index for m in self.maneuvers if k in m.threats)
-            out.append(ObstacleEncounter(k, k in self._detected, t_det, r_det, by,
-                                         self._radius.get(k, self.scenario.r_sphere)))  # fmt: skip
+            out.append(
+                ObstacleEncounter(
+                    k,
+                    k in self._detected,
+                    t_det,
+                    r_det,
+                    by,
+                    self._radius.get(k, self.scenario.r_sphere),
+                )
+            )
         return tuple(out)
 
     # ----------------------------------------------------------------- decisions
@@ -630,14 +664,16 @@ class ClutterGuidance(GuidanceBase):
             self._record(time, np.zeros(3))
             return Event(float(time), reason, region0, int(self.region)), state
         pieces, _ = return_path(offset, heading, self.return_radius)
-        path = _return_pieces(pos, self.tangent, n, heading, pieces, self.return_radius, time,
-                              speed)  # fmt: skip
+        path = _return_pieces(
+            pos, self.tangent, n, heading, pieces, self.return_radius, time, speed
+        )
         blocker = self._margins(path, list(self._detected))[0]
         if blocker is not None:  # fly on straight, a detection distance, and look again
             self._mode, self.region = "straight", Region.CRUISE
             self._hold(time, pos, blocker)
-            return Event(float(time), f"{reason}; return blocked by obstacle {blocker}",
-                         region0, 0), state  # fmt: skip
+            return Event(
+                float(time), f"{reason}; return blocked by obstacle {blocker}", region0, 0
+            ), state
         self._start_return(time, pieces, heading, n, speed)
         return Event(float(time), f"{reason}; return to the commanded line", region0, 3), state
 
@@ -655,12 +691,20 @@ class ClutterGuidance(GuidanceBase):
         ob = self.scenario.obstacles[blocker]
         dist = float(np.linalg.norm(ob.position(time) - pos))
         c0, u0, breaks = self._motion[blocker]
-        q = intruder_vector(c0, u0, dist + self.scenario.detection_distance, self.origin,
-                            np.zeros(3), 0.0, breaks)  # fmt: skip
+        q = intruder_vector(
+            c0, u0, dist + self.scenario.detection_distance, self.origin, np.zeros(3), 0.0, breaks
+        )
         signal, name = ("range_rate", "passed") if passing else ("detection", "clear of")
-        law = RegionLaw(0, (0.0, 0.0, 0.0), math.inf, signal, +1, 0.0,
-                        self.scenario.detection_distance / self.scenario.speed,
-                        f"{name} obstacle {blocker}")  # fmt: skip
+        law = RegionLaw(
+            0,
+            (0.0, 0.0, 0.0),
+            math.inf,
+            signal,
+            +1,
+            0.0,
+            self.scenario.detection_distance / self.scenario.speed,
+            f"{name} obstacle {blocker}",
+        )
         self._laws, self._params = [law], [q]
         self._record(time, np.zeros(3))
 
@@ -674,28 +718,55 @@ class ClutterGuidance(GuidanceBase):
         for k, (sign, end, length) in enumerate(pieces):
             if sign == 0:
                 ell = rho * (1.0 - math.cos(end))
-                law = RegionLaw(3, (0.0, 0.0, 0.0), math.inf, "path_offset", -1, ell,
-                                length / speed, "return: turn back")  # fmt: skip
+                law = RegionLaw(
+                    3,
+                    (0.0, 0.0, 0.0),
+                    math.inf,
+                    "path_offset",
+                    -1,
+                    ell,
+                    length / speed,
+                    "return: turn back",
+                )
                 nn = n
             else:
                 nn = _rotate_in_plane(n, -t, end)  # v . nn = V sin(psi - end)
                 omega = tuple(float(x) + 0.0 for x in sign * (speed / rho) * b)
                 last = k == len(pieces) - 1
                 name = "commanded line regained" if last else "return: heading reached"
-                law = RegionLaw(3, omega, rho, "heading_offset", sign, 0.0, length / speed,
-                                name)  # fmt: skip
+                law = RegionLaw(3, omega, rho, "heading_offset", sign, 0.0, length / speed, name)
                 ell = 0.0
                 psi = end
-            q = intruder_vector(np.zeros(3), np.zeros(3), self.scenario.detection_distance,
-                                self.origin, nn, ell, np.zeros((self._nbreak, 4)))  # fmt: skip
+            q = intruder_vector(
+                np.zeros(3),
+                np.zeros(3),
+                self.scenario.detection_distance,
+                self.origin,
+                nn,
+                ell,
+                np.zeros((self._nbreak, 4)),
+            )
             laws.append(law)
             params.append(q)
         del psi
         self._laws, self._params = laws, params
         self._mode, self.region = "return", Region.REGION3
-        self.maneuvers.append(ClutterManeuver(len(self.maneuvers), "return", float(time), (),
-                                              np.full(3, np.nan), math.nan, math.nan, None,
-                                              True, False, math.nan, "return"))  # fmt: skip
+        self.maneuvers.append(
+            ClutterManeuver(
+                len(self.maneuvers),
+                "return",
+                float(time),
+                (),
+                np.full(3, np.nan),
+                math.nan,
+                math.nan,
+                None,
+                True,
+                False,
+                math.nan,
+                "return",
+            )
+        )
         self._record(time, laws[0].turn_rate)
 
     def _group_of(self, time, first) -> tuple[int, ...]:
@@ -763,9 +834,12 @@ class ClutterGuidance(GuidanceBase):
         """Report a maneuver flown although it cannot keep every known sphere."""
         names = "+".join(str(k) for k in group)
         self._trouble.append(
-            ("Clutter_Infeasible", f"at t={time:.6g} s no maneuver keeps every known sphere: "
-             f"the one flown around obstacle {names} is planned {-margin:.6g} m inside one")
-        )  # fmt: skip
+            (
+                "Clutter_Infeasible",
+                f"at t={time:.6g} s no maneuver keeps every known sphere: "
+                f"the one flown around obstacle {names} is planned {-margin:.6g} m inside one",
+            )
+        )
 
     def _margin_of(self, time, state, sub, entry, group, target):
         """The first other known obstacle a candidate's path enters (or None), its margin (the
@@ -806,8 +880,9 @@ class ClutterGuidance(GuidanceBase):
             region = int(self.region)
             if keep < -_CLEAR_TOL * self.scenario.r_sphere:
                 self._short(time, self._group, keep)
-            return Event(float(time), f"{reason}: maneuver kept (no re-plan keeps more)",
-                         region, region), state  # fmt: skip
+            return Event(
+                float(time), f"{reason}: maneuver kept (no re-plan keeps more)", region, region
+            ), state
         if chosen is None and best is not None and best[5] < -_CLEAR_TOL * self.scenario.r_sphere:
             self._short(time, best[3], best[5])
         chosen = chosen or best
@@ -868,17 +943,33 @@ class ClutterGuidance(GuidanceBase):
         feasible = radius < dist and (k == 0.0 or radius <= r_max * (1 + 1e-12))
         limited = math.isfinite(self.scenario.vehicle.a_max)
         if not feasible and not moving and limited and dist > core * (1 + 1e-9):
-            sol = optimize_radius(speed, max(dist, 1e-9), core, self.scenario.vehicle.a_max,
-                                  objective=self.scenario.objective)  # fmt: skip
+            sol = optimize_radius(
+                speed,
+                max(dist, 1e-9),
+                core,
+                self.scenario.vehicle.a_max,
+                objective=self.scenario.objective,
+            )
             if sol.feasible and sol.r_sphere < dist:
                 radius, resized, feasible = float(sol.r_sphere), True, True
         if not feasible and not moving:
             # without a limit any range beyond the sphere would do; with one, Eq. 6.10's
             low = max(core, k)
             needed = math.sqrt(low * low + 2.0 * k * low) if limited else radius
-        entry = ClutterManeuver(0, "avoid" if feasible or moving else "escape", float(time),
-                                tuple(group), center, float(radius), dist, None, bool(feasible),
-                                resized, needed, reason)  # fmt: skip
+        entry = ClutterManeuver(
+            0,
+            "avoid" if feasible or moving else "escape",
+            float(time),
+            tuple(group),
+            center,
+            float(radius),
+            dist,
+            None,
+            bool(feasible),
+            resized,
+            needed,
+            reason,
+        )
         if not feasible and not moving:
             return None, entry, None
         if moving and dist <= radius:  # inside the moving sphere already: no three arcs
@@ -895,8 +986,9 @@ class ClutterGuidance(GuidanceBase):
             if plan.needed and (not plan.feasible or np.max(plan.a_lat) > a_max * (1 + 1e-9)):
                 # no maneuver within a_max keeps the moving sphere: turn away at a_max
                 needed = plan.sufficient_detection_distance
-                entry = dataclasses.replace(entry, kind="escape", feasible=False,
-                                            needed_range=float(needed))  # fmt: skip
+                entry = dataclasses.replace(
+                    entry, kind="escape", feasible=False, needed_range=float(needed)
+                )
                 return None, entry, None
             return sub, entry, switched
         if limited and self.maneuver == "curvature":
@@ -934,16 +1026,18 @@ class ClutterGuidance(GuidanceBase):
         def keeps(r) -> bool:
             if r * r <= p * p or r >= plan.dd_effective:
                 return False
-            m = scalar_call(three_arc_maneuver, speed, plan.dd_effective, math.sqrt(r * r - p * p),
-                            h)  # fmt: skip
+            m = scalar_call(
+                three_arc_maneuver, speed, plan.dd_effective, math.sqrt(r * r - p * p), h
+            )
             return float(np.max(m["a_lat"])) <= a_max * (1 + 1e-9)
 
         lo, hi = max(core, self._k, abs(h), abs(p)) * (1 + 1e-9), float(scenario.r_sphere)
         if not keeps(lo):
             low = max(core, self._k)
             needed = math.sqrt(low * low + 2.0 * self._k * low)
-            return None, dataclasses.replace(entry, kind="escape", feasible=False,
-                                             needed_range=max(needed, entry.range))  # fmt: skip
+            return None, dataclasses.replace(
+                entry, kind="escape", feasible=False, needed_range=max(needed, entry.range)
+            )
         for _ in range(50):
             mid = 0.5 * (lo + hi)
             lo, hi = (mid, hi) if keeps(mid) else (lo, mid)
@@ -976,24 +1070,42 @@ class ClutterGuidance(GuidanceBase):
         omega = tuple(float(x) + 0.0 for x in rate * b)
         c0, u0, breaks = self._motion[first]  # its range rate ends the escape
         pad = np.zeros((self._nbreak - len(breaks), 4))
-        q = intruder_vector(c0, u0, self.scenario.detection_distance, self.origin, np.zeros(3),
-                            0.0, np.vstack([np.reshape(breaks, (-1, 4)), pad]))  # fmt: skip
-        law = RegionLaw(1, omega, speed / rate if rate else math.inf, "range_rate", +1, 0.0,
-                        math.pi / max(rate, 1e-9), "threat passed (escape ended)")  # fmt: skip
+        q = intruder_vector(
+            c0,
+            u0,
+            self.scenario.detection_distance,
+            self.origin,
+            np.zeros(3),
+            0.0,
+            np.vstack([np.reshape(breaks, (-1, 4)), pad]),
+        )
+        law = RegionLaw(
+            1,
+            omega,
+            speed / rate if rate else math.inf,
+            "range_rate",
+            +1,
+            0.0,
+            math.pi / max(rate, 1e-9),
+            "threat passed (escape ended)",
+        )
         self._laws, self._params = [law], [q]
         self._mode, self.region = "escape", Region.REGION1
         self._sub = None
         self.maneuvers.append(dataclasses.replace(entry, index=len(self.maneuvers), kind="escape"))
         names = "+".join(str(k) for k in group)
-        text = ( f"obstacle {names} detected at {entry.range:.6g} m: no "
-             f"avoidance radius is feasible within a_max there (a detection range of "
-             f"{entry.needed_range:.6g} m was needed, {entry.needed_range - entry.range:.6g} m "
-             f"more); turned at a_max away from it")  # fmt: skip
+        text = (
+            f"obstacle {names} detected at {entry.range:.6g} m: no "
+            f"avoidance radius is feasible within a_max there (a detection range of "
+            f"{entry.needed_range:.6g} m was needed, {entry.needed_range - entry.range:.6g} m "
+            f"more); turned at a_max away from it"
+        )
         if ("Avoidance_Infeasible", text) not in self._trouble:
             self._trouble.append(("Avoidance_Infeasible", text))
         self._record(time, omega)
-        return Event(float(time), f"{reason}; escape from obstacle {names} at a_max", region0,
-                     1), state  # fmt: skip
+        return Event(
+            float(time), f"{reason}; escape from obstacle {names} at a_max", region0, 1
+        ), state
 
 
 __test__ = doctests(globals())

@@ -92,20 +92,37 @@ that rounding, some ``1e-16`` of it, cannot decide); else the closest approach i
 the return starts."""
 
 CONE_COMMAND_PARAMETERS = ParameterLayout(
-    ("center_at_zero", 3), ("velocity", 3), ("radius", 1), ("plane_normal", 3),
-    ("turn_axis", 3), ("a_lat", 1), ("a_max", 1), ("gain", 1), ("path_origin", 3),
-    ("tangent", 3), ("lookahead", 1), ("turn_weight", 1), ("hold_weight", 1),
-    ("return_weight", 1), ("return_axis", 3),
-)  # fmt: skip
+    ("center_at_zero", 3),
+    ("velocity", 3),
+    ("radius", 1),
+    ("plane_normal", 3),
+    ("turn_axis", 3),
+    ("a_lat", 1),
+    ("a_max", 1),
+    ("gain", 1),
+    ("path_origin", 3),
+    ("tangent", 3),
+    ("lookahead", 1),
+    ("turn_weight", 1),
+    ("hold_weight", 1),
+    ("return_weight", 1),
+    ("return_axis", 3),
+)
 """The cone law's command parameters, by name (:data:`cone_command`): the obstacle's motion
 relative to the segment's start, the sphere, the plane, the turn's axis and acceleration, the
 gain, the commanded line, and one weight per region (1 in force, 0 otherwise)."""
 _N_COMMAND = CONE_COMMAND_PARAMETERS.size
 CONE_SIGNAL_PARAMETERS = ParameterLayout(
-    ("center_at_zero", 3), ("velocity", 3), ("radius", 1), ("plane_normal", 3),
-    ("detection_distance", 1), ("path_origin", 3), ("tangent", 3), ("target", 3),
+    ("center_at_zero", 3),
+    ("velocity", 3),
+    ("radius", 1),
+    ("plane_normal", 3),
+    ("detection_distance", 1),
+    ("path_origin", 3),
+    ("tangent", 3),
+    ("target", 3),
     ("return_axis", 3),
-)  # fmt: skip
+)
 """The cone law's signal parameters, by name (:data:`cone_signals`)."""
 _N_SIGNAL = CONE_SIGNAL_PARAMETERS.size
 _SIGNALS = ["detection", "turn_remaining", "range_rate", "capture"]
@@ -213,8 +230,9 @@ def cone_command(x, q):
     [0.0, -20.0, 0.0]
     """
     p = CONE_COMMAND_PARAMETERS.unpack(q)
-    c0, u, radius, b, n0 = (p[k] for k in ("center_at_zero", "velocity", "radius",
-                                           "plane_normal", "turn_axis"))  # fmt: skip
+    c0, u, radius, b, n0 = (
+        p[k] for k in ("center_at_zero", "velocity", "radius", "plane_normal", "turn_axis")
+    )
     a_lat, a_max, gain = p["a_lat"], p["a_max"], p["gain"]
     origin, tangent, lookahead = p["path_origin"], p["tangent"], p["lookahead"]
     w1, w2, w3 = p["turn_weight"], p["hold_weight"], p["return_weight"]
@@ -292,10 +310,13 @@ def cone_signals(x, q):
     [202.6549, 1.5708, -29.7368, 0.0]
     """
     p = CONE_SIGNAL_PARAMETERS.unpack(q)
-    c0, u, radius, b, dd = (p[k] for k in ("center_at_zero", "velocity", "radius",
-                                           "plane_normal", "detection_distance"))  # fmt: skip
-    origin, tangent, target, axis = (p[k] for k in ("path_origin", "tangent", "target",
-                                                    "return_axis"))  # fmt: skip
+    c0, u, radius, b, dd = (
+        p[k]
+        for k in ("center_at_zero", "velocity", "radius", "plane_normal", "detection_distance")
+    )
+    origin, tangent, target, axis = (
+        p[k] for k in ("path_origin", "tangent", "target", "return_axis")
+    )
     pos, vel, r, w, _, _, _ = _geometry(x, c0, u, radius, b)
     dist = ca.norm_2(c0 + u * x[6] - pos)
     rel = pos - origin
@@ -460,8 +481,10 @@ def reachable_track(
     grid = np.linspace(0.0, s_end, _SAMPLES + 1)
     r_grid, w_grid = state(grid)
     rw = np.einsum("ij,ij->i", r_grid, w_grid)
-    minima = [brentq(closing, grid[j], grid[j + 1], xtol=1e-12 * s_end)
-              for j in np.flatnonzero((rw[:-1] > 0.0) & (rw[1:] <= 0.0))]  # fmt: skip
+    minima = [
+        brentq(closing, grid[j], grid[j + 1], xtol=1e-12 * s_end)
+        for j in np.flatnonzero((rw[:-1] > 0.0) & (rw[1:] <= 0.0))
+    ]
     dist_minima = np.linalg.norm(state(np.array(minima))[0], axis=1) if minima else np.zeros(0)
     start = float(np.linalg.norm(r_grid[0]))
 
@@ -474,9 +497,13 @@ def reachable_track(
         feasible = bool(least >= radius * (1.0 - TANGENT_TOL))
         vel = math.cos(theta) * v0 + math.sin(theta) * k
         return ReachableTrack(
-            turn=float(theta), duration=float(s), velocity=vel, least_distance=float(least),
-            feasible=feasible, shortfall=0.0 if feasible else float(radius - least),
-        )  # fmt: skip
+            turn=float(theta),
+            duration=float(s),
+            velocity=vel,
+            least_distance=float(least),
+            feasible=feasible,
+            shortfall=0.0 if feasible else float(radius - least),
+        )
 
     S = straight(grid)
     up = np.flatnonzero((S[:-1] < radius) & (S[1:] >= radius))
@@ -484,8 +511,13 @@ def reachable_track(
         return result(0.0, min(start, float(S[0])))
     if len(up):
         j = int(up[0])
-        s_star = brentq(lambda s: float(straight(s)[0]) - radius, grid[j], grid[j + 1],
-                        xtol=1e-15 * s_end, rtol=4 * np.finfo(float).eps)  # fmt: skip
+        s_star = brentq(
+            lambda s: float(straight(s)[0]) - radius,
+            grid[j],
+            grid[j + 1],
+            xtol=1e-15 * s_end,
+            rtol=4 * np.finfo(float).eps,
+        )
         least = min(arc_least(s_star), float(straight(s_star)[0]))
         if least >= radius * (1.0 - TANGENT_TOL):
             return result(s_star, least)
@@ -499,8 +531,9 @@ def reachable_track(
     D = np.minimum(np.minimum(prefix[before], np.linalg.norm(r_grid, axis=1)), S)
     j = int(np.argmax(D))
     lo, hi = grid[max(j - 1, 0)], grid[min(j + 1, _SAMPLES)]
-    found = minimize_scalar(lambda s: -least_of(s), bounds=(lo, hi), method="bounded",
-                            options={"xatol": 1e-10 * s_end})  # fmt: skip
+    found = minimize_scalar(
+        lambda s: -least_of(s), bounds=(lo, hi), method="bounded", options={"xatol": 1e-10 * s_end}
+    )
     best = (float(found.x), -float(found.fun)) if -found.fun > D[j] else (grid[j], D[j])
     return result(*best)
 
@@ -580,8 +613,9 @@ class ConeGuidance(GuidanceBase):
                 "dynamics", scenario.vehicle.dynamics, "the cone law commands a PointMass"
             )
         a_max = scenario.vehicle.a_max
-        a_lat = real_number("a_lat", a_max if a_lat is None else a_lat, positive=True,
-                            allow_inf=True)  # fmt: skip
+        a_lat = real_number(
+            "a_lat", a_max if a_lat is None else a_lat, positive=True, allow_inf=True
+        )
         if not math.isfinite(a_lat):
             raise InvalidParameterError(
                 "a_lat", a_lat, "must be finite: give it, or the vehicle a finite a_max"
@@ -599,9 +633,11 @@ class ConeGuidance(GuidanceBase):
             b /= np.linalg.norm(b)
             if abs(float(u @ b)) > 1e-12 * max(1.0, float(np.linalg.norm(u))):
                 raise InvalidParameterError(
-                    "obstacle.velocity", tuple(u), f"must lie in the {scenario.plane} plane "
-                    "of the maneuver (the planar cone law stays in it)"
-                )  # fmt: skip
+                    "obstacle.velocity",
+                    tuple(u),
+                    f"must lie in the {scenario.plane} plane "
+                    "of the maneuver (the planar cone law stays in it)",
+                )
             p = float((c0 - start) @ b)
             radius = math.sqrt(max(scenario.r_sphere**2 - p**2, 0.0))
             n0 = -side if scenario.turn in ("left", "down") else side
@@ -640,9 +676,15 @@ class ConeGuidance(GuidanceBase):
         }[k]
         pred = self._durations[k] if k < 4 else math.inf
         return RegionLaw(
-            region=k, turn_rate=(0.0, 0.0, 0.0), radius=math.inf, signal=signal,
-            direction=direction, ell=0.0, predicted_duration=pred, end_event=name,
-        )  # fmt: skip
+            region=k,
+            turn_rate=(0.0, 0.0, 0.0),
+            radius=math.inf,
+            signal=signal,
+            direction=direction,
+            ell=0.0,
+            predicted_duration=pred,
+            end_event=name,
+        )
 
     def _parameters(self, region: int, base) -> np.ndarray:
         weights = np.zeros(3)
@@ -651,12 +693,22 @@ class ConeGuidance(GuidanceBase):
         if region == 2 and self.track is not None and not self.track.feasible:
             weights[1] = 0.0  # the best reachable track, flown straight
         return CONE_COMMAND_PARAMETERS.pack(
-            center_at_zero=self.c0 - base, velocity=self.u, radius=self.radius,
-            plane_normal=self.b, turn_axis=self.n0, a_lat=self.a_lat, a_max=self.a_max,
-            gain=self.gain, path_origin=self.origin - base, tangent=self.tangent,
-            lookahead=self.lookahead, turn_weight=weights[0], hold_weight=weights[1],
-            return_weight=weights[2], return_axis=self.axis,
-        )  # fmt: skip
+            center_at_zero=self.c0 - base,
+            velocity=self.u,
+            radius=self.radius,
+            plane_normal=self.b,
+            turn_axis=self.n0,
+            a_lat=self.a_lat,
+            a_max=self.a_max,
+            gain=self.gain,
+            path_origin=self.origin - base,
+            tangent=self.tangent,
+            lookahead=self.lookahead,
+            turn_weight=weights[0],
+            hold_weight=weights[1],
+            return_weight=weights[2],
+            return_axis=self.axis,
+        )
 
     def command_parameters(self) -> np.ndarray:
         """The parameters of :data:`cone_command` in the current region.
@@ -671,11 +723,16 @@ class ConeGuidance(GuidanceBase):
         self._base = np.zeros(3) if origin is None else np.asarray(origin, dtype=float)
         base = self._base
         return CONE_SIGNAL_PARAMETERS.pack(
-            center_at_zero=self.c0 - base, velocity=self.u, radius=self.radius,
-            plane_normal=self.b, detection_distance=self.scenario.detection_distance,
-            path_origin=self.origin - base, tangent=self.tangent, target=self.target,
+            center_at_zero=self.c0 - base,
+            velocity=self.u,
+            radius=self.radius,
+            plane_normal=self.b,
+            detection_distance=self.scenario.detection_distance,
+            path_origin=self.origin - base,
+            tangent=self.tangent,
+            target=self.target,
             return_axis=self.axis,
-        )  # fmt: skip
+        )
 
     def _obstacle(self, t: float) -> np.ndarray:
         return self.c0 + self.u * t
@@ -812,19 +869,25 @@ class ConeGuidance(GuidanceBase):
         if plan is not None and plan.needed and not plan.feasible:
             track, ro = self.track, self.scenario.obstacle.radius
             found.append(
-                ("Cannot_Keep_Sphere", f"no track reachable at a_lat={self.a_lat:g} m/s^2 on "
-                 f"the side turned to keeps r_sphere {self.radius:g} m clear: the best turns "
-                 f"{math.degrees(track.turn):.6g} deg and passes {track.least_distance:.6g} m "
-                 f"from the centre (separation {track.least_distance - ro:.6g} m from its "
-                 f"surface), a shortfall of {track.shortfall:.6g} m; a detection distance of "
-                 f"{plan.sufficient_detection_distance:.6g} m would have sufficed")
-            )  # fmt: skip
+                (
+                    "Cannot_Keep_Sphere",
+                    f"no track reachable at a_lat={self.a_lat:g} m/s^2 on "
+                    f"the side turned to keeps r_sphere {self.radius:g} m clear: the best turns "
+                    f"{math.degrees(track.turn):.6g} deg and passes {track.least_distance:.6g} m "
+                    f"from the centre (separation {track.least_distance - ro:.6g} m from its "
+                    f"surface), a shortfall of {track.shortfall:.6g} m; a detection distance of "
+                    f"{plan.sufficient_detection_distance:.6g} m would have sufficed",
+                )
+            )
         if self.region != Region.REJOINED and not failed:
             found.append(
-                ("Simulation_Incomplete", f"t_final={t_final:g} s came before the rejoin "
-                 f"(still in region {int(self.region)}; the law's horizon() is "
-                 f"{self.horizon():.6g} s)")
-            )  # fmt: skip
+                (
+                    "Simulation_Incomplete",
+                    f"t_final={t_final:g} s came before the rejoin "
+                    f"(still in region {int(self.region)}; the law's horizon() is "
+                    f"{self.horizon():.6g} s)",
+                )
+            )
         return found
 
     def review(self, trajectory) -> list[tuple[str, str]]:
@@ -877,8 +940,10 @@ class ConeGuidance(GuidanceBase):
         v = np.asarray(s.velocity, dtype=float)
         state = np.concatenate([self.origin + v * t_det, v])
         cone = self._cone(t_det, state)
-        if not (cone["time_to_closest"] > 0
-                and cone["miss_distance"] < self.radius * (1.0 - TANGENT_TOL)):  # fmt: skip
+        if not (
+            cone["time_to_closest"] > 0
+            and cone["miss_distance"] < self.radius * (1.0 - TANGENT_TOL)
+        ):
             return straight
         track, axis = self._reach(t_det, state)
         omega = self.a_lat / s.speed
@@ -900,8 +965,11 @@ class ConeGuidance(GuidanceBase):
         ww = max(float(w @ w), _TINY)
         away = -(r - (r @ w) / ww * w)
         miss = float(np.linalg.norm(away))
-        n_w = away / miss if miss > 1e-9 * float(np.linalg.norm(r)) else (
-            self.n0 - (self.n0 @ w) / ww * w)  # fmt: skip
+        n_w = (
+            away / miss
+            if miss > 1e-9 * float(np.linalg.norm(r))
+            else (self.n0 - (self.n0 @ w) / ww * w)
+        )
         vv = float(vel @ vel)
         pn = n_w - (n_w @ vel) / vv * vel
         if np.linalg.norm(pn) <= 1e-9 * np.linalg.norm(n_w):  # no gradient: the side n0
@@ -917,9 +985,14 @@ class ConeGuidance(GuidanceBase):
         axis = self._side_axis(time, state)
         vel = state[3:6]
         track = reachable_track(
-            self._obstacle(time) - state[:3], vel, self.u, self.radius,
-            self.a_lat / float(np.linalg.norm(vel)), axis, self.b,
-        )  # fmt: skip
+            self._obstacle(time) - state[:3],
+            vel,
+            self.u,
+            self.radius,
+            self.a_lat / float(np.linalg.norm(vel)),
+            axis,
+            self.b,
+        )
         return track, axis
 
     def _sufficient_detection(self, time: float, state) -> float:
@@ -972,16 +1045,35 @@ class ConeGuidance(GuidanceBase):
             if not feasible:
                 sufficient = self._sufficient_detection(time, state)
         return ManeuverPlan(
-            maneuver="cone", needed=needed, detection_time=float(time), detection_point=pos,
-            detection_distance=float(np.linalg.norm(rel)), tangent=self.tangent,
-            avoid_direction=n, normal=normal, along=float(rel @ self.tangent),
-            offset=-float(rel @ n), out_of_plane=float(rel @ normal), miss_distance=float(miss),
-            r_effective=self.radius, dd_effective=nan, r2=nan, chi1=nan, delta=nan, ell=nan,
-            alpha=nan, radius=np.full(3, math.inf), duration=duration,
-            a_lat=np.array([self.a_lat, nan, nan]), centers=np.full((3, 3), nan), laws=(),
-            obstacle_velocity=self.u.copy(), predicted_distance=predicted, feasible=feasible,
+            maneuver="cone",
+            needed=needed,
+            detection_time=float(time),
+            detection_point=pos,
+            detection_distance=float(np.linalg.norm(rel)),
+            tangent=self.tangent,
+            avoid_direction=n,
+            normal=normal,
+            along=float(rel @ self.tangent),
+            offset=-float(rel @ n),
+            out_of_plane=float(rel @ normal),
+            miss_distance=float(miss),
+            r_effective=self.radius,
+            dd_effective=nan,
+            r2=nan,
+            chi1=nan,
+            delta=nan,
+            ell=nan,
+            alpha=nan,
+            radius=np.full(3, math.inf),
+            duration=duration,
+            a_lat=np.array([self.a_lat, nan, nan]),
+            centers=np.full((3, 3), nan),
+            laws=(),
+            obstacle_velocity=self.u.copy(),
+            predicted_distance=predicted,
+            feasible=feasible,
             sufficient_detection_distance=sufficient,
-        )  # fmt: skip
+        )
 
 
 __test__ = doctests(globals())

@@ -154,9 +154,14 @@ def intruder_vector(
     for j, row in enumerate(breaks):
         waypoints[f"break_time_{j}"], waypoints[f"velocity_change_{j}"] = row[0], row[1:]
     return intruder_parameters(len(breaks)).pack(
-        center_at_zero=center_at_zero, velocity=velocity, detection_distance=detection_distance,
-        path_origin=path_origin, avoid_direction=avoid_direction, ell=ell, **waypoints,
-    )  # fmt: skip
+        center_at_zero=center_at_zero,
+        velocity=velocity,
+        detection_distance=detection_distance,
+        path_origin=path_origin,
+        avoid_direction=avoid_direction,
+        ell=ell,
+        **waypoints,
+    )
 
 
 @functools.lru_cache(maxsize=16)
@@ -296,8 +301,14 @@ class _Encounter:
             return None
         dd_eff, r_eff, h, duration, a_lat = geo
         distance = self.least_distance(dd_eff, r_eff, h, duration, a_lat, n)
-        return dict(radius=radius, turn=turn, center=c, tau=tau, distance=distance,
-                    a_ok=bool(a_lat.max() <= self.a_max * (1 + 1e-9)))  # fmt: skip
+        return dict(
+            radius=radius,
+            turn=turn,
+            center=c,
+            tau=tau,
+            distance=distance,
+            a_ok=bool(a_lat.max() <= self.a_max * (1 + 1e-9)),
+        )
 
     def least_distance(self, dd_eff, r_eff, h, duration, a_lat, n) -> float:
         """A lower bound of the least distance from the planned path to the predicted centre.
@@ -542,18 +553,29 @@ def _plan(scenario, pos, vel, maneuver, time, center, u, search_dd: bool) -> Man
         # vehicle): fly the static geometry around where it is now, and measure that
         plan = plan_about(scenario, pos, vel, maneuver, time, center, rs, needed=True)
         distance = enc.least_distance(
-            plan.dd_effective, plan.r_effective, plan.offset, plan.duration, plan.a_lat,
+            plan.dd_effective,
+            plan.r_effective,
+            plan.offset,
+            plan.duration,
+            plan.a_lat,
             plan.avoid_direction,
-        )  # fmt: skip
+        )
         chosen = dict(radius=rs, center=center, tau=0.0, distance=distance)
         good = None
         plan_fallback = plan
     else:
         plan_fallback = None
     plan = plan_fallback or plan_about(
-        scenario, pos, vel, maneuver, time, chosen["center"], chosen["radius"],
-        turn=chosen["turn"], needed=True,
-    )  # fmt: skip
+        scenario,
+        pos,
+        vel,
+        maneuver,
+        time,
+        chosen["center"],
+        chosen["radius"],
+        turn=chosen["turn"],
+        needed=True,
+    )
     feasible = good is not None
     sufficient = math.nan
     if not feasible and search_dd:
@@ -770,15 +792,18 @@ class IntruderGuidance(ReactiveGuidance):
             return []
         ro = self.scenario.obstacle.radius
         return [
-            ("Cannot_Keep_Sphere", f"no three-arc maneuver the intruder law searched "
-             f"(planning radii from r_sphere to the detection range, on either side, within "
-             f"a_max, about the predicted passage point) keeps r_sphere "
-             f"{self.scenario.r_sphere:g} m clear of the moving obstacle: the best planned "
-             f"keeps {plan.predicted_distance:.6g} m from its centre (separation "
-             f"{plan.predicted_distance - ro:.6g} m from its surface); a detection distance "
-             f"of {plan.sufficient_detection_distance:.6g} m would have sufficed (a law of "
-             f"another shape, such as ConeGuidance, may keep it at this one)")
-        ]  # fmt: skip
+            (
+                "Cannot_Keep_Sphere",
+                f"no three-arc maneuver the intruder law searched "
+                f"(planning radii from r_sphere to the detection range, on either side, within "
+                f"a_max, about the predicted passage point) keeps r_sphere "
+                f"{self.scenario.r_sphere:g} m clear of the moving obstacle: the best planned "
+                f"keeps {plan.predicted_distance:.6g} m from its centre (separation "
+                f"{plan.predicted_distance - ro:.6g} m from its surface); a detection distance "
+                f"of {plan.sufficient_detection_distance:.6g} m would have sufficed (a law of "
+                f"another shape, such as ConeGuidance, may keep it at this one)",
+            )
+        ]
 
 
 __test__ = doctests(globals())

@@ -139,8 +139,13 @@ def plane_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
     [0.707107, 0.0, -0.707107]
     """
     if scenario.plane == "3d" and scenario.avoidance == "optimal":
-        key = (scenario.velocity, scenario.start, scenario.obstacle.center,
-               float(scenario.r_sphere), scenario.detection_distance)  # fmt: skip
+        key = (
+            scenario.velocity,
+            scenario.start,
+            scenario.obstacle.center,
+            float(scenario.r_sphere),
+            scenario.detection_distance,
+        )
         tangent, side = _optimal_frame(*key)
     elif scenario.plane == "3d":
         key = (scenario.velocity, scenario.avoidance, scenario.start, scenario.obstacle.center)
@@ -312,10 +317,20 @@ def plan_about(
     if not needed:
         nan = math.nan
         return ManeuverPlan(
-            **common, r_effective=nan, dd_effective=nan, r2=nan, chi1=nan, delta=nan,
-            ell=nan, alpha=nan, radius=nan3, duration=nan3, a_lat=nan3,
-            centers=np.full((3, 3), np.nan), laws=(),
-        )  # fmt: skip
+            **common,
+            r_effective=nan,
+            dd_effective=nan,
+            r2=nan,
+            chi1=nan,
+            delta=nan,
+            ell=nan,
+            alpha=nan,
+            radius=nan3,
+            duration=nan3,
+            a_lat=nan3,
+            centers=np.full((3, 3), np.nan),
+            laws=(),
+        )
     r_eff = math.sqrt(rs**2 - p**2)
     dd_eff = math.sqrt(max(dist**2 - p**2, 0.0))
     centers = arc_centers_ned(pos, tangent, n, dd_eff, r_eff, h)
@@ -345,10 +360,20 @@ def plan_about(
     signed = [s * r for s, r in zip(signs, rates, strict=True)]
     laws = region_laws(b, signed, radius, duration, signals, names)
     return ManeuverPlan(
-        **common, r_effective=r_eff, dd_effective=dd_eff, r2=float(r2_), chi1=float(chi1),
-        delta=float(delta), ell=float(ell), alpha=float(alpha), radius=radius,
-        duration=np.asarray(duration, dtype=float), a_lat=a_lat, centers=centers, laws=laws,
-    )  # fmt: skip
+        **common,
+        r_effective=r_eff,
+        dd_effective=dd_eff,
+        r2=float(r2_),
+        chi1=float(chi1),
+        delta=float(delta),
+        ell=float(ell),
+        alpha=float(alpha),
+        radius=radius,
+        duration=np.asarray(duration, dtype=float),
+        a_lat=a_lat,
+        centers=centers,
+        laws=laws,
+    )
 
 
 PLANAR_PARAMETERS = ParameterLayout(
@@ -415,8 +440,15 @@ def planar_signals(x, q):
     [25.4988, -29.8511, 6.0, 0.0]
     """
     p = PLANAR_PARAMETERS.unpack(q)
-    return guidance_signals.casadi(x[0:3], x[3:6], p["obstacle_center"], p["detection_distance"],
-                                   p["path_origin"], p["avoid_direction"], p["ell"])  # fmt: skip
+    return guidance_signals.casadi(
+        x[0:3],
+        x[3:6],
+        p["obstacle_center"],
+        p["detection_distance"],
+        p["path_origin"],
+        p["avoid_direction"],
+        p["ell"],
+    )
 
 
 class ReactiveGuidance(GuidanceBase):
@@ -550,9 +582,13 @@ class ReactiveGuidance(GuidanceBase):
         dd = self.scenario.detection_distance
         if self.region == Region.REGION3 and self.transition == "distance":
             dd = self.plan.detection_distance
-        return PLANAR_PARAMETERS.pack(obstacle_center=center - base, detection_distance=dd,
-                                      path_origin=self.origin - base, avoid_direction=n,
-                                      ell=self.law().ell)  # fmt: skip
+        return PLANAR_PARAMETERS.pack(
+            obstacle_center=center - base,
+            detection_distance=dd,
+            path_origin=self.origin - base,
+            avoid_direction=n,
+            ell=self.law().ell,
+        )
 
     def detects(self, state) -> bool:
         """Detection test on a state: within dd and closing on the obstacle (Eq. 4.16)."""
@@ -567,8 +603,15 @@ class ReactiveGuidance(GuidanceBase):
         if not self.margin:
             return plan_maneuver(self.scenario, position, velocity, self.maneuver, time)
         center = self.scenario.obstacle.position(time)
-        return plan_about(self.scenario, position, velocity, self.maneuver, time, center,
-                          self.scenario.r_sphere + self.margin)  # fmt: skip
+        return plan_about(
+            self.scenario,
+            position,
+            velocity,
+            self.maneuver,
+            time,
+            center,
+            self.scenario.r_sphere + self.margin,
+        )
 
     def _plan_from(self, time: float, state) -> ManeuverPlan:
         """The plan decided at ``(time, state)`` (:meth:`_decide`), a lead ahead if any."""
@@ -613,8 +656,16 @@ class ReactiveGuidance(GuidanceBase):
             inside = np.linalg.norm(center - state[:3]) <= self.scenario.r_sphere
             if self.sensed and inside:
                 # detected at or inside r_sphere (a late sensor): Eq. 4.8 has no arcs
-                plan = plan_about(self.scenario, state[:3], vel, self.maneuver, float(time),
-                                  center, self.scenario.r_sphere, needed=False)  # fmt: skip
+                plan = plan_about(
+                    self.scenario,
+                    state[:3],
+                    vel,
+                    self.maneuver,
+                    float(time),
+                    center,
+                    self.scenario.r_sphere,
+                    needed=False,
+                )
                 self.plan = dataclasses.replace(plan, needed=True, feasible=False)
                 return Event(float(time), "detection (inside the avoidance sphere)", 0, 0), state
             self.plan = self._plan_from(time, state)
@@ -652,16 +703,22 @@ class ReactiveGuidance(GuidanceBase):
         plan = self.plan
         if plan is not None and plan.needed and not plan.laws:
             return [
-                ("Cannot_Avoid", f"detected at {plan.detection_distance:.6g} m from the "
-                 f"obstacle's centre, within r_sphere {self.scenario.r_sphere:g} m: no "
-                 f"three-arc maneuver (Eq. 4.8 needs a detection distance above r_sphere); "
-                 f"flown straight")
-            ]  # fmt: skip
+                (
+                    "Cannot_Avoid",
+                    f"detected at {plan.detection_distance:.6g} m from the "
+                    f"obstacle's centre, within r_sphere {self.scenario.r_sphere:g} m: no "
+                    f"three-arc maneuver (Eq. 4.8 needs a detection distance above r_sphere); "
+                    f"flown straight",
+                )
+            ]
         if self.region != Region.REJOINED and not failed:
             return [
-                ("Simulation_Incomplete", f"t_final={t_final:g} s came before the rejoin "
-                 f"(still in region {int(self.region)})")
-            ]  # fmt: skip
+                (
+                    "Simulation_Incomplete",
+                    f"t_final={t_final:g} s came before the rejoin "
+                    f"(still in region {int(self.region)})",
+                )
+            ]
         return []
 
     def review(self, trajectory) -> list[tuple[str, str]]:
@@ -682,16 +739,22 @@ class ReactiveGuidance(GuidanceBase):
         peak = float(np.max(plan.a_lat))
         if peak > limit * (1 + 1e-9):
             found.append(
-                ("A_Max_Exceeded", f"the plan turns at up to {peak:.6g} m/s^2, beyond the "
-                 f"{limit:.6g} m/s^2 the vehicle's model can fly ({type(self.dynamics).__name__})")
-            )  # fmt: skip
+                (
+                    "A_Max_Exceeded",
+                    f"the plan turns at up to {peak:.6g} m/s^2, beyond the {limit:.6g} m/s^2 "
+                    f"the vehicle's model can fly ({type(self.dynamics).__name__})",
+                )
+            )
         vertical = abs(float(plan.normal[2])) < 1.0 - 1e-9  # the turn's axis is not down
         if self.dynamics.horizontal_turns_only and vertical:
             found.append(
-                ("Cannot_Avoid", f"the vehicle's model ({type(self.dynamics).__name__}) turns "
-                 f"only in the horizontal plane: a maneuver about the axis "
-                 f"{np.round(plan.normal, 6).tolist()} is not flown")
-            )  # fmt: skip
+                (
+                    "Cannot_Avoid",
+                    f"the vehicle's model ({type(self.dynamics).__name__}) turns "
+                    f"only in the horizontal plane: a maneuver about the axis "
+                    f"{np.round(plan.normal, 6).tolist()} is not flown",
+                )
+            )
         return found
 
 

@@ -354,9 +354,14 @@ class ThesisGuidance(GuidanceBase):
         dd = self.scenario.detection_distance
         if self.region == Region.REGION3 and self.transition == "distance":
             dd = self.plan.detection_distance
-        return THESIS_FORM_PARAMETERS.pack(obstacle_center=center - base, detection_distance=dd,
-                                           path_origin=self.origin - base, tangent=self.tangent,
-                                           turn_direction=n0, ell=self.law().ell)  # fmt: skip
+        return THESIS_FORM_PARAMETERS.pack(
+            obstacle_center=center - base,
+            detection_distance=dd,
+            path_origin=self.origin - base,
+            tangent=self.tangent,
+            turn_direction=n0,
+            ell=self.law().ell,
+        )
 
     def detects(self, state) -> bool:
         """Detection test on a state: within dd and closing on the obstacle (Eq. 4.16)."""
@@ -398,15 +403,31 @@ class ThesisGuidance(GuidanceBase):
         if self.transition == "distance":
             laws = (*laws[:2], distance_transition(laws[2]))
         return ManeuverPlan(
-            maneuver="curvature", needed=needed, detection_time=float(time),
-            detection_point=pos, detection_distance=dist, tangent=tangent, avoid_direction=n0,
-            normal=b, along=float(rel @ tangent), offset=-float(rel @ n0),
-            out_of_plane=float(rel @ b), miss_distance=float(miss), r_effective=rs,
-            dd_effective=dist, r2=float(r2_), chi1=float(chi1), delta=float(delta),
-            ell=float(ell), alpha=math.nan, radius=np.asarray(radius, dtype=float),
-            duration=np.asarray(duration, dtype=float), a_lat=np.asarray(a_lat, dtype=float),
-            centers=centers, laws=laws if needed else (),
-        )  # fmt: skip
+            maneuver="curvature",
+            needed=needed,
+            detection_time=float(time),
+            detection_point=pos,
+            detection_distance=dist,
+            tangent=tangent,
+            avoid_direction=n0,
+            normal=b,
+            along=float(rel @ tangent),
+            offset=-float(rel @ n0),
+            out_of_plane=float(rel @ b),
+            miss_distance=float(miss),
+            r_effective=rs,
+            dd_effective=dist,
+            r2=float(r2_),
+            chi1=float(chi1),
+            delta=float(delta),
+            ell=float(ell),
+            alpha=math.nan,
+            radius=np.asarray(radius, dtype=float),
+            duration=np.asarray(duration, dtype=float),
+            a_lat=np.asarray(a_lat, dtype=float),
+            centers=centers,
+            laws=laws if needed else (),
+        )
 
     def switch(self, time: float, state) -> tuple[Event, np.ndarray]:
         """Apply the end of the current region at ``(time, state)``.
@@ -486,28 +507,40 @@ class ThesisGuidance(GuidanceBase):
         if self.no_turn:
             chi, gamma = np.degrees([self.heading0, self.elevation0]) + 0.0
             return [
-                ("Cannot_Avoid", f"thesis form cannot avoid: Eqs. 5.2-5.3 give no turn at "
-                 f"heading {chi:.6g} deg, elevation {gamma:.6g} deg")
-            ]  # fmt: skip
+                (
+                    "Cannot_Avoid",
+                    f"thesis form cannot avoid: Eqs. 5.2-5.3 give no turn at "
+                    f"heading {chi:.6g} deg, elevation {gamma:.6g} deg",
+                )
+            ]
         if self.transition == "distance" and self.settled:
             jumps = np.degrees(self.settle_error)
             if max(self.settle_error) > self.settle_tol:
                 return [
-                    ("Not_Rejoined", f"settled at the detection distance by a jump of "
-                     f"{jumps[0]:.3g} deg in heading and {jumps[1]:.3g} deg in elevation")
-                ]  # fmt: skip
+                    (
+                        "Not_Rejoined",
+                        f"settled at the detection distance by a jump of "
+                        f"{jumps[0]:.3g} deg in heading and {jumps[1]:.3g} deg in elevation",
+                    )
+                ]
             return []
         if self.settled is False:
             errors = ", ".join(f"{e:.3g}" for e in self.settle_error)
             return [
-                ("Not_Rejoined", f"did not settle: heading and elevation errors ({errors}) "
-                 f"rad exceed settle_tol={self.settle_tol:g} where region 3 came back")
-            ]  # fmt: skip
+                (
+                    "Not_Rejoined",
+                    f"did not settle: heading and elevation errors ({errors}) "
+                    f"rad exceed settle_tol={self.settle_tol:g} where region 3 came back",
+                )
+            ]
         if self.region != 4 and not failed:
             return [
-                ("Simulation_Incomplete", f"did not settle before t_final={t_final:g} s "
-                 f"(still in region {int(self.region)})")
-            ]  # fmt: skip
+                (
+                    "Simulation_Incomplete",
+                    f"did not settle before t_final={t_final:g} s "
+                    f"(still in region {int(self.region)})",
+                )
+            ]
         return []
 
     def review(self, trajectory) -> list[tuple[str, str]]:

@@ -104,8 +104,9 @@ def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watc
             t_cap = None
             if hit is not None and watch.rate is not None:  # its updates before the switch
                 t_cap = _refine(run, out, hit, times, omega, qs, law.signal, ctx)[0]
-            sensed = watch.scan(run, out, times, hit if hit is not None else last, t_cap,
-                                base, ctx)  # fmt: skip
+            sensed = watch.scan(
+                run, out, times, hit if hit is not None else last, t_cap, base, ctx
+            )
             if sensed is not None:
                 k, t_s, x_s, seen = sensed
                 if hit is not None and k == hit and watch.rate is None:  # the same step

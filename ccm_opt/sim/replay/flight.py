@@ -238,9 +238,21 @@ def simulate(
     'Sphere_Violated'
     """
     knobs = dict(dt=dt, method=method, event_tol=event_tol, max_samples=max_samples)
-    flight = _prepare(scenario, maneuver, t_final, form, guidance_rate, elevation_band,
-                      settle_tol, guidance, transition, sensor, settings, knobs,
-                      integrator_options)  # fmt: skip
+    flight = _prepare(
+        scenario,
+        maneuver,
+        t_final,
+        form,
+        guidance_rate,
+        elevation_band,
+        settle_tol,
+        guidance,
+        transition,
+        sensor,
+        settings,
+        knobs,
+        integrator_options,
+    )
     guidance, ctx = flight.guidance, flight.ctx
     x = guidance.initial_state()
     budget = CALL_BUDGET + 2 * math.ceil(flight.t_final / ctx.dt / _LADDER[-1])
@@ -260,9 +272,12 @@ def simulate(
         except _Stalled as err:
             t = run.now
             trouble.append(
-                ("Guidance_Stalled", f"{err.args[0]} integrator calls (the budget) without "
-                 f"reaching t_final={flight.t_final:g} s; stopped after t={t:g} s")
-            )  # fmt: skip
+                (
+                    "Guidance_Stalled",
+                    f"{err.args[0]} integrator calls (the budget) without "
+                    f"reaching t_final={flight.t_final:g} s; stopped after t={t:g} s",
+                )
+            )
         if not run.t:  # failed before its first sample: the flight is its start
             run.add(run.now, x, int(guidance.region))
         traj = _trajectory(run, flight, maneuver, tuple(events))
@@ -285,9 +300,20 @@ class _Flight:
 
 
 def _prepare(
-    scenario, maneuver, t_final, form, guidance_rate, elevation_band, settle_tol, guidance,
-    transition, sensor, settings, knobs, integrator_options,
-) -> _Flight:  # fmt: skip
+    scenario,
+    maneuver,
+    t_final,
+    form,
+    guidance_rate,
+    elevation_band,
+    settle_tol,
+    guidance,
+    transition,
+    sensor,
+    settings,
+    knobs,
+    integrator_options,
+) -> _Flight:
     """Every input checked, before any work; the law built unless given."""
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
@@ -311,17 +337,21 @@ def _prepare(
     rate = real_number("guidance_rate", guidance_rate, positive=True, allow_none=True)
     if rate is not None and 1.0 / (rate * dt) > MAX_SAMPLES:
         raise InvalidParameterError(
-            "guidance_rate", guidance_rate, f"has a period 1 / guidance_rate of "
+            "guidance_rate",
+            guidance_rate,
+            f"has a period 1 / guidance_rate of "
             f"{1.0 / rate:.4g} s, more than MAX_SAMPLES={MAX_SAMPLES:,} output steps of "
-            f"dt={dt:g} s"
-        )  # fmt: skip
+            f"dt={dt:g} s",
+        )
     elevation_band = real_number("elevation_band", elevation_band)
     settle_tol = real_number("settle_tol", settle_tol, positive=True)
     if form == "thesis" and guidance is None and scenario.obstacle is None:
         raise InvalidParameterError(
-            "form", form, "the thesis form (Eqs. 5.1-5.5) flies one obstacle; a field of "
-            f"{scenario.obstacle_count} is flown in the geometric form"
-        )  # fmt: skip
+            "form",
+            form,
+            "the thesis form (Eqs. 5.1-5.5) flies one obstacle; a field of "
+            f"{scenario.obstacle_count} is flown in the geometric form",
+        )
     if form == "thesis" and guidance is None and is_moving(scenario.obstacle):
         raise InvalidParameterError(
             "form",
@@ -349,19 +379,29 @@ def _prepare(
         settings.check_samples(t_final, rate, default=True, sensor=sensor)
     if guidance.watches and rate is not None:
         raise InvalidParameterError(
-            "guidance_rate", rate, "a law that watches the sensor (several obstacles) is "
-            "continuous; give the sensor a rate instead (Sensor(rate=...))"
-        )  # fmt: skip
+            "guidance_rate",
+            rate,
+            "a law that watches the sensor (several obstacles) is "
+            "continuous; give the sensor a rate instead (Sensor(rate=...))",
+        )
     every, dt = 0, settings.dt
     if rate is not None:
         every = max(1, round(1.0 / (rate * dt)))
         dt = 1.0 / (rate * every)
     stiff = bool(guidance.dynamics.stiff)
     options = settings.options(stiff)
-    ctx = _Context(guidance, settings.method, settings.options_key(stiff), dt, every,
-                   settings.event_tol, options)  # fmt: skip
-    return _Flight(scenario, guidance, sensor, settings, t_final, rate, form,
-                   guidance.transition, ctx)  # fmt: skip
+    ctx = _Context(
+        guidance,
+        settings.method,
+        settings.options_key(stiff),
+        dt,
+        every,
+        settings.event_tol,
+        options,
+    )
+    return _Flight(
+        scenario, guidance, sensor, settings, t_final, rate, form, guidance.transition, ctx
+    )
 
 
 def _fly(run: _Run, guidance, detection: _Detection, ctx: _Context, x, t_final, events) -> None:

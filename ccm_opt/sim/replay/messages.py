@@ -72,7 +72,10 @@ def _solver_text(kept: list) -> str:
     inputs of CasADi's dump and the object's address; '' when it said nothing."""
     lines = [ln.strip() for ln in "".join(kept).splitlines()]
     kept.clear()
-    lines = [re.sub(r" \(0x[0-9a-f]+\)", "", ln) for ln in lines
-             if ln and not re.fullmatch(r"Input \d+ \(\w+\): 0x\d+", ln)]  # fmt: skip
+    lines = [
+        re.sub(r" \(0x[0-9a-f]+\)", "", ln)
+        for ln in lines
+        if ln and not re.fullmatch(r"Input \d+ \(\w+\): 0x\d+", ln)
+    ]
     said = "; ".join(lines)
     return f" (the solver: {said[:600]})" if said else ""

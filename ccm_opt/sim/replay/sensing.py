@@ -97,16 +97,16 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
             run.add(times[lo:hit], _shift(out[:nx, lo:hit], base), 0)
             t_hit, x_hit = times[hit], out[:nx, hit]
             if not every:
-                t_hit, x_hit = _bisect(run, ctx, out[:nx, hit - 1], x_hit, times[hit - 1], h,
-                                       sees)  # fmt: skip
+                t_hit, x_hit = _bisect(run, ctx, out[:nx, hit - 1], x_hit, times[hit - 1], h, sees)
             x_hit = _shift(x_hit, base)
             run.add(t_hit, x_hit, 0)
             return t_hit, x_hit[: run.nx]
         run.add(times[lo : last + 1], _shift(out[:nx, lo : last + 1], base), 0)
         if last < n or times[n] >= t_end - eps:
             if times[last] < t_end - eps:  # the partial step up to t_end: no update on it
-                tail = run.integrate(_segment(ctx, 1, None), out[:nx, last], omega,
-                                     t_end - times[last], qs)  # fmt: skip
+                tail = run.integrate(
+                    _segment(ctx, 1, None), out[:nx, last], omega, t_end - times[last], qs
+                )
                 run.add(t_end, _shift(tail[:nx, 1], base), 0)
             return None
         state, j, first = out[:nx, n].copy(), j + n, False
@@ -187,10 +187,20 @@ class _Watcher:
             if not np.any(seen):
                 return None
             k = int(cols[np.argmax(seen)])
-            t_s, x_s = self._place(run, ctx, out[:nx, k - 1], out[:nx, k], times[k - 1],
-                                   times[k] - times[k - 1], base)  # fmt: skip
-            return k, t_s, x_s, [int(j) for j in np.flatnonzero(self._seen(
-                [t_s], _shift(x_s[:, None], base), self.draws)[0])]  # fmt: skip
+            t_s, x_s = self._place(
+                run, ctx, out[:nx, k - 1], out[:nx, k], times[k - 1], times[k] - times[k - 1], base
+            )
+            return (
+                k,
+                t_s,
+                x_s,
+                [
+                    int(j)
+                    for j in np.flatnonzero(
+                        self._seen([t_s], _shift(x_s[:, None], base), self.draws)[0]
+                    )
+                ],
+            )
         eps = 1e-12 * max(1.0, abs(t_hi))
         last = math.floor(t_hi * self.rate + 1e-9)
         if last / self.rate > t_hi + eps:
@@ -373,8 +383,9 @@ class _Rated(_Detection):
     def fly(self, run, law, t, x, t_stop, ctx: _Context, include: bool):
         if self.guidance.plan is not None or law.region != 0:
             return super().fly(run, law, t, x, t_stop, ctx, include)
-        end = _sense_cruise(run, t, x, t_stop, ctx, self.scenario, self.sensor, self.draws,
-                            include)  # fmt: skip
+        end = _sense_cruise(
+            run, t, x, t_stop, ctx, self.scenario, self.sensor, self.draws, include
+        )
         return None if end is None else (end[0], end[1], [0])
 
 

@@ -57,10 +57,23 @@ STATUS_DETAIL = {"status": "detail", "status_opt": "detail_opt"}
 """Each status column of a chunk and the column of its per-case text."""
 
 _RADIUS_COLUMNS = (
-    "speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max", "time_weight",
-    "objective", "feasible", "status", "limit", "r2", "r_min", "r_max", "a_region2",
-    "a_region13", "cost",
-)  # fmt: skip
+    "speed",
+    "detection_distance",
+    "r_sphere",
+    "obstacle_radius",
+    "a_max",
+    "time_weight",
+    "objective",
+    "feasible",
+    "status",
+    "limit",
+    "r2",
+    "r_min",
+    "r_max",
+    "a_region2",
+    "a_region13",
+    "cost",
+)
 
 
 # ------------------------------------------------------------------------------ the spec
@@ -268,10 +281,16 @@ def run_chunk(spec: SweepSpec, k: int, stop=None) -> pd.DataFrame:
         weight = o["time_weight"] if o["objective"] == "energy_time" else None
         cases = [c[n] for n in ("speed", "detection_distance", "r_sphere", "obstacle_radius")]
         done = None if stop is None else (lambda n: stop())
-        frame = simulate_cases(*cases, c["a_max"], objective=o["objective"], time_weight=weight,
-                               limit_tol=o["limit_tol"], progress=done,
-                               max_cases=len(c["case"]),  # the sweep checked its size
-                               **o["integrator_options"])  # fmt: skip
+        frame = simulate_cases(
+            *cases,
+            c["a_max"],
+            objective=o["objective"],
+            time_weight=weight,
+            limit_tol=o["limit_tol"],
+            progress=done,
+            max_cases=len(c["case"]),  # the sweep checked its size
+            **o["integrator_options"],
+        )
     elif "r_sphere" in spec.axes:
         frame = _evaluate_radii(c, o)
     else:
@@ -321,8 +340,7 @@ def _fly_fields(c: dict, opts: dict, stop) -> pd.DataFrame:
     for density, sensor_range, seed in zip(
         c["density"], c["sensor_range"], c["seed"], strict=True
     ):
-        head = {"density": float(density), "sensor_range": float(sensor_range),
-                "seed": int(seed)}  # fmt: skip
+        head = {"density": float(density), "sensor_range": float(sensor_range), "seed": int(seed)}
         try:
             field = field_scenario(opts, density, int(seed))
             head["name"] = field.name
@@ -330,10 +348,16 @@ def _fly_fields(c: dict, opts: dict, stop) -> pd.DataFrame:
         except _CASE_ERRORS as err:  # recorded, the sweep goes on (an interrupt is no error)
             head.setdefault("name", "")
             row = {key: math.nan for key in FIELD_COLUMNS}
-            row.update(status="Failed", detail=f"{type(err).__name__}: {err}"[:300],
-                       succeeded=False)  # fmt: skip
-            for key in ("n_obstacles", "n_detected", "n_maneuvers", "n_resized",
-                        "integrator_calls"):  # fmt: skip
+            row.update(
+                status="Failed", detail=f"{type(err).__name__}: {err}"[:300], succeeded=False
+            )
+            for key in (
+                "n_obstacles",
+                "n_detected",
+                "n_maneuvers",
+                "n_resized",
+                "integrator_calls",
+            ):
                 row[key] = 0
         rows.append({**head, **row})
         if stop is not None:
@@ -390,8 +414,24 @@ def _evaluate_radii(c: dict, opts: dict) -> pd.DataFrame:
     sub = {"case": np.arange(len(uniq)), **{n: uniq[:, j] for j, n in enumerate(names)}}
     opt = _solve_cases(sub, opts).iloc[inverse.ravel()]
     feasible = (r_min <= rs) & (rs <= r_max)
-    values = [v, dd, rs, ro, am, np.full(v.size, w), [objective] * v.size, feasible, status,
-              limit, r2, r_min, r_max, a2, a13, cost]  # fmt: skip
+    values = [
+        v,
+        dd,
+        rs,
+        ro,
+        am,
+        np.full(v.size, w),
+        [objective] * v.size,
+        feasible,
+        status,
+        limit,
+        r2,
+        r_min,
+        r_max,
+        a2,
+        a13,
+        cost,
+    ]
     frame = pd.DataFrame(dict(zip(_RADIUS_COLUMNS, values, strict=True)))
     for key in ("r_sphere", "cost", "active", "status", "detail"):
         if key in opt:  # the batch solve gives each status's text apart

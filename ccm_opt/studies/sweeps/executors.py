@@ -161,9 +161,11 @@ def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> 
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(
-            min(workers, len(todo)), _context(), initializer=_start_worker,
+            min(workers, len(todo)),
+            _context(),
+            initializer=_start_worker,
             initargs=(os.getpid(),),
-        ) as pool:  # fmt: skip
+        ) as pool:
             futures = {pool.submit(run_chunk, spec, k): k for k in todo}
             try:
                 _collect(as_completed(futures), futures, on_done, failures)

@@ -287,9 +287,17 @@ def _assemble(spec: SweepSpec, frames: list[pd.DataFrame]) -> pd.DataFrame:
 def _result(spec, data, store, complete, computed, reused, seconds, damaged=None):
     axes = {k: np.asarray(v, dtype=float) for k, v in spec.axes.items()}
     return SweepResult(
-        data, axes, spec.mode, spec.options, store, complete, computed, reused, seconds,
+        data,
+        axes,
+        spec.mode,
+        spec.options,
+        store,
+        complete,
+        computed,
+        reused,
+        seconds,
         dict(damaged or {}),
-    )  # fmt: skip
+    )
 
 
 # ------------------------------------------------------------------------------ driver
