@@ -436,7 +436,7 @@ class Scenario:
             solution, spec = spec, spec.r_sphere
         r_sphere = check_length("r_sphere", spec, INPUT_RANGE, source="INPUT_RANGE")
         if solution is not None:
-            lead = float(getattr(self.vehicle.dynamics, "lead", 0.0))
+            lead = float(self.vehicle.dynamics.lead)
             for obstacle in obstacles:
                 case = {
                     "speed": speed,
@@ -699,7 +699,7 @@ def _sized(scenario: Scenario) -> Scenario:
         scenario.vehicle.a_max,
     )
     # a vehicle that lags is sized with the lag's clearance loss in (6.11); none: lead 0
-    lead = float(getattr(scenario.vehicle.dynamics, "lead", 0.0))
+    lead = float(scenario.vehicle.dynamics.lead)
     sol = optimize_radius(*case, objective=scenario.objective, lead=lead)
     if not sol.feasible:
         raise InvalidParameterError(
