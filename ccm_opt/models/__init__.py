@@ -10,19 +10,32 @@
 - :mod:`~ccm_opt.models.objectives`: the objectives of the radius problem.
 - :mod:`~ccm_opt.models.lag`: the clearance a lagging vehicle loses (first order in tau).
 - :mod:`~ccm_opt.models.frames`: flight and avoidance frames, the thesis's 3D rates (Ch. 5).
+- :mod:`~ccm_opt.models.hermite`: cubics on one interval (the optimal trajectory's path, whose
+  second derivative is linear, and the cubic Hermite interpolant of two samples).
 - :mod:`~ccm_opt.models.enclosing`: the smallest sphere enclosing several avoidance spheres,
   and the groups of overlapping ones (numpy: a combinatorial construction, not a formula).
 
 Nothing here solves or simulates; every layer below evaluates or differentiates these.
 """
 
-from . import cone, enclosing, frames, geometry, intruder_geometry, kinematics, lag, objectives
+from . import (
+    cone,
+    enclosing,
+    frames,
+    geometry,
+    hermite,
+    intruder_geometry,
+    kinematics,
+    lag,
+    objectives,
+)
 
 __all__ = [
     "cone",
     "enclosing",
     "frames",
     "geometry",
+    "hermite",
     "intruder_geometry",
     "kinematics",
     "lag",

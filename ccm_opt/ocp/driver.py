@@ -46,6 +46,7 @@ from .._casadi import nlp_options
 from .._validation import check_choice, real_number, whole_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
+from ..models.hermite import interval_slope
 from ..models.kinematics import path_curvature
 from ..optimize.radius import optimize_radius
 from ..optimize.results import IPOPT_STATUSES
@@ -636,7 +637,7 @@ def _path_clock(sol, per_interval: int) -> np.ndarray:
     a, b = edges[:-1, None], edges[1:, None]
     z = 0.5 * (a + b) + 0.5 * (b - a) * nodes  # (per_interval, 5)
     du = (u[:, 1:] - u[:, :-1])[:, :, None, None]
-    slope = q[:, :-1, None, None] + z * u[:, :-1, None, None] + z**2 * du / (2 * h)
+    slope = interval_slope(q[:, :-1, None, None], u[:, :-1, None, None], du, h, z)
     rate = np.sqrt(1.0 + np.sum(slope**2, axis=0))  # (n, per_interval, 5)
     steps = 0.5 * (b - a)[:, 0] * (rate @ weights)
     return np.concatenate([[0.0], np.cumsum(steps.ravel())])

@@ -21,6 +21,7 @@ import numpy as np
 
 from .._cache import CacheWarning, cached_library, library_dir
 from .._casadi import buffered_call
+from ..models.hermite import hermite_interpolant
 from ..models.kinematics import path_curvature
 
 __all__ = ["compile_reflights"]
@@ -189,9 +190,7 @@ def _hermite_steps(t0, h, p0, p1, v0, v1, refine: int) -> tuple[np.ndarray, np.n
     ``v0[j]`` and ``v1[j]``), step after step."""
     h = h[:, None, None]
     s = (np.arange(refine) / refine)[None, :, None]
-    h00, h10 = 2 * s**3 - 3 * s**2 + 1, s**3 - 2 * s**2 + s
-    h01, h11 = -2 * s**3 + 3 * s**2, s**3 - s**2
-    fine = h00 * p0[:, None] + h10 * h * v0[:, None] + h01 * p1[:, None] + h11 * h * v1[:, None]
+    fine = hermite_interpolant(p0[:, None], v0[:, None], p1[:, None], v1[:, None], h, s)
     times = (t0[:, None] + h[:, :, 0] * s[:, :, 0]).ravel()
     return times, fine.reshape(-1, p0.shape[1])
 

@@ -41,8 +41,9 @@ import numpy as np
 
 from .._cache import CacheWarning, cached_library
 from .._casadi import buffered_call, buffered_stats, interruptible
+from ..models.hermite import interval_offset, interval_second, interval_slope
 from . import reflight
-from .transcription import MAX_SLOPE, LocalSolution, _cubic, _integrands, _sample_time
+from .transcription import MAX_SLOPE, LocalSolution, _integrands, _sample_time
 
 __all__ = ["FATROP_DEFAULTS", "build_stagewise", "compile_fatrop_path", "solve_stagewise"]
 
@@ -77,10 +78,10 @@ def _stage(dims: int, n_sub: int, turns: int | None) -> ca.Function:
     acc, clear = [k0, km], []
     for j in range(n_sub):
         s = h * j / n_sub
-        off = _cubic(y, q, u, v, h, s)
+        off = interval_offset(y, q, u, v - u, h, s)
         if j:
-            slope = q + s * u + s**2 * du / (2 * h)
-            acc.append(_integrands(slope, u + s * du / h)[1])
+            slope = interval_slope(q, u, du, h, s)
+            acc.append(_integrands(slope, interval_second(u, du, h, s))[1])
         center = obs
         if moving:
             when = _sample_time(tau, q, u, du, h, s) if j else tau
@@ -92,7 +93,9 @@ def _stage(dims: int, n_sub: int, turns: int | None) -> ca.Function:
         if dims == 1:
             rel = ca.vertcat(rel, center[2])
         clear.append(ro**2 - ca.sumsqr(rel))
-    step = ca.vertcat(_cubic(y, q, u, v, h, h), q1, v, tau + h / 6 * (s0 + 4 * sm + s1))
+    step = ca.vertcat(
+        interval_offset(y, q, u, v - u, h, h), q1, v, tau + h / 6 * (s0 + 4 * sm + s1)
+    )
     path = ca.vertcat(ca.vertcat(*acc) * c_acc**2 - 1, *clear)
     return ca.Function("ocp_stage", [x, v, nxt, pos, p],
                        [nxt - step, path, h / 6 * (f0 + 4 * fm + f1)])  # fmt: skip

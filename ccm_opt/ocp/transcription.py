@@ -50,6 +50,7 @@ import casadi as ca
 import numpy as np
 
 from .._casadi import interruptible, nlp_options
+from ..models.hermite import interval_offset, interval_second, interval_slope
 from ..models.kinematics import path_curvature
 from ..sim.guidance.base import Event
 
@@ -72,11 +73,6 @@ def _integrands(p, u):
     pad = ca.DM.zeros(2 - p.shape[0])
     c = path_curvature.named(ca.vertcat(p, pad), ca.vertcat(u, pad))
     return c["curvature_squared"] * c["arc_rate"], c["curvature_squared"], c["arc_rate"]
-
-
-def _cubic(y0, p0, u0, u1, h, s):
-    """Offset at distance ``s`` into an interval of length ``h`` (y'' linear from u0 to u1)."""
-    return y0 + s * p0 + s**2 * u0 / 2 + s**3 * (u1 - u0) / (6 * h)
 
 
 class _IterationCallback(ca.Callback):
@@ -188,7 +184,9 @@ def build_ocp(
     for k in range(n):
         du = u[:, k + 1] - u[:, k]
         dyn.append(q[:, k + 1] - q[:, k] - h * (u[:, k] + u[:, k + 1]) / 2)
-        dyn.append(y[:, k + 1] - _cubic(y[:, k], q[:, k], u[:, k], u[:, k + 1], h, h))
+        dyn.append(
+            y[:, k + 1] - interval_offset(y[:, k], q[:, k], u[:, k], u[:, k + 1] - u[:, k], h, h)
+        )
         qm = q[:, k] + h * u[:, k] / 2 + h * du / 8
         um = (u[:, k] + u[:, k + 1]) / 2
         (f0, k0, s0), (fm, km, sm), (f1, _, s1) = (
@@ -203,10 +201,10 @@ def build_ocp(
         acc += [k0, km]
         for j in range(n_sub):
             s = h * j / n_sub
-            off = _cubic(y[:, k], q[:, k], u[:, k], u[:, k + 1], h, s)
+            off = interval_offset(y[:, k], q[:, k], u[:, k], u[:, k + 1] - u[:, k], h, s)
             if j:  # the a_lat limit between nodes too: u is linear and q quadratic in s
-                slope = q[:, k] + s * u[:, k] + s**2 * du / (2 * h)
-                acc.append(_integrands(slope, u[:, k] + s * du / h)[1])
+                slope = interval_slope(q[:, k], u[:, k], du, h, s)
+                acc.append(_integrands(slope, interval_second(u[:, k], du, h, s))[1])
             center = obs
             if moving:  # the obstacle where it is when the vehicle reaches this sample
                 when = _sample_time(tau[k], q[:, k], u[:, k], du, h, s) if j else tau[k]
@@ -260,10 +258,10 @@ def _sample_time(tau0, q0, u0, du, h, s):
     """Time (scaled by V / L) at ``s`` into an interval that starts at ``tau0``: Simpson's
     rule on ``[0, s]`` of the exact arc rate of the cubic (module notes)."""
 
-    def slope(z):
-        return q0 + z * u0 + z**2 * du / (2 * h)
+    def rate(z):
+        return _arc_rate(interval_slope(q0, u0, du, h, z))
 
-    return tau0 + s / 6 * (_arc_rate(slope(0)) + 4 * _arc_rate(slope(s / 2)) + _arc_rate(slope(s)))
+    return tau0 + s / 6 * (rate(0) + 4 * rate(s / 2) + rate(s))
 
 
 def run_solver(solver, layout: dict, progress, **arguments) -> tuple[dict, dict]:
@@ -512,10 +510,10 @@ def path_samples(sol: LocalSolution, per_interval: int = 20) -> tuple[np.ndarray
     s = np.linspace(0.0, h, per_interval, endpoint=False)
     k = np.repeat(np.arange(x.size - 1), per_interval)
     ss = np.tile(s, x.size - 1)
-    u0, u1 = u[:, k], u[:, k + 1]
-    ys = y[:, k] + ss * q[:, k] + ss**2 * u0 / 2 + ss**3 * (u1 - u0) / (6 * h)
-    qs = q[:, k] + ss * u0 + ss**2 * (u1 - u0) / (2 * h)
-    us = u0 + ss * (u1 - u0) / h
+    u0, du = u[:, k], u[:, k + 1] - u[:, k]
+    ys = interval_offset(y[:, k], q[:, k], u0, du, h, ss)
+    qs = interval_slope(q[:, k], u0, du, h, ss)
+    us = interval_second(u0, du, h, ss)
     xs = np.append(x[k] + ss, x[-1])
     return (xs, np.column_stack([ys, y[:, -1:]]), np.column_stack([qs, q[:, -1:]]),
             np.column_stack([us, u[:, -1:]]))  # fmt: skip

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 
 from ..models.geometry import G0
+from ..models.hermite import hermite_interpolant
 from ..models.kinematics import heading_elevation
 from .guidance.base import Event, ManeuverPlan
 from .guidance.planar import plane_frame, planned_path, reference_path
@@ -658,12 +659,11 @@ class FlightPath:
         -----
         On the step from ``t_k`` to ``t_{k+1}`` (``h`` its length) the vehicle's position is
         the cubic Hermite interpolant of the samples' positions and velocities,
-        ``p(s) = h00 p_k + h10 h v_k + h01 p_{k+1} + h11 h v_{k+1}`` with
-        ``h00 = 2s^3 - 3s^2 + 1``, ``h10 = s^3 - 2s^2 + s``, ``h01 = -2s^3 + 3s^2``,
-        ``h11 = s^3 - s^2``, ``s`` in [0, 1] (its error is ``O(h^4)``: an arc of radius 50 m
-        sampled every 0.3 m is followed to about 1e-12 m, where its chord cuts 2e-4 m
-        inside); the point is where its own model puts it, ``c(t_k + s h)``. Over one step
-        the distance has a single minimum in every case the replay meets (the relative
+        ``p(s) = h00 p_k + h10 h v_k + h01 p_{k+1} + h11 h v_{k+1}``, ``s`` in [0, 1]
+        (:func:`~ccm_opt.models.hermite.hermite_interpolant`; its error is ``O(h^4)``: an
+        arc of radius 50 m sampled every 0.3 m is followed to about 1e-12 m, where its chord
+        cuts 2e-4 m inside); the point is where its own model puts it, ``c(t_k + s h)``. Over
+        one step the distance has a single minimum in every case the replay meets (the relative
         motion is nearly straight, and the distance of a straight relative motion is
         convex), searched on every step at once by zooming eight times on a grid of 33
         points (to ``32^-8`` of the step, the grid's best point and its two neighbours kept
@@ -672,16 +672,14 @@ class FlightPath:
         k = np.asarray(steps, dtype=int)
         t0, h = self.t[k], self.t[k + 1] - self.t[k]
         p0, p1 = self.position[k], self.position[k + 1]
-        m0, m1 = h[:, None] * self.velocity[k], h[:, None] * self.velocity[k + 1]
+        v0, v1 = self.velocity[k][:, None], self.velocity[k + 1][:, None]
         lo, hi = np.zeros(len(k)), np.ones(len(k))
         rows = np.arange(len(k))
         least, when = np.full(len(k), math.inf), t0.copy()
         for _ in range(8):
             s = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, 33)
-            s2, s3 = s * s, s * s * s
-            p = ((2 * s3 - 3 * s2 + 1)[..., None] * p0[:, None] + (s3 - 2 * s2 + s)[..., None]
-                 * m0[:, None] + (3 * s2 - 2 * s3)[..., None] * p1[:, None]
-                 + (s3 - s2)[..., None] * m1[:, None])  # fmt: skip
+            p = hermite_interpolant(p0[:, None], v0, p1[:, None], v1, h[:, None, None],
+                                    s[..., None])  # fmt: skip
             times = t0[:, None] + s * h[:, None]
             gap = p - np.asarray(position(times), dtype=float)
             d = np.sqrt(np.einsum("kij,kij->ki", gap, gap))
