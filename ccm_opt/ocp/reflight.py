@@ -33,8 +33,8 @@ def _resimulate(sol, frame, origin, speed, center, t0):
     Returns the smallest distance to the obstacle center [m] (``center`` a point, or a
     function of the time after detection for a moving obstacle), the distance of the end point
     from the rejoin point [m] and the end heading's angle to the commanded direction [rad]."""
-    x_nodes, dims = sol["x"], sol["u"].shape[0]
-    u_of_x = ca.interpolant("u", "linear", [x_nodes], sol["u"].ravel(order="F").tolist())
+    x_nodes, dims = sol.x, sol.u.shape[0]
+    u_of_x = ca.interpolant("u", "linear", [x_nodes], sol.u.ravel(order="F").tolist())
     state = ca.MX.sym("s", 6)
     pos, vel = state[:3], state[3:]
     f = ca.DM(frame)
@@ -44,7 +44,7 @@ def _resimulate(sol, frame, origin, speed, center, t0):
     slope = loc_v[1:3] / loc_v[0]  # y'(x) from the current velocity
     curv = path_curvature.named(slope, ddy[1:3])["curvature"]
     acc = f.T @ (speed**2 * curv)
-    grid = np.linspace(0.0, sol["duration"], 4001)  # dense: the clearance between samples
+    grid = np.linspace(0.0, sol.duration, 4001)  # dense: the clearance between samples
     ode = {"x": state, "ode": ca.vertcat(vel, acc)}
     opts = {"abstol": 1e-11, "reltol": 1e-11}
     integ = ca.integrator("resim", "cvodes", ode, 0.0, grid[1:], opts)
@@ -207,12 +207,12 @@ def _resimulate_fast(sol, frame, origin, speed, center, t0):
     :func:`_resimulate`'s outputs. The end point is the state at ``X = L`` carried on at its
     velocity to the transcription's duration (a difference of rounding size).
     """
-    x_nodes, dims = sol["x"], sol["u"].shape[0]
+    x_nodes, dims = sol.x, sol.u.shape[0]
     n, length = x_nodes.size - 1, float(x_nodes[-1])
     m = 1 + dims
     start = np.zeros(2 * m)  # (t, Y, V_X, V_Y)
     start[m] = speed
-    u = sol["u"]
+    u = sol.u
     h = np.full(n, x_nodes[1] - x_nodes[0])
     fn = _reflight_integrator(n, dims)
     steps = buffered_call(fn, start, u[:, :-1], u[:, 1:], h, np.full(n, speed))[1]
@@ -228,7 +228,7 @@ def _resimulate_fast(sol, frame, origin, speed, center, t0):
     else:
         distance = _least_distance_static(center, xs, value, slope, frame, origin, m)
     v_end = states[-1, m:]
-    end = np.concatenate([[length], states[-1, 1:m]]) + v_end * (sol["duration"] - states[-1, 0])
+    end = np.concatenate([[length], states[-1, 1:m]]) + v_end * (sol.duration - states[-1, 0])
     target = np.zeros(m)
     target[0] = length
     cosang = np.clip(v_end[0] / np.linalg.norm(v_end), -1.0, 1.0)

@@ -47,16 +47,22 @@ from .transcription import MAX_SLOPE, LocalSolution, _integrands, _sample_time
 
 __all__ = ["FATROP_DEFAULTS", "build_stagewise", "compile_fatrop_path", "solve_stagewise"]
 
+_FATROP_SILENCE = {"print_level": 0}
+"""fatrop's silence: the solver's part of the defaults (the registry of
+:mod:`ccm_opt._casadi` holds NLP solvers of ``nlp_options``, not fatrop), apart from the
+problem's own."""
+
 FATROP_DEFAULTS = {
-    "print_level": 0,
+    **_FATROP_SILENCE,
     "tol": 1e-8,
     "mu_init": 1e-5,
     "mu_superlinear_decrease_power": 2.0,
 }
-"""fatrop's options of the transcription: silent, Ipopt's tolerance; the barrier starts at
-1e-5 and falls quadratically once it falls superlinearly (fatrop's defaults, 1e-1 and 1.5,
-take about 1.8 times the iterations on Table 5: 126 against 70 over its nine encounters,
-the guess being close to a solution in shape and every bound far from active)."""
+"""fatrop's options of the transcription: silent (:data:`_FATROP_SILENCE`), Ipopt's
+tolerance; the barrier starts at 1e-5 and falls quadratically once it falls superlinearly
+(fatrop's defaults, 1e-1 and 1.5, take about 1.8 times the iterations on Table 5: 126 against
+70 over its nine encounters, the guess being close to a solution in shape and every bound far
+from active)."""
 
 
 def _stage(dims: int, n_sub: int, turns: int | None) -> ca.Function:
@@ -297,7 +303,7 @@ def solve_stagewise(
     Returns
     -------
     LocalSolution
-        The keys of :func:`~ccm_opt.ocp.transcription.solve_local`, the multipliers mapped
+        The fields of :func:`~ccm_opt.ocp.transcription.solve_local`, the multipliers mapped
         to its constraint groups (the dynamics as ``(q, y)`` pairs per interval, the
         duration's scaled as its ``T / T_max - 1 <= 0``), plus ``lam_w``, ``lam_g`` (this
         transcription's own, for a warm start).
@@ -318,7 +324,7 @@ def solve_stagewise(
     >>> guess = (bump[None], slope[None], np.gradient(slope, x)[None])
     >>> sol = solve_stagewise(75.0, 49.0, np.array([300.0, 20.0, 0.0]), 50.0, 600.0, 1, guess,
     ...                       n, compiled=False)
-    >>> sol["success"], bool(sol["energy"] > 0)
+    >>> sol.success, bool(sol.energy > 0)
     (True, True)
     """
     turns = None if motion is None else len(motion[1])
@@ -348,7 +354,7 @@ def solve_stagewise(
         lbx[index + dims + i], ubx[index + dims + i] = -max_slope, max_slope
     lbg, ubg = lay["lbg"], lay["ubg"]
     lam_x0, lam_g0 = (np.zeros(w0.size), np.zeros(lbg.size)) if warm is None else (
-        warm["lam_w"], warm["lam_g"])  # fmt: skip
+        warm.lam_w, warm.lam_g)  # fmt: skip
     # through the solver's buffer: no conversion of its arrays to CasADi matrices and back
     args = {"x0": w0, "p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg,
             "lam_x0": lam_x0, "lam_g0": lam_g0}  # fmt: skip
@@ -360,29 +366,30 @@ def solve_stagewise(
     w, lam = res["x"], res["lam_g"]
     e, t = (float(a[0]) for a in buffered_call(lay["aux"], w, par))
     status = stats.get("return_status")
-    out = LocalSolution(
+    node = w[: n * step + nx].copy()
+    node_idx = np.arange(n + 1)[:, None] * step + np.arange(nx)[None, :]
+    states = node[node_idx].T  # (nx, n + 1)
+    gap = lam[lay["gap"]]  # (n, nx): y, q, u, tau
+    path = lam[lay["path"]]  # (n, n_sub + 1 + n_sub)
+    moving = {}
+    if motion is not None:
+        moving = {"tau": states[3 * dims] * length / speed, "lam_time": gap[:, 3 * dims]}
+    return LocalSolution(
         x=np.linspace(0.0, length, n + 1),
+        y=length * states[0:dims],
+        q=1.0 * states[dims : 2 * dims],
+        u=1.0 / length * states[2 * dims : 3 * dims],
         energy=speed**3 / length * e,
         duration=t * length / speed,
         status="Solve_Succeeded" if stats["success"] else f"fatrop_status_{status}",
         success=bool(stats["success"]),
         iterations=int(stats["iter_count"]),
         stats={k: v for k, v in stats.items() if isinstance(v, int | float | str | bool)},
+        lam_dynamics=np.hstack([gap[:, dims : 2 * dims], gap[:, :dims]]).ravel(),
+        lam_a_lat=np.concatenate([path[:, : n_sub + 1].ravel(), lam[lay["final_a_lat"]]]),
+        lam_clearance=path[:, n_sub + 1 :].ravel(),
+        lam_duration=lam[lay["final_time"]] * t_cap,
+        **moving,
+        lam_w=res["lam_x"],
+        lam_g=lam,
     )
-    node = w[: n * step + nx].copy()
-    node_idx = np.arange(n + 1)[:, None] * step + np.arange(nx)[None, :]
-    states = node[node_idx].T  # (nx, n + 1)
-    for name, rows, scale in (("y", slice(0, dims), length), ("q", slice(dims, 2 * dims), 1.0),
-                              ("u", slice(2 * dims, 3 * dims), 1.0 / length)):  # fmt: skip
-        out[name] = scale * states[rows]
-    gap = lam[lay["gap"]]  # (n, nx): y, q, u, tau
-    out["lam_dynamics"] = np.hstack([gap[:, dims : 2 * dims], gap[:, :dims]]).ravel()
-    path = lam[lay["path"]]  # (n, n_sub + 1 + n_sub)
-    out["lam_a_lat"] = np.concatenate([path[:, : n_sub + 1].ravel(), lam[lay["final_a_lat"]]])
-    out["lam_clearance"] = path[:, n_sub + 1 :].ravel()
-    out["lam_duration"] = lam[lay["final_time"]] * t_cap
-    if motion is not None:
-        out["tau"] = states[3 * dims] * length / speed
-        out["lam_time"] = gap[:, 3 * dims]
-    out["lam_w"], out["lam_g"] = res["lam_x"], lam
-    return out

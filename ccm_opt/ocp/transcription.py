@@ -44,6 +44,7 @@ straight segments), written as one expression valid at every time::
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import casadi as ca
@@ -60,9 +61,14 @@ __all__ = [
     "run_solver", "solve_local",
 ]  # fmt: skip
 
+_IPOPT_SILENCE = {"print_level": 0, "sb": "yes"}
+"""Ipopt's silence (no output, no banner): the solver registry's part of the defaults
+(:data:`ccm_opt._casadi.NLP_SOLVERS` holds none for Ipopt today, so it is written here, apart
+from the problem's own)."""
 # the adaptive barrier update takes about two thirds of the monotone one's iterations here
-IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-8, "mu_strategy": "adaptive"}
-"""Ipopt options of the transcription unless overridden."""
+IPOPT_DEFAULTS = {**_IPOPT_SILENCE, "tol": 1e-8, "mu_strategy": "adaptive"}
+"""Ipopt options of the transcription unless overridden: silence (:data:`_IPOPT_SILENCE`) and
+the problem's own tolerance and barrier strategy."""
 MAX_SLOPE = float(np.tan(np.radians(70.0)))
 """Default bound on the path's slope: headings within 70 deg of the commanded direction."""
 
@@ -347,8 +353,57 @@ def region_events(t, regions) -> list:
     return events
 
 
-class LocalSolution(dict):
-    """Raw solution in the local frame: node arrays and Ipopt's output (a plain mapping)."""
+@dataclasses.dataclass(frozen=True, eq=False)
+class LocalSolution:
+    """One solve of the transcription, in the local frame: the path at the nodes and the
+    solver's word (:func:`solve_local`, :func:`~ccm_opt.ocp.stagewise.solve_stagewise`)."""
+
+    x: np.ndarray
+    """Along-track coordinate of the nodes [m], ``(n + 1,)``."""
+    y: np.ndarray
+    """Cross-track offsets at the nodes [m], ``(dims, n + 1)``."""
+    q: np.ndarray
+    """Slopes ``y'`` at the nodes, ``(dims, n + 1)``."""
+    u: np.ndarray
+    """Second derivatives ``y''`` at the nodes [1/m], ``(dims, n + 1)``."""
+    energy: float
+    """``integral a_lat**2 dt`` of the transcribed path [m^2/s^3] (Eq. 6.8)."""
+    duration: float
+    """Maneuver time [s]."""
+    status: str
+    """The solver's return status (Ipopt's, or ``"Solve_Succeeded"`` and
+    ``"fatrop_status_<code>"`` for fatrop)."""
+    success: bool
+    """Whether the solver converged."""
+    iterations: int
+    """The solver's iterations."""
+    stats: dict
+    """The solver's statistics (scalars)."""
+    lam_dynamics: np.ndarray | None = None
+    """Multipliers of the dynamics (slope and offset equalities, per interval)."""
+    lam_a_lat: np.ndarray | None = None
+    """Multipliers of the a_lat limit (nodes and samples between them)."""
+    lam_clearance: np.ndarray | None = None
+    """Multipliers of the clearance samples."""
+    lam_duration: np.ndarray | None = None
+    """Multiplier of the duration bound ``T / T_max - 1 <= 0``."""
+    tau: np.ndarray | None = None
+    """For a moving obstacle, the time after detection at each node [s]; else None."""
+    lam_time: np.ndarray | None = None
+    """For a moving obstacle, multipliers of the clock's equalities; else None."""
+    lam_w: np.ndarray | None = None
+    """fatrop's multipliers of its own variables (to warm-start a re-solve); None for Ipopt."""
+    lam_g: np.ndarray | None = None
+    """fatrop's multipliers of its own constraints (to warm-start a re-solve); None for
+    Ipopt."""
+
+    @property
+    def multipliers(self) -> dict:
+        """The multipliers that are set, by constraint group (the ``lam_`` fields without
+        their prefix, in the order declared)."""
+        names = ("dynamics", "a_lat", "clearance", "duration", "time", "w", "g")
+        values = ((name, getattr(self, f"lam_{name}")) for name in names)
+        return {name: value for name, value in values if value is not None}
 
 
 def solve_local(
@@ -402,7 +457,7 @@ def solve_local(
     Returns
     -------
     LocalSolution
-        Keys ``x`` (nodes), ``y``, ``q``, ``u`` (dims, n + 1), ``energy`` [m^2/s^3],
+        The nodes ``x``, the path ``y``, ``q``, ``u`` (dims, n + 1), ``energy`` [m^2/s^3],
         ``duration`` [s], ``status``, ``success``, ``iterations``, ``stats`` and the
         multipliers ``lam_dynamics``, ``lam_a_lat``, ``lam_clearance``, ``lam_duration``; with
         ``motion`` also ``tau``, the time after detection at each node [s], and ``lam_time``.
@@ -417,7 +472,7 @@ def solve_local(
     >>> slope = np.gradient(bump, x)
     >>> guess = (bump[None], slope[None], np.gradient(slope, x)[None])
     >>> sol = solve_local(75.0, 49.0, np.array([300.0, 20.0, 0.0]), 50.0, 600.0, 1, guess, n)
-    >>> sol["success"], bool(sol["energy"] > 0)
+    >>> sol.success, bool(sol.energy > 0)
     (True, True)
     """
     key = nlp_options("ipopt", IPOPT_DEFAULTS, options or {})
@@ -458,24 +513,25 @@ def solve_local(
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()
     e, t = (float(a) for a in lay["aux"](w, par))
-    out = LocalSolution(
+    path = {name: scale * w[lay[name]].reshape((dims, n + 1), order="F")
+            for name, scale in (("y", length), ("q", 1.0), ("u", 1.0 / length))}  # fmt: skip
+    groups = ["dynamics", "a_lat", "clearance", "duration"]
+    moving = {}
+    if motion is not None:
+        moving["tau"] = w[lay["tau"]] * length / speed
+        groups.append("time")
+    return LocalSolution(
         x=np.linspace(0.0, length, n + 1),
+        **path,
         energy=speed**3 / length * e,
         duration=t * length / speed,
         status=stats["return_status"],
         success=bool(stats["success"]),
         iterations=int(stats["iter_count"]),
         stats={k: v for k, v in stats.items() if isinstance(v, int | float | str | bool)},
+        **moving,
+        **{f"lam_{name}": lam[lay[name]] for name in groups},
     )
-    for name, scale in (("y", length), ("q", 1.0), ("u", 1.0 / length)):
-        out[name] = scale * w[lay[name]].reshape((dims, n + 1), order="F")
-    groups = ["dynamics", "a_lat", "clearance", "duration"]
-    if motion is not None:
-        out["tau"] = w[lay["tau"]] * length / speed
-        groups.append("time")
-    for name in groups:
-        out[f"lam_{name}"] = lam[lay[name]]
-    return out
 
 
 def path_samples(sol: LocalSolution, per_interval: int = 20) -> tuple[np.ndarray, ...]:
@@ -500,12 +556,13 @@ def path_samples(sol: LocalSolution, per_interval: int = 20) -> tuple[np.ndarray
     >>> import numpy as np
     >>> from ccm_opt.ocp.transcription import LocalSolution, path_samples
     >>> x = np.linspace(0.0, 2.0, 3)  # y = x**2 / 2 on two intervals
-    >>> sol = LocalSolution(x=x, y=(x**2 / 2)[None], q=x[None], u=np.ones((1, 3)))
+    >>> sol = LocalSolution(x=x, y=(x**2 / 2)[None], q=x[None], u=np.ones((1, 3)), energy=0.0,
+    ...                     duration=2.0, status="", success=True, iterations=0, stats={})
     >>> xs, ys, qs, us = path_samples(sol, per_interval=2)
     >>> xs.tolist(), ys.round(6).tolist()
     ([0.0, 0.5, 1.0, 1.5, 2.0], [[0.0, 0.125, 0.5, 1.125, 2.0]])
     """
-    x, y, q, u = sol["x"], sol["y"], sol["q"], sol["u"]
+    x, y, q, u = sol.x, sol.y, sol.q, sol.u
     h = x[1] - x[0]
     s = np.linspace(0.0, h, per_interval, endpoint=False)
     k = np.repeat(np.arange(x.size - 1), per_interval)
