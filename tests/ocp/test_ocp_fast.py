@@ -123,7 +123,7 @@ def test_fast_reflight_agrees_with_the_reference_flight(dd, monkeypatch):
         seen["args"] = args
         return fast(*args)
 
-    monkeypatch.setattr(driver, "_resimulate_fast", spy)
+    monkeypatch.setattr(reflight, "_resimulate_fast", spy)  # what the fatrop method flies
     optimal_avoidance(study_scenario(75.0, dd), solver="fatrop")
     ours, ref = fast(*seen["args"]), driver._resimulate(*seen["args"])
     assert ours[0] == pytest.approx(ref[0], abs=1e-5)

@@ -16,7 +16,7 @@ from scipy.optimize import brentq
 
 import ccm_opt
 from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle
-from ccm_opt.ocp import driver
+from ccm_opt.ocp import driver, margin
 from ccm_opt.ocp.driver import MARGIN_RTOL, clearance_margin, optimal_avoidance
 from ccm_opt.studies.thesis import study_scenario
 
@@ -213,7 +213,7 @@ def test_default_start_does_not_lose_to_the_other(table5_grid):
 
 def test_an_inconsistent_margin_is_reported(monkeypatch, table5_400):
     # one solve from the CCM path leaves the margin of the guess, not of the solution
-    monkeypatch.setattr(driver, "MARGIN_SOLVES", 1)
+    monkeypatch.setattr(margin, "MARGIN_SOLVES", 1)  # where the fixed point reads it
     best = optimal_avoidance(table5_400.replace(r_sphere=300.0), warm_start="ccm")
     assert best.solves == 1
     assert not best.margin_needed <= best.margin <= best.margin_needed * (1 + MARGIN_RTOL)

@@ -18,7 +18,8 @@ from hypothesis import strategies as st
 import ccm_opt
 from ccm_opt import G0, InvalidParameterError, Obstacle, Scenario, Vehicle
 from ccm_opt._casadi import nlp_options
-from ccm_opt.ocp import driver
+from ccm_opt.ocp import driver, methods
+from ccm_opt.ocp.transcription import LocalSolution
 from ccm_opt.optimize import joint, radius
 from ccm_opt.optimize.results import STATUSES
 
@@ -52,7 +53,7 @@ def no_work(monkeypatch):
         raise AssertionError("work started before the arguments were checked")
 
     monkeypatch.setattr(driver, "simulate", refuse)
-    monkeypatch.setattr(driver, "solve_local", refuse)
+    monkeypatch.setattr(methods, "solve_local", refuse)
     monkeypatch.setattr(radius, "_solver", refuse)
     monkeypatch.setattr(joint, "_solver", refuse)
     monkeypatch.setattr(joint, "optimize_speed_and_radius", refuse)
@@ -105,11 +106,12 @@ def test_a_converged_path_that_hits_the_obstacle_is_not_feasible(scenario, flown
     # what a wrong problem gives: Ipopt "succeeds" on the straight line through the obstacle
     def straight(speed, a_max, obstacle, r_obs, length, dims, guess, n, *args, **kwargs):
         zeros = np.zeros((dims, n + 1))
-        return {"x": np.linspace(0.0, length, n + 1), "y": zeros, "q": zeros, "u": zeros,
-                "energy": 0.0, "duration": length / speed, "status": "Solve_Succeeded",
-                "success": True, "iterations": 1, "stats": {}, "lam_dynamics": zeros}  # fmt: skip
+        return LocalSolution(x=np.linspace(0.0, length, n + 1), y=zeros, q=zeros, u=zeros,
+                             energy=0.0, duration=length / speed, status="Solve_Succeeded",
+                             success=True, iterations=1, stats={},
+                             lam_dynamics=zeros)  # fmt: skip
 
-    monkeypatch.setattr(driver, "solve_local", straight)
+    monkeypatch.setattr(methods, "solve_local", straight)
     sol = driver.optimal_avoidance(scenario, ccm=flown)
     assert not sol.feasible and sol.status == "Constraints_Violated"
     assert "inside its radius 50 m" in sol.detail
