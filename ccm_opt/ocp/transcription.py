@@ -44,12 +44,14 @@ straight segments), written as one expression valid at every time::
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import casadi as ca
 import numpy as np
 
 from .._casadi import interruptible, nlp_options
+from ..models.hermite import interval_offset, interval_second, interval_slope
 from ..models.kinematics import path_curvature
 from ..sim.guidance.base import Event
 
@@ -60,8 +62,10 @@ __all__ = [
 ]  # fmt: skip
 
 # the adaptive barrier update takes about two thirds of the monotone one's iterations here
-IPOPT_DEFAULTS = {"print_level": 0, "sb": "yes", "tol": 1e-8, "mu_strategy": "adaptive"}
-"""Ipopt options of the transcription unless overridden."""
+IPOPT_DEFAULTS = {"tol": 1e-8, "mu_strategy": "adaptive"}
+"""Ipopt options of the transcription unless overridden: the problem's own tolerance and
+barrier strategy (Ipopt's silence is the solver registry's default, :data:`ccm_opt._casadi.
+NLP_SOLVERS`, merged under these by :func:`~ccm_opt._casadi.nlp_options`)."""
 MAX_SLOPE = float(np.tan(np.radians(70.0)))
 """Default bound on the path's slope: headings within 70 deg of the commanded direction."""
 
@@ -72,11 +76,6 @@ def _integrands(p, u):
     pad = ca.DM.zeros(2 - p.shape[0])
     c = path_curvature.named(ca.vertcat(p, pad), ca.vertcat(u, pad))
     return c["curvature_squared"] * c["arc_rate"], c["curvature_squared"], c["arc_rate"]
-
-
-def _cubic(y0, p0, u0, u1, h, s):
-    """Offset at distance ``s`` into an interval of length ``h`` (y'' linear from u0 to u1)."""
-    return y0 + s * p0 + s**2 * u0 / 2 + s**3 * (u1 - u0) / (6 * h)
 
 
 class _IterationCallback(ca.Callback):
@@ -188,7 +187,9 @@ def build_ocp(
     for k in range(n):
         du = u[:, k + 1] - u[:, k]
         dyn.append(q[:, k + 1] - q[:, k] - h * (u[:, k] + u[:, k + 1]) / 2)
-        dyn.append(y[:, k + 1] - _cubic(y[:, k], q[:, k], u[:, k], u[:, k + 1], h, h))
+        dyn.append(
+            y[:, k + 1] - interval_offset(y[:, k], q[:, k], u[:, k], u[:, k + 1] - u[:, k], h, h)
+        )
         qm = q[:, k] + h * u[:, k] / 2 + h * du / 8
         um = (u[:, k] + u[:, k + 1]) / 2
         (f0, k0, s0), (fm, km, sm), (f1, _, s1) = (
@@ -203,10 +204,10 @@ def build_ocp(
         acc += [k0, km]
         for j in range(n_sub):
             s = h * j / n_sub
-            off = _cubic(y[:, k], q[:, k], u[:, k], u[:, k + 1], h, s)
+            off = interval_offset(y[:, k], q[:, k], u[:, k], u[:, k + 1] - u[:, k], h, s)
             if j:  # the a_lat limit between nodes too: u is linear and q quadratic in s
-                slope = q[:, k] + s * u[:, k] + s**2 * du / (2 * h)
-                acc.append(_integrands(slope, u[:, k] + s * du / h)[1])
+                slope = interval_slope(q[:, k], u[:, k], du, h, s)
+                acc.append(_integrands(slope, interval_second(u[:, k], du, h, s))[1])
             center = obs
             if moving:  # the obstacle where it is when the vehicle reaches this sample
                 when = _sample_time(tau[k], q[:, k], u[:, k], du, h, s) if j else tau[k]
@@ -260,10 +261,10 @@ def _sample_time(tau0, q0, u0, du, h, s):
     """Time (scaled by V / L) at ``s`` into an interval that starts at ``tau0``: Simpson's
     rule on ``[0, s]`` of the exact arc rate of the cubic (module notes)."""
 
-    def slope(z):
-        return q0 + z * u0 + z**2 * du / (2 * h)
+    def rate(z):
+        return _arc_rate(interval_slope(q0, u0, du, h, z))
 
-    return tau0 + s / 6 * (_arc_rate(slope(0)) + 4 * _arc_rate(slope(s / 2)) + _arc_rate(slope(s)))
+    return tau0 + s / 6 * (rate(0) + 4 * rate(s / 2) + rate(s))
 
 
 def run_solver(solver, layout: dict, progress, **arguments) -> tuple[dict, dict]:
@@ -349,8 +350,57 @@ def region_events(t, regions) -> list:
     return events
 
 
-class LocalSolution(dict):
-    """Raw solution in the local frame: node arrays and Ipopt's output (a plain mapping)."""
+@dataclasses.dataclass(frozen=True, eq=False)
+class LocalSolution:
+    """One solve of the transcription, in the local frame: the path at the nodes and the
+    solver's word (:func:`solve_local`, :func:`~ccm_opt.ocp.stagewise.solve_stagewise`)."""
+
+    x: np.ndarray
+    """Along-track coordinate of the nodes [m], ``(n + 1,)``."""
+    y: np.ndarray
+    """Cross-track offsets at the nodes [m], ``(dims, n + 1)``."""
+    q: np.ndarray
+    """Slopes ``y'`` at the nodes, ``(dims, n + 1)``."""
+    u: np.ndarray
+    """Second derivatives ``y''`` at the nodes [1/m], ``(dims, n + 1)``."""
+    energy: float
+    """``integral a_lat**2 dt`` of the transcribed path [m^2/s^3] (Eq. 6.8)."""
+    duration: float
+    """Maneuver time [s]."""
+    status: str
+    """The solver's return status (Ipopt's, or ``"Solve_Succeeded"`` and
+    ``"fatrop_status_<code>"`` for fatrop)."""
+    success: bool
+    """Whether the solver converged."""
+    iterations: int
+    """The solver's iterations."""
+    stats: dict
+    """The solver's statistics (scalars)."""
+    lam_dynamics: np.ndarray | None = None
+    """Multipliers of the dynamics (slope and offset equalities, per interval)."""
+    lam_a_lat: np.ndarray | None = None
+    """Multipliers of the a_lat limit (nodes and samples between them)."""
+    lam_clearance: np.ndarray | None = None
+    """Multipliers of the clearance samples."""
+    lam_duration: np.ndarray | None = None
+    """Multiplier of the duration bound ``T / T_max - 1 <= 0``."""
+    tau: np.ndarray | None = None
+    """For a moving obstacle, the time after detection at each node [s]; else None."""
+    lam_time: np.ndarray | None = None
+    """For a moving obstacle, multipliers of the clock's equalities; else None."""
+    lam_w: np.ndarray | None = None
+    """fatrop's multipliers of its own variables (to warm-start a re-solve); None for Ipopt."""
+    lam_g: np.ndarray | None = None
+    """fatrop's multipliers of its own constraints (to warm-start a re-solve); None for
+    Ipopt."""
+
+    @property
+    def multipliers(self) -> dict:
+        """The multipliers that are set, by constraint group (the ``lam_`` fields without
+        their prefix, in the order declared)."""
+        names = ("dynamics", "a_lat", "clearance", "duration", "time", "w", "g")
+        values = ((name, getattr(self, f"lam_{name}")) for name in names)
+        return {name: value for name, value in values if value is not None}
 
 
 def solve_local(
@@ -404,7 +454,7 @@ def solve_local(
     Returns
     -------
     LocalSolution
-        Keys ``x`` (nodes), ``y``, ``q``, ``u`` (dims, n + 1), ``energy`` [m^2/s^3],
+        The nodes ``x``, the path ``y``, ``q``, ``u`` (dims, n + 1), ``energy`` [m^2/s^3],
         ``duration`` [s], ``status``, ``success``, ``iterations``, ``stats`` and the
         multipliers ``lam_dynamics``, ``lam_a_lat``, ``lam_clearance``, ``lam_duration``; with
         ``motion`` also ``tau``, the time after detection at each node [s], and ``lam_time``.
@@ -419,7 +469,7 @@ def solve_local(
     >>> slope = np.gradient(bump, x)
     >>> guess = (bump[None], slope[None], np.gradient(slope, x)[None])
     >>> sol = solve_local(75.0, 49.0, np.array([300.0, 20.0, 0.0]), 50.0, 600.0, 1, guess, n)
-    >>> sol["success"], bool(sol["energy"] > 0)
+    >>> sol.success, bool(sol.energy > 0)
     (True, True)
     """
     key = nlp_options("ipopt", IPOPT_DEFAULTS, options or {})
@@ -460,24 +510,25 @@ def solve_local(
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()
     e, t = (float(a) for a in lay["aux"](w, par))
-    out = LocalSolution(
+    path = {name: scale * w[lay[name]].reshape((dims, n + 1), order="F")
+            for name, scale in (("y", length), ("q", 1.0), ("u", 1.0 / length))}  # fmt: skip
+    groups = ["dynamics", "a_lat", "clearance", "duration"]
+    moving = {}
+    if motion is not None:
+        moving["tau"] = w[lay["tau"]] * length / speed
+        groups.append("time")
+    return LocalSolution(
         x=np.linspace(0.0, length, n + 1),
+        **path,
         energy=speed**3 / length * e,
         duration=t * length / speed,
         status=stats["return_status"],
         success=bool(stats["success"]),
         iterations=int(stats["iter_count"]),
         stats={k: v for k, v in stats.items() if isinstance(v, int | float | str | bool)},
+        **moving,
+        **{f"lam_{name}": lam[lay[name]] for name in groups},
     )
-    for name, scale in (("y", length), ("q", 1.0), ("u", 1.0 / length)):
-        out[name] = scale * w[lay[name]].reshape((dims, n + 1), order="F")
-    groups = ["dynamics", "a_lat", "clearance", "duration"]
-    if motion is not None:
-        out["tau"] = w[lay["tau"]] * length / speed
-        groups.append("time")
-    for name in groups:
-        out[f"lam_{name}"] = lam[lay[name]]
-    return out
 
 
 def path_samples(sol: LocalSolution, per_interval: int = 20) -> tuple[np.ndarray, ...]:
@@ -502,20 +553,21 @@ def path_samples(sol: LocalSolution, per_interval: int = 20) -> tuple[np.ndarray
     >>> import numpy as np
     >>> from ccm_opt.ocp.transcription import LocalSolution, path_samples
     >>> x = np.linspace(0.0, 2.0, 3)  # y = x**2 / 2 on two intervals
-    >>> sol = LocalSolution(x=x, y=(x**2 / 2)[None], q=x[None], u=np.ones((1, 3)))
+    >>> sol = LocalSolution(x=x, y=(x**2 / 2)[None], q=x[None], u=np.ones((1, 3)), energy=0.0,
+    ...                     duration=2.0, status="", success=True, iterations=0, stats={})
     >>> xs, ys, qs, us = path_samples(sol, per_interval=2)
     >>> xs.tolist(), ys.round(6).tolist()
     ([0.0, 0.5, 1.0, 1.5, 2.0], [[0.0, 0.125, 0.5, 1.125, 2.0]])
     """
-    x, y, q, u = sol["x"], sol["y"], sol["q"], sol["u"]
+    x, y, q, u = sol.x, sol.y, sol.q, sol.u
     h = x[1] - x[0]
     s = np.linspace(0.0, h, per_interval, endpoint=False)
     k = np.repeat(np.arange(x.size - 1), per_interval)
     ss = np.tile(s, x.size - 1)
-    u0, u1 = u[:, k], u[:, k + 1]
-    ys = y[:, k] + ss * q[:, k] + ss**2 * u0 / 2 + ss**3 * (u1 - u0) / (6 * h)
-    qs = q[:, k] + ss * u0 + ss**2 * (u1 - u0) / (2 * h)
-    us = u0 + ss * (u1 - u0) / h
+    u0, du = u[:, k], u[:, k + 1] - u[:, k]
+    ys = interval_offset(y[:, k], q[:, k], u0, du, h, ss)
+    qs = interval_slope(q[:, k], u0, du, h, ss)
+    us = interval_second(u0, du, h, ss)
     xs = np.append(x[k] + ss, x[-1])
     return (xs, np.column_stack([ys, y[:, -1:]]), np.column_stack([qs, q[:, -1:]]),
             np.column_stack([us, u[:, -1:]]))  # fmt: skip
