@@ -91,10 +91,28 @@ SPACES = ("plane", "3d")
 SOLVERS = tuple(TRANSCRIPTIONS)
 WARM_STARTS = ("ccm", "cold")
 
-_KEYWORDS = ("scenario", "n_intervals", "warm_start", "space", "max_duration",
-             "clearance_samples", "ccm", "progress", "solver", "gap_rtol")  # fmt: skip
-_COMPARE_OPTIONS = ("n_intervals", "warm_start", "space", "max_duration", "clearance_samples",
-                    "progress", "solver", "gap_rtol")  # fmt: skip
+_KEYWORDS = (
+    "scenario",
+    "n_intervals",
+    "warm_start",
+    "space",
+    "max_duration",
+    "clearance_samples",
+    "ccm",
+    "progress",
+    "solver",
+    "gap_rtol",
+)
+_COMPARE_OPTIONS = (
+    "n_intervals",
+    "warm_start",
+    "space",
+    "max_duration",
+    "clearance_samples",
+    "progress",
+    "solver",
+    "gap_rtol",
+)
 
 
 def optimal_avoidance(
@@ -276,9 +294,19 @@ def optimal_avoidance(
     (True, True)
     """
     scenario, t_max, options, gap_rtol = _arguments(
-        "optimal_avoidance", scenario, n_intervals, warm_start, space, max_duration,
-        clearance_samples, ccm, progress, ipopt_options, solver, gap_rtol,
-    )  # fmt: skip
+        "optimal_avoidance",
+        scenario,
+        n_intervals,
+        warm_start,
+        space,
+        max_duration,
+        clearance_samples,
+        ccm,
+        progress,
+        ipopt_options,
+        solver,
+        gap_rtol,
+    )
     vehicle = not isinstance(scenario.vehicle.dynamics, PointMass | AnglePointMass)
     if vehicle:
         _vehicle_checks(scenario)
@@ -289,17 +317,36 @@ def optimal_avoidance(
 
         def solve(n, previous, full=True):
             path = None if previous is None else previous[0].trajectory
-            return _vehicle_avoidance(scenario, n, warm_start, space, t_max,
-                                      clearance_samples, ccm, bar, options,
-                                      guess_path=path, full=full), None  # fmt: skip
+            return _vehicle_avoidance(
+                scenario,
+                n,
+                warm_start,
+                space,
+                t_max,
+                clearance_samples,
+                ccm,
+                bar,
+                options,
+                guess_path=path,
+                full=full,
+            ), None
     else:
 
         def solve(n, previous, full=True):
-            return _point_mass_avoidance(scenario, n, warm_start, space, t_max,
-                                         clearance_samples, ccm, bar, options,
-                                         TRANSCRIPTIONS[solver],
-                                         None if previous is None else previous[1],
-                                         full)  # fmt: skip
+            return _point_mass_avoidance(
+                scenario,
+                n,
+                warm_start,
+                space,
+                t_max,
+                clearance_samples,
+                ccm,
+                bar,
+                options,
+                TRANSCRIPTIONS[solver],
+                None if previous is None else previous[1],
+                full,
+            )
 
     # energies below the solver's tolerance on the scaled cost (V**3 / L times 1e-8) are a
     # straight flight's zero, whose gap is 0
@@ -311,9 +358,20 @@ def optimal_avoidance(
         return _estimated(solve, n_intervals, gap_rtol, floor, order)
 
 
-def _arguments(function, scenario, n_intervals, warm_start, space, max_duration,
-               clearance_samples, ccm, progress, ipopt_options,
-               solver="ipopt", gap_rtol=GAP_RTOL) -> tuple:  # fmt: skip
+def _arguments(
+    function,
+    scenario,
+    n_intervals,
+    warm_start,
+    space,
+    max_duration,
+    clearance_samples,
+    ccm,
+    progress,
+    ipopt_options,
+    solver="ipopt",
+    gap_rtol=GAP_RTOL,
+) -> tuple:
     """Every check of :func:`optimal_avoidance`'s arguments, before any work: the scenario
     (radius resolved), ``max_duration`` as a float or inf, the Ipopt options' key and
     ``gap_rtol`` as a float."""
@@ -335,12 +393,15 @@ def _arguments(function, scenario, n_intervals, warm_start, space, max_duration,
             f"{function}() got unexpected keyword arguments "
             f"{sorted(ipopt_options)} (solver={solver!r} takes no solver options)"
         )
-    if method.point_mass_only and not isinstance(scenario.vehicle.dynamics,
-                                                 PointMass | AnglePointMass):  # fmt: skip
-        raise InvalidParameterError("solver", solver, "a vehicle model's transcription is "
-                                    "solved by Ipopt only")  # fmt: skip
-    key = nlp_options("ipopt", IPOPT_DEFAULTS, ipopt_options, function=function,
-                      keywords=_KEYWORDS)  # fmt: skip
+    if method.point_mass_only and not isinstance(
+        scenario.vehicle.dynamics, PointMass | AnglePointMass
+    ):
+        raise InvalidParameterError(
+            "solver", solver, "a vehicle model's transcription is solved by Ipopt only"
+        )
+    key = nlp_options(
+        "ipopt", IPOPT_DEFAULTS, ipopt_options, function=function, keywords=_KEYWORDS
+    )
     scenario = resolve_radius(scenario)
     if ccm is not None:
         if not isinstance(ccm, Trajectory):
@@ -351,10 +412,11 @@ def _arguments(function, scenario, n_intervals, warm_start, space, max_duration,
         if differs is not None:
             ours, theirs = (_field(x, differs) for x in (scenario, ccm.scenario))
             raise InvalidParameterError(
-                "ccm", ccm.scenario.name or "Trajectory",
+                "ccm",
+                ccm.scenario.name or "Trajectory",
                 f"was flown in another encounter: its scenario's {differs} is {theirs!r}, "
                 f"this scenario's is {ours!r} (they must agree to {ENCOUNTER_RTOL:g})",
-            )  # fmt: skip
+            )
     return scenario, math.inf if t_max is None else t_max, dict(key), gap_rtol
 
 
@@ -414,46 +476,72 @@ def compare_with_optimal(scenario: Scenario, **options) -> pd.DataFrame:
     ipopt = {k: v for k, v in options.items() if k not in own}
     if "ccm" in ipopt:
         raise TypeError("compare_with_optimal() flies its own CCM replays: it takes no 'ccm'")
-    defaults = {"n_intervals": 40, "warm_start": "cold", "space": "plane", "max_duration": None,
-                "clearance_samples": 16, "progress": False}  # fmt: skip
-    _arguments("compare_with_optimal", scenario, **{**defaults, **own}, ccm=None,
-               ipopt_options=ipopt)  # fmt: skip
+    defaults = {
+        "n_intervals": 40,
+        "warm_start": "cold",
+        "space": "plane",
+        "max_duration": None,
+        "clearance_samples": 16,
+        "progress": False,
+    }
+    _arguments(
+        "compare_with_optimal", scenario, **{**defaults, **own}, ccm=None, ipopt_options=ipopt
+    )
     if not math.isfinite(scenario.vehicle.a_max):
-        raise InvalidParameterError("vehicle.a_max", scenario.vehicle.a_max,
-                                    "sizing the CCM radii needs a finite limit")  # fmt: skip
+        raise InvalidParameterError(
+            "vehicle.a_max", scenario.vehicle.a_max, "sizing the CCM radii needs a finite limit"
+        )
     if scenario.obstacle.radius <= 0:
-        raise InvalidParameterError("obstacle.radius", scenario.obstacle.radius,
-                                    "sizing the CCM radii needs a radius > 0")  # fmt: skip
+        raise InvalidParameterError(
+            "obstacle.radius", scenario.obstacle.radius, "sizing the CCM radii needs a radius > 0"
+        )
     rows, flights = {}, {}
     moving = is_moving(scenario.obstacle)
     for label, objective in (("ccm_thesis", "thesis"), ("ccm_energy", "energy")):
         spec = "optimal"
         if moving:  # the sphere sized as for the obstacle at rest, kept from it as it moves
-            spec = optimize_radius(scenario.speed, scenario.detection_distance,
-                                   scenario.obstacle.radius, scenario.vehicle.a_max,
-                                   objective=objective)  # fmt: skip
+            spec = optimize_radius(
+                scenario.speed,
+                scenario.detection_distance,
+                scenario.obstacle.radius,
+                scenario.vehicle.a_max,
+                objective=objective,
+            )
         try:
             flights[label] = simulate(scenario.replace(r_sphere=spec, objective=objective))
         except InvalidParameterError as err:  # e.g. the radius is the obstacle's own surface
             rows[label] = {"note": f"not flown: {err}"}
     if not flights:
-        raise InvalidParameterError("scenario", scenario.name or scenario,
-                                    "the vehicle's limits leave no CCM radius to fly")  # fmt: skip
+        raise InvalidParameterError(
+            "scenario",
+            scenario.name or scenario,
+            "the vehicle's limits leave no CCM radius to fly",
+        )
     best = optimal_avoidance(scenario, ccm=next(iter(flights.values())), **options)
     for label, traj in flights.items():
         m = traj.metrics()
-        rows[label] = {"r_sphere": traj.r_sphere, "energy": m.energy,
-                       "peak_a_lat_g": m.peak_a_lat_max / G0, "min_distance": m.min_distance,
-                       "clearance": m.clearance, "duration": m.maneuver_duration,
-                       "path_length": m.path_length, "note": traj.radius_source}  # fmt: skip
+        rows[label] = {
+            "r_sphere": traj.r_sphere,
+            "energy": m.energy,
+            "peak_a_lat_g": m.peak_a_lat_max / G0,
+            "min_distance": m.min_distance,
+            "clearance": m.clearance,
+            "duration": m.maneuver_duration,
+            "path_length": m.path_length,
+            "note": traj.radius_source,
+        }
     optimal = best.trajectory.metrics() if best.trajectory is not None else None
     note = f"{best.status}: {best.detail}" if best.detail else best.status
-    rows["optimal"] = {"r_sphere": math.nan, "energy": best.energy,
-                       "peak_a_lat_g": best.peak_a_lat / G0,
-                       "min_distance": optimal.min_distance if optimal else math.nan,
-                       "clearance": optimal.clearance if optimal else math.nan,
-                       "duration": best.duration, "path_length": best.path_length,
-                       "note": note}  # fmt: skip
+    rows["optimal"] = {
+        "r_sphere": math.nan,
+        "energy": best.energy,
+        "peak_a_lat_g": best.peak_a_lat / G0,
+        "min_distance": optimal.min_distance if optimal else math.nan,
+        "clearance": optimal.clearance if optimal else math.nan,
+        "duration": best.duration,
+        "path_length": best.path_length,
+        "note": note,
+    }
     order = ["ccm_thesis", "ccm_energy", "optimal"]
     table = pd.DataFrame([rows[k] for k in order], index=order)
     table.insert(2, "energy_ratio", table["energy"] / best.energy)

@@ -39,9 +39,13 @@ def _max_curvature(q, u) -> float:
 
 
 def clearance_margin(
-    spacing: float, slope: float, curvature: float, radius: float,
-    obstacle_speed_ratio: float = 0.0, turn_ratio: float = 0.0,
-) -> float:  # fmt: skip
+    spacing: float,
+    slope: float,
+    curvature: float,
+    radius: float,
+    obstacle_speed_ratio: float = 0.0,
+    turn_ratio: float = 0.0,
+) -> float:
     """The margin that keeps a path sampled every ``spacing`` clear of a sphere between samples.
 
     The clearance of the optimal trajectory (beyond the thesis: the obstacle constraint of
@@ -145,10 +149,15 @@ def clearance_margin(
     """
     spacing = real_number("spacing", spacing, positive=True)
     slope, curvature, radius, ratio, turn = (
-        real_number(name, value, nonneg=True) for name, value in
-        (("slope", slope), ("curvature", curvature), ("radius", radius),
-         ("obstacle_speed_ratio", obstacle_speed_ratio), ("turn_ratio", turn_ratio))
-    )  # fmt: skip
+        real_number(name, value, nonneg=True)
+        for name, value in (
+            ("slope", slope),
+            ("curvature", curvature),
+            ("radius", radius),
+            ("obstacle_speed_ratio", obstacle_speed_ratio),
+            ("turn_ratio", turn_ratio),
+        )
+    )
     if radius == 0.0:
         return 0.0
     ds = spacing * math.sqrt(1.0 + slope**2)

@@ -61,8 +61,7 @@ def extrapolated_optimum(fine: tuple, coarse: tuple, order: float = 2.0) -> floa
     1.0
     """
     (n_f, e_f), (n_c, e_c) = fine, coarse
-    n_f, n_c = (whole_number(name, v, minimum=1) for name, v in
-                (("fine", n_f), ("coarse", n_c)))  # fmt: skip
+    n_f, n_c = (whole_number(name, v, minimum=1) for name, v in (("fine", n_f), ("coarse", n_c)))
     if not n_f > n_c:
         raise InvalidParameterError("fine", fine, f"must have more intervals than {coarse}")
     order = real_number("order", order, positive=True)
@@ -79,8 +78,9 @@ class _MeshEnergy(NamedTuple):
     solve_time: float
 
 
-def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0,
-               order: float = 2.0) -> OptimalAvoidance:  # fmt: skip
+def _estimated(
+    solve, n_intervals: int, gap_rtol: float, floor: float = 0.0, order: float = 2.0
+) -> OptimalAvoidance:
     """The result on ``n_intervals``, with the estimate of its gap to the continuous optimum
     from a companion mesh, refined while the gap exceeds ``gap_rtol`` (:func:`optimal_avoidance`,
     Notes). ``solve(n, previous, full)`` solves one mesh from another's ``(result,
@@ -99,8 +99,10 @@ def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0,
         spent.append(other[0])
         meshes.append((coarse or 2 * n, other[0].energy))
         if not math.isfinite(other[0].energy):
-            notes.append(f"the companion mesh of {coarse or 2 * n} intervals found no path "
-                         f"({other[0].status}): no estimate of the gap")  # fmt: skip
+            notes.append(
+                f"the companion mesh of {coarse or 2 * n} intervals found no path "
+                f"({other[0].status}): no estimate of the gap"
+            )
         elif coarse:
             estimate = extrapolated_optimum((n, best[0].energy), (coarse, other[0].energy), order)
         else:
@@ -113,8 +115,9 @@ def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0,
             spent.append(finer[0])
             meshes.append((2 * n, finer[0].energy))
             if not math.isfinite(finer[0].energy):
-                notes.append(f"the refined mesh of {2 * n} intervals found no path "
-                             f"({finer[0].status})")  # fmt: skip
+                notes.append(
+                    f"the refined mesh of {2 * n} intervals found no path ({finer[0].status})"
+                )
                 break
             estimate = extrapolated_optimum((2 * n, finer[0].energy), (n, best[0].energy), order)
             best, n = finer, 2 * n
@@ -122,14 +125,20 @@ def _estimated(solve, n_intervals: int, gap_rtol: float, floor: float = 0.0,
     estimate = max(estimate, 0.0) if math.isfinite(estimate) else estimate  # energy >= 0
     last = gap(result.energy, estimate)
     if abs(last) > gap_rtol:
-        notes.append(f"the estimated gap to the continuous optimum, {last:.3g}, exceeds "
-                     f"gap_rtol {gap_rtol:g} after {MAX_REFINEMENTS} refinements")  # fmt: skip
+        notes.append(
+            f"the estimated gap to the continuous optimum, {last:.3g}, exceeds "
+            f"gap_rtol {gap_rtol:g} after {MAX_REFINEMENTS} refinements"
+        )
     detail = "; ".join(text for text in (result.detail, *notes) if text)
     return dataclasses.replace(
-        result, detail=detail, estimated_optimum=estimate, estimated_gap=last,
-        meshes=tuple(meshes), iterations=sum(r.iterations for r in spent),
+        result,
+        detail=detail,
+        estimated_optimum=estimate,
+        estimated_gap=last,
+        meshes=tuple(meshes),
+        iterations=sum(r.iterations for r in spent),
         solve_time=sum(r.solve_time for r in spent),
-    )  # fmt: skip
+    )
 
 
 def _gap(energy: float, estimate: float, floor: float = 0.0) -> float:

@@ -72,8 +72,14 @@ class Transcription(Protocol):
     point_mass_only: bool
     """Whether it solves the ideal point mass only (a vehicle model is Ipopt's)."""
 
-    def solve(self, problem: LocalProblem, guess: tuple, options: dict, progress=None,
-              warm: LocalSolution | None = None) -> LocalSolution:  # fmt: skip
+    def solve(
+        self,
+        problem: LocalProblem,
+        guess: tuple,
+        options: dict,
+        progress=None,
+        warm: LocalSolution | None = None,
+    ) -> LocalSolution:
         """Solve ``problem`` from ``guess`` (``(y, q, u)`` at the nodes), ``warm`` the last
         solution of the same shape (None for the first solve), advancing the tqdm bar
         ``progress`` (or None) by the solver's iterations."""
@@ -94,14 +100,32 @@ class IpoptTranscription:
     takes_options = True
     point_mass_only = False
 
-    def solve(self, problem: LocalProblem, guess: tuple, options: dict, progress=None,
-              warm: LocalSolution | None = None) -> LocalSolution:  # fmt: skip
+    def solve(
+        self,
+        problem: LocalProblem,
+        guess: tuple,
+        options: dict,
+        progress=None,
+        warm: LocalSolution | None = None,
+    ) -> LocalSolution:
         """:func:`~ccm_opt.ocp.transcription.solve_local` of ``problem`` (``warm`` unused: each
         solve starts from ``guess``); Ipopt's iterations advance ``progress`` one by one."""
         p = problem
-        return solve_local(p.speed, p.a_max, p.obstacle, p.obstacle_radius, p.length, p.dims,
-                           guess, p.n_intervals, p.clearance_samples, p.t_max, options,
-                           progress=progress, motion=p.motion)  # fmt: skip
+        return solve_local(
+            p.speed,
+            p.a_max,
+            p.obstacle,
+            p.obstacle_radius,
+            p.length,
+            p.dims,
+            guess,
+            p.n_intervals,
+            p.clearance_samples,
+            p.t_max,
+            options,
+            progress=progress,
+            motion=p.motion,
+        )
 
     def reflight(self, sol: LocalSolution, frame, origin, speed, center, t0) -> tuple:
         """:func:`~ccm_opt.ocp.reflight._resimulate` (CVODES, tolerance 1e-11)."""
@@ -116,14 +140,31 @@ class FatropTranscription:
     takes_options = False
     point_mass_only = True
 
-    def solve(self, problem: LocalProblem, guess: tuple, options: dict, progress=None,
-              warm: LocalSolution | None = None) -> LocalSolution:  # fmt: skip
+    def solve(
+        self,
+        problem: LocalProblem,
+        guess: tuple,
+        options: dict,
+        progress=None,
+        warm: LocalSolution | None = None,
+    ) -> LocalSolution:
         """:func:`~ccm_opt.ocp.stagewise.solve_stagewise` of ``problem``, from ``warm``'s
         multipliers when given; its iterations advance ``progress`` after the solve."""
         p = problem
-        sol = solve_stagewise(p.speed, p.a_max, p.obstacle, p.obstacle_radius, p.length,
-                              p.dims, guess, p.n_intervals, p.clearance_samples, p.t_max,
-                              motion=p.motion, warm=warm)  # fmt: skip
+        sol = solve_stagewise(
+            p.speed,
+            p.a_max,
+            p.obstacle,
+            p.obstacle_radius,
+            p.length,
+            p.dims,
+            guess,
+            p.n_intervals,
+            p.clearance_samples,
+            p.t_max,
+            motion=p.motion,
+            warm=warm,
+        )
         if progress is not None:
             progress.update(sol.iterations)
         return sol

@@ -26,10 +26,11 @@ def _flight_path(sol, ccm: Trajectory, frame, origin, speed, t_det, t_rej, a_max
     t_loc *= sol.duration / t_loc[-1]
     before, after = ccm.t <= t_det, ccm.t >= t_rej
     shift = (t_det + t_loc[-1]) - t_rej
-    cruise = ((ccm.t[before], ccm.position[before], ccm.velocity[before]),
-              (ccm.t[after] + shift, ccm.position[after], ccm.velocity[after]))  # fmt: skip
-    return _assemble(sol, ccm.scenario, frame, origin, speed, t_det, a_max, t_loc, cruise,
-                     dense)  # fmt: skip
+    cruise = (
+        (ccm.t[before], ccm.position[before], ccm.velocity[before]),
+        (ccm.t[after] + shift, ccm.position[after], ccm.velocity[after]),
+    )
+    return _assemble(sol, ccm.scenario, frame, origin, speed, t_det, a_max, t_loc, cruise, dense)
 
 
 def _straight_flight_path(sol, scenario, frame, origin, speed, t_det, a_max, tail):
@@ -41,8 +42,10 @@ def _straight_flight_path(sol, scenario, frame, origin, speed, t_det, a_max, tai
     t0 = np.linspace(0.0, t_det, 50) if t_det > 0 else np.zeros(0)
     rejoin, t_rej = origin + sol.x[-1] * frame[0], t_det + t_loc[-1]
     t1 = np.linspace(0.0, tail, 200)
-    cruise = ((t0, np.asarray(scenario.start) + np.outer(t0, v), np.tile(v, (t0.size, 1))),
-              (t_rej + t1, rejoin + np.outer(t1, v), np.tile(v, (t1.size, 1))))  # fmt: skip
+    cruise = (
+        (t0, np.asarray(scenario.start) + np.outer(t0, v), np.tile(v, (t0.size, 1))),
+        (t_rej + t1, rejoin + np.outer(t1, v), np.tile(v, (t1.size, 1))),
+    )
     return _assemble(sol, scenario, frame, origin, speed, t_det, a_max, t_loc, cruise)
 
 
@@ -96,7 +99,15 @@ def _assemble(sol, scenario, frame, origin, speed, t_det, a_max, t_loc, cruise, 
     events = region_events(t, regions)
     peak = float(np.max(np.linalg.norm(acc, axis=1)))
     return FlightPath(
-        scenario=scenario, t=t, position=position, velocity=velocity, region=regions,
-        turn_rate=turn, events=tuple(events), clearance_radius=scenario.obstacle.radius,
-        a_lat_peak=peak, exceeds_a_max=bool(peak > a_max * (1 + 1e-6)), status="ok",
-    )  # fmt: skip
+        scenario=scenario,
+        t=t,
+        position=position,
+        velocity=velocity,
+        region=regions,
+        turn_rate=turn,
+        events=tuple(events),
+        clearance_radius=scenario.obstacle.radius,
+        a_lat_peak=peak,
+        exceeds_a_max=bool(peak > a_max * (1 + 1e-6)),
+        status="ok",
+    )

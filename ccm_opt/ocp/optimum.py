@@ -153,17 +153,23 @@ class OptimalAvoidance:
     def min_clearance(self) -> float:
         """Deprecated alias of :attr:`min_distance` (a distance to the center, not a
         clearance; see :attr:`clearance`)."""
-        warnings.warn("OptimalAvoidance.min_clearance is deprecated: it is min_distance "
-                      "(to the obstacle center); clearance is min_distance - obstacle radius",
-                      DeprecationWarning, stacklevel=2)  # fmt: skip
+        warnings.warn(
+            "OptimalAvoidance.min_clearance is deprecated: it is min_distance "
+            "(to the obstacle center); clearance is min_distance - obstacle radius",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         return self.min_distance
 
     @property
     def resimulated_clearance(self) -> float:
         """Deprecated alias of :attr:`resimulated_min_distance`."""
-        warnings.warn("OptimalAvoidance.resimulated_clearance is deprecated: it is "
-                      "resimulated_min_distance (to the obstacle center)",
-                      DeprecationWarning, stacklevel=2)  # fmt: skip
+        warnings.warn(
+            "OptimalAvoidance.resimulated_clearance is deprecated: it is "
+            "resimulated_min_distance (to the obstacle center)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         return self.resimulated_min_distance
 
     def __repr__(self) -> str:
@@ -176,9 +182,27 @@ class OptimalAvoidance:
 
     def to_series(self) -> pd.Series:
         """The scalar results as a labeled Series."""
-        keys = ["feasible", "status", "detail", "energy", "duration", "path_length",
-                "peak_a_lat", "min_distance", "clearance", "resimulated_min_distance",
-                "rejoin_error", "rejoin_heading_error", "n_intervals", "warm_start",
-                "iterations", "solve_time", "margin", "margin_needed", "solves",
-                "estimated_optimum", "estimated_gap"]  # fmt: skip
+        keys = [
+            "feasible",
+            "status",
+            "detail",
+            "energy",
+            "duration",
+            "path_length",
+            "peak_a_lat",
+            "min_distance",
+            "clearance",
+            "resimulated_min_distance",
+            "rejoin_error",
+            "rejoin_heading_error",
+            "n_intervals",
+            "warm_start",
+            "iterations",
+            "solve_time",
+            "margin",
+            "margin_needed",
+            "solves",
+            "estimated_optimum",
+            "estimated_gap",
+        ]
         return pd.Series({k: getattr(self, k) for k in keys}, name="optimal")

@@ -26,9 +26,20 @@ __all__: list[str] = []
 _CURVATURE_SAMPLES = 32  # per interval, where the solution's slope and curvature are read
 
 
-def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
-                          ccm, progress, options, method: Transcription, previous=None,
-                          full=True) -> tuple:  # fmt: skip
+def _point_mass_avoidance(
+    scenario,
+    n_intervals,
+    warm_start,
+    space,
+    t_max,
+    clearance_samples,
+    ccm,
+    progress,
+    options,
+    method: Transcription,
+    previous=None,
+    full=True,
+) -> tuple:
     """One mesh of :func:`~ccm_opt.optimal_avoidance` for the ideal point mass: the
     transcription solved by ``method`` with its margin brought to the fixed point, flown again
     and checked (``progress``: the call's tqdm bar, or None). ``previous``: the local solution
@@ -50,18 +61,37 @@ def _point_mass_avoidance(scenario, n_intervals, warm_start, space, t_max, clear
         _, _, qs, us = path_samples(previous, per_interval=_CURVATURE_SAMPLES)
         margin = _margin_needed(spacing, qs, _max_curvature(qs, us), r_obs, enc.ratios)
         margin *= 1.0 + 0.5 * MARGIN_RTOL
-    problem = LocalProblem(scenario.speed, a_max, enc.obstacle, r_obs + margin, enc.length,
-                           dims, n_intervals, clearance_samples, t_max, enc.motion)  # fmt: skip
+    problem = LocalProblem(
+        scenario.speed,
+        a_max,
+        enc.obstacle,
+        r_obs + margin,
+        enc.length,
+        dims,
+        n_intervals,
+        clearance_samples,
+        t_max,
+        enc.motion,
+    )
     sol, margin, need, solves, iterations, solve_time = _fixed_point(
         method, problem, r_obs, margin, guess, spacing, enc.ratios, options, progress
     )
     if not full:
-        return _MeshEnergy(sol.energy if sol.success else math.nan, sol.status,
-                           iterations, solve_time), sol  # fmt: skip
-    common = dict(ccm=ccm, n_intervals=n_intervals, warm_start=warm_start,
-                  iterations=iterations, solve_time=solve_time, margin=margin,
-                  margin_needed=need, solves=solves, stats=sol.stats,
-                  multipliers=sol.multipliers)  # fmt: skip
+        return _MeshEnergy(
+            sol.energy if sol.success else math.nan, sol.status, iterations, solve_time
+        ), sol
+    common = dict(
+        ccm=ccm,
+        n_intervals=n_intervals,
+        warm_start=warm_start,
+        iterations=iterations,
+        solve_time=solve_time,
+        margin=margin,
+        margin_needed=need,
+        solves=solves,
+        stats=sol.stats,
+        multipliers=sol.multipliers,
+    )
     if not sol.success:
         return _no_path(sol, enc, common), None
     return _judged(sol, scenario, ccm, enc, method, t_max, common), sol
@@ -117,11 +147,21 @@ def _no_path(sol: LocalSolution, enc: Encounter, common: dict) -> OptimalAvoidan
             " deg of the commanded direction (the along-track transcription's "
             "limit), at constant speed, from detection to the rejoin point"
         )
-    return OptimalAvoidance(trajectory=None, feasible=False, status=sol.status,
-                            detail=detail, energy=nan, duration=nan, path_length=nan,
-                            peak_a_lat=nan, min_distance=nan, resimulated_min_distance=nan,
-                            rejoin_error=nan, rejoin_heading_error=nan,
-                            **common)  # fmt: skip
+    return OptimalAvoidance(
+        trajectory=None,
+        feasible=False,
+        status=sol.status,
+        detail=detail,
+        energy=nan,
+        duration=nan,
+        path_length=nan,
+        peak_a_lat=nan,
+        min_distance=nan,
+        resimulated_min_distance=nan,
+        rejoin_error=nan,
+        rejoin_heading_error=nan,
+        **common,
+    )
 
 
 def _judged(sol, scenario, ccm, enc: Encounter, method, t_max, common) -> OptimalAvoidance:
@@ -131,16 +171,23 @@ def _judged(sol, scenario, ccm, enc: Encounter, method, t_max, common) -> Optima
     frame, origin, t_det = enc.frame, enc.origin, enc.t_det
     obstacle_now = scenario.obstacle
     if enc.moving:
-        after = _relative_pieces(obstacle_now, origin + enc.length * frame[0]
-                                 - np.asarray(scenario.velocity) * (t_det + sol.duration),
-                                 scenario.velocity, t_det + sol.duration, math.inf)  # fmt: skip
+        after = _relative_pieces(
+            obstacle_now,
+            origin
+            + enc.length * frame[0]
+            - np.asarray(scenario.velocity) * (t_det + sol.duration),
+            scenario.velocity,
+            t_det + sol.duration,
+            math.inf,
+        )
         continued, t_close = _closest(after)
         tail = max(sol.duration, 2.0 * (t_close - t_det - sol.duration))
         traj = _straight_flight_path(sol, scenario, frame, origin, speed, t_det, a_max, tail)
         inside = (traj.region >= 1) & (traj.region <= 3)
         center = obstacle_now.position(traj.t[inside])
-        resim = method.reflight(sol, frame, origin, speed,
-                                lambda t: obstacle_now.position(t_det + t), t_det)  # fmt: skip
+        resim = method.reflight(
+            sol, frame, origin, speed, lambda t: obstacle_now.position(t_det + t), t_det
+        )
     else:
         traj = _flight_path(sol, ccm, frame, origin, speed, t_det, enc.t_rej, a_max)
         inside = (traj.region >= 1) & (traj.region <= 3)
@@ -156,11 +203,20 @@ def _judged(sol, scenario, ccm, enc: Encounter, method, t_max, common) -> Optima
         failed = f"{failed}; {note}" if failed else note
     status, failed = _margin_status(sol.status, failed, common)
     return OptimalAvoidance(
-        trajectory=traj, feasible=not failed, status=status, detail=failed,
-        energy=sol.energy, duration=sol.duration, path_length=speed * sol.duration,
-        peak_a_lat=traj.a_lat_peak, min_distance=distance, resimulated_min_distance=resim[0],
-        rejoin_error=resim[1], rejoin_heading_error=resim[2], **common,
-    )  # fmt: skip
+        trajectory=traj,
+        feasible=not failed,
+        status=status,
+        detail=failed,
+        energy=sol.energy,
+        duration=sol.duration,
+        path_length=speed * sol.duration,
+        peak_a_lat=traj.a_lat_peak,
+        min_distance=distance,
+        resimulated_min_distance=resim[0],
+        rejoin_error=resim[1],
+        rejoin_heading_error=resim[2],
+        **common,
+    )
 
 
 def _margin_status(status: str, failed: str, common: dict) -> tuple[str, str]:
@@ -170,9 +226,11 @@ def _margin_status(status: str, failed: str, common: dict) -> tuple[str, str]:
     margin, need, solves = common["margin"], common["margin_needed"], common["solves"]
     status = "Constraints_Violated" if failed else status
     if not need <= margin <= need * (1.0 + MARGIN_RTOL):  # a failed check keeps its status
-        note = (f"after {solves} solves the clearance margin imposed, {margin:.6g} m, and the "
-                f"margin the solution needs, {need:.6g} m, differ by more than MARGIN_RTOL "
-                f"{MARGIN_RTOL:g}")  # fmt: skip
+        note = (
+            f"after {solves} solves the clearance margin imposed, {margin:.6g} m, and the "
+            f"margin the solution needs, {need:.6g} m, differ by more than MARGIN_RTOL "
+            f"{MARGIN_RTOL:g}"
+        )
         status = status if failed else "Margin_Not_Converged"
         failed = f"{failed}; {note}" if failed else note
     return status, failed
@@ -187,11 +245,14 @@ def _verify(sol, traj, resim, center, r_obs, a_max, t_max, length) -> str:
     resim_dist, rejoin, heading = resim
     failed = []
     if not dist >= r_obs - tol:
-        failed.append(f"passes {dist:.6g} m from the obstacle center, inside its radius "
-                      f"{r_obs:.6g} m")  # fmt: skip
+        failed.append(
+            f"passes {dist:.6g} m from the obstacle center, inside its radius {r_obs:.6g} m"
+        )
     if not resim_dist >= r_obs - tol:
-        failed.append(f"re-flown, passes {resim_dist:.6g} m from the obstacle center, inside "
-                      f"its radius {r_obs:.6g} m")  # fmt: skip
+        failed.append(
+            f"re-flown, passes {resim_dist:.6g} m from the obstacle center, inside "
+            f"its radius {r_obs:.6g} m"
+        )
     if not traj.a_lat_peak <= a_max * (1 + VERIFY_RTOL):
         failed.append(f"peak a_lat {traj.a_lat_peak:.6g} m/s^2 > a_max {a_max:.6g} m/s^2")
     if not rejoin <= tol:

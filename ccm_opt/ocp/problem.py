@@ -82,9 +82,17 @@ def encounter_of(scenario: Scenario, ccm: Trajectory) -> Encounter:
     length = float((end - origin) @ frame[0])
     center = np.asarray(scenario.obstacle.center, dtype=float)
     obstacle = frame @ (center - origin)
-    return Encounter(t_det=t_det, t_rej=t_rej, frame=frame, origin=origin, length=length,
-                     obstacle=obstacle, motion=None, ratios=(0.0, 0.0),
-                     at_cpa=obstacle)  # fmt: skip
+    return Encounter(
+        t_det=t_det,
+        t_rej=t_rej,
+        frame=frame,
+        origin=origin,
+        length=length,
+        obstacle=obstacle,
+        motion=None,
+        ratios=(0.0, 0.0),
+        at_cpa=obstacle,
+    )
 
 
 def _frame(plan) -> np.ndarray:
@@ -137,9 +145,11 @@ def _turn_times(obstacle) -> tuple[float, ...]:
     if isinstance(motion, Track):
         return tuple(motion.times[1:-1])
     raise InvalidParameterError(
-        "obstacle.motion", motion, "the optimal trajectory knows the Static, ConstantVelocity "
-        "and Track motions (a centre piecewise affine in time)"
-    )  # fmt: skip
+        "obstacle.motion",
+        motion,
+        "the optimal trajectory knows the Static, ConstantVelocity "
+        "and Track motions (a centre piecewise affine in time)",
+    )
 
 
 def _relative_pieces(obstacle, p0, v, t0, t1) -> list:
@@ -226,13 +236,19 @@ def _moving_encounter(scenario: Scenario, max_slope: float) -> dict:
             before = times[k] - 0.5 * (times[k] - times[k - 1]) if k > 1 else times[k] - 1.0
             turns.append(times[k] - t_det)  # the velocity is right-continuous at a turn
             jumps.append(frame @ (obstacle.velocity(times[k]) - obstacle.velocity(before)))
-    speeds = np.linalg.norm(obstacle.velocity(np.array([t_det, *(t + t_det for t in turns)])),
-                            axis=1)  # fmt: skip
+    speeds = np.linalg.norm(
+        obstacle.velocity(np.array([t_det, *(t + t_det for t in turns)])), axis=1
+    )
     return {
-        "t_det": t_det, "origin": origin, "frame": frame, "length": length,
+        "t_det": t_det,
+        "origin": origin,
+        "frame": frame,
+        "length": length,
         "obstacle": frame @ (obstacle.position(t_det) - origin),
         "at_cpa": frame @ (obstacle.position(t_cpa) - origin),
         "motion": (frame @ obstacle.velocity(t_det), list(zip(turns, jumps, strict=True))),
-        "ratios": (float(speeds.max()) / speed,
-                   float(sum(np.linalg.norm(j) for j in jumps)) / speed),
-    }  # fmt: skip
+        "ratios": (
+            float(speeds.max()) / speed,
+            float(sum(np.linalg.norm(j) for j in jumps)) / speed,
+        ),
+    }

@@ -84,8 +84,7 @@ def _reflight_interval(dims: int) -> ca.Function:
     ddy = u0 + (xi / h) * (u1 - u0)
     curv = path_curvature.named(ca.vertcat(vel[1:] / vel[0], pad), ca.vertcat(ddy, pad))
     acc = speed**2 * curv["curvature"][:m]
-    rhs = ca.Function("rhs", [xi, state, u0, u1, h, speed],
-                      [ca.vertcat(1, vel[1:], acc) / vel[0]])  # fmt: skip
+    rhs = ca.Function("rhs", [xi, state, u0, u1, h, speed], [ca.vertcat(1, vel[1:], acc) / vel[0]])
 
     def f(z, s):
         return rhs(z, s, u0, u1, h, speed)
@@ -100,8 +99,9 @@ def _reflight_interval(dims: int) -> ca.Function:
         k4 = f(z + dz, s + dz * k3)
         s = s + dz / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         outs.append(s)
-    return ca.Function("reflight_interval", [state, u0, u1, h, speed],
-                       [s, ca.horzcat(*outs)]).expand()  # fmt: skip
+    return ca.Function(
+        "reflight_interval", [state, u0, u1, h, speed], [s, ca.horzcat(*outs)]
+    ).expand()
 
 
 def _reflight_library(n: int, dims: int, build: bool):
@@ -133,8 +133,12 @@ def _reflight_integrator(n: int, dims: int) -> ca.Function:
     try:
         return ca.external(name, str(lib))
     except RuntimeError as err:
-        warnings.warn(f"{lib} does not hold {name} ({str(err).splitlines()[-1]}): the "
-                      "re-flight runs uncompiled", CacheWarning, stacklevel=2)  # fmt: skip
+        warnings.warn(
+            f"{lib} does not hold {name} ({str(err).splitlines()[-1]}): the "
+            "re-flight runs uncompiled",
+            CacheWarning,
+            stacklevel=2,
+        )
         return plain
 
 
@@ -179,8 +183,9 @@ def _hermite(t, position, velocity, refine: int) -> tuple[np.ndarray, np.ndarray
     velocity)`` of a flight: the cubic Hermite interpolant of each step, whose error is at
     most ``h**4 / 384 max |r''''|`` (``h`` the step). Any parameter serves for the time, the
     velocity being then the derivative with respect to it."""
-    times, fine = _hermite_steps(t[:-1], np.diff(t), position[:-1], position[1:],
-                                 velocity[:-1], velocity[1:], refine)  # fmt: skip
+    times, fine = _hermite_steps(
+        t[:-1], np.diff(t), position[:-1], position[1:], velocity[:-1], velocity[1:], refine
+    )
     return np.append(times, t[-1]), np.vstack([fine, position[-1]])
 
 
@@ -262,7 +267,14 @@ def _least_distance_static(center, xs, value, slope, frame, origin, m: int) -> f
     reach = np.linalg.norm(np.diff(ends, axis=0), axis=1) + 4.0 / 27.0 * h * (size[:-1] + size[1:])
     best = float(d_out.min())
     near = np.flatnonzero(np.minimum(d_out[:-1], d_out[1:]) - reach <= best)
-    _, fine = _hermite_steps(xs[near], h[near], value[near], value[near + 1], slope[near],
-                             slope[near + 1], _REFLIGHT_REFINE)  # fmt: skip
+    _, fine = _hermite_steps(
+        xs[near],
+        h[near],
+        value[near],
+        value[near + 1],
+        slope[near],
+        slope[near + 1],
+        _REFLIGHT_REFINE,
+    )
     inner = _squared_distance(center, fine[:, 1:], frame, origin, m)
     return min(best, float(np.sqrt(np.min(inner)))) if inner.size else best

@@ -79,8 +79,10 @@ def _stage(dims: int, n_sub: int, turns: int | None) -> ca.Function:
     qm, um = q + h * u / 2 + h * du / 8, (u + v) / 2
     q1 = q + h * (u + v) / 2
     (f0, k0, s0), (fm, km, sm), (f1, _, s1) = (
-        _integrands(q, u), _integrands(qm, um), _integrands(q1, v)
-    )  # fmt: skip
+        _integrands(q, u),
+        _integrands(qm, um),
+        _integrands(q1, v),
+    )
     acc, clear = [k0, km], []
     for j in range(n_sub):
         s = h * j / n_sub
@@ -103,8 +105,9 @@ def _stage(dims: int, n_sub: int, turns: int | None) -> ca.Function:
         interval_offset(y, q, u, v - u, h, h), q1, v, tau + h / 6 * (s0 + 4 * sm + s1)
     )
     path = ca.vertcat(ca.vertcat(*acc) * c_acc**2 - 1, *clear)
-    return ca.Function("ocp_stage", [x, v, nxt, pos, p],
-                       [nxt - step, path, h / 6 * (f0 + 4 * fm + f1)])  # fmt: skip
+    return ca.Function(
+        "ocp_stage", [x, v, nxt, pos, p], [nxt - step, path, h / 6 * (f0 + 4 * fm + f1)]
+    )
 
 
 @functools.cache
@@ -181,8 +184,12 @@ def build_stagewise(
     final_time = add(last[3 * dims] - p[7], -np.inf, 0.0)
     wv, gv = ca.vertcat(*w), ca.vertcat(*g)
     nlp = {"x": wv, "p": p, "f": energy, "g": gv}
-    opts = {"structure_detection": "auto", "equality": equality, "print_time": False,
-            "fatrop": dict(FATROP_DEFAULTS)}  # fmt: skip
+    opts = {
+        "structure_detection": "auto",
+        "equality": equality,
+        "print_time": False,
+        "fatrop": dict(FATROP_DEFAULTS),
+    }
     name = f"ocp_stagewise_{n}_{dims}_{n_sub}_{'rest' if turns is None else turns}"
     lib = None
     if compiled:
@@ -199,26 +206,36 @@ def build_stagewise(
                     os.chdir(cwd)
 
         # the stage function and the recipe fix the source: a look-up generates none
-        key = "\n".join([stage.serialize(), name, repr(sorted(opts["fatrop"].items())),
-                         repr(equality)])  # fmt: skip
+        key = "\n".join(
+            [stage.serialize(), name, repr(sorted(opts["fatrop"].items())), repr(equality)]
+        )
         lib = cached_library(name, source, key=key, build=compiled == "build")
     solver = None
     if lib is not None:
         try:
             solver = ca.nlpsol(name, "fatrop", str(lib), opts)
         except RuntimeError as err:  # not the library it should be: solve uncompiled
-            warnings.warn(f"{lib} is not a fatrop NLP ({str(err).splitlines()[-1]}): solving "
-                          "uncompiled", CacheWarning, stacklevel=2)  # fmt: skip
+            warnings.warn(
+                f"{lib} is not a fatrop NLP ({str(err).splitlines()[-1]}): solving uncompiled",
+                CacheWarning,
+                stacklevel=2,
+            )
             lib = None
     if solver is None:
         solver = ca.nlpsol(name, "fatrop", nlp, {**opts, "expand": True})
     aux = ca.Function("aux", [wv, p], [energy, last[3 * dims]]).expand()
     layout = {
-        "lbg": np.concatenate(lbg), "ubg": np.concatenate(ubg), "nx": nx,
-        "step": nx + dims, "gap": np.array(gaps), "path": np.array(paths),
-        "final_a_lat": final_acc, "final_time": final_time, "aux": aux,
+        "lbg": np.concatenate(lbg),
+        "ubg": np.concatenate(ubg),
+        "nx": nx,
+        "step": nx + dims,
+        "gap": np.array(gaps),
+        "path": np.array(paths),
+        "final_a_lat": final_acc,
+        "final_time": final_time,
+        "aux": aux,
         "compiled": lib is not None,
-    }  # fmt: skip
+    }
     return solver, layout
 
 
@@ -263,8 +280,10 @@ def compile_fatrop_path(
     for space in spaces:
         dims = 1 if space == "plane" else 2
         build_stagewise.cache_clear()  # a solver built before without the library is dropped
-        built = [build_stagewise(n, dims, clearance_samples, None, "build")[1]["compiled"]
-                 for n in meshes]  # fmt: skip
+        built = [
+            build_stagewise(n, dims, clearance_samples, None, "build")[1]["compiled"]
+            for n in meshes
+        ]
         done[space] = all(built) and all(f[space] for f in flown)
     build_stagewise.cache_clear()
     return done
@@ -331,13 +350,15 @@ def solve_stagewise(
     solver, lay = build_stagewise(n, dims, n_sub, turns, compiled)
     c_acc = speed**2 / (a_max * length) if np.isfinite(a_max) else 0.0
     t_cap = t_max * speed / length if np.isfinite(t_max) else 1e3
-    par = np.concatenate([[1.0 / n, c_acc, 0.0, obstacle_radius / length],
-                          np.asarray(obstacle) / length, [t_cap]])  # fmt: skip
+    par = np.concatenate(
+        [[1.0 / n, c_acc, 0.0, obstacle_radius / length], np.asarray(obstacle) / length, [t_cap]]
+    )
     if motion is not None:
-        turn_par = [[t_j * speed / length, *(np.asarray(du_j, dtype=float) / speed)]
-                    for t_j, du_j in motion[1]]  # fmt: skip
-        par = np.concatenate([par, np.asarray(motion[0], dtype=float) / speed,
-                              np.ravel(turn_par)])  # fmt: skip
+        turn_par = [
+            [t_j * speed / length, *(np.asarray(du_j, dtype=float) / speed)]
+            for t_j, du_j in motion[1]
+        ]
+        par = np.concatenate([par, np.asarray(motion[0], dtype=float) / speed, np.ravel(turn_par)])
     y0, q0, u0 = (np.asarray(a, dtype=float) for a in guess)
     rate = np.sqrt(1.0 + np.sum(q0**2, axis=0))  # the guess's clock (trapezoid)
     clock = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) / n)])
@@ -353,11 +374,20 @@ def solve_stagewise(
     for i in range(dims):
         lbx[index + dims + i], ubx[index + dims + i] = -max_slope, max_slope
     lbg, ubg = lay["lbg"], lay["ubg"]
-    lam_x0, lam_g0 = (np.zeros(w0.size), np.zeros(lbg.size)) if warm is None else (
-        warm.lam_w, warm.lam_g)  # fmt: skip
+    lam_x0, lam_g0 = (
+        (np.zeros(w0.size), np.zeros(lbg.size)) if warm is None else (warm.lam_w, warm.lam_g)
+    )
     # through the solver's buffer: no conversion of its arrays to CasADi matrices and back
-    args = {"x0": w0, "p": par, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg,
-            "lam_x0": lam_x0, "lam_g0": lam_g0}  # fmt: skip
+    args = {
+        "x0": w0,
+        "p": par,
+        "lbx": lbx,
+        "ubx": ubx,
+        "lbg": lbg,
+        "ubg": ubg,
+        "lam_x0": lam_x0,
+        "lam_g0": lam_g0,
+    }
     with interruptible() as stop:
         res = buffered_call(solver, *(args[solver.name_in(i)] for i in range(solver.n_in())))
         stats = buffered_stats(solver)

@@ -120,8 +120,14 @@ from .transcription import (
     run_solver,
 )
 
-__all__ = ["DEGREE", "ONSET_MIN", "REGULARIZATION", "VehicleOptimum", "VehicleSolution",
-           "solve_vehicle"]  # fmt: skip
+__all__ = [
+    "DEGREE",
+    "ONSET_MIN",
+    "REGULARIZATION",
+    "VehicleOptimum",
+    "VehicleSolution",
+    "solve_vehicle",
+]
 
 DEGREE = 5
 """Radau collocation degree: 5 points an interval, order 9 at the interval ends."""
@@ -219,8 +225,14 @@ def _interval_function(model, dims: int, n_sub: int, limited: bool) -> ca.Functi
     for i in range(n_sub):
         pos = sum(interp[i, r] * states[r][0:3] for r in range(d + 1))
         clear.append((radius**2 - ca.sumsqr(pos - center)) / length**2)
-    outs = [ca.vertcat(*dyn), energy, reg, ca.vertcat(*acc) if acc else ca.SX(0, 1),
-            ca.vertcat(*clear), ca.vertcat(*heading)]  # fmt: skip
+    outs = [
+        ca.vertcat(*dyn),
+        energy,
+        reg,
+        ca.vertcat(*acc) if acc else ca.SX(0, 1),
+        ca.vertcat(*clear),
+        ca.vertcat(*heading),
+    ]
     return ca.Function(f"{model.name}_interval_{dims}_{n_sub}", [Xi, u0, u1, h, p], outs)
 
 
@@ -289,12 +301,16 @@ def build_vehicle_ocp(
         else:
             rest.append(end[block[0]] / scale[block[0]])
     last = (radius**2 - ca.sumsqr(end[0:3] - center)) / length**2
-    groups = {"dynamics": ca.vec(dyn), "a_lat": ca.vec(acc), "command": cmd,
-              "clearance": ca.vertcat(ca.vec(clear), last), "heading": ca.vec(heading),
-              "end": ca.vertcat(*rest),
-              "settling": ca.vertcat(R - T / (n - 2), S - T / (n - 2),
-                                     ONSET_MIN * T / (n - 2) - R),
-              "duration": (R + T + S) / cap - 1}  # fmt: skip
+    groups = {
+        "dynamics": ca.vec(dyn),
+        "a_lat": ca.vec(acc),
+        "command": cmd,
+        "clearance": ca.vertcat(ca.vec(clear), last),
+        "heading": ca.vec(heading),
+        "end": ca.vertcat(*rest),
+        "settling": ca.vertcat(R - T / (n - 2), S - T / (n - 2), ONSET_MIN * T / (n - 2) - R),
+        "duration": (R + T + S) / cap - 1,
+    }
     layout, start = {}, 0
     for name, item in groups.items():
         layout[name] = slice(start, start + item.numel())
@@ -304,8 +320,9 @@ def build_vehicle_ocp(
     energy, reg = ca.sum2(energy), ca.sum2(reg)
     cost = (energy + REGULARIZATION * reg) / (a_ref**2 * t_ref)
     nlp = {"x": w, "p": p, "f": cost, "g": g}
-    solver, callback = ipopt_solver(f"vehicle_ocp_{model.name}_{n}_{dims}", nlp, options, progress,
-                                    expand=True)  # fmt: skip
+    solver, callback = ipopt_solver(
+        f"vehicle_ocp_{model.name}_{n}_{dims}", nlp, options, progress, expand=True
+    )
     size_x = nx * (n * d + 1)
     size_u = m * (n + 1)
     size_j = 2 * m
@@ -418,23 +435,35 @@ def solve_vehicle(
     a_ref = a_max if limited else speed**2 / length
     scale = np.concatenate([[length] * 3, [speed] * 3, np.asarray(guess["scale"])[6:]])
     offset = np.concatenate([origin, np.zeros(nx - 3)])
-    par = np.concatenate([origin, frame.ravel(), [length, speed, a_ref, t_ref],
-                          np.asarray(obstacle, dtype=float), [clearance_radius],
-                          [t_max / t_ref if np.isfinite(t_max) else 1e3], scale])  # fmt: skip
+    par = np.concatenate(
+        [
+            origin,
+            frame.ravel(),
+            [length, speed, a_ref, t_ref],
+            np.asarray(obstacle, dtype=float),
+            [clearance_radius],
+            [t_max / t_ref if np.isfinite(t_max) else 1e3],
+            scale,
+        ]
+    )
     command0 = np.asarray(guess["U"], dtype=float)
     before0 = np.asarray(guess.get("U_before", command0), dtype=float)
-    w0 = np.concatenate([((np.asarray(guess["X"]) - offset) / scale).ravel(),
-                         (command0 @ frame[:m].T / a_ref).ravel(),
-                         (before0[[1, n - 1]] @ frame[:m].T / a_ref).ravel(),
-                         [times[1] / t_ref, (times[-2] - times[1]) / t_ref,
-                          (times[-1] - times[-2]) / t_ref]])  # fmt: skip
+    w0 = np.concatenate(
+        [
+            ((np.asarray(guess["X"]) - offset) / scale).ravel(),
+            (command0 @ frame[:m].T / a_ref).ravel(),
+            (before0[[1, n - 1]] @ frame[:m].T / a_ref).ravel(),
+            [times[1] / t_ref, (times[-2] - times[1]) / t_ref, (times[-1] - times[-2]) / t_ref],
+        ]
+    )
     lbx, ubx = np.full(lay["n_w"], -np.inf), np.full(lay["n_w"], np.inf)
     lbx[:nx] = ubx[:nx] = (x0 - offset) / scale
     lbx[lay["T"]], lbx[lay["R"]], lbx[lay["S"]] = 0.25, 0.0, 0.0
     lbg, ubg = np.full(lay["n_g"], -np.inf), np.zeros(lay["n_g"])
     lbg[lay["dynamics"]] = lbg[lay["end"]] = 0.0
-    res, stats = run_solver(solver, lay, progress, x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg,
-                            ubg=ubg)  # fmt: skip
+    res, stats = run_solver(
+        solver, lay, progress, x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg
+    )
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()
     energy, reg = (float(v) for v in lay["aux"](w, par))
@@ -464,8 +493,16 @@ def solve_vehicle(
         stats={k: v for k, v in stats.items() if isinstance(v, int | float | str | bool)},
         guess={"t": t, "X": points, "U": command, "U_before": before, "scale": scale},
     )
-    for name in ("dynamics", "a_lat", "command", "clearance", "heading", "end", "settling",
-                 "duration"):  # fmt: skip
+    for name in (
+        "dynamics",
+        "a_lat",
+        "command",
+        "clearance",
+        "heading",
+        "end",
+        "settling",
+        "duration",
+    ):
         out[f"lam_{name}"] = lam[lay[name]]
     return out
 
@@ -568,8 +605,9 @@ def _vehicle_guess(model, x0, t, position, velocity, acceleration, n) -> dict:
     return {"t": nodes, "X": X, "U": command, "scale": scale}
 
 
-def _vehicle_flight_path(model, scenario, ccm, frame, x0, t_det, command, times, a_max,
-                         per=16, command_before=None):  # fmt: skip
+def _vehicle_flight_path(
+    model, scenario, ccm, frame, x0, t_det, command, times, a_max, per=16, command_before=None
+):
     """The FlightPath of the optimum: the CCM replay's cruise to detection, the model re-flown
     under the optimal command (``per`` samples an interval), then flown on with no command
     for as long as the replay flies after its rejoin (at least the maneuver's duration).
@@ -582,8 +620,9 @@ def _vehicle_flight_path(model, scenario, ccm, frame, x0, t_det, command, times,
     u = _command_samples(command, grid, command_before)
     t_loc = np.append(0.0, (times[:-1, None] + grid * np.diff(times)[:, None]).ravel())
     tail = max(duration, float(ccm.t[-1] - ccm.event_time(4)))
-    after = _reintegrate(model, states[-1], np.zeros((per + 1, 3)),
-                         np.linspace(0.0, tail, per + 1), grid)[1:]  # fmt: skip
+    after = _reintegrate(
+        model, states[-1], np.zeros((per + 1, 3)), np.linspace(0.0, tail, per + 1), grid
+    )[1:]
     t_after = np.arange(1, after.shape[0] + 1) * tail / after.shape[0]
     # the rejoin twice: the maneuver's last sample, and the first of the flight after it
     both = np.vstack([states, states[-1:], after])
@@ -599,8 +638,9 @@ def _vehicle_flight_path(model, scenario, ccm, frame, x0, t_det, command, times,
     t = np.concatenate([ccm.t[before], t_det + t_loc, [t_rej], t_rej + t_after])
     velocity = both[:, 3:6]
     turn = turn_rate_vector(velocity, acc, np.sum(velocity**2, axis=1))
-    regions = np.concatenate([np.zeros(int(before.sum()), int), region,
-                              np.full(after.shape[0] + 1, 4)])  # fmt: skip
+    regions = np.concatenate(
+        [np.zeros(int(before.sum()), int), region, np.full(after.shape[0] + 1, 4)]
+    )
     events = region_events(t, regions)
     peak = float(np.max(np.linalg.norm(maneuver, axis=1)))
     path = FlightPath(

@@ -56,10 +56,16 @@ from ..models.kinematics import path_curvature
 from ..sim.guidance.base import Event
 
 __all__ = [
-    "MAX_SLOPE", "REGION_NAMES", "LocalSolution", "build_ocp",
-    "ipopt_solver", "path_samples", "region_events",
-    "run_solver", "solve_local",
-]  # fmt: skip
+    "MAX_SLOPE",
+    "REGION_NAMES",
+    "LocalSolution",
+    "build_ocp",
+    "ipopt_solver",
+    "path_samples",
+    "region_events",
+    "run_solver",
+    "solve_local",
+]
 
 # the adaptive barrier update takes about two thirds of the monotone one's iterations here
 IPOPT_DEFAULTS = {"tol": 1e-8, "mu_strategy": "adaptive"}
@@ -144,8 +150,14 @@ def ipopt_solver(name: str, nlp: dict, options: tuple, progress: bool, expand: b
     callback = None
     if progress:
         w, g, p = nlp["x"], nlp["g"], nlp["p"]
-        sizes = {"x": w.numel(), "f": 1, "g": g.numel(), "lam_x": w.numel(),
-                 "lam_g": g.numel(), "lam_p": p.numel()}  # fmt: skip
+        sizes = {
+            "x": w.numel(),
+            "f": 1,
+            "g": g.numel(),
+            "lam_x": w.numel(),
+            "lam_g": g.numel(),
+            "lam_p": p.numel(),
+        }
         callback = _IterationCallback(f"{name}_iterations", sizes)
         opts["iteration_callback"] = callback
     return ca.nlpsol(name, "ipopt", nlp, opts), callback
@@ -153,9 +165,13 @@ def ipopt_solver(name: str, nlp: dict, options: tuple, progress: bool, expand: b
 
 @functools.cache
 def build_ocp(
-    n: int, dims: int, n_sub: int, options: tuple, progress: bool = False,
+    n: int,
+    dims: int,
+    n_sub: int,
+    options: tuple,
+    progress: bool = False,
     turns: int | None = None,
-) -> tuple[ca.Function, dict]:  # fmt: skip
+) -> tuple[ca.Function, dict]:
     """Ipopt solver of the transcription with ``n`` intervals; cached.
 
     The transcription is dimensionless: lengths are divided by the track length L, so the
@@ -230,8 +246,9 @@ def build_ocp(
     )
     w = ca.vertcat(ca.vec(y), ca.vec(q), ca.vec(u), *([tau] if moving else []))
     # the energy is V**3 / L times this integral
-    solver, callback = ipopt_solver(f"ocp_{n}_{dims}", {"x": w, "p": p, "f": energy, "g": g},
-                                    options, progress)  # fmt: skip
+    solver, callback = ipopt_solver(
+        f"ocp_{n}_{dims}", {"x": w, "p": p, "f": energy, "g": g}, options, progress
+    )
     m = dims * (n + 1)
     n_fixed = 2 * dims * n + n_acc + n * n_sub + 1
     layout = {
@@ -477,16 +494,19 @@ def solve_local(
     solver, lay = build_ocp(n, dims, n_sub, key, progress is not None, turns)
     c_acc = speed**2 / (a_max * length) if np.isfinite(a_max) else 0.0
     t_cap = t_max * speed / length if np.isfinite(t_max) else 1e3
-    par = np.concatenate([[1.0 / n, c_acc, 0.0, obstacle_radius / length],
-                          np.asarray(obstacle) / length, [t_cap]])  # fmt: skip
+    par = np.concatenate(
+        [[1.0 / n, c_acc, 0.0, obstacle_radius / length], np.asarray(obstacle) / length, [t_cap]]
+    )
     y0, q0, u0 = (np.asarray(a, dtype=float) for a in guess)
-    w0 = np.concatenate([(y0 / length).ravel(order="F"), q0.ravel(order="F"),
-                         (u0 * length).ravel(order="F")])  # fmt: skip
+    w0 = np.concatenate(
+        [(y0 / length).ravel(order="F"), q0.ravel(order="F"), (u0 * length).ravel(order="F")]
+    )
     if motion is not None:
-        turn_par = [[t_j * speed / length, *(np.asarray(du_j, dtype=float) / speed)]
-                    for t_j, du_j in motion[1]]  # fmt: skip
-        par = np.concatenate([par, np.asarray(motion[0], dtype=float) / speed,
-                              np.ravel(turn_par)])  # fmt: skip
+        turn_par = [
+            [t_j * speed / length, *(np.asarray(du_j, dtype=float) / speed)]
+            for t_j, du_j in motion[1]
+        ]
+        par = np.concatenate([par, np.asarray(motion[0], dtype=float) / speed, np.ravel(turn_par)])
         rate = np.sqrt(1.0 + np.sum(q0**2, axis=0))  # the guess's clock (trapezoid)
         clock = np.concatenate([[0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) / n)])
         w0 = np.concatenate([w0, clock])
@@ -505,13 +525,16 @@ def solve_local(
     ubg = np.zeros(lay["n_g"])
     if motion is not None:
         lbg[lay["time"]] = 0.0
-    res, stats = run_solver(solver, lay, progress, x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg,
-                            ubg=ubg)  # fmt: skip
+    res, stats = run_solver(
+        solver, lay, progress, x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg
+    )
     w = np.asarray(res["x"]).ravel()
     lam = np.asarray(res["lam_g"]).ravel()
     e, t = (float(a) for a in lay["aux"](w, par))
-    path = {name: scale * w[lay[name]].reshape((dims, n + 1), order="F")
-            for name, scale in (("y", length), ("q", 1.0), ("u", 1.0 / length))}  # fmt: skip
+    path = {
+        name: scale * w[lay[name]].reshape((dims, n + 1), order="F")
+        for name, scale in (("y", length), ("q", 1.0), ("u", 1.0 / length))
+    }
     groups = ["dynamics", "a_lat", "clearance", "duration"]
     moving = {}
     if motion is not None:
@@ -569,5 +592,9 @@ def path_samples(sol: LocalSolution, per_interval: int = 20) -> tuple[np.ndarray
     qs = interval_slope(q[:, k], u0, du, h, ss)
     us = interval_second(u0, du, h, ss)
     xs = np.append(x[k] + ss, x[-1])
-    return (xs, np.column_stack([ys, y[:, -1:]]), np.column_stack([qs, q[:, -1:]]),
-            np.column_stack([us, u[:, -1:]]))  # fmt: skip
+    return (
+        xs,
+        np.column_stack([ys, y[:, -1:]]),
+        np.column_stack([qs, q[:, -1:]]),
+        np.column_stack([us, u[:, -1:]]),
+    )

@@ -32,23 +32,40 @@ def _vehicle_checks(scenario) -> None:
     """What :func:`optimal_avoidance` refuses of a vehicle model, before any work."""
     model = scenario.vehicle.dynamics
     if model.command_size != 3:
-        raise InvalidParameterError("vehicle.dynamics", model, "the vehicle transcription "
-                                    "commands a NED acceleration (command_size 3)")  # fmt: skip
+        raise InvalidParameterError(
+            "vehicle.dynamics",
+            model,
+            "the vehicle transcription commands a NED acceleration (command_size 3)",
+        )
     if not getattr(model, "smooth", True):  # Ipopt needs derivatives of the dynamics
         raise InvalidParameterError(
-            "vehicle.dynamics", model, "clips its response (a rate or bank limit), which the "
-            "transcription cannot differentiate; its optimum is not computed"
-        )  # fmt: skip
+            "vehicle.dynamics",
+            model,
+            "clips its response (a rate or bank limit), which the "
+            "transcription cannot differentiate; its optimum is not computed",
+        )
     if is_moving(scenario.obstacle):
         raise InvalidParameterError(
-            "scenario.obstacle", scenario.obstacle.motion, "the optimum for a vehicle model "
-            "avoids an obstacle at rest (a moving one: the ideal point mass only)"
-        )  # fmt: skip
+            "scenario.obstacle",
+            scenario.obstacle.motion,
+            "the optimum for a vehicle model "
+            "avoids an obstacle at rest (a moving one: the ideal point mass only)",
+        )
 
 
-def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearance_samples,
-                       ccm, progress, options, guess_path=None,
-                       full=True) -> OptimalAvoidance:  # fmt: skip
+def _vehicle_avoidance(
+    scenario,
+    n_intervals,
+    warm_start,
+    space,
+    t_max,
+    clearance_samples,
+    ccm,
+    progress,
+    options,
+    guess_path=None,
+    full=True,
+) -> OptimalAvoidance:
     """One mesh of :func:`optimal_avoidance` for a vehicle whose dynamics are not the ideal
     point mass: the time-domain transcription of its model (:mod:`~ccm_opt.ocp.time_domain`),
     the margin brought to its fixed point and the solution checked re-flown, as for the point
@@ -80,22 +97,42 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     if guess_path is not None:  # another mesh's optimum for this vehicle
         ref = guess_path
     elif warm_start == "cold":  # the ideal point mass's optimum, which knows nothing of CCM
-        pm, _ = _point_mass_avoidance(ideal, n, "cold", space, t_max, n_sub, exact, None,
-                                      options, TRANSCRIPTIONS["ipopt"])  # fmt: skip
+        pm, _ = _point_mass_avoidance(
+            ideal, n, "cold", space, t_max, n_sub, exact, None, options, TRANSCRIPTIONS["ipopt"]
+        )
         ref = ccm if pm.trajectory is None else pm.trajectory
     inside = (ref.region >= 1) & (ref.region <= 3)
     t0 = ref.t[inside][0]
-    guess = _vehicle_guess(model, x0, ref.t[inside] - t0, ref.position[inside],
-                           ref.velocity[inside],
-                           np.cross(ref.turn_rate[inside], ref.velocity[inside]), n)  # fmt: skip
+    guess = _vehicle_guess(
+        model,
+        x0,
+        ref.t[inside] - t0,
+        ref.position[inside],
+        ref.velocity[inside],
+        np.cross(ref.turn_rate[inside], ref.velocity[inside]),
+        n,
+    )
     kappa = a_max / speed**2 if math.isfinite(a_max) else 1.0 / r_obs if r_obs > 0 else 0.0
     margin = clearance_margin(speed * guess["t"][-1] / ((n - 2) * n_sub), 0.0, kappa, r_obs)
     need, solve_time, iterations, solves, consistent = math.nan, 0.0, 0, 0, False
     while True:
         t_start = time.perf_counter()
-        sol = solve_vehicle(model, x0, frame, length, center, r_obs + margin, a_max, dims,
-                            guess, n, n_sub, t_max, options,
-                            progress=progress)  # fmt: skip
+        sol = solve_vehicle(
+            model,
+            x0,
+            frame,
+            length,
+            center,
+            r_obs + margin,
+            a_max,
+            dims,
+            guess,
+            n,
+            n_sub,
+            t_max,
+            options,
+            progress=progress,
+        )
         solve_time += time.perf_counter() - t_start
         iterations, solves = iterations + sol["iterations"], solves + 1
         if not sol["success"]:
@@ -111,23 +148,50 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
             break
         margin, guess = need * (1.0 + 0.5 * MARGIN_RTOL), sol["guess"]
     if not full:
-        return _MeshEnergy(sol["energy"] if sol["success"] else math.nan, sol["status"],
-                           iterations, solve_time)  # fmt: skip
-    common = dict(ccm=ccm, n_intervals=n, warm_start=warm_start, iterations=iterations,
-                  solve_time=solve_time, margin=margin, margin_needed=need, solves=solves,
-                  stats=sol["stats"], multipliers={k[4:]: v for k, v in sol.items()
-                                                   if k.startswith("lam_")})  # fmt: skip
+        return _MeshEnergy(
+            sol["energy"] if sol["success"] else math.nan, sol["status"], iterations, solve_time
+        )
+    common = dict(
+        ccm=ccm,
+        n_intervals=n,
+        warm_start=warm_start,
+        iterations=iterations,
+        solve_time=solve_time,
+        margin=margin,
+        margin_needed=need,
+        solves=solves,
+        stats=sol["stats"],
+        multipliers={k[4:]: v for k, v in sol.items() if k.startswith("lam_")},
+    )
     if not sol["success"]:
         nan = math.nan
-        return OptimalAvoidance(trajectory=None, feasible=False, status=sol["status"],
-                                detail="", energy=nan, duration=nan, path_length=nan,
-                                peak_a_lat=nan, min_distance=nan,
-                                resimulated_min_distance=nan, rejoin_error=nan,
-                                rejoin_heading_error=nan, **common)  # fmt: skip
+        return OptimalAvoidance(
+            trajectory=None,
+            feasible=False,
+            status=sol["status"],
+            detail="",
+            energy=nan,
+            duration=nan,
+            path_length=nan,
+            peak_a_lat=nan,
+            min_distance=nan,
+            resimulated_min_distance=nan,
+            rejoin_error=nan,
+            rejoin_heading_error=nan,
+            **common,
+        )
     traj, nodes, flown, resim_energy = _vehicle_flight_path(
-        model, scenario, ccm, frame, x0, t_det, sol["command"], sol["t"], a_max,
+        model,
+        scenario,
+        ccm,
+        frame,
+        x0,
+        t_det,
+        sol["command"],
+        sol["t"],
+        a_max,
         command_before=sol["command_before"],
-    )  # fmt: skip
+    )
     inside = (traj.region >= 1) & (traj.region <= 3)
     distance = float(np.min(np.linalg.norm(sol["dense"] - center, axis=1)))
     resim_distance = float(np.min(np.linalg.norm(traj.position[inside] - center, axis=1)))
@@ -138,33 +202,60 @@ def _vehicle_avoidance(scenario, n_intervals, warm_start, space, t_max, clearanc
     state_error = float(np.max(np.linalg.norm(nodes[:, 0:3] - sol["states"][:, 0:3], axis=1)))
     tol = VERIFY_RTOL * length
     checks = [
-        (distance >= r_obs - tol, f"passes {distance:.6g} m from the obstacle center, inside "
-         f"its radius {r_obs:.6g} m"),
-        (resim_distance >= r_obs - tol, f"re-flown, passes {resim_distance:.6g} m from the "
-         f"obstacle center, inside its radius {r_obs:.6g} m"),
-        (traj.a_lat_peak <= a_max * (1 + VERIFY_RTOL), f"peak flown a_lat "
-         f"{traj.a_lat_peak:.6g} m/s^2 > a_max {a_max:.6g} m/s^2"),
+        (
+            distance >= r_obs - tol,
+            f"passes {distance:.6g} m from the obstacle center, inside its radius {r_obs:.6g} m",
+        ),
+        (
+            resim_distance >= r_obs - tol,
+            f"re-flown, passes {resim_distance:.6g} m from the "
+            f"obstacle center, inside its radius {r_obs:.6g} m",
+        ),
+        (
+            traj.a_lat_peak <= a_max * (1 + VERIFY_RTOL),
+            f"peak flown a_lat {traj.a_lat_peak:.6g} m/s^2 > a_max {a_max:.6g} m/s^2",
+        ),
         (rejoin <= tol, f"re-flown, ends {rejoin:.3g} m from the rejoin point"),
         (heading <= 1e-6, f"re-flown, ends {heading:.3g} rad off the commanded direction"),
-        (state_error <= tol, f"re-flown, the states at the nodes are {state_error:.3g} m "
-         "from the transcription's"),
-        (sol["duration"] <= t_max * (1 + VERIFY_RTOL), f"duration {sol['duration']:.6g} s > "
-         f"max_duration {t_max:.6g} s"),
-    ]  # fmt: skip
+        (
+            state_error <= tol,
+            f"re-flown, the states at the nodes are {state_error:.3g} m from the transcription's",
+        ),
+        (
+            sol["duration"] <= t_max * (1 + VERIFY_RTOL),
+            f"duration {sol['duration']:.6g} s > max_duration {t_max:.6g} s",
+        ),
+    ]
     failed = "; ".join(text for ok, text in checks if not ok)
     status, failed = _margin_status(sol["status"], failed, common)
-    optimum = VehicleOptimum(model=model, t=sol["t"], states=sol["states"],
-                             command=sol["command"], resimulated_states=nodes,
-                             state_error=state_error, resimulated_energy=resim_energy,
-                             regularization=sol["regularization"],
-                             command_before=sol["command_before"])  # fmt: skip
-    t_flown = np.append(0.0, sol["t"][:-1, None] + np.diff(sol["t"])[:, None]
-                        * np.arange(1, 17) / 16).ravel()  # fmt: skip
+    optimum = VehicleOptimum(
+        model=model,
+        t=sol["t"],
+        states=sol["states"],
+        command=sol["command"],
+        resimulated_states=nodes,
+        state_error=state_error,
+        resimulated_energy=resim_energy,
+        regularization=sol["regularization"],
+        command_before=sol["command_before"],
+    )
+    t_flown = np.append(
+        0.0, sol["t"][:-1, None] + np.diff(sol["t"])[:, None] * np.arange(1, 17) / 16
+    ).ravel()
     path_length = float(np.trapezoid(np.linalg.norm(flown[:, 3:6], axis=1), t_flown))
     return OptimalAvoidance(
-        trajectory=traj, feasible=not failed, status=status, detail=failed,
-        energy=sol["energy"], duration=sol["duration"], path_length=path_length,
-        peak_a_lat=traj.a_lat_peak, min_distance=distance,
-        resimulated_min_distance=resim_distance, rejoin_error=rejoin,
-        rejoin_heading_error=heading, vehicle=optimum, **common,
-    )  # fmt: skip
+        trajectory=traj,
+        feasible=not failed,
+        status=status,
+        detail=failed,
+        energy=sol["energy"],
+        duration=sol["duration"],
+        path_length=path_length,
+        peak_a_lat=traj.a_lat_peak,
+        min_distance=distance,
+        resimulated_min_distance=resim_distance,
+        rejoin_error=rejoin,
+        rejoin_heading_error=heading,
+        vehicle=optimum,
+        **common,
+    )
