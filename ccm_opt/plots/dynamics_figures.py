@@ -24,17 +24,20 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from .._validation import check_instance, check_output_path, whole_number
+from .._validation import check_instance, check_output_path
 from ..errors import InvalidParameterError
-from ..models.frames import away_angle, flight_frame, plane_angle
 from ..models.geometry import G0
-from ..sim.guidance.planar import ReactiveGuidance
-from ..sim.keeping import flown_min_distance, keep_sphere
+from ..sim.keeping import flown_min_distance
 from ..sim.obstacles import is_moving
-from ..sim.replay import simulate
-from ..sim.scenario import Scenario, resolve_radius
-from ..sim.vehicles import PointMass, Vehicle, VehicleDynamics
-from ..studies.flown_plane import FAILED, FLOWN_MEASURES, FlownDirection, flown_direction
+from ..sim.scenario import Scenario
+from ..sim.vehicles import Vehicle, VehicleDynamics
+from ..studies.flown_plane import FlownDirectionCurves, flown_direction_curves
+from ..studies.lags import (
+    KeepingFlights,
+    LaggedReplays,
+    fly_lagged_replays,
+    fly_sphere_keeping,
+)
 from .style import family_colors, figure, frame_maneuvers, track, track_circle, track_labels
 
 __all__ = [
@@ -46,8 +49,7 @@ __all__ = [
 ]
 
 _IMAGE_SUFFIXES = (".png", ".pdf", ".svg")
-_STUDY_COLUMNS = ("scenario", "tau_v_over_r", "clearance_loss", "relative_loss",
-                  "predicted_loss")  # fmt: skip
+_STUDY_COLUMNS = ("scenario", "tau_v_over_r", "clearance_loss", "relative_loss", "predicted_loss")
 
 
 def _output(path):
@@ -71,9 +73,10 @@ def _r_sphere(rows) -> float:
     ok = np.isfinite(loss) & np.isfinite(rel) & (rel != 0)
     if not ok.any():
         raise InvalidParameterError(
-            "table", str(rows["scenario"].iloc[0]),
+            "table",
+            str(rows["scenario"].iloc[0]),
             "needs an r_sphere column, or a non-zero relative_loss to recover it",
-        )  # fmt: skip
+        )
     return float(np.median(loss[ok] / rel[ok]))
 
 
@@ -157,33 +160,64 @@ def plot_lag_study(table, path=None):
         rel = rows["relative_loss"].to_numpy(dtype=float)
         predicted = rows["predicted_loss"].to_numpy(dtype=float) / radii[name]
         ax_loss.plot(x, rel, "o", color=color, ms=5, gid="replay", label=f"{name}: replays")
-        ax_loss.plot(x, predicted, "-", color=color, lw=1.2, gid="prediction",
-                     label=f"{name}: V tau sin(chi1) / r_sphere")  # fmt: skip
+        ax_loss.plot(
+            x,
+            predicted,
+            "-",
+            color=color,
+            lw=1.2,
+            gid="prediction",
+            label=f"{name}: V tau sin(chi1) / r_sphere",
+        )
         if anticipated:
             ahead = rows["anticipated_loss"].to_numpy(dtype=float) / radii[name]
-            ax_right.plot(x, rel, "o", color=color, ms=4, alpha=0.35, gid="replay",
-                          label=f"{name}: the law as it is")  # fmt: skip
-            ax_right.plot(x, ahead, "s-", color=color, ms=5, lw=1, gid="anticipated",
-                          label=f"{name}: anticipate=True")  # fmt: skip
+            ax_right.plot(
+                x,
+                rel,
+                "o",
+                color=color,
+                ms=4,
+                alpha=0.35,
+                gid="replay",
+                label=f"{name}: the law as it is",
+            )
+            ax_right.plot(
+                x,
+                ahead,
+                "s-",
+                color=color,
+                ms=5,
+                lw=1,
+                gid="anticipated",
+                label=f"{name}: anticipate=True",
+            )
             right_values.extend([*rel, *ahead])
         else:
             lost = rows["time_lost"].to_numpy(dtype=float)
-            ax_right.plot(x, lost, "o-", color=color, ms=5, lw=1, gid="time_lost",
-                          label=str(name))  # fmt: skip
+            ax_right.plot(x, lost, "o-", color=color, ms=5, lw=1, gid="time_lost", label=str(name))
     ax_loss.axhline(0.0, color="k", lw=0.6)
-    ax_loss.set(xlabel="tau V / r_sphere [-]", ylabel="clearance lost / r_sphere [-]",
-                title="clearance lost to a first-order lag")  # fmt: skip
+    ax_loss.set(
+        xlabel="tau V / r_sphere [-]",
+        ylabel="clearance lost / r_sphere [-]",
+        title="clearance lost to a first-order lag",
+    )
     if anticipated:
         values = np.asarray(right_values, dtype=float)
         values = values[np.isfinite(values)]
         if values.size and (values > 0).all():
             ax_right.set_xscale("log")
             ax_right.set_yscale("log")
-        ax_right.set(xlabel="tau V / r_sphere [-]", ylabel="clearance lost / r_sphere [-]",
-                     title="anticipating the lag: what is left")  # fmt: skip
+        ax_right.set(
+            xlabel="tau V / r_sphere [-]",
+            ylabel="clearance lost / r_sphere [-]",
+            title="anticipating the lag: what is left",
+        )
     else:
-        ax_right.set(xlabel="tau V / r_sphere [-]", ylabel="time lost to the lag [s]",
-                     title="time lost against the ideal point mass")  # fmt: skip
+        ax_right.set(
+            xlabel="tau V / r_sphere [-]",
+            ylabel="time lost to the lag [s]",
+            title="time lost against the ideal point mass",
+        )
     for ax in (ax_loss, ax_right):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
@@ -219,8 +253,9 @@ def model_label(model) -> str:
     for f in dataclasses.fields(model):
         value = getattr(model, f.name)
         if f.default is dataclasses.MISSING or value != f.default:
-            parts.append(f"{f.name}={value:g}" if isinstance(value, float) else
-                         f"{f.name}={value!r}")  # fmt: skip
+            parts.append(
+                f"{f.name}={value:g}" if isinstance(value, float) else f"{f.name}={value!r}"
+            )
     name = type(model).__name__
     return f"{name}({', '.join(parts)})" if parts else name
 
@@ -251,20 +286,35 @@ def _least_clearance(traj) -> str:
     return f"{round(traj.metrics().clearance, 2) + 0.0:+.2f}"
 
 
-def plot_lagged_replay(scenario, models, path=None):
+def _planar_single(scenario) -> None:
+    check_instance("scenario", scenario, Scenario, "a Scenario")
+    if scenario.plane != "horizontal":
+        raise InvalidParameterError("scenario", scenario.plane, "must fly the horizontal plane")
+    if scenario.obstacle is None or is_moving(scenario.obstacle):
+        raise InvalidParameterError("scenario", scenario.name, "needs one static obstacle")
+
+
+def plot_lagged_replay(scenario=None, models=None, path=None, *, replays=None):
     """The reactive maneuver flown by the ideal point mass and by vehicles that lag.
+
+    The figure draws the flights it is given (``replays``); given a scenario and models
+    instead, it has :func:`~ccm_opt.studies.lags.fly_lagged_replays` fly them (the plot
+    itself runs no replay).
 
     Parameters
     ----------
-    scenario : Scenario
+    scenario : Scenario, optional
         A horizontal-plane encounter with one static obstacle (``r_sphere`` numeric or
-        ``"optimal"``).
-    models : VehicleDynamics, sequence or mapping of str to VehicleDynamics
+        ``"optimal"``); not with ``replays``.
+    models : VehicleDynamics, sequence or mapping of str to VehicleDynamics, optional
         The vehicle models (:mod:`~ccm_opt.sim.dynamic_models`), each flown with
         ``ReactiveGuidance(scenario, dynamics=model)`` and with ``anticipate=True``; a mapping
-        gives their labels (default :func:`model_label`).
+        gives their labels (default :func:`model_label`). With ``scenario``.
     path : str or Path, optional
         Image file (.png, .pdf or .svg) to save the figure to.
+    replays : LaggedReplays, optional
+        The flights to draw, as :func:`~ccm_opt.studies.lags.fly_lagged_replays` returns
+        them; default: flown by it for ``scenario`` and ``models``.
 
     Returns
     -------
@@ -280,7 +330,9 @@ def plot_lagged_replay(scenario, models, path=None):
     InvalidParameterError
         Naming ``scenario`` for something that is not a horizontal-plane scenario with one
         static obstacle; naming ``models`` for no model or one that does not take an
-        acceleration; naming ``path`` for a file that cannot be written (before any replay).
+        acceleration; naming ``path`` for a file that cannot be written (before any replay);
+        naming ``replays`` for something that is not a LaggedReplays, or given with a
+        scenario or models.
 
     Notes
     -----
@@ -301,45 +353,78 @@ def plot_lagged_replay(scenario, models, path=None):
     >>> sorted({ln.get_gid() for ln in fig.axes[0].get_lines()} - {None})
     ['anticipated', 'avoidance', 'ideal', 'plain']
     """
-    check_instance("scenario", scenario, Scenario, "a Scenario")
-    if scenario.plane != "horizontal":
-        raise InvalidParameterError("scenario", scenario.plane, "must fly the horizontal plane")
-    if scenario.obstacle is None or is_moving(scenario.obstacle):
-        raise InvalidParameterError("scenario", scenario.name, "needs one static obstacle")
-    chosen = _models(models)
-    out = _output(path)
-    s = resolve_radius(scenario)
-    ideal = simulate(s, guidance=ReactiveGuidance(s, dynamics=PointMass()))
-    flights = {
-        label: (simulate(s, guidance=ReactiveGuidance(s, dynamics=m)),
-                simulate(s, guidance=ReactiveGuidance(s, dynamics=m, anticipate=True)))
-        for label, m in chosen.items()
-    }  # fmt: skip
+    if replays is None:
+        _planar_single(scenario)
+        chosen = _models(models)
+        out = _output(path)
+        replays = fly_lagged_replays(scenario, chosen)
+    else:
+        check_instance("replays", replays, LaggedReplays, "a LaggedReplays (fly_lagged_replays)")
+        if scenario is not None or models is not None:
+            raise InvalidParameterError(
+                "replays", "LaggedReplays", "is drawn as flown: give no scenario or models"
+            )
+        _planar_single(replays.scenario)
+        out = _output(path)
+    s, ideal, flights = replays.scenario, replays.ideal, replays.flights
 
     fig = figure((13, 5))
     ax_p, ax_c = fig.subplots(1, 2, width_ratios=[1.3, 1])
     r = float(s.r_sphere)
-    track_circle(ax_p, s, s.obstacle.center, r, color="0.35", lw=1, ls=":", gid="avoidance",
-                 label=f"avoidance circle, r_sphere {r:g} m")  # fmt: skip
+    track_circle(
+        ax_p,
+        s,
+        s.obstacle.center,
+        r,
+        color="0.35",
+        lw=1,
+        ls=":",
+        gid="avoidance",
+        label=f"avoidance circle, r_sphere {r:g} m",
+    )
     if s.obstacle.radius > 0:
         track_circle(ax_p, s, s.obstacle.center, s.obstacle.radius, color="k", lw=1)
-    ax_p.plot(*track(s, ideal.position), color="k", lw=1.6, gid="ideal",
-              label="ideal point mass")  # fmt: skip
-    ax_c.plot(ideal.t, ideal.obstacle_distance - r, color="k", lw=1.6, gid="ideal",
-              label=f"ideal point mass (min {_least_clearance(ideal)} m)")  # fmt: skip
+    ax_p.plot(*track(s, ideal.position), color="k", lw=1.6, gid="ideal", label="ideal point mass")
+    ax_c.plot(
+        ideal.t,
+        ideal.obstacle_distance - r,
+        color="k",
+        lw=1.6,
+        gid="ideal",
+        label=f"ideal point mass (min {_least_clearance(ideal)} m)",
+    )
     trajs = [ideal]
-    for (label, (plain, ahead)), color in zip(flights.items(), family_colors(len(flights)),
-                                              strict=True):  # fmt: skip
-        for traj, ls, gid, what in ((plain, "-", "plain", ""),
-                                    (ahead, "--", "anticipated", ", anticipating")):  # fmt: skip
-            ax_p.plot(*track(s, traj.position), color=color, lw=1.3, ls=ls, gid=gid,
-                      label=f"{label}{what}")  # fmt: skip
-            ax_c.plot(traj.t, traj.obstacle_distance - r, color=color, lw=1.3, ls=ls, gid=gid,
-                      label=f"{label}{what} (min {_least_clearance(traj)} m)")  # fmt: skip
+    for (label, (plain, ahead)), color in zip(
+        flights.items(), family_colors(len(flights)), strict=True
+    ):
+        for traj, ls, gid, what in (
+            (plain, "-", "plain", ""),
+            (ahead, "--", "anticipated", ", anticipating"),
+        ):
+            ax_p.plot(
+                *track(s, traj.position),
+                color=color,
+                lw=1.3,
+                ls=ls,
+                gid=gid,
+                label=f"{label}{what}",
+            )
+            ax_c.plot(
+                traj.t,
+                traj.obstacle_distance - r,
+                color=color,
+                lw=1.3,
+                ls=ls,
+                gid=gid,
+                label=f"{label}{what} (min {_least_clearance(traj)} m)",
+            )
             trajs.append(traj)
     along, cross = track_labels(s)
-    ax_p.set(xlabel=along, ylabel=cross,
-             title=f"{s.name or 'scenario'}: the reactive law on lagging vehicles")  # fmt: skip
+    ax_p.set(
+        xlabel=along,
+        ylabel=cross,
+        title=f"{s.name or 'scenario'}: the reactive law on lagging vehicles",
+    )
     frame_maneuvers(ax_p, s, trajs)
     ax_p.legend(fontsize=8, loc="best")
 
@@ -355,8 +440,11 @@ def plot_lagged_replay(scenario, models, path=None):
         span = upper - least
         ax_c.set_ylim(least - 0.1 * span, upper + 0.05 * span)
     ax_c.axhline(0.0, color="k", lw=0.6)
-    ax_c.set(xlabel="time [s]", ylabel="clearance |p - c| - r_sphere [m]",
-             title="clearance near the maneuver")  # fmt: skip
+    ax_c.set(
+        xlabel="time [s]",
+        ylabel="clearance |p - c| - r_sphere [m]",
+        title="clearance near the maneuver",
+    )
     ax_c.grid(alpha=0.3)
     ax_c.legend(fontsize=7, loc="upper center")
     if out is not None:
@@ -388,8 +476,9 @@ def _vehicles(scenario, models) -> dict:
         elif isinstance(m, VehicleDynamics):
             vehicle = dataclasses.replace(scenario.vehicle, dynamics=m)
         else:
-            raise InvalidParameterError("models", label or m, "must be a VehicleDynamics or "
-                                        "a Vehicle")  # fmt: skip
+            raise InvalidParameterError(
+                "models", label or m, "must be a VehicleDynamics or a Vehicle"
+            )
         if vehicle.dynamics.command_size != 3:
             raise InvalidParameterError(
                 "models", label or vehicle.dynamics, "must take an acceleration (3)"
@@ -414,18 +503,23 @@ def _fractions(margins) -> np.ndarray:
     return np.unique(values)
 
 
-def plot_sphere_keeping(scenario, models, margins=_MARGIN_FRACTIONS, *, anticipate=True,
-                        path=None):  # fmt: skip
+def plot_sphere_keeping(
+    scenario, models=None, margins=_MARGIN_FRACTIONS, *, anticipate=True, path=None, flights=None
+):
     """The planning margin that keeps the sphere, for each vehicle, and the flights with it.
+
+    The figure draws the flights it is given (``flights``); given models instead, it has
+    :func:`~ccm_opt.studies.lags.fly_sphere_keeping` fly them (the plot itself runs no
+    replay and no shooting).
 
     Parameters
     ----------
     scenario : Scenario
         A single static obstacle (``r_sphere`` numeric or ``"optimal"``), in any plane.
-    models : VehicleDynamics or Vehicle, sequence or mapping of str to them
+    models : VehicleDynamics or Vehicle, sequence or mapping of str to them, optional
         The vehicles: a model is flown on the scenario's vehicle (its ``a_max``), a
         :class:`~ccm_opt.sim.vehicles.Vehicle` as it is (a model with its own ``a_max``); a
-        mapping gives their labels (default :func:`model_label`).
+        mapping gives their labels (default :func:`model_label`). Not with ``flights``.
     margins : sequence of float, default (0, 0.5, 1, 1.5)
         The margins flown on the left, as fractions of each vehicle's
         :func:`~ccm_opt.sim.keeping.keep_sphere` margin (>= 0).
@@ -434,6 +528,10 @@ def plot_sphere_keeping(scenario, models, margins=_MARGIN_FRACTIONS, *, anticipa
         :func:`~ccm_opt.sim.keeping.keep_sphere` does by default; False the thesis's.
     path : str or Path, optional
         Image file (.png, .pdf or .svg) to save the figure to.
+    flights : dict of str to KeepingFlights, optional
+        The flights to draw, by label, as :func:`~ccm_opt.studies.lags.fly_sphere_keeping`
+        returns them for ``scenario``; default: flown by it for ``models``, ``margins`` and
+        ``anticipate``.
 
     Returns
     -------
@@ -455,7 +553,8 @@ def plot_sphere_keeping(scenario, models, margins=_MARGIN_FRACTIONS, *, anticipa
         Naming ``scenario`` for something that is not a scenario with one static obstacle;
         ``models`` for no model, or one that is not a vehicle model taking an acceleration;
         ``margins`` for an empty sequence or one with a negative or non-finite fraction;
-        ``path`` for a file that cannot be written (all before any replay); and every check
+        ``path`` for a file that cannot be written (all before any replay); ``flights`` for
+        an empty mapping, one not of KeepingFlights, or given with models; and every check
         of :func:`~ccm_opt.sim.keeping.keep_sphere`.
 
     Notes
@@ -483,105 +582,142 @@ def plot_sphere_keeping(scenario, models, margins=_MARGIN_FRACTIONS, *, anticipa
     check_instance("scenario", scenario, Scenario, "a Scenario")
     if scenario.obstacle is None or is_moving(scenario.obstacle):
         raise InvalidParameterError("scenario", scenario.name, "needs one static obstacle")
-    vehicles = _vehicles(scenario, models)
-    fractions = _fractions(margins)
-    out = _output(path)
-    s = resolve_radius(scenario)
-    r = float(s.r_sphere)
-
-    cases = {}
-    for label, vehicle in vehicles.items():
-        sv = s.replace(vehicle=vehicle)
-        kept = keep_sphere(sv, anticipate=anticipate)
-        dt = float(np.median(np.diff(kept.trajectory.t)))  # keep_sphere's output step
-
-        def fly(margin, sv=sv, dt=dt):
-            law = ReactiveGuidance(sv, anticipate=anticipate, margin=margin)
-            return simulate(sv, guidance=law, dt=dt)
-
-        plain = kept.trajectory if kept.margin == 0.0 else fly(0.0)
-        cut = r - flown_min_distance(plain)
-        flown = [(f * kept.margin, plain if f * kept.margin == 0.0 else fly(f * kept.margin))
-                 for f in fractions] if kept.margin > 0 else [(0.0, plain)]  # fmt: skip
-        cases[label] = (kept, plain, cut, [(m, flown_min_distance(t)) for m, t in flown])
+    if flights is None:
+        vehicles = _vehicles(scenario, models)
+        fractions = _fractions(margins)
+        out = _output(path)
+        flights = fly_sphere_keeping(scenario, vehicles, fractions, anticipate=anticipate)
+    else:
+        if models is not None:
+            raise InvalidParameterError(
+                "flights", "KeepingFlights", "are drawn as flown: give no models"
+            )
+        if not isinstance(flights, Mapping) or not flights:
+            raise InvalidParameterError("flights", flights, "must be a non-empty mapping")
+        for label, case in flights.items():
+            check_instance(f"flights[{label!r}]", case, KeepingFlights, "a KeepingFlights")
+        out = _output(path)
+    s = scenario
+    r = float(next(iter(flights.values())).kept.r_sphere)
+    cases = {
+        label: (case.kept, case.plain, case.cut, case.least_distances)
+        for label, case in flights.items()
+    }
 
     fig = figure((13, 5))
     ax_d, ax_t = fig.subplots(1, 2)
     x_top, lows = 1.0, [-1.0]
-    for (label, (kept, plain, cut, grid)), color in zip(cases.items(),
-                                                        family_colors(len(cases)),
-                                                        strict=True):  # fmt: skip
+    for (label, (kept, plain, cut, grid)), color in zip(
+        cases.items(), family_colors(len(cases)), strict=True
+    ):
         if kept.kept and kept.margin == 0.0:  # nothing to close: no cut to scale by
-            ax_d.plot([], [], " ", gid="kept_as_planned",
-                      label=f"{label}: kept as planned (least distance "
-                            f"{flown_min_distance(plain):.6g} m)")  # fmt: skip
+            ax_d.plot(
+                [],
+                [],
+                " ",
+                gid="kept_as_planned",
+                label=f"{label}: kept as planned (least distance "
+                f"{flown_min_distance(plain):.6g} m)",
+            )
             continue
         m, d = (np.array(v) for v in zip(*grid, strict=True))
-        ax_d.plot(m / cut, (d - r) / cut, "o-", color=color, ms=4, lw=1.2,
-                  gid="least_distance",
-                  label=f"{label}: cut {cut:.3g} m, margin {kept.margin:.3g} m "
-                        f"({kept.status}, {kept.iterations} replays)")  # fmt: skip
+        ax_d.plot(
+            m / cut,
+            (d - r) / cut,
+            "o-",
+            color=color,
+            ms=4,
+            lw=1.2,
+            gid="least_distance",
+            label=f"{label}: cut {cut:.3g} m, margin {kept.margin:.3g} m "
+            f"({kept.status}, {kept.iterations} replays)",
+        )
         ok = kept.status == "ok"
-        ax_d.plot([kept.margin / cut], [(kept.min_distance - r) / cut], "*" if ok else "X",
-                  color=color, ms=13 if ok else 10, mec="k", mew=0.6, ls="none",
-                  gid="answer")  # fmt: skip
+        ax_d.plot(
+            [kept.margin / cut],
+            [(kept.min_distance - r) / cut],
+            "*" if ok else "X",
+            color=color,
+            ms=13 if ok else 10,
+            mec="k",
+            mew=0.6,
+            ls="none",
+            gid="answer",
+        )
         x_top = max(x_top, float(np.max(m / cut)))
         t0 = float(plain.t[np.argmin(plain.obstacle_distance)])
         window = 0.5 * r / s.speed
-        for traj, ls, gid, what in ((plain, "--", "no_margin", "no margin"),
-                                    (kept.trajectory, "-", "margin",
-                                     f"margin {kept.margin:.3g} m")):  # fmt: skip
+        for traj, ls, gid, what in (
+            (plain, "--", "no_margin", "no margin"),
+            (kept.trajectory, "-", "margin", f"margin {kept.margin:.3g} m"),
+        ):
             near = np.abs(traj.t - t0) <= window
             y = (traj.obstacle_distance[near] - r) / cut
-            ax_t.plot(traj.t[near] - t0, y, color=color, ls=ls, lw=1.3, gid=gid,
-                      label=f"{label}, {what}")  # fmt: skip
+            ax_t.plot(
+                traj.t[near] - t0, y, color=color, ls=ls, lw=1.3, gid=gid, label=f"{label}, {what}"
+            )
             if y.size:
                 lows.append(float(y.min()))
-    ax_d.plot([0.0, x_top], [-1.0, x_top - 1.0], color="0.5", lw=1, ls=":", gid="unit_slope",
-              label="d'(m) = 1: the margin equals the cut")  # fmt: skip
+    ax_d.plot(
+        [0.0, x_top],
+        [-1.0, x_top - 1.0],
+        color="0.5",
+        lw=1,
+        ls=":",
+        gid="unit_slope",
+        label="d'(m) = 1: the margin equals the cut",
+    )
     law = "anticipating law" if anticipate else "thesis's law"
     for ax in (ax_d, ax_t):
         ax.axhline(0.0, color="k", lw=0.6)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
-    ax_d.set(xlabel="planning margin / cut [-]", ylabel="(least distance - r_sphere) / cut [-]",
-             title=f"{s.name or 'scenario'}: the margin by shooting ({law})")  # fmt: skip
+    ax_d.set(
+        xlabel="planning margin / cut [-]",
+        ylabel="(least distance - r_sphere) / cut [-]",
+        title=f"{s.name or 'scenario'}: the margin by shooting ({law})",
+    )
     ax_t.set_ylim(min(lows) - 0.15, 1.0)
-    ax_t.set(xlabel="time from the closest approach without margin [s]",
-             ylabel="(|p - c| - r_sphere) / cut [-]",
-             title="near the closest approach: without and with the margin")  # fmt: skip
+    ax_t.set(
+        xlabel="time from the closest approach without margin [s]",
+        ylabel="(|p - c| - r_sphere) / cut [-]",
+        title="near the closest approach: without and with the margin",
+    )
     if out is not None:
         fig.savefig(out, dpi=120)
     return fig
 
 
-_MEASURE_UNITS = {"lateral_energy": "m^2/s^3", "potential_energy": "J/kg",
-                  "kinetic_energy_lost": "J/kg", "duration": "s"}  # fmt: skip
-_REPLAY_TOL = {"abstol": 1e-12, "reltol": 1e-12}  # flown_direction's: the same replays
-_FIXED_CHOICES = (("up", 0.0), ("right", math.pi / 2), ("down", math.pi),
-                  ("left", -math.pi / 2), ("away", "away"))  # fmt: skip
-_ON_PATH = 1e-9  # relative offset below which the obstacle is on the path (flown_direction's)
+_MEASURE_UNITS = {
+    "lateral_energy": "m^2/s^3",
+    "potential_energy": "J/kg",
+    "kinetic_energy_lost": "J/kg",
+    "duration": "s",
+}
 
 
-def _flown_angle(traj, right, up, commanded) -> float:
-    """The plane angle the replay flew, from its plan's avoidance direction."""
-    plan = traj.plan
-    n = None if plan is None else getattr(plan, "avoid_direction", None)
-    if n is None:
-        return math.nan if isinstance(commanded, str) else float(commanded)
-    return plane_angle(n, right, up)
-
-
-def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path=None,
-                         **simulate_kw):  # fmt: skip
+def plot_flown_direction(
+    scenario=None,
+    measure=None,
+    *,
+    result=None,
+    angles=36,
+    path=None,
+    curves=None,
+    **simulate_kw,
+):
     """The flown measure against the avoidance plane's angle, for the vehicle and the ideal.
+
+    The figure draws the curves it is given (``curves``); given a scenario instead, it has
+    :func:`~ccm_opt.studies.flown_plane.flown_direction_curves` fly them (the plot itself
+    runs no replay and no optimization).
 
     Parameters
     ----------
-    scenario : Scenario
+    scenario : Scenario, optional
         A 3D single-obstacle encounter (``plane="3d"``, a static obstacle), whose
         ``vehicle.dynamics`` is flown, as in
-        :func:`~ccm_opt.studies.flown_plane.flown_direction`.
+        :func:`~ccm_opt.studies.flown_plane.flown_direction`; not with ``curves``.
     measure : str, optional
         A key of :data:`~ccm_opt.studies.flown_plane.FLOWN_MEASURES`; default the
         ``result``'s, else ``"lateral_energy"``.
@@ -593,6 +729,10 @@ def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path
         turn away from an obstacle off the path, over the whole circle for one on it.
     path : str or Path, optional
         Image file (.png, .pdf or .svg) to save the figure to.
+    curves : FlownDirectionCurves, optional
+        What to draw, as :func:`~ccm_opt.studies.flown_plane.flown_direction_curves`
+        returns it; default: flown by it for ``scenario``, ``measure``, ``result``,
+        ``angles`` and ``simulate_kw``.
     **simulate_kw
         Passed to :func:`~ccm_opt.sim.replay.simulate` for every replay (and to
         flown_direction); ``abstol`` and ``reltol`` default to 1e-12, as there.
@@ -617,7 +757,9 @@ def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path
         Naming ``scenario`` (not a scenario, or not a 3D one with one static obstacle),
         ``measure``, ``result`` (not a FlownDirection, or of another measure), ``angles``
         (below 4), ``guidance`` or ``form`` (the law is the geometric one of each plane) or
-        ``path``, before any replay; and every check of flown_direction.
+        ``path``, before any replay; ``curves`` for something that is not a
+        FlownDirectionCurves, or given with anything else to fly; and every check of
+        flown_direction.
 
     Notes
     -----
@@ -642,90 +784,103 @@ def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path
     >>> sorted({ln.get_gid() for ln in fig.axes[0].get_lines()} - {None})
     ['choices', 'flown_optimum', 'ideal', 'ideal_optimum', 'ideal_optimum_point_mass', 'vehicle']
     """
-    check_instance("scenario", scenario, Scenario, "a Scenario")
-    if scenario.plane != "3d" or scenario.obstacle is None or is_moving(scenario.obstacle):
-        raise InvalidParameterError("scenario", scenario.name or scenario.plane,
-                                    "must be a 3D encounter with one static obstacle")  # fmt: skip
-    if result is not None and not isinstance(result, FlownDirection):
-        raise InvalidParameterError("result", type(result).__name__,
-                                    "must be a FlownDirection (flown_direction)")  # fmt: skip
-    if measure is None:
-        measure = "lateral_energy" if result is None else result.measure
-    if measure not in FLOWN_MEASURES:
-        raise InvalidParameterError("measure", measure, f"must be one of {list(FLOWN_MEASURES)}")
-    if result is not None and result.measure != measure:
-        raise InvalidParameterError("result", result.measure, f"is not of the measure {measure}")
-    angles = whole_number("angles", angles, minimum=4)
-    for key in ("guidance", "form"):
-        if key in simulate_kw:
-            raise InvalidParameterError(key, simulate_kw[key], "the law is the geometric one "
-                                        "of each plane, on the scenario's vehicle")  # fmt: skip
-    out = _output(path)
-    s = resolve_radius(scenario)
-    if result is None:
-        result = flown_direction(s, measure, **simulate_kw)
-    kw = {**_REPLAY_TOL, **simulate_kw}
-    metric = FLOWN_MEASURES[measure]
-    ideal_s = s.replace(vehicle=dataclasses.replace(s.vehicle, dynamics=PointMass()))
-
-    t = np.asarray(s.velocity, dtype=float) / s.speed
-    rel = np.subtract(s.obstacle.center, s.start)
-    q = rel - (rel @ t) * t
-    _, right, up = flight_frame(s.velocity)
-    if float(np.linalg.norm(q)) > _ON_PATH * float(np.linalg.norm(rel)):
-        middle = away_angle(q, right, up)
-        thetas = middle - math.pi / 2 + math.pi * (np.arange(angles) + 0.5) / angles
+    if curves is None:
+        out = _output(path)
+        curves = flown_direction_curves(
+            scenario, measure, result=result, angles=angles, **simulate_kw
+        )
     else:
-        middle = 0.0
-        thetas = np.linspace(-math.pi, math.pi, angles + 1)
-
-    def fly(case, avoidance):
-        """(angle flown [deg], measure or NaN, clearance) of one replay."""
-        traj = simulate(case.replace(avoidance=avoidance, turn=None), **kw)
-        m = traj.metrics()
-        value = float(getattr(m, metric))
-        if traj.status in FAILED or not m.maneuver_complete or not math.isfinite(value):
-            value = math.nan
-        flown = _flown_angle(traj, right, up, avoidance)
-        x = middle + math.remainder(flown - middle, 2 * math.pi)
-        if not isinstance(avoidance, str) and abs(x - middle) > math.pi - 1e-9:
-            x = float(avoidance)  # on the path: +-180 deg, kept at the end it was asked for
-        return math.degrees(x), value, float(m.clearance)
+        check_instance("curves", curves, FlownDirectionCurves, "a FlownDirectionCurves")
+        if scenario is not None or measure is not None or result is not None or simulate_kw:
+            raise InvalidParameterError(
+                "curves", "FlownDirectionCurves", "is drawn as flown: give nothing to fly"
+            )
+        out = _output(path)
+    s, result, middle = curves.scenario, curves.result, curves.middle
+    measure = result.measure
 
     fig = figure((10, 8))
     ax_f, ax_c = fig.subplots(2, 1, sharex=True)
     vehicle = model_label(s.vehicle.dynamics)
-    for case, gid, style, label in ((s, "vehicle", {"color": "C0", "lw": 1.6}, vehicle),
-                                    (ideal_s, "ideal", {"color": "k", "lw": 1.2, "ls": "--"},
-                                     "ideal point mass")):  # fmt: skip
-        x, f, c = (np.array(v) for v in zip(*(fly(case, float(a)) for a in thetas),
-                                            strict=True))  # fmt: skip
-        order = np.argsort(x, kind="stable")
-        ax_f.plot(x[order], f[order], gid=gid, label=label, **style)
-        ax_c.plot(x[order], c[order], gid=gid, label=label, **style)
+    for (x, f, c), gid, style, label in (
+        (curves.vehicle, "vehicle", {"color": "C0", "lw": 1.6}, vehicle),
+        (curves.ideal, "ideal", {"color": "k", "lw": 1.2, "ls": "--"}, "ideal point mass"),
+    ):
+        ax_f.plot(x, f, gid=gid, label=label, **style)
+        ax_c.plot(x, c, gid=gid, label=label, **style)
 
     x_best = math.degrees(middle + math.remainder(result.angle - middle, 2 * math.pi))
-    ax_f.plot([x_best], [result.value], "*", color="C3", ms=15, mec="k", mew=0.6,
-              gid="flown_optimum",
-              label=f"flown optimum {x_best:.1f} deg: {result.value:.4g} "
-                    f"({result.flown_status})")  # fmt: skip
-    ax_c.plot([x_best], [result.clearance], "*", color="C3", ms=15, mec="k", mew=0.6,
-              gid="flown_optimum", label=f"flown optimum: {result.clearance:.3g} m")  # fmt: skip
-    x_ideal, _, c_ideal = fly(s, float(result.ideal.angle))
-    ax_f.plot([x_ideal], [result.choices["ideal"]], "D", color="C2", ms=8, mec="k", mew=0.6,
-              gid="ideal_optimum",
-              label=f"ideal optimum ({result.ideal.measure}) flown on the vehicle: "
-                    f"{result.choices['ideal']:.4g}")  # fmt: skip
-    x_pm, f_pm, _ = fly(ideal_s, float(result.ideal.angle))
-    ax_f.plot([x_pm], [f_pm], "D", color="none", ms=8, mec="C2", mew=1.4,
-              gid="ideal_optimum_point_mass",
-              label=f"ideal optimum on the point mass: {f_pm:.4g}")  # fmt: skip
-    ax_c.plot([x_ideal], [c_ideal], "D", color="C2", ms=8, mec="k", mew=0.6,
-              gid="ideal_optimum", label=f"ideal optimum: {c_ideal:.3g} m")  # fmt: skip
-    marks = [(name, fly(s, a)[0], result.choices[name]) for name, a in _FIXED_CHOICES]
-    ax_f.plot([m[1] for m in marks], [m[2] for m in marks], "o", color="C1", ms=6, mec="k",
-              mew=0.5, ls="none", gid="choices",
-              label="fixed choices flown on the vehicle")  # fmt: skip
+    ax_f.plot(
+        [x_best],
+        [result.value],
+        "*",
+        color="C3",
+        ms=15,
+        mec="k",
+        mew=0.6,
+        gid="flown_optimum",
+        label=f"flown optimum {x_best:.1f} deg: {result.value:.4g} ({result.flown_status})",
+    )
+    ax_c.plot(
+        [x_best],
+        [result.clearance],
+        "*",
+        color="C3",
+        ms=15,
+        mec="k",
+        mew=0.6,
+        gid="flown_optimum",
+        label=f"flown optimum: {result.clearance:.3g} m",
+    )
+    x_ideal, c_ideal = curves.ideal_optimum
+    ax_f.plot(
+        [x_ideal],
+        [result.choices["ideal"]],
+        "D",
+        color="C2",
+        ms=8,
+        mec="k",
+        mew=0.6,
+        gid="ideal_optimum",
+        label=f"ideal optimum ({result.ideal.measure}) flown on the vehicle: "
+        f"{result.choices['ideal']:.4g}",
+    )
+    x_pm, f_pm = curves.point_mass_optimum
+    ax_f.plot(
+        [x_pm],
+        [f_pm],
+        "D",
+        color="none",
+        ms=8,
+        mec="C2",
+        mew=1.4,
+        gid="ideal_optimum_point_mass",
+        label=f"ideal optimum on the point mass: {f_pm:.4g}",
+    )
+    ax_c.plot(
+        [x_ideal],
+        [c_ideal],
+        "D",
+        color="C2",
+        ms=8,
+        mec="k",
+        mew=0.6,
+        gid="ideal_optimum",
+        label=f"ideal optimum: {c_ideal:.3g} m",
+    )
+    marks = curves.choices
+    ax_f.plot(
+        [m[1] for m in marks],
+        [m[2] for m in marks],
+        "o",
+        color="C1",
+        ms=6,
+        mec="k",
+        mew=0.5,
+        ls="none",
+        gid="choices",
+        label="fixed choices flown on the vehicle",
+    )
     named: list[list] = []  # choices flown as the same maneuver share one name
     for name, x, v in marks:
         same = [g for g in named if abs(g[1] - x) < 1e-6 and np.isclose(g[2], v, rtol=1e-9)]
@@ -738,11 +893,15 @@ def plot_flown_direction(scenario, measure=None, *, result=None, angles=36, path
             ax_f.annotate(name, (x, v), textcoords="offset points", xytext=(4, 6), fontsize=8)
 
     unit = _MEASURE_UNITS[measure]
-    ax_f.set(ylabel=f"flown {measure.replace('_', ' ')} [{unit}]",
-             title=f"{s.name or 'encounter'}: the avoidance plane on {vehicle}")  # fmt: skip
+    ax_f.set(
+        ylabel=f"flown {measure.replace('_', ' ')} [{unit}]",
+        title=f"{s.name or 'encounter'}: the avoidance plane on {vehicle}",
+    )
     ax_c.axhline(0.0, color="k", lw=0.6)
-    ax_c.set(xlabel="plane angle flown theta [deg] (0 up, 90 right)",
-             ylabel="clearance to the sphere [m]")  # fmt: skip
+    ax_c.set(
+        xlabel="plane angle flown theta [deg] (0 up, 90 right)",
+        ylabel="clearance to the sphere [m]",
+    )
     for ax in (ax_f, ax_c):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")

@@ -32,6 +32,7 @@ color of region 2); the admissible range of radii is :data:`LIMIT_COLOR`, infeas
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +50,8 @@ from ..sim.vehicles import Vehicle
 from ..studies.comparisons import fly_maneuver_variants
 from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
 from ..studies.experiment import direct_experimentation
-from ..studies.lags import lag_study
+from ..studies.flown_plane import flown_direction_curves
+from ..studies.lags import fly_sphere_keeping, lag_study
 from ..studies.sweeps import sweep
 from ..studies.thesis import optimality_gap, scenario, study_scenario
 from .dynamics_figures import plot_flown_direction, plot_lag_study, plot_sphere_keeping
@@ -227,14 +229,16 @@ def _sphere_keeping():
         "second-order, wn 20 rad/s, zeta 0.7": SecondOrderLag(20.0, 0.7),
         "jerk-limited, 200 m/s^3, tau 0.05 s": JerkLimited(200.0, 0.05),
     }
-    return plot_sphere_keeping(scenario(1).replace(name="Table 1"), models)
+    s = scenario(1).replace(name="Table 1")
+    vehicles = {k: dataclasses.replace(s.vehicle, dynamics=m) for k, m in models.items()}
+    return plot_sphere_keeping(s, flights=fly_sphere_keeping(s, vehicles))
 
 
 def _flown_direction():
     gravity = Vehicle(dynamics=GravityPointMass(30.0, drag_coefficient=1e-3))
     s = Scenario([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], Obstacle([300.0, 12.0, -6.0]), 50.0, 150.0,
                  plane="3d", name="obstacle 12 m right, 6 m up", vehicle=gravity)  # fmt: skip
-    return plot_flown_direction(s, "lateral_energy")
+    return plot_flown_direction(curves=flown_direction_curves(s, "lateral_energy"))
 
 
 def _heatmap():

@@ -9,11 +9,14 @@ so the same turn-rate command flies arcs of another radius; a lag flies the comm
 whose *flown* maneuver (:func:`ccm_opt.simulate` of the scenario with ``avoidance=theta``)
 minimises a measure of :class:`~ccm_opt.sim.trajectory.TrajectoryMetrics`, solved by Ipopt
 over the one variable ``theta`` with the replay as a black box, and sets the ideal answer,
-flown on the same vehicle, beside it.
+flown on the same vehicle, beside it. :func:`flown_direction_curves` flies the measure over
+the planes for the vehicle and for the ideal point mass, with the answer's marks (what
+:func:`~ccm_opt.plots.dynamics_figures.plot_flown_direction` draws).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -30,8 +33,16 @@ from ..optimize.direction import DirectionSolution, optimal_direction
 from ..sim.obstacles import is_moving
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario, resolve_radius
+from ..sim.vehicles import PointMass
 
-__all__ = ["FAILED", "FLOWN_MEASURES", "FlownDirection", "flown_direction"]
+__all__ = [
+    "FAILED",
+    "FLOWN_MEASURES",
+    "FlownDirection",
+    "FlownDirectionCurves",
+    "flown_direction",
+    "flown_direction_curves",
+]
 
 FLOWN_MEASURES = {
     "lateral_energy": "energy",
@@ -54,9 +65,15 @@ _IDEAL_MEASURE = {
 }
 
 FAILED = (
-    "Integrator_Failed", "Guidance_Stalled", "Simulation_Incomplete", "Collision",
-    "Cannot_Avoid", "Detection_Missed", "No_Detection", "No_Maneuver",
-)  # fmt: skip
+    "Integrator_Failed",
+    "Guidance_Stalled",
+    "Simulation_Incomplete",
+    "Collision",
+    "Cannot_Avoid",
+    "Detection_Missed",
+    "No_Detection",
+    "No_Maneuver",
+)
 """Replay statuses that count as failed (the measure is NaN there): the replay did not fly
 a complete maneuver, or flew into the obstacle. A flight that enters the avoidance sphere
 (``Sphere_Violated``), ends off the line (``Not_Rejoined``) or exceeds ``a_max`` is
@@ -67,9 +84,14 @@ _TOL = {"abstol": 1e-12, "reltol": 1e-12}  # the replay's default tolerance here
 _OWN_KEYWORDS = ("guidance", "form")  # what flown_direction decides itself
 _ON_PATH_TOL = 1e-9  # relative offset below which the obstacle is on the path (as the law's)
 _FLAT = 1e-9  # a range over the grid below this, in the measure's natural unit, is flat
-IPOPT_DEFAULTS = {"hessian_approximation": "limited-memory", "nlp_scaling_method": "none",
-                  "tol": 1e-9, "acceptable_tol": 1e-6, "max_iter": 20,
-                  "tiny_step_tol": 1e-7}  # fmt: skip
+IPOPT_DEFAULTS = {
+    "hessian_approximation": "limited-memory",
+    "nlp_scaling_method": "none",
+    "tol": 1e-9,
+    "acceptable_tol": 1e-6,
+    "max_iter": 20,
+    "tiny_step_tol": 1e-7,
+}
 """Ipopt options of the flown direction's one-variable search (silence comes from the
 registry, :data:`~ccm_opt._casadi.NLP_SOLVERS`)."""
 
@@ -172,9 +194,11 @@ class FlownDirection:
         return self.flown.status
 
     def __repr__(self) -> str:
-        return (f"FlownDirection(angle={math.degrees(self.angle):.4g} deg, "
-                f"{self.measure}={self.value:.6g}, ideal angle="
-                f"{math.degrees(self.ideal.angle):.4g} deg, status={self.status!r})")  # fmt: skip
+        return (
+            f"FlownDirection(angle={math.degrees(self.angle):.4g} deg, "
+            f"{self.measure}={self.value:.6g}, ideal angle="
+            f"{math.degrees(self.ideal.angle):.4g} deg, status={self.status!r})"
+        )
 
     def to_series(self) -> pd.Series:
         """The result as a labeled pandas Series (angles in rad, one entry per choice).
@@ -191,11 +215,19 @@ class FlownDirection:
             data[f"direction_{axis}"] = float(x)
         data.update(measure=self.measure, value=self.value)
         data.update({f"choice_{name}": v for name, v in self.choices.items()})
-        data.update(stationarity=self.stationarity, curvature=self.curvature,
-                    status=self.status, ideal_angle=self.ideal.angle,
-                    ideal_measure=self.ideal.measure, ideal_value=self.ideal.value,
-                    ideal_status=self.ideal.status, flown_status=self.flown_status,
-                    clearance=self.clearance, step=self.step, replays=self.replays)  # fmt: skip
+        data.update(
+            stationarity=self.stationarity,
+            curvature=self.curvature,
+            status=self.status,
+            ideal_angle=self.ideal.angle,
+            ideal_measure=self.ideal.measure,
+            ideal_value=self.ideal.value,
+            ideal_status=self.ideal.status,
+            flown_status=self.flown_status,
+            clearance=self.clearance,
+            step=self.step,
+            replays=self.replays,
+        )
         return pd.Series(data, name="flown_direction")
 
 
@@ -286,23 +318,28 @@ def _check(scenario, measure, grid, step, simulate_kw) -> tuple[Scenario, int, f
     obstacle = scenario.single_obstacle("flown_direction()")
     if scenario.plane != "3d":
         raise InvalidParameterError(
-            "scenario.plane", scenario.plane, 'must be "3d": a planar maneuver has no plane '
-            "to choose"
-        )  # fmt: skip
+            "scenario.plane",
+            scenario.plane,
+            'must be "3d": a planar maneuver has no plane to choose',
+        )
     if is_moving(obstacle) or obstacle.pop_up_time is not None:
         raise InvalidParameterError(
-            "scenario.obstacle", obstacle, "must be static and seen at the detection distance "
-            "(the ideal geometry set beside the flown one is that encounter's)"
-        )  # fmt: skip
+            "scenario.obstacle",
+            obstacle,
+            "must be static and seen at the detection distance "
+            "(the ideal geometry set beside the flown one is that encounter's)",
+        )
     check_choice("measure", measure, FLOWN_MEASURES)
     grid = whole_number("grid", grid, minimum=4)
     step = real_number("step", step, positive=True, below=0.1)
     for key in _OWN_KEYWORDS:
         if key in simulate_kw:
             raise InvalidParameterError(
-                key, simulate_kw[key], "flown_direction flies the geometric law of each plane "
-                "on the scenario's vehicle.dynamics; set the vehicle in the scenario"
-            )  # fmt: skip
+                key,
+                simulate_kw[key],
+                "flown_direction flies the geometric law of each plane "
+                "on the scenario's vehicle.dynamics; set the vehicle in the scenario",
+            )
     return resolve_radius(scenario), grid, step
 
 
@@ -315,10 +352,12 @@ def _encounter(scenario: Scenario) -> tuple[float, float, np.ndarray]:
     miss = float(np.linalg.norm(q))
     if not (miss < scenario.r_sphere and rel @ t > 0):
         raise InvalidParameterError(
-            "scenario", scenario.name or scenario.obstacle.center, "the commanded path clears "
+            "scenario",
+            scenario.name or scenario.obstacle.center,
+            "the commanded path clears "
             f"the avoidance sphere (miss distance {miss:g} m, r_sphere {scenario.r_sphere:g} "
-            "m): no maneuver, no direction to choose"
-        )  # fmt: skip
+            "m): no maneuver, no direction to choose",
+        )
     dd = min(scenario.detection_distance, float(np.linalg.norm(rel)))
     return dd, scalar_call(effective_detection_distance, dd, miss)["distance"], q
 
@@ -450,9 +489,15 @@ def flown_direction(
     """
     scenario, grid, step = _check(scenario, measure, grid, step, simulate_kw)
     dd, along, q = _encounter(scenario)
-    ideal = optimal_direction(scenario.speed, dd, scenario.r_sphere, along, q,
-                              measure=_IDEAL_MEASURE[measure],
-                              velocity=scenario.velocity)  # fmt: skip
+    ideal = optimal_direction(
+        scenario.speed,
+        dd,
+        scenario.r_sphere,
+        along,
+        q,
+        measure=_IDEAL_MEASURE[measure],
+        velocity=scenario.velocity,
+    )
     f = _Replays(scenario, FLOWN_MEASURES[measure], {**_TOL, **simulate_kw}, FAILED)
     _, right, up = flight_frame(scenario.velocity)
     if float(np.linalg.norm(q)) > _ON_PATH_TOL * dd:  # the far side's half circle
@@ -468,9 +513,10 @@ def flown_direction(
     if not np.any(np.isfinite(values)):
         statuses = sorted({f.fly(float(a))[1].status for a in angles})
         raise InvalidParameterError(
-            "scenario", scenario.name or scenario.obstacle.center,
+            "scenario",
+            scenario.name or scenario.obstacle.center,
             f"no plane of the grid flies a complete maneuver (statuses {statuses})",
-        )  # fmt: skip
+        )
     best = int(np.nanargmin(values))
     start, f_start = float(angles[best]), float(values[best])
     spread = float(np.nanmax(values) - f_start)
@@ -495,9 +541,202 @@ def flown_direction(
     choices["away"] = f("away")
     choices["ideal"] = f(ideal.angle)
     flown = DirectionSolution(
-        angle=angle, direction=n + 0.0, measure=measure, value=value, choices=choices,
-        stationarity=abs(slope) / scale, curvature=curvature, status=status,
-    )  # fmt: skip
-    return FlownDirection(flown=flown, ideal=ideal, flown_status=traj.status,
-                          clearance=float(traj.metrics().clearance), step=step,
-                          replays=len(f.flown))  # fmt: skip
+        angle=angle,
+        direction=n + 0.0,
+        measure=measure,
+        value=value,
+        choices=choices,
+        stationarity=abs(slope) / scale,
+        curvature=curvature,
+        status=status,
+    )
+    return FlownDirection(
+        flown=flown,
+        ideal=ideal,
+        flown_status=traj.status,
+        clearance=float(traj.metrics().clearance),
+        step=step,
+        replays=len(f.flown),
+    )
+
+
+_FIXED_CHOICES = (
+    ("up", 0.0),
+    ("right", math.pi / 2),
+    ("down", math.pi),
+    ("left", -math.pi / 2),
+    ("away", "away"),
+)
+_ON_PATH = 1e-9  # relative offset below which the obstacle is on the path
+
+
+@dataclass(frozen=True)
+class FlownDirectionCurves:
+    """The flown measure and clearance over the plane angle, for the vehicle and the ideal.
+
+    Every angle ``x`` is the plane angle flown [deg] (0 up, 90 right), taken within 180 deg
+    of ``middle``; a measure is NaN where its replay failed (:data:`FAILED`).
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The encounter flown, its radius resolved.
+    result : FlownDirection
+        :func:`flown_direction` of the scenario and measure.
+    middle : float
+        The angle [rad] the curves are centred on: turning straight away from the obstacle's
+        offset (0 for an obstacle on the path).
+    vehicle, ideal : tuple of three ndarray
+        ``(x, measure, clearance)`` over the planes flown, sorted by ``x``, on the scenario's
+        vehicle and on the ideal point mass.
+    ideal_optimum : tuple of (float, float)
+        ``(x, clearance)`` of the ideal answer (``result.ideal.angle``) flown on the vehicle.
+    point_mass_optimum : tuple of (float, float)
+        ``(x, measure)`` of the ideal answer flown on the point mass.
+    choices : tuple of (str, float, float)
+        ``(name, x, result.choices[name])`` of the fixed choices up, right, down, left and
+        away, flown on the vehicle.
+    """
+
+    scenario: Scenario
+    result: FlownDirection
+    middle: float
+    vehicle: tuple
+    ideal: tuple
+    ideal_optimum: tuple
+    point_mass_optimum: tuple
+    choices: tuple
+
+
+def _flown_angle(traj, right, up, commanded) -> float:
+    """The plane angle the replay flew, from its plan's avoidance direction."""
+    plan = traj.plan
+    n = None if plan is None else getattr(plan, "avoid_direction", None)
+    if n is None:
+        return math.nan if isinstance(commanded, str) else float(commanded)
+    return plane_angle(n, right, up)
+
+
+def flown_direction_curves(
+    scenario: Scenario,
+    measure: str | None = None,
+    *,
+    result: FlownDirection | None = None,
+    angles: int = 36,
+    **simulate_kw,
+) -> FlownDirectionCurves:
+    """Fly the measure over the avoidance plane's angle, for the vehicle and the ideal.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A 3D single-obstacle encounter (``plane="3d"``, a static obstacle), whose
+        ``vehicle.dynamics`` is flown, as in :func:`flown_direction`.
+    measure : str, optional
+        A key of :data:`FLOWN_MEASURES`; default the ``result``'s, else
+        ``"lateral_energy"``.
+    result : FlownDirection, optional
+        :func:`flown_direction` of this scenario and measure, if computed already (it is
+        computed otherwise).
+    angles : int, default 36
+        Planes flown for the curves (at least 4): over the half circle of directions that
+        turn away from an obstacle off the path, over the whole circle for one on it.
+    **simulate_kw
+        Passed to :func:`~ccm_opt.sim.replay.simulate` for every replay (and to
+        flown_direction); ``abstol`` and ``reltol`` default to 1e-12, as there.
+
+    Returns
+    -------
+    FlownDirectionCurves
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``scenario`` (not a scenario, or not a 3D one with one static obstacle),
+        ``measure``, ``result`` (not a FlownDirection, or of another measure), ``angles``
+        (below 4), ``guidance`` or ``form``, before any replay; and every check of
+        flown_direction.
+
+    Notes
+    -----
+    Off the path the replay turns to the obstacle's far side: ``theta`` and ``theta + pi``
+    fly the same maneuver, and the planes flown are those within 90 deg of turning straight
+    away from the obstacle's offset ``q`` (``theta_away = atan2(-q . right, -q . up)``).
+    Each point is at the angle the replay flew (its plan's avoidance direction).
+
+    Examples
+    --------
+    >>> from ccm_opt import Obstacle, Scenario
+    >>> from ccm_opt.studies.flown_plane import flown_direction_curves
+    >>> s = Scenario([0, 0, 0], [30, 0, 0], Obstacle([300, 12, -6]), 50.0, 150.0, plane="3d")
+    >>> curves = flown_direction_curves(s, angles=4)
+    >>> len(curves.vehicle[0]), [name for name, _, _ in curves.choices]
+    (4, ['up', 'right', 'down', 'left', 'away'])
+    """
+    check_instance("scenario", scenario, Scenario, "a Scenario")
+    if scenario.plane != "3d" or scenario.obstacle is None or is_moving(scenario.obstacle):
+        raise InvalidParameterError(
+            "scenario",
+            scenario.name or scenario.plane,
+            "must be a 3D encounter with one static obstacle",
+        )
+    if result is not None and not isinstance(result, FlownDirection):
+        raise InvalidParameterError(
+            "result", type(result).__name__, "must be a FlownDirection (flown_direction)"
+        )
+    if measure is None:
+        measure = "lateral_energy" if result is None else result.measure
+    check_choice("measure", measure, FLOWN_MEASURES)
+    if result is not None and result.measure != measure:
+        raise InvalidParameterError("result", result.measure, f"is not of the measure {measure}")
+    angles = whole_number("angles", angles, minimum=4)
+    for key in ("guidance", "form"):
+        if key in simulate_kw:
+            raise InvalidParameterError(
+                key,
+                simulate_kw[key],
+                "the law is the geometric one of each plane, on the scenario's vehicle",
+            )
+    s = resolve_radius(scenario)
+    if result is None:
+        result = flown_direction(s, measure, **simulate_kw)
+    kw = {**_TOL, **simulate_kw}
+    metric = FLOWN_MEASURES[measure]
+    ideal_s = s.replace(vehicle=dataclasses.replace(s.vehicle, dynamics=PointMass()))
+
+    t = np.asarray(s.velocity, dtype=float) / s.speed
+    rel = np.subtract(s.obstacle.center, s.start)
+    q = rel - (rel @ t) * t
+    _, right, up = flight_frame(s.velocity)
+    if float(np.linalg.norm(q)) > _ON_PATH * float(np.linalg.norm(rel)):
+        middle = away_angle(q, right, up)
+        thetas = middle - math.pi / 2 + math.pi * (np.arange(angles) + 0.5) / angles
+    else:
+        middle = 0.0
+        thetas = np.linspace(-math.pi, math.pi, angles + 1)
+
+    def fly(case, avoidance):
+        """(angle flown [deg], measure or NaN, clearance) of one replay."""
+        traj = simulate(case.replace(avoidance=avoidance, turn=None), **kw)
+        m = traj.metrics()
+        value = float(getattr(m, metric))
+        if traj.status in FAILED or not m.maneuver_complete or not math.isfinite(value):
+            value = math.nan
+        flown = _flown_angle(traj, right, up, avoidance)
+        x = middle + math.remainder(flown - middle, 2 * math.pi)
+        if not isinstance(avoidance, str) and abs(x - middle) > math.pi - 1e-9:
+            x = float(avoidance)  # on the path: +-180 deg, kept at the end it was asked for
+        return math.degrees(x), value, float(m.clearance)
+
+    def curve(case):
+        x, f, c = (np.array(v) for v in zip(*(fly(case, float(a)) for a in thetas), strict=True))
+        order = np.argsort(x, kind="stable")
+        return x[order], f[order], c[order]
+
+    vehicle, ideal = curve(s), curve(ideal_s)
+    x_ideal, _, c_ideal = fly(s, float(result.ideal.angle))
+    x_pm, f_pm, _ = fly(ideal_s, float(result.ideal.angle))
+    choices = tuple((name, fly(s, a)[0], result.choices[name]) for name, a in _FIXED_CHOICES)
+    return FlownDirectionCurves(
+        s, result, middle, vehicle, ideal, (x_ideal, c_ideal), (x_pm, f_pm), choices
+    )

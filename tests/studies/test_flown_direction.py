@@ -137,3 +137,30 @@ def test_bad_scenarios_are_refused_naming_the_field():
         with pytest.raises(InvalidParameterError) as err:
             flown_direction(scenario)
         assert err.value.parameter == name
+
+
+def test_the_curves_are_the_replays_at_the_angles_they_flew():
+    from ccm_opt.studies.flown_plane import flown_direction_curves
+
+    s = encounter()
+    result = flown_direction(s, "duration", grid=8)
+    curves = flown_direction_curves(s, result=result, angles=4)
+    assert curves.result is result and curves.scenario.r_sphere == R
+    x, f, _ = curves.vehicle
+    assert len(x) == 4 and np.all(np.diff(x) >= 0)
+    assert np.all(np.abs(np.radians(x) - curves.middle) < math.pi / 2)  # the far half circle
+    # each point is one replay: the point mass flown at that angle, the study's measure
+    k = 1
+    assert f[k] == pytest.approx(flown(s, math.radians(x[k]), "duration"), rel=1e-9)
+    assert [name for name, _, _ in curves.choices] == ["up", "right", "down", "left", "away"]
+    assert {name: v for name, _, v in curves.choices} == {
+        k: v for k, v in result.choices.items() if k != "ideal"
+    }
+
+
+def test_the_curves_refuse_a_result_of_another_measure_naming_it():
+    from ccm_opt.studies.flown_plane import flown_direction_curves
+
+    result = flown_direction(encounter(), "duration", grid=8)
+    with pytest.raises(InvalidParameterError, match="result"):
+        flown_direction_curves(encounter(), "lateral_energy", result=result)
