@@ -47,13 +47,21 @@ from ..sim.replay import simulate
 from ..sim.scenario import Scenario
 from ..sim.sensors import Sensor
 from ..sim.vehicles import Vehicle
-from ..studies.comparisons import fly_maneuver_variants
+from ..studies.comparisons import fly_ccm_and_optimal, fly_maneuver_variants
 from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
-from ..studies.experiment import direct_experimentation
+from ..studies.experiment import direct_experimentation, ipopt_optima
 from ..studies.flown_plane import flown_direction_curves
 from ..studies.lags import fly_sphere_keeping, lag_study
 from ..studies.sweeps import sweep
-from ..studies.thesis import optimality_gap, scenario, study_scenario
+from ..studies.thesis import (
+    fly_study_cases,
+    joint_landscape,
+    optimality_gap,
+    radius_curves,
+    radius_optima,
+    scenario,
+    study_scenario,
+)
 from .dynamics_figures import plot_flown_direction, plot_lag_study, plot_sphere_keeping
 from .encounter_figures import plot_detection_range, plot_intruder_encounter
 from .field_figures import plot_field
@@ -116,7 +124,31 @@ def replay_table3(form: str = "geometric"):
 
 
 def _ccm_vs_optimal_table5():
-    return plot_ccm_vs_optimal(study_scenario(75.0, 300.0).replace(name="Table 5, dd 300 m"))
+    s = study_scenario(75.0, 300.0).replace(name="Table 5, dd 300 m")
+    return plot_ccm_vs_optimal(s, flown=fly_ccm_and_optimal(s))
+
+
+_STUDY_DDS = (300.0, 500.0, 1000.0)  # Figs. 29-32, at Table 4's 75 m/s
+_STUDY_SPEEDS = (20.0, 40.0, 60.0, 70.0)  # Figs. 33-34, at Table 6's dd 200 m
+
+
+def _detection_distance_study(view="2d"):
+    flown = fly_study_cases([75.0] * len(_STUDY_DDS), _STUDY_DDS)
+    return plot_detection_distance_study(_STUDY_DDS, view=view, trajectories=flown)
+
+
+def _avoidance_zone_limits():
+    return plot_avoidance_zone_limits(trajectories=fly_study_cases([75.0], [300.0]))
+
+
+def _detection_distance_accelerations():
+    flown = fly_study_cases([75.0] * len(_STUDY_DDS), _STUDY_DDS)
+    return plot_detection_distance_accelerations(_STUDY_DDS, trajectories=flown)
+
+
+def _speed_study():
+    flown = fly_study_cases(_STUDY_SPEEDS, [200.0] * len(_STUDY_SPEEDS))
+    return plot_speed_study(_STUDY_SPEEDS, trajectories=flown)
 
 
 def _sharp_vs_curvature():
@@ -127,7 +159,7 @@ def _sharp_vs_curvature():
 def _experiment_vs_ipopt():
     res = direct_experimentation([30.0, 50.0, 70.0], np.arange(50.0, 200.0, 2.0), 200.0, 50.0,
                                  5 * G0)  # fmt: skip
-    return plot_experiment_vs_ipopt(res)
+    return plot_experiment_vs_ipopt(res, optima=ipopt_optima(res))
 
 
 def _pareto():
@@ -258,15 +290,27 @@ FIGURES = {
         "Table 3 replay, thesis 3D form (Eqs. 5.1-5.5), Figs. 22-27",
     ),
     "sharp_vs_curvature": (_sharp_vs_curvature, "sharp turn against curvature maneuver"),
-    "radius_table5": (lambda: plot_radius_optimization(5), "Tables 4-5 as curves"),
-    "radius_table7": (lambda: plot_radius_optimization(7), "Tables 6-7 as curves"),
-    "detection_distance_2d": (plot_detection_distance_study, "Fig. 29"),
-    "detection_distance_3d": (lambda: plot_detection_distance_study(view="3d"), "Fig. 30"),
-    "avoidance_zone_limits": (plot_avoidance_zone_limits, "Fig. 31"),
-    "detection_distance_accelerations": (plot_detection_distance_accelerations, "Fig. 32"),
-    "speed_study": (plot_speed_study, "Figs. 33-34"),
-    "cost_curves": (plot_cost_curves, "thesis cost and energy against the radius"),
-    "joint_landscape": (plot_joint_landscape, "joint speed-radius problem"),
+    "radius_table5": (
+        lambda: plot_radius_optimization(curves=radius_curves(5)),
+        "Tables 4-5 as curves",
+    ),
+    "radius_table7": (
+        lambda: plot_radius_optimization(curves=radius_curves(7)),
+        "Tables 6-7 as curves",
+    ),
+    "detection_distance_2d": (_detection_distance_study, "Fig. 29"),
+    "detection_distance_3d": (lambda: _detection_distance_study("3d"), "Fig. 30"),
+    "avoidance_zone_limits": (_avoidance_zone_limits, "Fig. 31"),
+    "detection_distance_accelerations": (_detection_distance_accelerations, "Fig. 32"),
+    "speed_study": (_speed_study, "Figs. 33-34"),
+    "cost_curves": (
+        lambda: plot_cost_curves(optima=radius_optima()),
+        "thesis cost and energy against the radius",
+    ),
+    "joint_landscape": (
+        lambda: plot_joint_landscape(landscape=joint_landscape()),
+        "joint speed-radius problem",
+    ),
     "experiment_vs_ipopt": (_experiment_vs_ipopt, "direct experimentation against Ipopt"),
     "pareto_front": (_pareto, "energy/time Pareto front"),
     "ccm_vs_optimal": (_ccm_vs_optimal_table5, "CCM against the optimal trajectory"),

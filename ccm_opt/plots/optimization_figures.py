@@ -15,11 +15,19 @@ import numpy as np
 from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.geometry import G0
-from ..ocp.driver import optimal_avoidance
-from ..optimize.joint import optimize_speed_and_radius
-from ..optimize.radius import optimize_radius, optimize_radius_batch
-from ..sim.replay import simulate
-from ..studies.thesis import TABLE4, TABLE5, TABLE6, TABLE7
+from ..studies.comparisons import CcmAgainstOptimal, fly_ccm_and_optimal
+from ..studies.experiment import ipopt_optima
+from ..studies.thesis import (
+    TABLE4,
+    TABLE5,
+    TABLE6,
+    TABLE7,
+    JointLandscape,
+    RadiusCurves,
+    joint_landscape,
+    radius_curves,
+    radius_optima,
+)
 from .style import (
     FAMILY_CMAP,
     INFEASIBLE_COLOR,
@@ -62,10 +70,12 @@ def _infeasible_spans(x, ok) -> list[tuple[float, float]]:
     return spans
 
 
-def plot_radius_optimization(table: int = 5, n_points: int = 181):
+def plot_radius_optimization(table: int = 5, n_points: int = 181, *, curves=None):
     """Tables 5 or 7 as curves, the thesis's printed rows on top (Eqs. 6.13-6.14).
 
     Radius and bounds, accelerations, active constraints and multipliers across the grid.
+    The figure draws the curves it is given; without them it has
+    :func:`~ccm_opt.studies.thesis.radius_curves` solve them (the plot runs no solver).
 
     Parameters
     ----------
@@ -75,6 +85,9 @@ def plot_radius_optimization(table: int = 5, n_points: int = 181):
     n_points : int, default 181
         Points of the continuous curves (solved in one batch by
         :func:`ccm_opt.optimize_radius_batch`).
+    curves : RadiusCurves, optional
+        The solved grid, as :func:`~ccm_opt.studies.thesis.radius_curves` returns it (its
+        ``table`` is drawn); default: solved by it for ``table`` and ``n_points``.
 
     Returns
     -------
@@ -87,7 +100,7 @@ def plot_radius_optimization(table: int = 5, n_points: int = 181):
     Raises
     ------
     InvalidParameterError
-        For a table other than 5 or 7.
+        For a table other than 5 or 7, or ``curves`` that are not RadiusCurves.
 
     Examples
     --------
@@ -96,16 +109,12 @@ def plot_radius_optimization(table: int = 5, n_points: int = 181):
     >>> len(fig.axes)
     3
     """
-    if table not in (5, 7):
-        raise InvalidParameterError("table", table, "the result tables are 5 and 7")
+    if curves is None:
+        curves = radius_curves(table, n_points)
+    elif not isinstance(curves, RadiusCurves):
+        raise InvalidParameterError("curves", type(curves).__name__, "must be RadiusCurves")
+    table, x, sol = curves.table, curves.x, curves.solutions
     p, rows = (TABLE4, TABLE5) if table == 5 else (TABLE6, TABLE7)
-    key = "detection_distance" if table == 5 else "speed"
-    x = np.linspace(p[key][0], p[key][-1], n_points)
-    a_max = p["a_max_g"] * G0
-    if table == 5:
-        sol = optimize_radius_batch(p["speed"], x, p["obstacle_radius"], a_max)
-    else:
-        sol = optimize_radius_batch(x, p["detection_distance"], p["obstacle_radius"], a_max)
     ok = sol["feasible"].to_numpy()
 
     def shown(column, scale=1.0):
@@ -113,23 +122,38 @@ def plot_radius_optimization(table: int = 5, n_points: int = 181):
 
     fig = figure((14, 4.6))
     ax_r, ax_a, ax_m = fig.subplots(1, 3)
-    ax_r.fill_between(x, shown("r_min"), shown("r_max"), color=LIMIT_COLOR, alpha=0.15, lw=0,
-                      label="admissible [R_min, R_max]")  # fmt: skip
+    ax_r.fill_between(
+        x,
+        shown("r_min"),
+        shown("r_max"),
+        color=LIMIT_COLOR,
+        alpha=0.15,
+        lw=0,
+        label="admissible [R_min, R_max]",
+    )
     ax_r.plot(x, shown("r_min"), color=LIMIT_COLOR, ls="-.", lw=1)
     ax_r.plot(x, shown("r_max"), color=LIMIT_COLOR, lw=1)
     ax_r.plot(x, shown("r_sphere"), color="k", lw=1.6, label="r_sphere (Ipopt)")
     ax_a.plot(x, shown("a_region2", G0), color=REGION_COLORS[2], lw=1.6, label="region 2")
-    ax_a.plot(x, shown("a_region13", G0), color=REGION_COLORS[1], lw=1.6,
-              label="regions 1 & 3")  # fmt: skip
+    ax_a.plot(x, shown("a_region13", G0), color=REGION_COLORS[1], lw=1.6, label="regions 1 & 3")
     ax_a.axhline(p["a_max_g"], color=INFEASIBLE_COLOR, ls="--", lw=1, label="a_max")
-    for col, name, ls in (("lambda_lower", "lambda_1 (R >= R_min)", "-."),
-                          ("lambda_upper", "lambda_2 (R <= R_max)", "-")):  # fmt: skip
+    for col, name, ls in (
+        ("lambda_lower", "lambda_1 (R >= R_min)", "-."),
+        ("lambda_upper", "lambda_2 (R <= R_max)", "-"),
+    ):
         ax_m.plot(x, shown(col, G0**2), color=LIMIT_COLOR, ls=ls, lw=1.6, label=name)
     for state, marker in (("lower", "v"), ("upper", "^")):
         sel = (sol["active"] == state).to_numpy()
         if sel.any():
-            ax_m.plot(x[sel], np.zeros(sel.sum()), marker, color=LIMIT_COLOR, ms=4, ls="none",
-                      label=f"active: {state} bound")  # fmt: skip
+            ax_m.plot(
+                x[sel],
+                np.zeros(sel.sum()),
+                marker,
+                color=LIMIT_COLOR,
+                ms=4,
+                ls="none",
+                label=f"active: {state} bound",
+            )
     printed = [(k, r) for k, r in rows.items() if r is not None]
     tx = np.array([k for k, _ in printed], dtype=float)
     tr = np.array([r for _, r in printed], dtype=float)
@@ -141,8 +165,14 @@ def plot_radius_optimization(table: int = 5, n_points: int = 181):
     unit = "detection distance dd [m]" if table == 5 else "speed V [m/s]"
     for ax in (ax_r, ax_a, ax_m):
         for k, (a, b) in enumerate(_infeasible_spans(x, ok)):
-            ax.axvspan(a, b, color=INFEASIBLE_COLOR, alpha=0.35, lw=0,
-                       label="no solution" if k == 0 else None)  # fmt: skip
+            ax.axvspan(
+                a,
+                b,
+                color=INFEASIBLE_COLOR,
+                alpha=0.35,
+                lw=0,
+                label="no solution" if k == 0 else None,
+            )
         ax.set_xlabel(unit)
         ax.grid(alpha=0.3)
         ax.legend(fontsize="small")
@@ -151,9 +181,11 @@ def plot_radius_optimization(table: int = 5, n_points: int = 181):
     ax_m.set(ylabel="multiplier [g^2/m]", title="multipliers of the radius bounds (Eq. 6.14)")
     fixed = f"V {p['speed']:g} m/s" if table == 5 else f"dd {p['detection_distance']:g} m"
     none = ", ".join(f"{k:g}" for k, r in rows.items() if r is None)
-    fig.suptitle(f"Table {table}: avoidance-zone optimization ({fixed}, r_obstacle "
-                 f"{p['obstacle_radius']:g} m, a_max {p['a_max_g']:g} g); thesis rows as "
-                 f"circles, 'No Solution' at {none}")  # fmt: skip
+    fig.suptitle(
+        f"Table {table}: avoidance-zone optimization ({fixed}, r_obstacle "
+        f"{p['obstacle_radius']:g} m, a_max {p['a_max_g']:g} g); thesis rows as "
+        f"circles, 'No Solution' at {none}"
+    )
     return fig
 
 
@@ -162,13 +194,21 @@ def plot_cost_curves(
     detection_distance: float = 300.0,
     obstacle_radius: float = 50.0,
     a_max_g: float = 5.0,
+    *,
+    optima=None,
 ):
     """The thesis cost (Eq. 6.14) and the energy integral (Eq. 6.8) against the radius.
+
+    The costs are evaluated from their formulas; the optima are those given, else
+    :func:`~ccm_opt.studies.thesis.radius_optima` solves them (the plot runs no solver).
 
     Parameters
     ----------
     speed, detection_distance, obstacle_radius, a_max_g : float
         V [m/s], dd [m], r_obstacle [m], a_max [g].
+    optima : dict of str to RadiusSolution, optional
+        ``"thesis"`` and ``"energy"``, as :func:`~ccm_opt.studies.thesis.radius_optima`
+        returns them for this encounter; default: solved by it.
 
     Returns
     -------
@@ -184,32 +224,58 @@ def plot_cost_curves(
     >>> len(fig.axes)
     2
     """
+    if optima is None:
+        optima = radius_optima(speed, detection_distance, obstacle_radius, a_max_g)
     rs = np.linspace(obstacle_radius * 1.001, detection_distance * 0.999, 400)
-    a_max = a_max_g * G0
     curves = {
-        "thesis": (geometry.pointwise_cost(speed, detection_distance, rs) / G0**2,
-                   "L (Eq. 6.14) [g^2]", VARIANT_COLORS["ccm_thesis"]),
-        "energy": (geometry.energy_integral(speed, detection_distance, rs) / G0**2,
-                   "J (Eq. 6.8) [g^2 s]", VARIANT_COLORS["ccm_energy"]),
-    }  # fmt: skip
+        "thesis": (
+            geometry.pointwise_cost(speed, detection_distance, rs) / G0**2,
+            "L (Eq. 6.14) [g^2]",
+            VARIANT_COLORS["ccm_thesis"],
+        ),
+        "energy": (
+            geometry.energy_integral(speed, detection_distance, rs) / G0**2,
+            "J (Eq. 6.8) [g^2 s]",
+            VARIANT_COLORS["ccm_energy"],
+        ),
+    }
     fig = figure((12, 4.3))
-    for ax, (objective, (values, label, color)) in zip(fig.subplots(1, 2), curves.items(),
-                                                       strict=True):  # fmt: skip
-        sol = optimize_radius(speed, detection_distance, obstacle_radius, a_max,
-                              objective=objective)  # fmt: skip
+    for ax, (objective, (values, label, color)) in zip(
+        fig.subplots(1, 2), curves.items(), strict=True
+    ):
+        sol = optima[objective]
         if sol.feasible:
-            ax.axvspan(sol.r_min, sol.r_max, color=LIMIT_COLOR, alpha=0.15, lw=0,
-                       label=f"admissible [{sol.r_min:.1f}, {sol.r_max:.1f}] m")  # fmt: skip
+            ax.axvspan(
+                sol.r_min,
+                sol.r_max,
+                color=LIMIT_COLOR,
+                alpha=0.15,
+                lw=0,
+                label=f"admissible [{sol.r_min:.1f}, {sol.r_max:.1f}] m",
+            )
         ax.plot(rs, values, color=color, lw=1.8, label=label)
         if sol.feasible:
-            ax.plot(sol.r_sphere, np.interp(sol.r_sphere, rs, values), "*", color=color, ms=13,
-                    mec="k", label=f"optimum {sol.r_sphere:.1f} m ({sol.active})")  # fmt: skip
-        ax.set(xlabel="avoidance radius r_sphere [m]", ylabel=label, yscale="log",
-               title=f"objective {objective!r}")  # fmt: skip
+            ax.plot(
+                sol.r_sphere,
+                np.interp(sol.r_sphere, rs, values),
+                "*",
+                color=color,
+                ms=13,
+                mec="k",
+                label=f"optimum {sol.r_sphere:.1f} m ({sol.active})",
+            )
+        ax.set(
+            xlabel="avoidance radius r_sphere [m]",
+            ylabel=label,
+            yscale="log",
+            title=f"objective {objective!r}",
+        )
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize="small")
-    fig.suptitle(f"Cost against radius: V {speed:g} m/s, dd {detection_distance:g} m, "
-                 f"r_obstacle {obstacle_radius:g} m, a_max {a_max_g:g} g")  # fmt: skip
+    fig.suptitle(
+        f"Cost against radius: V {speed:g} m/s, dd {detection_distance:g} m, "
+        f"r_obstacle {obstacle_radius:g} m, a_max {a_max_g:g} g"
+    )
     return fig
 
 
@@ -221,11 +287,15 @@ def plot_joint_landscape(
     v_stall: float = 20.0,
     v_max: float = 200.0,
     n: int = 161,
+    *,
+    landscape=None,
 ):
     """The joint speed-radius problem over (V, R_sphere) (Sec. 6.4.2, Eq. 6.22).
 
     The thesis cost over (V, R_sphere) with the infeasible region, the fixed-speed
-    optimum of each speed and the joint optimum on V = V_stall (Sec. 6.4.2).
+    optimum of each speed and the joint optimum on V = V_stall (Sec. 6.4.2). The optima are
+    those given, else :func:`~ccm_opt.studies.thesis.joint_landscape` solves them (the plot
+    runs no solver).
 
     Parameters
     ----------
@@ -235,6 +305,9 @@ def plot_joint_landscape(
         The speed limits [m/s] (the thesis's 20 and 200).
     n : int, default 161
         Grid points per axis.
+    landscape : JointLandscape, optional
+        The optima, as :func:`~ccm_opt.studies.thesis.joint_landscape` returns them for
+        these arguments (its speeds are the grid's); default: solved by it.
 
     Returns
     -------
@@ -250,8 +323,16 @@ def plot_joint_landscape(
     >>> fig.axes[0].get_xlabel()
     'speed V [m/s]'
     """
+    if landscape is None:
+        landscape = joint_landscape(
+            detection_distance, obstacle_radius, a_max_g, v_stall, v_max, n
+        )
+    elif not isinstance(landscape, JointLandscape):
+        raise InvalidParameterError(
+            "landscape", type(landscape).__name__, "must be a JointLandscape"
+        )
     a_max = a_max_g * G0
-    v = np.linspace(v_stall, v_max, n)
+    v = landscape.speeds
     r = np.linspace(obstacle_radius, detection_distance * 0.999, n)
     vv, rr = np.meshgrid(v, r)
     cost = geometry.pointwise_cost(vv, detection_distance, rr) / G0**2
@@ -263,34 +344,50 @@ def plot_joint_landscape(
     levels = np.arange(np.floor(log.min()), np.ceil(log.max()) + 0.01, 0.25)
     cs = ax.contourf(vv, rr, log, levels=levels, cmap="viridis")
     fig.colorbar(cs, ax=ax, label="log10 L [g^2] (Eq. 6.14)")
-    ax.contourf(vv, rr, (~feasible).astype(float), levels=[0.5, 1.5], colors="none",
-                hatches=["//"])  # fmt: skip
-    ax.contour(vv, rr, feasible.astype(float), levels=[0.5], colors=[LIMIT_COLOR],
-               linewidths=1.5)  # fmt: skip
-    sol = optimize_radius_batch(v, detection_distance, obstacle_radius, a_max)
+    ax.contourf(
+        vv, rr, (~feasible).astype(float), levels=[0.5, 1.5], colors="none", hatches=["//"]
+    )
+    ax.contour(vv, rr, feasible.astype(float), levels=[0.5], colors=[LIMIT_COLOR], linewidths=1.5)
+    sol = landscape.solutions
     ok = sol["feasible"].to_numpy()
     ax.plot(v[ok], sol["r_sphere"][ok], color="w", lw=2, label="optimal radius at each speed")
-    joint = optimize_speed_and_radius(detection_distance, obstacle_radius, a_max, v_stall, v_max)
-    ax.plot(joint.speed, joint.r_sphere, "*", color="w", mec="k", ms=18,
-            label=f"joint optimum V {joint.speed:.1f} m/s, R {joint.r_sphere:.1f} m, "
-                  f"lambda_3 {joint.multipliers.v_stall:.3g}")  # fmt: skip
+    joint = landscape.joint
+    ax.plot(
+        joint.speed,
+        joint.r_sphere,
+        "*",
+        color="w",
+        mec="k",
+        ms=18,
+        label=f"joint optimum V {joint.speed:.1f} m/s, R {joint.r_sphere:.1f} m, "
+        f"lambda_3 {joint.multipliers.v_stall:.3g}",
+    )
     ax.plot([], [], color=LIMIT_COLOR, label="edge of the admissible region (Eq. 6.13)")
     ax.fill_between([], [], hatch="//", facecolor="none", label="beyond a limit")
-    ax.set(xlabel="speed V [m/s]", ylabel="avoidance radius r_sphere [m]",
-           title=f"Joint speed-radius problem (dd {detection_distance:g} m, r_obstacle "
-                 f"{obstacle_radius:g} m, a_max {a_max_g:g} g): the optimum is on "
-                 "V_stall")  # fmt: skip
+    ax.set(
+        xlabel="speed V [m/s]",
+        ylabel="avoidance radius r_sphere [m]",
+        title=f"Joint speed-radius problem (dd {detection_distance:g} m, r_obstacle "
+        f"{obstacle_radius:g} m, a_max {a_max_g:g} g): the optimum is on "
+        "V_stall",
+    )
     ax.legend(fontsize="small", loc="upper right")
     return fig
 
 
-def plot_experiment_vs_ipopt(result):
+def plot_experiment_vs_ipopt(result, *, optima=None):
     """Direct experimentation (simulated cases) against Ipopt's radius, speed by speed.
+
+    Ipopt's radii are those given, else :func:`~ccm_opt.studies.experiment.ipopt_optima`
+    solves them (the plot runs no solver).
 
     Parameters
     ----------
     result : ExperimentResult
         From :func:`ccm_opt.direct_experimentation`.
+    optima : dict of float to RadiusSolution, optional
+        By speed, as :func:`~ccm_opt.studies.experiment.ipopt_optima` returns them for
+        ``result``; default: solved by it.
 
     Returns
     -------
@@ -309,6 +406,8 @@ def plot_experiment_vs_ipopt(result):
     >>> fig.axes[0].get_xlabel()
     'avoidance radius r_sphere [m]'
     """
+    if optima is None:
+        optima = ipopt_optima(result)
     cases = result.cases
     thesis_cost = result.objective == "thesis"
     scale = G0**2 if thesis_cost else 1.0
@@ -319,25 +418,35 @@ def plot_experiment_vs_ipopt(result):
     for speed, color in zip(speeds, family_colors(len(speeds)), strict=True):
         c = cases[cases["speed"] == speed]
         ok = c["feasible"].to_numpy()
-        ax.plot(c["r_sphere"][ok], c["cost"][ok] / scale, ".-", color=color, ms=4, lw=1,
-                label=f"V {speed:g} m/s")  # fmt: skip
+        ax.plot(
+            c["r_sphere"][ok],
+            c["cost"][ok] / scale,
+            ".-",
+            color=color,
+            ms=4,
+            lw=1,
+            label=f"V {speed:g} m/s",
+        )
         ax.plot(c["r_sphere"][~ok], c["cost"][~ok] / scale, ".", color=color, alpha=0.25, ms=3)
         best = c[c["best"]]
         if len(best):
             ax.plot(best["r_sphere"], best["cost"] / scale, "s", color=color, mfc="none", ms=9)
         if thesis_cost:
-            sol = optimize_radius(speed, result.detection_distance, result.obstacle_radius,
-                                  result.a_max)  # fmt: skip
+            sol = optima[speed]
             if sol.feasible:
                 ax.plot(sol.r_sphere, sol.cost / scale, "*", color=color, mec="k", ms=13)
     ax.plot([], [], "s", color="k", mfc="none", label="best simulated radius")
     if thesis_cost:
         ax.plot([], [], "*", color="w", mec="k", ms=12, label="Ipopt optimum")
     ax.plot([], [], ".", color="k", alpha=0.25, label="beyond a limit")
-    ax.set(xlabel="avoidance radius r_sphere [m]", ylabel=f"measured {unit}", yscale="log",
-           title=f"Direct experimentation against Ipopt (dd {result.detection_distance:g} m, "
-                 f"r_obstacle {result.obstacle_radius:g} m, a_max "
-                 f"{result.a_max / G0:g} g)")  # fmt: skip
+    ax.set(
+        xlabel="avoidance radius r_sphere [m]",
+        ylabel=f"measured {unit}",
+        yscale="log",
+        title=f"Direct experimentation against Ipopt (dd {result.detection_distance:g} m, "
+        f"r_obstacle {result.obstacle_radius:g} m, a_max "
+        f"{result.a_max / G0:g} g)",
+    )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize="small", ncol=2)
     return fig
@@ -372,40 +481,70 @@ def plot_pareto_front(front):
     sc = ax.scatter(front["duration"], energy, c=front["speed"], cmap=FAMILY_CMAP, zorder=3)
     ax.plot(front["duration"], energy, color="k", lw=0.8, zorder=2)
     first = front.iloc[0]
-    ax.plot(first["duration"], first["energy"] / G0**2, "*", color="w", mec="k", ms=16,
-            zorder=4, label=f"minimum energy: V = V_stall = {first['speed']:g} m/s")  # fmt: skip
+    ax.plot(
+        first["duration"],
+        first["energy"] / G0**2,
+        "*",
+        color="w",
+        mec="k",
+        ms=16,
+        zorder=4,
+        label=f"minimum energy: V = V_stall = {first['speed']:g} m/s",
+    )
     fig.colorbar(sc, ax=ax, label="speed V [m/s]")
-    ax.set(xlabel="maneuver duration T [s]", ylabel="energy J [g^2 s] (Eq. 6.8)", yscale="log",
-           title="energy/time Pareto front")  # fmt: skip
+    ax.set(
+        xlabel="maneuver duration T [s]",
+        ylabel="energy J [g^2 s] (Eq. 6.8)",
+        yscale="log",
+        title="energy/time Pareto front",
+    )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize="small")
     ax_r.plot(front["speed"], front["r_sphere"], color=LIMIT_COLOR, lw=1.6, label="r_sphere")
-    ax_r.set(xlabel="speed V [m/s]", ylabel="avoidance radius r_sphere [m]",
-             title="radius and price on time along the front")  # fmt: skip
+    ax_r.set(
+        xlabel="speed V [m/s]",
+        ylabel="avoidance radius r_sphere [m]",
+        title="radius and price on time along the front",
+    )
     ax_w = ax_r.twinx()
-    ax_w.plot(front["speed"], front["time_weight"] / G0**2, color="k", ls="--", lw=1.2,
-              label="w = -dJ/dT")  # fmt: skip
+    ax_w.plot(
+        front["speed"],
+        front["time_weight"] / G0**2,
+        color="k",
+        ls="--",
+        lw=1.2,
+        label="w = -dJ/dT",
+    )
     ax_w.set_ylabel("price on time w [g^2]")
     ax_r.grid(alpha=0.3)
     lines = ax_r.get_lines() + ax_w.get_lines()
     ax_r.legend(lines, [ln.get_label() for ln in lines], fontsize="small", loc="upper left")
-    fig.suptitle(f"Joint problem with a price on time (dd {first['detection_distance']:g} m, "
-                 f"r_obstacle {first['obstacle_radius']:g} m, a_max "
-                 f"{first['a_max'] / G0:g} g)")  # fmt: skip
+    fig.suptitle(
+        f"Joint problem with a price on time (dd {first['detection_distance']:g} m, "
+        f"r_obstacle {first['obstacle_radius']:g} m, a_max "
+        f"{first['a_max'] / G0:g} g)"
+    )
     return fig
 
 
 # --------------------------------------------------------------------------- optimal
-def plot_ccm_vs_optimal(scenario, **options):
+def plot_ccm_vs_optimal(scenario, *, flown=None, **options):
     """CCM at the thesis's and at the energy-optimal radius against the optimal trajectory.
+
+    The figure draws the flights it is given (``flown``); without them it has
+    :func:`~ccm_opt.studies.comparisons.fly_ccm_and_optimal` fly and solve them (the plot
+    itself runs no replay and no solver).
 
     Parameters
     ----------
     scenario : Scenario
         The encounter, with a finite ``vehicle.a_max`` and an obstacle radius > 0 (they size
         both CCM radii, as in :func:`ccm_opt.compare_with_optimal`).
+    flown : CcmAgainstOptimal, optional
+        As :func:`~ccm_opt.studies.comparisons.fly_ccm_and_optimal` returns it for
+        ``scenario``; default: flown by it with ``options``.
     **options
-        Passed to :func:`ccm_opt.optimal_avoidance`.
+        Passed to :func:`ccm_opt.optimal_avoidance` (not with ``flown``).
 
     Returns
     -------
@@ -427,12 +566,13 @@ def plot_ccm_vs_optimal(scenario, **options):
     >>> len(plot_ccm_vs_optimal(s).axes)
     2
     """
-    best = optimal_avoidance(scenario, **options)  # first: it checks the options before work
-    flights = {}
-    for label, objective in (("ccm_thesis", "thesis"), ("ccm_energy", "energy")):
-        flights[label] = simulate(scenario.replace(r_sphere="optimal", objective=objective))
-    if best.trajectory is not None:
-        flights["optimal"] = best.trajectory
+    if flown is None:
+        flown = fly_ccm_and_optimal(scenario, **options)
+    elif not isinstance(flown, CcmAgainstOptimal) or options:
+        raise InvalidParameterError(
+            "flown", type(flown).__name__, "must be a CcmAgainstOptimal, given without options"
+        )
+    best, flights = flown.optimal, dict(flown.flights)
     energies = {k: t.metrics().energy for k, t in flights.items()}
     if best.feasible:
         energies["optimal"] = best.energy
@@ -450,29 +590,37 @@ def plot_ccm_vs_optimal(scenario, **options):
         ax_p.plot(x, y, color=color, ls=ls, lw=1.8, label=text)
         ax_a.plot(x - s0, traj.a_lat / G0, color=color, ls=ls, lw=1.6)
         if label != "optimal":
-            track_circle(ax_p, scenario, traj.plan.centers[1], traj.r_sphere, color=color, ls=":",
-                         lw=0.8)  # fmt: skip
-    track_circle(ax_p, scenario, scenario.obstacle.center, scenario.obstacle.radius, color="k",
-                 lw=1.5)  # fmt: skip
+            track_circle(
+                ax_p, scenario, traj.plan.centers[1], traj.r_sphere, color=color, ls=":", lw=0.8
+            )
+    track_circle(
+        ax_p, scenario, scenario.obstacle.center, scenario.obstacle.radius, color="k", lw=1.5
+    )
     ox, oy = track(scenario, scenario.obstacle.center)
     ax_p.plot(ox, oy, "kx", label=f"obstacle (radius {scenario.obstacle.radius:g} m)")
     labels = track_labels(scenario)
     ax_p.set(xlabel=labels[0], ylabel=labels[1], title="paths (dotted: CCM avoidance zones)")
     frame_maneuvers(ax_p, scenario, list(flights.values()), margin=0.1)
-    fig.legend(*ax_p.get_legend_handles_labels(), fontsize="small", ncol=2,
-               loc="outside lower center")  # fmt: skip
+    fig.legend(
+        *ax_p.get_legend_handles_labels(), fontsize="small", ncol=2, loc="outside lower center"
+    )
     for sign in (1, -1):
         ax_a.axhline(sign * scenario.vehicle.a_max_g, color=INFEASIBLE_COLOR, ls="--", lw=1)
     span = 2 * scenario.detection_distance
-    ax_a.set(xlim=(-0.1 * span, 1.1 * span), xlabel="along-track distance from detection [m]",
-             ylabel="lateral acceleration [g]",
-             title="lateral acceleration (dashed: a_max)")  # fmt: skip
+    ax_a.set(
+        xlim=(-0.1 * span, 1.1 * span),
+        xlabel="along-track distance from detection [m]",
+        ylabel="lateral acceleration [g]",
+        title="lateral acceleration (dashed: a_max)",
+    )
     for ax in (ax_p, ax_a):
         ax.grid(alpha=0.3)
     ratio = energies["ccm_thesis"] / energies.get("optimal", math.nan)
-    fig.suptitle(f"{scenario.name or 'scenario'}: CCM against the optimal avoidance trajectory "
-                 f"(CCM at the thesis radius spends {ratio:.1f} x the optimum's "
-                 "energy)")  # fmt: skip
+    fig.suptitle(
+        f"{scenario.name or 'scenario'}: CCM against the optimal avoidance trajectory "
+        f"(CCM at the thesis radius spends {ratio:.1f} x the optimum's "
+        "energy)"
+    )
     return fig
 
 
@@ -502,30 +650,59 @@ def plot_optimality_gap(gap):
     ax = fig.add_subplot()
     x = gap.index.to_numpy(dtype=float)
     for key, marker in (("ccm_thesis", "o"), ("ccm_energy", "s")):
-        ax.plot(x, gap[f"ratio_{key}"], marker=marker, color=VARIANT_COLORS[key], lw=1.5,
-                label=VARIANT_LABELS[key])  # fmt: skip
+        ax.plot(
+            x,
+            gap[f"ratio_{key}"],
+            marker=marker,
+            color=VARIANT_COLORS[key],
+            lw=1.5,
+            label=VARIANT_LABELS[key],
+        )
     ax.axhline(1.0, color=VARIANT_COLORS["optimal"], lw=1, label="optimal avoidance")
     missing = gap["ratio_ccm_thesis"].isna().to_numpy()
     step = np.diff(x).min() if len(x) > 1 else 1.0
     for k, xi in enumerate(x[missing]):
-        ax.axvspan(xi - step / 2, xi + step / 2, color=INFEASIBLE_COLOR, alpha=0.35, lw=0,
-                   label="no solution" if k == 0 else None)  # fmt: skip
+        ax.axvspan(
+            xi - step / 2,
+            xi + step / 2,
+            color=INFEASIBLE_COLOR,
+            alpha=0.35,
+            lw=0,
+            label="no solution" if k == 0 else None,
+        )
     name = gap.index.name or "parameter"
     unit = "[m]" if name == "detection_distance" else "[m/s]"
-    ax.set(xlabel=f"{name.replace('_', ' ')} {unit}", ylabel="energy / optimal energy [-]",
-           yscale="log", title="Energy of CCM over the optimal avoidance energy")  # fmt: skip
+    ax.set(
+        xlabel=f"{name.replace('_', ' ')} {unit}",
+        ylabel="energy / optimal energy [-]",
+        yscale="log",
+        title="Energy of CCM over the optimal avoidance energy",
+    )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize="small")
     return fig
 
 
 # --------------------------------------------------------------------------- sweeps
-_AXIS_UNITS = {"speed": "[m/s]", "detection_distance": "[m]", "r_sphere": "[m]",
-               "obstacle_radius": "[m]", "a_max": "[m/s^2]"}  # fmt: skip
+_AXIS_UNITS = {
+    "speed": "[m/s]",
+    "detection_distance": "[m]",
+    "r_sphere": "[m]",
+    "obstacle_radius": "[m]",
+    "a_max": "[m/s^2]",
+}
 
 
-def plot_sweep_heatmap(result, value: str = "r_sphere", x=None, y=None, select=None,
-                       scale: float = 1.0, label: str | None = None, ax=None):  # fmt: skip
+def plot_sweep_heatmap(
+    result,
+    value: str = "r_sphere",
+    x=None,
+    y=None,
+    select=None,
+    scale: float = 1.0,
+    label: str | None = None,
+    ax=None,
+):
     """A sweep column as a heat map over two of its axes; infeasible cases grey.
 
     Parameters
@@ -590,8 +767,11 @@ def plot_sweep_heatmap(result, value: str = "r_sphere", x=None, y=None, select=N
     sub = data[mask]
     shape = dict(index=result.axes[y], columns=result.axes[x])
     table = sub.pivot_table(index=y, columns=x, values=value, aggfunc="first").reindex(**shape)
-    ok = sub.assign(ok=sub["feasible"].astype(float)).pivot_table(
-        index=y, columns=x, values="ok", aggfunc="first").reindex(**shape)  # fmt: skip
+    ok = (
+        sub.assign(ok=sub["feasible"].astype(float))
+        .pivot_table(index=y, columns=x, values="ok", aggfunc="first")
+        .reindex(**shape)
+    )
     z = np.where(ok.to_numpy() > 0.5, table.to_numpy(dtype=float) / scale, np.nan)
     cmap = matplotlib.colormaps["viridis"].with_extremes(bad=INFEASIBLE_COLOR)
     if ax is None:
@@ -599,8 +779,9 @@ def plot_sweep_heatmap(result, value: str = "r_sphere", x=None, y=None, select=N
         ax = fig.add_subplot()
     else:
         fig = ax.figure
-    mesh = ax.pcolormesh(result.axes[x], result.axes[y], np.ma.masked_invalid(z), cmap=cmap,
-                         shading="nearest")  # fmt: skip
+    mesh = ax.pcolormesh(
+        result.axes[x], result.axes[y], np.ma.masked_invalid(z), cmap=cmap, shading="nearest"
+    )
     fig.colorbar(mesh, ax=ax, label=label or value)
     ax.set_xlabel(f"{x.replace('_', ' ')} {_AXIS_UNITS[x]}")
     ax.set_ylabel(f"{y.replace('_', ' ')} {_AXIS_UNITS[y]}")

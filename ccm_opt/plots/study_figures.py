@@ -11,9 +11,8 @@ import numpy as np
 
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
-from ..sim.replay import simulate
 from ..studies.comparisons import fly_maneuver_variants
-from ..studies.thesis import study_scenario
+from ..studies.thesis import fly_study_cases
 from .style import (
     INFEASIBLE_COLOR,
     LIMIT_COLOR,
@@ -44,20 +43,26 @@ def _switch_markers(ax, traj, x, y, label=True):
         xi = x(traj, i) if callable(x) else x[i]
         yi = y(traj, i) if callable(y) else y[i]
         name = f"enters {'rejoined' if event.region_to == 4 else f'region {event.region_to}'}"
-        ax.plot(xi, yi, "o", ms=5, color=REGION_COLORS[event.region_to], zorder=5,
-                label=name if label and k < 4 else None)  # fmt: skip
+        ax.plot(
+            xi,
+            yi,
+            "o",
+            ms=5,
+            color=REGION_COLORS[event.region_to],
+            zorder=5,
+            label=name if label and k < 4 else None,
+        )
 
 
-def _study_scenario(speed, detection_distance, obstacle_radius, a_max_g):
-    return study_scenario(speed, detection_distance, obstacle_radius, a_max_g)
-
-
-def _fly_study(speeds, detection_distances, obstacle_radius, a_max_g):
-    out = []
-    for v, dd in zip(speeds, detection_distances, strict=True):
-        sc = _study_scenario(v, dd, obstacle_radius, a_max_g)
-        out.append(simulate(sc, dt=2 * dd / v / 400))
-    return out
+def _flights(trajectories, speeds, detection_distances, obstacle_radius, a_max_g):
+    if trajectories is None:
+        return fly_study_cases(speeds, detection_distances, obstacle_radius, a_max_g)
+    trajectories = list(trajectories)
+    if len(trajectories) != len(speeds):
+        raise InvalidParameterError(
+            "trajectories", len(trajectories), f"must be one flight per case ({len(speeds)})"
+        )
+    return trajectories
 
 
 def _paths(ax, trajs, labels, limits=False):
@@ -152,8 +157,10 @@ def plot_maneuver_variants(
         style = dict(color=VARIANT_COLORS[m], lw=1.6, ls="-" if k == 0 else "--")
         x, y = track(scenario, traj.position)
         met = traj.metrics()
-        label = (f"{VARIANT_LABELS[m]}: peak {met.peak_a_lat_max / G0:.2f} g, "
-                 f"{met.maneuver_duration:.2f} s")  # fmt: skip
+        label = (
+            f"{VARIANT_LABELS[m]}: peak {met.peak_a_lat_max / G0:.2f} g, "
+            f"{met.maneuver_duration:.2f} s"
+        )
         ax_path.plot(x, y, label=label, **style)
         _switch_markers(ax_path, traj, x, y, label=k == 0)
         ax_acc.plot(traj.t, traj.a_lat / G0, **style)
@@ -175,8 +182,9 @@ def plot_maneuver_variants(
     labels = track_labels(scenario)
     ax_path.set(xlabel=labels[0], ylabel=labels[1], title="path in the plane of the maneuver")
     frame_maneuvers(ax_path, scenario, list(trajs.values()), margin=0.3)
-    fig.legend(*ax_path.get_legend_handles_labels(), fontsize="small", ncol=4,
-               loc="outside lower center")  # fmt: skip
+    fig.legend(
+        *ax_path.get_legend_handles_labels(), fontsize="small", ncol=4, loc="outside lower center"
+    )
     for region in (1, 2, 3):
         t = first.t[first.region == region]
         if t.size:
@@ -187,8 +195,10 @@ def plot_maneuver_variants(
     ax_ang.set(xlabel="time [s]", ylabel=f"{name} [deg]")
     for ax in (ax_path, ax_acc, ax_ang):
         ax.grid(alpha=0.3)
-    fig.suptitle(f"{scenario.name or 'scenario'}: sharp turn against curvature maneuver "
-                 f"(regions shaded for the {maneuvers[0]} maneuver)")  # fmt: skip
+    fig.suptitle(
+        f"{scenario.name or 'scenario'}: sharp turn against curvature maneuver "
+        f"(regions shaded for the {maneuvers[0]} maneuver)"
+    )
     return fig
 
 
@@ -199,6 +209,8 @@ def plot_detection_distance_study(
     obstacle_radius: float = 50.0,
     a_max_g: float = 5.0,
     view: str = "2d",
+    *,
+    trajectories=None,
 ):
     """Trajectories at the optimal radius for several detection distances (Figs. 29-30).
 
@@ -214,6 +226,11 @@ def plot_detection_distance_study(
     view : {"2d", "3d"}, default "2d"
         The plane of the maneuver (Fig. 29) or a 3D view of the same flights in NED
         (Fig. 30).
+
+    trajectories : sequence of Trajectory, optional
+        The flights to draw, one per case, as
+        :func:`~ccm_opt.studies.thesis.fly_study_cases` returns them for these arguments;
+        default: flown by it (the plot itself runs no replay).
 
     Returns
     -------
@@ -235,11 +252,14 @@ def plot_detection_distance_study(
     if view not in ("2d", "3d"):
         raise InvalidParameterError("view", view, "must be '2d' or '3d'")
     dds = [float(d) for d in detection_distances]
-    trajs = _fly_study([speed] * len(dds), dds, obstacle_radius, a_max_g)
-    labels = [f"dd {dd:g} m: r_sphere {t.r_sphere:.1f} m"
-              for dd, t in zip(dds, trajs, strict=True)]  # fmt: skip
-    title = (f"Trajectories for different detection distances (V {speed:g} m/s, "
-             f"r_obstacle {obstacle_radius:g} m, a_max {a_max_g:g} g)")  # fmt: skip
+    trajs = _flights(trajectories, [speed] * len(dds), dds, obstacle_radius, a_max_g)
+    labels = [
+        f"dd {dd:g} m: r_sphere {t.r_sphere:.1f} m" for dd, t in zip(dds, trajs, strict=True)
+    ]
+    title = (
+        f"Trajectories for different detection distances (V {speed:g} m/s, "
+        f"r_obstacle {obstacle_radius:g} m, a_max {a_max_g:g} g)"
+    )
     if view == "2d":
         fig = figure((11, 4.8))
         ax = fig.add_subplot()
@@ -259,13 +279,24 @@ def plot_detection_distance_study(
         p = traj.position[(traj.position[:, 0] >= lo) & (traj.position[:, 0] <= hi)]
         ax.plot(p[:, 0], p[:, 1], -p[:, 2], color=color, lw=1.8, label=label)
         c = traj.plan.centers[1]
-        ax.plot(c[0] + traj.r_sphere * np.cos(theta), c[1] + traj.r_sphere * np.sin(theta),
-                np.full_like(theta, -c[2]), color=color, ls=":", lw=1)  # fmt: skip
+        ax.plot(
+            c[0] + traj.r_sphere * np.cos(theta),
+            c[1] + traj.r_sphere * np.sin(theta),
+            np.full_like(theta, -c[2]),
+            color=color,
+            ls=":",
+            lw=1,
+        )
     sc = trajs[0].scenario
     u, w = np.meshgrid(np.linspace(0, 2 * np.pi, 25), np.linspace(0, np.pi, 13))
     r, c = sc.obstacle.radius, np.asarray(sc.obstacle.center)
-    ax.plot_wireframe(c[0] + r * np.cos(u) * np.sin(w), c[1] + r * np.sin(u) * np.sin(w),
-                      -c[2] + r * np.cos(w), color="k", lw=0.4)  # fmt: skip
+    ax.plot_wireframe(
+        c[0] + r * np.cos(u) * np.sin(w),
+        c[1] + r * np.sin(u) * np.sin(w),
+        -c[2] + r * np.cos(w),
+        color="k",
+        lw=0.4,
+    )
     ax.set(xlim=(lo, hi), ylim=(-reach, reach), zlim=(-0.5 * reach, 0.5 * reach))
     ax.set_box_aspect((hi - lo, 2 * reach, reach))
     ax.set(xlabel="North [m]", ylabel="East [m]", zlabel="Altitude [m]")
@@ -279,6 +310,8 @@ def plot_avoidance_zone_limits(
     speed: float = 75.0,
     obstacle_radius: float = 50.0,
     a_max_g: float = 5.0,
+    *,
+    trajectories=None,
 ):
     """The trajectory with the smallest and largest admissible avoidance zones (Fig. 31).
 
@@ -286,6 +319,11 @@ def plot_avoidance_zone_limits(
     ----------
     detection_distance, speed, obstacle_radius, a_max_g : float
         dd [m], V [m/s], r_obstacle [m] and a_max [g] (Fig. 31: 300, 75, 50, 5).
+
+    trajectories : sequence of Trajectory, optional
+        The flights to draw, one per case, as
+        :func:`~ccm_opt.studies.thesis.fly_study_cases` returns them for these arguments;
+        default: flown by it (the plot itself runs no replay).
 
     Returns
     -------
@@ -307,21 +345,46 @@ def plot_avoidance_zone_limits(
     """
     from matplotlib.patches import Annulus
 
-    (traj,) = _fly_study([speed], [detection_distance], obstacle_radius, a_max_g)
+    (traj,) = _flights(trajectories, [speed], [detection_distance], obstacle_radius, a_max_g)
     sc, sol = traj.scenario, traj.scenario.radius_solution
     fig = figure((11, 5))
     ax = fig.add_subplot()
     ox, oy = track(sc, sc.obstacle.center)
-    ax.add_patch(Annulus((ox[0], oy[0]), sol.r_max, sol.r_max - sol.r_min, color=LIMIT_COLOR,
-                         alpha=0.12, lw=0, label="admissible avoidance zones"))  # fmt: skip
+    ax.add_patch(
+        Annulus(
+            (ox[0], oy[0]),
+            sol.r_max,
+            sol.r_max - sol.r_min,
+            color=LIMIT_COLOR,
+            alpha=0.12,
+            lw=0,
+            label="admissible avoidance zones",
+        )
+    )
     for r, ls, name in ((sol.r_min, "-.", "R_min"), (sol.r_max, "-", "R_max")):
-        track_circle(ax, sc, sc.obstacle.center, r, color=LIMIT_COLOR, ls=ls, lw=1.5,
-                     label=f"{name} = {r:.1f} m")  # fmt: skip
+        track_circle(
+            ax,
+            sc,
+            sc.obstacle.center,
+            r,
+            color=LIMIT_COLOR,
+            ls=ls,
+            lw=1.5,
+            label=f"{name} = {r:.1f} m",
+        )
     x, y = track(sc, traj.position)
     ax.plot(x, y, color="k", lw=1.8, label="trajectory")
     zone = f"avoidance zone r_sphere = {traj.r_sphere:.1f} m ({sol.active})"
-    track_circle(ax, sc, sc.obstacle.center, traj.r_sphere, color=REGION_COLORS[2], ls=":",
-                 lw=1.5, label=zone)  # fmt: skip
+    track_circle(
+        ax,
+        sc,
+        sc.obstacle.center,
+        traj.r_sphere,
+        color=REGION_COLORS[2],
+        ls=":",
+        lw=1.5,
+        label=zone,
+    )
     track_circle(ax, sc, sc.obstacle.center, sc.obstacle.radius, color="k", lw=1.5)
     _switch_markers(ax, traj, x, y)
     ax.plot(ox, oy, "kx", label=f"obstacle (radius {sc.obstacle.radius:g} m)")
@@ -330,8 +393,10 @@ def plot_avoidance_zone_limits(
     frame_maneuvers(ax, sc, [traj], margin=0.3)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.02, 0.5))
-    ax.set_title(f"Trajectory and avoidance-zone limits R_min, R_max (dd {detection_distance:g}"
-                 f" m, V {speed:g} m/s), Fig. 31")  # fmt: skip
+    ax.set_title(
+        f"Trajectory and avoidance-zone limits R_min, R_max (dd {detection_distance:g}"
+        f" m, V {speed:g} m/s), Fig. 31"
+    )
     return fig
 
 
@@ -340,6 +405,8 @@ def plot_detection_distance_accelerations(
     speed: float = 75.0,
     obstacle_radius: float = 50.0,
     a_max_g: float = 5.0,
+    *,
+    trajectories=None,
 ):
     """Lateral acceleration against time for several detection distances (Fig. 32).
 
@@ -349,6 +416,11 @@ def plot_detection_distance_accelerations(
         dd [m].
     speed, obstacle_radius, a_max_g : float
         V [m/s], r_obstacle [m], a_max [g].
+
+    trajectories : sequence of Trajectory, optional
+        The flights to draw, one per case, as
+        :func:`~ccm_opt.studies.thesis.fly_study_cases` returns them for these arguments;
+        default: flown by it (the plot itself runs no replay).
 
     Returns
     -------
@@ -369,13 +441,14 @@ def plot_detection_distance_accelerations(
     'lateral acceleration [g]'
     """
     dds = [float(d) for d in detection_distances]
-    trajs = _fly_study([speed] * len(dds), dds, obstacle_radius, a_max_g)
+    trajs = _flights(trajectories, [speed] * len(dds), dds, obstacle_radius, a_max_g)
     fig = figure((10, 4.5))
     ax = fig.add_subplot()
     _accelerations(ax, trajs, [f"dd {dd:g} m" for dd in dds])
     ax.legend(fontsize="small", ncol=2)
-    ax.set_title(f"Lateral acceleration for different detection distances (V {speed:g} m/s), "
-                 "Fig. 32")  # fmt: skip
+    ax.set_title(
+        f"Lateral acceleration for different detection distances (V {speed:g} m/s), Fig. 32"
+    )
     return fig
 
 
@@ -384,6 +457,8 @@ def plot_speed_study(
     detection_distance: float = 200.0,
     obstacle_radius: float = 50.0,
     a_max_g: float = 5.0,
+    *,
+    trajectories=None,
 ):
     """Trajectories, avoidance-zone limits and accelerations for several speeds (Figs. 33-34).
 
@@ -393,6 +468,11 @@ def plot_speed_study(
         V [m/s] (Table 6's feasible ones are 20-70).
     detection_distance, obstacle_radius, a_max_g : float
         dd [m], r_obstacle [m], a_max [g] (Table 6: 200, 50, 5).
+
+    trajectories : sequence of Trajectory, optional
+        The flights to draw, one per case, as
+        :func:`~ccm_opt.studies.thesis.fly_study_cases` returns them for these arguments;
+        default: flown by it (the plot itself runs no replay).
 
     Returns
     -------
@@ -415,7 +495,7 @@ def plot_speed_study(
     2
     """
     vs = [float(v) for v in speeds]
-    trajs = _fly_study(vs, [detection_distance] * len(vs), obstacle_radius, a_max_g)
+    trajs = _flights(trajectories, vs, [detection_distance] * len(vs), obstacle_radius, a_max_g)
     labels = [f"V {v:g} m/s" for v in vs]
     fig = figure((14, 5))
     ax_path, ax_acc = fig.subplots(1, 2, width_ratios=[1.2, 1])
@@ -425,6 +505,8 @@ def plot_speed_study(
     _accelerations(ax_acc, trajs, labels)
     ax_acc.set_title("lateral acceleration (Fig. 34)")
     ax_acc.legend(fontsize="small", ncol=2)
-    fig.suptitle(f"Different speeds at dd {detection_distance:g} m (r_obstacle "
-                 f"{obstacle_radius:g} m, a_max {a_max_g:g} g)")  # fmt: skip
+    fig.suptitle(
+        f"Different speeds at dd {detection_distance:g} m (r_obstacle "
+        f"{obstacle_radius:g} m, a_max {a_max_g:g} g)"
+    )
     return fig

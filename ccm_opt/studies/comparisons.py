@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -20,6 +21,7 @@ from .._validation import check_instance, real_number
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
 from ..models.kinematics import velocity_ned
+from ..ocp.driver import OptimalAvoidance, optimal_avoidance
 from ..sim.obstacles import Obstacle
 from ..sim.replay import simulate
 from ..sim.scenario import Scenario
@@ -29,9 +31,11 @@ from .thesis import scenario as thesis_scenario
 __all__ = [
     "COMPARISON_COLUMNS",
     "DIRECTIONS",
+    "CcmAgainstOptimal",
     "compare_directions",
     "compare_forms",
     "direction_scenario",
+    "fly_ccm_and_optimal",
     "fly_maneuver_variants",
 ]
 
@@ -256,3 +260,60 @@ def fly_maneuver_variants(
     ['curvature', 'sharp']
     """
     return {m: simulate(scenario, m, dt=dt) for m in maneuvers}
+
+
+@dataclass(frozen=True)
+class CcmAgainstOptimal:
+    """CCM at the thesis's and the energy-optimal radius, and the optimal trajectory.
+
+    Attributes
+    ----------
+    optimal : OptimalAvoidance
+        :func:`~ccm_opt.ocp.driver.optimal_avoidance` of the scenario.
+    flights : dict of str to Trajectory
+        ``"ccm_thesis"`` and ``"ccm_energy"``: the scenario flown at the optimal radius of
+        each objective; then ``"optimal"``, the optimum's trajectory, when it has one.
+    """
+
+    optimal: OptimalAvoidance
+    flights: dict
+
+
+def fly_ccm_and_optimal(scenario: Scenario, **options) -> CcmAgainstOptimal:
+    """Fly CCM at the thesis's and at the energy-optimal radius, and solve the optimum.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter, with a finite ``vehicle.a_max`` and an obstacle radius > 0 (they size
+        both CCM radii, as in :func:`~ccm_opt.ocp.driver.compare_with_optimal`).
+    **options
+        Passed to :func:`~ccm_opt.ocp.driver.optimal_avoidance`.
+
+    Returns
+    -------
+    CcmAgainstOptimal
+        What :func:`~ccm_opt.plots.plot_ccm_vs_optimal` draws.
+
+    Raises
+    ------
+    InvalidParameterError
+        As :func:`~ccm_opt.ocp.driver.optimal_avoidance` (checked first, before any work),
+        or when the vehicle's limits leave no radius.
+
+    Examples
+    --------
+    >>> import ccm_opt
+    >>> from ccm_opt.studies.comparisons import fly_ccm_and_optimal
+    >>> s = ccm_opt.Scenario([0, 0, 0], [75, 0, 0], ccm_opt.Obstacle([1100, 0, 0], 50.0),
+    ...                      "optimal", 300.0, vehicle=ccm_opt.Vehicle(a_max=5 * ccm_opt.G0))
+    >>> list(fly_ccm_and_optimal(s).flights)
+    ['ccm_thesis', 'ccm_energy', 'optimal']
+    """
+    best = optimal_avoidance(scenario, **options)  # first: it checks the options before work
+    flights = {}
+    for label, objective in (("ccm_thesis", "thesis"), ("ccm_energy", "energy")):
+        flights[label] = simulate(scenario.replace(r_sphere="optimal", objective=objective))
+    if best.trajectory is not None:
+        flights["optimal"] = best.trajectory
+    return CcmAgainstOptimal(best, flights)

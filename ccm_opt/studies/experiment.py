@@ -32,6 +32,7 @@ from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 from .._casadi import check_integrator
 from .._validation import (
     check_choice,
+    check_instance,
     positive_array,
     positive_scalar,
     real_number,
@@ -41,6 +42,7 @@ from .._validation import (
 from .._validation import time_weight as time_weight_of
 from ..errors import CCMError, InvalidParameterError
 from ..models.objectives import OBJECTIVES, measured_cost
+from ..optimize.radius import optimize_radius
 from ..sim.obstacles import Obstacle
 from ..sim.replay import DEFAULT_INTEGRATOR_OPTIONS, SIMULATE_KEYWORDS, simulate
 from ..sim.scenario import Scenario
@@ -54,6 +56,7 @@ __all__ = [
     "case_scenario",
     "check_case_options",
     "direct_experimentation",
+    "ipopt_optima",
     "limit_status",
     "mark_best",
     "simulate_cases",
@@ -107,8 +110,18 @@ _SAMPLES = 80  # output points per 2 dd / V of flight; switches do not depend on
 # what a case's replay may raise and the case records; anything else (an interrupt, a bug)
 # propagates
 _CASE_ERRORS = (CCMError, RuntimeError, ArithmeticError, np.linalg.LinAlgError)
-_CASE_KEYWORDS = ("speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max",
-                  "objective", "time_weight", "limit_tol", "progress", "max_cases")  # fmt: skip
+_CASE_KEYWORDS = (
+    "speed",
+    "detection_distance",
+    "r_sphere",
+    "obstacle_radius",
+    "a_max",
+    "objective",
+    "time_weight",
+    "limit_tol",
+    "progress",
+    "max_cases",
+)
 _SET_PER_CASE = ("scenario", "maneuver", "t_final", "dt", "guidance")
 _PASSED_ON = tuple(k for k in SIMULATE_KEYWORDS if k not in _SET_PER_CASE)  # to simulate
 _VETTED: set[str] = set()  # integrator options vetted by a short replay already
@@ -238,9 +251,13 @@ def _fly(speed, dd, rs, ro, am, objective, weight, limit_tol, options) -> dict:
     region = traj.region
     omega, vel = traj.turn_rate, traj.velocity
     # |omega x v| (Eq. 3.6), written out: np.cross costs more than the replay's tail
-    cross = np.stack([omega[:, 1] * vel[:, 2] - omega[:, 2] * vel[:, 1],
-                      omega[:, 2] * vel[:, 0] - omega[:, 0] * vel[:, 2],
-                      omega[:, 0] * vel[:, 1] - omega[:, 1] * vel[:, 0]])  # fmt: skip
+    cross = np.stack(
+        [
+            omega[:, 1] * vel[:, 2] - omega[:, 2] * vel[:, 1],
+            omega[:, 2] * vel[:, 0] - omega[:, 0] * vel[:, 2],
+            omega[:, 0] * vel[:, 1] - omega[:, 1] * vel[:, 0],
+        ]
+    )
     a_sq = np.einsum("ij,ij->j", cross, cross)
     in2, in13 = region == 2, (region == 1) | (region == 3)
     a2 = math.sqrt(a_sq[in2].max()) if in2.any() else nan
@@ -590,9 +607,13 @@ def direct_experimentation(
     if progress is not None and not isinstance(progress, bool | np.bool_):
         raise InvalidParameterError("progress", progress, "must be True, False or None")
     weight = check_case_options(
-        objective, time_weight, limit_tol, integrator_options, "direct_experimentation",
+        objective,
+        time_weight,
+        limit_tol,
+        integrator_options,
+        "direct_experimentation",
         ("speeds", "radii", "detection_distance", "obstacle_radius", "a_max", *_CASE_KEYWORDS[5:]),
-    )  # fmt: skip
+    )
     vv, rr = (a.ravel() for a in np.meshgrid(v, rs, indexing="ij"))
     n = vv.size
     show = sys.stderr.isatty() if progress is None else bool(progress)
@@ -626,3 +647,43 @@ def direct_experimentation(
     if len(ok):
         best = ok.loc[mark_best(ok, [])].iloc[0]
     return ExperimentResult(cases, best_per_speed, best, dd, ro, am, objective)
+
+
+def ipopt_optima(result: ExperimentResult) -> dict:
+    """Ipopt's radius for each speed of a direct experimentation (the thesis cost, Eq. 6.14).
+
+    Parameters
+    ----------
+    result : ExperimentResult
+        From :func:`direct_experimentation`.
+
+    Returns
+    -------
+    dict of float to RadiusSolution
+        :func:`~ccm_opt.optimize.radius.optimize_radius` at each speed of ``result.cases``
+        (ascending) with its detection distance, obstacle radius and ``a_max``; empty unless
+        ``result.objective`` is ``"thesis"`` (the cost the figure sets beside Ipopt's).
+
+    Raises
+    ------
+    InvalidParameterError
+        For something that is not an ExperimentResult.
+
+    Examples
+    --------
+    >>> import numpy as np, ccm_opt
+    >>> from ccm_opt.studies.experiment import ipopt_optima
+    >>> res = ccm_opt.direct_experimentation([40.0, 60.0], np.arange(60.0, 181.0, 20.0),
+    ...                                      200.0, 50.0, 5 * ccm_opt.G0)
+    >>> {v: round(s.r_sphere, 1) for v, s in ipopt_optima(res).items()}
+    {40.0: 104.7, 60.0: 104.7}
+    """
+    check_instance("result", result, ExperimentResult, "an ExperimentResult")
+    if result.objective != "thesis":
+        return {}
+    return {
+        speed: optimize_radius(
+            speed, result.detection_distance, result.obstacle_radius, result.a_max
+        )
+        for speed in sorted(result.cases["speed"].unique())
+    }

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import decimal
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
@@ -21,9 +22,12 @@ from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.kinematics import velocity_ned
 from ..ocp.driver import compare_with_optimal
-from ..optimize.radius import METHODS, optimize_radius_batch
+from ..optimize.joint import SpeedRadiusSolution, optimize_speed_and_radius
+from ..optimize.radius import METHODS, optimize_radius, optimize_radius_batch
 from ..sim.obstacles import Obstacle
+from ..sim.replay import simulate
 from ..sim.scenario import Scenario
+from ..sim.trajectory import Trajectory
 from ..sim.vehicles import Vehicle
 
 __all__ = [
@@ -35,20 +39,34 @@ __all__ = [
     "TABLE5",
     "TABLE6",
     "TABLE7",
+    "JointLandscape",
+    "RadiusCurves",
     "compare_objectives",
+    "fly_study_cases",
+    "joint_landscape",
     "optimality_gap",
     "printed_rounding",
+    "radius_curves",
+    "radius_optima",
     "reproduce_table",
     "scenario",
     "study_scenario",
 ]
 
-TABLE4 = {"obstacle_radius": 50.0, "a_max_g": 5.0, "speed": 75.0,
-          "detection_distance": tuple(range(100, 1001, 100))}  # fmt: skip
+TABLE4 = {
+    "obstacle_radius": 50.0,
+    "a_max_g": 5.0,
+    "speed": 75.0,
+    "detection_distance": tuple(range(100, 1001, 100)),
+}
 """Table 4: parameters of the detection-distance study (Table 5)."""
 
-TABLE6 = {"obstacle_radius": 50.0, "a_max_g": 5.0, "detection_distance": 200.0,
-          "speed": tuple(range(20, 101, 10))}  # fmt: skip
+TABLE6 = {
+    "obstacle_radius": 50.0,
+    "a_max_g": 5.0,
+    "detection_distance": 200.0,
+    "speed": tuple(range(20, 101, 10)),
+}
 """Table 6: parameters of the speed study (Table 7)."""
 
 _COLS = ["r_min", "r_max", "r_sphere", "a_region2_g", "a_region13_g", "cost_g2"]
@@ -92,12 +110,14 @@ def _number(text: str) -> int | float:
     return float(text) if "." in text else int(text)
 
 
-TABLE5 = {k: None if row is None else tuple(_number(c) for c in row)
-          for k, row in PRINTED[5].items()}  # fmt: skip
+TABLE5 = {
+    k: None if row is None else tuple(_number(c) for c in row) for k, row in PRINTED[5].items()
+}
 """Table 5 of the thesis, as printed (as numbers; :data:`PRINTED` holds the text)."""
 
-TABLE7 = {k: None if row is None else tuple(_number(c) for c in row)
-          for k, row in PRINTED[7].items()}  # fmt: skip
+TABLE7 = {
+    k: None if row is None else tuple(_number(c) for c in row) for k, row in PRINTED[7].items()
+}
 """Table 7 of the thesis, as printed (as numbers; :data:`PRINTED` holds the text)."""
 
 ROUNDINGS = ("round", "truncate", "either", "ceil", "floor")
@@ -152,9 +172,11 @@ def _tables(number: int):
         v, dd = np.array(list(data), dtype=float), np.full(len(data), p["detection_distance"])
     else:
         raise InvalidParameterError(
-            "table", number, "the thesis's result tables are 5 and 7 (Tables 4 and 6 are their "
-            "parameters: ccm_opt.studies.thesis.TABLE4 and TABLE6)"
-        )  # fmt: skip
+            "table",
+            number,
+            "the thesis's result tables are 5 and 7 (Tables 4 and 6 are their "
+            "parameters: ccm_opt.studies.thesis.TABLE4 and TABLE6)",
+        )
     return p, data, key, v, dd
 
 
@@ -294,8 +316,15 @@ def printed_rounding(table: int) -> pd.DataFrame:
         else:
             rule = "either"
         unexplained = tuple(k for k, text, x in evidence if not _prints_as(x, text, rule))
-        rows.append({"rule": rule, "source": _SOURCE[q], "rounded": tuple(rounded),
-                     "truncated": tuple(truncated), "unexplained": unexplained})  # fmt: skip
+        rows.append(
+            {
+                "rule": rule,
+                "source": _SOURCE[q],
+                "rounded": tuple(rounded),
+                "truncated": tuple(truncated),
+                "unexplained": unexplained,
+            }
+        )
     return pd.DataFrame(rows, index=pd.Index(_COLS, name="quantity"))
 
 
@@ -324,10 +353,14 @@ def _radii_printing(v: float, dd: float, a2_text: str, a13_text: str):
     lo2, hi2 = (e * geometry.G0 for e in _edges(a2_text))
     lo13, hi13 = (e * geometry.G0 for e in _edges(a13_text))
     b = geometry.radius_bounds.named
-    region2 = (float(b(v, dd, 0.0, hi2)["r_min_region2"]),
-               float(b(v, dd, 0.0, lo2)["r_min_region2"]))  # fmt: skip
-    region13 = (float(b(v, dd, 0.0, lo13)["r_max_region13"]),
-                float(b(v, dd, 0.0, hi13)["r_max_region13"]))  # fmt: skip
+    region2 = (
+        float(b(v, dd, 0.0, hi2)["r_min_region2"]),
+        float(b(v, dd, 0.0, lo2)["r_min_region2"]),
+    )
+    region13 = (
+        float(b(v, dd, 0.0, lo13)["r_max_region13"]),
+        float(b(v, dd, 0.0, hi13)["r_max_region13"]),
+    )
     return region2, region13
 
 
@@ -394,8 +427,9 @@ def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
     rounding = printed_rounding(table)
     rules = rounding["rule"].to_dict()
     at_thesis = _at_printed_radius(table)
-    sol = optimize_radius_batch(v, dd, ro, a_max, method=method,
-                                **({"grid_step": step} if method == "grid" else {}))  # fmt: skip
+    sol = optimize_radius_batch(
+        v, dd, ro, a_max, method=method, **({"grid_step": step} if method == "grid" else {})
+    )
     own_grid = optimize_radius_batch(v, dd, ro, a_max, method="grid", grid_step=step)
     exact = {
         "r_min": sol["r_min"].to_numpy(),
@@ -420,8 +454,9 @@ def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
                 reason = ""
             elif q in _ACCELERATIONS and param in rounding.loc[q, "unexplained"]:
                 r2_, r13_ = _radii_printing(v[i], dd[i], printed[3], printed[4])
-                reason = "typo" if max(r2_[0], r13_[0]) > min(r2_[1], r13_[1]) else (
-                    "not_from_radius")  # fmt: skip
+                reason = (
+                    "typo" if max(r2_[0], r13_[0]) > min(r2_[1], r13_[1]) else ("not_from_radius")
+                )
             elif q in _RULE_OF_BOUND:
                 reason = "unexplained"
             elif sol["active"].iloc[i] in ("lower", "upper"):
@@ -438,9 +473,18 @@ def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
         row[("solution", "thesis")] = printed is not None
         row[("solution", "ours")] = bool(feasible[i])
         row[("agrees", "")] = not reasons
-        context = dict(i=i, printed=printed, sol=sol.iloc[i], exact=exact, rules=rules,
-                       at_thesis=at_thesis, own_grid=float(own_grid["r_sphere"].iloc[i]),
-                       step=step, v=float(v[i]), dd=float(dd[i]))  # fmt: skip
+        context = dict(
+            i=i,
+            printed=printed,
+            sol=sol.iloc[i],
+            exact=exact,
+            rules=rules,
+            at_thesis=at_thesis,
+            own_grid=float(own_grid["r_sphere"].iloc[i]),
+            step=step,
+            v=float(v[i]),
+            dd=float(dd[i]),
+        )
         row[("note", "")] = "; ".join(
             _note(reason, quantities, **context) for reason, quantities in reasons.items()
         )
@@ -452,8 +496,9 @@ def reproduce_table(table: int, method: str = "kkt") -> pd.DataFrame:
     return out
 
 
-def _note(reason, quantities, *, i, printed, sol, exact, rules, at_thesis, own_grid, step, v,
-          dd) -> str:  # fmt: skip
+def _note(
+    reason, quantities, *, i, printed, sol, exact, rules, at_thesis, own_grid, step, v, dd
+) -> str:
     """The figures behind the cells of one row that disagree for one reason."""
     names = ", ".join(quantities)
     if reason == "solution":
@@ -565,8 +610,9 @@ def compare_objectives(table: int, time_weight: float | None = None) -> pd.DataF
         choices["energy_time"] = time_weight
     out = {}
     for objective, weight in choices.items():
-        sol = optimize_radius_batch(v, dd, params["obstacle_radius"], a_max, objective=objective,
-                                    time_weight=weight)  # fmt: skip
+        sol = optimize_radius_batch(
+            v, dd, params["obstacle_radius"], a_max, objective=objective, time_weight=weight
+        )
         rs = sol["r_sphere"].to_numpy()
         m = geometry.maneuver.named(v, dd, rs)
         out[("r_sphere", objective)] = rs
@@ -693,8 +739,9 @@ def optimality_gap(table: int = 5, **options) -> pd.DataFrame:
     for speed, distance, printed in zip(v, dd, data.values(), strict=True):
         row = dict.fromkeys(["energy_ccm_thesis", "energy_ccm_energy", "energy_optimal"], np.nan)
         if printed is not None:
-            scenario = study_scenario(speed, distance, params["obstacle_radius"],
-                                      params["a_max_g"])  # fmt: skip
+            scenario = study_scenario(
+                speed, distance, params["obstacle_radius"], params["a_max_g"]
+            )
             energy = compare_with_optimal(scenario, **options)["energy"]
             row = {f"energy_{k}": energy[k] for k in ("ccm_thesis", "ccm_energy", "optimal")}
         rows.append(row)
@@ -704,8 +751,13 @@ def optimality_gap(table: int = 5, **options) -> pd.DataFrame:
     return out
 
 
-def study_scenario(speed: float, detection_distance: float, obstacle_radius: float = 50.0,
-                   a_max_g: float = 5.0, r_sphere="optimal"):  # fmt: skip
+def study_scenario(
+    speed: float,
+    detection_distance: float,
+    obstacle_radius: float = 50.0,
+    a_max_g: float = 5.0,
+    r_sphere="optimal",
+):
     """An encounter of the avoidance-zone study (Sec. 6.4.3.1, Tables 4-7, Figs. 29-34).
 
     Parameters
@@ -749,3 +801,202 @@ def study_scenario(speed: float, detection_distance: float, obstacle_radius: flo
         vehicle=Vehicle(a_max=a_max_g * geometry.G0),
         name=f"V {speed:g} m/s, dd {detection_distance:g} m",
     )
+
+
+def fly_study_cases(
+    speeds, detection_distances, obstacle_radius: float = 50.0, a_max_g: float = 5.0
+) -> list[Trajectory]:
+    """Fly the avoidance-zone study's encounters at the optimal radius (Figs. 29-34).
+
+    Parameters
+    ----------
+    speeds, detection_distances : sequence of float
+        V [m/s] and dd [m] of each case, paired (the same length).
+    obstacle_radius, a_max_g : float, default 50, 5
+        r_obstacle [m] and a_max [g] (Tables 4 and 6).
+
+    Returns
+    -------
+    list of Trajectory
+        ``simulate(study_scenario(V, dd, ...), dt=2 dd / V / 400)`` for each case, in order
+        (what the figures of :mod:`ccm_opt.plots.study_figures` draw).
+
+    Raises
+    ------
+    InvalidParameterError
+        For a case without an admissible radius, and every check of ``simulate``.
+    ValueError
+        For sequences of different lengths.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import fly_study_cases
+    >>> (traj,) = fly_study_cases([75.0], [300.0])
+    >>> round(traj.r_sphere, 2)
+    157.04
+    """
+    out = []
+    for v, dd in zip(speeds, detection_distances, strict=True):
+        sc = study_scenario(v, dd, obstacle_radius, a_max_g)
+        out.append(simulate(sc, dt=2 * dd / v / 400))
+    return out
+
+
+@dataclass(frozen=True)
+class RadiusCurves:
+    """Table 5 or 7 solved on a fine grid (Eqs. 6.13-6.14).
+
+    Attributes
+    ----------
+    table : int
+        5 (over the detection distance) or 7 (over the speed).
+    x : ndarray
+        The grid of the table's parameter (dd [m] or V [m/s]).
+    solutions : pandas.DataFrame
+        :func:`~ccm_opt.optimize.radius.optimize_radius_batch` at each point of ``x``.
+    """
+
+    table: int
+    x: np.ndarray
+    solutions: pd.DataFrame
+
+
+def radius_curves(table: int = 5, n_points: int = 181) -> RadiusCurves:
+    """Solve Table 5 or 7's radius problem on a fine grid of its parameter (Eqs. 6.13-6.14).
+
+    Parameters
+    ----------
+    table : {5, 7}, default 5
+        Table 5 (detection distance 100-1000 m at 75 m/s) or Table 7 (speed 20-100 m/s at
+        dd = 200 m), with Tables 4 and 6's r_obstacle = 50 m and a_max = 5 g.
+    n_points : int, default 181
+        Points of the grid, solved in one batch.
+
+    Returns
+    -------
+    RadiusCurves
+
+    Raises
+    ------
+    InvalidParameterError
+        For a table other than 5 or 7.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import radius_curves
+    >>> curves = radius_curves(7, n_points=9)
+    >>> curves.x[0], len(curves.solutions)
+    (np.float64(20.0), 9)
+    """
+    if table not in (5, 7):
+        raise InvalidParameterError("table", table, "the result tables are 5 and 7")
+    p = TABLE4 if table == 5 else TABLE6
+    key = "detection_distance" if table == 5 else "speed"
+    x = np.linspace(p[key][0], p[key][-1], n_points)
+    a_max = p["a_max_g"] * geometry.G0
+    if table == 5:
+        sol = optimize_radius_batch(p["speed"], x, p["obstacle_radius"], a_max)
+    else:
+        sol = optimize_radius_batch(x, p["detection_distance"], p["obstacle_radius"], a_max)
+    return RadiusCurves(table, x, sol)
+
+
+def radius_optima(
+    speed: float = 75.0,
+    detection_distance: float = 300.0,
+    obstacle_radius: float = 50.0,
+    a_max_g: float = 5.0,
+    objectives=("thesis", "energy"),
+) -> dict:
+    """The optimal radius of one encounter under each objective (Eqs. 6.8, 6.14).
+
+    Parameters
+    ----------
+    speed, detection_distance, obstacle_radius, a_max_g : float
+        V [m/s], dd [m], r_obstacle [m], a_max [g].
+    objectives : sequence of str, default ("thesis", "energy")
+        Objectives of :func:`~ccm_opt.optimize.radius.optimize_radius`.
+
+    Returns
+    -------
+    dict of str to RadiusSolution
+        By objective, in order.
+
+    Raises
+    ------
+    InvalidParameterError
+        For every check of :func:`~ccm_opt.optimize.radius.optimize_radius`.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import radius_optima
+    >>> {k: round(s.r_sphere, 1) for k, s in radius_optima().items()}
+    {'thesis': 157.0, 'energy': 114.7}
+    """
+    a_max = a_max_g * geometry.G0
+    return {
+        objective: optimize_radius(
+            speed, detection_distance, obstacle_radius, a_max, objective=objective
+        )
+        for objective in objectives
+    }
+
+
+@dataclass(frozen=True)
+class JointLandscape:
+    """The fixed-speed optima over the speed range and the joint optimum (Sec. 6.4.2).
+
+    Attributes
+    ----------
+    speeds : ndarray
+        The speed grid [m/s].
+    solutions : pandas.DataFrame
+        :func:`~ccm_opt.optimize.radius.optimize_radius_batch` at each speed.
+    joint : SpeedRadiusSolution
+        :func:`~ccm_opt.optimize.joint.optimize_speed_and_radius` (Eq. 6.22).
+    """
+
+    speeds: np.ndarray
+    solutions: pd.DataFrame
+    joint: SpeedRadiusSolution
+
+
+def joint_landscape(
+    detection_distance: float = 200.0,
+    obstacle_radius: float = 50.0,
+    a_max_g: float = 5.0,
+    v_stall: float = 20.0,
+    v_max: float = 200.0,
+    n: int = 161,
+) -> JointLandscape:
+    """Solve the radius at each speed and the joint speed-radius problem (Eq. 6.22).
+
+    Parameters
+    ----------
+    detection_distance, obstacle_radius, a_max_g : float
+        dd [m], r_obstacle [m], a_max [g].
+    v_stall, v_max : float
+        The speed limits [m/s] (the thesis's 20 and 200).
+    n : int, default 161
+        Speeds of the grid.
+
+    Returns
+    -------
+    JointLandscape
+
+    Raises
+    ------
+    InvalidParameterError
+        For every check of the two solvers.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import joint_landscape
+    >>> round(joint_landscape(n=5).joint.speed, 1)  # the optimum is on V_stall
+    20.0
+    """
+    a_max = a_max_g * geometry.G0
+    v = np.linspace(v_stall, v_max, n)
+    sol = optimize_radius_batch(v, detection_distance, obstacle_radius, a_max)
+    joint = optimize_speed_and_radius(detection_distance, obstacle_radius, a_max, v_stall, v_max)
+    return JointLandscape(v, sol, joint)
