@@ -286,3 +286,39 @@ def test_no_law_reads_its_parameters_by_index():
         if pattern.search(line.split("#")[0]) and ">>>" not in line
     ]
     assert not offenders, "\n".join(offenders)
+
+
+# The solvers and replays a plot never runs: it draws results (a figure can be drawn from a
+# stored result); the studies compute them, and only the figure set of ``ccm-opt figures``
+# runs the studies.
+SOLVER_CALLS = {
+    "simulate",
+    "optimize_radius",
+    "optimize_radius_batch",
+    "optimal_avoidance",
+    "keep_sphere",
+    "flown_direction",
+    "sweep",
+}
+
+
+def _called_name(call: ast.Call) -> str | None:
+    func = call.func
+    if isinstance(func, ast.Name):
+        return func.id
+    if isinstance(func, ast.Attribute):
+        return func.attr
+    return None
+
+
+def test_no_plot_runs_a_solver():
+    found = []
+    for path in sorted((PACKAGE / "plots").glob("*.py")):
+        if path.name == "figure_set.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call):
+                name = _called_name(node)
+                if name in SOLVER_CALLS or (name or "").startswith("optimize_"):
+                    found.append(f"{path.name}:{node.lineno} {name}()")
+    assert not found, "plots draw results; these run a solver: " + ", ".join(found)

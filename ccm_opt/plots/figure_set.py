@@ -49,7 +49,7 @@ from ..sim.sensors import Sensor
 from ..sim.vehicles import Vehicle
 from ..studies.comparisons import fly_ccm_and_optimal, fly_maneuver_variants
 from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
-from ..studies.experiment import direct_experimentation, ipopt_optima
+from ..studies.experiment import direct_experimentation
 from ..studies.flown_plane import flown_direction_curves
 from ..studies.lags import fly_sphere_keeping, lag_study
 from ..studies.sweeps import sweep
@@ -60,6 +60,7 @@ from ..studies.thesis import (
     radius_curves,
     radius_optima,
     scenario,
+    speed_optima,
     study_scenario,
 )
 from .dynamics_figures import plot_flown_direction, plot_lag_study, plot_sphere_keeping
@@ -157,9 +158,12 @@ def _sharp_vs_curvature():
 
 
 def _experiment_vs_ipopt():
-    res = direct_experimentation([30.0, 50.0, 70.0], np.arange(50.0, 200.0, 2.0), 200.0, 50.0,
-                                 5 * G0)  # fmt: skip
-    return plot_experiment_vs_ipopt(res, optima=ipopt_optima(res))
+    res = direct_experimentation(
+        [30.0, 50.0, 70.0], np.arange(50.0, 200.0, 2.0), 200.0, 50.0, 5 * G0
+    )
+    speeds = sorted(res.cases["speed"].unique())
+    optima = speed_optima(speeds, res.detection_distance, res.obstacle_radius, res.a_max)
+    return plot_experiment_vs_ipopt(res, optima=optima)
 
 
 def _pareto():
@@ -173,10 +177,15 @@ def _gap():
 def _intruder_encounter():
     s = intruder_scenario("crossing", 25.0)
     _, flights = compare_intruder_laws(s)
-    labels = {"ccm": "CCM around the predicted passage point", "cone": "collision-cone law",
-              "optimal": "optimal avoidance (physical obstacle only)"}  # fmt: skip
-    return plot_intruder_encounter({labels[k]: p for k, p in flights.items()},
-                                   title="Crossing intruder, 25 m/s, r_sphere 150 m")  # fmt: skip
+    labels = {
+        "ccm": "CCM around the predicted passage point",
+        "cone": "collision-cone law",
+        "optimal": "optimal avoidance (physical obstacle only)",
+    }
+    return plot_intruder_encounter(
+        {labels[k]: p for k, p in flights.items()},
+        title="Crossing intruder, 25 m/s, r_sphere 150 m",
+    )
 
 
 def _detection_range():
@@ -229,9 +238,15 @@ def cluttered_field(a_max: float = 3 * G0) -> Scenario:
         Obstacle([-15.0, 1650.0, 0.0], r, pop_up_time=54.0),
         Obstacle([-60.0, 1950.0, 0.0], r),
     ]
-    return Scenario([0.0, 0.0, 0.0], [0.0, 30.0, 0.0], obstacles=obstacles, r_sphere=50.0,
-                    detection_distance=150.0, vehicle=Vehicle(a_max=a_max),
-                    name="cluttered field")  # fmt: skip
+    return Scenario(
+        [0.0, 0.0, 0.0],
+        [0.0, 30.0, 0.0],
+        obstacles=obstacles,
+        r_sphere=50.0,
+        detection_distance=150.0,
+        vehicle=Vehicle(a_max=a_max),
+        name="cluttered field",
+    )
 
 
 def _cluttered_field():
@@ -249,9 +264,15 @@ _LAG_TAUS = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 def _lag_clearance():
     cases = [
         scenario(1),
-        Scenario([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], Obstacle([400.0, 0.0, 0.0]), 50.0, 150.0,
-                 name="far detection, V 30 m/s, dd 150 m"),
-    ]  # fmt: skip
+        Scenario(
+            [0.0, 0.0, 0.0],
+            [30.0, 0.0, 0.0],
+            Obstacle([400.0, 0.0, 0.0]),
+            50.0,
+            150.0,
+            name="far detection, V 30 m/s, dd 150 m",
+        ),
+    ]
     return plot_lag_study(lag_study(cases, _LAG_TAUS))
 
 
@@ -268,16 +289,26 @@ def _sphere_keeping():
 
 def _flown_direction():
     gravity = Vehicle(dynamics=GravityPointMass(30.0, drag_coefficient=1e-3))
-    s = Scenario([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], Obstacle([300.0, 12.0, -6.0]), 50.0, 150.0,
-                 plane="3d", name="obstacle 12 m right, 6 m up", vehicle=gravity)  # fmt: skip
+    s = Scenario(
+        [0.0, 0.0, 0.0],
+        [30.0, 0.0, 0.0],
+        Obstacle([300.0, 12.0, -6.0]),
+        50.0,
+        150.0,
+        plane="3d",
+        name="obstacle 12 m right, 6 m up",
+        vehicle=gravity,
+    )
     return plot_flown_direction(curves=flown_direction_curves(s, "lateral_energy"))
 
 
 def _heatmap():
     res = sweep(np.arange(20.0, 201.0, 5.0), np.arange(100.0, 1001.0, 25.0), 50.0, 5 * G0)
     fig = plot_sweep_heatmap(res, "r_sphere", label="optimal r_sphere [m]")
-    fig.axes[0].set_title("Optimal avoidance radius over speed and detection distance "
-                          "(r_obstacle 50 m, a_max 5 g); grey: no solution")  # fmt: skip
+    fig.axes[0].set_title(
+        "Optimal avoidance radius over speed and detection distance "
+        "(r_obstacle 50 m, a_max 5 g); grey: no solution"
+    )
     return fig
 
 

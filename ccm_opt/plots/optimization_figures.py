@@ -16,7 +16,6 @@ from ..errors import InvalidParameterError
 from ..models import geometry
 from ..models.geometry import G0
 from ..studies.comparisons import CcmAgainstOptimal, fly_ccm_and_optimal
-from ..studies.experiment import ipopt_optima
 from ..studies.thesis import (
     TABLE4,
     TABLE5,
@@ -27,6 +26,7 @@ from ..studies.thesis import (
     joint_landscape,
     radius_curves,
     radius_optima,
+    speed_optima,
 )
 from .style import (
     FAMILY_CMAP,
@@ -378,7 +378,7 @@ def plot_joint_landscape(
 def plot_experiment_vs_ipopt(result, *, optima=None):
     """Direct experimentation (simulated cases) against Ipopt's radius, speed by speed.
 
-    Ipopt's radii are those given, else :func:`~ccm_opt.studies.experiment.ipopt_optima`
+    Ipopt's radii are those given, else :func:`~ccm_opt.studies.thesis.speed_optima`
     solves them (the plot runs no solver).
 
     Parameters
@@ -386,8 +386,9 @@ def plot_experiment_vs_ipopt(result, *, optima=None):
     result : ExperimentResult
         From :func:`ccm_opt.direct_experimentation`.
     optima : dict of float to RadiusSolution, optional
-        By speed, as :func:`~ccm_opt.studies.experiment.ipopt_optima` returns them for
-        ``result``; default: solved by it.
+        By speed, as :func:`~ccm_opt.studies.thesis.speed_optima` returns them for the
+        speeds, detection distance, obstacle radius and ``a_max`` of ``result`` (used for
+        the thesis cost only); default: solved by it.
 
     Returns
     -------
@@ -406,10 +407,15 @@ def plot_experiment_vs_ipopt(result, *, optima=None):
     >>> fig.axes[0].get_xlabel()
     'avoidance radius r_sphere [m]'
     """
-    if optima is None:
-        optima = ipopt_optima(result)
     cases = result.cases
     thesis_cost = result.objective == "thesis"
+    if optima is None and thesis_cost:
+        optima = speed_optima(
+            sorted(cases["speed"].unique()),
+            result.detection_distance,
+            result.obstacle_radius,
+            result.a_max,
+        )
     scale = G0**2 if thesis_cost else 1.0
     unit = "L [g^2]" if thesis_cost else f"{result.objective} cost [SI]"
     fig = figure((10, 5))

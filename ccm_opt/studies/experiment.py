@@ -32,7 +32,6 @@ from tqdm import tqdm  # the text bar: no widget library needed in notebooks
 from .._casadi import check_integrator
 from .._validation import (
     check_choice,
-    check_instance,
     positive_array,
     positive_scalar,
     real_number,
@@ -42,7 +41,6 @@ from .._validation import (
 from .._validation import time_weight as time_weight_of
 from ..errors import CCMError, InvalidParameterError
 from ..models.objectives import OBJECTIVES, measured_cost
-from ..optimize.radius import optimize_radius
 from ..sim.obstacles import Obstacle
 from ..sim.replay import DEFAULT_INTEGRATOR_OPTIONS, SIMULATE_KEYWORDS, simulate
 from ..sim.scenario import Scenario
@@ -56,7 +54,6 @@ __all__ = [
     "case_scenario",
     "check_case_options",
     "direct_experimentation",
-    "ipopt_optima",
     "limit_status",
     "mark_best",
     "simulate_cases",
@@ -647,43 +644,3 @@ def direct_experimentation(
     if len(ok):
         best = ok.loc[mark_best(ok, [])].iloc[0]
     return ExperimentResult(cases, best_per_speed, best, dd, ro, am, objective)
-
-
-def ipopt_optima(result: ExperimentResult) -> dict:
-    """Ipopt's radius for each speed of a direct experimentation (the thesis cost, Eq. 6.14).
-
-    Parameters
-    ----------
-    result : ExperimentResult
-        From :func:`direct_experimentation`.
-
-    Returns
-    -------
-    dict of float to RadiusSolution
-        :func:`~ccm_opt.optimize.radius.optimize_radius` at each speed of ``result.cases``
-        (ascending) with its detection distance, obstacle radius and ``a_max``; empty unless
-        ``result.objective`` is ``"thesis"`` (the cost the figure sets beside Ipopt's).
-
-    Raises
-    ------
-    InvalidParameterError
-        For something that is not an ExperimentResult.
-
-    Examples
-    --------
-    >>> import numpy as np, ccm_opt
-    >>> from ccm_opt.studies.experiment import ipopt_optima
-    >>> res = ccm_opt.direct_experimentation([40.0, 60.0], np.arange(60.0, 181.0, 20.0),
-    ...                                      200.0, 50.0, 5 * ccm_opt.G0)
-    >>> {v: round(s.r_sphere, 1) for v, s in ipopt_optima(res).items()}
-    {40.0: 104.7, 60.0: 104.7}
-    """
-    check_instance("result", result, ExperimentResult, "an ExperimentResult")
-    if result.objective != "thesis":
-        return {}
-    return {
-        speed: optimize_radius(
-            speed, result.detection_distance, result.obstacle_radius, result.a_max
-        )
-        for speed in sorted(result.cases["speed"].unique())
-    }

@@ -50,6 +50,7 @@ __all__ = [
     "radius_optima",
     "reproduce_table",
     "scenario",
+    "speed_optima",
     "study_scenario",
 ]
 
@@ -1000,3 +1001,41 @@ def joint_landscape(
     sol = optimize_radius_batch(v, detection_distance, obstacle_radius, a_max)
     joint = optimize_speed_and_radius(detection_distance, obstacle_radius, a_max, v_stall, v_max)
     return JointLandscape(v, sol, joint)
+
+
+def speed_optima(speeds, detection_distance: float, obstacle_radius: float, a_max: float) -> dict:
+    """Ipopt's radius under the thesis cost (Eq. 6.14) at each speed.
+
+    Parameters
+    ----------
+    speeds : sequence of float
+        V [m/s].
+    detection_distance, obstacle_radius : float
+        dd [m], r_obstacle [m].
+    a_max : float
+        The lateral-acceleration limit [m/s^2].
+
+    Returns
+    -------
+    dict of float to RadiusSolution
+        :func:`~ccm_opt.optimize.radius.optimize_radius` by speed, in order (the stars of
+        :func:`~ccm_opt.plots.plot_experiment_vs_ipopt`, an
+        :class:`~ccm_opt.studies.experiment.ExperimentResult`'s speeds ascending).
+
+    Raises
+    ------
+    InvalidParameterError
+        For every check of :func:`~ccm_opt.optimize.radius.optimize_radius`.
+
+    Examples
+    --------
+    >>> from ccm_opt import G0
+    >>> from ccm_opt.studies.thesis import speed_optima
+    >>> optima = speed_optima([40.0, 60.0], 200.0, 50.0, 5 * G0)
+    >>> {v: round(s.r_sphere, 1) for v, s in optima.items()}
+    {40.0: 104.7, 60.0: 104.7}
+    """
+    return {
+        speed: optimize_radius(speed, detection_distance, obstacle_radius, a_max)
+        for speed in speeds
+    }
