@@ -32,6 +32,7 @@ color of region 2); the admissible range of radii is :data:`LIMIT_COLOR`, infeas
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -46,12 +47,22 @@ from ..sim.replay import simulate
 from ..sim.scenario import Scenario
 from ..sim.sensors import Sensor
 from ..sim.vehicles import Vehicle
-from ..studies.comparisons import fly_maneuver_variants
+from ..studies.comparisons import fly_ccm_and_optimal, fly_maneuver_variants
 from ..studies.encounters import compare_intruder_laws, detection_range_study, intruder_scenario
 from ..studies.experiment import direct_experimentation
-from ..studies.lags import lag_study
+from ..studies.flown_plane import flown_direction_curves
+from ..studies.lags import fly_sphere_keeping, lag_study
 from ..studies.sweeps import sweep
-from ..studies.thesis import optimality_gap, scenario, study_scenario
+from ..studies.thesis import (
+    fly_study_cases,
+    joint_landscape,
+    optimality_gap,
+    radius_curves,
+    radius_optima,
+    scenario,
+    speed_optima,
+    study_scenario,
+)
 from .dynamics_figures import plot_flown_direction, plot_lag_study, plot_sphere_keeping
 from .encounter_figures import plot_detection_range, plot_intruder_encounter
 from .field_figures import plot_field
@@ -114,7 +125,31 @@ def replay_table3(form: str = "geometric"):
 
 
 def _ccm_vs_optimal_table5():
-    return plot_ccm_vs_optimal(study_scenario(75.0, 300.0).replace(name="Table 5, dd 300 m"))
+    s = study_scenario(75.0, 300.0).replace(name="Table 5, dd 300 m")
+    return plot_ccm_vs_optimal(s, flown=fly_ccm_and_optimal(s))
+
+
+_STUDY_DDS = (300.0, 500.0, 1000.0)  # Figs. 29-32, at Table 4's 75 m/s
+_STUDY_SPEEDS = (20.0, 40.0, 60.0, 70.0)  # Figs. 33-34, at Table 6's dd 200 m
+
+
+def _detection_distance_study(view="2d"):
+    flown = fly_study_cases([75.0] * len(_STUDY_DDS), _STUDY_DDS)
+    return plot_detection_distance_study(_STUDY_DDS, view=view, trajectories=flown)
+
+
+def _avoidance_zone_limits():
+    return plot_avoidance_zone_limits(trajectories=fly_study_cases([75.0], [300.0]))
+
+
+def _detection_distance_accelerations():
+    flown = fly_study_cases([75.0] * len(_STUDY_DDS), _STUDY_DDS)
+    return plot_detection_distance_accelerations(_STUDY_DDS, trajectories=flown)
+
+
+def _speed_study():
+    flown = fly_study_cases(_STUDY_SPEEDS, [200.0] * len(_STUDY_SPEEDS))
+    return plot_speed_study(_STUDY_SPEEDS, trajectories=flown)
 
 
 def _sharp_vs_curvature():
@@ -123,9 +158,12 @@ def _sharp_vs_curvature():
 
 
 def _experiment_vs_ipopt():
-    res = direct_experimentation([30.0, 50.0, 70.0], np.arange(50.0, 200.0, 2.0), 200.0, 50.0,
-                                 5 * G0)  # fmt: skip
-    return plot_experiment_vs_ipopt(res)
+    res = direct_experimentation(
+        [30.0, 50.0, 70.0], np.arange(50.0, 200.0, 2.0), 200.0, 50.0, 5 * G0
+    )
+    speeds = sorted(res.cases["speed"].unique())
+    optima = speed_optima(speeds, res.detection_distance, res.obstacle_radius, res.a_max)
+    return plot_experiment_vs_ipopt(res, optima=optima)
 
 
 def _pareto():
@@ -139,10 +177,15 @@ def _gap():
 def _intruder_encounter():
     s = intruder_scenario("crossing", 25.0)
     _, flights = compare_intruder_laws(s)
-    labels = {"ccm": "CCM around the predicted passage point", "cone": "collision-cone law",
-              "optimal": "optimal avoidance (physical obstacle only)"}  # fmt: skip
-    return plot_intruder_encounter({labels[k]: p for k, p in flights.items()},
-                                   title="Crossing intruder, 25 m/s, r_sphere 150 m")  # fmt: skip
+    labels = {
+        "ccm": "CCM around the predicted passage point",
+        "cone": "collision-cone law",
+        "optimal": "optimal avoidance (physical obstacle only)",
+    }
+    return plot_intruder_encounter(
+        {labels[k]: p for k, p in flights.items()},
+        title="Crossing intruder, 25 m/s, r_sphere 150 m",
+    )
 
 
 def _detection_range():
@@ -195,9 +238,15 @@ def cluttered_field(a_max: float = 3 * G0) -> Scenario:
         Obstacle([-15.0, 1650.0, 0.0], r, pop_up_time=54.0),
         Obstacle([-60.0, 1950.0, 0.0], r),
     ]
-    return Scenario([0.0, 0.0, 0.0], [0.0, 30.0, 0.0], obstacles=obstacles, r_sphere=50.0,
-                    detection_distance=150.0, vehicle=Vehicle(a_max=a_max),
-                    name="cluttered field")  # fmt: skip
+    return Scenario(
+        [0.0, 0.0, 0.0],
+        [0.0, 30.0, 0.0],
+        obstacles=obstacles,
+        r_sphere=50.0,
+        detection_distance=150.0,
+        vehicle=Vehicle(a_max=a_max),
+        name="cluttered field",
+    )
 
 
 def _cluttered_field():
@@ -215,9 +264,15 @@ _LAG_TAUS = (0.005, 0.01, 0.02, 0.05, 0.1, 0.2)
 def _lag_clearance():
     cases = [
         scenario(1),
-        Scenario([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], Obstacle([400.0, 0.0, 0.0]), 50.0, 150.0,
-                 name="far detection, V 30 m/s, dd 150 m"),
-    ]  # fmt: skip
+        Scenario(
+            [0.0, 0.0, 0.0],
+            [30.0, 0.0, 0.0],
+            Obstacle([400.0, 0.0, 0.0]),
+            50.0,
+            150.0,
+            name="far detection, V 30 m/s, dd 150 m",
+        ),
+    ]
     return plot_lag_study(lag_study(cases, _LAG_TAUS))
 
 
@@ -227,21 +282,33 @@ def _sphere_keeping():
         "second-order, wn 20 rad/s, zeta 0.7": SecondOrderLag(20.0, 0.7),
         "jerk-limited, 200 m/s^3, tau 0.05 s": JerkLimited(200.0, 0.05),
     }
-    return plot_sphere_keeping(scenario(1).replace(name="Table 1"), models)
+    s = scenario(1).replace(name="Table 1")
+    vehicles = {k: dataclasses.replace(s.vehicle, dynamics=m) for k, m in models.items()}
+    return plot_sphere_keeping(s, flights=fly_sphere_keeping(s, vehicles))
 
 
 def _flown_direction():
     gravity = Vehicle(dynamics=GravityPointMass(30.0, drag_coefficient=1e-3))
-    s = Scenario([0.0, 0.0, 0.0], [30.0, 0.0, 0.0], Obstacle([300.0, 12.0, -6.0]), 50.0, 150.0,
-                 plane="3d", name="obstacle 12 m right, 6 m up", vehicle=gravity)  # fmt: skip
-    return plot_flown_direction(s, "lateral_energy")
+    s = Scenario(
+        [0.0, 0.0, 0.0],
+        [30.0, 0.0, 0.0],
+        Obstacle([300.0, 12.0, -6.0]),
+        50.0,
+        150.0,
+        plane="3d",
+        name="obstacle 12 m right, 6 m up",
+        vehicle=gravity,
+    )
+    return plot_flown_direction(curves=flown_direction_curves(s, "lateral_energy"))
 
 
 def _heatmap():
     res = sweep(np.arange(20.0, 201.0, 5.0), np.arange(100.0, 1001.0, 25.0), 50.0, 5 * G0)
     fig = plot_sweep_heatmap(res, "r_sphere", label="optimal r_sphere [m]")
-    fig.axes[0].set_title("Optimal avoidance radius over speed and detection distance "
-                          "(r_obstacle 50 m, a_max 5 g); grey: no solution")  # fmt: skip
+    fig.axes[0].set_title(
+        "Optimal avoidance radius over speed and detection distance "
+        "(r_obstacle 50 m, a_max 5 g); grey: no solution"
+    )
     return fig
 
 
@@ -254,15 +321,27 @@ FIGURES = {
         "Table 3 replay, thesis 3D form (Eqs. 5.1-5.5), Figs. 22-27",
     ),
     "sharp_vs_curvature": (_sharp_vs_curvature, "sharp turn against curvature maneuver"),
-    "radius_table5": (lambda: plot_radius_optimization(5), "Tables 4-5 as curves"),
-    "radius_table7": (lambda: plot_radius_optimization(7), "Tables 6-7 as curves"),
-    "detection_distance_2d": (plot_detection_distance_study, "Fig. 29"),
-    "detection_distance_3d": (lambda: plot_detection_distance_study(view="3d"), "Fig. 30"),
-    "avoidance_zone_limits": (plot_avoidance_zone_limits, "Fig. 31"),
-    "detection_distance_accelerations": (plot_detection_distance_accelerations, "Fig. 32"),
-    "speed_study": (plot_speed_study, "Figs. 33-34"),
-    "cost_curves": (plot_cost_curves, "thesis cost and energy against the radius"),
-    "joint_landscape": (plot_joint_landscape, "joint speed-radius problem"),
+    "radius_table5": (
+        lambda: plot_radius_optimization(curves=radius_curves(5)),
+        "Tables 4-5 as curves",
+    ),
+    "radius_table7": (
+        lambda: plot_radius_optimization(curves=radius_curves(7)),
+        "Tables 6-7 as curves",
+    ),
+    "detection_distance_2d": (_detection_distance_study, "Fig. 29"),
+    "detection_distance_3d": (lambda: _detection_distance_study("3d"), "Fig. 30"),
+    "avoidance_zone_limits": (_avoidance_zone_limits, "Fig. 31"),
+    "detection_distance_accelerations": (_detection_distance_accelerations, "Fig. 32"),
+    "speed_study": (_speed_study, "Figs. 33-34"),
+    "cost_curves": (
+        lambda: plot_cost_curves(optima=radius_optima()),
+        "thesis cost and energy against the radius",
+    ),
+    "joint_landscape": (
+        lambda: plot_joint_landscape(landscape=joint_landscape()),
+        "joint speed-radius problem",
+    ),
     "experiment_vs_ipopt": (_experiment_vs_ipopt, "direct experimentation against Ipopt"),
     "pareto_front": (_pareto, "energy/time Pareto front"),
     "ccm_vs_optimal": (_ccm_vs_optimal_table5, "CCM against the optimal trajectory"),

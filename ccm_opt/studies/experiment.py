@@ -107,8 +107,18 @@ _SAMPLES = 80  # output points per 2 dd / V of flight; switches do not depend on
 # what a case's replay may raise and the case records; anything else (an interrupt, a bug)
 # propagates
 _CASE_ERRORS = (CCMError, RuntimeError, ArithmeticError, np.linalg.LinAlgError)
-_CASE_KEYWORDS = ("speed", "detection_distance", "r_sphere", "obstacle_radius", "a_max",
-                  "objective", "time_weight", "limit_tol", "progress", "max_cases")  # fmt: skip
+_CASE_KEYWORDS = (
+    "speed",
+    "detection_distance",
+    "r_sphere",
+    "obstacle_radius",
+    "a_max",
+    "objective",
+    "time_weight",
+    "limit_tol",
+    "progress",
+    "max_cases",
+)
 _SET_PER_CASE = ("scenario", "maneuver", "t_final", "dt", "guidance")
 _PASSED_ON = tuple(k for k in SIMULATE_KEYWORDS if k not in _SET_PER_CASE)  # to simulate
 _VETTED: set[str] = set()  # integrator options vetted by a short replay already
@@ -238,9 +248,13 @@ def _fly(speed, dd, rs, ro, am, objective, weight, limit_tol, options) -> dict:
     region = traj.region
     omega, vel = traj.turn_rate, traj.velocity
     # |omega x v| (Eq. 3.6), written out: np.cross costs more than the replay's tail
-    cross = np.stack([omega[:, 1] * vel[:, 2] - omega[:, 2] * vel[:, 1],
-                      omega[:, 2] * vel[:, 0] - omega[:, 0] * vel[:, 2],
-                      omega[:, 0] * vel[:, 1] - omega[:, 1] * vel[:, 0]])  # fmt: skip
+    cross = np.stack(
+        [
+            omega[:, 1] * vel[:, 2] - omega[:, 2] * vel[:, 1],
+            omega[:, 2] * vel[:, 0] - omega[:, 0] * vel[:, 2],
+            omega[:, 0] * vel[:, 1] - omega[:, 1] * vel[:, 0],
+        ]
+    )
     a_sq = np.einsum("ij,ij->j", cross, cross)
     in2, in13 = region == 2, (region == 1) | (region == 3)
     a2 = math.sqrt(a_sq[in2].max()) if in2.any() else nan
@@ -590,9 +604,13 @@ def direct_experimentation(
     if progress is not None and not isinstance(progress, bool | np.bool_):
         raise InvalidParameterError("progress", progress, "must be True, False or None")
     weight = check_case_options(
-        objective, time_weight, limit_tol, integrator_options, "direct_experimentation",
+        objective,
+        time_weight,
+        limit_tol,
+        integrator_options,
+        "direct_experimentation",
         ("speeds", "radii", "detection_distance", "obstacle_radius", "a_max", *_CASE_KEYWORDS[5:]),
-    )  # fmt: skip
+    )
     vv, rr = (a.ravel() for a in np.meshgrid(v, rs, indexing="ij"))
     n = vv.size
     show = sys.stderr.isatty() if progress is None else bool(progress)
