@@ -84,8 +84,13 @@ def plot_intruder_encounter(paths: Mapping, title: str | None = None):
     colors = family_colors(len(paths))
     t_end = max(float(p.t[-1]) for p in flights)
     t = np.linspace(0.0, t_end, 400)
-    ax_p.plot(*track(scenario, scenario.obstacle.position(t)), color="0.5", lw=1, ls="--",
-              label="obstacle's track")  # fmt: skip
+    ax_p.plot(
+        *track(scenario, scenario.obstacle.position(t)),
+        color="0.5",
+        lw=1,
+        ls="--",
+        label="obstacle's track",
+    )
     obstacle = scenario.obstacle
     near_along, near_t = [], []  # where and when the flights pass the obstacle, for framing
     for (label, path), color in zip(paths.items(), colors, strict=True):
@@ -116,8 +121,12 @@ def plot_intruder_encounter(paths: Mapping, title: str | None = None):
         ax_d.set_xlim(max(0.0, min(near_t) - pad), max(near_t) + pad)
     ax_p.legend(fontsize=8, loc="best")
     upper = 3 * scenario.r_sphere
-    ax_d.set(xlabel="time [s]", ylabel="distance to the obstacle's centre [m]",
-             ylim=(0.0, upper), title="separation, the obstacle where it is")  # fmt: skip
+    ax_d.set(
+        xlabel="time [s]",
+        ylabel="distance to the obstacle's centre [m]",
+        ylim=(0.0, upper),
+        title="separation, the obstacle where it is",
+    )
     ax_d.legend(fontsize=8, loc="lower right")
     ax_d.grid(alpha=0.3)
     return fig
@@ -160,13 +169,21 @@ def plot_detection_range(table, static_range: float | None = None):
     groups = list(table.groupby("encounter", sort=False))
     for (name, rows), color in zip(groups, family_colors(len(groups)), strict=True):
         rows = rows.sort_values("closing_speed")
-        ax.plot(rows["closing_speed"], rows["detection_distance_needed"], "o-", color=color,
-                ms=3, label=str(name))  # fmt: skip
+        ax.plot(
+            rows["closing_speed"],
+            rows["detection_distance_needed"],
+            "o-",
+            color=color,
+            ms=3,
+            label=str(name),
+        )
     if static_range is not None:
         ax.axhline(static_range, color="k", lw=0.8, ls=":", label="static obstacle")
-    ax.set(xlabel="closing speed at detection |v - u| [m/s]",
-           ylabel="detection range needed [m]",
-           title="the detection range an intruder needs")  # fmt: skip
+    ax.set(
+        xlabel="closing speed at detection |v - u| [m/s]",
+        ylabel="detection range needed [m]",
+        title="the detection range an intruder needs",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig

@@ -46,8 +46,10 @@ _MANEUVER_MARKERS = {
 def _check_trajectory(trajectory) -> None:
     """A CCM replay (read by its fields: the trajectory module defers its plots to this one)."""
     needed = ("scenario", "t", "position", "velocity", "region", "maneuvers", "sensor")
-    if not (callable(getattr(trajectory, "obstacle_metrics", None))
-            and all(hasattr(trajectory, name) for name in needed)):  # fmt: skip
+    if not (
+        callable(getattr(trajectory, "obstacle_metrics", None))
+        and all(hasattr(trajectory, name) for name in needed)
+    ):
         raise InvalidParameterError(
             "trajectory", type(trajectory).__name__, "must be a Trajectory from simulate"
         )
@@ -139,11 +141,17 @@ def field_footprints(trajectory) -> list[dict]:
     for k, row in seen.iterrows():
         j = _sample(trajectory, float(row["detection_time"]))
         p = trajectory.position[j]
-        prints.append({
-            "obstacle": int(k), "time": float(row["detection_time"]), "sample": j,
-            "center": _xy(sc, p)[0], "heading": _direction_deg(sc, p, trajectory.velocity[j]),
-            "range": reach, "field_of_view": fov,
-        })  # fmt: skip
+        prints.append(
+            {
+                "obstacle": int(k),
+                "time": float(row["detection_time"]),
+                "sample": j,
+                "center": _xy(sc, p)[0],
+                "heading": _direction_deg(sc, p, trajectory.velocity[j]),
+                "range": reach,
+                "field_of_view": fov,
+            }
+        )
     return prints
 
 
@@ -169,9 +177,15 @@ def _draw_plan(ax, traj, colors, footprints: bool) -> None:
     # the path, one line per region (NaN elsewhere, so that separate maneuvers stay apart)
     for region in np.unique(traj.region):
         mask = traj.region == region
-        ax.plot(np.where(mask, xy[:, 0], np.nan), np.where(mask, xy[:, 1], np.nan),
-                color=REGION_COLORS[int(region)], lw=1.8, label=REGION_NAMES[int(region)],
-                gid="path", zorder=4)  # fmt: skip
+        ax.plot(
+            np.where(mask, xy[:, 0], np.nan),
+            np.where(mask, xy[:, 1], np.nan),
+            color=REGION_COLORS[int(region)],
+            lw=1.8,
+            label=REGION_NAMES[int(region)],
+            gid="path",
+            zorder=4,
+        )
     start = np.asarray(sc.start)
     line = _xy(sc, np.vstack([start, start + np.asarray(sc.velocity) * t_end]))
     ax.plot(line[:, 0], line[:, 1], ":", color="k", lw=0.8, label="commanded trajectory")
@@ -191,20 +205,45 @@ def _draw_plan(ax, traj, colors, footprints: bool) -> None:
             track = _xy(sc, ob.position(shown))
             ax.plot(track[:, 0], track[:, 1], color=color, lw=0.8, alpha=0.35, gid="track")
             tip = _xy(sc, ob.position(when) + ob.velocity(when) * arrow_time)[0]
-            ax.annotate("", xy=tip, xytext=where, gid="velocity",
-                        arrowprops={"arrowstyle": "->", "color": color, "lw": 1.2})  # fmt: skip
+            ax.annotate(
+                "",
+                xy=tip,
+                xytext=where,
+                gid="velocity",
+                arrowprops={"arrowstyle": "->", "color": color, "lw": 1.2},
+            )
         if ob.radius > 0:
             ax.add_patch(Circle(where, ob.radius, color="0.35", alpha=0.8, lw=0, gid="obstacle"))
         else:
             ax.plot(*where, "x", color="0.2", ms=5)
-        ax.add_patch(Circle(where, radius, fill=False, ls="--", lw=1.1, color=color,
-                            gid="avoidance"))  # fmt: skip
+        ax.add_patch(
+            Circle(where, radius, fill=False, ls="--", lw=1.1, color=color, gid="avoidance")
+        )
         if not math.isclose(radius, r_sphere):  # re-sized at a late detection
-            ax.add_patch(Circle(where, r_sphere, fill=False, ls=":", lw=0.8,
-                                color=INFEASIBLE_COLOR, gid="asked"))  # fmt: skip
+            ax.add_patch(
+                Circle(
+                    where,
+                    r_sphere,
+                    fill=False,
+                    ls=":",
+                    lw=0.8,
+                    color=INFEASIBLE_COLOR,
+                    gid="asked",
+                )
+            )
         if popped:
-            ax.add_patch(Circle(where, radius, fill=False, hatch="////", lw=0, color=color,
-                                alpha=0.5, gid="pop-up"))  # fmt: skip
+            ax.add_patch(
+                Circle(
+                    where,
+                    radius,
+                    fill=False,
+                    hatch="////",
+                    lw=0,
+                    color=color,
+                    alpha=0.5,
+                    gid="pop-up",
+                )
+            )
         text = str(k)
         if popped:
             text += f" (pop-up {ob.pop_up_time:g} s)"
@@ -212,8 +251,17 @@ def _draw_plan(ax, traj, colors, footprints: bool) -> None:
             text += f" (at {when:.1f} s)"
         if not math.isclose(radius, r_sphere):
             text += f" R {radius:.1f} m"
-        ax.annotate(text, where, xytext=(4, 4), textcoords="offset points", color=color,
-                    fontsize=8, fontweight="bold", gid="label", zorder=6)  # fmt: skip
+        ax.annotate(
+            text,
+            where,
+            xytext=(4, 4),
+            textcoords="offset points",
+            color=color,
+            fontsize=8,
+            fontweight="bold",
+            gid="label",
+            zorder=6,
+        )
     drawn = set()
     for m in traj.maneuvers:
         if m.kind != "avoid" or len(m.threats) < 2 or not math.isfinite(m.radius):
@@ -224,26 +272,63 @@ def _draw_plan(ax, traj, colors, footprints: bool) -> None:
         drawn.add(key)
         c = _xy(sc, m.center)[0]
         members = ", ".join(str(k) for k in m.threats)
-        ax.add_patch(Circle(c, m.radius, fill=False, ls="-.", lw=1.3, color=LIMIT_COLOR,
-                            gid="enclosing", label=f"enclosing sphere of {members}"))  # fmt: skip
+        ax.add_patch(
+            Circle(
+                c,
+                m.radius,
+                fill=False,
+                ls="-.",
+                lw=1.3,
+                color=LIMIT_COLOR,
+                gid="enclosing",
+                label=f"enclosing sphere of {members}",
+            )
+        )
     prints = field_footprints(traj)
     blue = to_rgb(REGION_COLORS[1])
     if footprints:
         for fp in prints:
             half = 0.5 * fp["field_of_view"]
-            ax.add_patch(Wedge(fp["center"], fp["range"], fp["heading"] - half,
-                               fp["heading"] + half, facecolor=(*blue, 0.05),
-                               edgecolor=(*blue, 0.45), lw=0.6, gid="footprint"))  # fmt: skip
+            ax.add_patch(
+                Wedge(
+                    fp["center"],
+                    fp["range"],
+                    fp["heading"] - half,
+                    fp["heading"] + half,
+                    facecolor=(*blue, 0.05),
+                    edgecolor=(*blue, 0.45),
+                    lw=0.6,
+                    gid="footprint",
+                )
+            )
     if prints:
         points = np.array([fp["center"] for fp in prints])
-        ax.plot(points[:, 0], points[:, 1], "o", color=REGION_COLORS[1], ms=5, mfc="white",
-                label="detection", gid="detection", zorder=5)  # fmt: skip
+        ax.plot(
+            points[:, 0],
+            points[:, 1],
+            "o",
+            color=REGION_COLORS[1],
+            ms=5,
+            mfc="white",
+            label="detection",
+            gid="detection",
+            zorder=5,
+        )
     starts = _maneuver_starts(traj)
     for kind, (marker, color) in _MANEUVER_MARKERS.items():
         at = [_sample(traj, t) for name, t in starts if name == kind]
         if at:
-            ax.plot(xy[at, 0], xy[at, 1], marker, color=color, ms=6, ls="none",
-                    label=f"{kind} starts", gid="maneuver", zorder=5)  # fmt: skip
+            ax.plot(
+                xy[at, 0],
+                xy[at, 1],
+                marker,
+                color=color,
+                ms=6,
+                ls="none",
+                label=f"{kind} starts",
+                gid="maneuver",
+                zorder=5,
+            )
     labels = plane_coordinates(sc, start)[2]
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
@@ -290,8 +375,10 @@ def _title(traj) -> str:
         seen = f"perfect sensor (dd {sc.detection_distance:g} m)"
     else:
         seen = getattr(sensor, "describe", lambda: type(sensor).__name__)()
-    return (f"{sc.name or 'field'}: {sc.obstacle_count} obstacles, r_sphere {sc.r_sphere:g} m, "
-            f"{seen}; status {traj.status}")  # fmt: skip
+    return (
+        f"{sc.name or 'field'}: {sc.obstacle_count} obstacles, r_sphere {sc.r_sphere:g} m, "
+        f"{seen}; status {traj.status}"
+    )
 
 
 def _draw_clearance(ax, traj, colors) -> None:
@@ -300,8 +387,7 @@ def _draw_clearance(ax, traj, colors) -> None:
     table = traj.obstacle_metrics()
     for first, last, region in _runs(traj.region):
         if 1 <= region <= 3 and last > first:
-            ax.axvspan(traj.t[first], traj.t[last], color=REGION_COLORS[region], alpha=0.1,
-                       lw=0)  # fmt: skip
+            ax.axvspan(traj.t[first], traj.t[last], color=REGION_COLORS[region], alpha=0.1, lw=0)
     lowest = 0.0
     for k, ob in enumerate(sc.obstacles):
         row = table.loc[k]
@@ -319,8 +405,11 @@ def _draw_clearance(ax, traj, colors) -> None:
     r_sphere = float(sc.r_sphere)
     ax.set_ylim(lowest - 0.1 * r_sphere, 3.0 * r_sphere)
     ax.set_xlim(float(traj.t[0]), _t_view(traj))
-    ax.set(xlabel="time [s]", ylabel="clearance: distance minus radius in force [m]",
-           title="clearance (o: detection)")  # fmt: skip
+    ax.set(
+        xlabel="time [s]",
+        ylabel="clearance: distance minus radius in force [m]",
+        title="clearance (o: detection)",
+    )
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper right", ncol=2)
 
@@ -475,14 +564,16 @@ def plot_field_study(table, path=None):
         raise InvalidParameterError("table", list(table.columns), f"needs the columns {missing}")
     if table.empty:
         raise InvalidParameterError("table", "empty", "needs at least one flight")
-    data = pd.DataFrame({
-        "density": table["density"].astype(float).to_numpy(),
-        "kind": table["kind"].astype(str).to_numpy(),
-        "sensor": [_sensor_label(v) for v in table["sensor_range"].astype(object)],
-        "order": [_sensor_order(v) for v in table["sensor_range"].astype(object)],
-        "succeeded": table["succeeded"].astype(bool).to_numpy(),
-        "energy": table["energy"].astype(float).to_numpy(),
-    })  # fmt: skip
+    data = pd.DataFrame(
+        {
+            "density": table["density"].astype(float).to_numpy(),
+            "kind": table["kind"].astype(str).to_numpy(),
+            "sensor": [_sensor_label(v) for v in table["sensor_range"].astype(object)],
+            "order": [_sensor_order(v) for v in table["sensor_range"].astype(object)],
+            "succeeded": table["succeeded"].astype(bool).to_numpy(),
+            "energy": table["energy"].astype(float).to_numpy(),
+        }
+    )
     kinds = list(dict.fromkeys(data["kind"]))
     sensors = list(dict.fromkeys(data.sort_values("order", kind="stable")["sensor"]))
     colors = dict(zip(sensors, family_colors(len(sensors)), strict=True))
@@ -497,15 +588,26 @@ def plot_field_study(table, path=None):
             rate = 100.0 * by["succeeded"].mean()
             good = rows[rows["succeeded"]].groupby("density", sort=True)["energy"].median()
             energy = good.reindex(rate.index)
-            style = {"color": colors[sensor], "ls": _KIND_STYLES[i % len(_KIND_STYLES)],
-                     "marker": "o", "ms": 4, "label": f"{kind}, {sensor}"}  # fmt: skip
+            style = {
+                "color": colors[sensor],
+                "ls": _KIND_STYLES[i % len(_KIND_STYLES)],
+                "marker": "o",
+                "ms": 4,
+                "label": f"{kind}, {sensor}",
+            }
             ax_rate.plot(rate.index.to_numpy(), rate.to_numpy(), **style)
             ax_energy.plot(energy.index.to_numpy(), energy.to_numpy(dtype=float), **style)
-    ax_rate.set(xlabel="obstacle density [per km^2]", ylabel="flights that succeeded [%]",
-                ylim=(-3.0, 103.0), title="success rate")  # fmt: skip
-    ax_energy.set(xlabel="obstacle density [per km^2]",
-                  ylabel="median energy, integral of a_lat^2 dt [m^2/s^3]",
-                  title="energy of the flights that succeeded")  # fmt: skip
+    ax_rate.set(
+        xlabel="obstacle density [per km^2]",
+        ylabel="flights that succeeded [%]",
+        ylim=(-3.0, 103.0),
+        title="success rate",
+    )
+    ax_energy.set(
+        xlabel="obstacle density [per km^2]",
+        ylabel="median energy, integral of a_lat^2 dt [m^2/s^3]",
+        title="energy of the flights that succeeded",
+    )
     for ax in (ax_rate, ax_energy):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)

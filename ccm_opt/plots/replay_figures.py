@@ -128,8 +128,13 @@ def plot_trajectory(traj, ax=None):
     x, y, labels = plane_coordinates(sc, traj.position)
     for region in np.unique(traj.region):
         mask = traj.region == region
-        ax.plot(x[mask], y[mask], color=REGION_COLORS[int(region)], lw=2,
-                label=REGION_NAMES[int(region)])  # fmt: skip
+        ax.plot(
+            x[mask],
+            y[mask],
+            color=REGION_COLORS[int(region)],
+            lw=2,
+            label=REGION_NAMES[int(region)],
+        )
     start = np.asarray(sc.start)
     far = start + np.asarray(sc.velocity) * traj.t[-1]
     cx, cy, _ = plane_coordinates(sc, np.vstack([start, far]))
@@ -237,8 +242,11 @@ def plot_time_histories(traj, fig=None):
         ax.set_xlabel("time [s]")
     for event in traj.events:
         if event.heading_jump:
-            axes[1].annotate(f"jump {np.degrees(event.heading_jump):+.1f} deg",
-                             (event.time, np.degrees(angle).mean()), fontsize="small")  # fmt: skip
+            axes[1].annotate(
+                f"jump {np.degrees(event.heading_jump):+.1f} deg",
+                (event.time, np.degrees(angle).mean()),
+                fontsize="small",
+            )
     return list(axes)
 
 
@@ -333,8 +341,12 @@ def plot_trajectory_3d(trajs, ax=None, labels: Sequence[str] | None = None):
             continue
         for region in np.unique(traj.region):
             mask = traj.region == region
-            ax.plot(*_up(traj.position[mask]), color=REGION_COLORS[int(region)], lw=2,
-                    label=REGION_NAMES[int(region)])  # fmt: skip
+            ax.plot(
+                *_up(traj.position[mask]),
+                color=REGION_COLORS[int(region)],
+                lw=2,
+                label=REGION_NAMES[int(region)],
+            )
     drawn = set()
     for traj in trajs:
         sc = traj.scenario
@@ -347,8 +359,9 @@ def plot_trajectory_3d(trajs, ax=None, labels: Sequence[str] | None = None):
         sphere = c + sc.r_sphere * np.stack(
             [np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v)], axis=-1
         )
-        ax.plot_wireframe(sphere[..., 0], sphere[..., 1], -sphere[..., 2], color="0.6",
-                          lw=0.4, alpha=0.6)  # fmt: skip
+        ax.plot_wireframe(
+            sphere[..., 0], sphere[..., 1], -sphere[..., 2], color="0.6", lw=0.4, alpha=0.6
+        )
         ax.plot(*_up(c), "kx")
         start = np.asarray(sc.start)
         line = np.vstack([start, start + np.asarray(sc.velocity) * traj.t[-1]])
@@ -363,8 +376,10 @@ def plot_trajectory_3d(trajs, ax=None, labels: Sequence[str] | None = None):
     ax.set_ylabel("East [m]")
     ax.set_zlabel("altitude [m]")
     first = trajs[0]
-    ax.set_title(f"{first.scenario.name or 'scenario'}: " + (f"r_sphere {first.r_sphere:g} m"
-                 if many else _label(first)))  # fmt: skip
+    ax.set_title(
+        f"{first.scenario.name or 'scenario'}: "
+        + (f"r_sphere {first.r_sphere:g} m" if many else _label(first))
+    )
     ax.legend(fontsize="small")
     return ax
 

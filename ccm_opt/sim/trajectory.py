@@ -685,8 +685,9 @@ class FlightPath:
         least, when = np.full(len(k), math.inf), t0.copy()
         for _ in range(8):
             s = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, 33)
-            p = hermite_interpolant(p0[:, None], v0, p1[:, None], v1, h[:, None, None],
-                                    s[..., None])  # fmt: skip
+            p = hermite_interpolant(
+                p0[:, None], v0, p1[:, None], v1, h[:, None, None], s[..., None]
+            )
             times = t0[:, None] + s * h[:, None]
             gap = p - np.asarray(position(times), dtype=float)
             d = np.sqrt(np.einsum("kij,kij->ki", gap, gap))

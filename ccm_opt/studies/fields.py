@@ -69,10 +69,20 @@ SENSOR_RATE = 10.0
 """Update rate [Hz] of that sensor."""
 
 FIELD_COLUMNS = (
-    "status", "detail", "succeeded", "n_obstacles", "n_detected", "n_maneuvers",
-    "n_resized", "energy", "time_lost", "min_clearance", "min_separation",
-    "first_detection_range", "integrator_calls",
-)  # fmt: skip
+    "status",
+    "detail",
+    "succeeded",
+    "n_obstacles",
+    "n_detected",
+    "n_maneuvers",
+    "n_resized",
+    "energy",
+    "time_lost",
+    "min_clearance",
+    "min_separation",
+    "first_detection_range",
+    "integrator_calls",
+)
 """The keys of a :func:`fly_field` row, in order."""
 
 _FAILING = ("Integrator_Failed", "Guidance_Stalled")  # a replay cut short is no success
@@ -250,18 +260,21 @@ def random_field(
         raise InvalidParameterError("detection_distance", dd, f"must exceed r_sphere={r_sphere:g}")
     if length <= 2.0 * dd:
         raise InvalidParameterError(
-            "length", length, f"must exceed 2 detection_distance={2.0 * dd:g} (centres lie "
-            "between 2 dd and length)"
-        )  # fmt: skip
+            "length",
+            length,
+            f"must exceed 2 detection_distance={2.0 * dd:g} (centres lie between 2 dd and length)",
+        )
     root = _seed_sequence(seed)
 
     expected = check_field_size(density, length, width)
     n = max(1, int(np.random.default_rng(root).poisson(expected)))
     if n > MAX_FIELD_OBSTACLES:
         raise InvalidParameterError(
-            "density", density, f"drew {n:,} obstacles, above the limit MAX_FIELD_OBSTACLES="
-            f"{MAX_FIELD_OBSTACLES:,}: lower the density or the corridor"
-        )  # fmt: skip
+            "density",
+            density,
+            f"drew {n:,} obstacles, above the limit MAX_FIELD_OBSTACLES="
+            f"{MAX_FIELD_OBSTACLES:,}: lower the density or the corridor",
+        )
     points, motions, pops = (_stream(root, j) for j in range(3))
     tangent = np.array([1.0, 0.0, 0.0])
     side = np.array([0.0, 1.0, 0.0]) if plane == "horizontal" else np.array([0.0, 0.0, 1.0])
@@ -343,9 +356,11 @@ def check_field_size(density, length: float = 2000.0, width: float = 600.0) -> f
     expected = density * length * width / 1e6
     if expected > MAX_FIELD_OBSTACLES:
         raise InvalidParameterError(
-            "density", density, f"expects {expected:.4g} obstacles in the {length:g} m x "
-            f"{width:g} m corridor, above the limit MAX_FIELD_OBSTACLES={MAX_FIELD_OBSTACLES:,}"
-        )  # fmt: skip
+            "density",
+            density,
+            f"expects {expected:.4g} obstacles in the {length:g} m x "
+            f"{width:g} m corridor, above the limit MAX_FIELD_OBSTACLES={MAX_FIELD_OBSTACLES:,}",
+        )
     return expected
 
 
@@ -591,7 +606,12 @@ def field_study(
             for sensor_range, sensor in sensors:
                 for seed in seeds:
                     field = fields[density, kind, seed]
-                    head = {"density": density, "kind": kind, "sensor_range": sensor_range,
-                            "seed": seed, "name": field.name}  # fmt: skip
+                    head = {
+                        "density": density,
+                        "kind": kind,
+                        "sensor_range": sensor_range,
+                        "seed": seed,
+                        "name": field.name,
+                    }
                     rows.append({**head, **fly_field(field, sensor)})
     return pd.DataFrame(rows)

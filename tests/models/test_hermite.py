@@ -17,8 +17,11 @@ C = (0.7, -1.3, 0.45, 0.21)
 
 def cubic(x, d=0):
     c0, c1, c2, c3 = C
-    return (c0 + c1 * x + c2 * x**2 + c3 * x**3, c1 + 2 * c2 * x + 3 * c3 * x**2,
-            2 * c2 + 6 * c3 * x)[d]  # fmt: skip
+    return (
+        c0 + c1 * x + c2 * x**2 + c3 * x**3,
+        c1 + 2 * c2 * x + 3 * c3 * x**2,
+        2 * c2 + 6 * c3 * x,
+    )[d]
 
 
 @pytest.mark.parametrize(("a", "h"), [(0.0, 1.0), (-2.0, 0.5), (3.0, 4.0)])
@@ -51,8 +54,13 @@ def test_the_hermite_interpolant_reproduces_a_cubic(a, h):
 
 
 def test_the_hermite_interpolant_matches_values_and_slopes_at_both_ends():
-    p0, v0, p1, v1, h = np.array([1.0, -2.0]), np.array([0.5, 3.0]), np.array([4.0, 0.0]), \
-        np.array([-1.0, 2.0]), 2.0  # fmt: skip
+    p0, v0, p1, v1, h = (
+        np.array([1.0, -2.0]),
+        np.array([0.5, 3.0]),
+        np.array([4.0, 0.0]),
+        np.array([-1.0, 2.0]),
+        2.0,
+    )
     assert np.array_equal(hermite_interpolant(p0, v0, p1, v1, h, 0.0), p0)
     assert np.array_equal(hermite_interpolant(p0, v0, p1, v1, h, 1.0), p1)
     eps = 1e-6  # one-sided differences in the step's parameter, s h
@@ -63,14 +71,21 @@ def test_the_hermite_interpolant_matches_values_and_slopes_at_both_ends():
 
 def test_the_cubics_are_casadi_expressions_too():
     y0, q0, u0, du, h, s = (ca.SX.sym(n) for n in ("y0", "q0", "u0", "du", "h", "s"))
-    f = ca.Function("f", [y0, q0, u0, du, h, s],
-                    [interval_offset(y0, q0, u0, du, h, s), interval_slope(q0, u0, du, h, s),
-                     interval_second(u0, du, h, s)])  # fmt: skip
+    f = ca.Function(
+        "f",
+        [y0, q0, u0, du, h, s],
+        [
+            interval_offset(y0, q0, u0, du, h, s),
+            interval_slope(q0, u0, du, h, s),
+            interval_second(u0, du, h, s),
+        ],
+    )
     args = (1.0, 0.3, -0.8, 2.4, 1.5, 0.6)
     got = [float(v) for v in f(*args)]
     want = [interval_offset(*args), interval_slope(*args[1:]), interval_second(*args[2:])]
     assert got == pytest.approx(want, rel=1e-15)  # CasADi's powers round on their own
     # the symbolic slope is the derivative of the symbolic offset
-    grad = ca.Function("g", [y0, q0, u0, du, h, s],
-                       [ca.jacobian(interval_offset(y0, q0, u0, du, h, s), s)])  # fmt: skip
+    grad = ca.Function(
+        "g", [y0, q0, u0, du, h, s], [ca.jacobian(interval_offset(y0, q0, u0, du, h, s), s)]
+    )
     assert float(grad(*args)) == pytest.approx(interval_slope(*args[1:]), rel=1e-14)
