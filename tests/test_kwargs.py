@@ -117,7 +117,10 @@ CALLS = {
     "ccm_opt.plots.dynamics_figures.plot_flown_direction": _plot_flown_direction,
     "ccm_opt.plots.optimization_figures.plot_ccm_vs_optimal": _plot_ccm_vs_optimal,
     "ccm_opt.sim.keeping.keep_sphere": lambda **kw: ccm_opt.keep_sphere(thesis_scenario(1), **kw),
-    "ccm_opt.sim.replay.simulate": lambda **kw: ccm_opt.simulate(thesis_scenario(1), **kw),
+    "ccm_opt.sim.replay.flight.simulate": lambda **kw: ccm_opt.simulate(thesis_scenario(1), **kw),
+    "ccm_opt.sim.replay.settings.ReplaySettings.__init__": lambda **kw: ccm_opt.ReplaySettings(
+        **kw
+    ),
     "ccm_opt.sim.scenario.Scenario.replace": lambda **kw: thesis_scenario(1).replace(**kw),
     "ccm_opt.studies.comparisons.compare_directions": lambda **kw: ccm_opt.compare_directions(
         ((0.0, 0.0),), **kw

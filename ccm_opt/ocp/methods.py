@@ -35,31 +35,45 @@ __all__ = [
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class LocalProblem:
-    """One solve's problem in the local frame (:func:`~ccm_opt.ocp.transcription.solve_local`,
-    whose parameters these are)."""
+    """One solve's problem in the local frame.
+
+    The parameters of :func:`~ccm_opt.ocp.transcription.solve_local`.
+
+    Attributes
+    ----------
+    speed : float
+        V [m/s].
+    a_max : float
+        The lateral-acceleration limit [m/s^2] (inf: none).
+    obstacle : np.ndarray
+        Obstacle center in the local frame [m] (3,), at detection for a moving one.
+    obstacle_radius : float
+        The radius the clearance samples keep from the center [m]: the obstacle's radius plus the
+        clearance margin.
+    length : float
+        Along-track distance from detection to rejoin, L [m].
+    dims : int
+        Cross-track components: 1 (in the plane of maneuver) or 2 (3D).
+    n_intervals : int
+        Mesh intervals.
+    clearance_samples : int
+        Clearance samples per interval.
+    t_max : float
+        Upper bound on the maneuver time [s] (inf: none).
+    motion : tuple | None
+        A moving obstacle's motion in the local frame (``solve_local``'s ``motion``); None at rest.
+    """
 
     speed: float
-    """V [m/s]."""
     a_max: float
-    """The lateral-acceleration limit [m/s^2] (inf: none)."""
     obstacle: np.ndarray
-    """Obstacle center in the local frame [m] (3,), at detection for a moving one."""
     obstacle_radius: float
-    """The radius the clearance samples keep from the center [m]: the obstacle's radius plus
-    the clearance margin."""
     length: float
-    """Along-track distance from detection to rejoin, L [m]."""
     dims: int
-    """Cross-track components: 1 (in the plane of maneuver) or 2 (3D)."""
     n_intervals: int
-    """Mesh intervals."""
     clearance_samples: int
-    """Clearance samples per interval."""
     t_max: float
-    """Upper bound on the maneuver time [s] (inf: none)."""
     motion: tuple | None = None
-    """A moving obstacle's motion in the local frame (``solve_local``'s ``motion``); None at
-    rest."""
 
 
 class Transcription(Protocol):
@@ -93,8 +107,10 @@ class Transcription(Protocol):
 
 
 class IpoptTranscription:
-    """The transcription as one NLP, solved by Ipopt and re-flown by CVODES (the reference:
-    every number as it always was)."""
+    """The transcription as one NLP, solved by Ipopt and re-flown by CVODES (the reference).
+
+    Every number as it always was.
+    """
 
     name = "ipopt"
     takes_options = True
@@ -133,8 +149,10 @@ class IpoptTranscription:
 
 
 class FatropTranscription:
-    """The transcription stage by stage, solved by fatrop, re-flown by RK4 along the track
-    (the fast path; the ideal point mass only, no solver options)."""
+    """The transcription stage by stage, solved by fatrop and re-flown by RK4 (the fast path).
+
+    The ideal point mass only, without solver options; the re-flight runs along the track.
+    """
 
     name = "fatrop"
     takes_options = False

@@ -27,30 +27,44 @@ the speed for velocities."""
 
 @dataclass(frozen=True, eq=False)
 class Encounter:
-    """The point mass's encounter in the local frame (origin at detection, first axis along the
-    commanded direction)."""
+    """The point mass's encounter in the local frame.
+
+    Origin at detection, first axis along the commanded direction.
+
+    Attributes
+    ----------
+    t_det : float
+        Time of detection [s].
+    t_rej : float
+        Time of the CCM replay's rejoin [s]; NaN for a moving obstacle (the scenario fixes it).
+    frame : np.ndarray
+        Rows: commanded direction, avoidance direction, their normal (3, 3).
+    origin : np.ndarray
+        The detection point [m] (3,).
+    length : float
+        Along-track distance from detection to rejoin, L [m].
+    obstacle : np.ndarray
+        Obstacle center in the local frame [m] (3,), at detection for a moving one.
+    motion : tuple | None
+        A moving obstacle's velocity at detection and later turns in the local frame
+        (:func:`~ccm_opt.ocp.transcription.solve_local`'s ``motion``); None at rest.
+    ratios : tuple
+        The moving obstacle's ``obstacle_speed_ratio`` and ``turn_ratio``
+        (:func:`~ccm_opt.ocp.margin.clearance_margin`); zeros at rest.
+    at_cpa : np.ndarray
+        Where the cold guess dodges: the obstacle in the local frame where the straight flight
+        passes it closest (its center at rest) [m] (3,).
+    """
 
     t_det: float
-    """Time of detection [s]."""
     t_rej: float
-    """Time of the CCM replay's rejoin [s]; NaN for a moving obstacle (the scenario fixes it)."""
     frame: np.ndarray
-    """Rows: commanded direction, avoidance direction, their normal (3, 3)."""
     origin: np.ndarray
-    """The detection point [m] (3,)."""
     length: float
-    """Along-track distance from detection to rejoin, L [m]."""
     obstacle: np.ndarray
-    """Obstacle center in the local frame [m] (3,), at detection for a moving one."""
     motion: tuple | None
-    """A moving obstacle's velocity at detection and later turns in the local frame
-    (:func:`~ccm_opt.ocp.transcription.solve_local`'s ``motion``); None at rest."""
     ratios: tuple
-    """The moving obstacle's ``obstacle_speed_ratio`` and ``turn_ratio``
-    (:func:`~ccm_opt.ocp.margin.clearance_margin`); zeros at rest."""
     at_cpa: np.ndarray
-    """Where the cold guess dodges: the obstacle in the local frame where the straight flight
-    passes it closest (its center at rest) [m] (3,)."""
 
     @property
     def moving(self) -> bool:

@@ -70,8 +70,9 @@ __all__ = [
 # the adaptive barrier update takes about two thirds of the monotone one's iterations here
 IPOPT_DEFAULTS = {"tol": 1e-8, "mu_strategy": "adaptive"}
 """Ipopt options of the transcription unless overridden: the problem's own tolerance and
-barrier strategy (Ipopt's silence is the solver registry's default, :data:`ccm_opt._casadi.
-NLP_SOLVERS`, merged under these by :func:`~ccm_opt._casadi.nlp_options`)."""
+barrier strategy (Ipopt's silence is the solver registry's default,
+:data:`ccm_opt._casadi.NLP_SOLVERS`, merged under these by
+:func:`~ccm_opt._casadi.nlp_options`)."""
 MAX_SLOPE = float(np.tan(np.radians(70.0)))
 """Default bound on the path's slope: headings within 70 deg of the commanded direction."""
 
@@ -369,47 +370,70 @@ def region_events(t, regions) -> list:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class LocalSolution:
-    """One solve of the transcription, in the local frame: the path at the nodes and the
-    solver's word (:func:`solve_local`, :func:`~ccm_opt.ocp.stagewise.solve_stagewise`)."""
+    """One solve of the transcription, in the local frame.
+
+    The path at the nodes and the solver's word (:func:`solve_local`,
+    :func:`~ccm_opt.ocp.stagewise.solve_stagewise`).
+
+    Attributes
+    ----------
+    x : np.ndarray
+        Along-track coordinate of the nodes [m], ``(n + 1,)``.
+    y : np.ndarray
+        Cross-track offsets at the nodes [m], ``(dims, n + 1)``.
+    q : np.ndarray
+        Slopes ``y'`` at the nodes, ``(dims, n + 1)``.
+    u : np.ndarray
+        Second derivatives ``y''`` at the nodes [1/m], ``(dims, n + 1)``.
+    energy : float
+        ``integral a_lat**2 dt`` of the transcribed path [m^2/s^3] (Eq. 6.8).
+    duration : float
+        Maneuver time [s].
+    status : str
+        The solver's return status (Ipopt's, or ``"Solve_Succeeded"`` and
+        ``"fatrop_status_<code>"`` for fatrop).
+    success : bool
+        Whether the solver converged.
+    iterations : int
+        The solver's iterations.
+    stats : dict
+        The solver's statistics (scalars).
+    lam_dynamics : np.ndarray | None
+        Multipliers of the dynamics (slope and offset equalities, per interval).
+    lam_a_lat : np.ndarray | None
+        Multipliers of the a_lat limit (nodes and samples between them).
+    lam_clearance : np.ndarray | None
+        Multipliers of the clearance samples.
+    lam_duration : np.ndarray | None
+        Multiplier of the duration bound ``T / T_max - 1 <= 0``.
+    tau : np.ndarray | None
+        For a moving obstacle, the time after detection at each node [s]; else None.
+    lam_time : np.ndarray | None
+        For a moving obstacle, multipliers of the clock's equalities; else None.
+    lam_w : np.ndarray | None
+        fatrop's multipliers of its own variables (to warm-start a re-solve); None for Ipopt.
+    lam_g : np.ndarray | None
+        fatrop's multipliers of its own constraints (to warm-start a re-solve); None for Ipopt.
+    """
 
     x: np.ndarray
-    """Along-track coordinate of the nodes [m], ``(n + 1,)``."""
     y: np.ndarray
-    """Cross-track offsets at the nodes [m], ``(dims, n + 1)``."""
     q: np.ndarray
-    """Slopes ``y'`` at the nodes, ``(dims, n + 1)``."""
     u: np.ndarray
-    """Second derivatives ``y''`` at the nodes [1/m], ``(dims, n + 1)``."""
     energy: float
-    """``integral a_lat**2 dt`` of the transcribed path [m^2/s^3] (Eq. 6.8)."""
     duration: float
-    """Maneuver time [s]."""
     status: str
-    """The solver's return status (Ipopt's, or ``"Solve_Succeeded"`` and
-    ``"fatrop_status_<code>"`` for fatrop)."""
     success: bool
-    """Whether the solver converged."""
     iterations: int
-    """The solver's iterations."""
     stats: dict
-    """The solver's statistics (scalars)."""
     lam_dynamics: np.ndarray | None = None
-    """Multipliers of the dynamics (slope and offset equalities, per interval)."""
     lam_a_lat: np.ndarray | None = None
-    """Multipliers of the a_lat limit (nodes and samples between them)."""
     lam_clearance: np.ndarray | None = None
-    """Multipliers of the clearance samples."""
     lam_duration: np.ndarray | None = None
-    """Multiplier of the duration bound ``T / T_max - 1 <= 0``."""
     tau: np.ndarray | None = None
-    """For a moving obstacle, the time after detection at each node [s]; else None."""
     lam_time: np.ndarray | None = None
-    """For a moving obstacle, multipliers of the clock's equalities; else None."""
     lam_w: np.ndarray | None = None
-    """fatrop's multipliers of its own variables (to warm-start a re-solve); None for Ipopt."""
     lam_g: np.ndarray | None = None
-    """fatrop's multipliers of its own constraints (to warm-start a re-solve); None for
-    Ipopt."""
 
     @property
     def multipliers(self) -> dict:

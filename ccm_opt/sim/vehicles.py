@@ -118,8 +118,9 @@ class VehicleDynamics(Protocol):
 
 
 class DynamicsBase:
-    """The defaults of :class:`VehicleDynamics`'s optional members: a model that flies its
-    command exactly, at once, in any plane, and is not stiff.
+    """The defaults of :class:`VehicleDynamics`'s optional members.
+
+    A model that flies its command exactly, at once, in any plane, and is not stiff.
 
     Attributes
     ----------

@@ -441,9 +441,10 @@ class GuidanceBase:
 
 
 class ParameterLayout:
-    """Named parts of a flat parameter vector, so that no code reads a law's parameters by
-    index: the law packs them by name (numpy) and its symbolic functions unpack them by name
-    (CasADi or numpy), from one declaration.
+    """Named parts of a flat parameter vector, from one declaration.
+
+    No code reads a law's parameters by index: the law packs them by name (numpy) and its
+    symbolic functions unpack them by name (CasADi or numpy).
 
     Parameters
     ----------

@@ -84,10 +84,12 @@ def clocked_turn_command(x, omega):
 
 
 def intruder_parameters(breakpoints: int) -> ParameterLayout:
-    """The intruder law's signal parameters, by name: the obstacle's motion (its centre at
-    ``t = 0`` relative to the segment's start and its velocity), the static law's parameters
-    (:data:`~ccm_opt.sim.guidance.planar.PLANAR_PARAMETERS` but the centre), then per
-    waypoint of a :class:`~ccm_opt.sim.obstacles.Track` its time and velocity change.
+    """The intruder law's signal parameters, by name.
+
+    The obstacle's motion (its centre at ``t = 0`` relative to the segment's start and its
+    velocity), the static law's parameters
+    (:data:`~ccm_opt.sim.guidance.planar.PLANAR_PARAMETERS` but the centre), then per waypoint of a
+    :class:`~ccm_opt.sim.obstacles.Track` its time and velocity change.
 
     Parameters
     ----------

@@ -238,21 +238,31 @@ def simulate(
     'Sphere_Violated'
     """
     knobs = dict(dt=dt, method=method, event_tol=event_tol, max_samples=max_samples)
-    flight = _prepare(
-        scenario,
-        maneuver,
-        t_final,
-        form,
-        guidance_rate,
-        elevation_band,
-        settle_tol,
-        guidance,
-        transition,
-        sensor,
-        settings,
-        knobs,
-        integrator_options,
-    )
+    with interruptible() as stop, _solver_messages() as said:  # Ctrl-C in the set-up too
+        return _replay(
+            _prepare(
+                scenario,
+                maneuver,
+                t_final,
+                form,
+                guidance_rate,
+                elevation_band,
+                settle_tol,
+                guidance,
+                transition,
+                sensor,
+                settings,
+                knobs,
+                integrator_options,
+            ),
+            maneuver,
+            stop,
+            said,
+        )
+
+
+def _replay(flight: _Flight, maneuver: str, stop, said) -> Trajectory:
+    """Fly a checked flight inside ``simulate``'s interruptible block (``stop``, ``said``)."""
     guidance, ctx = flight.guidance, flight.ctx
     x = guidance.initial_state()
     budget = CALL_BUDGET + 2 * math.ceil(flight.t_final / ctx.dt / _LADDER[-1])
@@ -261,27 +271,26 @@ def simulate(
     run, events, trouble = _Run(len(x), budget), [], []
     guidance.use_sensor(flight.sensor)
     detection = _detection(guidance, flight.scenario, flight.sensor)
-    with interruptible() as stop, _solver_messages() as said:
-        try:
-            _fly(run, guidance, detection, ctx, x, flight.t_final, events)
-        except RuntimeError as err:
-            stop.check()  # an interrupt that made the integrator fail is an interrupt
-            t = run.now
-            text = str(err).splitlines()[-1][:160] + _solver_text(said)
-            trouble.append(("Integrator_Failed", f"integrator failed at t={t:g}: {text}"))
-        except _Stalled as err:
-            t = run.now
-            trouble.append(
-                (
-                    "Guidance_Stalled",
-                    f"{err.args[0]} integrator calls (the budget) without "
-                    f"reaching t_final={flight.t_final:g} s; stopped after t={t:g} s",
-                )
+    try:
+        _fly(run, guidance, detection, ctx, x, flight.t_final, events)
+    except RuntimeError as err:
+        stop.check()  # an interrupt that made the integrator fail is an interrupt
+        t = run.now
+        text = str(err).splitlines()[-1][:160] + _solver_text(said)
+        trouble.append(("Integrator_Failed", f"integrator failed at t={t:g}: {text}"))
+    except _Stalled as err:
+        t = run.now
+        trouble.append(
+            (
+                "Guidance_Stalled",
+                f"{err.args[0]} integrator calls (the budget) without "
+                f"reaching t_final={flight.t_final:g} s; stopped after t={t:g} s",
             )
-        if not run.t:  # failed before its first sample: the flight is its start
-            run.add(run.now, x, int(guidance.region))
-        traj = _trajectory(run, flight, maneuver, tuple(events))
-        return traj.judged(guidance, bool(trouble), flight.t_final, trouble)
+        )
+    if not run.t:  # failed before its first sample: the flight is its start
+        run.add(run.now, x, int(guidance.region))
+    traj = _trajectory(run, flight, maneuver, tuple(events))
+    return traj.judged(guidance, bool(trouble), flight.t_final, trouble)
 
 
 @dataclass(frozen=True)
