@@ -24,8 +24,7 @@ import time
 import numpy as np
 
 import ccm_opt
-from ccm_opt.sim import replay
-from ccm_opt.sim.replay import simulate
+from ccm_opt.sim.replay import segment, simulate
 from ccm_opt.studies.experiment import case_scenario
 from ccm_opt.studies.sweeps import sweep
 
@@ -74,7 +73,7 @@ def _loop_of_simulate(grid: dict) -> int:
 def _integrator_clock():
     """Sum the wall time spent inside the replay's integrator calls (its one call site)."""
     spent = [0.0]
-    call = replay._Run.integrate
+    call = segment._Run.integrate
 
     def timed(self, *args):
         start = time.perf_counter()
@@ -83,11 +82,11 @@ def _integrator_clock():
         finally:
             spent[0] += time.perf_counter() - start
 
-    replay._Run.integrate = timed
+    segment._Run.integrate = timed
     try:
         yield spent
     finally:
-        replay._Run.integrate = call
+        segment._Run.integrate = call
 
 
 def _rows(name: str, n: int, ways: list[tuple], t_best: float) -> list[dict]:
