@@ -1047,22 +1047,9 @@ def _verdicts(traj: Trajectory, guidance, failed: bool, t_final: float) -> list:
         found.extend(guidance.status(t_final, failed))
         found.extend(guidance.review(traj))
         if m.maneuver_complete and not m.settled:
-            found.append(
-                (
-                    "Not_Rejoined",
-                    f"ends {m.final_offset:.3g} m off the commanded line, "
-                    f"heading error {m.final_heading_error:.3g} rad (settled within "
-                    f"{SETTLE_TOL:g} dd and {SETTLE_TOL:g} rad)",
-                )
-            )
+            found.append(_not_rejoined(m))
     if traj.exceeds_a_max:
-        found.append(
-            (
-                "A_Max_Exceeded",
-                f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
-                f"a_max {scenario.vehicle.a_max:.6g} m/s^2",
-            )
-        )
+        found.append(_a_max_exceeded(traj))
     return found
 
 
@@ -1108,23 +1095,29 @@ def _field_verdicts(traj: Trajectory, guidance, failed: bool, t_final: float) ->
     elif not avoided:
         found.append(("No_Maneuver", "obstacles detected, none on a collision course"))
     elif not failed and not m.settled and not any(c == "Simulation_Incomplete" for c, _ in found):
-        found.append(
-            (
-                "Not_Rejoined",
-                f"ends {m.final_offset:.3g} m off the commanded line, heading "
-                f"error {m.final_heading_error:.3g} rad (settled within {SETTLE_TOL:g} dd and "
-                f"{SETTLE_TOL:g} rad)",
-            )
-        )
+        found.append(_not_rejoined(m))
     if traj.exceeds_a_max:
-        found.append(
-            (
-                "A_Max_Exceeded",
-                f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
-                f"a_max {scenario.vehicle.a_max:.6g} m/s^2",
-            )
-        )
+        found.append(_a_max_exceeded(traj))
     return found
+
+
+def _not_rejoined(m) -> tuple[str, str]:
+    """The verdict of a flight that ends off its commanded line (metrics ``m``)."""
+    return (
+        "Not_Rejoined",
+        f"ends {m.final_offset:.3g} m off the commanded line, heading error "
+        f"{m.final_heading_error:.3g} rad (settled within {SETTLE_TOL:g} dd and "
+        f"{SETTLE_TOL:g} rad)",
+    )
+
+
+def _a_max_exceeded(traj) -> tuple[str, str]:
+    """The verdict of a flight whose peak lateral acceleration exceeds the vehicle's a_max."""
+    return (
+        "A_Max_Exceeded",
+        f"a_max exceeded: peak a_lat {traj.a_lat_peak:.6g} m/s^2 > "
+        f"a_max {traj.scenario.vehicle.a_max:.6g} m/s^2",
+    )
 
 
 def _no_detection(traj, t_final) -> tuple[str, str]:
