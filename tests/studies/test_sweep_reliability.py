@@ -117,6 +117,7 @@ RACER = """
     from ccm_opt.errors import StoreLockedError
     from ccm_opt.studies.sweeps import sweep
     go, store = Path(sys.argv[1]), sys.argv[2]
+    Path(sys.argv[3]).touch()  # imported: ready to race
     while not go.exists():
         time.sleep(0.001)
     try:
@@ -131,14 +132,23 @@ RACER = """
 
 def test_two_sweeps_started_at_once_into_one_store(tmp_path, experiment):
     go, store = tmp_path / "go", tmp_path / "store"
+    ready = [tmp_path / f"ready-{k}" for k in range(2)]
     procs = [
         _python(
-            RACER, str(go), str(store), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+            RACER,
+            str(go),
+            str(store),
+            str(flag),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
         )
-        for _ in range(2)
+        for flag in ready
     ]
-    time.sleep(1.0)  # let both import ccm_opt; then both start together
-    go.touch()
+    deadline = time.monotonic() + 60.0
+    while not all(flag.exists() for flag in ready) and time.monotonic() < deadline:
+        time.sleep(0.01)  # both have imported ccm_opt (a second or more on a busy machine)
+    go.touch()  # then both start together
     runs = [(p.pid, *p.communicate(timeout=120), p.returncode) for p in procs]
     outcomes = sorted((rc, out.split()[0] if out else err[-300:]) for _, out, err, rc in runs)
     assert outcomes == [(0, "done"), (3, "locked")], runs
