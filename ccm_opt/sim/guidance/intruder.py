@@ -83,6 +83,7 @@ def clocked_turn_command(x, omega):
     return turn_acceleration.casadi(x[3:6], omega)
 
 
+@functools.lru_cache(maxsize=16)
 def intruder_parameters(breakpoints: int) -> ParameterLayout:
     """The intruder law's signal parameters, by name.
 
