@@ -70,7 +70,7 @@ from .sim.guidance import (
 )
 from .sim.keeping import SphereKeeping, keep_sphere
 from .sim.obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
-from .sim.replay import ReplaySettings, simulate
+from .sim.replay import BatchResult, ReplaySettings, simulate, simulate_batch
 from .sim.scenario import Scenario, load_scenario, resolve_radius, save_scenario
 from .sim.sensors import PerfectSensor, Sensor, SensorModel
 from .sim.trajectory import Trajectory, TrajectoryMetrics
@@ -88,6 +88,7 @@ __all__ = [
     "G0",
     "OBJECTIVES",
     "AnglePointMass",
+    "BatchResult",
     "CCMError",
     "ClutterGuidance",
     "ConeGuidance",
@@ -172,6 +173,7 @@ __all__ = [
     "save_scenario",
     "scenario",
     "simulate",
+    "simulate_batch",
     "sweep",
     "sweep_fields",
     "thesis",

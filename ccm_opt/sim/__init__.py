@@ -13,7 +13,8 @@
   and :func:`resolve_radius`.
 - :mod:`~ccm_opt.sim.guidance`: the :class:`Guidance` protocol and its laws (one obstacle,
   or a field: :class:`~ccm_opt.sim.guidance.clutter_law.ClutterGuidance`).
-- :mod:`~ccm_opt.sim.replay`: :func:`simulate`, the integrator-based replay.
+- :mod:`~ccm_opt.sim.replay`: :func:`simulate`, the integrator-based replay, and
+  :func:`simulate_batch`, the lockstep engine that flies many encounters at once.
 - :mod:`~ccm_opt.sim.keeping`: :func:`keep_sphere`, the planning margin with which a vehicle
   with dynamics keeps the sphere (shooting on the replay).
 - :mod:`~ccm_opt.sim.trajectory`: :class:`Trajectory` and :class:`TrajectoryMetrics`.
@@ -29,7 +30,7 @@ from .dynamic_models import (
 from .guidance import Guidance, GuidanceBase, ReactiveGuidance, ThesisGuidance
 from .keeping import SphereKeeping, keep_sphere
 from .obstacles import ConstantVelocity, Obstacle, ObstacleMotion, Static, Track
-from .replay import ReplaySettings, simulate
+from .replay import BatchResult, ReplaySettings, simulate, simulate_batch
 from .scenario import Scenario, load_scenario, resolve_radius, save_scenario
 from .sensors import PerfectSensor, Sensor, SensorModel
 from .trajectory import Trajectory, TrajectoryMetrics
@@ -37,6 +38,7 @@ from .vehicles import AnglePointMass, DynamicsBase, PointMass, Vehicle, VehicleD
 
 __all__ = [
     "AnglePointMass",
+    "BatchResult",
     "ConstantVelocity",
     "CoordinatedTurn",
     "DynamicsBase",
@@ -68,4 +70,5 @@ __all__ = [
     "resolve_radius",
     "save_scenario",
     "simulate",
+    "simulate_batch",
 ]

@@ -30,6 +30,7 @@ The modules, one concept each:
 - :mod:`~ccm_opt.sim.replay.messages`: what the integrator says, kept for the status detail.
 """
 
+from .batch import BatchResult, batch_scope, simulate_batch
 from .flight import default_t_final, simulate
 from .settings import (
     CALL_BUDGET,
@@ -44,7 +45,10 @@ __all__ = [
     "DEFAULT_INTEGRATOR_OPTIONS",
     "MAX_SAMPLES",
     "SIMULATE_KEYWORDS",
+    "BatchResult",
     "ReplaySettings",
+    "batch_scope",
     "default_t_final",
     "simulate",
+    "simulate_batch",
 ]

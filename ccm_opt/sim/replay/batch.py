@@ -1,0 +1,354 @@
+"""The batch engine: many single-obstacle encounters flown in lockstep, one row each.
+
+:func:`simulate_batch` is the second implementation of the replay. It flies the same laws
+through the same :class:`~ccm_opt.sim.guidance.base.Guidance` contract as
+:func:`~ccm_opt.sim.replay.simulate`, with the same sampling of each region and the same
+switch rule, but integrates every case of a batch together: a stacked state, one embedded
+Runge-Kutta step per case and iteration (:mod:`~ccm_opt.sim.replay.lockstep`, each case with
+its own step size and error control), each case's switches located on its own, regions
+advanced by masks, and a finished case dropped from the stack. The law is asked only at its
+switches, case by case; the trajectory judges itself as in the single-case replay.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import html
+import math
+from dataclasses import dataclass
+
+import pandas as pd
+
+from ..._casadi import interruptible
+from ..._validation import check_choice, real_number, whole_number
+from ...errors import InvalidParameterError
+from ..scenario import Scenario, resolve_radius
+from ..trajectory import Trajectory, TrajectoryMetrics
+from .flight import _KNOBS, _prepare, _replay
+from .messages import _solver_messages
+from .settings import ReplaySettings
+from .stack import _fly_lockstep
+
+__all__ = ["BATCH_LIMIT", "CHUNK", "ENGINES", "BatchResult", "batch_scope", "simulate_batch"]
+
+ENGINES = ("auto", "batch", "single")
+"""Which engine flies a batch: ``"auto"`` (the lockstep engine where :func:`batch_scope`
+admits a case, the single-case replay otherwise), ``"batch"`` (refuse a case outside its
+scope) or ``"single"`` (every case by :func:`~ccm_opt.sim.replay.simulate`)."""
+
+BATCH_LIMIT = 1_000_000
+"""Most cases :func:`simulate_batch` takes in one call unless its ``max_cases`` raises it
+(checked before any allocation); larger studies go through :func:`ccm_opt.sweep`'s chunks."""
+
+CHUNK = 4096
+"""Cases integrated together (the stack): memory is bounded by the chunk, not the batch."""
+
+_METRIC_FIELDS = [f.name for f in dataclasses.fields(TrajectoryMetrics)]
+
+
+def _metric_columns() -> list[str]:
+    """The table's columns of :class:`~ccm_opt.sim.trajectory.TrajectoryMetrics`: a tuple
+    field (``peak_a_lat``, one value per region) as one column per region."""
+    probe = TrajectoryMetrics.__dataclass_fields__
+    cols = []
+    for name in _METRIC_FIELDS:
+        if "tuple" in str(probe[name].type):
+            cols += [f"{name}_{k}" for k in range(5)]
+        else:
+            cols.append(name)
+    return cols
+
+
+METRIC_COLUMNS = _metric_columns()
+COLUMNS = ["case", "engine", "status", "detail", "events", "steps", *METRIC_COLUMNS]
+"""The columns of :attr:`BatchResult.table`, in order."""
+
+
+def batch_scope(guidance, scenario, sensor, rate) -> str:
+    """Why the lockstep engine cannot fly a prepared case ("" when it can).
+
+    Parameters
+    ----------
+    guidance : Guidance
+        The law built for the case.
+    scenario : Scenario
+        The case, its radius resolved.
+    sensor : SensorModel
+        The sensor.
+    rate : float or None
+        The guidance rate (None: continuous).
+
+    Returns
+    -------
+    str
+        ``""``, or the reason the case stays on the single-case replay: a law that watches
+        several obstacles (a field), a rated sensor or a pop-up obstacle (the sensor is asked
+        between switches), a discrete guidance loop, a stiff vehicle model (an explicit pair
+        would need steps of its time constant), or a law other than the geometric forms
+        (the thesis's 3D equations).
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance import ReactiveGuidance
+    >>> from ccm_opt.sim.replay.batch import batch_scope
+    >>> from ccm_opt.sim.sensors import PerfectSensor
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> batch_scope(ReactiveGuidance(scenario(1)), scenario(1), PerfectSensor(), None)
+    ''
+    >>> batch_scope(ReactiveGuidance(scenario(1)), scenario(1), PerfectSensor(), 50.0)
+    'a discrete guidance loop (guidance_rate)'
+    """
+    if guidance.watches:
+        return "a law that watches several obstacles (a field)"
+    if not sensor.ideal:
+        return "a rated sensor (asked between switches)"
+    if scenario.obstacle.pop_up_time:
+        return "a pop-up obstacle (the sensor is asked at its appearance)"
+    if rate is not None:
+        return "a discrete guidance loop (guidance_rate)"
+    if guidance.dynamics.stiff:
+        return "a stiff vehicle model (an explicit pair would step at its time constant)"
+    if guidance.dynamics.command_size != 3:
+        return "the thesis's 3D equations (the angle state)"
+    return ""
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """The cases of a batch flown, one row each in input order.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        Columns :data:`COLUMNS`: ``case`` (the input position), ``engine`` (``"batch"`` or
+        ``"single"``), ``status`` and ``detail`` (of :data:`~ccm_opt.sim.trajectory.STATUSES`,
+        as the single-case replay judges them), ``events`` (switches), ``steps`` (Runge-Kutta
+        steps, or integrator calls of the single-case replay) and every field of
+        :class:`~ccm_opt.sim.trajectory.TrajectoryMetrics` (``peak_a_lat`` as one column per
+        region).
+    trajectories : tuple of Trajectory or None
+        The flights themselves, when asked for (``trajectories=True``).
+    """
+
+    table: pd.DataFrame
+    trajectories: tuple[Trajectory, ...] | None = None
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """The table (a copy)."""
+        return self.table.copy()
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def summary(self) -> pd.Series:
+        """Cases per status."""
+        return self.table["status"].value_counts()
+
+    def _repr_html_(self) -> str:
+        counts = ", ".join(f"{k}: {v}" for k, v in self.summary().items())
+        head = f"<p><b>BatchResult</b>: {len(self)} cases ({html.escape(counts)})</p>"
+        return head + self.table.head(10)._repr_html_()
+
+
+def simulate_batch(
+    scenarios,
+    maneuver: str = "curvature",
+    t_final: float | None = None,
+    dt: float = 0.01,
+    *,
+    transition: str = "heading",
+    sensor=None,
+    guidance=None,
+    event_tol: float = 1e-10,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+    engine: str = "auto",
+    trajectories: bool = False,
+    max_cases: int = BATCH_LIMIT,
+) -> BatchResult:
+    """Fly many single-obstacle encounters in lockstep, to the single-case replay's accuracy.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        The cases, each flown by the law :func:`~ccm_opt.sim.replay.simulate` would build
+        for it (:class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`, or
+        :class:`~ccm_opt.sim.guidance.intruder.IntruderGuidance` against a moving obstacle).
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The maneuver of every case.
+    t_final : float, optional
+        End time of every case [s]; default each case's own
+        (:func:`~ccm_opt.sim.replay.default_t_final`, or longer if its law says so).
+    dt : float, default 0.01
+        Output step [s]: the samples of each region, as in the single-case replay.
+    transition : {"heading", "distance"}, default "heading"
+        How region 3 ends (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`).
+    sensor : SensorModel, optional
+        Default the perfect sensor. A rated sensor flies on the single-case replay
+        (:func:`batch_scope`).
+    guidance : callable, optional
+        ``guidance(scenario) -> Guidance``: the law of each case, built from its scenario
+        (``lambda s: ReactiveGuidance(s, anticipate=True)``); default the law
+        :func:`~ccm_opt.sim.replay.simulate` builds. A law is a state machine, flown once: a
+        factory, not a law, is given.
+    event_tol : float, default 1e-10
+        Tolerance of the switch times [s] (Newton's last step).
+    rtol, atol : float, default 1e-10
+        The Runge-Kutta pair's relative and absolute error tolerances per step (those of the
+        single-case replay's CVODES).
+    engine : {"auto", "batch", "single"}, default "auto"
+        :data:`ENGINES`: with ``"auto"`` a case outside :func:`batch_scope` is flown by the
+        single-case replay, and its row says so (``engine``); with ``"batch"`` such a case is
+        refused before any work.
+    trajectories : bool, default False
+        Also return every flight (:attr:`BatchResult.trajectories`; memory then grows with
+        the batch, the table alone does not).
+    max_cases : int, default :data:`BATCH_LIMIT`
+        Most cases taken (checked before any allocation).
+
+    Returns
+    -------
+    BatchResult
+        One row per case, in input order.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a scenario that is not a :class:`~ccm_opt.sim.scenario.Scenario` (naming its
+        position), a field of several obstacles, more than ``max_cases``, a bad option, or,
+        with ``engine="batch"``, a case outside the engine's scope (naming it and why).
+        A case that fails to integrate is a row with its status, not an error.
+    KeyboardInterrupt
+        For Ctrl-C (never a partial result).
+
+    Notes
+    -----
+    Each region is sampled as the single-case replay samples it (the output grid from the
+    region's start, finer for a region predicted shorter than 16 steps, in calls sized by
+    the same ladder), its switch bracketed by a sign change of the region's signal between
+    two samples and placed by a cubic Hermite root then Newton steps on fresh Runge-Kutta
+    steps from the sample before, to ``event_tol``. Between samples each case takes its own
+    Dormand-Prince 5(4) steps (:mod:`~ccm_opt.sim.replay.lockstep`), at least one per
+    sample. The two engines thus agree to the integrators' tolerances: positions to about
+    1e-7 m, switch times to about 1e-9 s on the thesis's encounters (the tests hold them to
+    1e-6 m and 1e-7 s).
+
+    What stays on the single-case replay (:func:`batch_scope`): fields of several
+    obstacles, rated sensors and pop-up obstacles, discrete guidance loops, stiff vehicle
+    models and the thesis's 3D equations.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.replay import simulate_batch
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> result = simulate_batch([scenario(1), scenario(2), scenario(3)])
+    >>> result.table["status"].tolist()
+    ['ok', 'ok', 'ok']
+    >>> [round(d, 6) for d in result.table["min_distance"]]
+    [50.0, 50.0, 50.0]
+    """
+    check_choice("engine", engine, ENGINES)
+    max_cases = whole_number("max_cases", max_cases)
+    if not isinstance(trajectories, bool):
+        raise InvalidParameterError("trajectories", trajectories, "must be True or False")
+    try:
+        cases = list(scenarios)
+    except TypeError:
+        raise InvalidParameterError(
+            "scenarios", scenarios, "must be a sequence of Scenario"
+        ) from None
+    if len(cases) > max_cases:
+        raise InvalidParameterError(
+            "scenarios",
+            f"{len(cases):,} cases",
+            f"more than the limit max_cases={max_cases:,}; raise max_cases, or run the study "
+            "through ccm_opt.sweep (chunked, resumable)",
+        )
+    for k, sc in enumerate(cases):
+        if not isinstance(sc, Scenario):
+            raise InvalidParameterError(f"scenarios[{k}]", sc, "must be a Scenario")
+        if sc.obstacle is None:
+            raise InvalidParameterError(
+                f"scenarios[{k}]",
+                sc,
+                f"is a field of {sc.obstacle_count} obstacles; simulate_batch flies "
+                "single-obstacle encounters (fly a field with simulate)",
+            )
+    if guidance is not None and not callable(guidance):
+        raise InvalidParameterError(
+            "guidance", guidance, "must be a callable guidance(scenario) -> Guidance, or None"
+        )
+    rtol = real_number("rtol", rtol, positive=True)
+    atol = real_number("atol", atol, positive=True)
+    settings = ReplaySettings(dt=dt, event_tol=event_tol)
+    knobs = dict(_KNOBS)
+    with interruptible() as stop, _solver_messages() as said:
+        flights = [
+            _prepare(
+                sc,
+                maneuver,
+                t_final,
+                "geometric",
+                None,
+                math.radians(1.0),
+                1e-6,
+                None if guidance is None else guidance(resolve_radius(sc)),
+                transition,
+                sensor,
+                settings,
+                knobs,
+                {},
+            )
+            for sc in cases
+        ]
+        engines = []
+        for k, fl in enumerate(flights):
+            why = (
+                "single"
+                if engine == "single"
+                else batch_scope(fl.guidance, fl.scenario, fl.sensor, fl.rate)
+            )
+            if why and engine == "batch":
+                raise InvalidParameterError(
+                    f"scenarios[{k}]", cases[k], f"is outside the batch engine's scope: {why}"
+                )
+            engines.append("single" if why else "batch")
+        rows: list[dict | None] = [None] * len(flights)
+        flown: list[Trajectory | None] = [None] * len(flights)
+        lock = [k for k, e in enumerate(engines) if e == "batch"]
+        for start in range(0, len(lock), CHUNK):
+            part = lock[start : start + CHUNK]
+            for k, traj, steps in _fly_lockstep([flights[k] for k in part], maneuver, rtol, atol):
+                idx = part[k]
+                rows[idx] = _row(idx, "batch", traj, steps)
+                if trajectories:
+                    flown[idx] = traj
+            stop.check()
+        for idx, e in enumerate(engines):
+            if e == "single":
+                traj = _replay(flights[idx], maneuver, stop, said)
+                rows[idx] = _row(idx, "single", traj, traj.integrator_calls)
+                if trajectories:
+                    flown[idx] = traj
+    table = pd.DataFrame(rows, columns=COLUMNS) if rows else pd.DataFrame(columns=COLUMNS)
+    return BatchResult(table, tuple(flown) if trajectories else None)
+
+
+def _row(case: int, engine: str, traj: Trajectory, steps: int) -> dict:
+    """One row of the table: the case, its status and every metric."""
+    row = {
+        "case": case,
+        "engine": engine,
+        "status": traj.status,
+        "detail": traj.detail,
+        "events": len(traj.events),
+        "steps": int(steps),
+    }
+    metrics = traj.metrics()
+    for name in _METRIC_FIELDS:
+        value = getattr(metrics, name)
+        if isinstance(value, tuple):
+            row.update({f"{name}_{k}": v for k, v in enumerate(value)})
+        else:
+            row[name] = value
+    return row

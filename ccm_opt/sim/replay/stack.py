@@ -1,0 +1,376 @@
+"""The stacked flight: the regions of many cases flown together, each switching on its own.
+
+One :class:`_Stack` holds the cases of one law's parts (vehicle model, command, signals,
+clock) as arrays, one row per case: the integrated state, the region's parameters, the
+current time and step, and where the case is on its region's output grid. Each iteration
+takes one Runge-Kutta step of every case still flying (:mod:`~ccm_opt.sim.replay.lockstep`),
+grouped by the signal of the case's region; a case that reaches its next output sample tests
+its signal there, and a sign change since the sample before is a switch, placed by a cubic
+Hermite root and Newton steps on fresh steps from that sample, for all such cases at once.
+The law is then asked case by case (``switch``), the next region begins, and a case at its
+end leaves the stack. The sampling and the switch rule are the single-case replay's
+(:func:`~ccm_opt.sim.replay.events._fly_region`), so a law flown by either engine gives the
+same samples to the integrators' tolerances.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .events import _MIN_PROGRESS, _MIN_STEPS, _hermite_root, _next_revision
+from .flight import _Flight, _trajectory
+from .lockstep import _error_norm, _next_step, _stepper_for
+from .segment import _LADDER, _clock, _Run, _signal_layout, _signal_q
+
+__all__: list[str] = []
+
+MAX_STEPS = 200_000  # Runge-Kutta steps one case may take before it is Guidance_Stalled
+_H_MIN = 1e-13  # relative to max(1, t_final): a step below it is an integration failure
+_NEWTON = 8  # Newton steps on a switch, as the single-case replay's refinement
+
+
+def _call_size(t0, t_start, t_stop, h, pred, has_signal) -> int:
+    """The output steps of the next call from ``t0``: the single-case replay's horizon,
+    rounded up the same ladder (:func:`~ccm_opt.sim.replay.events._fly_region`)."""
+    remaining = t_stop - t0
+    horizon = remaining
+    if math.isfinite(pred) and has_signal:
+        elapsed = t0 - t_start
+        ahead = 1.05 * pred + 2 * h - elapsed
+        if elapsed > 2 * pred:
+            ahead = max(ahead, 0.25 * elapsed)
+        horizon = min(remaining, max(ahead, 2 * h))
+    need = max(1, math.ceil(horizon / h - 1e-9))
+    return next((k for k in _LADDER if k >= need), _LADDER[-1])
+
+
+class _Stack:
+    """The cases of one law's parts, flown in lockstep (module notes)."""
+
+    def __init__(self, flights: list[_Flight], rtol: float, atol: float) -> None:
+        g0 = flights[0].guidance
+        n = len(flights)
+        self.flights, self.rtol, self.atol = flights, rtol, atol
+        self.guidance = [f.guidance for f in flights]
+        self.nv = len(g0.initial_state())  # the vehicle's state (the samples' rows)
+        self.nx = g0.dynamics.state_size + _clock(g0)
+        self.clock = bool(_clock(g0))
+        npar, nq = g0.command.input_sizes[1], _signal_layout(g0.signals).size
+        z = np.zeros
+        self.X, self.P, self.Q = z((n, self.nx)), z((n, npar)), z((n, nq))
+        self.base = z((n, 3))
+        self.Xp = z((n, self.nx))  # the state at the last sample
+        (
+            self.T,
+            self.H,
+            self.Tc,
+            self.HG,
+            self.Tstop,
+            self.eps,
+            self.Tstart,
+            self.pred,
+            self.dir,
+            self.Gp,
+            self.Dp,
+            self.Tp,
+        ) = (z(n) for _ in range(12))
+        self.K, self.NN, self.nint, self.steps = (z(n, dtype=np.int64) for _ in range(4))
+        self.key = np.full(n, -1)
+        self.region = z(n, dtype=np.int64)
+        self.active = np.ones(n, dtype=bool)
+        self.keys: list[tuple] = []  # (signal, lead) of each key index
+        self.steppers: list = []
+        self.laws: list = [None] * n
+        self.events: list[list] = [[] for _ in range(n)]
+        self.trouble: list[list] = [[] for _ in range(n)]
+        self.chunks: list[tuple] = []  # samples: (case ids, times, states (k, nv), regions)
+        self._probe: list[int] = []  # cases whose region began: their signal at the start
+
+    # ------------------------------------------------------------------ samples, regions
+    def _add(self, i: int, t: float, x, region: int) -> None:
+        self.chunks.append(
+            (np.array([i]), np.array([t]), np.asarray(x, float)[None, : self.nv], [region])
+        )
+
+    def _key(self, signal, lead: bool) -> int:
+        k = (signal, bool(lead) and signal is not None)
+        if k not in self.keys:
+            self.keys.append(k)
+            self.steppers.append(_stepper_for(self.guidance[0], *k))
+            self.signaled = np.array([s is not None for s, _ in self.keys], dtype=bool)
+        return self.keys.index(k)
+
+    def start(self, i: int) -> None:
+        """Case ``i`` at ``t = 0``: detected at the start (the perfect sensor's own test),
+        then its first region."""
+        g, flight = self.guidance[i], self.flights[i]
+        g.use_sensor(flight.sensor)
+        x = g.initial_state()
+        if g.detects(x):
+            self._add(i, 0.0, x, 0)
+            event, x = g.sense(0.0, x, [0])
+            self.events[i].append(event)
+        self._begin(i, 0.0, np.asarray(x, float), True)
+
+    def _begin(self, i: int, t: float, x, include: bool) -> None:
+        """Begin the current region of case ``i`` at ``(t, x)`` (absolute vehicle state)."""
+        g, ctx = self.guidance[i], self.flights[i].ctx
+        law = self.laws[i] = g.law()
+        t_stop = _next_revision(g, t, self.flights[i].t_final, ctx)
+        base = np.array(x[0:3], dtype=float)
+        state = np.array(x, dtype=float)
+        state[0:3] = 0.0
+        if self.clock:
+            state = np.append(state, t)
+        self.X[i], self.base[i], self.region[i] = state, base, law.region
+        self.P[i] = np.asarray(g.command_parameters(), dtype=float)
+        self.Q[i] = _signal_q(g, base, law.lead)
+        self.key[i] = self._key(law.signal, law.lead != 0.0)
+        self.dir[i] = law.direction
+        h, pred = ctx.dt, law.predicted_duration
+        if 0.0 < pred < _MIN_STEPS * h:
+            h = max(
+                pred / _MIN_STEPS, min(ctx.dt, max(ctx.event_tol, _MIN_PROGRESS * abs(t_stop)))
+            )
+        self.HG[i] = self.H[i] = h
+        self.T[i] = self.Tc[i] = self.Tstart[i] = self.Tp[i] = t
+        self.Tstop[i], self.pred[i] = t_stop, pred
+        self.eps[i] = 1e-12 * max(1.0, abs(t_stop))
+        self.K[i], self.nint[i] = 0, 0
+        self.Xp[i] = state
+        if include:
+            self._add(i, t, x, law.region)
+        if t_stop - t <= self.eps[i]:
+            self._ended(i, t, np.asarray(x, float))
+            return
+        self.NN[i] = _call_size(t, t, t_stop, h, pred, law.signal is not None)
+        self.active[i] = True
+        if law.signal is not None:
+            self._probe.append(i)
+
+    def _ended(self, i: int, t: float, x) -> None:
+        """Case ``i``'s region reached its stop without a switch: look again, or finish."""
+        g, flight = self.guidance[i], self.flights[i]
+        if t < flight.t_final:  # the law looks at its obstacle again
+            revised = g.revise(t, x[: self.nv].copy())
+            include = revised is not None
+            if include:
+                event, x = revised
+                self.events[i].append(event)
+            self._begin(i, t, x, include)
+            return
+        self.active[i] = False
+
+    def _switched(self, i: int, t: float, x) -> None:
+        """Case ``i``'s signal ended its region at ``(t, x)``: the law's switch, then the next
+        region (its start sampled when the switch changed the flight)."""
+        g, law = self.guidance[i], self.laws[i]
+        self._add(i, t, x, law.region)
+        event, x = g.switch(t, x[: self.nv].copy())
+        self.events[i].append(event)
+        changed = event.region_to != event.region_from or event.heading_jump != 0.0
+        self._begin(i, t, x, changed or g.law().turn_rate != law.turn_rate)
+
+    def _fail(self, idx, code: str, text: str) -> None:
+        for i in idx:
+            self.trouble[i].append((code, text.format(t=self.T[i])))
+            self.active[i] = False
+
+    # ------------------------------------------------------------------ integration
+    def _probe_starts(self) -> None:
+        """The signal and its rate at the start of every region begun since the last call."""
+        if not self._probe:
+            return
+        idx = np.array(self._probe)
+        self._probe = []
+        idx = idx[self.active[idx]]
+        for k in np.unique(self.key[idx]):
+            sel = idx[self.key[idx] == k]
+            gd = self.steppers[k].probe(self.X[sel], self.P[sel], self.Q[sel])
+            self.Gp[sel], self.Dp[sel] = gd[:, 0], gd[:, 1]
+
+    def _steps(self, idx, x, h) -> np.ndarray:
+        """One step of each case ``idx`` from rows ``x`` over ``h``, grouped by signal."""
+        out = np.full((len(idx), 2 * self.nx + 2), np.nan)
+        keys = self.key[idx]
+        for k in np.unique(keys):
+            sel = keys == k
+            cases = idx[sel]
+            res = self.steppers[k].step(x[sel], self.P[cases], h[sel], self.Q[cases])
+            out[sel, : res.shape[1]] = res
+        return out
+
+    def fly(self) -> None:
+        """Fly every case to its end."""
+        nx = self.nx
+        self._probe_starts()
+        while self.active.any():
+            idx = np.flatnonzero(self.active)
+            t = self.T[idx]
+            grid = self.Tc[idx] + self.HG[idx] * (self.K[idx] + 1)
+            target = np.where(grid > self.Tstop[idx] - self.eps[idx], self.Tstop[idx], grid)
+            h = np.minimum(self.H[idx], target - t)
+            out = self._steps(idx, self.X[idx], h)
+            x1 = out[:, :nx]
+            finite = np.isfinite(x1).all(axis=1)
+            err = _error_norm(out[:, nx : 2 * nx], self.X[idx], x1, self.rtol, self.atol)
+            ok = finite & (err <= 1.0)
+            err = np.where(finite, err, np.inf)
+            h_next = _next_step(h, err)
+            short = h < self.H[idx]  # cut short to land on the sample
+            self.H[idx] = np.where(ok & short, np.maximum(self.H[idx], h_next), h_next)
+            self.steps[idx] += 1
+            landed = ok & (h == target - t)
+            moved = idx[ok]
+            self.X[moved] = x1[ok]
+            self.T[moved] = np.where(landed[ok], target[ok], t[ok] + h[ok])
+            self.nint[moved] += 1
+            tiny = ~ok & (self.H[idx] < _H_MIN * np.maximum(1.0, self.Tstop[idx]))
+            if tiny.any():
+                self._fail(
+                    idx[tiny],
+                    "Integrator_Failed",
+                    "integrator failed at t={t:g}: the Runge-Kutta step fell below its least size",
+                )
+            over = self.steps[idx] > MAX_STEPS
+            if over.any():
+                self._fail(
+                    idx[over & self.active[idx]],
+                    "Guidance_Stalled",
+                    f"{MAX_STEPS} Runge-Kutta steps (the budget) without reaching t_final; "
+                    "stopped after t={t:g} s",
+                )
+            at = landed & self.active[idx]
+            if at.any():
+                self._samples(idx[at], out[at])
+            self._probe_starts()
+        self._probe_starts()
+
+    def _samples(self, idx, out) -> None:
+        """Cases ``idx`` reached their next output sample (``out``: their steps)."""
+        nx, nv = self.nx, self.nv
+        has = self.signaled[self.key[idx]]
+        g1 = np.where(has, out[:, 2 * nx], np.nan)
+        d1 = np.where(has, out[:, 2 * nx + 1], np.nan)
+        sign = self.dir[idx]
+        cross = has & (sign * self.Gp[idx] < 0) & (sign * g1 >= 0)
+        plain = idx[~cross]
+        if len(plain):
+            xa = self.X[plain, :nv].copy()
+            xa[:, 0:3] += self.base[plain]
+            self.chunks.append((plain, self.T[plain].copy(), xa, self.region[plain].copy()))
+            self.Xp[plain], self.Tp[plain] = self.X[plain], self.T[plain]
+            self.Gp[plain], self.Dp[plain] = g1[~cross], d1[~cross]
+            self.nint[plain] = 0
+            self.K[plain] += 1
+            end = self.T[plain] >= self.Tstop[plain] - self.eps[plain]
+            for i in plain[end]:
+                xa = self.X[i].copy()
+                xa[0:3] += self.base[i]
+                self._ended(i, float(self.T[i]), xa)
+            for i in plain[~end & (self.K[plain] == self.NN[plain])]:
+                self._next_call(i)  # the next call of the single-case replay
+        if cross.any():
+            self._switch(idx[cross], g1[cross], d1[cross])
+
+    def _next_call(self, i: int) -> None:
+        """Case ``i`` begins its region's next call: the grid's origin moves to its end."""
+        ctx = self.flights[i].ctx
+        self.Tc[i] = self.Tc[i] + self.HG[i] * self.NN[i]
+        self.K[i] = 0
+        if self.HG[i] < ctx.dt and self.Tc[i] - self.Tstart[i] > 2 * self.pred[i]:
+            self.HG[i] = ctx.dt  # not where predicted: normal steps
+        law = self.laws[i]
+        self.NN[i] = _call_size(
+            self.Tc[i],
+            self.Tstart[i],
+            self.Tstop[i],
+            self.HG[i],
+            self.pred[i],
+            law.signal is not None,
+        )
+
+    def _switch(self, idx, g1, d1) -> None:
+        """Place the switches of cases ``idx`` (a sign change since the last sample) and
+        apply them: Hermite root, then Newton on fresh steps from the last sample."""
+        x0, t0 = self.Xp[idx], self.Tp[idx]
+        span = self.T[idx] - t0
+        g0, d0 = self.Gp[idx], self.Dp[idx]
+        tau = (
+            np.array([_hermite_root(*args) for args in zip(g0, g1, d0, d1, span, strict=True)])
+            * span
+        )
+        parts = np.maximum(1, self.nint[idx])  # as many steps as the interval took
+        x, g, gd = self._integrate(idx, x0, tau, parts)
+        done = np.zeros(len(idx), dtype=bool)
+        for _ in range(_NEWTON):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = np.where(gd != 0.0, g / gd, 0.0)
+            event_tol = np.array([self.flights[i].ctx.event_tol for i in idx])
+            done |= (np.abs(step) <= event_tol) | ~((tau - step > 0.0) & (tau - step <= 2 * span))
+            if done.all():
+                break
+            tau = np.where(done, tau, tau - step)
+            redo = ~done
+            x[redo], g[redo], gd[redo] = self._integrate(
+                idx[redo], x0[redo], tau[redo], parts[redo]
+            )
+        for j, i in enumerate(idx):
+            xa = x[j].copy()
+            xa[0:3] += self.base[i]
+            self._switched(i, float(t0[j] + tau[j]), xa)
+
+    def _integrate(self, idx, x0, tau, parts):
+        """States of cases ``idx`` a time ``tau`` after ``x0``, in ``parts`` equal steps,
+        with the signal and its rate there."""
+        x = np.array(x0, dtype=float)
+        out = np.empty((len(idx), 2 * self.nx + 2))
+        h = tau / parts
+        for s in range(int(parts.max())):
+            sel = parts > s
+            res = self._steps(idx[sel], x[sel], h[sel])
+            x[sel] = res[:, : self.nx]
+            out[sel] = res
+        nx = self.nx
+        return x, out[:, 2 * nx].copy(), out[:, 2 * nx + 1].copy()
+
+    # ------------------------------------------------------------------ results
+    def results(self, maneuver: str):
+        """Each case's judged trajectory and its step count, in the stack's order."""
+        ids = np.concatenate([c[0] for c in self.chunks])
+        tt = np.concatenate([c[1] for c in self.chunks])
+        xx = np.concatenate([c[2] for c in self.chunks])
+        rr = np.concatenate([np.asarray(c[3], dtype=np.int64) for c in self.chunks])
+        order = np.argsort(ids, kind="stable")
+        ids, tt, xx, rr = ids[order], tt[order], xx[order], rr[order]
+        edges = np.searchsorted(ids, np.arange(len(self.flights) + 1))
+        for i, flight in enumerate(self.flights):
+            lo, hi = edges[i], edges[i + 1]
+            run = _Run(self.nv, 0)
+            run.t, run.x, run.region = [tt[lo:hi]], [xx[lo:hi].T], [rr[lo:hi]]
+            run.calls = int(self.steps[i])
+            traj = _trajectory(run, flight, maneuver, tuple(self.events[i]))
+            trouble = self.trouble[i]
+            yield (
+                i,
+                traj.judged(flight.guidance, bool(trouble), flight.t_final, trouble),
+                run.calls,
+            )
+
+
+def _fly_lockstep(flights: list[_Flight], maneuver: str, rtol: float, atol: float):
+    """Fly checked flights in lockstep, one stack per law's parts; yields ``(k, trajectory,
+    steps)`` for the ``k``-th flight."""
+    groups: dict[tuple, list[int]] = {}
+    for k, f in enumerate(flights):
+        g = f.guidance
+        groups.setdefault((g.dynamics, g.command, g.signals, bool(g.clock)), []).append(k)
+    for members in groups.values():
+        stack = _Stack([flights[k] for k in members], rtol, atol)
+        for i in range(len(members)):
+            stack.start(i)
+        stack.fly()
+        for i, traj, steps in stack.results(maneuver):
+            yield members[i], traj, steps
