@@ -42,7 +42,8 @@ from .._validation import time_weight as time_weight_of
 from ..errors import CCMError, InvalidParameterError
 from ..models.objectives import OBJECTIVES, measured_cost
 from ..sim.obstacles import Obstacle
-from ..sim.replay import DEFAULT_INTEGRATOR_OPTIONS, SIMULATE_KEYWORDS, simulate
+from ..sim.replay import DEFAULT_INTEGRATOR_OPTIONS, SIMULATE_KEYWORDS, simulate, simulate_batch
+from ..sim.replay.batch import CHUNK, ENGINES
 from ..sim.scenario import Scenario
 
 __all__ = [
@@ -118,6 +119,7 @@ _CASE_KEYWORDS = (
     "limit_tol",
     "progress",
     "max_cases",
+    "engine",
 )
 _SET_PER_CASE = ("scenario", "maneuver", "t_final", "dt", "guidance")
 _PASSED_ON = tuple(k for k in SIMULATE_KEYWORDS if k not in _SET_PER_CASE)  # to simulate
@@ -226,25 +228,75 @@ def case_scenario(speed: float, dd: float, rs: float) -> Scenario:
     return Scenario((0.0, 0.0, 0.0), (speed, 0.0, 0.0), Obstacle((dd, 0.0, 0.0)), rs, dd)
 
 
-def _fly(speed, dd, rs, ro, am, objective, weight, limit_tol, options) -> dict:
-    """Simulate one case and measure it; a failing replay is a row, an interrupt is not."""
+def _blank() -> dict:
+    """A row before its case is flown: nothing measured, infeasible."""
     nan = math.nan
     row = dict.fromkeys(("a_region2", "a_region13", "min_distance", "energy", "duration"), nan)
     row.update(cost=nan, feasible=False, limit="", detail="")
+    return row
+
+
+def _not_flown(row: dict) -> dict:
+    row["limit"] = "detection"
+    row["status"] = "Not_Flown"
+    row["detail"] = f"r_sphere >= dd breaks the {LIMITS['detection']}"
+    return row
+
+
+def _case_dt(speed: float, dd: float) -> float:
+    """The output step: about ``_SAMPLES`` per 2 dd / V, the length of the chord the
+    maneuver spans (it only places samples: switches are events)."""
+    return 2.0 * dd / (speed * _SAMPLES)
+
+
+def _fly(speed, dd, rs, ro, am, objective, weight, limit_tol, options) -> dict:
+    """Simulate one case and measure it; a failing replay is a row, an interrupt is not."""
+    row = _blank()
     if rs >= dd:
-        row["limit"] = "detection"
-        row["status"] = "Not_Flown"
-        row["detail"] = f"r_sphere >= dd breaks the {LIMITS['detection']}"
-        return row
+        return _not_flown(row)
     try:
-        # the output step only places samples (switches are events): about _SAMPLES per
-        # 2 dd / V, the length of the chord the maneuver spans
-        dt = 2.0 * dd / (speed * _SAMPLES)
-        traj = simulate(case_scenario(speed, dd, rs), "curvature", dt=dt, **options)
+        traj = simulate(
+            case_scenario(speed, dd, rs), "curvature", dt=_case_dt(speed, dd), **options
+        )
     except _CASE_ERRORS as err:  # a case that fails is recorded, the sweep goes on
         row["status"] = "Failed"
         row["detail"] = f"{type(err).__name__}: {str(err).splitlines()[0][:160]}"
         return row
+    return _measured(row, traj, ro, am, objective, weight, limit_tol)
+
+
+def _batch_rows(v, dd, rs, ro, am, objective, weight, limit_tol, progress) -> list[dict]:
+    """The rows of the cases flown by the lockstep engine, a chunk at a time (memory bounded
+    by the chunk's trajectories); ``progress`` is told each case as its chunk ends."""
+    rows = [_not_flown(_blank()) if rs[i] >= dd[i] else None for i in range(v.size)]
+    flown = [i for i in range(v.size) if rows[i] is None]
+    done = v.size - len(flown)
+    if progress is not None:
+        for k in range(done):
+            progress(k + 1)
+    for start in range(0, len(flown), CHUNK):
+        part = flown[start : start + CHUNK]
+        result = simulate_batch(
+            [case_scenario(float(v[i]), float(dd[i]), float(rs[i])) for i in part],
+            "curvature",
+            dt=[_case_dt(float(v[i]), float(dd[i])) for i in part],
+            engine="batch",
+            trajectories=True,
+            metrics=False,
+        )
+        for i, traj in zip(part, result.trajectories, strict=True):
+            rows[i] = _measured(
+                _blank(), traj, float(ro[i]), float(am[i]), objective, weight, limit_tol
+            )
+            done += 1
+            if progress is not None:
+                progress(done)
+    return rows
+
+
+def _measured(row, traj, ro, am, objective, weight, limit_tol) -> dict:
+    """The case's row measured on its flown trajectory (either engine's)."""
+    nan = math.nan
     region = traj.region
     omega, vel = traj.turn_rate, traj.velocity
     # |omega x v| (Eq. 3.6), written out: np.cross costs more than the replay's tail
@@ -322,6 +374,7 @@ def simulate_cases(
     limit_tol: float = 1e-6,
     progress=None,
     max_cases: int = MAX_CASES,
+    engine: str = "auto",
     **integrator_options,
 ) -> pd.DataFrame:
     """Fly and measure a list of cases, one simulation each; one row per case.
@@ -344,8 +397,15 @@ def simulate_cases(
         Called with the number of cases done after each case (for progress bars).
     max_cases : int, default :data:`MAX_CASES`
         Most cases flown (checked before any allocation).
+    engine : {"auto", "batch", "single"}, default "auto"
+        Which replay flies the cases (:data:`~ccm_opt.sim.replay.batch.ENGINES`): the
+        lockstep engine :func:`~ccm_opt.sim.replay.simulate_batch` (``"auto"``, unless
+        integrator options are given, which are the single-case replay's), or
+        :func:`~ccm_opt.sim.replay.simulate` case by case. The two agree to the
+        integrators' tolerances (about 1e-7 m and 1e-9 s).
     **integrator_options
-        Passed to :func:`~ccm_opt.sim.replay.simulate` (e.g. ``reltol``, ``abstol``).
+        Passed to :func:`~ccm_opt.sim.replay.simulate` (e.g. ``reltol``, ``abstol``); they
+        choose the single-case replay.
 
     Returns
     -------
@@ -392,31 +452,41 @@ def simulate_cases(
         raise InvalidParameterError("shapes", shapes, "do not broadcast together") from None
     _check_cases(math.prod(shape), max_cases, "speed")
     weight = check_case_options(objective, time_weight, limit_tol, integrator_options)
+    engine = _engine(engine, integrator_options)
     arrays = [np.ravel(a) for a in np.broadcast_arrays(*arrays)]
-    return _simulate_arrays(*arrays, objective, weight, limit_tol, integrator_options, progress)
+    return _simulate_arrays(
+        *arrays, objective, weight, limit_tol, integrator_options, progress, engine
+    )
+
+
+def _engine(engine, options) -> str:
+    """The replay that flies the cases: ``engine``, with ``"auto"`` resolved."""
+    check_choice("engine", engine, ENGINES)
+    if engine == "auto":
+        return "single" if options else "batch"
+    if engine == "batch" and options:
+        raise InvalidParameterError(
+            "engine",
+            engine,
+            f"flies its own Runge-Kutta pair; the integrator options {sorted(options)} are "
+            "the single-case replay's (engine='single')",
+        )
+    return engine
 
 
 def _simulate_arrays(
-    v, dd, rs, ro, am, objective, weight, limit_tol, options, progress=None
+    v, dd, rs, ro, am, objective, weight, limit_tol, options, progress=None, engine="single"
 ) -> pd.DataFrame:
-    """:func:`simulate_cases` on validated 1-D arrays."""
-    rows = []
-    for i in range(v.size):
-        rows.append(
-            _fly(
-                float(v[i]),
-                float(dd[i]),
-                float(rs[i]),
-                float(ro[i]),
-                float(am[i]),
-                objective,
-                weight,
-                limit_tol,
-                options,
-            )
-        )
-        if progress is not None:
-            progress(i + 1)
+    """:func:`simulate_cases` on validated 1-D arrays, by the chosen engine."""
+    if engine == "batch":
+        rows = _batch_rows(v, dd, rs, ro, am, objective, weight, limit_tol, progress)
+    else:
+        rows = []
+        for i in range(v.size):
+            case = (float(v[i]), float(dd[i]), float(rs[i]), float(ro[i]), float(am[i]))
+            rows.append(_fly(*case, objective, weight, limit_tol, options))
+            if progress is not None:
+                progress(i + 1)
     n = v.size
     cols = {
         "speed": v,
@@ -528,6 +598,7 @@ def direct_experimentation(
     limit_tol: float = 1e-6,
     progress: bool | None = None,
     max_cases: int = MAX_CASES,
+    engine: str = "auto",
     **integrator_options,
 ) -> ExperimentResult:
     """The thesis's direct experimentation: simulate every (speed, radius), keep the best.
@@ -555,6 +626,8 @@ def direct_experimentation(
         ``mode="experiment"``.
     max_cases : int, default :data:`MAX_CASES`
         Most cases ``len(speeds) * len(radii)`` flown (checked before any allocation).
+    engine : {"auto", "batch", "single"}, default "auto"
+        Which replay flies the cases, as in :func:`simulate_cases`.
 
     Returns
     -------
@@ -601,6 +674,7 @@ def direct_experimentation(
         raise InvalidParameterError("detection_distance", dd, f"must exceed obstacle_radius={ro}")
     max_cases = whole_number("max_cases", max_cases)
     _check_cases(v.size * rs.size, max_cases, "radii")
+    engine = _engine(engine, integrator_options)
     if progress is not None and not isinstance(progress, bool | np.bool_):
         raise InvalidParameterError("progress", progress, "must be True, False or None")
     weight = check_case_options(
@@ -626,6 +700,7 @@ def direct_experimentation(
             limit_tol,
             integrator_options,
             lambda k: bar.update(1),
+            engine,
         )
     cases["best"] = mark_best(cases, ["speed"])
     per = []

@@ -7,6 +7,7 @@ import importlib
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 import ccm_opt
@@ -122,6 +123,7 @@ def test_energy_objective_picks_the_smallest_admissible_radius():
 
 
 def test_a_failing_simulation_is_recorded_and_the_others_go_on(monkeypatch):
+    """On the single-case replay (the batch engine records a failure as a status)."""
     sim = importlib.import_module("ccm_opt.studies.experiment")  # where the cases are flown
 
     real = sim.simulate
@@ -132,7 +134,7 @@ def test_a_failing_simulation_is_recorded_and_the_others_go_on(monkeypatch):
         return real(scenario, *args, **kwargs)
 
     monkeypatch.setattr(sim, "simulate", flaky)
-    rows = simulate_cases(75.0, 300.0, [150.0, 160.0, 170.0], 50.0, A_MAX)
+    rows = simulate_cases(75.0, 300.0, [150.0, 160.0, 170.0], 50.0, A_MAX, engine="single")
     assert rows["status"].tolist() == ["Simulated", "Failed", "Simulated"]
     assert rows["detail"].tolist() == ["", "RuntimeError: integrator blew up", ""]
     assert not rows["feasible"][1]
@@ -172,3 +174,28 @@ def test_bad_input_is_refused_before_any_simulation(kwargs, parameter):
 def test_unknown_integrator_option_is_refused():
     with pytest.raises(TypeError, match="no_such_option"):
         simulate_cases(75.0, 300.0, 150.0, 50.0, A_MAX, no_such_option=1)
+
+
+def test_the_engines_give_the_same_rows_to_the_integrators_tolerance():
+    cases = (np.array([40.0, 75.0, 120.0]), 300.0, np.array([120.0, 157.0, 299.0]), 50.0, A_MAX)
+    batch = simulate_cases(*cases)
+    single = simulate_cases(*cases, engine="single")
+    pd.testing.assert_frame_equal(
+        batch.drop(
+            columns=["a_region2", "a_region13", "min_distance", "energy", "duration", "cost"]
+        ),
+        single.drop(
+            columns=["a_region2", "a_region13", "min_distance", "energy", "duration", "cost"]
+        ),
+    )
+    for key in ("a_region2", "a_region13", "min_distance", "energy", "duration", "cost"):
+        np.testing.assert_allclose(batch[key], single[key], rtol=1e-6, atol=1e-6)
+
+
+def test_integrator_options_choose_the_single_case_replay_and_refuse_the_batch():
+    with pytest.raises(InvalidParameterError, match="engine"):
+        simulate_cases(75.0, 300.0, 157.0, 50.0, A_MAX, engine="batch", reltol=1e-8)
+    with pytest.raises(InvalidParameterError, match="engine"):
+        simulate_cases(75.0, 300.0, 157.0, 50.0, A_MAX, engine="both")
+    row = simulate_cases(75.0, 300.0, 157.0, 50.0, A_MAX, reltol=1e-8)
+    assert row["status"].tolist() == ["Simulated"]

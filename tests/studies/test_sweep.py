@@ -121,7 +121,9 @@ def test_a_failing_case_is_recorded_and_the_sweep_goes_on(monkeypatch):
         return real(scenario, *args, **kwargs)
 
     monkeypatch.setattr(sim, "simulate", flaky)
-    data = sweep(**EXP, mode="experiment").data
+    # integrator options fly the cases case by case (the single-case replay's failures are
+    # errors, the batch engine's statuses)
+    data = sweep(**EXP, mode="experiment", integrator_options={"reltol": 1e-10}).data
     failed = data[data["status"].str.startswith("Failed")]
     assert failed[["speed", "r_sphere"]].values.tolist() == [[75.0, 145.0]]
     assert (data["status"] == "Simulated").sum() >= 10

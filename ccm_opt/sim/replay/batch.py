@@ -17,10 +17,11 @@ import html
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import pandas as pd
 
 from ..._casadi import interruptible
-from ..._validation import check_choice, real_number, whole_number
+from ..._validation import check_choice, positive_array, real_number, whole_number
 from ...errors import InvalidParameterError
 from ..scenario import Scenario, resolve_radius
 from ..trajectory import Trajectory, TrajectoryMetrics
@@ -164,6 +165,7 @@ def simulate_batch(
     atol: float = 1e-10,
     engine: str = "auto",
     trajectories: bool = False,
+    metrics: bool = True,
     max_cases: int = BATCH_LIMIT,
 ) -> BatchResult:
     """Fly many single-obstacle encounters in lockstep, to the single-case replay's accuracy.
@@ -179,8 +181,9 @@ def simulate_batch(
     t_final : float, optional
         End time of every case [s]; default each case's own
         (:func:`~ccm_opt.sim.replay.default_t_final`, or longer if its law says so).
-    dt : float, default 0.01
-        Output step [s]: the samples of each region, as in the single-case replay.
+    dt : float or array_like, default 0.01
+        Output step [s]: the samples of each region, as in the single-case replay; one for
+        every case, or one per case.
     transition : {"heading", "distance"}, default "heading"
         How region 3 ends (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`).
     sensor : SensorModel, optional
@@ -203,6 +206,10 @@ def simulate_batch(
     trajectories : bool, default False
         Also return every flight (:attr:`BatchResult.trajectories`; memory then grows with
         the batch, the table alone does not).
+    metrics : bool, default True
+        Measure every case (the metric columns); with False the table has the columns up to
+        ``steps`` only (a caller that measures the trajectories itself saves the metrics'
+        time, which exceeds the flight's).
     max_cases : int, default :data:`BATCH_LIMIT`
         Most cases taken (checked before any allocation).
 
@@ -249,8 +256,9 @@ def simulate_batch(
     """
     check_choice("engine", engine, ENGINES)
     max_cases = whole_number("max_cases", max_cases)
-    if not isinstance(trajectories, bool):
-        raise InvalidParameterError("trajectories", trajectories, "must be True or False")
+    for name, flag in (("trajectories", trajectories), ("metrics", metrics)):
+        if not isinstance(flag, bool):
+            raise InvalidParameterError(name, flag, "must be True or False")
     try:
         cases = list(scenarios)
     except TypeError:
@@ -280,7 +288,7 @@ def simulate_batch(
         )
     rtol = real_number("rtol", rtol, positive=True)
     atol = real_number("atol", atol, positive=True)
-    settings = ReplaySettings(dt=dt, event_tol=event_tol)
+    settings = _settings(dt, event_tol, len(cases))
     knobs = dict(_KNOBS)
     with interruptible() as stop, _solver_messages() as said:
         flights = [
@@ -295,11 +303,11 @@ def simulate_batch(
                 None if guidance is None else guidance(resolve_radius(sc)),
                 transition,
                 sensor,
-                settings,
+                step,
                 knobs,
                 {},
             )
-            for sc in cases
+            for sc, step in zip(cases, settings, strict=True)
         ]
         engines = []
         for k, fl in enumerate(flights):
@@ -320,22 +328,39 @@ def simulate_batch(
             part = lock[start : start + CHUNK]
             for k, traj, steps in _fly_lockstep([flights[k] for k in part], maneuver, rtol, atol):
                 idx = part[k]
-                rows[idx] = _row(idx, "batch", traj, steps)
+                rows[idx] = _row(idx, "batch", traj, steps, metrics)
                 if trajectories:
                     flown[idx] = traj
             stop.check()
         for idx, e in enumerate(engines):
             if e == "single":
                 traj = _replay(flights[idx], maneuver, stop, said)
-                rows[idx] = _row(idx, "single", traj, traj.integrator_calls)
+                rows[idx] = _row(idx, "single", traj, traj.integrator_calls, metrics)
                 if trajectories:
                     flown[idx] = traj
-    table = pd.DataFrame(rows, columns=COLUMNS) if rows else pd.DataFrame(columns=COLUMNS)
+    columns = COLUMNS if metrics else COLUMNS[: COLUMNS.index("steps") + 1]
+    table = pd.DataFrame(rows, columns=columns) if rows else pd.DataFrame(columns=columns)
     return BatchResult(table, tuple(flown) if trajectories else None)
 
 
-def _row(case: int, engine: str, traj: Trajectory, steps: int) -> dict:
-    """One row of the table: the case, its status and every metric."""
+def _settings(dt, event_tol, n: int) -> list[ReplaySettings]:
+    """Each case's replay settings: one output step for all, or one per case."""
+    if not np.ndim(dt):
+        return [ReplaySettings(dt=dt, event_tol=event_tol)] * n
+    steps = positive_array("dt", dt)
+    if steps.shape != (n,):
+        raise InvalidParameterError(
+            "dt", f"shape {steps.shape}", f"must be a scalar, or one step per case ({n},)"
+        )
+    made: dict[float, ReplaySettings] = {}
+    for h in map(float, steps):
+        if h not in made:
+            made[h] = ReplaySettings(dt=h, event_tol=event_tol)
+    return [made[float(h)] for h in steps]
+
+
+def _row(case: int, engine: str, traj: Trajectory, steps: int, metrics: bool) -> dict:
+    """One row of the table: the case, its status and (with ``metrics``) every metric."""
     row = {
         "case": case,
         "engine": engine,
@@ -344,9 +369,11 @@ def _row(case: int, engine: str, traj: Trajectory, steps: int) -> dict:
         "events": len(traj.events),
         "steps": int(steps),
     }
-    metrics = traj.metrics()
+    if not metrics:
+        return row
+    measured = traj.metrics()
     for name in _METRIC_FIELDS:
-        value = getattr(metrics, name)
+        value = getattr(measured, name)
         if isinstance(value, tuple):
             row.update({f"{name}_{k}": v for k, v in enumerate(value)})
         else:

@@ -129,9 +129,17 @@ class _Stepper:
                 f"lockprobe_{tag}", [("x", nx), ("p", npar), ("q", nq)], [("out", (2, 1))], probe
             )
 
+    compiled = False
+
     def compile(self) -> None:
-        """Evaluate the step compiled (built once per machine in the user's cache)."""
-        self._step.compile(build=True)
+        """Evaluate the step and the probe compiled: built once per machine, in the user's
+        cache (:func:`ccm_opt._cache.cached_library`), loaded by every later process; without
+        a C compiler they are evaluated by CasADi's virtual machine (with one warning)."""
+        if not self.compiled:
+            self._step.compile(build=True)
+            if self._probe is not None:
+                self._probe.compile(build=True)
+            self.compiled = True
 
     def step(self, x, p, h, q) -> np.ndarray:
         """``(n, rows)``: each case's step from the rows of ``x, p, q`` over its own ``h``."""

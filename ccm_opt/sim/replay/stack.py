@@ -26,6 +26,7 @@ from .segment import _LADDER, _clock, _Run, _signal_layout, _signal_q
 
 __all__: list[str] = []
 
+COMPILE_MIN = 64  # cases of one stack from which its steppers are compiled (once per machine)
 MAX_STEPS = 200_000  # Runge-Kutta steps one case may take before it is Guidance_Stalled
 _H_MIN = 1e-13  # relative to max(1, t_final): a step below it is an integration failure
 _NEWTON = 8  # Newton steps on a switch, as the single-case replay's refinement
@@ -98,7 +99,10 @@ class _Stack:
         k = (signal, bool(lead) and signal is not None)
         if k not in self.keys:
             self.keys.append(k)
-            self.steppers.append(_stepper_for(self.guidance[0], *k))
+            stepper = _stepper_for(self.guidance[0], *k)
+            if len(self.flights) >= COMPILE_MIN:  # worth a compile (some 0.1-1 s, once)
+                stepper.compile()
+            self.steppers.append(stepper)
             self.signaled = np.array([s is not None for s, _ in self.keys], dtype=bool)
         return self.keys.index(k)
 

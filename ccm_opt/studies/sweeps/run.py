@@ -481,7 +481,10 @@ def sweep(
         (:func:`check_grid_size`).
     limit_tol, integrator_options
         ``mode="experiment"`` only: the relative tolerance of the limit checks on measured
-        values (default 1e-6) and options of the simulator's integrator.
+        values (default 1e-6) and options of the simulator's integrator. Without options the
+        cases fly on the lockstep engine (:func:`~ccm_opt.sim.replay.simulate_batch`); with
+        them, case by case on :func:`~ccm_opt.sim.replay.simulate`, whose options they are
+        (:func:`~ccm_opt.studies.experiment.simulate_cases`).
     ipopt_options : dict, optional
         ``mode="kkt"`` only: options passed to Ipopt.
 
