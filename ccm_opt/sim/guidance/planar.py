@@ -95,6 +95,7 @@ from .signals import SIGNALS, guidance_signals
 
 __all__ = [
     "MANEUVERS",
+    "ON_PATH_TOL",
     "ReactiveGuidance",
     "plan_about",
     "plan_maneuver",
@@ -108,7 +109,9 @@ __all__ = [
 MANEUVERS = ("curvature", "sharp")
 """Maneuver variants: the three arcs of Ch. 4, or the sharp turn of Eq. 4.1."""
 
-_ON_PATH_TOL = 1e-9  # relative lateral offset below which the obstacle counts as on the path
+ON_PATH_TOL = 1e-9
+"""Relative lateral offset (over the distance to the centre) below which the obstacle counts as
+on the commanded path at detection, and the scenario's ``turn`` side is taken."""
 
 
 def plane_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
@@ -293,7 +296,7 @@ def plan_about(
     lateral = float(rel @ side)
     if turn is not None:
         n = float(turn) * side
-    elif abs(lateral) > _ON_PATH_TOL * dist:
+    elif abs(lateral) > ON_PATH_TOL * dist:
         n = -math.copysign(1.0, lateral) * side
     else:
         n = -side if scenario.turn in ("left", "down") else side

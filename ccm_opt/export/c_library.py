@@ -1,0 +1,298 @@
+"""The exported C library: the law and the sizing as dependency-free C99 (issue: from study
+to flight).
+
+:func:`export_c` writes a folder a flight computer's build can take as it is:
+
+* ``ccm.h``, the one header a caller includes: the types, the units and ranges of every
+  input, the status codes;
+* ``ccm_generated.c`` and ``ccm_generated.h``, written by CasADi's code generator from the
+  very :class:`~ccm_opt._casadi.SymbolicFunction` objects the package evaluates
+  (:data:`GENERATED`), so each formula still has one source;
+* ``ccm_sizing.c`` (the radius sizing) and ``ccm_planar.c`` (the planar law's discrete
+  step), the hand-written sequence around those formulas;
+* a ``Makefile`` and a ``CMakeLists.txt``.
+
+The library allocates nothing, keeps no global mutable state (the law's state is a struct the
+caller owns, so every function is reentrant), needs only the C standard library and libm,
+and compiles warning-free with ``-std=c99 -Wall -Wextra -Wpedantic -Werror``.
+"""
+
+from __future__ import annotations
+
+import re
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+from .._casadi import SymbolicFunction
+from .._validation import check_flag, check_output_folder, path_value, real_number
+from .._version import __version__
+from ..errors import InvalidParameterError
+from ..models.geometry import cone_angles, maneuver, r2, radius_bounds, turn_rate
+from ..models.objectives import CLOSED_FORM_RATIO
+from ..optimize.radius import INPUT_RANGE
+from ..sim.guidance.base import DETECTION_RTOL, TANGENT_TOL
+from ..sim.guidance.planar import ON_PATH_TOL, planar_signals, turn_command
+
+__all__ = ["GENERATED", "LAWS", "ExportedFiles", "export_c", "generated_source"]
+
+LAWS = ("planar",)
+"""The laws :func:`export_c` writes: ``"planar"``, the CCM of Ch. 4 as a discrete step (the
+three-arc curvature maneuver, the heading transition rule; in a horizontal, vertical or any
+avoidance plane, so also the geometric 3D form)."""
+
+GENERATED = {
+    "sizing": (radius_bounds, r2),
+    "planar": (cone_angles, maneuver, turn_rate, planar_signals, turn_command),
+}
+"""The symbolic functions each part of the library calls, generated as C by CasADi under the
+names ``ccm_gen_<name>`` (the same expressions: each is called on its own symbols)."""
+
+_PREFIX = "ccm_gen_"
+_OPTIONS = {
+    "with_header": True,
+    "with_export": False,  # no visibility macro: plain C99 declarations
+    "casadi_real": "double",
+    "casadi_int": "int",
+    "prefix": _PREFIX,
+}
+"""CasADi's code-generation options of the library (``CodeGenerator``)."""
+_SOURCES = Path(__file__).with_name("c_sources")
+
+# The signature CasADi gives every generated function; the parameters a function does not
+# use are marked used, so that -Wextra's unused-parameter warning has nothing to say.
+_BODY = re.compile(
+    r"^((?:static )?int \w+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+    r"casadi_int\* iw, casadi_real\* w, int mem\) ?\{)$",
+    re.MULTILINE,
+)
+_RELEASE = re.compile(r"^(void \w+_release\(int mem\) ?\{)$", re.MULTILINE)
+
+
+@dataclass(frozen=True)
+class ExportedFiles:
+    """The files :func:`export_c` wrote.
+
+    Attributes
+    ----------
+    directory : pathlib.Path
+        The folder.
+    header : pathlib.Path
+        ``ccm.h``, the header a caller includes.
+    sources : tuple of pathlib.Path
+        The C sources to compile (generated first).
+    build : tuple of pathlib.Path
+        The ``Makefile`` and the ``CMakeLists.txt``.
+    functions : tuple of str
+        The generated functions' C names.
+    """
+
+    directory: Path
+    header: Path
+    sources: tuple[Path, ...]
+    build: tuple[Path, ...]
+    functions: tuple[str, ...]
+
+
+def _wrapped(fn: SymbolicFunction) -> ca.Function:
+    """``fn``'s CasADi function under its C name: its expressions on its own symbols."""
+    f = fn.casadi
+    syms = f.sx_in()
+    return ca.Function(
+        _PREFIX + fn.name, syms, f.call(syms), list(f.name_in()), list(f.name_out())
+    )
+
+
+def generated_source(functions) -> tuple[str, str]:
+    """The C source and header CasADi writes for symbolic functions, warning-free.
+
+    Parameters
+    ----------
+    functions : sequence of SymbolicFunction
+        The formulas, each generated as ``ccm_gen_<name>``.
+
+    Returns
+    -------
+    source : str
+        ``ccm_generated.c``: the functions, their sparsity tables (``static const``) and
+        CasADi's entry points, each unused parameter marked used (``(void)iw;``).
+    header : str
+        ``ccm_generated.h``: their declarations and work sizes (``ccm_gen_<name>_SZ_W``...).
+
+    Raises
+    ------
+    RuntimeError
+        If CasADi's output no longer has the shape the unused-parameter marks expect (a new
+        CasADi): better loud than a library that no longer compiles under ``-Werror``.
+
+    Examples
+    --------
+    >>> from ccm_opt.models.geometry import r2
+    >>> source, header = generated_source([r2])
+    >>> "int ccm_gen_r2(const casadi_real** arg" in header
+    True
+    >>> "(void)iw;" in source
+    True
+    """
+    gen = ca.CodeGenerator(
+        "ccm_generated.c",
+        _OPTIONS,
+    )
+    for fn in functions:
+        gen.add(_wrapped(fn))
+    source = gen.dump()
+    header = _header_of(functions)
+    used = r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;"
+    marked, count = _BODY.subn(used, source)
+    marked, released = _RELEASE.subn(r"\1\n  (void)mem;", marked)
+    want = 2 * len(functions)
+    if count != want or released != len(functions):
+        raise RuntimeError(
+            f"CasADi {ca.__version__} wrote {count} function bodies and {released} release "
+            f"functions where {want} and {len(functions)} were expected"
+        )
+    return '#include "ccm_generated.h"\n' + marked, header
+
+
+def _header_of(functions) -> str:
+    """The header CasADi writes beside its source, generated on its own (same options)."""
+    gen = ca.CodeGenerator(
+        "ccm_generated",
+        _OPTIONS,
+    )
+    for fn in functions:
+        gen.add(_wrapped(fn))
+    with tempfile.TemporaryDirectory(prefix="ccm_generated_") as scratch:
+        gen.generate(scratch + "/")
+        text = (Path(scratch) / "ccm_generated.h").read_text()
+    guard = "CCM_GENERATED_H"
+    return f"#ifndef {guard}\n#define {guard}\n{text}\n#endif /* {guard} */\n"
+
+
+def _check(directory, laws, sizing, lead) -> tuple[Path, tuple[str, ...], bool, float]:
+    """Every input checked before a file is written."""
+    path_value("directory", directory, "folder")
+    if isinstance(laws, str):
+        laws = (laws,)
+    try:
+        laws = tuple(laws)
+    except TypeError:
+        raise InvalidParameterError("laws", laws, f"must be a sequence of {list(LAWS)}") from None
+    for law in laws:
+        if not isinstance(law, str) or law not in LAWS:
+            raise InvalidParameterError("laws", law, f"must be one of {list(LAWS)}")
+    if len(set(laws)) != len(laws):
+        raise InvalidParameterError("laws", laws, "names a law twice")
+    sizing = bool(check_flag("sizing", sizing))
+    if not laws and not sizing:
+        raise InvalidParameterError("laws", laws, "is empty and sizing=False: nothing to export")
+    lead = real_number("lead", lead, nonneg=True)
+    if lead and laws:
+        raise InvalidParameterError(
+            "lead",
+            lead,
+            "anticipation is not exported yet: the anticipating law ends its regions on "
+            "the signals' values a lead ahead, which need the vehicle's measured "
+            "acceleration; export the law with lead=0 (the sizing takes its lead per case)",
+        )
+    folder = check_output_folder("directory", directory)
+    return folder, laws, sizing, lead
+
+
+def _fill(text: str, sources: list[str]) -> str:
+    values = {
+        "@VERSION@": __version__,
+        "@THESIS_RATIO@": repr(float(CLOSED_FORM_RATIO["thesis"])),
+        "@INPUT_MIN@": repr(float(INPUT_RANGE[0])),
+        "@INPUT_MAX@": repr(float(INPUT_RANGE[1])),
+        "@DETECTION_RTOL@": repr(float(DETECTION_RTOL)),
+        "@TANGENT_TOL@": repr(float(TANGENT_TOL)),
+        "@ON_PATH_TOL@": repr(float(ON_PATH_TOL)),
+        "@SOURCES@": " ".join(sources),
+    }
+    for key, value in values.items():
+        text = text.replace(key, value)
+    return text
+
+
+def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0) -> ExportedFiles:
+    """Write the guidance law and the radius sizing as a self-contained C99 library.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        The folder to write (created if needed); files of the same names are replaced.
+    laws : sequence of str, default ("planar",)
+        The laws to export, names of :data:`LAWS` (may be empty with ``sizing=True``).
+    sizing : bool, default True
+        Export the radius sizing ``ccm_size_radius`` (Sec. 6.4.1).
+    lead : float, default 0
+        The lead [s] the exported law anticipates; only 0 today (see Raises). The sizing
+        takes its lead per case.
+
+    Returns
+    -------
+    ExportedFiles
+        The header, the sources, the build files and the generated functions' names.
+
+    Raises
+    ------
+    InvalidParameterError
+        Before any file is written: for a directory that is not a path or cannot be
+        created or written, an unknown law, a law named twice, nothing to export, a
+        ``sizing`` that is not a bool, or a negative, non-finite or (with a law) non-zero
+        ``lead``.
+
+    Notes
+    -----
+    The generated part is CasADi's code of :data:`GENERATED`: the radius bounds of Eqs.
+    6.9-6.13 and R2 of Eq. 4.8 for the sizing; the collision-cone angles, the three-arc
+    geometry (Eqs. 4.8, 4.17-4.19), the turn rate V / radius (Eq. 4.7), the switching
+    signals (Sec. 4.2, Eq. 4.16) and the command ``omega x v`` (Eq. 3.6) for the planar law.
+    The sizing clips the objective's stationary point (``CCM_THESIS_RATIO dd`` for the
+    thesis cost, 0 for the energy integral) to ``[R_min, R_max]``; with a lead the
+    obstacle's bound is the root of the lagged constraint, found by the safeguarded Newton
+    iteration of :func:`~ccm_opt.optimize.radius.optimize_radius` (at most 100 steps, a
+    convergence flag in the result). The law's step tests the current region's end on the
+    measured state, as the replay's discrete guidance loop does at a guidance rate.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from ccm_opt.export import export_c
+    >>> files = export_c(tempfile.mkdtemp())
+    >>> files.header.name, [p.name for p in files.sources]
+    ('ccm.h', ['ccm_generated.c', 'ccm_sizing.c', 'ccm_planar.c'])
+    >>> files.functions[:2]
+    ('ccm_gen_radius_bounds', 'ccm_gen_r2')
+    >>> export_c(tempfile.mkdtemp(), laws=["3d"])
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: laws='3d': must be one of ['planar']
+    """
+    folder, laws, sizing, _ = _check(directory, laws, sizing, lead)
+    parts = (["sizing"] if sizing else []) + list(laws)
+    functions = [fn for part in parts for fn in GENERATED[part]]
+    source, header = generated_source(functions)
+    hand = [f"ccm_{part}.c" for part in parts]
+    names = ["ccm_generated.c", *hand]
+    written = {
+        "ccm_generated.c": source,
+        "ccm_generated.h": header,
+        "ccm.h": _fill((_SOURCES / "ccm.h").read_text(), names),
+        "Makefile": _fill((_SOURCES / "Makefile").read_text(), names),
+        "CMakeLists.txt": _fill((_SOURCES / "CMakeLists.txt").read_text(), names),
+    }
+    for name in hand:
+        written[name] = _fill((_SOURCES / name).read_text(), names)
+    for name, text in written.items():
+        (folder / name).write_text(text)
+    return ExportedFiles(
+        directory=folder,
+        header=folder / "ccm.h",
+        sources=tuple(folder / n for n in names),
+        build=(folder / "Makefile", folder / "CMakeLists.txt"),
+        functions=tuple(_PREFIX + fn.name for fn in functions),
+    )

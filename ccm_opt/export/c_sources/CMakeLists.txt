@@ -1,0 +1,16 @@
+# CMake build of the ccm library, written by ccm_opt @VERSION@.
+cmake_minimum_required(VERSION 3.10)
+project(ccm C)
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+add_library(ccm @SOURCES@)
+target_include_directories(ccm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  # no fused multiply-add: the library rounds as ccm_opt's CasADi functions do
+  target_compile_options(ccm PRIVATE -Wall -Wextra -Wpedantic -Werror -ffp-contract=off)
+endif()
+find_library(MATH_LIBRARY m)
+if(MATH_LIBRARY)
+  target_link_libraries(ccm PUBLIC ${MATH_LIBRARY})
+endif()
