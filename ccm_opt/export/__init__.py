@@ -6,9 +6,42 @@
 - :mod:`~ccm_opt.export.loop`: the software-in-the-loop check: :func:`build_library`
   compiles an exported folder with the system C compiler, :class:`ExportedLibrary` calls it
   through ctypes, and :func:`fly_sampled` flies a law at a guidance rate (the exported one or
-  ccm_opt's own, stepped alike) so that the two can be compared step by step.
+  ccm_opt's own, :func:`python_law`, stepped alike) so that the two can be compared step by
+  step.
 """
 
 from .c_library import GENERATED, LAWS, ExportedFiles, export_c, generated_source
+from .loop import (
+    OBJECTIVE_CODES,
+    STATUS_CODES,
+    STRICT_FLAGS,
+    ExportedLaw,
+    ExportedLibrary,
+    SampledFlight,
+    SizingAnswer,
+    build_library,
+    c_compiler,
+    fly_sampled,
+    law_parameters,
+    python_law,
+)
 
-__all__ = ["GENERATED", "LAWS", "ExportedFiles", "export_c", "generated_source"]
+__all__ = [
+    "GENERATED",
+    "LAWS",
+    "OBJECTIVE_CODES",
+    "STATUS_CODES",
+    "STRICT_FLAGS",
+    "ExportedFiles",
+    "ExportedLaw",
+    "ExportedLibrary",
+    "SampledFlight",
+    "SizingAnswer",
+    "build_library",
+    "c_compiler",
+    "export_c",
+    "fly_sampled",
+    "generated_source",
+    "law_parameters",
+    "python_law",
+]

@@ -1,0 +1,583 @@
+"""Software in the loop: the exported C library compiled, loaded and flown beside ccm_opt's law.
+
+* :func:`c_compiler` finds the system C compiler, :func:`build_library` compiles an exported
+  folder (:func:`~ccm_opt.export.c_library.export_c`) into a shared library with the flags
+  the library promises to compile under (:data:`STRICT_FLAGS`);
+* :class:`ExportedLibrary` calls it through :mod:`ctypes`: ``size_radius`` (the sizing) and
+  ``law`` (an :class:`ExportedLaw`, whose ``step`` is ``ccm_law_step``);
+* :func:`law_parameters` are the C law's parameters for a scenario, and :func:`python_law`
+  steps ccm_opt's own :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` the way the
+  replay's discrete guidance loop does (the region's signal tested on each sample);
+* :func:`fly_sampled` flies either at a guidance rate: the command held over each period,
+  the point mass moved along the exact arc of a constant turn-rate vector, so that two laws
+  fed the same samples can be compared step by step, and against the replay itself
+  (:func:`~ccm_opt.sim.replay.simulate` with ``guidance_rate``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .._casadi import scalar_call
+from .._validation import path_value, real_number
+from ..errors import InvalidParameterError
+from ..sim.guidance.planar import ReactiveGuidance, planar_signals, plane_frame
+from ..sim.replay import default_t_final
+from ..sim.scenario import resolve_radius
+
+__all__ = [
+    "OBJECTIVE_CODES",
+    "STATUS_CODES",
+    "STRICT_FLAGS",
+    "ExportedLaw",
+    "ExportedLibrary",
+    "SampledFlight",
+    "SizingAnswer",
+    "build_library",
+    "c_compiler",
+    "fly_sampled",
+    "law_parameters",
+    "python_law",
+]
+
+STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror")
+"""The warnings the exported library compiles without, every one an error."""
+
+STATUS_CODES = {
+    0: "CCM_OK",
+    1: "CCM_INFEASIBLE",
+    2: "CCM_NOT_CONVERGED",
+    3: "CCM_CANNOT_AVOID",
+    -1: "CCM_ERR_NULL",
+    -2: "CCM_ERR_NONFINITE",
+    -3: "CCM_ERR_RANGE",
+    -4: "CCM_ERR_SPEED",
+    -5: "CCM_ERR_DETECTION",
+    -6: "CCM_ERR_STATE",
+}
+"""The C library's status codes (``ccm_status`` of ``ccm.h``) and their names."""
+
+OBJECTIVE_CODES = {"thesis": 0, "energy": 1}
+"""The sizing's objectives by name, as ``ccm_objective`` numbers them."""
+
+_ACTIVE = ("interior", "lower", "upper", "infeasible")  # ccm_active, in order
+
+
+class _Case(ctypes.Structure):
+    _fields_ = [
+        ("speed", ctypes.c_double),
+        ("detection_distance", ctypes.c_double),
+        ("obstacle_radius", ctypes.c_double),
+        ("a_max", ctypes.c_double),
+        ("lead", ctypes.c_double),
+        ("objective", ctypes.c_int),
+    ]
+
+
+class _Result(ctypes.Structure):
+    _fields_ = [
+        ("r_sphere", ctypes.c_double),
+        ("r2", ctypes.c_double),
+        ("r_min", ctypes.c_double),
+        ("r_max", ctypes.c_double),
+        ("obstacle_bound", ctypes.c_double),
+        ("active", ctypes.c_int),
+        ("converged", ctypes.c_int),
+        ("iterations", ctypes.c_int),
+    ]
+
+
+_Vec3 = ctypes.c_double * 3
+
+
+class _Params(ctypes.Structure):
+    _fields_ = [
+        ("r_sphere", ctypes.c_double),
+        ("detection_distance", ctypes.c_double),
+        ("path_origin", _Vec3),
+        ("side", _Vec3),
+        ("turn", ctypes.c_int),
+        ("speed_min", ctypes.c_double),
+    ]
+
+
+class _State(ctypes.Structure):
+    _fields_ = [
+        ("magic", ctypes.c_ulong),
+        ("params", _Params),
+        ("steps", ctypes.c_ulong),
+        ("region", ctypes.c_int),
+        ("decided", ctypes.c_int),
+        ("status", ctypes.c_int),
+        ("detection_time", ctypes.c_double),
+        ("detection_point", _Vec3),
+        ("tangent", _Vec3),
+        ("avoid_direction", _Vec3),
+        ("normal", _Vec3),
+        ("r2", ctypes.c_double),
+        ("r_effective", ctypes.c_double),
+        ("ell", ctypes.c_double),
+        ("turn_rate", _Vec3 * 3),
+    ]
+
+
+class _Command(ctypes.Structure):
+    _fields_ = [("turn_rate", _Vec3), ("acceleration", _Vec3), ("region", ctypes.c_int)]
+
+
+def c_compiler() -> str | None:
+    """The system C compiler: ``gcc``, else ``cc``, on the path.
+
+    Returns
+    -------
+    str or None
+        Its path, or None when neither is found (the compile tests then skip, naming why).
+
+    Examples
+    --------
+    >>> c_compiler() is None or c_compiler().endswith(("gcc", "cc"))
+    True
+    """
+    return shutil.which("gcc") or shutil.which("cc")
+
+
+def build_library(directory, output=None, flags=("-O2",), compiler=None) -> Path:
+    """Compile an exported folder into a shared library, under :data:`STRICT_FLAGS`.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        A folder :func:`~ccm_opt.export.c_library.export_c` wrote.
+    output : str or os.PathLike, optional
+        The library to write; default ``libccm.so`` in ``directory``.
+    flags : sequence of str, default ("-O2",)
+        Flags besides the strict ones, ``-fPIC -shared`` and ``-ffp-contract=off`` (no
+        fused multiply-add, so the library rounds as CasADi's functions do), e.g.
+        ``("-O2", "-fsanitize=address,undefined")``.
+    compiler : str, optional
+        The compiler; default :func:`c_compiler`.
+
+    Returns
+    -------
+    pathlib.Path
+        The shared library.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a folder without the exported sources.
+    RuntimeError
+        When no compiler is found, or it fails or warns (its output in the message).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from ccm_opt.export import export_c
+    >>> from ccm_opt.export.loop import build_library, c_compiler
+    >>> folder = export_c(tempfile.mkdtemp()).directory
+    >>> c_compiler() is None or build_library(folder).name == "libccm.so"
+    True
+    """
+    folder = path_value("directory", directory, "folder")
+    sources = sorted(folder.glob("ccm_*.c"))
+    if not (folder / "ccm.h").is_file() or not sources:
+        raise InvalidParameterError("directory", str(folder), "holds no exported library")
+    cc = compiler or c_compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler found (gcc or cc on the path)")
+    target = folder / "libccm.so" if output is None else Path(output)
+    command = [
+        cc,
+        *STRICT_FLAGS,
+        *flags,
+        "-ffp-contract=off",
+        "-fPIC",
+        "-shared",
+        "-o",
+        str(target),
+        *map(str, sources),
+        "-lm",
+    ]
+    done = subprocess.run(command, capture_output=True, text=True, check=False, timeout=600)
+    if done.returncode != 0 or done.stderr.strip():
+        raise RuntimeError(f"{' '.join(command)} failed:\n{done.stderr}")
+    return target
+
+
+@dataclass(frozen=True)
+class SizingAnswer:
+    """What ``ccm_size_radius`` returned for one case.
+
+    Attributes
+    ----------
+    status : str
+        A name of :data:`STATUS_CODES` (``"CCM_OK"``, ``"CCM_INFEASIBLE"``, ...).
+    r_sphere, r2, r_min, r_max, obstacle_bound : float
+        The radius and R2 [m] (NaN when infeasible), the admissible interval, and the
+        obstacle's (lagged) lower bound [m].
+    active : str
+        ``"interior"``, ``"lower"``, ``"upper"`` or ``"infeasible"``.
+    converged : bool
+        Whether the lagged bound's iteration converged (True without a lead).
+    iterations : int
+        Its Newton iterations.
+    """
+
+    status: str
+    r_sphere: float
+    r2: float
+    r_min: float
+    r_max: float
+    obstacle_bound: float
+    active: str
+    converged: bool
+    iterations: int
+
+
+class ExportedLaw:
+    """One flight of the exported law: a ``ccm_law_state`` this object owns.
+
+    Parameters
+    ----------
+    library : ExportedLibrary
+        The loaded library.
+    params : dict
+        The fields of ``ccm_law_params`` (:func:`law_parameters`).
+
+    Raises
+    ------
+    InvalidParameterError
+        When ``ccm_law_init`` refuses the parameters (its status named).
+    """
+
+    def __init__(self, library: ExportedLibrary, params: dict) -> None:
+        self._lib = library
+        self.state = _State()
+        p = _Params(
+            r_sphere=params["r_sphere"],
+            detection_distance=params["detection_distance"],
+            path_origin=_Vec3(*params["path_origin"]),
+            side=_Vec3(*params["side"]),
+            turn=int(params["turn"]),
+            speed_min=params["speed_min"],
+        )
+        code = library.cdll.ccm_law_init(ctypes.byref(self.state), ctypes.byref(p))
+        if code != 0:
+            said = STATUS_CODES[code]
+            raise InvalidParameterError("params", params, f"ccm_law_init says {said}")
+
+    def step(self, t, position, velocity, obstacle) -> tuple[str, int, np.ndarray, np.ndarray]:
+        """``ccm_law_step`` at one sample.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        position, velocity : array_like (3,)
+            The vehicle's position [m] and velocity [m/s].
+        obstacle : array_like (3,)
+            The obstacle's centre [m].
+
+        Returns
+        -------
+        status : str
+            A name of :data:`STATUS_CODES`.
+        region : int
+            The region after the step.
+        turn_rate, acceleration : ndarray (3,)
+            The command [rad/s], [m/s^2].
+        """
+        out = _Command()
+        code = self._lib.cdll.ccm_law_step(
+            ctypes.byref(self.state),
+            ctypes.c_double(t),
+            _Vec3(*map(float, position)),
+            _Vec3(*map(float, velocity)),
+            _Vec3(*map(float, obstacle)),
+            ctypes.byref(out),
+        )
+        return (
+            STATUS_CODES[code],
+            int(out.region),
+            np.array(out.turn_rate[:]),
+            np.array(out.acceleration[:]),
+        )
+
+
+class ExportedLibrary:
+    """The exported C library, loaded through :mod:`ctypes`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The shared library (:func:`build_library`).
+    """
+
+    def __init__(self, path) -> None:
+        self.path = path_value("path", path)
+        self.cdll = ctypes.CDLL(str(self.path))
+        self.cdll.ccm_size_radius.argtypes = [ctypes.POINTER(_Case), ctypes.POINTER(_Result)]
+        self.cdll.ccm_size_radius.restype = ctypes.c_int
+        if hasattr(self.cdll, "ccm_law_step"):  # a library exported without a law lacks it
+            self.cdll.ccm_law_init.argtypes = [ctypes.POINTER(_State), ctypes.POINTER(_Params)]
+            self.cdll.ccm_law_init.restype = ctypes.c_int
+            self.cdll.ccm_law_step.argtypes = [
+                ctypes.POINTER(_State),
+                ctypes.c_double,
+                _Vec3,
+                _Vec3,
+                _Vec3,
+                ctypes.POINTER(_Command),
+            ]
+            self.cdll.ccm_law_step.restype = ctypes.c_int
+
+    def size_radius(
+        self, speed, detection_distance, obstacle_radius, a_max, lead=0.0, objective="thesis"
+    ) -> SizingAnswer:
+        """``ccm_size_radius`` for one case.
+
+        Parameters
+        ----------
+        speed, detection_distance, obstacle_radius, a_max : float
+            V [m/s], dd [m], r_obstacle [m], a_max [m/s^2].
+        lead : float, default 0
+            The vehicle's effective delay [s].
+        objective : {"thesis", "energy"}, default "thesis"
+            A name of :data:`OBJECTIVE_CODES` (any other number reaches C unchecked here,
+            for the tests of its own check).
+
+        Returns
+        -------
+        SizingAnswer
+        """
+        code = OBJECTIVE_CODES.get(objective, objective)
+        case = _Case(speed, detection_distance, obstacle_radius, a_max, lead, int(code))
+        res = _Result()
+        status = self.cdll.ccm_size_radius(ctypes.byref(case), ctypes.byref(res))
+        return SizingAnswer(
+            status=STATUS_CODES[status],
+            r_sphere=res.r_sphere,
+            r2=res.r2,
+            r_min=res.r_min,
+            r_max=res.r_max,
+            obstacle_bound=res.obstacle_bound,
+            active=_ACTIVE[res.active] if status >= 0 else "",
+            converged=bool(res.converged),
+            iterations=int(res.iterations),
+        )
+
+    def law(self, params: dict) -> ExportedLaw:
+        """A new flight of the law (``ccm_law_init``).
+
+        Parameters
+        ----------
+        params : dict
+            The fields of ``ccm_law_params`` (:func:`law_parameters`).
+
+        Returns
+        -------
+        ExportedLaw
+        """
+        return ExportedLaw(self, params)
+
+
+def law_parameters(scenario, speed_min: float = 1.0) -> dict:
+    """The C law's parameters (``ccm_law_params``) for a scenario of one static obstacle.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter (its radius resolved if it is to be optimized).
+    speed_min : float, default 1
+        The least speed the law accepts [m/s].
+
+    Returns
+    -------
+    dict
+        ``r_sphere``, ``detection_distance``, ``path_origin`` (the start), ``side`` (the
+        plane's reference side, :func:`~ccm_opt.sim.guidance.planar.plane_frame`), ``turn``
+        (-1 for a ``"left"`` or ``"down"`` turn, else +1) and ``speed_min``.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> p = law_parameters(scenario(1))
+    >>> p["r_sphere"], p["detection_distance"], p["turn"]
+    (50.0, 75.0, 1)
+    """
+    s = resolve_radius(scenario)
+    return {
+        "r_sphere": float(s.r_sphere),
+        "detection_distance": float(s.detection_distance),
+        "path_origin": [float(x) for x in s.start],
+        "side": [float(x) for x in plane_frame(s)[1]],
+        "turn": -1 if s.turn in ("left", "down") else 1,
+        "speed_min": real_number("speed_min", speed_min, positive=True),
+    }
+
+
+def python_law(scenario):
+    """ccm_opt's planar law stepped as the replay's discrete guidance loop steps it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter.
+
+    Returns
+    -------
+    callable
+        ``step(t, position, velocity, obstacle) -> (region, turn_rate)``: at the first call
+        the law's detection test (``detects``, within dd and closing); after it, the current
+        region's signal on the sample, ``direction * signal >= 0`` ending the region
+        (:meth:`~ccm_opt.sim.guidance.planar.ReactiveGuidance.switch`).
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> step = python_law(scenario(1))
+    >>> step(0.0, [0, 0, 10], [30, 30, 0], [150, 150, 10])[0]
+    0
+    """
+    guidance = ReactiveGuidance(resolve_radius(scenario))
+    first = [True]
+
+    def step(t, position, velocity, obstacle):
+        del obstacle  # the law reads its obstacle from the scenario
+        x = np.concatenate([np.asarray(position, dtype=float), np.asarray(velocity, float)])
+        if first[0]:
+            first[0] = False
+            if guidance.detects(x):
+                guidance.switch(float(t), x)
+        else:
+            law = guidance.law()
+            if law.signal is not None:
+                value = scalar_call(planar_signals, x, guidance.signal_parameters())[law.signal]
+                if law.direction * value >= 0:
+                    guidance.switch(float(t), x)
+        return int(guidance.region), np.asarray(guidance.law().turn_rate, dtype=float)
+
+    return step
+
+
+@dataclass(frozen=True)
+class SampledFlight:
+    """A flight at a guidance rate (:func:`fly_sampled`), one row per guidance step.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+        The steps' times [s].
+    position, velocity : ndarray (N, 3)
+        The state each step was given [m, m/s].
+    region : ndarray (N,) of int
+        The region after each step.
+    turn_rate : ndarray (N, 3)
+        The command of each step [rad/s], held until the next.
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    region: np.ndarray
+    turn_rate: np.ndarray
+
+    def least_distance(self, center) -> float:
+        """The least distance of the steps' positions from a centre [m].
+
+        Parameters
+        ----------
+        center : array_like (3,)
+            The obstacle's centre [m].
+
+        Returns
+        -------
+        float
+        """
+        return float(np.min(np.linalg.norm(self.position - np.asarray(center), axis=1)))
+
+
+def _arc(position, velocity, omega, tau):
+    """The point mass after ``tau`` seconds of a constant turn-rate vector: exact."""
+    rate = float(np.linalg.norm(omega))
+    if rate == 0.0:
+        return position + tau * velocity, velocity.copy()
+    k = omega / rate
+    along = k * float(k @ velocity)
+    perp = velocity - along
+    side = np.cross(k, perp)
+    a = rate * tau
+    pos = position + tau * along + (math.sin(a) * perp + (1.0 - math.cos(a)) * side) / rate
+    vel = along + math.cos(a) * perp + math.sin(a) * side
+    return pos, vel
+
+
+def fly_sampled(step, scenario, rate: float, t_final: float | None = None) -> SampledFlight:
+    """Fly a law at a guidance rate: steps at ``k / rate``, the command held in between.
+
+    Parameters
+    ----------
+    step : callable
+        ``step(t, position, velocity, obstacle) -> (region, turn_rate)`` (or a longer tuple
+        whose first entries are those, as :meth:`ExportedLaw.step` gives after its status:
+        see Notes).
+    scenario : Scenario
+        The encounter (start, commanded velocity, one static obstacle).
+    rate : float
+        The guidance rate [Hz], > 0.
+    t_final : float, optional
+        End time [s]; default the replay's (:func:`~ccm_opt.sim.replay.default_t_final`).
+
+    Returns
+    -------
+    SampledFlight
+
+    Notes
+    -----
+    Between steps the point mass flies the exact arc of the held turn-rate vector (``v`` turns
+    about ``omega`` at ``|omega|``; the position is its integral in closed form), so the
+    flight has no integration error at all: two laws that agree step by step fly the same
+    positions to rounding. An :class:`ExportedLaw` is stepped through a small adapter:
+    ``lambda *a: law.step(*a)[1:3]``.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> flight = fly_sampled(python_law(scenario(1)), scenario(1), 50.0)
+    >>> sorted(set(flight.region.tolist()))
+    [0, 1, 2, 3, 4]
+    >>> round(flight.least_distance([150, 150, 10]), 2)
+    50.0
+    """
+    rate = real_number("rate", rate, positive=True)
+    s = resolve_radius(scenario)
+    t_end = default_t_final(s) if t_final is None else real_number("t_final", t_final)
+    center = np.asarray(s.obstacle.position(0.0), dtype=float)
+    n = math.floor(t_end * rate + 1e-9) + 1
+    pos = np.asarray(s.start, dtype=float)
+    vel = np.asarray(s.velocity, dtype=float)
+    ts, ps, vs, rs, ws = [], [], [], [], []
+    for k in range(n):
+        t = k / rate
+        region, omega = step(t, pos, vel, center)
+        omega = np.asarray(omega, dtype=float)
+        ts.append(t)
+        ps.append(pos)
+        vs.append(vel)
+        rs.append(int(region))
+        ws.append(omega)
+        pos, vel = _arc(pos, vel, omega, 1.0 / rate)
+    return SampledFlight(
+        t=np.array(ts),
+        position=np.array(ps),
+        velocity=np.array(vs),
+        region=np.array(rs, dtype=int),
+        turn_rate=np.array(ws),
+    )
