@@ -323,9 +323,11 @@ class ExportedLibrary:
     def __init__(self, path) -> None:
         self.path = path_value("path", path)
         self.cdll = ctypes.CDLL(str(self.path))
-        self.cdll.ccm_size_radius.argtypes = [ctypes.POINTER(_Case), ctypes.POINTER(_Result)]
-        self.cdll.ccm_size_radius.restype = ctypes.c_int
-        if hasattr(self.cdll, "ccm_law_step"):  # a library exported without a law lacks it
+        # a library exported without the sizing, or without a law, lacks its functions
+        if hasattr(self.cdll, "ccm_size_radius"):
+            self.cdll.ccm_size_radius.argtypes = [ctypes.POINTER(_Case), ctypes.POINTER(_Result)]
+            self.cdll.ccm_size_radius.restype = ctypes.c_int
+        if hasattr(self.cdll, "ccm_law_step"):
             self.cdll.ccm_law_init.argtypes = [ctypes.POINTER(_State), ctypes.POINTER(_Params)]
             self.cdll.ccm_law_init.restype = ctypes.c_int
             self.cdll.ccm_law_step.argtypes = [
