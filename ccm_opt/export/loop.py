@@ -132,20 +132,25 @@ class _Command(ctypes.Structure):
     _fields_ = [("turn_rate", _Vec3), ("acceleration", _Vec3), ("region", ctypes.c_int)]
 
 
-def c_compiler() -> str | None:
-    """The system C compiler: ``gcc``, else ``cc``, on the path.
+def c_compiler(names=("gcc", "cc")) -> str | None:
+    """The system C compiler: the first of ``names`` on the path (``gcc``, else ``cc``).
+
+    Parameters
+    ----------
+    names : sequence of str, default ("gcc", "cc")
+        The compilers to look for, in order.
 
     Returns
     -------
     str or None
-        Its path, or None when neither is found (the compile tests then skip, naming why).
+        Its path, or None when none is found (the compile tests then skip, naming why).
 
     Examples
     --------
     >>> c_compiler() is None or c_compiler().endswith(("gcc", "cc"))
     True
     """
-    return shutil.which("gcc") or shutil.which("cc")
+    return next((found for name in names if (found := shutil.which(name))), None)
 
 
 def build_library(directory, output=None, flags=("-O2",), compiler=None) -> Path:
