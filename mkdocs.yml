@@ -53,6 +53,7 @@ nav:
       - The optimal avoidance trajectory: optimal.md
       - Direct experimentation and sweeps: sweeps.md
       - Command line: cli.md
+      - Flying the law: flying.md
       - The thesis's tables: thesis.md
       - Studies and figures: studies.md
   - Trusting the answers: trust.md
@@ -66,5 +67,6 @@ nav:
       - ccm_opt.sim.guidance: api/guidance.md
       - ccm_opt.ocp: api/ocp.md
       - ccm_opt.studies: api/studies.md
+      - ccm_opt.export: api/export.md
       - ccm_opt.plots: api/plots.md
       - ccm_opt.cli: api/cli.md

@@ -18,6 +18,7 @@ Subcommands::
     ccm-opt compare (--scenario NAME|FILE.toml | --table 5|7) [--obstacle-radius R]
                     [--a-max-g G] [--space plane|3d] [--format text|csv|json]
     ccm-opt figures --out DIR [--pdf] [--only NAME ...] [--dpi 100] | --list
+    ccm-opt export --out DIR [--law planar] [--lead S] [--no-sizing]
     ccm-opt --version
 
 Exit codes (:mod:`ccm_opt.cli._exit`): 0 done (a flight flown to its end, whatever its
@@ -43,6 +44,7 @@ from ..errors import CCMError, InvalidParameterError
 from ..models.geometry import G0
 from ._exit import EPILOG, EXIT_INVALID
 from .compare import add_compare_command
+from .export import add_export_command
 from .figures import add_figures_command
 from .optimize import add_optimize_command
 from .reproduce import add_reproduce_command
@@ -128,6 +130,7 @@ def _parser() -> argparse.ArgumentParser:
         add_sweep_command,
         add_figures_command,
         add_compare_command,
+        add_export_command,
     ):
         add(sub)
     return parser

@@ -1,0 +1,50 @@
+"""``ccm-opt export``: the library written from the command line, bad flags refused."""
+
+import pytest
+
+from ccm_opt.cli import main
+
+
+def test_the_command_writes_the_library(tmp_path, capsys):
+    out = tmp_path / "lib"
+    assert main(["export", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.split()
+    assert printed[0].endswith("ccm.h")
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["ccm.h", "ccm_generated.c", "ccm_generated.h", "ccm_sizing.c", "ccm_planar.c"]
+        + ["Makefile", "CMakeLists.txt"]
+    )
+
+
+def test_the_sizing_alone(tmp_path, capsys):
+    assert main(["export", "--out", str(tmp_path), "--law"]) == 0
+    assert not (tmp_path / "ccm_planar.c").exists()
+    assert "ccm_sizing.c" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("flags", "said"),
+    [
+        (["--lead", "0.5"], "--lead=0.5"),
+        (["--lead", "-1"], "--lead=-1.0"),
+        (["--law", "--no-sizing"], "--law=()"),
+    ],
+)
+def test_bad_flags_are_refused_naming_the_flag(tmp_path, capsys, flags, said):
+    out = tmp_path / "lib"
+    assert main(["export", "--out", str(out), *flags]) == 2
+    assert said in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_an_unwritable_folder_is_refused(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["export", "--out", str(blocker / "lib")]) == 2
+    assert "--out=" in capsys.readouterr().err
+
+
+def test_an_unknown_law_is_refused_by_the_parser(tmp_path):
+    with pytest.raises(SystemExit) as err:
+        main(["export", "--out", str(tmp_path), "--law", "3d"])
+    assert err.value.code == 2
