@@ -10,9 +10,9 @@ def test_the_command_writes_the_library(tmp_path, capsys):
     assert main(["export", "--out", str(out)]) == 0
     printed = capsys.readouterr().out.split()
     assert printed[0].endswith("ccm.h")
+    written = ["ccm.h", "ccm_generated.c", "ccm_generated.h", "ccm_sizing.c", "ccm_planar.c"]
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        ["ccm.h", "ccm_generated.c", "ccm_generated.h", "ccm_sizing.c", "ccm_planar.c"]
-        + ["Makefile", "CMakeLists.txt"]
+        [*written, "Makefile", "CMakeLists.txt"]
     )
 
 
