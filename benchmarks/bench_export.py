@@ -1,0 +1,220 @@
+"""The exported C library: one law step and one sizing in nanoseconds, its size and stack.
+
+The library :func:`ccm_opt.export.export_c` writes is compiled with ``-O2`` (and
+``-fstack-usage``, which reports each function's stack frame) into a timing program that
+calls ``ccm_law_step`` on the states of Table 1 flown at 100 Hz and ``ccm_size_radius`` on
+random cases, 10^6 calls each (1000 batches of 1000, the median batch's time per call). The
+baselines, measured in the same run: ccm_opt's own law stepped in Python
+(:func:`ccm_opt.export.python_law`) on the same states, and ``optimize_radius`` (one Ipopt run
+and its polish per case, and the closed form); ratios are how many times faster the C is.
+The notes give the library's object size (``.text + .data + .bss`` of its objects) and the
+largest stack frame of its functions.
+"""
+
+from __future__ import annotations
+
+import re
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import ccm_opt
+from ccm_opt.export import c_compiler, export_c, fly_sampled, law_parameters, python_law
+from ccm_opt.studies.thesis import scenario
+
+TIMER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "ccm.h"
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static int compare(const void *a, const void *b)
+{
+    double x = *(const double *) a, y = *(const double *) b;
+    return (x > y) - (x < y);
+}
+
+int main(int argc, char **argv)
+{
+    FILE *f = fopen(argv[1], "r");
+    static double states[4000][6];
+    static double batches[1000];
+    int n = 0, b, i;
+    double obstacle[3] = {150.0, 150.0, 10.0}, sink = 0.0;
+    ccm_law_params p;
+    ccm_law_state s;
+    ccm_command c;
+    ccm_sizing_case k;
+    ccm_sizing_result r;
+    (void) argc;
+    while (n < 4000 && fscanf(f, "%lf %lf %lf %lf %lf %lf", &states[n][0], &states[n][1],
+                              &states[n][2], &states[n][3], &states[n][4], &states[n][5]) == 6)
+        ++n;
+    fclose(f);
+    p.r_sphere = 50.0; p.detection_distance = 75.0;
+    p.path_origin[0] = 0.0; p.path_origin[1] = 0.0; p.path_origin[2] = 10.0;
+    p.side[0] = @SIDE0@; p.side[1] = @SIDE1@; p.side[2] = @SIDE2@;
+    p.turn = 1; p.speed_min = 1.0;
+    for (b = 0; b < 1000; ++b) {
+        double t0;
+        ccm_law_init(&s, &p);
+        t0 = now();
+        for (i = 0; i < 1000; ++i) {
+            int j = (b * 1000 + i) % n;
+            if (j == 0) ccm_law_init(&s, &p);
+            ccm_law_step(&s, 0.01 * j, states[j], states[j] + 3, obstacle, &c);
+            sink += c.turn_rate[2];
+        }
+        batches[b] = (now() - t0) / 1000;
+    }
+    qsort(batches, 1000, sizeof batches[0], compare);
+    printf("step %.3f\n", 1e9 * batches[500]);
+    k.obstacle_radius = 50.0; k.a_max = 5 * 9.80665; k.lead = 0.0;
+    k.objective = CCM_OBJECTIVE_THESIS;
+    for (b = 0; b < 1000; ++b) {
+        double t0 = now();
+        for (i = 0; i < 1000; ++i) {
+            k.speed = 20.0 + 0.08 * i;
+            k.detection_distance = 150.0 + 0.85 * i;
+            k.lead = (i % 3 == 0) ? 0.05 : 0.0;
+            ccm_size_radius(&k, &r);
+            sink += r.r_min;
+        }
+        batches[b] = (now() - t0) / 1000;
+    }
+    qsort(batches, 1000, sizeof batches[0], compare);
+    printf("sizing %.3f\n", 1e9 * batches[500]);
+    printf("sink %g\n", sink);
+    return 0;
+}
+"""
+
+
+def _object_size(folder: Path, cc: str) -> tuple[int, int]:
+    """Bytes of the library's objects (text + data + bss) and its largest stack frame."""
+    sources = sorted(folder.glob("ccm_*.c"))
+    subprocess.run(
+        [cc, "-std=c99", "-O2", "-ffp-contract=off", "-fstack-usage", "-c", *map(str, sources)],
+        cwd=folder,
+        check=True,
+    )
+    objects = [str(folder / (p.stem + ".o")) for p in sources]
+    sizes = subprocess.run(["size", *objects], capture_output=True, text=True, check=True)
+    total = sum(int(line.split()[3]) for line in sizes.stdout.splitlines()[1:])
+    frames = [
+        int(m.group(1))
+        for su in folder.glob("*.su")
+        for m in re.finditer(r"\t(\d+)\t", su.read_text())
+    ]
+    return total, max(frames)
+
+
+def run(quick: bool = False) -> list[dict]:
+    cc = c_compiler()
+    if cc is None:
+        return []
+    s = scenario(1)
+    flight = fly_sampled(python_law(s), s, 100.0)
+    states = np.hstack([flight.position, flight.velocity])
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = export_c(Path(tmp) / "lib").directory
+        text = TIMER
+        for i, x in enumerate(law_parameters(s)["side"]):
+            text = text.replace(f"@SIDE{i}@", repr(x))
+        (folder / "timer.c").write_text(text)
+        np.savetxt(folder / "states.txt", states)
+        sources = [str(p) for p in sorted(folder.glob("ccm_*.c"))]
+        binary = folder / "timer"
+        subprocess.run(
+            [
+                cc,
+                "-std=c99",
+                "-O2",
+                "-ffp-contract=off",
+                f"-I{folder}",
+                "-o",
+                str(binary),
+                str(folder / "timer.c"),
+                *sources,
+                "-lm",
+            ],
+            check=True,
+        )
+        out = subprocess.run(
+            [str(binary), str(folder / "states.txt")], capture_output=True, text=True, check=True
+        ).stdout.split()
+        step_ns, sizing_ns = float(out[1]), float(out[3])
+        size, stack = _object_size(folder, cc)
+    # the baselines: the Python law on the same states, optimize_radius per case
+    repeats = 1 if quick else 3
+    py_times = []
+    for _ in range(repeats):
+        step = python_law(s)
+        t0 = time.perf_counter()
+        for k, x in enumerate(states):
+            step(0.01 * k, x[:3], x[3:], s.obstacle.center)
+        py_times.append((time.perf_counter() - t0) / len(states))
+    py_step_ns = 1e9 * statistics.median(py_times)
+    n = 50 if quick else 200
+    v = np.linspace(20.0, 100.0, n)
+    dd = np.linspace(150.0, 1000.0, n)
+    t0 = time.perf_counter()
+    for i in range(n):
+        ccm_opt.optimize_radius(v[i], dd[i], 50.0, 5 * ccm_opt.G0)
+    kkt_ns = 1e9 * (time.perf_counter() - t0) / n
+    t0 = time.perf_counter()
+    for i in range(n):
+        ccm_opt.optimize_radius(v[i], dd[i], 50.0, 5 * ccm_opt.G0, method="closed_form")
+    closed_ns = 1e9 * (time.perf_counter() - t0) / n
+    note = f"library objects {size} B, largest stack frame {stack} B"
+    return [
+        _row("export: law step", "C ccm_law_step", 10**6, step_ns, 1.0, note),
+        _row(
+            "export: law step",
+            "Python law, stepped",
+            len(states),
+            py_step_ns,
+            py_step_ns / step_ns,
+            "",
+        ),
+        _row("export: sizing", "C ccm_size_radius", 10**6, sizing_ns, 1.0, note),
+        _row("export: sizing", "optimize_radius (kkt)", n, kkt_ns, kkt_ns / sizing_ns, ""),
+        _row(
+            "export: sizing",
+            "optimize_radius (closed_form)",
+            n,
+            closed_ns,
+            closed_ns / sizing_ns,
+            "",
+        ),
+    ]
+
+
+def _row(benchmark, method, cases, ns, ratio, note) -> dict:
+    seconds = ns * 1e-9 * cases
+    return {
+        "benchmark": benchmark,
+        "method": method,
+        "cases": cases,
+        "seconds": seconds,
+        "rate": 1e9 / ns,
+        "ratio": ratio,
+        "note": f"{ns:.1f} ns per call; {note}".rstrip("; "),
+    }
+
+
+if __name__ == "__main__":
+    for row in run():
+        print(row)
