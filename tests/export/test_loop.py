@@ -73,6 +73,23 @@ def test_make_builds_the_static_library(folder, tmp_path):
     assert (work / "libccm.a").is_file()
 
 
+def test_the_objects_hold_no_mutable_data(folder, tmp_path):
+    """No global variable anywhere: the objects' .data and .bss are empty (the sparsity
+    tables CasADi writes are constants)."""
+    size = subprocess.run(["size", "--version"], capture_output=True, check=False)
+    if size.returncode != 0:
+        pytest.skip("no size program")
+    objects = []
+    for source in sorted(folder.glob("ccm_*.c")):
+        obj = tmp_path / (source.stem + ".o")
+        subprocess.run([CC, *STRICT_FLAGS, "-O2", "-c", "-o", str(obj), str(source)], check=True)
+        objects.append(str(obj))
+    table = subprocess.run(["size", *objects], capture_output=True, text=True, check=True)
+    for line in table.stdout.splitlines()[1:]:
+        text, data, bss = (int(x) for x in line.split()[:3])
+        assert text > 0 and data == 0 and bss == 0, line
+
+
 def test_a_compile_that_warns_is_refused(folder, tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
@@ -228,7 +245,9 @@ def random_encounter(rng, plane):
         across /= np.linalg.norm(across)
         lift = np.cross(direction, across)
     start = rng.uniform(-100, 100, 3)
-    ahead = dd + rng.uniform(20, 300)
+    # one in five starts within dd (detected at the first step, or on a later one if the
+    # offset puts it outside)
+    ahead = dd * rng.uniform(0.8, 0.99) if rng.uniform() < 0.2 else dd + rng.uniform(20, 300)
     offset = rng.uniform(-1.2, 1.2) * r_sphere
     out_of_plane = rng.uniform(-0.5, 0.5) * r_sphere if plane == "3d" else 0.0
     center = start + ahead * direction + offset * across + out_of_plane * lift
