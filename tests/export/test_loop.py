@@ -287,6 +287,26 @@ def test_the_law_flies_as_ccm_opts_on_two_hundred_encounters(library, plane):
     assert (mismatches, command <= COMMAND_RTOL, position <= POSITION_ATOL) == (0, True, True)
 
 
+def test_two_flights_interleaved_are_two_flights(library):
+    """Reentrant: the state is the caller's, so two laws stepped in turn fly as each alone."""
+    one, two = thesis_scenario(1), thesis_scenario(3)
+
+    def alone(s):
+        law = library.law(law_parameters(s))
+        return fly_sampled(lambda *a: law.step(*a)[1:3], s, 50.0)
+
+    alone = [alone(one), alone(two)]
+    laws = [library.law(law_parameters(s)) for s in (one, two)]
+    states = [(np.asarray(s.start, float), np.asarray(s.velocity, float)) for s in (one, two)]
+    for k in range(min(f.t.size for f in alone)):
+        for i, s in enumerate((one, two)):
+            _, region, omega, _ = laws[i].step(k / 50.0, *states[i], s.obstacle.center)
+            assert region == alone[i].region[k]
+            assert np.array_equal(omega, alone[i].turn_rate[k])
+            if k + 1 < alone[i].t.size:
+                states[i] = (alone[i].position[k + 1], alone[i].velocity[k + 1])
+
+
 @pytest.mark.parametrize("rate", RATES)
 @pytest.mark.parametrize("table", [1, 2, 3])
 def test_the_stepped_law_is_the_replays_discrete_loop(table, rate):
@@ -374,6 +394,12 @@ int main(void)
     expect("init again", ccm_law_init(&s, &p), CCM_OK);
     expect("inside the sphere", ccm_law_step(&s, 0.0, pos, vel, obs, &c), CCM_CANNOT_AVOID);
     expect("straight", c.region, CCM_REGION_CRUISE);
+    /* detected flying along params.side: no plane of the maneuver, flown straight */
+    pos[0] = 150.0 + 70.0 * sqrt(0.5); pos[1] = 150.0 - 70.0 * sqrt(0.5);
+    vel[0] = -30.0 * sqrt(0.5); vel[1] = 30.0 * sqrt(0.5);
+    expect("init a third time", ccm_law_init(&s, &p), CCM_OK);
+    expect("along the side", ccm_law_step(&s, 0.0, pos, vel, obs, &c), CCM_CANNOT_AVOID);
+    expect("no turn", c.turn_rate[2] == 0.0, 1);
     expect("sizing null case", ccm_size_radius(NULL, &r), CCM_ERR_NULL);
     k.speed = 75.0; k.detection_distance = 300.0; k.obstacle_radius = 50.0;
     k.a_max = 5 * 9.80665; k.lead = 0.0; k.objective = CCM_OBJECTIVE_THESIS;

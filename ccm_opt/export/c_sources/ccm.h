@@ -36,7 +36,9 @@ typedef enum {
                                   converge within CCM_SIZING_MAX_ITER (the radius is the
                                   last iterate's) */
     CCM_CANNOT_AVOID = 3,      /* law: detected at or inside the avoidance sphere (in the
-                                  plane of the maneuver): Eq. 4.8 has no arcs; flown straight */
+                                  plane of the maneuver), where Eq. 4.8 has no arcs, or with
+                                  a velocity along params.side (no plane of the maneuver):
+                                  flown straight */
     CCM_ERR_NULL = -1,         /* a pointer argument is NULL */
     CCM_ERR_NONFINITE = -2,    /* an input is NaN or infinite */
     CCM_ERR_RANGE = -3,        /* an input is outside its documented range */

@@ -162,6 +162,12 @@ static void plan(ccm_law_state *s, double t, const double pos[3], const double v
         side[i] = s->params.side[i] - tangent[i] * along_side;
     }
     side_norm = norm3(side);
+    if (!(side_norm > 1e-6)) {
+        /* the velocity lies along params.side: the plane of the maneuver is undefined */
+        s->decided = 1;
+        s->status = CCM_CANNOT_AVOID;
+        return;
+    }
     for (i = 0; i < 3; ++i) {
         side[i] /= side_norm;
         rel[i] = center[i] - pos[i];
@@ -197,6 +203,10 @@ static void plan(ccm_law_state *s, double t, const double pos[3], const double v
     rates[0] = turn_rate(speed, r2);
     rates[1] = turn_rate(speed, r_eff);
     rates[2] = turn_rate(speed, r2);
+    if (!(isfinite(rates[0]) && isfinite(rates[1]) && isfinite(ell))) {
+        s->status = CCM_CANNOT_AVOID; /* no finite arcs: fly straight rather than NaN */
+        return;
+    }
     for (i = 0; i < 3; ++i) {
         s->avoid_direction[i] = n[i];
         s->normal[i] = b[i];
