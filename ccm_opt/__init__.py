@@ -17,6 +17,8 @@ subpackages are layers, and data moves one way, downwards::
          |
     studies/     thesis (tables, presets), experiment, comparisons, encounters, fields,
          |       solvers, sweeps/    ---> DataFrames, ExperimentResult, SweepResult
+    export/      export_c: the law's step and the sizing as C99 (CasADi's code of the
+         |       same formulas), and its software-in-the-loop check
     plots/       every figure        cli/   ccm-opt, one module per sub-command
 
 A layer imports only from the layers above it (an import contract in ``pyproject.toml``,
