@@ -53,7 +53,10 @@ def add_export_command(subparsers) -> None:
         help="the laws to export (default: planar; none with --law alone)",
     )
     p.add_argument(
-        "--lead", type=float, default=0.0, help="lead the law anticipates [s] (only 0 today)"
+        "--lead",
+        type=float,
+        default=0.0,
+        help="lead the law is exported for [s] (the header's CCM_DEFAULT_LEAD)",
     )
     p.add_argument("--no-sizing", action="store_true", help="leave out the radius sizing")
     p.set_defaults(run=run_export_command, func=run_export_command)

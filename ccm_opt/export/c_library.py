@@ -26,7 +26,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from .._casadi import SymbolicFunction
+from .._casadi import SymbolicFunction, doctests, symbolic
 from .._validation import check_flag, check_output_folder, path_value, real_number
 from .._version import __version__
 from ..errors import InvalidParameterError
@@ -34,18 +34,72 @@ from ..models.geometry import cone_angles, maneuver, r2, radius_bounds, turn_rat
 from ..models.objectives import CLOSED_FORM_RATIO
 from ..optimize.radius import INPUT_RANGE
 from ..sim.guidance.base import DETECTION_RTOL, TANGENT_TOL
-from ..sim.guidance.planar import ON_PATH_TOL, planar_signals, turn_command
+from ..sim.guidance.planar import ON_PATH_TOL, PLANAR_PARAMETERS, planar_signals, turn_command
+from ..sim.guidance.signals import SIGNALS
 
-__all__ = ["GENERATED", "LAWS", "ExportedFiles", "export_c", "generated_source"]
+__all__ = [
+    "GENERATED",
+    "LAWS",
+    "ExportedFiles",
+    "export_c",
+    "generated_source",
+    "planar_signal_rates",
+]
 
 LAWS = ("planar",)
 """The laws :func:`export_c` writes: ``"planar"``, the CCM of Ch. 4 as a discrete step (the
-three-arc curvature maneuver, the heading transition rule; in a horizontal, vertical or any
-avoidance plane, so also the geometric 3D form)."""
+three-arc curvature maneuver, the heading transition rule, anticipation of a lead; in a
+horizontal, vertical or any avoidance plane, so also the geometric 3D form)."""
+
+
+@symbolic(
+    [("state", 6), ("parameters", PLANAR_PARAMETERS.size), ("acceleration", 3)], list(SIGNALS)
+)
+def planar_signal_rates(x, q, a):
+    """Time derivatives of the planar law's switching signals along the flight (Sec. 4.2).
+
+    The rates an anticipating law needs (Sec. 7.1): it ends a region when the signal a lead
+    ``L`` ahead, ``g + L dg/dt``, crosses 0. They are the derivatives of
+    :data:`~ccm_opt.sim.guidance.planar.planar_signals` itself (CasADi's ``jtimes``), along
+    ``dp/dt = v`` and the measured ``dv/dt``.
+
+    Parameters
+    ----------
+    state : array_like, shape (..., 6)
+        ``[position, velocity]`` [m, m/s].
+    parameters : array_like, shape (..., 11)
+        As in :data:`~ccm_opt.sim.guidance.planar.planar_signals`.
+    acceleration : array_like, shape (..., 3)
+        The vehicle's acceleration ``dv/dt`` [m/s^2].
+
+    Returns
+    -------
+    detection, range_rate, path_offset, heading_offset : float or ndarray
+        ``dg/dt`` of each signal (Eq. 4.16 for the range rate's own rate) [m/s, m/s^2, m/s,
+        1/s].
+
+    Examples
+    --------
+    >>> from ccm_opt.export.c_library import planar_signal_rates
+    >>> q = [100, 0, 0, 75.0, 0, 0, 0, 0, 1, 0, 4.0]
+    >>> rates = planar_signal_rates([0, 10, 0, 30, 0, 0], q, [0, 0, 0])
+    >>> [round(float(r), 4) for r in rates]  # straight flight: the offset does not change
+    [-29.8511, 0.0887, 0.0, 0.0]
+    """
+    flow = ca.vertcat(x[3:6], a)
+    return [ca.jtimes(g, x, flow) for g in planar_signals.casadi(x, q)]
+
 
 GENERATED = {
     "sizing": (radius_bounds, r2),
-    "planar": (cone_angles, maneuver, turn_rate, planar_signals, turn_command),
+    "planar": (
+        cone_angles,
+        maneuver,
+        turn_rate,
+        planar_signals,
+        planar_signal_rates,
+        turn_command,
+    ),
 }
 """The symbolic functions each part of the library calls, generated as C by CasADi under the
 names ``ccm_gen_<name>`` (the same expressions: each is called on its own symbols)."""
@@ -189,19 +243,11 @@ def _check(directory, laws, sizing, lead) -> tuple[Path, tuple[str, ...], bool, 
     if not laws and not sizing:
         raise InvalidParameterError("laws", laws, "is empty and sizing=False: nothing to export")
     lead = real_number("lead", lead, nonneg=True)
-    if lead and laws:
-        raise InvalidParameterError(
-            "lead",
-            lead,
-            "anticipation is not exported yet: the anticipating law ends its regions on "
-            "the signals' values a lead ahead, which need the vehicle's measured "
-            "acceleration; export the law with lead=0 (the sizing takes its lead per case)",
-        )
     folder = check_output_folder("directory", directory)
     return folder, laws, sizing, lead
 
 
-def _fill(text: str, sources: list[str]) -> str:
+def _fill(text: str, sources: list[str], lead: float = 0.0) -> str:
     values = {
         "@VERSION@": __version__,
         "@THESIS_RATIO@": repr(float(CLOSED_FORM_RATIO["thesis"])),
@@ -210,6 +256,7 @@ def _fill(text: str, sources: list[str]) -> str:
         "@DETECTION_RTOL@": repr(float(DETECTION_RTOL)),
         "@TANGENT_TOL@": repr(float(TANGENT_TOL)),
         "@ON_PATH_TOL@": repr(float(ON_PATH_TOL)),
+        "@LEAD@": repr(float(lead)),
         "@SOURCES@": " ".join(sources),
     }
     for key, value in values.items():
@@ -229,8 +276,10 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     sizing : bool, default True
         Export the radius sizing ``ccm_size_radius`` (Sec. 6.4.1).
     lead : float, default 0
-        The lead [s] the exported law anticipates; only 0 today (see Raises). The sizing
-        takes its lead per case.
+        The lead [s] the law is exported for, >= 0: the header's ``CCM_DEFAULT_LEAD``, the
+        value to give ``ccm_law_params.lead`` (a law with a lead is stepped by
+        ``ccm_law_step_measured``, with the vehicle's acceleration). The sizing takes its
+        lead per case.
 
     Returns
     -------
@@ -242,21 +291,23 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     InvalidParameterError
         Before any file is written: for a directory that is not a path or cannot be
         created or written, an unknown law, a law named twice, nothing to export, a
-        ``sizing`` that is not a bool, or a negative, non-finite or (with a law) non-zero
-        ``lead``.
+        ``sizing`` that is not a bool, or a negative or non-finite ``lead``.
 
     Notes
     -----
     The generated part is CasADi's code of :data:`GENERATED`: the radius bounds of Eqs.
     6.9-6.13 and R2 of Eq. 4.8 for the sizing; the collision-cone angles, the three-arc
     geometry (Eqs. 4.8, 4.17-4.19), the turn rate V / radius (Eq. 4.7), the switching
-    signals (Sec. 4.2, Eq. 4.16) and the command ``omega x v`` (Eq. 3.6) for the planar law.
+    signals (Sec. 4.2, Eq. 4.16), their rates along the flight (:data:`planar_signal_rates`,
+    for anticipation) and the command ``omega x v`` (Eq. 3.6) for the planar law.
     The sizing clips the objective's stationary point (``CCM_THESIS_RATIO dd`` for the
     thesis cost, 0 for the energy integral) to ``[R_min, R_max]``; with a lead the
     obstacle's bound is the root of the lagged constraint, found by the safeguarded Newton
     iteration of :func:`~ccm_opt.optimize.radius.optimize_radius` (at most 100 steps, a
     convergence flag in the result). The law's step tests the current region's end on the
-    measured state, as the replay's discrete guidance loop does at a guidance rate.
+    measured state, as the replay's discrete guidance loop does at a guidance rate; with a
+    lead, on the signal a lead ahead (:data:`planar_signal_rates`), after planning from the
+    point a lead ahead, as :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` anticipates.
 
     Examples
     --------
@@ -272,7 +323,7 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     ...
     ccm_opt.errors.InvalidParameterError: laws='3d': must be one of ['planar']
     """
-    folder, laws, sizing, _ = _check(directory, laws, sizing, lead)
+    folder, laws, sizing, lead = _check(directory, laws, sizing, lead)
     parts = (["sizing"] if sizing else []) + list(laws)
     functions = [fn for part in parts for fn in GENERATED[part]]
     source, header = generated_source(functions)
@@ -281,7 +332,7 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     written = {
         "ccm_generated.c": source,
         "ccm_generated.h": header,
-        "ccm.h": _fill((_SOURCES / "ccm.h").read_text(), names),
+        "ccm.h": _fill((_SOURCES / "ccm.h").read_text(), names, lead),
         "Makefile": _fill((_SOURCES / "Makefile").read_text(), names),
         "CMakeLists.txt": _fill((_SOURCES / "CMakeLists.txt").read_text(), names),
     }
@@ -296,3 +347,6 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
         build=(folder / "Makefile", folder / "CMakeLists.txt"),
         functions=tuple(_PREFIX + fn.name for fn in functions),
     )
+
+
+__test__ = doctests(globals())

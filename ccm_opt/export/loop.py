@@ -23,14 +23,16 @@ import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from .._casadi import scalar_call
 from .._validation import path_value, real_number
 from ..errors import InvalidParameterError
-from ..sim.guidance.planar import ReactiveGuidance, planar_signals, plane_frame
+from ..sim.guidance.planar import ReactiveGuidance, planar_signals, plane_frame, turn_command
 from ..sim.replay import default_t_final
 from ..sim.scenario import resolve_radius
+from .c_library import planar_signal_rates
 
 __all__ = [
     "OBJECTIVE_CODES",
@@ -105,6 +107,7 @@ class _Params(ctypes.Structure):
         ("side", _Vec3),
         ("turn", ctypes.c_int),
         ("speed_min", ctypes.c_double),
+        ("lead", ctypes.c_double),
     ]
 
 
@@ -272,14 +275,17 @@ class ExportedLaw:
             side=_Vec3(*params["side"]),
             turn=int(params["turn"]),
             speed_min=params["speed_min"],
+            lead=params.get("lead", 0.0),
         )
         code = library.cdll.ccm_law_init(ctypes.byref(self.state), ctypes.byref(p))
         if code != 0:
             said = STATUS_CODES[code]
             raise InvalidParameterError("params", params, f"ccm_law_init says {said}")
 
-    def step(self, t, position, velocity, obstacle) -> tuple[str, int, np.ndarray, np.ndarray]:
-        """``ccm_law_step`` at one sample.
+    def step(
+        self, t, position, velocity, obstacle, acceleration=None
+    ) -> tuple[str, int, np.ndarray, np.ndarray]:
+        """``ccm_law_step`` (``ccm_law_step_measured`` with an acceleration) at one sample.
 
         Parameters
         ----------
@@ -289,6 +295,8 @@ class ExportedLaw:
             The vehicle's position [m] and velocity [m/s].
         obstacle : array_like (3,)
             The obstacle's centre [m].
+        acceleration : array_like (3,), optional
+            The vehicle's acceleration ``dv/dt`` [m/s^2] (needed with a lead).
 
         Returns
         -------
@@ -300,11 +308,13 @@ class ExportedLaw:
             The command [rad/s], [m/s^2].
         """
         out = _Command()
-        code = self._lib.cdll.ccm_law_step(
+        acc = None if acceleration is None else _Vec3(*map(float, acceleration))
+        code = self._lib.cdll.ccm_law_step_measured(
             ctypes.byref(self.state),
             ctypes.c_double(t),
             _Vec3(*map(float, position)),
             _Vec3(*map(float, velocity)),
+            acc,
             _Vec3(*map(float, obstacle)),
             ctypes.byref(out),
         )
@@ -344,6 +354,16 @@ class ExportedLibrary:
                 ctypes.POINTER(_Command),
             ]
             self.cdll.ccm_law_step.restype = ctypes.c_int
+            self.cdll.ccm_law_step_measured.argtypes = [
+                ctypes.POINTER(_State),
+                ctypes.c_double,
+                _Vec3,
+                _Vec3,
+                ctypes.POINTER(ctypes.c_double),
+                _Vec3,
+                ctypes.POINTER(_Command),
+            ]
+            self.cdll.ccm_law_step_measured.restype = ctypes.c_int
 
     def size_radius(
         self, speed, detection_distance, obstacle_radius, a_max, lead=0.0, objective="thesis"
@@ -395,7 +415,7 @@ class ExportedLibrary:
         return ExportedLaw(self, params)
 
 
-def law_parameters(scenario, speed_min: float = 1.0) -> dict:
+def law_parameters(scenario, speed_min: float = 1.0, lead: float = 0.0) -> dict:
     """The C law's parameters (``ccm_law_params``) for a scenario of one static obstacle.
 
     Parameters
@@ -404,13 +424,15 @@ def law_parameters(scenario, speed_min: float = 1.0) -> dict:
         The encounter (its radius resolved if it is to be optimized).
     speed_min : float, default 1
         The least speed the law accepts [m/s].
+    lead : float, default 0
+        The lead the law anticipates [s] (a vehicle model's ``lead``).
 
     Returns
     -------
     dict
         ``r_sphere``, ``detection_distance``, ``path_origin`` (the start), ``side`` (the
         plane's reference side, :func:`~ccm_opt.sim.guidance.planar.plane_frame`), ``turn``
-        (-1 for a ``"left"`` or ``"down"`` turn, else +1) and ``speed_min``.
+        (-1 for a ``"left"`` or ``"down"`` turn, else +1), ``speed_min`` and ``lead``.
 
     Examples
     --------
@@ -427,24 +449,31 @@ def law_parameters(scenario, speed_min: float = 1.0) -> dict:
         "side": [float(x) for x in plane_frame(s)[1]],
         "turn": -1 if s.turn in ("left", "down") else 1,
         "speed_min": real_number("speed_min", speed_min, positive=True),
+        "lead": real_number("lead", lead, nonneg=True),
     }
 
 
-def python_law(scenario):
+def python_law(scenario, dynamics=None, anticipate: bool = False):
     """ccm_opt's planar law stepped as the replay's discrete guidance loop steps it.
 
     Parameters
     ----------
     scenario : Scenario
         The encounter.
+    dynamics : VehicleDynamics, optional
+        The vehicle model the law commands (default the scenario's).
+    anticipate : bool, default False
+        Anticipate the model's ``lead`` (:class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`).
 
     Returns
     -------
     callable
-        ``step(t, position, velocity, obstacle) -> (region, turn_rate)``: at the first call
-        the law's detection test (``detects``, within dd and closing); after it, the current
-        region's signal on the sample, ``direction * signal >= 0`` ending the region
-        (:meth:`~ccm_opt.sim.guidance.planar.ReactiveGuidance.switch`).
+        ``step(t, position, velocity, obstacle, acceleration=None) -> (region, turn_rate)``:
+        at the first call the law's detection test (``detects``, within dd and closing);
+        after it, the current region's signal on the sample, a lead ahead if the law
+        anticipates (``g + lead dg/dt``, the rate from ``acceleration``,
+        :data:`~ccm_opt.export.c_library.planar_signal_rates`), ``direction * value >= 0``
+        ending the region (:meth:`~ccm_opt.sim.guidance.planar.ReactiveGuidance.switch`).
 
     Examples
     --------
@@ -453,12 +482,14 @@ def python_law(scenario):
     >>> step(0.0, [0, 0, 10], [30, 30, 0], [150, 150, 10])[0]
     0
     """
-    guidance = ReactiveGuidance(resolve_radius(scenario))
+    guidance = ReactiveGuidance(resolve_radius(scenario), dynamics=dynamics, anticipate=anticipate)
+    size = guidance.dynamics.state_size
     first = [True]
 
-    def step(t, position, velocity, obstacle):
+    def step(t, position, velocity, obstacle, acceleration=None):
         del obstacle  # the law reads its obstacle from the scenario
-        x = np.concatenate([np.asarray(position, dtype=float), np.asarray(velocity, float)])
+        x = np.zeros(size)  # the law reads the position and velocity of the state only
+        x[0:3], x[3:6] = position, velocity
         if first[0]:
             first[0] = False
             if guidance.detects(x):
@@ -466,7 +497,11 @@ def python_law(scenario):
         else:
             law = guidance.law()
             if law.signal is not None:
-                value = scalar_call(planar_signals, x, guidance.signal_parameters())[law.signal]
+                q = guidance.signal_parameters()
+                value = scalar_call(planar_signals, x[:6], q)[law.signal]
+                if law.lead:
+                    rate = scalar_call(planar_signal_rates, x[:6], q, acceleration)
+                    value = value + law.lead * rate[law.signal]
                 if law.direction * value >= 0:
                     guidance.switch(float(t), x)
         return int(guidance.region), np.asarray(guidance.law().turn_rate, dtype=float)
@@ -526,21 +561,28 @@ def _arc(position, velocity, omega, tau):
     return pos, vel
 
 
-def fly_sampled(step, scenario, rate: float, t_final: float | None = None) -> SampledFlight:
+def fly_sampled(
+    step, scenario, rate: float, t_final: float | None = None, dynamics=None
+) -> SampledFlight:
     """Fly a law at a guidance rate: steps at ``k / rate``, the command held in between.
 
     Parameters
     ----------
     step : callable
-        ``step(t, position, velocity, obstacle) -> (region, turn_rate)`` (or a longer tuple
-        whose first entries are those, as :meth:`ExportedLaw.step` gives after its status:
-        see Notes).
+        ``step(t, position, velocity, obstacle, acceleration) -> (region, turn_rate)``, as
+        :func:`python_law` gives it (an :class:`ExportedLaw` through a small adapter: see
+        Notes).
     scenario : Scenario
         The encounter (start, commanded velocity, one static obstacle).
     rate : float
         The guidance rate [Hz], > 0.
     t_final : float, optional
         End time [s]; default the replay's (:func:`~ccm_opt.sim.replay.default_t_final`).
+    dynamics : VehicleDynamics, optional
+        A vehicle model that does not fly the command exactly (a lag): integrated between
+        steps by CVODES at 1e-12 tolerances, commanded ``omega x v``, its acceleration
+        ``dynamics.acceleration`` given to each step. Default: the ideal point mass, flown
+        on exact arcs.
 
     Returns
     -------
@@ -548,10 +590,11 @@ def fly_sampled(step, scenario, rate: float, t_final: float | None = None) -> Sa
 
     Notes
     -----
-    Between steps the point mass flies the exact arc of the held turn-rate vector (``v`` turns
-    about ``omega`` at ``|omega|``; the position is its integral in closed form), so the
-    flight has no integration error at all: two laws that agree step by step fly the same
-    positions to rounding. An :class:`ExportedLaw` is stepped through a small adapter:
+    For the point mass, between steps the velocity turns about the held turn-rate vector at
+    ``|omega|`` and the position is its integral in closed form, so the flight has no
+    integration error at all: two laws that agree step by step fly the same positions to
+    rounding (its acceleration given to a step is ``omega x v`` of the command held before
+    it). An :class:`ExportedLaw` is stepped through an adapter,
     ``lambda *a: law.step(*a)[1:3]``.
 
     Examples
@@ -568,23 +611,48 @@ def fly_sampled(step, scenario, rate: float, t_final: float | None = None) -> Sa
     t_end = default_t_final(s) if t_final is None else real_number("t_final", t_final)
     center = np.asarray(s.obstacle.position(0.0), dtype=float)
     n = math.floor(t_end * rate + 1e-9) + 1
-    pos = np.asarray(s.start, dtype=float)
-    vel = np.asarray(s.velocity, dtype=float)
+    period = 1.0 / rate
+    if dynamics is None:
+        state = np.concatenate([np.asarray(s.start, float), np.asarray(s.velocity, float)])
+        advance = None
+    else:
+        state = np.asarray(dynamics.initial_state(s.start, s.velocity), dtype=float)
+        advance = _period(dynamics, period)
+    omega = np.zeros(3)
     ts, ps, vs, rs, ws = [], [], [], [], []
     for k in range(n):
         t = k / rate
-        region, omega = step(t, pos, vel, center)
+        pos, vel = state[0:3].copy(), state[3:6].copy()
+        if advance is None:
+            acc = np.cross(omega, vel)
+        else:
+            acc = np.asarray(dynamics.acceleration(state), dtype=float)
+        region, omega = step(t, pos, vel, center, acc)
         omega = np.asarray(omega, dtype=float)
         ts.append(t)
         ps.append(pos)
         vs.append(vel)
         rs.append(int(region))
         ws.append(omega)
-        pos, vel = _arc(pos, vel, omega, 1.0 / rate)
+        if advance is None:
+            state = np.concatenate(_arc(pos, vel, omega, period))
+        else:
+            state = np.asarray(advance(x0=state, p=omega)["xf"]).ravel()
     return SampledFlight(
         t=np.array(ts),
         position=np.array(ps),
         velocity=np.array(vs),
         region=np.array(rs, dtype=int),
         turn_rate=np.array(ws),
+    )
+
+
+def _period(dynamics, period: float):
+    """One guidance period of a vehicle model under a held turn-rate vector (CVODES)."""
+    x = ca.SX.sym("x", dynamics.state_size)
+    omega = ca.SX.sym("omega", 3)
+    rhs = dynamics.rhs(x, turn_command.casadi(x[0:6], omega))
+    options = {"abstol": 1e-12, "reltol": 1e-12}
+    return ca.integrator(
+        "period", "cvodes", {"x": x, "p": omega, "ode": rhs}, 0.0, period, options
     )

@@ -106,7 +106,6 @@ def test_laws_may_be_named_as_one_string(tmp_path):
         ({"sizing": "yes"}, "sizing", "True or False"),
         ({"lead": -0.1}, "lead", "lead="),
         ({"lead": float("nan")}, "lead", "lead="),
-        ({"lead": 0.2}, "lead", "not exported yet"),
     ],
 )
 def test_bad_options_are_refused_before_anything_is_written(tmp_path, kwargs, parameter, reason):
@@ -127,9 +126,9 @@ def test_an_unwritable_directory_is_refused(tmp_path):
         export_c(3)
 
 
-def test_the_sizing_alone_may_take_a_lead_per_case(tmp_path):
-    # the lead option concerns the law; the sizing's lead is an input of each case
-    assert export_c(tmp_path, laws=(), lead=0.0).header.name == "ccm.h"
+def test_the_lead_is_the_headers_default(tmp_path):
+    header = export_c(tmp_path, lead=0.25).header.read_text()
+    assert "#define CCM_DEFAULT_LEAD 0.25" in header
 
 
 def test_the_laws_are_named():

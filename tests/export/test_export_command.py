@@ -25,7 +25,6 @@ def test_the_sizing_alone(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("flags", "said"),
     [
-        (["--lead", "0.5"], "--lead=0.5"),
         (["--lead", "-1"], "--lead=-1.0"),
         (["--law", "--no-sizing"], "--law=()"),
     ],
@@ -35,6 +34,11 @@ def test_bad_flags_are_refused_naming_the_flag(tmp_path, capsys, flags, said):
     assert main(["export", "--out", str(out), *flags]) == 2
     assert said in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_lead_is_written(tmp_path):
+    assert main(["export", "--out", str(tmp_path), "--lead", "0.5"]) == 0
+    assert "#define CCM_DEFAULT_LEAD 0.5" in (tmp_path / "ccm.h").read_text()
 
 
 def test_an_unwritable_folder_is_refused(tmp_path, capsys):

@@ -32,6 +32,9 @@ from ccm_opt.export import (
     python_law,
 )
 from ccm_opt.export.loop import STRICT_FLAGS
+from ccm_opt.sim.dynamic_models import FirstOrderLag, SecondOrderLag
+from ccm_opt.sim.guidance.planar import ReactiveGuidance
+from ccm_opt.sim.scenario import resolve_radius
 from ccm_opt.studies.thesis import scenario as thesis_scenario
 
 CC = c_compiler()
@@ -324,6 +327,35 @@ def test_the_stepped_law_is_the_replays_discrete_loop(table, rate):
     assert np.max(np.abs(replay.position[rows] - own.position)) <= 1e-8
 
 
+LAGS = {"first-order lag": FirstOrderLag(0.1), "second-order lag": SecondOrderLag(8.0, 0.7)}
+
+
+@pytest.mark.parametrize("rate", RATES)
+@pytest.mark.parametrize("table", [1, 3])
+@pytest.mark.parametrize("lag", sorted(LAGS))
+def test_the_anticipating_law_flies_as_ccm_opts(library, lag, table, rate):
+    """With a lead (Sec. 7.1) the law plans from a lead ahead and ends each region on its
+    signal a lead ahead, the rate from the measured acceleration: as ccm_opt's anticipating
+    law, and that loop as the replay's with the same law and vehicle."""
+    s, dynamics = thesis_scenario(table), LAGS[lag]
+    law = library.law(law_parameters(s, lead=dynamics.lead))
+    exported = fly_sampled(lambda *a: law.step(*a)[1:3], s, rate, dynamics=dynamics)
+    own = fly_sampled(python_law(s, dynamics, anticipate=True), s, rate, dynamics=dynamics)
+    assert np.array_equal(exported.region, own.region)
+    scale = np.maximum(np.linalg.norm(own.turn_rate, axis=1), 1e-300)[:, None]
+    assert np.max(np.abs(exported.turn_rate - own.turn_rate) / scale) <= COMMAND_RTOL
+    assert np.max(np.abs(exported.position - own.position)) <= POSITION_ATOL
+    assert set(own.region.tolist()) == {0, 1, 2, 3, 4}
+    guidance = ReactiveGuidance(resolve_radius(s), dynamics=dynamics, anticipate=True)
+    replay = simulate(
+        s, guidance=guidance, guidance_rate=rate, dt=1.0 / rate, abstol=1e-12, reltol=1e-12
+    )
+    last = {k: i for i, k in enumerate(np.round(replay.t * rate).astype(int))}
+    rows = np.array([last[k] for k in range(own.t.size)])
+    assert np.array_equal(replay.region[rows], own.region)
+    assert np.max(np.abs(replay.position[rows] - own.position)) <= 1e-6
+
+
 # ------------------------------------------------------------------------------ C alone
 
 BAD_INPUTS = r"""
@@ -356,6 +388,7 @@ int main(void)
     p.side[0] = -sqrt(0.5); p.side[1] = sqrt(0.5); p.side[2] = 0.0;
     p.turn = 1;
     p.speed_min = 1.0;
+    p.lead = 0.0;
     memset(&s, 0xA5, sizeof s);  /* garbage: not initialised */
     expect("step before init", ccm_law_step(&s, 0.0, pos, vel, obs, &c), CCM_ERR_STATE);
     expect("init null state", ccm_law_init(NULL, &p), CCM_ERR_NULL);
@@ -374,6 +407,17 @@ int main(void)
     p.speed_min = 0.0;
     expect("speed_min 0", ccm_law_init(&s, &p), CCM_ERR_RANGE);
     p.speed_min = 1.0;
+    p.lead = NAN;
+    expect("nan lead", ccm_law_init(&s, &p), CCM_ERR_NONFINITE);
+    p.lead = -0.1;
+    expect("negative lead", ccm_law_init(&s, &p), CCM_ERR_RANGE);
+    p.lead = 0.1;
+    expect("init with a lead", ccm_law_init(&s, &p), CCM_OK);
+    expect("a lead needs the acceleration", ccm_law_step(&s, 0.0, pos, vel, obs, &c),
+           CCM_ERR_NULL);
+    expect("nan acceleration", ccm_law_step_measured(&s, 0.0, pos, vel, nan3, obs, &c),
+           CCM_ERR_NONFINITE);
+    p.lead = 0.0;
     expect("init", ccm_law_init(&s, &p), CCM_OK);
     expect("null position", ccm_law_step(&s, 0.0, NULL, vel, obs, &c), CCM_ERR_NULL);
     expect("null velocity", ccm_law_step(&s, 0.0, pos, NULL, obs, &c), CCM_ERR_NULL);
@@ -461,6 +505,7 @@ int main(void)
     p.side[0] = @SIDE0@; p.side[1] = @SIDE1@; p.side[2] = @SIDE2@;
     p.turn = 1;
     p.speed_min = 1.0;
+    p.lead = 0.0;
     if (ccm_law_init(&s, &p) != CCM_OK) return 2;
     for (k = 0; k < steps; ++k) {
         double d = sqrt((x[0] - obs[0]) * (x[0] - obs[0]) + (x[1] - obs[1]) * (x[1] - obs[1]) +

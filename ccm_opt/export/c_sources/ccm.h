@@ -133,6 +133,10 @@ typedef enum {
 /* Relative lateral offset below which the obstacle counts as on the path. */
 #define CCM_ON_PATH_TOL @ON_PATH_TOL@
 
+/* The lead [s] this library was exported for (ccm-opt export --lead): the value to give
+ * ccm_law_params.lead. */
+#define CCM_DEFAULT_LEAD @LEAD@
+
 /* The law's parameters, fixed for one flight. */
 typedef struct {
     double r_sphere;            /* avoidance-zone radius R_sphere [m], > 0 */
@@ -146,6 +150,12 @@ typedef struct {
                                    lies on the commanded path (otherwise the law turns away
                                    from the obstacle's side) */
     double speed_min;           /* least speed the law accepts [m/s], > 0 */
+    double lead;                /* the vehicle's effective delay the law anticipates [s],
+                                   >= 0 (Sec. 7.1): the maneuver is planned from the point a
+                                   lead ahead, p + lead v, and each region ends when its
+                                   signal a lead ahead, g + lead dg/dt, crosses 0; with
+                                   lead > 0 call ccm_law_step_measured (dg/dt needs the
+                                   vehicle's acceleration); 0: the thesis's law */
 } ccm_law_params;
 
 /* The law's state: owned by the caller, written by ccm_law_init and ccm_law_step only. */
@@ -189,6 +199,13 @@ int ccm_law_init(ccm_law_state *state, const ccm_law_params *params);
 int ccm_law_step(ccm_law_state *state, double t, const double own_position[3],
                  const double own_velocity[3], const double obstacle_estimate[3],
                  ccm_command *command);
+
+/* ccm_law_step with the vehicle's measured acceleration dv/dt [m/s^2] (3), which a law
+ * with params.lead > 0 needs (CCM_ERR_NULL without it); with lead = 0 it is checked and
+ * not used, and the step is ccm_law_step's. */
+int ccm_law_step_measured(ccm_law_state *state, double t, const double own_position[3],
+                          const double own_velocity[3], const double own_acceleration[3],
+                          const double obstacle_estimate[3], ccm_command *command);
 
 #ifdef __cplusplus
 }

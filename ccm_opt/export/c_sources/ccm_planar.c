@@ -70,6 +70,39 @@ static signals_t planar_signals(const ccm_law_state *s, const double pos[3],
     return out;
 }
 
+/* The signals' time derivatives along the flight, from the measured acceleration
+ * (ccm_opt.export.c_library.planar_signal_rates). */
+static signals_t planar_signal_rates(const ccm_law_state *s, const double pos[3],
+                                     const double vel[3], const double acc[3],
+                                     const double center[3])
+{
+    const casadi_real *arg[ccm_gen_planar_signal_rates_SZ_ARG + 1];
+    casadi_real *res[ccm_gen_planar_signal_rates_SZ_RES + 1];
+    casadi_int iw[ccm_gen_planar_signal_rates_SZ_IW + 1];
+    casadi_real w[ccm_gen_planar_signal_rates_SZ_W + 1];
+    double x[6], q[11];
+    signals_t out;
+    int i;
+    for (i = 0; i < 3; ++i) {
+        x[i] = pos[i];
+        x[3 + i] = vel[i];
+        q[i] = center[i];
+        q[4 + i] = s->params.path_origin[i];
+        q[7 + i] = s->avoid_direction[i];
+    }
+    q[3] = s->params.detection_distance;
+    q[10] = s->region == CCM_REGION_2 ? s->ell : 0.0;
+    arg[0] = x;
+    arg[1] = q;
+    arg[2] = acc;
+    res[0] = &out.detection;
+    res[1] = &out.range_rate;
+    res[2] = &out.path_offset;
+    res[3] = &out.heading_offset;
+    ccm_gen_planar_signal_rates(arg, res, iw, w, 0);
+    return out;
+}
+
 /* The collision-cone test of the straight flight (ccm_opt.sim.guidance.base.collision_course). */
 static int collision_course(const double pos[3], const double vel[3], const double center[3],
                             double r_sphere)
@@ -236,7 +269,10 @@ int ccm_law_init(ccm_law_state *state, const ccm_law_params *params)
         return CCM_ERR_NONFINITE;
     }
     side_norm = norm3(params->side);
-    if (!(params->r_sphere > 0.0) || !(params->speed_min > 0.0) ||
+    if (!isfinite(params->lead)) {
+        return CCM_ERR_NONFINITE;
+    }
+    if (!(params->r_sphere > 0.0) || !(params->speed_min > 0.0) || !(params->lead >= 0.0) ||
         (params->turn != 1 && params->turn != -1) || !(fabs(side_norm - 1.0) <= 1e-9)) {
         return CCM_ERR_RANGE;
     }
@@ -270,9 +306,18 @@ int ccm_law_step(ccm_law_state *state, double t, const double own_position[3],
                  const double own_velocity[3], const double obstacle_estimate[3],
                  ccm_command *command)
 {
+    return ccm_law_step_measured(state, t, own_position, own_velocity, NULL, obstacle_estimate,
+                                 command);
+}
+
+int ccm_law_step_measured(ccm_law_state *state, double t, const double own_position[3],
+                          const double own_velocity[3], const double own_acceleration[3],
+                          const double obstacle_estimate[3], ccm_command *command)
+{
     ccm_law_state s;
     ccm_command out;
-    signals_t g;
+    signals_t g, rate;
+    double lead;
     int i;
     if (state == NULL || own_position == NULL || own_velocity == NULL ||
         obstacle_estimate == NULL || command == NULL) {
@@ -282,8 +327,13 @@ int ccm_law_step(ccm_law_state *state, double t, const double own_position[3],
         state->region > CCM_REGION_REJOINED) {
         return CCM_ERR_STATE;
     }
+    lead = state->params.lead;
+    if (own_acceleration == NULL && lead > 0.0) {
+        return CCM_ERR_NULL; /* anticipation needs the acceleration */
+    }
     if (!isfinite(t) || !finite3(own_position) || !finite3(own_velocity) ||
-        !finite3(obstacle_estimate)) {
+        !finite3(obstacle_estimate) ||
+        (own_acceleration != NULL && !finite3(own_acceleration))) {
         return CCM_ERR_NONFINITE;
     }
     if (!(norm3(own_velocity) >= state->params.speed_min)) {
@@ -291,6 +341,14 @@ int ccm_law_step(ccm_law_state *state, double t, const double own_position[3],
     }
     s = *state;
     g = planar_signals(&s, own_position, own_velocity, obstacle_estimate);
+    if (lead > 0.0 && s.region >= CCM_REGION_1 && s.region <= CCM_REGION_3) {
+        /* each region ends on its signal a lead ahead, g + lead dg/dt */
+        rate = planar_signal_rates(&s, own_position, own_velocity, own_acceleration,
+                                   obstacle_estimate);
+        g.range_rate = g.range_rate + lead * rate.range_rate;
+        g.path_offset = g.path_offset + lead * rate.path_offset;
+        g.heading_offset = g.heading_offset + lead * rate.heading_offset;
+    }
     switch (s.region) {
     case CCM_REGION_CRUISE:
         if (!s.decided) {
@@ -307,7 +365,14 @@ int ccm_law_step(ccm_law_state *state, double t, const double own_position[3],
             } else {
                 detected = -g.detection >= 0.0; /* within dd */
             }
-            if (detected) {
+            if (detected && lead > 0.0) {
+                /* the vehicle answers a lead late: plan from where it is a lead on */
+                double ahead[3];
+                for (i = 0; i < 3; ++i) {
+                    ahead[i] = own_position[i] + lead * own_velocity[i];
+                }
+                plan(&s, t + lead, ahead, own_velocity, obstacle_estimate);
+            } else if (detected) {
                 plan(&s, t, own_position, own_velocity, obstacle_estimate);
             }
         }
