@@ -14,6 +14,8 @@ Without a C compiler every test here skips, naming why.
 """
 
 import math
+import os
+import shutil
 import subprocess
 import textwrap
 
@@ -74,6 +76,19 @@ def test_make_builds_the_static_library(folder, tmp_path):
     assert done.returncode == 0, done.stderr
     assert "warning" not in done.stderr
     assert (work / "libccm.a").is_file()
+
+
+def test_cmake_builds_the_target(folder, tmp_path):
+    cmake = shutil.which("cmake")
+    if cmake is None:
+        pytest.skip("no cmake")
+    build = tmp_path / "build"
+    env = {**os.environ, "CC": CC}
+    for command in ([cmake, "-S", str(folder), "-B", str(build)], [cmake, "--build", str(build)]):
+        done = subprocess.run(command, capture_output=True, text=True, check=False, env=env)
+        assert done.returncode == 0, done.stdout + done.stderr
+        assert "warning" not in (done.stdout + done.stderr).lower()
+    assert list(build.glob("libccm.*"))
 
 
 def test_the_objects_hold_no_mutable_data(folder, tmp_path):
