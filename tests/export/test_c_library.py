@@ -84,6 +84,13 @@ def test_the_generated_code_is_casadis_of_the_package_functions():
     assert "sqrt(" in source and "casadi_fmin" in source
 
 
+def test_two_exports_are_the_same_bytes(exported, tmp_path):
+    again = export_c(tmp_path)
+    for path in exported.directory.iterdir():
+        if path.suffix in (".c", ".h") or path.name in ("Makefile", "CMakeLists.txt"):
+            assert (again.directory / path.name).read_bytes() == path.read_bytes(), path.name
+
+
 def test_sizing_or_law_alone(tmp_path):
     only_sizing = export_c(tmp_path / "sizing", laws=())
     assert [p.name for p in only_sizing.sources] == ["ccm_generated.c", "ccm_sizing.c"]

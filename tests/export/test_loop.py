@@ -108,6 +108,23 @@ def test_the_objects_hold_no_mutable_data(folder, tmp_path):
         assert text > 0 and data == 0 and bss == 0, line
 
 
+def test_every_function_needs_little_stack(folder, tmp_path):
+    """The stack a call needs is small and static (no alloca, no variable-length array):
+    ``-fstack-usage`` reports every frame as ``static`` and below 2 KiB."""
+    for source in sorted(folder.glob("ccm_*.c")):
+        obj = tmp_path / (source.stem + ".o")
+        subprocess.run(
+            [CC, *STRICT_FLAGS, "-O2", "-fstack-usage", "-c", "-o", str(obj), str(source)],
+            check=True,
+        )
+    frames = [
+        line.split("\t") for su in tmp_path.glob("*.su") for line in su.read_text().splitlines()
+    ]
+    assert frames
+    for where, size, kind in frames:
+        assert kind == "static" and int(size) < 2048, (where, size, kind)
+
+
 def test_a_compile_that_warns_is_refused(folder, tmp_path):
     bad = tmp_path / "bad"
     bad.mkdir()
