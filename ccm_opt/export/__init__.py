@@ -10,7 +10,14 @@
   step.
 """
 
-from .c_library import GENERATED, LAWS, ExportedFiles, export_c, generated_source
+from .c_library import (
+    GENERATED,
+    LAWS,
+    ExportedFiles,
+    export_c,
+    generated_source,
+    planar_signal_rates,
+)
 from .loop import (
     OBJECTIVE_CODES,
     STATUS_CODES,
@@ -43,5 +50,6 @@ __all__ = [
     "fly_sampled",
     "generated_source",
     "law_parameters",
+    "planar_signal_rates",
     "python_law",
 ]

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from .._casadi import SymbolicFunction, doctests, symbolic
+from .._casadi import SymbolicFunction, symbolic
 from .._validation import check_flag, check_output_folder, path_value, real_number
 from .._version import __version__
 from ..errors import InvalidParameterError
@@ -349,4 +349,4 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     )
 
 
-__test__ = doctests(globals())
+__test__ = {"planar_signal_rates": planar_signal_rates.__doc__}  # its own, not the imported
