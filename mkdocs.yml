@@ -45,6 +45,7 @@ nav:
   - Capabilities:
       - The radius optimization: radius.md
       - Replaying the maneuver: replay.md
+      - Many encounters at once: batch.md
       - 3D avoidance: 3d.md
       - Moving obstacles: intruders.md
       - Sensors: sensors.md

@@ -289,3 +289,19 @@ def test_a_moving_intruder_is_flown_by_its_own_law():
     assert isinstance(sc.obstacle.motion, ConstantVelocity)
     flown = simulate_batch([sc], trajectories=True).trajectories[0]
     assert type(flown.plan).__name__ == "ManeuverPlan" and flown.plan.feasible
+
+
+def test_the_guide_example():
+    """docs/batch.md: nine encounters, each kept at r_sphere, in one call."""
+    cases = [
+        Scenario([0, 0, 0], [v, 0, 0], Obstacle([500, h, 0]), 150.0, 300.0)
+        for v in (40.0, 60.0, 80.0)
+        for h in (-60.0, 0.0, 60.0)
+    ]
+    result = simulate_batch(cases, dt=0.05)
+    assert result.summary().to_dict() == {"ok": 9}
+    np.testing.assert_allclose(result.table["min_distance"], 150.0, atol=1e-6)
+    # mirrored offsets fly mirrored maneuvers of the same duration
+    d = result.table["maneuver_duration"].to_numpy().reshape(3, 3)
+    np.testing.assert_allclose(d[:, 0], d[:, 2], rtol=1e-9)
+    assert "BatchResult" in result._repr_html_() and "9 cases" in result._repr_html_()
