@@ -305,3 +305,18 @@ def test_the_guide_example():
     d = result.table["maneuver_duration"].to_numpy().reshape(3, 3)
     np.testing.assert_allclose(d[:, 0], d[:, 2], rtol=1e-9)
     assert "BatchResult" in result._repr_html_() and "9 cases" in result._repr_html_()
+
+
+def test_the_samples_are_one_long_table_in_case_and_time_order(tmp_path):
+    cases = [thesis_scenario(1), thesis_scenario(3)]
+    result = simulate_batch(cases, trajectories=True)
+    rows = result.samples()
+    for k, traj in enumerate(result.trajectories):
+        mine = rows[rows["case"] == k]
+        np.testing.assert_array_equal(mine["t"], traj.t)
+        np.testing.assert_array_equal(mine[["north", "east", "down"]], traj.position)
+    rows.to_parquet(tmp_path / "samples.parquet")
+    assert len(pd.read_parquet(tmp_path / "samples.parquet")) == len(rows)
+    assert simulate_batch([], trajectories=True).samples().empty
+    with pytest.raises(InvalidParameterError, match="trajectories"):
+        simulate_batch(cases[:1]).samples()

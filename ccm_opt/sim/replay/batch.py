@@ -145,6 +145,43 @@ class BatchResult:
         """Cases per status."""
         return self.table["status"].value_counts()
 
+    def samples(self) -> pd.DataFrame:
+        """Every flight's samples, one row each: the ragged samples as one long table.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Columns ``case``, ``t`` [s], ``region``, ``north``, ``east``, ``down`` [m] and
+            ``v_north``, ``v_east``, ``v_down`` [m/s], the cases in input order and each
+            case's samples in time order (``DataFrame.to_parquet`` writes it as it is).
+
+        Raises
+        ------
+        InvalidParameterError
+            When the flights were not kept (``simulate_batch(..., trajectories=False)``).
+
+        Examples
+        --------
+        >>> from ccm_opt.sim.replay import simulate_batch
+        >>> from ccm_opt.studies.thesis import scenario
+        >>> rows = simulate_batch([scenario(1), scenario(3)], trajectories=True).samples()
+        >>> rows.groupby("case").size().tolist(), rows.columns[:4].tolist()
+        ([1361, 2007], ['case', 't', 'region', 'north'])
+        """
+        if self.trajectories is None:
+            raise InvalidParameterError(
+                "trajectories", None, "were not kept: fly with simulate_batch(trajectories=True)"
+            )
+        names = ("north", "east", "down")
+        parts = []
+        for case, traj in zip(self.table["case"], self.trajectories, strict=True):
+            part = {"case": np.full(traj.t.size, case), "t": traj.t, "region": traj.region}
+            part.update({n: traj.position[:, k] for k, n in enumerate(names)})
+            part.update({f"v_{n}": traj.velocity[:, k] for k, n in enumerate(names)})
+            parts.append(pd.DataFrame(part))
+        columns = ["case", "t", "region", *names, *(f"v_{n}" for n in names)]
+        return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=columns)
+
     def _repr_html_(self) -> str:
         counts = ", ".join(f"{k}: {v}" for k, v in self.summary().items())
         head = f"<p><b>BatchResult</b>: {len(self)} cases ({html.escape(counts)})</p>"
