@@ -24,7 +24,7 @@ from ccm_opt.errors import InvalidParameterError
 from ccm_opt.models.geometry import G0
 from ccm_opt.sim.dynamic_models import FirstOrderLag, SecondOrderLag
 from ccm_opt.sim.guidance import ReactiveGuidance
-from ccm_opt.sim.obstacles import ConstantVelocity, Obstacle
+from ccm_opt.sim.obstacles import ConstantVelocity, Obstacle, Track
 from ccm_opt.sim.replay import batch_scope, simulate, simulate_batch
 from ccm_opt.sim.replay.batch import COLUMNS
 from ccm_opt.sim.scenario import Scenario
@@ -204,6 +204,28 @@ def test_intruders_agree():
         for _ in range(30)
     ]
     _agree(cases, dt=0.1)
+
+
+def test_an_intruder_on_a_track_is_looked_at_again_alike():
+    """A turning intruder: the law stops its regions at the track's waypoints to look again
+    (``next_revision``, ``revise``), re-planning where its prediction changes."""
+    rng = np.random.default_rng(2504)
+    base = thesis_scenario(1)
+    c = np.array(base.obstacle.center)
+    cases = []
+    for _ in range(8):
+        track = Track(
+            [-5.0, rng.uniform(3.0, 5.0), 60.0],
+            [
+                np.add(c, [0.0, rng.uniform(-20, 20), 0.0]),
+                np.subtract(c, [rng.uniform(5, 20), 0.0, 0.0]),
+                np.add(c, [-30.0, rng.uniform(-80, 80), 0.0]),
+            ],
+        )
+        cases.append(base.replace(obstacle=Obstacle(None, motion=track)))
+    _agree(cases, dt=0.05)
+    flown = simulate_batch(cases, dt=0.05, trajectories=True).trajectories
+    assert any(e.name.startswith("prediction changed") for t in flown for e in t.events)
 
 
 @pytest.mark.parametrize("anticipate", [False, True])

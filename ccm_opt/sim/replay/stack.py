@@ -157,8 +157,9 @@ class _Stack:
     def _ended(self, i: int, t: float, x) -> None:
         """Case ``i``'s region reached its stop without a switch: look again, or finish."""
         g, flight = self.guidance[i], self.flights[i]
+        x = np.array(x[: self.nv], dtype=float)  # the vehicle's state (no clock)
         if t < flight.t_final:  # the law looks at its obstacle again
-            revised = g.revise(t, x[: self.nv].copy())
+            revised = g.revise(t, x.copy())
             include = revised is not None
             if include:
                 event, x = revised
