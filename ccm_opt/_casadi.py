@@ -75,6 +75,11 @@ class SymbolicFunction:
         Default values of trailing inputs for the numeric call.
     doc : str, optional
         Docstring shown by ``help``.
+    checks : dict, optional
+        Per input name, a check ``check(name, array)`` from :mod:`ccm_opt._validation`, run
+        by the numeric call before any evaluation (a threshold that must not be negative, a
+        latitude within +-90 degrees); it raises
+        :class:`~ccm_opt.errors.InvalidParameterError` naming the input and the value.
     """
 
     def __init__(
@@ -85,6 +90,7 @@ class SymbolicFunction:
         build: Callable[..., Sequence[ca.SX]],
         defaults: dict[str, float] | None = None,
         doc: str | None = None,
+        checks: Mapping[str, Callable[[str, np.ndarray], object]] | None = None,
     ) -> None:
         self.name = name
         self.input_names = [n for n, _ in inputs]
@@ -93,6 +99,7 @@ class SymbolicFunction:
         self.output_shapes = [s for _, s in outputs]
         self._build = build
         self.defaults = dict(defaults or {})
+        self.checks = dict(checks or {})
         self.__doc__ = doc
         self._maps: dict[int, ca.Function] = {}
         self._compiled: ca.Function | bool | None = None  # None: not looked up yet
@@ -277,6 +284,9 @@ class SymbolicFunction:
                     raise InvalidParameterError(
                         name, value, f"must have a last dimension of length {size}"
                     )
+            check = self.checks.get(name)
+            if check is not None:
+                check(name, arr)
             arrays.append(arr)
         sizes = zip(arrays, self.input_sizes, strict=True)
         lead = [a.shape[:-1] if s > 1 else a.shape for a, s in sizes]
@@ -368,11 +378,13 @@ def symbolic(
     inputs: Sequence[str | tuple[str, int]],
     outputs: Sequence[str | tuple[str, tuple[int, int]]],
     defaults: dict[str, float] | None = None,
+    checks: Mapping[str, Callable[[str, np.ndarray], object]] | None = None,
 ) -> Callable[[Callable[..., Sequence[ca.SX]]], SymbolicFunction]:
     """Decorator turning an SX builder into a :class:`SymbolicFunction`.
 
     Inputs given as plain names are scalars; outputs given as plain names are scalars.
-    The builder's docstring becomes the function's docstring.
+    The builder's docstring becomes the function's docstring; ``checks`` are the numeric
+    call's input checks (:class:`SymbolicFunction`).
     """
     ins = [(i, 1) if isinstance(i, str) else i for i in inputs]
     outs = [(o, (1, 1)) if isinstance(o, str) else o for o in outputs]
@@ -382,7 +394,9 @@ def symbolic(
             res = build(*syms)
             return list(res) if isinstance(res, tuple | list) else [res]
 
-        return SymbolicFunction(build.__name__, ins, outs, as_list, defaults, build.__doc__)
+        return SymbolicFunction(
+            build.__name__, ins, outs, as_list, defaults, build.__doc__, checks
+        )
 
     return wrap
 

@@ -49,6 +49,7 @@ __all__ = [
     "vector3",
     "vector_norm",
     "whole_number",
+    "within_interval",
     "within_limits",
     "writable_folder",
 ]
@@ -623,8 +624,12 @@ optimize_radius_batch
             raise InvalidParameterError(name, value, f"must be a scalar; use {batch}")
 
 
-def positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
+def positive_array(
+    name: str, value, *, allow_zero: bool = False, allow_inf: bool = False
+) -> np.ndarray:
     """``value`` as a float array, finite and positive (or non-negative), else raise.
+
+    With ``allow_inf``, +inf passes (a look-ahead time without end); NaN never does.
 
     Raises
     ------
@@ -635,11 +640,13 @@ def positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
     --------
     >>> positive_array("speed", [20, 30]).tolist()
     [20.0, 30.0]
+    >>> positive_array("lookahead_time", float("inf"), allow_inf=True).tolist()
+    inf
     """
     arr = real_array(name, value, "a number or an array of numbers")
     if arr.size == 0:
         raise InvalidParameterError(name, value, "must not be empty")
-    bad = ~np.isfinite(arr)
+    bad = np.isnan(arr) | (np.isinf(arr) & ((arr < 0) | (not allow_inf)))
     if bad.any():
         raise InvalidParameterError(
             name, arr[bad].flat[0].item(), "must be finite (not NaN or inf)"
@@ -648,6 +655,57 @@ def positive_array(name: str, value, *, allow_zero: bool = False) -> np.ndarray:
     if bad.any():
         what = "non-negative" if allow_zero else "positive"
         raise InvalidParameterError(name, arr[bad].flat[0].item(), f"must be {what}")
+    return arr
+
+
+def within_interval(
+    name: str, value, limits: tuple[float, float], *, unit: str = "SI units"
+) -> np.ndarray:
+    """``value`` as a float array, finite and within ``limits`` (both ends included).
+
+    For a quantity with a natural range rather than a sign: a latitude within +-90 degrees,
+    a longitude within +-180 degrees, an altitude the formulas hold at.
+
+    Parameters
+    ----------
+    name : str
+        The parameter, as the user wrote it.
+    value : array_like
+        The numbers.
+    limits : tuple of float
+        ``(lowest, highest)`` allowed.
+    unit : str, default "SI units"
+        The unit of ``limits``, named in the message (``"degrees"``).
+
+    Returns
+    -------
+    ndarray
+        ``value`` as a float array.
+
+    Raises
+    ------
+    InvalidParameterError
+        Naming ``name`` and the first value outside (or not finite).
+
+    Examples
+    --------
+    >>> within_interval("latitude_deg", [45.0, 91.0], (-90.0, 90.0), unit="degrees")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: latitude_deg=91.0: must lie between -90 and 90 degrees
+    """
+    arr = real_array(name, value)
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        raise InvalidParameterError(
+            name, arr[bad].flat[0].item(), "must be finite (not NaN or inf)"
+        )
+    lo, hi = limits
+    bad = (arr < lo) | (arr > hi)
+    if bad.any():
+        raise InvalidParameterError(
+            name, arr[bad].flat[0].item(), f"must lie between {lo:g} and {hi:g} {unit}"
+        )
     return arr
 
 
