@@ -14,6 +14,10 @@
   second derivative is linear, and the cubic Hermite interpolant of two samples).
 - :mod:`~ccm_opt.models.enclosing`: the smallest sphere enclosing several avoidance spheres,
   and the groups of overlapping ones (numpy: a combinatorial construction, not a formula).
+- :mod:`~ccm_opt.models.well_clear`: the detect-and-avoid separation standards of the
+  relative state: DO-365 well-clear (modified tau, HMD, vertical tests) and the NMAC.
+- :mod:`~ccm_opt.models.geodesy`: WGS-84 geodetic coordinates to a local NED frame and back,
+  through ECEF.
 
 Nothing here solves or simulates; every layer below evaluates or differentiates these.
 """
@@ -22,22 +26,26 @@ from . import (
     cone,
     enclosing,
     frames,
+    geodesy,
     geometry,
     hermite,
     intruder_geometry,
     kinematics,
     lag,
     objectives,
+    well_clear,
 )
 
 __all__ = [
     "cone",
     "enclosing",
     "frames",
+    "geodesy",
     "geometry",
     "hermite",
     "intruder_geometry",
     "kinematics",
     "lag",
     "objectives",
+    "well_clear",
 ]
