@@ -48,6 +48,7 @@ nav:
       - Many encounters at once: batch.md
       - 3D avoidance: 3d.md
       - Moving obstacles: intruders.md
+      - Separation standards and geodetic positions: safety.md
       - Sensors: sensors.md
       - Many obstacles: fields.md
       - Vehicle dynamics: dynamics.md

@@ -6,8 +6,8 @@ subpackages are layers, and data moves one way, downwards::
 
     errors, _validation, _casadi     our exceptions, every input check, SymbolicFunction,
          |                           solvers and their options, Ctrl-C in solver calls
-    models/      kinematics, geometry, cone, encounter, objectives, frames  (CasADi SX),
-         |       enclosing (numpy)
+    models/      kinematics, geometry, cone, encounter, objectives, frames, well-clear
+         |       and NMAC, geodesy  (CasADi SX), enclosing (numpy)
          |
     optimize/    radius, joint, encounter  ---> RadiusSolution, SpeedRadiusSolution,
          |                                      EncounterSolution (multipliers, KKT)
@@ -35,10 +35,12 @@ Quick start::
 from ._casadi import SymbolicFunction
 from ._version import __version__
 from .errors import CCMError, InvalidParameterError, StoreLockedError, SweepIncompleteError
-from .models import frames, geometry, kinematics, objectives
+from .models import frames, geodesy, geometry, kinematics, objectives, well_clear
 from .models.cone import collision_cone
+from .models.geodesy import geodetic_to_ned, ned_to_geodetic
 from .models.geometry import G0
 from .models.objectives import OBJECTIVES
+from .models.well_clear import DO365_PHASE1, loss_of_well_clear, nmac
 from .ocp.driver import OptimalAvoidance, compare_with_optimal, optimal_avoidance
 from .optimize.direction import DirectionSolution, optimal_direction
 from .optimize.intruder_radius import optimize_encounter, optimize_encounter_batch
@@ -87,6 +89,7 @@ from .studies.sweeps import SweepResult, load_sweep, sweep, sweep_fields
 from .studies.thesis import reproduce_table
 
 __all__ = [
+    "DO365_PHASE1",
     "G0",
     "OBJECTIVES",
     "AnglePointMass",
@@ -152,6 +155,8 @@ __all__ = [
     "flown_direction",
     "fly_field",
     "frames",
+    "geodesy",
+    "geodetic_to_ned",
     "geometry",
     "guidance",
     "intruder_scenario",
@@ -159,6 +164,9 @@ __all__ = [
     "kinematics",
     "load_scenario",
     "load_sweep",
+    "loss_of_well_clear",
+    "ned_to_geodetic",
+    "nmac",
     "objectives",
     "optimal_avoidance",
     "optimal_direction",
@@ -180,4 +188,5 @@ __all__ = [
     "sweep_fields",
     "thesis",
     "trajectory",
+    "well_clear",
 ]
