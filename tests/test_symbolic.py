@@ -187,6 +187,26 @@ def test_direct_construction():
     assert f.__doc__ == "Twice."
 
 
+def test_input_checks_run_before_any_evaluation():
+    calls = []
+
+    def nonneg(name, arr):
+        calls.append(name)
+        if np.any(arr < 0):
+            raise InvalidParameterError(name, float(arr.min()), "must be non-negative")
+
+    @symbolic(["x", "limit"], ["y"], defaults={"limit": 1.0}, checks={"limit": nonneg})
+    def clipped(x, limit):
+        """A clip of x at limit."""
+        return ca.fmin(x, limit)
+
+    assert clipped(np.array([0.5, 2.0])).tolist() == [0.5, 1.0]  # the default is checked too
+    assert calls == ["limit"]
+    with pytest.raises(InvalidParameterError, match=r"limit=-2\.0"):
+        clipped([0.5, 2.0], [1.0, -2.0])
+    assert clipped.casadi(3.0, -1.0) == -1.0  # the symbolic face is not checked
+
+
 # ---------------------------------------------------------------------------------------------
 # errors
 
