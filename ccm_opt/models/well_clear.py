@@ -431,9 +431,10 @@ def loss_of_well_clear(r, v, dthr, dmod, taumod, hmd_star, zthr, tcoa):
 
     The values chosen where the standard leaves ``tau_mod`` and ``t_coa`` undefined (+inf
     for parting aircraft) fail their tests, as the standard intends: a diverging pair outside
-    DTHR is well clear horizontally. Where they are defined, the aircraft close, so the
-    horizontal CPA is ahead and the HMD used is the one of the standard (for diverging
-    aircraft HMD is the current range, which only the distance test can catch). In
+    DTHR and DMOD is well clear horizontally. Outside DMOD ``tau_mod`` is finite only while
+    the aircraft close, so the horizontal CPA is ahead and the HMD (its time clipped at 0)
+    is the standard's; within DMOD (``tau_mod = 0``) a diverging pair's HMD is its current
+    range, at most DMOD, so with DMOD <= HMD* (as in DO-365) the test holds there. In
     DO-365 Phase 1 DTHR = DMOD = HMD* = 4000 ft and TCOA = 0, which makes the vertical test
     ``|dh| <= 450 ft``. The result is a function of the current state alone (DAIDALUS's
     "violation now"); a prediction is this indicator along the straight relative motion,

@@ -105,8 +105,9 @@ def test_hmd_is_the_least_separation_over_the_lookahead(lookahead):
     hmd = horizontal_approach(R, V, lookahead)[3]
     t_cpa = horizontal_approach(R, V, lookahead)[2]
     worst = 0.0
+    assert np.min(np.hypot(V[:, 0], V[:, 1])) > 1.0  # so t* <= |r_h| / |v_h| < |r_h| s
     for k in range(len(R)):
-        end = lookahead if math.isfinite(lookahead) else 4 * np.linalg.norm(R[k]) / 1.0
+        end = lookahead if math.isfinite(lookahead) else 2 * np.linalg.norm(R[k])
         least, when = sampled_minimum(lambda t, k=k: horizontal_separation(R[k], V[k], t), 0, end)
         worst = max(worst, abs(least - hmd[k]) / max(1.0, least))
         assert hmd[k] <= least + 1e-9 * max(1.0, least)  # the closed form is the minimum
@@ -257,11 +258,13 @@ def test_the_first_loss_along_the_motion_is_the_root_of_the_tau_quadratic():
         def lost(t, rk=rk, vk=vk):
             return loss_of_well_clear(rk - np.multiply.outer(t, vk), vk)[0] == 1.0
 
-        if root < 0 or horizontal_approach(rk, vk)[3] > D:
-            assert math.isinf(first_time(lost, 0.0, end)) or root < 0
-            continue
-        worst = max(worst, abs(first_time(lost, 0.0, end) - root))
-        cases += 1
+        if horizontal_approach(rk, vk)[3] > D:  # the miss too wide: never lost
+            assert math.isinf(first_time(lost, 0.0, end))
+        elif root <= 0:  # tau_mod <= TAUMOD already: lost now
+            assert first_time(lost, 0.0, end) == 0.0
+        else:
+            worst = max(worst, abs(first_time(lost, 0.0, end) - root))
+            cases += 1
     assert cases > 20
     assert worst < 1e-8, worst
 
