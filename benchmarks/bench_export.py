@@ -67,6 +67,7 @@ int main(int argc, char **argv)
     p.path_origin[0] = 0.0; p.path_origin[1] = 0.0; p.path_origin[2] = 10.0;
     p.side[0] = @SIDE0@; p.side[1] = @SIDE1@; p.side[2] = @SIDE2@;
     p.turn = 1; p.speed_min = 1.0; p.lead = 0.0;
+    p.maneuver = CCM_MANEUVER_CURVATURE; p.transition = CCM_TRANSITION_HEADING;
     for (b = 0; b < 1000; ++b) {
         double t0;
         ccm_law_init(&s, &p);

@@ -19,9 +19,11 @@ from .c_library import (
     planar_signal_rates,
 )
 from .loop import (
+    MANEUVER_CODES,
     OBJECTIVE_CODES,
     STATUS_CODES,
     STRICT_FLAGS,
+    TRANSITION_CODES,
     ExportedLaw,
     ExportedLibrary,
     SampledFlight,
@@ -36,9 +38,11 @@ from .loop import (
 __all__ = [
     "GENERATED",
     "LAWS",
+    "MANEUVER_CODES",
     "OBJECTIVE_CODES",
     "STATUS_CODES",
     "STRICT_FLAGS",
+    "TRANSITION_CODES",
     "ExportedFiles",
     "ExportedLaw",
     "ExportedLibrary",

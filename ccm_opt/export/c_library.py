@@ -30,7 +30,15 @@ from .._casadi import SymbolicFunction, symbolic
 from .._validation import check_flag, check_output_folder, path_value, real_number
 from .._version import __version__
 from ..errors import InvalidParameterError
-from ..models.geometry import cone_angles, maneuver, r2, radius_bounds, turn_rate
+from ..models.geometry import (
+    cone_angles,
+    maneuver,
+    r2,
+    radius_bounds,
+    sharp_maneuver,
+    turn_rate,
+)
+from ..models.kinematics import angle_between, rotate_about_axis
 from ..models.objectives import CLOSED_FORM_RATIO
 from ..optimize.radius import INPUT_RANGE
 from ..sim.guidance.base import DETECTION_RTOL, TANGENT_TOL
@@ -48,8 +56,9 @@ __all__ = [
 
 LAWS = ("planar",)
 """The laws :func:`export_c` writes: ``"planar"``, the CCM of Ch. 4 as a discrete step (the
-three-arc curvature maneuver, the heading transition rule, anticipation of a lead; in a
-horizontal, vertical or any avoidance plane, so also the geometric 3D form)."""
+three-arc curvature maneuver or the sharp turn of Eq. 4.1, the heading or the distance
+transition rule of Sec. 5.1, anticipation of a lead; in a horizontal, vertical or any
+avoidance plane, so also the geometric 3D form)."""
 
 
 @symbolic(
@@ -95,10 +104,13 @@ GENERATED = {
     "planar": (
         cone_angles,
         maneuver,
+        sharp_maneuver,
         turn_rate,
         planar_signals,
         planar_signal_rates,
         turn_command,
+        rotate_about_axis,
+        angle_between,
     ),
 }
 """The symbolic functions each part of the library calls, generated as C by CasADi under the
@@ -299,7 +311,19 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     6.9-6.13 and R2 of Eq. 4.8 for the sizing; the collision-cone angles, the three-arc
     geometry (Eqs. 4.8, 4.17-4.19), the turn rate V / radius (Eq. 4.7), the switching
     signals (Sec. 4.2, Eq. 4.16), their rates along the flight (:data:`planar_signal_rates`,
-    for anticipation) and the command ``omega x v`` (Eq. 3.6) for the planar law.
+    for anticipation), the command ``omega x v`` (Eq. 3.6), the sharp turn's geometry
+    (``alpha = asin(R_sphere / dd) - atan2(h, d)``, Eq. 4.1), the rotation of a velocity
+    about the plane normal (Rodrigues' formula, the sharp turn's jumps) and the angle
+    between two vectors (the settling of Sec. 5.1) for the planar law.
+
+    The maneuver (``ccm_law_params.maneuver``: the curvature maneuver or the sharp turn) and
+    the transition rule (``ccm_law_params.transition``: heading or distance) are chosen per
+    flight, at run time, not here: each is a branch of the same state machine over the same
+    generated formulas, so one library flies all four, a flight computer can switch variant
+    without a new build, and every variant the library holds is the one the tests fly. A
+    velocity jump (the sharp turn's two, the distance rule's settling) is returned in the
+    command (``velocity_reset``, ``velocity``, ``velocity_jump``): the step cannot move the
+    vehicle, so the caller applies it.
     The sizing clips the objective's stationary point (``CCM_THESIS_RATIO dd`` for the
     thesis cost, 0 for the energy integral) to ``[R_min, R_max]``; with a lead the
     obstacle's bound is the root of the lagged constraint, found by the safeguarded Newton

@@ -5,13 +5,15 @@
   the library promises to compile under (:data:`STRICT_FLAGS`);
 * :class:`ExportedLibrary` calls it through :mod:`ctypes`: ``size_radius`` (the sizing) and
   ``law`` (an :class:`ExportedLaw`, whose ``step`` is ``ccm_law_step``);
-* :func:`law_parameters` are the C law's parameters for a scenario, and :func:`python_law`
-  steps ccm_opt's own :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` the way the
-  replay's discrete guidance loop does (the region's signal tested on each sample);
+* :func:`law_parameters` are the C law's parameters for a scenario (the maneuver and the
+  transition rule among them), and :func:`python_law` steps ccm_opt's own
+  :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` the way the replay's discrete
+  guidance loop does (the region's signal tested on each sample);
 * :func:`fly_sampled` flies either at a guidance rate: the command held over each period,
-  the point mass moved along the exact arc of a constant turn-rate vector, so that two laws
-  fed the same samples can be compared step by step, and against the replay itself
-  (:func:`~ccm_opt.sim.replay.simulate` with ``guidance_rate``).
+  the point mass moved along the exact arc of a constant turn-rate vector, a velocity jump
+  the law asks for (the sharp turn's, the distance rule's settling) applied at its step, so
+  that two laws fed the same samples can be compared step by step, and against the replay
+  itself (:func:`~ccm_opt.sim.replay.simulate` with ``guidance_rate``).
 """
 
 from __future__ import annotations
@@ -29,15 +31,24 @@ import numpy as np
 from .._casadi import scalar_call
 from .._validation import path_value, real_number
 from ..errors import InvalidParameterError
-from ..sim.guidance.planar import ReactiveGuidance, planar_signals, plane_frame, turn_command
+from ..sim.guidance.base import TRANSITIONS
+from ..sim.guidance.planar import (
+    MANEUVERS,
+    ReactiveGuidance,
+    planar_signals,
+    plane_frame,
+    turn_command,
+)
 from ..sim.replay import default_t_final
 from ..sim.scenario import resolve_radius
 from .c_library import planar_signal_rates
 
 __all__ = [
+    "MANEUVER_CODES",
     "OBJECTIVE_CODES",
     "STATUS_CODES",
     "STRICT_FLAGS",
+    "TRANSITION_CODES",
     "ExportedLaw",
     "ExportedLibrary",
     "SampledFlight",
@@ -68,6 +79,14 @@ STATUS_CODES = {
 
 OBJECTIVE_CODES = {"thesis": 0, "energy": 1}
 """The sizing's objectives by name, as ``ccm_objective`` numbers them."""
+
+MANEUVER_CODES = {"curvature": 0, "sharp": 1}
+"""The law's maneuvers by name (:data:`~ccm_opt.sim.guidance.planar.MANEUVERS`), as
+``ccm_maneuver`` numbers them."""
+
+TRANSITION_CODES = {"heading": 0, "distance": 1}
+"""The transition rules by name (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`), as
+``ccm_transition`` numbers them."""
 
 _ACTIVE = ("interior", "lower", "upper", "infeasible")  # ccm_active, in order
 
@@ -108,6 +127,8 @@ class _Params(ctypes.Structure):
         ("turn", ctypes.c_int),
         ("speed_min", ctypes.c_double),
         ("lead", ctypes.c_double),
+        ("maneuver", ctypes.c_int),
+        ("transition", ctypes.c_int),
     ]
 
 
@@ -128,11 +149,20 @@ class _State(ctypes.Structure):
         ("r_effective", ctypes.c_double),
         ("ell", ctypes.c_double),
         ("turn_rate", _Vec3 * 3),
+        ("detection_range", ctypes.c_double),
+        ("alpha", ctypes.c_double),
     ]
 
 
 class _Command(ctypes.Structure):
-    _fields_ = [("turn_rate", _Vec3), ("acceleration", _Vec3), ("region", ctypes.c_int)]
+    _fields_ = [
+        ("turn_rate", _Vec3),
+        ("acceleration", _Vec3),
+        ("region", ctypes.c_int),
+        ("velocity_reset", ctypes.c_int),
+        ("velocity", _Vec3),
+        ("velocity_jump", ctypes.c_double),
+    ]
 
 
 def c_compiler(names=("gcc", "cc")) -> str | None:
@@ -249,6 +279,16 @@ class SizingAnswer:
     iterations: int
 
 
+def _code(name: str, value, codes: dict) -> int:
+    """A variant's C number: a name of ``codes``, or a number that reaches C unchecked (for
+    the tests of C's own check)."""
+    if isinstance(value, str):
+        if value not in codes:
+            raise InvalidParameterError(name, value, f"must be one of {list(codes)}")
+        return codes[value]
+    return int(value)
+
+
 class ExportedLaw:
     """One flight of the exported law: a ``ccm_law_state`` this object owns.
 
@@ -257,12 +297,14 @@ class ExportedLaw:
     library : ExportedLibrary
         The loaded library.
     params : dict
-        The fields of ``ccm_law_params`` (:func:`law_parameters`).
+        The fields of ``ccm_law_params`` (:func:`law_parameters`); ``maneuver`` and
+        ``transition`` by name (:data:`MANEUVER_CODES`, :data:`TRANSITION_CODES`).
 
     Raises
     ------
     InvalidParameterError
-        When ``ccm_law_init`` refuses the parameters (its status named).
+        For a maneuver or transition rule of unknown name, or when ``ccm_law_init`` refuses
+        the parameters (its status named).
     """
 
     def __init__(self, library: ExportedLibrary, params: dict) -> None:
@@ -276,15 +318,15 @@ class ExportedLaw:
             turn=int(params["turn"]),
             speed_min=params["speed_min"],
             lead=params.get("lead", 0.0),
+            maneuver=_code("maneuver", params.get("maneuver", "curvature"), MANEUVER_CODES),
+            transition=_code("transition", params.get("transition", "heading"), TRANSITION_CODES),
         )
         code = library.cdll.ccm_law_init(ctypes.byref(self.state), ctypes.byref(p))
         if code != 0:
             said = STATUS_CODES[code]
             raise InvalidParameterError("params", params, f"ccm_law_init says {said}")
 
-    def step(
-        self, t, position, velocity, obstacle, acceleration=None
-    ) -> tuple[str, int, np.ndarray, np.ndarray]:
+    def step(self, t, position, velocity, obstacle, acceleration=None) -> tuple:
         """``ccm_law_step`` (``ccm_law_step_measured`` with an acceleration) at one sample.
 
         Parameters
@@ -305,7 +347,12 @@ class ExportedLaw:
         region : int
             The region after the step.
         turn_rate, acceleration : ndarray (3,)
-            The command [rad/s], [m/s^2].
+            The command [rad/s], [m/s^2] (the acceleration of the velocity after a jump).
+        velocity : ndarray (3,) or None
+            The velocity the law jumps the vehicle to at this step (``velocity_reset``), or
+            None.
+        jump : float
+            The jump's angle [rad], positive towards the avoidance direction (0 without).
         """
         out = _Command()
         acc = None if acceleration is None else _Vec3(*map(float, acceleration))
@@ -323,7 +370,25 @@ class ExportedLaw:
             int(out.region),
             np.array(out.turn_rate[:]),
             np.array(out.acceleration[:]),
+            np.array(out.velocity[:]) if out.velocity_reset else None,
+            float(out.velocity_jump),
         )
+
+    def __call__(self, t, position, velocity, obstacle, acceleration=None) -> tuple:
+        """The step as :func:`fly_sampled` calls it: ``(region, turn_rate, velocity, jump)``.
+
+        Parameters
+        ----------
+        t, position, velocity, obstacle, acceleration
+            As in :meth:`step`.
+
+        Returns
+        -------
+        tuple
+            :meth:`step`'s region, turn rate, velocity after a jump (or None) and jump.
+        """
+        _, region, omega, _, after, jump = self.step(t, position, velocity, obstacle, acceleration)
+        return region, omega, after, jump
 
 
 class ExportedLibrary:
@@ -415,7 +480,13 @@ class ExportedLibrary:
         return ExportedLaw(self, params)
 
 
-def law_parameters(scenario, speed_min: float = 1.0, lead: float = 0.0) -> dict:
+def law_parameters(
+    scenario,
+    speed_min: float = 1.0,
+    lead: float = 0.0,
+    maneuver: str = "curvature",
+    transition: str = "heading",
+) -> dict:
     """The C law's parameters (``ccm_law_params``) for a scenario of one static obstacle.
 
     Parameters
@@ -426,21 +497,43 @@ def law_parameters(scenario, speed_min: float = 1.0, lead: float = 0.0) -> dict:
         The least speed the law accepts [m/s].
     lead : float, default 0
         The lead the law anticipates [s] (a vehicle model's ``lead``).
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The maneuver (``ccm_law_params.maneuver``): the three arcs or the sharp turn of
+        Eq. 4.1.
+    transition : {"heading", "distance"}, default "heading"
+        How region 3 ends (``ccm_law_params.transition``, Sec. 5.1).
 
     Returns
     -------
     dict
         ``r_sphere``, ``detection_distance``, ``path_origin`` (the start), ``side`` (the
         plane's reference side, :func:`~ccm_opt.sim.guidance.planar.plane_frame`), ``turn``
-        (-1 for a ``"left"`` or ``"down"`` turn, else +1), ``speed_min`` and ``lead``.
+        (-1 for a ``"left"`` or ``"down"`` turn, else +1), ``speed_min``, ``lead``,
+        ``maneuver`` and ``transition``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a non-positive ``speed_min``, a negative ``lead``, or an unknown ``maneuver``
+        or ``transition``.
+
+    Notes
+    -----
+    The variant is a parameter of the flight, not of the export: the library holds every
+    maneuver and transition rule (:func:`~ccm_opt.export.c_library.export_c`).
 
     Examples
     --------
     >>> from ccm_opt.studies.thesis import scenario
     >>> p = law_parameters(scenario(1))
-    >>> p["r_sphere"], p["detection_distance"], p["turn"]
-    (50.0, 75.0, 1)
+    >>> p["r_sphere"], p["detection_distance"], p["turn"], p["maneuver"]
+    (50.0, 75.0, 1, 'curvature')
+    >>> law_parameters(scenario(1), maneuver="instant")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: maneuver='instant': must be one of ['curvature', 'sharp']
     """
+    _check_variant(maneuver, transition)
     s = resolve_radius(scenario)
     return {
         "r_sphere": float(s.r_sphere),
@@ -450,10 +543,27 @@ def law_parameters(scenario, speed_min: float = 1.0, lead: float = 0.0) -> dict:
         "turn": -1 if s.turn in ("left", "down") else 1,
         "speed_min": real_number("speed_min", speed_min, positive=True),
         "lead": real_number("lead", lead, nonneg=True),
+        "maneuver": maneuver,
+        "transition": transition,
     }
 
 
-def python_law(scenario, dynamics=None, anticipate: bool = False):
+def _check_variant(maneuver, transition) -> None:
+    for name, value, names in (
+        ("maneuver", maneuver, MANEUVERS),
+        ("transition", transition, TRANSITIONS),
+    ):
+        if not isinstance(value, str) or value not in names:
+            raise InvalidParameterError(name, value, f"must be one of {list(names)}")
+
+
+def python_law(
+    scenario,
+    dynamics=None,
+    anticipate: bool = False,
+    maneuver: str = "curvature",
+    transition: str = "heading",
+):
     """ccm_opt's planar law stepped as the replay's discrete guidance loop steps it.
 
     Parameters
@@ -464,16 +574,28 @@ def python_law(scenario, dynamics=None, anticipate: bool = False):
         The vehicle model the law commands (default the scenario's).
     anticipate : bool, default False
         Anticipate the model's ``lead`` (:class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`).
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The law's maneuver.
+    transition : {"heading", "distance"}, default "heading"
+        The law's transition rule (Sec. 5.1).
 
     Returns
     -------
     callable
-        ``step(t, position, velocity, obstacle, acceleration=None) -> (region, turn_rate)``:
-        at the first call the law's detection test (``detects``, within dd and closing);
-        after it, the current region's signal on the sample, a lead ahead if the law
-        anticipates (``g + lead dg/dt``, the rate from ``acceleration``,
+        ``step(t, position, velocity, obstacle, acceleration=None) -> (region, turn_rate,
+        velocity, jump)``: at the first call the law's detection test (``detects``, within
+        dd and closing); after it, the current region's signal on the sample, a lead ahead
+        if the law anticipates (``g + lead dg/dt``, the rate from ``acceleration``,
         :data:`~ccm_opt.export.c_library.planar_signal_rates`), ``direction * value >= 0``
         ending the region (:meth:`~ccm_opt.sim.guidance.planar.ReactiveGuidance.switch`).
+        ``velocity`` is the velocity the switch jumped the state to (the sharp turn's jumps,
+        the distance rule's settling), None when the step left it, and ``jump`` the
+        switch's ``heading_jump`` [rad] (0 without a switch).
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown ``maneuver`` or ``transition``.
 
     Examples
     --------
@@ -482,7 +604,14 @@ def python_law(scenario, dynamics=None, anticipate: bool = False):
     >>> step(0.0, [0, 0, 10], [30, 30, 0], [150, 150, 10])[0]
     0
     """
-    guidance = ReactiveGuidance(resolve_radius(scenario), dynamics=dynamics, anticipate=anticipate)
+    _check_variant(maneuver, transition)
+    guidance = ReactiveGuidance(
+        resolve_radius(scenario),
+        maneuver=maneuver,
+        dynamics=dynamics,
+        transition=transition,
+        anticipate=anticipate,
+    )
     size = guidance.dynamics.state_size
     first = [True]
 
@@ -490,10 +619,10 @@ def python_law(scenario, dynamics=None, anticipate: bool = False):
         del obstacle  # the law reads its obstacle from the scenario
         x = np.zeros(size)  # the law reads the position and velocity of the state only
         x[0:3], x[3:6] = position, velocity
+        switch = False
         if first[0]:
             first[0] = False
-            if guidance.detects(x):
-                guidance.switch(float(t), x)
+            switch = guidance.detects(x)
         else:
             law = guidance.law()
             if law.signal is not None:
@@ -502,9 +631,15 @@ def python_law(scenario, dynamics=None, anticipate: bool = False):
                 if law.lead:
                     rate = scalar_call(planar_signal_rates, x[:6], q, acceleration)
                     value = value + law.lead * rate[law.signal]
-                if law.direction * value >= 0:
-                    guidance.switch(float(t), x)
-        return int(guidance.region), np.asarray(guidance.law().turn_rate, dtype=float)
+                switch = law.direction * value >= 0
+        after, jump = None, 0.0
+        if switch:
+            event, state = guidance.switch(float(t), x)
+            jump = float(event.heading_jump)
+            if not np.array_equal(state[3:6], x[3:6]):
+                after = np.array(state[3:6], dtype=float)
+        omega = np.asarray(guidance.law().turn_rate, dtype=float)
+        return int(guidance.region), omega, after, jump
 
     return step
 
@@ -523,6 +658,11 @@ class SampledFlight:
         The region after each step.
     turn_rate : ndarray (N, 3)
         The command of each step [rad/s], held until the next.
+    reset : ndarray (N,) of bool
+        Whether the step jumped the velocity (the sharp turn's jumps, the distance rule's
+        settling); ``velocity`` is the one the step was given, before the jump.
+    jump : ndarray (N,)
+        The jump's angle [rad], positive towards the avoidance direction (0 without).
     """
 
     t: np.ndarray
@@ -530,6 +670,8 @@ class SampledFlight:
     velocity: np.ndarray
     region: np.ndarray
     turn_rate: np.ndarray
+    reset: np.ndarray
+    jump: np.ndarray
 
     def least_distance(self, center) -> float:
         """The least distance of the steps' positions from a centre [m].
@@ -569,9 +711,10 @@ def fly_sampled(
     Parameters
     ----------
     step : callable
-        ``step(t, position, velocity, obstacle, acceleration) -> (region, turn_rate)``, as
-        :func:`python_law` gives it (an :class:`ExportedLaw` through a small adapter: see
-        Notes).
+        ``step(t, position, velocity, obstacle, acceleration) -> (region, turn_rate,
+        velocity, jump)``, as :func:`python_law` and an :class:`ExportedLaw` give it:
+        ``velocity`` the velocity the law jumps the vehicle to at the step (None for none),
+        ``jump`` its angle [rad]; a law without jumps may return ``(region, turn_rate)``.
     scenario : Scenario
         The encounter (start, commanded velocity, one static obstacle).
     rate : float
@@ -594,8 +737,10 @@ def fly_sampled(
     ``|omega|`` and the position is its integral in closed form, so the flight has no
     integration error at all: two laws that agree step by step fly the same positions to
     rounding (its acceleration given to a step is ``omega x v`` of the command held before
-    it). An :class:`ExportedLaw` is stepped through an adapter,
-    ``lambda *a: law.step(*a)[1:3]``.
+    it). A velocity jump is applied at its step, the position kept, as the replay applies
+    the state :meth:`~ccm_opt.sim.guidance.planar.ReactiveGuidance.switch` returns; the
+    period is then flown from the new velocity (for a vehicle model, its velocity states
+    ``[3:6]`` are set, the others kept).
 
     Examples
     --------
@@ -619,7 +764,7 @@ def fly_sampled(
         state = np.asarray(dynamics.initial_state(s.start, s.velocity), dtype=float)
         advance = _period(dynamics, period)
     omega = np.zeros(3)
-    ts, ps, vs, rs, ws = [], [], [], [], []
+    ts, ps, vs, rs, ws, resets, jumps = [], [], [], [], [], [], []
     for k in range(n):
         t = k / rate
         pos, vel = state[0:3].copy(), state[3:6].copy()
@@ -627,15 +772,21 @@ def fly_sampled(
             acc = np.cross(omega, vel)
         else:
             acc = np.asarray(dynamics.acceleration(state), dtype=float)
-        region, omega = step(t, pos, vel, center, acc)
+        region, omega, *more = step(t, pos, vel, center, acc)
+        after, jump = more if more else (None, 0.0)
         omega = np.asarray(omega, dtype=float)
         ts.append(t)
         ps.append(pos)
         vs.append(vel)
         rs.append(int(region))
         ws.append(omega)
+        resets.append(after is not None)
+        jumps.append(float(jump))
+        if after is not None:
+            state = state.copy()
+            state[3:6] = after
         if advance is None:
-            state = np.concatenate(_arc(pos, vel, omega, period))
+            state = np.concatenate(_arc(pos, state[3:6], omega, period))
         else:
             state = np.asarray(advance(x0=state, p=omega)["xf"]).ravel()
     return SampledFlight(
@@ -644,6 +795,8 @@ def fly_sampled(
         velocity=np.array(vs),
         region=np.array(rs, dtype=int),
         turn_rate=np.array(ws),
+        reset=np.array(resets, dtype=bool),
+        jump=np.array(jumps),
     )
 
 

@@ -100,7 +100,7 @@ def test_sizing_or_law_alone(tmp_path):
 
 
 def test_laws_may_be_named_as_one_string(tmp_path):
-    assert export_c(tmp_path, laws="planar").functions[-1] == "ccm_gen_turn_command"
+    assert export_c(tmp_path, laws="planar").functions[-1] == "ccm_gen_angle_between"
 
 
 @pytest.mark.parametrize(

@@ -237,7 +237,7 @@ def test_bad_sizing_inputs_give_a_status(library, case, status):
 def compare_flights(library, scenario, rate):
     """Fly the exported law and ccm_opt's at ``rate``; return the worst gaps."""
     law = library.law(law_parameters(scenario))
-    exported = fly_sampled(lambda *a: law.step(*a)[1:3], scenario, rate)
+    exported = fly_sampled(law, scenario, rate)
     own = fly_sampled(python_law(scenario), scenario, rate)
     mismatches = int(np.sum(exported.region != own.region))
     scale = np.maximum(np.linalg.norm(own.turn_rate, axis=1), 1e-300)[:, None]
@@ -328,14 +328,15 @@ def test_two_flights_interleaved_are_two_flights(library):
 
     def alone(s):
         law = library.law(law_parameters(s))
-        return fly_sampled(lambda *a: law.step(*a)[1:3], s, 50.0)
+        return fly_sampled(law, s, 50.0)
 
     alone = [alone(one), alone(two)]
     laws = [library.law(law_parameters(s)) for s in (one, two)]
     states = [(np.asarray(s.start, float), np.asarray(s.velocity, float)) for s in (one, two)]
     for k in range(min(f.t.size for f in alone)):
         for i, s in enumerate((one, two)):
-            _, region, omega, _ = laws[i].step(k / 50.0, *states[i], s.obstacle.center)
+            _, region, omega, _, after, _ = laws[i].step(k / 50.0, *states[i], s.obstacle.center)
+            assert after is None
             assert region == alone[i].region[k]
             assert np.array_equal(omega, alone[i].turn_rate[k])
             if k + 1 < alone[i].t.size:
@@ -371,7 +372,7 @@ def test_the_anticipating_law_flies_as_ccm_opts(library, lag, table, rate):
     law, and that loop as the replay's with the same law and vehicle."""
     s, dynamics = thesis_scenario(table), LAGS[lag]
     law = library.law(law_parameters(s, lead=dynamics.lead))
-    exported = fly_sampled(lambda *a: law.step(*a)[1:3], s, rate, dynamics=dynamics)
+    exported = fly_sampled(law, s, rate, dynamics=dynamics)
     own = fly_sampled(python_law(s, dynamics, anticipate=True), s, rate, dynamics=dynamics)
     assert np.array_equal(exported.region, own.region)
     scale = np.maximum(np.linalg.norm(own.turn_rate, axis=1), 1e-300)[:, None]
@@ -421,6 +422,8 @@ int main(void)
     p.turn = 1;
     p.speed_min = 1.0;
     p.lead = 0.0;
+    p.maneuver = CCM_MANEUVER_CURVATURE;
+    p.transition = CCM_TRANSITION_HEADING;
     memset(&s, 0xA5, sizeof s);  /* garbage: not initialised */
     expect("step before init", ccm_law_step(&s, 0.0, pos, vel, obs, &c), CCM_ERR_STATE);
     expect("init null state", ccm_law_init(NULL, &p), CCM_ERR_NULL);
@@ -443,6 +446,29 @@ int main(void)
     expect("nan lead", ccm_law_init(&s, &p), CCM_ERR_NONFINITE);
     p.lead = -0.1;
     expect("negative lead", ccm_law_init(&s, &p), CCM_ERR_RANGE);
+    p.lead = 0.0;
+    p.maneuver = 2;
+    expect("unknown maneuver", ccm_law_init(&s, &p), CCM_ERR_RANGE);
+    p.maneuver = CCM_MANEUVER_SHARP;
+    p.transition = -1;
+    expect("unknown transition", ccm_law_init(&s, &p), CCM_ERR_RANGE);
+    p.transition = CCM_TRANSITION_DISTANCE;
+    expect("init the sharp turn", ccm_law_init(&s, &p), CCM_OK);
+    pos[0] = 150.0 - 74.0 * sqrt(0.5); pos[1] = 150.0 - 74.0 * sqrt(0.5);
+    expect("the sharp turn at detection", ccm_law_step(&s, 0.0, pos, vel, obs, &c), CCM_OK);
+    expect("region 1", c.region, CCM_REGION_1);
+    expect("a velocity jump", c.velocity_reset, 1);
+    expect("the speed kept",
+           fabs(sqrt(c.velocity[0] * c.velocity[0] + c.velocity[1] * c.velocity[1] +
+                     c.velocity[2] * c.velocity[2]) - sqrt(1800.0)) < 1e-9, 1);
+    expect("region 1 straight", c.turn_rate[2] == 0.0 && c.acceleration[0] == 0.0, 1);
+    pos[0] = 0.0; pos[1] = 0.0;
+    p.maneuver = CCM_MANEUVER_CURVATURE;
+    p.transition = CCM_TRANSITION_HEADING;
+    expect("init the curvature maneuver", ccm_law_init(&s, &p), CCM_OK);
+    expect("no jump in cruise", ccm_law_step(&s, 0.0, pos, vel, obs, &c), CCM_OK);
+    expect("no reset", c.velocity_reset == 0 && c.velocity_jump == 0.0 &&
+                       c.velocity[0] == vel[0], 1);
     p.lead = 0.1;
     expect("init with a lead", ccm_law_init(&s, &p), CCM_OK);
     expect("a lead needs the acceleration", ccm_law_step(&s, 0.0, pos, vel, obs, &c),
@@ -538,6 +564,8 @@ int main(void)
     p.turn = 1;
     p.speed_min = 1.0;
     p.lead = 0.0;
+    p.maneuver = CCM_MANEUVER_CURVATURE;
+    p.transition = CCM_TRANSITION_HEADING;
     if (ccm_law_init(&s, &p) != CCM_OK) return 2;
     for (k = 0; k < steps; ++k) {
         double d = sqrt((x[0] - obs[0]) * (x[0] - obs[0]) + (x[1] - obs[1]) * (x[1] - obs[1]) +

@@ -137,6 +137,26 @@ typedef enum {
  * ccm_law_params.lead. */
 #define CCM_DEFAULT_LEAD @LEAD@
 
+/* The maneuver flown (thesis Sec. 4.1 and Eq. 4.1). */
+typedef enum {
+    CCM_MANEUVER_CURVATURE = 0, /* the three arcs of Ch. 4: radius R2, r_sphere, R2 */
+    CCM_MANEUVER_SHARP = 1      /* the sharp turn of Eq. 4.1: a velocity jump by alpha onto
+                                   the tangent of the avoidance circle (region 1 straight),
+                                   the circle (region 2), the mirrored tangent (region 3
+                                   straight) and a jump back onto the commanded direction on
+                                   the commanded path */
+} ccm_maneuver;
+
+/* How region 3 ends (thesis Sec. 5.1). */
+typedef enum {
+    CCM_TRANSITION_HEADING = 0, /* the commanded heading regained (for the sharp turn: the
+                                   commanded path reached, then its jump back) */
+    CCM_TRANSITION_DISTANCE = 1 /* the vehicle a detection distance away again (the distance
+                                   at which the law detected): the turn stops and the
+                                   velocity is settled onto the commanded direction at the
+                                   speed flown, a velocity jump */
+} ccm_transition;
+
 /* The law's parameters, fixed for one flight. */
 typedef struct {
     double r_sphere;            /* avoidance-zone radius R_sphere [m], > 0 */
@@ -156,6 +176,9 @@ typedef struct {
                                    signal a lead ahead, g + lead dg/dt, crosses 0; with
                                    lead > 0 call ccm_law_step_measured (dg/dt needs the
                                    vehicle's acceleration); 0: the thesis's law */
+    int maneuver;               /* a ccm_maneuver (0, the default of a zeroed struct: the
+                                   curvature maneuver) */
+    int transition;             /* a ccm_transition (0: the heading rule) */
 } ccm_law_params;
 
 /* The law's state: owned by the caller, written by ccm_law_init and ccm_law_step only. */
@@ -175,14 +198,35 @@ typedef struct {
     double r_effective;         /* the sphere's cut by the plane of the maneuver [m] */
     double ell;                 /* region 2's threshold distance from the path (Eq. 4.19) [m] */
     double turn_rate[3][3];     /* turn-rate vector omega of regions 1, 2, 3 [rad/s] */
+    double detection_range;     /* distance to the obstacle's centre at detection (from the
+                                   point planned from) [m]: region 3's end under
+                                   CCM_TRANSITION_DISTANCE (NaN before) */
+    double alpha;               /* the sharp turn's jump at detection (Eq. 4.1) [rad] (NaN
+                                   for the curvature maneuver) */
 } ccm_law_state;
 
-/* What the law commands for the next period. */
+/* What the law commands for the next period.
+ *
+ * Velocity jumps. The sharp turn (Eq. 4.1) turns the velocity instantaneously at detection
+ * and at the rejoin, and the distance transition rule (Sec. 5.1) settles it onto the
+ * commanded direction where region 3 ends. The step cannot move the vehicle, so it returns
+ * the jump: velocity_reset = 1, and velocity[] is the velocity the vehicle is to have from
+ * this instant on (the measured one turned by velocity_jump about the plane normal, its
+ * speed kept). A simulation sets its velocity to it before flying the period; a vehicle
+ * hands it to its velocity controller as a step of the setpoint (it cannot jump; the
+ * thesis's reason for the curvature maneuver). turn_rate and acceleration hold from the
+ * reset velocity on: acceleration = omega x velocity. Without a jump velocity_reset = 0,
+ * velocity[] is the measured velocity and velocity_jump is 0. The next step reads the
+ * measured state again, as always. */
 typedef struct {
     double turn_rate[3];        /* turn-rate vector omega [rad/s]: the velocity turns about
                                    it, v' = omega x v (Eqs. 3.6, 4.7) */
-    double acceleration[3];     /* the lateral acceleration omega x v [m/s^2] */
+    double acceleration[3];     /* the lateral acceleration omega x velocity [m/s^2] */
     int region;                 /* the region after this step (a ccm_region) */
+    int velocity_reset;         /* 1: the law jumps the velocity to velocity[] now */
+    double velocity[3];         /* the velocity from now on [m/s] */
+    double velocity_jump;       /* the jump's angle [rad], positive towards the avoidance
+                                   direction (0 without a jump) */
 } ccm_command;
 
 /* Check the parameters and start the law in cruise. Returns CCM_OK or a negative code
@@ -191,7 +235,7 @@ int ccm_law_init(ccm_law_state *state, const ccm_law_params *params);
 
 /* One guidance step at time t [s]: test the current region's end condition on the
  * measured state (at most one switch per step), then command the region's turn, to be
- * held until the next step.
+ * held until the next step (after the velocity jump, when command->velocity_reset is 1).
  *   own_position, own_velocity: the vehicle's position [m] and velocity [m/s], 3 each;
  *   obstacle_estimate: the obstacle's centre [m] (a static obstacle).
  * Returns CCM_OK, CCM_CANNOT_AVOID (the command is straight flight), or a negative code

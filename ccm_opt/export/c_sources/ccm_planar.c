@@ -2,9 +2,11 @@
  *
  * Written by ccm_opt @VERSION@. A state machine over the regions of Fig. 10, driven by
  * the measured state (Sec. 4.2): the switching signals, the cone test, the three-arc
- * geometry (Eq. 4.8 and its off-path form, Eqs. 4.17-4.19) and the command omega x v are
- * the generated functions of ccm_generated.c; this file holds the sequence and the vector
- * arithmetic that places the maneuver's plane, as ccm_opt.sim.guidance.planar does.
+ * geometry (Eq. 4.8 and its off-path form, Eqs. 4.17-4.19), the sharp turn's (Eq. 4.1),
+ * the rotation of a velocity about the plane normal, the angle between two vectors and the
+ * command omega x v are the generated functions of ccm_generated.c; this file holds the
+ * sequence and the vector arithmetic that places the maneuver's plane, as
+ * ccm_opt.sim.guidance.planar does.
  */
 #include <math.h>
 #include <stddef.h>
@@ -36,6 +38,16 @@ static int finite3(const double a[3])
     return isfinite(a[0]) && isfinite(a[1]) && isfinite(a[2]);
 }
 
+/* The dd slot of the signals' parameters: the distance of detection in region 3 under the
+ * distance rule (its end, ccm_opt.sim.guidance.base.distance_transition), else dd. */
+static double detection_threshold(const ccm_law_state *s)
+{
+    if (s->region == CCM_REGION_3 && s->params.transition == CCM_TRANSITION_DISTANCE) {
+        return s->detection_range;
+    }
+    return s->params.detection_distance;
+}
+
 /* The switching signals of ccm_opt.sim.guidance.planar.planar_signals. */
 typedef struct {
     double detection, range_rate, path_offset, heading_offset;
@@ -58,7 +70,7 @@ static signals_t planar_signals(const ccm_law_state *s, const double pos[3],
         q[4 + i] = s->params.path_origin[i];
         q[7 + i] = s->avoid_direction[i];
     }
-    q[3] = s->params.detection_distance;
+    q[3] = detection_threshold(s);
     q[10] = s->region == CCM_REGION_2 ? s->ell : 0.0;
     arg[0] = x;
     arg[1] = q;
@@ -90,7 +102,7 @@ static signals_t planar_signal_rates(const ccm_law_state *s, const double pos[3]
         q[4 + i] = s->params.path_origin[i];
         q[7 + i] = s->avoid_direction[i];
     }
-    q[3] = s->params.detection_distance;
+    q[3] = detection_threshold(s);
     q[10] = s->region == CCM_REGION_2 ? s->ell : 0.0;
     arg[0] = x;
     arg[1] = q;
@@ -159,6 +171,56 @@ static void three_arcs(double speed, double dd, double r_sphere, double offset, 
     ccm_gen_maneuver(arg, res, iw, w, 0);
 }
 
+/* alpha and ell of the sharp turn (ccm_opt.models.geometry.sharp_maneuver, Eq. 4.1). */
+static void sharp_turn(double speed, double dd, double r_sphere, double offset, double *alpha,
+                       double *ell)
+{
+    const casadi_real *arg[ccm_gen_sharp_maneuver_SZ_ARG + 1];
+    casadi_real *res[ccm_gen_sharp_maneuver_SZ_RES + 1];
+    casadi_int iw[ccm_gen_sharp_maneuver_SZ_IW + 1];
+    casadi_real w[ccm_gen_sharp_maneuver_SZ_W + 1];
+    int i;
+    arg[0] = &speed;
+    arg[1] = &dd;
+    arg[2] = &r_sphere;
+    arg[3] = &offset;
+    for (i = 0; i < ccm_gen_sharp_maneuver_SZ_RES + 1; ++i) {
+        res[i] = NULL; /* outputs not read are not written */
+    }
+    res[0] = alpha;
+    res[2] = ell;
+    ccm_gen_sharp_maneuver(arg, res, iw, w, 0);
+}
+
+/* A vector turned about a unit axis (ccm_opt.models.kinematics.rotate_about_axis). */
+static void rotate(const double vec[3], const double axis[3], double angle, double out[3])
+{
+    const casadi_real *arg[ccm_gen_rotate_about_axis_SZ_ARG + 1];
+    casadi_real *res[ccm_gen_rotate_about_axis_SZ_RES + 1];
+    casadi_int iw[ccm_gen_rotate_about_axis_SZ_IW + 1];
+    casadi_real w[ccm_gen_rotate_about_axis_SZ_W + 1];
+    arg[0] = vec;
+    arg[1] = axis;
+    arg[2] = &angle;
+    res[0] = out;
+    ccm_gen_rotate_about_axis(arg, res, iw, w, 0);
+}
+
+/* The angle between two vectors (ccm_opt.models.kinematics.angle_between). */
+static double angle_between(const double a[3], const double b[3])
+{
+    const casadi_real *arg[ccm_gen_angle_between_SZ_ARG + 1];
+    casadi_real *res[ccm_gen_angle_between_SZ_RES + 1];
+    casadi_int iw[ccm_gen_angle_between_SZ_IW + 1];
+    casadi_real w[ccm_gen_angle_between_SZ_W + 1];
+    double out = 0.0;
+    arg[0] = a;
+    arg[1] = b;
+    res[0] = &out;
+    ccm_gen_angle_between(arg, res, iw, w, 0);
+    return out;
+}
+
 static void turn_command(const double vel[3], const double omega[3], double acc[3])
 {
     const casadi_real *arg[ccm_gen_turn_command_SZ_ARG + 1];
@@ -176,16 +238,20 @@ static void turn_command(const double vel[3], const double omega[3], double acc[
 }
 
 /* The plan at detection (ccm_opt.sim.guidance.planar.plan_about): the plane of the
- * maneuver, the side of the turn and the three arcs; region 1 begins, or the path is clear. */
+ * maneuver, the side of the turn and the three arcs (or the sharp turn); region 1 begins,
+ * or the path is clear. */
 static void plan(ccm_law_state *s, double t, const double pos[3], const double vel[3],
                  const double center[3])
 {
     const double rs = s->params.r_sphere;
     double speed = norm3(vel);
     double tangent[3], side[3], rel[3], n[3], b[3];
-    double along_side, side_norm, dist, lateral, h, p, r_eff, dd_eff, r2 = 0.0, ell = 0.0;
-    double rates[3];
-    static const double signs[3] = {1.0, -1.0, 1.0};
+    double along_side, side_norm, dist, lateral, h, p, r_eff, dd_eff, r2 = NAN, ell = 0.0;
+    double alpha = NAN, rates[3];
+    static const double curvature_signs[3] = {1.0, -1.0, 1.0};
+    static const double sharp_signs[3] = {0.0, -1.0, 0.0}; /* regions 1 and 3 straight */
+    const int sharp = s->params.maneuver == CCM_MANEUVER_SHARP;
+    const double *signs = sharp ? sharp_signs : curvature_signs;
     int i, k;
     for (i = 0; i < 3; ++i) {
         tangent[i] = vel[i] / speed;
@@ -207,6 +273,7 @@ static void plan(ccm_law_state *s, double t, const double pos[3], const double v
     }
     dist = norm3(rel);
     s->decided = 1;
+    s->detection_range = dist;
     s->detection_time = t;
     for (i = 0; i < 3; ++i) {
         s->detection_point[i] = pos[i];
@@ -232,11 +299,19 @@ static void plan(ccm_law_state *s, double t, const double pos[3], const double v
         s->status = CCM_CANNOT_AVOID; /* Eq. 4.8 has no arcs */
         return;
     }
-    three_arcs(speed, dd_eff, r_eff, h, &r2, &ell);
-    rates[0] = turn_rate(speed, r2);
-    rates[1] = turn_rate(speed, r_eff);
-    rates[2] = turn_rate(speed, r2);
-    if (!(isfinite(rates[0]) && isfinite(rates[1]) && isfinite(ell))) {
+    if (sharp) {
+        sharp_turn(speed, dd_eff, r_eff, h, &alpha, &ell);
+        rates[0] = 0.0;
+        rates[1] = turn_rate(speed, r_eff);
+        rates[2] = 0.0;
+    } else {
+        three_arcs(speed, dd_eff, r_eff, h, &r2, &ell);
+        rates[0] = turn_rate(speed, r2);
+        rates[1] = turn_rate(speed, r_eff);
+        rates[2] = rates[0];
+    }
+    if (!(isfinite(rates[0]) && isfinite(rates[1]) && isfinite(ell)) ||
+        (sharp && !isfinite(alpha))) {
         s->status = CCM_CANNOT_AVOID; /* no finite arcs: fly straight rather than NaN */
         return;
     }
@@ -250,6 +325,7 @@ static void plan(ccm_law_state *s, double t, const double pos[3], const double v
         }
     }
     s->r2 = r2;
+    s->alpha = alpha;
     s->r_effective = r_eff;
     s->ell = ell;
     s->region = CCM_REGION_1;
@@ -273,7 +349,10 @@ int ccm_law_init(ccm_law_state *state, const ccm_law_params *params)
         return CCM_ERR_NONFINITE;
     }
     if (!(params->r_sphere > 0.0) || !(params->speed_min > 0.0) || !(params->lead >= 0.0) ||
-        (params->turn != 1 && params->turn != -1) || !(fabs(side_norm - 1.0) <= 1e-9)) {
+        (params->turn != 1 && params->turn != -1) || !(fabs(side_norm - 1.0) <= 1e-9) ||
+        (params->maneuver != CCM_MANEUVER_CURVATURE && params->maneuver != CCM_MANEUVER_SHARP) ||
+        (params->transition != CCM_TRANSITION_HEADING &&
+         params->transition != CCM_TRANSITION_DISTANCE)) {
         return CCM_ERR_RANGE;
     }
     if (!(params->detection_distance > params->r_sphere)) {
@@ -296,6 +375,8 @@ int ccm_law_init(ccm_law_state *state, const ccm_law_params *params)
         }
     }
     s.r2 = NAN;
+    s.alpha = NAN;
+    s.detection_range = NAN;
     s.r_effective = NAN;
     s.ell = 0.0;
     *state = s;
@@ -317,8 +398,8 @@ int ccm_law_step_measured(ccm_law_state *state, double t, const double own_posit
     ccm_law_state s;
     ccm_command out;
     signals_t g, rate;
-    double lead;
-    int i;
+    double lead, velocity[3], jump = 0.0;
+    int i, reset = 0;
     if (state == NULL || own_position == NULL || own_velocity == NULL ||
         obstacle_estimate == NULL || command == NULL) {
         return CCM_ERR_NULL;
@@ -348,6 +429,10 @@ int ccm_law_step_measured(ccm_law_state *state, double t, const double own_posit
         g.range_rate = g.range_rate + lead * rate.range_rate;
         g.path_offset = g.path_offset + lead * rate.path_offset;
         g.heading_offset = g.heading_offset + lead * rate.heading_offset;
+        g.detection = g.detection + lead * rate.detection;
+    }
+    for (i = 0; i < 3; ++i) {
+        velocity[i] = own_velocity[i];
     }
     switch (s.region) {
     case CCM_REGION_CRUISE:
@@ -375,6 +460,13 @@ int ccm_law_step_measured(ccm_law_state *state, double t, const double own_posit
             } else if (detected) {
                 plan(&s, t, own_position, own_velocity, obstacle_estimate);
             }
+            if (s.region == CCM_REGION_1 && s.params.maneuver == CCM_MANEUVER_SHARP &&
+                s.alpha != 0.0) {
+                /* Eq. 4.1: the velocity jumps by alpha onto the tangent of the circle */
+                jump = s.alpha;
+                rotate(own_velocity, s.normal, jump, velocity);
+                reset = 1;
+            }
         }
         break;
     case CCM_REGION_1: /* the tangent point: the range rate rises through 0 */
@@ -387,8 +479,30 @@ int ccm_law_step_measured(ccm_law_state *state, double t, const double own_posit
             s.region = CCM_REGION_3;
         }
         break;
-    case CCM_REGION_3: /* the commanded heading regained */
-        if (g.heading_offset >= 0.0) {
+    case CCM_REGION_3:
+        if (s.params.transition == CCM_TRANSITION_DISTANCE) {
+            /* a detection distance away again: settled onto the commanded direction at the
+             * speed flown (ccm_opt.sim.guidance.base.settle_velocity) */
+            if (g.detection >= 0.0) {
+                double speed = norm3(own_velocity);
+                double angle = angle_between(own_velocity, s.tangent);
+                jump = -copysign(angle, dot3(own_velocity, s.avoid_direction)) + 0.0;
+                for (i = 0; i < 3; ++i) {
+                    velocity[i] = speed * s.tangent[i];
+                }
+                reset = 1;
+                s.region = CCM_REGION_REJOINED;
+            }
+        } else if (s.params.maneuver == CCM_MANEUVER_SHARP) {
+            /* the commanded path reached: the jump back onto the commanded direction */
+            if (-g.path_offset >= 0.0) {
+                jump = -atan2(dot3(own_velocity, s.avoid_direction),
+                              dot3(own_velocity, s.tangent));
+                rotate(own_velocity, s.normal, jump, velocity);
+                reset = 1;
+                s.region = CCM_REGION_REJOINED;
+            }
+        } else if (g.heading_offset >= 0.0) { /* the commanded heading regained */
             s.region = CCM_REGION_REJOINED;
         }
         break;
@@ -400,8 +514,13 @@ int ccm_law_step_measured(ccm_law_state *state, double t, const double own_posit
         int turning = s.region >= CCM_REGION_1 && s.region <= CCM_REGION_3;
         out.turn_rate[i] = turning ? s.turn_rate[s.region - 1][i] : 0.0;
     }
-    turn_command(own_velocity, out.turn_rate, out.acceleration);
+    turn_command(velocity, out.turn_rate, out.acceleration);
     out.region = s.region;
+    out.velocity_reset = reset;
+    out.velocity_jump = jump;
+    for (i = 0; i < 3; ++i) {
+        out.velocity[i] = velocity[i];
+    }
     *state = s;
     *command = out;
     return s.status;
