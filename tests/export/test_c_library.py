@@ -140,3 +140,13 @@ def test_the_lead_is_the_headers_default(tmp_path):
 
 def test_the_laws_are_named():
     assert LAWS == ("planar",)
+
+
+def test_the_variants_are_chosen_per_flight(exported):
+    """One library holds both maneuvers and both transition rules (run-time parameters),
+    the sharp turn's formulas generated from the package's own functions."""
+    header = exported.header.read_text()
+    for name in ("CCM_MANEUVER_SHARP", "CCM_TRANSITION_DISTANCE", "velocity_reset"):
+        assert name in header
+    for name in ("sharp_maneuver", "rotate_about_axis", "angle_between"):
+        assert f"ccm_gen_{name}" in exported.functions

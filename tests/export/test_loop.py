@@ -6,7 +6,9 @@ ctypes and checked against ccm_opt itself.
 * the law against :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` stepped alike
   (:func:`~ccm_opt.export.loop.python_law`) at 50 and 100 Hz: the same region at every step,
   the same command to 1e-12 relative, the same positions to 1e-9 m, on Tables 1-3 and random
-  planar and 3D encounters; and that loop against the replay's own discrete guidance loop;
+  planar and 3D encounters, for each maneuver (curvature, sharp) and transition rule
+  (heading, distance), the velocity jumps at the same steps by the same angles; and that
+  loop against the replay's own discrete guidance loop;
 * bad inputs in C, compiled with ``-O2 -fsanitize=address,undefined``: status codes, no
   undefined behaviour; and a C program (no Python) flying Table 1 at 100 Hz.
 
@@ -234,12 +236,23 @@ def test_bad_sizing_inputs_give_a_status(library, case, status):
 # ------------------------------------------------------------------------------ the law
 
 
-def compare_flights(library, scenario, rate):
-    """Fly the exported law and ccm_opt's at ``rate``; return the worst gaps."""
-    law = library.law(law_parameters(scenario))
+VARIANTS = [("curvature", "distance"), ("sharp", "heading"), ("sharp", "distance")]
+"""The maneuvers and transition rules besides the default (curvature, heading)."""
+JUMPS = {("curvature", "distance"): 1, ("sharp", "heading"): 2, ("sharp", "distance"): 2}
+"""Velocity jumps of a whole maneuver: the settling; the sharp turn's two (the second the
+settling under the distance rule)."""
+
+
+def compare_flights(library, scenario, rate, maneuver="curvature", transition="heading"):
+    """Fly the exported law and ccm_opt's at ``rate``; return the worst gaps (region
+    mismatches counting the steps whose velocity jump differs)."""
+    variant = {"maneuver": maneuver, "transition": transition}
+    law = library.law(law_parameters(scenario, **variant))
     exported = fly_sampled(law, scenario, rate)
-    own = fly_sampled(python_law(scenario), scenario, rate)
+    own = fly_sampled(python_law(scenario, **variant), scenario, rate)
     mismatches = int(np.sum(exported.region != own.region))
+    mismatches += int(np.sum(exported.reset != own.reset))
+    assert np.max(np.abs(exported.jump - own.jump)) <= COMMAND_RTOL * math.pi
     scale = np.maximum(np.linalg.norm(own.turn_rate, axis=1), 1e-300)[:, None]
     command = float(np.max(np.abs(exported.turn_rate - own.turn_rate) / scale))
     position = float(np.max(np.abs(exported.position - own.position)))
@@ -296,13 +309,13 @@ def random_encounter(rng, plane):
     )
 
 
-def random_flights(library, plane, n, seed):
+def random_flights(library, plane, n, seed, **variant):
     rng = np.random.default_rng(seed)
     worst = [0, 0.0, 0.0]
     for _ in range(n):
         s = random_encounter(rng, plane)
         for rate in RATES:
-            mismatches, command, position, _ = compare_flights(library, s, rate)
+            mismatches, command, position, _ = compare_flights(library, s, rate, **variant)
             worst = [max(worst[0], mismatches), max(worst[1], command), max(worst[2], position)]
     return worst
 
@@ -320,6 +333,47 @@ def test_the_law_flies_as_ccm_opts_on_random_encounters(library, plane):
 def test_the_law_flies_as_ccm_opts_on_two_hundred_encounters(library, plane):
     mismatches, command, position = random_flights(library, plane, 100, 5)
     assert (mismatches, command <= COMMAND_RTOL, position <= POSITION_ATOL) == (0, True, True)
+
+
+@pytest.mark.parametrize("rate", RATES)
+@pytest.mark.parametrize("table", [1, 2, 3])
+@pytest.mark.parametrize(("maneuver", "transition"), VARIANTS)
+def test_the_variants_fly_as_ccm_opts_on_the_thesis_tables(
+    library, maneuver, transition, table, rate
+):
+    """The sharp turn and the distance rule: the same regions, commands and positions, and
+    the velocity jumps at the same steps by the same angles."""
+    s = thesis_scenario(table)
+    found = compare_flights(library, s, rate, maneuver, transition)
+    mismatches, command, position, own = found
+    assert mismatches == 0
+    assert command <= COMMAND_RTOL
+    assert position <= POSITION_ATOL
+    assert set(own.region.tolist()) == {0, 1, 2, 3, 4}
+    assert int(own.reset.sum()) == JUMPS[maneuver, transition]
+    if maneuver == "sharp":  # regions 1 and 3 straight, the first jump at detection
+        assert not np.any(own.turn_rate[np.isin(own.region, (1, 3))])
+        first = int(np.argmax(own.region == 1))
+        assert own.reset[first] and own.jump[first] > 0
+
+
+@pytest.mark.parametrize("plane", ["horizontal", "3d"])
+@pytest.mark.parametrize(("maneuver", "transition"), VARIANTS)
+def test_the_variants_fly_as_ccm_opts_on_random_encounters(library, maneuver, transition, plane):
+    found = random_flights(library, plane, 4, 6, maneuver=maneuver, transition=transition)
+    assert found[0] == 0
+    assert found[1] <= COMMAND_RTOL
+    assert found[2] <= POSITION_ATOL
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plane", ["horizontal", "3d"])
+@pytest.mark.parametrize(("maneuver", "transition"), VARIANTS)
+def test_the_variants_fly_as_ccm_opts_on_two_hundred_encounters(
+    library, maneuver, transition, plane
+):
+    found = random_flights(library, plane, 100, 7, maneuver=maneuver, transition=transition)
+    assert (found[0], found[1] <= COMMAND_RTOL, found[2] <= POSITION_ATOL) == (0, True, True)
 
 
 def test_two_flights_interleaved_are_two_flights(library):
@@ -360,6 +414,25 @@ def test_the_stepped_law_is_the_replays_discrete_loop(table, rate):
     assert np.max(np.abs(replay.position[rows] - own.position)) <= 1e-8
 
 
+@pytest.mark.parametrize("rate", RATES)
+@pytest.mark.parametrize("table", [1, 2, 3])
+@pytest.mark.parametrize(("maneuver", "transition"), VARIANTS)
+def test_the_stepped_variants_are_the_replays_discrete_loop(maneuver, transition, table, rate):
+    """The loop's velocity jumps are the replay's: the stepped law and the replay's discrete
+    loop with the same variant fly the same regions and positions."""
+    s = thesis_scenario(table)
+    variant = {"maneuver": maneuver, "transition": transition}
+    own = fly_sampled(python_law(s, **variant), s, rate)
+    guidance = ReactiveGuidance(resolve_radius(s), **variant)
+    replay = simulate(
+        s, guidance=guidance, guidance_rate=rate, dt=1.0 / rate, abstol=1e-12, reltol=1e-12
+    )
+    last = {k: i for i, k in enumerate(np.round(replay.t * rate).astype(int))}
+    rows = np.array([last[k] for k in range(own.t.size)])
+    assert np.array_equal(replay.region[rows], own.region)
+    assert np.max(np.abs(replay.position[rows] - own.position)) <= 1e-8
+
+
 LAGS = {"first-order lag": FirstOrderLag(0.1), "second-order lag": SecondOrderLag(8.0, 0.7)}
 
 
@@ -387,6 +460,24 @@ def test_the_anticipating_law_flies_as_ccm_opts(library, lag, table, rate):
     rows = np.array([last[k] for k in range(own.t.size)])
     assert np.array_equal(replay.region[rows], own.region)
     assert np.max(np.abs(replay.position[rows] - own.position)) <= 1e-6
+
+
+@pytest.mark.parametrize(("maneuver", "transition"), VARIANTS)
+@pytest.mark.parametrize("lag", sorted(LAGS))
+def test_the_anticipating_variants_fly_as_ccm_opts(library, lag, maneuver, transition):
+    """A lead with the sharp turn or the distance rule (its signal a lead ahead): the jumps
+    set the vehicle model's velocity states, as the replay's switch does."""
+    s, dynamics = thesis_scenario(1), LAGS[lag]
+    variant = {"maneuver": maneuver, "transition": transition}
+    law = library.law(law_parameters(s, lead=dynamics.lead, **variant))
+    exported = fly_sampled(law, s, 50.0, dynamics=dynamics)
+    own = fly_sampled(python_law(s, dynamics, True, **variant), s, 50.0, dynamics=dynamics)
+    assert np.array_equal(exported.region, own.region)
+    assert np.array_equal(exported.reset, own.reset)
+    assert int(own.reset.sum()) == JUMPS[maneuver, transition]
+    scale = np.maximum(np.linalg.norm(own.turn_rate, axis=1), 1e-300)[:, None]
+    assert np.max(np.abs(exported.turn_rate - own.turn_rate) / scale) <= COMMAND_RTOL
+    assert np.max(np.abs(exported.position - own.position)) <= POSITION_ATOL
 
 
 # ------------------------------------------------------------------------------ C alone
@@ -556,7 +647,7 @@ int main(void)
     ccm_law_params p;
     ccm_law_state s;
     ccm_command c;
-    int k, j, regions = 0;
+    int k, j, regions = 0, jumps = 0;
     p.r_sphere = 50.0;
     p.detection_distance = 75.0;
     p.path_origin[0] = 0.0; p.path_origin[1] = 0.0; p.path_origin[2] = 10.0;
@@ -564,8 +655,8 @@ int main(void)
     p.turn = 1;
     p.speed_min = 1.0;
     p.lead = 0.0;
-    p.maneuver = CCM_MANEUVER_CURVATURE;
-    p.transition = CCM_TRANSITION_HEADING;
+    p.maneuver = @MANEUVER@;
+    p.transition = @TRANSITION@;
     if (ccm_law_init(&s, &p) != CCM_OK) return 2;
     for (k = 0; k < steps; ++k) {
         double d = sqrt((x[0] - obs[0]) * (x[0] - obs[0]) + (x[1] - obs[1]) * (x[1] - obs[1]) +
@@ -573,9 +664,13 @@ int main(void)
         if (d < least) least = d;
         if (ccm_law_step(&s, k / rate, x, x + 3, obs, &c) != CCM_OK) return 3;
         regions |= 1 << c.region;
+        if (c.velocity_reset) { /* the law's velocity jump, then the period from it */
+            x[3] = c.velocity[0]; x[4] = c.velocity[1]; x[5] = c.velocity[2];
+            jumps += 1;
+        }
         for (j = 0; j < substeps; ++j) rk4(x, c.turn_rate, 1.0 / (rate * substeps));
     }
-    printf("least distance %.12f regions %d\n", least, regions);
+    printf("least distance %.12f regions %d jumps %d\n", least, regions, jumps);
     return 0;
 }
 """
@@ -610,18 +705,25 @@ def test_bad_inputs_in_c_give_status_codes_under_the_sanitizers(folder, tmp_path
     assert "runtime error" not in run.stderr and "AddressSanitizer" not in run.stderr
 
 
-def test_a_c_program_flies_table_1_at_100_hz(folder, tmp_path):
+@pytest.mark.parametrize(
+    ("maneuver", "transition"), [("curvature", "heading"), ("sharp", "distance")]
+)
+def test_a_c_program_flies_table_1_at_100_hz(folder, tmp_path, maneuver, transition):
     s = thesis_scenario(1)
     params = law_parameters(s)
     t_final = ccm_opt.sim.replay.default_t_final(s)
     steps = math.floor(t_final * 100 + 1e-9) + 1
     text = TABLE1.replace("@STEPS@", str(steps))
+    text = text.replace("@MANEUVER@", f"CCM_MANEUVER_{maneuver.upper()}")
+    text = text.replace("@TRANSITION@", f"CCM_TRANSITION_{transition.upper()}")
     for i in range(3):
         text = text.replace(f"@SIDE{i}@", repr(params["side"][i]))
     binary = compile_program(folder, tmp_path, text, ["-O2"])
     run = subprocess.run([str(binary)], capture_output=True, text=True, check=True, timeout=60)
     least = float(run.stdout.split()[2])
     assert int(run.stdout.split()[4]) == 0b11111  # every region flown
-    replay = simulate(s, guidance_rate=100.0, dt=0.01)
+    assert int(run.stdout.split()[6]) == (2 if maneuver == "sharp" else 0)
+    guidance = ReactiveGuidance(resolve_radius(s), maneuver=maneuver, transition=transition)
+    replay = simulate(s, guidance=guidance, guidance_rate=100.0, dt=0.01)
     # the same law; RK4 against CVODES, each far below a micrometre
     assert least == pytest.approx(replay.metrics().min_distance, abs=1e-6)
