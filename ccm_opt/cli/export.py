@@ -16,6 +16,10 @@ def add_export_command(subparsers) -> None:
 
     ``ccm-opt export --out DIR [--law planar] [--lead S] [--no-sizing]``
 
+    There is no ``--maneuver`` or ``--transition``: the library holds every maneuver and
+    transition rule, chosen per flight in ``ccm_law_params`` (see
+    :func:`~ccm_opt.export.export_c`, Notes).
+
     Parameters
     ----------
     subparsers
@@ -41,7 +45,9 @@ def add_export_command(subparsers) -> None:
         help="write the guidance law and the radius sizing as a dependency-free C99 library",
         description=(
             "Write ccm.h, the CasADi-generated formulas, the law's step and the sizing, a "
-            "Makefile and a CMakeLists.txt to a directory (see the guide 'Flying the law')."
+            "Makefile and a CMakeLists.txt to a directory (see the guide 'Flying the law'). "
+            "The maneuver (curvature or sharp) and the transition rule (heading or "
+            "distance) are chosen per flight in ccm_law_params, not here."
         ),
     )
     p.add_argument("--out", required=True, help="output directory (created if needed)")
