@@ -194,9 +194,11 @@ typedef struct {
     double tangent[3];          /* commanded direction t at detection (unit) */
     double avoid_direction[3];  /* avoidance direction n (unit, zero before detection) */
     double normal[3];           /* plane normal b = t x n */
-    double r2;                  /* auxiliary-arc radius R2 (Eq. 4.8, off-path form) [m] */
+    double r2;                  /* auxiliary-arc radius R2 (Eq. 4.8, off-path form) [m]
+                                   (NaN for the sharp turn, whose regions 1, 3 are straight) */
     double r_effective;         /* the sphere's cut by the plane of the maneuver [m] */
-    double ell;                 /* region 2's threshold distance from the path (Eq. 4.19) [m] */
+    double ell;                 /* region 2's threshold distance from the path [m] (Eq. 4.19;
+                                   the sharp turn's: its tangent points' distance) */
     double turn_rate[3][3];     /* turn-rate vector omega of regions 1, 2, 3 [rad/s] */
     double detection_range;     /* distance to the obstacle's centre at detection (from the
                                    point planned from) [m]: region 3's end under
