@@ -150,3 +150,22 @@ def test_the_variants_are_chosen_per_flight(exported):
         assert name in header
     for name in ("sharp_maneuver", "rotate_about_axis", "angle_between"):
         assert f"ccm_gen_{name}" in exported.functions
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "parameter"),
+    [
+        ({"maneuver": "instant"}, "maneuver"),
+        ({"maneuver": 1}, "maneuver"),
+        ({"transition": "time"}, "transition"),
+    ],
+)
+def test_an_unknown_variant_is_refused_naming_it(kwargs, parameter):
+    from ccm_opt.export import law_parameters, python_law
+    from ccm_opt.studies.thesis import scenario
+
+    for make in (law_parameters, python_law):
+        with pytest.raises(InvalidParameterError) as err:
+            make(scenario(1), **kwargs)
+        assert err.value.parameter == parameter
+        assert err.value.value == kwargs[parameter]

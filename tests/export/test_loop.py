@@ -25,7 +25,15 @@ import numpy as np
 import pytest
 
 import ccm_opt
-from ccm_opt import G0, Obstacle, Scenario, optimize_radius, optimize_radius_batch, simulate
+from ccm_opt import (
+    G0,
+    InvalidParameterError,
+    Obstacle,
+    Scenario,
+    optimize_radius,
+    optimize_radius_batch,
+    simulate,
+)
 from ccm_opt.export import (
     ExportedLibrary,
     build_library,
@@ -374,6 +382,15 @@ def test_the_variants_fly_as_ccm_opts_on_two_hundred_encounters(
 ):
     found = random_flights(library, plane, 100, 7, maneuver=maneuver, transition=transition)
     assert (found[0], found[1] <= COMMAND_RTOL, found[2] <= POSITION_ATOL) == (0, True, True)
+
+
+def test_a_variant_c_does_not_know_is_refused(library):
+    params = law_parameters(thesis_scenario(1))
+    with pytest.raises(InvalidParameterError, match="maneuver='instant'"):
+        library.law({**params, "maneuver": "instant"})
+    for field, number in (("maneuver", 2), ("transition", -1)):
+        with pytest.raises(InvalidParameterError, match="CCM_ERR_RANGE"):
+            library.law({**params, field: number})  # C's own check
 
 
 def test_two_flights_interleaved_are_two_flights(library):
