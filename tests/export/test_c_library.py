@@ -100,7 +100,7 @@ def test_sizing_or_law_alone(tmp_path):
 
 
 def test_laws_may_be_named_as_one_string(tmp_path):
-    assert export_c(tmp_path, laws="planar").functions[-1] == "ccm_gen_turn_command"
+    assert export_c(tmp_path, laws="planar").functions[-1] == "ccm_gen_angle_between"
 
 
 @pytest.mark.parametrize(
@@ -140,3 +140,32 @@ def test_the_lead_is_the_headers_default(tmp_path):
 
 def test_the_laws_are_named():
     assert LAWS == ("planar",)
+
+
+def test_the_variants_are_chosen_per_flight(exported):
+    """One library holds both maneuvers and both transition rules (run-time parameters),
+    the sharp turn's formulas generated from the package's own functions."""
+    header = exported.header.read_text()
+    for name in ("CCM_MANEUVER_SHARP", "CCM_TRANSITION_DISTANCE", "velocity_reset"):
+        assert name in header
+    for name in ("sharp_maneuver", "rotate_about_axis", "angle_between"):
+        assert f"ccm_gen_{name}" in exported.functions
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "parameter"),
+    [
+        ({"maneuver": "instant"}, "maneuver"),
+        ({"maneuver": 1}, "maneuver"),
+        ({"transition": "time"}, "transition"),
+    ],
+)
+def test_an_unknown_variant_is_refused_naming_it(kwargs, parameter):
+    from ccm_opt.export import law_parameters, python_law
+    from ccm_opt.studies.thesis import scenario
+
+    for make in (law_parameters, python_law):
+        with pytest.raises(InvalidParameterError) as err:
+            make(scenario(1), **kwargs)
+        assert err.value.parameter == parameter
+        assert err.value.value == kwargs[parameter]
