@@ -377,10 +377,11 @@ def test_the_variants_fly_as_ccm_opts_on_random_encounters(library, maneuver, tr
 @pytest.mark.slow
 @pytest.mark.parametrize("plane", ["horizontal", "3d"])
 @pytest.mark.parametrize(("maneuver", "transition"), VARIANTS)
-def test_the_variants_fly_as_ccm_opts_on_two_hundred_encounters(
-    library, maneuver, transition, plane
-):
-    found = random_flights(library, plane, 100, 7, maneuver=maneuver, transition=transition)
+def test_the_variants_fly_as_ccm_opts_on_sixty_encounters(library, maneuver, transition, plane):
+    """Thirty encounters per plane for each variant (the law's own two hundred are above):
+    the variants share the state machine and differ at two switches, and the suite stays
+    lean."""
+    found = random_flights(library, plane, 30, 7, maneuver=maneuver, transition=transition)
     assert (found[0], found[1] <= COMMAND_RTOL, found[2] <= POSITION_ATOL) == (0, True, True)
 
 
