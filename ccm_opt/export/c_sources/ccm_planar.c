@@ -53,15 +53,10 @@ typedef struct {
     double detection, range_rate, path_offset, heading_offset;
 } signals_t;
 
-static signals_t planar_signals(const ccm_law_state *s, const double pos[3],
-                                const double vel[3], const double center[3])
+/* The state and the parameters of the planar signals (PLANAR_PARAMETERS' layout). */
+static void signal_inputs(const ccm_law_state *s, const double pos[3], const double vel[3],
+                          const double center[3], double x[6], double q[11])
 {
-    const casadi_real *arg[ccm_gen_planar_signals_SZ_ARG + 1];
-    casadi_real *res[ccm_gen_planar_signals_SZ_RES + 1];
-    casadi_int iw[ccm_gen_planar_signals_SZ_IW + 1];
-    casadi_real w[ccm_gen_planar_signals_SZ_W + 1];
-    double x[6], q[11];
-    signals_t out;
     int i;
     for (i = 0; i < 3; ++i) {
         x[i] = pos[i];
@@ -72,6 +67,18 @@ static signals_t planar_signals(const ccm_law_state *s, const double pos[3],
     }
     q[3] = detection_threshold(s);
     q[10] = s->region == CCM_REGION_2 ? s->ell : 0.0;
+}
+
+static signals_t planar_signals(const ccm_law_state *s, const double pos[3],
+                                const double vel[3], const double center[3])
+{
+    const casadi_real *arg[ccm_gen_planar_signals_SZ_ARG + 1];
+    casadi_real *res[ccm_gen_planar_signals_SZ_RES + 1];
+    casadi_int iw[ccm_gen_planar_signals_SZ_IW + 1];
+    casadi_real w[ccm_gen_planar_signals_SZ_W + 1];
+    double x[6], q[11];
+    signals_t out;
+    signal_inputs(s, pos, vel, center, x, q);
     arg[0] = x;
     arg[1] = q;
     res[0] = &out.detection;
@@ -94,16 +101,7 @@ static signals_t planar_signal_rates(const ccm_law_state *s, const double pos[3]
     casadi_real w[ccm_gen_planar_signal_rates_SZ_W + 1];
     double x[6], q[11];
     signals_t out;
-    int i;
-    for (i = 0; i < 3; ++i) {
-        x[i] = pos[i];
-        x[3 + i] = vel[i];
-        q[i] = center[i];
-        q[4 + i] = s->params.path_origin[i];
-        q[7 + i] = s->avoid_direction[i];
-    }
-    q[3] = detection_threshold(s);
-    q[10] = s->region == CCM_REGION_2 ? s->ell : 0.0;
+    signal_inputs(s, pos, vel, center, x, q);
     arg[0] = x;
     arg[1] = q;
     arg[2] = acc;
