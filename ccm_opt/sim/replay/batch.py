@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import html
-import math
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +25,7 @@ from ..._validation import check_choice, positive_array, real_number, whole_numb
 from ...errors import InvalidParameterError
 from ..scenario import Scenario, resolve_radius
 from ..trajectory import Trajectory, TrajectoryMetrics
-from .flight import _KNOBS, _prepare, _replay
+from .flight import _KNOBS, _prepare, _replay, simulate
 from .messages import _solver_messages
 from .settings import ReplaySettings
 from .stack import _fly_lockstep
@@ -44,6 +44,8 @@ BATCH_LIMIT = 1_000_000
 CHUNK = 4096
 """Cases integrated together (the stack): memory is bounded by the chunk, not the batch."""
 
+# the law's knobs simulate_batch does not take: simulate's defaults, read from its signature
+_SIMULATE = inspect.signature(simulate).parameters
 _METRIC_FIELDS = [f.name for f in dataclasses.fields(TrajectoryMetrics)]
 
 
@@ -335,8 +337,8 @@ def simulate_batch(
                 t_final,
                 "geometric",
                 None,
-                math.radians(1.0),
-                1e-6,
+                _SIMULATE["elevation_band"].default,
+                _SIMULATE["settle_tol"].default,
                 None if guidance is None else guidance(resolve_radius(sc)),
                 transition,
                 sensor,

@@ -310,10 +310,10 @@ class _Stack:
         parts = np.maximum(1, self.nint[idx])  # as many steps as the interval took
         x, g, gd = self._integrate(idx, x0, tau, parts)
         done = np.zeros(len(idx), dtype=bool)
+        event_tol = np.array([self.flights[i].ctx.event_tol for i in idx])
         for _ in range(_NEWTON):
             with np.errstate(divide="ignore", invalid="ignore"):
                 step = np.where(gd != 0.0, g / gd, 0.0)
-            event_tol = np.array([self.flights[i].ctx.event_tol for i in idx])
             done |= (np.abs(step) <= event_tol) | ~((tau - step > 0.0) & (tau - step <= 2 * span))
             if done.all():
                 break
