@@ -34,6 +34,7 @@ from ._validation import check_choice, no_unknown_keywords, real_array
 from .errors import InvalidParameterError
 
 __all__ = [
+    "COMPILED_BLOCKS",
     "EVAL_BLOCK",
     "NLP_SOLVERS",
     "NLPSolver",
@@ -53,7 +54,12 @@ __all__ = [
 
 EVAL_BLOCK = 1024
 """Points per evaluation of a numeric call (:meth:`SymbolicFunction.evaluate`): the largest map
-it builds, and the one size its compiled library has."""
+it builds, and the largest its compiled library has."""
+
+COMPILED_BLOCKS = (1024, 256, 64, 16, 4)
+"""The maps a compiled library holds, largest first: a call is cut into blocks of these
+sizes (the largest that fits, then the next), so that a call of a few hundred points, or of a
+batch whose cases are finishing, evaluates no more than 3 padding points."""
 
 _COMPILE_LOCK = threading.RLock()  # one lookup or build of a function's library at a time
 
@@ -146,10 +152,11 @@ class SymbolicFunction:
         return func
 
     def compile(self, build: bool = True) -> bool:
-        """Evaluate this function, in numeric calls of more than 64 points, compiled.
+        """Evaluate this function, in numeric calls of 4 points or more, compiled.
 
-        The CasADi function mapped over :data:`EVAL_BLOCK` points is written as C, compiled
-        by the system C compiler and kept in the user's cache
+        The CasADi function mapped over each of :data:`COMPILED_BLOCKS` points is written as
+        C (one library, the function's code in it once), compiled by the system C compiler
+        and kept in the user's cache
         (:func:`ccm_opt._cache.cached_library`); later processes load it from there, and the
         numeric call uses it without being asked whenever it is cached.
 
@@ -187,9 +194,9 @@ class SymbolicFunction:
             self._compiled = _load_compiled(self, build) or False
             return self._compiled is not False
 
-    def _compiled_map(self) -> ca.Function | None:
-        """The compiled map when cached (looked up once per process, and only when the
-        cache's directory exists: no source is generated otherwise)."""
+    def _compiled_map(self) -> dict[int, ca.Function] | None:
+        """The compiled maps (by block size) when cached (looked up once per process, and
+        only when the cache's directory exists: no source is generated otherwise)."""
         if self._compiled is None:
             with _COMPILE_LOCK:
                 if self._compiled is None:
@@ -216,14 +223,21 @@ class SymbolicFunction:
         Notes
         -----
         The arrays are handed to CasADi through a buffer (converting them to CasADi
-        matrices would cost several times the evaluation), over blocks of one fixed size:
-        :data:`EVAL_BLOCK` points, or the power of two that holds a smaller call, the last
-        point repeated to fill the last block. Each point is evaluated on its own, so the
-        padding and the block size change no number; the evaluation releases the GIL.
+        matrices would cost several times the evaluation), over blocks of fixed sizes: the
+        compiled library's :data:`COMPILED_BLOCKS` (the largest that fits, then the next),
+        or, uncompiled, :data:`EVAL_BLOCK` points or the power of two that holds a smaller
+        call; the last point is repeated to fill the last block. Each point is evaluated on
+        its own, so the padding and the block sizes change no number; the evaluation
+        releases the GIL.
         """
-        compiled = self._compiled_map() if n > 64 else None
-        block = EVAL_BLOCK if compiled is not None else min(EVAL_BLOCK, 1 << (n - 1).bit_length())
-        total = -(-n // block) * block
+        # (a scalar call never looks for a library: most formulas are only called so)
+        compiled = self._compiled_map() if n >= COMPILED_BLOCKS[-1] else None
+        if compiled is not None:
+            blocks = _blocks(n)
+        else:
+            block = min(EVAL_BLOCK, 1 << (n - 1).bit_length())
+            blocks = [block] * -(-n // block)
+        total = sum(blocks)
         ins = []
         for col, size in zip(columns, self.input_sizes, strict=True):
             if total > n:  # the last point repeated
@@ -234,13 +248,15 @@ class SymbolicFunction:
             ins.append(col)
         per, scatter = self._layout
         outs = [np.empty(total * k) for k in per]
-        buf, run = _buffer(compiled if compiled is not None else self._map(block))
-        for start in range(0, total, block):
+        start = 0
+        for block in blocks:
+            buf, run = _buffer(compiled[block] if compiled is not None else self._map(block))
             for i, (arr, size) in enumerate(zip(ins, self.input_sizes, strict=True)):
                 buf.set_arg(i, memoryview(arr[start * size : (start + block) * size]))
             for i, (arr, k) in enumerate(zip(outs, per, strict=True)):
                 buf.set_res(i, memoryview(arr[start * k : (start + block) * k]))
             run()
+            start += block
         dense = []
         for o, k, (r, c), where in zip(outs, per, self.output_shapes, scatter, strict=True):
             if where is None:
@@ -332,46 +348,64 @@ class SymbolicFunction:
         return [values.get(n, self.defaults.get(n)) for n in self.input_names]
 
 
-def _load_compiled(fn: SymbolicFunction, build: bool) -> ca.Function | None:
-    """``fn`` mapped over :data:`EVAL_BLOCK` points, loaded from its compiled library (built
-    first with ``build``), or None. The library is keyed by the generated code of ``fn``
-    itself (a fraction of a millisecond to write) and the map's size, which fix the code of
-    the map; that longer code is generated only to compile it."""
+def _blocks(n: int) -> list[int]:
+    """The compiled blocks of a call of ``n`` points: the largest of :data:`COMPILED_BLOCKS`
+    that fits, then the next, and the smallest (padded) for the rest."""
+    blocks, left = [], n
+    for size in COMPILED_BLOCKS:
+        blocks += [size] * (left // size)
+        left %= size
+    if left:
+        blocks.append(COMPILED_BLOCKS[-1])
+    return blocks
+
+
+def _load_compiled(fn: SymbolicFunction, build: bool) -> dict[int, ca.Function] | None:
+    """``fn`` mapped over each of :data:`COMPILED_BLOCKS` points, loaded from its compiled
+    library (built first with ``build``), or None. The library is keyed by the generated code
+    of ``fn`` itself (a fraction of a millisecond to write) and the maps' sizes, which fix the
+    code of the maps; that longer code is generated only to compile it."""
     gen = ca.CodeGenerator(fn.name, {"with_header": False})
     gen.add(fn.casadi)
-    key = gen.dump() + f"\n/* mapped serially over {EVAL_BLOCK} points */\n"
-    mapped = f"map{EVAL_BLOCK}_{fn.name}"
+    sizes = ", ".join(map(str, COMPILED_BLOCKS))
+    key = gen.dump() + f"\n/* mapped serially over {sizes} points */\n"
+    names = {size: f"map{size}_{fn.name}" for size in COMPILED_BLOCKS}
+    library = names[EVAL_BLOCK]
 
     def source() -> str:
-        whole = ca.CodeGenerator(mapped, {"with_header": False})
-        whole.add(fn._map(EVAL_BLOCK))
+        whole = ca.CodeGenerator(library, {"with_header": False})
+        for size in COMPILED_BLOCKS:
+            whole.add(fn.casadi.map(names[size], "serial", size, [], []))
         return whole.dump()
 
-    path = cached_library(mapped, source, key=key, build=build, symbols=(mapped,))
+    path = cached_library(library, source, key=key, build=build, symbols=tuple(names.values()))
     if path is None:
         return None
-    try:
-        ext = ca.external(mapped, str(path))
-    except RuntimeError as err:
-        warnings.warn(
-            f"{path} does not hold {mapped} ({str(err).splitlines()[-1]}): "
-            f"{fn.name} runs uncompiled",
-            CacheWarning,
-            stacklevel=3,
-        )
-        return None
-    want_in = [s * EVAL_BLOCK for s in fn.input_sizes]
-    want_out = [fn.casadi.nnz_out(i) * EVAL_BLOCK for i in range(fn.casadi.n_out())]
-    got_in = [ext.nnz_in(i) for i in range(ext.n_in())]
-    got_out = [ext.nnz_out(i) for i in range(ext.n_out())]
-    if (got_in, got_out) != (want_in, want_out):
-        warnings.warn(
-            f"{path} has the wrong shapes for {mapped}: {fn.name} runs uncompiled",
-            CacheWarning,
-            stacklevel=3,
-        )
-        return None
-    return ext
+    maps = {}
+    for size, name in names.items():
+        try:
+            ext = ca.external(name, str(path))
+        except RuntimeError as err:
+            warnings.warn(
+                f"{path} does not hold {name} ({str(err).splitlines()[-1]}): "
+                f"{fn.name} runs uncompiled",
+                CacheWarning,
+                stacklevel=3,
+            )
+            return None
+        want_in = [s * size for s in fn.input_sizes]
+        want_out = [fn.casadi.nnz_out(i) * size for i in range(fn.casadi.n_out())]
+        got_in = [ext.nnz_in(i) for i in range(ext.n_in())]
+        got_out = [ext.nnz_out(i) for i in range(ext.n_out())]
+        if (got_in, got_out) != (want_in, want_out):
+            warnings.warn(
+                f"{path} has the wrong shapes for {name}: {fn.name} runs uncompiled",
+                CacheWarning,
+                stacklevel=3,
+            )
+            return None
+        maps[size] = ext
+    return maps
 
 
 def symbolic(

@@ -64,6 +64,7 @@ from typing import ClassVar
 import casadi as ca
 import numpy as np
 
+from .._casadi import SymbolicFunction
 from .._validation import real_number, vector3
 from ..errors import InvalidParameterError
 from ..models.geometry import G0
@@ -93,10 +94,15 @@ def _steady(position, velocity, size: int) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=64)
-def _acceleration_function(model) -> ca.Function:
-    """The CasADi function of a model's flown acceleration, built once per model."""
-    x = ca.SX.sym("x", model.state_size)
-    return ca.Function(f"{model.name}_acceleration", [x], [model._flown(x)])
+def _acceleration_function(model) -> SymbolicFunction:
+    """The function of a model's flown acceleration, built once per model (evaluated over
+    many states at once without converting them to CasADi matrices)."""
+    return SymbolicFunction(
+        f"{model.name}_acceleration",
+        [("x", model.state_size)],
+        [("a", (3, 1))],
+        lambda x: [model._flown(x)],
+    )
 
 
 class _LateralResponse(DynamicsBase):
@@ -173,7 +179,12 @@ class _LateralResponse(DynamicsBase):
             raise InvalidParameterError(
                 "states", x.shape, f"must be {self.state_size} states as columns"
             )
-        out = _acceleration_function(self)(ca.DM(x.reshape(self.state_size, -1))).full()
+        cols = x.reshape(self.state_size, -1)
+        n = cols.shape[1]
+        if n == 0:
+            return np.zeros((3, 0))
+        flat = np.ascontiguousarray(cols.T).ravel()
+        out = _acceleration_function(self).evaluate(flat, n=n)[0].reshape(n, 3).T + 0.0
         return out[:, 0] if x.ndim == 1 else out
 
 

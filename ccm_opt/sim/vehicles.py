@@ -24,7 +24,8 @@ tests fly a minimal such model through :func:`ccm_opt.sim.replay.simulate`.
 A model whose response is fast against the flight (a lag of milliseconds) makes the replay's
 ODE stiff. Such a model says so with a ``stiff`` attribute (True), and the replay integrates
 it with BDF and Newton iteration instead of the point mass's Adams method
-(:data:`~ccm_opt.sim.replay.DEFAULT_INTEGRATOR_OPTIONS`). The models of
+(:data:`~ccm_opt.sim.replay.DEFAULT_INTEGRATOR_OPTIONS`); the batch engine steps it by RODAS4,
+a linearly implicit method (:mod:`~ccm_opt.sim.replay.lockstep`). The models of
 :mod:`~ccm_opt.sim.dynamic_models` declare ``stiff`` from their ``fastest_time_constant`` and
 :data:`STIFF_TIME_CONSTANT`; :class:`DynamicsBase` says False.
 """

@@ -381,7 +381,7 @@ def test_a_library_without_the_callers_symbols_is_not_used(cache, monkeypatch):
     assert fn.compile(build=False) is False  # nothing cached, nothing said
     if _cache.cached_library(seen["name"], tiny_source(), key=seen["key"]) is None:
         pytest.skip("no working C compiler")
-    with pytest.warns(_cache.CacheWarning, match=f"does not hold {seen['name']}, which"):
+    with pytest.warns(_cache.CacheWarning, match=f"does not hold {seen['name']}, .*which"):
         assert fn.compile(build=False) is False
     assert not list(_cache.library_dir().glob(f"{seen['name']}-*"))  # deleted
     a = np.linspace(1.0, 4.0, 300)
@@ -419,6 +419,10 @@ def test_compiled_and_uncompiled_formulas_are_equal(cache):
     compiled = fn(a, v)
     for p, c in zip(plain, compiled, strict=True):
         assert np.array_equal(p, c)
+    # every block size of the library, and the padded last block (7 = 4 + 3 padded to 4)
+    for n in (4, 7, 16, 300, 1300):
+        for p, c in zip(tiny("tiny_cmp")(a[:n], v[:n]), fn(a[:n], v[:n]), strict=True):
+            assert np.array_equal(p, c[:n]) and len(c) == n
     # a fresh object (a new process) finds the library without being asked
     assert tiny("tiny_cmp")._compiled_map() is not None
 

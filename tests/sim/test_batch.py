@@ -241,6 +241,37 @@ def test_lagging_vehicles_agree(model, anticipate):
     _agree(cases, guidance=lambda s: ReactiveGuidance(s, anticipate=anticipate))
 
 
+@pytest.mark.parametrize(
+    "model",
+    [
+        FirstOrderLag(1e-6),
+        FirstOrderLag(1e-4),
+        SecondOrderLag(natural_frequency=300.0, damping=0.7),
+    ],
+)
+def test_stiff_vehicles_fly_on_the_batch_engine_and_agree(model):
+    assert model.stiff
+    rng = np.random.default_rng(2504)
+    vehicle = Vehicle(a_max=8 * G0, dynamics=model)
+    cases = [dataclasses.replace(_encounter(rng, "horizontal"), vehicle=vehicle) for _ in range(6)]
+    _agree(cases)
+
+
+def test_a_stiff_lag_is_stepped_at_the_flights_accuracy_not_its_time_constant():
+    # RODAS4 is L-stable: tau = 1e-6 s takes about the steps of 1e-3 s, where an explicit
+    # pair would need t_final / (3.3 tau), some 10^7
+    sc = _encounter(np.random.default_rng(2505), "horizontal")
+    steps = {
+        tau: simulate_batch(
+            [dataclasses.replace(sc, vehicle=Vehicle(a_max=8 * G0, dynamics=FirstOrderLag(tau)))]
+        )
+        .table["steps"]
+        .iloc[0]
+        for tau in (1e-3, 1e-6)
+    }
+    assert steps[1e-6] < 1.5 * steps[1e-3] < 1e5
+
+
 @pytest.mark.slow
 def test_two_thousand_cases_agree():
     rng = np.random.default_rng(2503)
@@ -280,17 +311,20 @@ def test_cases_outside_the_scope_fly_on_the_single_case_replay_and_say_so():
     sensor = Sensor(range=200.0, field_of_view=math.pi, rate=10.0)
     result = simulate_batch([sc, sc], sensor=sensor)
     assert result.table["engine"].tolist() == ["single", "single"]
-    mixed = simulate_batch(
-        [sc, dataclasses.replace(sc, vehicle=Vehicle(dynamics=FirstOrderLag(1e-4)))]
-    )
+    mixed = simulate_batch([sc, _popping(sc)])
     assert mixed.table["engine"].tolist() == ["batch", "single"]
     assert batch_scope(ReactiveGuidance(sc), sc, sensor, None).startswith("a rated sensor")
 
 
+def _popping(sc):
+    """``sc`` with its obstacle appearing only at t = 1 s (outside the batch's scope)."""
+    o = sc.obstacle
+    return dataclasses.replace(sc, obstacle=Obstacle(o.center, o.radius, pop_up_time=1.0))
+
+
 def test_engine_batch_refuses_a_case_outside_its_scope_naming_it():
-    stiff = dataclasses.replace(thesis_scenario(1), vehicle=Vehicle(dynamics=FirstOrderLag(1e-4)))
-    with pytest.raises(InvalidParameterError, match=r"scenarios\[1\].*stiff"):
-        simulate_batch([thesis_scenario(1), stiff], engine="batch")
+    with pytest.raises(InvalidParameterError, match=r"scenarios\[1\].*pop-up"):
+        simulate_batch([thesis_scenario(1), _popping(thesis_scenario(1))], engine="batch")
 
 
 def test_bad_input_is_refused_before_any_work():

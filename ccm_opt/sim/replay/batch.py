@@ -86,9 +86,9 @@ def batch_scope(guidance, scenario, sensor, rate) -> str:
     str
         ``""``, or the reason the case stays on the single-case replay: a law that watches
         several obstacles (a field), a rated sensor or a pop-up obstacle (the sensor is asked
-        between switches), a discrete guidance loop, a stiff vehicle model (an explicit pair
-        would need steps of its time constant), or a law other than the geometric forms
-        (the thesis's 3D equations).
+        between switches), a discrete guidance loop, or a law other than the geometric forms
+        (the thesis's 3D equations). A stiff vehicle model is in scope: its cases take
+        RODAS4 steps (:mod:`~ccm_opt.sim.replay.lockstep`).
 
     Examples
     --------
@@ -109,8 +109,6 @@ def batch_scope(guidance, scenario, sensor, rate) -> str:
         return "a pop-up obstacle (the sensor is asked at its appearance)"
     if rate is not None:
         return "a discrete guidance loop (guidance_rate)"
-    if guidance.dynamics.stiff:
-        return "a stiff vehicle model (an explicit pair would step at its time constant)"
     if guidance.dynamics.command_size != 3:
         return "the thesis's 3D equations (the angle state)"
     return ""
@@ -275,13 +273,14 @@ def simulate_batch(
     two samples and placed by a cubic Hermite root then Newton steps on fresh Runge-Kutta
     steps from the sample before, to ``event_tol``. Between samples each case takes its own
     Dormand-Prince 5(4) steps (:mod:`~ccm_opt.sim.replay.lockstep`), at least one per
-    sample. The two engines thus agree to the integrators' tolerances: positions to about
-    1e-7 m, switch times to about 1e-9 s on the thesis's encounters (the tests hold them to
-    1e-6 m and 1e-7 s).
+    sample, or, for a stiff vehicle model (a lag of milliseconds or less), RODAS4 steps, a
+    linearly implicit method that is stable at any step. The two engines thus agree to the
+    integrators' tolerances: positions to about 1e-7 m, switch times to about 1e-9 s on the
+    thesis's encounters (the tests hold them to 1e-6 m and 1e-7 s).
 
     What stays on the single-case replay (:func:`batch_scope`): fields of several
-    obstacles, rated sensors and pop-up obstacles, discrete guidance loops, stiff vehicle
-    models and the thesis's 3D equations.
+    obstacles, rated sensors and pop-up obstacles, discrete guidance loops and the thesis's
+    3D equations.
 
     Examples
     --------

@@ -18,6 +18,24 @@ right-hand side at ``x1`` (first same as last), so the signal's rate there,
 ``g' = grad g . f(x1)``, costs no further evaluation of the vehicle model. A step is accepted
 when ``max_j |e_j| / (atol + rtol max(|x0_j|, |x1_j|)) <= 1`` and the next step is the
 classical ``h (0.9 / err)^(1/5)``, between 0.2 and 5 times the last.
+
+A stiff vehicle model (:attr:`~ccm_opt.sim.vehicles.VehicleDynamics.stiff`, a lag of
+milliseconds or less) would hold an explicit pair to steps of its time constant (stability,
+not accuracy: ``h |lambda|`` below about 3.3). Its cases are stepped instead by RODAS4
+(Hairer and Wanner, *Solving Ordinary Differential Equations II*, Sects. IV.7 and VI.3; the
+coefficients of Hairer's ``rodas.f``), a linearly implicit (Rosenbrock) method of order 4 with
+an embedded order 3, stiffly accurate and L-stable, in its transformed form for the
+autonomous system ``x' = f(x)``::
+
+    (I / (h gamma) - J) U_i = f(x0 + sum_{j<i} a_ij U_j) + sum_{j<i} (c_ij / h) U_j,
+    i = 1..6,   J = df/dx (x0),   x1 = x0 + sum_{j<6} a_6j U_j + U_6,
+
+whose embedded solution is the sixth stage's argument, so that ``U_6`` is the error
+estimate. The matrix is factored once per step (one QR, written out in the compiled
+function), the six stages are back-substitutions, and ``f(x1)`` gives the signal's rate. The
+controller is the same with the exponent of the embedded order, ``(0.9 / err)^(1/4)``.
+An L-stable step damps a lag of any time constant in one step, so the steps are set by the
+flight's accuracy alone: ``FirstOrderLag(1e-6)`` flies in as many steps as ``1e-3``.
 """
 
 from __future__ import annotations
@@ -55,11 +73,90 @@ _E = (
     -1 / 40,
 )
 
+# RODAS4 in the transformed form (module notes): gamma, the stages' a_ij and c_ij (Hairer's
+# rodas.f, METH = 1; the sixth stage's a_6j are the fifth's and 1)
+_GAMMA = 0.25
+_RA = (
+    (),
+    (1.544,),
+    (0.9466785280815826, 0.2557011698983284),
+    (3.314825187068521, 2.896124015972201, 0.9986419139977817),
+    (1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895),
+    (1.221224509226641, 6.019134481288629, 12.53708332932087, -0.687886036105895, 1.0),
+)
+_RC = (
+    (),
+    (-5.6688,),
+    (-2.430093356833875, -0.2063599157091915),
+    (-0.1073529058151375, -9.594562251023355, -20.47028614809616),
+    (7.496443313967647, -10.24680431464352, -33.99990352819905, 11.7089089320616),
+    (
+        8.083246795921522,
+        -7.981132988064893,
+        -31.52159432874371,
+        16.31930543123136,
+        -6.058818238834054,
+    ),
+)
+
 SAFETY, SHRINK, GROW = 0.9, 0.2, 5.0  # the step controller's factors
 
 
+def _dopri(rhs, x, h):
+    """One Dormand-Prince 5(4) step of ``x' = rhs(x)``: ``(x1, e)`` (module notes)."""
+    k = []
+    for i in range(7):
+        xi = x
+        for j, a in enumerate(_A[i]):
+            if a:
+                xi = xi + (h * a) * k[j]
+        k.append(rhs(xi))
+    x1, err = x, 0
+    for b, e, ki in zip(_B, _E, k, strict=True):
+        if b:
+            x1 = x1 + (h * b) * ki
+        if e:
+            err = err + (h * e) * ki
+    return x1, err
+
+
+def _rodas(rhs, x, h):
+    """One RODAS4 step of ``x' = rhs(x)``: ``(x1, e)``, ``e = U_6`` (module notes)."""
+    n = x.shape[0]
+    f0 = rhs(x)
+    q, r = ca.qr(ca.SX.eye(n) / (h * _GAMMA) - ca.jacobian(f0, x))
+
+    def solve(b):  # (Q R) u = b: R u = Q' b, back-substituted
+        y = ca.mtimes(q.T, b)
+        u = [None] * n
+        for i in reversed(range(n)):
+            acc = y[i]
+            for j in range(i + 1, n):
+                acc = acc - r[i, j] * u[j]
+            u[i] = acc / r[i, i]
+        return ca.vertcat(*u)
+
+    stages = []
+    for i in range(6):
+        xi = x
+        for j, a in enumerate(_RA[i]):
+            xi = xi + a * stages[j]
+        b = f0 if i == 0 else rhs(xi)
+        for j, c in enumerate(_RC[i]):
+            b = b + (c / h) * stages[j]
+        stages.append(solve(b))
+    return xi + stages[5], stages[5]
+
+
+_METHODS = {"dopri5": (_dopri, 0.2), "rodas4": (_rodas, 0.25)}
+"""The lockstep pairs: a step ``(rhs, x, h) -> (x1, e)`` and the controller's exponent."""
+
+
 class _Stepper:
-    """One Dormand-Prince step and the region's signal, for one law and one signal.
+    """One step of the law's pair and the region's signal, for one law and one signal.
+
+    The pair is Dormand-Prince 5(4), or RODAS4 for a stiff vehicle model (module notes);
+    ``exponent`` is its controller's.
 
     Inputs ``(x, p, h, q)``: the integrated state (positions relative to the region's start,
     the time appended for a law with a clock), the command parameters, the step and the
@@ -71,6 +168,8 @@ class _Stepper:
 
     def __init__(self, guidance, signal: str | None, lead: bool) -> None:
         dyn, command, signals = guidance.dynamics, guidance.command, guidance.signals
+        method = "rodas4" if dyn.stiff else "dopri5"
+        pair_step, self.exponent = _METHODS[method]
         nv = dyn.state_size
         nx = nv + _clock(guidance)
         npar, nq = command.input_sizes[1], _signal_layout(signals).size
@@ -95,23 +194,11 @@ class _Stepper:
         rows = 2 * nx + (2 if pair is not None else 0)
         self.rows = rows
         tag = f"{dyn.name}_{signal or 'none'}{'_lead' if lead else ''}"
+        if method != "dopri5":
+            tag = f"{method}_{tag}"
 
         def step(x, p, h, q):
-            k = []
-            for i in range(7):
-                xi = x
-                for j, a in enumerate(_A[i]):
-                    if a:
-                        xi = xi + (h * a) * k[j]
-                k.append(rhs(xi, p))
-            x1 = x
-            for b, ki in zip(_B, k, strict=True):
-                if b:
-                    x1 = x1 + (h * b) * ki
-            err = 0
-            for e, ki in zip(_E, k, strict=True):
-                if e:
-                    err = err + (h * e) * ki
+            x1, err = pair_step(lambda s: rhs(s, p), x, h)
             outs = [x1, err]
             if pair is not None:
                 outs.append(pair(x1, p, q))
@@ -196,9 +283,10 @@ def _error_norm(err, x0, x1, rtol: float, atol: float) -> np.ndarray:
     return np.max(np.abs(err) / scale, axis=1)
 
 
-def _next_step(h, err) -> np.ndarray:
-    """The controller's next step after steps ``h`` of error norms ``err`` (module notes)."""
+def _next_step(h, err, exponent: float = 0.2) -> np.ndarray:
+    """The controller's next step after steps ``h`` of error norms ``err``: ``h (0.9 /
+    err)^exponent`` within its bounds, ``exponent`` the pair's (module notes)."""
     with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        fac = SAFETY * np.power(err, -0.2)
+        fac = SAFETY * np.power(err, -exponent)
     fac = np.where(np.isfinite(fac), fac, GROW)
     return h * np.clip(fac, SHRINK, GROW)

@@ -223,7 +223,7 @@ class _Stack:
             err = _error_norm(out[:, nx : 2 * nx], self.X[idx], x1, self.rtol, self.atol)
             ok = finite & (err <= 1.0)
             err = np.where(finite, err, np.inf)
-            h_next = _next_step(h, err)
+            h_next = _next_step(h, err, self.steppers[0].exponent)
             short = h < self.H[idx]  # cut short to land on the sample
             self.H[idx] = np.where(ok & short, np.maximum(self.H[idx], h_next), h_next)
             self.steps[idx] += 1
