@@ -209,7 +209,10 @@ class Estimate:
     encounters : int
         n, the encounters the estimate counts (those set apart as failed excluded).
     effective_sample_size : float
-        Kish's (sum w)^2 / sum w^2 over the counted encounters; n when unweighted.
+        Kish's (sum w)^2 / sum w^2 over the counted encounters; n when unweighted. It says
+        how far the proposal is from the model, not how good a rare-event estimate is (a
+        proposal fitted to the event weighs the samples outside it unevenly): that is the
+        relative error's measure.
     relative_error : float
         Standard error / value: inf when the value is 0.
     failed : int
