@@ -245,14 +245,14 @@ class Estimate:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
     def __str__(self) -> str:
-        excluded = f", {self.failed} failed flights excluded" if self.failures == "exclude" else ""
-        counted = f", {self.failed} failed flights as events" if self.failures == "event" else ""
+        how = "as events" if self.failures == "event" else "excluded"
+        failed = f", {self.failed} failed flights {how}" if self.failed else ""
         return (
             f"P = {self.value:.4g}, {self.confidence:.0%} interval "
             f"[{self.lower:.4g}, {self.upper:.4g}] ({self.method}; {self.events} events in "
             f"{self.encounters} encounters, effective sample size "
             f"{self.effective_sample_size:.4g}, relative error {self.relative_error:.3g}"
-            f"{counted if self.failed else ''}{excluded if self.failed else ''})"
+            f"{failed})"
         )
 
     def _repr_html_(self) -> str:

@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy import stats
 
 from ccm_opt.errors import InvalidParameterError
@@ -105,6 +107,19 @@ def test_coverage_by_seeded_simulation(method):
         assert abs(coverage - 0.95) <= COVERAGE_SLACK
 
 
+@given(
+    st.integers(1, 10_000).flatmap(lambda n: st.tuples(st.integers(0, n), st.just(n))),
+    st.floats(0.5, 0.999),
+    st.sampled_from(["wilson", "clopper-pearson"]),
+)
+def test_intervals_hold_the_proportion_and_nest_with_the_level(kn, confidence, method):
+    k, n = kn
+    lo, hi = proportion_interval(k, n, confidence, method)
+    assert 0.0 <= lo <= k / n <= hi <= 1.0
+    wider_lo, wider_hi = proportion_interval(k, n, (1 + confidence) / 2, method)
+    assert wider_lo <= lo and hi <= wider_hi
+
+
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
@@ -194,6 +209,13 @@ def test_weighted_lower_end_is_clipped_at_zero():
     assert est.value == pytest.approx(0.01 / 50)
     assert est.value - z_of(0.95) * est.standard_error < 0
     assert est.lower == 0.0
+
+
+def test_weighted_upper_end_is_clipped_at_one():
+    est = estimate_probability([True] * 5, [4.0, 0.1, 0.1, 0.1, 0.1])
+    assert est.value == pytest.approx(0.88)
+    assert est.value + z_of(0.95) * est.standard_error > 1
+    assert est.upper == 1.0
 
 
 def test_equal_unit_weights_give_the_proportion():
