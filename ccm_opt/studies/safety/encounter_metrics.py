@@ -693,7 +693,8 @@ class EncounterAssessment:
         mitigated flight's), ``failed``, every field of :class:`EncounterMetrics` but
         ``status`` and ``failed`` for the mitigated flight, the same prefixed
         ``unmitigated_`` for the straight flight, ``induced_nmac`` (an NMAC mitigated that
-        was none unmitigated) and ``resolved_nmac`` (the other way round).
+        was none unmitigated) and ``resolved_nmac`` (an NMAC unmitigated that the complete
+        mitigated flight, not failed, avoided).
     nmac : NMACThresholds
         The NMAC thresholds used.
     well_clear : WellClearThresholds
@@ -783,7 +784,8 @@ def assess_encounters(
     (``simulate_batch(..., trajectories=True)``) and on :func:`unmitigated_flight`, the own
     vehicle flying its commanded line as if unequipped. ``induced_nmac = nmac and not
     unmitigated_nmac``: the collisions the law makes (the numerator of the induced part of a
-    risk ratio); ``resolved_nmac = unmitigated_nmac and not nmac``.
+    risk ratio); ``resolved_nmac = unmitigated_nmac and not nmac and not failed`` (a flight
+    that stopped early has not shown that it keeps clear).
 
     Examples
     --------
@@ -843,7 +845,8 @@ def assess_encounters(
         row |= measured
         row |= {f"unmitigated_{n}": x for n, x in baseline.to_dict().items() if n != "failed"}
         row["induced_nmac"] = mitigated.nmac and not baseline.nmac
-        row["resolved_nmac"] = baseline.nmac and not mitigated.nmac
+        # a failed flight resolves nothing it did not fly
+        row["resolved_nmac"] = baseline.nmac and not mitigated.nmac and not mitigated.failed
         rows.append(row)
     columns = _columns()
     table = pd.DataFrame(rows, columns=columns) if rows else pd.DataFrame(columns=columns)
