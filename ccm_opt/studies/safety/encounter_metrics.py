@@ -646,7 +646,7 @@ def encounter_metrics(
     least, when = _least_distance(trajectory, obstacle, r, curving)
     found, t_nmac, sep_h, sep_v = _nmac(trajectory, obstacle, r, curving, nmac)
     lost, t_lost, duration = _well_clear(trajectory, obstacle, r, v, well_clear)
-    r_sphere = float(trajectory.scenario.r_sphere)
+    r_sphere = float(resolve_radius(trajectory.scenario).r_sphere)  # as flown
     status = str(trajectory.status)
     return EncounterMetrics(
         status=status,

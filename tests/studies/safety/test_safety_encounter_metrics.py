@@ -319,6 +319,25 @@ def test_the_assessment_table_reads_both_flights_of_each_encounter_in_order():
     assert not result.table["nmac"].iloc[0]
 
 
+def test_an_optimal_radius_is_the_one_sized_for_the_encounter():
+    from ccm_opt import G0, Vehicle, resolve_radius
+
+    s = Scenario(
+        (0, 0, 0),
+        (75, 0, 0),
+        Obstacle((1100, 30, 0), 50.0),
+        "optimal",
+        300.0,
+        vehicle=Vehicle(a_max=5 * G0),
+    )
+    sized = resolve_radius(s).r_sphere
+    flight = unmitigated_flight(s, dt=0.1)
+    assert flight.scenario.r_sphere == sized
+    m = encounter_metrics(s, flight)
+    assert m.r_sphere == sized and m.min_distance == pytest.approx(30.0, abs=1e-9)
+    assert m.sphere_violation_depth == pytest.approx(sized - 30.0, abs=1e-9)
+
+
 def test_encounter_metrics_is_a_frozen_record_with_a_dict_and_html():
     s = intruder_scenario("head-on", 25.0, miss=100.0)
     m = encounter_metrics(s, unmitigated_flight(s, dt=0.1))
