@@ -117,7 +117,9 @@ def _single(name: str, scenario) -> Scenario:
     return scenario
 
 
-def unmitigated_flight(scenario: Scenario, t_final: float | None = None, dt: float = 0.01):
+def unmitigated_flight(
+    scenario: Scenario, t_final: float | None = None, dt: float = 0.01
+) -> StraightFlight:
     """The straight flight of an encounter at its initial velocity: the unequipped baseline.
 
     Parameters

@@ -137,6 +137,19 @@ def test_the_refined_least_distance_does_not_depend_on_the_sampling(miss, t_cpa,
     b = encounter_metrics(s, unmitigated_flight(s, t_final=25.0, dt=0.613))
     assert abs(a.min_distance - b.min_distance) <= 1e-9
     assert abs(a.min_distance_time - b.min_distance_time) <= 1e-7
+    # the NMAC's entry is a closed form too, and well-clear's is bisected to the step's 2**-60
+    assert a.nmac == b.nmac
+    assert a.nmac_horizontal_separation == pytest.approx(b.nmac_horizontal_separation, abs=1e-9)
+    if a.nmac:
+        assert abs(a.nmac_time - b.nmac_time) <= 1e-9
+    fine, coarse = (
+        encounter_metrics(s, unmitigated_flight(s, t_final=25.0, dt=step), well_clear=SMALL)
+        for step in (0.01, 0.613)
+    )
+    assert fine.loss_of_well_clear == coarse.loss_of_well_clear
+    if fine.loss_of_well_clear:
+        assert abs(fine.loss_of_well_clear_time - coarse.loss_of_well_clear_time) <= 1e-9
+        assert abs(fine.loss_of_well_clear_duration - coarse.loss_of_well_clear_duration) <= 1e-9
     # against dense brute force of the relative motion, not the samples
     dense, when = refined_minimum(
         lambda t: np.linalg.norm(relative_motion(s, t)[0], axis=1), 0.0, 25.0
