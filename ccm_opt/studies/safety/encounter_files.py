@@ -36,9 +36,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..._validation import check_choice, path_value, real_number, vector3, within_interval
+from ..._validation import (
+    check_choice,
+    check_instance,
+    path_value,
+    real_array,
+    real_number,
+    vector3,
+    within_interval,
+)
 from ...errors import InvalidParameterError
-from ...models.geodesy import ALTITUDE_RANGE, geodetic_to_ned
+from ...models.geodesy import ALTITUDE_RANGE, ecef_to_ned_rotation, geodetic_to_ned
 from ...models.well_clear import FOOT
 from ...sim.obstacles import Obstacle, Track
 
@@ -130,6 +138,22 @@ class WaypointTrajectory:
     ned: np.ndarray
     velocity: np.ndarray
     altitude_reference: str
+
+    def __post_init__(self) -> None:
+        t = real_array("t", self.t, "a list of times [s]")
+        if t.ndim != 1 or t.size < 2 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise InvalidParameterError(
+                "t", self.t, "must be at least two finite, strictly increasing times [s]"
+            )
+        for name in ("t", "ned", "velocity"):
+            array = np.array(real_array(name, getattr(self, name)), dtype=float)
+            if name != "t" and (array.shape != (t.size, 3) or not np.all(np.isfinite(array))):
+                raise InvalidParameterError(
+                    name, getattr(self, name), f"must be {t.size} finite NED vectors, one a time"
+                )
+            array.flags.writeable = False
+            object.__setattr__(self, name, array)
+        object.__setattr__(self, "id", str(self.id))
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -575,7 +599,8 @@ def read_waypoints(path, *, origin=None, altitude=None) -> WaypointFile:
     ``hdot = dh_fpm FPM``, ``v = (V_h cos(psi), V_h sin(psi), -hdot)`` where
     ``V_h = sqrt(V**2 - hdot**2)``: the speed is the speed along the flight path (the
     example files' 1 Hz positions of a descending aircraft advance by ``V_h``, not ``V``),
-    so ``|hdot| > V`` is refused.
+    so ``|hdot| > V`` is refused. The velocity is left in the NED axes it is stated in (no
+    turn for the Earth's curvature), as the files' flat-frame convention has it (see above).
 
     Examples
     --------
@@ -595,7 +620,6 @@ def read_waypoints(path, *, origin=None, altitude=None) -> WaypointFile:
     >>> round(float(tr.ned[1, 1]), 1), round(float(tr.speed[0]), 4)  # east [m], 100 kt [m/s]
     (514.9, 51.4444)
     """
-    p, text_lines = _open_lines(path)
     if altitude is not None:
         check_choice("altitude", altitude, tuple(_ALTITUDES))
     if origin is not None:
@@ -603,6 +627,7 @@ def read_waypoints(path, *, origin=None, altitude=None) -> WaypointFile:
         within_interval("origin[0] (latitude)", origin[0], (-90.0, 90.0), unit="degrees")
         within_interval("origin[1] (longitude)", origin[1], (-180.0, 180.0), unit="degrees")
         within_interval("origin[2] (altitude)", origin[2], ALTITUDE_RANGE, unit="m")
+    p, text_lines = _open_lines(path)
     numbered = [
         (n, row)
         for n, row in enumerate(csv.reader(text_lines), start=1)
@@ -737,10 +762,12 @@ def read_daa(path) -> DaaScenario:
     ownship's first position as the origin, ``alt`` taken as the height above the
     ellipsoid (DAIDALUS projects altitude the same way; a constant geoid undulation
     cancels in the local frame). Euclidean positions: ``ned = (sy - sy0, sx - sx0,
-    -(sz - sz0))``. Velocity: ``(gs cos(trk), gs sin(trk), -vs)`` or ``(vy, vx, -vz)``; the
-    NED axes of a geodetic file are the origin's, so a velocity stated far from the origin
-    is turned by the small angle between the two verticals (1e-4 rad at 600 m); it is
-    stated as the file gives it.
+    -(sz - sz0))``. Velocity: ``v = (gs cos(trk), gs sin(trk), -vs)`` or ``(vy, vx, -vz)``
+    in the aircraft's own local level axes; in a geodetic file these are turned into the
+    origin's axes, ``C(phi0, lambda0) C(phi, lambda)**T v`` with ``C`` of
+    :data:`~ccm_opt.models.geodesy.ecef_to_ned_rotation` (the verticals part by about
+    ``d / R``, 0.45 deg 50 km away), so that a level flight far from the origin descends
+    in the origin's frame as its positions do.
 
     Examples
     --------
@@ -887,6 +914,10 @@ def read_daa(path) -> DaaScenario:
         velocity = np.column_stack([gs * np.cos(trk), gs * np.sin(trk), -vs])
     else:
         velocity = np.column_stack([vel[1], vel[0], -vel[2]])
+    if frame == "geodetic":  # each state's local axes into the origin's
+        to_origin = ecef_to_ned_rotation(origin[0], origin[1])
+        local = np.reshape(ecef_to_ned_rotation(pos[0], pos[1]), (-1, 3, 3))
+        velocity = np.einsum("ij,nkj,nk->ni", to_origin, local, velocity)
     velocity = velocity + 0.0
     trajectories = [
         WaypointTrajectory(name, times[idx], ned[idx], velocity[idx], frame)
@@ -927,8 +958,8 @@ def pair_encounter(
     Parameters
     ----------
     own, intruder : WaypointTrajectory
-        The two trajectories (anything with ``t`` [s] and ``ned`` [m]), on one clock; each
-        is flown in straight segments between its waypoints.
+        The two trajectories, on one clock; each is flown in straight segments between its
+        waypoints (its stated velocities are not used).
     hmd : float
         Horizontal miss distance at ``t_cpa`` [m], >= 0.
     vmd : float
@@ -953,7 +984,8 @@ def pair_encounter(
     Raises
     ------
     InvalidParameterError
-        A negative or non-finite ``hmd``, a non-finite ``vmd``, a ``t_cpa`` outside either
+        An ``own`` or ``intruder`` that is not a WaypointTrajectory, a negative or
+        non-finite ``hmd``, a non-finite ``vmd``, a ``t_cpa`` outside either
         trajectory's times, an unknown ``side``, a non-finite ``approach_angle``, an own
         trajectory that does not move on its first segment.
 
@@ -996,6 +1028,8 @@ def pair_encounter(
     >>> round(enc.own_speed, 3), round(enc.relative_speed, 3)
     (50.0, 100.0)
     """
+    check_instance("own", own, WaypointTrajectory, "a WaypointTrajectory")
+    check_instance("intruder", intruder, WaypointTrajectory, "a WaypointTrajectory")
     hmd = real_number("hmd", hmd, nonneg=True)
     vmd = real_number("vmd", vmd)
     t_cpa = real_number("t_cpa", t_cpa)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ccm_opt.errors import InvalidParameterError
-from ccm_opt.models.geodesy import geodetic_to_ned, ned_to_geodetic
+from ccm_opt.models.geodesy import ecef_to_ned_rotation, geodetic_to_ned, ned_to_geodetic
 from ccm_opt.sim.obstacles import Obstacle, Track
 from ccm_opt.studies.safety.encounter_files import (
     DAA_UNITS,
@@ -169,9 +169,17 @@ def test_daa_geodetic_read():
     np.testing.assert_allclose(own.ned[0], 0.0, atol=1e-9)
     ref = geodetic_to_ned(37.049304, -76.001, 3491.7 * 0.3048, 37.0, -76.0, 914.4)
     np.testing.assert_allclose(traffic.ned[1], ref, atol=1e-9)
-    # trk 180 deg, 150 kt, 500 ft/min down: (-77.1667, 0, +2.54) m/s
-    np.testing.assert_allclose(traffic.velocity[0], [-150 * 1852 / 3600, 0.0, 2.54], atol=1e-12)
-    np.testing.assert_allclose(own.velocity[2], [100 * 1852 / 3600, 0.0, 0.0], atol=1e-12)
+    # trk 180 deg, 150 kt, 500 ft/min down: (-77.1667, 0, +2.54) m/s in its own axes,
+    # turned into the origin's by ecef_to_ned_rotation (the package's rotation)
+    local = np.array([-150 * 1852 / 3600, 0.0, 2.54])
+    turn = ecef_to_ned_rotation(37.0, -76.0) @ ecef_to_ned_rotation(37.05, -76.001).T
+    np.testing.assert_allclose(traffic.velocity[0], turn @ local, atol=1e-12)
+    assert np.linalg.norm(traffic.velocity[0]) == pytest.approx(np.linalg.norm(local))
+    # 0.000928 deg north of the origin on its meridian: north there dips by that angle
+    v, delta = 100 * 1852 / 3600, math.radians(0.000928)
+    np.testing.assert_allclose(
+        own.velocity[2], [v * math.cos(delta), 0.0, v * math.sin(delta)], atol=1e-12
+    )
     # the positions advance by the stated speed, to the file's 6 decimals of a degree
     step = np.diff(own.ned[:, 0])
     np.testing.assert_allclose(step, 100 * 1852 / 3600, atol=0.15)
@@ -198,6 +206,26 @@ def test_daa_euclidean_read():
     for tr in (daa.ownship, left, right):
         slope = np.diff(tr.ned, axis=0)[0] / 10.0
         np.testing.assert_allclose(slope, tr.velocity[0], atol=1e-4)
+
+
+def test_daa_geodetic_positions_with_velocity_components():
+    """The layout of DAIDALUS's own H1 scenario: comma-separated, a bare unit, lat/lon + vx/vy."""
+    daa = read_daa(DATA / "geodetic_components.daa")
+    assert daa.frame == "geodetic"
+    own, (intruder,) = daa.ownship, daa.intruders
+    kt = 1852 / 3600
+    np.testing.assert_allclose(own.velocity[0], [180 * kt, 0.0, 0.0], atol=1e-12)
+    # on the origin's meridian, 0.45 deg of latitude north, flying south level: its local
+    # axes are the origin's turned by delta = 0.45 deg about east, so its level velocity
+    # (-v, 0, 0) is (-v cos(delta), 0, -v sin(delta)) in the origin's: it climbs there
+    v, delta = 540 * kt, math.radians(34.35 - 33.9)
+    np.testing.assert_allclose(
+        intruder.velocity[0], [-v * math.cos(delta), 0.0, -v * math.sin(delta)], atol=1e-9
+    )
+    # ... as its positions do (6 decimals of a degree: 0.11 m a second)
+    slope = np.diff(intruder.ned, axis=0)[0]
+    np.testing.assert_allclose(slope, intruder.velocity[0], atol=0.3)
+    assert abs(slope[2] - intruder.velocity[0][2]) < 0.05 * abs(intruder.velocity[0][2])
 
 
 def test_daa_units_without_brackets_and_parameters_skipped(tmp_path):
