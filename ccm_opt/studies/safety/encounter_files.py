@@ -735,7 +735,8 @@ def read_daa(path) -> DaaScenario:
         ``trk gs vs`` (course clockwise from north, ground speed, vertical speed up) or
         ``vx vy vz`` (east, north, up), in either pair with either position; ``time``.
         Units are read from their names (:data:`DAA_UNITS`, with or without brackets),
-        each checked against its column's dimension; the units line is required here
+        each of a column read checked against the column's dimension (the columns not
+        read are ignored, with their units); the units line is required here
         (DAIDALUS takes a file without one to be in its internal units). ``key = value``
         parameter lines before the column names are skipped.
 

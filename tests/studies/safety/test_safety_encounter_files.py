@@ -543,3 +543,83 @@ def test_bad_daa_files_name_file_line_and_column(tmp_path, case):
     path.write_text(text)
     with pytest.raises(InvalidParameterError, match=re.escape(str(path)) + ", " + pattern):
         read_daa(path)
+
+
+def test_paired_encounter_is_a_scenario():
+    from ccm_opt.sim.scenario import Scenario
+
+    t = [0.0, 100.0]
+    own = _trajectory("own", t, [[0, 0, 0], [5000, 0, 0]])
+    intruder = _trajectory("intruder", t, [[9000, 0, 0], [4000, 0, 0]])
+    enc = pair_encounter(own, intruder, hmd=200.0, vmd=0.0, t_cpa=50.0)
+    scenario = Scenario(
+        start=enc.own_start,
+        velocity=enc.own_velocity,
+        obstacle=enc.obstacle(20.0),
+        r_sphere=150.0,
+        detection_distance=1500.0,
+    )
+    # the own vehicle flies straight at 50 m/s: at t_cpa it is 200 m west of the intruder
+    own_at_cpa = np.asarray(scenario.start) + 50.0 * np.asarray(scenario.velocity)
+    np.testing.assert_allclose(
+        scenario.obstacle.position(50.0) - own_at_cpa, [0.0, 200.0, 0.0], atol=1e-9
+    )
+
+
+@pytest.mark.parametrize(
+    ("t", "ned", "name"),
+    [
+        ([0.0], [[0, 0, 0]], "t"),
+        ([0.0, 0.0], [[0, 0, 0], [1, 0, 0]], "t"),
+        ([0.0, 1.0], [[0, 0, 0]], "ned"),
+        ([0.0, 1.0], [[0, 0, 0], [np.nan, 0, 0]], "ned"),
+    ],
+)
+def test_trajectory_refuses_bad_arrays(t, ned, name):
+    with pytest.raises(InvalidParameterError) as err:
+        WaypointTrajectory("a", t, ned, np.zeros((len(t), 3)), "euclidean")
+    assert err.value.parameter == name
+
+
+def test_trajectory_arrays_are_read_only():
+    tr = _trajectory("a", [0.0, 1.0], [[0, 0, 0], [1, 0, 0]])
+    with pytest.raises(ValueError):
+        tr.ned[0, 0] = 5.0
+
+
+def test_pairing_refuses_what_is_not_a_trajectory():
+    tr = _trajectory("a", [0.0, 1.0], [[0, 0, 0], [1, 0, 0]])
+    with pytest.raises(InvalidParameterError) as err:
+        pair_encounter(tr, "intruder.csv", hmd=1.0, vmd=0.0, t_cpa=0.5)
+    assert err.value.parameter == "intruder"
+    still = _trajectory("b", [0.0, 1.0], [[0, 0, 0], [0, 0, 0]])
+    with pytest.raises(InvalidParameterError, match="must move on its first segment"):
+        pair_encounter(still, tr, hmd=1.0, vmd=0.0, t_cpa=0.5)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_pairing_random_geometries_against_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    times = np.array([0.0, 30.0, 90.0, 130.0])
+
+    def random_path(speed):
+        heading = rng.uniform(-np.pi, np.pi, 3)
+        climb = rng.uniform(-5, 5, 3)
+        steps = np.column_stack([np.cos(heading), np.sin(heading), np.zeros(3)]) * speed
+        steps[:, 2] = climb
+        return np.vstack([rng.uniform(-1e4, 1e4, 3), steps * np.diff(times)[:, None]]).cumsum(0)
+
+    own = _trajectory("own", times, random_path(rng.uniform(20, 80)))
+    intruder = _trajectory("intruder", times, random_path(rng.uniform(20, 150)))
+    hmd, vmd = rng.uniform(0, 1500), rng.uniform(-300, 300)
+    t_cpa = rng.uniform(35, 85)
+    side = ("right", "left")[seed % 2]
+    angle = None if seed < 4 else rng.uniform(-np.pi, np.pi)
+    enc = pair_encounter(
+        own, intruder, hmd=hmd, vmd=vmd, t_cpa=t_cpa, side=side, approach_angle=angle
+    )
+    grid = np.linspace(30.0, 90.0, 60_001)
+    horizontal, _ = _separation(enc, own, grid)
+    assert abs(grid[int(np.argmin(horizontal))] - t_cpa) <= 1e-3 + 1e-9
+    h_cpa, v_cpa = _separation(enc, own, np.array([t_cpa]))
+    assert abs(h_cpa[0] - hmd) < 1e-6 and abs(v_cpa[0] - vmd) < 1e-6
