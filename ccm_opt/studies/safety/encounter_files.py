@@ -761,14 +761,15 @@ def read_daa(path) -> DaaScenario:
     m/s, 1 ft = 0.3048 m, 1 fpm = 0.3048/60 m/s, 1 nmi = 1852 m, 1 deg = pi/180 rad).
     Geodetic positions: ``ned = geodetic_to_ned(lat, lon, alt, *origin)`` with the
     ownship's first position as the origin, ``alt`` taken as the height above the
-    ellipsoid (DAIDALUS projects altitude the same way; a constant geoid undulation
-    cancels in the local frame). Euclidean positions: ``ned = (sy - sy0, sx - sx0,
+    ellipsoid (a geoid undulation constant over the encounter cancels in the local
+    frame). Euclidean positions: ``ned = (sy - sy0, sx - sx0,
     -(sz - sz0))``. Velocity: ``v = (gs cos(trk), gs sin(trk), -vs)`` or ``(vy, vx, -vz)``
     in the aircraft's own local level axes; in a geodetic file these are turned into the
     origin's axes, ``C(phi0, lambda0) C(phi, lambda)**T v`` with ``C`` of
     :data:`~ccm_opt.models.geodesy.ecef_to_ned_rotation` (the verticals part by about
-    ``d / R``, 0.45 deg 50 km away), so that a level flight far from the origin descends
-    in the origin's frame as its positions do.
+    ``d / R``, 0.45 deg 50 km away), so that a level flight far from the origin climbs
+    or descends in the origin's frame as its positions do. (A waypoint file's velocities
+    are not turned: their files state them in one flat frame, :func:`read_waypoints`.)
 
     Examples
     --------
