@@ -22,11 +22,14 @@ intruder's air-relative motion. The sampled speeds, courses and vertical rates a
 vehicle's ground velocity ``v_g`` and the intruder's ``u_g``. With a steady wind ``W`` (the
 air mass's NED velocity over the ground) their velocities in the replay's frame are
 ``v = v_g - W`` and ``u = u_g - W``; the relative velocity ``u - v = u_g - v_g`` is the same in
-both frames, so the miss distances, the CPA and the whole relative motion do not depend on the
-wind: only the own vehicle's airspeed (the speed the law turns at) does. A ground-fixed
-obstacle drifts at ``-W`` in the air mass (:func:`air_frame_obstacle`). The maneuvers are flown
-in the air mass (an aircraft banks against the air): the turn rate is the rate of the
-air-relative heading.
+both frames, so the miss distances, the CPA and the relative motion of the straight flights do
+not depend on the wind: only the own vehicle's airspeed (the speed the law turns at) does. A
+ground-fixed obstacle drifts at ``-W`` in the air mass (:func:`air_frame_obstacle`). The
+maneuvers are flown in the air mass (an aircraft banks against the air): the turn rate is the
+rate of the air-relative heading, so a turn rotates ``u_g - W``, and the relative motion after a
+turn's start does depend on the wind; a change of vertical rate does not (it is the same in
+both frames). The miss distances and ``t_cpa`` are relative, hence frame-free; the times are
+the replay's, from the start.
 
 Notes
 -----
@@ -333,7 +336,7 @@ class EncounterSample:
         return head + self.to_dataframe().head(10)._repr_html_()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class EncounterModel:
     """A parametric uncorrelated encounter model with independent marginals (checked when made).
 
@@ -541,7 +544,8 @@ class EncounterModel:
                 )
             lo, hi = nominal.support()
             qlo, qhi = q.support()
-            if qlo > lo or qhi < hi:
+            slack = 1e-12 * max(1.0, *(abs(x) for x in (lo, hi) if math.isfinite(x)))
+            if qlo > lo + slack or qhi < hi - slack:  # slack: bounds written two ways
                 raise InvalidParameterError(
                     f"proposal.{name}",
                     _describe(q),
@@ -834,6 +838,14 @@ class EncounterModel:
                 )
             )
         return out
+
+    def __repr__(self) -> str:
+        shown = []
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            text = _describe(value) if f.name in _DOMAINS else repr(value)
+            shown.append(f"{f.name}={text.removesuffix(' (fixed)')}")
+        return f"EncounterModel({', '.join(shown)})"
 
     def _repr_html_(self) -> str:
         extra = (
