@@ -87,15 +87,18 @@ from scipy.stats import qmc
 from ..._validation import (
     check_choice,
     check_instance,
+    check_length,
     real_array,
     real_number,
     vector3,
     whole_number,
     within_interval,
+    within_limits,
 )
 from ...errors import InvalidParameterError
 from ...models.geometry import G0
 from ...models.well_clear import NMAC_THRESHOLDS
+from ...optimize.radius import INPUT_RANGE
 from ...sim.obstacles import ConstantVelocity, Obstacle, Static, Track
 from ...sim.scenario import Scenario
 from ...sim.vehicles import Vehicle
@@ -143,12 +146,16 @@ _ORDER = (
 
 ENCOUNTER_STATUSES = {
     "ok": "a valid encounter: the start outside the detection distance of the intruder",
-    "no_airspeed": "the own vehicle's ground velocity equals the wind: no airspeed to fly",
+    "no_airspeed": "the own vehicle's ground velocity equals the wind: no airspeed to fly "
+    "(below INPUT_RANGE's least magnitude, 1e-50 m/s)",
+    "out_of_range": "a start position or velocity beyond INPUT_RANGE's largest magnitude "
+    "(1e50, SI units), which a Scenario refuses",
     "no_closure": "equal horizontal velocities: the horizontal range never closes, no CPA",
     "starts_within_detection": "the intruder is within the detection distance at the start",
 }
 """What a sampled encounter's ``status`` says; only ``"ok"`` rows become scenarios."""
 
+_RANGE = "INPUT_RANGE"
 _CLOSURE_TOL = 1e-9  # relative horizontal speed [m/s] below which the range does not close
 
 
@@ -408,9 +415,10 @@ class EncounterModel:
         Naming the field: a marginal that is neither a frozen continuous distribution nor a
         finite number, a support or number below its parameter's lowest value (a speed, a
         time), a probability outside [0, 1], a non-positive duration or step, a wind that is
-        not three finite numbers, ``r_sphere <= obstacle_radius`` or
-        ``detection_distance <= r_sphere`` (what :class:`~ccm_opt.sim.scenario.Scenario`
-        would refuse for every encounter).
+        not three finite numbers, ``r_sphere <= obstacle_radius``,
+        ``detection_distance <= r_sphere``, or a length outside
+        :data:`~ccm_opt.optimize.radius.INPUT_RANGE` (what
+        :class:`~ccm_opt.sim.scenario.Scenario` would refuse for every encounter).
 
     Notes
     -----
@@ -471,8 +479,11 @@ class EncounterModel:
             object.__setattr__(self, name, real_number(name, getattr(self, name), positive=True))
         object.__setattr__(self, "wind", vector3("wind", self.wind))
         radius = real_number("obstacle_radius", self.obstacle_radius, nonneg=True)
-        r_sphere = real_number("r_sphere", self.r_sphere, positive=True)
-        dd = real_number("detection_distance", self.detection_distance, positive=True)
+        within_limits("obstacle_radius", radius, INPUT_RANGE, allow_zero=True, source=_RANGE)
+        r_sphere = check_length("r_sphere", self.r_sphere, INPUT_RANGE, source=_RANGE)
+        dd = check_length(
+            "detection_distance", self.detection_distance, INPUT_RANGE, source=_RANGE
+        )
         if r_sphere <= radius:
             raise InvalidParameterError(
                 "r_sphere", r_sphere, f"must exceed obstacle_radius={radius:g}"
@@ -730,7 +741,10 @@ class EncounterModel:
         status = np.full(len(table), "ok", dtype=object)
         status[np.linalg.norm(c0, axis=1) <= self.detection_distance] = "starts_within_detection"
         status[~(np.hypot(w[:, 0], w[:, 1]) > _CLOSURE_TOL)] = "no_closure"
-        status[np.linalg.norm(v, axis=1) == 0.0] = "no_airspeed"
+        with np.errstate(all="ignore"):
+            large = np.abs(np.concatenate([v, u, c0], axis=1)).max(axis=1)
+        status[~(large <= INPUT_RANGE[1])] = "out_of_range"
+        status[np.linalg.norm(v, axis=1) < INPUT_RANGE[0]] = "no_airspeed"
         return status
 
     def _track(self, row, c0: np.ndarray, u: np.ndarray) -> Track:

@@ -111,7 +111,9 @@ def test_no_airspeed_and_no_closure_are_statuses():
     sample = parallel.sample(4, seed=0)
     assert set(sample.status) == {"no_closure"}
     assert encounter_scenarios(parallel, sample) == [None] * 4
-    assert set(ENCOUNTER_STATUSES) >= {"ok", "no_airspeed", "no_closure"}
+    huge = EncounterModel(intruder_speed=1e49, t_cpa=100.0)
+    assert set(huge.sample(4, seed=0).status) == {"out_of_range"}
+    assert set(ENCOUNTER_STATUSES) >= {"ok", "no_airspeed", "no_closure", "out_of_range"}
 
 
 def test_maneuvering_intruder_follows_its_arc_and_new_vertical_rate():
@@ -384,6 +386,7 @@ def test_sample_is_a_frozen_result_with_a_table():
         ({"detection_distance": 100.0}, "detection_distance"),
         ({"obstacle_radius": -1.0}, "obstacle_radius"),
         ({"a_max": 0.0}, "a_max"),
+        ({"detection_distance": 1e60}, "detection_distance"),
     ],
 )
 def test_bad_model(changes, name):
