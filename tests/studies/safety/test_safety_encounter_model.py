@@ -82,6 +82,11 @@ def test_placement_matches_brute_force(model):
         w = np.asarray(scenario.obstacle.velocity(0.0)) - np.asarray(scenario.velocity)
         right = np.array([-w[1], w[0]]) / math.hypot(w[0], w[1])
         assert r[:2] @ right == pytest.approx(hmd, abs=1e-6)
+        # the 3D closest approach: t_cpa + w_d vmd / |w|^2, at |r_cpa|^2 - (r_cpa . w)^2 / |w|^2
+        t3, d3 = _brute_cpa(scenario, 3 * t_cpa, axes=3)
+        ww = w @ w
+        assert t3 == pytest.approx(t_cpa + w[2] * vmd / ww, abs=1e-4)
+        assert d3 == pytest.approx(math.sqrt(r @ r - (r @ w) ** 2 / ww), abs=1e-6)
 
 
 def test_level_encounters_reach_the_3d_closest_approach_at_t_cpa():
