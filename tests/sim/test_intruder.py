@@ -345,3 +345,40 @@ def test_cannot_keep_sphere_says_what_the_intruder_law_searched():
     assert traj.status == "Cannot_Keep_Sphere"
     assert "no three-arc maneuver the intruder law searched" in traj.detail
     assert "planning radii from r_sphere to the detection range" in traj.detail
+
+
+def test_a_sphere_off_the_maneuvers_plane_is_not_flown_around_in_it():
+    # |p| >= r_sphere: the sphere does not cut the plane, so even a maneuver asked for
+    # (needed=True, as the intruder law's fallback asks) is not needed in it; this once
+    # raised a math domain error from sqrt(r_sphere**2 - p**2)
+    from ccm_opt.sim.guidance.planar import plan_about
+
+    s = thesis_scenario(3)
+    ahead = np.array([100.0, 0.0, 0.0])
+
+    def plan(center):
+        return plan_about(s, [0, 0, 0], [30, 0, 0], "curvature", 0.0, center, 50.0, needed=True)
+
+    normal = plan(ahead).normal  # the maneuver plane's normal
+    off, near = plan(ahead + 60.0 * normal), plan(ahead + 30.0 * normal)
+    assert abs(off.out_of_plane) == pytest.approx(60.0) and not off.needed
+    assert near.needed and near.r_effective == pytest.approx(40.0)  # sqrt(50**2 - 30**2)
+
+
+def test_an_intruder_whose_fallback_plane_misses_it_flies_to_a_status():
+    sc = Scenario(
+        (0, 0, 0),
+        (4.036425477528525, -28.942102251308967, -1.350226259178655),
+        Obstacle(
+            (357.1761404179587, 488.00882558067417, -115.42345871915107),
+            10.0,
+            velocity=(-1.4184199096744268, -38.50544499603054, 0.7930485755919692),
+        ),
+        152.4,
+        600.0,
+        plane="3d",
+        vehicle=Vehicle(a_max=G0),
+    )
+    flown = simulate(sc)
+    assert flown.status == "Cannot_Keep_Sphere"
+    assert "detection distance of inf m would have sufficed" in flown.detail

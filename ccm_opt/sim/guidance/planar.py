@@ -264,7 +264,10 @@ def plan_about(
         side, on the path the scenario's ``turn`` side.
     needed : bool, optional
         Overrides the collision-cone test of the straight path against the sphere (a law
-        that decides on another test, e.g. in relative velocity). Default: that test.
+        that decides on another test, e.g. in relative velocity). Default: that test. A
+        sphere whose centre is ``r_sphere`` or more from the maneuver's plane does not
+        cut it, and the plan is then not needed whatever is asked (the straight path, in
+        that plane, already clears it; the cone test says so by itself).
 
     Returns
     -------
@@ -302,6 +305,8 @@ def plan_about(
         n = -side if scenario.turn in ("left", "down") else side
     b = np.cross(tangent, n)
     along, h, p = float(rel @ tangent), -float(rel @ n), float(rel @ b)
+    if abs(p) >= rs:  # the sphere does not reach the maneuver's plane: nothing to fly around
+        needed = False
     nan3 = np.full(3, np.nan)
     common = dict(
         maneuver=maneuver,
