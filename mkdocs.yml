@@ -49,6 +49,7 @@ nav:
       - 3D avoidance: 3d.md
       - Moving obstacles: intruders.md
       - Separation standards and geodetic positions: safety.md
+      - Safety assessment: assessment.md
       - Sensors: sensors.md
       - Many obstacles: fields.md
       - Vehicle dynamics: dynamics.md
@@ -69,6 +70,7 @@ nav:
       - ccm_opt.sim.guidance: api/guidance.md
       - ccm_opt.ocp: api/ocp.md
       - ccm_opt.studies: api/studies.md
+      - ccm_opt.studies.safety: api/safety.md
       - ccm_opt.export: api/export.md
       - ccm_opt.plots: api/plots.md
       - ccm_opt.cli: api/cli.md

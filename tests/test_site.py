@@ -22,6 +22,7 @@ NAMESPACES = [
     "ccm_opt.ocp",
     "ccm_opt.studies",
     "ccm_opt.studies.sweeps",
+    "ccm_opt.studies.safety",
     "ccm_opt.export",
     "ccm_opt.plots",
 ]

@@ -13,9 +13,21 @@
 - :mod:`~ccm_opt.studies.solvers`: :func:`compare_solvers`, Ipopt against SQP on Tables 5, 7.
 - :mod:`~ccm_opt.studies.sweeps`: :func:`sweep` over any grid, checkpointed, in parallel;
   :func:`sweep_fields` over random fields, a seed per case.
+- :mod:`~ccm_opt.studies.safety`: the safety assessment: encounter models and files, NMAC and
+  well-clear per encounter, probabilities and risk ratios with confidence, rare events.
 """
 
-from . import comparisons, encounters, experiment, fields, flown_plane, solvers, sweeps, thesis
+from . import (
+    comparisons,
+    encounters,
+    experiment,
+    fields,
+    flown_plane,
+    safety,
+    solvers,
+    sweeps,
+    thesis,
+)
 
 __all__ = [
     "comparisons",
@@ -23,6 +35,7 @@ __all__ = [
     "experiment",
     "fields",
     "flown_plane",
+    "safety",
     "solvers",
     "sweeps",
     "thesis",

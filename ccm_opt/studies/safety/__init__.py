@@ -1,9 +1,74 @@
 """Safety assessment under uncertainty: how safe a law is over the encounters it will meet.
 
-The detect-and-avoid community's questions, asked of ccm_opt's laws: statistical encounter
-models and encounters read from files, the near mid-air collision and DO-365 well-clear per
-encounter (mitigated and unmitigated), probabilities and risk ratios with their confidence
-intervals, rare events by adaptive importance sampling, and radii sized for a risk.
+The detect-and-avoid community's questions, asked of ccm_opt's laws:
+
+- :mod:`~ccm_opt.studies.safety.encounter_model`: a parametric uncorrelated encounter model
+  (seeded random or Sobol' samples, proposals with weights, encounters as Scenarios);
+- :mod:`~ccm_opt.studies.safety.encounter_files`: encounters read from MIT Lincoln
+  Laboratory waypoint CSVs and DAIDALUS ``.daa`` files, paired at a chosen HMD, VMD and CPA;
+- :mod:`~ccm_opt.studies.safety.encounter_metrics`: NMAC, DO-365 well-clear, the sphere and
+  the first maneuver per encounter, mitigated and unmitigated;
+- :mod:`~ccm_opt.studies.safety.estimators`: probabilities and paired risk ratios with their
+  confidence intervals, weighted where the sampling was;
+- :mod:`~ccm_opt.studies.safety.rare_events`: rare-event probabilities by plain Monte Carlo,
+  importance sampling and the multilevel cross-entropy method.
 """
 
-__all__: list[str] = []
+from .encounter_files import (
+    DAA_UNITS,
+    DaaScenario,
+    PairedEncounter,
+    WaypointFile,
+    WaypointTrajectory,
+    pair_encounter,
+    read_daa,
+    read_waypoints,
+)
+from .encounter_metrics import (
+    EncounterAssessment,
+    EncounterMetrics,
+    StraightFlight,
+    assess_encounters,
+    encounter_metrics,
+    unmitigated_flight,
+)
+from .encounter_model import (
+    EncounterModel,
+    EncounterSample,
+    Proposal,
+    air_frame_obstacle,
+    encounter_scenarios,
+)
+from .estimators import Estimate, RiskRatio, estimate_probability, proportion_interval, risk_ratio
+from .rare_events import RareEventResult, cross_entropy, importance_sampling, monte_carlo
+
+__all__ = [
+    "DAA_UNITS",
+    "DaaScenario",
+    "EncounterAssessment",
+    "EncounterMetrics",
+    "EncounterModel",
+    "EncounterSample",
+    "Estimate",
+    "PairedEncounter",
+    "Proposal",
+    "RareEventResult",
+    "RiskRatio",
+    "StraightFlight",
+    "WaypointFile",
+    "WaypointTrajectory",
+    "air_frame_obstacle",
+    "assess_encounters",
+    "cross_entropy",
+    "encounter_metrics",
+    "encounter_scenarios",
+    "estimate_probability",
+    "importance_sampling",
+    "monte_carlo",
+    "pair_encounter",
+    "proportion_interval",
+    "read_daa",
+    "read_waypoints",
+    "risk_ratio",
+    "unmitigated_flight",
+]
