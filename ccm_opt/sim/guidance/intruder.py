@@ -320,7 +320,7 @@ class _Encounter:
         cubic Hermite interpolant less the interpolation error; after the rejoin both move
         straight and the closest approach is closed form.
         """
-        point = three_arc_point if self.maneuver == "curvature" else sharp_turn_point
+        point = _compiled(three_arc_point if self.maneuver == "curvature" else sharp_turn_point)
         edges = np.concatenate([[0.0], np.cumsum(duration)])
         tau = np.concatenate(
             [np.linspace(edges[k], edges[k + 1], _PER_REGION + 1) for k in range(3)]
@@ -337,15 +337,17 @@ class _Encounter:
         r = self.center + np.outer(tau, self.u) - x
         f = np.einsum("ij,ij->i", r, r)
         fd = 2 * np.einsum("ij,ij->i", r, self.u - xdot)
-        lower = []
+        # the three regions' intervals in one bound: between two regions an interval of no
+        # width (the same tau, both ends on the path) bounds by its ends alone
+        snaps = []
         for k in range(3):
             sl = slice(k * (_PER_REGION + 1), (k + 1) * (_PER_REGION + 1))
-            snap = self._snap(tau[sl], f[sl], a_lat[k])
-            lower.append(_hermite_lower(tau[sl], f[sl], fd[sl], snap))
+            snaps += [self._snap(tau[sl], f[sl], a_lat[k]), np.zeros(int(k < 2))]
+        lower = _hermite_lower(tau, f, fd, np.concatenate(snaps))
         v_rel = self.tangent * self.speed - self.u
         tail = scalar_call(collision_cone, r[-1], v_rel, self.rs)
         after = tail["miss_distance"] ** 2 if tail["time_to_closest"] > 0 else f[-1]
-        return math.sqrt(max(min(*lower, after), 0.0))
+        return math.sqrt(max(min(lower, after), 0.0))
 
     def _snap(self, tau, f, a_lat) -> np.ndarray:
         """Bound of ``|d^4 |r|^2 / dt^4|`` on each interval (Notes of :func:`plan_intruder`)."""
@@ -357,6 +359,15 @@ class _Encounter:
         # flown at the closing speed bound
         d_hi = np.sqrt(np.maximum(f[:-1], f[1:])) + 0.5 * self.closing * np.diff(tau)
         return 2 * (d_hi * v**4 / rho**3 + 4 * self.closing * v**3 / rho**2 + 3 * v**4 / rho**2)
+
+
+@functools.cache
+def _compiled(point):
+    """A path's point function, evaluated compiled (built once per machine, in the user's
+    cache; the same numbers as CasADi's virtual machine, some ten times faster on a
+    candidate's samples)."""
+    point.compile()
+    return point
 
 
 def _hermite_lower(t, f, fd, snap) -> float:
