@@ -271,10 +271,12 @@ def simulate_batch(
     region's start, finer for a region predicted shorter than 16 steps, in calls sized by
     the same ladder), its switch bracketed by a sign change of the region's signal between
     two samples and placed by a cubic Hermite root then Newton steps on fresh Runge-Kutta
-    steps from the sample before, to ``event_tol``. Between samples each case takes its own
-    Dormand-Prince 5(4) steps (:mod:`~ccm_opt.sim.replay.lockstep`), at least one per
-    sample, or, for a stiff vehicle model (a lag of milliseconds or less), RODAS4 steps, a
-    linearly implicit method that is stable at any step. The two engines thus agree to the
+    steps from the sample before, to ``event_tol``. Each case takes its own Dormand-Prince
+    5(4) steps (:mod:`~ccm_opt.sim.replay.lockstep`), as long as its error control allows,
+    landing on the end of each call, and the samples inside a step are the pair's
+    continuous extension (of order 4), as CVODES's are its interpolant; a stiff vehicle
+    model (a lag of milliseconds or less) takes RODAS4 steps instead, a linearly implicit
+    method that is stable at any step, landing on every sample. The two engines thus agree to the
     integrators' tolerances: positions to about 1e-7 m, switch times to about 1e-9 s on the
     thesis's encounters (the tests hold them to 1e-6 m and 1e-7 s).
 

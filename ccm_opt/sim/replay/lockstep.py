@@ -99,11 +99,23 @@ _RC = (
     ),
 )
 
+# the continuous extension of order 4 (Shampine's, as in Hairer's dopri5)
+_D = (
+    -12715105075 / 11282082432,
+    0.0,
+    87487479700 / 32700410799,
+    -10690763975 / 1880347072,
+    701980252875 / 199316789632,
+    -1453857185 / 822651844,
+    69997945 / 29380423,
+)
+
 SAFETY, SHRINK, GROW = 0.9, 0.2, 5.0  # the step controller's factors
 
 
 def _dopri(rhs, x, h):
-    """One Dormand-Prince 5(4) step of ``x' = rhs(x)``: ``(x1, e)`` (module notes)."""
+    """One Dormand-Prince 5(4) step of ``x' = rhs(x)``: ``(x1, e, dense)``, ``dense`` the
+    rows ``h k_1, h k_7, h sum_i d_i k_i`` of its continuous extension (module notes)."""
     k = []
     for i in range(7):
         xi = x
@@ -111,13 +123,15 @@ def _dopri(rhs, x, h):
             if a:
                 xi = xi + (h * a) * k[j]
         k.append(rhs(xi))
-    x1, err = x, 0
-    for b, e, ki in zip(_B, _E, k, strict=True):
+    x1, err, r5 = x, 0, 0
+    for b, e, d, ki in zip(_B, _E, _D, k, strict=True):
         if b:
             x1 = x1 + (h * b) * ki
         if e:
             err = err + (h * e) * ki
-    return x1, err
+        if d:
+            r5 = r5 + (h * d) * ki
+    return x1, err, [h * k[0], h * k[6], r5]
 
 
 def _rodas(rhs, x, h):
@@ -145,11 +159,42 @@ def _rodas(rhs, x, h):
         for j, c in enumerate(_RC[i]):
             b = b + (c / h) * stages[j]
         stages.append(solve(b))
-    return xi + stages[5], stages[5]
+    return xi + stages[5], stages[5], []
 
 
 _METHODS = {"dopri5": (_dopri, 0.2), "rodas4": (_rodas, 0.25)}
-"""The lockstep pairs: a step ``(rhs, x, h) -> (x1, e)`` and the controller's exponent."""
+"""The lockstep pairs: a step ``(rhs, x, h) -> (x1, e, dense rows)`` (no dense rows: the
+steps land on every sample) and the controller's exponent."""
+
+
+def dense_states(x0, x1, dense, theta) -> np.ndarray:
+    """The states a fraction ``theta`` of a step into it, from its continuous extension.
+
+    Parameters
+    ----------
+    x0, x1 : ndarray (m, nx)
+        The states at the step's start and end, one row per sample.
+    dense : ndarray (m, 3 nx)
+        The step's dense rows ``h k_1, h k_7, h sum_i d_i k_i``.
+    theta : ndarray (m,)
+        Where in the step, in [0, 1].
+
+    Returns
+    -------
+    ndarray (m, nx)
+        ``y0 + th (r2 + (1 - th) (r3 + th (r4 + (1 - th) r5)))`` with ``r2 = y1 - y0``,
+        ``r3 = h k_1 - r2``, ``r4 = r2 - h k_7 - r3``: Hermite's cubic through both ends and
+        their slopes, corrected to order 4 (Hairer, Norsett and Wanner I, Sect. II.6); the
+        samples at ``theta = 1`` are ``x1`` itself.
+    """
+    nx = x0.shape[1]
+    hk1, hk7, r5 = dense[:, :nx], dense[:, nx : 2 * nx], dense[:, 2 * nx :]
+    r2 = x1 - x0
+    r3 = hk1 - r2
+    r4 = r2 - hk7 - r3
+    th = theta[:, None]
+    out = x0 + th * (r2 + (1 - th) * (r3 + th * (r4 + (1 - th) * r5)))
+    return np.where(th == 1.0, x1, out)
 
 
 class _Stepper:
@@ -161,9 +206,11 @@ class _Stepper:
     Inputs ``(x, p, h, q)``: the integrated state (positions relative to the region's start,
     the time appended for a law with a clock), the command parameters, the step and the
     signal parameters with the region's lead (:func:`~ccm_opt.sim.replay.segment._signal_q`).
-    :meth:`step` gives ``[x1, e, g, g']`` per case (``g, g'`` only with a signal), and
-    :meth:`probe` the signal and its rate at a state. A lead ``L`` makes the signal
-    ``g + L g'`` and its rate ``g' + L g''``, as the single-case replay's segment does.
+    :meth:`step` gives ``[x1, e, dense, g, g']`` per case (``dense``, the three rows of
+    :func:`dense_states`, for Dormand-Prince only; ``g, g'``, from column ``gcol``, only
+    with a signal), and :meth:`probe` the signal and its rate at a state. A lead ``L`` makes
+    the signal ``g + L g'`` and its rate ``g' + L g''``, as the single-case replay's segment
+    does.
     """
 
     def __init__(self, guidance, signal: str | None, lead: bool) -> None:
@@ -191,15 +238,17 @@ class _Stepper:
                 gddot = ca.jtimes(gdot, xs, f)
                 g, gdot = g + part["lead"] * gdot, gdot + part["lead"] * gddot
             pair = ca.Function("signal", [xs, ps, qs], [ca.vertcat(g, gdot)])
-        rows = 2 * nx + (2 if pair is not None else 0)
+        self.dense = method == "dopri5"  # its samples come from the continuous extension
+        self.gcol = (5 if self.dense else 2) * nx  # the column of the signal
+        rows = self.gcol + (2 if pair is not None else 0)
         self.rows = rows
         tag = f"{dyn.name}_{signal or 'none'}{'_lead' if lead else ''}"
         if method != "dopri5":
             tag = f"{method}_{tag}"
 
         def step(x, p, h, q):
-            x1, err = pair_step(lambda s: rhs(s, p), x, h)
-            outs = [x1, err]
+            x1, err, dense = pair_step(lambda s: rhs(s, p), x, h)
+            outs = [x1, err, *dense]
             if pair is not None:
                 outs.append(pair(x1, p, q))
             return [ca.vertcat(*outs)]

@@ -4,9 +4,12 @@ One :class:`_Stack` holds the cases of one law's parts (vehicle model, command, 
 clock) as arrays, one row per case: the integrated state, the region's parameters, the
 current time and step, and where the case is on its region's output grid. Each iteration
 takes one Runge-Kutta step of every case still flying (:mod:`~ccm_opt.sim.replay.lockstep`),
-grouped by the signal of the case's region; a case that reaches its next output sample tests
-its signal there, and a sign change since the sample before is a switch, placed by a cubic
-Hermite root and Newton steps on fresh steps from that sample, for all such cases at once.
+grouped by the signal of the case's region, as long as its error control allows but not past
+the end of the case's call (a pair without a continuous extension: not past its next
+sample); the output samples the step passed are the extension's, their signals are tested
+one after the other, and a sign change since the sample before is a switch, placed by a
+cubic Hermite root and Newton steps on fresh steps from that sample, for all such cases at
+once.
 The law is then asked case by case (``switch``), the next region begins, and a case at its
 end leaves the stack. The sampling and the switch rule are the single-case replay's
 (:func:`~ccm_opt.sim.replay.events._fly_region`), so a law flown by either engine gives the
@@ -21,7 +24,7 @@ import numpy as np
 
 from .events import _MIN_PROGRESS, _MIN_STEPS, _hermite_root, _next_revision
 from .flight import _Flight, _trajectory
-from .lockstep import _error_norm, _next_step, _stepper_for
+from .lockstep import _error_norm, _next_step, _stepper_for, dense_states
 from .segment import _LADDER, _clock, _Run, _signal_layout, _signal_q
 
 __all__: list[str] = []
@@ -103,6 +106,8 @@ class _Stack:
             if len(self.flights) >= COMPILE_MIN:  # worth a compile (some 0.1-1 s, once)
                 stepper.compile()
             self.steppers.append(stepper)
+            # one pair for the stack's vehicle model: its samples, the signal's column
+            self.dense, self.gcol, self.width = stepper.dense, stepper.gcol, stepper.gcol + 2
             self.signaled = np.array([s is not None for s, _ in self.keys], dtype=bool)
         return self.keys.index(k)
 
@@ -198,14 +203,20 @@ class _Stack:
 
     def _steps(self, idx, x, h) -> np.ndarray:
         """One step of each case ``idx`` from rows ``x`` over ``h``, grouped by signal."""
-        out = np.full((len(idx), 2 * self.nx + 2), np.nan)
+        out = np.full((len(idx), self.width), np.nan)
         keys = self.key[idx]
-        for k in np.unique(keys):
+        groups = [keys[0]] if (keys == keys[0]).all() else np.unique(keys)
+        for k in groups:
             sel = keys == k
             cases = idx[sel]
             res = self.steppers[k].step(x[sel], self.P[cases], h[sel], self.Q[cases])
             out[sel, : res.shape[1]] = res
         return out
+
+    def _sample_time(self, idx, j) -> np.ndarray:
+        """The time of output sample ``j`` of each case's call (its region's stop at the end)."""
+        grid = self.Tc[idx] + self.HG[idx] * j
+        return np.where(grid > self.Tstop[idx] - self.eps[idx], self.Tstop[idx], grid)
 
     def fly(self) -> None:
         """Fly every case to its end."""
@@ -214,9 +225,10 @@ class _Stack:
         while self.active.any():
             idx = np.flatnonzero(self.active)
             t = self.T[idx]
-            grid = self.Tc[idx] + self.HG[idx] * (self.K[idx] + 1)
-            target = np.where(grid > self.Tstop[idx] - self.eps[idx], self.Tstop[idx], grid)
-            h = np.minimum(self.H[idx], target - t)
+            # a step lands on the call's end (or, without a continuous extension, on the next
+            # sample); the samples inside it are the extension's
+            limit = self._sample_time(idx, self.NN[idx] if self.dense else self.K[idx] + 1)
+            h = np.minimum(self.H[idx], limit - t)
             out = self._steps(idx, self.X[idx], h)
             x1 = out[:, :nx]
             finite = np.isfinite(x1).all(axis=1)
@@ -224,13 +236,14 @@ class _Stack:
             ok = finite & (err <= 1.0)
             err = np.where(finite, err, np.inf)
             h_next = _next_step(h, err, self.steppers[0].exponent)
-            short = h < self.H[idx]  # cut short to land on the sample
+            short = h < self.H[idx]  # cut short to land on the call's end
             self.H[idx] = np.where(ok & short, np.maximum(self.H[idx], h_next), h_next)
             self.steps[idx] += 1
-            landed = ok & (h == target - t)
+            landed = ok & (h == limit - t)
             moved = idx[ok]
+            x0 = self.X[moved]
             self.X[moved] = x1[ok]
-            self.T[moved] = np.where(landed[ok], target[ok], t[ok] + h[ok])
+            self.T[moved] = np.where(landed[ok], limit[ok], t[ok] + h[ok])
             self.nint[moved] += 1
             tiny = ~ok & (self.H[idx] < _H_MIN * np.maximum(1.0, self.Tstop[idx]))
             if tiny.any():
@@ -247,38 +260,92 @@ class _Stack:
                     f"{MAX_STEPS} Runge-Kutta steps (the budget) without reaching t_final; "
                     "stopped after t={t:g} s",
                 )
-            at = landed & self.active[idx]
-            if at.any():
-                self._samples(idx[at], out[at])
+            keep = self.active[moved]
+            if keep.any():
+                self._samples(moved[keep], x0[keep], t[ok][keep], out[ok][keep])
             self._probe_starts()
         self._probe_starts()
 
-    def _samples(self, idx, out) -> None:
-        """Cases ``idx`` reached their next output sample (``out``: their steps)."""
+    def _samples(self, idx, x0, t0, out) -> None:
+        """The output samples cases ``idx`` passed in their last step (from ``(t0, x0)``, its
+        rows ``out``), their signals tested for a sign change, sample after sample."""
         nx, nv = self.nx, self.nv
-        has = self.signaled[self.key[idx]]
-        g1 = np.where(has, out[:, 2 * nx], np.nan)
-        d1 = np.where(has, out[:, 2 * nx + 1], np.nan)
-        sign = self.dir[idx]
-        cross = has & (sign * self.Gp[idx] < 0) & (sign * g1 >= 0)
-        plain = idx[~cross]
-        if len(plain):
-            xa = self.X[plain, :nv].copy()
-            xa[:, 0:3] += self.base[plain]
-            self.chunks.append((plain, self.T[plain].copy(), xa, self.region[plain].copy()))
-            self.Xp[plain], self.Tp[plain] = self.X[plain], self.T[plain]
-            self.Gp[plain], self.Dp[plain] = g1[~cross], d1[~cross]
-            self.nint[plain] = 0
-            self.K[plain] += 1
-            end = self.T[plain] >= self.Tstop[plain] - self.eps[plain]
-            for i in plain[end]:
-                xa = self.X[i].copy()
-                xa[0:3] += self.base[i]
-                self._ended(i, float(self.T[i]), xa)
-            for i in plain[~end & (self.K[plain] == self.NN[plain])]:
-                self._next_call(i)  # the next call of the single-case replay
+        t1, x1 = self.T[idx], self.X[idx]
+        # the samples j = K+1, ... at or before t1, one row each (a sample exists after the
+        # last one taken while that one was not the region's stop)
+        first = self.K[idx] + 1
+        reach = np.floor((t1 - self.Tc[idx]) / self.HG[idx]).astype(np.int64) + 1
+        upto = np.clip(np.minimum(reach, self.NN[idx]), first - 1, None)
+        count = upto - first + 1
+        rep = np.repeat(np.arange(len(idx)), count)
+        start = np.cumsum(count) - count
+        j = first[rep] + np.arange(rep.size) - start[rep]
+        cases = idx[rep]
+        ts = self._sample_time(cases, j)
+        before = self.Tc[cases] + self.HG[cases] * (j - 1)
+        exists = (ts <= t1[rep]) & ((j == first[rep]) | (before <= (self.Tstop - self.eps)[cases]))
+        rep, j, cases, ts = rep[exists], j[exists], cases[exists], ts[exists]
+        if not rep.size:
+            return
+        span = (t1 - t0)[rep]
+        theta = np.where(ts == t1[rep], 1.0, (ts - t0[rep]) / span)
+        xs = (
+            dense_states(x0[rep], x1[rep], out[rep, 2 * nx : 5 * nx], theta)
+            if self.dense
+            else x1[rep]
+        )
+        # the signal and its rate there: the step's own at its end, probed inside it
+        has = self.signaled[self.key[cases]]
+        g = np.where(has, out[rep, self.gcol], np.nan)
+        d = np.where(has, out[rep, self.gcol + 1], np.nan)
+        inside = has & (theta < 1.0)
+        if inside.any():
+            for k in np.unique(self.key[cases[inside]]):
+                sel = inside & (self.key[cases] == k)
+                c = cases[sel]
+                gd = self.steppers[k].probe(xs[sel], self.P[c], self.Q[c])
+                g[sel], d[sel] = gd[:, 0], gd[:, 1]
+        # a sign change since the sample before (the first one's: the last one taken)
+        new = np.ones(rep.size, dtype=bool)
+        new[1:] = rep[1:] != rep[:-1]
+        g_before = np.empty_like(g)
+        g_before[1:] = g[:-1]
+        g_before[new] = self.Gp[cases[new]]
+        sign = self.dir[cases]
+        cross = has & (sign * g_before < 0) & (sign * g >= 0)
+        crossed = np.zeros(len(idx), dtype=bool)
+        at = np.full(len(idx), rep.size)  # each case's first crossing (none: past its rows)
         if cross.any():
-            self._switch(idx[cross], g1[cross], d1[cross])
+            where = np.flatnonzero(cross)
+            owners, firsts = np.unique(rep[where], return_index=True)
+            at[owners], crossed[owners] = where[firsts], True
+        taken = np.arange(rep.size) < at[rep]
+        took = np.zeros(len(idx), dtype=bool)
+        if taken.any():
+            xa = xs[taken, :nv].copy()
+            xa[:, 0:3] += self.base[cases[taken]]
+            self.chunks.append((cases[taken], ts[taken], xa, self.region[cases[taken]]))
+            # each case's last sample taken becomes the one before the next
+            tk = np.flatnonzero(taken)
+            last = tk[np.append(rep[tk][1:] != rep[tk][:-1], True)]
+            c = cases[last]
+            self.Xp[c], self.Tp[c], self.Gp[c], self.Dp[c] = xs[last], ts[last], g[last], d[last]
+            self.nint[c] = 0
+            self.K[c] = j[last]
+            took[rep[last]] = True
+        if crossed.any():
+            q = at[crossed]
+            c = idx[crossed]
+            self.T[c] = ts[q]  # the switch lies between the sample before and this one
+            self._switch(c, g[q], d[q])
+        done = took & ~crossed
+        end = done & (self.Tp[idx] >= self.Tstop[idx] - self.eps[idx])
+        for i in idx[end]:  # the region's stop (where the step landed)
+            xa = self.X[i].copy()
+            xa[0:3] += self.base[i]
+            self._ended(i, float(self.T[i]), xa)
+        for i in idx[done & ~end & (self.K[idx] == self.NN[idx])]:
+            self._next_call(i)  # the next call of the single-case replay
 
     def _next_call(self, i: int) -> None:
         """Case ``i`` begins its region's next call: the grid's origin moves to its end."""
@@ -331,15 +398,14 @@ class _Stack:
         """States of cases ``idx`` a time ``tau`` after ``x0``, in ``parts`` equal steps,
         with the signal and its rate there."""
         x = np.array(x0, dtype=float)
-        out = np.empty((len(idx), 2 * self.nx + 2))
+        out = np.empty((len(idx), self.width))
         h = tau / parts
         for s in range(int(parts.max())):
             sel = parts > s
             res = self._steps(idx[sel], x[sel], h[sel])
             x[sel] = res[:, : self.nx]
             out[sel] = res
-        nx = self.nx
-        return x, out[:, 2 * nx].copy(), out[:, 2 * nx + 1].copy()
+        return x, out[:, self.gcol].copy(), out[:, self.gcol + 1].copy()
 
     # ------------------------------------------------------------------ results
     def results(self, maneuver: str):
