@@ -127,6 +127,13 @@ class SobolIndices:
         Rows whose outcome was a given substitute (:func:`encounter_sensitivity`'s
         ``invalid``, for encounters that are not valid); 0 when every row was evaluated.
 
+    Notes
+    -----
+    The estimates carry sampling error: an index near 0 may come out slightly negative, and
+    ``S1`` slightly above ``ST``; read each with its half-width. The half-widths treat the
+    ``n`` rows as independent, which the scrambled Sobol' points are not (their errors are
+    smaller), so they are conservative.
+
     Examples
     --------
     >>> from ccm_opt.studies.safety.sensitivity import sobol_indices
