@@ -37,12 +37,15 @@ metric at candidate ``c`` and ``w_i`` for its weight (1 without a proposal); the
 *The choice.* ``chosen = min{c_j : U_j <= target}`` with ``U_j`` the upper end of the two-sided
 ``confidence`` interval of :func:`~ccm_opt.studies.safety.estimators.estimate_probability`
 (Wilson's without a proposal, the normal one with weights), so that ``P(c_j) <= U_j`` holds
-with probability at least ``(1 + confidence) / 2``, one-sided, for that candidate. The bound is
+with a probability of about ``(1 + confidence) / 2``, one-sided, for that candidate (both
+intervals are approximate: Wilson's coverage is close to its level, the normal one's holds for
+large ``n``; a zero count of a weighted sample gives ``U_j = 0``, see
+:func:`~ccm_opt.studies.safety.estimators.estimate_probability`). The bound is
 pointwise: the candidate is chosen after looking at the others, and a guarantee over all the
-candidates at once would take a correction (Bonferroni: ``confidence`` raised to
-``1 - (1 - confidence) / m``). Without a proposal the counts are binomial on the same ``n`` at
-every candidate, Wilson's upper end increases with the count, and so monotone counts give
-monotone bounds.
+candidates at once would take a correction (Bonferroni: each of the ``m`` intervals at the
+level ``1 - (1 - confidence) / m``). Without a proposal the counts are binomial on the same
+``n`` at every candidate, Wilson's upper end increases with the count, and so monotone counts
+give monotone bounds.
 
 *Which encounters.* The encounters flown are those whose status is ``"ok"`` under the model
 with the largest detection distance sized (:data:`~ccm_opt.studies.safety.encounter_model.
@@ -165,6 +168,19 @@ class RiskSizing:
         How the sample was drawn, ``"sobol"`` or ``"random"``.
     seed : int
         Its seed.
+
+    Examples
+    --------
+    >>> from scipy import stats
+    >>> from ccm_opt.studies.safety.encounter_model import EncounterModel
+    >>> from ccm_opt.studies.safety.risk_sizing import size_for_risk
+    >>> model = EncounterModel(own_speed=25.0, intruder_speed=0.0, own_course=0.0,
+    ...     relative_course=0.0, own_vertical_rate=0.0, intruder_vertical_rate=0.0,
+    ...     hmd=stats.uniform(-200, 400), vmd=0.0, t_cpa=12.0, turn_probability=0.0,
+    ...     vertical_change_probability=0.0, detection_distance=250.0)
+    >>> sizing = size_for_risk(model, 0.6, seed=0, n=4, candidates=[160.0], dt=0.05)
+    >>> sizing.to_dataframe()[["r_sphere", "events", "encounters", "chosen"]].values.tolist()
+    [[160.0, 0, 4, True]]
     """
 
     parameter: str
@@ -377,7 +393,7 @@ def size_for_risk(
 
     The encounters are common to every candidate; the module notes derive why that makes the
     estimated curve monotone where each encounter's outcome is, and the difference between two
-    candidates' estimates carry only the encounters whose outcome they change. No candidate
+    candidates' estimates carries only the encounters whose outcome they change. No candidate
     meeting the target is a result (``status="no_candidate_meets_target"``, ``chosen`` NaN),
     not an error.
 
