@@ -39,8 +39,9 @@ metric at candidate ``c`` and ``w_i`` for its weight (1 without a proposal); the
 (Wilson's without a proposal, the normal one with weights), so that ``P(c_j) <= U_j`` holds
 with a probability of about ``(1 + confidence) / 2``, one-sided, for that candidate (both
 intervals are approximate: Wilson's coverage is close to its level, the normal one's holds for
-large ``n``; a zero count of a weighted sample gives ``U_j = 0``, see
-:func:`~ccm_opt.studies.safety.estimators.estimate_probability`). The bound is
+large ``n``). A weighted estimate without any event has the degenerate interval [0, 0]
+(:func:`~ccm_opt.studies.safety.estimators.estimate_probability`): it says that the sample saw
+nothing, not that the risk is small, and such a candidate does not meet the target. The bound is
 pointwise: the candidate is chosen after looking at the others, and a guarantee over all the
 candidates at once would take a correction (Bonferroni: each of the ``m`` intervals at the
 level ``1 - (1 - confidence) / m``). Without a proposal the counts are binomial on the same
@@ -104,7 +105,8 @@ SIZING_METRICS = ("nmac", "loss_of_well_clear", "sphere_violated")
 SIZING_STATUSES = {
     "ok": "a candidate's upper confidence bound meets the target: the smallest is chosen",
     "no_candidate_meets_target": "no candidate's upper confidence bound is at most the target "
-    "(more encounters tighten the bounds; larger candidates lower the risk)",
+    "(more encounters tighten the bounds; larger candidates lower the risk; a weighted "
+    "estimate without an event bounds nothing)",
     "no_valid_encounters": "no encounter of the sample can be flown at every candidate "
     "(each starts inside the largest detection distance, or has another status than ok)",
 }
@@ -210,7 +212,8 @@ class RiskSizing:
         -------
         pandas.DataFrame
             Columns ``<parameter>, value, lower, upper, events, encounters, failed,
-            meets_target, chosen``.
+            meets_target, chosen``; ``meets_target`` is ``upper <= target``, never for a
+            weighted estimate without an event (module notes).
         """
         columns = [
             self.parameter,
@@ -232,7 +235,7 @@ class RiskSizing:
                 "events": e.events,
                 "encounters": e.encounters,
                 "failed": e.failed,
-                "meets_target": e.upper <= self.target,
+                "meets_target": _meets(e, self.target),
                 "chosen": c == self.chosen,
             }
             for c, e in zip(self.candidates, self.estimates, strict=False)
@@ -270,6 +273,14 @@ class RiskSizing:
         from ...plots.safety_figures import risk_curve_figure  # drawn on request only
 
         return risk_curve_figure(self, ax=ax)
+
+
+def _meets(estimate: Estimate, target: float) -> bool:
+    """Whether an estimate's upper bound is at most the target (a weighted estimate without
+    an event has the empty interval [0, 0], which bounds nothing: it does not meet it)."""
+    if estimate.method == "normal" and estimate.events == 0:
+        return False
+    return estimate.upper <= target
 
 
 def _candidates(model: EncounterModel, parameter: str, candidates) -> tuple[float, ...]:
@@ -484,7 +495,7 @@ def size_for_risk(
         )
         assessments.append(assessment)
     upper = np.array([e.upper for e in estimates])
-    meets = np.flatnonzero(upper <= target)
+    meets = np.flatnonzero([_meets(e, target) for e in estimates])
     return RiskSizing(
         estimates=tuple(estimates),
         chosen=values[meets[0]] if meets.size else math.nan,

@@ -220,12 +220,17 @@ def test_the_thesis_radius_is_that_of_the_median_own_speed(monkeypatch):
 
 def test_weighted_encounters_give_a_normal_interval(model):
     wide = Proposal(hmd=stats.uniform(-2.5 * H, 5 * H))  # density 1/500 for the nominal 1/400
-    out = size_for_risk(model, 0.5, seed=3, n=8, candidates=[90.0], proposal=wide, **FAST)
+    out = size_for_risk(model, 0.5, seed=3, n=8, candidates=[90.0, 150.0], proposal=wide, **FAST)
     p = out.sample.parameters
     w = np.where(np.abs(p["hmd"].to_numpy()) <= 2 * H, 1.25, 0.0)
     hits = closed_form_nmac(p["hmd"].to_numpy(), p["vmd"].to_numpy(), 90.0)
-    assert out.estimates[0].method == "normal"
+    assert [e.method for e in out.estimates] == ["normal", "normal"]
     assert out.estimates[0].value == pytest.approx(np.mean(w * hits), rel=1e-12)
+    assert out.estimates[0].upper > 0.5
+    # no event at 150 m: the interval [0, 0] bounds nothing, so it does not meet the target
+    assert out.estimates[1].events == 0 and out.estimates[1].upper == 0.0
+    assert out.status == "no_candidate_meets_target"
+    assert not out.to_dataframe()["meets_target"].any()
 
 
 def test_results_render(sizing):
