@@ -10,6 +10,8 @@
   random fields.
 - :mod:`~ccm_opt.plots.dynamics_figures`: the maneuver flown by vehicles that lag, the clearance
   they lose, the planning margin that keeps the sphere, and the plane chosen on the flight.
+- :mod:`~ccm_opt.plots.safety_figures`: a risk-sized radius: the probability against the
+  parameter with its band, the target, the choice and the thesis's KKT radius.
 - :mod:`~ccm_opt.plots.figure_set`: :data:`FIGURES` and :func:`write_figures`.
 - :mod:`~ccm_opt.plots.style`: the colors and frames every figure shares.
 
@@ -43,6 +45,7 @@ from .replay_figures import (
     plot_trajectory,
     plot_trajectory_3d,
 )
+from .safety_figures import risk_curve_figure
 from .study_figures import (
     plot_avoidance_zone_limits,
     plot_detection_distance_accelerations,
@@ -86,5 +89,6 @@ __all__ = [
     "plot_time_histories_3d",
     "plot_trajectory",
     "plot_trajectory_3d",
+    "risk_curve_figure",
     "write_figures",
 ]

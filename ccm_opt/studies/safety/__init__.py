@@ -11,7 +11,11 @@ The detect-and-avoid community's questions, asked of ccm_opt's laws:
 - :mod:`~ccm_opt.studies.safety.estimators`: probabilities and paired risk ratios with their
   confidence intervals, weighted where the sampling was;
 - :mod:`~ccm_opt.studies.safety.rare_events`: rare-event probabilities by plain Monte Carlo,
-  importance sampling and the multilevel cross-entropy method.
+  importance sampling and the multilevel cross-entropy method;
+- :mod:`~ccm_opt.studies.safety.risk_sizing`: the smallest radius or detection distance whose
+  upper confidence bound on a risk meets a target, on common random numbers;
+- :mod:`~ccm_opt.studies.safety.sensitivity`: Sobol' indices (SALib) of encounter outcomes
+  over the model's parameters.
 """
 
 from .encounter_files import (
@@ -41,6 +45,14 @@ from .encounter_model import (
 )
 from .estimators import Estimate, RiskRatio, estimate_probability, proportion_interval, risk_ratio
 from .rare_events import RareEventResult, cross_entropy, importance_sampling, monte_carlo
+from .risk_sizing import RiskSizing, size_for_risk
+from .sensitivity import (
+    SobolIndices,
+    encounter_sensitivity,
+    sobol_indices,
+    unmitigated_miss_distance,
+    unmitigated_violation,
+)
 
 __all__ = [
     "DAA_UNITS",
@@ -54,6 +66,8 @@ __all__ = [
     "Proposal",
     "RareEventResult",
     "RiskRatio",
+    "RiskSizing",
+    "SobolIndices",
     "StraightFlight",
     "WaypointFile",
     "WaypointTrajectory",
@@ -62,6 +76,7 @@ __all__ = [
     "cross_entropy",
     "encounter_metrics",
     "encounter_scenarios",
+    "encounter_sensitivity",
     "estimate_probability",
     "importance_sampling",
     "monte_carlo",
@@ -70,5 +85,9 @@ __all__ = [
     "read_daa",
     "read_waypoints",
     "risk_ratio",
+    "size_for_risk",
+    "sobol_indices",
     "unmitigated_flight",
+    "unmitigated_miss_distance",
+    "unmitigated_violation",
 ]
