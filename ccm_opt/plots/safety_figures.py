@@ -11,8 +11,7 @@ import math
 
 import numpy as np
 
-from .._validation import check_instance
-from ..studies.safety.risk_sizing import RiskSizing
+from ..errors import InvalidParameterError
 from .style import LIMIT_COLOR, REGION_COLORS, figure
 
 __all__ = ["risk_curve_figure"]
@@ -22,13 +21,28 @@ _METRIC_LABELS = {
     "loss_of_well_clear": "loss of well-clear",
     "sphere_violated": "sphere entered",
 }
+_FIELDS = (
+    "candidates",
+    "chosen",
+    "confidence",
+    "encounters",
+    "estimates",
+    "kkt_radius",
+    "method",
+    "metric",
+    "nominal_speed",
+    "parameter",
+    "status",
+    "target",
+)
+"""What the figure reads of a :class:`~ccm_opt.studies.safety.risk_sizing.RiskSizing`."""
 _PARAMETER_LABELS = {"r_sphere": "avoidance radius", "detection_distance": "detection distance"}
 _TARGET_COLOR = REGION_COLORS[2]
 _CHOSEN_COLOR = REGION_COLORS[3]
 _CURVE_COLOR = REGION_COLORS[1]
 
 
-def risk_curve_figure(sizing: RiskSizing, ax=None):
+def risk_curve_figure(sizing, ax=None):
     """The probability of the outcome against the sized parameter, with its confidence band.
 
     Parameters
@@ -66,7 +80,12 @@ def risk_curve_figure(sizing: RiskSizing, ax=None):
     >>> [line.get_label() for line in fig.axes[0].lines][:2]
     ['estimate', 'target P = 0.5']
     """
-    check_instance("sizing", sizing, RiskSizing, "a RiskSizing")
+    # the result's fields, read as they are (the figure does not import the studies' result)
+    missing = [name for name in _FIELDS if not hasattr(sizing, name)]
+    if missing:
+        raise InvalidParameterError(
+            "sizing", type(sizing).__name__, f"must be a RiskSizing (no field {missing[0]})"
+        )
     if ax is None:
         fig = figure((7, 4.5))
         ax = fig.add_subplot()

@@ -6,7 +6,7 @@ The detect-and-avoid community's questions, asked of ccm_opt's laws:
   (seeded random or Sobol' samples, proposals with weights, encounters as Scenarios);
 - :mod:`~ccm_opt.studies.safety.encounter_files`: encounters read from MIT Lincoln
   Laboratory waypoint CSVs and DAIDALUS ``.daa`` files, paired at a chosen HMD, VMD and CPA;
-- :mod:`~ccm_opt.studies.safety.encounter_metrics`: NMAC, DO-365 well-clear, the sphere and
+- :mod:`~ccm_opt.studies.safety.measurement`: NMAC, DO-365 well-clear, the sphere and
   the first maneuver per encounter, mitigated and unmitigated;
 - :mod:`~ccm_opt.studies.safety.estimators`: probabilities and paired risk ratios with their
   confidence intervals, weighted where the sampling was;
@@ -28,14 +28,6 @@ from .encounter_files import (
     read_daa,
     read_waypoints,
 )
-from .encounter_metrics import (
-    EncounterAssessment,
-    EncounterMetrics,
-    StraightFlight,
-    assess_encounters,
-    encounter_metrics,
-    unmitigated_flight,
-)
 from .encounter_model import (
     EncounterModel,
     EncounterSample,
@@ -44,6 +36,14 @@ from .encounter_model import (
     encounter_scenarios,
 )
 from .estimators import Estimate, RiskRatio, estimate_probability, proportion_interval, risk_ratio
+from .measurement import (
+    EncounterAssessment,
+    EncounterMetrics,
+    StraightFlight,
+    assess_encounters,
+    encounter_metrics,
+    unmitigated_flight,
+)
 from .rare_events import RareEventResult, cross_entropy, importance_sampling, monte_carlo
 from .risk_sizing import RiskSizing, size_for_risk
 from .sensitivity import (

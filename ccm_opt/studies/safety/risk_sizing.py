@@ -82,9 +82,9 @@ from ..._validation import (
 )
 from ...errors import InvalidParameterError
 from ...optimize.radius import optimize_radius
-from .encounter_metrics import EncounterAssessment, assess_encounters
 from .encounter_model import EncounterModel, EncounterSample
 from .estimators import FAILURE_POLICIES, Estimate, estimate_probability
+from .measurement import EncounterAssessment, assess_encounters
 
 __all__ = [
     "SIZED_PARAMETERS",
@@ -100,7 +100,7 @@ SIZED_PARAMETERS = ("r_sphere", "detection_distance")
 
 SIZING_METRICS = ("nmac", "loss_of_well_clear", "sphere_violated")
 """The outcomes whose probability :func:`size_for_risk` bounds (columns of
-:attr:`~ccm_opt.studies.safety.encounter_metrics.EncounterAssessment.table`)."""
+:attr:`~ccm_opt.studies.safety.measurement.EncounterAssessment.table`)."""
 
 SIZING_STATUSES = {
     "ok": "a candidate's upper confidence bound meets the target: the smallest is chosen",
@@ -127,8 +127,7 @@ _DEFAULT_CANDIDATES = 8
 
 @dataclass(frozen=True, eq=False, repr=False)
 class RiskSizing:
-    """The probability of an outcome against a sized parameter, and the smallest value that meets
-    a target.
+    """A risk against a sized parameter, and the smallest value that meets its target.
 
     Attributes
     ----------
@@ -375,7 +374,7 @@ def size_for_risk(
         What a flight that failed is (:func:`~ccm_opt.studies.safety.estimators.
         estimate_probability`): an event (conservative) or left out of the count.
     **flight
-        Options of :func:`~ccm_opt.studies.safety.encounter_metrics.assess_encounters`:
+        Options of :func:`~ccm_opt.studies.safety.measurement.assess_encounters`:
         ``maneuver``, ``nmac`` (the NMAC cylinder), ``well_clear``, ``engine``, ``t_final``,
         ``dt``, ``transition``, ``guidance``.
 

@@ -63,8 +63,8 @@ from scipy import special
 from ..._validation import check_flag, check_instance, real_number, whole_number
 from ...errors import InvalidParameterError
 from ...sim.trajectory import CONTACT_TOL
-from .encounter_metrics import encounter_metrics, unmitigated_flight
 from .encounter_model import EncounterModel, EncounterSample
+from .measurement import encounter_metrics, unmitigated_flight
 
 __all__ = [
     "SobolIndices",
@@ -659,8 +659,8 @@ def unmitigated_miss_distance(model: EncounterModel, sample: EncounterSample) ->
     contains ``t*``, so ``d`` is also the flight's ``min_distance``. With equal vertical rates
     the 3-D and horizontal closest approaches coincide and ``d = sqrt(hmd**2 + vmd**2)``. A
     maneuvering intruder (a :class:`~ccm_opt.sim.obstacles.Track`, straight between its
-    waypoints): ``min_distance`` of :func:`~.encounter_metrics.encounter_metrics` on
-    :func:`~.encounter_metrics.unmitigated_flight` (sampled every 5 s and at every
+    waypoints): ``min_distance`` of :func:`~.measurement.encounter_metrics` on
+    :func:`~.measurement.unmitigated_flight` (sampled every 5 s and at every
     waypoint time, exact as the relative motion is straight between samples), about
     0.05 s per encounter.
 
@@ -715,7 +715,7 @@ def unmitigated_violation(model: EncounterModel, sample: EncounterSample) -> np.
     ndarray, shape (N,)
         ``1[d < r_sphere (1 - CONTACT_TOL)]`` with ``d`` the
         :func:`unmitigated_miss_distance`, the test of
-        :attr:`~.encounter_metrics.EncounterMetrics.sphere_violated`
+        :attr:`~.measurement.EncounterMetrics.sphere_violated`
         (:data:`~ccm_opt.sim.trajectory.CONTACT_TOL` the replay's contact tolerance); NaN
         for an encounter that is not valid.
 

@@ -11,8 +11,8 @@ from numpy.polynomial.legendre import leggauss
 
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.sim.trajectory import CONTACT_TOL
-from ccm_opt.studies.safety.encounter_metrics import encounter_metrics, unmitigated_flight
 from ccm_opt.studies.safety.encounter_model import EncounterModel
+from ccm_opt.studies.safety.measurement import encounter_metrics, unmitigated_flight
 from ccm_opt.studies.safety.sensitivity import (
     SobolIndices,
     encounter_sensitivity,

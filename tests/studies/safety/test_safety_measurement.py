@@ -19,8 +19,8 @@ from ccm_opt.sim.guidance import ReactiveGuidance
 from ccm_opt.sim.obstacles import Track
 from ccm_opt.sim.replay import simulate
 from ccm_opt.studies.encounters import intruder_scenario
-from ccm_opt.studies.safety import encounter_metrics as em
-from ccm_opt.studies.safety.encounter_metrics import (
+from ccm_opt.studies.safety import measurement as em
+from ccm_opt.studies.safety.measurement import (
     EncounterAssessment,
     EncounterMetrics,
     StraightFlight,

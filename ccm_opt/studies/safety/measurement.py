@@ -156,7 +156,7 @@ def unmitigated_flight(
     Examples
     --------
     >>> from ccm_opt.studies.encounters import intruder_scenario
-    >>> from ccm_opt.studies.safety.encounter_metrics import unmitigated_flight
+    >>> from ccm_opt.studies.safety.measurement import unmitigated_flight
     >>> flight = unmitigated_flight(intruder_scenario("head-on", 25.0), t_final=10.0, dt=0.5)
     >>> len(flight.t), flight.position[-1].tolist()
     (21, [750.0, 0.0, 0.0])
@@ -627,7 +627,7 @@ def encounter_metrics(
     --------
     >>> from ccm_opt.models.well_clear import WellClearThresholds
     >>> from ccm_opt.studies.encounters import intruder_scenario
-    >>> from ccm_opt.studies.safety.encounter_metrics import (
+    >>> from ccm_opt.studies.safety.measurement import (
     ...     encounter_metrics, unmitigated_flight)
     >>> s = intruder_scenario("head-on", 25.0, miss=100.0)
     >>> m = encounter_metrics(s, unmitigated_flight(s, dt=0.1))
@@ -792,7 +792,7 @@ def assess_encounters(
     Examples
     --------
     >>> from ccm_opt.studies.encounters import intruder_scenario
-    >>> from ccm_opt.studies.safety.encounter_metrics import assess_encounters
+    >>> from ccm_opt.studies.safety.measurement import assess_encounters
     >>> wide = {"r_sphere": 200.0, "detection_distance": 800.0}  # beyond the NMAC's 152 m
     >>> cases = [intruder_scenario("head-on", 25.0, **wide), intruder_scenario("crossing", 25.0)]
     >>> result = assess_encounters(cases)
