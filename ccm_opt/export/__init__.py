@@ -5,7 +5,8 @@
   CMakeLists.txt).
 - :mod:`~ccm_opt.export.loop`: the software-in-the-loop check: :func:`build_library`
   compiles an exported folder with the system C compiler, :class:`ExportedLibrary` calls it
-  through ctypes, and :func:`fly_sampled` flies a law at a guidance rate (the exported one or
+  through ctypes (the planar law as :class:`ExportedLaw`, the geometric 3D law, which
+  chooses its plane in flight, as :class:`ExportedLaw3d`), and :func:`fly_sampled` flies a law at a guidance rate (the exported one or
   ccm_opt's own, :func:`python_law`, stepped alike) so that the two can be compared step by
   step.
 """
@@ -19,23 +20,27 @@ from .c_library import (
     planar_signal_rates,
 )
 from .loop import (
+    AVOIDANCE_CODES,
     MANEUVER_CODES,
     OBJECTIVE_CODES,
     STATUS_CODES,
     STRICT_FLAGS,
     TRANSITION_CODES,
     ExportedLaw,
+    ExportedLaw3d,
     ExportedLibrary,
     SampledFlight,
     SizingAnswer,
     build_library,
     c_compiler,
     fly_sampled,
+    law3d_parameters,
     law_parameters,
     python_law,
 )
 
 __all__ = [
+    "AVOIDANCE_CODES",
     "GENERATED",
     "LAWS",
     "MANEUVER_CODES",
@@ -45,6 +50,7 @@ __all__ = [
     "TRANSITION_CODES",
     "ExportedFiles",
     "ExportedLaw",
+    "ExportedLaw3d",
     "ExportedLibrary",
     "SampledFlight",
     "SizingAnswer",
@@ -53,6 +59,7 @@ __all__ = [
     "export_c",
     "fly_sampled",
     "generated_source",
+    "law3d_parameters",
     "law_parameters",
     "planar_signal_rates",
     "python_law",

@@ -8,8 +8,9 @@ to flight).
 * ``ccm_generated.c`` and ``ccm_generated.h``, written by CasADi's code generator from the
   very :class:`~ccm_opt._casadi.SymbolicFunction` objects the package evaluates
   (:data:`GENERATED`), so each formula still has one source;
-* ``ccm_sizing.c`` (the radius sizing) and ``ccm_planar.c`` (the planar law's discrete
-  step), the hand-written sequence around those formulas;
+* ``ccm_sizing.c`` (the radius sizing), ``ccm_planar.c`` (the planar law's discrete
+  step) and ``ccm_3d.c`` (the geometric 3D law, which chooses its plane in flight and steps
+  the planar law there), the hand-written sequence around those formulas;
 * a ``Makefile`` and a ``CMakeLists.txt``.
 
 The library allocates nothing, keeps no global mutable state (the law's state is a struct the
@@ -19,6 +20,7 @@ and compiles warning-free with ``-std=c99 -Wall -Wextra -Wpedantic -Werror``.
 
 from __future__ import annotations
 
+import math
 import re
 import tempfile
 from dataclasses import dataclass
@@ -38,7 +40,8 @@ from ..models.geometry import (
     sharp_maneuver,
     turn_rate,
 )
-from ..models.kinematics import angle_between, rotate_about_axis
+from ..models.frames import ZERO_ANGLE_TOL, thesis_rates
+from ..models.kinematics import angle_between, body_to_ned, heading_elevation, rotate_about_axis
 from ..models.objectives import CLOSED_FORM_RATIO
 from ..optimize.radius import INPUT_RANGE
 from ..sim.guidance.base import DETECTION_RTOL, TANGENT_TOL
@@ -54,11 +57,21 @@ __all__ = [
     "planar_signal_rates",
 ]
 
-LAWS = ("planar",)
+LAWS = ("planar", "3d")
 """The laws :func:`export_c` writes: ``"planar"``, the CCM of Ch. 4 as a discrete step (the
 three-arc curvature maneuver or the sharp turn of Eq. 4.1, the heading or the distance
-transition rule of Sec. 5.1, anticipation of a lead; in a horizontal, vertical or any
-avoidance plane, so also the geometric 3D form)."""
+transition rule of Sec. 5.1, anticipation of a lead) in a plane given before the flight
+(``ccm_law_params.side``); ``"3d"``, the geometric 3D form (Ch. 5, Table 3): the same step
+in the plane of the velocity and an avoidance direction the law chooses itself at detection,
+from the measured velocity and the obstacle estimate (``ccm_law3d_*``, built on the planar
+step, whose source it brings along)."""
+
+_NO_TURN_TOL = 1e-9
+"""Relative turn rate below which the thesis's Eqs. 5.2-5.3 give no direction, and the 3D
+law's ``"away"`` choice turns up (the value :mod:`ccm_opt.models.frames` uses)."""
+_PARALLEL_TOL = 1e-9
+"""Relative size of an avoidance vector's part perpendicular to the velocity below which it
+names no plane (the value :func:`~ccm_opt.models.frames.avoidance_direction` uses)."""
 
 
 @symbolic(
@@ -112,6 +125,7 @@ GENERATED = {
         rotate_about_axis,
         angle_between,
     ),
+    "3d": (heading_elevation, body_to_ned, thesis_rates),
 }
 """The symbolic functions each part of the library calls, generated as C by CasADi under the
 names ``ccm_gen_<name>`` (the same expressions: each is called on its own symbols)."""
@@ -269,6 +283,10 @@ def _fill(text: str, sources: list[str], lead: float = 0.0) -> str:
         "@TANGENT_TOL@": repr(float(TANGENT_TOL)),
         "@ON_PATH_TOL@": repr(float(ON_PATH_TOL)),
         "@LEAD@": repr(float(lead)),
+        "@ZERO_ANGLE_TOL@": repr(float(ZERO_ANGLE_TOL)),
+        "@NO_TURN_TOL@": repr(_NO_TURN_TOL),
+        "@PARALLEL_TOL@": repr(_PARALLEL_TOL),
+        "@TWO_PI@": repr(2 * math.pi),
         "@SOURCES@": " ".join(sources),
     }
     for key, value in values.items():
@@ -284,7 +302,8 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     directory : str or os.PathLike
         The folder to write (created if needed); files of the same names are replaced.
     laws : sequence of str, default ("planar",)
-        The laws to export, names of :data:`LAWS` (may be empty with ``sizing=True``).
+        The laws to export, names of :data:`LAWS` (may be empty with ``sizing=True``);
+        ``"3d"`` brings the planar law's source along (it steps it).
     sizing : bool, default True
         Export the radius sizing ``ccm_size_radius`` (Sec. 6.4.1).
     lead : float, default 0
@@ -314,7 +333,21 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     for anticipation), the command ``omega x v`` (Eq. 3.6), the sharp turn's geometry
     (``alpha = asin(R_sphere / dd) - atan2(h, d)``, Eq. 4.1), the rotation of a velocity
     about the plane normal (Rodrigues' formula, the sharp turn's jumps) and the angle
-    between two vectors (the settling of Sec. 5.1) for the planar law.
+    between two vectors (the settling of Sec. 5.1) for the planar law; for the 3D law the
+    heading and elevation of a velocity (Eqs. 3.4-3.5), the DCM of Eq. 4.14 (whose body y
+    and minus z axes are the right and the up side of the flight) and the thesis's rates
+    (Eqs. 5.2-5.3, the ``"away"`` choice's turn for an obstacle on the path).
+
+    The 3D law chooses the avoidance direction ``n`` at detection from the measured
+    velocity ``v`` (``t = v / |v|``) and the obstacle's centre ``c`` seen from the position
+    ``p``: for ``"away"``, with ``r = c - p`` and its offset from the line of flight
+    ``r_perp = r - (r . t) t``, ``n = -r_perp / |r_perp|`` when ``|r_perp| > CCM_ON_PATH_TOL
+    |r|``, else ``phi_dot up + mu_dot cos(gamma) right`` normalized (Eqs. 5.2-5.3 at unit
+    curvature), up when that is below ``CCM_NO_TURN_TOL V``; for a named plane the right,
+    the up side, ``cos(theta) up + sin(theta) right`` or a vector's part perpendicular to
+    ``v``. On the commanded line (cruise flies it) ``r_perp`` is the same from any point of
+    it, so the plane is the one :func:`~ccm_opt.sim.guidance.planar.plane_frame` takes
+    from the scenario's start, to rounding.
 
     The maneuver (``ccm_law_params.maneuver``: the curvature maneuver or the sharp turn) and
     the transition rule (``ccm_law_params.transition``: heading or distance) are chosen per
@@ -342,13 +375,17 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     ('ccm.h', ['ccm_generated.c', 'ccm_sizing.c', 'ccm_planar.c'])
     >>> files.functions[:2]
     ('ccm_gen_radius_bounds', 'ccm_gen_r2')
-    >>> export_c(tempfile.mkdtemp(), laws=["3d"])
+    >>> [p.name for p in export_c(tempfile.mkdtemp(), laws=["3d"], sizing=False).sources]
+    ['ccm_generated.c', 'ccm_planar.c', 'ccm_3d.c']
+    >>> export_c(tempfile.mkdtemp(), laws=["4d"])
     Traceback (most recent call last):
     ...
-    ccm_opt.errors.InvalidParameterError: laws='3d': must be one of ['planar']
+    ccm_opt.errors.InvalidParameterError: laws='4d': must be one of ['planar', '3d']
     """
     folder, laws, sizing, lead = _check(directory, laws, sizing, lead)
-    parts = (["sizing"] if sizing else []) + list(laws)
+    # the 3D law steps the planar law: its source comes along
+    flown = [law for law in LAWS if law in laws or (law == "planar" and "3d" in laws)]
+    parts = (["sizing"] if sizing else []) + flown
     functions = [fn for part in parts for fn in GENERATED[part]]
     source, header = generated_source(functions)
     hand = [f"ccm_{part}.c" for part in parts]

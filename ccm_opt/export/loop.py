@@ -3,10 +3,12 @@
 * :func:`c_compiler` finds the system C compiler, :func:`build_library` compiles an exported
   folder (:func:`~ccm_opt.export.c_library.export_c`) into a shared library with the flags
   the library promises to compile under (:data:`STRICT_FLAGS`);
-* :class:`ExportedLibrary` calls it through :mod:`ctypes`: ``size_radius`` (the sizing) and
-  ``law`` (an :class:`ExportedLaw`, whose ``step`` is ``ccm_law_step``);
-* :func:`law_parameters` are the C law's parameters for a scenario (the maneuver and the
-  transition rule among them), and :func:`python_law` steps ccm_opt's own
+* :class:`ExportedLibrary` calls it through :mod:`ctypes`: ``size_radius`` (the sizing),
+  ``law`` (an :class:`ExportedLaw`, whose ``step`` is ``ccm_law_step``) and ``law3d`` (an
+  :class:`ExportedLaw3d`, the geometric 3D law's ``ccm_law3d_step``);
+* :func:`law_parameters` and :func:`law3d_parameters` are the C laws' parameters for a
+  scenario (the maneuver, the transition rule and, in 3D, the choice of the avoidance
+  plane among them), and :func:`python_law` steps ccm_opt's own
   :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` the way the replay's discrete
   guidance loop does (the region's signal tested on each sample);
 * :func:`fly_sampled` flies either at a guidance rate: the command held over each period,
@@ -44,18 +46,21 @@ from ..sim.scenario import resolve_radius
 from .c_library import planar_signal_rates
 
 __all__ = [
+    "AVOIDANCE_CODES",
     "MANEUVER_CODES",
     "OBJECTIVE_CODES",
     "STATUS_CODES",
     "STRICT_FLAGS",
     "TRANSITION_CODES",
     "ExportedLaw",
+    "ExportedLaw3d",
     "ExportedLibrary",
     "SampledFlight",
     "SizingAnswer",
     "build_library",
     "c_compiler",
     "fly_sampled",
+    "law3d_parameters",
     "law_parameters",
     "python_law",
 ]
@@ -87,6 +92,10 @@ MANEUVER_CODES = {"curvature": 0, "sharp": 1}
 TRANSITION_CODES = {"heading": 0, "distance": 1}
 """The transition rules by name (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`), as
 ``ccm_transition`` numbers them."""
+
+AVOIDANCE_CODES = {"away": 0, "horizontal": 1, "vertical": 2, "angle": 3, "vector": 4}
+"""The 3D law's choices of the avoidance direction by name, as ``ccm_avoidance`` numbers
+them (a scenario's ``avoidance``: a name, an angle about the velocity or a NED vector)."""
 
 _ACTIVE = ("interior", "lower", "upper", "infeasible")  # ccm_active, in order
 
@@ -151,6 +160,31 @@ class _State(ctypes.Structure):
         ("turn_rate", _Vec3 * 3),
         ("detection_range", ctypes.c_double),
         ("alpha", ctypes.c_double),
+    ]
+
+
+class _Params3d(ctypes.Structure):
+    _fields_ = [
+        ("r_sphere", ctypes.c_double),
+        ("detection_distance", ctypes.c_double),
+        ("path_origin", _Vec3),
+        ("avoidance", ctypes.c_int),
+        ("angle", ctypes.c_double),
+        ("direction", _Vec3),
+        ("turn", ctypes.c_int),
+        ("speed_min", ctypes.c_double),
+        ("lead", ctypes.c_double),
+        ("maneuver", ctypes.c_int),
+        ("transition", ctypes.c_int),
+    ]
+
+
+class _State3d(ctypes.Structure):
+    _fields_ = [
+        ("magic", ctypes.c_ulong),
+        ("params", _Params3d),
+        ("side", _Vec3),
+        ("planar", _State),
     ]
 
 
@@ -307,9 +341,21 @@ class ExportedLaw:
         the parameters (its status named).
     """
 
+    _prefix = "ccm_law"
+
     def __init__(self, library: ExportedLibrary, params: dict) -> None:
         self._lib = library
-        self.state = _State()
+        self.state, p = self._structs(params)
+        init = getattr(library.cdll, self._prefix + "_init")
+        code = init(ctypes.byref(self.state), ctypes.byref(p))
+        if code != 0:
+            said = STATUS_CODES[code]
+            raise InvalidParameterError("params", params, f"{self._prefix}_init says {said}")
+        self._step = getattr(library.cdll, self._prefix + "_step_measured")
+
+    @staticmethod
+    def _structs(params: dict) -> tuple:
+        """A zeroed state and the parameters' C struct."""
         p = _Params(
             r_sphere=params["r_sphere"],
             detection_distance=params["detection_distance"],
@@ -318,13 +364,9 @@ class ExportedLaw:
             turn=int(params["turn"]),
             speed_min=params["speed_min"],
             lead=params.get("lead", 0.0),
-            maneuver=_code("maneuver", params.get("maneuver", "curvature"), MANEUVER_CODES),
-            transition=_code("transition", params.get("transition", "heading"), TRANSITION_CODES),
+            **_variant_codes(params),
         )
-        code = library.cdll.ccm_law_init(ctypes.byref(self.state), ctypes.byref(p))
-        if code != 0:
-            said = STATUS_CODES[code]
-            raise InvalidParameterError("params", params, f"ccm_law_init says {said}")
+        return _State(), p
 
     def step(self, t, position, velocity, obstacle, acceleration=None) -> tuple:
         """``ccm_law_step`` (``ccm_law_step_measured`` with an acceleration) at one sample.
@@ -356,7 +398,7 @@ class ExportedLaw:
         """
         out = _Command()
         acc = None if acceleration is None else _Vec3(*map(float, acceleration))
-        code = self._lib.cdll.ccm_law_step_measured(
+        code = self._step(
             ctypes.byref(self.state),
             ctypes.c_double(t),
             _Vec3(*map(float, position)),
@@ -389,6 +431,58 @@ class ExportedLaw:
         """
         _, region, omega, _, after, jump = self.step(t, position, velocity, obstacle, acceleration)
         return region, omega, after, jump
+
+
+def _variant_codes(params: dict) -> dict:
+    return {
+        "maneuver": _code("maneuver", params.get("maneuver", "curvature"), MANEUVER_CODES),
+        "transition": _code("transition", params.get("transition", "heading"), TRANSITION_CODES),
+    }
+
+
+class ExportedLaw3d(ExportedLaw):
+    """One flight of the exported geometric 3D law: a ``ccm_law3d_state`` this object owns.
+
+    The same steps as :class:`ExportedLaw` (``step`` is ``ccm_law3d_step_measured``,
+    called alike); the law chooses the plane of its maneuver at detection.
+
+    Parameters
+    ----------
+    library : ExportedLibrary
+        The loaded library (exported with the ``"3d"`` law).
+    params : dict
+        The fields of ``ccm_law3d_params`` (:func:`law3d_parameters`); ``avoidance``,
+        ``maneuver`` and ``transition`` by name (:data:`AVOIDANCE_CODES`, ...).
+
+    Raises
+    ------
+    InvalidParameterError
+        For an avoidance, maneuver or transition rule of unknown name, or when
+        ``ccm_law3d_init`` refuses the parameters (its status named).
+    """
+
+    _prefix = "ccm_law3d"
+
+    @staticmethod
+    def _structs(params: dict) -> tuple:
+        p = _Params3d(
+            r_sphere=params["r_sphere"],
+            detection_distance=params["detection_distance"],
+            path_origin=_Vec3(*params["path_origin"]),
+            avoidance=_code("avoidance", params.get("avoidance", "away"), AVOIDANCE_CODES),
+            angle=params.get("angle", 0.0),
+            direction=_Vec3(*params.get("direction", (0.0, 0.0, 0.0))),
+            turn=int(params["turn"]),
+            speed_min=params["speed_min"],
+            lead=params.get("lead", 0.0),
+            **_variant_codes(params),
+        )
+        return _State3d(), p
+
+    @property
+    def side(self) -> np.ndarray:
+        """The avoidance direction the law chose its plane with (``state.side``)."""
+        return np.array(self.state.side[:])
 
 
 class ExportedLibrary:
@@ -429,6 +523,22 @@ class ExportedLibrary:
                 ctypes.POINTER(_Command),
             ]
             self.cdll.ccm_law_step_measured.restype = ctypes.c_int
+        if hasattr(self.cdll, "ccm_law3d_step"):
+            self.cdll.ccm_law3d_init.argtypes = [
+                ctypes.POINTER(_State3d),
+                ctypes.POINTER(_Params3d),
+            ]
+            self.cdll.ccm_law3d_init.restype = ctypes.c_int
+            self.cdll.ccm_law3d_step_measured.argtypes = [
+                ctypes.POINTER(_State3d),
+                ctypes.c_double,
+                _Vec3,
+                _Vec3,
+                ctypes.POINTER(ctypes.c_double),
+                _Vec3,
+                ctypes.POINTER(_Command),
+            ]
+            self.cdll.ccm_law3d_step_measured.restype = ctypes.c_int
 
     def size_radius(
         self, speed, detection_distance, obstacle_radius, a_max, lead=0.0, objective="thesis"
@@ -478,6 +588,20 @@ class ExportedLibrary:
         ExportedLaw
         """
         return ExportedLaw(self, params)
+
+    def law3d(self, params: dict) -> ExportedLaw3d:
+        """A new flight of the geometric 3D law (``ccm_law3d_init``).
+
+        Parameters
+        ----------
+        params : dict
+            The fields of ``ccm_law3d_params`` (:func:`law3d_parameters`).
+
+        Returns
+        -------
+        ExportedLaw3d
+        """
+        return ExportedLaw3d(self, params)
 
 
 def law_parameters(
@@ -540,6 +664,87 @@ def law_parameters(
         "detection_distance": float(s.detection_distance),
         "path_origin": [float(x) for x in s.start],
         "side": [float(x) for x in plane_frame(s)[1]],
+        "turn": -1 if s.turn in ("left", "down") else 1,
+        "speed_min": real_number("speed_min", speed_min, positive=True),
+        "lead": real_number("lead", lead, nonneg=True),
+        "maneuver": maneuver,
+        "transition": transition,
+    }
+
+
+def law3d_parameters(
+    scenario,
+    speed_min: float = 1.0,
+    lead: float = 0.0,
+    maneuver: str = "curvature",
+    transition: str = "heading",
+) -> dict:
+    """The 3D law's parameters (``ccm_law3d_params``) for a scenario of one static obstacle.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter: ``plane="3d"`` with any ``avoidance`` but ``"optimal"``, or a
+        horizontal or vertical one (flown as the avoidance ``"horizontal"`` or
+        ``"vertical"``).
+    speed_min, lead, maneuver, transition
+        As in :func:`law_parameters`.
+
+    Returns
+    -------
+    dict
+        ``r_sphere``, ``detection_distance``, ``path_origin`` (the start), ``avoidance`` (a
+        name of :data:`AVOIDANCE_CODES`: the scenario's name, ``"angle"`` for an angle about
+        the velocity, ``"vector"`` for a NED vector), ``angle`` [rad] and ``direction`` (0
+        and zeros unless named), ``turn`` (-1 for a ``"left"`` or ``"down"`` turn, else +1),
+        ``speed_min``, ``lead``, ``maneuver`` and ``transition``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For ``avoidance="optimal"`` (the plane of least energy is an NLP the exported law
+        does not solve: give its direction as a vector), a scenario of several obstacles,
+        and as :func:`law_parameters`.
+
+    Notes
+    -----
+    Unlike :func:`law_parameters` no plane is given: the C law chooses the avoidance
+    direction from the velocity and the obstacle at detection (``ccm_avoidance``,
+    :func:`~ccm_opt.export.c_library.export_c`'s Notes), which for a vehicle cruising on its
+    commanded line is the plane :func:`~ccm_opt.sim.guidance.planar.plane_frame` takes.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.thesis import scenario
+    >>> p = law3d_parameters(scenario(3))
+    >>> p["avoidance"], p["turn"], p["r_sphere"]
+    ('away', 1, 50.0)
+    >>> law3d_parameters(scenario(1))["avoidance"]
+    'horizontal'
+    """
+    _check_variant(maneuver, transition)
+    s = resolve_radius(scenario)
+    s.single_obstacle("the exported 3D law")
+    spec = s.plane if s.plane != "3d" else s.avoidance
+    if spec == "optimal":
+        raise InvalidParameterError(
+            "avoidance",
+            spec,
+            "the plane of least energy is Ipopt's, not the exported law's: give its "
+            "direction as a vector",
+        )
+    angle, direction = 0.0, (0.0, 0.0, 0.0)
+    if isinstance(spec, float):
+        spec, angle = "angle", spec
+    elif isinstance(spec, tuple):
+        spec, direction = "vector", spec
+    return {
+        "r_sphere": float(s.r_sphere),
+        "detection_distance": float(s.detection_distance),
+        "path_origin": [float(x) for x in s.start],
+        "avoidance": spec,
+        "angle": float(angle),
+        "direction": [float(x) for x in direction],
         "turn": -1 if s.turn in ("left", "down") else 1,
         "speed_min": real_number("speed_min", speed_min, positive=True),
         "lead": real_number("lead", lead, nonneg=True),
@@ -688,6 +893,14 @@ class SampledFlight:
         return float(np.min(np.linalg.norm(self.position - np.asarray(center), axis=1)))
 
 
+def _cross(a, b) -> np.ndarray:
+    """``a x b`` of two 3-vectors: :func:`numpy.cross`'s products and differences, without
+    its per-call overhead (the loop's bottleneck)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _arc(position, velocity, omega, tau):
     """The point mass after ``tau`` seconds of a constant turn-rate vector: exact."""
     rate = float(np.linalg.norm(omega))
@@ -696,7 +909,7 @@ def _arc(position, velocity, omega, tau):
     k = omega / rate
     along = k * float(k @ velocity)
     perp = velocity - along
-    side = np.cross(k, perp)
+    side = _cross(k, perp)
     a = rate * tau
     pos = position + tau * along + (math.sin(a) * perp + (1.0 - math.cos(a)) * side) / rate
     vel = along + math.cos(a) * perp + math.sin(a) * side
@@ -769,7 +982,7 @@ def fly_sampled(
         t = k / rate
         pos, vel = state[0:3].copy(), state[3:6].copy()
         if advance is None:
-            acc = np.cross(omega, vel)
+            acc = _cross(omega, vel)
         else:
             acc = np.asarray(dynamics.acceleration(state), dtype=float)
         region, omega, *more = step(t, pos, vel, center, acc)

@@ -253,6 +253,103 @@ int ccm_law_step_measured(ccm_law_state *state, double t, const double own_posit
                           const double own_velocity[3], const double own_acceleration[3],
                           const double obstacle_estimate[3], ccm_command *command);
 
+/* ------------------------------------------------------------------------------------
+ * The geometric 3D law (thesis Ch. 5, Table 3): the planar law in a plane it chooses
+ * (in ccm_3d.c, exported with ccm-opt export --law 3d; it steps the planar law above)
+ * ------------------------------------------------------------------------------------
+ * Any direction of flight. At detection the law takes the plane spanned by the measured
+ * velocity v and an avoidance direction n perpendicular to it, chosen from v and the
+ * obstacle estimate as params.avoidance says, and flies there the planar law's maneuver
+ * (the three arcs or the sharp turn, on the circle the plane cuts from the avoidance
+ * sphere, Notes of ccm_opt.sim.guidance.planar), its regions, signals, transition rule,
+ * lead and velocity jumps unchanged. The frame must be NED (x north, y east, z down):
+ * "up", "right", the heading and the elevation are read in it. */
+
+/* Heading and elevation both within this of 0 [rad] take the thesis's first fix, 1 in place
+ * of tan(phi) (ccm_opt.models.frames.ZERO_ANGLE_TOL). */
+#define CCM_ZERO_ANGLE_TOL @ZERO_ANGLE_TOL@
+/* The thesis's turn (Eqs. 5.2-5.3) at a relative rate below this is none: the law turns up. */
+#define CCM_NO_TURN_TOL @NO_TURN_TOL@
+/* A params.direction whose part perpendicular to the velocity is below this fraction of it
+ * names no plane. */
+#define CCM_PARALLEL_TOL @PARALLEL_TOL@
+/* 2 pi, the heading's period. */
+#define CCM_TWO_PI @TWO_PI@
+
+/* How the avoidance direction n is chosen at detection (ccm_opt's scenario avoidance). All
+ * are read at the velocity v of the detection step: t = v / |v|, its heading
+ * chi = atan2(v_E, v_N) (0 for vertical flight) and elevation gamma (positive nose-up),
+ * right = the right of the heading, horizontal; up = right x t, the up side of the
+ * elevation (Eq. 4.14's body y axis and minus its z axis). */
+typedef enum {
+    CCM_AVOID_AWAY = 0,       /* the plane through the velocity and the obstacle: n away
+                                 from the obstacle's offset from the line of flight (0, the
+                                 default of a zeroed struct); for an obstacle on that line
+                                 (offset below CCM_ON_PATH_TOL of its distance) the direction
+                                 the thesis's Eqs. 5.2-5.3 first turn v, up where they give
+                                 none (level flight heading south) */
+    CCM_AVOID_HORIZONTAL = 1, /* n = right: heading changes */
+    CCM_AVOID_VERTICAL = 2,   /* n = up: elevation changes */
+    CCM_AVOID_ANGLE = 3,      /* n = cos(angle) up + sin(angle) right: the plane banked by
+                                 params.angle about v (0 up, pi/2 right, -pi/2 left, pi down) */
+    CCM_AVOID_VECTOR = 4      /* n = the part of params.direction perpendicular to v (a fixed
+                                 NED direction), normalized; none (CCM_CANNOT_AVOID, flown
+                                 straight) within CCM_PARALLEL_TOL of v */
+} ccm_avoidance;
+
+/* The 3D law's parameters, fixed for one flight. With a named plane (horizontal, vertical,
+ * angle, vector) the law turns away from the obstacle's side along n, and towards turn * n
+ * for an obstacle on the path; CCM_AVOID_AWAY names its own side. */
+typedef struct {
+    double r_sphere;            /* avoidance-zone radius R_sphere [m], > 0 */
+    double detection_distance;  /* dd [m], > r_sphere */
+    double path_origin[3];      /* a point of the commanded straight path [m] (NED) */
+    int avoidance;              /* a ccm_avoidance */
+    double angle;               /* CCM_AVOID_ANGLE's bank of the plane [rad], finite (read
+                                   by no other choice) */
+    double direction[3];        /* CCM_AVOID_VECTOR's NED direction, finite, not zero (read
+                                   by no other choice) */
+    int turn;                   /* +1 or -1: with an obstacle on the path, turn towards +n or
+                                   -n (-1: left for HORIZONTAL, down for VERTICAL); not read
+                                   by CCM_AVOID_AWAY */
+    double speed_min;           /* least speed the law accepts [m/s], > 0 */
+    double lead;                /* as ccm_law_params.lead [s], >= 0 */
+    int maneuver;               /* a ccm_maneuver */
+    int transition;             /* a ccm_transition */
+} ccm_law3d_params;
+
+/* The 3D law's state: owned by the caller, written by ccm_law3d_init and ccm_law3d_step
+ * only. */
+typedef struct {
+    unsigned long magic;        /* set by ccm_law3d_init */
+    ccm_law3d_params params;    /* a copy of the checked parameters */
+    double side[3];             /* the avoidance direction the plane was chosen with (unit;
+                                   before detection the latest step's, zero when
+                                   params.direction named no plane) */
+    ccm_law_state planar;       /* the planar law flown in that plane: its region, plan
+                                   (planar.avoid_direction, planar.normal, planar.r2, ...)
+                                   and status */
+} ccm_law3d_state;
+
+/* Check the parameters and start the 3D law in cruise. Returns CCM_OK or a negative code
+ * (then *state is not written): those of ccm_law_init, and CCM_ERR_NONFINITE for a non-finite
+ * angle or direction, CCM_ERR_RANGE for an unknown avoidance or a zero CCM_AVOID_VECTOR
+ * direction. */
+int ccm_law3d_init(ccm_law3d_state *state, const ccm_law3d_params *params);
+
+/* One guidance step of the 3D law, as ccm_law_step (same inputs, units, command, codes):
+ * while undecided the plane is chosen from this step's velocity and obstacle estimate, and
+ * the planar law's step is taken in it. */
+int ccm_law3d_step(ccm_law3d_state *state, double t, const double own_position[3],
+                   const double own_velocity[3], const double obstacle_estimate[3],
+                   ccm_command *command);
+
+/* ccm_law3d_step with the measured acceleration, as ccm_law_step_measured (needed with
+ * params.lead > 0). */
+int ccm_law3d_step_measured(ccm_law3d_state *state, double t, const double own_position[3],
+                            const double own_velocity[3], const double own_acceleration[3],
+                            const double obstacle_estimate[3], ccm_command *command);
+
 #ifdef __cplusplus
 }
 #endif
