@@ -2,11 +2,14 @@
 
 The library :func:`ccm_opt.export.export_c` writes is compiled with ``-O2`` (and
 ``-fstack-usage``, which reports each function's stack frame) into a timing program that
-calls ``ccm_law_step`` on the states of Table 1 flown at 100 Hz and ``ccm_size_radius`` on
-random cases, 10^6 calls each (1000 batches of 1000, the median batch's time per call). The
-baselines, measured in the same run: ccm_opt's own law stepped in Python
-(:func:`ccm_opt.export.python_law`) on the same states, and ``optimize_radius`` (one Ipopt run
-and its polish per case, and the closed form); ratios are how many times faster the C is.
+calls ``ccm_law_step`` on the states of Table 1 flown at 100 Hz, ``ccm_law3d_step`` (the
+geometric 3D law, which chooses its plane in flight) on those of Table 3, and
+``ccm_size_radius`` on random cases, 10^6 calls each (1000 batches of 1000, the median batch's
+time per call). The baselines, measured in the same run: ccm_opt's own law stepped in Python
+(:func:`ccm_opt.export.python_law`) on the same states, the planar C step (for the 3D law's
+cost of choosing its plane), and ``optimize_radius`` (one Ipopt run and its polish per case,
+and the closed form); ratios are how many times faster the C is (for the planar step beside
+the 3D one: its time over the 3D step's).
 The notes give the library's object size (``.text + .data + .bss`` of its objects) and the
 largest stack frame of its functions.
 """
@@ -30,6 +33,7 @@ TIMER = r"""
 #define _POSIX_C_SOURCE 199309L
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 #include "ccm.h"
 
@@ -49,12 +53,15 @@ static int compare(const void *a, const void *b)
 int main(int argc, char **argv)
 {
     FILE *f = fopen(argv[1], "r");
-    static double states[4000][6];
+    static double states[4000][6], states3[4000][6];
     static double batches[1000];
-    int n = 0, b, i;
+    int n = 0, n3 = 0, b, i;
     double obstacle[3] = {150.0, 150.0, 10.0}, sink = 0.0;
     ccm_law_params p;
     ccm_law_state s;
+    ccm_law3d_params p3;
+    ccm_law3d_state s3;
+    double obstacle3[3] = {@OBST0@, @OBST1@, @OBST2@};
     ccm_command c;
     ccm_sizing_case k;
     ccm_sizing_result r;
@@ -62,6 +69,12 @@ int main(int argc, char **argv)
     while (n < 4000 && fscanf(f, "%lf %lf %lf %lf %lf %lf", &states[n][0], &states[n][1],
                               &states[n][2], &states[n][3], &states[n][4], &states[n][5]) == 6)
         ++n;
+    fclose(f);
+    f = fopen(argv[2], "r");
+    while (n3 < 4000 && fscanf(f, "%lf %lf %lf %lf %lf %lf", &states3[n3][0], &states3[n3][1],
+                               &states3[n3][2], &states3[n3][3], &states3[n3][4],
+                               &states3[n3][5]) == 6)
+        ++n3;
     fclose(f);
     p.r_sphere = 50.0; p.detection_distance = 75.0;
     p.path_origin[0] = 0.0; p.path_origin[1] = 0.0; p.path_origin[2] = 10.0;
@@ -82,6 +95,24 @@ int main(int argc, char **argv)
     }
     qsort(batches, 1000, sizeof batches[0], compare);
     printf("step %.3f\n", 1e9 * batches[500]);
+    memset(&p3, 0, sizeof p3); /* the away choice: the thesis's turn on Table 3's path */
+    p3.r_sphere = 50.0; p3.detection_distance = 75.0;
+    p3.path_origin[0] = @START0@; p3.path_origin[1] = @START1@; p3.path_origin[2] = @START2@;
+    p3.turn = 1; p3.speed_min = 1.0;
+    for (b = 0; b < 1000; ++b) {
+        double t0;
+        ccm_law3d_init(&s3, &p3);
+        t0 = now();
+        for (i = 0; i < 1000; ++i) {
+            int j = (b * 1000 + i) % n3;
+            if (j == 0) ccm_law3d_init(&s3, &p3);
+            ccm_law3d_step(&s3, 0.01 * j, states3[j], states3[j] + 3, obstacle3, &c);
+            sink += c.turn_rate[2];
+        }
+        batches[b] = (now() - t0) / 1000;
+    }
+    qsort(batches, 1000, sizeof batches[0], compare);
+    printf("step3d %.3f\n", 1e9 * batches[500]);
     k.obstacle_radius = 50.0; k.a_max = 5 * 9.80665; k.lead = 0.0;
     k.objective = CCM_OBJECTIVE_THESIS;
     for (b = 0; b < 1000; ++b) {
@@ -126,16 +157,22 @@ def run(quick: bool = False) -> list[dict]:
     cc = c_compiler()
     if cc is None:
         return []
-    s = scenario(1)
+    s, s3 = scenario(1), scenario(3)
     flight = fly_sampled(python_law(s), s, 100.0)
     states = np.hstack([flight.position, flight.velocity])
+    flight3 = fly_sampled(python_law(s3), s3, 100.0)
+    states3 = np.hstack([flight3.position, flight3.velocity])
     with tempfile.TemporaryDirectory() as tmp:
-        folder = export_c(Path(tmp) / "lib").directory
+        folder = export_c(Path(tmp) / "lib", laws=("planar", "3d")).directory
         text = TIMER
         for i, x in enumerate(law_parameters(s)["side"]):
             text = text.replace(f"@SIDE{i}@", repr(x))
+        for i in range(3):
+            text = text.replace(f"@START{i}@", repr(float(s3.start[i])))
+            text = text.replace(f"@OBST{i}@", repr(float(s3.obstacle.center[i])))
         (folder / "timer.c").write_text(text)
         np.savetxt(folder / "states.txt", states)
+        np.savetxt(folder / "states3.txt", states3)
         sources = [str(p) for p in sorted(folder.glob("ccm_*.c"))]
         binary = folder / "timer"
         subprocess.run(
@@ -154,9 +191,12 @@ def run(quick: bool = False) -> list[dict]:
             check=True,
         )
         out = subprocess.run(
-            [str(binary), str(folder / "states.txt")], capture_output=True, text=True, check=True
+            [str(binary), str(folder / "states.txt"), str(folder / "states3.txt")],
+            capture_output=True,
+            text=True,
+            check=True,
         ).stdout.split()
-        step_ns, sizing_ns = float(out[1]), float(out[3])
+        step_ns, step3_ns, sizing_ns = float(out[1]), float(out[3]), float(out[5])
         size, stack = _object_size(folder, cc)
     # the baselines: the Python law on the same states, optimize_radius per case
     repeats = 1 if quick else 3
@@ -168,6 +208,14 @@ def run(quick: bool = False) -> list[dict]:
             step(0.01 * k, x[:3], x[3:], s.obstacle.center)
         py_times.append((time.perf_counter() - t0) / len(states))
     py_step_ns = 1e9 * statistics.median(py_times)
+    py3_times = []
+    for _ in range(repeats):
+        step = python_law(s3)
+        t0 = time.perf_counter()
+        for k, x in enumerate(states3):
+            step(0.01 * k, x[:3], x[3:], s3.obstacle.center)
+        py3_times.append((time.perf_counter() - t0) / len(states3))
+    py3_step_ns = 1e9 * statistics.median(py3_times)
     n = 50 if quick else 200
     v = np.linspace(20.0, 100.0, n)
     dd = np.linspace(150.0, 1000.0, n)
@@ -188,6 +236,30 @@ def run(quick: bool = False) -> list[dict]:
             len(states),
             py_step_ns,
             py_step_ns / step_ns,
+            "",
+        ),
+        _row(
+            "export: 3D law step",
+            "C ccm_law3d_step",
+            10**6,
+            step3_ns,
+            1.0,
+            "Table 3, its plane chosen in flight (the thesis's turn)",
+        ),
+        _row(
+            "export: 3D law step",
+            "C ccm_law_step (Table 1)",
+            10**6,
+            step_ns,
+            step_ns / step3_ns,
+            "the planar step, its plane given",
+        ),
+        _row(
+            "export: 3D law step",
+            "Python law, stepped (Table 3)",
+            len(states3),
+            py3_step_ns,
+            py3_step_ns / step3_ns,
             "",
         ),
         _row("export: sizing", "C ccm_size_radius", 10**6, sizing_ns, 1.0, note),

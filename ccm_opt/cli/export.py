@@ -14,7 +14,10 @@ _FLAGS = {"directory": "--out", "laws": "--law", "lead": "--lead", "sizing": "--
 def add_export_command(subparsers) -> None:
     """Register ``ccm-opt export`` on an ``argparse`` sub-parser collection.
 
-    ``ccm-opt export --out DIR [--law planar] [--lead S] [--no-sizing]``
+    ``ccm-opt export --out DIR [--law planar|3d ...] [--lead S] [--no-sizing]``
+
+    ``--law 3d`` writes the geometric 3D law (``ccm_law3d_*``, which chooses its plane in
+    flight) with the planar step it is built on; ``--law planar 3d`` names both.
 
     There is no ``--maneuver`` or ``--transition``: the library holds every maneuver and
     transition rule, chosen per flight in ``ccm_law_params`` (see
@@ -55,8 +58,12 @@ def add_export_command(subparsers) -> None:
         "--law",
         nargs="*",
         choices=list(LAWS),
-        default=list(LAWS),
-        help="the laws to export (default: planar; none with --law alone)",
+        default=["planar"],
+        help=(
+            "the laws to export: planar (a plane given per flight), 3d (the geometric 3D "
+            "law, which chooses its plane in flight; brings the planar step along) "
+            "(default: planar; none with --law alone)"
+        ),
     )
     p.add_argument(
         "--lead",

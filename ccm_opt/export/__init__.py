@@ -6,9 +6,9 @@
 - :mod:`~ccm_opt.export.loop`: the software-in-the-loop check: :func:`build_library`
   compiles an exported folder with the system C compiler, :class:`ExportedLibrary` calls it
   through ctypes (the planar law as :class:`ExportedLaw`, the geometric 3D law, which
-  chooses its plane in flight, as :class:`ExportedLaw3d`), and :func:`fly_sampled` flies a law at a guidance rate (the exported one or
-  ccm_opt's own, :func:`python_law`, stepped alike) so that the two can be compared step by
-  step.
+  chooses its plane in flight, as :class:`ExportedLaw3d`), and :func:`fly_sampled` flies a
+  law at a guidance rate (the exported one or ccm_opt's own, :func:`python_law`, stepped
+  alike) so that the two can be compared step by step.
 """
 
 from .c_library import (

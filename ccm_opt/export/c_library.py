@@ -32,6 +32,7 @@ from .._casadi import SymbolicFunction, symbolic
 from .._validation import check_flag, check_output_folder, path_value, real_number
 from .._version import __version__
 from ..errors import InvalidParameterError
+from ..models.frames import ZERO_ANGLE_TOL, thesis_rates
 from ..models.geometry import (
     cone_angles,
     maneuver,
@@ -40,7 +41,6 @@ from ..models.geometry import (
     sharp_maneuver,
     turn_rate,
 )
-from ..models.frames import ZERO_ANGLE_TOL, thesis_rates
 from ..models.kinematics import angle_between, body_to_ned, heading_elevation, rotate_about_axis
 from ..models.objectives import CLOSED_FORM_RATIO
 from ..optimize.radius import INPUT_RANGE
@@ -339,15 +339,18 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     (Eqs. 5.2-5.3, the ``"away"`` choice's turn for an obstacle on the path).
 
     The 3D law chooses the avoidance direction ``n`` at detection from the measured
-    velocity ``v`` (``t = v / |v|``) and the obstacle's centre ``c`` seen from the position
-    ``p``: for ``"away"``, with ``r = c - p`` and its offset from the line of flight
-    ``r_perp = r - (r . t) t``, ``n = -r_perp / |r_perp|`` when ``|r_perp| > CCM_ON_PATH_TOL
-    |r|``, else ``phi_dot up + mu_dot cos(gamma) right`` normalized (Eqs. 5.2-5.3 at unit
-    curvature), up when that is below ``CCM_NO_TURN_TOL V``; for a named plane the right,
-    the up side, ``cos(theta) up + sin(theta) right`` or a vector's part perpendicular to
-    ``v``. On the commanded line (cruise flies it) ``r_perp`` is the same from any point of
-    it, so the plane is the one :func:`~ccm_opt.sim.guidance.planar.plane_frame` takes
-    from the scenario's start, to rounding.
+    velocity ``v`` (``t = v / |v|``, the commanded direction in cruise) and the obstacle's
+    centre ``c``: for ``"away"``, with ``r = c - o`` (``o`` the commanded path's origin) and
+    its offset from the commanded line ``r_perp = r - (r . t) t``, ``n = -r_perp /
+    |r_perp|`` when ``|r_perp| > CCM_ON_PATH_TOL |r|``, else ``phi_dot up + mu_dot cos(gamma)
+    right`` normalized (Eqs. 5.2-5.3 at unit curvature), up when that is below
+    ``CCM_NO_TURN_TOL V``; for a named plane the right, the up side, ``cos(theta) up +
+    sin(theta) right`` or a vector's part perpendicular to ``v``: the plane
+    :func:`~ccm_opt.sim.guidance.planar.plane_frame` takes from the scenario, here from the
+    measured velocity and obstacle. The offset is measured from the path's origin, as the
+    scenario's ``"away"`` is defined: from the vehicle it is the same in exact arithmetic,
+    but the direction of a nearly on-path obstacle's offset is ill-conditioned (``r_perp``
+    cancels), and its rounding would differ.
 
     The maneuver (``ccm_law_params.maneuver``: the curvature maneuver or the sharp turn) and
     the transition rule (``ccm_law_params.transition``: heading or distance) are chosen per

@@ -99,6 +99,18 @@ def test_sizing_or_law_alone(tmp_path):
     assert only_law.functions[0] == "ccm_gen_cone_angles"
 
 
+def test_the_3d_law_brings_the_planar_step_along(tmp_path):
+    files = export_c(tmp_path, laws=("3d",), sizing=False)
+    assert [p.name for p in files.sources] == ["ccm_generated.c", "ccm_planar.c", "ccm_3d.c"]
+    assert files.functions[-3:] == (
+        "ccm_gen_heading_elevation",
+        "ccm_gen_body_to_ned",
+        "ccm_gen_thesis_rates",
+    )
+    both = export_c(tmp_path / "both", laws=("3d", "planar"), sizing=False)
+    assert [p.name for p in both.sources] == [p.name for p in files.sources]
+
+
 def test_laws_may_be_named_as_one_string(tmp_path):
     assert export_c(tmp_path, laws="planar").functions[-1] == "ccm_gen_angle_between"
 
@@ -106,7 +118,7 @@ def test_laws_may_be_named_as_one_string(tmp_path):
 @pytest.mark.parametrize(
     ("kwargs", "parameter", "reason"),
     [
-        ({"laws": ["3d"]}, "laws", "must be one of"),
+        ({"laws": ["4d"]}, "laws", "must be one of"),
         ({"laws": ["planar", "planar"]}, "laws", "names a law twice"),
         ({"laws": 5}, "laws", "must be a sequence"),
         ({"laws": [], "sizing": False}, "laws", "nothing to export"),
@@ -139,7 +151,7 @@ def test_the_lead_is_the_headers_default(tmp_path):
 
 
 def test_the_laws_are_named():
-    assert LAWS == ("planar",)
+    assert LAWS == ("planar", "3d")
 
 
 def test_the_variants_are_chosen_per_flight(exported):

@@ -49,6 +49,19 @@ def test_an_unwritable_folder_is_refused(tmp_path, capsys):
 
 
 def test_an_unknown_law_is_refused_by_the_parser(tmp_path):
+    out = tmp_path / "lib"
     with pytest.raises(SystemExit) as err:
-        main(["export", "--out", str(tmp_path), "--law", "3d"])
+        main(["export", "--out", str(out), "--law", "4d"])
     assert err.value.code == 2
+    assert not out.exists()
+
+
+def test_the_3d_law_is_written_with_the_planar_step(tmp_path, capsys):
+    assert main(["export", "--out", str(tmp_path), "--law", "3d", "--no-sizing"]) == 0
+    printed = [line.rsplit("/", 1)[-1] for line in capsys.readouterr().out.split()]
+    assert [n for n in printed if n.endswith(".c")] == [
+        "ccm_generated.c",
+        "ccm_planar.c",
+        "ccm_3d.c",
+    ]
+    assert "ccm_law3d_step" in (tmp_path / "ccm.h").read_text()

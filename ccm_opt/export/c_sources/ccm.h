@@ -283,8 +283,9 @@ int ccm_law_step_measured(ccm_law_state *state, double t, const double own_posit
  * elevation (Eq. 4.14's body y axis and minus its z axis). */
 typedef enum {
     CCM_AVOID_AWAY = 0,       /* the plane through the velocity and the obstacle: n away
-                                 from the obstacle's offset from the line of flight (0, the
-                                 default of a zeroed struct); for an obstacle on that line
+                                 from the obstacle's offset from the commanded line (through
+                                 params.path_origin along v: in cruise the vehicle flies it)
+                                 (0, the default of a zeroed struct); for an obstacle on it
                                  (offset below CCM_ON_PATH_TOL of its distance) the direction
                                  the thesis's Eqs. 5.2-5.3 first turn v, up where they give
                                  none (level flight heading south) */

@@ -111,8 +111,8 @@ static void thesis_turn(const double vel[3], double n[3])
 
 /* The side of the plane for the velocity and the obstacle of this step: 1, or 0 when the
  * parameters name no plane (a direction along the velocity). */
-static int choose_side(const ccm_law3d_params *p, const double pos[3], const double vel[3],
-                       const double center[3], double side[3])
+static int choose_side(const ccm_law3d_params *p, const double vel[3], const double center[3],
+                       double side[3])
 {
     double tangent[3], rel[3], lateral[3], along, size, speed = norm3(vel);
     double chi, gamma, right[3], up[3];
@@ -122,8 +122,10 @@ static int choose_side(const ccm_law3d_params *p, const double pos[3], const dou
     }
     switch (p->avoidance) {
     case CCM_AVOID_AWAY:
+        /* the offset from the commanded line, through path_origin along the velocity (the
+         * commanded direction in cruise): the same from any point of the line */
         for (i = 0; i < 3; ++i) {
-            rel[i] = center[i] - pos[i];
+            rel[i] = center[i] - p->path_origin[i];
         }
         along = dot3(rel, tangent);
         for (i = 0; i < 3; ++i) {
@@ -241,7 +243,7 @@ int ccm_law3d_step_measured(ccm_law3d_state *state, double t, const double own_p
         finite3(own_velocity) && finite3(obstacle_estimate) &&
         norm3(own_velocity) >= s.params.speed_min) {
         /* the plane of a detection at this step: from the measured velocity and obstacle */
-        if (choose_side(&s.params, own_position, own_velocity, obstacle_estimate, s.side)) {
+        if (choose_side(&s.params, own_velocity, obstacle_estimate, s.side)) {
             for (i = 0; i < 3; ++i) {
                 s.planar.params.side[i] = s.side[i];
             }
