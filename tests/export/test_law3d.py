@@ -335,14 +335,14 @@ def test_the_3d_law_flies_as_ccm_opts_on_the_path_in_every_direction(library, ve
         np.testing.assert_allclose(law.side, plane_frame(s)[1], atol=1e-12)
 
 
-def test_the_3d_law_flies_as_ccm_opts_on_random_encounters(library):
-    """Twelve encounters here, in every direction of flight; thirty of each kind in the
-    slow test below."""
-    mismatches, command, position, maneuvers = random_flights(library, "away", 12, 11)
+def test_the_3d_law_flies_as_ccm_opts_on_thirty_random_encounters(library):
+    """Thirty encounters in every direction of flight, the plane through the velocity and
+    the obstacle; thirty of each kind of plane and variant in the slow test below."""
+    mismatches, command, position, maneuvers = random_flights(library, "away", 30, 11)
     assert mismatches == 0
     assert command <= COMMAND_RTOL
     assert position <= POSITION_ATOL
-    assert maneuvers >= 4
+    assert maneuvers >= 10
 
 
 @pytest.mark.parametrize("avoidance", ["angle", "vector", "horizontal", "vertical"])
