@@ -337,14 +337,18 @@ class ExportedLaw:
     Raises
     ------
     InvalidParameterError
-        For a maneuver or transition rule of unknown name, or when ``ccm_law_init`` refuses
-        the parameters (its status named).
+        For a library exported without the law, a maneuver or transition rule of unknown
+        name, or when ``ccm_law_init`` refuses the parameters (its status named).
     """
 
     _prefix = "ccm_law"
 
     def __init__(self, library: ExportedLibrary, params: dict) -> None:
         self._lib = library
+        if not hasattr(library.cdll, self._prefix + "_init"):
+            raise InvalidParameterError(
+                "library", str(library.path), f"was exported without {self._prefix}_init"
+            )
         self.state, p = self._structs(params)
         init = getattr(library.cdll, self._prefix + "_init")
         code = init(ctypes.byref(self.state), ctypes.byref(p))
@@ -457,8 +461,9 @@ class ExportedLaw3d(ExportedLaw):
     Raises
     ------
     InvalidParameterError
-        For an avoidance, maneuver or transition rule of unknown name, or when
-        ``ccm_law3d_init`` refuses the parameters (its status named).
+        For a library exported without the 3D law, an avoidance, maneuver or transition rule
+        of unknown name, or when ``ccm_law3d_init`` refuses the parameters (its status
+        named).
     """
 
     _prefix = "ccm_law3d"

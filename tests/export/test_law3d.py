@@ -296,6 +296,12 @@ def test_the_choices_of_a_plane_are_refused_or_checked(library):
             library.law3d({**params, **change})
 
 
+def test_a_library_without_the_3d_law_says_so(tmp_path):
+    planar = ExportedLibrary(build_library(export_c(tmp_path, sizing=False).directory))
+    with pytest.raises(InvalidParameterError, match="without ccm_law3d_init"):
+        planar.law3d(law3d_parameters(thesis_scenario(3)))
+
+
 def test_a_vector_along_the_velocity_names_no_plane(library):
     """A fixed direction the vehicle flies along at detection: flown straight,
     CCM_CANNOT_AVOID, never NaN commands."""
