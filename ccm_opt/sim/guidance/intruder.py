@@ -5,6 +5,9 @@ The thesis's algorithm is developed for stationary obstacles (Sec. 7.1). This la
 * **Detection** is where the distance to the obstacle's centre *where it is now* falls to
   ``dd``, a switch located as an event: the law reads the time (``clock = True``), and its
   signals hold the obstacle's motion as a CasADi expression of it (:func:`intruder_signals`).
+  With ``trigger="tau"`` the maneuver starts earlier when the time to the protected range,
+  DO-365's modified tau, falls below a threshold (:data:`tau_trigger_signal`), as
+  detect-and-avoid alerting does: a fast intruder is then met in time.
 * **The decision** is the collision-cone test in relative velocity
   (:data:`~ccm_opt.models.cone.collision_cone`, Chakravarthy and Ghose 1998): an intruder on a
   non-colliding course is not avoided.
@@ -29,25 +32,43 @@ import casadi as ca
 import numpy as np
 
 from ..._casadi import doctests, scalar_call, symbolic
+from ..._validation import check_choice, real_number
 from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
 from ...models.geometry import maneuver as three_arc_maneuver
 from ...models.geometry import sharp_maneuver, sharp_turn_point, three_arc_point
 from ...models.kinematics import range_rate, turn_acceleration
 from ..obstacles import Track, next_prediction_change
-from .base import TANGENT_TOL, Event, ManeuverPlan, ParameterLayout, Region, within_detection
+from .base import (
+    TANGENT_TOL,
+    Event,
+    ManeuverPlan,
+    ParameterLayout,
+    Region,
+    RegionLaw,
+    within_detection,
+)
 from .paths import _plan_pieces
 from .planar import ReactiveGuidance, plan_about, plane_frame
 from .signals import SIGNALS, guidance_signals
 
 __all__ = [
+    "TRIGGERS",
     "IntruderGuidance",
     "clocked_turn_command",
     "intruder_parameters",
     "intruder_signals",
     "intruder_vector",
     "plan_intruder",
+    "tau_trigger_signal",
 ]
+
+TRIGGERS = ("range", "tau")
+"""What starts the intruder law's maneuver: ``"range"``, the distance to the obstacle falling
+to ``dd`` (the thesis's detection); ``"tau"``, that or DO-365's modified tau falling below a
+threshold within the sensor's range (:data:`tau_trigger_signal`)."""
+
+_ALERTING = (("tau_trigger", 1), ("dmod", 1), ("sensor_range", 1))
 
 _SCAN = 20  # planning radii scanned between r_sphere and the detection range
 _PER_REGION = 48  # samples of each region of a candidate path
@@ -83,19 +104,89 @@ def clocked_turn_command(x, omega):
     return turn_acceleration.casadi(x[3:6], omega)
 
 
-@functools.lru_cache(maxsize=16)
-def intruder_parameters(breakpoints: int) -> ParameterLayout:
+@symbolic(
+    [("relative_position", 3), ("relative_velocity", 3), "tau_trigger", "dmod"],
+    ["tau_signal"],
+)
+def tau_trigger_signal(r, v, tau, dmod):
+    """A smooth event function that falls through 0 where the modified tau falls to ``tau``.
+
+    Parameters
+    ----------
+    relative_position : array_like, shape (..., 3)
+        ``r = p_intruder - p_own`` [m] (the conventions of :mod:`~ccm_opt.models.well_clear`).
+    relative_velocity : array_like, shape (..., 3)
+        ``v = v_own - v_intruder`` [m/s]; the separation evolves as ``r - v t``.
+    tau_trigger : float or array_like
+        The threshold ``T`` [s] (positive).
+    dmod : float or array_like
+        DMOD ``D`` [m] (non-negative; 0 gives the classical tau, range over closure rate).
+
+    Returns
+    -------
+    float or ndarray
+        ``g = (|r|**2 - D**2 - T r.v) / (|r| + D)`` [m]: negative exactly where
+        ``tau_mod < T`` while closing (or within DMOD while not diverging fast), positive
+        while diverging outside DMOD.
+
+    Notes
+    -----
+    DO-365's modified tau (:data:`~ccm_opt.models.well_clear.modified_tau`), with the range
+    ``rho = |r|`` and its rate ``rho' = -r.v / rho``, is
+    ``tau_mod = -(rho**2 - D**2) / (rho rho') = (rho**2 - D**2) / (r.v)`` outside DMOD while
+    closing (``r.v > 0``). There, multiplying ``tau_mod < T`` by ``r.v > 0``,
+
+    ``tau_mod < T  <=>  N = rho**2 - D**2 - T r.v < 0``,
+
+    and ``g = N / (rho + D)`` has the sign of ``N``. Why this is a good event function:
+
+    * it divides by ``rho + D``, never by the closure rate: ``tau_mod`` itself jumps from
+      ``+inf`` to finite where ``r.v`` passes 0 and is ``0/0``-prone near it, ``N`` is a
+      polynomial of the state, smooth everywhere, and so is ``g`` for ``rho + D > 0`` (all
+      but a collision with ``D = 0``);
+    * diverging outside DMOD (``r.v <= 0``, ``rho > D``) both terms of ``N`` are positive:
+      no alert, as ``tau_mod = +inf`` gives none; within DMOD while closing ``N < 0``, as
+      ``tau_mod = 0`` alerts;
+    * it is a distance: ``g = rho - D - T rho rho' / (rho + D)``, for ``D = 0`` the range
+      ``T`` seconds ahead on its tangent, ``rho + T rho'`` (the replay's switch tolerance and
+      Newton steps act on metres, as for ``|p - c| - dd``);
+    * along the straight relative motion ``N(t)`` is the quadratic
+      ``|v|**2 t**2 - (2 r.v - T |v|**2) t + (rho**2 - D**2 - T r.v)``: its first
+      root is the trigger's time in closed form, a simple root unless ``min tau_mod = T``.
+
+    The one difference from the published definition: within DMOD while diverging faster
+    than ``(D**2 - rho**2) / (T rho)`` the signal is positive where ``tau_mod`` is 0; a
+    straight approach is inside DMOD only after its alert, which this signal raised on
+    entry (``N < 0`` at ``rho = D`` while closing).
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.intruder import tau_trigger_signal
+    >>> round(float(tau_trigger_signal([3000.0, 0, 0], [100.0, 0, 0], 20.0, 0.0)), 9)
+    1000.0
+    >>> float(tau_trigger_signal([3000.0, 0, 0], [-100.0, 0, 0], 20.0, 0.0))  # diverging
+    5000.0
+    """
+    rr = ca.dot(r, r)
+    scale = ca.sqrt(rr) + dmod
+    return (rr - dmod**2 - tau * ca.dot(r, v)) / ca.if_else(scale > 0, scale, 1)
+
+
+def intruder_parameters(breakpoints: int, trigger: str = "range") -> ParameterLayout:
     """The intruder law's signal parameters, by name.
 
     The obstacle's motion (its centre at ``t = 0`` relative to the segment's start and its
     velocity), the static law's parameters
     (:data:`~ccm_opt.sim.guidance.planar.PLANAR_PARAMETERS` but the centre), then per waypoint of a
-    :class:`~ccm_opt.sim.obstacles.Track` its time and velocity change.
+    :class:`~ccm_opt.sim.obstacles.Track` its time and velocity change; for the tau trigger
+    then ``tau_trigger``, ``dmod`` and ``sensor_range``.
 
     Parameters
     ----------
     breakpoints : int
         The number of waypoints after the first.
+    trigger : {"range", "tau"}, default "range"
+        The law's trigger (:data:`TRIGGERS`).
 
     Returns
     -------
@@ -107,10 +198,19 @@ def intruder_parameters(breakpoints: int) -> ParameterLayout:
     >>> layout = intruder_parameters(1)
     >>> layout.size, layout.names[-2:]
     (18, ('break_time_0', 'velocity_change_0'))
+    >>> intruder_parameters(0, "tau").names[-3:]
+    ('tau_trigger', 'dmod', 'sensor_range')
     """
+    return _intruder_parameters(int(breakpoints), trigger == "tau")
+
+
+@functools.lru_cache(maxsize=32)
+def _intruder_parameters(breakpoints: int, tau: bool) -> ParameterLayout:
     waypoints = []
     for j in range(int(breakpoints)):
         waypoints += [(f"break_time_{j}", 1), (f"velocity_change_{j}", 3)]
+    if tau:
+        waypoints += list(_ALERTING)
     return ParameterLayout(
         ("center_at_zero", 3),
         ("velocity", 3),
@@ -123,7 +223,14 @@ def intruder_parameters(breakpoints: int) -> ParameterLayout:
 
 
 def intruder_vector(
-    center_at_zero, velocity, detection_distance, path_origin, avoid_direction, ell, breaks
+    center_at_zero,
+    velocity,
+    detection_distance,
+    path_origin,
+    avoid_direction,
+    ell,
+    breaks,
+    alerting=None,
 ) -> np.ndarray:
     """The parameters of :func:`intruder_signals` packed by name (:func:`intruder_parameters`).
 
@@ -141,10 +248,13 @@ def intruder_vector(
         The ``path_offset`` threshold [m].
     breaks : array_like (k, 4)
         Per waypoint its time [s] and velocity change [m/s].
+    alerting : (float, float, float), optional
+        For the tau trigger: ``tau_trigger`` [s], ``dmod`` [m] and ``sensor_range`` [m]
+        (:func:`intruder_parameters` with ``trigger="tau"``); None for the range trigger.
 
     Returns
     -------
-    ndarray (14 + 4 k,)
+    ndarray (14 + 4 k,), or (17 + 4 k,) with ``alerting``
 
     Examples
     --------
@@ -156,7 +266,11 @@ def intruder_vector(
     waypoints = {}
     for j, row in enumerate(breaks):
         waypoints[f"break_time_{j}"], waypoints[f"velocity_change_{j}"] = row[0], row[1:]
-    return intruder_parameters(len(breaks)).pack(
+    trigger = "range"
+    if alerting is not None:
+        trigger = "tau"
+        waypoints.update(zip((name for name, _ in _ALERTING), alerting, strict=True))
+    return intruder_parameters(len(breaks), trigger).pack(
         center_at_zero=center_at_zero,
         velocity=velocity,
         detection_distance=detection_distance,
@@ -167,8 +281,7 @@ def intruder_vector(
     )
 
 
-@functools.lru_cache(maxsize=16)
-def intruder_signals(breakpoints: int = 0):
+def intruder_signals(breakpoints: int = 0, trigger: str = "range"):
     """The switching signals with the obstacle's motion in them, for a law with a clock.
 
     Parameters
@@ -176,13 +289,21 @@ def intruder_signals(breakpoints: int = 0):
     breakpoints : int, default 0
         Number of velocity changes of the obstacle's motion (the interior waypoints of a
         :class:`~ccm_opt.sim.obstacles.Track`; 0 for a constant velocity).
+    trigger : {"range", "tau"}, default "range"
+        The law's trigger (:data:`TRIGGERS`): ``"tau"`` adds the output ``trigger``.
 
     Returns
     -------
     SymbolicFunction
         ``(state (7), parameters (14 + 4 breakpoints))`` to the outputs of
         :data:`~ccm_opt.sim.guidance.signals.SIGNALS`. The parameters are ``[c0 (3), u0 (3),
-        dd, path origin (3), n (3), ell]`` then ``[T_k, du_k (3)]`` per breakpoint.
+        dd, path origin (3), n (3), ell]`` then ``[T_k, du_k (3)]`` per breakpoint; for the
+        tau trigger then ``[tau_trigger, dmod, sensor_range]``
+        (:func:`intruder_parameters`), and a fifth output ``trigger``, the signal that ends
+        the cruise: ``min(|p - c(t)| - dd, max(g, |p - c(t)| - sensor_range))`` with ``g``
+        the :data:`tau_trigger_signal` of the relative state. It falls through 0 at the first
+        of the range falling to ``dd`` and the modified tau falling below ``tau_trigger``
+        within the sensor's range (a sensor range of inf: seen at any range).
 
     Notes
     -----
@@ -207,12 +328,21 @@ def intruder_signals(breakpoints: int = 0):
     >>> q = [160, 0, 0, -20, 0, 0, 75.0, 0, 0, 0, 0, 1, 0, 4.0]
     >>> [round(float(s), 4) for s in intruder_signals(0)([0, 10, 0, 30, 0, 0, 3.0], q)]
     [25.4988, -49.7519, 6.0, 0.0]
+    >>> sig = intruder_signals(0, "tau").named([0, 10, 0, 30, 0, 0, 3.0], [*q, 20.0, 0.0, 1e4])
+    >>> round(float(sig["trigger"]), 4)  # 100.5 m closing at 50 m/s: tau 2.02 s, below 20 s
+    -894.5384
     """
-    k = int(breakpoints)
+    # one function per (breakpoints, trigger), however the arguments are spelt: the replay
+    # caches its compiled segments per function
+    return _intruder_signals(int(breakpoints), trigger == "tau")
 
-    layout = intruder_parameters(k)
 
-    @symbolic([("state", 7), ("parameters", layout.size)], list(SIGNALS))
+@functools.lru_cache(maxsize=32)
+def _intruder_signals(k: int, tau: bool):
+    layout = _intruder_parameters(k, tau)
+    names = [*SIGNALS, "trigger"] if tau else list(SIGNALS)
+
+    @symbolic([("state", 7), ("parameters", layout.size)], names)
     def signals(x, q):
         pos, vel, t = x[0:3], x[3:6], x[6]
         p = layout.unpack(q)
@@ -224,9 +354,13 @@ def intruder_signals(breakpoints: int = 0):
         static = [p[name] for name in ("detection_distance", "path_origin", "avoid_direction")]
         relative = guidance_signals.casadi(pos, vel - u, center, *static, p["ell"])
         own = guidance_signals.casadi(pos, vel, center, *static, p["ell"])
-        return relative[0], relative[1], own[2], own[3]
+        if not tau:
+            return relative[0], relative[1], own[2], own[3]
+        g = tau_trigger_signal.casadi(center - pos, vel - u, p["tau_trigger"], p["dmod"])
+        seen = ca.fmax(g, ca.norm_2(pos - center) - p["sensor_range"])
+        return relative[0], relative[1], own[2], own[3], ca.fmin(relative[0], seen)
 
-    signals.name = f"intruder_signals_{k}"
+    signals.name = f"intruder_signals_{k}" + ("_tau" if tau else "")
     return signals
 
 
@@ -639,6 +773,26 @@ def _sufficient_dd(scenario, pos, vel, maneuver, center, u) -> float:
     return float(hi)
 
 
+def _tau_trigger_time(scenario, tau, dmod, sensor_range) -> float:
+    """When the tau trigger fires on the straight relative motion from the start [s] (the
+    first root of the quadratic of :data:`tau_trigger_signal`'s Notes, no earlier than the
+    sensor's range): it only sizes the cruise's integration horizon."""
+    r = np.asarray(scenario.obstacle.position(0.0)) - np.asarray(scenario.start, dtype=float)
+    v = np.asarray(scenario.velocity, dtype=float) - scenario.obstacle.velocity(0.0)
+
+    def first_root(a, b, c) -> float:  # of a t^2 + b t + c, c > 0 (positive now)
+        disc = b * b - 4 * a * c
+        if a <= 0 or disc < 0 or b >= 0:
+            return math.inf
+        return (-b - math.sqrt(disc)) / (2 * a)
+
+    rr, rv, vv = float(r @ r), float(r @ v), float(v @ v)
+    c = rr - dmod**2 - tau * rv
+    t_tau = 0.0 if c <= 0 else first_root(vv, -(2 * rv - tau * vv), c)
+    t_seen = 0.0 if rr <= sensor_range**2 else first_root(vv, -2 * rv, rr - sensor_range**2)
+    return max(t_tau, t_seen)
+
+
 # ------------------------------------------------------------------------- the law
 class IntruderGuidance(ReactiveGuidance):
     """The CCM against a moving obstacle: detection on its motion, arcs (:func:`plan_intruder`).
@@ -654,6 +808,27 @@ class IntruderGuidance(ReactiveGuidance):
     maneuver, dynamics, transition
         As in :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` (the distance rule ends
         region 3 at the distance of detection from the virtual obstacle, the rejoin point).
+    trigger : {"range", "tau"}, default "range"
+        What starts the maneuver (:data:`TRIGGERS`): the range falling to ``dd``, or the first
+        of that and the modified tau falling below ``tau_trigger`` within ``sensor_range``.
+    tau_trigger : float, optional
+        The threshold of the tau trigger [s], positive and finite (required by, and only
+        read by, ``trigger="tau"``).
+    dmod : float, default 0
+        DMOD of the modified tau [m], >= 0 and finite (0: the classical tau, range over
+        closure rate; DO-365's is 4000 ft, :data:`~ccm_opt.models.well_clear.DO365_PHASE1`).
+    sensor_range : float, default inf
+        The range within which the tau trigger can fire [m], at least ``dd`` (inf: the
+        intruder's track is known at any range, as from cooperative surveillance); the range
+        trigger is the perfect sensor's, within ``dd``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown ``trigger``, a ``tau_trigger`` that is missing, not positive or not
+        finite (or given to the range trigger), a negative or non-finite ``dmod``, a
+        ``sensor_range`` below ``dd``; at flight time for the tau trigger with a rated sensor
+        or a pop-up obstacle (the sensor's test, not the law's signal, would detect).
 
     Notes
     -----
@@ -664,21 +839,76 @@ class IntruderGuidance(ReactiveGuidance):
     the sphere clear is flown all the same and reported by :meth:`review`
     (``Cannot_Keep_Sphere``).
 
+    *The tau trigger.* The cruise ends on the signal ``trigger`` of :func:`intruder_signals`,
+    ``min(|p - c(t)| - dd, max(g, |p - c(t)| - sensor_range))`` with ``g`` the smooth
+    :data:`tau_trigger_signal`: a sign change located by the replay's event search, as the
+    range's is (both replay engines fly it alike). Near its zero one branch is active, so
+    the Newton steps of the event search act on a smooth function. The range trigger stays
+    beside the tau trigger (a slow intruder, or a static obstacle, is still met at ``dd``),
+    and the maneuver is planned from wherever the first of them fires
+    (:func:`plan_intruder`, which takes the state at detection, whatever its range). The
+    modified tau is that of the whole relative position (3D), as ``r_sphere`` and ``dd``
+    are distances in 3D; in the horizontal plane it is DO-365's
+    (:data:`~ccm_opt.models.well_clear.modified_tau`).
+
     Examples
     --------
-    >>> from ccm_opt import Obstacle, Scenario, simulate
+    >>> from ccm_opt import Obstacle, Scenario, Vehicle, simulate
     >>> from ccm_opt.sim.guidance.intruder import IntruderGuidance
     >>> s = Scenario(start=[0, 0, 0], velocity=[30, 0, 0], r_sphere=50.0, detection_distance=150.0,
     ...              obstacle=Obstacle([300, -60, 0], velocity=[0, 10, 0]))
     >>> traj = simulate(s, guidance=IntruderGuidance(s))
     >>> traj.status, traj.metrics().clearance >= -1e-6 * 50
     ('ok', True)
+
+    A head-on intruder closing at 300 m/s, met by a range trigger sized for a static
+    obstacle (``dd`` 1100 m, the static least ``sqrt(r_sphere**2 + 2 r_sphere V**2/a_max)``
+    being 1033 m) and by a tau trigger of 10 s (at 3000 m):
+
+    >>> s = Scenario(start=[0, 0, 0], velocity=[170, 0, 0], r_sphere=600.0,
+    ...              detection_distance=1100.0, obstacle=Obstacle([9000, 20, 0], 5.0,
+    ...              velocity=[-130, 0, 0]), vehicle=Vehicle(a_max=49.0))
+    >>> simulate(s, guidance=IntruderGuidance(s)).status
+    'Cannot_Keep_Sphere'
+    >>> traj = simulate(s, guidance=IntruderGuidance(s, trigger="tau", tau_trigger=10.0))
+    >>> traj.status, round(traj.events[0].time, 4)
+    ('ok', 20.0004)
     """
 
     clock = True
     command = clocked_turn_command
 
-    def __init__(self, scenario, maneuver="curvature", dynamics=None, transition="heading"):
+    def __init__(
+        self,
+        scenario,
+        maneuver="curvature",
+        dynamics=None,
+        transition="heading",
+        trigger: str = "range",
+        tau_trigger: float | None = None,
+        dmod: float = 0.0,
+        sensor_range: float = math.inf,
+    ):
+        self.trigger = check_choice("trigger", trigger, TRIGGERS)
+        if trigger == "tau" and tau_trigger is None:
+            raise InvalidParameterError("tau_trigger", None, "trigger='tau' needs it")
+        tau_trigger = real_number("tau_trigger", tau_trigger, positive=True, allow_none=True)
+        dmod = real_number("dmod", dmod, nonneg=True)
+        sensor_range = real_number("sensor_range", sensor_range, positive=True, allow_inf=True)
+        if trigger == "range":  # what only the tau trigger reads is refused, not ignored
+            for name, value, default in (
+                ("tau_trigger", tau_trigger, None),
+                ("dmod", dmod, 0.0),
+                ("sensor_range", sensor_range, math.inf),
+            ):
+                if value != default:
+                    raise InvalidParameterError(name, value, "is read only by trigger='tau'")
+        if sensor_range < scenario.detection_distance:
+            raise InvalidParameterError(
+                "sensor_range",
+                sensor_range,
+                f"must be at least the detection distance dd = {scenario.detection_distance:g}",
+            )
         super().__init__(scenario, maneuver, dynamics, transition)
         if self.dynamics.state_size != 6:
             raise InvalidParameterError(
@@ -686,7 +916,37 @@ class IntruderGuidance(ReactiveGuidance):
             )
         self._c0, self._u0, self._breaks = _motion_parameters(scenario.obstacle)
         self._predicted = self._u0  # the velocity the plan in force dead-reckons
-        self.signals = intruder_signals(len(self._breaks))
+        self.signals = intruder_signals(len(self._breaks), self.trigger)
+        self.tau_trigger, self.dmod, self.sensor_range = tau_trigger, dmod, sensor_range
+        self._alerting = None if tau_trigger is None else (tau_trigger, dmod, sensor_range)
+        if self._alerting is not None:
+            guess = _tau_trigger_time(scenario, *self._alerting)
+            self._cruise_guess = min(self._cruise_guess, guess)
+
+    def use_sensor(self, sensor) -> None:
+        """Told the sensor before the flight (:meth:`ReactiveGuidance.use_sensor`).
+
+        Raises
+        ------
+        InvalidParameterError
+            For the tau trigger with a rated sensor or a pop-up obstacle: the replay would
+            detect by the sensor's test (a range, at its updates), never by the tau signal.
+        """
+        super().use_sensor(sensor)
+        if self._alerting is not None and self.sensed:
+            raise InvalidParameterError(
+                "sensor",
+                sensor,
+                "trigger='tau' detects by the law's own signal: it needs the perfect sensor "
+                "and an obstacle present from the start (no pop_up_time)",
+            )
+
+    def law(self) -> RegionLaw:
+        """The law of the current region; with the tau trigger the cruise ends on ``trigger``."""
+        law = super().law()
+        if self._alerting is not None and self.region == Region.CRUISE and self.plan is None:
+            return dataclasses.replace(law, signal="trigger")
+        return law
 
     def _decide(self, position, velocity, time: float) -> ManeuverPlan:
         self._predicted = self.scenario.obstacle.velocity(float(time))  # what it plans on
@@ -732,13 +992,15 @@ class IntruderGuidance(ReactiveGuidance):
         (its origin the current position): a maneuver begun off the commanded line ends on
         that new line, which the status reports (``Not_Rejoined``) when it is not the
         commanded one. A maneuver whose re-plan finds the straight flight clear is left
-        for it. Within ``dd`` is the watch's range, as it is the detection's.
+        for it. Within ``dd`` is the watch's range, as it is the detection's (with the tau
+        trigger, within ``sensor_range``).
         """
         state = np.array(state, dtype=float)
         pos = state[:3]
         obstacle = self.scenario.obstacle
         center, u = obstacle.position(float(time)), obstacle.velocity(float(time))
-        if np.linalg.norm(center - pos) > self.scenario.detection_distance:
+        watch = self.scenario.detection_distance if self._alerting is None else self.sensor_range
+        if np.linalg.norm(center - pos) > watch:
             return None
         if _same_velocity(u, self._predicted):  # the prediction in force still holds
             return None
@@ -789,14 +1051,20 @@ class IntruderGuidance(ReactiveGuidance):
             if self.region == 3 and self.transition == "distance":
                 dd = float(np.linalg.norm(self.plan.passage_point - self.plan.detection_point))
         n = np.zeros(3) if self.plan is None else self.plan.avoid_direction
-        return intruder_vector(c0 - base, u0, dd, self.origin - base, n, self.law().ell, breaks)
+        origin, ell = self.origin - base, self.law().ell
+        return intruder_vector(c0 - base, u0, dd, origin, n, ell, breaks, self._alerting)
 
     def detects(self, state) -> bool:
-        """Within dd of the obstacle where it is at ``t = 0``, and closing on it."""
+        """Within dd of the obstacle where it is at ``t = 0``, and closing on it; with the
+        tau trigger, or with its modified tau below ``tau_trigger`` within the sensor's
+        range (the signal ``trigger`` at or below 0)."""
         pos, vel = np.asarray(state[:3]), self.dynamics.velocity(state)
         center = self.scenario.obstacle.position(0.0)
         u = self.scenario.obstacle.velocity(0.0)
         near = within_detection(np.linalg.norm(pos - center), self.scenario.detection_distance)
+        if self._alerting is not None and not near:
+            x = np.concatenate([pos, vel, [0.0]])
+            near = float(self.signals.named(x, self.signal_parameters())["trigger"]) <= 0.0
         return bool(near and scalar_call(range_rate, pos, vel - u, center)["range_rate"] < 0)
 
     def review(self, trajectory) -> list[tuple[str, str]]:
