@@ -245,13 +245,11 @@ def trigger_cases():
         normal = np.array([-w[1], w[0], 0.0]) / np.linalg.norm(w)
         r0 = rng.uniform(0.0, 30.0) * normal + w * rng.uniform(35.0, 50.0)
         cases.append(encounter(u, r0, dd=100.0))
-    times, points = [0.0, 20.0], [[1600.0, 300.0, 0.0], [1000.0, -40.0, 0.0]]
-    turning = Track([*times, 40.0], [*points, [600.0, 200.0, 0.0]])
-    cases.append(
-        encounter([0, 0, 0], points[0], dd=100.0).replace(
-            obstacle=Obstacle(None, 5.0, motion=turning)
-        )
-    )
+    # clear at the alert (19.5 s), then it turns onto the path at 22 s, 450 m away, beyond
+    # dd: the law, watching within the sensor's range, re-plans there
+    turning = Track([0.0, 22.0, 32.0], [[1500.0, 200.0, 0.0], [1060.0, 200.0, 0.0], [960.0, 0, 0]])
+    base = encounter([0.0, 0.0, 0.0], [1500.0, 200.0, 0.0], dd=100.0)
+    cases.append(base.replace(obstacle=Obstacle(None, 5.0, motion=turning)))
     return cases
 
 
@@ -270,6 +268,8 @@ def test_the_batch_engine_flies_the_tau_trigger_as_the_single_case_replay():
         assert alone.plan.detection_distance > s.detection_distance  # the tau trigger's
         switch, position = _common(single, flown)
         assert switch <= SWITCH_TOL and position <= POSITION_TOL, (switch, position)
+    names = [e.name for e in flown.events]
+    assert names[:2] == ["detection (path clear)", "prediction changed: re-planned"]
 
 
 # ------------------------------------------------------------------- bad input
