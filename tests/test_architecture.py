@@ -26,6 +26,7 @@ PACKAGE = ROOT / "ccm_opt"
 # Imports a function may make: optional or heavy modules, imported only when they are used
 # (matplotlib and pyarrow take longer to import than the rest of ccm_opt's start).
 LAZY_MODULES = (
+    "SALib",  # the optional extra ccm_opt[safety]
     "matplotlib",
     "pyarrow",
     "distributed",

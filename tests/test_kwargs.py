@@ -16,8 +16,10 @@ import pkgutil
 
 import matplotlib
 import pytest
+import scipy.stats
 
 import ccm_opt
+import ccm_opt.studies.safety
 from ccm_opt import G0, Obstacle, Scenario
 from ccm_opt.studies.thesis import scenario as thesis_scenario
 
@@ -122,6 +124,14 @@ CALLS = {
         **kw
     ),
     "ccm_opt.sim.scenario.Scenario.replace": lambda **kw: thesis_scenario(1).replace(**kw),
+    "ccm_opt.studies.safety.encounter_model.Proposal.__init__": lambda **kw: (
+        ccm_opt.studies.safety.Proposal(hmd=scipy.stats.norm(0.0, 100.0), **kw)
+    ),
+    "ccm_opt.studies.safety.risk_sizing.size_for_risk": lambda **kw: (
+        ccm_opt.studies.safety.size_for_risk(
+            ccm_opt.studies.safety.EncounterModel(), 0.1, seed=1, **kw
+        )
+    ),
     "ccm_opt.studies.comparisons.compare_directions": lambda **kw: ccm_opt.compare_directions(
         ((0.0, 0.0),), **kw
     ),

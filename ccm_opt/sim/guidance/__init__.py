@@ -9,7 +9,8 @@
 - :mod:`~ccm_opt.sim.guidance.thesis_form`: :class:`ThesisGuidance`, the thesis's 3D
   equations (Eqs. 5.1-5.5).
 - :mod:`~ccm_opt.sim.guidance.intruder`: :class:`IntruderGuidance`, the three-arc CCM
-  against a moving obstacle (:func:`plan_intruder`).
+  against a moving obstacle (:func:`plan_intruder`), triggered by range or by DO-365's
+  modified tau (:data:`TRIGGERS`, :func:`tau_trigger_signal`).
 - :mod:`~ccm_opt.sim.guidance.cone_law`: :class:`ConeGuidance`, the classical collision-cone
   law (the relative velocity held on the cone's edge), the comparison for intruders.
 - :mod:`~ccm_opt.sim.guidance.clutter_law`: :class:`ClutterGuidance`, the CCM over a field of
@@ -22,13 +23,14 @@
 from .base import TRANSITIONS, Event, Guidance, GuidanceBase, ManeuverPlan, Region, RegionLaw
 from .clutter_law import ClutterGuidance, ClutterManeuver, ObstacleEncounter
 from .cone_law import ConeGuidance
-from .intruder import IntruderGuidance, plan_intruder
+from .intruder import TRIGGERS, IntruderGuidance, plan_intruder, tau_trigger_signal
 from .planar import MANEUVERS, ReactiveGuidance, plan_maneuver, plane_frame, reference_path
 from .thesis_form import ThesisGuidance
 
 __all__ = [
     "MANEUVERS",
     "TRANSITIONS",
+    "TRIGGERS",
     "ClutterGuidance",
     "ClutterManeuver",
     "ConeGuidance",
@@ -46,4 +48,5 @@ __all__ = [
     "plan_maneuver",
     "plane_frame",
     "reference_path",
+    "tau_trigger_signal",
 ]

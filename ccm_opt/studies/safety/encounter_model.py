@@ -88,6 +88,7 @@ from ..._validation import (
     check_choice,
     check_instance,
     check_length,
+    no_unknown_keywords,
     real_array,
     real_number,
     vector3,
@@ -223,8 +224,10 @@ class Proposal:
     Raises
     ------
     InvalidParameterError
-        For no marginal, a name that is not a continuous parameter, or a value that is not a
-        frozen continuous distribution within the parameter's domain.
+        For no marginal, or a value that is not a frozen continuous distribution within the
+        parameter's domain.
+    TypeError
+        For a name that is not a continuous parameter (an unknown keyword).
 
     Examples
     --------
@@ -237,17 +240,12 @@ class Proposal:
     marginals: tuple[tuple[str, Any], ...]
 
     def __init__(self, **marginals) -> None:
+        no_unknown_keywords("Proposal", marginals, CONTINUOUS_PARAMETERS)
         if not marginals:
             raise InvalidParameterError("proposal", {}, "must replace at least one marginal")
         checked = []
         for name in sorted(marginals, key=lambda key: _ORDER.index(key) if key in _ORDER else -1):
             value = marginals[name]
-            if name not in _DOMAINS:
-                raise InvalidParameterError(
-                    f"proposal.{name}",
-                    value,
-                    f"unknown parameter; one of {list(CONTINUOUS_PARAMETERS)}",
-                )
             if not _is_distribution(value):
                 raise InvalidParameterError(
                     f"proposal.{name}",

@@ -418,7 +418,7 @@ def test_bad_sample(kwargs, name):
 
 
 def test_bad_proposal_and_normals():
-    with pytest.raises(InvalidParameterError, match="unknown parameter"):
+    with pytest.raises(TypeError, match="airspeed"):
         Proposal(airspeed=stats.norm(30, 5))
     with pytest.raises(InvalidParameterError, match="frozen"):
         Proposal(hmd=0.0)
