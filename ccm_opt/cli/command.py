@@ -19,6 +19,10 @@ Subcommands::
                     [--a-max-g G] [--space plane|3d] [--format text|csv|json]
     ccm-opt figures --out DIR [--pdf] [--only NAME ...] [--dpi 100] | --list
     ccm-opt export --out DIR [--law planar] [--lead S] [--no-sizing]
+    ccm-opt assess --model FILE.toml --encounters N --seed S --output table.parquet
+                   [--method sobol|random] [--maneuver curvature|sharp] [--confidence C]
+                   [--failures event|exclude] [--no-proposal] [--t-final T] [--dt DT]
+                   [--engine auto|batch|single] [--transition heading|distance]
     ccm-opt --version
 
 Exit codes (:mod:`ccm_opt.cli._exit`): 0 done (a flight flown to its end, whatever its
@@ -43,6 +47,7 @@ from .._version import __version__
 from ..errors import CCMError, InvalidParameterError
 from ..models.geometry import G0
 from ._exit import EPILOG, EXIT_INVALID
+from .assess import add_assess_command
 from .compare import add_compare_command
 from .export import add_export_command
 from .figures import add_figures_command
@@ -131,6 +136,7 @@ def _parser() -> argparse.ArgumentParser:
         add_figures_command,
         add_compare_command,
         add_export_command,
+        add_assess_command,
     ):
         add(sub)
     return parser

@@ -1,0 +1,452 @@
+"""The end-to-end safety assessment of a law: sample, fly, measure, estimate.
+
+:func:`assess` draws encounters from an
+:class:`~ccm_opt.studies.safety.encounter_model.EncounterModel` (at random or as a scrambled
+Sobol' sequence, from the model or from an importance-sampling proposal), makes a
+:class:`~ccm_opt.sim.scenario.Scenario` of each valid one, flies each with the law and
+straight (:func:`~ccm_opt.studies.safety.encounter_metrics.assess_encounters`), and turns the
+per-encounter outcomes into probabilities with confidence intervals
+(:func:`~ccm_opt.studies.safety.estimators.estimate_probability`,
+:func:`~ccm_opt.studies.safety.estimators.risk_ratio`). The result, a
+:class:`SafetyAssessment`, keeps one row per sampled encounter, flown or not.
+
+Denominators
+------------
+Every estimate counts all ``n`` sampled encounters. An encounter the model could not make a
+scenario of (its sample status is not ``"ok"``:
+:data:`~ccm_opt.studies.safety.encounter_model.ENCOUNTER_STATUSES`, e.g. the intruder already
+within the detection distance at the start) is not flown; it is a row of the table with its
+sample status, and it counts in every estimate as an encounter *without* the event, with the
+law and without it alike. The probabilities are therefore those of a valid encounter with the
+event, per encounter of the model, ``P(event and valid)``; ``P(event | valid)`` is that
+divided by the fraction of valid encounters, whose count :meth:`SafetyAssessment.counts`
+gives. The risk ratio does not depend on the choice: the unflown rows add nothing to either
+probability's numerator and the same to both denominators (and nothing to the delta method's
+variance sum, their terms being 0). A flight that failed (the replay stopped early) is an
+event by default, the conservative reading, or left out of the denominators with
+``failures="exclude"`` (:func:`~ccm_opt.studies.safety.estimators.estimate_probability`); a
+straight flight never fails.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import html
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ..._validation import check_choice, check_instance, check_output_path, real_number
+from ...errors import InvalidParameterError
+from ...models.well_clear import DO365_PHASE1, NMAC_THRESHOLDS, NMACThresholds, WellClearThresholds
+from ...sim.guidance.base import TRANSITIONS
+from ...sim.guidance.planar import MANEUVERS
+from ...sim.replay.batch import ENGINES
+from .encounter_metrics import EncounterMetrics, _check_thresholds, _columns, assess_encounters
+from .encounter_model import ENCOUNTER_STATUSES, EncounterModel, EncounterSample, Proposal
+from .estimators import FAILURE_POLICIES, Estimate, RiskRatio, _confidence
+from .estimators import estimate_probability as _estimate
+from .estimators import risk_ratio as _risk_ratio
+
+__all__ = ["ASSESSMENT_ESTIMATES", "SAMPLING_METHODS", "SafetyAssessment", "assess"]
+
+SAMPLING_METHODS = ("sobol", "random")
+"""How :func:`assess` draws the encounters: scrambled Sobol' points or independent normals."""
+
+ASSESSMENT_ESTIMATES = {
+    "p_nmac": "P(NMAC) with the law",
+    "p_nmac_unmitigated": "P(NMAC) without the law (straight flight)",
+    "p_loss_of_well_clear": "P(loss of DO-365 well-clear) with the law",
+    "p_loss_of_well_clear_unmitigated": "P(loss of well-clear) without the law",
+    "p_sphere_violated": "P(avoidance sphere entered) with the law",
+    "risk_ratio": "NMAC risk ratio P(NMAC | law) / P(NMAC | no law), paired",
+}
+"""The estimates of a :class:`SafetyAssessment`, by field name, with what each is."""
+
+_FLIGHT_RENAMES = {"status": "flight_status", "detail": "flight_detail"}
+_FIELD_TYPES = {f.name: str(f.type) for f in dataclasses.fields(EncounterMetrics)}
+
+
+@dataclass(frozen=True, eq=False)
+class SafetyAssessment:
+    """A law assessed over sampled encounters: one row per encounter, and the estimates.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per sampled encounter, in sample order: ``encounter`` (its row, 0-based),
+        the sampled parameters (:attr:`EncounterSample.parameters`, SI units), ``weight``
+        (1 without a proposal), ``sample_status`` (a key of
+        :data:`~ccm_opt.studies.safety.encounter_model.ENCOUNTER_STATUSES`), ``flown``
+        (whether it was a valid encounter, flown), then the columns of
+        :attr:`~ccm_opt.studies.safety.encounter_metrics.EncounterAssessment.table` but
+        ``case`` and ``name``, with ``status`` and ``detail`` named ``flight_status`` and
+        ``flight_detail``: missing (``<NA>``, NaN) on the rows not flown; the boolean
+        columns are pandas' nullable ``boolean``.
+    p_nmac, p_nmac_unmitigated : Estimate
+        P(NMAC) with the law and without it.
+    p_loss_of_well_clear, p_loss_of_well_clear_unmitigated : Estimate
+        P(loss of well-clear) with the law and without it.
+    p_sphere_violated : Estimate
+        P(the law's flight entered its avoidance sphere).
+    risk_ratio : RiskRatio
+        The paired NMAC risk ratio.
+    sample : EncounterSample
+        The encounters drawn.
+    model : EncounterModel
+        The model they were drawn from.
+    maneuver : str
+        The law's maneuver.
+    confidence : float
+        The intervals' confidence level.
+    failures : str
+        How the failed flights were counted (:data:`~ccm_opt.studies.safety.estimators.
+        FAILURE_POLICIES`).
+    weighted : bool
+        Whether the estimates are weighted (the sample was drawn from a proposal).
+    nmac_thresholds : NMACThresholds
+        The NMAC cylinder used.
+    well_clear_thresholds : WellClearThresholds
+        The well-clear thresholds used.
+    seconds : float
+        Wall time of the assessment [s].
+    """
+
+    table: pd.DataFrame
+    p_nmac: Estimate
+    p_nmac_unmitigated: Estimate
+    p_loss_of_well_clear: Estimate
+    p_loss_of_well_clear_unmitigated: Estimate
+    p_sphere_violated: Estimate
+    risk_ratio: RiskRatio
+    sample: EncounterSample
+    model: EncounterModel
+    maneuver: str
+    confidence: float
+    failures: str
+    weighted: bool
+    nmac_thresholds: NMACThresholds
+    well_clear_thresholds: WellClearThresholds
+    seconds: float
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def estimates(self) -> dict:
+        """The estimates by field name (:data:`ASSESSMENT_ESTIMATES`), in that order."""
+        return {name: getattr(self, name) for name in ASSESSMENT_ESTIMATES}
+
+    def summary(self) -> pd.DataFrame:
+        """The estimates as a table, one row each (:data:`ASSESSMENT_ESTIMATES`).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Index the estimate's name; columns ``estimate``, ``lower``, ``upper`` (the
+            interval at :attr:`confidence`), ``events`` (counted encounters with the event;
+            missing for the ratio), ``n`` (the encounters counted), ``effective_sample_size``
+            (Kish's; for the ratio, that of its pairs), ``relative_error`` (standard error
+            over estimate; for the ratio the delta method's standard error of its logarithm,
+            the same to first order), ``method`` (of the interval).
+        """
+        rows = {}
+        for name, est in self.estimates().items():
+            if isinstance(est, RiskRatio):
+                rows[name] = {
+                    "estimate": est.ratio,
+                    "lower": est.lower,
+                    "upper": est.upper,
+                    "events": pd.NA,
+                    "n": est.encounters,
+                    "effective_sample_size": est.mitigated.effective_sample_size,
+                    "relative_error": est.log_standard_error,
+                    "method": est.method,
+                }
+            else:
+                rows[name] = {
+                    "estimate": est.value,
+                    "lower": est.lower,
+                    "upper": est.upper,
+                    "events": est.events,
+                    "n": est.encounters,
+                    "effective_sample_size": est.effective_sample_size,
+                    "relative_error": est.relative_error,
+                    "method": est.method,
+                }
+        table = pd.DataFrame.from_dict(rows, orient="index")
+        table["events"] = table["events"].astype("Int64")
+        table["n"] = table["n"].astype(int)
+        return table
+
+    def counts(self) -> pd.Series:
+        """How many encounters: sampled, flown, not flown by sample status, and with each
+        outcome.
+
+        Returns
+        -------
+        pandas.Series
+            ``encounters`` (sampled), ``flown``, one entry per sample status other than
+            ``"ok"`` (:data:`~ccm_opt.studies.safety.encounter_model.ENCOUNTER_STATUSES`,
+            zero ones included), ``failed`` (flights), and the flown encounters with
+            ``nmac``, ``unmitigated_nmac``, ``induced_nmac``, ``resolved_nmac``,
+            ``loss_of_well_clear``, ``unmitigated_loss_of_well_clear``,
+            ``sphere_violated`` (a failed flight counted by what it flew).
+        """
+        t = self.table
+        out = {"encounters": len(t), "flown": int(t["flown"].sum())}
+        status = t["sample_status"]
+        out |= {s: int((status == s).sum()) for s in ENCOUNTER_STATUSES if s != "ok"}
+        for name in (
+            "failed",
+            "nmac",
+            "unmitigated_nmac",
+            "induced_nmac",
+            "resolved_nmac",
+            "loss_of_well_clear",
+            "unmitigated_loss_of_well_clear",
+            "sphere_violated",
+        ):
+            out[name] = int(t[name].fillna(False).sum())
+        return pd.Series(out, name="count")
+
+    def to_dataframe(self) -> pd.DataFrame:
+        """The per-encounter table (a copy)."""
+        return self.table.copy()
+
+    def to_parquet(self, path):
+        """Write the per-encounter table to a Parquet file; returns its path.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file, ending in ``.parquet``, in a folder that exists.
+
+        Returns
+        -------
+        pathlib.Path
+
+        Raises
+        ------
+        InvalidParameterError
+            For a path of another suffix, or whose folder does not exist or cannot be written
+            (before writing).
+        """
+        out = check_output_path("path", path, [".parquet"])
+        self.table.to_parquet(out, index=False)
+        return out
+
+    def _head(self) -> str:
+        c = self.counts()
+        lost = c["encounters"] - c["flown"]
+        how = "weighted, " if self.weighted else ""
+        return (
+            f"{c['encounters']} encounters ({self.sample.method}, seed {self.sample.seed}), "
+            f"{c['flown']} flown, {lost} not flown, {c['failed']} flights failed "
+            f"(counted {'as events' if self.failures == 'event' else 'out'}); "
+            f"{how}{self.confidence:.0%} intervals; maneuver {self.maneuver}; "
+            f"{self.seconds:.3g} s"
+        )
+
+    def __repr__(self) -> str:
+        return f"<SafetyAssessment: {self._head()}>"
+
+    def _repr_html_(self) -> str:
+        head = f"<p><b>SafetyAssessment</b>: {html.escape(self._head())}</p>"
+        return head + self.summary()._repr_html_() + self.table.head(10)._repr_html_()
+
+
+def _kind(column: str) -> str:
+    """The type of a flight column: ``"bool"``, ``"float"`` or ``"str"``."""
+    if column in ("failed", "induced_nmac", "resolved_nmac"):
+        return "bool"
+    if column in ("engine", "status", "detail"):
+        return "str"
+    return _FIELD_TYPES[column.removeprefix("unmitigated_")]
+
+
+def _flight_table(flights: pd.DataFrame, flown: np.ndarray) -> pd.DataFrame:
+    """The flights' rows placed at their encounters, the rows not flown missing."""
+    table = flights.drop(columns=["case", "name"])
+    table.index = np.flatnonzero(flown)
+    table = table.reindex(range(flown.size))
+    for c in table.columns:
+        kind = _kind(c)
+        if kind == "bool":
+            table[c] = table[c].astype("boolean")
+        elif kind == "float":
+            table[c] = table[c].astype(float)
+        else:
+            table[c] = table[c].astype(object).where(table[c].notna(), None)
+    return table.rename(columns=_FLIGHT_RENAMES)
+
+
+def assess(
+    model: EncounterModel,
+    n: int,
+    *,
+    seed: int,
+    method: str = "sobol",
+    proposal: Proposal | None = None,
+    maneuver: str = "curvature",
+    nmac: NMACThresholds = NMAC_THRESHOLDS,
+    well_clear: WellClearThresholds = DO365_PHASE1,
+    confidence: float = 0.95,
+    failures: str = "event",
+    engine: str = "auto",
+    t_final: float | None = None,
+    dt: float = 0.01,
+    transition: str = "heading",
+) -> SafetyAssessment:
+    """Assess a law over ``n`` encounters of a model: P(NMAC), P(loss of well-clear), the
+    risk ratio, with their confidence intervals.
+
+    Parameters
+    ----------
+    model : EncounterModel
+        The encounter model.
+    n : int
+        How many encounters to draw, >= 1 (a power of 2 for ``method="sobol"`` keeps the
+        sequence balanced; scipy warns otherwise).
+    seed : int
+        Keyword: the sample's seed (:meth:`EncounterModel.sample`).
+    method : {"sobol", "random"}, default "sobol"
+        Scrambled Sobol' points or independent normals.
+    proposal : Proposal, optional
+        Importance-sampling marginals; the estimates are then weighted by the encounters'
+        weights (nominal over proposal density).
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The law's maneuver.
+    nmac : NMACThresholds, default NMAC_THRESHOLDS
+        The NMAC cylinder (500 ft by 100 ft).
+    well_clear : WellClearThresholds, default DO365_PHASE1
+        The well-clear thresholds.
+    confidence : float, default 0.95
+        The intervals' confidence level, strictly between 0 and 1.
+    failures : {"event", "exclude"}, default "event"
+        A failed flight is an event, or left out of the denominators (module notes).
+    engine : {"auto", "batch", "single"}, default "auto"
+        The replay engine (:func:`~ccm_opt.sim.replay.simulate_batch`).
+    t_final : float, optional
+        End time of every flight [s]; default the replay's (which can be long: a bound near
+        ``2 t_cpa`` keeps an assessment fast).
+    dt : float, default 0.01
+        Sample step of the flights [s].
+    transition : {"heading", "distance"}, default "heading"
+        How region 3 ends.
+
+    Returns
+    -------
+    SafetyAssessment
+        The per-encounter table and the estimates.
+
+    Raises
+    ------
+    InvalidParameterError
+        Before any sampling or flight: a model that is not an :class:`EncounterModel`, a bad
+        ``n``, ``seed``, ``method``, proposal, maneuver, thresholds, confidence, failure
+        policy, engine, transition, ``t_final`` or ``dt``.
+
+    Notes
+    -----
+    With ``I_i`` the event's indicator of encounter ``i`` (False for an encounter not flown,
+    module notes) and ``w_i`` its weight (1 without a proposal), every probability is the
+    mean ``P = (1/n) sum_i w_i I_i`` over the ``n`` encounters counted, unbiased for
+    ``P(event and valid)`` under the model since ``E_q[w I] = E_p[I]``; its interval is
+    Wilson's without a proposal and the normal one with
+    (:func:`~ccm_opt.studies.safety.estimators.estimate_probability`). The risk ratio is
+    ``P_1 / P_0`` of the paired flights, its interval the delta method's on
+    ``log P_1 - log P_0`` (:func:`~ccm_opt.studies.safety.estimators.risk_ratio`). A Sobol'
+    sample's intervals are those of independent draws: conservative for a smooth
+    integrand, not a statement about the sequence's own error.
+
+    Examples
+    --------
+    >>> from scipy import stats
+    >>> from ccm_opt.studies.safety.assessment import assess
+    >>> from ccm_opt.studies.safety.encounter_model import EncounterModel
+    >>> model = EncounterModel(own_vertical_rate=0.0, intruder_vertical_rate=0.0,
+    ...                        turn_probability=0.0, vertical_change_probability=0.0,
+    ...                        t_cpa=20.0, detection_distance=400.0)
+    >>> result = assess(model, 4, seed=1, t_final=40.0, dt=0.1)
+    >>> result.counts()[["encounters", "flown"]].tolist()
+    [4, 4]
+    >>> list(result.summary().columns[:3]), int(result.summary().loc["p_nmac", "n"])
+    (['estimate', 'lower', 'upper'], 4)
+    """
+    check_instance("model", model, EncounterModel, "an EncounterModel")
+    check_choice("method", method, SAMPLING_METHODS)
+    proposal = model._check_proposal(proposal)
+    check_choice("maneuver", maneuver, MANEUVERS)
+    _check_thresholds(nmac, well_clear)
+    level = _confidence(confidence)
+    check_choice("failures", failures, FAILURE_POLICIES)
+    check_choice("engine", engine, ENGINES)
+    check_choice("transition", transition, TRANSITIONS)
+    t_final = real_number("t_final", t_final, positive=True, allow_none=True)
+    dt = real_number("dt", dt, positive=True)
+    start = time.perf_counter()
+    sample = model.sample(n, seed=seed, method=method, proposal=proposal)  # checks n, seed
+    scenarios = model.scenarios(sample)
+    flown = np.array([sc is not None for sc in scenarios])
+    if flown.any():
+        flights = assess_encounters(
+            [sc for sc in scenarios if sc is not None],
+            maneuver=maneuver,
+            nmac=nmac,
+            well_clear=well_clear,
+            engine=engine,
+            t_final=t_final,
+            dt=dt,
+            transition=transition,
+        ).table
+    else:
+        flights = pd.DataFrame(columns=_columns())
+    params = sample.to_dataframe().rename(columns={"status": "sample_status"})
+    params.insert(0, "encounter", np.arange(len(sample)))
+    params["flown"] = flown
+    params = params.reset_index(drop=True)
+    table = pd.concat([params, _flight_table(flights, flown)], axis=1)
+
+    weights = sample.weights if proposal is not None else None
+    failed = table["failed"].fillna(False).to_numpy(dtype=bool)
+
+    def indicator(column: str) -> np.ndarray:
+        return table[column].fillna(False).to_numpy(dtype=bool)
+
+    common = {"confidence": level}
+    mitigated = {"failed": failed, "failures": failures, **common}
+    try:
+        estimates = {
+            "p_nmac": _estimate(indicator("nmac"), weights, **mitigated),
+            "p_nmac_unmitigated": _estimate(indicator("unmitigated_nmac"), weights, **common),
+            "p_loss_of_well_clear": _estimate(
+                indicator("loss_of_well_clear"), weights, **mitigated
+            ),
+            "p_loss_of_well_clear_unmitigated": _estimate(
+                indicator("unmitigated_loss_of_well_clear"), weights, **common
+            ),
+            "p_sphere_violated": _estimate(indicator("sphere_violated"), weights, **mitigated),
+            "risk_ratio": _risk_ratio(
+                indicator("nmac"), indicator("unmitigated_nmac"), weights, **mitigated
+            ),
+        }
+    except InvalidParameterError as err:
+        # only the sample can make this: every weight 0, or every flight failed and excluded
+        raise InvalidParameterError(
+            err.parameter, err.value, f"{err.reason}: no encounter left to estimate from"
+        ) from None
+    return SafetyAssessment(
+        table=table,
+        **estimates,
+        sample=sample,
+        model=model,
+        maneuver=maneuver,
+        confidence=level,
+        failures=failures,
+        weighted=weights is not None,
+        nmac_thresholds=nmac,
+        well_clear_thresholds=well_clear,
+        seconds=time.perf_counter() - start,
+    )
