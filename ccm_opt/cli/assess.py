@@ -98,6 +98,18 @@ def assessment_text(result) -> str:
         A first line (encounters, flown, failed, the intervals' level, the time), the table
         of :meth:`SafetyAssessment.summary` (numbers to six significant digits, one row per
         estimate, named as its field), a line saying what each row is, and the counts.
+
+    Examples
+    --------
+    >>> from ccm_opt.cli.assess import assessment_text
+    >>> from ccm_opt.studies.safety.assessment import assess
+    >>> from ccm_opt.studies.safety.encounter_model import EncounterModel
+    >>> model = EncounterModel(own_vertical_rate=0.0, intruder_vertical_rate=0.0,
+    ...                        turn_probability=0.0, vertical_change_probability=0.0,
+    ...                        t_cpa=20.0, detection_distance=400.0)
+    >>> text = assessment_text(assess(model, 2, seed=1, t_final=40.0, dt=0.1))
+    >>> text.splitlines()[1].split()[:3]
+    ['estimate', 'lower', 'upper']
     """
     head = repr(result).removeprefix("<SafetyAssessment: ").removesuffix(">")
     summary = result.summary()

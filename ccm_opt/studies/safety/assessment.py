@@ -299,8 +299,10 @@ def assess(
     dt: float = 0.01,
     transition: str = "heading",
 ) -> SafetyAssessment:
-    """Assess a law over ``n`` encounters of a model: P(NMAC), P(loss of well-clear), the
-    risk ratio, with their confidence intervals.
+    """Assess a law over ``n`` encounters of a model, with and without it, with intervals.
+
+    The estimates are P(NMAC), P(loss of well-clear) and P(sphere entered) with the law,
+    the first two without it, and the paired NMAC risk ratio.
 
     Parameters
     ----------
