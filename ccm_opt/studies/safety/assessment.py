@@ -38,19 +38,38 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..._validation import check_choice, check_instance, check_output_path, real_number
+from ..._validation import (
+    check_choice,
+    check_flag,
+    check_instance,
+    check_output_path,
+    real_number,
+    whole_number,
+)
 from ...errors import InvalidParameterError
 from ...models.well_clear import DO365_PHASE1, NMAC_THRESHOLDS, NMACThresholds, WellClearThresholds
 from ...sim.guidance.base import TRANSITIONS
 from ...sim.guidance.planar import MANEUVERS
 from ...sim.replay.batch import ENGINES
+from ..sweeps.chunks import SweepSpec, normalize
+from ..sweeps.store import check_store, open_store, write_chunk
 from .encounter_metrics import EncounterMetrics, _check_thresholds, _columns, assess_encounters
 from .encounter_model import ENCOUNTER_STATUSES, EncounterModel, EncounterSample, Proposal
 from .estimators import FAILURE_POLICIES, Estimate, RiskRatio, _confidence
 from .estimators import estimate_probability as _estimate
 from .estimators import risk_ratio as _risk_ratio
 
-__all__ = ["ASSESSMENT_ESTIMATES", "SAMPLING_METHODS", "SafetyAssessment", "assess"]
+__all__ = [
+    "ASSESSMENT_CHUNK",
+    "ASSESSMENT_ESTIMATES",
+    "SAMPLING_METHODS",
+    "SafetyAssessment",
+    "assess",
+]
+
+ASSESSMENT_CHUNK = 256
+"""Encounters flown per chunk by :func:`assess` (one call of the batch engine, one file of a
+store), unless its ``chunk_size`` says otherwise."""
 
 SAMPLING_METHODS = ("sobol", "random")
 """How :func:`assess` draws the encounters: scrambled Sobol' points or independent normals."""
@@ -66,6 +85,8 @@ ASSESSMENT_ESTIMATES = {
 """The estimates of a :class:`SafetyAssessment`, by field name, with what each is."""
 
 _FLIGHT_RENAMES = {"status": "flight_status", "detail": "flight_detail"}
+_FLIGHT_NAMES = {v: k for k, v in _FLIGHT_RENAMES.items()}
+_MODE = "safety-assessment"  # the mode of an assessment's store (SweepSpec.mode)
 _FIELD_TYPES = {f.name: str(f.type) for f in dataclasses.fields(EncounterMetrics)}
 
 
@@ -112,6 +133,10 @@ class SafetyAssessment:
         The well-clear thresholds used.
     seconds : float
         Wall time of the assessment [s].
+    store : str or None
+        The checkpoint folder, if any.
+    chunks_computed, chunks_reused : int
+        The chunks flown in this call, and those read from the store.
     """
 
     table: pd.DataFrame
@@ -130,6 +155,9 @@ class SafetyAssessment:
     nmac_thresholds: NMACThresholds
     well_clear_thresholds: WellClearThresholds
     seconds: float
+    store: str | None = None
+    chunks_computed: int = 0
+    chunks_reused: int = 0
 
     def __len__(self) -> int:
         return len(self.table)
@@ -282,6 +310,58 @@ def _flight_table(flights: pd.DataFrame, flown: np.ndarray) -> pd.DataFrame:
     return table.rename(columns=_FLIGHT_RENAMES)
 
 
+def _encoded(table: pd.DataFrame) -> pd.DataFrame:
+    """A chunk's flight table as the store keeps it (the sweeps' dtypes, :func:`normalize`):
+    the nullable booleans as 1.0, 0.0 and NaN, a missing text as ``""``."""
+    out = table.copy()
+    for c in out.columns:
+        if str(out[c].dtype) == "boolean":
+            out[c] = out[c].astype("Float64").astype(float)
+    return normalize(out)
+
+
+def _decoded(flights: pd.DataFrame, flown: np.ndarray) -> pd.DataFrame:
+    """The flight columns of the table from their stored form (:func:`_encoded`)."""
+    out = flights.copy()
+    for c in out.columns:
+        kind = _kind(_FLIGHT_NAMES.get(c, c))
+        if kind == "bool":
+            out[c] = pd.array([pd.NA if np.isnan(x) else bool(x) for x in out[c]], dtype="boolean")
+        elif kind == "str":
+            out[c] = out[c].astype(object).where(flown, None)
+    return out
+
+
+def _marginal_identity(value):
+    """A marginal as plain JSON: a number, or a distribution's name and parameters."""
+    if isinstance(value, float):
+        return value
+    return {
+        "distribution": value.dist.name,
+        "args": [float(a) for a in value.args],
+        "kwds": {k: float(v) for k, v in sorted(value.kwds.items())},
+    }
+
+
+def _identity(model, proposal, sample, flight) -> dict:
+    """What makes an assessment's flights: the options recorded in its store's manifest."""
+    fields = {}
+    for f in dataclasses.fields(model):
+        value = getattr(model, f.name)
+        fields[f.name] = list(value) if f.name == "wind" else _marginal_identity(value)
+    q = None if proposal is None else {k: _marginal_identity(v) for k, v in proposal.marginals}
+    settings = dict(flight)
+    settings["nmac"] = dataclasses.asdict(flight["nmac"])
+    settings["well_clear"] = dataclasses.asdict(flight["well_clear"])
+    return {
+        "model": fields,
+        "proposal": q,
+        "seed": sample.seed,
+        "method": sample.method,
+        "flight": settings,
+    }
+
+
 def assess(
     model: EncounterModel,
     n: int,
@@ -298,6 +378,9 @@ def assess(
     t_final: float | None = None,
     dt: float = 0.01,
     transition: str = "heading",
+    chunk_size: int = ASSESSMENT_CHUNK,
+    store=None,
+    resume: bool = False,
 ) -> SafetyAssessment:
     """Assess a law over ``n`` encounters of a model, with and without it, with intervals.
 
@@ -337,6 +420,20 @@ def assess(
         Sample step of the flights [s].
     transition : {"heading", "distance"}, default "heading"
         How region 3 ends.
+    chunk_size : int, default ASSESSMENT_CHUNK (256)
+        Encounters flown per call of the flights (and per file of a store). The lockstep
+        batch engine flies a chunk's encounters together: the same chunks give the same
+        rows, bit for bit; other chunks agree to the replay's accuracy.
+    store : str or os.PathLike, optional
+        A checkpoint folder (the store of :mod:`ccm_opt.studies.sweeps`: a manifest and one
+        Parquet file per finished chunk, checksummed, locked while written). Each chunk's
+        flights are written as it finishes; a run stopped (Ctrl-C, a lost machine) keeps its
+        finished chunks.
+    resume : bool, default False
+        Carry on the assessment in ``store``: its finished chunks are read, not flown again
+        (the store must hold this assessment: the same model, proposal, ``n``, seed, method,
+        maneuver, thresholds, flight settings and chunks). The estimates' ``confidence`` and
+        ``failures`` may differ: they are not in the store.
 
     Returns
     -------
@@ -348,7 +445,11 @@ def assess(
     InvalidParameterError
         Before any sampling or flight: a model that is not an :class:`EncounterModel`, a bad
         ``n``, ``seed``, ``method``, proposal, maneuver, thresholds, confidence, failure
-        policy, engine, transition, ``t_final`` or ``dt``.
+        policy, engine, transition, ``t_final``, ``dt``, ``chunk_size`` or ``resume``; a
+        store that cannot be written, holds this assessment without ``resume=True`` or holds
+        another one.
+    StoreLockedError
+        When another process is writing ``store``.
 
     Notes
     -----
@@ -388,28 +489,53 @@ def assess(
     check_choice("transition", transition, TRANSITIONS)
     t_final = real_number("t_final", t_final, positive=True, allow_none=True)
     dt = real_number("dt", dt, positive=True)
+    chunk_size = whole_number("chunk_size", chunk_size)
+    check_flag("resume", resume, numpy=False)
+    if store is not None:
+        check_store(store)
+    elif resume:
+        raise InvalidParameterError("resume", resume, "needs a store to resume")
     start = time.perf_counter()
     sample = model.sample(n, seed=seed, method=method, proposal=proposal)  # checks n, seed
     scenarios = model.scenarios(sample)
     flown = np.array([sc is not None for sc in scenarios])
-    if flown.any():
-        flights = assess_encounters(
-            [sc for sc in scenarios if sc is not None],
-            maneuver=maneuver,
-            nmac=nmac,
-            well_clear=well_clear,
-            engine=engine,
-            t_final=t_final,
-            dt=dt,
-            transition=transition,
-        ).table
+    flight = {
+        "maneuver": maneuver,
+        "nmac": nmac,
+        "well_clear": well_clear,
+        "engine": engine,
+        "t_final": t_final,
+        "dt": dt,
+        "transition": transition,
+    }
+
+    def fly(k: int) -> pd.DataFrame:
+        part = slice(k * chunk_size, min((k + 1) * chunk_size, len(scenarios)))
+        cases = [sc for sc in scenarios[part] if sc is not None]
+        flights = (
+            assess_encounters(cases, **flight).table if cases else pd.DataFrame(columns=_columns())
+        )
+        return _encoded(_flight_table(flights, flown[part]))
+
+    n_chunks = -(-len(scenarios) // chunk_size)
+    reused = 0
+    if store is None:
+        frames = {k: fly(k) for k in range(n_chunks)}
     else:
-        flights = pd.DataFrame(columns=_columns())
+        options = _identity(model, proposal, sample, flight)
+        spec = SweepSpec({"encounter": tuple(map(float, range(n)))}, _MODE, options, chunk_size)
+        with open_store(store, spec, resume) as (path, done):
+            frames, reused = dict(done), len(done)
+            for k in range(n_chunks):
+                if k not in frames:
+                    frames[k] = fly(k)
+                    write_chunk(path, spec, k, frames[k])
+    flights = pd.concat([frames[k] for k in range(n_chunks)], ignore_index=True)
     params = sample.to_dataframe().rename(columns={"status": "sample_status"})
     params.insert(0, "encounter", np.arange(len(sample)))
     params["flown"] = flown
     params = params.reset_index(drop=True)
-    table = pd.concat([params, _flight_table(flights, flown)], axis=1)
+    table = pd.concat([params, _decoded(flights, flown)], axis=1)
 
     weights = sample.weights if proposal is not None else None
     failed = table["failed"].fillna(False).to_numpy(dtype=bool)
@@ -451,4 +577,7 @@ def assess(
         nmac_thresholds=nmac,
         well_clear_thresholds=well_clear,
         seconds=time.perf_counter() - start,
+        store=None if store is None else str(store),
+        chunks_computed=n_chunks - reused,
+        chunks_reused=reused,
     )
