@@ -265,3 +265,63 @@ def test_a_sample_with_nothing_to_fly_is_all_rows_not_flown(monkeypatch):
     assert result.counts()["flown"] == 0 and result.counts()["starts_within_detection"] == 4
     assert result.p_nmac.value == 0.0 and result.p_nmac.encounters == 4
     assert result.risk_ratio.status == "no_unmitigated_events"
+
+
+_FLOWN: dict = {}  # the flights of the store tests, by their encounters and settings
+
+
+def _counting(monkeypatch) -> list[int]:
+    """Fly each set of encounters once (later calls reuse the flights: the store is under
+    test, not the replay), and count the encounters handed to the flights by each call."""
+    calls = []
+
+    def count(scenarios, **kwargs):
+        scenarios = list(scenarios)
+        calls.append(len(scenarios))
+        key = (tuple(repr(s) for s in scenarios), repr(sorted(kwargs.items())))
+        if key not in _FLOWN:
+            _FLOWN[key] = assess_encounters(scenarios, **kwargs)
+        return _FLOWN[key]
+
+    monkeypatch.setattr(assessment_module, "assess_encounters", count)
+    return calls
+
+
+def test_a_store_keeps_the_chunks_and_a_resumed_run_flies_only_the_missing(tmp_path, monkeypatch):
+    flown = _counting(monkeypatch)
+    chunked = {"chunk_size": 4, **FLIGHT}
+    plain = assess(MODEL, 8, seed=SEED, **chunked)
+    store = tmp_path / "store"
+    kept = assess(MODEL, 8, seed=SEED, store=store, **chunked)
+    assert (kept.chunks_computed, kept.chunks_reused, kept.store) == (2, 0, str(store))
+    pd.testing.assert_frame_equal(kept.table, plain.table)
+    assert sorted(p.name for p in store.glob("chunk-*.parquet")) == [
+        "chunk-000000.parquet",
+        "chunk-000001.parquet",
+    ]
+    (store / "chunk-000001.parquet").unlink()  # as if the run had stopped there
+    flown.clear()
+    resumed = assess(MODEL, 8, seed=SEED, store=store, resume=True, **chunked)
+    assert (resumed.chunks_computed, resumed.chunks_reused) == (1, 1)
+    assert flown == [int(plain.table["flown"].iloc[4:].sum())]  # the second chunk's alone
+    pd.testing.assert_frame_equal(resumed.table, plain.table)
+    assert resumed.p_nmac == plain.p_nmac and resumed.risk_ratio == plain.risk_ratio
+
+
+def test_a_store_refuses_another_assessment_or_a_second_start(tmp_path, monkeypatch):
+    _counting(monkeypatch)
+    store = tmp_path / "store"
+    assess(MODEL, 4, seed=SEED, store=store, chunk_size=4, **FLIGHT)
+    monkeypatch.setattr(assessment_module, "assess_encounters", _no_flight)
+    with pytest.raises(InvalidParameterError, match="resume"):
+        assess(MODEL, 4, seed=SEED, store=store, chunk_size=4, **FLIGHT)
+    with pytest.raises(InvalidParameterError, match=r"options\.seed"):
+        assess(MODEL, 4, seed=SEED + 1, store=store, chunk_size=4, resume=True, **FLIGHT)
+    # the estimates' settings are not the flights': a stored run gives other intervals
+    again = assess(
+        MODEL, 4, seed=SEED, store=store, chunk_size=4, resume=True, confidence=0.9, **FLIGHT
+    )
+    assert again.chunks_reused == 1 and again.p_nmac.confidence == 0.9
+    with pytest.raises(InvalidParameterError) as err:
+        assess(MODEL, 4, seed=SEED, resume=True, **FLIGHT)
+    assert err.value.parameter == "resume"
