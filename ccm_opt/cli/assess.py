@@ -8,6 +8,8 @@ Parquet, the estimates and the counts printed.
 
 from __future__ import annotations
 
+import sys
+
 import pandas as pd
 
 from .._validation import check_output_path, path_value, whole_number
@@ -15,10 +17,15 @@ from ..errors import InvalidParameterError
 from ..sim.guidance.base import TRANSITIONS
 from ..sim.guidance.planar import MANEUVERS
 from ..sim.replay.batch import ENGINES
-from ..studies.safety.assessment import ASSESSMENT_ESTIMATES, SAMPLING_METHODS, assess
+from ..studies.safety.assessment import (
+    ASSESSMENT_CHUNK,
+    ASSESSMENT_ESTIMATES,
+    SAMPLING_METHODS,
+    assess,
+)
 from ..studies.safety.estimators import FAILURE_POLICIES
 from ..studies.safety.model_file import read_model, read_proposal
-from ._exit import EPILOG
+from ._exit import EPILOG, EXIT_INTERRUPTED
 
 __all__ = ["add_assess_command", "assessment_text", "run_assess"]
 
@@ -29,7 +36,8 @@ def add_assess_command(subparsers) -> None:
     ``ccm-opt assess --model FILE.toml --encounters N --seed S --output table.parquet
     [--method sobol|random] [--maneuver curvature|sharp] [--confidence C]
     [--failures event|exclude] [--no-proposal] [--t-final T] [--dt DT]
-    [--engine auto|batch|single] [--transition heading|distance]``
+    [--engine auto|batch|single] [--transition heading|distance]
+    [--store DIR [--resume]] [--chunk-size N]``
 
     Parameters
     ----------
@@ -81,6 +89,14 @@ def add_assess_command(subparsers) -> None:
     p.add_argument("--dt", type=float, default=0.01, help="sample step of the flights [s]")
     p.add_argument("--engine", choices=ENGINES, default="auto")
     p.add_argument("--transition", choices=TRANSITIONS, default="heading")
+    p.add_argument("--store", help="checkpoint folder: one Parquet file per finished chunk")
+    p.add_argument("--resume", action="store_true", help="carry on the assessment in --store")
+    p.add_argument(
+        "--chunk-size",
+        type=int,
+        default=ASSESSMENT_CHUNK,
+        help=f"encounters per chunk ({ASSESSMENT_CHUNK})",
+    )
     p.set_defaults(run=run_assess)
 
 
@@ -132,7 +148,8 @@ def run_assess(args) -> int:
     -------
     int
         0 once the table is written and the estimates printed (failed flights are counted
-        in the result, not an error).
+        in the result, not an error); 130 when Ctrl-C stopped the flights, the finished
+        chunks kept in ``--store`` (one line on standard error says so).
 
     Raises
     ------
@@ -173,21 +190,34 @@ def run_assess(args) -> int:
         if err.parameter == "path":  # the file itself: said with its flag
             raise InvalidParameterError("--model", err.value, err.reason) from None
         raise
-    result = assess(
-        model,
-        n,
-        seed=seed,
-        method=args.method,
-        proposal=proposal,
-        maneuver=args.maneuver,
-        confidence=args.confidence,
-        failures=args.failures,
-        engine=args.engine,
-        t_final=args.t_final,
-        dt=args.dt,
-        transition=args.transition,
-    )
+    try:
+        result = assess(
+            model,
+            n,
+            seed=seed,
+            method=args.method,
+            proposal=proposal,
+            maneuver=args.maneuver,
+            confidence=args.confidence,
+            failures=args.failures,
+            engine=args.engine,
+            t_final=args.t_final,
+            dt=args.dt,
+            transition=args.transition,
+            chunk_size=args.chunk_size,
+            store=args.store,
+            resume=args.resume,
+        )
+    except KeyboardInterrupt:
+        kept = f"; finished chunks are in {args.store}: rerun with --resume" if args.store else ""
+        print(f"ccm-opt: assess interrupted{kept}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     print(assessment_text(result))
     result.to_parquet(out)
+    if result.store is not None:
+        print(
+            f"store {result.store}: {result.chunks_computed} chunks flown, "
+            f"{result.chunks_reused} reused"
+        )
     print(f"table written to {out} ({len(result)} rows)")
     return 0

@@ -23,13 +23,14 @@ Subcommands::
                    [--method sobol|random] [--maneuver curvature|sharp] [--confidence C]
                    [--failures event|exclude] [--no-proposal] [--t-final T] [--dt DT]
                    [--engine auto|batch|single] [--transition heading|distance]
+                   [--store DIR [--resume]] [--chunk-size N]
     ccm-opt --version
 
 Exit codes (:mod:`ccm_opt.cli._exit`): 0 done (a flight flown to its end, whatever its
 status: a collision is a result); 2 invalid input, refused before any work, the message naming
 the flag and the value; 3 a flight that did not complete (``simulate``: the status
 ``Integrator_Failed``, ``Guidance_Stalled`` or ``Simulation_Incomplete``); 130 interrupted
-(``sweep``, its finished chunks kept).
+(``sweep`` and ``assess``, their finished chunks kept).
 
 An error of the library names its parameter (``detection_distance``, ``a_max`` in m/s^2);
 at the command line it is said with the flag that set it (``--detection-distance``,

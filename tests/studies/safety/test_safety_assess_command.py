@@ -129,3 +129,23 @@ def test_an_unknown_method_is_refused_by_the_parser(tmp_path, model_file):
             ]
         )
     assert err.value.code == 2
+
+
+def test_a_stored_assessment_is_resumed_without_flying_again(
+    tmp_path, model_file, capsys, monkeypatch
+):
+    store, out = tmp_path / "store", tmp_path / "table.parquet"
+    argv = ["assess", "--model", str(model_file), "--encounters", "4", "--seed", "3"]
+    argv += ["--t-final", "60", "--dt", "0.1", "--output", str(out), "--store", str(store)]
+    assert main(argv) == 0
+    first = capsys.readouterr().out
+    assert f"store {store}: 1 chunks flown, 0 reused" in first
+    table = pd.read_parquet(out)
+    assert main(argv) == 2  # the store holds it: a second start is refused
+    assert "--store=" in capsys.readouterr().err
+    monkeypatch.setattr(assessment_module, "assess_encounters", _no_flight)
+    assert main([*argv, "--resume"]) == 0
+    again = capsys.readouterr().out
+    assert f"store {store}: 0 chunks flown, 1 reused" in again
+    assert _printed_summary(again) == _printed_summary(first)
+    pd.testing.assert_frame_equal(pd.read_parquet(out), table)
