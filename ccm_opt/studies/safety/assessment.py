@@ -26,6 +26,18 @@ variance sum, their terms being 0). A flight that failed (the replay stopped ear
 event by default, the conservative reading, or left out of the denominators with
 ``failures="exclude"`` (:func:`~ccm_opt.studies.safety.estimators.estimate_probability`); a
 straight flight never fails.
+
+Chunks and stores
+-----------------
+The valid encounters are flown in chunks of ``chunk_size`` consecutive sampled encounters
+(:data:`ASSESSMENT_CHUNK`), one call of the flights each. With ``store=`` each chunk's rows
+go, as it finishes, to the checkpoint store of :mod:`ccm_opt.studies.sweeps` (manifest,
+checksummed Parquet chunks, a lock), whose manifest records what makes the flights (the
+model's marginals and fields in full precision, the proposal, ``n``, seed and method, the
+maneuver, thresholds and flight settings); ``resume=True`` reads the finished chunks back and
+flies only the others, and the table is the same, bit for bit, as a run without a store of
+the same chunks. The chunks are flown in this process: the sweeps' executors run only the
+sweeps' own chunk kinds, so parallel workers are not offered here.
 """
 
 from __future__ import annotations
