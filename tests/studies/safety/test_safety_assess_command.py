@@ -148,4 +148,4 @@ def test_a_stored_assessment_is_resumed_without_flying_again(
     again = capsys.readouterr().out
     assert f"store {store}: 0 chunks flown, 1 reused" in again
     assert _printed_summary(again) == _printed_summary(first)
-    pd.testing.assert_frame_equal(pd.read_parquet(out), table)
+    pd.testing.assert_frame_equal(pd.read_parquet(out), table, check_exact=True)

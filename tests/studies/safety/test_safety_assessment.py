@@ -294,7 +294,7 @@ def test_a_store_keeps_the_chunks_and_a_resumed_run_flies_only_the_missing(tmp_p
     store = tmp_path / "store"
     kept = assess(MODEL, 8, seed=SEED, store=store, **chunked)
     assert (kept.chunks_computed, kept.chunks_reused, kept.store) == (2, 0, str(store))
-    pd.testing.assert_frame_equal(kept.table, plain.table)
+    pd.testing.assert_frame_equal(kept.table, plain.table, check_exact=True)
     assert sorted(p.name for p in store.glob("chunk-*.parquet")) == [
         "chunk-000000.parquet",
         "chunk-000001.parquet",
@@ -304,7 +304,7 @@ def test_a_store_keeps_the_chunks_and_a_resumed_run_flies_only_the_missing(tmp_p
     resumed = assess(MODEL, 8, seed=SEED, store=store, resume=True, **chunked)
     assert (resumed.chunks_computed, resumed.chunks_reused) == (1, 1)
     assert flown == [int(plain.table["flown"].iloc[4:].sum())]  # the second chunk's alone
-    pd.testing.assert_frame_equal(resumed.table, plain.table)
+    pd.testing.assert_frame_equal(resumed.table, plain.table, check_exact=True)
     assert resumed.p_nmac == plain.p_nmac and resumed.risk_ratio == plain.risk_ratio
 
 
