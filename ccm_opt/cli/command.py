@@ -156,7 +156,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         0 on success; 2 for invalid input (the message goes to standard error, naming the
         flag and the value: :func:`flag_error`); 3 when ``simulate``'s flight did not
-        complete; 130 for a ``sweep`` stopped by Ctrl-C (:mod:`ccm_opt.cli._exit`).
+        complete; 130 for a ``sweep`` or an ``assess`` stopped by Ctrl-C
+        (:mod:`ccm_opt.cli._exit`).
 
     Examples
     --------

@@ -12,12 +12,16 @@ The detect-and-avoid community's questions, asked of ccm_opt's laws:
   confidence intervals, weighted where the sampling was;
 - :mod:`~ccm_opt.studies.safety.rare_events`: rare-event probabilities by plain Monte Carlo,
   importance sampling and the multilevel cross-entropy method;
+- :mod:`~ccm_opt.studies.safety.assessment`: :func:`assess`, the whole assessment in one
+  call (sample, fly with and without the law, estimate), checkpointed and resumable; models
+  in TOML files (:mod:`~ccm_opt.studies.safety.model_file`);
 - :mod:`~ccm_opt.studies.safety.risk_sizing`: the smallest radius or detection distance whose
   upper confidence bound on a risk meets a target, on common random numbers;
 - :mod:`~ccm_opt.studies.safety.sensitivity`: Sobol' indices (SALib) of encounter outcomes
   over the model's parameters.
 """
 
+from .assessment import SafetyAssessment, assess
 from .encounter_files import (
     DAA_UNITS,
     DaaScenario,
@@ -44,6 +48,7 @@ from .measurement import (
     encounter_metrics,
     unmitigated_flight,
 )
+from .model_file import read_model, read_proposal, write_model
 from .rare_events import RareEventResult, cross_entropy, importance_sampling, monte_carlo
 from .risk_sizing import RiskSizing, size_for_risk
 from .sensitivity import (
@@ -67,11 +72,13 @@ __all__ = [
     "RareEventResult",
     "RiskRatio",
     "RiskSizing",
+    "SafetyAssessment",
     "SobolIndices",
     "StraightFlight",
     "WaypointFile",
     "WaypointTrajectory",
     "air_frame_obstacle",
+    "assess",
     "assess_encounters",
     "cross_entropy",
     "encounter_metrics",
@@ -83,6 +90,8 @@ __all__ = [
     "pair_encounter",
     "proportion_interval",
     "read_daa",
+    "read_model",
+    "read_proposal",
     "read_waypoints",
     "risk_ratio",
     "size_for_risk",
@@ -90,4 +99,5 @@ __all__ = [
     "unmitigated_flight",
     "unmitigated_miss_distance",
     "unmitigated_violation",
+    "write_model",
 ]

@@ -4,7 +4,7 @@
 :class:`~ccm_opt.studies.safety.encounter_model.EncounterModel` (at random or as a scrambled
 Sobol' sequence, from the model or from an importance-sampling proposal), makes a
 :class:`~ccm_opt.sim.scenario.Scenario` of each valid one, flies each with the law and
-straight (:func:`~ccm_opt.studies.safety.encounter_metrics.assess_encounters`), and turns the
+straight (:func:`~ccm_opt.studies.safety.measurement.assess_encounters`), and turns the
 per-encounter outcomes into probabilities with confidence intervals
 (:func:`~ccm_opt.studies.safety.estimators.estimate_probability`,
 :func:`~ccm_opt.studies.safety.estimators.risk_ratio`). The result, a
@@ -65,11 +65,11 @@ from ...sim.guidance.planar import MANEUVERS
 from ...sim.replay.batch import ENGINES
 from ..sweeps.chunks import SweepSpec, normalize
 from ..sweeps.store import check_store, open_store, write_chunk
-from .encounter_metrics import EncounterMetrics, _check_thresholds, _columns, assess_encounters
 from .encounter_model import ENCOUNTER_STATUSES, EncounterModel, EncounterSample, Proposal
 from .estimators import FAILURE_POLICIES, Estimate, RiskRatio, _confidence
 from .estimators import estimate_probability as _estimate
 from .estimators import risk_ratio as _risk_ratio
+from .measurement import EncounterMetrics, _check_thresholds, _columns, assess_encounters
 
 __all__ = [
     "ASSESSMENT_CHUNK",
@@ -114,7 +114,7 @@ class SafetyAssessment:
         (1 without a proposal), ``sample_status`` (a key of
         :data:`~ccm_opt.studies.safety.encounter_model.ENCOUNTER_STATUSES`), ``flown``
         (whether it was a valid encounter, flown), then the columns of
-        :attr:`~ccm_opt.studies.safety.encounter_metrics.EncounterAssessment.table` but
+        :attr:`~ccm_opt.studies.safety.measurement.EncounterAssessment.table` but
         ``case`` and ``name``, with ``status`` and ``detail`` named ``flight_status`` and
         ``flight_detail``: missing (``<NA>``, NaN) on the rows not flown; the boolean
         columns are pandas' nullable ``boolean``.

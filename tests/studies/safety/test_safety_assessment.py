@@ -11,9 +11,9 @@ from scipy import stats
 import ccm_opt.studies.safety.assessment as assessment_module
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.studies.safety.assessment import ASSESSMENT_ESTIMATES, SafetyAssessment, assess
-from ccm_opt.studies.safety.encounter_metrics import assess_encounters
 from ccm_opt.studies.safety.encounter_model import EncounterModel, Proposal
 from ccm_opt.studies.safety.estimators import risk_ratio
+from ccm_opt.studies.safety.measurement import assess_encounters
 
 # level, straight intruders, a short encounter: some 0.5 s a flight with t_final = 60 s
 MODEL = EncounterModel(
