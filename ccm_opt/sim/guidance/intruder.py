@@ -525,10 +525,20 @@ def _hermite_lower(t, f, fd, snap) -> float:
     return float(bound.min()) if bound.size else float(f.min())
 
 
+def _grid(enc: _Encounter) -> np.ndarray:
+    """The planning radii scanned, from ``r_sphere`` towards the detection range."""
+    top = float(np.linalg.norm(enc.center - enc.pos))
+    return enc.rs + (top - enc.rs) * (np.arange(_SCAN) / _SCAN) ** 2
+
+
+def _keeps(enc: _Encounter, cand: dict | None) -> bool:
+    """Whether a candidate keeps ``r_sphere`` within ``a_max``."""
+    return cand is not None and cand["a_ok"] and cand["distance"] >= enc.rs
+
+
 def _search(enc: _Encounter) -> tuple[dict | None, dict | None]:
     """The smallest feasible planning radius over both sides, and the best infeasible one."""
-    top = float(np.linalg.norm(enc.center - enc.pos))
-    grid = enc.rs + (top - enc.rs) * (np.arange(_SCAN) / _SCAN) ** 2
+    grid = _grid(enc)
     best_bad, found = None, []
     for turn in (1.0, -1.0):
         prev = None
@@ -537,7 +547,7 @@ def _search(enc: _Encounter) -> tuple[dict | None, dict | None]:
             if cand is None:
                 prev = None
                 continue
-            if cand["a_ok"] and cand["distance"] >= enc.rs:
+            if _keeps(enc, cand):
                 found.append(_refine(enc, prev, cand) if prev is not None else cand)
                 break
             if best_bad is None or _better(cand, best_bad):
@@ -577,7 +587,7 @@ def _refine(enc: _Encounter, bad: dict, good: dict) -> dict:
         mid = enc.candidate(radius, good["turn"], start=hi)
         if mid is None:
             return hi
-        if mid["a_ok"] and mid["distance"] >= enc.rs:
+        if _keeps(enc, mid):
             hi, g_hi = mid, mid["distance"] - enc.rs
             g_lo = g_lo / 2 if side == 1 else g_lo
             side = 1
@@ -742,6 +752,20 @@ def _plan(scenario, pos, vel, maneuver, time, center, u, search_dd: bool) -> Man
     )
 
 
+def _feasible(scenario, pos, vel, maneuver, center, u) -> bool:
+    """Whether :func:`_plan` from this detection would be needed and feasible, without
+    planning: the same decisions (the cone test, then a passing candidate of the static
+    geometry or of the scan, on either side), none refined (a refined radius passes too)."""
+    rs = float(scenario.r_sphere)
+    cone = scalar_call(collision_cone, center - pos, vel - u, rs)
+    if not (cone["time_to_closest"] > 0 and cone["miss_distance"] < rs * (1.0 - TANGENT_TOL)):
+        return False
+    enc = _Encounter(scenario, pos, vel, center, u, maneuver)
+    if not np.any(u):
+        return enc.candidate(rs, _default_turn(enc)) is not None
+    return any(_keeps(enc, enc.candidate(float(r), t)) for t in (1.0, -1.0) for r in _grid(enc))
+
+
 def _same_velocity(u, v) -> bool:
     """Whether two velocities agree to ``1e-9`` of the larger (a prediction that holds)."""
     u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
@@ -758,9 +782,7 @@ def _sufficient_dd(scenario, pos, vel, maneuver, center, u) -> float:
         # earlier by s on the same straight motions: |rel + w s| = dd
         rw, ww = float(rel @ w), float(w @ w)
         s = (-rw + math.sqrt(max(rw**2 - ww * (rel @ rel - dd**2), 0.0))) / ww
-        p, c = pos - vel * s, center - u * s
-        plan = _plan(scenario, p, vel, maneuver, 0.0, c, u, search_dd=False)
-        return bool(plan.feasible and plan.needed)
+        return _feasible(scenario, pos - vel * s, vel, maneuver, center - u * s, u)
 
     lo, hi = dd0, 2 * dd0
     while not feasible(hi):
