@@ -11,7 +11,9 @@
 - :mod:`~ccm_opt.plots.dynamics_figures`: the maneuver flown by vehicles that lag, the clearance
   they lose, the planning margin that keeps the sphere, and the plane chosen on the flight.
 - :mod:`~ccm_opt.plots.safety_figures`: a risk-sized radius: the probability against the
-  parameter with its band, the target, the choice and the thesis's KKT radius.
+  parameter with its band, the target, the choice and the thesis's KKT radius; an encounter
+  sample's miss distances, drawn and reweighted; risk ratios with their intervals; the worst
+  encounters flown.
 - :mod:`~ccm_opt.plots.figure_set`: :data:`FIGURES` and :func:`write_figures`.
 - :mod:`~ccm_opt.plots.style`: the colors and frames every figure shares.
 
@@ -45,7 +47,12 @@ from .replay_figures import (
     plot_trajectory,
     plot_trajectory_3d,
 )
-from .safety_figures import risk_curve_figure
+from .safety_figures import (
+    encounter_geometry_figure,
+    risk_curve_figure,
+    risk_ratio_figure,
+    worst_encounters_figure,
+)
 from .study_figures import (
     plot_avoidance_zone_limits,
     plot_detection_distance_accelerations,
@@ -61,6 +68,7 @@ __all__ = [
     "LIMIT_COLOR",
     "REGION_COLORS",
     "VARIANT_COLORS",
+    "encounter_geometry_figure",
     "field_footprints",
     "plane_coordinates",
     "plot_avoidance_zone_limits",
@@ -90,5 +98,7 @@ __all__ = [
     "plot_trajectory",
     "plot_trajectory_3d",
     "risk_curve_figure",
+    "risk_ratio_figure",
+    "worst_encounters_figure",
     "write_figures",
 ]
