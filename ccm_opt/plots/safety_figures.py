@@ -260,7 +260,8 @@ def risk_ratio_figure(ratios, values=None, *, name=None, ax=None):
         The finite ratios (markers, label ``"risk ratio"``) with their intervals (a band with
         ``values``, error bars otherwise) and the line of no change (ratio 1, label
         ``"no change"``). A ratio without an estimate (no unmitigated event: a nan ratio) is
-        left out and named in the title.
+        left out and named in the title; a ratio without a finite interval (no mitigated
+        event: a ratio of 0 and no upper bound) is drawn without one and named there too.
 
     Raises
     ------
@@ -299,7 +300,10 @@ def risk_ratio_figure(ratios, values=None, *, name=None, ax=None):
                 "ratios", type(item).__name__, f"must hold RiskRatio results (no {missing[0]})"
             )
     if values is not None:
-        x = np.asarray(values, dtype=float) if np.iterable(values) else np.array([np.nan])
+        try:
+            x = np.asarray(values, dtype=float)
+        except (TypeError, ValueError):
+            x = np.array([np.nan])
         if x.shape != (len(items),) or not np.all(np.isfinite(x)):
             raise InvalidParameterError(
                 "values", values, f"must be {len(items)} finite numbers, one per ratio"
@@ -315,6 +319,8 @@ def risk_ratio_figure(ratios, values=None, *, name=None, ax=None):
     lower = np.array([float(r.lower) for r in items])
     upper = np.array([float(r.upper) for r in items])
     shown = np.isfinite(ratio)
+    bounded = shown & np.isfinite(lower) & np.isfinite(upper)
+    lower, upper = np.where(bounded, lower, ratio), np.where(bounded, upper, ratio)
     if values is not None:
         order = np.argsort(x)
         keep = order[shown[order]]
@@ -346,10 +352,14 @@ def risk_ratio_figure(ratios, values=None, *, name=None, ax=None):
     ax.set_ylim(bottom=0.0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
-    left_out = [labels[k] if values is None else f"{x[k]:g}" for k in np.flatnonzero(~shown)]
+    named = [labels[k] if values is None else f"{x[k]:g}" for k in range(len(items))]
+    notes = [
+        f"{what}: {', '.join(named[k] for k in np.flatnonzero(which))}"
+        for what, which in (("no estimate", ~shown), ("no interval", shown & ~bounded))
+        if which.any()
+    ]
     ax.set_title(
-        "Risk ratios over the same encounters"
-        + (f" (no estimate: {', '.join(left_out)})" if left_out else "")
+        "Risk ratios over the same encounters" + (f" ({'; '.join(notes)})" if notes else "")
     )
     return fig
 
