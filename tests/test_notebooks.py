@@ -26,6 +26,7 @@ EXPECTED = (
     "07_moving_obstacles",
     "08_cluttered_world",
     "09_vehicle_dynamics",
+    "10_safety_assessment",
 )
 
 
