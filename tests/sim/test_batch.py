@@ -23,7 +23,7 @@ import pytest
 from ccm_opt.errors import InvalidParameterError
 from ccm_opt.models.geometry import G0
 from ccm_opt.sim.dynamic_models import FirstOrderLag, SecondOrderLag
-from ccm_opt.sim.guidance import ReactiveGuidance
+from ccm_opt.sim.guidance import ConeGuidance, ReactiveGuidance
 from ccm_opt.sim.obstacles import ConstantVelocity, Obstacle, Track
 from ccm_opt.sim.replay import batch_scope, simulate, simulate_batch
 from ccm_opt.sim.replay.batch import COLUMNS
@@ -204,6 +204,35 @@ def test_intruders_agree():
         for _ in range(30)
     ]
     _agree(cases, dt=0.1)
+
+
+def test_the_cone_law_agrees():
+    # the cone law places its command's positions at the origin of the last signals asked
+    # for: the batch engine asks for them in the single-case replay's order (signals first;
+    # asked the other way round, its regions flew about a stale origin)
+    rng = np.random.default_rng(2506)
+    cases = [
+        intruder_scenario(
+            rng.uniform(0.3, 2.8), rng.uniform(5.0, 40.0), speed=rng.uniform(40.0, 90.0)
+        )
+        for _ in range(6)
+    ]
+    result = simulate_batch(cases, dt=0.1, guidance=ConeGuidance, trajectories=True)
+    for sc, flown in zip(cases, result.trajectories, strict=True):
+        single = simulate(sc, dt=0.1, guidance=ConeGuidance(sc))
+        tight = simulate(sc, dt=0.1, guidance=ConeGuidance(sc), **TIGHT)
+        to_tight = _gaps(tight, flown)
+        assert to_tight["position"] <= POSITION_TOL and to_tight["metric"] <= METRIC_TOL
+        own = _gaps(tight, single)["position"]
+        assert _gaps(single, flown)["position"] <= POSITION_TOL + own
+        # the line is regained asymptotically: that switch's signal crosses with a small
+        # slope, so its time is ill-conditioned (the positions are not: checked above); the
+        # default replay places it up to 6e-5 s from the tightened one, the batch engine
+        # within 1e-5 s of it
+        *firm, last = (
+            abs(a.time - b.time) for a, b in zip(tight.events, flown.events, strict=True)
+        )
+        assert max(firm, default=0.0) <= SWITCH_TOL and last <= 1e-5
 
 
 def test_an_intruder_on_a_track_is_looked_at_again_alike():

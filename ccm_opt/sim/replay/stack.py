@@ -134,8 +134,10 @@ class _Stack:
         if self.clock:
             state = np.append(state, t)
         self.X[i], self.base[i], self.region[i] = state, base, law.region
-        self.P[i] = np.asarray(g.command_parameters(), dtype=float)
+        # the signals first: a law may place its command's positions at their origin
+        # (Guidance.command_parameters), as the single-case replay asks them
         self.Q[i] = _signal_q(g, base, law.lead)
+        self.P[i] = np.asarray(g.command_parameters(), dtype=float)
         self.key[i] = self._key(law.signal, law.lead != 0.0)
         self.dir[i] = law.direction
         h, pred = ctx.dt, law.predicted_duration
