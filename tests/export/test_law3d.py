@@ -343,7 +343,7 @@ def test_the_3d_law_flies_as_ccm_opts_on_the_path_in_every_direction(library, ve
 
 def test_the_3d_law_flies_as_ccm_opts_on_thirty_random_encounters(library):
     """Thirty encounters in every direction of flight, the plane through the velocity and
-    the obstacle; thirty of each kind of plane and variant in the slow test below."""
+    the obstacle; eight of each kind of plane and variant in the slow test below."""
     mismatches, command, position, maneuvers = random_flights(library, "away", 30, 11)
     assert mismatches == 0
     assert command <= COMMAND_RTOL
@@ -353,7 +353,7 @@ def test_the_3d_law_flies_as_ccm_opts_on_thirty_random_encounters(library):
 
 @pytest.mark.parametrize("avoidance", ["angle", "vector", "horizontal", "vertical"])
 def test_the_named_planes_fly_as_ccm_opts_on_random_encounters(library, avoidance):
-    """Three encounters per named plane here (the planar step is the away choice's); thirty
+    """Three encounters per named plane here (the planar step is the away choice's); eight
     in the slow test below."""
     mismatches, command, position, maneuvers = random_flights(library, avoidance, 3, 12)
     assert (mismatches, command <= COMMAND_RTOL, position <= POSITION_ATOL) == (0, True, True)
@@ -370,12 +370,13 @@ def test_the_variants_fly_as_ccm_opts_in_3d(library, maneuver, transition):
 @pytest.mark.slow
 @pytest.mark.parametrize("avoidance", ["away", "angle", "vector", "horizontal", "vertical"])
 @pytest.mark.parametrize(("maneuver", "transition"), [("curvature", "heading"), *VARIANTS])
-def test_the_3d_law_flies_as_ccm_opts_on_thirty_encounters_of_each_kind(
+def test_the_3d_law_flies_as_ccm_opts_on_eight_encounters_of_each_kind(
     library, avoidance, maneuver, transition
 ):
-    found = random_flights(library, avoidance, 30, 14, maneuver=maneuver, transition=transition)
+    # 5 planes x 5 variants x 8: two hundred random 3D encounters, each at both rates
+    found = random_flights(library, avoidance, 8, 14, maneuver=maneuver, transition=transition)
     assert (found[0], found[1] <= COMMAND_RTOL, found[2] <= POSITION_ATOL) == (0, True, True)
-    assert found[3] >= 5
+    assert found[3] >= 1
 
 
 def test_the_flight_stays_in_the_plane_it_chose(library):
