@@ -15,6 +15,8 @@ from __future__ import annotations
 import dataclasses
 import html
 import inspect
+import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,6 +48,8 @@ CHUNK = 4096
 
 # the law's knobs simulate_batch does not take: simulate's defaults, read from its signature
 _SIMULATE = inspect.signature(simulate).parameters
+_BAND = _SIMULATE["elevation_band"].default
+_SETTLE = _SIMULATE["settle_tol"].default
 _METRIC_FIELDS = [f.name for f in dataclasses.fields(TrajectoryMetrics)]
 
 
@@ -168,19 +172,81 @@ class BatchResult:
         >>> rows.groupby("case").size().tolist(), rows.columns[:4].tolist()
         ([1361, 2007], ['case', 't', 'region', 'north'])
         """
+        names = ("north", "east", "down")
+        columns = ["case", "t", "region", *names, *(f"v_{n}" for n in names)]
+        parts = [pd.DataFrame(part, columns=columns) for part in self._samples()]
+        return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=columns)
+
+    def _samples(self):
+        """Each flight's samples as a dict of the :meth:`samples` columns (refused when the
+        flights were not kept)."""
         if self.trajectories is None:
             raise InvalidParameterError(
                 "trajectories", None, "were not kept: fly with simulate_batch(trajectories=True)"
             )
-        names = ("north", "east", "down")
-        parts = []
         for case, traj in zip(self.table["case"], self.trajectories, strict=True):
             part = {"case": np.full(traj.t.size, case), "t": traj.t, "region": traj.region}
-            part.update({n: traj.position[:, k] for k, n in enumerate(names)})
-            part.update({f"v_{n}": traj.velocity[:, k] for k, n in enumerate(names)})
-            parts.append(pd.DataFrame(part))
-        columns = ["case", "t", "region", *names, *(f"v_{n}" for n in names)]
-        return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=columns)
+            for k, n in enumerate(("north", "east", "down")):
+                part[n], part[f"v_{n}"] = traj.position[:, k], traj.velocity[:, k]
+            yield part
+
+    def to_xarray(self):
+        """The table and the ragged samples as one ``xarray.Dataset`` (needs xarray).
+
+        Returns
+        -------
+        xarray.Dataset
+            Dimensions ``case`` (the table's rows, every column a variable over it) and
+            ``sample`` (every flight's samples end to end, in case and time order: ``t``,
+            ``region``, ``north``, ``east``, ``down``, ``v_north``, ``v_east``, ``v_down``,
+            each with its ``units``, and ``sample_case``, the case of each sample). It is the
+            CF conventions' *contiguous ragged array*: ``row_size`` over ``case`` counts each
+            case's samples (its ``sample_dimension`` attribute names ``sample``), so the
+            samples of case ``k`` are the slice from ``row_size[:k].sum()`` of length
+            ``row_size[k]``. ``Dataset.to_netcdf`` writes it as it is.
+
+        Raises
+        ------
+        InvalidParameterError
+            When the flights were not kept (``simulate_batch(..., trajectories=False)``).
+        ImportError
+            Without xarray (``pip install ccm_opt[xarray]``); :meth:`samples` gives the same
+            samples as a pandas table.
+
+        Examples
+        --------
+        >>> from ccm_opt.sim.replay import simulate_batch
+        >>> from ccm_opt.studies.thesis import scenario
+        >>> ds = simulate_batch([scenario(1), scenario(3)], trajectories=True).to_xarray()
+        >>> ds.sizes["case"], ds.sizes["sample"], ds["row_size"].values.tolist()
+        (2, 3368, [1361, 2007])
+        >>> float(ds["min_distance"][1].round(6)), str(ds["t"].attrs["units"])
+        (50.0, 's')
+        """
+        try:
+            import xarray
+        except ImportError:
+            raise ImportError(
+                "to_xarray needs xarray (pip install ccm_opt[xarray]); samples() gives the "
+                "same samples as a pandas table"
+            ) from None
+        parts = list(self._samples())
+        names = ("t", "region", "north", "east", "down", "v_north", "v_east", "v_down")
+        units = dict(t="s", region="1", **dict.fromkeys(names[2:5], "m"))
+        units.update(dict.fromkeys(names[5:], "m/s"))
+        joined = {
+            n: np.concatenate([p[n] for p in parts]) if parts else np.zeros(0)
+            for n in ("case", *names)
+        }
+        data = {n: ("sample", joined[n], {"units": units[n]}) for n in names}
+        data["sample_case"] = ("sample", joined["case"].astype(np.int64), {})
+        for column in self.table.columns:
+            if column != "case":
+                data[column] = ("case", self.table[column].to_numpy())
+        sizes = np.array([p["t"].size for p in parts], dtype=np.int64)
+        data["row_size"] = ("case", sizes, {"sample_dimension": "sample"})
+        coords = {"case": self.table["case"].to_numpy(dtype=np.int64)}
+        return xarray.Dataset(data, coords=coords)
 
     def _repr_html_(self) -> str:
         counts = ", ".join(f"{k}: {v}" for k, v in self.summary().items())
@@ -299,88 +365,135 @@ def simulate_batch(
     for name, flag in (("trajectories", trajectories), ("metrics", metrics)):
         if not isinstance(flag, bool):
             raise InvalidParameterError(name, flag, "must be True or False")
-    try:
-        cases = list(scenarios)
-    except TypeError:
-        raise InvalidParameterError(
-            "scenarios", scenarios, "must be a sequence of Scenario"
-        ) from None
-    if len(cases) > max_cases:
-        raise InvalidParameterError(
-            "scenarios",
-            f"{len(cases):,} cases",
-            f"more than the limit max_cases={max_cases:,}; raise max_cases, or run the study "
-            "through ccm_opt.sweep (chunked, resumable)",
-        )
-    for k, sc in enumerate(cases):
-        if not isinstance(sc, Scenario):
-            raise InvalidParameterError(f"scenarios[{k}]", sc, "must be a Scenario")
-        if sc.obstacle is None:
-            raise InvalidParameterError(
-                f"scenarios[{k}]",
-                sc,
-                f"is a field of {sc.obstacle_count} obstacles; simulate_batch flies "
-                "single-obstacle encounters (fly a field with simulate)",
-            )
     if guidance is not None and not callable(guidance):
         raise InvalidParameterError(
             "guidance", guidance, "must be a callable guidance(scenario) -> Guidance, or None"
         )
     rtol = real_number("rtol", rtol, positive=True)
     atol = real_number("atol", atol, positive=True)
-    settings = _settings(dt, event_tol, len(cases))
-    knobs = dict(_KNOBS)
+    if isinstance(scenarios, Sequence):
+        cases = scenarios
+        _check_count(len(cases), max_cases)
+        for k, sc in enumerate(cases):
+            _check_case(k, sc)
+        settings = _settings(dt, event_tol, len(cases))
+    else:
+        try:
+            cases = iter(scenarios)
+        except TypeError:
+            raise InvalidParameterError(
+                "scenarios", scenarios, "must be a sequence or an iterable of Scenario"
+            ) from None
+        if np.ndim(dt):
+            raise InvalidParameterError(
+                "dt", "one step per case", "needs the cases as a sequence (their number known)"
+            )
+        settings = None
+    step = None if settings is not None else ReplaySettings(dt=dt, event_tol=event_tol)
+    columns = COLUMNS if metrics else COLUMNS[: COLUMNS.index("steps") + 1]
+    frames: list[pd.DataFrame] = []
+    flown: list[Trajectory] = []
     with interruptible() as stop, _solver_messages() as said:
-        flights = [
-            _prepare(
+
+        def prepare(k: int, sc: Scenario):
+            made = None if guidance is None else guidance(resolve_radius(sc))
+            setting = step if settings is None else settings[k]
+            return _prepare(
                 sc,
                 maneuver,
                 t_final,
                 "geometric",
                 None,
-                _SIMULATE["elevation_band"].default,
-                _SIMULATE["settle_tol"].default,
-                None if guidance is None else guidance(resolve_radius(sc)),
+                _BAND,
+                _SETTLE,
+                made,
                 transition,
                 sensor,
-                step,
-                knobs,
+                setting,
+                _KNOBS,
                 {},
             )
-            for sc, step in zip(cases, settings, strict=True)
-        ]
-        engines = []
-        for k, fl in enumerate(flights):
-            why = (
-                "single"
-                if engine == "single"
-                else batch_scope(fl.guidance, fl.scenario, fl.sensor, fl.rate)
-            )
-            if why and engine == "batch":
-                raise InvalidParameterError(
-                    f"scenarios[{k}]", cases[k], f"is outside the batch engine's scope: {why}"
-                )
-            engines.append("single" if why else "batch")
-        rows: list[dict | None] = [None] * len(flights)
-        flown: list[Trajectory | None] = [None] * len(flights)
-        lock = [k for k, e in enumerate(engines) if e == "batch"]
-        for start in range(0, len(lock), CHUNK):
-            part = lock[start : start + CHUNK]
-            for k, traj, steps in _fly_lockstep([flights[k] for k in part], maneuver, rtol, atol):
-                idx = part[k]
-                rows[idx] = _row(idx, "batch", traj, steps, metrics)
-                if trajectories:
-                    flown[idx] = traj
+
+        if engine == "batch" and settings is not None and len(cases) > CHUNK:
+            for k, sc in enumerate(cases):  # every case checked before any is flown
+                _engine(k, sc, prepare(k, sc), engine)
+        for first, part in _chunks(cases, max_cases):
+            if settings is None:
+                for k, sc in enumerate(part, first):
+                    _check_case(k, sc)
+            prepared = [prepare(k, sc) for k, sc in enumerate(part, first)]
+            engines = [_engine(first + j, part[j], f, engine) for j, f in enumerate(prepared)]
+            rows: list[dict | None] = [None] * len(part)
+            trajs: list[Trajectory | None] = [None] * len(part)
+            lock = [j for j, e in enumerate(engines) if e == "batch"]
+            for i, traj, steps in _fly_lockstep([prepared[j] for j in lock], maneuver, rtol, atol):
+                j = lock[i]
+                rows[j], trajs[j] = _row(first + j, "batch", traj, steps, metrics), traj
             stop.check()
-        for idx, e in enumerate(engines):
-            if e == "single":
-                traj = _replay(flights[idx], maneuver, stop, said)
-                rows[idx] = _row(idx, "single", traj, traj.integrator_calls, metrics)
-                if trajectories:
-                    flown[idx] = traj
-    columns = COLUMNS if metrics else COLUMNS[: COLUMNS.index("steps") + 1]
-    table = pd.DataFrame(rows, columns=columns) if rows else pd.DataFrame(columns=columns)
+            for j, e in enumerate(engines):
+                if e == "single":
+                    traj = _replay(prepared[j], maneuver, stop, said)
+                    rows[j] = _row(first + j, "single", traj, traj.integrator_calls, metrics)
+                    trajs[j] = traj
+            frames.append(pd.DataFrame(rows, columns=columns))
+            if trajectories:
+                flown += trajs
+    if not frames:
+        table = pd.DataFrame(columns=columns)
+    else:
+        table = pd.concat(frames, ignore_index=True) if len(frames) > 1 else frames[0]
     return BatchResult(table, tuple(flown) if trajectories else None)
+
+
+def _check_count(n: int, max_cases: int) -> None:
+    """Refuse more than ``max_cases`` cases (before any allocation)."""
+    if n > max_cases:
+        raise InvalidParameterError(
+            "scenarios",
+            f"{n:,} cases",
+            f"more than the limit max_cases={max_cases:,}; raise max_cases, or run the study "
+            "through ccm_opt.sweep (chunked, resumable)",
+        )
+
+
+def _check_case(k: int, sc) -> None:
+    """Refuse the ``k``-th case if it is not a single-obstacle :class:`Scenario`."""
+    if not isinstance(sc, Scenario):
+        raise InvalidParameterError(f"scenarios[{k}]", sc, "must be a Scenario")
+    if sc.obstacle is None:
+        raise InvalidParameterError(
+            f"scenarios[{k}]",
+            sc,
+            f"is a field of {sc.obstacle_count} obstacles; simulate_batch flies "
+            "single-obstacle encounters (fly a field with simulate)",
+        )
+
+
+def _engine(k: int, sc: Scenario, flight, engine: str) -> str:
+    """Which engine flies the ``k``-th case (refusing, with ``engine="batch"``, one outside
+    the lockstep engine's scope)."""
+    why = "single"
+    if engine != "single":
+        why = batch_scope(flight.guidance, flight.scenario, flight.sensor, flight.rate)
+    if why and engine == "batch":
+        raise InvalidParameterError(
+            f"scenarios[{k}]", sc, f"is outside the batch engine's scope: {why}"
+        )
+    return "single" if why else "batch"
+
+
+def _chunks(cases, max_cases: int):
+    """``(first, part)``: the cases, :data:`CHUNK` at a time (an iterator is consumed a chunk
+    at a time, refused as soon as it exceeds ``max_cases``)."""
+    if isinstance(cases, Sequence):
+        for first in range(0, len(cases), CHUNK):
+            yield first, cases[first : first + CHUNK]
+        return
+    first = 0
+    while part := list(itertools.islice(cases, CHUNK)):
+        _check_count(first + len(part), max_cases)
+        yield first, part
+        first += len(part)
 
 
 def _settings(dt, event_tol, n: int) -> list[ReplaySettings]:
