@@ -12,6 +12,8 @@ The detect-and-avoid community's questions, asked of ccm_opt's laws:
   confidence intervals, weighted where the sampling was;
 - :mod:`~ccm_opt.studies.safety.rare_events`: rare-event probabilities by plain Monte Carlo,
   importance sampling and the multilevel cross-entropy method;
+- :mod:`~ccm_opt.studies.safety.encounter_scores`: the score those estimators search, made of
+  flights of an encounter model's encounters (an NMAC margin, or the sphere's);
 - :mod:`~ccm_opt.studies.safety.assessment`: :func:`assess`, the whole assessment in one
   call (sample, fly with and without the law, estimate), checkpointed and resumable; models
   in TOML files (:mod:`~ccm_opt.studies.safety.model_file`);
@@ -39,6 +41,13 @@ from .encounter_model import (
     air_frame_obstacle,
     encounter_scenarios,
 )
+from .encounter_scores import (
+    FAILED_SCORE,
+    SCORE_EVENTS,
+    UNFLOWN_SCORE,
+    EncounterScore,
+    encounter_score,
+)
 from .estimators import Estimate, RiskRatio, estimate_probability, proportion_interval, risk_ratio
 from .measurement import (
     EncounterAssessment,
@@ -46,6 +55,7 @@ from .measurement import (
     StraightFlight,
     assess_encounters,
     encounter_metrics,
+    nmac_margin,
     unmitigated_flight,
 )
 from .model_file import read_model, read_proposal, write_model
@@ -61,11 +71,15 @@ from .sensitivity import (
 
 __all__ = [
     "DAA_UNITS",
+    "FAILED_SCORE",
+    "SCORE_EVENTS",
+    "UNFLOWN_SCORE",
     "DaaScenario",
     "EncounterAssessment",
     "EncounterMetrics",
     "EncounterModel",
     "EncounterSample",
+    "EncounterScore",
     "Estimate",
     "PairedEncounter",
     "Proposal",
@@ -83,10 +97,12 @@ __all__ = [
     "cross_entropy",
     "encounter_metrics",
     "encounter_scenarios",
+    "encounter_score",
     "encounter_sensitivity",
     "estimate_probability",
     "importance_sampling",
     "monte_carlo",
+    "nmac_margin",
     "pair_encounter",
     "proportion_interval",
     "read_daa",

@@ -49,6 +49,7 @@ __all__ = [
     "StraightFlight",
     "assess_encounters",
     "encounter_metrics",
+    "nmac_margin",
     "unmitigated_flight",
 ]
 
@@ -497,6 +498,106 @@ def _nmac(flight, obstacle, r, curving, thresholds: NMACThresholds):
     if found and not math.isfinite(first):  # on a curving step the chord missed it
         first = when_h
     return found, (first if found else math.nan), best_h, best_v
+
+
+def _cylinder_measure(g: np.ndarray, thresholds: NMACThresholds) -> np.ndarray:
+    """``max(|g_h| / H, |g_z| / V)`` over the last axis: below 1 inside the NMAC cylinder."""
+    horizontal = np.hypot(g[..., 0], g[..., 1]) / thresholds.horizontal
+    return np.maximum(horizontal, np.abs(g[..., 2]) / thresholds.vertical)
+
+
+def _straight_cylinder_least(r0: np.ndarray, d: np.ndarray, thresholds) -> np.ndarray:
+    """The least :func:`_cylinder_measure` of ``r0 + u d`` over ``u`` in [0, 1], row-wise:
+    exact, at an end, at the least of either term, or where the two terms cross."""
+    big_h, big_v = thresholds.horizontal, thresholds.vertical
+    rh, dh, z0, dz = r0[:, :2], d[:, :2], r0[:, 2], d[:, 2]
+    dd = np.einsum("ij,ij->i", dh, dh)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u_h = np.where(dd > 0, -np.einsum("ij,ij->i", rh, dh) / dd, 0.0)
+        u_z = np.where(dz != 0, -z0 / dz, 0.0)
+        # the crossing |rh + u dh|^2 / H^2 = (z0 + u dz)^2 / V^2: a u^2 + 2 b u + c = 0
+        a = dd / big_h**2 - dz**2 / big_v**2
+        b = np.einsum("ij,ij->i", rh, dh) / big_h**2 - z0 * dz / big_v**2
+        c = np.einsum("ij,ij->i", rh, rh) / big_h**2 - z0**2 / big_v**2
+        root = np.sqrt(np.maximum(b * b - a * c, 0.0))
+        crossing = b * b - a * c >= 0
+        linear = np.where(b != 0, -c / (2 * b), 0.0)
+        u_1 = np.where(a != 0, (-b + root) / a, linear)
+        u_2 = np.where(a != 0, (-b - root) / a, linear)
+    trial = np.stack([np.zeros_like(z0), np.ones_like(z0), u_h, u_z, u_1, u_2])
+    trial[4:] = np.where(crossing, trial[4:], 0.0)
+    trial = np.clip(np.where(np.isnan(trial), 0.0, trial), 0.0, 1.0)  # inf clips to an end
+    return _cylinder_measure(r0 + trial[..., None] * d, thresholds).min(axis=0)
+
+
+def nmac_margin(scenario, trajectory, *, nmac: NMACThresholds = NMAC_THRESHOLDS) -> float:
+    """How far a flight stays from the NMAC cylinder, in units of the cylinder: below 0 in it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter (one obstacle), as :func:`encounter_metrics` takes it.
+    trajectory : Trajectory or StraightFlight
+        A flight of it.
+    nmac : NMACThresholds, default NMAC_THRESHOLDS
+        The cylinder's radius ``H`` and half-height ``V`` [m].
+
+    Returns
+    -------
+    float
+        ``m = min_t max(|r_h(t)| / H, |r_z(t)| / V) - 1``: negative exactly when the flight
+        has an NMAC (``encounter_metrics(...).nmac``), and otherwise how many cylinder sizes
+        it kept, the larger of the horizontal and vertical ones. A continuous score for the
+        rare-event estimators, whose event is ``m <= 0``
+        (:func:`~ccm_opt.studies.safety.encounter_scores.encounter_score`).
+
+    Raises
+    ------
+    InvalidParameterError
+        As :func:`encounter_metrics`.
+
+    Notes
+    -----
+    ``r(t)`` is the intruder's position less the own one, ``r_h`` its horizontal part. The
+    NMAC is ``|r_h| < H`` and ``|r_z| < V`` at once, that is ``g(t) = max(|r_h| / H,
+    |r_z| / V) < 1``, so ``m < 0`` is the NMAC itself. ``g`` is taken at the samples, and
+    between them:
+
+    - on a straight step (``r = r_0 + u d``, ``u`` in [0, 1]) exactly: both terms are convex
+      in ``u``, so the least of their maximum is at an end, at the least of one term where it
+      is the larger, or where the two are equal, the roots of
+      ``|r_h0 + u d_h|^2 / H^2 = (z_0 + u d_z)^2 / V^2``; every such ``u`` is tried;
+    - on a curving step (the law's turn) on the interpolated path, zooming on a grid, as
+      :func:`encounter_metrics` measures the least distance.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.encounters import intruder_scenario
+    >>> from ccm_opt.studies.safety.measurement import nmac_margin, unmitigated_flight
+    >>> s = intruder_scenario("head-on", 25.0, miss=304.8)   # 1000 ft abeam, level
+    >>> round(nmac_margin(s, unmitigated_flight(s, dt=0.1)), 9)   # two NMAC radii: 1 kept
+    1.0
+    """
+    scenario = _single("scenario", scenario)
+    check_instance("nmac", nmac, NMACThresholds, "an NMACThresholds")
+    _same_encounter(scenario, trajectory)
+    obstacle = scenario.obstacle
+    t = np.asarray(trajectory.t, dtype=float)
+    r, v = _relative(obstacle, t, trajectory.position, trajectory.velocity)
+    at = _cylinder_measure(r, nmac)
+    best, j = float(at.min()), int(np.argmin(at))
+    if len(t) > 1:
+        curving = _curving(t, r, v)
+        step = _straight_cylinder_least(r[:-1], np.diff(r, axis=0), nmac)
+        if np.any(~curving):
+            best = min(best, float(step[~curving].min()))
+        steps = _candidates(step, curving, j, len(t))
+        if steps.size:
+            value, _ = _zoomed_least(
+                trajectory, obstacle, steps, lambda g: _cylinder_measure(g, nmac)
+            )
+            best = min(best, float(value.min()))
+    return best - 1.0
 
 
 def _well_clear(flight, obstacle, r, v, thresholds: WellClearThresholds):
