@@ -3,7 +3,9 @@
 The sub-command for :func:`~ccm_opt.studies.safety.assessment.assess`: an encounter model
 read from a TOML file (:func:`~ccm_opt.studies.safety.model_file.read_model`, its
 ``[proposal]`` too), a number of encounters and a seed; the per-encounter table written as
-Parquet, the estimates and the counts printed.
+Parquet, the estimates and the counts printed. The chunks are flown in this process, on
+local worker processes (``--workers N``) or on a Dask cluster (``--scheduler ADDRESS``), as
+``ccm-opt sweep`` flies its chunks: the same rows on each.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ def add_assess_command(subparsers) -> None:
     [--method sobol|random] [--maneuver curvature|sharp] [--confidence C]
     [--failures event|exclude] [--no-proposal] [--t-final T] [--dt DT]
     [--engine auto|batch|single] [--transition heading|distance]
-    [--store DIR [--resume]] [--chunk-size N]``
+    [--store DIR [--resume]] [--chunk-size N] [--workers N | --scheduler ADDRESS]``
 
     Parameters
     ----------
@@ -56,8 +58,8 @@ def add_assess_command(subparsers) -> None:
     >>> add_assess_command(parser.add_subparsers())
     >>> args = parser.parse_args(["assess", "--model", "m.toml", "--encounters", "8",
     ...                           "--seed", "1", "--output", "t.parquet"])
-    >>> args.method, args.confidence, args.maneuver
-    ('sobol', 0.95, 'curvature')
+    >>> args.method, args.confidence, args.maneuver, args.workers, args.scheduler
+    ('sobol', 0.95, 'curvature', None, None)
     """
     p = subparsers.add_parser(
         "assess",
@@ -97,6 +99,8 @@ def add_assess_command(subparsers) -> None:
         default=ASSESSMENT_CHUNK,
         help=f"encounters per chunk ({ASSESSMENT_CHUNK})",
     )
+    p.add_argument("--workers", type=int, help="local worker processes (default serial)")
+    p.add_argument("--scheduler", help="Dask scheduler address, e.g. tcp://host:8786")
     p.set_defaults(run=run_assess)
 
 
@@ -158,7 +162,10 @@ def run_assess(args) -> int:
         readable TOML model (a bad key named as its dotted path, with the file and the
         table), ``--encounters`` below 1, ``--seed`` below 0, and every value
         :func:`~ccm_opt.studies.safety.assessment.assess` refuses (named by its flag at
-        ``ccm-opt``'s edge: ``--confidence``, ``--t-final``, ``--dt``).
+        ``ccm-opt``'s edge: ``--confidence``, ``--t-final``, ``--dt``, ``--workers``,
+        ``--scheduler``: below 1, both given, a scheduler that cannot be reached).
+    SweepIncompleteError
+        When whole chunks failed (a lost worker); the finished ones are in ``--store``.
 
     Examples
     --------
@@ -207,6 +214,8 @@ def run_assess(args) -> int:
             chunk_size=args.chunk_size,
             store=args.store,
             resume=args.resume,
+            workers=args.workers,
+            scheduler=args.scheduler,
         )
     except KeyboardInterrupt:
         kept = f"; finished chunks are in {args.store}: rerun with --resume" if args.store else ""

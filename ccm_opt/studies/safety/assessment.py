@@ -36,19 +36,42 @@ checksummed Parquet chunks, a lock), whose manifest records what makes the fligh
 model's marginals and fields in full precision, the proposal, ``n``, seed and method, the
 maneuver, thresholds and flight settings); ``resume=True`` reads the finished chunks back and
 flies only the others, and the table is the same, bit for bit, as a run without a store of
-the same chunks. The chunks are flown in this process: the sweeps' executors run only the
-sweeps' own chunk kinds, so parallel workers are not offered here.
+the same chunks.
+
+Workers
+-------
+A chunk is computed from those recorded options alone (the chunk mode ``"safety-assessment"``
+of the sweeps' executors, :func:`~ccm_opt.studies.sweeps.chunks.register_chunk_mode`), so it
+can be flown anywhere: in this process, on local worker processes (``workers=N``) or on a
+Dask cluster (``scheduler=``), as the sweeps' chunks are. A worker rebuilds the model and
+the proposal from their recorded marginals (a :mod:`scipy.stats` distribution by its name
+and parameters), draws only its chunk's share of the sample, makes the scenarios of its
+valid encounters and flies them; nothing but the options and the chunk's index travels. Its
+share is drawn exactly: a Sobol' sample's points ``start .. stop - 1`` by
+``fast_forward(start)`` of the same scrambled engine; a random sample's normals by running
+the same generator past the ``start * d`` normals before them (``Generator.standard_normal``
+fills an array value after value, so the stream does not depend on how it is cut), each
+process keeping its generator where the last chunk left it, so that chunks asked in order
+cost one pass over the stream in all. The chunk's encounters are therefore those of the
+whole sample, bit for bit, and every executor flies the same chunks: the same rows
+serially, on workers, on a cluster and resumed.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import html
+import json
+import threading
 import time
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from scipy import special, stats
+from scipy.stats import qmc
 
 from ..._validation import (
     check_choice,
@@ -63,7 +86,8 @@ from ...models.well_clear import DO365_PHASE1, NMAC_THRESHOLDS, NMACThresholds, 
 from ...sim.guidance.base import TRANSITIONS
 from ...sim.guidance.planar import MANEUVERS
 from ...sim.replay.batch import ENGINES
-from ..sweeps.chunks import SweepSpec, normalize
+from ..sweeps.chunks import SweepSpec, chunk_rows, normalize, register_chunk_mode
+from ..sweeps.executors import check_workers, connect, execute, incomplete_error
 from ..sweeps.store import check_store, open_store, write_chunk
 from .encounter_model import ENCOUNTER_STATUSES, EncounterModel, EncounterSample, Proposal
 from .estimators import FAILURE_POLICIES, Estimate, RiskRatio, _confidence
@@ -355,7 +379,7 @@ def _marginal_identity(value):
     }
 
 
-def _identity(model, proposal, sample, flight) -> dict:
+def _identity(model, proposal, seed: int, method: str, flight) -> dict:
     """What makes an assessment's flights: the options recorded in its store's manifest."""
     fields = {}
     for f in dataclasses.fields(model):
@@ -368,10 +392,173 @@ def _identity(model, proposal, sample, flight) -> dict:
     return {
         "model": fields,
         "proposal": q,
-        "seed": sample.seed,
-        "method": sample.method,
+        "seed": seed,
+        "method": method,
         "flight": settings,
     }
+
+
+# ------------------------------------------------------------------------------ one chunk
+# the model and proposal of the assessment running in this process (its own objects), and
+# those rebuilt from recorded options by a worker; by the options' JSON
+_MODELS: dict[str, tuple[EncounterModel, Proposal | None]] = {}
+# per process, the random generators of the samples being flown, where the last chunk left
+# them: (seed, d) -> [generator, rows drawn]
+_STREAMS: dict[tuple[int, int], list] = {}
+_LOCK = threading.Lock()  # a Dask worker may fly chunks in several threads
+_SKIP_ROWS = 1 << 16  # rows of normals drawn at a time to run a generator past a chunk's start
+_CACHED = 8  # models and generators kept per process
+
+
+def _options_key(options: dict) -> str:
+    return json.dumps(options, sort_keys=True, separators=(",", ":"))
+
+
+def _marginal_of(value):
+    """A marginal from its recorded form (:func:`_marginal_identity`)."""
+    if isinstance(value, dict):
+        return getattr(stats, value["distribution"])(*value["args"], **value["kwds"])
+    return value
+
+
+def _rebuilt(options: dict) -> tuple[EncounterModel, Proposal | None]:
+    """The model and the proposal of recorded options (a worker's copy)."""
+    fields = {
+        k: (tuple(v) if k == "wind" else _marginal_of(v)) for k, v in options["model"].items()
+    }
+    q = options["proposal"]
+    proposal = None if q is None else Proposal(**{k: _marginal_of(v) for k, v in q.items()})
+    return EncounterModel(**fields), proposal
+
+
+def _check_rebuilds(model: EncounterModel, proposal: Proposal | None) -> None:
+    """Refuse a marginal a worker could not rebuild by its :mod:`scipy.stats` name."""
+    given = [("model", f.name, getattr(model, f.name)) for f in dataclasses.fields(model)]
+    if proposal is not None:
+        given += [("proposal", name, value) for name, value in proposal.marginals]
+    for owner, name, value in given:
+        dist = getattr(value, "dist", None)
+        if dist is None:
+            continue
+        named = getattr(stats, dist.name, None)
+        if type(named) is not type(dist):
+            raise InvalidParameterError(
+                owner,
+                f"{name}={dist.name}",
+                "is not a scipy.stats distribution a worker can rebuild by its name: "
+                "assess it without workers or scheduler",
+            )
+
+
+def _models_of(options: dict) -> tuple[EncounterModel, Proposal | None]:
+    key = _options_key(options)
+    with _LOCK:
+        held = _MODELS.get(key)
+    if held is None:
+        held = _rebuilt(options)
+        with _LOCK:
+            if len(_MODELS) >= _CACHED:
+                _MODELS.clear()
+            _MODELS.setdefault(key, held)
+    return held
+
+
+def _unit_normal(d: int, seed: int, method: str, start: int, stop: int) -> np.ndarray:
+    """Rows ``start .. stop - 1`` of the standard normals :meth:`EncounterModel.sample` draws.
+
+    Sobol': the same scrambled engine fast-forwarded to ``start`` (the points are integer
+    sequences, exact). Random: the same generator run past the ``start * d`` normals before,
+    from where this process last left it when it can (module notes).
+    """
+    m = stop - start
+    if method == "sobol":
+        engine = qmc.Sobol(max(d, 1), scramble=True, rng=seed)
+        if start:  # scipy refuses fast_forward(0) on a fresh engine
+            engine.fast_forward(start)
+        with warnings.catch_warnings():  # the whole sample's draw warned already, if at all
+            warnings.filterwarnings("ignore", "The balance properties", UserWarning)
+            points = engine.random(m)[:, :d]
+        return special.ndtri(np.clip(points, np.finfo(float).tiny, 1.0 - np.finfo(float).eps))
+    with _LOCK:
+        rng, at = _STREAMS.pop((seed, d), (None, 0))
+        if rng is None or at > start:
+            rng, at = np.random.default_rng(seed), 0
+        while at < start:
+            step = min(start - at, _SKIP_ROWS)
+            rng.standard_normal((step, d))
+            at += step
+        u = rng.standard_normal((m, d))
+        if len(_STREAMS) >= _CACHED:
+            _STREAMS.clear()
+        _STREAMS[(seed, d)] = [rng, stop]
+    return u
+
+
+def _flight_settings(recorded: dict) -> dict:
+    """The keywords of :func:`assess_encounters` from their recorded form."""
+    flight = dict(recorded)
+    flight["nmac"] = NMACThresholds(**recorded["nmac"])
+    flight["well_clear"] = WellClearThresholds(**recorded["well_clear"])
+    return flight
+
+
+def _fly_chunk(spec: SweepSpec, k: int, stop=None) -> pd.DataFrame:
+    """The flights of chunk ``k`` of an assessment, from its recorded options alone.
+
+    The chunk function of the mode ``"safety-assessment"`` of the sweeps' executors
+    (:func:`~ccm_opt.studies.sweeps.chunks.register_chunk_mode`): the chunk's encounters,
+    rows ``k * chunk_size`` on, drawn exactly as the whole sample draws them (module notes),
+    their valid ones flown with the law and straight.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The assessment's spec: its options are :func:`_identity`'s.
+    k : int
+        The chunk.
+    stop : callable, optional
+        Called after the chunk's flights (the executors' Ctrl-C check).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per encounter of the chunk, the flight columns in their stored form
+        (:func:`_encoded`), missing on the rows not flown.
+    """
+    o = spec.options
+    model, proposal = _models_of(o)
+    start = k * spec.chunk_size
+    stop_row = start + chunk_rows(spec, k)
+    u = _unit_normal(len(model.parameters), int(o["seed"]), o["method"], start, stop_row)
+    sample = model.from_unit_normal(u, proposal=proposal)
+    # named by their rows in the whole sample, as its scenarios are
+    params = sample.parameters.set_axis(pd.RangeIndex(start, stop_row))
+    scenarios = model.scenarios(dataclasses.replace(sample, parameters=params))
+    flown = np.array([sc is not None for sc in scenarios], dtype=bool)
+    cases = [sc for sc in scenarios if sc is not None]
+    flight = _flight_settings(o["flight"])
+    flights = (
+        assess_encounters(cases, **flight).table if cases else pd.DataFrame(columns=_columns())
+    )
+    if stop is not None:
+        stop()
+    return _encoded(_flight_table(flights, flown))
+
+
+register_chunk_mode(_MODE, _fly_chunk)
+
+
+@contextlib.contextmanager
+def _own_models(options: dict, model: EncounterModel, proposal: Proposal | None):
+    """This process flies its chunks with the caller's own model and proposal objects."""
+    key = _options_key(options)
+    with _LOCK:
+        _MODELS[key] = (model, proposal)
+    try:
+        yield
+    finally:
+        with _LOCK:
+            _MODELS.pop(key, None)
 
 
 def assess(
@@ -393,6 +580,8 @@ def assess(
     chunk_size: int = ASSESSMENT_CHUNK,
     store=None,
     resume: bool = False,
+    workers: int | None = None,
+    scheduler=None,
 ) -> SafetyAssessment:
     """Assess a law over ``n`` encounters of a model, with and without it, with intervals.
 
@@ -446,6 +635,14 @@ def assess(
         (the store must hold this assessment: the same model, proposal, ``n``, seed, method,
         maneuver, thresholds, flight settings and chunks). The estimates' ``confidence`` and
         ``failures`` may differ: they are not in the store.
+    workers : int, optional
+        Fly the chunks on this many local worker processes (forked from a fresh forkserver,
+        or spawned); default (or 1) in this process. As with any such pool, a script must
+        call :func:`assess` under ``if __name__ == "__main__":``.
+    scheduler : str or distributed.Client, optional
+        Fly the chunks on a Dask cluster: its address (``"tcp://host:8786"``) or a client
+        (:func:`~ccm_opt.studies.sweeps.executors.connect`); not with ``workers``. Its
+        workers need ccm_opt installed. Every executor gives the same rows, bit for bit.
 
     Returns
     -------
@@ -459,9 +656,16 @@ def assess(
         ``n``, ``seed``, ``method``, proposal, maneuver, thresholds, confidence, failure
         policy, engine, transition, ``t_final``, ``dt``, ``chunk_size`` or ``resume``; a
         store that cannot be written, holds this assessment without ``resume=True`` or holds
-        another one.
+        another one; ``workers`` not a whole number >= 1 or given with a ``scheduler``; a
+        scheduler that cannot be reached; with workers or a scheduler, a marginal that is not
+        a :mod:`scipy.stats` distribution a worker can rebuild by its name.
     StoreLockedError
         When another process is writing ``store``.
+    SweepIncompleteError
+        When whole chunks failed (a lost worker process); the others are in the store.
+    KeyboardInterrupt
+        On Ctrl-C: in this process it is held until the chunk being flown ends (a second
+        press stops at once); the finished chunks are in the store, none cut short.
 
     Notes
     -----
@@ -491,6 +695,8 @@ def assess(
     (['estimate', 'lower', 'upper'], 4)
     """
     check_instance("model", model, EncounterModel, "an EncounterModel")
+    n = whole_number("n", n)
+    seed = whole_number("seed", seed, minimum=0)
     check_choice("method", method, SAMPLING_METHODS)
     proposal = model._check_proposal(proposal)
     check_choice("maneuver", maneuver, MANEUVERS)
@@ -503,14 +709,11 @@ def assess(
     dt = real_number("dt", dt, positive=True)
     chunk_size = whole_number("chunk_size", chunk_size)
     check_flag("resume", resume, numpy=False)
+    workers = check_workers(workers, scheduler)
     if store is not None:
         check_store(store)
     elif resume:
         raise InvalidParameterError("resume", resume, "needs a store to resume")
-    start = time.perf_counter()
-    sample = model.sample(n, seed=seed, method=method, proposal=proposal)  # checks n, seed
-    scenarios = model.scenarios(sample)
-    flown = np.array([sc is not None for sc in scenarios])
     flight = {
         "maneuver": maneuver,
         "nmac": nmac,
@@ -520,28 +723,38 @@ def assess(
         "dt": dt,
         "transition": transition,
     }
-
-    def fly(k: int) -> pd.DataFrame:
-        part = slice(k * chunk_size, min((k + 1) * chunk_size, len(scenarios)))
-        cases = [sc for sc in scenarios[part] if sc is not None]
-        flights = (
-            assess_encounters(cases, **flight).table if cases else pd.DataFrame(columns=_columns())
-        )
-        return _encoded(_flight_table(flights, flown[part]))
-
-    n_chunks = -(-len(scenarios) // chunk_size)
-    reused = 0
-    if store is None:
-        frames = {k: fly(k) for k in range(n_chunks)}
-    else:
-        options = _identity(model, proposal, sample, flight)
-        spec = SweepSpec({"encounter": tuple(map(float, range(n)))}, _MODE, options, chunk_size)
-        with open_store(store, spec, resume) as (path, done):
+    options = _identity(model, proposal, seed, method, flight)
+    if (workers or 1) > 1 or scheduler is not None:
+        _check_rebuilds(model, proposal)
+    # the encounters' rows as a range: the same identity as their values listed, and light
+    # to send with every chunk
+    spec = SweepSpec({"encounter": range(n)}, _MODE, options, chunk_size)
+    client, owned = connect(scheduler) if scheduler is not None else (None, False)
+    try:
+        start = time.perf_counter()
+        sample = model.sample(n, seed=seed, method=method, proposal=proposal)
+        flown = sample.valid
+        with contextlib.ExitStack() as held:
+            if store is not None:  # locked until every chunk is flown
+                path, done = held.enter_context(open_store(store, spec, resume))
+            else:
+                path, done = None, {}
             frames, reused = dict(done), len(done)
-            for k in range(n_chunks):
-                if k not in frames:
-                    frames[k] = fly(k)
-                    write_chunk(path, spec, k, frames[k])
+            todo = [k for k in range(spec.n_chunks) if k not in frames]
+
+            def on_done(k: int, frame: pd.DataFrame) -> None:
+                if path is not None:
+                    write_chunk(path, spec, k, frame)
+                frames[k] = frame
+
+            held.enter_context(_own_models(options, model, proposal))
+            lost = execute(spec, todo, workers or 1, client, on_done) if todo else []
+        if lost:
+            raise incomplete_error(lost, spec.n_chunks, path)
+    finally:
+        if owned:
+            client.close()
+    n_chunks = spec.n_chunks
     flights = pd.concat([frames[k] for k in range(n_chunks)], ignore_index=True)
     params = sample.to_dataframe().rename(columns={"status": "sample_status"})
     params.insert(0, "encounter", np.arange(len(sample)))

@@ -5,6 +5,13 @@ fixed chunks in C order of the grid, and :func:`run_chunk` computes one chunk fr
 alone, so any process can (the executors of :mod:`~ccm_opt.studies.sweeps.executors`); the
 store of :mod:`~ccm_opt.studies.sweeps.store` keeps the tables it gives. The public face is
 :mod:`ccm_opt.studies.sweeps`.
+
+Other work cut in chunks (the safety assessment's flights) runs on the same executors and
+store: its module registers the function that computes one of its chunks under its own mode
+(:func:`register_chunk_mode`), and :func:`chunk_function` gives the function of a mode. A
+registered function is a module-level one, so it travels to a worker process by reference
+(its module and name) and the worker imports its module to run it: this layer never imports
+the modules that register, nor names them.
 """
 
 from __future__ import annotations
@@ -12,13 +19,14 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from ..._version import __version__
-from ...errors import CCMError
+from ...errors import CCMError, InvalidParameterError
 from ...models import geometry
 from ...models.objectives import OBJECTIVES
 from ...optimize.radius import optimize_radius_batch
@@ -31,11 +39,14 @@ __all__ = [
     "FIELD_AXES",
     "FORMAT",
     "STATUS_DETAIL",
+    "SWEEP_MODES",
     "SweepSpec",
+    "chunk_function",
     "chunk_rows",
     "field_scenario",
     "identity_digest",
     "normalize",
+    "register_chunk_mode",
     "run_chunk",
     "split_status",
 ]
@@ -55,6 +66,12 @@ file. ``/1`` (a status with its text, no checksums) is still read, not resumed."
 
 STATUS_DETAIL = {"status": "detail", "status_opt": "detail_opt"}
 """Each status column of a chunk and the column of its per-case text."""
+
+SWEEP_MODES = ("kkt", "experiment", "field")
+"""The modes of the sweeps themselves, computed by :func:`run_chunk`; other modes are
+registered by the modules that define them (:func:`register_chunk_mode`)."""
+
+_REGISTERED: dict[str, Callable] = {}
 
 _RADIUS_COLUMNS = (
     "speed",
@@ -88,7 +105,8 @@ class SweepSpec:
         ``mode="field"`` the three :data:`FIELD_AXES`.
     mode : str
         ``"kkt"`` or ``"experiment"`` (:data:`~ccm_opt.studies.sweeps.run.MODES`), or
-        ``"field"`` (:func:`~ccm_opt.studies.sweeps.run.sweep_fields`).
+        ``"field"`` (:func:`~ccm_opt.studies.sweeps.run.sweep_fields`); or a mode that
+        another module registered (:func:`register_chunk_mode`).
     options : dict
         The per-case options of the mode, plain numbers and strings (they are recorded in
         the manifest): ``objective``, ``time_weight`` and ``ipopt_options`` for ``kkt``;
@@ -234,13 +252,111 @@ def chunk_rows(spec: SweepSpec, k: int) -> int:
     return min(spec.chunk_size, spec.n_cases - k * spec.chunk_size)
 
 
+# ------------------------------------------------------------------------------ chunk kinds
+def register_chunk_mode(mode: str, compute: Callable) -> None:
+    """Let the executors and :func:`run_chunk` compute the chunks of a mode beyond the sweeps'.
+
+    Called by the module that defines the mode, when it is imported (registering the same
+    function again is allowed).
+
+    Parameters
+    ----------
+    mode : str
+        The mode, as the :class:`SweepSpec` of that work names it; not one of
+        :data:`SWEEP_MODES`.
+    compute : callable
+        ``compute(spec, k, stop=None)``: the table of chunk ``k`` of ``spec``, computed from
+        the spec alone, with the dtypes of :func:`normalize` (``stop`` as in
+        :func:`run_chunk`). A function defined at the top level of an importable module: a
+        worker process receives it by its module and name, and imports the module.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    InvalidParameterError
+        For a mode that is not a non-empty string, is a sweep mode, or is registered already
+        to another function; for a ``compute`` that is not a top-level function of a module.
+
+    Examples
+    --------
+    >>> register_chunk_mode("kkt", len)
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: mode='kkt': is a sweep's own mode ...
+    """
+    if not isinstance(mode, str) or not mode:
+        raise InvalidParameterError("mode", mode, "must be a non-empty string")
+    if mode in SWEEP_MODES:
+        raise InvalidParameterError(
+            "mode", mode, f"is a sweep's own mode {SWEEP_MODES}: choose another name"
+        )
+    module = getattr(compute, "__module__", None)
+    qualname = getattr(compute, "__qualname__", "")
+    if not callable(compute) or not module or module == "__main__" or "<" in qualname:
+        raise InvalidParameterError(
+            "compute",
+            compute,
+            "must be a function defined at the top level of an importable module "
+            "(a worker process imports it by name)",
+        )
+    held = _REGISTERED.get(mode)
+    if held is not None and held is not compute:
+        raise InvalidParameterError(
+            "mode", mode, f"is registered already, to {held.__module__}.{held.__qualname__}"
+        )
+    _REGISTERED[mode] = compute
+
+
+def chunk_function(mode: str) -> Callable:
+    """The function computing a chunk of ``mode``: :func:`run_chunk` or a registered one.
+
+    Parameters
+    ----------
+    mode : str
+        One of :data:`SWEEP_MODES`, or a mode registered by :func:`register_chunk_mode`
+        (whose module has been imported in this process).
+
+    Returns
+    -------
+    callable
+        ``f(spec, k, stop=None)``, the table of chunk ``k``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a mode neither a sweep's nor registered.
+
+    Examples
+    --------
+    >>> chunk_function("kkt") is run_chunk
+    True
+    >>> chunk_function("guess")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: mode='guess': has no chunk function: ...
+    """
+    if mode in SWEEP_MODES:
+        return run_chunk
+    try:
+        return _REGISTERED[mode]
+    except (KeyError, TypeError):
+        known = [*SWEEP_MODES, *_REGISTERED]
+        raise InvalidParameterError(
+            "mode", mode, f"has no chunk function: one of {known}, or import its module"
+        ) from None
+
+
 # ------------------------------------------------------------------------------ computing
 def run_chunk(spec: SweepSpec, k: int, stop=None) -> pd.DataFrame:
     """Compute chunk ``k``; a case that fails is recorded with its status, never raised.
 
     A case whose solve or simulation raises an :class:`Exception` is a row with the status
     ``"Failed"`` and the error in ``detail``; an interrupt (:class:`KeyboardInterrupt`, not an
-    :class:`Exception`) is never a row: it propagates, and the chunk has no table.
+    :class:`Exception`) is never a row: it propagates, and the chunk has no table. A chunk of
+    a registered mode is computed by its function (:func:`chunk_function`).
 
     Parameters
     ----------
@@ -274,6 +390,8 @@ def run_chunk(spec: SweepSpec, k: int, stop=None) -> pd.DataFrame:
     >>> round(float(frame["r_sphere"][1]), 2)
     157.04
     """
+    if spec.mode not in SWEEP_MODES:
+        return chunk_function(spec.mode)(spec, k, stop)
     c, o = spec.cases(k), spec.options
     if spec.mode == "field":
         frame = _fly_fields(c, o, stop)

@@ -1,8 +1,11 @@
 """The executors of a sweep: its chunks run serially, on local processes or on a Dask cluster.
 
-:func:`execute` runs chunks (:func:`~ccm_opt.studies.sweeps.chunks.run_chunk`) serially, on
-local worker processes or on a Dask cluster reached by :func:`connect`; a chunk's result
-depends only on its cases, so every executor gives the same table. The public face is
+:func:`execute` runs chunks (:func:`~ccm_opt.studies.sweeps.chunks.run_chunk`, or the
+function a mode registered: :func:`~ccm_opt.studies.sweeps.chunks.chunk_function`) serially,
+on local worker processes or on a Dask cluster reached by :func:`connect`; a chunk's result
+depends only on its spec and index, so every executor gives the same table.
+:func:`check_workers` checks the two arguments that choose the executor, and
+:func:`incomplete_error` says which chunks failed. The public face is
 :mod:`ccm_opt.studies.sweeps`.
 
 A chunk's table reaches ``on_done`` (and so the store) only when every case of it finished:
@@ -26,11 +29,12 @@ import time
 import uuid
 
 from ..._casadi import interruptible
-from ...errors import InvalidParameterError
-from .chunks import SweepSpec, run_chunk
+from ..._validation import whole_number
+from ...errors import InvalidParameterError, SweepIncompleteError
+from .chunks import SWEEP_MODES, SweepSpec, chunk_function, run_chunk
 
 # the interface of the sweep's modules; the public face is ccm_opt.sweep
-__all__ = ["connect", "execute"]
+__all__ = ["check_workers", "connect", "execute", "incomplete_error"]
 
 _CONNECT_TIMEOUT = 3.0
 
@@ -104,6 +108,74 @@ def connect(scheduler):
     return client, True
 
 
+def check_workers(workers, scheduler) -> int | None:
+    """Check the executor's arguments: local workers, or a Dask scheduler, not both.
+
+    Parameters
+    ----------
+    workers : int or None
+        Local worker processes, >= 1; None (or 1) runs serially.
+    scheduler : object or None
+        A Dask scheduler's address or client (checked by :func:`connect`, which reaches it).
+
+    Returns
+    -------
+    int or None
+        ``workers`` as an int, or None.
+
+    Raises
+    ------
+    InvalidParameterError
+        For ``workers`` not a whole number >= 1, or given with a ``scheduler``.
+
+    Examples
+    --------
+    >>> check_workers(2, None), check_workers(None, "tcp://127.0.0.1:8786")
+    (2, None)
+    >>> check_workers(2, "tcp://127.0.0.1:8786")
+    Traceback (most recent call last):
+    ...
+    ccm_opt.errors.InvalidParameterError: workers=2: give workers or scheduler, not both
+    """
+    workers = whole_number("workers", workers, allow_none=True)
+    if scheduler is not None and workers is not None:
+        raise InvalidParameterError("workers", workers, "give workers or scheduler, not both")
+    return workers
+
+
+def incomplete_error(failures: list, n_chunks: int, path) -> SweepIncompleteError:
+    """The error for chunks that failed as a whole, naming the first and where the rest are.
+
+    Parameters
+    ----------
+    failures : list of (int, Exception)
+        From :func:`execute`, not empty.
+    n_chunks : int
+        The chunks of the work.
+    path : pathlib.Path or None
+        The store holding the finished chunks, if any.
+
+    Returns
+    -------
+    SweepIncompleteError
+        To raise: how many chunks failed of how many, the first with its error, and how to
+        carry on (``resume=True`` on the store, or a store to keep finished chunks).
+
+    Examples
+    --------
+    >>> str(incomplete_error([(1, MemoryError("lost"))], 3, None)).split(";")[0]
+    '1 of 3 chunks failed (chunk 1: MemoryError: lost)'
+    """
+    k, err = failures[0]
+    kept = f"the finished ones are in {str(path)!r}: run again with resume=True"
+    if path is None:
+        kept = "give a store to keep finished chunks across attempts"
+    return SweepIncompleteError(
+        f"{len(failures)} of {n_chunks} chunks failed (chunk {k}: "
+        f"{type(err).__name__}: {err}); {kept}"
+    )
+
+
 def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> list:
     """Run the chunks ``todo``; ``on_done(k, frame)`` in this process as each finishes.
 
@@ -120,13 +192,19 @@ def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> 
         Run the chunks on its Dask cluster (:func:`connect`).
     on_done : callable
         ``on_done(k, frame)`` with the table of chunk ``k``
-        (:func:`~ccm_opt.studies.sweeps.chunks.run_chunk`), called in this process as each
-        chunk finishes, in the order they finish.
+        (:func:`~ccm_opt.studies.sweeps.chunks.run_chunk`, or the function of a registered
+        mode, :func:`~ccm_opt.studies.sweeps.chunks.chunk_function`), called in this process
+        as each chunk finishes, in the order they finish.
 
     Returns
     -------
     list of (int, Exception)
         The chunks that failed as a whole, with their errors.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a spec whose mode has no chunk function (before any chunk runs).
 
     Examples
     --------
@@ -144,6 +222,8 @@ def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> 
     >>> sizes
     {0: 1, 1: 1}
     """
+    # a registered mode's function travels to the workers by reference (module and name)
+    compute = run_chunk if spec.mode in SWEEP_MODES else chunk_function(spec.mode)
     failures = []
     if client is None and workers <= 1:
         for k in todo:
@@ -151,7 +231,7 @@ def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> 
             # and the chunk's table is dropped, never stored
             with interruptible(), _held_interrupt() as stop:
                 try:
-                    frame = run_chunk(spec, k, stop)
+                    frame = compute(spec, k, stop)
                 except Exception as err:
                     failures.append((k, err))
                     continue
@@ -162,11 +242,11 @@ def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> 
 
         with ProcessPoolExecutor(
             min(workers, len(todo)),
-            _context(),
+            _context(compute.__module__),
             initializer=_start_worker,
             initargs=(os.getpid(),),
         ) as pool:
-            futures = {pool.submit(run_chunk, spec, k): k for k in todo}
+            futures = {pool.submit(compute, spec, k): k for k in todo}
             try:
                 _collect(as_completed(futures), futures, on_done, failures)
             except BaseException:
@@ -177,7 +257,7 @@ def execute(spec: SweepSpec, todo: list[int], workers: int, client, on_done) -> 
 
     tag = f"ccm_opt-sweep-{spec.digest[:12]}-{uuid.uuid4().hex[:8]}"
     with client.as_current():
-        futures = {client.submit(run_chunk, spec, k, key=f"{tag}-{k}"): k for k in todo}
+        futures = {client.submit(compute, spec, k, key=f"{tag}-{k}"): k for k in todo}
         try:
             _collect(distributed.as_completed(list(futures)), futures, on_done, failures)
         except BaseException:
@@ -219,16 +299,17 @@ def _held_interrupt():
     stop()
 
 
-def _context():
+def _context(module: str = "ccm_opt.studies.sweeps.chunks"):
     """Start method of the worker processes: never a plain fork of this process, whose CasADi
     and Ipopt state (threads, solver memory) may be mid-flight. A forkserver that has only
-    imported ccm_opt forks workers in milliseconds and survives between pools; where there is
-    none (Windows), workers are spawned."""
+    imported ccm_opt (the module of the chunk function too, when it is the first to start it)
+    forks workers in milliseconds and survives between pools; where there is none (Windows),
+    workers are spawned."""
     import multiprocessing
 
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
-        context.set_forkserver_preload(["ccm_opt.studies.sweeps.chunks"])
+        context.set_forkserver_preload(sorted({"ccm_opt.studies.sweeps.chunks", module}))
         return context
     return multiprocessing.get_context("spawn")
 

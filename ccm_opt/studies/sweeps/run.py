@@ -72,7 +72,7 @@ from ..fields import (
     random_field,
 )
 from .chunks import AXES, FIELD_AXES, STATUS_DETAIL, SweepSpec, chunk_rows
-from .executors import connect, execute
+from .executors import check_workers, connect, execute, incomplete_error
 from .store import check_store, open_store, read_store, write_chunk
 
 __all__ = [
@@ -540,11 +540,9 @@ def sweep(
 
 def _sweep(spec, store, resume, workers, scheduler, progress, start) -> SweepResult:
     """Check the executor and store arguments, hold the store, run the chunks not done."""
-    whole_number("workers", workers, allow_none=True)
+    workers = check_workers(workers, scheduler)
     check_flag("resume", resume)
     check_flag("progress", progress, allow_none=True)
-    if scheduler is not None and workers is not None:
-        raise InvalidParameterError("workers", workers, "give workers or scheduler, not both")
     if resume and store is None:
         raise InvalidParameterError("resume", resume, "needs a store to resume from")
     if store is not None:
@@ -586,14 +584,7 @@ def _run(spec, path, done, workers, client, progress, start) -> SweepResult:
 
         failures = execute(spec, todo, workers or 1, client, on_done) if todo else []
     if failures:
-        k, err = failures[0]
-        kept = f"the finished ones are in {str(path)!r}: run again with resume=True"
-        if path is None:
-            kept = "give a store to keep finished chunks across attempts"
-        raise SweepIncompleteError(
-            f"{len(failures)} of {spec.n_chunks} chunks failed (chunk {k}: "
-            f"{type(err).__name__}: {err}); {kept}"
-        )
+        raise incomplete_error(failures, spec.n_chunks, path)
     data = _assemble(spec, [frames[k] for k in range(spec.n_chunks)])
     return _result(spec, data, path, True, len(todo), len(done), time.perf_counter() - start)
 
