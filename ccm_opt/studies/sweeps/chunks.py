@@ -102,7 +102,9 @@ class SweepSpec:
     ----------
     axes : dict of str to tuple of float
         The grid: for each swept one of :data:`AXES`, in that order, its values; for
-        ``mode="field"`` the three :data:`FIELD_AXES`.
+        ``mode="field"`` the three :data:`FIELD_AXES`. Any sequence of numbers will do (a
+        registered mode may give a ``range``, light to send to a worker): the identity
+        records them as floats.
     mode : str
         ``"kkt"`` or ``"experiment"`` (:data:`~ccm_opt.studies.sweeps.run.MODES`), or
         ``"field"`` (:func:`~ccm_opt.studies.sweeps.run.sweep_fields`); or a mode that

@@ -3,7 +3,13 @@ drawn from the recorded options alone, the same rows serially, on workers, resum
 cluster; the executor's arguments refused before any work; failures and Ctrl-C as in the
 sweeps; the command's ``--workers`` and ``--scheduler``."""
 
+import os
+import signal
+import subprocess
+import sys
+import time
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -34,6 +40,7 @@ MODEL = EncounterModel(
     detection_distance=400.0,
 )
 FLIGHT = {"t_final": 40.0, "dt": 0.1}
+ROOT = Path(__file__).resolve().parents[3]
 N, SEED = 7, 5  # an odd n: the last chunk short
 CHUNKED = {"chunk_size": 3, **FLIGHT}
 
@@ -97,6 +104,15 @@ class _Recorded(Exception):
     """Raised by the spy once it has the scenarios: nothing is flown."""
 
 
+def test_the_spec_of_rows_as_a_range_is_that_of_their_values_listed():
+    """A store written when the rows were listed as floats is resumed by the same digest."""
+    options = {"seed": 1}
+    listed = SweepSpec({"encounter": (0.0, 1.0, 2.0)}, "safety-assessment", options, 2)
+    ranged = SweepSpec({"encounter": range(3)}, "safety-assessment", options, 2)
+    assert ranged.identity() == listed.identity() and ranged.digest == listed.digest
+    assert (ranged.n_cases, ranged.n_chunks) == (3, 2)
+
+
 def test_the_assessment_mode_is_registered_with_the_executors():
     assert chunk_function("safety-assessment") is assessment_module._fly_chunk
     register_chunk_mode("safety-assessment", assessment_module._fly_chunk)  # again: allowed
@@ -115,12 +131,12 @@ def test_the_assessment_mode_is_registered_with_the_executors():
 
 
 # ------------------------------------------------------------------------------ executors
-@pytest.mark.parametrize("method", ["sobol", "random"])
-def test_local_workers_give_the_serial_rows(serial, method):
+def test_local_workers_give_the_serial_rows(serial):
+    # (a random sample on workers: the resumed store and the command below)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        on_workers = assess(MODEL, N, seed=SEED, method=method, workers=2, **CHUNKED)
-    _same(on_workers, serial[method])
+        on_workers = assess(MODEL, N, seed=SEED, method="sobol", workers=2, **CHUNKED)
+    _same(on_workers, serial["sobol"])
     assert (on_workers.chunks_computed, on_workers.chunks_reused) == (3, 0)
 
 
@@ -299,3 +315,37 @@ def test_the_command_refuses_bad_executor_flags_naming_them(
     assert main(argv) == 2
     assert said in capsys.readouterr().err
     assert not out.exists()
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_command_on_workers_and_it_resumes(tmp_path, model_file):
+    """A real Ctrl-C: the workers stopped, exit 130, the finished chunks kept; resumed, the
+    rows are those of a serial run."""
+    store = tmp_path / "interrupted"
+    n, n_chunks = 24, 12
+    flags = ["--encounters", str(n), "--seed", "5", "--t-final", "40", "--dt", "0.1"]
+    flags += ["--method", "random", "--chunk-size", "2", "--workers", "2"]
+    out = tmp_path / "t.parquet"
+    cmd = [sys.executable, "-m", "ccm_opt.cli", "assess", "--model", str(model_file), *flags]
+    cmd += ["--store", str(store), "--output", str(out)]
+
+    def usual_ctrl_c():  # a background child of a shell without job control ignores SIGINT
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    proc = subprocess.Popen(
+        cmd, cwd=ROOT, stderr=subprocess.PIPE, text=True, preexec_fn=usual_ctrl_c
+    )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if len(list(store.glob("chunk-*.parquet"))) >= 2:
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    done = len(list(store.glob("chunk-*.parquet")))
+    assert proc.returncode == 130, err
+    assert 2 <= done < n_chunks and "--resume" in err and not out.exists()
+    again = {"method": "random", "chunk_size": 2, **FLIGHT}
+    resumed = assess(MODEL, n, seed=5, store=store, resume=True, **again)
+    assert (resumed.chunks_reused, resumed.chunks_computed) == (done, n_chunks - done)
+    _same(resumed, assess(MODEL, n, seed=5, **again))
