@@ -28,6 +28,46 @@ from .segment import _LADDER, _clock, _Context, _segment, _shift, _signal_q
 __all__: list[str] = []
 
 
+def _sensor_grid(sensor, dt: float) -> tuple[int, float]:
+    """The sensed cruise's output grid: ``(every, h)``, the sensor asked at every
+    ``every``-th sample of step ``h`` (``every = 0``: a continuous sensor, asked at every
+    sample of step ``dt``).
+
+    With a rate the output step divides the update period: ``every = max(1, round(1 /
+    (rate dt)))`` and ``h = 1 / (rate every)``, so that update ``k / rate`` is sample
+    ``k every``, from ``t = 0``.
+    """
+    if sensor.rate is None:
+        return 0, dt
+    every = max(1, round(1.0 / (sensor.rate * dt)))
+    return every, 1.0 / (sensor.rate * every)
+
+
+def _cruise_sees(guidance, scenario, sensor, draws, times, states) -> np.ndarray:
+    """The sensor's answer about the one obstacle at absolute states ``states`` (rows of the
+    integrated state, one column per instant of ``times``), asked in time order.
+
+    A noisy sensor draws its numbers here, row after row; an obstacle is not seen before
+    its ``pop_up_time`` (the answer is masked, the numbers are drawn all the same, so the
+    draws after the pop-up are those of the same replay without it).
+    """
+    nv = guidance.dynamics.state_size
+    obstacle = scenario.obstacle
+    pos = np.asarray(states[0:3]).T
+    vel = guidance.dynamics.velocity(states[:nv]).T
+    centers, u = obstacle.position(times), obstacle.velocity(times)
+    rel = np.reshape(centers, (-1, 3)) - pos
+    w = vel - np.reshape(u, (-1, 3))
+    seen = np.asarray(sensor.detects(draws, rel, w, vel, scenario.detection_distance), dtype=bool)
+    return seen & (np.asarray(times) >= (obstacle.pop_up_time or 0.0))
+
+
+def _bisect_tol(ctx: _Context, t: float) -> float:
+    """How close the bisection of a continuous sensor's detection comes [s]: ``1e-3
+    event_tol``, or the rounding of the time ``t`` there."""
+    return max(1e-3 * ctx.event_tol, 4 * np.spacing(max(1.0, t)))
+
+
 def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, include_start=True):
     """Cruise until the sensor detects the obstacle; return ``(t, x)`` of the detection, or None.
 
@@ -40,9 +80,6 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
     the draws after the pop-up are those of the same replay without it), its answer is masked.
     """
     guidance = ctx.guidance
-    nv = guidance.dynamics.state_size
-    obstacle, dd = scenario.obstacle, scenario.detection_distance
-    pop_up = obstacle.pop_up_time or 0.0
     base = np.array(x0[0:3], dtype=float)
     qs = _signal_q(guidance, base)
     omega = np.asarray(guidance.command_parameters(), dtype=float)
@@ -51,21 +88,13 @@ def _sense_cruise(run, t0, x0, t_end, ctx: _Context, scenario, sensor, draws, in
     if _clock(guidance):
         state = np.append(state, t0)
     nx = len(state)
-    rate = sensor.rate
-    every = 0 if rate is None else max(1, round(1.0 / (rate * ctx.dt)))
-    h = ctx.dt if rate is None else 1.0 / (rate * every)
+    every, h = _sensor_grid(sensor, ctx.dt)
     j = round(t0 / h)  # the cruise starts at t = 0: output sample j is at j h
     eps = 1e-12 * max(1.0, abs(t_end))
 
     def sees(times, states):
         """The sensor's answer at samples ``states`` (nx, N), positions relative to base."""
-        pos = (states[0:3] + base[:, None]).T
-        vel = guidance.dynamics.velocity(states[:nv]).T
-        centers, u = obstacle.position(times), obstacle.velocity(times)
-        rel = np.reshape(centers, (-1, 3)) - pos
-        w = vel - np.reshape(u, (-1, 3))
-        seen = np.asarray(sensor.detects(draws, rel, w, vel, dd), dtype=bool)
-        return seen & (np.asarray(times) >= pop_up)
+        return _cruise_sees(guidance, scenario, sensor, draws, times, _shift(states, base))
 
     if include_start and (every == 0 or j % every == 0):
         if sees(np.atleast_1d(t0), state[:, None])[0]:
@@ -264,7 +293,7 @@ class _Watcher:
         if not f_lo > 0.0 >= f_hi:  # not a crossing of the sphere (a pop-up, or closing)
             return _bisect(run, ctx, x_lo, x_hi, t_lo, span, sees)
         lo, hi, side = 0.0, span, 0
-        tol = max(1e-3 * ctx.event_tol, 4 * np.spacing(max(1.0, t_lo + span)))
+        tol = _bisect_tol(ctx, t_lo + span)
         for _ in range(60):  # Illinois regula falsi: the stale end's value halved
             mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
             if not lo < mid < hi:
@@ -305,7 +334,7 @@ def _bisect(run, ctx: _Context, x_lo, x_hi, t_lo, span, sees):
     qs = _signal_q(ctx.guidance, np.zeros(3))
     one = _segment(ctx, 1, None)
     lo, hi = 0.0, span
-    tol = max(1e-3 * ctx.event_tol, 4 * np.spacing(max(1.0, t_lo + span)))
+    tol = _bisect_tol(ctx, t_lo + span)
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
         if not lo < mid < hi:
