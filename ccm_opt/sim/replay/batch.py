@@ -103,9 +103,7 @@ def batch_scope(guidance, scenario, sensor, rate) -> str:
     """
     if guidance.watches:
         return "a law that watches several obstacles (a field)"
-    if not sensor.ideal:
-        return "a rated sensor (asked between switches)"
-    if scenario.obstacle.pop_up_time:
+    if sensor.ideal and scenario.obstacle.pop_up_time:
         return "a pop-up obstacle (the sensor is asked at its appearance)"
     if rate is not None:
         return "a discrete guidance loop (guidance_rate)"

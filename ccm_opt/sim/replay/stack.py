@@ -26,6 +26,7 @@ from .events import _MIN_PROGRESS, _MIN_STEPS, _hermite_root, _next_revision
 from .flight import _Flight, _trajectory
 from .lockstep import _error_norm, _next_step, _stepper_for, dense_states
 from .segment import _LADDER, _clock, _Run, _signal_layout, _signal_q
+from .sensing import _bisect_tol, _cruise_sees, _sensor_grid
 
 __all__: list[str] = []
 
@@ -91,6 +92,11 @@ class _Stack:
         self.trouble: list[list] = [[] for _ in range(n)]
         self.chunks: list[tuple] = []  # samples: (case ids, times, states (k, nv), regions)
         self._probe: list[int] = []  # cases whose region began: their signal at the start
+        # a rated sensor (module notes): its random draws, whether the region is its cruise,
+        # which samples are its updates, and the absolute index of the call's first sample
+        self.draws = [None if f.sensor.ideal else f.sensor.generator() for f in flights]
+        self.sensing = np.zeros(n, dtype=bool)
+        self.every, self.J0 = z(n, dtype=np.int64), z(n, dtype=np.int64)
 
     # ------------------------------------------------------------------ samples, regions
     def _add(self, i: int, t: float, x, region: int) -> None:
@@ -117,7 +123,7 @@ class _Stack:
         g, flight = self.guidance[i], self.flights[i]
         g.use_sensor(flight.sensor)
         x = g.initial_state()
-        if g.detects(x):
+        if flight.sensor.ideal and g.detects(x):  # a rated sensor is asked in its cruise
             self._add(i, 0.0, x, 0)
             event, x = g.sense(0.0, x, [0])
             self.events[i].append(event)
@@ -138,10 +144,17 @@ class _Stack:
         # (Guidance.command_parameters), as the single-case replay asks them
         self.Q[i] = _signal_q(g, base, law.lead)
         self.P[i] = np.asarray(g.command_parameters(), dtype=float)
-        self.key[i] = self._key(law.signal, law.lead != 0.0)
+        # a rated sensor's cruise (sensing._Rated): no signal, the sensor's own grid
+        sensing = self.draws[i] is not None and g.plan is None and law.region == 0
+        signal = None if sensing else law.signal
+        self.sensing[i] = sensing
+        self.key[i] = self._key(signal, law.lead != 0.0)
         self.dir[i] = law.direction
         h, pred = ctx.dt, law.predicted_duration
-        if 0.0 < pred < _MIN_STEPS * h:
+        if sensing:
+            self.every[i], h = _sensor_grid(self.flights[i].sensor, ctx.dt)
+            self.J0[i], pred = round(t / h), math.inf
+        elif 0.0 < pred < _MIN_STEPS * h:
             h = max(
                 pred / _MIN_STEPS, min(ctx.dt, max(ctx.event_tol, _MIN_PROGRESS * abs(t_stop)))
             )
@@ -153,12 +166,17 @@ class _Stack:
         self.Xp[i] = state
         if include:
             self._add(i, t, x, law.region)
+        # the sensor asked at the start of its cruise (an update there), before all else
+        if sensing and include and self.J0[i] % max(1, self.every[i]) == 0:
+            if self._sees(i, np.array([t]), np.asarray(x, float)[None])[0]:
+                self._switched(i, t, np.asarray(x, float), seen=[0], sampled=True)
+                return
         if t_stop - t <= self.eps[i]:
             self._ended(i, t, np.asarray(x, float))
             return
-        self.NN[i] = _call_size(t, t, t_stop, h, pred, law.signal is not None)
+        self.NN[i] = _call_size(t, t, t_stop, h, pred, signal is not None)
         self.active[i] = True
-        if law.signal is not None:
+        if signal is not None:
             self._probe.append(i)
 
     def _ended(self, i: int, t: float, x) -> None:
@@ -175,15 +193,26 @@ class _Stack:
             return
         self.active[i] = False
 
-    def _switched(self, i: int, t: float, x) -> None:
-        """Case ``i``'s signal ended its region at ``(t, x)``: the law's switch, then the next
-        region (its start sampled when the switch changed the flight)."""
+    def _switched(self, i: int, t: float, x, seen=None, sampled=False) -> None:
+        """Case ``i``'s signal ended its region at ``(t, x)`` (the law's switch), or its
+        sensor saw the obstacles ``seen`` there (the law's sense): then the next region (its
+        start sampled when the event changed the flight). ``sampled``: ``(t, x)`` is a
+        sample already taken."""
         g, law = self.guidance[i], self.laws[i]
-        self._add(i, t, x, law.region)
-        event, x = g.switch(t, x[: self.nv].copy())
+        if not sampled:
+            self._add(i, t, x, law.region)
+        state = np.array(x[: self.nv], dtype=float)
+        event, x = g.switch(t, state) if seen is None else g.sense(t, state, seen)
         self.events[i].append(event)
         changed = event.region_to != event.region_from or event.heading_jump != 0.0
         self._begin(i, t, x, changed or g.law().turn_rate != law.turn_rate)
+
+    def _sees(self, i: int, times, xs) -> np.ndarray:
+        """Case ``i``'s sensor asked at ``times`` (in order), absolute states ``xs`` (rows)."""
+        flight = self.flights[i]
+        return _cruise_sees(
+            flight.guidance, flight.scenario, flight.sensor, self.draws[i], times, xs.T
+        )
 
     def _fail(self, idx, code: str, text: str) -> None:
         for i in idx:
@@ -321,6 +350,11 @@ class _Stack:
             where = np.flatnonzero(cross)
             owners, firsts = np.unique(rep[where], return_index=True)
             at[owners], crossed[owners] = where[firsts], True
+        # a rated sensor's updates among the samples (none at the region's stop), asked case
+        # by case in time order; the first that sees ends the cruise, as a crossing would
+        seen = self._detections(idx, rep, j, cases, ts, xs)
+        saw = seen < rep.size
+        at = np.minimum(at, seen)
         taken = np.arange(rep.size) < at[rep]
         took = np.zeros(len(idx), dtype=bool)
         if taken.any():
@@ -340,7 +374,9 @@ class _Stack:
             c = idx[crossed]
             self.T[c] = ts[q]  # the switch lies between the sample before and this one
             self._switch(c, g[q], d[q])
-        done = took & ~crossed
+        if saw.any():
+            self._place(idx[saw], ts[seen[saw]], xs[seen[saw]])
+        done = took & ~crossed & ~saw
         end = done & (self.Tp[idx] >= self.Tstop[idx] - self.eps[idx])
         for i in idx[end]:  # the region's stop (where the step landed)
             xa = self.X[i].copy()
@@ -353,6 +389,7 @@ class _Stack:
         """Case ``i`` begins its region's next call: the grid's origin moves to its end."""
         ctx = self.flights[i].ctx
         self.Tc[i] = self.Tc[i] + self.HG[i] * self.NN[i]
+        self.J0[i] += self.NN[i]
         self.K[i] = 0
         if self.HG[i] < ctx.dt and self.Tc[i] - self.Tstart[i] > 2 * self.pred[i]:
             self.HG[i] = ctx.dt  # not where predicted: normal steps
@@ -365,6 +402,70 @@ class _Stack:
             self.pred[i],
             law.signal is not None,
         )
+
+    def _detections(self, idx, rep, j, cases, ts, xs) -> np.ndarray:
+        """The row of each case's first sample (of ``rep``'s rows) at which its rated sensor
+        sees the obstacle in its cruise; ``rep.size`` where none does."""
+        seen = np.full(len(idx), rep.size)
+        ask = self.sensing[cases]
+        if not ask.any():
+            return seen
+        every = self.every[cases]
+        grid = self.Tc[cases] + self.HG[cases] * j
+        ask &= (every == 0) | ((self.J0[cases] + j) % np.maximum(every, 1) == 0)
+        ask &= grid <= (self.Tstop - self.eps)[cases]  # the stop is no update (one grid)
+        rows = np.flatnonzero(ask)
+        if not rows.size:
+            return seen
+        absolute = xs[rows, : self.nx].copy()
+        absolute[:, 0:3] += self.base[cases[rows]]
+        owners, starts = np.unique(rep[rows], return_index=True)
+        ends = np.append(starts[1:], rows.size)
+        for r, a, b in zip(owners, starts, ends, strict=True):
+            hit = self._sees(int(idx[r]), ts[rows[a:b]], absolute[a:b])
+            if hit.any():
+                seen[r] = rows[a + int(np.argmax(hit))]
+        return seen
+
+    def _place(self, idx, t1, x1) -> None:
+        """Cases ``idx`` saw the obstacle at sample ``(t1, x1)`` (relative states): a sensor
+        with a rate there, a continuous one at the first instant after the sample before
+        (``Xp``, ``Tp``) that sees, by bisection on fresh steps from it (the single-case
+        replay's rule, :func:`~ccm_opt.sim.replay.sensing._bisect`); then each law senses."""
+        x1 = np.array(x1[:, : self.nx], dtype=float)
+        t1 = np.array(t1, dtype=float)
+        cont = np.flatnonzero(self.every[idx] == 0)
+        if cont.size:
+            c = idx[cont]
+            x0, t0 = self.Xp[c], self.Tp[c]
+            lo, hi = np.zeros(c.size), t1[cont] - t0
+            tol = np.array(
+                [_bisect_tol(self.flights[i].ctx, a + b) for i, a, b in zip(c, t0, hi, strict=True)]
+            )
+            parts = np.maximum(1, self.nint[c])  # as many steps as the interval took
+            x_hi = x1[cont]
+            live = hi - lo > tol
+            while True:
+                mid = 0.5 * (lo + hi)
+                live &= (lo < mid) & (mid < hi)
+                if not live.any():
+                    break
+                m = np.flatnonzero(live)
+                xm = self._integrate(c[m], x0[m], mid[m], parts[m])[0]
+                absolute = xm.copy()
+                absolute[:, 0:3] += self.base[c[m]]
+                for n, k in enumerate(m):
+                    if self._sees(int(c[k]), np.atleast_1d(t0[k] + mid[k]), absolute[n, None])[0]:
+                        hi[k], x_hi[k] = mid[k], xm[n]
+                    else:
+                        lo[k] = mid[k]
+                live &= hi - lo > tol
+            t1[cont], x1[cont] = t0 + hi, x_hi
+        for i, t, x in zip(idx, t1, x1, strict=True):
+            xa = x.copy()
+            xa[0:3] += self.base[i]
+            # a sample with a rate is taken here (as the switch's point is), not before
+            self._switched(int(i), float(t), xa, seen=[0])
 
     def _switch(self, idx, g1, d1) -> None:
         """Place the switches of cases ``idx`` (a sign change since the last sample) and

@@ -1,0 +1,209 @@
+"""Rated sensors on the lockstep batch engine, against the single-case replay.
+
+A :class:`~ccm_opt.sim.sensors.Sensor` is asked in cruise at its updates ``k / rate`` (or,
+continuous, at every output sample and placed by bisection) by both engines through the same
+functions (:mod:`~ccm_opt.sim.replay.sensing`), its noise drawn from the case's own
+generator in the same order: the same updates see the obstacle, so the flights are the same
+to the integrators' tolerances. The comparison is the batch suite's (``test_batch``): the
+single-case replay tightened is the arbiter, the default one is held to it by the triangle
+inequality.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+from test_batch import METRIC_TOL, POSITION_TOL, SWITCH_TOL, TIGHT, _gaps
+
+from ccm_opt.sim.guidance import ReactiveGuidance
+from ccm_opt.sim.obstacles import Obstacle
+from ccm_opt.sim.replay import batch_scope, simulate, simulate_batch
+from ccm_opt.sim.scenario import Scenario
+from ccm_opt.sim.sensors import PerfectSensor, Sensor
+from ccm_opt.studies.encounters import intruder_scenario
+from ccm_opt.studies.thesis import scenario as thesis_scenario
+
+# four ratings: all round at 10 Hz; noisy and narrow at 5 Hz; continuous (bisected); short,
+# noisy and fast (late detections, inside the sphere or never)
+RATINGS = {
+    "10 Hz": Sensor(400.0, 360.0, 10.0),
+    "noisy 5 Hz": Sensor(300.0, 60.0, 5.0, range_noise=5.0, bearing_noise=2.0, seed=3),
+    "continuous": Sensor(350.0, 90.0, None),
+    "short 20 Hz": Sensor(120.0, 120.0, 20.0, range_noise=2.0, bearing_noise=1.0, seed=5),
+}
+
+
+def _planar(rng) -> Scenario:
+    """A static obstacle ahead of a planar cruise, off the path by less than its sphere."""
+    speed = rng.uniform(20.0, 120.0)
+    dd = rng.uniform(150.0, 600.0)
+    rs = dd * rng.uniform(0.15, 0.8)
+    heading = rng.uniform(-np.pi, np.pi)
+    t = np.array([math.cos(heading), math.sin(heading), 0.0])
+    side = np.array([-t[1], t[0], 0.0])
+    miss = rs * rng.uniform(-0.9, 0.9)
+    start = np.append(rng.uniform(-500.0, 500.0, 2), 0.0)
+    center = start + (dd + rng.uniform(10.0, 300.0)) * t + miss * side
+    return Scenario(tuple(start), tuple(speed * t), Obstacle(tuple(center)), rs, dd)
+
+
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?")
+
+
+def _same_detail(a: str, b: str) -> bool:
+    """The same text, and its numbers the same but for rounding: within 1e-6 (a distance of
+    0 m is 3e-13 m on the other engine) plus a unit of their sixth printed digit (1e-5)."""
+    if _NUMBER.split(a) != _NUMBER.split(b):
+        return False
+    x, y = (np.array(_NUMBER.findall(d), dtype=float) for d in (a, b))
+    return bool(np.all(np.abs(x - y) <= 1e-6 + 1e-5 * np.abs(x)))
+
+
+def _fly_both(cases, sensor, dt=0.05):
+    """The batch's flights and the single-case replay's, default and tightened."""
+    result = simulate_batch(cases, dt=dt, sensor=sensor, trajectories=True)
+    assert (result.table["engine"] == "batch").all()
+    single = [simulate(sc, dt=dt, sensor=sensor) for sc in cases]
+    tight = [simulate(sc, dt=dt, sensor=sensor, **TIGHT) for sc in cases]
+    return result, single, tight
+
+
+def _agree(cases, sensor, dt=0.05) -> pd.DataFrame:
+    """Both engines fly ``cases`` with ``sensor`` alike (module notes); the per-case gaps."""
+    result, single, tight = _fly_both(cases, sensor, dt)
+    rows = []
+    for s, b, ref in zip(single, result.trajectories, tight, strict=True):
+        assert b.status == s.status and _same_detail(b.detail, s.detail), (b.detail, s.detail)
+        assert len(b.events) == len(s.events)
+        to_single, own, to_tight = _gaps(s, b), _gaps(ref, s), _gaps(ref, b)
+        for measure, tol in (
+            ("switch", SWITCH_TOL),
+            ("position", POSITION_TOL),
+            ("metric", METRIC_TOL),
+        ):
+            assert to_tight[measure] <= tol, (measure, to_tight)
+            assert to_single[measure] <= tol + own[measure], (measure, to_single, own)
+        rows.append({"status": b.status, "events": len(b.events), **to_single})
+    return pd.DataFrame(rows)
+
+
+@pytest.mark.parametrize("rating", list(RATINGS))
+def test_rated_sensors_agree_with_the_single_case_replay(rating):
+    rng = np.random.default_rng([2601, len(rating)])
+    gaps = _agree([_planar(rng) for _ in range(15)], RATINGS[rating])
+    assert len(gaps) == 15
+
+
+def test_the_ratings_detect_early_late_and_never():
+    """The family is not all of one kind: the short sensor detects late or never."""
+    statuses = set()
+    for rating, sensor in RATINGS.items():
+        rng = np.random.default_rng([2601, len(rating)])
+        cases = [_planar(rng) for _ in range(15)]
+        table = simulate_batch(cases, dt=0.05, sensor=sensor).table
+        statuses |= set(table["status"])
+        if rating == "short 20 Hz":
+            assert (table["events"] == 0).any() and (table["events"] > 0).any()
+    assert {"ok", "Sphere_Violated"} <= statuses
+
+
+@pytest.mark.parametrize("rating", ["10 Hz", "noisy 5 Hz", "short 20 Hz"])
+def test_a_detection_is_at_an_update_the_single_case_replays(rating):
+    sensor = RATINGS[rating]
+    rng = np.random.default_rng([2602, len(rating)])
+    cases = [_planar(rng) for _ in range(8)]
+    result, single, _ = _fly_both(cases, sensor)
+    for s, b in zip(single, result.trajectories, strict=True):
+        if not b.events:
+            assert not s.events
+            continue
+        k = b.events[0].time * sensor.rate  # the update k / rate, as an integer
+        assert abs(k - round(k)) <= 1e-9 * max(1.0, k)
+        assert round(k) == round(s.events[0].time * sensor.rate)
+
+
+def test_noise_is_drawn_per_case_from_its_seed():
+    """The seed decides the detection: each seed's batch is its single-case replays."""
+    sc = thesis_scenario(1)
+    times = {}
+    for seed in range(6):
+        sensor = Sensor(200.0, 360.0, 10.0, range_noise=30.0, seed=seed)
+        flown = simulate_batch([sc], sensor=sensor, trajectories=True).trajectories[0]
+        single = simulate(sc, sensor=sensor)
+        assert flown.events[0].time == pytest.approx(single.events[0].time, abs=1e-12)
+        times[seed] = flown.events[0].time
+    assert len(set(times.values())) > 1
+
+
+def test_a_case_is_the_same_alone_or_in_a_batch():
+    sensor = RATINGS["noisy 5 Hz"]
+    rng = np.random.default_rng(2603)
+    cases = [_planar(rng) for _ in range(20)]
+    together = simulate_batch(cases, dt=0.05, sensor=sensor, trajectories=True)
+    for k in (3, 11):
+        alone = simulate_batch(cases[k : k + 1], dt=0.05, sensor=sensor, trajectories=True)
+        np.testing.assert_array_equal(together.trajectories[k].t, alone.trajectories[0].t)
+        np.testing.assert_allclose(
+            together.trajectories[k].position, alone.trajectories[0].position, rtol=0, atol=1e-12
+        )
+        pd.testing.assert_series_equal(
+            together.table.drop(columns=["case", "steps"]).iloc[k],
+            alone.table.drop(columns=["case", "steps"]).iloc[0],
+            check_names=False,
+            rtol=1e-12,
+        )
+
+
+def test_intruders_with_a_rated_sensor_agree():
+    rng = np.random.default_rng(2604)
+    cases = [
+        intruder_scenario(
+            rng.uniform(0.3, 2.8),
+            rng.uniform(5.0, 60.0),
+            speed=rng.uniform(60.0, 120.0),
+            miss=rng.uniform(0.0, 100.0),
+        )
+        for _ in range(10)
+    ]
+    sensor = Sensor(500.0, 120.0, 10.0, range_noise=3.0, bearing_noise=1.0, seed=4)
+    gaps = _agree(cases, sensor, dt=0.1)
+    assert (gaps["events"] > 0).any()
+
+
+def _popping(sc, pop_up_time):
+    o = sc.obstacle
+    return dataclasses.replace(sc, obstacle=Obstacle(o.center, o.radius, pop_up_time=pop_up_time))
+
+
+def test_a_pop_up_obstacle_with_a_rated_sensor_flies_on_the_batch_engine_alike():
+    # the rated sensor is asked from t = 0 either way, its answer masked before the pop-up:
+    # the detection is at the first update at or after it, inside the sensor's range
+    sensor = Sensor(250.0, 360.0, 10.0, range_noise=2.0, seed=1)
+    cases = [_popping(thesis_scenario(1), t) for t in (0.55, 1.0, 2.0, 4.0)]
+    gaps = _agree(cases, sensor)
+    assert (gaps["events"] > 0).all()
+    result = simulate_batch(cases, sensor=sensor, trajectories=True)
+    for t_pop, flown in zip((0.55, 1.0, 2.0, 4.0), result.trajectories, strict=True):
+        assert flown.events[0].time >= t_pop - 1e-12
+
+
+def test_the_scope_takes_rated_sensors_not_a_perfect_sensors_pop_up():
+    sc = thesis_scenario(1)
+    rated = Sensor(200.0, 90.0, 10.0)
+    assert batch_scope(ReactiveGuidance(sc), sc, rated, None) == ""
+    assert batch_scope(ReactiveGuidance(sc), _popping(sc, 1.0), rated, None) == ""
+    why = batch_scope(ReactiveGuidance(sc), _popping(sc, 1.0), PerfectSensor(), None)
+    assert why.startswith("a pop-up obstacle")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rating", list(RATINGS))
+def test_many_rated_cases_agree(rating):
+    rng = np.random.default_rng([2605, len(rating)])
+    gaps = _agree([_planar(rng) for _ in range(100)], RATINGS[rating], dt=0.1)
+    assert len(gaps) == 100
