@@ -85,18 +85,25 @@ def batch_scope(guidance, scenario, sensor, rate) -> str:
     -------
     str
         ``""``, or the reason the case stays on the single-case replay: a law that watches
-        several obstacles (a field), a rated sensor or a pop-up obstacle (the sensor is asked
-        between switches), a discrete guidance loop, or a law other than the geometric forms
-        (the thesis's 3D equations). A stiff vehicle model is in scope: its cases take
-        RODAS4 steps (:mod:`~ccm_opt.sim.replay.lockstep`).
+        several obstacles (a field), a pop-up obstacle under the perfect sensor (its test is
+        asked once, at the appearance), a discrete guidance loop, or a law other than the
+        geometric forms (the thesis's 3D equations). A stiff vehicle model is in scope: its
+        cases take RODAS4 steps (:mod:`~ccm_opt.sim.replay.lockstep`). So is a rated
+        :class:`~ccm_opt.sim.sensors.Sensor`, with or without a pop-up obstacle: it is
+        asked in cruise at the single-case replay's instants, drawing its noise from the
+        case's own generator in the same order (:mod:`~ccm_opt.sim.replay.sensing`), so a
+        case detects alike on either engine and in any batch.
 
     Examples
     --------
     >>> from ccm_opt.sim.guidance import ReactiveGuidance
     >>> from ccm_opt.sim.replay.batch import batch_scope
-    >>> from ccm_opt.sim.sensors import PerfectSensor
+    >>> from ccm_opt.sim.sensors import PerfectSensor, Sensor
     >>> from ccm_opt.studies.thesis import scenario
     >>> batch_scope(ReactiveGuidance(scenario(1)), scenario(1), PerfectSensor(), None)
+    ''
+    >>> rated = Sensor(range=200.0, field_of_view=90.0, rate=10.0, range_noise=2.0, seed=1)
+    >>> batch_scope(ReactiveGuidance(scenario(1)), scenario(1), rated, None)
     ''
     >>> batch_scope(ReactiveGuidance(scenario(1)), scenario(1), PerfectSensor(), 50.0)
     'a discrete guidance loop (guidance_rate)'
@@ -222,7 +229,8 @@ def simulate_batch(
     transition : {"heading", "distance"}, default "heading"
         How region 3 ends (:data:`~ccm_opt.sim.guidance.base.TRANSITIONS`).
     sensor : SensorModel, optional
-        Default the perfect sensor. A rated sensor flies on the single-case replay
+        Default the perfect sensor. A rated sensor flies on the lockstep engine too, each
+        case drawing its noise from its own ``sensor.generator()``, as it would alone
         (:func:`batch_scope`).
     guidance : callable, optional
         ``guidance(scenario) -> Guidance``: the law of each case, built from its scenario
@@ -279,8 +287,8 @@ def simulate_batch(
     thesis's encounters (the tests hold them to 1e-6 m and 1e-7 s).
 
     What stays on the single-case replay (:func:`batch_scope`): fields of several
-    obstacles, rated sensors and pop-up obstacles, discrete guidance loops and the thesis's
-    3D equations.
+    obstacles, pop-up obstacles under the perfect sensor, discrete guidance loops and the
+    thesis's 3D equations.
 
     Examples
     --------

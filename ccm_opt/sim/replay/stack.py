@@ -440,7 +440,10 @@ class _Stack:
             x0, t0 = self.Xp[c], self.Tp[c]
             lo, hi = np.zeros(c.size), t1[cont] - t0
             tol = np.array(
-                [_bisect_tol(self.flights[i].ctx, a + b) for i, a, b in zip(c, t0, hi, strict=True)]
+                [
+                    _bisect_tol(self.flights[i].ctx, a + b)
+                    for i, a, b in zip(c, t0, hi, strict=True)
+                ]
             )
             parts = np.maximum(1, self.nint[c])  # as many steps as the interval took
             x_hi = x1[cont]
