@@ -18,8 +18,9 @@ import re
 import numpy as np
 import pandas as pd
 import pytest
-from test_batch import METRIC_TOL, POSITION_TOL, SWITCH_TOL, TIGHT, _gaps
+from test_batch import METRIC_TOL, POSITION_TOL, SWITCH_TOL, TIGHT, _encounter, _gaps
 
+from ccm_opt.sim.dynamic_models import FirstOrderLag
 from ccm_opt.sim.guidance import ReactiveGuidance
 from ccm_opt.sim.obstacles import Obstacle
 from ccm_opt.sim.replay import batch_scope, simulate, simulate_batch
@@ -64,18 +65,23 @@ def _same_detail(a: str, b: str) -> bool:
     return bool(np.all(np.abs(x - y) <= 1e-6 + 1e-5 * np.abs(x)))
 
 
-def _fly_both(cases, sensor, dt=0.05):
-    """The batch's flights and the single-case replay's, default and tightened."""
-    result = simulate_batch(cases, dt=dt, sensor=sensor, trajectories=True)
+def _fly_both(cases, sensor, dt=0.05, guidance=None):
+    """The batch's flights and the single-case replay's, default and tightened (the law of
+    each built by ``guidance(scenario)`` when given)."""
+    result = simulate_batch(cases, dt=dt, sensor=sensor, guidance=guidance, trajectories=True)
     assert (result.table["engine"] == "batch").all()
-    single = [simulate(sc, dt=dt, sensor=sensor) for sc in cases]
-    tight = [simulate(sc, dt=dt, sensor=sensor, **TIGHT) for sc in cases]
+
+    def law(sc):
+        return None if guidance is None else guidance(sc)
+
+    single = [simulate(sc, dt=dt, sensor=sensor, guidance=law(sc)) for sc in cases]
+    tight = [simulate(sc, dt=dt, sensor=sensor, guidance=law(sc), **TIGHT) for sc in cases]
     return result, single, tight
 
 
-def _agree(cases, sensor, dt=0.05) -> pd.DataFrame:
+def _agree(cases, sensor, dt=0.05, guidance=None) -> pd.DataFrame:
     """Both engines fly ``cases`` with ``sensor`` alike (module notes); the per-case gaps."""
-    result, single, tight = _fly_both(cases, sensor, dt)
+    result, single, tight = _fly_both(cases, sensor, dt, guidance)
     rows = []
     for s, b, ref in zip(single, result.trajectories, tight, strict=True):
         assert b.status == s.status and _same_detail(b.detail, s.detail), (b.detail, s.detail)
@@ -125,6 +131,41 @@ def test_a_detection_is_at_an_update_the_single_case_replays(rating):
         k = b.events[0].time * sensor.rate  # the update k / rate, as an integer
         assert abs(k - round(k)) <= 1e-9 * max(1.0, k)
         assert round(k) == round(s.events[0].time * sensor.rate)
+
+
+def test_a_detection_at_the_start_is_the_sensors_first_update():
+    # the thesis's encounters begin 212 m from the obstacle: inside a 250 m range at t = 0
+    gaps = _agree([thesis_scenario(k) for k in (1, 2, 3)], Sensor(250.0, 360.0, 10.0))
+    assert (gaps["events"] > 0).all()
+    flown = simulate_batch(
+        [thesis_scenario(1)], sensor=Sensor(250.0, 360.0, 10.0), trajectories=True
+    )
+    assert flown.trajectories[0].events[0].time == 0.0
+
+
+# 3D encounters, and vehicles that do not fly the command exactly
+VEHICLES = {
+    "3d, noisy": ("3d", Sensor(350.0, 90.0, 10.0, range_noise=3.0, seed=2), None),
+    "3d, continuous": ("3d", Sensor(350.0, 90.0, None), None),
+    "a lag, anticipated": (
+        "horizontal",
+        Sensor(350.0, 90.0, 10.0, range_noise=3.0, seed=2),
+        lambda s: ReactiveGuidance(s, dynamics=FirstOrderLag(0.3), anticipate=True),
+    ),
+    "a stiff lag (RODAS4), continuous": (
+        "horizontal",
+        Sensor(350.0, 90.0, None),
+        lambda s: ReactiveGuidance(s, dynamics=FirstOrderLag(1e-4)),
+    ),
+}
+
+
+@pytest.mark.parametrize("name", list(VEHICLES))
+def test_rated_sensors_agree_in_3d_and_on_lagging_vehicles(name):
+    plane, sensor, guidance = VEHICLES[name]
+    rng = np.random.default_rng([2606, len(name)])
+    gaps = _agree([_encounter(rng, plane) for _ in range(5)], sensor, guidance=guidance)
+    assert (gaps["events"] > 0).any()
 
 
 def test_noise_is_drawn_per_case_from_its_seed():
