@@ -14,6 +14,17 @@ The law is then asked case by case (``switch``), the next region begins, and a c
 end leaves the stack. The sampling and the switch rule are the single-case replay's
 (:func:`~ccm_opt.sim.replay.events._fly_region`), so a law flown by either engine gives the
 same samples to the integrators' tolerances.
+
+A rated sensor (:class:`~ccm_opt.sim.sensors.Sensor`) flies its cruise as the single-case
+replay's :func:`~ccm_opt.sim.replay.sensing._sense_cruise` does: a region without a signal,
+on the sensor's own grid (:func:`~ccm_opt.sim.replay.sensing._sensor_grid`, whose samples
+``k every`` from ``t = 0`` are its updates), the sensor asked at each update the steps pass,
+case by case and in time order (:func:`~ccm_opt.sim.replay.sensing._cruise_sees`, drawing
+from the case's own ``sensor.generator()``), so that a case draws the same numbers alone or
+in any batch. The first update that sees is the detection; a continuous sensor, asked at
+every sample, is placed between the sample before and that one by bisection on fresh steps
+from the sample before, to the same tolerance. The law then senses (``sense``) and the
+regions after it are its own.
 """
 
 from __future__ import annotations
