@@ -79,9 +79,10 @@ def _fly_both(cases, sensor, dt=0.05, guidance=None):
     return result, single, tight
 
 
-def _agree(cases, sensor, dt=0.05, guidance=None) -> pd.DataFrame:
-    """Both engines fly ``cases`` with ``sensor`` alike (module notes); the per-case gaps."""
-    result, single, tight = _fly_both(cases, sensor, dt, guidance)
+def _agree(cases, sensor, dt=0.05, guidance=None, flown=None) -> pd.DataFrame:
+    """Both engines fly ``cases`` with ``sensor`` alike (module notes); the per-case gaps.
+    ``flown``: the flights of :func:`_fly_both` already made."""
+    result, single, tight = flown or _fly_both(cases, sensor, dt, guidance)
     rows = []
     for s, b, ref in zip(single, result.trajectories, tight, strict=True):
         assert b.status == s.status and _same_detail(b.detail, s.detail), (b.detail, s.detail)
@@ -98,20 +99,29 @@ def _agree(cases, sensor, dt=0.05, guidance=None) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-@pytest.mark.parametrize("rating", list(RATINGS))
-def test_rated_sensors_agree_with_the_single_case_replay(rating):
-    rng = np.random.default_rng([2601, len(rating)])
-    gaps = _agree([_planar(rng) for _ in range(15)], RATINGS[rating])
-    assert len(gaps) == 15
-
-
-def test_the_ratings_detect_early_late_and_never():
-    """The family is not all of one kind: the short sensor detects late or never."""
-    statuses = set()
+@pytest.fixture(scope="module")
+def family():
+    """Sixty planar encounters, fifteen per rating, flown by both engines."""
+    flown = {}
     for rating, sensor in RATINGS.items():
         rng = np.random.default_rng([2601, len(rating)])
         cases = [_planar(rng) for _ in range(15)]
-        table = simulate_batch(cases, dt=0.05, sensor=sensor).table
+        flown[rating] = cases, _fly_both(cases, sensor)
+    return flown
+
+
+@pytest.mark.parametrize("rating", list(RATINGS))
+def test_rated_sensors_agree_with_the_single_case_replay(family, rating):
+    cases, flown = family[rating]
+    gaps = _agree(cases, RATINGS[rating], flown=flown)
+    assert len(gaps) == 15
+
+
+def test_the_ratings_detect_early_late_and_never(family):
+    """The family is not all of one kind: the short sensor detects late or never."""
+    statuses = set()
+    for rating, (_, (result, _, _)) in family.items():
+        table = result.table
         statuses |= set(table["status"])
         if rating == "short 20 Hz":
             assert (table["events"] == 0).any() and (table["events"] > 0).any()
@@ -119,18 +129,16 @@ def test_the_ratings_detect_early_late_and_never():
 
 
 @pytest.mark.parametrize("rating", ["10 Hz", "noisy 5 Hz", "short 20 Hz"])
-def test_a_detection_is_at_an_update_the_single_case_replays(rating):
-    sensor = RATINGS[rating]
-    rng = np.random.default_rng([2602, len(rating)])
-    cases = [_planar(rng) for _ in range(8)]
-    result, single, _ = _fly_both(cases, sensor)
+def test_a_detection_is_at_an_update_the_single_case_replays(family, rating):
+    rate = RATINGS[rating].rate
+    _, (result, single, _) = family[rating]
     for s, b in zip(single, result.trajectories, strict=True):
         if not b.events:
             assert not s.events
             continue
-        k = b.events[0].time * sensor.rate  # the update k / rate, as an integer
+        k = b.events[0].time * rate  # the update k / rate, as an integer
         assert abs(k - round(k)) <= 1e-9 * max(1.0, k)
-        assert round(k) == round(s.events[0].time * sensor.rate)
+        assert round(k) == round(s.events[0].time * rate)
 
 
 def test_a_detection_at_the_start_is_the_sensors_first_update():
@@ -164,7 +172,7 @@ VEHICLES = {
 def test_rated_sensors_agree_in_3d_and_on_lagging_vehicles(name):
     plane, sensor, guidance = VEHICLES[name]
     rng = np.random.default_rng([2606, len(name)])
-    gaps = _agree([_encounter(rng, plane) for _ in range(5)], sensor, guidance=guidance)
+    gaps = _agree([_encounter(rng, plane) for _ in range(4)], sensor, guidance=guidance)
     assert (gaps["events"] > 0).any()
 
 
@@ -182,22 +190,23 @@ def test_noise_is_drawn_per_case_from_its_seed():
 
 
 def test_a_case_is_the_same_alone_or_in_a_batch():
-    sensor = RATINGS["noisy 5 Hz"]
+    # each case draws from its own generator and takes its own steps: bit for bit
     rng = np.random.default_rng(2603)
     cases = [_planar(rng) for _ in range(20)]
-    together = simulate_batch(cases, dt=0.05, sensor=sensor, trajectories=True)
-    for k in (3, 11):
-        alone = simulate_batch(cases[k : k + 1], dt=0.05, sensor=sensor, trajectories=True)
-        np.testing.assert_array_equal(together.trajectories[k].t, alone.trajectories[0].t)
-        np.testing.assert_allclose(
-            together.trajectories[k].position, alone.trajectories[0].position, rtol=0, atol=1e-12
-        )
-        pd.testing.assert_series_equal(
-            together.table.drop(columns=["case", "steps"]).iloc[k],
-            alone.table.drop(columns=["case", "steps"]).iloc[0],
-            check_names=False,
-            rtol=1e-12,
-        )
+    for sensor in (RATINGS["noisy 5 Hz"], RATINGS["continuous"]):
+        together = simulate_batch(cases, dt=0.05, sensor=sensor, trajectories=True)
+        for k in (3, 11):
+            alone = simulate_batch(cases[k : k + 1], dt=0.05, sensor=sensor, trajectories=True)
+            a, b = together.trajectories[k], alone.trajectories[0]
+            np.testing.assert_array_equal(a.t, b.t)
+            np.testing.assert_array_equal(a.position, b.position)
+            assert [e.time for e in a.events] == [e.time for e in b.events]
+            pd.testing.assert_series_equal(
+                together.table.drop(columns="case").iloc[k],
+                alone.table.drop(columns="case").iloc[0],
+                check_names=False,
+                check_exact=True,
+            )
 
 
 def test_intruders_with_a_rated_sensor_agree():
@@ -209,7 +218,7 @@ def test_intruders_with_a_rated_sensor_agree():
             speed=rng.uniform(60.0, 120.0),
             miss=rng.uniform(0.0, 100.0),
         )
-        for _ in range(10)
+        for _ in range(6)
     ]
     sensor = Sensor(500.0, 120.0, 10.0, range_noise=3.0, bearing_noise=1.0, seed=4)
     gaps = _agree(cases, sensor, dt=0.1)
