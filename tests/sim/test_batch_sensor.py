@@ -231,15 +231,18 @@ def _popping(sc, pop_up_time):
 
 
 def test_a_pop_up_obstacle_with_a_rated_sensor_flies_on_the_batch_engine_alike():
-    # the rated sensor is asked from t = 0 either way, its answer masked before the pop-up:
-    # the detection is at the first update at or after it, inside the sensor's range
+    # the rated sensor is asked from t = 0 either way, its answer masked before the pop-up;
+    # the cruise starts 212 m from the obstacle and closes on it, inside the 250 m range
+    # (to 19 sigma of the noise): the detection is at the first update at or after the
+    # pop-up, 1.0 and 2.0 s exactly on one
     sensor = Sensor(250.0, 360.0, 10.0, range_noise=2.0, seed=1)
-    cases = [_popping(thesis_scenario(1), t) for t in (0.55, 1.0, 2.0, 4.0)]
+    pops = (0.55, 1.0, 2.0, 4.0)
+    cases = [_popping(thesis_scenario(1), t) for t in pops]
     gaps = _agree(cases, sensor)
     assert (gaps["events"] > 0).all()
     result = simulate_batch(cases, sensor=sensor, trajectories=True)
-    for t_pop, flown in zip((0.55, 1.0, 2.0, 4.0), result.trajectories, strict=True):
-        assert flown.events[0].time >= t_pop - 1e-12
+    detected = [flown.events[0].time for flown in result.trajectories]
+    np.testing.assert_allclose(detected, [0.6, 1.0, 2.0, 4.0], rtol=0, atol=1e-12)
 
 
 def test_the_scope_takes_rated_sensors_not_a_perfect_sensors_pop_up():

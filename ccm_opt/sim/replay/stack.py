@@ -363,7 +363,7 @@ class _Stack:
             at[owners], crossed[owners] = where[firsts], True
         # a rated sensor's updates among the samples (none at the region's stop), asked case
         # by case in time order; the first that sees ends the cruise, as a crossing would
-        seen = self._detections(idx, rep, j, cases, ts, xs)
+        seen, when = self._detections(idx, rep, j, cases, xs)
         saw = seen < rep.size
         at = np.minimum(at, seen)
         taken = np.arange(rep.size) < at[rep]
@@ -386,7 +386,7 @@ class _Stack:
             self.T[c] = ts[q]  # the switch lies between the sample before and this one
             self._switch(c, g[q], d[q])
         if saw.any():
-            self._place(idx[saw], ts[seen[saw]], xs[seen[saw]])
+            self._place(idx[saw], when[seen[saw]], xs[seen[saw]])
         done = took & ~crossed & ~saw
         end = done & (self.Tp[idx] >= self.Tstop[idx] - self.eps[idx])
         for i in idx[end]:  # the region's stop (where the step landed)
@@ -414,29 +414,32 @@ class _Stack:
             law.signal is not None,
         )
 
-    def _detections(self, idx, rep, j, cases, ts, xs) -> np.ndarray:
+    def _detections(self, idx, rep, j, cases, xs) -> tuple[np.ndarray, np.ndarray]:
         """The row of each case's first sample (of ``rep``'s rows) at which its rated sensor
-        sees the obstacle in its cruise; ``rep.size`` where none does."""
+        sees the obstacle in its cruise (``rep.size`` where none does), and the time of each
+        row as the single-case replay writes it, ``h k`` for sample ``k`` from ``t = 0``
+        (an update ``k / rate`` is then the same number on both engines)."""
         seen = np.full(len(idx), rep.size)
+        when = self.HG[cases] * (self.J0[cases] + j)
         ask = self.sensing[cases]
         if not ask.any():
-            return seen
+            return seen, when
         every = self.every[cases]
         grid = self.Tc[cases] + self.HG[cases] * j
         ask &= (every == 0) | ((self.J0[cases] + j) % np.maximum(every, 1) == 0)
         ask &= grid <= (self.Tstop - self.eps)[cases]  # the stop is no update (one grid)
         rows = np.flatnonzero(ask)
         if not rows.size:
-            return seen
+            return seen, when
         absolute = xs[rows, : self.nx].copy()
         absolute[:, 0:3] += self.base[cases[rows]]
         owners, starts = np.unique(rep[rows], return_index=True)
         ends = np.append(starts[1:], rows.size)
         for r, a, b in zip(owners, starts, ends, strict=True):
-            hit = self._sees(int(idx[r]), ts[rows[a:b]], absolute[a:b])
+            hit = self._sees(int(idx[r]), when[rows[a:b]], absolute[a:b])
             if hit.any():
                 seen[r] = rows[a + int(np.argmax(hit))]
-        return seen
+        return seen, when
 
     def _place(self, idx, t1, x1) -> None:
         """Cases ``idx`` saw the obstacle at sample ``(t1, x1)`` (relative states): a sensor
