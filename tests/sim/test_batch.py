@@ -28,7 +28,7 @@ from ccm_opt.sim.obstacles import ConstantVelocity, Obstacle, Track
 from ccm_opt.sim.replay import batch_scope, simulate, simulate_batch
 from ccm_opt.sim.replay.batch import COLUMNS
 from ccm_opt.sim.scenario import Scenario
-from ccm_opt.sim.sensors import Sensor
+from ccm_opt.sim.sensors import PerfectSensor, Sensor
 from ccm_opt.sim.trajectory import TrajectoryMetrics
 from ccm_opt.sim.vehicles import Vehicle
 from ccm_opt.studies.encounters import intruder_scenario
@@ -337,12 +337,12 @@ def test_an_empty_batch_is_an_empty_table_of_the_columns():
 
 def test_cases_outside_the_scope_fly_on_the_single_case_replay_and_say_so():
     sc = thesis_scenario(1)
-    sensor = Sensor(range=200.0, field_of_view=math.pi, rate=10.0)
-    result = simulate_batch([sc, sc], sensor=sensor)
-    assert result.table["engine"].tolist() == ["single", "single"]
     mixed = simulate_batch([sc, _popping(sc)])
     assert mixed.table["engine"].tolist() == ["batch", "single"]
-    assert batch_scope(ReactiveGuidance(sc), sc, sensor, None).startswith("a rated sensor")
+    why = batch_scope(ReactiveGuidance(sc), _popping(sc), PerfectSensor(), None)
+    assert why.startswith("a pop-up obstacle")
+    sensor = Sensor(range=200.0, field_of_view=math.pi, rate=10.0)
+    assert batch_scope(ReactiveGuidance(sc), sc, sensor, None) == ""  # a rated sensor flies
 
 
 def _popping(sc):
