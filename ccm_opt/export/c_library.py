@@ -9,8 +9,9 @@ to flight).
   very :class:`~ccm_opt._casadi.SymbolicFunction` objects the package evaluates
   (:data:`GENERATED`), so each formula still has one source;
 * ``ccm_sizing.c`` (the radius sizing), ``ccm_planar.c`` (the planar law's discrete
-  step) and ``ccm_3d.c`` (the geometric 3D law, which chooses its plane in flight and steps
-  the planar law there), the hand-written sequence around those formulas;
+  step), ``ccm_3d.c`` (the geometric 3D law, which chooses its plane in flight and steps
+  the planar law there) and ``ccm_intruder.c`` (the law against an intruder at constant
+  velocity, its planner included), the hand-written sequence around those formulas;
 * a ``Makefile`` and a ``CMakeLists.txt``.
 
 The library allocates nothing, keeps no global mutable state (the law's state is a struct the
@@ -33,17 +34,27 @@ from .._validation import check_flag, check_output_folder, path_value, real_numb
 from .._version import __version__
 from ..errors import InvalidParameterError
 from ..models.frames import ZERO_ANGLE_TOL, thesis_rates
+from ..models.cone import collision_cone
 from ..models.geometry import (
     cone_angles,
     maneuver,
     r2,
     radius_bounds,
     sharp_maneuver,
+    sharp_turn_point,
+    three_arc_point,
     turn_rate,
 )
-from ..models.kinematics import angle_between, body_to_ned, heading_elevation, rotate_about_axis
+from ..models.kinematics import (
+    angle_between,
+    body_to_ned,
+    heading_elevation,
+    range_rate,
+    rotate_about_axis,
+)
 from ..models.objectives import CLOSED_FORM_RATIO
 from ..optimize.radius import INPUT_RANGE
+from ..sim.guidance import intruder as _intruder
 from ..sim.guidance.base import DETECTION_RTOL, TANGENT_TOL
 from ..sim.guidance.planar import ON_PATH_TOL, PLANAR_PARAMETERS, planar_signals, turn_command
 from ..sim.guidance.signals import SIGNALS
@@ -57,14 +68,18 @@ __all__ = [
     "planar_signal_rates",
 ]
 
-LAWS = ("planar", "3d")
+LAWS = ("planar", "3d", "intruder")
 """The laws :func:`export_c` writes: ``"planar"``, the CCM of Ch. 4 as a discrete step (the
 three-arc curvature maneuver or the sharp turn of Eq. 4.1, the heading or the distance
 transition rule of Sec. 5.1, anticipation of a lead) in a plane given before the flight
 (``ccm_law_params.side``); ``"3d"``, the geometric 3D form (Ch. 5, Table 3): the same step
 in the plane of the velocity and an avoidance direction the law chooses itself at detection,
 from the measured velocity and the obstacle estimate (``ccm_law3d_*``, built on the planar
-step, whose source it brings along)."""
+step, whose source it brings along); ``"intruder"``, the law against an obstacle at constant
+velocity (:class:`~ccm_opt.sim.guidance.intruder.IntruderGuidance`): at detection the plan of
+:func:`~ccm_opt.sim.guidance.intruder.plan_intruder` (a virtual obstacle at the intruder's
+passage point, its planning radius and side searched so that the path keeps ``r_sphere``
+from the moving intruder), then the three arcs about it (``ccm_intruder_*``, on its own)."""
 
 _NO_TURN_TOL = 1e-9
 """Relative turn rate below which the thesis's Eqs. 5.2-5.3 give no direction, and the 3D
@@ -126,9 +141,23 @@ GENERATED = {
         angle_between,
     ),
     "3d": (heading_elevation, body_to_ned, thesis_rates),
+    "intruder": (
+        collision_cone,
+        maneuver,
+        sharp_maneuver,
+        three_arc_point,
+        sharp_turn_point,
+        turn_rate,
+        range_rate,
+        _intruder.intruder_signals(0),
+        _intruder.clocked_turn_command,
+        rotate_about_axis,
+        angle_between,
+    ),
 }
 """The symbolic functions each part of the library calls, generated as C by CasADi under the
-names ``ccm_gen_<name>`` (the same expressions: each is called on its own symbols)."""
+names ``ccm_gen_<name>`` (the same expressions: each is called on its own symbols; a
+function two parts call is generated once)."""
 
 _PREFIX = "ccm_gen_"
 _OPTIONS = {
@@ -287,6 +316,10 @@ def _fill(text: str, sources: list[str], lead: float = 0.0) -> str:
         "@NO_TURN_TOL@": repr(_NO_TURN_TOL),
         "@PARALLEL_TOL@": repr(_PARALLEL_TOL),
         "@TWO_PI@": repr(2 * math.pi),
+        "@INTRUDER_SCAN@": repr(int(_intruder._SCAN)),
+        "@INTRUDER_PER_REGION@": repr(int(_intruder._PER_REGION)),
+        "@INTRUDER_FIXED_POINT_TOL@": repr(float(_intruder._FIXED_POINT_TOL)),
+        "@INTRUDER_FIXED_POINT_MAX@": repr(int(_intruder._FIXED_POINT_MAX)),
         "@SOURCES@": " ".join(sources),
     }
     for key, value in values.items():
@@ -389,7 +422,7 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     # the 3D law steps the planar law: its source comes along
     flown = [law for law in LAWS if law in laws or (law == "planar" and "3d" in laws)]
     parts = (["sizing"] if sizing else []) + flown
-    functions = [fn for part in parts for fn in GENERATED[part]]
+    functions = list({fn.name: fn for part in parts for fn in GENERATED[part]}.values())
     source, header = generated_source(functions)
     hand = [f"ccm_{part}.c" for part in parts]
     names = ["ccm_generated.c", *hand]

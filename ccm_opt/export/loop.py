@@ -4,13 +4,16 @@
   folder (:func:`~ccm_opt.export.c_library.export_c`) into a shared library with the flags
   the library promises to compile under (:data:`STRICT_FLAGS`);
 * :class:`ExportedLibrary` calls it through :mod:`ctypes`: ``size_radius`` (the sizing),
-  ``law`` (an :class:`ExportedLaw`, whose ``step`` is ``ccm_law_step``) and ``law3d`` (an
-  :class:`ExportedLaw3d`, the geometric 3D law's ``ccm_law3d_step``);
+  ``law`` (an :class:`ExportedLaw`, whose ``step`` is ``ccm_law_step``), ``law3d`` (an
+  :class:`ExportedLaw3d`, the geometric 3D law's ``ccm_law3d_step``) and ``intruder`` (an
+  :class:`ExportedIntruderLaw`, the intruder law's ``ccm_intruder_step``);
 * :func:`law_parameters` and :func:`law3d_parameters` are the C laws' parameters for a
   scenario (the maneuver, the transition rule and, in 3D, the choice of the avoidance
   plane among them), and :func:`python_law` steps ccm_opt's own
   :class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance` the way the replay's discrete
   guidance loop does (the region's signal tested on each sample);
+  :func:`intruder_law_parameters` and :func:`python_intruder_law` are the same for the
+  intruder law (:class:`~ccm_opt.sim.guidance.intruder.IntruderGuidance`);
 * :func:`fly_sampled` flies either at a guidance rate: the command held over each period,
   the point mass moved along the exact arc of a constant turn-rate vector, a velocity jump
   the law asks for (the sharp turn's, the distance rule's settling) applied at its step, so
@@ -34,6 +37,7 @@ from .._casadi import scalar_call
 from .._validation import path_value, real_number
 from ..errors import InvalidParameterError
 from ..sim.guidance.base import TRANSITIONS
+from ..sim.guidance.intruder import IntruderGuidance
 from ..sim.guidance.planar import (
     MANEUVERS,
     ReactiveGuidance,
@@ -41,6 +45,7 @@ from ..sim.guidance.planar import (
     plane_frame,
     turn_command,
 )
+from ..sim.obstacles import is_moving
 from ..sim.replay import default_t_final
 from ..sim.scenario import resolve_radius
 from .c_library import planar_signal_rates
@@ -52,6 +57,7 @@ __all__ = [
     "STATUS_CODES",
     "STRICT_FLAGS",
     "TRANSITION_CODES",
+    "ExportedIntruderLaw",
     "ExportedLaw",
     "ExportedLaw3d",
     "ExportedLibrary",
@@ -60,8 +66,10 @@ __all__ = [
     "build_library",
     "c_compiler",
     "fly_sampled",
+    "intruder_law_parameters",
     "law3d_parameters",
     "law_parameters",
+    "python_intruder_law",
     "python_law",
 ]
 
@@ -73,6 +81,7 @@ STATUS_CODES = {
     1: "CCM_INFEASIBLE",
     2: "CCM_NOT_CONVERGED",
     3: "CCM_CANNOT_AVOID",
+    4: "CCM_CANNOT_KEEP_SPHERE",
     -1: "CCM_ERR_NULL",
     -2: "CCM_ERR_NONFINITE",
     -3: "CCM_ERR_RANGE",
@@ -185,6 +194,49 @@ class _State3d(ctypes.Structure):
         ("params", _Params3d),
         ("side", _Vec3),
         ("planar", _State),
+    ]
+
+
+class _IntruderParams(ctypes.Structure):
+    _fields_ = [
+        ("r_sphere", ctypes.c_double),
+        ("detection_distance", ctypes.c_double),
+        ("path_origin", _Vec3),
+        ("side", _Vec3),
+        ("turn", ctypes.c_int),
+        ("a_max", ctypes.c_double),
+        ("speed_min", ctypes.c_double),
+        ("maneuver", ctypes.c_int),
+        ("transition", ctypes.c_int),
+    ]
+
+
+class _IntruderState(ctypes.Structure):
+    _fields_ = [
+        ("magic", ctypes.c_ulong),
+        ("params", _IntruderParams),
+        ("steps", ctypes.c_ulong),
+        ("region", ctypes.c_int),
+        ("decided", ctypes.c_int),
+        ("status", ctypes.c_int),
+        ("feasible", ctypes.c_int),
+        ("detection_time", ctypes.c_double),
+        ("detection_point", _Vec3),
+        ("detection_range", ctypes.c_double),
+        ("miss_distance", ctypes.c_double),
+        ("tangent", _Vec3),
+        ("avoid_direction", _Vec3),
+        ("normal", _Vec3),
+        ("passage_point", _Vec3),
+        ("passage_time", ctypes.c_double),
+        ("planning_radius", ctypes.c_double),
+        ("predicted_distance", ctypes.c_double),
+        ("rejoin_distance", ctypes.c_double),
+        ("r2", ctypes.c_double),
+        ("r_effective", ctypes.c_double),
+        ("ell", ctypes.c_double),
+        ("alpha", ctypes.c_double),
+        ("turn_rate", _Vec3 * 3),
     ]
 
 
@@ -490,6 +542,130 @@ class ExportedLaw3d(ExportedLaw):
         return np.array(self.state.side[:])
 
 
+class ExportedIntruderLaw:
+    """One flight of the exported intruder law: a ``ccm_intruder_state`` this object owns.
+
+    Parameters
+    ----------
+    library : ExportedLibrary
+        The loaded library (exported with the ``"intruder"`` law).
+    params : dict
+        The fields of ``ccm_intruder_params`` (:func:`intruder_law_parameters`);
+        ``maneuver`` and ``transition`` by name.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a library exported without the intruder law, a maneuver or transition rule of
+        unknown name, or when ``ccm_intruder_init`` refuses the parameters (its status
+        named).
+    """
+
+    def __init__(self, library: ExportedLibrary, params: dict) -> None:
+        if not hasattr(library.cdll, "ccm_intruder_init"):
+            raise InvalidParameterError(
+                "library", str(library.path), "was exported without ccm_intruder_init"
+            )
+        p = _IntruderParams(
+            r_sphere=params["r_sphere"],
+            detection_distance=params["detection_distance"],
+            path_origin=_Vec3(*params["path_origin"]),
+            side=_Vec3(*params["side"]),
+            turn=int(params["turn"]),
+            a_max=params["a_max"],
+            speed_min=params["speed_min"],
+            **_variant_codes(params),
+        )
+        self.state = _IntruderState()
+        code = library.cdll.ccm_intruder_init(ctypes.byref(self.state), ctypes.byref(p))
+        if code != 0:
+            said = STATUS_CODES[code]
+            raise InvalidParameterError("params", params, f"ccm_intruder_init says {said}")
+        self._step = library.cdll.ccm_intruder_step
+
+    def step(self, t, position, velocity, intruder_position, intruder_velocity) -> tuple:
+        """``ccm_intruder_step`` at one sample.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        position, velocity : array_like (3,)
+            The vehicle's position [m] and velocity [m/s].
+        intruder_position, intruder_velocity : array_like (3,)
+            The intruder's estimated centre at ``t`` [m] and velocity [m/s].
+
+        Returns
+        -------
+        status : str
+            A name of :data:`STATUS_CODES`.
+        region : int
+            The region after the step.
+        turn_rate, acceleration : ndarray (3,)
+            The command [rad/s], [m/s^2] (the acceleration of the velocity after a jump).
+        velocity : ndarray (3,) or None
+            The velocity the law jumps the vehicle to at this step, or None.
+        jump : float
+            The jump's angle [rad], positive towards the avoidance direction (0 without).
+        """
+        out = _Command()
+        code = self._step(
+            ctypes.byref(self.state),
+            ctypes.c_double(t),
+            _Vec3(*map(float, position)),
+            _Vec3(*map(float, velocity)),
+            _Vec3(*map(float, intruder_position)),
+            _Vec3(*map(float, intruder_velocity)),
+            ctypes.byref(out),
+        )
+        return (
+            STATUS_CODES[code],
+            int(out.region),
+            np.array(out.turn_rate[:]),
+            np.array(out.acceleration[:]),
+            np.array(out.velocity[:]) if out.velocity_reset else None,
+            float(out.velocity_jump),
+        )
+
+    def __call__(self, t, position, velocity, obstacle, acceleration=None, obstacle_velocity=None):
+        """The step as :func:`fly_sampled` calls it: ``(region, turn_rate, velocity, jump)``.
+
+        Parameters
+        ----------
+        t, position, velocity : float, array_like (3,)
+            As in :meth:`step`.
+        obstacle, obstacle_velocity : array_like (3,)
+            The intruder's estimated centre [m] and velocity [m/s] (None: at rest).
+        acceleration : array_like (3,), optional
+            Not read (the law has no lead).
+
+        Returns
+        -------
+        tuple
+            :meth:`step`'s region, turn rate, velocity after a jump (or None) and jump.
+        """
+        del acceleration
+        u = np.zeros(3) if obstacle_velocity is None else obstacle_velocity
+        _, region, omega, _, after, jump = self.step(t, position, velocity, obstacle, u)
+        return region, omega, after, jump
+
+    @property
+    def plan(self) -> dict:
+        """The plan the C law made at detection: ``feasible``, ``planning_radius``,
+        ``passage_point``, ``passage_time``, ``predicted_distance``, ``avoid_direction`` and
+        ``status`` (a name of :data:`STATUS_CODES`), read from its state."""
+        st = self.state
+        return {
+            "status": STATUS_CODES[int(st.status)],
+            "feasible": bool(st.feasible),
+            "planning_radius": float(st.planning_radius),
+            "passage_point": np.array(st.passage_point[:]),
+            "passage_time": float(st.passage_time),
+            "predicted_distance": float(st.predicted_distance),
+            "avoid_direction": np.array(st.avoid_direction[:]),
+        }
+
+
 class ExportedLibrary:
     """The exported C library, loaded through :mod:`ctypes`.
 
@@ -544,6 +720,22 @@ class ExportedLibrary:
                 ctypes.POINTER(_Command),
             ]
             self.cdll.ccm_law3d_step_measured.restype = ctypes.c_int
+        if hasattr(self.cdll, "ccm_intruder_step"):
+            self.cdll.ccm_intruder_init.argtypes = [
+                ctypes.POINTER(_IntruderState),
+                ctypes.POINTER(_IntruderParams),
+            ]
+            self.cdll.ccm_intruder_init.restype = ctypes.c_int
+            self.cdll.ccm_intruder_step.argtypes = [
+                ctypes.POINTER(_IntruderState),
+                ctypes.c_double,
+                _Vec3,
+                _Vec3,
+                _Vec3,
+                _Vec3,
+                ctypes.POINTER(_Command),
+            ]
+            self.cdll.ccm_intruder_step.restype = ctypes.c_int
 
     def size_radius(
         self, speed, detection_distance, obstacle_radius, a_max, lead=0.0, objective="thesis"
@@ -607,6 +799,20 @@ class ExportedLibrary:
         ExportedLaw3d
         """
         return ExportedLaw3d(self, params)
+
+    def intruder(self, params: dict) -> ExportedIntruderLaw:
+        """A new flight of the intruder law (``ccm_intruder_init``).
+
+        Parameters
+        ----------
+        params : dict
+            The fields of ``ccm_intruder_params`` (:func:`intruder_law_parameters`).
+
+        Returns
+        -------
+        ExportedIntruderLaw
+        """
+        return ExportedIntruderLaw(self, params)
 
 
 def law_parameters(
@@ -854,6 +1060,122 @@ def python_law(
     return step
 
 
+def intruder_law_parameters(
+    scenario, speed_min: float = 1.0, maneuver: str = "curvature", transition: str = "heading"
+) -> dict:
+    """The C intruder law's parameters (``ccm_intruder_params``) for a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter: one obstacle (at constant velocity, or at rest), a numeric
+        ``r_sphere``.
+    speed_min : float, default 1
+        The least speed the law accepts [m/s].
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The maneuver flown about the virtual obstacle.
+    transition : {"heading", "distance"}, default "heading"
+        The transition rule (Sec. 5.1).
+
+    Returns
+    -------
+    dict
+        ``r_sphere``, ``detection_distance``, ``path_origin`` (the start), ``side`` (the
+        scenario's plane, :func:`~ccm_opt.sim.guidance.planar.plane_frame`), ``turn`` (-1
+        for a ``"left"`` or ``"down"`` turn, else +1), ``a_max`` (the vehicle's),
+        ``speed_min``, ``maneuver`` and ``transition``.
+
+    Raises
+    ------
+    InvalidParameterError
+        For a non-positive ``speed_min``, an unknown ``maneuver`` or ``transition``, a
+        scenario of several obstacles.
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.encounters import intruder_scenario
+    >>> p = intruder_law_parameters(intruder_scenario("head-on", 25.0))
+    >>> p["r_sphere"], p["a_max"] > 49, p["side"]
+    (150.0, True, [0.0, 1.0, 0.0])
+    """
+    p = law_parameters(scenario, speed_min, 0.0, maneuver, transition)
+    del p["lead"]
+    p["a_max"] = float(resolve_radius(scenario).vehicle.a_max)
+    p["side"] = [float(x) + 0.0 for x in p["side"]]
+    return p
+
+
+def python_intruder_law(scenario, maneuver: str = "curvature", transition: str = "heading"):
+    """ccm_opt's intruder law stepped as the replay's discrete guidance loop steps it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The encounter, its obstacle at constant velocity (or at rest).
+    maneuver : {"curvature", "sharp"}, default "curvature"
+        The law's maneuver.
+    transition : {"heading", "distance"}, default "heading"
+        The law's transition rule.
+
+    Returns
+    -------
+    callable
+        ``step(t, position, velocity, obstacle, acceleration=None, obstacle_velocity=None)
+        -> (region, turn_rate, velocity, jump)``, as :func:`python_law`'s: at the first call
+        :meth:`~ccm_opt.sim.guidance.intruder.IntruderGuidance.detects`, after it the current
+        region's signal of :func:`~ccm_opt.sim.guidance.intruder.intruder_signals` on the
+        sample and its time, ``direction * value >= 0`` ending the region. The law reads the
+        obstacle from the scenario (the estimates given are not read).
+
+    Raises
+    ------
+    InvalidParameterError
+        For an unknown ``maneuver`` or ``transition``, or an obstacle whose velocity
+        changes (a :class:`~ccm_opt.sim.obstacles.Track`: the law would re-plan, which this
+        loop does not fly).
+
+    Examples
+    --------
+    >>> from ccm_opt.studies.encounters import intruder_scenario
+    >>> step = python_intruder_law(intruder_scenario("head-on", 25.0))
+    >>> step(0.0, [0, 0, 0], [75, 0, 0], None)[0]
+    0
+    """
+    _check_variant(maneuver, transition)
+    s = resolve_radius(scenario)
+    guidance = IntruderGuidance(s, maneuver=maneuver, transition=transition)
+    if guidance.next_revision(0.0, math.inf) != math.inf or len(guidance._breaks):
+        raise InvalidParameterError(
+            "scenario", scenario, "the loop flies an obstacle at constant velocity"
+        )
+    first = [True]
+
+    def step(t, position, velocity, obstacle, acceleration=None, obstacle_velocity=None):
+        del obstacle, acceleration, obstacle_velocity  # read from the scenario
+        x = np.zeros(7)  # the state and the clock
+        x[0:3], x[3:6], x[6] = position, velocity, t
+        switch = False
+        if first[0]:
+            first[0] = False
+            switch = guidance.detects(x[:6])
+        else:
+            law = guidance.law()
+            if law.signal is not None:
+                value = guidance.signals.named(x, guidance.signal_parameters())[law.signal]
+                switch = law.direction * float(value) >= 0
+        after, jump = None, 0.0
+        if switch:
+            event, state = guidance.switch(float(t), x[:6])
+            jump = float(event.heading_jump)
+            if not np.array_equal(state[3:6], x[3:6]):
+                after = np.array(state[3:6], dtype=float)
+        omega = np.asarray(guidance.law().turn_rate, dtype=float)
+        return int(guidance.region), omega, after, jump
+
+    step.guidance = guidance
+    return step
+
+
 @dataclass(frozen=True)
 class SampledFlight:
     """A flight at a guidance rate (:func:`fly_sampled`), one row per guidance step.
@@ -933,8 +1255,12 @@ def fly_sampled(
         velocity, jump)``, as :func:`python_law` and an :class:`ExportedLaw` give it:
         ``velocity`` the velocity the law jumps the vehicle to at the step (None for none),
         ``jump`` its angle [rad]; a law without jumps may return ``(region, turn_rate)``.
+        Against a moving obstacle (:func:`~ccm_opt.sim.obstacles.is_moving`) ``obstacle``
+        is its centre at ``t`` and its velocity then is given as the keyword
+        ``obstacle_velocity`` (a perfect estimate), as :func:`python_intruder_law` and an
+        :class:`ExportedIntruderLaw` take it.
     scenario : Scenario
-        The encounter (start, commanded velocity, one static obstacle).
+        The encounter (start, commanded velocity, one obstacle).
     rate : float
         The guidance rate [Hz], > 0.
     t_final : float, optional
@@ -973,6 +1299,7 @@ def fly_sampled(
     s = resolve_radius(scenario)
     t_end = default_t_final(s) if t_final is None else real_number("t_final", t_final)
     center = np.asarray(s.obstacle.position(0.0), dtype=float)
+    moving = is_moving(s.obstacle)
     n = math.floor(t_end * rate + 1e-9) + 1
     period = 1.0 / rate
     if dynamics is None:
@@ -990,7 +1317,12 @@ def fly_sampled(
             acc = _cross(omega, vel)
         else:
             acc = np.asarray(dynamics.acceleration(state), dtype=float)
-        region, omega, *more = step(t, pos, vel, center, acc)
+        if moving:  # the intruder's estimate: its true position and velocity now
+            here = np.asarray(s.obstacle.position(t), dtype=float)
+            u = np.asarray(s.obstacle.velocity(t), dtype=float)
+            region, omega, *more = step(t, pos, vel, here, acc, obstacle_velocity=u)
+        else:
+            region, omega, *more = step(t, pos, vel, center, acc)
         after, jump = more if more else (None, 0.0)
         omega = np.asarray(omega, dtype=float)
         ts.append(t)

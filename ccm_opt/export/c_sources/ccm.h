@@ -39,6 +39,9 @@ typedef enum {
                                   plane of the maneuver), where Eq. 4.8 has no arcs, or with
                                   a velocity along params.side (no plane of the maneuver):
                                   flown straight */
+    CCM_CANNOT_KEEP_SPHERE = 4, /* intruder law: no plan the planner searched keeps r_sphere
+                                  from the moving obstacle within a_max; the best one is
+                                  flown (state->predicted_distance says how close) */
     CCM_ERR_NULL = -1,         /* a pointer argument is NULL */
     CCM_ERR_NONFINITE = -2,    /* an input is NaN or infinite */
     CCM_ERR_RANGE = -3,        /* an input is outside its documented range */
@@ -350,6 +353,107 @@ int ccm_law3d_step(ccm_law3d_state *state, double t, const double own_position[3
 int ccm_law3d_step_measured(ccm_law3d_state *state, double t, const double own_position[3],
                             const double own_velocity[3], const double own_acceleration[3],
                             const double obstacle_estimate[3], ccm_command *command);
+
+/* ------------------------------------------------------------------------------------
+ * The intruder law (ccm_opt.sim.guidance.intruder, Sec. 7.1's further work): the planar law
+ * against an obstacle moving at constant velocity (in ccm_intruder.c, exported with
+ * ccm-opt export --law intruder; self-contained, it does not need ccm_planar.c)
+ * ------------------------------------------------------------------------------------
+ * Each step is given the intruder's estimated position and velocity at the step's time
+ * (a constant-velocity estimate, in the frame of the vehicle's position). In cruise the law
+ * detects where the distance to the intruder *where it is now* is within dd (at the first
+ * step: within dd (1 + CCM_DETECTION_RTOL) and closing). At detection it decides by the
+ * collision-cone test in relative velocity (the relative motion entering the sphere of
+ * r_sphere (1 - CCM_TANGENT_TOL)); a threat is avoided by the three arcs (or the sharp turn)
+ * about a *virtual static obstacle*: the intruder's predicted position c_p = c + u tau_p at
+ * passage (tau_p the time to the middle of region 2, a fixed point iterated to
+ * CCM_INTRUDER_FIXED_POINT_TOL, at most CCM_INTRUDER_FIXED_POINT_MAX times), of a planning
+ * radius R' >= r_sphere and a side, chosen so that the planned path keeps r_sphere from the
+ * moving intruder: CCM_INTRUDER_SCAN radii from r_sphere to the range at detection on both
+ * sides of params.side, the path's clearance bounded below on CCM_INTRUDER_PER_REGION
+ * intervals of each region (cubic Hermite interpolation less its error bound), the first
+ * clear radius within a_max refined against the last failing one to 1e-9 r_sphere (Illinois
+ * regula falsi), the side of the smaller R' flown. The regions then end on the virtual
+ * obstacle's signals exactly as the planar law's do (the distance rule at the detection
+ * point's distance from c_p). The plan is made once: a later estimate changes nothing but
+ * the cruise's detection (no re-planning on a changed velocity). The maneuver is planned
+ * in the plane of the velocity and params.side: level flight with side the right of the
+ * heading for a horizontal maneuver. */
+
+/* The planner's constants (ccm_opt.sim.guidance.intruder): radii scanned per side, samples
+ * of each region, the fixed point's relative tolerance and its iterations. */
+#define CCM_INTRUDER_SCAN @INTRUDER_SCAN@
+#define CCM_INTRUDER_PER_REGION @INTRUDER_PER_REGION@
+#define CCM_INTRUDER_FIXED_POINT_TOL @INTRUDER_FIXED_POINT_TOL@
+#define CCM_INTRUDER_FIXED_POINT_MAX @INTRUDER_FIXED_POINT_MAX@
+
+/* The intruder law's parameters, fixed for one flight. */
+typedef struct {
+    double r_sphere;            /* radius R_sphere to keep from the intruder's centre [m],
+                                   > 0 */
+    double detection_distance;  /* dd [m], > r_sphere */
+    double path_origin[3];      /* a point of the commanded straight path [m] */
+    double side[3];             /* a unit vector perpendicular to the commanded direction in
+                                   the plane of the maneuver (as ccm_law_params.side): the
+                                   planner tries both +side and -side */
+    int turn;                   /* +1 or -1: the side taken when no virtual obstacle has a
+                                   geometry and the intruder lies on the path */
+    double a_max;               /* the vehicle's lateral-acceleration limit [m/s^2], > 0: a
+                                   plan turning harder is not clear */
+    double speed_min;           /* least speed the law accepts [m/s], > 0 */
+    int maneuver;               /* a ccm_maneuver */
+    int transition;             /* a ccm_transition */
+} ccm_intruder_params;
+
+/* The intruder law's state: owned by the caller, written by ccm_intruder_init and
+ * ccm_intruder_step only. */
+typedef struct {
+    unsigned long magic;        /* set by ccm_intruder_init */
+    ccm_intruder_params params; /* a copy of the checked parameters */
+    unsigned long steps;        /* steps taken */
+    int region;                 /* a ccm_region */
+    int decided;                /* 1 once the detection decided (a maneuver or a clear path) */
+    int status;                 /* CCM_OK, CCM_CANNOT_AVOID or CCM_CANNOT_KEEP_SPHERE */
+    int feasible;               /* 1 when the plan keeps r_sphere within a_max */
+    double detection_time;      /* t of detection [s] (NaN before) */
+    double detection_point[3];  /* own position at detection [m] */
+    double detection_range;     /* distance to the intruder at detection [m] */
+    double miss_distance;       /* the straight relative motion's miss distance [m] */
+    double tangent[3];          /* commanded direction at detection (unit) */
+    double avoid_direction[3];  /* avoidance direction n (unit; zero before a maneuver) */
+    double normal[3];           /* plane normal b = t x n */
+    double passage_point[3];    /* the virtual obstacle c_p [m] */
+    double passage_time;        /* t at which the intruder is predicted at c_p [s] */
+    double planning_radius;     /* R' [m] */
+    double predicted_distance;  /* the bound of the planned path's least distance from the
+                                   predicted intruder [m] (>= r_sphere when feasible) */
+    double rejoin_distance;     /* |c_p - detection point|: region 3's end under
+                                   CCM_TRANSITION_DISTANCE [m] */
+    double r2;                  /* auxiliary-arc radius R2 [m] (NaN for the sharp turn) */
+    double r_effective;         /* the virtual sphere's cut by the plane of the maneuver [m] */
+    double ell;                 /* region 2's threshold distance from the path [m] */
+    double alpha;               /* the sharp turn's jump (NaN for the curvature maneuver) */
+    double turn_rate[3][3];     /* turn-rate vector omega of regions 1, 2, 3 [rad/s] */
+} ccm_intruder_state;
+
+/* Check the parameters and start the intruder law in cruise. Returns CCM_OK or a negative
+ * code (then *state is not written): CCM_ERR_NULL, CCM_ERR_NONFINITE, CCM_ERR_RANGE (r_sphere,
+ * a_max or speed_min not positive, side not unit, turn not +-1, an unknown maneuver or
+ * transition), CCM_ERR_DETECTION (dd not above r_sphere). */
+int ccm_intruder_init(ccm_intruder_state *state, const ccm_intruder_params *params);
+
+/* One guidance step at time t [s], as ccm_law_step (at most one switch per step, the
+ * command held until the next step, velocity jumps in the command):
+ *   own_position, own_velocity: the vehicle's position [m] and velocity [m/s];
+ *   intruder_position, intruder_velocity: the intruder's estimated centre at t [m] and its
+ *   velocity [m/s] (read in cruise; the plan made at detection is flown after it).
+ * Detection runs the planner: some 10^3-10^4 evaluations of the path's formulas, once per
+ * flight (the step's time then, a few ms; every other step a few microseconds).
+ * Returns CCM_OK, CCM_CANNOT_AVOID (no arcs: flown straight), CCM_CANNOT_KEEP_SPHERE (the
+ * best plan flown), or a negative code (then neither *state nor *command is written). */
+int ccm_intruder_step(ccm_intruder_state *state, double t, const double own_position[3],
+                      const double own_velocity[3], const double intruder_position[3],
+                      const double intruder_velocity[3], ccm_command *command);
 
 #ifdef __cplusplus
 }
