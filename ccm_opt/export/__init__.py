@@ -6,7 +6,8 @@
 - :mod:`~ccm_opt.export.loop`: the software-in-the-loop check: :func:`build_library`
   compiles an exported folder with the system C compiler, :class:`ExportedLibrary` calls it
   through ctypes (the planar law as :class:`ExportedLaw`, the geometric 3D law, which
-  chooses its plane in flight, as :class:`ExportedLaw3d`), and :func:`fly_sampled` flies a
+  chooses its plane in flight, as :class:`ExportedLaw3d`, the intruder law as
+  :class:`ExportedIntruderLaw`), and :func:`fly_sampled` flies a
   law at a guidance rate (the exported one or ccm_opt's own, :func:`python_law`, stepped
   alike) so that the two can be compared step by step.
 """
@@ -26,6 +27,7 @@ from .loop import (
     STATUS_CODES,
     STRICT_FLAGS,
     TRANSITION_CODES,
+    ExportedIntruderLaw,
     ExportedLaw,
     ExportedLaw3d,
     ExportedLibrary,
@@ -34,8 +36,10 @@ from .loop import (
     build_library,
     c_compiler,
     fly_sampled,
+    intruder_law_parameters,
     law3d_parameters,
     law_parameters,
+    python_intruder_law,
     python_law,
 )
 
@@ -49,6 +53,7 @@ __all__ = [
     "STRICT_FLAGS",
     "TRANSITION_CODES",
     "ExportedFiles",
+    "ExportedIntruderLaw",
     "ExportedLaw",
     "ExportedLaw3d",
     "ExportedLibrary",
@@ -59,8 +64,10 @@ __all__ = [
     "export_c",
     "fly_sampled",
     "generated_source",
+    "intruder_law_parameters",
     "law3d_parameters",
     "law_parameters",
     "planar_signal_rates",
+    "python_intruder_law",
     "python_law",
 ]

@@ -33,8 +33,8 @@ from .._casadi import SymbolicFunction, symbolic
 from .._validation import check_flag, check_output_folder, path_value, real_number
 from .._version import __version__
 from ..errors import InvalidParameterError
-from ..models.frames import ZERO_ANGLE_TOL, thesis_rates
 from ..models.cone import collision_cone
+from ..models.frames import ZERO_ANGLE_TOL, thesis_rates
 from ..models.geometry import (
     cone_angles,
     maneuver,
