@@ -14,10 +14,12 @@ _FLAGS = {"directory": "--out", "laws": "--law", "lead": "--lead", "sizing": "--
 def add_export_command(subparsers) -> None:
     """Register ``ccm-opt export`` on an ``argparse`` sub-parser collection.
 
-    ``ccm-opt export --out DIR [--law planar|3d ...] [--lead S] [--no-sizing]``
+    ``ccm-opt export --out DIR [--law planar|3d|intruder ...] [--lead S] [--no-sizing]``
 
     ``--law 3d`` writes the geometric 3D law (``ccm_law3d_*``, which chooses its plane in
     flight) with the planar step it is built on; ``--law planar 3d`` names both.
+    ``--law intruder`` writes the law against an intruder at constant velocity
+    (``ccm_intruder_*``, its planner included), on its own.
 
     There is no ``--maneuver`` or ``--transition``: the library holds every maneuver and
     transition rule, chosen per flight in ``ccm_law_params`` (see
@@ -61,8 +63,9 @@ def add_export_command(subparsers) -> None:
         default=["planar"],
         help=(
             "the laws to export: planar (a plane given per flight), 3d (the geometric 3D "
-            "law, which chooses its plane in flight; brings the planar step along) "
-            "(default: planar; none with --law alone)"
+            "law, which chooses its plane in flight; brings the planar step along), "
+            "intruder (the law against an intruder at constant velocity, its planner "
+            "included) (default: planar; none with --law alone)"
         ),
     )
     p.add_argument(

@@ -336,7 +336,8 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
         The folder to write (created if needed); files of the same names are replaced.
     laws : sequence of str, default ("planar",)
         The laws to export, names of :data:`LAWS` (may be empty with ``sizing=True``);
-        ``"3d"`` brings the planar law's source along (it steps it).
+        ``"3d"`` brings the planar law's source along (it steps it); ``"intruder"`` stands
+        alone.
     sizing : bool, default True
         Export the radius sizing ``ccm_size_radius`` (Sec. 6.4.1).
     lead : float, default 0
@@ -369,7 +370,24 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     between two vectors (the settling of Sec. 5.1) for the planar law; for the 3D law the
     heading and elevation of a velocity (Eqs. 3.4-3.5), the DCM of Eq. 4.14 (whose body y
     and minus z axes are the right and the up side of the flight) and the thesis's rates
-    (Eqs. 5.2-5.3, the ``"away"`` choice's turn for an obstacle on the path).
+    (Eqs. 5.2-5.3, the ``"away"`` choice's turn for an obstacle on the path); for the
+    intruder law the collision cone in relative motion
+    (:data:`~ccm_opt.models.cone.collision_cone`), the three-arc and sharp-turn geometry and
+    the points of their paths (:data:`~ccm_opt.models.geometry.three_arc_point`,
+    :data:`~ccm_opt.models.geometry.sharp_turn_point`), the range rate, the intruder's
+    switching signals (:func:`~ccm_opt.sim.guidance.intruder.intruder_signals` of a constant
+    velocity) and its command (:data:`~ccm_opt.sim.guidance.intruder.clocked_turn_command`).
+
+    The intruder law's planner (:func:`~ccm_opt.sim.guidance.intruder.plan_intruder`) is
+    hand-written around those formulas with the package's constants and decisions, in
+    ccm_opt's order of operations: a power ``x**k`` of a Python or NumPy scalar is C's
+    ``pow``, the square of a NumPy array a product, each sample of the path's clearance is
+    the same sum in the same order, and the samples are streamed (one interval at a time,
+    the least bound kept) instead of held in arrays. With ``-ffp-contract=off`` the
+    planner's numbers then round as ccm_opt's do, so that its decisions (a candidate that
+    keeps the sphere or not, the Illinois steps, the side) are the same even where a
+    candidate's clearance is within rounding of ``r_sphere``, the very boundary the
+    refinement converges to.
 
     The 3D law chooses the avoidance direction ``n`` at detection from the measured
     velocity ``v`` (``t = v / |v|``, the commanded direction in cruise) and the obstacle's
@@ -413,10 +431,12 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     ('ccm_gen_radius_bounds', 'ccm_gen_r2')
     >>> [p.name for p in export_c(tempfile.mkdtemp(), laws=["3d"], sizing=False).sources]
     ['ccm_generated.c', 'ccm_planar.c', 'ccm_3d.c']
+    >>> [p.name for p in export_c(tempfile.mkdtemp(), laws=["intruder"], sizing=False).sources]
+    ['ccm_generated.c', 'ccm_intruder.c']
     >>> export_c(tempfile.mkdtemp(), laws=["4d"])
     Traceback (most recent call last):
     ...
-    ccm_opt.errors.InvalidParameterError: laws='4d': must be one of ['planar', '3d']
+    ccm_opt.errors.InvalidParameterError: laws='4d': must be one of ['planar', '3d', 'intruder']
     """
     folder, laws, sizing, lead = _check(directory, laws, sizing, lead)
     # the 3D law steps the planar law: its source comes along

@@ -1095,13 +1095,12 @@ def intruder_law_parameters(
     --------
     >>> from ccm_opt.studies.encounters import intruder_scenario
     >>> p = intruder_law_parameters(intruder_scenario("head-on", 25.0))
-    >>> p["r_sphere"], p["a_max"] > 49, p["side"]
+    >>> p["r_sphere"], p["a_max"] > 49, [round(x, 12) + 0.0 for x in p["side"]]
     (150.0, True, [0.0, 1.0, 0.0])
     """
     p = law_parameters(scenario, speed_min, 0.0, maneuver, transition)
     del p["lead"]
     p["a_max"] = float(resolve_radius(scenario).vehicle.a_max)
-    p["side"] = [float(x) + 0.0 for x in p["side"]]
     return p
 
 

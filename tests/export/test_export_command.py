@@ -65,3 +65,11 @@ def test_the_3d_law_is_written_with_the_planar_step(tmp_path, capsys):
         "ccm_3d.c",
     ]
     assert "ccm_law3d_step" in (tmp_path / "ccm.h").read_text()
+
+
+def test_the_intruder_law_is_written_on_its_own(tmp_path, capsys):
+    assert main(["export", "--out", str(tmp_path), "--law", "intruder", "--no-sizing"]) == 0
+    printed = [line.rsplit("/", 1)[-1] for line in capsys.readouterr().out.split()]
+    assert [n for n in printed if n.endswith(".c")] == ["ccm_generated.c", "ccm_intruder.c"]
+    header = (tmp_path / "ccm.h").read_text()
+    assert "ccm_intruder_step" in header and "CCM_INTRUDER_SCAN" in header
