@@ -12,6 +12,14 @@ and the closed form); ratios are how many times faster the C is (for the planar 
 the 3D one: its time over the 3D step's).
 The notes give the library's object size (``.text + .data + .bss`` of its objects) and the
 largest stack frame of its functions.
+
+The intruder law (``ccm_intruder_step``) is timed on its own program: a crossing encounter
+of :func:`~ccm_opt.studies.encounters.intruder_scenario` (40 m/s at 90 deg) flown at 100 Hz,
+the detection step (the planner's run, :func:`~ccm_opt.sim.guidance.intruder.plan_intruder`
+in C) and the mean of the flight's other steps, each the median of 200 flights; the
+baselines are ccm_opt's planner at that detection and its law stepped in Python
+(:func:`~ccm_opt.export.python_intruder_law`) on the same samples. Its note gives the size
+of ``ccm_intruder.o`` and of the generated formulas it calls.
 """
 
 from __future__ import annotations
@@ -26,7 +34,17 @@ from pathlib import Path
 import numpy as np
 
 import ccm_opt
-from ccm_opt.export import c_compiler, export_c, fly_sampled, law_parameters, python_law
+from ccm_opt.export import (
+    c_compiler,
+    export_c,
+    fly_sampled,
+    intruder_law_parameters,
+    law_parameters,
+    python_intruder_law,
+    python_law,
+)
+from ccm_opt.sim.guidance.intruder import plan_intruder
+from ccm_opt.studies.encounters import intruder_scenario
 from ccm_opt.studies.thesis import scenario
 
 TIMER = r"""
@@ -132,6 +150,152 @@ int main(int argc, char **argv)
     return 0;
 }
 """
+
+
+TIMER_INTRUDER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "ccm.h"
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static int compare(const void *a, const void *b)
+{
+    double x = *(const double *) a, y = *(const double *) b;
+    return (x > y) - (x < y);
+}
+
+int main(int argc, char **argv)
+{
+    FILE *f = fopen(argv[1], "r");
+    static double rows[8000][13];
+    static double plans[200], flights[200];
+    int n = 0, b, j, c, detect = -1;
+    double sink = 0.0;
+    ccm_intruder_params p;
+    ccm_intruder_state s;
+    ccm_command cmd;
+    (void) argc;
+    while (n < 8000) {
+        for (c = 0; c < 13; ++c) {
+            if (fscanf(f, "%lf", &rows[n][c]) != 1) break;
+        }
+        if (c < 13) break;
+        ++n;
+    }
+    fclose(f);
+    p.r_sphere = @RS@; p.detection_distance = @DD@;
+    p.path_origin[0] = 0.0; p.path_origin[1] = 0.0; p.path_origin[2] = 0.0;
+    p.side[0] = 0.0; p.side[1] = 1.0; p.side[2] = 0.0;
+    p.turn = 1; p.a_max = @AMAX@; p.speed_min = 1.0;
+    p.maneuver = CCM_MANEUVER_CURVATURE; p.transition = CCM_TRANSITION_HEADING;
+    for (b = 0; b < 200; ++b) {
+        double t0, t1, plan = 0.0;
+        ccm_intruder_init(&s, &p);
+        t0 = now();
+        for (j = 0; j < n; ++j) {
+            int before = s.decided;
+            double ts = now();
+            ccm_intruder_step(&s, rows[j][0], rows[j] + 1, rows[j] + 4, rows[j] + 7,
+                              rows[j] + 10, &cmd);
+            if (!before && s.decided) {
+                plan = now() - ts;
+                detect = j;
+            }
+            sink += cmd.turn_rate[2];
+        }
+        t1 = now();
+        plans[b] = plan;
+        flights[b] = (t1 - t0 - plan) / (n - 1);
+    }
+    qsort(plans, 200, sizeof plans[0], compare);
+    qsort(flights, 200, sizeof flights[0], compare);
+    printf("plan %.3f step %.3f detect %d sink %g\n", 1e9 * plans[100], 1e9 * flights[100],
+           detect, sink);
+    return 0;
+}
+"""
+
+
+def _intruder_rows(quick: bool) -> list[dict]:
+    """The intruder law's detection step and other steps in C, against ccm_opt's."""
+    cc = c_compiler()
+    s = intruder_scenario(np.pi / 2, 40.0)
+    step = python_intruder_law(s)
+    flight = fly_sampled(step, s, 100.0)
+    centers = s.obstacle.position(flight.t)
+    u = np.broadcast_to(s.obstacle.velocity(0.0), centers.shape)
+    rows = np.column_stack([flight.t, flight.position, flight.velocity, centers, u])
+    detect = int(np.argmax(flight.region > 0))
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = export_c(Path(tmp) / "lib", laws=("intruder",), sizing=False).directory
+        p = intruder_law_parameters(s)
+        text = TIMER_INTRUDER
+        for key, value in (("@RS@", p["r_sphere"]), ("@DD@", p["detection_distance"])):
+            text = text.replace(key, repr(float(value)))
+        text = text.replace("@AMAX@", repr(float(p["a_max"])))
+        (folder / "timer.c").write_text(text)
+        np.savetxt(folder / "rows.txt", rows)
+        sources = [str(q) for q in sorted(folder.glob("ccm_*.c"))]
+        binary = folder / "timer"
+        command = [cc, "-std=c99", "-O2", "-ffp-contract=off", f"-I{folder}", "-o"]
+        subprocess.run(
+            [*command, str(binary), str(folder / "timer.c"), *sources, "-lm"], check=True
+        )
+        out = subprocess.run(
+            [str(binary), str(folder / "rows.txt")], capture_output=True, text=True, check=True
+        ).stdout.split()
+        plan_ns, step_ns = float(out[1]), float(out[3])
+        size, stack = _object_size(folder, cc)
+    repeats = 1 if quick else 3
+    py_plan, py_step = [], []
+    x = rows[detect]
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        plan_intruder(s, x[1:4], x[4:7], time=x[0])
+        py_plan.append(time.perf_counter() - t0)
+        step = python_intruder_law(s)
+        t0 = time.perf_counter()
+        for r in rows:
+            step(r[0], r[1:4], r[4:7], r[7:10])
+        py_step.append((time.perf_counter() - t0 - py_plan[-1]) / (len(rows) - 1))
+    py_plan_ns = 1e9 * statistics.median(py_plan)
+    py_step_ns = 1e9 * statistics.median(py_step)
+    note = f"ccm_intruder.o and its formulas {size} B, largest stack frame {stack} B"
+    return [
+        _row("export: intruder law, detection", "C ccm_intruder_step", 200, plan_ns, 1.0, note),
+        _row(
+            "export: intruder law, detection",
+            "plan_intruder (Python)",
+            repeats,
+            py_plan_ns,
+            py_plan_ns / plan_ns,
+            "",
+        ),
+        _row(
+            "export: intruder law, other steps",
+            "C ccm_intruder_step",
+            200 * (len(rows) - 1),
+            step_ns,
+            1.0,
+            "crossing at 90 deg, 40 m/s, 100 Hz",
+        ),
+        _row(
+            "export: intruder law, other steps",
+            "Python law, stepped",
+            repeats * (len(rows) - 1),
+            py_step_ns,
+            py_step_ns / step_ns,
+            "",
+        ),
+    ]
 
 
 def _object_size(folder: Path, cc: str) -> tuple[int, int]:
@@ -272,6 +436,7 @@ def run(quick: bool = False) -> list[dict]:
             closed_ns / sizing_ns,
             "",
         ),
+        *_intruder_rows(quick),
     ]
 
 

@@ -447,8 +447,9 @@ int ccm_intruder_init(ccm_intruder_state *state, const ccm_intruder_params *para
  *   own_position, own_velocity: the vehicle's position [m] and velocity [m/s];
  *   intruder_position, intruder_velocity: the intruder's estimated centre at t [m] and its
  *   velocity [m/s] (read in cruise; the plan made at detection is flown after it).
- * Detection runs the planner: some 10^3-10^4 evaluations of the path's formulas, once per
- * flight (the step's time then, a few ms; every other step a few microseconds).
+ * The detection step runs the planner, once per flight: some 10^4 evaluations of the
+ * path's formulas, of the order of a millisecond on a desktop processor (every other step
+ * some hundred nanoseconds); its stack stays below 2 kB (the samples are streamed).
  * Returns CCM_OK, CCM_CANNOT_AVOID (no arcs: flown straight), CCM_CANNOT_KEEP_SPHERE (the
  * best plan flown), or a negative code (then neither *state nor *command is written). */
 int ccm_intruder_step(ccm_intruder_state *state, double t, const double own_position[3],
