@@ -151,7 +151,7 @@ def test_the_lead_is_the_headers_default(tmp_path):
 
 
 def test_the_laws_are_named():
-    assert LAWS == ("planar", "3d")
+    assert LAWS == ("planar", "3d", "intruder")
 
 
 def test_the_variants_are_chosen_per_flight(exported):
