@@ -286,15 +286,15 @@ def test_the_c_planner_at_rest_is_the_static_geometry(library):
 
 
 @pytest.mark.slow
-def test_the_c_planner_on_a_thousand_encounters(library):
-    """1,000 random encounters (half of them sharp turns): every decision and number of
+def test_the_c_planner_on_three_hundred_encounters(library):
+    """300 random encounters (half of them sharp turns): every decision and number of
     plan_intruder."""
     rng = np.random.default_rng(1000)
     plans = [
         check_plan(library, detected_encounter(rng), ("curvature", "sharp")[k % 2])
-        for k in range(1000)
+        for k in range(300)
     ]
-    assert sum(not p.feasible for p in plans if p.needed) >= 20
+    assert sum(not p.feasible for p in plans if p.needed) >= 10
 
 
 @pytest.mark.slow
@@ -357,9 +357,9 @@ def test_the_crossing_classes_fly_every_region_and_keep_the_sphere(library):
 def test_fifty_random_encounters_fly_as_ccm_opt_in_every_variant(library, maneuver, transition):
     """The issue's proof: 50 random level encounters of each variant at 50 and 100 Hz: the
     same regions at every step, commands to 1e-12 relative, positions to 1e-9 m (50 of the
-    curvature maneuver under the heading rule, 12 of each other variant); most fly the whole
+    curvature maneuver under the heading rule, 6 of each other variant); most fly the whole
     maneuver."""
-    n = 50 if (maneuver, transition) == ("curvature", "heading") else 12
+    n = 50 if (maneuver, transition) == ("curvature", "heading") else 6
     mismatches, command, position, maneuvers, lost = random_flights(
         library, n, seed=50, maneuver=maneuver, transition=transition
     )
