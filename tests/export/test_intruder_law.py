@@ -243,7 +243,9 @@ def check_plan(library, scenario, maneuver):
     got = law.plan
     assert got["feasible"] == plan.feasible
     assert status == ("CCM_OK" if plan.feasible else "CCM_CANNOT_KEEP_SPHERE")
-    np.testing.assert_array_equal(got["avoid_direction"], plan.avoid_direction)
+    # the same side (a unit vector, to rounding)
+    assert float(got["avoid_direction"] @ plan.avoid_direction) > 0.999
+    np.testing.assert_allclose(got["avoid_direction"], plan.avoid_direction, rtol=0, atol=1e-15)
     scale = float(scenario.r_sphere)
     assert abs(got["planning_radius"] - plan.planning_radius) <= 1e-12 * scale
     assert np.max(np.abs(got["passage_point"] - plan.passage_point)) <= 1e-12 * scale
