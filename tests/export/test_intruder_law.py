@@ -8,7 +8,8 @@
   (:func:`~ccm_opt.export.loop.python_intruder_law`) at 50 and 100 Hz on random level
   encounters of :func:`~ccm_opt.studies.encounters.intruder_scenario`: the same region and
   jump at every step, the commands to 1e-12 relative, the positions to 1e-9 m, for each
-  maneuver and transition rule;
+  maneuver and transition rule; that stepped law is the replay's own discrete guidance loop
+  (:func:`~ccm_opt.sim.replay.simulate` with ``guidance_rate``);
 * bad inputs in C under ``-O2 -fsanitize=address,undefined``: status codes, no undefined
   behaviour, a whole flight;
 * the export: the header's constants are the planner's, the library with every law builds
@@ -25,7 +26,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle
+from ccm_opt import InvalidParameterError, Obstacle, Scenario, Vehicle, simulate
 from ccm_opt.export import (
     LAWS,
     ExportedLibrary,
@@ -336,6 +337,33 @@ def test_the_exported_intruder_law_flies_as_ccm_opt_on_a_few_encounters(
     assert mismatches == 0
     assert command <= COMMAND_RTOL
     assert position <= POSITION_ATOL
+
+
+@pytest.mark.parametrize(("maneuver", "transition"), VARIANTS)
+def test_the_stepped_intruder_law_is_the_replays_discrete_loop(maneuver, transition):
+    """The loop the exported law is checked in is the replay's own at a guidance rate
+    (:func:`~ccm_opt.sim.replay.simulate` with ``guidance_rate``, the law
+    :class:`~ccm_opt.sim.guidance.intruder.IntruderGuidance`): the same region at every
+    step, the positions within the integrator's error."""
+    k = VARIANTS.index((maneuver, transition))
+    angle, speed, miss = ((2.4, 30.0, 20.0), (-1.3, 55.0, -40.0), (0.6, 20.0, 0.0))[k % 3]
+    s = intruder_scenario(angle, speed, miss=miss)
+    variant = {"maneuver": maneuver, "transition": transition}
+    rate = 50.0
+    own = fly_sampled(python_intruder_law(s, **variant), s, rate)
+    guidance = intruder.IntruderGuidance(s, **variant)
+    replay = simulate(
+        s, guidance=guidance, guidance_rate=rate, dt=1.0 / rate, abstol=1e-12, reltol=1e-12
+    )
+    # the replay's samples on the guidance grid (at a switch, the sample after it)
+    on_grid = np.abs(replay.t * rate - np.round(replay.t * rate)) <= 1e-9
+    last = {round(float(t) * rate): i for i, t in enumerate(replay.t) if on_grid[i]}
+    steps = [k for k in range(own.t.size) if k in last]
+    assert len(steps) >= own.t.size - 1  # the replay may end between steps
+    rows = np.array([last[k] for k in steps])
+    assert np.array_equal(replay.region[rows], own.region[steps])
+    assert set(own.region.tolist()) == {0, 1, 2, 3, 4}
+    assert np.max(np.abs(replay.position[rows] - own.position[steps])) <= 1e-8
 
 
 def test_the_crossing_classes_fly_every_region_and_keep_the_sphere(library):
