@@ -54,8 +54,8 @@ from ..models.kinematics import (
 )
 from ..models.objectives import CLOSED_FORM_RATIO
 from ..optimize.radius import INPUT_RANGE
-from ..sim.guidance import intruder as _intruder
 from ..sim.guidance.base import DETECTION_RTOL, TANGENT_TOL
+from ..sim.guidance.intruder import clocked_turn_command, intruder_signals
 from ..sim.guidance.planar import ON_PATH_TOL, PLANAR_PARAMETERS, planar_signals, turn_command
 from ..sim.guidance.signals import SIGNALS
 
@@ -87,6 +87,16 @@ law's ``"away"`` choice turns up (the value :mod:`ccm_opt.models.frames` uses)."
 _PARALLEL_TOL = 1e-9
 """Relative size of an avoidance vector's part perpendicular to the velocity below which it
 names no plane (the value :func:`~ccm_opt.models.frames.avoidance_direction` uses)."""
+_INTRUDER_SCAN = 20
+"""Planning radii the intruder law's planner scans on each side, from ``r_sphere`` to the
+range at detection (the value :mod:`ccm_opt.sim.guidance.intruder` scans)."""
+_INTRUDER_PER_REGION = 48
+"""Intervals of each region of a candidate path on which its clearance is bounded (the
+planner's)."""
+_INTRUDER_FIXED_POINT_TOL = 1e-12
+"""Relative change of the passage point that ends its fixed-point iteration (the planner's)."""
+_INTRUDER_FIXED_POINT_MAX = 60
+"""Iterations of that fixed point at the most (the planner's)."""
 
 
 @symbolic(
@@ -149,8 +159,8 @@ GENERATED = {
         sharp_turn_point,
         turn_rate,
         range_rate,
-        _intruder.intruder_signals(0),
-        _intruder.clocked_turn_command,
+        intruder_signals(0),
+        clocked_turn_command,
         rotate_about_axis,
         angle_between,
     ),
@@ -316,10 +326,10 @@ def _fill(text: str, sources: list[str], lead: float = 0.0) -> str:
         "@NO_TURN_TOL@": repr(_NO_TURN_TOL),
         "@PARALLEL_TOL@": repr(_PARALLEL_TOL),
         "@TWO_PI@": repr(2 * math.pi),
-        "@INTRUDER_SCAN@": repr(int(_intruder._SCAN)),
-        "@INTRUDER_PER_REGION@": repr(int(_intruder._PER_REGION)),
-        "@INTRUDER_FIXED_POINT_TOL@": repr(float(_intruder._FIXED_POINT_TOL)),
-        "@INTRUDER_FIXED_POINT_MAX@": repr(int(_intruder._FIXED_POINT_MAX)),
+        "@INTRUDER_SCAN@": repr(_INTRUDER_SCAN),
+        "@INTRUDER_PER_REGION@": repr(_INTRUDER_PER_REGION),
+        "@INTRUDER_FIXED_POINT_TOL@": repr(_INTRUDER_FIXED_POINT_TOL),
+        "@INTRUDER_FIXED_POINT_MAX@": repr(_INTRUDER_FIXED_POINT_MAX),
         "@SOURCES@": " ".join(sources),
     }
     for key, value in values.items():

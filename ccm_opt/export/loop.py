@@ -45,7 +45,7 @@ from ..sim.guidance.planar import (
     plane_frame,
     turn_command,
 )
-from ..sim.obstacles import is_moving
+from ..sim.obstacles import ConstantVelocity, Static, is_moving
 from ..sim.replay import default_t_final
 from ..sim.scenario import resolve_radius
 from .c_library import planar_signal_rates
@@ -1129,9 +1129,10 @@ def python_intruder_law(scenario, maneuver: str = "curvature", transition: str =
     Raises
     ------
     InvalidParameterError
-        For an unknown ``maneuver`` or ``transition``, or an obstacle whose velocity
-        changes (a :class:`~ccm_opt.sim.obstacles.Track`: the law would re-plan, which this
-        loop does not fly).
+        For an unknown ``maneuver`` or ``transition``, or an obstacle neither
+        :class:`~ccm_opt.sim.obstacles.ConstantVelocity` nor
+        :class:`~ccm_opt.sim.obstacles.Static` (a track or a user's motion model: the law
+        would re-plan where its velocity changes, which this loop does not fly).
 
     Examples
     --------
@@ -1143,7 +1144,7 @@ def python_intruder_law(scenario, maneuver: str = "curvature", transition: str =
     _check_variant(maneuver, transition)
     s = resolve_radius(scenario)
     guidance = IntruderGuidance(s, maneuver=maneuver, transition=transition)
-    if guidance.next_revision(0.0, math.inf) != math.inf or len(guidance._breaks):
+    if not isinstance(s.obstacle.motion, ConstantVelocity | Static):
         raise InvalidParameterError(
             "scenario", scenario, "the loop flies an obstacle at constant velocity"
         )

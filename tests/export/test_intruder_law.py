@@ -155,8 +155,9 @@ def random_flights(library, n, seed, **variant):
 
 
 def test_laws_name_the_intruder_law_and_the_header_its_constants(folder):
-    """``"intruder"`` is a law of the export; the header's planner constants and tolerances
-    are the values ccm_opt's planner uses, and it declares the new calls."""
+    """``"intruder"`` is a law of the export; the header's planner constants are the values
+    ccm_opt's planner uses (its private constants, read here to hold the two together), and
+    it declares the new calls."""
     assert "intruder" in LAWS
     header = (folder / "ccm.h").read_text()
     assert f"#define CCM_INTRUDER_SCAN {intruder._SCAN!r}" in header
