@@ -9,8 +9,9 @@ to flight).
   very :class:`~ccm_opt._casadi.SymbolicFunction` objects the package evaluates
   (:data:`GENERATED`), so each formula still has one source;
 * ``ccm_sizing.c`` (the radius sizing), ``ccm_planar.c`` (the planar law's discrete
-  step) and ``ccm_3d.c`` (the geometric 3D law, which chooses its plane in flight and steps
-  the planar law there), the hand-written sequence around those formulas;
+  step), ``ccm_3d.c`` (the geometric 3D law, which chooses its plane in flight and steps
+  the planar law there) and ``ccm_intruder.c`` (the law against an intruder at constant
+  velocity, its planner included), the hand-written sequence around those formulas;
 * a ``Makefile`` and a ``CMakeLists.txt``.
 
 The library allocates nothing, keeps no global mutable state (the law's state is a struct the
@@ -32,6 +33,7 @@ from .._casadi import SymbolicFunction, symbolic
 from .._validation import check_flag, check_output_folder, path_value, real_number
 from .._version import __version__
 from ..errors import InvalidParameterError
+from ..models.cone import collision_cone
 from ..models.frames import ZERO_ANGLE_TOL, thesis_rates
 from ..models.geometry import (
     cone_angles,
@@ -39,12 +41,21 @@ from ..models.geometry import (
     r2,
     radius_bounds,
     sharp_maneuver,
+    sharp_turn_point,
+    three_arc_point,
     turn_rate,
 )
-from ..models.kinematics import angle_between, body_to_ned, heading_elevation, rotate_about_axis
+from ..models.kinematics import (
+    angle_between,
+    body_to_ned,
+    heading_elevation,
+    range_rate,
+    rotate_about_axis,
+)
 from ..models.objectives import CLOSED_FORM_RATIO
 from ..optimize.radius import INPUT_RANGE
 from ..sim.guidance.base import DETECTION_RTOL, TANGENT_TOL
+from ..sim.guidance.intruder import clocked_turn_command, intruder_signals
 from ..sim.guidance.planar import ON_PATH_TOL, PLANAR_PARAMETERS, planar_signals, turn_command
 from ..sim.guidance.signals import SIGNALS
 
@@ -57,14 +68,18 @@ __all__ = [
     "planar_signal_rates",
 ]
 
-LAWS = ("planar", "3d")
+LAWS = ("planar", "3d", "intruder")
 """The laws :func:`export_c` writes: ``"planar"``, the CCM of Ch. 4 as a discrete step (the
 three-arc curvature maneuver or the sharp turn of Eq. 4.1, the heading or the distance
 transition rule of Sec. 5.1, anticipation of a lead) in a plane given before the flight
 (``ccm_law_params.side``); ``"3d"``, the geometric 3D form (Ch. 5, Table 3): the same step
 in the plane of the velocity and an avoidance direction the law chooses itself at detection,
 from the measured velocity and the obstacle estimate (``ccm_law3d_*``, built on the planar
-step, whose source it brings along)."""
+step, whose source it brings along); ``"intruder"``, the law against an obstacle at constant
+velocity (:class:`~ccm_opt.sim.guidance.intruder.IntruderGuidance`): at detection the plan of
+:func:`~ccm_opt.sim.guidance.intruder.plan_intruder` (a virtual obstacle at the intruder's
+passage point, its planning radius and side searched so that the path keeps ``r_sphere``
+from the moving intruder), then the three arcs about it (``ccm_intruder_*``, on its own)."""
 
 _NO_TURN_TOL = 1e-9
 """Relative turn rate below which the thesis's Eqs. 5.2-5.3 give no direction, and the 3D
@@ -72,6 +87,16 @@ law's ``"away"`` choice turns up (the value :mod:`ccm_opt.models.frames` uses)."
 _PARALLEL_TOL = 1e-9
 """Relative size of an avoidance vector's part perpendicular to the velocity below which it
 names no plane (the value :func:`~ccm_opt.models.frames.avoidance_direction` uses)."""
+_INTRUDER_SCAN = 20
+"""Planning radii the intruder law's planner scans on each side, from ``r_sphere`` to the
+range at detection (the value :mod:`ccm_opt.sim.guidance.intruder` scans)."""
+_INTRUDER_PER_REGION = 48
+"""Intervals of each region of a candidate path on which its clearance is bounded (the
+planner's)."""
+_INTRUDER_FIXED_POINT_TOL = 1e-12
+"""Relative change of the passage point that ends its fixed-point iteration (the planner's)."""
+_INTRUDER_FIXED_POINT_MAX = 60
+"""Iterations of that fixed point at the most (the planner's)."""
 
 
 @symbolic(
@@ -126,9 +151,23 @@ GENERATED = {
         angle_between,
     ),
     "3d": (heading_elevation, body_to_ned, thesis_rates),
+    "intruder": (
+        collision_cone,
+        maneuver,
+        sharp_maneuver,
+        three_arc_point,
+        sharp_turn_point,
+        turn_rate,
+        range_rate,
+        intruder_signals(0),
+        clocked_turn_command,
+        rotate_about_axis,
+        angle_between,
+    ),
 }
 """The symbolic functions each part of the library calls, generated as C by CasADi under the
-names ``ccm_gen_<name>`` (the same expressions: each is called on its own symbols)."""
+names ``ccm_gen_<name>`` (the same expressions: each is called on its own symbols; a
+function two parts call is generated once)."""
 
 _PREFIX = "ccm_gen_"
 _OPTIONS = {
@@ -287,6 +326,10 @@ def _fill(text: str, sources: list[str], lead: float = 0.0) -> str:
         "@NO_TURN_TOL@": repr(_NO_TURN_TOL),
         "@PARALLEL_TOL@": repr(_PARALLEL_TOL),
         "@TWO_PI@": repr(2 * math.pi),
+        "@INTRUDER_SCAN@": repr(_INTRUDER_SCAN),
+        "@INTRUDER_PER_REGION@": repr(_INTRUDER_PER_REGION),
+        "@INTRUDER_FIXED_POINT_TOL@": repr(_INTRUDER_FIXED_POINT_TOL),
+        "@INTRUDER_FIXED_POINT_MAX@": repr(_INTRUDER_FIXED_POINT_MAX),
         "@SOURCES@": " ".join(sources),
     }
     for key, value in values.items():
@@ -303,7 +346,8 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
         The folder to write (created if needed); files of the same names are replaced.
     laws : sequence of str, default ("planar",)
         The laws to export, names of :data:`LAWS` (may be empty with ``sizing=True``);
-        ``"3d"`` brings the planar law's source along (it steps it).
+        ``"3d"`` brings the planar law's source along (it steps it); ``"intruder"`` stands
+        alone.
     sizing : bool, default True
         Export the radius sizing ``ccm_size_radius`` (Sec. 6.4.1).
     lead : float, default 0
@@ -336,7 +380,24 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     between two vectors (the settling of Sec. 5.1) for the planar law; for the 3D law the
     heading and elevation of a velocity (Eqs. 3.4-3.5), the DCM of Eq. 4.14 (whose body y
     and minus z axes are the right and the up side of the flight) and the thesis's rates
-    (Eqs. 5.2-5.3, the ``"away"`` choice's turn for an obstacle on the path).
+    (Eqs. 5.2-5.3, the ``"away"`` choice's turn for an obstacle on the path); for the
+    intruder law the collision cone in relative motion
+    (:data:`~ccm_opt.models.cone.collision_cone`), the three-arc and sharp-turn geometry and
+    the points of their paths (:data:`~ccm_opt.models.geometry.three_arc_point`,
+    :data:`~ccm_opt.models.geometry.sharp_turn_point`), the range rate, the intruder's
+    switching signals (:func:`~ccm_opt.sim.guidance.intruder.intruder_signals` of a constant
+    velocity) and its command (:data:`~ccm_opt.sim.guidance.intruder.clocked_turn_command`).
+
+    The intruder law's planner (:func:`~ccm_opt.sim.guidance.intruder.plan_intruder`) is
+    hand-written around those formulas with the package's constants and decisions, in
+    ccm_opt's order of operations: a power ``x**k`` of a Python or NumPy scalar is C's
+    ``pow``, the square of a NumPy array a product, each sample of the path's clearance is
+    the same sum in the same order, and the samples are streamed (one interval at a time,
+    the least bound kept) instead of held in arrays. With ``-ffp-contract=off`` the
+    planner's numbers then round as ccm_opt's do, so that its decisions (a candidate that
+    keeps the sphere or not, the Illinois steps, the side) are the same even where a
+    candidate's clearance is within rounding of ``r_sphere``, the very boundary the
+    refinement converges to.
 
     The 3D law chooses the avoidance direction ``n`` at detection from the measured
     velocity ``v`` (``t = v / |v|``, the commanded direction in cruise) and the obstacle's
@@ -380,16 +441,18 @@ def export_c(directory, laws=("planar",), sizing: bool = True, lead: float = 0.0
     ('ccm_gen_radius_bounds', 'ccm_gen_r2')
     >>> [p.name for p in export_c(tempfile.mkdtemp(), laws=["3d"], sizing=False).sources]
     ['ccm_generated.c', 'ccm_planar.c', 'ccm_3d.c']
+    >>> [p.name for p in export_c(tempfile.mkdtemp(), laws=["intruder"], sizing=False).sources]
+    ['ccm_generated.c', 'ccm_intruder.c']
     >>> export_c(tempfile.mkdtemp(), laws=["4d"])
     Traceback (most recent call last):
     ...
-    ccm_opt.errors.InvalidParameterError: laws='4d': must be one of ['planar', '3d']
+    ccm_opt.errors.InvalidParameterError: laws='4d': must be one of ['planar', '3d', 'intruder']
     """
     folder, laws, sizing, lead = _check(directory, laws, sizing, lead)
     # the 3D law steps the planar law: its source comes along
     flown = [law for law in LAWS if law in laws or (law == "planar" and "3d" in laws)]
     parts = (["sizing"] if sizing else []) + flown
-    functions = [fn for part in parts for fn in GENERATED[part]]
+    functions = list({fn.name: fn for part in parts for fn in GENERATED[part]}.values())
     source, header = generated_source(functions)
     hand = [f"ccm_{part}.c" for part in parts]
     names = ["ccm_generated.c", *hand]
