@@ -40,6 +40,7 @@ from ccm_opt.export import (
 from ccm_opt.export.loop import STRICT_FLAGS
 from ccm_opt.sim.guidance import intruder
 from ccm_opt.sim.obstacles import Track
+from ccm_opt.sim.replay import default_t_final
 from ccm_opt.studies.encounters import intruder_scenario
 
 CC = c_compiler()
@@ -48,6 +49,7 @@ pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on
 COMMAND_RTOL = 1e-12
 POSITION_ATOL = 1e-9  # m
 RATES = (50.0, 100.0)
+FLIGHT_BOUND = 80.0  # s: every switch of the random encounters falls before it (checked)
 G0 = 9.80665
 VARIANTS = [
     ("curvature", "heading"),
@@ -117,9 +119,15 @@ def compare(library, scenario, rate, maneuver="curvature", transition="heading")
     guidance, the C law)."""
     variant = {"maneuver": maneuver, "transition": transition}
     law = library.intruder(intruder_law_parameters(scenario, **variant))
-    exported = fly_sampled(law, scenario, rate)
+    # the flights end at FLIGHT_BOUND at most (the replay's default end lets a law that keeps
+    # looking fly on for minutes, straight and alike); the last region change must fall
+    # well before it, so that the whole maneuver is compared
+    end = min(default_t_final(scenario), FLIGHT_BOUND)
+    exported = fly_sampled(law, scenario, rate, t_final=end)
     step = python_intruder_law(scenario, **variant)
-    own = fly_sampled(step, scenario, rate)
+    own = fly_sampled(step, scenario, rate, t_final=end)
+    changed = np.flatnonzero(np.diff(own.region))
+    assert end < FLIGHT_BOUND or not changed.size or own.t[changed[-1]] < end - 5.0
     mismatches = int(np.sum(exported.region != own.region))
     mismatches += int(np.sum(exported.reset != own.reset))
     mismatches += int(np.sum(np.abs(exported.jump - own.jump) > COMMAND_RTOL * math.pi))
