@@ -280,10 +280,13 @@ def simulate_batch(
 
     Parameters
     ----------
-    scenarios : sequence of Scenario
+    scenarios : sequence or iterable of Scenario
         The cases, each flown by the law :func:`~ccm_opt.sim.replay.simulate` would build
         for it (:class:`~ccm_opt.sim.guidance.planar.ReactiveGuidance`, or
         :class:`~ccm_opt.sim.guidance.intruder.IntruderGuidance` against a moving obstacle).
+        A sequence is checked whole before any work; an iterator (a generator of cases) is
+        consumed and checked :data:`CHUNK` cases at a time, so that a million cases need not
+        be held at once.
     maneuver : {"curvature", "sharp"}, default "curvature"
         The maneuver of every case.
     t_final : float, optional
@@ -333,7 +336,9 @@ def simulate_batch(
         For a scenario that is not a :class:`~ccm_opt.sim.scenario.Scenario` (naming its
         position), a field of several obstacles, more than ``max_cases``, a bad option, or,
         with ``engine="batch"``, a case outside the engine's scope (naming it and why).
-        A case that fails to integrate is a row with its status, not an error.
+        A case that fails to integrate is a row with its status, not an error. An iterator
+        is refused at the chunk that holds its first bad case or passes ``max_cases``, after
+        the chunks before it were flown; one output step per case needs a sequence.
     KeyboardInterrupt
         For Ctrl-C (never a partial result).
 
