@@ -463,14 +463,7 @@ class ExportedLaw:
             _Vec3(*map(float, obstacle)),
             ctypes.byref(out),
         )
-        return (
-            STATUS_CODES[code],
-            int(out.region),
-            np.array(out.turn_rate[:]),
-            np.array(out.acceleration[:]),
-            np.array(out.velocity[:]) if out.velocity_reset else None,
-            float(out.velocity_jump),
-        )
+        return _answer(code, out)
 
     def __call__(self, t, position, velocity, obstacle, acceleration=None) -> tuple:
         """The step as :func:`fly_sampled` calls it: ``(region, turn_rate, velocity, jump)``.
@@ -487,6 +480,19 @@ class ExportedLaw:
         """
         _, region, omega, _, after, jump = self.step(t, position, velocity, obstacle, acceleration)
         return region, omega, after, jump
+
+
+def _answer(code: int, out: _Command) -> tuple:
+    """A step's status name, region, turn rate, acceleration, velocity after a jump (or
+    None) and jump angle, from its return code and command."""
+    return (
+        STATUS_CODES[code],
+        int(out.region),
+        np.array(out.turn_rate[:]),
+        np.array(out.acceleration[:]),
+        np.array(out.velocity[:]) if out.velocity_reset else None,
+        float(out.velocity_jump),
+    )
 
 
 def _variant_codes(params: dict) -> dict:
@@ -618,14 +624,7 @@ class ExportedIntruderLaw:
             _Vec3(*map(float, intruder_velocity)),
             ctypes.byref(out),
         )
-        return (
-            STATUS_CODES[code],
-            int(out.region),
-            np.array(out.turn_rate[:]),
-            np.array(out.acceleration[:]),
-            np.array(out.velocity[:]) if out.velocity_reset else None,
-            float(out.velocity_jump),
-        )
+        return _answer(code, out)
 
     def __call__(self, t, position, velocity, obstacle, acceleration=None, obstacle_velocity=None):
         """The step as :func:`fly_sampled` calls it: ``(region, turn_rate, velocity, jump)``.

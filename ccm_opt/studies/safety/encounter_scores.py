@@ -33,9 +33,8 @@ from .encounter_model import EncounterModel
 from .estimators import FAILURE_POLICIES
 from .measurement import (
     FAILED_STATUSES,
-    _curving,
     _least_distance,
-    _relative,
+    _relative_track,
     nmac_margin,
     unmitigated_flight,
 )
@@ -120,11 +119,8 @@ class EncounterScore:
 def _sphere_margin(scenario, flight) -> float:
     """``d_min / (r_sphere (1 - CONTACT_TOL)) - 1`` of a flight (the least distance between
     samples too, as :func:`~.measurement.encounter_metrics` measures it)."""
-    obstacle = scenario.obstacle
-    t = np.asarray(flight.t, dtype=float)
-    r, v = _relative(obstacle, t, flight.position, flight.velocity)
-    curving = _curving(t, r, v) if len(t) > 1 else np.zeros(0, dtype=bool)
-    least, _ = _least_distance(flight, obstacle, r, curving)
+    _, r, _, curving = _relative_track(scenario.obstacle, flight)
+    least, _ = _least_distance(flight, scenario.obstacle, r, curving)
     r_sphere = float(resolve_radius(flight.scenario).r_sphere)
     return least / (r_sphere * (1.0 - CONTACT_TOL)) - 1.0
 

@@ -298,6 +298,15 @@ def _relative(obstacle, t, position, velocity) -> tuple[np.ndarray, np.ndarray]:
     return obstacle.position(t) - position, velocity - obstacle.velocity(t)
 
 
+def _relative_track(obstacle, flight):
+    """A flight's sample times ``t``, :func:`_relative` at them, and which steps curve
+    (:func:`_curving`)."""
+    t = np.asarray(flight.t, dtype=float)
+    r, v = _relative(obstacle, t, flight.position, flight.velocity)
+    curving = _curving(t, r, v) if len(t) > 1 else np.zeros(0, dtype=bool)
+    return t, r, v, curving
+
+
 def _segment_least(r0: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The least ``|r0 + u d|`` over ``u`` in [0, 1], row-wise, and its ``u``."""
     dd = np.einsum("ij,ij->i", d, d)
@@ -582,12 +591,10 @@ def nmac_margin(scenario, trajectory, *, nmac: NMACThresholds = NMAC_THRESHOLDS)
     check_instance("nmac", nmac, NMACThresholds, "an NMACThresholds")
     _same_encounter(scenario, trajectory)
     obstacle = scenario.obstacle
-    t = np.asarray(trajectory.t, dtype=float)
-    r, v = _relative(obstacle, t, trajectory.position, trajectory.velocity)
+    t, r, _, curving = _relative_track(obstacle, trajectory)
     at = _cylinder_measure(r, nmac)
     best, j = float(at.min()), int(np.argmin(at))
     if len(t) > 1:
-        curving = _curving(t, r, v)
         step = _straight_cylinder_least(r[:-1], np.diff(r, axis=0), nmac)
         if np.any(~curving):
             best = min(best, float(step[~curving].min()))
@@ -743,9 +750,7 @@ def encounter_metrics(
     _check_thresholds(nmac, well_clear)
     _same_encounter(scenario, trajectory)
     obstacle = scenario.obstacle
-    t = np.asarray(trajectory.t, dtype=float)
-    r, v = _relative(obstacle, t, trajectory.position, trajectory.velocity)
-    curving = _curving(t, r, v) if len(t) > 1 else np.zeros(0, dtype=bool)
+    t, r, v, curving = _relative_track(obstacle, trajectory)
     least, when = _least_distance(trajectory, obstacle, r, curving)
     found, t_nmac, sep_h, sep_v = _nmac(trajectory, obstacle, r, curving, nmac)
     lost, t_lost, duration = _well_clear(trajectory, obstacle, r, v, well_clear)
