@@ -476,3 +476,27 @@ def test_sweep_statuses_are_short_codes_with_their_text_in_detail():
     assert (broken["limit"] != "").all() and broken["detail"].str.startswith("breaks the").all()
     assert (data.loc[data["status"] == "Evaluated", "detail"] == "").all()
     assert set(data["status_opt"]) <= set(STATUSES)
+
+
+def test_a_specs_digest_is_hashed_once_however_many_chunks_are_written(tmp_path, monkeypatch):
+    """Every chunk file carries the spec's digest; a spec of many rows (an assessment's
+    range of encounters) is hashed once, not at each write, and the digest is the hash of
+    its identity."""
+    from ccm_opt.studies.sweeps.store import write_chunk
+
+    calls = []
+    hashed = chunks.identity_digest
+    monkeypatch.setattr(chunks, "identity_digest", lambda ident: calls.append(1) or hashed(ident))
+    spec = chunks.SweepSpec({"encounter": range(100_000)}, "no-such-mode", {"a": 1}, 256)
+    frame = pd.DataFrame({"case": np.arange(3, dtype=np.int64), "x": [1.0, 2.0, 3.0]})
+    with open_store(tmp_path / "store", spec, resume=False) as (path, _):
+        for k in range(5):
+            write_chunk(path, spec, k, frame)
+    assert len(calls) == 1
+    assert spec.digest == hashed(spec.identity())
+    tags = [
+        json.loads(pq.read_schema(path / chunks_file).metadata[b"ccm_opt"])
+        for chunks_file in sorted(p.name for p in path.glob("chunk-*.parquet"))
+    ]
+    assert [t["chunk"] for t in tags] == list(range(5))
+    assert {t["digest"] for t in tags} == {spec.digest}

@@ -16,6 +16,7 @@ the modules that register, nor names them.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -172,9 +173,13 @@ class SweepSpec:
             "chunk_size": self.chunk_size,
         }
 
-    @property
+    @functools.cached_property
     def digest(self) -> str:
-        """The SHA-256 of :meth:`identity` (:func:`identity_digest`), in hex."""
+        """The SHA-256 of :meth:`identity` (:func:`identity_digest`), in hex.
+
+        Computed once per spec (a spec is not changed after it is made): every chunk file
+        written carries it, and the identity of a million-encounter assessment lists a
+        million rows, so that hashing it at each write would cost more than the flights."""
         return identity_digest(self.identity())
 
     def cases(self, k: int) -> dict[str, np.ndarray]:
