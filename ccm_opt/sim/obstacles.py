@@ -345,7 +345,10 @@ class Obstacle:
 
     def position(self, t) -> np.ndarray:
         """NED position of the centre at the times ``t`` [m], shape ``t.shape + (3,)``."""
-        return np.asarray(self.center) + self.motion.displacement(np.asarray(t, dtype=float))
+        t = np.asarray(t, dtype=float)
+        if not t.ndim and type(self.motion) is Static:  # the law asks this at every region
+            return np.array(self.center, dtype=float) + 0.0  # as + zeros: -0.0 becomes 0.0
+        return np.asarray(self.center) + self.motion.displacement(t)
 
     def velocity(self, t) -> np.ndarray:
         """Velocity of the centre at the times ``t`` [m/s], shape ``t.shape + (3,)``."""

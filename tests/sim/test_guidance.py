@@ -213,3 +213,12 @@ def test_a_parameter_layout_packs_and_unpacks_by_name():
     assert layout.extend(("lead", 1)).unpack(np.append(q, 0.5))["lead"] == 0.5
     with pytest.raises(KeyError, match="dd"):
         layout.pack(center=[0, 0, 0], n=[0, 0, 1])
+    # a part of the wrong length is refused, a scalar is not spread over a vector's slots,
+    # and a column packs as its values
+    for bad in ([1.0, 2.0], 0.0, [1.0, 2.0, 3.0, 4.0]):
+        with pytest.raises(ValueError, match="'center'"):
+            layout.pack(center=bad, dd=1.0, n=[0, 0, 1])
+    with pytest.raises(ValueError):
+        layout.pack(center=[0, 0, 0], dd=[1.0, 2.0], n=[0, 0, 1])
+    column = layout.pack(center=np.array([[1.0], [2.0], [3.0]]), dd=np.array([75.0]), n=[0, 1, 0])
+    assert column.tolist() == q.tolist()

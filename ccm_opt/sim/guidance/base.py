@@ -471,6 +471,7 @@ class ParameterLayout:
             for (name, _), lo, hi in zip(self.parts, edges[:-1], edges[1:], strict=True)
         }
         self.size = int(edges[-1])
+        self._name_set = frozenset(self.names)
 
     def extend(self, *parts: tuple[str, int]) -> ParameterLayout:
         """This layout with ``parts`` appended."""
@@ -483,13 +484,22 @@ class ParameterLayout:
         ------
         KeyError
             For a part missing or not in the layout (a law's own mistake, not a user's).
+        ValueError
+            For a part of another length than the layout's.
         """
-        if set(values) != set(self.names):
-            odd = sorted(set(values) ^ set(self.names))
+        if values.keys() != self._name_set:
+            odd = sorted(set(values) ^ self._name_set)
             raise KeyError(f"parts {odd} do not fit the layout {self.names}")
-        return np.concatenate(
-            [np.ravel(np.asarray(values[name], dtype=float)) for name in self.names]
-        )
+        out = np.empty(self.size)  # filled in place: a law packs at every region it begins
+        for name, (lo, hi) in self._slices.items():
+            value = values[name]
+            if hi - lo > 1:
+                value = np.asarray(value, dtype=float)
+                if value.size != hi - lo:
+                    raise ValueError(f"part {name!r} has {value.size} values, not {hi - lo}")
+                value = value.reshape(-1)
+            out[lo:hi] = value
+        return out
 
     def unpack(self, q) -> dict:
         """The parts of a vector ``q`` (CasADi or numpy) by name: slices, scalars for the
@@ -572,8 +582,36 @@ def arc_centers_ned(point, tangent, avoid_direction, dd, r_sphere, offset) -> np
     [75.0, 0.0, 0.0]
     """
     arcs = scalar_call(arc_centers, dd, r_sphere, offset)
-    w = np.stack([arcs["center1"], arcs["center2"], arcs["center3"]])  # maneuver frame
-    return np.asarray(point) + np.outer(w[:, 0], tangent) + np.outer(w[:, 1], avoid_direction)
+    w = np.array([arcs["center1"], arcs["center2"], arcs["center3"]])  # maneuver frame
+    t, n = np.asarray(tangent, dtype=float), np.asarray(avoid_direction, dtype=float)
+    return np.asarray(point) + w[:, 0, None] * t + w[:, 1, None] * n  # np.outer's products
+
+
+def _cross3(a, b) -> np.ndarray:
+    """The cross product ``a x b`` of two 3-vectors, written out.
+
+    The same products and differences as ``numpy.cross`` (so the same numbers), without its
+    dispatch over shapes, which costs some 30 times the arithmetic on one pair of vectors.
+
+    Parameters
+    ----------
+    a, b : array_like (3,)
+        The vectors.
+
+    Returns
+    -------
+    ndarray (3,)
+        ``(a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0)``.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.base import _cross3
+    >>> _cross3([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]).tolist()
+    [0.0, 0.0, 1.0]
+    """
+    a0, a1, a2 = (float(x) for x in a)
+    b0, b1, b2 = (float(x) for x in b)
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def region_laws(normal, signed_rates, radii, durations, signals, names) -> tuple[RegionLaw, ...]:

@@ -82,6 +82,7 @@ from .base import (
     ParameterLayout,
     Region,
     RegionLaw,
+    _cross3,
     arc_centers_ned,
     collision_course,
     detection_time,
@@ -287,13 +288,15 @@ def plan_about(
     vel = np.asarray(velocity, dtype=float)
     center = np.asarray(center, dtype=float)
     rs = r_sphere
-    speed = float(np.linalg.norm(vel))
+    # norms and cross products written out on the 3-vectors: the same operations as
+    # numpy's norm and cross, without their dispatch (this runs once per plan)
+    speed = math.sqrt(vel @ vel)
     tangent = vel / speed
     _, side = plane_frame(scenario)
     side = side - tangent * float(side @ tangent)  # the velocity at detection is commanded
-    side /= np.linalg.norm(side)
+    side /= math.sqrt(side @ side)
     rel = center - pos
-    dist = float(np.linalg.norm(rel))
+    dist = math.sqrt(rel @ rel)
     cone_says, miss, _ = collision_course(pos, vel, center, rs)
     needed = cone_says if needed is None else bool(needed)
     lateral = float(rel @ side)
@@ -303,7 +306,7 @@ def plan_about(
         n = -math.copysign(1.0, lateral) * side
     else:
         n = -side if scenario.turn in ("left", "down") else side
-    b = np.cross(tangent, n)
+    b = _cross3(tangent, n)
     along, h, p = float(rel @ tangent), -float(rel @ n), float(rel @ b)
     if abs(p) >= rs:  # the sphere does not reach the maneuver's plane: nothing to fly around
         needed = False
