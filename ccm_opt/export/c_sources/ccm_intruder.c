@@ -318,11 +318,12 @@ static double hermite_lower(double t0, double t1, double fa, double fb, double f
     for (k = 0; k < 3; ++k) {
         double x = roots[k];
         if (have[k] && disc >= 0.0 && x > 0.0 && x < 1.0 && isfinite(x)) {
-            double value = fa + b * x + c * (x * x) + d * pow(x, 3.0);
+            /* powers as products, as ccm_opt's (its numpy power varies by machine) */
+            double value = fa + b * x + c * (x * x) + d * (x * x * x);
             best = fmin(best, value);
         }
     }
-    return best - snap * pow(dt, 4.0) / 384.0;
+    return best - snap * (dt * dt * dt * dt) / 384.0;
 }
 
 /* A lower bound of the least distance from the planned path to the predicted centre

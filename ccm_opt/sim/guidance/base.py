@@ -587,33 +587,6 @@ def arc_centers_ned(point, tangent, avoid_direction, dd, r_sphere, offset) -> np
     return np.asarray(point) + w[:, 0, None] * t + w[:, 1, None] * n  # np.outer's products
 
 
-def _cross3(a, b) -> np.ndarray:
-    """The cross product ``a x b`` of two 3-vectors, written out.
-
-    The same products and differences as ``numpy.cross`` (so the same numbers), without its
-    dispatch over shapes, which costs some 30 times the arithmetic on one pair of vectors.
-
-    Parameters
-    ----------
-    a, b : array_like (3,)
-        The vectors.
-
-    Returns
-    -------
-    ndarray (3,)
-        ``(a1 b2 - a2 b1, a2 b0 - a0 b2, a0 b1 - a1 b0)``.
-
-    Examples
-    --------
-    >>> from ccm_opt.sim.guidance.base import _cross3
-    >>> _cross3([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]).tolist()
-    [0.0, 0.0, 1.0]
-    """
-    a0, a1, a2 = (float(x) for x in a)
-    b0, b1, b2 = (float(x) for x in b)
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
 def region_laws(normal, signed_rates, radii, durations, signals, names) -> tuple[RegionLaw, ...]:
     """The laws of regions 1-3: a turn about the plane normal, ended by a named signal.
 

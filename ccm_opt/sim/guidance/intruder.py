@@ -51,6 +51,7 @@ from .base import (
 from .paths import _plan_pieces
 from .planar import ReactiveGuidance, plan_about, plane_frame
 from .signals import SIGNALS, guidance_signals
+from .vector3 import _cos_sin, _cross3, _dot3, _norm3, _rows_dot3
 
 __all__ = [
     "TRIGGERS",
@@ -383,20 +384,21 @@ class _Encounter:
         self.scenario, self.maneuver = scenario, maneuver
         self.pos, self.vel = pos, vel
         self.center, self.u = center, u
-        self.speed = float(np.linalg.norm(vel))
+        # the same numbers on every machine, and the exported C's (vector3)
+        self.speed = _norm3(vel)
         self.tangent = vel / self.speed
         side = plane_frame(scenario)[1]
-        side = side - self.tangent * float(side @ self.tangent)
-        self.side = side / np.linalg.norm(side)
+        side = side - self.tangent * _dot3(side, self.tangent)
+        self.side = side / _norm3(side)
         self.rs = float(scenario.r_sphere)
         self.a_max = float(scenario.vehicle.a_max)
-        self.closing = self.speed + float(np.linalg.norm(u))
+        self.closing = self.speed + _norm3(u)
 
     def _geometry(self, c, radius, n, b):
         """Offsets of a virtual centre ``c`` and the maneuver around it (None: straight)."""
         rel = c - self.pos
-        along, h, p = float(rel @ self.tangent), -float(rel @ n), float(rel @ b)
-        dist = float(np.linalg.norm(rel))
+        along, h, p = _dot3(rel, self.tangent), -_dot3(rel, n), _dot3(rel, b)
+        dist = _norm3(rel)
         miss = math.hypot(h, p)
         if dist <= radius or along <= 0 or miss >= radius * (1.0 - TANGENT_TOL):
             return None  # the detection point inside, or the straight path clears it
@@ -415,21 +417,21 @@ class _Encounter:
         """The plan around the fixed point ``c_p = c(t_p)`` at this radius and side (the
         iteration starts from the relative closest approach, or from ``start``'s)."""
         n = turn * self.side
-        b = np.cross(self.tangent, n)
+        b = _cross3(self.tangent, n)
         if start is None:
             cone = scalar_call(collision_cone, self.center - self.pos, self.vel - self.u, self.rs)
             c = self.center + self.u * max(float(cone["time_to_closest"]), 0.0)
         else:
             c = start["center"]
         geo = None
-        scale = float(np.linalg.norm(self.center - self.pos)) + radius
+        scale = _norm3(self.center - self.pos) + radius
         for _ in range(_FIXED_POINT_MAX):
             geo = self._geometry(c, radius, n, b)
             if geo is None:
                 return None
             tau = float(geo[3][0] + 0.5 * geo[3][1])
             c_new = self.center + self.u * tau
-            step = float(np.linalg.norm(c_new - c))
+            step = _norm3(c_new - c)
             c = c_new
             if step <= _FIXED_POINT_TOL * scale:
                 break
@@ -467,10 +469,11 @@ class _Encounter:
         xy = np.reshape(xy, (-1, 2))
         angle = np.reshape(angle, -1)
         x = self.pos + np.outer(xy[:, 0], self.tangent) + np.outer(xy[:, 1], n)
-        xdot = self.speed * (np.outer(np.cos(angle), self.tangent) + np.outer(np.sin(angle), n))
+        cos, sin = _cos_sin(angle)
+        xdot = self.speed * (np.outer(cos, self.tangent) + np.outer(sin, n))
         r = self.center + np.outer(tau, self.u) - x
-        f = np.einsum("ij,ij->i", r, r)
-        fd = 2 * np.einsum("ij,ij->i", r, self.u - xdot)
+        f = _rows_dot3(r, r)
+        fd = 2 * _rows_dot3(r, self.u - xdot)
         # the three regions' intervals in one bound: between two regions an interval of no
         # width (the same tau, both ends on the path) bounds by its ends alone
         snaps = []
@@ -519,15 +522,16 @@ def _hermite_lower(t, f, fd, snap) -> float:
         root = np.sqrt(np.maximum(disc, 0.0))
         for u in ((-2 * c + root) / (6 * d), (-2 * c - root) / (6 * d), -b / (2 * c)):
             ok = (disc >= 0) & (u > 0) & (u < 1) & np.isfinite(u)
-            value = f0 + b * u + c * u**2 + d * u**3
+            # powers as products: numpy's power kernel varies by machine (vector3)
+            value = f0 + b * u + c * (u * u) + d * (u * u * u)
             best = np.where(ok, np.minimum(best, value), best)
-    bound = best - snap * dt**4 / 384.0
+    bound = best - snap * (dt * dt * dt * dt) / 384.0
     return float(bound.min()) if bound.size else float(f.min())
 
 
 def _grid(enc: _Encounter) -> np.ndarray:
     """The planning radii scanned, from ``r_sphere`` towards the detection range."""
-    top = float(np.linalg.norm(enc.center - enc.pos))
+    top = _norm3(enc.center - enc.pos)
     return enc.rs + (top - enc.rs) * (np.arange(_SCAN) / _SCAN) ** 2
 
 
@@ -564,7 +568,7 @@ def _better(a: dict, b: dict) -> bool:
 
 
 def _default_turn(enc: _Encounter) -> float:
-    lateral = float((enc.center - enc.pos) @ enc.side)
+    lateral = _dot3(enc.center - enc.pos, enc.side)
     return -math.copysign(1.0, lateral) if lateral else 1.0
 
 
@@ -740,7 +744,7 @@ def _plan(scenario, pos, vel, maneuver, time, center, u, search_dd: bool) -> Man
         sufficient = _sufficient_dd(scenario, pos, vel, maneuver, center, u)
     return dataclasses.replace(
         plan,
-        detection_distance=float(np.linalg.norm(center - pos)),
+        detection_distance=_norm3(center - pos),
         miss_distance=miss,
         planning_radius=float(chosen["radius"]),
         passage_time=time + float(chosen["tau"]),
@@ -776,12 +780,12 @@ def _same_velocity(u, v) -> bool:
 def _sufficient_dd(scenario, pos, vel, maneuver, center, u) -> float:
     """Least detection distance with a feasible plan, on the same relative motion (bisection)."""
     rel, w = center - pos, vel - u
-    dd0 = float(np.linalg.norm(rel))
+    dd0 = _norm3(rel)
 
     def feasible(dd: float) -> bool:
         # earlier by s on the same straight motions: |rel + w s| = dd
-        rw, ww = float(rel @ w), float(w @ w)
-        s = (-rw + math.sqrt(max(rw**2 - ww * (rel @ rel - dd**2), 0.0))) / ww
+        rw, ww = _dot3(rel, w), _dot3(w, w)
+        s = (-rw + math.sqrt(max(rw**2 - ww * (_dot3(rel, rel) - dd**2), 0.0))) / ww
         return _feasible(scenario, pos - vel * s, vel, maneuver, center - u * s, u)
 
     lo, hi = dd0, 2 * dd0

@@ -82,7 +82,6 @@ from .base import (
     ParameterLayout,
     Region,
     RegionLaw,
-    _cross3,
     arc_centers_ned,
     collision_course,
     detection_time,
@@ -93,6 +92,7 @@ from .base import (
     within_detection,
 )
 from .signals import SIGNALS, guidance_signals
+from .vector3 import _cross3, _dot3, _norm3
 
 __all__ = [
     "MANEUVERS",
@@ -288,18 +288,17 @@ def plan_about(
     vel = np.asarray(velocity, dtype=float)
     center = np.asarray(center, dtype=float)
     rs = r_sphere
-    # norms and cross products written out on the 3-vectors: the same operations as
-    # numpy's norm and cross, without their dispatch (this runs once per plan)
-    speed = math.sqrt(vel @ vel)
+    # the same numbers on every machine, and the exported C's (vector3)
+    speed = _norm3(vel)
     tangent = vel / speed
     _, side = plane_frame(scenario)
-    side = side - tangent * float(side @ tangent)  # the velocity at detection is commanded
-    side /= math.sqrt(side @ side)
+    side = side - tangent * _dot3(side, tangent)  # the velocity at detection is commanded
+    side /= _norm3(side)
     rel = center - pos
-    dist = math.sqrt(rel @ rel)
+    dist = _norm3(rel)
     cone_says, miss, _ = collision_course(pos, vel, center, rs)
     needed = cone_says if needed is None else bool(needed)
-    lateral = float(rel @ side)
+    lateral = _dot3(rel, side)
     if turn is not None:
         n = float(turn) * side
     elif abs(lateral) > ON_PATH_TOL * dist:
@@ -307,7 +306,7 @@ def plan_about(
     else:
         n = -side if scenario.turn in ("left", "down") else side
     b = _cross3(tangent, n)
-    along, h, p = float(rel @ tangent), -float(rel @ n), float(rel @ b)
+    along, h, p = _dot3(rel, tangent), -_dot3(rel, n), _dot3(rel, b)
     if abs(p) >= rs:  # the sphere does not reach the maneuver's plane: nothing to fly around
         needed = False
     nan3 = np.full(3, np.nan)
@@ -694,7 +693,8 @@ class ReactiveGuidance(GuidanceBase):
                 state[3:6], jump = settle_velocity(state[3:6], plan.tangent, plan.avoid_direction)
             elif self.maneuver == "sharp":
                 vel = state[3:6]
-                jump = -math.atan2(vel @ self.plan.avoid_direction, vel @ self.plan.tangent)
+                plan = self.plan
+                jump = -math.atan2(_dot3(vel, plan.avoid_direction), _dot3(vel, plan.tangent))
                 state[3:6] = rotate_about_axis(vel, self.plan.normal, jump)
             return Event(float(time), self.plan.laws[2].end_event, 3, 4, float(jump)), state
         raise InvalidParameterError("region", int(old), "has no end condition")
