@@ -26,6 +26,13 @@ import numpy as np
 __all__: list[str] = []
 
 
+def _floats(a) -> list:
+    """The three components of a vector as Python floats (the same numbers, rounded once)."""
+    if type(a) is np.ndarray and a.dtype == np.float64:
+        return a.tolist()
+    return [float(x) for x in a]
+
+
 def _dot3(a, b) -> float:
     """``(a0 b0 + a1 b1) + a2 b2`` of two 3-vectors, as the exported C's ``dot3``.
 
@@ -35,8 +42,8 @@ def _dot3(a, b) -> float:
     >>> _dot3([1.0, 2.0, 3.0], [4.0, 5.0, 6.0])
     32.0
     """
-    a0, a1, a2 = (float(x) for x in a)
-    b0, b1, b2 = (float(x) for x in b)
+    a0, a1, a2 = _floats(a)
+    b0, b1, b2 = _floats(b)
     return a0 * b0 + a1 * b1 + a2 * b2
 
 
@@ -64,8 +71,8 @@ def _cross3(a, b) -> np.ndarray:
     >>> _cross3([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]).tolist()
     [0.0, 0.0, 1.0]
     """
-    a0, a1, a2 = (float(x) for x in a)
-    b0, b1, b2 = (float(x) for x in b)
+    a0, a1, a2 = _floats(a)
+    b0, b1, b2 = _floats(b)
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
