@@ -70,8 +70,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import special, stats
-from scipy.stats import qmc
+from scipy import stats
 
 from ..._validation import (
     check_choice,
@@ -89,7 +88,13 @@ from ...sim.replay.batch import ENGINES
 from ..sweeps.chunks import SweepSpec, chunk_rows, normalize, register_chunk_mode
 from ..sweeps.executors import check_workers, connect, execute, incomplete_error
 from ..sweeps.store import check_store, open_store, write_chunk
-from .encounter_model import ENCOUNTER_STATUSES, EncounterModel, EncounterSample, Proposal
+from .encounter_model import (
+    ENCOUNTER_STATUSES,
+    EncounterModel,
+    EncounterSample,
+    Proposal,
+    _unit_normals,
+)
 from .estimators import FAILURE_POLICIES, Estimate, RiskRatio, _confidence
 from .estimators import estimate_probability as _estimate
 from .estimators import risk_ratio as _risk_ratio
@@ -464,21 +469,13 @@ def _models_of(options: dict) -> tuple[EncounterModel, Proposal | None]:
 
 
 def _unit_normal(d: int, seed: int, method: str, start: int, stop: int) -> np.ndarray:
-    """Rows ``start .. stop - 1`` of the standard normals :meth:`EncounterModel.sample` draws.
-
-    Sobol': the same scrambled engine fast-forwarded to ``start`` (the points are integer
-    sequences, exact). Random: the same generator run past the ``start * d`` normals before,
-    from where this process last left it when it can (module notes).
-    """
-    m = stop - start
+    """Rows ``start .. stop - 1`` of the standard normals :meth:`EncounterModel.sample` draws
+    (:func:`~ccm_opt.studies.safety.encounter_model._unit_normals`); at random, from the
+    generator this process last left past ``start`` when it can (module notes)."""
     if method == "sobol":
-        engine = qmc.Sobol(max(d, 1), scramble=True, rng=seed)
-        if start:  # scipy refuses fast_forward(0) on a fresh engine
-            engine.fast_forward(start)
         with warnings.catch_warnings():  # the whole sample's draw warned already, if at all
             warnings.filterwarnings("ignore", "The balance properties", UserWarning)
-            points = engine.random(m)[:, :d]
-        return special.ndtri(np.clip(points, np.finfo(float).tiny, 1.0 - np.finfo(float).eps))
+            return _unit_normals(d, seed, method, start, stop)
     with _LOCK:
         rng, at = _STREAMS.pop((seed, d), (None, 0))
         if rng is None or at > start:
@@ -487,7 +484,7 @@ def _unit_normal(d: int, seed: int, method: str, start: int, stop: int) -> np.nd
             step = min(start - at, _SKIP_ROWS)
             rng.standard_normal((step, d))
             at += step
-        u = rng.standard_normal((m, d))
+        u = _unit_normals(d, seed, method, start, stop, rng=rng)
         if len(_STREAMS) >= _CACHED:
             _STREAMS.clear()
         _STREAMS[(seed, d)] = [rng, stop]

@@ -160,6 +160,24 @@ _RANGE = "INPUT_RANGE"
 _CLOSURE_TOL = 1e-9  # relative horizontal speed [m/s] below which the range does not close
 
 
+def _unit_normals(d: int, seed: int, method: str, start: int, stop: int, rng=None):
+    """Rows ``start .. stop - 1`` of the standard normals of :meth:`EncounterModel.sample`.
+
+    Random: ``rng`` (default a fresh ``numpy.random.default_rng(seed)``), which the caller
+    has run past the rows before ``start``. Sobol': the scrambled engine fast-forwarded to
+    ``start`` (its points are integer sequences: exact), through ``Phi^{-1}``.
+    """
+    m = stop - start
+    if method == "random":
+        return (np.random.default_rng(seed) if rng is None else rng).standard_normal((m, d))
+    engine = qmc.Sobol(max(d, 1), scramble=True, rng=seed)
+    if start:  # scipy refuses fast_forward(0) on a fresh engine
+        engine.fast_forward(start)
+    points = engine.random(m)[:, :d]
+    # the scrambled points lie in (0, 1); keep them off the ends all the same
+    return special.ndtri(np.clip(points, np.finfo(float).tiny, 1.0 - np.finfo(float).eps))
+
+
 def _uniform(low: float, high: float):
     return stats.uniform(loc=low, scale=high - low)
 
@@ -609,13 +627,7 @@ class EncounterModel:
         seed = whole_number("seed", seed, minimum=0)
         check_choice("method", method, ("random", "sobol"))
         proposal = self._check_proposal(proposal)
-        d = len(self.parameters)
-        if method == "random":
-            u = np.random.default_rng(seed).standard_normal((n, d))
-        else:
-            points = qmc.Sobol(max(d, 1), scramble=True, rng=seed).random(n)[:, :d]
-            # the scrambled points lie in (0, 1); keep them off the ends all the same
-            u = special.ndtri(np.clip(points, np.finfo(float).tiny, 1.0 - np.finfo(float).eps))
+        u = _unit_normals(len(self.parameters), seed, method, 0, n)
         out = self._encounters(u, proposal)
         return dataclasses.replace(out, method=method, seed=seed)
 
