@@ -241,6 +241,8 @@ class Scenario:
     obstacles: tuple[Obstacle, ...] = field(default=(), repr=False)
 
     def __post_init__(self) -> None:
+        if self._plain():  # the common case: every check below holds, made cheaply
+            return
         start = check_position("start", self.start, INPUT_RANGE[1], source="INPUT_RANGE")
         velocity = vector3("velocity", self.velocity)
         obstacles = self._resolve_obstacles()
@@ -299,6 +301,75 @@ class Scenario:
         else:
             object.__setattr__(self, "obstacle", None)
             object.__setattr__(self, "obstacles", tuple(obstacles))
+
+    def _plain(self) -> bool:
+        """Validate and normalize a plain scenario, if it is one, as :meth:`__post_init__` would.
+
+        A plain scenario is planar (no ``avoidance``), with one obstacle at rest (motion
+        exactly :class:`~ccm_opt.sim.obstacles.Static`), a numeric ``r_sphere`` without a
+        solution, and its numbers Python floats: the form the package's own cases take (a
+        study's grid, :func:`~ccm_opt.studies.experiment.case_scenario`). For it each check of
+        the general path reduces to comparisons of floats, made here on the same numbers
+        (the speed as :func:`~ccm_opt._validation.vector_norm` measures it, the start's
+        distance from the obstacle as :func:`~ccm_opt._validation.check_zone` does), so a
+        plain scenario passes here exactly when it passes there, with the same fields.
+        Anything else, or a check that fails, returns False without setting a field: the
+        general path then runs every check from the start and raises its own error.
+        """
+        plane, ob, given = self.plane, self.obstacle, self.obstacles
+        if not (
+            type(plane) is str
+            and plane in _TURNS
+            and self.avoidance is None
+            and isinstance(ob, Obstacle)
+            and type(ob.motion) is Static
+            and (isinstance(given, _Derived) or (type(given) is tuple and not given))
+            and type(self.r_sphere) is float
+            and self.radius_solution is None
+            and type(self.detection_distance) is float
+            and isinstance(self.vehicle, Vehicle)
+            and isinstance(self.name, str)
+            and isinstance(self.objective, str)
+        ):
+            return False
+        turns, turn = _TURNS[plane], self.turn
+        if turn is None:
+            turn = turns[0]
+        elif not (type(turn) is str and turn in turns):
+            return False
+        lo, hi = INPUT_RANGE
+        start = _plain_vector(self.start, hi)
+        velocity = _plain_vector(self.velocity, math.inf)
+        if start is None or velocity is None:
+            return False
+        dd, r_sphere, radius = self.detection_distance, self.r_sphere, abs(ob.radius)
+        largest = max(abs(velocity[0]), abs(velocity[1]), abs(velocity[2]))
+        if largest == 0.0:
+            return False
+        scaled = np.array(velocity) / largest  # vector_norm's own operations: the same speed
+        speed = largest * math.sqrt(scaled.dot(scaled))
+        lim = self.vehicle
+        if not (
+            lo <= dd <= hi
+            and lo <= speed <= hi
+            and lim.speed_min <= speed <= lim.speed_max
+            and lo <= r_sphere <= hi
+            and (radius == 0.0 or lo <= radius <= hi)
+            and all(abs(c) <= hi for c in ob.center)
+            and radius < r_sphere < dd
+        ):
+            return False
+        if plane == "horizontal" and abs(velocity[2]) > _LEVEL_TOL * speed:
+            return False
+        if plane == "vertical" and math.hypot(*velocity[:2]) <= _LEVEL_TOL * speed:
+            return False
+        gap = np.subtract(start, ob.center)  # the centre at t = 0, as check_zone measures
+        if not math.sqrt(gap.dot(gap)) > r_sphere:
+            return False
+        for key, value in (("start", start), ("velocity", velocity), ("turn", turn)):
+            object.__setattr__(self, key, value)
+        object.__setattr__(self, "obstacles", _Derived((ob,)))
+        return True
 
     def _resolve_obstacles(self) -> tuple[Obstacle, ...]:
         """The obstacles as given by ``obstacle=`` or ``obstacles=`` (not both)."""
@@ -450,7 +521,8 @@ class Scenario:
     @property
     def speed(self) -> float:
         """The constant speed V = |velocity| [m/s]."""
-        return float(np.linalg.norm(self.velocity))
+        v = np.asarray(self.velocity, dtype=float)
+        return math.sqrt(v.dot(v))  # numpy.linalg.norm's own operations on a vector
 
     @property
     def radius_source(self) -> str:
@@ -617,6 +689,21 @@ def _obstacle_from(table: dict, name: str) -> Obstacle:
         check_required_fields(f"{name}.track", track, keys, "missing track field")
         table["motion"] = Track(track["times"], track["waypoints"])
     return Obstacle(**table)
+
+
+def _plain_vector(value, largest: float) -> tuple[float, float, float] | None:
+    """Three Python floats of magnitude at most ``largest`` (below it when it is inf), as
+    :func:`~ccm_opt._validation.vector3` returns them; None for anything else."""
+    if type(value) not in (tuple, list) or len(value) != 3:
+        return None
+    a, b, c = value
+    if not (type(a) is float and type(b) is float and type(c) is float):
+        return None
+    if largest == math.inf:
+        ok = abs(a) < largest and abs(b) < largest and abs(c) < largest
+    else:
+        ok = abs(a) <= largest and abs(b) <= largest and abs(c) <= largest
+    return (a + 0.0, b + 0.0, c + 0.0) if ok else None
 
 
 def _check_obstacle_magnitudes(obstacles) -> None:

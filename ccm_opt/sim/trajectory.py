@@ -28,7 +28,7 @@ from ..models.hermite import hermite_interpolant
 from ..models.kinematics import angle_between, heading_elevation
 from .guidance.base import TANGENT_TOL, Event, ManeuverPlan
 from .guidance.planar import plane_frame, planned_path, reference_path
-from .obstacles import is_moving
+from .obstacles import Static, is_moving
 from .scenario import Scenario
 from .sensors import SensorModel, _closing
 
@@ -101,6 +101,17 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
     out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return out
+
+
+def _row_norms(a: np.ndarray) -> np.ndarray:
+    """``numpy.linalg.norm(a, axis=1)`` of a real (N, 3) array, without its argument handling:
+    the very operations it makes (``sqrt(add.reduce(a * a, axis=1))``), so the same bits."""
+    return np.sqrt(np.add.reduce(a * a, axis=1))
+
+
+def _norm(x: np.ndarray) -> float:
+    """``float(numpy.linalg.norm(x))`` of a real 1-D array: ``sqrt(x . x)``, the same bits."""
+    return math.sqrt(x.dot(x))
 
 
 def plane_deviation(position, origin, tangent) -> float:
@@ -461,8 +472,20 @@ class FlightPath:
         50.0
         """
         if self.scenario.obstacle is not None:
-            return np.linalg.norm(self.position - self._centers, axis=1)
+            return _row_norms(self._offsets)
         return self.obstacle_distances.min(axis=1)
+
+    @functools.cached_property
+    def _offsets(self) -> np.ndarray:
+        """``position - centre`` of the single obstacle at every sample, (N, 3).
+
+        A static obstacle's centre is the same at every sample (``center + 0``, what its
+        :meth:`~ccm_opt.sim.obstacles.Obstacle.position` gives), subtracted by broadcasting:
+        the same numbers without building the (N, 3) array of centres."""
+        ob = self.scenario.obstacle
+        if type(ob.motion) is Static:
+            return self.position - (np.asarray(ob.center) + 0.0)
+        return self.position - self._centers
 
     @functools.cached_property
     def obstacle_distances(self) -> np.ndarray:
@@ -508,11 +531,12 @@ class FlightPath:
         """The figures judging a flight reads, without the rest of :meth:`metrics`: the
         closest sample, contact with the obstacle, and the end against the commanded line."""
         dist = self.obstacle_distance
-        k = int(np.argmin(dist))
+        k = int(dist.argmin())
         clearance = float(dist[k]) - self.clearance_radius
-        tangent = np.asarray(self.scenario.velocity) / self.scenario.speed
+        velocity = np.asarray(self.scenario.velocity)
+        tangent = velocity / _norm(velocity)  # the scenario's speed, the same bits
         rel = self.position[-1] - np.asarray(self.scenario.start)
-        final_offset = float(np.linalg.norm(rel - (rel @ tangent) * tangent))
+        final_offset = _norm(rel - (rel @ tangent) * tangent)
         v = self.velocity[-1]
         # atan2 of sine and cosine: arccos of the cosine cannot resolve below ~1.5e-8 rad
         final_heading = scalar_call(angle_between, v, tangent)["angle"]
@@ -613,7 +637,7 @@ class FlightPath:
         if self.scenario.obstacle is not None:
             ob = self.scenario.obstacle
             limit = self._contact_limit(ob.radius)
-            return self._passes_within(ob, self._centers, self.obstacle_distance, limit)
+            return self._passes_within(ob, None, self.obstacle_distance, limit, self._offsets)
         centers, dist = self._all_centers, self.obstacle_distances
         return any(
             self._passes_within(ob, centers[:, j], dist[:, j], self._contact_limit(ob.radius))
@@ -717,10 +741,11 @@ class FlightPath:
                 least, when = float(d[i]), float(t[i])
         return least, when
 
-    def _passes_within(self, obstacle, center, distance, limit: float) -> bool:
+    def _passes_within(self, obstacle, center, distance, limit: float, rel=None) -> bool:
         """Whether the path, between samples too, comes within ``limit`` of the obstacle.
 
-        ``center`` and ``distance`` are the obstacle's centre and its distance at each sample.
+        ``center`` and ``distance`` are the obstacle's centre and its distance at each sample
+        (or ``rel``, the samples' offsets ``p_k - c_k`` from it, given instead of ``center``).
         A step is searched (:meth:`_between`) only if it can come that close: the chord of
         the relative motion, from ``p_k - c_k`` to ``p_{k+1} - c_{k+1}``, has its exact least
         distance ``|r_0 + s* (r_1 - r_0)|`` at ``s* = clip(-r_0 . (r_1 - r_0) / |r_1 -
@@ -732,18 +757,21 @@ class FlightPath:
         intruder that crosses the path, the relative chord through its centre), and an arc
         that keeps a sphere is not taken for one that cuts it (its chords do).
         """
-        rel = self.position - center
+        if rel is None:
+            rel = self.position - center
         if len(rel) < 2:
-            return bool(float(np.linalg.norm(rel, axis=1).min()) < limit)
-        r0, seg = rel[:-1], np.diff(rel, axis=0)
+            return bool(float(_row_norms(rel).min()) < limit)
+        # np.diff and np.linalg.norm written as the operations they make (the same bits)
+        r0, seg = rel[:-1], rel[1:] - rel[:-1]
         length2 = np.einsum("ij,ij->i", seg, seg)
         reach = np.sqrt(length2)
-        h = np.diff(self.t)
-        own = np.linalg.norm(np.diff(self.position, axis=0), axis=1)
-        speed = np.linalg.norm(self.velocity, axis=1)
+        t, p = self.t, self.position
+        h = t[1:] - t[:-1]
+        own = _row_norms(p[1:] - p[:-1])
+        speed = _row_norms(self.velocity)
         bend = 0.0963 * own + (4.0 / 27.0) * h * (speed[:-1] + speed[1:])
         d0 = distance[:-1]
-        near = np.flatnonzero(d0 - reach - bend <= limit + 1e-9 * (d0 + reach))
+        near = (d0 - reach - bend <= limit + 1e-9 * (d0 + reach)).nonzero()[0]
         if not near.size:
             return False
         r0, seg, length2 = r0[near], seg[near], length2[near]
@@ -1011,6 +1039,7 @@ _SAMPLE_CACHES = (
     "plane_angle",
     "obstacle_distance",
     "_centers",
+    "_offsets",
 )
 """The measures a :class:`Trajectory` caches on its samples (:meth:`~Trajectory.judged` keeps
 them)."""

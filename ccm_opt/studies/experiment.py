@@ -21,6 +21,7 @@ as events, independently of it.
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from dataclasses import dataclass
@@ -45,6 +46,7 @@ from ..sim.obstacles import Obstacle
 from ..sim.replay import DEFAULT_INTEGRATOR_OPTIONS, SIMULATE_KEYWORDS, simulate, simulate_batch
 from ..sim.replay.batch import CHUNK, ENGINES
 from ..sim.scenario import Scenario
+from ..sim.vehicles import Vehicle
 
 __all__ = [
     "CASE_STATUSES",
@@ -225,7 +227,25 @@ def case_scenario(speed: float, dd: float, rs: float) -> Scenario:
     >>> case_scenario(75.0, 300.0, 157.0).obstacle.center
     (300.0, 0.0, 0.0)
     """
-    return Scenario((0.0, 0.0, 0.0), (speed, 0.0, 0.0), Obstacle((dd, 0.0, 0.0)), rs, dd)
+    return Scenario(
+        (0.0, 0.0, 0.0), (speed, 0.0, 0.0), _point_obstacle(dd), rs, dd, vehicle=_NO_LIMITS
+    )
+
+
+_NO_LIMITS = Vehicle()  # a scenario's default vehicle, made once (frozen: shared safely)
+
+
+def _point_obstacle(dd) -> Obstacle:
+    """The point obstacle at ``[dd 0 0]`` (one per detection distance: a frozen obstacle is
+    shared safely; anything but a float is checked afresh, with the obstacle's own errors)."""
+    if type(dd) is float:
+        return _point_at(dd)
+    return Obstacle((dd, 0.0, 0.0))
+
+
+@functools.lru_cache(maxsize=1024)
+def _point_at(dd: float) -> Obstacle:
+    return Obstacle((dd, 0.0, 0.0))
 
 
 def _blank() -> dict:
@@ -297,22 +317,20 @@ def _batch_rows(v, dd, rs, ro, am, objective, weight, limit_tol, progress) -> li
 def _measured(row, traj, ro, am, objective, weight, limit_tol) -> dict:
     """The case's row measured on its flown trajectory (either engine's)."""
     nan = math.nan
-    region = traj.region
-    omega, vel = traj.turn_rate, traj.velocity
+    region, t = traj.region, traj.t
+    (o0, o1, o2), (v0, v1, v2) = traj.turn_rate.T, traj.velocity.T
     # |omega x v| (Eq. 3.6), written out: np.cross costs more than the replay's tail
-    cross = np.stack(
-        [
-            omega[:, 1] * vel[:, 2] - omega[:, 2] * vel[:, 1],
-            omega[:, 2] * vel[:, 0] - omega[:, 0] * vel[:, 2],
-            omega[:, 0] * vel[:, 1] - omega[:, 1] * vel[:, 0],
-        ]
-    )
+    cross = np.empty((3, len(t)))
+    np.subtract(o1 * v2, o2 * v1, out=cross[0])
+    np.subtract(o2 * v0, o0 * v2, out=cross[1])
+    np.subtract(o0 * v1, o1 * v0, out=cross[2])
     a_sq = np.einsum("ij,ij->j", cross, cross)
-    in2, in13 = region == 2, (region == 1) | (region == 3)
-    a2 = math.sqrt(a_sq[in2].max()) if in2.any() else nan
-    a13 = math.sqrt(a_sq[in13].max()) if in13.any() else nan
+    in2, in13 = a_sq[region == 2], a_sq[(region == 1) | (region == 3)]
+    a2 = math.sqrt(in2.max()) if in2.size else nan
+    a13 = math.sqrt(in13.max()) if in13.size else nan
     d_min = float(traj.obstacle_distance.min())
-    energy = float(np.trapezoid(a_sq, traj.t))
+    # np.trapezoid(a_sq, t), its own operations
+    energy = float(((t[1:] - t[:-1]) * (a_sq[1:] + a_sq[:-1]) / 2.0).sum())
     duration = traj.event_time(4) - traj.event_time(1)
     cost = measured_cost(objective, a2, a13, energy, duration, weight)
     row.update(
