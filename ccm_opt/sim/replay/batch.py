@@ -404,6 +404,7 @@ def simulate_batch(
     columns = COLUMNS if metrics else COLUMNS[: COLUMNS.index("steps") + 1]
     frames: list[pd.DataFrame] = []
     flown: list[Trajectory] = []
+    memo: dict = {}  # what every case's preparation shares (checked once: _prepare)
     with interruptible() as stop, _solver_messages() as said:
 
         def prepare(k: int, sc: Scenario):
@@ -423,6 +424,7 @@ def simulate_batch(
                 setting,
                 _KNOBS,
                 {},
+                memo,
             )
 
         if engine == "batch" and settings is not None and len(cases) > CHUNK:

@@ -322,38 +322,35 @@ def _prepare(
     settings,
     knobs,
     integrator_options,
+    memo=None,
 ) -> _Flight:
-    """Every input checked, before any work; the law built unless given."""
+    """Every input checked, before any work; the law built unless given.
+
+    ``memo``, a dict the caller keeps over the cases of one batch flown with the same
+    arguments but the scenario, the law and the settings: the checks that read none of the
+    three are made once per settings object given, the options' key computed once per settings
+    object and stiffness (the same objects, the same answers), every other check per case.
+    """
     if not isinstance(scenario, Scenario):
         raise InvalidParameterError("scenario", scenario, "must be a Scenario")
-    check_choice("maneuver", maneuver, MANEUVERS)
-    check_choice("form", form, FORMS)
-    check_choice("transition", transition, TRANSITIONS)
-    if form == "thesis" and maneuver != "curvature":
-        raise InvalidParameterError(
-            "maneuver", maneuver, 'the thesis form (Ch. 5) flies the "curvature" maneuver only'
-        )
-    if settings is None:
-        settings = ReplaySettings(**knobs, **integrator_options)
-    elif not isinstance(settings, ReplaySettings):
-        raise InvalidParameterError("settings", settings, "must be a ReplaySettings")
-    elif given := [k for k, v in knobs.items() if v != _KNOBS[k]] + sorted(integrator_options):
-        raise InvalidParameterError(
-            "settings", settings, f"holds the knobs given beside it too: {given}"
-        )
-    dt = settings.dt
-    t_final = real_number("t_final", t_final, positive=True, allow_none=True)
-    rate = real_number("guidance_rate", guidance_rate, positive=True, allow_none=True)
-    if rate is not None and 1.0 / (rate * dt) > MAX_SAMPLES:
-        raise InvalidParameterError(
-            "guidance_rate",
+    common = None if memo is None else memo.get(id(settings))
+    if common is None or common[0] is not settings:
+        checked = _common(
+            maneuver,
+            t_final,
+            form,
             guidance_rate,
-            f"has a period 1 / guidance_rate of "
-            f"{1.0 / rate:.4g} s, more than MAX_SAMPLES={MAX_SAMPLES:,} output steps of "
-            f"dt={dt:g} s",
+            elevation_band,
+            settle_tol,
+            transition,
+            settings,
+            knobs,
+            integrator_options,
         )
-    elevation_band = real_number("elevation_band", elevation_band)
-    settle_tol = real_number("settle_tol", settle_tol, positive=True)
+        common = (settings, *checked)
+        if memo is not None:
+            memo[id(settings)] = common
+    settings, t_final, rate, elevation_band, settle_tol = common[1:]
     if form == "thesis" and guidance is None and scenario.obstacle is None:
         raise InvalidParameterError(
             "form",
@@ -399,10 +396,15 @@ def _prepare(
         dt = 1.0 / (rate * every)
     stiff = bool(guidance.dynamics.stiff)
     options = settings.options(stiff)
+    key = None if memo is None else memo.get((id(settings), stiff))
+    if key is None or key[0] is not settings:
+        key = (settings, settings.options_key(stiff))
+        if memo is not None:
+            memo[(id(settings), stiff)] = key
     ctx = _Context(
         guidance,
         settings.method,
-        settings.options_key(stiff),
+        key[1],
         dt,
         every,
         settings.event_tol,
@@ -411,6 +413,51 @@ def _prepare(
     return _Flight(
         scenario, guidance, sensor, settings, t_final, rate, form, guidance.transition, ctx
     )
+
+
+def _common(
+    maneuver,
+    t_final,
+    form,
+    guidance_rate,
+    elevation_band,
+    settle_tol,
+    transition,
+    settings,
+    knobs,
+    integrator_options,
+) -> tuple:
+    """The checks of :func:`_prepare` that read neither the scenario nor the law, in its
+    order: ``(settings, t_final, rate, elevation_band, settle_tol)`` checked."""
+    check_choice("maneuver", maneuver, MANEUVERS)
+    check_choice("form", form, FORMS)
+    check_choice("transition", transition, TRANSITIONS)
+    if form == "thesis" and maneuver != "curvature":
+        raise InvalidParameterError(
+            "maneuver", maneuver, 'the thesis form (Ch. 5) flies the "curvature" maneuver only'
+        )
+    if settings is None:
+        settings = ReplaySettings(**knobs, **integrator_options)
+    elif not isinstance(settings, ReplaySettings):
+        raise InvalidParameterError("settings", settings, "must be a ReplaySettings")
+    elif given := [k for k, v in knobs.items() if v != _KNOBS[k]] + sorted(integrator_options):
+        raise InvalidParameterError(
+            "settings", settings, f"holds the knobs given beside it too: {given}"
+        )
+    dt = settings.dt
+    t_final = real_number("t_final", t_final, positive=True, allow_none=True)
+    rate = real_number("guidance_rate", guidance_rate, positive=True, allow_none=True)
+    if rate is not None and 1.0 / (rate * dt) > MAX_SAMPLES:
+        raise InvalidParameterError(
+            "guidance_rate",
+            guidance_rate,
+            f"has a period 1 / guidance_rate of "
+            f"{1.0 / rate:.4g} s, more than MAX_SAMPLES={MAX_SAMPLES:,} output steps of "
+            f"dt={dt:g} s",
+        )
+    elevation_band = real_number("elevation_band", elevation_band)
+    settle_tol = real_number("settle_tol", settle_tol, positive=True)
+    return settings, t_final, rate, elevation_band, settle_tol
 
 
 def _fly(run: _Run, guidance, detection: _Detection, ctx: _Context, x, t_final, events) -> None:
