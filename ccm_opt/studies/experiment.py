@@ -325,9 +325,12 @@ def _measured(row, traj, ro, am, objective, weight, limit_tol) -> dict:
     np.subtract(o2 * v0, o0 * v2, out=cross[1])
     np.subtract(o0 * v1, o1 * v0, out=cross[2])
     a_sq = np.einsum("ij,ij->j", cross, cross)
-    in2, in13 = a_sq[region == 2], a_sq[(region == 1) | (region == 3)]
-    a2 = math.sqrt(in2.max()) if in2.size else nan
-    a13 = math.sqrt(in13.max()) if in13.size else nan
+    # the peaks of the regions' samples (a max of the same numbers, without copying them out;
+    # -inf, below any square, only where a region has none)
+    peak2 = np.maximum.reduce(a_sq, where=region == 2, initial=-math.inf)
+    peak13 = np.maximum.reduce(a_sq, where=(region == 1) | (region == 3), initial=-math.inf)
+    a2 = math.sqrt(peak2) if peak2 != -math.inf else nan
+    a13 = math.sqrt(peak13) if peak13 != -math.inf else nan
     d_min = float(traj.obstacle_distance.min())
     # np.trapezoid(a_sq, t), its own operations
     energy = float(((t[1:] - t[:-1]) * (a_sq[1:] + a_sq[:-1]) / 2.0).sum())

@@ -508,7 +508,7 @@ def _trajectory(run: _Run, flight: _Flight, maneuver: str, events: tuple[Event, 
         turn = turn_rate_vector(velocity, acc, speed2)
     # the commanded lateral acceleration: |omega| V at the commanded speed (Eqs. 3.6, 4.7)
     # max |omega| as sqrt(max |omega|^2): the same number (sqrt is monotonic), one sqrt
-    peak = math.sqrt(float(np.max(np.add.reduce(turn * turn, axis=1)))) * scenario.speed
+    peak = math.sqrt(float(np.add.reduce(turn * turn, axis=1).max())) * scenario.speed
     return Trajectory(
         scenario=scenario,
         maneuver=maneuver,
