@@ -346,8 +346,7 @@ class Scenario:
         largest = max(abs(velocity[0]), abs(velocity[1]), abs(velocity[2]))
         if largest == 0.0:
             return False
-        scaled = np.array(velocity) / largest  # vector_norm's own operations: the same speed
-        speed = largest * math.sqrt(scaled.dot(scaled))
+        speed = largest * math.sqrt(_self_dot(*(x / largest for x in velocity)))
         lim = self.vehicle
         if not (
             lo <= dd <= hi
@@ -363,8 +362,8 @@ class Scenario:
             return False
         if plane == "vertical" and math.hypot(*velocity[:2]) <= _LEVEL_TOL * speed:
             return False
-        gap = np.subtract(start, ob.center)  # the centre at t = 0, as check_zone measures
-        if not math.sqrt(gap.dot(gap)) > r_sphere:
+        gap = (s - c for s, c in zip(start, ob.center, strict=True))  # as check_zone measures
+        if not math.sqrt(_self_dot(*gap)) > r_sphere:
             return False
         for key, value in (("start", start), ("velocity", velocity), ("turn", turn)):
             object.__setattr__(self, key, value)
@@ -689,6 +688,21 @@ def _obstacle_from(table: dict, name: str) -> Obstacle:
         check_required_fields(f"{name}.track", track, keys, "missing track field")
         table["motion"] = Track(track["times"], track["waypoints"])
     return Obstacle(**table)
+
+
+def _self_dot(a: float, b: float, c: float) -> float:
+    """``x . x`` of the vector ``(a, b, c)`` as ``numpy.dot`` gives it: with two components
+    zero, the square of the third (the one rounding any order of summation makes); else
+    numpy's own dot product (:func:`~ccm_opt._validation.vector_norm` and
+    ``numpy.linalg.norm`` measure with it)."""
+    if b == 0.0 and c == 0.0:
+        return a * a
+    if a == 0.0 and c == 0.0:
+        return b * b
+    if a == 0.0 and b == 0.0:
+        return c * c
+    x = np.array((a, b, c))
+    return float(x.dot(x))
 
 
 def _plain_vector(value, largest: float) -> tuple[float, float, float] | None:

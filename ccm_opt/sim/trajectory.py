@@ -18,6 +18,7 @@ import functools
 import html
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -150,9 +151,9 @@ def plane_deviation(position, origin, tangent) -> float:
     return float(np.max(np.abs(q @ vecs[:, 0])))
 
 
-@dataclass(frozen=True)
-class _Checks:
-    """What judging a flight reads of its metrics (fields of :class:`TrajectoryMetrics`)."""
+class _Checks(NamedTuple):
+    """What judging a flight reads of its metrics (fields of :class:`TrajectoryMetrics`); a
+    named tuple, made once per flight at a fraction of a dataclass's cost."""
 
     min_distance: float
     min_distance_time: float
