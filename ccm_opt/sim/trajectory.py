@@ -473,8 +473,20 @@ class FlightPath:
         50.0
         """
         if self.scenario.obstacle is not None:
-            return _row_norms(self._offsets)
+            return self._norms[0]
         return self.obstacle_distances.min(axis=1)
+
+    @functools.cached_property
+    def _norms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``|p_k - c_k|`` (N, the single obstacle's centre), ``|p_{k+1} - p_k|`` (N - 1) and
+        ``|v_k|`` (N): the row norms of the three, stacked, in one reduction (each row's
+        sum of squares made as a reduction of its own row makes it)."""
+        p, n = self.position, len(self.t)
+        parts = [self._offsets] if self.scenario.obstacle is not None else []
+        norms = _row_norms(np.concatenate([*parts, p[1:] - p[:-1], self.velocity]))
+        if not parts:
+            return None, norms[: n - 1], norms[n - 1 :]
+        return norms[:n], norms[n : 2 * n - 1], norms[2 * n - 1 :]
 
     @functools.cached_property
     def _offsets(self) -> np.ndarray:
@@ -766,10 +778,9 @@ class FlightPath:
         r0, seg = rel[:-1], rel[1:] - rel[:-1]
         length2 = np.einsum("ij,ij->i", seg, seg)
         reach = np.sqrt(length2)
-        t, p = self.t, self.position
+        t = self.t
         h = t[1:] - t[:-1]
-        own = _row_norms(p[1:] - p[:-1])
-        speed = _row_norms(self.velocity)
+        _, own, speed = self._norms
         bend = 0.0963 * own + (4.0 / 27.0) * h * (speed[:-1] + speed[1:])
         d0 = distance[:-1]
         near = (d0 - reach - bend <= limit + 1e-9 * (d0 + reach)).nonzero()[0]
@@ -1041,6 +1052,7 @@ _SAMPLE_CACHES = (
     "obstacle_distance",
     "_centers",
     "_offsets",
+    "_norms",
 )
 """The measures a :class:`Trajectory` caches on its samples (:meth:`~Trajectory.judged` keeps
 them)."""
