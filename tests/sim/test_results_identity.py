@@ -50,6 +50,11 @@ def _environment() -> dict:
         "casadi": casadi.__version__,
         "machine": platform.machine(),
         "system": platform.system(),
+        # numpy's SIMD kernels (and the BLAS's, chosen at run time for the CPU) vary with the
+        # CPU's instruction sets: another set, other last bits
+        "cpu": sorted(
+            name for name, on in np._core._multiarray_umath.__cpu_features__.items() if on
+        ),
     }
 
 
