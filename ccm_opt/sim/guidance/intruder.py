@@ -31,7 +31,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from ..._casadi import doctests, scalar_call, symbolic
+from ..._casadi import buffered_call, doctests, scalar_call, symbolic
 from ..._validation import check_choice, real_number
 from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
@@ -497,6 +497,142 @@ class _Encounter:
         d_hi = np.sqrt(np.maximum(f[:-1], f[1:])) + 0.5 * self.closing * np.diff(tau)
         return 2 * (d_hi * v**4 / rho**3 + 4 * self.closing * v**3 / rho**2 + 3 * v**4 / rho**2)
 
+    # ---- the same, for many candidates at once (the scan): per element the operations above
+    def _geometries(self, c, radius, n, b):
+        """:meth:`_geometry` of each row of ``c``, ``radius``, ``n``, ``b``: the mask of the rows
+        with a maneuver, and for those ``dd_eff, r_eff, h, duration (k, 3), a_lat (k, 3)``."""
+        rel = c - self.pos
+        along = _rows_dot3(rel, np.broadcast_to(self.tangent, rel.shape))
+        h, p = -_rows_dot3(rel, n), _rows_dot3(rel, b)
+        dist = np.sqrt(_rows_dot3(rel, rel))
+        miss = np.fromiter(map(math.hypot, h.tolist(), p.tolist()), float, len(h))
+        valid = ~((dist <= radius) | (along <= 0) | (miss >= radius * (1.0 - TANGENT_TOL)))
+        rows = np.flatnonzero(valid)
+        if not rows.size:
+            return valid, (*np.zeros((3, 0)), np.zeros((0, 3)), np.zeros((0, 3)))
+        # the powers of Python floats, as the scalar geometry takes them (the C library's pow,
+        # which is not always the product x * x)
+        r_l, p_l, d_l = radius[rows].tolist(), p[rows].tolist(), dist[rows].tolist()
+        r_eff = np.array([math.sqrt(r**2 - q**2) for r, q in zip(r_l, p_l, strict=True)])
+        dd_eff = np.array(
+            [math.sqrt(max(d**2 - q**2, 0.0)) for d, q in zip(d_l, p_l, strict=True)]
+        )
+        h = h[rows]
+        if self.maneuver == "curvature":
+            m = _columns(three_arc_maneuver, len(rows), self.speed, dd_eff, r_eff, h)
+            a_lat = m["a_lat"]
+        else:
+            m = _columns(sharp_maneuver, len(rows), self.speed, dd_eff, r_eff, h)
+            a_lat = np.zeros((len(rows), 3))
+            a_lat[:, 1] = self.speed**2 / r_eff
+        return valid, (dd_eff, r_eff, h, m["duration"], a_lat)
+
+    def candidates(self, radii, turns) -> list[dict | None]:
+        """:meth:`candidate` (from the relative closest approach) of each pair of ``radii`` and
+        ``turns``, evaluated together: the fixed-point iterations run side by side, each
+        candidate frozen once its own criterion stops it (the same steps, the same numbers)."""
+        radius, turn = np.asarray(radii, dtype=float), np.asarray(turns, dtype=float)
+        k = len(radius)
+        n = turn[:, None] * self.side
+        t0, t1, t2 = (float(x) for x in self.tangent)
+        n0, n1, n2 = n[:, 0], n[:, 1], n[:, 2]
+        b = np.stack([t1 * n2 - t2 * n1, t2 * n0 - t0 * n2, t0 * n1 - t1 * n0], axis=1)
+        cone = scalar_call(collision_cone, self.center - self.pos, self.vel - self.u, self.rs)
+        c = np.tile(self.center + self.u * max(float(cone["time_to_closest"]), 0.0), (k, 1))
+        scale = _norm3(self.center - self.pos) + radius
+        tau = np.zeros(k)
+        alive = np.ones(k, dtype=bool)  # not (yet) without a geometry
+        active = alive.copy()  # still iterating
+        for _ in range(_FIXED_POINT_MAX):
+            idx = np.flatnonzero(active)
+            if not idx.size:
+                break
+            valid, geo = self._geometries(c[idx], radius[idx], n[idx], b[idx])
+            alive[idx[~valid]] = active[idx[~valid]] = False
+            idx = idx[valid]
+            duration = geo[3]
+            tau_new = duration[:, 0] + 0.5 * duration[:, 1]
+            c_new = self.center + self.u * tau_new[:, None]
+            gap = c_new - c[idx]
+            step = np.sqrt(_rows_dot3(gap, gap))
+            c[idx], tau[idx] = c_new, tau_new
+            active[idx[step <= _FIXED_POINT_TOL * scale[idx]]] = False
+        out: list[dict | None] = [None] * k
+        idx = np.flatnonzero(alive)
+        if not idx.size:
+            return out
+        valid, geo = self._geometries(c[idx], radius[idx], n[idx], b[idx])
+        idx = idx[valid]
+        if not idx.size:
+            return out
+        a_lat = geo[4]
+        distance = self.least_distances(*geo, n[idx])
+        a_ok = a_lat.max(axis=1) <= self.a_max * (1 + 1e-9)
+        for j, i in enumerate(idx.tolist()):
+            out[i] = dict(
+                radius=float(radius[i]),
+                turn=float(turn[i]),
+                center=c[i].copy(),
+                tau=float(tau[i]),
+                distance=distance[j],
+                a_ok=bool(a_ok[j]),
+            )
+        return out
+
+    def least_distances(self, dd_eff, r_eff, h, duration, a_lat, n) -> list[float]:
+        """:meth:`least_distance` of each row (candidate), all samples evaluated together."""
+        point = _compiled(three_arc_point if self.maneuver == "curvature" else sharp_turn_point)
+        k = len(dd_eff)
+        e1 = duration[:, 0]
+        e2 = e1 + duration[:, 1]
+        edges = np.stack([np.zeros(k), e1, e2, e2 + duration[:, 2]], axis=1)  # np.cumsum's sums
+        tau = np.concatenate([_linspace_rows(edges[:, j], edges[:, j + 1]) for j in range(3)], 1)
+        region = np.repeat(np.arange(3), _PER_REGION + 1)
+        lo, hi = self.speed * edges[:, region], self.speed * edges[:, region + 1]
+        s = np.clip(self.speed * tau, lo * (1 + 1e-15), hi * (1 - 1e-15))
+        xy, angle, _ = point(s, dd_eff[:, None], r_eff[:, None], h[:, None])
+        nn = n[:, None, :]
+        x = self.pos + xy[..., 0:1] * self.tangent + xy[..., 1:2] * nn
+        cos, sin = _cos_sin(angle)
+        cos, sin = cos.reshape(*angle.shape, 1), sin.reshape(*angle.shape, 1)
+        xdot = self.speed * (cos * self.tangent + sin * nn)
+        r = self.center + tau[..., None] * self.u - x
+        rows = r.reshape(-1, 3)
+        f = _rows_dot3(rows, rows).reshape(tau.shape)
+        fd = (2 * _rows_dot3(rows, (self.u - xdot).reshape(-1, 3))).reshape(tau.shape)
+        snaps = []
+        for j in range(3):
+            sl = slice(j * (_PER_REGION + 1), (j + 1) * (_PER_REGION + 1))
+            snaps += [self._snaps(tau[:, sl], f[:, sl], a_lat[:, j]), np.zeros((k, int(j < 2)))]
+        lower = _hermite_bounds(tau, f, fd, np.concatenate(snaps, axis=1)).min(axis=1)
+        v_rel = self.tangent * self.speed - self.u
+        tail = _columns(collision_cone, k, r[:, -1, :], v_rel, self.rs)
+        out = []
+        for low, miss, t_cpa, last in zip(
+            lower.tolist(),
+            tail["miss_distance"].tolist(),
+            tail["time_to_closest"].tolist(),
+            f[:, -1].tolist(),
+            strict=True,
+        ):
+            after = miss**2 if t_cpa > 0 else last
+            out.append(math.sqrt(max(min(low, after), 0.0)))
+        return out
+
+    def _snaps(self, tau, f, a_lat) -> np.ndarray:
+        """:meth:`_snap` of each row of ``tau`` and ``f`` with its own ``a_lat``."""
+        v = self.speed
+        out = np.zeros((len(a_lat), tau.shape[1] - 1))
+        rows = np.flatnonzero(a_lat != 0.0)
+        if rows.size:
+            rho = (v**2 / a_lat[rows]).tolist()
+            rho2 = np.array([x**2 for x in rho])[:, None]  # Python's powers, as _snap's
+            rho3 = np.array([x**3 for x in rho])[:, None]
+            ff, tt = f[rows], tau[rows]
+            d_hi = np.sqrt(np.maximum(ff[:, :-1], ff[:, 1:])) + 0.5 * self.closing * np.diff(tt)
+            out[rows] = 2 * (d_hi * v**4 / rho3 + 4 * self.closing * v**3 / rho2 + 3 * v**4 / rho2)
+        return out
+
 
 @functools.cache
 def _compiled(point):
@@ -513,8 +649,15 @@ def _hermite_lower(t, f, fd, snap) -> float:
     On each interval of width ``D``, ``f >= H - snap D**4 / 384`` with ``H`` the cubic
     Hermite interpolant; ``min H`` is taken at the ends or at a root of ``H'`` inside.
     """
+    bound = _hermite_bounds(t, f, fd, snap)
+    return float(bound.min()) if bound.size else float(f.min())
+
+
+def _hermite_bounds(t, f, fd, snap) -> np.ndarray:
+    """The bound of :func:`_hermite_lower` on each interval, along the last axis (rows of
+    samples: one candidate's each)."""
     dt = np.diff(t)
-    f0, f1, d0, d1 = f[:-1], f[1:], fd[:-1] * dt, fd[1:] * dt
+    f0, f1, d0, d1 = f[..., :-1], f[..., 1:], fd[..., :-1] * dt, fd[..., 1:] * dt
     b, c, d = d0, 3 * (f1 - f0) - 2 * d0 - d1, 2 * (f0 - f1) + d0 + d1
     best = np.minimum(f0, f1)
     disc = (2 * c) ** 2 - 12 * d * b
@@ -525,8 +668,52 @@ def _hermite_lower(t, f, fd, snap) -> float:
             # powers as products: numpy's power kernel varies by machine (vector3)
             value = f0 + b * u + c * (u * u) + d * (u * u * u)
             best = np.where(ok, np.minimum(best, value), best)
-    bound = best - snap * (dt * dt * dt * dt) / 384.0
-    return float(bound.min()) if bound.size else float(f.min())
+    return best - snap * (dt * dt * dt * dt) / 384.0
+
+
+def _linspace_rows(start, stop) -> np.ndarray:
+    """``numpy.linspace(start[i], stop[i], _PER_REGION + 1)`` of each row, its operations
+    element by element (numpy's one call on arrays takes the zero-step branch for every row
+    when one row has a zero step)."""
+    ramp = np.arange(_PER_REGION + 1, dtype=float)
+    delta = stop - start
+    step = delta / _PER_REGION
+    with np.errstate(invalid="ignore"):
+        y = np.where(
+            (step == 0)[:, None], (ramp / _PER_REGION) * delta[:, None], ramp * step[:, None]
+        )
+    y = y + start[:, None]
+    y[:, -1] = stop
+    return y
+
+
+@functools.cache
+def _mapped(fn, n: int) -> ca.Function:
+    """``fn``'s CasADi function mapped serially over ``n`` points (built once per size)."""
+    return fn.casadi.map(n)
+
+
+def _columns(fn, k: int, *args) -> dict:
+    """``fn`` at each of ``k`` points by CasADi's virtual machine, as :func:`scalar_call`
+    evaluates one: a serial map evaluates each column with the single call's operations.
+
+    Each argument is one value of its input's size (the same at every point) or ``k`` of them
+    (an array ``(k,)`` for a scalar input, ``(k, size)`` for a vector); the outputs come back
+    by name, ``(k,)`` for a scalar and ``(k, size)`` for a vector. The map is over the power
+    of two that holds ``k``, the last point repeated (a few sizes, built once).
+    """
+    block = 1 << (k - 1).bit_length()
+    flat = []
+    for a, size in zip(args, fn.input_sizes, strict=True):
+        full = np.empty((block, size))
+        full[:k] = np.asarray(a, dtype=float).reshape(-1, size)
+        full[k:] = full[k - 1]
+        flat.append(full.ravel())
+    outs = buffered_call(_mapped(fn, block), *flat)
+    return {
+        name: o.reshape(block, -1)[:k, 0] if o.size == block else o.reshape(block, -1)[:k]
+        for name, o in zip(fn.output_names, outs, strict=True)
+    }
 
 
 def _grid(enc: _Encounter) -> np.ndarray:
@@ -540,14 +727,22 @@ def _keeps(enc: _Encounter, cand: dict | None) -> bool:
     return cand is not None and cand["a_ok"] and cand["distance"] >= enc.rs
 
 
+def _scan(enc: _Encounter) -> dict[float, list[dict | None]]:
+    """The candidates of :func:`_grid`'s radii on either side (``turn`` +1, then -1), all
+    evaluated together (:meth:`_Encounter.candidates`)."""
+    radii = _grid(enc).tolist()
+    turns = [1.0] * len(radii) + [-1.0] * len(radii)
+    cands = enc.candidates(radii + radii, turns)
+    return {1.0: cands[: len(radii)], -1.0: cands[len(radii) :]}
+
+
 def _search(enc: _Encounter) -> tuple[dict | None, dict | None]:
     """The smallest feasible planning radius over both sides, and the best infeasible one."""
-    grid = _grid(enc)
+    scan = _scan(enc)
     best_bad, found = None, []
     for turn in (1.0, -1.0):
         prev = None
-        for radius in grid:
-            cand = enc.candidate(float(radius), turn)
+        for cand in scan[turn]:
             if cand is None:
                 prev = None
                 continue
@@ -767,7 +962,8 @@ def _feasible(scenario, pos, vel, maneuver, center, u) -> bool:
     enc = _Encounter(scenario, pos, vel, center, u, maneuver)
     if not np.any(u):
         return enc.candidate(rs, _default_turn(enc)) is not None
-    return any(_keeps(enc, enc.candidate(float(r), t)) for t in (1.0, -1.0) for r in _grid(enc))
+    scan = _scan(enc)
+    return any(_keeps(enc, cand) for t in (1.0, -1.0) for cand in scan[t])
 
 
 def _same_velocity(u, v) -> bool:
