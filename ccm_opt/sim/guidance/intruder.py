@@ -27,11 +27,12 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import threading
 
 import casadi as ca
 import numpy as np
 
-from ..._casadi import buffered_call, doctests, scalar_call, symbolic
+from ..._casadi import doctests, scalar_call, symbolic
 from ..._validation import check_choice, real_number
 from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
@@ -78,6 +79,8 @@ _FIXED_POINT_MAX = 60
 _DD_GROWTH = 64.0  # search bound of the sufficient detection distance, in units of dd
 _DD_STEPS = 14  # bisection steps on it
 _KEPT_SAMPLES = 257  # samples of each piece of a plan checked against a new prediction
+_GEOMETRY = ("a_lat", "duration")  # the outputs of a maneuver the planner reads
+_CLOSEST = ("miss_distance", "time_to_closest")
 
 
 @symbolic([("state", 7), ("parameters", 3)], [("acceleration", (3, 1))])
@@ -498,32 +501,34 @@ class _Encounter:
         return 2 * (d_hi * v**4 / rho**3 + 4 * self.closing * v**3 / rho**2 + 3 * v**4 / rho**2)
 
     # ---- the same, for many candidates at once (the scan): per element the operations above
-    def _geometries(self, c, radius, n, b):
-        """:meth:`_geometry` of each row of ``c``, ``radius``, ``n``, ``b``: the mask of the rows
-        with a maneuver, and for those ``dd_eff, r_eff, h, duration (k, 3), a_lat (k, 3)``."""
+    def _geometries(self, c, radius, n, b, t):
+        """:meth:`_geometry` of each row of ``c``, ``radius``, ``n``, ``b`` (``t``: rows of the
+        tangent): the mask of the rows with a maneuver, and for those ``dd_eff, r_eff, h,
+        duration (k, 3), a_lat (k, 3)``."""
         rel = c - self.pos
-        along = _rows_dot3(rel, np.broadcast_to(self.tangent, rel.shape))
+        along = _rows_dot3(rel, t)
         h, p = -_rows_dot3(rel, n), _rows_dot3(rel, b)
         dist = np.sqrt(_rows_dot3(rel, rel))
         miss = np.fromiter(map(math.hypot, h.tolist(), p.tolist()), float, len(h))
         valid = ~((dist <= radius) | (along <= 0) | (miss >= radius * (1.0 - TANGENT_TOL)))
-        rows = np.flatnonzero(valid)
-        if not rows.size:
-            return valid, (*np.zeros((3, 0)), np.zeros((0, 3)), np.zeros((0, 3)))
+        if not valid.all():
+            rows = np.flatnonzero(valid)
+            if not rows.size:
+                return valid, (*np.zeros((3, 0)), np.zeros((0, 3)), np.zeros((0, 3)))
+            radius, h, p, dist = radius[rows], h[rows], p[rows], dist[rows]
         # the powers of Python floats, as the scalar geometry takes them (the C library's pow,
         # which is not always the product x * x)
-        r_l, p_l, d_l = radius[rows].tolist(), p[rows].tolist(), dist[rows].tolist()
+        r_l, p_l, d_l = radius.tolist(), p.tolist(), dist.tolist()
         r_eff = np.array([math.sqrt(r**2 - q**2) for r, q in zip(r_l, p_l, strict=True)])
         dd_eff = np.array(
             [math.sqrt(max(d**2 - q**2, 0.0)) for d, q in zip(d_l, p_l, strict=True)]
         )
-        h = h[rows]
         if self.maneuver == "curvature":
-            m = _columns(three_arc_maneuver, len(rows), self.speed, dd_eff, r_eff, h)
+            m = _columns(three_arc_maneuver, len(h), _GEOMETRY, self.speed, dd_eff, r_eff, h)
             a_lat = m["a_lat"]
         else:
-            m = _columns(sharp_maneuver, len(rows), self.speed, dd_eff, r_eff, h)
-            a_lat = np.zeros((len(rows), 3))
+            m = _columns(sharp_maneuver, len(h), _GEOMETRY[1:], self.speed, dd_eff, r_eff, h)
+            a_lat = np.zeros((len(h), 3))
             a_lat[:, 1] = self.speed**2 / r_eff
         return valid, (dd_eff, r_eff, h, m["duration"], a_lat)
 
@@ -540,28 +545,35 @@ class _Encounter:
         cone = scalar_call(collision_cone, self.center - self.pos, self.vel - self.u, self.rs)
         c = np.tile(self.center + self.u * max(float(cone["time_to_closest"]), 0.0), (k, 1))
         scale = _norm3(self.center - self.pos) + radius
+        t = np.tile(self.tangent, (k, 1))
         tau = np.zeros(k)
-        alive = np.ones(k, dtype=bool)  # not (yet) without a geometry
-        active = alive.copy()  # still iterating
+        alive = np.ones(k, dtype=bool)  # with a geometry at every iterate so far
+        # the candidates still iterating, compacted as they stop
+        ids, cw, tw, rw, nw, bw, sw = np.arange(k), c.copy(), tau.copy(), radius, n, b, scale
         for _ in range(_FIXED_POINT_MAX):
-            idx = np.flatnonzero(active)
-            if not idx.size:
+            if not ids.size:
                 break
-            valid, geo = self._geometries(c[idx], radius[idx], n[idx], b[idx])
-            alive[idx[~valid]] = active[idx[~valid]] = False
-            idx = idx[valid]
+            valid, geo = self._geometries(cw, rw, nw, bw, t[: ids.size])
+            if not valid.all():
+                alive[ids[~valid]] = False
+                ids, cw, rw, nw, bw, sw = (a[valid] for a in (ids, cw, rw, nw, bw, sw))
             duration = geo[3]
-            tau_new = duration[:, 0] + 0.5 * duration[:, 1]
-            c_new = self.center + self.u * tau_new[:, None]
-            gap = c_new - c[idx]
+            tw = duration[:, 0] + 0.5 * duration[:, 1]
+            c_new = self.center + self.u * tw[:, None]
+            gap = c_new - cw
             step = np.sqrt(_rows_dot3(gap, gap))
-            c[idx], tau[idx] = c_new, tau_new
-            active[idx[step <= _FIXED_POINT_TOL * scale[idx]]] = False
+            cw = c_new
+            done = step <= _FIXED_POINT_TOL * sw
+            if done.any():
+                c[ids[done]], tau[ids[done]] = cw[done], tw[done]
+                keep = ~done
+                ids, cw, tw, rw, nw, bw, sw = (a[keep] for a in (ids, cw, tw, rw, nw, bw, sw))
+        c[ids], tau[ids] = cw, tw  # stopped by _FIXED_POINT_MAX: the last iterate
         out: list[dict | None] = [None] * k
         idx = np.flatnonzero(alive)
         if not idx.size:
             return out
-        valid, geo = self._geometries(c[idx], radius[idx], n[idx], b[idx])
+        valid, geo = self._geometries(c[idx], radius[idx], n[idx], b[idx], t[: idx.size])
         idx = idx[valid]
         if not idx.size:
             return out
@@ -606,7 +618,7 @@ class _Encounter:
             snaps += [self._snaps(tau[:, sl], f[:, sl], a_lat[:, j]), np.zeros((k, int(j < 2)))]
         lower = _hermite_bounds(tau, f, fd, np.concatenate(snaps, axis=1)).min(axis=1)
         v_rel = self.tangent * self.speed - self.u
-        tail = _columns(collision_cone, k, r[:, -1, :], v_rel, self.rs)
+        tail = _columns(collision_cone, k, _CLOSEST, r[:, -1, :], v_rel, self.rs)
         out = []
         for low, miss, t_cpa, last in zip(
             lower.tolist(),
@@ -687,32 +699,46 @@ def _linspace_rows(start, stop) -> np.ndarray:
     return y
 
 
-@functools.cache
-def _mapped(fn, n: int) -> ca.Function:
-    """``fn``'s CasADi function mapped serially over ``n`` points (built once per size)."""
-    return fn.casadi.map(n)
+_MAPS = threading.local()  # per thread: a CasADi buffer is not re-entrant
 
 
-def _columns(fn, k: int, *args) -> dict:
-    """``fn`` at each of ``k`` points by CasADi's virtual machine, as :func:`scalar_call`
-    evaluates one: a serial map evaluates each column with the single call's operations.
+def _columns(fn, k: int, names, *args) -> dict:
+    """The outputs ``names`` of ``fn`` at each of ``k`` points by CasADi's virtual machine, as
+    :func:`scalar_call` evaluates one: a serial map evaluates each column with the single
+    call's operations.
 
     Each argument is one value of its input's size (the same at every point) or ``k`` of them
     (an array ``(k,)`` for a scalar input, ``(k, size)`` for a vector); the outputs come back
     by name, ``(k,)`` for a scalar and ``(k, size)`` for a vector. The map is over the power
-    of two that holds ``k``, the last point repeated (a few sizes, built once).
+    of two that holds ``k``, the last point repeated; it and its buffers are made once per
+    size and thread.
     """
     block = 1 << (k - 1).bit_length()
-    flat = []
-    for a, size in zip(args, fn.input_sizes, strict=True):
-        full = np.empty((block, size))
-        full[:k] = np.asarray(a, dtype=float).reshape(-1, size)
-        full[k:] = full[k - 1]
-        flat.append(full.ravel())
-    outs = buffered_call(_mapped(fn, block), *flat)
+    cache = getattr(_MAPS, "entries", None)
+    if cache is None:
+        cache = _MAPS.entries = {}
+    entry = cache.get((fn, block))
+    if entry is None:
+        f = fn.casadi.map(block)
+        ins = [np.zeros((block, size)) for size in fn.input_sizes]
+        outs = {
+            name: np.zeros((block, f.nnz_out(i) // block))
+            for i, name in enumerate(fn.output_names)
+        }
+        buf, run = f.buffer()
+        for i, arr in enumerate(ins):
+            buf.set_arg(i, memoryview(arr.reshape(-1)))
+        for i, arr in enumerate(outs.values()):
+            buf.set_res(i, memoryview(arr.reshape(-1)))
+        entry = cache[(fn, block)] = (f, buf, run, ins, outs)  # f and buf kept alive
+    run, ins, outs = entry[2:]
+    for arr, a, size in zip(ins, args, fn.input_sizes, strict=True):
+        arr[:k] = np.reshape(a, (-1, size))
+        arr[k:] = arr[k - 1]
+    run()
     return {
-        name: o.reshape(block, -1)[:k, 0] if o.size == block else o.reshape(block, -1)[:k]
-        for name, o in zip(fn.output_names, outs, strict=True)
+        name: (outs[name][:k, 0] if outs[name].shape[1] == 1 else outs[name][:k]).copy()
+        for name in names
     }
 
 
