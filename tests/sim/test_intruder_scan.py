@@ -17,6 +17,7 @@ Regenerate (only from the candidate-by-candidate planner) with
 from __future__ import annotations
 
 import dataclasses
+import functools
 import gzip
 import json
 import math
@@ -27,13 +28,27 @@ import numpy as np
 import pytest
 
 from ccm_opt import Obstacle, Scenario, Vehicle
-from ccm_opt.sim.guidance.intruder import IntruderGuidance, plan_intruder
+from ccm_opt._casadi import scalar_call
+from ccm_opt.models.cone import collision_cone
+from ccm_opt.models.geometry import maneuver as three_arc_maneuver
+from ccm_opt.models.geometry import sharp_maneuver
+from ccm_opt.sim.guidance.intruder import (
+    _PER_REGION,
+    IntruderGuidance,
+    _columns,
+    _Encounter,
+    _grid,
+    _hermite_bounds,
+    _hermite_lower,
+    _linspace_rows,
+    plan_intruder,
+)
 from ccm_opt.sim.obstacles import Track
 from ccm_opt.sim.replay import simulate
 from ccm_opt.studies.encounters import intruder_scenario
 
 FIXTURE = pathlib.Path(__file__).parents[1] / "data" / "intruder_plans.json.gz"
-PROBE = [0.1 * k for k in range(1, 200)]  # angles whose sines identify the C library
+PROBE = [0.37 * k + 0.01 for k in range(1, 200)]  # arguments that identify the C library
 
 
 def _at_detection(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, float]:
@@ -49,6 +64,7 @@ def _at_detection(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, float]:
     return p0 + v * t, v, t
 
 
+@functools.cache
 def encounters() -> list[tuple[str, Scenario, str]]:
     """The encounters of the fixture: (label, scenario, maneuver)."""
     rng = np.random.default_rng(2026)
@@ -144,6 +160,8 @@ def _bits(value):
         return [_bits(x) for x in value.tolist()]
     if dataclasses.is_dataclass(value):
         return {f.name: _bits(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {k: _bits(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [_bits(x) for x in value]
     raise TypeError(type(value))
@@ -173,7 +191,19 @@ def _flown() -> list:
 
 
 def _probe() -> list:
-    return [math.sin(x).hex() for x in PROBE]
+    """The C library's functions the planner's numbers go through, at a few arguments."""
+    out = []
+    for x in PROBE:
+        y = 1.0 / x
+        values = (
+            math.sin(x),
+            math.cos(x),
+            math.atan2(y, x),
+            math.asin(x / (1 + x)),
+            math.acos(y / (1 + y)),
+        )
+        out.append([v.hex() for v in (*values, x**2, x**3, x**4, math.hypot(x, y))])
+    return out
 
 
 def record() -> None:  # pragma: no cover - run by hand from the candidate-by-candidate planner
@@ -189,6 +219,87 @@ def recorded():
         return json.load(fh)
 
 
+def _encounter(label: str, k: int) -> _Encounter:
+    """The planner's encounter at detection of the ``k``-th fixture encounter of a family."""
+    s, maneuver = [(s, m) for lab, s, m in encounters() if lab == label][k]
+    pos, vel, t = _at_detection(s)
+    center, u = s.obstacle.position(t), s.obstacle.velocity(t)
+    return _Encounter(s, pos, vel, center, u, maneuver)
+
+
+@pytest.mark.parametrize(
+    "label, k",
+    [("family", 0), ("family", 5), ("short", 3), ("short", 7), ("fast", 1), ("3d", 4)],
+)
+def test_the_candidates_evaluated_together_are_each_candidate(label, k):
+    """Bit for bit, on this machine: the same operations, whatever their numbers."""
+    enc = _encounter(label, k)
+    radii = _grid(enc).tolist()
+    one_by_one = [enc.candidate(r, t) for t in (1.0, -1.0) for r in radii]
+    together = enc.candidates(radii + radii, [1.0] * len(radii) + [-1.0] * len(radii))
+    assert len(together) == len(one_by_one)
+    assert [c is None for c in together] == [c is None for c in one_by_one]
+    assert [_bits(c) for c in together] == [_bits(c) for c in one_by_one]
+
+
+def test_the_fixture_covers_what_the_scan_must_reproduce():
+    """Candidates without a geometry, iterations stopped by _FIXED_POINT_MAX, both maneuvers,
+    encounters that cannot be won: the fixture's plans go through each."""
+    kinds = {"none": 0, "capped": 0}
+    for label, k in [("3d", j) for j in range(20)] + [("fast", j) for j in range(4)]:
+        enc = _encounter(label, k)
+        radii = _grid(enc).tolist()
+        cands = enc.candidates(radii + radii, [1.0] * len(radii) + [-1.0] * len(radii))
+        kinds["none"] += sum(c is None for c in cands)
+        kinds["capped"] += float(np.linalg.norm(enc.u)) > enc.speed
+    assert kinds["none"] > 0 and kinds["capped"] > 0
+    with gzip.open(FIXTURE, "rt") as fh:
+        plans = json.load(fh)["plans"]
+    assert {p["maneuver"] for p in plans} == {"curvature", "sharp"}
+    assert sum(p["needed"] and not p["feasible"] for p in plans) >= 20
+    assert any(not p["needed"] for p in plans)
+
+
+@pytest.mark.parametrize("fn", [three_arc_maneuver, sharp_maneuver, collision_cone])
+@pytest.mark.parametrize("k", [1, 3, 40])
+def test_a_serial_map_evaluates_each_column_as_a_single_call(fn, k):
+    rng = np.random.default_rng(k)
+    if fn is collision_cone:
+        args = (rng.normal(size=(k, 3)) * 300, rng.normal(size=3) * 50, 150.0)
+        rows = [(a, args[1], args[2]) for a in args[0]]
+    else:
+        dd = rng.uniform(300.0, 900.0, k)
+        rs = dd * rng.uniform(0.1, 0.9, k)
+        h = rs * rng.uniform(-0.9, 0.9, k)
+        args = (75.0, dd, rs, h)
+        rows = list(zip([75.0] * k, dd, rs, h, strict=True))
+    names = fn.output_names
+    got = _columns(fn, k, names, *args)
+    for j, row in enumerate(rows):
+        one = scalar_call(fn, *row)
+        for name in names:
+            assert np.asarray(got[name][j]).tobytes() == np.asarray(one[name]).tobytes(), name
+
+
+def test_rows_of_linspace_take_each_rows_own_branch():
+    """A zero-width region among others: numpy's call on arrays would divide every row
+    first; each row here is numpy's call on that row alone."""
+    start = np.array([0.0, 1.5, 2.0, 1e-310])
+    stop = np.array([0.7, 1.5, 2.0 + 3e-16, 3e-310])
+    rows = _linspace_rows(start, stop)
+    for a, b, row in zip(start, stop, rows, strict=True):
+        assert row.tobytes() == np.linspace(a, b, _PER_REGION + 1).tobytes()
+
+
+def test_hermite_bounds_of_rows_are_the_bounds_of_each_row():
+    rng = np.random.default_rng(5)
+    t = np.cumsum(rng.uniform(0.0, 1.0, (4, 30)), axis=1)
+    f, fd, snap = rng.normal(size=(3, 4, 30))
+    bounds = _hermite_bounds(t, f, fd, np.abs(snap[:, :-1]))
+    for j in range(4):
+        assert bounds[j].min() == _hermite_lower(t[j], f[j], fd[j], np.abs(snap[j, :-1]))
+
+
 if __name__ == "__main__":  # pragma: no cover
     record()
     sys.exit(0)
@@ -200,7 +311,7 @@ def _same_libm(recorded) -> bool:
 
 def test_the_plans_are_the_recorded_ones(recorded):
     if not _same_libm(recorded):
-        pytest.skip("another C library's sine: the recorded bits are this platform's")
+        pytest.skip("another C library: the recorded bits are those of the recording's")
     got = _plans()
     labels = [label for label, _, _ in encounters()]
     assert len(got) == len(recorded["plans"]) == len(labels)
@@ -214,5 +325,5 @@ def test_the_plans_are_the_recorded_ones(recorded):
 
 def test_the_flights_are_the_recorded_ones(recorded):
     if not _same_libm(recorded):
-        pytest.skip("another C library's sine: the recorded bits are this platform's")
+        pytest.skip("another C library: the recorded bits are those of the recording's")
     assert _flown() == recorded["flights"]
