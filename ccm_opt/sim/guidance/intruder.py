@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import math
 import threading
 
@@ -517,12 +518,10 @@ class _Encounter:
                 return valid, (*np.zeros((3, 0)), np.zeros((0, 3)), np.zeros((0, 3)))
             radius, h, p, dist = radius[rows], h[rows], p[rows], dist[rows]
         # the powers of Python floats, as the scalar geometry takes them (the C library's pow,
-        # which is not always the product x * x)
-        r_l, p_l, d_l = radius.tolist(), p.tolist(), dist.tolist()
-        r_eff = np.array([math.sqrt(r**2 - q**2) for r, q in zip(r_l, p_l, strict=True)])
-        dd_eff = np.array(
-            [math.sqrt(max(d**2 - q**2, 0.0)) for d, q in zip(d_l, p_l, strict=True)]
-        )
+        # which is not always the product x * x); then its differences and square roots
+        p2 = _squares(p)
+        r_eff = np.sqrt(_squares(radius) - p2)
+        dd_eff = np.sqrt(np.maximum(_squares(dist) - p2, 0.0))
         if self.maneuver == "curvature":
             m = _columns(three_arc_maneuver, len(h), _GEOMETRY, self.speed, dd_eff, r_eff, h)
             a_lat = m["a_lat"]
@@ -699,6 +698,11 @@ def _linspace_rows(start, stop) -> np.ndarray:
     return y
 
 
+def _squares(x) -> np.ndarray:
+    """``x**2`` of each element as Python takes it of a float (the C library's ``pow``)."""
+    return np.fromiter(map(pow, x.tolist(), itertools.repeat(2)), float, len(x))
+
+
 _MAPS = threading.local()  # per thread: a CasADi buffer is not re-entrant
 
 
@@ -709,35 +713,29 @@ def _columns(fn, k: int, names, *args) -> dict:
 
     Each argument is one value of its input's size (the same at every point) or ``k`` of them
     (an array ``(k,)`` for a scalar input, ``(k, size)`` for a vector); the outputs come back
-    by name, ``(k,)`` for a scalar and ``(k, size)`` for a vector. The map is over the power
-    of two that holds ``k``, the last point repeated; it and its buffers are made once per
-    size and thread.
+    by name, ``(k,)`` for a scalar and ``(k, size)`` for a vector. The map of ``k`` points and
+    its buffers are made once per ``k`` and thread (no padding: a column costs a microsecond).
     """
-    block = 1 << (k - 1).bit_length()
     cache = getattr(_MAPS, "entries", None)
     if cache is None:
         cache = _MAPS.entries = {}
-    entry = cache.get((fn, block))
+    entry = cache.get((fn, k))
     if entry is None:
-        f = fn.casadi.map(block)
-        ins = [np.zeros((block, size)) for size in fn.input_sizes]
-        outs = {
-            name: np.zeros((block, f.nnz_out(i) // block))
-            for i, name in enumerate(fn.output_names)
-        }
+        f = fn.casadi.map(k)
+        ins = [np.zeros((k, size)) for size in fn.input_sizes]
+        outs = {name: np.zeros((k, f.nnz_out(i) // k)) for i, name in enumerate(fn.output_names)}
         buf, run = f.buffer()
         for i, arr in enumerate(ins):
             buf.set_arg(i, memoryview(arr.reshape(-1)))
         for i, arr in enumerate(outs.values()):
             buf.set_res(i, memoryview(arr.reshape(-1)))
-        entry = cache[(fn, block)] = (f, buf, run, ins, outs)  # f and buf kept alive
+        entry = cache[(fn, k)] = (f, buf, run, ins, outs)  # f and buf kept alive
     run, ins, outs = entry[2:]
     for arr, a, size in zip(ins, args, fn.input_sizes, strict=True):
-        arr[:k] = np.reshape(a, (-1, size))
-        arr[k:] = arr[k - 1]
+        arr[:] = np.reshape(a, (-1, size))
     run()
     return {
-        name: (outs[name][:k, 0] if outs[name].shape[1] == 1 else outs[name][:k]).copy()
+        name: (outs[name][:, 0] if outs[name].shape[1] == 1 else outs[name]).copy()
         for name in names
     }
 
