@@ -2,16 +2,19 @@
 
 The scan of :func:`~ccm_opt.sim.guidance.intruder.plan_intruder` evaluates its candidate
 maneuvers (planning radius, side) together, each with its own fixed-point iteration. It must
-make the plans the candidate-by-candidate scan made, to the last bit: the fixture
-``tests/data/intruder_plans.json.gz`` holds every field of the plans of 150 encounters (and of
-a few flights) as the candidate-by-candidate planner made them, floats as their hexadecimal
-strings, recorded on the machine that wrote the batched scan. Where the last bits of a float
-could differ between machines (another C library's ``sin``), that comparison is skipped,
-never loosened: ``test_the_plans_are_the_recorded_ones`` runs only where the recorded
-platform's libm gives the recorded sines.
+make the plans the candidate-by-candidate scan made, to the last bit. Two kinds of evidence:
 
-Regenerate (only from the candidate-by-candidate planner) with
-``python tests/sim/test_intruder_scan.py``.
+* on any machine, the candidates evaluated together against each evaluated alone (the same
+  operations give the same bits, whatever they are), and a serial CasADi map against single
+  calls;
+* the fixture ``tests/data/intruder_plans.json.gz``: every field of the plans of 150
+  encounters (and of 7 flights) as the candidate-by-candidate planner made them, floats as
+  their hexadecimal strings. The last bits of a plan rest on the C library (``sin``, ``atan2``,
+  ``pow``, ...), so the fixture is compared only where the C library gives the recorded bits
+  at a probe of its functions (skipped elsewhere, never loosened).
+
+The fixture was written by :func:`record` from the candidate-by-candidate planner (the commit
+before the scan was batched); it is not to be rewritten from the code under test.
 """
 
 from __future__ import annotations

@@ -761,7 +761,8 @@ def _scan(enc: _Encounter) -> dict[float, list[dict | None]]:
 
 
 def _search(enc: _Encounter) -> tuple[dict | None, dict | None]:
-    """The smallest feasible planning radius over both sides, and the best infeasible one."""
+    """The smallest feasible planning radius over both sides, and the best infeasible one
+    (the scan's candidates evaluated together, :func:`_scan`; the walk over them in order)."""
     scan = _scan(enc)
     best_bad, found = None, []
     for turn in (1.0, -1.0):
