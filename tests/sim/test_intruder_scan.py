@@ -243,6 +243,10 @@ def test_the_candidates_evaluated_together_are_each_candidate(label, k):
     assert len(together) == len(one_by_one)
     assert [c is None for c in together] == [c is None for c in one_by_one]
     assert [_bits(c) for c in together] == [_bits(c) for c in one_by_one]
+    within = enc.candidates(radii + radii, [1.0] * len(radii) + [-1.0] * len(radii), True)
+    assert [_bits(c) for c in within] == [
+        _bits(c if c and c["a_ok"] else None) for c in one_by_one
+    ]
 
 
 def test_the_fixture_covers_what_the_scan_must_reproduce():

@@ -531,10 +531,12 @@ class _Encounter:
             a_lat[:, 1] = self.speed**2 / r_eff
         return valid, (dd_eff, r_eff, h, m["duration"], a_lat)
 
-    def candidates(self, radii, turns) -> list[dict | None]:
+    def candidates(self, radii, turns, within_a_max: bool = False) -> list[dict | None]:
         """:meth:`candidate` (from the relative closest approach) of each pair of ``radii`` and
         ``turns``, evaluated together: the fixed-point iterations run side by side, each
-        candidate frozen once its own criterion stops it (the same steps, the same numbers)."""
+        candidate frozen once its own criterion stops it (the same steps, the same numbers).
+        With ``within_a_max``, those beyond ``a_max`` are None too (their least distances, most
+        of what is left of their cost, are not evaluated: they cannot keep r_sphere)."""
         radius, turn = np.asarray(radii, dtype=float), np.asarray(turns, dtype=float)
         k = len(radius)
         n = turn[:, None] * self.side
@@ -576,9 +578,12 @@ class _Encounter:
         idx = idx[valid]
         if not idx.size:
             return out
-        a_lat = geo[4]
+        a_ok = geo[4].max(axis=1) <= self.a_max * (1 + 1e-9)
+        if within_a_max:
+            idx, a_ok, geo = idx[a_ok], a_ok[a_ok], tuple(g[a_ok] for g in geo)
+            if not idx.size:
+                return out
         distance = self.least_distances(*geo, n[idx])
-        a_ok = a_lat.max(axis=1) <= self.a_max * (1 + 1e-9)
         for j, i in enumerate(idx.tolist()):
             out[i] = dict(
                 radius=float(radius[i]),
@@ -751,12 +756,12 @@ def _keeps(enc: _Encounter, cand: dict | None) -> bool:
     return cand is not None and cand["a_ok"] and cand["distance"] >= enc.rs
 
 
-def _scan(enc: _Encounter) -> dict[float, list[dict | None]]:
+def _scan(enc: _Encounter, within_a_max: bool = False) -> dict[float, list[dict | None]]:
     """The candidates of :func:`_grid`'s radii on either side (``turn`` +1, then -1), all
     evaluated together (:meth:`_Encounter.candidates`)."""
     radii = _grid(enc).tolist()
     turns = [1.0] * len(radii) + [-1.0] * len(radii)
-    cands = enc.candidates(radii + radii, turns)
+    cands = enc.candidates(radii + radii, turns, within_a_max)
     return {1.0: cands[: len(radii)], -1.0: cands[len(radii) :]}
 
 
@@ -987,7 +992,7 @@ def _feasible(scenario, pos, vel, maneuver, center, u) -> bool:
     enc = _Encounter(scenario, pos, vel, center, u, maneuver)
     if not np.any(u):
         return enc.candidate(rs, _default_turn(enc)) is not None
-    scan = _scan(enc)
+    scan = _scan(enc, within_a_max=True)  # what is beyond a_max does not keep (_keeps)
     return any(_keeps(enc, cand) for t in (1.0, -1.0) for cand in scan[t])
 
 
