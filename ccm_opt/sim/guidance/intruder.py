@@ -26,7 +26,9 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import math
+import threading
 
 import casadi as ca
 import numpy as np
@@ -78,6 +80,8 @@ _FIXED_POINT_MAX = 60
 _DD_GROWTH = 64.0  # search bound of the sufficient detection distance, in units of dd
 _DD_STEPS = 14  # bisection steps on it
 _KEPT_SAMPLES = 257  # samples of each piece of a plan checked against a new prediction
+_GEOMETRY = ("a_lat", "duration")  # the outputs of a maneuver the planner reads
+_CLOSEST = ("miss_distance", "time_to_closest")
 
 
 @symbolic([("state", 7), ("parameters", 3)], [("acceleration", (3, 1))])
@@ -497,6 +501,154 @@ class _Encounter:
         d_hi = np.sqrt(np.maximum(f[:-1], f[1:])) + 0.5 * self.closing * np.diff(tau)
         return 2 * (d_hi * v**4 / rho**3 + 4 * self.closing * v**3 / rho**2 + 3 * v**4 / rho**2)
 
+    # ---- the same, for many candidates at once (the scan): per element the operations above
+    def _geometries(self, c, radius, n, b, t):
+        """:meth:`_geometry` of each row of ``c``, ``radius``, ``n``, ``b`` (``t``: rows of the
+        tangent): the mask of the rows with a maneuver, and for those ``dd_eff, r_eff, h,
+        duration (k, 3), a_lat (k, 3)``."""
+        rel = c - self.pos
+        along = _rows_dot3(rel, t)
+        h, p = -_rows_dot3(rel, n), _rows_dot3(rel, b)
+        dist = np.sqrt(_rows_dot3(rel, rel))
+        miss = np.fromiter(map(math.hypot, h.tolist(), p.tolist()), float, len(h))
+        valid = ~((dist <= radius) | (along <= 0) | (miss >= radius * (1.0 - TANGENT_TOL)))
+        if not valid.all():
+            rows = np.flatnonzero(valid)
+            if not rows.size:
+                return valid, (*np.zeros((3, 0)), np.zeros((0, 3)), np.zeros((0, 3)))
+            radius, h, p, dist = radius[rows], h[rows], p[rows], dist[rows]
+        # the powers of Python floats, as the scalar geometry takes them (the C library's pow,
+        # which is not always the product x * x); then its differences and square roots
+        p2 = _squares(p)
+        r_eff = np.sqrt(_squares(radius) - p2)
+        dd_eff = np.sqrt(np.maximum(_squares(dist) - p2, 0.0))
+        if self.maneuver == "curvature":
+            m = _columns(three_arc_maneuver, len(h), _GEOMETRY, self.speed, dd_eff, r_eff, h)
+            a_lat = m["a_lat"]
+        else:
+            m = _columns(sharp_maneuver, len(h), _GEOMETRY[1:], self.speed, dd_eff, r_eff, h)
+            a_lat = np.zeros((len(h), 3))
+            a_lat[:, 1] = self.speed**2 / r_eff
+        return valid, (dd_eff, r_eff, h, m["duration"], a_lat)
+
+    def candidates(self, radii, turns, within_a_max: bool = False) -> list[dict | None]:
+        """:meth:`candidate` (from the relative closest approach) of each pair of ``radii`` and
+        ``turns``, evaluated together: the fixed-point iterations run side by side, each
+        candidate frozen once its own criterion stops it (the same steps, the same numbers).
+        With ``within_a_max``, those beyond ``a_max`` are None too (their least distances, most
+        of what is left of their cost, are not evaluated: they cannot keep r_sphere)."""
+        radius, turn = np.asarray(radii, dtype=float), np.asarray(turns, dtype=float)
+        k = len(radius)
+        n = turn[:, None] * self.side
+        t0, t1, t2 = (float(x) for x in self.tangent)
+        n0, n1, n2 = n[:, 0], n[:, 1], n[:, 2]
+        b = np.stack([t1 * n2 - t2 * n1, t2 * n0 - t0 * n2, t0 * n1 - t1 * n0], axis=1)
+        cone = scalar_call(collision_cone, self.center - self.pos, self.vel - self.u, self.rs)
+        c = np.tile(self.center + self.u * max(float(cone["time_to_closest"]), 0.0), (k, 1))
+        scale = _norm3(self.center - self.pos) + radius
+        t = np.tile(self.tangent, (k, 1))
+        tau = np.zeros(k)
+        alive = np.ones(k, dtype=bool)  # with a geometry at every iterate so far
+        # the candidates still iterating, compacted as they stop
+        ids, cw, tw, rw, nw, bw, sw = np.arange(k), c.copy(), tau.copy(), radius, n, b, scale
+        for _ in range(_FIXED_POINT_MAX):
+            if not ids.size:
+                break
+            valid, geo = self._geometries(cw, rw, nw, bw, t[: ids.size])
+            if not valid.all():
+                alive[ids[~valid]] = False
+                ids, cw, rw, nw, bw, sw = (a[valid] for a in (ids, cw, rw, nw, bw, sw))
+            duration = geo[3]
+            tw = duration[:, 0] + 0.5 * duration[:, 1]
+            c_new = self.center + self.u * tw[:, None]
+            gap = c_new - cw
+            step = np.sqrt(_rows_dot3(gap, gap))
+            cw = c_new
+            done = step <= _FIXED_POINT_TOL * sw
+            if done.any():
+                c[ids[done]], tau[ids[done]] = cw[done], tw[done]
+                keep = ~done
+                ids, cw, tw, rw, nw, bw, sw = (a[keep] for a in (ids, cw, tw, rw, nw, bw, sw))
+        c[ids], tau[ids] = cw, tw  # stopped by _FIXED_POINT_MAX: the last iterate
+        out: list[dict | None] = [None] * k
+        idx = np.flatnonzero(alive)
+        if not idx.size:
+            return out
+        valid, geo = self._geometries(c[idx], radius[idx], n[idx], b[idx], t[: idx.size])
+        idx = idx[valid]
+        if not idx.size:
+            return out
+        a_ok = geo[4].max(axis=1) <= self.a_max * (1 + 1e-9)
+        if within_a_max:
+            idx, a_ok, geo = idx[a_ok], a_ok[a_ok], tuple(g[a_ok] for g in geo)
+            if not idx.size:
+                return out
+        distance = self.least_distances(*geo, n[idx])
+        for j, i in enumerate(idx.tolist()):
+            out[i] = dict(
+                radius=float(radius[i]),
+                turn=float(turn[i]),
+                center=c[i].copy(),
+                tau=float(tau[i]),
+                distance=distance[j],
+                a_ok=bool(a_ok[j]),
+            )
+        return out
+
+    def least_distances(self, dd_eff, r_eff, h, duration, a_lat, n) -> list[float]:
+        """:meth:`least_distance` of each row (candidate), all samples evaluated together."""
+        point = _compiled(three_arc_point if self.maneuver == "curvature" else sharp_turn_point)
+        k = len(dd_eff)
+        e1 = duration[:, 0]
+        e2 = e1 + duration[:, 1]
+        edges = np.stack([np.zeros(k), e1, e2, e2 + duration[:, 2]], axis=1)  # np.cumsum's sums
+        tau = np.concatenate([_linspace_rows(edges[:, j], edges[:, j + 1]) for j in range(3)], 1)
+        region = np.repeat(np.arange(3), _PER_REGION + 1)
+        lo, hi = self.speed * edges[:, region], self.speed * edges[:, region + 1]
+        s = np.clip(self.speed * tau, lo * (1 + 1e-15), hi * (1 - 1e-15))
+        xy, angle, _ = point(s, dd_eff[:, None], r_eff[:, None], h[:, None])
+        nn = n[:, None, :]
+        x = self.pos + xy[..., 0:1] * self.tangent + xy[..., 1:2] * nn
+        cos, sin = _cos_sin(angle)
+        cos, sin = cos.reshape(*angle.shape, 1), sin.reshape(*angle.shape, 1)
+        xdot = self.speed * (cos * self.tangent + sin * nn)
+        r = self.center + tau[..., None] * self.u - x
+        rows = r.reshape(-1, 3)
+        f = _rows_dot3(rows, rows).reshape(tau.shape)
+        fd = (2 * _rows_dot3(rows, (self.u - xdot).reshape(-1, 3))).reshape(tau.shape)
+        snaps = []
+        for j in range(3):
+            sl = slice(j * (_PER_REGION + 1), (j + 1) * (_PER_REGION + 1))
+            snaps += [self._snaps(tau[:, sl], f[:, sl], a_lat[:, j]), np.zeros((k, int(j < 2)))]
+        lower = _hermite_bounds(tau, f, fd, np.concatenate(snaps, axis=1)).min(axis=1)
+        v_rel = self.tangent * self.speed - self.u
+        tail = _columns(collision_cone, k, _CLOSEST, r[:, -1, :], v_rel, self.rs)
+        out = []
+        for low, miss, t_cpa, last in zip(
+            lower.tolist(),
+            tail["miss_distance"].tolist(),
+            tail["time_to_closest"].tolist(),
+            f[:, -1].tolist(),
+            strict=True,
+        ):
+            after = miss**2 if t_cpa > 0 else last
+            out.append(math.sqrt(max(min(low, after), 0.0)))
+        return out
+
+    def _snaps(self, tau, f, a_lat) -> np.ndarray:
+        """:meth:`_snap` of each row of ``tau`` and ``f`` with its own ``a_lat``."""
+        v = self.speed
+        out = np.zeros((len(a_lat), tau.shape[1] - 1))
+        rows = np.flatnonzero(a_lat != 0.0)
+        if rows.size:
+            rho = (v**2 / a_lat[rows]).tolist()
+            rho2 = np.array([x**2 for x in rho])[:, None]  # Python's powers, as _snap's
+            rho3 = np.array([x**3 for x in rho])[:, None]
+            ff, tt = f[rows], tau[rows]
+            d_hi = np.sqrt(np.maximum(ff[:, :-1], ff[:, 1:])) + 0.5 * self.closing * np.diff(tt)
+            out[rows] = 2 * (d_hi * v**4 / rho3 + 4 * self.closing * v**3 / rho2 + 3 * v**4 / rho2)
+        return out
+
 
 @functools.cache
 def _compiled(point):
@@ -513,8 +665,15 @@ def _hermite_lower(t, f, fd, snap) -> float:
     On each interval of width ``D``, ``f >= H - snap D**4 / 384`` with ``H`` the cubic
     Hermite interpolant; ``min H`` is taken at the ends or at a root of ``H'`` inside.
     """
+    bound = _hermite_bounds(t, f, fd, snap)
+    return float(bound.min()) if bound.size else float(f.min())
+
+
+def _hermite_bounds(t, f, fd, snap) -> np.ndarray:
+    """The bound of :func:`_hermite_lower` on each interval, along the last axis (rows of
+    samples: one candidate's each)."""
     dt = np.diff(t)
-    f0, f1, d0, d1 = f[:-1], f[1:], fd[:-1] * dt, fd[1:] * dt
+    f0, f1, d0, d1 = f[..., :-1], f[..., 1:], fd[..., :-1] * dt, fd[..., 1:] * dt
     b, c, d = d0, 3 * (f1 - f0) - 2 * d0 - d1, 2 * (f0 - f1) + d0 + d1
     best = np.minimum(f0, f1)
     disc = (2 * c) ** 2 - 12 * d * b
@@ -525,8 +684,65 @@ def _hermite_lower(t, f, fd, snap) -> float:
             # powers as products: numpy's power kernel varies by machine (vector3)
             value = f0 + b * u + c * (u * u) + d * (u * u * u)
             best = np.where(ok, np.minimum(best, value), best)
-    bound = best - snap * (dt * dt * dt * dt) / 384.0
-    return float(bound.min()) if bound.size else float(f.min())
+    return best - snap * (dt * dt * dt * dt) / 384.0
+
+
+def _linspace_rows(start, stop) -> np.ndarray:
+    """``numpy.linspace(start[i], stop[i], _PER_REGION + 1)`` of each row, its operations
+    element by element (numpy's one call on arrays takes the zero-step branch for every row
+    when one row has a zero step)."""
+    ramp = np.arange(_PER_REGION + 1, dtype=float)
+    delta = stop - start
+    step = delta / _PER_REGION
+    with np.errstate(invalid="ignore"):
+        y = np.where(
+            (step == 0)[:, None], (ramp / _PER_REGION) * delta[:, None], ramp * step[:, None]
+        )
+    y = y + start[:, None]
+    y[:, -1] = stop
+    return y
+
+
+def _squares(x) -> np.ndarray:
+    """``x**2`` of each element as Python takes it of a float (the C library's ``pow``)."""
+    return np.fromiter(map(pow, x.tolist(), itertools.repeat(2)), float, len(x))
+
+
+_MAPS = threading.local()  # per thread: a CasADi buffer is not re-entrant
+
+
+def _columns(fn, k: int, names, *args) -> dict:
+    """The outputs ``names`` of ``fn`` at each of ``k`` points by CasADi's virtual machine, as
+    :func:`scalar_call` evaluates one: a serial map evaluates each column with the single
+    call's operations.
+
+    Each argument is one value of its input's size (the same at every point) or ``k`` of them
+    (an array ``(k,)`` for a scalar input, ``(k, size)`` for a vector); the outputs come back
+    by name, ``(k,)`` for a scalar and ``(k, size)`` for a vector. The map of ``k`` points and
+    its buffers are made once per ``k`` and thread (no padding: a column costs a microsecond).
+    """
+    cache = getattr(_MAPS, "entries", None)
+    if cache is None:
+        cache = _MAPS.entries = {}
+    entry = cache.get((fn, k))
+    if entry is None:
+        f = fn.casadi.map(k)
+        ins = [np.zeros((k, size)) for size in fn.input_sizes]
+        outs = {name: np.zeros((k, f.nnz_out(i) // k)) for i, name in enumerate(fn.output_names)}
+        buf, run = f.buffer()
+        for i, arr in enumerate(ins):
+            buf.set_arg(i, memoryview(arr.reshape(-1)))
+        for i, arr in enumerate(outs.values()):
+            buf.set_res(i, memoryview(arr.reshape(-1)))
+        entry = cache[(fn, k)] = (f, buf, run, ins, outs)  # f and buf kept alive
+    run, ins, outs = entry[2:]
+    for arr, a, size in zip(ins, args, fn.input_sizes, strict=True):
+        arr[:] = np.reshape(a, (-1, size))
+    run()
+    return {
+        name: (outs[name][:, 0] if outs[name].shape[1] == 1 else outs[name]).copy()
+        for name in names
+    }
 
 
 def _grid(enc: _Encounter) -> np.ndarray:
@@ -540,14 +756,23 @@ def _keeps(enc: _Encounter, cand: dict | None) -> bool:
     return cand is not None and cand["a_ok"] and cand["distance"] >= enc.rs
 
 
+def _scan(enc: _Encounter, within_a_max: bool = False) -> dict[float, list[dict | None]]:
+    """The candidates of :func:`_grid`'s radii on either side (``turn`` +1, then -1), all
+    evaluated together (:meth:`_Encounter.candidates`)."""
+    radii = _grid(enc).tolist()
+    turns = [1.0] * len(radii) + [-1.0] * len(radii)
+    cands = enc.candidates(radii + radii, turns, within_a_max)
+    return {1.0: cands[: len(radii)], -1.0: cands[len(radii) :]}
+
+
 def _search(enc: _Encounter) -> tuple[dict | None, dict | None]:
-    """The smallest feasible planning radius over both sides, and the best infeasible one."""
-    grid = _grid(enc)
+    """The smallest feasible planning radius over both sides, and the best infeasible one
+    (the scan's candidates evaluated together, :func:`_scan`; the walk over them in order)."""
+    scan = _scan(enc)
     best_bad, found = None, []
     for turn in (1.0, -1.0):
         prev = None
-        for radius in grid:
-            cand = enc.candidate(float(radius), turn)
+        for cand in scan[turn]:
             if cand is None:
                 prev = None
                 continue
@@ -767,7 +992,8 @@ def _feasible(scenario, pos, vel, maneuver, center, u) -> bool:
     enc = _Encounter(scenario, pos, vel, center, u, maneuver)
     if not np.any(u):
         return enc.candidate(rs, _default_turn(enc)) is not None
-    return any(_keeps(enc, enc.candidate(float(r), t)) for t in (1.0, -1.0) for r in _grid(enc))
+    scan = _scan(enc, within_a_max=True)  # what is beyond a_max does not keep (_keeps)
+    return any(_keeps(enc, cand) for t in (1.0, -1.0) for cand in scan[t])
 
 
 def _same_velocity(u, v) -> bool:
