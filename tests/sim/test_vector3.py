@@ -14,7 +14,14 @@ import math
 import numpy as np
 
 from ccm_opt.sim.guidance import intruder, planar
-from ccm_opt.sim.guidance.vector3 import _cos_sin, _cross3, _dot3, _norm3, _rows_dot3
+from ccm_opt.sim.guidance.vector3 import (
+    _cos_sin,
+    _cross3,
+    _dot3,
+    _norm3,
+    _rows_cross3,
+    _rows_dot3,
+)
 
 TINY = 2.0**-53  # half an ulp of 1: 1 + TINY rounds to 1
 
@@ -39,6 +46,9 @@ def test_norm_and_cross_product_are_the_written_out_operations():
         b0, b1, b2 = b.tolist()
         assert _cross3(a, b).tolist() == [a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0]
         assert _norm3(a) == math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    rows = rng.normal(size=(50, 3))
+    crossed = _rows_cross3(rows[0], rows)
+    assert all(crossed[i].tolist() == _cross3(rows[0], rows[i]).tolist() for i in range(50))
 
 
 def test_sine_and_cosine_are_the_c_librarys():

@@ -53,7 +53,7 @@ from .base import (
 from .paths import _plan_pieces
 from .planar import ReactiveGuidance, plan_about, plane_frame
 from .signals import SIGNALS, guidance_signals
-from .vector3 import _cos_sin, _cross3, _dot3, _norm3, _rows_dot3
+from .vector3 import _cos_sin, _cross3, _dot3, _norm3, _rows_cross3, _rows_dot3
 
 __all__ = [
     "TRIGGERS",
@@ -540,9 +540,7 @@ class _Encounter:
         radius, turn = np.asarray(radii, dtype=float), np.asarray(turns, dtype=float)
         k = len(radius)
         n = turn[:, None] * self.side
-        t0, t1, t2 = (float(x) for x in self.tangent)
-        n0, n1, n2 = n[:, 0], n[:, 1], n[:, 2]
-        b = np.stack([t1 * n2 - t2 * n1, t2 * n0 - t0 * n2, t0 * n1 - t1 * n0], axis=1)
+        b = _rows_cross3(self.tangent, n)
         cone = scalar_call(collision_cone, self.center - self.pos, self.vel - self.u, self.rs)
         c = np.tile(self.center + self.u * max(float(cone["time_to_closest"]), 0.0), (k, 1))
         scale = _norm3(self.center - self.pos) + radius

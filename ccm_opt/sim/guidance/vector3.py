@@ -89,6 +89,23 @@ def _rows_dot3(a, b) -> np.ndarray:
     return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
 
 
+def _rows_cross3(a, b) -> np.ndarray:
+    """:func:`_cross3` of each row of two arrays (N, 3) (or of a 3-vector with each row of
+    the other), by columns: the same products and differences.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.sim.guidance.vector3 import _rows_cross3
+    >>> _rows_cross3(np.array([1.0, 0.0, 0.0]), np.array([[0.0, 1.0, 0.0]])).tolist()
+    [[0.0, 0.0, 1.0]]
+    """
+    a, b = np.atleast_2d(a), np.atleast_2d(b)
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+
+
 def _cos_sin(angles) -> tuple[np.ndarray, np.ndarray]:
     """Cosine and sine of each angle by the C library (``math.cos``, ``math.sin``).
 
