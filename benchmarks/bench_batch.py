@@ -8,7 +8,8 @@ linear interpolation of its signal between two steps.
 * ``experiment``: the thesis's direct-experimentation cases, 23,328 of them (108 speeds
   20-127 m/s x 216 radii 50-265 m at dd = 300 m, the obstacle on the path at the detection
   distance), flown and measured by ``simulate_cases`` (``engine="batch"`` and
-  ``engine="single"``);
+  ``engine="single"``), and by ``sweep(mode="experiment", workers=2)`` on two processes (the
+  issue's two cores; the pool's start-up included);
 * ``intruders``: 200 random level encounters with constant-velocity intruders (the intruder
   law's plan, a search over candidate maneuvers, takes most of each case's time);
 * ``lags``: 1,000 random encounters of first-order-lag vehicles, 250 at each of four time
@@ -38,6 +39,7 @@ from ccm_opt.sim.scenario import Scenario
 from ccm_opt.sim.vehicles import Vehicle
 from ccm_opt.studies.encounters import intruder_scenario
 from ccm_opt.studies.experiment import _case_dt, case_scenario, simulate_cases
+from ccm_opt.studies.sweeps import sweep
 
 A_MAX = 5 * G0
 
@@ -204,8 +206,16 @@ def run(quick: bool = False) -> list[dict]:
     scen = [case_scenario(float(a), 300.0, float(b)) for a, b in zip(v, r, strict=True)]
     dts = np.array([_case_dt(float(a), 300.0) for a in v])
     k = min(n, 2000)
+    grid = dict(
+        speed=np.unique(v),
+        detection_distance=300.0,
+        obstacle_radius=50.0,
+        a_max=A_MAX,
+        r_sphere=np.unique(r),
+    )
     ways = {
         "batch": lambda: simulate_cases(v, 300.0, r, 50.0, A_MAX),
+        "workers": lambda: sweep(**grid, mode="experiment", workers=2),
         "single": lambda: simulate_cases(v[sub], 300.0, r[sub], 50.0, A_MAX, engine="single"),
         "rk4": lambda: rk4_batch(scen[:k], dts[:k]),
     }
@@ -220,6 +230,7 @@ def run(quick: bool = False) -> list[dict]:
     base = n / spent["batch"]
     for method, cases, note in (
         ("batch", n, "simulate_cases(engine='batch'): flown and measured"),
+        ("workers", n, "sweep(mode='experiment', workers=2): the same cases on 2 processes"),
         ("single", m, "simulate_cases(engine='single') on a subset"),
         ("rk4", k, f"numpy RK4 at dt/4, switches by interpolation (worst {worst:.1e} s off)"),
     ):

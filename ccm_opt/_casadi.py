@@ -560,6 +560,66 @@ def scalar_call(fn: SymbolicFunction, *args) -> dict:
     }
 
 
+def columns_call(fn: SymbolicFunction, k: int, names, *args) -> dict:
+    """Evaluate a symbolic function at ``k`` points by CasADi's virtual machine, each point
+    with :func:`scalar_call`'s operations: the many-point form of it.
+
+    Parameters
+    ----------
+    fn : SymbolicFunction
+        The formula.
+    k : int
+        The number of points, >= 1.
+    names : sequence of str
+        The outputs wanted.
+    *args : float or array_like
+        One per input: one value of the input's size (the same at every point), or ``k`` of
+        them (an array ``(k,)`` for a scalar input, ``(k, size)`` for a vector).
+
+    Returns
+    -------
+    dict
+        The outputs ``names``: ``(k,)`` for a scalar, ``(k, size)`` for a vector.
+
+    Notes
+    -----
+    A serial map evaluates each column with the single call's operations, so a point gives
+    the numbers :func:`scalar_call` gives it, alone or among any others. The map of ``k``
+    points and its buffers are made once per ``k`` and thread, and kept (no padding: a column
+    costs about a microsecond).
+
+    Examples
+    --------
+    >>> from ccm_opt._casadi import columns_call, scalar_call
+    >>> from ccm_opt.models.geometry import r2
+    >>> out = columns_call(r2, 2, ["r2"], 300.0, [157.0, 100.0], 0.0)
+    >>> bool(out["r2"][0] == scalar_call(r2, 300.0, 157.0, 0.0)["r2"])
+    True
+    """
+    cache = getattr(_LOCAL, "maps", None)
+    if cache is None:
+        cache = _LOCAL.maps = {}
+    entry = cache.get((fn, k))
+    if entry is None:
+        f = fn.casadi.map(k)
+        ins = [np.zeros((k, size)) for size in fn.input_sizes]
+        outs = {name: np.zeros((k, f.nnz_out(i) // k)) for i, name in enumerate(fn.output_names)}
+        buf, run = f.buffer()
+        for i, arr in enumerate(ins):
+            buf.set_arg(i, memoryview(arr.reshape(-1)))
+        for i, arr in enumerate(outs.values()):
+            buf.set_res(i, memoryview(arr.reshape(-1)))
+        entry = cache[(fn, k)] = (f, buf, run, ins, outs)  # f and buf kept alive
+    run, ins, outs = entry[2:]
+    for arr, a, size in zip(ins, args, fn.input_sizes, strict=True):
+        arr[:] = np.reshape(a, (-1, size))
+    run()
+    return {
+        name: (outs[name][:, 0] if outs[name].shape[1] == 1 else outs[name]).copy()
+        for name in names
+    }
+
+
 class _Interrupt:
     """What :func:`interruptible` yields: ``check(stats)`` after each solver call, ``check()``
     where an integrator call raised."""

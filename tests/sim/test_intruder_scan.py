@@ -31,14 +31,13 @@ import numpy as np
 import pytest
 
 from ccm_opt import Obstacle, Scenario, Vehicle
-from ccm_opt._casadi import scalar_call
+from ccm_opt._casadi import columns_call, scalar_call
 from ccm_opt.models.cone import collision_cone
 from ccm_opt.models.geometry import maneuver as three_arc_maneuver
 from ccm_opt.models.geometry import sharp_maneuver
 from ccm_opt.sim.guidance.intruder import (
     _PER_REGION,
     IntruderGuidance,
-    _columns,
     _Encounter,
     _grid,
     _hermite_bounds,
@@ -281,7 +280,7 @@ def test_a_serial_map_evaluates_each_column_as_a_single_call(fn, k):
         args = (75.0, dd, rs, h)
         rows = list(zip([75.0] * k, dd, rs, h, strict=True))
     names = fn.output_names
-    got = _columns(fn, k, names, *args)
+    got = columns_call(fn, k, names, *args)
     for j, row in enumerate(rows):
         one = scalar_call(fn, *row)
         for name in names:

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from ccm_opt._casadi import columns_call
 from ccm_opt.sim.guidance import intruder, planar
 from ccm_opt.sim.guidance.vector3 import (
     _cos_sin,
@@ -84,6 +85,9 @@ def test_the_plans_compared_with_the_exported_c_use_no_machine_dependent_kernel(
     for step, compute their products and trigonometry with the fixed operations alone."""
     functions = [
         planar.plan_about,
+        planar.plans_about,
+        planar._arcs,
+        columns_call,
         intruder._Encounter.__init__,
         intruder._Encounter._geometry,
         intruder._Encounter.candidate,
@@ -97,7 +101,6 @@ def test_the_plans_compared_with_the_exported_c_use_no_machine_dependent_kernel(
         intruder._hermite_bounds,
         intruder._linspace_rows,
         intruder._squares,
-        intruder._columns,
         intruder._grid,
         intruder._scan,
         intruder._search,

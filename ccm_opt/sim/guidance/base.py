@@ -15,7 +15,10 @@ Subclass :class:`GuidanceBase` and write the required members of :class:`Guidanc
 one named output per switching signal), ``region``, ``plan``, and ``initial_state``, ``law``,
 ``command_parameters``, ``signal_parameters``, ``detects``, ``switch``, ``flown``, ``status``
 and ``review``. :class:`GuidanceBase` gives the rest of the contract its defaults; override
-the ones the law needs. Pass the law to ``simulate(scenario, guidance=...)``. The tests fly a
+the ones the law needs (among them the class methods ``switch_many`` and ``sense_many``,
+which the lockstep engine calls for all the cases of one class that switch together: a law
+whose decisions are cheaper together overrides them, each result what its own ``switch``
+returns). Pass the law to ``simulate(scenario, guidance=...)``. The tests fly a
 minimal law that never turns, and refuse one that lacks a member of the contract.
 
 A law that reads the time (to follow a moving obstacle, say) sets ``clock = True``: the
@@ -61,7 +64,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..._casadi import SymbolicFunction, scalar_call
+from ..._casadi import SymbolicFunction, columns_call, scalar_call
 from ...models.geometry import arc_centers, cone_angles, effective_detection_distance
 from ...models.kinematics import angle_between
 from ..vehicles import VehicleDynamics
@@ -78,6 +81,7 @@ __all__ = [
     "Region",
     "RegionLaw",
     "arc_centers_ned",
+    "arc_centers_rows",
     "closest_approach_time",
     "collision_course",
     "detection_time",
@@ -345,6 +349,15 @@ class Guidance(Protocol):
         samples; a law adds what only it knows (empty when nothing).
         """
 
+    @classmethod
+    def switch_many(cls, laws, times, states) -> list[tuple[Event, np.ndarray]]:
+        """:meth:`switch` of several laws of this class at once, in order (the lockstep
+        engine's call for the cases that switch together)."""
+
+    @classmethod
+    def sense_many(cls, laws, times, states, seen) -> list[tuple[Event, np.ndarray]]:
+        """:meth:`sense` of several laws of this class at once, in order."""
+
     def use_sensor(self, sensor) -> None:
         """Told once, before the flight, which sensor detects for the law."""
 
@@ -411,6 +424,38 @@ class GuidanceBase:
     transition: str = "heading"
     lead: float = 0.0
     maneuvers: tuple = ()
+
+    @classmethod
+    def switch_many(cls, laws, times, states) -> list[tuple[Event, np.ndarray]]:
+        """Each law's :meth:`~Guidance.switch`, one after the other.
+
+        A law whose decisions are cheaper together (the planar law plans every detection
+        among them in one call) overrides it; each result must be what the law's own
+        ``switch`` returns, so that a case is flown alike alone or in any batch.
+
+        Parameters
+        ----------
+        laws : sequence of Guidance
+            Laws of this class.
+        times : sequence of float
+            Each law's time of the switch [s].
+        states : sequence of array_like
+            Each law's state there.
+
+        Returns
+        -------
+        list of (Event, ndarray)
+        """
+        return [law.switch(t, x) for law, t, x in zip(laws, times, states, strict=True)]
+
+    @classmethod
+    def sense_many(cls, laws, times, states, seen) -> list[tuple[Event, np.ndarray]]:
+        """Each law's :meth:`~Guidance.sense` of the obstacles ``seen``: their
+        :meth:`switch_many` when the law's sensing is its own switch (this class's
+        :meth:`sense`), else one after the other."""
+        if cls.sense is GuidanceBase.sense:
+            return cls.switch_many(laws, times, states)
+        return [law.sense(t, x, seen) for law, t, x in zip(laws, times, states, strict=True)]
 
     def use_sensor(self, sensor) -> None:
         """Nothing: the law plans alike whichever sensor detects."""
@@ -555,7 +600,13 @@ def collision_course(position, velocity, center, r_sphere) -> tuple[bool, float,
     """
     cone = scalar_call(cone_angles, position, velocity, center, r_sphere)
     miss, t_close = cone["miss_distance"], cone["time_to_closest"]
-    return bool(t_close > 0 and miss < r_sphere * (1.0 - TANGENT_TOL)), miss, t_close
+    return bool(_on_collision(miss, t_close, r_sphere)), miss, t_close
+
+
+def _on_collision(miss, t_close, r_sphere):
+    """The cone test's decision from its miss distance and time to closest approach (floats
+    or arrays): closing, and missing by less than ``r_sphere (1 - TANGENT_TOL)``."""
+    return (t_close > 0) & (miss < r_sphere * (1.0 - TANGENT_TOL))
 
 
 def arc_centers_ned(point, tangent, avoid_direction, dd, r_sphere, offset) -> np.ndarray:
@@ -581,10 +632,56 @@ def arc_centers_ned(point, tangent, avoid_direction, dd, r_sphere, offset) -> np
     >>> arc_centers_ned([0, 0, 0], [1, 0, 0], [0, 1, 0], 75.0, 50.0, 0.0)[1].tolist()
     [75.0, 0.0, 0.0]
     """
-    arcs = scalar_call(arc_centers, dd, r_sphere, offset)
-    w = np.array([arcs["center1"], arcs["center2"], arcs["center3"]])  # maneuver frame
-    t, n = np.asarray(tangent, dtype=float), np.asarray(avoid_direction, dtype=float)
-    return np.asarray(point) + w[:, 0, None] * t + w[:, 1, None] * n  # np.outer's products
+    return arc_centers_rows(
+        np.asarray(point, dtype=float)[None],
+        np.asarray(tangent, dtype=float)[None],
+        np.asarray(avoid_direction, dtype=float)[None],
+        [dd],
+        [r_sphere],
+        [offset],
+    )[0]
+
+
+def arc_centers_rows(points, tangents, avoid_directions, dd, r_sphere, offset) -> np.ndarray:
+    """:func:`arc_centers_ned` of many maneuvers at once, one per row.
+
+    Parameters
+    ----------
+    points, tangents, avoid_directions : ndarray (N, 3)
+        Each maneuver's detection point and frame axes ``t`` and ``n``.
+    dd, r_sphere, offset : array_like (N,)
+        Each maneuver's detection distance, avoidance radius and off-path offset [m].
+
+    Returns
+    -------
+    ndarray (N, 3, 3)
+        Each maneuver's three centres, one per row [m].
+
+    Notes
+    -----
+    Each centre is ``point + w_t t + w_n n`` of its maneuver-frame coordinates ``(w_t, w_n)``
+    (:data:`~ccm_opt.models.geometry.arc_centers`, a serial map evaluating each row as one
+    call does), the products and sums taken in that order for every row alike.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ccm_opt.sim.guidance.base import arc_centers_rows
+    >>> axes = np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]])
+    >>> arc_centers_rows(np.zeros((1, 3)), *axes, [75.0], [50.0], [0.0])[0, 1].tolist()
+    [75.0, 0.0, 0.0]
+    """
+    k = len(points)
+    if not k:
+        return np.empty((0, 3, 3))
+    names = ("center1", "center2", "center3")
+    arcs = columns_call(arc_centers, k, names, dd, r_sphere, offset)
+    w = np.stack([arcs[name] for name in names], axis=1)  # (N, 3 centres, 2) maneuver frame
+    return (
+        points[:, None, :]
+        + w[:, :, 0, None] * tangents[:, None, :]
+        + (w[:, :, 1, None] * avoid_directions[:, None, :])
+    )
 
 
 def region_laws(normal, signed_rates, radii, durations, signals, names) -> tuple[RegionLaw, ...]:

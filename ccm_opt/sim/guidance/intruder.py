@@ -28,12 +28,11 @@ import dataclasses
 import functools
 import itertools
 import math
-import threading
 
 import casadi as ca
 import numpy as np
 
-from ..._casadi import doctests, scalar_call, symbolic
+from ..._casadi import columns_call, doctests, scalar_call, symbolic
 from ..._validation import check_choice, real_number
 from ...errors import InvalidParameterError
 from ...models.cone import collision_cone
@@ -523,10 +522,10 @@ class _Encounter:
         r_eff = np.sqrt(_squares(radius) - p2)
         dd_eff = np.sqrt(np.maximum(_squares(dist) - p2, 0.0))
         if self.maneuver == "curvature":
-            m = _columns(three_arc_maneuver, len(h), _GEOMETRY, self.speed, dd_eff, r_eff, h)
+            m = columns_call(three_arc_maneuver, len(h), _GEOMETRY, self.speed, dd_eff, r_eff, h)
             a_lat = m["a_lat"]
         else:
-            m = _columns(sharp_maneuver, len(h), _GEOMETRY[1:], self.speed, dd_eff, r_eff, h)
+            m = columns_call(sharp_maneuver, len(h), _GEOMETRY[1:], self.speed, dd_eff, r_eff, h)
             a_lat = np.zeros((len(h), 3))
             a_lat[:, 1] = self.speed**2 / r_eff
         return valid, (dd_eff, r_eff, h, m["duration"], a_lat)
@@ -620,7 +619,7 @@ class _Encounter:
             snaps += [self._snaps(tau[:, sl], f[:, sl], a_lat[:, j]), np.zeros((k, int(j < 2)))]
         lower = _hermite_bounds(tau, f, fd, np.concatenate(snaps, axis=1)).min(axis=1)
         v_rel = self.tangent * self.speed - self.u
-        tail = _columns(collision_cone, k, _CLOSEST, r[:, -1, :], v_rel, self.rs)
+        tail = columns_call(collision_cone, k, _CLOSEST, r[:, -1, :], v_rel, self.rs)
         out = []
         for low, miss, t_cpa, last in zip(
             lower.tolist(),
@@ -704,43 +703,6 @@ def _linspace_rows(start, stop) -> np.ndarray:
 def _squares(x) -> np.ndarray:
     """``x**2`` of each element as Python takes it of a float (the C library's ``pow``)."""
     return np.fromiter(map(pow, x.tolist(), itertools.repeat(2)), float, len(x))
-
-
-_MAPS = threading.local()  # per thread: a CasADi buffer is not re-entrant
-
-
-def _columns(fn, k: int, names, *args) -> dict:
-    """The outputs ``names`` of ``fn`` at each of ``k`` points by CasADi's virtual machine, as
-    :func:`scalar_call` evaluates one: a serial map evaluates each column with the single
-    call's operations.
-
-    Each argument is one value of its input's size (the same at every point) or ``k`` of them
-    (an array ``(k,)`` for a scalar input, ``(k, size)`` for a vector); the outputs come back
-    by name, ``(k,)`` for a scalar and ``(k, size)`` for a vector. The map of ``k`` points and
-    its buffers are made once per ``k`` and thread (no padding: a column costs a microsecond).
-    """
-    cache = getattr(_MAPS, "entries", None)
-    if cache is None:
-        cache = _MAPS.entries = {}
-    entry = cache.get((fn, k))
-    if entry is None:
-        f = fn.casadi.map(k)
-        ins = [np.zeros((k, size)) for size in fn.input_sizes]
-        outs = {name: np.zeros((k, f.nnz_out(i) // k)) for i, name in enumerate(fn.output_names)}
-        buf, run = f.buffer()
-        for i, arr in enumerate(ins):
-            buf.set_arg(i, memoryview(arr.reshape(-1)))
-        for i, arr in enumerate(outs.values()):
-            buf.set_res(i, memoryview(arr.reshape(-1)))
-        entry = cache[(fn, k)] = (f, buf, run, ins, outs)  # f and buf kept alive
-    run, ins, outs = entry[2:]
-    for arr, a, size in zip(ins, args, fn.input_sizes, strict=True):
-        arr[:] = np.reshape(a, (-1, size))
-    run()
-    return {
-        name: (outs[name][:, 0] if outs[name].shape[1] == 1 else outs[name]).copy()
-        for name in names
-    }
 
 
 def _grid(enc: _Encounter) -> np.ndarray:

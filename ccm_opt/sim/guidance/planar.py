@@ -53,11 +53,12 @@ import math
 
 import numpy as np
 
-from ..._casadi import doctests, scalar_call, symbolic
+from ..._casadi import columns_call, doctests, scalar_call, symbolic
 from ..._validation import implements, real_number
 from ...errors import InvalidParameterError
 from ...models.frames import avoidance_direction
 from ...models.geometry import (
+    cone_angles,
     lateral_acceleration,
     sharp_maneuver,
     sharp_turn_point,
@@ -82,8 +83,8 @@ from .base import (
     ParameterLayout,
     Region,
     RegionLaw,
-    arc_centers_ned,
-    collision_course,
+    _on_collision,
+    arc_centers_rows,
     detection_time,
     distance_transition,
     region_laws,
@@ -92,7 +93,7 @@ from .base import (
     within_detection,
 )
 from .signals import SIGNALS, guidance_signals
-from .vector3 import _cross3, _dot3, _norm3
+from .vector3 import _dot3, _rows_cross3, _rows_dot3
 
 __all__ = [
     "MANEUVERS",
@@ -103,6 +104,7 @@ __all__ = [
     "planar_signals",
     "plane_frame",
     "planned_path",
+    "plans_about",
     "reference_path",
     "turn_command",
 ]
@@ -284,104 +286,219 @@ def plan_about(
     >>> round(plan.r2, 6), plan.needed  # Eq. 4.8: (100**2 - 50**2) / (2 * 50)
     (75.0, True)
     """
-    pos = np.asarray(position, dtype=float)
-    vel = np.asarray(velocity, dtype=float)
-    center = np.asarray(center, dtype=float)
-    rs = r_sphere
-    # the same numbers on every machine, and the exported C's (vector3)
-    speed = _norm3(vel)
-    tangent = vel / speed
-    _, side = plane_frame(scenario)
-    side = side - tangent * _dot3(side, tangent)  # the velocity at detection is commanded
-    side /= _norm3(side)
+    return plans_about(
+        [scenario],
+        np.asarray(position, dtype=float)[None],
+        np.asarray(velocity, dtype=float)[None],
+        [maneuver],
+        [time],
+        np.asarray(center, dtype=float)[None],
+        [r_sphere],
+        turns=None if turn is None else [turn],
+        needed=None if needed is None else [needed],
+    )[0]
+
+
+def plans_about(
+    scenarios, positions, velocities, maneuvers, times, centers, r_spheres, turns=None, needed=None
+) -> list[ManeuverPlan]:
+    """:func:`plan_about` of many states at detection at once, one plan per row.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        Each row's scenario (plane of motion and turn preference).
+    positions, velocities, centers : array_like (N, 3)
+        Each row's state at detection and the centre of its sphere [m, m/s, m].
+    maneuvers : sequence of {"curvature", "sharp"}
+        Each row's variant.
+    times, r_spheres : sequence of float
+        Each row's time of detection [s] and sphere radius [m].
+    turns : sequence of {-1, +1, None}, optional
+        Each row's forced avoidance direction (:func:`plan_about`'s ``turn``).
+    needed : sequence of {bool, None}, optional
+        Each row's override of the collision-cone test (:func:`plan_about`'s ``needed``).
+
+    Returns
+    -------
+    list of ManeuverPlan
+        Row ``k``'s is :func:`plan_about` of row ``k``'s arguments, bit for bit.
+
+    Notes
+    -----
+    Every row is computed with the single plan's operations: vector arithmetic by columns in
+    the exported C's order (:mod:`~ccm_opt.sim.guidance.vector3`; a square is a product, as
+    the C writes it), and the geometry's formulas by a serial map of their CasADi functions
+    (:func:`~ccm_opt._casadi.columns_call`), which evaluates each column as one call does. A
+    row's plan therefore does not depend on the others: :func:`plan_about` is this function
+    of one row, and the lockstep engine plans all the cases that detect together in one call.
+
+    Examples
+    --------
+    >>> from ccm_opt.sim.guidance.planar import plans_about
+    >>> from ccm_opt.studies.thesis import scenario as thesis_scenario
+    >>> s = thesis_scenario(3)
+    >>> plans = plans_about([s, s], [[0, 0, 0]] * 2, [[30, 0, 0]] * 2, ["curvature"] * 2,
+    ...                     [0.0, 0.0], [[100, 0, 0], [100, 0, 0]], [50.0, 60.0])
+    >>> [round(p.r2, 6) for p in plans]  # Eq. 4.8: (100**2 - r**2) / (2 r)
+    [75.0, 53.333333]
+    """
+    pos = np.array(positions, dtype=float).reshape(-1, 3)
+    vel = np.array(velocities, dtype=float).reshape(-1, 3)
+    center = np.array(centers, dtype=float).reshape(-1, 3)
+    rs = np.array(r_spheres, dtype=float).reshape(-1)
+    k = len(pos)
+    speed = np.sqrt(_rows_dot3(vel, vel))
+    tangent = vel / speed[:, None]
+    side = np.array([plane_frame(s)[1] for s in scenarios]).reshape(-1, 3)
+    side = side - tangent * _rows_dot3(side, tangent)[:, None]  # the velocity is commanded
+    side /= np.sqrt(_rows_dot3(side, side))[:, None]
     rel = center - pos
-    dist = _norm3(rel)
-    cone_says, miss, _ = collision_course(pos, vel, center, rs)
-    needed = cone_says if needed is None else bool(needed)
-    lateral = _dot3(rel, side)
-    if turn is not None:
-        n = float(turn) * side
-    elif abs(lateral) > ON_PATH_TOL * dist:
-        n = -math.copysign(1.0, lateral) * side
-    else:
-        n = -side if scenario.turn in ("left", "down") else side
-    b = _cross3(tangent, n)
-    along, h, p = _dot3(rel, tangent), -_dot3(rel, n), _dot3(rel, b)
-    if abs(p) >= rs:  # the sphere does not reach the maneuver's plane: nothing to fly around
-        needed = False
-    nan3 = np.full(3, np.nan)
-    common = dict(
-        maneuver=maneuver,
-        needed=needed,
-        detection_time=float(time),
-        detection_point=pos,
-        detection_distance=dist,
-        tangent=tangent,
-        avoid_direction=n,
-        normal=b,
-        along=along,
-        offset=h,
-        out_of_plane=p,
-        miss_distance=float(miss),
+    dist = np.sqrt(_rows_dot3(rel, rel))
+    cone = columns_call(cone_angles, k, ("miss_distance", "time_to_closest"), pos, vel, center, rs)
+    miss = cone["miss_distance"]
+    cone_says = _on_collision(miss, cone["time_to_closest"], rs)
+    lateral = _rows_dot3(rel, side)
+    towards = np.array([-1.0 if s.turn in ("left", "down") else 1.0 for s in scenarios])
+    sign = np.where(np.abs(lateral) > ON_PATH_TOL * dist, -np.copysign(1.0, lateral), towards)
+    if turns is not None:
+        sign = np.array([g if t is None else float(t) for g, t in zip(sign, turns, strict=True)])
+    n = sign[:, None] * side
+    b = _rows_cross3(tangent, n)
+    along, h, p = _rows_dot3(rel, tangent), -_rows_dot3(rel, n), _rows_dot3(rel, b)
+    need = (
+        cone_says
+        if needed is None
+        else np.array(
+            [c if w is None else bool(w) for c, w in zip(cone_says, needed, strict=True)]
+        )
     )
-    if not needed:
-        nan = math.nan
-        return ManeuverPlan(
-            **common,
-            r_effective=nan,
-            dd_effective=nan,
-            r2=nan,
-            chi1=nan,
-            delta=nan,
-            ell=nan,
-            alpha=nan,
-            radius=nan3,
-            duration=nan3,
-            a_lat=nan3,
-            centers=np.full((3, 3), np.nan),
-            laws=(),
+    # a sphere that does not reach the maneuver's plane: nothing to fly around
+    need = need & (np.abs(p) < rs)
+    r_eff = np.sqrt(np.where(need, rs * rs - p * p, np.nan))
+    dd_eff = np.sqrt(np.maximum(dist * dist - p * p, 0.0))
+    maneuvers = np.asarray(maneuvers)
+    arcs = {}
+    for kind, fn, names in (
+        ("curvature", three_arc_maneuver, ("duration", "a_lat", "r2", "chi1", "delta", "ell")),
+        ("sharp", sharp_maneuver, ("alpha", "ell", "duration")),
+    ):
+        rows = np.flatnonzero(need & (maneuvers == kind))
+        if rows.size:
+            out = columns_call(
+                fn, rows.size, names, speed[rows], dd_eff[rows], r_eff[rows], h[rows]
+            )
+            arcs.update(
+                {int(r): (kind, {m: out[m][j] for m in names}) for j, r in enumerate(rows)}
+            )
+    # every needed row's radii, turn rates and arc centres, by the same serial maps
+    rows = np.array(sorted(arcs), dtype=np.int64)
+    radius = np.full((rows.size, 3), math.inf)
+    radius[:, 1] = r_eff[rows]
+    curved = np.array([arcs[int(r)][0] == "curvature" for r in rows], dtype=bool)
+    if curved.any():
+        r2_ = np.array([arcs[int(r)][1]["r2"] for r in rows[curved]], dtype=float)
+        radius[curved, 0] = radius[curved, 2] = r2_
+    finite = np.isfinite(radius)
+    rates = np.zeros(radius.shape)
+    if rows.size:
+        rates[finite] = columns_call(
+            turn_rate,
+            int(finite.sum()),
+            ("turn_rate",),
+            np.repeat(speed[rows], 3)[finite.ravel()],
+            radius[finite],
+        )["turn_rate"]
+    a_mid = np.full(rows.size, math.nan)
+    if (~curved).any():
+        a_mid[~curved] = columns_call(
+            lateral_acceleration,
+            int((~curved).sum()),
+            ("a_lat",),
+            speed[rows[~curved]],
+            r_eff[rows[~curved]],
+        )["a_lat"]
+    centers = arc_centers_rows(
+        pos[rows], tangent[rows], n[rows], dd_eff[rows], r_eff[rows], h[rows]
+    )
+    at = {int(r): q for q, r in enumerate(rows)}
+    plans = []
+    for j in range(k):
+        common = dict(
+            maneuver=str(maneuvers[j]),
+            needed=bool(need[j]),
+            detection_time=float(times[j]),
+            detection_point=pos[j].copy(),
+            detection_distance=float(dist[j]),
+            tangent=tangent[j].copy(),
+            avoid_direction=n[j].copy(),
+            normal=b[j].copy(),
+            along=float(along[j]),
+            offset=float(h[j]),
+            out_of_plane=float(p[j]),
+            miss_distance=float(miss[j]),
         )
-    r_eff = math.sqrt(rs**2 - p**2)
-    dd_eff = math.sqrt(max(dist**2 - p**2, 0.0))
-    centers = arc_centers_ned(pos, tangent, n, dd_eff, r_eff, h)
-    straight = math.inf
-    if maneuver == "curvature":
-        m = scalar_call(three_arc_maneuver, speed, dd_eff, r_eff, h)
-        duration, a_lat, r2_, chi1, delta, ell = (
-            m[k] for k in ("duration", "a_lat", "r2", "chi1", "delta", "ell")
-        )
-        radius = np.array([r2_, r_eff, r2_])
+        if j not in at:
+            plans.append(_unneeded(common))
+            continue
+        q = at[j]
+        kind, m = arcs[j]
+        row = dict(r_effective=float(r_eff[j]), dd_effective=float(dd_eff[j]), centers=centers[q])
+        plans.append(_arcs(common, row, kind, m, radius[q], rates[q], float(a_mid[q])))
+    return plans
+
+
+def _unneeded(common: dict) -> ManeuverPlan:
+    """The plan of a straight path that clears the sphere: no arcs."""
+    nan, nan3 = math.nan, np.full(3, np.nan)
+    return ManeuverPlan(
+        **common,
+        r_effective=nan,
+        dd_effective=nan,
+        r2=nan,
+        chi1=nan,
+        delta=nan,
+        ell=nan,
+        alpha=nan,
+        radius=nan3,
+        duration=nan3.copy(),
+        a_lat=nan3.copy(),
+        centers=np.full((3, 3), np.nan),
+        laws=(),
+    )
+
+
+def _arcs(common: dict, row: dict, kind: str, m: dict, radius, rates, a_mid) -> ManeuverPlan:
+    """The plan of the three arcs (or the sharp turn) of one row: its geometry ``m``, the
+    regions' ``radius`` and turn ``rates`` (0 straight), the sharp turn's lateral
+    acceleration ``a_mid`` in region 2."""
+    if kind == "curvature":
+        duration, a_lat = m["duration"], m["a_lat"]
+        r2_, chi1, delta, ell = (float(m[k]) for k in ("r2", "chi1", "delta", "ell"))
         alpha = math.nan
         signals = [("range_rate", +1, 0.0), ("path_offset", -1, ell), ("heading_offset", +1, 0.0)]
         names = ["tangent point", "leave avoidance circle", "commanded heading regained"]
         signs = [1.0, -1.0, 1.0]
     else:
-        m = scalar_call(sharp_maneuver, speed, dd_eff, r_eff, h)
-        alpha, ell, duration = m["alpha"], m["ell"], m["duration"]
-        a_lat = np.array([0.0, scalar_call(lateral_acceleration, speed, r_eff)["a_lat"], 0.0])
+        alpha, ell, duration = float(m["alpha"]), float(m["ell"]), m["duration"]
+        a_lat = np.array([0.0, a_mid, 0.0])
         r2_ = chi1 = delta = math.nan
-        radius = np.array([straight, r_eff, straight])
         signals = [("range_rate", +1, 0.0), ("path_offset", -1, ell), ("path_offset", -1, 0.0)]
         names = ["tangent point", "leave avoidance circle", "commanded path reached"]
         signs = [0.0, -1.0, 0.0]
-    rates = [
-        0.0 if math.isinf(r) else scalar_call(turn_rate, speed, r)["turn_rate"] for r in radius
-    ]
-    signed = [s * r for s, r in zip(signs, rates, strict=True)]
-    laws = region_laws(b, signed, radius, duration, signals, names)
+    signed = [s * r for s, r in zip(signs, rates.tolist(), strict=True)]
+    laws = region_laws(common["normal"], signed, radius, duration, signals, names)
     return ManeuverPlan(
         **common,
-        r_effective=r_eff,
-        dd_effective=dd_eff,
+        **row,
         r2=float(r2_),
         chi1=float(chi1),
         delta=float(delta),
         ell=float(ell),
         alpha=float(alpha),
-        radius=radius,
-        duration=np.asarray(duration, dtype=float),
-        a_lat=a_lat,
-        centers=centers,
+        radius=radius.copy(),
+        duration=np.array(duration, dtype=float),
+        a_lat=np.array(a_lat, dtype=float),
         laws=laws,
     )
 
@@ -547,11 +664,16 @@ class ReactiveGuidance(GuidanceBase):
         self.origin = np.asarray(scenario.start, dtype=float)
         self.tangent = plane_frame(scenario)[0]
         self._time = 0.0
-        self._cruise_guess = detection_time(scenario)
         # a sensor (not the law's own test) detects (:meth:`use_sensor`): a detection at or
         # inside r_sphere is then refused a plan (Cannot_Avoid); the law's own late
         # detections (a slow guidance loop) fly today's plan
         self.sensed = False
+
+    @functools.cached_property
+    def _cruise_guess(self) -> float:
+        """The straight flight's time to detection (:func:`~ccm_opt.sim.guidance.base.
+        detection_time`), which sizes the cruise's horizon: asked only by a cruise."""
+        return detection_time(self.scenario)
 
     def use_sensor(self, sensor) -> None:
         """Told the sensor before the flight: a rated sensor, or a pop-up obstacle (which
@@ -576,7 +698,8 @@ class ReactiveGuidance(GuidanceBase):
         """The law of the current region."""
         if self.region in (Region.REGION1, Region.REGION2, Region.REGION3):
             return self.plan.laws[self.region - 1]
-        return straight_law(self.region, self.plan, self._cruise_guess)
+        waiting = self.region == Region.CRUISE and self.plan is None
+        return straight_law(self.region, self.plan, self._cruise_guess if waiting else math.inf)
 
     def signal_parameters(self, origin=None) -> np.ndarray:
         """The parameters of :data:`planar_signals`, positions relative to ``origin``.
@@ -610,30 +733,51 @@ class ReactiveGuidance(GuidanceBase):
     def _decide(self, position, velocity, time: float) -> ManeuverPlan:
         """The plan at detection (:func:`plan_maneuver`; a law for moving obstacles
         overrides it), on the sphere widened by the planning ``margin``."""
-        if not self.margin:
-            return plan_maneuver(self.scenario, position, velocity, self.maneuver, time)
-        center = self.scenario.obstacle.position(time)
-        return plan_about(
-            self.scenario,
-            position,
-            velocity,
-            self.maneuver,
-            time,
-            center,
-            self.scenario.r_sphere + self.margin,
+        return type(self)._decide_many([self], [position], [velocity], [time])[0]
+
+    @classmethod
+    def _decide_many(cls, laws, positions, velocities, times) -> list[ManeuverPlan]:
+        """:meth:`_decide` of several laws of this class at once (:func:`plans_about`, every
+        row as one plan is made); a subclass with a plan of its own plans case by case."""
+        if cls._decide is not ReactiveGuidance._decide:
+            return [
+                law._decide(p, v, t)
+                for law, p, v, t in zip(laws, positions, velocities, times, strict=True)
+            ]
+        return plans_about(
+            [law.scenario for law in laws],
+            positions,
+            velocities,
+            [law.maneuver for law in laws],
+            times,
+            [law.scenario.obstacle.position(t) for law, t in zip(laws, times, strict=True)],
+            [law.scenario.r_sphere + law.margin for law in laws],
         )
 
     def _plan_from(self, time: float, state) -> ManeuverPlan:
         """The plan decided at ``(time, state)`` (:meth:`_decide`), a lead ahead if any."""
-        vel = self.dynamics.velocity(state)
-        if not self.lead:
-            return self._decide(state[:3], vel, float(time))
+        return type(self)._plans_from([self], [time], [state])[0]
+
+    @classmethod
+    def _plans_from(cls, laws, times, states) -> list[ManeuverPlan]:
+        """:meth:`_plan_from` of several laws of this class at once (:meth:`_decide_many`)."""
+        vels = [law.dynamics.velocity(x) for law, x in zip(laws, states, strict=True)]
         # the vehicle answers the first turn a lead late, a lead further on: the maneuver is
         # planned from there, and each region ends a lead early
-        ahead = state[:3] + self.lead * vel
-        plan = self._decide(ahead, vel, float(time) + self.lead)
-        laws = tuple(dataclasses.replace(law, lead=self.lead) for law in plan.laws)
-        return dataclasses.replace(plan, laws=laws)
+        ahead = [
+            x[:3] + law.lead * v if law.lead else x[:3]
+            for law, x, v in zip(laws, states, vels, strict=True)
+        ]
+        when = [float(t) + law.lead for law, t in zip(laws, times, strict=True)]
+        plans = cls._decide_many(laws, ahead, vels, when)
+        return [
+            dataclasses.replace(
+                plan, laws=tuple(dataclasses.replace(r, lead=law.lead) for r in plan.laws)
+            )
+            if law.lead
+            else plan
+            for law, plan in zip(laws, plans, strict=True)
+        ]
 
     def _begin(self, time: float, state, name: str) -> tuple[Event, np.ndarray]:
         """Start the maneuver of :attr:`plan` (needed) at ``(time, state)``: region 1."""
@@ -657,31 +801,75 @@ class ReactiveGuidance(GuidanceBase):
         state : ndarray
             The state after it (the velocity turned by the sharp turn's jumps).
         """
-        state = np.array(state, dtype=float)
-        self._time = float(time)
+        return type(self).switch_many([self], [time], [state])[0]
+
+    @classmethod
+    def switch_many(cls, laws, times, states) -> list[tuple[Event, np.ndarray]]:
+        """:meth:`switch` of several laws of this class at once: the detections among them
+        planned together (:meth:`_plans_from`), each other switch on its own.
+
+        Parameters
+        ----------
+        laws : sequence of ReactiveGuidance
+            Laws of this class.
+        times : sequence of float
+            Each law's time of the switch [s].
+        states : sequence of array_like
+            Each law's state there.
+
+        Returns
+        -------
+        list of (Event, ndarray)
+            What each law's :meth:`switch` returns, in order.
+        """
+        states = [np.array(x, dtype=float) for x in states]
+        out: list = [None] * len(laws)
+        planned = []
+        for k, (law, t, x) in enumerate(zip(laws, times, states, strict=True)):
+            law._time = float(t)
+            if law.region == Region.CRUISE and not law._inside(t, x):
+                planned.append(k)
+            else:
+                out[k] = law._end_region(t, x)
+        if planned:
+            plans = cls._plans_from(
+                [laws[k] for k in planned],
+                [times[k] for k in planned],
+                [states[k] for k in planned],
+            )
+            for k, plan in zip(planned, plans, strict=True):
+                out[k] = laws[k]._detected(times[k], states[k], plan)
+        return out
+
+    def _inside(self, time: float, state) -> bool:
+        """Whether a sensor detected the obstacle at or inside ``r_sphere`` (a late sensor:
+        Eq. 4.8 has no arcs; the law's own late detections fly today's plan)."""
+        center = self.scenario.obstacle.position(float(time))
+        return self.sensed and bool(np.linalg.norm(center - state[:3]) <= self.scenario.r_sphere)
+
+    def _detected(self, time: float, state, plan: ManeuverPlan) -> tuple[Event, np.ndarray]:
+        """Detection at ``(time, state)`` with the plan decided there: region 1, or on."""
+        self.plan = plan
+        if not plan.needed:
+            return Event(float(time), "detection (path clear)", 0, 0), state
+        return self._begin(time, state, "detection")
+
+    def _end_region(self, time: float, state) -> tuple[Event, np.ndarray]:
+        """Every switch but a planned detection (:meth:`switch_many`)."""
         old = self.region
-        if old == Region.CRUISE:
-            vel = self.dynamics.velocity(state)
-            center = self.scenario.obstacle.position(float(time))
-            inside = np.linalg.norm(center - state[:3]) <= self.scenario.r_sphere
-            if self.sensed and inside:
-                # detected at or inside r_sphere (a late sensor): Eq. 4.8 has no arcs
-                plan = plan_about(
-                    self.scenario,
-                    state[:3],
-                    vel,
-                    self.maneuver,
-                    float(time),
-                    center,
-                    self.scenario.r_sphere,
-                    needed=False,
-                )
-                self.plan = dataclasses.replace(plan, needed=True, feasible=False)
-                return Event(float(time), "detection (inside the avoidance sphere)", 0, 0), state
-            self.plan = self._plan_from(time, state)
-            if not self.plan.needed:
-                return Event(float(time), "detection (path clear)", 0, 0), state
-            return self._begin(time, state, "detection")
+        if old == Region.CRUISE:  # detected inside r_sphere: no arcs
+            plan = plan_about(
+                self.scenario,
+                state[:3],
+                self.dynamics.velocity(state),
+                self.maneuver,
+                float(time),
+                self.scenario.obstacle.position(float(time)),
+                self.scenario.r_sphere,
+                needed=False,
+            )
+            self.plan = dataclasses.replace(plan, needed=True, feasible=False)
+            return Event(float(time), "detection (inside the avoidance sphere)", 0, 0), state
         if old in (Region.REGION1, Region.REGION2):
             self.region = Region(old + 1)
             return Event(float(time), self.plan.laws[old - 1].end_event, old, old + 1), state

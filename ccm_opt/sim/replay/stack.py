@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from .events import _MIN_PROGRESS, _MIN_STEPS, _hermite_root, _next_revision
+from .events import _MIN_PROGRESS, _MIN_STEPS, _hermite_roots, _next_revision
 from .flight import _Flight, _trajectory
 from .lockstep import _error_norm, _next_step, _stepper_for, dense_states
 from .segment import _LADDER, _clock, _Run, _signal_layout, _signal_q
@@ -128,67 +128,112 @@ class _Stack:
             self.signaled = np.array([s is not None for s, _ in self.keys], dtype=bool)
         return self.keys.index(k)
 
-    def start(self, i: int) -> None:
-        """Case ``i`` at ``t = 0``: detected at the start (the perfect sensor's own test),
-        then its first region."""
-        g, flight = self.guidance[i], self.flights[i]
-        g.use_sensor(flight.sensor)
-        x = g.initial_state()
-        if flight.sensor.ideal and g.detects(x):  # a rated sensor is asked in its cruise
-            self._add(i, 0.0, x, 0)
-            event, x = g.sense(0.0, x, [0])
+    def start(self) -> None:
+        """Every case at ``t = 0``: detected at the start (the perfect sensor's own test;
+        the laws of the cases detected there decide together), then its first region."""
+        xs, detected = [], []
+        for i, (g, flight) in enumerate(zip(self.guidance, self.flights, strict=True)):
+            g.use_sensor(flight.sensor)
+            xs.append(g.initial_state())
+            if flight.sensor.ideal and g.detects(xs[i]):  # a rated sensor: in its cruise
+                detected.append(i)
+                self._add(i, 0.0, xs[i], 0)
+        decided = self._decisions(
+            detected, [0.0] * len(detected), [xs[i] for i in detected], seen=[0]
+        )
+        for i, (event, x) in zip(detected, decided, strict=True):
             self.events[i].append(event)
-        self._begin(i, 0.0, np.asarray(x, float), True)
+            xs[i] = x
+        self._begin_many(range(len(xs)), [0.0] * len(xs), xs, [True] * len(xs))
+
+    def _decisions(self, idx, times, states, seen=None) -> list:
+        """The switches (``seen`` None) or detections of the laws of cases ``idx`` at
+        ``(times, states)``, each class of law deciding for all its cases at once
+        (:meth:`~ccm_opt.sim.guidance.base.Guidance.switch_many`, ``sense_many``)."""
+        out: list = [None] * len(idx)
+        classes: dict[type, list[int]] = {}
+        for j, i in enumerate(idx):
+            classes.setdefault(type(self.guidance[i]), []).append(j)
+        for cls, js in classes.items():
+            laws = [self.guidance[idx[j]] for j in js]
+            ts = [times[j] for j in js]
+            xs = [states[j] for j in js]
+            done = (
+                cls.switch_many(laws, ts, xs)
+                if seen is None
+                else cls.sense_many(laws, ts, xs, seen)
+            )
+            for j, decision in zip(js, done, strict=True):
+                out[j] = decision
+        return out
 
     def _begin(self, i: int, t: float, x, include: bool) -> None:
         """Begin the current region of case ``i`` at ``(t, x)`` (absolute vehicle state)."""
-        g, ctx = self.guidance[i], self.flights[i].ctx
-        law = self.laws[i] = g.law()
-        t_stop = _next_revision(g, t, self.flights[i].t_final, ctx)
-        base = np.array(x[0:3], dtype=float)
-        state = np.array(x, dtype=float)
-        state[0:3] = 0.0
+        self._begin_many([i], [t], [x], [include])
+
+    def _begin_many(self, idx, times, xs, includes) -> None:
+        """Begin the current regions of cases ``idx`` at ``(times, xs)`` (absolute vehicle
+        states); ``includes``: whether each region's start is a sample."""
+        idx = np.asarray(idx, dtype=np.int64)
+        t = np.asarray(times, dtype=float)
+        x = np.array([np.asarray(v, dtype=float)[: self.nv] for v in xs])
+        n = len(idx)
+        stops, hs, preds, regions, dirs, keys = (np.empty(n) for _ in range(6))
+        sensing = np.zeros(n, dtype=bool)
+        for j, i in enumerate(idx):
+            g, ctx = self.guidance[i], self.flights[i].ctx
+            law = self.laws[i] = g.law()
+            stops[j] = t_stop = _next_revision(g, t[j], self.flights[i].t_final, ctx)
+            # the signals first: a law may place its command's positions at their origin
+            # (Guidance.command_parameters), as the single-case replay asks them
+            self.Q[i] = _signal_q(g, x[j, 0:3], law.lead)
+            self.P[i] = g.command_parameters()
+            # a rated sensor's cruise (sensing._Rated): no signal, the sensor's own grid
+            sensing[j] = self.draws[i] is not None and g.plan is None and law.region == 0
+            signal = None if sensing[j] else law.signal
+            keys[j] = self._key(signal, law.lead != 0.0)
+            regions[j], dirs[j] = law.region, law.direction
+            h, pred = ctx.dt, law.predicted_duration
+            if sensing[j]:
+                self.every[i], h = _sensor_grid(self.flights[i].sensor, ctx.dt)
+                self.J0[i], pred = round(t[j] / h), math.inf
+            elif 0.0 < pred < _MIN_STEPS * h:
+                h = max(
+                    pred / _MIN_STEPS,
+                    min(ctx.dt, max(ctx.event_tol, _MIN_PROGRESS * abs(t_stop))),
+                )
+            hs[j], preds[j] = h, pred
+        state = x.copy()
+        state[:, 0:3] = 0.0
         if self.clock:
-            state = np.append(state, t)
-        self.X[i], self.base[i], self.region[i] = state, base, law.region
-        # the signals first: a law may place its command's positions at their origin
-        # (Guidance.command_parameters), as the single-case replay asks them
-        self.Q[i] = _signal_q(g, base, law.lead)
-        self.P[i] = np.asarray(g.command_parameters(), dtype=float)
-        # a rated sensor's cruise (sensing._Rated): no signal, the sensor's own grid
-        sensing = self.draws[i] is not None and g.plan is None and law.region == 0
-        signal = None if sensing else law.signal
-        self.sensing[i] = sensing
-        self.key[i] = self._key(signal, law.lead != 0.0)
-        self.dir[i] = law.direction
-        h, pred = ctx.dt, law.predicted_duration
-        if sensing:
-            self.every[i], h = _sensor_grid(self.flights[i].sensor, ctx.dt)
-            self.J0[i], pred = round(t / h), math.inf
-        elif 0.0 < pred < _MIN_STEPS * h:
-            h = max(
-                pred / _MIN_STEPS, min(ctx.dt, max(ctx.event_tol, _MIN_PROGRESS * abs(t_stop)))
+            state = np.column_stack([state, t])
+        self.X[idx], self.Xp[idx], self.base[idx] = state, state, x[:, 0:3]
+        self.region[idx], self.dir[idx], self.key[idx] = regions, dirs, keys
+        self.sensing[idx] = sensing
+        self.HG[idx] = self.H[idx] = hs
+        self.T[idx] = self.Tc[idx] = self.Tstart[idx] = self.Tp[idx] = t
+        self.Tstop[idx], self.pred[idx] = stops, preds
+        self.eps[idx] = 1e-12 * np.maximum(1.0, np.abs(stops))
+        self.K[idx] = self.nint[idx] = 0
+        included = np.asarray(includes, dtype=bool)
+        if included.any():
+            self.chunks.append(
+                (idx[included], t[included], x[included], regions[included].astype(np.int64))
             )
-        self.HG[i] = self.H[i] = h
-        self.T[i] = self.Tc[i] = self.Tstart[i] = self.Tp[i] = t
-        self.Tstop[i], self.pred[i] = t_stop, pred
-        self.eps[i] = 1e-12 * max(1.0, abs(t_stop))
-        self.K[i], self.nint[i] = 0, 0
-        self.Xp[i] = state
-        if include:
-            self._add(i, t, x, law.region)
-        # the sensor asked at the start of its cruise (an update there), before all else
-        if sensing and include and self.J0[i] % max(1, self.every[i]) == 0:
-            if self._sees(i, np.array([t]), np.asarray(x, float)[None])[0]:
-                self._switched(i, t, np.asarray(x, float), seen=[0], sampled=True)
-                return
-        if t_stop - t <= self.eps[i]:
-            self._ended(i, t, np.asarray(x, float))
-            return
-        self.NN[i] = _call_size(t, t, t_stop, h, pred, signal is not None)
-        self.active[i] = True
-        if signal is not None:
-            self._probe.append(i)
+        for j, i in enumerate(idx):
+            # the sensor asked at the start of its cruise (an update there), before all else
+            if sensing[j] and included[j] and self.J0[i] % max(1, self.every[i]) == 0:
+                if self._sees(i, t[j : j + 1], x[j : j + 1])[0]:
+                    self._switched(i, float(t[j]), x[j], seen=[0], sampled=True)
+                    continue
+            if stops[j] - t[j] <= self.eps[i]:
+                self._ended(i, float(t[j]), x[j])
+                continue
+            signaled = self.laws[i].signal is not None and not sensing[j]
+            self.NN[i] = _call_size(t[j], t[j], stops[j], hs[j], preds[j], signaled)
+            self.active[i] = True
+            if signaled:
+                self._probe.append(i)
 
     def _ended(self, i: int, t: float, x) -> None:
         """Case ``i``'s region reached its stop without a switch: look again, or finish."""
@@ -209,14 +254,23 @@ class _Stack:
         sensor saw the obstacles ``seen`` there (the law's sense): then the next region (its
         start sampled when the event changed the flight). ``sampled``: ``(t, x)`` is a
         sample already taken."""
-        g, law = self.guidance[i], self.laws[i]
+        self._switched_many([i], [t], [x], seen, sampled)
+
+    def _switched_many(self, idx, times, xs, seen=None, sampled=False) -> None:
+        """:meth:`_switched` of cases ``idx`` at once: their laws decide together."""
+        before = [self.laws[i] for i in idx]
         if not sampled:
-            self._add(i, t, x, law.region)
-        state = np.array(x[: self.nv], dtype=float)
-        event, x = g.switch(t, state) if seen is None else g.sense(t, state, seen)
-        self.events[i].append(event)
-        changed = event.region_to != event.region_from or event.heading_jump != 0.0
-        self._begin(i, t, x, changed or g.law().turn_rate != law.turn_rate)
+            for i, t, x, law in zip(idx, times, xs, before, strict=True):
+                self._add(i, t, x, law.region)
+        states = [np.array(x[: self.nv], dtype=float) for x in xs]
+        decided = self._decisions(idx, times, states, seen)
+        after, includes = [], []
+        for i, law, (event, x) in zip(idx, before, decided, strict=True):
+            self.events[i].append(event)
+            changed = event.region_to != event.region_from or event.heading_jump != 0.0
+            after.append(x)
+            includes.append(changed or self.guidance[i].law().turn_rate != law.turn_rate)
+        self._begin_many(idx, times, after, includes)
 
     def _sees(self, i: int, times, xs) -> np.ndarray:
         """Case ``i``'s sensor asked at ``times`` (in order), absolute states ``xs`` (rows)."""
@@ -490,10 +544,7 @@ class _Stack:
         x0, t0 = self.Xp[idx], self.Tp[idx]
         span = self.T[idx] - t0
         g0, d0 = self.Gp[idx], self.Dp[idx]
-        tau = (
-            np.array([_hermite_root(*args) for args in zip(g0, g1, d0, d1, span, strict=True)])
-            * span
-        )
+        tau = _hermite_roots(g0, g1, d0, d1, span) * span
         parts = np.maximum(1, self.nint[idx])  # as many steps as the interval took
         x, g, gd = self._integrate(idx, x0, tau, parts)
         done = np.zeros(len(idx), dtype=bool)
@@ -509,10 +560,9 @@ class _Stack:
             x[redo], g[redo], gd[redo] = self._integrate(
                 idx[redo], x0[redo], tau[redo], parts[redo]
             )
-        for j, i in enumerate(idx):
-            xa = x[j].copy()
-            xa[0:3] += self.base[i]
-            self._switched(i, float(t0[j] + tau[j]), xa)
+        xa = x.copy()
+        xa[:, 0:3] += self.base[idx]
+        self._switched_many(list(idx), (t0 + tau).tolist(), list(xa))
 
     def _integrate(self, idx, x0, tau, parts):
         """States of cases ``idx`` a time ``tau`` after ``x0``, in ``parts`` equal steps,
@@ -560,8 +610,7 @@ def _fly_lockstep(flights: list[_Flight], maneuver: str, rtol: float, atol: floa
         groups.setdefault((g.dynamics, g.command, g.signals, bool(g.clock)), []).append(k)
     for members in groups.values():
         stack = _Stack([flights[k] for k in members], rtol, atol)
-        for i in range(len(members)):
-            stack.start(i)
+        stack.start()
         stack.fly()
         for i, traj, steps in stack.results(maneuver):
             yield members[i], traj, steps
