@@ -19,7 +19,10 @@ the detection step (the planner's run, :func:`~ccm_opt.sim.guidance.intruder.pla
 in C) and the mean of the flight's other steps, each the median of 200 flights; the
 baselines are ccm_opt's planner at that detection and its law stepped in Python
 (:func:`~ccm_opt.export.python_intruder_law`) on the same samples. Its note gives the size
-of ``ccm_intruder.o`` and of the generated formulas it calls.
+of ``ccm_intruder.o`` and of the generated formulas it calls. The plan is also timed over 100
+random level encounters detected at the start (the C law's first step, through ctypes,
+against ``plan_intruder``; medians): the planner's cost in C is what bounds any engine that
+flies this law.
 """
 
 from __future__ import annotations
@@ -35,6 +38,8 @@ import numpy as np
 
 import ccm_opt
 from ccm_opt.export import (
+    ExportedLibrary,
+    build_library,
     c_compiler,
     export_c,
     fly_sampled,
@@ -44,6 +49,9 @@ from ccm_opt.export import (
     python_law,
 )
 from ccm_opt.sim.guidance.intruder import plan_intruder
+from ccm_opt.sim.obstacles import Obstacle
+from ccm_opt.sim.scenario import Scenario
+from ccm_opt.sim.vehicles import Vehicle
 from ccm_opt.studies.encounters import intruder_scenario
 from ccm_opt.studies.thesis import scenario
 
@@ -298,6 +306,65 @@ def _intruder_rows(quick: bool) -> list[dict]:
     ]
 
 
+def _detected_encounters(n: int) -> list:
+    """Random level encounters detected at the start (within dd, closing): any crossing,
+    intruders from at rest to faster than the vehicle, misses in and outside the sphere,
+    a_max from 2 g to 6 g (some cannot be won, and their plan also searches the detection
+    distance that would have sufficed)."""
+    rng = np.random.default_rng(659)
+    cases = []
+    for _ in range(n):
+        speed, rs = rng.uniform(40.0, 90.0), rng.uniform(100.0, 200.0)
+        dd = rs * rng.uniform(2.5, 5.0)
+        heading = rng.uniform(-np.pi, np.pi)
+        u = rng.uniform(0.0, 1.3) * speed * np.array([np.cos(heading), np.sin(heading), 0.0])
+        w = np.array([speed, 0.0, 0.0]) - u
+        w /= np.linalg.norm(w)
+        rel = dd * rng.uniform(0.6, 0.99) * w + rng.uniform(-1.2, 1.2) * rs * np.array(
+            [-w[1], w[0], 0.0]
+        )
+        if np.linalg.norm(rel) >= dd:
+            rel *= 0.99 * dd / np.linalg.norm(rel)
+        cases.append(
+            Scenario(
+                (0.0, 0.0, 0.0),
+                (speed, 0.0, 0.0),
+                obstacle=Obstacle(tuple(rel), 0.3 * rs, velocity=tuple(u)),
+                r_sphere=rs,
+                detection_distance=dd,
+                vehicle=Vehicle(a_max=float(rng.uniform(2.0, 6.0) * ccm_opt.G0)),
+            )
+        )
+    return cases
+
+
+def _planner_rows(quick: bool) -> list[dict]:
+    """The intruder law's plan over random encounters detected at the start: the C law's
+    first step (its planner, called through ctypes) and ``plan_intruder``, medians."""
+    cases = _detected_encounters(20 if quick else 100)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = export_c(Path(tmp) / "lib", laws=("intruder",), sizing=False).directory
+        library = ExportedLibrary(build_library(folder))
+        c_ns, py_ns = [], []
+        for s in cases:
+            law = library.intruder(intruder_law_parameters(s))
+            x, v = np.array(s.start), np.array(s.velocity)
+            c, u = np.asarray(s.obstacle.position(0.0)), np.asarray(s.obstacle.velocity(0.0))
+            t0 = time.perf_counter()
+            law.step(0.0, x, v, c, u)
+            c_ns.append(1e9 * (time.perf_counter() - t0))
+            t0 = time.perf_counter()
+            plan_intruder(s, x, v, time=0.0)
+            py_ns.append(1e9 * (time.perf_counter() - t0))
+    c_med, py_med = statistics.median(c_ns), statistics.median(py_ns)
+    spread = f"C: 90th percentile {np.percentile(c_ns, 90) / 1e6:.2f} ms"
+    name = f"export: intruder law's plan, {len(cases)} random encounters detected at the start"
+    return [
+        _row(name, "C ccm_intruder_step (first step)", len(cases), c_med, 1.0, spread),
+        _row(name, "plan_intruder (Python)", len(cases), py_med, py_med / c_med, ""),
+    ]
+
+
 def _object_size(folder: Path, cc: str) -> tuple[int, int]:
     """Bytes of the library's objects (text + data + bss) and its largest stack frame."""
     sources = sorted(folder.glob("ccm_*.c"))
@@ -437,6 +504,7 @@ def run(quick: bool = False) -> list[dict]:
             "",
         ),
         *_intruder_rows(quick),
+        *_planner_rows(quick),
     ]
 
 
