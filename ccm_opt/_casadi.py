@@ -58,8 +58,9 @@ it builds, and the largest its compiled library has."""
 
 COMPILED_BLOCKS = (1024, 256, 64, 16, 4)
 """The maps a compiled library holds, largest first: a call is cut into blocks of these
-sizes (the largest that fits, then the next), so that a call of a few hundred points, or of a
-batch whose cases are finishing, evaluates no more than 3 padding points."""
+sizes (:func:`_blocks`: as many of the largest as fit, the rest in the fewest blocks worth
+their padding), so that a call of a few hundred points, or of a batch whose cases are
+finishing, evaluates neither many padding points nor many small blocks."""
 
 _COMPILE_LOCK = threading.RLock()  # one lookup or build of a function's library at a time
 
@@ -348,16 +349,33 @@ class SymbolicFunction:
         return [values.get(n, self.defaults.get(n)) for n in self.input_names]
 
 
+BLOCK_CALL_COST = 16
+"""The cost of one more block in a compiled call, in evaluated points (some 5 us of setting
+its buffers and calling it, against some 0.3 us a point of a Runge-Kutta step): what a block
+must save in padding to be worth its call (:func:`_blocks`)."""
+
+
 def _blocks(n: int) -> list[int]:
-    """The compiled blocks of a call of ``n`` points: the largest of :data:`COMPILED_BLOCKS`
-    that fits, then the next, and the smallest (padded) for the rest."""
-    blocks, left = [], n
+    """The compiled blocks of a call of ``n`` points, largest first: as many of the largest
+    of :data:`COMPILED_BLOCKS` as fit, and the rest covered at the least cost, a block
+    costing :data:`BLOCK_CALL_COST` points beside the points it evaluates (its padding
+    included): 250 points are one block of 256, not nine blocks of 64, 16 and 4."""
+    top = COMPILED_BLOCKS[0]
+    return [top] * (n // top) + list(_cover(n % top))
+
+
+@functools.cache
+def _cover(left: int) -> tuple[int, ...]:
+    """The blocks that cover ``left`` points at the least cost (:func:`_blocks`)."""
+    if left <= 0:
+        return ()
+    best = None
     for size in COMPILED_BLOCKS:
-        blocks += [size] * (left // size)
-        left %= size
-    if left:
-        blocks.append(COMPILED_BLOCKS[-1])
-    return blocks
+        rest = _cover(left - size)
+        cost = (len(rest) + 1) * BLOCK_CALL_COST + size + sum(rest)
+        if best is None or cost < best[0]:
+            best = (cost, (size, *rest))
+    return tuple(sorted(best[1], reverse=True))
 
 
 def _load_compiled(fn: SymbolicFunction, build: bool) -> dict[int, ca.Function] | None:

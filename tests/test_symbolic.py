@@ -265,3 +265,29 @@ def test_buffered_call_gives_the_numbers_of_the_plain_call():
         zip(solver.name_out(), buffered_call(solver, 0, [], -10, 10, [], [], 0, []), strict=True)
     )
     assert out["x"][0] == pytest.approx(2.0) and buffered_stats(solver)["success"]
+
+
+def test_compiled_calls_are_cut_into_the_cheapest_blocks():
+    """Every call is covered, by the library's block sizes, at the least cost of calls and
+    padding: against every other cover of the rest after the largest blocks."""
+    from ccm_opt._casadi import BLOCK_CALL_COST, COMPILED_BLOCKS, _blocks
+
+    def cost(blocks):
+        return len(blocks) * BLOCK_CALL_COST + sum(blocks)
+
+    top, sizes = COMPILED_BLOCKS[0], COMPILED_BLOCKS[1:]
+    for n in [1, 3, 4, 5, 17, 63, 65, 100, 250, 257, 700, 1000, 1023, 1024, 1025, 1300, 4097]:
+        blocks = _blocks(n)
+        assert sum(blocks) >= n and set(blocks) <= set(COMPILED_BLOCKS)
+        assert blocks == sorted(blocks, reverse=True)
+        assert blocks.count(top) >= n // top
+        rest = n % top
+        best = cost([top]) if rest else 0  # one more of the largest covers any rest
+        for a in range(rest // sizes[0] + 2):
+            for b in range(rest // sizes[1] + 2):
+                for c in range(rest // sizes[2] + 2):
+                    left = rest - a * sizes[0] - b * sizes[1] - c * sizes[2]
+                    d = max(0, -(-left // sizes[3]))
+                    cover = [sizes[0]] * a + [sizes[1]] * b + [sizes[2]] * c + [sizes[3]] * d
+                    best = min(best, cost(cover))
+        assert cost(blocks[n // top :]) == best, n
