@@ -27,7 +27,7 @@ from ccm_opt.sim.guidance.base import (
 from ccm_opt.sim.guidance.intruder import IntruderGuidance
 from ccm_opt.sim.guidance.planar import plan_about, plans_about
 from ccm_opt.sim.obstacles import Obstacle
-from ccm_opt.sim.replay.events import _hermite_root, _hermite_roots
+from ccm_opt.sim.replay.events import _hermite_root
 from ccm_opt.sim.scenario import Scenario
 from ccm_opt.studies.encounters import intruder_scenario
 
@@ -238,27 +238,23 @@ def test_sensing_together_is_each_laws_own_sense():
     assert [law.calls for law in plain + own] == [["switch"]] * 2 + [["sense"]] * 2
 
 
-def test_switch_roots_located_together_are_each_ones_own():
-    """The cubic Hermite roots of one iteration's switches, by masks, against the scalar
-    root row by row: random brackets, exact roots at the first guess (``g1 = -g0`` with no
-    slopes: f = 0 there), flat slopes and a zero derivative."""
+def test_a_switch_root_on_python_floats_is_the_root_on_numpy_scalars():
+    """The engine locates its switches on Python floats (five times cheaper than on numpy's
+    scalars): the same roots, inside the bracket, an exact root at the first guess kept
+    (``g1 = -g0`` without slopes: the interpolant is 0 at 1/2)."""
     rng = np.random.default_rng(15)
-    n = 400
-    g0 = -rng.uniform(1e-6, 10.0, n)
-    g1 = rng.uniform(1e-6, 10.0, n)
-    d0, d1 = rng.normal(scale=20.0, size=(2, n))
-    span = rng.uniform(1e-4, 0.5, n)
-    g1[:20], d0[:20], d1[:20] = -g0[:20], 0.0, 0.0
-    d0[20:40] = d1[20:40] = 0.0
-    g0[40:60] *= -1.0
-    g1[40:60] *= -1.0
-    together = _hermite_roots(g0, g1, d0, d1, span)
-    alone = [_hermite_root(*row) for row in zip(g0, g1, d0, d1, span, strict=True)]
-    assert together.tobytes() == np.array(alone).tobytes()
-    assert np.all(together[:20] == 0.5)
-    # without slopes the interpolant is monotone between its values, its slope at most
-    # 1.5 |b - a|: thirty halvings of the bracket at worst leave |f| <= 1.5 |b - a| 2^-30
-    u, a, b = together[20:40], g0[20:40], g1[20:40]
-    f = (2 * u**3 - 3 * u**2 + 1) * a + (-2 * u**3 + 3 * u**2) * b
-    assert np.all((u > 0) & (u < 1))
-    assert np.all(np.abs(f) <= 1.5 * np.abs(b - a) * 2.0**-30 + 1e-15 * (np.abs(a) + np.abs(b)))
+    n = 200
+    rows = np.column_stack(
+        [
+            -rng.uniform(1e-6, 10.0, n),
+            rng.uniform(1e-6, 10.0, n),
+            rng.normal(scale=20.0, size=n),
+            rng.normal(scale=20.0, size=n),
+            rng.uniform(1e-4, 0.5, n),
+        ]
+    )
+    scalars = [_hermite_root(*row) for row in rows]  # numpy's float64 scalars
+    floats = [_hermite_root(*row) for row in rows.tolist()]
+    assert np.array(scalars).tobytes() == np.array(floats).tobytes()
+    assert all(0.0 <= u <= 1.0 for u in floats)
+    assert _hermite_root(-2.0, 2.0, 0.0, 0.0, 0.1) == 0.5

@@ -44,43 +44,6 @@ def _hermite_root(g0, g1, d0, d1, span) -> float:
     return u
 
 
-def _hermite_roots(g0, g1, d0, d1, span) -> np.ndarray:
-    """:func:`_hermite_root` of each row of arrays, by masks: every row takes the scalar
-    root's operations and branches in the same order, so each root is the scalar one's
-    bits (the lockstep engine's switches of one iteration, located together)."""
-    g0, g1, d0, d1, span = (np.asarray(a, dtype=float) for a in (g0, g1, d0, d1, span))
-    a0, a1 = d0 * span, d1 * span
-    lo, hi = np.zeros(g0.shape), np.ones(g0.shape)
-    u = g0 / (g0 - g1)
-    live = np.ones(g0.shape, dtype=bool)
-    for _ in range(30):
-        r = np.flatnonzero(live)
-        if not r.size:
-            break
-        ur, g0r, g1r, a0r, a1r = u[r], g0[r], g1[r], a0[r], a1[r]
-        u2, u3 = ur * ur, ur * ur * ur
-        f = (2 * u3 - 3 * u2 + 1) * g0r + (u3 - 2 * u2 + ur) * a0r + (-2 * u3 + 3 * u2) * g1r
-        f += (u3 - u2) * a1r
-        root = f == 0.0  # the root itself: kept as it is
-        live[r[root]] = False
-        keep = ~root
-        r, f, ur, u2 = r[keep], f[keep], ur[keep], u2[keep]
-        g0r, g1r, a0r, a1r = g0r[keep], g1r[keep], a0r[keep], a1r[keep]
-        same = (f > 0) == (g0r > 0)
-        lo[r[same]] = ur[same]
-        hi[r[~same]] = ur[~same]
-        lor, hir = lo[r], hi[r]
-        df = (
-            (6 * u2 - 6 * ur) * (g0r - g1r) + (3 * u2 - 4 * ur + 1) * a0r + (3 * u2 - 2 * ur) * a1r
-        )
-        with np.errstate(divide="ignore", invalid="ignore"):
-            step = np.where(df != 0.0, ur - f / df, 0.5 * (lor + hir))
-        inside = (lor < step) & (step < hir)
-        u[r] = np.where(inside, step, 0.5 * (lor + hir))
-        live[r[hir - lor < 1e-15]] = False
-    return u
-
-
 def _fly_region(run, law, t0, x0, t_end, ctx: _Context, include_start=True, watch=None):
     """Integrate one region from ``(t0, x0)``; return ``(t, x, seen)`` of its end, or None.
 

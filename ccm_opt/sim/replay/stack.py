@@ -1,8 +1,10 @@
 """The stacked flight: the regions of many cases flown together, each switching on its own.
 
-One :class:`_Stack` holds the cases of one law's parts (vehicle model, command, signals,
-clock) as arrays, one row per case: the integrated state, the region's parameters, the
-current time and step, and where the case is on its region's output grid. Each iteration
+One :class:`_Stack` holds the cases of one shape (the integrated state's size, the
+command's and the signals' parameters, the pair) as arrays, one row per case, each case
+stepped by the stepper of its own law's parts (vehicle model, command, signals, clock):
+the integrated state, the region's parameters, the current time and step, and where the
+case is on its region's output grid. Each iteration
 takes one Runge-Kutta step of every case still flying (:mod:`~ccm_opt.sim.replay.lockstep`),
 grouped by the signal of the case's region, as long as its error control allows but not past
 the end of the case's call (a pair without a continuous extension: not past its next
@@ -10,8 +12,8 @@ sample); the output samples the step passed are the extension's, their signals a
 one after the other, and a sign change since the sample before is a switch, placed by a
 cubic Hermite root and Newton steps on fresh steps from that sample, for all such cases at
 once.
-The law is then asked case by case (``switch``), the next region begins, and a case at its
-end leaves the stack. The sampling and the switch rule are the single-case replay's
+The laws are then asked, all the cases of one class of law together (``switch_many``), the
+next regions begin together, and a case at its end leaves the stack. The sampling and the switch rule are the single-case replay's
 (:func:`~ccm_opt.sim.replay.events._fly_region`), so a law flown by either engine gives the
 same samples to the integrators' tolerances.
 
@@ -33,7 +35,7 @@ import math
 
 import numpy as np
 
-from .events import _MIN_PROGRESS, _MIN_STEPS, _hermite_roots, _next_revision
+from .events import _MIN_PROGRESS, _MIN_STEPS, _hermite_root, _next_revision
 from .flight import _Flight, _trajectory
 from .lockstep import _error_norm, _next_step, _stepper_for, dense_states
 from .segment import _LADDER, _clock, _Run, _signal_layout, _signal_q
@@ -63,7 +65,7 @@ def _call_size(t0, t_start, t_stop, h, pred, has_signal) -> int:
 
 
 class _Stack:
-    """The cases of one law's parts, flown in lockstep (module notes)."""
+    """The cases of one shape of state and parameters, flown in lockstep (module notes)."""
 
     def __init__(self, flights: list[_Flight], rtol: float, atol: float) -> None:
         g0 = flights[0].guidance
@@ -96,7 +98,11 @@ class _Stack:
         self.key = np.full(n, -1)
         self.region = z(n, dtype=np.int64)
         self.active = np.ones(n, dtype=bool)
-        self.keys: list[tuple] = []  # (signal, lead) of each key index
+        self.keys: list[tuple] = []  # (law parts, signal, lead) of each key index
+        self._index: dict[tuple, int] = {}
+        self._counts: dict[tuple, int] = {}  # the cases of each law's parts
+        for g in self.guidance:
+            self._counts[_parts(g)] = self._counts.get(_parts(g), 0) + 1
         self.steppers: list = []
         self.laws: list = [None] * n
         self.events: list[list] = [[] for _ in range(n)]
@@ -115,18 +121,23 @@ class _Stack:
             (np.array([i]), np.array([t]), np.asarray(x, float)[None, : self.nv], [region])
         )
 
-    def _key(self, signal, lead: bool) -> int:
-        k = (signal, bool(lead) and signal is not None)
-        if k not in self.keys:
+    def _key(self, i: int, signal, lead: bool) -> int:
+        """The index of the stepper of case ``i``'s law parts for a region's signal and lead
+        (built, and compiled for a law's parts flown by enough cases, at its first use)."""
+        parts = _parts(self.guidance[i])
+        k = (parts, signal, bool(lead) and signal is not None)
+        index = self._index.get(k)
+        if index is None:
+            index = self._index[k] = len(self.keys)
             self.keys.append(k)
-            stepper = _stepper_for(self.guidance[0], *k)
-            if len(self.flights) >= COMPILE_MIN:  # worth a compile (some 0.1-1 s, once)
+            stepper = _stepper_for(self.guidance[i], *k[1:])
+            if self._counts[parts] >= COMPILE_MIN:  # worth a compile (some 0.1-1 s, once)
                 stepper.compile()
             self.steppers.append(stepper)
-            # one pair for the stack's vehicle model: its samples, the signal's column
+            # one pair for the stack's state: its samples, the signal's column
             self.dense, self.gcol, self.width = stepper.dense, stepper.gcol, stepper.gcol + 2
-            self.signaled = np.array([s is not None for s, _ in self.keys], dtype=bool)
-        return self.keys.index(k)
+            self.signaled = np.array([key[1] is not None for key in self.keys], dtype=bool)
+        return index
 
     def start(self) -> None:
         """Every case at ``t = 0``: detected at the start (the perfect sensor's own test;
@@ -191,7 +202,7 @@ class _Stack:
             # a rated sensor's cruise (sensing._Rated): no signal, the sensor's own grid
             sensing[j] = self.draws[i] is not None and g.plan is None and law.region == 0
             signal = None if sensing[j] else law.signal
-            keys[j] = self._key(signal, law.lead != 0.0)
+            keys[j] = self._key(i, signal, law.lead != 0.0)
             regions[j], dirs[j] = law.region, law.direction
             h, pred = ctx.dt, law.predicted_duration
             if sensing[j]:
@@ -544,7 +555,9 @@ class _Stack:
         x0, t0 = self.Xp[idx], self.Tp[idx]
         span = self.T[idx] - t0
         g0, d0 = self.Gp[idx], self.Dp[idx]
-        tau = _hermite_roots(g0, g1, d0, d1, span) * span
+        # on Python floats (a root costs some 10 us; on numpy's scalars, 50 us)
+        rows = zip(g0.tolist(), g1.tolist(), d0.tolist(), d1.tolist(), span.tolist(), strict=True)
+        tau = np.array([_hermite_root(*row) for row in rows]) * span
         parts = np.maximum(1, self.nint[idx])  # as many steps as the interval took
         x, g, gd = self._integrate(idx, x0, tau, parts)
         done = np.zeros(len(idx), dtype=bool)
@@ -601,13 +614,31 @@ class _Stack:
             )
 
 
+def _parts(g) -> tuple:
+    """The parts of a law a stepper is built from: vehicle model, command, signals, clock."""
+    return (g.dynamics, g.command, g.signals, bool(g.clock))
+
+
+def _shape(g) -> tuple:
+    """What the cases of one stack share: the integrated state's size (the clock's too), the
+    command's and the signals' parameters, and the pair (a stiff model's is RODAS4)."""
+    return (
+        g.dynamics.state_size,
+        bool(g.clock),
+        g.command.input_sizes[1],
+        _signal_layout(g.signals).size,
+        bool(g.dynamics.stiff),
+    )
+
+
 def _fly_lockstep(flights: list[_Flight], maneuver: str, rtol: float, atol: float):
-    """Fly checked flights in lockstep, one stack per law's parts; yields ``(k, trajectory,
-    steps)`` for the ``k``-th flight."""
+    """Fly checked flights in lockstep, one stack per shape of state and parameters (laws of
+    several vehicle models of one shape, lags of several time constants say, share a stack,
+    each flown by its own steppers); yields ``(k, trajectory, steps)`` for the ``k``-th
+    flight."""
     groups: dict[tuple, list[int]] = {}
     for k, f in enumerate(flights):
-        g = f.guidance
-        groups.setdefault((g.dynamics, g.command, g.signals, bool(g.clock)), []).append(k)
+        groups.setdefault(_shape(f.guidance), []).append(k)
     for members in groups.values():
         stack = _Stack([flights[k] for k in members], rtol, atol)
         stack.start()
