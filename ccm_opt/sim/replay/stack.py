@@ -13,9 +13,9 @@ one after the other, and a sign change since the sample before is a switch, plac
 cubic Hermite root and Newton steps on fresh steps from that sample, for all such cases at
 once.
 The laws are then asked, all the cases of one class of law together (``switch_many``), the
-next regions begin together, and a case at its end leaves the stack. The sampling and the switch rule are the single-case replay's
-(:func:`~ccm_opt.sim.replay.events._fly_region`), so a law flown by either engine gives the
-same samples to the integrators' tolerances.
+next regions begin together, and a case at its end leaves the stack. The sampling and the
+switch rule are the single-case replay's (:func:`~ccm_opt.sim.replay.events._fly_region`),
+so a law flown by either engine gives the same samples to the integrators' tolerances.
 
 A rated sensor (:class:`~ccm_opt.sim.sensors.Sensor`) flies its cruise as the single-case
 replay's :func:`~ccm_opt.sim.replay.sensing._sense_cruise` does: a region without a signal,
@@ -189,7 +189,8 @@ class _Stack:
         t = np.asarray(times, dtype=float)
         x = np.array([np.asarray(v, dtype=float)[: self.nv] for v in xs])
         n = len(idx)
-        stops, hs, preds, regions, dirs, keys = (np.empty(n) for _ in range(6))
+        stops, hs, preds = (np.empty(n) for _ in range(3))
+        regions, dirs, keys = (np.empty(n, dtype=np.int64) for _ in range(3))
         sensing = np.zeros(n, dtype=bool)
         for j, i in enumerate(idx):
             g, ctx = self.guidance[i], self.flights[i].ctx
@@ -228,9 +229,7 @@ class _Stack:
         self.K[idx] = self.nint[idx] = 0
         included = np.asarray(includes, dtype=bool)
         if included.any():
-            self.chunks.append(
-                (idx[included], t[included], x[included], regions[included].astype(np.int64))
-            )
+            self.chunks.append((idx[included], t[included], x[included], regions[included]))
         for j, i in enumerate(idx):
             # the sensor asked at the start of its cruise (an update there), before all else
             if sensing[j] and included[j] and self.J0[i] % max(1, self.every[i]) == 0:

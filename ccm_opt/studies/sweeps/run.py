@@ -108,7 +108,10 @@ MODES = ("kkt", "experiment")
 """``kkt``: batched Ipopt solve per chunk; ``experiment``: one simulation per case. (The
 third mode, ``"field"``, has its own axes and its own entry point, :func:`sweep_fields`.)"""
 
-_DEFAULT_CHUNK = {"kkt": 4096, "experiment": 250, "field": 20}
+_DEFAULT_CHUNK = {"kkt": 4096, "experiment": 2048, "field": 20}
+"""Cases per chunk by mode: one KKT NLP; for ``experiment``, one stack of the lockstep
+engine, whose per-case cost falls as its stack grows (some 600 cases/s at 250 cases a
+chunk, 1,000 at 1024 and 1,200 at 2048 and more, serially)."""
 
 
 # ------------------------------------------------------------------------------ results
@@ -471,8 +474,9 @@ def sweep(
     scheduler : str or distributed.Client, optional
         Run the chunks on a Dask cluster: its address (``"tcp://host:8786"``) or a client.
     chunk_size : int, optional
-        Cases per chunk (default 4096 for ``kkt``, one NLP; 250 for ``experiment``). Part of
-        the sweep's identity: a chunk's KKT batch is one NLP, so it fixes the results.
+        Cases per chunk (default 4096 for ``kkt``, one NLP; 2048 for ``experiment``, one stack
+        of the lockstep engine). Part of the sweep's identity: a chunk's KKT batch is one NLP,
+        so it fixes the results (an experiment's rows are the same at any size).
     progress : bool, optional
         Progress bar (tqdm) on standard error: default when it is a terminal; True always,
         False never.
