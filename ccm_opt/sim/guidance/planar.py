@@ -805,23 +805,9 @@ class ReactiveGuidance(GuidanceBase):
 
     @classmethod
     def switch_many(cls, laws, times, states) -> list[tuple[Event, np.ndarray]]:
-        """:meth:`switch` of several laws of this class at once: the detections among them
-        planned together (:meth:`_plans_from`), each other switch on its own.
-
-        Parameters
-        ----------
-        laws : sequence of ReactiveGuidance
-            Laws of this class.
-        times : sequence of float
-            Each law's time of the switch [s].
-        states : sequence of array_like
-            Each law's state there.
-
-        Returns
-        -------
-        list of (Event, ndarray)
-            What each law's :meth:`switch` returns, in order.
-        """
+        """:meth:`switch` of several laws of this class at once (the arguments and result of
+        :meth:`~ccm_opt.sim.guidance.base.GuidanceBase.switch_many`): the detections among
+        them planned together (:meth:`_plans_from`), each other switch on its own."""
         states = [np.array(x, dtype=float) for x in states]
         out: list = [None] * len(laws)
         planned = []

@@ -120,11 +120,8 @@ class _Buffered:
 def _signal_q(guidance, origin, lead: float = 0.0) -> np.ndarray:
     """The signal input of a segment: the law's signal parameters (positions relative to
     ``origin``), then the region's lead [s]."""
-    q = np.asarray(guidance.signal_parameters(origin), dtype=float).reshape(-1)
-    size = int(guidance.signals.input_sizes[1])
-    if q.size != size:  # as the layout's pack would say
-        raise ValueError(f"part 'law' has {q.size} values, not {size}")
-    return np.append(q, float(lead))  # _signal_layout's order: the law's, then the lead
+    q = np.asarray(guidance.signal_parameters(origin), dtype=float)
+    return _signal_layout(guidance.signals).pack(law=q, lead=float(lead))
 
 
 def _signal_layout(signals) -> ParameterLayout:
